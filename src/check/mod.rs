@@ -1,0 +1,7 @@
+//! The `check` stage: names, kinds, dimensions and plant checks → a typed [`Mission`].
+
+#![warn(missing_docs)]
+
+pub mod typed;
+
+pub use typed::Mission;

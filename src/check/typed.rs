@@ -1,0 +1,480 @@
+//! The checked mission: names resolved, numbers evaluated, every formula given a kind.
+//!
+//! This is the output of the `check` stage and the input of `compile` and `monitor`. It is plain
+//! data (`Serialize`), snapshotted by the spec tests and shown by `ergc debug typed`.
+
+use serde::Serialize;
+
+use crate::geometry::Shape;
+use crate::span::Span;
+
+/// A checked mission file (or a monitor-only spec file when `plant` is `None`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Mission {
+    /// The mission's name (the file stem, chosen by the caller).
+    pub name: String,
+    /// The plant, if the file declares one; a file without a plant is a monitor spec.
+    pub plant: Option<Plant>,
+    /// Governor (ERG) settings; defaults when the file has no `governor` block.
+    pub governor: Governor,
+    /// HOCBF baseline settings, if the file declares a `hocbf` block.
+    pub hocbf: Option<Hocbf>,
+    /// Simulation settings.
+    pub simulate: Simulate,
+    /// Tuning settings, if the file declares a `tune` block.
+    pub tune: Option<Tune>,
+    /// Regions and obstacles, in declaration order; [`RegionId`] indexes this.
+    pub regions: Vec<Region>,
+    /// Scalar signals a formula may mention; [`SignalId`] indexes this. In a mission these are
+    /// the output components `x`, `y` (and `z`), in that order.
+    pub signals: Vec<Signal>,
+    /// The signals that make up the position used by `in(R)` / `out(R)`, if there are any.
+    pub position: Option<Vec<SignalId>>,
+    /// Every `param`, with its value after overrides.
+    pub params: Vec<Param>,
+    /// All formula nodes; `spec` is the root.
+    pub formulas: Formulas,
+    /// The root of the `spec` formula.
+    pub spec: FormulaId,
+}
+
+/// A named number after evaluation.
+#[derive(Clone, Debug, Serialize)]
+pub struct Param {
+    /// The parameter's name.
+    pub name: String,
+    /// Its value (finite).
+    pub value: f64,
+    /// Where it is declared.
+    pub span: Span,
+}
+
+/// A declared scalar signal.
+#[derive(Clone, Debug, Serialize)]
+pub struct Signal {
+    /// The signal's name (also its CSV column name).
+    pub name: String,
+    /// Where it is declared (the plant for output signals).
+    pub span: Span,
+}
+
+/// Index into [`Mission::signals`].
+pub type SignalId = usize;
+/// Index into [`Mission::regions`].
+pub type RegionId = usize;
+
+/// A region (goal, arena) or an obstacle.
+#[derive(Clone, Debug, Serialize)]
+pub struct Region {
+    /// The declared name.
+    pub name: String,
+    /// `true` for `obstacle`, `false` for `region`.
+    pub obstacle: bool,
+    /// The shape, validated (radius > 0, lo < hi, convex polygon in counter-clockwise order).
+    pub shape: Shape,
+    /// The whole declaration.
+    pub span: Span,
+    /// The name in the declaration.
+    pub name_span: Span,
+}
+
+/// A dense row-major matrix. Invariant: `data.len() == rows * cols`, all entries finite.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Matrix {
+    /// Number of rows.
+    pub rows: usize,
+    /// Number of columns.
+    pub cols: usize,
+    /// Entries, row by row.
+    pub data: Vec<f64>,
+}
+
+impl Matrix {
+    /// Entry at row `i`, column `j`.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.data[i * self.cols + j]
+    }
+
+    /// Converts to an nalgebra matrix.
+    pub fn to_dmatrix(&self) -> nalgebra::DMatrix<f64> {
+        nalgebra::DMatrix::from_row_slice(self.rows, self.cols, &self.data)
+    }
+}
+
+/// The plant and its agent input bound.
+#[derive(Clone, Debug, Serialize)]
+pub struct Plant {
+    /// What kind of plant, with its parameters.
+    pub kind: PlantKind,
+    /// Optional bound `|u_i| ≤ u_max` on the agent's own input.
+    pub u_max: Option<f64>,
+    /// The whole `plant` item.
+    pub span: Span,
+}
+
+impl Plant {
+    /// Dimension p of the output y = Cx (2 or 3 for the built-in kinds).
+    pub fn output_dim(&self) -> usize {
+        match &self.kind {
+            PlantKind::DoubleIntegrator { dim, .. } | PlantKind::IntegratorChain { dim, .. } => *dim,
+            PlantKind::Linear { c, .. } => c.rows,
+            PlantKind::Quadrotor { .. } => 3,
+        }
+    }
+}
+
+/// The plant kinds of the language.
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PlantKind {
+    /// `p̈ = u` per axis, u = kp (p − g) + kd ṗ.
+    DoubleIntegrator {
+        /// Output dimension (2 or 3).
+        dim: usize,
+        /// Position gain (negative for stability).
+        kp: f64,
+        /// Velocity gain (negative for stability).
+        kd: f64,
+        /// Initial position (at rest).
+        start: Vec<f64>,
+    },
+    /// `y^(r) = u` per axis, u = Σ_i k_i y^(i) (with y^(0) replaced by y − g).
+    IntegratorChain {
+        /// Relative degree r ≥ 1.
+        order: usize,
+        /// Output dimension.
+        dim: usize,
+        /// Gains k_0 … k_{r−1}.
+        gains: Vec<f64>,
+        /// Initial position (all derivatives zero).
+        start: Vec<f64>,
+    },
+    /// `ẋ = A x + B u`, `y = C x`, u = K (x − x̄_g) + ū_g.
+    Linear {
+        /// State matrix, n × n.
+        a: Matrix,
+        /// Input matrix, n × m.
+        b: Matrix,
+        /// Output matrix, p × n.
+        c: Matrix,
+        /// The feedback gain, given or requested as LQR.
+        gain: LinearGain,
+        /// Initial state, length n.
+        start: Vec<f64>,
+    },
+    /// Rigid-body quadrotor (Lee, Leok & McClamroch 2010) tracking a double-integrator reference.
+    Quadrotor {
+        /// Mass in kg.
+        mass: f64,
+        /// Principal moments of inertia (Jxx, Jyy, Jzz) in kg·m².
+        inertia: [f64; 3],
+        /// Centre-to-rotor distance in m; obstacles are inflated by it.
+        arm: f64,
+        /// Position error gain k_x.
+        kx: f64,
+        /// Velocity error gain k_v.
+        kv: f64,
+        /// Attitude error gain k_R.
+        k_r: f64,
+        /// Angular-velocity error gain k_Ω.
+        k_omega: f64,
+        /// Reference-model position gain.
+        kp: f64,
+        /// Reference-model velocity gain.
+        kd: f64,
+        /// Initial position (hover).
+        start: [f64; 3],
+        /// Heading (yaw) in radians.
+        yaw: f64,
+    },
+}
+
+/// How a `linear` plant's feedback gain is given.
+#[derive(Clone, Debug, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinearGain {
+    /// A user gain K (m × n).
+    K(Matrix),
+    /// An LQR request: K = −R⁻¹BᵀX with X the stabilising solution of the CARE.
+    Lqr {
+        /// State weight (n × n, symmetric positive semi-definite).
+        q: Matrix,
+        /// Input weight (m × m, symmetric positive definite).
+        r: Matrix,
+    },
+}
+
+/// Which QP solver the governor uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Solver {
+    /// The exact dense active-set solver (default; fast for these small problems).
+    Exact,
+    /// Clarabel (interior point).
+    Clarabel,
+}
+
+/// Which controller `simulate` runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Controller {
+    /// The ERG-guided CBF (the paper's method).
+    Erg,
+    /// The high-order CBF baseline.
+    Hocbf,
+}
+
+/// Governor (ERG) settings. Defaults are documented in docs/language.md.
+#[derive(Clone, Debug, Serialize)]
+pub struct Governor {
+    /// Linear class-K gain α(b) = alpha · b (default 1).
+    pub alpha: f64,
+    /// Box bound on the governor's direction u_g (default 3).
+    pub u_max: f64,
+    /// Governor gain k_g in ġ = k_g Δ u_g (default 1).
+    pub gain: f64,
+    /// Weight of the distance term (default 0.1); must be below λ_min(H) = 1 for convexity.
+    pub clearance: f64,
+    /// Distance from the nearest obstacle at which the distance term fades to zero (default 1).
+    pub clearance_range: f64,
+    /// Smooth-min sharpness η (default 1).
+    pub eta: f64,
+    /// Weight ρ of the squared task slack (default 1000).
+    pub slack_weight: f64,
+    /// QP solver (default exact).
+    pub solver: Solver,
+    /// The `governor` block, if written.
+    pub span: Option<Span>,
+}
+
+impl Default for Governor {
+    fn default() -> Self {
+        Governor {
+            alpha: 1.0,
+            u_max: 3.0,
+            gain: 1.0,
+            clearance: 0.1,
+            clearance_range: 1.0,
+            eta: 1.0,
+            slack_weight: 1e3,
+            solver: Solver::Exact,
+            span: None,
+        }
+    }
+}
+
+/// HOCBF baseline settings.
+#[derive(Clone, Debug, Serialize)]
+pub struct Hocbf {
+    /// First class-K gain α₁ (default 1).
+    pub alpha1: f64,
+    /// Second class-K gain α₂ (default 1).
+    pub alpha2: f64,
+    /// Agent input bound for the baseline (defaults to the plant's `u_max`).
+    pub u_max: Option<f64>,
+    /// The `hocbf` block.
+    pub span: Span,
+}
+
+/// Simulation settings.
+#[derive(Clone, Debug, Serialize)]
+pub struct Simulate {
+    /// Control period in seconds (default 0.01).
+    pub dt: f64,
+    /// Simulated duration in seconds (default: the spec's largest time bound).
+    pub horizon: Option<f64>,
+    /// Controller to run (default erg).
+    pub controller: Controller,
+    /// The `simulate` block, if written.
+    pub span: Option<Span>,
+}
+
+impl Default for Simulate {
+    fn default() -> Self {
+        Simulate { dt: 0.01, horizon: None, controller: Controller::Erg, span: None }
+    }
+}
+
+/// Tuning settings.
+#[derive(Clone, Debug, Serialize)]
+pub struct Tune {
+    /// Names of the plant parameters to tune (default `kp`, `kd`).
+    pub params: Vec<String>,
+    /// Number of gradient steps (default 20).
+    pub iterations: usize,
+    /// Gradient step size.
+    pub step: f64,
+    /// The `tune` block.
+    pub span: Span,
+}
+
+/// Index of a node in [`Formulas`].
+pub type FormulaId = usize;
+
+/// Every formula node of a mission, in an arena.
+///
+/// Invariant: the children of node `i` all have ids `< i`, so evaluating nodes in index order
+/// evaluates children first, without recursion. Nodes may be shared (a `let` used twice).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Formulas {
+    /// The nodes; see the invariant above.
+    pub nodes: Vec<FormulaNode>,
+}
+
+impl Formulas {
+    /// The node with id `id`.
+    pub fn node(&self, id: FormulaId) -> &FormulaNode {
+        &self.nodes[id]
+    }
+
+    /// Appends a node and returns its id. The caller guarantees its children exist.
+    pub fn push(&mut self, node: FormulaNode) -> FormulaId {
+        self.nodes.push(node);
+        self.nodes.len() - 1
+    }
+}
+
+/// One formula node.
+#[derive(Clone, Debug, Serialize)]
+pub struct FormulaNode {
+    /// The operator and its operands.
+    pub op: Op,
+    /// The synthesisable-fragment kind of this sub-formula.
+    pub kind: Kind,
+    /// The source text of the sub-formula.
+    pub span: Span,
+}
+
+/// The kinds of the synthesisable STL fragment (mission.md §2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    /// ψ: `true`, μ, `!μ`, ψ ∧ ψ — no temporal operator, no disjunction.
+    State,
+    /// φ: `G[a,b] ψ`, `F[a,b] ψ`, `ψ U[a,b] ψ`, φ ∧ φ.
+    Task,
+    /// Any other STL formula: `ergc monitor` can evaluate it, the CBF construction cannot.
+    MonitorOnly,
+}
+
+/// Comparison operators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum CmpOp {
+    /// `<`
+    #[serde(rename = "<")]
+    Lt,
+    /// `<=`
+    #[serde(rename = "<=")]
+    Le,
+    /// `>`
+    #[serde(rename = ">")]
+    Gt,
+    /// `>=`
+    #[serde(rename = ">=")]
+    Ge,
+}
+
+/// An affine function of signals: `Σ coefficient · signal + constant`.
+///
+/// Invariant: at most one term per signal, all numbers finite.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Affine {
+    /// `(signal, coefficient)` pairs, sorted by signal.
+    pub terms: Vec<(SignalId, f64)>,
+    /// The constant term.
+    pub constant: f64,
+}
+
+/// A time interval `[lo, hi]` relative to the current time, in seconds.
+///
+/// Invariant: `0 ≤ lo ≤ hi`; `lo` finite; `hi` is `+∞` for an unbounded operator.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Interval {
+    /// Start of the window.
+    pub lo: f64,
+    /// End of the window (`f64::INFINITY` when unbounded; serialised as `null`).
+    #[serde(serialize_with = "serialize_bound")]
+    pub hi: f64,
+}
+
+fn serialize_bound<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if v.is_finite() {
+        s.serialize_f64(*v)
+    } else {
+        s.serialize_none()
+    }
+}
+
+/// Formula operators after name resolution (`let`s are shared nodes, not operators).
+#[derive(Clone, Debug, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Op {
+    /// ⊤.
+    True,
+    /// ⊥.
+    False,
+    /// `diff op 0`, where `diff` is the left side minus the right side. Robustness: `diff` for
+    /// `>`/`>=`, `−diff` for `<`/`<=`.
+    Compare {
+        /// Left side minus right side.
+        diff: Affine,
+        /// The comparison.
+        op: CmpOp,
+    },
+    /// `in(R)` (robustness: signed distance inside positive) or, when `negated`, `out(R)`.
+    Region {
+        /// The region.
+        region: RegionId,
+        /// `true` for `out(R)`.
+        negated: bool,
+    },
+    /// ¬φ.
+    Not(FormulaId),
+    /// φ₁ ∧ … ∧ φₙ (n ≥ 2, flattened).
+    And(Vec<FormulaId>),
+    /// φ₁ ∨ … ∨ φₙ (n ≥ 2, flattened).
+    Or(Vec<FormulaId>),
+    /// φ → ψ.
+    Implies(FormulaId, FormulaId),
+    /// `G[a,b] φ`.
+    Always {
+        /// The window.
+        interval: Interval,
+        /// φ.
+        body: FormulaId,
+    },
+    /// `F[a,b] φ`, with an optional user deadline t* ∈ [a, b] (`@ t`).
+    Eventually {
+        /// The window.
+        interval: Interval,
+        /// φ.
+        body: FormulaId,
+        /// The user's t*, if given.
+        deadline: Option<f64>,
+    },
+    /// `φ U[a,b] ψ`, with an optional user deadline t* ∈ [a, b].
+    Until {
+        /// The window.
+        interval: Interval,
+        /// φ (must hold on the closed interval up to the witness).
+        lhs: FormulaId,
+        /// ψ.
+        rhs: FormulaId,
+        /// The user's t*, if given.
+        deadline: Option<f64>,
+    },
+}
+
+impl Op {
+    /// The node's direct children, in order.
+    pub fn children(&self) -> Vec<FormulaId> {
+        match self {
+            Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => vec![],
+            Op::Not(a) => vec![*a],
+            Op::And(v) | Op::Or(v) => v.clone(),
+            Op::Implies(a, b) => vec![*a, *b],
+            Op::Always { body, .. } | Op::Eventually { body, .. } => vec![*body],
+            Op::Until { lhs, rhs, .. } => vec![*lhs, *rhs],
+        }
+    }
+}

@@ -1,0 +1,6 @@
+#![doc = include_str!("../docs/ARCHITECTURE.md")]
+#![deny(unsafe_code)]
+
+pub mod check;
+pub mod geometry;
+pub mod span;
