@@ -2,5 +2,8 @@
 #![deny(unsafe_code)]
 
 pub mod check;
+pub mod diagnostics;
 pub mod geometry;
+pub mod pipeline;
 pub mod span;
+pub mod syntax;

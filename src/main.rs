@@ -1,1 +1,8 @@
-fn main(){}
+//! The `ergc` command line: parses arguments, reads files, prints, sets the exit status.
+//! All the work is in the library.
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    cli::run()
+}

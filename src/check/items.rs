@@ -1,0 +1,378 @@
+//! Plants, shapes and settings blocks.
+
+use super::error::CheckError;
+use super::typed::*;
+use super::values::{describe, ranked, Entries, Numbers};
+use crate::geometry::{convex_orientation, Shape};
+use crate::span::Span;
+use crate::syntax::ast::{Block, Call, Ident, Value};
+
+/// The plant kinds of the language.
+pub(crate) const PLANT_KINDS: &[&str] = &["double_integrator", "integrator_chain", "linear", "quadrotor"];
+
+/// Reads a positive number for `key`, with a default when absent.
+fn positive(n: &Numbers, entries: &mut Entries, key: &str, default: f64, problems: &mut Vec<CheckError>) -> f64 {
+    match entries.get(key) {
+        None => default,
+        Some(e) => match n.number(&e.value, problems) {
+            Some(v) if v > 0.0 => v,
+            Some(v) => {
+                problems.push(CheckError::OutOfRange { span: e.value.span(), key: key.into(), allowed: "> 0".into(), value: v });
+                default
+            }
+            None => default,
+        },
+    }
+}
+
+/// A required number, or `fallback` after reporting why it is missing.
+fn required(n: &Numbers, entries: &mut Entries, key: &str, problems: &mut Vec<CheckError>) -> Option<(f64, Span)> {
+    let e = entries.require(key, problems)?;
+    n.number(&e.value, problems).map(|v| (v, e.value.span()))
+}
+
+/// An optional positive `u_max`.
+fn u_max(n: &Numbers, entries: &mut Entries, problems: &mut Vec<CheckError>) -> Option<f64> {
+    let e = entries.get("u_max")?;
+    match n.number(&e.value, problems)? {
+        v if v > 0.0 => Some(v),
+        v => {
+            problems.push(CheckError::OutOfRange { span: e.value.span(), key: "u_max".into(), allowed: "> 0".into(), value: v });
+            None
+        }
+    }
+}
+
+/// The `plant KIND { … }` item. Returns the plant and the span of its `start` entry.
+pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problems: &mut Vec<CheckError>) -> Option<(Plant, Span)> {
+    let name = format!("plant {}", kind.name);
+    let mut entries = Entries::new(body, name, problems);
+    let (plant_kind, start_span, allowed): (Option<PlantKind>, Span, &[&str]) = match kind.name.as_str() {
+        "double_integrator" => {
+            let dim = entries.get("dim").and_then(|e| dimension(n, &e.value, problems)).unwrap_or(2);
+            let kp = required(n, &mut entries, "kp", problems);
+            let kd = required(n, &mut entries, "kd", problems);
+            let start = entries.require("start", problems);
+            let start_span = start.map_or(body.span, |e| e.value.span());
+            let start = start.and_then(|e| n.numbers(&e.value, Some(dim), problems));
+            let k = match (kp, kd, start) {
+                (Some((kp, _)), Some((kd, _)), Some(start)) => Some(PlantKind::DoubleIntegrator { dim, kp, kd, start }),
+                _ => None,
+            };
+            (k, start_span, &["dim", "kp", "kd", "start", "u_max"])
+        }
+        "integrator_chain" => {
+            let dim = entries.get("dim").and_then(|e| dimension(n, &e.value, problems)).unwrap_or(2);
+            let order = entries.require("order", problems).and_then(|e| {
+                let r = n.integer(&e.value, problems)?;
+                if (1..=8).contains(&r) {
+                    Some(r)
+                } else {
+                    problems.push(CheckError::OutOfRange { span: e.value.span(), key: "order".into(), allowed: "1 to 8".into(), value: r as f64 });
+                    None
+                }
+            });
+            let gains = entries.require("gains", problems).and_then(|e| n.numbers(&e.value, order, problems));
+            let start = entries.require("start", problems);
+            let start_span = start.map_or(body.span, |e| e.value.span());
+            let start = start.and_then(|e| n.numbers(&e.value, Some(dim), problems));
+            let k = match (order, gains, start) {
+                (Some(order), Some(gains), Some(start)) => Some(PlantKind::IntegratorChain { order, dim, gains, start }),
+                _ => None,
+            };
+            (k, start_span, &["order", "dim", "gains", "start", "u_max"])
+        }
+        "linear" => {
+            let a = entries.require("A", problems).map(|e| (n.matrix(&e.value, problems), e.value.span()));
+            let b = entries.require("B", problems).map(|e| (n.matrix(&e.value, problems), e.value.span()));
+            let c = entries.require("C", problems).map(|e| (n.matrix(&e.value, problems), e.value.span()));
+            let k = entries.get("K").map(|e| (n.matrix(&e.value, problems), e.value.span()));
+            let lqr = entries.get("lqr");
+            let start = entries.require("start", problems);
+            let start_span = start.map_or(body.span, |e| e.value.span());
+            let gain = match (k, lqr) {
+                (Some(_), Some(l)) => {
+                    problems.push(CheckError::DuplicateItem { span: l.key.span, what: "feedback gain (`K` and `lqr`)".into(), first: body.span });
+                    None
+                }
+                (Some((Some(k), _)), None) => Some(LinearGain::K(k)),
+                (None, Some(l)) => lqr_request(n, &l.value, problems),
+                (None, None) => {
+                    problems.push(CheckError::MissingKey { span: body.span, key: "K` or `lqr".into(), block: "plant linear".into() });
+                    None
+                }
+                _ => None,
+            };
+            let k = match (a, b, c, gain) {
+                (Some((Some(a), sa)), Some((Some(b), sb)), Some((Some(c), sc)), Some(gain)) => {
+                    linear_shapes(&a, sa, &b, sb, &c, sc, &gain, problems).then_some(()).and_then(|_| {
+                        let start = start.and_then(|e| n.numbers(&e.value, Some(a.rows), problems))?;
+                        Some(PlantKind::Linear { a, b, c, gain, start })
+                    })
+                }
+                _ => None,
+            };
+            (k, start_span, &["A", "B", "C", "K", "lqr", "start", "u_max"])
+        }
+        "quadrotor" => {
+            let mass = positive(n, &mut entries, "mass", 4.34, problems);
+            let inertia = match entries.get("inertia") {
+                None => Some([0.0820, 0.0845, 0.1377]),
+                Some(e) => n.numbers(&e.value, Some(3), problems).and_then(|v| {
+                    if v.iter().all(|x| *x > 0.0) {
+                        Some([v[0], v[1], v[2]])
+                    } else {
+                        problems.push(CheckError::OutOfRange { span: e.value.span(), key: "inertia".into(), allowed: "all > 0".into(), value: v.iter().cloned().fold(f64::INFINITY, f64::min) });
+                        None
+                    }
+                }),
+            };
+            let arm = positive(n, &mut entries, "arm", 0.315, problems);
+            let kx = positive(n, &mut entries, "kx", 16.0, problems);
+            let kv = positive(n, &mut entries, "kv", 5.6, problems);
+            let k_r = positive(n, &mut entries, "kR", 8.81, problems);
+            let k_omega = positive(n, &mut entries, "kOmega", 2.54, problems);
+            let kp = entries.get("kp").and_then(|e| n.number(&e.value, problems)).unwrap_or(-6.0);
+            let kd = entries.get("kd").and_then(|e| n.number(&e.value, problems)).unwrap_or(-4.0);
+            let yaw = entries.get("yaw").and_then(|e| n.number(&e.value, problems)).unwrap_or(0.0);
+            let start = entries.require("start", problems);
+            let start_span = start.map_or(body.span, |e| e.value.span());
+            let start = start.and_then(|e| n.numbers(&e.value, Some(3), problems));
+            let k = match (inertia, start) {
+                (Some(inertia), Some(s)) => Some(PlantKind::Quadrotor { mass, inertia, arm, kx, kv, k_r, k_omega, kp, kd, start: [s[0], s[1], s[2]], yaw }),
+                _ => None,
+            };
+            (k, start_span, &["mass", "inertia", "arm", "kx", "kv", "kR", "kOmega", "kp", "kd", "start", "yaw", "u_max"])
+        }
+        other => {
+            problems.push(CheckError::UnknownWord { span: kind.span, word: other.into(), what: "plant kind".into(), candidates: ranked(other, PLANT_KINDS) });
+            return None;
+        }
+    };
+    let u_max = u_max(n, &mut entries, problems);
+    entries.finish(allowed, problems);
+    Some((Plant { kind: plant_kind?, u_max, span }, start_span))
+}
+
+/// `dim = 2 | 3`.
+fn dimension(n: &Numbers, v: &Value, problems: &mut Vec<CheckError>) -> Option<usize> {
+    let d = n.integer(v, problems)?;
+    if d == 2 || d == 3 {
+        Some(d)
+    } else {
+        problems.push(CheckError::OutOfRange { span: v.span(), key: "dim".into(), allowed: "2 or 3".into(), value: d as f64 });
+        None
+    }
+}
+
+fn lqr_request(n: &Numbers, v: &Value, problems: &mut Vec<CheckError>) -> Option<LinearGain> {
+    let Value::Block(block) = v else {
+        problems.push(CheckError::WrongValue { span: v.span(), expected: "a block `lqr { Q = …, R = … }`".into(), found: describe(v) });
+        return None;
+    };
+    let mut entries = Entries::new(block, "lqr", problems);
+    let q = entries.require("Q", problems).and_then(|e| n.matrix(&e.value, problems));
+    let r = entries.require("R", problems).and_then(|e| n.matrix(&e.value, problems));
+    entries.finish(&["Q", "R"], problems);
+    Some(LinearGain::Lqr { q: q?, r: r? })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn linear_shapes(a: &Matrix, sa: Span, b: &Matrix, sb: Span, c: &Matrix, sc: Span, gain: &LinearGain, problems: &mut Vec<CheckError>) -> bool {
+    let before = problems.len();
+    let n = a.rows;
+    let mut expect = |m: &Matrix, span: Span, name: &str, rows: Option<usize>, cols: Option<usize>| {
+        if rows.is_some_and(|r| r != m.rows) || cols.is_some_and(|c| c != m.cols) {
+            problems.push(CheckError::MatrixShape { span, name: name.into(), expected: (rows, cols), found: (m.rows, m.cols) });
+        }
+    };
+    expect(a, sa, "A", Some(a.cols), Some(a.rows));
+    expect(b, sb, "B", Some(n), None);
+    expect(c, sc, "C", None, Some(n));
+    match gain {
+        LinearGain::K(k) => expect(k, sb, "K", Some(b.cols), Some(n)),
+        LinearGain::Lqr { q, r } => {
+            expect(q, sb, "Q", Some(n), Some(n));
+            expect(r, sb, "R", Some(b.cols), Some(b.cols));
+        }
+    }
+    problems.len() == before
+}
+
+/// The shape constructors of the language.
+pub(crate) const SHAPES: &[&str] = &["circle", "ball", "box", "polygon"];
+
+/// A shape constructor call, validated; `dim` is the plant's output dimension if known.
+pub(crate) fn shape(n: &Numbers, call: &Call, dim: Option<(usize, Span)>, problems: &mut Vec<CheckError>) -> Option<Shape> {
+    let before = problems.len();
+    let arity = |want: usize, problems: &mut Vec<CheckError>| {
+        if call.args.len() != want {
+            problems.push(CheckError::WrongValue {
+                span: call.span,
+                expected: format!("`{}` with {want} arguments", call.name.name),
+                found: format!("{} arguments", call.args.len()),
+            });
+            false
+        } else {
+            true
+        }
+    };
+    let shape = match call.name.name.as_str() {
+        "circle" | "ball" => {
+            if !arity(2, problems) {
+                return None;
+            }
+            let want = if call.name.name == "circle" { 2 } else { 3 };
+            let center = n.numbers(&call.args[0], Some(want), problems);
+            let radius = n.number(&call.args[1], problems);
+            if let Some(r) = radius {
+                if r <= 0.0 {
+                    problems.push(CheckError::BadRadius { span: call.args[1].span(), radius: r });
+                }
+            }
+            Shape::Ball { center: center?, radius: radius? }
+        }
+        "box" => {
+            if !arity(2, problems) {
+                return None;
+            }
+            let lo = n.numbers(&call.args[0], None, problems)?;
+            let hi = n.numbers(&call.args[1], Some(lo.len()), problems)?;
+            if !(2..=3).contains(&lo.len()) {
+                problems.push(CheckError::WrongValue { span: call.args[0].span(), expected: "a 2-D or 3-D corner".into(), found: format!("{} numbers", lo.len()) });
+                return None;
+            }
+            for axis in 0..lo.len() {
+                if lo[axis] >= hi[axis] {
+                    problems.push(CheckError::BadBox { span: call.span, axis, lo: lo[axis], hi: hi[axis] });
+                }
+            }
+            Shape::Box { lo, hi }
+        }
+        "polygon" => {
+            let mut vertices = Vec::new();
+            for a in &call.args {
+                if let Some(v) = n.numbers(a, Some(2), problems) {
+                    vertices.push([v[0], v[1]]);
+                }
+            }
+            if problems.len() != before {
+                return None;
+            }
+            match convex_orientation(&vertices) {
+                Some(true) => {}
+                Some(false) => vertices.reverse(),
+                None => {
+                    problems.push(CheckError::BadPolygon { span: call.span, vertices: vertices.len() });
+                    return None;
+                }
+            }
+            Shape::Polygon { vertices }
+        }
+        other => {
+            problems.push(CheckError::UnknownWord { span: call.name.span, word: other.into(), what: "shape".into(), candidates: ranked(other, SHAPES) });
+            return None;
+        }
+    };
+    if let Some((d, origin)) = dim {
+        if shape.dim() != d {
+            problems.push(CheckError::DimensionMismatch { span: call.span, what: format!("`{}`", call.name.name), expected: d, found: shape.dim(), origin: Some(origin) });
+            return None;
+        }
+    }
+    (problems.len() == before).then_some(shape)
+}
+
+/// The `governor { … }` block.
+pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) -> Governor {
+    let d = Governor::default();
+    let mut e = Entries::new(body, "governor", problems);
+    let mut g = Governor {
+        alpha: positive(n, &mut e, "alpha", d.alpha, problems),
+        u_max: positive(n, &mut e, "u_max", d.u_max, problems),
+        gain: positive(n, &mut e, "gain", d.gain, problems),
+        clearance: d.clearance,
+        clearance_range: positive(n, &mut e, "clearance_range", d.clearance_range, problems),
+        eta: positive(n, &mut e, "eta", d.eta, problems),
+        slack_weight: positive(n, &mut e, "slack_weight", d.slack_weight, problems),
+        solver: d.solver,
+        span: Some(body.span),
+    };
+    if let Some(entry) = e.get("clearance") {
+        if let Some(c) = n.number(&entry.value, problems) {
+            if c < 0.0 {
+                problems.push(CheckError::OutOfRange { span: entry.value.span(), key: "clearance".into(), allowed: "≥ 0".into(), value: c });
+            } else if c >= 1.0 {
+                problems.push(CheckError::NonConvexQp { span: entry.value.span(), clearance: c });
+            } else {
+                g.clearance = c;
+            }
+        }
+    }
+    if let Some(entry) = e.get("solver") {
+        if let Some(w) = n.word(&entry.value, "solver", &["exact", "clarabel"], problems) {
+            g.solver = if w == "exact" { Solver::Exact } else { Solver::Clarabel };
+        }
+    }
+    e.finish(&["alpha", "u_max", "gain", "clearance", "clearance_range", "eta", "slack_weight", "solver"], problems);
+    g
+}
+
+/// The `hocbf { … }` block.
+pub(crate) fn hocbf(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) -> Hocbf {
+    let mut e = Entries::new(body, "hocbf", problems);
+    let h = Hocbf {
+        alpha1: positive(n, &mut e, "alpha1", 1.0, problems),
+        alpha2: positive(n, &mut e, "alpha2", 1.0, problems),
+        u_max: u_max(n, &mut e, problems),
+        span: body.span,
+    };
+    e.finish(&["alpha1", "alpha2", "u_max"], problems);
+    h
+}
+
+/// The `simulate { … }` block.
+pub(crate) fn simulate(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) -> (Simulate, Option<Span>) {
+    let mut e = Entries::new(body, "simulate", problems);
+    let dt = positive(n, &mut e, "dt", 0.01, problems);
+    let horizon_entry = e.get("horizon");
+    let horizon = horizon_entry.and_then(|h| match n.number(&h.value, problems)? {
+        v if v > 0.0 && v / dt <= 1e8 => Some(v),
+        v => {
+            problems.push(CheckError::OutOfRange { span: h.value.span(), key: "horizon".into(), allowed: "> 0 and at most 10⁸ steps of dt".into(), value: v });
+            None
+        }
+    });
+    let mut controller = Controller::Erg;
+    if let Some(entry) = e.get("controller") {
+        if let Some(w) = n.word(&entry.value, "controller", &["erg", "hocbf"], problems) {
+            controller = if w == "erg" { Controller::Erg } else { Controller::Hocbf };
+        }
+    }
+    e.finish(&["dt", "horizon", "controller"], problems);
+    (Simulate { dt, horizon, controller, span: Some(body.span) }, horizon_entry.map(|h| h.value.span()))
+}
+
+/// The `tune { … }` block; `params` are checked against the plant later.
+pub(crate) fn tune(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) -> Tune {
+    let mut e = Entries::new(body, "tune", problems);
+    let mut params = vec!["kp".to_string(), "kd".to_string()];
+    if let Some(entry) = e.get("params") {
+        let items: Vec<&Value> = match &entry.value {
+            Value::Tuple(v, _) | Value::List(v, _) => v.iter().collect(),
+            other => vec![other],
+        };
+        let mut names = Vec::new();
+        for item in items {
+            match item {
+                Value::Expr(crate::syntax::ast::Expr::Name(id)) => names.push(id.name.clone()),
+                other => problems.push(CheckError::WrongValue { span: other.span(), expected: "a plant parameter name".into(), found: describe(other) }),
+            }
+        }
+        params = names;
+    }
+    let iterations = e.get("iterations").and_then(|entry| n.integer(&entry.value, problems)).unwrap_or(20);
+    let step = positive(n, &mut e, "step", 0.05, problems);
+    e.finish(&["params", "iterations", "step"], problems);
+    Tune { params, iterations, step, span: body.span }
+}

@@ -1,0 +1,84 @@
+//! The linear model `ẋ = A x + B u`, `y = C x`, `u = K (x − x̄_g) + ū_g` behind each plant kind,
+//! and the checks the checker owes on it (controllability, Hurwitz).
+
+use nalgebra::DMatrix;
+
+use super::typed::{LinearGain, PlantKind};
+
+/// A plant's linear model. For a quadrotor this is its double-integrator reference model.
+#[derive(Clone, Debug)]
+pub struct LinearModel {
+    /// n × n.
+    pub a: DMatrix<f64>,
+    /// n × m.
+    pub b: DMatrix<f64>,
+    /// p × n.
+    pub c: DMatrix<f64>,
+    /// m × n, or `None` when an LQR gain is still to be computed.
+    pub k: Option<DMatrix<f64>>,
+}
+
+/// The chain of `order` integrators per axis with `dim` axes: state `[y; ẏ; …; y^(r−1)]`
+/// (blocks of `dim`), `B = [0; …; I]`, `C = [I 0 … 0]`, `K = [k₀I k₁I … k_{r−1}I]`.
+pub fn integrator_chain(order: usize, dim: usize, gains: &[f64]) -> LinearModel {
+    let n = order * dim;
+    let mut a = DMatrix::zeros(n, n);
+    for i in 0..(order - 1) * dim {
+        a[(i, i + dim)] = 1.0;
+    }
+    let mut b = DMatrix::zeros(n, dim);
+    let mut c = DMatrix::zeros(dim, n);
+    let mut k = DMatrix::zeros(dim, n);
+    for j in 0..dim {
+        b[((order - 1) * dim + j, j)] = 1.0;
+        c[(j, j)] = 1.0;
+        for (i, g) in gains.iter().enumerate() {
+            k[(j, i * dim + j)] = *g;
+        }
+    }
+    LinearModel { a, b, c, k: Some(k) }
+}
+
+/// The linear model of a plant (the reference model for a quadrotor).
+///
+/// The double integrator uses `K = [kp·I kd·I]` — mission.md §4 Erratum 2: the paper's
+/// `[[kp, kp, 0, 0], [0, 0, kd, kd]]` is a typo.
+pub fn linear_model(kind: &PlantKind) -> LinearModel {
+    match kind {
+        PlantKind::DoubleIntegrator { dim, kp, kd, .. } => integrator_chain(2, *dim, &[*kp, *kd]),
+        PlantKind::IntegratorChain { order, dim, gains, .. } => integrator_chain(*order, *dim, gains),
+        PlantKind::Quadrotor { kp, kd, .. } => integrator_chain(2, 3, &[*kp, *kd]),
+        PlantKind::Linear { a, b, c, gain, .. } => LinearModel {
+            a: a.to_dmatrix(),
+            b: b.to_dmatrix(),
+            c: c.to_dmatrix(),
+            k: match gain {
+                LinearGain::K(k) => Some(k.to_dmatrix()),
+                LinearGain::Lqr { .. } => None,
+            },
+        },
+    }
+}
+
+/// Rank of the controllability matrix `[B AB … A^{n−1}B]`, by SVD with tolerance
+/// `max(n, nm) · σ_max · ε`.
+pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>) -> usize {
+    let n = a.nrows();
+    let m = b.ncols();
+    let mut ctrb = DMatrix::zeros(n, n * m);
+    let mut block = b.clone();
+    for i in 0..n {
+        ctrb.view_mut((0, i * m), (n, m)).copy_from(&block);
+        block = a * &block;
+    }
+    let svd = ctrb.svd(false, false);
+    let smax = svd.singular_values.iter().cloned().fold(0.0, f64::max);
+    let tol = (n.max(n * m) as f64) * smax * f64::EPSILON;
+    svd.singular_values.iter().filter(|s| **s > tol).count()
+}
+
+/// The eigenvalue of `m` with the largest real part, as `(re, im)`.
+pub fn rightmost_eigenvalue(m: &DMatrix<f64>) -> (f64, f64) {
+    let eig = m.clone().complex_eigenvalues();
+    eig.iter().map(|z| (z.re, z.im)).fold((f64::NEG_INFINITY, 0.0), |best, z| if z.0 > best.0 { z } else { best })
+}

@@ -1,0 +1,178 @@
+//! Argument parsing and the commands. Exit status: 0 clean (warnings allowed), 1 errors in the
+//! input, 2 usage errors, 3 a run that completed but is unsafe or violates its spec.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use ergc::check::CheckOptions;
+use ergc::diagnostics::{Code, Diagnostic, Files, MessageFormat};
+use ergc::pipeline::{front_end_bytes, FrontEnd};
+
+/// Largest input file accepted (bytes).
+pub const MAX_INPUT_BYTES: u64 = 64 * 1024 * 1024;
+
+#[derive(Parser)]
+#[command(name = "ergc", version, about = "Safety-critical robot missions in Signal Temporal Logic: check, compile, simulate, monitor.")]
+struct Cli {
+    /// How to print diagnostics.
+    #[arg(long, global = true, value_enum, default_value_t = MessageFormat::Human)]
+    message_format: MessageFormat,
+    /// When to colour diagnostics.
+    #[arg(long, global = true, value_enum, default_value_t = Color::Auto)]
+    color: Color,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Color {
+    Auto,
+    Always,
+    Never,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Parse and check mission files.
+    Check {
+        /// The files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Override a `param`: NAME=VALUE (repeatable).
+        #[arg(long = "param", value_parser = parse_override)]
+        params: Vec<(String, f64)>,
+    },
+    /// Print the long explanation of a diagnostic code.
+    Explain {
+        /// A code such as E0301.
+        code: String,
+    },
+    /// Show an intermediate representation.
+    Debug {
+        /// Which one.
+        #[arg(value_enum)]
+        what: DebugWhat,
+        /// The file.
+        file: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum DebugWhat {
+    /// The parsed syntax tree.
+    Ast,
+    /// The checked mission.
+    Typed,
+}
+
+fn parse_override(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s.split_once('=').ok_or_else(|| format!("expected NAME=VALUE, found `{s}`"))?;
+    let v: f64 = value.trim().parse().map_err(|_| format!("`{value}` is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("`{value}` is not finite"));
+    }
+    Ok((name.trim().to_string(), v))
+}
+
+/// Shared state of a command: the files read and how to print.
+struct Session {
+    files: Files,
+    format: MessageFormat,
+    color: bool,
+    errors: usize,
+}
+
+impl Session {
+    fn emit(&mut self, diagnostics: &[Diagnostic]) {
+        self.errors += diagnostics.iter().filter(|d| d.severity == ergc::diagnostics::Severity::Error).count();
+        let text = self.files.render(diagnostics, self.format, self.color);
+        eprint!("{text}");
+    }
+
+    /// Reads a mission file (size limit, regular file), adding it to `files`.
+    fn read(&mut self, path: &Path) -> Result<(u32, Vec<u8>), Diagnostic> {
+        let problem = |what: String| Diagnostic::error(Code::E0105, format!("cannot use `{}`: {what}", path.display()));
+        let meta = std::fs::metadata(path).map_err(|e| problem(e.to_string()))?;
+        if !meta.is_file() {
+            return Err(problem("not a regular file".into()));
+        }
+        if meta.len() > MAX_INPUT_BYTES {
+            return Err(problem(format!("{} bytes is over the {} MiB input limit", meta.len(), MAX_INPUT_BYTES >> 20)));
+        }
+        let bytes = std::fs::read(path).map_err(|e| problem(e.to_string()))?;
+        let id = self.files.add(path.display().to_string(), String::from_utf8_lossy(&bytes).into_owned());
+        Ok((id, bytes))
+    }
+
+    /// Reads and checks one file, printing its diagnostics.
+    fn front_end(&mut self, path: &Path, overrides: &[(String, f64)]) -> Option<FrontEnd> {
+        let (id, bytes) = match self.read(path) {
+            Ok(x) => x,
+            Err(d) => {
+                self.emit(&[d]);
+                return None;
+            }
+        };
+        let name = path.file_stem().map_or_else(|| "mission".to_string(), |s| s.to_string_lossy().into_owned());
+        let fe = front_end_bytes(id, &bytes, &CheckOptions { name, overrides: overrides.to_vec() });
+        self.emit(&fe.diagnostics);
+        Some(fe)
+    }
+
+    fn status(&self) -> ExitCode {
+        if self.errors > 0 {
+            ExitCode::from(1)
+        } else {
+            ExitCode::SUCCESS
+        }
+    }
+}
+
+/// Runs the command line.
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    let color = match cli.color {
+        Color::Always => true,
+        Color::Never => false,
+        Color::Auto => std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none(),
+    };
+    let mut session = Session { files: Files::default(), format: cli.message_format, color, errors: 0 };
+    match cli.command {
+        Command::Check { files, params } => {
+            for path in &files {
+                if let Some(fe) = session.front_end(path, &params) {
+                    if !fe.has_errors() && session.format == MessageFormat::Human {
+                        println!("{}: ok", path.display());
+                    }
+                }
+            }
+            session.status()
+        }
+        Command::Explain { code } => match code.parse::<Code>() {
+            Ok(c) => {
+                print!("{}", c.explanation());
+                ExitCode::SUCCESS
+            }
+            Err(()) => {
+                eprintln!("error: `{code}` is not an ergc diagnostic code (see docs/errors/README.md)");
+                ExitCode::from(2)
+            }
+        },
+        Command::Debug { what, file } => {
+            let Some(fe) = session.front_end(&file, &[]) else {
+                return session.status();
+            };
+            let json = match what {
+                DebugWhat::Ast => fe.ast.as_ref().map(serde_json::to_string_pretty),
+                DebugWhat::Typed => fe.mission.as_ref().map(serde_json::to_string_pretty),
+            };
+            if let Some(Ok(text)) = json {
+                println!("{text}");
+            }
+            session.status()
+        }
+    }
+}

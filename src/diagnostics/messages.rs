@@ -1,0 +1,223 @@
+//! The wording of every diagnostic: structured stage errors → [`Diagnostic`]s.
+
+use super::{Code, Diagnostic};
+use crate::check::{CheckError, FragmentViolation, Sort};
+use crate::syntax::SyntaxError;
+
+fn sort_name(s: Sort) -> &'static str {
+    match s {
+        Sort::Region => "region",
+        Sort::Let => "formula (`let`)",
+        Sort::Signal => "signal",
+        Sort::Param => "number (`param`)",
+    }
+}
+
+fn candidates_help(candidates: &[String]) -> Option<String> {
+    match candidates {
+        [] => None,
+        [one] => Some(format!("did you mean `{one}`?")),
+        many => Some(format!("did you mean one of {}?", many.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", "))),
+    }
+}
+
+fn num(v: f64) -> String {
+    if v == v.trunc() && v.abs() < 1e15 {
+        format!("{v:.0}")
+    } else {
+        format!("{}", (v * 1e6).round() / 1e6)
+    }
+}
+
+impl From<&SyntaxError> for Diagnostic {
+    fn from(e: &SyntaxError) -> Self {
+        match e {
+            SyntaxError::Unexpected { span, expected, found } => {
+                let found_text = match found {
+                    Some(f) => format!("`{f}`"),
+                    None => "end of file".into(),
+                };
+                let expected_text = match expected.as_slice() {
+                    [] => "something else".to_string(),
+                    [one] => one.clone(),
+                    [init @ .., last] => format!("{} or {}", init.join(", "), last),
+                };
+                Diagnostic::error(Code::E0101, format!("expected {expected_text}, found {found_text}"))
+                    .primary(*span, format!("expected {expected_text}"))
+            }
+            SyntaxError::InvalidNumber { span } => Diagnostic::error(Code::E0102, "number literal is not a finite 64-bit float")
+                .primary(*span, "this literal overflows")
+                .help("write a number of magnitude below 1.8e308"),
+            SyntaxError::TooDeep { span, limit } if *limit == 0 => Diagnostic::error(Code::E0103, "input too complex to parse")
+                .primary(*span, "the parser gave up here")
+                .note("the parser's work limit was reached; split the formula into `let`s"),
+            SyntaxError::TooDeep { span, limit } => Diagnostic::error(Code::E0103, "nesting too deep")
+                .primary(*span, format!("more than {limit} levels deep here"))
+                .help("name sub-formulas with `let` to flatten the nesting"),
+            SyntaxError::NotText { span, invalid_utf8 } => {
+                let what = if *invalid_utf8 { "invalid UTF-8" } else { "a NUL byte" };
+                Diagnostic::error(Code::E0104, format!("input is not text: {what} at byte {}", span.start))
+                    .primary(*span, what)
+                    .note("mission files are UTF-8 text")
+            }
+        }
+    }
+}
+
+impl From<&CheckError> for Diagnostic {
+    fn from(e: &CheckError) -> Self {
+        use CheckError::*;
+        match e {
+            UnknownName { span, name, expected, candidates } => {
+                let d = Diagnostic::error(Code::E0201, format!("unknown {} `{name}`", sort_name(*expected))).primary(*span, "not declared");
+                match candidates_help(candidates) {
+                    Some(h) => d.help(h),
+                    None => d,
+                }
+            }
+            Duplicate { span, name, first } => Diagnostic::error(Code::E0202, format!("`{name}` is defined twice"))
+                .primary(*span, "defined again here")
+                .secondary(*first, "first defined here")
+                .help("every region, obstacle, signal, param and let needs its own name"),
+            Cycle { span, names } => Diagnostic::error(Code::E0203, format!("params depend on each other in a cycle: {}", names.join(" → ")))
+                .primary(*span, "part of the cycle")
+                .help("give one of them a number"),
+            LetBeforeDefinition { span, name, definition } => Diagnostic::error(Code::E0203, format!("`{name}` is used before its definition"))
+                .primary(*span, "used here")
+                .secondary(*definition, "defined later here")
+                .note("a `let` may only use the lets defined above it, so definitions cannot form cycles"),
+            MissingSpec { span } => Diagnostic::error(Code::E0204, "no `spec` item").primary(*span, "the file needs a specification").help("add `spec <formula>`"),
+            DuplicateItem { span, what, first } => Diagnostic::error(Code::E0204, format!("more than one {what}"))
+                .primary(*span, "repeated here")
+                .secondary(*first, "first one here"),
+            WrongValue { span, expected, found } => Diagnostic::error(Code::E0205, format!("expected {expected}, found {found}")).primary(*span, format!("expected {expected}")),
+            UnknownKey { span, key, block, candidates } => {
+                let d = Diagnostic::error(Code::E0206, format!("`{block}` has no key `{key}`")).primary(*span, "unknown key");
+                match candidates_help(candidates) {
+                    Some(h) if candidates.len() <= 3 => d.help(h),
+                    _ => d.note(format!("the keys of `{block}` are {}", candidates.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", "))),
+                }
+            }
+            MissingKey { span, key, block } => Diagnostic::error(Code::E0207, format!("`{block}` needs `{key}`")).primary(*span, format!("`{key}` missing here")),
+            DuplicateKey { span, key, first } => Diagnostic::error(Code::E0208, format!("`{key}` is set twice"))
+                .primary(*span, "set again here")
+                .secondary(*first, "first set here"),
+            UnknownWord { span, word, what, candidates } => {
+                let d = Diagnostic::error(Code::E0209, format!("unknown {what} `{word}`")).primary(*span, format!("not a {what}"));
+                d.note(format!("expected one of {}", candidates.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ")))
+            }
+            NotAffine { span, reason } => Diagnostic::error(Code::E0210, "comparison is not affine in the signals")
+                .primary(*span, reason.clone())
+                .note("predicates compare affine expressions: sums of numbers times signals"),
+            DimensionMismatch { span, what, expected, found, origin } => {
+                let d = Diagnostic::error(Code::E0211, format!("{what} is {found}-D, but the plant's output is {expected}-D"))
+                    .primary(*span, format!("{found}-D"));
+                match origin {
+                    Some(o) => d.secondary(*o, format!("output dimension {expected} set by this plant")),
+                    None => d,
+                }
+            }
+            WrongSort { span, name, expected, found, declared } => Diagnostic::error(Code::E0212, format!("`{name}` is a {}, not a {}", sort_name(*found), sort_name(*expected)))
+                .primary(*span, format!("a {} is needed here", sort_name(*expected)))
+                .secondary(*declared, "declared here"),
+            NonFinite { span } => Diagnostic::error(Code::E0213, "this arithmetic does not give a finite number")
+                .primary(*span, "division by zero or overflow"),
+            NoPosition { span } => Diagnostic::error(Code::E0214, "region predicate, but the file has no position signals")
+                .primary(*span, "needs a position")
+                .help("declare `signal x, y` (and `z`), or add a plant"),
+            SignalInMission { span, plant } => Diagnostic::error(Code::E0215, "a mission's signals are its plant's outputs")
+                .primary(*span, "not allowed beside a plant")
+                .secondary(*plant, "the outputs `x`, `y` (and `z`) come from this plant")
+                .help("remove the `signal` item, or the plant to make a monitor-only file"),
+            UnknownOverride { name, candidates } => {
+                let d = Diagnostic::error(Code::E0216, format!("`--param {name}=…` names no param of the file"));
+                match candidates_help(candidates) {
+                    Some(h) => d.help(h),
+                    None => d,
+                }
+            }
+            Fragment { span, violation, spec } => fragment(*span, *violation, *spec),
+            BadInterval { span, lo, hi } => Diagnostic::error(Code::E0306, format!("invalid interval [{}, {}]", num(*lo), num(*hi)))
+                .primary(*span, if lo < &0.0 { "starts before 0" } else { "ends before it starts" })
+                .note("a window [a, b] needs 0 ≤ a ≤ b"),
+            BeyondHorizon { span, end, horizon, horizon_span } => {
+                let d = Diagnostic::error(Code::E0307, format!("task window ends at {} s, after the horizon of {} s", num(*end), num(*horizon)))
+                    .primary(*span, "this window");
+                match horizon_span {
+                    Some(h) => d.secondary(*h, "horizon set here"),
+                    None => d,
+                }
+                .help("lengthen `simulate { horizon }` or end the window earlier")
+            }
+            BadDeadline { span, deadline, lo, hi } => Diagnostic::error(Code::E0309, format!("deadline {} s is outside the window [{}, {}]", num(*deadline), num(*lo), num(*hi)))
+                .primary(*span, "outside the window"),
+            FalseInTask { span } => Diagnostic::error(Code::E0310, "`false` inside a task can never be satisfied")
+                .primary(*span, "no controller can satisfy this"),
+            BadRadius { span, radius } => Diagnostic::error(Code::E0401, format!("radius must be positive, found {}", num(*radius))).primary(*span, "not > 0"),
+            BadBox { span, axis, lo, hi } => Diagnostic::error(Code::E0402, format!("box corner `lo` must be below `hi` on every axis (axis {axis}: {} ≥ {})", num(*lo), num(*hi)))
+                .primary(*span, "empty box")
+                .help("write `box((lo_x, lo_y), (hi_x, hi_y))`"),
+            BadPolygon { span, vertices } => Diagnostic::error(Code::E0403, "polygon must be convex with at least 3 distinct vertices")
+                .primary(*span, format!("{vertices} vertices, not a convex polygon"))
+                .note("list the vertices in order around the polygon; split a concave region into convex ones"),
+            StartInObstacle { span, obstacle, declared, distance, inflation } => {
+                let d = Diagnostic::error(Code::E0404, format!("the start lies inside obstacle `{obstacle}`"))
+                    .primary(*span, format!("{} inside", num(-distance)))
+                    .secondary(*declared, "obstacle declared here");
+                if *inflation > 0.0 {
+                    d.note(format!("obstacles are inflated by the arm length {}", num(*inflation)))
+                } else {
+                    d
+                }
+            }
+            NotControllable { span, rank, n } => Diagnostic::error(Code::E0405, format!("(A, B) is not controllable: rank {rank} < {n}"))
+                .primary(*span, "this plant")
+                .note("the controllability matrix [B AB … A^(n−1)B] must have full rank"),
+            NotHurwitz { span, re, im } => Diagnostic::error(Code::E0406, "the closed loop A + BK is not stable")
+                .primary(*span, format!("eigenvalue {} {} {}i has real part ≥ 0", num(*re), if *im < 0.0 { "−" } else { "+" }, num(im.abs())))
+                .help("feedback gains are negative: u = kp (y − g) + kd ẏ with kp < 0, kd < 0"),
+            MatrixShape { span, name, expected, found } => {
+                let dim = |d: Option<usize>| d.map_or("any".to_string(), |d| d.to_string());
+                Diagnostic::error(Code::E0407, format!("`{name}` is {}×{}, expected {}×{}", found.0, found.1, dim(expected.0), dim(expected.1)))
+                    .primary(*span, "wrong size")
+            }
+            OutOfRange { span, key, allowed, value } => Diagnostic::error(Code::E0408, format!("`{key}` must be {allowed}, found {}", num(*value))).primary(*span, "out of range"),
+            NonConvexQp { span, clearance } => Diagnostic::error(Code::E0409, format!("`clearance = {}` makes the governor QP non-convex", num(*clearance)))
+                .primary(*span, "must be below 1")
+                .note("the distance term subtracts clearance·(∇d_sᵀu_g)² from ½‖u_g‖², so its Hessian is I − clearance·∇d_s∇d_sᵀ: positive definite only for clearance < 1"),
+            LqrFailed { span, reason } => Diagnostic::error(Code::E0410, format!("LQR has no stabilising solution: {reason}")).primary(*span, "this request"),
+            NoEquilibrium { span } => Diagnostic::error(Code::E0411, "the plant cannot rest at every output g")
+                .primary(*span, "no x̄, ū with A x̄ + B ū = 0 and C x̄ = g for some g")
+                .note("the governor moves g anywhere in the output space; the plant must be able to hold it"),
+            NonConcavePredicate { span } => Diagnostic::warning(Code::W0301, "non-concave predicate inside a task")
+                .primary(*span, "the set this allows is not convex")
+                .note("the CBF for this task may become infeasible; obstacles are better declared with `obstacle`"),
+            UnusedRegion { span, name } => Diagnostic::warning(Code::W0201, format!("region `{name}` is never used")).primary(*span, "declared here"),
+        }
+    }
+}
+
+fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::span::Span) -> Diagnostic {
+    let tail = "the CBF construction takes only G, F and U over state formulas, joined by `&`; `ergc monitor` evaluates any STL formula";
+    let d = match violation {
+        FragmentViolation::Disjunction => Diagnostic::error(Code::E0301, "disjunction is outside the synthesisable fragment")
+            .primary(span, "`|` here")
+            .note("a CBF encodes a conjunction as a smooth minimum; a choice between tasks has no single barrier"),
+        FragmentViolation::NegatedNonPredicate => Diagnostic::error(Code::E0302, "only a predicate may be negated in a mission spec")
+            .primary(span, "negation of a compound formula")
+            .note("¬(φ ∧ ψ) is a disjunction and ¬G is F¬: neither has a barrier function"),
+        FragmentViolation::NestedTemporal => Diagnostic::error(Code::E0303, "temporal operator nested inside another")
+            .primary(span, "nested here")
+            .note("a time-varying barrier h(g) − γ(t) needs a state formula (no G, F, U) under each temporal operator"),
+        FragmentViolation::Implication => Diagnostic::error(Code::E0304, "implication is outside the synthesisable fragment")
+            .primary(span, "`->` here")
+            .note("φ → ψ is ¬φ ∨ ψ, a disjunction"),
+        FragmentViolation::StateWhereTaskNeeded => Diagnostic::error(Code::E0305, "a mission needs a task: a temporal operator over a state formula")
+            .primary(span, "no temporal operator")
+            .help("say when it must hold, e.g. `G[0, 10] …` or `F[0, 10] …`"),
+        FragmentViolation::Unbounded => Diagnostic::error(Code::E0308, "a task needs a bounded window")
+            .primary(span, "unbounded")
+            .help("give the operator a window, e.g. `G[0, 80]`"),
+    };
+    d.secondary(spec, "in this mission spec").note(tail)
+}

@@ -1,0 +1,519 @@
+//! pest pairs → AST. One function per grammar rule; the grammar guarantees each pair's shape,
+//! so a mismatch is a bug (`unreachable!`), never an input error.
+
+use pest::iterators::Pair;
+use pest::Parser;
+
+use super::ast::*;
+use super::{ErgcParser, Rule, SyntaxError, MAX_FORMULA_DEPTH};
+use crate::span::{FileId, Span};
+
+type Result<T> = std::result::Result<T, SyntaxError>;
+
+/// Upper bound on pest rule calls per byte of input: a guard against pathological backtracking
+/// (none is known after the nesting pre-scan; this turns a hang into a diagnostic).
+const CALLS_PER_BYTE: usize = 2_000;
+
+pub(super) fn parse_file(file: FileId, text: &str) -> Result<SourceFile> {
+    let limit = CALLS_PER_BYTE.saturating_mul(text.len()).saturating_add(1_000_000);
+    pest::set_call_limit(std::num::NonZeroUsize::new(limit));
+    let parsed = ErgcParser::parse(Rule::file, text);
+    pest::set_call_limit(None);
+    let mut pairs = parsed.map_err(|e| convert_error(file, text, e))?;
+    let lower = Lower { file };
+    let mut items = Vec::new();
+    let root = pairs.next().unwrap_or_else(|| unreachable!("grammar guarantees a `file` pair"));
+    for pair in root.into_inner() {
+        if pair.as_rule() == Rule::EOI {
+            continue;
+        }
+        items.push(lower.item(pair)?);
+    }
+    Ok(SourceFile { items, comments: super::comments(file, text) })
+}
+
+/// Punctuation pairs carry no information once the shape of a rule is known.
+fn is_punctuation(rule: Rule) -> bool {
+    matches!(
+        rule,
+        Rule::equals
+            | Rule::comma
+            | Rule::colon
+            | Rule::at
+            | Rule::lparen
+            | Rule::rparen
+            | Rule::lbracket
+            | Rule::rbracket
+            | Rule::lbrace
+            | Rule::rbrace
+    )
+}
+
+/// The pair's children without punctuation.
+fn inner(pair: Pair<'_, Rule>) -> impl Iterator<Item = Pair<'_, Rule>> {
+    pair.into_inner().filter(|p| !is_punctuation(p.as_rule()))
+}
+
+fn next<'a>(it: &mut impl Iterator<Item = Pair<'a, Rule>>, what: &str) -> Pair<'a, Rule> {
+    it.next().unwrap_or_else(|| unreachable!("grammar guarantees {what}"))
+}
+
+/// Binary formula operators, in the order of the operator-precedence parse.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum BinOp {
+    Implies,
+    Or,
+    And,
+    Until,
+}
+
+impl BinOp {
+    fn precedence(self) -> u8 {
+        match self {
+            BinOp::Implies => 1,
+            BinOp::Or => 2,
+            BinOp::And => 3,
+            BinOp::Until => 4,
+        }
+    }
+
+    fn right_assoc(self) -> bool {
+        matches!(self, BinOp::Implies | BinOp::Until)
+    }
+}
+
+struct Lower {
+    file: FileId,
+}
+
+impl Lower {
+    fn span(&self, pair: &Pair<'_, Rule>) -> Span {
+        let s = pair.as_span();
+        Span::new(self.file, s.start(), s.end())
+    }
+
+    fn ident(&self, pair: Pair<'_, Rule>) -> Ident {
+        debug_assert!(matches!(pair.as_rule(), Rule::ident | Rule::name | Rule::formula_ref));
+        let pair = if pair.as_rule() == Rule::ident { pair } else { next(&mut pair.into_inner(), "an ident") };
+        Ident { name: pair.as_str().to_string(), span: self.span(&pair) }
+    }
+
+    fn item(&self, pair: Pair<'_, Rule>) -> Result<Item> {
+        let span = self.span(&pair);
+        let rule = pair.as_rule();
+        let mut it = inner(pair);
+        let kind = match rule {
+            Rule::plant => {
+                let _kw = next(&mut it, "`plant`");
+                let kind = self.ident(next(&mut it, "a plant kind"));
+                ItemKind::Plant { kind, body: self.block(next(&mut it, "a block"))? }
+            }
+            Rule::setting => {
+                let kw = next(&mut it, "a setting keyword");
+                let keyword = Ident { name: kw.as_str().to_string(), span: self.span(&kw) };
+                ItemKind::Setting { keyword, body: self.block(next(&mut it, "a block"))? }
+            }
+            Rule::region | Rule::obstacle => {
+                let _kw = next(&mut it, "a keyword");
+                let name = self.ident(next(&mut it, "a name"));
+                let shape = self.call(next(&mut it, "a shape"))?;
+                ItemKind::Region { obstacle: rule == Rule::obstacle, name, shape }
+            }
+            Rule::signal_decl => {
+                let names = it.filter(|p| p.as_rule() == Rule::ident).map(|p| self.ident(p)).collect();
+                ItemKind::Signal { names }
+            }
+            Rule::param_decl => {
+                let _kw = next(&mut it, "`param`");
+                let name = self.ident(next(&mut it, "a name"));
+                ItemKind::Param { name, value: self.expr(next(&mut it, "an expression"))? }
+            }
+            Rule::let_decl => {
+                let _kw = next(&mut it, "`let`");
+                let name = self.ident(next(&mut it, "a name"));
+                ItemKind::Let { name, formula: self.formula(next(&mut it, "a formula"))?.0 }
+            }
+            Rule::spec_decl => {
+                let _kw = next(&mut it, "`spec`");
+                ItemKind::Spec { formula: self.formula(next(&mut it, "a formula"))?.0 }
+            }
+            other => unreachable!("grammar guarantees an item, found {other:?}"),
+        };
+        Ok(Item { kind, span })
+    }
+
+    fn block(&self, pair: Pair<'_, Rule>) -> Result<Block> {
+        debug_assert_eq!(pair.as_rule(), Rule::block);
+        let span = self.span(&pair);
+        let entries = inner(pair).map(|p| self.entry(p)).collect::<Result<_>>()?;
+        Ok(Block { entries, span })
+    }
+
+    fn entry(&self, pair: Pair<'_, Rule>) -> Result<Entry> {
+        let span = self.span(&pair);
+        let mut it = inner(pair);
+        let key = self.ident(next(&mut it, "a key"));
+        let value = self.value(next(&mut it, "a value"))?;
+        Ok(Entry { key, value, span })
+    }
+
+    fn value(&self, pair: Pair<'_, Rule>) -> Result<Value> {
+        let span = self.span(&pair);
+        Ok(match pair.as_rule() {
+            Rule::call => Value::Call(self.call(pair)?),
+            Rule::tuple => Value::Tuple(inner(pair).map(|p| self.value(p)).collect::<Result<_>>()?, span),
+            Rule::list => Value::List(inner(pair).map(|p| self.value(p)).collect::<Result<_>>()?, span),
+            Rule::block => Value::Block(self.block(pair)?),
+            Rule::expr => Value::Expr(self.expr(pair)?),
+            other => unreachable!("grammar guarantees a value, found {other:?}"),
+        })
+    }
+
+    fn call(&self, pair: Pair<'_, Rule>) -> Result<Call> {
+        let span = self.span(&pair);
+        let mut it = inner(pair);
+        let name = self.ident(next(&mut it, "a constructor name"));
+        let args = it.map(|p| self.value(p)).collect::<Result<_>>()?;
+        Ok(Call { name, args, span })
+    }
+
+    // ---- arithmetic ------------------------------------------------------------------------
+
+    fn expr(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
+        debug_assert!(matches!(pair.as_rule(), Rule::expr | Rule::term));
+        let span = self.span(&pair);
+        let mut it = pair.into_inner();
+        let first = self.operand_expr(next(&mut it, "an operand"))?;
+        let mut rest = Vec::new();
+        while let Some(op) = it.next() {
+            let op = match op.as_str() {
+                "+" => ArithOp::Add,
+                "-" => ArithOp::Sub,
+                "*" => ArithOp::Mul,
+                "/" => ArithOp::Div,
+                other => unreachable!("grammar guarantees an arithmetic operator, found {other}"),
+            };
+            rest.push((op, self.operand_expr(next(&mut it, "an operand"))?));
+        }
+        if rest.is_empty() {
+            Ok(first)
+        } else {
+            Ok(Expr::Chain { first: Box::new(first), rest, span })
+        }
+    }
+
+    fn operand_expr(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
+        match pair.as_rule() {
+            Rule::term => self.expr(pair),
+            Rule::factor => self.factor(pair),
+            other => unreachable!("grammar guarantees a term or factor, found {other:?}"),
+        }
+    }
+
+    fn factor(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
+        let span = self.span(&pair);
+        let mut negs = 0usize;
+        let mut paren_start = None;
+        let mut atom = None;
+        for p in pair.into_inner() {
+            match p.as_rule() {
+                Rule::neg => negs += 1,
+                Rule::lparen => paren_start = Some(p.as_span().start()),
+                Rule::rparen => {}
+                _ => atom = Some(p),
+            }
+        }
+        let atom = atom.unwrap_or_else(|| unreachable!("grammar guarantees an atom"));
+        let atom_span = self.span(&atom);
+        let value = match (atom.as_rule(), paren_start) {
+            (Rule::number, _) => {
+                let v: f64 = atom.as_str().parse().map_err(|_| SyntaxError::InvalidNumber { span: atom_span })?;
+                if !v.is_finite() {
+                    return Err(SyntaxError::InvalidNumber { span: atom_span });
+                }
+                Expr::Number(v, atom_span)
+            }
+            (Rule::name, _) => Expr::Name(self.ident(atom)),
+            (Rule::expr, Some(start)) => {
+                let inner_expr = self.expr(atom)?;
+                Expr::Paren(Box::new(inner_expr), Span::new(self.file, start, span.end as usize))
+            }
+            (other, _) => unreachable!("grammar guarantees an atom, found {other:?}"),
+        };
+        // `--x` is `x`: an even number of minus signs cancels, so chains of any length stay flat.
+        Ok(if negs % 2 == 1 { Expr::Neg(Box::new(value), span) } else { value })
+    }
+
+    // ---- formulas --------------------------------------------------------------------------
+
+    /// Lowers a `formula` pair, returning it with its nesting depth.
+    fn formula(&self, pair: Pair<'_, Rule>) -> Result<(Formula, usize)> {
+        debug_assert_eq!(pair.as_rule(), Rule::formula);
+        let mut operands: Vec<(Formula, usize)> = Vec::new();
+        let mut operators: Vec<(BinOp, Temporal)> = Vec::new();
+        let mut it = pair.into_inner();
+        operands.push(self.operand(next(&mut it, "an operand"))?);
+        while let Some(op_pair) = it.next() {
+            let op_span = self.span(&op_pair);
+            let (op, temporal) = match op_pair.as_rule() {
+                Rule::and_op => (BinOp::And, Temporal { interval: None, deadline: None, op_span }),
+                Rule::or_op => (BinOp::Or, Temporal { interval: None, deadline: None, op_span }),
+                Rule::implies_op => (BinOp::Implies, Temporal { interval: None, deadline: None, op_span }),
+                Rule::until_op => (BinOp::Until, self.temporal(op_pair)?),
+                other => unreachable!("grammar guarantees an infix operator, found {other:?}"),
+            };
+            while let Some((top, _)) = operators.last() {
+                let top = *top;
+                if top.precedence() > op.precedence() || (top.precedence() == op.precedence() && !op.right_assoc()) {
+                    self.reduce(&mut operands, &mut operators)?;
+                } else {
+                    break;
+                }
+            }
+            operators.push((op, temporal));
+            operands.push(self.operand(next(&mut it, "an operand"))?);
+        }
+        while !operators.is_empty() {
+            self.reduce(&mut operands, &mut operators)?;
+        }
+        Ok(operands.pop().unwrap_or_else(|| unreachable!("one operand remains")))
+    }
+
+    fn reduce(&self, operands: &mut Vec<(Formula, usize)>, operators: &mut Vec<(BinOp, Temporal)>) -> Result<()> {
+        let (op, temporal) = operators.pop().unwrap_or_else(|| unreachable!("an operator to reduce"));
+        let (rhs, rd) = operands.pop().unwrap_or_else(|| unreachable!("a right operand"));
+        let (lhs, ld) = operands.pop().unwrap_or_else(|| unreachable!("a left operand"));
+        let span = lhs.span().to(rhs.span());
+        let depth = ld.max(rd) + 1;
+        let op_span = temporal.op_span;
+        let combined = match op {
+            BinOp::And | BinOp::Or => {
+                // Flatten an unparenthesised chain `a & b & c` into one n-ary node.
+                let (mut list, mut spans, depth) = match (op, lhs) {
+                    (BinOp::And, Formula::And { operands, op_spans, .. }) => (operands, op_spans, ld.max(rd)),
+                    (BinOp::Or, Formula::Or { operands, op_spans, .. }) => (operands, op_spans, ld.max(rd)),
+                    (_, lhs) => (vec![lhs], vec![], depth),
+                };
+                list.push(rhs);
+                spans.push(op_span);
+                let f = if op == BinOp::And {
+                    Formula::And { operands: list, op_spans: spans, span }
+                } else {
+                    Formula::Or { operands: list, op_spans: spans, span }
+                };
+                operands.push((f, depth));
+                return Ok(());
+            }
+            BinOp::Implies => Formula::Implies { lhs: Box::new(lhs), rhs: Box::new(rhs), op_span, span },
+            BinOp::Until => Formula::Until { temporal, lhs: Box::new(lhs), rhs: Box::new(rhs), span },
+        };
+        if depth > MAX_FORMULA_DEPTH {
+            return Err(SyntaxError::TooDeep { span: op_span, limit: MAX_FORMULA_DEPTH });
+        }
+        operands.push((combined, depth));
+        Ok(())
+    }
+
+    fn operand(&self, pair: Pair<'_, Rule>) -> Result<(Formula, usize)> {
+        debug_assert_eq!(pair.as_rule(), Rule::operand);
+        let mut pairs: Vec<Pair<'_, Rule>> = pair.into_inner().collect();
+        let primary = pairs.pop().unwrap_or_else(|| unreachable!("grammar guarantees a primary"));
+        if pairs.len() > MAX_FORMULA_DEPTH {
+            return Err(SyntaxError::TooDeep { span: self.span(&pairs[MAX_FORMULA_DEPTH]), limit: MAX_FORMULA_DEPTH });
+        }
+        let (mut f, mut depth) = self.primary(primary)?;
+        for prefix in pairs.into_iter().rev() {
+            let start = self.span(&prefix);
+            let span = start.to(f.span());
+            depth += 1;
+            if depth > MAX_FORMULA_DEPTH {
+                return Err(SyntaxError::TooDeep { span: start, limit: MAX_FORMULA_DEPTH });
+            }
+            f = match prefix.as_rule() {
+                Rule::not_op => Formula::Not { body: Box::new(f), op_span: start, span },
+                Rule::always_op => Formula::Always { temporal: self.temporal(prefix)?, body: Box::new(f), span },
+                Rule::eventually_op => Formula::Eventually { temporal: self.temporal(prefix)?, body: Box::new(f), span },
+                other => unreachable!("grammar guarantees a prefix operator, found {other:?}"),
+            };
+        }
+        Ok((f, depth))
+    }
+
+    /// `G`/`F`/`U` header: keyword, optional interval, optional deadline.
+    fn temporal(&self, pair: Pair<'_, Rule>) -> Result<Temporal> {
+        let mut temporal = Temporal { interval: None, deadline: None, op_span: self.span(&pair) };
+        for p in inner(pair) {
+            match p.as_rule() {
+                Rule::interval => {
+                    let span = self.span(&p);
+                    let mut it = inner(p);
+                    let lo = self.bound(next(&mut it, "a lower bound"))?;
+                    let hi = self.bound(next(&mut it, "an upper bound"))?;
+                    temporal.interval = Some(Interval { lo, hi, span });
+                }
+                Rule::deadline => {
+                    let b = next(&mut inner(p), "a deadline bound");
+                    temporal.deadline = Some(self.bound(b)?);
+                }
+                _ => temporal.op_span = self.span(&p),
+            }
+        }
+        Ok(temporal)
+    }
+
+    fn bound(&self, pair: Pair<'_, Rule>) -> Result<Bound> {
+        let span = self.span(&pair);
+        let mut it = pair.into_inner();
+        let value = self.expr(next(&mut it, "a time"))?;
+        let unit = it.next().map(|u| if u.as_str() == "ms" { Unit::Ms } else { Unit::S });
+        Ok(Bound { value, unit, span })
+    }
+
+    fn primary(&self, pair: Pair<'_, Rule>) -> Result<(Formula, usize)> {
+        let span = self.span(&pair);
+        Ok(match pair.as_rule() {
+            Rule::kw_true => (Formula::True(span), 1),
+            Rule::kw_false => (Formula::False(span), 1),
+            Rule::region_pred => {
+                let mut it = inner(pair);
+                let negated = next(&mut it, "`in` or `out`").as_rule() == Rule::kw_out;
+                let region = self.ident(next(&mut it, "a region name"));
+                (Formula::Region { negated, region, span }, 1)
+            }
+            Rule::comparison => {
+                let mut it = pair.into_inner();
+                let lhs = self.expr(next(&mut it, "a left side"))?;
+                let op_pair = next(&mut it, "a comparison operator");
+                let op_span = self.span(&op_pair);
+                let op = match op_pair.as_str() {
+                    "<" => Comparison::Lt,
+                    "<=" => Comparison::Le,
+                    ">" => Comparison::Gt,
+                    ">=" => Comparison::Ge,
+                    other => unreachable!("grammar guarantees a comparison, found {other}"),
+                };
+                let rhs = self.expr(next(&mut it, "a right side"))?;
+                (Formula::Compare { lhs, op, rhs, op_span, span }, 1)
+            }
+            Rule::paren_formula => {
+                let (f, depth) = self.formula(next(&mut inner(pair), "a formula"))?;
+                (Formula::Paren(Box::new(f), span), depth)
+            }
+            Rule::formula_ref => (Formula::Ref(self.ident(pair)), 1),
+            other => unreachable!("grammar guarantees a primary formula, found {other:?}"),
+        })
+    }
+}
+
+// ---- pest errors → SyntaxError ---------------------------------------------------------------
+
+fn convert_error(file: FileId, text: &str, error: pest::error::Error<Rule>) -> SyntaxError {
+    use pest::error::{ErrorVariant, InputLocation};
+    let at = match error.location {
+        InputLocation::Pos(p) => p,
+        InputLocation::Span((s, _)) => s,
+    };
+    let at = at.min(text.len());
+    let found = found_token(&text[at..]);
+    let end = at + found.as_ref().map_or(0, |f| f.len());
+    let span = Span::new(file, at, end);
+    match error.variant {
+        ErrorVariant::ParsingError { positives, .. } => {
+            let mut expected: Vec<String> = positives.iter().map(|r| describe(*r).to_string()).collect();
+            if expected.iter().any(|e| e == ITEM) {
+                expected.retain(|e| e != END_OF_FILE);
+            }
+            expected.sort();
+            expected.dedup();
+            SyntaxError::Unexpected { span, expected, found }
+        }
+        // The only custom error pest raises is the call limit.
+        ErrorVariant::CustomError { .. } => SyntaxError::TooDeep { span: Span::new(file, 0, 0), limit: 0 },
+    }
+}
+
+/// The token-like text at the start of `rest`, for "found …" (None at end of file).
+fn found_token(rest: &str) -> Option<String> {
+    let mut chars = rest.char_indices();
+    let (_, first) = chars.next()?;
+    let len = if first.is_alphanumeric() || first == '_' || first == '.' {
+        rest.find(|c: char| !(c.is_alphanumeric() || c == '_' || c == '.')).unwrap_or(rest.len())
+    } else {
+        first.len_utf8()
+    };
+    let len = len.min(40);
+    let mut end = len;
+    while !rest.is_char_boundary(end) {
+        end -= 1;
+    }
+    Some(rest[..end].to_string())
+}
+
+const ITEM: &str = "an item (`plant`, `region`, `obstacle`, `signal`, `param`, `let`, `spec`, or a settings block)";
+const END_OF_FILE: &str = "end of file";
+
+/// How a grammar rule reads in an "expected …" message.
+fn describe(rule: Rule) -> &'static str {
+    match rule {
+        Rule::EOI => END_OF_FILE,
+        Rule::plant
+        | Rule::setting
+        | Rule::setting_kw
+        | Rule::region
+        | Rule::obstacle
+        | Rule::signal_decl
+        | Rule::param_decl
+        | Rule::let_decl
+        | Rule::spec_decl
+        | Rule::kw_plant
+        | Rule::kw_region
+        | Rule::kw_obstacle
+        | Rule::kw_signal
+        | Rule::kw_param
+        | Rule::kw_let
+        | Rule::kw_spec => ITEM,
+        Rule::block | Rule::lbrace => "`{`",
+        Rule::rbrace => "`}`",
+        Rule::entry => "a `key = value` entry",
+        Rule::value | Rule::tuple | Rule::list | Rule::call => "a value",
+        Rule::item => ITEM,
+        Rule::prefix_op | Rule::primary => "a formula",
+        Rule::infix_op => "a binary operator (`&`, `|`, `->`, `U`)",
+        Rule::atom => "an expression",
+        Rule::ident_char => "a name",
+        Rule::equals => "`=`",
+        Rule::comma => "`,`",
+        Rule::colon => "`:`",
+        Rule::at => "`@`",
+        Rule::lparen | Rule::paren_formula => "`(`",
+        Rule::rparen => "`)`",
+        Rule::lbracket | Rule::interval => "`[`",
+        Rule::rbracket => "`]`",
+        Rule::ident | Rule::name | Rule::formula_ref => "a name",
+        Rule::number => "a number",
+        Rule::expr | Rule::term | Rule::factor | Rule::neg | Rule::bound => "an expression",
+        Rule::add_op | Rule::mul_op => "an arithmetic operator",
+        Rule::formula
+        | Rule::operand
+        | Rule::not_op
+        | Rule::always_op
+        | Rule::eventually_op
+        | Rule::kw_true
+        | Rule::kw_false
+        | Rule::kw_not
+        | Rule::kw_always
+        | Rule::kw_eventually
+        | Rule::kw_g
+        | Rule::kw_f => "a formula",
+        Rule::region_pred | Rule::kw_in | Rule::kw_out => "`in(…)` or `out(…)`",
+        Rule::comparison => "a comparison",
+        Rule::cmp_op => "a comparison operator (`<`, `<=`, `>`, `>=`)",
+        Rule::and_op | Rule::kw_and => "`&`",
+        Rule::or_op | Rule::kw_or => "`|`",
+        Rule::implies_op | Rule::kw_implies => "`->`",
+        Rule::until_op | Rule::kw_until | Rule::kw_u => "`U`",
+        Rule::deadline => "`@`",
+        Rule::unit => "a unit (`s` or `ms`)",
+        Rule::file | Rule::keyword | Rule::WHITESPACE | Rule::COMMENT => "a token",
+    }
+}

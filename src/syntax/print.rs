@@ -1,0 +1,1 @@
+//! Pretty-printing the AST back to canonical source text.
