@@ -17,6 +17,8 @@
 //! | [`kappa`], [`quad_form_inv`] | `κ = λ_max(C P⁻¹ Cᵀ)`, `v P⁻¹ vᵀ` |
 //! | [`equilibrium_map`] | `A x̄ + B ū = 0`, `C x̄ = g` |
 
+#![warn(missing_docs)]
+
 use nalgebra::{DMatrix, SymmetricEigen};
 use serde::Serialize;
 

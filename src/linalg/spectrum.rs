@@ -1,6 +1,6 @@
 //! Spectra, the Hurwitz test, controllability and stabilisability.
 
-use nalgebra::{DMatrix, Schur, SVD};
+use nalgebra::{DMatrix, DVector, Schur, SVD};
 
 use super::{check_shape, check_square, LinalgError};
 
@@ -19,36 +19,103 @@ pub(super) fn stability_margin(a: &DMatrix<f64>) -> f64 {
 /// The eigenvalues `(re, im)` of a square matrix, sorted by decreasing real part, then by
 /// decreasing imaginary part.
 ///
-/// Computed from the real Schur form (Francis double-shift QR, `nalgebra::Schur`); complex
-/// eigenvalues come in conjugate pairs. A repeated eigenvalue of a non-diagonalisable matrix is
-/// only accurate to about `√ε · ‖A‖` (e.g. the Jordan block of `[[0,1],[-4,-4]]` gives
-/// `−2 ± O(1e-8)`, possibly with a tiny imaginary part), which is a property of the problem,
-/// not of the algorithm.
+/// Computed from the real Schur form (Francis double-shift QR, `nalgebra::Schur`) of the
+/// balanced matrix `D⁻¹AD` (diagonal `D` of powers of two, see [`balance`]); complex
+/// eigenvalues come in conjugate pairs. nalgebra's QR has no exceptional shifts and stalls on
+/// some structured matrices (e.g. the 4×4 cyclic permutation); when it does, the QR is retried
+/// on `HᵀAH` for two fixed Householder reflectors `H` (an orthogonal similarity, so the
+/// spectrum is unchanged but the Hessenberg form differs).
 ///
-/// Errors: `a` not square or not finite; the QR iteration not converging.
+/// A repeated eigenvalue of a non-diagonalisable matrix is only accurate to about `√ε · ‖A‖`
+/// (e.g. the Jordan block of `[[0,1],[-4,-4]]` gives `−2 ± O(1e-8)`, possibly with a tiny
+/// imaginary part), which is a property of the problem, not of the algorithm.
+///
+/// Errors: `a` not square or not finite; the QR iteration not converging on any attempt.
 pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
     let n = check_square("a", a)?;
     let iterations = iteration_budget(n);
-    let schur =
-        Schur::try_new(a.clone(), f64::EPSILON, iterations).ok_or(LinalgError::NoConvergence {
-            what: "Schur decomposition (QR algorithm)",
-            iterations,
-        })?;
-    let mut out: Vec<(f64, f64)> = schur
-        .complex_eigenvalues()
-        .iter()
-        .map(|z| (z.re, z.im))
-        .collect();
-    if out
-        .iter()
-        .any(|(re, im)| !re.is_finite() || !im.is_finite())
-    {
-        return Err(LinalgError::NonFinite {
-            what: "eigenvalues",
-        });
+    let balanced = balance(a);
+    let mut attempts = vec![balanced.clone()];
+    for seed in [0.618_033_988_749_895, 0.414_213_562_373_095] {
+        // v_i = frac((i + 1)·seed) − 1/2: a fixed, generic direction.
+        let v = DVector::from_fn(n, |i, _| ((i + 1) as f64 * seed).fract() - 0.5);
+        let vv = v.norm_squared();
+        if vv > 0.0 {
+            let h = DMatrix::identity(n, n) - (&v * v.transpose()) * (2.0 / vv);
+            attempts.push(&h * &balanced * &h);
+        }
     }
-    out.sort_by(|x, y| y.0.total_cmp(&x.0).then(y.1.total_cmp(&x.1)));
-    Ok(out)
+    for m in attempts {
+        let Some(schur) = Schur::try_new(m, f64::EPSILON, iterations) else {
+            continue;
+        };
+        let mut out: Vec<(f64, f64)> = schur
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| (z.re, z.im))
+            .collect();
+        if out
+            .iter()
+            .any(|(re, im)| !re.is_finite() || !im.is_finite())
+        {
+            return Err(LinalgError::NonFinite {
+                what: "eigenvalues",
+            });
+        }
+        out.sort_by(|x, y| y.0.total_cmp(&x.0).then(y.1.total_cmp(&x.1)));
+        return Ok(out);
+    }
+    Err(LinalgError::NoConvergence {
+        what: "Schur decomposition (QR algorithm)",
+        iterations,
+    })
+}
+
+/// `D⁻¹ A D` for the diagonal `D` (powers of two, so exact) of Parlett–Reinsch balancing: each
+/// row and column pair gets comparable 2-norms, which makes computed eigenvalues of badly
+/// scaled matrices more accurate. At most 100 sweeps; scale factors stay in `[2⁻⁶⁰, 2⁶⁰]`.
+fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows();
+    let mut m = a.clone();
+    let mut d = vec![0i32; n]; // log₂ of the scale of row/column i
+    for _ in 0..100 {
+        let mut converged = true;
+        for i in 0..n {
+            let c: f64 = (0..n)
+                .filter(|&k| k != i)
+                .map(|k| m[(k, i)].powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let r: f64 = (0..n)
+                .filter(|&k| k != i)
+                .map(|k| m[(i, k)].powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
+                continue;
+            }
+            // f = 2^e with c·f ≈ r/f, i.e. e ≈ log₂(r/c)/2.
+            let e = ((r / c).log2() / 2.0).round() as i32;
+            let e = e.clamp(-60 - d[i], 60 - d[i]);
+            if e == 0 {
+                continue;
+            }
+            let f = 2f64.powi(e);
+            // Only accept a clear improvement (as LAPACK's 0.95 rule).
+            if (c * f).powi(2) + (r / f).powi(2) < 0.95 * (c * c + r * r) {
+                converged = false;
+                d[i] += e;
+                for k in 0..n {
+                    m[(k, i)] *= f;
+                    m[(i, k)] /= f;
+                }
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+    m
 }
 
 /// The eigenvalue `(re, im)` with the largest real part (its real part is the spectral
@@ -226,6 +293,31 @@ mod tests {
     }
 
     #[test]
+    fn structured_and_badly_scaled() {
+        // Cyclic permutations: eigenvalues are the n-th roots of unity (nalgebra's plain QR
+        // stalls on n = 4, 8, ...; the Householder retry handles them).
+        for n in [3usize, 4, 5, 8, 12, 20] {
+            let p = DMatrix::from_fn(n, n, |i, j| if (i + 1) % n == j { 1.0 } else { 0.0 });
+            let ev = eigenvalues(&p).unwrap();
+            assert_eq!(ev.len(), n);
+            for (re, im) in &ev {
+                assert!(
+                    ((re * re + im * im).sqrt() - 1.0).abs() < 1e-10,
+                    "n = {n}: {ev:?}"
+                );
+            }
+            assert!((ev[0].0 - 1.0).abs() < 1e-10 && ev[0].1.abs() < 1e-10);
+        }
+        // D⁻¹ diag-similar to [[1,1,0],[1,2,1],[0,1,3]] (eigenvalues 2, 2 ± √3).
+        let a = DMatrix::from_row_slice(3, 3, &[1.0, 1e6, 0.0, 1e-6, 2.0, 1e8, 0.0, 1e-8, 3.0]);
+        let ev = eigenvalues(&a).unwrap();
+        let s3 = 3.0_f64.sqrt();
+        for (e, w) in ev.iter().zip([2.0 + s3, 2.0, 2.0 - s3]) {
+            assert!((e.0 - w).abs() < 1e-13 && e.1 == 0.0, "{ev:?}");
+        }
+    }
+
+    #[test]
     fn repeated_eigenvalue_of_double_integrator_loop() {
         // kp = kd = −4: s² + 4s + 4 = (s + 2)², a Jordan block.
         let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -4.0, -4.0]);
@@ -294,7 +386,9 @@ mod tests {
         let b3 = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
         match is_stabilisable(&a3, &b3) {
             Err(LinalgError::NotStabilisable { eigenvalue }) => {
-                assert!((eigenvalue.0 - 1.0).abs() < 1e-12 && (eigenvalue.1.abs() - 1.0) < 1e-12)
+                assert!(
+                    (eigenvalue.0 - 1.0).abs() < 1e-12 && (eigenvalue.1.abs() - 1.0).abs() < 1e-12
+                )
             }
             other => panic!("{other:?}"),
         }
