@@ -4,6 +4,7 @@
 pub mod check;
 pub mod diagnostics;
 pub mod geometry;
+pub mod linalg;
 pub mod pipeline;
 pub mod span;
 pub mod syntax;
