@@ -2,6 +2,7 @@
 #![deny(unsafe_code)]
 
 pub mod check;
+pub mod compile;
 pub mod diagnostics;
 pub mod geometry;
 pub mod linalg;

@@ -1,0 +1,165 @@
+//! State formulas ψ as predicate functions h(g), and a small maximiser for the static checks.
+
+use super::program::{Atom, StateFunction};
+use crate::check::typed::{CmpOp, FormulaId, Mission, Op};
+
+/// Builds h for the state formula `id`: the conjunction's atoms, combined by smooth minimum.
+///
+/// `μ: e ⋈ c` gives `e − c` for `>`/`>=` and `c − e` for `<`/`<=`; `in(R)` gives `−sd_R`,
+/// `out(R)` gives `sd_R`; `!μ` negates; `true` contributes no atom.
+pub(crate) fn state_function(mission: &Mission, id: FormulaId, eta: f64) -> StateFunction {
+    let f = &mission.formulas;
+    let p = mission.signals.len();
+    let mut atoms = Vec::new();
+    let mut stack = vec![(id, false)];
+    while let Some((node, negated)) = stack.pop() {
+        match &f.node(node).op {
+            Op::True => {}
+            Op::And(children) => stack.extend(children.iter().rev().map(|c| (*c, negated))),
+            Op::Not(inner) => stack.push((*inner, !negated)),
+            Op::Compare { diff, op } => {
+                let sign = match op {
+                    CmpOp::Gt | CmpOp::Ge => 1.0,
+                    CmpOp::Lt | CmpOp::Le => -1.0,
+                } * if negated { -1.0 } else { 1.0 };
+                let mut coefficients = vec![0.0; p];
+                for (s, c) in &diff.terms {
+                    coefficients[*s] = sign * c;
+                }
+                atoms.push(Atom::Affine { coefficients, constant: sign * diff.constant });
+            }
+            Op::Region { region, negated: out } => {
+                let r = &mission.regions[*region];
+                atoms.push(Atom::Region { name: r.name.clone(), shape: r.shape.clone(), negated: *out != negated });
+            }
+            other => unreachable!("the checker guarantees a state formula, found {other:?}"),
+        }
+    }
+    let h_max = atoms.iter().map(atom_max).fold(f64::INFINITY, f64::min);
+    StateFunction { atoms, eta, h_max }
+}
+
+fn atom_max(a: &Atom) -> f64 {
+    match a {
+        Atom::Affine { coefficients, constant } if coefficients.iter().all(|c| *c == 0.0) => *constant,
+        Atom::Affine { .. } => f64::INFINITY,
+        Atom::Region { shape, negated: false, .. } => shape.max_depth(),
+        Atom::Region { negated: true, .. } => f64::INFINITY,
+    }
+}
+
+impl Atom {
+    /// The atom's value at `g`, with its gradient added into `grad` scaled by `weight`.
+    pub fn eval(&self, g: &[f64], grad: Option<(&mut [f64], f64)>) -> f64 {
+        match self {
+            Atom::Affine { coefficients, constant } => {
+                if let Some((out, w)) = grad {
+                    for (o, c) in out.iter_mut().zip(coefficients) {
+                        *o += w * c;
+                    }
+                }
+                coefficients.iter().zip(g).map(|(c, x)| c * x).sum::<f64>() + constant
+            }
+            Atom::Region { shape, negated, .. } => {
+                let sign = if *negated { 1.0 } else { -1.0 };
+                match grad {
+                    Some((out, w)) => {
+                        let mut local = [0.0f64; 3];
+                        let sd = shape.signed_distance_grad(g, Some(&mut local[..g.len()]));
+                        for (o, l) in out.iter_mut().zip(&local) {
+                            *o += w * sign * l;
+                        }
+                        sign * sd
+                    }
+                    None => sign * shape.signed_distance(g),
+                }
+            }
+        }
+    }
+}
+
+impl StateFunction {
+    /// h(g) = −(1/η) ln Σ_j exp(−η h_j(g)), computed stably; with one atom, h = h₁.
+    pub fn eval_value(&self, g: &[f64]) -> f64 {
+        if self.atoms.len() == 1 {
+            return self.atoms[0].eval(g, None);
+        }
+        let mut min = f64::INFINITY;
+        let mut values = [0.0f64; 16];
+        let many: Vec<f64>;
+        let vals: &[f64] = if self.atoms.len() <= 16 {
+            for (v, a) in values.iter_mut().zip(&self.atoms) {
+                *v = a.eval(g, None);
+                min = min.min(*v);
+            }
+            &values[..self.atoms.len()]
+        } else {
+            many = self.atoms.iter().map(|a| a.eval(g, None)).collect();
+            min = many.iter().cloned().fold(f64::INFINITY, f64::min);
+            &many
+        };
+        let sum: f64 = vals.iter().map(|v| (-self.eta * (v - min)).exp()).sum();
+        min - sum.ln() / self.eta
+    }
+
+    /// h(g) and ∇h(g) (written into `grad`, length p): ∇h = Σ_j w_j ∇h_j with softmax weights
+    /// w_j = exp(−η h_j) / Σ exp(−η h_k).
+    pub fn eval_grad(&self, g: &[f64], grad: &mut [f64]) -> f64 {
+        grad.iter_mut().for_each(|x| *x = 0.0);
+        if self.atoms.len() == 1 {
+            return self.atoms[0].eval(g, Some((grad, 1.0)));
+        }
+        let h = self.eval_value(g);
+        for a in &self.atoms {
+            let hj = a.eval(g, None);
+            let w = (-self.eta * (hj - h)).exp();
+            a.eval(g, Some((grad, w)));
+        }
+        h
+    }
+
+    /// Points where h is likely large (region centres), to start searches from.
+    pub fn anchor_points(&self) -> Vec<Vec<f64>> {
+        self.atoms
+            .iter()
+            .filter_map(|a| match a {
+                Atom::Region { shape, negated: false, .. } => {
+                    let (lo, hi) = shape.bounds();
+                    Some(lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)).collect())
+                }
+                _ => None,
+            })
+            .collect()
+    }
+}
+
+/// Maximises a (concave, for concave predicates) function by a shrinking compass search from
+/// `start`; returns the best value found.
+pub(crate) fn maximise(f: &dyn Fn(&[f64]) -> f64, start: Vec<f64>) -> f64 {
+    let p = start.len();
+    let mut x = start;
+    let mut best = f(&x);
+    let mut step = 4.0;
+    let mut trial = x.clone();
+    let mut iterations = 0;
+    while step > 1e-7 && iterations < 20_000 {
+        iterations += 1;
+        let mut moved = false;
+        for i in 0..p {
+            for s in [step, -step] {
+                trial.copy_from_slice(&x);
+                trial[i] += s;
+                let v = f(&trial);
+                if v > best {
+                    best = v;
+                    x.copy_from_slice(&trial);
+                    moved = true;
+                }
+            }
+        }
+        if !moved {
+            step *= 0.5;
+        }
+    }
+    best
+}
