@@ -1,0 +1,483 @@
+//! The exact dense dual active-set solver of Goldfarb & Idnani (1983), "A numerically stable dual
+//! method for solving strictly convex quadratic programs", Math. Programming 27.
+//!
+//! The method starts at the unconstrained minimiser `−H⁻¹q` and repeatedly adds the most violated
+//! constraint (dropping constraints whose multipliers would turn negative), so every iterate is
+//! dual feasible and the objective rises monotonically. It terminates finitely at the exact optimum
+//! (up to rounding), or with a certificate of infeasibility: a violated constraint whose normal is a
+//! non-positive combination of the active normals. The factorisation is kept as `J = L⁻ᵀQ` and the
+//! upper triangular `R` with `L⁻¹N = Q [R; 0]` (`N` the active normals, `H = LLᵀ`), updated by
+//! Givens reflections, as in the original paper and Di Gaspero's QuadProg++.
+//!
+//! Box bounds are handled as the rows `e_jᵀz ≥ lo_j` and `−e_jᵀz ≥ −hi_j` (skipped when infinite),
+//! without being stored. All workspace lives in [`ExactSolver`] and only grows, so once it has seen
+//! the largest problem a solve performs no allocation.
+
+// Dense linear algebra on small row-major matrices reads best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use super::{validate, ActiveBound, BoundSide, QpProblem, QpSolution, QpSolver, QpStatus};
+
+/// Tolerances and limits of [`ExactSolver`]; all tolerances are relative, so the solver behaves the
+/// same on a problem and on any positive rescaling of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExactSettings {
+    /// A constraint counts as violated when its slack `a_kᵀz − b_k` is below
+    /// `−feasibility_tol · (|b_k| + Σ_j |a_kj z_j|)`, i.e. beyond rounding of the product.
+    pub feasibility_tol: f64,
+    /// A new constraint counts as linearly dependent on the active ones when the part of its normal
+    /// outside their span (in the `H⁻¹` metric) is below `dependence_tol` times its length (the
+    /// sine of the angle between the normal and the span).
+    pub dependence_tol: f64,
+    /// Maximum number of active-set changes; 0 means `10 · (m + 2n) + 100`.
+    pub max_iterations: usize,
+}
+
+impl Default for ExactSettings {
+    fn default() -> Self {
+        ExactSettings {
+            feasibility_tol: 1e-12,
+            dependence_tol: 1e-10,
+            max_iterations: 0,
+        }
+    }
+}
+
+/// The Goldfarb–Idnani dual active-set solver with preallocated workspace.
+///
+/// Guarantees: on [`QpStatus::Solved`] the returned point satisfies every constraint to the
+/// relative [`ExactSettings::feasibility_tol`], the multipliers are ≥ 0 and stationarity holds to
+/// rounding; [`QpStatus::Infeasible`] is only reported with a (rounding-level) dual certificate;
+/// a solve never panics and, after the workspace has grown to the problem size, never allocates.
+#[derive(Clone, Debug, Default)]
+pub struct ExactSolver {
+    /// Tolerances and iteration limit.
+    pub settings: ExactSettings,
+    /// Cholesky factor of H (n × n).
+    chol: Vec<f64>,
+    /// `J = L⁻ᵀQ` (n × n, row-major); its first `iq` columns span the active normals.
+    j: Vec<f64>,
+    /// Upper triangular `R` (n × n, row-major), leading iq × iq block in use.
+    r: Vec<f64>,
+    /// Current primal iterate.
+    x: Vec<f64>,
+    /// Primal step direction.
+    step: Vec<f64>,
+    /// `d = Jᵀ n_p`.
+    d: Vec<f64>,
+    /// Normal of the constraint being added.
+    normal: Vec<f64>,
+    /// Dual step direction `R⁻¹ d₁`.
+    dual_step: Vec<f64>,
+    /// Multipliers of the active constraints (first iq entries).
+    u: Vec<f64>,
+    /// Active constraint ids (first iq entries).
+    active: Vec<usize>,
+    /// Whether constraint k is active, for k in 0..m + 2n.
+    in_active: Vec<bool>,
+    /// 1 / ‖normal‖ per constraint (1 for zero rows and bounds), to pick the most violated one.
+    inv_norm: Vec<f64>,
+}
+
+/// How a run of the active-set loop ended.
+enum Outcome {
+    Optimal,
+    Infeasible,
+    MaxIterations,
+    Breakdown,
+}
+
+impl ExactSolver {
+    /// A solver with default settings and empty workspace (it grows on first use).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A solver with default settings and workspace for `n` variables and `rows` general rows, so
+    /// that problems up to that size never allocate.
+    pub fn with_capacity(n: usize, rows: usize) -> Self {
+        let mut s = Self::new();
+        s.prepare(n, rows + 2 * n);
+        s
+    }
+
+    /// Sizes the workspace for `n` variables and `total` constraints (rows plus bound rows),
+    /// reusing capacity.
+    fn prepare(&mut self, n: usize, total: usize) {
+        let square = [&mut self.j, &mut self.r];
+        for v in square {
+            v.clear();
+            v.resize(n * n, 0.0);
+        }
+        let vectors = [
+            &mut self.x,
+            &mut self.step,
+            &mut self.d,
+            &mut self.normal,
+            &mut self.dual_step,
+            &mut self.u,
+        ];
+        for v in vectors {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+        self.active.clear();
+        self.active.resize(n, 0);
+        self.in_active.clear();
+        self.in_active.resize(total, false);
+        self.inv_norm.clear();
+        self.inv_norm.resize(total, 1.0);
+        if self.chol.capacity() < n * n {
+            self.chol.reserve(n * n - self.chol.len());
+        }
+    }
+
+    /// The Goldfarb–Idnani iteration on a validated problem (Cholesky factor in `self.chol`).
+    /// Returns the outcome, the number of active constraints and the iteration count.
+    fn run(&mut self, p: &QpProblem) -> (Outcome, usize, usize) {
+        let n = p.n;
+        let m = p.rows();
+        let total = m + 2 * n;
+        let tol = self.settings.feasibility_tol;
+        let dep2 = self.settings.dependence_tol * self.settings.dependence_tol;
+        let max_iter = match self.settings.max_iterations {
+            0 => 10 * total + 100,
+            k => k,
+        };
+        let ExactSolver {
+            chol,
+            j,
+            r,
+            x,
+            step,
+            d,
+            normal,
+            dual_step,
+            u,
+            active,
+            in_active,
+            inv_norm,
+            ..
+        } = self;
+
+        // J = L⁻ᵀ: row c of J is column c of L⁻¹ (forward substitution on e_c).
+        for c in 0..n {
+            for i in c..n {
+                let mut s = if i == c { 1.0 } else { 0.0 };
+                for k in c..i {
+                    s -= chol[i * n + k] * j[c * n + k];
+                }
+                j[c * n + i] = s / chol[i * n + i];
+            }
+        }
+        // Unconstrained minimiser x = −H⁻¹q = −J Jᵀ q.
+        for c in 0..n {
+            d[c] = (0..n).map(|k| j[k * n + c] * p.q[k]).sum();
+        }
+        for i in 0..n {
+            x[i] = -(0..n).map(|c| j[i * n + c] * d[c]).sum::<f64>();
+        }
+        for k in 0..m {
+            let norm = p.a[k * n..(k + 1) * n]
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+                .sqrt();
+            if norm > 0.0 {
+                inv_norm[k] = 1.0 / norm;
+            }
+        }
+
+        let mut iq = 0;
+        let mut iterations = 0;
+        loop {
+            // Step 1: the most violated constraint (by normalised slack), if any.
+            let mut chosen = None;
+            let mut worst = 0.0;
+            for k in 0..total {
+                if in_active[k] {
+                    continue;
+                }
+                let (s, scale) = slack(p, k, x);
+                if s < -tol * scale {
+                    let v = s * inv_norm[k];
+                    if v < worst {
+                        worst = v;
+                        chosen = Some(k);
+                    }
+                }
+            }
+            let Some(kp) = chosen else {
+                return (Outcome::Optimal, iq, iterations);
+            };
+            fill_normal(p, kp, normal);
+            let mut sp = slack(p, kp, x).0;
+            let mut up = 0.0;
+
+            // Step 2: move until constraint kp is satisfied (full step) or proven infeasible.
+            loop {
+                iterations += 1;
+                if iterations > max_iter {
+                    return (Outcome::MaxIterations, iq, iterations - 1);
+                }
+                for c in 0..n {
+                    d[c] = (0..n).map(|k| j[k * n + c] * normal[k]).sum();
+                }
+                for i in 0..n {
+                    step[i] = (iq..n).map(|c| j[i * n + c] * d[c]).sum();
+                }
+                for i in (0..iq).rev() {
+                    let mut s = d[i];
+                    for k in i + 1..iq {
+                        s -= r[i * n + k] * dual_step[k];
+                    }
+                    dual_step[i] = s / r[i * n + i];
+                }
+                let outside: f64 = d[iq..n].iter().map(|v| v * v).sum();
+                let inside: f64 = d[..iq].iter().map(|v| v * v).sum();
+                // Written so that a NaN counts as dependent (never a primal step).
+                let independent = outside > dep2 * (outside + inside);
+                let dependent = !independent;
+
+                // Partial (dual) step: the first active multiplier to reach zero.
+                let mut t1 = f64::INFINITY;
+                let mut leaving = 0;
+                for i in 0..iq {
+                    if dual_step[i] > 0.0 {
+                        let ratio = u[i] / dual_step[i];
+                        if ratio < t1 {
+                            t1 = ratio;
+                            leaving = i;
+                        }
+                    }
+                }
+                // Full (primal) step: zᵀn_p = ‖d₂‖².
+                let t2 = if dependent {
+                    f64::INFINITY
+                } else {
+                    -sp / outside
+                };
+                if t1 == f64::INFINITY && t2 == f64::INFINITY {
+                    // n_p = Σ r_i n_i with r ≤ 0 and s_p < 0: no point satisfies all of them.
+                    return (Outcome::Infeasible, iq, iterations);
+                }
+                let t = t1.min(t2);
+                if !dependent {
+                    for i in 0..n {
+                        x[i] += t * step[i];
+                    }
+                }
+                for i in 0..iq {
+                    u[i] = (u[i] - t * dual_step[i]).max(0.0);
+                }
+                up += t;
+                if t2 <= t1 {
+                    if !add_constraint(j, r, d, n, iq) {
+                        return (Outcome::Breakdown, iq, iterations);
+                    }
+                    active[iq] = kp;
+                    u[iq] = up;
+                    in_active[kp] = true;
+                    iq += 1;
+                    break;
+                }
+                u[leaving] = 0.0;
+                in_active[active[leaving]] = false;
+                drop_constraint(j, r, u, active, n, iq, leaving);
+                iq -= 1;
+                sp = slack(p, kp, x).0;
+            }
+        }
+    }
+}
+
+impl QpSolver for ExactSolver {
+    fn solve(&mut self, p: &QpProblem, out: &mut QpSolution) -> QpStatus {
+        if let Err(e) = validate(p, &mut self.chol) {
+            out.set_invalid(e);
+            return QpStatus::InvalidData;
+        }
+        let n = p.n;
+        let m = p.rows();
+        self.prepare(n, m + 2 * n);
+        let (outcome, iq, iterations) = self.run(p);
+        let status = match outcome {
+            Outcome::Optimal => QpStatus::Solved,
+            Outcome::Infeasible => QpStatus::Infeasible,
+            Outcome::MaxIterations => QpStatus::MaxIterations,
+            Outcome::Breakdown => QpStatus::NumericalError,
+        };
+        out.reset(n, m, status);
+        out.z.copy_from_slice(&self.x[..n]);
+        out.objective = p.objective(&out.z);
+        out.iterations = iterations;
+        for i in 0..iq {
+            let k = self.active[i];
+            let ui = self.u[i];
+            if k < m {
+                out.row_multipliers[k] = ui;
+                out.active_rows.push(k);
+            } else if k < m + n {
+                out.lower_multipliers[k - m] = ui;
+                out.active_bounds.push(ActiveBound {
+                    index: k - m,
+                    side: BoundSide::Lower,
+                });
+            } else {
+                out.upper_multipliers[k - m - n] = ui;
+                out.active_bounds.push(ActiveBound {
+                    index: k - m - n,
+                    side: BoundSide::Upper,
+                });
+            }
+        }
+        out.active_rows.sort_unstable();
+        out.active_bounds
+            .sort_unstable_by_key(|b| (b.index, b.side == BoundSide::Upper));
+        status
+    }
+}
+
+/// Slack `n_kᵀx − b_k` of constraint k (rows, then lower bounds, then upper bounds) and the scale
+/// `|b_k| + Σ|n_kj x_j|` of its rounding error; an infinite bound has slack +∞.
+#[inline]
+fn slack(p: &QpProblem, k: usize, x: &[f64]) -> (f64, f64) {
+    let n = p.n;
+    let m = p.rows();
+    if k < m {
+        let row = &p.a[k * n..(k + 1) * n];
+        let mut s = -p.b[k];
+        let mut scale = p.b[k].abs();
+        for (a, xi) in row.iter().zip(x) {
+            let t = a * xi;
+            s += t;
+            scale += t.abs();
+        }
+        (s, scale)
+    } else if k < m + n {
+        let i = k - m;
+        let lo = p.lo[i];
+        if lo == f64::NEG_INFINITY {
+            (f64::INFINITY, 0.0)
+        } else {
+            (x[i] - lo, lo.abs() + x[i].abs())
+        }
+    } else {
+        let i = k - m - n;
+        let hi = p.hi[i];
+        if hi == f64::INFINITY {
+            (f64::INFINITY, 0.0)
+        } else {
+            (hi - x[i], hi.abs() + x[i].abs())
+        }
+    }
+}
+
+/// Writes the normal of constraint k (`a_k`, `e_j` or `−e_j`) into `out`.
+#[inline]
+fn fill_normal(p: &QpProblem, k: usize, out: &mut [f64]) {
+    let n = p.n;
+    let m = p.rows();
+    if k < m {
+        out[..n].copy_from_slice(&p.a[k * n..(k + 1) * n]);
+    } else {
+        out[..n].iter_mut().for_each(|v| *v = 0.0);
+        if k < m + n {
+            out[k - m] = 1.0;
+        } else {
+            out[k - m - n] = -1.0;
+        }
+    }
+}
+
+/// Givens reflection `(a, b) ← (c·a + s·b, s·a − c·b)` written in the cancellation-free form of
+/// Goldfarb–Idnani (`ν = s / (1 + c)`, `b ← ν·(a + a') − b`).
+#[inline]
+fn reflect(a: &mut f64, b: &mut f64, c: f64, s: f64, nu: f64) {
+    let (t1, t2) = (*a, *b);
+    *a = t1 * c + t2 * s;
+    *b = nu * (t1 + *a) - t2;
+}
+
+/// Coefficients `(c, s, ν, a')` of the reflection mapping `(a, b)` to `(a', 0)`, normalised to
+/// `c ≥ 0` (so `a' = sign(a)·hypot(a, b)`), or `None` when both are zero.
+#[inline]
+fn reflection(a: f64, b: f64) -> Option<(f64, f64, f64, f64)> {
+    let h = a.hypot(b);
+    if h == 0.0 {
+        return None;
+    }
+    let (c, s) = (a / h, b / h);
+    if c < 0.0 {
+        Some((-c, -s, -s / (1.0 - c), -h))
+    } else {
+        Some((c, s, s / (1.0 + c), h))
+    }
+}
+
+/// Adds a constraint with `d = Jᵀn` to the factorisation with `iq` active constraints: reflects
+/// columns iq..n of J so that `d[iq+1..] = 0`, and stores `d[..=iq]` as column iq of R. Returns
+/// false if the new column is numerically zero (the constraint is dependent).
+fn add_constraint(j: &mut [f64], r: &mut [f64], d: &mut [f64], n: usize, iq: usize) -> bool {
+    for col in (iq + 1..n).rev() {
+        let Some((c, s, nu, head)) = reflection(d[col - 1], d[col]) else {
+            continue;
+        };
+        d[col - 1] = head;
+        d[col] = 0.0;
+        for k in 0..n {
+            let (left, right) = pair(j, k * n + col - 1, k * n + col);
+            reflect(left, right, c, s, nu);
+        }
+    }
+    for i in 0..=iq {
+        r[i * n + iq] = d[i];
+    }
+    d[iq] != 0.0 && d[iq].is_finite()
+}
+
+/// Removes active constraint `leaving` (of `iq`) and restores R to upper triangular form with
+/// reflections applied to rows of R and columns of J.
+fn drop_constraint(
+    j: &mut [f64],
+    r: &mut [f64],
+    u: &mut [f64],
+    active: &mut [usize],
+    n: usize,
+    iq: usize,
+    leaving: usize,
+) {
+    for i in leaving..iq - 1 {
+        active[i] = active[i + 1];
+        u[i] = u[i + 1];
+        for row in 0..n {
+            r[row * n + i] = r[row * n + i + 1];
+        }
+    }
+    for row in 0..n {
+        r[row * n + iq - 1] = 0.0;
+    }
+    let iq = iq - 1;
+    for col in leaving..iq {
+        let Some((c, s, nu, head)) = reflection(r[col * n + col], r[(col + 1) * n + col]) else {
+            continue;
+        };
+        r[col * n + col] = head;
+        r[(col + 1) * n + col] = 0.0;
+        for k in col + 1..iq {
+            let (top, bottom) = pair(r, col * n + k, (col + 1) * n + k);
+            reflect(top, bottom, c, s, nu);
+        }
+        for k in 0..n {
+            let (left, right) = pair(j, k * n + col, k * n + col + 1);
+            reflect(left, right, c, s, nu);
+        }
+    }
+}
+
+/// Two distinct mutable entries `v[a]`, `v[b]` with `a < b`.
+#[inline]
+fn pair(v: &mut [f64], a: usize, b: usize) -> (&mut f64, &mut f64) {
+    let (lo, hi) = v.split_at_mut(b);
+    (&mut lo[a], &mut hi[0])
+}
