@@ -7,5 +7,6 @@ pub mod diagnostics;
 pub mod geometry;
 pub mod linalg;
 pub mod pipeline;
+pub mod sim;
 pub mod span;
 pub mod syntax;
