@@ -95,6 +95,8 @@ pub enum Atom {
         coefficients: Vec<f64>,
         /// d.
         constant: f64,
+        /// Whether the atom holds only for h > 0 (`>`, `<`) rather than h ≥ 0.
+        strict: bool,
     },
     /// h = −sd_R(g) (`in(R)`) or sd_R(g) (`out(R)`).
     Region {
@@ -104,6 +106,8 @@ pub enum Atom {
         shape: Shape,
         /// `true` for `out(R)`.
         negated: bool,
+        /// Whether the atom holds only for h > 0 (`out`) rather than h ≥ 0 (`in`, closed).
+        strict: bool,
     },
 }
 

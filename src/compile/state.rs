@@ -26,11 +26,13 @@ pub(crate) fn state_function(mission: &Mission, id: FormulaId, eta: f64) -> Stat
                 for (s, c) in &diff.terms {
                     coefficients[*s] = sign * c;
                 }
-                atoms.push(Atom::Affine { coefficients, constant: sign * diff.constant });
+                let strict = matches!(op, CmpOp::Gt | CmpOp::Lt) != negated;
+                atoms.push(Atom::Affine { coefficients, constant: sign * diff.constant, strict });
             }
             Op::Region { region, negated: out } => {
                 let r = &mission.regions[*region];
-                atoms.push(Atom::Region { name: r.name.clone(), shape: r.shape.clone(), negated: *out != negated });
+                let out = *out != negated;
+                atoms.push(Atom::Region { name: r.name.clone(), shape: r.shape.clone(), negated: out, strict: out });
             }
             other => unreachable!("the checker guarantees a state formula, found {other:?}"),
         }
@@ -41,7 +43,7 @@ pub(crate) fn state_function(mission: &Mission, id: FormulaId, eta: f64) -> Stat
 
 fn atom_max(a: &Atom) -> f64 {
     match a {
-        Atom::Affine { coefficients, constant } if coefficients.iter().all(|c| *c == 0.0) => *constant,
+        Atom::Affine { coefficients, constant, .. } if coefficients.iter().all(|c| *c == 0.0) => *constant,
         Atom::Affine { .. } => f64::INFINITY,
         Atom::Region { shape, negated: false, .. } => shape.max_depth(),
         Atom::Region { negated: true, .. } => f64::INFINITY,
@@ -52,7 +54,7 @@ impl Atom {
     /// The atom's value at `g`, with its gradient added into `grad` scaled by `weight`.
     pub fn eval(&self, g: &[f64], grad: Option<(&mut [f64], f64)>) -> f64 {
         match self {
-            Atom::Affine { coefficients, constant } => {
+            Atom::Affine { coefficients, constant, .. } => {
                 if let Some((out, w)) = grad {
                     for (o, c) in out.iter_mut().zip(coefficients) {
                         *o += w * c;
@@ -79,6 +81,22 @@ impl Atom {
 }
 
 impl StateFunction {
+    /// Boolean satisfaction of ψ at `g` (the monitor's semantics: every atom holds, `in`
+    /// closed, `out` open, strict comparisons strict).
+    pub fn holds(&self, g: &[f64]) -> bool {
+        self.atoms.iter().all(|a| {
+            let v = a.eval(g, None);
+            let strict = match a {
+                Atom::Affine { strict, .. } | Atom::Region { strict, .. } => *strict,
+            };
+            if strict {
+                v > 0.0
+            } else {
+                v >= 0.0
+            }
+        })
+    }
+
     /// h(g) = −(1/η) ln Σ_j exp(−η h_j(g)), computed stably; with one atom, h = h₁.
     pub fn eval_value(&self, g: &[f64]) -> f64 {
         if self.atoms.len() == 1 {

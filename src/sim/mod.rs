@@ -1,3 +1,8 @@
-//! The `sim` stage: plants, governor, QP and integration → `Trace` (only the QP layer so far).
+//! The `sim` stage: a compiled [`crate::compile::Program`] → a [`Trace`]: the ERG-guided CBF
+//! closed loop ([`erg`]), its QP layer ([`qp`]) and the recorded run ([`trace`]).
 
+pub mod erg;
 pub mod qp;
+pub mod trace;
+
+pub use trace::{Event, EventKind, Trace};

@@ -1,0 +1,355 @@
+//! The ERG-guided CBF closed loop (mission.md §4): the agent tracks the governor g through the
+//! prestabilised plant; g moves by `g_{k+1} = g_k + dt·k_g·max(Δ_k, 0)·u_g,k` with u_g from the
+//! governor QP.
+
+use crate::check::typed::Matrix;
+use crate::compile::{Program, TaskKind};
+use crate::sim::qp::{AnySolver, QpProblem, QpSolution, QpSolver, QpStatus};
+use crate::sim::trace::{EventKind, Trace};
+
+/// `out = M v` for a row-major matrix.
+#[inline]
+pub(crate) fn matvec(m: &Matrix, v: &[f64], out: &mut [f64]) {
+    for (i, o) in out.iter_mut().enumerate().take(m.rows) {
+        let row = &m.data[i * m.cols..(i + 1) * m.cols];
+        *o = row.iter().zip(v).map(|(a, b)| a * b).sum();
+    }
+}
+
+/// `out += M v`.
+#[inline]
+fn matvec_add(m: &Matrix, v: &[f64], out: &mut [f64]) {
+    for (i, o) in out.iter_mut().enumerate().take(m.rows) {
+        let row = &m.data[i * m.cols..(i + 1) * m.cols];
+        *o += row.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+    }
+}
+
+/// Tolerance for window ends, as the monitor's.
+fn within(t: f64, lo: f64, hi: f64) -> bool {
+    let tol = 1e-9 * t.abs().max(1.0);
+    t >= lo - tol && t <= hi + tol
+}
+
+/// The quantities of one control step (also what the tuner differentiates).
+#[derive(Clone, Debug, Default)]
+pub struct StepRecord {
+    /// Δ.
+    pub dsm: f64,
+    /// V.
+    pub v: f64,
+    /// Smooth-min task barrier (+∞ when no task is active).
+    pub barrier: f64,
+    /// d_s.
+    pub governor_clearance: f64,
+    /// Slack.
+    pub slack: f64,
+    /// QP status.
+    pub status: QpStatus,
+}
+
+/// Simulates the ERG-guided CBF closed loop of `program` over its horizon.
+///
+/// Guarantees: never panics on a compiled program; every sample of the returned trace is
+/// finite up to `stopped_early`; every Δ < 0, slack > 0, QP failure, collision and non-finite
+/// number is recorded as an [`crate::sim::trace::Event`].
+pub fn simulate(program: &Program) -> Trace {
+    Simulator::new(program).run()
+}
+
+/// The closed loop with all its buffers preallocated (no allocation per step).
+pub struct Simulator<'a> {
+    prog: &'a Program,
+    solver: AnySolver,
+    qp: QpProblem,
+    sol: QpSolution,
+    x: Vec<f64>,
+    x_next: Vec<f64>,
+    g: Vec<f64>,
+    y: Vec<f64>,
+    e: Vec<f64>,
+    xbar: Vec<f64>,
+    pe: Vec<f64>,
+    u: Vec<f64>,
+    ubar: Vec<f64>,
+    grad_ds: Vec<f64>,
+    grad_b: Vec<f64>,
+    row: Vec<f64>,
+    obstacle_sd: Vec<f64>,
+    obstacle_grad: Vec<f64>,
+    task_active: Vec<bool>,
+    task_b: Vec<f64>,
+    task_grad: Vec<f64>,
+}
+
+impl<'a> Simulator<'a> {
+    /// Buffers for `program`.
+    pub fn new(prog: &'a Program) -> Self {
+        let pl = &prog.plant;
+        let (n, m, p) = (pl.n, pl.m, pl.p);
+        let nz = p + 1;
+        let mut qp = QpProblem::with_capacity(nz, prog.obstacles.len() + 1);
+        qp.lo = vec![-prog.governor.u_max; nz];
+        qp.hi = vec![prog.governor.u_max; nz];
+        qp.lo[p] = 0.0;
+        qp.hi[p] = f64::INFINITY;
+        Simulator {
+            prog,
+            solver: AnySolver::new(prog.governor.solver),
+            qp,
+            sol: QpSolution::with_capacity(nz, prog.obstacles.len() + 1),
+            x: pl.x0.clone(),
+            x_next: vec![0.0; n],
+            g: pl.g0.clone(),
+            y: vec![0.0; p],
+            e: vec![0.0; n],
+            xbar: vec![0.0; n],
+            pe: vec![0.0; n],
+            u: vec![0.0; m],
+            ubar: vec![0.0; m],
+            grad_ds: vec![0.0; p],
+            grad_b: vec![0.0; p],
+            row: vec![0.0; nz],
+            obstacle_sd: vec![0.0; prog.obstacles.len()],
+            obstacle_grad: vec![0.0; prog.obstacles.len() * p],
+            task_active: vec![true; prog.tasks.len()],
+            task_b: vec![0.0; prog.tasks.len()],
+            task_grad: vec![0.0; prog.tasks.len() * p],
+        }
+    }
+
+    /// Runs the whole horizon.
+    pub fn run(mut self) -> Trace {
+        let prog = self.prog;
+        let pl = &prog.plant;
+        let steps = prog.simulate.steps;
+        let samples = steps + 1;
+        let mut trace = Trace {
+            t: Vec::with_capacity(samples),
+            y: vec![Vec::with_capacity(samples); pl.p],
+            g: vec![Vec::with_capacity(samples); pl.p],
+            x: vec![Vec::with_capacity(samples); pl.n],
+            u_g: vec![Vec::with_capacity(samples); pl.p],
+            u: vec![Vec::with_capacity(samples); pl.m],
+            dsm: Vec::with_capacity(samples),
+            v: Vec::with_capacity(samples),
+            task_barrier: Vec::with_capacity(samples),
+            governor_clearance: Vec::with_capacity(samples),
+            clearance: vec![Vec::with_capacity(samples); prog.obstacles.len()],
+            slack: Vec::with_capacity(samples),
+            qp_status: Vec::with_capacity(samples),
+            active_tasks: Vec::with_capacity(samples),
+            events: Vec::new(),
+            stopped_early: false,
+        };
+        for k in 0..samples {
+            let t = k as f64 * prog.simulate.dt;
+            let rec = self.step(t, &mut trace);
+            if rec.is_none() {
+                trace.stopped_early = true;
+                break;
+            }
+            if k + 1 < samples {
+                self.advance(rec.as_ref().map_or(0.0, |r| r.dsm));
+            }
+        }
+        trace
+    }
+
+    /// Computes the control at sample time `t` from the current (x, g), records the sample, and
+    /// leaves u_g in `self.sol.z`. Returns `None` (after recording the event) when a number is
+    /// not finite.
+    fn step(&mut self, t: f64, trace: &mut Trace) -> Option<StepRecord> {
+        let prog = self.prog;
+        let pl = &prog.plant;
+        let gov = &prog.governor;
+        let p = pl.p;
+        if self.x.iter().chain(&self.g).any(|v| !v.is_finite()) {
+            trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, "state");
+            return None;
+        }
+        // Output, tracking error and Lyapunov energy.
+        matvec(&pl.c, &self.x, &mut self.y);
+        matvec(&pl.mx, &self.g, &mut self.xbar);
+        for i in 0..pl.n {
+            self.e[i] = self.x[i] - self.xbar[i];
+        }
+        matvec(&pl.p_matrix, &self.e, &mut self.pe);
+        let v: f64 = self.e.iter().zip(&self.pe).map(|(a, b)| a * b).sum();
+        // Agent input u = K e + ū_g.
+        matvec(&pl.mu, &self.g, &mut self.ubar);
+        matvec(&pl.k, &self.e, &mut self.u);
+        for i in 0..pl.m {
+            self.u[i] += self.ubar[i];
+        }
+
+        // Obstacles: governor barriers, nearest distance d_s, agent clearance.
+        let mut d_s = f64::INFINITY;
+        let mut nearest = usize::MAX;
+        for (j, ob) in prog.obstacles.iter().enumerate() {
+            let grad = &mut self.obstacle_grad[j * p..(j + 1) * p];
+            let sd = ob.shape.signed_distance_grad(&self.g, Some(grad)) - ob.inflation;
+            self.obstacle_sd[j] = sd;
+            if sd < d_s {
+                d_s = sd;
+                nearest = j;
+            }
+            let c = ob.shape.signed_distance(&self.y) - ob.inflation;
+            trace.clearance[j].push(c);
+            if c < 0.0 {
+                trace.event(EventKind::Collision, t, c, |a, b| a < b, &ob.name);
+            }
+        }
+        if nearest != usize::MAX {
+            self.grad_ds.copy_from_slice(&self.obstacle_grad[nearest * p..(nearest + 1) * p]);
+            if d_s < 0.0 {
+                trace.event(EventKind::GovernorInObstacle, t, d_s, |a, b| a < b, &prog.obstacles[nearest].name);
+            }
+        }
+
+        // Dynamic safety margin Δ = min(max(d_s, 0)² − κV, (u_max − |ū_i|)² − K_iP⁻¹K_iᵀ V).
+        let mut dsm = f64::INFINITY;
+        if d_s.is_finite() {
+            dsm = d_s.max(0.0).powi(2) - pl.kappa * v;
+        }
+        if let Some(u_max) = pl.u_max {
+            for (i, ik) in pl.input_kappa.iter().enumerate() {
+                dsm = dsm.min((u_max - self.ubar[i].abs()).max(0.0).powi(2) - ik * v);
+                if self.u[i].abs() > u_max * (1.0 + 1e-9) {
+                    trace.event(EventKind::InputBoundExceeded, t, self.u[i].abs(), |a, b| a > b, "");
+                }
+            }
+        }
+        if dsm == f64::INFINITY {
+            // No obstacle and no input bound: nothing limits the governor's speed but u_max.
+            dsm = 1.0;
+        }
+        if dsm < 0.0 {
+            trace.event(EventKind::DsmNegative, t, dsm, |a, b| a < b, "");
+        }
+
+        // Task barriers and their smooth minimum b = −(1/η) ln Σ exp(−η b_i).
+        let mut b_min = f64::INFINITY;
+        let mut active = 0u32;
+        for (i, task) in prog.tasks.iter().enumerate() {
+            if self.task_active[i] && t > task.active_until + 1e-9 * t.abs().max(1.0) {
+                self.task_active[i] = false;
+            }
+            if !self.task_active[i] {
+                continue;
+            }
+            // An F is done once the agent satisfies ψ inside its window.
+            if task.kind == TaskKind::Eventually && within(t, task.window.0, task.window.1) && task.h.holds(&self.y) {
+                self.task_active[i] = false;
+                continue;
+            }
+            let grad = &mut self.task_grad[i * p..(i + 1) * p];
+            let h = task.h.eval_grad(&self.g, grad);
+            self.task_b[i] = h - task.funnel.gamma(t);
+            b_min = b_min.min(self.task_b[i]);
+            active += 1;
+        }
+        let eta = prog.eta;
+        let mut barrier = f64::INFINITY;
+        let mut db_dt = 0.0;
+        self.grad_b.iter_mut().for_each(|v| *v = 0.0);
+        if active > 0 {
+            let mut sum = 0.0;
+            for (i, task) in prog.tasks.iter().enumerate() {
+                if self.task_active[i] {
+                    let w = (-eta * (self.task_b[i] - b_min)).exp();
+                    sum += w;
+                    db_dt -= w * task.funnel.gamma_dot(t);
+                    for (gb, tg) in self.grad_b.iter_mut().zip(&self.task_grad[i * p..(i + 1) * p]) {
+                        *gb += w * tg;
+                    }
+                }
+            }
+            barrier = b_min - sum.ln() / eta;
+            db_dt /= sum;
+            self.grad_b.iter_mut().for_each(|v| *v /= sum);
+        }
+
+        // The governor QP in z = (u_g, s).
+        let nz = p + 1;
+        let phi = if d_s.is_finite() { (1.0 - d_s / gov.clearance_range).clamp(0.0, 1.0) } else { 0.0 };
+        let c = gov.clearance * phi;
+        for i in 0..nz {
+            for j in 0..nz {
+                self.qp.h[i * nz + j] = 0.0;
+            }
+        }
+        for i in 0..p {
+            for j in 0..p {
+                let id = if i == j { 1.0 } else { 0.0 };
+                self.qp.h[i * nz + j] = id - c * self.grad_ds[i] * self.grad_ds[j];
+            }
+            self.qp.q[i] = -c * d_s.max(0.0) * self.grad_ds[i];
+        }
+        self.qp.h[p * nz + p] = 2.0 * gov.slack_weight;
+        self.qp.q[p] = 0.0;
+        self.qp.clear_rows();
+        for j in 0..prog.obstacles.len() {
+            self.row[..p].copy_from_slice(&self.obstacle_grad[j * p..(j + 1) * p]);
+            self.row[p] = 0.0;
+            self.qp.push_row(&self.row, -gov.alpha * self.obstacle_sd[j]);
+        }
+        let scale = gov.gain * dsm.max(0.0);
+        if active > 0 {
+            for i in 0..p {
+                self.row[i] = scale * self.grad_b[i];
+            }
+            self.row[p] = 1.0;
+            self.qp.push_row(&self.row, -gov.alpha * barrier - db_dt);
+        }
+        let status = self.solver.solve(&self.qp, &mut self.sol);
+        let (slack, solved) = if status.is_solved() { (self.sol.z[p], true) } else { (0.0, false) };
+        if !solved {
+            trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &format!("{status:?}"));
+            self.sol.z.clear();
+            self.sol.z.resize(nz, 0.0);
+        }
+        if slack > 1e-9 {
+            trace.event(EventKind::SlackUsed, t, slack, |a, b| a > b, "");
+        }
+        if !(dsm.is_finite() && v.is_finite() && self.sol.z.iter().all(|z| z.is_finite())) {
+            trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, "control step");
+            return None;
+        }
+
+        // Record the sample.
+        trace.t.push(t);
+        for i in 0..p {
+            trace.y[i].push(self.y[i]);
+            trace.g[i].push(self.g[i]);
+            trace.u_g[i].push(self.sol.z[i]);
+        }
+        for i in 0..pl.n {
+            trace.x[i].push(self.x[i]);
+        }
+        for i in 0..pl.m {
+            trace.u[i].push(self.u[i]);
+        }
+        trace.dsm.push(dsm);
+        trace.v.push(v);
+        trace.task_barrier.push(barrier);
+        trace.governor_clearance.push(d_s);
+        trace.slack.push(slack);
+        trace.qp_status.push(status);
+        trace.active_tasks.push(active);
+        Some(StepRecord { dsm, v, barrier, governor_clearance: d_s, slack, status })
+    }
+
+    /// Integrates one step exactly (g held) and moves the governor.
+    fn advance(&mut self, dsm: f64) {
+        let prog = self.prog;
+        let pl = &prog.plant;
+        matvec(&pl.phi, &self.x, &mut self.x_next);
+        matvec_add(&pl.gamma, &self.g, &mut self.x_next);
+        std::mem::swap(&mut self.x, &mut self.x_next);
+        let scale = prog.simulate.dt * prog.governor.gain * dsm.max(0.0);
+        for i in 0..pl.p {
+            self.g[i] += scale * self.sol.z[i];
+        }
+    }
+}

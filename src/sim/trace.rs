@@ -1,0 +1,122 @@
+//! The recorded run: one row per sample, stored by column.
+
+use serde::Serialize;
+
+use crate::sim::qp::QpStatus;
+
+/// A run-time problem, aggregated over the run (E05xx). Recorded, never absorbed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// Δ < 0 at a sample (E0501): the dynamic safety margin was lost.
+    DsmNegative,
+    /// The task constraint needed slack (E0502): the task was relaxed.
+    SlackUsed,
+    /// The governor QP was not solved (E0503); g was held.
+    QpFailed,
+    /// A non-finite number in the state or the QP data (E0504); the run stopped.
+    NonFinite,
+    /// The agent's clearance to an obstacle was negative (E0505).
+    Collision,
+    /// The governor was inside an obstacle (E0506).
+    GovernorInObstacle,
+    /// The agent input exceeded the declared bound `u_max` (E0507).
+    InputBoundExceeded,
+}
+
+/// One kind of event: when it first and last happened, how often, and its worst value.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Event {
+    /// What happened.
+    pub kind: EventKind,
+    /// Time of the first occurrence.
+    pub first_time: f64,
+    /// Time of the last occurrence.
+    pub last_time: f64,
+    /// Number of samples at which it happened.
+    pub count: usize,
+    /// The worst value (most negative Δ or clearance, largest slack, largest |u|, …).
+    pub worst: f64,
+    /// Time of the worst value.
+    pub worst_time: f64,
+    /// A detail (the QP status, the obstacle's name, …).
+    pub detail: String,
+}
+
+/// The trace of a run. Every column has one entry per sample; sample k is at `t[k]`.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Trace {
+    /// Sample times.
+    pub t: Vec<f64>,
+    /// Agent output y = Cx, one column per component.
+    pub y: Vec<Vec<f64>>,
+    /// Governor g, one column per component.
+    pub g: Vec<Vec<f64>>,
+    /// Plant state x, one column per component.
+    pub x: Vec<Vec<f64>>,
+    /// Governor direction u_g from the QP, one column per component.
+    pub u_g: Vec<Vec<f64>>,
+    /// Agent input u = K(x − x̄_g) + ū_g, one column per input.
+    pub u: Vec<Vec<f64>>,
+    /// Dynamic safety margin Δ.
+    pub dsm: Vec<f64>,
+    /// Lyapunov energy V = (x − x̄_g)ᵀ P (x − x̄_g).
+    pub v: Vec<f64>,
+    /// Smooth-min task barrier b(g, t) over the active tasks (+∞ when none is active).
+    pub task_barrier: Vec<f64>,
+    /// Distance d_s of the governor to the nearest (inflated) obstacle.
+    pub governor_clearance: Vec<f64>,
+    /// Agent clearance to each obstacle (signed distance minus inflation), one column each.
+    pub clearance: Vec<Vec<f64>>,
+    /// Task slack s.
+    pub slack: Vec<f64>,
+    /// Governor QP status.
+    pub qp_status: Vec<QpStatus>,
+    /// Number of active task barriers.
+    pub active_tasks: Vec<u32>,
+    /// Aggregated run-time events.
+    pub events: Vec<Event>,
+    /// Whether the run stopped early (a non-finite number).
+    pub stopped_early: bool,
+}
+
+impl Trace {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether the trace has no samples.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Records an occurrence of `kind` at `time` with `value`; `worse(a, b)` says whether `a`
+    /// is worse than `b`.
+    pub(crate) fn event(&mut self, kind: EventKind, time: f64, value: f64, worse: fn(f64, f64) -> bool, detail: &str) {
+        match self.events.iter_mut().find(|e| e.kind == kind) {
+            Some(e) => {
+                e.count += 1;
+                e.last_time = time;
+                if worse(value, e.worst) {
+                    e.worst = value;
+                    e.worst_time = time;
+                }
+            }
+            None => self.events.push(Event {
+                kind,
+                first_time: time,
+                last_time: time,
+                count: 1,
+                worst: value,
+                worst_time: time,
+                detail: detail.to_string(),
+            }),
+        }
+    }
+
+    /// The event of `kind`, if it happened.
+    pub fn find(&self, kind: EventKind) -> Option<&Event> {
+        self.events.iter().find(|e| e.kind == kind)
+    }
+}
