@@ -3,4 +3,5 @@
 
 pub mod check;
 pub mod geometry;
+pub mod monitor;
 pub mod span;

@@ -1,0 +1,770 @@
+//! Hand-computed cases for every operator, and the property test against the reference.
+
+use proptest::prelude::*;
+
+use super::*;
+use crate::check::typed::{
+    Affine, CmpOp, FormulaNode, Governor, Interval, Kind, Mission, Signal, Simulate,
+};
+use crate::geometry::Shape;
+use crate::span::Span;
+
+const INF: f64 = f64::INFINITY;
+
+/// Builds formula arenas by hand (the parser is not ours).
+#[derive(Default)]
+struct Builder {
+    formulas: Formulas,
+}
+
+impl Builder {
+    fn push(&mut self, op: Op) -> FormulaId {
+        let span = Span::new(0, self.formulas.nodes.len(), self.formulas.nodes.len() + 1);
+        self.formulas.push(FormulaNode {
+            op,
+            kind: Kind::MonitorOnly,
+            span,
+        })
+    }
+    /// `signal op c`.
+    fn cmp(&mut self, signal: usize, op: CmpOp, c: f64) -> FormulaId {
+        self.push(Op::Compare {
+            diff: Affine {
+                terms: vec![(signal, 1.0)],
+                constant: -c,
+            },
+            op,
+        })
+    }
+    fn gt(&mut self, signal: usize, c: f64) -> FormulaId {
+        self.cmp(signal, CmpOp::Gt, c)
+    }
+    fn always(&mut self, lo: f64, hi: f64, body: FormulaId) -> FormulaId {
+        self.push(Op::Always {
+            interval: Interval { lo, hi },
+            body,
+        })
+    }
+    fn eventually(&mut self, lo: f64, hi: f64, body: FormulaId) -> FormulaId {
+        self.push(Op::Eventually {
+            interval: Interval { lo, hi },
+            body,
+            deadline: None,
+        })
+    }
+    fn until(&mut self, lo: f64, hi: f64, lhs: FormulaId, rhs: FormulaId) -> FormulaId {
+        self.push(Op::Until {
+            interval: Interval { lo, hi },
+            lhs,
+            rhs,
+            deadline: None,
+        })
+    }
+}
+
+fn region(name: &str, shape: Shape) -> Region {
+    Region {
+        name: name.into(),
+        obstacle: false,
+        shape,
+        span: Span::default(),
+        name_span: Span::default(),
+    }
+}
+
+/// A monitor-only mission over the given signals (position: the first two, if there are two).
+fn mission(formulas: Formulas, spec: FormulaId, signals: &[&str], regions: Vec<Region>) -> Mission {
+    Mission {
+        name: "test".into(),
+        plant: None,
+        governor: Governor::default(),
+        hocbf: None,
+        simulate: Simulate::default(),
+        tune: None,
+        regions,
+        signals: signals
+            .iter()
+            .map(|s| Signal {
+                name: s.to_string(),
+                span: Span::default(),
+            })
+            .collect(),
+        position: (signals.len() >= 2).then(|| vec![0, 1]),
+        params: vec![],
+        formulas,
+        spec,
+    }
+}
+
+/// Evaluates every node at every sample; returns `(robustness, satisfied)` per node.
+fn full(
+    formulas: &Formulas,
+    regions: &[Region],
+    times: &[f64],
+    columns: &[&[f64]],
+) -> Vec<(Vec<f64>, Vec<bool>)> {
+    let all: Vec<FormulaId> = (0..formulas.nodes.len()).collect();
+    let view = TraceView {
+        times,
+        columns,
+        position: Some(&[0, 1][..columns.len().min(2)]),
+    };
+    let mut ws = Workspace::new();
+    evaluate_nodes(formulas, regions, view, all.len() - 1, &all, &mut ws).unwrap();
+    all.iter()
+        .map(|&id| {
+            (0..times.len())
+                .map(|k| ws.value(id, k).unwrap())
+                .map(|v| (v.robustness, v.satisfied))
+                .unzip()
+        })
+        .collect()
+}
+
+fn grid(n: usize, dt: f64) -> Vec<f64> {
+    (0..n).map(|k| k as f64 * dt).collect()
+}
+
+#[test]
+fn predicates_and_boolean_operators() {
+    let mut b = Builder::default();
+    let gt = b.gt(0, 0.0); // x > 0
+    let ge = b.cmp(0, CmpOp::Ge, 0.0); // x >= 0
+    let lt = b.cmp(0, CmpOp::Lt, 1.0); // x < 1
+    let le = b.cmp(0, CmpOp::Le, 1.0); // x <= 1
+    let not = b.push(Op::Not(gt));
+    let and = b.push(Op::And(vec![ge, le]));
+    let or = b.push(Op::Or(vec![gt, lt]));
+    let implies = b.push(Op::Implies(ge, lt));
+    let t = b.push(Op::True);
+    let f = b.push(Op::False);
+    let x = [1.0, -2.0, 0.0, 3.0];
+    let r = full(&b.formulas, &[], &grid(4, 1.0), &[&x]);
+    assert_eq!(
+        r[gt],
+        (vec![1.0, -2.0, 0.0, 3.0], vec![true, false, false, true])
+    );
+    assert_eq!(
+        r[ge],
+        (vec![1.0, -2.0, 0.0, 3.0], vec![true, false, true, true])
+    );
+    assert_eq!(
+        r[lt],
+        (vec![0.0, 3.0, 1.0, -2.0], vec![false, true, true, false])
+    );
+    assert_eq!(
+        r[le],
+        (vec![0.0, 3.0, 1.0, -2.0], vec![true, true, true, false])
+    );
+    assert_eq!(
+        r[not],
+        (vec![-1.0, 2.0, 0.0, -3.0], vec![false, true, true, false])
+    );
+    assert_eq!(
+        r[and],
+        (vec![0.0, -2.0, 0.0, -2.0], vec![true, false, true, false])
+    );
+    assert_eq!(
+        r[or],
+        (vec![1.0, 3.0, 1.0, 3.0], vec![true, true, true, true])
+    );
+    // max(−ρ(x ≥ 0), ρ(x < 1)): at x = 1 both are 0 and the verdict is ¬⊤ ∨ ⊥ = ⊥.
+    assert_eq!(
+        r[implies],
+        (vec![0.0, 3.0, 1.0, -2.0], vec![false, true, true, false])
+    );
+    assert_eq!(r[t], (vec![INF; 4], vec![true; 4]));
+    assert_eq!(r[f], (vec![-INF; 4], vec![false; 4]));
+}
+
+#[test]
+fn always_and_eventually_include_both_window_ends() {
+    // [0.3, 0.5] over a 0.1 s grid: the window of sample k is {k+3, k+4, k+5}, cut at the end.
+    let a = [4.0, 6.0, 2.0, 1.0, 3.0, 7.0, 5.0, 0.0, 8.0, 9.0];
+    for times in [
+        grid(10, 0.1),
+        (0..10).map(|k| format!("0.{k}").parse().unwrap()).collect(),
+    ] {
+        let mut b = Builder::default();
+        let p = b.gt(0, 0.0);
+        let f = b.eventually(0.3, 0.5, p);
+        let g = b.always(0.3, 0.5, p);
+        let r = full(&b.formulas, &[], &times, &[&a]);
+        assert_eq!(
+            r[f].0,
+            [7.0, 7.0, 7.0, 8.0, 9.0, 9.0, 9.0, -INF, -INF, -INF]
+        );
+        assert_eq!(
+            r[f].1,
+            [true, true, true, true, true, true, true, false, false, false]
+        );
+        assert_eq!(r[g].0, [1.0, 3.0, 0.0, 0.0, 0.0, 8.0, 9.0, INF, INF, INF]);
+        // ρ = 0 at k = 2..4 comes from `a > 0` at a = 0, which does not hold.
+        assert_eq!(
+            r[g].1,
+            [true, true, false, false, false, true, true, true, true, true]
+        );
+    }
+}
+
+#[test]
+fn point_windows_and_unbounded_operators() {
+    let a = [3.0, -1.0, 2.0, 0.5];
+    let mut b = Builder::default();
+    let p = b.gt(0, 0.0);
+    let at = b.eventually(1.0, 1.0, p); // F[1,1]: the next sample on a 1 s grid
+    let g = b.always(0.0, INF, p); // G: until the end of the trace
+    let f = b.eventually(2.0, INF, p);
+    let r = full(&b.formulas, &[], &grid(4, 1.0), &[&a]);
+    assert_eq!(r[at].0, [-1.0, 2.0, 0.5, -INF]);
+    assert_eq!(r[g].0, [-1.0, -1.0, 0.5, 0.5]);
+    assert_eq!(r[f].0, [2.0, 0.5, -INF, -INF]);
+}
+
+#[test]
+fn non_uniform_sampling_uses_times_not_indices() {
+    let times = [0.0, 0.5, 0.7, 2.0, 2.1, 5.0];
+    let a = [9.0, 8.0, 7.0, 1.0, 2.0, 6.0];
+    let mut b = Builder::default();
+    let p = b.gt(0, 0.0);
+    let f = b.eventually(1.0, 2.0, p);
+    let g = b.always(0.0, 1.5, p);
+    let r = full(&b.formulas, &[], &times, &[&a]);
+    // k=0: [1, 2] → {2.0}; k=1: [1.5, 2.5] → {2.0, 2.1}; k=2: [1.7, 2.7] → same; later: empty.
+    assert_eq!(r[f].0, [1.0, 2.0, 2.0, -INF, -INF, -INF]);
+    // k=0: [0, 1.5] → {0, 0.5, 0.7}; k=1: [0.5, 2] → {0.5, 0.7, 2.0}; k=3: [2, 3.5] → {2.0, 2.1}.
+    assert_eq!(r[g].0, [7.0, 1.0, 1.0, 1.0, 2.0, 6.0]);
+}
+
+#[test]
+fn until_requires_the_left_operand_on_the_closed_interval() {
+    let mut b = Builder::default();
+    let phi = b.gt(0, 0.0);
+    let psi = b.gt(1, 0.0);
+    let u = b.until(1.0, 2.0, phi, psi);
+    let times = grid(5, 1.0);
+    // φ fails exactly where ψ first holds: rtamt's [t_k, t_j) would give min(ψ₁, φ₀) = 1 > 0.
+    let p = [1.0, -1.0, 3.0, 3.0, 3.0];
+    let q = [-1.0, 2.0, 5.0, -4.0, -4.0];
+    let r = full(&b.formulas, &[], &times, &[&p, &q]);
+    // k=0: j=1: min(2, 1, −1) = −1; j=2: min(5, 1, −1, 3) = −1.
+    assert_eq!(r[u].0[0], -1.0);
+    assert!(!r[u].1[0]);
+    // k=1: window {2, 3}: j=2: min(5, −1, 3) = −1; j=3: min(−4, …) = −4 → −1.
+    // k=2: window {3, 4}: min(−4, 3, 3) = −4 twice → −4. k=3: {4}: −4. k=4: empty → −∞.
+    assert_eq!(r[u].0, [-1.0, -1.0, -4.0, -4.0, -INF]);
+
+    // A satisfied until with its witness.
+    let p = [1.0, 2.0, 3.0, -1.0, 1.0];
+    let q = [-1.0, -2.0, 0.5, 4.0, 1.0];
+    let mut b = Builder::default();
+    let phi = b.gt(0, 0.0);
+    let psi = b.gt(1, 0.0);
+    let u = b.until(1.0, 3.0, phi, psi);
+    let untimed = b.until(0.0, INF, phi, psi);
+    let r = full(&b.formulas, &[], &times, &[&p, &q]);
+    // k=0: j=1: min(−2, 1, 2) = −2; j=2: min(0.5, 1, 2, 3) = 0.5; j=3: min(4, …, −1) = −1.
+    assert_eq!(r[u].0[0], 0.5);
+    // untimed at k=3: j=3: min(4, −1) = −1; j=4: min(1, −1, 1) = −1 → −1; k=4: min(1, 1) = 1.
+    assert_eq!(r[untimed].0, [0.5, 0.5, 0.5, -1.0, 1.0]);
+    let m = mission(b.formulas.clone(), u, &["p", "q"], vec![]);
+    let trace = TraceColumns {
+        times: times.clone(),
+        columns: vec![p.to_vec(), q.to_vec()],
+        headers: vec![],
+    };
+    let e = evaluate(&m, &trace, &EvalOptions::default()).unwrap();
+    assert_eq!((e.robustness, e.satisfied), (0.5, true));
+    assert_eq!(e.conjuncts[0].kind, ConjunctKind::Until);
+    assert_eq!(e.conjuncts[0].witness_time, Some(2.0));
+}
+
+#[test]
+fn strict_and_non_strict_differ_only_at_zero() {
+    // G[0,1](x >= 0) holds with robustness 0; G[0,1](x > 0) is violated with robustness 0.
+    let x = [0.0, 1.0];
+    let mut b = Builder::default();
+    let ge = b.cmp(0, CmpOp::Ge, 0.0);
+    let gt = b.gt(0, 0.0);
+    let g_ge = b.always(0.0, 1.0, ge);
+    let g_gt = b.always(0.0, 1.0, gt);
+    let f_gt = b.eventually(0.0, 0.0, gt);
+    let not_g_gt = b.push(Op::Not(g_gt));
+    let r = full(&b.formulas, &[], &grid(2, 1.0), &[&x]);
+    assert_eq!((r[g_ge].0[0], r[g_ge].1[0]), (0.0, true));
+    assert_eq!((r[g_gt].0[0], r[g_gt].1[0]), (0.0, false));
+    assert_eq!((r[f_gt].0[0], r[f_gt].1[0]), (0.0, false));
+    assert_eq!((r[not_g_gt].0[0], r[not_g_gt].1[0]), (0.0, true));
+    // Robustness is reported as 0, never −0.
+    assert!(r[not_g_gt].0[0].is_sign_positive());
+}
+
+#[test]
+fn region_predicates() {
+    let regions = vec![
+        region(
+            "disc",
+            Shape::Ball {
+                center: vec![0.0, 0.0],
+                radius: 1.0,
+            },
+        ),
+        region(
+            "box",
+            Shape::Box {
+                lo: vec![0.0, 0.0],
+                hi: vec![2.0, 1.0],
+            },
+        ),
+        region(
+            "tri",
+            Shape::Polygon {
+                vertices: vec![[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]],
+            },
+        ),
+    ];
+    let mut b = Builder::default();
+    let in_disc = b.push(Op::Region {
+        region: 0,
+        negated: false,
+    });
+    let out_disc = b.push(Op::Region {
+        region: 0,
+        negated: true,
+    });
+    let in_box = b.push(Op::Region {
+        region: 1,
+        negated: false,
+    });
+    let in_tri = b.push(Op::Region {
+        region: 2,
+        negated: false,
+    });
+    let x = [0.0, 1.0, 3.0, 0.5];
+    let y = [0.0, 0.0, 4.0, 0.25];
+    let r = full(&b.formulas, &regions, &grid(4, 1.0), &[&x, &y]);
+    // r − ‖p − c‖: 1, 0 (boundary: in holds, out does not), 1 − 5, 1 − √0.3125.
+    assert_eq!(r[in_disc].0[..3], [1.0, 0.0, -4.0]);
+    assert!((r[in_disc].0[3] - (1.0 - 0.3125f64.sqrt())).abs() < 1e-15);
+    assert_eq!(r[in_disc].1, [true, true, false, true]);
+    assert_eq!(r[out_disc].0[..3], [-1.0, 0.0, 4.0]);
+    assert_eq!(r[out_disc].1, [false, false, true, false]);
+    // Box [0,2]×[0,1]: corner (0,0) and edge (1,0) are on the boundary; (3,4) is √(1+9) away.
+    assert_eq!(r[in_box].0[..2], [0.0, 0.0]);
+    assert!((r[in_box].0[2] + 10f64.sqrt()).abs() < 1e-15);
+    assert_eq!(r[in_box].0[3], 0.25);
+    assert_eq!(r[in_tri].0[3], 0.25);
+    assert_eq!(r[in_tri].1, [true, true, false, true]);
+}
+
+#[test]
+fn mission_evaluation_reports_conjuncts_witnesses_and_signals() {
+    let mut b = Builder::default();
+    let r1 = b.gt(0, 0.0);
+    let reach = b.eventually(1.0, 3.0, r1);
+    let r2 = b.gt(1, 0.0);
+    let safe = b.always(0.0, INF, r2);
+    let never = b.eventually(0.0, 1.0, r2);
+    let never = b.push(Op::Not(never));
+    let spec = b.push(Op::And(vec![reach, safe, never]));
+    let m = mission(b.formulas, spec, &["a", "b"], vec![]);
+    let trace = parse_trace(
+        "time,a,b\n0,-1,1\n1,-1,2\n2,0.5,3\n3,2,4\n4,9,5\n",
+        &[("a", &[]), ("b", &[])],
+    )
+    .unwrap();
+    let e = evaluate(
+        &m,
+        &trace,
+        &EvalOptions {
+            signals: vec![reach],
+        },
+    )
+    .unwrap();
+    assert_eq!(e.start_time, 0.0);
+    assert_eq!(e.samples, 5);
+    assert_eq!((e.robustness, e.satisfied), (-2.0, false));
+    let c = &e.conjuncts;
+    assert_eq!(c.len(), 3);
+    assert_eq!(
+        (c[0].kind, c[0].robustness, c[0].witness_time),
+        (ConjunctKind::Eventually, 2.0, Some(2.0))
+    );
+    assert_eq!(
+        (c[1].kind, c[1].robustness, c[1].witness_time),
+        (ConjunctKind::Always, 1.0, None)
+    );
+    assert_eq!(
+        (c[2].kind, c[2].robustness, c[2].satisfied),
+        (ConjunctKind::Other, -2.0, false)
+    );
+    assert_eq!(e.signals[0].robustness, [2.0, 9.0, 9.0, 9.0, -INF]);
+    let json = serde_json::to_value(&e).unwrap();
+    assert_eq!(json["signals"][0]["robustness"][4], "-inf");
+    assert_eq!(json["conjuncts"][0]["witness_time"], 2.0);
+}
+
+#[test]
+fn only_reachable_nodes_are_evaluated_and_shared_nodes_once() {
+    let mut b = Builder::default();
+    let missing = b.gt(7, 0.0); // column 7 does not exist, but nothing reaches this node
+    let p = b.gt(0, 0.0);
+    let f = b.eventually(0.0, 1.0, p);
+    let g = b.always(0.0, 1.0, p);
+    let root = b.push(Op::Or(vec![f, g]));
+    let x = [1.0, 2.0, 3.0, 4.0, 5.0];
+    let times = grid(5, 1.0);
+    let view = TraceView {
+        times: &times,
+        columns: &[&x],
+        position: None,
+    };
+    let mut ws = Workspace::new();
+    evaluate_nodes(&b.formulas, &[], view, root, &[], &mut ws).unwrap();
+    assert_eq!(ws.evaluated(missing), None);
+    assert_eq!(ws.evaluated(root), Some(0..1));
+    assert_eq!(ws.evaluated(p), Some(0..2));
+    assert_eq!(ws.value(root, 0).unwrap().robustness, 2.0);
+    assert_eq!(ws.value(root, 1), None);
+    assert_eq!(
+        evaluate_nodes(&b.formulas, &[], view, missing, &[], &mut ws),
+        Err(EvalError::MissingColumn {
+            node: missing,
+            signal: 7
+        })
+    );
+}
+
+#[test]
+fn evaluation_errors() {
+    let mut b = Builder::default();
+    let p = b.gt(0, 0.0);
+    let inside = b.push(Op::Region {
+        region: 0,
+        negated: false,
+    });
+    let x = [1.0, 2.0];
+    let times = [0.0, 1.0];
+    let view = TraceView {
+        times: &times,
+        columns: &[&x],
+        position: None,
+    };
+    let mut ws = Workspace::new();
+    let eval = |view: TraceView<'_>, root, ws: &mut Workspace| {
+        evaluate_nodes(&b.formulas, &[], view, root, &[], ws)
+    };
+    assert_eq!(
+        eval(
+            TraceView {
+                times: &[],
+                columns: &[],
+                position: None
+            },
+            p,
+            &mut ws
+        ),
+        Err(EvalError::EmptyTrace)
+    );
+    assert_eq!(
+        eval(
+            TraceView {
+                times: &[0.0, 0.0],
+                ..view
+            },
+            p,
+            &mut ws
+        ),
+        Err(EvalError::TimeNotIncreasing { sample: 1 })
+    );
+    assert_eq!(
+        eval(
+            TraceView {
+                times: &[0.0, f64::NAN],
+                ..view
+            },
+            p,
+            &mut ws
+        ),
+        Err(EvalError::NonFiniteTime { sample: 1 })
+    );
+    assert_eq!(
+        eval(
+            TraceView {
+                columns: &[&x[..1]],
+                ..view
+            },
+            p,
+            &mut ws
+        ),
+        Err(EvalError::ColumnLength {
+            column: 0,
+            expected: 2,
+            found: 1
+        })
+    );
+    assert_eq!(
+        eval(view, inside, &mut ws),
+        Err(EvalError::NoPosition { node: inside })
+    );
+    assert_eq!(
+        eval(view, 9, &mut ws),
+        Err(EvalError::UnknownNode { node: 9 })
+    );
+    let nan = [1.0, f64::NAN];
+    assert_eq!(
+        eval(
+            TraceView {
+                columns: &[&nan],
+                ..view
+            },
+            b.formulas.nodes.len() - 2,
+            &mut ws
+        )
+        .ok(),
+        Some(())
+    );
+    let mut bad = Builder::default();
+    bad.push(Op::True);
+    bad.push(Op::Not(1));
+    assert_eq!(
+        evaluate_nodes(&bad.formulas, &[], view, 1, &[], &mut ws),
+        Err(EvalError::MalformedArena { node: 1, child: 1 })
+    );
+    let mut b = Builder::default();
+    let p = b.gt(0, 0.0);
+    let g = b.always(0.0, 1.0, p);
+    assert_eq!(
+        evaluate_nodes(
+            &b.formulas,
+            &[],
+            TraceView {
+                columns: &[&nan],
+                ..view
+            },
+            g,
+            &[],
+            &mut ws
+        ),
+        Err(EvalError::NotANumber { node: p, sample: 1 })
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Property test: the fast evaluator equals the reference evaluator.
+
+/// One random node: an operator choice and raw numbers, turned into an `Op` given the number
+/// of nodes before it (children are chosen among them, so nodes can be shared).
+#[derive(Clone, Debug)]
+struct RandomNode {
+    op: u8,
+    children: [usize; 3],
+    signal: usize,
+    coefficient: f64,
+    constant: f64,
+    two_terms: bool,
+    interval: Interval,
+}
+
+fn random_node() -> impl Strategy<Value = RandomNode> {
+    let lo = prop::sample::select(vec![0.0, 0.0, 0.1, 0.2, 0.3, 0.5, 1.0, 1.7]);
+    let width = prop::sample::select(vec![0.0, 0.0, 0.1, 0.2, 0.5, 1.0, 2.5, INF, INF]);
+    (
+        0u8..14,
+        prop::array::uniform3(0usize..1000),
+        0usize..3,
+        prop::sample::select(vec![1.0, -1.0, 0.5, 2.0]),
+        prop::sample::select(vec![-1.0, -0.5, 0.0, 0.0, 0.5, 1.0]),
+        prop::bool::weighted(0.2),
+        lo,
+        width,
+    )
+        .prop_map(
+            |(op, children, signal, coefficient, constant, two_terms, lo, width)| RandomNode {
+                op,
+                children,
+                signal,
+                coefficient,
+                constant,
+                two_terms,
+                interval: Interval { lo, hi: lo + width },
+            },
+        )
+}
+
+fn build(nodes: &[RandomNode]) -> Formulas {
+    let mut formulas = Formulas::default();
+    for (i, node) in nodes.iter().enumerate() {
+        let [a, b, c] = node.children.map(|c| if i == 0 { 0 } else { c % i });
+        let op = match if i == 0 { node.op % 5 } else { node.op } {
+            0 => Op::True,
+            1 => Op::False,
+            2 | 3 => {
+                let mut terms = vec![(node.signal, node.coefficient)];
+                if node.two_terms {
+                    terms.push(((node.signal + 1) % 3, -1.0));
+                    terms.sort_by_key(|t| t.0);
+                }
+                let op = [CmpOp::Lt, CmpOp::Le, CmpOp::Gt, CmpOp::Ge][a % 4];
+                Op::Compare {
+                    diff: Affine {
+                        terms,
+                        constant: node.constant,
+                    },
+                    op,
+                }
+            }
+            4 => Op::Region {
+                region: a % 3,
+                negated: b % 2 == 0,
+            },
+            5 => Op::Not(a),
+            6 => Op::And(if c % 3 == 0 {
+                vec![a, b, c]
+            } else {
+                vec![a, b]
+            }),
+            7 => Op::Or(if c % 3 == 0 {
+                vec![a, b, c]
+            } else {
+                vec![a, b]
+            }),
+            8 => Op::Implies(a, b),
+            9 => Op::Always {
+                interval: node.interval,
+                body: a,
+            },
+            10 | 11 => Op::Eventually {
+                interval: node.interval,
+                body: a,
+                deadline: None,
+            },
+            _ => Op::Until {
+                interval: node.interval,
+                lhs: a,
+                rhs: b,
+                deadline: None,
+            },
+        };
+        formulas.push(FormulaNode {
+            op,
+            kind: Kind::MonitorOnly,
+            span: Span::default(),
+        });
+    }
+    formulas
+}
+
+/// Random traces: strictly increasing, non-uniform times (sometimes an exact decimal grid), and
+/// values on a half-integer grid so that predicates hit exactly zero often.
+fn random_trace() -> impl Strategy<Value = (Vec<f64>, [Vec<f64>; 3])> {
+    (1usize..40).prop_flat_map(|n| {
+        let steps = prop::collection::vec(
+            prop::sample::select(vec![0.1, 0.1, 0.1, 0.05, 0.3, 0.01, 0.7, 2e-10]),
+            n,
+        );
+        let start = prop::sample::select(vec![0.0, 0.0, -1.0, 3.7, 100.0]);
+        let decimal = prop::bool::weighted(0.3);
+        let values = prop::collection::vec(-4i32..=4, n)
+            .prop_map(|v| v.into_iter().map(|x| x as f64 / 2.0).collect());
+        (
+            steps,
+            start,
+            decimal,
+            [values.clone(), values.clone(), values],
+        )
+            .prop_map(|(steps, start, decimal, columns)| {
+                let times = if decimal {
+                    (0..steps.len())
+                        .map(|k| format!("{:.1}", start + k as f64 / 10.0).parse().unwrap())
+                        .collect()
+                } else {
+                    let mut t = start;
+                    steps
+                        .iter()
+                        .map(|dt| {
+                            let now = t;
+                            t += dt;
+                            now
+                        })
+                        .collect()
+                };
+                (times, columns)
+            })
+    })
+}
+
+fn regions() -> Vec<Region> {
+    vec![
+        region(
+            "disc",
+            Shape::Ball {
+                center: vec![0.0, 0.0],
+                radius: 1.0,
+            },
+        ),
+        region(
+            "box",
+            Shape::Box {
+                lo: vec![-1.0, -1.0],
+                hi: vec![1.0, 0.5],
+            },
+        ),
+        region(
+            "tri",
+            Shape::Polygon {
+                vertices: vec![[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]],
+            },
+        ),
+    ]
+}
+
+fn same(fast: Verdict, rho: f64, sat: bool) -> bool {
+    (fast.robustness == rho || (fast.robustness - rho).abs() <= 1e-12) && fast.satisfied == sat
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn fast_evaluator_equals_the_definition(
+        nodes in prop::collection::vec(random_node(), 1..14),
+        (times, columns) in random_trace(),
+        partial in 0usize..1000,
+    ) {
+        let formulas = build(&nodes);
+        let regions = regions();
+        let slices: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+        let view = TraceView { times: &times, columns: &slices, position: Some(&[0, 1]) };
+        let reference = naive::evaluate(&formulas, &regions, view);
+        let count = formulas.nodes.len();
+        let root = count - 1;
+        let all: Vec<FormulaId> = (0..count).collect();
+        let mut ws = Workspace::new();
+        // Root only, a random node in full, then everything — reusing one workspace.
+        for full in [vec![], vec![partial % count], all] {
+            evaluate_nodes(&formulas, &regions, view, root, &full, &mut ws).unwrap();
+            for id in 0..count {
+                let Some(range) = ws.evaluated(id) else { continue };
+                prop_assert!(range.end <= times.len());
+                for k in range {
+                    let fast = ws.value(id, k).unwrap();
+                    prop_assert!(
+                        same(fast, reference.robustness[id][k], reference.satisfied[id][k]),
+                        "node {id} ({:?}) at sample {k}: fast {fast:?}, reference ({}, {})",
+                        formulas.nodes[id].op, reference.robustness[id][k], reference.satisfied[id][k]
+                    );
+                    prop_assert_eq!(
+                        ws.first_witness(&formulas, &times, id, k),
+                        naive::first_witness(&formulas, &reference, &times, id, k),
+                        "witness of node {} at {}", id, k
+                    );
+                }
+            }
+            prop_assert!(ws.evaluated(root).is_some_and(|r| r.start == 0));
+            for &id in &full {
+                prop_assert_eq!(ws.evaluated(id), Some(0..times.len()));
+            }
+        }
+    }
+}

@@ -1,0 +1,591 @@
+//! Reading a recorded trace from CSV text (the library does no IO: the caller passes the text).
+//!
+//! Format: a header row, then one row per sample. The time column is named `time` or `t`; the
+//! other wanted columns are found by signal name or one of its aliases; extra columns are
+//! ignored (not even parsed). Cells are separated by `,`; whitespace around a cell is ignored,
+//! and a header cell may be wrapped in double quotes. A UTF-8 byte-order mark, CRLF line ends
+//! and blank lines (anywhere, including trailing ones) are accepted. Every number must be
+//! finite, and times must increase strictly.
+
+use serde::Serialize;
+
+/// Where something is in the CSV text.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct CsvLocation {
+    /// 1-based line number (blank lines count).
+    pub line: usize,
+    /// 1-based CSV column (field) number in that line.
+    pub column: usize,
+    /// Byte offset of the start of the cell (or other element) in the CSV text.
+    pub start: usize,
+    /// Byte offset one past its end (`start == end` for a missing cell, placed at line end).
+    pub end: usize,
+}
+
+/// A malformed trace. Each variant carries everything a diagnostic needs: where (line,
+/// column, byte range), the offending text and what was expected.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "error", rename_all = "snake_case")]
+pub enum TraceError {
+    /// The text has no header row (empty, or only blank lines and a byte-order mark).
+    Empty,
+    /// The header has no column named `time` or `t`.
+    MissingTimeColumn {
+        /// The whole header line (`column` is 1).
+        header: CsvLocation,
+        /// The header's column names.
+        columns: Vec<String>,
+    },
+    /// More than one header column could be the time column (`time` and `t`, or a repeat).
+    AmbiguousTimeColumn {
+        /// The first candidate.
+        first: CsvLocation,
+        /// Another candidate.
+        second: CsvLocation,
+    },
+    /// No header column is named after a wanted signal or any of its aliases.
+    MissingSignal {
+        /// The signal's name.
+        signal: String,
+        /// The aliases that were also accepted.
+        aliases: Vec<String>,
+        /// The whole header line (`column` is 1).
+        header: CsvLocation,
+        /// The header's column names.
+        columns: Vec<String>,
+    },
+    /// Two header columns have the name chosen for a signal.
+    DuplicateColumn {
+        /// The repeated name.
+        name: String,
+        /// The first column with it.
+        first: CsvLocation,
+        /// The second column with it.
+        second: CsvLocation,
+    },
+    /// The header is followed by no data row.
+    NoSamples {
+        /// The header line (`column` is 1).
+        header: CsvLocation,
+    },
+    /// A data row has a different number of cells from the header.
+    WrongCellCount {
+        /// For too few cells: an empty range at the end of the line, `column` the first missing
+        /// column; for too many: the first extra cell.
+        location: CsvLocation,
+        /// The header's number of cells.
+        expected: usize,
+        /// The row's number of cells.
+        found: usize,
+    },
+    /// A cell that should hold a number is empty.
+    EmptyCell {
+        /// The cell.
+        location: CsvLocation,
+        /// The column's header name.
+        column_name: String,
+    },
+    /// A cell that should hold a number does not parse as a decimal floating-point number.
+    NotANumber {
+        /// The cell (trimmed).
+        location: CsvLocation,
+        /// The cell's text (trimmed).
+        text: String,
+        /// The column's header name.
+        column_name: String,
+    },
+    /// A cell holds NaN or an infinity (written, or a literal that overflows `f64`).
+    NonFinite {
+        /// The cell (trimmed).
+        location: CsvLocation,
+        /// The cell's text (trimmed).
+        text: String,
+        /// The column's header name.
+        column_name: String,
+    },
+    /// A time is not greater than the previous row's.
+    TimeNotIncreasing {
+        /// The time cell (trimmed).
+        location: CsvLocation,
+        /// The cell's text.
+        text: String,
+        /// Its value.
+        value: f64,
+        /// The previous row's time.
+        previous: f64,
+        /// The previous row's line.
+        previous_line: usize,
+    },
+}
+
+/// The columns of a parsed trace.
+///
+/// Invariant: `times` is non-empty, finite and strictly increasing; `columns[i]` (the signal
+/// `wanted[i]` of [`parse_trace`]) has `times.len()` finite entries.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TraceColumns {
+    /// Sample times, in seconds.
+    pub times: Vec<f64>,
+    /// One column per wanted signal, in the order asked for.
+    pub columns: Vec<Vec<f64>>,
+    /// The header name each wanted signal was found under (its name or an alias).
+    pub headers: Vec<String>,
+}
+
+impl TraceColumns {
+    /// The columns as slices, for a [`super::TraceView`].
+    pub fn column_slices(&self) -> Vec<&[f64]> {
+        self.columns.iter().map(Vec::as_slice).collect()
+    }
+
+    /// The number of samples.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Always `false` (a trace has at least one sample); here for clippy's sake.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+}
+
+/// One cell of a line: its trimmed text's byte range in the CSV text.
+#[derive(Clone, Copy, Debug)]
+struct Cell {
+    start: usize,
+    end: usize,
+}
+
+/// Splits the line `text[start..end]` into trimmed cells.
+fn split_cells(text: &str, start: usize, end: usize, cells: &mut Vec<Cell>) {
+    cells.clear();
+    let mut cell_start = start;
+    let line = &text[start..end];
+    for (i, byte) in line.bytes().enumerate() {
+        if byte == b',' {
+            cells.push(trimmed(text, cell_start, start + i));
+            cell_start = start + i + 1;
+        }
+    }
+    cells.push(trimmed(text, cell_start, end));
+}
+
+fn trimmed(text: &str, start: usize, end: usize) -> Cell {
+    let raw = &text[start..end];
+    let leading = raw.len() - raw.trim_start().len();
+    let trailing = raw.len() - raw.trim_end().len();
+    if leading == raw.len() {
+        return Cell { start, end: start };
+    }
+    Cell {
+        start: start + leading,
+        end: end - trailing,
+    }
+}
+
+/// The lines of `text` after `offset`: `(1-based line number, start, end)` with the `\n` and
+/// a trailing `\r` excluded.
+fn lines(text: &str, offset: usize) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+    let bytes = text.as_bytes();
+    let mut position = offset;
+    let mut number = 0;
+    std::iter::from_fn(move || {
+        if position >= bytes.len() {
+            return None;
+        }
+        let start = position;
+        let end = match bytes[start..].iter().position(|&b| b == b'\n') {
+            Some(i) => start + i,
+            None => bytes.len(),
+        };
+        position = end + 1;
+        number += 1;
+        let content_end = if end > start && bytes[end - 1] == b'\r' {
+            end - 1
+        } else {
+            end
+        };
+        Some((number, start, content_end))
+    })
+}
+
+fn is_blank(text: &str, start: usize, end: usize) -> bool {
+    text[start..end].trim().is_empty()
+}
+
+/// Parses a trace, picking the time column and one column per wanted signal.
+///
+/// `wanted[i] = (name, aliases)`: the column named `name`, or else the first alias (in the
+/// given order) that names a column; the result's `columns[i]` is that column. An alias lets a
+/// simulation trace's `y0, y1, y2` stand for `x, y, z`.
+pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns, TraceError> {
+    let offset = if csv.starts_with('\u{feff}') {
+        '\u{feff}'.len_utf8()
+    } else {
+        0
+    };
+    let mut lines = lines(csv, offset).filter(|&(_, start, end)| !is_blank(csv, start, end));
+    let (header_line, header_start, header_end) = lines.next().ok_or(TraceError::Empty)?;
+    let mut cells = Vec::new();
+    split_cells(csv, header_start, header_end, &mut cells);
+    let names: Vec<&str> = cells
+        .iter()
+        .map(|c| unquote(&csv[c.start..c.end]))
+        .collect();
+    let header_location = CsvLocation {
+        line: header_line,
+        column: 1,
+        start: header_start,
+        end: header_end,
+    };
+    let cell_location = |column: usize| CsvLocation {
+        line: header_line,
+        column: column + 1,
+        start: cells[column].start,
+        end: cells[column].end,
+    };
+
+    let time_candidates: Vec<usize> = (0..names.len())
+        .filter(|&i| names[i] == "time" || names[i] == "t")
+        .collect();
+    let time_column = match time_candidates[..] {
+        [] => {
+            return Err(TraceError::MissingTimeColumn {
+                header: header_location,
+                columns: names.iter().map(|s| s.to_string()).collect(),
+            })
+        }
+        [only] => only,
+        [first, second, ..] => {
+            return Err(TraceError::AmbiguousTimeColumn {
+                first: cell_location(first),
+                second: cell_location(second),
+            })
+        }
+    };
+
+    let mut signal_columns = Vec::with_capacity(wanted.len());
+    let mut headers = Vec::with_capacity(wanted.len());
+    for &(signal, aliases) in wanted {
+        let chosen = std::iter::once(signal)
+            .chain(aliases.iter().copied())
+            .find(|candidate| names.contains(candidate));
+        let Some(chosen) = chosen else {
+            return Err(TraceError::MissingSignal {
+                signal: signal.to_string(),
+                aliases: aliases.iter().map(|s| s.to_string()).collect(),
+                header: header_location,
+                columns: names.iter().map(|s| s.to_string()).collect(),
+            });
+        };
+        let mut matching = (0..names.len()).filter(|&i| names[i] == chosen);
+        let first = matching.next().unwrap_or(0);
+        if let Some(second) = matching.next() {
+            return Err(TraceError::DuplicateColumn {
+                name: chosen.to_string(),
+                first: cell_location(first),
+                second: cell_location(second),
+            });
+        }
+        signal_columns.push(first);
+        headers.push(chosen.to_string());
+    }
+
+    let width = names.len();
+    let mut times = Vec::new();
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); wanted.len()];
+    let mut previous_line = header_line;
+    let mut row = Vec::with_capacity(width);
+    for (line, start, end) in lines {
+        split_cells(csv, start, end, &mut row);
+        if row.len() != width {
+            let location = if row.len() < width {
+                CsvLocation {
+                    line,
+                    column: row.len() + 1,
+                    start: end,
+                    end,
+                }
+            } else {
+                let extra = row[width];
+                CsvLocation {
+                    line,
+                    column: width + 1,
+                    start: extra.start,
+                    end: extra.end,
+                }
+            };
+            return Err(TraceError::WrongCellCount {
+                location,
+                expected: width,
+                found: row.len(),
+            });
+        }
+        let number = |column: usize| -> Result<f64, TraceError> {
+            let cell = row[column];
+            let location = CsvLocation {
+                line,
+                column: column + 1,
+                start: cell.start,
+                end: cell.end,
+            };
+            let text = &csv[cell.start..cell.end];
+            let column_name = || names[column].to_string();
+            if text.is_empty() {
+                return Err(TraceError::EmptyCell {
+                    location,
+                    column_name: column_name(),
+                });
+            }
+            match text.parse::<f64>() {
+                Ok(value) if value.is_finite() => Ok(value),
+                Ok(_) => Err(TraceError::NonFinite {
+                    location,
+                    text: text.to_string(),
+                    column_name: column_name(),
+                }),
+                Err(_) => Err(TraceError::NotANumber {
+                    location,
+                    text: text.to_string(),
+                    column_name: column_name(),
+                }),
+            }
+        };
+        let time = number(time_column)?;
+        if let Some(&previous) = times.last() {
+            if time <= previous {
+                let cell = row[time_column];
+                return Err(TraceError::TimeNotIncreasing {
+                    location: CsvLocation {
+                        line,
+                        column: time_column + 1,
+                        start: cell.start,
+                        end: cell.end,
+                    },
+                    text: csv[cell.start..cell.end].to_string(),
+                    value: time,
+                    previous,
+                    previous_line,
+                });
+            }
+        }
+        times.push(time);
+        for (values, &column) in columns.iter_mut().zip(&signal_columns) {
+            values.push(number(column)?);
+        }
+        previous_line = line;
+    }
+    if times.is_empty() {
+        return Err(TraceError::NoSamples {
+            header: header_location,
+        });
+    }
+    Ok(TraceColumns {
+        times,
+        columns,
+        headers,
+    })
+}
+
+/// A header name without one pair of surrounding double quotes.
+fn unquote(name: &str) -> &str {
+    if name.len() >= 2 && name.starts_with('"') && name.ends_with('"') {
+        name[1..name.len() - 1].trim()
+    } else {
+        name
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const XY: &[(&str, &[&str])] = &[("x", &["y0"]), ("y", &["y1"])];
+
+    fn err(csv: &str) -> TraceError {
+        parse_trace(csv, XY).unwrap_err()
+    }
+
+    #[test]
+    fn parses_with_bom_crlf_whitespace_aliases_and_extra_columns() {
+        let csv = "\u{feff}time, y0 ,extra, y\r\n0, 1.5, junk ,2\r\n 0.1 ,2.5,,3e0\r\n\r\n\n";
+        let trace = parse_trace(csv, XY).unwrap();
+        assert_eq!(trace.times, [0.0, 0.1]);
+        assert_eq!(trace.columns, [vec![1.5, 2.5], vec![2.0, 3.0]]);
+        assert_eq!(trace.headers, ["y0", "y"]);
+        // The name wins over an alias; `t` is a time column; quoted headers.
+        let csv = "\"t\",y0,x,y\n0,9,1,2\n";
+        let trace = parse_trace(csv, XY).unwrap();
+        assert_eq!(trace.columns, [vec![1.0], vec![2.0]]);
+        assert_eq!(trace.headers, ["x", "y"]);
+    }
+
+    #[test]
+    fn empty_inputs() {
+        assert_eq!(err(""), TraceError::Empty);
+        assert_eq!(err("\u{feff}\r\n  \n"), TraceError::Empty);
+        let header = CsvLocation {
+            line: 1,
+            column: 1,
+            start: 0,
+            end: 10,
+        };
+        assert_eq!(
+            err("time,x,y\r\n\r\n"),
+            TraceError::NoSamples {
+                header: CsvLocation { end: 8, ..header }
+            }
+        );
+    }
+
+    #[test]
+    fn header_errors() {
+        match err("x,y\n1,2\n") {
+            TraceError::MissingTimeColumn { header, columns } => {
+                assert_eq!((header.line, header.start, header.end), (1, 0, 3));
+                assert_eq!(columns, ["x", "y"]);
+            }
+            other => panic!("{other:?}"),
+        }
+        match err("time,x,t\n") {
+            TraceError::AmbiguousTimeColumn { first, second } => {
+                assert_eq!((first.column, second.column), (1, 3));
+                assert_eq!((second.start, second.end), (7, 8));
+            }
+            other => panic!("{other:?}"),
+        }
+        match err("\ntime,x,z\n0,1,2\n") {
+            TraceError::MissingSignal {
+                signal,
+                aliases,
+                header,
+                ..
+            } => {
+                assert_eq!(signal, "y");
+                assert_eq!(aliases, ["y1"]);
+                assert_eq!(header.line, 2);
+            }
+            other => panic!("{other:?}"),
+        }
+        match err("time,x,y,x\n") {
+            TraceError::DuplicateColumn {
+                name,
+                first,
+                second,
+            } => {
+                assert_eq!(name, "x");
+                assert_eq!((first.column, second.column), (2, 4));
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn cell_errors_point_at_the_cell() {
+        let csv = "time,x,y\n0,1,2\n0.1,abc,2\n";
+        assert_eq!(
+            err(csv),
+            TraceError::NotANumber {
+                location: CsvLocation {
+                    line: 3,
+                    column: 2,
+                    start: 19,
+                    end: 22
+                },
+                text: "abc".into(),
+                column_name: "x".into(),
+            }
+        );
+        let csv = "time,x,y\n0,1,  \n";
+        assert_eq!(
+            err(csv),
+            TraceError::EmptyCell {
+                location: CsvLocation {
+                    line: 2,
+                    column: 3,
+                    start: 13,
+                    end: 13
+                },
+                column_name: "y".into(),
+            }
+        );
+        for bad in ["NaN", "inf", "-infinity", "1e400"] {
+            let csv = format!("time,x,y\n0,1,{bad}\n");
+            match err(&csv) {
+                TraceError::NonFinite { location, text, .. } => {
+                    assert_eq!((location.line, location.column), (2, 3));
+                    assert_eq!(text, bad);
+                    assert_eq!(&csv[location.start..location.end], bad);
+                }
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn row_shape_and_time_order_errors() {
+        let csv = "time,x,y\n0,1,2\n0.1,1\r\n";
+        assert_eq!(
+            err(csv),
+            TraceError::WrongCellCount {
+                location: CsvLocation {
+                    line: 3,
+                    column: 3,
+                    start: 20,
+                    end: 20
+                },
+                expected: 3,
+                found: 2,
+            }
+        );
+        let csv = "time,x,y\n0,1,2,  9 \n";
+        assert_eq!(
+            err(csv),
+            TraceError::WrongCellCount {
+                location: CsvLocation {
+                    line: 2,
+                    column: 4,
+                    start: 17,
+                    end: 18
+                },
+                expected: 3,
+                found: 4,
+            }
+        );
+        let csv = "time,x,y\n0,1,2\n\n0.5,1,2\n0.5,1,2\n";
+        assert_eq!(
+            err(csv),
+            TraceError::TimeNotIncreasing {
+                location: CsvLocation {
+                    line: 5,
+                    column: 1,
+                    start: 24,
+                    end: 27
+                },
+                text: "0.5".into(),
+                value: 0.5,
+                previous: 0.5,
+                previous_line: 4,
+            }
+        );
+        match err("time,x,y\n1,0,0\n0.5,0,0\n") {
+            TraceError::TimeNotIncreasing {
+                location, previous, ..
+            } => {
+                assert_eq!((location.line, previous), (3, 1.0));
+            }
+            other => panic!("{other:?}"),
+        }
+        // The time column is checked before the signals, even when it comes last.
+        match err("x,y,time\n1,2,abc\n") {
+            TraceError::NotANumber {
+                location,
+                column_name,
+                ..
+            } => {
+                assert_eq!((location.column, column_name.as_str()), (3, "time"));
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -1,0 +1,204 @@
+//! Time windows over sample indices and the sliding-window extremum (monotone deque).
+//!
+//! The window of an operator with interval `[a, b]` at sample `k` is the set of samples `j ≥ k`
+//! with `t_k + a − ε(t_k + a) ≤ t_j ≤ t_k + b + ε(t_k + b)`, where `ε(x) = 1e-9 · max(1, |x|)`;
+//! `b = +∞` reaches the end of the trace. Because sample times increase strictly, the window is
+//! a contiguous index range `[start_k, end_k)`, and both ends are non-decreasing in `k`, so
+//! two pointers find all windows in O(n) total.
+
+use crate::check::typed::Interval;
+
+use super::value::Key;
+
+/// Relative tolerance at window ends.
+pub const TIME_TOLERANCE: f64 = 1e-9;
+
+/// The tolerance `ε(x) = 1e-9 · max(1, |x|)` at a window end `x`.
+#[inline(always)]
+pub fn tolerance(x: f64) -> f64 {
+    TIME_TOLERANCE * x.abs().max(1.0)
+}
+
+/// The smallest sample time inside the window that opens at `t + lo`.
+#[inline(always)]
+pub(crate) fn start_bound(t: f64, lo: f64) -> f64 {
+    let x = t + lo;
+    x - tolerance(x)
+}
+
+/// The largest sample time inside the window that closes at `t + hi` (`+∞` when unbounded).
+#[inline(always)]
+pub(crate) fn end_bound(t: f64, hi: f64) -> f64 {
+    if hi == f64::INFINITY {
+        f64::INFINITY
+    } else {
+        let x = t + hi;
+        x + tolerance(x)
+    }
+}
+
+/// Whether sample `j` lies in the window of sample `k` (the definition, used by the tests'
+/// reference evaluator and by single look-ups).
+#[cfg(test)]
+pub(crate) fn in_window(times: &[f64], k: usize, j: usize, interval: Interval) -> bool {
+    j >= k
+        && times[j] >= start_bound(times[k], interval.lo)
+        && times[j] <= end_bound(times[k], interval.hi)
+}
+
+/// The window `[start, end)` of sample `k`, by binary search (O(log n)).
+pub(crate) fn window_at(times: &[f64], k: usize, interval: Interval) -> (usize, usize) {
+    let lo = start_bound(times[k], interval.lo);
+    let hi = end_bound(times[k], interval.hi);
+    let start = k + times[k..].partition_point(|&t| t < lo);
+    let end = k + times[k..].partition_point(|&t| t <= hi);
+    (start, end.max(start))
+}
+
+/// Two pointers yielding the windows of `k, k+1, …` in increasing order of `k`.
+pub(crate) struct WindowCursor<'a> {
+    times: &'a [f64],
+    interval: Interval,
+    start: usize,
+    end: usize,
+}
+
+impl<'a> WindowCursor<'a> {
+    /// A cursor whose first query is for a sample `≥ first`.
+    pub(crate) fn new(times: &'a [f64], interval: Interval, first: usize) -> Self {
+        WindowCursor {
+            times,
+            interval,
+            start: first,
+            end: first,
+        }
+    }
+
+    /// The window `[start, end)` of sample `k`; `k` must not decrease between calls.
+    /// `start ≤ end` always (an empty window has `start == end`).
+    #[inline(always)]
+    pub(crate) fn window(&mut self, k: usize) -> (usize, usize) {
+        let times = self.times;
+        let n = times.len();
+        let t = times[k];
+        let lo = start_bound(t, self.interval.lo);
+        let hi = end_bound(t, self.interval.hi);
+        self.start = self.start.max(k);
+        while self.start < n && times[self.start] < lo {
+            self.start += 1;
+        }
+        while self.end < n && times[self.end] <= hi {
+            self.end += 1;
+        }
+        (self.start, self.end.max(self.start))
+    }
+}
+
+/// A monotone deque over `(index, key)` pairs giving the running maximum (`MAX = true`) or
+/// minimum of a window whose two ends only move forward. Each index is pushed and popped at
+/// most once, so a whole sweep is O(n).
+pub(crate) struct MonotoneDeque<'a, const MAX: bool> {
+    items: &'a mut Vec<(usize, Key)>,
+    head: usize,
+}
+
+impl<'a, const MAX: bool> MonotoneDeque<'a, MAX> {
+    /// An empty deque reusing `items`' allocation.
+    pub(crate) fn new(items: &'a mut Vec<(usize, Key)>) -> Self {
+        items.clear();
+        MonotoneDeque { items, head: 0 }
+    }
+
+    /// Appends sample `index` with value `key`, dropping the entries it dominates.
+    #[inline(always)]
+    pub(crate) fn push(&mut self, index: usize, key: Key) {
+        while self.items.len() > self.head {
+            let back = self.items[self.items.len() - 1].1;
+            let dominated = if MAX { back <= key } else { back >= key };
+            if !dominated {
+                break;
+            }
+            self.items.pop();
+        }
+        self.items.push((index, key));
+    }
+
+    /// Drops the entries whose index is below `start`.
+    #[inline(always)]
+    pub(crate) fn evict_before(&mut self, start: usize) {
+        while self.head < self.items.len() && self.items[self.head].0 < start {
+            self.head += 1;
+        }
+    }
+
+    /// The extremum of the current entries, or `empty` when there are none.
+    #[inline(always)]
+    pub(crate) fn extremum_or(&self, empty: Key) -> Key {
+        if self.head < self.items.len() {
+            self.items[self.head].1
+        } else {
+            empty
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tolerance_keeps_both_ends_of_a_decimal_window() {
+        // 0.1 s grid written as decimals, and the same grid accumulated (0.1 + 0.1 + …).
+        let decimal: Vec<f64> = (0..10).map(|k| format!("0.{k}").parse().unwrap()).collect();
+        let mut accumulated = vec![0.0];
+        for _ in 1..10 {
+            let last = *accumulated.last().unwrap();
+            accumulated.push(last + 0.1);
+        }
+        let interval = Interval { lo: 0.3, hi: 0.5 };
+        for times in [&decimal, &accumulated] {
+            assert_eq!(window_at(times, 0, interval), (3, 6));
+            assert_eq!(window_at(times, 1, interval), (4, 7));
+            let mut cursor = WindowCursor::new(times, interval, 0);
+            for k in 0..times.len() {
+                let expected: Vec<usize> = (0..times.len())
+                    .filter(|&j| in_window(times, k, j, interval))
+                    .collect();
+                let (s, e) = cursor.window(k);
+                assert_eq!((s..e).collect::<Vec<_>>(), expected, "k = {k}");
+                assert_eq!(window_at(times, k, interval), (s, e));
+            }
+        }
+    }
+
+    #[test]
+    fn windows_never_reach_before_the_current_sample() {
+        // Samples closer than the tolerance: [0, 1] at k = 1 must not include sample 0.
+        let times = [1.0, 1.0 + 1e-12, 2.0];
+        let interval = Interval { lo: 0.0, hi: 1.0 };
+        assert_eq!(window_at(&times, 1, interval), (1, 3));
+        assert_eq!(WindowCursor::new(&times, interval, 1).window(1), (1, 3));
+    }
+
+    #[test]
+    fn monotone_deque_gives_running_extrema() {
+        let values = [3i64, 1, 4, 1, 5, 9, 2, 6];
+        let mut buf = Vec::new();
+        let mut max = MonotoneDeque::<true>::new(&mut buf);
+        let mut out = Vec::new();
+        for (i, &v) in values.iter().enumerate() {
+            max.push(i, v);
+            max.evict_before(i.saturating_sub(2));
+            out.push(max.extremum_or(i64::MIN));
+        }
+        assert_eq!(out, [3, 3, 4, 4, 5, 9, 9, 9]);
+        let mut buf = Vec::new();
+        let mut min = MonotoneDeque::<false>::new(&mut buf);
+        min.push(0, 5);
+        min.push(1, 7);
+        min.evict_before(1);
+        assert_eq!(min.extremum_or(0), 7);
+        min.evict_before(2);
+        assert_eq!(min.extremum_or(0), 0);
+    }
+}
