@@ -6,6 +6,7 @@ pub mod compile;
 pub mod diagnostics;
 pub mod geometry;
 pub mod linalg;
+pub mod monitor;
 pub mod pipeline;
 pub mod sim;
 pub mod span;
