@@ -93,6 +93,7 @@ impl Shape {
                     c[1] += v[1] / n;
                 }
                 let depth = |q: [f64; 2]| -polygon_sd(vertices, &q, None);
+                const H: f64 = std::f64::consts::FRAC_1_SQRT_2;
                 let mut best = depth(c);
                 let mut step = vertices
                     .iter()
@@ -100,7 +101,7 @@ impl Shape {
                     .fold(0.0, f64::max);
                 while step > 1e-10 * (1.0 + best.abs()) {
                     let mut moved = false;
-                    for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (0.7071, 0.7071), (-0.7071, 0.7071), (0.7071, -0.7071), (-0.7071, -0.7071)] {
+                    for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (H, H), (-H, H), (H, -H), (-H, -H)] {
                         let q = [c[0] + step * dx, c[1] + step * dy];
                         let d = depth(q);
                         if d > best {

@@ -8,6 +8,7 @@ pub mod geometry;
 pub mod linalg;
 pub mod monitor;
 pub mod pipeline;
+pub mod report;
 pub mod sim;
 pub mod span;
 pub mod syntax;

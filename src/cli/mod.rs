@@ -7,6 +7,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+mod output;
+mod run;
+
 use ergc::check::CheckOptions;
 use ergc::diagnostics::{Code, Diagnostic, Files, MessageFormat};
 use ergc::pipeline::{front_end_bytes, FrontEnd};
@@ -45,6 +48,51 @@ enum Command {
         #[arg(long = "param", value_parser = parse_override)]
         params: Vec<(String, f64)>,
     },
+    /// Compile a mission to its time-varying CBFs and controller configuration.
+    Compile {
+        /// The mission file.
+        file: PathBuf,
+        /// Output form of the program.
+        #[arg(long, value_enum, default_value_t = Emit::Text)]
+        emit: Emit,
+        /// Override a `param`: NAME=VALUE (repeatable).
+        #[arg(long = "param", value_parser = parse_override)]
+        params: Vec<(String, f64)>,
+    },
+    /// Simulate the ERG-guided CBF closed loop and report satisfaction and safety.
+    Simulate {
+        /// The mission file.
+        file: PathBuf,
+        /// Output directory (default `runs/<mission>/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite existing outputs.
+        #[arg(long)]
+        force: bool,
+        /// Do not write any file; print the report only.
+        #[arg(long)]
+        no_write: bool,
+        /// Report format on standard output.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+        /// Override a `param`: NAME=VALUE (repeatable).
+        #[arg(long = "param", value_parser = parse_override)]
+        params: Vec<(String, f64)>,
+    },
+    /// Evaluate a spec's robustness and satisfaction on a recorded trace (CSV).
+    Monitor {
+        /// The spec (a monitor file with `signal`s, or a mission).
+        file: PathBuf,
+        /// The trace: a header row with `t` or `time` and one column per signal.
+        #[arg(long)]
+        trace: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+        /// Also print the spec's robustness signal over time.
+        #[arg(long)]
+        signal: bool,
+    },
     /// Print the long explanation of a diagnostic code.
     Explain {
         /// A code such as E0301.
@@ -58,6 +106,24 @@ enum Command {
         /// The file.
         file: PathBuf,
     },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum Emit {
+    /// A readable summary.
+    Text,
+    /// JSON.
+    Json,
+    /// YAML.
+    Yaml,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Format {
+    /// Human-readable.
+    Text,
+    /// JSON.
+    Json,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -78,22 +144,22 @@ fn parse_override(s: &str) -> Result<(String, f64), String> {
 }
 
 /// Shared state of a command: the files read and how to print.
-struct Session {
-    files: Files,
-    format: MessageFormat,
-    color: bool,
-    errors: usize,
+pub(crate) struct Session {
+    pub(crate) files: Files,
+    pub(crate) format: MessageFormat,
+    pub(crate) color: bool,
+    pub(crate) errors: usize,
 }
 
 impl Session {
-    fn emit(&mut self, diagnostics: &[Diagnostic]) {
+    pub(crate) fn emit(&mut self, diagnostics: &[Diagnostic]) {
         self.errors += diagnostics.iter().filter(|d| d.severity == ergc::diagnostics::Severity::Error).count();
         let text = self.files.render(diagnostics, self.format, self.color);
         eprint!("{text}");
     }
 
     /// Reads a mission file (size limit, regular file), adding it to `files`.
-    fn read(&mut self, path: &Path) -> Result<(u32, Vec<u8>), Diagnostic> {
+    pub(crate) fn read(&mut self, path: &Path) -> Result<(u32, Vec<u8>), Diagnostic> {
         let problem = |what: String| Diagnostic::error(Code::E0105, format!("cannot use `{}`: {what}", path.display()));
         let meta = std::fs::metadata(path).map_err(|e| problem(e.to_string()))?;
         if !meta.is_file() {
@@ -108,7 +174,7 @@ impl Session {
     }
 
     /// Reads and checks one file, printing its diagnostics.
-    fn front_end(&mut self, path: &Path, overrides: &[(String, f64)]) -> Option<FrontEnd> {
+    pub(crate) fn front_end(&mut self, path: &Path, overrides: &[(String, f64)]) -> Option<(FrontEnd, u32)> {
         let (id, bytes) = match self.read(path) {
             Ok(x) => x,
             Err(d) => {
@@ -119,10 +185,10 @@ impl Session {
         let name = path.file_stem().map_or_else(|| "mission".to_string(), |s| s.to_string_lossy().into_owned());
         let fe = front_end_bytes(id, &bytes, &CheckOptions { name, overrides: overrides.to_vec() });
         self.emit(&fe.diagnostics);
-        Some(fe)
+        Some((fe, id))
     }
 
-    fn status(&self) -> ExitCode {
+    pub(crate) fn status(&self) -> ExitCode {
         if self.errors > 0 {
             ExitCode::from(1)
         } else {
@@ -143,7 +209,7 @@ pub fn run() -> ExitCode {
     match cli.command {
         Command::Check { files, params } => {
             for path in &files {
-                if let Some(fe) = session.front_end(path, &params) {
+                if let Some((fe, _)) = session.front_end(path, &params) {
                     if !fe.has_errors() && session.format == MessageFormat::Human {
                         println!("{}: ok", path.display());
                     }
@@ -151,6 +217,11 @@ pub fn run() -> ExitCode {
             }
             session.status()
         }
+        Command::Compile { file, emit, params } => run::compile(&mut session, &file, emit, &params),
+        Command::Simulate { file, out, force, no_write, format, params } => {
+            run::simulate(&mut session, &file, run::SimulateArgs { out, force, no_write, json: format == Format::Json }, &params)
+        }
+        Command::Monitor { file, trace, format, signal } => run::monitor(&mut session, &file, &trace, format == Format::Json, signal),
         Command::Explain { code } => match code.parse::<Code>() {
             Ok(c) => {
                 print!("{}", c.explanation());
@@ -162,7 +233,7 @@ pub fn run() -> ExitCode {
             }
         },
         Command::Debug { what, file } => {
-            let Some(fe) = session.front_end(&file, &[]) else {
+            let Some((fe, _)) = session.front_end(&file, &[]) else {
                 return session.status();
             };
             let json = match what {

@@ -221,3 +221,92 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
     };
     d.secondary(spec, "in this mission spec").note(tail)
 }
+
+impl From<&crate::compile::CompileError> for Diagnostic {
+    fn from(e: &crate::compile::CompileError) -> Self {
+        use crate::compile::CompileError::*;
+        match e {
+            NoPlant => Diagnostic::error(Code::E0412, "not a mission: the file has no `plant`")
+                .note("a file without a plant is a monitor spec; evaluate it with `ergc monitor FILE --trace TRACE.csv`"),
+            NoHorizon { span } => Diagnostic::error(Code::E0307, "the mission has no horizon")
+                .primary(*span, "no finite time bound")
+                .help("set `simulate { horizon = … }`"),
+            FunnelAtStart { span, h0, needed } => Diagnostic::error(Code::E0311, "this task's funnel cannot be built: its deadline is at the start of the funnel")
+                .primary(*span, format!("h(g₀) = {}, needs more than γ∞ + {}", num(*h0), num(*needed)))
+                .note("with t* at the start γ is constant, so ψ must already hold at g₀ with the smooth-min margin ln(n)/η + 0.1")
+                .help("give the task a later deadline with `@ t`, e.g. `F[0, 10] @ 8 …`"),
+            Conflict { span, others, time, best } => {
+                let mut d = Diagnostic::error(Code::E0312, format!("after t* = {} s no point satisfies every active funnel", num(*time)))
+                    .primary(*span, format!("deadline of this task (best min bᵢ found: {})", num(*best)));
+                for o in others {
+                    d = d.secondary(*o, "active at the same time");
+                }
+                d.note("the governor must be inside every active funnel at once; these regions do not overlap enough")
+            }
+            Lqr { span, reason } => Diagnostic::error(Code::E0410, "LQR has no stabilising solution").primary(*span, "this plant").note(reason.clone()),
+            NoEquilibrium { span } => Diagnostic::error(Code::E0411, "the plant cannot rest at every output g")
+                .primary(*span, "no x̄, ū with A x̄ + B ū = 0 and C x̄ = g for some g"),
+            Linalg { span, reason } => Diagnostic::error(Code::E0406, "the plant's closed loop could not be prepared").primary(*span, "this plant").note(reason.clone()),
+        }
+    }
+}
+
+impl From<&crate::compile::CompileWarning> for Diagnostic {
+    fn from(w: &crate::compile::CompileWarning) -> Self {
+        match w {
+            crate::compile::CompileWarning::AlphaTooSmall { span, alpha, needed } => {
+                Diagnostic::warning(Code::W0311, format!("class-K gain α = {} is below the {} this funnel needs at the maximiser of h", num(*alpha), num(*needed)))
+                    .primary(*span, "this task")
+                    .note("α ≥ (γ∞ − γ₀)/((t* − t_rise)(h_max − γ∞)) keeps the task constraint feasible at the deadline; below it the slack carries the task")
+            }
+        }
+    }
+}
+
+impl From<&crate::monitor::TraceError> for Diagnostic {
+    fn from(e: &crate::monitor::TraceError) -> Self {
+        use crate::monitor::TraceError::*;
+        fn at(file: crate::span::FileId, l: &crate::monitor::CsvLocation) -> crate::span::Span {
+            crate::span::Span::new(file, l.start, l.end.max(l.start))
+        }
+        // Trace diagnostics point into the CSV file, added to the Files set as file 1 by callers
+        // that pass `file`; the span's `file` is patched by [`trace_diagnostic`].
+        let f = 0;
+        match e {
+            Empty => Diagnostic::error(Code::E0601, "the trace is empty"),
+            NoSamples { header } => Diagnostic::error(Code::E0601, "the trace has a header but no samples").primary(at(f, header), "header only"),
+            MissingTimeColumn { header, columns } => Diagnostic::error(Code::E0602, "the trace has no time column `t` or `time`")
+                .primary(at(f, header), "header")
+                .note(format!("columns: {}", columns.join(", "))),
+            AmbiguousTimeColumn { first, second } => Diagnostic::error(Code::E0602, "the trace has both `t` and `time` columns")
+                .primary(at(f, second), "second time column")
+                .secondary(at(f, first), "first time column"),
+            MissingSignal { signal, aliases, header, columns } => {
+                let also = if aliases.is_empty() { String::new() } else { format!(" (or {})", aliases.iter().map(|a| format!("`{a}`")).collect::<Vec<_>>().join(", ")) };
+                Diagnostic::error(Code::E0603, format!("the trace has no column for signal `{signal}`{also}"))
+                    .primary(at(f, header), "header")
+                    .note(format!("columns: {}", columns.join(", ")))
+            }
+            DuplicateColumn { name, first, second } => Diagnostic::error(Code::E0604, format!("column `{name}` appears twice"))
+                .primary(at(f, second), "again here")
+                .secondary(at(f, first), "first here"),
+            WrongCellCount { location, expected, found } => Diagnostic::error(Code::E0605, format!("row has {found} cells, the header has {expected}"))
+                .primary(at(f, location), format!("{found} cells")),
+            EmptyCell { location, column_name } => Diagnostic::error(Code::E0605, format!("empty cell in column `{column_name}`")).primary(at(f, location), "empty"),
+            NotANumber { location, text, column_name } => Diagnostic::error(Code::E0606, format!("`{text}` in column `{column_name}` is not a number")).primary(at(f, location), "not a number"),
+            NonFinite { location, text, column_name } => Diagnostic::error(Code::E0607, format!("`{text}` in column `{column_name}` is not finite")).primary(at(f, location), "not finite"),
+            TimeNotIncreasing { location, value, previous, previous_line, .. } => {
+                Diagnostic::error(Code::E0608, format!("time {} does not increase (previous sample: {} on line {previous_line})", num(*value), num(*previous))).primary(at(f, location), "not after the previous time")
+            }
+        }
+    }
+}
+
+/// A trace error as a diagnostic pointing into the CSV file `file`.
+pub fn trace_diagnostic(e: &crate::monitor::TraceError, file: crate::span::FileId) -> Diagnostic {
+    let mut d = Diagnostic::from(e);
+    for l in &mut d.labels {
+        l.span.file = file;
+    }
+    d
+}
