@@ -1,6 +1,8 @@
 //! The equilibrium map `g ↦ (x̄_g, ū_g)` of a linear plant.
 
-use nalgebra::{DMatrix, SVD};
+use nalgebra::DMatrix;
+
+use super::svd::svd;
 
 use super::{check_shape, check_square, max_abs, LinalgError};
 
@@ -19,7 +21,7 @@ pub struct EquilibriumMap {
 
 /// Solves `[[A, B], [C, 0]] [x̄; ū] = [0; g]` for the linear map `g ↦ (x̄_g, ū_g)`.
 ///
-/// Rule: `[Mx; Mu] = M⁺ [0; I_p]` with `M⁺` the SVD pseudo-inverse (singular values
+/// Rule: `[Mx; Mu] = M⁺ [0; I_p]` with `M⁺` the (one-sided Jacobi) SVD pseudo-inverse (singular values
 /// `≤ σ_max · max(rows, cols) · ε` treated as zero). When the equilibrium is unique
 /// (`nullity = 0`) this is the solution; otherwise it is the one minimising `‖x̄‖² + ‖ū‖²`
 /// jointly for every `g`, and `nullity` says how many directions were free.
@@ -29,7 +31,8 @@ pub struct EquilibriumMap {
 ///
 /// Errors: `a` not `n × n`, `b` not `n × m`, `c` not `p × n`, or not finite; the plant cannot
 /// hold output `j` at a constant value ([`LinalgError::NoExactEquilibrium`], e.g. a double
-/// integrator asked to hold a constant non-zero velocity); the SVD not converging.
+/// integrator asked to hold a constant non-zero velocity); the (one-sided Jacobi) SVD not
+/// converging.
 pub fn equilibrium_map(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -47,26 +50,18 @@ pub fn equilibrium_map(
     big.view_mut((n, 0), (p, n)).copy_from(c);
     let mut rhs = DMatrix::zeros(rows, p);
     rhs.view_mut((n, 0), (p, p)).fill_with_identity();
-    if cols == 0 {
+    if cols == 0 || rows == 0 {
         return Ok(EquilibriumMap {
             mx: DMatrix::zeros(n, p),
             mu: DMatrix::zeros(m, p),
             nullity: 0,
         });
     }
-    let iterations = 1000 + 100 * rows.max(cols);
-    let svd = SVD::try_new(big.clone(), true, true, f64::EPSILON, iterations).ok_or(
-        LinalgError::NoConvergence {
-            what: "SVD of the equilibrium equations",
-            iterations,
-        },
-    )?;
-    let sigma_max = svd.singular_values.max();
+    let decomposition = svd("equilibrium equations (SVD)", &big)?;
+    let sigma_max = decomposition.sigma.first().copied().unwrap_or(0.0);
     let tol = sigma_max * (rows.max(cols) as f64) * f64::EPSILON;
-    let rank = svd.rank(tol);
-    let solution = svd.solve(&rhs, tol).map_err(|_| LinalgError::Singular {
-        what: "equilibrium equations",
-    })?;
+    let rank = decomposition.rank(tol);
+    let solution = decomposition.solve(&rhs, tol);
     let residual = &big * &solution - &rhs;
     let limit = 1e-9 * max_abs(&big).max(1.0);
     for j in 0..p {

@@ -28,6 +28,7 @@ mod lyapunov;
 mod margin;
 mod riccati;
 mod spectrum;
+mod svd;
 
 pub use equilibrium::{equilibrium_map, EquilibriumMap};
 pub use expm::{expm, zoh};
@@ -268,5 +269,106 @@ pub(crate) mod fixtures {
     /// `C = [I 0]` (position output).
     pub(crate) fn position_output() -> DMatrix<f64> {
         DMatrix::from_row_slice(2, 4, &[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+    }
+}
+
+/// Randomised properties of the module as a whole.
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use nalgebra::DVector;
+    use proptest::prelude::*;
+
+    /// A random `n × n` matrix with entries in `[-2, 2]`.
+    fn matrix(n: usize, m: usize) -> impl Strategy<Value = DMatrix<f64>> {
+        prop::collection::vec(-2.0f64..2.0, n * m)
+            .prop_map(move |v| DMatrix::from_row_slice(n, m, &v))
+    }
+
+    fn system() -> impl Strategy<Value = (DMatrix<f64>, DMatrix<f64>)> {
+        (1usize..=8, 1usize..=3).prop_flat_map(|(n, m)| (matrix(n, n), matrix(n, m)))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn lyapunov_residual_is_small((a, _) in system()) {
+            let n = a.nrows();
+            // Shift the spectrum into the left half-plane.
+            let abscissa = spectral_abscissa(&a).unwrap().0;
+            let a = &a - DMatrix::identity(n, n) * (abscissa + 0.5);
+            let q = DMatrix::identity(n, n);
+            let p = lyapunov(&a, &q).unwrap();
+            let res = lyapunov_residual(&a, &p, &q).unwrap();
+            prop_assert!(res <= 1e-10 * max_abs(&p).max(1.0), "residual {res:e}");
+            // P ≻ 0 for Q ≻ 0.
+            let eig = symmetric_eigen("test", &p).unwrap();
+            prop_assert!(eig.eigenvalues.min() > 0.0);
+        }
+
+        #[test]
+        fn lqr_stabilises_and_solves_the_riccati_equation((a, b) in system()) {
+            let (n, m) = b.shape();
+            prop_assume!(is_controllable(&a, &b).unwrap());
+            let q = DMatrix::identity(n, n);
+            let r = DMatrix::identity(m, m);
+            let sol = care(&a, &b, &q, &r).unwrap();
+            let res = care_residual(&a, &b, &q, &r, &sol.x).unwrap();
+            prop_assert!((res - sol.residual).abs() <= 1e-9 * res.max(1.0));
+            prop_assert!(sol.relative_residual <= 1e-12, "{sol:?}");
+            prop_assert!(is_hurwitz(&(&a + &b * &sol.k)).is_ok());
+            let eig = symmetric_eigen("test", &sol.x).unwrap();
+            prop_assert!(eig.eigenvalues.min() > 0.0, "X not positive definite");
+        }
+
+        #[test]
+        fn expm_group_properties((a, _) in system(), s in 0.0f64..2.0, t in 0.0f64..2.0) {
+            let n = a.nrows();
+            let eye = DMatrix::<f64>::identity(n, n);
+            let e_s = expm(&(&a * s)).unwrap();
+            let e_t = expm(&(&a * t)).unwrap();
+            let e_st = expm(&(&a * (s + t))).unwrap();
+            let scale = max_abs(&e_st).max(1.0);
+            prop_assert!(max_abs(&(&e_s * &e_t - &e_st)) <= 1e-12 * scale * max_abs(&e_s).max(1.0) * max_abs(&e_t).max(1.0));
+            let e_minus = expm(&(&a * -s)).unwrap();
+            prop_assert!(max_abs(&(&e_s * &e_minus - &eye)) <= 1e-12 * max_abs(&e_s).max(1.0) * max_abs(&e_minus).max(1.0));
+        }
+
+        #[test]
+        fn zoh_composes_over_two_half_steps((a, e) in system(), dt in 0.001f64..1.0) {
+            let (phi_h, gamma_h) = zoh(&a, &e, dt / 2.0).unwrap();
+            let (phi, gamma) = zoh(&a, &e, dt).unwrap();
+            let scale = max_abs(&phi).max(max_abs(&gamma)).max(1.0);
+            prop_assert!(max_abs(&(&phi_h * &phi_h - &phi)) <= 1e-12 * scale);
+            prop_assert!(max_abs(&(&phi_h * &gamma_h + &gamma_h - &gamma)) <= 1e-12 * scale);
+        }
+
+        #[test]
+        fn equilibrium_map_is_exact_for_a_full_rank_plant((a, b) in system(), g in -5.0f64..5.0) {
+            // y = first state; whenever the map exists it satisfies both equations.
+            let n = a.nrows();
+            let c = DMatrix::from_fn(1, n, |_, j| if j == 0 { 1.0 } else { 0.0 });
+            if let Ok(eq) = equilibrium_map(&a, &b, &c) {
+                let gv = DVector::from_element(1, g);
+                let x = &eq.mx * &gv;
+                let u = &eq.mu * &gv;
+                prop_assert!((&a * &x + &b * &u).amax() <= 1e-8 * g.abs().max(1.0));
+                prop_assert!((&c * &x - &gv).amax() <= 1e-8 * g.abs().max(1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn errors_serialise_with_a_kind_tag() {
+        let e = LinalgError::NotHurwitz {
+            eigenvalue: (0.5, -1.0),
+        };
+        let json = serde_json::to_string(&e).unwrap();
+        assert_eq!(json, r#"{"kind":"not_hurwitz","eigenvalue":[0.5,-1.0]}"#);
+        assert_eq!(
+            e.to_string(),
+            "matrix is not Hurwitz: eigenvalue 0.5 -1i has non-negative real part"
+        );
     }
 }

@@ -1,6 +1,8 @@
 //! The continuous algebraic Riccati equation and the LQR gain.
 
-use nalgebra::{DMatrix, SVD};
+use nalgebra::DMatrix;
+
+use super::svd::svd;
 
 use super::{
     check_shape, check_square, check_symmetric, is_hurwitz, is_stabilisable, lyapunov, max_abs,
@@ -21,6 +23,10 @@ pub struct CareSolution {
     pub k: DMatrix<f64>,
     /// Max-abs residual of the CARE at `x` (see [`care_residual`]).
     pub residual: f64,
+    /// `residual / max(|Aᵀ||X| + |X||A| + |X||G||X| + |Q|)` (`|·|` entrywise,
+    /// `G = BR⁻¹Bᵀ`): the residual relative to the rounding error of evaluating it; ≤ `1e-10`
+    /// on `Ok`, about `ε` when `X` is exact to working precision.
+    pub relative_residual: f64,
     /// Iterations of the sign function that were needed.
     pub sign_iterations: usize,
     /// Newton–Kleinman refinement steps that were taken.
@@ -30,8 +36,11 @@ pub struct CareSolution {
 /// The stabilising solution `X` of `AᵀX + XA − XBR⁻¹BᵀX + Q = 0` and `K = −R⁻¹BᵀX`.
 ///
 /// Guarantees on `Ok`: `X` symmetric, `A + BK` Hurwitz (checked with
-/// [`is_hurwitz`](super::is_hurwitz)), and the returned `residual`
-/// `≤ 1e-8 · max(1, ‖X‖_max, ‖Q‖_max)`. `u = Kx` minimises `∫ xᵀQx + uᵀRu dt`.
+/// [`is_hurwitz`](super::is_hurwitz)), and
+/// [`relative_residual`](CareSolution::relative_residual) `≤ 1e-10`: the max-abs residual of
+/// `AᵀX + XA − XGX + Q` (`G = BR⁻¹Bᵀ`) divided by `max(|Aᵀ||X| + |X||A| + |X||G||X| + |Q|)`
+/// (entrywise absolute values; the absolute residual of a nearly uncontrollable plant with
+/// large `X` is large because rounding in `XGX` is). `u = Kx` minimises `∫ xᵀQx + uᵀRu dt`.
 ///
 /// Method (no LAPACK): the matrix sign function `W = sign(H)` of the Hamiltonian
 /// `H = [[A, −BR⁻¹Bᵀ], [−Q, −Aᵀ]]` by the Newton iteration `Z ← (Z/c + c Z⁻¹)/2` with
@@ -80,6 +89,7 @@ pub fn care(
             x: DMatrix::zeros(0, 0),
             k: DMatrix::zeros(m, 0),
             residual: 0.0,
+            relative_residual: 0.0,
             sign_iterations: 0,
             kleinman_steps: 0,
         });
@@ -106,23 +116,16 @@ pub fn care(
     let mut rhs = DMatrix::zeros(2 * n, n);
     rhs.view_mut((0, 0), (n, n)).copy_from(&(-(w11 + &eye)));
     rhs.view_mut((n, 0), (n, n)).copy_from(&(-w21));
-    let iterations = 1000 + 200 * n;
-    let svd = SVD::try_new(lhs, true, true, f64::EPSILON, iterations).ok_or(
-        LinalgError::NoConvergence {
-            what: "SVD of the stable invariant subspace",
-            iterations,
-        },
-    )?;
-    let s_max = svd.singular_values.max();
-    let s_min = svd.singular_values.min();
-    if s_min.is_nan() || s_min <= 1e-10 * s_max.max(1.0) {
+    let decomposition = svd("stable invariant subspace (SVD)", &lhs)?;
+    let s_max = decomposition.sigma.first().copied().unwrap_or(0.0);
+    let s_min = decomposition.sigma.last().copied().unwrap_or(0.0);
+    // A rank test only: the accuracy of X is checked below through the residual and A + BK.
+    if s_min.is_nan() || s_min <= s_max * (2 * n) as f64 * f64::EPSILON {
         return Err(LinalgError::Singular {
             what: "stable invariant subspace of the Hamiltonian (no stabilising solution)",
         });
     }
-    let x0 = svd.solve(&rhs, 0.0).map_err(|_| LinalgError::Singular {
-        what: "stable invariant subspace of the Hamiltonian",
-    })?;
+    let x0 = decomposition.solve(&rhs, 0.0);
     let mut x = symmetrise(&x0);
     super::check_finite("riccati solution", &x)?;
     let mut residual = care_residual_with(a, &g, &q, &x);
@@ -150,8 +153,8 @@ pub fn care(
 
     let k = -r_chol.solve(&(b.transpose() * &x));
     is_hurwitz(&(a + b * &k))?;
-    let scale = max_abs(&x).max(max_abs(&q)).max(1.0);
-    if residual.is_nan() || residual > 1e-8 * scale {
+    let relative_residual = residual / care_residual_scale(a, &g, &q, &x);
+    if relative_residual.is_nan() || relative_residual > RELATIVE_RESIDUAL_LIMIT {
         return Err(LinalgError::NoConvergence {
             what: "Riccati solution (residual too large)",
             iterations: sign_iterations + kleinman_steps,
@@ -161,6 +164,7 @@ pub fn care(
         x,
         k,
         residual,
+        relative_residual,
         sign_iterations,
         kleinman_steps,
     })
@@ -199,6 +203,23 @@ pub fn care_residual(
         .solve(&b.transpose())
         .ok_or(LinalgError::Singular { what: "r" })?;
     Ok(care_residual_with(a, &(b * r_inv_bt), q, x))
+}
+
+/// Limit on [`CareSolution::relative_residual`].
+const RELATIVE_RESIDUAL_LIMIT: f64 = 1e-10;
+
+/// `max(|Aᵀ||X| + |X||A| + |X||G||X| + |Q|)` with `|·|` taken entrywise: the size of the
+/// rounding error of evaluating the residual, so the relative residual is about `ε` for a
+/// solution that is exact to working precision (at least `f64::MIN_POSITIVE`).
+fn care_residual_scale(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+) -> f64 {
+    let (a, g, q, x) = (a.abs(), g.abs(), q.abs(), x.abs());
+    let t = a.transpose() * &x + &x * &a + &x * g * &x + q;
+    max_abs(&t).max(f64::MIN_POSITIVE)
 }
 
 /// `max|AᵀX + XA − XGX + Q|` with `G = BR⁻¹Bᵀ` given.
@@ -395,5 +416,188 @@ mod tests {
             lqr(&a, &m(3, 1, &[0.0, 1.0, 0.0]), &q, &m(1, 1, &[1.0])),
             Err(LinalgError::DimensionMismatch { what: "b", .. })
         ));
+    }
+
+    /// Cases the property test found (nearly uncontrollable plants with ‖X‖ up to ~1e8, and the
+    /// matrix on which nalgebra's SVD was inaccurate), kept as deterministic regressions.
+    #[test]
+    fn property_test_regressions() {
+        let cases: [(&[f64], usize, &[f64], usize); 3] = [
+            (
+                &[
+                    -1.8173559582421426,
+                    1.7981377123966544,
+                    1.7837351510230492,
+                    0.22026675715593003,
+                    0.7537066585479715,
+                    0.0,
+                    -0.7670694096932907,
+                    0.5491091708302654,
+                    1.0099121340740398,
+                ],
+                3,
+                &[
+                    -0.9915267335759326,
+                    0.7348574020068337,
+                    -0.10226228858552788,
+                ],
+                1,
+            ),
+            (
+                &[
+                    1.627956813659033,
+                    0.6865314124052999,
+                    1.124276750457954,
+                    -0.9279367740542364,
+                    -0.28215879519341625,
+                    -0.47385887502773066,
+                    -0.02449990349329073,
+                    -0.5916524835644451,
+                    0.5030577567815763,
+                    0.7464245055294735,
+                    -0.10706045840142368,
+                    1.2390340900898638,
+                    0.2978390124860722,
+                    0.5115313525618032,
+                    -1.482458599319782,
+                    1.2822598729068369,
+                    1.329359048137162,
+                    -1.6106996162717595,
+                    -0.4042053538914092,
+                    1.0608515604231006,
+                    -1.7081667394800977,
+                    1.9074015398455817,
+                    0.3412884822925892,
+                    -1.113637253351027,
+                    -0.407453963855219,
+                    -1.880451171090715,
+                    0.5207417098903976,
+                    -0.5803162929344328,
+                    -0.2853735323295566,
+                    0.6457317979948246,
+                    -1.9702250468069118,
+                    -1.7242072550045762,
+                    -0.34974829218425746,
+                    -0.9318090962632284,
+                    -1.7085105469791309,
+                    -1.5439953106827553,
+                ],
+                6,
+                &[
+                    0.38763696701188866,
+                    -0.6100989556766256,
+                    -1.1337149038387622,
+                    0.2136182159564764,
+                    -0.7385095238482361,
+                    1.076160111894026,
+                ],
+                1,
+            ),
+            (
+                &[
+                    1.0344138535569172,
+                    -1.0182695030132223,
+                    -1.8320301745733574,
+                    -1.4041828732817718,
+                    0.8940027697967396,
+                    -1.0428725936653733,
+                    1.043759205033996,
+                    -1.5242787718177637,
+                    -0.6649347193906592,
+                    0.5621823409525863,
+                    1.9663893543057334,
+                    1.6371685198216601,
+                    -1.5267018042122784,
+                    -1.2359440109363766,
+                    1.5104851715939673,
+                    -1.26845003711265,
+                    -1.2200189998246986,
+                    1.8315090917379928,
+                    0.5282255662620378,
+                    -0.5303020953666157,
+                    1.2475028750953354,
+                    0.5764252656844018,
+                    -0.6754903740892714,
+                    -1.8863712263801062,
+                    -1.6898624135348734,
+                    0.4419261980843509,
+                    1.1720245659702089,
+                    -0.49348848418892177,
+                    0.4753280228365265,
+                    -1.7905144712131926,
+                    -0.8153282970501212,
+                    -1.251537685374621,
+                    -0.5727612375449059,
+                    -1.769704845569824,
+                    0.08066946992216888,
+                    -0.2424305834238263,
+                    1.4645190706933464,
+                    -0.04374684950754201,
+                    1.1878328321022444,
+                    -1.7881220703730771,
+                    0.9326941675037893,
+                    1.3384445284948474,
+                    1.685824493764224,
+                    -0.2786468998933996,
+                    1.8434057331960394,
+                    -0.6855222273216041,
+                    -1.3060890458414045,
+                    1.219506529489086,
+                    -0.10520844019698476,
+                    -0.7733416558146076,
+                    0.9382219204751853,
+                    0.10211599273821338,
+                    1.1871226709764187,
+                    -1.523538846919913,
+                    0.30773869753163663,
+                    -1.933905186949144,
+                    0.389948419081677,
+                    1.0509585111034803,
+                    0.8931223885428077,
+                    1.347058359192422,
+                    -0.2784154636016223,
+                    -0.05512934149141309,
+                    -1.8688509781505593,
+                    -1.7884475419900694,
+                ],
+                8,
+                &[
+                    1.4629061472846192,
+                    0.9336444996072236,
+                    -0.09582608586648562,
+                    1.7455323791776258,
+                    -1.616705769291315,
+                    0.5113802146549261,
+                    1.9631025982678234,
+                    -0.7725371564370916,
+                    1.3713555801053012,
+                    -0.7021694489541005,
+                    -1.6349900303105371,
+                    -1.2473676356136056,
+                    -0.8787887163481163,
+                    0.3051506655615926,
+                    1.670645998574578,
+                    1.9947094514406465,
+                    1.8646169963602117,
+                    0.8962541441873836,
+                    -1.590704103092067,
+                    -0.8916193499148158,
+                    0.7928785682302888,
+                    1.1522815149003403,
+                    0.6787915819510781,
+                    1.1540369917950166,
+                ],
+                3,
+            ),
+        ];
+        for (a, n, b, m) in cases {
+            let a = DMatrix::from_column_slice(n, n, a);
+            let b = DMatrix::from_column_slice(n, m, b);
+            let q = DMatrix::identity(n, n);
+            let r = DMatrix::identity(m, m);
+            let sol = care(&a, &b, &q, &r).unwrap();
+            assert!(sol.relative_residual <= 1e-12, "{sol:?}");
+            assert!(is_hurwitz(&(&a + &b * &sol.k)).is_ok());
+        }
     }
 }

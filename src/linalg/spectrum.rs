@@ -1,10 +1,11 @@
 //! Spectra, the Hurwitz test, controllability and stabilisability.
 
-use nalgebra::{DMatrix, DVector, Schur, SVD};
+use nalgebra::{DMatrix, DVector, Schur};
 
+use super::svd::singular_values;
 use super::{check_shape, check_square, LinalgError};
 
-/// Iteration budget for the QR algorithm (Schur form) and the SVD on an `n × n` problem.
+/// Iteration budget for the QR algorithm (Schur form) on an `n × n` problem.
 fn iteration_budget(n: usize) -> usize {
     1000 + 100 * n
 }
@@ -245,19 +246,6 @@ pub fn is_stabilisable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), LinalgE
         }
     }
     Ok(())
-}
-
-/// Singular values in decreasing order, with a bounded iteration budget.
-pub(super) fn singular_values(
-    what: &'static str,
-    m: &DMatrix<f64>,
-) -> Result<Vec<f64>, LinalgError> {
-    let iterations = iteration_budget(m.nrows().max(m.ncols()));
-    let svd = SVD::try_new(m.clone(), false, false, f64::EPSILON, iterations)
-        .ok_or(LinalgError::NoConvergence { what, iterations })?;
-    let mut s: Vec<f64> = svd.singular_values.iter().copied().collect();
-    s.sort_by(|x, y| y.total_cmp(x));
-    Ok(s)
 }
 
 #[cfg(test)]
