@@ -2,7 +2,7 @@
 
 use nalgebra::DMatrix;
 
-use super::svd::svd;
+use super::jacobi::svd;
 
 use super::{check_shape, check_square, max_abs, LinalgError};
 

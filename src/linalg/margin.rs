@@ -2,8 +2,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::jacobi::symmetric_eigenvalues;
 use super::LinalgError;
-use super::{check_shape, check_square, check_symmetric, symmetric_eigen, symmetrise};
+use super::{check_shape, check_square, check_symmetric, symmetrise};
 
 /// `κ = λ_max(C P⁻¹ Cᵀ)`, the smallest constant with `‖C e‖² ≤ κ · eᵀ P e` for every `e`.
 ///
@@ -14,7 +15,7 @@ use super::{check_shape, check_square, check_symmetric, symmetric_eigen, symmetr
 /// and `L⁻¹CᵀCL⁻ᵀ` has the same non-zero eigenvalues as `C P⁻¹ Cᵀ`. Equality holds for
 /// `e = P⁻¹Cᵀv`, `v` a top eigenvector of `C P⁻¹ Cᵀ`.
 ///
-/// `P⁻¹Cᵀ` comes from a Cholesky solve; the eigenvalue from a symmetric eigensolver. Returns 0
+/// `P⁻¹Cᵀ` comes from a Cholesky solve; the eigenvalue from a cyclic Jacobi eigensolver. Returns 0
 /// for a `C` with no rows.
 ///
 /// Errors: `p` not square, symmetric and finite; `c` not `r × n`; `p` not positive definite.
@@ -29,8 +30,7 @@ pub fn kappa(p: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<f64, LinalgError> {
         return Ok(0.0);
     }
     let m = c * chol.solve(&c.transpose());
-    let eig = symmetric_eigen("eigenvalues of C P⁻¹ Cᵀ", &m)?;
-    Ok(eig.eigenvalues.max())
+    Ok(symmetric_eigenvalues("eigenvalues of C P⁻¹ Cᵀ", &m)?.max())
 }
 
 /// `vᵀ P⁻¹ v` for symmetric positive definite `P`: the per-row constant `K_i P⁻¹ K_iᵀ` of the
@@ -67,7 +67,7 @@ mod tests {
         let l = p.clone().cholesky().unwrap().l();
         let l_inv = l.try_inverse().unwrap();
         let m = &l_inv * c.transpose() * c * l_inv.transpose();
-        symmetric_eigen("test", &m).unwrap().eigenvalues.max()
+        symmetric_eigenvalues("test", &m).unwrap().max()
     }
 
     fn energy(p: &DMatrix<f64>, e: &DVector<f64>) -> f64 {

@@ -19,16 +19,16 @@
 
 #![warn(missing_docs)]
 
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::DMatrix;
 use serde::Serialize;
 
 mod equilibrium;
 mod expm;
+mod jacobi;
 mod lyapunov;
 mod margin;
 mod riccati;
 mod spectrum;
-mod svd;
 
 pub use equilibrium::{equilibrium_map, EquilibriumMap};
 pub use expm::{expm, zoh};
@@ -229,16 +229,6 @@ fn symmetrise(m: &DMatrix<f64>) -> DMatrix<f64> {
     (m + m.transpose()) * 0.5
 }
 
-/// Symmetric eigendecomposition with a bounded iteration budget.
-fn symmetric_eigen(
-    what: &'static str,
-    m: &DMatrix<f64>,
-) -> Result<SymmetricEigen<f64, nalgebra::Dyn>, LinalgError> {
-    let iterations = 1000 + 100 * m.nrows();
-    SymmetricEigen::try_new(symmetrise(m), f64::EPSILON, iterations)
-        .ok_or(LinalgError::NoConvergence { what, iterations })
-}
-
 /// Shared test fixtures: the paper's planar double integrator.
 #[cfg(test)]
 pub(crate) mod fixtures {
@@ -275,6 +265,7 @@ pub(crate) mod fixtures {
 /// Randomised properties of the module as a whole.
 #[cfg(test)]
 mod properties {
+    use super::jacobi::symmetric_eigenvalues;
     use super::*;
     use nalgebra::DVector;
     use proptest::prelude::*;
@@ -303,8 +294,7 @@ mod properties {
             let res = lyapunov_residual(&a, &p, &q).unwrap();
             prop_assert!(res <= 1e-10 * max_abs(&p).max(1.0), "residual {res:e}");
             // P ≻ 0 for Q ≻ 0.
-            let eig = symmetric_eigen("test", &p).unwrap();
-            prop_assert!(eig.eigenvalues.min() > 0.0);
+            prop_assert!(symmetric_eigenvalues("test", &p).unwrap().min() > 0.0);
         }
 
         #[test]
@@ -318,8 +308,8 @@ mod properties {
             prop_assert!((res - sol.residual).abs() <= 1e-9 * res.max(1.0));
             prop_assert!(sol.relative_residual <= 1e-12, "{sol:?}");
             prop_assert!(is_hurwitz(&(&a + &b * &sol.k)).is_ok());
-            let eig = symmetric_eigen("test", &sol.x).unwrap();
-            prop_assert!(eig.eigenvalues.min() > 0.0, "X not positive definite");
+            let eig = symmetric_eigenvalues("test", &sol.x).unwrap();
+            prop_assert!(eig.min() > 0.0, "X not positive definite");
         }
 
         #[test]

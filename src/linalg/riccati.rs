@@ -2,11 +2,11 @@
 
 use nalgebra::DMatrix;
 
-use super::svd::svd;
+use super::jacobi::{svd, symmetric_eigenvalues};
 
 use super::{
     check_shape, check_square, check_symmetric, is_hurwitz, is_stabilisable, lyapunov, max_abs,
-    symmetric_eigen, symmetrise, LinalgError,
+    symmetrise, LinalgError,
 };
 
 /// Maximum number of Newton steps of the matrix-sign iteration.
@@ -72,9 +72,7 @@ pub fn care(
         .cholesky()
         .ok_or(LinalgError::NotPositiveDefinite { what: "r" })?;
     let q = symmetrise(q);
-    let q_eig = symmetric_eigen("eigenvalues of q", &q)?;
-    let q_min = q_eig
-        .eigenvalues
+    let q_min = symmetric_eigenvalues("eigenvalues of q", &q)?
         .iter()
         .copied()
         .fold(f64::INFINITY, f64::min);

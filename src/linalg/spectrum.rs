@@ -2,7 +2,7 @@
 
 use nalgebra::{DMatrix, DVector, Schur};
 
-use super::svd::singular_values;
+use super::jacobi::singular_values;
 use super::{check_shape, check_square, LinalgError};
 
 /// Iteration budget for the QR algorithm (Schur form) on an `n × n` problem.
@@ -25,7 +25,8 @@ pub(super) fn stability_margin(a: &DMatrix<f64>) -> f64 {
 /// eigenvalues come in conjugate pairs. nalgebra's QR has no exceptional shifts and stalls on
 /// some structured matrices (e.g. the 4×4 cyclic permutation); when it does, the QR is retried
 /// on `HᵀAH` for two fixed Householder reflectors `H` (an orthogonal similarity, so the
-/// spectrum is unchanged but the Hessenberg form differs).
+/// spectrum is unchanged but the Hessenberg form differs). A Schur form `QTQᵀ` that differs
+/// from its input by more than `1000 n ε ‖A‖_max` is rejected the same way.
 ///
 /// A repeated eigenvalue of a non-diagonalisable matrix is only accurate to about `√ε · ‖A‖`
 /// (e.g. the Jordan block of `[[0,1],[-4,-4]]` gives `−2 ± O(1e-8)`, possibly with a tiny
@@ -47,7 +48,7 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
         }
     }
     for m in attempts {
-        let Some(schur) = Schur::try_new(m, f64::EPSILON, iterations) else {
+        let Some(schur) = Schur::try_new(m.clone(), f64::EPSILON, iterations) else {
             continue;
         };
         let mut out: Vec<(f64, f64)> = schur
@@ -55,6 +56,14 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
             .iter()
             .map(|z| (z.re, z.im))
             .collect();
+        // Accept only a decomposition that reproduces its input (nalgebra's SVD, at least,
+        // can return wrong factors without failing; see jacobi.rs).
+        let (q, t) = schur.unpack();
+        let error = super::max_abs(&(&q * t * q.transpose() - &m));
+        let limit = 1e3 * (n as f64) * f64::EPSILON * super::max_abs(&m);
+        if error.is_nan() || error > limit {
+            continue;
+        }
         if out
             .iter()
             .any(|(re, im)| !re.is_finite() || !im.is_finite())

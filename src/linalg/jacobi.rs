@@ -1,4 +1,5 @@
-//! A one-sided Jacobi SVD (Hestenes), used instead of `nalgebra::SVD`.
+//! Jacobi methods: a one-sided (Hestenes) SVD, used instead of `nalgebra::SVD`, and a cyclic
+//! Jacobi symmetric eigensolver, used instead of `nalgebra::SymmetricEigen`.
 //!
 //! Why not nalgebra's: on some well-conditioned inputs `nalgebra::SVD::try_new(m, true, true,
 //! f64::EPSILON, _)` (0.34.2) returns factors whose product differs from `m` by ~1e-3 (see the
@@ -7,7 +8,7 @@
 //! computes small singular values to high relative accuracy. Cost `O(sweeps · m n²)`, fine for
 //! the small matrices here.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 use super::LinalgError;
 
@@ -138,6 +139,66 @@ pub(super) fn svd(what: &'static str, m: &DMatrix<f64>) -> Result<Svd, LinalgErr
     })
 }
 
+/// The eigenvalues of the symmetric part `(M + Mᵀ)/2` of a square `m`, in increasing order, by
+/// cyclic Jacobi rotations until every off-diagonal entry satisfies
+/// `|a_pq| ≤ max(ε √|a_pp a_qq|, ε ‖M‖_F)`. Each eigenvalue is then within about
+/// `n ε ‖M‖_F` of the exact one (Weyl).
+///
+/// Errors: non-finite input; no convergence within [`MAX_SWEEPS`] sweeps.
+pub(super) fn symmetric_eigenvalues(
+    what: &'static str,
+    m: &DMatrix<f64>,
+) -> Result<DVector<f64>, LinalgError> {
+    super::check_finite(what, m)?;
+    let n = m.nrows();
+    let mut a = super::symmetrise(m);
+    // Rotate a pair only while |a_pq| > ε √|a_pp a_qq| (Demmel–Veselić's relative criterion)
+    // and |a_pq| > ε ‖M‖_F (below that it is at the level of the rounding noise each rotation
+    // leaves behind, and cannot be driven lower).
+    let floor = f64::EPSILON * a.norm();
+    let mut converged = false;
+    for _ in 0..MAX_SWEEPS {
+        let mut rotated = false;
+        for p in 0..n {
+            for q in (p + 1)..n {
+                let apq = a[(p, q)];
+                if apq.abs() <= floor
+                    || apq.abs() <= f64::EPSILON * (a[(p, p)] * a[(q, q)]).abs().sqrt()
+                {
+                    continue;
+                }
+                rotated = true;
+                // Rotation J with (JᵀAJ)_pq = 0 (Golub & Van Loan, Algorithm 8.5.1).
+                let tau = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
+                let t = if tau >= 0.0 {
+                    1.0 / (tau + (1.0 + tau * tau).sqrt())
+                } else {
+                    -1.0 / (-tau + (1.0 + tau * tau).sqrt())
+                };
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                let s = t * c;
+                rotate_columns(&mut a, p, q, c, s);
+                let (rp, rq) = (a.row(p).into_owned(), a.row(q).into_owned());
+                a.row_mut(p).copy_from(&(&rp * c - &rq * s));
+                a.row_mut(q).copy_from(&(&rp * s + &rq * c));
+            }
+        }
+        if !rotated {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return Err(LinalgError::NoConvergence {
+            what,
+            iterations: MAX_SWEEPS,
+        });
+    }
+    let mut values: Vec<f64> = a.diagonal().iter().copied().collect();
+    values.sort_by(f64::total_cmp);
+    Ok(DVector::from_vec(values))
+}
+
 /// `[x_p, x_q] ← [c x_p − s x_q, s x_p + c x_q]`.
 fn rotate_columns(x: &mut DMatrix<f64>, p: usize, q: usize, c: f64, s: f64) {
     for i in 0..x.nrows() {
@@ -159,7 +220,6 @@ pub(super) fn singular_values(
 mod tests {
     use super::*;
     use crate::linalg::max_abs;
-    use nalgebra::DVector;
 
     fn check(m: &DMatrix<f64>) -> Svd {
         let d = svd("test", m).unwrap();
@@ -312,5 +372,46 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn symmetric_eigenvalues_known_and_against_nalgebra() {
+        // [[2, 1], [1, 2]]: 1 and 3; [[1,1,0],[1,2,1],[0,1,3]]: 2 − √3, 2, 2 + √3.
+        let m = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]);
+        let ev = symmetric_eigenvalues("test", &m).unwrap();
+        assert!(
+            (ev[0] - 1.0).abs() < 1e-15 && (ev[1] - 3.0).abs() < 1e-15,
+            "{ev}"
+        );
+        let m = DMatrix::from_row_slice(3, 3, &[1.0, 1.0, 0.0, 1.0, 2.0, 1.0, 0.0, 1.0, 3.0]);
+        let ev = symmetric_eigenvalues("test", &m).unwrap();
+        let s3 = 3.0_f64.sqrt();
+        for (e, w) in ev.iter().zip([2.0 - s3, 2.0, 2.0 + s3]) {
+            assert!((e - w).abs() < 1e-14, "{ev}");
+        }
+        for n in [1, 4, 9, 20] {
+            let b = DMatrix::from_fn(n, n, |i, j| {
+                (((i * 13 + j * 7 + 1) % 17) as f64 - 8.0) / 5.0
+            });
+            let m = &b + b.transpose();
+            let mine = symmetric_eigenvalues("test", &m).unwrap();
+            let mut theirs: Vec<f64> = nalgebra::SymmetricEigen::new(m.clone())
+                .eigenvalues
+                .iter()
+                .copied()
+                .collect();
+            theirs.sort_by(f64::total_cmp);
+            for (a, b) in mine.iter().zip(&theirs) {
+                assert!((a - b).abs() <= 1e-12 * m.norm(), "{mine} vs {theirs:?}");
+            }
+            // Trace is preserved.
+            assert!((mine.sum() - m.trace()).abs() <= 1e-12 * m.norm().max(1.0));
+        }
+        assert_eq!(
+            symmetric_eigenvalues("test", &DMatrix::zeros(0, 0))
+                .unwrap()
+                .len(),
+            0
+        );
     }
 }
