@@ -151,7 +151,12 @@ pub(super) fn symmetric_eigenvalues(
 ) -> Result<DVector<f64>, LinalgError> {
     super::check_finite(what, m)?;
     let n = m.nrows();
-    let mut a = super::symmetrise(m);
+    // Work on M / max|M| so that norms neither overflow nor underflow.
+    let scale = super::max_abs(m);
+    if n == 0 || scale == 0.0 {
+        return Ok(DVector::zeros(n));
+    }
+    let mut a = super::symmetrise(&(m / scale));
     // Rotate a pair only while |a_pq| > ε √|a_pp a_qq| (Demmel–Veselić's relative criterion)
     // and |a_pq| > ε ‖M‖_F (below that it is at the level of the rounding noise each rotation
     // leaves behind, and cannot be driven lower).
@@ -194,7 +199,7 @@ pub(super) fn symmetric_eigenvalues(
             iterations: MAX_SWEEPS,
         });
     }
-    let mut values: Vec<f64> = a.diagonal().iter().copied().collect();
+    let mut values: Vec<f64> = a.diagonal().iter().map(|d| d * scale).collect();
     values.sort_by(f64::total_cmp);
     Ok(DVector::from_vec(values))
 }

@@ -23,6 +23,10 @@ pub fn lyapunov(a_cl: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, L
     check_shape("q", q, n, n)?;
     check_symmetric("q", q)?;
     is_hurwitz(a_cl)?;
+    if n == 0 {
+        // nalgebra's LU solve underflows on a 0×0 system.
+        return Ok(DMatrix::zeros(0, 0));
+    }
     let at = a_cl.transpose();
     let eye = DMatrix::<f64>::identity(n, n);
     let kron = eye.kronecker(&at) + at.kronecker(&eye);

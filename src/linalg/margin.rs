@@ -16,19 +16,20 @@ use super::{check_shape, check_square, check_symmetric, symmetrise};
 /// `e = P⁻¹Cᵀv`, `v` a top eigenvector of `C P⁻¹ Cᵀ`.
 ///
 /// `P⁻¹Cᵀ` comes from a Cholesky solve; the eigenvalue from a cyclic Jacobi eigensolver. Returns 0
-/// for a `C` with no rows.
+/// when `C` has no rows or no columns.
 ///
 /// Errors: `p` not square, symmetric and finite; `c` not `r × n`; `p` not positive definite.
 pub fn kappa(p: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<f64, LinalgError> {
     let n = check_square("p", p)?;
     check_shape("c", c, usize::MAX, n)?;
     check_symmetric("p", p)?;
+    if n == 0 || c.nrows() == 0 {
+        // Cx = 0 for every x: no output error to bound.
+        return Ok(0.0);
+    }
     let chol = symmetrise(p)
         .cholesky()
         .ok_or(LinalgError::NotPositiveDefinite { what: "p" })?;
-    if c.nrows() == 0 {
-        return Ok(0.0);
-    }
     let m = c * chol.solve(&c.transpose());
     Ok(symmetric_eigenvalues("eigenvalues of C P⁻¹ Cᵀ", &m)?.max())
 }
@@ -45,6 +46,9 @@ pub fn quad_form_inv(p: &DMatrix<f64>, v: &DVector<f64>) -> Result<f64, LinalgEr
     check_symmetric("p", p)?;
     let vm = DMatrix::from_column_slice(v.len(), 1, v.as_slice());
     check_shape("v", &vm, n, 1)?;
+    if n == 0 {
+        return Ok(0.0);
+    }
     let chol = symmetrise(p)
         .cholesky()
         .ok_or(LinalgError::NotPositiveDefinite { what: "p" })?;

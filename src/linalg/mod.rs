@@ -350,6 +350,59 @@ mod properties {
     }
 
     #[test]
+    fn empty_and_extreme_inputs_do_not_panic() {
+        let e = DMatrix::<f64>::zeros(0, 0);
+        assert_eq!(eigenvalues(&e), Ok(vec![]));
+        assert!(is_hurwitz(&e).is_ok());
+        assert_eq!(lyapunov(&e, &e).map(|p| p.shape()), Ok((0, 0)));
+        assert_eq!(expm(&e), Ok(e.clone()));
+        assert_eq!(controllability_rank(&e, &DMatrix::zeros(0, 2)), Ok(0));
+        assert_eq!(kappa(&e, &DMatrix::zeros(2, 0)), Ok(0.0));
+        let eq = equilibrium_map(&e, &DMatrix::zeros(0, 1), &DMatrix::zeros(0, 0)).unwrap();
+        assert_eq!((eq.mx.shape(), eq.mu.shape()), ((0, 0), (1, 0)));
+        let (phi, gamma) = zoh(&e, &DMatrix::zeros(0, 2), 0.1).unwrap();
+        assert_eq!((phi.shape(), gamma.shape()), ((0, 0), (0, 2)));
+        let sol = care(&e, &DMatrix::zeros(0, 1), &e, &DMatrix::identity(1, 1)).unwrap();
+        assert_eq!(sol.k.shape(), (1, 0));
+
+        // No inputs: a stable plant gives X = the Lyapunov solution, an unstable one is refused.
+        let a = DMatrix::from_row_slice(2, 2, &[-1.0, 2.0, 0.0, -3.0]);
+        let (b0, r0) = (DMatrix::zeros(2, 0), DMatrix::zeros(0, 0));
+        let q = DMatrix::identity(2, 2);
+        let sol = care(&a, &b0, &q, &r0).unwrap();
+        assert!(max_abs(&(&sol.x - lyapunov(&a, &q).unwrap())) < 1e-12);
+        assert!(care_residual(&a, &b0, &q, &r0, &sol.x).unwrap() < 1e-12);
+        assert!(matches!(
+            care(&(-&a), &b0, &q, &r0),
+            Err(LinalgError::NotStabilisable { .. })
+        ));
+        assert_eq!(controllability_rank(&a, &b0), Ok(0));
+
+        // Huge and tiny magnitudes: an answer or an error, never a panic or a silent NaN.
+        for s in [1e-300, 1e-150, 1e150, 1e300] {
+            let a = DMatrix::from_row_slice(2, 2, &[-1.0, 2.0, 0.5, -3.0]) * s;
+            if let Ok(ev) = eigenvalues(&a) {
+                assert!(ev.iter().all(|(re, im)| re.is_finite() && im.is_finite()));
+                assert!((ev[0].0 + ev[1].0 - a.trace()).abs() <= 1e-12 * s * 4.0);
+            }
+            let sym = &a + a.transpose();
+            let ev = jacobi::symmetric_eigenvalues("test", &sym).unwrap();
+            assert!(
+                (ev.sum() - sym.trace()).abs() <= 1e-12 * s * 8.0,
+                "{ev} for {s}"
+            );
+            let _ = lyapunov(&a, &DMatrix::identity(2, 2));
+            let _ = expm(&a);
+            let _ = care(&a, &DMatrix::identity(2, 2), &q, &DMatrix::identity(2, 2));
+            let _ = controllability_rank(&a, &DMatrix::identity(2, 1));
+            let _ = equilibrium_map(&a, &DMatrix::identity(2, 1), &DMatrix::identity(1, 2));
+            if let Ok(p) = lyapunov(&a, &q) {
+                assert!(p.iter().all(|x| x.is_finite()));
+            }
+        }
+    }
+
+    #[test]
     fn errors_serialise_with_a_kind_tag() {
         let e = LinalgError::NotHurwitz {
             eigenvalue: (0.5, -1.0),

@@ -195,6 +195,10 @@ pub fn care_residual(
     check_shape("q", q, n, n)?;
     check_shape("r", r, m, m)?;
     check_shape("x", x, n, n)?;
+    if m == 0 {
+        // No inputs: G = BR⁻¹Bᵀ = 0 (and nalgebra's LU solve underflows on 0×0).
+        return Ok(care_residual_with(a, &DMatrix::zeros(n, n), q, x));
+    }
     let r_inv_bt = r
         .clone()
         .lu()

@@ -21,7 +21,7 @@ pub(super) fn stability_margin(a: &DMatrix<f64>) -> f64 {
 /// decreasing imaginary part.
 ///
 /// Computed from the real Schur form (Francis double-shift QR, `nalgebra::Schur`) of the
-/// balanced matrix `D⁻¹AD` (diagonal `D` of powers of two, see [`balance`]); complex
+/// balanced matrix `D⁻¹AD` (Parlett–Reinsch, diagonal `D` of powers of two); complex
 /// eigenvalues come in conjugate pairs. nalgebra's QR has no exceptional shifts and stalls on
 /// some structured matrices (e.g. the 4×4 cyclic permutation); when it does, the QR is retried
 /// on `HᵀAH` for two fixed Householder reflectors `H` (an orthogonal similarity, so the
@@ -35,6 +35,10 @@ pub(super) fn stability_margin(a: &DMatrix<f64>) -> f64 {
 /// Errors: `a` not square or not finite; the QR iteration not converging on any attempt.
 pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
     let n = check_square("a", a)?;
+    if n == 0 {
+        // nalgebra's Schur::complex_eigenvalues underflows on a 0×0 matrix.
+        return Ok(Vec::new());
+    }
     let iterations = iteration_budget(n);
     let balanced = balance(a);
     let mut attempts = vec![balanced.clone()];
