@@ -2,8 +2,9 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::jacobi::symmetric_eigenvalues;
 use super::LinalgError;
-use super::{check_shape, check_square, check_symmetric, symmetric_eigen, symmetrise};
+use super::{check_shape, check_square, check_symmetric, symmetrise};
 
 /// `κ = λ_max(C P⁻¹ Cᵀ)`, the smallest constant with `‖C e‖² ≤ κ · eᵀ P e` for every `e`.
 ///
@@ -14,23 +15,23 @@ use super::{check_shape, check_square, check_symmetric, symmetric_eigen, symmetr
 /// and `L⁻¹CᵀCL⁻ᵀ` has the same non-zero eigenvalues as `C P⁻¹ Cᵀ`. Equality holds for
 /// `e = P⁻¹Cᵀv`, `v` a top eigenvector of `C P⁻¹ Cᵀ`.
 ///
-/// `P⁻¹Cᵀ` comes from a Cholesky solve; the eigenvalue from a symmetric eigensolver. Returns 0
-/// for a `C` with no rows.
+/// `P⁻¹Cᵀ` comes from a Cholesky solve; the eigenvalue from a cyclic Jacobi eigensolver. Returns 0
+/// when `C` has no rows or no columns.
 ///
 /// Errors: `p` not square, symmetric and finite; `c` not `r × n`; `p` not positive definite.
 pub fn kappa(p: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<f64, LinalgError> {
     let n = check_square("p", p)?;
     check_shape("c", c, usize::MAX, n)?;
     check_symmetric("p", p)?;
+    if n == 0 || c.nrows() == 0 {
+        // Cx = 0 for every x: no output error to bound.
+        return Ok(0.0);
+    }
     let chol = symmetrise(p)
         .cholesky()
         .ok_or(LinalgError::NotPositiveDefinite { what: "p" })?;
-    if c.nrows() == 0 {
-        return Ok(0.0);
-    }
     let m = c * chol.solve(&c.transpose());
-    let eig = symmetric_eigen("eigenvalues of C P⁻¹ Cᵀ", &m)?;
-    Ok(eig.eigenvalues.max())
+    Ok(symmetric_eigenvalues("eigenvalues of C P⁻¹ Cᵀ", &m)?.max())
 }
 
 /// `vᵀ P⁻¹ v` for symmetric positive definite `P`: the per-row constant `K_i P⁻¹ K_iᵀ` of the
@@ -45,6 +46,9 @@ pub fn quad_form_inv(p: &DMatrix<f64>, v: &DVector<f64>) -> Result<f64, LinalgEr
     check_symmetric("p", p)?;
     let vm = DMatrix::from_column_slice(v.len(), 1, v.as_slice());
     check_shape("v", &vm, n, 1)?;
+    if n == 0 {
+        return Ok(0.0);
+    }
     let chol = symmetrise(p)
         .cholesky()
         .ok_or(LinalgError::NotPositiveDefinite { what: "p" })?;
@@ -67,7 +71,7 @@ mod tests {
         let l = p.clone().cholesky().unwrap().l();
         let l_inv = l.try_inverse().unwrap();
         let m = &l_inv * c.transpose() * c * l_inv.transpose();
-        symmetric_eigen("test", &m).unwrap().eigenvalues.max()
+        symmetric_eigenvalues("test", &m).unwrap().max()
     }
 
     fn energy(p: &DMatrix<f64>, e: &DVector<f64>) -> f64 {

@@ -1,10 +1,11 @@
 //! Spectra, the Hurwitz test, controllability and stabilisability.
 
-use nalgebra::{DMatrix, DVector, Schur, SVD};
+use nalgebra::{DMatrix, DVector, Schur};
 
+use super::jacobi::singular_values;
 use super::{check_shape, check_square, LinalgError};
 
-/// Iteration budget for the QR algorithm (Schur form) and the SVD on an `n × n` problem.
+/// Iteration budget for the QR algorithm (Schur form) on an `n × n` problem.
 fn iteration_budget(n: usize) -> usize {
     1000 + 100 * n
 }
@@ -20,11 +21,12 @@ pub(super) fn stability_margin(a: &DMatrix<f64>) -> f64 {
 /// decreasing imaginary part.
 ///
 /// Computed from the real Schur form (Francis double-shift QR, `nalgebra::Schur`) of the
-/// balanced matrix `D⁻¹AD` (diagonal `D` of powers of two, see [`balance`]); complex
+/// balanced matrix `D⁻¹AD` (Parlett–Reinsch, diagonal `D` of powers of two); complex
 /// eigenvalues come in conjugate pairs. nalgebra's QR has no exceptional shifts and stalls on
 /// some structured matrices (e.g. the 4×4 cyclic permutation); when it does, the QR is retried
 /// on `HᵀAH` for two fixed Householder reflectors `H` (an orthogonal similarity, so the
-/// spectrum is unchanged but the Hessenberg form differs).
+/// spectrum is unchanged but the Hessenberg form differs). A Schur form `QTQᵀ` that differs
+/// from its input by more than `1000 n ε ‖A‖_max` is rejected the same way.
 ///
 /// A repeated eigenvalue of a non-diagonalisable matrix is only accurate to about `√ε · ‖A‖`
 /// (e.g. the Jordan block of `[[0,1],[-4,-4]]` gives `−2 ± O(1e-8)`, possibly with a tiny
@@ -33,6 +35,10 @@ pub(super) fn stability_margin(a: &DMatrix<f64>) -> f64 {
 /// Errors: `a` not square or not finite; the QR iteration not converging on any attempt.
 pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
     let n = check_square("a", a)?;
+    if n == 0 {
+        // nalgebra's Schur::complex_eigenvalues underflows on a 0×0 matrix.
+        return Ok(Vec::new());
+    }
     let iterations = iteration_budget(n);
     let balanced = balance(a);
     let mut attempts = vec![balanced.clone()];
@@ -46,7 +52,7 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
         }
     }
     for m in attempts {
-        let Some(schur) = Schur::try_new(m, f64::EPSILON, iterations) else {
+        let Some(schur) = Schur::try_new(m.clone(), f64::EPSILON, iterations) else {
             continue;
         };
         let mut out: Vec<(f64, f64)> = schur
@@ -54,6 +60,14 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
             .iter()
             .map(|z| (z.re, z.im))
             .collect();
+        // Accept only a decomposition that reproduces its input (nalgebra's SVD, at least,
+        // can return wrong factors without failing; see jacobi.rs).
+        let (q, t) = schur.unpack();
+        let error = super::max_abs(&(&q * t * q.transpose() - &m));
+        let limit = 1e3 * (n as f64) * f64::EPSILON * super::max_abs(&m);
+        if error.is_nan() || error > limit {
+            continue;
+        }
         if out
             .iter()
             .any(|(re, im)| !re.is_finite() || !im.is_finite())
@@ -245,19 +259,6 @@ pub fn is_stabilisable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), LinalgE
         }
     }
     Ok(())
-}
-
-/// Singular values in decreasing order, with a bounded iteration budget.
-pub(super) fn singular_values(
-    what: &'static str,
-    m: &DMatrix<f64>,
-) -> Result<Vec<f64>, LinalgError> {
-    let iterations = iteration_budget(m.nrows().max(m.ncols()));
-    let svd = SVD::try_new(m.clone(), false, false, f64::EPSILON, iterations)
-        .ok_or(LinalgError::NoConvergence { what, iterations })?;
-    let mut s: Vec<f64> = svd.singular_values.iter().copied().collect();
-    s.sort_by(|x, y| y.total_cmp(x));
-    Ok(s)
 }
 
 #[cfg(test)]
