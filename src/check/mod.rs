@@ -508,21 +508,40 @@ fn start_outside_obstacles(p: &Plant, start_span: Span, regions: &[Region], prob
     }
 }
 
-/// `(A, B)` controllable and `A + BK` Hurwitz.
+/// `(A, B)` controllable, an LQR request solvable, `A + BK` Hurwitz, and an equilibrium for
+/// every output.
 fn dynamics(p: &Plant, problems: &mut Vec<CheckError>) {
+    use crate::linalg;
     let model = model::linear_model(&p.kind);
     let n = model.a.nrows();
-    let rank = model::controllability_rank(&model.a, &model.b);
-    if rank < n {
-        problems.push(CheckError::NotControllable { span: p.span, rank, n });
-        return;
-    }
-    if let Some(k) = &model.k {
-        let closed = &model.a + &model.b * k;
-        let (re, im) = model::rightmost_eigenvalue(&closed);
-        if !(re < 0.0) {
-            problems.push(CheckError::NotHurwitz { span: p.span, re, im });
+    match linalg::controllability_rank(&model.a, &model.b) {
+        Ok(rank) if rank < n => {
+            problems.push(CheckError::NotControllable { span: p.span, rank, n });
+            return;
         }
+        Ok(_) => {}
+        Err(e) => {
+            problems.push(CheckError::LqrFailed { span: p.span, reason: e.to_string() });
+            return;
+        }
+    }
+    let k = match (&model.k, &p.kind) {
+        (Some(k), _) => k.clone(),
+        (None, PlantKind::Linear { gain: LinearGain::Lqr { q, r }, .. }) => match linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix()) {
+            Ok(k) => k,
+            Err(e) => {
+                problems.push(CheckError::LqrFailed { span: p.span, reason: e.to_string() });
+                return;
+            }
+        },
+        (None, _) => return,
+    };
+    let closed = &model.a + &model.b * &k;
+    if let Err(linalg::LinalgError::NotHurwitz { eigenvalue: (re, im) }) = linalg::is_hurwitz(&closed) {
+        problems.push(CheckError::NotHurwitz { span: p.span, re, im });
+    }
+    if let Err(linalg::LinalgError::NoExactEquilibrium { .. }) = linalg::equilibrium_map(&model.a, &model.b, &model.c) {
+        problems.push(CheckError::NoEquilibrium { span: p.span });
     }
 }
 

@@ -59,26 +59,3 @@ pub fn linear_model(kind: &PlantKind) -> LinearModel {
         },
     }
 }
-
-/// Rank of the controllability matrix `[B AB … A^{n−1}B]`, by SVD with tolerance
-/// `max(n, nm) · σ_max · ε`.
-pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>) -> usize {
-    let n = a.nrows();
-    let m = b.ncols();
-    let mut ctrb = DMatrix::zeros(n, n * m);
-    let mut block = b.clone();
-    for i in 0..n {
-        ctrb.view_mut((0, i * m), (n, m)).copy_from(&block);
-        block = a * &block;
-    }
-    let svd = ctrb.svd(false, false);
-    let smax = svd.singular_values.iter().cloned().fold(0.0, f64::max);
-    let tol = (n.max(n * m) as f64) * smax * f64::EPSILON;
-    svd.singular_values.iter().filter(|s| **s > tol).count()
-}
-
-/// The eigenvalue of `m` with the largest real part, as `(re, im)`.
-pub fn rightmost_eigenvalue(m: &DMatrix<f64>) -> (f64, f64) {
-    let eig = m.clone().complex_eigenvalues();
-    eig.iter().map(|z| (z.re, z.im)).fold((f64::NEG_INFINITY, 0.0), |best, z| if z.0 > best.0 { z } else { best })
-}
