@@ -121,36 +121,16 @@ impl<'a> Simulator<'a> {
     /// Runs the whole horizon.
     pub fn run(mut self) -> Trace {
         let prog = self.prog;
-        let pl = &prog.plant;
-        let steps = prog.simulate.steps;
-        let samples = steps + 1;
-        let mut trace = Trace {
-            t: Vec::with_capacity(samples),
-            y: vec![Vec::with_capacity(samples); pl.p],
-            g: vec![Vec::with_capacity(samples); pl.p],
-            x: vec![Vec::with_capacity(samples); pl.n],
-            u_g: vec![Vec::with_capacity(samples); pl.p],
-            u: vec![Vec::with_capacity(samples); pl.m],
-            dsm: Vec::with_capacity(samples),
-            v: Vec::with_capacity(samples),
-            task_barrier: Vec::with_capacity(samples),
-            governor_clearance: Vec::with_capacity(samples),
-            clearance: vec![Vec::with_capacity(samples); prog.obstacles.len()],
-            slack: Vec::with_capacity(samples),
-            qp_status: Vec::with_capacity(samples),
-            active_tasks: Vec::with_capacity(samples),
-            events: Vec::new(),
-            stopped_early: false,
-        };
+        let samples = prog.simulate.steps + 1;
+        let mut trace = Trace::with_capacity(prog);
         for k in 0..samples {
             let t = k as f64 * prog.simulate.dt;
-            let rec = self.step(t, &mut trace);
-            if rec.is_none() {
+            let Some(rec) = self.step(t, &mut trace) else {
                 trace.stopped_early = true;
                 break;
-            }
+            };
             if k + 1 < samples {
-                self.advance(rec.as_ref().map_or(0.0, |r| r.dsm));
+                self.advance(rec.dsm);
             }
         }
         trace
@@ -159,7 +139,7 @@ impl<'a> Simulator<'a> {
     /// Computes the control at sample time `t` from the current (x, g), records the sample, and
     /// leaves u_g in `self.sol.z`. Returns `None` (after recording the event) when a number is
     /// not finite.
-    fn step(&mut self, t: f64, trace: &mut Trace) -> Option<StepRecord> {
+    pub fn step(&mut self, t: f64, trace: &mut Trace) -> Option<StepRecord> {
         let prog = self.prog;
         let pl = &prog.plant;
         let gov = &prog.governor;
@@ -340,8 +320,28 @@ impl<'a> Simulator<'a> {
         Some(StepRecord { dsm, v, barrier, governor_clearance: d_s, slack, status })
     }
 
+    /// The plant state x.
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The governor g.
+    pub fn governor(&self) -> &[f64] {
+        &self.g
+    }
+
+    /// The agent input u of the last [`Simulator::step`].
+    pub fn input(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// The governor direction u_g of the last [`Simulator::step`].
+    pub fn direction(&self) -> &[f64] {
+        &self.sol.z[..self.prog.plant.p]
+    }
+
     /// Integrates one step exactly (g held) and moves the governor.
-    fn advance(&mut self, dsm: f64) {
+    pub fn advance(&mut self, dsm: f64) {
         let prog = self.prog;
         let pl = &prog.plant;
         matvec(&pl.phi, &self.x, &mut self.x_next);

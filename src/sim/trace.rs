@@ -81,6 +81,31 @@ pub struct Trace {
 }
 
 impl Trace {
+    /// An empty trace with room for every sample of `program`'s run.
+    pub fn with_capacity(program: &crate::compile::Program) -> Trace {
+        let pl = &program.plant;
+        let samples = program.simulate.steps + 1;
+        let columns = |k: usize| vec![Vec::with_capacity(samples); k];
+        Trace {
+            t: Vec::with_capacity(samples),
+            y: columns(pl.p),
+            g: columns(pl.p),
+            x: columns(pl.n),
+            u_g: columns(pl.p),
+            u: columns(pl.m),
+            dsm: Vec::with_capacity(samples),
+            v: Vec::with_capacity(samples),
+            task_barrier: Vec::with_capacity(samples),
+            governor_clearance: Vec::with_capacity(samples),
+            clearance: columns(program.obstacles.len()),
+            slack: Vec::with_capacity(samples),
+            qp_status: Vec::with_capacity(samples),
+            active_tasks: Vec::with_capacity(samples),
+            events: Vec::new(),
+            stopped_early: false,
+        }
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.t.len()
