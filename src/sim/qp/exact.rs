@@ -75,8 +75,6 @@ pub struct ExactSolver {
     active: Vec<usize>,
     /// Whether constraint k is active, for k in 0..m + 2n.
     in_active: Vec<bool>,
-    /// 1 / ‖normal‖ per constraint (1 for zero rows and bounds), to pick the most violated one.
-    inv_norm: Vec<f64>,
 }
 
 /// How a run of the active-set loop ended.
@@ -101,32 +99,31 @@ impl ExactSolver {
         s
     }
 
-    /// Sizes the workspace for `n` variables and `total` constraints (rows plus bound rows),
-    /// reusing capacity.
+    /// Sizes the workspace for `n` variables and `total` constraints (rows plus bound rows): grows
+    /// vectors that are too short (never shrinks them), zeroes the lower triangle of J and clears
+    /// the active flags. Everything else is written before it is read.
     fn prepare(&mut self, n: usize, total: usize) {
-        let square = [&mut self.j, &mut self.r];
-        for v in square {
-            v.clear();
-            v.resize(n * n, 0.0);
+        fn at_least<T: Clone>(v: &mut Vec<T>, len: usize, fill: T) {
+            if v.len() < len {
+                v.resize(len, fill);
+            }
         }
-        let vectors = [
+        at_least(&mut self.j, n * n, 0.0);
+        at_least(&mut self.r, n * n, 0.0);
+        for v in [
             &mut self.x,
             &mut self.step,
             &mut self.d,
             &mut self.normal,
             &mut self.dual_step,
             &mut self.u,
-        ];
-        for v in vectors {
-            v.clear();
-            v.resize(n, 0.0);
+        ] {
+            at_least(v, n, 0.0);
         }
-        self.active.clear();
-        self.active.resize(n, 0);
-        self.in_active.clear();
-        self.in_active.resize(total, false);
-        self.inv_norm.clear();
-        self.inv_norm.resize(total, 1.0);
+        at_least(&mut self.active, n, 0);
+        at_least(&mut self.in_active, total, false);
+        self.j[..n * n].iter_mut().for_each(|v| *v = 0.0);
+        self.in_active[..total].iter_mut().for_each(|v| *v = false);
         if self.chol.capacity() < n * n {
             self.chol.reserve(n * n - self.chol.len());
         }
@@ -156,7 +153,6 @@ impl ExactSolver {
             u,
             active,
             in_active,
-            inv_norm,
             ..
         } = self;
 
@@ -177,34 +173,34 @@ impl ExactSolver {
         for i in 0..n {
             x[i] = -(0..n).map(|c| j[i * n + c] * d[c]).sum::<f64>();
         }
-        for k in 0..m {
-            let norm = p.a[k * n..(k + 1) * n]
-                .iter()
-                .map(|v| v * v)
-                .sum::<f64>()
-                .sqrt();
-            if norm > 0.0 {
-                inv_norm[k] = 1.0 / norm;
-            }
-        }
 
         let mut iq = 0;
         let mut iterations = 0;
         loop {
-            // Step 1: the most violated constraint (by normalised slack), if any.
+            // Step 1: the most violated constraint, if any, by distance to its hyperplane
+            // (s / ‖a‖ < 0, compared as s² / ‖a‖² to avoid square roots; zero rows by s²). The
+            // slack is computed first, its rounding scale and the norm only for candidates.
             let mut chosen = None;
             let mut worst = 0.0;
-            for k in 0..total {
+            for (k, (row, &b)) in p.a.chunks_exact(n).zip(&p.b).enumerate() {
+                let s = dot(row, x) - b;
+                if s < 0.0 && !in_active[k] {
+                    let norm2 = dot(row, row);
+                    let v = if norm2 > 0.0 { s * s / norm2 } else { s * s };
+                    if v > worst && s < -tol * rounding_scale(row, b, x) {
+                        worst = v;
+                        chosen = Some(k);
+                    }
+                }
+            }
+            for k in m..total {
                 if in_active[k] {
                     continue;
                 }
                 let (s, scale) = slack(p, k, x);
-                if s < -tol * scale {
-                    let v = s * inv_norm[k];
-                    if v < worst {
-                        worst = v;
-                        chosen = Some(k);
-                    }
+                if s < -tol * scale && s * s > worst {
+                    worst = s * s;
+                    chosen = Some(k);
                 }
             }
             let Some(kp) = chosen else {
@@ -371,6 +367,18 @@ fn slack(p: &QpProblem, k: usize, x: &[f64]) -> (f64, f64) {
             (hi - x[i], hi.abs() + x[i].abs())
         }
     }
+}
+
+/// `aᵀx`.
+#[inline]
+fn dot(a: &[f64], x: &[f64]) -> f64 {
+    a.iter().zip(x).map(|(a, x)| a * x).sum()
+}
+
+/// `|b| + Σ_j |a_j x_j|`, the magnitude that rounds in `aᵀx − b`.
+#[inline]
+fn rounding_scale(a: &[f64], b: f64, x: &[f64]) -> f64 {
+    b.abs() + a.iter().zip(x).map(|(a, x)| (a * x).abs()).sum::<f64>()
 }
 
 /// Writes the normal of constraint k (`a_k`, `e_j` or `−e_j`) into `out`.

@@ -316,7 +316,8 @@ pub fn validate(p: &QpProblem, chol: &mut Vec<f64>) -> Result<(), QpDataError> {
     {
         return Err(QpDataError::Dimensions);
     }
-    let all_finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    // Branch-free (vectorisable) scan; this runs on every solve.
+    let all_finite = |v: &[f64]| !v.iter().fold(false, |bad, x| bad | !x.is_finite());
     if !all_finite(&p.h) || !all_finite(&p.q) || !all_finite(&p.a) || !all_finite(&p.b) {
         return Err(QpDataError::NonFinite);
     }
@@ -644,66 +645,93 @@ pub(crate) mod tests {
 
     #[test]
     fn exact_and_clarabel_agree_on_random_qps() {
+        cross_check(0x5eed_0001, 3000, true);
+    }
+
+    /// The cross-check on many more problems: `QP_SOAK=100000 cargo test --release --lib soak --
+    /// --ignored` (seed from `QP_SOAK_SEED`).
+    #[test]
+    #[ignore]
+    fn soak_exact_and_clarabel_agree() {
+        let count = std::env::var("QP_SOAK").ok().and_then(|v| v.parse().ok());
+        let seed = std::env::var("QP_SOAK_SEED")
+            .ok()
+            .and_then(|v| v.parse().ok());
+        cross_check(seed.unwrap_or(0x50a4), count.unwrap_or(100_000), false);
+    }
+
+    /// Solves `count` random problems from `seed` with both solvers. The exact solver must get the
+    /// family's status (they are built feasible or infeasible), meet KKT to 1e-9 and hit the known
+    /// optimum; Clarabel must agree on the status and the solution. With `strict` false,
+    /// disagreements by Clarabel are counted and the first few printed instead of failing.
+    fn cross_check(seed: u64, count: usize, strict: bool) {
         let mut exact = ExactSolver::new();
         let mut clarabel = ClarabelSolver::new();
         let mut se = QpSolution::new();
         let mut sc = QpSolution::new();
-        let mut rng = Rng::new(0x5eed_0001);
+        let mut rng = Rng::new(seed);
         let families = [Family::Feasible, Family::Degenerate, Family::Infeasible];
         let mut worst = [0.0_f64; 3];
-        for case in 0..3000 {
+        let mut disagreements = 0;
+        for case in 0..count {
             let family = families[case % 3];
             let (p, known) = random_qp(&mut rng, family);
             let label = format!("case {case} ({family:?})");
             let status_e = exact.solve(&p, &mut se);
             let status_c = clarabel.solve(&p, &mut sc);
-            assert_eq!(
-                status_e, status_c,
-                "{label}: statuses differ\n{p:?}\n{se:?}\n{sc:?}"
-            );
-            match family {
-                Family::Infeasible => assert_eq!(status_e, QpStatus::Infeasible, "{label}"),
-                _ => assert_eq!(status_e, QpStatus::Solved, "{label}\n{p:?}\n{se:?}"),
-            }
-            if status_e != QpStatus::Solved {
-                continue;
-            }
-            let kkt = kkt_residuals(&p, &se);
-            assert!(
-                kkt.iter().all(|r| *r <= 1e-9),
-                "{label}: KKT {kkt:?}\n{p:?}\n{se:?}"
-            );
-            if let Some(z) = &known {
-                let d = relative_distance(z, &se.z);
-                assert!(
-                    d <= 1e-9,
-                    "{label}: exact is {d:e} from the known optimum\n{p:?}"
-                );
-            }
-            let d = relative_distance(&se.z, &sc.z);
-            worst[case % 3] = worst[case % 3].max(d);
-            // An interior-point method converges to a vertex with weakly active rows (zero
-            // multiplier, zero slack) only like √(gap tolerance) = 1e-5, so the degenerate family
-            // is compared on the objective (error ~ gap) and, for z, at that accuracy.
-            let z_tol = match family {
-                Family::Degenerate => 5e-5,
-                _ => 1e-6,
+            let expected = match family {
+                Family::Infeasible => QpStatus::Infeasible,
+                _ => QpStatus::Solved,
             };
-            assert!(
-                d <= z_tol,
-                "{label}: exact {:?} vs clarabel {:?}\n{p:?}",
-                se.z,
-                sc.z
-            );
-            let f_gap = (se.objective - sc.objective).abs() / (1.0 + se.objective.abs());
-            assert!(
-                f_gap <= 1e-8,
-                "{label}: objectives {} vs {}",
-                se.objective,
-                sc.objective
-            );
+            assert_eq!(status_e, expected, "{label}\n{p:?}\n{se:?}");
+            let mut problem = None;
+            if status_c != status_e {
+                problem = Some(format!("Clarabel says {status_c:?}"));
+            }
+            if status_e == QpStatus::Solved {
+                let kkt = kkt_residuals(&p, &se);
+                assert!(
+                    kkt.iter().all(|r| *r <= 1e-9),
+                    "{label}: KKT {kkt:?}\n{p:?}\n{se:?}"
+                );
+                if let Some(z) = &known {
+                    let d = relative_distance(z, &se.z);
+                    assert!(
+                        d <= 1e-9,
+                        "{label}: exact is {d:e} from the known optimum\n{p:?}"
+                    );
+                }
+            }
+            if status_e == QpStatus::Solved && problem.is_none() {
+                let d = relative_distance(&se.z, &sc.z);
+                worst[case % 3] = worst[case % 3].max(d);
+                // An interior-point method converges to a vertex with weakly active rows (zero
+                // multiplier, zero slack) only like √(gap tolerance) = 1e-5, so the degenerate
+                // family is compared on the objective (error ~ gap) and, for z, at that accuracy.
+                let z_tol = match family {
+                    Family::Degenerate => 5e-5,
+                    _ => 1e-6,
+                };
+                let f_gap = (se.objective - sc.objective).abs() / (1.0 + se.objective.abs());
+                if d > z_tol || f_gap > 1e-8 {
+                    problem = Some(format!(
+                        "z distance {d:e}, objective gap {f_gap:e}: exact {:?} vs clarabel {:?}",
+                        se.z, sc.z
+                    ));
+                }
+            }
+            if let Some(what) = problem {
+                assert!(!strict, "{label}: {what}\n{p:?}\n{se:?}\n{sc:?}");
+                disagreements += 1;
+                if disagreements <= 5 {
+                    eprintln!("{label}: {what}");
+                }
+            }
         }
-        eprintln!("worst relative z distance per family: {worst:?}");
+        eprintln!(
+            "{count} problems: worst relative z distance per family {worst:?}, \
+             {disagreements} Clarabel disagreements"
+        );
     }
 
     #[test]
