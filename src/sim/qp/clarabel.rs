@@ -23,6 +23,10 @@ use super::{validate, ActiveBound, BoundSide, QpProblem, QpSolution, QpSolver, Q
 pub struct ClarabelSolver {
     /// Settings passed to Clarabel on every solve (see [`ClarabelSolver::default_settings`]).
     pub settings: DefaultSettings<f64>,
+    /// Settings for a second solve when the first ends without an answer (`MaxIterations` or
+    /// `NumericalError`); the second solve's status is reported, and `iterations` counts both.
+    /// `None` disables the retry.
+    pub fallback_settings: Option<DefaultSettings<f64>>,
     /// Leave out rows that the box bounds already imply (default true; see `implied_by_box`).
     pub drop_box_implied_rows: bool,
     /// Cholesky workspace for validation.
@@ -36,26 +40,36 @@ impl Default for ClarabelSolver {
 }
 
 impl ClarabelSolver {
-    /// A solver with [`ClarabelSolver::default_settings`].
+    /// A solver with [`ClarabelSolver::default_settings`], falling back to
+    /// [`ClarabelSolver::default_fallback_settings`].
     pub fn new() -> Self {
         ClarabelSolver {
             settings: Self::default_settings(),
+            fallback_settings: Some(Self::default_fallback_settings()),
             drop_box_implied_rows: true,
             chol: Vec::new(),
         }
     }
 
-    /// The settings ergc uses: quiet, equilibration off, tolerances 1e-10, 200 iterations.
+    /// The settings ergc uses first: quiet, equilibration off, tolerances 1e-10, 200 iterations.
     ///
-    /// Why (measured by the ignored test `clarabel_settings_survey`, 1000 problems per family):
-    /// with equilibration on, governor-like QPs whose inactive rows have right-hand sides of 1e3
-    /// and more (far obstacles, `−α·b_obs`) end at `NumericalError`, `AlmostSolved` or
-    /// `MaxIterations` although they are feasible — 410 of 1000 at tolerance 1e-10, and from 1e6 on
-    /// even at Clarabel's default 1e-8; with it off, 1 of 1000. The wrapper already normalises every
-    /// row and the cost (and drops rows the box implies), which is the scaling equilibration would
-    /// have supplied on these problems. Tolerances 1e-10 (default 1e-8) bring the solution within
-    /// ~1e-7 of the exact one on well-posed problems (1e-8 gives ~1e-5); 1e-12 makes Clarabel
-    /// stop short (`AlmostSolved`) far more often.
+    /// Why (see the ignored test `clarabel_settings_survey`; 2000 problems per family, counts of
+    /// status disagreements with the exact solver):
+    /// - With equilibration on, governor-like QPs without a box on the inputs whose inactive rows
+    ///   have right-hand sides of 1e3 and more (far obstacles, `−α·b_obs`) end at
+    ///   `NumericalError`, `AlmostSolved` or `MaxIterations` although they are feasible: 97 of 2000
+    ///   with rhs up to 1e3, 1047 of 2000 up to 1e9 (296 even with Clarabel's default settings).
+    ///   With it off: 0 and 277 (all `AlmostSolved`). This is the failure the mission design warns
+    ///   about. The wrapper normalises rows and cost itself, which is most of what equilibration
+    ///   would supply, and drops rows the box implies, so the governor QP (which has `|u| ≤ u_max`)
+    ///   never shows such rows to Clarabel at all.
+    /// - With equilibration off, Clarabel very rarely stalls on an ordinary small problem (about 1
+    ///   in 10⁴–10⁵: the iterates cycle, `MaxIterations`); with it on the same problem solves in 10
+    ///   iterations. Hence [`ClarabelSolver::fallback_settings`] (equilibration on) for a second
+    ///   attempt after `MaxIterations` or `NumericalError`.
+    /// - Tolerances 1e-10 (Clarabel's default is 1e-8) bring solutions within ~3e-8 of the exact
+    ///   ones on well-posed problems (1e-8: ~6e-6); 1e-12 makes `AlmostSolved` common (689 of 2000
+    ///   governor problems).
     pub fn default_settings() -> DefaultSettings<f64> {
         DefaultSettings {
             verbose: false,
@@ -65,6 +79,15 @@ impl ClarabelSolver {
             tol_gap_rel: 1e-10,
             tol_feas: 1e-10,
             ..DefaultSettings::default()
+        }
+    }
+
+    /// The settings of the second attempt: [`ClarabelSolver::default_settings`] with
+    /// equilibration on.
+    pub fn default_fallback_settings() -> DefaultSettings<f64> {
+        DefaultSettings {
+            equilibrate_enable: true,
+            ..Self::default_settings()
         }
     }
 }
@@ -216,17 +239,28 @@ impl QpSolver for ClarabelSolver {
         let hess = CscMatrix::new(n, n, colptr, rowval, nzval);
 
         let cones = [NonnegativeConeT(rows)];
-        let mut solver =
-            match DefaultSolver::new(&hess, &q, &a, &rhs, &cones, self.settings.clone()) {
-                Ok(s) => s,
-                Err(_) => {
-                    // Our validation should have caught anything Clarabel rejects.
-                    out.reset(n, m, QpStatus::InvalidData);
-                    return QpStatus::InvalidData;
-                }
-            };
-        solver.solve();
-        let sol = &solver.solution;
+        let run = |settings: &DefaultSettings<f64>| {
+            let mut solver =
+                DefaultSolver::new(&hess, &q, &a, &rhs, &cones, settings.clone()).ok()?;
+            solver.solve();
+            Some(solver.solution)
+        };
+        let Some(mut sol) = run(&self.settings) else {
+            // Our validation should have caught anything Clarabel rejects.
+            out.reset(n, m, QpStatus::InvalidData);
+            return QpStatus::InvalidData;
+        };
+        let mut iterations = sol.iterations as usize;
+        let no_answer = matches!(
+            map_status(sol.status),
+            QpStatus::MaxIterations | QpStatus::NumericalError
+        );
+        if let (true, Some(fallback)) = (no_answer, &self.fallback_settings) {
+            if let Some(second) = run(fallback) {
+                iterations += second.iterations as usize;
+                sol = second;
+            }
+        }
         let status = map_status(sol.status);
 
         out.reset(n, m, status);
@@ -234,7 +268,7 @@ impl QpSolver for ClarabelSolver {
             out.z.copy_from_slice(&sol.x);
         }
         out.objective = p.objective(&out.z);
-        out.iterations = sol.iterations as usize;
+        out.iterations = iterations;
         if sol.z.len() == rows && sol.s.len() == rows {
             for (row, kind) in kinds.iter().enumerate() {
                 let y = sol.z[row].max(0.0) * cost_scale / row_scale[row];
@@ -270,5 +304,147 @@ impl QpSolver for ClarabelSolver {
         out.active_bounds
             .sort_unstable_by_key(|b| (b.index, b.side == BoundSide::Upper));
         status
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::{random_qp, relative_distance, Family, Rng};
+    use super::super::ExactSolver;
+    use super::*;
+
+    /// A governor-like QP: `(u_x, u_y, slack)`, obstacle rows `∇bᵀu ≥ −α b` whose right-hand
+    /// sides reach `−10^decades` (far obstacles), a task row with the slack, `|u| ≤ 3` if `boxed`.
+    pub(crate) fn governor_qp(rng: &mut Rng, boxed: bool, decades: f64) -> QpProblem {
+        let mut p = QpProblem::new(3);
+        p.h[8] = 1e3 * rng.range(0.1, 10.0);
+        p.q[0] = rng.range(-1.0, 1.0);
+        p.q[1] = rng.range(-1.0, 1.0);
+        if boxed {
+            p.lo[..2].copy_from_slice(&[-3.0, -3.0]);
+            p.hi[..2].copy_from_slice(&[3.0, 3.0]);
+        }
+        p.lo[2] = 0.0;
+        let far = 10f64.powf(rng.range(0.0, decades));
+        for _ in 0..rng.int(1, 20) {
+            let a = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), 0.0];
+            let b_obs = if rng.unit() < 0.8 {
+                far * rng.range(0.5, 2.0)
+            } else {
+                rng.range(0.0, 2.0)
+            };
+            p.push_row(&a, -b_obs);
+        }
+        let g = [rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), 1.0];
+        p.push_row(&g, rng.range(-5.0, 5.0));
+        p
+    }
+
+    /// A random feasible QP with all of H, q, A, b multiplied by `10^[-12, 12]`.
+    fn scaled_qp(rng: &mut Rng) -> QpProblem {
+        let (mut p, _) = random_qp(rng, Family::Feasible);
+        let s = 10f64.powf(rng.range(-12.0, 12.0));
+        for v in
+            p.h.iter_mut()
+                .chain(&mut p.q)
+                .chain(&mut p.a)
+                .chain(&mut p.b)
+        {
+            *v *= s;
+        }
+        p
+    }
+
+    /// How the settings were chosen: for several configurations and problem families, the number
+    /// of problems (of 2000) where Clarabel's status differs from the exact solver's, and the
+    /// worst relative distance of the solutions otherwise. Run with
+    /// `cargo test --release --lib clarabel_settings_survey -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn clarabel_settings_survey() {
+        let tight = |equilibrate: bool, tol: f64| DefaultSettings {
+            equilibrate_enable: equilibrate,
+            tol_gap_abs: tol,
+            tol_gap_rel: tol,
+            tol_feas: tol,
+            ..ClarabelSolver::default_settings()
+        };
+        type Config = (
+            &'static str,
+            DefaultSettings<f64>,
+            Option<DefaultSettings<f64>>,
+        );
+        let configs: Vec<Config> = vec![
+            (
+                "clarabel defaults",
+                DefaultSettings {
+                    verbose: false,
+                    ..DefaultSettings::default()
+                },
+                None,
+            ),
+            ("eq on, 1e-10", tight(true, 1e-10), None),
+            ("eq off, 1e-10", tight(false, 1e-10), None),
+            (
+                "on -> off, 1e-10",
+                tight(true, 1e-10),
+                Some(tight(false, 1e-10)),
+            ),
+            (
+                "off -> on, 1e-10",
+                tight(false, 1e-10),
+                Some(tight(true, 1e-10)),
+            ),
+            (
+                "on -> off, 1e-12",
+                tight(true, 1e-12),
+                Some(tight(false, 1e-12)),
+            ),
+        ];
+        let families = [
+            "feasible",
+            "degenerate",
+            "infeasible",
+            "governor",
+            "unboxed 1e3",
+            "unboxed 1e9",
+            "scaled",
+        ];
+        eprintln!(
+            "{:18} {}",
+            "config",
+            families.map(|f| format!("{f:>19}")).join("")
+        );
+        for (name, settings, fallback) in configs {
+            let mut line = format!("{name:18}");
+            for (f, family) in families.iter().enumerate() {
+                let mut clarabel = ClarabelSolver::new();
+                clarabel.settings = settings.clone();
+                clarabel.fallback_settings = fallback.clone();
+                let mut exact = ExactSolver::new();
+                let (mut se, mut sc) = (QpSolution::new(), QpSolution::new());
+                let mut rng = Rng::new(1000 + f as u64);
+                let (mut mismatches, mut worst) = (0, 0.0_f64);
+                for _ in 0..2000 {
+                    let p = match *family {
+                        "feasible" => random_qp(&mut rng, Family::Feasible).0,
+                        "degenerate" => random_qp(&mut rng, Family::Degenerate).0,
+                        "infeasible" => random_qp(&mut rng, Family::Infeasible).0,
+                        "governor" => governor_qp(&mut rng, true, 9.0),
+                        "unboxed 1e3" => governor_qp(&mut rng, false, 3.0),
+                        "unboxed 1e9" => governor_qp(&mut rng, false, 9.0),
+                        _ => scaled_qp(&mut rng),
+                    };
+                    let status = exact.solve(&p, &mut se);
+                    if clarabel.solve(&p, &mut sc) != status {
+                        mismatches += 1;
+                    } else if status == QpStatus::Solved {
+                        worst = worst.max(relative_distance(&se.z, &sc.z));
+                    }
+                }
+                line += &format!("   {mismatches:5} / {worst:8.1e}");
+            }
+            eprintln!("{line}");
+        }
     }
 }

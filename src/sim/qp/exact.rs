@@ -489,3 +489,152 @@ fn pair(v: &mut [f64], a: usize, b: usize) -> (&mut f64, &mut f64) {
     let (lo, hi) = v.split_at_mut(b);
     (&mut lo[a], &mut hi[0])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::{kkt_residuals, random_qp, relative_distance, Family, Rng};
+    use super::super::{ClarabelSolver, QpDataError};
+    use super::*;
+
+    #[test]
+    fn workspace_is_reused_across_sizes() {
+        let mut rng = Rng::new(42);
+        let problems: Vec<QpProblem> = (0..200)
+            .map(|i| random_qp(&mut rng, [Family::Feasible, Family::Degenerate][i % 2]).0)
+            .collect();
+        let mut shared = ExactSolver::new();
+        let mut a = QpSolution::new();
+        let mut b = QpSolution::new();
+        for p in &problems {
+            shared.solve(p, &mut a);
+            ExactSolver::new().solve(p, &mut b);
+            assert_eq!(a, b, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn iteration_cap_gives_max_iterations() {
+        let mut p = QpProblem::new(3);
+        p.q = vec![-10.0, -10.0, -10.0];
+        p.hi = vec![1.0, 2.0, 3.0];
+        let mut solver = ExactSolver::new();
+        let mut out = QpSolution::new();
+        assert_eq!(solver.solve(&p, &mut out), QpStatus::Solved);
+        assert_eq!(out.iterations, 3);
+        solver.settings.max_iterations = 2;
+        assert_eq!(solver.solve(&p, &mut out), QpStatus::MaxIterations);
+        assert_eq!(out.iterations, 2);
+    }
+
+    #[test]
+    fn solutions_are_invariant_under_scaling() {
+        let mut rng = Rng::new(7);
+        let mut solver = ExactSolver::new();
+        let (mut base, mut out) = (QpSolution::new(), QpSolution::new());
+        for case in 0..500 {
+            let (p, _) = random_qp(&mut rng, [Family::Feasible, Family::Degenerate][case % 2]);
+            assert_eq!(solver.solve(&p, &mut base), QpStatus::Solved);
+            for s in [1e-12, 1e-6, 1e6, 1e12] {
+                // Uniform scaling of the data: same minimiser, same active set.
+                let mut q = p.clone();
+                for v in
+                    q.h.iter_mut()
+                        .chain(&mut q.q)
+                        .chain(&mut q.a)
+                        .chain(&mut q.b)
+                {
+                    *v *= s;
+                }
+                assert_eq!(
+                    solver.solve(&q, &mut out),
+                    QpStatus::Solved,
+                    "case {case}, s {s}"
+                );
+                assert!(
+                    relative_distance(&base.z, &out.z) < 1e-10,
+                    "case {case}, s {s}"
+                );
+                // At a degenerate vertex several working sets are valid; rounding picks one.
+                if case % 2 == 0 {
+                    assert_eq!(base.active_rows, out.active_rows, "case {case}, s {s}");
+                }
+                // Change of variables z = s·y: H → s²H, q → s·q, a → s·a, bounds → bounds / s.
+                let mut q = p.clone();
+                q.h.iter_mut().for_each(|v| *v *= s * s);
+                q.q.iter_mut().for_each(|v| *v *= s);
+                q.a.iter_mut().for_each(|v| *v *= s);
+                q.lo.iter_mut().for_each(|v| *v /= s);
+                q.hi.iter_mut().for_each(|v| *v /= s);
+                assert_eq!(
+                    solver.solve(&q, &mut out),
+                    QpStatus::Solved,
+                    "case {case}, s {s}"
+                );
+                let y: Vec<f64> = out.z.iter().map(|v| v * s).collect();
+                assert!(relative_distance(&base.z, &y) < 1e-9, "case {case}, s {s}");
+                let kkt = kkt_residuals(&q, &out);
+                assert!(
+                    kkt.iter().all(|r| *r <= 1e-9),
+                    "case {case}, s {s}: {kkt:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn many_rows_agree_with_clarabel() {
+        // m = 1000 rows (one per obstacle), n = 2..=4, feasible at a known point.
+        let mut rng = Rng::new(1000);
+        let mut exact = ExactSolver::new();
+        let mut clarabel = ClarabelSolver::new();
+        let (mut se, mut sc) = (QpSolution::new(), QpSolution::new());
+        for case in 0..10 {
+            let n = 2 + case % 3;
+            let mut p = QpProblem::with_capacity(n, 1000);
+            p.q.iter_mut().for_each(|v| *v = rng.range(-20.0, 20.0));
+            for _ in 0..1000 {
+                let a: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0)).collect();
+                p.push_row(&a, -rng.range(0.5, 3.0));
+            }
+            assert_eq!(exact.solve(&p, &mut se), QpStatus::Solved, "case {case}");
+            assert_eq!(clarabel.solve(&p, &mut sc), QpStatus::Solved, "case {case}");
+            let kkt = kkt_residuals(&p, &se);
+            assert!(kkt.iter().all(|r| *r <= 1e-9), "case {case}: {kkt:?}");
+            assert!(relative_distance(&se.z, &sc.z) < 1e-6, "case {case}");
+            assert!(!se.active_rows.is_empty() && se.active_rows.len() <= n);
+        }
+    }
+
+    #[test]
+    fn nearly_parallel_rows() {
+        // z0 ≥ 1 and (1, ε)·z ≥ 1 + δ for shrinking ε: a vertex far out, then dependence.
+        let mut solver = ExactSolver::new();
+        let mut out = QpSolution::new();
+        for k in 1..=15 {
+            let eps = 10f64.powi(-k);
+            let mut p = QpProblem::new(2);
+            p.push_row(&[1.0, 0.0], 1.0);
+            p.push_row(&[1.0, eps], 1.0 + eps);
+            let status = solver.solve(&p, &mut out);
+            assert_eq!(status, QpStatus::Solved, "eps {eps:e}");
+            let kkt = kkt_residuals(&p, &out);
+            assert!(
+                kkt.iter().all(|r| *r <= 1e-9),
+                "eps {eps:e}: {kkt:?} {out:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn invalid_data_leaves_empty_solution() {
+        let mut p = QpProblem::new(2);
+        p.h[1] = 5.0;
+        let mut out = QpSolution::new();
+        assert_eq!(
+            ExactSolver::new().solve(&p, &mut out),
+            QpStatus::InvalidData
+        );
+        assert_eq!(out.data_error, Some(QpDataError::NotSymmetric));
+        assert!(out.z.is_empty() && out.row_multipliers.is_empty());
+    }
+}

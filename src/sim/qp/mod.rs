@@ -184,9 +184,10 @@ pub struct ActiveBound {
 /// active constraints. For the exact solver the active set is its final working set: linearly
 /// independent normals, every constraint with a positive multiplier included (a weakly active one,
 /// multiplier 0, may be included too) — exactly the set for implicit differentiation of the KKT
-/// system. For Clarabel it is the set with slack below multiplier, which is the same set when strict
-/// complementarity holds. For other statuses the fields hold the solver's last iterate and should
-/// not be used as a solution.
+/// system. For Clarabel it is the set whose slack is below its multiplier (in Clarabel's normalised
+/// units), which is the set of strictly active constraints when strict complementarity holds. For
+/// `Infeasible`, `MaxIterations` and `NumericalError` the fields hold the solver's last iterate and
+/// must not be used as a solution; for `InvalidData` every vector is empty.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct QpSolution {
     /// Outcome of the last solve.
@@ -266,6 +267,8 @@ pub trait QpSolver {
 }
 
 /// Either solver, chosen by the mission's [`Solver`] setting.
+// Built once per simulation and never moved on the hot path, so the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug)]
 pub enum AnySolver {
     /// [`ExactSolver`].
