@@ -85,7 +85,8 @@ impl Trace {
     pub fn with_capacity(program: &crate::compile::Program) -> Trace {
         let pl = &program.plant;
         let samples = program.simulate.steps + 1;
-        let columns = |k: usize| vec![Vec::with_capacity(samples); k];
+        // Not `vec![Vec::with_capacity(samples); k]`: a clone does not keep the capacity.
+        let columns = |k: usize| (0..k).map(|_| Vec::with_capacity(samples)).collect::<Vec<Vec<f64>>>();
         Trace {
             t: Vec::with_capacity(samples),
             y: columns(pl.p),
