@@ -9,6 +9,13 @@
 //! upper triangular `R` with `L⁻¹N = Q [R; 0]` (`N` the active normals, `H = LLᵀ`), updated by
 //! Givens reflections, as in the original paper and Di Gaspero's QuadProg++.
 //!
+//! Two safeguards against rounding, beyond the original method: after each added constraint the
+//! point and multipliers are recomputed from the factorisation (so x does not drift off the active
+//! planes), and "infeasible" is decided from the certificate's margin on the data
+//! (`b_p − Σ r_i b_i`, see [`ExactSettings::certificate_tol`]) rather than from the slack at x; a
+//! violated constraint whose margin is rounding is implied by the active ones and is set aside.
+//! Without the second, degenerate vertices with cond(H) ≥ 1e4 were reported infeasible.
+//!
 //! Box bounds are handled as the rows `e_jᵀz ≥ lo_j` and `−e_jᵀz ≥ −hi_j` (skipped when infinite),
 //! without being stored. All workspace lives in [`ExactSolver`] and only grows, so once it has seen
 //! the largest problem a solve performs no allocation.
@@ -29,6 +36,10 @@ pub struct ExactSettings {
     /// outside their span (in the `H⁻¹` metric) is below `dependence_tol` times its length (the
     /// sine of the angle between the normal and the span).
     pub dependence_tol: f64,
+    /// Infeasibility is reported only when the dual certificate's margin `b_p − Σ r_i b_i`
+    /// exceeds `certificate_tol · (|b_p| + Σ |r_i b_i|)`; a smaller margin means the violated
+    /// constraint is implied by the active ones up to rounding, and it is set aside instead.
+    pub certificate_tol: f64,
     /// Maximum number of active-set changes; 0 means `10 · (m + 2n) + 100`.
     pub max_iterations: usize,
 }
@@ -38,6 +49,7 @@ impl Default for ExactSettings {
         ExactSettings {
             feasibility_tol: 1e-12,
             dependence_tol: 1e-10,
+            certificate_tol: 1e-9,
             max_iterations: 0,
         }
     }
@@ -46,8 +58,10 @@ impl Default for ExactSettings {
 /// The Goldfarb–Idnani dual active-set solver with preallocated workspace.
 ///
 /// Guarantees: on [`QpStatus::Solved`] the returned point satisfies every constraint to the
-/// relative [`ExactSettings::feasibility_tol`], the multipliers are ≥ 0 and stationarity holds to
-/// rounding; [`QpStatus::Infeasible`] is only reported with a (rounding-level) dual certificate;
+/// relative [`ExactSettings::feasibility_tol`] — or, for a constraint implied by the active ones,
+/// to its certificate margin (relative [`ExactSettings::certificate_tol`]) — the multipliers are
+/// ≥ 0 and stationarity holds to rounding; [`QpStatus::Infeasible`] is only reported with a dual
+/// certificate whose margin exceeds [`ExactSettings::certificate_tol`];
 /// a solve never panics and, after the workspace has grown to the problem size, never allocates.
 #[derive(Clone, Debug, Default)]
 pub struct ExactSolver {
@@ -73,9 +87,17 @@ pub struct ExactSolver {
     u: Vec<f64>,
     /// Active constraint ids (first iq entries).
     active: Vec<usize>,
-    /// Whether constraint k is active, for k in 0..m + 2n.
-    in_active: Vec<bool>,
+    /// State of constraint k ([`FREE`], [`ACTIVE`] or [`REDUNDANT`]), for k in 0..m + 2n.
+    state: Vec<u8>,
 }
+
+/// A constraint that is neither active nor set aside.
+const FREE: u8 = 0;
+/// A constraint in the active (working) set.
+const ACTIVE: u8 = 1;
+/// A constraint found implied by the active ones at the current point (its violation is
+/// rounding); set aside until the point moves.
+const REDUNDANT: u8 = 2;
 
 /// How a run of the active-set loop ended.
 enum Outcome {
@@ -121,9 +143,9 @@ impl ExactSolver {
             at_least(v, n, 0.0);
         }
         at_least(&mut self.active, n, 0);
-        at_least(&mut self.in_active, total, false);
+        at_least(&mut self.state, total, FREE);
         self.j[..n * n].iter_mut().for_each(|v| *v = 0.0);
-        self.in_active[..total].iter_mut().for_each(|v| *v = false);
+        self.state[..total].iter_mut().for_each(|v| *v = FREE);
         if self.chol.capacity() < n * n {
             self.chol.reserve(n * n - self.chol.len());
         }
@@ -137,6 +159,7 @@ impl ExactSolver {
         let total = m + 2 * n;
         let tol = self.settings.feasibility_tol;
         let dep2 = self.settings.dependence_tol * self.settings.dependence_tol;
+        let cert_tol = self.settings.certificate_tol;
         let max_iter = match self.settings.max_iterations {
             0 => 10 * total + 100,
             k => k,
@@ -152,7 +175,7 @@ impl ExactSolver {
             dual_step,
             u,
             active,
-            in_active,
+            state,
             ..
         } = self;
 
@@ -176,7 +199,8 @@ impl ExactSolver {
 
         let mut iq = 0;
         let mut iterations = 0;
-        loop {
+        let mut redundant = 0;
+        'outer: loop {
             // Step 1: the most violated constraint, if any, by distance to its hyperplane
             // (s / ‖a‖ < 0, compared as s² / ‖a‖² to avoid square roots; zero rows by s²). The
             // slack is computed first, its rounding scale and the norm only for candidates.
@@ -184,7 +208,7 @@ impl ExactSolver {
             let mut worst = 0.0;
             for (k, (row, &b)) in p.a.chunks_exact(n).zip(&p.b).enumerate() {
                 let s = dot(row, x) - b;
-                if s < 0.0 && !in_active[k] {
+                if s < 0.0 && state[k] == FREE {
                     let norm2 = dot(row, row);
                     let v = if norm2 > 0.0 { s * s / norm2 } else { s * s };
                     if v > worst && s < -tol * rounding_scale(row, b, x) {
@@ -194,7 +218,7 @@ impl ExactSolver {
                 }
             }
             for k in m..total {
-                if in_active[k] {
+                if state[k] != FREE {
                     continue;
                 }
                 let (s, scale) = slack(p, k, x);
@@ -254,13 +278,44 @@ impl ExactSolver {
                     -sp / outside
                 };
                 if t1 == f64::INFINITY && t2 == f64::INFINITY {
-                    // n_p = Σ r_i n_i with r ≤ 0 and s_p < 0: no point satisfies all of them.
-                    return (Outcome::Infeasible, iq, iterations);
+                    // n_p = Σ r_i n_i with r ≤ 0, so every feasible z has n_pᵀz ≤ Σ r_i b_i:
+                    // the problem is infeasible iff b_p exceeds that. Decide it from the data,
+                    // not from the slack at x (which carries x's rounding, large when H is
+                    // ill-conditioned or many rows meet at a vertex).
+                    let b_p = rhs(p, kp);
+                    let mut implied = 0.0;
+                    let mut magnitude = b_p.abs();
+                    for i in 0..iq {
+                        let term = dual_step[i] * rhs(p, active[i]);
+                        implied += term;
+                        magnitude += term.abs();
+                    }
+                    if b_p - implied > cert_tol * magnitude {
+                        return (Outcome::Infeasible, iq, iterations);
+                    }
+                    // Implied by the active constraints up to rounding: set it aside. Fold the
+                    // multiplier it has taken back onto the active rows (Σ u_i n_i + u_p n_p =
+                    // Σ (u_i + u_p r_i) n_i), which leaves Hx + q unchanged.
+                    for i in 0..iq {
+                        u[i] = (u[i] + up * dual_step[i]).max(0.0);
+                    }
+                    state[kp] = REDUNDANT;
+                    redundant += 1;
+                    continue 'outer;
                 }
                 let t = t1.min(t2);
-                if !dependent {
+                if !dependent && t != 0.0 {
                     for i in 0..n {
                         x[i] += t * step[i];
+                    }
+                    // The point moved: constraints set aside are candidates again.
+                    if redundant > 0 {
+                        for v in state[..total].iter_mut() {
+                            if *v == REDUNDANT {
+                                *v = FREE;
+                            }
+                        }
+                        redundant = 0;
                     }
                 }
                 for i in 0..iq {
@@ -273,12 +328,15 @@ impl ExactSolver {
                     }
                     active[iq] = kp;
                     u[iq] = up;
-                    in_active[kp] = true;
+                    state[kp] = ACTIVE;
                     iq += 1;
+                    // Recompute x and u from the factorisation instead of trusting the
+                    // accumulated steps, so rounding does not drift x off the active planes.
+                    refresh_point(p, j, r, active, iq, x, u, d, dual_step);
                     break;
                 }
                 u[leaving] = 0.0;
-                in_active[active[leaving]] = false;
+                state[active[leaving]] = FREE;
                 drop_constraint(j, r, u, active, n, iq, leaving);
                 iq -= 1;
                 sp = slack(p, kp, x).0;
@@ -366,6 +424,68 @@ fn slack(p: &QpProblem, k: usize, x: &[f64]) -> (f64, f64) {
         } else {
             (hi - x[i], hi.abs() + x[i].abs())
         }
+    }
+}
+
+/// Sets `x` and `u` to the exact minimiser and multipliers on the working set `active[..iq]`:
+/// with `w = R⁻ᵀ b_A`, `x = J₁ w − J₂ J₂ᵀ q` and `u = R⁻¹ (w + J₁ᵀ q)` (clamped at 0; a negative
+/// value can only be rounding, as the method keeps `u ≥ 0`). `w` and `v` are scratch.
+#[allow(clippy::too_many_arguments)]
+fn refresh_point(
+    p: &QpProblem,
+    j: &[f64],
+    r: &[f64],
+    active: &[usize],
+    iq: usize,
+    x: &mut [f64],
+    u: &mut [f64],
+    w: &mut [f64],
+    v: &mut [f64],
+) {
+    let n = p.n;
+    for i in 0..iq {
+        let mut s = rhs(p, active[i]);
+        for k in 0..i {
+            s -= r[k * n + i] * w[k];
+        }
+        w[i] = s / r[i * n + i];
+    }
+    // v = Jᵀ q.
+    for c in 0..n {
+        v[c] = (0..n).map(|k| j[k * n + c] * p.q[k]).sum();
+    }
+    for i in 0..n {
+        let along: f64 = (0..iq).map(|c| j[i * n + c] * w[c]).sum();
+        let free: f64 = (iq..n).map(|c| j[i * n + c] * v[c]).sum();
+        x[i] = along - free;
+    }
+    for c in 0..iq {
+        w[c] += v[c];
+    }
+    for i in (0..iq).rev() {
+        let mut s = w[i];
+        for k in i + 1..iq {
+            s -= r[i * n + k] * u[k];
+        }
+        u[i] = s / r[i * n + i];
+    }
+    for ui in u[..iq].iter_mut() {
+        *ui = ui.max(0.0);
+    }
+}
+
+/// Right-hand side of constraint k in the form `n_kᵀz ≥ rhs`: `b_k`, `lo_j` or `−hi_j`
+/// (infinite bounds are never active, so their value is not used).
+#[inline]
+fn rhs(p: &QpProblem, k: usize) -> f64 {
+    let n = p.n;
+    let m = p.rows();
+    if k < m {
+        p.b[k]
+    } else if k < m + n {
+        p.lo[k - m]
+    } else {
+        -p.hi[k - m - n]
     }
 }
 
@@ -622,6 +742,61 @@ mod tests {
                 kkt.iter().all(|r| *r <= 1e-9),
                 "eps {eps:e}: {kkt:?} {out:?}"
             );
+        }
+    }
+
+    /// `p.h` replaced by `Qᵀ diag(1 … 10^-decades) Q` for a random rotation Q.
+    fn ill_conditioned(rng: &mut Rng, p: &mut QpProblem, decades: f64) {
+        let n = p.n;
+        let mut q: Vec<f64> = (0..n * n).map(|_| rng.range(-1.0, 1.0)).collect();
+        for i in 0..n {
+            for k in 0..i {
+                let d: f64 = (0..n).map(|t| q[i * n + t] * q[k * n + t]).sum();
+                for t in 0..n {
+                    q[i * n + t] -= d * q[k * n + t];
+                }
+            }
+            let norm = (0..n).map(|t| q[i * n + t].powi(2)).sum::<f64>().sqrt();
+            for t in 0..n {
+                q[i * n + t] /= norm;
+            }
+        }
+        let diag: Vec<f64> = (0..n)
+            .map(|i| 10f64.powf(-decades * i as f64 / (n - 1) as f64))
+            .collect();
+        for i in 0..n {
+            for k in 0..=i {
+                let v: f64 = (0..n).map(|t| q[t * n + i] * diag[t] * q[t * n + k]).sum();
+                p.h[i * n + k] = v;
+                p.h[k * n + i] = v;
+            }
+        }
+    }
+
+    #[test]
+    fn ill_conditioned_hessians() {
+        // Degenerate vertices with cond(H) up to 1e8: never a false "infeasible" (the
+        // certificate is checked on the data), KKT residuals within ~cond·ε.
+        let mut rng = Rng::new(5);
+        let mut solver = ExactSolver::new();
+        let mut out = QpSolution::new();
+        let families = [Family::Feasible, Family::Degenerate, Family::Infeasible];
+        for decades in [4.0, 6.0, 8.0] {
+            for case in 0..900 {
+                let family = families[case % 3];
+                let (mut p, _) = random_qp(&mut rng, family);
+                ill_conditioned(&mut rng, &mut p, decades);
+                let expected = match family {
+                    Family::Infeasible => QpStatus::Infeasible,
+                    _ => QpStatus::Solved,
+                };
+                let label = format!("cond 1e{decades}, case {case}");
+                assert_eq!(solver.solve(&p, &mut out), expected, "{label}\n{p:?}");
+                if expected == QpStatus::Solved {
+                    let kkt = kkt_residuals(&p, &out);
+                    assert!(kkt.iter().all(|r| *r <= 1e-8), "{label}: {kkt:?}");
+                }
+            }
         }
     }
 
