@@ -217,14 +217,18 @@ impl ExactSolver {
                     }
                 }
             }
-            for k in m..total {
-                if state[k] != FREE {
-                    continue;
-                }
-                let (s, scale) = slack(p, k, x);
-                if s < -tol * scale && s * s > worst {
-                    worst = s * s;
-                    chosen = Some(k);
+            // Bounds: constraint m + j is z_j ≥ lo_j, m + n + j is −z_j ≥ −hi_j (slacks +∞
+            // when the bound is infinite, so those never qualify).
+            for (jj, ((&xj, &lo), &hi)) in x[..n].iter().zip(&p.lo).zip(&p.hi).enumerate() {
+                for (k, s, bound) in [(m + jj, xj - lo, lo), (m + n + jj, hi - xj, hi)] {
+                    if s < 0.0
+                        && s * s > worst
+                        && state[k] == FREE
+                        && s < -tol * (bound.abs() + xj.abs())
+                    {
+                        worst = s * s;
+                        chosen = Some(k);
+                    }
                 }
             }
             let Some(kp) = chosen else {
