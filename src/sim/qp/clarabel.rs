@@ -303,7 +303,7 @@ impl QpSolver for ClarabelSolver {
         }
         out.active_bounds
             .sort_unstable_by_key(|b| (b.index, b.side == BoundSide::Upper));
-        status
+        out.check_finite()
     }
 }
 

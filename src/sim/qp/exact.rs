@@ -392,7 +392,7 @@ impl QpSolver for ExactSolver {
         out.active_rows.sort_unstable();
         out.active_bounds
             .sort_unstable_by_key(|b| (b.index, b.side == BoundSide::Upper));
-        status
+        out.check_finite()
     }
 }
 

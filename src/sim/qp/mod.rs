@@ -127,7 +127,8 @@ pub enum QpStatus {
     Infeasible,
     /// The solver stopped at its iteration (or time) budget without an answer.
     MaxIterations,
-    /// The solver failed numerically (lack of progress, a breakdown, or an impossible certificate).
+    /// The solver failed numerically (lack of progress, a breakdown, an impossible certificate, or
+    /// a solution or objective that overflows).
     NumericalError,
     /// The data failed [`validate`]: wrong dimensions, non-finite entries, or `H` not symmetric
     /// positive definite. Also the state of a [`QpSolution`] that has not been solved yet.
@@ -250,6 +251,22 @@ impl QpSolution {
         self.upper_multipliers.clear();
         self.upper_multipliers.resize(n, 0.0);
         self.data_error = None;
+    }
+
+    /// Downgrades a solved status to [`QpStatus::NumericalError`] when the solution, its objective
+    /// or a multiplier is not finite (overflow on extreme data), and returns the final status.
+    pub(crate) fn check_finite(&mut self) -> QpStatus {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if self.status.is_solved()
+            && !(self.objective.is_finite()
+                && finite(&self.z)
+                && finite(&self.row_multipliers)
+                && finite(&self.lower_multipliers)
+                && finite(&self.upper_multipliers))
+        {
+            self.status = QpStatus::NumericalError;
+        }
+        self.status
     }
 
     /// Marks the solution invalid for `error`, with empty vectors.
@@ -817,6 +834,34 @@ pub(crate) mod tests {
             for i in 0..p.rows() {
                 if !out.active_rows.contains(&i) {
                     assert_eq!(out.row_multipliers[i], 0.0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn extreme_magnitudes_never_panic_and_never_claim_nan_solutions() {
+        let mut out = QpSolution::new();
+        let magnitudes = [1e-300, 1e-150, 1e-30, 1.0, 1e30, 1e150, 1e300, f64::MAX];
+        for mut solver in both() {
+            for &h in &magnitudes {
+                for &q in &magnitudes {
+                    for &b in &magnitudes {
+                        let mut p = QpProblem::new(2);
+                        p.h = vec![h, 0.0, 0.0, h];
+                        p.q = vec![-q, q];
+                        p.push_row(&[1.0, 1.0], b);
+                        p.push_row(&[-1.0, 1.0], -b);
+                        p.hi[1] = b;
+                        let status = solver.solve(&p, &mut out);
+                        if status.is_solved() {
+                            assert!(
+                                out.z.iter().all(|v| v.is_finite()) && out.objective.is_finite(),
+                                "{:?}: {status:?} with {out:?} for {p:?}",
+                                solver.kind()
+                            );
+                        }
+                    }
                 }
             }
         }
