@@ -4,8 +4,16 @@
 //! Clarabel solves `min ½xᵀPx + qᵀx  s.t.  Ax + s = b, s ∈ K`. Each row `a_iᵀz ≥ b_i` becomes
 //! `−a_iᵀz + s = −b_i`, a finite lower bound `−z_j + s = −lo_j` and a finite upper bound
 //! `z_j + s = hi_j`, all in one nonnegative cone; infinite bounds are left out rather than passed as
-//! huge numbers. Clarabel's dual variable of each of these rows is then exactly the multiplier of
-//! this module's convention (`Px + q = −Aᵀy`).
+//! huge numbers. Clarabel's dual variable of each of these rows is the multiplier of this module's
+//! convention (`Px + q = −Aᵀy`), once the wrapper's own scaling is undone.
+//!
+//! Before Clarabel sees the problem the wrapper (1) leaves out general rows that the finite box
+//! implies (they are inactive at every optimum and get multiplier 0; with huge right-hand sides
+//! they are what makes Clarabel fail), (2) divides the cost by `min_j H_jj` and each general row by
+//! `‖a_i‖`, so Clarabel's absolute tolerances are scale-free, and (3) if the solve ends at
+//! `MaxIterations` or `NumericalError`, solves once more with
+//! [`ClarabelSolver::fallback_settings`]. The reasons and measurements are on
+//! [`ClarabelSolver::default_settings`].
 //!
 //! This path allocates on every solve (Clarabel builds its own KKT system); use the exact solver on
 //! the hot path.
