@@ -270,7 +270,14 @@ impl<'a> Simulator<'a> {
         self.qp.q[p] = 0.0;
         self.qp.clear_rows();
         for j in 0..prog.obstacles.len() {
-            self.row[..p].copy_from_slice(&self.obstacle_grad[j * p..(j + 1) * p]);
+            // A row ∇sdᵀu ≥ −α·sd that the box |u_i| ≤ u_max already implies
+            // (min over the box of ∇sdᵀu is −u_max‖∇sd‖₁) cannot change the solution: skip it.
+            let grad = &self.obstacle_grad[j * p..(j + 1) * p];
+            let reach = gov.u_max * grad.iter().map(|v| v.abs()).sum::<f64>();
+            if gov.alpha * self.obstacle_sd[j] > reach {
+                continue;
+            }
+            self.row[..p].copy_from_slice(grad);
             self.row[p] = 0.0;
             self.qp.push_row(&self.row, -gov.alpha * self.obstacle_sd[j]);
         }
