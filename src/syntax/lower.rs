@@ -87,9 +87,16 @@ struct Lower {
 }
 
 impl Lower {
+    /// The pair's span without trailing whitespace or comments: pest extends a rule that ends in
+    /// a repetition over the blanks it skipped, so the end is taken from the last token.
     fn span(&self, pair: &Pair<'_, Rule>) -> Span {
-        let s = pair.as_span();
-        Span::new(self.file, s.start(), s.end())
+        let start = pair.as_span().start();
+        let mut last = pair.clone();
+        while let Some(child) = last.clone().into_inner().last() {
+            last = child;
+        }
+        let end = last.as_span().end().max(start);
+        Span::new(self.file, start, end)
     }
 
     fn ident(&self, pair: Pair<'_, Rule>) -> Ident {
