@@ -300,20 +300,35 @@ pub fn evaluate_nodes(
                     terms.push((*column, coefficient));
                 }
                 let (negated, zero_satisfies) = compare_sense(*op);
-                for k in lo..hi {
+                let sign = if negated { -1.0 } else { 1.0 };
+                let constant = diff.constant;
+                // Σ cᵢ·xᵢ left to right, then + constant, as the reference evaluator does (a
+                // single term skips the `0 +`, which can change only the sign of a zero, and a
+                // leaf decides the sign of a zero anyway). `sign ·` negates exactly.
+                let rho_at = |k: usize| {
                     let mut sum = 0.0;
                     for &(column, coefficient) in &terms {
                         sum += coefficient * column[k];
                     }
-                    let difference = sum + diff.constant;
-                    let rho = if negated { -difference } else { difference };
-                    if rho.is_nan() {
-                        return Err(EvalError::NotANumber {
-                            node: id,
-                            sample: k,
-                        });
-                    }
-                    keys.push(value::leaf_key(rho, zero_satisfies));
+                    sign * (sum + constant)
+                };
+                let mut nan = false;
+                if let [(column, coefficient)] = terms[..] {
+                    keys.extend(column[lo..hi].iter().map(|&x| {
+                        let rho = sign * (coefficient * x + constant);
+                        nan |= rho.is_nan();
+                        value::leaf_key(rho, zero_satisfies)
+                    }));
+                } else {
+                    keys.extend((lo..hi).map(|k| {
+                        let rho = rho_at(k);
+                        nan |= rho.is_nan();
+                        value::leaf_key(rho, zero_satisfies)
+                    }));
+                }
+                if nan {
+                    let sample = (lo..hi).find(|&k| rho_at(k).is_nan()).unwrap_or(lo);
+                    return Err(EvalError::NotANumber { node: id, sample });
                 }
             }
             Op::Region { region, negated } => {
@@ -410,19 +425,20 @@ fn check_trace(trace: TraceView<'_>) -> Result<(), EvalError> {
     if times.is_empty() {
         return Err(EvalError::EmptyTrace);
     }
-    // A branch-free pass first (vectorises); locate the problem only if there is one.
-    let finite = times.iter().fold(true, |ok, t| ok & t.is_finite());
-    let increasing = times.windows(2).fold(true, |ok, w| ok & (w[0] < w[1]));
-    if !finite {
-        let sample = times.iter().position(|t| !t.is_finite()).unwrap_or(0);
-        return Err(EvalError::NonFiniteTime { sample });
-    }
-    if !increasing {
-        let sample = times
+    // One branch-free pass (it vectorises); locate the problem only if there is one.
+    let valid = times[0].is_finite()
+        & times
             .windows(2)
-            .position(|w| w[0] >= w[1])
-            .map_or(0, |i| i + 1);
-        return Err(EvalError::TimeNotIncreasing { sample });
+            .fold(true, |ok, w| ok & (w[0] < w[1]) & (w[1] < f64::INFINITY));
+    if !valid {
+        for (sample, &t) in times.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(EvalError::NonFiniteTime { sample });
+            }
+            if sample > 0 && t <= times[sample - 1] {
+                return Err(EvalError::TimeNotIncreasing { sample });
+            }
+        }
     }
     for (column, values) in trace.columns.iter().enumerate() {
         if values.len() != times.len() {

@@ -43,12 +43,14 @@ pub(crate) const BOTTOM: Key = to_key(f64::NEG_INFINITY);
 /// open).
 #[inline(always)]
 pub(crate) fn leaf_key(rho: f64, zero_satisfies: bool) -> Key {
+    let zero = if zero_satisfies {
+        to_key(0.0)
+    } else {
+        to_key(-0.0)
+    };
+    // Select rather than branch: predicates on data near a threshold hit zero unpredictably.
     if rho == 0.0 {
-        if zero_satisfies {
-            to_key(0.0)
-        } else {
-            to_key(-0.0)
-        }
+        zero
     } else {
         to_key(rho)
     }
