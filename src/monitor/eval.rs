@@ -13,7 +13,9 @@ use crate::check::typed::{CmpOp, FormulaId, Formulas, Interval, Op, Region, Sign
 
 use super::output::serialize_f64_inf_as_string;
 use super::value::{self, Key, BOTTOM, TOP};
-use super::window::{window_at, MonotoneDeque, WindowCursor};
+use super::window::{
+    constant_offsets, van_herk_gil_werman, window_at, MonotoneDeque, WindowCursor,
+};
 
 /// A trace held in memory, borrowed column by column (no copy).
 ///
@@ -169,6 +171,7 @@ pub struct Workspace {
     deque_min: Vec<(usize, Key)>,
     deque_max: Vec<(usize, Key)>,
     scratch: Vec<Key>,
+    sliding: [Vec<Key>; 2],
     samples: usize,
 }
 
@@ -312,19 +315,22 @@ pub fn evaluate_nodes(
                     }
                     sign * (sum + constant)
                 };
+                // Write into a sized buffer with every constant in a local, so the loop keeps
+                // them in registers (extend with a closure capturing `nan` did not).
+                keys.resize(hi - lo, 0);
                 let mut nan = false;
                 if let [(column, coefficient)] = terms[..] {
-                    keys.extend(column[lo..hi].iter().map(|&x| {
+                    for (key, &x) in keys.iter_mut().zip(&column[lo..hi]) {
                         let rho = sign * (coefficient * x + constant);
                         nan |= rho.is_nan();
-                        value::leaf_key(rho, zero_satisfies)
-                    }));
+                        *key = value::leaf_key(rho, zero_satisfies);
+                    }
                 } else {
-                    keys.extend((lo..hi).map(|k| {
+                    for (key, k) in keys.iter_mut().zip(lo..hi) {
                         let rho = rho_at(k);
                         nan |= rho.is_nan();
-                        value::leaf_key(rho, zero_satisfies)
-                    }));
+                        *key = value::leaf_key(rho, zero_satisfies);
+                    }
                 }
                 if nan {
                     let sample = (lo..hi).find(|&k| rho_at(k).is_nan()).unwrap_or(lo);
@@ -389,6 +395,7 @@ pub fn evaluate_nodes(
                 lo..hi,
                 keys,
                 &mut workspace.deque_min,
+                &mut workspace.sliding,
                 TOP,
             ),
             Op::Eventually { interval, body, .. } => sliding::<true>(
@@ -398,6 +405,7 @@ pub fn evaluate_nodes(
                 lo..hi,
                 keys,
                 &mut workspace.deque_max,
+                &mut workspace.sliding,
                 BOTTOM,
             ),
             Op::Until {
@@ -543,7 +551,9 @@ fn combine(
 }
 
 /// `G` (`MAX = false`, min, `empty = +∞`) or `F` (`MAX = true`, max, `empty = −∞`) over the
-/// time window of each sample in `range`, by a monotone deque: O(|range| + window).
+/// time window of each sample in `range`: O(|range| + window) either way. Windows of constant
+/// index offsets (uniform sampling) use van Herk–Gil–Werman, any others a monotone deque.
+#[allow(clippy::too_many_arguments)]
 fn sliding<const MAX: bool>(
     times: &[f64],
     interval: Interval,
@@ -551,8 +561,26 @@ fn sliding<const MAX: bool>(
     range: Range<usize>,
     out: &mut Vec<Key>,
     deque: &mut Vec<(usize, Key)>,
+    scratch: &mut [Vec<Key>; 2],
     empty: Key,
 ) {
+    if let Some((p, q)) = constant_offsets(times, interval, range.clone()) {
+        // Window of sample k: virtual indices [k+p, k+q), the samples past the end of the
+        // trace read as `empty` (the identity), so cut windows come out right.
+        let n = times.len();
+        let first = range.start + p;
+        let width = q - p;
+        let len = range.len() + width - 1;
+        let available = (first + len).min(n);
+        let values = if first < available {
+            body.slice(first..available)
+        } else {
+            &[]
+        };
+        let [suffix, prefix] = scratch;
+        van_herk_gil_werman::<MAX>(values, len, width, empty, out, (suffix, prefix));
+        return;
+    }
     let mut cursor = WindowCursor::new(times, interval, range.start);
     let mut deque = MonotoneDeque::<MAX>::new(deque);
     let mut next = 0;

@@ -664,33 +664,32 @@ fn random_trace() -> impl Strategy<Value = (Vec<f64>, [Vec<f64>; 3])> {
             n,
         );
         let start = prop::sample::select(vec![0.0, 0.0, -1.0, 3.7, 100.0]);
-        let decimal = prop::bool::weighted(0.3);
+        // 0: a decimal grid (k/10 written out), 1: one step accumulated, 2: random steps.
+        let mode = 0u8..3;
         let values = prop::collection::vec(-4i32..=4, n)
             .prop_map(|v| v.into_iter().map(|x| x as f64 / 2.0).collect());
-        (
-            steps,
-            start,
-            decimal,
-            [values.clone(), values.clone(), values],
-        )
-            .prop_map(|(steps, start, decimal, columns)| {
-                let times = if decimal {
-                    (0..steps.len())
+        (steps, start, mode, [values.clone(), values.clone(), values]).prop_map(
+            |(steps, start, mode, columns)| {
+                let times = match mode {
+                    0 => (0..steps.len())
                         .map(|k| format!("{:.1}", start + k as f64 / 10.0).parse().unwrap())
-                        .collect()
-                } else {
-                    let mut t = start;
-                    steps
-                        .iter()
-                        .map(|dt| {
-                            let now = t;
-                            t += dt;
-                            now
-                        })
-                        .collect()
+                        .collect(),
+                    _ => {
+                        let mut t = start;
+                        let uniform = steps[0];
+                        steps
+                            .iter()
+                            .map(|&dt| {
+                                let now = t;
+                                t += if mode == 1 { uniform } else { dt };
+                                now
+                            })
+                            .collect()
+                    }
                 };
                 (times, columns)
-            })
+            },
+        )
     })
 }
 

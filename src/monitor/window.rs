@@ -94,6 +94,112 @@ impl<'a> WindowCursor<'a> {
     }
 }
 
+/// If the window of every sample `k` in `range` is `[min(k+p, n), min(k+q, n))` for constants
+/// `p < q` (uniform sampling, cut at the end of the trace), returns `(p, q)`. Checks each
+/// window against the definition (its ends are the partition points of the bounds); O(|range|).
+pub(crate) fn constant_offsets(
+    times: &[f64],
+    interval: Interval,
+    range: std::ops::Range<usize>,
+) -> Option<(usize, usize)> {
+    let n = times.len();
+    let (s0, e0) = window_at(times, range.start, interval);
+    if s0 >= e0 {
+        return None;
+    }
+    let (p, q) = (s0 - range.start, e0 - range.start);
+    // Interior samples (k + q < n): both window ends inside the trace, so the check is four
+    // comparisons on shifted slices, branch-free within a chunk.
+    let interior_end = range.end.min(n.saturating_sub(q)).max(range.start);
+    let interior = range.start..interior_end;
+    if !interior.is_empty() {
+        let at = |shift: usize| &times[interior.start + shift..interior.end + shift];
+        let (now, first_in, last_in, first_out) = (at(0), at(p), at(q - 1), at(q));
+        // The sample before the window must be before its start; with p = 0 it is sample k − 1,
+        // outside the window by definition (j ≥ k), so any time passes.
+        let before = if p > 0 { at(p - 1) } else { now };
+        let before_limit = if p > 0 { 0.0 } else { f64::INFINITY };
+        const CHUNK: usize = 4096;
+        for c in (0..now.len()).step_by(CHUNK) {
+            let end = (c + CHUNK).min(now.len());
+            let mut ok = true;
+            for i in c..end {
+                let (lo, hi) = (
+                    start_bound(now[i], interval.lo),
+                    end_bound(now[i], interval.hi),
+                );
+                ok &= (first_in[i] >= lo)
+                    & (before[i] < lo + before_limit)
+                    & (last_in[i] <= hi)
+                    & (first_out[i] > hi);
+            }
+            if !ok {
+                return None;
+            }
+        }
+    }
+    // The rest (the window reaches the end of the trace): the definition, sample by sample.
+    for k in interior_end..range.end {
+        let t = times[k];
+        let (lo, hi) = (start_bound(t, interval.lo), end_bound(t, interval.hi));
+        let (s, e) = ((k + p).min(n), (k + q).min(n));
+        let start_ok = (s == n || times[s] >= lo) && (s == k || times[s - 1] < lo);
+        let end_ok = times[e - 1] <= hi && (e == n || times[e] > hi);
+        if !(start_ok && end_ok) {
+            return None;
+        }
+    }
+    Some((p, q))
+}
+
+/// Sliding max (`MAX = true`) or min of width `w` (van Herk 1992, Gil & Werman 1993) over the
+/// virtual array `v` of length `len`, `v[j] = values[j]` for `j < values.len()` and `empty`
+/// (the operator's identity) beyond: `out[i] = extremum(v[i ..= i + w − 1])` for
+/// `i ≤ len − w`. In blocks of `w`: the window starting at `i` is a suffix of `i`'s block and a
+/// prefix of the next, so `out[i] = op(suffix[i], prefix[i + w − 1])`. Branch-free, O(1) per
+/// element, and streamed block by block so the scratch (`2w` keys) stays in cache.
+pub(crate) fn van_herk_gil_werman<const MAX: bool>(
+    values: &[Key],
+    len: usize,
+    w: usize,
+    empty: Key,
+    out: &mut Vec<Key>,
+    (suffix, prefix): (&mut Vec<Key>, &mut Vec<Key>),
+) {
+    let op = |a: Key, b: Key| if MAX { a.max(b) } else { a.min(b) };
+    let load = |block: &mut Vec<Key>, start: usize| {
+        let end = (start + w).min(len);
+        block.clear();
+        block.extend_from_slice(&values[start.min(values.len())..end.min(values.len())]);
+        block.resize(end.saturating_sub(start), empty);
+    };
+    let count = len + 1 - w;
+    let mut start = 0;
+    while start < count {
+        load(suffix, start);
+        let mut acc = suffix[suffix.len() - 1];
+        for x in suffix.iter_mut().rev() {
+            acc = op(acc, *x);
+            *x = acc;
+        }
+        load(prefix, start + w);
+        let mut acc = prefix.first().copied().unwrap_or(empty);
+        for x in prefix.iter_mut() {
+            acc = op(acc, *x);
+            *x = acc;
+        }
+        let outputs = (count - start).min(w);
+        out.push(suffix[0]);
+        out.extend(
+            suffix[1..outputs]
+                .iter()
+                .zip(&prefix[..outputs - 1])
+                .map(|(&a, &b)| op(a, b)),
+        );
+        start += w;
+    }
+}
+
 /// A monotone deque over `(index, key)` pairs giving the running maximum (`MAX = true`) or
 /// minimum of a window whose two ends only move forward. Each index is pushed and popped at
 /// most once, so a whole sweep is O(n).
@@ -178,6 +284,57 @@ mod tests {
         let interval = Interval { lo: 0.0, hi: 1.0 };
         assert_eq!(window_at(&times, 1, interval), (1, 3));
         assert_eq!(WindowCursor::new(&times, interval, 1).window(1), (1, 3));
+    }
+
+    #[test]
+    fn constant_offsets_on_uniform_and_non_uniform_grids() {
+        let times: Vec<f64> = (0..10).map(|k| k as f64 * 0.1).collect();
+        let interval = Interval { lo: 0.3, hi: 0.5 };
+        assert_eq!(constant_offsets(&times, interval, 0..10), Some((3, 6)));
+        let unbounded = Interval {
+            lo: 0.2,
+            hi: f64::INFINITY,
+        };
+        assert_eq!(constant_offsets(&times, unbounded, 0..10), Some((2, 10)));
+        let mut bumped = times.clone();
+        bumped[7] = 0.75;
+        assert_eq!(constant_offsets(&bumped, interval, 0..10), None);
+        // Every window empty (a gap between samples): no offsets, the deque handles it.
+        let sparse = [0.0, 1.0, 2.0];
+        assert_eq!(
+            constant_offsets(&sparse, Interval { lo: 0.2, hi: 0.5 }, 0..3),
+            None
+        );
+    }
+
+    #[test]
+    fn van_herk_gil_werman_matches_a_direct_scan() {
+        let values = [3i64, 1, 4, 1, 5, 9, 2, 6, 5, 3, 5];
+        for padding in [0, 1, 4] {
+            let mut padded = values.to_vec();
+            padded.resize(values.len() + padding, i64::MIN);
+            for w in 1..=padded.len() {
+                let (mut out, mut a, mut b) = (Vec::new(), Vec::new(), Vec::new());
+                let len = padded.len();
+                van_herk_gil_werman::<true>(&values, len, w, i64::MIN, &mut out, (&mut a, &mut b));
+                let expected: Vec<i64> = padded
+                    .windows(w)
+                    .map(|x| *x.iter().max().unwrap())
+                    .collect();
+                assert_eq!(out, expected, "max, w = {w}, padding = {padding}");
+                let padded: Vec<i64> = padded
+                    .iter()
+                    .map(|&x| if x == i64::MIN { i64::MAX } else { x })
+                    .collect();
+                out.clear();
+                van_herk_gil_werman::<false>(&values, len, w, i64::MAX, &mut out, (&mut a, &mut b));
+                let expected: Vec<i64> = padded
+                    .windows(w)
+                    .map(|x| *x.iter().min().unwrap())
+                    .collect();
+                assert_eq!(out, expected, "min, w = {w}, padding = {padding}");
+            }
+        }
     }
 
     #[test]
