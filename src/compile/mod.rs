@@ -30,7 +30,10 @@ pub const GAMMA_INF_CAP: f64 = 0.5;
 #[derive(Clone, Debug, PartialEq)]
 pub enum CompileError {
     /// The file has no plant: it is a monitor spec (E0412).
-    NoPlant,
+    NoPlant {
+        /// The spec.
+        span: Span,
+    },
     /// No horizon: the spec has no finite time bound and `simulate { horizon }` is not set (E0307).
     NoHorizon {
         /// The spec.
@@ -114,8 +117,8 @@ pub(crate) fn finite_or_null<S: serde::Serializer>(v: &f64, s: S) -> Result<S::O
 
 /// Compiles a checked mission.
 pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<CompileError>> {
-    let plant = mission.plant.as_ref().ok_or_else(|| vec![CompileError::NoPlant])?;
     let spec_span = mission.formulas.node(mission.spec).span;
+    let plant = mission.plant.as_ref().ok_or_else(|| vec![CompileError::NoPlant { span: spec_span }])?;
     let horizon = mission.simulate.horizon.ok_or_else(|| vec![CompileError::NoHorizon { span: spec_span }])?;
     let dt = mission.simulate.dt;
     let plant_program = compile_plant(mission, dt).map_err(|e| vec![e])?;
@@ -169,7 +172,7 @@ is not later). G tasks rise from t = 0 to γ∞ by the start of their window. An
 output satisfies ψ inside the window, or when the window ends; a G barrier when its window ends.";
 
 fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileError> {
-    let plant = mission.plant.as_ref().ok_or(CompileError::NoPlant)?;
+    let plant = mission.plant.as_ref().ok_or(CompileError::NoPlant { span: mission.formulas.node(mission.spec).span })?;
     let span = plant.span;
     let la = |e: linalg::LinalgError| CompileError::Linalg { span, reason: format!("{e:?}") };
     let model = linear_model(&plant.kind);

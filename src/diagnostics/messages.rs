@@ -226,7 +226,8 @@ impl From<&crate::compile::CompileError> for Diagnostic {
     fn from(e: &crate::compile::CompileError) -> Self {
         use crate::compile::CompileError::*;
         match e {
-            NoPlant => Diagnostic::error(Code::E0412, "not a mission: the file has no `plant`")
+            NoPlant { span } => Diagnostic::error(Code::E0412, "not a mission: the file has no `plant`")
+                .primary(*span, "a spec without a plant is only monitored")
                 .note("a file without a plant is a monitor spec; evaluate it with `ergc monitor FILE --trace TRACE.csv`"),
             NoHorizon { span } => Diagnostic::error(Code::E0307, "the mission has no horizon")
                 .primary(*span, "no finite time bound")

@@ -20,7 +20,7 @@ pub(super) fn parse_file(file: FileId, text: &str) -> Result<SourceFile> {
     let parsed = ErgcParser::parse(Rule::file, text);
     pest::set_call_limit(None);
     let mut pairs = parsed.map_err(|e| convert_error(file, text, e))?;
-    let lower = Lower { file };
+    let lower = Lower { file, text };
     let mut items = Vec::new();
     let root = pairs.next().unwrap_or_else(|| unreachable!("grammar guarantees a `file` pair"));
     for pair in root.into_inner() {
@@ -82,20 +82,26 @@ impl BinOp {
     }
 }
 
-struct Lower {
+struct Lower<'t> {
     file: FileId,
+    text: &'t str,
 }
 
-impl Lower {
+impl Lower<'_> {
     /// The pair's span without trailing whitespace or comments: pest extends a rule that ends in
-    /// a repetition over the blanks it skipped, so the end is taken from the last token.
+    /// a repetition over the blanks it skipped. The language has no string literals, so a `//`
+    /// on the last line always starts a comment.
     fn span(&self, pair: &Pair<'_, Rule>) -> Span {
-        let start = pair.as_span().start();
-        let mut last = pair.clone();
-        while let Some(child) = last.clone().into_inner().last() {
-            last = child;
+        let (start, mut end) = (pair.as_span().start(), pair.as_span().end());
+        loop {
+            let trimmed = self.text[start..end].trim_end();
+            end = start + trimmed.len();
+            let line_start = trimmed.rfind('\n').map_or(0, |i| i + 1);
+            match trimmed[line_start..].find("//") {
+                Some(c) => end = start + line_start + c,
+                None => break,
+            }
         }
-        let end = last.as_span().end().max(start);
         Span::new(self.file, start, end)
     }
 
