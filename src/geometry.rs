@@ -55,6 +55,21 @@ impl Shape {
     /// gradient is a valid one-sided choice with norm ≤ 1 (zero at a ball's centre).
     pub fn signed_distance_grad(&self, p: &[f64], grad: Option<&mut [f64]>) -> f64 {
         match self {
+            Shape::Ball { center, radius } if p.len() == 2 && center.len() == 2 => {
+                // The planar disc, unrolled: the simulator's hot path.
+                let (dx, dy) = (p[0] - center[0], p[1] - center[1]);
+                let norm = (dx * dx + dy * dy).sqrt();
+                if let Some(g) = grad {
+                    if norm > 0.0 {
+                        g[0] = dx / norm;
+                        g[1] = dy / norm;
+                    } else {
+                        g[0] = 0.0;
+                        g[1] = 0.0;
+                    }
+                }
+                norm - radius
+            }
             Shape::Ball { center, radius } => {
                 let mut norm2 = 0.0;
                 for (pi, ci) in p.iter().zip(center) {
