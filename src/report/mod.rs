@@ -60,6 +60,9 @@ pub struct Report {
     pub dsm: Option<Extremum>,
     /// The agent's clearance to each obstacle.
     pub clearance: Vec<ObstacleClearance>,
+    /// The agent's clearance between samples: the closed loop re-integrated exactly at
+    /// [`FINE_RESOLUTION`] sub-steps per step (g held), minimum over all obstacles.
+    pub continuous_clearance: Option<FineClearance>,
     /// The governor's distance to the nearest obstacle.
     pub governor_clearance: Option<Extremum>,
     /// Task slack.
@@ -151,6 +154,57 @@ pub struct ObstacleClearance {
     /// Minimum clearance and when.
     #[serde(flatten)]
     pub extremum: Extremum,
+}
+
+/// Sub-steps per control step at which the agent's clearance is re-checked between samples.
+pub const FINE_RESOLUTION: usize = 10;
+
+/// The minimum clearance found between samples.
+#[derive(Clone, Debug, Serialize)]
+pub struct FineClearance {
+    /// Minimum over every sub-sample and obstacle.
+    #[serde(serialize_with = "json_f64")]
+    pub min: f64,
+    /// When.
+    pub at: f64,
+    /// The obstacle.
+    pub obstacle: String,
+    /// Sub-steps per control step.
+    pub resolution: usize,
+}
+
+/// Re-integrates the recorded run at `FINE_RESOLUTION` sub-steps per step, exactly (zero-order
+/// hold of the same closed loop with the recorded g), and returns the smallest clearance.
+fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
+    let pl = &program.plant;
+    if program.obstacles.is_empty() || trace.len() < 2 || trace.x.len() != pl.n {
+        return None;
+    }
+    let (a, b, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.k.to_dmatrix());
+    let e = &b * (pl.mu.to_dmatrix() - &k * pl.mx.to_dmatrix());
+    let h = program.simulate.dt / FINE_RESOLUTION as f64;
+    let (phi, gamma) = crate::linalg::zoh(&(&a + &b * &k), &e, h).ok()?;
+    let c = pl.c.to_dmatrix();
+    let mut best = FineClearance { min: f64::INFINITY, at: 0.0, obstacle: String::new(), resolution: FINE_RESOLUTION };
+    let mut y = vec![0.0; pl.p];
+    for step in 0..trace.len() - 1 {
+        let mut x = nalgebra::DVector::from_iterator(pl.n, (0..pl.n).map(|i| trace.x[i][step]));
+        let g = nalgebra::DVector::from_iterator(pl.p, (0..pl.p).map(|i| trace.g[i][step]));
+        for sub in 1..=FINE_RESOLUTION {
+            x = &phi * &x + &gamma * &g;
+            let yv = &c * &x;
+            y.copy_from_slice(yv.as_slice());
+            for o in &program.obstacles {
+                let d = o.shape.signed_distance(&y) - o.inflation;
+                if d < best.min {
+                    best.min = d;
+                    best.at = trace.t[step] + sub as f64 * h;
+                    best.obstacle.clone_from(&o.name);
+                }
+            }
+        }
+    }
+    Some(best)
 }
 
 /// Slack used by the task constraint.
@@ -289,6 +343,7 @@ pub fn report(mission: &Mission, source: &str, program: &Program, trace: &Trace,
         .map(|(o, c)| ObstacleClearance { obstacle: o.name.clone(), extremum: minimum(c, &trace.t) })
         .collect();
     let dsm = has_governor.then(|| minimum(&trace.dsm, &trace.t));
+    let continuous_clearance = fine_clearance(program, trace);
     let governor_clearance = (has_governor && !program.obstacles.is_empty()).then(|| minimum(&trace.governor_clearance, &trace.t));
     let mut slack = SlackSummary { max: 0.0, at: 0.0, samples: 0 };
     for (s, t) in trace.slack.iter().zip(&trace.t) {
@@ -303,7 +358,8 @@ pub fn report(mission: &Mission, source: &str, program: &Program, trace: &Trace,
     let mut events: Vec<ReportEvent> = trace.events.iter().map(|e| ReportEvent { code: event_code(e.kind), message: event_message(e), event: e.clone() }).collect();
     events.sort_by_key(|e| e.code);
     let unsafe_kinds = [EventKind::DsmNegative, EventKind::QpFailed, EventKind::NonFinite, EventKind::Collision, EventKind::GovernorInObstacle];
-    let safe = !trace.stopped_early && !trace.events.iter().any(|e| unsafe_kinds.contains(&e.kind));
+    let between_samples_ok = continuous_clearance.as_ref().is_none_or(|c| c.min >= 0.0);
+    let safe = !trace.stopped_early && between_samples_ok && !trace.events.iter().any(|e| unsafe_kinds.contains(&e.kind));
     let satisfied = agent.satisfied && !trace.stopped_early;
     let task_relaxed = trace.find(EventKind::SlackUsed).is_some();
     let summary = format!(
@@ -322,6 +378,7 @@ pub fn report(mission: &Mission, source: &str, program: &Program, trace: &Trace,
         completion: Completion { t_g, t_a, note },
         dsm,
         clearance,
+        continuous_clearance,
         governor_clearance,
         slack,
         events,
@@ -368,6 +425,9 @@ impl Report {
         }
         if let Some(c) = self.clearance.iter().min_by(|a, b| a.extremum.min.total_cmp(&b.extremum.min)) {
             let _ = writeln!(s, "  min clearance = {} to `{}` at {:.2} s", f(c.extremum.min), c.obstacle, round(c.extremum.at, 2));
+        }
+        if let Some(c) = &self.continuous_clearance {
+            let _ = writeln!(s, "  min clearance between samples ({}× finer) = {} to `{}` at {:.3} s", c.resolution, f(c.min), c.obstacle, round(c.at, 3));
         }
         let _ = writeln!(s, "  max slack = {} ({} samples)", f(self.slack.max), self.slack.samples);
         for e in &self.events {
