@@ -1,1 +1,565 @@
-//! Pretty-printing the AST back to canonical source text.
+//! Pretty-printing the AST back to canonical source text (the future `ergc fmt`).
+//!
+//! The printer writes the canonical spellings (`!`, `&`, `|`, `->`, `G`, `F`, `U`, windows
+//! `[a, b]`), one item per line and one block entry per line (4-space indent), and adds
+//! parentheses only where precedence requires them. The user's own parentheses
+//! ([`Formula::Paren`], [`Expr::Paren`]) are kept, so for every AST the parser produces,
+//! `parse(print(ast))` is `ast` again (up to spans).
+//!
+//! Precedence, loosest first: `->` (right-associative), `|`, `&`, `U` (right-associative),
+//! prefix operators (`!`, `G`, `F`), atoms. Arithmetic: `+ -`, then `* /` (both
+//! left-associative), then unary `-`.
+//!
+//! Numbers are printed so that they re-parse to the same `f64`: Rust's shortest round-trip
+//! formatting (`80`, `0.5`, `1e-7`), a negative literal as a unary minus.
+//!
+//! Comments are not printed yet. Every item goes through [`Printer::item`] and every entry
+//! through [`Printer::entry`], which know their node's span: attaching the comments of
+//! [`SourceFile::comments`] that lie before a span (or on its line) belongs there.
+
+use super::ast::*;
+
+/// Prints a whole file: items in order, blocks expanded one entry per line.
+pub fn print_file(file: &SourceFile) -> String {
+    let mut p = Printer::default();
+    let mut previous: Option<&Item> = None;
+    for item in &file.items {
+        if let Some(prev) = previous {
+            if group(prev) != group(item) || is_block(prev) || is_block(item) {
+                p.out.push('\n');
+            }
+        }
+        p.item(item);
+        p.out.push('\n');
+        previous = Some(item);
+    }
+    p.out
+}
+
+/// Prints a formula on one line.
+pub fn print_formula(formula: &Formula) -> String {
+    let mut p = Printer::default();
+    p.formula(formula, Level::Implies);
+    p.out
+}
+
+/// Prints an arithmetic expression.
+pub fn print_expr(expr: &Expr) -> String {
+    let mut p = Printer::default();
+    p.expr(expr, ArithLevel::Sum);
+    p.out
+}
+
+/// Prints a setting value (a number, tuple, list, block or shape call).
+pub fn print_value(value: &Value) -> String {
+    let mut p = Printer::default();
+    p.value(value);
+    p.out
+}
+
+/// Prints a number so that it parses back to the same `f64`: the shortest round-trip digits
+/// (`80`, `0.25`), in exponent form when that is much shorter (`1e-7`, `2.5e300`).
+///
+/// A negative number is printed with a leading `-`, which the parser reads as a unary minus
+/// ([`Expr::Neg`]) on the literal.
+pub fn print_number(v: f64) -> String {
+    let plain = format!("{v}");
+    let exp = format!("{v:e}");
+    if exp.len() + 3 < plain.len() {
+        exp
+    } else {
+        plain
+    }
+}
+
+/// Items of one group are printed without blank lines between them.
+fn group(item: &Item) -> u8 {
+    match &item.kind {
+        ItemKind::Plant { .. } => 0,
+        ItemKind::Setting { .. } => 1,
+        ItemKind::Param { .. } => 2,
+        ItemKind::Signal { .. } => 3,
+        ItemKind::Region {
+            obstacle: false, ..
+        } => 4,
+        ItemKind::Region { obstacle: true, .. } => 5,
+        ItemKind::Let { .. } => 6,
+        ItemKind::Spec { .. } => 7,
+    }
+}
+
+fn is_block(item: &Item) -> bool {
+    matches!(item.kind, ItemKind::Plant { .. } | ItemKind::Setting { .. })
+}
+
+/// Formula precedence levels, loosest first. A sub-formula printed where a tighter level is
+/// needed gets parentheses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Level {
+    /// `->`.
+    Implies,
+    /// `|`.
+    Or,
+    /// `&`.
+    And,
+    /// `U`.
+    Until,
+    /// `!`, `G`, `F`.
+    Prefix,
+    /// Predicates, references, parentheses.
+    Atom,
+}
+
+fn level(f: &Formula) -> Level {
+    match f {
+        Formula::Implies { .. } => Level::Implies,
+        Formula::Or { .. } => Level::Or,
+        Formula::And { .. } => Level::And,
+        Formula::Until { .. } => Level::Until,
+        Formula::Not { .. } | Formula::Always { .. } | Formula::Eventually { .. } => Level::Prefix,
+        Formula::True(_)
+        | Formula::False(_)
+        | Formula::Region { .. }
+        | Formula::Compare { .. }
+        | Formula::Ref(_)
+        | Formula::Paren(..) => Level::Atom,
+    }
+}
+
+/// Arithmetic precedence levels, loosest first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum ArithLevel {
+    /// `+`, `-`.
+    Sum,
+    /// `*`, `/`.
+    Product,
+    /// Unary minus.
+    Factor,
+    /// Numbers, names, parentheses.
+    Atom,
+}
+
+fn is_product_op(op: ArithOp) -> bool {
+    matches!(op, ArithOp::Mul | ArithOp::Div)
+}
+
+fn arith_level(e: &Expr) -> ArithLevel {
+    match e {
+        Expr::Number(v, _) if v.is_sign_negative() => ArithLevel::Factor,
+        Expr::Number(..) | Expr::Name(_) | Expr::Paren(..) => ArithLevel::Atom,
+        Expr::Neg(..) => ArithLevel::Factor,
+        Expr::Chain { rest, .. } => {
+            if rest.iter().all(|(op, _)| is_product_op(*op)) {
+                ArithLevel::Product
+            } else {
+                ArithLevel::Sum
+            }
+        }
+    }
+}
+
+/// The printer's state: the text so far and the current indentation.
+#[derive(Default)]
+struct Printer {
+    out: String,
+    indent: usize,
+}
+
+impl Printer {
+    fn newline(&mut self) {
+        self.out.push('\n');
+        for _ in 0..self.indent {
+            self.out.push_str("    ");
+        }
+    }
+
+    fn ident(&mut self, id: &Ident) {
+        self.out.push_str(&id.name);
+    }
+
+    /// One top-level item (without the final line break).
+    fn item(&mut self, item: &Item) {
+        match &item.kind {
+            ItemKind::Plant { kind, body } => {
+                self.out.push_str("plant ");
+                self.ident(kind);
+                self.out.push(' ');
+                self.block(body);
+            }
+            ItemKind::Setting { keyword, body } => {
+                self.ident(keyword);
+                self.out.push(' ');
+                self.block(body);
+            }
+            ItemKind::Region {
+                obstacle,
+                name,
+                shape,
+            } => {
+                self.out
+                    .push_str(if *obstacle { "obstacle " } else { "region " });
+                self.ident(name);
+                self.out.push_str(" = ");
+                self.call(shape);
+            }
+            ItemKind::Signal { names } => {
+                self.out.push_str("signal ");
+                for (i, n) in names.iter().enumerate() {
+                    if i > 0 {
+                        self.out.push_str(", ");
+                    }
+                    self.ident(n);
+                }
+            }
+            ItemKind::Param { name, value } => {
+                self.out.push_str("param ");
+                self.ident(name);
+                self.out.push_str(" = ");
+                self.expr(value, ArithLevel::Sum);
+            }
+            ItemKind::Let { name, formula } => {
+                self.out.push_str("let ");
+                self.ident(name);
+                self.out.push_str(" = ");
+                self.formula(formula, Level::Implies);
+            }
+            ItemKind::Spec { formula } => {
+                self.out.push_str("spec ");
+                self.formula(formula, Level::Implies);
+            }
+        }
+    }
+
+    fn block(&mut self, block: &Block) {
+        if block.entries.is_empty() {
+            self.out.push_str("{}");
+            return;
+        }
+        self.out.push('{');
+        self.indent += 1;
+        for entry in &block.entries {
+            self.newline();
+            self.entry(entry);
+        }
+        self.indent -= 1;
+        self.newline();
+        self.out.push('}');
+    }
+
+    fn entry(&mut self, entry: &Entry) {
+        self.ident(&entry.key);
+        match &entry.value {
+            Value::Block(b) => {
+                self.out.push(' ');
+                self.block(b);
+            }
+            other => {
+                self.out.push_str(" = ");
+                self.value(other);
+            }
+        }
+    }
+
+    fn value(&mut self, value: &Value) {
+        match value {
+            Value::Expr(e) => self.expr(e, ArithLevel::Sum),
+            Value::Tuple(items, _) => self.sequence('(', items, ')'),
+            Value::List(items, _) => self.sequence('[', items, ']'),
+            Value::Block(b) => self.block(b),
+            Value::Call(c) => self.call(c),
+        }
+    }
+
+    fn sequence(&mut self, open: char, items: &[Value], close: char) {
+        self.out.push(open);
+        for (i, v) in items.iter().enumerate() {
+            if i > 0 {
+                self.out.push_str(", ");
+            }
+            self.value(v);
+        }
+        self.out.push(close);
+    }
+
+    fn call(&mut self, call: &Call) {
+        self.ident(&call.name);
+        self.sequence('(', &call.args, ')');
+    }
+
+    // ---- arithmetic ------------------------------------------------------------------------
+
+    /// Prints `e` where an expression of at least `min` precedence is needed.
+    fn expr(&mut self, e: &Expr, min: ArithLevel) {
+        if arith_level(e) < min {
+            self.out.push('(');
+            self.expr(e, ArithLevel::Sum);
+            self.out.push(')');
+            return;
+        }
+        match e {
+            Expr::Number(v, _) => {
+                if v.is_sign_negative() {
+                    // `-3` is a unary minus on `3`; `--3` would cancel, so nest in parentheses.
+                    self.out.push('-');
+                    self.out.push_str(&print_number(-v));
+                } else {
+                    self.out.push_str(&print_number(*v));
+                }
+            }
+            Expr::Name(id) => self.ident(id),
+            Expr::Neg(inner, _) => {
+                self.out.push('-');
+                self.expr(inner, ArithLevel::Atom);
+            }
+            Expr::Paren(inner, _) => {
+                self.out.push('(');
+                self.expr(inner, ArithLevel::Sum);
+                self.out.push(')');
+            }
+            Expr::Chain { first, rest, .. } => self.chain(first, rest),
+        }
+    }
+
+    /// `e₀ op₁ e₁ …`, evaluated left to right. The parser's chains have operators of one
+    /// level; a mixed chain (built by hand) is printed with the parentheses that keep its
+    /// left-to-right meaning: `(a + b) * c`.
+    fn chain(&mut self, first: &Expr, rest: &[(ArithOp, Expr)]) {
+        let product = |op: &ArithOp| is_product_op(*op);
+        // Operands must be tighter than the chain's own level so that nested chains of the
+        // same level keep their structure (the parser flattens `a + b + c` into one chain).
+        let first_level = match rest.first() {
+            Some((op, _)) if product(op) => ArithLevel::Factor,
+            _ => ArithLevel::Product,
+        };
+        // Where a sum is followed by a product, everything so far is wrapped: remember where
+        // the text of the chain starts.
+        let start = self.out.len();
+        self.expr(first, first_level);
+        let mut so_far_sum = false;
+        for (op, operand) in rest {
+            if product(op) && so_far_sum {
+                self.out.insert(start, '(');
+                self.out.push(')');
+                so_far_sum = false;
+            }
+            if !product(op) {
+                so_far_sum = true;
+            }
+            self.out.push_str(match op {
+                ArithOp::Add => " + ",
+                ArithOp::Sub => " - ",
+                ArithOp::Mul => " * ",
+                ArithOp::Div => " / ",
+            });
+            self.expr(
+                operand,
+                if product(op) {
+                    ArithLevel::Factor
+                } else {
+                    ArithLevel::Product
+                },
+            );
+        }
+    }
+
+    // ---- formulas --------------------------------------------------------------------------
+
+    /// Prints `f` where a formula of at least `min` precedence is needed.
+    fn formula(&mut self, f: &Formula, min: Level) {
+        if level(f) < min {
+            self.out.push('(');
+            self.formula(f, Level::Implies);
+            self.out.push(')');
+            return;
+        }
+        match f {
+            Formula::True(_) => self.out.push_str("true"),
+            Formula::False(_) => self.out.push_str("false"),
+            Formula::Region {
+                negated, region, ..
+            } => {
+                self.out.push_str(if *negated { "out(" } else { "in(" });
+                self.ident(region);
+                self.out.push(')');
+            }
+            Formula::Compare { lhs, op, rhs, .. } => {
+                self.expr(lhs, ArithLevel::Sum);
+                self.out.push_str(match op {
+                    Comparison::Lt => " < ",
+                    Comparison::Le => " <= ",
+                    Comparison::Gt => " > ",
+                    Comparison::Ge => " >= ",
+                });
+                self.expr(rhs, ArithLevel::Sum);
+            }
+            Formula::Ref(id) => self.ident(id),
+            Formula::Paren(inner, _) => {
+                self.out.push('(');
+                self.formula(inner, Level::Implies);
+                self.out.push(')');
+            }
+            Formula::Not { body, .. } => {
+                self.out.push('!');
+                self.formula(body, Level::Prefix);
+            }
+            Formula::Always { temporal, body, .. } => {
+                self.out.push('G');
+                self.temporal(temporal, false);
+                self.prefix_body(body, false);
+            }
+            Formula::Eventually { temporal, body, .. } => {
+                self.out.push('F');
+                self.temporal(temporal, true);
+                self.prefix_body(body, temporal.deadline.is_some());
+            }
+            Formula::And { operands, .. } => self.nary(operands, " & ", Level::Until),
+            Formula::Or { operands, .. } => self.nary(operands, " | ", Level::And),
+            Formula::Implies { lhs, rhs, .. } => {
+                self.formula(lhs, Level::Or);
+                self.out.push_str(" -> ");
+                self.formula(rhs, Level::Implies);
+            }
+            Formula::Until {
+                temporal, lhs, rhs, ..
+            } => {
+                self.formula(lhs, Level::Prefix);
+                self.out.push_str(" U");
+                self.temporal(temporal, true);
+                if temporal.deadline.is_some() && starts_ambiguously(rhs, Level::Until) {
+                    self.parenthesised(rhs);
+                } else {
+                    self.out.push(' ');
+                    self.formula(rhs, Level::Until);
+                }
+            }
+        }
+    }
+
+    /// Operands of a flattened `&` or `|`; each must be tighter than the operator itself, so
+    /// a nested conjunction keeps its parentheses.
+    fn nary(&mut self, operands: &[Formula], op: &str, min: Level) {
+        for (i, o) in operands.iter().enumerate() {
+            if i > 0 {
+                self.out.push_str(op);
+            }
+            self.formula(o, min);
+        }
+    }
+
+    /// The body of `G` or `F`, after the operator header.
+    fn prefix_body(&mut self, body: &Formula, after_deadline: bool) {
+        if after_deadline && starts_ambiguously(body, Level::Prefix) {
+            self.parenthesised(body);
+        } else {
+            self.out.push(' ');
+            self.formula(body, Level::Prefix);
+        }
+    }
+
+    fn parenthesised(&mut self, f: &Formula) {
+        self.out.push_str(" (");
+        self.formula(f, Level::Implies);
+        self.out.push(')');
+    }
+
+    /// `[lo, hi]` and, when allowed, `@ t`.
+    fn temporal(&mut self, t: &Temporal, deadline_allowed: bool) {
+        if let Some(i) = &t.interval {
+            self.out.push('[');
+            self.bound(&i.lo);
+            self.out.push_str(", ");
+            self.bound(&i.hi);
+            self.out.push(']');
+        }
+        if let (Some(d), true) = (&t.deadline, deadline_allowed) {
+            self.out.push_str(" @ ");
+            self.bound(d);
+        }
+    }
+
+    fn bound(&mut self, b: &Bound) {
+        self.expr(&b.value, ArithLevel::Sum);
+        if let Some(unit) = b.unit {
+            // `5ms`, but `t1 ms`: a name would swallow the unit.
+            if ends_with_name(&b.value) {
+                self.out.push(' ');
+            }
+            self.out.push_str(if unit == Unit::Ms { "ms" } else { "s" });
+        }
+    }
+}
+
+/// Whether `f`, printed at level `min` right after a deadline `@ t`, would be read as part of
+/// `t`: a leading `-` continues the expression (`@ 2 -x > 0`) and a leading `s` or `ms` reads
+/// as its unit (`@ 2 s > 0`).
+fn starts_ambiguously(f: &Formula, min: Level) -> bool {
+    // Walk down the leftmost spine (iteratively: the spine can be long).
+    let mut f = f;
+    let mut min = min;
+    let mut e = loop {
+        if level(f) < min {
+            return false; // printed in parentheses
+        }
+        match f {
+            Formula::Compare { lhs, .. } => break lhs,
+            Formula::Ref(id) => return is_unit_word(&id.name),
+            Formula::And { operands, .. } | Formula::Or { operands, .. } => {
+                match operands.first() {
+                    Some(first) => {
+                        min = if matches!(f, Formula::And { .. }) {
+                            Level::Until
+                        } else {
+                            Level::And
+                        };
+                        f = first;
+                    }
+                    None => return false,
+                }
+            }
+            Formula::Implies { lhs, .. } => {
+                min = Level::Or;
+                f = lhs;
+            }
+            Formula::Until { lhs, .. } => {
+                min = Level::Prefix;
+                f = lhs;
+            }
+            _ => return false,
+        }
+    };
+    loop {
+        match e {
+            Expr::Number(v, _) => return v.is_sign_negative(),
+            Expr::Neg(..) => return true,
+            Expr::Name(id) => return is_unit_word(&id.name),
+            Expr::Paren(..) => return false,
+            Expr::Chain { first, rest, .. } => {
+                let mut seen_sum = false;
+                for (op, _) in rest {
+                    if is_product_op(*op) && seen_sum {
+                        return false; // printed as `(a + b) * c`
+                    }
+                    seen_sum |= !is_product_op(*op);
+                }
+                e = first;
+            }
+        }
+    }
+}
+
+/// Whether the printed `e` ends with a name (so a unit after it needs a space).
+fn ends_with_name(e: &Expr) -> bool {
+    let mut e = e;
+    loop {
+        match e {
+            Expr::Name(_) => return true,
+            Expr::Number(..) | Expr::Paren(..) => return false,
+            Expr::Neg(inner, _) => e = inner,
+            Expr::Chain { first, rest, .. } => e = rest.last().map_or(&**first, |(_, last)| last),
+        }
+    }
+}
+
+fn is_unit_word(name: &str) -> bool {
+    name == "s" || name == "ms"
+}
