@@ -2,8 +2,13 @@
 #![deny(unsafe_code)]
 
 pub mod check;
+pub mod compile;
 pub mod diagnostics;
 pub mod geometry;
+pub mod linalg;
+pub mod monitor;
 pub mod pipeline;
+pub mod report;
+pub mod sim;
 pub mod span;
 pub mod syntax;
