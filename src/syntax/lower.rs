@@ -87,9 +87,12 @@ struct Lower {
 }
 
 impl Lower {
+    /// The pair's span, ending at its last token: pest's implicit whitespace makes a rule that
+    /// ends in `*` or `?` (a `spec`, a `signal` list, an expression) also take the blanks and
+    /// comments after it, which would put labels on the following lines.
     fn span(&self, pair: &Pair<'_, Rule>) -> Span {
         let s = pair.as_span();
-        Span::new(self.file, s.start(), s.end())
+        Span::new(self.file, s.start(), s.start() + token_end(s.as_str()))
     }
 
     fn ident(&self, pair: Pair<'_, Rule>) -> Ident {
@@ -402,6 +405,22 @@ impl Lower {
             Rule::formula_ref => (Formula::Ref(self.ident(pair)), 1),
             other => unreachable!("grammar guarantees a primary formula, found {other:?}"),
         })
+    }
+}
+
+/// The length of `text` without trailing blanks and `//` comments.
+fn token_end(text: &str) -> usize {
+    let is_blank = |c: char| matches!(c, ' ' | '\t' | '\r' | '\n' | '\u{FEFF}');
+    let mut end = text.len();
+    loop {
+        end = text[..end].trim_end_matches(is_blank).len();
+        // The language has no strings, so a `//` on the last line starts a comment that runs to
+        // the end of that line.
+        let line_start = text[..end].rfind('\n').map_or(0, |i| i + 1);
+        match text[line_start..end].find("//") {
+            Some(i) => end = line_start + i,
+            None => return end,
+        }
     }
 }
 

@@ -9,6 +9,20 @@ fn parses_paper_like_file() {
     assert_eq!(f.items.len(), 3);
 }
 
+#[test]
+fn spans_end_at_the_last_token() {
+    let src = "signal a, b   // the inputs\n\nparam p = 1 + 2 // a sum\r\n\nspec a > p & b < 1 // done\n// trailing\n";
+    let f = parse(0, src).unwrap();
+    let text = |s: Span| &src[s.range()];
+    assert_eq!(text(f.items[0].span), "signal a, b");
+    assert_eq!(text(f.items[1].span), "param p = 1 + 2");
+    assert_eq!(text(f.items[2].span), "spec a > p & b < 1");
+    let ItemKind::Param { value, .. } = &f.items[1].kind else {
+        panic!()
+    };
+    assert_eq!(text(value.span()), "1 + 2");
+}
+
 // ---- span erasure: compare ASTs up to where they are written ----------------------------------
 
 /// Sets every span of a file to the default, so two parses of differently laid-out text compare
