@@ -1,6 +1,6 @@
 //! Formulas: name resolution, affine predicates, intervals and the fragment kinds.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 use super::error::{CheckError, Sort};
 use super::typed::{Affine, CmpOp, FormulaId, FormulaNode, Formulas, Interval, Kind, Op, RegionId, SignalId};
@@ -26,6 +26,8 @@ pub(crate) struct Lowering<'a> {
     pub lets: HashMap<String, (FormulaId, Span)>,
     /// `let`s declared anywhere (to tell "used before definition" from "unknown").
     pub all_lets: HashMap<String, Span>,
+    /// `let`s whose own formula had errors (reported there); uses of them say nothing new.
+    pub failed_lets: HashSet<String>,
     pub formulas: Formulas,
     pub used_regions: Vec<bool>,
 }
@@ -52,6 +54,9 @@ impl Lowering<'_> {
             Formula::Ref(id) => {
                 if let Some((node, _)) = self.lets.get(&id.name) {
                     return Some(*node);
+                }
+                if self.failed_lets.contains(&id.name) {
+                    return None;
                 }
                 if let Some(def) = self.all_lets.get(&id.name) {
                     problems.push(CheckError::LetBeforeDefinition { span: id.span, name: id.name.clone(), definition: *def });
@@ -169,12 +174,21 @@ impl Lowering<'_> {
         }
     }
 
-    fn unknown_or_wrong(&self, id: &ast::Ident, expected: Sort, problems: &mut Vec<CheckError>) {
+    fn unknown_or_wrong(&mut self, id: &ast::Ident, expected: Sort, problems: &mut Vec<CheckError>) {
         if let Some(decl) = self.decls.get(&id.name) {
+            self.mark_region_used(&id.name);
             problems.push(CheckError::WrongSort { span: id.span, name: id.name.clone(), expected, found: decl.sort, declared: decl.span });
         } else {
             let candidates = did_you_mean(&id.name, self.decls.iter().filter(|(_, d)| d.sort == expected).map(|(k, _)| k.as_str()));
             problems.push(CheckError::UnknownName { span: id.span, name: id.name.clone(), expected, candidates });
+        }
+    }
+
+    /// A region named in a formula, even with the wrong sort, is not "never used" (W0201): the
+    /// error about the use says what is wrong.
+    fn mark_region_used(&mut self, name: &str) {
+        if let Some(&(rid, _)) = self.regions.get(name) {
+            self.used_regions[rid] = true;
         }
     }
 
@@ -217,7 +231,7 @@ impl Lowering<'_> {
     }
 
     /// The expression as an affine function of signals.
-    fn affine(&self, e: &Expr, problems: &mut Vec<CheckError>) -> Option<Lin> {
+    fn affine(&mut self, e: &Expr, problems: &mut Vec<CheckError>) -> Option<Lin> {
         Some(match e {
             Expr::Number(v, _) => Lin::constant(*v),
             Expr::Name(id) => {
@@ -227,8 +241,13 @@ impl Lowering<'_> {
                     let mut terms = BTreeMap::new();
                     terms.insert(*s, 1.0);
                     Lin { terms, constant: 0.0 }
-                } else if let Some(decl) = self.decls.get(&id.name) {
-                    problems.push(CheckError::WrongSort { span: id.span, name: id.name.clone(), expected: Sort::Signal, found: decl.sort, declared: decl.span });
+                } else if let Some(decl) = self.decls.get(&id.name).copied() {
+                    // A `signal` beside a plant (E0215) and a param whose value failed were
+                    // reported where they are declared.
+                    if !matches!(decl.sort, Sort::Signal | Sort::Param) {
+                        self.mark_region_used(&id.name);
+                        problems.push(CheckError::WrongSort { span: id.span, name: id.name.clone(), expected: Sort::Signal, found: decl.sort, declared: decl.span });
+                    }
                     return None;
                 } else {
                     let known = self.signals.keys().map(String::as_str).chain(self.numbers.params.keys().map(String::as_str));

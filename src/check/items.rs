@@ -90,6 +90,7 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
             let lqr = entries.get("lqr");
             let start = entries.require("start", problems);
             let start_span = start.map_or(body.span, |e| e.value.span());
+            let gain_span = k.as_ref().map(|(_, span)| *span).or(lqr.map(|l| l.value.span())).unwrap_or(body.span);
             let gain = match (k, lqr) {
                 (Some(_), Some(l)) => {
                     problems.push(CheckError::DuplicateItem { span: l.key.span, what: "feedback gain (`K` and `lqr`)".into(), first: body.span });
@@ -105,7 +106,7 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
             };
             let k = match (a, b, c, gain) {
                 (Some((Some(a), sa)), Some((Some(b), sb)), Some((Some(c), sc)), Some(gain)) => {
-                    linear_shapes(&a, sa, &b, sb, &c, sc, &gain, problems).then_some(()).and_then(|_| {
+                    linear_shapes(&a, sa, &b, sb, &c, sc, &gain, gain_span, problems).then_some(()).and_then(|_| {
                         let start = start.and_then(|e| n.numbers(&e.value, Some(a.rows), problems))?;
                         Some(PlantKind::Linear { a, b, c, gain, start })
                     })
@@ -178,7 +179,7 @@ fn lqr_request(n: &Numbers, v: &Value, problems: &mut Vec<CheckError>) -> Option
 }
 
 #[allow(clippy::too_many_arguments)]
-fn linear_shapes(a: &Matrix, sa: Span, b: &Matrix, sb: Span, c: &Matrix, sc: Span, gain: &LinearGain, problems: &mut Vec<CheckError>) -> bool {
+fn linear_shapes(a: &Matrix, sa: Span, b: &Matrix, sb: Span, c: &Matrix, sc: Span, gain: &LinearGain, gain_span: Span, problems: &mut Vec<CheckError>) -> bool {
     let before = problems.len();
     let n = a.rows;
     let mut expect = |m: &Matrix, span: Span, name: &str, rows: Option<usize>, cols: Option<usize>| {
@@ -189,11 +190,15 @@ fn linear_shapes(a: &Matrix, sa: Span, b: &Matrix, sb: Span, c: &Matrix, sc: Spa
     expect(a, sa, "A", Some(a.cols), Some(a.rows));
     expect(b, sb, "B", Some(n), None);
     expect(c, sc, "C", None, Some(n));
+    // The gain's sizes follow from B's; with a wrong B they would only repeat its error.
+    let m = (b.rows == n).then_some(b.cols);
     match gain {
-        LinearGain::K(k) => expect(k, sb, "K", Some(b.cols), Some(n)),
+        LinearGain::K(k) => expect(k, gain_span, "K", m, Some(n)),
         LinearGain::Lqr { q, r } => {
-            expect(q, sb, "Q", Some(n), Some(n));
-            expect(r, sb, "R", Some(b.cols), Some(b.cols));
+            expect(q, gain_span, "Q", Some(n), Some(n));
+            if m.is_some() {
+                expect(r, gain_span, "R", m, m);
+            }
         }
     }
     problems.len() == before

@@ -74,6 +74,8 @@ impl Checker {
         let mut plant_item = None;
         let mut settings: HashMap<&str, (&ast::Block, Span)> = HashMap::new();
         let mut spec = None;
+        // Specs after the first are an error, but their names are still checked.
+        let mut extra_specs = Vec::new();
         let mut params = Vec::new();
         let mut region_items = Vec::new();
         let mut signal_items = Vec::new();
@@ -91,7 +93,10 @@ impl Checker {
                     }
                 },
                 ItemKind::Spec { formula } => match spec {
-                    Some((_, first)) => problems.push(CheckError::DuplicateItem { span: item.span, what: "spec".into(), first }),
+                    Some((_, first)) => {
+                        problems.push(CheckError::DuplicateItem { span: item.span, what: "spec".into(), first });
+                        extra_specs.push(formula);
+                    }
                     None => spec = Some((formula, item.span)),
                 },
                 ItemKind::Param { name, value } => {
@@ -121,8 +126,13 @@ impl Checker {
 
         // 2. Params, in dependency order.
         let param_values = self.eval_params(&params, options, problems);
-        let others: HashMap<String, (Sort, Span)> =
-            self.decls.iter().filter(|(_, d)| d.sort != Sort::Param).map(|(k, d)| (k.clone(), (d.sort, d.span))).collect();
+        // Names that are not numbers, and params whose value failed (reported already).
+        let others: HashMap<String, (Sort, Span)> = self
+            .decls
+            .iter()
+            .filter(|(k, d)| d.sort != Sort::Param || !param_values.contains_key(*k))
+            .map(|(k, d)| (k.clone(), (d.sort, d.span)))
+            .collect();
         let numbers = Numbers { params: &param_values, others: &others };
 
         // 3. Plant and signals.
@@ -216,21 +226,29 @@ impl Checker {
             has_position: position.is_some(),
             lets: HashMap::new(),
             all_lets: lets.iter().map(|(n, _)| (n.name.clone(), n.span)).collect(),
+            failed_lets: Default::default(),
             formulas: Formulas::default(),
             used_regions: vec![false; regions.len()],
         };
         for (name, formula) in &lets {
             if let Some(id) = lowering.lower(formula, problems) {
                 lowering.lets.insert(name.name.clone(), (id, name.span));
+            } else {
+                lowering.failed_lets.insert(name.name.clone());
             }
         }
         let spec_id = match spec {
             Some((formula, _)) => lowering.lower(formula, problems),
             None => {
-                problems.push(CheckError::MissingSpec { span: Span::new(file_id(file), 0, 0) });
+                // Point after the last item, where the spec would go.
+                let end = file.items.last().map_or(Span::new(file_id(file), 0, 0), |i| Span { start: i.span.end, ..i.span });
+                problems.push(CheckError::MissingSpec { span: end });
                 None
             }
         };
+        for formula in &extra_specs {
+            lowering.lower(formula, problems);
+        }
         let used_regions = lowering.used_regions;
         let formulas = lowering.formulas;
 
@@ -305,6 +323,9 @@ impl Checker {
                 }
             }
         }
+        // Every other name: a param without a value here failed (and was reported), anything
+        // else is the wrong sort.
+        let others: HashMap<String, (Sort, Span)> = self.decls.iter().map(|(k, d)| (k.clone(), (d.sort, d.span))).collect();
         let mut remaining: Vec<usize> = deps.iter().map(Vec::len).collect();
         let mut ready: Vec<usize> = (0..params.len()).filter(|i| remaining[*i] == 0).collect();
         let mut done = vec![false; params.len()];
@@ -313,7 +334,7 @@ impl Checker {
             let (name, expr) = params[i];
             let value = match options.overrides.iter().rev().find(|(n, _)| n == &name.name) {
                 Some((_, v)) => Some(*v),
-                None => Numbers { params: &values, others: &HashMap::new() }.eval(expr, problems),
+                None => Numbers { params: &values, others: &others }.eval(expr, problems),
             };
             if let Some(v) = value {
                 values.insert(name.name.clone(), v);
@@ -530,7 +551,7 @@ fn dynamics(p: &Plant, problems: &mut Vec<CheckError>) {
         (None, PlantKind::Linear { gain: LinearGain::Lqr { q, r }, .. }) => match linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix()) {
             Ok(k) => k,
             Err(e) => {
-                problems.push(CheckError::LqrFailed { span: p.span, reason: e.to_string() });
+                problems.push(CheckError::LqrFailed { span: p.span, reason: lqr_reason(&e) });
                 return;
             }
         },
@@ -542,6 +563,17 @@ fn dynamics(p: &Plant, problems: &mut Vec<CheckError>) {
     }
     if let Err(linalg::LinalgError::NoExactEquilibrium { .. }) = linalg::equilibrium_map(&model.a, &model.b, &model.c) {
         problems.push(CheckError::NoEquilibrium { span: p.span });
+    }
+}
+
+/// Why an LQR request failed, naming the matrices as the file does (`Q`, `R`).
+fn lqr_reason(e: &crate::linalg::LinalgError) -> String {
+    use crate::linalg::LinalgError;
+    match e {
+        LinalgError::NotPositiveDefinite { what } if what.starts_with('r') => "`R` is not positive definite".into(),
+        LinalgError::NotPositiveDefinite { what } if what.starts_with('q') => "`Q` is not positive semidefinite".into(),
+        LinalgError::NotSymmetric { what } => format!("`{}` is not symmetric", what.to_uppercase()),
+        other => other.to_string(),
     }
 }
 

@@ -24,6 +24,10 @@ impl Numbers<'_> {
                 if let Some(v) = self.params.get(&id.name) {
                     *v
                 } else if let Some((sort, declared)) = self.others.get(&id.name) {
+                    if *sort == Sort::Param {
+                        // A param whose own value failed: that error is reported already.
+                        return None;
+                    }
                     problems.push(CheckError::WrongSort {
                         span: id.span,
                         name: id.name.clone(),
@@ -90,10 +94,12 @@ pub(crate) fn did_you_mean<'a>(name: &str, known: impl Iterator<Item = &'a str>)
     scored.into_iter().take(3).map(|(_, k)| k.to_string()).collect()
 }
 
-/// Levenshtein distance between two strings, by characters.
+/// Edit distance between two strings, by characters: insertions, deletions, substitutions and
+/// swaps of two adjacent characters (`gaol` → `goal`) each cost 1 (optimal string alignment).
 pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
     let a: Vec<char> = a.chars().collect();
     let b: Vec<char> = b.chars().collect();
+    let mut before: Vec<usize> = vec![0; b.len() + 1];
     let mut prev: Vec<usize> = (0..=b.len()).collect();
     let mut cur = vec![0; b.len() + 1];
     for i in 1..=a.len() {
@@ -101,7 +107,11 @@ pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
         for j in 1..=b.len() {
             let sub = prev[j - 1] + usize::from(a[i - 1] != b[j - 1]);
             cur[j] = sub.min(prev[j] + 1).min(cur[j - 1] + 1);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                cur[j] = cur[j].min(before[j - 2] + 1);
+            }
         }
+        std::mem::swap(&mut before, &mut prev);
         std::mem::swap(&mut prev, &mut cur);
     }
     prev[b.len()]
@@ -311,6 +321,10 @@ mod tests {
         assert_eq!(edit_distance("goal1", "goal2"), 1);
         assert_eq!(edit_distance("", "abc"), 3);
         assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("gaol", "goal"), 1);
+        assert_eq!(edit_distance("ab", "ba"), 1);
+        assert_eq!(edit_distance("ca", "abc"), 3);
+        assert_eq!(did_you_mean("gaol", ["goal", "arena"].into_iter()), vec!["goal"]);
         assert_eq!(did_you_mean("goall", ["goal1", "goal2", "arena"].into_iter()), vec!["goal1", "goal2"]);
     }
 }
