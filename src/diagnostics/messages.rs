@@ -82,6 +82,10 @@ impl From<&CheckError> for Diagnostic {
             Cycle { span, names } => Diagnostic::error(Code::E0203, format!("params depend on each other in a cycle: {}", names.join(" → ")))
                 .primary(*span, "part of the cycle")
                 .help("give one of them a number"),
+            LetBeforeDefinition { span, name, definition } if definition.start < span.start => Diagnostic::error(Code::E0203, format!("`{name}` is used in its own definition"))
+                .primary(*span, "used here")
+                .secondary(*definition, "defined here")
+                .note("a `let` may only use the lets defined above it, so definitions cannot form cycles"),
             LetBeforeDefinition { span, name, definition } => Diagnostic::error(Code::E0203, format!("`{name}` is used before its definition"))
                 .primary(*span, "used here")
                 .secondary(*definition, "defined later here")
@@ -201,7 +205,7 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
     let tail = "the CBF construction takes only G, F and U over state formulas, joined by `&`; `ergc monitor` evaluates any STL formula";
     let d = match violation {
         FragmentViolation::Disjunction => Diagnostic::error(Code::E0301, "disjunction is outside the synthesisable fragment")
-            .primary(span, "`|` here")
+            .primary(span, "this disjunction")
             .note("a CBF encodes a conjunction as a smooth minimum; a choice between tasks has no single barrier"),
         FragmentViolation::NegatedNonPredicate => Diagnostic::error(Code::E0302, "only a predicate may be negated in a mission spec")
             .primary(span, "negation of a compound formula")
@@ -210,7 +214,7 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
             .primary(span, "nested here")
             .note("a time-varying barrier h(g) − γ(t) needs a state formula (no G, F, U) under each temporal operator"),
         FragmentViolation::Implication => Diagnostic::error(Code::E0304, "implication is outside the synthesisable fragment")
-            .primary(span, "`->` here")
+            .primary(span, "this implication")
             .note("φ → ψ is ¬φ ∨ ψ, a disjunction"),
         FragmentViolation::StateWhereTaskNeeded => Diagnostic::error(Code::E0305, "a mission needs a task: a temporal operator over a state formula")
             .primary(span, "no temporal operator")
