@@ -1,0 +1,50 @@
+//! The complete examples in docs/language.md (```stl blocks with a `spec`) check cleanly, and
+//! every code the reference mentions exists.
+
+use ergc::check::CheckOptions;
+use ergc::diagnostics::Code;
+use ergc::pipeline::front_end;
+
+const LANGUAGE: &str = include_str!("../docs/language.md");
+
+#[test]
+fn language_reference_examples_check() {
+    let mut blocks = 0;
+    let mut rest = LANGUAGE;
+    while let Some(start) = rest.find("```stl\n") {
+        let body = &rest[start + 7..];
+        let end = body.find("```").expect("closed code block");
+        let block = &body[..end];
+        rest = &body[end + 3..];
+        if !block.contains("spec ") {
+            continue;
+        }
+        blocks += 1;
+        let fe = front_end(0, block, &CheckOptions::default());
+        assert!(
+            fe.diagnostics.is_empty(),
+            "docs/language.md example does not check:\n{block}\n{:?}",
+            fe.diagnostics
+        );
+    }
+    assert!(blocks >= 2);
+}
+
+#[test]
+fn codes_mentioned_exist() {
+    let bytes = LANGUAGE.as_bytes();
+    let mut seen = 0;
+    for i in 0..bytes.len().saturating_sub(4) {
+        let word = &bytes[i..i + 5];
+        let boundary = i == 0 || !bytes[i - 1].is_ascii_alphanumeric();
+        if boundary && matches!(word[0], b'E' | b'W') && word[1..].iter().all(u8::is_ascii_digit) {
+            let code = std::str::from_utf8(word).unwrap();
+            assert!(
+                code.parse::<Code>().is_ok(),
+                "docs/language.md mentions {code}, which is not a code"
+            );
+            seen += 1;
+        }
+    }
+    assert!(seen > 20);
+}
