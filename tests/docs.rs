@@ -48,3 +48,31 @@ fn codes_mentioned_exist() {
     }
     assert!(seen > 20);
 }
+
+/// Every code the front end can report has a file under specs/errors/ that expects it.
+#[test]
+fn every_front_end_code_has_an_error_spec() {
+    // Not the front end's: E0105 (the CLI cannot read the file, tested in tests/cli.rs), the
+    // compiler's E0311, E0312, E0412 and W0311, and the run-time and trace ranges.
+    let elsewhere = ["E0105", "E0311", "E0312", "E0412", "W0311"];
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/errors");
+    let mut expected = std::collections::BTreeSet::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let bytes = std::fs::read(entry.unwrap().path()).unwrap();
+        for line in String::from_utf8_lossy(&bytes).lines() {
+            if let Some(rest) = line.strip_prefix("// expect:") {
+                expected.insert(rest.split('@').next().unwrap().trim().to_string());
+            }
+        }
+    }
+    for code in Code::ALL {
+        let c = code.as_str();
+        if elsewhere.contains(&c) || c.starts_with("E05") || c.starts_with("E06") {
+            continue;
+        }
+        assert!(
+            expected.contains(c),
+            "no spec under specs/errors/ expects {c}"
+        );
+    }
+}
