@@ -15,13 +15,10 @@ const PAPER: &str = include_str!("../specs/paper/double_integrator.stl");
 
 /// A mission whose spec has `conjuncts` tasks (about 13 bytes each).
 fn big_spec(conjuncts: usize) -> String {
-    let mut src = String::from("plant double_integrator { kp = -6, kd = -4, start = (0, 0) }\nregion g = circle((3, 3), 1)\nspec F[0, 9] in(g)");
+    let mut src =
+        String::from("plant double_integrator { kp = -6, kd = -4, start = (0, 0) }\nregion g = circle((3, 3), 1)\nspec F[0, 9] in(g)");
     for i in 0..conjuncts - 1 {
-        src.push_str(if i % 2 == 0 {
-            " & G[0,9] x<9"
-        } else {
-            " & F[1,5] y>1"
-        });
+        src.push_str(if i % 2 == 0 { " & G[0,9] x<9" } else { " & F[1,5] y>1" });
     }
     src
 }

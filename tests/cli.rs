@@ -31,57 +31,23 @@ fn check_exit_statuses() {
     assert_eq!(status(&ok), 0, "{}", String::from_utf8_lossy(&ok.stderr));
     assert!(String::from_utf8_lossy(&ok.stdout).contains("ok"));
     // Warnings do not fail a check.
-    assert_eq!(
-        status(&ergc(&["check", "specs/errors/W0201-unused-region.stl"])),
-        0
-    );
-    assert_eq!(
-        status(&ergc(&["check", "specs/errors/E0301-either-goal.stl"])),
-        1
-    );
+    assert_eq!(status(&ergc(&["check", "specs/errors/W0201-unused-region.stl"])), 0);
+    assert_eq!(status(&ergc(&["check", "specs/errors/E0301-either-goal.stl"])), 1);
     // Several files: the worst wins.
-    assert_eq!(
-        status(&ergc(&[
-            "check",
-            "specs/paper/double_integrator.stl",
-            "specs/errors/E0306-reversed-window.stl"
-        ])),
-        1
-    );
+    assert_eq!(status(&ergc(&["check", "specs/paper/double_integrator.stl", "specs/errors/E0306-reversed-window.stl"])), 1);
 }
 
 #[test]
 fn usage_errors_exit_2() {
     assert_eq!(status(&ergc(&["check"])), 2);
     assert_eq!(status(&ergc(&["frobnicate"])), 2);
-    assert_eq!(
-        status(&ergc(&[
-            "--message-format",
-            "xml",
-            "check",
-            "specs/paper/double_integrator.stl"
-        ])),
-        2
-    );
-    assert_eq!(
-        status(&ergc(&[
-            "check",
-            "--param",
-            "gap",
-            "specs/paper/double_integrator.stl"
-        ])),
-        2
-    );
+    assert_eq!(status(&ergc(&["--message-format", "xml", "check", "specs/paper/double_integrator.stl"])), 2);
+    assert_eq!(status(&ergc(&["check", "--param", "gap", "specs/paper/double_integrator.stl"])), 2);
 }
 
 #[test]
 fn unusable_input_is_e0105() {
-    let missing = ergc(&[
-        "--message-format",
-        "short",
-        "check",
-        "specs/no/such/file.stl",
-    ]);
+    let missing = ergc(&["--message-format", "short", "check", "specs/no/such/file.stl"]);
     assert_eq!(status(&missing), 1);
     assert!(String::from_utf8_lossy(&missing.stderr).contains("error[E0105]"));
     let dir = ergc(&["--message-format", "short", "check", "specs"]);
@@ -91,58 +57,28 @@ fn unusable_input_is_e0105() {
 
 #[test]
 fn override_naming_no_param_is_e0216() {
-    let o = ergc(&[
-        "--message-format",
-        "short",
-        "check",
-        "specs/paper/double_integrator.stl",
-        "--param",
-        "gpa=0.4",
-    ]);
+    let o = ergc(&["--message-format", "short", "check", "specs/paper/double_integrator.stl", "--param", "gpa=0.4"]);
     assert_eq!(status(&o), 1);
     assert!(String::from_utf8_lossy(&o.stderr).contains("E0216"));
-    assert_eq!(
-        status(&ergc(&[
-            "check",
-            "specs/paper/double_integrator.stl",
-            "--param",
-            "gap=0.8"
-        ])),
-        0
-    );
+    assert_eq!(status(&ergc(&["check", "specs/paper/double_integrator.stl", "--param", "gap=0.8"])), 0);
 }
 
 #[test]
 fn json_diagnostics_are_one_object_per_line() {
-    let o = ergc(&[
-        "--message-format",
-        "json",
-        "check",
-        "specs/errors/E0201-misspelled-region.stl",
-    ]);
+    let o = ergc(&["--message-format", "json", "check", "specs/errors/E0201-misspelled-region.stl"]);
     assert_eq!(status(&o), 1);
     let stderr = String::from_utf8(o.stderr).unwrap();
     let lines: Vec<&str> = stderr.lines().collect();
     assert_eq!(lines.len(), 2, "{stderr}");
     for line in &lines {
-        let v: serde_json::Value =
-            serde_json::from_str(line).unwrap_or_else(|e| panic!("{e}: {line}"));
-        for key in [
-            "schema", "code", "severity", "message", "file", "start", "end", "labels", "notes",
-        ] {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap_or_else(|e| panic!("{e}: {line}"));
+        for key in ["schema", "code", "severity", "message", "file", "start", "end", "labels", "notes"] {
             assert!(v.get(key).is_some(), "no `{key}` in {line}");
         }
         assert_eq!(v["schema"], 1);
-        assert!(
-            v["start"]["line"].as_u64().unwrap() >= 1
-                && v["start"]["column"].as_u64().unwrap() >= 1
-        );
+        assert!(v["start"]["line"].as_u64().unwrap() >= 1 && v["start"]["column"].as_u64().unwrap() >= 1);
         assert!(v["end"]["line"].is_u64() && v["end"]["column"].is_u64());
-        assert!(v["labels"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .any(|l| l["primary"] == true));
+        assert!(v["labels"].as_array().unwrap().iter().any(|l| l["primary"] == true));
     }
     let error: serde_json::Value = serde_json::from_str(lines[1]).unwrap();
     assert_eq!(error["code"], "E0201");
@@ -151,12 +87,7 @@ fn json_diagnostics_are_one_object_per_line() {
     assert_eq!(error["start"]["line"], 13);
     assert_eq!(error["start"]["column"], 18);
     // Clean input prints no diagnostics at all in JSON mode (stdout stays machine-readable).
-    let clean = ergc(&[
-        "--message-format",
-        "json",
-        "check",
-        "specs/paper/double_integrator.stl",
-    ]);
+    let clean = ergc(&["--message-format", "json", "check", "specs/paper/double_integrator.stl"]);
     assert_eq!(status(&clean), 0);
     assert!(clean.stderr.is_empty() && clean.stdout.is_empty());
 }
@@ -164,42 +95,17 @@ fn json_diagnostics_are_one_object_per_line() {
 #[test]
 fn hostile_files_through_the_binary() {
     let n = 100_000;
-    let deep = temp_file(
-        "deep.stl",
-        format!(
-            "signal x\nspec G[0, 1] {}x > 0{}",
-            "(".repeat(n),
-            ")".repeat(n)
-        )
-        .as_bytes(),
-    );
-    let nots = temp_file(
-        "nots.stl",
-        format!("signal x\nspec {}x > 0", "!".repeat(n)).as_bytes(),
-    );
+    let deep = temp_file("deep.stl", format!("signal x\nspec G[0, 1] {}x > 0{}", "(".repeat(n), ")".repeat(n)).as_bytes());
+    let nots = temp_file("nots.stl", format!("signal x\nspec {}x > 0", "!".repeat(n)).as_bytes());
     let nul = temp_file("nul.stl", b"signal x\nspec G[0, 1] x > 0\0");
     let latin1 = temp_file("latin1.stl", b"// f\xfcr\nsignal x\nspec G[0, 1] x > 0\n");
     let empty = temp_file("empty.stl", b"");
-    for (path, code) in [
-        (&deep, "E0103"),
-        (&nots, "E0103"),
-        (&nul, "E0104"),
-        (&latin1, "E0104"),
-        (&empty, "E0204"),
-    ] {
+    for (path, code) in [(&deep, "E0103"), (&nots, "E0103"), (&nul, "E0104"), (&latin1, "E0104"), (&empty, "E0204")] {
         let o = ergc(&["--message-format", "short", "check", path.to_str().unwrap()]);
         assert_eq!(status(&o), 1, "{}", path.display());
-        assert!(
-            String::from_utf8_lossy(&o.stderr).contains(code),
-            "{}: {}",
-            path.display(),
-            String::from_utf8_lossy(&o.stderr)
-        );
+        assert!(String::from_utf8_lossy(&o.stderr).contains(code), "{}: {}", path.display(), String::from_utf8_lossy(&o.stderr));
     }
-    let bom = temp_file(
-        "bom.stl",
-        "\u{FEFF}signal x\r\nspec G[0, 1] x > 0\r\n".as_bytes(),
-    );
+    let bom = temp_file("bom.stl", "\u{FEFF}signal x\r\nspec G[0, 1] x > 0\r\n".as_bytes());
     assert_eq!(status(&ergc(&["check", bom.to_str().unwrap()])), 0);
 }
 
@@ -211,10 +117,7 @@ fn explain_prints_the_doc() {
     assert!(doc.starts_with("# E0301"), "{doc}");
     assert!(doc.contains("disjunction"));
     // Codes are case-insensitive.
-    assert_eq!(
-        String::from_utf8(ergc(&["explain", "e0301"]).stdout).unwrap(),
-        doc
-    );
+    assert_eq!(String::from_utf8(ergc(&["explain", "e0301"]).stdout).unwrap(), doc);
 }
 
 #[test]
@@ -231,11 +134,6 @@ fn every_code_explains() {
     for code in ergc::diagnostics::Code::ALL {
         let o = ergc(&["explain", code.as_str()]);
         assert_eq!(status(&o), 0, "{code}");
-        assert!(
-            String::from_utf8(o.stdout)
-                .unwrap()
-                .starts_with(&format!("# {code}")),
-            "{code}"
-        );
+        assert!(String::from_utf8(o.stdout).unwrap().starts_with(&format!("# {code}")), "{code}");
     }
 }

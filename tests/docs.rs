@@ -21,11 +21,7 @@ fn language_reference_examples_check() {
         }
         blocks += 1;
         let fe = front_end(0, block, &CheckOptions::default());
-        assert!(
-            fe.diagnostics.is_empty(),
-            "docs/language.md example does not check:\n{block}\n{:?}",
-            fe.diagnostics
-        );
+        assert!(fe.diagnostics.is_empty(), "docs/language.md example does not check:\n{block}\n{:?}", fe.diagnostics);
     }
     assert!(blocks >= 2);
 }
@@ -39,10 +35,7 @@ fn codes_mentioned_exist() {
         let boundary = i == 0 || !bytes[i - 1].is_ascii_alphanumeric();
         if boundary && matches!(word[0], b'E' | b'W') && word[1..].iter().all(u8::is_ascii_digit) {
             let code = std::str::from_utf8(word).unwrap();
-            assert!(
-                code.parse::<Code>().is_ok(),
-                "docs/language.md mentions {code}, which is not a code"
-            );
+            assert!(code.parse::<Code>().is_ok(), "docs/language.md mentions {code}, which is not a code");
             seen += 1;
         }
     }
@@ -70,9 +63,6 @@ fn every_front_end_code_has_an_error_spec() {
         if elsewhere.contains(&c) || c.starts_with("E05") || c.starts_with("E06") {
             continue;
         }
-        assert!(
-            expected.contains(c),
-            "no spec under specs/errors/ expects {c}"
-        );
+        assert!(expected.contains(c), "no spec under specs/errors/ expects {c}");
     }
 }

@@ -110,6 +110,8 @@ fn random_missions_have_no_silent_violations() {
             safe_runs += 1;
         }
     }
-    eprintln!("random missions: {rejected} rejected with diagnostics, {safe_runs} safe at every sample, {flagged_runs} with reported violations");
+    eprintln!(
+        "random missions: {rejected} rejected with diagnostics, {safe_runs} safe at every sample, {flagged_runs} with reported violations"
+    );
     assert_eq!(rejected + safe_runs + flagged_runs, 200);
 }

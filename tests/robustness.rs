@@ -21,24 +21,13 @@ fn run(bytes: &[u8]) -> FrontEnd {
     files.add("input.stl", text.clone());
     for d in &fe.diagnostics {
         for l in &d.labels {
-            assert!(
-                l.span.start <= l.span.end && l.span.end as usize <= bytes.len(),
-                "{d:?} points outside the input"
-            );
+            assert!(l.span.start <= l.span.end && l.span.end as usize <= bytes.len(), "{d:?} points outside the input");
         }
     }
-    for format in [
-        MessageFormat::Human,
-        MessageFormat::Short,
-        MessageFormat::Json,
-    ] {
+    for format in [MessageFormat::Human, MessageFormat::Short, MessageFormat::Json] {
         let _ = files.render(&fe.diagnostics, format, false);
     }
-    assert_eq!(
-        fe.mission.is_some(),
-        !fe.has_errors(),
-        "a mission exactly when there are no errors"
-    );
+    assert_eq!(fe.mission.is_some(), !fe.has_errors(), "a mission exactly when there are no errors");
     fe
 }
 
@@ -47,32 +36,20 @@ fn codes(fe: &FrontEnd) -> Vec<Code> {
 }
 
 fn errors(fe: &FrontEnd) -> Vec<Code> {
-    fe.diagnostics
-        .iter()
-        .filter(|d| d.severity == Severity::Error)
-        .map(|d| d.code)
-        .collect()
+    fe.diagnostics.iter().filter(|d| d.severity == Severity::Error).map(|d| d.code).collect()
 }
 
 #[test]
 fn hundred_thousand_nested_parentheses() {
     let n = 100_000;
-    let src = format!(
-        "{PLANT}region g = circle((1, 1), 1)\nspec F[0, 1] {}in(g){}",
-        "(".repeat(n),
-        ")".repeat(n)
-    );
+    let src = format!("{PLANT}region g = circle((1, 1), 1)\nspec F[0, 1] {}in(g){}", "(".repeat(n), ")".repeat(n));
     assert_eq!(errors(&run(src.as_bytes())), [Code::E0103]);
 }
 
 #[test]
 fn hundred_thousand_nested_arithmetic_parentheses() {
     let n = 100_000;
-    let src = format!(
-        "signal x\nspec G[0, 1] {}x{} > 0",
-        "(".repeat(n),
-        ")".repeat(n)
-    );
+    let src = format!("signal x\nspec G[0, 1] {}x{} > 0", "(".repeat(n), ")".repeat(n));
     assert_eq!(errors(&run(src.as_bytes())), [Code::E0103]);
 }
 
@@ -121,11 +98,7 @@ fn hundred_thousand_term_sum() {
 #[test]
 fn nesting_at_the_limits_is_accepted() {
     let deep = syntax::MAX_NESTING - 1; // the window `[…]` is one level too
-    let src = format!(
-        "signal x\nspec G[0, 1] {}x > 0{}",
-        "(".repeat(deep),
-        ")".repeat(deep)
-    );
+    let src = format!("signal x\nspec G[0, 1] {}x > 0{}", "(".repeat(deep), ")".repeat(deep));
     let fe = run(src.as_bytes());
     assert!(errors(&fe).is_empty(), "{:?}", fe.diagnostics);
     assert!(syntax::parse(0, &print_file(fe.ast.as_ref().unwrap())).is_ok());
@@ -149,30 +122,16 @@ fn two_megabytes_of_conjuncts_check_quickly() {
     let mut src = String::from(PLANT);
     src.push_str("region g = circle((3, 3), 1)\nspec F[0, 9] in(g)");
     for i in 0..conjuncts - 1 {
-        src.push_str(if i % 2 == 0 {
-            " & G[0,9] x<9"
-        } else {
-            " & F[1,5] y>1"
-        });
+        src.push_str(if i % 2 == 0 { " & G[0,9] x<9" } else { " & F[1,5] y>1" });
     }
     assert!(src.len() > 2_000_000, "{} bytes", src.len());
     let start = Instant::now();
     let fe = run(src.as_bytes());
     let elapsed = start.elapsed();
-    eprintln!(
-        "{} bytes, {conjuncts} conjuncts: front end in {elapsed:?}",
-        src.len()
-    );
-    assert!(
-        errors(&fe).is_empty(),
-        "{:?}",
-        &fe.diagnostics[..fe.diagnostics.len().min(3)]
-    );
+    eprintln!("{} bytes, {conjuncts} conjuncts: front end in {elapsed:?}", src.len());
+    assert!(errors(&fe).is_empty(), "{:?}", &fe.diagnostics[..fe.diagnostics.len().min(3)]);
     let mission = fe.mission.expect("checked");
-    assert_eq!(
-        ergc::check::top_conjuncts(&mission.formulas, mission.spec).len(),
-        conjuncts
-    );
+    assert_eq!(ergc::check::top_conjuncts(&mission.formulas, mission.spec).len(), conjuncts);
     // Generous: this is a debug-ish build on a shared machine; the bench measures properly.
     assert!(elapsed.as_secs() < 60, "front end took {elapsed:?}");
 }
@@ -192,12 +151,7 @@ fn invalid_utf8_and_nul_bytes() {
 
 #[test]
 fn empty_and_comment_only_files_need_a_spec() {
-    for src in [
-        "",
-        "\n\n",
-        "// nothing here\n// at all",
-        "// no final newline",
-    ] {
+    for src in ["", "\n\n", "// nothing here\n// at all", "// no final newline"] {
         assert_eq!(codes(&run(src.as_bytes())), [Code::E0204], "{src:?}");
     }
 }
@@ -222,10 +176,7 @@ fn every_prefix_of_the_paper_spec_fails_cleanly() {
         if fe.mission.is_some() {
             ok += 1;
         } else {
-            assert!(
-                !errors(&fe).is_empty(),
-                "prefix of {end} bytes: no mission and no error"
-            );
+            assert!(!errors(&fe).is_empty(), "prefix of {end} bytes: no mission and no error");
         }
     }
     // The full file checks; so do prefixes that end inside its last line's trailing parts.
@@ -237,10 +188,7 @@ fn every_prefix_of_the_paper_spec_fails_cleanly() {
 fn random_byte_soup_never_panics() {
     // A small deterministic fuzz: splices of the paper spec with stray punctuation.
     let paper = include_bytes!("../specs/paper/double_integrator.stl");
-    let junk: &[&[u8]] = &[
-        b"(", b")", b"[", b"]", b"{", b"}", b"->", b"-", b"@", b"//", b"\n", b"U", b"&", b"1e999",
-        b",", b"=", b":",
-    ];
+    let junk: &[&[u8]] = &[b"(", b")", b"[", b"]", b"{", b"}", b"->", b"-", b"@", b"//", b"\n", b"U", b"&", b"1e999", b",", b"=", b":"];
     let mut state: u64 = 0x2545_F491_4F6C_DD1D;
     for _ in 0..400 {
         state ^= state << 13;

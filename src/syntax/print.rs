@@ -79,9 +79,7 @@ fn group(item: &Item) -> u8 {
         ItemKind::Setting { .. } => 1,
         ItemKind::Param { .. } => 2,
         ItemKind::Signal { .. } => 3,
-        ItemKind::Region {
-            obstacle: false, ..
-        } => 4,
+        ItemKind::Region { obstacle: false, .. } => 4,
         ItemKind::Region { obstacle: true, .. } => 5,
         ItemKind::Let { .. } => 6,
         ItemKind::Spec { .. } => 7,
@@ -117,12 +115,9 @@ fn level(f: &Formula) -> Level {
         Formula::And { .. } => Level::And,
         Formula::Until { .. } => Level::Until,
         Formula::Not { .. } | Formula::Always { .. } | Formula::Eventually { .. } => Level::Prefix,
-        Formula::True(_)
-        | Formula::False(_)
-        | Formula::Region { .. }
-        | Formula::Compare { .. }
-        | Formula::Ref(_)
-        | Formula::Paren(..) => Level::Atom,
+        Formula::True(_) | Formula::False(_) | Formula::Region { .. } | Formula::Compare { .. } | Formula::Ref(_) | Formula::Paren(..) => {
+            Level::Atom
+        }
     }
 }
 
@@ -191,13 +186,8 @@ impl Printer {
                 self.out.push(' ');
                 self.block(body);
             }
-            ItemKind::Region {
-                obstacle,
-                name,
-                shape,
-            } => {
-                self.out
-                    .push_str(if *obstacle { "obstacle " } else { "region " });
+            ItemKind::Region { obstacle, name, shape } => {
+                self.out.push_str(if *obstacle { "obstacle " } else { "region " });
                 self.ident(name);
                 self.out.push_str(" = ");
                 self.call(shape);
@@ -351,14 +341,7 @@ impl Printer {
                 ArithOp::Mul => " * ",
                 ArithOp::Div => " / ",
             });
-            self.expr(
-                operand,
-                if product(op) {
-                    ArithLevel::Factor
-                } else {
-                    ArithLevel::Product
-                },
-            );
+            self.expr(operand, if product(op) { ArithLevel::Factor } else { ArithLevel::Product });
         }
     }
 
@@ -375,9 +358,7 @@ impl Printer {
         match f {
             Formula::True(_) => self.out.push_str("true"),
             Formula::False(_) => self.out.push_str("false"),
-            Formula::Region {
-                negated, region, ..
-            } => {
+            Formula::Region { negated, region, .. } => {
                 self.out.push_str(if *negated { "out(" } else { "in(" });
                 self.ident(region);
                 self.out.push(')');
@@ -419,9 +400,7 @@ impl Printer {
                 self.out.push_str(" -> ");
                 self.formula(rhs, Level::Implies);
             }
-            Formula::Until {
-                temporal, lhs, rhs, ..
-            } => {
+            Formula::Until { temporal, lhs, rhs, .. } => {
                 self.formula(lhs, Level::Prefix);
                 self.out.push_str(" U");
                 self.temporal(temporal, true);
@@ -503,19 +482,13 @@ fn starts_ambiguously(f: &Formula, min: Level) -> bool {
         match f {
             Formula::Compare { lhs, .. } => break lhs,
             Formula::Ref(id) => return is_unit_word(&id.name),
-            Formula::And { operands, .. } | Formula::Or { operands, .. } => {
-                match operands.first() {
-                    Some(first) => {
-                        min = if matches!(f, Formula::And { .. }) {
-                            Level::Until
-                        } else {
-                            Level::And
-                        };
-                        f = first;
-                    }
-                    None => return false,
+            Formula::And { operands, .. } | Formula::Or { operands, .. } => match operands.first() {
+                Some(first) => {
+                    min = if matches!(f, Formula::And { .. }) { Level::Until } else { Level::And };
+                    f = first;
                 }
-            }
+                None => return false,
+            },
             Formula::Implies { lhs, .. } => {
                 min = Level::Or;
                 f = lhs;
