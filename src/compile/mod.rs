@@ -321,7 +321,7 @@ fn compile_tasks(
         let funnel = if t.t_star <= rise {
             // Deadline at the start of the funnel: γ is constant, so ψ must already hold with margin.
             let gamma_inf = cap.min(h0 - smooth_margin);
-            if !(gamma_inf > 0.0) {
+            if gamma_inf.is_nan() || gamma_inf <= 0.0 {
                 errors.push(CompileError::FunnelAtStart { span: t.origin, h0, needed: smooth_margin });
                 continue;
             }
@@ -368,7 +368,7 @@ fn conflicts(tasks: &[TaskBarrier], g0: &[f64], errors: &mut Vec<CompileError>) 
             starts.extend(tasks[j].h.anchor_points());
         }
         let best = starts.into_iter().map(|s| state::maximise(&objective, s)).fold(f64::NEG_INFINITY, f64::max);
-        if !(best > 0.0) {
+        if best.is_nan() || best <= 0.0 {
             errors.push(CompileError::Conflict {
                 span: task.origin,
                 others: active.iter().filter(|&&j| j != k).map(|&j| tasks[j].origin).collect(),
