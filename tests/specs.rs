@@ -1,11 +1,15 @@
 //! One test per `specs/**/*.stl` (datatest-stable): the front end's diagnostics must match the
 //! spec's header expectations exactly, and are snapshotted (rendered without colour) together
-//! with the typed mission of every clean file. Printing must be a fixed point on every file.
+//! with the typed mission of every clean file. Printing must be a fixed point on every file. Every
+//! clean file with a plant is also compiled and simulated: its run must be safe, and its rounded
+//! run summary (`report.text()`) is snapshotted.
 //!
 //! Header lines, among the leading `//` comments of a spec:
 //! - `// expect: E0301` — one diagnostic with this code (repeat the line for several);
 //! - `// expect: E0301 @ 5:14` — …whose primary label starts at line 5, column 14;
-//! - `// param: NAME=VALUE` — a `--param` override to check the file with.
+//! - `// param: NAME=VALUE` — a `--param` override to check the file with;
+//! - `// trace: traces/x.csv` — for a monitor-only spec, a trace (relative to `specs/`) to
+//!   monitor it on; the monitor's summary is snapshotted.
 //!
 //! Files under `specs/errors/` must expect at least one diagnostic; every other spec must check
 //! without errors, and any warning it has must be expected too.
@@ -32,6 +36,7 @@ struct Expectation {
 struct Header {
     expect: Vec<Expectation>,
     overrides: Vec<(String, f64)>,
+    trace: Option<String>,
 }
 
 fn header(text: &str) -> Result<Header, String> {
@@ -53,6 +58,8 @@ fn header(text: &str) -> Result<Header, String> {
                 return Err(format!("`{code}` is not a diagnostic code (in `{line}`)"));
             }
             h.expect.push(Expectation { code, at });
+        } else if let Some(rest) = body.strip_prefix("trace:") {
+            h.trace = Some(rest.trim().to_string());
         } else if let Some(rest) = body.strip_prefix("param:") {
             let (name, value) = rest.split_once('=').ok_or_else(|| format!("expected NAME=VALUE in `{line}`"))?;
             let value = value.trim().parse().map_err(|_| format!("bad number in `{line}`"))?;
@@ -166,7 +173,37 @@ fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
             insta::assert_yaml_snapshot!(format!("{stem}.mission"), mission);
         }
     });
+    if let Some(mission) = fe.mission.as_ref().filter(|m| m.plant.is_some()) {
+        let summary = run_summary(mission, &text).map_err(|e| format!("{}: {e}", display.display()))?;
+        settings.bind(|| insta::assert_snapshot!(format!("{stem}.run"), summary));
+    }
+    match (&fe.mission, &header.trace) {
+        (Some(mission), Some(trace)) if mission.plant.is_none() => {
+            let csv = std::fs::read_to_string(specs.join(trace)).map_err(|e| format!("{}: trace {trace}: {e}", display.display()))?;
+            let wanted: Vec<(&str, &[&str])> = mission.signals.iter().map(|s| (s.name.as_str(), &[][..])).collect();
+            let columns = ergc::monitor::parse_trace(&csv, &wanted).map_err(|e| format!("{}: trace {trace}: {e:?}", display.display()))?;
+            let ev = ergc::monitor::evaluate(mission, &columns, &Default::default()).map_err(|e| format!("{e:?}"))?;
+            let summary = ev.summary(&display.display().to_string(), &text);
+            settings.bind(|| insta::assert_snapshot!(format!("{stem}.monitor"), summary));
+        }
+        (_, Some(_)) => return Err(format!("{}: `// trace:` is for monitor-only specs", display.display())),
+        _ => {}
+    }
     Ok(())
+}
+
+/// Compiles and simulates a clean mission and returns its rounded run summary. Every bundled
+/// mission must compile and its run must be safe (Δ ≥ 0, clearance ≥ 0 between samples too, no
+/// solver failure): a spec that stops being safe is a regression, whatever its snapshot says.
+fn run_summary(mission: &ergc::check::Mission, text: &str) -> Result<String, String> {
+    let (program, _warnings) = ergc::compile::compile(mission).map_err(|e| format!("does not compile: {e:?}"))?;
+    let trace = ergc::sim::erg::simulate(&program);
+    let report = ergc::report::report(mission, text, &program, &trace, "erg", Default::default()).map_err(|e| format!("{e:?}"))?;
+    let summary = report.text();
+    if !report.verdict.safe {
+        return Err(format!("the run is not safe\n{summary}"));
+    }
+    Ok(summary)
 }
 
 datatest_stable::harness! {

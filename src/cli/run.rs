@@ -244,17 +244,7 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
         }
         println!("{out}");
     } else {
-        println!("{}: {} (robustness {})", file.display(), if ev.satisfied { "satisfied" } else { "violated" }, fmt_inf(ev.robustness));
-        for c in &ev.conjuncts {
-            let when = c.witness_time.map(|t| format!(", first at {t} s")).unwrap_or_default();
-            println!(
-                "  {:<40} {:>12}  {}{}",
-                source.get(c.span.range()).unwrap_or(""),
-                fmt_inf(c.robustness),
-                if c.satisfied { "ok" } else { "VIOLATED" },
-                when
-            );
-        }
+        print!("{}", ev.summary(&file.display().to_string(), &source));
         if let Some(s) = ev.signals.first() {
             println!("t,robustness,satisfied");
             for ((t, r), b) in columns.times.iter().zip(&s.robustness).zip(&s.satisfied) {

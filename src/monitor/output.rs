@@ -133,3 +133,61 @@ mod tests {
         assert!(serde_json::to_string(&One(f64::NAN)).is_err());
     }
 }
+
+/// A robustness value for people: at most 6 decimals with trailing zeros dropped (the digits
+/// beyond are the trace's own rounding noise, e.g. `1 − 0.66 = 0.33999999999999997`), `inf`
+/// and `-inf` spelled out. Machine output (JSON, `--signal` CSV) keeps every digit.
+pub fn human_f64(v: f64) -> String {
+    if v.is_finite() {
+        let s = format!("{v:.6}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" {
+            "0".to_string()
+        } else {
+            s.to_string()
+        }
+    } else if v > 0.0 {
+        "inf".into()
+    } else {
+        "-inf".into()
+    }
+}
+
+impl Evaluation {
+    /// The monitor's text summary: the verdict, then one line per top-level conjunct (its source
+    /// text from `source`, robustness, verdict and witness time).
+    pub fn summary(&self, label: &str, source: &str) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let verdict = if self.satisfied { "satisfied" } else { "violated" };
+        let _ = writeln!(s, "{label}: {verdict} (robustness {})", human_f64(self.robustness));
+        for c in &self.conjuncts {
+            let when = c.witness_time.map(|t| format!(", first at {} s", human_f64(t))).unwrap_or_default();
+            let _ = writeln!(
+                s,
+                "  {:<40} {:>12}  {}{}",
+                source.get(c.span.range()).unwrap_or(""),
+                human_f64(c.robustness),
+                if c.satisfied { "ok" } else { "VIOLATED" },
+                when
+            );
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod human_tests {
+    use super::human_f64;
+
+    #[test]
+    fn human_numbers_drop_noise_digits() {
+        assert_eq!(human_f64(1.0 - 0.66), "0.34");
+        assert_eq!(human_f64(2.5), "2.5");
+        assert_eq!(human_f64(-1e-9), "0");
+        assert_eq!(human_f64(-3.0), "-3");
+        assert_eq!(human_f64(f64::INFINITY), "inf");
+        assert_eq!(human_f64(f64::NEG_INFINITY), "-inf");
+        assert_eq!(human_f64(0.1234567), "0.123457");
+    }
+}

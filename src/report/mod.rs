@@ -159,6 +159,17 @@ pub struct ObstacleClearance {
 /// Sub-steps per control step at which the agent's clearance is re-checked between samples.
 pub const FINE_RESOLUTION: usize = 10;
 
+/// `v` to `digits` decimals, or `< 0.00…1` when it is positive but rounds to zero (a tiny
+/// slack is still a slack, and its digits are solver noise).
+fn at_least(v: f64, digits: i32) -> String {
+    let unit = 10f64.powi(-digits);
+    if v > 0.0 && v < unit / 2.0 {
+        format!("< {unit:.prec$}", prec = digits as usize)
+    } else {
+        format!("= {v:.prec$}", prec = digits as usize)
+    }
+}
+
 /// The minimum clearance found between samples.
 #[derive(Clone, Debug, Serialize)]
 pub struct FineClearance {
@@ -262,8 +273,11 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
             format!("dynamic safety margin negative at {} samples (min {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
         }
         EventKind::SlackUsed => format!(
-            "task relaxed: slack used at {} samples from t = {:.2} s (max {:.4} at t = {:.2} s)",
-            e.count, e.first_time, e.worst, e.worst_time
+            "task relaxed: slack used at {} samples from t = {:.2} s (max slack {} at t = {:.2} s)",
+            e.count,
+            e.first_time,
+            at_least(e.worst, 4),
+            e.worst_time
         ),
         EventKind::QpFailed => {
             format!("governor QP not solved at {} samples from t = {:.2} s ({}); g held", e.count, e.first_time, e.detail)
@@ -363,7 +377,10 @@ pub fn report(
         .zip(&trace.clearance)
         .map(|(o, c)| ObstacleClearance { obstacle: o.name.clone(), extremum: minimum(c, &trace.t) })
         .collect();
-    let dsm = has_governor.then(|| minimum(&trace.dsm, &trace.t));
+    // With no obstacle and no input bound nothing limits the governor: Δ is unbounded and the
+    // simulator's placeholder is not a margin worth reporting.
+    let dsm_bounded = !program.obstacles.is_empty() || program.plant.u_max.is_some();
+    let dsm = (has_governor && dsm_bounded).then(|| minimum(&trace.dsm, &trace.t));
     let continuous_clearance = fine_clearance(program, trace);
     let governor_clearance = (has_governor && !program.obstacles.is_empty()).then(|| minimum(&trace.governor_clearance, &trace.t));
     let mut slack = SlackSummary { max: 0.0, at: 0.0, samples: 0 };
@@ -456,8 +473,14 @@ impl Report {
         if let Some(n) = &self.completion.note {
             let _ = writeln!(s, "    note: {n}");
         }
-        if let Some(d) = &self.dsm {
-            let _ = writeln!(s, "  min Δ = {} at {:.2} s", f(d.min), round(d.at, 2));
+        match (&self.dsm, &self.governor) {
+            (Some(d), _) => {
+                let _ = writeln!(s, "  min Δ = {} at {:.2} s", f(d.min), round(d.at, 2));
+            }
+            (None, Some(_)) => {
+                let _ = writeln!(s, "  Δ unbounded: no obstacle or input bound limits the governor");
+            }
+            (None, None) => {}
         }
         if let Some(c) = self.clearance.iter().min_by(|a, b| a.extremum.min.total_cmp(&b.extremum.min)) {
             let _ = writeln!(s, "  min clearance = {} to `{}` at {:.2} s", f(c.extremum.min), c.obstacle, round(c.extremum.at, 2));
@@ -472,7 +495,7 @@ impl Report {
                 round(c.at, 3)
             );
         }
-        let _ = writeln!(s, "  max slack = {} ({} samples)", f(self.slack.max), self.slack.samples);
+        let _ = writeln!(s, "  max slack {} ({} samples)", at_least(self.slack.max, 3), self.slack.samples);
         for e in &self.events {
             let _ = writeln!(s, "  {}[{}]: {}", if matches!(e.code, Code::E0502) { "warning" } else { "error" }, e.code, e.message);
         }

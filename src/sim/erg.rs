@@ -264,7 +264,8 @@ impl<'a> Simulator<'a> {
                 let id = if i == j { 1.0 } else { 0.0 };
                 self.qp.h[i * nz + j] = id - c * self.grad_ds[i] * self.grad_ds[j];
             }
-            self.qp.q[i] = -c * d_s.max(0.0) * self.grad_ds[i];
+            // With no obstacle, c = 0 and d_s = ∞: the product must be 0, not NaN.
+            self.qp.q[i] = if c > 0.0 { -c * d_s.max(0.0) * self.grad_ds[i] } else { 0.0 };
         }
         self.qp.h[p * nz + p] = 2.0 * gov.slack_weight;
         self.qp.q[p] = 0.0;
