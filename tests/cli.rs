@@ -137,3 +137,26 @@ fn every_code_explains() {
         assert!(String::from_utf8(o.stdout).unwrap().starts_with(&format!("# {code}")), "{code}");
     }
 }
+
+#[test]
+fn monitor_exit_status_is_the_verdict() {
+    let ok = ergc(&["monitor", "specs/examples/monitor_only.stl", "--trace", "specs/traces/monitor_only.csv"]);
+    assert_eq!(status(&ok), 0, "{}", String::from_utf8_lossy(&ok.stderr));
+    let bad = ergc(&["monitor", "specs/examples/monitor_speed_limit.stl", "--trace", "specs/traces/patrol_log.csv", "--format", "json"]);
+    assert_eq!(status(&bad), 3);
+    let out: serde_json::Value = serde_json::from_slice(&bad.stdout).unwrap();
+    assert_eq!(out["satisfied"], false);
+    assert!((out["robustness"].as_f64().unwrap() + 0.0999).abs() < 1e-9);
+    // A missing signal column is bad input, not a verdict.
+    let csv = temp_file("no_speed.csv", b"t,x,y\n0,1,2\n");
+    let missing = ergc(&["monitor", "specs/examples/monitor_speed_limit.stl", "--trace", csv.to_str().unwrap()]);
+    assert_eq!(status(&missing), 1);
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("E0603"));
+}
+
+#[test]
+fn simulate_no_write_prints_the_verdict() {
+    let o = ergc(&["simulate", "specs/examples/linear_gain.stl", "--no-write"]);
+    assert_eq!(status(&o), 0, "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("safe, satisfied"));
+}

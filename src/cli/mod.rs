@@ -1,5 +1,6 @@
 //! Argument parsing and the commands. Exit status: 0 clean (warnings allowed), 1 errors in the
-//! input, 2 usage errors, 3 a run that completed but is unsafe or violates its spec.
+//! input, 2 usage errors, 3 a run that completed but is unsafe or violates its spec (and, for
+//! `ergc monitor`, a trace that violates the spec).
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};

@@ -252,7 +252,12 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
             }
         }
     }
-    ExitCode::SUCCESS
+    // Like a test runner: a violated spec is a result, not an input error, but scripts need it.
+    if ev.satisfied {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_RUN_FAILED)
+    }
 }
 
 fn inf_json(v: f64) -> serde_json::Value {
