@@ -97,7 +97,7 @@ impl Lower<'_> {
             let trimmed = self.text[start..end].trim_end();
             end = start + trimmed.len();
             let line_start = trimmed.rfind('\n').map_or(0, |i| i + 1);
-            match trimmed[line_start..].find("//") {
+            match comment_start(&trimmed.as_bytes()[line_start..]) {
                 Some(c) => end = start + line_start + c,
                 None => break,
             }
@@ -416,6 +416,12 @@ impl Lower<'_> {
             other => unreachable!("grammar guarantees a primary formula, found {other:?}"),
         })
     }
+}
+
+/// Where the first `//` in `line` starts. A plain byte scan: `str::find` builds a substring
+/// searcher per call, which dominated span trimming on large specs.
+fn comment_start(line: &[u8]) -> Option<usize> {
+    line.windows(2).position(|w| w == b"//")
 }
 
 // ---- pest errors → SyntaxError ---------------------------------------------------------------
