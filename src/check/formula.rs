@@ -3,10 +3,10 @@
 use std::collections::{BTreeMap, HashMap, HashSet};
 
 use super::error::{CheckError, Sort};
-use super::typed::{Affine, CmpOp, FormulaId, FormulaNode, Formulas, Interval, Kind, Op, RegionId, SignalId};
+use super::typed::{Affine, FormulaId, FormulaNode, Formulas, Interval, Kind, Op, RegionId, SignalId};
 use super::values::{did_you_mean, Numbers};
 use crate::span::Span;
-use crate::syntax::ast::{self, ArithOp, Bound, Comparison, Expr, Formula, Temporal, Unit};
+use crate::syntax::ast::{self, ArithOp, Bound, Expr, Formula, Temporal, Unit};
 
 /// A declared name.
 #[derive(Clone, Copy, Debug)]
@@ -85,13 +85,7 @@ impl Lowering<'_> {
                 let r = self.affine(rhs, problems);
                 let (l, r) = (l?, r?);
                 let diff = l.sub(&r).into_affine();
-                let op = match op {
-                    Comparison::Lt => CmpOp::Lt,
-                    Comparison::Le => CmpOp::Le,
-                    Comparison::Gt => CmpOp::Gt,
-                    Comparison::Ge => CmpOp::Ge,
-                };
-                Some(self.push(Op::Compare { diff, op }, Kind::State, *span))
+                Some(self.push(Op::Compare { diff, op: *op }, Kind::State, *span))
             }
             Formula::Not { body, span, .. } => {
                 let b = self.lower(body, problems)?;

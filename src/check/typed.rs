@@ -357,22 +357,9 @@ pub enum Kind {
     MonitorOnly,
 }
 
-/// Comparison operators.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-pub enum CmpOp {
-    /// `<`
-    #[serde(rename = "<")]
-    Lt,
-    /// `<=`
-    #[serde(rename = "<=")]
-    Le,
-    /// `>`
-    #[serde(rename = ">")]
-    Gt,
-    /// `>=`
-    #[serde(rename = ">=")]
-    Ge,
-}
+/// Comparison operators: the syntax's own, kept as written (`e < c` and `e <= c` differ only
+/// in the Boolean semantics).
+pub use crate::syntax::ast::Comparison as CmpOp;
 
 /// An affine function of signals: `Σ coefficient · signal + constant`.
 ///
