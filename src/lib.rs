@@ -4,6 +4,7 @@
 pub mod check;
 pub mod compile;
 pub mod diagnostics;
+pub mod fmt;
 pub mod geometry;
 pub mod linalg;
 pub mod monitor;

@@ -36,27 +36,14 @@ struct Header {
 
 fn header(text: &str) -> Result<Header, String> {
     let mut h = Header::default();
-    for line in text
-        .lines()
-        .map(str::trim)
-        .take_while(|l| l.starts_with("//") || l.is_empty())
-    {
+    for line in text.lines().map(str::trim).take_while(|l| l.starts_with("//") || l.is_empty()) {
         let body = line.trim_start_matches('/').trim();
         if let Some(rest) = body.strip_prefix("expect:") {
             let (code, at) = match rest.split_once('@') {
                 Some((code, pos)) => {
-                    let (l, c) = pos
-                        .trim()
-                        .split_once(':')
-                        .ok_or_else(|| format!("bad position in `{line}`"))?;
-                    let l = l
-                        .trim()
-                        .parse()
-                        .map_err(|_| format!("bad line in `{line}`"))?;
-                    let c = c
-                        .trim()
-                        .parse()
-                        .map_err(|_| format!("bad column in `{line}`"))?;
+                    let (l, c) = pos.trim().split_once(':').ok_or_else(|| format!("bad position in `{line}`"))?;
+                    let l = l.trim().parse().map_err(|_| format!("bad line in `{line}`"))?;
+                    let c = c.trim().parse().map_err(|_| format!("bad column in `{line}`"))?;
                     (code, Some((l, c)))
                 }
                 None => (rest, None),
@@ -67,13 +54,8 @@ fn header(text: &str) -> Result<Header, String> {
             }
             h.expect.push(Expectation { code, at });
         } else if let Some(rest) = body.strip_prefix("param:") {
-            let (name, value) = rest
-                .split_once('=')
-                .ok_or_else(|| format!("expected NAME=VALUE in `{line}`"))?;
-            let value = value
-                .trim()
-                .parse()
-                .map_err(|_| format!("bad number in `{line}`"))?;
+            let (name, value) = rest.split_once('=').ok_or_else(|| format!("expected NAME=VALUE in `{line}`"))?;
+            let value = value.trim().parse().map_err(|_| format!("bad number in `{line}`"))?;
             h.overrides.push((name.trim().to_string(), value));
         }
     }
@@ -83,11 +65,7 @@ fn header(text: &str) -> Result<Header, String> {
 /// `specs/errors/x.stl` → `errors__x`.
 fn snapshot_name(relative: &Path) -> String {
     let without_ext = relative.with_extension("");
-    without_ext
-        .components()
-        .map(|c| c.as_os_str().to_string_lossy().into_owned())
-        .collect::<Vec<_>>()
-        .join("__")
+    without_ext.components().map(|c| c.as_os_str().to_string_lossy().into_owned()).collect::<Vec<_>>().join("__")
 }
 
 /// A failed expectation, printed as it is (the harness shows errors with `Debug`).
@@ -113,11 +91,7 @@ fn check_spec(path: &Path, bytes: Vec<u8>) -> datatest_stable::Result<()> {
 
 fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
     let specs = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs");
-    let relative = path
-        .strip_prefix(&specs)
-        .or_else(|_| path.strip_prefix("specs"))
-        .unwrap_or(path)
-        .to_path_buf();
+    let relative = path.strip_prefix(&specs).or_else(|_| path.strip_prefix("specs")).unwrap_or(path).to_path_buf();
     let display = Path::new("specs").join(&relative);
     let text = String::from_utf8_lossy(bytes).into_owned();
     let header = header(&text)?;
@@ -125,17 +99,8 @@ fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
 
     let mut files = Files::default();
     let id = files.add(display.to_string_lossy().replace('\\', "/"), text.clone());
-    let name = relative
-        .file_stem()
-        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-    let fe = front_end_bytes(
-        id,
-        bytes,
-        &CheckOptions {
-            name,
-            overrides: header.overrides.clone(),
-        },
-    );
+    let name = relative.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let fe = front_end_bytes(id, bytes, &CheckOptions { name, overrides: header.overrides.clone() });
 
     // Expectations, exactly: positioned ones first, then by code.
     let actual: Vec<(String, Option<(usize, usize)>)> = fe
@@ -154,9 +119,7 @@ fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
     let mut ordered = header.expect.clone();
     ordered.sort_by_key(|e| e.at.is_none());
     for e in &ordered {
-        let found = unmatched
-            .iter()
-            .position(|(code, at)| *code == e.code && (e.at.is_none() || e.at == *at));
+        let found = unmatched.iter().position(|(code, at)| *code == e.code && (e.at.is_none() || e.at == *at));
         match found {
             Some(i) => {
                 unmatched.remove(i);
@@ -172,33 +135,20 @@ fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
         ));
     }
     if in_errors && header.expect.is_empty() {
-        return Err(format!(
-            "{}: a spec under specs/errors/ needs an `// expect:` line",
-            display.display()
-        ));
+        return Err(format!("{}: a spec under specs/errors/ needs an `// expect:` line", display.display()));
     }
     if !in_errors && fe.diagnostics.iter().any(|d| d.severity == Severity::Error) {
-        return Err(format!(
-            "{}: only specs under specs/errors/ may have errors\n{rendered}",
-            display.display()
-        ));
+        return Err(format!("{}: only specs under specs/errors/ may have errors\n{rendered}", display.display()));
     }
 
     // Printing is a fixed point: parse → print → parse → print.
     if let Some(ast) = &fe.ast {
         let printed = print_file(ast);
-        let reparsed = syntax::parse(0, &printed).map_err(|e| {
-            format!(
-                "{}: the printed file does not parse: {e:?}\n{printed}",
-                display.display()
-            )
-        })?;
+        let reparsed =
+            syntax::parse(0, &printed).map_err(|e| format!("{}: the printed file does not parse: {e:?}\n{printed}", display.display()))?;
         let again = print_file(&reparsed);
         if again != printed {
-            return Err(format!(
-                "{}: printing is not a fixed point\n--- first\n{printed}\n--- second\n{again}",
-                display.display()
-            ));
+            return Err(format!("{}: printing is not a fixed point\n--- first\n{printed}\n--- second\n{again}", display.display()));
         }
     }
 

@@ -43,11 +43,7 @@ pub(crate) const BOTTOM: Key = to_key(f64::NEG_INFINITY);
 /// open).
 #[inline(always)]
 pub(crate) fn leaf_key(rho: f64, zero_satisfies: bool) -> Key {
-    let zero = if zero_satisfies {
-        to_key(0.0)
-    } else {
-        to_key(-0.0)
-    };
+    let zero = if zero_satisfies { to_key(0.0) } else { to_key(-0.0) };
     // Select rather than branch: predicates on data near a threshold hit zero unpredictably.
     if rho == 0.0 {
         zero
@@ -80,18 +76,7 @@ mod tests {
 
     #[test]
     fn keys_follow_the_total_order_and_negation_is_not() {
-        let xs = [
-            f64::NEG_INFINITY,
-            -1e300,
-            -1.0,
-            -f64::MIN_POSITIVE,
-            -0.0,
-            0.0,
-            f64::MIN_POSITIVE,
-            0.5,
-            1.0,
-            f64::INFINITY,
-        ];
+        let xs = [f64::NEG_INFINITY, -1e300, -1.0, -f64::MIN_POSITIVE, -0.0, 0.0, f64::MIN_POSITIVE, 0.5, 1.0, f64::INFINITY];
         for w in xs.windows(2) {
             assert!(to_key(w[0]) < to_key(w[1]), "{} < {}", w[0], w[1]);
         }

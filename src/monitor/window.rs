@@ -41,9 +41,7 @@ pub(crate) fn end_bound(t: f64, hi: f64) -> f64 {
 /// reference evaluator and by single look-ups).
 #[cfg(test)]
 pub(crate) fn in_window(times: &[f64], k: usize, j: usize, interval: Interval) -> bool {
-    j >= k
-        && times[j] >= start_bound(times[k], interval.lo)
-        && times[j] <= end_bound(times[k], interval.hi)
+    j >= k && times[j] >= start_bound(times[k], interval.lo) && times[j] <= end_bound(times[k], interval.hi)
 }
 
 /// The window `[start, end)` of sample `k`, by binary search (O(log n)).
@@ -66,12 +64,7 @@ pub(crate) struct WindowCursor<'a> {
 impl<'a> WindowCursor<'a> {
     /// A cursor whose first query is for a sample `≥ first`.
     pub(crate) fn new(times: &'a [f64], interval: Interval, first: usize) -> Self {
-        WindowCursor {
-            times,
-            interval,
-            start: first,
-            end: first,
-        }
+        WindowCursor { times, interval, start: first, end: first }
     }
 
     /// The window `[start, end)` of sample `k`; `k` must not decrease between calls.
@@ -97,11 +90,7 @@ impl<'a> WindowCursor<'a> {
 /// If the window of every sample `k` in `range` is `[min(k+p, n), min(k+q, n))` for constants
 /// `p < q` (uniform sampling, cut at the end of the trace), returns `(p, q)`. Checks each
 /// window against the definition (its ends are the partition points of the bounds); O(|range|).
-pub(crate) fn constant_offsets(
-    times: &[f64],
-    interval: Interval,
-    range: std::ops::Range<usize>,
-) -> Option<(usize, usize)> {
+pub(crate) fn constant_offsets(times: &[f64], interval: Interval, range: std::ops::Range<usize>) -> Option<(usize, usize)> {
     let n = times.len();
     let (s0, e0) = window_at(times, range.start, interval);
     if s0 >= e0 {
@@ -124,14 +113,8 @@ pub(crate) fn constant_offsets(
             let end = (c + CHUNK).min(now.len());
             let mut ok = true;
             for i in c..end {
-                let (lo, hi) = (
-                    start_bound(now[i], interval.lo),
-                    end_bound(now[i], interval.hi),
-                );
-                ok &= (first_in[i] >= lo)
-                    & (before[i] < lo + before_limit)
-                    & (last_in[i] <= hi)
-                    & (first_out[i] > hi);
+                let (lo, hi) = (start_bound(now[i], interval.lo), end_bound(now[i], interval.hi));
+                ok &= (first_in[i] >= lo) & (before[i] < lo + before_limit) & (last_in[i] <= hi) & (first_out[i] > hi);
             }
             if !ok {
                 return None;
@@ -190,12 +173,7 @@ pub(crate) fn van_herk_gil_werman<const MAX: bool>(
         }
         let outputs = (count - start).min(w);
         out.push(suffix[0]);
-        out.extend(
-            suffix[1..outputs]
-                .iter()
-                .zip(&prefix[..outputs - 1])
-                .map(|(&a, &b)| op(a, b)),
-        );
+        out.extend(suffix[1..outputs].iter().zip(&prefix[..outputs - 1]).map(|(&a, &b)| op(a, b)));
         start += w;
     }
 }
@@ -267,9 +245,7 @@ mod tests {
             assert_eq!(window_at(times, 1, interval), (4, 7));
             let mut cursor = WindowCursor::new(times, interval, 0);
             for k in 0..times.len() {
-                let expected: Vec<usize> = (0..times.len())
-                    .filter(|&j| in_window(times, k, j, interval))
-                    .collect();
+                let expected: Vec<usize> = (0..times.len()).filter(|&j| in_window(times, k, j, interval)).collect();
                 let (s, e) = cursor.window(k);
                 assert_eq!((s..e).collect::<Vec<_>>(), expected, "k = {k}");
                 assert_eq!(window_at(times, k, interval), (s, e));
@@ -291,20 +267,14 @@ mod tests {
         let times: Vec<f64> = (0..10).map(|k| k as f64 * 0.1).collect();
         let interval = Interval { lo: 0.3, hi: 0.5 };
         assert_eq!(constant_offsets(&times, interval, 0..10), Some((3, 6)));
-        let unbounded = Interval {
-            lo: 0.2,
-            hi: f64::INFINITY,
-        };
+        let unbounded = Interval { lo: 0.2, hi: f64::INFINITY };
         assert_eq!(constant_offsets(&times, unbounded, 0..10), Some((2, 10)));
         let mut bumped = times.clone();
         bumped[7] = 0.75;
         assert_eq!(constant_offsets(&bumped, interval, 0..10), None);
         // Every window empty (a gap between samples): no offsets, the deque handles it.
         let sparse = [0.0, 1.0, 2.0];
-        assert_eq!(
-            constant_offsets(&sparse, Interval { lo: 0.2, hi: 0.5 }, 0..3),
-            None
-        );
+        assert_eq!(constant_offsets(&sparse, Interval { lo: 0.2, hi: 0.5 }, 0..3), None);
     }
 
     #[test]
@@ -317,21 +287,12 @@ mod tests {
                 let (mut out, mut a, mut b) = (Vec::new(), Vec::new(), Vec::new());
                 let len = padded.len();
                 van_herk_gil_werman::<true>(&values, len, w, i64::MIN, &mut out, (&mut a, &mut b));
-                let expected: Vec<i64> = padded
-                    .windows(w)
-                    .map(|x| *x.iter().max().unwrap())
-                    .collect();
+                let expected: Vec<i64> = padded.windows(w).map(|x| *x.iter().max().unwrap()).collect();
                 assert_eq!(out, expected, "max, w = {w}, padding = {padding}");
-                let padded: Vec<i64> = padded
-                    .iter()
-                    .map(|&x| if x == i64::MIN { i64::MAX } else { x })
-                    .collect();
+                let padded: Vec<i64> = padded.iter().map(|&x| if x == i64::MIN { i64::MAX } else { x }).collect();
                 out.clear();
                 van_herk_gil_werman::<false>(&values, len, w, i64::MAX, &mut out, (&mut a, &mut b));
-                let expected: Vec<i64> = padded
-                    .windows(w)
-                    .map(|x| *x.iter().min().unwrap())
-                    .collect();
+                let expected: Vec<i64> = padded.windows(w).map(|x| *x.iter().min().unwrap()).collect();
                 assert_eq!(out, expected, "min, w = {w}, padding = {padding}");
             }
         }

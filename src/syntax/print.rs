@@ -13,9 +13,9 @@
 //! Numbers are printed so that they re-parse to the same `f64`: Rust's shortest round-trip
 //! formatting (`80`, `0.5`, `1e-7`), a negative literal as a unary minus.
 //!
-//! Comments are not printed yet. Every item goes through [`Printer::item`] and every entry
-//! through [`Printer::entry`], which know their node's span: attaching the comments of
-//! [`SourceFile::comments`] that lie before a span (or on its line) belongs there.
+//! [`print_file`] prints no comments; [`format_file`] is the layout of `ergc fmt`: the same
+//! canonical text, with the `=` of a block's entries aligned and the file's comments kept
+//! (see its documentation for where each comment goes).
 
 use super::ast::*;
 
@@ -72,6 +72,89 @@ pub fn print_number(v: f64) -> String {
     }
 }
 
+/// Prints a whole file in the layout of `ergc fmt`, keeping its comments.
+///
+/// `text` is the source `file` was parsed from (its spans and comments point into it). The
+/// layout is [`print_file`]'s, with the keys of a block padded so that their `=` line up, and:
+///
+/// - a comment on its own line stays on its own line, before the item or entry that follows
+///   it (or before the closing `}` / at the end of the file when nothing follows);
+/// - a comment after an item or entry on the same line stays at the end of that line (in a
+///   block, these trailing comments are aligned two columns past the longest such entry);
+/// - a comment inside an item or entry that is printed on one line (a multi-line formula, a
+///   matrix written one row per line) is moved to its own line just before that item or entry;
+/// - one blank line of the source is kept between items, entries and comments; more blank
+///   lines become one, and none is kept right after `{`.
+///
+/// Formatting the output again gives the same text.
+pub fn format_file(file: &SourceFile, text: &str) -> String {
+    let mut p = Printer {
+        align: true,
+        source: Some(Source { text, comments: &file.comments, used: vec![false; file.comments.len()] }),
+        ..Printer::default()
+    };
+    let mut previous: Option<&Item> = None;
+    let mut last_end = 0u32;
+    for (i, item) in file.items.iter().enumerate() {
+        let forced = previous.is_some_and(|prev| group(prev) != group(item) || is_block(prev) || is_block(item));
+        let mut first = true;
+        for c in p.take_comments(0, item.span.start) {
+            let comment = &file.comments[c];
+            if !p.out.is_empty() && ((first && forced) || p.blank_between(last_end, comment.span.start)) {
+                p.out.push('\n');
+            }
+            p.comment_line(c);
+            p.out.push('\n');
+            last_end = comment.span.end;
+            first = false;
+        }
+        if !p.out.is_empty() && ((first && forced) || p.blank_between(last_end, item.span.start)) {
+            p.out.push('\n');
+        }
+        let printed = p.detached(|p| p.item(item));
+        for c in p.take_comments(item.span.start, item.span.end) {
+            p.comment_line(c);
+            p.out.push('\n');
+        }
+        p.out.push_str(&printed);
+        let limit = file.items.get(i + 1).map_or(text.len() as u32, |next| next.span.start);
+        last_end = item.span.end;
+        if let Some(c) = p.trailing_comment(item.span.end, limit) {
+            p.out.push_str("  ");
+            p.comment_line(c);
+            last_end = file.comments[c].span.end;
+        }
+        p.out.push('\n');
+        previous = Some(item);
+    }
+    for c in p.take_comments(0, u32::MAX) {
+        if !p.out.is_empty() && p.blank_between(last_end, file.comments[c].span.start) {
+            p.out.push('\n');
+        }
+        p.comment_line(c);
+        p.out.push('\n');
+        last_end = file.comments[c].span.end;
+    }
+    p.out
+}
+
+/// The source text and comments that [`format_file`] places, and which are placed already.
+struct Source<'a> {
+    text: &'a str,
+    comments: &'a [Comment],
+    used: Vec<bool>,
+}
+
+/// One line of a block being formatted with comments.
+enum BlockLine {
+    /// An empty line.
+    Blank,
+    /// A comment on its own line (index into the comments).
+    Comment(usize),
+    /// An entry (possibly several lines) and the comment at the end of its last line.
+    Entry(String, Option<usize>),
+}
+
 /// Items of one group are printed without blank lines between them.
 fn group(item: &Item) -> u8 {
     match &item.kind {
@@ -79,9 +162,7 @@ fn group(item: &Item) -> u8 {
         ItemKind::Setting { .. } => 1,
         ItemKind::Param { .. } => 2,
         ItemKind::Signal { .. } => 3,
-        ItemKind::Region {
-            obstacle: false, ..
-        } => 4,
+        ItemKind::Region { obstacle: false, .. } => 4,
         ItemKind::Region { obstacle: true, .. } => 5,
         ItemKind::Let { .. } => 6,
         ItemKind::Spec { .. } => 7,
@@ -117,12 +198,9 @@ fn level(f: &Formula) -> Level {
         Formula::And { .. } => Level::And,
         Formula::Until { .. } => Level::Until,
         Formula::Not { .. } | Formula::Always { .. } | Formula::Eventually { .. } => Level::Prefix,
-        Formula::True(_)
-        | Formula::False(_)
-        | Formula::Region { .. }
-        | Formula::Compare { .. }
-        | Formula::Ref(_)
-        | Formula::Paren(..) => Level::Atom,
+        Formula::True(_) | Formula::False(_) | Formula::Region { .. } | Formula::Compare { .. } | Formula::Ref(_) | Formula::Paren(..) => {
+            Level::Atom
+        }
     }
 }
 
@@ -160,12 +238,16 @@ fn arith_level(e: &Expr) -> ArithLevel {
 
 /// The printer's state: the text so far and the current indentation.
 #[derive(Default)]
-struct Printer {
+struct Printer<'a> {
     out: String,
     indent: usize,
+    /// Pad block keys so that the `=` of a block's entries line up.
+    align: bool,
+    /// The source text and its comments, when comments are kept.
+    source: Option<Source<'a>>,
 }
 
-impl Printer {
+impl Printer<'_> {
     fn newline(&mut self) {
         self.out.push('\n');
         for _ in 0..self.indent {
@@ -191,13 +273,8 @@ impl Printer {
                 self.out.push(' ');
                 self.block(body);
             }
-            ItemKind::Region {
-                obstacle,
-                name,
-                shape,
-            } => {
-                self.out
-                    .push_str(if *obstacle { "obstacle " } else { "region " });
+            ItemKind::Region { obstacle, name, shape } => {
+                self.out.push_str(if *obstacle { "obstacle " } else { "region " });
                 self.ident(name);
                 self.out.push_str(" = ");
                 self.call(shape);
@@ -231,22 +308,36 @@ impl Printer {
     }
 
     fn block(&mut self, block: &Block) {
+        if self.source.is_some() {
+            self.block_with_comments(block);
+            return;
+        }
         if block.entries.is_empty() {
             self.out.push_str("{}");
             return;
         }
         self.out.push('{');
         self.indent += 1;
+        let width = self.key_width(block);
         for entry in &block.entries {
             self.newline();
-            self.entry(entry);
+            self.entry(entry, width);
         }
         self.indent -= 1;
         self.newline();
         self.out.push('}');
     }
 
-    fn entry(&mut self, entry: &Entry) {
+    /// The width to pad `key = value` keys to (0: no padding).
+    fn key_width(&self, block: &Block) -> usize {
+        if !self.align {
+            return 0;
+        }
+        block.entries.iter().filter(|e| !matches!(e.value, Value::Block(_))).map(|e| e.key.name.chars().count()).max().unwrap_or(0)
+    }
+
+    /// One entry, its key padded to `width` characters when it is followed by `=`.
+    fn entry(&mut self, entry: &Entry, width: usize) {
         self.ident(&entry.key);
         match &entry.value {
             Value::Block(b) => {
@@ -254,6 +345,9 @@ impl Printer {
                 self.block(b);
             }
             other => {
+                for _ in entry.key.name.chars().count()..width {
+                    self.out.push(' ');
+                }
                 self.out.push_str(" = ");
                 self.value(other);
             }
@@ -284,6 +378,138 @@ impl Printer {
     fn call(&mut self, call: &Call) {
         self.ident(&call.name);
         self.sequence('(', &call.args, ')');
+    }
+
+    // ---- comments (format_file only) -------------------------------------------------------
+
+    /// Prints into a fresh buffer (at the current indentation) and returns what was printed.
+    fn detached(&mut self, print: impl FnOnce(&mut Self)) -> String {
+        let saved = std::mem::take(&mut self.out);
+        print(self);
+        std::mem::replace(&mut self.out, saved)
+    }
+
+    /// The comments not placed yet that start in `from..to`, now marked as placed.
+    fn take_comments(&mut self, from: u32, to: u32) -> Vec<usize> {
+        let Some(src) = &mut self.source else {
+            return Vec::new();
+        };
+        let mut taken = Vec::new();
+        for (i, c) in src.comments.iter().enumerate() {
+            if !src.used[i] && c.span.start >= from && c.span.start < to {
+                src.used[i] = true;
+                taken.push(i);
+            }
+        }
+        taken
+    }
+
+    /// The first comment not placed yet that starts on the line where `end` is, before `limit`.
+    fn trailing_comment(&mut self, end: u32, limit: u32) -> Option<usize> {
+        let src = self.source.as_mut()?;
+        let i = src.comments.iter().enumerate().position(|(i, c)| !src.used[i] && c.span.start >= end && c.span.start < limit)?;
+        let start = src.comments[i].span.start as usize;
+        if src.text.get(end as usize..start).is_some_and(|between| !between.contains('\n')) {
+            src.used[i] = true;
+            Some(i)
+        } else {
+            None
+        }
+    }
+
+    /// Whether the source has an empty line between offsets `from` and `to`.
+    fn blank_between(&self, from: u32, to: u32) -> bool {
+        let Some(src) = &self.source else {
+            return false;
+        };
+        let (from, to) = (from as usize, (to as usize).min(src.text.len()));
+        from < to && src.text.get(from..to).is_some_and(|between| between.matches('\n').count() >= 2)
+    }
+
+    /// `// text` of comment `i`, without trailing blanks.
+    fn comment_line(&mut self, i: usize) {
+        if let Some(src) = &self.source {
+            self.out.push_str("//");
+            self.out.push_str(src.comments[i].text.trim_end());
+        }
+    }
+
+    /// A block with the comments between, inside and after its entries.
+    fn block_with_comments(&mut self, block: &Block) {
+        let inner_start = block.span.start + 1;
+        let inner_end = block.span.end.saturating_sub(1).max(inner_start);
+        let width = self.key_width(block);
+        self.indent += 1;
+        let mut lines = Vec::new();
+        let mut last_end = inner_start;
+        for (i, entry) in block.entries.iter().enumerate() {
+            for c in self.take_comments(inner_start, entry.span.start) {
+                if !lines.is_empty() && self.blank_between(last_end, self.comment_span(c).start) {
+                    lines.push(BlockLine::Blank);
+                }
+                lines.push(BlockLine::Comment(c));
+                last_end = self.comment_span(c).end;
+            }
+            if !lines.is_empty() && self.blank_between(last_end, entry.span.start) {
+                lines.push(BlockLine::Blank);
+            }
+            let printed = self.detached(|p| p.entry(entry, width));
+            for c in self.take_comments(entry.span.start, entry.span.end) {
+                lines.push(BlockLine::Comment(c));
+            }
+            let limit = block.entries.get(i + 1).map_or(inner_end, |next| next.span.start);
+            let trailing = self.trailing_comment(entry.span.end, limit);
+            last_end = trailing.map_or(entry.span.end, |c| self.comment_span(c).end);
+            lines.push(BlockLine::Entry(printed, trailing));
+        }
+        for c in self.take_comments(inner_start, inner_end) {
+            if !lines.is_empty() && self.blank_between(last_end, self.comment_span(c).start) {
+                lines.push(BlockLine::Blank);
+            }
+            lines.push(BlockLine::Comment(c));
+            last_end = self.comment_span(c).end;
+        }
+        if lines.is_empty() {
+            self.indent -= 1;
+            self.out.push_str("{}");
+            return;
+        }
+        let comment_column = lines
+            .iter()
+            .filter_map(|l| match l {
+                BlockLine::Entry(text, Some(_)) if !text.contains('\n') => Some(text.chars().count()),
+                _ => None,
+            })
+            .max()
+            .unwrap_or(0);
+        self.out.push('{');
+        for line in lines {
+            match line {
+                BlockLine::Blank => self.out.push('\n'),
+                BlockLine::Comment(c) => {
+                    self.newline();
+                    self.comment_line(c);
+                }
+                BlockLine::Entry(text, trailing) => {
+                    self.newline();
+                    self.out.push_str(&text);
+                    if let Some(c) = trailing {
+                        let pad = if text.contains('\n') { 1 } else { comment_column - text.chars().count() + 2 };
+                        for _ in 0..pad {
+                            self.out.push(' ');
+                        }
+                        self.comment_line(c);
+                    }
+                }
+            }
+        }
+        self.indent -= 1;
+        self.newline();
+        self.out.push('}');
+    }
+
+    fn comment_span(&self, i: usize) -> crate::span::Span {
+        self.source.as_ref().map_or_else(Default::default, |src| src.comments[i].span)
     }
 
     // ---- arithmetic ------------------------------------------------------------------------
@@ -351,14 +577,7 @@ impl Printer {
                 ArithOp::Mul => " * ",
                 ArithOp::Div => " / ",
             });
-            self.expr(
-                operand,
-                if product(op) {
-                    ArithLevel::Factor
-                } else {
-                    ArithLevel::Product
-                },
-            );
+            self.expr(operand, if product(op) { ArithLevel::Factor } else { ArithLevel::Product });
         }
     }
 
@@ -375,9 +594,7 @@ impl Printer {
         match f {
             Formula::True(_) => self.out.push_str("true"),
             Formula::False(_) => self.out.push_str("false"),
-            Formula::Region {
-                negated, region, ..
-            } => {
+            Formula::Region { negated, region, .. } => {
                 self.out.push_str(if *negated { "out(" } else { "in(" });
                 self.ident(region);
                 self.out.push(')');
@@ -419,9 +636,7 @@ impl Printer {
                 self.out.push_str(" -> ");
                 self.formula(rhs, Level::Implies);
             }
-            Formula::Until {
-                temporal, lhs, rhs, ..
-            } => {
+            Formula::Until { temporal, lhs, rhs, .. } => {
                 self.formula(lhs, Level::Prefix);
                 self.out.push_str(" U");
                 self.temporal(temporal, true);
@@ -503,19 +718,13 @@ fn starts_ambiguously(f: &Formula, min: Level) -> bool {
         match f {
             Formula::Compare { lhs, .. } => break lhs,
             Formula::Ref(id) => return is_unit_word(&id.name),
-            Formula::And { operands, .. } | Formula::Or { operands, .. } => {
-                match operands.first() {
-                    Some(first) => {
-                        min = if matches!(f, Formula::And { .. }) {
-                            Level::Until
-                        } else {
-                            Level::And
-                        };
-                        f = first;
-                    }
-                    None => return false,
+            Formula::And { operands, .. } | Formula::Or { operands, .. } => match operands.first() {
+                Some(first) => {
+                    min = if matches!(f, Formula::And { .. }) { Level::Until } else { Level::And };
+                    f = first;
                 }
-            }
+                None => return false,
+            },
             Formula::Implies { lhs, .. } => {
                 min = Level::Or;
                 f = lhs;

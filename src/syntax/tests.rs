@@ -17,9 +17,7 @@ fn spans_end_at_the_last_token() {
     assert_eq!(text(f.items[0].span), "signal a, b");
     assert_eq!(text(f.items[1].span), "param p = 1 + 2");
     assert_eq!(text(f.items[2].span), "spec a > p & b < 1");
-    let ItemKind::Param { value, .. } = &f.items[1].kind else {
-        panic!()
-    };
+    let ItemKind::Param { value, .. } = &f.items[1].kind else { panic!() };
     assert_eq!(text(value.span()), "1 + 2");
 }
 
@@ -129,73 +127,35 @@ fn erase_formula(f: &mut Formula) {
             *span = Span::default();
             erase_ident(region);
         }
-        Formula::Compare {
-            lhs,
-            rhs,
-            op_span,
-            span,
-            ..
-        } => {
+        Formula::Compare { lhs, rhs, op_span, span, .. } => {
             *op_span = Span::default();
             *span = Span::default();
             erase_expr(lhs);
             erase_expr(rhs);
         }
         Formula::Ref(id) => erase_ident(id),
-        Formula::Not {
-            body,
-            op_span,
-            span,
-        } => {
+        Formula::Not { body, op_span, span } => {
             *op_span = Span::default();
             *span = Span::default();
             erase_formula(body);
         }
-        Formula::And {
-            operands,
-            op_spans,
-            span,
-        }
-        | Formula::Or {
-            operands,
-            op_spans,
-            span,
-        } => {
+        Formula::And { operands, op_spans, span } | Formula::Or { operands, op_spans, span } => {
             op_spans.iter_mut().for_each(|s| *s = Span::default());
             *span = Span::default();
             operands.iter_mut().for_each(erase_formula);
         }
-        Formula::Implies {
-            lhs,
-            rhs,
-            op_span,
-            span,
-        } => {
+        Formula::Implies { lhs, rhs, op_span, span } => {
             *op_span = Span::default();
             *span = Span::default();
             erase_formula(lhs);
             erase_formula(rhs);
         }
-        Formula::Always {
-            temporal,
-            body,
-            span,
-        }
-        | Formula::Eventually {
-            temporal,
-            body,
-            span,
-        } => {
+        Formula::Always { temporal, body, span } | Formula::Eventually { temporal, body, span } => {
             *span = Span::default();
             erase_temporal(temporal);
             erase_formula(body);
         }
-        Formula::Until {
-            temporal,
-            lhs,
-            rhs,
-            span,
-        } => {
+        Formula::Until { temporal, lhs, rhs, span } => {
             *span = Span::default();
             erase_temporal(temporal);
             erase_formula(lhs);
@@ -213,86 +173,20 @@ fn strip_parens_formula(f: Formula) -> Formula {
     let b = |f: Box<Formula>| Box::new(strip_parens_formula(*f));
     match f {
         Formula::Paren(inner, _) => strip_parens_formula(*inner),
-        Formula::Compare {
-            lhs,
-            op,
-            rhs,
-            op_span,
-            span,
-        } => Formula::Compare {
-            lhs: strip_parens_expr(lhs),
-            op,
-            rhs: strip_parens_expr(rhs),
-            op_span,
-            span,
-        },
-        Formula::Not {
-            body,
-            op_span,
-            span,
-        } => Formula::Not {
-            body: b(body),
-            op_span,
-            span,
-        },
-        Formula::And {
-            operands,
-            op_spans,
-            span,
-        } => Formula::And {
-            operands: operands.into_iter().map(strip_parens_formula).collect(),
-            op_spans,
-            span,
-        },
-        Formula::Or {
-            operands,
-            op_spans,
-            span,
-        } => Formula::Or {
-            operands: operands.into_iter().map(strip_parens_formula).collect(),
-            op_spans,
-            span,
-        },
-        Formula::Implies {
-            lhs,
-            rhs,
-            op_span,
-            span,
-        } => Formula::Implies {
-            lhs: b(lhs),
-            rhs: b(rhs),
-            op_span,
-            span,
-        },
-        Formula::Always {
-            temporal,
-            body,
-            span,
-        } => Formula::Always {
-            temporal,
-            body: b(body),
-            span,
-        },
-        Formula::Eventually {
-            temporal,
-            body,
-            span,
-        } => Formula::Eventually {
-            temporal,
-            body: b(body),
-            span,
-        },
-        Formula::Until {
-            temporal,
-            lhs,
-            rhs,
-            span,
-        } => Formula::Until {
-            temporal,
-            lhs: b(lhs),
-            rhs: b(rhs),
-            span,
-        },
+        Formula::Compare { lhs, op, rhs, op_span, span } => {
+            Formula::Compare { lhs: strip_parens_expr(lhs), op, rhs: strip_parens_expr(rhs), op_span, span }
+        }
+        Formula::Not { body, op_span, span } => Formula::Not { body: b(body), op_span, span },
+        Formula::And { operands, op_spans, span } => {
+            Formula::And { operands: operands.into_iter().map(strip_parens_formula).collect(), op_spans, span }
+        }
+        Formula::Or { operands, op_spans, span } => {
+            Formula::Or { operands: operands.into_iter().map(strip_parens_formula).collect(), op_spans, span }
+        }
+        Formula::Implies { lhs, rhs, op_span, span } => Formula::Implies { lhs: b(lhs), rhs: b(rhs), op_span, span },
+        Formula::Always { temporal, body, span } => Formula::Always { temporal, body: b(body), span },
+        Formula::Eventually { temporal, body, span } => Formula::Eventually { temporal, body: b(body), span },
+        Formula::Until { temporal, lhs, rhs, span } => Formula::Until { temporal, lhs: b(lhs), rhs: b(rhs), span },
         other => other,
     }
 }
@@ -303,10 +197,7 @@ fn strip_parens_expr(e: Expr) -> Expr {
         Expr::Neg(inner, s) => Expr::Neg(Box::new(strip_parens_expr(*inner)), s),
         Expr::Chain { first, rest, span } => Expr::Chain {
             first: Box::new(strip_parens_expr(*first)),
-            rest: rest
-                .into_iter()
-                .map(|(op, o)| (op, strip_parens_expr(o)))
-                .collect(),
+            rest: rest.into_iter().map(|(op, o)| (op, strip_parens_expr(o))).collect(),
             span,
         },
         other => other,
@@ -315,8 +206,7 @@ fn strip_parens_expr(e: Expr) -> Expr {
 
 fn reparse_formula(text: &str) -> Formula {
     let src = format!("spec {text}");
-    let mut file =
-        parse(0, &src).unwrap_or_else(|e| panic!("printed formula does not parse: {e:?}\n{src}"));
+    let mut file = parse(0, &src).unwrap_or_else(|e| panic!("printed formula does not parse: {e:?}\n{src}"));
     erase_file(&mut file);
     match file.items.pop().map(|i| i.kind) {
         Some(ItemKind::Spec { formula }) => formula,
@@ -332,19 +222,11 @@ fn formula_of(text: &str) -> Formula {
 fn assert_round_trip(src: &str) -> String {
     let mut first = parse(0, src).unwrap_or_else(|e| panic!("does not parse: {e:?}\n{src}"));
     let printed = print_file(&first);
-    let mut second = parse(0, &printed)
-        .unwrap_or_else(|e| panic!("printed text does not parse: {e:?}\n{printed}"));
-    assert_eq!(
-        print_file(&second),
-        printed,
-        "printing is not a fixed point"
-    );
+    let mut second = parse(0, &printed).unwrap_or_else(|e| panic!("printed text does not parse: {e:?}\n{printed}"));
+    assert_eq!(print_file(&second), printed, "printing is not a fixed point");
     erase_file(&mut first);
     erase_file(&mut second);
-    assert_eq!(
-        first, second,
-        "printed text means something else:\n{printed}"
-    );
+    assert_eq!(first, second, "printed text means something else:\n{printed}");
     printed
 }
 
@@ -358,15 +240,7 @@ fn numbers_round_trip_and_integers_print_plainly() {
     assert_eq!(print_number(1e300), "1e300");
     assert_eq!(print_number(1e3), "1000");
     assert_eq!(print_number(-6.0), "-6");
-    for v in [
-        0.1,
-        1.0 / 3.0,
-        6.02214076e23,
-        5e-324,
-        f64::MAX,
-        f64::MIN_POSITIVE,
-        123456.789,
-    ] {
+    for v in [0.1, 1.0 / 3.0, 6.02214076e23, 5e-324, f64::MAX, f64::MIN_POSITIVE, 123456.789] {
         assert_eq!(print_number(v).parse::<f64>().unwrap(), v);
     }
 }
@@ -374,17 +248,11 @@ fn numbers_round_trip_and_integers_print_plainly() {
 #[test]
 fn canonical_spellings() {
     let cases = [
-        (
-            "not a and b or always[0:1] c implies eventually[2, 3] d",
-            "!a & b | G[0, 1] c -> F[2, 3] d",
-        ),
+        ("not a and b or always[0:1] c implies eventually[2, 3] d", "!a & b | G[0, 1] c -> F[2, 3] d"),
         ("a && b || c", "a & b | c"),
         ("a until[0, 5] b", "a U[0, 5] b"),
         ("G x>=-1", "G x >= -1"),
-        (
-            "F[0.5s, 500ms] @ 300 ms in(g)",
-            "F[0.5s, 500ms] @ 300ms in(g)",
-        ),
+        ("F[0.5s, 500ms] @ 300 ms in(g)", "F[0.5s, 500ms] @ 300ms in(g)"),
         ("G[t s, t ms] true", "G[t s, t ms] true"),
         ("!!false", "!!false"),
     ];
@@ -419,112 +287,34 @@ fn user_parentheses_are_kept_and_no_others_added() {
 
 #[test]
 fn parentheses_are_added_where_precedence_needs_them() {
-    let and = |operands: Vec<Formula>| Formula::And {
-        operands,
-        op_spans: vec![],
-        span: Span::default(),
-    };
-    let or = |operands: Vec<Formula>| Formula::Or {
-        operands,
-        op_spans: vec![],
-        span: Span::default(),
-    };
-    let r = |n: &str| {
-        Formula::Ref(Ident {
-            name: n.into(),
-            span: Span::default(),
-        })
-    };
-    let not = |f: Formula| Formula::Not {
-        body: Box::new(f),
-        op_span: Span::default(),
-        span: Span::default(),
-    };
-    let implies = |l: Formula, r: Formula| Formula::Implies {
-        lhs: Box::new(l),
-        rhs: Box::new(r),
-        op_span: Span::default(),
-        span: Span::default(),
-    };
-    let temporal = Temporal {
-        interval: None,
-        deadline: None,
-        op_span: Span::default(),
-    };
-    let until = |l: Formula, r: Formula| Formula::Until {
-        temporal: temporal.clone(),
-        lhs: Box::new(l),
-        rhs: Box::new(r),
-        span: Span::default(),
-    };
-    assert_eq!(
-        print_formula(&and(vec![or(vec![r("a"), r("b")]), r("c")])),
-        "(a | b) & c"
-    );
-    assert_eq!(
-        print_formula(&and(vec![and(vec![r("a"), r("b")]), r("c")])),
-        "(a & b) & c"
-    );
+    let and = |operands: Vec<Formula>| Formula::And { operands, op_spans: vec![], span: Span::default() };
+    let or = |operands: Vec<Formula>| Formula::Or { operands, op_spans: vec![], span: Span::default() };
+    let r = |n: &str| Formula::Ref(Ident { name: n.into(), span: Span::default() });
+    let not = |f: Formula| Formula::Not { body: Box::new(f), op_span: Span::default(), span: Span::default() };
+    let implies =
+        |l: Formula, r: Formula| Formula::Implies { lhs: Box::new(l), rhs: Box::new(r), op_span: Span::default(), span: Span::default() };
+    let temporal = Temporal { interval: None, deadline: None, op_span: Span::default() };
+    let until =
+        |l: Formula, r: Formula| Formula::Until { temporal: temporal.clone(), lhs: Box::new(l), rhs: Box::new(r), span: Span::default() };
+    assert_eq!(print_formula(&and(vec![or(vec![r("a"), r("b")]), r("c")])), "(a | b) & c");
+    assert_eq!(print_formula(&and(vec![and(vec![r("a"), r("b")]), r("c")])), "(a & b) & c");
     assert_eq!(print_formula(&not(and(vec![r("a"), r("b")]))), "!(a & b)");
-    assert_eq!(
-        print_formula(&implies(implies(r("a"), r("b")), r("c"))),
-        "(a -> b) -> c"
-    );
-    assert_eq!(
-        print_formula(&implies(r("a"), implies(r("b"), r("c")))),
-        "a -> b -> c"
-    );
-    assert_eq!(
-        print_formula(&until(until(r("a"), r("b")), r("c"))),
-        "(a U b) U c"
-    );
-    assert_eq!(
-        print_formula(&until(r("a"), until(r("b"), r("c")))),
-        "a U b U c"
-    );
-    assert_eq!(
-        print_formula(&until(not(r("a")), and(vec![r("b"), r("c")]))),
-        "!a U (b & c)"
-    );
+    assert_eq!(print_formula(&implies(implies(r("a"), r("b")), r("c"))), "(a -> b) -> c");
+    assert_eq!(print_formula(&implies(r("a"), implies(r("b"), r("c")))), "a -> b -> c");
+    assert_eq!(print_formula(&until(until(r("a"), r("b")), r("c"))), "(a U b) U c");
+    assert_eq!(print_formula(&until(r("a"), until(r("b"), r("c")))), "a U b U c");
+    assert_eq!(print_formula(&until(not(r("a")), and(vec![r("b"), r("c")]))), "!a U (b & c)");
 
     let n = |v: f64| Expr::Number(v, Span::default());
-    let chain = |first: Expr, rest: Vec<(ArithOp, Expr)>| Expr::Chain {
-        first: Box::new(first),
-        rest,
-        span: Span::default(),
-    };
+    let chain = |first: Expr, rest: Vec<(ArithOp, Expr)>| Expr::Chain { first: Box::new(first), rest, span: Span::default() };
     let neg = |e: Expr| Expr::Neg(Box::new(e), Span::default());
-    assert_eq!(
-        print_expr(&chain(
-            n(1.0),
-            vec![(ArithOp::Mul, chain(n(2.0), vec![(ArithOp::Add, n(3.0))]))]
-        )),
-        "1 * (2 + 3)"
-    );
-    assert_eq!(
-        print_expr(&chain(
-            n(1.0),
-            vec![(ArithOp::Sub, chain(n(2.0), vec![(ArithOp::Sub, n(3.0))]))]
-        )),
-        "1 - (2 - 3)"
-    );
-    assert_eq!(
-        print_expr(&chain(
-            n(1.0),
-            vec![(ArithOp::Add, n(2.0)), (ArithOp::Mul, n(3.0))]
-        )),
-        "(1 + 2) * 3"
-    );
-    assert_eq!(
-        print_expr(&neg(chain(n(1.0), vec![(ArithOp::Add, n(2.0))]))),
-        "-(1 + 2)"
-    );
+    assert_eq!(print_expr(&chain(n(1.0), vec![(ArithOp::Mul, chain(n(2.0), vec![(ArithOp::Add, n(3.0))]))])), "1 * (2 + 3)");
+    assert_eq!(print_expr(&chain(n(1.0), vec![(ArithOp::Sub, chain(n(2.0), vec![(ArithOp::Sub, n(3.0))]))])), "1 - (2 - 3)");
+    assert_eq!(print_expr(&chain(n(1.0), vec![(ArithOp::Add, n(2.0)), (ArithOp::Mul, n(3.0))])), "(1 + 2) * 3");
+    assert_eq!(print_expr(&neg(chain(n(1.0), vec![(ArithOp::Add, n(2.0))]))), "-(1 + 2)");
     assert_eq!(print_expr(&neg(neg(n(1.0)))), "-(-1)");
     assert_eq!(print_expr(&neg(n(-1.0))), "-(-1)");
-    assert_eq!(
-        print_expr(&chain(n(2.0), vec![(ArithOp::Mul, n(-3.0))])),
-        "2 * -3"
-    );
+    assert_eq!(print_expr(&chain(n(2.0), vec![(ArithOp::Mul, n(-3.0))])), "2 * -3");
 }
 
 #[test]
@@ -600,17 +390,12 @@ mod properties {
     use super::*;
     use proptest::prelude::*;
 
-    const S: Span = Span {
-        file: 0,
-        start: 0,
-        end: 0,
-    };
+    const S: Span = Span { file: 0, start: 0, end: 0 };
 
     /// Identifiers, including ones that look like units, keywords' prefixes and exponents.
     fn name() -> impl Strategy<Value = String> {
         prop::sample::select(vec![
-            "a", "b", "goal1", "x", "y", "z", "s", "ms", "e", "_t", "G0", "Fx", "Until", "inside",
-            "notify", "s1", "E",
+            "a", "b", "goal1", "x", "y", "z", "s", "ms", "e", "_t", "G0", "Fx", "Until", "inside", "notify", "s1", "E",
         ])
         .prop_map(String::from)
     }
@@ -660,10 +445,7 @@ mod properties {
     }
 
     fn expr(canonical: bool) -> impl Strategy<Value = Expr> {
-        let leaf = prop_oneof![
-            number().prop_map(|v| Expr::Number(v, S)),
-            ident().prop_map(Expr::Name)
-        ];
+        let leaf = prop_oneof![number().prop_map(|v| Expr::Number(v, S)), ident().prop_map(Expr::Name)];
         leaf.prop_recursive(3, 16, 4, move |inner| {
             let product_op = prop::sample::select(vec![ArithOp::Mul, ArithOp::Div]);
             let sum_op = prop::sample::select(vec![ArithOp::Add, ArithOp::Sub]);
@@ -674,28 +456,14 @@ mod properties {
                     Expr::Neg(Box::new(e), S)
                 }),
                 inner.clone().prop_map(paren),
-                (
-                    inner.clone(),
-                    prop::collection::vec((product_op, inner.clone()), 1..3)
-                )
-                    .prop_map(move |(first, rest)| {
-                        let fix = |e: Expr| if canonical { as_factor(e) } else { e };
-                        Expr::Chain {
-                            first: Box::new(fix(first)),
-                            rest: rest.into_iter().map(|(op, e)| (op, fix(e))).collect(),
-                            span: S,
-                        }
-                    }),
-                (inner.clone(), prop::collection::vec((sum_op, inner), 1..3)).prop_map(
-                    move |(first, rest)| {
-                        let fix = |e: Expr| if canonical { as_term(e) } else { e };
-                        Expr::Chain {
-                            first: Box::new(fix(first)),
-                            rest: rest.into_iter().map(|(op, e)| (op, fix(e))).collect(),
-                            span: S,
-                        }
-                    }
-                ),
+                (inner.clone(), prop::collection::vec((product_op, inner.clone()), 1..3)).prop_map(move |(first, rest)| {
+                    let fix = |e: Expr| if canonical { as_factor(e) } else { e };
+                    Expr::Chain { first: Box::new(fix(first)), rest: rest.into_iter().map(|(op, e)| (op, fix(e))).collect(), span: S }
+                }),
+                (inner.clone(), prop::collection::vec((sum_op, inner), 1..3)).prop_map(move |(first, rest)| {
+                    let fix = |e: Expr| if canonical { as_term(e) } else { e };
+                    Expr::Chain { first: Box::new(fix(first)), rest: rest.into_iter().map(|(op, e)| (op, fix(e))).collect(), span: S }
+                }),
             ]
         })
     }
@@ -729,10 +497,7 @@ mod properties {
             return f;
         }
         let text = print_formula(&f);
-        let word: String = text
-            .chars()
-            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
-            .collect();
+        let word: String = text.chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
         if text.starts_with('-') || word == "s" || word == "ms" {
             Formula::Paren(Box::new(f), S)
         } else {
@@ -742,97 +507,48 @@ mod properties {
 
     fn bound() -> impl Strategy<Value = Bound> {
         let unit = prop::option::of(prop::sample::select(vec![Unit::S, Unit::Ms]));
-        (expr(true), unit).prop_map(|(value, unit)| Bound {
-            value,
-            unit,
-            span: S,
-        })
+        (expr(true), unit).prop_map(|(value, unit)| Bound { value, unit, span: S })
     }
 
     fn temporal(deadline: bool) -> impl Strategy<Value = Temporal> {
-        let interval =
-            prop::option::of((bound(), bound()).prop_map(|(lo, hi)| Interval { lo, hi, span: S }));
-        let deadline = if deadline {
-            prop::option::of(bound()).boxed()
-        } else {
-            Just(None).boxed()
-        };
-        (interval, deadline).prop_map(|(interval, deadline)| Temporal {
-            interval,
-            deadline,
-            op_span: S,
-        })
+        let interval = prop::option::of((bound(), bound()).prop_map(|(lo, hi)| Interval { lo, hi, span: S }));
+        let deadline = if deadline { prop::option::of(bound()).boxed() } else { Just(None).boxed() };
+        (interval, deadline).prop_map(|(interval, deadline)| Temporal { interval, deadline, op_span: S })
     }
 
     fn comparison() -> impl Strategy<Value = Comparison> {
-        prop::sample::select(vec![
-            Comparison::Lt,
-            Comparison::Le,
-            Comparison::Gt,
-            Comparison::Ge,
-        ])
+        prop::sample::select(vec![Comparison::Lt, Comparison::Le, Comparison::Gt, Comparison::Ge])
     }
 
     fn formula(canonical: bool) -> impl Strategy<Value = Formula> {
         let leaf = prop_oneof![
             Just(Formula::True(S)),
             Just(Formula::False(S)),
-            (any::<bool>(), ident()).prop_map(|(negated, region)| Formula::Region {
-                negated,
-                region,
-                span: S
-            }),
-            (expr(canonical), comparison(), expr(canonical)).prop_map(|(lhs, op, rhs)| {
-                Formula::Compare {
-                    lhs,
-                    op,
-                    rhs,
-                    op_span: S,
-                    span: S,
-                }
-            }),
+            (any::<bool>(), ident()).prop_map(|(negated, region)| Formula::Region { negated, region, span: S }),
+            (expr(canonical), comparison(), expr(canonical))
+                .prop_map(|(lhs, op, rhs)| { Formula::Compare { lhs, op, rhs, op_span: S, span: S } }),
             ident().prop_map(Formula::Ref),
         ];
         leaf.prop_recursive(4, 24, 4, move |inner| {
             let c = canonical;
             prop_oneof![
-                inner.clone().prop_map(move |f| Formula::Not {
-                    body: Box::new(at(f, 5, c)),
-                    op_span: S,
-                    span: S
-                }),
+                inner.clone().prop_map(move |f| Formula::Not { body: Box::new(at(f, 5, c)), op_span: S, span: S }),
                 (temporal(false), inner.clone()).prop_map(move |(temporal, f)| Formula::Always {
                     temporal,
                     body: Box::new(at(f, 5, c)),
                     span: S
                 }),
                 (temporal(true), inner.clone()).prop_map(move |(temporal, f)| {
-                    let body = if temporal.deadline.is_some() {
-                        after_deadline(f, 5, c)
-                    } else {
-                        at(f, 5, c)
-                    };
-                    Formula::Eventually {
-                        temporal,
-                        body: Box::new(body),
-                        span: S,
-                    }
+                    let body = if temporal.deadline.is_some() { after_deadline(f, 5, c) } else { at(f, 5, c) };
+                    Formula::Eventually { temporal, body: Box::new(body), span: S }
                 }),
                 prop::collection::vec(inner.clone(), 2..4).prop_map(move |v| {
                     let operands: Vec<Formula> = v.into_iter().map(|f| at(f, 4, c)).collect();
-                    Formula::And {
-                        op_spans: vec![S; operands.len() - 1],
-                        operands,
-                        span: S,
-                    }
+                    Formula::And { op_spans: vec![S; operands.len() - 1], operands, span: S }
                 }),
                 prop::collection::vec(inner.clone(), 2..4).prop_map(move |v| {
                     let operands: Vec<Formula> = v.into_iter().map(|f| at(f, 3, c)).collect();
-                    Formula::Or {
-                        op_spans: vec![S; operands.len() - 1],
-                        operands,
-                        span: S,
-                    }
+                    Formula::Or { op_spans: vec![S; operands.len() - 1], operands, span: S }
                 }),
                 (inner.clone(), inner.clone()).prop_map(move |(l, r)| Formula::Implies {
                     lhs: Box::new(at(l, 2, c)),
@@ -841,17 +557,8 @@ mod properties {
                     span: S
                 }),
                 (temporal(true), inner.clone(), inner.clone()).prop_map(move |(temporal, l, r)| {
-                    let rhs = if temporal.deadline.is_some() {
-                        after_deadline(r, 4, c)
-                    } else {
-                        at(r, 4, c)
-                    };
-                    Formula::Until {
-                        temporal,
-                        lhs: Box::new(at(l, 5, c)),
-                        rhs: Box::new(rhs),
-                        span: S,
-                    }
+                    let rhs = if temporal.deadline.is_some() { after_deadline(r, 4, c) } else { at(r, 4, c) };
+                    Formula::Until { temporal, lhs: Box::new(at(l, 5, c)), rhs: Box::new(rhs), span: S }
                 }),
                 inner.prop_map(|f| Formula::Paren(Box::new(f), S)),
             ]
@@ -866,48 +573,20 @@ mod properties {
             prop_oneof![
                 prop::collection::vec(inner.clone(), 2..4).prop_map(|v| Value::Tuple(v, S)),
                 prop::collection::vec(inner.clone(), 0..3).prop_map(|v| Value::List(v, S)),
-                prop::collection::vec((ident(), inner.clone()), 0..3)
-                    .prop_map(|entries| Value::Block(block(entries))),
-                (ident(), prop::collection::vec(inner, 0..3)).prop_map(|(name, args)| Value::Call(
-                    Call {
-                        name,
-                        args,
-                        span: S
-                    }
-                )),
+                prop::collection::vec((ident(), inner.clone()), 0..3).prop_map(|entries| Value::Block(block(entries))),
+                (ident(), prop::collection::vec(inner, 0..3)).prop_map(|(name, args)| Value::Call(Call { name, args, span: S })),
             ]
         })
     }
 
     fn block(entries: Vec<(Ident, Value)>) -> Block {
-        Block {
-            entries: entries
-                .into_iter()
-                .map(|(key, value)| Entry {
-                    key,
-                    value,
-                    span: S,
-                })
-                .collect(),
-            span: S,
-        }
+        Block { entries: entries.into_iter().map(|(key, value)| Entry { key, value, span: S }).collect(), span: S }
     }
 
     fn shape() -> impl Strategy<Value = Call> {
-        let point2 =
-            || (number(), number()).prop_map(|(a, b)| Value::Tuple(vec![num(a), num(b)], S));
-        let point3 = || {
-            (number(), number(), number())
-                .prop_map(|(a, b, c)| Value::Tuple(vec![num(a), num(b), num(c)], S))
-        };
-        let call = |name: &str, args: Vec<Value>| Call {
-            name: Ident {
-                name: name.into(),
-                span: S,
-            },
-            args,
-            span: S,
-        };
+        let point2 = || (number(), number()).prop_map(|(a, b)| Value::Tuple(vec![num(a), num(b)], S));
+        let point3 = || (number(), number(), number()).prop_map(|(a, b, c)| Value::Tuple(vec![num(a), num(b), num(c)], S));
+        let call = |name: &str, args: Vec<Value>| Call { name: Ident { name: name.into(), span: S }, args, span: S };
         prop_oneof![
             (point2(), expr(true)).prop_map(move |(c, r)| call("circle", vec![c, Value::Expr(r)])),
             (point3(), expr(true)).prop_map(move |(c, r)| call("ball", vec![c, Value::Expr(r)])),
@@ -926,20 +605,8 @@ mod properties {
         let setting = prop::sample::select(vec!["governor", "hocbf", "simulate", "tune"]);
         prop_oneof![
             (ident(), entries()).prop_map(|(kind, body)| ItemKind::Plant { kind, body }),
-            (setting, entries()).prop_map(|(k, body)| ItemKind::Setting {
-                keyword: Ident {
-                    name: k.into(),
-                    span: S
-                },
-                body
-            }),
-            (any::<bool>(), ident(), shape()).prop_map(|(obstacle, name, shape)| {
-                ItemKind::Region {
-                    obstacle,
-                    name,
-                    shape,
-                }
-            }),
+            (setting, entries()).prop_map(|(k, body)| ItemKind::Setting { keyword: Ident { name: k.into(), span: S }, body }),
+            (any::<bool>(), ident(), shape()).prop_map(|(obstacle, name, shape)| { ItemKind::Region { obstacle, name, shape } }),
             prop::collection::vec(ident(), 1..4).prop_map(|names| ItemKind::Signal { names }),
             (ident(), expr(true)).prop_map(|(name, value)| ItemKind::Param { name, value }),
             (ident(), formula(true)).prop_map(|(name, formula)| ItemKind::Let { name, formula }),
@@ -948,13 +615,8 @@ mod properties {
     }
 
     fn file() -> impl Strategy<Value = SourceFile> {
-        prop::collection::vec(item(), 0..8).prop_map(|kinds| SourceFile {
-            items: kinds
-                .into_iter()
-                .map(|kind| Item { kind, span: S })
-                .collect(),
-            comments: vec![],
-        })
+        prop::collection::vec(item(), 0..8)
+            .prop_map(|kinds| SourceFile { items: kinds.into_iter().map(|kind| Item { kind, span: S }).collect(), comments: vec![] })
     }
 
     proptest! {
