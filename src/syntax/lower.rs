@@ -20,7 +20,7 @@ pub(super) fn parse_file(file: FileId, text: &str) -> Result<SourceFile> {
     let parsed = ErgcParser::parse(Rule::file, text);
     pest::set_call_limit(None);
     let mut pairs = parsed.map_err(|e| convert_error(file, text, e))?;
-    let lower = Lower { file };
+    let lower = Lower { file, text };
     let mut items = Vec::new();
     let root = pairs.next().unwrap_or_else(|| unreachable!("grammar guarantees a `file` pair"));
     for pair in root.into_inner() {
@@ -82,17 +82,27 @@ impl BinOp {
     }
 }
 
-struct Lower {
+struct Lower<'t> {
     file: FileId,
+    text: &'t str,
 }
 
-impl Lower {
-    /// The pair's span, ending at its last token: pest's implicit whitespace makes a rule that
-    /// ends in `*` or `?` (a `spec`, a `signal` list, an expression) also take the blanks and
-    /// comments after it, which would put labels on the following lines.
+impl Lower<'_> {
+    /// The pair's span without trailing whitespace or comments: pest extends a rule that ends in
+    /// a repetition over the blanks it skipped. The language has no string literals, so a `//`
+    /// on the last line always starts a comment.
     fn span(&self, pair: &Pair<'_, Rule>) -> Span {
-        let s = pair.as_span();
-        Span::new(self.file, s.start(), s.start() + token_end(s.as_str()))
+        let (start, mut end) = (pair.as_span().start(), pair.as_span().end());
+        loop {
+            let trimmed = self.text[start..end].trim_end();
+            end = start + trimmed.len();
+            let line_start = trimmed.rfind('\n').map_or(0, |i| i + 1);
+            match trimmed[line_start..].find("//") {
+                Some(c) => end = start + line_start + c,
+                None => break,
+            }
+        }
+        Span::new(self.file, start, end)
     }
 
     fn ident(&self, pair: Pair<'_, Rule>) -> Ident {
@@ -405,22 +415,6 @@ impl Lower {
             Rule::formula_ref => (Formula::Ref(self.ident(pair)), 1),
             other => unreachable!("grammar guarantees a primary formula, found {other:?}"),
         })
-    }
-}
-
-/// The length of `text` without trailing blanks and `//` comments.
-fn token_end(text: &str) -> usize {
-    let is_blank = |c: char| matches!(c, ' ' | '\t' | '\r' | '\n' | '\u{FEFF}');
-    let mut end = text.len();
-    loop {
-        end = text[..end].trim_end_matches(is_blank).len();
-        // The language has no strings, so a `//` on the last line starts a comment that runs to
-        // the end of that line.
-        let line_start = text[..end].rfind('\n').map_or(0, |i| i + 1);
-        match text[line_start..end].find("//") {
-            Some(i) => end = line_start + i,
-            None => return end,
-        }
     }
 }
 
