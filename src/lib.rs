@@ -7,6 +7,7 @@ pub mod diagnostics;
 pub mod fmt;
 pub mod geometry;
 pub mod linalg;
+pub mod lsp;
 pub mod monitor;
 pub mod pipeline;
 pub mod report;

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+mod editor;
 mod output;
 mod run;
 
@@ -93,6 +94,17 @@ enum Command {
         #[arg(long)]
         signal: bool,
     },
+    /// Rewrite mission files in the canonical layout (comments kept), or check that they are.
+    Fmt {
+        /// The files to rewrite in place (`-`: standard input to standard output).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Write nothing; print a diff for each file that is not formatted and exit with 1.
+        #[arg(long)]
+        check: bool,
+    },
+    /// Run the language server (LSP over standard input and output) for editors.
+    Lsp,
     /// Print the long explanation of a diagnostic code.
     Explain {
         /// A code such as E0301.
@@ -222,6 +234,8 @@ pub fn run() -> ExitCode {
             run::simulate(&mut session, &file, run::SimulateArgs { out, force, no_write, json: format == Format::Json }, &params)
         }
         Command::Monitor { file, trace, format, signal } => run::monitor(&mut session, &file, &trace, format == Format::Json, signal),
+        Command::Fmt { files, check } => editor::fmt(&mut session, &files, check),
+        Command::Lsp => editor::lsp(),
         Command::Explain { code } => match code.parse::<Code>() {
             Ok(c) => {
                 print!("{}", c.explanation());

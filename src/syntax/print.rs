@@ -1,4 +1,4 @@
-//! Pretty-printing the AST back to canonical source text (the future `ergc fmt`).
+//! Pretty-printing the AST back to canonical source text (`ergc fmt` uses [`format_file`]).
 //!
 //! The printer writes the canonical spellings (`!`, `&`, `|`, `->`, `G`, `F`, `U`, windows
 //! `[a, b]`), one item per line and one block entry per line (4-space indent), and adds
