@@ -2,7 +2,7 @@
 //! (initialize, didOpen, didChange, hover, definition, references, documentSymbol, formatting,
 //! codeAction, shutdown, exit) and snapshot the replies.
 //!
-//! The document has a U+FEFF (3 bytes in UTF-8, 1 unit in UTF-16) before the misspelt name, so
+//! The document has a U+FEFF (3 bytes in UTF-8, 1 unit in UTF-16) before a misspelt region, so
 //! the diagnostic's column, the code action's edit and the incremental change all exercise the
 //! byte ↔ UTF-16 conversion; a second document has a NUL byte after `é😀` in a comment.
 
@@ -97,15 +97,16 @@ impl Client {
 
 const URI: &str = "file:///work/missions/demo.stl";
 
-/// Line 7 (0-based 6) has U+FEFF before `rok`.
+/// Line 8 (0-based 7) has U+FEFF before `arna`.
 const TEXT: &str = "\
 // Démo 😀: reach the goal, keep off the rock
 plant double_integrator { dim = 2, kp = -6, kd = -4, start = (0, 0) }
 simulate { dt = 0.01, horizon = 40 }
 region goal = circle((5, 2), 0.5)
+region arena = circle((2.5, 1), 8)
 obstacle rock = circle((2.5, -1), 0.6)
 let reach = F[5, 30] in(goal)
-spec reach & G[0, 40] out(\u{FEFF}rok)
+spec reach & G[0, 40] in(\u{FEFF}arna)
 ";
 
 fn at(line: u32, character: u32) -> Value {
@@ -125,13 +126,14 @@ fn an_editor_session() {
 
     c.notify("textDocument/didOpen", json!({"textDocument": {"uri": URI, "languageId": "ergc", "version": 1, "text": TEXT}}));
     let published = c.diagnostics();
-    // `rok` starts at byte 29 of its line (after the 3-byte U+FEFF) but at UTF-16 column 27.
-    assert_eq!(published["diagnostics"][0]["range"]["start"], json!({"line": 6, "character": 27}));
+    // `arna` starts at byte 28 of its line (after the 3-byte U+FEFF) but at UTF-16 column 26.
+    let unknown = published["diagnostics"].as_array().unwrap().iter().find(|d| d["code"] == "E0201").expect("E0201 for `arna`");
+    assert_eq!(unknown["range"]["start"], json!({"line": 7, "character": 26}));
     insta::assert_snapshot!("diagnostics_on_open", pretty(&published));
 
     let actions = c.request(
         "textDocument/codeAction",
-        json!({"textDocument": {"uri": URI}, "range": {"start": {"line": 6, "character": 28}, "end": {"line": 6, "character": 28}}, "context": {"diagnostics": []}}),
+        json!({"textDocument": {"uri": URI}, "range": {"start": {"line": 7, "character": 27}, "end": {"line": 7, "character": 27}}, "context": {"diagnostics": []}}),
     );
     insta::assert_snapshot!("code_action_did_you_mean", pretty(&actions));
 
@@ -145,40 +147,51 @@ fn an_editor_session() {
     assert_eq!(published, json!({"uri": URI, "diagnostics": [], "version": 2}));
 
     // Hover: a region, a formula of each kind, a compiled task.
-    let goal_use = c.request("textDocument/hover", at(5, 25));
+    let goal_use = c.request("textDocument/hover", at(6, 25));
     insta::assert_snapshot!("hover_region", pretty(&goal_use));
-    let task = c.request("textDocument/hover", at(5, 12));
+    let task = c.request("textDocument/hover", at(6, 12));
     insta::assert_snapshot!("hover_task", pretty(&task));
-    let state = c.request("textDocument/hover", at(6, 24));
+    let state = c.request("textDocument/hover", at(7, 23));
     insta::assert_snapshot!("hover_state", pretty(&state));
 
-    let definition = c.request("textDocument/definition", at(6, 6));
-    assert_eq!(definition, json!({"uri": URI, "range": {"start": {"line": 5, "character": 4}, "end": {"line": 5, "character": 9}}}));
-    let references = c.request("textDocument/references", json!({"textDocument": {"uri": URI}, "position": {"line": 3, "character": 8}, "context": {"includeDeclaration": true}}));
+    let definition = c.request("textDocument/definition", at(7, 6));
+    assert_eq!(definition, json!({"uri": URI, "range": {"start": {"line": 6, "character": 4}, "end": {"line": 6, "character": 9}}}));
+    let references = c.request(
+        "textDocument/references",
+        json!({"textDocument": {"uri": URI}, "position": {"line": 3, "character": 8}, "context": {"includeDeclaration": true}}),
+    );
     assert_eq!(
         references,
         json!([
             {"uri": URI, "range": {"start": {"line": 3, "character": 7}, "end": {"line": 3, "character": 11}}},
-            {"uri": URI, "range": {"start": {"line": 5, "character": 24}, "end": {"line": 5, "character": 28}}},
+            {"uri": URI, "range": {"start": {"line": 6, "character": 24}, "end": {"line": 6, "character": 28}}},
         ])
     );
 
     let symbols = c.request("textDocument/documentSymbol", json!({"textDocument": {"uri": URI}}));
     insta::assert_snapshot!("document_symbols", pretty(&symbols));
 
-    let formatting = c.request("textDocument/formatting", json!({"textDocument": {"uri": URI}, "options": {"tabSize": 4, "insertSpaces": true}}));
+    let formatting =
+        c.request("textDocument/formatting", json!({"textDocument": {"uri": URI}, "options": {"tabSize": 4, "insertSpaces": true}}));
     insta::assert_snapshot!("formatting", pretty(&formatting));
 
     // A full-text change that does not parse: one E0101, and no formatting edit.
-    c.notify("textDocument/didChange", json!({"textDocument": {"uri": URI, "version": 3}, "contentChanges": [{"text": "spec F[0, 1 in(goal)\n"}]}));
+    c.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": URI, "version": 3}, "contentChanges": [{"text": "spec F[0, 1 in(goal)\n"}]}),
+    );
     let published = c.diagnostics();
     assert_eq!(published["diagnostics"][0]["code"], "E0101");
-    let formatting = c.request("textDocument/formatting", json!({"textDocument": {"uri": URI}, "options": {"tabSize": 4, "insertSpaces": true}}));
+    let formatting =
+        c.request("textDocument/formatting", json!({"textDocument": {"uri": URI}, "options": {"tabSize": 4, "insertSpaces": true}}));
     assert_eq!(formatting, Value::Null);
 
     // A NUL byte after `é😀` in a comment: E0104 at UTF-16 column 6 (byte 9).
     let nul_uri = "file:///work/missions/nul.stl";
-    c.notify("textDocument/didOpen", json!({"textDocument": {"uri": nul_uri, "languageId": "ergc", "version": 1, "text": "// é😀\u{0}\nspec true\n"}}));
+    c.notify(
+        "textDocument/didOpen",
+        json!({"textDocument": {"uri": nul_uri, "languageId": "ergc", "version": 1, "text": "// é😀\u{0}\nspec true\n"}}),
+    );
     let published = c.diagnostics();
     assert_eq!(published["diagnostics"][0]["code"], "E0104");
     assert_eq!(published["diagnostics"][0]["range"]["start"], json!({"line": 0, "character": 6}));

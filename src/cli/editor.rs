@@ -25,7 +25,10 @@ pub(crate) fn fmt(session: &mut Session, files: &[std::path::PathBuf], check: bo
                 continue;
             }
             if bytes.len() as u64 > MAX_INPUT_BYTES {
-                session.emit(&[Diagnostic::error(Code::E0105, format!("standard input is over the {} MiB input limit", MAX_INPUT_BYTES >> 20))]);
+                session.emit(&[Diagnostic::error(
+                    Code::E0105,
+                    format!("standard input is over the {} MiB input limit", MAX_INPUT_BYTES >> 20),
+                )]);
                 continue;
             }
             (session.files.add("<stdin>", String::from_utf8_lossy(&bytes).into_owned()), bytes)
@@ -56,13 +59,18 @@ pub(crate) fn fmt(session: &mut Session, files: &[std::path::PathBuf], check: bo
             print!("{formatted}");
         } else if formatted != text {
             if let Err(e) = write_in_place(path, &formatted) {
-                session.emit(&[Diagnostic::error(Code::E0105, format!("cannot write `{}`: {e}", path.display()))
-                    .note("the file is unchanged")]);
+                session.emit(&[
+                    Diagnostic::error(Code::E0105, format!("cannot write `{}`: {e}", path.display())).note("the file is unchanged")
+                ]);
             }
         }
     }
     if check && unformatted > 0 {
-        eprintln!("{unformatted} file{} not formatted; `ergc fmt FILE…` rewrites {}", if unformatted == 1 { " is" } else { "s are" }, if unformatted == 1 { "it" } else { "them" });
+        eprintln!(
+            "{unformatted} file{} not formatted; `ergc fmt FILE…` rewrites {}",
+            if unformatted == 1 { " is" } else { "s are" },
+            if unformatted == 1 { "it" } else { "them" }
+        );
     }
     if session.errors > 0 || unformatted > 0 {
         ExitCode::from(1)

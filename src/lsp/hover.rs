@@ -70,7 +70,12 @@ fn declaration(file: &SourceFile, decl: &Decl) -> Option<String> {
     let item = file.items.iter().find(|i| i.span == decl.item_span)?;
     Some(match &item.kind {
         ItemKind::Region { obstacle, name, shape } => {
-            format!("{} {} = {}", if *obstacle { "obstacle" } else { "region" }, name.name, print::print_value(&crate::syntax::ast::Value::Call(shape.clone())))
+            format!(
+                "{} {} = {}",
+                if *obstacle { "obstacle" } else { "region" },
+                name.name,
+                print::print_value(&crate::syntax::ast::Value::Call(shape.clone()))
+            )
         }
         ItemKind::Param { name, value } => format!("param {} = {}", name.name, print::print_expr(value)),
         ItemKind::Let { name, formula } => format!("let {} = {}", name.name, print::print_formula(formula)),

@@ -25,9 +25,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use lsp_server::{Connection, ErrorCode, Message, Notification, Request, RequestId, Response};
 use lsp_types::notification::{DidChangeTextDocument, DidCloseTextDocument, DidOpenTextDocument, Notification as _, PublishDiagnostics};
-use lsp_types::request::{
-    CodeActionRequest, DocumentSymbolRequest, Formatting, GotoDefinition, HoverRequest, References, Request as _,
-};
+use lsp_types::request::{CodeActionRequest, DocumentSymbolRequest, Formatting, GotoDefinition, HoverRequest, References, Request as _};
 use lsp_types::{
     CodeAction, CodeActionKind, CodeActionOrCommand, CodeActionParams, CodeActionProviderCapability, DiagnosticRelatedInformation,
     DiagnosticSeverity, DidChangeTextDocumentParams, DidCloseTextDocumentParams, DidOpenTextDocumentParams, DocumentFormattingParams,
@@ -301,10 +299,7 @@ fn hover_reply(doc: &mut Document, position: lsp_types::Position) -> Option<Hove
     let ast = doc.ast.as_ref()?;
     let program = doc.program.as_ref().and_then(Option::as_ref);
     let (text, span) = hover::hover(ast, offset, doc.checked.as_ref().and_then(|c| c.mission.as_ref()), program)?;
-    Some(Hover {
-        contents: HoverContents::Markup(MarkupContent { kind: MarkupKind::Markdown, value: text }),
-        range: Some(doc.range(span)),
-    })
+    Some(Hover { contents: HoverContents::Markup(MarkupContent { kind: MarkupKind::Markdown, value: text }), range: Some(doc.range(span)) })
 }
 
 /// An ergc diagnostic as an LSP one: the primary label's range, the code, the message with its
@@ -439,7 +434,9 @@ fn symbols(doc: &Document, ast: &SourceFile) -> Vec<DocumentSymbol> {
                     out.push(symbol(doc, n.name.clone(), Some("signal".into()), SymbolKind::VARIABLE, item.span, n.span));
                 }
             }
-            ItemKind::Let { name, .. } => out.push(symbol(doc, name.name.clone(), Some("let".into()), SymbolKind::FUNCTION, item.span, name.span)),
+            ItemKind::Let { name, .. } => {
+                out.push(symbol(doc, name.name.clone(), Some("let".into()), SymbolKind::FUNCTION, item.span, name.span))
+            }
             ItemKind::Spec { formula } => {
                 let keyword = Span { end: item.span.start + 4, ..item.span };
                 let detail = short(crate::syntax::print::print_formula(formula));
