@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 mod output;
 mod run;
+mod tune;
 
 use ergc::check::CheckOptions;
 use ergc::diagnostics::{Code, Diagnostic, Files, MessageFormat};
@@ -75,6 +76,38 @@ enum Command {
         /// Report format on standard output.
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
+        /// Override a `param`: NAME=VALUE (repeatable).
+        #[arg(long = "param", value_parser = parse_override)]
+        params: Vec<(String, f64)>,
+    },
+    /// Tune the feedback gains by gradient descent on the tracking loss (the paper's DiffTune).
+    Tune {
+        /// The mission file.
+        file: PathBuf,
+        /// Gradient steps (default: the `tune` block's, else 20).
+        #[arg(long)]
+        iterations: Option<usize>,
+        /// Relative step length (default: the `tune` block's, else 0.05).
+        #[arg(long)]
+        step: Option<f64>,
+        /// Compare the sensitivity gradient with central finite differences and stop.
+        #[arg(long)]
+        check_gradient: bool,
+        /// With --check-gradient: truncate the mission to this horizon (s) and sum the whole run.
+        #[arg(long, requires = "check_gradient")]
+        horizon: Option<f64>,
+        /// With --check-gradient: relative finite-difference step h/max(|θ_i|, 1).
+        #[arg(long, requires = "check_gradient", default_value_t = 1e-6)]
+        fd_step: f64,
+        /// Output directory (default `runs/<mission>/tune/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite existing outputs.
+        #[arg(long)]
+        force: bool,
+        /// Do not write any file.
+        #[arg(long)]
+        no_write: bool,
         /// Override a `param`: NAME=VALUE (repeatable).
         #[arg(long = "param", value_parser = parse_override)]
         params: Vec<(String, f64)>,
@@ -221,6 +254,12 @@ pub fn run() -> ExitCode {
         Command::Simulate { file, out, force, no_write, format, params } => {
             run::simulate(&mut session, &file, run::SimulateArgs { out, force, no_write, json: format == Format::Json }, &params)
         }
+        Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, out, force, no_write, params } => tune::tune(
+            &mut session,
+            &file,
+            tune::TuneArgs { iterations, step, check_gradient, horizon, fd_step, out, force, no_write },
+            &params,
+        ),
         Command::Monitor { file, trace, format, signal } => run::monitor(&mut session, &file, &trace, format == Format::Json, signal),
         Command::Explain { code } => match code.parse::<Code>() {
             Ok(c) => {

@@ -61,7 +61,8 @@ fn program_text(p: &Program) -> String {
     let _ = writeln!(s, "program `{}` (schema {})", p.name, p.schema);
     let _ = writeln!(s, "plant {}: n = {}, m = {}, p = {}, K from {}", pl.kind, pl.n, pl.m, pl.p, pl.k_source);
     let _ = writeln!(s, "  K = {:?}", pl.k.data.chunks(pl.k.cols).collect::<Vec<_>>());
-    let eig: Vec<String> = pl.closed_loop_eigenvalues.iter().map(|(r, i)| if *i == 0.0 { format!("{r:.4}") } else { format!("{r:.4}{:+.4}i", i) }).collect();
+    let eig: Vec<String> =
+        pl.closed_loop_eigenvalues.iter().map(|(r, i)| if *i == 0.0 { format!("{r:.4}") } else { format!("{r:.4}{:+.4}i", i) }).collect();
     let _ = writeln!(s, "  eig(A + BK) = [{}]", eig.join(", "));
     let _ = writeln!(s, "  kappa = lambda_max(C P^-1 C^T) = {:.6} (Lyapunov residual {:.1e})", pl.kappa, pl.lyapunov_residual);
     let _ = writeln!(s, "tasks (eta = {}, margin = {}):", p.eta, p.margin);
@@ -76,7 +77,11 @@ fn program_text(p: &Program) -> String {
     let _ = writeln!(s, "  sequencing: {}", p.sequencing);
     let _ = writeln!(s, "obstacles: {}", p.obstacles.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", "));
     let g = &p.governor;
-    let _ = writeln!(s, "governor QP: alpha = {}, u_max = {}, gain = {}, clearance = {} (range {}), slack weight = {}, solver = {:?}", g.alpha, g.u_max, g.gain, g.clearance, g.clearance_range, g.slack_weight, g.solver);
+    let _ = writeln!(
+        s,
+        "governor QP: alpha = {}, u_max = {}, gain = {}, clearance = {} (range {}), slack weight = {}, solver = {:?}",
+        g.alpha, g.u_max, g.gain, g.clearance, g.clearance_range, g.slack_weight, g.solver
+    );
     let _ = write!(s, "simulate: dt = {}, horizon = {}, {} steps", p.simulate.dt, p.simulate.horizon, p.simulate.steps);
     s
 }
@@ -100,7 +105,12 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     let simulate_ms = sim_start.elapsed().as_secs_f64() * 1e3;
     let report_start = Instant::now();
     let source = session.files.text(file_id).to_string();
-    let mut timing = Timing { compile_ms, simulate_ms, report_ms: 0.0, steps_per_second: (trace.len().saturating_sub(1)) as f64 / (simulate_ms / 1e3).max(1e-12) };
+    let mut timing = Timing {
+        compile_ms,
+        simulate_ms,
+        report_ms: 0.0,
+        steps_per_second: (trace.len().saturating_sub(1)) as f64 / (simulate_ms / 1e3).max(1e-12),
+    };
     let mut rep = match report::report(&mission, &source, &program, &trace, "erg", timing.clone()) {
         Ok(r) => r,
         Err(e) => {
@@ -221,7 +231,8 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
                 })
             })
             .collect();
-        let mut out = serde_json::json!({"schema": 1, "robustness": inf_json(ev.robustness), "satisfied": ev.satisfied, "conjuncts": conjuncts});
+        let mut out =
+            serde_json::json!({"schema": 1, "robustness": inf_json(ev.robustness), "satisfied": ev.satisfied, "conjuncts": conjuncts});
         if signal {
             if let Some(s) = ev.signals.first() {
                 out["signal"] = serde_json::json!({
@@ -236,7 +247,13 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
         println!("{}: {} (robustness {})", file.display(), if ev.satisfied { "satisfied" } else { "violated" }, fmt_inf(ev.robustness));
         for c in &ev.conjuncts {
             let when = c.witness_time.map(|t| format!(", first at {t} s")).unwrap_or_default();
-            println!("  {:<40} {:>12}  {}{}", source.get(c.span.range()).unwrap_or(""), fmt_inf(c.robustness), if c.satisfied { "ok" } else { "VIOLATED" }, when);
+            println!(
+                "  {:<40} {:>12}  {}{}",
+                source.get(c.span.range()).unwrap_or(""),
+                fmt_inf(c.robustness),
+                if c.satisfied { "ok" } else { "VIOLATED" },
+                when
+            );
         }
         if let Some(s) = ev.signals.first() {
             println!("t,robustness,satisfied");

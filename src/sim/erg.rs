@@ -335,6 +335,17 @@ impl<'a> Simulator<'a> {
         &self.u
     }
 
+    /// The governor QP of the last [`Simulator::step`] and its solution (active set and
+    /// multipliers; the tuner differentiates its KKT system).
+    pub fn qp(&self) -> (&QpProblem, &QpSolution) {
+        (&self.qp, &self.sol)
+    }
+
+    /// Which task barriers were active at the last [`Simulator::step`].
+    pub fn task_active(&self) -> &[bool] {
+        &self.task_active
+    }
+
     /// The governor direction u_g of the last [`Simulator::step`].
     pub fn direction(&self) -> &[f64] {
         &self.sol.z[..self.prog.plant.p]

@@ -1,0 +1,273 @@
+//! The tuned parameters θ and the θ-derivatives of the compiled plant: K, P, κ, the input-bound
+//! constants, Φ and Γ.
+//!
+//! K is affine in every tunable parameter (`K(θ) = K₀ + Σ_i (θ_i − θ₀_i) D_i`), so each parameter
+//! is a direction `D_i = ∂K/∂θ_i`. With `A_cl = A + BK` and `E = B (Mu − K Mx)`:
+//!
+//! - `∂A_cl = B D_i`, `∂E = −B D_i Mx` (Mx, Mu do not depend on K);
+//! - `∂P` solves the Lyapunov equation `A_clᵀ ∂P + ∂P A_cl = −(∂A_clᵀ P + P ∂A_cl)`;
+//! - `κ = λ_max(M)`, `M = C P⁻¹ Cᵀ`, `∂M = −W ᵀ ∂P W` with `W = P⁻¹Cᵀ`. When λ_max is repeated
+//!   (the paper's gains: `M = κ I₂`) the directional derivative is `λ_max(Uᵀ ∂M U)` with U an
+//!   orthonormal basis of the top eigenspace (the right derivative, and the derivative when the
+//!   perturbation keeps the eigenvalue repeated, as per-axis gains `[kp I, kd I]` do);
+//! - `∂(K_r P⁻¹ K_rᵀ) = 2 D_r P⁻¹ K_rᵀ − w_rᵀ ∂P w_r`, `w_r = P⁻¹ K_rᵀ`;
+//! - `[[Φ, Γ], [0, I]] = expm(N)`, `N = [[A_cl, E], [0, 0]]·dt`, so `∂[[Φ, Γ],[0, I]]` is the
+//!   top-right block of `expm([[N, ∂N], [0, N]])` (the derivative of the matrix exponential by
+//!   the block-triangular augmentation).
+
+use nalgebra::{DMatrix, SymmetricEigen};
+
+use crate::check::typed::{LinearGain, Matrix, Mission, PlantKind};
+use crate::compile::Program;
+use crate::linalg;
+
+/// Why a mission cannot be tuned.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TuneError {
+    /// The mission has no plant.
+    NoPlant,
+    /// The plant kind has no tunable gain the ERG loop differentiates (quadrotor, LQR gain).
+    Unsupported {
+        /// What and why.
+        reason: String,
+    },
+    /// A parameter name that is not a tunable parameter of this plant.
+    UnknownParameter {
+        /// The name.
+        name: String,
+    },
+    /// The mission does not compile at these parameters.
+    Compile {
+        /// The compiler's errors, formatted.
+        reason: String,
+    },
+    /// A linear-algebra step of the derivative failed.
+    Linalg {
+        /// What failed.
+        reason: String,
+    },
+}
+
+impl std::fmt::Display for TuneError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TuneError::NoPlant => write!(f, "the file has no plant to tune"),
+            TuneError::Unsupported { reason } => write!(f, "cannot tune this plant: {reason}"),
+            TuneError::UnknownParameter { name } => {
+                write!(f, "`{name}` is not a tunable parameter of this plant")
+            }
+            TuneError::Compile { reason } => write!(f, "the mission does not compile at these parameters: {reason}"),
+            TuneError::Linalg { reason } => write!(f, "a linear-algebra step failed: {reason}"),
+        }
+    }
+}
+
+fn la(e: linalg::LinalgError) -> TuneError {
+    TuneError::Linalg { reason: format!("{e:?}") }
+}
+
+/// The tuned parameters: names, current values, and `∂K/∂θ_i`.
+#[derive(Clone, Debug)]
+pub struct Parameters {
+    /// Names as printed (`kp`, `kd`, `gains[1]`, `K[0,2]`).
+    pub names: Vec<String>,
+    /// Values θ.
+    pub values: Vec<f64>,
+    /// `∂K/∂θ_i` (m × n), one per parameter.
+    pub directions: Vec<DMatrix<f64>>,
+}
+
+impl Parameters {
+    /// The parameters named in the mission's `tune { params = (…) }` (default `kp`, `kd`), with
+    /// their values in the mission. Double integrator: `kp`, `kd` (each applied to every axis);
+    /// integrator chain: `gains` (every k_i); linear with a given K: `K` (every entry).
+    pub fn of(mission: &Mission) -> Result<Parameters, TuneError> {
+        let plant = mission.plant.as_ref().ok_or(TuneError::NoPlant)?;
+        let requested: Vec<String> = mission.tune.as_ref().map_or_else(|| vec!["kp".to_string(), "kd".to_string()], |t| t.params.clone());
+        let mut out = Parameters { names: vec![], values: vec![], directions: vec![] };
+        match &plant.kind {
+            PlantKind::DoubleIntegrator { dim, kp, kd, .. } => {
+                let n = 2 * dim;
+                for name in &requested {
+                    let (value, offset) = match name.as_str() {
+                        "kp" => (*kp, 0),
+                        "kd" => (*kd, *dim),
+                        _ => return Err(TuneError::UnknownParameter { name: name.clone() }),
+                    };
+                    let mut d = DMatrix::zeros(*dim, n);
+                    for j in 0..*dim {
+                        d[(j, offset + j)] = 1.0;
+                    }
+                    out.names.push(name.clone());
+                    out.values.push(value);
+                    out.directions.push(d);
+                }
+            }
+            PlantKind::IntegratorChain { order, dim, gains, .. } => {
+                let requested = if mission.tune.is_none() { vec!["gains".to_string()] } else { requested };
+                for name in &requested {
+                    if name != "gains" {
+                        return Err(TuneError::UnknownParameter { name: name.clone() });
+                    }
+                    for (i, g) in gains.iter().enumerate() {
+                        let mut d = DMatrix::zeros(*dim, order * dim);
+                        for j in 0..*dim {
+                            d[(j, i * dim + j)] = 1.0;
+                        }
+                        out.names.push(format!("gains[{i}]"));
+                        out.values.push(*g);
+                        out.directions.push(d);
+                    }
+                }
+            }
+            PlantKind::Linear { gain: LinearGain::K(k), .. } => {
+                let requested = if mission.tune.is_none() { vec!["K".to_string()] } else { requested };
+                for name in &requested {
+                    if name != "K" {
+                        return Err(TuneError::UnknownParameter { name: name.clone() });
+                    }
+                    for r in 0..k.rows {
+                        for c in 0..k.cols {
+                            let mut d = DMatrix::zeros(k.rows, k.cols);
+                            d[(r, c)] = 1.0;
+                            out.names.push(format!("K[{r},{c}]"));
+                            out.values.push(k.data[r * k.cols + c]);
+                            out.directions.push(d);
+                        }
+                    }
+                }
+            }
+            PlantKind::Linear { gain: LinearGain::Lqr { .. }, .. } => {
+                return Err(TuneError::Unsupported { reason: "its K comes from an LQR design; give K to tune it".into() })
+            }
+            PlantKind::Quadrotor { .. } => {
+                return Err(TuneError::Unsupported { reason: "the quadrotor is not the linear ERG loop the tuner differentiates".into() })
+            }
+        }
+        Ok(out)
+    }
+
+    /// A copy of `mission` with the parameters set to `values`.
+    pub fn apply(&self, mission: &Mission, values: &[f64]) -> Mission {
+        let mut m = mission.clone();
+        if let Some(plant) = m.plant.as_mut() {
+            for (name, v) in self.names.iter().zip(values) {
+                match &mut plant.kind {
+                    PlantKind::DoubleIntegrator { kp, kd, .. } => match name.as_str() {
+                        "kp" => *kp = *v,
+                        "kd" => *kd = *v,
+                        _ => {}
+                    },
+                    PlantKind::IntegratorChain { gains, .. } => {
+                        if let Some(i) = name.strip_prefix("gains[").and_then(|s| s.strip_suffix(']')).and_then(|s| s.parse::<usize>().ok())
+                        {
+                            gains[i] = *v;
+                        }
+                    }
+                    PlantKind::Linear { gain: LinearGain::K(k), .. } => {
+                        let idx = name.strip_prefix("K[").and_then(|s| s.strip_suffix(']')).and_then(|s| s.split_once(','));
+                        if let Some((r, c)) = idx.and_then(|(r, c)| Some((r.parse::<usize>().ok()?, c.parse::<usize>().ok()?))) {
+                            let cols = k.cols;
+                            k.data[r * cols + c] = *v;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+        m
+    }
+}
+
+/// `∂/∂θ_i` of the compiled plant's pieces, for one parameter.
+#[derive(Clone, Debug)]
+pub struct PlantDerivative {
+    /// ∂K (m × n).
+    pub k: DMatrix<f64>,
+    /// ∂P (n × n).
+    pub p: DMatrix<f64>,
+    /// ∂κ.
+    pub kappa: f64,
+    /// ∂(K_r P⁻¹ K_rᵀ) per input row (empty without an input bound).
+    pub input_kappa: Vec<f64>,
+    /// ∂Φ (n × n).
+    pub phi: DMatrix<f64>,
+    /// ∂Γ (n × p).
+    pub gamma: DMatrix<f64>,
+}
+
+/// A row-major [`Matrix`] as a `DMatrix`.
+pub fn dmatrix(m: &Matrix) -> DMatrix<f64> {
+    DMatrix::from_row_slice(m.rows, m.cols, &m.data)
+}
+
+/// Whether `A + B(K + step)` is Hurwitz (the tuner's stability test of a step).
+pub fn is_stable(program: &Program) -> bool {
+    let pl = &program.plant;
+    let a_cl = dmatrix(&pl.a) + dmatrix(&pl.b) * dmatrix(&pl.k);
+    linalg::is_hurwitz(&a_cl).is_ok()
+}
+
+/// The derivatives of `program`'s plant along each direction `∂K/∂θ_i`.
+pub fn plant_derivatives(program: &Program, directions: &[DMatrix<f64>]) -> Result<Vec<PlantDerivative>, TuneError> {
+    let pl = &program.plant;
+    let (n, p) = (pl.n, pl.p);
+    let (a, b, c, k) = (dmatrix(&pl.a), dmatrix(&pl.b), dmatrix(&pl.c), dmatrix(&pl.k));
+    let (mx, mu) = (dmatrix(&pl.mx), dmatrix(&pl.mu));
+    let pm = dmatrix(&pl.p_matrix);
+    let dt = program.simulate.dt;
+    let a_cl = &a + &b * &k;
+    let e = &b * (&mu - &k * &mx);
+    let chol = pm.clone().cholesky().ok_or(TuneError::Linalg { reason: "P is not positive definite".into() })?;
+    let w = chol.solve(&c.transpose());
+    let m_out = &c * &w;
+    let m_out = (&m_out + m_out.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(m_out);
+    let lmax = eig.eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let top: Vec<usize> = (0..eig.eigenvalues.len()).filter(|&i| eig.eigenvalues[i] >= lmax - 1e-9 * lmax.abs().max(1.0)).collect();
+    let u = DMatrix::from_fn(p, top.len(), |r, j| eig.eigenvectors[(r, top[j])]);
+    let big = |da: &DMatrix<f64>, de: &DMatrix<f64>| -> DMatrix<f64> {
+        let nn = n + p;
+        let mut aug = DMatrix::zeros(2 * nn, 2 * nn);
+        for blk in [0, nn] {
+            aug.view_mut((blk, blk), (n, n)).copy_from(&(&a_cl * dt));
+            aug.view_mut((blk, blk + n), (n, p)).copy_from(&(&e * dt));
+        }
+        aug.view_mut((0, nn), (n, n)).copy_from(&(da * dt));
+        aug.view_mut((0, nn + n), (n, p)).copy_from(&(de * dt));
+        aug
+    };
+    let mut out = Vec::with_capacity(directions.len());
+    for d in directions {
+        let da = &b * d;
+        let pda = &pm * &da;
+        let rhs = &pda + pda.transpose();
+        let dp = linalg::lyapunov(&a_cl, &rhs).map_err(la)?;
+        let dm = -(w.transpose() * &dp * &w);
+        let proj = u.transpose() * &dm * &u;
+        let proj = (&proj + proj.transpose()) * 0.5;
+        let dkappa = if proj.nrows() == 1 {
+            proj[(0, 0)]
+        } else {
+            SymmetricEigen::new(proj).eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        };
+        let input_kappa = if pl.u_max.is_some() {
+            (0..pl.m)
+                .map(|r| {
+                    let kr = k.row(r).transpose();
+                    let wr = chol.solve(&kr);
+                    2.0 * (d.row(r) * &wr)[(0, 0)] - (wr.transpose() * &dp * &wr)[(0, 0)]
+                })
+                .collect()
+        } else {
+            vec![]
+        };
+        let de = -(&b * d * &mx);
+        let ex = linalg::expm(&big(&da, &de)).map_err(la)?;
+        let nn = n + p;
+        let phi = ex.view((0, nn), (n, n)).into_owned();
+        let gamma = ex.view((0, nn + n), (n, p)).into_owned();
+        out.push(PlantDerivative { k: d.clone(), p: dp, kappa: dkappa, input_kappa, phi, gamma });
+    }
+    Ok(out)
+}
