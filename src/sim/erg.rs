@@ -80,7 +80,12 @@ pub struct Simulator<'a> {
     task_active: Vec<bool>,
     task_b: Vec<f64>,
     task_grad: Vec<f64>,
+    /// The origin of each general row of the last QP: an obstacle index, or [`TASK_ROW`].
+    row_origin: Vec<usize>,
 }
+
+/// [`Simulator::row_origin`] of the task row.
+pub const TASK_ROW: usize = usize::MAX;
 
 impl<'a> Simulator<'a> {
     /// Buffers for `program`.
@@ -115,6 +120,7 @@ impl<'a> Simulator<'a> {
             task_active: vec![true; prog.tasks.len()],
             task_b: vec![0.0; prog.tasks.len()],
             task_grad: vec![0.0; prog.tasks.len() * p],
+            row_origin: Vec::with_capacity(prog.obstacles.len() + 1),
         }
     }
 
@@ -269,6 +275,7 @@ impl<'a> Simulator<'a> {
         self.qp.h[p * nz + p] = 2.0 * gov.slack_weight;
         self.qp.q[p] = 0.0;
         self.qp.clear_rows();
+        self.row_origin.clear();
         for j in 0..prog.obstacles.len() {
             // A row ∇sdᵀu ≥ −α·sd that the box |u_i| ≤ u_max already implies
             // (min over the box of ∇sdᵀu is −u_max‖∇sd‖₁) cannot change the solution: skip it.
@@ -280,6 +287,7 @@ impl<'a> Simulator<'a> {
             self.row[..p].copy_from_slice(grad);
             self.row[p] = 0.0;
             self.qp.push_row(&self.row, -gov.alpha * self.obstacle_sd[j]);
+            self.row_origin.push(j);
         }
         let scale = gov.gain * dsm.max(0.0);
         if active > 0 {
@@ -288,6 +296,7 @@ impl<'a> Simulator<'a> {
             }
             self.row[p] = 1.0;
             self.qp.push_row(&self.row, -gov.alpha * barrier - db_dt);
+            self.row_origin.push(TASK_ROW);
         }
         let status = self.solver.solve(&self.qp, &mut self.sol);
         let (slack, solved) = if status.is_solved() { (self.sol.z[p], true) } else { (0.0, false) };
@@ -346,6 +355,12 @@ impl<'a> Simulator<'a> {
     /// multipliers; the tuner differentiates its KKT system).
     pub fn qp(&self) -> (&QpProblem, &QpSolution) {
         (&self.qp, &self.sol)
+    }
+
+    /// Where each general row of the last QP came from: the obstacle's index, or [`TASK_ROW`]
+    /// (obstacle rows the governor's box already implies are left out of the QP).
+    pub fn row_origin(&self) -> &[usize] {
+        &self.row_origin
     }
 
     /// Which task barriers were active at the last [`Simulator::step`].

@@ -27,7 +27,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::compile::Program;
-use crate::sim::erg::Simulator;
+use crate::sim::erg::{Simulator, TASK_ROW};
 use crate::sim::trace::Trace;
 
 use super::hessian::{signed_distance_hessian, state_function_derivatives, MAX_P};
@@ -427,9 +427,12 @@ impl<'a> Sensitivity<'a> {
             }
             rhs_stat[p * q + l] = 0.0;
         }
-        // Row data derivatives.
-        let rows = qp.rows();
+        // Row data derivatives, per source: obstacle j in slot j, the task row in slot n_obs.
+        // (The simulator leaves out obstacle rows the box implies, so QP row i comes from
+        // slot `slot(i)`.)
         let n_obs = prog.obstacles.len();
+        let origin = sim.row_origin();
+        let slot = |i: usize| if origin[i] == TASK_ROW { n_obs } else { origin[i] };
         for j in 0..n_obs {
             let h = &self.obstacle_hess[j * p * p..(j + 1) * p * p];
             for l in 0..q {
@@ -442,7 +445,7 @@ impl<'a> Sensitivity<'a> {
                 self.db[j * q + l] = -gov.alpha * dsd;
             }
         }
-        if rows > n_obs {
+        if count > 0 {
             let j = n_obs;
             let scale = gov.gain * dsm.max(0.0);
             for l in 0..q {
@@ -457,9 +460,10 @@ impl<'a> Sensitivity<'a> {
         // Σ λ_i ∂a_i enters stationarity.
         for &i in &sol.active_rows {
             let lam = sol.row_multipliers[i];
+            let j = slot(i);
             for k in 0..nz {
                 for l in 0..q {
-                    rhs_stat[k * q + l] -= lam * self.da[(i * nz + k) * q + l];
+                    rhs_stat[k * q + l] -= lam * self.da[(j * nz + k) * q + l];
                 }
             }
         }
@@ -493,9 +497,10 @@ impl<'a> Sensitivity<'a> {
             }
         }
         for (r, &i) in sol.active_rows.iter().enumerate() {
+            let j = slot(i);
             for l in 0..q {
-                let daz: f64 = (0..nz).map(|k| self.da[(i * nz + k) * q + l] * z[k]).sum();
-                rhs[(nf + r) * q + l] = self.db[i * q + l] - daz;
+                let daz: f64 = (0..nz).map(|k| self.da[(j * nz + k) * q + l] * z[k]).sum();
+                rhs[(nf + r) * q + l] = self.db[j * q + l] - daz;
             }
         }
         if solve_in_place(kkt, dim, rhs, q) {
