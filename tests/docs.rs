@@ -46,8 +46,9 @@ fn codes_mentioned_exist() {
 #[test]
 fn every_front_end_code_has_an_error_spec() {
     // Not the front end's: E0105 (the CLI cannot read the file, tested in tests/cli.rs), the
-    // compiler's E0311, E0312, E0412 and W0311, and the run-time and trace ranges.
-    let elsewhere = ["E0105", "E0311", "E0312", "E0412", "W0311"];
+    // compiler's E0311, E0312, E0412 and W0311, the tuner's E0420, E0422–E0425 and W0420 (tested in
+    // tests/tune.rs), and the run-time and trace ranges.
+    let elsewhere = ["E0105", "E0311", "E0312", "E0412", "W0311", "E0420", "E0422", "E0423", "E0424", "E0425", "W0420"];
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/errors");
     let mut expected = std::collections::BTreeSet::new();
     for entry in std::fs::read_dir(dir).unwrap() {

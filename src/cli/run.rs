@@ -15,7 +15,7 @@ use super::{Emit, Session};
 const EXIT_RUN_FAILED: u8 = 3;
 
 /// Front end + compile, printing diagnostics; `None` on any error.
-fn compiled(session: &mut Session, file: &Path, params: &[(String, f64)]) -> Option<(ergc::check::Mission, Program, u32)> {
+pub(crate) fn compiled(session: &mut Session, file: &Path, params: &[(String, f64)]) -> Option<(ergc::check::Mission, Program, u32)> {
     let (fe, file_id) = session.front_end(file, params)?;
     let mission = fe.mission?;
     match compile_mission(&mission) {

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+use ergc::diagnostics::{Code, Diagnostic};
 use ergc::tune::{self, TuneOptions};
 
 use super::output::{default_dir, OutputSet};
@@ -28,13 +29,35 @@ fn bar(done: usize, total: usize) -> String {
     format!("[{}{}] {done}/{total}", "#".repeat(filled), ".".repeat(width - filled))
 }
 
+/// An E0424 diagnostic for a bad option value.
+fn bad_option(option: &str, value: f64, needs: &str) -> Diagnostic {
+    Diagnostic::error(Code::E0424, format!("`{option} {value}` is out of range")).note(format!("{option} must be {needs}"))
+}
+
 pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &[(String, f64)]) -> ExitCode {
-    let Some((fe, _)) = session.front_end(file, params) else {
+    // The mission must compile at its own gains first (with the compiler's own diagnostics).
+    let Some((mission, _, _)) = super::run::compiled(session, file, params) else {
         return ExitCode::from(1);
     };
-    let Some(mission) = fe.mission else {
-        return ExitCode::from(1);
+    let defaults = mission.tune.as_ref();
+    let options = TuneOptions {
+        iterations: args.iterations.or(defaults.map(|t| t.iterations)).unwrap_or(20),
+        step: args.step.or(defaults.map(|t| t.step)).unwrap_or(0.05),
     };
+    let mut bad = vec![];
+    if !(options.step.is_finite() && options.step > 0.0) {
+        bad.push(bad_option("--step", options.step, "a positive finite number"));
+    }
+    if !(args.fd_step.is_finite() && args.fd_step > 0.0) {
+        bad.push(bad_option("--fd-step", args.fd_step, "a positive finite number"));
+    }
+    if let Some(h) = args.horizon.filter(|h| !(h.is_finite() && *h > 0.0)) {
+        bad.push(bad_option("--horizon", h, "a positive finite time in seconds"));
+    }
+    if !bad.is_empty() {
+        session.emit(&bad);
+        return ExitCode::from(2);
+    }
     if args.check_gradient {
         let start = Instant::now();
         return match tune::check_gradient(&mission, args.horizon, args.fd_step) {
@@ -49,27 +72,19 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
                     println!("  {:<10} {:>10.4} {:>16.9e} {:>16.9e}", c.names[i], c.theta[i], c.sensitivity[i], c.finite_difference[i]);
                 }
                 println!(
-                    "  loss = {:.6}, relative error = {:.3e} ({:.0} ms)",
+                    "  loss = {:.6}, relative error = {:.3e} (central step {} relative, {:.0} ms)",
                     c.loss,
                     c.relative_error,
+                    args.fd_step,
                     start.elapsed().as_secs_f64() * 1e3
                 );
                 ExitCode::SUCCESS
             }
             Err(e) => {
-                eprintln!("error: {e}");
+                session.emit(&[e.diagnostic(&mission)]);
                 ExitCode::from(1)
             }
         };
-    }
-    let defaults = mission.tune.as_ref();
-    let options = TuneOptions {
-        iterations: args.iterations.or(defaults.map(|t| t.iterations)).unwrap_or(20),
-        step: args.step.or(defaults.map(|t| t.step)).unwrap_or(0.05),
-    };
-    if !(options.step.is_finite() && options.step > 0.0) {
-        eprintln!("error: --step must be a positive number");
-        return ExitCode::from(2);
     }
     let terminal = std::io::stderr().is_terminal();
     let total = options.iterations;
@@ -88,11 +103,14 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
     let result = match result {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("error: {e}");
+            session.emit(&[e.diagnostic(&mission)]);
             return ExitCode::from(1);
         }
     };
     print!("{}", tune::table(&result));
+    if let Some(stop) = &result.stopped {
+        session.emit(&[stop.diagnostic()]);
+    }
     println!(
         "{} iterations in {:.3} s (step {} relative, normalised gradient)",
         result.iterations.len().saturating_sub(1),

@@ -84,6 +84,11 @@ codes! {
     E0410 => "LQR has no stabilising solution",
     E0411 => "plant cannot hold its output at rest",
     E0412 => "not a mission: no plant",
+    E0420 => "plant cannot be tuned",
+    E0422 => "mission does not compile at the tuned parameters",
+    E0423 => "tuning gradient could not be computed",
+    E0424 => "tuning option out of range",
+    E0425 => "tuning run could not be monitored",
     E0501 => "dynamic safety margin negative",
     E0502 => "task relaxed: slack used",
     E0503 => "governor QP not solved",
@@ -102,6 +107,7 @@ codes! {
     W0201 => "unused region",
     W0301 => "non-concave predicate in a task",
     W0311 => "class-K gain too small for a funnel",
+    W0420 => "tuning stopped before its last iteration",
 }
 
 impl Serialize for Code {

@@ -87,12 +87,48 @@ pub struct TuneResult {
     pub first: (Trace, Vec<f64>),
     /// The last run's trace and its goal visits.
     pub last: (Trace, Vec<f64>),
+    /// Why the loop stopped before its last iteration, if it did (W0420).
+    pub stopped: Option<Stop>,
+}
+
+/// Why [`tune`] stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stop {
+    /// ∇L was zero or not finite at this iteration.
+    NoDescentDirection {
+        /// The iteration whose gradient it was.
+        iteration: usize,
+    },
+    /// No step out of this iteration was stable (or compiled) after [`MAX_HALVINGS`] halvings.
+    NoStableStep {
+        /// The iteration stepped from.
+        iteration: usize,
+    },
+}
+
+impl Stop {
+    /// The warning for this stop.
+    pub fn diagnostic(&self) -> crate::diagnostics::Diagnostic {
+        use crate::diagnostics::{Code, Diagnostic};
+        match self {
+            Stop::NoDescentDirection { iteration } => {
+                Diagnostic::warning(Code::W0420, format!("tuning stopped after iteration {iteration}: the gradient is zero or not finite"))
+            }
+            Stop::NoStableStep { iteration } => Diagnostic::warning(
+                Code::W0420,
+                format!("tuning stopped after iteration {iteration}: no step kept A + BK Hurwitz after {MAX_HALVINGS} halvings"),
+            ),
+        }
+    }
 }
 
 /// Compiles `mission` with parameters `values`.
 pub fn program_at(params: &Parameters, mission: &Mission, values: &[f64]) -> Result<Program, TuneError> {
     let m = params.apply(mission, values);
-    compile(&m).map(|(p, _)| p).map_err(|e| TuneError::Compile { reason: format!("{e:?}") })
+    compile(&m).map(|(p, _)| p).map_err(|errors| {
+        let reason = errors.iter().map(|e| crate::diagnostics::Diagnostic::from(e).message).collect::<Vec<_>>().join("; ");
+        TuneError::Compile { theta: values.to_vec(), reason }
+    })
 }
 
 /// One evaluation: the run with sensitivities, the report's completion times, and the loss and
@@ -123,7 +159,7 @@ pub fn evaluate_program(params: &Parameters, mission: &Mission, program: Program
     let derivs = plant::plant_derivatives(&program, &params.directions)?;
     let run = simulate_with_sensitivities(&program, &derivs);
     let report = report::report(mission, "", &program, &run.trace, "erg", Timing::default())
-        .map_err(|e| TuneError::Compile { reason: format!("the run could not be monitored: {e:?}") })?;
+        .map_err(|e| TuneError::Monitor { reason: format!("{e:?}") })?;
     Ok(Evaluation { program, run, report })
 }
 
@@ -161,10 +197,12 @@ pub fn tune(mission: &Mission, options: &TuneOptions, mut progress: impl FnMut(&
     let mut rows = vec![iteration_row(0, &values, &ev, 0)];
     progress(&rows[0]);
     let first = (ev.run.trace.clone(), visits(&ev));
+    let mut stopped = None;
     for it in 1..=options.iterations {
         let grad = rows[it - 1].gradient.clone();
         let norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
         if !(norm > 0.0 && norm.is_finite()) {
+            stopped = Some(Stop::NoDescentDirection { iteration: it - 1 });
             break;
         }
         let theta_norm = values.iter().map(|v| v * v).sum::<f64>().sqrt().max(1.0);
@@ -183,7 +221,10 @@ pub fn tune(mission: &Mission, options: &TuneOptions, mut progress: impl FnMut(&
             halvings += 1;
             scale *= 0.5;
         };
-        let Some((next, program)) = next else { break };
+        let Some((next, program)) = next else {
+            stopped = Some(Stop::NoStableStep { iteration: it - 1 });
+            break;
+        };
         values = next;
         ev = evaluate_program(&params, mission, program)?;
         let row = iteration_row(it, &values, &ev, halvings);
@@ -191,7 +232,7 @@ pub fn tune(mission: &Mission, options: &TuneOptions, mut progress: impl FnMut(&
         rows.push(row);
     }
     let last = (ev.run.trace.clone(), visits(&ev));
-    Ok(TuneResult { names: params.names, iterations: rows, first, last })
+    Ok(TuneResult { names: params.names, iterations: rows, first, last, stopped })
 }
 
 /// The result of a gradient check.

@@ -19,31 +19,43 @@ use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::check::typed::{LinearGain, Matrix, Mission, PlantKind};
 use crate::compile::Program;
+use crate::diagnostics::{Code, Diagnostic};
 use crate::linalg;
+use crate::span::Span;
 
-/// Why a mission cannot be tuned.
+/// Why a mission cannot be tuned (each becomes a diagnostic with a code: [`TuneError::diagnostic`]).
 #[derive(Clone, Debug, PartialEq)]
 pub enum TuneError {
-    /// The mission has no plant.
+    /// The mission has no plant (E0412).
     NoPlant,
-    /// The plant kind has no tunable gain the ERG loop differentiates (quadrotor, LQR gain).
+    /// The plant kind has no tunable gain the ERG loop differentiates (quadrotor, LQR gain): E0420.
     Unsupported {
         /// What and why.
         reason: String,
     },
-    /// A parameter name that is not a tunable parameter of this plant.
+    /// A parameter name that is not a tunable parameter of this plant (E0209, as the checker
+    /// reports it; reached here only by a mission built without the checker).
     UnknownParameter {
         /// The name.
         name: String,
+        /// The names this plant accepts.
+        accepted: Vec<String>,
     },
-    /// The mission does not compile at these parameters.
+    /// The mission does not compile at these parameters (E0422).
     Compile {
+        /// The parameter values.
+        theta: Vec<f64>,
         /// The compiler's errors, formatted.
         reason: String,
     },
-    /// A linear-algebra step of the derivative failed.
+    /// A linear-algebra step of the derivative failed (E0423).
     Linalg {
         /// What failed.
+        reason: String,
+    },
+    /// The run could not be monitored for its completion times (E0425).
+    Monitor {
+        /// The monitor's error, formatted.
         reason: String,
     },
 }
@@ -53,11 +65,52 @@ impl std::fmt::Display for TuneError {
         match self {
             TuneError::NoPlant => write!(f, "the file has no plant to tune"),
             TuneError::Unsupported { reason } => write!(f, "cannot tune this plant: {reason}"),
-            TuneError::UnknownParameter { name } => {
-                write!(f, "`{name}` is not a tunable parameter of this plant")
+            TuneError::UnknownParameter { name, .. } => write!(f, "`{name}` is not a tunable parameter of this plant"),
+            TuneError::Compile { theta, reason } => write!(f, "the mission does not compile at θ = {theta:?}: {reason}"),
+            TuneError::Linalg { reason } => write!(f, "a linear-algebra step of the gradient failed: {reason}"),
+            TuneError::Monitor { reason } => write!(f, "the run could not be monitored: {reason}"),
+        }
+    }
+}
+
+impl TuneError {
+    /// The diagnostic for this error, labelled in `mission`'s source (the `tune` block for a
+    /// parameter name, else the plant).
+    pub fn diagnostic(&self, mission: &Mission) -> Diagnostic {
+        let plant_span = mission.plant.as_ref().map(|p| p.span);
+        let label = |d: Diagnostic, span: Option<Span>, msg: &str| match span {
+            Some(s) => d.primary(s, msg),
+            None => d,
+        };
+        match self {
+            TuneError::NoPlant => Diagnostic::error(Code::E0412, "not a mission: the file has no `plant` to tune")
+                .note("`ergc tune` tunes the feedback gains of a mission's plant"),
+            TuneError::Unsupported { reason } => {
+                label(Diagnostic::error(Code::E0420, format!("this plant cannot be tuned: {reason}")), plant_span, "this plant")
+                    .note("`ergc tune` differentiates the linear ERG loop: double_integrator (kp, kd), integrator_chain (gains), linear with a given K")
             }
-            TuneError::Compile { reason } => write!(f, "the mission does not compile at these parameters: {reason}"),
-            TuneError::Linalg { reason } => write!(f, "a linear-algebra step failed: {reason}"),
+            TuneError::UnknownParameter { name, accepted } => label(
+                Diagnostic::error(Code::E0209, format!("unknown tunable plant parameter `{name}`")),
+                mission.tune.as_ref().map(|t| t.span).or(plant_span),
+                "named here",
+            )
+            .help(format!("this plant's tunable parameters: {}", accepted.join(", "))),
+            TuneError::Compile { theta, reason } => label(
+                Diagnostic::error(Code::E0422, format!("the mission does not compile at the tuned parameters θ = {theta:?}")),
+                plant_span,
+                "the gains of this plant",
+            )
+            .note(reason.clone()),
+            TuneError::Linalg { reason } => label(
+                Diagnostic::error(Code::E0423, "the gradient could not be computed"),
+                plant_span,
+                "the gains of this plant",
+            )
+            .note(reason.clone()),
+            TuneError::Monitor { reason } => {
+                label(Diagnostic::error(Code::E0425, "a tuning run could not be monitored"), mission.formulas.nodes.get(mission.spec).map(|n| n.span), "this spec")
+                    .note(reason.clone())
+            }
         }
     }
 }
@@ -92,7 +145,7 @@ impl Parameters {
                     let (value, offset) = match name.as_str() {
                         "kp" => (*kp, 0),
                         "kd" => (*kd, *dim),
-                        _ => return Err(TuneError::UnknownParameter { name: name.clone() }),
+                        _ => return Err(TuneError::UnknownParameter { name: name.clone(), accepted: vec!["kp".into(), "kd".into()] }),
                     };
                     let mut d = DMatrix::zeros(*dim, n);
                     for j in 0..*dim {
@@ -107,7 +160,7 @@ impl Parameters {
                 let requested = if mission.tune.is_none() { vec!["gains".to_string()] } else { requested };
                 for name in &requested {
                     if name != "gains" {
-                        return Err(TuneError::UnknownParameter { name: name.clone() });
+                        return Err(TuneError::UnknownParameter { name: name.clone(), accepted: vec!["gains".into()] });
                     }
                     for (i, g) in gains.iter().enumerate() {
                         let mut d = DMatrix::zeros(*dim, order * dim);
@@ -124,7 +177,7 @@ impl Parameters {
                 let requested = if mission.tune.is_none() { vec!["K".to_string()] } else { requested };
                 for name in &requested {
                     if name != "K" {
-                        return Err(TuneError::UnknownParameter { name: name.clone() });
+                        return Err(TuneError::UnknownParameter { name: name.clone(), accepted: vec!["K".into()] });
                     }
                     for r in 0..k.rows {
                         for c in 0..k.cols {
