@@ -96,7 +96,7 @@ fn bad_options_and_parameters_get_codes() {
     std::fs::create_dir_all(&dir).unwrap();
     let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/examples/integrator_chain.stl")).unwrap();
     let file = dir.join("unknown.stl");
-    std::fs::write(&file, src.replace("simulate {", "tune { params = (kp) }\nsimulate {")).unwrap();
+    std::fs::write(&file, src.replace("simulate {", "tune { params = (gains, kp) }\nsimulate {")).unwrap();
     let o = ergc(&["tune", file.to_str().unwrap(), "--no-write"]);
     assert_eq!(status(&o), 1);
     let err = text(&o.stderr);
