@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use ergc::compile::{compile as compile_mission, Program};
 use ergc::diagnostics::Diagnostic;
-use ergc::report::{self, Timing};
+use ergc::report::{self, vehicle, Timing};
+use ergc::sim::quadrotor::{self, QuadrotorOptions, QuadrotorParams};
 
 use super::output::{default_dir, OutputSet};
 use super::{Emit, Session};
@@ -61,7 +62,8 @@ fn program_text(p: &Program) -> String {
     let _ = writeln!(s, "program `{}` (schema {})", p.name, p.schema);
     let _ = writeln!(s, "plant {}: n = {}, m = {}, p = {}, K from {}", pl.kind, pl.n, pl.m, pl.p, pl.k_source);
     let _ = writeln!(s, "  K = {:?}", pl.k.data.chunks(pl.k.cols).collect::<Vec<_>>());
-    let eig: Vec<String> = pl.closed_loop_eigenvalues.iter().map(|(r, i)| if *i == 0.0 { format!("{r:.4}") } else { format!("{r:.4}{:+.4}i", i) }).collect();
+    let eig: Vec<String> =
+        pl.closed_loop_eigenvalues.iter().map(|(r, i)| if *i == 0.0 { format!("{r:.4}") } else { format!("{r:.4}{:+.4}i", i) }).collect();
     let _ = writeln!(s, "  eig(A + BK) = [{}]", eig.join(", "));
     let _ = writeln!(s, "  kappa = lambda_max(C P^-1 C^T) = {:.6} (Lyapunov residual {:.1e})", pl.kappa, pl.lyapunov_residual);
     let _ = writeln!(s, "tasks (eta = {}, margin = {}):", p.eta, p.margin);
@@ -76,7 +78,11 @@ fn program_text(p: &Program) -> String {
     let _ = writeln!(s, "  sequencing: {}", p.sequencing);
     let _ = writeln!(s, "obstacles: {}", p.obstacles.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", "));
     let g = &p.governor;
-    let _ = writeln!(s, "governor QP: alpha = {}, u_max = {}, gain = {}, clearance = {} (range {}), slack weight = {}, solver = {:?}", g.alpha, g.u_max, g.gain, g.clearance, g.clearance_range, g.slack_weight, g.solver);
+    let _ = writeln!(
+        s,
+        "governor QP: alpha = {}, u_max = {}, gain = {}, clearance = {} (range {}), slack weight = {}, solver = {:?}",
+        g.alpha, g.u_max, g.gain, g.clearance, g.clearance_range, g.slack_weight, g.solver
+    );
     let _ = write!(s, "simulate: dt = {}, horizon = {}, {} steps", p.simulate.dt, p.simulate.horizon, p.simulate.steps);
     s
 }
@@ -96,38 +102,86 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     };
     let compile_ms = start.elapsed().as_secs_f64() * 1e3;
     let sim_start = Instant::now();
-    let trace = ergc::sim::erg::simulate(&program);
+    // A quadrotor flies a rigid body on the ERG loop of its reference model.
+    let quadrotor = mission.plant.as_ref().and_then(|p| QuadrotorParams::from_plant(&p.kind));
+    let run = match &quadrotor {
+        Some(params) => match quadrotor::simulate(&program, params, &QuadrotorOptions::default()) {
+            Ok(run) => Some(run),
+            Err(e) => {
+                eprintln!("error: the quadrotor cannot be simulated: {e:?}");
+                return ExitCode::from(1);
+            }
+        },
+        None => None,
+    };
+    let erg_trace;
+    let trace = match &run {
+        Some(run) => &run.trace,
+        None => {
+            erg_trace = ergc::sim::erg::simulate(&program);
+            &erg_trace
+        }
+    };
     let simulate_ms = sim_start.elapsed().as_secs_f64() * 1e3;
     let report_start = Instant::now();
     let source = session.files.text(file_id).to_string();
-    let mut timing = Timing { compile_ms, simulate_ms, report_ms: 0.0, steps_per_second: (trace.len().saturating_sub(1)) as f64 / (simulate_ms / 1e3).max(1e-12) };
-    let mut rep = match report::report(&mission, &source, &program, &trace, "erg", timing.clone()) {
+    let mut timing = Timing {
+        compile_ms,
+        simulate_ms,
+        report_ms: 0.0,
+        steps_per_second: (trace.len().saturating_sub(1)) as f64 / (simulate_ms / 1e3).max(1e-12),
+    };
+    let mut rep = match report::report(&mission, &source, &program, trace, "erg", timing.clone()) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: the trace could not be monitored: {e:?}");
             return ExitCode::from(1);
         }
     };
+    let vehicle = match (&run, &quadrotor) {
+        (Some(run), Some(params)) => match vehicle::vehicle_report(&mission, &source, &program, params, run) {
+            Ok(v) => Some(v),
+            Err(e) => {
+                eprintln!("error: the reference model's trace could not be monitored: {e:?}");
+                return ExitCode::from(1);
+            }
+        },
+        _ => None,
+    };
     timing.report_ms = report_start.elapsed().as_secs_f64() * 1e3;
     rep.timing = timing;
+    let report_json = || match &vehicle {
+        Some(v) => serde_json::to_string_pretty(&vehicle::QuadrotorReport { report: &rep, vehicle: v }),
+        None => serde_json::to_string_pretty(&rep),
+    };
     if !args.no_write {
         let dir = args.out.unwrap_or_else(|| default_dir(&mission.name));
         let visits: Vec<f64> = rep.agent.conjuncts.iter().filter_map(|c| c.first_time).collect();
         let mut set = OutputSet::new(dir);
-        set.add("trace.csv", report::csv::trace_csv(&program, &trace));
-        match serde_json::to_string_pretty(&rep) {
+        set.add("trace.csv", report::csv::trace_csv(&program, trace));
+        match report_json() {
             Ok(j) => set.add("report.json", j + "\n"),
             Err(e) => {
                 eprintln!("error: cannot serialise the report: {e}");
                 return ExitCode::from(1);
             }
         }
-        match report::plot::run_plots(&mission, &program, &trace, &visits) {
+        match report::plot::run_plots(&mission, &program, trace, &visits) {
             Ok((traj, dsm)) => {
                 set.add("trajectory.svg", traj);
                 set.add("dsm.svg", dsm);
             }
             Err(e) => eprintln!("warning: plots not drawn: {e}"),
+        }
+        if let Some(run) = &run {
+            set.add("vehicle.csv", vehicle::vehicle_csv(run));
+            match vehicle::projections_svg(&mission, &program, run).and_then(|p| Ok((p, vehicle::vehicle_svg(&program, run)?))) {
+                Ok((projections, over_time)) => {
+                    set.add("trajectory_3d.svg", projections);
+                    set.add("vehicle.svg", over_time);
+                }
+                Err(e) => eprintln!("warning: vehicle plots not drawn: {e}"),
+            }
         }
         match set.write(args.force) {
             Ok(paths) => {
@@ -142,7 +196,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         }
     }
     if args.json {
-        match serde_json::to_string_pretty(&rep) {
+        match report_json() {
             Ok(j) => println!("{j}"),
             Err(e) => {
                 eprintln!("error: cannot serialise the report: {e}");
@@ -151,6 +205,9 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         }
     } else {
         print!("{}", rep.text());
+        if let Some(v) = &vehicle {
+            print!("{}", v.text());
+        }
     }
     if rep.verdict.safe && rep.verdict.satisfied {
         ExitCode::SUCCESS
@@ -221,7 +278,8 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
                 })
             })
             .collect();
-        let mut out = serde_json::json!({"schema": 1, "robustness": inf_json(ev.robustness), "satisfied": ev.satisfied, "conjuncts": conjuncts});
+        let mut out =
+            serde_json::json!({"schema": 1, "robustness": inf_json(ev.robustness), "satisfied": ev.satisfied, "conjuncts": conjuncts});
         if signal {
             if let Some(s) = ev.signals.first() {
                 out["signal"] = serde_json::json!({
@@ -236,7 +294,13 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
         println!("{}: {} (robustness {})", file.display(), if ev.satisfied { "satisfied" } else { "violated" }, fmt_inf(ev.robustness));
         for c in &ev.conjuncts {
             let when = c.witness_time.map(|t| format!(", first at {t} s")).unwrap_or_default();
-            println!("  {:<40} {:>12}  {}{}", source.get(c.span.range()).unwrap_or(""), fmt_inf(c.robustness), if c.satisfied { "ok" } else { "VIOLATED" }, when);
+            println!(
+                "  {:<40} {:>12}  {}{}",
+                source.get(c.span.range()).unwrap_or(""),
+                fmt_inf(c.robustness),
+                if c.satisfied { "ok" } else { "VIOLATED" },
+                when
+            );
         }
         if let Some(s) = ev.signals.first() {
             println!("t,robustness,satisfied");

@@ -176,7 +176,8 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
     let (k, k_source) = match (&model.k, &plant.kind) {
         (Some(k), _) => (k.clone(), "given"),
         (None, PlantKind::Linear { gain: LinearGain::Lqr { q, r }, .. }) => {
-            let k = linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix()).map_err(|e| CompileError::Lqr { span, reason: format!("{e:?}") })?;
+            let k = linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix())
+                .map_err(|e| CompileError::Lqr { span, reason: format!("{e:?}") })?;
             (k, "lqr")
         }
         (None, _) => unreachable!("only an LQR request leaves K to compute"),
@@ -262,7 +263,13 @@ struct Pending {
     origin: Span,
 }
 
-fn compile_tasks(mission: &Mission, g0: &[f64], eta: f64, errors: &mut Vec<CompileError>, warnings: &mut Vec<CompileWarning>) -> Vec<TaskBarrier> {
+fn compile_tasks(
+    mission: &Mission,
+    g0: &[f64],
+    eta: f64,
+    errors: &mut Vec<CompileError>,
+    warnings: &mut Vec<CompileWarning>,
+) -> Vec<TaskBarrier> {
     let f = &mission.formulas;
     let mut pending = Vec::new();
     for id in top_conjuncts(f, mission.spec) {
@@ -276,7 +283,9 @@ fn compile_tasks(mission: &Mission, g0: &[f64], eta: f64, errors: &mut Vec<Compi
         };
         match &node.op {
             Op::Always { interval, body } => push(TaskKind::Always, (interval.lo, interval.hi), interval.lo, *body),
-            Op::Eventually { interval, body, deadline } => push(TaskKind::Eventually, (interval.lo, interval.hi), deadline.unwrap_or(interval.lo), *body),
+            Op::Eventually { interval, body, deadline } => {
+                push(TaskKind::Eventually, (interval.lo, interval.hi), deadline.unwrap_or(interval.lo), *body)
+            }
             Op::Until { interval, lhs, rhs, deadline } => {
                 // ψ₁ U[a,b] ψ₂ ⇐ G[0,t*] ψ₁ ∧ F[t*,t*] ψ₂.
                 let t_star = deadline.unwrap_or(interval.lo);
@@ -349,7 +358,8 @@ fn conflicts(tasks: &[TaskBarrier], g0: &[f64], errors: &mut Vec<CompileError>) 
             .filter(|(j, o)| *j == k || (time <= o.active_until && (o.kind == TaskKind::Always || o.funnel.t_star > time)))
             .map(|(j, _)| j)
             .collect();
-        let objective = |xi: &[f64]| active.iter().map(|&j| tasks[j].h.eval_value(xi) - tasks[j].funnel.gamma(time)).fold(f64::INFINITY, f64::min);
+        let objective =
+            |xi: &[f64]| active.iter().map(|&j| tasks[j].h.eval_value(xi) - tasks[j].funnel.gamma(time)).fold(f64::INFINITY, f64::min);
         let mut starts: Vec<Vec<f64>> = vec![g0.to_vec()];
         for &j in &active {
             starts.extend(tasks[j].h.anchor_points());
