@@ -170,9 +170,9 @@ pub enum PlantKind {
         inertia: [f64; 3],
         /// Centre-to-rotor distance in m; obstacles are inflated by it.
         arm: f64,
-        /// Position error gain k_x.
+        /// Position error gain k_x, N/m (a force gain; Lee 2010: 16 m).
         kx: f64,
-        /// Velocity error gain k_v.
+        /// Velocity error gain k_v, N·s/m (a force gain; Lee 2010: 5.6 m).
         kv: f64,
         /// Attitude error gain k_R.
         k_r: f64,

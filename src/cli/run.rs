@@ -103,12 +103,12 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     let compile_ms = start.elapsed().as_secs_f64() * 1e3;
     let sim_start = Instant::now();
     // A quadrotor flies a rigid body on the ERG loop of its reference model.
-    let quadrotor = mission.plant.as_ref().and_then(|p| QuadrotorParams::from_plant(&p.kind));
+    let quadrotor = mission.plant.as_ref().and_then(|p| Some((QuadrotorParams::from_plant(&p.kind)?, p.span)));
     let run = match &quadrotor {
-        Some(params) => match quadrotor::simulate(&program, params, &QuadrotorOptions::default()) {
+        Some((params, span)) => match quadrotor::simulate(&program, params, &QuadrotorOptions::default()) {
             Ok(run) => Some(run),
             Err(e) => {
-                eprintln!("error: the quadrotor cannot be simulated: {e:?}");
+                session.emit(&[ergc::diagnostics::messages::quadrotor_error(&e, *span)]);
                 return ExitCode::from(1);
             }
         },
@@ -131,22 +131,18 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         report_ms: 0.0,
         steps_per_second: (trace.len().saturating_sub(1)) as f64 / (simulate_ms / 1e3).max(1e-12),
     };
-    let mut rep = match report::report(&mission, &source, &program, trace, "erg", timing.clone()) {
+    let built = match (&run, &quadrotor) {
+        (Some(run), Some((params, _))) => {
+            vehicle::quadrotor_report(&mission, &source, &program, params, run, timing.clone()).map(|(r, v)| (r, Some(v)))
+        }
+        _ => report::report(&mission, &source, &program, trace, "erg", timing.clone()).map(|r| (r, None)),
+    };
+    let (mut rep, vehicle) = match built {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: the trace could not be monitored: {e:?}");
             return ExitCode::from(1);
         }
-    };
-    let vehicle = match (&run, &quadrotor) {
-        (Some(run), Some(params)) => match vehicle::vehicle_report(&mission, &source, &program, params, run) {
-            Ok(v) => Some(v),
-            Err(e) => {
-                eprintln!("error: the reference model's trace could not be monitored: {e:?}");
-                return ExitCode::from(1);
-            }
-        },
-        _ => None,
     };
     timing.report_ms = report_start.elapsed().as_secs_f64() * 1e3;
     rep.timing = timing;

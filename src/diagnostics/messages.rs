@@ -82,6 +82,10 @@ impl From<&CheckError> for Diagnostic {
             Cycle { span, names } => Diagnostic::error(Code::E0203, format!("params depend on each other in a cycle: {}", names.join(" → ")))
                 .primary(*span, "part of the cycle")
                 .help("give one of them a number"),
+            LetBeforeDefinition { span, name, definition } if definition.start < span.start => Diagnostic::error(Code::E0203, format!("`{name}` is used in its own definition"))
+                .primary(*span, "used here")
+                .secondary(*definition, "defined here")
+                .note("a `let` may only use the lets defined above it, so definitions cannot form cycles"),
             LetBeforeDefinition { span, name, definition } => Diagnostic::error(Code::E0203, format!("`{name}` is used before its definition"))
                 .primary(*span, "used here")
                 .secondary(*definition, "defined later here")
@@ -201,7 +205,7 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
     let tail = "the CBF construction takes only G, F and U over state formulas, joined by `&`; `ergc monitor` evaluates any STL formula";
     let d = match violation {
         FragmentViolation::Disjunction => Diagnostic::error(Code::E0301, "disjunction is outside the synthesisable fragment")
-            .primary(span, "`|` here")
+            .primary(span, "this disjunction")
             .note("a CBF encodes a conjunction as a smooth minimum; a choice between tasks has no single barrier"),
         FragmentViolation::NegatedNonPredicate => Diagnostic::error(Code::E0302, "only a predicate may be negated in a mission spec")
             .primary(span, "negation of a compound formula")
@@ -210,7 +214,7 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
             .primary(span, "nested here")
             .note("a time-varying barrier h(g) − γ(t) needs a state formula (no G, F, U) under each temporal operator"),
         FragmentViolation::Implication => Diagnostic::error(Code::E0304, "implication is outside the synthesisable fragment")
-            .primary(span, "`->` here")
+            .primary(span, "this implication")
             .note("φ → ψ is ¬φ ∨ ψ, a disjunction"),
         FragmentViolation::StateWhereTaskNeeded => {
             Diagnostic::error(Code::E0305, "a mission needs a task: a temporal operator over a state formula")
@@ -224,11 +228,28 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
     d.secondary(spec, "in this mission spec").note(tail)
 }
 
+/// E0513: a compiled quadrotor program that the rigid-body simulator cannot fly, labelled at the
+/// `plant` item (`span`).
+pub fn quadrotor_error(e: &crate::sim::quadrotor::QuadrotorError, span: crate::span::Span) -> Diagnostic {
+    use crate::sim::quadrotor::QuadrotorError::*;
+    let d = Diagnostic::error(Code::E0513, "the quadrotor cannot be flown");
+    match e {
+        ReferenceShape { n, m, p } => d
+            .primary(span, "this plant")
+            .note(format!("its reference model has n = {n}, m = {m}, p = {p}; a quadrotor needs the 3-D double integrator (6, 3, 3)")),
+        Parameter { name, value } => d.primary(span, "this plant").note(format!("`{name}` = {value} must be finite and > 0")),
+        Linalg(reason) => {
+            d.primary(span, "this plant").note(format!("the reference model could not be discretised at the vehicle sub-step: {reason}"))
+        }
+    }
+}
+
 impl From<&crate::compile::CompileError> for Diagnostic {
     fn from(e: &crate::compile::CompileError) -> Self {
         use crate::compile::CompileError::*;
         match e {
-            NoPlant => Diagnostic::error(Code::E0412, "not a mission: the file has no `plant`")
+            NoPlant { span } => Diagnostic::error(Code::E0412, "not a mission: the file has no `plant`")
+                .primary(*span, "a spec without a plant is only monitored")
                 .note("a file without a plant is a monitor spec; evaluate it with `ergc monitor FILE --trace TRACE.csv`"),
             NoHorizon { span } => Diagnostic::error(Code::E0307, "the mission has no horizon")
                 .primary(*span, "no finite time bound")

@@ -13,7 +13,7 @@ use crate::check::typed::{CmpOp, FormulaId, Formulas, Interval, Op, Region, Sign
 
 use super::output::serialize_f64_inf_as_string;
 use super::value::{self, Key, BOTTOM, TOP};
-use super::window::{window_at, MonotoneDeque, WindowCursor};
+use super::window::{constant_offsets, van_herk_gil_werman, window_at, MonotoneDeque, WindowCursor};
 
 /// A trace held in memory, borrowed column by column (no copy).
 ///
@@ -166,6 +166,7 @@ pub struct Workspace {
     deque_min: Vec<(usize, Key)>,
     deque_max: Vec<(usize, Key)>,
     scratch: Vec<Key>,
+    sliding: [Vec<Key>; 2],
     samples: usize,
 }
 
@@ -284,17 +285,38 @@ pub fn evaluate_nodes(
                     terms.push((*column, coefficient));
                 }
                 let (negated, zero_satisfies) = compare_sense(*op);
-                for k in lo..hi {
+                let sign = if negated { -1.0 } else { 1.0 };
+                let constant = diff.constant;
+                // Σ cᵢ·xᵢ left to right, then + constant, as the reference evaluator does (a
+                // single term skips the `0 +`, which can change only the sign of a zero, and a
+                // leaf decides the sign of a zero anyway). `sign ·` negates exactly.
+                let rho_at = |k: usize| {
                     let mut sum = 0.0;
                     for &(column, coefficient) in &terms {
                         sum += coefficient * column[k];
                     }
-                    let difference = sum + diff.constant;
-                    let rho = if negated { -difference } else { difference };
-                    if rho.is_nan() {
-                        return Err(EvalError::NotANumber { node: id, sample: k });
+                    sign * (sum + constant)
+                };
+                // Write into a sized buffer with every constant in a local, so the loop keeps
+                // them in registers (extend with a closure capturing `nan` did not).
+                keys.resize(hi - lo, 0);
+                let mut nan = false;
+                if let [(column, coefficient)] = terms[..] {
+                    for (key, &x) in keys.iter_mut().zip(&column[lo..hi]) {
+                        let rho = sign * (coefficient * x + constant);
+                        nan |= rho.is_nan();
+                        *key = value::leaf_key(rho, zero_satisfies);
                     }
-                    keys.push(value::leaf_key(rho, zero_satisfies));
+                } else {
+                    for (key, k) in keys.iter_mut().zip(lo..hi) {
+                        let rho = rho_at(k);
+                        nan |= rho.is_nan();
+                        *key = value::leaf_key(rho, zero_satisfies);
+                    }
+                }
+                if nan {
+                    let sample = (lo..hi).find(|&k| rho_at(k).is_nan()).unwrap_or(lo);
+                    return Err(EvalError::NotANumber { node: id, sample });
                 }
             }
             Op::Region { region, negated } => {
@@ -332,9 +354,11 @@ pub fn evaluate_nodes(
                 let b = done[*b].slice(lo..hi);
                 keys.extend(a.iter().zip(b).map(|(&a, &b)| value::negate(a).max(b)));
             }
-            Op::Always { interval, body } => sliding::<false>(times, *interval, &done[*body], lo..hi, keys, &mut workspace.deque_min, TOP),
+            Op::Always { interval, body } => {
+                sliding::<false>(times, *interval, &done[*body], lo..hi, keys, &mut workspace.deque_min, &mut workspace.sliding, TOP)
+            }
             Op::Eventually { interval, body, .. } => {
-                sliding::<true>(times, *interval, &done[*body], lo..hi, keys, &mut workspace.deque_max, BOTTOM)
+                sliding::<true>(times, *interval, &done[*body], lo..hi, keys, &mut workspace.deque_max, &mut workspace.sliding, BOTTOM)
             }
             Op::Until { interval, lhs, rhs, .. } => until(
                 times,
@@ -359,16 +383,17 @@ fn check_trace(trace: TraceView<'_>) -> Result<(), EvalError> {
     if times.is_empty() {
         return Err(EvalError::EmptyTrace);
     }
-    // A branch-free pass first (vectorises); locate the problem only if there is one.
-    let finite = times.iter().fold(true, |ok, t| ok & t.is_finite());
-    let increasing = times.windows(2).fold(true, |ok, w| ok & (w[0] < w[1]));
-    if !finite {
-        let sample = times.iter().position(|t| !t.is_finite()).unwrap_or(0);
-        return Err(EvalError::NonFiniteTime { sample });
-    }
-    if !increasing {
-        let sample = times.windows(2).position(|w| w[0] >= w[1]).map_or(0, |i| i + 1);
-        return Err(EvalError::TimeNotIncreasing { sample });
+    // One branch-free pass (it vectorises); locate the problem only if there is one.
+    let valid = times[0].is_finite() & times.windows(2).fold(true, |ok, w| ok & (w[0] < w[1]) & (w[1] < f64::INFINITY));
+    if !valid {
+        for (sample, &t) in times.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(EvalError::NonFiniteTime { sample });
+            }
+            if sample > 0 && t <= times[sample - 1] {
+                return Err(EvalError::TimeNotIncreasing { sample });
+            }
+        }
     }
     for (column, values) in trace.columns.iter().enumerate() {
         if values.len() != times.len() {
@@ -456,7 +481,9 @@ fn combine(out: &mut Vec<Key>, done: &[NodeValues], children: &[FormulaId], rang
 }
 
 /// `G` (`MAX = false`, min, `empty = +∞`) or `F` (`MAX = true`, max, `empty = −∞`) over the
-/// time window of each sample in `range`, by a monotone deque: O(|range| + window).
+/// time window of each sample in `range`: O(|range| + window) either way. Windows of constant
+/// index offsets (uniform sampling) use van Herk–Gil–Werman, any others a monotone deque.
+#[allow(clippy::too_many_arguments)]
 fn sliding<const MAX: bool>(
     times: &[f64],
     interval: Interval,
@@ -464,8 +491,22 @@ fn sliding<const MAX: bool>(
     range: Range<usize>,
     out: &mut Vec<Key>,
     deque: &mut Vec<(usize, Key)>,
+    scratch: &mut [Vec<Key>; 2],
     empty: Key,
 ) {
+    if let Some((p, q)) = constant_offsets(times, interval, range.clone()) {
+        // Window of sample k: virtual indices [k+p, k+q), the samples past the end of the
+        // trace read as `empty` (the identity), so cut windows come out right.
+        let n = times.len();
+        let first = range.start + p;
+        let width = q - p;
+        let len = range.len() + width - 1;
+        let available = (first + len).min(n);
+        let values = if first < available { body.slice(first..available) } else { &[] };
+        let [suffix, prefix] = scratch;
+        van_herk_gil_werman::<MAX>(values, len, width, empty, out, (suffix, prefix));
+        return;
+    }
     let mut cursor = WindowCursor::new(times, interval, range.start);
     let mut deque = MonotoneDeque::<MAX>::new(deque);
     let mut next = 0;

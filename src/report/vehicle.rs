@@ -10,7 +10,7 @@ use crate::check::typed::Mission;
 use crate::compile::Program;
 use crate::geometry::Shape;
 use crate::monitor;
-use crate::report::{json_f64, spec_result, Report, SpecResult};
+use crate::report::{json_f64, report_with_fine_clearance, spec_result, FineClearance, Report, SpecResult, Timing};
 use crate::sim::quadrotor::{Peak, QuadrotorParams, QuadrotorRun};
 
 /// The schema version of the `vehicle` section of `report.json`.
@@ -91,7 +91,7 @@ pub struct VehicleReport {
 /// The conventions stated in every vehicle report.
 pub const CONVENTIONS: &str = "Vehicle simulated in Lee's frame (e3 down): x' = v, m v' = m g e3 - f R e3, R' = R hat(Omega), \
 J Omega' + Omega x J Omega = M; reported positions are in the mission frame (z up), x_mission = diag(1,-1,-1) x_Lee. \
-SI units (m, s, kg, N, N m, rad; g = 9.81). kx, kv are per unit mass (force gains m kx, m kv, as Lee 2010's 16 m and 5.6 m); \
+SI units (m, s, kg, N, N m, rad; g = 9.81). kx, kv are force gains in N/m and N s/m (Lee 2010: 16 m and 5.6 m); \
 kR, kOmega in N m/rad and N m s/rad. Thrust and moment are unsaturated. RKMK4 at the sub-step with f, M held over it; \
 Omega_d and Omega_d' in closed form from the reference model's jerk and snap (right derivatives at governor steps).";
 
@@ -150,6 +150,29 @@ pub fn vehicle_report(
         determinant_max: x.determinant_max.into(),
         reference_collisions: v.reference_collisions,
     })
+}
+
+/// The report of a quadrotor run and its vehicle section. The report's `agent`, `clearance` and
+/// collision events are the rigid body's; its `continuous_clearance` is the vehicle's minimum over
+/// every sub-step (resolution = sub-steps per governor step), not a re-integration of the
+/// reference model, so a vehicle that dips below zero between samples makes the run unsafe.
+pub fn quadrotor_report(
+    mission: &Mission,
+    source: &str,
+    program: &Program,
+    params: &QuadrotorParams,
+    run: &QuadrotorRun,
+    timing: Timing,
+) -> Result<(Report, VehicleReport), monitor::EvalError> {
+    let x = &run.vehicle.extremes;
+    let fine = program.obstacles.iter().zip(&x.clearance_min).min_by(|a, b| a.1.value.total_cmp(&b.1.value)).map(|(o, p)| FineClearance {
+        min: p.value,
+        at: p.at,
+        obstacle: o.name.clone(),
+        resolution: run.vehicle.substeps_per_step,
+    });
+    let report = report_with_fine_clearance(mission, source, program, &run.trace, "erg", timing, fine)?;
+    Ok((report, vehicle_report(mission, source, program, params, run)?))
 }
 
 /// `report.json` of a quadrotor run: the ordinary report with a `vehicle` section added.

@@ -13,10 +13,11 @@
 //! SI units throughout: m, s, kg, N, N·m, rad; g = 9.81 m/s².
 //!
 //! # Gains
-//! Lee 2010 (§V) uses k_x = 16 m, k_v = 5.6 m, k_R = 8.81, k_Ω = 2.54. The plant's `kx` and
-//! `kv` are therefore **per unit mass** (s⁻² and s⁻¹): the controller uses the force gains
-//! `m·kx` (N/m) and `m·kv` (N·s/m), so the translational error dynamics do not change with the
-//! mass. `kR` (N·m/rad) and `kOmega` (N·m·s/rad) are used as given; they do not scale with J.
+//! Lee 2010 (§V) uses k_x = 16 m, k_v = 5.6 m, k_R = 8.81, k_Ω = 2.54, with the paper's
+//! notation: the plant's `kx` (N/m) and `kv` (N·s/m) are **force gains**, used as given in
+//! `A = −kx e_x − kv e_v − m g e₃ + m ẍ_d`; their defaults are 16·mass and 5.6·mass, so that the
+//! translational error dynamics `ë_x ≈ −(kx/m) e_x − (kv/m) ė_x` are Lee's for any mass.
+//! `kR` (N·m/rad) and `kOmega` (N·m·s/rad) are used as given; they do not scale with J.
 //!
 //! # Integration
 //! The governor and reference model step at the program's dt (100 Hz in the paper scenes). The
@@ -75,9 +76,9 @@ pub struct QuadrotorParams {
     pub inertia: [f64; 3],
     /// Centre-to-rotor distance, m.
     pub arm: f64,
-    /// Position gain per unit mass, s⁻² (force gain m·kx).
+    /// Position force gain k_x, N/m.
     pub kx: f64,
-    /// Velocity gain per unit mass, s⁻¹ (force gain m·kv).
+    /// Velocity force gain k_v, N·s/m.
     pub kv: f64,
     /// Attitude gain k_R, N·m/rad.
     pub k_r: f64,
@@ -242,13 +243,13 @@ pub struct Control {
 /// Lee, Leok & McClamroch (2010) geometric tracking control on SE(3), with the desired
 /// attitude's rates in closed form from the flat outputs (module docs).
 ///
-/// `A = −m kx e_x − m kv e_v − m g e₃ + m ẍ_d`, `f = −A·Re₃`, `b₃c = −A/‖A‖`,
+/// `A = −kx e_x − kv e_v − m g e₃ + m ẍ_d`, `f = −A·Re₃`, `b₃c = −A/‖A‖`,
 /// `b₂c = b₃c × b₁d/‖b₃c × b₁d‖`, `b₁c = b₂c × b₃c`, and
 /// `M = −k_R e_R − k_Ω e_Ω + Ω × JΩ − J (Ω̂ RᵀR_c Ω_c − RᵀR_c Ω̇_c)`.
 /// Returns `None` when the thrust direction or the heading is undefined (‖A‖ = 0 or b₃c ∥ b₁d).
 pub fn geometric_control(p: &QuadrotorParams, body: &RigidBody, d: &Desired, b1d: &Vector3<f64>) -> Option<Control> {
     let m = p.mass;
-    let (kx, kv) = (m * p.kx, m * p.kv);
+    let (kx, kv) = (p.kx, p.kv);
     let j = p.j();
     let e_x = body.x - d.x;
     let e_v = body.v - d.v;
@@ -728,8 +729,8 @@ mod tests {
             mass: 4.34,
             inertia: [0.0820, 0.0845, 0.1377],
             arm: 0.315,
-            kx: 16.0,
-            kv: 5.6,
+            kx: 16.0 * 4.34,
+            kv: 5.6 * 4.34,
             k_r: 8.81,
             k_omega: 2.54,
             yaw: 0.0,
