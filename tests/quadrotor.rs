@@ -150,7 +150,7 @@ fn an_unflyable_program_is_e0513() {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/paper/double_integrator.stl")).unwrap();
     let fe = ergc::pipeline::front_end(0, &text, &CheckOptions::default());
     let (planar, _) = compile(&fe.mission.unwrap()).unwrap();
-    let e = simulate(&planar, &params, &QuadrotorOptions::default()).err().expect("not flyable");
+    let e = simulate(&planar, &params, &QuadrotorOptions::default()).expect_err("not flyable");
     assert_eq!(e, ergc::sim::quadrotor::QuadrotorError::ReferenceShape { n: 4, m: 2, p: 2 });
     let d = ergc::diagnostics::messages::quadrotor_error(&e, ergc::span::Span::new(0, 0, 1));
     assert_eq!(d.code, ergc::diagnostics::Code::E0513);

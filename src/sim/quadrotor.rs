@@ -829,7 +829,7 @@ mod tests {
         }
         // history[0], [1], [2] at t = 1.49, 1.495, 1.5 s.
         let delta = 500.0 * h;
-        let omega_fd = vee(&(history[1].r_d.transpose() * (&history[2].r_d - &history[0].r_d))) / (2.0 * delta);
+        let omega_fd = vee(&(history[1].r_d.transpose() * (history[2].r_d - history[0].r_d))) / (2.0 * delta);
         let omega_dot_fd = (history[2].omega_d - history[0].omega_d) / (2.0 * delta);
         let c = &history[1];
         assert!((omega_fd - c.omega_d).norm() < 1e-4 * (1.0 + c.omega_d.norm()), "{omega_fd} vs {}", c.omega_d);
