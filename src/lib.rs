@@ -4,8 +4,10 @@
 pub mod check;
 pub mod compile;
 pub mod diagnostics;
+pub mod fmt;
 pub mod geometry;
 pub mod linalg;
+pub mod lsp;
 pub mod monitor;
 pub mod pipeline;
 pub mod report;

@@ -1,5 +1,6 @@
 //! Argument parsing and the commands. Exit status: 0 clean (warnings allowed), 1 errors in the
-//! input, 2 usage errors, 3 a run that completed but is unsafe or violates its spec.
+//! input, 2 usage errors, 3 a run that completed but is unsafe or violates its spec (and, for
+//! `ergc monitor`, a trace that violates the spec).
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -7,6 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+mod editor;
 mod output;
 mod run;
 
@@ -93,6 +95,17 @@ enum Command {
         #[arg(long)]
         signal: bool,
     },
+    /// Rewrite mission files in the canonical layout (comments kept), or check that they are.
+    Fmt {
+        /// The files to rewrite in place (`-`: standard input to standard output).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Write nothing; print a diff for each file that is not formatted and exit with 1.
+        #[arg(long)]
+        check: bool,
+    },
+    /// Run the language server (LSP over standard input and output) for editors.
+    Lsp,
     /// Print the long explanation of a diagnostic code.
     Explain {
         /// A code such as E0301.
@@ -222,6 +235,8 @@ pub fn run() -> ExitCode {
             run::simulate(&mut session, &file, run::SimulateArgs { out, force, no_write, json: format == Format::Json }, &params)
         }
         Command::Monitor { file, trace, format, signal } => run::monitor(&mut session, &file, &trace, format == Format::Json, signal),
+        Command::Fmt { files, check } => editor::fmt(&mut session, &files, check),
+        Command::Lsp => editor::lsp(),
         Command::Explain { code } => match code.parse::<Code>() {
             Ok(c) => {
                 print!("{}", c.explanation());
