@@ -143,8 +143,9 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
                 }),
             };
             let arm = positive(n, &mut entries, "arm", 0.315, problems);
-            let kx = positive(n, &mut entries, "kx", 16.0, problems);
-            let kv = positive(n, &mut entries, "kv", 5.6, problems);
+            // Lee 2010's force gains: k_x = 16 m (N/m), k_v = 5.6 m (N·s/m).
+            let kx = positive(n, &mut entries, "kx", 16.0 * mass, problems);
+            let kv = positive(n, &mut entries, "kv", 5.6 * mass, problems);
             let k_r = positive(n, &mut entries, "kR", 8.81, problems);
             let k_omega = positive(n, &mut entries, "kOmega", 2.54, problems);
             let kp = entries.get("kp").and_then(|e| n.number(&e.value, problems)).unwrap_or(-6.0);

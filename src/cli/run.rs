@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use ergc::compile::{compile as compile_mission, Program};
 use ergc::diagnostics::Diagnostic;
-use ergc::report::{self, Timing};
+use ergc::report::{self, vehicle, Timing};
+use ergc::sim::quadrotor::{self, QuadrotorOptions, QuadrotorParams};
 
 use super::output::{default_dir, OutputSet};
 use super::{Emit, Session};
@@ -101,7 +102,26 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     };
     let compile_ms = start.elapsed().as_secs_f64() * 1e3;
     let sim_start = Instant::now();
-    let trace = ergc::sim::erg::simulate(&program);
+    // A quadrotor flies a rigid body on the ERG loop of its reference model.
+    let quadrotor = mission.plant.as_ref().and_then(|p| Some((QuadrotorParams::from_plant(&p.kind)?, p.span)));
+    let run = match &quadrotor {
+        Some((params, span)) => match quadrotor::simulate(&program, params, &QuadrotorOptions::default()) {
+            Ok(run) => Some(run),
+            Err(e) => {
+                session.emit(&[ergc::diagnostics::messages::quadrotor_error(&e, *span)]);
+                return ExitCode::from(1);
+            }
+        },
+        None => None,
+    };
+    let erg_trace;
+    let trace = match &run {
+        Some(run) => &run.trace,
+        None => {
+            erg_trace = ergc::sim::erg::simulate(&program);
+            &erg_trace
+        }
+    };
     let simulate_ms = sim_start.elapsed().as_secs_f64() * 1e3;
     let report_start = Instant::now();
     let source = session.files.text(file_id).to_string();
@@ -111,7 +131,13 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         report_ms: 0.0,
         steps_per_second: (trace.len().saturating_sub(1)) as f64 / (simulate_ms / 1e3).max(1e-12),
     };
-    let mut rep = match report::report(&mission, &source, &program, &trace, "erg", timing.clone()) {
+    let built = match (&run, &quadrotor) {
+        (Some(run), Some((params, _))) => {
+            vehicle::quadrotor_report(&mission, &source, &program, params, run, timing.clone()).map(|(r, v)| (r, Some(v)))
+        }
+        _ => report::report(&mission, &source, &program, trace, "erg", timing.clone()).map(|r| (r, None)),
+    };
+    let (mut rep, vehicle) = match built {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: the trace could not be monitored: {e:?}");
@@ -120,24 +146,38 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     };
     timing.report_ms = report_start.elapsed().as_secs_f64() * 1e3;
     rep.timing = timing;
+    let report_json = || match &vehicle {
+        Some(v) => serde_json::to_string_pretty(&vehicle::QuadrotorReport { report: &rep, vehicle: v }),
+        None => serde_json::to_string_pretty(&rep),
+    };
     if !args.no_write {
         let dir = args.out.unwrap_or_else(|| default_dir(&mission.name));
         let visits: Vec<f64> = rep.agent.conjuncts.iter().filter_map(|c| c.first_time).collect();
         let mut set = OutputSet::new(dir);
-        set.add("trace.csv", report::csv::trace_csv(&program, &trace));
-        match serde_json::to_string_pretty(&rep) {
+        set.add("trace.csv", report::csv::trace_csv(&program, trace));
+        match report_json() {
             Ok(j) => set.add("report.json", j + "\n"),
             Err(e) => {
                 eprintln!("error: cannot serialise the report: {e}");
                 return ExitCode::from(1);
             }
         }
-        match report::plot::run_plots(&mission, &program, &trace, &visits) {
+        match report::plot::run_plots(&mission, &program, trace, &visits) {
             Ok((traj, dsm)) => {
                 set.add("trajectory.svg", traj);
                 set.add("dsm.svg", dsm);
             }
             Err(e) => eprintln!("warning: plots not drawn: {e}"),
+        }
+        if let Some(run) = &run {
+            set.add("vehicle.csv", vehicle::vehicle_csv(run));
+            match vehicle::projections_svg(&mission, &program, run).and_then(|p| Ok((p, vehicle::vehicle_svg(&program, run)?))) {
+                Ok((projections, over_time)) => {
+                    set.add("trajectory_3d.svg", projections);
+                    set.add("vehicle.svg", over_time);
+                }
+                Err(e) => eprintln!("warning: vehicle plots not drawn: {e}"),
+            }
         }
         match set.write(args.force) {
             Ok(paths) => {
@@ -152,7 +192,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         }
     }
     if args.json {
-        match serde_json::to_string_pretty(&rep) {
+        match report_json() {
             Ok(j) => println!("{j}"),
             Err(e) => {
                 eprintln!("error: cannot serialise the report: {e}");
@@ -161,6 +201,9 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         }
     } else {
         print!("{}", rep.text());
+        if let Some(v) = &vehicle {
+            print!("{}", v.text());
+        }
     }
     if rep.verdict.safe && rep.verdict.satisfied {
         ExitCode::SUCCESS

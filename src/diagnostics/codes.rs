@@ -96,6 +96,7 @@ codes! {
     E0505 => "collision",
     E0506 => "governor inside an obstacle",
     E0507 => "agent input above its bound",
+    E0513 => "quadrotor cannot be flown",
     E0601 => "trace has no samples",
     E0602 => "trace has no time column",
     E0603 => "trace lacks a signal",

@@ -228,6 +228,22 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
     d.secondary(spec, "in this mission spec").note(tail)
 }
 
+/// E0513: a compiled quadrotor program that the rigid-body simulator cannot fly, labelled at the
+/// `plant` item (`span`).
+pub fn quadrotor_error(e: &crate::sim::quadrotor::QuadrotorError, span: crate::span::Span) -> Diagnostic {
+    use crate::sim::quadrotor::QuadrotorError::*;
+    let d = Diagnostic::error(Code::E0513, "the quadrotor cannot be flown");
+    match e {
+        ReferenceShape { n, m, p } => d
+            .primary(span, "this plant")
+            .note(format!("its reference model has n = {n}, m = {m}, p = {p}; a quadrotor needs the 3-D double integrator (6, 3, 3)")),
+        Parameter { name, value } => d.primary(span, "this plant").note(format!("`{name}` = {value} must be finite and > 0")),
+        Linalg(reason) => {
+            d.primary(span, "this plant").note(format!("the reference model could not be discretised at the vehicle sub-step: {reason}"))
+        }
+    }
+}
+
 impl From<&crate::compile::CompileError> for Diagnostic {
     fn from(e: &crate::compile::CompileError) -> Self {
         use crate::compile::CompileError::*;

@@ -5,6 +5,7 @@
 
 pub mod csv;
 pub mod plot;
+pub mod vehicle;
 
 use serde::Serialize;
 
@@ -359,6 +360,22 @@ pub fn report(
     controller: &str,
     timing: Timing,
 ) -> Result<Report, monitor::EvalError> {
+    report_with_fine_clearance(mission, source, program, trace, controller, timing, fine_clearance(program, trace))
+}
+
+/// [`report`] with the clearance between samples given by the caller: a quadrotor run checks its
+/// rigid body at every vehicle sub-step itself (the recorded `x` is its reference model's, which
+/// [`fine_clearance`] would re-integrate instead). A negative `continuous_clearance` makes the run
+/// unsafe, as in [`report`].
+pub fn report_with_fine_clearance(
+    mission: &Mission,
+    source: &str,
+    program: &Program,
+    trace: &Trace,
+    controller: &str,
+    timing: Timing,
+    continuous_clearance: Option<FineClearance>,
+) -> Result<Report, monitor::EvalError> {
     let agent = spec_result(mission, source, &trace.t, &trace.y)?;
     let has_governor = !trace.g.is_empty() && trace.g[0].len() == trace.t.len();
     let governor = if has_governor { Some(spec_result(mission, source, &trace.t, &trace.g)?) } else { None };
@@ -381,7 +398,6 @@ pub fn report(
     // simulator's placeholder is not a margin worth reporting.
     let dsm_bounded = !program.obstacles.is_empty() || program.plant.u_max.is_some();
     let dsm = (has_governor && dsm_bounded).then(|| minimum(&trace.dsm, &trace.t));
-    let continuous_clearance = fine_clearance(program, trace);
     let governor_clearance = (has_governor && !program.obstacles.is_empty()).then(|| minimum(&trace.governor_clearance, &trace.t));
     let mut slack = SlackSummary { max: 0.0, at: 0.0, samples: 0 };
     for (s, t) in trace.slack.iter().zip(&trace.t) {
