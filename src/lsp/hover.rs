@@ -133,9 +133,18 @@ pub fn decl_hover(file: &SourceFile, decl: &Decl, mission: Option<&Mission>, pro
     s.trim_end().to_string()
 }
 
-/// Hover text for a formula: its canonical text, its kind and, for a compiled task, its barrier.
+/// The longest formula text a hover shows (a 200,000-conjunct spec is cut).
+const MAX_FORMULA_CHARS: usize = 400;
+
+/// Hover text for a formula: its canonical text (at most [`MAX_FORMULA_CHARS`] characters), its
+/// kind and, for a compiled task, its barrier.
 pub fn formula_hover(formula: &Formula, mission: Option<&Mission>, program: Option<&Program>) -> String {
-    let mut s = format!("```ergc\n{}\n```\n", print::print_formula(formula));
+    let mut text = print::print_formula(formula);
+    if let Some((cut, _)) = text.char_indices().nth(MAX_FORMULA_CHARS) {
+        text.truncate(cut);
+        text.push_str(" …");
+    }
+    let mut s = format!("```ergc\n{text}\n```\n");
     let span = formula.unparen().span();
     match kind_of(mission, span) {
         Some(kind) => s.push_str(kind_text(kind)),
@@ -188,6 +197,26 @@ pub fn hover(file: &SourceFile, offset: u32, mission: Option<&Mission>, program:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn names_show_their_declaration_and_checked_value() {
+        let src = "plant double_integrator { dim = 2, kp = -6, kd = -4, start = (0, 0) }\nparam r = 0.25 * 2\nobstacle rock = box((1, 1), (2, 3))\nregion goal = circle((4, 4), r)\nlet stay = G[0, 10] x < 5\nspec F[0, 10] in(goal) & stay & G[0, 10] in(gaol)\n";
+        let ast = crate::syntax::parse(0, src).unwrap();
+        let at = |needle: &str, mission: Option<&Mission>| hover(&ast, src.find(needle).unwrap() as u32 + 1, mission, None).unwrap().0;
+        // The file does not check (`gaol`): declarations only.
+        assert_eq!(at("r)", None), "```ergc\nparam r = 0.25 * 2\n```\n(value unknown: the file does not check)");
+        assert_eq!(at("gaol", None), "`gaol` is not declared in this file");
+        let fixed = src.replace("gaol", "goal");
+        let ast = crate::syntax::parse(0, &fixed).unwrap();
+        let checked = crate::check::check(&ast, &crate::check::CheckOptions::default());
+        let mission = checked.mission.as_ref().expect("the fixed file checks");
+        let at = |needle: &str| hover(&ast, fixed.find(needle).unwrap() as u32 + 1, Some(mission), None).unwrap().0;
+        assert!(at("r)").ends_with("param `r` = 0.5"), "{}", at("r)"));
+        assert!(at("rock").ends_with("obstacle `rock`: box (2-D) from (1, 1) to (2, 3), size 1 × 2"), "{}", at("rock"));
+        assert!(at("x <").ends_with("`x`: component 1 of the plant's output y = Cx (2-D)"), "{}", at("x <"));
+        assert!(at("stay &").contains("**task**"), "{}", at("stay &"));
+        assert!(at("F[0, 10]").contains("**task**"), "{}", at("F[0, 10]"));
+    }
 
     #[test]
     fn numbers_are_short() {
