@@ -15,7 +15,7 @@ use super::{Emit, Session};
 const EXIT_RUN_FAILED: u8 = 3;
 
 /// Front end + compile, printing diagnostics; `None` on any error.
-fn compiled(session: &mut Session, file: &Path, params: &[(String, f64)]) -> Option<(ergc::check::Mission, Program, u32)> {
+pub(crate) fn compiled(session: &mut Session, file: &Path, params: &[(String, f64)]) -> Option<(ergc::check::Mission, Program, u32)> {
     let (fe, file_id) = session.front_end(file, params)?;
     let mission = fe.mission?;
     match compile_mission(&mission) {
@@ -244,17 +244,7 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
         }
         println!("{out}");
     } else {
-        println!("{}: {} (robustness {})", file.display(), if ev.satisfied { "satisfied" } else { "violated" }, fmt_inf(ev.robustness));
-        for c in &ev.conjuncts {
-            let when = c.witness_time.map(|t| format!(", first at {t} s")).unwrap_or_default();
-            println!(
-                "  {:<40} {:>12}  {}{}",
-                source.get(c.span.range()).unwrap_or(""),
-                fmt_inf(c.robustness),
-                if c.satisfied { "ok" } else { "VIOLATED" },
-                when
-            );
-        }
+        print!("{}", ev.summary(&file.display().to_string(), &source));
         if let Some(s) = ev.signals.first() {
             println!("t,robustness,satisfied");
             for ((t, r), b) in columns.times.iter().zip(&s.robustness).zip(&s.satisfied) {
@@ -262,7 +252,12 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
             }
         }
     }
-    ExitCode::SUCCESS
+    // Like a test runner: a violated spec is a result, not an input error, but scripts need it.
+    if ev.satisfied {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_RUN_FAILED)
+    }
 }
 
 fn inf_json(v: f64) -> serde_json::Value {
