@@ -1,0 +1,425 @@
+//! The ergc side of `bench/run.sh` (not a user command): times ergc's library on the same work
+//! the Python tools get, and prints one JSON object per call on standard output.
+//!
+//! ```text
+//! bench_ergc traces DIR                 write the monitor traces (CSV) the tools all read
+//! bench_ergc monitor SPEC CSV REPS      library evaluation at t_0 (CSV parsed once, untimed)
+//! bench_ergc simulate SPEC REPS         whole ERG-CBF runs (every control step recorded)
+//! bench_ergc filter-problem SPEC        the point-mass safety-filter problem as JSON
+//! bench_ergc filter SPEC STEPS REPS     that filter with ergc's exact QP: rollouts and single calls
+//! bench_ergc scaling SPEC SVG           steps/s against obstacles, monitor time against length
+//! ```
+//!
+//! Method, for every timed quantity: one untimed warm-up call, then REPS timed calls; the median
+//! (and the minimum) of the REPS wall times is reported.
+
+use std::time::Instant;
+
+use ergc::check::typed::Mission;
+use ergc::check::CheckOptions;
+use ergc::compile::{compile, Program};
+use ergc::geometry::Shape;
+use ergc::monitor::{evaluate_nodes, parse_trace, TraceView, Workspace};
+use ergc::sim::qp::{ExactSolver, QpProblem, QpSolution, QpSolver};
+use plotters::prelude::*;
+use serde_json::json;
+
+/// Sample counts of the monitor traces.
+const SIZES: [usize; 3] = [8_001, 80_001, 800_001];
+/// Sampling period of the monitor traces (s).
+const DT: f64 = 0.01;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let arg = |i: usize| args.get(i).map(String::as_str).unwrap_or_else(|| usage());
+    let number = |i: usize| arg(i).parse::<usize>().unwrap_or_else(|_| usage());
+    let out = match arg(0) {
+        "traces" => traces(arg(1)),
+        "monitor" => monitor(arg(1), arg(2), number(3)),
+        "simulate" => simulate(arg(1), number(2)),
+        "filter-problem" => FilterProblem::from_program(&program(arg(1))).to_json(),
+        "filter" => filter(arg(1), number(2), number(3)),
+        "scaling" => scaling(arg(1), arg(2)),
+        _ => usage(),
+    };
+    println!("{out}");
+}
+
+fn usage() -> ! {
+    eprintln!("usage: bench_ergc traces DIR | monitor SPEC CSV REPS | simulate SPEC REPS | filter-problem SPEC | filter SPEC STEPS REPS | scaling SPEC SVG");
+    std::process::exit(2)
+}
+
+fn fail(what: &str) -> ! {
+    eprintln!("bench_ergc: {what}");
+    std::process::exit(1)
+}
+
+/// Median and minimum of `reps` timed calls of `f` after one warm-up call, in seconds.
+fn time(reps: usize, mut f: impl FnMut()) -> (f64, f64) {
+    f();
+    let mut times: Vec<f64> = (0..reps.max(1))
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    (times[times.len() / 2], times[0])
+}
+
+fn mission(path: &str) -> Mission {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| fail(&format!("{path}: {e}")));
+    mission_text(&text, path)
+}
+
+fn mission_text(text: &str, name: &str) -> Mission {
+    let fe = ergc::pipeline::front_end(0, text, &CheckOptions { name: name.into(), overrides: vec![] });
+    fe.mission.unwrap_or_else(|| fail(&format!("{name} does not check")))
+}
+
+fn program(path: &str) -> Program {
+    program_of(&mission(path))
+}
+
+fn program_of(m: &Mission) -> Program {
+    compile(m).unwrap_or_else(|_| fail("the mission does not compile")).0
+}
+
+// ---------------------------------------------------------------------------------------------
+// Monitor
+
+/// The signals of the monitor traces: `sin(0.37·t + phase) − 0.2` (as `benches/monitor.rs`).
+fn signal(n: usize, phase: f64) -> Vec<f64> {
+    (0..n).map(|k| (0.37 * k as f64 * DT + phase).sin() - 0.2).collect()
+}
+
+/// Writes `reach_avoid_N.csv` (columns r1, r2, r3) and `nested_N.csv` (column a) for every size;
+/// numbers in Rust's shortest round-trip form, so every tool reads the same doubles.
+fn traces(dir: &str) -> String {
+    std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(&format!("{dir}: {e}")));
+    let mut written = vec![];
+    for n in SIZES {
+        for (name, columns) in [
+            ("reach_avoid", vec![("r1", signal(n, 0.0)), ("r2", signal(n, 1.0)), ("r3", signal(n, 2.0))]),
+            ("nested", vec![("a", signal(n, 0.5))]),
+        ] {
+            let mut text = String::from("time");
+            for (c, _) in &columns {
+                text.push(',');
+                text.push_str(c);
+            }
+            text.push('\n');
+            for k in 0..n {
+                text.push_str(&format!("{}", k as f64 * DT));
+                for (_, v) in &columns {
+                    text.push_str(&format!(",{}", v[k]));
+                }
+                text.push('\n');
+            }
+            let path = format!("{dir}/{name}_{n}.csv");
+            std::fs::write(&path, text).unwrap_or_else(|e| fail(&format!("{path}: {e}")));
+            written.push(path);
+        }
+    }
+    json!({ "written": written }).to_string()
+}
+
+/// Library evaluation of SPEC's formula at t_0 on a parsed CSV: `evaluate_nodes` with a reused
+/// workspace (what `ergc monitor` does after reading the file).
+fn monitor(spec: &str, csv: &str, reps: usize) -> String {
+    let m = mission(spec);
+    let text = std::fs::read_to_string(csv).unwrap_or_else(|e| fail(&format!("{csv}: {e}")));
+    let wanted: Vec<(&str, &[&str])> = m.signals.iter().map(|s| (s.name.as_str(), &[][..])).collect();
+    let trace = parse_trace(&text, &wanted).unwrap_or_else(|e| fail(&format!("{csv}: {e:?}")));
+    let slices = trace.column_slices();
+    let view = TraceView { times: &trace.times, columns: &slices, position: None };
+    let mut ws = Workspace::new();
+    let mut value = f64::NAN;
+    let (median, min) = time(reps, || {
+        evaluate_nodes(&m.formulas, &m.regions, view, m.spec, &[], &mut ws).unwrap_or_else(|e| fail(&format!("{e:?}")));
+        value = ws.value(m.spec, 0).map_or(f64::NAN, |v| v.robustness);
+    });
+    let start = Instant::now();
+    let parsed = parse_trace(&text, &wanted).map(|t| t.len()).unwrap_or(0);
+    let parse_s = start.elapsed().as_secs_f64();
+    json!({ "value": value, "median_s": median, "min_s": min, "samples": parsed, "parse_s": parse_s }).to_string()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Control loop
+
+/// Whole runs of SPEC's ERG-CBF loop: median time per run and per control step.
+fn simulate(spec: &str, reps: usize) -> String {
+    let p = program(spec);
+    let mut summary = (0, 0.0, 0.0);
+    let (median, min) = time(reps, || {
+        let trace = ergc::sim::erg::simulate(std::hint::black_box(&p));
+        let last = trace.len() - 1;
+        summary = (trace.len(), trace.g[0][last], trace.g[1][last]);
+    });
+    let steps = p.simulate.steps as f64;
+    json!({
+        "samples": summary.0, "final_g": [summary.1, summary.2],
+        "median_s": median, "min_s": min, "per_step_s": median / steps, "steps_per_s": steps / median,
+    })
+    .to_string()
+}
+
+/// A plain CBF safety filter on a point mass `ẋ = u` with the mission's obstacles (discs):
+///
+/// ```text
+/// u*(x) = argmin ½‖u − u_nom(x)‖²  s.t.  ∇h_j(x)ᵀu ≥ −α h_j(x) (every obstacle j),  |u_i| ≤ u_max
+/// u_nom(x) = k (goal − x),  h_j(x) = ‖x − c_j‖ − r_j,  x_{k+1} = x_k + dt · u*(x_k)
+/// ```
+///
+/// with α and u_max from the mission's governor, dt from its `simulate`, goal the centre of the
+/// first task's region and k = 1. Every tool of `bench/run.sh` solves exactly this.
+struct FilterProblem {
+    centers: Vec<[f64; 2]>,
+    radii: Vec<f64>,
+    alpha: f64,
+    u_max: f64,
+    gain: f64,
+    goal: [f64; 2],
+    x0: [f64; 2],
+    dt: f64,
+}
+
+impl FilterProblem {
+    fn from_program(p: &Program) -> FilterProblem {
+        let mut centers = vec![];
+        let mut radii = vec![];
+        for ob in &p.obstacles {
+            match &ob.shape {
+                Shape::Ball { center, radius } if center.len() == 2 => {
+                    centers.push([center[0], center[1]]);
+                    radii.push(radius + ob.inflation);
+                }
+                _ => fail("the point-mass filter takes planar discs only"),
+            }
+        }
+        let goal = match p.tasks.first().map(|t| serde_json::to_value(&t.h).unwrap_or_default()) {
+            Some(h) => find_center(&h).unwrap_or_else(|| fail("no goal centre in the first task")),
+            None => fail("the mission has no task"),
+        };
+        FilterProblem {
+            centers,
+            radii,
+            alpha: p.governor.alpha,
+            u_max: p.governor.u_max,
+            gain: 1.0,
+            goal,
+            x0: [p.plant.g0[0], p.plant.g0[1]],
+            dt: p.simulate.dt,
+        }
+    }
+
+    fn to_json(&self) -> String {
+        json!({
+            "centers": self.centers, "radii": self.radii, "alpha": self.alpha, "u_max": self.u_max,
+            "gain": self.gain, "goal": self.goal, "x0": self.x0, "dt": self.dt,
+        })
+        .to_string()
+    }
+
+    /// Writes the QP at `x` into `qp` in place (H = I stays, rows rebuilt).
+    fn build(&self, x: [f64; 2], qp: &mut QpProblem) {
+        for i in 0..2 {
+            qp.q[i] = -self.gain * (self.goal[i] - x[i]);
+        }
+        qp.clear_rows();
+        for (c, r) in self.centers.iter().zip(&self.radii) {
+            let (dx, dy) = (x[0] - c[0], x[1] - c[1]);
+            let norm = (dx * dx + dy * dy).sqrt();
+            let h = norm - r;
+            qp.push_row(&[dx / norm, dy / norm], -self.alpha * h);
+        }
+    }
+}
+
+/// The first `"center"` array of two numbers in a serialised predicate.
+fn find_center(v: &serde_json::Value) -> Option<[f64; 2]> {
+    match v {
+        serde_json::Value::Object(map) => {
+            if let Some(serde_json::Value::Array(c)) = map.get("center") {
+                if let (Some(a), Some(b)) = (c.first().and_then(|x| x.as_f64()), c.get(1).and_then(|x| x.as_f64())) {
+                    return Some([a, b]);
+                }
+            }
+            map.values().find_map(find_center)
+        }
+        serde_json::Value::Array(items) => items.iter().find_map(find_center),
+        _ => None,
+    }
+}
+
+fn filter(spec: &str, steps: usize, reps: usize) -> String {
+    let f = FilterProblem::from_program(&program(spec));
+    let mut qp = QpProblem::with_capacity(2, f.centers.len());
+    qp.lo = vec![-f.u_max; 2];
+    qp.hi = vec![f.u_max; 2];
+    let mut solver = ExactSolver::with_capacity(2, f.centers.len());
+    let mut sol = QpSolution::with_capacity(2, f.centers.len());
+    let mut rollout = |qp: &mut QpProblem| {
+        let mut x = f.x0;
+        let mut failures = 0;
+        for _ in 0..steps {
+            f.build(x, qp);
+            if !solver.solve(qp, &mut sol).is_solved() {
+                failures += 1;
+            }
+            x[0] += f.dt * sol.z[0];
+            x[1] += f.dt * sol.z[1];
+        }
+        (x, failures)
+    };
+    let mut result = ([0.0; 2], 0);
+    let (median, min) = time(reps, || result = rollout(&mut qp));
+    // Single calls: build + solve at x0, repeated 10,000 times per timed call.
+    let calls = 10_000;
+    let mut u0 = [0.0; 2];
+    let (single, _) = time(reps, || {
+        for _ in 0..calls {
+            f.build(std::hint::black_box(f.x0), &mut qp);
+            solver.solve(&qp, &mut sol);
+        }
+        u0 = [sol.z[0], sol.z[1]];
+    });
+    json!({
+        "steps": steps, "final_x": result.0, "failures": result.1, "u0": u0,
+        "rollout_median_s": median, "rollout_min_s": min, "per_step_s": median / steps as f64,
+        "single_call_s": single / calls as f64,
+    })
+    .to_string()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scaling
+
+/// The paper mission with `total` obstacles: the wall's first circle only for `total` = 1, else
+/// the wall plus `total − 8` small discs on a grid above it, away from the agent's path (the
+/// same construction as `benches/simulate.rs`).
+fn with_obstacles(paper: &str, total: usize) -> String {
+    if total < 8 {
+        let mut kept = 0;
+        return paper
+            .lines()
+            .filter(|l| {
+                if l.starts_with("obstacle") {
+                    kept += 1;
+                    kept <= total
+                } else {
+                    true
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+    }
+    let mut text = paper.to_string();
+    for i in 0..total - 8 {
+        let (col, row) = (i % 40, i / 40);
+        text.push_str(&format!("\nobstacle extra{i} = circle(({:.3}, {:.3}), 0.05)", -3.0 + 0.3 * col as f64, 7.0 + 0.3 * row as f64));
+    }
+    text
+}
+
+/// Least-squares slope of log y against log x.
+fn exponent(points: &[(f64, f64)]) -> f64 {
+    let logs: Vec<(f64, f64)> = points.iter().map(|(x, y)| (x.ln(), y.ln())).collect();
+    let n = logs.len() as f64;
+    let (mx, my) = (logs.iter().map(|p| p.0).sum::<f64>() / n, logs.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxy: f64 = logs.iter().map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = logs.iter().map(|(x, _)| (x - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+fn scaling(spec: &str, svg: &str) -> String {
+    let paper = std::fs::read_to_string(spec).unwrap_or_else(|e| fail(&format!("{spec}: {e}")));
+    let mut obstacles = vec![];
+    for total in [1, 3, 8, 30, 100, 300, 1000] {
+        let p = program_of(&mission_text(&with_obstacles(&paper, total), "scaling"));
+        let reps = if total >= 300 { 3 } else { 7 };
+        let (median, _) = time(reps, || {
+            std::hint::black_box(ergc::sim::erg::simulate(&p));
+        });
+        obstacles.push((total as f64, p.simulate.steps as f64 / median));
+    }
+    let monitor_spec = "signal r1, r2, r3\nspec F[5, 30](r1 > 0) & F[30, 80](r2 > 0) & G[0, 80](r3 > 0)";
+    let nested_spec = "signal a\nspec G[0, 10] F[0, 2] (a > 0)";
+    let mut lengths = vec![];
+    for (label, text) in [("reach-avoid, every node at every sample", monitor_spec), ("G[0,10] F[0,2], every node at every sample", nested_spec)] {
+        let m = mission_text(text, "scaling");
+        let all: Vec<usize> = (0..m.formulas.nodes.len()).collect();
+        let mut points = vec![];
+        for n in [1_001, 3_001, 10_001, 30_001, 100_001, 300_001, 1_000_001] {
+            let columns: Vec<Vec<f64>> = (0..m.signals.len()).map(|i| signal(n, i as f64)).collect();
+            let slices: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+            let times: Vec<f64> = (0..n).map(|k| k as f64 * DT).collect();
+            let view = TraceView { times: &times, columns: &slices, position: None };
+            let mut ws = Workspace::new();
+            let reps = if n >= 300_000 { 5 } else { 11 };
+            let (median, _) = time(reps, || {
+                evaluate_nodes(&m.formulas, &m.regions, view, m.spec, &all, &mut ws).unwrap_or_else(|e| fail(&format!("{e:?}")));
+            });
+            points.push((n as f64, median));
+        }
+        lengths.push((label, points));
+    }
+    let obstacle_exponent = exponent(&obstacles);
+    let length_exponents: Vec<f64> = lengths.iter().map(|(_, p)| exponent(p)).collect();
+    if let Err(e) = plot(svg, &obstacles, obstacle_exponent, &lengths, &length_exponents) {
+        fail(&format!("{svg}: {e}"));
+    }
+    json!({
+        "obstacles": obstacles, "obstacle_exponent": obstacle_exponent,
+        "monitor": lengths.iter().map(|(l, p)| json!({ "label": l, "points": p })).collect::<Vec<_>>(),
+        "monitor_exponents": length_exponents,
+    })
+    .to_string()
+}
+
+type Series<'a> = [(&'a str, Vec<(f64, f64)>)];
+
+fn plot(path: &str, obstacles: &[(f64, f64)], obstacle_exponent: f64, lengths: &Series, exps: &[f64]) -> Result<(), Box<dyn std::error::Error>> {
+    let root = SVGBackend::new(path, (1100, 450)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (left, right) = root.split_horizontally(550);
+    let range = |v: &mut dyn Iterator<Item = f64>| {
+        let (lo, hi) = v.fold((f64::INFINITY, 0.0f64), |(lo, hi), y| (lo.min(y), hi.max(y)));
+        (lo / 1.5)..(hi * 1.5)
+    };
+    let (ylo, yhi) = {
+        let r = range(&mut obstacles.iter().map(|p| p.1));
+        (r.start, r.end)
+    };
+    let mut chart = ChartBuilder::on(&left)
+        .caption(format!("ERG-CBF paper run: steps/s vs obstacles (exponent {obstacle_exponent:.2})"), ("sans-serif", 16))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d((0.7f64..1500.0).log_scale(), (ylo..yhi).log_scale())?;
+    chart.configure_mesh().x_desc("obstacles").y_desc("control steps / s").draw()?;
+    chart.draw_series(LineSeries::new(obstacles.iter().copied(), &BLUE))?;
+    chart.draw_series(obstacles.iter().map(|&p| Circle::new(p, 3, BLUE.filled())))?;
+    let r = range(&mut lengths.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)));
+    let mut chart = ChartBuilder::on(&right)
+        .caption("monitor: time vs trace length", ("sans-serif", 16))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d((500.0f64..2_000_000.0).log_scale(), r.log_scale())?;
+    chart.configure_mesh().x_desc("samples").y_desc("seconds (median)").draw()?;
+    for (i, ((label, points), e)) in lengths.iter().zip(exps).enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(points.iter().copied(), color))?
+            .label(format!("{label} (exponent {e:.2})"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color));
+        chart.draw_series(points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+    }
+    chart.configure_series_labels().background_style(WHITE).border_style(BLACK).position(SeriesLabelPosition::UpperLeft).draw()?;
+    root.present()?;
+    Ok(())
+}
