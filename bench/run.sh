@@ -41,7 +41,8 @@ fi
 # One requirement at a time, so that one tool that fails to install leaves the others measured.
 : >bench/out/pip.log
 grep -v '^\s*#' bench/requirements.txt | grep -v '^\s*$' | while read -r req; do
-    if ! bench/.venv/bin/pip install -q "$req" >>bench/out/pip.log 2>&1; then
+    # shellcheck disable=SC2086 # a line may name several packages that go together
+    if ! bench/.venv/bin/pip install -q $req >>bench/out/pip.log 2>&1; then
         echo "bench: could not install $req (see bench/out/pip.log); its rows will say not installed" >&2
     fi
 done

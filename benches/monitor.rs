@@ -151,3 +151,40 @@ fn nested_all_signals(bencher: Bencher, n: usize) {
 fn nested_csv_end_to_end(bencher: Bencher, n: usize) {
     bench_csv(bencher, nested(n));
 }
+
+/// One formula per monitor operator, over two signals `x`, `y` (also the position of `in`) (windows of 2 s = 200 samples).
+const OPERATORS: [&str; 11] = [
+    "x > 0",
+    "x + 2 * y > 1",
+    "!(x > 0)",
+    "x > 0 & y > 0",
+    "x > 0 | y > 0",
+    "x > 0 -> y > 0",
+    "G[0, 2] (x > 0)",
+    "F[0, 2] (x > 0)",
+    "(x > 0) U[0, 2] (y > 0)",
+    "G[0, 200] (x > 0)",
+    "in(disc)",
+];
+
+/// Each operator's robustness signal at every one of 80,001 samples (its predicate leaves
+/// included; compare with the `x > 0` row to see the operator's own share). `G[0, 200]` has a
+/// window of 20,000 samples: its cost per sample is the same as `G[0, 2]`'s.
+#[divan::bench(args = OPERATORS)]
+fn operator_all_signals(bencher: Bencher, formula: &str) {
+    let text = format!("signal x, y\nregion disc = circle((0, 0), 0.5)\nspec {formula}");
+    let fe = ergc::pipeline::front_end(0, &text, &ergc::check::CheckOptions::default());
+    let mission = fe.mission.expect("operator bench spec checks");
+    let n = 80_001;
+    let times: Vec<f64> = (0..n).map(|k| k as f64 * DT).collect();
+    let columns = [signal(n, 0.0), signal(n, 1.0)];
+    let slices: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+    let position = mission.position.clone();
+    let view = TraceView { times: &times, columns: &slices, position: position.as_deref() };
+    let mut workspace = Workspace::new();
+    let root = mission.spec;
+    bencher.counter(divan::counter::ItemsCount::new(n)).bench_local(|| {
+        evaluate_nodes(&mission.formulas, &mission.regions, view, root, &[root], &mut workspace).unwrap();
+        black_box(workspace.value(root, n - 1))
+    });
+}

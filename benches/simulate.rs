@@ -48,3 +48,27 @@ fn obstacles(bencher: divan::Bencher, total: usize) {
     let p = program(&text);
     bencher.counter(divan::counter::ItemsCount::new(p.simulate.steps)).bench(|| ergc::sim::erg::simulate(divan::black_box(&p)));
 }
+
+/// One control step (`Simulator::step` + `advance`: barriers, DSM, QP, recording, exact
+/// integration) of the paper mission at sample `k`: 500 (t = 5 s, approaching the wall), 1300
+/// (in the gap, the slack and obstacle rows active), 5000 (between the goals). The simulator
+/// is advanced to sample k outside the timing, one input per timed step.
+#[divan::bench(args = [500, 1300, 5000], sample_count = 200, sample_size = 1)]
+fn one_step(bencher: divan::Bencher, k: usize) {
+    let p = program(&paper_text());
+    let dt = p.simulate.dt;
+    bencher
+        .with_inputs(|| {
+            let mut sim = ergc::sim::erg::Simulator::new(&p);
+            let mut trace = ergc::sim::trace::Trace::with_capacity(&p);
+            for i in 0..k {
+                let rec = sim.step(i as f64 * dt, &mut trace).expect("paper run is finite");
+                sim.advance(rec.dsm);
+            }
+            (sim, trace)
+        })
+        .bench_local_refs(|(sim, trace)| {
+            let rec = sim.step(k as f64 * dt, trace).expect("paper run is finite");
+            sim.advance(rec.dsm);
+        });
+}
