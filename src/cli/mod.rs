@@ -169,7 +169,13 @@ impl Session {
             return Err(problem(format!("{} bytes is over the {} MiB input limit", meta.len(), MAX_INPUT_BYTES >> 20)));
         }
         let bytes = std::fs::read(path).map_err(|e| problem(e.to_string()))?;
-        let id = self.files.add(path.display().to_string(), String::from_utf8_lossy(&bytes).into_owned());
+        // Valid UTF-8 (the common case) is checked by the fast validator and copied once; the
+        // lossy decoder, several times slower on a 50 MB trace, only runs on invalid input.
+        let text = match std::str::from_utf8(&bytes) {
+            Ok(text) => text.to_owned(),
+            Err(_) => String::from_utf8_lossy(&bytes).into_owned(),
+        };
+        let id = self.files.add(path.display().to_string(), text);
         Ok((id, bytes))
     }
 

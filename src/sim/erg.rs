@@ -292,7 +292,10 @@ impl<'a> Simulator<'a> {
         let status = self.solver.solve(&self.qp, &mut self.sol);
         let (slack, solved) = if status.is_solved() { (self.sol.z[p], true) } else { (0.0, false) };
         if !solved {
-            trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &format!("{status:?}"));
+            // The detail is kept from the first failure only: format it only then, so that a
+            // run of failing steps does not allocate a string per step.
+            let detail = if trace.find(EventKind::QpFailed).is_some() { String::new() } else { format!("{status:?}") };
+            trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &detail);
             self.sol.z.clear();
             self.sol.z.resize(nz, 0.0);
         }
