@@ -33,7 +33,17 @@ fn filter(x: [f64; 2]) -> QpProblem {
 fn governor() -> QpProblem {
     let (c, grad) = (0.05, [-0.6, 0.8]);
     let mut qp = QpProblem::with_capacity(3, 3);
-    qp.h = vec![1.0 - c * grad[0] * grad[0], -c * grad[0] * grad[1], 0.0, -c * grad[0] * grad[1], 1.0 - c * grad[1] * grad[1], 0.0, 0.0, 0.0, 2e3];
+    qp.h = vec![
+        1.0 - c * grad[0] * grad[0],
+        -c * grad[0] * grad[1],
+        0.0,
+        -c * grad[0] * grad[1],
+        1.0 - c * grad[1] * grad[1],
+        0.0,
+        0.0,
+        0.0,
+        2e3,
+    ];
     qp.q = vec![-c * 0.5 * grad[0], -c * 0.5 * grad[1], 0.0];
     qp.lo = vec![-3.0, -3.0, 0.0];
     qp.hi = vec![3.0, 3.0, f64::INFINITY];

@@ -226,8 +226,8 @@ impl FilterProblem {
 
     /// Writes the QP at `x` into `qp` in place (H = I stays, rows rebuilt).
     fn build(&self, x: [f64; 2], qp: &mut QpProblem) {
-        for i in 0..2 {
-            qp.q[i] = -self.gain * (self.goal[i] - x[i]);
+        for ((q, goal), xi) in qp.q.iter_mut().zip(self.goal).zip(x) {
+            *q = -self.gain * (goal - xi);
         }
         qp.clear_rows();
         for (c, r) in self.centers.iter().zip(&self.radii) {
@@ -349,7 +349,9 @@ fn scaling(spec: &str, svg: &str) -> String {
     let monitor_spec = "signal r1, r2, r3\nspec F[5, 30](r1 > 0) & F[30, 80](r2 > 0) & G[0, 80](r3 > 0)";
     let nested_spec = "signal a\nspec G[0, 10] F[0, 2] (a > 0)";
     let mut lengths = vec![];
-    for (label, text) in [("reach-avoid, every node at every sample", monitor_spec), ("G[0,10] F[0,2], every node at every sample", nested_spec)] {
+    for (label, text) in
+        [("reach-avoid, every node at every sample", monitor_spec), ("G[0,10] F[0,2], every node at every sample", nested_spec)]
+    {
         let m = mission_text(text, "scaling");
         let all: Vec<usize> = (0..m.formulas.nodes.len()).collect();
         let mut points = vec![];
@@ -382,7 +384,13 @@ fn scaling(spec: &str, svg: &str) -> String {
 
 type Series<'a> = [(&'a str, Vec<(f64, f64)>)];
 
-fn plot(path: &str, obstacles: &[(f64, f64)], obstacle_exponent: f64, lengths: &Series, exps: &[f64]) -> Result<(), Box<dyn std::error::Error>> {
+fn plot(
+    path: &str,
+    obstacles: &[(f64, f64)],
+    obstacle_exponent: f64,
+    lengths: &Series,
+    exps: &[f64],
+) -> Result<(), Box<dyn std::error::Error>> {
     let root = SVGBackend::new(path, (1100, 450)).into_drawing_area();
     root.fill(&WHITE)?;
     let (left, right) = root.split_horizontally(550);
