@@ -126,7 +126,10 @@ def robustness_rows():
             case["tools"]["ergc library"] = {"median_s": lib["median_s"], "value": lib["value"]}
 
             def cli():
-                out = subprocess.run([ERGC, "monitor", spec, "--trace", path, "--format", "json"], check=True, capture_output=True, text=True)
+                out = subprocess.run([ERGC, "monitor", spec, "--trace", path, "--format", "json"], capture_output=True, text=True)
+                # Exit 0: satisfied, 3: violated (these traces violate both formulas).
+                if out.returncode not in (0, 3):
+                    raise RuntimeError(f"ergc monitor exited {out.returncode}: {out.stderr}")
                 return json.loads(out.stdout)["robustness"]
 
             med, _, value = timed(max(REPS // 2, 3), cli)
