@@ -42,3 +42,34 @@ pub fn front_end_bytes(file: FileId, bytes: &[u8], options: &CheckOptions) -> Fr
         Err(e) => FrontEnd { ast: None, mission: None, diagnostics: vec![Diagnostic::from(&e)] },
     }
 }
+
+/// The outcome of [`front_end_and_compile`]: the front end, and the compiler's diagnostics when
+/// the file checked cleanly.
+#[derive(Debug)]
+pub struct Compiled {
+    /// Parse + check.
+    pub front_end: FrontEnd,
+    /// The compiled program, when the front end gave a mission and the compiler accepted it.
+    pub program: Option<crate::compile::Program>,
+    /// The compiler's errors and warnings as diagnostics (empty when it did not run).
+    pub compile_diagnostics: Vec<Diagnostic>,
+}
+
+/// Parse → check → compile on raw bytes: the path the fuzz target (`fuzz/`) drives and
+/// `tests/fuzz_corpus.rs` replays. Guarantees: returns on every input (no panic), and a file that
+/// is rejected carries at least one error diagnostic.
+pub fn front_end_and_compile(file: FileId, bytes: &[u8], options: &CheckOptions) -> Compiled {
+    let front_end = front_end_bytes(file, bytes, options);
+    let mut compile_diagnostics = Vec::new();
+    let mut program = None;
+    if let Some(mission) = &front_end.mission {
+        match crate::compile::compile(mission) {
+            Ok((p, warnings)) => {
+                compile_diagnostics.extend(warnings.iter().map(Diagnostic::from));
+                program = Some(p);
+            }
+            Err(errors) => compile_diagnostics.extend(errors.iter().map(Diagnostic::from)),
+        }
+    }
+    Compiled { front_end, program, compile_diagnostics }
+}

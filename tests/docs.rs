@@ -45,9 +45,10 @@ fn codes_mentioned_exist() {
 /// Every code the front end can report has a file under specs/errors/ that expects it.
 #[test]
 fn every_front_end_code_has_an_error_spec() {
-    // Not the front end's: E0105 (the CLI cannot read the file, tested in tests/cli.rs), the
+    // Not the front end's: E0105 and E0106 (the CLI cannot read the input or write the outputs,
+    // tested in tests/cli.rs and tests/reliability.rs), the
     // compiler's E0311, E0312, E0412 and W0311, and the run-time and trace ranges.
-    let elsewhere = ["E0105", "E0311", "E0312", "E0412", "W0311"];
+    let elsewhere = ["E0105", "E0106", "E0311", "E0312", "E0412", "W0311"];
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/errors");
     let mut expected = std::collections::BTreeSet::new();
     for entry in std::fs::read_dir(dir).unwrap() {
@@ -60,7 +61,7 @@ fn every_front_end_code_has_an_error_spec() {
     }
     for code in Code::ALL {
         let c = code.as_str();
-        if elsewhere.contains(&c) || c.starts_with("E05") || c.starts_with("E06") {
+        if elsewhere.contains(&c) || c.starts_with("E05") || c.starts_with("W05") || c.starts_with("E06") {
             continue;
         }
         assert!(expected.contains(c), "no spec under specs/errors/ expects {c}");

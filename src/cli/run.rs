@@ -146,7 +146,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
                 }
             }
             Err(e) => {
-                eprintln!("error: {e}");
+                session.emit(&[Diagnostic::error(ergc::diagnostics::Code::E0106, e)]);
                 return ExitCode::from(1);
             }
         }

@@ -44,6 +44,7 @@ codes! {
     E0103 => "nesting too deep",
     E0104 => "input is not UTF-8 text",
     E0105 => "input file cannot be used",
+    E0106 => "run outputs not written",
     E0201 => "unknown name",
     E0202 => "name defined twice",
     E0203 => "definition used before it exists, or cyclic",
@@ -102,6 +103,7 @@ codes! {
     W0201 => "unused region",
     W0301 => "non-concave predicate in a task",
     W0311 => "class-K gain too small for a funnel",
+    W0501 => "step too large for the discrete-time DSM guarantee",
 }
 
 impl Serialize for Code {

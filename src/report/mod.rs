@@ -16,7 +16,7 @@ use crate::sim::trace::{EventKind, Trace};
 use crate::span::Span;
 
 /// The schema version of `report.json` (`docs/schema/report.schema.json`).
-pub const REPORT_SCHEMA: u32 = 1;
+pub const REPORT_SCHEMA: u32 = 2;
 
 /// Writes a float as a JSON number when finite and as `"inf"`, `"-inf"` or `"nan"` otherwise, so
 /// no number silently becomes `null`.
@@ -253,6 +253,7 @@ pub fn event_code(kind: EventKind) -> Code {
         EventKind::Collision => Code::E0505,
         EventKind::GovernorInObstacle => Code::E0506,
         EventKind::InputBoundExceeded => Code::E0507,
+        EventKind::StepTooLarge => Code::W0501,
     }
 }
 
@@ -276,6 +277,10 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
         EventKind::InputBoundExceeded => {
             format!("agent input above its bound at {} samples (max |u| {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
         }
+        EventKind::StepTooLarge => format!(
+            "step too large for the discrete-time DSM guarantee at {} samples (dt·k_g·|u_g|·max_j (L_j + c_j)(r_j + a_j) up to {:.3} > 1 at t = {:.2} s)",
+            e.count, e.worst, e.worst_time
+        ),
     }
 }
 

@@ -80,6 +80,43 @@ pub struct Simulator<'a> {
     task_active: Vec<bool>,
     task_b: Vec<f64>,
     task_grad: Vec<f64>,
+    /// Per DSM term j (the obstacle term first when there are obstacles, then one per input
+    /// bound): `L_j + c_j` of the discrete-time step check (see [`step_ratio`]).
+    step_lipschitz: Vec<f64>,
+}
+
+/// The discrete-time step check (W0501): a sufficient condition for `Δ_k ≥ 0 ⇒ Δ_{k+1} ≥ 0`.
+///
+/// Every DSM term has the form `r_j(g)² − k_j V(x, g)` with `r_j ≥ 0` Lipschitz in g with constant
+/// `L_j` (1 for `max(d_s, 0)`, since signed distances are 1-Lipschitz; `‖row i of Mu‖₂` for
+/// `max(u_max − |ū_g,i|, 0)`), and `√(k_j V)` Lipschitz in g with constant
+/// `c_j = √k_j · σ`, `σ = √λ_max(Mxᵀ P Mx)`. Over a step with g held, V does not increase (the
+/// discretisation is exact and `V̇ = −eᵀQ_V e ≤ 0`); then g moves by
+/// `δ = dt·k_g·Δ_k·‖u_g‖₂`. Since `Δ_k ≤ (r_j − a_j)(r_j + a_j)` with `a_j = √(k_j V_k)`, the
+/// term stays non-negative whenever
+///
+/// ```text
+/// ρ_k = dt · k_g · ‖u_g,k‖₂ · max_j (L_j + c_j)(r_j + a_j)  ≤  1.
+/// ```
+///
+/// Returns `ρ_k` from `worst = max_j (L_j + c_j)(r_j + a_j)`. The bound is sufficient, not
+/// necessary: ρ > 1 does not mean Δ will go negative, only that the step no longer proves it won't.
+pub fn step_ratio(dt: f64, gain: f64, speed: f64, worst: f64) -> f64 {
+    dt * gain * speed * worst
+}
+
+/// `σ = √λ_max(Mxᵀ P Mx)`, the Lipschitz constant of `√V` in g (NaN if not computable).
+fn sqrt_v_lipschitz(pl: &crate::compile::PlantProgram) -> f64 {
+    use nalgebra::DMatrix;
+    let mx = DMatrix::from_row_slice(pl.mx.rows, pl.mx.cols, &pl.mx.data);
+    let pm = DMatrix::from_row_slice(pl.p_matrix.rows, pl.p_matrix.cols, &pl.p_matrix.data);
+    if mx.nrows() != pm.ncols() || pm.nrows() != pm.ncols() {
+        return f64::NAN;
+    }
+    let m = mx.transpose() * pm * &mx;
+    let sym = (&m + m.transpose()) * 0.5;
+    let top = sym.symmetric_eigen().eigenvalues.iter().fold(0.0_f64, |a, &b| a.max(b));
+    top.max(0.0).sqrt()
 }
 
 impl<'a> Simulator<'a> {
@@ -93,6 +130,18 @@ impl<'a> Simulator<'a> {
         qp.hi = vec![prog.governor.u_max; nz];
         qp.lo[p] = 0.0;
         qp.hi[p] = f64::INFINITY;
+        let sigma = sqrt_v_lipschitz(pl);
+        let mut step_lipschitz = Vec::new();
+        if !prog.obstacles.is_empty() {
+            step_lipschitz.push(1.0 + pl.kappa.max(0.0).sqrt() * sigma);
+        }
+        if pl.u_max.is_some() {
+            for (i, ik) in pl.input_kappa.iter().enumerate() {
+                let row = &pl.mu.data[i * pl.mu.cols..(i + 1) * pl.mu.cols];
+                let l = row.iter().map(|v| v * v).sum::<f64>().sqrt();
+                step_lipschitz.push(l + ik.max(0.0).sqrt() * sigma);
+            }
+        }
         Simulator {
             prog,
             solver: AnySolver::new(prog.governor.solver),
@@ -115,6 +164,7 @@ impl<'a> Simulator<'a> {
             task_active: vec![true; prog.tasks.len()],
             task_b: vec![0.0; prog.tasks.len()],
             task_grad: vec![0.0; prog.tasks.len() * p],
+            step_lipschitz,
         }
     }
 
@@ -290,7 +340,9 @@ impl<'a> Simulator<'a> {
             self.qp.push_row(&self.row, -gov.alpha * barrier - db_dt);
         }
         let status = self.solver.solve(&self.qp, &mut self.sol);
-        let (slack, solved) = if status.is_solved() { (self.sol.z[p], true) } else { (0.0, false) };
+        // Only a fully solved QP moves the governor: Clarabel's reduced-accuracy `AlmostSolved`
+        // is reported as a QP failure with that status (E0503) and g is held, like any failure.
+        let (slack, solved) = if status == QpStatus::Solved { (self.sol.z[p], true) } else { (0.0, false) };
         if !solved {
             trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &format!("{status:?}"));
             self.sol.z.clear();
@@ -298,6 +350,29 @@ impl<'a> Simulator<'a> {
         }
         if slack > 1e-9 {
             trace.event(EventKind::SlackUsed, t, slack, |a, b| a > b, "");
+        }
+        // The discrete-time step check (W0501), only where the governor moves (Δ > 0) and Δ has
+        // terms (the Δ = 1 of a free plant has none).
+        if solved && dsm > 0.0 && !self.step_lipschitz.is_empty() {
+            let speed = self.sol.z[..p].iter().map(|v| v * v).sum::<f64>().sqrt();
+            let mut worst = 0.0_f64;
+            let mut j = 0;
+            if !prog.obstacles.is_empty() {
+                if d_s.is_finite() {
+                    worst = worst.max(self.step_lipschitz[0] * (d_s.max(0.0) + (pl.kappa * v).max(0.0).sqrt()));
+                }
+                j = 1;
+            }
+            if let Some(u_max) = pl.u_max {
+                for (i, ik) in pl.input_kappa.iter().enumerate() {
+                    let r = (u_max - self.ubar[i].abs()).max(0.0);
+                    worst = worst.max(self.step_lipschitz[j + i] * (r + (ik * v).max(0.0).sqrt()));
+                }
+            }
+            let rho = step_ratio(prog.simulate.dt, gov.gain, speed, worst);
+            if rho > 1.0 {
+                trace.event(EventKind::StepTooLarge, t, rho, |a, b| a > b, "");
+            }
         }
         if !(dsm.is_finite() && v.is_finite() && self.sol.z.iter().all(|z| z.is_finite())) {
             trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, "control step");

@@ -22,6 +22,9 @@ pub enum EventKind {
     GovernorInObstacle,
     /// The agent input exceeded the declared bound `u_max` (E0507).
     InputBoundExceeded,
+    /// The step was too large for the discrete-time DSM guarantee (W0501): the ratio ρ of
+    /// [`crate::sim::erg::step_ratio`] exceeded 1 at a sample.
+    StepTooLarge,
 }
 
 /// One kind of event: when it first and last happened, how often, and its worst value.
@@ -35,7 +38,9 @@ pub struct Event {
     pub last_time: f64,
     /// Number of samples at which it happened.
     pub count: usize,
-    /// The worst value (most negative Δ or clearance, largest slack, largest |u|, …).
+    /// The worst value (most negative Δ or clearance, largest slack, largest |u|, …); NaN for a
+    /// non-finite number, written to JSON as `"nan"` (never `null`).
+    #[serde(serialize_with = "crate::report::json_f64")]
     pub worst: f64,
     /// Time of the worst value.
     pub worst_time: f64,
