@@ -17,10 +17,15 @@ fn fuzz_corpus_replays_without_a_failure() {
     for path in &entries {
         let data = std::fs::read(path).expect("readable corpus file");
         let outcome = std::panic::catch_unwind(|| one_input(&data)).unwrap_or_else(|_| panic!("{} fails", path.display()));
-        tally[outcome as usize] += 1;
+        tally[match outcome {
+            Outcome::Rejected => 0,
+            Outcome::CompileError => 1,
+            Outcome::Compiled => 2,
+        }] += 1;
     }
     // The corpus must reach every stage, or it tests little.
     assert!(entries.len() >= 100, "corpus has only {} inputs", entries.len());
     let [rejected, compile_error, compiled] = tally;
+    eprintln!("fuzz corpus: {} inputs: {rejected} rejected, {compile_error} compile errors, {compiled} compiled", entries.len());
     assert!(rejected > 0 && compile_error > 0 && compiled > 0, "rejected {rejected}, compile errors {compile_error}, compiled {compiled}");
 }

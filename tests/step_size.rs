@@ -10,7 +10,9 @@ use ergc::sim::trace::{EventKind, Trace};
 
 fn run(dt: f64, gain: Option<f64>) -> Trace {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/paper/double_integrator.stl");
-    let mut text = std::fs::read_to_string(path).unwrap().replace("simulate { dt = 0.01, horizon = 80 }", &format!("simulate {{ dt = {dt}, horizon = 40 }}"));
+    let mut text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("simulate { dt = 0.01, horizon = 80 }", &format!("simulate {{ dt = {dt}, horizon = 80 }}"));
     if let Some(k) = gain {
         text = text.replace("    slack_weight = 1e3\n", &format!("    slack_weight = 1e3\n    gain = {k}\n"));
     }
@@ -36,12 +38,26 @@ fn no_lost_margin_without_the_warning() {
             assert!(trace.dsm.first().is_some_and(|d| *d >= 0.0));
             let w = trace.find(EventKind::StepTooLarge);
             let e = trace.find(EventKind::DsmNegative);
+            let min_dsm = trace.dsm.iter().copied().fold(f64::INFINITY, f64::min);
+            eprintln!(
+                "| {dt} | {} | {} | {} | {:.4} | {} |",
+                gain.map_or("default (1)".to_string(), |k| k.to_string()),
+                w.map_or("0".to_string(), |w| format!("{} (first {:.2} s)", w.count, w.first_time)),
+                w.map_or("≤ 1".to_string(), |w| format!("{:.3}", w.worst)),
+                min_dsm,
+                e.map_or("0".to_string(), |e| format!("{} (first {:.2} s)", e.count, e.first_time)),
+            );
             warned += usize::from(w.is_some());
             lost += usize::from(e.is_some());
             if let Some(e) = e {
                 // The margin can only be lost after a step the check did not prove safe.
                 let w = w.unwrap_or_else(|| panic!("dt {dt}, gain {gain:?}: Δ < 0 at {} s without W0501", e.first_time));
-                assert!(w.first_time < e.first_time, "dt {dt}, gain {gain:?}: W0501 first at {} s, Δ < 0 at {} s", w.first_time, e.first_time);
+                assert!(
+                    w.first_time < e.first_time,
+                    "dt {dt}, gain {gain:?}: W0501 first at {} s, Δ < 0 at {} s",
+                    w.first_time,
+                    e.first_time
+                );
             }
         }
     }
