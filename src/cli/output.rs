@@ -61,3 +61,43 @@ pub fn default_dir(name: &str) -> PathBuf {
     let safe: String = name.chars().map(|c| if c.is_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect();
     Path::new("runs").join(if safe.is_empty() { "mission".into() } else { safe })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("ergc-output-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    }
+
+    #[test]
+    fn names_that_leave_the_directory_are_refused() {
+        let dir = scratch("names");
+        for name in ["../escape.csv", "..", ".", "", "a/b", "a\\b", "/etc/passwd"] {
+            let mut set = OutputSet::new(dir.clone());
+            set.add(name, "x");
+            let e = set.write(true).unwrap_err();
+            assert!(e.contains("outside the output directory"), "{name}: {e}");
+        }
+        assert!(!dir.exists(), "a refused set created its directory");
+    }
+
+    #[test]
+    fn all_targets_are_checked_before_the_first_write() {
+        let dir = scratch("atomic");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("b.txt"), "old").unwrap();
+        let mut set = OutputSet::new(dir.clone());
+        set.add("a.txt", "new a");
+        set.add("b.txt", "new b");
+        assert!(set.write(false).is_err());
+        assert!(!dir.join("a.txt").exists(), "wrote a.txt before refusing b.txt");
+        assert_eq!(std::fs::read_to_string(dir.join("b.txt")).unwrap(), "old");
+        set.write(true).unwrap();
+        assert_eq!(std::fs::read_to_string(dir.join("a.txt")).unwrap(), "new a");
+        assert_eq!(std::fs::read_to_string(dir.join("b.txt")).unwrap(), "new b");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

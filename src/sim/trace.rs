@@ -151,3 +151,18 @@ impl Trace {
         self.events.iter().find(|e| e.kind == kind)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_non_finite_worst_value_is_spelled_out_in_json() {
+        let mut trace = Trace::default();
+        trace.event(EventKind::NonFinite, 1.5, f64::NAN, |_, _| false, "state");
+        trace.event(EventKind::DsmNegative, 2.0, f64::NEG_INFINITY, |a, b| a < b, "");
+        let json = serde_json::to_string(&trace.events).unwrap();
+        assert!(!json.contains("null"), "{json}");
+        assert!(json.contains(r#""worst":"nan""#) && json.contains(r#""worst":"-inf""#), "{json}");
+    }
+}
