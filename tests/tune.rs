@@ -106,3 +106,26 @@ fn bad_options_and_parameters_get_codes() {
     assert_eq!(status(&o), 1);
     assert!(text(&o.stderr).contains("E0420"), "{}", text(&o.stderr));
 }
+
+/// The reference result of docs/results-tune.md: 20 iterations on the paper mission. The loss
+/// falls at every iteration (2.1101 → 0.1807), while t_a stays at the start of goal2's window
+/// (30 s) and the mean Δ does not rise — the parts that do not go the paper's way are asserted too.
+#[test]
+fn paper_mission_twenty_iterations_as_documented() {
+    use ergc::check::CheckOptions;
+    use ergc::tune::{tune, TuneOptions};
+    let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/paper/double_integrator.stl")).unwrap();
+    let fe = ergc::pipeline::front_end(0, &src, &CheckOptions { name: "double_integrator".into(), overrides: vec![] });
+    let m = fe.mission.expect("the paper mission checks");
+    let r = tune(&m, &TuneOptions { iterations: 20, step: 0.05 }, |_| {}).unwrap();
+    assert_eq!(r.iterations.len(), 21);
+    assert_eq!(r.stopped, None);
+    let loss: Vec<f64> = r.iterations.iter().map(|i| i.loss).collect();
+    assert!(loss.windows(2).all(|w| w[1] < w[0]), "{loss:?}");
+    let round = |v: f64| (v * 1e4).round() / 1e4;
+    assert_eq!((round(loss[0]), round(loss[20])), (2.1101, 0.1807));
+    let (first, last) = (&r.iterations[0], &r.iterations[20]);
+    assert_eq!((round(last.theta[0]), round(last.theta[1])), (-10.1306, -0.7595));
+    assert!(last.dsm_mean < first.dsm_mean);
+    assert!(r.iterations.iter().all(|i| i.t_a == Some(30.0) && i.satisfied && i.safe && i.halvings == 0));
+}
