@@ -411,7 +411,8 @@ impl<'a> Sensitivity<'a> {
         let ratio = if d_s.is_finite() { 1.0 - d_s / gov.clearance_range } else { 0.0 };
         let phi = ratio.clamp(0.0, 1.0);
         let c = gov.clearance * phi;
-        let ds_pos = d_s.max(0.0);
+        // With no obstacle d_s = ∞ and c = 0: the distance term is absent (as in the simulator).
+        let ds_pos = if d_s.is_finite() { d_s.max(0.0) } else { 0.0 };
         // r_l = ∂H z + ∂q (stationarity residual of the data change), length nz per parameter.
         let rhs_stat = &mut self.rhs_stat;
         for l in 0..q {

@@ -160,3 +160,14 @@ fn a_destabilising_step_is_halved() {
     let p = program_at(&Parameters::of(&m).unwrap(), &m, &row.theta).unwrap();
     assert!(plant::is_stable(&p));
 }
+
+/// Without obstacles d_s = ∞ and the distance term vanishes; the gradient must stay finite and exact.
+#[test]
+fn gradient_check_without_obstacles() {
+    let src = CHAIN_EXAMPLE.replace("obstacle rock = circle((2, 1.5), 0.6)", "");
+    assert_ne!(src, CHAIN_EXAMPLE);
+    let m = mission(&src);
+    let c = check_gradient(&m, None, 1e-6).unwrap();
+    assert!(c.sensitivity.iter().all(|g| g.is_finite()), "{c:?}");
+    assert!(c.relative_error <= 1e-4, "{c:?}");
+}
