@@ -10,9 +10,7 @@
 
 use divan::{black_box, Bencher};
 use ergc::check::typed::{Affine, CmpOp, FormulaId, FormulaNode, Formulas, Interval, Kind, Op};
-use ergc::monitor::{
-    evaluate_nodes, evaluate_view, parse_trace, EvalOptions, TraceView, Workspace,
-};
+use ergc::monitor::{evaluate_nodes, evaluate_view, parse_trace, EvalOptions, TraceView, Workspace};
 use ergc::span::Span;
 
 fn main() {
@@ -32,11 +30,7 @@ struct Case {
 
 impl Case {
     fn view<'a>(&'a self, slices: &'a [&'a [f64]]) -> TraceView<'a> {
-        TraceView {
-            times: &self.times,
-            columns: slices,
-            position: None,
-        }
+        TraceView { times: &self.times, columns: slices, position: None }
     }
 
     fn csv(&self) -> String {
@@ -58,63 +52,24 @@ impl Case {
 }
 
 fn push(formulas: &mut Formulas, op: Op) -> FormulaId {
-    formulas.push(FormulaNode {
-        op,
-        kind: Kind::Task,
-        span: Span::default(),
-    })
+    formulas.push(FormulaNode { op, kind: Kind::Task, span: Span::default() })
 }
 
 fn positive(formulas: &mut Formulas, signal: usize) -> FormulaId {
-    let diff = Affine {
-        terms: vec![(signal, 1.0)],
-        constant: 0.0,
-    };
-    push(
-        formulas,
-        Op::Compare {
-            diff,
-            op: CmpOp::Gt,
-        },
-    )
+    let diff = Affine { terms: vec![(signal, 1.0)], constant: 0.0 };
+    push(formulas, Op::Compare { diff, op: CmpOp::Gt })
 }
 
 fn signal(n: usize, phase: f64) -> Vec<f64> {
-    (0..n)
-        .map(|k| (0.37 * k as f64 * DT + phase).sin() - 0.2)
-        .collect()
+    (0..n).map(|k| (0.37 * k as f64 * DT + phase).sin() - 0.2).collect()
 }
 
 fn reach_avoid(n: usize) -> Case {
     let mut f = Formulas::default();
-    let (r1, r2, r3) = (
-        positive(&mut f, 0),
-        positive(&mut f, 1),
-        positive(&mut f, 2),
-    );
-    let reach1 = push(
-        &mut f,
-        Op::Eventually {
-            interval: Interval { lo: 5.0, hi: 30.0 },
-            body: r1,
-            deadline: None,
-        },
-    );
-    let reach2 = push(
-        &mut f,
-        Op::Eventually {
-            interval: Interval { lo: 30.0, hi: 80.0 },
-            body: r2,
-            deadline: None,
-        },
-    );
-    let stay = push(
-        &mut f,
-        Op::Always {
-            interval: Interval { lo: 0.0, hi: 80.0 },
-            body: r3,
-        },
-    );
+    let (r1, r2, r3) = (positive(&mut f, 0), positive(&mut f, 1), positive(&mut f, 2));
+    let reach1 = push(&mut f, Op::Eventually { interval: Interval { lo: 5.0, hi: 30.0 }, body: r1, deadline: None });
+    let reach2 = push(&mut f, Op::Eventually { interval: Interval { lo: 30.0, hi: 80.0 }, body: r2, deadline: None });
+    let stay = push(&mut f, Op::Always { interval: Interval { lo: 0.0, hi: 80.0 }, body: r3 });
     let root = push(&mut f, Op::And(vec![reach1, reach2, stay]));
     Case {
         formulas: f,
@@ -128,28 +83,9 @@ fn reach_avoid(n: usize) -> Case {
 fn nested(n: usize) -> Case {
     let mut f = Formulas::default();
     let a = positive(&mut f, 0);
-    let eventually = push(
-        &mut f,
-        Op::Eventually {
-            interval: Interval { lo: 0.0, hi: 2.0 },
-            body: a,
-            deadline: None,
-        },
-    );
-    let root = push(
-        &mut f,
-        Op::Always {
-            interval: Interval { lo: 0.0, hi: 10.0 },
-            body: eventually,
-        },
-    );
-    Case {
-        formulas: f,
-        root,
-        names: vec!["a"],
-        times: (0..n).map(|k| k as f64 * DT).collect(),
-        columns: vec![signal(n, 0.5)],
-    }
+    let eventually = push(&mut f, Op::Eventually { interval: Interval { lo: 0.0, hi: 2.0 }, body: a, deadline: None });
+    let root = push(&mut f, Op::Always { interval: Interval { lo: 0.0, hi: 10.0 }, body: eventually });
+    Case { formulas: f, root, names: vec!["a"], times: (0..n).map(|k| k as f64 * DT).collect(), columns: vec![signal(n, 0.5)] }
 }
 
 fn bench_at_start(bencher: Bencher, case: Case) {
@@ -179,20 +115,9 @@ fn bench_csv(bencher: Bencher, case: Case) {
     bencher.bench_local(|| {
         let trace = parse_trace(black_box(&text), &wanted).unwrap();
         let slices = trace.column_slices();
-        let view = TraceView {
-            times: &trace.times,
-            columns: &slices,
-            position: None,
-        };
+        let view = TraceView { times: &trace.times, columns: &slices, position: None };
         let options = EvalOptions::default();
-        let evaluation = evaluate_view(
-            &case.formulas,
-            &[],
-            view,
-            case.root,
-            &options,
-            &mut Workspace::new(),
-        );
+        let evaluation = evaluate_view(&case.formulas, &[], view, case.root, &options, &mut Workspace::new());
         black_box(evaluation.unwrap().robustness)
     });
 }

@@ -79,9 +79,7 @@ impl Shape {
     pub fn max_depth(&self) -> f64 {
         match self {
             Shape::Ball { radius, .. } => *radius,
-            Shape::Box { lo, hi } => {
-                lo.iter().zip(hi).map(|(l, h)| 0.5 * (h - l)).fold(f64::INFINITY, f64::min)
-            }
+            Shape::Box { lo, hi } => lo.iter().zip(hi).map(|(l, h)| 0.5 * (h - l)).fold(f64::INFINITY, f64::min),
             Shape::Polygon { vertices } => {
                 // The Chebyshev centre of a convex polygon maximises min_i (o_i − n_iᵀp); the
                 // depth is concave, so a few rounds of a shrinking pattern search from the
@@ -95,10 +93,7 @@ impl Shape {
                 let depth = |q: [f64; 2]| -polygon_sd(vertices, &q, None);
                 const H: f64 = std::f64::consts::FRAC_1_SQRT_2;
                 let mut best = depth(c);
-                let mut step = vertices
-                    .iter()
-                    .map(|v| ((v[0] - c[0]).powi(2) + (v[1] - c[1]).powi(2)).sqrt())
-                    .fold(0.0, f64::max);
+                let mut step = vertices.iter().map(|v| ((v[0] - c[0]).powi(2) + (v[1] - c[1]).powi(2)).sqrt()).fold(0.0, f64::max);
                 while step > 1e-10 * (1.0 + best.abs()) {
                     let mut moved = false;
                     for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (H, H), (-H, H), (H, -H), (-H, -H)] {
@@ -122,10 +117,7 @@ impl Shape {
     /// An axis-aligned bounding box `(lo, hi)` of the shape.
     pub fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
         match self {
-            Shape::Ball { center, radius } => (
-                center.iter().map(|c| c - radius).collect(),
-                center.iter().map(|c| c + radius).collect(),
-            ),
+            Shape::Ball { center, radius } => (center.iter().map(|c| c - radius).collect(), center.iter().map(|c| c + radius).collect()),
             Shape::Box { lo, hi } => (lo.clone(), hi.clone()),
             Shape::Polygon { vertices } => {
                 let mut lo = vec![f64::INFINITY; 2];
@@ -336,11 +328,9 @@ mod tests {
 
     fn shapes() -> impl Strategy<Value = Shape> {
         prop_oneof![
-            (-5.0..5.0f64, -5.0..5.0f64, 0.1..3.0f64)
-                .prop_map(|(x, y, r)| Shape::Ball { center: vec![x, y], radius: r }),
-            (-5.0..5.0f64, -5.0..5.0f64, 0.1..3.0f64, 0.1..3.0f64).prop_map(|(x, y, w, h)| {
-                Shape::Box { lo: vec![x, y], hi: vec![x + w, y + h] }
-            }),
+            (-5.0..5.0f64, -5.0..5.0f64, 0.1..3.0f64).prop_map(|(x, y, r)| Shape::Ball { center: vec![x, y], radius: r }),
+            (-5.0..5.0f64, -5.0..5.0f64, 0.1..3.0f64, 0.1..3.0f64)
+                .prop_map(|(x, y, w, h)| { Shape::Box { lo: vec![x, y], hi: vec![x + w, y + h] } }),
             (-5.0..5.0f64, -5.0..5.0f64, 0.5..3.0f64, 3usize..8).prop_map(|(x, y, r, n)| {
                 let vertices = (0..n)
                     .map(|k| {

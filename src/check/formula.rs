@@ -228,11 +228,22 @@ impl Lowering<'_> {
                     terms.insert(*s, 1.0);
                     Lin { terms, constant: 0.0 }
                 } else if let Some(decl) = self.decls.get(&id.name) {
-                    problems.push(CheckError::WrongSort { span: id.span, name: id.name.clone(), expected: Sort::Signal, found: decl.sort, declared: decl.span });
+                    problems.push(CheckError::WrongSort {
+                        span: id.span,
+                        name: id.name.clone(),
+                        expected: Sort::Signal,
+                        found: decl.sort,
+                        declared: decl.span,
+                    });
                     return None;
                 } else {
                     let known = self.signals.keys().map(String::as_str).chain(self.numbers.params.keys().map(String::as_str));
-                    problems.push(CheckError::UnknownName { span: id.span, name: id.name.clone(), expected: Sort::Signal, candidates: did_you_mean(&id.name, known) });
+                    problems.push(CheckError::UnknownName {
+                        span: id.span,
+                        name: id.name.clone(),
+                        expected: Sort::Signal,
+                        candidates: did_you_mean(&id.name, known),
+                    });
                     return None;
                 }
             }

@@ -68,7 +68,12 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
                 if (1..=8).contains(&r) {
                     Some(r)
                 } else {
-                    problems.push(CheckError::OutOfRange { span: e.value.span(), key: "order".into(), allowed: "1 to 8".into(), value: r as f64 });
+                    problems.push(CheckError::OutOfRange {
+                        span: e.value.span(),
+                        key: "order".into(),
+                        allowed: "1 to 8".into(),
+                        value: r as f64,
+                    });
                     None
                 }
             });
@@ -92,7 +97,11 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
             let start_span = start.map_or(body.span, |e| e.value.span());
             let gain = match (k, lqr) {
                 (Some(_), Some(l)) => {
-                    problems.push(CheckError::DuplicateItem { span: l.key.span, what: "feedback gain (`K` and `lqr`)".into(), first: body.span });
+                    problems.push(CheckError::DuplicateItem {
+                        span: l.key.span,
+                        what: "feedback gain (`K` and `lqr`)".into(),
+                        first: body.span,
+                    });
                     None
                 }
                 (Some((Some(k), _)), None) => Some(LinearGain::K(k)),
@@ -122,7 +131,12 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
                     if v.iter().all(|x| *x > 0.0) {
                         Some([v[0], v[1], v[2]])
                     } else {
-                        problems.push(CheckError::OutOfRange { span: e.value.span(), key: "inertia".into(), allowed: "all > 0".into(), value: v.iter().cloned().fold(f64::INFINITY, f64::min) });
+                        problems.push(CheckError::OutOfRange {
+                            span: e.value.span(),
+                            key: "inertia".into(),
+                            allowed: "all > 0".into(),
+                            value: v.iter().cloned().fold(f64::INFINITY, f64::min),
+                        });
                         None
                     }
                 }),
@@ -139,13 +153,20 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
             let start_span = start.map_or(body.span, |e| e.value.span());
             let start = start.and_then(|e| n.numbers(&e.value, Some(3), problems));
             let k = match (inertia, start) {
-                (Some(inertia), Some(s)) => Some(PlantKind::Quadrotor { mass, inertia, arm, kx, kv, k_r, k_omega, kp, kd, start: [s[0], s[1], s[2]], yaw }),
+                (Some(inertia), Some(s)) => {
+                    Some(PlantKind::Quadrotor { mass, inertia, arm, kx, kv, k_r, k_omega, kp, kd, start: [s[0], s[1], s[2]], yaw })
+                }
                 _ => None,
             };
             (k, start_span, &["mass", "inertia", "arm", "kx", "kv", "kR", "kOmega", "kp", "kd", "start", "yaw", "u_max"])
         }
         other => {
-            problems.push(CheckError::UnknownWord { span: kind.span, word: other.into(), what: "plant kind".into(), candidates: ranked(other, PLANT_KINDS) });
+            problems.push(CheckError::UnknownWord {
+                span: kind.span,
+                word: other.into(),
+                what: "plant kind".into(),
+                candidates: ranked(other, PLANT_KINDS),
+            });
             return None;
         }
     };
@@ -178,7 +199,16 @@ fn lqr_request(n: &Numbers, v: &Value, problems: &mut Vec<CheckError>) -> Option
 }
 
 #[allow(clippy::too_many_arguments)]
-fn linear_shapes(a: &Matrix, sa: Span, b: &Matrix, sb: Span, c: &Matrix, sc: Span, gain: &LinearGain, problems: &mut Vec<CheckError>) -> bool {
+fn linear_shapes(
+    a: &Matrix,
+    sa: Span,
+    b: &Matrix,
+    sb: Span,
+    c: &Matrix,
+    sc: Span,
+    gain: &LinearGain,
+    problems: &mut Vec<CheckError>,
+) -> bool {
     let before = problems.len();
     let n = a.rows;
     let mut expect = |m: &Matrix, span: Span, name: &str, rows: Option<usize>, cols: Option<usize>| {
@@ -239,7 +269,11 @@ pub(crate) fn shape(n: &Numbers, call: &Call, dim: Option<(usize, Span)>, proble
             let lo = n.numbers(&call.args[0], None, problems)?;
             let hi = n.numbers(&call.args[1], Some(lo.len()), problems)?;
             if !(2..=3).contains(&lo.len()) {
-                problems.push(CheckError::WrongValue { span: call.args[0].span(), expected: "a 2-D or 3-D corner".into(), found: format!("{} numbers", lo.len()) });
+                problems.push(CheckError::WrongValue {
+                    span: call.args[0].span(),
+                    expected: "a 2-D or 3-D corner".into(),
+                    found: format!("{} numbers", lo.len()),
+                });
                 return None;
             }
             for axis in 0..lo.len() {
@@ -270,13 +304,24 @@ pub(crate) fn shape(n: &Numbers, call: &Call, dim: Option<(usize, Span)>, proble
             Shape::Polygon { vertices }
         }
         other => {
-            problems.push(CheckError::UnknownWord { span: call.name.span, word: other.into(), what: "shape".into(), candidates: ranked(other, SHAPES) });
+            problems.push(CheckError::UnknownWord {
+                span: call.name.span,
+                word: other.into(),
+                what: "shape".into(),
+                candidates: ranked(other, SHAPES),
+            });
             return None;
         }
     };
     if let Some((d, origin)) = dim {
         if shape.dim() != d {
-            problems.push(CheckError::DimensionMismatch { span: call.span, what: format!("`{}`", call.name.name), expected: d, found: shape.dim(), origin: Some(origin) });
+            problems.push(CheckError::DimensionMismatch {
+                span: call.span,
+                what: format!("`{}`", call.name.name),
+                expected: d,
+                found: shape.dim(),
+                origin: Some(origin),
+            });
             return None;
         }
     }
@@ -301,7 +346,12 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
     if let Some(entry) = e.get("clearance") {
         if let Some(c) = n.number(&entry.value, problems) {
             if c < 0.0 {
-                problems.push(CheckError::OutOfRange { span: entry.value.span(), key: "clearance".into(), allowed: "≥ 0".into(), value: c });
+                problems.push(CheckError::OutOfRange {
+                    span: entry.value.span(),
+                    key: "clearance".into(),
+                    allowed: "≥ 0".into(),
+                    value: c,
+                });
             } else if c >= 1.0 {
                 problems.push(CheckError::NonConvexQp { span: entry.value.span(), clearance: c });
             } else {
@@ -339,7 +389,12 @@ pub(crate) fn simulate(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
     let horizon = horizon_entry.and_then(|h| match n.number(&h.value, problems)? {
         v if v > 0.0 && v / dt <= 1e8 => Some(v),
         v => {
-            problems.push(CheckError::OutOfRange { span: h.value.span(), key: "horizon".into(), allowed: "> 0 and at most 10⁸ steps of dt".into(), value: v });
+            problems.push(CheckError::OutOfRange {
+                span: h.value.span(),
+                key: "horizon".into(),
+                allowed: "> 0 and at most 10⁸ steps of dt".into(),
+                value: v,
+            });
             None
         }
     });
@@ -366,7 +421,11 @@ pub(crate) fn tune(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) ->
         for item in items {
             match item {
                 Value::Expr(crate::syntax::ast::Expr::Name(id)) => names.push(id.name.clone()),
-                other => problems.push(CheckError::WrongValue { span: other.span(), expected: "a plant parameter name".into(), found: describe(other) }),
+                other => problems.push(CheckError::WrongValue {
+                    span: other.span(),
+                    expected: "a plant parameter name".into(),
+                    found: describe(other),
+                }),
             }
         }
         params = names;

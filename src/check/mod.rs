@@ -85,7 +85,11 @@ impl Checker {
                     None => plant_item = Some((kind, body, item.span)),
                 },
                 ItemKind::Setting { keyword, body } => match settings.get(keyword.name.as_str()) {
-                    Some((_, first)) => problems.push(CheckError::DuplicateItem { span: item.span, what: format!("`{}` block", keyword.name), first: *first }),
+                    Some((_, first)) => problems.push(CheckError::DuplicateItem {
+                        span: item.span,
+                        what: format!("`{}` block", keyword.name),
+                        first: *first,
+                    }),
                     None => {
                         settings.insert(keyword.name.as_str(), (body, item.span));
                     }
@@ -175,7 +179,13 @@ impl Checker {
             if let Some(shape) = items::shape(&numbers, call, output_dim, problems) {
                 if let Some(pos) = &position {
                     if plant_item.is_none() && shape.dim() != pos.len() {
-                        problems.push(CheckError::DimensionMismatch { span: call.span, what: format!("`{}`", call.name.name), expected: pos.len(), found: shape.dim(), origin: None });
+                        problems.push(CheckError::DimensionMismatch {
+                            span: call.span,
+                            what: format!("`{}`", call.name.name),
+                            expected: pos.len(),
+                            found: shape.dim(),
+                            origin: None,
+                        });
                         continue;
                     }
                 }
@@ -284,7 +294,10 @@ impl Checker {
         let mut values: HashMap<String, f64> = HashMap::new();
         for (name, _) in &options.overrides {
             if !params.iter().any(|(p, _)| &p.name == name) {
-                problems.push(CheckError::UnknownOverride { name: name.clone(), candidates: did_you_mean(name, params.iter().map(|(p, _)| p.name.as_str())) });
+                problems.push(CheckError::UnknownOverride {
+                    name: name.clone(),
+                    candidates: did_you_mean(name, params.iter().map(|(p, _)| p.name.as_str())),
+                });
             }
         }
         let index: HashMap<&str, usize> = params.iter().enumerate().map(|(i, (n, _))| (n.name.as_str(), i)).collect();
@@ -327,7 +340,8 @@ impl Checker {
         }
         let cyclic: Vec<usize> = (0..params.len()).filter(|i| !done[*i]).collect();
         if let Some(&first) = cyclic.first() {
-            problems.push(CheckError::Cycle { span: params[first].0.span, names: cyclic.iter().map(|i| params[*i].0.name.clone()).collect() });
+            problems
+                .push(CheckError::Cycle { span: params[first].0.span, names: cyclic.iter().map(|i| params[*i].0.name.clone()).collect() });
         }
         values
     }
@@ -503,7 +517,13 @@ fn start_outside_obstacles(p: &Plant, start_span: Span, regions: &[Region], prob
         }
         let d = r.shape.signed_distance(&position) - inflation;
         if d < 0.0 {
-            problems.push(CheckError::StartInObstacle { span: start_span, obstacle: r.name.clone(), declared: r.span, distance: d, inflation });
+            problems.push(CheckError::StartInObstacle {
+                span: start_span,
+                obstacle: r.name.clone(),
+                declared: r.span,
+                distance: d,
+                inflation,
+            });
         }
     }
 }
@@ -527,13 +547,15 @@ fn dynamics(p: &Plant, problems: &mut Vec<CheckError>) {
     }
     let k = match (&model.k, &p.kind) {
         (Some(k), _) => k.clone(),
-        (None, PlantKind::Linear { gain: LinearGain::Lqr { q, r }, .. }) => match linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix()) {
-            Ok(k) => k,
-            Err(e) => {
-                problems.push(CheckError::LqrFailed { span: p.span, reason: e.to_string() });
-                return;
+        (None, PlantKind::Linear { gain: LinearGain::Lqr { q, r }, .. }) => {
+            match linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix()) {
+                Ok(k) => k,
+                Err(e) => {
+                    problems.push(CheckError::LqrFailed { span: p.span, reason: e.to_string() });
+                    return;
+                }
             }
-        },
+        }
         (None, _) => return,
     };
     let closed = &model.a + &model.b * &k;
@@ -554,7 +576,12 @@ fn tune_params(p: &Plant, t: &Tune, problems: &mut Vec<CheckError>) {
     };
     for name in &t.params {
         if !allowed.contains(&name.as_str()) {
-            problems.push(CheckError::UnknownWord { span: t.span, word: name.clone(), what: "tunable plant parameter".into(), candidates: allowed.iter().map(|s| s.to_string()).collect() });
+            problems.push(CheckError::UnknownWord {
+                span: t.span,
+                word: name.clone(),
+                what: "tunable plant parameter".into(),
+                candidates: allowed.iter().map(|s| s.to_string()).collect(),
+            });
         }
     }
 }

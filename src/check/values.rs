@@ -34,12 +34,7 @@ impl Numbers<'_> {
                     return None;
                 } else {
                     let candidates = did_you_mean(&id.name, self.params.keys().map(String::as_str));
-                    problems.push(CheckError::UnknownName {
-                        span: id.span,
-                        name: id.name.clone(),
-                        expected: Sort::Param,
-                        candidates,
-                    });
+                    problems.push(CheckError::UnknownName { span: id.span, name: id.name.clone(), expected: Sort::Param, candidates });
                     return None;
                 }
             }
@@ -165,12 +160,7 @@ impl<'b> Entries<'b> {
                 if candidates.is_empty() {
                     candidates = allowed.iter().map(|s| s.to_string()).collect();
                 }
-                problems.push(CheckError::UnknownKey {
-                    span: e.key.span,
-                    key: e.key.name.clone(),
-                    block: self.name.clone(),
-                    candidates,
-                });
+                problems.push(CheckError::UnknownKey { span: e.key.span, key: e.key.name.clone(), block: self.name.clone(), candidates });
             }
         }
     }
@@ -238,11 +228,7 @@ impl Numbers<'_> {
     /// A matrix written as a list of rows `[[…], […]]`.
     pub fn matrix(&self, v: &Value, problems: &mut Vec<CheckError>) -> Option<Matrix> {
         let Value::List(rows, span) = v else {
-            problems.push(CheckError::WrongValue {
-                span: v.span(),
-                expected: "a matrix `[[…], …]`".into(),
-                found: describe(v),
-            });
+            problems.push(CheckError::WrongValue { span: v.span(), expected: "a matrix `[[…], …]`".into(), found: describe(v) });
             return None;
         };
         let mut data = Vec::new();
@@ -278,7 +264,11 @@ impl Numbers<'_> {
     /// A bare word such as `exact`, checked against `allowed`.
     pub fn word(&self, v: &Value, what: &str, allowed: &[&str], problems: &mut Vec<CheckError>) -> Option<String> {
         let Value::Expr(Expr::Name(id)) = v else {
-            problems.push(CheckError::WrongValue { span: v.span(), expected: format!("a {what}: {}", allowed.join(", ")), found: describe(v) });
+            problems.push(CheckError::WrongValue {
+                span: v.span(),
+                expected: format!("a {what}: {}", allowed.join(", ")),
+                found: describe(v),
+            });
             return None;
         };
         if allowed.contains(&id.name.as_str()) {

@@ -7,8 +7,10 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+mod compare;
 mod output;
 mod run;
+mod sweep;
 
 use ergc::check::CheckOptions;
 use ergc::diagnostics::{Code, Diagnostic, Files, MessageFormat};
@@ -78,6 +80,52 @@ enum Command {
         /// Override a `param`: NAME=VALUE (repeatable).
         #[arg(long = "param", value_parser = parse_override)]
         params: Vec<(String, f64)>,
+        /// The controller to run (default: the file's `simulate { controller }`, else erg).
+        #[arg(long, value_enum)]
+        controller: Option<ControllerArg>,
+    },
+    /// Run every controller the file declares (ERG, and HOCBF with a `hocbf` block) side by side.
+    Compare {
+        /// The mission file.
+        file: PathBuf,
+        /// Output directory (default `runs/<mission>/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite existing outputs.
+        #[arg(long)]
+        force: bool,
+        /// Do not write any file; print the table only.
+        #[arg(long)]
+        no_write: bool,
+        /// Override a `param`: NAME=VALUE (repeatable).
+        #[arg(long = "param", value_parser = parse_override)]
+        params: Vec<(String, f64)>,
+    },
+    /// Run a mission over a grid of `param` values, in parallel; write sweep.csv and sweep.svg.
+    Sweep {
+        /// The mission file.
+        file: PathBuf,
+        /// A swept param: NAME=LO:HI:STEPS or NAME=V1,V2,… (repeatable: a grid, first outermost).
+        #[arg(long = "param", value_parser = sweep::parse_param_grid, required = true)]
+        params: Vec<sweep::ParamGrid>,
+        /// Which controllers to run.
+        #[arg(long, value_enum, default_value_t = sweep::ControllerSet::Both)]
+        controller: sweep::ControllerSet,
+        /// HOCBF gains to try, e.g. 0.5,1,2,4: every (alpha1, alpha2) pair of the list.
+        #[arg(long, value_parser = sweep::parse_alpha_grid)]
+        alpha_grid: Option<Vec<f64>>,
+        /// Run only slice i of N (contiguous; shard 0 writes the CSV header).
+        #[arg(long, value_parser = sweep::parse_shard)]
+        shard: Option<(usize, usize)>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Output directory (default `runs/<mission>_sweep/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite existing outputs.
+        #[arg(long)]
+        force: bool,
     },
     /// Evaluate a spec's robustness and satisfaction on a recorded trace (CSV).
     Monitor {
@@ -116,6 +164,14 @@ pub(crate) enum Emit {
     Json,
     /// YAML.
     Yaml,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ControllerArg {
+    /// The ERG-guided CBF.
+    Erg,
+    /// The HOCBF baseline.
+    Hocbf,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -218,8 +274,23 @@ pub fn run() -> ExitCode {
             session.status()
         }
         Command::Compile { file, emit, params } => run::compile(&mut session, &file, emit, &params),
-        Command::Simulate { file, out, force, no_write, format, params } => {
-            run::simulate(&mut session, &file, run::SimulateArgs { out, force, no_write, json: format == Format::Json }, &params)
+        Command::Simulate { file, out, force, no_write, format, params, controller } => {
+            let controller = controller.map(|c| match c {
+                ControllerArg::Erg => ergc::check::typed::Controller::Erg,
+                ControllerArg::Hocbf => ergc::check::typed::Controller::Hocbf,
+            });
+            run::simulate(
+                &mut session,
+                &file,
+                run::SimulateArgs { out, force, no_write, json: format == Format::Json, controller },
+                &params,
+            )
+        }
+        Command::Compare { file, out, force, no_write, params } => {
+            compare::compare(&mut session, &file, compare::CompareArgs { out, force, no_write }, &params)
+        }
+        Command::Sweep { file, params, controller, alpha_grid, shard, jobs, out, force } => {
+            sweep::sweep(&mut session, &file, sweep::SweepArgs { params, controllers: controller, alpha_grid, shard, jobs, out, force })
         }
         Command::Monitor { file, trace, format, signal } => run::monitor(&mut session, &file, &trace, format == Format::Json, signal),
         Command::Explain { code } => match code.parse::<Code>() {

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use ergc::compile::{compile as compile_mission, Program};
 use ergc::diagnostics::Diagnostic;
-use ergc::report::{self, Timing};
+use ergc::report;
 
 use super::output::{default_dir, OutputSet};
 use super::{Emit, Session};
@@ -16,8 +16,20 @@ const EXIT_RUN_FAILED: u8 = 3;
 
 /// Front end + compile, printing diagnostics; `None` on any error.
 fn compiled(session: &mut Session, file: &Path, params: &[(String, f64)]) -> Option<(ergc::check::Mission, Program, u32)> {
+    compiled_with(session, file, params, |_| {})
+}
+
+/// [`compiled`], with the checked mission adjusted by `adjust` before compiling (a command-line
+/// controller choice).
+pub(crate) fn compiled_with(
+    session: &mut Session,
+    file: &Path,
+    params: &[(String, f64)],
+    adjust: impl FnOnce(&mut ergc::check::Mission),
+) -> Option<(ergc::check::Mission, Program, u32)> {
     let (fe, file_id) = session.front_end(file, params)?;
-    let mission = fe.mission?;
+    let mut mission = fe.mission?;
+    adjust(&mut mission);
     match compile_mission(&mission) {
         Ok((program, warnings)) => {
             let ds: Vec<Diagnostic> = warnings.iter().map(Diagnostic::from).collect();
@@ -61,7 +73,8 @@ fn program_text(p: &Program) -> String {
     let _ = writeln!(s, "program `{}` (schema {})", p.name, p.schema);
     let _ = writeln!(s, "plant {}: n = {}, m = {}, p = {}, K from {}", pl.kind, pl.n, pl.m, pl.p, pl.k_source);
     let _ = writeln!(s, "  K = {:?}", pl.k.data.chunks(pl.k.cols).collect::<Vec<_>>());
-    let eig: Vec<String> = pl.closed_loop_eigenvalues.iter().map(|(r, i)| if *i == 0.0 { format!("{r:.4}") } else { format!("{r:.4}{:+.4}i", i) }).collect();
+    let eig: Vec<String> =
+        pl.closed_loop_eigenvalues.iter().map(|(r, i)| if *i == 0.0 { format!("{r:.4}") } else { format!("{r:.4}{:+.4}i", i) }).collect();
     let _ = writeln!(s, "  eig(A + BK) = [{}]", eig.join(", "));
     let _ = writeln!(s, "  kappa = lambda_max(C P^-1 C^T) = {:.6} (Lyapunov residual {:.1e})", pl.kappa, pl.lyapunov_residual);
     let _ = writeln!(s, "tasks (eta = {}, margin = {}):", p.eta, p.margin);
@@ -76,7 +89,11 @@ fn program_text(p: &Program) -> String {
     let _ = writeln!(s, "  sequencing: {}", p.sequencing);
     let _ = writeln!(s, "obstacles: {}", p.obstacles.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", "));
     let g = &p.governor;
-    let _ = writeln!(s, "governor QP: alpha = {}, u_max = {}, gain = {}, clearance = {} (range {}), slack weight = {}, solver = {:?}", g.alpha, g.u_max, g.gain, g.clearance, g.clearance_range, g.slack_weight, g.solver);
+    let _ = writeln!(
+        s,
+        "governor QP: alpha = {}, u_max = {}, gain = {}, clearance = {} (range {}), slack weight = {}, solver = {:?}",
+        g.alpha, g.u_max, g.gain, g.clearance, g.clearance_range, g.slack_weight, g.solver
+    );
     let _ = write!(s, "simulate: dt = {}, horizon = {}, {} steps", p.simulate.dt, p.simulate.horizon, p.simulate.steps);
     s
 }
@@ -87,29 +104,30 @@ pub(crate) struct SimulateArgs {
     pub force: bool,
     pub no_write: bool,
     pub json: bool,
+    /// `--controller`, overriding the file's `simulate { controller }`.
+    pub controller: Option<ergc::check::typed::Controller>,
 }
 
 pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, params: &[(String, f64)]) -> ExitCode {
     let start = Instant::now();
-    let Some((mission, program, file_id)) = compiled(session, file, params) else {
+    let choice = args.controller;
+    let Some((mission, program, file_id)) = compiled_with(session, file, params, |m| {
+        if let Some(c) = choice {
+            m.simulate.controller = c;
+        }
+    }) else {
         return ExitCode::from(1);
     };
     let compile_ms = start.elapsed().as_secs_f64() * 1e3;
-    let sim_start = Instant::now();
-    let trace = ergc::sim::erg::simulate(&program);
-    let simulate_ms = sim_start.elapsed().as_secs_f64() * 1e3;
-    let report_start = Instant::now();
     let source = session.files.text(file_id).to_string();
-    let mut timing = Timing { compile_ms, simulate_ms, report_ms: 0.0, steps_per_second: (trace.len().saturating_sub(1)) as f64 / (simulate_ms / 1e3).max(1e-12) };
-    let mut rep = match report::report(&mission, &source, &program, &trace, "erg", timing.clone()) {
-        Ok(r) => r,
+    let outcome = match super::compare::run_controller(&mission, &source, &program, mission.simulate.controller, compile_ms) {
+        Ok(o) => o,
         Err(e) => {
-            eprintln!("error: the trace could not be monitored: {e:?}");
+            eprintln!("error: {e}");
             return ExitCode::from(1);
         }
     };
-    timing.report_ms = report_start.elapsed().as_secs_f64() * 1e3;
-    rep.timing = timing;
+    let (trace, rep) = (outcome.trace, outcome.report);
     if !args.no_write {
         let dir = args.out.unwrap_or_else(|| default_dir(&mission.name));
         let visits: Vec<f64> = rep.agent.conjuncts.iter().filter_map(|c| c.first_time).collect();
@@ -125,7 +143,10 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         match report::plot::run_plots(&mission, &program, &trace, &visits) {
             Ok((traj, dsm)) => {
                 set.add("trajectory.svg", traj);
-                set.add("dsm.svg", dsm);
+                // A run without a governor (HOCBF) has no Δ to plot.
+                if !trace.dsm.is_empty() {
+                    set.add("dsm.svg", dsm);
+                }
             }
             Err(e) => eprintln!("warning: plots not drawn: {e}"),
         }
@@ -221,7 +242,8 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
                 })
             })
             .collect();
-        let mut out = serde_json::json!({"schema": 1, "robustness": inf_json(ev.robustness), "satisfied": ev.satisfied, "conjuncts": conjuncts});
+        let mut out =
+            serde_json::json!({"schema": 1, "robustness": inf_json(ev.robustness), "satisfied": ev.satisfied, "conjuncts": conjuncts});
         if signal {
             if let Some(s) = ev.signals.first() {
                 out["signal"] = serde_json::json!({
@@ -236,7 +258,13 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
         println!("{}: {} (robustness {})", file.display(), if ev.satisfied { "satisfied" } else { "violated" }, fmt_inf(ev.robustness));
         for c in &ev.conjuncts {
             let when = c.witness_time.map(|t| format!(", first at {t} s")).unwrap_or_default();
-            println!("  {:<40} {:>12}  {}{}", source.get(c.span.range()).unwrap_or(""), fmt_inf(c.robustness), if c.satisfied { "ok" } else { "VIOLATED" }, when);
+            println!(
+                "  {:<40} {:>12}  {}{}",
+                source.get(c.span.range()).unwrap_or(""),
+                fmt_inf(c.robustness),
+                if c.satisfied { "ok" } else { "VIOLATED" },
+                when
+            );
         }
         if let Some(s) = ev.signals.first() {
             println!("t,robustness,satisfied");

@@ -8,6 +8,7 @@
 
 #![warn(missing_docs)]
 
+pub mod hocbf;
 pub mod program;
 mod state;
 
@@ -16,7 +17,7 @@ use nalgebra::{DMatrix, DVector};
 pub use program::*;
 
 use crate::check::model::linear_model;
-use crate::check::typed::{LinearGain, Matrix, Mission, Op, PlantKind};
+use crate::check::typed::{Controller, LinearGain, Matrix, Mission, Op, PlantKind};
 use crate::check::{top_conjuncts, typed::FormulaId};
 use crate::linalg;
 use crate::span::Span;
@@ -76,6 +77,13 @@ pub enum CompileError {
         /// What failed.
         reason: String,
     },
+    /// The HOCBF baseline was asked for on a plant it does not support (E0413).
+    HocbfUnsupportedPlant {
+        /// The plant.
+        span: Span,
+        /// Its kind.
+        kind: String,
+    },
 }
 
 /// Compile-time warnings (the program is still produced).
@@ -90,6 +98,17 @@ pub enum CompileWarning {
         alpha: f64,
         /// The bound.
         needed: f64,
+    },
+    /// The start is outside a HOCBF set ψ_i ≥ 0 (W0412): forward invariance is not guaranteed.
+    HocbfStartOutside {
+        /// The barrier's origin.
+        span: Span,
+        /// The obstacle's name or `task`.
+        barrier: String,
+        /// i.
+        index: usize,
+        /// ψ_i(x₀, 0).
+        value: f64,
     },
 }
 
@@ -138,7 +157,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
     }
     let g = &mission.governor;
     let p = plant_program.p;
-    let program = Program {
+    let mut program = Program {
         schema: PROGRAM_SCHEMA,
         name: mission.name.clone(),
         sequencing: SEQUENCING_RULE.to_string(),
@@ -158,7 +177,11 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
         },
         simulate: SimulateProgram { dt, horizon, steps: (horizon / dt).round() as usize },
         plant: plant_program,
+        hocbf: None,
     };
+    if mission.hocbf.is_some() || mission.simulate.controller == Controller::Hocbf {
+        program.hocbf = Some(hocbf::compile_hocbf(mission, &program, &mut warnings).map_err(|e| vec![e])?);
+    }
     Ok((program, warnings))
 }
 
@@ -176,7 +199,8 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
     let (k, k_source) = match (&model.k, &plant.kind) {
         (Some(k), _) => (k.clone(), "given"),
         (None, PlantKind::Linear { gain: LinearGain::Lqr { q, r }, .. }) => {
-            let k = linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix()).map_err(|e| CompileError::Lqr { span, reason: format!("{e:?}") })?;
+            let k = linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix())
+                .map_err(|e| CompileError::Lqr { span, reason: format!("{e:?}") })?;
             (k, "lqr")
         }
         (None, _) => unreachable!("only an LQR request leaves K to compute"),
@@ -262,7 +286,13 @@ struct Pending {
     origin: Span,
 }
 
-fn compile_tasks(mission: &Mission, g0: &[f64], eta: f64, errors: &mut Vec<CompileError>, warnings: &mut Vec<CompileWarning>) -> Vec<TaskBarrier> {
+fn compile_tasks(
+    mission: &Mission,
+    g0: &[f64],
+    eta: f64,
+    errors: &mut Vec<CompileError>,
+    warnings: &mut Vec<CompileWarning>,
+) -> Vec<TaskBarrier> {
     let f = &mission.formulas;
     let mut pending = Vec::new();
     for id in top_conjuncts(f, mission.spec) {
@@ -276,7 +306,9 @@ fn compile_tasks(mission: &Mission, g0: &[f64], eta: f64, errors: &mut Vec<Compi
         };
         match &node.op {
             Op::Always { interval, body } => push(TaskKind::Always, (interval.lo, interval.hi), interval.lo, *body),
-            Op::Eventually { interval, body, deadline } => push(TaskKind::Eventually, (interval.lo, interval.hi), deadline.unwrap_or(interval.lo), *body),
+            Op::Eventually { interval, body, deadline } => {
+                push(TaskKind::Eventually, (interval.lo, interval.hi), deadline.unwrap_or(interval.lo), *body)
+            }
             Op::Until { interval, lhs, rhs, deadline } => {
                 // ψ₁ U[a,b] ψ₂ ⇐ G[0,t*] ψ₁ ∧ F[t*,t*] ψ₂.
                 let t_star = deadline.unwrap_or(interval.lo);
@@ -349,7 +381,8 @@ fn conflicts(tasks: &[TaskBarrier], g0: &[f64], errors: &mut Vec<CompileError>) 
             .filter(|(j, o)| *j == k || (time <= o.active_until && (o.kind == TaskKind::Always || o.funnel.t_star > time)))
             .map(|(j, _)| j)
             .collect();
-        let objective = |xi: &[f64]| active.iter().map(|&j| tasks[j].h.eval_value(xi) - tasks[j].funnel.gamma(time)).fold(f64::INFINITY, f64::min);
+        let objective =
+            |xi: &[f64]| active.iter().map(|&j| tasks[j].h.eval_value(xi) - tasks[j].funnel.gamma(time)).fold(f64::INFINITY, f64::min);
         let mut starts: Vec<Vec<f64>> = vec![g0.to_vec()];
         for &j in &active {
             starts.extend(tasks[j].h.anchor_points());

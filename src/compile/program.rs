@@ -32,6 +32,9 @@ pub struct Program {
     pub governor: GovernorProgram,
     /// Time step and number of steps.
     pub simulate: SimulateProgram,
+    /// The HOCBF baseline, when the file has a `hocbf` block or asks for `controller = hocbf`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hocbf: Option<super::hocbf::HocbfProgram>,
 }
 
 /// The linear closed loop `ẋ = A x + B (K (x − x̄_g) + ū_g)`, `y = C x`.

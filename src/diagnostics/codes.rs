@@ -84,6 +84,7 @@ codes! {
     E0410 => "LQR has no stabilising solution",
     E0411 => "plant cannot hold its output at rest",
     E0412 => "not a mission: no plant",
+    E0413 => "HOCBF baseline does not support this plant",
     E0501 => "dynamic safety margin negative",
     E0502 => "task relaxed: slack used",
     E0503 => "governor QP not solved",
@@ -102,6 +103,7 @@ codes! {
     W0201 => "unused region",
     W0301 => "non-concave predicate in a task",
     W0311 => "class-K gain too small for a funnel",
+    W0412 => "start outside a HOCBF safe set",
 }
 
 impl Serialize for Code {

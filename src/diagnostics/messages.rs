@@ -212,9 +212,11 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
         FragmentViolation::Implication => Diagnostic::error(Code::E0304, "implication is outside the synthesisable fragment")
             .primary(span, "`->` here")
             .note("φ → ψ is ¬φ ∨ ψ, a disjunction"),
-        FragmentViolation::StateWhereTaskNeeded => Diagnostic::error(Code::E0305, "a mission needs a task: a temporal operator over a state formula")
-            .primary(span, "no temporal operator")
-            .help("say when it must hold, e.g. `G[0, 10] …` or `F[0, 10] …`"),
+        FragmentViolation::StateWhereTaskNeeded => {
+            Diagnostic::error(Code::E0305, "a mission needs a task: a temporal operator over a state formula")
+                .primary(span, "no temporal operator")
+                .help("say when it must hold, e.g. `G[0, 10] …` or `F[0, 10] …`")
+        }
         FragmentViolation::Unbounded => Diagnostic::error(Code::E0308, "a task needs a bounded window")
             .primary(span, "unbounded")
             .help("give the operator a window, e.g. `G[0, 80]`"),
@@ -231,10 +233,12 @@ impl From<&crate::compile::CompileError> for Diagnostic {
             NoHorizon { span } => Diagnostic::error(Code::E0307, "the mission has no horizon")
                 .primary(*span, "no finite time bound")
                 .help("set `simulate { horizon = … }`"),
-            FunnelAtStart { span, h0, needed } => Diagnostic::error(Code::E0311, "this task's funnel cannot be built: its deadline is at the start of the funnel")
-                .primary(*span, format!("h(g₀) = {}, needs more than γ∞ + {}", num(*h0), num(*needed)))
-                .note("with t* at the start γ is constant, so ψ must already hold at g₀ with the smooth-min margin ln(n)/η + 0.1")
-                .help("give the task a later deadline with `@ t`, e.g. `F[0, 10] @ 8 …`"),
+            FunnelAtStart { span, h0, needed } => {
+                Diagnostic::error(Code::E0311, "this task's funnel cannot be built: its deadline is at the start of the funnel")
+                    .primary(*span, format!("h(g₀) = {}, needs more than γ∞ + {}", num(*h0), num(*needed)))
+                    .note("with t* at the start γ is constant, so ψ must already hold at g₀ with the smooth-min margin ln(n)/η + 0.1")
+                    .help("give the task a later deadline with `@ t`, e.g. `F[0, 10] @ 8 …`")
+            }
             Conflict { span, others, time, best } => {
                 let mut d = Diagnostic::error(Code::E0312, format!("after t* = {} s no point satisfies every active funnel", num(*time)))
                     .primary(*span, format!("deadline of this task (best min bᵢ found: {})", num(*best)));
@@ -243,10 +247,20 @@ impl From<&crate::compile::CompileError> for Diagnostic {
                 }
                 d.note("the governor must be inside every active funnel at once; these regions do not overlap enough")
             }
-            Lqr { span, reason } => Diagnostic::error(Code::E0410, "LQR has no stabilising solution").primary(*span, "this plant").note(reason.clone()),
+            Lqr { span, reason } => {
+                Diagnostic::error(Code::E0410, "LQR has no stabilising solution").primary(*span, "this plant").note(reason.clone())
+            }
             NoEquilibrium { span } => Diagnostic::error(Code::E0411, "the plant cannot rest at every output g")
                 .primary(*span, "no x̄, ū with A x̄ + B ū = 0 and C x̄ = g for some g"),
-            Linalg { span, reason } => Diagnostic::error(Code::E0406, "the plant's closed loop could not be prepared").primary(*span, "this plant").note(reason.clone()),
+            Linalg { span, reason } => Diagnostic::error(Code::E0406, "the plant's closed loop could not be prepared")
+                .primary(*span, "this plant")
+                .note(reason.clone()),
+            HocbfUnsupportedPlant { span, kind } => {
+                Diagnostic::error(Code::E0413, format!("the HOCBF baseline does not support a `{kind}` plant"))
+                    .primary(*span, "this plant")
+                    .note(crate::compile::hocbf::SUPPORTED)
+                    .help("use `controller = erg`, or a double_integrator / integrator_chain plant")
+            }
         }
     }
 }
@@ -258,6 +272,12 @@ impl From<&crate::compile::CompileWarning> for Diagnostic {
                 Diagnostic::warning(Code::W0311, format!("class-K gain α = {} is below the {} this funnel needs at the maximiser of h", num(*alpha), num(*needed)))
                     .primary(*span, "this task")
                     .note("α ≥ (γ∞ − γ₀)/((t* − t_rise)(h_max − γ∞)) keeps the task constraint feasible at the deadline; below it the slack carries the task")
+            }
+            crate::compile::CompileWarning::HocbfStartOutside { span, barrier, index, value } => {
+                Diagnostic::warning(Code::W0412, format!("the start is outside the HOCBF set ψ{index} ≥ 0 of `{barrier}` (ψ{index} = {})", num(*value)))
+                    .primary(*span, "this barrier")
+                    .note("ψ₀ = b, ψᵢ = ψ̇ᵢ₋₁ + αᵢ ψᵢ₋₁; the HOCBF keeps ψ_r ≥ 0 only, so forward invariance of b ≥ 0 needs every ψᵢ ≥ 0 at t = 0")
+                    .help("raise alpha1/alpha2 in the `hocbf` block, or start at rest further from the barrier")
             }
         }
     }
@@ -274,7 +294,9 @@ impl From<&crate::monitor::TraceError> for Diagnostic {
         let f = 0;
         match e {
             Empty => Diagnostic::error(Code::E0601, "the trace is empty"),
-            NoSamples { header } => Diagnostic::error(Code::E0601, "the trace has a header but no samples").primary(at(f, header), "header only"),
+            NoSamples { header } => {
+                Diagnostic::error(Code::E0601, "the trace has a header but no samples").primary(at(f, header), "header only")
+            }
             MissingTimeColumn { header, columns } => Diagnostic::error(Code::E0602, "the trace has no time column `t` or `time`")
                 .primary(at(f, header), "header")
                 .note(format!("columns: {}", columns.join(", "))),
@@ -282,7 +304,11 @@ impl From<&crate::monitor::TraceError> for Diagnostic {
                 .primary(at(f, second), "second time column")
                 .secondary(at(f, first), "first time column"),
             MissingSignal { signal, aliases, header, columns } => {
-                let also = if aliases.is_empty() { String::new() } else { format!(" (or {})", aliases.iter().map(|a| format!("`{a}`")).collect::<Vec<_>>().join(", ")) };
+                let also = if aliases.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (or {})", aliases.iter().map(|a| format!("`{a}`")).collect::<Vec<_>>().join(", "))
+                };
                 Diagnostic::error(Code::E0603, format!("the trace has no column for signal `{signal}`{also}"))
                     .primary(at(f, header), "header")
                     .note(format!("columns: {}", columns.join(", ")))
@@ -290,14 +316,26 @@ impl From<&crate::monitor::TraceError> for Diagnostic {
             DuplicateColumn { name, first, second } => Diagnostic::error(Code::E0604, format!("column `{name}` appears twice"))
                 .primary(at(f, second), "again here")
                 .secondary(at(f, first), "first here"),
-            WrongCellCount { location, expected, found } => Diagnostic::error(Code::E0605, format!("row has {found} cells, the header has {expected}"))
-                .primary(at(f, location), format!("{found} cells")),
-            EmptyCell { location, column_name } => Diagnostic::error(Code::E0605, format!("empty cell in column `{column_name}`")).primary(at(f, location), "empty"),
-            NotANumber { location, text, column_name } => Diagnostic::error(Code::E0606, format!("`{text}` in column `{column_name}` is not a number")).primary(at(f, location), "not a number"),
-            NonFinite { location, text, column_name } => Diagnostic::error(Code::E0607, format!("`{text}` in column `{column_name}` is not finite")).primary(at(f, location), "not finite"),
-            TimeNotIncreasing { location, value, previous, previous_line, .. } => {
-                Diagnostic::error(Code::E0608, format!("time {} does not increase (previous sample: {} on line {previous_line})", num(*value), num(*previous))).primary(at(f, location), "not after the previous time")
+            WrongCellCount { location, expected, found } => {
+                Diagnostic::error(Code::E0605, format!("row has {found} cells, the header has {expected}"))
+                    .primary(at(f, location), format!("{found} cells"))
             }
+            EmptyCell { location, column_name } => {
+                Diagnostic::error(Code::E0605, format!("empty cell in column `{column_name}`")).primary(at(f, location), "empty")
+            }
+            NotANumber { location, text, column_name } => {
+                Diagnostic::error(Code::E0606, format!("`{text}` in column `{column_name}` is not a number"))
+                    .primary(at(f, location), "not a number")
+            }
+            NonFinite { location, text, column_name } => {
+                Diagnostic::error(Code::E0607, format!("`{text}` in column `{column_name}` is not finite"))
+                    .primary(at(f, location), "not finite")
+            }
+            TimeNotIncreasing { location, value, previous, previous_line, .. } => Diagnostic::error(
+                Code::E0608,
+                format!("time {} does not increase (previous sample: {} on line {previous_line})", num(*value), num(*previous)),
+            )
+            .primary(at(f, location), "not after the previous time"),
         }
     }
 }

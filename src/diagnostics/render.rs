@@ -120,7 +120,8 @@ impl Files {
                 return String::from_utf8_lossy(buffer.as_slice()).into_owned();
             }
         }
-        term::emit_into_string(&config, &self.inner, &diag).unwrap_or_else(|_| format!("{}[{}]: {}\n", severity_word(d.severity), d.code, d.message))
+        term::emit_into_string(&config, &self.inner, &diag)
+            .unwrap_or_else(|_| format!("{}[{}]: {}\n", severity_word(d.severity), d.code, d.message))
     }
 
     fn short(&self, d: &Diagnostic) -> String {

@@ -33,11 +33,7 @@ pub struct EquilibriumMap {
 /// hold output `j` at a constant value ([`LinalgError::NoExactEquilibrium`], e.g. a double
 /// integrator asked to hold a constant non-zero velocity); the (one-sided Jacobi) SVD not
 /// converging.
-pub fn equilibrium_map(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    c: &DMatrix<f64>,
-) -> Result<EquilibriumMap, LinalgError> {
+pub fn equilibrium_map(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<EquilibriumMap, LinalgError> {
     let n = check_square("a", a)?;
     check_shape("b", b, n, usize::MAX)?;
     check_shape("c", c, usize::MAX, n)?;
@@ -51,11 +47,7 @@ pub fn equilibrium_map(
     let mut rhs = DMatrix::zeros(rows, p);
     rhs.view_mut((n, 0), (p, p)).fill_with_identity();
     if cols == 0 || rows == 0 {
-        return Ok(EquilibriumMap {
-            mx: DMatrix::zeros(n, p),
-            mu: DMatrix::zeros(m, p),
-            nullity: 0,
-        });
+        return Ok(EquilibriumMap { mx: DMatrix::zeros(n, p), mu: DMatrix::zeros(m, p), nullity: 0 });
     }
     let decomposition = svd("equilibrium equations (SVD)", &big)?;
     let sigma_max = decomposition.sigma.first().copied().unwrap_or(0.0);
@@ -67,10 +59,7 @@ pub fn equilibrium_map(
     for j in 0..p {
         let r = residual.column(j).amax();
         if r.is_nan() || r > limit {
-            return Err(LinalgError::NoExactEquilibrium {
-                output: j,
-                residual: r,
-            });
+            return Err(LinalgError::NoExactEquilibrium { output: j, residual: r });
         }
     }
     Ok(EquilibriumMap {
@@ -111,10 +100,7 @@ mod tests {
         let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
         let c = DMatrix::from_row_slice(1, 2, &[0.0, 1.0]);
         match equilibrium_map(&a, &b, &c) {
-            Err(LinalgError::NoExactEquilibrium {
-                output: 0,
-                residual,
-            }) => {
+            Err(LinalgError::NoExactEquilibrium { output: 0, residual }) => {
                 assert!(residual > 0.1)
             }
             other => panic!("{other:?}"),

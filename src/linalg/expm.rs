@@ -19,21 +19,8 @@ fn pade_coefficients(m: usize) -> &'static [f64] {
     match m {
         3 => &[120.0, 60.0, 12.0, 1.0],
         5 => &[30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0],
-        7 => &[
-            17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0,
-        ],
-        _ => &[
-            17643225600.0,
-            8821612800.0,
-            2075673600.0,
-            302702400.0,
-            30270240.0,
-            2162160.0,
-            110880.0,
-            3960.0,
-            90.0,
-            1.0,
-        ],
+        7 => &[17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0],
+        _ => &[17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0, 2162160.0, 110880.0, 3960.0, 90.0, 1.0],
     }
 }
 
@@ -90,28 +77,16 @@ pub fn expm(m: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
         }
     }
     let theta13 = THETA[4].1;
-    let s = if norm > theta13 {
-        (norm / theta13).log2().ceil().max(0.0) as i32
-    } else {
-        0
-    };
+    let s = if norm > theta13 { (norm / theta13).log2().ceil().max(0.0) as i32 } else { 0 };
     let scale = 2f64.powi(-s);
     let a = m * scale;
     let a2 = &a2 * (scale * scale);
     let a4 = &a2 * &a2;
     let a6 = &a4 * &a2;
     let b = &B13;
-    let u_inner = &a6 * (&a6 * b[13] + &a4 * b[11] + &a2 * b[9])
-        + &a6 * b[7]
-        + &a4 * b[5]
-        + &a2 * b[3]
-        + &eye * b[1];
+    let u_inner = &a6 * (&a6 * b[13] + &a4 * b[11] + &a2 * b[9]) + &a6 * b[7] + &a4 * b[5] + &a2 * b[3] + &eye * b[1];
     let u = &a * u_inner;
-    let v = &a6 * (&a6 * b[12] + &a4 * b[10] + &a2 * b[8])
-        + &a6 * b[6]
-        + &a4 * b[4]
-        + &a2 * b[2]
-        + &eye * b[0];
+    let v = &a6 * (&a6 * b[12] + &a4 * b[10] + &a2 * b[8]) + &a6 * b[6] + &a4 * b[4] + &a2 * b[2] + &eye * b[0];
     let mut r = pade_solve(&u, &v)?;
     for _ in 0..s {
         r = &r * &r;
@@ -122,18 +97,14 @@ pub fn expm(m: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
 
 /// `(V − U)⁻¹ (V + U)`.
 fn pade_solve(u: &DMatrix<f64>, v: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
-    let r = (v - u).lu().solve(&(v + u)).ok_or(LinalgError::Singular {
-        what: "Padé denominator of the matrix exponential",
-    })?;
+    let r = (v - u).lu().solve(&(v + u)).ok_or(LinalgError::Singular { what: "Padé denominator of the matrix exponential" })?;
     check_finite("matrix exponential", &r)?;
     Ok(r)
 }
 
 /// Induced 1-norm (maximum column sum).
 fn one_norm(m: &DMatrix<f64>) -> f64 {
-    m.column_iter()
-        .map(|c| c.iter().map(|x| x.abs()).sum::<f64>())
-        .fold(0.0, f64::max)
+    m.column_iter().map(|c| c.iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max)
 }
 
 /// Exact zero-order-hold discretisation `(Φ, Γ)` of `ẋ = A_cl x + E w` with `w` constant over a
@@ -145,17 +116,11 @@ fn one_norm(m: &DMatrix<f64>) -> f64 {
 ///
 /// Errors: `a_cl` not `n × n`, `e` not `n × p`, non-finite entries; `dt` negative or not
 /// finite ([`LinalgError::InvalidArgument`]); as [`expm`].
-pub fn zoh(
-    a_cl: &DMatrix<f64>,
-    e: &DMatrix<f64>,
-    dt: f64,
-) -> Result<(DMatrix<f64>, DMatrix<f64>), LinalgError> {
+pub fn zoh(a_cl: &DMatrix<f64>, e: &DMatrix<f64>, dt: f64) -> Result<(DMatrix<f64>, DMatrix<f64>), LinalgError> {
     let n = check_square("a_cl", a_cl)?;
     check_shape("e", e, n, usize::MAX)?;
     if !(dt.is_finite() && dt >= 0.0) {
-        return Err(LinalgError::InvalidArgument {
-            what: "dt (must be finite and ≥ 0)",
-        });
+        return Err(LinalgError::InvalidArgument { what: "dt (must be finite and ≥ 0)" });
     }
     let p = e.ncols();
     let mut aug = DMatrix::zeros(n + p, n + p);
@@ -190,8 +155,7 @@ mod tests {
         // N strictly upper triangular 3×3: e^{tN} = I + tN + t²N²/2.
         for &t in &[0.01, 1.0, 7.0, 40.0] {
             let n = DMatrix::from_row_slice(3, 3, &[0.0, t, 0.0, 0.0, 0.0, t, 0.0, 0.0, 0.0]);
-            let want =
-                DMatrix::from_row_slice(3, 3, &[1.0, t, t * t / 2.0, 0.0, 1.0, t, 0.0, 0.0, 1.0]);
+            let want = DMatrix::from_row_slice(3, 3, &[1.0, t, t * t / 2.0, 0.0, 1.0, t, 0.0, 0.0, 1.0]);
             let err = max_abs(&(expm(&n).unwrap() - &want));
             assert!(err <= 1e-14 * (t * t).max(1.0), "t = {t}: {err:e}");
         }
@@ -201,17 +165,13 @@ mod tests {
             let want = d[i].exp();
             assert!((e[(i, i)] - want).abs() <= 1e-14 * want.max(1.0), "{i}");
         }
-        assert_eq!(
-            expm(&DMatrix::zeros(3, 3)).unwrap(),
-            DMatrix::identity(3, 3)
-        );
+        assert_eq!(expm(&DMatrix::zeros(3, 3)).unwrap(), DMatrix::identity(3, 3));
     }
 
     #[test]
     fn agrees_with_nalgebra_exp() {
         for scale in [0.01, 0.2, 0.9, 2.0, 5.0, 30.0] {
-            let m =
-                DMatrix::from_fn(4, 4, |i, j| ((3 * i + 5 * j) % 7) as f64 / 7.0 - 0.45) * scale;
+            let m = DMatrix::from_fn(4, 4, |i, j| ((3 * i + 5 * j) % 7) as f64 / 7.0 - 0.45) * scale;
             let mine = expm(&m).unwrap();
             let theirs = m.exp();
             let err = max_abs(&(&mine - &theirs)) / max_abs(&theirs).max(1.0);
@@ -220,14 +180,7 @@ mod tests {
     }
 
     /// RK4 integration of ẋ = A x + E w with constant w.
-    fn rk4(
-        a: &DMatrix<f64>,
-        e: &DMatrix<f64>,
-        w: &DVector<f64>,
-        x0: &DVector<f64>,
-        t: f64,
-        steps: usize,
-    ) -> DVector<f64> {
+    fn rk4(a: &DMatrix<f64>, e: &DMatrix<f64>, w: &DVector<f64>, x0: &DVector<f64>, t: f64, steps: usize) -> DVector<f64> {
         let h = t / steps as f64;
         let ew = e * w;
         let f = |x: &DVector<f64>| a * x + &ew;
@@ -271,35 +224,13 @@ mod tests {
 
     #[test]
     fn errors() {
-        assert!(matches!(
-            expm(&DMatrix::zeros(2, 3)),
-            Err(LinalgError::DimensionMismatch { .. })
-        ));
-        assert_eq!(
-            expm(&DMatrix::from_element(2, 2, f64::INFINITY)),
-            Err(LinalgError::NonFinite { what: "m" })
-        );
+        assert!(matches!(expm(&DMatrix::zeros(2, 3)), Err(LinalgError::DimensionMismatch { .. })));
+        assert_eq!(expm(&DMatrix::from_element(2, 2, f64::INFINITY)), Err(LinalgError::NonFinite { what: "m" }));
         let a = DMatrix::identity(2, 2);
-        assert_eq!(
-            zoh(&a, &DMatrix::zeros(2, 1), f64::NAN),
-            Err(LinalgError::InvalidArgument {
-                what: "dt (must be finite and ≥ 0)"
-            })
-        );
-        assert_eq!(
-            zoh(&a, &DMatrix::zeros(2, 1), -1.0),
-            Err(LinalgError::InvalidArgument {
-                what: "dt (must be finite and ≥ 0)"
-            })
-        );
-        assert!(matches!(
-            zoh(&a, &DMatrix::zeros(3, 1), 0.1),
-            Err(LinalgError::DimensionMismatch { what: "e", .. })
-        ));
+        assert_eq!(zoh(&a, &DMatrix::zeros(2, 1), f64::NAN), Err(LinalgError::InvalidArgument { what: "dt (must be finite and ≥ 0)" }));
+        assert_eq!(zoh(&a, &DMatrix::zeros(2, 1), -1.0), Err(LinalgError::InvalidArgument { what: "dt (must be finite and ≥ 0)" }));
+        assert!(matches!(zoh(&a, &DMatrix::zeros(3, 1), 0.1), Err(LinalgError::DimensionMismatch { what: "e", .. })));
         // Overflow is reported, not returned as infinity.
-        assert!(matches!(
-            expm(&(DMatrix::identity(2, 2) * 1000.0)),
-            Err(LinalgError::NonFinite { .. })
-        ));
+        assert!(matches!(expm(&(DMatrix::identity(2, 2) * 1000.0)), Err(LinalgError::NonFinite { .. })));
     }
 }

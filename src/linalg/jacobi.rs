@@ -58,21 +58,13 @@ pub(super) fn svd(what: &'static str, m: &DMatrix<f64>) -> Result<Svd, LinalgErr
     super::check_finite(what, m)?;
     if m.nrows() < m.ncols() {
         let t = svd(what, &m.transpose())?;
-        return Ok(Svd {
-            u: t.v,
-            sigma: t.sigma,
-            v: t.u,
-        });
+        return Ok(Svd { u: t.v, sigma: t.sigma, v: t.u });
     }
     let (rows, cols) = m.shape();
     // Scale to unit max-abs so squared norms neither overflow nor underflow.
     let scale = super::max_abs(m);
     if cols == 0 || scale == 0.0 {
-        return Ok(Svd {
-            u: DMatrix::zeros(rows, cols),
-            sigma: vec![0.0; cols],
-            v: DMatrix::identity(cols, cols),
-        });
+        return Ok(Svd { u: DMatrix::zeros(rows, cols), sigma: vec![0.0; cols], v: DMatrix::identity(cols, cols) });
     }
     let mut w = m / scale;
     let mut v = DMatrix::<f64>::identity(cols, cols);
@@ -88,10 +80,7 @@ pub(super) fn svd(what: &'static str, m: &DMatrix<f64>) -> Result<Svd, LinalgErr
                 let alpha = w.column(p).norm_squared();
                 let beta = w.column(q).norm_squared();
                 let gamma = w.column(p).dot(&w.column(q));
-                if alpha <= negligible
-                    || beta <= negligible
-                    || gamma.abs() <= tol * (alpha * beta).sqrt()
-                {
+                if alpha <= negligible || beta <= negligible || gamma.abs() <= tol * (alpha * beta).sqrt() {
                     continue;
                 }
                 rotated = true;
@@ -109,10 +98,7 @@ pub(super) fn svd(what: &'static str, m: &DMatrix<f64>) -> Result<Svd, LinalgErr
         }
     }
     if !converged {
-        return Err(LinalgError::NoConvergence {
-            what,
-            iterations: MAX_SWEEPS,
-        });
+        return Err(LinalgError::NoConvergence { what, iterations: MAX_SWEEPS });
     }
     let norms: Vec<f64> = (0..cols).map(|j| w.column(j).norm()).collect();
     let mut order: Vec<usize> = (0..cols).collect();
@@ -121,22 +107,14 @@ pub(super) fn svd(what: &'static str, m: &DMatrix<f64>) -> Result<Svd, LinalgErr
     let mut v_sorted = DMatrix::zeros(cols, cols);
     let mut sigma = Vec::with_capacity(cols);
     for (k, &j) in order.iter().enumerate() {
-        let s = if norms[j] * norms[j] > negligible {
-            norms[j]
-        } else {
-            0.0
-        };
+        let s = if norms[j] * norms[j] > negligible { norms[j] } else { 0.0 };
         if s > 0.0 {
             u.column_mut(k).copy_from(&(w.column(j) / s));
         }
         v_sorted.column_mut(k).copy_from(&v.column(j));
         sigma.push(s * scale);
     }
-    Ok(Svd {
-        u,
-        sigma,
-        v: v_sorted,
-    })
+    Ok(Svd { u, sigma, v: v_sorted })
 }
 
 /// The eigenvalues of the symmetric part `(M + Mᵀ)/2` of a square `m`, in increasing order, by
@@ -145,10 +123,7 @@ pub(super) fn svd(what: &'static str, m: &DMatrix<f64>) -> Result<Svd, LinalgErr
 /// `n ε ‖M‖_F` of the exact one (Weyl).
 ///
 /// Errors: non-finite input; no convergence within [`MAX_SWEEPS`] sweeps.
-pub(super) fn symmetric_eigenvalues(
-    what: &'static str,
-    m: &DMatrix<f64>,
-) -> Result<DVector<f64>, LinalgError> {
+pub(super) fn symmetric_eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<DVector<f64>, LinalgError> {
     super::check_finite(what, m)?;
     let n = m.nrows();
     // Work on M / max|M| so that norms neither overflow nor underflow.
@@ -167,19 +142,13 @@ pub(super) fn symmetric_eigenvalues(
         for p in 0..n {
             for q in (p + 1)..n {
                 let apq = a[(p, q)];
-                if apq.abs() <= floor
-                    || apq.abs() <= f64::EPSILON * (a[(p, p)] * a[(q, q)]).abs().sqrt()
-                {
+                if apq.abs() <= floor || apq.abs() <= f64::EPSILON * (a[(p, p)] * a[(q, q)]).abs().sqrt() {
                     continue;
                 }
                 rotated = true;
                 // Rotation J with (JᵀAJ)_pq = 0 (Golub & Van Loan, Algorithm 8.5.1).
                 let tau = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
-                let t = if tau >= 0.0 {
-                    1.0 / (tau + (1.0 + tau * tau).sqrt())
-                } else {
-                    -1.0 / (-tau + (1.0 + tau * tau).sqrt())
-                };
+                let t = if tau >= 0.0 { 1.0 / (tau + (1.0 + tau * tau).sqrt()) } else { -1.0 / (-tau + (1.0 + tau * tau).sqrt()) };
                 let c = 1.0 / (1.0 + t * t).sqrt();
                 let s = t * c;
                 rotate_columns(&mut a, p, q, c, s);
@@ -194,10 +163,7 @@ pub(super) fn symmetric_eigenvalues(
         }
     }
     if !converged {
-        return Err(LinalgError::NoConvergence {
-            what,
-            iterations: MAX_SWEEPS,
-        });
+        return Err(LinalgError::NoConvergence { what, iterations: MAX_SWEEPS });
     }
     let mut values: Vec<f64> = a.diagonal().iter().map(|d| d * scale).collect();
     values.sort_by(f64::total_cmp);
@@ -214,10 +180,7 @@ fn rotate_columns(x: &mut DMatrix<f64>, p: usize, q: usize, c: f64, s: f64) {
 }
 
 /// Singular values of `m` in decreasing order.
-pub(super) fn singular_values(
-    what: &'static str,
-    m: &DMatrix<f64>,
-) -> Result<Vec<f64>, LinalgError> {
+pub(super) fn singular_values(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<f64>, LinalgError> {
     Ok(svd(what, m)?.sigma)
 }
 
@@ -230,13 +193,9 @@ mod tests {
         let d = svd("test", m).unwrap();
         let k = m.nrows().min(m.ncols());
         assert_eq!(d.sigma.len(), k);
-        let rec =
-            &d.u * DMatrix::from_diagonal(&DVector::from_vec(d.sigma.clone())) * d.v.transpose();
+        let rec = &d.u * DMatrix::from_diagonal(&DVector::from_vec(d.sigma.clone())) * d.v.transpose();
         let err = max_abs(&(&rec - m));
-        assert!(
-            err <= 1e-14 * max_abs(m).max(1.0),
-            "recomposition error {err:e}"
-        );
+        assert!(err <= 1e-14 * max_abs(m).max(1.0), "recomposition error {err:e}");
         let r = d.rank(0.0);
         for x in [&d.u, &d.v] {
             let x = x.columns(0, r);
@@ -346,14 +305,8 @@ mod tests {
         let d = check(&m);
         // Reference values from nalgebra's SVD::new on the same matrix (which recomposes to
         // 7e-16) and on its transpose.
-        let want = [
-            2.777000363263348,
-            2.1415627660765355,
-            1.9387921151632448,
-            1.004649031181217,
-            0.0005770629111033412,
-            1.0046238552982926e-5,
-        ];
+        let want =
+            [2.777000363263348, 2.1415627660765355, 1.9387921151632448, 1.004649031181217, 0.0005770629111033412, 1.0046238552982926e-5];
         for (s, w) in d.sigma.iter().zip(want) {
             assert!((s - w).abs() <= 1e-12 * w.max(1e-3), "{:?}", d.sigma);
         }
@@ -362,19 +315,13 @@ mod tests {
     #[test]
     fn agrees_with_nalgebra_on_generic_matrices() {
         for (r, c) in [(4, 4), (7, 3), (3, 7), (10, 10)] {
-            let m = DMatrix::from_fn(r, c, |i, j| {
-                (((i * 31 + j * 17 + 3) % 23) as f64 - 11.0) / 7.0
-            });
+            let m = DMatrix::from_fn(r, c, |i, j| (((i * 31 + j * 17 + 3) % 23) as f64 - 11.0) / 7.0);
             let d = check(&m);
             let theirs = nalgebra::SVD::new(m.clone(), false, false).singular_values;
             let mut theirs: Vec<f64> = theirs.iter().copied().collect();
             theirs.sort_by(|a, b| b.total_cmp(a));
             for (s, t) in d.sigma.iter().zip(&theirs) {
-                assert!(
-                    (s - t).abs() <= 1e-12 * d.sigma[0],
-                    "{:?} vs {theirs:?}",
-                    d.sigma
-                );
+                assert!((s - t).abs() <= 1e-12 * d.sigma[0], "{:?} vs {theirs:?}", d.sigma);
             }
         }
     }
@@ -384,10 +331,7 @@ mod tests {
         // [[2, 1], [1, 2]]: 1 and 3; [[1,1,0],[1,2,1],[0,1,3]]: 2 − √3, 2, 2 + √3.
         let m = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]);
         let ev = symmetric_eigenvalues("test", &m).unwrap();
-        assert!(
-            (ev[0] - 1.0).abs() < 1e-15 && (ev[1] - 3.0).abs() < 1e-15,
-            "{ev}"
-        );
+        assert!((ev[0] - 1.0).abs() < 1e-15 && (ev[1] - 3.0).abs() < 1e-15, "{ev}");
         let m = DMatrix::from_row_slice(3, 3, &[1.0, 1.0, 0.0, 1.0, 2.0, 1.0, 0.0, 1.0, 3.0]);
         let ev = symmetric_eigenvalues("test", &m).unwrap();
         let s3 = 3.0_f64.sqrt();
@@ -395,16 +339,10 @@ mod tests {
             assert!((e - w).abs() < 1e-14, "{ev}");
         }
         for n in [1, 4, 9, 20] {
-            let b = DMatrix::from_fn(n, n, |i, j| {
-                (((i * 13 + j * 7 + 1) % 17) as f64 - 8.0) / 5.0
-            });
+            let b = DMatrix::from_fn(n, n, |i, j| (((i * 13 + j * 7 + 1) % 17) as f64 - 8.0) / 5.0);
             let m = &b + b.transpose();
             let mine = symmetric_eigenvalues("test", &m).unwrap();
-            let mut theirs: Vec<f64> = nalgebra::SymmetricEigen::new(m.clone())
-                .eigenvalues
-                .iter()
-                .copied()
-                .collect();
+            let mut theirs: Vec<f64> = nalgebra::SymmetricEigen::new(m.clone()).eigenvalues.iter().copied().collect();
             theirs.sort_by(f64::total_cmp);
             for (a, b) in mine.iter().zip(&theirs) {
                 assert!((a - b).abs() <= 1e-12 * m.norm(), "{mine} vs {theirs:?}");
@@ -412,11 +350,6 @@ mod tests {
             // Trace is preserved.
             assert!((mine.sum() - m.trace()).abs() <= 1e-12 * m.norm().max(1.0));
         }
-        assert_eq!(
-            symmetric_eigenvalues("test", &DMatrix::zeros(0, 0))
-                .unwrap()
-                .len(),
-            0
-        );
+        assert_eq!(symmetric_eigenvalues("test", &DMatrix::zeros(0, 0)).unwrap().len(), 0);
     }
 }

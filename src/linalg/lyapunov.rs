@@ -32,9 +32,7 @@ pub fn lyapunov(a_cl: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, L
     let kron = eye.kronecker(&at) + at.kronecker(&eye);
     let rhs = DVector::from_iterator(n * n, q.iter().map(|x| -x));
     let lu = kron.clone().lu();
-    let singular = LinalgError::Singular {
-        what: "Lyapunov equation (Kronecker system)",
-    };
+    let singular = LinalgError::Singular { what: "Lyapunov equation (Kronecker system)" };
     let mut x = lu.solve(&rhs).ok_or(singular.clone())?;
     for _ in 0..2 {
         let r = &rhs - &kron * &x;
@@ -50,11 +48,7 @@ pub fn lyapunov(a_cl: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, L
 /// equation `AᵀP + PA = −Q`.
 ///
 /// Errors: `a`, `p`, `q` not all `n × n` or not finite.
-pub fn lyapunov_residual(
-    a: &DMatrix<f64>,
-    p: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-) -> Result<f64, LinalgError> {
+pub fn lyapunov_residual(a: &DMatrix<f64>, p: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<f64, LinalgError> {
     let n = check_square("a", a)?;
     check_shape("p", p, n, n)?;
     check_shape("q", q, n, n)?;
@@ -129,19 +123,10 @@ mod tests {
     fn errors() {
         let di = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
         let q = DMatrix::identity(2, 2);
-        assert!(matches!(
-            lyapunov(&di, &q),
-            Err(LinalgError::NotHurwitz { .. })
-        ));
+        assert!(matches!(lyapunov(&di, &q), Err(LinalgError::NotHurwitz { .. })));
         let a = DMatrix::from_row_slice(2, 2, &[-1.0, 0.0, 0.0, -1.0]);
         let q_asym = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 0.0, 1.0]);
-        assert_eq!(
-            lyapunov(&a, &q_asym),
-            Err(LinalgError::NotSymmetric { what: "q" })
-        );
-        assert!(matches!(
-            lyapunov(&a, &DMatrix::identity(3, 3)),
-            Err(LinalgError::DimensionMismatch { what: "q", .. })
-        ));
+        assert_eq!(lyapunov(&a, &q_asym), Err(LinalgError::NotSymmetric { what: "q" }));
+        assert!(matches!(lyapunov(&a, &DMatrix::identity(3, 3)), Err(LinalgError::DimensionMismatch { what: "q", .. })));
     }
 }

@@ -27,9 +27,7 @@ pub fn kappa(p: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<f64, LinalgError> {
         // Cx = 0 for every x: no output error to bound.
         return Ok(0.0);
     }
-    let chol = symmetrise(p)
-        .cholesky()
-        .ok_or(LinalgError::NotPositiveDefinite { what: "p" })?;
+    let chol = symmetrise(p).cholesky().ok_or(LinalgError::NotPositiveDefinite { what: "p" })?;
     let m = c * chol.solve(&c.transpose());
     Ok(symmetric_eigenvalues("eigenvalues of C P⁻¹ Cᵀ", &m)?.max())
 }
@@ -49,9 +47,7 @@ pub fn quad_form_inv(p: &DMatrix<f64>, v: &DVector<f64>) -> Result<f64, LinalgEr
     if n == 0 {
         return Ok(0.0);
     }
-    let chol = symmetrise(p)
-        .cholesky()
-        .ok_or(LinalgError::NotPositiveDefinite { what: "p" })?;
+    let chol = symmetrise(p).cholesky().ok_or(LinalgError::NotPositiveDefinite { what: "p" })?;
     Ok(v.dot(&chol.solve(v)))
 }
 
@@ -82,10 +78,7 @@ mod tests {
     fn kappa_for_paper_gains_is_56_over_65() {
         let p = paper_p();
         let k = kappa(&p, &position_output()).unwrap();
-        eprintln!(
-            "kappa (kp = -6, kd = -4, Q_V = I) = {k:.17} (56/65 = {:.17})",
-            56.0 / 65.0
-        );
+        eprintln!("kappa (kp = -6, kd = -4, Q_V = I) = {k:.17} (56/65 = {:.17})", 56.0 / 65.0);
         assert!((k - 56.0 / 65.0).abs() <= 1e-14, "{k}");
         // Same eigenvalue as the paper's l (before squaring).
         let l = paper_l(&p, &position_output());
@@ -132,11 +125,7 @@ mod tests {
         );
         assert!((v_x - 1.0).abs() < 1e-14);
         assert!((lhs - k * v_x).abs() < 1e-14, "κ is attained");
-        assert!(
-            lhs > l * l * v_x * 1.1,
-            "l² under-estimates: {lhs} vs {}",
-            l * l * v_x
-        );
+        assert!(lhs > l * l * v_x * 1.1, "l² under-estimates: {lhs} vs {}", l * l * v_x);
         // Exact values: e = (56, 0, −32, 0)/65/√(56/65).
         let want = [56.0 / 65.0, 0.0, -32.0 / 65.0, 0.0].map(|w| w / (56.0f64 / 65.0).sqrt());
         for i in 0..4 {
@@ -147,22 +136,13 @@ mod tests {
     #[test]
     fn errors() {
         let c = position_output();
-        assert_eq!(
-            kappa(&(-DMatrix::identity(4, 4)), &c),
-            Err(LinalgError::NotPositiveDefinite { what: "p" })
-        );
-        assert!(matches!(
-            kappa(&DMatrix::identity(3, 3), &c),
-            Err(LinalgError::DimensionMismatch { what: "c", .. })
-        ));
+        assert_eq!(kappa(&(-DMatrix::identity(4, 4)), &c), Err(LinalgError::NotPositiveDefinite { what: "p" }));
+        assert!(matches!(kappa(&DMatrix::identity(3, 3), &c), Err(LinalgError::DimensionMismatch { what: "c", .. })));
         assert!(matches!(
             quad_form_inv(&DMatrix::identity(3, 3), &DVector::zeros(4)),
             Err(LinalgError::DimensionMismatch { what: "v", .. })
         ));
-        assert_eq!(
-            kappa(&DMatrix::identity(4, 4), &DMatrix::zeros(0, 4)),
-            Ok(0.0)
-        );
+        assert_eq!(kappa(&DMatrix::identity(4, 4), &DMatrix::zeros(0, 4)), Ok(0.0));
     }
 
     proptest! {

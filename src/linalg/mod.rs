@@ -36,8 +36,7 @@ pub use lyapunov::{lyapunov, lyapunov_residual};
 pub use margin::{kappa, quad_form_inv};
 pub use riccati::{care, care_residual, lqr, CareSolution};
 pub use spectrum::{
-    controllability_matrix, controllability_rank, eigenvalues, is_controllable, is_hurwitz,
-    is_stabilisable, spectral_abscissa,
+    controllability_matrix, controllability_rank, eigenvalues, is_controllable, is_hurwitz, is_stabilisable, spectral_abscissa,
 };
 
 /// What went wrong in a linear-algebra routine. Every variant names the quantity that failed
@@ -113,34 +112,21 @@ pub enum LinalgError {
 impl std::fmt::Display for LinalgError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            LinalgError::DimensionMismatch {
-                what,
-                expected,
-                found,
-            } => write!(
-                f,
-                "`{what}` has shape {}×{}, expected {}×{}",
-                found.0,
-                found.1,
-                dim_str(expected.0),
-                dim_str(expected.1)
-            ),
+            LinalgError::DimensionMismatch { what, expected, found } => {
+                write!(f, "`{what}` has shape {}×{}, expected {}×{}", found.0, found.1, dim_str(expected.0), dim_str(expected.1))
+            }
             LinalgError::InvalidArgument { what } => write!(f, "invalid argument: {what}"),
             LinalgError::NonFinite { what } => write!(f, "`{what}` contains NaN or infinity"),
             LinalgError::NotSymmetric { what } => write!(f, "`{what}` is not symmetric"),
-            LinalgError::NotHurwitz { eigenvalue } => write!(
-                f,
-                "matrix is not Hurwitz: eigenvalue {} {:+}i has non-negative real part",
-                eigenvalue.0, eigenvalue.1
-            ),
+            LinalgError::NotHurwitz { eigenvalue } => {
+                write!(f, "matrix is not Hurwitz: eigenvalue {} {:+}i has non-negative real part", eigenvalue.0, eigenvalue.1)
+            }
             LinalgError::NotPositiveDefinite { what } => {
                 write!(f, "`{what}` is not positive definite")
             }
-            LinalgError::NotStabilisable { eigenvalue } => write!(
-                f,
-                "(A, B) is not stabilisable: mode {} {:+}i is uncontrollable",
-                eigenvalue.0, eigenvalue.1
-            ),
+            LinalgError::NotStabilisable { eigenvalue } => {
+                write!(f, "(A, B) is not stabilisable: mode {} {:+}i is uncontrollable", eigenvalue.0, eigenvalue.1)
+            }
             LinalgError::Singular { what } => write!(f, "{what} is singular"),
             LinalgError::NoConvergence { what, iterations } => {
                 write!(f, "{what} did not converge in {iterations} iterations")
@@ -179,31 +165,18 @@ fn check_finite(what: &'static str, m: &DMatrix<f64>) -> Result<(), LinalgError>
 /// Checks that `m` is a finite square matrix and returns its order.
 fn check_square(what: &'static str, m: &DMatrix<f64>) -> Result<usize, LinalgError> {
     if m.nrows() != m.ncols() {
-        return Err(LinalgError::DimensionMismatch {
-            what,
-            expected: (m.nrows(), m.nrows()),
-            found: m.shape(),
-        });
+        return Err(LinalgError::DimensionMismatch { what, expected: (m.nrows(), m.nrows()), found: m.shape() });
     }
     check_finite(what, m)?;
     Ok(m.nrows())
 }
 
 /// Checks that `m` is finite with shape `rows × cols` (`usize::MAX` = any).
-fn check_shape(
-    what: &'static str,
-    m: &DMatrix<f64>,
-    rows: usize,
-    cols: usize,
-) -> Result<(), LinalgError> {
+fn check_shape(what: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<(), LinalgError> {
     let ok_r = rows == usize::MAX || m.nrows() == rows;
     let ok_c = cols == usize::MAX || m.ncols() == cols;
     if !(ok_r && ok_c) {
-        return Err(LinalgError::DimensionMismatch {
-            what,
-            expected: (rows, cols),
-            found: m.shape(),
-        });
+        return Err(LinalgError::DimensionMismatch { what, expected: (rows, cols), found: m.shape() });
     }
     check_finite(what, m)
 }
@@ -272,8 +245,7 @@ mod properties {
 
     /// A random `n × n` matrix with entries in `[-2, 2]`.
     fn matrix(n: usize, m: usize) -> impl Strategy<Value = DMatrix<f64>> {
-        prop::collection::vec(-2.0f64..2.0, n * m)
-            .prop_map(move |v| DMatrix::from_row_slice(n, m, &v))
+        prop::collection::vec(-2.0f64..2.0, n * m).prop_map(move |v| DMatrix::from_row_slice(n, m, &v))
     }
 
     fn system() -> impl Strategy<Value = (DMatrix<f64>, DMatrix<f64>)> {
@@ -372,10 +344,7 @@ mod properties {
         let sol = care(&a, &b0, &q, &r0).unwrap();
         assert!(max_abs(&(&sol.x - lyapunov(&a, &q).unwrap())) < 1e-12);
         assert!(care_residual(&a, &b0, &q, &r0, &sol.x).unwrap() < 1e-12);
-        assert!(matches!(
-            care(&(-&a), &b0, &q, &r0),
-            Err(LinalgError::NotStabilisable { .. })
-        ));
+        assert!(matches!(care(&(-&a), &b0, &q, &r0), Err(LinalgError::NotStabilisable { .. })));
         assert_eq!(controllability_rank(&a, &b0), Ok(0));
 
         // Huge and tiny magnitudes: an answer or an error, never a panic or a silent NaN.
@@ -387,10 +356,7 @@ mod properties {
             }
             let sym = &a + a.transpose();
             let ev = jacobi::symmetric_eigenvalues("test", &sym).unwrap();
-            assert!(
-                (ev.sum() - sym.trace()).abs() <= 1e-12 * s * 8.0,
-                "{ev} for {s}"
-            );
+            assert!((ev.sum() - sym.trace()).abs() <= 1e-12 * s * 8.0, "{ev} for {s}");
             let _ = lyapunov(&a, &DMatrix::identity(2, 2));
             let _ = expm(&a);
             let _ = care(&a, &DMatrix::identity(2, 2), &q, &DMatrix::identity(2, 2));
@@ -404,14 +370,9 @@ mod properties {
 
     #[test]
     fn errors_serialise_with_a_kind_tag() {
-        let e = LinalgError::NotHurwitz {
-            eigenvalue: (0.5, -1.0),
-        };
+        let e = LinalgError::NotHurwitz { eigenvalue: (0.5, -1.0) };
         let json = serde_json::to_string(&e).unwrap();
         assert_eq!(json, r#"{"kind":"not_hurwitz","eigenvalue":[0.5,-1.0]}"#);
-        assert_eq!(
-            e.to_string(),
-            "matrix is not Hurwitz: eigenvalue 0.5 -1i has non-negative real part"
-        );
+        assert_eq!(e.to_string(), "matrix is not Hurwitz: eigenvalue 0.5 -1i has non-negative real part");
     }
 }

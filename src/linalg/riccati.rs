@@ -4,10 +4,7 @@ use nalgebra::DMatrix;
 
 use super::jacobi::{svd, symmetric_eigenvalues};
 
-use super::{
-    check_shape, check_square, check_symmetric, is_hurwitz, is_stabilisable, lyapunov, max_abs,
-    symmetrise, LinalgError,
-};
+use super::{check_shape, check_square, check_symmetric, is_hurwitz, is_stabilisable, lyapunov, max_abs, symmetrise, LinalgError};
 
 /// Maximum number of Newton steps of the matrix-sign iteration.
 const SIGN_MAX_ITERATIONS: usize = 100;
@@ -55,12 +52,7 @@ pub struct CareSolution {
 /// ([`LinalgError::NotStabilisable`]); the sign iteration failing, e.g. because `H` has
 /// eigenvalues on the imaginary axis (an unobservable mode of `(Q, A)` there)
 /// ([`LinalgError::NoConvergence`], [`LinalgError::Singular`]).
-pub fn care(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-) -> Result<CareSolution, LinalgError> {
+pub fn care(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<CareSolution, LinalgError> {
     let n = check_square("a", a)?;
     check_shape("b", b, n, usize::MAX)?;
     let m = b.ncols();
@@ -68,18 +60,11 @@ pub fn care(
     check_shape("r", r, m, m)?;
     check_symmetric("q", q)?;
     check_symmetric("r", r)?;
-    let r_chol = symmetrise(r)
-        .cholesky()
-        .ok_or(LinalgError::NotPositiveDefinite { what: "r" })?;
+    let r_chol = symmetrise(r).cholesky().ok_or(LinalgError::NotPositiveDefinite { what: "r" })?;
     let q = symmetrise(q);
-    let q_min = symmetric_eigenvalues("eigenvalues of q", &q)?
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
+    let q_min = symmetric_eigenvalues("eigenvalues of q", &q)?.iter().copied().fold(f64::INFINITY, f64::min);
     if n > 0 && q_min < -1e-12 * max_abs(&q).max(1.0) {
-        return Err(LinalgError::NotPositiveDefinite {
-            what: "q (must be positive semidefinite)",
-        });
+        return Err(LinalgError::NotPositiveDefinite { what: "q (must be positive semidefinite)" });
     }
     is_stabilisable(a, b)?;
     if n == 0 {
@@ -119,9 +104,7 @@ pub fn care(
     let s_min = decomposition.sigma.last().copied().unwrap_or(0.0);
     // A rank test only: the accuracy of X is checked below through the residual and A + BK.
     if s_min.is_nan() || s_min <= s_max * (2 * n) as f64 * f64::EPSILON {
-        return Err(LinalgError::Singular {
-            what: "stable invariant subspace of the Hamiltonian (no stabilising solution)",
-        });
+        return Err(LinalgError::Singular { what: "stable invariant subspace of the Hamiltonian (no stabilising solution)" });
     }
     let x0 = decomposition.solve(&rhs, 0.0);
     let mut x = symmetrise(&x0);
@@ -158,37 +141,19 @@ pub fn care(
             iterations: sign_iterations + kleinman_steps,
         });
     }
-    Ok(CareSolution {
-        x,
-        k,
-        residual,
-        relative_residual,
-        sign_iterations,
-        kleinman_steps,
-    })
+    Ok(CareSolution { x, k, residual, relative_residual, sign_iterations, kleinman_steps })
 }
 
 /// The LQR gain `K = −R⁻¹BᵀX` (`m × n`, feedback `u = Kx`) from the stabilising solution of
 /// `AᵀX + XA − XBR⁻¹BᵀX + Q = 0`; `A + BK` is Hurwitz. See [`care`] for method and errors.
-pub fn lqr(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-) -> Result<DMatrix<f64>, LinalgError> {
+pub fn lqr(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
     Ok(care(a, b, q, r)?.k)
 }
 
 /// `max_ij |(AᵀX + XA − XBR⁻¹BᵀX + Q)_ij|`, the max-abs (absolute) CARE residual.
 ///
 /// Errors: shapes or finiteness; `R` singular.
-pub fn care_residual(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-) -> Result<f64, LinalgError> {
+pub fn care_residual(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, x: &DMatrix<f64>) -> Result<f64, LinalgError> {
     let n = check_square("a", a)?;
     check_shape("b", b, n, usize::MAX)?;
     let m = b.ncols();
@@ -199,11 +164,7 @@ pub fn care_residual(
         // No inputs: G = BR⁻¹Bᵀ = 0 (and nalgebra's LU solve underflows on 0×0).
         return Ok(care_residual_with(a, &DMatrix::zeros(n, n), q, x));
     }
-    let r_inv_bt = r
-        .clone()
-        .lu()
-        .solve(&b.transpose())
-        .ok_or(LinalgError::Singular { what: "r" })?;
+    let r_inv_bt = r.clone().lu().solve(&b.transpose()).ok_or(LinalgError::Singular { what: "r" })?;
     Ok(care_residual_with(a, &(b * r_inv_bt), q, x))
 }
 
@@ -213,24 +174,14 @@ const RELATIVE_RESIDUAL_LIMIT: f64 = 1e-10;
 /// `max(|Aᵀ||X| + |X||A| + |X||G||X| + |Q|)` with `|·|` taken entrywise: the size of the
 /// rounding error of evaluating the residual, so the relative residual is about `ε` for a
 /// solution that is exact to working precision (at least `f64::MIN_POSITIVE`).
-fn care_residual_scale(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-) -> f64 {
+fn care_residual_scale(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>, x: &DMatrix<f64>) -> f64 {
     let (a, g, q, x) = (a.abs(), g.abs(), q.abs(), x.abs());
     let t = a.transpose() * &x + &x * &a + &x * g * &x + q;
     max_abs(&t).max(f64::MIN_POSITIVE)
 }
 
 /// `max|AᵀX + XA − XGX + Q|` with `G = BR⁻¹Bᵀ` given.
-fn care_residual_with(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-) -> f64 {
+fn care_residual_with(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>, x: &DMatrix<f64>) -> f64 {
     max_abs(&(a.transpose() * x + x * a - x * g * x + q))
 }
 
@@ -242,18 +193,11 @@ fn matrix_sign(h: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), LinalgError> {
     for it in 1..=SIGN_MAX_ITERATIONS {
         let lu = z.clone().lu();
         let log_det: f64 = lu.u().diagonal().iter().map(|d| d.abs().ln()).sum();
-        let z_inv = lu.try_inverse().ok_or(LinalgError::Singular {
-            what: "Hamiltonian sign iteration (eigenvalue on the imaginary axis)",
-        })?;
-        let c = if scaling {
-            (log_det / big_n).exp()
-        } else {
-            1.0
-        };
+        let z_inv =
+            lu.try_inverse().ok_or(LinalgError::Singular { what: "Hamiltonian sign iteration (eigenvalue on the imaginary axis)" })?;
+        let c = if scaling { (log_det / big_n).exp() } else { 1.0 };
         if !c.is_finite() || c <= 0.0 {
-            return Err(LinalgError::NonFinite {
-                what: "Hamiltonian sign iteration scaling",
-            });
+            return Err(LinalgError::NonFinite { what: "Hamiltonian sign iteration scaling" });
         }
         let z_next = (&z / c + z_inv * c) * 0.5;
         super::check_finite("Hamiltonian sign iteration", &z_next)?;
@@ -274,17 +218,12 @@ fn matrix_sign(h: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), LinalgError> {
     if check <= 1e-8 * big_n {
         return Ok((z, SIGN_MAX_ITERATIONS));
     }
-    Err(LinalgError::NoConvergence {
-        what: "Hamiltonian sign iteration",
-        iterations: SIGN_MAX_ITERATIONS,
-    })
+    Err(LinalgError::NoConvergence { what: "Hamiltonian sign iteration", iterations: SIGN_MAX_ITERATIONS })
 }
 
 /// Induced 1-norm (maximum column sum).
 fn one_norm(m: &DMatrix<f64>) -> f64 {
-    m.column_iter()
-        .map(|c| c.iter().map(|x| x.abs()).sum::<f64>())
-        .fold(0.0, f64::max)
+    m.column_iter().map(|c| c.iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max)
 }
 
 #[cfg(test)]
@@ -299,28 +238,12 @@ mod tests {
     #[test]
     fn scalar_closed_form() {
         // ẋ = a x + b u: X = r (a + √(a² + b²q/r)) / b², K = −(a + √(a² + b²q/r)) / b.
-        for &(a, b, q, r) in &[
-            (1.0_f64, 1.0, 1.0, 1.0),
-            (-2.0, 0.5, 3.0, 0.1),
-            (4.0, 2.0, 0.0, 1.0),
-        ] {
+        for &(a, b, q, r) in &[(1.0_f64, 1.0, 1.0, 1.0), (-2.0, 0.5, 3.0, 0.1), (4.0, 2.0, 0.0, 1.0)] {
             let s = (a * a + b * b * q / r).sqrt();
-            let sol = care(
-                &m(1, 1, &[a]),
-                &m(1, 1, &[b]),
-                &m(1, 1, &[q]),
-                &m(1, 1, &[r]),
-            )
-            .unwrap();
+            let sol = care(&m(1, 1, &[a]), &m(1, 1, &[b]), &m(1, 1, &[q]), &m(1, 1, &[r])).unwrap();
             let x = r * (a + s) / (b * b);
-            assert!(
-                (sol.x[(0, 0)] - x).abs() <= 1e-12 * x.abs().max(1.0),
-                "{sol:?}"
-            );
-            assert!(
-                (sol.k[(0, 0)] + (a + s) / b).abs() <= 1e-12 * s.max(1.0),
-                "{sol:?}"
-            );
+            assert!((sol.x[(0, 0)] - x).abs() <= 1e-12 * x.abs().max(1.0), "{sol:?}");
+            assert!((sol.k[(0, 0)] + (a + s) / b).abs() <= 1e-12 * s.max(1.0), "{sol:?}");
         }
     }
 
@@ -381,43 +304,21 @@ mod tests {
         let a = m(2, 2, &[0.0, 1.0, 0.0, 0.0]);
         let b = m(2, 1, &[0.0, 1.0]);
         let q = DMatrix::identity(2, 2);
-        assert_eq!(
-            lqr(&a, &b, &q, &m(1, 1, &[0.0])),
-            Err(LinalgError::NotPositiveDefinite { what: "r" })
-        );
-        assert_eq!(
-            lqr(&a, &b, &q, &m(1, 1, &[-1.0])),
-            Err(LinalgError::NotPositiveDefinite { what: "r" })
-        );
-        assert!(matches!(
-            lqr(&a, &b, &(-&q), &m(1, 1, &[1.0])),
-            Err(LinalgError::NotPositiveDefinite { .. })
-        ));
+        assert_eq!(lqr(&a, &b, &q, &m(1, 1, &[0.0])), Err(LinalgError::NotPositiveDefinite { what: "r" }));
+        assert_eq!(lqr(&a, &b, &q, &m(1, 1, &[-1.0])), Err(LinalgError::NotPositiveDefinite { what: "r" }));
+        assert!(matches!(lqr(&a, &b, &(-&q), &m(1, 1, &[1.0])), Err(LinalgError::NotPositiveDefinite { .. })));
         // Unstable uncontrollable mode.
         let a2 = m(2, 2, &[1.0, 0.0, 0.0, 2.0]);
         let b2 = m(2, 1, &[1.0, 0.0]);
-        assert_eq!(
-            lqr(&a2, &b2, &q, &m(1, 1, &[1.0])),
-            Err(LinalgError::NotStabilisable {
-                eigenvalue: (2.0, 0.0)
-            })
-        );
+        assert_eq!(lqr(&a2, &b2, &q, &m(1, 1, &[1.0])), Err(LinalgError::NotStabilisable { eigenvalue: (2.0, 0.0) }));
         // Q = 0 on a marginally stable oscillator: H has eigenvalues ±i, no stabilising X.
         let osc = m(2, 2, &[0.0, 1.0, -1.0, 0.0]);
         let res = lqr(&osc, &b, &DMatrix::zeros(2, 2), &m(1, 1, &[1.0]));
         assert!(
-            matches!(
-                res,
-                Err(LinalgError::NoConvergence { .. }
-                    | LinalgError::Singular { .. }
-                    | LinalgError::NotHurwitz { .. })
-            ),
+            matches!(res, Err(LinalgError::NoConvergence { .. } | LinalgError::Singular { .. } | LinalgError::NotHurwitz { .. })),
             "{res:?}"
         );
-        assert!(matches!(
-            lqr(&a, &m(3, 1, &[0.0, 1.0, 0.0]), &q, &m(1, 1, &[1.0])),
-            Err(LinalgError::DimensionMismatch { what: "b", .. })
-        ));
+        assert!(matches!(lqr(&a, &m(3, 1, &[0.0, 1.0, 0.0]), &q, &m(1, 1, &[1.0])), Err(LinalgError::DimensionMismatch { what: "b", .. })));
     }
 
     /// Cases the property test found (nearly uncontrollable plants with ‖X‖ up to ~1e8, and the
@@ -438,11 +339,7 @@ mod tests {
                     1.0099121340740398,
                 ],
                 3,
-                &[
-                    -0.9915267335759326,
-                    0.7348574020068337,
-                    -0.10226228858552788,
-                ],
+                &[-0.9915267335759326, 0.7348574020068337, -0.10226228858552788],
                 1,
             ),
             (

@@ -55,11 +55,7 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
         let Some(schur) = Schur::try_new(m.clone(), f64::EPSILON, iterations) else {
             continue;
         };
-        let mut out: Vec<(f64, f64)> = schur
-            .complex_eigenvalues()
-            .iter()
-            .map(|z| (z.re, z.im))
-            .collect();
+        let mut out: Vec<(f64, f64)> = schur.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
         // Accept only a decomposition that reproduces its input (nalgebra's SVD, at least,
         // can return wrong factors without failing; see jacobi.rs).
         let (q, t) = schur.unpack();
@@ -68,21 +64,13 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
         if error.is_nan() || error > limit {
             continue;
         }
-        if out
-            .iter()
-            .any(|(re, im)| !re.is_finite() || !im.is_finite())
-        {
-            return Err(LinalgError::NonFinite {
-                what: "eigenvalues",
-            });
+        if out.iter().any(|(re, im)| !re.is_finite() || !im.is_finite()) {
+            return Err(LinalgError::NonFinite { what: "eigenvalues" });
         }
         out.sort_by(|x, y| y.0.total_cmp(&x.0).then(y.1.total_cmp(&x.1)));
         return Ok(out);
     }
-    Err(LinalgError::NoConvergence {
-        what: "Schur decomposition (QR algorithm)",
-        iterations,
-    })
+    Err(LinalgError::NoConvergence { what: "Schur decomposition (QR algorithm)", iterations })
 }
 
 /// `D⁻¹ A D` for the diagonal `D` (powers of two, so exact) of Parlett–Reinsch balancing: each
@@ -95,16 +83,8 @@ fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
     for _ in 0..100 {
         let mut converged = true;
         for i in 0..n {
-            let c: f64 = (0..n)
-                .filter(|&k| k != i)
-                .map(|k| m[(k, i)].powi(2))
-                .sum::<f64>()
-                .sqrt();
-            let r: f64 = (0..n)
-                .filter(|&k| k != i)
-                .map(|k| m[(i, k)].powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let c: f64 = (0..n).filter(|&k| k != i).map(|k| m[(k, i)].powi(2)).sum::<f64>().sqrt();
+            let r: f64 = (0..n).filter(|&k| k != i).map(|k| m[(i, k)].powi(2)).sum::<f64>().sqrt();
             if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
                 continue;
             }
@@ -137,10 +117,7 @@ fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
 ///
 /// Errors: as [`eigenvalues`].
 pub fn spectral_abscissa(a: &DMatrix<f64>) -> Result<(f64, f64), LinalgError> {
-    Ok(eigenvalues(a)?
-        .first()
-        .copied()
-        .unwrap_or((f64::NEG_INFINITY, 0.0)))
+    Ok(eigenvalues(a)?.first().copied().unwrap_or((f64::NEG_INFINITY, 0.0)))
 }
 
 /// `Ok(())` when `A` is Hurwitz: every eigenvalue has `Re λ < −√ε · max(1, ‖A‖_F)`.
@@ -162,10 +139,7 @@ pub fn is_hurwitz(a: &DMatrix<f64>) -> Result<(), LinalgError> {
 /// The Kalman controllability matrix `[B  AB  A²B  …  Aⁿ⁻¹B]` (`n × n·m`).
 ///
 /// Errors: `a` not square, `b` not `n × m`, or either not finite.
-pub fn controllability_matrix(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-) -> Result<DMatrix<f64>, LinalgError> {
+pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
     let n = check_square("a", a)?;
     check_shape("b", b, n, usize::MAX)?;
     let m = b.ncols();
@@ -223,11 +197,7 @@ pub fn is_stabilisable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), LinalgE
     let margin = super::spectrum::stability_margin(a);
     let scale = a.norm().max(1.0);
     let nb = b.norm();
-    let b_scaled = if nb > 0.0 {
-        b * (scale / nb)
-    } else {
-        b.clone()
-    };
+    let b_scaled = if nb > 0.0 { b * (scale / nb) } else { b.clone() };
     for (re, im) in eigenvalues(a)? {
         if re < -margin {
             continue;
@@ -253,9 +223,7 @@ pub fn is_stabilisable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), LinalgE
         let sigma_max = sigma.first().copied().unwrap_or(0.0);
         let sigma_2n = sigma.get(2 * n - 1).copied().unwrap_or(0.0);
         if sigma_2n <= f64::EPSILON.sqrt() * sigma_max.max(1.0) {
-            return Err(LinalgError::NotStabilisable {
-                eigenvalue: (re, im),
-            });
+            return Err(LinalgError::NotStabilisable { eigenvalue: (re, im) });
         }
     }
     Ok(())
@@ -302,10 +270,7 @@ mod tests {
             let ev = eigenvalues(&p).unwrap();
             assert_eq!(ev.len(), n);
             for (re, im) in &ev {
-                assert!(
-                    ((re * re + im * im).sqrt() - 1.0).abs() < 1e-10,
-                    "n = {n}: {ev:?}"
-                );
+                assert!(((re * re + im * im).sqrt() - 1.0).abs() < 1e-10, "n = {n}: {ev:?}");
             }
             assert!((ev[0].0 - 1.0).abs() < 1e-10 && ev[0].1.abs() < 1e-10);
         }
@@ -341,12 +306,7 @@ mod tests {
     #[test]
     fn hurwitz_rejects_marginal_and_unstable() {
         let di = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
-        assert_eq!(
-            is_hurwitz(&di),
-            Err(LinalgError::NotHurwitz {
-                eigenvalue: (0.0, 0.0)
-            })
-        );
+        assert_eq!(is_hurwitz(&di), Err(LinalgError::NotHurwitz { eigenvalue: (0.0, 0.0) }));
         let osc = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
         match is_hurwitz(&osc) {
             Err(LinalgError::NotHurwitz { eigenvalue }) => {
@@ -357,10 +317,7 @@ mod tests {
         let nan = DMatrix::from_element(2, 2, f64::NAN);
         assert_eq!(is_hurwitz(&nan), Err(LinalgError::NonFinite { what: "a" }));
         let rect = DMatrix::zeros(2, 3);
-        assert!(matches!(
-            eigenvalues(&rect),
-            Err(LinalgError::DimensionMismatch { .. })
-        ));
+        assert!(matches!(eigenvalues(&rect), Err(LinalgError::DimensionMismatch { .. })));
     }
 
     #[test]
@@ -373,10 +330,7 @@ mod tests {
         let b1 = b.columns(0, 1).into_owned();
         assert_eq!(controllability_rank(&a, &b1).unwrap(), 2);
         assert!(!is_controllable(&a, &b1).unwrap());
-        assert!(matches!(
-            is_stabilisable(&a, &b1),
-            Err(LinalgError::NotStabilisable { .. })
-        ));
+        assert!(matches!(is_stabilisable(&a, &b1), Err(LinalgError::NotStabilisable { .. })));
         // An uncontrollable but stable mode is stabilisable.
         let a2 = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -3.0]);
         let b2 = DMatrix::from_row_slice(2, 1, &[1.0, 0.0]);
@@ -387,9 +341,7 @@ mod tests {
         let b3 = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
         match is_stabilisable(&a3, &b3) {
             Err(LinalgError::NotStabilisable { eigenvalue }) => {
-                assert!(
-                    (eigenvalue.0 - 1.0).abs() < 1e-12 && (eigenvalue.1.abs() - 1.0).abs() < 1e-12
-                )
+                assert!((eigenvalue.0 - 1.0).abs() < 1e-12 && (eigenvalue.1.abs() - 1.0).abs() < 1e-12)
             }
             other => panic!("{other:?}"),
         }

@@ -121,10 +121,7 @@ pub struct Verdict {
 
 impl Verdict {
     fn from_key(key: Key) -> Verdict {
-        Verdict {
-            robustness: value::robustness(key),
-            satisfied: value::is_satisfied(key),
-        }
+        Verdict { robustness: value::robustness(key), satisfied: value::is_satisfied(key) }
     }
 }
 
@@ -186,9 +183,7 @@ impl Workspace {
     /// The samples on which the last evaluation computed `node` (`None` if it did not).
     pub fn evaluated(&self, node: FormulaId) -> Option<Range<usize>> {
         let values = self.nodes.get(node)?;
-        values
-            .valid
-            .then(|| values.start..values.start + values.keys.len())
+        values.valid.then(|| values.start..values.start + values.keys.len())
     }
 
     /// `node`'s robustness and verdict at `sample`, if the last evaluation computed it there.
@@ -206,13 +201,7 @@ impl Workspace {
     /// when the last evaluation (on the same `times`) did not compute `node` at `sample`.
     ///
     /// A witness exists iff the node is satisfied at `sample`. Cost O(window).
-    pub fn first_witness(
-        &self,
-        formulas: &Formulas,
-        times: &[f64],
-        node: FormulaId,
-        sample: usize,
-    ) -> Option<usize> {
+    pub fn first_witness(&self, formulas: &Formulas, times: &[f64], node: FormulaId, sample: usize) -> Option<usize> {
         self.key(node, sample)?;
         let holds = |id: FormulaId, j: usize| self.key(id, j).is_some_and(value::is_satisfied);
         match &formulas.nodes.get(node)?.op {
@@ -220,9 +209,7 @@ impl Workspace {
                 let (start, end) = window_at(times, sample, *interval);
                 (start..end).find(|&j| holds(*body, j))
             }
-            Op::Until {
-                interval, lhs, rhs, ..
-            } => {
+            Op::Until { interval, lhs, rhs, .. } => {
                 let (start, end) = window_at(times, sample, *interval);
                 for j in sample..end {
                     if !holds(*lhs, j) {
@@ -293,10 +280,7 @@ pub fn evaluate_nodes(
             Op::Compare { diff, op } => {
                 let mut terms = Vec::with_capacity(diff.terms.len());
                 for &(signal, coefficient) in &diff.terms {
-                    let column = trace
-                        .columns
-                        .get(signal)
-                        .ok_or(EvalError::MissingColumn { node: id, signal })?;
+                    let column = trace.columns.get(signal).ok_or(EvalError::MissingColumn { node: id, signal })?;
                     terms.push((*column, coefficient));
                 }
                 let (negated, zero_satisfies) = compare_sense(*op);
@@ -308,37 +292,21 @@ pub fn evaluate_nodes(
                     let difference = sum + diff.constant;
                     let rho = if negated { -difference } else { difference };
                     if rho.is_nan() {
-                        return Err(EvalError::NotANumber {
-                            node: id,
-                            sample: k,
-                        });
+                        return Err(EvalError::NotANumber { node: id, sample: k });
                     }
                     keys.push(value::leaf_key(rho, zero_satisfies));
                 }
             }
             Op::Region { region, negated } => {
                 let position = trace.position.ok_or(EvalError::NoPosition { node: id })?;
-                let shape = &regions
-                    .get(*region)
-                    .ok_or(EvalError::UnknownRegion {
-                        node: id,
-                        region: *region,
-                    })?
-                    .shape;
+                let shape = &regions.get(*region).ok_or(EvalError::UnknownRegion { node: id, region: *region })?.shape;
                 let dim = shape.dim();
                 if position.len() != dim || dim > 3 {
-                    return Err(EvalError::PositionDimension {
-                        node: id,
-                        expected: dim,
-                        found: position.len(),
-                    });
+                    return Err(EvalError::PositionDimension { node: id, expected: dim, found: position.len() });
                 }
                 let mut axes: [&[f64]; 3] = [&[], &[], &[]];
                 for (axis, &signal) in axes.iter_mut().zip(position) {
-                    *axis = trace
-                        .columns
-                        .get(signal)
-                        .ok_or(EvalError::MissingColumn { node: id, signal })?;
+                    *axis = trace.columns.get(signal).ok_or(EvalError::MissingColumn { node: id, signal })?;
                 }
                 for k in lo..hi {
                     let mut p = [0.0; 3];
@@ -347,10 +315,7 @@ pub fn evaluate_nodes(
                     }
                     let sd = shape.signed_distance(&p[..dim]);
                     if sd.is_nan() || p.iter().any(|x| x.is_nan()) {
-                        return Err(EvalError::NotANumber {
-                            node: id,
-                            sample: k,
-                        });
+                        return Err(EvalError::NotANumber { node: id, sample: k });
                     }
                     // in(R): −sd, closed (holds on the boundary); out(R): sd, open.
                     let rho = if *negated { sd } else { -sd };
@@ -367,27 +332,11 @@ pub fn evaluate_nodes(
                 let b = done[*b].slice(lo..hi);
                 keys.extend(a.iter().zip(b).map(|(&a, &b)| value::negate(a).max(b)));
             }
-            Op::Always { interval, body } => sliding::<false>(
-                times,
-                *interval,
-                &done[*body],
-                lo..hi,
-                keys,
-                &mut workspace.deque_min,
-                TOP,
-            ),
-            Op::Eventually { interval, body, .. } => sliding::<true>(
-                times,
-                *interval,
-                &done[*body],
-                lo..hi,
-                keys,
-                &mut workspace.deque_max,
-                BOTTOM,
-            ),
-            Op::Until {
-                interval, lhs, rhs, ..
-            } => until(
+            Op::Always { interval, body } => sliding::<false>(times, *interval, &done[*body], lo..hi, keys, &mut workspace.deque_min, TOP),
+            Op::Eventually { interval, body, .. } => {
+                sliding::<true>(times, *interval, &done[*body], lo..hi, keys, &mut workspace.deque_max, BOTTOM)
+            }
+            Op::Until { interval, lhs, rhs, .. } => until(
                 times,
                 *interval,
                 (&done[*lhs], &done[*rhs]),
@@ -418,19 +367,12 @@ fn check_trace(trace: TraceView<'_>) -> Result<(), EvalError> {
         return Err(EvalError::NonFiniteTime { sample });
     }
     if !increasing {
-        let sample = times
-            .windows(2)
-            .position(|w| w[0] >= w[1])
-            .map_or(0, |i| i + 1);
+        let sample = times.windows(2).position(|w| w[0] >= w[1]).map_or(0, |i| i + 1);
         return Err(EvalError::TimeNotIncreasing { sample });
     }
     for (column, values) in trace.columns.iter().enumerate() {
         if values.len() != times.len() {
-            return Err(EvalError::ColumnLength {
-                column,
-                expected: times.len(),
-                found: values.len(),
-            });
+            return Err(EvalError::ColumnLength { column, expected: times.len(), found: values.len() });
         }
     }
     Ok(())
@@ -459,11 +401,7 @@ fn widen(slot: &mut Option<(usize, usize)>, lo: usize, hi: usize) {
 }
 
 /// Backward sweep: each needed node widens its children's needed ranges.
-fn propagate_needs(
-    formulas: &Formulas,
-    times: &[f64],
-    needed: &mut [Option<(usize, usize)>],
-) -> Result<(), EvalError> {
+fn propagate_needs(formulas: &Formulas, times: &[f64], needed: &mut [Option<(usize, usize)>]) -> Result<(), EvalError> {
     for id in (0..formulas.nodes.len()).rev() {
         let Some((lo, hi)) = needed[id] else { continue };
         let op = &formulas.nodes[id].op;
@@ -491,9 +429,7 @@ fn propagate_needs(
                 let last = window_at(times, hi - 1, *interval).1;
                 need(*body, first, last)?;
             }
-            Op::Until {
-                interval, lhs, rhs, ..
-            } => {
+            Op::Until { interval, lhs, rhs, .. } => {
                 let first = window_at(times, lo, *interval).0;
                 let last = window_at(times, hi - 1, *interval).1;
                 need(*lhs, lo, last)?;
@@ -505,14 +441,7 @@ fn propagate_needs(
 }
 
 /// Element-wise min (∧, `empty = +∞`) or max (∨, `empty = −∞`) of the children over `range`.
-fn combine(
-    out: &mut Vec<Key>,
-    done: &[NodeValues],
-    children: &[FormulaId],
-    range: Range<usize>,
-    op: fn(Key, Key) -> Key,
-    empty: Key,
-) {
+fn combine(out: &mut Vec<Key>, done: &[NodeValues], children: &[FormulaId], range: Range<usize>, op: fn(Key, Key) -> Key, empty: Key) {
     let Some((first, rest)) = children.split_first() else {
         // Not produced by the checker (n ≥ 2): the empty ∧ is ⊤, the empty ∨ is ⊥.
         out.resize(range.len(), empty);
@@ -606,10 +535,7 @@ fn until(
             next_reach += 1;
         }
         reach.evict_before(start);
-        let value = prefix
-            .extremum_or(TOP)
-            .min(reach.extremum_or(BOTTOM))
-            .min(untimed[start - first]);
+        let value = prefix.extremum_or(TOP).min(reach.extremum_or(BOTTOM)).min(untimed[start - first]);
         out.push(value);
     }
 }

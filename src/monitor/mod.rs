@@ -24,10 +24,7 @@ mod value;
 mod window;
 
 pub use eval::{evaluate_nodes, EvalError, TraceView, Verdict, Workspace};
-pub use output::{
-    serialize_f64_inf_as_string, serialize_f64s_inf_as_string, Conjunct, ConjunctKind, EvalOptions,
-    Evaluation, NodeSignal,
-};
+pub use output::{serialize_f64_inf_as_string, serialize_f64s_inf_as_string, Conjunct, ConjunctKind, EvalOptions, Evaluation, NodeSignal};
 pub use trace::{parse_trace, CsvLocation, TraceColumns, TraceError};
 pub use window::{tolerance, TIME_TOLERANCE};
 
@@ -36,25 +33,10 @@ use crate::check::typed::{FormulaId, Formulas, Mission, Op, Region};
 /// Evaluates `mission.spec` on a parsed trace whose `columns[i]` is `mission.signals[i]` (parse
 /// it with `wanted` built from `mission.signals`, in order), with the position
 /// `mission.position`.
-pub fn evaluate(
-    mission: &Mission,
-    trace: &TraceColumns,
-    options: &EvalOptions,
-) -> Result<Evaluation, EvalError> {
+pub fn evaluate(mission: &Mission, trace: &TraceColumns, options: &EvalOptions) -> Result<Evaluation, EvalError> {
     let columns = trace.column_slices();
-    let view = TraceView {
-        times: &trace.times,
-        columns: &columns,
-        position: mission.position.as_deref(),
-    };
-    evaluate_view(
-        &mission.formulas,
-        &mission.regions,
-        view,
-        mission.spec,
-        options,
-        &mut Workspace::new(),
-    )
+    let view = TraceView { times: &trace.times, columns: &columns, position: mission.position.as_deref() };
+    evaluate_view(&mission.formulas, &mission.regions, view, mission.spec, options, &mut Workspace::new())
 }
 
 /// Evaluates `root` on borrowed columns and summarises it as an [`Evaluation`]; `workspace`'s
@@ -71,10 +53,7 @@ pub fn evaluate_view(
     let times = trace.times;
     let at_start = |node: FormulaId| {
         // evaluate_nodes computed the root at sample 0, hence every conjunct there.
-        workspace.value(node, 0).unwrap_or(Verdict {
-            robustness: f64::NAN,
-            satisfied: false,
-        })
+        workspace.value(node, 0).unwrap_or(Verdict { robustness: f64::NAN, satisfied: false })
     };
     let conjunct_ids = match &formulas.nodes[root].op {
         Op::And(children) => children.clone(),
@@ -96,9 +75,7 @@ pub fn evaluate_view(
                 kind,
                 robustness: verdict.robustness,
                 satisfied: verdict.satisfied,
-                witness_time: workspace
-                    .first_witness(formulas, times, node, 0)
-                    .map(|j| times[j]),
+                witness_time: workspace.first_witness(formulas, times, node, 0).map(|j| times[j]),
             }
         })
         .collect();
@@ -108,19 +85,11 @@ pub fn evaluate_view(
         .map(|&node| {
             let (robustness, satisfied) = (0..times.len())
                 .map(|k| {
-                    let v = workspace.value(node, k).unwrap_or(Verdict {
-                        robustness: f64::NAN,
-                        satisfied: false,
-                    });
+                    let v = workspace.value(node, k).unwrap_or(Verdict { robustness: f64::NAN, satisfied: false });
                     (v.robustness, v.satisfied)
                 })
                 .unzip();
-            NodeSignal {
-                node,
-                span: formulas.nodes[node].span,
-                robustness,
-                satisfied,
-            }
+            NodeSignal { node, span: formulas.nodes[node].span, robustness, satisfied }
         })
         .collect();
     let root_verdict = at_start(root);

@@ -51,36 +51,20 @@ pub(crate) fn evaluate(formulas: &Formulas, regions: &[Region], trace: TraceView
                     }
                 }
                 Op::Not(a) => (-rho[*a][k], !sat[*a][k]),
-                Op::And(children) => (
-                    children
-                        .iter()
-                        .map(|&c| rho[c][k])
-                        .fold(f64::INFINITY, f64::min),
-                    children.iter().all(|&c| sat[c][k]),
-                ),
-                Op::Or(children) => (
-                    children
-                        .iter()
-                        .map(|&c| rho[c][k])
-                        .fold(f64::NEG_INFINITY, f64::max),
-                    children.iter().any(|&c| sat[c][k]),
-                ),
+                Op::And(children) => {
+                    (children.iter().map(|&c| rho[c][k]).fold(f64::INFINITY, f64::min), children.iter().all(|&c| sat[c][k]))
+                }
+                Op::Or(children) => {
+                    (children.iter().map(|&c| rho[c][k]).fold(f64::NEG_INFINITY, f64::max), children.iter().any(|&c| sat[c][k]))
+                }
                 Op::Implies(a, b) => ((-rho[*a][k]).max(rho[*b][k]), !sat[*a][k] || sat[*b][k]),
-                Op::Always { interval, body } => (
-                    window(*interval)
-                        .map(|j| rho[*body][j])
-                        .fold(f64::INFINITY, f64::min),
-                    window(*interval).all(|j| sat[*body][j]),
-                ),
-                Op::Eventually { interval, body, .. } => (
-                    window(*interval)
-                        .map(|j| rho[*body][j])
-                        .fold(f64::NEG_INFINITY, f64::max),
-                    window(*interval).any(|j| sat[*body][j]),
-                ),
-                Op::Until {
-                    interval, lhs, rhs, ..
-                } => {
+                Op::Always { interval, body } => {
+                    (window(*interval).map(|j| rho[*body][j]).fold(f64::INFINITY, f64::min), window(*interval).all(|j| sat[*body][j]))
+                }
+                Op::Eventually { interval, body, .. } => {
+                    (window(*interval).map(|j| rho[*body][j]).fold(f64::NEG_INFINITY, f64::max), window(*interval).any(|j| sat[*body][j]))
+                }
+                Op::Until { interval, lhs, rhs, .. } => {
                     let mut best = f64::NEG_INFINITY;
                     let mut holds = false;
                     for j in window(*interval) {
@@ -95,31 +79,18 @@ pub(crate) fn evaluate(formulas: &Formulas, regions: &[Region], trace: TraceView
         rho.push(r);
         sat.push(s);
     }
-    Reference {
-        robustness: rho,
-        satisfied: sat,
-    }
+    Reference { robustness: rho, satisfied: sat }
 }
 
 /// The first witness of an `F` or `U` node at sample `k`, by definition.
-pub(crate) fn first_witness(
-    formulas: &Formulas,
-    reference: &Reference,
-    times: &[f64],
-    node: FormulaId,
-    k: usize,
-) -> Option<usize> {
+pub(crate) fn first_witness(formulas: &Formulas, reference: &Reference, times: &[f64], node: FormulaId, k: usize) -> Option<usize> {
     let sat = &reference.satisfied;
     let n = times.len();
     match &formulas.nodes[node].op {
-        Op::Eventually { interval, body, .. } => {
-            (k..n).find(|&j| in_window(times, k, j, *interval) && sat[*body][j])
+        Op::Eventually { interval, body, .. } => (k..n).find(|&j| in_window(times, k, j, *interval) && sat[*body][j]),
+        Op::Until { interval, lhs, rhs, .. } => {
+            (k..n).find(|&j| in_window(times, k, j, *interval) && sat[*rhs][j] && (k..=j).all(|i| sat[*lhs][i]))
         }
-        Op::Until {
-            interval, lhs, rhs, ..
-        } => (k..n).find(|&j| {
-            in_window(times, k, j, *interval) && sat[*rhs][j] && (k..=j).all(|i| sat[*lhs][i])
-        }),
         _ => None,
     }
 }

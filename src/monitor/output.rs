@@ -11,10 +11,7 @@ use crate::span::Span;
 /// no infinities, and serde_json would silently write `null`). NaN is an error.
 ///
 /// Use as `#[serde(serialize_with = "serialize_f64_inf_as_string")]`.
-pub fn serialize_f64_inf_as_string<S: Serializer>(
-    value: &f64,
-    serializer: S,
-) -> Result<S::Ok, S::Error> {
+pub fn serialize_f64_inf_as_string<S: Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
     if value.is_finite() {
         serializer.serialize_f64(*value)
     } else if *value == f64::INFINITY {
@@ -27,10 +24,7 @@ pub fn serialize_f64_inf_as_string<S: Serializer>(
 }
 
 /// [`serialize_f64_inf_as_string`] for each element of a sequence.
-pub fn serialize_f64s_inf_as_string<S: Serializer>(
-    values: &[f64],
-    serializer: S,
-) -> Result<S::Ok, S::Error> {
+pub fn serialize_f64s_inf_as_string<S: Serializer>(values: &[f64], serializer: S) -> Result<S::Ok, S::Error> {
     struct Element(f64);
     impl Serialize for Element {
         fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
@@ -131,16 +125,10 @@ mod tests {
             satisfied: vec![true, false, false],
         };
         let json = serde_json::to_string(&signal).unwrap();
-        assert!(
-            json.contains(r#""robustness":["inf",-1.5,"-inf"]"#),
-            "{json}"
-        );
+        assert!(json.contains(r#""robustness":["inf",-1.5,"-inf"]"#), "{json}");
         #[derive(Serialize)]
         struct One(#[serde(serialize_with = "serialize_f64_inf_as_string")] f64);
-        assert_eq!(
-            serde_json::to_string(&One(f64::NEG_INFINITY)).unwrap(),
-            r#""-inf""#
-        );
+        assert_eq!(serde_json::to_string(&One(f64::NEG_INFINITY)).unwrap(), r#""-inf""#);
         assert_eq!(serde_json::to_string(&One(0.25)).unwrap(), "0.25");
         assert!(serde_json::to_string(&One(f64::NAN)).is_err());
     }

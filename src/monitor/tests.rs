@@ -3,9 +3,7 @@
 use proptest::prelude::*;
 
 use super::*;
-use crate::check::typed::{
-    Affine, CmpOp, FormulaNode, Governor, Interval, Kind, Mission, Signal, Simulate,
-};
+use crate::check::typed::{Affine, CmpOp, FormulaNode, Governor, Interval, Kind, Mission, Signal, Simulate};
 use crate::geometry::Shape;
 use crate::span::Span;
 
@@ -20,56 +18,28 @@ struct Builder {
 impl Builder {
     fn push(&mut self, op: Op) -> FormulaId {
         let span = Span::new(0, self.formulas.nodes.len(), self.formulas.nodes.len() + 1);
-        self.formulas.push(FormulaNode {
-            op,
-            kind: Kind::MonitorOnly,
-            span,
-        })
+        self.formulas.push(FormulaNode { op, kind: Kind::MonitorOnly, span })
     }
     /// `signal op c`.
     fn cmp(&mut self, signal: usize, op: CmpOp, c: f64) -> FormulaId {
-        self.push(Op::Compare {
-            diff: Affine {
-                terms: vec![(signal, 1.0)],
-                constant: -c,
-            },
-            op,
-        })
+        self.push(Op::Compare { diff: Affine { terms: vec![(signal, 1.0)], constant: -c }, op })
     }
     fn gt(&mut self, signal: usize, c: f64) -> FormulaId {
         self.cmp(signal, CmpOp::Gt, c)
     }
     fn always(&mut self, lo: f64, hi: f64, body: FormulaId) -> FormulaId {
-        self.push(Op::Always {
-            interval: Interval { lo, hi },
-            body,
-        })
+        self.push(Op::Always { interval: Interval { lo, hi }, body })
     }
     fn eventually(&mut self, lo: f64, hi: f64, body: FormulaId) -> FormulaId {
-        self.push(Op::Eventually {
-            interval: Interval { lo, hi },
-            body,
-            deadline: None,
-        })
+        self.push(Op::Eventually { interval: Interval { lo, hi }, body, deadline: None })
     }
     fn until(&mut self, lo: f64, hi: f64, lhs: FormulaId, rhs: FormulaId) -> FormulaId {
-        self.push(Op::Until {
-            interval: Interval { lo, hi },
-            lhs,
-            rhs,
-            deadline: None,
-        })
+        self.push(Op::Until { interval: Interval { lo, hi }, lhs, rhs, deadline: None })
     }
 }
 
 fn region(name: &str, shape: Shape) -> Region {
-    Region {
-        name: name.into(),
-        obstacle: false,
-        shape,
-        span: Span::default(),
-        name_span: Span::default(),
-    }
+    Region { name: name.into(), obstacle: false, shape, span: Span::default(), name_span: Span::default() }
 }
 
 /// A monitor-only mission over the given signals (position: the first two, if there are two).
@@ -82,13 +52,7 @@ fn mission(formulas: Formulas, spec: FormulaId, signals: &[&str], regions: Vec<R
         simulate: Simulate::default(),
         tune: None,
         regions,
-        signals: signals
-            .iter()
-            .map(|s| Signal {
-                name: s.to_string(),
-                span: Span::default(),
-            })
-            .collect(),
+        signals: signals.iter().map(|s| Signal { name: s.to_string(), span: Span::default() }).collect(),
         position: (signals.len() >= 2).then(|| vec![0, 1]),
         params: vec![],
         formulas,
@@ -97,28 +61,12 @@ fn mission(formulas: Formulas, spec: FormulaId, signals: &[&str], regions: Vec<R
 }
 
 /// Evaluates every node at every sample; returns `(robustness, satisfied)` per node.
-fn full(
-    formulas: &Formulas,
-    regions: &[Region],
-    times: &[f64],
-    columns: &[&[f64]],
-) -> Vec<(Vec<f64>, Vec<bool>)> {
+fn full(formulas: &Formulas, regions: &[Region], times: &[f64], columns: &[&[f64]]) -> Vec<(Vec<f64>, Vec<bool>)> {
     let all: Vec<FormulaId> = (0..formulas.nodes.len()).collect();
-    let view = TraceView {
-        times,
-        columns,
-        position: Some(&[0, 1][..columns.len().min(2)]),
-    };
+    let view = TraceView { times, columns, position: Some(&[0, 1][..columns.len().min(2)]) };
     let mut ws = Workspace::new();
     evaluate_nodes(formulas, regions, view, all.len() - 1, &all, &mut ws).unwrap();
-    all.iter()
-        .map(|&id| {
-            (0..times.len())
-                .map(|k| ws.value(id, k).unwrap())
-                .map(|v| (v.robustness, v.satisfied))
-                .unzip()
-        })
-        .collect()
+    all.iter().map(|&id| (0..times.len()).map(|k| ws.value(id, k).unwrap()).map(|v| (v.robustness, v.satisfied)).unzip()).collect()
 }
 
 fn grid(n: usize, dt: f64) -> Vec<f64> {
@@ -140,39 +88,15 @@ fn predicates_and_boolean_operators() {
     let f = b.push(Op::False);
     let x = [1.0, -2.0, 0.0, 3.0];
     let r = full(&b.formulas, &[], &grid(4, 1.0), &[&x]);
-    assert_eq!(
-        r[gt],
-        (vec![1.0, -2.0, 0.0, 3.0], vec![true, false, false, true])
-    );
-    assert_eq!(
-        r[ge],
-        (vec![1.0, -2.0, 0.0, 3.0], vec![true, false, true, true])
-    );
-    assert_eq!(
-        r[lt],
-        (vec![0.0, 3.0, 1.0, -2.0], vec![false, true, true, false])
-    );
-    assert_eq!(
-        r[le],
-        (vec![0.0, 3.0, 1.0, -2.0], vec![true, true, true, false])
-    );
-    assert_eq!(
-        r[not],
-        (vec![-1.0, 2.0, 0.0, -3.0], vec![false, true, true, false])
-    );
-    assert_eq!(
-        r[and],
-        (vec![0.0, -2.0, 0.0, -2.0], vec![true, false, true, false])
-    );
-    assert_eq!(
-        r[or],
-        (vec![1.0, 3.0, 1.0, 3.0], vec![true, true, true, true])
-    );
+    assert_eq!(r[gt], (vec![1.0, -2.0, 0.0, 3.0], vec![true, false, false, true]));
+    assert_eq!(r[ge], (vec![1.0, -2.0, 0.0, 3.0], vec![true, false, true, true]));
+    assert_eq!(r[lt], (vec![0.0, 3.0, 1.0, -2.0], vec![false, true, true, false]));
+    assert_eq!(r[le], (vec![0.0, 3.0, 1.0, -2.0], vec![true, true, true, false]));
+    assert_eq!(r[not], (vec![-1.0, 2.0, 0.0, -3.0], vec![false, true, true, false]));
+    assert_eq!(r[and], (vec![0.0, -2.0, 0.0, -2.0], vec![true, false, true, false]));
+    assert_eq!(r[or], (vec![1.0, 3.0, 1.0, 3.0], vec![true, true, true, true]));
     // max(−ρ(x ≥ 0), ρ(x < 1)): at x = 1 both are 0 and the verdict is ¬⊤ ∨ ⊥ = ⊥.
-    assert_eq!(
-        r[implies],
-        (vec![0.0, 3.0, 1.0, -2.0], vec![false, true, true, false])
-    );
+    assert_eq!(r[implies], (vec![0.0, 3.0, 1.0, -2.0], vec![false, true, true, false]));
     assert_eq!(r[t], (vec![INF; 4], vec![true; 4]));
     assert_eq!(r[f], (vec![-INF; 4], vec![false; 4]));
 }
@@ -181,29 +105,17 @@ fn predicates_and_boolean_operators() {
 fn always_and_eventually_include_both_window_ends() {
     // [0.3, 0.5] over a 0.1 s grid: the window of sample k is {k+3, k+4, k+5}, cut at the end.
     let a = [4.0, 6.0, 2.0, 1.0, 3.0, 7.0, 5.0, 0.0, 8.0, 9.0];
-    for times in [
-        grid(10, 0.1),
-        (0..10).map(|k| format!("0.{k}").parse().unwrap()).collect(),
-    ] {
+    for times in [grid(10, 0.1), (0..10).map(|k| format!("0.{k}").parse().unwrap()).collect()] {
         let mut b = Builder::default();
         let p = b.gt(0, 0.0);
         let f = b.eventually(0.3, 0.5, p);
         let g = b.always(0.3, 0.5, p);
         let r = full(&b.formulas, &[], &times, &[&a]);
-        assert_eq!(
-            r[f].0,
-            [7.0, 7.0, 7.0, 8.0, 9.0, 9.0, 9.0, -INF, -INF, -INF]
-        );
-        assert_eq!(
-            r[f].1,
-            [true, true, true, true, true, true, true, false, false, false]
-        );
+        assert_eq!(r[f].0, [7.0, 7.0, 7.0, 8.0, 9.0, 9.0, 9.0, -INF, -INF, -INF]);
+        assert_eq!(r[f].1, [true, true, true, true, true, true, true, false, false, false]);
         assert_eq!(r[g].0, [1.0, 3.0, 0.0, 0.0, 0.0, 8.0, 9.0, INF, INF, INF]);
         // ρ = 0 at k = 2..4 comes from `a > 0` at a = 0, which does not hold.
-        assert_eq!(
-            r[g].1,
-            [true, true, false, false, false, true, true, true, true, true]
-        );
+        assert_eq!(r[g].1, [true, true, false, false, false, true, true, true, true, true]);
     }
 }
 
@@ -268,11 +180,7 @@ fn until_requires_the_left_operand_on_the_closed_interval() {
     // untimed at k=3: j=3: min(4, −1) = −1; j=4: min(1, −1, 1) = −1 → −1; k=4: min(1, 1) = 1.
     assert_eq!(r[untimed].0, [0.5, 0.5, 0.5, -1.0, 1.0]);
     let m = mission(b.formulas.clone(), u, &["p", "q"], vec![]);
-    let trace = TraceColumns {
-        times: times.clone(),
-        columns: vec![p.to_vec(), q.to_vec()],
-        headers: vec![],
-    };
+    let trace = TraceColumns { times: times.clone(), columns: vec![p.to_vec(), q.to_vec()], headers: vec![] };
     let e = evaluate(&m, &trace, &EvalOptions::default()).unwrap();
     assert_eq!((e.robustness, e.satisfied), (0.5, true));
     assert_eq!(e.conjuncts[0].kind, ConjunctKind::Until);
@@ -302,44 +210,15 @@ fn strict_and_non_strict_differ_only_at_zero() {
 #[test]
 fn region_predicates() {
     let regions = vec![
-        region(
-            "disc",
-            Shape::Ball {
-                center: vec![0.0, 0.0],
-                radius: 1.0,
-            },
-        ),
-        region(
-            "box",
-            Shape::Box {
-                lo: vec![0.0, 0.0],
-                hi: vec![2.0, 1.0],
-            },
-        ),
-        region(
-            "tri",
-            Shape::Polygon {
-                vertices: vec![[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]],
-            },
-        ),
+        region("disc", Shape::Ball { center: vec![0.0, 0.0], radius: 1.0 }),
+        region("box", Shape::Box { lo: vec![0.0, 0.0], hi: vec![2.0, 1.0] }),
+        region("tri", Shape::Polygon { vertices: vec![[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]] }),
     ];
     let mut b = Builder::default();
-    let in_disc = b.push(Op::Region {
-        region: 0,
-        negated: false,
-    });
-    let out_disc = b.push(Op::Region {
-        region: 0,
-        negated: true,
-    });
-    let in_box = b.push(Op::Region {
-        region: 1,
-        negated: false,
-    });
-    let in_tri = b.push(Op::Region {
-        region: 2,
-        negated: false,
-    });
+    let in_disc = b.push(Op::Region { region: 0, negated: false });
+    let out_disc = b.push(Op::Region { region: 0, negated: true });
+    let in_box = b.push(Op::Region { region: 1, negated: false });
+    let in_tri = b.push(Op::Region { region: 2, negated: false });
     let x = [0.0, 1.0, 3.0, 0.5];
     let y = [0.0, 0.0, 4.0, 0.25];
     let r = full(&b.formulas, &regions, &grid(4, 1.0), &[&x, &y]);
@@ -368,36 +247,16 @@ fn mission_evaluation_reports_conjuncts_witnesses_and_signals() {
     let never = b.push(Op::Not(never));
     let spec = b.push(Op::And(vec![reach, safe, never]));
     let m = mission(b.formulas, spec, &["a", "b"], vec![]);
-    let trace = parse_trace(
-        "time,a,b\n0,-1,1\n1,-1,2\n2,0.5,3\n3,2,4\n4,9,5\n",
-        &[("a", &[]), ("b", &[])],
-    )
-    .unwrap();
-    let e = evaluate(
-        &m,
-        &trace,
-        &EvalOptions {
-            signals: vec![reach],
-        },
-    )
-    .unwrap();
+    let trace = parse_trace("time,a,b\n0,-1,1\n1,-1,2\n2,0.5,3\n3,2,4\n4,9,5\n", &[("a", &[]), ("b", &[])]).unwrap();
+    let e = evaluate(&m, &trace, &EvalOptions { signals: vec![reach] }).unwrap();
     assert_eq!(e.start_time, 0.0);
     assert_eq!(e.samples, 5);
     assert_eq!((e.robustness, e.satisfied), (-2.0, false));
     let c = &e.conjuncts;
     assert_eq!(c.len(), 3);
-    assert_eq!(
-        (c[0].kind, c[0].robustness, c[0].witness_time),
-        (ConjunctKind::Eventually, 2.0, Some(2.0))
-    );
-    assert_eq!(
-        (c[1].kind, c[1].robustness, c[1].witness_time),
-        (ConjunctKind::Always, 1.0, None)
-    );
-    assert_eq!(
-        (c[2].kind, c[2].robustness, c[2].satisfied),
-        (ConjunctKind::Other, -2.0, false)
-    );
+    assert_eq!((c[0].kind, c[0].robustness, c[0].witness_time), (ConjunctKind::Eventually, 2.0, Some(2.0)));
+    assert_eq!((c[1].kind, c[1].robustness, c[1].witness_time), (ConjunctKind::Always, 1.0, None));
+    assert_eq!((c[2].kind, c[2].robustness, c[2].satisfied), (ConjunctKind::Other, -2.0, false));
     assert_eq!(e.signals[0].robustness, [2.0, 9.0, 9.0, 9.0, -INF]);
     let json = serde_json::to_value(&e).unwrap();
     assert_eq!(json["signals"][0]["robustness"][4], "-inf");
@@ -414,11 +273,7 @@ fn only_reachable_nodes_are_evaluated_and_shared_nodes_once() {
     let root = b.push(Op::Or(vec![f, g]));
     let x = [1.0, 2.0, 3.0, 4.0, 5.0];
     let times = grid(5, 1.0);
-    let view = TraceView {
-        times: &times,
-        columns: &[&x],
-        position: None,
-    };
+    let view = TraceView { times: &times, columns: &[&x], position: None };
     let mut ws = Workspace::new();
     evaluate_nodes(&b.formulas, &[], view, root, &[], &mut ws).unwrap();
     assert_eq!(ws.evaluated(missing), None);
@@ -426,126 +281,39 @@ fn only_reachable_nodes_are_evaluated_and_shared_nodes_once() {
     assert_eq!(ws.evaluated(p), Some(0..2));
     assert_eq!(ws.value(root, 0).unwrap().robustness, 2.0);
     assert_eq!(ws.value(root, 1), None);
-    assert_eq!(
-        evaluate_nodes(&b.formulas, &[], view, missing, &[], &mut ws),
-        Err(EvalError::MissingColumn {
-            node: missing,
-            signal: 7
-        })
-    );
+    assert_eq!(evaluate_nodes(&b.formulas, &[], view, missing, &[], &mut ws), Err(EvalError::MissingColumn { node: missing, signal: 7 }));
 }
 
 #[test]
 fn evaluation_errors() {
     let mut b = Builder::default();
     let p = b.gt(0, 0.0);
-    let inside = b.push(Op::Region {
-        region: 0,
-        negated: false,
-    });
+    let inside = b.push(Op::Region { region: 0, negated: false });
     let x = [1.0, 2.0];
     let times = [0.0, 1.0];
-    let view = TraceView {
-        times: &times,
-        columns: &[&x],
-        position: None,
-    };
+    let view = TraceView { times: &times, columns: &[&x], position: None };
     let mut ws = Workspace::new();
-    let eval = |view: TraceView<'_>, root, ws: &mut Workspace| {
-        evaluate_nodes(&b.formulas, &[], view, root, &[], ws)
-    };
+    let eval = |view: TraceView<'_>, root, ws: &mut Workspace| evaluate_nodes(&b.formulas, &[], view, root, &[], ws);
+    assert_eq!(eval(TraceView { times: &[], columns: &[], position: None }, p, &mut ws), Err(EvalError::EmptyTrace));
+    assert_eq!(eval(TraceView { times: &[0.0, 0.0], ..view }, p, &mut ws), Err(EvalError::TimeNotIncreasing { sample: 1 }));
+    assert_eq!(eval(TraceView { times: &[0.0, f64::NAN], ..view }, p, &mut ws), Err(EvalError::NonFiniteTime { sample: 1 }));
     assert_eq!(
-        eval(
-            TraceView {
-                times: &[],
-                columns: &[],
-                position: None
-            },
-            p,
-            &mut ws
-        ),
-        Err(EvalError::EmptyTrace)
+        eval(TraceView { columns: &[&x[..1]], ..view }, p, &mut ws),
+        Err(EvalError::ColumnLength { column: 0, expected: 2, found: 1 })
     );
-    assert_eq!(
-        eval(
-            TraceView {
-                times: &[0.0, 0.0],
-                ..view
-            },
-            p,
-            &mut ws
-        ),
-        Err(EvalError::TimeNotIncreasing { sample: 1 })
-    );
-    assert_eq!(
-        eval(
-            TraceView {
-                times: &[0.0, f64::NAN],
-                ..view
-            },
-            p,
-            &mut ws
-        ),
-        Err(EvalError::NonFiniteTime { sample: 1 })
-    );
-    assert_eq!(
-        eval(
-            TraceView {
-                columns: &[&x[..1]],
-                ..view
-            },
-            p,
-            &mut ws
-        ),
-        Err(EvalError::ColumnLength {
-            column: 0,
-            expected: 2,
-            found: 1
-        })
-    );
-    assert_eq!(
-        eval(view, inside, &mut ws),
-        Err(EvalError::NoPosition { node: inside })
-    );
-    assert_eq!(
-        eval(view, 9, &mut ws),
-        Err(EvalError::UnknownNode { node: 9 })
-    );
+    assert_eq!(eval(view, inside, &mut ws), Err(EvalError::NoPosition { node: inside }));
+    assert_eq!(eval(view, 9, &mut ws), Err(EvalError::UnknownNode { node: 9 }));
     let nan = [1.0, f64::NAN];
-    assert_eq!(
-        eval(
-            TraceView {
-                columns: &[&nan],
-                ..view
-            },
-            b.formulas.nodes.len() - 2,
-            &mut ws
-        )
-        .ok(),
-        Some(())
-    );
+    assert_eq!(eval(TraceView { columns: &[&nan], ..view }, b.formulas.nodes.len() - 2, &mut ws).ok(), Some(()));
     let mut bad = Builder::default();
     bad.push(Op::True);
     bad.push(Op::Not(1));
-    assert_eq!(
-        evaluate_nodes(&bad.formulas, &[], view, 1, &[], &mut ws),
-        Err(EvalError::MalformedArena { node: 1, child: 1 })
-    );
+    assert_eq!(evaluate_nodes(&bad.formulas, &[], view, 1, &[], &mut ws), Err(EvalError::MalformedArena { node: 1, child: 1 }));
     let mut b = Builder::default();
     let p = b.gt(0, 0.0);
     let g = b.always(0.0, 1.0, p);
     assert_eq!(
-        evaluate_nodes(
-            &b.formulas,
-            &[],
-            TraceView {
-                columns: &[&nan],
-                ..view
-            },
-            g,
-            &[],
-            &mut ws
-        ),
+        evaluate_nodes(&b.formulas, &[], TraceView { columns: &[&nan], ..view }, g, &[], &mut ws),
         Err(EvalError::NotANumber { node: p, sample: 1 })
     );
 }
@@ -579,17 +347,15 @@ fn random_node() -> impl Strategy<Value = RandomNode> {
         lo,
         width,
     )
-        .prop_map(
-            |(op, children, signal, coefficient, constant, two_terms, lo, width)| RandomNode {
-                op,
-                children,
-                signal,
-                coefficient,
-                constant,
-                two_terms,
-                interval: Interval { lo, hi: lo + width },
-            },
-        )
+        .prop_map(|(op, children, signal, coefficient, constant, two_terms, lo, width)| RandomNode {
+            op,
+            children,
+            signal,
+            coefficient,
+            constant,
+            two_terms,
+            interval: Interval { lo, hi: lo + width },
+        })
 }
 
 fn build(nodes: &[RandomNode]) -> Formulas {
@@ -606,51 +372,18 @@ fn build(nodes: &[RandomNode]) -> Formulas {
                     terms.sort_by_key(|t| t.0);
                 }
                 let op = [CmpOp::Lt, CmpOp::Le, CmpOp::Gt, CmpOp::Ge][a % 4];
-                Op::Compare {
-                    diff: Affine {
-                        terms,
-                        constant: node.constant,
-                    },
-                    op,
-                }
+                Op::Compare { diff: Affine { terms, constant: node.constant }, op }
             }
-            4 => Op::Region {
-                region: a % 3,
-                negated: b % 2 == 0,
-            },
+            4 => Op::Region { region: a % 3, negated: b % 2 == 0 },
             5 => Op::Not(a),
-            6 => Op::And(if c % 3 == 0 {
-                vec![a, b, c]
-            } else {
-                vec![a, b]
-            }),
-            7 => Op::Or(if c % 3 == 0 {
-                vec![a, b, c]
-            } else {
-                vec![a, b]
-            }),
+            6 => Op::And(if c % 3 == 0 { vec![a, b, c] } else { vec![a, b] }),
+            7 => Op::Or(if c % 3 == 0 { vec![a, b, c] } else { vec![a, b] }),
             8 => Op::Implies(a, b),
-            9 => Op::Always {
-                interval: node.interval,
-                body: a,
-            },
-            10 | 11 => Op::Eventually {
-                interval: node.interval,
-                body: a,
-                deadline: None,
-            },
-            _ => Op::Until {
-                interval: node.interval,
-                lhs: a,
-                rhs: b,
-                deadline: None,
-            },
+            9 => Op::Always { interval: node.interval, body: a },
+            10 | 11 => Op::Eventually { interval: node.interval, body: a, deadline: None },
+            _ => Op::Until { interval: node.interval, lhs: a, rhs: b, deadline: None },
         };
-        formulas.push(FormulaNode {
-            op,
-            kind: Kind::MonitorOnly,
-            span: Span::default(),
-        });
+        formulas.push(FormulaNode { op, kind: Kind::MonitorOnly, span: Span::default() });
     }
     formulas
 }
@@ -659,63 +392,34 @@ fn build(nodes: &[RandomNode]) -> Formulas {
 /// values on a half-integer grid so that predicates hit exactly zero often.
 fn random_trace() -> impl Strategy<Value = (Vec<f64>, [Vec<f64>; 3])> {
     (1usize..40).prop_flat_map(|n| {
-        let steps = prop::collection::vec(
-            prop::sample::select(vec![0.1, 0.1, 0.1, 0.05, 0.3, 0.01, 0.7, 2e-10]),
-            n,
-        );
+        let steps = prop::collection::vec(prop::sample::select(vec![0.1, 0.1, 0.1, 0.05, 0.3, 0.01, 0.7, 2e-10]), n);
         let start = prop::sample::select(vec![0.0, 0.0, -1.0, 3.7, 100.0]);
         let decimal = prop::bool::weighted(0.3);
-        let values = prop::collection::vec(-4i32..=4, n)
-            .prop_map(|v| v.into_iter().map(|x| x as f64 / 2.0).collect());
-        (
-            steps,
-            start,
-            decimal,
-            [values.clone(), values.clone(), values],
-        )
-            .prop_map(|(steps, start, decimal, columns)| {
-                let times = if decimal {
-                    (0..steps.len())
-                        .map(|k| format!("{:.1}", start + k as f64 / 10.0).parse().unwrap())
-                        .collect()
-                } else {
-                    let mut t = start;
-                    steps
-                        .iter()
-                        .map(|dt| {
-                            let now = t;
-                            t += dt;
-                            now
-                        })
-                        .collect()
-                };
-                (times, columns)
-            })
+        let values = prop::collection::vec(-4i32..=4, n).prop_map(|v| v.into_iter().map(|x| x as f64 / 2.0).collect());
+        (steps, start, decimal, [values.clone(), values.clone(), values]).prop_map(|(steps, start, decimal, columns)| {
+            let times = if decimal {
+                (0..steps.len()).map(|k| format!("{:.1}", start + k as f64 / 10.0).parse().unwrap()).collect()
+            } else {
+                let mut t = start;
+                steps
+                    .iter()
+                    .map(|dt| {
+                        let now = t;
+                        t += dt;
+                        now
+                    })
+                    .collect()
+            };
+            (times, columns)
+        })
     })
 }
 
 fn regions() -> Vec<Region> {
     vec![
-        region(
-            "disc",
-            Shape::Ball {
-                center: vec![0.0, 0.0],
-                radius: 1.0,
-            },
-        ),
-        region(
-            "box",
-            Shape::Box {
-                lo: vec![-1.0, -1.0],
-                hi: vec![1.0, 0.5],
-            },
-        ),
-        region(
-            "tri",
-            Shape::Polygon {
-                vertices: vec![[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]],
-            },
-        ),
+        region("disc", Shape::Ball { center: vec![0.0, 0.0], radius: 1.0 }),
+        region("box", Shape::Box { lo: vec![-1.0, -1.0], hi: vec![1.0, 0.5] }),
+        region("tri", Shape::Polygon { vertices: vec![[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]] }),
     ]
 }
 

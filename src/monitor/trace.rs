@@ -177,10 +177,7 @@ fn trimmed(text: &str, start: usize, end: usize) -> Cell {
     if leading == raw.len() {
         return Cell { start, end: start };
     }
-    Cell {
-        start: start + leading,
-        end: end - trailing,
-    }
+    Cell { start: start + leading, end: end - trailing }
 }
 
 /// The lines of `text` after `offset`: `(1-based line number, start, end)` with the `\n` and
@@ -200,11 +197,7 @@ fn lines(text: &str, offset: usize) -> impl Iterator<Item = (usize, usize, usize
         };
         position = end + 1;
         number += 1;
-        let content_end = if end > start && bytes[end - 1] == b'\r' {
-            end - 1
-        } else {
-            end
-        };
+        let content_end = if end > start && bytes[end - 1] == b'\r' { end - 1 } else { end };
         Some((number, start, content_end))
     })
 }
@@ -219,57 +212,29 @@ fn is_blank(text: &str, start: usize, end: usize) -> bool {
 /// given order) that names a column; the result's `columns[i]` is that column. An alias lets a
 /// simulation trace's `y0, y1, y2` stand for `x, y, z`.
 pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns, TraceError> {
-    let offset = if csv.starts_with('\u{feff}') {
-        '\u{feff}'.len_utf8()
-    } else {
-        0
-    };
+    let offset = if csv.starts_with('\u{feff}') { '\u{feff}'.len_utf8() } else { 0 };
     let mut lines = lines(csv, offset).filter(|&(_, start, end)| !is_blank(csv, start, end));
     let (header_line, header_start, header_end) = lines.next().ok_or(TraceError::Empty)?;
     let mut cells = Vec::new();
     split_cells(csv, header_start, header_end, &mut cells);
-    let names: Vec<&str> = cells
-        .iter()
-        .map(|c| unquote(&csv[c.start..c.end]))
-        .collect();
-    let header_location = CsvLocation {
-        line: header_line,
-        column: 1,
-        start: header_start,
-        end: header_end,
-    };
-    let cell_location = |column: usize| CsvLocation {
-        line: header_line,
-        column: column + 1,
-        start: cells[column].start,
-        end: cells[column].end,
-    };
+    let names: Vec<&str> = cells.iter().map(|c| unquote(&csv[c.start..c.end])).collect();
+    let header_location = CsvLocation { line: header_line, column: 1, start: header_start, end: header_end };
+    let cell_location =
+        |column: usize| CsvLocation { line: header_line, column: column + 1, start: cells[column].start, end: cells[column].end };
 
-    let time_candidates: Vec<usize> = (0..names.len())
-        .filter(|&i| names[i] == "time" || names[i] == "t")
-        .collect();
+    let time_candidates: Vec<usize> = (0..names.len()).filter(|&i| names[i] == "time" || names[i] == "t").collect();
     let time_column = match time_candidates[..] {
         [] => {
-            return Err(TraceError::MissingTimeColumn {
-                header: header_location,
-                columns: names.iter().map(|s| s.to_string()).collect(),
-            })
+            return Err(TraceError::MissingTimeColumn { header: header_location, columns: names.iter().map(|s| s.to_string()).collect() })
         }
         [only] => only,
-        [first, second, ..] => {
-            return Err(TraceError::AmbiguousTimeColumn {
-                first: cell_location(first),
-                second: cell_location(second),
-            })
-        }
+        [first, second, ..] => return Err(TraceError::AmbiguousTimeColumn { first: cell_location(first), second: cell_location(second) }),
     };
 
     let mut signal_columns = Vec::with_capacity(wanted.len());
     let mut headers = Vec::with_capacity(wanted.len());
     for &(signal, aliases) in wanted {
-        let chosen = std::iter::once(signal)
-            .chain(aliases.iter().copied())
-            .find(|candidate| names.contains(candidate));
+        let chosen = std::iter::once(signal).chain(aliases.iter().copied()).find(|candidate| names.contains(candidate));
         let Some(chosen) = chosen else {
             return Err(TraceError::MissingSignal {
                 signal: signal.to_string(),
@@ -300,55 +265,25 @@ pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns
         split_cells(csv, start, end, &mut row);
         if row.len() != width {
             let location = if row.len() < width {
-                CsvLocation {
-                    line,
-                    column: row.len() + 1,
-                    start: end,
-                    end,
-                }
+                CsvLocation { line, column: row.len() + 1, start: end, end }
             } else {
                 let extra = row[width];
-                CsvLocation {
-                    line,
-                    column: width + 1,
-                    start: extra.start,
-                    end: extra.end,
-                }
+                CsvLocation { line, column: width + 1, start: extra.start, end: extra.end }
             };
-            return Err(TraceError::WrongCellCount {
-                location,
-                expected: width,
-                found: row.len(),
-            });
+            return Err(TraceError::WrongCellCount { location, expected: width, found: row.len() });
         }
         let number = |column: usize| -> Result<f64, TraceError> {
             let cell = row[column];
-            let location = CsvLocation {
-                line,
-                column: column + 1,
-                start: cell.start,
-                end: cell.end,
-            };
+            let location = CsvLocation { line, column: column + 1, start: cell.start, end: cell.end };
             let text = &csv[cell.start..cell.end];
             let column_name = || names[column].to_string();
             if text.is_empty() {
-                return Err(TraceError::EmptyCell {
-                    location,
-                    column_name: column_name(),
-                });
+                return Err(TraceError::EmptyCell { location, column_name: column_name() });
             }
             match text.parse::<f64>() {
                 Ok(value) if value.is_finite() => Ok(value),
-                Ok(_) => Err(TraceError::NonFinite {
-                    location,
-                    text: text.to_string(),
-                    column_name: column_name(),
-                }),
-                Err(_) => Err(TraceError::NotANumber {
-                    location,
-                    text: text.to_string(),
-                    column_name: column_name(),
-                }),
+                Ok(_) => Err(TraceError::NonFinite { location, text: text.to_string(), column_name: column_name() }),
+                Err(_) => Err(TraceError::NotANumber { location, text: text.to_string(), column_name: column_name() }),
             }
         };
         let time = number(time_column)?;
@@ -356,12 +291,7 @@ pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns
             if time <= previous {
                 let cell = row[time_column];
                 return Err(TraceError::TimeNotIncreasing {
-                    location: CsvLocation {
-                        line,
-                        column: time_column + 1,
-                        start: cell.start,
-                        end: cell.end,
-                    },
+                    location: CsvLocation { line, column: time_column + 1, start: cell.start, end: cell.end },
                     text: csv[cell.start..cell.end].to_string(),
                     value: time,
                     previous,
@@ -376,15 +306,9 @@ pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns
         previous_line = line;
     }
     if times.is_empty() {
-        return Err(TraceError::NoSamples {
-            header: header_location,
-        });
+        return Err(TraceError::NoSamples { header: header_location });
     }
-    Ok(TraceColumns {
-        times,
-        columns,
-        headers,
-    })
+    Ok(TraceColumns { times, columns, headers })
 }
 
 /// A header name without one pair of surrounding double quotes.
@@ -424,18 +348,8 @@ mod tests {
     fn empty_inputs() {
         assert_eq!(err(""), TraceError::Empty);
         assert_eq!(err("\u{feff}\r\n  \n"), TraceError::Empty);
-        let header = CsvLocation {
-            line: 1,
-            column: 1,
-            start: 0,
-            end: 10,
-        };
-        assert_eq!(
-            err("time,x,y\r\n\r\n"),
-            TraceError::NoSamples {
-                header: CsvLocation { end: 8, ..header }
-            }
-        );
+        let header = CsvLocation { line: 1, column: 1, start: 0, end: 10 };
+        assert_eq!(err("time,x,y\r\n\r\n"), TraceError::NoSamples { header: CsvLocation { end: 8, ..header } });
     }
 
     #[test]
@@ -455,12 +369,7 @@ mod tests {
             other => panic!("{other:?}"),
         }
         match err("\ntime,x,z\n0,1,2\n") {
-            TraceError::MissingSignal {
-                signal,
-                aliases,
-                header,
-                ..
-            } => {
+            TraceError::MissingSignal { signal, aliases, header, .. } => {
                 assert_eq!(signal, "y");
                 assert_eq!(aliases, ["y1"]);
                 assert_eq!(header.line, 2);
@@ -468,11 +377,7 @@ mod tests {
             other => panic!("{other:?}"),
         }
         match err("time,x,y,x\n") {
-            TraceError::DuplicateColumn {
-                name,
-                first,
-                second,
-            } => {
+            TraceError::DuplicateColumn { name, first, second } => {
                 assert_eq!(name, "x");
                 assert_eq!((first.column, second.column), (2, 4));
             }
@@ -486,12 +391,7 @@ mod tests {
         assert_eq!(
             err(csv),
             TraceError::NotANumber {
-                location: CsvLocation {
-                    line: 3,
-                    column: 2,
-                    start: 19,
-                    end: 22
-                },
+                location: CsvLocation { line: 3, column: 2, start: 19, end: 22 },
                 text: "abc".into(),
                 column_name: "x".into(),
             }
@@ -499,15 +399,7 @@ mod tests {
         let csv = "time,x,y\n0,1,  \n";
         assert_eq!(
             err(csv),
-            TraceError::EmptyCell {
-                location: CsvLocation {
-                    line: 2,
-                    column: 3,
-                    start: 13,
-                    end: 13
-                },
-                column_name: "y".into(),
-            }
+            TraceError::EmptyCell { location: CsvLocation { line: 2, column: 3, start: 13, end: 13 }, column_name: "y".into() }
         );
         for bad in ["NaN", "inf", "-infinity", "1e400"] {
             let csv = format!("time,x,y\n0,1,{bad}\n");
@@ -527,41 +419,18 @@ mod tests {
         let csv = "time,x,y\n0,1,2\n0.1,1\r\n";
         assert_eq!(
             err(csv),
-            TraceError::WrongCellCount {
-                location: CsvLocation {
-                    line: 3,
-                    column: 3,
-                    start: 20,
-                    end: 20
-                },
-                expected: 3,
-                found: 2,
-            }
+            TraceError::WrongCellCount { location: CsvLocation { line: 3, column: 3, start: 20, end: 20 }, expected: 3, found: 2 }
         );
         let csv = "time,x,y\n0,1,2,  9 \n";
         assert_eq!(
             err(csv),
-            TraceError::WrongCellCount {
-                location: CsvLocation {
-                    line: 2,
-                    column: 4,
-                    start: 17,
-                    end: 18
-                },
-                expected: 3,
-                found: 4,
-            }
+            TraceError::WrongCellCount { location: CsvLocation { line: 2, column: 4, start: 17, end: 18 }, expected: 3, found: 4 }
         );
         let csv = "time,x,y\n0,1,2\n\n0.5,1,2\n0.5,1,2\n";
         assert_eq!(
             err(csv),
             TraceError::TimeNotIncreasing {
-                location: CsvLocation {
-                    line: 5,
-                    column: 1,
-                    start: 24,
-                    end: 27
-                },
+                location: CsvLocation { line: 5, column: 1, start: 24, end: 27 },
                 text: "0.5".into(),
                 value: 0.5,
                 previous: 0.5,
@@ -569,20 +438,14 @@ mod tests {
             }
         );
         match err("time,x,y\n1,0,0\n0.5,0,0\n") {
-            TraceError::TimeNotIncreasing {
-                location, previous, ..
-            } => {
+            TraceError::TimeNotIncreasing { location, previous, .. } => {
                 assert_eq!((location.line, previous), (3, 1.0));
             }
             other => panic!("{other:?}"),
         }
         // The time column is checked before the signals, even when it comes last.
         match err("x,y,time\n1,2,abc\n") {
-            TraceError::NotANumber {
-                location,
-                column_name,
-                ..
-            } => {
+            TraceError::NotANumber { location, column_name, .. } => {
                 assert_eq!((location.column, column_name.as_str()), (3, "time"));
             }
             other => panic!("{other:?}"),

@@ -78,18 +78,7 @@ mod tests {
 
     #[test]
     fn keys_follow_the_total_order_and_negation_is_not() {
-        let xs = [
-            f64::NEG_INFINITY,
-            -1e300,
-            -1.0,
-            -f64::MIN_POSITIVE,
-            -0.0,
-            0.0,
-            f64::MIN_POSITIVE,
-            0.5,
-            1.0,
-            f64::INFINITY,
-        ];
+        let xs = [f64::NEG_INFINITY, -1e300, -1.0, -f64::MIN_POSITIVE, -0.0, 0.0, f64::MIN_POSITIVE, 0.5, 1.0, f64::INFINITY];
         for w in xs.windows(2) {
             assert!(to_key(w[0]) < to_key(w[1]), "{} < {}", w[0], w[1]);
         }

@@ -41,9 +41,7 @@ pub(crate) fn end_bound(t: f64, hi: f64) -> f64 {
 /// reference evaluator and by single look-ups).
 #[cfg(test)]
 pub(crate) fn in_window(times: &[f64], k: usize, j: usize, interval: Interval) -> bool {
-    j >= k
-        && times[j] >= start_bound(times[k], interval.lo)
-        && times[j] <= end_bound(times[k], interval.hi)
+    j >= k && times[j] >= start_bound(times[k], interval.lo) && times[j] <= end_bound(times[k], interval.hi)
 }
 
 /// The window `[start, end)` of sample `k`, by binary search (O(log n)).
@@ -66,12 +64,7 @@ pub(crate) struct WindowCursor<'a> {
 impl<'a> WindowCursor<'a> {
     /// A cursor whose first query is for a sample `≥ first`.
     pub(crate) fn new(times: &'a [f64], interval: Interval, first: usize) -> Self {
-        WindowCursor {
-            times,
-            interval,
-            start: first,
-            end: first,
-        }
+        WindowCursor { times, interval, start: first, end: first }
     }
 
     /// The window `[start, end)` of sample `k`; `k` must not decrease between calls.
@@ -161,9 +154,7 @@ mod tests {
             assert_eq!(window_at(times, 1, interval), (4, 7));
             let mut cursor = WindowCursor::new(times, interval, 0);
             for k in 0..times.len() {
-                let expected: Vec<usize> = (0..times.len())
-                    .filter(|&j| in_window(times, k, j, interval))
-                    .collect();
+                let expected: Vec<usize> = (0..times.len()).filter(|&j| in_window(times, k, j, interval)).collect();
                 let (s, e) = cursor.window(k);
                 assert_eq!((s..e).collect::<Vec<_>>(), expected, "k = {k}");
                 assert_eq!(window_at(times, k, interval), (s, e));

@@ -204,13 +204,24 @@ pub fn event_code(kind: EventKind) -> Code {
 
 fn event_message(e: &crate::sim::trace::Event) -> String {
     match e.kind {
-        EventKind::DsmNegative => format!("dynamic safety margin negative at {} samples (min {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time),
-        EventKind::SlackUsed => format!("task relaxed: slack used at {} samples from t = {:.2} s (max {:.4} at t = {:.2} s)", e.count, e.first_time, e.worst, e.worst_time),
-        EventKind::QpFailed => format!("governor QP not solved at {} samples from t = {:.2} s ({}); g held", e.count, e.first_time, e.detail),
+        EventKind::DsmNegative => {
+            format!("dynamic safety margin negative at {} samples (min {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
+        }
+        EventKind::SlackUsed => format!(
+            "task relaxed: slack used at {} samples from t = {:.2} s (max {:.4} at t = {:.2} s)",
+            e.count, e.first_time, e.worst, e.worst_time
+        ),
+        EventKind::QpFailed => {
+            format!("governor QP not solved at {} samples from t = {:.2} s ({}); g held", e.count, e.first_time, e.detail)
+        }
         EventKind::NonFinite => format!("non-finite number in the {} at t = {:.2} s; run stopped", e.detail, e.first_time),
-        EventKind::Collision => format!("collision with `{}`: clearance {:.4} at t = {:.2} s ({} samples)", e.detail, e.worst, e.worst_time, e.count),
+        EventKind::Collision => {
+            format!("collision with `{}`: clearance {:.4} at t = {:.2} s ({} samples)", e.detail, e.worst, e.worst_time, e.count)
+        }
         EventKind::GovernorInObstacle => format!("governor inside `{}` ({:.4} at t = {:.2} s)", e.detail, e.worst, e.worst_time),
-        EventKind::InputBoundExceeded => format!("agent input above its bound at {} samples (max |u| {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time),
+        EventKind::InputBoundExceeded => {
+            format!("agent input above its bound at {} samples (max |u| {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
+        }
     }
 }
 
@@ -235,7 +246,8 @@ pub fn spec_result(mission: &Mission, source: &str, times: &[f64], columns: &[Ve
     let cols: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
     let position: Vec<usize> = (0..cols.len()).collect();
     let view = TraceView { times, columns: &cols, position: Some(&position) };
-    let ev = monitor::evaluate_view(&mission.formulas, &mission.regions, view, mission.spec, &EvalOptions::default(), &mut Workspace::new())?;
+    let ev =
+        monitor::evaluate_view(&mission.formulas, &mission.regions, view, mission.spec, &EvalOptions::default(), &mut Workspace::new())?;
     let conjuncts = ev
         .conjuncts
         .iter()
@@ -271,14 +283,23 @@ fn completion_time(mission: &Mission, r: &SpecResult) -> Option<f64> {
 }
 
 /// Builds the report of an ERG run.
-pub fn report(mission: &Mission, source: &str, program: &Program, trace: &Trace, controller: &str, timing: Timing) -> Result<Report, monitor::EvalError> {
+pub fn report(
+    mission: &Mission,
+    source: &str,
+    program: &Program,
+    trace: &Trace,
+    controller: &str,
+    timing: Timing,
+) -> Result<Report, monitor::EvalError> {
     let agent = spec_result(mission, source, &trace.t, &trace.y)?;
     let has_governor = !trace.g.is_empty() && trace.g[0].len() == trace.t.len();
     let governor = if has_governor { Some(spec_result(mission, source, &trace.t, &trace.g)?) } else { None };
     let t_a = completion_time(mission, &agent);
     let t_g = governor.as_ref().and_then(|g| completion_time(mission, g));
     let note = match (t_g, t_a, has_governor) {
-        (None, Some(_), true) => Some("the agent completed the reach tasks; the governor never entered every goal (the agent is within Δ of it)".to_string()),
+        (None, Some(_), true) => {
+            Some("the agent completed the reach tasks; the governor never entered every goal (the agent is within Δ of it)".to_string())
+        }
         (Some(g), Some(a), _) if a < g => Some(format!("the agent completed the reach tasks {:.2} s before the governor", g - a)),
         _ => None,
     };
@@ -300,9 +321,11 @@ pub fn report(mission: &Mission, source: &str, program: &Program, trace: &Trace,
             slack.samples += 1;
         }
     }
-    let mut events: Vec<ReportEvent> = trace.events.iter().map(|e| ReportEvent { code: event_code(e.kind), message: event_message(e), event: e.clone() }).collect();
+    let mut events: Vec<ReportEvent> =
+        trace.events.iter().map(|e| ReportEvent { code: event_code(e.kind), message: event_message(e), event: e.clone() }).collect();
     events.sort_by_key(|e| e.code);
-    let unsafe_kinds = [EventKind::DsmNegative, EventKind::QpFailed, EventKind::NonFinite, EventKind::Collision, EventKind::GovernorInObstacle];
+    let unsafe_kinds =
+        [EventKind::DsmNegative, EventKind::QpFailed, EventKind::NonFinite, EventKind::Collision, EventKind::GovernorInObstacle];
     let safe = !trace.stopped_early && !trace.events.iter().any(|e| unsafe_kinds.contains(&e.kind));
     let satisfied = agent.satisfied && !trace.stopped_early;
     let task_relaxed = trace.find(EventKind::SlackUsed).is_some();
@@ -348,10 +371,23 @@ impl Report {
     pub fn text(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
-        let f = |v: f64| if v.is_finite() { format!("{:.3}", round(v, 3)) } else if v > 0.0 { "inf".into() } else { "-inf".into() };
+        let f = |v: f64| {
+            if v.is_finite() {
+                format!("{:.3}", round(v, 3))
+            } else if v > 0.0 {
+                "inf".into()
+            } else {
+                "-inf".into()
+            }
+        };
         let o = |v: Option<f64>| v.map_or("never".to_string(), |x| format!("{:.2} s", round(x, 2)));
         let _ = writeln!(s, "mission `{}` ({}): {}", self.mission, self.controller, self.verdict.summary);
-        let _ = writeln!(s, "  agent:    {} (robustness {})", if self.agent.satisfied { "satisfied" } else { "violated" }, f(self.agent.robustness));
+        let _ = writeln!(
+            s,
+            "  agent:    {} (robustness {})",
+            if self.agent.satisfied { "satisfied" } else { "violated" },
+            f(self.agent.robustness)
+        );
         if let Some(g) = &self.governor {
             let _ = writeln!(s, "  governor: {} (robustness {})", if g.satisfied { "satisfied" } else { "violated" }, f(g.robustness));
         }

@@ -89,7 +89,9 @@ pub fn trajectory_svg(title: &str, regions: &[(String, Shape, bool)], paths: &[P
             } else {
                 GOAL
             };
-            chart.draw_series(std::iter::once(Polygon::new(pts.clone(), color.mix(if *obstacle { 0.5 } else { 0.15 })))).map_err(|e| e.to_string())?;
+            chart
+                .draw_series(std::iter::once(Polygon::new(pts.clone(), color.mix(if *obstacle { 0.5 } else { 0.15 }))))
+                .map_err(|e| e.to_string())?;
             chart.draw_series(std::iter::once(PathElement::new(pts, color.stroke_width(1)))).map_err(|e| e.to_string())?;
         }
         for p in paths {
@@ -150,9 +152,16 @@ pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: 
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
         }
         chart
-            .draw_series(marks.iter().map(|(t, v)| Polygon::new(vec![(t - t1 * 0.006, *v), (*t, v + (ymax - ymin) * 0.03), (t + t1 * 0.006, *v), (*t, v - (ymax - ymin) * 0.03)], RED.filled())))
+            .draw_series(marks.iter().map(|(t, v)| {
+                Polygon::new(
+                    vec![(t - t1 * 0.006, *v), (*t, v + (ymax - ymin) * 0.03), (t + t1 * 0.006, *v), (*t, v - (ymax - ymin) * 0.03)],
+                    RED.filled(),
+                )
+            }))
             .map_err(|e| e.to_string())?;
-        chart.draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (t1, 0.0)], BLACK.stroke_width(1)))).map_err(|e| e.to_string())?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (t1, 0.0)], BLACK.stroke_width(1))))
+            .map_err(|e| e.to_string())?;
         if series.len() > 1 {
             chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| e.to_string())?;
         }
@@ -176,7 +185,7 @@ pub fn run_plots(mission: &crate::check::Mission, program: &Program, trace: &Tra
         .iter()
         .filter_map(|t| {
             let k = trace.t.iter().position(|x| (x - t).abs() < 1e-9)?;
-            Some((*t, trace.dsm[k]))
+            Some((*t, *trace.dsm.get(k)?))
         })
         .collect();
     let dsm = dsm_svg(&format!("{}: dynamic safety margin", program.name), &[("Δ", RGBColor(30, 100, 200), &trace.t, &trace.dsm)], &marks)?;

@@ -2,6 +2,7 @@
 //! closed loop ([`erg`]), its QP layer ([`qp`]) and the recorded run ([`trace`]).
 
 pub mod erg;
+pub mod hocbf;
 pub mod qp;
 pub mod trace;
 

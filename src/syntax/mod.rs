@@ -11,7 +11,6 @@ pub mod ast;
 mod lower;
 pub mod print;
 
-
 use crate::span::{FileId, Span};
 
 /// The deepest bracket nesting (`(`, `[`, `{`) accepted; deeper input gets [`SyntaxError::TooDeep`].

@@ -85,10 +85,7 @@ impl ClarabelSolver {
     /// The settings of the second attempt: [`ClarabelSolver::default_settings`] with
     /// equilibration on.
     pub fn default_fallback_settings() -> DefaultSettings<f64> {
-        DefaultSettings {
-            equilibrate_enable: true,
-            ..Self::default_settings()
-        }
+        DefaultSettings { equilibrate_enable: true, ..Self::default_settings() }
     }
 }
 
@@ -100,9 +97,7 @@ pub fn map_status(status: SolverStatus) -> QpStatus {
     match status {
         SolverStatus::Solved => QpStatus::Solved,
         SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            QpStatus::Infeasible
-        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => QpStatus::Infeasible,
         SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
         SolverStatus::DualInfeasible
         | SolverStatus::AlmostDualInfeasible
@@ -158,10 +153,8 @@ impl QpSolver for ClarabelSolver {
         // Which rows Clarabel sees, in order: general rows, then finite lower, then finite upper.
         // A row implied by the box (see `implied_by_box`) is left out: its multiplier is zero at
         // every optimum, and keeping it with a huge right-hand side is what degrades Clarabel.
-        let mut kinds: Vec<RowKind> = (0..m)
-            .filter(|&i| !(self.drop_box_implied_rows && implied_by_box(p, i)))
-            .map(RowKind::General)
-            .collect();
+        let mut kinds: Vec<RowKind> =
+            (0..m).filter(|&i| !(self.drop_box_implied_rows && implied_by_box(p, i))).map(RowKind::General).collect();
         kinds.extend((0..n).filter(|&j| p.lo[j].is_finite()).map(RowKind::Lower));
         kinds.extend((0..n).filter(|&j| p.hi[j].is_finite()).map(RowKind::Upper));
         let rows = kinds.len();
@@ -174,11 +167,7 @@ impl QpSolver for ClarabelSolver {
             .iter()
             .map(|kind| match *kind {
                 RowKind::General(i) => {
-                    let norm = p.a[i * n..(i + 1) * n]
-                        .iter()
-                        .map(|v| v * v)
-                        .sum::<f64>()
-                        .sqrt();
+                    let norm = p.a[i * n..(i + 1) * n].iter().map(|v| v * v).sum::<f64>().sqrt();
                     if norm > 0.0 && norm.is_finite() {
                         norm
                     } else {
@@ -240,8 +229,7 @@ impl QpSolver for ClarabelSolver {
 
         let cones = [NonnegativeConeT(rows)];
         let run = |settings: &DefaultSettings<f64>| {
-            let mut solver =
-                DefaultSolver::new(&hess, &q, &a, &rhs, &cones, settings.clone()).ok()?;
+            let mut solver = DefaultSolver::new(&hess, &q, &a, &rhs, &cones, settings.clone()).ok()?;
             solver.solve();
             Some(solver.solution)
         };
@@ -251,10 +239,7 @@ impl QpSolver for ClarabelSolver {
             return QpStatus::InvalidData;
         };
         let mut iterations = sol.iterations as usize;
-        let no_answer = matches!(
-            map_status(sol.status),
-            QpStatus::MaxIterations | QpStatus::NumericalError
-        );
+        let no_answer = matches!(map_status(sol.status), QpStatus::MaxIterations | QpStatus::NumericalError);
         if let (true, Some(fallback)) = (no_answer, &self.fallback_settings) {
             if let Some(second) = run(fallback) {
                 iterations += second.iterations as usize;
@@ -283,26 +268,19 @@ impl QpSolver for ClarabelSolver {
                     RowKind::Lower(j) => {
                         out.lower_multipliers[j] = y;
                         if active {
-                            out.active_bounds.push(ActiveBound {
-                                index: j,
-                                side: BoundSide::Lower,
-                            });
+                            out.active_bounds.push(ActiveBound { index: j, side: BoundSide::Lower });
                         }
                     }
                     RowKind::Upper(j) => {
                         out.upper_multipliers[j] = y;
                         if active {
-                            out.active_bounds.push(ActiveBound {
-                                index: j,
-                                side: BoundSide::Upper,
-                            });
+                            out.active_bounds.push(ActiveBound { index: j, side: BoundSide::Upper });
                         }
                     }
                 }
             }
         }
-        out.active_bounds
-            .sort_unstable_by_key(|b| (b.index, b.side == BoundSide::Upper));
+        out.active_bounds.sort_unstable_by_key(|b| (b.index, b.side == BoundSide::Upper));
         status
     }
 }
@@ -328,11 +306,7 @@ mod tests {
         let far = 10f64.powf(rng.range(0.0, decades));
         for _ in 0..rng.int(1, 20) {
             let a = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), 0.0];
-            let b_obs = if rng.unit() < 0.8 {
-                far * rng.range(0.5, 2.0)
-            } else {
-                rng.range(0.0, 2.0)
-            };
+            let b_obs = if rng.unit() < 0.8 { far * rng.range(0.5, 2.0) } else { rng.range(0.0, 2.0) };
             p.push_row(&a, -b_obs);
         }
         let g = [rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), 1.0];
@@ -344,12 +318,7 @@ mod tests {
     fn scaled_qp(rng: &mut Rng) -> QpProblem {
         let (mut p, _) = random_qp(rng, Family::Feasible);
         let s = 10f64.powf(rng.range(-12.0, 12.0));
-        for v in
-            p.h.iter_mut()
-                .chain(&mut p.q)
-                .chain(&mut p.a)
-                .chain(&mut p.b)
-        {
+        for v in p.h.iter_mut().chain(&mut p.q).chain(&mut p.a).chain(&mut p.b) {
             *v *= s;
         }
         p
@@ -369,52 +338,17 @@ mod tests {
             tol_feas: tol,
             ..ClarabelSolver::default_settings()
         };
-        type Config = (
-            &'static str,
-            DefaultSettings<f64>,
-            Option<DefaultSettings<f64>>,
-        );
+        type Config = (&'static str, DefaultSettings<f64>, Option<DefaultSettings<f64>>);
         let configs: Vec<Config> = vec![
-            (
-                "clarabel defaults",
-                DefaultSettings {
-                    verbose: false,
-                    ..DefaultSettings::default()
-                },
-                None,
-            ),
+            ("clarabel defaults", DefaultSettings { verbose: false, ..DefaultSettings::default() }, None),
             ("eq on, 1e-10", tight(true, 1e-10), None),
             ("eq off, 1e-10", tight(false, 1e-10), None),
-            (
-                "on -> off, 1e-10",
-                tight(true, 1e-10),
-                Some(tight(false, 1e-10)),
-            ),
-            (
-                "off -> on, 1e-10",
-                tight(false, 1e-10),
-                Some(tight(true, 1e-10)),
-            ),
-            (
-                "on -> off, 1e-12",
-                tight(true, 1e-12),
-                Some(tight(false, 1e-12)),
-            ),
+            ("on -> off, 1e-10", tight(true, 1e-10), Some(tight(false, 1e-10))),
+            ("off -> on, 1e-10", tight(false, 1e-10), Some(tight(true, 1e-10))),
+            ("on -> off, 1e-12", tight(true, 1e-12), Some(tight(false, 1e-12))),
         ];
-        let families = [
-            "feasible",
-            "degenerate",
-            "infeasible",
-            "governor",
-            "unboxed 1e3",
-            "unboxed 1e9",
-            "scaled",
-        ];
-        eprintln!(
-            "{:18} {}",
-            "config",
-            families.map(|f| format!("{f:>19}")).join("")
-        );
+        let families = ["feasible", "degenerate", "infeasible", "governor", "unboxed 1e3", "unboxed 1e9", "scaled"];
+        eprintln!("{:18} {}", "config", families.map(|f| format!("{f:>19}")).join(""));
         for (name, settings, fallback) in configs {
             let mut line = format!("{name:18}");
             for (f, family) in families.iter().enumerate() {

@@ -35,11 +35,7 @@ pub struct ExactSettings {
 
 impl Default for ExactSettings {
     fn default() -> Self {
-        ExactSettings {
-            feasibility_tol: 1e-12,
-            dependence_tol: 1e-10,
-            max_iterations: 0,
-        }
+        ExactSettings { feasibility_tol: 1e-12, dependence_tol: 1e-10, max_iterations: 0 }
     }
 }
 
@@ -110,14 +106,7 @@ impl ExactSolver {
         }
         at_least(&mut self.j, n * n, 0.0);
         at_least(&mut self.r, n * n, 0.0);
-        for v in [
-            &mut self.x,
-            &mut self.step,
-            &mut self.d,
-            &mut self.normal,
-            &mut self.dual_step,
-            &mut self.u,
-        ] {
+        for v in [&mut self.x, &mut self.step, &mut self.d, &mut self.normal, &mut self.dual_step, &mut self.u] {
             at_least(v, n, 0.0);
         }
         at_least(&mut self.active, n, 0);
@@ -141,20 +130,7 @@ impl ExactSolver {
             0 => 10 * total + 100,
             k => k,
         };
-        let ExactSolver {
-            chol,
-            j,
-            r,
-            x,
-            step,
-            d,
-            normal,
-            dual_step,
-            u,
-            active,
-            in_active,
-            ..
-        } = self;
+        let ExactSolver { chol, j, r, x, step, d, normal, dual_step, u, active, in_active, .. } = self;
 
         // J = L⁻ᵀ: row c of J is column c of L⁻¹ (forward substitution on e_c).
         for c in 0..n {
@@ -248,11 +224,7 @@ impl ExactSolver {
                     }
                 }
                 // Full (primal) step: zᵀn_p = ‖d₂‖².
-                let t2 = if dependent {
-                    f64::INFINITY
-                } else {
-                    -sp / outside
-                };
+                let t2 = if dependent { f64::INFINITY } else { -sp / outside };
                 if t1 == f64::INFINITY && t2 == f64::INFINITY {
                     // n_p = Σ r_i n_i with r ≤ 0 and s_p < 0: no point satisfies all of them.
                     return (Outcome::Infeasible, iq, iterations);
@@ -315,21 +287,14 @@ impl QpSolver for ExactSolver {
                 out.active_rows.push(k);
             } else if k < m + n {
                 out.lower_multipliers[k - m] = ui;
-                out.active_bounds.push(ActiveBound {
-                    index: k - m,
-                    side: BoundSide::Lower,
-                });
+                out.active_bounds.push(ActiveBound { index: k - m, side: BoundSide::Lower });
             } else {
                 out.upper_multipliers[k - m - n] = ui;
-                out.active_bounds.push(ActiveBound {
-                    index: k - m - n,
-                    side: BoundSide::Upper,
-                });
+                out.active_bounds.push(ActiveBound { index: k - m - n, side: BoundSide::Upper });
             }
         }
         out.active_rows.sort_unstable();
-        out.active_bounds
-            .sort_unstable_by_key(|b| (b.index, b.side == BoundSide::Upper));
+        out.active_bounds.sort_unstable_by_key(|b| (b.index, b.side == BoundSide::Upper));
         status
     }
 }
@@ -446,15 +411,7 @@ fn add_constraint(j: &mut [f64], r: &mut [f64], d: &mut [f64], n: usize, iq: usi
 
 /// Removes active constraint `leaving` (of `iq`) and restores R to upper triangular form with
 /// reflections applied to rows of R and columns of J.
-fn drop_constraint(
-    j: &mut [f64],
-    r: &mut [f64],
-    u: &mut [f64],
-    active: &mut [usize],
-    n: usize,
-    iq: usize,
-    leaving: usize,
-) {
+fn drop_constraint(j: &mut [f64], r: &mut [f64], u: &mut [f64], active: &mut [usize], n: usize, iq: usize, leaving: usize) {
     for i in leaving..iq - 1 {
         active[i] = active[i + 1];
         u[i] = u[i + 1];
@@ -499,9 +456,7 @@ mod tests {
     #[test]
     fn workspace_is_reused_across_sizes() {
         let mut rng = Rng::new(42);
-        let problems: Vec<QpProblem> = (0..200)
-            .map(|i| random_qp(&mut rng, [Family::Feasible, Family::Degenerate][i % 2]).0)
-            .collect();
+        let problems: Vec<QpProblem> = (0..200).map(|i| random_qp(&mut rng, [Family::Feasible, Family::Degenerate][i % 2]).0).collect();
         let mut shared = ExactSolver::new();
         let mut a = QpSolution::new();
         let mut b = QpSolution::new();
@@ -537,23 +492,11 @@ mod tests {
             for s in [1e-12, 1e-6, 1e6, 1e12] {
                 // Uniform scaling of the data: same minimiser, same active set.
                 let mut q = p.clone();
-                for v in
-                    q.h.iter_mut()
-                        .chain(&mut q.q)
-                        .chain(&mut q.a)
-                        .chain(&mut q.b)
-                {
+                for v in q.h.iter_mut().chain(&mut q.q).chain(&mut q.a).chain(&mut q.b) {
                     *v *= s;
                 }
-                assert_eq!(
-                    solver.solve(&q, &mut out),
-                    QpStatus::Solved,
-                    "case {case}, s {s}"
-                );
-                assert!(
-                    relative_distance(&base.z, &out.z) < 1e-10,
-                    "case {case}, s {s}"
-                );
+                assert_eq!(solver.solve(&q, &mut out), QpStatus::Solved, "case {case}, s {s}");
+                assert!(relative_distance(&base.z, &out.z) < 1e-10, "case {case}, s {s}");
                 // At a degenerate vertex several working sets are valid; rounding picks one.
                 if case % 2 == 0 {
                     assert_eq!(base.active_rows, out.active_rows, "case {case}, s {s}");
@@ -565,18 +508,11 @@ mod tests {
                 q.a.iter_mut().for_each(|v| *v *= s);
                 q.lo.iter_mut().for_each(|v| *v /= s);
                 q.hi.iter_mut().for_each(|v| *v /= s);
-                assert_eq!(
-                    solver.solve(&q, &mut out),
-                    QpStatus::Solved,
-                    "case {case}, s {s}"
-                );
+                assert_eq!(solver.solve(&q, &mut out), QpStatus::Solved, "case {case}, s {s}");
                 let y: Vec<f64> = out.z.iter().map(|v| v * s).collect();
                 assert!(relative_distance(&base.z, &y) < 1e-9, "case {case}, s {s}");
                 let kkt = kkt_residuals(&q, &out);
-                assert!(
-                    kkt.iter().all(|r| *r <= 1e-9),
-                    "case {case}, s {s}: {kkt:?}"
-                );
+                assert!(kkt.iter().all(|r| *r <= 1e-9), "case {case}, s {s}: {kkt:?}");
             }
         }
     }
@@ -618,10 +554,7 @@ mod tests {
             let status = solver.solve(&p, &mut out);
             assert_eq!(status, QpStatus::Solved, "eps {eps:e}");
             let kkt = kkt_residuals(&p, &out);
-            assert!(
-                kkt.iter().all(|r| *r <= 1e-9),
-                "eps {eps:e}: {kkt:?} {out:?}"
-            );
+            assert!(kkt.iter().all(|r| *r <= 1e-9), "eps {eps:e}: {kkt:?} {out:?}");
         }
     }
 
@@ -630,10 +563,7 @@ mod tests {
         let mut p = QpProblem::new(2);
         p.h[1] = 5.0;
         let mut out = QpSolution::new();
-        assert_eq!(
-            ExactSolver::new().solve(&p, &mut out),
-            QpStatus::InvalidData
-        );
+        assert_eq!(ExactSolver::new().solve(&p, &mut out), QpStatus::InvalidData);
         assert_eq!(out.data_error, Some(QpDataError::NotSymmetric));
         assert!(out.z.is_empty() && out.row_multipliers.is_empty());
     }

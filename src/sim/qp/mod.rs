@@ -310,13 +310,7 @@ impl QpSolver for AnySolver {
 pub fn validate(p: &QpProblem, chol: &mut Vec<f64>) -> Result<(), QpDataError> {
     let n = p.n;
     let m = p.b.len();
-    if n == 0
-        || p.h.len() != n * n
-        || p.q.len() != n
-        || p.lo.len() != n
-        || p.hi.len() != n
-        || Some(p.a.len()) != m.checked_mul(n)
-    {
+    if n == 0 || p.h.len() != n * n || p.q.len() != n || p.lo.len() != n || p.hi.len() != n || Some(p.a.len()) != m.checked_mul(n) {
         return Err(QpDataError::Dimensions);
     }
     // Branch-free (vectorisable) scan; this runs on every solve.
@@ -325,9 +319,7 @@ pub fn validate(p: &QpProblem, chol: &mut Vec<f64>) -> Result<(), QpDataError> {
         return Err(QpDataError::NonFinite);
     }
     // Bounds: −∞ ≤ lo < +∞ and −∞ < hi ≤ +∞; lo > hi is an infeasible problem, not bad data.
-    if p.lo.iter().any(|&l| l.is_nan() || l == f64::INFINITY)
-        || p.hi.iter().any(|&u| u.is_nan() || u == f64::NEG_INFINITY)
-    {
+    if p.lo.iter().any(|&l| l.is_nan() || l == f64::INFINITY) || p.hi.iter().any(|&u| u.is_nan() || u == f64::NEG_INFINITY) {
         return Err(QpDataError::NonFinite);
     }
     let h_max = p.h.iter().fold(0.0_f64, |acc, x| acc.max(x.abs()));
@@ -421,12 +413,7 @@ pub(crate) mod tests {
             grad[i] += p.q[i];
             grad_scale[i] += p.q[i].abs();
         }
-        let mult_scale = s
-            .row_multipliers
-            .iter()
-            .chain(&s.lower_multipliers)
-            .chain(&s.upper_multipliers)
-            .fold(tiny, |a, v| a.max(v.abs()));
+        let mult_scale = s.row_multipliers.iter().chain(&s.lower_multipliers).chain(&s.upper_multipliers).fold(tiny, |a, v| a.max(v.abs()));
         // Complementarity as min(λ / max λ, |slack| / scale): zero when either vanishes.
         let mut check = |slack: f64, scale: f64, mult: f64| {
             let scale = scale.max(tiny);
@@ -467,9 +454,7 @@ pub(crate) mod tests {
             grad[j] += mh - ml;
             grad_scale[j] += ml + mh;
         }
-        let stat = (0..n)
-            .map(|j| grad[j].abs() / grad_scale[j].max(tiny))
-            .fold(0.0, f64::max);
+        let stat = (0..n).map(|j| grad[j].abs() / grad_scale[j].max(tiny)).fold(0.0, f64::max);
         [primal, dual, compl, stat]
     }
 
@@ -508,8 +493,7 @@ pub(crate) mod tests {
             *v = rng.range(-5.0, 5.0);
         }
         let point: Vec<f64> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
-        let random_normal =
-            |rng: &mut Rng| -> Vec<f64> { (0..n).map(|_| rng.range(-1.0, 1.0)).collect() };
+        let random_normal = |rng: &mut Rng| -> Vec<f64> { (0..n).map(|_| rng.range(-1.0, 1.0)).collect() };
         let dot = |a: &[f64], b: &[f64]| -> f64 { a.iter().zip(b).map(|(x, y)| x * y).sum() };
         // Bounds around the known point, some infinite.
         for j in 0..n {
@@ -532,17 +516,11 @@ pub(crate) mod tests {
                 // The optimum is `point` with k ≥ n rows through it, a positive combination of
                 // some of them cancelling the gradient (others weakly active).
                 for j in 0..n {
-                    p.lo[j] = if rng.unit() < 0.5 {
-                        point[j] - 1.0
-                    } else {
-                        f64::NEG_INFINITY
-                    };
+                    p.lo[j] = if rng.unit() < 0.5 { point[j] - 1.0 } else { f64::NEG_INFINITY };
                     p.hi[j] = point[j] + 1.0;
                 }
                 let through = rng.int(n, m.max(n));
-                let mut grad: Vec<f64> = (0..n)
-                    .map(|i| (0..n).map(|k| p.h[i * n + k] * point[k]).sum())
-                    .collect();
+                let mut grad: Vec<f64> = (0..n).map(|i| (0..n).map(|k| p.h[i * n + k] * point[k]).sum()).collect();
                 let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();
                 for t in 0..through {
                     let a = random_normal(rng);
@@ -564,16 +542,8 @@ pub(crate) mod tests {
                 for _ in 0..extra {
                     let src = rng.int(0, rows.len() - 1);
                     let (a, b) = rows[src].clone();
-                    let c = if rng.unit() < 0.5 {
-                        1.0
-                    } else {
-                        rng.range(0.5, 3.0)
-                    };
-                    let loose = if rng.unit() < 0.5 {
-                        0.0
-                    } else {
-                        rng.range(0.0, 1.0)
-                    };
+                    let c = if rng.unit() < 0.5 { 1.0 } else { rng.range(0.5, 3.0) };
+                    let loose = if rng.unit() < 0.5 { 0.0 } else { rng.range(0.0, 1.0) };
                     let a2: Vec<f64> = a.iter().map(|v| c * v).collect();
                     rows.push((a2, c * b - loose));
                 }
@@ -632,18 +602,12 @@ pub(crate) mod tests {
     /// `max_j |x_j − y_j| / (1 + ‖x‖∞)`.
     pub(crate) fn relative_distance(x: &[f64], y: &[f64]) -> f64 {
         let scale = 1.0 + x.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        x.iter()
-            .zip(y)
-            .map(|(a, b)| (a - b).abs() / scale)
-            .fold(0.0, f64::max)
+        x.iter().zip(y).map(|(a, b)| (a - b).abs() / scale).fold(0.0, f64::max)
     }
 
     /// Both solvers with their default settings.
     pub(crate) fn both() -> [AnySolver; 2] {
-        [
-            AnySolver::new(Solver::Exact),
-            AnySolver::new(Solver::Clarabel),
-        ]
+        [AnySolver::new(Solver::Exact), AnySolver::new(Solver::Clarabel)]
     }
 
     #[test]
@@ -657,9 +621,7 @@ pub(crate) mod tests {
     #[ignore]
     fn soak_exact_and_clarabel_agree() {
         let count = std::env::var("QP_SOAK").ok().and_then(|v| v.parse().ok());
-        let seed = std::env::var("QP_SOAK_SEED")
-            .ok()
-            .and_then(|v| v.parse().ok());
+        let seed = std::env::var("QP_SOAK_SEED").ok().and_then(|v| v.parse().ok());
         cross_check(seed.unwrap_or(0x50a4), count.unwrap_or(100_000), false);
     }
 
@@ -693,16 +655,10 @@ pub(crate) mod tests {
             }
             if status_e == QpStatus::Solved {
                 let kkt = kkt_residuals(&p, &se);
-                assert!(
-                    kkt.iter().all(|r| *r <= 1e-9),
-                    "{label}: KKT {kkt:?}\n{p:?}\n{se:?}"
-                );
+                assert!(kkt.iter().all(|r| *r <= 1e-9), "{label}: KKT {kkt:?}\n{p:?}\n{se:?}");
                 if let Some(z) = &known {
                     let d = relative_distance(z, &se.z);
-                    assert!(
-                        d <= 1e-9,
-                        "{label}: exact is {d:e} from the known optimum\n{p:?}"
-                    );
+                    assert!(d <= 1e-9, "{label}: exact is {d:e} from the known optimum\n{p:?}");
                 }
             }
             if status_e == QpStatus::Solved && problem.is_none() {
@@ -717,10 +673,7 @@ pub(crate) mod tests {
                 };
                 let f_gap = (se.objective - sc.objective).abs() / (1.0 + se.objective.abs());
                 if d > z_tol || f_gap > 1e-8 {
-                    problem = Some(format!(
-                        "z distance {d:e}, objective gap {f_gap:e}: exact {:?} vs clarabel {:?}",
-                        se.z, sc.z
-                    ));
+                    problem = Some(format!("z distance {d:e}, objective gap {f_gap:e}: exact {:?} vs clarabel {:?}", se.z, sc.z));
                 }
             }
             if let Some(what) = problem {
@@ -747,10 +700,7 @@ pub(crate) mod tests {
             p.h = vec![2.0, 0.0, 0.0, 4.0];
             p.q = vec![-2.0, -8.0];
             assert_eq!(solver.solve(&p, &mut out), QpStatus::Solved, "{kind:?}");
-            assert!(
-                relative_distance(&out.z, &[1.0, 2.0]) < 1e-8,
-                "{kind:?} {out:?}"
-            );
+            assert!(relative_distance(&out.z, &[1.0, 2.0]) < 1e-8, "{kind:?} {out:?}");
             assert!(out.active_rows.is_empty() && out.active_bounds.is_empty());
             assert!((out.objective - (-9.0)).abs() < 1e-8);
 
@@ -759,15 +709,9 @@ pub(crate) mod tests {
             p.push_row(&[1.0, 1.0], 2.0);
             p.push_row(&[1.0, -1.0], -5.0); // inactive
             assert_eq!(solver.solve(&p, &mut out), QpStatus::Solved, "{kind:?}");
-            assert!(
-                relative_distance(&out.z, &[1.0, 1.0]) < 1e-8,
-                "{kind:?} {out:?}"
-            );
+            assert!(relative_distance(&out.z, &[1.0, 1.0]) < 1e-8, "{kind:?} {out:?}");
             assert_eq!(out.active_rows, vec![0], "{kind:?}");
-            assert!(
-                (out.row_multipliers[0] - 1.0).abs() < 1e-7,
-                "{kind:?} {out:?}"
-            );
+            assert!((out.row_multipliers[0] - 1.0).abs() < 1e-7, "{kind:?} {out:?}");
             assert!(out.row_multipliers[1].abs() < 1e-7, "{kind:?} {out:?}");
 
             // Bound active: H = I, q = (−3, 0), z0 ≤ 1 → z = (1, 0), μ_hi,0 = 2.
@@ -776,19 +720,10 @@ pub(crate) mod tests {
             p.hi[0] = 1.0;
             p.lo[1] = -1.0;
             assert_eq!(solver.solve(&p, &mut out), QpStatus::Solved, "{kind:?}");
-            assert!(
-                relative_distance(&out.z, &[1.0, 0.0]) < 1e-8,
-                "{kind:?} {out:?}"
-            );
-            let upper = ActiveBound {
-                index: 0,
-                side: BoundSide::Upper,
-            };
+            assert!(relative_distance(&out.z, &[1.0, 0.0]) < 1e-8, "{kind:?} {out:?}");
+            let upper = ActiveBound { index: 0, side: BoundSide::Upper };
             assert_eq!(out.active_bounds, vec![upper], "{kind:?}");
-            assert!(
-                (out.upper_multipliers[0] - 2.0).abs() < 1e-7,
-                "{kind:?} {out:?}"
-            );
+            assert!((out.upper_multipliers[0] - 2.0).abs() < 1e-7, "{kind:?} {out:?}");
             assert!(out.lower_multipliers.iter().all(|m| m.abs() < 1e-7));
 
             // Infeasible pair: z0 ≥ 1 and −z0 ≥ 0.
@@ -834,12 +769,7 @@ pub(crate) mod tests {
 
     /// `p` with every entry of H, q, A, b (and the bounds) multiplied by `s`; same minimiser.
     fn scaled(mut p: QpProblem, s: f64) -> QpProblem {
-        for v in
-            p.h.iter_mut()
-                .chain(&mut p.q)
-                .chain(&mut p.a)
-                .chain(&mut p.b)
-        {
+        for v in p.h.iter_mut().chain(&mut p.q).chain(&mut p.a).chain(&mut p.b) {
             *v *= s;
         }
         p
@@ -849,28 +779,12 @@ pub(crate) mod tests {
     fn bad_qps_get_named_statuses_from_both_solvers() {
         use QpStatus::*;
         let mut cases: Vec<(&str, QpProblem, QpStatus)> = Vec::new();
-        cases.push((
-            "infeasible pair of rows",
-            two_var(&[([1.0, 1.0], 3.0), ([-1.0, -1.0], -2.0)]),
-            Infeasible,
-        ));
-        cases.push((
-            "feasible set unbounded in a direction, H PD",
-            two_var(&[([1.0, 0.0], 5.0)]),
-            Solved,
-        ));
-        cases.push((
-            "duplicate active rows",
-            two_var(&[([1.0, 1.0], 4.0), ([1.0, 1.0], 4.0), ([2.0, 2.0], 8.0)]),
-            Solved,
-        ));
+        cases.push(("infeasible pair of rows", two_var(&[([1.0, 1.0], 3.0), ([-1.0, -1.0], -2.0)]), Infeasible));
+        cases.push(("feasible set unbounded in a direction, H PD", two_var(&[([1.0, 0.0], 5.0)]), Solved));
+        cases.push(("duplicate active rows", two_var(&[([1.0, 1.0], 4.0), ([1.0, 1.0], 4.0), ([2.0, 2.0], 8.0)]), Solved));
         cases.push(("zero row, b = 0", two_var(&[([0.0, 0.0], 0.0)]), Solved));
         cases.push(("zero row, b < 0", two_var(&[([0.0, 0.0], -1.0)]), Solved));
-        cases.push((
-            "zero row, b > 0",
-            two_var(&[([0.0, 0.0], 1e-3)]),
-            Infeasible,
-        ));
+        cases.push(("zero row, b > 0", two_var(&[([0.0, 0.0], 1e-3)]), Infeasible));
         let base = two_var(&[([1.0, 2.0], 4.0), ([3.0, -1.0], 1.0), ([-1.0, 0.0], -10.0)]);
         cases.push(("huge scale 1e12", scaled(base.clone(), 1e12), Solved));
         cases.push(("tiny scale 1e-12", scaled(base.clone(), 1e-12), Solved));
@@ -927,13 +841,7 @@ pub(crate) mod tests {
         // Six rows through the optimum (1, 1) of q = (−3, −3), two of them carrying it.
         let mut p = QpProblem::new(2);
         p.q = vec![-3.0, -3.0];
-        for a in [
-            [1.0, 0.0],
-            [0.0, 1.0],
-            [-1.0, -1.0],
-            [-1.0, -2.0],
-            [-2.0, -1.0],
-        ] {
+        for a in [[1.0, 0.0], [0.0, 1.0], [-1.0, -1.0], [-1.0, -2.0], [-2.0, -1.0]] {
             p.push_row(&a, a[0] + a[1]);
         }
         p.push_row(&[-1.0, -1.0], -2.0);
@@ -962,11 +870,7 @@ pub(crate) mod tests {
                 assert_eq!(out.data_error.is_some(), status == InvalidData, "{name}");
                 if status == Solved {
                     let kkt = kkt_residuals(p, &out);
-                    let tol = if solver.kind() == Solver::Exact {
-                        1e-9
-                    } else {
-                        1e-6
-                    };
+                    let tol = if solver.kind() == Solver::Exact { 1e-9 } else { 1e-6 };
                     assert!(kkt.iter().all(|r| *r <= tol), "{name}: KKT {kkt:?} {out:?}");
                 }
             }

@@ -1,0 +1,722 @@
+//! The HOCBF baseline's configuration (Xiao & Belta; mission.md §5): the agent's own QP with
+//! high-order barriers, no governor.
+//!
+//! # What is supported
+//! Plants whose input drives the end of an integrator chain per output axis: `double_integrator`
+//! (relative degree r = 2) and `integrator_chain` of order r (1 ≤ r ≤ 8). The state is
+//! `[y; ẏ; …; y^(r−1)]` and `y^(r) = u`. `linear` and `quadrotor` plants are rejected (E0413): a
+//! general `(A, B, C)` needs a relative-degree analysis per barrier and the quadrotor's input is
+//! thrust and moments, not the reference model's acceleration.
+//!
+//! # The construction
+//! For a barrier b(y, t) (an obstacle's signed distance, or the smooth minimum of the active task
+//! barriers `h_i(y) − γ_i(t)`), with linear class-K functions,
+//! `ψ₀ = b`, `ψ_i = ψ̇_{i−1} + α_i ψ_{i−1}`, so `ψ_r = Π_i (d/dt + α_i) b = Σ_k e_{r−k}(α) b^{(k)}`,
+//! affine in u through `b^{(r)} = ∇_y b · u + (terms without u)`. The derivatives `b^{(k)}` along
+//! the chain are computed exactly by truncated Taylor arithmetic ([`Jet`]) on
+//! `y(t + τ) = Σ_k y^(k) τ^k / k!`, which applies the chain rule to every order at once. Signed
+//! distances are smooth away from kinks; at each point the locally active piece is used
+//! ([`Piece`]): a ball, a box corner/edge or a polygon vertex is a Euclidean norm (its Hessian
+//! is `(I − nnᵀ)/‖p − c‖` on the active axes), a box face or polygon edge is affine.
+//! With only `alpha1` and `alpha2` in the language, a chain of order r > 2 uses
+//! `α₃ = … = α_r = α₂`; order 1 uses `α₁` only.
+//!
+//! # Smooth funnels
+//! ψ_r contains `γ^{(r)}`, so γ must be C^{r−1}: the piecewise-linear γ of the ERG has a kink at
+//! its rise start and at t*. The HOCBF uses the same γ₀, γ∞, rise start and t*, with the linear
+//! ramp replaced by the smoothstep polynomial of order r − 1 (`S(s) = 3s² − 2s³` for r = 2),
+//! which has the same end values and zero derivatives up to order r − 1 at both ends.
+
+use serde::Serialize;
+
+use super::program::{Atom, Funnel, ObstacleBarrier, Program, StateFunction, TaskBarrier, TaskKind};
+use super::{to_matrix, CompileError, CompileWarning};
+use crate::check::typed::{Hocbf, Matrix, Mission, PlantKind, Solver};
+use crate::geometry::Shape;
+use crate::linalg;
+use crate::span::Span;
+
+/// Largest supported relative degree (the checker's largest chain order).
+pub const MAX_ORDER: usize = 8;
+const JET: usize = MAX_ORDER + 1;
+
+/// The rule for γ stated in the compiled output.
+pub const FUNNEL_RULE: &str = "HOCBF funnels: the ERG's gamma0, gamma_inf, rise start and t* with the linear ramp replaced by the \
+smoothstep S of order r - 1 (gamma = gamma0 + (gamma_inf - gamma0) S((t - rise)/(t* - rise)), S(s) = 3s^2 - 2s^3 for r = 2), so gamma \
+is C^(r-1) as psi_r needs; S(0) = 0, S(1) = 1, S(1/2) = 1/2.";
+
+/// What the HOCBF supports, stated in the compiled output.
+pub const SUPPORTED: &str =
+    "double_integrator (r = 2) and integrator_chain (order r <= 8); psi_0 = b, psi_i = d/dt psi_(i-1) + alpha_i psi_(i-1); \
+alpha_i = alpha2 for i > 2; obstacles hard, the task (smooth-min of the active task barriers) with slack; derivatives of b by exact \
+truncated Taylor arithmetic on the locally smooth piece of each signed distance.";
+
+/// The compiled HOCBF controller.
+#[derive(Clone, Debug, Serialize)]
+pub struct HocbfProgram {
+    /// Relative degree r of every position barrier (the chain order).
+    pub order: usize,
+    /// α₁ … α_r.
+    pub alphas: Vec<f64>,
+    /// The agent input bound `|u_i| ≤ u_max` (None: unbounded).
+    pub u_max: Option<f64>,
+    /// Where `u_max` comes from: `hocbf`, `plant` or `none`.
+    pub u_max_source: String,
+    /// ρ of the task slack (the governor's, so both controllers relax the task alike).
+    pub slack_weight: f64,
+    /// The QP solver (the governor's).
+    pub solver: Solver,
+    /// One smooth funnel per task of [`Program::tasks`], in the same order.
+    pub funnels: Vec<SmoothFunnel>,
+    /// [`FUNNEL_RULE`].
+    pub funnel_rule: String,
+    /// [`SUPPORTED`].
+    pub supported: String,
+    /// Φ = e^{A dt} of the open-loop plant (n × n).
+    pub phi: Matrix,
+    /// Γ (n × m): x_{k+1} = Φ x_k + Γ u_k, exact with u held over the step.
+    pub gamma: Matrix,
+    /// ψ₀ … ψ_{r−1} of every barrier at (x₀, t = 0); all should be ≥ 0.
+    pub start: Vec<StartPsi>,
+}
+
+/// The values ψ₀ … ψ_{r−1} of one barrier at the start.
+#[derive(Clone, Debug, Serialize)]
+pub struct StartPsi {
+    /// The obstacle's name, or `task`.
+    pub barrier: String,
+    /// ψ₀ … ψ_{r−1}.
+    pub psi: Vec<f64>,
+    /// Where the barrier comes from.
+    pub origin: Span,
+}
+
+/// A C^{r−1} funnel: `γ₀` until `rise_start`, `γ₀ + (γ∞ − γ₀) S(s)` with
+/// `s = (t − rise_start)/(t* − rise_start)` on the rise, then `γ∞`.
+#[derive(Clone, Debug, Serialize)]
+pub struct SmoothFunnel {
+    /// The ERG funnel it smooths (same ends and times).
+    pub linear: Funnel,
+    /// Coefficients of S(s), ascending powers.
+    pub smoothstep: Vec<f64>,
+}
+
+fn binomial(n: usize, k: usize) -> f64 {
+    if k > n {
+        return 0.0;
+    }
+    (0..k).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
+}
+
+/// The smoothstep of order `n` (C^n): `S(s) = Σ_{k=0}^{n} C(n+k,k) C(2n+1,n−k) (−1)^k s^{n+k+1}`,
+/// as ascending coefficients. Order 0 is `s`.
+pub fn smoothstep(n: usize) -> Vec<f64> {
+    let mut c = vec![0.0; 2 * n + 2];
+    for k in 0..=n {
+        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+        c[n + k + 1] = sign * binomial(n + k, k) * binomial(2 * n + 1, n - k);
+    }
+    c
+}
+
+impl SmoothFunnel {
+    /// The funnel of order r (C^{r−1}).
+    pub fn new(linear: Funnel, order: usize) -> Self {
+        SmoothFunnel { linear, smoothstep: smoothstep(order.saturating_sub(1)) }
+    }
+
+    /// γ(t + τ) as a jet of degree `d` in τ (right derivatives at the breakpoints, as
+    /// [`Funnel::gamma_dot`]).
+    pub fn jet(&self, t: f64, d: usize) -> Jet {
+        let f = &self.linear;
+        if f.t_star <= f.rise_start {
+            return Jet::constant(f.gamma_inf, d);
+        }
+        if t < f.rise_start {
+            return Jet::constant(f.gamma0, d);
+        }
+        if t >= f.t_star {
+            return Jet::constant(f.gamma_inf, d);
+        }
+        let span = f.t_star - f.rise_start;
+        let s0 = (t - f.rise_start) / span;
+        let mut out = Jet::constant(0.0, d);
+        // S(s0 + τ/T) = Σ_k τ^k / T^k Σ_j S_j C(j, k) s0^{j−k}.
+        for k in 0..=d {
+            let mut sum = 0.0;
+            for (j, sj) in self.smoothstep.iter().enumerate().skip(k) {
+                sum += sj * binomial(j, k) * s0.powi((j - k) as i32);
+            }
+            out.c[k] = (f.gamma_inf - f.gamma0) * sum / span.powi(k as i32);
+        }
+        out.c[0] += f.gamma0;
+        out
+    }
+
+    /// γ(t).
+    pub fn gamma(&self, t: f64) -> f64 {
+        self.jet(t, 0).c[0]
+    }
+}
+
+/// A truncated Taylor series `Σ_{k ≤ d} c_k τ^k` (d ≤ [`MAX_ORDER`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Jet {
+    /// Coefficients; entries above `d` are zero.
+    pub c: [f64; JET],
+    /// Degree.
+    pub d: usize,
+}
+
+impl Jet {
+    /// The constant `v`.
+    pub fn constant(v: f64, d: usize) -> Jet {
+        let mut c = [0.0; JET];
+        c[0] = v;
+        Jet { c, d }
+    }
+
+    /// `self + k·other`.
+    pub fn add_scaled(mut self, other: &Jet, k: f64) -> Jet {
+        for i in 0..=self.d {
+            self.c[i] += k * other.c[i];
+        }
+        self
+    }
+
+    /// `k·self`.
+    pub fn scale(mut self, k: f64) -> Jet {
+        for i in 0..=self.d {
+            self.c[i] *= k;
+        }
+        self
+    }
+
+    /// The product (Cauchy product, truncated).
+    pub fn mul(&self, o: &Jet) -> Jet {
+        let mut out = Jet::constant(0.0, self.d);
+        for k in 0..=self.d {
+            out.c[k] = (0..=k).map(|j| self.c[j] * o.c[k - j]).sum();
+        }
+        out
+    }
+
+    /// exp: `e₀ = exp(a₀)`, `e_k = (1/k) Σ_{j=1}^{k} j a_j e_{k−j}`.
+    pub fn exp(&self) -> Jet {
+        let mut e = Jet::constant(self.c[0].exp(), self.d);
+        for k in 1..=self.d {
+            e.c[k] = (1..=k).map(|j| j as f64 * self.c[j] * e.c[k - j]).sum::<f64>() / k as f64;
+        }
+        e
+    }
+
+    /// ln (a₀ > 0): `l_k = (a_k − (1/k) Σ_{j=1}^{k−1} j l_j a_{k−j}) / a₀`.
+    pub fn ln(&self) -> Jet {
+        let mut l = Jet::constant(self.c[0].ln(), self.d);
+        for k in 1..=self.d {
+            let s: f64 = (1..k).map(|j| j as f64 * l.c[j] * self.c[k - j]).sum();
+            l.c[k] = (self.c[k] - s / k as f64) / self.c[0];
+        }
+        l
+    }
+
+    /// sqrt (a₀ > 0): `s_k = (a_k − Σ_{j=1}^{k−1} s_j s_{k−j}) / (2 s₀)`.
+    pub fn sqrt(&self) -> Jet {
+        let mut s = Jet::constant(self.c[0].sqrt(), self.d);
+        for k in 1..=self.d {
+            let sum: f64 = (1..k).map(|j| s.c[j] * s.c[k - j]).sum();
+            s.c[k] = (self.c[k] - sum) / (2.0 * s.c[0]);
+        }
+        s
+    }
+
+    /// The derivatives `f^{(k)}(0) = k! c_k`, k = 0..=d, into `out`.
+    pub fn derivatives(&self, out: &mut [f64]) {
+        let mut fact = 1.0;
+        for k in 0..=self.d {
+            if k > 0 {
+                fact *= k as f64;
+            }
+            out[k] = fact * self.c[k];
+        }
+    }
+}
+
+/// The smooth piece of a signed distance that is active at a point: `sd = nᵀp + offset`, or
+/// `sd = ‖mask ∘ (p − c)‖ − radius`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Piece {
+    /// A box face or a polygon edge (outside its end points) or inside a box or polygon.
+    Linear {
+        /// n.
+        normal: [f64; 3],
+        /// offset.
+        offset: f64,
+    },
+    /// A ball, a box edge or corner, a polygon vertex.
+    Norm {
+        /// c (only the masked axes matter).
+        center: [f64; 3],
+        /// The axes in the norm.
+        mask: [bool; 3],
+        /// radius.
+        radius: f64,
+    },
+}
+
+/// The piece of `shape`'s signed distance active at `p` (the same case split as
+/// [`Shape::signed_distance_grad`], so the piece's value equals the signed distance at `p`).
+pub fn piece(shape: &Shape, p: &[f64]) -> Piece {
+    let n = p.len().min(3);
+    match shape {
+        Shape::Ball { center, radius } => {
+            let mut c = [0.0; 3];
+            let mut mask = [false; 3];
+            for i in 0..n {
+                c[i] = center[i];
+                mask[i] = true;
+            }
+            Piece::Norm { center: c, mask, radius: *radius }
+        }
+        Shape::Box { lo, hi } => {
+            let mut q = [0.0f64; 3];
+            let mut sign = [0.0f64; 3];
+            let mut inside_max = f64::NEG_INFINITY;
+            let mut inside_axis = 0;
+            let mut active = 0;
+            for i in 0..n {
+                let c = 0.5 * (lo[i] + hi[i]);
+                let h = 0.5 * (hi[i] - lo[i]);
+                let d = p[i] - c;
+                sign[i] = if d >= 0.0 { 1.0 } else { -1.0 };
+                q[i] = d.abs() - h;
+                if q[i] > 0.0 {
+                    active += 1;
+                }
+                if q[i] > inside_max {
+                    inside_max = q[i];
+                    inside_axis = i;
+                }
+            }
+            let face = |i: usize| {
+                let c = 0.5 * (lo[i] + hi[i]);
+                let h = 0.5 * (hi[i] - lo[i]);
+                let mut normal = [0.0; 3];
+                normal[i] = sign[i];
+                Piece::Linear { normal, offset: -sign[i] * c - h }
+            };
+            if active == 0 {
+                face(inside_axis)
+            } else if active == 1 {
+                face((0..n).find(|i| q[*i] > 0.0).unwrap_or(inside_axis))
+            } else {
+                let mut center = [0.0; 3];
+                let mut mask = [false; 3];
+                for i in 0..n {
+                    if q[i] > 0.0 {
+                        mask[i] = true;
+                        center[i] = 0.5 * (lo[i] + hi[i]) + sign[i] * 0.5 * (hi[i] - lo[i]);
+                    }
+                }
+                Piece::Norm { center, mask, radius: 0.0 }
+            }
+        }
+        Shape::Polygon { vertices } => {
+            let m = vertices.len();
+            let (px, py) = (p[0], p[1]);
+            let mut inside = true;
+            let mut best_depth = f64::NEG_INFINITY;
+            let mut best_edge = 0;
+            let mut closest2 = f64::INFINITY;
+            let mut closest_edge = 0;
+            let mut closest_t = 0.0;
+            let normal = |i: usize| {
+                let a = vertices[i];
+                let b = vertices[(i + 1) % m];
+                let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+                let len = (ex * ex + ey * ey).sqrt();
+                [ey / len, -ex / len]
+            };
+            for i in 0..m {
+                let a = vertices[i];
+                let b = vertices[(i + 1) % m];
+                let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+                let nrm = normal(i);
+                let s = nrm[0] * (px - a[0]) + nrm[1] * (py - a[1]);
+                if s > 0.0 {
+                    inside = false;
+                }
+                if s > best_depth {
+                    best_depth = s;
+                    best_edge = i;
+                }
+                let t = (((px - a[0]) * ex + (py - a[1]) * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
+                let d2 = (px - a[0] - t * ex).powi(2) + (py - a[1] - t * ey).powi(2);
+                if d2 < closest2 {
+                    closest2 = d2;
+                    closest_edge = i;
+                    closest_t = t;
+                }
+            }
+            let edge = |i: usize| {
+                let nrm = normal(i);
+                let a = vertices[i];
+                Piece::Linear { normal: [nrm[0], nrm[1], 0.0], offset: -(nrm[0] * a[0] + nrm[1] * a[1]) }
+            };
+            if inside || closest2 == 0.0 {
+                edge(best_edge)
+            } else if closest_t > 0.0 && closest_t < 1.0 {
+                edge(closest_edge)
+            } else {
+                let v = if closest_t <= 0.0 { vertices[closest_edge] } else { vertices[(closest_edge + 1) % m] };
+                Piece::Norm { center: [v[0], v[1], 0.0], mask: [true, true, false], radius: 0.0 }
+            }
+        }
+    }
+}
+
+impl Piece {
+    /// The piece along the position jets `pos` (one per axis).
+    pub fn jet(&self, pos: &[Jet]) -> Jet {
+        let d = pos[0].d;
+        match self {
+            Piece::Linear { normal, offset } => {
+                let mut out = Jet::constant(*offset, d);
+                for (p, n) in pos.iter().zip(normal) {
+                    out = out.add_scaled(p, *n);
+                }
+                out
+            }
+            Piece::Norm { center, mask, radius } => {
+                let mut sq = Jet::constant(0.0, d);
+                for (i, p) in pos.iter().enumerate() {
+                    if mask[i] {
+                        let e = p.add_scaled(&Jet::constant(center[i], d), -1.0);
+                        sq = sq.add_scaled(&e.mul(&e), 1.0);
+                    }
+                }
+                if sq.c[0] <= 1e-24 {
+                    // At the centre the distance has no derivative; use the gradient-zero
+                    // convention of `Shape::signed_distance_grad`.
+                    return Jet::constant(sq.c[0].max(0.0).sqrt() - radius, d);
+                }
+                let mut out = sq.sqrt();
+                out.c[0] -= radius;
+                out
+            }
+        }
+    }
+}
+
+fn atom_jet(a: &Atom, pos: &[Jet], y: &[f64]) -> Jet {
+    match a {
+        Atom::Affine { coefficients, constant, .. } => {
+            let mut out = Jet::constant(*constant, pos[0].d);
+            for (p, c) in pos.iter().zip(coefficients) {
+                out = out.add_scaled(p, *c);
+            }
+            out
+        }
+        Atom::Region { shape, negated, .. } => {
+            let j = piece(shape, y).jet(pos);
+            if *negated {
+                j
+            } else {
+                j.scale(-1.0)
+            }
+        }
+    }
+}
+
+/// `−(1/η) ln Σ_j exp(−η a_j)` of jets, shifted by the minimum for stability; one jet is itself.
+pub fn smooth_min(jets: &[Jet], eta: f64) -> Option<Jet> {
+    let first = jets.first()?;
+    if jets.len() == 1 {
+        return Some(*first);
+    }
+    let m = jets.iter().map(|j| j.c[0]).fold(f64::INFINITY, f64::min);
+    let d = first.d;
+    let mut sum = Jet::constant(0.0, d);
+    for j in jets {
+        let shifted = j.add_scaled(&Jet::constant(m, d), -1.0).scale(-eta);
+        sum = sum.add_scaled(&shifted.exp(), 1.0);
+    }
+    let mut out = sum.ln().scale(-1.0 / eta);
+    out.c[0] += m;
+    Some(out)
+}
+
+/// h(y(t + τ)) of a state function along the position jets; `y` is the current position (it
+/// selects each signed distance's active piece).
+pub fn state_jet(h: &StateFunction, pos: &[Jet], y: &[f64]) -> Jet {
+    let jets: Vec<Jet> = h.atoms.iter().map(|a| atom_jet(a, pos, y)).collect();
+    smooth_min(&jets, h.eta).unwrap_or_else(|| Jet::constant(f64::INFINITY, pos[0].d))
+}
+
+/// The position jets `y_i(τ) = Σ_{k<r} x_{k·p+i} τ^k/k!` of an integrator chain of order
+/// `order` with `p` axes and state `x`, of degree `d`, plus `dir·τ` when `dir` is given.
+pub fn position_jets(order: usize, p: usize, x: &[f64], d: usize, dir: Option<&[f64]>) -> Vec<Jet> {
+    (0..p)
+        .map(|i| {
+            let mut j = Jet::constant(x[i], d);
+            let mut fact = 1.0;
+            for k in 1..order.min(d + 1) {
+                fact *= k as f64;
+                j.c[k] = x[k * p + i] / fact;
+            }
+            if let Some(dir) = dir {
+                if d >= 1 {
+                    j.c[1] += dir[i];
+                }
+            }
+            j
+        })
+        .collect()
+}
+
+/// `ψ_i = ψ̇_{i−1} + α_i ψ_{i−1}` from the derivatives `b, ḃ, …, b^(r)` (r = α.len()):
+/// returns ψ₀ … ψ_r.
+pub fn psi_chain(derivatives: &[f64], alphas: &[f64]) -> Vec<f64> {
+    let mut d: Vec<f64> = derivatives.to_vec();
+    let mut psi = vec![d[0]];
+    for a in alphas {
+        let next: Vec<f64> = (0..d.len() - 1).map(|k| d[k + 1] + a * d[k]).collect();
+        d = next;
+        psi.push(d[0]);
+    }
+    psi
+}
+
+/// The smooth minimum of the active task barriers `h_i(y(t+τ)) − γ_i(t+τ)` (time frozen when
+/// `time_moves` is false); None when no task is active.
+pub fn task_jet(
+    tasks: &[TaskBarrier],
+    funnels: &[SmoothFunnel],
+    active: &[bool],
+    eta: f64,
+    pos: &[Jet],
+    y: &[f64],
+    t: f64,
+    time_moves: bool,
+) -> Option<Jet> {
+    let d = pos[0].d;
+    let jets: Vec<Jet> = tasks
+        .iter()
+        .zip(funnels)
+        .zip(active)
+        .filter(|(_, a)| **a)
+        .map(|((task, f), _)| {
+            let gamma = if time_moves { f.jet(t, d) } else { Jet::constant(f.gamma(t), d) };
+            state_jet(&task.h, pos, y).add_scaled(&gamma, -1.0)
+        })
+        .collect();
+    smooth_min(&jets, eta)
+}
+
+/// b(y, t) = sd(y) − inflation of an obstacle along the position jets.
+pub fn obstacle_jet(ob: &ObstacleBarrier, pos: &[Jet], y: &[f64]) -> Jet {
+    let mut j = piece(&ob.shape, y).jet(pos);
+    j.c[0] -= ob.inflation;
+    j
+}
+
+/// The HOCBF settings for `mission`: its `hocbf` block, or the defaults (α₁ = α₂ = 1, the
+/// plant's `u_max`) when `--controller hocbf` asks for a file without one.
+pub fn settings(mission: &Mission) -> Option<Hocbf> {
+    let plant = mission.plant.as_ref()?;
+    Some(mission.hocbf.clone().unwrap_or(Hocbf { alpha1: 1.0, alpha2: 1.0, u_max: None, span: plant.span }))
+}
+
+/// Tolerance for window ends, as the monitor's.
+pub(crate) fn within(t: f64, lo: f64, hi: f64) -> bool {
+    let tol = 1e-9 * t.abs().max(1.0);
+    t >= lo - tol && t <= hi + tol
+}
+
+/// Compiles the HOCBF controller for a compiled `program` of `mission`, with the start check.
+pub fn compile_hocbf(mission: &Mission, program: &Program, warnings: &mut Vec<CompileWarning>) -> Result<HocbfProgram, CompileError> {
+    let plant = mission.plant.as_ref().ok_or(CompileError::NoPlant)?;
+    let order = match &plant.kind {
+        PlantKind::DoubleIntegrator { .. } => 2,
+        PlantKind::IntegratorChain { order, .. } if *order <= MAX_ORDER => *order,
+        other => {
+            let kind = match other {
+                PlantKind::Linear { .. } => "linear",
+                PlantKind::Quadrotor { .. } => "quadrotor",
+                _ => "integrator_chain",
+            };
+            return Err(CompileError::HocbfUnsupportedPlant { span: plant.span, kind: kind.into() });
+        }
+    };
+    let set = settings(mission).ok_or(CompileError::NoPlant)?;
+    let alphas: Vec<f64> = (1..=order).map(|i| if i == 1 { set.alpha1 } else { set.alpha2 }).collect();
+    let (u_max, u_max_source) = match (set.u_max, plant.u_max) {
+        (Some(u), _) => (Some(u), "hocbf"),
+        (None, Some(u)) => (Some(u), "plant"),
+        (None, None) => (None, "none"),
+    };
+    let pl = &program.plant;
+    let la = |e: linalg::LinalgError| CompileError::Linalg { span: plant.span, reason: format!("{e:?}") };
+    let (phi, gamma) = linalg::zoh(&pl.a.to_dmatrix(), &pl.b.to_dmatrix(), program.simulate.dt).map_err(la)?;
+    let funnels: Vec<SmoothFunnel> = program.tasks.iter().map(|t| SmoothFunnel::new(t.funnel, order)).collect();
+
+    // The start check: ψ₀ … ψ_{r−1} ≥ 0 at (x₀, 0) for every barrier.
+    let p = pl.p;
+    let x0 = &pl.x0;
+    let y0: Vec<f64> = x0[..p].to_vec();
+    let pos = position_jets(order, p, x0, order, None);
+    let mut start = Vec::new();
+    let mut derivs = vec![0.0; order + 1];
+    for ob in &program.obstacles {
+        obstacle_jet(ob, &pos, &y0).derivatives(&mut derivs);
+        let psi = psi_chain(&derivs, &alphas);
+        start.push(StartPsi { barrier: ob.name.clone(), psi: psi[..order].to_vec(), origin: ob.origin });
+    }
+    let active: Vec<bool> =
+        program.tasks.iter().map(|t| !(t.kind == TaskKind::Eventually && within(0.0, t.window.0, t.window.1) && t.h.holds(&y0))).collect();
+    if let Some(j) = task_jet(&program.tasks, &funnels, &active, program.eta, &pos, &y0, 0.0, true) {
+        j.derivatives(&mut derivs);
+        let psi = psi_chain(&derivs, &alphas);
+        let origin = program.tasks.first().map_or(set.span, |t| t.origin);
+        start.push(StartPsi { barrier: "task".into(), psi: psi[..order].to_vec(), origin });
+    }
+    for s in &start {
+        if let Some((i, v)) = s.psi.iter().enumerate().find(|(_, v)| !(**v >= 0.0)) {
+            warnings.push(CompileWarning::HocbfStartOutside { span: s.origin, barrier: s.barrier.clone(), index: i, value: *v });
+        }
+    }
+    Ok(HocbfProgram {
+        order,
+        alphas,
+        u_max,
+        u_max_source: u_max_source.into(),
+        slack_weight: mission.governor.slack_weight,
+        solver: mission.governor.solver,
+        funnels,
+        funnel_rule: FUNNEL_RULE.into(),
+        supported: SUPPORTED.into(),
+        phi: to_matrix(&phi),
+        gamma: to_matrix(&gamma),
+        start,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn circle(c: [f64; 2], r: f64) -> Shape {
+        Shape::Ball { center: c.to_vec(), radius: r }
+    }
+
+    #[test]
+    fn smoothstep_ends_and_smoothness() {
+        assert_eq!(smoothstep(0), vec![0.0, 1.0]);
+        assert_eq!(smoothstep(1), vec![0.0, 0.0, 3.0, -2.0]);
+        for n in 0..5 {
+            let s = smoothstep(n);
+            let at = |x: f64| s.iter().enumerate().map(|(k, c)| c * x.powi(k as i32)).sum::<f64>();
+            assert!((at(0.0)).abs() < 1e-12 && (at(1.0) - 1.0).abs() < 1e-12 && (at(0.5) - 0.5).abs() < 1e-12, "n = {n}");
+        }
+        // C¹ at both ends for r = 2: the jet's first derivative vanishes at the breakpoints.
+        let f = SmoothFunnel::new(Funnel { gamma0: -1.0, gamma_inf: 0.5, rise_start: 2.0, t_star: 7.0 }, 2);
+        assert!(f.jet(2.0, 2).c[1].abs() < 1e-12);
+        assert!(f.jet(7.0 - 1e-9, 2).c[1].abs() < 1e-8);
+        assert!((f.gamma(4.5) - (-0.25)).abs() < 1e-12);
+        assert!((f.gamma(7.0) - 0.5).abs() < 1e-12 && (f.gamma(0.0) + 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn funnel_jet_matches_finite_differences() {
+        let f = SmoothFunnel::new(Funnel { gamma0: -1.0, gamma_inf: 0.5, rise_start: 2.0, t_star: 7.0 }, 3);
+        let t = 3.3;
+        let j = f.jet(t, 3);
+        let mut d = [0.0; 4];
+        j.derivatives(&mut d);
+        let e = 1e-4;
+        let fd1 = (f.gamma(t + e) - f.gamma(t - e)) / (2.0 * e);
+        let fd2 = (f.gamma(t + e) - 2.0 * f.gamma(t) + f.gamma(t - e)) / (e * e);
+        assert!((d[1] - fd1).abs() < 1e-7, "{} vs {fd1}", d[1]);
+        assert!((d[2] - fd2).abs() < 1e-4, "{} vs {fd2}", d[2]);
+    }
+
+    #[test]
+    fn circle_hessian_is_closed_form() {
+        // d²/dτ² ‖p + vτ − c‖ at τ = 0 is vᵀ (I − nnᵀ) v / ‖p − c‖.
+        let shape = circle([1.0, 2.0], 0.5);
+        let p = [2.3, 1.1];
+        let v = [0.7, -1.9];
+        let x = [p[0], p[1], v[0], v[1]];
+        let pos = position_jets(2, 2, &x, 2, None);
+        let mut d = [0.0; 3];
+        piece(&shape, &p).jet(&pos).derivatives(&mut d);
+        let (dx, dy) = (p[0] - 1.0, p[1] - 2.0);
+        let r = (dx * dx + dy * dy).sqrt();
+        let n = [dx / r, dy / r];
+        let vn = v[0] * n[0] + v[1] * n[1];
+        let want = (v[0] * v[0] + v[1] * v[1] - vn * vn) / r;
+        assert!((d[0] - (r - 0.5)).abs() < 1e-12);
+        assert!((d[1] - vn).abs() < 1e-12);
+        assert!((d[2] - want).abs() < 1e-12, "{} vs {want}", d[2]);
+    }
+
+    #[test]
+    fn pieces_reproduce_signed_distance_and_gradient() {
+        let shapes = [
+            circle([0.0, 0.0], 1.0),
+            Shape::Box { lo: vec![-1.0, -0.5], hi: vec![2.0, 1.0] },
+            Shape::Polygon { vertices: vec![[0.0, 0.0], [2.0, 0.0], [1.0, 1.5]] },
+        ];
+        let mut seed = 12345u64;
+        let mut rand = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 8.0 - 4.0
+        };
+        for shape in &shapes {
+            for _ in 0..500 {
+                let p = [rand(), rand()];
+                let mut grad = [0.0; 2];
+                let sd = shape.signed_distance_grad(&p, Some(&mut grad));
+                let pc = piece(shape, &p);
+                for (axis, g) in grad.iter().enumerate() {
+                    let mut dir = [0.0; 2];
+                    dir[axis] = 1.0;
+                    let pos = position_jets(1, 2, &p, 1, Some(&dir));
+                    let j = pc.jet(&pos);
+                    assert!((j.c[0] - sd).abs() < 1e-12, "{shape:?} at {p:?}: {} vs {sd}", j.c[0]);
+                    assert!((j.c[1] - g).abs() < 1e-9, "{shape:?} at {p:?}: axis {axis} {} vs {g}", j.c[1]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn psi_chain_is_the_product_of_linear_operators() {
+        // (D + a1)(D + a2) b = b'' + (a1 + a2) b' + a1 a2 b.
+        let psi = psi_chain(&[2.0, -1.0, 0.5], &[1.5, 4.0]);
+        assert_eq!(psi.len(), 3);
+        assert!((psi[1] - (-1.0 + 1.5 * 2.0)).abs() < 1e-12);
+        assert!((psi[2] - (0.5 + 5.5 * -1.0 + 6.0 * 2.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn jet_elementary_functions() {
+        // f(τ) = 1 + 2τ + 3τ²: compare exp, ln, sqrt with finite differences of the functions.
+        let mut a = Jet::constant(1.0, 3);
+        a.c[1] = 2.0;
+        a.c[2] = 3.0;
+        let f = |t: f64| 1.0 + 2.0 * t + 3.0 * t * t;
+        let check = |j: Jet, g: &dyn Fn(f64) -> f64| {
+            let e = 1e-3;
+            let d1 = (g(e) - g(-e)) / (2.0 * e);
+            let d2 = (g(e) - 2.0 * g(0.0) + g(-e)) / (e * e);
+            assert!((j.c[0] - g(0.0)).abs() < 1e-12);
+            assert!((j.c[1] - d1).abs() < 1e-5, "{} vs {d1}", j.c[1]);
+            assert!((2.0 * j.c[2] - d2).abs() < 1e-4, "{} vs {d2}", 2.0 * j.c[2]);
+        };
+        check(a.exp(), &|t| f(t).exp());
+        check(a.ln(), &|t| f(t).ln());
+        check(a.sqrt(), &|t| f(t).sqrt());
+        check(a.mul(&a), &|t| f(t) * f(t));
+    }
+}

@@ -1,0 +1,336 @@
+//! The HOCBF baseline closed loop (Xiao & Belta; mission.md §5): no governor, the agent's own QP
+//!
+//! ```text
+//! minimise    ‖u‖² + ρ s²
+//! subject to  ∇b_jᵀ u + drift_j ≥ 0        every obstacle j (hard):  ψ_r,j ≥ 0
+//!             ∇bᵀ u + drift + s ≥ 0        the smooth-min task barrier (soft)
+//!             |u_i| ≤ u_max, s ≥ 0
+//! ```
+//!
+//! with `ψ_r = ∇bᵀu + drift` from [`crate::compile::hocbf`]. The plant is integrated exactly
+//! with u held over the step. When the QP is not solved (its status is recorded as an
+//! [`EventKind::QpFailed`] event: `Infeasible` is the HOCBF losing feasibility, `MaxIterations` or
+//! `NumericalError` is solver trouble) the step applies the solution of a fallback QP in which the
+//! obstacle rows are softened too (weight 10⁶ρ), so the trace after a failure still shows what the
+//! least-violating input does; if that fails as well, u = 0.
+
+use crate::compile::hocbf::{obstacle_jet, position_jets, psi_chain, task_jet, within, HocbfProgram, Jet};
+use crate::compile::{Program, TaskKind};
+use crate::sim::erg::matvec;
+use crate::sim::qp::{AnySolver, QpProblem, QpSolution, QpSolver, QpStatus};
+use crate::sim::trace::{EventKind, Trace};
+
+/// Weight of the obstacle slack in the fallback QP, relative to ρ.
+pub const FALLBACK_WEIGHT: f64 = 1e6;
+
+/// ψ_r = ∇bᵀu + drift of one barrier at one state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Constraint {
+    /// b.
+    pub value: f64,
+    /// ∇_y b.
+    pub grad: Vec<f64>,
+    /// ψ_r at u = 0.
+    pub drift: f64,
+    /// ψ₀ … ψ_{r−1}.
+    pub psi: Vec<f64>,
+}
+
+/// The constraint of a barrier given as a jet function `f(position jets, time moves)`.
+fn constraint(order: usize, p: usize, x: &[f64], alphas: &[f64], f: &dyn Fn(&[Jet], bool) -> Option<Jet>) -> Option<Constraint> {
+    let pos = position_jets(order, p, x, order, None);
+    let jet = f(&pos, true)?;
+    let mut d = vec![0.0; order + 1];
+    jet.derivatives(&mut d);
+    let psi = psi_chain(&d, alphas);
+    let mut grad = vec![0.0; p];
+    let mut dir = vec![0.0; p];
+    for i in 0..p {
+        dir.iter_mut().for_each(|v| *v = 0.0);
+        dir[i] = 1.0;
+        let pos1 = position_jets(1, p, x, 1, Some(&dir));
+        grad[i] = f(&pos1, false)?.c[1];
+    }
+    Some(Constraint { value: d[0], grad, drift: psi[order], psi: psi[..order].to_vec() })
+}
+
+/// ψ_r of obstacle `j` of `program` at state `x`.
+pub fn obstacle_constraint(program: &Program, hocbf: &HocbfProgram, j: usize, x: &[f64]) -> Constraint {
+    let p = program.plant.p;
+    let y: Vec<f64> = x[..p].to_vec();
+    let ob = &program.obstacles[j];
+    constraint(hocbf.order, p, x, &hocbf.alphas, &|pos, _| Some(obstacle_jet(ob, pos, &y))).unwrap_or(Constraint {
+        value: f64::NAN,
+        grad: vec![0.0; p],
+        drift: f64::NAN,
+        psi: vec![],
+    })
+}
+
+/// ψ_r of the smooth-min task barrier over the `active` tasks at (x, t); None when none is active.
+pub fn task_constraint(program: &Program, hocbf: &HocbfProgram, active: &[bool], x: &[f64], t: f64) -> Option<Constraint> {
+    let p = program.plant.p;
+    let y: Vec<f64> = x[..p].to_vec();
+    constraint(hocbf.order, p, x, &hocbf.alphas, &|pos, moves| {
+        task_jet(&program.tasks, &hocbf.funnels, active, program.eta, pos, &y, t, moves)
+    })
+}
+
+/// Simulates the HOCBF closed loop of `program` over its horizon.
+///
+/// Guarantees: never panics on a compiled program; the trace has no governor columns (`g`,
+/// `u_g`, `dsm`, `v` and `governor_clearance` are empty); every QP failure (with its status),
+/// slack, collision and non-finite number is recorded as an event.
+pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
+    let pl = &program.plant;
+    let (n, p) = (pl.n, pl.p);
+    let m = pl.m;
+    let nz = m + 1;
+    let rows = program.obstacles.len() + 1;
+    let bound = hocbf.u_max.unwrap_or(f64::INFINITY);
+    let mut qp = QpProblem::with_capacity(nz, rows);
+    let mut fallback = QpProblem::with_capacity(nz + 1, rows);
+    for (k, prob) in [&mut qp, &mut fallback].into_iter().enumerate() {
+        let size = nz + k;
+        prob.h.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..m {
+            prob.h[i * size + i] = 2.0;
+            prob.lo[i] = -bound;
+            prob.hi[i] = bound;
+        }
+        prob.h[m * size + m] = 2.0 * hocbf.slack_weight;
+        prob.lo[m] = 0.0;
+        if k == 1 {
+            prob.h[(m + 1) * size + m + 1] = 2.0 * hocbf.slack_weight * FALLBACK_WEIGHT;
+            prob.lo[m + 1] = 0.0;
+        }
+    }
+    let mut solver = AnySolver::new(hocbf.solver);
+    let mut sol = QpSolution::with_capacity(nz + 1, rows);
+    let mut x = pl.x0.clone();
+    let mut x_next = vec![0.0; n];
+    let mut y = vec![0.0; p];
+    let mut u = vec![0.0; m];
+    let mut row = vec![0.0; nz + 1];
+    let mut active = vec![true; program.tasks.len()];
+    let mut trace = Trace::with_capacity(program);
+    trace.g.clear();
+    trace.u_g.clear();
+    let samples = program.simulate.steps + 1;
+    for k in 0..samples {
+        let t = k as f64 * program.simulate.dt;
+        if x.iter().any(|v| !v.is_finite()) {
+            trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, "state");
+            trace.stopped_early = true;
+            break;
+        }
+        matvec(&pl.c, &x, &mut y);
+        qp.clear_rows();
+        fallback.clear_rows();
+        for (j, ob) in program.obstacles.iter().enumerate() {
+            let c = ob.shape.signed_distance(&y) - ob.inflation;
+            trace.clearance[j].push(c);
+            if c < 0.0 {
+                trace.event(EventKind::Collision, t, c, |a, b| a < b, &ob.name);
+            }
+            let con = obstacle_constraint(program, hocbf, j, &x);
+            row[..m].copy_from_slice(&con.grad);
+            row[m] = 0.0;
+            qp.push_row(&row[..nz], -con.drift);
+            row[m + 1] = 1.0;
+            fallback.push_row(&row[..nz + 1], -con.drift);
+        }
+        for (i, task) in program.tasks.iter().enumerate() {
+            if active[i] && t > task.active_until + 1e-9 * t.abs().max(1.0) {
+                active[i] = false;
+            }
+            if active[i] && task.kind == TaskKind::Eventually && within(t, task.window.0, task.window.1) && task.h.holds(&y) {
+                active[i] = false;
+            }
+        }
+        let task = task_constraint(program, hocbf, &active, &x, t);
+        let barrier = task.as_ref().map_or(f64::INFINITY, |c| c.value);
+        if let Some(c) = &task {
+            row[..m].copy_from_slice(&c.grad);
+            row[m] = 1.0;
+            qp.push_row(&row[..nz], -c.drift);
+            row[m + 1] = 0.0;
+            fallback.push_row(&row[..nz + 1], -c.drift);
+        }
+        let finite = qp.a.iter().chain(&qp.b).all(|v| v.is_finite());
+        if !finite {
+            trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, "HOCBF constraints");
+            trace.stopped_early = true;
+            break;
+        }
+        let status = solver.solve(&qp, &mut sol);
+        let mut slack = 0.0;
+        if status.is_solved() {
+            u.copy_from_slice(&sol.z[..m]);
+            slack = sol.z[m];
+        } else {
+            trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &format!("{status:?}"));
+            if solver.solve(&fallback, &mut sol).is_solved() {
+                u.copy_from_slice(&sol.z[..m]);
+                slack = sol.z[m];
+            } else {
+                u.iter_mut().for_each(|v| *v = 0.0);
+            }
+        }
+        if slack > 1e-9 {
+            trace.event(EventKind::SlackUsed, t, slack, |a, b| a > b, "");
+        }
+        if !(u.iter().all(|v| v.is_finite()) && slack.is_finite()) {
+            trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, "control step");
+            trace.stopped_early = true;
+            break;
+        }
+        trace.t.push(t);
+        for i in 0..p {
+            trace.y[i].push(y[i]);
+        }
+        for i in 0..n {
+            trace.x[i].push(x[i]);
+        }
+        for i in 0..m {
+            trace.u[i].push(u[i]);
+        }
+        trace.task_barrier.push(barrier);
+        trace.slack.push(slack);
+        trace.qp_status.push(status);
+        trace.active_tasks.push(active.iter().filter(|a| **a).count() as u32);
+        if k + 1 < samples {
+            matvec(&hocbf.phi, &x, &mut x_next);
+            for i in 0..n {
+                x_next[i] += (0..m).map(|j| hocbf.gamma.get(i, j) * u[j]).sum::<f64>();
+            }
+            std::mem::swap(&mut x, &mut x_next);
+        }
+    }
+    // Clearance columns have one entry per sample pushed before a break; trim to the samples.
+    for c in &mut trace.clearance {
+        c.truncate(trace.t.len());
+    }
+    trace
+}
+
+/// Counts QP statuses that are not solved: `(infeasible, solver trouble)` — `MaxIterations`,
+/// `NumericalError` and `InvalidData` are solver trouble, not infeasibility.
+pub fn qp_failures(trace: &Trace) -> (usize, usize) {
+    let mut infeasible = 0;
+    let mut trouble = 0;
+    for s in &trace.qp_status {
+        match s {
+            QpStatus::Solved | QpStatus::AlmostSolved => {}
+            QpStatus::Infeasible => infeasible += 1,
+            _ => trouble += 1,
+        }
+    }
+    (infeasible, trouble)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::check::CheckOptions;
+    use crate::compile::compile;
+    use crate::pipeline::front_end;
+
+    fn program(src: &str) -> Program {
+        let fe = front_end(0, src, &CheckOptions { name: "t".into(), overrides: vec![] });
+        let mission = fe.mission.unwrap_or_else(|| panic!("{:?}", fe.diagnostics));
+        let (program, _) = compile(&mission).unwrap_or_else(|e| panic!("{e:?}"));
+        program
+    }
+
+    const ONE_CIRCLE: &str = "
+plant double_integrator { dim = 2, kp = -6.0, kd = -4.0, start = (0.0, 0.0), u_max = 3.0 }
+hocbf { alpha1 = 1.0, alpha2 = 2.0 }
+simulate { dt = 0.01, horizon = 20, controller = hocbf }
+region goal = circle((6.0, 0.3), 0.5)
+region arena = circle((3.0, 0.0), 8.0)
+obstacle rock = circle((3.0, 0.0), 1.0)
+spec F[5, 15] in(goal) & G[0, 20] in(arena)
+";
+
+    /// ψ₂ = ψ̇₁ + α₂ψ₁: the constraint's ψ₂ at an input u equals the finite-difference derivative
+    /// of ψ₁ along the plant driven by u, plus α₂ψ₁.
+    #[test]
+    fn psi2_matches_finite_differences() {
+        let prog = program(ONE_CIRCLE);
+        let h = prog.hocbf.as_ref().unwrap();
+        let x = [1.2, 0.7, 0.9, -0.4];
+        let u = [0.3, -1.1];
+        let eps = 1e-6;
+        let step = |x: &[f64], dt: f64| {
+            [x[0] + x[2] * dt + 0.5 * u[0] * dt * dt, x[1] + x[3] * dt + 0.5 * u[1] * dt * dt, x[2] + u[0] * dt, x[3] + u[1] * dt]
+        };
+        let con = obstacle_constraint(&prog, h, 0, &x);
+        let psi2 = con.drift + con.grad[0] * u[0] + con.grad[1] * u[1];
+        let psi1 = |x: &[f64]| obstacle_constraint(&prog, h, 0, x).psi[1];
+        let dpsi1 = (psi1(&step(&x, eps)) - psi1(&step(&x, -eps))) / (2.0 * eps);
+        let want = dpsi1 + h.alphas[1] * psi1(&x);
+        assert!((psi2 - want).abs() < 1e-6, "ψ₂ = {psi2}, finite differences {want}");
+        // The same for the time-varying task barrier, during a funnel's rise.
+        let active = vec![true; prog.tasks.len()];
+        let t = 2.0;
+        let tc = task_constraint(&prog, h, &active, &x, t).unwrap();
+        let psi2 = tc.drift + tc.grad[0] * u[0] + tc.grad[1] * u[1];
+        let psi1 = |x: &[f64], t: f64| task_constraint(&prog, h, &active, x, t).unwrap().psi[1];
+        let dpsi1 = (psi1(&step(&x, eps), t + eps) - psi1(&step(&x, -eps), t - eps)) / (2.0 * eps);
+        let want = dpsi1 + h.alphas[1] * psi1(&x, t);
+        assert!((psi2 - want).abs() < 1e-5, "task ψ₂ = {psi2}, finite differences {want}");
+    }
+
+    /// On a single circular obstacle in the way, the HOCBF closed loop stays safe, respects the
+    /// input bound, and its QP is solved at every step.
+    #[test]
+    fn single_circle_stays_safe() {
+        let prog = program(ONE_CIRCLE);
+        let h = prog.hocbf.as_ref().unwrap();
+        let trace = simulate(&prog, h);
+        assert!(!trace.stopped_early);
+        assert_eq!(trace.len(), prog.simulate.steps + 1);
+        let min = trace.clearance[0].iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!(min >= 0.0, "min clearance {min}");
+        assert!(trace.find(EventKind::Collision).is_none());
+        assert_eq!(qp_failures(&trace), (0, 0));
+        assert!(trace.u.iter().flatten().all(|u| u.abs() <= 3.0 + 1e-9));
+        assert!(trace.g.is_empty() && trace.dsm.is_empty());
+        // It also made progress: the agent passed the obstacle.
+        assert!(trace.y[0].last().copied().unwrap_or(0.0) > 4.0);
+    }
+
+    /// Same inputs, same trace.
+    #[test]
+    fn deterministic() {
+        let prog = program(ONE_CIRCLE);
+        let h = prog.hocbf.as_ref().unwrap();
+        let a = simulate(&prog, h);
+        let b = simulate(&prog, h);
+        assert_eq!(a.y, b.y);
+        assert_eq!(a.u, b.u);
+    }
+
+    /// A triple integrator (r = 3) with one obstacle: the general order runs and stays safe.
+    #[test]
+    fn third_order_chain_stays_safe() {
+        let prog = program(
+            "
+plant integrator_chain { order = 3, dim = 2, gains = (-6.0, -11.0, -6.0), start = (0.0, 0.0), u_max = 10.0 }
+hocbf { alpha1 = 2.0, alpha2 = 2.0 }
+simulate { dt = 0.01, horizon = 15, controller = hocbf }
+region goal = circle((6.0, 0.3), 0.5)
+obstacle rock = circle((3.0, 0.0), 1.0)
+spec F[5, 12] in(goal)
+",
+        );
+        let h = prog.hocbf.as_ref().unwrap();
+        assert_eq!(h.order, 3);
+        assert_eq!(h.alphas, vec![2.0, 2.0, 2.0]);
+        let trace = simulate(&prog, h);
+        let min = trace.clearance[0].iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!(min >= 0.0, "min clearance {min}");
+        assert_eq!(qp_failures(&trace).1, 0);
+    }
+}
