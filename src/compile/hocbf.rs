@@ -535,7 +535,8 @@ pub(crate) fn within(t: f64, lo: f64, hi: f64) -> bool {
 
 /// Compiles the HOCBF controller for a compiled `program` of `mission`, with the start check.
 pub fn compile_hocbf(mission: &Mission, program: &Program, warnings: &mut Vec<CompileWarning>) -> Result<HocbfProgram, CompileError> {
-    let plant = mission.plant.as_ref().ok_or(CompileError::NoPlant)?;
+    let no_plant = || CompileError::NoPlant { span: mission.formulas.node(mission.spec).span };
+    let plant = mission.plant.as_ref().ok_or_else(no_plant)?;
     let order = match &plant.kind {
         PlantKind::DoubleIntegrator { .. } => 2,
         PlantKind::IntegratorChain { order, .. } if *order <= MAX_ORDER => *order,
@@ -548,7 +549,7 @@ pub fn compile_hocbf(mission: &Mission, program: &Program, warnings: &mut Vec<Co
             return Err(CompileError::HocbfUnsupportedPlant { span: plant.span, kind: kind.into() });
         }
     };
-    let set = settings(mission).ok_or(CompileError::NoPlant)?;
+    let set = settings(mission).ok_or_else(no_plant)?;
     let alphas: Vec<f64> = (1..=order).map(|i| if i == 1 { set.alpha1 } else { set.alpha2 }).collect();
     let (u_max, u_max_source) = match (set.u_max, plant.u_max) {
         (Some(u), _) => (Some(u), "hocbf"),

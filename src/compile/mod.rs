@@ -31,7 +31,10 @@ pub const GAMMA_INF_CAP: f64 = 0.5;
 #[derive(Clone, Debug, PartialEq)]
 pub enum CompileError {
     /// The file has no plant: it is a monitor spec (E0412).
-    NoPlant,
+    NoPlant {
+        /// The spec.
+        span: Span,
+    },
     /// No horizon: the spec has no finite time bound and `simulate { horizon }` is not set (E0307).
     NoHorizon {
         /// The spec.
@@ -133,8 +136,8 @@ pub(crate) fn finite_or_null<S: serde::Serializer>(v: &f64, s: S) -> Result<S::O
 
 /// Compiles a checked mission.
 pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<CompileError>> {
-    let plant = mission.plant.as_ref().ok_or_else(|| vec![CompileError::NoPlant])?;
     let spec_span = mission.formulas.node(mission.spec).span;
+    let plant = mission.plant.as_ref().ok_or_else(|| vec![CompileError::NoPlant { span: spec_span }])?;
     let horizon = mission.simulate.horizon.ok_or_else(|| vec![CompileError::NoHorizon { span: spec_span }])?;
     let dt = mission.simulate.dt;
     let plant_program = compile_plant(mission, dt).map_err(|e| vec![e])?;
@@ -192,7 +195,7 @@ is not later). G tasks rise from t = 0 to γ∞ by the start of their window. An
 output satisfies ψ inside the window, or when the window ends; a G barrier when its window ends.";
 
 fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileError> {
-    let plant = mission.plant.as_ref().ok_or(CompileError::NoPlant)?;
+    let plant = mission.plant.as_ref().ok_or(CompileError::NoPlant { span: mission.formulas.node(mission.spec).span })?;
     let span = plant.span;
     let la = |e: linalg::LinalgError| CompileError::Linalg { span, reason: format!("{e:?}") };
     let model = linear_model(&plant.kind);
@@ -341,7 +344,7 @@ fn compile_tasks(
         let funnel = if t.t_star <= rise {
             // Deadline at the start of the funnel: γ is constant, so ψ must already hold with margin.
             let gamma_inf = cap.min(h0 - smooth_margin);
-            if !(gamma_inf > 0.0) {
+            if gamma_inf.is_nan() || gamma_inf <= 0.0 {
                 errors.push(CompileError::FunnelAtStart { span: t.origin, h0, needed: smooth_margin });
                 continue;
             }
@@ -388,7 +391,7 @@ fn conflicts(tasks: &[TaskBarrier], g0: &[f64], errors: &mut Vec<CompileError>) 
             starts.extend(tasks[j].h.anchor_points());
         }
         let best = starts.into_iter().map(|s| state::maximise(&objective, s)).fold(f64::NEG_INFINITY, f64::max);
-        if !(best > 0.0) {
+        if best.is_nan() || best <= 0.0 {
             errors.push(CompileError::Conflict {
                 span: task.origin,
                 others: active.iter().filter(|&&j| j != k).map(|&j| tasks[j].origin).collect(),
