@@ -88,14 +88,25 @@ pub(crate) fn run_controller(
     Ok(Outcome { controller, trace, report: rep, wall_ms, qp_infeasible, qp_trouble })
 }
 
-/// The controllers a mission declares: ERG always, HOCBF when it has a `hocbf` block or asks for
-/// `controller = hocbf`.
+/// The controllers `ergc compare` runs: the ERG always, and the HOCBF baseline whenever the plant
+/// supports it (a `double_integrator` or `integrator_chain`): with the file's `hocbf` block, or
+/// with the defaults of [`ergc::compile::hocbf::settings`] (α₁ = α₂ = 1, the plant's `u_max`).
 pub(crate) fn declared(mission: &Mission) -> Vec<Controller> {
     let mut v = vec![Controller::Erg];
-    if mission.hocbf.is_some() || mission.simulate.controller == Controller::Hocbf {
+    if hocbf_supported(mission) {
         v.push(Controller::Hocbf);
     }
     v
+}
+
+/// Whether the HOCBF baseline supports the mission's plant (see E0413).
+pub(crate) fn hocbf_supported(mission: &Mission) -> bool {
+    use ergc::check::typed::PlantKind;
+    match mission.plant.as_ref().map(|p| &p.kind) {
+        Some(PlantKind::DoubleIntegrator { .. }) => true,
+        Some(PlantKind::IntegratorChain { order, .. }) => *order <= ergc::compile::hocbf::MAX_ORDER,
+        _ => false,
+    }
 }
 
 fn cell(v: f64, digits: usize) -> String {
@@ -228,7 +239,13 @@ pub(crate) struct CompareArgs {
 
 pub(crate) fn compare(session: &mut Session, file: &Path, args: CompareArgs, params: &[(String, f64)]) -> ExitCode {
     let start = Instant::now();
-    let Some((mission, program, file_id)) = super::run::compiled_with(session, file, params, |_| {}) else {
+    let mut defaulted = false;
+    let Some((mission, program, file_id)) = super::run::compiled_with(session, file, params, |m| {
+        if m.hocbf.is_none() && hocbf_supported(m) {
+            m.hocbf = ergc::compile::hocbf::settings(m);
+            defaulted = true;
+        }
+    }) else {
         return ExitCode::from(1);
     };
     let compile_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -244,7 +261,9 @@ pub(crate) fn compare(session: &mut Session, file: &Path, args: CompareArgs, par
         }
     }
     if outcomes.len() < 2 {
-        eprintln!("note: `{}` declares no `hocbf` block; only the ERG ran", file.display());
+        eprintln!("note: the HOCBF baseline does not support this plant (E0413); only the ERG ran");
+    } else if defaulted {
+        eprintln!("note: `{}` has no `hocbf` block; the HOCBF runs with alpha1 = alpha2 = 1 and the plant's u_max", file.display());
     }
     if !args.no_write {
         let dir = args.out.unwrap_or_else(|| default_dir(&mission.name));

@@ -223,7 +223,7 @@ fn row_csv(r: &Row) -> String {
             num(&mut out, s.max_slack);
             let _ = write!(out, ",{},{},{}", s.qp_infeasible + s.qp_trouble, s.qp_infeasible, s.qp_trouble);
         }
-        None => out.push_str(",,,,,,,,,,,,"),
+        None => out.push_str(",,,,,,,,,,,"),
     }
     out.push('\n');
     out

@@ -709,7 +709,7 @@ mod tests {
         let f = |t: f64| 1.0 + 2.0 * t + 3.0 * t * t;
         let check = |j: Jet, g: &dyn Fn(f64) -> f64| {
             let e = 1e-3;
-            let d1 = (g(e) - g(-e)) / (2.0 * e);
+            let d1 = (g(1e-5) - g(-1e-5)) / 2e-5;
             let d2 = (g(e) - 2.0 * g(0.0) + g(-e)) / (e * e);
             assert!((j.c[0] - g(0.0)).abs() < 1e-12);
             assert!((j.c[1] - d1).abs() < 1e-5, "{} vs {d1}", j.c[1]);

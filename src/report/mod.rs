@@ -173,23 +173,36 @@ pub struct FineClearance {
     pub resolution: usize,
 }
 
-/// Re-integrates the recorded run at `FINE_RESOLUTION` sub-steps per step, exactly (zero-order
-/// hold of the same closed loop with the recorded g), and returns the smallest clearance.
+/// Re-integrates the recorded run at `FINE_RESOLUTION` sub-steps per step, exactly, and returns
+/// the smallest clearance: for a governor run (trace has `g`) the zero-order hold of the same
+/// closed loop with the recorded g; for a run without a governor (the HOCBF baseline) the
+/// zero-order hold of the open-loop plant `ẋ = A x + B u` with the recorded u.
 fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
     let pl = &program.plant;
     if program.obstacles.is_empty() || trace.len() < 2 || trace.x.len() != pl.n {
         return None;
     }
     let (a, b, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.k.to_dmatrix());
-    let e = &b * (pl.mu.to_dmatrix() - &k * pl.mx.to_dmatrix());
     let h = program.simulate.dt / FINE_RESOLUTION as f64;
-    let (phi, gamma) = crate::linalg::zoh(&(&a + &b * &k), &e, h).ok()?;
+    let governed = trace.g.len() == pl.p;
+    let (phi, gamma) = if governed {
+        let e = &b * (pl.mu.to_dmatrix() - &k * pl.mx.to_dmatrix());
+        crate::linalg::zoh(&(&a + &b * &k), &e, h).ok()?
+    } else if trace.u.len() == pl.m {
+        crate::linalg::zoh(&a, &b, h).ok()?
+    } else {
+        return None;
+    };
     let c = pl.c.to_dmatrix();
     let mut best = FineClearance { min: f64::INFINITY, at: 0.0, obstacle: String::new(), resolution: FINE_RESOLUTION };
     let mut y = vec![0.0; pl.p];
     for step in 0..trace.len() - 1 {
         let mut x = nalgebra::DVector::from_iterator(pl.n, (0..pl.n).map(|i| trace.x[i][step]));
-        let g = nalgebra::DVector::from_iterator(pl.p, (0..pl.p).map(|i| trace.g[i][step]));
+        let g = if governed {
+            nalgebra::DVector::from_iterator(pl.p, (0..pl.p).map(|i| trace.g[i][step]))
+        } else {
+            nalgebra::DVector::from_iterator(pl.m, (0..pl.m).map(|i| trace.u[i][step]))
+        };
         for sub in 1..=FINE_RESOLUTION {
             x = &phi * &x + &gamma * &g;
             let yv = &c * &x;

@@ -297,8 +297,76 @@ spec F[5, 15] in(goal) & G[0, 20] in(arena)
         assert_eq!(qp_failures(&trace), (0, 0));
         assert!(trace.u.iter().flatten().all(|u| u.abs() <= 3.0 + 1e-9));
         assert!(trace.g.is_empty() && trace.dsm.is_empty());
-        // It also made progress: the agent passed the obstacle.
-        assert!(trace.y[0].last().copied().unwrap_or(0.0) > 4.0);
+        // It also made progress: the agent passed the obstacle (x = 3 ± 1) and reached the goal.
+        assert!(trace.y[0].iter().cloned().fold(f64::NEG_INFINITY, f64::max) > 5.5);
+    }
+
+    /// Along the whole closed-loop run, every obstacle keeps ψ₀ = b ≥ 0 and ψ₁ = ḃ + α₁b ≥ 0 (the
+    /// sets the HOCBF renders forward invariant), up to the discretisation: u is held over a
+    /// 10 ms step, so ψ₁ may dip by O(dt²) between the instants where ψ₂ ≥ 0 is imposed.
+    #[test]
+    fn every_psi_stays_nonnegative_along_a_run() {
+        // The goal almost straight behind the rock, so the agent has to brush past it.
+        let prog = program(
+            &ONE_CIRCLE
+                .replace("circle((6.0, 0.3), 0.5)", "circle((6.0, 0.05), 0.5)")
+                .replace("alpha1 = 1.0, alpha2 = 2.0", "alpha1 = 4.0, alpha2 = 4.0"),
+        );
+        let h = prog.hocbf.as_ref().unwrap();
+        let trace = simulate(&prog, h);
+        assert_eq!(trace.len(), prog.simulate.steps + 1);
+        let n = prog.plant.n;
+        let mut min_psi = [f64::INFINITY; 2];
+        let mut closest = f64::INFINITY;
+        for k in 0..trace.len() {
+            let x: Vec<f64> = (0..n).map(|i| trace.x[i][k]).collect();
+            for j in 0..prog.obstacles.len() {
+                let con = obstacle_constraint(&prog, h, j, &x);
+                assert_eq!(con.psi.len(), 2);
+                for (m, v) in min_psi.iter_mut().zip(&con.psi) {
+                    *m = m.min(*v);
+                }
+                closest = closest.min(con.value);
+            }
+        }
+        assert!(min_psi[0] >= 0.0, "min ψ₀ = {}", min_psi[0]);
+        assert!(min_psi[1] >= -1e-3, "min ψ₁ = {}", min_psi[1]);
+        // The run came close to the set's boundary, so the constraint was active (the test can fail).
+        assert!(closest < 0.2, "closest approach {closest}, min ψ₁ = {}", min_psi[1]);
+    }
+
+    /// A start moving fast towards the obstacle is outside ψ₁ ≥ 0: the compiler says so (W0412),
+    /// with the value of ψ₁ at the start; the paper-style start at rest is inside every set. (The
+    /// language's starts are at rest, so the moving start is set on the compiled program.)
+    #[test]
+    fn start_check_warns_outside_psi1() {
+        use crate::compile::hocbf::compile_hocbf;
+        use crate::compile::CompileWarning;
+        let fe = front_end(0, ONE_CIRCLE, &CheckOptions { name: "t".into(), overrides: vec![] });
+        let mission = fe.mission.unwrap_or_else(|| panic!("{:?}", fe.diagnostics));
+        let (mut prog, warnings) = compile(&mission).unwrap_or_else(|e| panic!("{e:?}"));
+        assert!(!warnings.iter().any(|w| matches!(w, CompileWarning::HocbfStartOutside { .. })), "{warnings:?}");
+        let h = prog.hocbf.as_ref().unwrap();
+        assert!(h.start.iter().all(|s| s.psi.iter().all(|v| *v >= 0.0)), "{:?}", h.start);
+        // 0.5 m from the rock's surface (x = 1.5), moving at 5 m/s straight at it:
+        // ψ₁ = ḃ + α₁ b = −5 + 1·0.5 = −4.5.
+        prog.plant.x0 = vec![1.5, 0.0, 5.0, 0.0];
+        let mut warnings = Vec::new();
+        let h = compile_hocbf(&mission, &prog, &mut warnings).unwrap_or_else(|e| panic!("{e:?}"));
+        let rock = h.start.iter().find(|s| s.barrier == "rock").unwrap();
+        assert!((rock.psi[0] - 0.5).abs() < 1e-12 && (rock.psi[1] - (-4.5)).abs() < 1e-12, "{:?}", rock.psi);
+        let found: Vec<_> = warnings
+            .iter()
+            .filter_map(|w| match w {
+                CompileWarning::HocbfStartOutside { barrier, index, value, .. } => Some((barrier.clone(), *index, *value)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(found.len(), 1, "{warnings:?}");
+        assert_eq!((found[0].0.as_str(), found[0].1), ("rock", 1));
+        assert!((found[0].2 - (-4.5)).abs() < 1e-12);
+        let d = crate::diagnostics::Diagnostic::from(&warnings[0]);
+        assert_eq!(d.code, crate::diagnostics::Code::W0412);
     }
 
     /// Same inputs, same trace.
