@@ -36,7 +36,7 @@ fn mask_wall_time(table: &str) -> String {
         .lines()
         .map(|l| {
             let first = l.split_whitespace().next().unwrap_or("");
-            if ["erg", "hocbf"].contains(&first) {
+            if ["erg", "hocbf"].contains(&first) && !l.starts_with(' ') {
                 let cut = l.trim_end().rfind(' ').unwrap_or(l.len());
                 format!("{} <ms>", &l[..cut].trim_end())
             } else {

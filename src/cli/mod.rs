@@ -113,7 +113,7 @@ enum Command {
         controller: sweep::ControllerSet,
         /// HOCBF gains to try, e.g. 0.5,1,2,4: every (alpha1, alpha2) pair of the list.
         #[arg(long, value_parser = sweep::parse_alpha_grid)]
-        alpha_grid: Option<Vec<f64>>,
+        alpha_grid: Option<sweep::AlphaGrid>,
         /// Run only slice i of N (contiguous; shard 0 writes the CSV header).
         #[arg(long, value_parser = sweep::parse_shard)]
         shard: Option<(usize, usize)>,
@@ -289,9 +289,11 @@ pub fn run() -> ExitCode {
         Command::Compare { file, out, force, no_write, params } => {
             compare::compare(&mut session, &file, compare::CompareArgs { out, force, no_write }, &params)
         }
-        Command::Sweep { file, params, controller, alpha_grid, shard, jobs, out, force } => {
-            sweep::sweep(&mut session, &file, sweep::SweepArgs { params, controllers: controller, alpha_grid, shard, jobs, out, force })
-        }
+        Command::Sweep { file, params, controller, alpha_grid, shard, jobs, out, force } => sweep::sweep(
+            &mut session,
+            &file,
+            sweep::SweepArgs { params, controllers: controller, alpha_grid: alpha_grid.map(|a| a.0), shard, jobs, out, force },
+        ),
         Command::Monitor { file, trace, format, signal } => run::monitor(&mut session, &file, &trace, format == Format::Json, signal),
         Command::Explain { code } => match code.parse::<Code>() {
             Ok(c) => {

@@ -76,14 +76,18 @@ pub(crate) fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
+/// A list of class-K gains for `--alpha-grid` (a newtype, so that clap takes it as one value).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct AlphaGrid(pub Vec<f64>);
+
 /// Parses a comma-separated list of positive gains.
-pub(crate) fn parse_alpha_grid(s: &str) -> Result<Vec<f64>, String> {
+pub(crate) fn parse_alpha_grid(s: &str) -> Result<AlphaGrid, String> {
     let v: Vec<f64> =
         s.split(',').map(|t| t.trim().parse::<f64>().map_err(|_| format!("`{t}` is not a number"))).collect::<Result<_, _>>()?;
     if v.is_empty() || v.iter().any(|a| !(a.is_finite() && *a > 0.0)) {
         return Err("every alpha must be a finite number > 0".into());
     }
-    Ok(v)
+    Ok(AlphaGrid(v))
 }
 
 /// Which controllers a sweep runs.
