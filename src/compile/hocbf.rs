@@ -27,6 +27,9 @@
 //! ramp replaced by the smoothstep polynomial of order r − 1 (`S(s) = 3s² − 2s³` for r = 2),
 //! which has the same end values and zero derivatives up to order r − 1 at both ends.
 
+// Jets and chain orders are indexed arithmetic; index loops read like the formulas.
+#![allow(clippy::needless_range_loop)]
+
 use serde::Serialize;
 
 use super::program::{Atom, Funnel, ObstacleBarrier, Program, StateFunction, TaskBarrier, TaskKind};
@@ -489,6 +492,7 @@ pub fn psi_chain(derivatives: &[f64], alphas: &[f64]) -> Vec<f64> {
 
 /// The smooth minimum of the active task barriers `h_i(y(t+τ)) − γ_i(t+τ)` (time frozen when
 /// `time_moves` is false); None when no task is active.
+#[allow(clippy::too_many_arguments)]
 pub fn task_jet(
     tasks: &[TaskBarrier],
     funnels: &[SmoothFunnel],
@@ -582,7 +586,7 @@ pub fn compile_hocbf(mission: &Mission, program: &Program, warnings: &mut Vec<Co
         start.push(StartPsi { barrier: "task".into(), psi: psi[..order].to_vec(), origin });
     }
     for s in &start {
-        if let Some((i, v)) = s.psi.iter().enumerate().find(|(_, v)| !(**v >= 0.0)) {
+        if let Some((i, v)) = s.psi.iter().enumerate().find(|(_, v)| v.is_nan() || **v < 0.0) {
             warnings.push(CompileWarning::HocbfStartOutside { span: s.origin, barrier: s.barrier.clone(), index: i, value: *v });
         }
     }
@@ -697,7 +701,7 @@ mod tests {
         let psi = psi_chain(&[2.0, -1.0, 0.5], &[1.5, 4.0]);
         assert_eq!(psi.len(), 3);
         assert!((psi[1] - (-1.0 + 1.5 * 2.0)).abs() < 1e-12);
-        assert!((psi[2] - (0.5 + 5.5 * -1.0 + 6.0 * 2.0)).abs() < 1e-12);
+        assert!((psi[2] - (0.5 - 5.5 + 6.0 * 2.0)).abs() < 1e-12);
     }
 
     #[test]

@@ -14,6 +14,9 @@
 //! obstacle rows are softened too (weight 10⁶ρ), so the trace after a failure still shows what the
 //! least-violating input does; if that fails as well, u = 0.
 
+// Column-per-axis trace pushes and the ZOH update are index arithmetic.
+#![allow(clippy::needless_range_loop)]
+
 use crate::compile::hocbf::{obstacle_jet, position_jets, psi_chain, task_jet, within, HocbfProgram, Jet};
 use crate::compile::{Program, TaskKind};
 use crate::sim::erg::matvec;
