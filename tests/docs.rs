@@ -46,8 +46,9 @@ fn codes_mentioned_exist() {
 #[test]
 fn every_front_end_code_has_an_error_spec() {
     // Not the front end's: E0105 (the CLI cannot read the file, tested in tests/cli.rs), the
-    // compiler's E0311, E0312, E0412 and W0311, and the run-time and trace ranges.
-    let elsewhere = ["E0105", "E0311", "E0312", "E0412", "W0311"];
+    // compiler's E0311, E0312, E0412, E0413 and W0311, W0412 (the HOCBF's, tested in
+    // src/sim/hocbf.rs and tests/compare.rs), and the run-time and trace ranges.
+    let elsewhere = ["E0105", "E0311", "E0312", "E0412", "E0413", "W0311", "W0412"];
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/errors");
     let mut expected = std::collections::BTreeSet::new();
     for entry in std::fs::read_dir(dir).unwrap() {
