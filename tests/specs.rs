@@ -8,6 +8,9 @@
 //! - `// expect: E0301` — one diagnostic with this code (repeat the line for several);
 //! - `// expect: E0301 @ 5:14` — …whose primary label starts at line 5, column 14;
 //! - `// param: NAME=VALUE` — a `--param` override to check the file with;
+//! - `// run: unsafe` — the spec's default run is known not to be safe (a documented finding,
+//!   e.g. the ERG's discrete-time Δ < 0 at the narrow-passage defaults): its summary is still
+//!   snapshotted, but safety is not required;
 //! - `// trace: traces/x.csv` — for a monitor-only spec, a trace (relative to `specs/`) to
 //!   monitor it on; the monitor's summary is snapshotted.
 //!
@@ -37,6 +40,7 @@ struct Header {
     expect: Vec<Expectation>,
     overrides: Vec<(String, f64)>,
     trace: Option<String>,
+    run_unsafe: bool,
 }
 
 fn header(text: &str) -> Result<Header, String> {
@@ -58,6 +62,11 @@ fn header(text: &str) -> Result<Header, String> {
                 return Err(format!("`{code}` is not a diagnostic code (in `{line}`)"));
             }
             h.expect.push(Expectation { code, at });
+        } else if let Some(rest) = body.strip_prefix("run:") {
+            match rest.trim() {
+                "unsafe" => h.run_unsafe = true,
+                other => return Err(format!("`// run: {other}`: the only run expectation is `unsafe`")),
+            }
         } else if let Some(rest) = body.strip_prefix("trace:") {
             h.trace = Some(rest.trim().to_string());
         } else if let Some(rest) = body.strip_prefix("param:") {
@@ -174,7 +183,7 @@ fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
         }
     });
     if let Some(mission) = fe.mission.as_ref().filter(|m| m.plant.is_some()) {
-        let summary = run_summary(mission, &text).map_err(|e| format!("{}: {e}", display.display()))?;
+        let summary = run_summary(mission, &text, header.run_unsafe).map_err(|e| format!("{}: {e}", display.display()))?;
         settings.bind(|| insta::assert_snapshot!(format!("{stem}.run"), summary));
     }
     match (&fe.mission, &header.trace) {
@@ -195,13 +204,14 @@ fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
 /// Compiles and simulates a clean mission and returns its rounded run summary. Every bundled
 /// mission must compile and its run must be safe (Δ ≥ 0, clearance ≥ 0 between samples too, no
 /// solver failure): a spec that stops being safe is a regression, whatever its snapshot says.
-fn run_summary(mission: &ergc::check::Mission, text: &str) -> Result<String, String> {
+fn run_summary(mission: &ergc::check::Mission, text: &str, known_unsafe: bool) -> Result<String, String> {
     let (program, _warnings) = ergc::compile::compile(mission).map_err(|e| format!("does not compile: {e:?}"))?;
     let trace = ergc::sim::erg::simulate(&program);
     let report = ergc::report::report(mission, text, &program, &trace, "erg", Default::default()).map_err(|e| format!("{e:?}"))?;
     let summary = report.text();
-    if !report.verdict.safe {
-        return Err(format!("the run is not safe\n{summary}"));
+    if report.verdict.safe == known_unsafe {
+        let why = if known_unsafe { "is safe but the header says `// run: unsafe`" } else { "is not safe" };
+        return Err(format!("the run {why}\n{summary}"));
     }
     Ok(summary)
 }

@@ -17,8 +17,20 @@ const EXIT_RUN_FAILED: u8 = 3;
 
 /// Front end + compile, printing diagnostics; `None` on any error.
 pub(crate) fn compiled(session: &mut Session, file: &Path, params: &[(String, f64)]) -> Option<(ergc::check::Mission, Program, u32)> {
+    compiled_with(session, file, params, |_| {})
+}
+
+/// [`compiled`], with the checked mission adjusted by `adjust` before compiling (a command-line
+/// controller choice).
+pub(crate) fn compiled_with(
+    session: &mut Session,
+    file: &Path,
+    params: &[(String, f64)],
+    adjust: impl FnOnce(&mut ergc::check::Mission),
+) -> Option<(ergc::check::Mission, Program, u32)> {
     let (fe, file_id) = session.front_end(file, params)?;
-    let mission = fe.mission?;
+    let mut mission = fe.mission?;
+    adjust(&mut mission);
     match compile_mission(&mission) {
         Ok((program, warnings)) => {
             let ds: Vec<Diagnostic> = warnings.iter().map(Diagnostic::from).collect();
@@ -93,59 +105,66 @@ pub(crate) struct SimulateArgs {
     pub force: bool,
     pub no_write: bool,
     pub json: bool,
+    /// `--controller`, overriding the file's `simulate { controller }`.
+    pub controller: Option<ergc::check::typed::Controller>,
 }
 
 pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, params: &[(String, f64)]) -> ExitCode {
     let start = Instant::now();
-    let Some((mission, program, file_id)) = compiled(session, file, params) else {
+    let choice = args.controller;
+    let Some((mission, program, file_id)) = compiled_with(session, file, params, |m| {
+        if let Some(c) = choice {
+            m.simulate.controller = c;
+        }
+    }) else {
         return ExitCode::from(1);
     };
     let compile_ms = start.elapsed().as_secs_f64() * 1e3;
-    let sim_start = Instant::now();
-    // A quadrotor flies a rigid body on the ERG loop of its reference model.
+    let source = session.files.text(file_id).to_string();
+    // A quadrotor flies a rigid body on the ERG loop of its reference model (the compiler has
+    // already refused `controller = hocbf` for it, E0413); every other plant runs its controller.
     let quadrotor = mission.plant.as_ref().and_then(|p| Some((QuadrotorParams::from_plant(&p.kind)?, p.span)));
-    let run = match &quadrotor {
-        Some((params, span)) => match quadrotor::simulate(&program, params, &QuadrotorOptions::default()) {
-            Ok(run) => Some(run),
+    let (run, plain, rep, vehicle) = match &quadrotor {
+        Some((params, span)) => {
+            let sim_start = Instant::now();
+            let run = match quadrotor::simulate(&program, params, &QuadrotorOptions::default()) {
+                Ok(run) => run,
+                Err(e) => {
+                    session.emit(&[ergc::diagnostics::messages::quadrotor_error(&e, *span)]);
+                    return ExitCode::from(1);
+                }
+            };
+            let simulate_ms = sim_start.elapsed().as_secs_f64() * 1e3;
+            let timing = Timing {
+                compile_ms,
+                simulate_ms,
+                report_ms: 0.0,
+                steps_per_second: (run.trace.len().saturating_sub(1)) as f64 / (simulate_ms / 1e3).max(1e-12),
+            };
+            let report_start = Instant::now();
+            let (mut rep, v) = match vehicle::quadrotor_report(&mission, &source, &program, params, &run, timing) {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!("error: the trace could not be monitored: {e:?}");
+                    return ExitCode::from(1);
+                }
+            };
+            rep.timing.report_ms = report_start.elapsed().as_secs_f64() * 1e3;
+            (Some(run), None, rep, Some(v))
+        }
+        None => match super::compare::run_controller(&mission, &source, &program, mission.simulate.controller, compile_ms) {
+            Ok(o) => (None, Some(o.trace), o.report, None),
             Err(e) => {
-                session.emit(&[ergc::diagnostics::messages::quadrotor_error(&e, *span)]);
+                eprintln!("error: {e}");
                 return ExitCode::from(1);
             }
         },
-        None => None,
     };
-    let erg_trace;
-    let trace = match &run {
-        Some(run) => &run.trace,
-        None => {
-            erg_trace = ergc::sim::erg::simulate(&program);
-            &erg_trace
-        }
+    let trace = match (&run, &plain) {
+        (Some(run), _) => &run.trace,
+        (None, Some(t)) => t,
+        (None, None) => unreachable!("one of the two runs exists"),
     };
-    let simulate_ms = sim_start.elapsed().as_secs_f64() * 1e3;
-    let report_start = Instant::now();
-    let source = session.files.text(file_id).to_string();
-    let mut timing = Timing {
-        compile_ms,
-        simulate_ms,
-        report_ms: 0.0,
-        steps_per_second: (trace.len().saturating_sub(1)) as f64 / (simulate_ms / 1e3).max(1e-12),
-    };
-    let built = match (&run, &quadrotor) {
-        (Some(run), Some((params, _))) => {
-            vehicle::quadrotor_report(&mission, &source, &program, params, run, timing.clone()).map(|(r, v)| (r, Some(v)))
-        }
-        _ => report::report(&mission, &source, &program, trace, "erg", timing.clone()).map(|r| (r, None)),
-    };
-    let (mut rep, vehicle) = match built {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: the trace could not be monitored: {e:?}");
-            return ExitCode::from(1);
-        }
-    };
-    timing.report_ms = report_start.elapsed().as_secs_f64() * 1e3;
-    rep.timing = timing;
     let report_json = || match &vehicle {
         Some(v) => serde_json::to_string_pretty(&vehicle::QuadrotorReport { report: &rep, vehicle: v }),
         None => serde_json::to_string_pretty(&rep),
@@ -165,7 +184,10 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         match report::plot::run_plots(&mission, &program, trace, &visits) {
             Ok((traj, dsm)) => {
                 set.add("trajectory.svg", traj);
-                set.add("dsm.svg", dsm);
+                // A run without a governor (HOCBF) has no Δ to plot.
+                if !trace.dsm.is_empty() {
+                    set.add("dsm.svg", dsm);
+                }
             }
             Err(e) => eprintln!("warning: plots not drawn: {e}"),
         }

@@ -8,6 +8,7 @@
 
 #![warn(missing_docs)]
 
+pub mod hocbf;
 pub mod program;
 mod state;
 
@@ -16,7 +17,7 @@ use nalgebra::{DMatrix, DVector};
 pub use program::*;
 
 use crate::check::model::linear_model;
-use crate::check::typed::{LinearGain, Matrix, Mission, Op, PlantKind};
+use crate::check::typed::{Controller, LinearGain, Matrix, Mission, Op, PlantKind};
 use crate::check::{top_conjuncts, typed::FormulaId};
 use crate::linalg;
 use crate::span::Span;
@@ -79,6 +80,13 @@ pub enum CompileError {
         /// What failed.
         reason: String,
     },
+    /// The HOCBF baseline was asked for on a plant it does not support (E0413).
+    HocbfUnsupportedPlant {
+        /// The plant.
+        span: Span,
+        /// Its kind.
+        kind: String,
+    },
 }
 
 /// Compile-time warnings (the program is still produced).
@@ -93,6 +101,17 @@ pub enum CompileWarning {
         alpha: f64,
         /// The bound.
         needed: f64,
+    },
+    /// The start is outside a HOCBF set ψ_i ≥ 0 (W0412): forward invariance is not guaranteed.
+    HocbfStartOutside {
+        /// The barrier's origin.
+        span: Span,
+        /// The obstacle's name or `task`.
+        barrier: String,
+        /// i.
+        index: usize,
+        /// ψ_i(x₀, 0).
+        value: f64,
     },
 }
 
@@ -141,7 +160,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
     }
     let g = &mission.governor;
     let p = plant_program.p;
-    let program = Program {
+    let mut program = Program {
         schema: PROGRAM_SCHEMA,
         name: mission.name.clone(),
         sequencing: SEQUENCING_RULE.to_string(),
@@ -161,7 +180,11 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
         },
         simulate: SimulateProgram { dt, horizon, steps: (horizon / dt).round() as usize },
         plant: plant_program,
+        hocbf: None,
     };
+    if mission.hocbf.is_some() || mission.simulate.controller == Controller::Hocbf {
+        program.hocbf = Some(hocbf::compile_hocbf(mission, &program, &mut warnings).map_err(|e| vec![e])?);
+    }
     Ok((program, warnings))
 }
 

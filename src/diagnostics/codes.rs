@@ -85,6 +85,7 @@ codes! {
     E0410 => "LQR has no stabilising solution",
     E0411 => "plant cannot hold its output at rest",
     E0412 => "not a mission: no plant",
+    E0413 => "HOCBF baseline does not support this plant",
     E0420 => "plant cannot be tuned",
     E0422 => "mission does not compile at the tuned parameters",
     E0423 => "tuning gradient could not be computed",
@@ -109,6 +110,7 @@ codes! {
     W0201 => "unused region",
     W0301 => "non-concave predicate in a task",
     W0311 => "class-K gain too small for a funnel",
+    W0412 => "start outside a HOCBF safe set",
     W0420 => "tuning stopped before its last iteration",
     W0501 => "step too large for the discrete-time DSM guarantee",
 }

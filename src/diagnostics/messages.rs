@@ -276,6 +276,12 @@ impl From<&crate::compile::CompileError> for Diagnostic {
             Linalg { span, reason } => Diagnostic::error(Code::E0406, "the plant's closed loop could not be prepared")
                 .primary(*span, "this plant")
                 .note(reason.clone()),
+            HocbfUnsupportedPlant { span, kind } => {
+                Diagnostic::error(Code::E0413, format!("the HOCBF baseline does not support a `{kind}` plant"))
+                    .primary(*span, "this plant")
+                    .note(crate::compile::hocbf::SUPPORTED)
+                    .help("use `controller = erg`, or a double_integrator / integrator_chain plant")
+            }
         }
     }
 }
@@ -287,6 +293,12 @@ impl From<&crate::compile::CompileWarning> for Diagnostic {
                 Diagnostic::warning(Code::W0311, format!("class-K gain α = {} is below the {} this funnel needs at the maximiser of h", num(*alpha), num(*needed)))
                     .primary(*span, "this task")
                     .note("α ≥ (γ∞ − γ₀)/((t* − t_rise)(h_max − γ∞)) keeps the task constraint feasible at the deadline; below it the slack carries the task")
+            }
+            crate::compile::CompileWarning::HocbfStartOutside { span, barrier, index, value } => {
+                Diagnostic::warning(Code::W0412, format!("the start is outside the HOCBF set ψ{index} ≥ 0 of `{barrier}` (ψ{index} = {})", num(*value)))
+                    .primary(*span, "this barrier")
+                    .note("ψ₀ = b, ψᵢ = ψ̇ᵢ₋₁ + αᵢ ψᵢ₋₁; the HOCBF keeps ψ_r ≥ 0 only, so forward invariance of b ≥ 0 needs every ψᵢ ≥ 0 at t = 0")
+                    .help("raise alpha1/alpha2 in the `hocbf` block, or start at rest further from the barrier")
             }
         }
     }

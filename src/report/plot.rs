@@ -185,7 +185,7 @@ pub fn run_plots(mission: &crate::check::Mission, program: &Program, trace: &Tra
         .iter()
         .filter_map(|t| {
             let k = trace.t.iter().position(|x| (x - t).abs() < 1e-9)?;
-            Some((*t, trace.dsm[k]))
+            Some((*t, *trace.dsm.get(k)?))
         })
         .collect();
     let dsm = dsm_svg(&format!("{}: dynamic safety margin", program.name), &[("Δ", RGBColor(30, 100, 200), &trace.t, &trace.dsm)], &marks)?;

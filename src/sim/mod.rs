@@ -2,6 +2,7 @@
 //! closed loop ([`erg`]), its QP layer ([`qp`]), the rigid-body quadrotor on that loop ([`quadrotor`], [`se3`]) and the recorded run ([`trace`]).
 
 pub mod erg;
+pub mod hocbf;
 pub mod qp;
 pub mod quadrotor;
 pub mod se3;
