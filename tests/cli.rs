@@ -2,20 +2,9 @@
 //! `ergc explain`, unreadable inputs (E0105), and hostile input through the real entry point.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn ergc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ergc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run ergc")
-}
-
-fn status(o: &Output) -> i32 {
-    o.status.code().expect("exited normally, not by a signal")
-}
+use common::{ergc, status};
 
 fn temp_file(name: &str, bytes: &[u8]) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli");

@@ -3,24 +3,9 @@
 //! writes, and the sweep's deterministic order under threads and shards.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn ergc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ergc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run ergc")
-}
-
-fn status(o: &Output) -> i32 {
-    o.status.code().expect("exited normally, not by a signal")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
+use common::{ergc, status, stdout};
 
 /// A fresh, empty directory under the target's temporary directory.
 fn fresh_dir(name: &str) -> PathBuf {

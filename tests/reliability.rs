@@ -5,26 +5,12 @@
 //!   symlinks are refused (E0106), and unusable inputs get E0105.
 
 use std::path::{Path, PathBuf};
+mod common;
+
+use common::{ergc, status, stderr};
 use std::process::{Command, Output};
 
 const MISSION: &str = "specs/examples/integrator_chain.stl";
-
-fn ergc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ergc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run ergc")
-}
-
-fn status(o: &Output) -> i32 {
-    o.status.code().expect("exited normally, not by a signal")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// A fresh empty directory for one test.
 fn scratch(name: &str) -> PathBuf {

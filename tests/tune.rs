@@ -2,20 +2,9 @@
 //! paper's Figure 2) under the same `--out`/`--force` rules as `simulate`, and its diagnostics.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn ergc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ergc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run ergc")
-}
-
-fn status(o: &Output) -> i32 {
-    o.status.code().expect("exited normally, not by a signal")
-}
+use common::{ergc, status};
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
