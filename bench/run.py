@@ -366,7 +366,7 @@ def diff(a, b):
     return max(abs(x - y) for x, y in zip(a, b))
 
 
-def report(robust, control, scaling, started, elapsed):
+def report(robust, control, tuning, scaling, started, elapsed):
     lines = []
     w = lines.append
     w("# ergc side by side: measured results")
@@ -428,7 +428,19 @@ def report(robust, control, scaling, started, elapsed):
     w("")
     w("## 3. Tuning")
     w("")
-    w("Not measured: there is no tuner (sensitivity gradient) on main yet, so there is nothing to time. The row is left out rather than estimated.")
+    if tuning is None:
+        w("Not measured: `bench_ergc tune` failed (see the log above); the row is left out rather than estimated.")
+    else:
+        sim = tuning["simulation_median_s"]
+        w(f"The paper mission, loss over the whole run, parameters {', '.join(tuning['parameters'])}; medians of {REPS} calls.")
+        w("")
+        w("| work | median | fastest | ratio to one simulation |")
+        w("|---|---:|---:|---:|")
+        w(f"| one simulation (+ loss) | {fmt_time(sim)} | {fmt_time(tuning['simulation_min_s'])} | 1 |")
+        w(f"| one sensitivity gradient | {fmt_time(tuning['gradient_median_s'])} | {fmt_time(tuning['gradient_min_s'])} | {tuning['gradient_median_s'] / sim:.2f} |")
+        w(f"| central differences ({tuning['fd_simulations']} simulations) | {fmt_time(tuning['fd_median_s'])} | {fmt_time(tuning['fd_min_s'])} | {tuning['fd_median_s'] / sim:.2f} |")
+        w("")
+        w(f"The two gradients differ by {tuning['relative_difference']:.2g} (relative; central step 1e-6 — the whole-run loss is only piecewise smooth after the first goal visit, see docs/results-tune.md).")
     w("")
     w("## 4. Scaling (`bench/scaling.svg`)")
     w("")
@@ -454,11 +466,17 @@ def main():
     ergc("traces", os.path.join(OUT, "traces"))
     robust = robustness_rows()
     control = filter_rows()
+    log("tuning (one simulation, one sensitivity gradient, central differences)")
+    try:
+        tuning = ergc("tune", PAPER, str(REPS))
+    except subprocess.CalledProcessError as e:
+        log(f"bench_ergc tune failed: {e.stderr}")
+        tuning = None
     log("scaling (steps/s against obstacles, monitor time against length)")
     scaling = ergc("scaling", PAPER, os.path.join(ROOT, "bench", "scaling.svg"))
-    text = report(robust, control, scaling, started, time.perf_counter() - t0)
+    text = report(robust, control, tuning, scaling, started, time.perf_counter() - t0)
     with open(os.path.join(OUT, "results.json"), "w") as fh:
-        json.dump({"robustness": robust, "control": control, "scaling": scaling}, fh, indent=1)
+        json.dump({"robustness": robust, "control": control, "tuning": tuning, "scaling": scaling}, fh, indent=1)
     with open(os.path.join(ROOT, "bench", "results.md"), "w") as fh:
         fh.write(text + "\n")
     print(text)

@@ -8,6 +8,7 @@
 //! bench_ergc filter-problem SPEC        the point-mass safety-filter problem as JSON
 //! bench_ergc filter SPEC STEPS REPS     that filter with ergc's exact QP: rollouts and single calls
 //! bench_ergc scaling SPEC SVG           steps/s against obstacles, monitor time against length
+//! bench_ergc tune SPEC REPS             one simulation, one sensitivity gradient, central differences
 //! ```
 //!
 //! Method, for every timed quantity: one untimed warm-up call, then REPS timed calls; the median
@@ -40,13 +41,16 @@ fn main() {
         "filter-problem" => FilterProblem::from_program(&program(arg(1))).to_json(),
         "filter" => filter(arg(1), number(2), number(3)),
         "scaling" => scaling(arg(1), arg(2)),
+        "tune" => tune(arg(1), number(2)),
         _ => usage(),
     };
     println!("{out}");
 }
 
 fn usage() -> ! {
-    eprintln!("usage: bench_ergc traces DIR | monitor SPEC CSV REPS | simulate SPEC REPS | filter-problem SPEC | filter SPEC STEPS REPS | scaling SPEC SVG");
+    eprintln!(
+        "usage: bench_ergc traces DIR | monitor SPEC CSV REPS | simulate SPEC REPS | filter-problem SPEC | filter SPEC STEPS REPS | scaling SPEC SVG | tune SPEC REPS"
+    );
     std::process::exit(2)
 }
 
@@ -163,6 +167,55 @@ fn simulate(spec: &str, reps: usize) -> String {
     json!({
         "samples": summary.0, "final_g": [summary.1, summary.2],
         "median_s": median, "min_s": min, "per_step_s": median / steps, "steps_per_s": steps / median,
+    })
+    .to_string()
+}
+
+/// Tuning's unit of work on the whole mission (loss over the whole run): one plain simulation
+/// with its loss, one forward-sensitivity gradient (plant derivatives included), and the
+/// 2·|θ| + 1 simulations of central differences (relative step 1e-6), with the two gradients'
+/// relative difference as the check that both compute the same thing.
+fn tune(spec: &str, reps: usize) -> String {
+    use ergc::tune::{self, plant, Parameters};
+    let text = std::fs::read_to_string(spec).unwrap_or_else(|e| fail(&format!("{spec}: {e}")));
+    let fe = ergc::pipeline::front_end(0, &text, &CheckOptions::default());
+    let m = fe.mission.unwrap_or_else(|| fail("the spec does not check"));
+    let params = Parameters::of(&m).unwrap_or_else(|_| fail("the plant cannot be tuned"));
+    let prog = tune::program_at(&params, &m, &params.values).unwrap_or_else(|_| fail("does not compile"));
+    let (sim_median, sim_min) = time(reps, || {
+        let trace = ergc::sim::erg::simulate(std::hint::black_box(&prog));
+        std::hint::black_box(tune::trace_loss(&prog, &trace, None));
+    });
+    let mut gradient = Vec::new();
+    let (grad_median, grad_min) = time(reps, || {
+        let derivs = plant::plant_derivatives(std::hint::black_box(&prog), &params.directions).unwrap_or_else(|_| fail("derivatives"));
+        gradient = tune::simulate_with_sensitivities(&prog, &derivs).gradient(None);
+    });
+    let q = params.values.len();
+    let steps: Vec<f64> = params.values.iter().map(|v| 1e-6 * v.abs().max(1.0)).collect();
+    let progs: Vec<Program> = (0..2 * q + 1)
+        .map(|i| {
+            let mut v = params.values.clone();
+            if i > 0 {
+                v[(i - 1) / 2] += if i % 2 == 0 { -steps[(i - 1) / 2] } else { steps[(i - 1) / 2] };
+            }
+            tune::program_at(&params, &m, &v).unwrap_or_else(|_| fail("does not compile at a perturbed θ"))
+        })
+        .collect();
+    let mut losses = vec![0.0; progs.len()];
+    let (fd_median, fd_min) = time(reps, || {
+        for (l, p) in losses.iter_mut().zip(&progs) {
+            *l = tune::trace_loss(p, &ergc::sim::erg::simulate(p), None);
+        }
+    });
+    let fd: Vec<f64> = (0..q).map(|i| (losses[2 * i + 1] - losses[2 * i + 2]) / (2.0 * steps[i])).collect();
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let diff: Vec<f64> = gradient.iter().zip(&fd).map(|(a, b)| a - b).collect();
+    json!({
+        "parameters": params.names, "simulation_median_s": sim_median, "simulation_min_s": sim_min,
+        "gradient_median_s": grad_median, "gradient_min_s": grad_min, "fd_median_s": fd_median, "fd_min_s": fd_min,
+        "fd_simulations": 2 * q + 1, "gradient": gradient, "fd_gradient": fd,
+        "relative_difference": norm(&diff) / norm(&fd).max(1e-300),
     })
     .to_string()
 }
