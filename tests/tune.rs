@@ -91,9 +91,20 @@ fn bad_options_and_parameters_get_codes() {
     let err = text(&o.stderr);
     assert!(err.contains("E0209") && err.contains("gains") && err.contains("unknown.stl"), "{err}");
 
-    let o = ergc(&["tune", "specs/paper/quadrotor.stl", "--no-write"]);
+    let o = ergc(&["tune", "specs/examples/linear_lqr.stl", "--no-write"]);
     assert_eq!(status(&o), 1);
     assert!(text(&o.stderr).contains("E0420"), "{}", text(&o.stderr));
+}
+
+/// A quadrotor's reference-model gains (kp, kd) are tuned on the ERG loop of its reference model;
+/// the sensitivities are exact there too (measured 8.3e-9 over the first 10 s).
+#[test]
+fn check_gradient_on_the_quadrotor_reference_loop() {
+    let o = ergc(&["tune", "specs/paper/quadrotor.stl", "--check-gradient", "--horizon", "10"]);
+    assert_eq!(status(&o), 0, "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    assert!(out.contains("kp") && out.contains("kd"), "{out}");
+    assert!(relative_error(&out) <= 1e-4, "{out}");
 }
 
 /// The reference result of docs/results-tune.md: 20 iterations on the paper mission. The loss

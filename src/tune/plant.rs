@@ -28,7 +28,7 @@ use crate::span::Span;
 pub enum TuneError {
     /// The mission has no plant (E0412).
     NoPlant,
-    /// The plant kind has no tunable gain the ERG loop differentiates (quadrotor, LQR gain): E0420.
+    /// The plant kind has no tunable gain the ERG loop differentiates (an LQR gain): E0420.
     Unsupported {
         /// What and why.
         reason: String,
@@ -139,23 +139,11 @@ impl Parameters {
         let requested: Vec<String> = mission.tune.as_ref().map_or_else(|| vec!["kp".to_string(), "kd".to_string()], |t| t.params.clone());
         let mut out = Parameters { names: vec![], values: vec![], directions: vec![] };
         match &plant.kind {
-            PlantKind::DoubleIntegrator { dim, kp, kd, .. } => {
-                let n = 2 * dim;
-                for name in &requested {
-                    let (value, offset) = match name.as_str() {
-                        "kp" => (*kp, 0),
-                        "kd" => (*kd, *dim),
-                        _ => return Err(TuneError::UnknownParameter { name: name.clone(), accepted: vec!["kp".into(), "kd".into()] }),
-                    };
-                    let mut d = DMatrix::zeros(*dim, n);
-                    for j in 0..*dim {
-                        d[(j, offset + j)] = 1.0;
-                    }
-                    out.names.push(name.clone());
-                    out.values.push(value);
-                    out.directions.push(d);
-                }
-            }
+            PlantKind::DoubleIntegrator { dim, kp, kd, .. } => double_integrator(&mut out, &requested, *dim, *kp, *kd)?,
+            // A quadrotor's ERG loop runs on its 3-D double-integrator reference model: its
+            // reference gains kp, kd are tuned on that loop (the vehicle's own gains kx, kv, kR,
+            // kΩ are not: the vehicle is not the linear loop the sensitivities differentiate).
+            PlantKind::Quadrotor { kp, kd, .. } => double_integrator(&mut out, &requested, 3, *kp, *kd)?,
             PlantKind::IntegratorChain { order, dim, gains, .. } => {
                 let requested = if mission.tune.is_none() { vec!["gains".to_string()] } else { requested };
                 for name in &requested {
@@ -193,9 +181,6 @@ impl Parameters {
             PlantKind::Linear { gain: LinearGain::Lqr { .. }, .. } => {
                 return Err(TuneError::Unsupported { reason: "its K comes from an LQR design; give K to tune it".into() })
             }
-            PlantKind::Quadrotor { .. } => {
-                return Err(TuneError::Unsupported { reason: "the quadrotor is not the linear ERG loop the tuner differentiates".into() })
-            }
         }
         Ok(out)
     }
@@ -206,7 +191,7 @@ impl Parameters {
         if let Some(plant) = m.plant.as_mut() {
             for (name, v) in self.names.iter().zip(values) {
                 match &mut plant.kind {
-                    PlantKind::DoubleIntegrator { kp, kd, .. } => match name.as_str() {
+                    PlantKind::DoubleIntegrator { kp, kd, .. } | PlantKind::Quadrotor { kp, kd, .. } => match name.as_str() {
                         "kp" => *kp = *v,
                         "kd" => *kd = *v,
                         _ => {}
@@ -323,4 +308,24 @@ pub fn plant_derivatives(program: &Program, directions: &[DMatrix<f64>]) -> Resu
         out.push(PlantDerivative { k: d.clone(), p: dp, kappa: dkappa, input_kappa, phi, gamma });
     }
     Ok(out)
+}
+
+/// `kp`, `kd` of a double-integrator loop in `dim` axes (K = [kp I, kd I]).
+fn double_integrator(out: &mut Parameters, requested: &[String], dim: usize, kp: f64, kd: f64) -> Result<(), TuneError> {
+    let n = 2 * dim;
+    for name in requested {
+        let (value, offset) = match name.as_str() {
+            "kp" => (kp, 0),
+            "kd" => (kd, dim),
+            _ => return Err(TuneError::UnknownParameter { name: name.clone(), accepted: vec!["kp".into(), "kd".into()] }),
+        };
+        let mut d = DMatrix::zeros(dim, n);
+        for j in 0..dim {
+            d[(j, offset + j)] = 1.0;
+        }
+        out.names.push(name.clone());
+        out.values.push(value);
+        out.directions.push(d);
+    }
+    Ok(())
 }
