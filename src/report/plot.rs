@@ -23,7 +23,8 @@ pub struct Path<'a> {
     pub dashed: bool,
 }
 
-fn outline(shape: &Shape) -> Vec<(f64, f64)> {
+/// The closed outline of a planar shape (a ball as a 96-gon), for drawing.
+pub(crate) fn outline(shape: &Shape) -> Vec<(f64, f64)> {
     match shape {
         Shape::Ball { center, radius } => (0..=96)
             .map(|k| {
@@ -34,7 +35,7 @@ fn outline(shape: &Shape) -> Vec<(f64, f64)> {
         Shape::Box { lo, hi } => vec![(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1]), (lo[0], lo[1])],
         Shape::Polygon { vertices } => {
             let mut v: Vec<(f64, f64)> = vertices.iter().map(|p| (p[0], p[1])).collect();
-            v.push(v[0]);
+            v.extend(v.first().copied());
             v
         }
     }

@@ -10,6 +10,7 @@ use crate::check::typed::Mission;
 use crate::compile::Program;
 use crate::geometry::Shape;
 use crate::monitor;
+use crate::report::plot::outline;
 use crate::report::{json_f64, report_with_fine_clearance, spec_result, FineClearance, Report, SpecResult, Timing};
 use crate::sim::quadrotor::{Peak, QuadrotorParams, QuadrotorRun};
 
@@ -241,23 +242,6 @@ fn project(shape: &Shape, i: usize, j: usize) -> Option<Shape> {
         Shape::Ball { center, radius } if center.len() == 3 => Some(Shape::Ball { center: vec![center[i], center[j]], radius: *radius }),
         Shape::Box { lo, hi } if lo.len() == 3 => Some(Shape::Box { lo: vec![lo[i], lo[j]], hi: vec![hi[i], hi[j]] }),
         _ => None,
-    }
-}
-
-fn outline(shape: &Shape) -> Vec<(f64, f64)> {
-    match shape {
-        Shape::Ball { center, radius } => (0..=96)
-            .map(|k| {
-                let a = 2.0 * std::f64::consts::PI * k as f64 / 96.0;
-                (center[0] + radius * a.cos(), center[1] + radius * a.sin())
-            })
-            .collect(),
-        Shape::Box { lo, hi } => vec![(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1]), (lo[0], lo[1])],
-        Shape::Polygon { vertices } => {
-            let mut v: Vec<(f64, f64)> = vertices.iter().map(|p| (p[0], p[1])).collect();
-            v.extend(v.first().copied());
-            v
-        }
     }
 }
 
