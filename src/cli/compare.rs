@@ -279,12 +279,8 @@ pub(crate) fn compare(session: &mut Session, file: &Path, args: CompareArgs, par
             Ok(svg) => set.add("trajectory.svg", svg),
             Err(e) => eprintln!("warning: plot not drawn: {e}"),
         }
-        match set.write(args.force) {
-            Ok(paths) => eprintln!("wrote {}", paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")),
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(1);
-            }
+        if !set.commit(session, args.force, false) {
+            return ExitCode::from(1);
         }
     }
     println!("mission `{}`: {} controllers on the same mission", mission.name, outcomes.len());

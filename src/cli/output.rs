@@ -20,6 +20,23 @@ impl OutputSet {
         self.files.push((name.to_string(), contents.into()));
     }
 
+    /// [`OutputSet::write`] for a command: a refusal is diagnostic E0106 (returns `false`); the
+    /// files written are listed on standard error unless `quiet`.
+    pub(crate) fn commit(&self, session: &mut super::Session, force: bool, quiet: bool) -> bool {
+        match self.write(force) {
+            Ok(paths) => {
+                if !quiet {
+                    eprintln!("wrote {}", paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
+                }
+                true
+            }
+            Err(e) => {
+                session.emit(&[ergc::diagnostics::Diagnostic::error(ergc::diagnostics::Code::E0106, e)]);
+                false
+            }
+        }
+    }
+
     /// Writes every file, or none: checks all targets first.
     pub fn write(&self, force: bool) -> Result<Vec<PathBuf>, String> {
         if let Ok(meta) = std::fs::symlink_metadata(&self.dir) {

@@ -201,16 +201,8 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
                 Err(e) => eprintln!("warning: vehicle plots not drawn: {e}"),
             }
         }
-        match set.write(args.force) {
-            Ok(paths) => {
-                if !args.json {
-                    eprintln!("wrote {}", paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
-                }
-            }
-            Err(e) => {
-                session.emit(&[Diagnostic::error(ergc::diagnostics::Code::E0106, e)]);
-                return ExitCode::from(1);
-            }
+        if !set.commit(session, args.force, args.json) {
+            return ExitCode::from(1);
         }
     }
     if args.json {

@@ -562,12 +562,8 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
         Ok(svg) => set.add("sweep.svg", svg),
         Err(e) => eprintln!("warning: plot not drawn: {e}"),
     }
-    match set.write(args.force) {
-        Ok(paths) => eprintln!("wrote {}", paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")),
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(1);
-        }
+    if !set.commit(session, args.force, false) {
+        return ExitCode::from(1);
     }
     let shard = args.shard.map_or(String::new(), |(i, n)| format!(" (shard {i}/{n}: runs {lo}..{hi} of {})", all.len()));
     println!("sweep of `{name}`: {} runs{shard}; best run per grid point and controller:", rows.len());

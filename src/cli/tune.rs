@@ -129,12 +129,8 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
             }
             Err(e) => eprintln!("warning: plots not drawn: {e}"),
         }
-        match set.write(args.force) {
-            Ok(paths) => eprintln!("wrote {}", paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")),
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(1);
-            }
+        if !set.commit(session, args.force, false) {
+            return ExitCode::from(1);
         }
     }
     ExitCode::SUCCESS
