@@ -20,7 +20,7 @@ pub(super) fn parse_file(file: FileId, text: &str) -> Result<SourceFile> {
     let parsed = ErgcParser::parse(Rule::file, text);
     pest::set_call_limit(None);
     let mut pairs = parsed.map_err(|e| convert_error(file, text, e))?;
-    let lower = Lower { file, text };
+    let lower = Lower { file, junk: junk_map(text) };
     let mut items = Vec::new();
     let root = pairs.next().unwrap_or_else(|| unreachable!("grammar guarantees a `file` pair"));
     for pair in root.into_inner() {
@@ -82,25 +82,19 @@ impl BinOp {
     }
 }
 
-struct Lower<'t> {
+struct Lower {
     file: FileId,
-    text: &'t str,
+    /// `junk[i]`: byte `i` is something pest's implicit skip consumes (see [`junk_map`]).
+    junk: Vec<bool>,
 }
 
-impl Lower<'_> {
+impl Lower {
     /// The pair's span without trailing whitespace or comments: pest extends a rule that ends in
-    /// a repetition over the blanks it skipped. The language has no string literals, so a `//`
-    /// on the last line always starts a comment.
+    /// a repetition over the blanks it skipped. O(length of the trailing junk), by [`junk_map`].
     fn span(&self, pair: &Pair<'_, Rule>) -> Span {
         let (start, mut end) = (pair.as_span().start(), pair.as_span().end());
-        loop {
-            let trimmed = self.text[start..end].trim_end();
-            end = start + trimmed.len();
-            let line_start = trimmed.rfind('\n').map_or(0, |i| i + 1);
-            match comment_start(&trimmed.as_bytes()[line_start..]) {
-                Some(c) => end = start + line_start + c,
-                None => break,
-            }
+        while end > start && self.junk[end - 1] {
+            end -= 1;
         }
         Span::new(self.file, start, end)
     }
@@ -418,10 +412,33 @@ impl Lower<'_> {
     }
 }
 
-/// Where the first `//` in `line` starts. A plain byte scan: `str::find` builds a substring
-/// searcher per call, which dominated span trimming on large specs.
-fn comment_start(line: &[u8]) -> Option<usize> {
-    line.windows(2).position(|w| w == b"//")
+/// Which bytes of `text` the grammar's implicit skip can consume: `WHITESPACE` (blank, tab, CR,
+/// LF, the three bytes of a BOM) and `COMMENT` (from `//` up to, not including, the line's end).
+/// The language has no string literals, so every `//` outside a comment starts one. One pass.
+fn junk_map(text: &str) -> Vec<bool> {
+    let bytes = text.as_bytes();
+    let mut junk = vec![false; bytes.len()];
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b' ' | b'\t' | b'\r' | b'\n' => junk[i] = true,
+            b'/' if bytes.get(i + 1) == Some(&b'/') => {
+                while i < bytes.len() && bytes[i] != b'\n' {
+                    junk[i] = true;
+                    i += 1;
+                }
+                continue;
+            }
+            0xEF if bytes[i..].starts_with("\u{FEFF}".as_bytes()) => {
+                junk[i..i + 3].fill(true);
+                i += 3;
+                continue;
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    junk
 }
 
 // ---- pest errors → SyntaxError ---------------------------------------------------------------
