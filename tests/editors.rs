@@ -12,12 +12,12 @@ fn json(relative: &str) -> serde_json::Value {
     serde_json::from_str(&read(relative)).unwrap_or_else(|e| panic!("{relative} is not JSON: {e}"))
 }
 
-/// The words of the pest `keyword` rule.
+/// The reserved words, as listed above the pest `keyword` rule (the syntax tests check the rule
+/// against the list).
 fn reserved_words() -> BTreeSet<String> {
     let pest = read("grammar/ergc.pest");
-    let start = pest.find("keyword = @{").expect("a keyword rule");
-    let rule = &pest[start..start + pest[start..].find('}').unwrap()];
-    rule.split('"').skip(1).step_by(2).map(str::to_string).collect()
+    let line = pest.lines().find_map(|l| l.strip_prefix("/// words: ")).expect("a reserved-word list");
+    line.split_whitespace().map(str::to_string).collect()
 }
 
 /// The words in the grammar's `\b(a|b|c)\b` keyword patterns.

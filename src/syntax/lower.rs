@@ -100,7 +100,7 @@ impl Lower {
     }
 
     fn ident(&self, pair: Pair<'_, Rule>) -> Ident {
-        debug_assert!(matches!(pair.as_rule(), Rule::ident | Rule::name | Rule::formula_ref));
+        debug_assert!(matches!(pair.as_rule(), Rule::ident | Rule::formula_ref));
         let pair = if pair.as_rule() == Rule::ident { pair } else { next(&mut pair.into_inner(), "an ident") };
         Ident { name: pair.as_str().to_string(), span: self.span(&pair) }
     }
@@ -186,69 +186,85 @@ impl Lower {
 
     // ---- arithmetic ------------------------------------------------------------------------
 
+    /// Lowers an `expr` pair: a flat sequence `factor ((+|-|*|/) factor)*` grouped by precedence
+    /// into chains of one level each — `a + b * c / d` is `Chain[a, + Chain[b, * c, / d]]`, and a
+    /// chain of one operand is that operand.
     fn expr(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
-        debug_assert!(matches!(pair.as_rule(), Rule::expr | Rule::term));
+        debug_assert_eq!(pair.as_rule(), Rule::expr);
         let span = self.span(&pair);
         let mut it = pair.into_inner();
-        let first = self.operand_expr(next(&mut it, "an operand"))?;
-        let mut rest = Vec::new();
-        while let Some(op) = it.next() {
-            let op = match op.as_str() {
+        // The `+`/`-` level: each term with the operator before it (`Add` for the first).
+        let mut terms: Vec<(ArithOp, Expr)> = Vec::new();
+        let mut term_op = ArithOp::Add;
+        // The `*`/`/` level of the term being read.
+        let mut first = self.factor(&mut it)?;
+        let mut rest: Vec<(ArithOp, Expr)> = Vec::new();
+        while let Some(op_pair) = it.next() {
+            let op = match op_pair.as_str() {
                 "+" => ArithOp::Add,
                 "-" => ArithOp::Sub,
                 "*" => ArithOp::Mul,
                 "/" => ArithOp::Div,
                 other => unreachable!("grammar guarantees an arithmetic operator, found {other}"),
             };
-            rest.push((op, self.operand_expr(next(&mut it, "an operand"))?));
+            let factor = self.factor(&mut it)?;
+            if matches!(op, ArithOp::Mul | ArithOp::Div) {
+                rest.push((op, factor));
+            } else {
+                let term = chain(first, std::mem::take(&mut rest));
+                terms.push((std::mem::replace(&mut term_op, op), term));
+                first = factor;
+            }
         }
-        if rest.is_empty() {
-            Ok(first)
-        } else {
-            Ok(Expr::Chain { first: Box::new(first), rest, span })
+        let term = chain(first, rest);
+        if terms.is_empty() {
+            return Ok(term);
         }
+        terms.push((term_op, term));
+        let mut terms = terms.into_iter();
+        let (_, first) = terms.next().unwrap_or_else(|| unreachable!("a first term"));
+        Ok(Expr::Chain { first: Box::new(first), rest: terms.collect(), span })
     }
 
-    fn operand_expr(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
-        match pair.as_rule() {
-            Rule::term => self.expr(pair),
-            Rule::factor => self.factor(pair),
-            other => unreachable!("grammar guarantees a term or factor, found {other:?}"),
-        }
-    }
-
-    fn factor(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
-        let span = self.span(&pair);
+    /// Lowers one `neg* atom` factor from the front of an `expr`'s pairs.
+    fn factor<'i>(&self, it: &mut impl Iterator<Item = Pair<'i, Rule>>) -> Result<Expr> {
         let mut negs = 0usize;
-        let mut paren_start = None;
-        let mut atom = None;
-        for p in pair.into_inner() {
-            match p.as_rule() {
-                Rule::neg => negs += 1,
-                Rule::lparen => paren_start = Some(p.as_span().start()),
-                Rule::rparen => {}
-                _ => atom = Some(p),
-            }
+        let mut neg_start = None;
+        let mut p = next(it, "a factor");
+        while p.as_rule() == Rule::neg {
+            negs += 1;
+            neg_start.get_or_insert(p.as_span().start());
+            p = next(it, "an atom after `-`");
         }
-        let atom = atom.unwrap_or_else(|| unreachable!("grammar guarantees an atom"));
-        let atom_span = self.span(&atom);
-        let value = match (atom.as_rule(), paren_start) {
-            (Rule::number, _) => {
-                let v: f64 = atom.as_str().parse().map_err(|_| SyntaxError::InvalidNumber { span: atom_span })?;
+        let (value, end) = match p.as_rule() {
+            Rule::number => {
+                let span = self.span(&p);
+                let v: f64 = p.as_str().parse().map_err(|_| SyntaxError::InvalidNumber { span })?;
                 if !v.is_finite() {
-                    return Err(SyntaxError::InvalidNumber { span: atom_span });
+                    return Err(SyntaxError::InvalidNumber { span });
                 }
-                Expr::Number(v, atom_span)
+                (Expr::Number(v, span), span.end)
             }
-            (Rule::name, _) => Expr::Name(self.ident(atom)),
-            (Rule::expr, Some(start)) => {
-                let inner_expr = self.expr(atom)?;
-                Expr::Paren(Box::new(inner_expr), Span::new(self.file, start, span.end as usize))
+            Rule::ident => {
+                let name = self.ident(p);
+                let end = name.span.end;
+                (Expr::Name(name), end)
             }
-            (other, _) => unreachable!("grammar guarantees an atom, found {other:?}"),
+            Rule::lparen => {
+                let start = p.as_span().start();
+                let inner_expr = self.expr(next(it, "an expression in parentheses"))?;
+                let close = next(it, "`)`");
+                debug_assert_eq!(close.as_rule(), Rule::rparen);
+                let end = close.as_span().end() as u32;
+                (Expr::Paren(Box::new(inner_expr), Span::new(self.file, start, end as usize)), end)
+            }
+            other => unreachable!("grammar guarantees an atom, found {other:?}"),
         };
         // `--x` is `x`: an even number of minus signs cancels, so chains of any length stay flat.
-        Ok(if negs % 2 == 1 { Expr::Neg(Box::new(value), span) } else { value })
+        Ok(match neg_start {
+            Some(start) if negs % 2 == 1 => Expr::Neg(Box::new(value), Span::new(self.file, start, end as usize)),
+            _ => value,
+        })
     }
 
     // ---- formulas --------------------------------------------------------------------------
@@ -259,7 +275,9 @@ impl Lower {
         let mut operands: Vec<(Formula, usize)> = Vec::new();
         let mut operators: Vec<(BinOp, Temporal)> = Vec::new();
         let mut it = pair.into_inner();
-        operands.push(self.operand(next(&mut it, "an operand"))?);
+        // The prefix operators of the operand being read; one buffer for the whole formula.
+        let mut prefixes = Vec::new();
+        operands.push(self.operand(&mut it, &mut prefixes)?);
         while let Some(op_pair) = it.next() {
             let op_span = self.span(&op_pair);
             let (op, temporal) = match op_pair.as_rule() {
@@ -278,7 +296,7 @@ impl Lower {
                 }
             }
             operators.push((op, temporal));
-            operands.push(self.operand(next(&mut it, "an operand"))?);
+            operands.push(self.operand(&mut it, &mut prefixes)?);
         }
         while !operators.is_empty() {
             self.reduce(&mut operands, &mut operators)?;
@@ -321,15 +339,22 @@ impl Lower {
         Ok(())
     }
 
-    fn operand(&self, pair: Pair<'_, Rule>) -> Result<(Formula, usize)> {
-        debug_assert_eq!(pair.as_rule(), Rule::operand);
-        let mut pairs: Vec<Pair<'_, Rule>> = pair.into_inner().collect();
-        let primary = pairs.pop().unwrap_or_else(|| unreachable!("grammar guarantees a primary"));
-        if pairs.len() > MAX_FORMULA_DEPTH {
-            return Err(SyntaxError::TooDeep { span: self.span(&pairs[MAX_FORMULA_DEPTH]), limit: MAX_FORMULA_DEPTH });
+    /// Lowers one operand, `prefix_op* primary`, from the front of a `formula`'s pairs, using
+    /// `prefixes` as scratch space.
+    fn operand<'i>(&self, it: &mut impl Iterator<Item = Pair<'i, Rule>>, prefixes: &mut Vec<Pair<'i, Rule>>) -> Result<(Formula, usize)> {
+        prefixes.clear();
+        let primary = loop {
+            let p = next(it, "a primary formula");
+            match p.as_rule() {
+                Rule::not_op | Rule::always_op | Rule::eventually_op => prefixes.push(p),
+                _ => break p,
+            }
+        };
+        if prefixes.len() > MAX_FORMULA_DEPTH {
+            return Err(SyntaxError::TooDeep { span: self.span(&prefixes[MAX_FORMULA_DEPTH]), limit: MAX_FORMULA_DEPTH });
         }
         let (mut f, mut depth) = self.primary(primary)?;
-        for prefix in pairs.into_iter().rev() {
+        for prefix in prefixes.drain(..).rev() {
             let start = self.span(&prefix);
             let span = start.to(f.span());
             depth += 1;
@@ -353,26 +378,30 @@ impl Lower {
             match p.as_rule() {
                 Rule::interval => {
                     let span = self.span(&p);
-                    let mut it = inner(p);
-                    let lo = self.bound(next(&mut it, "a lower bound"))?;
-                    let hi = self.bound(next(&mut it, "an upper bound"))?;
+                    let mut it = inner(p).peekable();
+                    let lo = self.bound(&mut it)?;
+                    let hi = self.bound(&mut it)?;
                     temporal.interval = Some(Interval { lo, hi, span });
                 }
-                Rule::deadline => {
-                    let b = next(&mut inner(p), "a deadline bound");
-                    temporal.deadline = Some(self.bound(b)?);
-                }
+                Rule::deadline => temporal.deadline = Some(self.bound(&mut inner(p).peekable())?),
                 _ => temporal.op_span = self.span(&p),
             }
         }
         Ok(temporal)
     }
 
-    fn bound(&self, pair: Pair<'_, Rule>) -> Result<Bound> {
-        let span = self.span(&pair);
-        let mut it = pair.into_inner();
-        let value = self.expr(next(&mut it, "a time"))?;
-        let unit = it.next().map(|u| if u.as_str() == "ms" { Unit::Ms } else { Unit::S });
+    /// Lowers one bound, `expr unit?`, from the front of an interval's or deadline's pairs.
+    fn bound<'i, I: Iterator<Item = Pair<'i, Rule>>>(&self, it: &mut std::iter::Peekable<I>) -> Result<Bound> {
+        let value = self.expr(next(it, "a time"))?;
+        let mut span = value.span();
+        let unit = it.next_if(|p| p.as_rule() == Rule::unit).map(|u| {
+            span = span.to(self.span(&u));
+            if u.as_str() == "ms" {
+                Unit::Ms
+            } else {
+                Unit::S
+            }
+        });
         Ok(Bound { value, unit, span })
     }
 
@@ -409,6 +438,17 @@ impl Lower {
             Rule::formula_ref => (Formula::Ref(self.ident(pair)), 1),
             other => unreachable!("grammar guarantees a primary formula, found {other:?}"),
         })
+    }
+}
+
+/// `first op₁ e₁ op₂ e₂ …` as one chain, spanning its operands; `first` itself if `rest` is empty.
+fn chain(first: Expr, rest: Vec<(ArithOp, Expr)>) -> Expr {
+    match rest.last() {
+        None => first,
+        Some((_, last)) => {
+            let span = first.span().to(last.span());
+            Expr::Chain { first: Box::new(first), rest, span }
+        }
     }
 }
 
@@ -455,7 +495,21 @@ fn convert_error(file: FileId, text: &str, error: pest::error::Error<Rule>) -> S
     let span = Span::new(file, at, end);
     match error.variant {
         ErrorVariant::ParsingError { positives, .. } => {
-            let mut expected: Vec<String> = positives.iter().map(|r| describe(*r).to_string()).collect();
+            // An attempt at `true` means a formula could start here, one at a unary minus that an
+            // expression could: the other ways to start one (`(`, a name, `in(…)`, …) are said
+            // as that, not listed one by one — `operand` and `factor` are silent rules, so pest
+            // reports their alternatives.
+            let operand_start = positives.contains(&Rule::kw_true);
+            let factor_start = positives.contains(&Rule::neg);
+            let mut expected: Vec<String> = positives
+                .iter()
+                .map(|&r| match r {
+                    r if operand_start && starts_operand(r) => FORMULA,
+                    r if factor_start && starts_factor(r) => EXPRESSION,
+                    r => describe(r),
+                })
+                .map(str::to_string)
+                .collect();
             if expected.iter().any(|e| e == ITEM) {
                 expected.retain(|e| e != END_OF_FILE);
             }
@@ -485,6 +539,37 @@ fn found_token(rest: &str) -> Option<String> {
     Some(rest[..end].to_string())
 }
 
+/// Rules attempted where an expression starts (the alternatives of the silent `factor`).
+fn starts_factor(rule: Rule) -> bool {
+    matches!(rule, Rule::neg | Rule::number | Rule::ident | Rule::lparen | Rule::expr)
+}
+
+/// Rules attempted where a formula's operand starts (the alternatives of the silent `operand`).
+fn starts_operand(rule: Rule) -> bool {
+    starts_factor(rule)
+        || matches!(
+            rule,
+            Rule::not_op
+                | Rule::always_op
+                | Rule::eventually_op
+                | Rule::kw_not
+                | Rule::kw_g
+                | Rule::kw_always
+                | Rule::kw_f
+                | Rule::kw_eventually
+                | Rule::kw_true
+                | Rule::kw_false
+                | Rule::region_pred
+                | Rule::kw_in
+                | Rule::kw_out
+                | Rule::comparison
+                | Rule::paren_formula
+                | Rule::formula_ref
+        )
+}
+
+const FORMULA: &str = "a formula";
+const EXPRESSION: &str = "an expression";
 const ITEM: &str = "an item (`plant`, `region`, `obstacle`, `signal`, `param`, `let`, `spec`, or a settings block)";
 const END_OF_FILE: &str = "end of file";
 
@@ -525,9 +610,9 @@ fn describe(rule: Rule) -> &'static str {
         Rule::rparen => "`)`",
         Rule::lbracket | Rule::interval => "`[`",
         Rule::rbracket => "`]`",
-        Rule::ident | Rule::name | Rule::formula_ref => "a name",
+        Rule::ident | Rule::formula_ref => "a name",
         Rule::number => "a number",
-        Rule::expr | Rule::term | Rule::factor | Rule::neg | Rule::bound => "an expression",
+        Rule::expr | Rule::factor | Rule::neg | Rule::bound => "an expression",
         Rule::add_op | Rule::mul_op => "an arithmetic operator",
         Rule::formula
         | Rule::operand

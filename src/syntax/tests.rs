@@ -21,6 +21,27 @@ fn spans_end_at_the_last_token() {
     assert_eq!(text(value.span()), "1 + 2");
 }
 
+#[test]
+fn the_keyword_rule_reserves_exactly_the_listed_words() {
+    let grammar = include_str!("../../grammar/ergc.pest");
+    let line = grammar.lines().find_map(|l| l.strip_prefix("/// words: ")).expect("a reserved-word list");
+    let words: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(words.len(), 24);
+    for w in &words {
+        assert!(parse(0, &format!("signal {w}")).is_err(), "`{w}` is reserved");
+        for name in [format!("{w}x"), format!("{w}_"), format!("{w}1"), format!("x{w}"), format!("_{w}")] {
+            assert!(parse(0, &format!("signal {name}")).is_ok(), "`{name}` is a name");
+        }
+        // Every proper prefix of a keyword is a name too (`i`, `im`, `imp`, …).
+        for end in 1..w.len() {
+            assert!(parse(0, &format!("signal {}", &w[..end])).is_ok(), "`{}` is a name", &w[..end]);
+        }
+    }
+    for name in ["x", "y", "z", "hocbf", "g", "f", "u", "GF", "Fx", "in2", "output", "ordinal"] {
+        assert!(parse(0, &format!("signal {name}")).is_ok(), "`{name}` is a name");
+    }
+}
+
 // ---- span erasure: compare ASTs up to where they are written ----------------------------------
 
 /// Sets every span of a file to the default, so two parses of differently laid-out text compare
