@@ -613,7 +613,7 @@ fn describe(rule: Rule) -> &'static str {
         Rule::ident | Rule::formula_ref => "a name",
         Rule::number => "a number",
         Rule::expr | Rule::factor | Rule::neg | Rule::bound => "an expression",
-        Rule::add_op | Rule::mul_op => "an arithmetic operator",
+        Rule::arith_op => "an arithmetic operator",
         Rule::formula
         | Rule::operand
         | Rule::not_op
