@@ -49,6 +49,12 @@ fn is_punctuation(rule: Rule) -> bool {
     )
 }
 
+/// Punctuation around and between bounds (`[`, `,`, `:`, `]`, `@`); parentheses are not, as a
+/// bound's expression may hold some.
+fn is_delimiter(rule: Rule) -> bool {
+    matches!(rule, Rule::lbracket | Rule::rbracket | Rule::comma | Rule::colon | Rule::at)
+}
+
 /// The pair's children without punctuation.
 fn inner(pair: Pair<'_, Rule>) -> impl Iterator<Item = Pair<'_, Rule>> {
     pair.into_inner().filter(|p| !is_punctuation(p.as_rule()))
@@ -186,20 +192,24 @@ impl Lower {
 
     // ---- arithmetic ------------------------------------------------------------------------
 
-    /// Lowers an `expr` pair: a flat sequence `factor ((+|-|*|/) factor)*` grouped by precedence
-    /// into chains of one level each — `a + b * c / d` is `Chain[a, + Chain[b, * c, / d]]`, and a
-    /// chain of one operand is that operand.
+    /// Lowers an `expr` pair (see [`Lower::arith`]).
     fn expr(&self, pair: Pair<'_, Rule>) -> Result<Expr> {
         debug_assert_eq!(pair.as_rule(), Rule::expr);
-        let span = self.span(&pair);
-        let mut it = pair.into_inner();
+        self.arith(&mut pair.into_inner().peekable())
+    }
+
+    /// Lowers one `arith` from the front of `it`: a flat sequence `factor ((+|-|*|/) factor)*`
+    /// grouped by precedence into chains of one level each — `a + b * c / d` is
+    /// `Chain[a, + Chain[b, * c, / d]]`, and a chain of one operand is that operand. It ends at
+    /// the first pair after a factor that is not an operator.
+    fn arith<'i, I: Iterator<Item = Pair<'i, Rule>>>(&self, it: &mut std::iter::Peekable<I>) -> Result<Expr> {
         // The `+`/`-` level: each term with the operator before it (`Add` for the first).
         let mut terms: Vec<(ArithOp, Expr)> = Vec::new();
         let mut term_op = ArithOp::Add;
         // The `*`/`/` level of the term being read.
-        let mut first = self.factor(&mut it)?;
+        let mut first = self.factor(it)?;
         let mut rest: Vec<(ArithOp, Expr)> = Vec::new();
-        while let Some(op_pair) = it.next() {
+        while let Some(op_pair) = it.next_if(|p| p.as_rule() == Rule::arith_op) {
             let op = match op_pair.as_str() {
                 "+" => ArithOp::Add,
                 "-" => ArithOp::Sub,
@@ -207,7 +217,7 @@ impl Lower {
                 "/" => ArithOp::Div,
                 other => unreachable!("grammar guarantees an arithmetic operator, found {other}"),
             };
-            let factor = self.factor(&mut it)?;
+            let factor = self.factor(it)?;
             if matches!(op, ArithOp::Mul | ArithOp::Div) {
                 rest.push((op, factor));
             } else {
@@ -221,6 +231,7 @@ impl Lower {
             return Ok(term);
         }
         terms.push((term_op, term));
+        let span = terms[0].1.span().to(terms[terms.len() - 1].1.span());
         let mut terms = terms.into_iter();
         let (_, first) = terms.next().unwrap_or_else(|| unreachable!("a first term"));
         Ok(Expr::Chain { first: Box::new(first), rest: terms.collect(), span })
@@ -378,12 +389,15 @@ impl Lower {
             match p.as_rule() {
                 Rule::interval => {
                     let span = self.span(&p);
-                    let mut it = inner(p).peekable();
+                    let mut it = p.into_inner().filter(|p| !is_delimiter(p.as_rule())).peekable();
                     let lo = self.bound(&mut it)?;
                     let hi = self.bound(&mut it)?;
                     temporal.interval = Some(Interval { lo, hi, span });
                 }
-                Rule::deadline => temporal.deadline = Some(self.bound(&mut inner(p).peekable())?),
+                Rule::deadline => {
+                    let mut it = p.into_inner().filter(|p| !is_delimiter(p.as_rule())).peekable();
+                    temporal.deadline = Some(self.bound(&mut it)?);
+                }
                 _ => temporal.op_span = self.span(&p),
             }
         }
@@ -392,7 +406,7 @@ impl Lower {
 
     /// Lowers one bound, `expr unit?`, from the front of an interval's or deadline's pairs.
     fn bound<'i, I: Iterator<Item = Pair<'i, Rule>>>(&self, it: &mut std::iter::Peekable<I>) -> Result<Bound> {
-        let value = self.expr(next(it, "a time"))?;
+        let value = self.arith(it)?;
         let mut span = value.span();
         let unit = it.next_if(|p| p.as_rule() == Rule::unit).map(|u| {
             span = span.to(self.span(&u));
@@ -417,8 +431,8 @@ impl Lower {
                 (Formula::Region { negated, region, span }, 1)
             }
             Rule::comparison => {
-                let mut it = pair.into_inner();
-                let lhs = self.expr(next(&mut it, "a left side"))?;
+                let mut it = pair.into_inner().peekable();
+                let lhs = self.arith(&mut it)?;
                 let op_pair = next(&mut it, "a comparison operator");
                 let op_span = self.span(&op_pair);
                 let op = match op_pair.as_str() {
@@ -428,7 +442,7 @@ impl Lower {
                     ">=" => Comparison::Ge,
                     other => unreachable!("grammar guarantees a comparison, found {other}"),
                 };
-                let rhs = self.expr(next(&mut it, "a right side"))?;
+                let rhs = self.arith(&mut it)?;
                 (Formula::Compare { lhs, op, rhs, op_span, span }, 1)
             }
             Rule::paren_formula => {
@@ -612,7 +626,7 @@ fn describe(rule: Rule) -> &'static str {
         Rule::rbracket => "`]`",
         Rule::ident | Rule::formula_ref => "a name",
         Rule::number => "a number",
-        Rule::expr | Rule::factor | Rule::neg | Rule::bound => "an expression",
+        Rule::expr | Rule::arith | Rule::factor | Rule::neg | Rule::bound => "an expression",
         Rule::arith_op => "an arithmetic operator",
         Rule::formula
         | Rule::operand
