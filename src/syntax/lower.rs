@@ -20,7 +20,8 @@ pub(super) fn parse_file(file: FileId, text: &str) -> Result<SourceFile> {
     let parsed = ErgcParser::parse(Rule::file, text);
     pest::set_call_limit(None);
     let mut pairs = parsed.map_err(|e| convert_error(file, text, e))?;
-    let lower = Lower { file, junk: junk_map(text) };
+    let comments = super::comments(file, text);
+    let lower = Lower { file, junk: junk_map(text, &comments) };
     let mut items = Vec::new();
     let root = pairs.next().unwrap_or_else(|| unreachable!("grammar guarantees a `file` pair"));
     for pair in root.into_inner() {
@@ -29,30 +30,23 @@ pub(super) fn parse_file(file: FileId, text: &str) -> Result<SourceFile> {
         }
         items.push(lower.item(pair)?);
     }
-    Ok(SourceFile { items, comments: super::comments(file, text) })
+    Ok(SourceFile { items, comments })
 }
 
 /// Punctuation pairs carry no information once the shape of a rule is known.
 fn is_punctuation(rule: Rule) -> bool {
-    matches!(
-        rule,
-        Rule::equals
-            | Rule::comma
-            | Rule::colon
-            | Rule::at
-            | Rule::lparen
-            | Rule::rparen
-            | Rule::lbracket
-            | Rule::rbracket
-            | Rule::lbrace
-            | Rule::rbrace
-    )
+    is_delimiter(rule) || matches!(rule, Rule::equals | Rule::lparen | Rule::rparen | Rule::lbrace | Rule::rbrace)
 }
 
 /// Punctuation around and between bounds (`[`, `,`, `:`, `]`, `@`); parentheses are not, as a
 /// bound's expression may hold some.
 fn is_delimiter(rule: Rule) -> bool {
     matches!(rule, Rule::lbracket | Rule::rbracket | Rule::comma | Rule::colon | Rule::at)
+}
+
+/// The bounds' pairs of an `interval` or `deadline` pair, for [`Lower::bound`].
+fn bound_pairs(pair: Pair<'_, Rule>) -> std::iter::Peekable<impl Iterator<Item = Pair<'_, Rule>>> {
+    pair.into_inner().filter(|p| !is_delimiter(p.as_rule())).peekable()
 }
 
 /// The pair's children without punctuation.
@@ -226,15 +220,14 @@ impl Lower {
                 first = factor;
             }
         }
-        let term = chain(first, rest);
         if terms.is_empty() {
-            return Ok(term);
+            // One term (the common case, a plain number or name): no `terms` buffer is allocated.
+            return Ok(chain(first, rest));
         }
-        terms.push((term_op, term));
-        let span = terms[0].1.span().to(terms[terms.len() - 1].1.span());
+        terms.push((term_op, chain(first, rest)));
         let mut terms = terms.into_iter();
         let (_, first) = terms.next().unwrap_or_else(|| unreachable!("a first term"));
-        Ok(Expr::Chain { first: Box::new(first), rest: terms.collect(), span })
+        Ok(chain(first, terms.collect()))
     }
 
     /// Lowers one `neg* atom` factor from the front of an `expr`'s pairs.
@@ -389,15 +382,12 @@ impl Lower {
             match p.as_rule() {
                 Rule::interval => {
                     let span = self.span(&p);
-                    let mut it = p.into_inner().filter(|p| !is_delimiter(p.as_rule())).peekable();
+                    let mut it = bound_pairs(p);
                     let lo = self.bound(&mut it)?;
                     let hi = self.bound(&mut it)?;
                     temporal.interval = Some(Interval { lo, hi, span });
                 }
-                Rule::deadline => {
-                    let mut it = p.into_inner().filter(|p| !is_delimiter(p.as_rule())).peekable();
-                    temporal.deadline = Some(self.bound(&mut it)?);
-                }
+                Rule::deadline => temporal.deadline = Some(self.bound(&mut bound_pairs(p))?),
                 _ => temporal.op_span = self.span(&p),
             }
         }
@@ -467,30 +457,14 @@ fn chain(first: Expr, rest: Vec<(ArithOp, Expr)>) -> Expr {
 }
 
 /// Which bytes of `text` the grammar's implicit skip can consume: `WHITESPACE` (blank, tab, CR,
-/// LF, the three bytes of a BOM) and `COMMENT` (from `//` up to, not including, the line's end).
-/// The language has no string literals, so every `//` outside a comment starts one. One pass.
-fn junk_map(text: &str) -> Vec<bool> {
-    let bytes = text.as_bytes();
-    let mut junk = vec![false; bytes.len()];
-    let mut i = 0;
-    while i < bytes.len() {
-        match bytes[i] {
-            b' ' | b'\t' | b'\r' | b'\n' => junk[i] = true,
-            b'/' if bytes.get(i + 1) == Some(&b'/') => {
-                while i < bytes.len() && bytes[i] != b'\n' {
-                    junk[i] = true;
-                    i += 1;
-                }
-                continue;
-            }
-            0xEF if bytes[i..].starts_with("\u{FEFF}".as_bytes()) => {
-                junk[i..i + 3].fill(true);
-                i += 3;
-                continue;
-            }
-            _ => {}
-        }
-        i += 1;
+/// LF, the three bytes of a BOM) and the file's `comments` (as found by [`super::comments`]).
+fn junk_map(text: &str, comments: &[Comment]) -> Vec<bool> {
+    let mut junk: Vec<bool> = text.bytes().map(|b| matches!(b, b' ' | b'\t' | b'\r' | b'\n')).collect();
+    for (at, _) in text.match_indices('\u{FEFF}') {
+        junk[at..at + '\u{FEFF}'.len_utf8()].fill(true);
+    }
+    for comment in comments {
+        junk[comment.span.range()].fill(true);
     }
     junk
 }
