@@ -1,0 +1,121 @@
+//! `ergc fmt` and `ergc lsp`: thin wrappers over [`ergc::fmt`] and [`ergc::lsp`].
+
+use std::io::{Read, Write};
+use std::path::Path;
+use std::process::ExitCode;
+
+use ergc::diagnostics::{Code, Diagnostic};
+use ergc::syntax;
+
+use super::{Session, MAX_INPUT_BYTES};
+
+/// `ergc fmt FILE… [--check]`: rewrites each named file in place in the canonical layout (only
+/// when it changes), or with `--check` writes nothing and prints a diff of each file that is not
+/// formatted. `-` is standard input, formatted to standard output. A file that does not parse is
+/// reported and left as it is. Exit status 1 if any file did not parse or could not be written,
+/// or (with `--check`) is not formatted.
+pub(crate) fn fmt(session: &mut Session, files: &[std::path::PathBuf], check: bool) -> ExitCode {
+    let mut unformatted = 0usize;
+    for path in files {
+        let stdin = path.as_os_str() == "-";
+        let (id, bytes) = if stdin {
+            let mut bytes = Vec::new();
+            if let Err(e) = std::io::stdin().take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes) {
+                session.emit(&[Diagnostic::error(Code::E0105, format!("cannot read standard input: {e}"))]);
+                continue;
+            }
+            if bytes.len() as u64 > MAX_INPUT_BYTES {
+                session.emit(&[Diagnostic::error(
+                    Code::E0105,
+                    format!("standard input is over the {} MiB input limit", MAX_INPUT_BYTES >> 20),
+                )]);
+                continue;
+            }
+            (session.files.add("<stdin>", String::from_utf8_lossy(&bytes).into_owned()), bytes)
+        } else {
+            match session.read(path) {
+                Ok(x) => x,
+                Err(d) => {
+                    session.emit(&[d]);
+                    continue;
+                }
+            }
+        };
+        let formatted = match syntax::decode(id, &bytes).and_then(|text| ergc::fmt::format(id, text).map(|f| (text, f))) {
+            Ok(x) => x,
+            Err(e) => {
+                session.emit(&[Diagnostic::from(&e)]);
+                continue;
+            }
+        };
+        let (text, formatted) = formatted;
+        if check {
+            if formatted != text {
+                unformatted += 1;
+                let name = if stdin { "<stdin>".to_string() } else { path.display().to_string() };
+                print!("Diff in {name}:\n{}", ergc::fmt::diff(text, &formatted));
+            }
+        } else if stdin {
+            print!("{formatted}");
+        } else if formatted != text {
+            if let Err(e) = write_in_place(path, &formatted) {
+                session.emit(&[
+                    Diagnostic::error(Code::E0105, format!("cannot write `{}`: {e}", path.display())).note("the file is unchanged")
+                ]);
+            }
+        }
+    }
+    if check && unformatted > 0 {
+        eprintln!(
+            "{unformatted} file{} not formatted; `ergc fmt FILE…` rewrites {}",
+            if unformatted == 1 { " is" } else { "s are" },
+            if unformatted == 1 { "it" } else { "them" }
+        );
+    }
+    if session.errors > 0 || unformatted > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+/// Replaces the contents of `path` (following a symlink to its target) through a temporary
+/// file in the same directory and a rename, keeping the file's permissions: a crash leaves
+/// either the old or the new text, never half of one.
+fn write_in_place(path: &Path, text: &str) -> std::io::Result<()> {
+    let target = std::fs::canonicalize(path)?;
+    let permissions = std::fs::metadata(&target)?.permissions();
+    let dir = target.parent().unwrap_or(Path::new("."));
+    let name = target.file_name().map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = dir.join(format!(".{name}.ergc-fmt-{}", std::process::id()));
+    let result = (|| {
+        let mut file = std::fs::File::create(&tmp)?;
+        file.write_all(text.as_bytes())?;
+        file.sync_all()?;
+        std::fs::set_permissions(&tmp, permissions)?;
+        std::fs::rename(&tmp, &target)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// `ergc lsp`: the language server on standard input and output.
+pub(crate) fn lsp() -> ExitCode {
+    let (connection, io_threads) = lsp_server::Connection::stdio();
+    let result = crate::lsp::run(&connection);
+    drop(connection);
+    let joined = io_threads.join();
+    match (result, joined) {
+        (Ok(()), Ok(())) => ExitCode::SUCCESS,
+        (Err(e), _) => {
+            eprintln!("error: ergc lsp: {e}");
+            ExitCode::from(1)
+        }
+        (_, Err(e)) => {
+            eprintln!("error: ergc lsp: {e}");
+            ExitCode::from(1)
+        }
+    }
+}

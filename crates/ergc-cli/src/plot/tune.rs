@@ -1,0 +1,98 @@
+//! The four panels of the paper's Figure 2: loss, mean Δ and completion times per iteration, and
+//! Δ over time for the first and last iterations with the goal visits marked.
+
+use plotters::prelude::*;
+
+use super::run::dsm_svg;
+use ergc::tune::TuneResult;
+
+/// A labelled, coloured series of (iteration, value) points.
+type Series<'a> = (&'a str, RGBColor, Vec<(f64, f64)>);
+
+/// A line plot of one or more series over the iterations. Returns the SVG text.
+fn iteration_svg(title: &str, y_label: &str, series: &[Series]) -> Result<String, String> {
+    let mut x1 = 1.0f64;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (_, _, pts) in series {
+        for (x, y) in pts {
+            x1 = x1.max(*x);
+            lo = lo.min(*y);
+            hi = hi.max(*y);
+        }
+    }
+    if !lo.is_finite() {
+        (lo, hi) = (0.0, 1.0);
+    }
+    let pad = 0.08 * (hi - lo).max(1e-9 * hi.abs().max(1.0));
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (640, 400)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0.0..x1, (lo - pad)..(hi + pad))
+            .map_err(|e| e.to_string())?;
+        chart.configure_mesh().x_desc("iteration").y_desc(y_label).draw().map_err(|e| e.to_string())?;
+        for (label, color, pts) in series {
+            let color = *color;
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(|e| e.to_string())?
+                .label(*label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+            chart.draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled()))).map_err(|e| e.to_string())?;
+        }
+        if series.len() > 1 {
+            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| e.to_string())?;
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+/// `loss.svg`, `dsm_mean.svg`, `completion.svg` and `dsm_first_last.svg`, in that order.
+pub fn tune_plots(name: &str, result: &TuneResult) -> Result<Vec<(&'static str, String)>, String> {
+    let it = &result.iterations;
+    let pts = |f: &dyn Fn(&ergc::tune::Iteration) -> Option<f64>| -> Vec<(f64, f64)> {
+        it.iter().filter_map(|r| f(r).filter(|v| v.is_finite()).map(|v| (r.iteration as f64, v))).collect()
+    };
+    let loss = iteration_svg(&format!("{name}: tracking loss"), "L", &[("loss", RGBColor(30, 100, 200), pts(&|r| Some(r.loss)))])?;
+    let dsm = iteration_svg(
+        &format!("{name}: mean DSM over [0, t_a]"),
+        "mean Δ",
+        &[("mean Δ", RGBColor(30, 140, 60), pts(&|r| Some(r.dsm_mean)))],
+    )?;
+    let completion = iteration_svg(
+        &format!("{name}: completion times"),
+        "time [s]",
+        &[
+            ("t_g", RGBColor(230, 130, 0), pts(&|r| r.t_g)),
+            ("t_a", RGBColor(20, 20, 20), pts(&|r| r.t_a)),
+            ("|t_g − t_a|", RGBColor(200, 40, 40), pts(&|r| r.gap())),
+        ],
+    )?;
+    let (first, fv) = &result.first;
+    let (last, lv) = &result.last;
+    let mark = |trace: &ergc::sim::trace::Trace, visits: &[f64]| -> Vec<(f64, f64)> {
+        visits
+            .iter()
+            .filter_map(|t| {
+                let k = trace.t.iter().position(|x| (x - t).abs() < 1e-9)?;
+                Some((*t, trace.dsm[k]))
+            })
+            .collect()
+    };
+    let mut marks = mark(first, fv);
+    marks.extend(mark(last, lv));
+    let first_label = "first iteration";
+    let last_label = format!("last iteration ({})", it.last().map_or(0, |r| r.iteration));
+    let dsm_first_last = dsm_svg(
+        &format!("{name}: Δ, first vs last iteration (goal visits marked)"),
+        &[(first_label, RGBColor(150, 150, 150), &first.t, &first.dsm), (&last_label, RGBColor(30, 100, 200), &last.t, &last.dsm)],
+        &marks,
+    )?;
+    Ok(vec![("loss.svg", loss), ("dsm_mean.svg", dsm), ("completion.svg", completion), ("dsm_first_last.svg", dsm_first_last)])
+}

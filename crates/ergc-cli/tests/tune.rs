@@ -1,0 +1,131 @@
+//! `ergc tune`: the gradient check, the tuning outputs (tune.csv and the four SVG panels of the
+//! paper's Figure 2) under the same `--out`/`--force` rules as `simulate`, and its diagnostics.
+
+use std::path::{Path, PathBuf};
+mod common;
+
+use common::{ergc, status};
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tune").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.parent().unwrap()).unwrap();
+    dir
+}
+
+/// The relative error printed by `--check-gradient`.
+fn relative_error(stdout: &str) -> f64 {
+    let tail = stdout.split("relative error = ").nth(1).expect("a relative error line");
+    tail.split_whitespace().next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn check_gradient_on_the_paper_mission_first_10_s() {
+    let o = ergc(&["tune", "specs/paper/double_integrator.stl", "--check-gradient", "--horizon", "10"]);
+    assert_eq!(status(&o), 0, "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    assert!(out.contains("kp") && out.contains("kd"), "{out}");
+    assert!(relative_error(&out) <= 1e-4, "{out}");
+}
+
+#[test]
+fn check_gradient_on_the_integrator_chain_example() {
+    let o = ergc(&["tune", "specs/examples/integrator_chain.stl", "--check-gradient"]);
+    assert_eq!(status(&o), 0, "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    assert!(out.contains("gains[2]"), "{out}");
+    assert!(relative_error(&out) <= 1e-4, "{out}");
+}
+
+#[test]
+fn tune_writes_the_table_csv_and_four_plots_and_respects_force() {
+    let dir = scratch("chain");
+    let d = dir.to_str().unwrap();
+    let o = ergc(&["tune", "specs/examples/integrator_chain.stl", "--iterations", "3", "--out", d]);
+    assert_eq!(status(&o), 0, "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    assert!(out.contains("loss") && out.contains("satisfied"), "{out}");
+    let csv = std::fs::read_to_string(dir.join("tune.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next().unwrap(), "iteration,gains[0],gains[1],gains[2],loss,dsm_mean,t_g,t_a,gap,dsm_min,satisfied,safe,halvings");
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    // The loss column decreases over these three steps (a claim measured on this example).
+    let loss: Vec<f64> = rows.iter().map(|r| r.split(',').nth(4).unwrap().parse().unwrap()).collect();
+    assert!(loss[3] < loss[0], "{loss:?}");
+    for svg in ["loss.svg", "dsm_mean.svg", "completion.svg", "dsm_first_last.svg"] {
+        let s = std::fs::read_to_string(dir.join(svg)).unwrap();
+        assert!(s.starts_with("<svg") && s.contains("</svg>"), "{svg}");
+    }
+    // A second run without --force must not overwrite, and must say so.
+    std::fs::write(dir.join("tune.csv"), "mine").unwrap();
+    let again = ergc(&["tune", "specs/examples/integrator_chain.stl", "--iterations", "1", "--out", d]);
+    assert_ne!(status(&again), 0);
+    assert!(text(&again.stderr).contains("--force"), "{}", text(&again.stderr));
+    assert_eq!(std::fs::read_to_string(dir.join("tune.csv")).unwrap(), "mine");
+    let forced = ergc(&["tune", "specs/examples/integrator_chain.stl", "--iterations", "1", "--out", d, "--force"]);
+    assert_eq!(status(&forced), 0, "{}", text(&forced.stderr));
+    assert_eq!(std::fs::read_to_string(dir.join("tune.csv")).unwrap().lines().count(), 3);
+}
+
+#[test]
+fn bad_options_and_parameters_get_codes() {
+    let o = ergc(&["tune", "specs/examples/integrator_chain.stl", "--step", "0", "--no-write"]);
+    assert_eq!(status(&o), 2);
+    assert!(text(&o.stderr).contains("E0424"), "{}", text(&o.stderr));
+    let o = ergc(&["tune", "specs/examples/integrator_chain.stl", "--check-gradient", "--fd-step", "0"]);
+    assert_eq!(status(&o), 2);
+    assert!(text(&o.stderr).contains("E0424"), "{}", text(&o.stderr));
+
+    let dir = scratch("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../specs/examples/integrator_chain.stl")).unwrap();
+    let file = dir.join("unknown.stl");
+    std::fs::write(&file, src.replace("simulate {", "tune { params = (gains, kp) }\nsimulate {")).unwrap();
+    let o = ergc(&["tune", file.to_str().unwrap(), "--no-write"]);
+    assert_eq!(status(&o), 1);
+    let err = text(&o.stderr);
+    assert!(err.contains("E0209") && err.contains("gains") && err.contains("unknown.stl"), "{err}");
+
+    let o = ergc(&["tune", "specs/examples/linear_lqr.stl", "--no-write"]);
+    assert_eq!(status(&o), 1);
+    assert!(text(&o.stderr).contains("E0420"), "{}", text(&o.stderr));
+}
+
+/// A quadrotor's reference-model gains (kp, kd) are tuned on the ERG loop of its reference model;
+/// the sensitivities are exact there too (measured 8.3e-9 over the first 10 s).
+#[test]
+fn check_gradient_on_the_quadrotor_reference_loop() {
+    let o = ergc(&["tune", "specs/paper/quadrotor.stl", "--check-gradient", "--horizon", "10"]);
+    assert_eq!(status(&o), 0, "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    assert!(out.contains("kp") && out.contains("kd"), "{out}");
+    assert!(relative_error(&out) <= 1e-4, "{out}");
+}
+
+/// The reference result of docs/results-tune.md: 20 iterations on the paper mission. The loss
+/// falls at every iteration (2.1101 → 0.1807), while t_a stays at the start of goal2's window
+/// (30 s) and the mean Δ does not rise — the parts that do not go the paper's way are asserted too.
+#[test]
+fn paper_mission_twenty_iterations_as_documented() {
+    use ergc::check::CheckOptions;
+    use ergc::tune::{tune, TuneOptions};
+    let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../specs/paper/double_integrator.stl")).unwrap();
+    let fe = ergc::pipeline::front_end(0, &src, &CheckOptions { name: "double_integrator".into(), overrides: vec![] });
+    let m = fe.mission.expect("the paper mission checks");
+    let r = tune(&m, &TuneOptions { iterations: 20, step: 0.05 }, |_| {}).unwrap();
+    assert_eq!(r.iterations.len(), 21);
+    assert_eq!(r.stopped, None);
+    let loss: Vec<f64> = r.iterations.iter().map(|i| i.loss).collect();
+    assert!(loss.windows(2).all(|w| w[1] < w[0]), "{loss:?}");
+    let round = |v: f64| (v * 1e4).round() / 1e4;
+    assert_eq!((round(loss[0]), round(loss[20])), (2.1101, 0.1807));
+    let (first, last) = (&r.iterations[0], &r.iterations[20]);
+    assert_eq!((round(last.theta[0]), round(last.theta[1])), (-10.1306, -0.7595));
+    assert!(last.dsm_mean < first.dsm_mean);
+    assert!(r.iterations.iter().all(|i| i.t_a == Some(30.0) && i.satisfied && i.safe && i.halvings == 0));
+}

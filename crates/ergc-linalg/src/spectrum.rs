@@ -1,0 +1,350 @@
+//! Spectra, the Hurwitz test, controllability and stabilisability.
+
+use nalgebra::{DMatrix, DVector, Schur};
+
+use super::jacobi::singular_values;
+use super::{check_shape, check_square, LinalgError};
+
+/// Iteration budget for the QR algorithm (Schur form) on an `n × n` problem.
+fn iteration_budget(n: usize) -> usize {
+    1000 + 100 * n
+}
+
+/// A real eigenvalue whose real part is within this margin of zero, relative to
+/// `max(1, ‖A‖_F)`, counts as *not* stable: `√ε ≈ 1.5e-8`, the accuracy of a computed
+/// eigenvalue of a 2×2 Jordan block.
+pub(super) fn stability_margin(a: &DMatrix<f64>) -> f64 {
+    f64::EPSILON.sqrt() * a.norm().max(1.0)
+}
+
+/// The eigenvalues `(re, im)` of a square matrix, sorted by decreasing real part, then by
+/// decreasing imaginary part.
+///
+/// Computed from the real Schur form (Francis double-shift QR, `nalgebra::Schur`) of the
+/// balanced matrix `D⁻¹AD` (Parlett–Reinsch, diagonal `D` of powers of two); complex
+/// eigenvalues come in conjugate pairs. nalgebra's QR has no exceptional shifts and stalls on
+/// some structured matrices (e.g. the 4×4 cyclic permutation); when it does, the QR is retried
+/// on `HᵀAH` for two fixed Householder reflectors `H` (an orthogonal similarity, so the
+/// spectrum is unchanged but the Hessenberg form differs). A Schur form `QTQᵀ` that differs
+/// from its input by more than `1000 n ε ‖A‖_max` is rejected the same way.
+///
+/// A repeated eigenvalue of a non-diagonalisable matrix is only accurate to about `√ε · ‖A‖`
+/// (e.g. the Jordan block of `[[0,1],[-4,-4]]` gives `−2 ± O(1e-8)`, possibly with a tiny
+/// imaginary part), which is a property of the problem, not of the algorithm.
+///
+/// Errors: `a` not square or not finite; the QR iteration not converging on any attempt.
+pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, LinalgError> {
+    let n = check_square("a", a)?;
+    if n == 0 {
+        // nalgebra's Schur::complex_eigenvalues underflows on a 0×0 matrix.
+        return Ok(Vec::new());
+    }
+    let iterations = iteration_budget(n);
+    let balanced = balance(a);
+    let mut attempts = vec![balanced.clone()];
+    for seed in [0.618_033_988_749_895, 0.414_213_562_373_095] {
+        // v_i = frac((i + 1)·seed) − 1/2: a fixed, generic direction.
+        let v = DVector::from_fn(n, |i, _| ((i + 1) as f64 * seed).fract() - 0.5);
+        let vv = v.norm_squared();
+        if vv > 0.0 {
+            let h = DMatrix::identity(n, n) - (&v * v.transpose()) * (2.0 / vv);
+            attempts.push(&h * &balanced * &h);
+        }
+    }
+    for m in attempts {
+        let Some(schur) = Schur::try_new(m.clone(), f64::EPSILON, iterations) else {
+            continue;
+        };
+        let mut out: Vec<(f64, f64)> = schur.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
+        // Accept only a decomposition that reproduces its input (nalgebra's SVD, at least,
+        // can return wrong factors without failing; see jacobi.rs).
+        let (q, t) = schur.unpack();
+        let error = super::max_abs(&(&q * t * q.transpose() - &m));
+        let limit = 1e3 * (n as f64) * f64::EPSILON * super::max_abs(&m);
+        if error.is_nan() || error > limit {
+            continue;
+        }
+        if out.iter().any(|(re, im)| !re.is_finite() || !im.is_finite()) {
+            return Err(LinalgError::NonFinite { what: "eigenvalues" });
+        }
+        out.sort_by(|x, y| y.0.total_cmp(&x.0).then(y.1.total_cmp(&x.1)));
+        return Ok(out);
+    }
+    Err(LinalgError::NoConvergence { what: "Schur decomposition (QR algorithm)", iterations })
+}
+
+/// `D⁻¹ A D` for the diagonal `D` (powers of two, so exact) of Parlett–Reinsch balancing: each
+/// row and column pair gets comparable 2-norms, which makes computed eigenvalues of badly
+/// scaled matrices more accurate. At most 100 sweeps; scale factors stay in `[2⁻⁶⁰, 2⁶⁰]`.
+fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = a.nrows();
+    let mut m = a.clone();
+    let mut d = vec![0i32; n]; // log₂ of the scale of row/column i
+    for _ in 0..100 {
+        let mut converged = true;
+        for i in 0..n {
+            let c: f64 = (0..n).filter(|&k| k != i).map(|k| m[(k, i)].powi(2)).sum::<f64>().sqrt();
+            let r: f64 = (0..n).filter(|&k| k != i).map(|k| m[(i, k)].powi(2)).sum::<f64>().sqrt();
+            if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
+                continue;
+            }
+            // f = 2^e with c·f ≈ r/f, i.e. e ≈ log₂(r/c)/2.
+            let e = ((r / c).log2() / 2.0).round() as i32;
+            let e = e.clamp(-60 - d[i], 60 - d[i]);
+            if e == 0 {
+                continue;
+            }
+            let f = 2f64.powi(e);
+            // Only accept a clear improvement (as LAPACK's 0.95 rule).
+            if (c * f).powi(2) + (r / f).powi(2) < 0.95 * (c * c + r * r) {
+                converged = false;
+                d[i] += e;
+                for k in 0..n {
+                    m[(k, i)] *= f;
+                    m[(i, k)] /= f;
+                }
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+    m
+}
+
+/// The eigenvalue `(re, im)` with the largest real part (its real part is the spectral
+/// abscissa `α(A) = max Re λ`). For a 0×0 matrix returns `(−∞, 0)`.
+///
+/// Errors: as [`eigenvalues`].
+pub fn spectral_abscissa(a: &DMatrix<f64>) -> Result<(f64, f64), LinalgError> {
+    Ok(eigenvalues(a)?.first().copied().unwrap_or((f64::NEG_INFINITY, 0.0)))
+}
+
+/// `Ok(())` when `A` is Hurwitz: every eigenvalue has `Re λ < −√ε · max(1, ‖A‖_F)`.
+///
+/// The margin `√ε·max(1,‖A‖_F)` (≈ 1.5e-8 for a unit-size matrix) rejects matrices that are only
+/// marginally stable to rounding, e.g. a perturbed Jordan block at 0.
+///
+/// Errors: [`LinalgError::NotHurwitz`] with the eigenvalue of largest real part; otherwise as
+/// [`eigenvalues`].
+pub fn is_hurwitz(a: &DMatrix<f64>) -> Result<(), LinalgError> {
+    let worst = spectral_abscissa(a)?;
+    if worst.0 < -stability_margin(a) {
+        Ok(())
+    } else {
+        Err(LinalgError::NotHurwitz { eigenvalue: worst })
+    }
+}
+
+/// The Kalman controllability matrix `[B  AB  A²B  …  Aⁿ⁻¹B]` (`n × n·m`).
+///
+/// Errors: `a` not square, `b` not `n × m`, or either not finite.
+pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
+    let n = check_square("a", a)?;
+    check_shape("b", b, n, usize::MAX)?;
+    let m = b.ncols();
+    let mut out = DMatrix::zeros(n, n * m);
+    let mut block = b.clone();
+    for k in 0..n {
+        out.view_mut((0, k * m), (n, m)).copy_from(&block);
+        block = a * &block;
+    }
+    Ok(out)
+}
+
+/// `rank [B  AB  …  Aⁿ⁻¹B]`, the dimension of the controllable subspace of `(A, B)`.
+///
+/// To keep the blocks of comparable size, the rank is computed on `[B̃  ÃB̃  …]` with
+/// `Ã = A/‖A‖_F` and `B̃ = B/‖B‖_F` (which has the same rank), by SVD, counting singular values
+/// `σ_i > σ_max · max(n, n·m) · ε` (NumPy's `matrix_rank` rule).
+///
+/// Errors: as [`controllability_matrix`]; the SVD not converging.
+pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<usize, LinalgError> {
+    let n = check_square("a", a)?;
+    check_shape("b", b, n, usize::MAX)?;
+    let (na, nb) = (a.norm(), b.norm());
+    if n == 0 || nb == 0.0 {
+        return Ok(0);
+    }
+    let a_scaled = if na > 0.0 { a / na } else { a.clone() };
+    let kalman = controllability_matrix(&a_scaled, &(b / nb))?;
+    let sigma = singular_values("controllability matrix SVD", &kalman)?;
+    let sigma_max = sigma.first().copied().unwrap_or(0.0);
+    let tol = sigma_max * (kalman.nrows().max(kalman.ncols()) as f64) * f64::EPSILON;
+    Ok(sigma.iter().filter(|s| **s > tol).count())
+}
+
+/// `true` when `(A, B)` is controllable: [`controllability_rank`] equals `n`.
+///
+/// Errors: as [`controllability_rank`].
+pub fn is_controllable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<bool, LinalgError> {
+    Ok(controllability_rank(a, b)? == a.nrows())
+}
+
+/// `Ok(())` when `(A, B)` is stabilisable (PBH test): for every eigenvalue `λ` of `A` with
+/// `Re λ ≥ −√ε·max(1,‖A‖_F)` (the [`is_hurwitz`] margin), `rank [A − λI, B̃] = n`.
+///
+/// `B̃ = B · ‖A‖_F/‖B‖_F` (same rank, comparable scale). The complex rank is computed on the
+/// real embedding `[[Re M, −Im M], [Im M, Re M]]` (rank `2n` iff `M` has rank `n`); the
+/// smallest of its `2n` leading singular values must exceed `√ε · max(1, σ_max)`.
+///
+/// Errors: [`LinalgError::NotStabilisable`] with the offending mode; otherwise as
+/// [`eigenvalues`] and [`controllability_matrix`].
+pub fn is_stabilisable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), LinalgError> {
+    let n = check_square("a", a)?;
+    check_shape("b", b, n, usize::MAX)?;
+    let m = b.ncols();
+    let margin = super::spectrum::stability_margin(a);
+    let scale = a.norm().max(1.0);
+    let nb = b.norm();
+    let b_scaled = if nb > 0.0 { b * (scale / nb) } else { b.clone() };
+    for (re, im) in eigenvalues(a)? {
+        if re < -margin {
+            continue;
+        }
+        // M = [A − λI, B̃], embedded as [[Mr, −Mi], [Mi, Mr]] (2n × 2(n+m)).
+        let w = n + m;
+        let mut emb = DMatrix::zeros(2 * n, 2 * w);
+        for i in 0..n {
+            for j in 0..n {
+                let mr = a[(i, j)] - if i == j { re } else { 0.0 };
+                emb[(i, j)] = mr;
+                emb[(n + i, w + j)] = mr;
+            }
+            for j in 0..m {
+                emb[(i, n + j)] = b_scaled[(i, j)];
+                emb[(n + i, w + n + j)] = b_scaled[(i, j)];
+            }
+            // Mi = [−im·I, 0]
+            emb[(i, w + i)] = im; // −Mi block
+            emb[(n + i, i)] = -im; // Mi block
+        }
+        let sigma = singular_values("PBH test SVD", &emb)?;
+        let sigma_max = sigma.first().copied().unwrap_or(0.0);
+        let sigma_2n = sigma.get(2 * n - 1).copied().unwrap_or(0.0);
+        if sigma_2n <= f64::EPSILON.sqrt() * sigma_max.max(1.0) {
+            return Err(LinalgError::NotStabilisable { eigenvalue: (re, im) });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures::{planar_closed_loop, planar_double_integrator};
+
+    fn close(x: (f64, f64), y: (f64, f64), tol: f64) -> bool {
+        (x.0 - y.0).abs() <= tol && (x.1 - y.1).abs() <= tol
+    }
+
+    #[test]
+    fn known_spectra() {
+        // Upper triangular: eigenvalues are the diagonal.
+        let a = DMatrix::from_row_slice(3, 3, &[-1.0, 2.0, 3.0, 0.0, -5.0, 7.0, 0.0, 0.0, 0.5]);
+        let ev = eigenvalues(&a).unwrap();
+        let want = [(0.5, 0.0), (-1.0, 0.0), (-5.0, 0.0)];
+        for (e, w) in ev.iter().zip(want) {
+            assert!(close(*e, w, 1e-12), "{ev:?}");
+        }
+        // Damped rotation: −1 ± 2i.
+        let a = DMatrix::from_row_slice(2, 2, &[-1.0, -2.0, 2.0, -1.0]);
+        let ev = eigenvalues(&a).unwrap();
+        assert!(close(ev[0], (-1.0, 2.0), 1e-12), "{ev:?}");
+        assert!(close(ev[1], (-1.0, -2.0), 1e-12), "{ev:?}");
+        // Companion matrix of (s+1)(s+2)(s+3) = s³ + 6s² + 11s + 6.
+        let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -6.0, -11.0, -6.0]);
+        let ev = eigenvalues(&a).unwrap();
+        for (e, w) in ev.iter().zip([(-1.0, 0.0), (-2.0, 0.0), (-3.0, 0.0)]) {
+            assert!(close(*e, w, 1e-10), "{ev:?}");
+        }
+        assert!(is_hurwitz(&a).is_ok());
+    }
+
+    #[test]
+    fn structured_and_badly_scaled() {
+        // Cyclic permutations: eigenvalues are the n-th roots of unity (nalgebra's plain QR
+        // stalls on n = 4, 8, ...; the Householder retry handles them).
+        for n in [3usize, 4, 5, 8, 12, 20] {
+            let p = DMatrix::from_fn(n, n, |i, j| if (i + 1) % n == j { 1.0 } else { 0.0 });
+            let ev = eigenvalues(&p).unwrap();
+            assert_eq!(ev.len(), n);
+            for (re, im) in &ev {
+                assert!(((re * re + im * im).sqrt() - 1.0).abs() < 1e-10, "n = {n}: {ev:?}");
+            }
+            assert!((ev[0].0 - 1.0).abs() < 1e-10 && ev[0].1.abs() < 1e-10);
+        }
+        // D⁻¹ diag-similar to [[1,1,0],[1,2,1],[0,1,3]] (eigenvalues 2, 2 ± √3).
+        let a = DMatrix::from_row_slice(3, 3, &[1.0, 1e6, 0.0, 1e-6, 2.0, 1e8, 0.0, 1e-8, 3.0]);
+        let ev = eigenvalues(&a).unwrap();
+        let s3 = 3.0_f64.sqrt();
+        for (e, w) in ev.iter().zip([2.0 + s3, 2.0, 2.0 - s3]) {
+            assert!((e.0 - w).abs() < 1e-13 && e.1 == 0.0, "{ev:?}");
+        }
+    }
+
+    #[test]
+    fn repeated_eigenvalue_of_double_integrator_loop() {
+        // kp = kd = −4: s² + 4s + 4 = (s + 2)², a Jordan block.
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -4.0, -4.0]);
+        let ev = eigenvalues(&a).unwrap();
+        assert_eq!(ev.len(), 2);
+        for e in &ev {
+            assert!(close(*e, (-2.0, 0.0), 1e-6), "{ev:?}");
+        }
+        assert!(is_hurwitz(&a).is_ok());
+        // The planar 4×4 version has −2 with algebraic multiplicity 4.
+        let a4 = planar_closed_loop(-4.0, -4.0);
+        let ev = eigenvalues(&a4).unwrap();
+        assert_eq!(ev.len(), 4);
+        for e in &ev {
+            assert!(close(*e, (-2.0, 0.0), 1e-6), "{ev:?}");
+        }
+        assert!(is_hurwitz(&a4).is_ok());
+    }
+
+    #[test]
+    fn hurwitz_rejects_marginal_and_unstable() {
+        let di = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
+        assert_eq!(is_hurwitz(&di), Err(LinalgError::NotHurwitz { eigenvalue: (0.0, 0.0) }));
+        let osc = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
+        match is_hurwitz(&osc) {
+            Err(LinalgError::NotHurwitz { eigenvalue }) => {
+                assert!(close(eigenvalue, (0.0, 1.0), 1e-12))
+            }
+            other => panic!("{other:?}"),
+        }
+        let nan = DMatrix::from_element(2, 2, f64::NAN);
+        assert_eq!(is_hurwitz(&nan), Err(LinalgError::NonFinite { what: "a" }));
+        let rect = DMatrix::zeros(2, 3);
+        assert!(matches!(eigenvalues(&rect), Err(LinalgError::DimensionMismatch { .. })));
+    }
+
+    #[test]
+    fn controllability() {
+        let (a, b) = planar_double_integrator();
+        assert_eq!(controllability_rank(&a, &b).unwrap(), 4);
+        assert!(is_controllable(&a, &b).unwrap());
+        assert!(is_stabilisable(&a, &b).is_ok());
+        // Only the x axis actuated: rank 2, and the y axis (eigenvalue 0) is not stabilisable.
+        let b1 = b.columns(0, 1).into_owned();
+        assert_eq!(controllability_rank(&a, &b1).unwrap(), 2);
+        assert!(!is_controllable(&a, &b1).unwrap());
+        assert!(matches!(is_stabilisable(&a, &b1), Err(LinalgError::NotStabilisable { .. })));
+        // An uncontrollable but stable mode is stabilisable.
+        let a2 = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -3.0]);
+        let b2 = DMatrix::from_row_slice(2, 1, &[1.0, 0.0]);
+        assert_eq!(controllability_rank(&a2, &b2).unwrap(), 1);
+        assert!(is_stabilisable(&a2, &b2).is_ok());
+        // An uncontrollable unstable oscillation 1 ± i.
+        let a3 = DMatrix::from_row_slice(3, 3, &[1.0, -1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, -1.0]);
+        let b3 = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
+        match is_stabilisable(&a3, &b3) {
+            Err(LinalgError::NotStabilisable { eigenvalue }) => {
+                assert!((eigenvalue.0 - 1.0).abs() < 1e-12 && (eigenvalue.1.abs() - 1.0).abs() < 1e-12)
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(controllability_rank(&a, &DMatrix::zeros(4, 2)).unwrap(), 0);
+    }
+}

@@ -1,0 +1,400 @@
+//! The spanned abstract syntax tree: what the file says, before any name is resolved.
+//!
+//! Produced by [`crate::parse`], consumed by the checker (`ergc::check`) and by the formatter.
+//! Conjunctions, disjunctions, sums and products are n-ary, so a file with 200,000 conjuncts
+//! is a shallow tree; nesting depth is bounded by the parser.
+
+use serde::Serialize;
+
+use crate::span::Span;
+
+/// A name and where it is written.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Ident {
+    /// The name's text.
+    pub name: String,
+    /// Where it appears.
+    pub span: Span,
+}
+
+/// A parsed source file.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SourceFile {
+    /// Items in source order.
+    pub items: Vec<Item>,
+    /// Comments (`// …`), in source order, kept for the formatter.
+    pub comments: Vec<Comment>,
+}
+
+/// A line comment.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Comment {
+    /// The text after `//`, without the line break.
+    pub text: String,
+    /// The comment, `//` included.
+    pub span: Span,
+}
+
+/// A top-level item.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Item {
+    /// What the item is.
+    pub kind: ItemKind,
+    /// The whole item.
+    pub span: Span,
+}
+
+/// The kinds of top-level item.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ItemKind {
+    /// `plant KIND { … }`.
+    Plant {
+        /// The plant kind (`double_integrator`, …).
+        kind: Ident,
+        /// Its parameters.
+        body: Block,
+    },
+    /// `governor { … }`, `hocbf { … }`, `simulate { … }` or `tune { … }`.
+    Setting {
+        /// The block keyword.
+        keyword: Ident,
+        /// Its entries.
+        body: Block,
+    },
+    /// `region NAME = SHAPE` or `obstacle NAME = SHAPE`.
+    Region {
+        /// `true` for `obstacle`.
+        obstacle: bool,
+        /// The declared name.
+        name: Ident,
+        /// The shape constructor.
+        shape: Call,
+    },
+    /// `signal a, b, …`.
+    Signal {
+        /// The declared signals.
+        names: Vec<Ident>,
+    },
+    /// `param NAME = EXPR`.
+    Param {
+        /// The declared name.
+        name: Ident,
+        /// Its value.
+        value: Expr,
+    },
+    /// `let NAME = FORMULA`.
+    Let {
+        /// The declared name.
+        name: Ident,
+        /// The formula it stands for.
+        formula: Formula,
+    },
+    /// `spec FORMULA`.
+    Spec {
+        /// The specification.
+        formula: Formula,
+    },
+}
+
+/// `{ key = value, … }`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Block {
+    /// Entries in source order.
+    pub entries: Vec<Entry>,
+    /// The braces and everything between.
+    pub span: Span,
+}
+
+/// `key = value` (or `key { … }`, whose value is a [`Value::Block`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Entry {
+    /// The key.
+    pub key: Ident,
+    /// The value.
+    pub value: Value,
+    /// The whole entry.
+    pub span: Span,
+}
+
+/// A setting value.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Value {
+    /// A number expression, or a bare word such as `exact` (an [`Expr::Name`]).
+    Expr(Expr),
+    /// `(v, v, …)`, two or more elements.
+    Tuple(Vec<Value>, Span),
+    /// `[v, …]`.
+    List(Vec<Value>, Span),
+    /// `{ … }`.
+    Block(Block),
+    /// `name(args…)`.
+    Call(Call),
+}
+
+impl Value {
+    /// Where the value is written.
+    pub fn span(&self) -> Span {
+        match self {
+            Value::Expr(e) => e.span(),
+            Value::Tuple(_, s) | Value::List(_, s) => *s,
+            Value::Block(b) => b.span,
+            Value::Call(c) => c.span,
+        }
+    }
+}
+
+/// `name(arg, …)`: a shape constructor.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Call {
+    /// The constructor's name (`circle`, `ball`, `box`, `polygon`).
+    pub name: Ident,
+    /// Its arguments.
+    pub args: Vec<Value>,
+    /// The whole call.
+    pub span: Span,
+}
+
+/// Binary arithmetic operators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum ArithOp {
+    /// `+`
+    #[serde(rename = "+")]
+    Add,
+    /// `-`
+    #[serde(rename = "-")]
+    Sub,
+    /// `*`
+    #[serde(rename = "*")]
+    Mul,
+    /// `/`
+    #[serde(rename = "/")]
+    Div,
+}
+
+/// An arithmetic expression over numbers, params and signals.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Expr {
+    /// A finite literal.
+    Number(f64, Span),
+    /// A name: a param, a signal, or a bare word.
+    Name(Ident),
+    /// `-e`.
+    Neg(Box<Expr>, Span),
+    /// `e₀ op₁ e₁ op₂ e₂ …`, all operators of one precedence level (`+ -` or `* /`),
+    /// evaluated left to right.
+    Chain {
+        /// The first operand.
+        first: Box<Expr>,
+        /// The following operators and operands.
+        rest: Vec<(ArithOp, Expr)>,
+        /// The whole chain.
+        span: Span,
+    },
+    /// `( e )`, kept so spans and the formatter see the parentheses.
+    Paren(Box<Expr>, Span),
+}
+
+impl Expr {
+    /// Where the expression is written.
+    pub fn span(&self) -> Span {
+        match self {
+            Expr::Number(_, s) | Expr::Neg(_, s) | Expr::Paren(_, s) => *s,
+            Expr::Name(i) => i.span,
+            Expr::Chain { span, .. } => *span,
+        }
+    }
+}
+
+/// Comparison operators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Comparison {
+    /// `<`
+    #[serde(rename = "<")]
+    Lt,
+    /// `<=`
+    #[serde(rename = "<=")]
+    Le,
+    /// `>`
+    #[serde(rename = ">")]
+    Gt,
+    /// `>=`
+    #[serde(rename = ">=")]
+    Ge,
+}
+
+/// A time unit on an interval bound.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Unit {
+    /// Seconds (the default).
+    S,
+    /// Milliseconds.
+    Ms,
+}
+
+/// An interval bound or deadline: a number expression and an optional unit.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Bound {
+    /// The number.
+    pub value: Expr,
+    /// The unit, if written.
+    pub unit: Option<Unit>,
+    /// The whole bound.
+    pub span: Span,
+}
+
+/// A time window `[lo, hi]`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Interval {
+    /// Lower bound.
+    pub lo: Bound,
+    /// Upper bound.
+    pub hi: Bound,
+    /// The brackets and everything between.
+    pub span: Span,
+}
+
+/// A temporal operator's header: the operator token, its window and deadline.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Temporal {
+    /// The window; `None` for an unbounded operator.
+    pub interval: Option<Interval>,
+    /// The deadline t* (`@ t`), for `F` and `U` only.
+    pub deadline: Option<Bound>,
+    /// The operator token (`G`, `always`, …).
+    pub op_span: Span,
+}
+
+/// An STL formula as written.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Formula {
+    /// `true`.
+    True(Span),
+    /// `false`.
+    False(Span),
+    /// `in(R)` or, when `negated`, `out(R)`.
+    Region {
+        /// `true` for `out`.
+        negated: bool,
+        /// The region's name.
+        region: Ident,
+        /// The whole predicate.
+        span: Span,
+    },
+    /// `lhs op rhs`.
+    Compare {
+        /// Left side.
+        lhs: Expr,
+        /// The comparison.
+        op: Comparison,
+        /// Right side.
+        rhs: Expr,
+        /// The operator token.
+        op_span: Span,
+        /// The whole comparison.
+        span: Span,
+    },
+    /// A reference to a `let`.
+    Ref(Ident),
+    /// `!φ`.
+    Not {
+        /// φ.
+        body: Box<Formula>,
+        /// The `!` token.
+        op_span: Span,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `φ₁ & φ₂ & …` (flattened, ≥ 2 operands).
+    And {
+        /// The operands.
+        operands: Vec<Formula>,
+        /// The operator tokens, one fewer than the operands.
+        op_spans: Vec<Span>,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `φ₁ | φ₂ | …` (flattened, ≥ 2 operands).
+    Or {
+        /// The operands.
+        operands: Vec<Formula>,
+        /// The operator tokens.
+        op_spans: Vec<Span>,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `φ -> ψ`.
+    Implies {
+        /// φ.
+        lhs: Box<Formula>,
+        /// ψ.
+        rhs: Box<Formula>,
+        /// The `->` token.
+        op_span: Span,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `G[a,b] φ`.
+    Always {
+        /// Operator, window.
+        temporal: Temporal,
+        /// φ.
+        body: Box<Formula>,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `F[a,b] φ`.
+    Eventually {
+        /// Operator, window, deadline.
+        temporal: Temporal,
+        /// φ.
+        body: Box<Formula>,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `φ U[a,b] ψ`.
+    Until {
+        /// Operator, window, deadline.
+        temporal: Temporal,
+        /// φ.
+        lhs: Box<Formula>,
+        /// ψ.
+        rhs: Box<Formula>,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `( φ )`, kept so the formatter can keep the user's grouping.
+    Paren(Box<Formula>, Span),
+}
+
+impl Formula {
+    /// Where the formula is written.
+    pub fn span(&self) -> Span {
+        match self {
+            Formula::True(s) | Formula::False(s) | Formula::Paren(_, s) => *s,
+            Formula::Ref(i) => i.span,
+            Formula::Region { span, .. }
+            | Formula::Compare { span, .. }
+            | Formula::Not { span, .. }
+            | Formula::And { span, .. }
+            | Formula::Or { span, .. }
+            | Formula::Implies { span, .. }
+            | Formula::Always { span, .. }
+            | Formula::Eventually { span, .. }
+            | Formula::Until { span, .. } => *span,
+        }
+    }
+
+    /// The formula with any enclosing parentheses removed.
+    pub fn unparen(&self) -> &Formula {
+        let mut f = self;
+        while let Formula::Paren(inner, _) = f {
+            f = inner;
+        }
+        f
+    }
+}

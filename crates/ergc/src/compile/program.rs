@@ -1,0 +1,243 @@
+//! The compiled `Program`: everything the simulator needs, as plain data a reviewer can read.
+
+use serde::Serialize;
+
+use crate::check::typed::{Matrix, Solver};
+use crate::geometry::Shape;
+use crate::span::Span;
+
+/// The schema version of [`Program`] (bumped on any change of its serialised form).
+pub const PROGRAM_SCHEMA: u32 = 1;
+
+/// A compiled mission.
+#[derive(Clone, Debug, Serialize)]
+pub struct Program {
+    /// Schema version, [`PROGRAM_SCHEMA`].
+    pub schema: u32,
+    /// The mission's name.
+    pub name: String,
+    /// The prestabilised plant and its safety constants.
+    pub plant: PlantProgram,
+    /// One barrier per temporal conjunct (an until gives two).
+    pub tasks: Vec<TaskBarrier>,
+    /// The rule that orders the reach tasks, in words.
+    pub sequencing: String,
+    /// Smooth-min sharpness η of `b = −(1/η) ln Σ exp(−η b_i)`.
+    pub eta: f64,
+    /// The margin left below `h_i(g₀) − ln(n)/η` by every γ₀.
+    pub margin: f64,
+    /// Obstacle barriers of the governor.
+    pub obstacles: Vec<ObstacleBarrier>,
+    /// The governor QP.
+    pub governor: GovernorProgram,
+    /// Time step and number of steps.
+    pub simulate: SimulateProgram,
+    /// The HOCBF baseline, when the file has a `hocbf` block or asks for `controller = hocbf`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hocbf: Option<super::hocbf::HocbfProgram>,
+}
+
+/// The linear closed loop `ẋ = A x + B (K (x − x̄_g) + ū_g)`, `y = C x`.
+#[derive(Clone, Debug, Serialize)]
+pub struct PlantProgram {
+    /// `double_integrator`, `integrator_chain`, `linear` or `quadrotor` (its reference model).
+    pub kind: String,
+    /// State dimension n.
+    pub n: usize,
+    /// Input dimension m.
+    pub m: usize,
+    /// Output dimension p.
+    pub p: usize,
+    /// A (n × n).
+    pub a: Matrix,
+    /// B (n × m).
+    pub b: Matrix,
+    /// C (p × n).
+    pub c: Matrix,
+    /// K (m × n); for the double integrator `[kp·I kd·I]` (mission.md §4 Erratum 2).
+    pub k: Matrix,
+    /// How K was obtained: `given` or `lqr`.
+    pub k_source: String,
+    /// x̄_g = Mx g (n × p).
+    pub mx: Matrix,
+    /// ū_g = Mu g (m × p).
+    pub mu: Matrix,
+    /// Eigenvalues (re, im) of A + BK, all with re < 0.
+    pub closed_loop_eigenvalues: Vec<(f64, f64)>,
+    /// The Lyapunov weight Q_V (n × n, identity by default).
+    pub q_v: Matrix,
+    /// P with (A+BK)ᵀP + P(A+BK) = −Q_V.
+    pub p_matrix: Matrix,
+    /// max |(A+BK)ᵀP + P(A+BK) + Q_V|.
+    pub lyapunov_residual: f64,
+    /// κ = λ_max(C P⁻¹ Cᵀ), so that ‖Cx − g‖² ≤ κ V (mission.md §4 Erratum 1).
+    pub kappa: f64,
+    /// The agent input bound, if declared.
+    pub u_max: Option<f64>,
+    /// K_i P⁻¹ K_iᵀ per input row (for the input DSM terms), when `u_max` is declared.
+    pub input_kappa: Vec<f64>,
+    /// Initial state x₀.
+    pub x0: Vec<f64>,
+    /// Initial governor g₀ = C x₀.
+    pub g0: Vec<f64>,
+    /// Φ = e^{(A+BK) dt} (n × n).
+    pub phi: Matrix,
+    /// Γ (n × p): x_{k+1} = Φ x_k + Γ g_k, exact with g held over the step.
+    pub gamma: Matrix,
+    /// The plant item.
+    pub origin: Span,
+}
+
+/// One atom of a state formula's predicate function h.
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "atom", rename_all = "snake_case")]
+pub enum Atom {
+    /// h = cᵀ g + d.
+    Affine {
+        /// c (length p).
+        coefficients: Vec<f64>,
+        /// d.
+        constant: f64,
+        /// Whether the atom holds only for h > 0 (`>`, `<`) rather than h ≥ 0.
+        strict: bool,
+    },
+    /// h = −sd_R(g) (`in(R)`) or sd_R(g) (`out(R)`).
+    Region {
+        /// The region's name.
+        name: String,
+        /// Its shape.
+        shape: Shape,
+        /// `true` for `out(R)`.
+        negated: bool,
+        /// Whether the atom holds only for h > 0 (`out`) rather than h ≥ 0 (`in`, closed).
+        strict: bool,
+    },
+}
+
+/// A state formula's predicate function `h(g)`: the smooth minimum (η) of its atoms.
+#[derive(Clone, Debug, Serialize)]
+pub struct StateFunction {
+    /// The atoms; one atom means h is that atom.
+    pub atoms: Vec<Atom>,
+    /// Smooth-min sharpness.
+    pub eta: f64,
+    /// An upper bound of h over ℝᵖ (∞ when unbounded).
+    #[serde(serialize_with = "crate::compile::finite_or_null")]
+    pub h_max: f64,
+}
+
+/// The temporal role of a barrier.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskKind {
+    /// `G[a,b] ψ`: γ reaches γ∞ by a, the barrier is dropped after b.
+    Always,
+    /// `F[a,b] ψ`: γ reaches γ∞ by t*, dropped once the agent satisfies ψ in \[a, b\] or after b.
+    Eventually,
+}
+
+/// The piecewise-linear funnel γ(t): γ₀ until `rise_start`, linear to γ∞ at `t_star`, then γ∞.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Funnel {
+    /// γ₀.
+    pub gamma0: f64,
+    /// γ∞ > 0.
+    pub gamma_inf: f64,
+    /// When γ starts rising.
+    pub rise_start: f64,
+    /// t*: when γ reaches γ∞ (= `rise_start` for a constant funnel).
+    pub t_star: f64,
+}
+
+impl Funnel {
+    /// γ(t).
+    pub fn gamma(&self, t: f64) -> f64 {
+        if t <= self.rise_start || self.t_star <= self.rise_start {
+            if self.t_star <= self.rise_start {
+                self.gamma_inf
+            } else {
+                self.gamma0
+            }
+        } else if t >= self.t_star {
+            self.gamma_inf
+        } else {
+            self.gamma0 + (self.gamma_inf - self.gamma0) * (t - self.rise_start) / (self.t_star - self.rise_start)
+        }
+    }
+
+    /// dγ/dt (right derivative).
+    pub fn gamma_dot(&self, t: f64) -> f64 {
+        if self.t_star > self.rise_start && t >= self.rise_start && t < self.t_star {
+            (self.gamma_inf - self.gamma0) / (self.t_star - self.rise_start)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// One task barrier `b_i(g, t) = h_i(g) − γ_i(t)`.
+#[derive(Clone, Debug, Serialize)]
+pub struct TaskBarrier {
+    /// G or F.
+    pub kind: TaskKind,
+    /// The STL window [a, b].
+    pub window: (f64, f64),
+    /// The predicate function.
+    pub h: StateFunction,
+    /// h(g₀).
+    pub h0: f64,
+    /// γ(t).
+    pub funnel: Funnel,
+    /// The barrier is active on [0, active_until] (an F is dropped earlier once done).
+    pub active_until: f64,
+    /// The formula node of ψ (for the monitor: is ψ satisfied by the agent?).
+    pub body: usize,
+    /// The STL clause it came from.
+    pub origin: Span,
+}
+
+/// `b_obs(g) = sd(g) − inflation`.
+#[derive(Clone, Debug, Serialize)]
+pub struct ObstacleBarrier {
+    /// The obstacle's name.
+    pub name: String,
+    /// Its shape.
+    pub shape: Shape,
+    /// Inflation (the quadrotor's arm), 0 otherwise.
+    pub inflation: f64,
+    /// The declaration.
+    pub origin: Span,
+}
+
+/// The governor QP `min ½ u_gᵀ H u_g + (distance term) + ρ s²` and the update law
+/// `g_{k+1} = g_k + dt · k_g · Δ_k · u_g,k`.
+#[derive(Clone, Debug, Serialize)]
+pub struct GovernorProgram {
+    /// H (p × p), identity.
+    pub h: Matrix,
+    /// Class-K gain α.
+    pub alpha: f64,
+    /// |u_g,i| ≤ u_max.
+    pub u_max: f64,
+    /// Governor gain k_g.
+    pub gain: f64,
+    /// Distance-term weight (the paper's −Q), < λ_min(H).
+    pub clearance: f64,
+    /// The distance term fades to 0 at this distance from the nearest obstacle.
+    pub clearance_range: f64,
+    /// ρ.
+    pub slack_weight: f64,
+    /// The QP solver.
+    pub solver: Solver,
+}
+
+/// Time grid.
+#[derive(Clone, Debug, Serialize)]
+pub struct SimulateProgram {
+    /// Step length in seconds.
+    pub dt: f64,
+    /// Horizon in seconds.
+    pub horizon: f64,
+    /// Number of steps: round(horizon / dt).
+    pub steps: usize,
+}

@@ -1,0 +1,16 @@
+#![doc = include_str!("../../../docs/ARCHITECTURE.md")]
+#![deny(unsafe_code)]
+
+pub mod check;
+pub mod compile;
+pub mod diagnostics;
+pub mod geometry;
+pub mod monitor;
+pub mod pipeline;
+pub mod report;
+pub mod sim;
+pub mod tune;
+
+pub use ergc_linalg as linalg;
+pub use ergc_syntax as syntax;
+pub use ergc_syntax::{fmt, span};

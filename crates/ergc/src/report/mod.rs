@@ -1,0 +1,537 @@
+//! The `report` stage: a [`Trace`] → a [`Report`] (satisfaction, robustness, completion times,
+//! safety margins, run-time events), and the files of a run (`trace.csv`, `report.json`, plots).
+
+#![warn(missing_docs)]
+
+pub mod csv;
+pub mod vehicle;
+
+use serde::Serialize;
+
+use crate::check::typed::{Mission, Op};
+use crate::compile::Program;
+use crate::diagnostics::Code;
+use crate::monitor::{self, EvalOptions, TraceView, Workspace};
+use crate::sim::trace::{EventKind, Trace};
+use crate::span::Span;
+
+/// The schema version of `report.json` (`docs/schema/report.schema.json`).
+pub const REPORT_SCHEMA: u32 = 2;
+
+/// Writes a float as a JSON number when finite and as `"inf"`, `"-inf"` or `"nan"` otherwise, so
+/// no number silently becomes `null`.
+pub fn json_f64<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if v.is_finite() {
+        s.serialize_f64(*v)
+    } else if v.is_nan() {
+        s.serialize_str("nan")
+    } else if *v > 0.0 {
+        s.serialize_str("inf")
+    } else {
+        s.serialize_str("-inf")
+    }
+}
+
+fn json_opt_f64<S: serde::Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+    match v {
+        Some(x) => json_f64(x, s),
+        None => s.serialize_none(),
+    }
+}
+
+/// A whole run's report.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// [`REPORT_SCHEMA`].
+    pub schema: u32,
+    /// The mission's name.
+    pub mission: String,
+    /// `erg` or `hocbf`.
+    pub controller: String,
+    /// The one-line verdict.
+    pub verdict: Verdict,
+    /// The spec on the agent output y(t).
+    pub agent: SpecResult,
+    /// The spec on the governor g(t) (absent for controllers without a governor).
+    pub governor: Option<SpecResult>,
+    /// Completion times.
+    pub completion: Completion,
+    /// Dynamic safety margin (absent without a governor).
+    pub dsm: Option<Extremum>,
+    /// The agent's clearance to each obstacle.
+    pub clearance: Vec<ObstacleClearance>,
+    /// The agent's clearance between samples: the closed loop re-integrated exactly at
+    /// [`FINE_RESOLUTION`] sub-steps per step (g held), minimum over all obstacles.
+    pub continuous_clearance: Option<FineClearance>,
+    /// The governor's distance to the nearest obstacle.
+    pub governor_clearance: Option<Extremum>,
+    /// Task slack.
+    pub slack: SlackSummary,
+    /// Run-time events, each with its code.
+    pub events: Vec<ReportEvent>,
+    /// Samples, step and horizon.
+    pub samples: usize,
+    /// Step in seconds.
+    pub dt: f64,
+    /// Horizon in seconds.
+    pub horizon: f64,
+    /// Wall-clock figures (the only part that differs between identical runs).
+    pub timing: Timing,
+}
+
+/// The verdict.
+#[derive(Clone, Debug, Serialize)]
+pub struct Verdict {
+    /// No collision, Δ ≥ 0, no QP failure, no non-finite number, at every sample.
+    pub safe: bool,
+    /// The agent output satisfies the spec (Boolean semantics on the samples).
+    pub satisfied: bool,
+    /// The task constraint needed slack at some sample.
+    pub task_relaxed: bool,
+    /// "safe, satisfied", "UNSAFE, …", "safe, VIOLATES the spec", with "(task relaxed)".
+    pub summary: String,
+}
+
+/// The spec's robustness and satisfaction on one trajectory.
+#[derive(Clone, Debug, Serialize)]
+pub struct SpecResult {
+    /// Boolean satisfaction.
+    pub satisfied: bool,
+    /// Space robustness at t = 0.
+    #[serde(serialize_with = "json_f64")]
+    pub robustness: f64,
+    /// Per top-level conjunct.
+    pub conjuncts: Vec<ConjunctResult>,
+}
+
+/// One conjunct's result.
+#[derive(Clone, Debug, Serialize)]
+pub struct ConjunctResult {
+    /// The clause as written.
+    pub clause: String,
+    /// Robustness at t = 0.
+    #[serde(serialize_with = "json_f64")]
+    pub robustness: f64,
+    /// Satisfaction.
+    pub satisfied: bool,
+    /// For `F`/`U`: the first time in the window at which it holds.
+    #[serde(serialize_with = "json_opt_f64")]
+    pub first_time: Option<f64>,
+    /// Where it is written.
+    pub span: Span,
+}
+
+/// Completion times (the paper's t_g and t_a): the time every reach task has been visited.
+#[derive(Clone, Debug, Serialize)]
+pub struct Completion {
+    /// On the governor g(t) (None when some reach task is never met by g).
+    #[serde(serialize_with = "json_opt_f64")]
+    pub t_g: Option<f64>,
+    /// On the agent y(t).
+    #[serde(serialize_with = "json_opt_f64")]
+    pub t_a: Option<f64>,
+    /// A remark, e.g. when the agent completes a reach task before the governor.
+    pub note: Option<String>,
+}
+
+/// A minimum and when it happens.
+#[derive(Clone, Debug, Serialize)]
+pub struct Extremum {
+    /// The value.
+    #[serde(serialize_with = "json_f64")]
+    pub min: f64,
+    /// Its time.
+    pub at: f64,
+    /// Samples at which the value is negative.
+    pub negative_samples: usize,
+}
+
+/// The agent's clearance to one obstacle.
+#[derive(Clone, Debug, Serialize)]
+pub struct ObstacleClearance {
+    /// The obstacle.
+    pub obstacle: String,
+    /// Minimum clearance and when.
+    #[serde(flatten)]
+    pub extremum: Extremum,
+}
+
+/// Sub-steps per control step at which the agent's clearance is re-checked between samples.
+pub const FINE_RESOLUTION: usize = 10;
+
+/// `v` to `digits` decimals, or `< 0.00…1` when it is positive but rounds to zero (a tiny
+/// slack is still a slack, and its digits are solver noise).
+fn at_least(v: f64, digits: i32) -> String {
+    let unit = 10f64.powi(-digits);
+    if v > 0.0 && v < unit / 2.0 {
+        format!("< {unit:.prec$}", prec = digits as usize)
+    } else {
+        format!("= {v:.prec$}", prec = digits as usize)
+    }
+}
+
+/// The minimum clearance found between samples.
+#[derive(Clone, Debug, Serialize)]
+pub struct FineClearance {
+    /// Minimum over every sub-sample and obstacle.
+    #[serde(serialize_with = "json_f64")]
+    pub min: f64,
+    /// When.
+    pub at: f64,
+    /// The obstacle.
+    pub obstacle: String,
+    /// Sub-steps per control step.
+    pub resolution: usize,
+}
+
+/// Re-integrates the recorded run at `FINE_RESOLUTION` sub-steps per step, exactly, and returns
+/// the smallest clearance: for a governor run (trace has `g`) the zero-order hold of the same
+/// closed loop with the recorded g; for a run without a governor (the HOCBF baseline) the
+/// zero-order hold of the open-loop plant `ẋ = A x + B u` with the recorded u.
+fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
+    let pl = &program.plant;
+    if program.obstacles.is_empty() || trace.len() < 2 || trace.x.len() != pl.n {
+        return None;
+    }
+    let (a, b, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.k.to_dmatrix());
+    let h = program.simulate.dt / FINE_RESOLUTION as f64;
+    let governed = trace.g.len() == pl.p;
+    let (phi, gamma) = if governed {
+        let e = &b * (pl.mu.to_dmatrix() - &k * pl.mx.to_dmatrix());
+        crate::linalg::zoh(&(&a + &b * &k), &e, h).ok()?
+    } else if trace.u.len() == pl.m {
+        crate::linalg::zoh(&a, &b, h).ok()?
+    } else {
+        return None;
+    };
+    let c = pl.c.to_dmatrix();
+    let mut best = FineClearance { min: f64::INFINITY, at: 0.0, obstacle: String::new(), resolution: FINE_RESOLUTION };
+    let mut y = vec![0.0; pl.p];
+    for step in 0..trace.len() - 1 {
+        let mut x = nalgebra::DVector::from_iterator(pl.n, (0..pl.n).map(|i| trace.x[i][step]));
+        let g = if governed {
+            nalgebra::DVector::from_iterator(pl.p, (0..pl.p).map(|i| trace.g[i][step]))
+        } else {
+            nalgebra::DVector::from_iterator(pl.m, (0..pl.m).map(|i| trace.u[i][step]))
+        };
+        for sub in 1..=FINE_RESOLUTION {
+            x = &phi * &x + &gamma * &g;
+            let yv = &c * &x;
+            y.copy_from_slice(yv.as_slice());
+            for o in &program.obstacles {
+                let d = o.shape.signed_distance(&y) - o.inflation;
+                if d < best.min {
+                    best.min = d;
+                    best.at = trace.t[step] + sub as f64 * h;
+                    best.obstacle.clone_from(&o.name);
+                }
+            }
+        }
+    }
+    Some(best)
+}
+
+/// Slack used by the task constraint.
+#[derive(Clone, Debug, Serialize)]
+pub struct SlackSummary {
+    /// Largest slack.
+    pub max: f64,
+    /// When.
+    pub at: f64,
+    /// Samples with slack > 1e-9.
+    pub samples: usize,
+}
+
+/// A run-time event with its code.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReportEvent {
+    /// E05xx.
+    pub code: Code,
+    /// What happened.
+    pub message: String,
+    /// The aggregated event.
+    #[serde(flatten)]
+    pub event: crate::sim::trace::Event,
+}
+
+/// Wall-clock figures, in milliseconds.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Timing {
+    /// Compilation.
+    pub compile_ms: f64,
+    /// Simulation.
+    pub simulate_ms: f64,
+    /// Monitoring and the report.
+    pub report_ms: f64,
+    /// Control steps per second of the simulation.
+    pub steps_per_second: f64,
+}
+
+/// The code of a run-time event.
+pub fn event_code(kind: EventKind) -> Code {
+    match kind {
+        EventKind::DsmNegative => Code::E0501,
+        EventKind::SlackUsed => Code::E0502,
+        EventKind::QpFailed => Code::E0503,
+        EventKind::NonFinite => Code::E0504,
+        EventKind::Collision => Code::E0505,
+        EventKind::GovernorInObstacle => Code::E0506,
+        EventKind::InputBoundExceeded => Code::E0507,
+        EventKind::StepTooLarge => Code::W0501,
+    }
+}
+
+fn event_message(e: &crate::sim::trace::Event) -> String {
+    match e.kind {
+        EventKind::DsmNegative => {
+            format!("dynamic safety margin negative at {} samples (min {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
+        }
+        EventKind::SlackUsed => format!(
+            "task relaxed: slack used at {} samples from t = {:.2} s (max slack {} at t = {:.2} s)",
+            e.count,
+            e.first_time,
+            at_least(e.worst, 4),
+            e.worst_time
+        ),
+        EventKind::QpFailed => {
+            format!("governor QP not solved at {} samples from t = {:.2} s ({}); g held", e.count, e.first_time, e.detail)
+        }
+        EventKind::NonFinite => format!("non-finite number in the {} at t = {:.2} s; run stopped", e.detail, e.first_time),
+        EventKind::Collision => {
+            format!("collision with `{}`: clearance {:.4} at t = {:.2} s ({} samples)", e.detail, e.worst, e.worst_time, e.count)
+        }
+        EventKind::GovernorInObstacle => format!("governor inside `{}` ({:.4} at t = {:.2} s)", e.detail, e.worst, e.worst_time),
+        EventKind::InputBoundExceeded => {
+            format!("agent input above its bound at {} samples (max |u| {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
+        }
+        EventKind::StepTooLarge => format!(
+            "step too large for the discrete-time DSM guarantee at {} samples (dt·k_g·|u_g|·max_j (L_j + c_j)(r_j + a_j) up to {:.3} > 1 at t = {:.2} s)",
+            e.count, e.worst, e.worst_time
+        ),
+    }
+}
+
+fn minimum(values: &[f64], times: &[f64]) -> Extremum {
+    let mut min = f64::INFINITY;
+    let mut at = times.first().copied().unwrap_or(0.0);
+    let mut negative_samples = 0;
+    for (v, t) in values.iter().zip(times) {
+        if *v < min {
+            min = *v;
+            at = *t;
+        }
+        if *v < 0.0 {
+            negative_samples += 1;
+        }
+    }
+    Extremum { min, at, negative_samples }
+}
+
+/// Evaluates the spec on `columns` (one per output component, position = all of them).
+pub fn spec_result(mission: &Mission, source: &str, times: &[f64], columns: &[Vec<f64>]) -> Result<SpecResult, monitor::EvalError> {
+    let cols: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+    let position: Vec<usize> = (0..cols.len()).collect();
+    let view = TraceView { times, columns: &cols, position: Some(&position) };
+    let ev =
+        monitor::evaluate_view(&mission.formulas, &mission.regions, view, mission.spec, &EvalOptions::default(), &mut Workspace::new())?;
+    let conjuncts = ev
+        .conjuncts
+        .iter()
+        .map(|c| ConjunctResult {
+            clause: source.get(c.span.range()).unwrap_or("").to_string(),
+            robustness: c.robustness,
+            satisfied: c.satisfied,
+            first_time: c.witness_time,
+            span: c.span,
+        })
+        .collect();
+    Ok(SpecResult { satisfied: ev.satisfied, robustness: ev.robustness, conjuncts })
+}
+
+/// The reach-task completion time: the latest first-satisfaction time of the `F`/`U`
+/// conjuncts (None when one is never met, or there is none).
+fn completion_time(mission: &Mission, r: &SpecResult) -> Option<f64> {
+    let mut latest: Option<f64> = None;
+    let mut any = false;
+    for c in &r.conjuncts {
+        let node = mission.formulas.nodes.iter().position(|n| n.span == c.span);
+        let is_reach = node.is_some_and(|id| matches!(mission.formulas.node(id).op, Op::Eventually { .. } | Op::Until { .. }));
+        if is_reach {
+            any = true;
+            latest = Some(latest.unwrap_or(f64::NEG_INFINITY).max(c.first_time?));
+        }
+    }
+    if any {
+        latest
+    } else {
+        None
+    }
+}
+
+/// Builds the report of an ERG run.
+pub fn report(
+    mission: &Mission,
+    source: &str,
+    program: &Program,
+    trace: &Trace,
+    controller: &str,
+    timing: Timing,
+) -> Result<Report, monitor::EvalError> {
+    report_with_fine_clearance(mission, source, program, trace, controller, timing, fine_clearance(program, trace))
+}
+
+/// [`report`] with the clearance between samples given by the caller: a quadrotor run checks its
+/// rigid body at every vehicle sub-step itself (the recorded `x` is its reference model's, which
+/// `fine_clearance` would re-integrate instead). A negative `continuous_clearance` makes the run
+/// unsafe, as in [`report`].
+pub fn report_with_fine_clearance(
+    mission: &Mission,
+    source: &str,
+    program: &Program,
+    trace: &Trace,
+    controller: &str,
+    timing: Timing,
+    continuous_clearance: Option<FineClearance>,
+) -> Result<Report, monitor::EvalError> {
+    let agent = spec_result(mission, source, &trace.t, &trace.y)?;
+    let has_governor = !trace.g.is_empty() && trace.g[0].len() == trace.t.len();
+    let governor = if has_governor { Some(spec_result(mission, source, &trace.t, &trace.g)?) } else { None };
+    let t_a = completion_time(mission, &agent);
+    let t_g = governor.as_ref().and_then(|g| completion_time(mission, g));
+    let note = match (t_g, t_a, has_governor) {
+        (None, Some(_), true) => {
+            Some("the agent completed the reach tasks; the governor never entered every goal (the agent is within Δ of it)".to_string())
+        }
+        (Some(g), Some(a), _) if a < g => Some(format!("the agent completed the reach tasks {:.2} s before the governor", g - a)),
+        _ => None,
+    };
+    let clearance: Vec<ObstacleClearance> = program
+        .obstacles
+        .iter()
+        .zip(&trace.clearance)
+        .map(|(o, c)| ObstacleClearance { obstacle: o.name.clone(), extremum: minimum(c, &trace.t) })
+        .collect();
+    // With no obstacle and no input bound nothing limits the governor: Δ is unbounded and the
+    // simulator's placeholder is not a margin worth reporting.
+    let dsm_bounded = !program.obstacles.is_empty() || program.plant.u_max.is_some();
+    let dsm = (has_governor && dsm_bounded).then(|| minimum(&trace.dsm, &trace.t));
+    let governor_clearance = (has_governor && !program.obstacles.is_empty()).then(|| minimum(&trace.governor_clearance, &trace.t));
+    let mut slack = SlackSummary { max: 0.0, at: 0.0, samples: 0 };
+    for (s, t) in trace.slack.iter().zip(&trace.t) {
+        if *s > slack.max {
+            slack.max = *s;
+            slack.at = *t;
+        }
+        if *s > 1e-9 {
+            slack.samples += 1;
+        }
+    }
+    let mut events: Vec<ReportEvent> =
+        trace.events.iter().map(|e| ReportEvent { code: event_code(e.kind), message: event_message(e), event: e.clone() }).collect();
+    events.sort_by_key(|e| e.code);
+    let unsafe_kinds =
+        [EventKind::DsmNegative, EventKind::QpFailed, EventKind::NonFinite, EventKind::Collision, EventKind::GovernorInObstacle];
+    let between_samples_ok = continuous_clearance.as_ref().is_none_or(|c| c.min >= 0.0);
+    let safe = !trace.stopped_early && between_samples_ok && !trace.events.iter().any(|e| unsafe_kinds.contains(&e.kind));
+    let satisfied = agent.satisfied && !trace.stopped_early;
+    let task_relaxed = trace.find(EventKind::SlackUsed).is_some();
+    let summary = format!(
+        "{}, {}{}",
+        if safe { "safe" } else { "UNSAFE" },
+        if satisfied { "satisfied" } else { "VIOLATES the spec" },
+        if task_relaxed { " (task relaxed)" } else { "" }
+    );
+    Ok(Report {
+        schema: REPORT_SCHEMA,
+        mission: mission.name.clone(),
+        controller: controller.into(),
+        verdict: Verdict { safe, satisfied, task_relaxed, summary },
+        agent,
+        governor,
+        completion: Completion { t_g, t_a, note },
+        dsm,
+        clearance,
+        continuous_clearance,
+        governor_clearance,
+        slack,
+        events,
+        samples: trace.len(),
+        dt: program.simulate.dt,
+        horizon: program.simulate.horizon,
+        timing,
+    })
+}
+
+/// Rounds to `digits` significant decimals after the point (for stable summaries).
+pub fn round(v: f64, digits: i32) -> f64 {
+    let k = 10f64.powi(digits);
+    let r = (v * k).round() / k;
+    if r == 0.0 {
+        0.0
+    } else {
+        r
+    }
+}
+
+impl Report {
+    /// A human summary (the text output of `ergc simulate`), numbers rounded.
+    pub fn text(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let f = |v: f64| {
+            if v.is_finite() {
+                format!("{:.3}", round(v, 3))
+            } else if v > 0.0 {
+                "inf".into()
+            } else {
+                "-inf".into()
+            }
+        };
+        let o = |v: Option<f64>| v.map_or("never".to_string(), |x| format!("{:.2} s", round(x, 2)));
+        let _ = writeln!(s, "mission `{}` ({}): {}", self.mission, self.controller, self.verdict.summary);
+        let _ = writeln!(
+            s,
+            "  agent:    {} (robustness {})",
+            if self.agent.satisfied { "satisfied" } else { "violated" },
+            f(self.agent.robustness)
+        );
+        if let Some(g) = &self.governor {
+            let _ = writeln!(s, "  governor: {} (robustness {})", if g.satisfied { "satisfied" } else { "violated" }, f(g.robustness));
+        }
+        for c in &self.agent.conjuncts {
+            let when = c.first_time.map(|t| format!(", first at {:.2} s", round(t, 2))).unwrap_or_default();
+            let _ = writeln!(s, "    {:<32} {:>8}  {}{}", c.clause, f(c.robustness), if c.satisfied { "ok" } else { "VIOLATED" }, when);
+        }
+        let _ = writeln!(s, "  completion: t_g = {}, t_a = {}", o(self.completion.t_g), o(self.completion.t_a));
+        if let Some(n) = &self.completion.note {
+            let _ = writeln!(s, "    note: {n}");
+        }
+        match (&self.dsm, &self.governor) {
+            (Some(d), _) => {
+                let _ = writeln!(s, "  min Δ = {} at {:.2} s", f(d.min), round(d.at, 2));
+            }
+            (None, Some(_)) => {
+                let _ = writeln!(s, "  Δ unbounded: no obstacle or input bound limits the governor");
+            }
+            (None, None) => {}
+        }
+        if let Some(c) = self.clearance.iter().min_by(|a, b| a.extremum.min.total_cmp(&b.extremum.min)) {
+            let _ = writeln!(s, "  min clearance = {} to `{}` at {:.2} s", f(c.extremum.min), c.obstacle, round(c.extremum.at, 2));
+        }
+        if let Some(c) = &self.continuous_clearance {
+            let _ = writeln!(
+                s,
+                "  min clearance between samples ({}× finer) = {} to `{}` at {:.3} s",
+                c.resolution,
+                f(c.min),
+                c.obstacle,
+                round(c.at, 3)
+            );
+        }
+        let _ = writeln!(s, "  max slack {} ({} samples)", at_least(self.slack.max, 3), self.slack.samples);
+        for e in &self.events {
+            let _ = writeln!(s, "  {}[{}]: {}", if matches!(e.code, Code::E0502) { "warning" } else { "error" }, e.code, e.message);
+        }
+        s
+    }
+}

@@ -1,0 +1,359 @@
+//! Iterative tuning of the feedback gains by gradient descent on the tracking loss (the paper's
+//! "Iterative Tuning" with DiffTune; mission.md §7).
+//!
+//! `L(θ) = Σ_{t_k ≤ t_a} ‖C x_k − g_k‖² dt`, with t_a (the agent's completion time) fixed per
+//! iteration from that iteration's run (the whole horizon when the agent never completes). The
+//! gradient is exact for the discrete closed loop ([`sensitivity`], [`plant`]); a step is
+//!
+//! ```text
+//! θ ← θ − s · max(‖θ‖, 1) · ∇L / ‖∇L‖
+//! ```
+//!
+//! — a normalised step of relative length `s` (the loss is in m²·s and the gains in s⁻², so a raw
+//! gradient step has no natural scale). A step that makes `A + BK` non-Hurwitz (or the mission
+//! not compile) is halved until it does not, up to [`MAX_HALVINGS`] times. The step is never
+//! rejected for increasing the loss: what the table shows is plain normalised gradient descent.
+//!
+//! The library does no IO: [`tune`] returns the iterations and the first and last traces;
+//! `ergc tune` prints and writes them.
+
+pub mod hessian;
+pub mod plant;
+pub mod sensitivity;
+
+use crate::check::typed::Mission;
+use crate::compile::{compile, Program};
+use crate::report::{self, Timing};
+use crate::sim::trace::Trace;
+
+pub use plant::{Parameters, TuneError};
+pub use sensitivity::{simulate_with_sensitivities, trace_loss, SensitivityRun};
+
+/// The most times one step is halved to keep the closed loop stable.
+pub const MAX_HALVINGS: usize = 30;
+
+/// Settings of a tuning run.
+#[derive(Clone, Debug)]
+pub struct TuneOptions {
+    /// Gradient steps.
+    pub iterations: usize,
+    /// Relative step length s.
+    pub step: f64,
+}
+
+/// One row of the tuning table (iteration 0 is the initial gains).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Iteration {
+    /// Iteration number.
+    pub iteration: usize,
+    /// θ at this iteration.
+    pub theta: Vec<f64>,
+    /// L(θ).
+    pub loss: f64,
+    /// ∇L(θ).
+    pub gradient: Vec<f64>,
+    /// Mean Δ over the samples with t_k ≤ t_a.
+    pub dsm_mean: f64,
+    /// Minimum Δ over the run.
+    pub dsm_min: f64,
+    /// The governor's completion time.
+    pub t_g: Option<f64>,
+    /// The agent's completion time.
+    pub t_a: Option<f64>,
+    /// The agent's spec satisfied (and the run not stopped).
+    pub satisfied: bool,
+    /// The run is safe (no Δ < 0, collision, QP failure, NaN).
+    pub safe: bool,
+    /// How many times the step into this iteration was halved for stability.
+    pub halvings: usize,
+}
+
+impl Iteration {
+    /// |t_g − t_a| when both exist.
+    pub fn gap(&self) -> Option<f64> {
+        Some((self.t_g? - self.t_a?).abs())
+    }
+}
+
+/// The result of [`tune`].
+#[derive(Clone, Debug)]
+pub struct TuneResult {
+    /// Parameter names.
+    pub names: Vec<String>,
+    /// Every iteration, 0 first.
+    pub iterations: Vec<Iteration>,
+    /// The first run's trace and its goal visits (agent's first-satisfaction times).
+    pub first: (Trace, Vec<f64>),
+    /// The last run's trace and its goal visits.
+    pub last: (Trace, Vec<f64>),
+    /// Why the loop stopped before its last iteration, if it did (W0420).
+    pub stopped: Option<Stop>,
+}
+
+/// Why [`tune`] stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stop {
+    /// ∇L was zero or not finite at this iteration.
+    NoDescentDirection {
+        /// The iteration whose gradient it was.
+        iteration: usize,
+    },
+    /// No step out of this iteration was stable (or compiled) after [`MAX_HALVINGS`] halvings.
+    NoStableStep {
+        /// The iteration stepped from.
+        iteration: usize,
+    },
+}
+
+impl Stop {
+    /// The warning for this stop.
+    pub fn diagnostic(&self) -> crate::diagnostics::Diagnostic {
+        use crate::diagnostics::{Code, Diagnostic};
+        match self {
+            Stop::NoDescentDirection { iteration } => {
+                Diagnostic::warning(Code::W0420, format!("tuning stopped after iteration {iteration}: the gradient is zero or not finite"))
+            }
+            Stop::NoStableStep { iteration } => Diagnostic::warning(
+                Code::W0420,
+                format!("tuning stopped after iteration {iteration}: no step kept A + BK Hurwitz after {MAX_HALVINGS} halvings"),
+            ),
+        }
+    }
+}
+
+/// Compiles `mission` with parameters `values`.
+pub fn program_at(params: &Parameters, mission: &Mission, values: &[f64]) -> Result<Program, TuneError> {
+    let m = params.apply(mission, values);
+    compile(&m).map(|(p, _)| p).map_err(|errors| {
+        let reason = errors.iter().map(|e| crate::diagnostics::Diagnostic::from(e).message).collect::<Vec<_>>().join("; ");
+        TuneError::Compile { theta: values.to_vec(), reason }
+    })
+}
+
+/// One evaluation: the run with sensitivities, the report's completion times, and the loss and
+/// gradient cut at t_a.
+pub struct Evaluation {
+    /// The compiled program.
+    pub program: Program,
+    /// The run.
+    pub run: SensitivityRun,
+    /// The report of the run.
+    pub report: report::Report,
+}
+
+impl Evaluation {
+    /// The agent completion time used to cut the loss.
+    pub fn t_a(&self) -> Option<f64> {
+        self.report.completion.t_a
+    }
+}
+
+/// Runs `mission` at `values` with sensitivities, and monitors it.
+pub fn evaluate(params: &Parameters, mission: &Mission, values: &[f64]) -> Result<Evaluation, TuneError> {
+    evaluate_program(params, mission, program_at(params, mission, values)?)
+}
+
+/// As [`evaluate`], for a program already compiled at the parameters.
+pub fn evaluate_program(params: &Parameters, mission: &Mission, program: Program) -> Result<Evaluation, TuneError> {
+    let derivs = plant::plant_derivatives(&program, &params.directions)?;
+    let run = simulate_with_sensitivities(&program, &derivs);
+    let report = report::report(mission, "", &program, &run.trace, "erg", Timing::default())
+        .map_err(|e| TuneError::Monitor { reason: format!("{e:?}") })?;
+    Ok(Evaluation { program, run, report })
+}
+
+fn iteration_row(iteration: usize, values: &[f64], ev: &Evaluation, halvings: usize) -> Iteration {
+    let t_a = ev.t_a();
+    let k = ev.run.last_index(t_a);
+    let dsm = &ev.run.trace.dsm;
+    let upto = &dsm[..(k + 1).min(dsm.len())];
+    let dsm_mean = if upto.is_empty() { f64::NAN } else { upto.iter().sum::<f64>() / upto.len() as f64 };
+    Iteration {
+        iteration,
+        theta: values.to_vec(),
+        loss: ev.run.loss(t_a),
+        gradient: ev.run.gradient(t_a),
+        dsm_mean,
+        dsm_min: dsm.iter().copied().fold(f64::INFINITY, f64::min),
+        t_g: ev.report.completion.t_g,
+        t_a,
+        satisfied: ev.report.verdict.satisfied,
+        safe: ev.report.verdict.safe,
+        halvings,
+    }
+}
+
+fn visits(ev: &Evaluation) -> Vec<f64> {
+    ev.report.agent.conjuncts.iter().filter_map(|c| c.first_time).collect()
+}
+
+/// Gradient descent on L(θ) from the mission's gains. `progress(i, row)` is called after each
+/// iteration (for a progress bar).
+pub fn tune(mission: &Mission, options: &TuneOptions, mut progress: impl FnMut(&Iteration)) -> Result<TuneResult, TuneError> {
+    let params = Parameters::of(mission)?;
+    let mut values = params.values.clone();
+    let mut ev = evaluate(&params, mission, &values)?;
+    let mut rows = vec![iteration_row(0, &values, &ev, 0)];
+    progress(&rows[0]);
+    let first = (ev.run.trace.clone(), visits(&ev));
+    let mut stopped = None;
+    for it in 1..=options.iterations {
+        let grad = rows[it - 1].gradient.clone();
+        let norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+        if !(norm > 0.0 && norm.is_finite()) {
+            stopped = Some(Stop::NoDescentDirection { iteration: it - 1 });
+            break;
+        }
+        let theta_norm = values.iter().map(|v| v * v).sum::<f64>().sqrt().max(1.0);
+        let mut scale = options.step * theta_norm / norm;
+        let mut halvings = 0;
+        let next = loop {
+            let trial: Vec<f64> = values.iter().zip(&grad).map(|(v, g)| v - scale * g).collect();
+            if let Ok(p) = program_at(&params, mission, &trial) {
+                if plant::is_stable(&p) {
+                    break Some((trial, p));
+                }
+            }
+            if halvings >= MAX_HALVINGS {
+                break None;
+            }
+            halvings += 1;
+            scale *= 0.5;
+        };
+        let Some((next, program)) = next else {
+            stopped = Some(Stop::NoStableStep { iteration: it - 1 });
+            break;
+        };
+        values = next;
+        ev = evaluate_program(&params, mission, program)?;
+        let row = iteration_row(it, &values, &ev, halvings);
+        progress(&row);
+        rows.push(row);
+    }
+    let last = (ev.run.trace.clone(), visits(&ev));
+    Ok(TuneResult { names: params.names, iterations: rows, first, last, stopped })
+}
+
+/// The result of a gradient check.
+#[derive(Clone, Debug)]
+pub struct GradientCheck {
+    /// Parameter names.
+    pub names: Vec<String>,
+    /// θ.
+    pub theta: Vec<f64>,
+    /// The sensitivity gradient.
+    pub sensitivity: Vec<f64>,
+    /// Central differences of the product's simulator (`ergc::sim::erg::simulate`).
+    pub finite_difference: Vec<f64>,
+    /// ‖sensitivity − fd‖ / ‖fd‖.
+    pub relative_error: f64,
+    /// The t_a the loss was cut at (`None`: the whole horizon).
+    pub t_a: Option<f64>,
+    /// The loss.
+    pub loss: f64,
+}
+
+/// Compares the sensitivity gradient with central differences `(L(θ + h e_i) − L(θ − h e_i))/2h`,
+/// `h = rel_step · max(|θ_i|, 1)`, of the loss of the product's simulator (recompiled at each
+/// perturbed θ), with t_a fixed from the run at θ. `horizon` truncates the mission first.
+pub fn check_gradient(mission: &Mission, horizon: Option<f64>, rel_step: f64) -> Result<GradientCheck, TuneError> {
+    let mut mission = mission.clone();
+    if let Some(h) = horizon {
+        mission.simulate.horizon = Some(h);
+    }
+    let params = Parameters::of(&mission)?;
+    let theta = params.values.clone();
+    let ev = evaluate(&params, &mission, &theta)?;
+    let t_a = if horizon.is_some() { None } else { ev.t_a() };
+    let sensitivity = ev.run.gradient(t_a);
+    let loss = ev.run.loss(t_a);
+    let mut finite_difference = Vec::with_capacity(theta.len());
+    for i in 0..theta.len() {
+        let h = rel_step * theta[i].abs().max(1.0);
+        let mut plus = theta.clone();
+        let mut minus = theta.clone();
+        plus[i] += h;
+        minus[i] -= h;
+        let pp = program_at(&params, &mission, &plus)?;
+        let pm = program_at(&params, &mission, &minus)?;
+        let lp = trace_loss(&pp, &crate::sim::erg::simulate(&pp), t_a);
+        let lm = trace_loss(&pm, &crate::sim::erg::simulate(&pm), t_a);
+        finite_difference.push((lp - lm) / (2.0 * h));
+    }
+    let diff = sensitivity.iter().zip(&finite_difference).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    let norm = finite_difference.iter().map(|b| b * b).sum::<f64>().sqrt();
+    let relative_error = if norm > 0.0 { diff / norm } else { diff };
+    Ok(GradientCheck { names: params.names, theta, sensitivity, finite_difference, relative_error, t_a, loss })
+}
+
+/// `tune.csv`: one row per iteration.
+pub fn csv(result: &TuneResult) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = write!(s, "iteration");
+    for n in &result.names {
+        let _ = write!(s, ",{n}");
+    }
+    let _ = writeln!(s, ",loss,dsm_mean,t_g,t_a,gap,dsm_min,satisfied,safe,halvings");
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
+    let num = |v: f64| {
+        if v.is_finite() {
+            format!("{v}")
+        } else {
+            String::new()
+        }
+    };
+    for r in &result.iterations {
+        let _ = write!(s, "{}", r.iteration);
+        for v in &r.theta {
+            let _ = write!(s, ",{}", num(*v));
+        }
+        let _ = writeln!(
+            s,
+            ",{},{},{},{},{},{},{},{},{}",
+            num(r.loss),
+            num(r.dsm_mean),
+            opt(r.t_g),
+            opt(r.t_a),
+            opt(r.gap()),
+            num(r.dsm_min),
+            r.satisfied,
+            r.safe,
+            r.halvings
+        );
+    }
+    s
+}
+
+/// The terminal table.
+pub fn table(result: &TuneResult) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = write!(s, "{:>4}", "it");
+    for n in &result.names {
+        let _ = write!(s, " {n:>9}");
+    }
+    let _ = writeln!(s, " {:>10} {:>9} {:>7} {:>7} {:>7} {:>9} {:>9}", "loss", "mean Δ", "t_g", "t_a", "|gap|", "min Δ", "satisfied");
+    let opt = |v: Option<f64>| v.map_or("never".to_string(), |x| format!("{x:.2}"));
+    for r in &result.iterations {
+        let _ = write!(s, "{:>4}", r.iteration);
+        for v in &r.theta {
+            let _ = write!(s, " {v:>9.4}");
+        }
+        let _ = writeln!(
+            s,
+            " {:>10.5} {:>9.5} {:>7} {:>7} {:>7} {:>9.5} {:>9}",
+            r.loss,
+            r.dsm_mean,
+            opt(r.t_g),
+            opt(r.t_a),
+            opt(r.gap()),
+            r.dsm_min,
+            if r.satisfied { "yes" } else { "NO" }
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests;

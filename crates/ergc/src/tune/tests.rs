@@ -1,0 +1,172 @@
+use super::*;
+use crate::check::CheckOptions;
+use crate::pipeline::front_end;
+
+fn mission(src: &str) -> Mission {
+    let fe = front_end(0, src, &CheckOptions { name: "t".into(), overrides: vec![] });
+    fe.mission.unwrap_or_else(|| panic!("{:?}", fe.diagnostics))
+}
+
+const PAPER: &str = include_str!("../../../../specs/paper/double_integrator.stl");
+const CHAIN_EXAMPLE: &str = include_str!("../../../../specs/examples/integrator_chain.stl");
+
+/// A third-order integrator chain through one obstacle to a goal, with an input bound.
+const CHAIN: &str = r#"
+plant integrator_chain {
+    order = 3
+    dim   = 2
+    gains = (-6.0, -11.0, -6.0)
+    start = (0.0, 0.0)
+    u_max = 40.0
+}
+governor { alpha = 1.0  u_max = 2.0  clearance = 0.1  clearance_range = 1.0  eta = 1.0  slack_weight = 1e3 }
+simulate { dt = 0.01, horizon = 12 }
+region goal = circle((3.0, 1.0), 0.5)
+obstacle rock = circle((1.5, 0.3), 0.4)
+spec F[2, 12] in(goal)
+"#;
+
+#[test]
+fn sensitivity_run_reproduces_the_product_trace() {
+    let m = mission(PAPER);
+    let params = Parameters::of(&m).unwrap();
+    let prog = program_at(&params, &m, &params.values).unwrap();
+    let derivs = plant::plant_derivatives(&prog, &params.directions).unwrap();
+    let run = simulate_with_sensitivities(&prog, &derivs);
+    let plain = crate::sim::erg::simulate(&prog);
+    assert_eq!(run.trace.t.len(), plain.t.len());
+    assert_eq!(run.trace.x, plain.x);
+    assert_eq!(run.trace.g, plain.g);
+    assert!((run.loss(None) - trace_loss(&prog, &plain, None)).abs() <= 1e-12 * run.loss(None).max(1.0));
+}
+
+#[test]
+fn plant_derivatives_match_differences() {
+    let m = mission(PAPER);
+    let params = Parameters::of(&m).unwrap();
+    let prog = program_at(&params, &m, &params.values).unwrap();
+    let derivs = plant::plant_derivatives(&prog, &params.directions).unwrap();
+    for (i, d) in derivs.iter().enumerate() {
+        let h = 1e-6;
+        let mut plus = params.values.clone();
+        let mut minus = params.values.clone();
+        plus[i] += h;
+        minus[i] -= h;
+        let (pp, pm) = (program_at(&params, &m, &plus).unwrap(), program_at(&params, &m, &minus).unwrap());
+        let fd_kappa = (pp.plant.kappa - pm.plant.kappa) / (2.0 * h);
+        assert!((d.kappa - fd_kappa).abs() < 1e-6, "kappa {i}: {} vs {fd_kappa}", d.kappa);
+        for (name, a, b, dm) in [
+            ("P", &pp.plant.p_matrix, &pm.plant.p_matrix, &d.p),
+            ("Phi", &pp.plant.phi, &pm.plant.phi, &d.phi),
+            ("Gamma", &pp.plant.gamma, &pm.plant.gamma, &d.gamma),
+        ] {
+            for r in 0..a.rows {
+                for c in 0..a.cols {
+                    let fd = (a.data[r * a.cols + c] - b.data[r * a.cols + c]) / (2.0 * h);
+                    assert!((dm[(r, c)] - fd).abs() < 1e-6 * fd.abs().max(1.0), "{name}[{r},{c}] ({i}): {} vs {fd}", dm[(r, c)]);
+                }
+            }
+        }
+    }
+}
+
+/// The paper mission's first 10 s: obstacle rows dropped and re-added by the simulator, the
+/// governor's box and the task row active (measured 6.5e-9 with h = 1e-6).
+#[test]
+fn gradient_check_paper_first_10_s() {
+    let m = mission(PAPER);
+    let c = check_gradient(&m, Some(10.0), 1e-6).unwrap();
+    assert!(c.relative_error <= 1e-6, "{c:?}");
+}
+
+/// `specs/examples/integrator_chain.stl` over its whole run, the loss cut at t_a (third order,
+/// three gains; measured 1.4e-8).
+#[test]
+fn gradient_check_integrator_chain_example() {
+    let m = mission(CHAIN_EXAMPLE);
+    let c = check_gradient(&m, None, 1e-6).unwrap();
+    assert!(c.t_a.is_some(), "{c:?}");
+    assert_eq!(c.names, ["gains[0]", "gains[1]", "gains[2]"]);
+    assert!(c.relative_error <= 1e-4, "{c:?}");
+}
+
+/// A chain with an agent input bound, so Δ is sometimes the input term `(u_max − |ū|)² − K_iP⁻¹K_iᵀV`.
+#[test]
+fn gradient_check_integrator_chain_with_input_bound() {
+    let m = mission(CHAIN);
+    let c = check_gradient(&m, None, 1e-6).unwrap();
+    assert!(c.relative_error <= 1e-4, "{c:?}");
+}
+
+/// A wrong gradient must fail the check: perturbing one plant derivative is seen.
+#[test]
+fn gradient_check_detects_a_wrong_derivative() {
+    let m = mission(CHAIN_EXAMPLE);
+    let params = Parameters::of(&m).unwrap();
+    let prog = program_at(&params, &m, &params.values).unwrap();
+    let mut derivs = plant::plant_derivatives(&prog, &params.directions).unwrap();
+    let good = simulate_with_sensitivities(&prog, &derivs).gradient(None);
+    derivs[0].phi *= 1.01;
+    let bad = simulate_with_sensitivities(&prog, &derivs).gradient(None);
+    let diff = good.iter().zip(&bad).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    let norm = good.iter().map(|a| a * a).sum::<f64>().sqrt();
+    assert!(diff / norm > 1e-4, "a 1% error in ∂Φ moved the gradient by only {}", diff / norm);
+}
+
+#[test]
+fn unknown_parameters_are_errors_with_a_label() {
+    // The checker rejects unknown names (E0209); a mission built without it gets the same code.
+    let mut m = mission(PAPER);
+    m.tune = Some(crate::check::typed::Tune {
+        params: vec!["kp".into(), "kv".into()],
+        iterations: 20,
+        step: 0.05,
+        span: m.plant.as_ref().unwrap().span,
+    });
+    match Parameters::of(&m) {
+        Err(e @ TuneError::UnknownParameter { .. }) => {
+            let d = e.diagnostic(&m);
+            assert_eq!(d.code, crate::diagnostics::Code::E0209);
+            assert!(!d.labels.is_empty());
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn tuning_keeps_the_loop_stable_and_reports_every_iteration() {
+    let m = mission(CHAIN);
+    let r = tune(&m, &TuneOptions { iterations: 3, step: 0.05 }, |_| {}).unwrap();
+    assert_eq!(r.iterations.len(), 4);
+    assert_eq!(r.stopped, None);
+    for row in &r.iterations {
+        assert!(row.loss.is_finite() && row.dsm_mean.is_finite());
+        let p = program_at(&Parameters::of(&m).unwrap(), &m, &row.theta).unwrap();
+        assert!(plant::is_stable(&p));
+    }
+    let text = csv(&r);
+    assert_eq!(text.lines().count(), 5);
+}
+
+/// A step so long that the first trial leaves the Hurwitz region is halved until it does not.
+#[test]
+fn a_destabilising_step_is_halved() {
+    let m = mission(CHAIN_EXAMPLE);
+    let r = tune(&m, &TuneOptions { iterations: 1, step: 5.0 }, |_| {}).unwrap();
+    assert_eq!(r.iterations.len(), 2, "{:?}", r.stopped);
+    let row = &r.iterations[1];
+    assert!(row.halvings > 0, "{row:?}");
+    let p = program_at(&Parameters::of(&m).unwrap(), &m, &row.theta).unwrap();
+    assert!(plant::is_stable(&p));
+}
+
+/// Without obstacles d_s = ∞ and the distance term vanishes; the gradient must stay finite and exact.
+#[test]
+fn gradient_check_without_obstacles() {
+    let src = CHAIN_EXAMPLE.replace("obstacle rock = circle((2, 1.5), 0.6)", "");
+    assert_ne!(src, CHAIN_EXAMPLE);
+    let m = mission(&src);
+    let c = check_gradient(&m, None, 1e-6).unwrap();
+    assert!(c.sensitivity.iter().all(|g| g.is_finite()), "{c:?}");
+    assert!(c.relative_error <= 1e-4, "{c:?}");
+}

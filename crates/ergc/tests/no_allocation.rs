@@ -1,0 +1,93 @@
+//! The control loop and the monitor allocate nothing per step/sample once their buffers exist
+//! (`docs/ARCHITECTURE.md`, issue 8). A counting global allocator measures it; the counts are
+//! per thread, so tests running in parallel do not disturb each other.
+
+// A global allocator is an `unsafe impl`; it only forwards to `System`.
+#![allow(unsafe_code)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use ergc::check::CheckOptions;
+use ergc::compile::compile;
+use ergc::monitor::{evaluate_nodes, TraceView, Workspace};
+use ergc::sim::erg::Simulator;
+use ergc::sim::trace::Trace;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // `try_with`: the counter may be gone while a thread is torn down.
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+#[test]
+fn the_paper_run_allocates_nothing_per_step() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/paper/double_integrator.stl")).unwrap();
+    let fe = ergc::pipeline::front_end(0, &text, &CheckOptions::default());
+    let program = compile(&fe.mission.unwrap()).unwrap().0;
+    let mut sim = Simulator::new(&program);
+    let mut trace = Trace::with_capacity(&program);
+    let dt = program.simulate.dt;
+    let steps = program.simulate.steps;
+    let before = allocations();
+    for k in 0..=steps {
+        let rec = sim.step(k as f64 * dt, &mut trace).expect("the paper run stays finite");
+        if k < steps {
+            sim.advance(rec.dsm);
+        }
+    }
+    let during = allocations() - before;
+    assert_eq!(trace.len(), steps + 1);
+    // Allowed: recording an event kind for the first time (`events` may grow, the detail is
+    // copied: two per kind), and the QP workspace and solution growing to the largest row count
+    // seen (a few buffers, each a few times). Not allowed: anything per step (8,000 here).
+    let kinds = trace.events.len();
+    assert!(kinds > 0, "the paper run records the slack it uses");
+    assert!(during <= 2 * kinds + 24, "{during} allocations over {steps} steps with {kinds} event kinds");
+}
+
+#[test]
+fn a_reused_monitor_workspace_allocates_independently_of_the_trace_length() {
+    let text = "signal a, b\nspec G[0, 10] F[0, 2] (a > 0) & (a > 0 U[0, 5] b > 0)";
+    let fe = ergc::pipeline::front_end(0, text, &CheckOptions::default());
+    let mission = fe.mission.unwrap();
+    let mut counts = vec![];
+    for n in [2_001, 20_001] {
+        let times: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+        let a: Vec<f64> = times.iter().map(|t| (0.37 * t).sin() - 0.2).collect();
+        let b: Vec<f64> = times.iter().map(|t| (0.21 * t).cos()).collect();
+        let columns: [&[f64]; 2] = [&a, &b];
+        let view = TraceView { times: &times, columns: &columns, position: None };
+        let all: Vec<usize> = (0..mission.formulas.nodes.len()).collect();
+        let mut ws = Workspace::new();
+        evaluate_nodes(&mission.formulas, &mission.regions, view, mission.spec, &all, &mut ws).unwrap();
+        let before = allocations();
+        evaluate_nodes(&mission.formulas, &mission.regions, view, mission.spec, &all, &mut ws).unwrap();
+        counts.push(allocations() - before);
+    }
+    // A few small per-node buffers (predicate terms), the same for 2,001 and 20,001 samples.
+    assert_eq!(counts[0], counts[1], "allocations per evaluation: {counts:?}");
+    assert!(counts[0] <= 8, "allocations per evaluation: {counts:?}");
+}
