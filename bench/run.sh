@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One command for the side-by-side benchmark (issue 8): sets up bench/.venv with the pinned tools
+# One command for the side-by-side benchmark: sets up bench/.venv with the pinned tools
 # of bench/requirements.txt, builds ergc in release mode, writes the traces, runs every tool on the
 # same work and writes bench/results.md and bench/scaling.svg. Not part of CI or the tests.
 #

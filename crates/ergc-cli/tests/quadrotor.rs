@@ -1,4 +1,4 @@
-//! The quadrotor case study (issue 7, the paper's Figure 3) end to end: `specs/paper/quadrotor.stl`
+//! The quadrotor case study (the paper's Figure 3) end to end: `specs/paper/quadrotor.stl`
 //! compiled and flown by the rigid body under Lee's controller on the ERG reference model, its
 //! report and its rounded run summary (snapshot), the `ergc simulate` outputs, and E0513.
 

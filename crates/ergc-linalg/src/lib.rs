@@ -218,7 +218,7 @@ pub(crate) mod fixtures {
         (a, b)
     }
 
-    /// `K = [[kp, 0, kd, 0], [0, kp, 0, kd]]` (mission.md Erratum 2).
+    /// `K = [[kp, 0, kd, 0], [0, kp, 0, kd]]` (docs/method.md#erratum-2-the-gain-matrix).
     pub(crate) fn planar_gain(kp: f64, kd: f64) -> DMatrix<f64> {
         DMatrix::from_row_slice(2, 4, &[kp, 0.0, kd, 0.0, 0.0, kp, 0.0, kd])
     }

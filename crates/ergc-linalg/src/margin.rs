@@ -1,4 +1,4 @@
-//! Constants of the dynamic safety margin `Δ = d_s² − κ V` (mission.md §4).
+//! Constants of the dynamic safety margin `Δ = d_s² − κ V` (docs/method.md#governor).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -9,7 +9,7 @@ use super::{check_shape, check_square, check_symmetric, symmetrise};
 /// `κ = λ_max(C P⁻¹ Cᵀ)`, the smallest constant with `‖C e‖² ≤ κ · eᵀ P e` for every `e`.
 ///
 /// With `e = x − x̄_g` and `C x̄_g = g` this is `‖Cx − g‖² ≤ κ V(x, g)`, the bound behind the
-/// dynamic safety margin `Δ = d_s² − κ V` (mission.md §4, Erratum 1: the paper's `l²` with
+/// dynamic safety margin `Δ = d_s² − κ V` (docs/method.md#erratum-1-kappa: the paper's `l²` with
 /// `l = λ_max(L⁻¹CᵀCL⁻ᵀ)` is the same eigenvalue squared, which under-estimates the bound when
 /// `l < 1`). Proof: with `P = LLᵀ`, `f = Lᵀe`, `‖Ce‖² = fᵀ(L⁻¹CᵀCL⁻ᵀ)f ≤ λ_max ‖f‖² = λ_max V`,
 /// and `L⁻¹CᵀCL⁻ᵀ` has the same non-zero eigenvalues as `C P⁻¹ Cᵀ`. Equality holds for

@@ -1,5 +1,5 @@
 //! The control loop and the monitor allocate nothing per step/sample once their buffers exist
-//! (`docs/ARCHITECTURE.md`, issue 8). A counting global allocator measures it; the counts are
+//! (`docs/ARCHITECTURE.md`). A counting global allocator measures it; the counts are
 //! per thread, so tests running in parallel do not disturb each other.
 
 // A global allocator is an `unsafe impl`; it only forwards to `System`.

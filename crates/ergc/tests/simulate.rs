@@ -38,7 +38,7 @@ fn paper_mission_is_safe_and_satisfied() {
     assert!((30.0..=80.0).contains(&t_a));
 }
 
-/// ‖Cx − g‖² ≤ κ V along the whole run (mission.md §4 Erratum 1), so Δ ≥ 0 implies the agent
+/// ‖Cx − g‖² ≤ κ V along the whole run (docs/method.md#erratum-1-kappa), so Δ ≥ 0 implies the agent
 /// is no farther from g than d_s.
 #[test]
 fn tracking_error_is_bounded_by_kappa_v() {

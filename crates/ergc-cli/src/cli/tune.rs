@@ -1,4 +1,4 @@
-//! `ergc tune`: gradient descent on the gains (mission.md §7) and its gradient check.
+//! `ergc tune`: gradient descent on the gains (docs/method.md#tuning) and its gradient check.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};

@@ -15,7 +15,7 @@ pub enum Sort {
     Param,
 }
 
-/// Why a formula is outside the synthesisable fragment (mission.md §2).
+/// Why a formula is outside the synthesisable fragment (docs/method.md#the-synthesisable-fragment).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FragmentViolation {
     /// A disjunction `|` (E0301).

@@ -41,7 +41,7 @@ pub fn integrator_chain(order: usize, dim: usize, gains: &[f64]) -> LinearModel 
 
 /// The linear model of a plant (the reference model for a quadrotor).
 ///
-/// The double integrator uses `K = [kp·I kd·I]` — mission.md §4 Erratum 2: the paper's
+/// The double integrator uses `K = [kp·I kd·I]` — docs/method.md#erratum-2-the-gain-matrix: the paper's
 /// `[[kp, kp, 0, 0], [0, 0, kd, kd]]` is a typo.
 pub fn linear_model(kind: &PlantKind) -> LinearModel {
     match kind {

@@ -345,7 +345,7 @@ pub struct FormulaNode {
     pub span: Span,
 }
 
-/// The kinds of the synthesisable STL fragment (mission.md §2).
+/// The kinds of the synthesisable STL fragment (docs/method.md#the-synthesisable-fragment).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Kind {

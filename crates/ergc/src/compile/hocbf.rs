@@ -1,4 +1,4 @@
-//! The HOCBF baseline's configuration (Xiao & Belta; mission.md §5): the agent's own QP with
+//! The HOCBF baseline's configuration (Xiao & Belta; docs/method.md#hocbf-baseline): the agent's own QP with
 //! high-order barriers, no governor.
 //!
 //! # What is supported

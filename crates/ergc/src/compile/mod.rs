@@ -1,5 +1,5 @@
 //! The `compile` stage: a checked mission → a [`Program`] of time-varying CBFs (Lindemann &
-//! Dimarogonas 2018) and the ERG controller configuration (mission.md §3–4).
+//! Dimarogonas 2018) and the ERG controller configuration (docs/method.md#task-barriers, docs/method.md#governor).
 //!
 //! Guarantees on success: `A + BK` is Hurwitz, `P ≻ 0` solves the Lyapunov equation, every
 //! task barrier is positive at `(g₀, 0)` even after the smooth minimum (γ₀ leaves

@@ -54,7 +54,7 @@ pub struct PlantProgram {
     pub b: Matrix,
     /// C (p × n).
     pub c: Matrix,
-    /// K (m × n); for the double integrator `[kp·I kd·I]` (mission.md §4 Erratum 2).
+    /// K (m × n); for the double integrator `[kp·I kd·I]` (docs/method.md#erratum-2-the-gain-matrix).
     pub k: Matrix,
     /// How K was obtained: `given` or `lqr`.
     pub k_source: String,
@@ -70,7 +70,7 @@ pub struct PlantProgram {
     pub p_matrix: Matrix,
     /// max |(A+BK)ᵀP + P(A+BK) + Q_V|.
     pub lyapunov_residual: f64,
-    /// κ = λ_max(C P⁻¹ Cᵀ), so that ‖Cx − g‖² ≤ κ V (mission.md §4 Erratum 1).
+    /// κ = λ_max(C P⁻¹ Cᵀ), so that ‖Cx − g‖² ≤ κ V (docs/method.md#erratum-1-kappa).
     pub kappa: f64,
     /// The agent input bound, if declared.
     pub u_max: Option<f64>,

@@ -1,4 +1,4 @@
-//! The quadrotor's extra report (issue 7): the vehicle's own clearance to every obstacle, its
+//! The quadrotor's extra report: the vehicle's own clearance to every obstacle, its
 //! tracking error to the reference model, tilt, thrust and moment ranges, SO(3) drift, and the
 //! spec on the reference model; plots of the trajectory in three orthogonal projections and of
 //! the vehicle's tracking error, tilt, thrust and moment over time.

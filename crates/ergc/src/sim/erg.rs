@@ -1,4 +1,4 @@
-//! The ERG-guided CBF closed loop (mission.md §4): the agent tracks the governor g through the
+//! The ERG-guided CBF closed loop (docs/method.md#governor): the agent tracks the governor g through the
 //! prestabilised plant; g moves by `g_{k+1} = g_k + dt·k_g·max(Δ_k, 0)·u_g,k` with u_g from the
 //! governor QP.
 

@@ -1,4 +1,4 @@
-//! The HOCBF baseline closed loop (Xiao & Belta; mission.md §5): no governor, the agent's own QP
+//! The HOCBF baseline closed loop (Xiao & Belta; docs/method.md#hocbf-baseline): no governor, the agent's own QP
 //!
 //! ```text
 //! minimise    ‖u‖² + ρ s²

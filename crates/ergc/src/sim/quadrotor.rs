@@ -1,4 +1,4 @@
-//! The rigid-body quadrotor (mission.md §6): the ERG-guided CBF stack runs on the vehicle's
+//! The rigid-body quadrotor (docs/method.md#quadrotor): the ERG-guided CBF stack runs on the vehicle's
 //! 3-D double-integrator reference model, and a rigid body on SE(3) tracks that model's
 //! position x_d with the geometric controller of Lee, Leok & McClamroch (2010).
 //!

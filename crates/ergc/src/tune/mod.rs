@@ -1,5 +1,5 @@
 //! Iterative tuning of the feedback gains by gradient descent on the tracking loss (the paper's
-//! "Iterative Tuning" with DiffTune; mission.md §7).
+//! "Iterative Tuning" with DiffTune; docs/method.md#tuning).
 //!
 //! `L(θ) = Σ_{t_k ≤ t_a} ‖C x_k − g_k‖² dt`, with t_a (the agent's completion time) fixed per
 //! iteration from that iteration's run (the whole horizon when the agent never completes). The
