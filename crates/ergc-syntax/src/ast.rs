@@ -173,6 +173,14 @@ pub enum ArithOp {
     Div,
 }
 
+impl ArithOp {
+    /// Whether the operator binds tighter than `+`/`-` (`*`, `/`): the one rule of arithmetic
+    /// precedence, used by the parser to group chains and by the printer to parenthesise.
+    pub fn is_product(self) -> bool {
+        matches!(self, ArithOp::Mul | ArithOp::Div)
+    }
+}
+
 /// An arithmetic expression over numbers, params and signals.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -371,7 +379,73 @@ pub enum Formula {
     Paren(Box<Formula>, Span),
 }
 
+/// How tightly a formula binds, loosest first: the one precedence table of the language
+/// (docs/language.md §8.2). The parser groups infix operators by it and the printer puts
+/// parentheses exactly where a sub-formula is looser than its place needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Precedence {
+    /// `->` (right-associative).
+    Implies,
+    /// `|`.
+    Or,
+    /// `&`.
+    And,
+    /// `U` (right-associative).
+    Until,
+    /// `!`, `G`, `F`.
+    Prefix,
+    /// Predicates, references, parentheses.
+    Atom,
+}
+
+/// The infix formula operators.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InfixOp {
+    /// `->`.
+    Implies,
+    /// `|`.
+    Or,
+    /// `&`.
+    And,
+    /// `U`.
+    Until,
+}
+
+impl InfixOp {
+    /// The operator's level in [`Precedence`].
+    pub fn precedence(self) -> Precedence {
+        match self {
+            InfixOp::Implies => Precedence::Implies,
+            InfixOp::Or => Precedence::Or,
+            InfixOp::And => Precedence::And,
+            InfixOp::Until => Precedence::Until,
+        }
+    }
+
+    /// `a op b op c` groups as `a op (b op c)` (`->`, `U`) rather than `(a op b) op c`.
+    pub fn right_assoc(self) -> bool {
+        matches!(self, InfixOp::Implies | InfixOp::Until)
+    }
+}
+
 impl Formula {
+    /// How tightly the formula binds where it is written.
+    pub fn precedence(&self) -> Precedence {
+        match self {
+            Formula::Implies { .. } => InfixOp::Implies.precedence(),
+            Formula::Or { .. } => InfixOp::Or.precedence(),
+            Formula::And { .. } => InfixOp::And.precedence(),
+            Formula::Until { .. } => InfixOp::Until.precedence(),
+            Formula::Not { .. } | Formula::Always { .. } | Formula::Eventually { .. } => Precedence::Prefix,
+            Formula::True(_)
+            | Formula::False(_)
+            | Formula::Region { .. }
+            | Formula::Compare { .. }
+            | Formula::Ref(_)
+            | Formula::Paren(..) => Precedence::Atom,
+        }
+    }
+
     /// Where the formula is written.
     pub fn span(&self) -> Span {
         match self {

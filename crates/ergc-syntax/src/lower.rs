@@ -58,30 +58,6 @@ fn next<'a>(it: &mut impl Iterator<Item = Pair<'a, Rule>>, what: &str) -> Pair<'
     it.next().unwrap_or_else(|| unreachable!("grammar guarantees {what}"))
 }
 
-/// Binary formula operators, in the order of the operator-precedence parse.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum BinOp {
-    Implies,
-    Or,
-    And,
-    Until,
-}
-
-impl BinOp {
-    fn precedence(self) -> u8 {
-        match self {
-            BinOp::Implies => 1,
-            BinOp::Or => 2,
-            BinOp::And => 3,
-            BinOp::Until => 4,
-        }
-    }
-
-    fn right_assoc(self) -> bool {
-        matches!(self, BinOp::Implies | BinOp::Until)
-    }
-}
-
 struct Lower {
     file: FileId,
     /// `junk[i]`: byte `i` is something pest's implicit skip consumes (see [`junk_map`]).
@@ -212,7 +188,7 @@ impl Lower {
                 other => unreachable!("grammar guarantees an arithmetic operator, found {other}"),
             };
             let factor = self.factor(it)?;
-            if matches!(op, ArithOp::Mul | ArithOp::Div) {
+            if op.is_product() {
                 rest.push((op, factor));
             } else {
                 let term = chain(first, std::mem::take(&mut rest));
@@ -277,7 +253,7 @@ impl Lower {
     fn formula(&self, pair: Pair<'_, Rule>) -> Result<(Formula, usize)> {
         debug_assert_eq!(pair.as_rule(), Rule::formula);
         let mut operands: Vec<(Formula, usize)> = Vec::new();
-        let mut operators: Vec<(BinOp, Temporal)> = Vec::new();
+        let mut operators: Vec<(InfixOp, Temporal)> = Vec::new();
         let mut it = pair.into_inner();
         // The prefix operators of the operand being read; one buffer for the whole formula.
         let mut prefixes = Vec::new();
@@ -285,10 +261,10 @@ impl Lower {
         while let Some(op_pair) = it.next() {
             let op_span = self.span(&op_pair);
             let (op, temporal) = match op_pair.as_rule() {
-                Rule::and_op => (BinOp::And, Temporal { interval: None, deadline: None, op_span }),
-                Rule::or_op => (BinOp::Or, Temporal { interval: None, deadline: None, op_span }),
-                Rule::implies_op => (BinOp::Implies, Temporal { interval: None, deadline: None, op_span }),
-                Rule::until_op => (BinOp::Until, self.temporal(op_pair)?),
+                Rule::and_op => (InfixOp::And, Temporal { interval: None, deadline: None, op_span }),
+                Rule::or_op => (InfixOp::Or, Temporal { interval: None, deadline: None, op_span }),
+                Rule::implies_op => (InfixOp::Implies, Temporal { interval: None, deadline: None, op_span }),
+                Rule::until_op => (InfixOp::Until, self.temporal(op_pair)?),
                 other => unreachable!("grammar guarantees an infix operator, found {other:?}"),
             };
             while let Some((top, _)) = operators.last() {
@@ -308,7 +284,7 @@ impl Lower {
         Ok(operands.pop().unwrap_or_else(|| unreachable!("one operand remains")))
     }
 
-    fn reduce(&self, operands: &mut Vec<(Formula, usize)>, operators: &mut Vec<(BinOp, Temporal)>) -> Result<()> {
+    fn reduce(&self, operands: &mut Vec<(Formula, usize)>, operators: &mut Vec<(InfixOp, Temporal)>) -> Result<()> {
         let (op, temporal) = operators.pop().unwrap_or_else(|| unreachable!("an operator to reduce"));
         let (rhs, rd) = operands.pop().unwrap_or_else(|| unreachable!("a right operand"));
         let (lhs, ld) = operands.pop().unwrap_or_else(|| unreachable!("a left operand"));
@@ -316,16 +292,16 @@ impl Lower {
         let depth = ld.max(rd) + 1;
         let op_span = temporal.op_span;
         let combined = match op {
-            BinOp::And | BinOp::Or => {
+            InfixOp::And | InfixOp::Or => {
                 // Flatten an unparenthesised chain `a & b & c` into one n-ary node.
                 let (mut list, mut spans, depth) = match (op, lhs) {
-                    (BinOp::And, Formula::And { operands, op_spans, .. }) => (operands, op_spans, ld.max(rd)),
-                    (BinOp::Or, Formula::Or { operands, op_spans, .. }) => (operands, op_spans, ld.max(rd)),
+                    (InfixOp::And, Formula::And { operands, op_spans, .. }) => (operands, op_spans, ld.max(rd)),
+                    (InfixOp::Or, Formula::Or { operands, op_spans, .. }) => (operands, op_spans, ld.max(rd)),
                     (_, lhs) => (vec![lhs], vec![], depth),
                 };
                 list.push(rhs);
                 spans.push(op_span);
-                let f = if op == BinOp::And {
+                let f = if op == InfixOp::And {
                     Formula::And { operands: list, op_spans: spans, span }
                 } else {
                     Formula::Or { operands: list, op_spans: spans, span }
@@ -333,8 +309,8 @@ impl Lower {
                 operands.push((f, depth));
                 return Ok(());
             }
-            BinOp::Implies => Formula::Implies { lhs: Box::new(lhs), rhs: Box::new(rhs), op_span, span },
-            BinOp::Until => Formula::Until { temporal, lhs: Box::new(lhs), rhs: Box::new(rhs), span },
+            InfixOp::Implies => Formula::Implies { lhs: Box::new(lhs), rhs: Box::new(rhs), op_span, span },
+            InfixOp::Until => Formula::Until { temporal, lhs: Box::new(lhs), rhs: Box::new(rhs), span },
         };
         if depth > MAX_FORMULA_DEPTH {
             return Err(SyntaxError::TooDeep { span: op_span, limit: MAX_FORMULA_DEPTH });

@@ -39,7 +39,7 @@ pub fn print_file(file: &SourceFile) -> String {
 /// Prints a formula on one line.
 pub fn print_formula(formula: &Formula) -> String {
     let mut p = Printer::default();
-    p.formula(formula, Level::Implies);
+    p.formula(formula, Precedence::Implies);
     p.out
 }
 
@@ -173,37 +173,6 @@ fn is_block(item: &Item) -> bool {
     matches!(item.kind, ItemKind::Plant { .. } | ItemKind::Setting { .. })
 }
 
-/// Formula precedence levels, loosest first. A sub-formula printed where a tighter level is
-/// needed gets parentheses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-enum Level {
-    /// `->`.
-    Implies,
-    /// `|`.
-    Or,
-    /// `&`.
-    And,
-    /// `U`.
-    Until,
-    /// `!`, `G`, `F`.
-    Prefix,
-    /// Predicates, references, parentheses.
-    Atom,
-}
-
-fn level(f: &Formula) -> Level {
-    match f {
-        Formula::Implies { .. } => Level::Implies,
-        Formula::Or { .. } => Level::Or,
-        Formula::And { .. } => Level::And,
-        Formula::Until { .. } => Level::Until,
-        Formula::Not { .. } | Formula::Always { .. } | Formula::Eventually { .. } => Level::Prefix,
-        Formula::True(_) | Formula::False(_) | Formula::Region { .. } | Formula::Compare { .. } | Formula::Ref(_) | Formula::Paren(..) => {
-            Level::Atom
-        }
-    }
-}
-
 /// Arithmetic precedence levels, loosest first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 enum ArithLevel {
@@ -217,17 +186,13 @@ enum ArithLevel {
     Atom,
 }
 
-fn is_product_op(op: ArithOp) -> bool {
-    matches!(op, ArithOp::Mul | ArithOp::Div)
-}
-
 fn arith_level(e: &Expr) -> ArithLevel {
     match e {
         Expr::Number(v, _) if v.is_sign_negative() => ArithLevel::Factor,
         Expr::Number(..) | Expr::Name(_) | Expr::Paren(..) => ArithLevel::Atom,
         Expr::Neg(..) => ArithLevel::Factor,
         Expr::Chain { rest, .. } => {
-            if rest.iter().all(|(op, _)| is_product_op(*op)) {
+            if rest.iter().all(|(op, _)| op.is_product()) {
                 ArithLevel::Product
             } else {
                 ArithLevel::Sum
@@ -298,11 +263,11 @@ impl Printer<'_> {
                 self.out.push_str("let ");
                 self.ident(name);
                 self.out.push_str(" = ");
-                self.formula(formula, Level::Implies);
+                self.formula(formula, Precedence::Implies);
             }
             ItemKind::Spec { formula } => {
                 self.out.push_str("spec ");
-                self.formula(formula, Level::Implies);
+                self.formula(formula, Precedence::Implies);
             }
         }
     }
@@ -550,7 +515,7 @@ impl Printer<'_> {
     /// level; a mixed chain (built by hand) is printed with the parentheses that keep its
     /// left-to-right meaning: `(a + b) * c`.
     fn chain(&mut self, first: &Expr, rest: &[(ArithOp, Expr)]) {
-        let product = |op: &ArithOp| is_product_op(*op);
+        let product = |op: &ArithOp| op.is_product();
         // Operands must be tighter than the chain's own level so that nested chains of the
         // same level keep their structure (the parser flattens `a + b + c` into one chain).
         let first_level = match rest.first() {
@@ -584,10 +549,10 @@ impl Printer<'_> {
     // ---- formulas --------------------------------------------------------------------------
 
     /// Prints `f` where a formula of at least `min` precedence is needed.
-    fn formula(&mut self, f: &Formula, min: Level) {
-        if level(f) < min {
+    fn formula(&mut self, f: &Formula, min: Precedence) {
+        if f.precedence() < min {
             self.out.push('(');
-            self.formula(f, Level::Implies);
+            self.formula(f, Precedence::Implies);
             self.out.push(')');
             return;
         }
@@ -612,12 +577,12 @@ impl Printer<'_> {
             Formula::Ref(id) => self.ident(id),
             Formula::Paren(inner, _) => {
                 self.out.push('(');
-                self.formula(inner, Level::Implies);
+                self.formula(inner, Precedence::Implies);
                 self.out.push(')');
             }
             Formula::Not { body, .. } => {
                 self.out.push('!');
-                self.formula(body, Level::Prefix);
+                self.formula(body, Precedence::Prefix);
             }
             Formula::Always { temporal, body, .. } => {
                 self.out.push('G');
@@ -629,22 +594,22 @@ impl Printer<'_> {
                 self.temporal(temporal, true);
                 self.prefix_body(body, temporal.deadline.is_some());
             }
-            Formula::And { operands, .. } => self.nary(operands, " & ", Level::Until),
-            Formula::Or { operands, .. } => self.nary(operands, " | ", Level::And),
+            Formula::And { operands, .. } => self.nary(operands, " & ", Precedence::Until),
+            Formula::Or { operands, .. } => self.nary(operands, " | ", Precedence::And),
             Formula::Implies { lhs, rhs, .. } => {
-                self.formula(lhs, Level::Or);
+                self.formula(lhs, Precedence::Or);
                 self.out.push_str(" -> ");
-                self.formula(rhs, Level::Implies);
+                self.formula(rhs, Precedence::Implies);
             }
             Formula::Until { temporal, lhs, rhs, .. } => {
-                self.formula(lhs, Level::Prefix);
+                self.formula(lhs, Precedence::Prefix);
                 self.out.push_str(" U");
                 self.temporal(temporal, true);
-                if temporal.deadline.is_some() && starts_ambiguously(rhs, Level::Until) {
+                if temporal.deadline.is_some() && starts_ambiguously(rhs, Precedence::Until) {
                     self.parenthesised(rhs);
                 } else {
                     self.out.push(' ');
-                    self.formula(rhs, Level::Until);
+                    self.formula(rhs, Precedence::Until);
                 }
             }
         }
@@ -652,7 +617,7 @@ impl Printer<'_> {
 
     /// Operands of a flattened `&` or `|`; each must be tighter than the operator itself, so
     /// a nested conjunction keeps its parentheses.
-    fn nary(&mut self, operands: &[Formula], op: &str, min: Level) {
+    fn nary(&mut self, operands: &[Formula], op: &str, min: Precedence) {
         for (i, o) in operands.iter().enumerate() {
             if i > 0 {
                 self.out.push_str(op);
@@ -663,17 +628,17 @@ impl Printer<'_> {
 
     /// The body of `G` or `F`, after the operator header.
     fn prefix_body(&mut self, body: &Formula, after_deadline: bool) {
-        if after_deadline && starts_ambiguously(body, Level::Prefix) {
+        if after_deadline && starts_ambiguously(body, Precedence::Prefix) {
             self.parenthesised(body);
         } else {
             self.out.push(' ');
-            self.formula(body, Level::Prefix);
+            self.formula(body, Precedence::Prefix);
         }
     }
 
     fn parenthesised(&mut self, f: &Formula) {
         self.out.push_str(" (");
-        self.formula(f, Level::Implies);
+        self.formula(f, Precedence::Implies);
         self.out.push(')');
     }
 
@@ -707,12 +672,12 @@ impl Printer<'_> {
 /// Whether `f`, printed at level `min` right after a deadline `@ t`, would be read as part of
 /// `t`: a leading `-` continues the expression (`@ 2 -x > 0`) and a leading `s` or `ms` reads
 /// as its unit (`@ 2 s > 0`).
-fn starts_ambiguously(f: &Formula, min: Level) -> bool {
+fn starts_ambiguously(f: &Formula, min: Precedence) -> bool {
     // Walk down the leftmost spine (iteratively: the spine can be long).
     let mut f = f;
     let mut min = min;
     let mut e = loop {
-        if level(f) < min {
+        if f.precedence() < min {
             return false; // printed in parentheses
         }
         match f {
@@ -720,17 +685,17 @@ fn starts_ambiguously(f: &Formula, min: Level) -> bool {
             Formula::Ref(id) => return is_unit_word(&id.name),
             Formula::And { operands, .. } | Formula::Or { operands, .. } => match operands.first() {
                 Some(first) => {
-                    min = if matches!(f, Formula::And { .. }) { Level::Until } else { Level::And };
+                    min = if matches!(f, Formula::And { .. }) { Precedence::Until } else { Precedence::And };
                     f = first;
                 }
                 None => return false,
             },
             Formula::Implies { lhs, .. } => {
-                min = Level::Or;
+                min = Precedence::Or;
                 f = lhs;
             }
             Formula::Until { lhs, .. } => {
-                min = Level::Prefix;
+                min = Precedence::Prefix;
                 f = lhs;
             }
             _ => return false,
@@ -745,10 +710,10 @@ fn starts_ambiguously(f: &Formula, min: Level) -> bool {
             Expr::Chain { first, rest, .. } => {
                 let mut seen_sum = false;
                 for (op, _) in rest {
-                    if is_product_op(*op) && seen_sum {
+                    if op.is_product() && seen_sum {
                         return false; // printed as `(a + b) * c`
                     }
-                    seen_sum |= !is_product_op(*op);
+                    seen_sum |= !op.is_product();
                 }
                 e = first;
             }
