@@ -164,3 +164,68 @@ fn an_unflyable_program_is_e0513() {
         Err(ergc::sim::quadrotor::QuadrotorError::Parameter { name: "mass", .. })
     ));
 }
+
+/// `ergc compare` and `ergc sweep` on the quadrotor mission fly the same rigid body as
+/// `ergc simulate`: the ERG row (safe, satisfied, robustness, t_a, min clearance, min Δ, max
+/// slack, QP counts) is the same number for number, and compare.json holds simulate's report.
+#[test]
+fn compare_and_sweep_give_simulate_s_erg_row() {
+    let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("quadrotor-rows");
+    let _ = std::fs::remove_dir_all(&tmp);
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_ergc")).args(args).env("NO_COLOR", "1").output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        out
+    };
+    let simulated = run(&["simulate", PATH, "--no-write", "--format", "json"]);
+    let mut report: serde_json::Value = serde_json::from_slice(&simulated.stdout).unwrap();
+    let compare_dir = tmp.join("compare");
+    run(&["compare", PATH, "--out", compare_dir.to_str().unwrap()]);
+    let compared: serde_json::Value = serde_json::from_slice(&std::fs::read(compare_dir.join("compare.json")).unwrap()).unwrap();
+    let sweep_dir = tmp.join("sweep");
+    run(&["sweep", PATH, "--param", "mass=4.34", "--controller", "erg", "--out", sweep_dir.to_str().unwrap()]);
+    let csv = std::fs::read_to_string(sweep_dir.join("sweep.csv")).unwrap();
+
+    // The row as simulate's report gives it.
+    let min_clearance = report["clearance"].as_array().unwrap().iter().map(|c| c["min"].as_f64().unwrap()).fold(f64::INFINITY, f64::min);
+    let want = serde_json::json!({
+        "safe": report["verdict"]["safe"],
+        "satisfied": report["verdict"]["satisfied"],
+        "robustness": report["agent"]["robustness"],
+        "t_a": report["completion"]["t_a"],
+        "min_clearance": min_clearance,
+        "min_dsm": report["dsm"]["min"],
+        "max_slack": report["slack"]["max"],
+    });
+    assert_eq!(want["safe"], true, "{want}");
+    // compare.json: one run (the HOCBF does not support a quadrotor), the same row and report.
+    let runs = compared["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 1);
+    let erg = &runs[0];
+    for key in ["safe", "satisfied", "robustness", "t_a", "min_clearance", "min_dsm", "max_slack"] {
+        assert_eq!(erg[key], want[key], "compare.json `{key}`");
+    }
+    let mut from_compare = erg["report"].clone();
+    from_compare["vehicle"] = erg["vehicle"].clone();
+    for r in [&mut report, &mut from_compare] {
+        r.as_object_mut().unwrap().remove("timing");
+    }
+    assert_eq!(from_compare, report, "compare.json holds simulate's report and vehicle section");
+    // sweep.csv: the header and one ERG row at the file's own mass.
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert!(lines.next().is_none(), "{csv}");
+    let cell = |name: &str| row[header.iter().position(|h| *h == name).unwrap()];
+    assert_eq!((cell("controller"), cell("status")), ("erg", "ok"));
+    for key in ["safe", "satisfied"] {
+        assert_eq!(cell(key), want[key].to_string(), "sweep.csv `{key}`");
+    }
+    for key in ["robustness", "t_a", "min_clearance", "min_dsm", "max_slack"] {
+        assert_eq!(cell(key).parse::<f64>().unwrap(), want[key].as_f64().unwrap(), "sweep.csv `{key}`");
+    }
+    assert_eq!(
+        (cell("qp_infeasible"), cell("qp_solver_trouble")),
+        (erg["qp_infeasible"].to_string().as_str(), erg["qp_solver_trouble"].to_string().as_str())
+    );
+}

@@ -6,6 +6,7 @@ pub mod compile;
 pub mod diagnostics;
 pub mod geometry;
 pub mod monitor;
+pub mod number;
 pub mod pipeline;
 pub mod report;
 pub mod sim;

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use ergc::diagnostics::{Code, Diagnostic};
 use ergc::syntax;
 
-use super::{Session, MAX_INPUT_BYTES};
+use super::session::{Session, MAX_INPUT_BYTES};
 
 /// `ergc fmt FILE… [--check]`: rewrites each named file in place in the canonical layout (only
 /// when it changes), or with `--check` writes nothing and prints a diff of each file that is not

@@ -2,25 +2,34 @@
 //! input, 2 usage errors, 3 a run that completed but is unsafe or violates its spec (and, for
 //! `ergc monitor`, a trace that violates the spec).
 
+//!
+//! Each command is one file that parses nothing itself and imports no other command: it calls
+//! the library ([`ergc::pipeline`]) and prints or writes what comes back. Shared plumbing:
+//! [`session`] (files, diagnostics, exit status), [`output`] (safe writes), [`args`] (the
+//! argument groups several commands flatten in).
+
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+mod args;
+mod check;
 mod compare;
+mod compile;
 mod editor;
+mod monitor;
 mod output;
-mod run;
+mod session;
+mod simulate;
 mod sweep;
 mod tune;
 
-use ergc::check::CheckOptions;
-use ergc::diagnostics::{Code, Diagnostic, Files, MessageFormat};
-use ergc::pipeline::{front_end_bytes, FrontEnd};
-
-/// Largest input file accepted (bytes).
-pub const MAX_INPUT_BYTES: u64 = 64 * 1024 * 1024;
+use args::{Destination, Outputs, Params};
+use ergc::check::typed::Controller;
+use ergc::diagnostics::{Files, MessageFormat};
+use session::Session;
 
 #[derive(Parser)]
 #[command(name = "ergc", version, about = "Safety-critical robot missions in Signal Temporal Logic: check, compile, simulate, monitor.")]
@@ -70,9 +79,8 @@ enum Command {
         /// The files.
         #[arg(required = true)]
         files: Vec<PathBuf>,
-        /// Override a `param`: NAME=VALUE (repeatable).
-        #[arg(long = "param", value_parser = parse_override)]
-        params: Vec<(String, f64)>,
+        #[command(flatten)]
+        params: Params,
     },
     /// Compile a mission to its time-varying CBFs and controller configuration.
     Compile {
@@ -81,29 +89,20 @@ enum Command {
         /// Output form of the program.
         #[arg(long, value_enum, default_value_t = Emit::Text)]
         emit: Emit,
-        /// Override a `param`: NAME=VALUE (repeatable).
-        #[arg(long = "param", value_parser = parse_override)]
-        params: Vec<(String, f64)>,
+        #[command(flatten)]
+        params: Params,
     },
     /// Simulate the ERG-guided CBF closed loop and report satisfaction and safety.
     Simulate {
         /// The mission file.
         file: PathBuf,
-        /// Output directory (default `runs/<mission>/`).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Overwrite existing outputs.
-        #[arg(long)]
-        force: bool,
-        /// Do not write any file; print the report only.
-        #[arg(long)]
-        no_write: bool,
+        #[command(flatten)]
+        outputs: Outputs,
         /// Report format on standard output.
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
-        /// Override a `param`: NAME=VALUE (repeatable).
-        #[arg(long = "param", value_parser = parse_override)]
-        params: Vec<(String, f64)>,
+        #[command(flatten)]
+        params: Params,
         /// The controller to run (default: the file's `simulate { controller }`, else erg).
         #[arg(long, value_enum)]
         controller: Option<ControllerArg>,
@@ -112,44 +111,32 @@ enum Command {
     Compare {
         /// The mission file.
         file: PathBuf,
-        /// Output directory (default `runs/<mission>/`).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Overwrite existing outputs.
-        #[arg(long)]
-        force: bool,
-        /// Do not write any file; print the table only.
-        #[arg(long)]
-        no_write: bool,
-        /// Override a `param`: NAME=VALUE (repeatable).
-        #[arg(long = "param", value_parser = parse_override)]
-        params: Vec<(String, f64)>,
+        #[command(flatten)]
+        outputs: Outputs,
+        #[command(flatten)]
+        params: Params,
     },
     /// Run a mission over a grid of `param` values, in parallel; write sweep.csv and sweep.svg.
     Sweep {
         /// The mission file.
         file: PathBuf,
         /// A swept param: NAME=LO:HI:STEPS or NAME=V1,V2,… (repeatable: a grid, first outermost).
-        #[arg(long = "param", value_parser = sweep::parse_param_grid, required = true)]
-        params: Vec<sweep::ParamGrid>,
+        #[arg(long = "param", value_parser = args::parse_param_grid, required = true)]
+        params: Vec<ergc::pipeline::ParamGrid>,
         /// Which controllers to run.
-        #[arg(long, value_enum, default_value_t = sweep::ControllerSet::Both)]
-        controller: sweep::ControllerSet,
+        #[arg(long, value_enum, default_value_t = sweep::ControllerSetArg::Both)]
+        controller: sweep::ControllerSetArg,
         /// HOCBF gains to try, e.g. 0.5,1,2,4: every (alpha1, alpha2) pair of the list.
-        #[arg(long, value_parser = sweep::parse_alpha_grid)]
-        alpha_grid: Option<sweep::AlphaGrid>,
+        #[arg(long, value_parser = args::parse_alpha_grid)]
+        alpha_grid: Option<args::AlphaGrid>,
         /// Run only slice i of N (contiguous; shard 0 writes the CSV header).
-        #[arg(long, value_parser = sweep::parse_shard)]
+        #[arg(long, value_parser = args::parse_shard)]
         shard: Option<(usize, usize)>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         jobs: Option<usize>,
-        /// Output directory (default `runs/<mission>_sweep/`).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Overwrite existing outputs.
-        #[arg(long)]
-        force: bool,
+        #[command(flatten)]
+        destination: Destination,
     },
     /// Tune the feedback gains by gradient descent on the tracking loss (the paper's DiffTune).
     Tune {
@@ -170,18 +157,10 @@ enum Command {
         /// With --check-gradient: relative finite-difference step h/max(|θ_i|, 1).
         #[arg(long, requires = "check_gradient", default_value_t = 1e-6)]
         fd_step: f64,
-        /// Output directory (default `runs/<mission>/tune/`).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Overwrite existing outputs.
-        #[arg(long)]
-        force: bool,
-        /// Do not write any file.
-        #[arg(long)]
-        no_write: bool,
-        /// Override a `param`: NAME=VALUE (repeatable).
-        #[arg(long = "param", value_parser = parse_override)]
-        params: Vec<(String, f64)>,
+        #[command(flatten)]
+        outputs: Outputs,
+        #[command(flatten)]
+        params: Params,
     },
     /// Evaluate a spec's robustness and satisfaction on a recorded trace (CSV).
     Monitor {
@@ -241,6 +220,15 @@ enum ControllerArg {
     Hocbf,
 }
 
+impl From<ControllerArg> for Controller {
+    fn from(c: ControllerArg) -> Self {
+        match c {
+            ControllerArg::Erg => Controller::Erg,
+            ControllerArg::Hocbf => Controller::Hocbf,
+        }
+    }
+}
+
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Format {
     /// Human-readable.
@@ -250,80 +238,11 @@ enum Format {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
-enum DebugWhat {
+pub(crate) enum DebugWhat {
     /// The parsed syntax tree.
     Ast,
     /// The checked mission.
     Typed,
-}
-
-fn parse_override(s: &str) -> Result<(String, f64), String> {
-    let (name, value) = s.split_once('=').ok_or_else(|| format!("expected NAME=VALUE, found `{s}`"))?;
-    let v: f64 = value.trim().parse().map_err(|_| format!("`{value}` is not a number"))?;
-    if !v.is_finite() {
-        return Err(format!("`{value}` is not finite"));
-    }
-    Ok((name.trim().to_string(), v))
-}
-
-/// Shared state of a command: the files read and how to print.
-pub(crate) struct Session {
-    pub(crate) files: Files,
-    pub(crate) format: MessageFormat,
-    pub(crate) color: bool,
-    pub(crate) errors: usize,
-}
-
-impl Session {
-    pub(crate) fn emit(&mut self, diagnostics: &[Diagnostic]) {
-        self.errors += diagnostics.iter().filter(|d| d.severity == ergc::diagnostics::Severity::Error).count();
-        let text = self.files.render(diagnostics, self.format, self.color);
-        eprint!("{text}");
-    }
-
-    /// Reads a mission file (size limit, regular file), adding it to `files`.
-    pub(crate) fn read(&mut self, path: &Path) -> Result<(u32, Vec<u8>), Diagnostic> {
-        let problem = |what: String| Diagnostic::error(Code::E0105, format!("cannot use `{}`: {what}", path.display()));
-        let meta = std::fs::metadata(path).map_err(|e| problem(e.to_string()))?;
-        if !meta.is_file() {
-            return Err(problem("not a regular file".into()));
-        }
-        if meta.len() > MAX_INPUT_BYTES {
-            return Err(problem(format!("{} bytes is over the {} MiB input limit", meta.len(), MAX_INPUT_BYTES >> 20)));
-        }
-        let bytes = std::fs::read(path).map_err(|e| problem(e.to_string()))?;
-        // Valid UTF-8 (the common case) is checked by the fast validator and copied once; the
-        // lossy decoder, several times slower on a 50 MB trace, only runs on invalid input.
-        let text = match std::str::from_utf8(&bytes) {
-            Ok(text) => text.to_owned(),
-            Err(_) => String::from_utf8_lossy(&bytes).into_owned(),
-        };
-        let id = self.files.add(path.display().to_string(), text);
-        Ok((id, bytes))
-    }
-
-    /// Reads and checks one file, printing its diagnostics.
-    pub(crate) fn front_end(&mut self, path: &Path, overrides: &[(String, f64)]) -> Option<(FrontEnd, u32)> {
-        let (id, bytes) = match self.read(path) {
-            Ok(x) => x,
-            Err(d) => {
-                self.emit(&[d]);
-                return None;
-            }
-        };
-        let name = path.file_stem().map_or_else(|| "mission".to_string(), |s| s.to_string_lossy().into_owned());
-        let fe = front_end_bytes(id, &bytes, &CheckOptions { name, overrides: overrides.to_vec() });
-        self.emit(&fe.diagnostics);
-        Some((fe, id))
-    }
-
-    pub(crate) fn status(&self) -> ExitCode {
-        if self.errors > 0 {
-            ExitCode::from(1)
-        } else {
-            ExitCode::SUCCESS
-        }
-    }
 }
 
 /// Runs the command line.
@@ -336,68 +255,27 @@ pub fn run() -> ExitCode {
     };
     let mut session = Session { files: Files::default(), format: cli.message_format.into(), color, errors: 0 };
     match cli.command {
-        Command::Check { files, params } => {
-            for path in &files {
-                if let Some((fe, _)) = session.front_end(path, &params) {
-                    if !fe.has_errors() && session.format == MessageFormat::Human {
-                        println!("{}: ok", path.display());
-                    }
-                }
-            }
-            session.status()
-        }
-        Command::Compile { file, emit, params } => run::compile(&mut session, &file, emit, &params),
-        Command::Simulate { file, out, force, no_write, format, params, controller } => {
-            let controller = controller.map(|c| match c {
-                ControllerArg::Erg => ergc::check::typed::Controller::Erg,
-                ControllerArg::Hocbf => ergc::check::typed::Controller::Hocbf,
-            });
-            run::simulate(
-                &mut session,
-                &file,
-                run::SimulateArgs { out, force, no_write, json: format == Format::Json, controller },
-                &params,
-            )
-        }
-        Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, out, force, no_write, params } => tune::tune(
+        Command::Check { files, params } => check::check(&mut session, &files, &params.params),
+        Command::Compile { file, emit, params } => compile::compile(&mut session, &file, emit, &params.params),
+        Command::Simulate { file, outputs, format, params, controller } => simulate::simulate(
             &mut session,
             &file,
-            tune::TuneArgs { iterations, step, check_gradient, horizon, fd_step, out, force, no_write },
-            &params,
+            simulate::SimulateArgs { outputs, json: format == Format::Json, controller: controller.map(Controller::from) },
+            &params.params,
         ),
-        Command::Compare { file, out, force, no_write, params } => {
-            compare::compare(&mut session, &file, compare::CompareArgs { out, force, no_write }, &params)
+        Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, outputs, params } => {
+            tune::tune(&mut session, &file, tune::TuneArgs { iterations, step, check_gradient, horizon, fd_step, outputs }, &params.params)
         }
-        Command::Sweep { file, params, controller, alpha_grid, shard, jobs, out, force } => sweep::sweep(
+        Command::Compare { file, outputs, params } => compare::compare(&mut session, &file, outputs, &params.params),
+        Command::Sweep { file, params, controller, alpha_grid, shard, jobs, destination } => sweep::sweep(
             &mut session,
             &file,
-            sweep::SweepArgs { params, controllers: controller, alpha_grid: alpha_grid.map(|a| a.0), shard, jobs, out, force },
+            sweep::SweepArgs { params, controllers: controller.into(), alpha_grid: alpha_grid.map(|a| a.0), shard, jobs, destination },
         ),
-        Command::Monitor { file, trace, format, signal } => run::monitor(&mut session, &file, &trace, format == Format::Json, signal),
+        Command::Monitor { file, trace, format, signal } => monitor::monitor(&mut session, &file, &trace, format == Format::Json, signal),
         Command::Fmt { files, check } => editor::fmt(&mut session, &files, check),
         Command::Lsp => editor::lsp(),
-        Command::Explain { code } => match code.parse::<Code>() {
-            Ok(c) => {
-                print!("{}", c.explanation());
-                ExitCode::SUCCESS
-            }
-            Err(()) => {
-                eprintln!("error: `{code}` is not an ergc diagnostic code (see docs/errors/README.md)");
-                ExitCode::from(2)
-            }
-        },
-        Command::Debug { what, file } => {
-            let Some((fe, _)) = session.front_end(&file, &[]) else {
-                return session.status();
-            };
-            let json = match what {
-                DebugWhat::Ast => fe.ast.as_ref().map(serde_json::to_string_pretty),
-                DebugWhat::Typed => fe.mission.as_ref().map(serde_json::to_string_pretty),
-            };
-            if let Some(Ok(text)) = json {
-                println!("{text}");
-            }
-            session.status()
-        }
+        Command::Explain { code } => check::explain(&code),
+        Command::Debug { what, file } => check::debug(&mut session, what, &file),
     }
 }

@@ -22,7 +22,7 @@ impl OutputSet {
 
     /// [`OutputSet::write`] for a command: a refusal is diagnostic E0106 (returns `false`); the
     /// files written are listed on standard error unless `quiet`.
-    pub(crate) fn commit(&self, session: &mut super::Session, force: bool, quiet: bool) -> bool {
+    pub(crate) fn commit(&self, session: &mut super::session::Session, force: bool, quiet: bool) -> bool {
         match self.write(force) {
             Ok(paths) => {
                 if !quiet {

@@ -1,6 +1,6 @@
 //! `ergc lsp`: a language server for mission files (Language Server Protocol 3.17, JSON-RPC).
 //!
-//! The server keeps each open document's text and re-runs the front end ([`ergc::pipeline`])
+//! The server keeps each open document's text and re-runs the front end ([`ergc::pipeline::front_end_bytes`])
 //! on every change, publishing the same diagnostics, codes and spans as `ergc check`, with
 //! positions converted to UTF-16 ([`position`]). On request it answers:
 //!
@@ -39,8 +39,9 @@ use analysis::{Analysis, DeclKind};
 use ergc::check::{self, CheckError, CheckOptions, Checked};
 use ergc::compile::{self, Program};
 use ergc::diagnostics::{Diagnostic, Severity};
+use ergc::pipeline::front_end_bytes;
 use ergc::span::{FileId, Span};
-use ergc::syntax::{self, ast::*};
+use ergc::syntax::ast::*;
 use position::LineIndex;
 
 /// The file id of every document (each is analysed on its own).
@@ -64,18 +65,9 @@ struct Document {
 impl Document {
     fn new(uri: &Uri, text: String, version: i32) -> Self {
         let index = LineIndex::new(&text);
-        let mut diagnostics = Vec::new();
-        let (ast, checked) = match syntax::decode(FILE, text.as_bytes()).and_then(|t| syntax::parse(FILE, t)) {
-            Ok(ast) => {
-                let checked = check::check(&ast, &CheckOptions { name: mission_name(uri), overrides: vec![] });
-                diagnostics.extend(checked.problems.iter().map(Diagnostic::from));
-                (Some(ast), Some(checked))
-            }
-            Err(e) => {
-                diagnostics.push(Diagnostic::from(&e));
-                (None, None)
-            }
-        };
+        let fe = front_end_bytes(FILE, text.as_bytes(), &CheckOptions { name: mission_name(uri), overrides: vec![] });
+        let checked = fe.ast.is_some().then_some(Checked { mission: fe.mission, problems: fe.problems });
+        let (ast, diagnostics) = (fe.ast, fe.diagnostics);
         Document { text, version, index, ast, checked, diagnostics, program: None }
     }
 

@@ -3,7 +3,8 @@
 use ergc::check::typed::Mission;
 use ergc::compile::Program;
 use ergc::geometry::Shape;
-use ergc::sim::quadrotor::QuadrotorRun;
+use ergc::sim::quadrotor::VehicleTrace;
+use ergc::sim::trace::Trace;
 use plotters::prelude::*;
 
 use super::run::outline;
@@ -29,9 +30,8 @@ fn grown(shape: &Shape, r: f64) -> Shape {
 /// The trajectory of a quadrotor run in three orthogonal projections (top x–y, side x–z, front
 /// y–z; z up), with obstacles (solid) and their arm inflation (outline), goals, the governor,
 /// the reference model and the vehicle. Returns the SVG text.
-pub fn projections_svg(mission: &Mission, program: &Program, run: &QuadrotorRun) -> Result<String, String> {
-    let trace = &run.trace;
-    let reference = &run.vehicle.reference;
+pub fn projections_svg(mission: &Mission, program: &Program, trace: &Trace, vehicle: &VehicleTrace) -> Result<String, String> {
+    let reference = &vehicle.reference;
     if trace.y.len() != 3 || trace.g.len() != 3 || reference.len() != 3 {
         return Err("a quadrotor trace has three position columns".into());
     }
@@ -118,9 +118,9 @@ pub fn projections_svg(mission: &Mission, program: &Program, run: &QuadrotorRun)
 
 /// The vehicle over time: tracking error (mm), tilt (deg), thrust (N) and ‖M‖ (N·m), one
 /// panel each, at the governor samples. Returns the SVG text.
-pub fn vehicle_svg(program: &Program, run: &QuadrotorRun) -> Result<String, String> {
-    let v = &run.vehicle;
-    let t = &run.trace.t;
+pub fn vehicle_svg(program: &Program, trace: &Trace, vehicle: &VehicleTrace) -> Result<String, String> {
+    let v = vehicle;
+    let t = &trace.t;
     let moment: Vec<f64> = (0..v.thrust.len()).map(|k| (0..3).map(|i| v.moment[i][k].powi(2)).sum::<f64>().sqrt()).collect();
     let tracking: Vec<f64> = v.tracking_error.iter().map(|e| e * 1e3).collect();
     let tilt: Vec<f64> = v.tilt.iter().map(|a| a.to_degrees()).collect();

@@ -224,6 +224,16 @@ pub enum Controller {
     Hocbf,
 }
 
+impl Controller {
+    /// Its name in reports and tables: `erg`, `hocbf`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Controller::Erg => "erg",
+            Controller::Hocbf => "hocbf",
+        }
+    }
+}
+
 /// Governor (ERG) settings. Defaults are documented in docs/language.md.
 #[derive(Clone, Debug, Serialize)]
 pub struct Governor {

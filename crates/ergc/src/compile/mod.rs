@@ -125,15 +125,6 @@ fn to_matrix(m: &DMatrix<f64>) -> Matrix {
     Matrix { rows: m.nrows(), cols: m.ncols(), data }
 }
 
-/// Serialises a float, writing ±∞ and NaN as `null` (used for documented "unbounded" fields).
-pub(crate) fn finite_or_null<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
-    if v.is_finite() {
-        s.serialize_f64(*v)
-    } else {
-        s.serialize_none()
-    }
-}
-
 /// Compiles a checked mission.
 pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<CompileError>> {
     let spec_span = mission.formulas.node(mission.spec).span;

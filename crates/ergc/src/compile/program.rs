@@ -121,8 +121,9 @@ pub struct StateFunction {
     pub atoms: Vec<Atom>,
     /// Smooth-min sharpness.
     pub eta: f64,
-    /// An upper bound of h over ℝᵖ (∞ when unbounded).
-    #[serde(serialize_with = "crate::compile::finite_or_null")]
+    /// An upper bound of h over ℝᵖ (∞ when unbounded, written `"inf"` in JSON by
+    /// [`crate::number`]'s rule).
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub h_max: f64,
 }
 

@@ -11,7 +11,6 @@ use serde::Serialize;
 
 use crate::check::typed::{CmpOp, FormulaId, Formulas, Interval, Op, Region, SignalId};
 
-use super::output::serialize_f64_inf_as_string;
 use super::value::{self, Key, BOTTOM, TOP};
 use super::window::{constant_offsets, van_herk_gil_werman, window_at, MonotoneDeque, WindowCursor};
 
@@ -112,7 +111,7 @@ pub enum EvalError {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Verdict {
     /// Space robustness ρ (±∞ for `true`/`false` and empty windows; never NaN; `0`, not `−0`).
-    #[serde(serialize_with = "serialize_f64_inf_as_string")]
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub robustness: f64,
     /// Boolean satisfaction; equals `robustness > 0` except at `robustness == 0`, where the
     /// strictness of the predicates decides.

@@ -24,9 +24,7 @@ mod value;
 mod window;
 
 pub use eval::{evaluate_nodes, EvalError, TraceView, Verdict, Workspace};
-pub use output::{
-    human_f64, serialize_f64_inf_as_string, serialize_f64s_inf_as_string, Conjunct, ConjunctKind, EvalOptions, Evaluation, NodeSignal,
-};
+pub use output::{Conjunct, ConjunctKind, EvalOptions, Evaluation, NodeSignal};
 pub use trace::{parse_trace, CsvLocation, TraceColumns, TraceError};
 pub use window::{tolerance, TIME_TOLERANCE};
 

@@ -1,16 +1,88 @@
-//! `trace.csv`: one row per sample. The columns `t`, `y0`, `y1` (`y2`), `g0`, `g1` (`g2`) and
-//! `dsm` have exactly these names so other tools can read a trace without guessing.
+//! The CSV files of ergc, written with the `csv` crate (fields quoted when they need it, `\n`
+//! line ends) and numbers by [`crate::number`]'s rule: Rust's shortest round-trip form when
+//! finite, `nan`, `inf`, `-inf` otherwise; an absent value is an empty field.
+//!
+//! - [`trace_csv`]: `trace.csv`, one row per sample. The columns `t`, `y0`, `y1` (`y2`), `g0`,
+//!   `g1` (`g2`) and `dsm` have exactly these names so other tools can read a trace without
+//!   guessing.
+//! - [`vehicle_csv`]: `vehicle.csv`, a quadrotor run's rigid body per governor sample.
+//! - [`sweep_csv`]: `sweep.csv`, one row per run of a sweep.
+//! - [`tune_csv`]: `tune.csv`, one row per tuning iteration.
+//! - [`signal_csv`]: the robustness signal `ergc monitor --signal` prints.
 
-use std::fmt::Write;
+use std::fmt::Write as _;
 
 use crate::compile::Program;
+use crate::number::Plain;
+use crate::pipeline::sweep::{Row, Sweep};
+use crate::sim::quadrotor::VehicleTrace;
 use crate::sim::trace::Trace;
+use crate::tune::TuneResult;
 
-/// The trace as CSV text. Numbers use Rust's shortest round-trip formatting (deterministic).
+/// A CSV document being written into memory.
+struct Table {
+    writer: csv::Writer<Vec<u8>>,
+    cell: String,
+}
+
+impl Table {
+    fn new() -> Table {
+        Table { writer: csv::WriterBuilder::new().from_writer(Vec::new()), cell: String::new() }
+    }
+
+    /// One text field (quoted when it holds a comma, a quote or a line break).
+    fn text(&mut self, s: &str) {
+        // Writing into a `Vec` cannot fail: the writer's errors are its sink's IO errors.
+        let _ = self.writer.write_field(s);
+    }
+
+    /// One number by [`crate::number`]'s rule.
+    fn num(&mut self, v: f64) {
+        self.cell.clear();
+        let _ = write!(self.cell, "{}", Plain(v));
+        let _ = self.writer.write_field(self.cell.as_bytes());
+    }
+
+    /// A number, or an empty field.
+    fn opt(&mut self, v: Option<f64>) {
+        match v {
+            Some(v) => self.num(v),
+            None => self.text(""),
+        }
+    }
+
+    /// Any `Display` value (counts, flags).
+    fn show(&mut self, v: impl std::fmt::Display) {
+        self.cell.clear();
+        let _ = write!(self.cell, "{v}");
+        let _ = self.writer.write_field(self.cell.as_bytes());
+    }
+
+    /// Ends the current record.
+    fn end(&mut self) {
+        let _ = self.writer.write_record(None::<&[u8]>);
+    }
+
+    fn header<S: AsRef<str>>(&mut self, names: impl IntoIterator<Item = S>) {
+        for n in names {
+            self.text(n.as_ref());
+        }
+        self.end();
+    }
+
+    fn finish(mut self) -> String {
+        let _ = self.writer.flush();
+        String::from_utf8_lossy(self.writer.get_ref()).into_owned()
+    }
+}
+
+/// `trace.csv`: `t`, the outputs `y*`, governor `g*`, `dsm`, state `x*`, governor direction
+/// `ug*`, input `u*`, `v`, `task_barrier`, `governor_clearance`, one `clearance_<obstacle>`
+/// each, `slack`, `qp_status`, `active_tasks`. A column the run did not record is `nan` (`0`
+/// for slack and active tasks, `none` for the QP status).
 pub fn trace_csv(program: &Program, trace: &Trace) -> String {
-    let p = trace.y.len();
     let mut header: Vec<String> = vec!["t".into()];
-    header.extend((0..p).map(|i| format!("y{i}")));
+    header.extend((0..trace.y.len()).map(|i| format!("y{i}")));
     header.extend((0..trace.g.len()).map(|i| format!("g{i}")));
     header.push("dsm".into());
     header.extend((0..trace.x.len()).map(|i| format!("x{i}")));
@@ -19,41 +91,210 @@ pub fn trace_csv(program: &Program, trace: &Trace) -> String {
     header.extend(["v", "task_barrier", "governor_clearance"].map(String::from));
     header.extend(program.obstacles.iter().map(|o| format!("clearance_{}", o.name)));
     header.extend(["slack", "qp_status", "active_tasks"].map(String::from));
-    let mut out = header.join(",");
-    out.push('\n');
-    let num = |out: &mut String, v: f64| {
-        if v.is_finite() {
-            let _ = write!(out, ",{v}");
-        } else if v > 0.0 {
-            out.push_str(",inf");
-        } else if v < 0.0 {
-            out.push_str(",-inf");
-        } else {
-            out.push_str(",nan");
-        }
-    };
+    let mut out = Table::new();
+    out.header(&header);
+    let at = |c: &[f64], k: usize, absent: f64| c.get(k).copied().unwrap_or(absent);
     for k in 0..trace.len() {
-        let _ = write!(out, "{}", trace.t[k]);
+        out.num(trace.t[k]);
         for c in &trace.y {
-            num(&mut out, c[k]);
+            out.num(c[k]);
         }
         for c in &trace.g {
-            num(&mut out, c[k]);
+            out.num(c[k]);
         }
-        num(&mut out, trace.dsm.get(k).copied().unwrap_or(f64::NAN));
+        out.num(at(&trace.dsm, k, f64::NAN));
         for c in trace.x.iter().chain(&trace.u_g).chain(&trace.u) {
-            num(&mut out, c[k]);
+            out.num(c[k]);
         }
-        num(&mut out, trace.v.get(k).copied().unwrap_or(f64::NAN));
-        num(&mut out, trace.task_barrier.get(k).copied().unwrap_or(f64::NAN));
-        num(&mut out, trace.governor_clearance.get(k).copied().unwrap_or(f64::NAN));
+        out.num(at(&trace.v, k, f64::NAN));
+        out.num(at(&trace.task_barrier, k, f64::NAN));
+        out.num(at(&trace.governor_clearance, k, f64::NAN));
         for c in &trace.clearance {
-            num(&mut out, c[k]);
+            out.num(c[k]);
         }
-        num(&mut out, trace.slack.get(k).copied().unwrap_or(0.0));
-        let status = trace.qp_status.get(k).map_or("none".to_string(), |s| format!("{s:?}").to_lowercase());
-        let _ = write!(out, ",{status},{}", trace.active_tasks.get(k).copied().unwrap_or(0));
-        out.push('\n');
+        out.num(at(&trace.slack, k, 0.0));
+        match trace.qp_status.get(k) {
+            Some(s) => out.text(&format!("{s:?}").to_lowercase()),
+            None => out.text("none"),
+        }
+        out.show(trace.active_tasks.get(k).copied().unwrap_or(0));
+        out.end();
     }
-    out
+    out.finish()
+}
+
+/// `vehicle.csv`: one row per governor sample — t, the vehicle's position (mission frame) and
+/// velocity, the reference model's position, thrust, body moment, tilt (rad), tracking error
+/// and ‖e_R‖. `trace` is the run's governor-sample trace (whose `y` is the vehicle's position).
+pub fn vehicle_csv(trace: &Trace, vehicle: &VehicleTrace) -> String {
+    let mut out = Table::new();
+    out.header([
+        "t",
+        "x0",
+        "x1",
+        "x2",
+        "v0",
+        "v1",
+        "v2",
+        "xd0",
+        "xd1",
+        "xd2",
+        "thrust",
+        "m0",
+        "m1",
+        "m2",
+        "tilt",
+        "tracking_error",
+        "attitude_error",
+    ]);
+    let v = vehicle;
+    let n = v.thrust.len().min(trace.len()).min(trace.y.first().map_or(0, Vec::len));
+    if trace.y.len() < 3 || v.velocity.len() < 3 || v.reference.len() < 3 || v.moment.len() < 3 {
+        return out.finish();
+    }
+    for k in 0..n {
+        out.num(trace.t[k]);
+        let row = (0..3)
+            .map(|i| trace.y[i][k])
+            .chain((0..3).map(|i| v.velocity[i][k]))
+            .chain((0..3).map(|i| v.reference[i][k]))
+            .chain(std::iter::once(v.thrust[k]))
+            .chain((0..3).map(|i| v.moment[i][k]))
+            .chain([v.tilt[k], v.tracking_error[k], v.attitude_error[k]]);
+        for x in row {
+            out.num(x);
+        }
+        out.end();
+    }
+    out.finish()
+}
+
+/// A robustness signal (`ergc monitor --signal`): `t,robustness,satisfied`, one row per sample.
+pub fn signal_csv(times: &[f64], robustness: &[f64], satisfied: &[bool]) -> String {
+    let mut out = Table::new();
+    out.header(["t", "robustness", "satisfied"]);
+    for ((t, r), b) in times.iter().zip(robustness).zip(satisfied) {
+        out.num(*t);
+        out.num(*r);
+        out.show(b);
+        out.end();
+    }
+    out.finish()
+}
+
+/// The columns of `sweep.csv` after the swept params'.
+pub const SWEEP_COLUMNS: [&str; 15] = [
+    "controller",
+    "alpha1",
+    "alpha2",
+    "status",
+    "safe",
+    "satisfied",
+    "robustness",
+    "t_a",
+    "min_clearance",
+    "min_dsm",
+    "dsm_negative",
+    "max_slack",
+    "qp_failures",
+    "qp_infeasible",
+    "qp_solver_trouble",
+];
+
+/// `sweep.csv`: the header (when `sweep` starts the whole sweep, so that the shards' files
+/// concatenate to the whole one), then one row per run: the params' values, the controller, the
+/// HOCBF gains, the status (`ok`, `check_error CODES`, `compile_error CODES`, `run_error WHY`)
+/// and the run's summary (empty fields when it did not run).
+pub fn sweep_csv(sweep: &Sweep) -> String {
+    let mut out = Table::new();
+    if sweep.is_first() {
+        out.header(sweep.params.iter().map(String::as_str).chain(SWEEP_COLUMNS));
+    }
+    for r in &sweep.rows {
+        sweep_row(&mut out, r);
+    }
+    out.finish()
+}
+
+fn sweep_row(out: &mut Table, r: &Row) {
+    for v in &r.job.values {
+        out.num(*v);
+    }
+    out.text(r.job.controller.name());
+    out.opt(r.alphas.map(|a| a.0));
+    out.opt(r.alphas.map(|a| a.1));
+    out.show(&r.status);
+    match &r.summary {
+        Some(s) => {
+            out.show(s.safe);
+            out.show(s.satisfied);
+            out.num(s.robustness);
+            out.opt(s.t_a);
+            out.num(s.min_clearance);
+            out.opt(s.min_dsm);
+            out.show(s.dsm_negative_samples);
+            out.num(s.max_slack);
+            out.show(s.qp_infeasible + s.qp_solver_trouble);
+            out.show(s.qp_infeasible);
+            out.show(s.qp_solver_trouble);
+        }
+        None => {
+            for _ in 0..11 {
+                out.text("");
+            }
+        }
+    }
+    out.end();
+}
+
+/// `tune.csv`: `iteration`, θ by parameter name, `loss`, `dsm_mean`, `t_g`, `t_a`, `gap`,
+/// `dsm_min`, `satisfied`, `safe`, `halvings`.
+pub fn tune_csv(result: &TuneResult) -> String {
+    let mut out = Table::new();
+    out.header(std::iter::once("iteration").chain(result.names.iter().map(String::as_str)).chain([
+        "loss",
+        "dsm_mean",
+        "t_g",
+        "t_a",
+        "gap",
+        "dsm_min",
+        "satisfied",
+        "safe",
+        "halvings",
+    ]));
+    for r in &result.iterations {
+        out.show(r.iteration);
+        for v in &r.theta {
+            out.num(*v);
+        }
+        out.num(r.loss);
+        out.num(r.dsm_mean);
+        out.opt(r.t_g);
+        out.opt(r.t_a);
+        out.opt(r.gap());
+        out.num(r.dsm_min);
+        out.show(r.satisfied);
+        out.show(r.safe);
+        out.show(r.halvings);
+        out.end();
+    }
+    out.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fields_that_need_it_are_quoted_and_numbers_follow_the_rule() {
+        let mut t = Table::new();
+        t.header(["a", "b"]);
+        t.text("run_error the trace, it failed");
+        t.num(f64::NAN);
+        t.end();
+        t.num(f64::NEG_INFINITY);
+        t.opt(None);
+        t.end();
+        assert_eq!(t.finish(), "a,b\n\"run_error the trace, it failed\",nan\n-inf,\n");
+    }
 }

@@ -1,9 +1,17 @@
 //! The `report` stage: a [`Trace`] → a [`Report`] (satisfaction, robustness, completion times,
-//! safety margins, run-time events), and the files of a run (`trace.csv`, `report.json`, plots).
+//! safety margins, run-time events), and every output's form: `report.json` ([`Report`],
+//! [`vehicle::QuadrotorReport`]), `compare.json` ([`compare`]), `ergc monitor --format json`
+//! ([`monitored`]), the CSV files ([`csv`]), the one-row [`summary`] of a run, the text tables.
+//! Numbers follow [`crate::number`].
 
 #![warn(missing_docs)]
 
+pub mod compare;
 pub mod csv;
+pub mod monitored;
+pub mod summary;
+pub mod sweep;
+pub mod tune;
 pub mod vehicle;
 
 use serde::Serialize;
@@ -15,29 +23,10 @@ use crate::monitor::{self, EvalOptions, TraceView, Workspace};
 use crate::sim::trace::{EventKind, Trace};
 use crate::span::Span;
 
+pub use crate::number::round;
+
 /// The schema version of `report.json` (`docs/schema/report.schema.json`).
 pub const REPORT_SCHEMA: u32 = 2;
-
-/// Writes a float as a JSON number when finite and as `"inf"`, `"-inf"` or `"nan"` otherwise, so
-/// no number silently becomes `null`.
-pub fn json_f64<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
-    if v.is_finite() {
-        s.serialize_f64(*v)
-    } else if v.is_nan() {
-        s.serialize_str("nan")
-    } else if *v > 0.0 {
-        s.serialize_str("inf")
-    } else {
-        s.serialize_str("-inf")
-    }
-}
-
-fn json_opt_f64<S: serde::Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
-    match v {
-        Some(x) => json_f64(x, s),
-        None => s.serialize_none(),
-    }
-}
 
 /// A whole run's report.
 #[derive(Clone, Debug, Serialize)]
@@ -72,8 +61,10 @@ pub struct Report {
     /// Samples, step and horizon.
     pub samples: usize,
     /// Step in seconds.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub dt: f64,
     /// Horizon in seconds.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub horizon: f64,
     /// Wall-clock figures (the only part that differs between identical runs).
     pub timing: Timing,
@@ -98,7 +89,7 @@ pub struct SpecResult {
     /// Boolean satisfaction.
     pub satisfied: bool,
     /// Space robustness at t = 0.
-    #[serde(serialize_with = "json_f64")]
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub robustness: f64,
     /// Per top-level conjunct.
     pub conjuncts: Vec<ConjunctResult>,
@@ -110,12 +101,12 @@ pub struct ConjunctResult {
     /// The clause as written.
     pub clause: String,
     /// Robustness at t = 0.
-    #[serde(serialize_with = "json_f64")]
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub robustness: f64,
     /// Satisfaction.
     pub satisfied: bool,
     /// For `F`/`U`: the first time in the window at which it holds.
-    #[serde(serialize_with = "json_opt_f64")]
+    #[serde(serialize_with = "crate::number::json::opt_f64")]
     pub first_time: Option<f64>,
     /// Where it is written.
     pub span: Span,
@@ -125,10 +116,10 @@ pub struct ConjunctResult {
 #[derive(Clone, Debug, Serialize)]
 pub struct Completion {
     /// On the governor g(t) (None when some reach task is never met by g).
-    #[serde(serialize_with = "json_opt_f64")]
+    #[serde(serialize_with = "crate::number::json::opt_f64")]
     pub t_g: Option<f64>,
     /// On the agent y(t).
-    #[serde(serialize_with = "json_opt_f64")]
+    #[serde(serialize_with = "crate::number::json::opt_f64")]
     pub t_a: Option<f64>,
     /// A remark, e.g. when the agent completes a reach task before the governor.
     pub note: Option<String>,
@@ -138,9 +129,10 @@ pub struct Completion {
 #[derive(Clone, Debug, Serialize)]
 pub struct Extremum {
     /// The value.
-    #[serde(serialize_with = "json_f64")]
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub min: f64,
     /// Its time.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub at: f64,
     /// Samples at which the value is negative.
     pub negative_samples: usize,
@@ -174,9 +166,10 @@ fn at_least(v: f64, digits: i32) -> String {
 #[derive(Clone, Debug, Serialize)]
 pub struct FineClearance {
     /// Minimum over every sub-sample and obstacle.
-    #[serde(serialize_with = "json_f64")]
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub min: f64,
     /// When.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub at: f64,
     /// The obstacle.
     pub obstacle: String,
@@ -235,8 +228,10 @@ fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
 #[derive(Clone, Debug, Serialize)]
 pub struct SlackSummary {
     /// Largest slack.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub max: f64,
     /// When.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub at: f64,
     /// Samples with slack > 1e-9.
     pub samples: usize,
@@ -258,12 +253,16 @@ pub struct ReportEvent {
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Timing {
     /// Compilation.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub compile_ms: f64,
     /// Simulation.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub simulate_ms: f64,
     /// Monitoring and the report.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub report_ms: f64,
     /// Control steps per second of the simulation.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub steps_per_second: f64,
 }
 
@@ -462,31 +461,12 @@ pub fn report_with_fine_clearance(
     })
 }
 
-/// Rounds to `digits` significant decimals after the point (for stable summaries).
-pub fn round(v: f64, digits: i32) -> f64 {
-    let k = 10f64.powi(digits);
-    let r = (v * k).round() / k;
-    if r == 0.0 {
-        0.0
-    } else {
-        r
-    }
-}
-
 impl Report {
     /// A human summary (the text output of `ergc simulate`), numbers rounded.
     pub fn text(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
-        let f = |v: f64| {
-            if v.is_finite() {
-                format!("{:.3}", round(v, 3))
-            } else if v > 0.0 {
-                "inf".into()
-            } else {
-                "-inf".into()
-            }
-        };
+        let f = |v: f64| crate::number::rounded(v, 3).to_string();
         let o = |v: Option<f64>| v.map_or("never".to_string(), |x| format!("{:.2} s", round(x, 2)));
         let _ = writeln!(s, "mission `{}` ({}): {}", self.mission, self.controller, self.verdict.summary);
         let _ = writeln!(

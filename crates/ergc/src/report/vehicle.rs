@@ -8,7 +8,7 @@ use serde::Serialize;
 use crate::check::typed::Mission;
 use crate::compile::Program;
 use crate::monitor;
-use crate::report::{json_f64, report_with_fine_clearance, spec_result, FineClearance, Report, SpecResult, Timing};
+use crate::report::{report_with_fine_clearance, spec_result, FineClearance, Report, SpecResult, Timing};
 use crate::sim::quadrotor::{Peak, QuadrotorParams, QuadrotorRun};
 
 /// The schema version of the `vehicle` section of `report.json`.
@@ -18,9 +18,10 @@ pub const VEHICLE_SCHEMA: u32 = 1;
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct At {
     /// The value.
-    #[serde(serialize_with = "json_f64")]
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub value: f64,
     /// Its time, s.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub at: f64,
 }
 
@@ -53,6 +54,7 @@ pub struct VehicleReport {
     /// The vehicle parameters.
     pub parameters: QuadrotorParams,
     /// Vehicle sub-step, s, and sub-steps per governor step.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub substep: f64,
     /// Sub-steps per governor step.
     pub substeps_per_step: usize,
@@ -73,6 +75,7 @@ pub struct VehicleReport {
     /// Largest thrust, N.
     pub thrust_max: At,
     /// Hover thrust m g, N (for scale).
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub hover_thrust: f64,
     /// Largest ‖M‖, N·m.
     pub moment_max: At,
@@ -184,85 +187,70 @@ pub struct QuadrotorReport<'a> {
 }
 
 impl VehicleReport {
-    /// Lines appended to the text summary of `ergc simulate`.
+    /// Lines appended to the text summary of `ergc simulate` (numbers by [`crate::number`]).
     pub fn text(&self) -> String {
+        use crate::number::{fixed as f, scientific};
         use std::fmt::Write;
         let mut s = String::new();
-        let _ =
-            writeln!(s, "  vehicle (rigid body, {} sub-steps of {:.1} ms per governor step):", self.substeps_per_step, self.substep * 1e3);
         let _ = writeln!(
             s,
-            "    reference model x_d: {} (robustness {:.3})",
+            "  vehicle (rigid body, {} sub-steps of {} ms per governor step):",
+            self.substeps_per_step,
+            f(self.substep * 1e3, 1)
+        );
+        let _ = writeln!(
+            s,
+            "    reference model x_d: {} (robustness {})",
             if self.reference.satisfied { "satisfied" } else { "violated" },
-            self.reference.robustness
+            f(self.reference.robustness, 3)
         );
         for c in &self.clearance {
             let _ = writeln!(
                 s,
-                "    clearance to `{}`: vehicle {:.3} m at {:.2} s (sub-steps {:.3}), reference {:.3} m",
-                c.obstacle, c.samples.value, c.samples.at, c.substeps.value, c.reference.value
+                "    clearance to `{}`: vehicle {} m at {} s (sub-steps {}), reference {} m",
+                c.obstacle,
+                f(c.samples.value, 3),
+                f(c.samples.at, 2),
+                f(c.substeps.value, 3),
+                f(c.reference.value, 3)
             );
         }
         let _ = writeln!(
             s,
-            "    max tracking error |x - x_d| = {:.4} m at {:.2} s, max |e_R| = {:.2e}",
-            self.tracking_error_max.value, self.tracking_error_max.at, self.attitude_error_max.value
+            "    max tracking error |x - x_d| = {} m at {} s, max |e_R| = {}",
+            f(self.tracking_error_max.value, 4),
+            f(self.tracking_error_max.at, 2),
+            scientific(self.attitude_error_max.value, 2)
         );
         let _ = writeln!(
             s,
-            "    max tilt = {:.2} deg at {:.2} s, max |Omega| = {:.3} rad/s",
-            self.tilt_max_deg.value, self.tilt_max_deg.at, self.rate_max.value
-        );
-        let _ =
-            writeln!(s, "    thrust in [{:.3}, {:.3}] N (hover {:.3} N)", self.thrust_min.value, self.thrust_max.value, self.hover_thrust);
-        let _ = writeln!(
-            s,
-            "    max |M| = {:.4} N m at {:.2} s (per axis {:.4}, {:.4}, {:.4})",
-            self.moment_max.value,
-            self.moment_max.at,
-            self.moment_axis_max[0].value,
-            self.moment_axis_max[1].value,
-            self.moment_axis_max[2].value
+            "    max tilt = {} deg at {} s, max |Omega| = {} rad/s",
+            f(self.tilt_max_deg.value, 2),
+            f(self.tilt_max_deg.at, 2),
+            f(self.rate_max.value, 3)
         );
         let _ = writeln!(
             s,
-            "    SO(3): max |R^T R - I| = {:.1e}, max |det R - 1| = {:.1e}",
-            self.orthogonality_max.value, self.determinant_max.value
+            "    thrust in [{}, {}] N (hover {} N)",
+            f(self.thrust_min.value, 3),
+            f(self.thrust_max.value, 3),
+            f(self.hover_thrust, 3)
+        );
+        let _ = writeln!(
+            s,
+            "    max |M| = {} N m at {} s (per axis {}, {}, {})",
+            f(self.moment_max.value, 4),
+            f(self.moment_max.at, 2),
+            f(self.moment_axis_max[0].value, 4),
+            f(self.moment_axis_max[1].value, 4),
+            f(self.moment_axis_max[2].value, 4)
+        );
+        let _ = writeln!(
+            s,
+            "    SO(3): max |R^T R - I| = {}, max |det R - 1| = {}",
+            scientific(self.orthogonality_max.value, 1),
+            scientific(self.determinant_max.value, 1)
         );
         s
     }
-}
-
-/// `vehicle.csv`: one row per governor sample — t, the vehicle's position (mission frame) and
-/// velocity, the reference model's position, thrust, body moment, tilt (rad), tracking error
-/// and ‖e_R‖. Non-finite numbers are written as `inf`, `-inf`, `nan`.
-pub fn vehicle_csv(run: &QuadrotorRun) -> String {
-    use std::fmt::Write;
-    let v = &run.vehicle;
-    let tr = &run.trace;
-    let mut out = String::from("t,x0,x1,x2,v0,v1,v2,xd0,xd1,xd2,thrust,m0,m1,m2,tilt,tracking_error,attitude_error\n");
-    let n = v.thrust.len().min(tr.len());
-    for k in 0..n {
-        let _ = write!(out, "{}", tr.t[k]);
-        let row = (0..3)
-            .map(|i| tr.y[i][k])
-            .chain((0..3).map(|i| v.velocity[i][k]))
-            .chain((0..3).map(|i| v.reference[i][k]))
-            .chain(std::iter::once(v.thrust[k]))
-            .chain((0..3).map(|i| v.moment[i][k]))
-            .chain([v.tilt[k], v.tracking_error[k], v.attitude_error[k]]);
-        for x in row {
-            if x.is_finite() {
-                let _ = write!(out, ",{x}");
-            } else if x.is_nan() {
-                out.push_str(",nan");
-            } else if x > 0.0 {
-                out.push_str(",inf");
-            } else {
-                out.push_str(",-inf");
-            }
-        }
-        out.push('\n');
-    }
-    out
 }

@@ -33,16 +33,19 @@ pub struct Event {
     /// What happened.
     pub kind: EventKind,
     /// Time of the first occurrence.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub first_time: f64,
     /// Time of the last occurrence.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub last_time: f64,
     /// Number of samples at which it happened.
     pub count: usize,
     /// The worst value (most negative Δ or clearance, largest slack, largest |u|, …); NaN for a
     /// non-finite number, written to JSON as `"nan"` (never `null`).
-    #[serde(serialize_with = "crate::report::json_f64")]
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub worst: f64,
     /// Time of the worst value.
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub worst_time: f64,
     /// A detail (the QP status, the obstacle's name, …).
     pub detail: String,

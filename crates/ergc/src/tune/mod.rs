@@ -15,7 +15,7 @@
 //! rejected for increasing the loss: what the table shows is plain normalised gradient descent.
 //!
 //! The library does no IO: [`tune`] returns the iterations and the first and last traces;
-//! `ergc tune` prints and writes them.
+//! `ergc tune` prints and writes them (`crate::report::tune::table`, `crate::report::csv::tune_csv`).
 
 pub mod hessian;
 pub mod plant;
@@ -103,6 +103,11 @@ pub enum Stop {
         /// The iteration stepped from.
         iteration: usize,
     },
+    /// The caller cancelled after this iteration.
+    Cancelled {
+        /// The last iteration done.
+        iteration: usize,
+    },
 }
 
 impl Stop {
@@ -117,6 +122,7 @@ impl Stop {
                 Code::W0420,
                 format!("tuning stopped after iteration {iteration}: no step kept A + BK Hurwitz after {MAX_HALVINGS} halvings"),
             ),
+            Stop::Cancelled { iteration } => Diagnostic::warning(Code::W0420, format!("tuning cancelled after iteration {iteration}")),
         }
     }
 }
@@ -189,7 +195,18 @@ fn visits(ev: &Evaluation) -> Vec<f64> {
 
 /// Gradient descent on L(θ) from the mission's gains. `progress(i, row)` is called after each
 /// iteration (for a progress bar).
-pub fn tune(mission: &Mission, options: &TuneOptions, mut progress: impl FnMut(&Iteration)) -> Result<TuneResult, TuneError> {
+pub fn tune(mission: &Mission, options: &TuneOptions, progress: impl FnMut(&Iteration)) -> Result<TuneResult, TuneError> {
+    tune_cancellable(mission, options, progress, &|| false)
+}
+
+/// [`tune`], asking `cancelled` before each step: once it answers `true` the loop stops with
+/// [`Stop::Cancelled`] and returns the iterations done so far.
+pub fn tune_cancellable(
+    mission: &Mission,
+    options: &TuneOptions,
+    mut progress: impl FnMut(&Iteration),
+    cancelled: &dyn Fn() -> bool,
+) -> Result<TuneResult, TuneError> {
     let params = Parameters::of(mission)?;
     let mut values = params.values.clone();
     let mut ev = evaluate(&params, mission, &values)?;
@@ -198,6 +215,10 @@ pub fn tune(mission: &Mission, options: &TuneOptions, mut progress: impl FnMut(&
     let first = (ev.run.trace.clone(), visits(&ev));
     let mut stopped = None;
     for it in 1..=options.iterations {
+        if cancelled() {
+            stopped = Some(Stop::Cancelled { iteration: it - 1 });
+            break;
+        }
         let grad = rows[it - 1].gradient.clone();
         let norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
         if !(norm > 0.0 && norm.is_finite()) {
@@ -284,75 +305,6 @@ pub fn check_gradient(mission: &Mission, horizon: Option<f64>, rel_step: f64) ->
     let norm = finite_difference.iter().map(|b| b * b).sum::<f64>().sqrt();
     let relative_error = if norm > 0.0 { diff / norm } else { diff };
     Ok(GradientCheck { names: params.names, theta, sensitivity, finite_difference, relative_error, t_a, loss })
-}
-
-/// `tune.csv`: one row per iteration.
-pub fn csv(result: &TuneResult) -> String {
-    use std::fmt::Write;
-    let mut s = String::new();
-    let _ = write!(s, "iteration");
-    for n in &result.names {
-        let _ = write!(s, ",{n}");
-    }
-    let _ = writeln!(s, ",loss,dsm_mean,t_g,t_a,gap,dsm_min,satisfied,safe,halvings");
-    let opt = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
-    let num = |v: f64| {
-        if v.is_finite() {
-            format!("{v}")
-        } else {
-            String::new()
-        }
-    };
-    for r in &result.iterations {
-        let _ = write!(s, "{}", r.iteration);
-        for v in &r.theta {
-            let _ = write!(s, ",{}", num(*v));
-        }
-        let _ = writeln!(
-            s,
-            ",{},{},{},{},{},{},{},{},{}",
-            num(r.loss),
-            num(r.dsm_mean),
-            opt(r.t_g),
-            opt(r.t_a),
-            opt(r.gap()),
-            num(r.dsm_min),
-            r.satisfied,
-            r.safe,
-            r.halvings
-        );
-    }
-    s
-}
-
-/// The terminal table.
-pub fn table(result: &TuneResult) -> String {
-    use std::fmt::Write;
-    let mut s = String::new();
-    let _ = write!(s, "{:>4}", "it");
-    for n in &result.names {
-        let _ = write!(s, " {n:>9}");
-    }
-    let _ = writeln!(s, " {:>10} {:>9} {:>7} {:>7} {:>7} {:>9} {:>9}", "loss", "mean Δ", "t_g", "t_a", "|gap|", "min Δ", "satisfied");
-    let opt = |v: Option<f64>| v.map_or("never".to_string(), |x| format!("{x:.2}"));
-    for r in &result.iterations {
-        let _ = write!(s, "{:>4}", r.iteration);
-        for v in &r.theta {
-            let _ = write!(s, " {v:>9.4}");
-        }
-        let _ = writeln!(
-            s,
-            " {:>10.5} {:>9.5} {:>7} {:>7} {:>7} {:>9.5} {:>9}",
-            r.loss,
-            r.dsm_mean,
-            opt(r.t_g),
-            opt(r.t_a),
-            opt(r.gap()),
-            r.dsm_min,
-            if r.satisfied { "yes" } else { "NO" }
-        );
-    }
-    s
 }
 
 #[cfg(test)]

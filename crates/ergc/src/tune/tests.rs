@@ -144,7 +144,7 @@ fn tuning_keeps_the_loop_stable_and_reports_every_iteration() {
         let p = program_at(&Parameters::of(&m).unwrap(), &m, &row.theta).unwrap();
         assert!(plant::is_stable(&p));
     }
-    let text = csv(&r);
+    let text = crate::report::csv::tune_csv(&r);
     assert_eq!(text.lines().count(), 5);
 }
 

@@ -1,0 +1,113 @@
+//! The argument groups several commands share (`#[command(flatten)]`) and the value parsers.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use ergc::pipeline::ParamGrid;
+
+/// `--out DIR --force`: where a command writes its files, and whether it may replace them.
+#[derive(Args, Clone, Debug)]
+pub(crate) struct Destination {
+    /// Output directory (default `runs/<mission>/`; `runs/<mission>_sweep/` for a sweep,
+    /// `runs/<mission>/tune/` for tuning).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite existing outputs.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// [`Destination`] and `--no-write`.
+#[derive(Args, Clone, Debug)]
+pub(crate) struct Outputs {
+    #[command(flatten)]
+    pub destination: Destination,
+    /// Do not write any file; print the report or table only.
+    #[arg(long)]
+    pub no_write: bool,
+}
+
+/// `--param NAME=VALUE…`.
+#[derive(Args, Clone, Debug, Default)]
+pub(crate) struct Params {
+    /// Override a `param`: NAME=VALUE (repeatable).
+    #[arg(long = "param", value_parser = parse_override)]
+    pub params: Vec<(String, f64)>,
+}
+
+fn parse_override(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s.split_once('=').ok_or_else(|| format!("expected NAME=VALUE, found `{s}`"))?;
+    let v: f64 = value.trim().parse().map_err(|_| format!("`{value}` is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("`{value}` is not finite"));
+    }
+    Ok((name.trim().to_string(), v))
+}
+
+/// Parses `NAME=LO:HI:STEPS` (STEPS evenly spaced values, ends included) or `NAME=V1,V2,…`.
+pub(crate) fn parse_param_grid(s: &str) -> Result<ParamGrid, String> {
+    let (name, spec) = s.split_once('=').ok_or_else(|| format!("expected NAME=LO:HI:STEPS or NAME=V1,V2,…, found `{s}`"))?;
+    let name = name.trim();
+    let num = |t: &str| -> Result<f64, String> {
+        let v: f64 = t.trim().parse().map_err(|_| format!("`{t}` is not a number"))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("`{t}` is not finite"))
+        }
+    };
+    if spec.contains(':') {
+        let parts: Vec<&str> = spec.split(':').collect();
+        if parts.len() != 3 {
+            return Err(format!("expected LO:HI:STEPS, found `{spec}`"));
+        }
+        let (lo, hi) = (num(parts[0])?, num(parts[1])?);
+        let steps: usize = parts[2].trim().parse().map_err(|_| format!("`{}` is not a whole number of steps", parts[2]))?;
+        ParamGrid::linspace(name, lo, hi, steps)
+    } else {
+        ParamGrid::list(name, spec.split(',').map(num).collect::<Result<Vec<f64>, String>>()?)
+    }
+}
+
+/// Parses `i/N` with i < N.
+pub(crate) fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (i, n) = s.split_once('/').ok_or_else(|| format!("expected i/N, found `{s}`"))?;
+    let i: usize = i.trim().parse().map_err(|_| format!("`{i}` is not a shard index"))?;
+    let n: usize = n.trim().parse().map_err(|_| format!("`{n}` is not a shard count"))?;
+    if n == 0 || i >= n {
+        return Err(format!("shard {i}/{n}: need 0 ≤ i < N"));
+    }
+    Ok((i, n))
+}
+
+/// A list of class-K gains for `--alpha-grid` (a newtype, so that clap takes it as one value).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct AlphaGrid(pub Vec<f64>);
+
+/// Parses a comma-separated list of positive gains.
+pub(crate) fn parse_alpha_grid(s: &str) -> Result<AlphaGrid, String> {
+    let v: Vec<f64> =
+        s.split(',').map(|t| t.trim().parse::<f64>().map_err(|_| format!("`{t}` is not a number"))).collect::<Result<_, _>>()?;
+    if v.is_empty() || v.iter().any(|a| !(a.is_finite() && *a > 0.0)) {
+        return Err("every alpha must be a finite number > 0".into());
+    }
+    Ok(AlphaGrid(v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grids_and_shards() {
+        let g = parse_param_grid("gap=0.2:2.0:10").unwrap();
+        assert_eq!(g.values.len(), 10);
+        assert!((g.values[9] - 2.0).abs() < 1e-12 && (g.values[0] - 0.2).abs() < 1e-12);
+        assert_eq!(parse_param_grid("umax=10,3,1").unwrap().values, vec![10.0, 3.0, 1.0]);
+        assert!(parse_param_grid("gap").is_err() && parse_param_grid("gap=1:2").is_err() && parse_param_grid("gap=0:1:0").is_err());
+        assert_eq!(parse_shard("1/3").unwrap(), (1, 3));
+        assert!(parse_shard("3/3").is_err());
+        assert!(parse_alpha_grid("1,0").is_err());
+        assert_eq!(parse_override("gap = 0.4").unwrap(), ("gap".into(), 0.4));
+    }
+}

@@ -1,0 +1,51 @@
+//! `ergc check`, `ergc debug` and `ergc explain`: the front end's verdict, its intermediate
+//! forms, and the long text of a diagnostic code.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use ergc::diagnostics::{Code, MessageFormat};
+
+use super::session::Session;
+use super::DebugWhat;
+
+/// `ergc check FILE…`: every file's diagnostics, and `FILE: ok` for each clean one.
+pub(crate) fn check(session: &mut Session, files: &[PathBuf], params: &[(String, f64)]) -> ExitCode {
+    for path in files {
+        if let Some((fe, _)) = session.front_end(path, params) {
+            if !fe.has_errors() && session.format == MessageFormat::Human {
+                println!("{}: ok", path.display());
+            }
+        }
+    }
+    session.status()
+}
+
+/// `ergc debug ast|typed FILE`: the parsed or checked form as JSON.
+pub(crate) fn debug(session: &mut Session, what: DebugWhat, file: &Path) -> ExitCode {
+    let Some((fe, _)) = session.front_end(file, &[]) else {
+        return session.status();
+    };
+    let json = match what {
+        DebugWhat::Ast => fe.ast.as_ref().map(serde_json::to_string_pretty),
+        DebugWhat::Typed => fe.mission.as_ref().map(serde_json::to_string_pretty),
+    };
+    if let Some(Ok(text)) = json {
+        println!("{text}");
+    }
+    session.status()
+}
+
+/// `ergc explain CODE`.
+pub(crate) fn explain(code: &str) -> ExitCode {
+    match code.parse::<Code>() {
+        Ok(c) => {
+            print!("{}", c.explanation());
+            ExitCode::SUCCESS
+        }
+        Err(()) => {
+            eprintln!("error: `{code}` is not an ergc diagnostic code (see docs/errors/README.md)");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,94 @@
+//! `ergc compile`: the compiled program as text, JSON or YAML.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use ergc::compile::Program;
+use ergc::number::{fixed, scientific, Plain};
+use ergc::pipeline::LoadOptions;
+
+use super::session::Session;
+use super::Emit;
+
+pub(crate) fn compile(session: &mut Session, file: &Path, emit: Emit, params: &[(String, f64)]) -> ExitCode {
+    let Some(loaded) = session.load(file, LoadOptions { overrides: params.to_vec(), ..LoadOptions::default() }) else {
+        return ExitCode::from(1);
+    };
+    let program = &loaded.program;
+    let text = match emit {
+        Emit::Json => serde_json::to_string_pretty(program).map_err(|e| e.to_string()),
+        Emit::Yaml => serde_yaml_ng::to_string(program).map_err(|e| e.to_string()),
+        Emit::Text => Ok(program_text(program)),
+    };
+    match text {
+        Ok(t) => {
+            println!("{t}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: cannot serialise the program: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// A readable summary of a compiled program (numbers by [`ergc::number`]).
+fn program_text(p: &Program) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let pl = &p.plant;
+    let _ = writeln!(s, "program `{}` (schema {})", p.name, p.schema);
+    let _ = writeln!(s, "plant {}: n = {}, m = {}, p = {}, K from {}", pl.kind, pl.n, pl.m, pl.p, pl.k_source);
+    let _ = writeln!(s, "  K = {:?}", pl.k.data.chunks(pl.k.cols).collect::<Vec<_>>());
+    let eig: Vec<String> = pl
+        .closed_loop_eigenvalues
+        .iter()
+        .map(|(r, i)| {
+            if *i == 0.0 {
+                fixed(*r, 4).to_string()
+            } else {
+                format!("{}{}{}i", fixed(*r, 4), if *i > 0.0 { "+" } else { "" }, fixed(*i, 4))
+            }
+        })
+        .collect();
+    let _ = writeln!(s, "  eig(A + BK) = [{}]", eig.join(", "));
+    let _ = writeln!(
+        s,
+        "  kappa = lambda_max(C P^-1 C^T) = {} (Lyapunov residual {})",
+        fixed(pl.kappa, 6),
+        scientific(pl.lyapunov_residual, 1)
+    );
+    let _ = writeln!(s, "tasks (eta = {}, margin = {}):", Plain(p.eta), Plain(p.margin));
+    for (i, t) in p.tasks.iter().enumerate() {
+        let f = &t.funnel;
+        let _ = writeln!(
+            s,
+            "  b{i}: {:?} window [{}, {}], h(g0) = {}, gamma0 = {} -> gamma_inf = {} rising on [{}, {}], active until {}",
+            t.kind,
+            Plain(t.window.0),
+            Plain(t.window.1),
+            fixed(t.h0, 4),
+            fixed(f.gamma0, 4),
+            fixed(f.gamma_inf, 4),
+            Plain(f.rise_start),
+            Plain(f.t_star),
+            Plain(t.active_until)
+        );
+    }
+    let _ = writeln!(s, "  sequencing: {}", p.sequencing);
+    let _ = writeln!(s, "obstacles: {}", p.obstacles.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", "));
+    let g = &p.governor;
+    let _ = writeln!(
+        s,
+        "governor QP: alpha = {}, u_max = {}, gain = {}, clearance = {} (range {}), slack weight = {}, solver = {:?}",
+        Plain(g.alpha),
+        Plain(g.u_max),
+        Plain(g.gain),
+        Plain(g.clearance),
+        Plain(g.clearance_range),
+        Plain(g.slack_weight),
+        g.solver
+    );
+    let _ = write!(s, "simulate: dt = {}, horizon = {}, {} steps", Plain(p.simulate.dt), Plain(p.simulate.horizon), p.simulate.steps);
+    s
+}

@@ -1,0 +1,118 @@
+//! What every command shares: the files read, how diagnostics are printed, the exit status.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use ergc::check::CheckOptions;
+use ergc::diagnostics::{Code, Diagnostic, Files, MessageFormat, Severity};
+use ergc::pipeline::{front_end_bytes, load_bytes, FrontEnd, LoadOptions, Loaded, RunError};
+
+/// Largest input file accepted (bytes).
+pub const MAX_INPUT_BYTES: u64 = 64 * 1024 * 1024;
+
+/// Exit status of a completed run that is unsafe or violates its spec (and of `ergc monitor` on
+/// a trace that violates the spec).
+pub const EXIT_RUN_FAILED: u8 = 3;
+
+/// Shared state of a command: the files read and how to print.
+pub(crate) struct Session {
+    pub(crate) files: Files,
+    pub(crate) format: MessageFormat,
+    pub(crate) color: bool,
+    pub(crate) errors: usize,
+}
+
+/// The mission name of a file: its stem (`mission` when it has none).
+pub(crate) fn mission_name(path: &Path) -> String {
+    path.file_stem().map_or_else(|| "mission".to_string(), |s| s.to_string_lossy().into_owned())
+}
+
+impl Session {
+    pub(crate) fn emit(&mut self, diagnostics: &[Diagnostic]) {
+        self.errors += diagnostics.iter().filter(|d| d.severity == Severity::Error).count();
+        let text = self.files.render(diagnostics, self.format, self.color);
+        eprint!("{text}");
+    }
+
+    /// Reads a mission file (size limit, regular file), adding it to `files`.
+    pub(crate) fn read(&mut self, path: &Path) -> Result<(u32, Vec<u8>), Diagnostic> {
+        let problem = |what: String| Diagnostic::error(Code::E0105, format!("cannot use `{}`: {what}", path.display()));
+        let meta = std::fs::metadata(path).map_err(|e| problem(e.to_string()))?;
+        if !meta.is_file() {
+            return Err(problem("not a regular file".into()));
+        }
+        if meta.len() > MAX_INPUT_BYTES {
+            return Err(problem(format!("{} bytes is over the {} MiB input limit", meta.len(), MAX_INPUT_BYTES >> 20)));
+        }
+        let bytes = std::fs::read(path).map_err(|e| problem(e.to_string()))?;
+        // Valid UTF-8 (the common case) is checked by the fast validator and copied once; the
+        // lossy decoder, several times slower on a 50 MB trace, only runs on invalid input.
+        let text = match std::str::from_utf8(&bytes) {
+            Ok(text) => text.to_owned(),
+            Err(_) => String::from_utf8_lossy(&bytes).into_owned(),
+        };
+        let id = self.files.add(path.display().to_string(), text);
+        Ok((id, bytes))
+    }
+
+    /// Reads and checks one file, printing its diagnostics.
+    pub(crate) fn front_end(&mut self, path: &Path, overrides: &[(String, f64)]) -> Option<(FrontEnd, u32)> {
+        let (id, bytes) = match self.read(path) {
+            Ok(x) => x,
+            Err(d) => {
+                self.emit(&[d]);
+                return None;
+            }
+        };
+        let fe = front_end_bytes(id, &bytes, &CheckOptions { name: mission_name(path), overrides: overrides.to_vec() });
+        self.emit(&fe.diagnostics);
+        Some((fe, id))
+    }
+
+    /// Reads, checks and compiles one file ([`ergc::pipeline::load`], named after the file),
+    /// printing every diagnostic; `None` on any error.
+    pub(crate) fn load(&mut self, path: &Path, options: LoadOptions) -> Option<Loaded> {
+        let (id, bytes) = match self.read(path) {
+            Ok(x) => x,
+            Err(d) => {
+                self.emit(&[d]);
+                return None;
+            }
+        };
+        match load_bytes(id, &bytes, &LoadOptions { name: mission_name(path), ..options }) {
+            Ok(loaded) => {
+                self.emit(&loaded.warnings);
+                Some(loaded)
+            }
+            Err(diagnostics) => {
+                self.emit(&diagnostics);
+                None
+            }
+        }
+    }
+
+    /// Prints why a run failed: its diagnostic when it has a code, else the message.
+    pub(crate) fn run_error(&mut self, e: &RunError) {
+        match e.diagnostic() {
+            Some(d) => self.emit(&[d]),
+            None => eprintln!("error: {e}"),
+        }
+    }
+
+    pub(crate) fn status(&self) -> ExitCode {
+        if self.errors > 0 {
+            ExitCode::from(1)
+        } else {
+            ExitCode::SUCCESS
+        }
+    }
+}
+
+/// 0 when every run succeeded (safe and satisfied), else [`EXIT_RUN_FAILED`].
+pub(crate) fn verdict(success: bool) -> ExitCode {
+    if success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_RUN_FAILED)
+    }
+}

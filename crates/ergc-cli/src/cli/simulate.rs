@@ -1,0 +1,82 @@
+//! `ergc simulate`: one run of a mission ([`ergc::pipeline::simulate`]), its report and files.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use ergc::check::typed::Controller;
+use ergc::pipeline::{self, LoadOptions};
+use ergc::report::csv::{trace_csv, vehicle_csv};
+
+use super::args::Outputs;
+use super::output::{default_dir, OutputSet};
+use super::session::{verdict, Session};
+
+/// Options of `ergc simulate`.
+pub(crate) struct SimulateArgs {
+    pub outputs: Outputs,
+    pub json: bool,
+    /// `--controller`, overriding the file's `simulate { controller }`.
+    pub controller: Option<Controller>,
+}
+
+pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, params: &[(String, f64)]) -> ExitCode {
+    let options = LoadOptions { overrides: params.to_vec(), controller: args.controller, ..LoadOptions::default() };
+    let Some(loaded) = session.load(file, options) else {
+        return ExitCode::from(1);
+    };
+    let run = match pipeline::simulate(&loaded, loaded.controller()) {
+        Ok(run) => run,
+        Err(e) => {
+            session.run_error(&e);
+            return ExitCode::from(1);
+        }
+    };
+    let report_json = match run.report_json() {
+        Ok(j) => j,
+        Err(e) => {
+            eprintln!("error: cannot serialise the report: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    if !args.outputs.no_write {
+        let (mission, program, trace) = (&loaded.mission, &loaded.program, &run.trace);
+        let dir = args.outputs.destination.out.unwrap_or_else(|| default_dir(&mission.name));
+        let mut set = OutputSet::new(dir);
+        set.add("trace.csv", trace_csv(program, trace));
+        set.add("report.json", format!("{report_json}\n"));
+        match crate::plot::run::run_plots(mission, program, trace, &run.visits()) {
+            Ok((traj, dsm)) => {
+                set.add("trajectory.svg", traj);
+                // A run without a governor (HOCBF) has no Δ to plot.
+                if !trace.dsm.is_empty() {
+                    set.add("dsm.svg", dsm);
+                }
+            }
+            Err(e) => eprintln!("warning: plots not drawn: {e}"),
+        }
+        if let Some(v) = &run.vehicle {
+            set.add("vehicle.csv", vehicle_csv(trace, &v.trace));
+            match crate::plot::vehicle::projections_svg(mission, program, trace, &v.trace)
+                .and_then(|p| Ok((p, crate::plot::vehicle::vehicle_svg(program, trace, &v.trace)?)))
+            {
+                Ok((projections, over_time)) => {
+                    set.add("trajectory_3d.svg", projections);
+                    set.add("vehicle.svg", over_time);
+                }
+                Err(e) => eprintln!("warning: vehicle plots not drawn: {e}"),
+            }
+        }
+        if !set.commit(session, args.outputs.destination.force, args.json) {
+            return ExitCode::from(1);
+        }
+    }
+    if args.json {
+        println!("{report_json}");
+    } else {
+        print!("{}", run.report.text());
+        if let Some(v) = &run.vehicle {
+            print!("{}", v.report.text());
+        }
+    }
+    verdict(run.report.verdict.safe && run.report.verdict.satisfied)
+}

@@ -1,0 +1,198 @@
+//! How numbers leave the program: the one rule for text, CSV and JSON.
+//!
+//! Finite numbers are written as numbers. The three non-finite values are spelled `nan`, `inf`
+//! and `-inf`: as bare words in text and CSV, as the strings `"nan"`, `"inf"`, `"-inf"` in JSON
+//! (JSON has no such numbers, and `serde_json` would silently write `null`). Every output of
+//! ergc — `report.json`, `compare.json`, `ergc monitor --format json`, `ergc compile --emit
+//! json`, `trace.csv`, `vehicle.csv`, `sweep.csv`, `tune.csv` and the text summaries — goes
+//! through this module, so the rule holds everywhere.
+
+use std::fmt;
+
+use serde::ser::SerializeSeq;
+use serde::{Serialize, Serializer};
+
+/// The spelling of a non-finite `v` (`"nan"`, `"inf"`, `"-inf"`), `None` when `v` is finite.
+pub fn non_finite(v: f64) -> Option<&'static str> {
+    if v.is_finite() {
+        None
+    } else if v.is_nan() {
+        Some("nan")
+    } else if v > 0.0 {
+        Some("inf")
+    } else {
+        Some("-inf")
+    }
+}
+
+/// `v` rounded to `digits` decimals after the point (half away from zero), with −0 written as
+/// 0 (for stable summaries).
+pub fn round(v: f64, digits: i32) -> f64 {
+    let k = 10f64.powi(digits);
+    let r = (v * k).round() / k;
+    if r == 0.0 {
+        0.0
+    } else {
+        r
+    }
+}
+
+/// A number as machine text (CSV cells, `--signal` rows): Rust's shortest round-trip form when
+/// finite (so reading it back gives the same `f64`), else [`non_finite`]'s spelling. Honours
+/// width and alignment (`{:>8}`).
+#[derive(Clone, Copy, Debug)]
+pub struct Plain(pub f64);
+
+impl fmt::Display for Plain {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match non_finite(self.0) {
+            Some(word) => f.pad(word),
+            None if f.width().is_some() => f.pad(&self.0.to_string()),
+            None => write!(f, "{}", self.0),
+        }
+    }
+}
+
+/// A number with exactly `digits` decimals (`{:.digits}`) when finite, else [`non_finite`]'s
+/// spelling; honours width and alignment. With `rounded`, the value is first [`round`]ed (so
+/// −0.0004 prints as `0.000`, not `-0.000`).
+#[derive(Clone, Copy, Debug)]
+pub struct Fixed {
+    /// The value.
+    pub value: f64,
+    /// Decimals after the point.
+    pub digits: usize,
+    /// Whether to [`round`] first.
+    pub rounded: bool,
+}
+
+/// `v` with `digits` decimals: [`Fixed`] without rounding first (`{:.3}` for finite numbers).
+pub fn fixed(v: f64, digits: usize) -> Fixed {
+    Fixed { value: v, digits, rounded: false }
+}
+
+/// `v` [`round`]ed to `digits` decimals and written with exactly that many.
+pub fn rounded(v: f64, digits: usize) -> Fixed {
+    Fixed { value: v, digits, rounded: true }
+}
+
+impl fmt::Display for Fixed {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let text = match non_finite(self.value) {
+            Some(word) => return f.pad(word),
+            None if self.rounded => format!("{:.*}", self.digits, round(self.value, self.digits as i32)),
+            None => format!("{:.*}", self.digits, self.value),
+        };
+        f.pad(&text)
+    }
+}
+
+/// `v` in scientific notation with `digits` decimals (`{:.digits$e}`, e.g. `2.4e-13`) when
+/// finite, else [`non_finite`]'s spelling.
+pub fn scientific(v: f64, digits: usize) -> String {
+    match non_finite(v) {
+        Some(word) => word.into(),
+        None => format!("{v:.digits$e}"),
+    }
+}
+
+/// A number for people: at most 6 decimals with trailing zeros dropped (the digits beyond are
+/// a trace's own rounding noise, e.g. `1 − 0.66 = 0.33999999999999997` prints as `0.34`), −0 as
+/// `0`, non-finite values spelled as [`non_finite`] says. Machine output keeps every digit
+/// ([`Plain`]).
+pub fn human(v: f64) -> String {
+    if let Some(word) = non_finite(v) {
+        return word.into();
+    }
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".to_string()
+    } else {
+        s.to_string()
+    }
+}
+
+/// `serde` helpers for JSON (and YAML): a finite `f64` as a number, a non-finite one as the
+/// string [`non_finite`] gives. Use as `#[serde(serialize_with = "crate::number::json::f64")]`.
+pub mod json {
+    use super::*;
+
+    /// One `f64`.
+    pub fn f64<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        match non_finite(*v) {
+            Some(word) => s.serialize_str(word),
+            None => s.serialize_f64(*v),
+        }
+    }
+
+    /// An optional `f64`: `None` is `null` (an absent value, not a number).
+    pub fn opt_f64<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(x) => f64(x, s),
+            None => s.serialize_none(),
+        }
+    }
+
+    /// A sequence of `f64`s.
+    pub fn f64s<S: Serializer>(values: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        let mut seq = s.serialize_seq(Some(values.len()))?;
+        for v in values {
+            seq.serialize_element(&Json(*v))?;
+        }
+        seq.end()
+    }
+
+    /// An `f64` that serialises by the rule (for building values by hand).
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Json(pub f64);
+
+    impl Serialize for Json {
+        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            f64(&self.0, s)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_rule_for_non_finite_numbers() {
+        for (v, word) in [(f64::NAN, "nan"), (f64::INFINITY, "inf"), (f64::NEG_INFINITY, "-inf")] {
+            assert_eq!(Plain(v).to_string(), word);
+            assert_eq!(fixed(v, 3).to_string(), word);
+            assert_eq!(rounded(v, 3).to_string(), word);
+            assert_eq!(human(v), word);
+            assert_eq!(scientific(v, 1), word);
+            assert_eq!(serde_json::to_string(&json::Json(v)).unwrap(), format!("\"{word}\""));
+        }
+        let all = serde_json::to_string(&SeqOf(vec![f64::INFINITY, -1.5, f64::NAN])).unwrap();
+        assert_eq!(all, r#"["inf",-1.5,"nan"]"#);
+    }
+
+    struct SeqOf(Vec<f64>);
+    impl Serialize for SeqOf {
+        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            json::f64s(&self.0, s)
+        }
+    }
+
+    #[test]
+    fn finite_numbers_keep_their_usual_forms() {
+        assert_eq!(Plain(0.1 + 0.2).to_string(), "0.30000000000000004");
+        assert_eq!(Plain(2.0).to_string(), "2");
+        assert_eq!(format!("{:>6}", Plain(2.5)), "   2.5");
+        assert_eq!(format!("{:>6}", Plain(f64::NAN)), "   nan");
+        assert_eq!(fixed(-0.0004, 3).to_string(), "-0.000");
+        assert_eq!(rounded(-0.0004, 3).to_string(), "0.000");
+        assert_eq!(format!("{:>8}", rounded(1.23456, 2)), "    1.23");
+        assert_eq!(human(1.0 - 0.66), "0.34");
+        assert_eq!(human(-1e-9), "0");
+        assert_eq!(human(0.1234567), "0.123457");
+        assert_eq!(serde_json::to_string(&json::Json(0.25)).unwrap(), "0.25");
+        assert_eq!(round(-0.0001, 3), 0.0);
+        assert_eq!(scientific(2.4e-13, 1), "2.4e-13");
+    }
+}

@@ -1,0 +1,428 @@
+//! The sweep engine: a mission over a grid of its `param` values (and, for the HOCBF, of its
+//! class-K gains), in parallel, one [`Row`] per run in a fixed order.
+//!
+//! Order: grid points with the first parameter outermost; at each point the ERG run, then the
+//! HOCBF runs with α₁ outer and α₂ inner over [`Grid::alphas`]. A shard `i/N` runs the i-th of
+//! N contiguous slices of that list ([`shard_range`]), so the shards' rows concatenate to the
+//! whole sweep. Rows depend only on the inputs (no timing), so they are the same whatever the
+//! thread count. Each run is [`super::load`] at the point's values then [`super::simulate`]:
+//! the very run `ergc simulate --param …` makes (the rigid body for a quadrotor).
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+
+use super::{load, simulate, LoadOptions};
+use crate::check::typed::Controller;
+use crate::check::Mission;
+use crate::diagnostics::{Code, Severity};
+use crate::report::summary::Summary;
+use crate::span::FileId;
+
+/// One swept parameter and its values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamGrid {
+    /// The `param`'s name.
+    pub name: String,
+    /// Its values, in sweep order.
+    pub values: Vec<f64>,
+}
+
+/// The most values one [`ParamGrid::linspace`] makes.
+pub const MAX_STEPS: usize = 100_000;
+
+impl ParamGrid {
+    /// `steps` evenly spaced values from `lo` to `hi`, ends included:
+    /// `v_i = lo + (hi − lo)·i/(steps − 1)` (`lo` alone when `steps = 1`). Errs unless `lo`,
+    /// `hi` are finite and 1 ≤ `steps` ≤ [`MAX_STEPS`].
+    pub fn linspace(name: &str, lo: f64, hi: f64, steps: usize) -> Result<ParamGrid, String> {
+        if !(lo.is_finite() && hi.is_finite()) {
+            return Err("LO and HI must be finite".into());
+        }
+        if steps == 0 || steps > MAX_STEPS {
+            return Err(format!("STEPS must be between 1 and {MAX_STEPS}"));
+        }
+        let values = if steps == 1 { vec![lo] } else { (0..steps).map(|i| lo + (hi - lo) * i as f64 / (steps - 1) as f64).collect() };
+        Ok(ParamGrid { name: name.to_string(), values })
+    }
+
+    /// The given values, in order. Errs when there is none or one is not finite.
+    pub fn list(name: &str, values: Vec<f64>) -> Result<ParamGrid, String> {
+        if values.is_empty() {
+            return Err(format!("no values for `{name}`"));
+        }
+        if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+            return Err(format!("`{v}` is not finite"));
+        }
+        Ok(ParamGrid { name: name.to_string(), values })
+    }
+}
+
+/// Which controllers a sweep runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControllerSet {
+    /// The ERG only.
+    Erg,
+    /// The HOCBF only.
+    Hocbf,
+    /// Both.
+    Both,
+}
+
+/// What to sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grid {
+    /// The swept params (a grid, first outermost).
+    pub params: Vec<ParamGrid>,
+    /// The controllers run at each point.
+    pub controllers: ControllerSet,
+    /// HOCBF gains to try: every (α₁, α₂) pair of the list (`None`: the file's or the defaults).
+    pub alphas: Option<Vec<f64>>,
+}
+
+/// One run of the sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Job {
+    /// The grid point's index.
+    pub point: usize,
+    /// The params' values at it, in [`Grid::params`] order.
+    pub values: Vec<f64>,
+    /// The controller.
+    pub controller: Controller,
+    /// The HOCBF gains asked for.
+    pub alphas: Option<(f64, f64)>,
+}
+
+impl Grid {
+    /// The grid points, first parameter outermost.
+    pub fn points(&self) -> Vec<Vec<f64>> {
+        let mut points = vec![vec![]];
+        for p in &self.params {
+            let mut next = Vec::with_capacity(points.len() * p.values.len());
+            for pt in &points {
+                for v in &p.values {
+                    let mut q: Vec<f64> = pt.clone();
+                    q.push(*v);
+                    next.push(q);
+                }
+            }
+            points = next;
+        }
+        points
+    }
+
+    /// Every run, in sweep order (see the module documentation).
+    pub fn jobs(&self) -> Vec<Job> {
+        let mut jobs = Vec::new();
+        for (point, values) in self.points().into_iter().enumerate() {
+            if self.controllers != ControllerSet::Hocbf {
+                jobs.push(Job { point, values: values.clone(), controller: Controller::Erg, alphas: None });
+            }
+            if self.controllers != ControllerSet::Erg {
+                match &self.alphas {
+                    Some(grid) => {
+                        for a1 in grid {
+                            for a2 in grid {
+                                jobs.push(Job { point, values: values.clone(), controller: Controller::Hocbf, alphas: Some((*a1, *a2)) });
+                            }
+                        }
+                    }
+                    None => jobs.push(Job { point, values: values.clone(), controller: Controller::Hocbf, alphas: None }),
+                }
+            }
+        }
+        jobs
+    }
+}
+
+/// The runs `lo..hi` of shard `i` of `n` among `total`: `lo = ⌊i·total/n⌋`, `hi = ⌊(i+1)·total/n⌋`
+/// (every run once over the shards, in order); the whole list without a shard.
+pub fn shard_range(total: usize, shard: Option<(usize, usize)>) -> Range<usize> {
+    match shard {
+        Some((i, n)) if n > 0 && i < n => (i * total / n)..((i + 1) * total / n),
+        Some(_) => 0..0,
+        None => 0..total,
+    }
+}
+
+/// Why a run of the sweep has no summary.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    /// It ran.
+    Ok,
+    /// The file did not check at this point (the error codes).
+    CheckError(Vec<Code>),
+    /// It did not compile at this point (the error codes).
+    CompileError(Vec<Code>),
+    /// The run failed (why).
+    RunError(String),
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let codes = |codes: &[Code]| codes.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(" ");
+        match self {
+            Status::Ok => write!(f, "ok"),
+            Status::CheckError(c) => write!(f, "check_error {}", codes(c)),
+            Status::CompileError(c) => write!(f, "compile_error {}", codes(c)),
+            Status::RunError(why) => write!(f, "run_error {why}"),
+        }
+    }
+}
+
+/// One run's result: a row of `sweep.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// The run.
+    pub job: Job,
+    /// Whether it ran.
+    pub status: Status,
+    /// The HOCBF gains it ran with (α₁, α₂ — α₁ twice for a first-order chain).
+    pub alphas: Option<(f64, f64)>,
+    /// Its summary, when it ran (`wall_ms` is set to 0 so that rows do not depend on timing).
+    pub summary: Option<Summary>,
+}
+
+impl Row {
+    /// Safe and satisfied.
+    pub fn success(&self) -> bool {
+        self.summary.as_ref().is_some_and(Summary::success)
+    }
+}
+
+/// How to run a sweep.
+#[derive(Clone, Debug, Default)]
+pub struct SweepOptions {
+    /// The mission's name (the diagnostics' and the reports').
+    pub name: String,
+    /// Run only slice i of N (see [`shard_range`]).
+    pub shard: Option<(usize, usize)>,
+    /// Worker threads (`None`: rayon's global pool, all cores).
+    pub threads: Option<usize>,
+}
+
+/// A finished sweep (or shard of one).
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    /// The swept params' names (the first columns of `sweep.csv`).
+    pub params: Vec<String>,
+    /// The rows of [`Sweep::range`], in sweep order.
+    pub rows: Vec<Row>,
+    /// Which runs of the whole sweep these are.
+    pub range: Range<usize>,
+    /// Runs in the whole sweep.
+    pub total: usize,
+}
+
+impl Sweep {
+    /// Whether these rows start the whole sweep (so `sweep.csv` gets the header).
+    pub fn is_first(&self) -> bool {
+        self.range.start == 0
+    }
+}
+
+/// Why a sweep did not run.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SweepError {
+    /// A swept name is not a `param` of the mission.
+    UnknownParam {
+        /// The name.
+        name: String,
+        /// The mission's params.
+        params: Vec<String>,
+    },
+    /// A shard `i/N` without `i < N`.
+    Shard((usize, usize)),
+    /// The worker threads could not be started (why).
+    Threads(String),
+    /// The caller's cancellation check answered `true`.
+    Cancelled,
+}
+
+impl std::fmt::Display for SweepError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SweepError::UnknownParam { name, params } => write!(f, "`{name}` is not a `param` (params: {})", params.join(", ")),
+            SweepError::Shard((i, n)) => write!(f, "shard {i}/{n}: need 0 ≤ i < N"),
+            SweepError::Threads(why) => write!(f, "{why}"),
+            SweepError::Cancelled => write!(f, "the sweep was cancelled"),
+        }
+    }
+}
+
+/// Checks that every swept name is a `param` of `mission` (the file checked at its own values).
+pub fn validate(mission: &Mission, grid: &Grid) -> Result<(), SweepError> {
+    for p in &grid.params {
+        if !mission.params.iter().any(|q| q.name == p.name) {
+            let params = mission.params.iter().map(|q| q.name.clone()).collect();
+            return Err(SweepError::UnknownParam { name: p.name.clone(), params });
+        }
+    }
+    Ok(())
+}
+
+/// Runs the sweep of `source` (whose checked form at its own values is `mission`) over `grid`,
+/// in parallel. `progress` is called once per finished run (from the worker threads);
+/// `cancelled` is asked before each run starts, and once it answers `true` no further run
+/// starts and the sweep returns [`SweepError::Cancelled`].
+///
+/// Guarantees: the rows are in sweep order whatever the thread count; each is what
+/// [`super::load`] + [`super::simulate`] give at its point (no timing in it).
+pub fn sweep(
+    source: &str,
+    mission: &Mission,
+    grid: &Grid,
+    options: &SweepOptions,
+    progress: &(dyn Fn(&Row) + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Sweep, SweepError> {
+    validate(mission, grid)?;
+    if let Some((i, n)) = options.shard {
+        if n == 0 || i >= n {
+            return Err(SweepError::Shard((i, n)));
+        }
+    }
+    let all = grid.jobs();
+    let range = shard_range(all.len(), options.shard);
+    let slice = &all[range.clone()];
+    let name = if options.name.is_empty() { mission.name.clone() } else { options.name.clone() };
+    let work = || -> Vec<Option<Row>> {
+        slice
+            .par_iter()
+            .map(|job| {
+                if cancelled() {
+                    return None;
+                }
+                let row = run_job(source, &name, &grid.params, job);
+                progress(&row);
+                Some(row)
+            })
+            .collect()
+    };
+    let rows = match options.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| SweepError::Threads(format!("cannot start {n} threads: {e}")))?
+            .install(work),
+        None => work(),
+    };
+    let rows = rows.into_iter().collect::<Option<Vec<Row>>>().ok_or(SweepError::Cancelled)?;
+    Ok(Sweep { params: grid.params.iter().map(|p| p.name.clone()).collect(), rows, range, total: all.len() })
+}
+
+/// The file id of every run's diagnostics (only their codes are kept).
+const FILE: FileId = 0;
+
+/// One run at one grid point (no IO; safe to call from any thread).
+pub fn run_job(source: &str, name: &str, params: &[ParamGrid], job: &Job) -> Row {
+    let overrides: Vec<(String, f64)> = params.iter().zip(&job.values).map(|(p, v)| (p.name.clone(), *v)).collect();
+    let hocbf = job.controller == Controller::Hocbf;
+    let options = LoadOptions {
+        name: name.to_string(),
+        overrides,
+        controller: hocbf.then_some(Controller::Hocbf),
+        with_baseline: false,
+        alphas: if hocbf { job.alphas } else { None },
+    };
+    let fail = |status: Status| Row { job: job.clone(), status, alphas: job.alphas, summary: None };
+    let loaded = match load(FILE, source, &options) {
+        Ok(l) => l,
+        Err(diagnostics) => {
+            // A file that checked at its own values but not here: the front end's codes, or the
+            // compiler's when the front end accepted this point.
+            let front_end_ok = super::front_end(FILE, source, &super::check_options(&options)).mission.is_some();
+            let codes = diagnostics.iter().filter(|d| d.severity == Severity::Error).map(|d| d.code).collect();
+            return fail(if front_end_ok { Status::CompileError(codes) } else { Status::CheckError(codes) });
+        }
+    };
+    let alphas = loaded.program.hocbf.as_ref().filter(|_| hocbf).map(|h| (h.alphas[0], h.alphas.get(1).copied().unwrap_or(h.alphas[0])));
+    match simulate(&loaded, job.controller) {
+        Ok(run) => Row { job: job.clone(), status: Status::Ok, alphas, summary: Some(Summary { wall_ms: 0.0, ..run.summary }) },
+        Err(e) => fail(Status::RunError(e.to_string())),
+    }
+}
+
+/// The best row per (grid point, controller): a success first, then the largest robustness;
+/// ties keep the earlier row (the smaller α₁, then α₂).
+pub fn best(rows: &[Row]) -> Vec<&Row> {
+    let mut out: Vec<&Row> = Vec::new();
+    for r in rows {
+        let key = (r.job.point, r.job.controller);
+        let score = |r: &Row| r.summary.as_ref().map(|s| (s.success(), s.robustness));
+        match out.iter_mut().find(|b| (b.job.point, b.job.controller) == key) {
+            Some(b) => {
+                let better = match (score(r), score(b)) {
+                    (Some((s1, r1)), Some((s2, r2))) => (s1 && !s2) || (s1 == s2 && r1 > r2),
+                    (Some(_), None) => true,
+                    _ => false,
+                };
+                if better {
+                    *b = r;
+                }
+            }
+            None => out.push(r),
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grids_jobs_and_shards() {
+        let g = ParamGrid::linspace("gap", 0.2, 2.0, 10).unwrap();
+        assert_eq!(g.values.len(), 10);
+        assert!((g.values[9] - 2.0).abs() < 1e-12 && (g.values[0] - 0.2).abs() < 1e-12);
+        assert!(ParamGrid::linspace("gap", 0.0, 1.0, 0).is_err() && ParamGrid::list("gap", vec![]).is_err());
+        let params = vec![ParamGrid::list("a", vec![1.0, 2.0]).unwrap(), ParamGrid::list("b", vec![5.0, 6.0, 7.0]).unwrap()];
+        let grid = Grid { params, controllers: ControllerSet::Both, alphas: Some(vec![0.5, 1.0]) };
+        assert_eq!(grid.points(), vec![vec![1.0, 5.0], vec![1.0, 6.0], vec![1.0, 7.0], vec![2.0, 5.0], vec![2.0, 6.0], vec![2.0, 7.0]]);
+        let j = grid.jobs();
+        assert_eq!(j.len(), 6 * 5);
+        assert_eq!(j[1].alphas, Some((0.5, 0.5)));
+        assert_eq!(j[2].alphas, Some((0.5, 1.0)));
+        let ranges: Vec<Range<usize>> = (0..3).map(|i| shard_range(10, Some((i, 3)))).collect();
+        assert_eq!(ranges, vec![0..3, 3..6, 6..10]);
+        assert_eq!(shard_range(10, None), 0..10);
+    }
+
+    const SMALL: &str = "
+plant double_integrator { dim = 2, kp = -6.0, kd = -4.0, start = (0.0, 0.0) }
+simulate { dt = 0.05, horizon = 6 }
+param off = 0.3
+region goal = circle((2.0, off), 0.5)
+spec F[2, 6] in(goal)
+";
+
+    fn small() -> Mission {
+        super::super::front_end(0, SMALL, &Default::default()).mission.unwrap()
+    }
+
+    #[test]
+    fn a_sweep_is_its_points_simulated_and_can_be_cancelled() {
+        let mission = small();
+        let grid = Grid { params: vec![ParamGrid::list("off", vec![0.0, 0.6]).unwrap()], controllers: ControllerSet::Both, alphas: None };
+        let count = std::sync::atomic::AtomicUsize::new(0);
+        let progress = |_: &Row| {
+            count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        };
+        let all = sweep(SMALL, &mission, &grid, &SweepOptions::default(), &progress, &|| false).unwrap();
+        assert_eq!((all.rows.len(), all.total, count.into_inner()), (4, 4, 4));
+        assert!(all.rows.iter().all(|r| r.status == Status::Ok), "{:?}", all.rows);
+        assert_eq!(all.rows[1].summary.as_ref().unwrap().controller, Controller::Hocbf);
+        // The ERG row at off = 0.6 is the run of `load` at that value.
+        let loaded = load(0, SMALL, &LoadOptions { overrides: vec![("off".into(), 0.6)], ..Default::default() }).unwrap();
+        let run = simulate(&loaded, Controller::Erg).unwrap();
+        assert_eq!(all.rows[2].summary, Some(run.summary.without_timing()));
+        // A shard, and a cancelled sweep.
+        let shard = sweep(SMALL, &mission, &grid, &SweepOptions { shard: Some((1, 2)), ..Default::default() }, &|_| {}, &|| false).unwrap();
+        assert_eq!(shard.rows, all.rows[2..]);
+        let cancelled = sweep(SMALL, &mission, &grid, &SweepOptions::default(), &|_| {}, &|| true);
+        assert_eq!(cancelled.unwrap_err(), SweepError::Cancelled);
+        let bad = Grid { params: vec![ParamGrid::list("nope", vec![1.0]).unwrap()], ..grid };
+        assert!(matches!(sweep(SMALL, &mission, &bad, &SweepOptions::default(), &|_| {}, &|| false), Err(SweepError::UnknownParam { .. })));
+    }
+}

@@ -1,0 +1,95 @@
+//! The tuning entry points: DiffTune on the gains of a loaded mission (docs/method.md#tuning)
+//! and its gradient check, with option defaults and checks as values.
+
+use std::time::Instant;
+
+use super::Loaded;
+use crate::check::Mission;
+use crate::diagnostics::{Code, Diagnostic};
+use crate::tune::{self as tuner, GradientCheck, Iteration, TuneOptions, TuneResult};
+
+/// Gradient steps when neither the caller nor the `tune` block says.
+pub const DEFAULT_ITERATIONS: usize = 20;
+/// Relative step length when neither the caller nor the `tune` block says.
+pub const DEFAULT_STEP: f64 = 0.05;
+
+/// The settings of a tuning run: `iterations` and `step` when given, else the `tune` block's,
+/// else [`DEFAULT_ITERATIONS`] and [`DEFAULT_STEP`].
+pub fn tune_options(mission: &Mission, iterations: Option<usize>, step: Option<f64>) -> TuneOptions {
+    let block = mission.tune.as_ref();
+    TuneOptions {
+        iterations: iterations.or(block.map(|t| t.iterations)).unwrap_or(DEFAULT_ITERATIONS),
+        step: step.or(block.map(|t| t.step)).unwrap_or(DEFAULT_STEP),
+    }
+}
+
+/// E0424 for each option value the tuner cannot use: a step `s` and a finite-difference step
+/// that are not positive finite numbers, a gradient-check horizon that is not a positive finite
+/// time. Empty when all are usable.
+pub fn check_options(options: &TuneOptions, fd_step: f64, horizon: Option<f64>) -> Vec<Diagnostic> {
+    let bad = |option: &str, value: f64, needs: &str| {
+        Diagnostic::error(Code::E0424, format!("`{option} {value}` is out of range")).note(format!("{option} must be {needs}"))
+    };
+    let mut out = vec![];
+    if !(options.step.is_finite() && options.step > 0.0) {
+        out.push(bad("--step", options.step, "a positive finite number"));
+    }
+    if !(fd_step.is_finite() && fd_step > 0.0) {
+        out.push(bad("--fd-step", fd_step, "a positive finite number"));
+    }
+    if let Some(h) = horizon.filter(|h| !(h.is_finite() && *h > 0.0)) {
+        out.push(bad("--horizon", h, "a positive finite time in seconds"));
+    }
+    out
+}
+
+/// What the tuner runs on `mission`, when that is not the mission's own `simulate` run: for a
+/// quadrotor, the ERG loop of its reference model (the rigid body is not flown).
+pub fn what_runs(mission: &Mission) -> Option<&'static str> {
+    let plant = mission.plant.as_ref()?;
+    crate::sim::quadrotor::QuadrotorParams::from_plant(&plant.kind).map(|_| {
+        "tuning the reference model's kp, kd on its ERG loop (the rigid-body vehicle that `ergc simulate` flies is not run, and its own gains are not tuned)"
+    })
+}
+
+/// A finished tuning run.
+#[derive(Clone, Debug)]
+pub struct TuneRun {
+    /// Every iteration, the first and last traces, why it stopped early.
+    pub result: TuneResult,
+    /// The settings it ran with.
+    pub options: TuneOptions,
+    /// [`what_runs`].
+    pub note: Option<&'static str>,
+    /// Wall time, s.
+    pub elapsed_s: f64,
+}
+
+/// Tunes `loaded`'s gains by normalised gradient descent on the tracking loss
+/// (`crate::tune::tune`). `progress` gets every iteration; `cancelled` is asked before each
+/// step, and once it answers `true` the run stops there (`Stop::Cancelled` in the result).
+/// Option values are checked first ([`check_options`]).
+pub fn tune(
+    loaded: &Loaded,
+    options: &TuneOptions,
+    progress: &mut dyn FnMut(&Iteration),
+    cancelled: &dyn Fn() -> bool,
+) -> Result<TuneRun, Vec<Diagnostic>> {
+    let bad = check_options(options, 1.0, None);
+    if !bad.is_empty() {
+        return Err(bad);
+    }
+    let start = Instant::now();
+    let result = tuner::tune_cancellable(&loaded.mission, options, progress, cancelled).map_err(|e| vec![e.diagnostic(&loaded.mission)])?;
+    Ok(TuneRun { result, options: options.clone(), note: what_runs(&loaded.mission), elapsed_s: start.elapsed().as_secs_f64() })
+}
+
+/// The sensitivity gradient against central differences of relative step `fd_step`, on the
+/// mission cut to `horizon` when given (`crate::tune::check_gradient`).
+pub fn check_gradient(loaded: &Loaded, horizon: Option<f64>, fd_step: f64) -> Result<GradientCheck, Vec<Diagnostic>> {
+    let bad = check_options(&TuneOptions { iterations: 0, step: 1.0 }, fd_step, horizon);
+    if !bad.is_empty() {
+        return Err(bad);
+    }
+    tuner::check_gradient(&loaded.mission, horizon, fd_step).map_err(|e| vec![e.diagnostic(&loaded.mission)])
+}
