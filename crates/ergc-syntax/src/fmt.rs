@@ -15,6 +15,10 @@
 //! parses to the same AST as the input (up to spans, and up to trailing blanks in comments), and
 //! formatting it again gives the same text.
 
+use std::time::{Duration, Instant};
+
+use similar::{Algorithm, ChangeTag};
+
 use crate::span::FileId;
 use crate::{self as syntax, SyntaxError};
 
@@ -31,14 +35,14 @@ pub fn is_formatted(file: FileId, text: &str) -> bool {
 
 /// Lines of context around each change in [`diff`].
 const CONTEXT: usize = 2;
-/// Above this many (old × new) differing lines, [`diff`] shows the differing region as one
-/// replacement instead of computing a longest common subsequence.
-const LCS_LIMIT: usize = 4_000_000;
+/// How long [`diff`] may spend aligning lines; past it the rest of the difference is shown as
+/// one replacement (still a correct diff, only a coarser one). Reached only by huge rewrites.
+const DIFF_DEADLINE: Duration = Duration::from_secs(2);
 
 /// A line diff of `old` → `new` in the unified style (`@@ -l,n +l,n @@`, ` ` context, `-`
-/// removed, `+` added), empty when they are equal. Lines are compared exactly; the middle part
-/// that differs is aligned by a longest common subsequence of its lines (when it is small
-/// enough, see `LCS_LIMIT`).
+/// removed, `+` added; changes at most `2·CONTEXT` lines apart share a hunk), empty when they
+/// are equal. Lines are compared exactly (without their line ends) and aligned by Myers' diff
+/// (`similar`). When only the line ends or the final line break differ, that is said instead.
 pub fn diff(old: &str, new: &str) -> String {
     let a: Vec<&str> = old.lines().collect();
     let b: Vec<&str> = new.lines().collect();
@@ -55,64 +59,23 @@ pub fn diff(old: &str, new: &str) -> String {
             _ => String::new(),
         };
     }
-    // Common prefix and suffix, then an edit script for the middle.
-    let prefix = a.iter().zip(&b).take_while(|(x, y)| x == y).count();
-    let suffix = a[prefix..].iter().rev().zip(b[prefix..].iter().rev()).take_while(|(x, y)| x == y).count();
-    let (am, bm) = (&a[prefix..a.len() - suffix], &b[prefix..b.len() - suffix]);
-    let mut ops: Vec<(char, usize, usize)> = (0..prefix).map(|i| (' ', i, i)).collect();
-    if am.len() * bm.len() <= LCS_LIMIT {
-        // lcs[i][j]: length of the LCS of am[i..] and bm[j..].
-        let w = bm.len() + 1;
-        let mut lcs = vec![0u32; (am.len() + 1) * w];
-        for i in (0..am.len()).rev() {
-            for j in (0..bm.len()).rev() {
-                lcs[i * w + j] = if am[i] == bm[j] { lcs[(i + 1) * w + j + 1] + 1 } else { lcs[(i + 1) * w + j].max(lcs[i * w + j + 1]) };
-            }
-        }
-        let (mut i, mut j) = (0, 0);
-        while i < am.len() || j < bm.len() {
-            if i < am.len() && j < bm.len() && am[i] == bm[j] {
-                ops.push((' ', prefix + i, prefix + j));
-                i += 1;
-                j += 1;
-            } else if i < am.len() && (j == bm.len() || lcs[(i + 1) * w + j] >= lcs[i * w + j + 1]) {
-                ops.push(('-', prefix + i, prefix + j));
-                i += 1;
-            } else {
-                ops.push(('+', prefix + i, prefix + j));
-                j += 1;
-            }
-        }
-    } else {
-        ops.extend((0..am.len()).map(|i| ('-', prefix + i, prefix)));
-        ops.extend((0..bm.len()).map(|j| ('+', prefix + am.len(), prefix + j)));
-    }
-    ops.extend((0..suffix).map(|k| (' ', a.len() - suffix + k, b.len() - suffix + k)));
-    // Group into hunks: changes with CONTEXT lines around them.
-    let changed: Vec<usize> = ops.iter().enumerate().filter(|(_, (op, ..))| *op != ' ').map(|(k, _)| k).collect();
+    let ops = similar::capture_diff_slices_deadline(Algorithm::Myers, &a, &b, Instant::now().checked_add(DIFF_DEADLINE));
     let mut out = String::new();
-    let mut k = 0;
-    while k < changed.len() {
-        let start = changed[k].saturating_sub(CONTEXT);
-        let mut end = changed[k];
-        while k < changed.len() && changed[k] <= end + 2 * CONTEXT + 1 {
-            end = changed[k];
-            k += 1;
-        }
-        let end = (end + CONTEXT + 1).min(ops.len());
-        let hunk = &ops[start..end];
-        let old_count = hunk.iter().filter(|(op, ..)| *op != '+').count();
-        let new_count = hunk.iter().filter(|(op, ..)| *op != '-').count();
-        let (old_start, new_start) = (hunk[0].1 + 1, hunk[0].2 + 1);
-        out.push_str(&std::format!("@@ -{old_start},{old_count} +{new_start},{new_count} @@\n"));
-        for &(op, i, j) in hunk {
-            let line = match op {
-                '+' => b.get(j).copied().unwrap_or(""),
-                _ => a.get(i).copied().unwrap_or(""),
-            };
-            out.push(op);
-            out.push_str(line);
-            out.push('\n');
+    for hunk in similar::group_diff_ops(ops, CONTEXT) {
+        let (Some(first), Some(last)) = (hunk.first(), hunk.last()) else { continue };
+        let (old_start, new_start) = (first.old_range().start, first.new_range().start);
+        let (old_count, new_count) = (last.old_range().end - old_start, last.new_range().end - new_start);
+        out.push_str(&std::format!("@@ -{},{old_count} +{},{new_count} @@\n", old_start + 1, new_start + 1));
+        for op in &hunk {
+            for change in op.iter_changes(&a, &b) {
+                out.push(match change.tag() {
+                    ChangeTag::Equal => ' ',
+                    ChangeTag::Delete => '-',
+                    ChangeTag::Insert => '+',
+                });
+                out.push_str(change.value());
+                out.push('\n');
+            }
         }
     }
     out
