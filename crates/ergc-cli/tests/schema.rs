@@ -1,15 +1,26 @@
-//! `report.json` and `--message-format json` against their JSON Schemas in `docs/schema/`, and
-//! the schemas' version against the constants the code writes (a schema change bumps both).
+//! `report.json`, `compare.json`, `ergc monitor --format json` and `--message-format json`
+//! against their JSON Schemas in `docs/schema/`, and the schemas' version against the constants
+//! the code writes (a schema change bumps both).
 
 use std::process::Command;
 
 use serde_json::Value;
 
-fn schema(name: &str) -> jsonschema::Validator {
+fn schema_value(name: &str) -> Value {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/schema").join(name);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let value: Value = serde_json::from_str(&text).expect("schema is JSON");
-    jsonschema::draft202012::new(&value).unwrap_or_else(|e| panic!("{name} is not a valid schema: {e}"))
+    serde_json::from_str(&text).expect("schema is JSON")
+}
+
+/// The validator of `docs/schema/NAME`, with the report schema available to its `$ref`s.
+fn schema(name: &str) -> jsonschema::Validator {
+    let report = schema_value("report.schema.json");
+    let id = report["$id"].as_str().expect("the report schema has an $id").to_string();
+    jsonschema::options()
+        .with_draft(jsonschema::Draft::Draft202012)
+        .with_resource(id, jsonschema::Resource::from_contents(report))
+        .build(&schema_value(name))
+        .unwrap_or_else(|e| panic!("{name} is not a valid schema: {e}"))
 }
 
 fn assert_valid(v: &jsonschema::Validator, instance: &Value, what: &str) {
@@ -31,9 +42,12 @@ fn ergc(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn schema_versions_match_the_code() {
-    for (name, version) in
-        [("report.schema.json", ergc::report::REPORT_SCHEMA), ("diagnostic.schema.json", ergc::diagnostics::render::DIAGNOSTIC_SCHEMA)]
-    {
+    for (name, version) in [
+        ("report.schema.json", ergc::report::REPORT_SCHEMA),
+        ("compare.schema.json", ergc::report::compare::COMPARE_SCHEMA),
+        ("monitor.schema.json", ergc::report::monitored::MONITOR_SCHEMA),
+        ("diagnostic.schema.json", ergc::diagnostics::render::DIAGNOSTIC_SCHEMA),
+    ] {
         let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/schema").join(name)).unwrap();
         assert_eq!(schema_const(&serde_json::from_str(&text).unwrap()), u64::from(version), "{name}");
     }
@@ -92,4 +106,87 @@ fn json_diagnostics_match_the_diagnostic_schema() {
     let mut bad: Value = serde_json::from_str(stderr.lines().next().unwrap()).unwrap();
     bad["severity"] = Value::from("fatal");
     assert!(!v.is_valid(&bad));
+}
+
+#[test]
+fn compare_json_matches_the_compare_schema() {
+    let v = schema("compare.schema.json");
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("schema-compare");
+    let _ = std::fs::remove_dir_all(&dir);
+    // Both controllers (the baseline with default settings), and an unsafe ERG.
+    let o = ergc(&["compare", "specs/examples/integrator_chain.stl", "--out", dir.to_str().unwrap()]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
+    let good: Value = serde_json::from_slice(&std::fs::read(dir.join("compare.json")).unwrap()).expect("compare.json is JSON");
+    assert_valid(&v, &good, "compare.json");
+    assert_eq!(good["runs"].as_array().unwrap().len(), 2);
+    // Not vacuous: a null robustness, an unknown controller and a report without its verdict fail.
+    let mut bad = good.clone();
+    bad["runs"][0]["robustness"] = Value::Null;
+    assert!(!v.is_valid(&bad), "null robustness accepted");
+    let mut bad = good.clone();
+    bad["runs"][1]["controller"] = Value::from("mpc");
+    assert!(!v.is_valid(&bad), "unknown controller accepted");
+    let mut bad = good;
+    bad["runs"][0]["report"].as_object_mut().unwrap().remove("verdict");
+    assert!(!v.is_valid(&bad), "a report without a verdict accepted");
+}
+
+#[test]
+fn monitor_json_matches_the_monitor_schema() {
+    let v = schema("monitor.schema.json");
+    let mut seen = 0;
+    for (spec, trace) in [
+        ("specs/examples/monitor_only.stl", "specs/traces/monitor_only.csv"),
+        ("specs/examples/monitor_speed_limit.stl", "specs/traces/patrol_log.csv"),
+    ] {
+        for extra in [&[][..], &["--signal"][..]] {
+            let mut args = vec!["monitor", spec, "--trace", trace, "--format", "json"];
+            args.extend_from_slice(extra);
+            let o = ergc(&args);
+            assert!(matches!(o.status.code(), Some(0 | 3)), "{spec}: {}", String::from_utf8_lossy(&o.stderr));
+            let out: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+            assert_valid(&v, &out, spec);
+            assert_eq!(out.get("signal").is_some(), !extra.is_empty());
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, 4);
+    let o = ergc(&["monitor", "specs/examples/monitor_only.stl", "--trace", "specs/traces/monitor_only.csv", "--format", "json"]);
+    let mut bad: Value = serde_json::from_slice(&o.stdout).unwrap();
+    bad["robustness"] = Value::Null;
+    assert!(!v.is_valid(&bad), "null robustness accepted");
+}
+
+/// `ergc compile --emit json` holds no `null` where a number belongs: an unbounded `h_max` is
+/// `"inf"`, and the only nulls are absent optional values.
+#[test]
+fn compiled_programs_hold_no_null_numbers() {
+    fn nulls(v: &Value, path: &str, out: &mut Vec<String>) {
+        match v {
+            Value::Null => out.push(path.to_string()),
+            Value::Array(a) => a.iter().enumerate().for_each(|(i, x)| nulls(x, &format!("{path}[{i}]"), out)),
+            Value::Object(o) => o.iter().for_each(|(k, x)| nulls(x, &format!("{path}.{k}"), out)),
+            _ => {}
+        }
+    }
+    let mut saw_inf = false;
+    for spec in [
+        "specs/paper/double_integrator.stl",
+        "specs/paper/quadrotor.stl",
+        "specs/examples/integrator_chain.stl",
+        "specs/examples/linear_gain.stl",
+        // `G out(rock)`: h = sd_rock is unbounded above.
+        "specs/errors/W0301-out-in-task.stl",
+    ] {
+        let o = ergc(&["compile", spec, "--emit", "json"]);
+        assert_eq!(o.status.code(), Some(0), "{spec}: {}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8_lossy(&o.stdout);
+        saw_inf |= text.contains(r#""h_max": "inf""#);
+        let mut found = vec![];
+        nulls(&serde_json::from_str(&text).unwrap(), "", &mut found);
+        // Absent optional values only: an input bound that is not set, a baseline not compiled.
+        found.retain(|p| !(p.ends_with(".u_max") || p.ends_with(".hocbf")));
+        assert!(found.is_empty(), "{spec}: null at {found:?}");
+    }
+    assert!(saw_inf, "no spec has an unbounded h_max: the test checks nothing about it");
 }
