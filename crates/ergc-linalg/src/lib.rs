@@ -15,6 +15,7 @@
 //! | [`care`], [`lqr`] | `AᵀX + XA − XBR⁻¹BᵀX + Q = 0`, `K = −R⁻¹BᵀX` |
 //! | [`expm`], [`zoh`] | `e^M`; `[Φ Γ; 0 I] = exp([A E; 0 0]·dt)` |
 //! | [`kappa`], [`quad_form_inv`] | `κ = λ_max(C P⁻¹ Cᵀ)`, `v P⁻¹ vᵀ` |
+//! | [`optimized_lyapunov`] (with [`sdp::solve`]) | P minimising the DSM's brakes `κτ`, `K_iP⁻¹K_iᵀτ` s.t. `A_clᵀP + PA_cl ⪯ 0` |
 //! | [`equilibrium_map`] | `A x̄ + B ū = 0`, `C x̄ = g` |
 
 #![warn(missing_docs)]
@@ -22,14 +23,17 @@
 use nalgebra::DMatrix;
 use serde::Serialize;
 
+mod design;
 mod equilibrium;
 mod expm;
 mod jacobi;
 mod lyapunov;
 mod margin;
 mod riccati;
+pub mod sdp;
 mod spectrum;
 
+pub use design::{optimized_lyapunov, DesignedLyapunov, MAX_DESIGN_STATES};
 pub use equilibrium::{equilibrium_map, EquilibriumMap};
 pub use expm::{expm, zoh};
 pub use lyapunov::{lyapunov, lyapunov_residual};
