@@ -2,6 +2,8 @@
 //! All the computing is in the `ergc` library.
 
 #![deny(unsafe_code)]
+// Output goes through cli::print, which ends quietly when the reader closes the pipe.
+#![warn(clippy::print_stdout, clippy::print_stderr)]
 
 mod cli;
 mod lsp;

@@ -149,3 +149,35 @@ fn simulate_no_write_prints_the_verdict() {
     assert_eq!(status(&o), 0, "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("safe, satisfied"));
 }
+
+/// `ergc debug ast FILE | head`: when the reader closes the pipe, the command ends quietly with
+/// status 141 (128 + SIGPIPE), never a panic or a backtrace; the same for every printing command.
+#[test]
+fn closed_output_ends_quietly() {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    // Output far larger than a pipe's buffer, so the writer must meet the closed pipe.
+    let conjuncts: Vec<String> = (0..4000).map(|i| format!("F[0, {}] in(goal)", i + 1)).collect();
+    let spec = format!(
+        "plant double_integrator {{ kp = -1, kd = -2, start = (0, 0) }}\nregion goal = circle((0, 0), 1)\nspec {}\n",
+        conjuncts.join(" & ")
+    );
+    let file = temp_file("closed_output.stl", spec.as_bytes());
+    let file = file.to_str().unwrap();
+    for args in [vec!["debug", "ast", file], vec!["debug", "typed", file], vec!["compile", file, "--emit", "json"]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_ergc"))
+            .args(&args)
+            .env("NO_COLOR", "1")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("run ergc");
+        let mut first = [0u8; 16];
+        child.stdout.as_mut().unwrap().read_exact(&mut first).expect("some output");
+        drop(child.stdout.take()); // the reader goes away, as `head` does
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(141), "{args:?}: {err}");
+        assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{args:?}: {err}");
+    }
+}

@@ -14,7 +14,7 @@ pub(crate) fn check(session: &mut Session, files: &[PathBuf], params: &[(String,
     for path in files {
         if let Some((fe, _)) = session.front_end(path, params) {
             if !fe.has_errors() && session.format == MessageFormat::Human {
-                println!("{}: ok", path.display());
+                outln!("{}: ok", path.display());
             }
         }
     }
@@ -31,7 +31,7 @@ pub(crate) fn debug(session: &mut Session, what: DebugWhat, file: &Path) -> Exit
         DebugWhat::Typed => fe.mission.as_ref().map(serde_json::to_string_pretty),
     };
     if let Some(Ok(text)) = json {
-        println!("{text}");
+        outln!("{text}");
     }
     session.status()
 }
@@ -40,11 +40,11 @@ pub(crate) fn debug(session: &mut Session, what: DebugWhat, file: &Path) -> Exit
 pub(crate) fn explain(code: &str) -> ExitCode {
     match code.parse::<Code>() {
         Ok(c) => {
-            print!("{}", c.explanation());
+            out!("{}", c.explanation());
             ExitCode::SUCCESS
         }
         Err(()) => {
-            eprintln!("error: `{code}` is not an ergc diagnostic code (see docs/errors/README.md)");
+            errln!("error: `{code}` is not an ergc diagnostic code (see docs/errors/README.md)");
             ExitCode::from(2)
         }
     }

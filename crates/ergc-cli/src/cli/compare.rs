@@ -27,12 +27,12 @@ pub(crate) fn compare(session: &mut Session, file: &Path, outputs: Outputs, para
     session.emit(&comparison.warnings);
     let runs = &comparison.runs;
     if runs.len() < 2 {
-        eprintln!("note: the HOCBF baseline does not support this plant (E0413); only the ERG ran");
+        errln!("note: the HOCBF baseline does not support this plant (E0413); only the ERG ran");
     } else if loaded.hocbf_defaulted {
-        eprintln!("note: `{}` has no `hocbf` block; the HOCBF runs with alpha1 = alpha2 = 1 and the plant's u_max", file.display());
+        errln!("note: `{}` has no `hocbf` block; the HOCBF runs with alpha1 = alpha2 = 1 and the plant's u_max", file.display());
     }
     if runs.iter().any(|r| r.vehicle.is_some()) {
-        eprintln!("note: the ERG flies the rigid-body quadrotor on the ERG loop of its reference model, as `ergc simulate` does");
+        errln!("note: the ERG flies the rigid-body quadrotor on the ERG loop of its reference model, as `ergc simulate` does");
     }
     if !outputs.no_write {
         let dir = outputs.destination.out.unwrap_or_else(|| default_dir(&loaded.mission.name));
@@ -40,23 +40,23 @@ pub(crate) fn compare(session: &mut Session, file: &Path, outputs: Outputs, para
         match serde_json::to_string_pretty(&comparison.report(&loaded)) {
             Ok(j) => set.add("compare.json", j + "\n"),
             Err(e) => {
-                eprintln!("error: cannot serialise the comparison: {e}");
+                errln!("error: cannot serialise the comparison: {e}");
                 return ExitCode::from(1);
             }
         }
         match crate::plot::compare::compare_svg(&loaded.mission, &loaded.program, runs) {
             Ok(svg) => set.add("trajectory.svg", svg),
-            Err(e) => eprintln!("warning: plot not drawn: {e}"),
+            Err(e) => errln!("warning: plot not drawn: {e}"),
         }
         if !set.commit(session, outputs.destination.force, false) {
             return ExitCode::from(1);
         }
     }
-    println!("mission `{}`: {} controllers on the same mission", loaded.mission.name, runs.len());
-    print!("{}", table(&runs.iter().map(|r| &r.summary).collect::<Vec<_>>()));
+    outln!("mission `{}`: {} controllers on the same mission", loaded.mission.name, runs.len());
+    out!("{}", table(&runs.iter().map(|r| &r.summary).collect::<Vec<_>>()));
     for r in runs {
         for e in &r.report.events {
-            println!("  {} [{}]: {}", r.controller.name(), e.code, e.message);
+            outln!("  {} [{}]: {}", r.controller.name(), e.code, e.message);
         }
     }
     verdict(comparison.success())

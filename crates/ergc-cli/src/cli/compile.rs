@@ -22,11 +22,11 @@ pub(crate) fn compile(session: &mut Session, file: &Path, emit: Emit, params: &[
     };
     match text {
         Ok(t) => {
-            println!("{t}");
+            outln!("{t}");
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("error: cannot serialise the program: {e}");
+            errln!("error: cannot serialise the program: {e}");
             ExitCode::from(1)
         }
     }

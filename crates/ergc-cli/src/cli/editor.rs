@@ -53,10 +53,10 @@ pub(crate) fn fmt(session: &mut Session, files: &[std::path::PathBuf], check: bo
             if formatted != text {
                 unformatted += 1;
                 let name = if stdin { "<stdin>".to_string() } else { path.display().to_string() };
-                print!("Diff in {name}:\n{}", ergc::fmt::diff(text, &formatted));
+                out!("Diff in {name}:\n{}", ergc::fmt::diff(text, &formatted));
             }
         } else if stdin {
-            print!("{formatted}");
+            out!("{formatted}");
         } else if formatted != text {
             if let Err(e) = write_in_place(path, &formatted) {
                 session.emit(&[
@@ -66,7 +66,7 @@ pub(crate) fn fmt(session: &mut Session, files: &[std::path::PathBuf], check: bo
         }
     }
     if check && unformatted > 0 {
-        eprintln!(
+        errln!(
             "{unformatted} file{} not formatted; `ergc fmt FILE…` rewrites {}",
             if unformatted == 1 { " is" } else { "s are" },
             if unformatted == 1 { "it" } else { "them" }
@@ -110,11 +110,11 @@ pub(crate) fn lsp() -> ExitCode {
     match (result, joined) {
         (Ok(()), Ok(())) => ExitCode::SUCCESS,
         (Err(e), _) => {
-            eprintln!("error: ergc lsp: {e}");
+            errln!("error: ergc lsp: {e}");
             ExitCode::from(1)
         }
         (_, Err(e)) => {
-            eprintln!("error: ergc lsp: {e}");
+            errln!("error: ergc lsp: {e}");
             ExitCode::from(1)
         }
     }

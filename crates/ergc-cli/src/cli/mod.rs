@@ -14,6 +14,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
+#[macro_use]
+mod print;
 mod args;
 mod check;
 mod compare;
@@ -157,6 +159,13 @@ enum Command {
         /// With --check-gradient: relative finite-difference step h/max(|θ_i|, 1).
         #[arg(long, requires = "check_gradient", default_value_t = 1e-6)]
         fd_step: f64,
+        /// Tune even when the run at the mission's own gains is not safe (refused otherwise).
+        #[arg(long)]
+        from_unsafe: bool,
+        /// Write the mission with the best iterate's gains to this file (formatted, comments
+        /// kept; an existing file only with --force).
+        #[arg(long, value_name = "FILE")]
+        write: Option<PathBuf>,
         #[command(flatten)]
         outputs: Outputs,
         #[command(flatten)]
@@ -263,9 +272,12 @@ pub fn run() -> ExitCode {
             simulate::SimulateArgs { outputs, json: format == Format::Json, controller: controller.map(Controller::from) },
             &params.params,
         ),
-        Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, outputs, params } => {
-            tune::tune(&mut session, &file, tune::TuneArgs { iterations, step, check_gradient, horizon, fd_step, outputs }, &params.params)
-        }
+        Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, from_unsafe, write, outputs, params } => tune::tune(
+            &mut session,
+            &file,
+            tune::TuneArgs { iterations, step, check_gradient, horizon, fd_step, from_unsafe, write, outputs },
+            &params.params,
+        ),
         Command::Compare { file, outputs, params } => compare::compare(&mut session, &file, outputs, &params.params),
         Command::Sweep { file, params, controller, alpha_grid, shard, jobs, destination } => sweep::sweep(
             &mut session,

@@ -38,7 +38,7 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
             return ExitCode::from(1);
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            errln!("error: {e}");
             return ExitCode::from(1);
         }
     };
@@ -46,16 +46,16 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
     let ev = &monitored.evaluation;
     if json {
         match serde_json::to_string(&monitored.report(&source)) {
-            Ok(j) => println!("{j}"),
+            Ok(j) => outln!("{j}"),
             Err(e) => {
-                eprintln!("error: cannot serialise the result: {e}");
+                errln!("error: cannot serialise the result: {e}");
                 return ExitCode::from(1);
             }
         }
     } else {
-        print!("{}", ev.summary(&file.display().to_string(), &source));
+        out!("{}", ev.summary(&file.display().to_string(), &source));
         if let Some(s) = ev.signals.first() {
-            print!("{}", signal_csv(&monitored.times, &s.robustness, &s.satisfied));
+            out!("{}", signal_csv(&monitored.times, &s.robustness, &s.satisfied));
         }
     }
     // Like a test runner: a violated spec is a result, not an input error, but scripts need it.

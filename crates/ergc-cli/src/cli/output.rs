@@ -26,7 +26,7 @@ impl OutputSet {
         match self.write(force) {
             Ok(paths) => {
                 if !quiet {
-                    eprintln!("wrote {}", paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
+                    errln!("wrote {}", paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
                 }
                 true
             }

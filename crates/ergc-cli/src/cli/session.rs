@@ -31,7 +31,7 @@ impl Session {
     pub(crate) fn emit(&mut self, diagnostics: &[Diagnostic]) {
         self.errors += diagnostics.iter().filter(|d| d.severity == Severity::Error).count();
         let text = self.files.render(diagnostics, self.format, self.color);
-        eprint!("{text}");
+        err!("{text}");
     }
 
     /// Reads a mission file (size limit, regular file), adding it to `files`.
@@ -95,7 +95,7 @@ impl Session {
     pub(crate) fn run_error(&mut self, e: &RunError) {
         match e.diagnostic() {
             Some(d) => self.emit(&[d]),
-            None => eprintln!("error: {e}"),
+            None => errln!("error: {e}"),
         }
     }
 

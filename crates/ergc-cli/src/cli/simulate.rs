@@ -34,7 +34,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     let report_json = match run.report_json() {
         Ok(j) => j,
         Err(e) => {
-            eprintln!("error: cannot serialise the report: {e}");
+            errln!("error: cannot serialise the report: {e}");
             return ExitCode::from(1);
         }
     };
@@ -52,7 +52,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
                     set.add("dsm.svg", dsm);
                 }
             }
-            Err(e) => eprintln!("warning: plots not drawn: {e}"),
+            Err(e) => errln!("warning: plots not drawn: {e}"),
         }
         if let Some(v) = &run.vehicle {
             set.add("vehicle.csv", vehicle_csv(trace, &v.trace));
@@ -63,7 +63,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
                     set.add("trajectory_3d.svg", projections);
                     set.add("vehicle.svg", over_time);
                 }
-                Err(e) => eprintln!("warning: vehicle plots not drawn: {e}"),
+                Err(e) => errln!("warning: vehicle plots not drawn: {e}"),
             }
         }
         if !set.commit(session, args.outputs.destination.force, args.json) {
@@ -71,11 +71,11 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         }
     }
     if args.json {
-        println!("{report_json}");
+        outln!("{report_json}");
     } else {
-        print!("{}", run.report.text());
+        out!("{}", run.report.text());
         if let Some(v) = &run.vehicle {
-            print!("{}", v.report.text());
+            out!("{}", v.report.text());
         }
     }
     verdict(run.report.verdict.safe && run.report.verdict.satisfied)

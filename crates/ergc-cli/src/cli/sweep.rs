@@ -55,14 +55,14 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
     };
     let grid = Grid { params: args.params, controllers: args.controllers, alphas: args.alpha_grid };
     if let Err(SweepError::UnknownParam { name, params }) = pipeline::sweep::validate(&mission, &grid) {
-        eprintln!("error: `{name}` is not a `param` of `{}` (params: {})", file.display(), params.join(", "));
+        errln!("error: `{name}` is not a `param` of `{}` (params: {})", file.display(), params.join(", "));
         return ExitCode::from(2);
     }
     if grid.controllers != ControllerSet::Erg && mission.hocbf.is_none() && grid.alphas.is_none() {
-        eprintln!("note: `{}` has no `hocbf` block; the HOCBF runs use α₁ = α₂ = 1 and the plant's u_max", file.display());
+        errln!("note: `{}` has no `hocbf` block; the HOCBF runs use α₁ = α₂ = 1 and the plant's u_max", file.display());
     }
     if mission.plant.as_ref().is_some_and(|p| ergc::sim::quadrotor::QuadrotorParams::from_plant(&p.kind).is_some()) {
-        eprintln!("note: every ERG run flies the rigid-body quadrotor on the ERG loop of its reference model, as `ergc simulate` does");
+        errln!("note: every ERG run flies the rigid-body quadrotor on the ERG loop of its reference model, as `ergc simulate` does");
     }
     let source = session.files.text(file_id).to_string();
     let total = grid.jobs().len();
@@ -78,7 +78,7 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
     let sweep = match result {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("error: {e}");
+            errln!("error: {e}");
             return ExitCode::from(1);
         }
     };
@@ -89,14 +89,14 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
     set.add("sweep.csv", sweep_csv(&sweep));
     match crate::plot::sweep::sweep_svg(name, &sweep.params, &best_rows) {
         Ok(svg) => set.add("sweep.svg", svg),
-        Err(e) => eprintln!("warning: plot not drawn: {e}"),
+        Err(e) => errln!("warning: plot not drawn: {e}"),
     }
     if !set.commit(session, args.destination.force, false) {
         return ExitCode::from(1);
     }
     let (lo, hi) = (sweep.range.start, sweep.range.end);
     let shard = args.shard.map_or(String::new(), |(i, n)| format!(" (shard {i}/{n}: runs {lo}..{hi} of {})", sweep.total));
-    println!("sweep of `{name}`: {} runs{shard}; best run per grid point and controller:", sweep.rows.len());
-    print!("{}", best_table(&sweep.params, &best_rows));
+    outln!("sweep of `{name}`: {} runs{shard}; best run per grid point and controller:", sweep.rows.len());
+    out!("{}", best_table(&sweep.params, &best_rows));
     ExitCode::SUCCESS
 }

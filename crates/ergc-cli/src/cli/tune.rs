@@ -21,6 +21,8 @@ pub(crate) struct TuneArgs {
     pub check_gradient: bool,
     pub horizon: Option<f64>,
     pub fd_step: f64,
+    pub from_unsafe: bool,
+    pub write: Option<std::path::PathBuf>,
     pub outputs: Outputs,
 }
 
@@ -30,27 +32,28 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
         return ExitCode::from(1);
     };
     let mission = &loaded.mission;
-    let options = pipeline::tune_options(mission, args.iterations, args.step);
+    let mut options = pipeline::tune_options(mission, args.iterations, args.step);
+    options.from_unsafe = args.from_unsafe;
     let bad = check_options(&options, args.fd_step, args.horizon);
     if !bad.is_empty() {
         session.emit(&bad);
         return ExitCode::from(2);
     }
     if let Some(note) = pipeline::tune::what_runs(mission) {
-        eprintln!("note: {note}");
+        errln!("note: {note}");
     }
     if args.check_gradient {
         let start = Instant::now();
         return match pipeline::check_gradient(&loaded, args.horizon, args.fd_step) {
             Ok(c) => {
-                println!(
+                outln!(
                     "gradient check of `{}` (loss cut at t_a = {}):",
                     mission.name,
                     c.t_a.map_or("the horizon".to_string(), |t| format!("{} s", fixed(t, 2)))
                 );
-                println!("  {:<10} {:>10} {:>16} {:>16}", "param", "value", "sensitivity", "central diff.");
+                outln!("  {:<10} {:>10} {:>16} {:>16}", "param", "value", "sensitivity", "central diff.");
                 for i in 0..c.names.len() {
-                    println!(
+                    outln!(
                         "  {:<10} {:>10} {:>16} {:>16}",
                         c.names[i],
                         fixed(c.theta[i], 4),
@@ -58,7 +61,7 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
                         scientific(c.finite_difference[i], 9)
                     );
                 }
-                println!(
+                outln!(
                     "  loss = {}, relative error = {} (central step {} relative, {} ms)",
                     fixed(c.loss, 6),
                     scientific(c.relative_error, 3),
@@ -95,16 +98,38 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
         }
     };
     let result = &run.result;
-    print!("{}", ergc::report::tune::table(result));
-    if let Some(stop) = &result.stopped {
-        session.emit(&[stop.diagnostic()]);
-    }
-    println!(
+    out!("{}", ergc::report::tune::table(result));
+    session.emit(&result.warnings());
+    outln!(
         "{} iterations in {} s (step {} relative, normalised gradient)",
         result.iterations.len().saturating_sub(1),
         fixed(run.elapsed_s, 3),
         options.step
     );
+    outln!("{}", ergc::report::tune::best_line(result));
+    if let Some(path) = &args.write {
+        let best = result.best_iterate();
+        let text = match ergc::tune::write::with_gains(loaded.file, &loaded.source, &result.names, &best.theta) {
+            Ok(t) => t,
+            Err(d) => {
+                session.emit(&[d]);
+                return ExitCode::from(1);
+            }
+        };
+        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).map_or_else(|| std::path::PathBuf::from("."), Path::to_path_buf);
+        let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+            session.emit(&[ergc::diagnostics::Diagnostic::error(
+                ergc::diagnostics::Code::E0106,
+                format!("`{}` is not a file name to write", path.display()),
+            )]);
+            return ExitCode::from(1);
+        };
+        let mut set = OutputSet::new(dir);
+        set.add(name, text);
+        if !set.commit(session, args.outputs.destination.force, false) {
+            return ExitCode::from(1);
+        }
+    }
     if !args.outputs.no_write {
         let dir = args.outputs.destination.out.unwrap_or_else(|| default_dir(&mission.name).join("tune"));
         let mut set = OutputSet::new(dir);
@@ -115,7 +140,7 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
                     set.add(name, svg);
                 }
             }
-            Err(e) => eprintln!("warning: plots not drawn: {e}"),
+            Err(e) => errln!("warning: plots not drawn: {e}"),
         }
         if !set.commit(session, args.outputs.destination.force, false) {
             return ExitCode::from(1);
