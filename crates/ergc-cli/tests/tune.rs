@@ -117,7 +117,7 @@ fn paper_mission_twenty_iterations_as_documented() {
     let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../specs/paper/double_integrator.stl")).unwrap();
     let fe = ergc::pipeline::front_end(0, &src, &CheckOptions { name: "double_integrator".into(), overrides: vec![] });
     let m = fe.mission.expect("the paper mission checks");
-    let r = tune(&m, &TuneOptions { iterations: 20, step: 0.05 }, |_| {}).unwrap();
+    let r = tune(&m, &TuneOptions { iterations: 20, step: 0.05, from_unsafe: false }, |_| {}).unwrap();
     assert_eq!(r.iterations.len(), 21);
     assert_eq!(r.stopped, None);
     let loss: Vec<f64> = r.iterations.iter().map(|i| i.loss).collect();
@@ -128,4 +128,39 @@ fn paper_mission_twenty_iterations_as_documented() {
     assert_eq!((round(last.theta[0]), round(last.theta[1])), (-10.1306, -0.7595));
     assert!(last.dsm_mean < first.dsm_mean);
     assert!(r.iterations.iter().all(|i| i.t_a == Some(30.0) && i.satisfied && i.safe && i.halvings == 0));
+}
+
+/// `tune --write FILE` writes the mission with the best iterate's gains (the `best:` line), the
+/// file checks and reads back those gains, its comments are kept, and an existing file is
+/// replaced only with --force.
+#[test]
+fn tune_write_gives_a_mission_with_the_best_gains() {
+    let dir = scratch("write");
+    std::fs::create_dir_all(&dir).unwrap();
+    let target = dir.join("tuned.stl");
+    let t = target.to_str().unwrap();
+    let o = ergc(&["tune", "specs/examples/integrator_chain.stl", "--iterations", "3", "--no-write", "--write", t]);
+    assert_eq!(status(&o), 0, "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    let best = out.lines().find(|l| l.starts_with("best: iteration ")).expect("a best line");
+    // The table marks the same iterate.
+    let it: usize = best["best: iteration ".len()..].split_whitespace().next().unwrap().parse().unwrap();
+    assert!(out.lines().any(|l| l.trim_start().starts_with(&format!("{it}*"))), "{out}");
+    let written = std::fs::read_to_string(&target).unwrap();
+    assert!(written.contains("// A jerk-controlled point in the plane"), "{written}");
+    // The gains in the file are the best line's (to its 4 decimals).
+    let gains_line = written.lines().find(|l| l.trim_start().starts_with("gains")).unwrap();
+    let inside = gains_line.split('(').nth(1).unwrap().split(')').next().unwrap();
+    let file_gains: Vec<f64> = inside.split(',').map(|v| v.trim().parse().unwrap()).collect();
+    for (i, g) in file_gains.iter().enumerate() {
+        let printed: f64 = best.split(&format!("gains[{i}] = ")).nth(1).unwrap().split(',').next().unwrap().trim().parse().unwrap();
+        assert!((g - printed).abs() <= 5e-5, "{g} vs {printed}: {best}");
+    }
+    let check = ergc(&["check", t]);
+    assert_eq!(status(&check), 0, "{}", text(&check.stderr));
+    // Not over an existing file without --force.
+    let again = ergc(&["tune", "specs/examples/integrator_chain.stl", "--iterations", "1", "--no-write", "--write", t]);
+    assert_ne!(status(&again), 0);
+    assert!(text(&again.stderr).contains("E0106"), "{}", text(&again.stderr));
+    assert_eq!(std::fs::read_to_string(&target).unwrap(), written);
 }

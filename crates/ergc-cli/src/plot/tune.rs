@@ -75,7 +75,7 @@ pub fn tune_plots(name: &str, result: &TuneResult) -> Result<Vec<(&'static str, 
         ],
     )?;
     let (first, fv) = &result.first;
-    let (last, lv) = &result.last;
+    let (last, lv) = &result.best_run;
     let mark = |trace: &ergc::sim::trace::Trace, visits: &[f64]| -> Vec<(f64, f64)> {
         visits
             .iter()
@@ -88,9 +88,9 @@ pub fn tune_plots(name: &str, result: &TuneResult) -> Result<Vec<(&'static str, 
     let mut marks = mark(first, fv);
     marks.extend(mark(last, lv));
     let first_label = "first iteration";
-    let last_label = format!("last iteration ({})", it.last().map_or(0, |r| r.iteration));
+    let last_label = format!("best iteration ({})", result.best_iterate().iteration);
     let dsm_first_last = dsm_svg(
-        &format!("{name}: Δ, first vs last iteration (goal visits marked)"),
+        &format!("{name}: Δ, first vs best iteration (goal visits marked)"),
         &[(first_label, RGBColor(150, 150, 150), &first.t, &first.dsm), (&last_label, RGBColor(30, 100, 200), &last.t, &last.dsm)],
         &marks,
     )?;

@@ -45,6 +45,7 @@ codes! {
     E0104 => "input is not UTF-8 text",
     E0105 => "input file cannot be used",
     E0106 => "run outputs not written",
+    E0107 => "cannot write to standard output",
     E0201 => "unknown name",
     E0202 => "name defined twice",
     E0203 => "definition used before it exists, or cyclic",
@@ -91,6 +92,8 @@ codes! {
     E0423 => "tuning gradient could not be computed",
     E0424 => "tuning option out of range",
     E0425 => "tuning run could not be monitored",
+    E0426 => "tuning from an unsafe run",
+    E0427 => "tuned gains cannot be written into the file",
     E0501 => "dynamic safety margin negative",
     E0502 => "task relaxed: slack used",
     E0503 => "governor QP not solved",
@@ -112,6 +115,8 @@ codes! {
     W0311 => "class-K gain too small for a funnel",
     W0412 => "start outside a HOCBF safe set",
     W0420 => "tuning stopped before its last iteration",
+    W0421 => "tuning raised the loss",
+    W0422 => "tuning lost safety or satisfaction",
     W0501 => "step too large for the discrete-time DSM guarantee",
 }
 

@@ -20,6 +20,7 @@ pub fn tune_options(mission: &Mission, iterations: Option<usize>, step: Option<f
     TuneOptions {
         iterations: iterations.or(block.map(|t| t.iterations)).unwrap_or(DEFAULT_ITERATIONS),
         step: step.or(block.map(|t| t.step)).unwrap_or(DEFAULT_STEP),
+        from_unsafe: false,
     }
 }
 
@@ -87,7 +88,7 @@ pub fn tune(
 /// The sensitivity gradient against central differences of relative step `fd_step`, on the
 /// mission cut to `horizon` when given (`crate::tune::check_gradient`).
 pub fn check_gradient(loaded: &Loaded, horizon: Option<f64>, fd_step: f64) -> Result<GradientCheck, Vec<Diagnostic>> {
-    let bad = check_options(&TuneOptions { iterations: 0, step: 1.0 }, fd_step, horizon);
+    let bad = check_options(&TuneOptions { iterations: 0, step: 1.0, from_unsafe: false }, fd_step, horizon);
     if !bad.is_empty() {
         return Err(bad);
     }

@@ -20,6 +20,7 @@
 pub mod hessian;
 pub mod plant;
 pub mod sensitivity;
+pub mod write;
 
 use crate::check::typed::Mission;
 use crate::compile::{compile, Program};
@@ -39,6 +40,9 @@ pub struct TuneOptions {
     pub iterations: usize,
     /// Relative step length s.
     pub step: f64,
+    /// Tune even when the run at the mission's own gains is not safe (otherwise
+    /// [`TuneError::UnsafeStart`]): the loss then rewards tracking a run that already fails.
+    pub from_unsafe: bool,
 }
 
 /// One row of the tuning table (iteration 0 is the initial gains).
@@ -84,8 +88,11 @@ pub struct TuneResult {
     pub iterations: Vec<Iteration>,
     /// The first run's trace and its goal visits (agent's first-satisfaction times).
     pub first: (Trace, Vec<f64>),
-    /// The last run's trace and its goal visits.
-    pub last: (Trace, Vec<f64>),
+    /// The index in `iterations` of the best iterate ([`best_iteration`]); the tuned gains are
+    /// its θ, not the last iteration's.
+    pub best: usize,
+    /// The best iterate's trace and its goal visits.
+    pub best_run: (Trace, Vec<f64>),
     /// Why the loop stopped before its last iteration, if it did (W0420).
     pub stopped: Option<Stop>,
 }
@@ -211,8 +218,12 @@ pub fn tune_cancellable(
     let mut values = params.values.clone();
     let mut ev = evaluate(&params, mission, &values)?;
     let mut rows = vec![iteration_row(0, &values, &ev, 0)];
+    if !rows[0].safe && !options.from_unsafe {
+        return Err(TuneError::UnsafeStart { dsm_min: rows[0].dsm_min });
+    }
     progress(&rows[0]);
     let first = (ev.run.trace.clone(), visits(&ev));
+    let mut best_run = first.clone();
     let mut stopped = None;
     for it in 1..=options.iterations {
         if cancelled() {
@@ -250,9 +261,104 @@ pub fn tune_cancellable(
         let row = iteration_row(it, &values, &ev, halvings);
         progress(&row);
         rows.push(row);
+        if best_iteration(&rows) == rows.len() - 1 {
+            best_run = (ev.run.trace.clone(), visits(&ev));
+        }
     }
-    let last = (ev.run.trace.clone(), visits(&ev));
-    Ok(TuneResult { names: params.names, iterations: rows, first, last, stopped })
+    let best = best_iteration(&rows);
+    Ok(TuneResult { names: params.names, iterations: rows, first, best, best_run, stopped })
+}
+
+/// The best of `rows` (not empty): the lowest loss among the iterations whose run is safe and
+/// satisfies the spec; when none does, among the safe ones; when none is safe, among all. Ties
+/// go to the earlier iteration. A step that lowers the loss by giving up safety or the spec is
+/// never preferred to one that keeps them.
+pub fn best_iteration(rows: &[Iteration]) -> usize {
+    let class = |r: &Iteration| match (r.safe, r.satisfied) {
+        (true, true) => 0,
+        (true, false) => 1,
+        _ => 2,
+    };
+    let mut best = 0;
+    for (i, r) in rows.iter().enumerate().skip(1) {
+        let b = &rows[best];
+        // A NaN loss never wins.
+        if class(r) < class(b) || (class(r) == class(b) && (r.loss < b.loss || (b.loss.is_nan() && !r.loss.is_nan()))) {
+            best = i;
+        }
+    }
+    best
+}
+
+impl TuneResult {
+    /// The best iterate (`iterations[best]`).
+    pub fn best_iterate(&self) -> &Iteration {
+        &self.iterations[self.best]
+    }
+
+    /// What a user must be told about this run, as warnings: why it stopped early (W0420);
+    /// the iterations at which the loss rose, and whether the last loss is above the first
+    /// (W0421); the iterations whose run is unsafe or violates the spec when the start was
+    /// safe and satisfied (W0422); and, when the best iterate is not the last, which one the
+    /// tuned gains are.
+    pub fn warnings(&self) -> Vec<crate::diagnostics::Diagnostic> {
+        use crate::diagnostics::{Code, Diagnostic};
+        use crate::number::fixed;
+        let mut out = Vec::new();
+        if let Some(stop) = &self.stopped {
+            out.push(stop.diagnostic());
+        }
+        let it = &self.iterations;
+        let rose: Vec<usize> = it.windows(2).filter(|w| w[1].loss > w[0].loss).map(|w| w[1].iteration).collect();
+        let (first, last) = (&it[0], &it[it.len() - 1]);
+        if !rose.is_empty() {
+            let mut d = Diagnostic::warning(
+                Code::W0421,
+                format!("the loss rose at {} of {} steps (iterations {})", rose.len(), it.len() - 1, list(&rose)),
+            );
+            if last.loss > first.loss {
+                d = d.note(format!(
+                    "the last iterate's loss {} is above the start's {}: the step is too long for this mission",
+                    fixed(last.loss, 5),
+                    fixed(first.loss, 5)
+                ));
+            }
+            out.push(d.help("a shorter `--step` (or `tune { step = … }`) follows the gradient more closely"));
+        }
+        if first.safe && first.satisfied {
+            let lost: Vec<usize> = it.iter().filter(|r| !(r.safe && r.satisfied)).map(|r| r.iteration).collect();
+            if !lost.is_empty() {
+                let unsafe_: Vec<usize> = it.iter().filter(|r| !r.safe).map(|r| r.iteration).collect();
+                out.push(
+                    Diagnostic::warning(
+                        Code::W0422,
+                        format!("the start is safe and satisfied, but {} iterate(s) are not (iterations {})", lost.len(), list(&lost)),
+                    )
+                    .note(if unsafe_.is_empty() {
+                        "each of them violates the spec".to_string()
+                    } else {
+                        format!("unsafe: iterations {}", list(&unsafe_))
+                    })
+                    .note("those iterates are never chosen as the tuned gains while a safe and satisfied one exists"),
+                );
+            }
+        } else if !first.safe {
+            out.push(
+                Diagnostic::warning(Code::W0422, "tuning started from an unsafe run (`--from-unsafe`)")
+                    .note(format!("min Δ = {} at the mission's own gains", fixed(first.dsm_min, 5))),
+            );
+        }
+        out
+    }
+}
+
+/// `1, 2, 3, 7` (at most ten, then `…`).
+fn list(items: &[usize]) -> String {
+    let mut s: Vec<String> = items.iter().take(10).map(|i| i.to_string()).collect();
+    if items.len() > 10 {
+        s.push("…".into());
+    }
+    s.join(", ")
 }
 
 /// The result of a gradient check.

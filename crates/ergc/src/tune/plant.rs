@@ -58,6 +58,12 @@ pub enum TuneError {
         /// The monitor's error, formatted.
         reason: String,
     },
+    /// The run at the mission's own gains is not safe, and tuning from it was not asked for
+    /// (E0426).
+    UnsafeStart {
+        /// The run's minimum Δ.
+        dsm_min: f64,
+    },
 }
 
 impl std::fmt::Display for TuneError {
@@ -69,6 +75,7 @@ impl std::fmt::Display for TuneError {
             TuneError::Compile { theta, reason } => write!(f, "the mission does not compile at θ = {theta:?}: {reason}"),
             TuneError::Linalg { reason } => write!(f, "a linear-algebra step of the gradient failed: {reason}"),
             TuneError::Monitor { reason } => write!(f, "the run could not be monitored: {reason}"),
+            TuneError::UnsafeStart { .. } => write!(f, "the run at the mission's own gains is not safe"),
         }
     }
 }
@@ -111,6 +118,14 @@ impl TuneError {
                 label(Diagnostic::error(Code::E0425, "a tuning run could not be monitored"), mission.formulas.nodes.get(mission.spec).map(|n| n.span), "this spec")
                     .note(reason.clone())
             }
+            TuneError::UnsafeStart { dsm_min } => label(
+                Diagnostic::error(Code::E0426, "the run at the mission's own gains is not safe: refusing to tune it"),
+                plant_span,
+                "the gains of this plant",
+            )
+            .note(format!("min Δ = {} (`ergc simulate` reports what failed)", crate::number::fixed(*dsm_min, 5)))
+            .note("the tracking loss does not measure safety, so tuning an unsafe run can make it look better while it stays unsafe")
+            .help("make the mission safe first, or pass `--from-unsafe` to tune it anyway"),
         }
     }
 }

@@ -136,7 +136,7 @@ fn unknown_parameters_are_errors_with_a_label() {
 #[test]
 fn tuning_keeps_the_loop_stable_and_reports_every_iteration() {
     let m = mission(CHAIN);
-    let r = tune(&m, &TuneOptions { iterations: 3, step: 0.05 }, |_| {}).unwrap();
+    let r = tune(&m, &TuneOptions { iterations: 3, step: 0.05, from_unsafe: false }, |_| {}).unwrap();
     assert_eq!(r.iterations.len(), 4);
     assert_eq!(r.stopped, None);
     for row in &r.iterations {
@@ -152,7 +152,7 @@ fn tuning_keeps_the_loop_stable_and_reports_every_iteration() {
 #[test]
 fn a_destabilising_step_is_halved() {
     let m = mission(CHAIN_EXAMPLE);
-    let r = tune(&m, &TuneOptions { iterations: 1, step: 5.0 }, |_| {}).unwrap();
+    let r = tune(&m, &TuneOptions { iterations: 1, step: 5.0, from_unsafe: false }, |_| {}).unwrap();
     assert_eq!(r.iterations.len(), 2, "{:?}", r.stopped);
     let row = &r.iterations[1];
     assert!(row.halvings > 0, "{row:?}");
@@ -169,4 +169,62 @@ fn gradient_check_without_obstacles() {
     let c = check_gradient(&m, None, 1e-6).unwrap();
     assert!(c.sensitivity.iter().all(|g| g.is_finite()), "{c:?}");
     assert!(c.relative_error <= 1e-4, "{c:?}");
+}
+
+fn row(iteration: usize, loss: f64, safe: bool, satisfied: bool) -> super::Iteration {
+    super::Iteration {
+        iteration,
+        theta: vec![iteration as f64],
+        loss,
+        gradient: vec![1.0],
+        dsm_mean: 0.1,
+        dsm_min: if safe { 0.01 } else { -0.5 },
+        t_g: None,
+        t_a: None,
+        satisfied,
+        safe,
+        halvings: 0,
+    }
+}
+
+#[test]
+fn best_iterate_never_trades_safety_or_the_spec_for_loss() {
+    use super::best_iteration;
+    // The lowest loss is unsafe, the next violates the spec: the safe, satisfied one wins.
+    let rows = vec![row(0, 5.0, true, true), row(1, 1.0, false, true), row(2, 2.0, true, false), row(3, 4.0, true, true)];
+    assert_eq!(best_iteration(&rows), 3);
+    // Among equals, the lowest loss; ties to the earlier; a NaN loss never wins.
+    let rows = vec![row(0, 5.0, true, true), row(1, 3.0, true, true), row(2, 3.0, true, true), row(3, f64::NAN, true, true)];
+    assert_eq!(best_iteration(&rows), 1);
+    // Nothing satisfied: the safe ones; nothing safe: all.
+    let rows = vec![row(0, 5.0, false, false), row(1, 6.0, true, false), row(2, 1.0, false, false)];
+    assert_eq!(best_iteration(&rows), 1);
+    let rows = vec![row(0, 5.0, false, false), row(1, 1.0, false, false)];
+    assert_eq!(best_iteration(&rows), 1);
+}
+
+#[test]
+fn tuning_warnings_say_when_the_loss_rose_and_safety_was_lost() {
+    use crate::diagnostics::{Code, Severity};
+    let iterations = vec![row(0, 7.61, true, true), row(1, 6.0, true, true), row(2, 10.57, false, false)];
+    let trace = crate::sim::trace::Trace::default();
+    let result = super::TuneResult {
+        names: vec!["kp".into()],
+        best: super::best_iteration(&iterations),
+        iterations,
+        first: (trace.clone(), vec![]),
+        best_run: (trace, vec![]),
+        stopped: None,
+    };
+    assert_eq!(result.best, 1);
+    let w = result.warnings();
+    let codes: Vec<Code> = w.iter().map(|d| d.code).collect();
+    assert_eq!(codes, vec![Code::W0421, Code::W0422]);
+    assert!(w.iter().all(|d| d.severity == Severity::Warning));
+    assert!(w[0].message.contains("iterations 2"), "{}", w[0].message);
+    assert!(w[0].notes.iter().any(|n| n.contains("10.57000") && n.contains("7.61000")), "{:?}", w[0].notes);
+    assert!(w[1].notes.iter().any(|n| n.contains("unsafe: iterations 2")), "{:?}", w[1].notes);
+    assert!(
+        crate::report::tune::best_line(&result).starts_with("best: iteration 1 (loss 6.00000 from 7.61000; safe, satisfied): kp = 1.0000")
+    );
 }
