@@ -124,14 +124,40 @@ pub(super) fn svd(what: &'static str, m: &DMatrix<f64>) -> Result<Svd, LinalgErr
 ///
 /// Errors: non-finite input; no convergence within [`MAX_SWEEPS`] sweeps.
 pub(super) fn symmetric_eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<DVector<f64>, LinalgError> {
+    Ok(jacobi_eigen(what, m, false)?.values)
+}
+
+/// A symmetric eigendecomposition `(M + Mᵀ)/2 = V diag(λ) Vᵀ`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SymmetricEigen {
+    /// The eigenvalues λ, in increasing order.
+    pub values: DVector<f64>,
+    /// Orthonormal eigenvectors, column `i` for `values[i]` (the identity when not asked for).
+    pub vectors: DMatrix<f64>,
+}
+
+/// The eigenvalues and orthonormal eigenvectors of the symmetric part `(M + Mᵀ)/2` of a square
+/// `m`, by the cyclic Jacobi method (rotations until every off-diagonal entry is at rounding
+/// level, as for the eigenvalues of [`kappa`](crate::kappa)): the product of the rotations is
+/// `V`, orthogonal to rounding, and `V diag(λ) Vᵀ` recomposes the input to about `n ε ‖M‖_F`.
+/// Used instead of `nalgebra::SymmetricEigen` (module docs).
+///
+/// Errors: `m` not square; non-finite input; no convergence within the sweep budget.
+pub fn symmetric_eigen(m: &DMatrix<f64>) -> Result<SymmetricEigen, LinalgError> {
+    super::check_square("m", m)?;
+    jacobi_eigen("m", m, true)
+}
+
+fn jacobi_eigen(what: &'static str, m: &DMatrix<f64>, vectors: bool) -> Result<SymmetricEigen, LinalgError> {
     super::check_finite(what, m)?;
     let n = m.nrows();
     // Work on M / max|M| so that norms neither overflow nor underflow.
     let scale = super::max_abs(m);
     if n == 0 || scale == 0.0 {
-        return Ok(DVector::zeros(n));
+        return Ok(SymmetricEigen { values: DVector::zeros(n), vectors: DMatrix::identity(n, n) });
     }
     let mut a = super::symmetrise(&(m / scale));
+    let mut v = DMatrix::<f64>::identity(n, n);
     // Rotate a pair only while |a_pq| > ε √|a_pp a_qq| (Demmel–Veselić's relative criterion)
     // and |a_pq| > ε ‖M‖_F (below that it is at the level of the rounding noise each rotation
     // leaves behind, and cannot be driven lower).
@@ -155,6 +181,9 @@ pub(super) fn symmetric_eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Res
                 let (rp, rq) = (a.row(p).into_owned(), a.row(q).into_owned());
                 a.row_mut(p).copy_from(&(&rp * c - &rq * s));
                 a.row_mut(q).copy_from(&(&rp * s + &rq * c));
+                if vectors {
+                    rotate_columns(&mut v, p, q, c, s);
+                }
             }
         }
         if !rotated {
@@ -165,9 +194,11 @@ pub(super) fn symmetric_eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Res
     if !converged {
         return Err(LinalgError::NoConvergence { what, iterations: MAX_SWEEPS });
     }
-    let mut values: Vec<f64> = a.diagonal().iter().map(|d| d * scale).collect();
-    values.sort_by(f64::total_cmp);
-    Ok(DVector::from_vec(values))
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| a[(i, i)].total_cmp(&a[(j, j)]));
+    let values = DVector::from_iterator(n, order.iter().map(|&i| a[(i, i)] * scale));
+    let vectors = if vectors { DMatrix::from_fn(n, n, |r, k| v[(r, order[k])]) } else { v };
+    Ok(SymmetricEigen { values, vectors })
 }
 
 /// `[x_p, x_q] ← [c x_p − s x_q, s x_p + c x_q]`.
@@ -351,5 +382,27 @@ mod tests {
             assert!((mine.sum() - m.trace()).abs() <= 1e-12 * m.norm().max(1.0));
         }
         assert_eq!(symmetric_eigenvalues("test", &DMatrix::zeros(0, 0)).unwrap().len(), 0);
+    }
+
+    #[test]
+    fn symmetric_eigenvectors_recompose_and_are_orthonormal() {
+        for n in [1, 2, 4, 9, 20] {
+            let b = DMatrix::from_fn(n, n, |i, j| (((i * 13 + j * 7 + 1) % 17) as f64 - 8.0) / 5.0);
+            let m = &b + b.transpose();
+            let eig = symmetric_eigen(&m).unwrap();
+            let rec = &eig.vectors * DMatrix::from_diagonal(&eig.values) * eig.vectors.transpose();
+            assert!(max_abs(&(&rec - &m)) <= 1e-13 * m.norm().max(1.0), "n = {n}");
+            let eye = DMatrix::<f64>::identity(n, n);
+            assert!(max_abs(&(eig.vectors.transpose() * &eig.vectors - eye)) <= 1e-14 * n as f64);
+            // The same values as the values-only solver, increasing.
+            assert_eq!(eig.values, symmetric_eigenvalues("test", &m).unwrap());
+            assert!(eig.values.as_slice().windows(2).all(|w| w[0] <= w[1]));
+        }
+        // A repeated eigenvalue: any orthonormal basis of its space is an answer.
+        let m = DMatrix::from_row_slice(3, 3, &[2.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 5.0]);
+        let eig = symmetric_eigen(&m).unwrap();
+        assert_eq!(eig.values.as_slice(), &[2.0, 2.0, 5.0]);
+        assert!((eig.vectors[(2, 2)].abs() - 1.0).abs() < 1e-15);
+        assert!(matches!(symmetric_eigen(&DMatrix::zeros(2, 3)), Err(LinalgError::DimensionMismatch { .. })));
     }
 }

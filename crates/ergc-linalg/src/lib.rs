@@ -10,11 +10,12 @@
 //! | function | equation |
 //! |---|---|
 //! | [`lyapunov`] | `A_clᵀ P + P A_cl = −Q`, `A_cl` Hurwitz |
-//! | [`eigenvalues`], [`is_hurwitz`] | spectrum of `A`, `max Re λ < 0` |
+//! | [`eigenvalues`], [`is_hurwitz`], [`is_hurwitz_spectrum`] | spectrum of `A`, `max Re λ < 0` |
 //! | [`controllability_rank`], [`is_controllable`], [`is_stabilisable`] | `rank [B AB … Aⁿ⁻¹B]`, PBH test |
 //! | [`care`], [`lqr`] | `AᵀX + XA − XBR⁻¹BᵀX + Q = 0`, `K = −R⁻¹BᵀX` |
 //! | [`expm`], [`zoh`] | `e^M`; `[Φ Γ; 0 I] = exp([A E; 0 0]·dt)` |
 //! | [`kappa`], [`quad_form_inv`] | `κ = λ_max(C P⁻¹ Cᵀ)`, `v P⁻¹ vᵀ` |
+//! | [`symmetric_eigen`] | `(M + Mᵀ)/2 = V diag(λ) Vᵀ` (cyclic Jacobi) |
 //! | [`equilibrium_map`] | `A x̄ + B ū = 0`, `C x̄ = g` |
 
 #![warn(missing_docs)]
@@ -32,11 +33,13 @@ mod spectrum;
 
 pub use equilibrium::{equilibrium_map, EquilibriumMap};
 pub use expm::{expm, zoh};
+pub use jacobi::{symmetric_eigen, SymmetricEigen};
 pub use lyapunov::{lyapunov, lyapunov_residual};
 pub use margin::{kappa, quad_form_inv};
 pub use riccati::{care, care_residual, lqr, CareSolution};
 pub use spectrum::{
-    controllability_matrix, controllability_rank, eigenvalues, is_controllable, is_hurwitz, is_stabilisable, spectral_abscissa,
+    controllability_matrix, controllability_rank, eigenvalues, is_controllable, is_hurwitz, is_hurwitz_spectrum, is_stabilisable,
+    spectral_abscissa,
 };
 
 /// What went wrong in a linear-algebra routine. Every variant names the quantity that failed

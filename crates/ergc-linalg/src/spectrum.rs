@@ -128,7 +128,16 @@ pub fn spectral_abscissa(a: &DMatrix<f64>) -> Result<(f64, f64), LinalgError> {
 /// Errors: [`LinalgError::NotHurwitz`] with the eigenvalue of largest real part; otherwise as
 /// [`eigenvalues`].
 pub fn is_hurwitz(a: &DMatrix<f64>) -> Result<(), LinalgError> {
-    let worst = spectral_abscissa(a)?;
+    is_hurwitz_spectrum(a, &eigenvalues(a)?)
+}
+
+/// [`is_hurwitz`] for a matrix whose [`eigenvalues`] are already computed (sorted as
+/// [`eigenvalues`] returns them, by decreasing real part), so a caller that needs both the
+/// spectrum and the verdict runs the QR algorithm once.
+///
+/// Errors: [`LinalgError::NotHurwitz`] with the eigenvalue of largest real part.
+pub fn is_hurwitz_spectrum(a: &DMatrix<f64>, eigenvalues: &[(f64, f64)]) -> Result<(), LinalgError> {
+    let worst = eigenvalues.first().copied().unwrap_or((f64::NEG_INFINITY, 0.0));
     if worst.0 < -stability_margin(a) {
         Ok(())
     } else {
