@@ -10,6 +10,7 @@ pub mod number;
 pub mod pipeline;
 pub mod report;
 pub mod sim;
+pub mod smooth;
 pub mod tune;
 
 pub use ergc_linalg as linalg;

@@ -37,6 +37,7 @@ use super::{to_matrix, CompileError, CompileWarning};
 use crate::check::typed::{Hocbf, Matrix, Mission, PlantKind, Solver};
 use crate::geometry::Shape;
 use crate::linalg;
+use crate::smooth;
 use crate::span::Span;
 
 /// Largest supported relative degree (the checker's largest chain order).
@@ -431,29 +432,11 @@ fn atom_jet(a: &Atom, pos: &[Jet], y: &[f64]) -> Jet {
     }
 }
 
-/// `−(1/η) ln Σ_j exp(−η a_j)` of jets, shifted by the minimum for stability; one jet is itself.
-pub fn smooth_min(jets: &[Jet], eta: f64) -> Option<Jet> {
-    let first = jets.first()?;
-    if jets.len() == 1 {
-        return Some(*first);
-    }
-    let m = jets.iter().map(|j| j.c[0]).fold(f64::INFINITY, f64::min);
-    let d = first.d;
-    let mut sum = Jet::constant(0.0, d);
-    for j in jets {
-        let shifted = j.add_scaled(&Jet::constant(m, d), -1.0).scale(-eta);
-        sum = sum.add_scaled(&shifted.exp(), 1.0);
-    }
-    let mut out = sum.ln().scale(-1.0 / eta);
-    out.c[0] += m;
-    Some(out)
-}
-
 /// h(y(t + τ)) of a state function along the position jets; `y` is the current position (it
 /// selects each signed distance's active piece).
 pub fn state_jet(h: &StateFunction, pos: &[Jet], y: &[f64]) -> Jet {
     let jets: Vec<Jet> = h.atoms.iter().map(|a| atom_jet(a, pos, y)).collect();
-    smooth_min(&jets, h.eta).unwrap_or_else(|| Jet::constant(f64::INFINITY, pos[0].d))
+    smooth::jet(&jets, h.eta).unwrap_or_else(|| Jet::constant(f64::INFINITY, pos[0].d))
 }
 
 /// The position jets `y_i(τ) = Σ_{k<r} x_{k·p+i} τ^k/k!` of an integrator chain of order
@@ -514,7 +497,7 @@ pub fn task_jet(
             state_jet(&task.h, pos, y).add_scaled(&gamma, -1.0)
         })
         .collect();
-    smooth_min(&jets, eta)
+    smooth::jet(&jets, eta)
 }
 
 /// b(y, t) = sd(y) − inflation of an obstacle along the position jets.

@@ -2,6 +2,7 @@
 
 use super::program::{Atom, StateFunction};
 use crate::check::typed::{CmpOp, FormulaId, Mission, Op};
+use crate::smooth::SmoothMin;
 
 /// Builds h for the state formula `id`: the conjunction's atoms, combined by smooth minimum.
 ///
@@ -97,43 +98,42 @@ impl StateFunction {
         })
     }
 
-    /// h(g) = −(1/η) ln Σ_j exp(−η h_j(g)), computed stably; with one atom, h = h₁.
+    /// The smooth minimum of the atoms' values at `g` ([`crate::smooth::SmoothMin`]).
+    pub fn smooth_min(&self, g: &[f64]) -> SmoothMin {
+        if self.atoms.len() <= 16 {
+            let mut values = [0.0f64; 16];
+            for (v, a) in values.iter_mut().zip(&self.atoms) {
+                *v = a.eval(g, None);
+            }
+            SmoothMin::of(values[..self.atoms.len()].iter().copied(), self.eta)
+        } else {
+            let many: Vec<f64> = self.atoms.iter().map(|a| a.eval(g, None)).collect();
+            SmoothMin::of(many.iter().copied(), self.eta)
+        }
+    }
+
+    /// h(g) = smin_η(h_1(g), …, h_n(g)) = −(1/η) ln Σ_j exp(−η h_j(g)) ([`crate::smooth`]);
+    /// with one atom, h = h₁.
     pub fn eval_value(&self, g: &[f64]) -> f64 {
         if self.atoms.len() == 1 {
             return self.atoms[0].eval(g, None);
         }
-        let mut min = f64::INFINITY;
-        let mut values = [0.0f64; 16];
-        let many: Vec<f64>;
-        let vals: &[f64] = if self.atoms.len() <= 16 {
-            for (v, a) in values.iter_mut().zip(&self.atoms) {
-                *v = a.eval(g, None);
-                min = min.min(*v);
-            }
-            &values[..self.atoms.len()]
-        } else {
-            many = self.atoms.iter().map(|a| a.eval(g, None)).collect();
-            min = many.iter().cloned().fold(f64::INFINITY, f64::min);
-            &many
-        };
-        let sum: f64 = vals.iter().map(|v| (-self.eta * (v - min)).exp()).sum();
-        min - sum.ln() / self.eta
+        self.smooth_min(g).value()
     }
 
-    /// h(g) and ∇h(g) (written into `grad`, length p): ∇h = Σ_j w_j ∇h_j with softmax weights
-    /// w_j = exp(−η h_j) / Σ exp(−η h_k).
+    /// h(g) and ∇h(g) (written into `grad`, length p): ∇h = Σ_j w_j ∇h_j with the softmax
+    /// weights of [`crate::smooth`].
     pub fn eval_grad(&self, g: &[f64], grad: &mut [f64]) -> f64 {
         grad.iter_mut().for_each(|x| *x = 0.0);
         if self.atoms.len() == 1 {
             return self.atoms[0].eval(g, Some((grad, 1.0)));
         }
-        let h = self.eval_value(g);
+        let s = self.smooth_min(g);
         for a in &self.atoms {
-            let hj = a.eval(g, None);
-            let w = (-self.eta * (hj - h)).exp();
+            let w = s.weight(a.eval(g, None));
             a.eval(g, Some((grad, w)));
         }
-        h
+        s.value()
     }
 
     /// Points where h is likely large (region centres), to start searches from.

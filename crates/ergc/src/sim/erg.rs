@@ -6,6 +6,7 @@ use crate::check::typed::Matrix;
 use crate::compile::{Program, TaskKind};
 use crate::sim::qp::{AnySolver, QpProblem, QpSolution, QpSolver, QpStatus};
 use crate::sim::trace::{EventKind, Trace};
+use crate::smooth::SmoothMin;
 
 /// `out = M v` for a row-major matrix.
 #[inline]
@@ -264,8 +265,7 @@ impl<'a> Simulator<'a> {
             trace.event(EventKind::DsmNegative, t, dsm, |a, b| a < b, "");
         }
 
-        // Task barriers and their smooth minimum b = −(1/η) ln Σ exp(−η b_i).
-        let mut b_min = f64::INFINITY;
+        // Task barriers and their smooth minimum b = smin_η(b_i) (crate::smooth).
         let mut active = 0u32;
         for (i, task) in prog.tasks.iter().enumerate() {
             if self.task_active[i] && t > task.active_until + 1e-9 * t.abs().max(1.0) {
@@ -282,28 +282,19 @@ impl<'a> Simulator<'a> {
             let grad = &mut self.task_grad[i * p..(i + 1) * p];
             let h = task.h.eval_grad(&self.g, grad);
             self.task_b[i] = h - task.funnel.gamma(t);
-            b_min = b_min.min(self.task_b[i]);
             active += 1;
         }
-        let eta = prog.eta;
-        let mut barrier = f64::INFINITY;
+        let active_b = self.task_b.iter().zip(&self.task_active).filter(|(_, a)| **a).map(|(b, _)| *b);
+        let smooth = SmoothMin::of(active_b, prog.eta);
+        let barrier = smooth.value();
         let mut db_dt = 0.0;
         self.grad_b.iter_mut().for_each(|v| *v = 0.0);
-        if active > 0 {
-            let mut sum = 0.0;
-            for (i, task) in prog.tasks.iter().enumerate() {
-                if self.task_active[i] {
-                    let w = (-eta * (self.task_b[i] - b_min)).exp();
-                    sum += w;
-                    db_dt -= w * task.funnel.gamma_dot(t);
-                    for (gb, tg) in self.grad_b.iter_mut().zip(&self.task_grad[i * p..(i + 1) * p]) {
-                        *gb += w * tg;
-                    }
-                }
+        for (i, task) in prog.tasks.iter().enumerate() {
+            if self.task_active[i] {
+                let w = smooth.weight(self.task_b[i]);
+                db_dt -= w * task.funnel.gamma_dot(t);
+                SmoothMin::add_gradient(w, &self.task_grad[i * p..(i + 1) * p], &mut self.grad_b);
             }
-            barrier = b_min - sum.ln() / eta;
-            db_dt /= sum;
-            self.grad_b.iter_mut().for_each(|v| *v /= sum);
         }
 
         // The governor QP in z = (u_g, s).

@@ -9,6 +9,7 @@
 
 use crate::compile::{Atom, StateFunction};
 use crate::geometry::Shape;
+use crate::smooth::SmoothMin;
 
 /// Largest output dimension (the geometry is 2-D or 3-D).
 pub const MAX_P: usize = 3;
@@ -83,35 +84,27 @@ fn atom_derivatives(atom: &Atom, g: &[f64], grad: &mut [f64], hess: &mut [f64]) 
     value
 }
 
-/// `h(g)`, `∇h(g)` and `∇²h(g)` of a smooth-min predicate `h = −(1/η) ln Σ_j exp(−η h_j)`:
-/// `∇h = Σ w_j ∇h_j`, `∇²h = Σ w_j ∇²h_j − η (Σ w_j ∇h_j ∇h_jᵀ − ∇h ∇hᵀ)` with the softmax
-/// weights `w_j = exp(−η (h_j − h))`. With one atom, h is that atom.
+/// `h(g)`, `∇h(g)` and `∇²h(g)` of a smooth-min predicate `h = smin_η(h_1, …, h_n)`:
+/// `∇h = Σ w_j ∇h_j`, `∇²h = Σ w_j (∇²h_j − η ∇h_j ∇h_jᵀ) + η ∇h ∇hᵀ` with the softmax weights
+/// of [`crate::smooth`]. With one atom, h is that atom.
 pub fn state_function_derivatives(h: &StateFunction, g: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64 {
     let p = g.len();
     if h.atoms.len() == 1 {
         return atom_derivatives(&h.atoms[0], g, grad, hess);
     }
-    let value = h.eval_value(g);
+    let s = h.smooth_min(g);
     grad[..p].iter_mut().for_each(|v| *v = 0.0);
     hess[..p * p].iter_mut().for_each(|v| *v = 0.0);
     let mut ag = [0.0f64; MAX_P];
     let mut ah = [0.0f64; MAX_P * MAX_P];
     for a in &h.atoms {
         let hj = atom_derivatives(a, g, &mut ag, &mut ah);
-        let w = (-h.eta * (hj - value)).exp();
-        for i in 0..p {
-            grad[i] += w * ag[i];
-            for j in 0..p {
-                hess[i * p + j] += w * (ah[i * p + j] - h.eta * ag[i] * ag[j]);
-            }
-        }
+        let w = s.weight(hj);
+        SmoothMin::add_gradient(w, &ag[..p], &mut grad[..p]);
+        s.add_hessian(w, &ag[..p], &ah[..p * p], &mut hess[..p * p]);
     }
-    for i in 0..p {
-        for j in 0..p {
-            hess[i * p + j] += h.eta * grad[i] * grad[j];
-        }
-    }
-    value
+    s.finish_hessian(&grad[..p], &mut hess[..p * p]);
+    s.value()
 }
 
 #[cfg(test)]

@@ -32,6 +32,7 @@ use crate::sim::trace::Trace;
 
 use super::hessian::{signed_distance_hessian, state_function_derivatives, MAX_P};
 use super::plant::PlantDerivative;
+use crate::smooth::SmoothMin;
 
 /// One run with its sensitivities.
 #[derive(Clone, Debug)]
@@ -337,10 +338,8 @@ impl<'a> Sensitivity<'a> {
             ddsm.iter_mut().for_each(|v| *v = 0.0);
         }
 
-        // Task barriers and their smooth minimum (activity as in the run).
+        // Task barriers and their smooth minimum (activity as in the run; crate::smooth).
         let active = sim.task_active();
-        let eta = prog.eta;
-        let mut b_min = f64::INFINITY;
         let mut count = 0;
         for (i, task) in prog.tasks.iter().enumerate() {
             if !active[i] {
@@ -353,48 +352,39 @@ impl<'a> Sensitivity<'a> {
                 &mut self.task_hess[i * p * p..(i + 1) * p * p],
             );
             self.task_b[i] = h - task.funnel.gamma(t);
-            b_min = b_min.min(self.task_b[i]);
             count += 1;
         }
+        let smooth = SmoothMin::of(self.task_b.iter().zip(active).filter(|(_, a)| **a).map(|(b, _)| *b), prog.eta);
         let mut grad_b = [0.0f64; MAX_P];
         self.d_b.iter_mut().for_each(|v| *v = 0.0);
         self.d_bdt.iter_mut().for_each(|v| *v = 0.0);
         self.d_gradb.iter_mut().for_each(|v| *v = 0.0);
-        if count > 0 {
-            let mut sum = 0.0;
-            for i in 0..prog.tasks.len() {
-                self.task_w[i] = if active[i] { (-eta * (self.task_b[i] - b_min)).exp() } else { 0.0 };
-                sum += self.task_w[i];
+        for i in 0..prog.tasks.len() {
+            self.task_w[i] = if active[i] { smooth.weight(self.task_b[i]) } else { 0.0 };
+            if active[i] {
+                SmoothMin::add_gradient(self.task_w[i], &self.task_grad[i * p..(i + 1) * p], &mut grad_b[..p]);
             }
-            for i in 0..prog.tasks.len() {
-                self.task_w[i] /= sum;
-                if active[i] {
+        }
+        // ∂b_i = ∇h_iᵀ S_g; ∂B = Σ w_i ∂b_i; ∂w_i = −η w_i (∂b_i − ∂B).
+        for i in 0..prog.tasks.len() {
+            if active[i] {
+                for l in 0..q {
+                    let d = (0..p).map(|k| self.task_grad[i * p + k] * self.sg[k * q + l]).sum::<f64>();
+                    self.task_db[i * q + l] = d;
+                    self.d_b[l] += self.task_w[i] * d;
+                }
+            }
+        }
+        for (i, task) in prog.tasks.iter().enumerate() {
+            if active[i] {
+                let gdot = task.funnel.gamma_dot(t);
+                let w = self.task_w[i];
+                for l in 0..q {
+                    let dw = smooth.weight_derivative(w, self.task_db[i * q + l], self.d_b[l]);
+                    self.d_bdt[l] -= dw * gdot;
                     for k in 0..p {
-                        grad_b[k] += self.task_w[i] * self.task_grad[i * p + k];
-                    }
-                }
-            }
-            // ∂b_i = ∇h_iᵀ S_g; ∂B = Σ w_i ∂b_i; ∂w_i = −η w_i (∂b_i − ∂B).
-            for i in 0..prog.tasks.len() {
-                if active[i] {
-                    for l in 0..q {
-                        let d = (0..p).map(|k| self.task_grad[i * p + k] * self.sg[k * q + l]).sum::<f64>();
-                        self.task_db[i * q + l] = d;
-                        self.d_b[l] += self.task_w[i] * d;
-                    }
-                }
-            }
-            for (i, task) in prog.tasks.iter().enumerate() {
-                if active[i] {
-                    let gdot = task.funnel.gamma_dot(t);
-                    let w = self.task_w[i];
-                    for l in 0..q {
-                        let dw = -eta * w * (self.task_db[i * q + l] - self.d_b[l]);
-                        self.d_bdt[l] -= dw * gdot;
-                        for k in 0..p {
-                            let hs: f64 = (0..p).map(|m| self.task_hess[i * p * p + k * p + m] * self.sg[m * q + l]).sum();
-                            self.d_gradb[k * q + l] += dw * self.task_grad[i * p + k] + w * hs;
-                        }
+                        let hs: f64 = (0..p).map(|m| self.task_hess[i * p * p + k * p + m] * self.sg[m * q + l]).sum();
+                        self.d_gradb[k * q + l] += dw * self.task_grad[i * p + k] + w * hs;
                     }
                 }
             }
