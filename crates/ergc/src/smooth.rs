@@ -69,7 +69,16 @@ impl SmoothMin {
         if self.min == f64::INFINITY {
             return 0.0;
         }
-        (-self.eta * (b - self.min)).exp() / self.sum
+        self.exp_weight(b) / self.sum
+    }
+
+    /// The unnormalised weight `e = exp(−η (b − m)) ∈ (0, 1]` (so `w = e / S`), for callers
+    /// that accumulate `Σ e_j v_j` and divide by [`SmoothMin::sum`] once; 0 when `m` = +∞.
+    pub fn exp_weight(&self, b: f64) -> f64 {
+        if self.min == f64::INFINITY {
+            return 0.0;
+        }
+        (-self.eta * (b - self.min)).exp()
     }
 
     /// `∂w = −η w (∂b − ∂smin)`: the change of a weight `w` when its value changes by `db` and the
@@ -168,8 +177,7 @@ mod tests {
     }
 
     fn quad() -> impl Strategy<Value = Quad> {
-        (-3.0..3.0f64, prop::array::uniform2(-2.0..2.0f64), prop::array::uniform3(-1.0..1.0f64))
-            .prop_map(|(c, a, q)| Quad { c, a, q })
+        (-3.0..3.0f64, prop::array::uniform2(-2.0..2.0f64), prop::array::uniform3(-1.0..1.0f64)).prop_map(|(c, a, q)| Quad { c, a, q })
     }
 
     fn smin_at(qs: &[Quad], x: &[f64; 2], eta: f64) -> f64 {

@@ -5,6 +5,7 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 use super::error::{CheckError, Sort};
 use super::typed::{Affine, FormulaId, FormulaNode, Formulas, Interval, Kind, Op, RegionId, SignalId};
 use super::values::{did_you_mean, Numbers};
+use crate::monitor::tolerance;
 use crate::span::Span;
 use crate::syntax::ast::{self, ArithOp, Bound, Expr, Formula, Temporal, Unit};
 
@@ -215,7 +216,7 @@ impl Lowering<'_> {
         };
         let d = self.seconds(b, problems)?;
         if let Some(i) = interval {
-            let tol = 1e-9 * d.abs().max(1.0);
+            let tol = tolerance(d);
             if d < i.lo - tol || d > i.hi + tol {
                 problems.push(CheckError::BadDeadline { span: b.span, deadline: d, lo: i.lo, hi: i.hi });
                 return None;

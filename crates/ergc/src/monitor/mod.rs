@@ -26,7 +26,7 @@ mod window;
 pub use eval::{evaluate_nodes, EvalError, TraceView, Verdict, Workspace};
 pub use output::{Conjunct, ConjunctKind, EvalOptions, Evaluation, NodeSignal};
 pub use trace::{parse_trace, CsvLocation, TraceColumns, TraceError};
-pub use window::{tolerance, TIME_TOLERANCE};
+pub use window::{tolerance, within, TIME_TOLERANCE};
 
 use crate::check::typed::{FormulaId, Formulas, Mission, Op, Region};
 

@@ -19,6 +19,14 @@ pub fn tolerance(x: f64) -> f64 {
     TIME_TOLERANCE * x.abs().max(1.0)
 }
 
+/// Whether time `t` lies in `[lo, hi]` with the tolerance at `t`:
+/// `lo − ε(t) ≤ t ≤ hi + ε(t)` (a task's window in the controllers).
+#[inline(always)]
+pub fn within(t: f64, lo: f64, hi: f64) -> bool {
+    let tol = tolerance(t);
+    t >= lo - tol && t <= hi + tol
+}
+
 /// The smallest sample time inside the window that opens at `t + lo`.
 #[inline(always)]
 pub(crate) fn start_bound(t: f64, lo: f64) -> f64 {

@@ -37,7 +37,8 @@ pub struct Summary {
     pub slack_samples: usize,
     /// QP steps reported `Infeasible`.
     pub qp_infeasible: usize,
-    /// QP steps with solver trouble (`MaxIterations`, `NumericalError`, `InvalidData`).
+    /// QP steps with solver trouble (`AlmostSolved`, `MaxIterations`, `NumericalError`,
+    /// `InvalidData`: answers that do not count, docs/method.md#qp-answers).
     pub qp_solver_trouble: usize,
     /// Simulation wall time, ms (the only figure that differs between identical runs).
     #[serde(serialize_with = "crate::number::json::f64")]

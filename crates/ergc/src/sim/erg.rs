@@ -4,6 +4,7 @@
 
 use crate::check::typed::Matrix;
 use crate::compile::{Program, TaskKind};
+use crate::monitor::{tolerance, within};
 use crate::sim::qp::{AnySolver, QpProblem, QpSolution, QpSolver, QpStatus};
 use crate::sim::trace::{EventKind, Trace};
 use crate::smooth::SmoothMin;
@@ -24,12 +25,6 @@ fn matvec_add(m: &Matrix, v: &[f64], out: &mut [f64]) {
         let row = &m.data[i * m.cols..(i + 1) * m.cols];
         *o += row.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
     }
-}
-
-/// Tolerance for window ends, as the monitor's.
-fn within(t: f64, lo: f64, hi: f64) -> bool {
-    let tol = 1e-9 * t.abs().max(1.0);
-    t >= lo - tol && t <= hi + tol
 }
 
 /// The quantities of one control step (also what the tuner differentiates).
@@ -118,7 +113,10 @@ fn sqrt_v_lipschitz(pl: &crate::compile::PlantProgram) -> f64 {
     }
     let m = mx.transpose() * pm * &mx;
     let sym = (&m + m.transpose()) * 0.5;
-    let top = sym.symmetric_eigen().eigenvalues.iter().fold(0.0_f64, |a, &b| a.max(b));
+    let Ok(eig) = crate::linalg::symmetric_eigen(&sym) else {
+        return f64::NAN;
+    };
+    let top = eig.values.iter().fold(0.0_f64, |a, &b| a.max(b));
     top.max(0.0).sqrt()
 }
 
@@ -268,7 +266,7 @@ impl<'a> Simulator<'a> {
         // Task barriers and their smooth minimum b = smin_η(b_i) (crate::smooth).
         let mut active = 0u32;
         for (i, task) in prog.tasks.iter().enumerate() {
-            if self.task_active[i] && t > task.active_until + 1e-9 * t.abs().max(1.0) {
+            if self.task_active[i] && t > task.active_until + tolerance(t) {
                 self.task_active[i] = false;
             }
             if !self.task_active[i] {
@@ -287,13 +285,21 @@ impl<'a> Simulator<'a> {
         let active_b = self.task_b.iter().zip(&self.task_active).filter(|(_, a)| **a).map(|(b, _)| *b);
         let smooth = SmoothMin::of(active_b, prog.eta);
         let barrier = smooth.value();
+        // ∇b = Σ w_i ∇b_i and ∂_t b = −Σ w_i γ̇_i, accumulated with the unnormalised weights
+        // and divided by S once.
         let mut db_dt = 0.0;
         self.grad_b.iter_mut().for_each(|v| *v = 0.0);
-        for (i, task) in prog.tasks.iter().enumerate() {
-            if self.task_active[i] {
-                let w = smooth.weight(self.task_b[i]);
-                db_dt -= w * task.funnel.gamma_dot(t);
-                SmoothMin::add_gradient(w, &self.task_grad[i * p..(i + 1) * p], &mut self.grad_b);
+        if active > 0 {
+            for (i, task) in prog.tasks.iter().enumerate() {
+                if self.task_active[i] {
+                    let e = smooth.exp_weight(self.task_b[i]);
+                    db_dt -= e * task.funnel.gamma_dot(t);
+                    SmoothMin::add_gradient(e, &self.task_grad[i * p..(i + 1) * p], &mut self.grad_b);
+                }
+            }
+            if smooth.sum > 0.0 {
+                db_dt /= smooth.sum;
+                self.grad_b.iter_mut().for_each(|v| *v /= smooth.sum);
             }
         }
 
@@ -341,9 +347,10 @@ impl<'a> Simulator<'a> {
             self.row_origin.push(TASK_ROW);
         }
         let status = self.solver.solve(&self.qp, &mut self.sol);
-        // Only a fully solved QP moves the governor: Clarabel's reduced-accuracy `AlmostSolved`
-        // is reported as a QP failure with that status (E0503) and g is held, like any failure.
-        let (slack, solved) = if status == QpStatus::Solved { (self.sol.z[p], true) } else { (0.0, false) };
+        // Only an answer that counts moves the governor (QpStatus::counts): Clarabel's
+        // reduced-accuracy `AlmostSolved` is reported as a QP failure with that status (E0503)
+        // and g is held, like any failure.
+        let (slack, solved) = if status.counts() { (self.sol.z[p], true) } else { (0.0, false) };
         if !solved {
             // The detail is kept from the first failure only: format it only then, so that a
             // run of failing steps does not allocate a string per step.

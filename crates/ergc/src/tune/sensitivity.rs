@@ -27,6 +27,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::compile::Program;
+use crate::monitor::tolerance;
 use crate::sim::erg::{Simulator, TASK_ROW};
 use crate::sim::trace::Trace;
 
@@ -55,7 +56,7 @@ impl SensitivityRun {
         let n = self.loss_cumulative.len();
         match t_a {
             None => n.saturating_sub(1),
-            Some(t) => self.trace.t.iter().rposition(|tk| *tk <= t + 1e-9 * t.abs().max(1.0)).unwrap_or(0).min(n.saturating_sub(1)),
+            Some(t) => self.trace.t.iter().rposition(|tk| *tk <= t + tolerance(t)).unwrap_or(0).min(n.saturating_sub(1)),
         }
     }
 
@@ -80,10 +81,9 @@ pub fn trace_loss(program: &Program, trace: &Trace, t_a: Option<f64>) -> f64 {
     let pl = &program.plant;
     let dt = program.simulate.dt;
     let mut loss = 0.0;
-    let tol = |t: f64| 1e-9 * t.abs().max(1.0);
     for k in 0..trace.t.len() {
         if let Some(ta) = t_a {
-            if trace.t[k] > ta + tol(ta) {
+            if trace.t[k] > ta + tolerance(ta) {
                 break;
             }
         }
@@ -394,7 +394,7 @@ impl<'a> Sensitivity<'a> {
         // The governor QP's data derivatives.
         let (qp, sol) = sim.qp();
         self.dz[..nz * q].iter_mut().for_each(|v| *v = 0.0);
-        if !sol.status.is_solved() {
+        if !sol.status.counts() {
             return;
         }
         let z = &sol.z;

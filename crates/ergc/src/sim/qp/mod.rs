@@ -142,6 +142,15 @@ impl QpStatus {
     pub fn is_solved(self) -> bool {
         matches!(self, QpStatus::Solved | QpStatus::AlmostSolved)
     }
+
+    /// Whether a controller uses the answer: only [`QpStatus::Solved`] counts
+    /// (docs/method.md#qp-answers). A reduced-accuracy `AlmostSolved` is a failure like any
+    /// other: the ERG holds g for the step, the HOCBF falls back to its hard-constraint QP (then
+    /// to u = 0), the sensitivities differentiate nothing at that step (the simulator held g),
+    /// and the run's summary counts it as solver trouble.
+    pub fn counts(self) -> bool {
+        self == QpStatus::Solved
+    }
 }
 
 /// Why a problem failed [`validate`].
