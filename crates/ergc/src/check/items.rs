@@ -174,7 +174,7 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
     };
     let u_max = u_max(n, &mut entries, problems);
     entries.finish(allowed, problems);
-    Some((Plant { kind: plant_kind?, u_max, span }, start_span))
+    Some((Plant { kind: plant_kind?, u_max, span, closed_loop: None }, start_span))
 }
 
 /// `dim = 2 | 3`.

@@ -9,6 +9,7 @@ pub mod error;
 mod formula;
 mod items;
 pub mod model;
+pub mod plants;
 pub mod typed;
 mod values;
 
@@ -268,9 +269,9 @@ impl Checker {
                 problems.push(CheckError::UnusedRegion { span: r.name_span, name: r.name.clone() });
             }
         }
-        if let (Some(p), Some(start_span)) = (&plant, start_span) {
+        if let (Some(p), Some(start_span)) = (&mut plant, start_span) {
             start_outside_obstacles(p, start_span, &regions, problems);
-            dynamics(p, problems);
+            p.closed_loop = dynamics(p, problems);
             if let Some(t) = &tune {
                 tune_params(p, t, problems);
             }
@@ -524,14 +525,7 @@ fn task_warnings(f: &Formulas, root: FormulaId, problems: &mut Vec<CheckError>) 
 
 /// The start must not lie inside an obstacle (inflated by the quadrotor's arm).
 fn start_outside_obstacles(p: &Plant, start_span: Span, regions: &[Region], problems: &mut Vec<CheckError>) {
-    let (position, inflation): (Vec<f64>, f64) = match &p.kind {
-        PlantKind::DoubleIntegrator { start, .. } | PlantKind::IntegratorChain { start, .. } => (start.clone(), 0.0),
-        PlantKind::Quadrotor { start, arm, .. } => (start.to_vec(), *arm),
-        PlantKind::Linear { c, start, .. } => {
-            let y = (0..c.rows).map(|i| (0..c.cols).map(|j| c.get(i, j) * start[j]).sum()).collect();
-            (y, 0.0)
-        }
-    };
+    let (position, inflation) = (p.kind.start_output(), p.kind.inflation());
     for r in regions.iter().filter(|r| r.obstacle) {
         if r.shape.dim() != position.len() {
             continue;
@@ -550,42 +544,36 @@ fn start_outside_obstacles(p: &Plant, start_span: Span, regions: &[Region], prob
 }
 
 /// `(A, B)` controllable, an LQR request solvable, `A + BK` Hurwitz, and an equilibrium for
-/// every output.
-fn dynamics(p: &Plant, problems: &mut Vec<CheckError>) {
+/// every output; returns the closed loop (for the compiler) when there is a gain.
+fn dynamics(p: &Plant, problems: &mut Vec<CheckError>) -> Option<model::ClosedLoop> {
     use crate::linalg;
     let model = model::linear_model(&p.kind);
     let n = model.a.nrows();
     match linalg::controllability_rank(&model.a, &model.b) {
         Ok(rank) if rank < n => {
             problems.push(CheckError::NotControllable { span: p.span, rank, n });
-            return;
+            return None;
         }
         Ok(_) => {}
         Err(e) => {
             problems.push(CheckError::LqrFailed { span: p.span, reason: e.to_string() });
-            return;
+            return None;
         }
     }
-    let k = match (&model.k, &p.kind) {
-        (Some(k), _) => k.clone(),
-        (None, PlantKind::Linear { gain: LinearGain::Lqr { q, r }, .. }) => {
-            match linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix()) {
-                Ok(k) => k,
-                Err(e) => {
-                    problems.push(CheckError::LqrFailed { span: p.span, reason: lqr_reason(&e) });
-                    return;
-                }
-            }
+    let closed = match model::closed_loop(&p.kind) {
+        Ok(c) => c,
+        Err(e) => {
+            problems.push(CheckError::LqrFailed { span: p.span, reason: lqr_reason(&e) });
+            return None;
         }
-        (None, _) => return,
     };
-    let closed = &model.a + &model.b * &k;
-    if let Err(linalg::LinalgError::NotHurwitz { eigenvalue: (re, im) }) = linalg::is_hurwitz(&closed) {
+    if let Err(linalg::LinalgError::NotHurwitz { eigenvalue: (re, im) }) = closed.hurwitz {
         problems.push(CheckError::NotHurwitz { span: p.span, re, im });
     }
-    if let Err(linalg::LinalgError::NoExactEquilibrium { .. }) = linalg::equilibrium_map(&model.a, &model.b, &model.c) {
+    if let Err(linalg::LinalgError::NoExactEquilibrium { .. }) = closed.equilibrium {
         problems.push(CheckError::NoEquilibrium { span: p.span });
     }
+    Some(closed)
 }
 
 /// Why an LQR request failed, naming the matrices as the file does (`Q`, `R`).
@@ -601,11 +589,7 @@ fn lqr_reason(e: &crate::linalg::LinalgError) -> String {
 
 /// `tune { params = (…) }` must name numeric parameters of the plant.
 fn tune_params(p: &Plant, t: &Tune, problems: &mut Vec<CheckError>) {
-    let allowed: &[&str] = match p.kind {
-        PlantKind::DoubleIntegrator { .. } | PlantKind::Quadrotor { .. } => &["kp", "kd"],
-        PlantKind::IntegratorChain { .. } => &["gains"],
-        PlantKind::Linear { .. } => &["K"],
-    };
+    let allowed = p.kind.tunable_parameters();
     for name in &t.params {
         if !allowed.contains(&name.as_str()) {
             problems.push(CheckError::UnknownWord {

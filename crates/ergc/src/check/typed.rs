@@ -110,21 +110,23 @@ pub struct Plant {
     pub u_max: Option<f64>,
     /// The whole `plant` item.
     pub span: Span,
+    /// The closed loop (K, A + BK, its Hurwitz test, the equilibrium map) the checker computed
+    /// for `kind` ([`super::model::closed_loop`]); the compiler reuses it while `kind` is
+    /// unchanged. None before the check, or when the check stopped earlier (not controllable,
+    /// no LQR solution).
+    #[serde(skip)]
+    pub closed_loop: Option<super::model::ClosedLoop>,
 }
 
 impl Plant {
     /// Dimension p of the output y = Cx (2 or 3 for the built-in kinds).
     pub fn output_dim(&self) -> usize {
-        match &self.kind {
-            PlantKind::DoubleIntegrator { dim, .. } | PlantKind::IntegratorChain { dim, .. } => *dim,
-            PlantKind::Linear { c, .. } => c.rows,
-            PlantKind::Quadrotor { .. } => 3,
-        }
+        self.kind.output_dim()
     }
 }
 
 /// The plant kinds of the language.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum PlantKind {
     /// `p̈ = u` per axis, u = kp (p − g) + kd ṗ.
@@ -190,7 +192,7 @@ pub enum PlantKind {
 }
 
 /// How a `linear` plant's feedback gain is given.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LinearGain {
     /// A user gain K (m × n).

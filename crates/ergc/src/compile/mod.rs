@@ -16,8 +16,8 @@ use nalgebra::{DMatrix, DVector};
 
 pub use program::*;
 
-use crate::check::model::linear_model;
-use crate::check::typed::{Controller, LinearGain, Matrix, Mission, Op, PlantKind};
+use crate::check::model::closed_loop;
+use crate::check::typed::{Controller, Matrix, Mission, Op};
 use crate::check::{top_conjuncts, typed::FormulaId};
 use crate::linalg;
 use crate::span::Span;
@@ -136,10 +136,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
     let mut errors = Vec::new();
     let mut warnings = Vec::new();
     let tasks = compile_tasks(mission, &plant_program.g0, eta, &mut errors, &mut warnings);
-    let inflation = match plant.kind {
-        PlantKind::Quadrotor { arm, .. } => arm,
-        _ => 0.0,
-    };
+    let inflation = plant.kind.inflation();
     let obstacles = mission
         .regions
         .iter()
@@ -189,46 +186,33 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
     let plant = mission.plant.as_ref().ok_or(CompileError::NoPlant { span: mission.formulas.node(mission.spec).span })?;
     let span = plant.span;
     let la = |e: linalg::LinalgError| CompileError::Linalg { span, reason: format!("{e:?}") };
-    let model = linear_model(&plant.kind);
-    let (k, k_source) = match (&model.k, &plant.kind) {
-        (Some(k), _) => (k.clone(), "given"),
-        (None, PlantKind::Linear { gain: LinearGain::Lqr { q, r }, .. }) => {
-            let k = linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix())
-                .map_err(|e| CompileError::Lqr { span, reason: format!("{e:?}") })?;
-            (k, "lqr")
+    // The checker's closed loop, unless the plant changed since (the tuner's steps).
+    let computed;
+    let closed = match &plant.closed_loop {
+        Some(c) if c.kind == plant.kind => c,
+        _ => {
+            computed = closed_loop(&plant.kind).map_err(|e| CompileError::Lqr { span, reason: format!("{e:?}") })?;
+            &computed
         }
-        (None, _) => unreachable!("only an LQR request leaves K to compute"),
     };
+    let (model, k, k_source, a_cl) = (&closed.model, &closed.k, closed.k_source, &closed.a_cl);
     let n = model.a.nrows();
     let m = model.b.ncols();
     let p = model.c.nrows();
-    let a_cl = &model.a + &model.b * &k;
-    let eigenvalues = linalg::eigenvalues(&a_cl).map_err(la)?;
-    linalg::is_hurwitz(&a_cl).map_err(la)?;
+    let eigenvalues = linalg::eigenvalues(a_cl).map_err(la)?;
+    closed.hurwitz.clone().map_err(la)?;
     let q_v = DMatrix::identity(n, n);
-    let p_matrix = linalg::lyapunov(&a_cl, &q_v).map_err(la)?;
-    let residual = linalg::lyapunov_residual(&a_cl, &p_matrix, &q_v).map_err(la)?;
+    let p_matrix = linalg::lyapunov(a_cl, &q_v).map_err(la)?;
+    let residual = linalg::lyapunov_residual(a_cl, &p_matrix, &q_v).map_err(la)?;
     let kappa = linalg::kappa(&p_matrix, &model.c).map_err(la)?;
-    let eq = linalg::equilibrium_map(&model.a, &model.b, &model.c).map_err(|e| match e {
+    let eq = closed.equilibrium.clone().map_err(|e| match e {
         linalg::LinalgError::NoExactEquilibrium { .. } => CompileError::NoEquilibrium { span },
         other => la(other),
     })?;
     // ẋ = (A + BK) x + B (ū_g − K x̄_g) = A_cl x + E g with E = B (Mu − K Mx).
-    let e = &model.b * (&eq.mu - &k * &eq.mx);
+    let e = &model.b * (&eq.mu - k * &eq.mx);
     let (phi, gamma) = linalg::zoh(&a_cl, &e, dt).map_err(la)?;
-    let x0: Vec<f64> = match &plant.kind {
-        PlantKind::DoubleIntegrator { start, .. } | PlantKind::IntegratorChain { start, .. } => {
-            let mut x = vec![0.0; n];
-            x[..start.len()].copy_from_slice(start);
-            x
-        }
-        PlantKind::Quadrotor { start, .. } => {
-            let mut x = vec![0.0; n];
-            x[..3].copy_from_slice(start);
-            x
-        }
-        PlantKind::Linear { start, .. } => start.clone(),
-    };
+    let x0 = plant.kind.initial_state(n);
     let g0 = (&model.c * DVector::from_column_slice(&x0)).iter().copied().collect();
     let input_kappa = match plant.u_max {
         Some(_) => (0..m)
@@ -237,21 +221,15 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
             .map_err(la)?,
         None => vec![],
     };
-    let kind = match plant.kind {
-        PlantKind::DoubleIntegrator { .. } => "double_integrator",
-        PlantKind::IntegratorChain { .. } => "integrator_chain",
-        PlantKind::Linear { .. } => "linear",
-        PlantKind::Quadrotor { .. } => "quadrotor",
-    };
     Ok(PlantProgram {
-        kind: kind.into(),
+        kind: plant.kind.name().into(),
         n,
         m,
         p,
         a: to_matrix(&model.a),
         b: to_matrix(&model.b),
         c: to_matrix(&model.c),
-        k: to_matrix(&k),
+        k: to_matrix(k),
         k_source: k_source.into(),
         mx: to_matrix(&eq.mx),
         mu: to_matrix(&eq.mu),

@@ -156,12 +156,7 @@ impl Loaded {
 /// Whether the HOCBF baseline supports the mission's plant: a `double_integrator` or an
 /// `integrator_chain` of order ≤ [`compiler::hocbf::MAX_ORDER`] (else E0413).
 pub fn hocbf_supported(mission: &Mission) -> bool {
-    use crate::check::typed::PlantKind;
-    match mission.plant.as_ref().map(|p| &p.kind) {
-        Some(PlantKind::DoubleIntegrator { .. }) => true,
-        Some(PlantKind::IntegratorChain { order, .. }) => *order <= compiler::hocbf::MAX_ORDER,
-        _ => false,
-    }
+    mission.plant.as_ref().is_some_and(|p| p.kind.hocbf_order().is_some())
 }
 
 /// The controllers [`compare`] runs: the ERG always, then the HOCBF baseline when
