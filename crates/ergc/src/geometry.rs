@@ -83,8 +83,28 @@ impl Shape {
                 }
                 norm - radius
             }
-            Shape::Box { lo, hi } => box_sd(lo, hi, p, grad),
-            Shape::Polygon { vertices } => polygon_sd(vertices, p, grad),
+            Shape::Box { lo, hi } => box_sd(lo, hi, p, grad, false).0,
+            Shape::Polygon { vertices } => polygon_sd(vertices, p, grad, false).0,
+        }
+    }
+
+    /// The smooth piece of the signed distance active at `p` (see [`Piece`]): the case split
+    /// of [`Shape::signed_distance_grad`] itself, so the piece's value and gradient at `p` are
+    /// the signed distance and its gradient there. The HOCBF's Taylor jets and the tuner's
+    /// Hessians differentiate this piece.
+    pub fn piece(&self, p: &[f64]) -> Piece {
+        match self {
+            Shape::Ball { center, radius } => {
+                let mut c = [0.0; 3];
+                let mut mask = [false; 3];
+                for i in 0..p.len().min(3) {
+                    c[i] = center[i];
+                    mask[i] = true;
+                }
+                Piece::Norm { center: c, mask, radius: *radius }
+            }
+            Shape::Box { lo, hi } => box_sd(lo, hi, p, None, true).1,
+            Shape::Polygon { vertices } => polygon_sd(vertices, p, None, true).1,
         }
     }
 
@@ -105,7 +125,7 @@ impl Shape {
                     c[0] += v[0] / n;
                     c[1] += v[1] / n;
                 }
-                let depth = |q: [f64; 2]| -polygon_sd(vertices, &q, None);
+                let depth = |q: [f64; 2]| -polygon_sd(vertices, &q, None, false).0;
                 const H: f64 = std::f64::consts::FRAC_1_SQRT_2;
                 let mut best = depth(c);
                 let mut step = vertices.iter().map(|v| ((v[0] - c[0]).powi(2) + (v[1] - c[1]).powi(2)).sqrt()).fold(0.0, f64::max);
@@ -149,13 +169,67 @@ impl Shape {
     }
 }
 
-/// Signed distance to an axis-aligned box (exact Euclidean).
-fn box_sd(lo: &[f64], hi: &[f64], p: &[f64], grad: Option<&mut [f64]>) -> f64 {
+/// The smooth piece of a signed distance that is active at a point: `sd = nᵀp + offset`
+/// (a box face, a polygon edge, or any point inside a box or polygon, where sd is the largest
+/// of the affine face distances), or `sd = ‖mask ∘ (p − c)‖ − radius` (a ball; a box edge or
+/// corner, whose norm runs over the axes on which p is outside; a polygon vertex).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Piece {
+    /// A box face or a polygon edge (outside its end points) or inside a box or polygon.
+    Linear {
+        /// n.
+        normal: [f64; 3],
+        /// offset.
+        offset: f64,
+    },
+    /// A ball, a box edge or corner, a polygon vertex.
+    Norm {
+        /// c (only the masked axes matter).
+        center: [f64; 3],
+        /// The axes in the norm.
+        mask: [bool; 3],
+        /// radius.
+        radius: f64,
+    },
+}
+
+impl Piece {
+    /// `∇² sd(p)` of the piece, row-major `p × p` into `out` (`p = p.len()`): 0 for a linear
+    /// piece; `(S − u uᵀ)/r` for a norm piece, with `e = mask ∘ (p − c)`, `r = ‖e‖`, `u = e/r`
+    /// and S the diagonal of the mask (0 at the centre, where the distance has no Hessian).
+    pub fn hessian(&self, p: &[f64], out: &mut [f64]) {
+        let n = p.len().min(3);
+        out[..n * n].iter_mut().for_each(|v| *v = 0.0);
+        if let Piece::Norm { center, mask, .. } = self {
+            let mut e = [0.0f64; 3];
+            for i in 0..n {
+                if mask[i] {
+                    e[i] = p[i] - center[i];
+                }
+            }
+            let r = (0..n).map(|i| e[i] * e[i]).sum::<f64>().sqrt();
+            if r > 0.0 {
+                for i in 0..n {
+                    for j in 0..n {
+                        let s = if i == j && mask[i] { 1.0 } else { 0.0 };
+                        out[i * n + j] = (s - (e[i] / r) * (e[j] / r)) / r;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Signed distance to an axis-aligned box (exact Euclidean), with its gradient into `grad` and,
+/// when `want_piece`, the active [`Piece`] (otherwise a placeholder).
+fn box_sd(lo: &[f64], hi: &[f64], p: &[f64], grad: Option<&mut [f64]>, want_piece: bool) -> (f64, Piece) {
     let n = p.len();
     // q_i = |p_i − centre_i| − half_i: positive components are outside along axis i.
     let mut outside2 = 0.0;
     let mut inside_max = f64::NEG_INFINITY;
     let mut inside_axis = 0;
+    let mut outside_axes = 0;
+    let mut outside_axis = 0;
     let mut q = [0.0f64; 3];
     let mut sign = [0.0f64; 3];
     for i in 0..n {
@@ -166,12 +240,41 @@ fn box_sd(lo: &[f64], hi: &[f64], p: &[f64], grad: Option<&mut [f64]>) -> f64 {
         q[i] = d.abs() - h;
         if q[i] > 0.0 {
             outside2 += q[i] * q[i];
+            if outside_axes == 0 {
+                outside_axis = i;
+            }
+            outside_axes += 1;
         }
         if q[i] > inside_max {
             inside_max = q[i];
             inside_axis = i;
         }
     }
+    // A face: sd = sign_i (p_i − c_i) − h_i.
+    let face = |i: usize| {
+        let c = 0.5 * (lo[i] + hi[i]);
+        let h = 0.5 * (hi[i] - lo[i]);
+        let mut normal = [0.0; 3];
+        normal[i] = sign[i];
+        Piece::Linear { normal, offset: -sign[i] * c - h }
+    };
+    let piece = || match outside_axes {
+        0 => face(inside_axis),
+        1 => face(outside_axis),
+        _ => {
+            // An edge or corner: the distance to the nearest corner over the outside axes.
+            let mut center = [0.0; 3];
+            let mut mask = [false; 3];
+            for i in 0..n {
+                if q[i] > 0.0 {
+                    mask[i] = true;
+                    center[i] = 0.5 * (lo[i] + hi[i]) + sign[i] * 0.5 * (hi[i] - lo[i]);
+                }
+            }
+            Piece::Norm { center, mask, radius: 0.0 }
+        }
+    };
+    let piece = if want_piece { piece() } else { NO_PIECE };
     if outside2 > 0.0 {
         let dist = outside2.sqrt();
         if let Some(g) = grad {
@@ -179,26 +282,35 @@ fn box_sd(lo: &[f64], hi: &[f64], p: &[f64], grad: Option<&mut [f64]>) -> f64 {
                 g[i] = if q[i] > 0.0 { sign[i] * q[i] / dist } else { 0.0 };
             }
         }
-        dist
+        (dist, piece)
     } else {
         if let Some(g) = grad {
             for (i, gi) in g.iter_mut().enumerate().take(n) {
                 *gi = if i == inside_axis { sign[i] } else { 0.0 };
             }
         }
-        inside_max
+        (inside_max, piece)
     }
 }
 
-/// Signed distance to a convex counter-clockwise polygon (exact Euclidean).
-fn polygon_sd(vertices: &[[f64; 2]], p: &[f64], grad: Option<&mut [f64]>) -> f64 {
+/// What [`box_sd`] and [`polygon_sd`] return as the piece when none is asked for.
+const NO_PIECE: Piece = Piece::Linear { normal: [0.0; 3], offset: 0.0 };
+
+/// Signed distance to a convex counter-clockwise polygon (exact Euclidean), with its gradient
+/// into `grad` and, when `want_piece`, the active [`Piece`] (otherwise a placeholder): the edge
+/// of largest depth inside (or on the boundary), the nearest edge when the nearest point is
+/// inside it, else the nearest vertex.
+fn polygon_sd(vertices: &[[f64; 2]], p: &[f64], grad: Option<&mut [f64]>, want_piece: bool) -> (f64, Piece) {
     let n = vertices.len();
     let (px, py) = (p[0], p[1]);
     let mut inside = true;
     let mut best_edge_depth = f64::NEG_INFINITY;
     let mut best_normal = [0.0, 0.0];
+    let mut best_edge = 0;
     let mut closest2 = f64::INFINITY;
     let mut closest = [0.0, 0.0];
+    let mut closest_edge = 0;
+    let mut closest_t = 0.0;
     for i in 0..n {
         let a = vertices[i];
         let b = vertices[(i + 1) % n];
@@ -213,6 +325,7 @@ fn polygon_sd(vertices: &[[f64; 2]], p: &[f64], grad: Option<&mut [f64]>) -> f64
         if s > best_edge_depth {
             best_edge_depth = s;
             best_normal = [nx, ny];
+            best_edge = i;
         }
         let t = (((px - a[0]) * ex + (py - a[1]) * ey) / (len * len)).clamp(0.0, 1.0);
         let c = [a[0] + t * ex, a[1] + t * ey];
@@ -220,14 +333,35 @@ fn polygon_sd(vertices: &[[f64; 2]], p: &[f64], grad: Option<&mut [f64]>) -> f64
         if d2 < closest2 {
             closest2 = d2;
             closest = c;
+            closest_edge = i;
+            closest_t = t;
         }
     }
+    let piece = || {
+        let edge = |i: usize| {
+            let a = vertices[i];
+            let b = vertices[(i + 1) % n];
+            let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+            let len = (ex * ex + ey * ey).sqrt();
+            let (nx, ny) = (ey / len, -ex / len);
+            Piece::Linear { normal: [nx, ny, 0.0], offset: -(nx * a[0] + ny * a[1]) }
+        };
+        if inside || closest2 == 0.0 {
+            edge(best_edge)
+        } else if closest_t > 0.0 && closest_t < 1.0 {
+            edge(closest_edge)
+        } else {
+            let v = if closest_t <= 0.0 { vertices[closest_edge] } else { vertices[(closest_edge + 1) % n] };
+            Piece::Norm { center: [v[0], v[1], 0.0], mask: [true, true, false], radius: 0.0 }
+        }
+    };
+    let piece = if want_piece { piece() } else { NO_PIECE };
     if inside {
         if let Some(g) = grad {
             g[0] = best_normal[0];
             g[1] = best_normal[1];
         }
-        best_edge_depth
+        (best_edge_depth, piece)
     } else {
         let dist = closest2.sqrt();
         if let Some(g) = grad {
@@ -239,7 +373,7 @@ fn polygon_sd(vertices: &[[f64; 2]], p: &[f64], grad: Option<&mut [f64]>) -> f64
                 g[1] = best_normal[1];
             }
         }
-        dist
+        (dist, piece)
     }
 }
 

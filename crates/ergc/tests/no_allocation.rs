@@ -91,3 +91,29 @@ fn a_reused_monitor_workspace_allocates_independently_of_the_trace_length() {
     assert_eq!(counts[0], counts[1], "allocations per evaluation: {counts:?}");
     assert!(counts[0] <= 8, "allocations per evaluation: {counts:?}");
 }
+
+#[test]
+fn the_hocbf_loop_allocates_nothing_per_step() {
+    // The paper mission under the HOCBF baseline (its default α₁ = α₂ = 1), flown for a short
+    // and a four times longer horizon: the allocations of a whole run (buffers, the trace's
+    // columns, the QP workspace, the first event of each kind) must not grow with the number
+    // of steps.
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/paper/double_integrator.stl")).unwrap();
+    let fe = ergc::pipeline::front_end(0, &text, &CheckOptions::default());
+    let mission = fe.mission.unwrap();
+    let mut program = compile(&mission).unwrap().0;
+    let hocbf = ergc::compile::hocbf::compile_hocbf(&mission, &program, &mut Vec::new()).unwrap();
+    let total = program.simulate.steps;
+    let mut runs = vec![];
+    for steps in [total / 4, total] {
+        program.simulate.steps = steps;
+        let before = allocations();
+        let trace = ergc::sim::hocbf::simulate(&program, &hocbf);
+        let during = allocations() - before;
+        assert_eq!(trace.len(), steps + 1, "the HOCBF run stays finite");
+        runs.push((steps, during, trace.events.len()));
+    }
+    let ((short, a, kinds_a), (long, b, kinds_b)) = (runs[0], runs[1]);
+    // Allowed: an event kind first seen in the longer run (the event and its detail).
+    assert!(b <= a + 2 * kinds_b.saturating_sub(kinds_a), "{a} allocations over {short} steps, {b} over {long}");
+}

@@ -16,8 +16,9 @@
 //! the chain are computed exactly by truncated Taylor arithmetic ([`Jet`]) on
 //! `y(t + τ) = Σ_k y^(k) τ^k / k!`, which applies the chain rule to every order at once. Signed
 //! distances are smooth away from kinks; at each point the locally active piece is used
-//! ([`Piece`]): a ball, a box corner/edge or a polygon vertex is a Euclidean norm (its Hessian
-//! is `(I − nnᵀ)/‖p − c‖` on the active axes), a box face or polygon edge is affine.
+//! ([`Piece`], chosen by [`crate::geometry::Shape::piece`]): a ball, a box corner/edge or a
+//! polygon vertex is a Euclidean norm (its Hessian is `(I − nnᵀ)/‖p − c‖` on the active axes), a
+//! box face or polygon edge is affine.
 //! With only `alpha1` and `alpha2` in the language, a chain of order r > 2 uses
 //! `α₃ = … = α_r = α₂`; order 1 uses `α₁` only.
 //!
@@ -34,9 +35,10 @@ use serde::Serialize;
 
 use super::program::{Atom, Funnel, ObstacleBarrier, Program, StateFunction, TaskBarrier, TaskKind};
 use super::{to_matrix, CompileError, CompileWarning};
-use crate::check::typed::{Hocbf, Matrix, Mission, PlantKind, Solver};
-use crate::geometry::Shape;
+use crate::check::typed::{Hocbf, Matrix, Mission, Solver};
+use crate::geometry::Piece;
 use crate::linalg;
+use crate::monitor::within;
 use crate::smooth;
 use crate::span::Span;
 
@@ -246,139 +248,6 @@ impl Jet {
     }
 }
 
-/// The smooth piece of a signed distance that is active at a point: `sd = nᵀp + offset`, or
-/// `sd = ‖mask ∘ (p − c)‖ − radius`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Piece {
-    /// A box face or a polygon edge (outside its end points) or inside a box or polygon.
-    Linear {
-        /// n.
-        normal: [f64; 3],
-        /// offset.
-        offset: f64,
-    },
-    /// A ball, a box edge or corner, a polygon vertex.
-    Norm {
-        /// c (only the masked axes matter).
-        center: [f64; 3],
-        /// The axes in the norm.
-        mask: [bool; 3],
-        /// radius.
-        radius: f64,
-    },
-}
-
-/// The piece of `shape`'s signed distance active at `p` (the same case split as
-/// [`Shape::signed_distance_grad`], so the piece's value equals the signed distance at `p`).
-pub fn piece(shape: &Shape, p: &[f64]) -> Piece {
-    let n = p.len().min(3);
-    match shape {
-        Shape::Ball { center, radius } => {
-            let mut c = [0.0; 3];
-            let mut mask = [false; 3];
-            for i in 0..n {
-                c[i] = center[i];
-                mask[i] = true;
-            }
-            Piece::Norm { center: c, mask, radius: *radius }
-        }
-        Shape::Box { lo, hi } => {
-            let mut q = [0.0f64; 3];
-            let mut sign = [0.0f64; 3];
-            let mut inside_max = f64::NEG_INFINITY;
-            let mut inside_axis = 0;
-            let mut active = 0;
-            for i in 0..n {
-                let c = 0.5 * (lo[i] + hi[i]);
-                let h = 0.5 * (hi[i] - lo[i]);
-                let d = p[i] - c;
-                sign[i] = if d >= 0.0 { 1.0 } else { -1.0 };
-                q[i] = d.abs() - h;
-                if q[i] > 0.0 {
-                    active += 1;
-                }
-                if q[i] > inside_max {
-                    inside_max = q[i];
-                    inside_axis = i;
-                }
-            }
-            let face = |i: usize| {
-                let c = 0.5 * (lo[i] + hi[i]);
-                let h = 0.5 * (hi[i] - lo[i]);
-                let mut normal = [0.0; 3];
-                normal[i] = sign[i];
-                Piece::Linear { normal, offset: -sign[i] * c - h }
-            };
-            if active == 0 {
-                face(inside_axis)
-            } else if active == 1 {
-                face((0..n).find(|i| q[*i] > 0.0).unwrap_or(inside_axis))
-            } else {
-                let mut center = [0.0; 3];
-                let mut mask = [false; 3];
-                for i in 0..n {
-                    if q[i] > 0.0 {
-                        mask[i] = true;
-                        center[i] = 0.5 * (lo[i] + hi[i]) + sign[i] * 0.5 * (hi[i] - lo[i]);
-                    }
-                }
-                Piece::Norm { center, mask, radius: 0.0 }
-            }
-        }
-        Shape::Polygon { vertices } => {
-            let m = vertices.len();
-            let (px, py) = (p[0], p[1]);
-            let mut inside = true;
-            let mut best_depth = f64::NEG_INFINITY;
-            let mut best_edge = 0;
-            let mut closest2 = f64::INFINITY;
-            let mut closest_edge = 0;
-            let mut closest_t = 0.0;
-            let normal = |i: usize| {
-                let a = vertices[i];
-                let b = vertices[(i + 1) % m];
-                let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-                let len = (ex * ex + ey * ey).sqrt();
-                [ey / len, -ex / len]
-            };
-            for i in 0..m {
-                let a = vertices[i];
-                let b = vertices[(i + 1) % m];
-                let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-                let nrm = normal(i);
-                let s = nrm[0] * (px - a[0]) + nrm[1] * (py - a[1]);
-                if s > 0.0 {
-                    inside = false;
-                }
-                if s > best_depth {
-                    best_depth = s;
-                    best_edge = i;
-                }
-                let t = (((px - a[0]) * ex + (py - a[1]) * ey) / (ex * ex + ey * ey)).clamp(0.0, 1.0);
-                let d2 = (px - a[0] - t * ex).powi(2) + (py - a[1] - t * ey).powi(2);
-                if d2 < closest2 {
-                    closest2 = d2;
-                    closest_edge = i;
-                    closest_t = t;
-                }
-            }
-            let edge = |i: usize| {
-                let nrm = normal(i);
-                let a = vertices[i];
-                Piece::Linear { normal: [nrm[0], nrm[1], 0.0], offset: -(nrm[0] * a[0] + nrm[1] * a[1]) }
-            };
-            if inside || closest2 == 0.0 {
-                edge(best_edge)
-            } else if closest_t > 0.0 && closest_t < 1.0 {
-                edge(closest_edge)
-            } else {
-                let v = if closest_t <= 0.0 { vertices[closest_edge] } else { vertices[(closest_edge + 1) % m] };
-                Piece::Norm { center: [v[0], v[1], 0.0], mask: [true, true, false], radius: 0.0 }
-            }
-        }
-    }
-}
-
 impl Piece {
     /// The piece along the position jets `pos` (one per axis).
     pub fn jet(&self, pos: &[Jet]) -> Jet {
@@ -422,7 +291,7 @@ fn atom_jet(a: &Atom, pos: &[Jet], y: &[f64]) -> Jet {
             out
         }
         Atom::Region { shape, negated, .. } => {
-            let j = piece(shape, y).jet(pos);
+            let j = shape.piece(y).jet(pos);
             if *negated {
                 j
             } else {
@@ -433,50 +302,87 @@ fn atom_jet(a: &Atom, pos: &[Jet], y: &[f64]) -> Jet {
 }
 
 /// h(y(t + τ)) of a state function along the position jets; `y` is the current position (it
-/// selects each signed distance's active piece).
-pub fn state_jet(h: &StateFunction, pos: &[Jet], y: &[f64]) -> Jet {
-    let jets: Vec<Jet> = h.atoms.iter().map(|a| atom_jet(a, pos, y)).collect();
-    smooth::jet(&jets, h.eta).unwrap_or_else(|| Jet::constant(f64::INFINITY, pos[0].d))
+/// selects each signed distance's active piece). The atoms' jets go to `atoms` (cleared first;
+/// it allocates only when it must grow beyond its capacity).
+pub fn state_jet(h: &StateFunction, pos: &[Jet], y: &[f64], atoms: &mut Vec<Jet>) -> Jet {
+    atoms.clear();
+    atoms.extend(h.atoms.iter().map(|a| atom_jet(a, pos, y)));
+    smooth::jet(atoms, h.eta).unwrap_or_else(|| Jet::constant(f64::INFINITY, pos[0].d))
+}
+
+/// Reusable buffers for the jets of one HOCBF step, so that the closed loop allocates nothing
+/// per step: one jet per task and one per atom of the largest state formula.
+#[derive(Clone, Debug, Default)]
+pub struct JetScratch {
+    /// One jet per active task.
+    pub tasks: Vec<Jet>,
+    /// One jet per atom of a state formula.
+    pub atoms: Vec<Jet>,
+}
+
+impl JetScratch {
+    /// Buffers large enough for every step of `program`.
+    pub fn for_program(program: &Program) -> JetScratch {
+        let atoms = program.tasks.iter().map(|t| t.h.atoms.len()).max().unwrap_or(0);
+        JetScratch { tasks: Vec::with_capacity(program.tasks.len()), atoms: Vec::with_capacity(atoms) }
+    }
 }
 
 /// The position jets `y_i(τ) = Σ_{k<r} x_{k·p+i} τ^k/k!` of an integrator chain of order
 /// `order` with `p` axes and state `x`, of degree `d`, plus `dir·τ` when `dir` is given.
 pub fn position_jets(order: usize, p: usize, x: &[f64], d: usize, dir: Option<&[f64]>) -> Vec<Jet> {
-    (0..p)
-        .map(|i| {
-            let mut j = Jet::constant(x[i], d);
-            let mut fact = 1.0;
-            for k in 1..order.min(d + 1) {
-                fact *= k as f64;
-                j.c[k] = x[k * p + i] / fact;
+    let mut out = vec![Jet::constant(0.0, d); p];
+    position_jets_into(order, x, d, dir, &mut out);
+    out
+}
+
+/// [`position_jets`] into `out` (one jet per axis, `p = out.len()`).
+pub fn position_jets_into(order: usize, x: &[f64], d: usize, dir: Option<&[f64]>, out: &mut [Jet]) {
+    let p = out.len();
+    for (i, j) in out.iter_mut().enumerate() {
+        *j = Jet::constant(x[i], d);
+        let mut fact = 1.0;
+        for k in 1..order.min(d + 1) {
+            fact *= k as f64;
+            j.c[k] = x[k * p + i] / fact;
+        }
+        if let Some(dir) = dir {
+            if d >= 1 {
+                j.c[1] += dir[i];
             }
-            if let Some(dir) = dir {
-                if d >= 1 {
-                    j.c[1] += dir[i];
-                }
-            }
-            j
-        })
-        .collect()
+        }
+    }
 }
 
 /// `ψ_i = ψ̇_{i−1} + α_i ψ_{i−1}` from the derivatives `b, ḃ, …, b^(r)` (r = α.len()):
 /// returns ψ₀ … ψ_r.
 pub fn psi_chain(derivatives: &[f64], alphas: &[f64]) -> Vec<f64> {
     let mut d: Vec<f64> = derivatives.to_vec();
-    let mut psi = vec![d[0]];
-    for a in alphas {
-        let next: Vec<f64> = (0..d.len() - 1).map(|k| d[k + 1] + a * d[k]).collect();
-        d = next;
-        psi.push(d[0]);
-    }
+    let mut psi = vec![0.0; alphas.len() + 1];
+    psi_chain_into(&mut d, alphas, &mut psi);
     psi
 }
 
+/// [`psi_chain`] in place: `derivatives` (length ≥ r + 1) is overwritten, ψ₀ … ψ_r go to `psi`
+/// (length ≥ r + 1).
+pub fn psi_chain_into(derivatives: &mut [f64], alphas: &[f64], psi: &mut [f64]) {
+    psi[0] = derivatives[0];
+    let mut len = derivatives.len();
+    for (i, a) in alphas.iter().enumerate() {
+        for k in 0..len - 1 {
+            derivatives[k] = derivatives[k + 1] + a * derivatives[k];
+        }
+        len -= 1;
+        psi[i + 1] = derivatives[0];
+    }
+}
+
 /// The smooth minimum of the active task barriers `h_i(y(t+τ)) − γ_i(t+τ)` (time frozen when
-/// `time_moves` is false); None when no task is active.
+/// `time_moves` is false); None when no task is active. The jets go to `scratch` (no
+/// allocation once it is [`JetScratch::for_program`]).
 #[allow(clippy::too_many_arguments)]
 pub fn task_jet(
+    scratch: &mut JetScratch,
     tasks: &[TaskBarrier],
     funnels: &[SmoothFunnel],
     active: &[bool],
@@ -487,22 +393,21 @@ pub fn task_jet(
     time_moves: bool,
 ) -> Option<Jet> {
     let d = pos[0].d;
-    let jets: Vec<Jet> = tasks
-        .iter()
-        .zip(funnels)
-        .zip(active)
-        .filter(|(_, a)| **a)
-        .map(|((task, f), _)| {
-            let gamma = if time_moves { f.jet(t, d) } else { Jet::constant(f.gamma(t), d) };
-            state_jet(&task.h, pos, y).add_scaled(&gamma, -1.0)
-        })
-        .collect();
-    smooth::jet(&jets, eta)
+    let JetScratch { tasks: jets, atoms } = scratch;
+    jets.clear();
+    for ((task, f), a) in tasks.iter().zip(funnels).zip(active) {
+        if !*a {
+            continue;
+        }
+        let gamma = if time_moves { f.jet(t, d) } else { Jet::constant(f.gamma(t), d) };
+        jets.push(state_jet(&task.h, pos, y, atoms).add_scaled(&gamma, -1.0));
+    }
+    smooth::jet(jets, eta)
 }
 
 /// b(y, t) = sd(y) − inflation of an obstacle along the position jets.
 pub fn obstacle_jet(ob: &ObstacleBarrier, pos: &[Jet], y: &[f64]) -> Jet {
-    let mut j = piece(&ob.shape, y).jet(pos);
+    let mut j = ob.shape.piece(y).jet(pos);
     j.c[0] -= ob.inflation;
     j
 }
@@ -514,28 +419,12 @@ pub fn settings(mission: &Mission) -> Option<Hocbf> {
     Some(mission.hocbf.clone().unwrap_or(Hocbf { alpha1: 1.0, alpha2: 1.0, u_max: None, span: plant.span }))
 }
 
-/// Tolerance for window ends, as the monitor's.
-pub(crate) fn within(t: f64, lo: f64, hi: f64) -> bool {
-    let tol = 1e-9 * t.abs().max(1.0);
-    t >= lo - tol && t <= hi + tol
-}
-
 /// Compiles the HOCBF controller for a compiled `program` of `mission`, with the start check.
 pub fn compile_hocbf(mission: &Mission, program: &Program, warnings: &mut Vec<CompileWarning>) -> Result<HocbfProgram, CompileError> {
     let no_plant = || CompileError::NoPlant { span: mission.formulas.node(mission.spec).span };
     let plant = mission.plant.as_ref().ok_or_else(no_plant)?;
-    let order = match &plant.kind {
-        PlantKind::DoubleIntegrator { .. } => 2,
-        PlantKind::IntegratorChain { order, .. } if *order <= MAX_ORDER => *order,
-        other => {
-            let kind = match other {
-                PlantKind::Linear { .. } => "linear",
-                PlantKind::Quadrotor { .. } => "quadrotor",
-                _ => "integrator_chain",
-            };
-            return Err(CompileError::HocbfUnsupportedPlant { span: plant.span, kind: kind.into() });
-        }
-    };
+    let order =
+        plant.kind.hocbf_order().ok_or_else(|| CompileError::HocbfUnsupportedPlant { span: plant.span, kind: plant.kind.name().into() })?;
     let set = settings(mission).ok_or_else(no_plant)?;
     let alphas: Vec<f64> = (1..=order).map(|i| if i == 1 { set.alpha1 } else { set.alpha2 }).collect();
     let (u_max, u_max_source) = match (set.u_max, plant.u_max) {
@@ -562,7 +451,7 @@ pub fn compile_hocbf(mission: &Mission, program: &Program, warnings: &mut Vec<Co
     }
     let active: Vec<bool> =
         program.tasks.iter().map(|t| !(t.kind == TaskKind::Eventually && within(0.0, t.window.0, t.window.1) && t.h.holds(&y0))).collect();
-    if let Some(j) = task_jet(&program.tasks, &funnels, &active, program.eta, &pos, &y0, 0.0, true) {
+    if let Some(j) = task_jet(&mut JetScratch::default(), &program.tasks, &funnels, &active, program.eta, &pos, &y0, 0.0, true) {
         j.derivatives(&mut derivs);
         let psi = psi_chain(&derivs, &alphas);
         let origin = program.tasks.first().map_or(set.span, |t| t.origin);
@@ -592,6 +481,7 @@ pub fn compile_hocbf(mission: &Mission, program: &Program, warnings: &mut Vec<Co
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::Shape;
 
     fn circle(c: [f64; 2], r: f64) -> Shape {
         Shape::Ball { center: c.to_vec(), radius: r }
@@ -637,7 +527,7 @@ mod tests {
         let x = [p[0], p[1], v[0], v[1]];
         let pos = position_jets(2, 2, &x, 2, None);
         let mut d = [0.0; 3];
-        piece(&shape, &p).jet(&pos).derivatives(&mut d);
+        shape.piece(&p).jet(&pos).derivatives(&mut d);
         let (dx, dy) = (p[0] - 1.0, p[1] - 2.0);
         let r = (dx * dx + dy * dy).sqrt();
         let n = [dx / r, dy / r];
@@ -665,7 +555,7 @@ mod tests {
                 let p = [rand(), rand()];
                 let mut grad = [0.0; 2];
                 let sd = shape.signed_distance_grad(&p, Some(&mut grad));
-                let pc = piece(shape, &p);
+                let pc = shape.piece(&p);
                 for (axis, g) in grad.iter().enumerate() {
                     let mut dir = [0.0; 2];
                     dir[axis] = 1.0;

@@ -17,8 +17,9 @@
 // Column-per-axis trace pushes and the ZOH update are index arithmetic.
 #![allow(clippy::needless_range_loop)]
 
-use crate::compile::hocbf::{obstacle_jet, position_jets, psi_chain, task_jet, within, HocbfProgram, Jet};
+use crate::compile::hocbf::{obstacle_jet, position_jets_into, psi_chain_into, task_jet, HocbfProgram, Jet, JetScratch};
 use crate::compile::{Program, TaskKind};
+use crate::monitor::{tolerance, within};
 use crate::sim::erg::matvec;
 use crate::sim::qp::{AnySolver, QpProblem, QpSolution, QpSolver, QpStatus};
 use crate::sim::trace::{EventKind, Trace};
@@ -39,44 +40,128 @@ pub struct Constraint {
     pub psi: Vec<f64>,
 }
 
-/// The constraint of a barrier given as a jet function `f(position jets, time moves)`.
-fn constraint(order: usize, p: usize, x: &[f64], alphas: &[f64], f: &dyn Fn(&[Jet], bool) -> Option<Jet>) -> Option<Constraint> {
-    let pos = position_jets(order, p, x, order, None);
-    let jet = f(&pos, true)?;
-    let mut d = vec![0.0; order + 1];
-    jet.derivatives(&mut d);
-    let psi = psi_chain(&d, alphas);
-    let mut grad = vec![0.0; p];
-    let mut dir = vec![0.0; p];
-    for i in 0..p {
-        dir.iter_mut().for_each(|v| *v = 0.0);
-        dir[i] = 1.0;
-        let pos1 = position_jets(1, p, x, 1, Some(&dir));
-        grad[i] = f(&pos1, false)?.c[1];
+impl Constraint {
+    /// An empty constraint with room for `p` gradient entries and `order` ψ's.
+    fn with_capacity(p: usize, order: usize) -> Constraint {
+        Constraint { value: f64::NAN, grad: vec![0.0; p], drift: f64::NAN, psi: Vec::with_capacity(order) }
     }
-    Some(Constraint { value: d[0], grad, drift: psi[order], psi: psi[..order].to_vec() })
+}
+
+/// Buffers for the constraints of one step (the closed loop allocates nothing per step).
+#[derive(Clone, Debug)]
+pub struct Scratch {
+    pos: Vec<Jet>,
+    pos1: Vec<Jet>,
+    dir: Vec<f64>,
+    derivatives: Vec<f64>,
+    psi: Vec<f64>,
+    y: Vec<f64>,
+    jets: JetScratch,
+}
+
+impl Scratch {
+    /// Buffers for `program` with the HOCBF of relative degree `order`.
+    pub fn new(program: &Program, order: usize) -> Scratch {
+        let p = program.plant.p;
+        Scratch {
+            pos: vec![Jet::constant(0.0, order); p],
+            pos1: vec![Jet::constant(0.0, 1); p],
+            dir: vec![0.0; p],
+            derivatives: vec![0.0; order + 1],
+            psi: vec![0.0; order + 1],
+            y: vec![0.0; p],
+            jets: JetScratch::for_program(program),
+        }
+    }
+}
+
+/// The constraint of a barrier given as a jet function `f(jet buffers, position jets, time
+/// moves)`, into `out`; false when `f` gives none.
+fn constraint(
+    order: usize,
+    x: &[f64],
+    alphas: &[f64],
+    s: &mut Scratch,
+    f: &mut dyn FnMut(&mut JetScratch, &[Jet], bool) -> Option<Jet>,
+    out: &mut Constraint,
+) -> bool {
+    let p = s.pos.len();
+    position_jets_into(order, x, order, None, &mut s.pos);
+    let Some(jet) = f(&mut s.jets, &s.pos, true) else {
+        return false;
+    };
+    jet.derivatives(&mut s.derivatives);
+    out.value = s.derivatives[0];
+    psi_chain_into(&mut s.derivatives, alphas, &mut s.psi);
+    out.grad.resize(p, 0.0);
+    for i in 0..p {
+        s.dir.iter_mut().for_each(|v| *v = 0.0);
+        s.dir[i] = 1.0;
+        position_jets_into(1, x, 1, Some(&s.dir), &mut s.pos1);
+        let Some(j) = f(&mut s.jets, &s.pos1, false) else {
+            return false;
+        };
+        out.grad[i] = j.c[1];
+    }
+    out.drift = s.psi[order];
+    out.psi.clear();
+    out.psi.extend_from_slice(&s.psi[..order]);
+    true
 }
 
 /// ψ_r of obstacle `j` of `program` at state `x`.
 pub fn obstacle_constraint(program: &Program, hocbf: &HocbfProgram, j: usize, x: &[f64]) -> Constraint {
+    let mut out = Constraint::with_capacity(program.plant.p, hocbf.order);
+    obstacle_constraint_into(program, hocbf, j, x, &mut Scratch::new(program, hocbf.order), &mut out);
+    out
+}
+
+/// [`obstacle_constraint`] into `out` with the buffers `s` (value and drift NaN, gradient 0 when
+/// the barrier has no jet).
+pub fn obstacle_constraint_into(program: &Program, hocbf: &HocbfProgram, j: usize, x: &[f64], s: &mut Scratch, out: &mut Constraint) {
     let p = program.plant.p;
-    let y: Vec<f64> = x[..p].to_vec();
+    s.y.copy_from_slice(&x[..p]);
+    let y = std::mem::take(&mut s.y);
     let ob = &program.obstacles[j];
-    constraint(hocbf.order, p, x, &hocbf.alphas, &|pos, _| Some(obstacle_jet(ob, pos, &y))).unwrap_or(Constraint {
-        value: f64::NAN,
-        grad: vec![0.0; p],
-        drift: f64::NAN,
-        psi: vec![],
-    })
+    if !constraint(hocbf.order, x, &hocbf.alphas, s, &mut |_, pos, _| Some(obstacle_jet(ob, pos, &y)), out) {
+        out.value = f64::NAN;
+        out.grad.iter_mut().for_each(|v| *v = 0.0);
+        out.drift = f64::NAN;
+        out.psi.clear();
+    }
+    s.y = y;
 }
 
 /// ψ_r of the smooth-min task barrier over the `active` tasks at (x, t); None when none is active.
 pub fn task_constraint(program: &Program, hocbf: &HocbfProgram, active: &[bool], x: &[f64], t: f64) -> Option<Constraint> {
+    let mut out = Constraint::with_capacity(program.plant.p, hocbf.order);
+    task_constraint_into(program, hocbf, active, x, t, &mut Scratch::new(program, hocbf.order), &mut out).then_some(out)
+}
+
+/// [`task_constraint`] into `out` with the buffers `s`; false when no task is active.
+#[allow(clippy::too_many_arguments)]
+pub fn task_constraint_into(
+    program: &Program,
+    hocbf: &HocbfProgram,
+    active: &[bool],
+    x: &[f64],
+    t: f64,
+    s: &mut Scratch,
+    out: &mut Constraint,
+) -> bool {
     let p = program.plant.p;
-    let y: Vec<f64> = x[..p].to_vec();
-    constraint(hocbf.order, p, x, &hocbf.alphas, &|pos, moves| {
-        task_jet(&program.tasks, &hocbf.funnels, active, program.eta, pos, &y, t, moves)
-    })
+    s.y.copy_from_slice(&x[..p]);
+    let y = std::mem::take(&mut s.y);
+    let found = constraint(
+        hocbf.order,
+        x,
+        &hocbf.alphas,
+        s,
+        &mut |jets, pos, moves| task_jet(jets, &program.tasks, &hocbf.funnels, active, program.eta, pos, &y, t, moves),
+        out,
+    );
+    s.y = y;
+    found
 }
 
 /// Simulates the HOCBF closed loop of `program` over its horizon.
@@ -116,6 +201,9 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
     let mut u = vec![0.0; m];
     let mut row = vec![0.0; nz + 1];
     let mut active = vec![true; program.tasks.len()];
+    let mut scratch = Scratch::new(program, hocbf.order);
+    let mut con = Constraint::with_capacity(p, hocbf.order);
+    let mut task = Constraint::with_capacity(p, hocbf.order);
     let mut trace = Trace::with_capacity(program);
     trace.g.clear();
     trace.u_g.clear();
@@ -136,7 +224,7 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
             if c < 0.0 {
                 trace.event(EventKind::Collision, t, c, |a, b| a < b, &ob.name);
             }
-            let con = obstacle_constraint(program, hocbf, j, &x);
+            obstacle_constraint_into(program, hocbf, j, &x, &mut scratch, &mut con);
             row[..m].copy_from_slice(&con.grad);
             row[m] = 0.0;
             qp.push_row(&row[..nz], -con.drift);
@@ -144,16 +232,17 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
             fallback.push_row(&row[..nz + 1], -con.drift);
         }
         for (i, task) in program.tasks.iter().enumerate() {
-            if active[i] && t > task.active_until + 1e-9 * t.abs().max(1.0) {
+            if active[i] && t > task.active_until + tolerance(t) {
                 active[i] = false;
             }
             if active[i] && task.kind == TaskKind::Eventually && within(t, task.window.0, task.window.1) && task.h.holds(&y) {
                 active[i] = false;
             }
         }
-        let task = task_constraint(program, hocbf, &active, &x, t);
-        let barrier = task.as_ref().map_or(f64::INFINITY, |c| c.value);
-        if let Some(c) = &task {
+        let has_task = task_constraint_into(program, hocbf, &active, &x, t, &mut scratch, &mut task);
+        let barrier = if has_task { task.value } else { f64::INFINITY };
+        if has_task {
+            let c = &task;
             row[..m].copy_from_slice(&c.grad);
             row[m] = 1.0;
             qp.push_row(&row[..nz], -c.drift);
@@ -168,12 +257,15 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
         }
         let status = solver.solve(&qp, &mut sol);
         let mut slack = 0.0;
-        if status.is_solved() {
+        if status.counts() {
             u.copy_from_slice(&sol.z[..m]);
             slack = sol.z[m];
         } else {
-            trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &format!("{status:?}"));
-            if solver.solve(&fallback, &mut sol).is_solved() {
+            // The detail is kept from the first failure only: format it only then (no string
+            // per failing step).
+            let detail = if trace.find(EventKind::QpFailed).is_some() { String::new() } else { format!("{status:?}") };
+            trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &detail);
+            if solver.solve(&fallback, &mut sol).counts() {
                 u.copy_from_slice(&sol.z[..m]);
                 slack = sol.z[m];
             } else {
@@ -217,14 +309,15 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
     trace
 }
 
-/// Counts QP statuses that are not solved: `(infeasible, solver trouble)` — `MaxIterations`,
-/// `NumericalError` and `InvalidData` are solver trouble, not infeasibility.
+/// Counts QP answers that do not count ([`QpStatus::counts`]): `(infeasible, solver trouble)` —
+/// `AlmostSolved`, `MaxIterations`, `NumericalError` and `InvalidData` are solver trouble, not
+/// infeasibility.
 pub fn qp_failures(trace: &Trace) -> (usize, usize) {
     let mut infeasible = 0;
     let mut trouble = 0;
     for s in &trace.qp_status {
         match s {
-            QpStatus::Solved | QpStatus::AlmostSolved => {}
+            s if s.counts() => {}
             QpStatus::Infeasible => infeasible += 1,
             _ => trouble += 1,
         }

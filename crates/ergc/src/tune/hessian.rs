@@ -14,59 +14,15 @@ use crate::smooth::SmoothMin;
 /// Largest output dimension (the geometry is 2-D or 3-D).
 pub const MAX_P: usize = 3;
 
-/// `∇² sd(p)` of `shape`, row-major `p × p` into `out` (which must hold `p·p` entries).
+/// `∇² sd(p)` of `shape`, row-major `p × p` into `out` (which must hold `p·p` entries): the
+/// Hessian of the piece active at p ([`Shape::piece`], [`crate::geometry::Piece::hessian`]).
 ///
-/// Ball: `(I − n nᵀ)/‖p − c‖` (0 at the centre). Box outside: `(S − n nᵀ)/d` with `S` the
-/// diagonal indicator of the axes on which p is outside (a face gives 0, an edge or corner the
-/// curvature of a cylinder or sphere). Polygon outside: `(I − n nᵀ)/d` when the nearest point is a
-/// vertex, 0 when it is inside an edge. Inside a box or polygon: 0.
+/// Ball: `(I − n nᵀ)/‖p − c‖` (0 at the centre). Box outside: 0 on a face, `(S − n nᵀ)/d` on an
+/// edge or corner (`S` the diagonal indicator of the axes on which p is outside: the curvature of
+/// a cylinder or sphere). Polygon outside: `(I − n nᵀ)/d` when the nearest point is a vertex, 0
+/// when it is inside an edge. Inside a box or polygon: 0.
 pub fn signed_distance_hessian(shape: &Shape, p: &[f64], out: &mut [f64]) {
-    let n = p.len();
-    out[..n * n].iter_mut().for_each(|v| *v = 0.0);
-    let mut grad = [0.0f64; MAX_P];
-    let sd = shape.signed_distance_grad(p, Some(&mut grad[..n]));
-    match shape {
-        Shape::Ball { center, .. } => {
-            let norm = (0..n).map(|i| (p[i] - center[i]).powi(2)).sum::<f64>().sqrt();
-            if norm > 0.0 {
-                for i in 0..n {
-                    for j in 0..n {
-                        let id = if i == j { 1.0 } else { 0.0 };
-                        out[i * n + j] = (id - grad[i] * grad[j]) / norm;
-                    }
-                }
-            }
-        }
-        Shape::Box { lo, hi } => {
-            if sd > 0.0 {
-                for i in 0..n {
-                    let c = 0.5 * (lo[i] + hi[i]);
-                    let h = 0.5 * (hi[i] - lo[i]);
-                    let outside = (p[i] - c).abs() - h > 0.0;
-                    for j in 0..n {
-                        let s = if i == j && outside { 1.0 } else { 0.0 };
-                        out[i * n + j] = (s - grad[i] * grad[j]) / sd;
-                    }
-                }
-            }
-        }
-        Shape::Polygon { vertices } => {
-            if sd > 0.0 {
-                // The nearest point q = p − sd·n; a vertex when it coincides with one.
-                let q = [p[0] - sd * grad[0], p[1] - sd * grad[1]];
-                let scale = vertices.iter().map(|v| v[0].abs().max(v[1].abs())).fold(1.0, f64::max);
-                let at_vertex = vertices.iter().any(|v| ((v[0] - q[0]).powi(2) + (v[1] - q[1]).powi(2)).sqrt() <= 1e-10 * scale);
-                if at_vertex {
-                    for i in 0..2 {
-                        for j in 0..2 {
-                            let id = if i == j { 1.0 } else { 0.0 };
-                            out[i * 2 + j] = (id - grad[i] * grad[j]) / sd;
-                        }
-                    }
-                }
-            }
-        }
-    }
+    shape.piece(p).hessian(p, out);
 }
 
 /// One atom's value, gradient (into `grad`) and Hessian (into `hess`, row-major).
