@@ -169,6 +169,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::disallowed_methods)] // the comparison with nalgebra is the point of the test
     fn agrees_with_nalgebra_exp() {
         for scale in [0.01, 0.2, 0.9, 2.0, 5.0, 30.0] {
             let m = DMatrix::from_fn(4, 4, |i, j| ((3 * i + 5 * j) % 7) as f64 / 7.0 - 0.45) * scale;

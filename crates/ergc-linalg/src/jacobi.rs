@@ -344,6 +344,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::disallowed_methods)] // the comparison with nalgebra is the point of the test
     fn agrees_with_nalgebra_on_generic_matrices() {
         for (r, c) in [(4, 4), (7, 3), (3, 7), (10, 10)] {
             let m = DMatrix::from_fn(r, c, |i, j| (((i * 31 + j * 17 + 3) % 23) as f64 - 11.0) / 7.0);

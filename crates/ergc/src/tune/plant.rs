@@ -15,7 +15,7 @@
 //!   top-right block of `expm([[N, ∂N], [0, N]])` (the derivative of the matrix exponential by
 //!   the block-triangular augmentation).
 
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::DMatrix;
 
 use crate::check::typed::{LinearGain, Matrix, Mission, PlantKind};
 use crate::compile::Program;
@@ -260,10 +260,10 @@ pub fn plant_derivatives(program: &Program, directions: &[DMatrix<f64>]) -> Resu
     let w = chol.solve(&c.transpose());
     let m_out = &c * &w;
     let m_out = (&m_out + m_out.transpose()) * 0.5;
-    let eig = SymmetricEigen::new(m_out);
-    let lmax = eig.eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let top: Vec<usize> = (0..eig.eigenvalues.len()).filter(|&i| eig.eigenvalues[i] >= lmax - 1e-9 * lmax.abs().max(1.0)).collect();
-    let u = DMatrix::from_fn(p, top.len(), |r, j| eig.eigenvectors[(r, top[j])]);
+    let eig = linalg::symmetric_eigen(&m_out).map_err(la)?;
+    let lmax = eig.values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let top: Vec<usize> = (0..eig.values.len()).filter(|&i| eig.values[i] >= lmax - 1e-9 * lmax.abs().max(1.0)).collect();
+    let u = DMatrix::from_fn(p, top.len(), |r, j| eig.vectors[(r, top[j])]);
     let big = |da: &DMatrix<f64>, de: &DMatrix<f64>| -> DMatrix<f64> {
         let nn = n + p;
         let mut aug = DMatrix::zeros(2 * nn, 2 * nn);
@@ -287,7 +287,7 @@ pub fn plant_derivatives(program: &Program, directions: &[DMatrix<f64>]) -> Resu
         let dkappa = if proj.nrows() == 1 {
             proj[(0, 0)]
         } else {
-            SymmetricEigen::new(proj).eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            linalg::symmetric_eigen(&proj).map_err(la)?.values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
         };
         let input_kappa = if pl.u_max.is_some() {
             (0..pl.m)
