@@ -13,8 +13,8 @@ use ergc::syntax::print;
 
 /// A number for a reader: at most 4 significant digits, no trailing zeros.
 fn num(v: f64) -> String {
-    if !v.is_finite() {
-        return if v > 0.0 { "∞".into() } else { "−∞".into() };
+    if let Some(word) = ergc::number::non_finite(v) {
+        return word.into();
     }
     if v == 0.0 {
         return "0".into();
@@ -226,6 +226,8 @@ mod tests {
         assert_eq!(num(1234.5678), "1235");
         assert_eq!(num(-0.000012346), "-0.00001235");
         assert_eq!(num(-0.0), "0");
-        assert_eq!(num(f64::INFINITY), "∞");
+        assert_eq!(num(f64::INFINITY), "inf");
+        assert_eq!(num(f64::NEG_INFINITY), "-inf");
+        assert_eq!(num(f64::NAN), "nan");
     }
 }

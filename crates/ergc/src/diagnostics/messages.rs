@@ -22,6 +22,9 @@ fn candidates_help(candidates: &[String]) -> Option<String> {
 }
 
 fn num(v: f64) -> String {
+    if let Some(word) = crate::number::non_finite(v) {
+        return word.into();
+    }
     if v == v.trunc() && v.abs() < 1e15 {
         format!("{v:.0}")
     } else {

@@ -281,31 +281,32 @@ pub fn event_code(kind: EventKind) -> Code {
 }
 
 fn event_message(e: &crate::sim::trace::Event) -> String {
+    use crate::number::fixed;
+    let (worst, when, first) = (fixed(e.worst, 4), fixed(e.worst_time, 2), fixed(e.first_time, 2));
     match e.kind {
         EventKind::DsmNegative => {
-            format!("dynamic safety margin negative at {} samples (min {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
+            format!("dynamic safety margin negative at {} samples (min {worst} at t = {when} s)", e.count)
         }
         EventKind::SlackUsed => format!(
-            "task relaxed: slack used at {} samples from t = {:.2} s (max slack {} at t = {:.2} s)",
+            "task relaxed: slack used at {} samples from t = {first} s (max slack {} at t = {when} s)",
             e.count,
-            e.first_time,
             at_least(e.worst, 4),
-            e.worst_time
         ),
         EventKind::QpFailed => {
-            format!("governor QP not solved at {} samples from t = {:.2} s ({}); g held", e.count, e.first_time, e.detail)
+            format!("governor QP not solved at {} samples from t = {first} s ({}); g held", e.count, e.detail)
         }
-        EventKind::NonFinite => format!("non-finite number in the {} at t = {:.2} s; run stopped", e.detail, e.first_time),
+        EventKind::NonFinite => format!("non-finite number in the {} at t = {first} s; run stopped", e.detail),
         EventKind::Collision => {
-            format!("collision with `{}`: clearance {:.4} at t = {:.2} s ({} samples)", e.detail, e.worst, e.worst_time, e.count)
+            format!("collision with `{}`: clearance {worst} at t = {when} s ({} samples)", e.detail, e.count)
         }
-        EventKind::GovernorInObstacle => format!("governor inside `{}` ({:.4} at t = {:.2} s)", e.detail, e.worst, e.worst_time),
+        EventKind::GovernorInObstacle => format!("governor inside `{}` ({worst} at t = {when} s)", e.detail),
         EventKind::InputBoundExceeded => {
-            format!("agent input above its bound at {} samples (max |u| {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
+            format!("agent input above its bound at {} samples (max |u| {worst} at t = {when} s)", e.count)
         }
         EventKind::StepTooLarge => format!(
-            "step too large for the discrete-time DSM guarantee at {} samples (dt·k_g·|u_g|·max_j (L_j + c_j)(r_j + a_j) up to {:.3} > 1 at t = {:.2} s)",
-            e.count, e.worst, e.worst_time
+            "step too large for the discrete-time DSM guarantee at {} samples (dt·k_g·|u_g|·max_j (L_j + c_j)(r_j + a_j) up to {} > 1 at t = {when} s)",
+            e.count,
+            fixed(e.worst, 3)
         ),
     }
 }
