@@ -9,63 +9,20 @@
 
 use crate::compile::{Atom, StateFunction};
 use crate::geometry::Shape;
+use crate::smooth::SmoothMin;
 
 /// Largest output dimension (the geometry is 2-D or 3-D).
 pub const MAX_P: usize = 3;
 
-/// `∇² sd(p)` of `shape`, row-major `p × p` into `out` (which must hold `p·p` entries).
+/// `∇² sd(p)` of `shape`, row-major `p × p` into `out` (which must hold `p·p` entries): the
+/// Hessian of the piece active at p ([`Shape::piece`], [`crate::geometry::Piece::hessian`]).
 ///
-/// Ball: `(I − n nᵀ)/‖p − c‖` (0 at the centre). Box outside: `(S − n nᵀ)/d` with `S` the
-/// diagonal indicator of the axes on which p is outside (a face gives 0, an edge or corner the
-/// curvature of a cylinder or sphere). Polygon outside: `(I − n nᵀ)/d` when the nearest point is a
-/// vertex, 0 when it is inside an edge. Inside a box or polygon: 0.
+/// Ball: `(I − n nᵀ)/‖p − c‖` (0 at the centre). Box outside: 0 on a face, `(S − n nᵀ)/d` on an
+/// edge or corner (`S` the diagonal indicator of the axes on which p is outside: the curvature of
+/// a cylinder or sphere). Polygon outside: `(I − n nᵀ)/d` when the nearest point is a vertex, 0
+/// when it is inside an edge. Inside a box or polygon: 0.
 pub fn signed_distance_hessian(shape: &Shape, p: &[f64], out: &mut [f64]) {
-    let n = p.len();
-    out[..n * n].iter_mut().for_each(|v| *v = 0.0);
-    let mut grad = [0.0f64; MAX_P];
-    let sd = shape.signed_distance_grad(p, Some(&mut grad[..n]));
-    match shape {
-        Shape::Ball { center, .. } => {
-            let norm = (0..n).map(|i| (p[i] - center[i]).powi(2)).sum::<f64>().sqrt();
-            if norm > 0.0 {
-                for i in 0..n {
-                    for j in 0..n {
-                        let id = if i == j { 1.0 } else { 0.0 };
-                        out[i * n + j] = (id - grad[i] * grad[j]) / norm;
-                    }
-                }
-            }
-        }
-        Shape::Box { lo, hi } => {
-            if sd > 0.0 {
-                for i in 0..n {
-                    let c = 0.5 * (lo[i] + hi[i]);
-                    let h = 0.5 * (hi[i] - lo[i]);
-                    let outside = (p[i] - c).abs() - h > 0.0;
-                    for j in 0..n {
-                        let s = if i == j && outside { 1.0 } else { 0.0 };
-                        out[i * n + j] = (s - grad[i] * grad[j]) / sd;
-                    }
-                }
-            }
-        }
-        Shape::Polygon { vertices } => {
-            if sd > 0.0 {
-                // The nearest point q = p − sd·n; a vertex when it coincides with one.
-                let q = [p[0] - sd * grad[0], p[1] - sd * grad[1]];
-                let scale = vertices.iter().map(|v| v[0].abs().max(v[1].abs())).fold(1.0, f64::max);
-                let at_vertex = vertices.iter().any(|v| ((v[0] - q[0]).powi(2) + (v[1] - q[1]).powi(2)).sqrt() <= 1e-10 * scale);
-                if at_vertex {
-                    for i in 0..2 {
-                        for j in 0..2 {
-                            let id = if i == j { 1.0 } else { 0.0 };
-                            out[i * 2 + j] = (id - grad[i] * grad[j]) / sd;
-                        }
-                    }
-                }
-            }
-        }
-    }
+    shape.piece(p).hessian(p, out);
 }
 
 /// One atom's value, gradient (into `grad`) and Hessian (into `hess`, row-major).
@@ -83,35 +40,27 @@ fn atom_derivatives(atom: &Atom, g: &[f64], grad: &mut [f64], hess: &mut [f64]) 
     value
 }
 
-/// `h(g)`, `∇h(g)` and `∇²h(g)` of a smooth-min predicate `h = −(1/η) ln Σ_j exp(−η h_j)`:
-/// `∇h = Σ w_j ∇h_j`, `∇²h = Σ w_j ∇²h_j − η (Σ w_j ∇h_j ∇h_jᵀ − ∇h ∇hᵀ)` with the softmax
-/// weights `w_j = exp(−η (h_j − h))`. With one atom, h is that atom.
+/// `h(g)`, `∇h(g)` and `∇²h(g)` of a smooth-min predicate `h = smin_η(h_1, …, h_n)`:
+/// `∇h = Σ w_j ∇h_j`, `∇²h = Σ w_j (∇²h_j − η ∇h_j ∇h_jᵀ) + η ∇h ∇hᵀ` with the softmax weights
+/// of [`crate::smooth`]. With one atom, h is that atom.
 pub fn state_function_derivatives(h: &StateFunction, g: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64 {
     let p = g.len();
     if h.atoms.len() == 1 {
         return atom_derivatives(&h.atoms[0], g, grad, hess);
     }
-    let value = h.eval_value(g);
+    let s = h.smooth_min(g);
     grad[..p].iter_mut().for_each(|v| *v = 0.0);
     hess[..p * p].iter_mut().for_each(|v| *v = 0.0);
     let mut ag = [0.0f64; MAX_P];
     let mut ah = [0.0f64; MAX_P * MAX_P];
     for a in &h.atoms {
         let hj = atom_derivatives(a, g, &mut ag, &mut ah);
-        let w = (-h.eta * (hj - value)).exp();
-        for i in 0..p {
-            grad[i] += w * ag[i];
-            for j in 0..p {
-                hess[i * p + j] += w * (ah[i * p + j] - h.eta * ag[i] * ag[j]);
-            }
-        }
+        let w = s.weight(hj);
+        SmoothMin::add_gradient(w, &ag[..p], &mut grad[..p]);
+        s.add_hessian(w, &ag[..p], &ah[..p * p], &mut hess[..p * p]);
     }
-    for i in 0..p {
-        for j in 0..p {
-            hess[i * p + j] += h.eta * grad[i] * grad[j];
-        }
-    }
-    value
+    s.finish_hessian(&grad[..p], &mut hess[..p * p]);
+    s.value()
 }
 
 #[cfg(test)]
