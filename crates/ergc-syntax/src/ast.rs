@@ -203,6 +203,15 @@ pub enum Expr {
     },
     /// `( e )`, kept so spans and the formatter see the parentheses.
     Paren(Box<Expr>, Span),
+    /// `name(e)`: a function of one expression (`abs`); the checker resolves the name.
+    Call {
+        /// The function's name.
+        name: Ident,
+        /// Its argument.
+        arg: Box<Expr>,
+        /// The whole call.
+        span: Span,
+    },
 }
 
 impl Expr {
@@ -211,7 +220,7 @@ impl Expr {
         match self {
             Expr::Number(_, s) | Expr::Neg(_, s) | Expr::Paren(_, s) => *s,
             Expr::Name(i) => i.span,
-            Expr::Chain { span, .. } => *span,
+            Expr::Chain { span, .. } | Expr::Call { span, .. } => *span,
         }
     }
 }
@@ -231,6 +240,12 @@ pub enum Comparison {
     /// `>=`
     #[serde(rename = ">=")]
     Ge,
+    /// `==`
+    #[serde(rename = "==")]
+    Eq,
+    /// `!=` (also written `!==`, rtamt's spelling)
+    #[serde(rename = "!=")]
+    Ne,
 }
 
 /// A time unit on an interval bound.
@@ -241,6 +256,32 @@ pub enum Unit {
     S,
     /// Milliseconds.
     Ms,
+    /// Microseconds (`us`).
+    Us,
+    /// Nanoseconds.
+    Ns,
+}
+
+impl Unit {
+    /// Seconds per unit.
+    pub fn seconds(self) -> f64 {
+        match self {
+            Unit::S => 1.0,
+            Unit::Ms => 1e-3,
+            Unit::Us => 1e-6,
+            Unit::Ns => 1e-9,
+        }
+    }
+
+    /// The unit as written.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Unit::S => "s",
+            Unit::Ms => "ms",
+            Unit::Us => "us",
+            Unit::Ns => "ns",
+        }
+    }
 }
 
 /// An interval bound or deadline: a number expression and an optional unit.
@@ -375,8 +416,96 @@ pub enum Formula {
         /// The whole formula.
         span: Span,
     },
+    /// `O[a,b] φ` (`once`, past time).
+    Once {
+        /// Operator and window.
+        temporal: Temporal,
+        /// φ.
+        body: Box<Formula>,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `H[a,b] φ` (`historically`, past time).
+    Historically {
+        /// Operator and window.
+        temporal: Temporal,
+        /// φ.
+        body: Box<Formula>,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `φ S[a,b] ψ` (`since`, past time).
+    Since {
+        /// Operator and window.
+        temporal: Temporal,
+        /// φ.
+        lhs: Box<Formula>,
+        /// ψ.
+        rhs: Box<Formula>,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `prev φ`, `next φ`, `rise φ`, `fall φ`: operators over neighbouring samples.
+    Step {
+        /// Which one.
+        op: StepOp,
+        /// φ.
+        body: Box<Formula>,
+        /// The operator token.
+        op_span: Span,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `φ <-> ψ` (`iff`).
+    Iff {
+        /// φ.
+        lhs: Box<Formula>,
+        /// ψ.
+        rhs: Box<Formula>,
+        /// The operator token.
+        op_span: Span,
+        /// The whole formula.
+        span: Span,
+    },
+    /// `φ xor ψ`.
+    Xor {
+        /// φ.
+        lhs: Box<Formula>,
+        /// ψ.
+        rhs: Box<Formula>,
+        /// The operator token.
+        op_span: Span,
+        /// The whole formula.
+        span: Span,
+    },
     /// `( φ )`, kept so the formatter can keep the user's grouping.
     Paren(Box<Formula>, Span),
+}
+
+/// The operators over neighbouring samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepOp {
+    /// `prev φ`: φ at the previous sample.
+    Prev,
+    /// `next φ`: φ at the next sample.
+    Next,
+    /// `rise φ`: φ now and not at the previous sample.
+    Rise,
+    /// `fall φ`: not φ now and φ at the previous sample.
+    Fall,
+}
+
+impl StepOp {
+    /// The keyword.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StepOp::Prev => "prev",
+            StepOp::Next => "next",
+            StepOp::Rise => "rise",
+            StepOp::Fall => "fall",
+        }
+    }
 }
 
 /// How tightly a formula binds, loosest first: the one precedence table of the language
@@ -384,15 +513,19 @@ pub enum Formula {
 /// parentheses exactly where a sub-formula is looser than its place needs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Precedence {
+    /// `xor` (left-associative).
+    Xor,
+    /// `<->` (left-associative).
+    Iff,
     /// `->` (right-associative).
     Implies,
     /// `|`.
     Or,
     /// `&`.
     And,
-    /// `U` (right-associative).
+    /// `U`, `S` (right-associative).
     Until,
-    /// `!`, `G`, `F`.
+    /// `!`, `G`, `F`, `O`, `H`, `prev`, `next`, `rise`, `fall`.
     Prefix,
     /// Predicates, references, parentheses.
     Atom,
@@ -401,6 +534,10 @@ pub enum Precedence {
 /// The infix formula operators.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum InfixOp {
+    /// `xor`.
+    Xor,
+    /// `<->`.
+    Iff,
     /// `->`.
     Implies,
     /// `|`.
@@ -409,22 +546,26 @@ pub enum InfixOp {
     And,
     /// `U`.
     Until,
+    /// `S`.
+    Since,
 }
 
 impl InfixOp {
     /// The operator's level in [`Precedence`].
     pub fn precedence(self) -> Precedence {
         match self {
+            InfixOp::Xor => Precedence::Xor,
+            InfixOp::Iff => Precedence::Iff,
             InfixOp::Implies => Precedence::Implies,
             InfixOp::Or => Precedence::Or,
             InfixOp::And => Precedence::And,
-            InfixOp::Until => Precedence::Until,
+            InfixOp::Until | InfixOp::Since => Precedence::Until,
         }
     }
 
-    /// `a op b op c` groups as `a op (b op c)` (`->`, `U`) rather than `(a op b) op c`.
+    /// `a op b op c` groups as `a op (b op c)` (`->`, `U`, `S`) rather than `(a op b) op c`.
     pub fn right_assoc(self) -> bool {
-        matches!(self, InfixOp::Implies | InfixOp::Until)
+        matches!(self, InfixOp::Implies | InfixOp::Until | InfixOp::Since)
     }
 }
 
@@ -435,8 +576,15 @@ impl Formula {
             Formula::Implies { .. } => InfixOp::Implies.precedence(),
             Formula::Or { .. } => InfixOp::Or.precedence(),
             Formula::And { .. } => InfixOp::And.precedence(),
-            Formula::Until { .. } => InfixOp::Until.precedence(),
-            Formula::Not { .. } | Formula::Always { .. } | Formula::Eventually { .. } => Precedence::Prefix,
+            Formula::Until { .. } | Formula::Since { .. } => InfixOp::Until.precedence(),
+            Formula::Iff { .. } => InfixOp::Iff.precedence(),
+            Formula::Xor { .. } => InfixOp::Xor.precedence(),
+            Formula::Not { .. }
+            | Formula::Always { .. }
+            | Formula::Eventually { .. }
+            | Formula::Once { .. }
+            | Formula::Historically { .. }
+            | Formula::Step { .. } => Precedence::Prefix,
             Formula::True(_)
             | Formula::False(_)
             | Formula::Region { .. }
@@ -459,7 +607,13 @@ impl Formula {
             | Formula::Implies { span, .. }
             | Formula::Always { span, .. }
             | Formula::Eventually { span, .. }
-            | Formula::Until { span, .. } => *span,
+            | Formula::Until { span, .. }
+            | Formula::Once { span, .. }
+            | Formula::Historically { span, .. }
+            | Formula::Since { span, .. }
+            | Formula::Step { span, .. }
+            | Formula::Iff { span, .. }
+            | Formula::Xor { span, .. } => *span,
         }
     }
 

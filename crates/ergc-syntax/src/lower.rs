@@ -230,6 +230,14 @@ impl Lower {
                 let end = name.span.end;
                 (Expr::Name(name), end)
             }
+            Rule::call_expr => {
+                let span = self.span(&p);
+                let mut parts = inner(p);
+                let callee = next(&mut parts, "a function name");
+                let name = Ident { name: callee.as_str().to_string(), span: self.span(&callee) };
+                let arg = self.expr(next(&mut parts, "an argument"))?;
+                (Expr::Call { name, arg: Box::new(arg), span }, span.end)
+            }
             Rule::lparen => {
                 let start = p.as_span().start();
                 let inner_expr = self.expr(next(it, "an expression in parentheses"))?;
@@ -264,7 +272,10 @@ impl Lower {
                 Rule::and_op => (InfixOp::And, Temporal { interval: None, deadline: None, op_span }),
                 Rule::or_op => (InfixOp::Or, Temporal { interval: None, deadline: None, op_span }),
                 Rule::implies_op => (InfixOp::Implies, Temporal { interval: None, deadline: None, op_span }),
+                Rule::iff_op => (InfixOp::Iff, Temporal { interval: None, deadline: None, op_span }),
+                Rule::xor_op => (InfixOp::Xor, Temporal { interval: None, deadline: None, op_span }),
                 Rule::until_op => (InfixOp::Until, self.temporal(op_pair)?),
+                Rule::since_op => (InfixOp::Since, self.temporal(op_pair)?),
                 other => unreachable!("grammar guarantees an infix operator, found {other:?}"),
             };
             while let Some((top, _)) = operators.last() {
@@ -310,7 +321,10 @@ impl Lower {
                 return Ok(());
             }
             InfixOp::Implies => Formula::Implies { lhs: Box::new(lhs), rhs: Box::new(rhs), op_span, span },
+            InfixOp::Iff => Formula::Iff { lhs: Box::new(lhs), rhs: Box::new(rhs), op_span, span },
+            InfixOp::Xor => Formula::Xor { lhs: Box::new(lhs), rhs: Box::new(rhs), op_span, span },
             InfixOp::Until => Formula::Until { temporal, lhs: Box::new(lhs), rhs: Box::new(rhs), span },
+            InfixOp::Since => Formula::Since { temporal, lhs: Box::new(lhs), rhs: Box::new(rhs), span },
         };
         if depth > MAX_FORMULA_DEPTH {
             return Err(SyntaxError::TooDeep { span: op_span, limit: MAX_FORMULA_DEPTH });
@@ -326,7 +340,15 @@ impl Lower {
         let primary = loop {
             let p = next(it, "a primary formula");
             match p.as_rule() {
-                Rule::not_op | Rule::always_op | Rule::eventually_op => prefixes.push(p),
+                Rule::not_op
+                | Rule::always_op
+                | Rule::eventually_op
+                | Rule::once_op
+                | Rule::historically_op
+                | Rule::prev_op
+                | Rule::next_op
+                | Rule::rise_op
+                | Rule::fall_op => prefixes.push(p),
                 _ => break p,
             }
         };
@@ -345,6 +367,17 @@ impl Lower {
                 Rule::not_op => Formula::Not { body: Box::new(f), op_span: start, span },
                 Rule::always_op => Formula::Always { temporal: self.temporal(prefix)?, body: Box::new(f), span },
                 Rule::eventually_op => Formula::Eventually { temporal: self.temporal(prefix)?, body: Box::new(f), span },
+                Rule::once_op => Formula::Once { temporal: self.temporal(prefix)?, body: Box::new(f), span },
+                Rule::historically_op => Formula::Historically { temporal: self.temporal(prefix)?, body: Box::new(f), span },
+                Rule::prev_op | Rule::next_op | Rule::rise_op | Rule::fall_op => {
+                    let op = match prefix.as_rule() {
+                        Rule::prev_op => StepOp::Prev,
+                        Rule::next_op => StepOp::Next,
+                        Rule::rise_op => StepOp::Rise,
+                        _ => StepOp::Fall,
+                    };
+                    Formula::Step { op, body: Box::new(f), op_span: start, span }
+                }
                 other => unreachable!("grammar guarantees a prefix operator, found {other:?}"),
             };
         }
@@ -376,10 +409,11 @@ impl Lower {
         let mut span = value.span();
         let unit = it.next_if(|p| p.as_rule() == Rule::unit).map(|u| {
             span = span.to(self.span(&u));
-            if u.as_str() == "ms" {
-                Unit::Ms
-            } else {
-                Unit::S
+            match u.as_str() {
+                "ms" => Unit::Ms,
+                "us" => Unit::Us,
+                "ns" => Unit::Ns,
+                _ => Unit::S,
             }
         });
         Ok(Bound { value, unit, span })
@@ -406,6 +440,8 @@ impl Lower {
                     "<=" => Comparison::Le,
                     ">" => Comparison::Gt,
                     ">=" => Comparison::Ge,
+                    "==" => Comparison::Eq,
+                    "!=" | "!==" => Comparison::Ne,
                     other => unreachable!("grammar guarantees a comparison, found {other}"),
                 };
                 let rhs = self.arith(&mut it)?;
@@ -505,7 +541,7 @@ fn found_token(rest: &str) -> Option<String> {
 
 /// Rules attempted where an expression starts (the alternatives of the silent `factor`).
 fn starts_factor(rule: Rule) -> bool {
-    matches!(rule, Rule::neg | Rule::number | Rule::ident | Rule::lparen | Rule::expr)
+    matches!(rule, Rule::neg | Rule::number | Rule::ident | Rule::lparen | Rule::expr | Rule::call_expr | Rule::callee)
 }
 
 /// Rules attempted where a formula's operand starts (the alternatives of the silent `operand`).
@@ -516,6 +552,20 @@ fn starts_operand(rule: Rule) -> bool {
             Rule::not_op
                 | Rule::always_op
                 | Rule::eventually_op
+                | Rule::once_op
+                | Rule::historically_op
+                | Rule::prev_op
+                | Rule::next_op
+                | Rule::rise_op
+                | Rule::fall_op
+                | Rule::kw_once
+                | Rule::kw_historically
+                | Rule::kw_o
+                | Rule::kw_h
+                | Rule::kw_prev
+                | Rule::kw_next
+                | Rule::kw_rise
+                | Rule::kw_fall
                 | Rule::kw_not
                 | Rule::kw_g
                 | Rule::kw_always
@@ -563,7 +613,7 @@ fn describe(rule: Rule) -> &'static str {
         Rule::value | Rule::tuple | Rule::list | Rule::call => "a value",
         Rule::item => ITEM,
         Rule::prefix_op | Rule::primary => "a formula",
-        Rule::infix_op => "a binary operator (`&`, `|`, `->`, `U`)",
+        Rule::infix_op => "a binary operator (`&`, `|`, `->`, `<->`, `xor`, `U`, `S`)",
         Rule::atom => "an expression",
         Rule::ident_char => "a name",
         Rule::equals => "`=`",
@@ -576,7 +626,7 @@ fn describe(rule: Rule) -> &'static str {
         Rule::rbracket => "`]`",
         Rule::ident | Rule::formula_ref => "a name",
         Rule::number => "a number",
-        Rule::expr | Rule::arith | Rule::factor | Rule::neg | Rule::bound => "an expression",
+        Rule::expr | Rule::arith | Rule::factor | Rule::neg | Rule::bound | Rule::call_expr | Rule::callee => "an expression",
         Rule::arith_op => "an arithmetic operator",
         Rule::formula
         | Rule::operand
@@ -589,16 +639,33 @@ fn describe(rule: Rule) -> &'static str {
         | Rule::kw_always
         | Rule::kw_eventually
         | Rule::kw_g
-        | Rule::kw_f => "a formula",
+        | Rule::kw_f
+        | Rule::once_op
+        | Rule::historically_op
+        | Rule::prev_op
+        | Rule::next_op
+        | Rule::rise_op
+        | Rule::fall_op
+        | Rule::kw_once
+        | Rule::kw_historically
+        | Rule::kw_o
+        | Rule::kw_h
+        | Rule::kw_prev
+        | Rule::kw_next
+        | Rule::kw_rise
+        | Rule::kw_fall => "a formula",
         Rule::region_pred | Rule::kw_in | Rule::kw_out => "`in(…)` or `out(…)`",
         Rule::comparison => "a comparison",
-        Rule::cmp_op => "a comparison operator (`<`, `<=`, `>`, `>=`)",
+        Rule::cmp_op => "a comparison operator (`<`, `<=`, `>`, `>=`, `==`, `!=`)",
         Rule::and_op | Rule::kw_and => "`&`",
         Rule::or_op | Rule::kw_or => "`|`",
         Rule::implies_op | Rule::kw_implies => "`->`",
         Rule::until_op | Rule::kw_until | Rule::kw_u => "`U`",
+        Rule::since_op | Rule::kw_since | Rule::kw_s => "`S`",
+        Rule::iff_op | Rule::kw_iff => "`<->`",
+        Rule::xor_op | Rule::kw_xor => "`xor`",
         Rule::deadline => "`@`",
-        Rule::unit => "a unit (`s` or `ms`)",
+        Rule::unit => "a unit (`s`, `ms`, `us` or `ns`)",
         Rule::file | Rule::keyword | Rule::WHITESPACE | Rule::COMMENT => "a token",
     }
 }

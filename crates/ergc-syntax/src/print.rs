@@ -1,13 +1,15 @@
 //! Pretty-printing the AST back to canonical source text (`ergc fmt` uses [`format_file`]).
 //!
-//! The printer writes the canonical spellings (`!`, `&`, `|`, `->`, `G`, `F`, `U`, windows
+//! The printer writes the canonical spellings (`!`, `&`, `|`, `->`, `<->`, `xor`, `G`, `F`, `U`,
+//! `O`, `H`, `S`, `prev`, `next`, `rise`, `fall`, `!=`, windows
 //! `[a, b]`), one item per line and one block entry per line (4-space indent), and adds
 //! parentheses only where precedence requires them. The user's own parentheses
 //! ([`Formula::Paren`], [`Expr::Paren`]) are kept, so for every AST the parser produces,
 //! `parse(print(ast))` is `ast` again (up to spans).
 //!
-//! Precedence, loosest first: `->` (right-associative), `|`, `&`, `U` (right-associative),
-//! prefix operators (`!`, `G`, `F`), atoms. Arithmetic: `+ -`, then `* /` (both
+//! Precedence, loosest first: `xor`, `<->` (both left-associative), `->` (right-associative),
+//! `|`, `&`, `U` and `S` (right-associative), prefix operators (`!`, `G`, `F`, `O`, `H`, `prev`,
+//! `next`, `rise`, `fall`), atoms. Arithmetic: `+ -`, then `* /` (both
 //! left-associative), then unary `-`.
 //!
 //! Numbers are printed so that they re-parse to the same `f64`: Rust's shortest round-trip
@@ -39,7 +41,7 @@ pub fn print_file(file: &SourceFile) -> String {
 /// Prints a formula on one line.
 pub fn print_formula(formula: &Formula) -> String {
     let mut p = Printer::default();
-    p.formula(formula, Precedence::Implies);
+    p.formula(formula, Precedence::Xor);
     p.out
 }
 
@@ -189,7 +191,7 @@ enum ArithLevel {
 fn arith_level(e: &Expr) -> ArithLevel {
     match e {
         Expr::Number(v, _) if v.is_sign_negative() => ArithLevel::Factor,
-        Expr::Number(..) | Expr::Name(_) | Expr::Paren(..) => ArithLevel::Atom,
+        Expr::Number(..) | Expr::Name(_) | Expr::Paren(..) | Expr::Call { .. } => ArithLevel::Atom,
         Expr::Neg(..) => ArithLevel::Factor,
         Expr::Chain { rest, .. } => {
             if rest.iter().all(|(op, _)| op.is_product()) {
@@ -263,11 +265,11 @@ impl Printer<'_> {
                 self.out.push_str("let ");
                 self.ident(name);
                 self.out.push_str(" = ");
-                self.formula(formula, Precedence::Implies);
+                self.formula(formula, Precedence::Xor);
             }
             ItemKind::Spec { formula } => {
                 self.out.push_str("spec ");
-                self.formula(formula, Precedence::Implies);
+                self.formula(formula, Precedence::Xor);
             }
         }
     }
@@ -508,6 +510,12 @@ impl Printer<'_> {
                 self.out.push(')');
             }
             Expr::Chain { first, rest, .. } => self.chain(first, rest),
+            Expr::Call { name, arg, .. } => {
+                self.ident(name);
+                self.out.push('(');
+                self.expr(arg, ArithLevel::Sum);
+                self.out.push(')');
+            }
         }
     }
 
@@ -552,7 +560,7 @@ impl Printer<'_> {
     fn formula(&mut self, f: &Formula, min: Precedence) {
         if f.precedence() < min {
             self.out.push('(');
-            self.formula(f, Precedence::Implies);
+            self.formula(f, Precedence::Xor);
             self.out.push(')');
             return;
         }
@@ -571,13 +579,15 @@ impl Printer<'_> {
                     Comparison::Le => " <= ",
                     Comparison::Gt => " > ",
                     Comparison::Ge => " >= ",
+                    Comparison::Eq => " == ",
+                    Comparison::Ne => " != ",
                 });
                 self.expr(rhs, ArithLevel::Sum);
             }
             Formula::Ref(id) => self.ident(id),
             Formula::Paren(inner, _) => {
                 self.out.push('(');
-                self.formula(inner, Precedence::Implies);
+                self.formula(inner, Precedence::Xor);
                 self.out.push(')');
             }
             Formula::Not { body, .. } => {
@@ -593,6 +603,32 @@ impl Printer<'_> {
                 self.out.push('F');
                 self.temporal(temporal, true);
                 self.prefix_body(body, temporal.deadline.is_some());
+            }
+            Formula::Once { temporal, body, .. } | Formula::Historically { temporal, body, .. } => {
+                self.out.push(if matches!(f, Formula::Once { .. }) { 'O' } else { 'H' });
+                self.temporal(temporal, false);
+                self.prefix_body(body, false);
+            }
+            Formula::Step { op, body, .. } => {
+                self.out.push_str(op.as_str());
+                self.prefix_body(body, false);
+            }
+            Formula::Iff { lhs, rhs, .. } => {
+                self.formula(lhs, Precedence::Iff);
+                self.out.push_str(" <-> ");
+                self.formula(rhs, Precedence::Implies);
+            }
+            Formula::Xor { lhs, rhs, .. } => {
+                self.formula(lhs, Precedence::Xor);
+                self.out.push_str(" xor ");
+                self.formula(rhs, Precedence::Iff);
+            }
+            Formula::Since { temporal, lhs, rhs, .. } => {
+                self.formula(lhs, Precedence::Prefix);
+                self.out.push_str(" S");
+                self.temporal(temporal, false);
+                self.out.push(' ');
+                self.formula(rhs, Precedence::Until);
             }
             Formula::And { operands, .. } => self.nary(operands, " & ", Precedence::Until),
             Formula::Or { operands, .. } => self.nary(operands, " | ", Precedence::And),
@@ -638,7 +674,7 @@ impl Printer<'_> {
 
     fn parenthesised(&mut self, f: &Formula) {
         self.out.push_str(" (");
-        self.formula(f, Precedence::Implies);
+        self.formula(f, Precedence::Xor);
         self.out.push(')');
     }
 
@@ -664,7 +700,7 @@ impl Printer<'_> {
             if ends_with_name(&b.value) {
                 self.out.push(' ');
             }
-            self.out.push_str(if unit == Unit::Ms { "ms" } else { "s" });
+            self.out.push_str(unit.as_str());
         }
     }
 }
@@ -694,7 +730,15 @@ fn starts_ambiguously(f: &Formula, min: Precedence) -> bool {
                 min = Precedence::Or;
                 f = lhs;
             }
-            Formula::Until { lhs, .. } => {
+            Formula::Iff { lhs, .. } => {
+                min = Precedence::Iff;
+                f = lhs;
+            }
+            Formula::Xor { lhs, .. } => {
+                min = Precedence::Xor;
+                f = lhs;
+            }
+            Formula::Until { lhs, .. } | Formula::Since { lhs, .. } => {
                 min = Precedence::Prefix;
                 f = lhs;
             }
@@ -705,7 +749,7 @@ fn starts_ambiguously(f: &Formula, min: Precedence) -> bool {
         match e {
             Expr::Number(v, _) => return v.is_sign_negative(),
             Expr::Neg(..) => return true,
-            Expr::Name(id) => return is_unit_word(&id.name),
+            Expr::Name(id) | Expr::Call { name: id, .. } => return is_unit_word(&id.name),
             Expr::Paren(..) => return false,
             Expr::Chain { first, rest, .. } => {
                 let mut seen_sum = false;
@@ -727,7 +771,7 @@ fn ends_with_name(e: &Expr) -> bool {
     loop {
         match e {
             Expr::Name(_) => return true,
-            Expr::Number(..) | Expr::Paren(..) => return false,
+            Expr::Number(..) | Expr::Paren(..) | Expr::Call { .. } => return false,
             Expr::Neg(inner, _) => e = inner,
             Expr::Chain { first, rest, .. } => e = rest.last().map_or(&**first, |(_, last)| last),
         }
@@ -735,5 +779,5 @@ fn ends_with_name(e: &Expr) -> bool {
 }
 
 fn is_unit_word(name: &str) -> bool {
-    name == "s" || name == "ms"
+    matches!(name, "s" | "ms" | "us" | "ns")
 }

@@ -26,10 +26,11 @@ fn the_keyword_rule_reserves_exactly_the_listed_words() {
     let grammar = include_str!("../grammar/ergc.pest");
     let line = grammar.lines().find_map(|l| l.strip_prefix("/// words: ")).expect("a reserved-word list");
     let words: Vec<&str> = line.split_whitespace().collect();
-    assert_eq!(words.len(), 24);
+    assert_eq!(words.len(), 36);
     for w in &words {
         assert!(parse(0, &format!("signal {w}")).is_err(), "`{w}` is reserved");
-        for name in [format!("{w}x"), format!("{w}_"), format!("{w}1"), format!("x{w}"), format!("_{w}")] {
+        // (`x` + `or` is `xor`, itself reserved.)
+        for name in [format!("{w}x"), format!("{w}_"), format!("{w}1"), format!("x{w}"), format!("_{w}")].into_iter().filter(|n| !words.contains(&n.as_str())) {
             assert!(parse(0, &format!("signal {name}")).is_ok(), "`{name}` is a name");
         }
         // Every proper prefix of a keyword is a name too (`i`, `im`, `imp`, …).
@@ -121,6 +122,11 @@ fn erase_expr(e: &mut Expr) {
             erase_expr(first);
             rest.iter_mut().for_each(|(_, o)| erase_expr(o));
         }
+        Expr::Call { name, arg, span } => {
+            *span = Span::default();
+            erase_ident(name);
+            erase_expr(arg);
+        }
     }
 }
 
@@ -171,12 +177,26 @@ fn erase_formula(f: &mut Formula) {
             erase_formula(lhs);
             erase_formula(rhs);
         }
-        Formula::Always { temporal, body, span } | Formula::Eventually { temporal, body, span } => {
+        Formula::Always { temporal, body, span }
+        | Formula::Eventually { temporal, body, span }
+        | Formula::Once { temporal, body, span }
+        | Formula::Historically { temporal, body, span } => {
             *span = Span::default();
             erase_temporal(temporal);
             erase_formula(body);
         }
-        Formula::Until { temporal, lhs, rhs, span } => {
+        Formula::Step { body, op_span, span, .. } => {
+            *op_span = Span::default();
+            *span = Span::default();
+            erase_formula(body);
+        }
+        Formula::Iff { lhs, rhs, op_span, span } | Formula::Xor { lhs, rhs, op_span, span } => {
+            *op_span = Span::default();
+            *span = Span::default();
+            erase_formula(lhs);
+            erase_formula(rhs);
+        }
+        Formula::Until { temporal, lhs, rhs, span } | Formula::Since { temporal, lhs, rhs, span } => {
             *span = Span::default();
             erase_temporal(temporal);
             erase_formula(lhs);
@@ -208,6 +228,12 @@ fn strip_parens_formula(f: Formula) -> Formula {
         Formula::Always { temporal, body, span } => Formula::Always { temporal, body: b(body), span },
         Formula::Eventually { temporal, body, span } => Formula::Eventually { temporal, body: b(body), span },
         Formula::Until { temporal, lhs, rhs, span } => Formula::Until { temporal, lhs: b(lhs), rhs: b(rhs), span },
+        Formula::Since { temporal, lhs, rhs, span } => Formula::Since { temporal, lhs: b(lhs), rhs: b(rhs), span },
+        Formula::Once { temporal, body, span } => Formula::Once { temporal, body: b(body), span },
+        Formula::Historically { temporal, body, span } => Formula::Historically { temporal, body: b(body), span },
+        Formula::Step { op, body, op_span, span } => Formula::Step { op, body: b(body), op_span, span },
+        Formula::Iff { lhs, rhs, op_span, span } => Formula::Iff { lhs: b(lhs), rhs: b(rhs), op_span, span },
+        Formula::Xor { lhs, rhs, op_span, span } => Formula::Xor { lhs: b(lhs), rhs: b(rhs), op_span, span },
         other => other,
     }
 }
@@ -221,6 +247,7 @@ fn strip_parens_expr(e: Expr) -> Expr {
             rest: rest.into_iter().map(|(op, o)| (op, strip_parens_expr(o))).collect(),
             span,
         },
+        Expr::Call { name, arg, span } => Expr::Call { name, arg: Box::new(strip_parens_expr(*arg)), span },
         other => other,
     }
 }
@@ -445,7 +472,7 @@ mod properties {
 
     fn as_atom(e: Expr) -> Expr {
         match e {
-            Expr::Number(..) | Expr::Name(_) | Expr::Paren(..) => e,
+            Expr::Number(..) | Expr::Name(_) | Expr::Paren(..) | Expr::Call { .. } => e,
             other => paren(other),
         }
     }
@@ -477,6 +504,11 @@ mod properties {
                     Expr::Neg(Box::new(e), S)
                 }),
                 inner.clone().prop_map(paren),
+                inner.clone().prop_map(|e| Expr::Call {
+                    name: Ident { name: "abs".into(), span: S },
+                    arg: Box::new(e),
+                    span: S
+                }),
                 (inner.clone(), prop::collection::vec((product_op, inner.clone()), 1..3)).prop_map(move |(first, rest)| {
                     let fix = |e: Expr| if canonical { as_factor(e) } else { e };
                     Expr::Chain { first: Box::new(fix(first)), rest: rest.into_iter().map(|(op, e)| (op, fix(e))).collect(), span: S }
@@ -493,12 +525,19 @@ mod properties {
 
     fn level(f: &Formula) -> u8 {
         match f {
-            Formula::Implies { .. } => 1,
-            Formula::Or { .. } => 2,
-            Formula::And { .. } => 3,
-            Formula::Until { .. } => 4,
-            Formula::Not { .. } | Formula::Always { .. } | Formula::Eventually { .. } => 5,
-            _ => 6,
+            Formula::Xor { .. } => 1,
+            Formula::Iff { .. } => 2,
+            Formula::Implies { .. } => 3,
+            Formula::Or { .. } => 4,
+            Formula::And { .. } => 5,
+            Formula::Until { .. } | Formula::Since { .. } => 6,
+            Formula::Not { .. }
+            | Formula::Always { .. }
+            | Formula::Eventually { .. }
+            | Formula::Once { .. }
+            | Formula::Historically { .. }
+            | Formula::Step { .. } => 7,
+            _ => 8,
         }
     }
 
@@ -519,7 +558,7 @@ mod properties {
         }
         let text = print_formula(&f);
         let word: String = text.chars().take_while(|c| c.is_ascii_alphanumeric() || *c == '_').collect();
-        if text.starts_with('-') || word == "s" || word == "ms" {
+        if text.starts_with('-') || matches!(word.as_str(), "s" | "ms" | "us" | "ns") {
             Formula::Paren(Box::new(f), S)
         } else {
             f
@@ -527,7 +566,7 @@ mod properties {
     }
 
     fn bound() -> impl Strategy<Value = Bound> {
-        let unit = prop::option::of(prop::sample::select(vec![Unit::S, Unit::Ms]));
+        let unit = prop::option::of(prop::sample::select(vec![Unit::S, Unit::Ms, Unit::Us, Unit::Ns]));
         (expr(true), unit).prop_map(|(value, unit)| Bound { value, unit, span: S })
     }
 
@@ -538,7 +577,7 @@ mod properties {
     }
 
     fn comparison() -> impl Strategy<Value = Comparison> {
-        prop::sample::select(vec![Comparison::Lt, Comparison::Le, Comparison::Gt, Comparison::Ge])
+        prop::sample::select(vec![Comparison::Lt, Comparison::Le, Comparison::Gt, Comparison::Ge, Comparison::Eq, Comparison::Ne])
     }
 
     fn formula(canonical: bool) -> impl Strategy<Value = Formula> {
@@ -553,33 +592,58 @@ mod properties {
         leaf.prop_recursive(4, 24, 4, move |inner| {
             let c = canonical;
             prop_oneof![
-                inner.clone().prop_map(move |f| Formula::Not { body: Box::new(at(f, 5, c)), op_span: S, span: S }),
+                inner.clone().prop_map(move |f| Formula::Not { body: Box::new(at(f, 7, c)), op_span: S, span: S }),
                 (temporal(false), inner.clone()).prop_map(move |(temporal, f)| Formula::Always {
                     temporal,
-                    body: Box::new(at(f, 5, c)),
+                    body: Box::new(at(f, 7, c)),
                     span: S
                 }),
                 (temporal(true), inner.clone()).prop_map(move |(temporal, f)| {
-                    let body = if temporal.deadline.is_some() { after_deadline(f, 5, c) } else { at(f, 5, c) };
+                    let body = if temporal.deadline.is_some() { after_deadline(f, 7, c) } else { at(f, 7, c) };
                     Formula::Eventually { temporal, body: Box::new(body), span: S }
                 }),
+                (temporal(false), any::<bool>(), inner.clone()).prop_map(move |(temporal, once, f)| {
+                    let body = Box::new(at(f, 7, c));
+                    if once {
+                        Formula::Once { temporal, body, span: S }
+                    } else {
+                        Formula::Historically { temporal, body, span: S }
+                    }
+                }),
+                (prop::sample::select(vec![StepOp::Prev, StepOp::Next, StepOp::Rise, StepOp::Fall]), inner.clone())
+                    .prop_map(move |(op, f)| Formula::Step { op, body: Box::new(at(f, 7, c)), op_span: S, span: S }),
                 prop::collection::vec(inner.clone(), 2..4).prop_map(move |v| {
-                    let operands: Vec<Formula> = v.into_iter().map(|f| at(f, 4, c)).collect();
+                    let operands: Vec<Formula> = v.into_iter().map(|f| at(f, 6, c)).collect();
                     Formula::And { op_spans: vec![S; operands.len() - 1], operands, span: S }
                 }),
                 prop::collection::vec(inner.clone(), 2..4).prop_map(move |v| {
-                    let operands: Vec<Formula> = v.into_iter().map(|f| at(f, 3, c)).collect();
+                    let operands: Vec<Formula> = v.into_iter().map(|f| at(f, 5, c)).collect();
                     Formula::Or { op_spans: vec![S; operands.len() - 1], operands, span: S }
                 }),
                 (inner.clone(), inner.clone()).prop_map(move |(l, r)| Formula::Implies {
+                    lhs: Box::new(at(l, 4, c)),
+                    rhs: Box::new(at(r, 3, c)),
+                    op_span: S,
+                    span: S
+                }),
+                (inner.clone(), inner.clone()).prop_map(move |(l, r)| Formula::Iff {
                     lhs: Box::new(at(l, 2, c)),
-                    rhs: Box::new(at(r, 1, c)),
+                    rhs: Box::new(at(r, 3, c)),
+                    op_span: S,
+                    span: S
+                }),
+                (inner.clone(), inner.clone()).prop_map(move |(l, r)| Formula::Xor {
+                    lhs: Box::new(at(l, 1, c)),
+                    rhs: Box::new(at(r, 2, c)),
                     op_span: S,
                     span: S
                 }),
                 (temporal(true), inner.clone(), inner.clone()).prop_map(move |(temporal, l, r)| {
-                    let rhs = if temporal.deadline.is_some() { after_deadline(r, 4, c) } else { at(r, 4, c) };
-                    Formula::Until { temporal, lhs: Box::new(at(l, 5, c)), rhs: Box::new(rhs), span: S }
+                    let rhs = if temporal.deadline.is_some() { after_deadline(r, 6, c) } else { at(r, 6, c) };
+                    Formula::Until { temporal, lhs: Box::new(at(l, 7, c)), rhs: Box::new(rhs), span: S }
+                }),
+                (temporal(false), inner.clone(), inner.clone()).prop_map(move |(temporal, l, r)| {
+                    Formula::Since { temporal, lhs: Box::new(at(l, 7, c)), rhs: Box::new(at(r, 6, c)), span: S }
                 }),
                 inner.prop_map(|f| Formula::Paren(Box::new(f), S)),
             ]
@@ -589,7 +653,8 @@ mod properties {
     // Files.
 
     fn value() -> impl Strategy<Value = Value> {
-        let leaf = expr(true).prop_map(Value::Expr);
+        // A value that is a bare call reads as a shape constructor (`abs(1)` like `circle(…)`).
+        let leaf = expr(true).prop_map(value_expr);
         leaf.prop_recursive(3, 16, 4, |inner| {
             prop_oneof![
                 prop::collection::vec(inner.clone(), 2..4).prop_map(|v| Value::Tuple(v, S)),
@@ -598,6 +663,12 @@ mod properties {
                 (ident(), prop::collection::vec(inner, 0..3)).prop_map(|(name, args)| Value::Call(Call { name, args, span: S })),
             ]
         })
+    }
+
+    /// An expression as a value: a bare call reads as a shape constructor (`abs(1)` like
+    /// `circle(…)`), so it is written in parentheses.
+    fn value_expr(e: Expr) -> Value {
+        Value::Expr(if matches!(e, Expr::Call { .. }) { paren(e) } else { e })
     }
 
     fn block(entries: Vec<(Ident, Value)>) -> Block {
@@ -609,8 +680,8 @@ mod properties {
         let point3 = || (number(), number(), number()).prop_map(|(a, b, c)| Value::Tuple(vec![num(a), num(b), num(c)], S));
         let call = |name: &str, args: Vec<Value>| Call { name: Ident { name: name.into(), span: S }, args, span: S };
         prop_oneof![
-            (point2(), expr(true)).prop_map(move |(c, r)| call("circle", vec![c, Value::Expr(r)])),
-            (point3(), expr(true)).prop_map(move |(c, r)| call("ball", vec![c, Value::Expr(r)])),
+            (point2(), expr(true)).prop_map(move |(c, r)| call("circle", vec![c, value_expr(r)])),
+            (point3(), expr(true)).prop_map(move |(c, r)| call("ball", vec![c, value_expr(r)])),
             (point2(), point2()).prop_map(move |(lo, hi)| call("box", vec![lo, hi])),
             (point3(), point3()).prop_map(move |(lo, hi)| call("box", vec![lo, hi])),
             prop::collection::vec(point2(), 3..6).prop_map(move |v| call("polygon", v)),
