@@ -30,6 +30,11 @@ impl Span {
         Span { file: self.file, start: self.start.min(other.start), end: self.end.max(other.end) }
     }
 
+    /// Whether it covers no text (a name the caller declared, not the file).
+    pub fn is_empty(self) -> bool {
+        self.start == self.end
+    }
+
     /// The byte range, for slicing the source text.
     pub fn range(self) -> std::ops::Range<usize> {
         self.start as usize..self.end as usize

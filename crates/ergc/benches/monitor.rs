@@ -56,7 +56,7 @@ fn push(formulas: &mut Formulas, op: Op) -> FormulaId {
 }
 
 fn positive(formulas: &mut Formulas, signal: usize) -> FormulaId {
-    let diff = Affine { terms: vec![(signal, 1.0)], constant: 0.0 };
+    let diff = Affine::linear(vec![(signal, 1.0)], 0.0);
     push(formulas, Op::Compare { diff, op: CmpOp::Gt })
 }
 

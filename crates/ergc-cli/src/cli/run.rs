@@ -268,7 +268,7 @@ pub(crate) fn monitor(session: &mut Session, file: &Path, trace_path: &Path, jso
             return ExitCode::from(1);
         }
     };
-    let options = ergc::monitor::EvalOptions { signals: if signal { vec![mission.spec] } else { vec![] } };
+    let options = ergc::monitor::EvalOptions { signals: if signal { vec![mission.spec] } else { vec![] }, ..Default::default() };
     let ev = match ergc::monitor::evaluate(&mission, &columns, &options) {
         Ok(ev) => ev,
         Err(e) => {

@@ -138,7 +138,7 @@ impl<'a> Analysis<'a> {
             match e {
                 Expr::Number(..) => {}
                 Expr::Name(id) => self.use_name(id),
-                Expr::Neg(inner, _) | Expr::Paren(inner, _) => stack.push(inner),
+                Expr::Neg(inner, _) | Expr::Paren(inner, _) | Expr::Call { arg: inner, .. } => stack.push(inner),
                 Expr::Chain { first, rest, .. } => {
                     stack.extend(rest.iter().rev().map(|(_, e)| e));
                     stack.push(first);
@@ -169,17 +169,20 @@ impl<'a> Analysis<'a> {
                     self.expr(rhs);
                 }
                 Formula::Ref(id) => self.use_name(id),
-                Formula::Not { body, .. } | Formula::Paren(body, _) => stack.push(body),
+                Formula::Not { body, .. } | Formula::Paren(body, _) | Formula::Step { body, .. } => stack.push(body),
                 Formula::And { operands, .. } | Formula::Or { operands, .. } => stack.extend(operands.iter().rev()),
-                Formula::Implies { lhs, rhs, .. } => {
+                Formula::Implies { lhs, rhs, .. } | Formula::Iff { lhs, rhs, .. } | Formula::Xor { lhs, rhs, .. } => {
                     stack.push(rhs);
                     stack.push(lhs);
                 }
-                Formula::Always { temporal, body, .. } | Formula::Eventually { temporal, body, .. } => {
+                Formula::Always { temporal, body, .. }
+                | Formula::Eventually { temporal, body, .. }
+                | Formula::Once { temporal, body, .. }
+                | Formula::Historically { temporal, body, .. } => {
                     self.temporal(temporal);
                     stack.push(body);
                 }
-                Formula::Until { temporal, lhs, rhs, .. } => {
+                Formula::Until { temporal, lhs, rhs, .. } | Formula::Since { temporal, lhs, rhs, .. } => {
                     self.temporal(temporal);
                     stack.push(rhs);
                     stack.push(lhs);

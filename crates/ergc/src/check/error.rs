@@ -30,6 +30,10 @@ pub enum FragmentViolation {
     StateWhereTaskNeeded,
     /// A temporal operator without a window (E0308).
     Unbounded,
+    /// A past-time or sample-step operator: `O`, `H`, `S`, `prev`, `next`, `rise`, `fall` (E0313).
+    PastTime,
+    /// A predicate no barrier encodes: `==`, `!=` or `abs(…)` (E0314).
+    NoBarrier,
 }
 
 /// One problem found by the checker (errors and warnings).

@@ -157,6 +157,38 @@ impl Lowering<'_> {
                 let kind = self.temporal_kind(&[l, r]);
                 Some(self.push(Op::Until { interval, lhs: l, rhs: r, deadline }, kind, *span))
             }
+            // Past time, neighbouring samples, ↔ and ⊕: monitoring only (docs/language.md §9).
+            Formula::Once { temporal, body, span } | Formula::Historically { temporal, body, span } => {
+                let interval = self.interval(temporal, problems);
+                let b = self.lower(body, problems)?;
+                let interval = interval?;
+                let op = if matches!(f, Formula::Once { .. }) { Op::Once { interval, body: b } } else { Op::Historically { interval, body: b } };
+                Some(self.push(op, Kind::MonitorOnly, *span))
+            }
+            Formula::Since { temporal, lhs, rhs, span } => {
+                let interval = self.interval(temporal, problems);
+                let l = self.lower(lhs, problems);
+                let r = self.lower(rhs, problems);
+                let (l, r, interval) = (l?, r?, interval?);
+                Some(self.push(Op::Since { interval, lhs: l, rhs: r }, Kind::MonitorOnly, *span))
+            }
+            Formula::Step { op, body, span, .. } => {
+                let b = self.lower(body, problems)?;
+                let op = match op {
+                    ast::StepOp::Prev => Op::Prev(b),
+                    ast::StepOp::Next => Op::Next(b),
+                    ast::StepOp::Rise => Op::Rise(b),
+                    ast::StepOp::Fall => Op::Fall(b),
+                };
+                Some(self.push(op, Kind::MonitorOnly, *span))
+            }
+            Formula::Iff { lhs, rhs, span, .. } | Formula::Xor { lhs, rhs, span, .. } => {
+                let l = self.lower(lhs, problems);
+                let r = self.lower(rhs, problems);
+                let (l, r) = (l?, r?);
+                let op = if matches!(f, Formula::Iff { .. }) { Op::Iff(l, r) } else { Op::Xor(l, r) };
+                Some(self.push(op, Kind::MonitorOnly, *span))
+            }
         }
     }
 
@@ -191,16 +223,32 @@ impl Lowering<'_> {
         let v = self.numbers.eval(&b.value, problems)?;
         Some(match b.unit {
             Some(Unit::Ms) => v / 1000.0,
+            Some(Unit::Us) => v / 1e6,
+            Some(Unit::Ns) => v / 1e9,
             Some(Unit::S) | None => v,
         })
+    }
+
+    /// Whether the bound is the word `inf` (and no `param` of that name exists): an upper bound
+    /// of `+∞`, so that `[a, inf]` reads as rtamt users write an unbounded window.
+    fn is_inf(&self, b: &Bound) -> bool {
+        let mut e = &b.value;
+        while let Expr::Paren(inner, _) = e {
+            e = inner;
+        }
+        matches!(e, Expr::Name(id) if id.name == "inf" && !self.numbers.params.contains_key("inf") && !self.decls.contains_key("inf"))
     }
 
     fn interval(&self, t: &Temporal, problems: &mut Vec<CheckError>) -> Option<Interval> {
         let Some(i) = &t.interval else {
             return Some(Interval { lo: 0.0, hi: f64::INFINITY });
         };
+        if self.is_inf(&i.lo) {
+            problems.push(CheckError::BadInterval { span: i.span, lo: f64::INFINITY, hi: f64::INFINITY });
+            return None;
+        }
         let lo = self.seconds(&i.lo, problems);
-        let hi = self.seconds(&i.hi, problems);
+        let hi = if self.is_inf(&i.hi) { Some(f64::INFINITY) } else { self.seconds(&i.hi, problems) };
         let (lo, hi) = (lo?, hi?);
         if lo < 0.0 || lo > hi {
             problems.push(CheckError::BadInterval { span: i.span, lo, hi });
@@ -234,7 +282,7 @@ impl Lowering<'_> {
                 } else if let Some(s) = self.signals.get(&id.name) {
                     let mut terms = BTreeMap::new();
                     terms.insert(*s, 1.0);
-                    Lin { terms, constant: 0.0 }
+                    Lin { terms, abs: Vec::new(), constant: 0.0 }
                 } else if let Some(decl) = self.decls.get(&id.name).copied() {
                     // A `signal` beside a plant (E0215) and a param whose value failed were
                     // reported where they are declared.
@@ -261,6 +309,24 @@ impl Lowering<'_> {
                 }
             }
             Expr::Neg(inner, _) => self.affine(inner, problems)?.scale(-1.0),
+            Expr::Call { name, arg, .. } => {
+                let inner = self.affine(arg, problems);
+                if name.name != "abs" {
+                    problems.push(CheckError::UnknownWord {
+                        span: name.span,
+                        word: name.name.clone(),
+                        what: "function".into(),
+                        candidates: vec!["abs".into()],
+                    });
+                    return None;
+                }
+                let inner = inner?;
+                if inner.terms.is_empty() && inner.abs.is_empty() {
+                    Lin::constant(inner.constant.abs())
+                } else {
+                    Lin { terms: BTreeMap::new(), abs: vec![(inner.into_affine(), 1.0)], constant: 0.0 }
+                }
+            }
             Expr::Paren(inner, _) => self.affine(inner, problems)?,
             Expr::Chain { first, rest, .. } => {
                 let mut acc = self.affine(first, problems);
@@ -272,7 +338,7 @@ impl Lowering<'_> {
                     };
                 }
                 let lin = acc?;
-                if !lin.constant.is_finite() || lin.terms.values().any(|c| !c.is_finite()) {
+                if !lin.constant.is_finite() || lin.terms.values().any(|c| !c.is_finite()) || lin.abs.iter().any(|(_, w)| !w.is_finite()) {
                     problems.push(CheckError::NonFinite { span: e.span() });
                     return None;
                 }
@@ -287,9 +353,9 @@ fn combine(op: ArithOp, a: Lin, b: Lin, rhs_span: Span, problems: &mut Vec<Check
         ArithOp::Add => Some(a.add(&b)),
         ArithOp::Sub => Some(a.sub(&b)),
         ArithOp::Mul => {
-            if b.terms.is_empty() {
+            if b.is_constant() {
                 Some(a.scale(b.constant))
-            } else if a.terms.is_empty() {
+            } else if a.is_constant() {
                 Some(b.scale(a.constant))
             } else {
                 problems.push(CheckError::NotAffine { span: rhs_span, reason: "a product of two signal expressions".into() });
@@ -297,7 +363,7 @@ fn combine(op: ArithOp, a: Lin, b: Lin, rhs_span: Span, problems: &mut Vec<Check
             }
         }
         ArithOp::Div => {
-            if !b.terms.is_empty() {
+            if !b.is_constant() {
                 problems.push(CheckError::NotAffine { span: rhs_span, reason: "a division by a signal expression".into() });
                 None
             } else if b.constant == 0.0 {
@@ -310,22 +376,30 @@ fn combine(op: ArithOp, a: Lin, b: Lin, rhs_span: Span, problems: &mut Vec<Check
     }
 }
 
-/// An affine function under construction.
+/// A predicate's function under construction: affine, plus weighted `abs` terms.
 #[derive(Clone, Debug)]
 struct Lin {
     terms: BTreeMap<SignalId, f64>,
+    abs: Vec<(Affine, f64)>,
     constant: f64,
 }
 
 impl Lin {
     fn constant(c: f64) -> Self {
-        Lin { terms: BTreeMap::new(), constant: c }
+        Lin { terms: BTreeMap::new(), abs: Vec::new(), constant: c }
+    }
+
+    fn is_constant(&self) -> bool {
+        self.terms.is_empty() && self.abs.is_empty()
     }
 
     fn scale(mut self, k: f64) -> Self {
         self.constant *= k;
         for v in self.terms.values_mut() {
             *v *= k;
+        }
+        for (_, w) in &mut self.abs {
+            *w *= k;
         }
         self
     }
@@ -335,6 +409,7 @@ impl Lin {
         for (s, c) in &other.terms {
             *self.terms.entry(*s).or_insert(0.0) += c;
         }
+        self.abs.extend(other.abs.iter().cloned());
         self
     }
 
@@ -343,6 +418,10 @@ impl Lin {
     }
 
     fn into_affine(self) -> Affine {
-        Affine { terms: self.terms.into_iter().filter(|(_, c)| *c != 0.0).collect(), constant: self.constant }
+        Affine {
+            terms: self.terms.into_iter().filter(|(_, c)| *c != 0.0).collect(),
+            abs: self.abs.into_iter().filter(|(_, w)| *w != 0.0).collect(),
+            constant: self.constant,
+        }
     }
 }

@@ -377,7 +377,7 @@ fn expr_names(e: &Expr, out: &mut Vec<String>) {
     match e {
         Expr::Number(..) => {}
         Expr::Name(id) => out.push(id.name.clone()),
-        Expr::Neg(inner, _) | Expr::Paren(inner, _) => expr_names(inner, out),
+        Expr::Neg(inner, _) | Expr::Paren(inner, _) | Expr::Call { arg: inner, .. } => expr_names(inner, out),
         Expr::Chain { first, rest, .. } => {
             expr_names(first, out);
             for (_, o) in rest {
@@ -407,6 +407,11 @@ fn fallback_dim(kind: &ast::Ident, body: &ast::Block) -> Option<usize> {
 /// Reports every place where a mission spec leaves the synthesisable fragment.
 fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckError>) {
     let mut report = |span: Span, violation: FragmentViolation| problems.push(CheckError::Fragment { span, violation, spec });
+    // A barrier encodes an affine comparison with an interior (`e > c`, `e <= c`, …) or a region.
+    let barrier_predicate = |op: &Op| match op {
+        Op::Compare { diff, op } => diff.is_affine() && !matches!(op, CmpOp::Eq | CmpOp::Ne),
+        _ => true,
+    };
     // Walk the task level: conjunctions of temporal operators.
     let mut stack = vec![(root, true)];
     while let Some((id, task_level)) = stack.pop() {
@@ -431,8 +436,9 @@ fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckE
                     stack.push((*rhs, false));
                     stack.push((*lhs, false));
                 }
-                Op::Or(_) => report(node.span, FragmentViolation::Disjunction),
-                Op::Implies(..) => report(node.span, FragmentViolation::Implication),
+                Op::Or(_) | Op::Xor(..) => report(node.span, FragmentViolation::Disjunction),
+                Op::Implies(..) | Op::Iff(..) => report(node.span, FragmentViolation::Implication),
+                op if op.is_past_or_step() => report(node.span, FragmentViolation::PastTime),
                 Op::Not(inner) if !matches!(f.node(*inner).op, Op::True | Op::False | Op::Compare { .. } | Op::Region { .. }) => {
                     report(node.span, FragmentViolation::NegatedNonPredicate)
                 }
@@ -441,8 +447,10 @@ fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckE
         } else {
             // State level: predicates, negated predicates, conjunctions.
             match &node.op {
+                op @ Op::Compare { .. } if !barrier_predicate(op) => report(node.span, FragmentViolation::NoBarrier),
                 Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => {}
-                Op::Not(inner) => match f.node(*inner).op {
+                Op::Not(inner) => match &f.node(*inner).op {
+                    op @ Op::Compare { .. } if !barrier_predicate(op) => report(f.node(*inner).span, FragmentViolation::NoBarrier),
                     Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => {}
                     _ => report(node.span, FragmentViolation::NegatedNonPredicate),
                 },
@@ -451,9 +459,12 @@ fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckE
                         stack.push((*c, false));
                     }
                 }
-                Op::Or(_) => report(node.span, FragmentViolation::Disjunction),
-                Op::Implies(..) => report(node.span, FragmentViolation::Implication),
+                Op::Or(_) | Op::Xor(..) => report(node.span, FragmentViolation::Disjunction),
+                Op::Implies(..) | Op::Iff(..) => report(node.span, FragmentViolation::Implication),
                 Op::Always { .. } | Op::Eventually { .. } | Op::Until { .. } => report(node.span, FragmentViolation::NestedTemporal),
+                Op::Once { .. } | Op::Historically { .. } | Op::Since { .. } | Op::Prev(_) | Op::Next(_) | Op::Rise(_) | Op::Fall(_) => {
+                    report(node.span, FragmentViolation::PastTime)
+                }
             }
         }
     }
@@ -466,9 +477,13 @@ pub fn horizon(f: &Formulas, root: FormulaId) -> f64 {
         let node = f.node(id);
         h[id] = match &node.op {
             Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => 0.0,
-            Op::Not(a) => h[*a],
+            // Past operators and the sample steps look no further ahead than their operands
+            // (`next` looks one sample ahead, which has no length in seconds here).
+            Op::Not(a) | Op::Prev(a) | Op::Next(a) | Op::Rise(a) | Op::Fall(a) => h[*a],
+            Op::Once { body, .. } | Op::Historically { body, .. } => h[*body],
+            Op::Since { lhs, rhs, .. } => h[*lhs].max(h[*rhs]),
             Op::And(v) | Op::Or(v) => v.iter().map(|c| h[*c]).fold(0.0, f64::max),
-            Op::Implies(a, b) => h[*a].max(h[*b]),
+            Op::Implies(a, b) | Op::Iff(a, b) | Op::Xor(a, b) => h[*a].max(h[*b]),
             Op::Always { interval, body } | Op::Eventually { interval, body, .. } => interval.hi + h[*body],
             Op::Until { interval, lhs, rhs, .. } => interval.hi + h[*lhs].max(h[*rhs]),
         };

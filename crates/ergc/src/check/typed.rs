@@ -361,15 +361,57 @@ pub enum Kind {
 /// in the Boolean semantics).
 pub use crate::syntax::ast::Comparison as CmpOp;
 
-/// An affine function of signals: `Σ coefficient · signal + constant`.
+/// A function of signals: `Σ coefficient · signal + Σ weight · |inner| + constant`, affine when
+/// `abs` is empty (the only functions a monitor predicate adds are absolute values, `abs(e)`).
 ///
-/// Invariant: at most one term per signal, all numbers finite.
+/// Invariant: at most one term per signal, all numbers finite. It is evaluated left to right:
+/// the signal terms in signal order, then the `abs` terms in order, then plus the constant
+/// (docs/semantics.md#space-robustness-donzé–maler-discrete-time).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Affine {
     /// `(signal, coefficient)` pairs, sorted by signal.
     pub terms: Vec<(SignalId, f64)>,
+    /// `(inner, weight)` pairs: `weight · |inner|`, in source order.
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub abs: Vec<(Affine, f64)>,
     /// The constant term.
     pub constant: f64,
+}
+
+impl Affine {
+    /// An affine function (no `abs` terms).
+    pub fn linear(terms: Vec<(SignalId, f64)>, constant: f64) -> Affine {
+        Affine { terms, abs: Vec::new(), constant }
+    }
+
+    /// Whether it is affine (has no `abs` term).
+    pub fn is_affine(&self) -> bool {
+        self.abs.is_empty()
+    }
+
+    /// Every signal it reads, with repeats.
+    pub fn signals(&self) -> Vec<SignalId> {
+        let mut out = Vec::new();
+        let mut stack = vec![self];
+        while let Some(a) = stack.pop() {
+            out.extend(a.terms.iter().map(|t| t.0));
+            stack.extend(a.abs.iter().map(|(inner, _)| inner));
+        }
+        out
+    }
+
+    /// The value at one sample, `x(signal)` giving each signal's value, in the order documented
+    /// on [`Affine`] (the fast and the reference evaluators both use it for `abs` terms).
+    pub fn eval(&self, x: &impl Fn(SignalId) -> f64) -> f64 {
+        let mut sum = 0.0;
+        for &(signal, coefficient) in &self.terms {
+            sum += coefficient * x(signal);
+        }
+        for (inner, weight) in &self.abs {
+            sum += weight * inner.eval(x).abs();
+        }
+        sum + self.constant
+    }
 }
 
 /// A time interval `[lo, hi]` relative to the current time, in seconds.
@@ -450,6 +492,41 @@ pub enum Op {
         /// The user's t*, if given.
         deadline: Option<f64>,
     },
+    /// `O[a,b] φ`: φ at some sample of the past window.
+    Once {
+        /// The window, measured back from the current sample.
+        interval: Interval,
+        /// φ.
+        body: FormulaId,
+    },
+    /// `H[a,b] φ`: φ at every sample of the past window.
+    Historically {
+        /// The window, measured back from the current sample.
+        interval: Interval,
+        /// φ.
+        body: FormulaId,
+    },
+    /// `φ S[a,b] ψ`: ψ at some sample of the past window, φ from there to now.
+    Since {
+        /// The window, measured back from the current sample.
+        interval: Interval,
+        /// φ.
+        lhs: FormulaId,
+        /// ψ.
+        rhs: FormulaId,
+    },
+    /// `prev φ`: φ at the previous sample (`+∞` at the first).
+    Prev(FormulaId),
+    /// `next φ`: φ at the next sample (`+∞` at the last).
+    Next(FormulaId),
+    /// `rise φ`: φ now and not at the previous sample.
+    Rise(FormulaId),
+    /// `fall φ`: not φ now and φ at the previous sample.
+    Fall(FormulaId),
+    /// φ ↔ ψ.
+    Iff(FormulaId, FormulaId),
+    /// φ ⊕ ψ.
+    Xor(FormulaId, FormulaId),
 }
 
 impl Op {
@@ -457,11 +534,22 @@ impl Op {
     pub fn children(&self) -> Vec<FormulaId> {
         match self {
             Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => vec![],
-            Op::Not(a) => vec![*a],
+            Op::Not(a) | Op::Prev(a) | Op::Next(a) | Op::Rise(a) | Op::Fall(a) => vec![*a],
             Op::And(v) | Op::Or(v) => v.clone(),
-            Op::Implies(a, b) => vec![*a, *b],
-            Op::Always { body, .. } | Op::Eventually { body, .. } => vec![*body],
-            Op::Until { lhs, rhs, .. } => vec![*lhs, *rhs],
+            Op::Implies(a, b) | Op::Iff(a, b) | Op::Xor(a, b) => vec![*a, *b],
+            Op::Always { body, .. } | Op::Eventually { body, .. } | Op::Once { body, .. } | Op::Historically { body, .. } => {
+                vec![*body]
+            }
+            Op::Until { lhs, rhs, .. } | Op::Since { lhs, rhs, .. } => vec![*lhs, *rhs],
         }
+    }
+
+    /// Whether the operator looks into the past or at neighbouring samples (`O`, `H`, `S`,
+    /// `prev`, `next`, `rise`, `fall`): monitoring only, outside the synthesisable fragment.
+    pub fn is_past_or_step(&self) -> bool {
+        matches!(
+            self,
+            Op::Once { .. } | Op::Historically { .. } | Op::Since { .. } | Op::Prev(_) | Op::Next(_) | Op::Rise(_) | Op::Fall(_)
+        )
     }
 }

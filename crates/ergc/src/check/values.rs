@@ -43,6 +43,19 @@ impl Numbers<'_> {
                 }
             }
             Expr::Neg(inner, _) => -self.eval(inner, problems)?,
+            Expr::Call { name, arg, .. } => {
+                let v = self.eval(arg, problems);
+                if name.name != "abs" {
+                    problems.push(CheckError::UnknownWord {
+                        span: name.span,
+                        word: name.name.clone(),
+                        what: "function".into(),
+                        candidates: vec!["abs".into()],
+                    });
+                    return None;
+                }
+                v?.abs()
+            }
             Expr::Paren(inner, _) => self.eval(inner, problems)?,
             Expr::Chain { first, rest, .. } => {
                 let mut acc = self.eval(first, problems);

@@ -21,6 +21,7 @@ pub(crate) fn state_function(mission: &Mission, id: FormulaId, eta: f64) -> Stat
                 let sign = match op {
                     CmpOp::Gt | CmpOp::Ge => 1.0,
                     CmpOp::Lt | CmpOp::Le => -1.0,
+                    CmpOp::Eq | CmpOp::Ne => unreachable!("the checker refuses `==` and `!=` in a mission (E0314)"),
                 } * if negated { -1.0 } else { 1.0 };
                 let mut coefficients = vec![0.0; p];
                 for (s, c) in &diff.terms {

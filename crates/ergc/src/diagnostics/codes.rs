@@ -73,6 +73,8 @@ codes! {
     E0310 => "`false` in a task",
     E0311 => "funnel cannot start: deadline at the start of the funnel",
     E0312 => "tasks conflict after a deadline",
+    E0313 => "past-time or sample-step operator in a mission spec",
+    E0314 => "predicate without a barrier function in a mission spec",
     E0401 => "radius not positive",
     E0402 => "box corners out of order",
     E0403 => "polygon not convex",

@@ -121,9 +121,22 @@ impl From<&CheckError> for Diagnostic {
                     None => d,
                 }
             }
-            WrongSort { span, name, expected, found, declared } => Diagnostic::error(Code::E0212, format!("`{name}` is a {}, not a {}", sort_name(*found), sort_name(*expected)))
-                .primary(*span, format!("a {} is needed here", sort_name(*expected)))
-                .secondary(*declared, "declared here"),
+            WrongSort { span, name, expected: Sort::Let, found: Sort::Signal, declared } => {
+                let d = Diagnostic::error(Code::E0212, format!("signal `{name}` is used as a formula"))
+                    .primary(*span, "a formula is needed here");
+                let d = if declared.is_empty() { d } else { d.secondary(*declared, "declared here") };
+                d.note("a signal is a number, a formula says something about it")
+                    .help(format!("compare it: `{name} > 0` has robustness `{name}`, which is what rtamt computes for a bare `{name}`"))
+            }
+            WrongSort { span, name, expected, found, declared } => {
+                let d = Diagnostic::error(Code::E0212, format!("`{name}` is a {}, not a {}", sort_name(*found), sort_name(*expected)))
+                    .primary(*span, format!("a {} is needed here", sort_name(*expected)));
+                if declared.is_empty() {
+                    d
+                } else {
+                    d.secondary(*declared, "declared here")
+                }
+            }
             NonFinite { span } => Diagnostic::error(Code::E0213, "this arithmetic does not give a finite number")
                 .primary(*span, "division by zero or overflow"),
             NoPosition { span } => Diagnostic::error(Code::E0214, "region predicate, but the file has no position signals")
@@ -141,6 +154,9 @@ impl From<&CheckError> for Diagnostic {
                 }
             }
             Fragment { span, violation, spec } => fragment(*span, *violation, *spec),
+            BadInterval { span, lo, .. } if lo.is_infinite() => Diagnostic::error(Code::E0306, "a window cannot start at `inf`")
+                .primary(*span, "starts at infinity")
+                .note("a window [a, b] needs 0 ≤ a ≤ b with a finite; b may be `inf`"),
             BadInterval { span, lo, hi } => Diagnostic::error(Code::E0306, format!("invalid interval [{}, {}]", num(*lo), num(*hi)))
                 .primary(*span, if lo < &0.0 { "starts before 0" } else { "ends before it starts" })
                 .note("a window [a, b] needs 0 ≤ a ≤ b"),
@@ -224,6 +240,14 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
         FragmentViolation::Unbounded => Diagnostic::error(Code::E0308, "a task needs a bounded window")
             .primary(span, "unbounded")
             .help("give the operator a window, e.g. `G[0, 80]`"),
+        FragmentViolation::PastTime => Diagnostic::error(Code::E0313, "past-time and sample-step operators are for monitoring only")
+            .primary(span, "not in the synthesisable fragment")
+            .note("a barrier constrains what the controller does next; `O`, `H`, `S`, `prev`, `next`, `rise` and `fall` speak about recorded samples")
+            .help("monitor this property on the run's trace with `ergc monitor`, in a monitor spec (a file without a plant)"),
+        FragmentViolation::NoBarrier => Diagnostic::error(Code::E0314, "this predicate has no barrier function")
+            .primary(span, "`==`, `!=` or `abs(…)`")
+            .note("a barrier needs an affine comparison with an interior (`<`, `<=`, `>`, `>=`) or a region")
+            .help("write `abs(e) < c` as `e < c & e > -c`, and an equality as a tolerance band"),
     };
     d.secondary(spec, "in this mission spec").note(tail)
 }

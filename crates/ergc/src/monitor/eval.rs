@@ -12,8 +12,30 @@ use serde::Serialize;
 use crate::check::typed::{CmpOp, FormulaId, Formulas, Interval, Op, Region, SignalId};
 
 use super::output::serialize_f64_inf_as_string;
+use super::stream::{past_bounds, MonoDeque, PastCursor, SinceOp};
 use super::value::{self, Key, BOTTOM, TOP};
 use super::window::{constant_offsets, van_herk_gil_werman, window_at, MonotoneDeque, WindowCursor};
+
+/// Which discrete-time semantics the monitor computes (docs/semantics.md#the-rtamt-semantics).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Semantics {
+    /// ergc's: the until's φ holds on the closed interval `[t_k, t_j]` (the since's on
+    /// `[t_j, t_k]`), `↔` and `⊕` are built from `→`, `∧` and `∨`, and every value's sign is its
+    /// Boolean verdict.
+    #[default]
+    Ergc,
+    /// rtamt 0.4's discrete-time semantics: the until's φ on `[t_k, t_j)`, the since's on
+    /// `(t_j, t_k]`, `φ ↔ ψ` is `−|ρ(φ) − ρ(ψ)|` and `φ ⊕ ψ` is `|ρ(φ) − ρ(ψ)|`.
+    Rtamt,
+}
+
+impl Semantics {
+    /// Whether the until's and since's φ excludes the witness sample (rtamt).
+    pub fn half_open(self) -> bool {
+        self == Semantics::Rtamt
+    }
+}
 
 /// A trace held in memory, borrowed column by column (no copy).
 ///
@@ -168,6 +190,7 @@ pub struct Workspace {
     scratch: Vec<Key>,
     sliding: [Vec<Key>; 2],
     samples: usize,
+    semantics: Semantics,
 }
 
 impl Workspace {
@@ -212,11 +235,15 @@ impl Workspace {
             }
             Op::Until { interval, lhs, rhs, .. } => {
                 let (start, end) = window_at(times, sample, *interval);
+                let half_open = self.semantics.half_open();
                 for j in sample..end {
+                    if half_open && j >= start && holds(*rhs, j) {
+                        return Some(j);
+                    }
                     if !holds(*lhs, j) {
                         return None;
                     }
-                    if j >= start && holds(*rhs, j) {
+                    if !half_open && j >= start && holds(*rhs, j) {
                         return Some(j);
                     }
                 }
@@ -240,7 +267,21 @@ pub fn evaluate_nodes(
     full: &[FormulaId],
     workspace: &mut Workspace,
 ) -> Result<(), EvalError> {
+    evaluate_nodes_with(formulas, regions, trace, root, full, Semantics::Ergc, workspace)
+}
+
+/// [`evaluate_nodes`] in the given [`Semantics`].
+pub fn evaluate_nodes_with(
+    formulas: &Formulas,
+    regions: &[Region],
+    trace: TraceView<'_>,
+    root: FormulaId,
+    full: &[FormulaId],
+    semantics: Semantics,
+    workspace: &mut Workspace,
+) -> Result<(), EvalError> {
     let times = trace.times;
+    workspace.semantics = semantics;
     check_trace(trace)?;
     let n = times.len();
     let count = formulas.nodes.len();
@@ -278,6 +319,18 @@ pub fn evaluate_nodes(
         match &formulas.nodes[id].op {
             Op::True => keys.resize(hi - lo, TOP),
             Op::False => keys.resize(hi - lo, BOTTOM),
+            Op::Compare { diff, op } if !diff.is_affine() || matches!(op, CmpOp::Eq | CmpOp::Ne) => {
+                for signal in diff.signals() {
+                    trace.columns.get(signal).ok_or(EvalError::MissingColumn { node: id, signal })?;
+                }
+                for k in lo..hi {
+                    let e = diff.eval(&|signal| trace.columns[signal][k]);
+                    if e.is_nan() {
+                        return Err(EvalError::NotANumber { node: id, sample: k });
+                    }
+                    keys.push(predicate_key(*op, e));
+                }
+            }
             Op::Compare { diff, op } => {
                 let mut terms = Vec::with_capacity(diff.terms.len());
                 for &(signal, coefficient) in &diff.terms {
@@ -363,6 +416,7 @@ pub fn evaluate_nodes(
             Op::Until { interval, lhs, rhs, .. } => until(
                 times,
                 *interval,
+                semantics.half_open(),
                 (&done[*lhs], &done[*rhs]),
                 lo..hi,
                 keys,
@@ -370,6 +424,39 @@ pub fn evaluate_nodes(
                 &mut workspace.deque_max,
                 &mut workspace.scratch,
             ),
+            Op::Once { interval, body } => past_sliding::<true>(times, *interval, &done[*body], lo..hi, keys, BOTTOM),
+            Op::Historically { interval, body } => past_sliding::<false>(times, *interval, &done[*body], lo..hi, keys, TOP),
+            Op::Since { interval, lhs, rhs } => {
+                let (lhs, rhs) = (&done[*lhs], &done[*rhs]);
+                let mut since = SinceOp::new(*interval, semantics.half_open(), past_window_at(times, lo, *interval).0);
+                for k in lo..hi {
+                    keys.push(since.value(k, |j| times[j], |i| lhs.at(i), |j| rhs.at(j)));
+                }
+            }
+            Op::Prev(body) => {
+                let body = &done[*body];
+                keys.extend((lo..hi).map(|k| if k == 0 { TOP } else { body.at(k - 1) }));
+            }
+            Op::Next(body) => {
+                let body = &done[*body];
+                keys.extend((lo..hi).map(|k| if k + 1 < n { body.at(k + 1) } else { TOP }));
+            }
+            Op::Rise(body) => {
+                let body = &done[*body];
+                keys.extend((lo..hi).map(|k| rise(body.at(k), (k > 0).then(|| body.at(k - 1)))));
+            }
+            Op::Fall(body) => {
+                let body = &done[*body];
+                keys.extend((lo..hi).map(|k| fall(body.at(k), (k > 0).then(|| body.at(k - 1)))));
+            }
+            Op::Iff(a, b) => {
+                let (a, b) = (done[*a].slice(lo..hi), done[*b].slice(lo..hi));
+                keys.extend(a.iter().zip(b).map(|(&a, &b)| iff(a, b, semantics)));
+            }
+            Op::Xor(a, b) => {
+                let (a, b) = (done[*a].slice(lo..hi), done[*b].slice(lo..hi));
+                keys.extend(a.iter().zip(b).map(|(&a, &b)| xor(a, b, semantics)));
+            }
         }
         debug_assert_eq!(out.keys.len(), hi - lo);
         out.valid = true;
@@ -407,10 +494,95 @@ fn check_trace(trace: TraceView<'_>) -> Result<(), EvalError> {
 /// `−diff` for `<`/`<=`; strict comparisons fail at robustness 0, non-strict ones hold.
 fn compare_sense(op: CmpOp) -> (bool, bool) {
     match op {
-        CmpOp::Gt => (false, false),
-        CmpOp::Ge => (false, true),
+        CmpOp::Gt | CmpOp::Ne => (false, false),
+        CmpOp::Ge | CmpOp::Eq => (false, true),
         CmpOp::Lt => (true, false),
         CmpOp::Le => (true, true),
+    }
+}
+
+/// The key of a comparison `e op 0` (`e` not NaN): robustness `e` for `>`/`>=`, `−e` for
+/// `<`/`<=`, `−|e|` for `==` (holds iff `e = 0`) and `|e|` for `!=` (holds iff `e ≠ 0`).
+#[inline]
+pub(crate) fn predicate_key(op: CmpOp, e: f64) -> Key {
+    let (negated, zero_satisfies) = compare_sense(op);
+    let rho = match op {
+        CmpOp::Eq => -e.abs(),
+        CmpOp::Ne => e.abs(),
+        _ if negated => -e,
+        _ => e,
+    };
+    value::leaf_key(rho, zero_satisfies)
+}
+
+/// `rise φ` from φ now and, after the first sample, before: `min(φ_k, −φ_{k−1})`, `φ_0` first.
+#[inline]
+pub(crate) fn rise(now: Key, before: Option<Key>) -> Key {
+    before.map_or(now, |b| now.min(value::negate(b)))
+}
+
+/// `fall φ`: `min(−φ_k, φ_{k−1})`, `−φ_0` at the first sample.
+#[inline]
+pub(crate) fn fall(now: Key, before: Option<Key>) -> Key {
+    before.map_or(value::negate(now), |b| value::negate(now).min(b))
+}
+
+/// `φ ↔ ψ`: `min(max(−a, b), max(−b, a))` (ergc), or rtamt's `−|a − b|` with the verdict at 0
+/// that of the Boolean equivalence.
+#[inline]
+pub(crate) fn iff(a: Key, b: Key, semantics: Semantics) -> Key {
+    match semantics {
+        Semantics::Ergc => value::negate(a).max(b).min(value::negate(b).max(a)),
+        Semantics::Rtamt => {
+            value::leaf_key(-distance(a, b), value::is_satisfied(a) == value::is_satisfied(b))
+        }
+    }
+}
+
+/// `φ ⊕ ψ`: `max(min(a, −b), min(−a, b))` (ergc), or rtamt's `|a − b|`.
+#[inline]
+pub(crate) fn xor(a: Key, b: Key, semantics: Semantics) -> Key {
+    match semantics {
+        Semantics::Ergc => a.min(value::negate(b)).max(value::negate(a).min(b)),
+        Semantics::Rtamt => value::leaf_key(distance(a, b), value::is_satisfied(a) != value::is_satisfied(b)),
+    }
+}
+
+/// `|ρ(a) − ρ(b)|`, 0 for two equal infinities (where rtamt's arithmetic gives NaN).
+#[inline]
+fn distance(a: Key, b: Key) -> f64 {
+    let (x, y) = (value::robustness(a), value::robustness(b));
+    if x == y {
+        0.0
+    } else {
+        (x - y).abs()
+    }
+}
+
+/// The past window `[start, end)` of sample `k` (`end ≤ k + 1`), by binary search.
+pub(crate) fn past_window_at(times: &[f64], k: usize, interval: Interval) -> (usize, usize) {
+    let (earliest, latest) = past_bounds(times[k], interval);
+    let before = &times[..=k];
+    let start = before.partition_point(|&t| t < earliest);
+    let end = before.partition_point(|&t| t <= latest);
+    (start, end.max(start))
+}
+
+/// `O` (`MAX = true`, `empty = −∞`) or `H` (min, `+∞`) over the past window of each sample in
+/// `range`: two pointers and a monotone deque, O(|range| + window).
+fn past_sliding<const MAX: bool>(times: &[f64], interval: Interval, body: &NodeValues, range: Range<usize>, out: &mut Vec<Key>, empty: Key) {
+    let first = past_window_at(times, range.start, interval).0;
+    let mut cursor = PastCursor::new(interval, first);
+    let mut deque = MonoDeque::<MAX>::default();
+    let mut next = first;
+    for k in range {
+        let (start, end) = cursor.window(k, |j| times[j]);
+        while next < end {
+            deque.push(next, body.at(next));
+            next += 1;
+        }
+        deque.evict_before(start);
+        out.push(deque.extremum_or(empty));
     }
 }
 
@@ -459,6 +631,23 @@ fn propagate_needs(formulas: &Formulas, times: &[f64], needed: &mut [Option<(usi
                 let last = window_at(times, hi - 1, *interval).1;
                 need(*lhs, lo, last)?;
                 need(*rhs, first, last)?;
+            }
+            Op::Once { interval, body } | Op::Historically { interval, body } => {
+                let first = past_window_at(times, lo, *interval).0;
+                let last = past_window_at(times, hi - 1, *interval).1;
+                need(*body, first, last)?;
+            }
+            Op::Since { interval, lhs, rhs } => {
+                let first = past_window_at(times, lo, *interval).0;
+                let last = past_window_at(times, hi - 1, *interval).1;
+                need(*lhs, first, hi)?;
+                need(*rhs, first, last)?;
+            }
+            Op::Prev(body) | Op::Rise(body) | Op::Fall(body) => need(*body, lo.saturating_sub(1), hi)?,
+            Op::Next(body) => need(*body, lo, (hi + 1).min(times.len()))?,
+            Op::Iff(a, b) | Op::Xor(a, b) => {
+                need(*a, lo, hi)?;
+                need(*b, lo, hi)?;
             }
         }
     }
@@ -531,6 +720,7 @@ fn sliding<const MAX: bool>(
 ///             max_{j ∈ [s_k, e_k)} ψ_j,          — sliding max (deque)
 ///             C(s_k) )                           — untimed until from s_k, truncated at N
 /// C(N) = −∞,  C(s) = min(φ_s, max(ψ_s, C(s+1)))  — one backward pass
+///              C(s) = max(ψ_s, min(φ_s, C(s+1)))  — rtamt's half-open until (`half_open`)
 /// ```
 ///
 /// and `ρ(k) = −∞` when the window is empty. The identity holds exactly in any chain (see
@@ -539,6 +729,7 @@ fn sliding<const MAX: bool>(
 fn until(
     times: &[f64],
     interval: Interval,
+    half_open: bool,
     (lhs, rhs): (&NodeValues, &NodeValues),
     range: Range<usize>,
     out: &mut Vec<Key>,
@@ -553,7 +744,7 @@ fn until(
     untimed.resize(last.saturating_sub(first) + 1, BOTTOM);
     for s in (first..last).rev() {
         let after = untimed[s + 1 - first];
-        untimed[s - first] = lhs.at(s).min(rhs.at(s).max(after));
+        untimed[s - first] = if half_open { rhs.at(s).max(lhs.at(s).min(after)) } else { lhs.at(s).min(rhs.at(s).max(after)) };
     }
     let mut cursor = WindowCursor::new(times, interval, range.start);
     let mut prefix = MonotoneDeque::<false>::new(deque_min);

@@ -16,14 +16,17 @@
 mod eval;
 #[cfg(test)]
 mod naive;
+mod online;
 mod output;
+mod stream;
 #[cfg(test)]
 mod tests;
 mod trace;
 mod value;
 mod window;
 
-pub use eval::{evaluate_nodes, EvalError, TraceView, Verdict, Workspace};
+pub use eval::{evaluate_nodes, evaluate_nodes_with, EvalError, Semantics, TraceView, Verdict, Workspace};
+pub use online::{Bounds, BuildError, Final, Monitor, MonitorOptions, SampleError};
 pub use output::{
     human_f64, serialize_f64_inf_as_string, serialize_f64s_inf_as_string, Conjunct, ConjunctKind, EvalOptions, Evaluation, NodeSignal,
 };
@@ -51,7 +54,7 @@ pub fn evaluate_view(
     options: &EvalOptions,
     workspace: &mut Workspace,
 ) -> Result<Evaluation, EvalError> {
-    evaluate_nodes(formulas, regions, trace, root, &options.signals, workspace)?;
+    evaluate_nodes_with(formulas, regions, trace, root, &options.signals, options.semantics, workspace)?;
     let times = trace.times;
     let at_start = |node: FormulaId| {
         // evaluate_nodes computed the root at sample 0, hence every conjunct there.

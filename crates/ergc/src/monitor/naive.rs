@@ -4,8 +4,8 @@
 
 use crate::check::typed::{CmpOp, FormulaId, Formulas, Op, Region};
 
-use super::eval::TraceView;
-use super::window::in_window;
+use super::eval::{Semantics, TraceView};
+use super::window::{in_past_window, in_window};
 
 /// Every node's robustness and satisfaction at every sample.
 pub(crate) struct Reference {
@@ -15,6 +15,21 @@ pub(crate) struct Reference {
 
 /// Evaluates every node of `formulas` at every sample of `trace` (all inputs valid).
 pub(crate) fn evaluate(formulas: &Formulas, regions: &[Region], trace: TraceView<'_>) -> Reference {
+    evaluate_in(formulas, regions, trace, Semantics::Ergc)
+}
+
+/// `|x − y|`, with two equal infinities 0 apart (docs/semantics.md#the-rtamt-semantics).
+fn distance(x: f64, y: f64) -> f64 {
+    if x == y {
+        0.0
+    } else {
+        (x - y).abs()
+    }
+}
+
+/// [`evaluate`] in the given semantics.
+pub(crate) fn evaluate_in(formulas: &Formulas, regions: &[Region], trace: TraceView<'_>, semantics: Semantics) -> Reference {
+    let rtamt = semantics == Semantics::Rtamt;
     let times = trace.times;
     let n = times.len();
     let mut rho: Vec<Vec<f64>> = Vec::new();
@@ -24,6 +39,7 @@ pub(crate) fn evaluate(formulas: &Formulas, regions: &[Region], trace: TraceView
         let mut s = vec![false; n];
         for k in 0..n {
             let window = |interval| (k..n).filter(move |&j| in_window(times, k, j, interval));
+            let past = |interval| (0..=k).filter(move |&j| in_past_window(times, k, j, interval));
             (r[k], s[k]) = match &node.op {
                 Op::True => (f64::INFINITY, true),
                 Op::False => (f64::NEG_INFINITY, false),
@@ -32,12 +48,17 @@ pub(crate) fn evaluate(formulas: &Formulas, regions: &[Region], trace: TraceView
                     for &(signal, coefficient) in &diff.terms {
                         e += coefficient * trace.columns[signal][k];
                     }
+                    for (inner, weight) in &diff.abs {
+                        e += weight * inner.eval(&|signal| trace.columns[signal][k]).abs();
+                    }
                     let e = e + diff.constant;
                     match op {
                         CmpOp::Gt => (e, e > 0.0),
                         CmpOp::Ge => (e, e >= 0.0),
                         CmpOp::Lt => (-e, e < 0.0),
                         CmpOp::Le => (-e, e <= 0.0),
+                        CmpOp::Eq => (-e.abs(), e == 0.0),
+                        CmpOp::Ne => (e.abs(), e != 0.0),
                     }
                 }
                 Op::Region { region, negated } => {
@@ -68,11 +89,76 @@ pub(crate) fn evaluate(formulas: &Formulas, regions: &[Region], trace: TraceView
                     let mut best = f64::NEG_INFINITY;
                     let mut holds = false;
                     for j in window(*interval) {
-                        let lhs_min = (k..=j).map(|i| rho[*lhs][i]).fold(f64::INFINITY, f64::min);
+                        // φ on [t_k, t_j]; rtamt: [t_k, t_j).
+                        let until = if rtamt { j } else { j + 1 };
+                        let lhs_min = (k..until).map(|i| rho[*lhs][i]).fold(f64::INFINITY, f64::min);
                         best = best.max(rho[*rhs][j].min(lhs_min));
-                        holds |= sat[*rhs][j] && (k..=j).all(|i| sat[*lhs][i]);
+                        holds |= sat[*rhs][j] && (k..until).all(|i| sat[*lhs][i]);
                     }
                     (best, holds)
+                }
+                Op::Once { interval, body } => {
+                    (past(*interval).map(|j| rho[*body][j]).fold(f64::NEG_INFINITY, f64::max), past(*interval).any(|j| sat[*body][j]))
+                }
+                Op::Historically { interval, body } => {
+                    (past(*interval).map(|j| rho[*body][j]).fold(f64::INFINITY, f64::min), past(*interval).all(|j| sat[*body][j]))
+                }
+                Op::Since { interval, lhs, rhs } => {
+                    let mut best = f64::NEG_INFINITY;
+                    let mut holds = false;
+                    for j in past(*interval) {
+                        // φ on [t_j, t_k]; rtamt: (t_j, t_k].
+                        let from = if rtamt { j + 1 } else { j };
+                        let lhs_min = (from..=k).map(|i| rho[*lhs][i]).fold(f64::INFINITY, f64::min);
+                        best = best.max(rho[*rhs][j].min(lhs_min));
+                        holds |= sat[*rhs][j] && (from..=k).all(|i| sat[*lhs][i]);
+                    }
+                    (best, holds)
+                }
+                Op::Prev(a) => {
+                    if k == 0 {
+                        (f64::INFINITY, true)
+                    } else {
+                        (rho[*a][k - 1], sat[*a][k - 1])
+                    }
+                }
+                Op::Next(a) => {
+                    if k + 1 == n {
+                        (f64::INFINITY, true)
+                    } else {
+                        (rho[*a][k + 1], sat[*a][k + 1])
+                    }
+                }
+                // rise φ = φ ∧ ¬φ⁻ and fall φ = ¬φ ∧ φ⁻, where φ⁻ is φ at the previous sample and
+                // before the first sample reads as false (rise) or true (fall).
+                Op::Rise(a) => {
+                    let (before_rho, before_sat) = if k == 0 { (f64::NEG_INFINITY, false) } else { (rho[*a][k - 1], sat[*a][k - 1]) };
+                    (rho[*a][k].min(-before_rho), sat[*a][k] && !before_sat)
+                }
+                Op::Fall(a) => {
+                    let (before_rho, before_sat) = if k == 0 { (f64::INFINITY, true) } else { (rho[*a][k - 1], sat[*a][k - 1]) };
+                    ((-rho[*a][k]).min(before_rho), !sat[*a][k] && before_sat)
+                }
+                Op::Iff(a, b) => {
+                    let (ra, rb) = (rho[*a][k], rho[*b][k]);
+                    let holds = sat[*a][k] == sat[*b][k];
+                    if rtamt {
+                        // rtamt's robustness; its sign is the verdict, the Boolean one at zero.
+                        let r = -distance(ra, rb);
+                        (r, if r == 0.0 { holds } else { r > 0.0 })
+                    } else {
+                        ((-ra).max(rb).min((-rb).max(ra)), holds)
+                    }
+                }
+                Op::Xor(a, b) => {
+                    let (ra, rb) = (rho[*a][k], rho[*b][k]);
+                    let holds = sat[*a][k] != sat[*b][k];
+                    if rtamt {
+                        let r = distance(ra, rb);
+                        (r, if r == 0.0 { holds } else { r > 0.0 })
+                    } else {
+                        (ra.min(-rb).max((-ra).min(rb)), holds)
+                    }
                 }
             };
         }
@@ -83,13 +169,21 @@ pub(crate) fn evaluate(formulas: &Formulas, regions: &[Region], trace: TraceView
 }
 
 /// The first witness of an `F` or `U` node at sample `k`, by definition.
-pub(crate) fn first_witness(formulas: &Formulas, reference: &Reference, times: &[f64], node: FormulaId, k: usize) -> Option<usize> {
+pub(crate) fn first_witness(
+    formulas: &Formulas,
+    reference: &Reference,
+    times: &[f64],
+    node: FormulaId,
+    k: usize,
+    half_open: bool,
+) -> Option<usize> {
     let sat = &reference.satisfied;
     let n = times.len();
     match &formulas.nodes[node].op {
         Op::Eventually { interval, body, .. } => (k..n).find(|&j| in_window(times, k, j, *interval) && sat[*body][j]),
         Op::Until { interval, lhs, rhs, .. } => {
-            (k..n).find(|&j| in_window(times, k, j, *interval) && sat[*rhs][j] && (k..=j).all(|i| sat[*lhs][i]))
+            let until = |j: usize| if half_open { j } else { j + 1 };
+            (k..n).find(|&j| in_window(times, k, j, *interval) && sat[*rhs][j] && (k..until(j)).all(|i| sat[*lhs][i]))
         }
         _ => None,
     }

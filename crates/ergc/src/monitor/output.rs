@@ -110,6 +110,8 @@ pub struct NodeSignal {
 pub struct EvalOptions {
     /// Nodes whose robustness signal (every sample) to return.
     pub signals: Vec<FormulaId>,
+    /// The semantics to compute (ergc's by default).
+    pub semantics: super::Semantics,
 }
 
 #[cfg(test)]

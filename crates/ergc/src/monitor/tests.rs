@@ -22,7 +22,7 @@ impl Builder {
     }
     /// `signal op c`.
     fn cmp(&mut self, signal: usize, op: CmpOp, c: f64) -> FormulaId {
-        self.push(Op::Compare { diff: Affine { terms: vec![(signal, 1.0)], constant: -c }, op })
+        self.push(Op::Compare { diff: Affine::linear(vec![(signal, 1.0)], -c), op })
     }
     fn gt(&mut self, signal: usize, c: f64) -> FormulaId {
         self.cmp(signal, CmpOp::Gt, c)
@@ -248,7 +248,7 @@ fn mission_evaluation_reports_conjuncts_witnesses_and_signals() {
     let spec = b.push(Op::And(vec![reach, safe, never]));
     let m = mission(b.formulas, spec, &["a", "b"], vec![]);
     let trace = parse_trace("time,a,b\n0,-1,1\n1,-1,2\n2,0.5,3\n3,2,4\n4,9,5\n", &[("a", &[]), ("b", &[])]).unwrap();
-    let e = evaluate(&m, &trace, &EvalOptions { signals: vec![reach] }).unwrap();
+    let e = evaluate(&m, &trace, &EvalOptions { signals: vec![reach], ..Default::default() }).unwrap();
     assert_eq!(e.start_time, 0.0);
     assert_eq!(e.samples, 5);
     assert_eq!((e.robustness, e.satisfied), (-2.0, false));
@@ -338,7 +338,7 @@ fn random_node() -> impl Strategy<Value = RandomNode> {
     let lo = prop::sample::select(vec![0.0, 0.0, 0.1, 0.2, 0.3, 0.5, 1.0, 1.7]);
     let width = prop::sample::select(vec![0.0, 0.0, 0.1, 0.2, 0.5, 1.0, 2.5, INF, INF]);
     (
-        0u8..14,
+        0u8..24,
         prop::array::uniform3(0usize..1000),
         0usize..3,
         prop::sample::select(vec![1.0, -1.0, 0.5, 2.0]),
@@ -372,7 +372,7 @@ fn build(nodes: &[RandomNode]) -> Formulas {
                     terms.sort_by_key(|t| t.0);
                 }
                 let op = [CmpOp::Lt, CmpOp::Le, CmpOp::Gt, CmpOp::Ge][a % 4];
-                Op::Compare { diff: Affine { terms, constant: node.constant }, op }
+                Op::Compare { diff: Affine::linear(terms, node.constant), op }
             }
             4 => Op::Region { region: a % 3, negated: b % 2 == 0 },
             5 => Op::Not(a),
@@ -381,7 +381,26 @@ fn build(nodes: &[RandomNode]) -> Formulas {
             8 => Op::Implies(a, b),
             9 => Op::Always { interval: node.interval, body: a },
             10 | 11 => Op::Eventually { interval: node.interval, body: a, deadline: None },
-            _ => Op::Until { interval: node.interval, lhs: a, rhs: b, deadline: None },
+            12 | 13 => Op::Until { interval: node.interval, lhs: a, rhs: b, deadline: None },
+            14 => Op::Once { interval: node.interval, body: a },
+            15 => Op::Historically { interval: node.interval, body: a },
+            16 => Op::Since { interval: node.interval, lhs: a, rhs: b },
+            17 => Op::Prev(a),
+            18 => Op::Next(a),
+            19 => Op::Rise(a),
+            20 => Op::Fall(a),
+            21 => Op::Iff(a, b),
+            22 => Op::Xor(a, b),
+            _ => {
+                // `==`, `!=`, and `abs` terms: `c·|x_s + x_{s+1} − 1| + x_s − constant`.
+                let inner = Affine::linear(vec![(node.signal, 1.0), ((node.signal + 1) % 3, 1.0)], -1.0);
+                let mut terms = vec![(node.signal, 1.0)];
+                terms.sort_by_key(|t| t.0);
+                let diff = Affine { terms, abs: vec![(inner, node.coefficient)], constant: node.constant };
+                let op = [CmpOp::Eq, CmpOp::Ne, CmpOp::Gt, CmpOp::Le][a % 4];
+                let diff = if b % 3 == 0 { Affine::linear(diff.terms, diff.constant) } else { diff };
+                Op::Compare { diff, op }
+            }
         };
         formulas.push(FormulaNode { op, kind: Kind::MonitorOnly, span: Span::default() });
     }
@@ -443,14 +462,15 @@ proptest! {
         let regions = regions();
         let slices: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
         let view = TraceView { times: &times, columns: &slices, position: Some(&[0, 1]) };
-        let reference = naive::evaluate(&formulas, &regions, view);
         let count = formulas.nodes.len();
         let root = count - 1;
         let all: Vec<FormulaId> = (0..count).collect();
         let mut ws = Workspace::new();
+        for semantics in [Semantics::Ergc, Semantics::Rtamt] {
+        let reference = naive::evaluate_in(&formulas, &regions, view, semantics);
         // Root only, a random node in full, then everything — reusing one workspace.
-        for full in [vec![], vec![partial % count], all] {
-            evaluate_nodes(&formulas, &regions, view, root, &full, &mut ws).unwrap();
+        for full in [vec![], vec![partial % count], all.clone()] {
+            evaluate_nodes_with(&formulas, &regions, view, root, &full, semantics, &mut ws).unwrap();
             for id in 0..count {
                 let Some(range) = ws.evaluated(id) else { continue };
                 prop_assert!(range.end <= times.len());
@@ -458,12 +478,12 @@ proptest! {
                     let fast = ws.value(id, k).unwrap();
                     prop_assert!(
                         same(fast, reference.robustness[id][k], reference.satisfied[id][k]),
-                        "node {id} ({:?}) at sample {k}: fast {fast:?}, reference ({}, {})",
+                        "{semantics:?}: node {id} ({:?}) at sample {k}: fast {fast:?}, reference ({}, {})",
                         formulas.nodes[id].op, reference.robustness[id][k], reference.satisfied[id][k]
                     );
                     prop_assert_eq!(
                         ws.first_witness(&formulas, &times, id, k),
-                        naive::first_witness(&formulas, &reference, &times, id, k),
+                        naive::first_witness(&formulas, &reference, &times, id, k, semantics.half_open()),
                         "witness of node {} at {}", id, k
                     );
                 }
@@ -473,5 +493,126 @@ proptest! {
                 prop_assert_eq!(ws.evaluated(id), Some(0..times.len()));
             }
         }
+        }
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Property test: the streaming monitor equals the offline definition on every prefix.
+
+fn key_of(rho: f64, sat: bool) -> i64 {
+    // The verdict-carrying order of docs/semantics.md: robustness, with the sign of zero the verdict.
+    let rho = if rho == 0.0 { if sat { 0.0 } else { -0.0 } } else { rho };
+    let bits = rho.to_bits() as i64;
+    bits ^ ((((bits >> 63) as u64) >> 1) as i64)
+}
+
+fn verdict_key(v: Verdict) -> i64 {
+    key_of(v.robustness, v.satisfied)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1500, ..ProptestConfig::default() })]
+
+    #[test]
+    fn online_equals_offline_on_every_prefix(
+        nodes in prop::collection::vec(random_node(), 1..12),
+        (times, columns) in random_trace(),
+        batches in prop::collection::vec(1usize..5, 40),
+        rtamt in any::<bool>(),
+        sub in 0usize..1000,
+    ) {
+        let formulas = build(&nodes);
+        let regions = regions();
+        let semantics = if rtamt { Semantics::Rtamt } else { Semantics::Ergc };
+        let slices: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+        let view = TraceView { times: &times, columns: &slices, position: Some(&[0, 1]) };
+        let reference = naive::evaluate_in(&formulas, &regions, view, semantics);
+        let root = formulas.nodes.len() - 1;
+        let subformula = sub % formulas.nodes.len();
+        let options = MonitorOptions { semantics, subformulas: vec![subformula] };
+        let names = vec!["a".to_string(), "b".to_string(), "c".to_string()];
+        let mut monitor = Monitor::new(&formulas, &regions, Some(vec![0, 1]), names, root, &options).unwrap();
+        let outputs = monitor.outputs().to_vec();
+        let n = times.len();
+        let mut seen = vec![0usize; outputs.len()];
+        let mut check_finals = |monitor: &mut Monitor, seen: &mut Vec<usize>| -> Result<(), TestCaseError> {
+            for f in monitor.drain_finalized() {
+                let id = outputs[f.output];
+                prop_assert_eq!(f.sample, seen[f.output], "finals in sample order");
+                seen[f.output] += 1;
+                prop_assert_eq!(f.time, times[f.sample]);
+                prop_assert!(
+                    same(f.verdict, reference.robustness[id][f.sample], reference.satisfied[id][f.sample]),
+                    "{semantics:?} node {id} ({:?}) at {}: online {:?}, offline ({}, {})",
+                    formulas.nodes[id].op, f.sample, f.verdict, reference.robustness[id][f.sample], reference.satisfied[id][f.sample]
+                );
+            }
+            Ok(())
+        };
+        let mut m = 0;
+        let mut batch = batches.iter().cycle();
+        while m < n {
+            let size = (*batch.next().unwrap()).min(n - m);
+            if size == 1 {
+                let row: Vec<f64> = columns.iter().map(|c| c[m]).collect();
+                monitor.update(times[m], &row).unwrap();
+            } else {
+                let cols: Vec<&[f64]> = columns.iter().map(|c| &c[m..m + size]).collect();
+                monitor.update_batch(&times[m..m + size], &cols).unwrap();
+            }
+            m += size;
+            check_finals(&mut monitor, &mut seen)?;
+            // The bounds of every pending sample hold the value on the whole trace and on the
+            // trace that ends here.
+            let prefix_view = TraceView { times: &times[..m], columns: &slices.iter().map(|c| &c[..m]).collect::<Vec<_>>(), position: Some(&[0, 1]) };
+            let prefix = naive::evaluate_in(&formulas, &regions, prefix_view, semantics);
+            for (o, &id) in outputs.iter().enumerate() {
+                let bounds = monitor.bounds(o);
+                prop_assert_eq!(bounds.len(), m - seen[o]);
+                for b in bounds {
+                    let (lo, hi) = (verdict_key(b.lower), verdict_key(b.upper));
+                    let whole = key_of(reference.robustness[id][b.sample], reference.satisfied[id][b.sample]);
+                    let ends = key_of(prefix.robustness[id][b.sample], prefix.satisfied[id][b.sample]);
+                    prop_assert!(lo <= whole && whole <= hi, "{semantics:?} node {id} ({:?}) at {} of {m}: {b:?} excludes the whole trace's ({}, {})",
+                        formulas.nodes[id].op, b.sample, reference.robustness[id][b.sample], reference.satisfied[id][b.sample]);
+                    prop_assert!(lo <= ends && ends <= hi, "{semantics:?} node {id} ({:?}) at {} of {m}: {b:?} excludes the prefix's ({}, {})",
+                        formulas.nodes[id].op, b.sample, prefix.robustness[id][b.sample], prefix.satisfied[id][b.sample]);
+                }
+            }
+        }
+        monitor.finish();
+        check_finals(&mut monitor, &mut seen)?;
+        prop_assert!(seen.iter().all(|&s| s == n), "every sample final after finish: {seen:?} of {n}");
+        // reset: the same again.
+        monitor.reset();
+        for k in 0..n {
+            let row: Vec<f64> = columns.iter().map(|c| c[k]).collect();
+            monitor.update(times[k], &row).unwrap();
+        }
+        monitor.finish();
+        let mut seen = vec![0usize; outputs.len()];
+        check_finals(&mut monitor, &mut seen)?;
+        prop_assert!(seen.iter().all(|&s| s == n));
+    }
+}
+
+#[test]
+fn online_refuses_bad_samples_and_keeps_its_state() {
+    let mut b = Builder::default();
+    let p = b.gt(0, 0.0);
+    let f = b.eventually(0.0, 1.0, p);
+    let mut m = Monitor::new(&b.formulas, &[], None, vec!["x".into()], f, &MonitorOptions::default()).unwrap();
+    m.update(0.0, &[1.0]).unwrap();
+    assert_eq!(m.update(0.0, &[1.0]), Err(SampleError::TimeNotIncreasing { time: 0.0, previous: 0.0 }));
+    assert!(matches!(m.update(1.0, &[f64::NAN]), Err(SampleError::NonFiniteValue { signal: 0, .. })));
+    assert_eq!(m.update(1.0, &[1.0, 2.0]), Err(SampleError::WrongCount { expected: 1, found: 2 }));
+    assert_eq!(m.update(f64::INFINITY, &[1.0]), Err(SampleError::NonFiniteTime { time: f64::INFINITY }));
+    assert_eq!(m.samples(), 1);
+    assert_eq!(m.update(2.5, &[-1.0]), Ok(1));
+    let finals: Vec<Final> = m.drain_finalized().collect();
+    assert_eq!((finals[0].sample, finals[0].verdict.robustness), (0, 1.0));
+    m.finish();
+    assert_eq!(m.update(3.0, &[1.0]), Err(SampleError::Finished));
+    assert_eq!(m.drain_finalized().map(|f| f.verdict.robustness).collect::<Vec<_>>(), [-1.0]);
 }

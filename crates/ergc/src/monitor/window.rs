@@ -44,6 +44,16 @@ pub(crate) fn in_window(times: &[f64], k: usize, j: usize, interval: Interval) -
     j >= k && times[j] >= start_bound(times[k], interval.lo) && times[j] <= end_bound(times[k], interval.hi)
 }
 
+/// Whether sample `j` lies in the past window of sample `k`: `j ≤ k` and
+/// `t_k − b − ε(t_k − b) ≤ t_j ≤ t_k − a + ε(t_k − a)` (the definition, for the reference
+/// evaluator).
+#[cfg(test)]
+pub(crate) fn in_past_window(times: &[f64], k: usize, j: usize, interval: Interval) -> bool {
+    let earliest = if interval.hi == f64::INFINITY { f64::NEG_INFINITY } else { times[k] - interval.hi - tolerance(times[k] - interval.hi) };
+    let latest = times[k] - interval.lo + tolerance(times[k] - interval.lo);
+    j <= k && times[j] >= earliest && times[j] <= latest
+}
+
 /// The window `[start, end)` of sample `k`, by binary search (O(log n)).
 pub(crate) fn window_at(times: &[f64], k: usize, interval: Interval) -> (usize, usize) {
     let lo = start_bound(times[k], interval.lo);
