@@ -85,6 +85,12 @@ pub fn parse(file: FileId, text: &str) -> Result<ast::SourceFile, SyntaxError> {
     lower::parse_file(file, text)
 }
 
+/// Parses a formula on its own (no items), with the same guarantees as [`parse`].
+pub fn parse_formula(file: FileId, text: &str) -> Result<ast::Formula, SyntaxError> {
+    prescan_nesting(file, text)?;
+    lower::parse_formula_text(file, text)
+}
+
 /// Rejects bracket nesting deeper than [`MAX_NESTING`] before pest sees the text, since pest's
 /// recursive descent would overflow the stack on e.g. 100,000 open parentheses.
 fn prescan_nesting(file: FileId, text: &str) -> Result<(), SyntaxError> {

@@ -33,6 +33,19 @@ pub(super) fn parse_file(file: FileId, text: &str) -> Result<SourceFile> {
     Ok(SourceFile { items, comments })
 }
 
+pub(super) fn parse_formula_text(file: FileId, text: &str) -> Result<Formula> {
+    let limit = CALLS_PER_BYTE.saturating_mul(text.len()).saturating_add(1_000_000);
+    pest::set_call_limit(std::num::NonZeroUsize::new(limit));
+    let parsed = ErgcParser::parse(Rule::formula_text, text);
+    pest::set_call_limit(None);
+    let mut pairs = parsed.map_err(|e| convert_error(file, text, e))?;
+    let comments = super::comments(file, text);
+    let lower = Lower { file, junk: junk_map(text, &comments) };
+    let root = pairs.next().unwrap_or_else(|| unreachable!("grammar guarantees a `formula_text` pair"));
+    let formula = next(&mut root.into_inner(), "a formula");
+    Ok(lower.formula(formula)?.0)
+}
+
 /// Punctuation pairs carry no information once the shape of a rule is known.
 fn is_punctuation(rule: Rule) -> bool {
     is_delimiter(rule) || matches!(rule, Rule::equals | Rule::lparen | Rule::rparen | Rule::lbrace | Rule::rbrace)
@@ -666,6 +679,6 @@ fn describe(rule: Rule) -> &'static str {
         Rule::xor_op | Rule::kw_xor => "`xor`",
         Rule::deadline => "`@`",
         Rule::unit => "a unit (`s`, `ms`, `us` or `ns`)",
-        Rule::file | Rule::keyword | Rule::WHITESPACE | Rule::COMMENT => "a token",
+        Rule::file | Rule::formula_text | Rule::keyword | Rule::WHITESPACE | Rule::COMMENT => "a token",
     }
 }

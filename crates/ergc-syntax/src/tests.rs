@@ -30,7 +30,10 @@ fn the_keyword_rule_reserves_exactly_the_listed_words() {
     for w in &words {
         assert!(parse(0, &format!("signal {w}")).is_err(), "`{w}` is reserved");
         // (`x` + `or` is `xor`, itself reserved.)
-        for name in [format!("{w}x"), format!("{w}_"), format!("{w}1"), format!("x{w}"), format!("_{w}")].into_iter().filter(|n| !words.contains(&n.as_str())) {
+        for name in [format!("{w}x"), format!("{w}_"), format!("{w}1"), format!("x{w}"), format!("_{w}")]
+            .into_iter()
+            .filter(|n| !words.contains(&n.as_str()))
+        {
             assert!(parse(0, &format!("signal {name}")).is_ok(), "`{name}` is a name");
         }
         // Every proper prefix of a keyword is a name too (`i`, `im`, `imp`, …).
@@ -504,11 +507,7 @@ mod properties {
                     Expr::Neg(Box::new(e), S)
                 }),
                 inner.clone().prop_map(paren),
-                inner.clone().prop_map(|e| Expr::Call {
-                    name: Ident { name: "abs".into(), span: S },
-                    arg: Box::new(e),
-                    span: S
-                }),
+                inner.clone().prop_map(|e| Expr::Call { name: Ident { name: "abs".into(), span: S }, arg: Box::new(e), span: S }),
                 (inner.clone(), prop::collection::vec((product_op, inner.clone()), 1..3)).prop_map(move |(first, rest)| {
                     let fix = |e: Expr| if canonical { as_factor(e) } else { e };
                     Expr::Chain { first: Box::new(fix(first)), rest: rest.into_iter().map(|(op, e)| (op, fix(e))).collect(), span: S }

@@ -91,3 +91,37 @@ fn a_reused_monitor_workspace_allocates_independently_of_the_trace_length() {
     assert_eq!(counts[0], counts[1], "allocations per evaluation: {counts:?}");
     assert!(counts[0] <= 8, "allocations per evaluation: {counts:?}");
 }
+
+/// The streaming monitor's memory stays flat on a long `--follow` run: after the windows have
+/// filled once, ten million more samples allocate nothing (every ring buffer, deque and the
+/// until queue has reached the size of its window).
+#[test]
+fn the_streaming_monitor_allocates_nothing_after_its_windows_fill() {
+    use ergc::monitor::{Final, Monitor, MonitorOptions};
+    let formula = "G[0, 1] F[0, 0.5] (x > 0) & (x > -0.5 U[0, 0.3] y < 0.5) & H[0, 0.2] (y > -1.5) \
+                   & (x > -1 S[0, 1] y > 0) & (prev (x > 0) -> abs(y) <= 1.5) & O (x > 0.99)";
+    let mut monitor = Monitor::from_formula(0, formula, &["x", "y"], &MonitorOptions::default()).unwrap();
+    let mut finals: Vec<Final> = Vec::new();
+    let mut last = 0.0;
+    let mut feed = |monitor: &mut Monitor, finals: &mut Vec<Final>, from: usize, to: usize| {
+        for k in from..to {
+            let t = k as f64 * 0.01;
+            let x = (0.37 * t).sin();
+            let y = (0.21 * t).cos() * 1.2;
+            monitor.update(t, &[x, y]).unwrap();
+            monitor.take_finalized(finals);
+            if let Some(f) = finals.last() {
+                last = f.verdict.robustness;
+            }
+        }
+    };
+    feed(&mut monitor, &mut finals, 0, 100_000);
+    let before = allocations();
+    feed(&mut monitor, &mut finals, 100_000, 10_100_000);
+    let during = allocations() - before;
+    // G[0, 1] F[0, 0.5] is final 1.5 s = 150 samples later, plus the one sample past the
+    // window's end that shows the window is complete.
+    assert_eq!(monitor.finalized_samples(0), 10_100_000 - 151, "a delay of 151 samples");
+    assert!(last.is_finite());
+    assert_eq!(during, 0, "{during} allocations over 10,000,000 samples");
+}

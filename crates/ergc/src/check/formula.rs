@@ -162,7 +162,8 @@ impl Lowering<'_> {
                 let interval = self.interval(temporal, problems);
                 let b = self.lower(body, problems)?;
                 let interval = interval?;
-                let op = if matches!(f, Formula::Once { .. }) { Op::Once { interval, body: b } } else { Op::Historically { interval, body: b } };
+                let op =
+                    if matches!(f, Formula::Once { .. }) { Op::Once { interval, body: b } } else { Op::Historically { interval, body: b } };
                 Some(self.push(op, Kind::MonitorOnly, *span))
             }
             Formula::Since { temporal, lhs, rhs, span } => {

@@ -53,6 +53,23 @@ pub fn check(file: &SourceFile, options: &CheckOptions) -> Checked {
     Checked { mission: if has_errors { None } else { mission }, problems }
 }
 
+/// Checks a formula on its own as a monitor spec over the given signals (`signal a, b, …` then
+/// `spec FORMULA`): the front end of `ergc monitor --formula` and of the library's
+/// `Monitor::from_formula`. The signals' declarations have empty spans in the formula's file.
+pub fn check_formula(formula: &ast::Formula, signals: &[&str], options: &CheckOptions) -> Checked {
+    let span = formula.span();
+    let at_start = Span { end: span.start, ..span };
+    let names = signals.iter().map(|name| ast::Ident { name: name.to_string(), span: at_start }).collect();
+    let file = SourceFile {
+        items: vec![
+            ast::Item { kind: ItemKind::Signal { names }, span: at_start },
+            ast::Item { kind: ItemKind::Spec { formula: formula.clone() }, span },
+        ],
+        comments: Vec::new(),
+    };
+    check(&file, options)
+}
+
 #[derive(Default)]
 struct Checker {
     decls: HashMap<String, Decl>,

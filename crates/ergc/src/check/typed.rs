@@ -532,24 +532,28 @@ pub enum Op {
 impl Op {
     /// The node's direct children, in order.
     pub fn children(&self) -> Vec<FormulaId> {
-        match self {
-            Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => vec![],
-            Op::Not(a) | Op::Prev(a) | Op::Next(a) | Op::Rise(a) | Op::Fall(a) => vec![*a],
-            Op::And(v) | Op::Or(v) => v.clone(),
-            Op::Implies(a, b) | Op::Iff(a, b) | Op::Xor(a, b) => vec![*a, *b],
+        self.operands().collect()
+    }
+
+    /// The operands in [`Op::children`]'s order, without allocating (the streaming monitor walks
+    /// them once per sample).
+    pub fn operands(&self) -> impl Iterator<Item = FormulaId> + '_ {
+        let (many, few): (&[FormulaId], [Option<FormulaId>; 2]) = match self {
+            Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => (&[], [None, None]),
+            Op::Not(a) | Op::Prev(a) | Op::Next(a) | Op::Rise(a) | Op::Fall(a) => (&[], [Some(*a), None]),
+            Op::And(v) | Op::Or(v) => (v, [None, None]),
+            Op::Implies(a, b) | Op::Iff(a, b) | Op::Xor(a, b) => (&[], [Some(*a), Some(*b)]),
             Op::Always { body, .. } | Op::Eventually { body, .. } | Op::Once { body, .. } | Op::Historically { body, .. } => {
-                vec![*body]
+                (&[], [Some(*body), None])
             }
-            Op::Until { lhs, rhs, .. } | Op::Since { lhs, rhs, .. } => vec![*lhs, *rhs],
-        }
+            Op::Until { lhs, rhs, .. } | Op::Since { lhs, rhs, .. } => (&[], [Some(*lhs), Some(*rhs)]),
+        };
+        many.iter().copied().chain(few.into_iter().flatten())
     }
 
     /// Whether the operator looks into the past or at neighbouring samples (`O`, `H`, `S`,
     /// `prev`, `next`, `rise`, `fall`): monitoring only, outside the synthesisable fragment.
     pub fn is_past_or_step(&self) -> bool {
-        matches!(
-            self,
-            Op::Once { .. } | Op::Historically { .. } | Op::Since { .. } | Op::Prev(_) | Op::Next(_) | Op::Rise(_) | Op::Fall(_)
-        )
+        matches!(self, Op::Once { .. } | Op::Historically { .. } | Op::Since { .. } | Op::Prev(_) | Op::Next(_) | Op::Rise(_) | Op::Fall(_))
     }
 }

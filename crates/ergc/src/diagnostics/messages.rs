@@ -368,6 +368,9 @@ impl From<&crate::monitor::TraceError> for Diagnostic {
             EmptyCell { location, column_name } => {
                 Diagnostic::error(Code::E0605, format!("empty cell in column `{column_name}`")).primary(at(f, location), "empty")
             }
+            NotText { offset } => Diagnostic::error(Code::E0104, format!("the trace is not text: invalid UTF-8 at byte {offset}"))
+                .primary(crate::span::Span::new(f, *offset, offset + 1), "invalid UTF-8")
+                .note("trace files are UTF-8 (or ASCII) CSV text"),
             NotANumber { location, text, column_name } => {
                 Diagnostic::error(Code::E0606, format!("`{text}` in column `{column_name}` is not a number"))
                     .primary(at(f, location), "not a number")
@@ -392,4 +395,23 @@ pub fn trace_diagnostic(e: &crate::monitor::TraceError, file: crate::span::FileI
         l.span.file = file;
     }
     d
+}
+
+/// A formula arena the streaming monitor cannot run (never one from the checker): labelled at
+/// the formula `span`.
+pub fn monitor_build_error(e: &crate::monitor::BuildError, span: crate::span::Span) -> Diagnostic {
+    use crate::monitor::BuildError::*;
+    match e {
+        MissingSignal { signal, .. } => {
+            Diagnostic::error(Code::E0201, format!("the formula reads signal {signal}, which the monitor is not given"))
+                .primary(span, "this formula")
+        }
+        NoPosition { .. } => Diagnostic::error(Code::E0214, "region predicate, but the monitor has no position signals")
+            .primary(span, "needs a position")
+            .help("give the signals `x, y` (and `z`)"),
+        UnknownNode { node } | MalformedArena { node } => {
+            Diagnostic::error(Code::E0203, format!("formula node {node} does not precede the nodes that use it"))
+                .primary(span, "this formula")
+        }
+    }
 }

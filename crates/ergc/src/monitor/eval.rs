@@ -533,9 +533,7 @@ pub(crate) fn fall(now: Key, before: Option<Key>) -> Key {
 pub(crate) fn iff(a: Key, b: Key, semantics: Semantics) -> Key {
     match semantics {
         Semantics::Ergc => value::negate(a).max(b).min(value::negate(b).max(a)),
-        Semantics::Rtamt => {
-            value::leaf_key(-distance(a, b), value::is_satisfied(a) == value::is_satisfied(b))
-        }
+        Semantics::Rtamt => value::leaf_key(-distance(a, b), value::is_satisfied(a) == value::is_satisfied(b)),
     }
 }
 
@@ -570,7 +568,14 @@ pub(crate) fn past_window_at(times: &[f64], k: usize, interval: Interval) -> (us
 
 /// `O` (`MAX = true`, `empty = −∞`) or `H` (min, `+∞`) over the past window of each sample in
 /// `range`: two pointers and a monotone deque, O(|range| + window).
-fn past_sliding<const MAX: bool>(times: &[f64], interval: Interval, body: &NodeValues, range: Range<usize>, out: &mut Vec<Key>, empty: Key) {
+fn past_sliding<const MAX: bool>(
+    times: &[f64],
+    interval: Interval,
+    body: &NodeValues,
+    range: Range<usize>,
+    out: &mut Vec<Key>,
+    empty: Key,
+) {
     let first = past_window_at(times, range.start, interval).0;
     let mut cursor = PastCursor::new(interval, first);
     let mut deque = MonoDeque::<MAX>::default();

@@ -30,7 +30,7 @@ pub use online::{Bounds, BuildError, Final, Monitor, MonitorOptions, SampleError
 pub use output::{
     human_f64, serialize_f64_inf_as_string, serialize_f64s_inf_as_string, Conjunct, ConjunctKind, EvalOptions, Evaluation, NodeSignal,
 };
-pub use trace::{parse_trace, CsvLocation, TraceColumns, TraceError};
+pub use trace::{parse_trace, parse_trace_bytes, CsvLocation, TraceColumns, TraceError};
 pub use window::{tolerance, TIME_TOLERANCE};
 
 use crate::check::typed::{FormulaId, Formulas, Mission, Op, Region};

@@ -13,11 +13,6 @@ pub(crate) struct Reference {
     pub satisfied: Vec<Vec<bool>>,
 }
 
-/// Evaluates every node of `formulas` at every sample of `trace` (all inputs valid).
-pub(crate) fn evaluate(formulas: &Formulas, regions: &[Region], trace: TraceView<'_>) -> Reference {
-    evaluate_in(formulas, regions, trace, Semantics::Ergc)
-}
-
 /// `|x − y|`, with two equal infinities 0 apart (docs/semantics.md#the-rtamt-semantics).
 fn distance(x: f64, y: f64) -> f64 {
     if x == y {
@@ -27,7 +22,8 @@ fn distance(x: f64, y: f64) -> f64 {
     }
 }
 
-/// [`evaluate`] in the given semantics.
+/// Evaluates every node of `formulas` at every sample of `trace` (all inputs valid) in the
+/// given semantics.
 pub(crate) fn evaluate_in(formulas: &Formulas, regions: &[Region], trace: TraceView<'_>, semantics: Semantics) -> Reference {
     let rtamt = semantics == Semantics::Rtamt;
     let times = trace.times;

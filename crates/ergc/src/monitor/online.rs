@@ -273,6 +273,27 @@ impl Monitor {
         Monitor::new(&mission.formulas, &mission.regions, mission.position.clone(), names, mission.spec, options)
     }
 
+    /// A monitor of a formula given as text (file `file` for the diagnostics' spans) over the
+    /// signals `signals`, in that order: what a Python or ROS wrapper builds from
+    /// `Monitor("G[0, 5] (x > 0)", ["x"])`. Sub-formulas are named by node id
+    /// ([`Monitor::formulas`] gives their spans in `text`). Every problem of the formula is a
+    /// diagnostic with a code (E01xx syntax, E02xx names, E03xx windows).
+    pub fn from_formula(
+        file: crate::span::FileId,
+        text: &str,
+        signals: &[&str],
+        options: &MonitorOptions,
+    ) -> Result<Monitor, Vec<crate::diagnostics::Diagnostic>> {
+        use crate::diagnostics::Diagnostic;
+        let formula = crate::syntax::parse_formula(file, text).map_err(|e| vec![Diagnostic::from(&e)])?;
+        let checked = crate::check::check_formula(&formula, signals, &crate::check::CheckOptions::default());
+        let Some(mission) = checked.mission else {
+            return Err(checked.problems.iter().map(Diagnostic::from).collect());
+        };
+        Monitor::from_mission(&mission, options)
+            .map_err(|e| vec![crate::diagnostics::messages::monitor_build_error(&e, mission.formulas.node(mission.spec).span)])
+    }
+
     /// A monitor of `root` over an arena, reading one value per signal in `signals` per sample.
     pub fn new(
         formulas: &Formulas,
@@ -322,7 +343,9 @@ impl Monitor {
         for (i, &o) in outputs.iter().enumerate() {
             output_of[o].get_or_insert(i);
         }
-        let nodes = (0..count).map(|id| Node { out: Ring::default(), state: initial_state(&formulas.nodes[id].op, options.semantics), live: live[id] }).collect();
+        let nodes = (0..count)
+            .map(|id| Node { out: Ring::default(), state: initial_state(&formulas.nodes[id].op, options.semantics), live: live[id] })
+            .collect();
         Ok(Monitor {
             formulas: formulas.clone(),
             regions: regions.to_vec(),
@@ -534,7 +557,8 @@ impl Monitor {
             if let Some(output) = self.output_of[id] {
                 let before = std::mem::replace(&mut self.emitted[id], node.out.end());
                 for sample in before..node.out.end() {
-                    let verdict = Verdict { robustness: value::robustness(node.out.at(sample)), satisfied: value::is_satisfied(node.out.at(sample)) };
+                    let verdict =
+                        Verdict { robustness: value::robustness(node.out.at(sample)), satisfied: value::is_satisfied(node.out.at(sample)) };
                     self.pending.push(Final { output, sample, time: self.times.at(sample), verdict });
                 }
             }
@@ -566,9 +590,10 @@ impl Monitor {
                     need(*lhs, k);
                     need(*rhs, cursor.start.max(k).min(*next_queue));
                 }
-                (Op::Once { body, .. } | Op::Historically { body, .. }, State::Past { cursor, next, .. }) => {
-                    need(*body, cursor.start().min(*next));
-                    oldest_time = oldest_time.min(cursor.start());
+                (Op::Once { body, interval } | Op::Historically { body, interval }, State::Past { cursor, next, .. }) => {
+                    // An unbounded window's values before `next` live on in the deque's head.
+                    need(*body, if interval.hi == f64::INFINITY { *next } else { cursor.start().min(*next) });
+                    oldest_time = oldest_time.min(cursor.oldest_time());
                 }
                 (Op::Since { lhs, rhs, .. }, State::Since(since)) => {
                     let from = since.oldest_time().min(since.oldest_needed());
@@ -577,7 +602,7 @@ impl Monitor {
                     oldest_time = oldest_time.min(since.oldest_time());
                 }
                 (op, _) => {
-                    for c in op.children() {
+                    for c in op.operands() {
                         need(c, k);
                     }
                 }
@@ -733,15 +758,36 @@ impl Monitor {
                         (lo, hi)
                     }
                     Op::Once { interval, body } | Op::Historically { interval, body } => {
-                        let (start, end) = self.past_window(k, *interval);
+                        let (mut start, end) = self.past_window(k, *interval);
                         let max = matches!(self.formulas.nodes[id].op, Op::Once { .. });
-                        let init = if max { (BOTTOM, BOTTOM) } else { (TOP, TOP) };
-                        (start..end).map(|j| at(*body, j)).fold(init, |(a, b), (l, h)| if max { (a.max(l), b.max(h)) } else { (a.min(l), b.min(h)) })
+                        let mut init = if max { (BOTTOM, BOTTOM) } else { (TOP, TOP) };
+                        if let (true, State::Past { max: high, min: low, next, .. }) = (interval.hi == f64::INFINITY, &node.state) {
+                            // The values before `next` are only in the deque's head (their extremum).
+                            let head = if max { high.extremum_or(BOTTOM) } else { low.extremum_or(TOP) };
+                            init = (head, head);
+                            start = start.max(*next);
+                        }
+                        (start..end)
+                            .map(|j| at(*body, j))
+                            .fold(init, |(a, b), (l, h)| if max { (a.max(l), b.max(h)) } else { (a.min(l), b.min(h)) })
                     }
                     Op::Since { interval, lhs, rhs } => {
-                        let (start, end) = self.past_window(k, *interval);
+                        let (mut start, end) = self.past_window(k, *interval);
                         let half_open = self.semantics.half_open();
                         let (mut lo, mut hi) = (BOTTOM, BOTTOM);
+                        if let State::Since(since) = &node.state {
+                            if let Some((pushed, c)) = since.unbounded_prefix() {
+                                // The samples j < pushed are gone; their part is
+                                // min(C(pushed − 1), min φ over [pushed, k]).
+                                (lo, hi) = (c, c);
+                                for i in pushed..=k {
+                                    let (l, h) = at(*lhs, i);
+                                    lo = lo.min(l);
+                                    hi = hi.min(h);
+                                }
+                                start = start.max(pushed);
+                            }
+                        }
                         for j in start..end {
                             let (qlo, qhi) = at(*rhs, j);
                             let from = if half_open { j + 1 } else { j };

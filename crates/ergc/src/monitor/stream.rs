@@ -46,7 +46,8 @@ impl PastCursor {
     #[inline(always)]
     pub(crate) fn window(&mut self, k: usize, time: impl Fn(usize) -> f64) -> (usize, usize) {
         let (earliest, latest) = past_bounds(time(k), self.interval);
-        while self.start <= k && time(self.start) < earliest {
+        // An unbounded window never drops a sample: its start reads no time.
+        while earliest > f64::NEG_INFINITY && self.start <= k && time(self.start) < earliest {
             self.start += 1;
         }
         self.end = self.end.max(self.start);
@@ -59,6 +60,16 @@ impl PastCursor {
     /// The earliest sample a later window can start at.
     pub(crate) fn start(&self) -> usize {
         self.start
+    }
+
+    /// The earliest sample whose time a later window reads: the start, or for an unbounded
+    /// window (whose start never moves) the end.
+    pub(crate) fn oldest_time(&self) -> usize {
+        if self.interval.hi == f64::INFINITY {
+            self.end.max(self.start)
+        } else {
+            self.start
+        }
     }
 }
 
@@ -104,7 +115,6 @@ impl<const MAX: bool> MonoDeque<MAX> {
     pub(crate) fn extremum_or(&self, empty: Key) -> Key {
         self.items.front().map_or(empty, |&(_, k)| k)
     }
-
 }
 
 /// `φ S[a,b] ψ` (or `O`/`H` without φ) one output sample at a time.
@@ -198,6 +208,12 @@ impl SinceOp {
         self.after.extremum_or(TOP).min(self.reach.extremum_or(BOTTOM)).min(c)
     }
 
+    /// For an unbounded window, `(m, C(m − 1))`: the samples `j < m` are summed up in `C`
+    /// (`−∞` for `m = 0`), and a later window covers them all.
+    pub(crate) fn unbounded_prefix(&self) -> Option<(usize, Key)> {
+        self.unbounded.then_some((self.next_reach, self.c_last))
+    }
+
     /// The earliest operand sample a later output can read.
     pub(crate) fn oldest_needed(&self) -> usize {
         self.next_reach.min(self.next_after)
@@ -205,7 +221,7 @@ impl SinceOp {
 
     /// The earliest sample time a later output can read.
     pub(crate) fn oldest_time(&self) -> usize {
-        self.cursor.start()
+        self.cursor.oldest_time()
     }
 }
 

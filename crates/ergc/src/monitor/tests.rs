@@ -502,7 +502,15 @@ proptest! {
 
 fn key_of(rho: f64, sat: bool) -> i64 {
     // The verdict-carrying order of docs/semantics.md: robustness, with the sign of zero the verdict.
-    let rho = if rho == 0.0 { if sat { 0.0 } else { -0.0 } } else { rho };
+    let rho = if rho == 0.0 {
+        if sat {
+            0.0
+        } else {
+            -0.0
+        }
+    } else {
+        rho
+    };
     let bits = rho.to_bits() as i64;
     bits ^ ((((bits >> 63) as u64) >> 1) as i64)
 }
@@ -536,7 +544,7 @@ proptest! {
         let outputs = monitor.outputs().to_vec();
         let n = times.len();
         let mut seen = vec![0usize; outputs.len()];
-        let mut check_finals = |monitor: &mut Monitor, seen: &mut Vec<usize>| -> Result<(), TestCaseError> {
+        let check_finals = |monitor: &mut Monitor, seen: &mut Vec<usize>| -> Result<(), TestCaseError> {
             for f in monitor.drain_finalized() {
                 let id = outputs[f.output];
                 prop_assert_eq!(f.sample, seen[f.output], "finals in sample order");

@@ -103,6 +103,11 @@ pub enum TraceError {
         /// The column's header name.
         column_name: String,
     },
+    /// The trace is not UTF-8 text ([`parse_trace_bytes`] only).
+    NotText {
+        /// The byte offset of the first byte that is not part of a UTF-8 character.
+        offset: usize,
+    },
     /// A time is not greater than the previous row's.
     TimeNotIncreasing {
         /// The time cell (trimmed).
@@ -206,15 +211,24 @@ fn is_blank(text: &str, start: usize, end: usize) -> bool {
     text[start..end].trim().is_empty()
 }
 
-/// Parses a trace, picking the time column and one column per wanted signal.
-///
-/// `wanted[i] = (name, aliases)`: the column named `name`, or else the first alias (in the
-/// given order) that names a column; the result's `columns[i]` is that column. An alias lets a
-/// simulation trace's `y0, y1, y2` stand for `x, y, z`.
-pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns, TraceError> {
-    let offset = if csv.starts_with('\u{feff}') { '\u{feff}'.len_utf8() } else { 0 };
-    let mut lines = lines(csv, offset).filter(|&(_, start, end)| !is_blank(csv, start, end));
-    let (header_line, header_start, header_end) = lines.next().ok_or(TraceError::Empty)?;
+/// The header row's names and the columns chosen from it.
+struct Header<'a> {
+    names: Vec<&'a str>,
+    header_location: CsvLocation,
+    time_column: usize,
+    signal_columns: Vec<usize>,
+    headers: Vec<String>,
+}
+
+/// Reads the header row `csv[header_start..header_end]` (line `header_line`) and picks the time
+/// column and the wanted signals' columns.
+fn read_header<'a>(
+    csv: &'a str,
+    header_line: usize,
+    header_start: usize,
+    header_end: usize,
+    wanted: &[(&str, &[&str])],
+) -> Result<Header<'a>, TraceError> {
     let mut cells = Vec::new();
     split_cells(csv, header_start, header_end, &mut cells);
     let names: Vec<&str> = cells.iter().map(|c| unquote(&csv[c.start..c.end])).collect();
@@ -255,6 +269,21 @@ pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns
         signal_columns.push(first);
         headers.push(chosen.to_string());
     }
+
+    Ok(Header { names, header_location, time_column, signal_columns, headers })
+}
+
+/// Parses a trace, picking the time column and one column per wanted signal.
+///
+/// `wanted[i] = (name, aliases)`: the column named `name`, or else the first alias (in the
+/// given order) that names a column; the result's `columns[i]` is that column. An alias lets a
+/// simulation trace's `y0, y1, y2` stand for `x, y, z`.
+pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns, TraceError> {
+    let offset = if csv.starts_with('\u{feff}') { '\u{feff}'.len_utf8() } else { 0 };
+    let mut lines = lines(csv, offset).filter(|&(_, start, end)| !is_blank(csv, start, end));
+    let (header_line, header_start, header_end) = lines.next().ok_or(TraceError::Empty)?;
+    let Header { names, header_location, time_column, signal_columns, headers } =
+        read_header(csv, header_line, header_start, header_end, wanted)?;
 
     let width = names.len();
     let mut times = Vec::new();
@@ -311,6 +340,151 @@ pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns
     Ok(TraceColumns { times, columns, headers })
 }
 
+/// Parses a trace from the bytes of a file, with [`parse_trace`]'s result and errors.
+///
+/// Valid traces take a fast path: rows are split with `memchr`, only the wanted cells are read,
+/// each with one call of the `fast-float2` parser, and nothing is allocated per row or cell.
+/// The fast path accepts a row only when it is sure [`parse_trace`] reads it the same way (ASCII
+/// text, finite numbers, increasing times, the header's cell count); at anything else it stops,
+/// and the text is parsed again by [`parse_trace`], whose diagnostics give the line, column and
+/// byte range. Bytes that are not UTF-8 text then give [`TraceError::NotText`].
+pub fn parse_trace_bytes(csv: &[u8], wanted: &[(&str, &[&str])]) -> Result<TraceColumns, TraceError> {
+    if let Some(trace) = fast::parse(csv, wanted) {
+        return Ok(trace);
+    }
+    match std::str::from_utf8(csv) {
+        Ok(text) => parse_trace(text, wanted),
+        Err(e) => Err(TraceError::NotText { offset: e.valid_up_to() }),
+    }
+}
+
+mod fast {
+    use super::{read_header, TraceColumns};
+
+    /// ASCII whitespace as `char::is_whitespace` sees it (`\t \n \v \f \r` and space).
+    #[inline(always)]
+    fn is_space(b: u8) -> bool {
+        matches!(b, b' ' | b'\t' | b'\n' | 0x0b | 0x0c | b'\r')
+    }
+
+    /// The line starting at `at`: `(content_end, next_line_start)`, `content_end` before a
+    /// trailing `\r`.
+    #[inline(always)]
+    fn line(csv: &[u8], at: usize) -> (usize, usize) {
+        let end = memchr::memchr(b'\n', &csv[at..]).map_or(csv.len(), |i| at + i);
+        let content = if end > at && csv[end - 1] == b'\r' { end - 1 } else { end };
+        (content, end + 1)
+    }
+
+    fn blank(bytes: &[u8]) -> bool {
+        bytes.iter().all(|&b| is_space(b))
+    }
+
+    /// The trace, or `None` whenever the precise parser must decide.
+    pub(super) fn parse(csv: &[u8], wanted: &[(&str, &[&str])]) -> Option<TraceColumns> {
+        let mut at = if csv.starts_with("\u{feff}".as_bytes()) { 3 } else { 0 };
+        // The header: the first line that is not blank, ASCII only (so blankness is the same).
+        let (header_start, header_end) = loop {
+            if at >= csv.len() {
+                return None;
+            }
+            let (end, next) = line(csv, at);
+            let content = &csv[at..end];
+            if !content.is_ascii() {
+                return None;
+            }
+            if !blank(content) {
+                break (at, end);
+            }
+            at = next;
+        };
+        let header_text = std::str::from_utf8(&csv[..header_end]).ok()?;
+        let header = read_header(header_text, 0, header_start, header_end, wanted).ok()?;
+        let width = header.names.len();
+        // targets[cell] = the output columns (0: time, 1 + i: signal i) read from that cell.
+        let mut targets: Vec<Vec<usize>> = vec![Vec::new(); width];
+        targets[header.time_column].push(0);
+        for (i, &c) in header.signal_columns.iter().enumerate() {
+            targets[c].push(1 + i);
+        }
+        at = line(csv, header_start).1;
+        let estimate = csv.len().saturating_sub(at) / (header_end - header_start + 1).max(8) + 1;
+        let mut columns: Vec<Vec<f64>> = (0..=wanted.len()).map(|_| Vec::with_capacity(estimate)).collect();
+        let mut previous = f64::NEG_INFINITY;
+        while at < csv.len() {
+            let (end, next) = line(csv, at);
+            let row = &csv[at..end];
+            at = next;
+            let mut pos = 0;
+            let mut cell = 0;
+            // Blank lines (rare) are skipped as the precise parser does.
+            if row.first().is_none_or(|&b| is_space(b)) && blank(row) {
+                continue;
+            }
+            loop {
+                if cell >= width {
+                    return None;
+                }
+                if targets[cell].is_empty() {
+                    // A cell nobody reads: skip to its comma (its text is checked only for ASCII).
+                    match memchr::memchr(b',', &row[pos..]) {
+                        Some(i) => {
+                            if !row[pos..pos + i].is_ascii() {
+                                return None;
+                            }
+                            pos += i + 1;
+                            cell += 1;
+                            continue;
+                        }
+                        None => {
+                            if !row[pos..].is_ascii() {
+                                return None;
+                            }
+                            cell += 1;
+                            break;
+                        }
+                    }
+                }
+                while pos < row.len() && is_space(row[pos]) {
+                    pos += 1;
+                }
+                let (value, used) = fast_float2::parse_partial::<f64, _>(&row[pos..]).ok()?;
+                if used == 0 || !value.is_finite() {
+                    return None;
+                }
+                pos += used;
+                while pos < row.len() && is_space(row[pos]) {
+                    pos += 1;
+                }
+                for &t in &targets[cell] {
+                    columns[t].push(value);
+                }
+                cell += 1;
+                if pos == row.len() {
+                    break;
+                }
+                if row[pos] != b',' {
+                    return None;
+                }
+                pos += 1;
+            }
+            if cell != width {
+                return None;
+            }
+            let t = *columns[0].last()?;
+            if t <= previous {
+                return None;
+            }
+            previous = t;
+        }
+        if columns[0].is_empty() {
+            return None;
+        }
+        let times = columns.remove(0);
+        Some(TraceColumns { times, columns, headers: header.headers })
+    }
+}
+
 /// A header name without one pair of surrounding double quotes.
 fn unquote(name: &str) -> &str {
     if name.len() >= 2 && name.starts_with('"') && name.ends_with('"') {
@@ -326,8 +500,78 @@ mod tests {
 
     const XY: &[(&str, &[&str])] = &[("x", &["y0"]), ("y", &["y1"])];
 
+    /// The error of `csv`, the same from text and from bytes.
     fn err(csv: &str) -> TraceError {
-        parse_trace(csv, XY).unwrap_err()
+        let e = parse_trace(csv, XY).unwrap_err();
+        assert_eq!(parse_trace_bytes(csv.as_bytes(), XY).unwrap_err(), e, "{csv:?}");
+        e
+    }
+
+    #[test]
+    fn bytes_that_are_not_text() {
+        assert_eq!(parse_trace_bytes(b"time,x,y\n0,1,\xff\n", XY), Err(TraceError::NotText { offset: 13 }));
+        // Valid text after a fast-path miss is parsed by the precise parser.
+        let trace = parse_trace_bytes("time,x,y\n0,1,2\n\u{a0}\n1,\u{a0}2,3\n".as_bytes(), XY).unwrap();
+        assert_eq!(trace.columns, [vec![1.0, 2.0], vec![2.0, 3.0]]);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 4000, ..Default::default() })]
+
+        /// The fast byte parser reads every text exactly as the precise one: the same columns or
+        /// the same error.
+        #[test]
+        fn bytes_and_text_parse_alike(rows in proptest::collection::vec(proptest::collection::vec(cell(), 0..5), 0..6), header in 0usize..4, crlf in proptest::bool::ANY) {
+            let heads = ["time,x,y", "t, y ,x,extra", "x,time,y0,y1", "time,x,y,x"][header];
+            let end = if crlf { "\r\n" } else { "\n" };
+            let mut csv = format!("{heads}{end}");
+            for row in &rows {
+                csv.push_str(&row.join(","));
+                csv.push_str(end);
+            }
+            let text = parse_trace(&csv, XY);
+            let bytes = parse_trace_bytes(csv.as_bytes(), XY);
+            proptest::prop_assert_eq!(bytes, text, "{:?}", csv);
+        }
+    }
+
+    fn cell() -> impl proptest::strategy::Strategy<Value = String> {
+        use proptest::strategy::Strategy;
+        proptest::sample::select(vec![
+            "0",
+            "1",
+            "2.5",
+            " 3 ",
+            "-1",
+            "+4",
+            "1e3",
+            "1e",
+            ".5",
+            "5.",
+            ".",
+            "-",
+            "",
+            "  ",
+            "nan",
+            "inf",
+            "1e400",
+            "0x10",
+            "1_0",
+            "abc",
+            "\u{a0}7",
+            "7\u{a0}",
+            "1.5 2",
+            "00012",
+            "-0",
+            "1E-2",
+            "\t6\t",
+            "9\r",
+            "1.7976931348623157e308",
+            "4.9e-324",
+            "0.1000000000000000055511151231257827",
+            "123456789012345678901234567890",
+        ])
+        .prop_map(str::to_string)
     }
 
     #[test]

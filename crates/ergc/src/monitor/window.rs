@@ -49,7 +49,8 @@ pub(crate) fn in_window(times: &[f64], k: usize, j: usize, interval: Interval) -
 /// evaluator).
 #[cfg(test)]
 pub(crate) fn in_past_window(times: &[f64], k: usize, j: usize, interval: Interval) -> bool {
-    let earliest = if interval.hi == f64::INFINITY { f64::NEG_INFINITY } else { times[k] - interval.hi - tolerance(times[k] - interval.hi) };
+    let earliest =
+        if interval.hi == f64::INFINITY { f64::NEG_INFINITY } else { times[k] - interval.hi - tolerance(times[k] - interval.hi) };
     let latest = times[k] - interval.lo + tolerance(times[k] - interval.lo);
     j <= k && times[j] >= earliest && times[j] <= latest
 }
