@@ -27,10 +27,8 @@ mod window;
 
 pub use eval::{evaluate_nodes, evaluate_nodes_with, EvalError, Semantics, TraceView, Verdict, Workspace};
 pub use online::{Bounds, BuildError, Final, Monitor, MonitorOptions, SampleError};
-pub use output::{
-    human_f64, serialize_f64_inf_as_string, serialize_f64s_inf_as_string, Conjunct, ConjunctKind, EvalOptions, Evaluation, NodeSignal,
-};
-pub use trace::{parse_trace, parse_trace_bytes, CsvLocation, TraceColumns, TraceError};
+pub use output::{Conjunct, ConjunctKind, EvalOptions, Evaluation, NodeSignal};
+pub use trace::{parse_trace, parse_trace_bytes, CsvLocation, RowReader, TraceColumns, TraceError};
 pub use window::{tolerance, TIME_TOLERANCE};
 
 use crate::check::typed::{FormulaId, Formulas, Mission, Op, Region};

@@ -301,20 +301,7 @@ pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns
             };
             return Err(TraceError::WrongCellCount { location, expected: width, found: row.len() });
         }
-        let number = |column: usize| -> Result<f64, TraceError> {
-            let cell = row[column];
-            let location = CsvLocation { line, column: column + 1, start: cell.start, end: cell.end };
-            let text = &csv[cell.start..cell.end];
-            let column_name = || names[column].to_string();
-            if text.is_empty() {
-                return Err(TraceError::EmptyCell { location, column_name: column_name() });
-            }
-            match text.parse::<f64>() {
-                Ok(value) if value.is_finite() => Ok(value),
-                Ok(_) => Err(TraceError::NonFinite { location, text: text.to_string(), column_name: column_name() }),
-                Err(_) => Err(TraceError::NotANumber { location, text: text.to_string(), column_name: column_name() }),
-            }
-        };
+        let number = |column: usize| cell_number(csv, row[column], line, column, names[column]);
         let time = number(time_column)?;
         if let Some(&previous) = times.last() {
             if time <= previous {
@@ -338,6 +325,102 @@ pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns
         return Err(TraceError::NoSamples { header: header_location });
     }
     Ok(TraceColumns { times, columns, headers })
+}
+
+/// The number in `cell` (column `column`, 0-based, named `name`, on line `line`) of `csv`.
+fn cell_number(csv: &str, cell: Cell, line: usize, column: usize, name: &str) -> Result<f64, TraceError> {
+    let location = CsvLocation { line, column: column + 1, start: cell.start, end: cell.end };
+    let text = &csv[cell.start..cell.end];
+    if text.is_empty() {
+        return Err(TraceError::EmptyCell { location, column_name: name.to_string() });
+    }
+    match text.parse::<f64>() {
+        Ok(value) if value.is_finite() => Ok(value),
+        Ok(_) => Err(TraceError::NonFinite { location, text: text.to_string(), column_name: name.to_string() }),
+        Err(_) => Err(TraceError::NotANumber { location, text: text.to_string(), column_name: name.to_string() }),
+    }
+}
+
+/// A trace read one line at a time, as the lines arrive (`ergc monitor --follow`): the same
+/// format, rules and errors as [`parse_trace`], except that each error's byte range is relative
+/// to the start of the line it is on (a stream has no whole text to point into).
+#[derive(Clone, Debug)]
+pub struct RowReader {
+    names: Vec<String>,
+    time_column: usize,
+    signal_columns: Vec<usize>,
+    /// The header name each wanted signal was found under.
+    pub headers: Vec<String>,
+    previous: Option<(f64, usize)>,
+    cells: Vec<Cell>,
+    values: Vec<f64>,
+}
+
+impl RowReader {
+    /// The reader of a trace whose header row is `header` (line number `line`, a byte-order
+    /// mark and a trailing `\r` allowed), picking columns as [`parse_trace`] does.
+    pub fn new(header: &str, line: usize, wanted: &[(&str, &[&str])]) -> Result<RowReader, TraceError> {
+        let header = header.strip_prefix('\u{feff}').unwrap_or(header);
+        let header = header.strip_suffix('\r').unwrap_or(header);
+        if header.trim().is_empty() {
+            return Err(TraceError::Empty);
+        }
+        let h = read_header(header, line, 0, header.len(), wanted)?;
+        Ok(RowReader {
+            names: h.names.iter().map(|n| n.to_string()).collect(),
+            time_column: h.time_column,
+            signal_columns: h.signal_columns,
+            headers: h.headers,
+            previous: None,
+            cells: Vec::new(),
+            values: vec![0.0; wanted.len()],
+        })
+    }
+
+    /// The header's column names.
+    pub fn columns(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Reads data line `text` (line number `line`, a trailing `\r` allowed): `None` for a
+    /// blank line, else the sample's time and the wanted signals' values in order. A refused
+    /// line leaves the reader as it was.
+    pub fn row(&mut self, text: &str, line: usize) -> Result<Option<(f64, &[f64])>, TraceError> {
+        let text = text.strip_suffix('\r').unwrap_or(text);
+        if text.trim().is_empty() {
+            return Ok(None);
+        }
+        split_cells(text, 0, text.len(), &mut self.cells);
+        let width = self.names.len();
+        if self.cells.len() != width {
+            let location = if self.cells.len() < width {
+                CsvLocation { line, column: self.cells.len() + 1, start: text.len(), end: text.len() }
+            } else {
+                let extra = self.cells[width];
+                CsvLocation { line, column: width + 1, start: extra.start, end: extra.end }
+            };
+            return Err(TraceError::WrongCellCount { location, expected: width, found: self.cells.len() });
+        }
+        let c = self.time_column;
+        let time = cell_number(text, self.cells[c], line, c, &self.names[c])?;
+        if let Some((previous, previous_line)) = self.previous {
+            if time <= previous {
+                let cell = self.cells[c];
+                return Err(TraceError::TimeNotIncreasing {
+                    location: CsvLocation { line, column: c + 1, start: cell.start, end: cell.end },
+                    text: text[cell.start..cell.end].to_string(),
+                    value: time,
+                    previous,
+                    previous_line,
+                });
+            }
+        }
+        for (i, &c) in self.signal_columns.iter().enumerate() {
+            self.values[i] = cell_number(text, self.cells[c], line, c, &self.names[c])?;
+        }
+        self.previous = Some((time, line));
+        Ok(Some((time, &self.values)))
+    }
 }
 
 /// Parses a trace from the bytes of a file, with [`parse_trace`]'s result and errors.
@@ -505,6 +588,27 @@ mod tests {
         let e = parse_trace(csv, XY).unwrap_err();
         assert_eq!(parse_trace_bytes(csv.as_bytes(), XY).unwrap_err(), e, "{csv:?}");
         e
+    }
+
+    #[test]
+    fn the_row_reader_reads_lines_as_parse_trace_reads_the_text() {
+        let mut r = RowReader::new("\u{feff}y1, time ,x\r", 1, XY).unwrap();
+        assert_eq!(r.row("2, 0, 1\r", 2).unwrap(), Some((0.0, &[1.0, 2.0][..])));
+        assert_eq!(r.row("  ", 3).unwrap(), None);
+        assert_eq!(r.row("4,0.5,3", 4).unwrap(), Some((0.5, &[3.0, 4.0][..])));
+        let e = r.row("4,0.5,3", 5).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                TraceError::TimeNotIncreasing { previous_line: 4, location: CsvLocation { line: 5, column: 2, start: 2, end: 5 }, .. }
+            ),
+            "{e:?}"
+        );
+        let e = r.row("4,1,x", 6).unwrap_err();
+        assert!(matches!(&e, TraceError::NotANumber { location: CsvLocation { line: 6, column: 3, start: 4, end: 5 }, .. }), "{e:?}");
+        assert!(matches!(r.row("4,1", 7).unwrap_err(), TraceError::WrongCellCount { expected: 3, found: 2, .. }));
+        assert!(matches!(RowReader::new("x,y", 1, XY).unwrap_err(), TraceError::MissingTimeColumn { .. }));
+        assert_eq!(RowReader::new(" \r", 1, XY).unwrap_err(), TraceError::Empty);
     }
 
     #[test]
