@@ -218,8 +218,7 @@ mod tests {
         let wanted: Vec<(&str, &[&str])> = vec![("a", &[]), ("b", &[])];
         let mut follow = Follow::new(Monitor::from_mission(&mission, &Default::default()).unwrap(), "time,a,b", 1, &wanted).unwrap();
         let mut out = Vec::new();
-        let mut lines = csv.lines().enumerate().skip(1);
-        for (i, line) in lines.by_ref() {
+        for (i, line) in csv.lines().enumerate().skip(1) {
             follow.line(line, i + 1, &mut out).unwrap();
         }
         // Verdicts come out before the end: the window of sample 0 closes at t = 1.5.
