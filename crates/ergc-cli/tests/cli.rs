@@ -144,6 +144,34 @@ fn monitor_exit_status_is_the_verdict() {
 }
 
 #[test]
+fn monitor_a_formula_without_a_file_in_either_semantics() {
+    // p = (a > 0), q = (b > 0) on a 1 s grid: docs/semantics.md#the-rtamt-semantics, example 1.
+    let csv = temp_file("until.csv", b"time,a,b\n0,1,-1\n1,-1,2\n2,2,0.5\n3,0,1\n4,3,-2\n");
+    let csv = csv.to_str().unwrap();
+    let value = |semantics: &str| {
+        let o = ergc(&["monitor", "--formula", "(a > 0) until[1:2] (b > 0)", "--trace", csv, "--format", "json", "--semantics", semantics]);
+        let out: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (status(&o), out["robustness"].as_f64().unwrap())
+    };
+    assert_eq!(value("ergc"), (3, -1.0));
+    assert_eq!(value("rtamt"), (0, 1.0));
+    // A name that is not a column is E0201 in the formula, a bad cell in --follow is E0606 with
+    // the line it is on; both exit 1.
+    let unknown = ergc(&["monitor", "--formula", "G[0:2] (c > 0)", "--trace", csv]);
+    assert_eq!(status(&unknown), 1);
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("E0201"));
+    let bad = temp_file("bad_cell.csv", b"time,a,b\n0,1,-1\n1,x,2\n");
+    let follow = ergc(&["monitor", "--formula", "a > 0", "--follow", "--trace", bad.to_str().unwrap(), "--idle-timeout", "0"]);
+    assert_eq!(status(&follow), 1);
+    let stderr = String::from_utf8_lossy(&follow.stderr);
+    assert!(stderr.contains("E0606") && stderr.contains("line 3"), "{stderr}");
+    // The verdict of the first line was final before the bad line came, and was printed.
+    assert_eq!(String::from_utf8_lossy(&follow.stdout).lines().count(), 1);
+    // Neither a file nor --formula: a usage error.
+    assert_eq!(status(&ergc(&["monitor", "--trace", csv])), 2);
+}
+
+#[test]
 fn simulate_no_write_prints_the_verdict() {
     let o = ergc(&["simulate", "specs/examples/linear_gain.stl", "--no-write"]);
     assert_eq!(status(&o), 0, "{}", String::from_utf8_lossy(&o.stderr));

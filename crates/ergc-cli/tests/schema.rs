@@ -46,6 +46,7 @@ fn schema_versions_match_the_code() {
         ("report.schema.json", ergc::report::REPORT_SCHEMA),
         ("compare.schema.json", ergc::report::compare::COMPARE_SCHEMA),
         ("monitor.schema.json", ergc::report::monitored::MONITOR_SCHEMA),
+        ("monitor-follow.schema.json", ergc::pipeline::monitor::FOLLOW_SCHEMA),
         ("diagnostic.schema.json", ergc::diagnostics::render::DIAGNOSTIC_SCHEMA),
     ] {
         let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/schema").join(name)).unwrap();
@@ -155,6 +156,38 @@ fn monitor_json_matches_the_monitor_schema() {
     let mut bad: Value = serde_json::from_slice(&o.stdout).unwrap();
     bad["robustness"] = Value::Null;
     assert!(!v.is_valid(&bad), "null robustness accepted");
+}
+
+#[test]
+fn follow_lines_match_the_follow_schema_and_the_offline_signal() {
+    use std::io::Write;
+    let v = schema("monitor-follow.schema.json");
+    let trace = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/traces/monitor_only.csv")).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ergc"))
+        .args(["monitor", "specs/examples/monitor_only.stl", "--follow"])
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("run ergc");
+    child.stdin.take().unwrap().write_all(&trace).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let offline =
+        ergc(&["monitor", "specs/examples/monitor_only.stl", "--trace", "specs/traces/monitor_only.csv", "--format", "json", "--signal"]);
+    assert_eq!(o.status.code(), offline.status.code());
+    let offline: Value = serde_json::from_slice(&offline.stdout).unwrap();
+    let lines: Vec<Value> = String::from_utf8(o.stdout).unwrap().lines().map(|l| serde_json::from_str(l).expect("a JSON line")).collect();
+    assert_eq!(lines.len(), offline["signal"]["t"].as_array().unwrap().len());
+    for (k, line) in lines.iter().enumerate() {
+        assert_valid(&v, line, "follow line");
+        assert_eq!(line["sample"], k);
+        assert_eq!(line["t"], offline["signal"]["t"][k]);
+        assert_eq!(line["robustness"], offline["signal"]["robustness"][k]);
+        assert_eq!(line["satisfied"], offline["signal"]["satisfied"][k]);
+    }
+    let mut bad = lines[0].clone();
+    bad["extra"] = Value::Bool(true);
+    assert!(!v.is_valid(&bad), "unknown field accepted");
 }
 
 /// `ergc compile --emit json` holds no `null` where a number belongs: an unbounded `h_max` is

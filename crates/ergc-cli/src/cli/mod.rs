@@ -173,17 +173,35 @@ enum Command {
     },
     /// Evaluate a spec's robustness and satisfaction on a recorded trace (CSV).
     Monitor {
-        /// The spec (a monitor file with `signal`s, or a mission).
-        file: PathBuf,
-        /// The trace: a header row with `t` or `time` and one column per signal.
+        /// The spec (a monitor file with `signal`s, or a mission); omitted with `--formula`.
+        #[arg(required_unless_present = "formula", conflicts_with = "formula")]
+        file: Option<PathBuf>,
+        /// A formula to monitor instead of a file's spec, over the trace's columns (every one but
+        /// `t`/`time`), e.g. 'G[0:5] (x > 0)'.
         #[arg(long)]
-        trace: PathBuf,
-        /// Output format.
+        formula: Option<String>,
+        /// The trace: a header row with `t` or `time` and one column per signal (`-`: standard
+        /// input, the default with `--follow`).
+        #[arg(long, required_unless_present = "follow")]
+        trace: Option<PathBuf>,
+        /// Output format (with `--follow`: always JSON lines).
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
         /// Also print the spec's robustness signal over time.
         #[arg(long)]
         signal: bool,
+        /// The discrete-time semantics: ergc's, or rtamt 0.4's half-open until/since and
+        /// |a − b| iff/xor (docs/semantics.md#the-rtamt-semantics).
+        #[arg(long, value_enum, default_value_t = SemanticsArg::Ergc)]
+        semantics: SemanticsArg,
+        /// Read the samples as they arrive (standard input, or a growing file) and print the
+        /// spec's verdict at each sample as a JSON line as soon as it is final.
+        #[arg(long)]
+        follow: bool,
+        /// With `--follow` on a file: end the trace after this many seconds without a new line
+        /// (default: follow until interrupted; standard input ends at end of file).
+        #[arg(long, requires = "follow")]
+        idle_timeout: Option<f64>,
     },
     /// Rewrite mission files in the canonical layout (comments kept), or check that they are.
     Fmt {
@@ -239,6 +257,14 @@ impl From<ControllerArg> for Controller {
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum SemanticsArg {
+    /// ergc's (docs/semantics.md).
+    Ergc,
+    /// rtamt 0.4's discrete-time semantics.
+    Rtamt,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Format {
     /// Human-readable.
     Text,
@@ -284,7 +310,14 @@ pub fn run() -> ExitCode {
             &file,
             sweep::SweepArgs { params, controllers: controller.into(), alpha_grid: alpha_grid.map(|a| a.0), shard, jobs, destination },
         ),
-        Command::Monitor { file, trace, format, signal } => monitor::monitor(&mut session, &file, &trace, format == Format::Json, signal),
+        Command::Monitor { file, formula, trace, format, signal, semantics, follow, idle_timeout } => {
+            let semantics = match semantics {
+                SemanticsArg::Ergc => ergc::monitor::Semantics::Ergc,
+                SemanticsArg::Rtamt => ergc::monitor::Semantics::Rtamt,
+            };
+            let args = monitor::MonitorArgs { file, formula, trace, json: format == Format::Json, signal, semantics, follow, idle_timeout };
+            monitor::monitor(&mut session, &args)
+        }
         Command::Fmt { files, check } => editor::fmt(&mut session, &files, check),
         Command::Lsp => editor::lsp(),
         Command::Explain { code } => check::explain(&code),

@@ -124,9 +124,22 @@ impl From<&CheckError> for Diagnostic {
                     None => d,
                 }
             }
-            WrongSort { span, name, expected, found, declared } => Diagnostic::error(Code::E0212, format!("`{name}` is a {}, not a {}", sort_name(*found), sort_name(*expected)))
-                .primary(*span, format!("a {} is needed here", sort_name(*expected)))
-                .secondary(*declared, "declared here"),
+            WrongSort { span, name, expected: Sort::Let, found: Sort::Signal, declared } => {
+                let d = Diagnostic::error(Code::E0212, format!("signal `{name}` is used as a formula"))
+                    .primary(*span, "a formula is needed here");
+                let d = if declared.is_empty() { d } else { d.secondary(*declared, "declared here") };
+                d.note("a signal is a number, a formula says something about it")
+                    .help(format!("compare it: `{name} > 0` has robustness `{name}`, which is what rtamt computes for a bare `{name}`"))
+            }
+            WrongSort { span, name, expected, found, declared } => {
+                let d = Diagnostic::error(Code::E0212, format!("`{name}` is a {}, not a {}", sort_name(*found), sort_name(*expected)))
+                    .primary(*span, format!("a {} is needed here", sort_name(*expected)));
+                if declared.is_empty() {
+                    d
+                } else {
+                    d.secondary(*declared, "declared here")
+                }
+            }
             NonFinite { span } => Diagnostic::error(Code::E0213, "this arithmetic does not give a finite number")
                 .primary(*span, "division by zero or overflow"),
             NoPosition { span } => Diagnostic::error(Code::E0214, "region predicate, but the file has no position signals")
@@ -144,6 +157,9 @@ impl From<&CheckError> for Diagnostic {
                 }
             }
             Fragment { span, violation, spec } => fragment(*span, *violation, *spec),
+            BadInterval { span, lo, .. } if lo.is_infinite() => Diagnostic::error(Code::E0306, "a window cannot start at `inf`")
+                .primary(*span, "starts at infinity")
+                .note("a window [a, b] needs 0 ≤ a ≤ b with a finite; b may be `inf`"),
             BadInterval { span, lo, hi } => Diagnostic::error(Code::E0306, format!("invalid interval [{}, {}]", num(*lo), num(*hi)))
                 .primary(*span, if lo < &0.0 { "starts before 0" } else { "ends before it starts" })
                 .note("a window [a, b] needs 0 ≤ a ≤ b"),
@@ -227,6 +243,14 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
         FragmentViolation::Unbounded => Diagnostic::error(Code::E0308, "a task needs a bounded window")
             .primary(span, "unbounded")
             .help("give the operator a window, e.g. `G[0, 80]`"),
+        FragmentViolation::PastTime => Diagnostic::error(Code::E0313, "past-time and sample-step operators are for monitoring only")
+            .primary(span, "not in the synthesisable fragment")
+            .note("a barrier constrains what the controller does next; `O`, `H`, `S`, `prev`, `next`, `rise` and `fall` speak about recorded samples")
+            .help("monitor this property on the run's trace with `ergc monitor`, in a monitor spec (a file without a plant)"),
+        FragmentViolation::NoBarrier => Diagnostic::error(Code::E0314, "this predicate has no barrier function")
+            .primary(span, "`==`, `!=` or `abs(…)`")
+            .note("a barrier needs an affine comparison with an interior (`<`, `<=`, `>`, `>=`) or a region")
+            .help("write `abs(e) < c` as `e < c & e > -c`, and an equality as a tolerance band"),
     };
     d.secondary(spec, "in this mission spec").note(tail)
 }
@@ -347,6 +371,9 @@ impl From<&crate::monitor::TraceError> for Diagnostic {
             EmptyCell { location, column_name } => {
                 Diagnostic::error(Code::E0605, format!("empty cell in column `{column_name}`")).primary(at(f, location), "empty")
             }
+            NotText { offset } => Diagnostic::error(Code::E0104, format!("the trace is not text: invalid UTF-8 at byte {offset}"))
+                .primary(crate::span::Span::new(f, *offset, offset + 1), "invalid UTF-8")
+                .note("trace files are UTF-8 (or ASCII) CSV text"),
             NotANumber { location, text, column_name } => {
                 Diagnostic::error(Code::E0606, format!("`{text}` in column `{column_name}` is not a number"))
                     .primary(at(f, location), "not a number")
@@ -371,4 +398,23 @@ pub fn trace_diagnostic(e: &crate::monitor::TraceError, file: crate::span::FileI
         l.span.file = file;
     }
     d
+}
+
+/// A formula arena the streaming monitor cannot run (never one from the checker): labelled at
+/// the formula `span`.
+pub fn monitor_build_error(e: &crate::monitor::BuildError, span: crate::span::Span) -> Diagnostic {
+    use crate::monitor::BuildError::*;
+    match e {
+        MissingSignal { signal, .. } => {
+            Diagnostic::error(Code::E0201, format!("the formula reads signal {signal}, which the monitor is not given"))
+                .primary(span, "this formula")
+        }
+        NoPosition { .. } => Diagnostic::error(Code::E0214, "region predicate, but the monitor has no position signals")
+            .primary(span, "needs a position")
+            .help("give the signals `x, y` (and `z`)"),
+        UnknownNode { node } | MalformedArena { node } => {
+            Diagnostic::error(Code::E0203, format!("formula node {node} does not precede the nodes that use it"))
+                .primary(span, "this formula")
+        }
+    }
 }

@@ -16,16 +16,19 @@
 mod eval;
 #[cfg(test)]
 mod naive;
+mod online;
 mod output;
+mod stream;
 #[cfg(test)]
 mod tests;
 mod trace;
 mod value;
 mod window;
 
-pub use eval::{evaluate_nodes, EvalError, TraceView, Verdict, Workspace};
+pub use eval::{evaluate_nodes, evaluate_nodes_with, EvalError, Semantics, TraceView, Verdict, Workspace};
+pub use online::{Bounds, BuildError, Final, Monitor, MonitorOptions, SampleError};
 pub use output::{Conjunct, ConjunctKind, EvalOptions, Evaluation, NodeSignal};
-pub use trace::{parse_trace, CsvLocation, TraceColumns, TraceError};
+pub use trace::{parse_trace, parse_trace_bytes, CsvLocation, RowReader, TraceColumns, TraceError};
 pub use window::{tolerance, within, TIME_TOLERANCE};
 
 use crate::check::typed::{FormulaId, Formulas, Mission, Op, Region};
@@ -49,7 +52,7 @@ pub fn evaluate_view(
     options: &EvalOptions,
     workspace: &mut Workspace,
 ) -> Result<Evaluation, EvalError> {
-    evaluate_nodes(formulas, regions, trace, root, &options.signals, workspace)?;
+    evaluate_nodes_with(formulas, regions, trace, root, &options.signals, options.semantics, workspace)?;
     let times = trace.times;
     let at_start = |node: FormulaId| {
         // evaluate_nodes computed the root at sample 0, hence every conjunct there.
