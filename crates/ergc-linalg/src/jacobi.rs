@@ -179,11 +179,6 @@ fn rotate_columns(x: &mut DMatrix<f64>, p: usize, q: usize, c: f64, s: f64) {
     }
 }
 
-/// Singular values of `m` in decreasing order.
-pub(super) fn singular_values(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<f64>, LinalgError> {
-    Ok(svd(what, m)?.sigma)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,7 +2,7 @@
 
 use nalgebra::{DMatrix, DVector, Schur};
 
-use super::jacobi::singular_values;
+use super::jacobi::svd;
 use super::{check_shape, check_square, LinalgError};
 
 /// Iteration budget for the QR algorithm (Schur form) on an `n × n` problem.
@@ -154,24 +154,96 @@ pub fn controllability_matrix(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMat
 
 /// `rank [B  AB  …  Aⁿ⁻¹B]`, the dimension of the controllable subspace of `(A, B)`.
 ///
-/// To keep the blocks of comparable size, the rank is computed on `[B̃  ÃB̃  …]` with
-/// `Ã = A/‖A‖_F` and `B̃ = B/‖B‖_F` (which has the same rank), by SVD, counting singular values
-/// `σ_i > σ_max · max(n, n·m) · ε` (NumPy's `matrix_rank` rule).
+/// Computed without forming the Kalman matrix, whose blocks `AᵏB` shrink or grow like `‖A‖ᵏ`
+/// (with `A` scaled to unit norm, the 19th block of a chain of 19 integrators is `6⁻¹⁸ ≈ 1e-14`
+/// and fell under the rank tolerance). Instead, the orthogonal staircase (block Krylov with
+/// re-orthogonalisation; the controllability staircase form of Van Dooren): `V₀` = the left
+/// singular vectors of `B` with `σ > √ε σ_max(B)`; then repeatedly `W = A Vₖ` with its
+/// components along the basis so far removed (classical Gram–Schmidt, twice), and `Vₖ₊₁` = the
+/// left singular vectors of `W` with `σ > √ε ‖A‖_F`, until no new direction appears or the
+/// basis has `n` columns. Every step works on orthonormal vectors, so a chain of integrators
+/// has `σ = 1` at every step, whatever its length.
 ///
-/// Errors: as [`controllability_matrix`]; the SVD not converging.
+/// The tolerance `√ε ≈ 1.5e-8` (the margin of [`is_hurwitz`]) is far above rounding: a plant
+/// that is uncontrollable only up to rounding (a structural zero entered or formed inexactly,
+/// e.g. `T A Tᵀ` for an orthogonal `T`) leaks rounding into the next direction, amplified by
+/// the inverse sizes of the earlier steps, and must still count as uncontrollable. So a mode
+/// coupled to the inputs more weakly than `√ε ‖A‖_F` counts as uncontrollable: its Lyapunov
+/// energy and LQR gains would be ill-conditioned beyond use. `O(n³)` operations, `O(n²)`
+/// memory.
+///
+/// Errors: `a` not square, `b` not `n × m`, either not finite; an SVD not converging.
 pub fn controllability_rank(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<usize, LinalgError> {
+    Ok(controllable_subspace(a, b)?.ncols())
+}
+
+/// Relative rank tolerance of the staircase, `√ε` (see [`controllability_rank`]).
+const STAIRCASE_TOLERANCE: f64 = 1.490_116_119_384_765_6e-8;
+
+/// An orthonormal basis (`n × r`) of the controllable subspace `span{B, AB, …}`, by the
+/// staircase of [`controllability_rank`].
+///
+/// Errors: as [`controllability_rank`].
+pub(super) fn controllable_subspace(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
     let n = check_square("a", a)?;
     check_shape("b", b, n, usize::MAX)?;
-    let (na, nb) = (a.norm(), b.norm());
-    if n == 0 || nb == 0.0 {
-        return Ok(0);
+    let m = b.ncols();
+    if n == 0 || m == 0 {
+        return Ok(DMatrix::zeros(n, 0));
     }
-    let a_scaled = if na > 0.0 { a / na } else { a.clone() };
-    let kalman = controllability_matrix(&a_scaled, &(b / nb))?;
-    let sigma = singular_values("controllability matrix SVD", &kalman)?;
-    let sigma_max = sigma.first().copied().unwrap_or(0.0);
-    let tol = sigma_max * (kalman.nrows().max(kalman.ncols()) as f64) * f64::EPSILON;
-    Ok(sigma.iter().filter(|s| **s > tol).count())
+    let first = svd("controllability staircase (SVD of B)", b)?;
+    let sigma_max = first.sigma.first().copied().unwrap_or(0.0);
+    let keep = first.rank(STAIRCASE_TOLERANCE * sigma_max);
+    let mut new = first.u.columns(0, keep).into_owned();
+    let mut basis = new.clone();
+    let tol = STAIRCASE_TOLERANCE * a.norm();
+    while new.ncols() > 0 && basis.ncols() < n {
+        let mut w = a * &new;
+        for _ in 0..2 {
+            let along = basis.transpose() * &w;
+            w -= &basis * along;
+        }
+        let step = svd("controllability staircase (SVD of A·V)", &w)?;
+        let keep = step.rank(tol).min(n - basis.ncols());
+        new = step.u.columns(0, keep).into_owned();
+        let r = basis.ncols();
+        basis = basis.insert_columns(r, keep, 0.0);
+        basis.columns_mut(r, keep).copy_from(&new);
+    }
+    Ok(basis)
+}
+
+/// An orthonormal basis (`n × (n − r)`) of the orthogonal complement of the span of the
+/// orthonormal columns of `v` (`n × r`): Gram–Schmidt (twice) on the unit vectors `e_i`, taking
+/// at each step the one with the largest remaining component outside the span so far.
+fn orthonormal_complement(v: &DMatrix<f64>) -> DMatrix<f64> {
+    let (n, r) = v.shape();
+    let mut w = DMatrix::<f64>::zeros(n, n - r);
+    // remaining[i] = ‖e_i − [V W] [V W]ᵀ e_i‖² = 1 − ‖row i of [V W]‖².
+    let mut remaining: Vec<f64> = (0..n).map(|i| 1.0 - v.row(i).norm_squared()).collect();
+    let mut used = vec![false; n];
+    for k in 0..(n - r) {
+        let Some(i) = (0..n).filter(|&i| !used[i]).max_by(|&x, &y| remaining[x].total_cmp(&remaining[y])) else { break };
+        used[i] = true;
+        let mut x = DVector::<f64>::zeros(n);
+        x[i] = 1.0;
+        for _ in 0..2 {
+            let along_v = v.transpose() * &x;
+            x -= v * along_v;
+            let done = w.columns(0, k);
+            let along_w = done.transpose() * &x;
+            x -= done * along_w;
+        }
+        let norm = x.norm();
+        if norm > 0.0 {
+            x /= norm;
+        }
+        for (j, rem) in remaining.iter_mut().enumerate() {
+            *rem -= x[j] * x[j];
+        }
+        w.column_mut(k).copy_from(&x);
+    }
+    w
 }
 
 /// `true` when `(A, B)` is controllable: [`controllability_rank`] equals `n`.
@@ -181,52 +253,31 @@ pub fn is_controllable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<bool, Linal
     Ok(controllability_rank(a, b)? == a.nrows())
 }
 
-/// `Ok(())` when `(A, B)` is stabilisable (PBH test): for every eigenvalue `λ` of `A` with
-/// `Re λ ≥ −√ε·max(1,‖A‖_F)` (the [`is_hurwitz`] margin), `rank [A − λI, B̃] = n`.
+/// `Ok(())` when `(A, B)` is stabilisable: every uncontrollable mode is stable, i.e. has
+/// `Re λ < −√ε·max(1,‖A‖_F)` (the [`is_hurwitz`] margin).
 ///
-/// `B̃ = B · ‖A‖_F/‖B‖_F` (same rank, comparable scale). The complex rank is computed on the
-/// real embedding `[[Re M, −Im M], [Im M, Re M]]` (rank `2n` iff `M` has rank `n`); the
-/// smallest of its `2n` leading singular values must exceed `√ε · max(1, σ_max)`.
+/// The uncontrollable modes are the eigenvalues of `A₂₂ = Wᵀ A W`, where `W` is an
+/// orthonormal basis of the orthogonal complement of the controllable subspace `span V` (the
+/// staircase of [`controllability_rank`]): in the orthonormal basis `[V W]`, `A` is block upper
+/// triangular `[[A₁₁, A₁₂], [0, A₂₂]]` and the uncontrollable part is `A₂₂` (Kalman
+/// decomposition). `O(n³)` operations, where a PBH rank test at every unstable eigenvalue would
+/// need one `2n × 2(n+m)` SVD per eigenvalue.
 ///
-/// Errors: [`LinalgError::NotStabilisable`] with the offending mode; otherwise as
-/// [`eigenvalues`] and [`controllability_matrix`].
+/// Errors: [`LinalgError::NotStabilisable`] with the uncontrollable mode of largest real part;
+/// otherwise as [`eigenvalues`] and [`controllability_rank`].
 pub fn is_stabilisable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<(), LinalgError> {
-    let n = check_square("a", a)?;
-    check_shape("b", b, n, usize::MAX)?;
-    let m = b.ncols();
-    let margin = super::spectrum::stability_margin(a);
-    let scale = a.norm().max(1.0);
-    let nb = b.norm();
-    let b_scaled = if nb > 0.0 { b * (scale / nb) } else { b.clone() };
-    for (re, im) in eigenvalues(a)? {
-        if re < -margin {
-            continue;
-        }
-        // M = [A − λI, B̃], embedded as [[Mr, −Mi], [Mi, Mr]] (2n × 2(n+m)).
-        let w = n + m;
-        let mut emb = DMatrix::zeros(2 * n, 2 * w);
-        for i in 0..n {
-            for j in 0..n {
-                let mr = a[(i, j)] - if i == j { re } else { 0.0 };
-                emb[(i, j)] = mr;
-                emb[(n + i, w + j)] = mr;
-            }
-            for j in 0..m {
-                emb[(i, n + j)] = b_scaled[(i, j)];
-                emb[(n + i, w + n + j)] = b_scaled[(i, j)];
-            }
-            // Mi = [−im·I, 0]
-            emb[(i, w + i)] = im; // −Mi block
-            emb[(n + i, i)] = -im; // Mi block
-        }
-        let sigma = singular_values("PBH test SVD", &emb)?;
-        let sigma_max = sigma.first().copied().unwrap_or(0.0);
-        let sigma_2n = sigma.get(2 * n - 1).copied().unwrap_or(0.0);
-        if sigma_2n <= f64::EPSILON.sqrt() * sigma_max.max(1.0) {
-            return Err(LinalgError::NotStabilisable { eigenvalue: (re, im) });
-        }
+    let basis = controllable_subspace(a, b)?;
+    if basis.ncols() == a.nrows() {
+        return Ok(());
     }
-    Ok(())
+    let w = orthonormal_complement(&basis);
+    let a22 = w.transpose() * a * &w;
+    let worst = spectral_abscissa(&a22)?;
+    if worst.0 < -stability_margin(a) {
+        Ok(())
+    } else {
+        Err(LinalgError::NotStabilisable { eigenvalue: worst })
+    }
 }
 
 #[cfg(test)]
@@ -346,5 +397,105 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert_eq!(controllability_rank(&a, &DMatrix::zeros(4, 2)).unwrap(), 0);
+    }
+
+    /// `dim` axes of a chain of `order` integrators each (the `integrator_chain` plant's open
+    /// loop): state (axis-major) position, velocity, …; the input drives the last of each chain.
+    fn integrator_chains(order: usize, dim: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+        let n = order * dim;
+        let mut a = DMatrix::zeros(n, n);
+        let mut b = DMatrix::zeros(n, dim);
+        for axis in 0..dim {
+            for k in 0..order - 1 {
+                a[(axis * order + k, axis * order + k + 1)] = 1.0;
+            }
+            b[(axis * order + order - 1, axis)] = 1.0;
+        }
+        (a, b)
+    }
+
+    #[test]
+    fn integrator_chains_are_controllable_at_every_order() {
+        // 19 per axis (n = 38) was rank 36 with the ‖A‖-scaled Kalman matrix.
+        for order in 1..=60 {
+            for dim in 1..=3 {
+                let (a, b) = integrator_chains(order, dim);
+                assert_eq!(controllability_rank(&a, &b).unwrap(), order * dim, "order {order}, dim {dim}");
+                assert!(is_stabilisable(&a, &b).is_ok());
+                // Dropping the last axis's input leaves that chain (eigenvalue 0) uncontrollable.
+                let b1 = b.columns(0, dim - 1).into_owned();
+                assert_eq!(controllability_rank(&a, &b1).unwrap(), order * (dim - 1), "order {order}, dim {dim}, one input less");
+                assert!(matches!(is_stabilisable(&a, &b1), Err(LinalgError::NotStabilisable { .. })));
+            }
+        }
+    }
+
+    use proptest::prelude::*;
+
+    /// A random orthogonal `n × n` matrix (the Q of a QR factorisation of `m`).
+    fn orthogonal(m: DMatrix<f64>) -> DMatrix<f64> {
+        m.qr().q()
+    }
+
+    fn entries(len: usize) -> impl Strategy<Value = Vec<f64>> {
+        prop::collection::vec(-2.0f64..2.0, len)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// `A = T [[A₁₁, A₁₂], [0, A₂₂]] Tᵀ`, `B = T [B₁; 0]` with `T` orthogonal: the modes of
+        /// `A₂₂` are uncontrollable, so the rank is at most `n₁`; generic `(A₁₁, B₁)` is
+        /// controllable, so it is exactly `n₁`. Stabilisable exactly when `A₂₂` is Hurwitz.
+        #[test]
+        fn uncontrollable_modes_are_found(
+            (n1, n2, m, a11, a12, a22, b1, t, shift) in (1usize..=6, 1usize..=4, 1usize..=2).prop_flat_map(|(n1, n2, m)| {
+                let n = n1 + n2;
+                (Just(n1), Just(n2), Just(m), entries(n1 * n1), entries(n1 * n2), entries(n2 * n2), entries(n1 * m), entries(n * n), -3.0f64..3.0)
+            })
+        ) {
+            let n = n1 + n2;
+            // (A₁₁, B₁) robustly controllable: the normalised Kalman matrix is not close to
+            // rank deficient (else "rank n₁" is itself not decidable).
+            let (a11, b1) = (DMatrix::from_row_slice(n1, n1, &a11), DMatrix::from_row_slice(n1, m, &b1));
+            let kalman = controllability_matrix(&(&a11 / a11.norm().max(1e-300)), &(&b1 / b1.norm().max(1e-300))).unwrap();
+            let sigma = crate::jacobi::svd("test", &kalman).unwrap().sigma;
+            prop_assume!(sigma[n1 - 1] > 1e-3 * sigma[0]);
+            let a22 = DMatrix::from_row_slice(n2, n2, &a22);
+            let a22_abscissa = spectral_abscissa(&a22).unwrap().0;
+            let a22 = &a22 - DMatrix::identity(n2, n2) * (a22_abscissa - shift);
+            let mut block = DMatrix::zeros(n, n);
+            block.view_mut((0, 0), (n1, n1)).copy_from(&a11);
+            block.view_mut((0, n1), (n1, n2)).copy_from(&DMatrix::from_row_slice(n1, n2, &a12));
+            block.view_mut((n1, n1), (n2, n2)).copy_from(&a22);
+            let mut b = DMatrix::zeros(n, m);
+            b.view_mut((0, 0), (n1, m)).copy_from(&b1);
+            let t = orthogonal(DMatrix::from_row_slice(n, n, &t));
+            let a = &t * block * t.transpose();
+            let b = &t * b;
+            let rank = controllability_rank(&a, &b).unwrap();
+            prop_assert_eq!(rank, n1);
+            prop_assert!(!is_controllable(&a, &b).unwrap());
+            // The uncontrollable modes have real parts ≤ shift (equal for the rightmost one).
+            let stable = shift < -0.01;
+            let unstable = shift > 0.01;
+            match is_stabilisable(&a, &b) {
+                Ok(()) => prop_assert!(!unstable, "stabilisable with an uncontrollable mode at {shift}"),
+                Err(LinalgError::NotStabilisable { eigenvalue }) => {
+                    prop_assert!(!stable, "not stabilisable with uncontrollable modes ≤ {shift}: {eigenvalue:?}");
+                }
+                Err(e) => prop_assert!(false, "{e}"),
+            }
+        }
+
+        /// Random dense `(A, B)` are controllable (generic), and so is any system with a
+        /// controllable pair in its first block and nothing else (`n₂ = 0`).
+        #[test]
+        fn generic_systems_are_controllable((n, m, a, b) in (1usize..=12, 1usize..=3).prop_flat_map(|(n, m)| (Just(n), Just(m), entries(n * n), entries(n * m)))) {
+            let a = DMatrix::from_row_slice(n, n, &a);
+            let b = DMatrix::from_row_slice(n, m, &b);
+            prop_assert_eq!(controllability_rank(&a, &b).unwrap(), n);
+            prop_assert!(is_stabilisable(&a, &b).is_ok());
+        }
     }
 }
