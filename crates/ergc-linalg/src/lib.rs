@@ -2,10 +2,13 @@
 //! controllability, exact discretisation, the dynamic-safety-margin constant κ and the
 //! equilibrium map `g ↦ (x̄_g, ū_g)`.
 //!
-//! Everything here works on small dense matrices (`n ≲ 20`) with `nalgebra`'s
-//! [`DMatrix<f64>`](nalgebra::DMatrix) and uses no LAPACK. Every function checks the shapes and
-//! finiteness of its inputs and returns a [`LinalgError`] instead of panicking; nothing here
-//! calls `unwrap()` on a value that input can reach.
+//! Everything here works on dense matrices with `nalgebra`'s
+//! [`DMatrix<f64>`](nalgebra::DMatrix) and uses no LAPACK. Every solver costs `O(n³)` operations
+//! and `O(n²)` memory (Lyapunov by Bartels–Stewart on a checked real Schur form, the CARE by the
+//! sign iteration, controllability by the orthogonal staircase; `benches/scale.rs` times them up
+//! to n = 200). Every function checks the shapes and finiteness of its inputs and returns a
+//! [`LinalgError`] instead of panicking; nothing here calls `unwrap()` on a value that input can
+//! reach.
 //!
 //! | function | equation |
 //! |---|---|
@@ -28,6 +31,7 @@ mod jacobi;
 mod lyapunov;
 mod margin;
 mod riccati;
+mod schur;
 mod spectrum;
 
 pub use equilibrium::{equilibrium_map, EquilibriumMap};

@@ -1,7 +1,8 @@
 //! The continuous Lyapunov equation `A_clᵀ P + P A_cl = −Q`.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
+use super::schur::{real_schur, symmetric_sylvester, RealSchur};
 use super::LinalgError;
 use super::{check_shape, check_square, check_symmetric, is_hurwitz, max_abs, symmetrise};
 
@@ -11,35 +12,66 @@ use super::{check_shape, check_square, check_symmetric, is_hurwitz, max_abs, sym
 /// so `Q ⪰ 0 ⇒ P ⪰ 0` and `Q ≻ 0 ⇒ P ≻ 0` (the Lyapunov energy `V = eᵀPe` then decreases at
 /// rate `eᵀQe` along `ė = A_cl e`).
 ///
-/// Method: the Kronecker form `(I ⊗ A_clᵀ + A_clᵀ ⊗ I) vec(P) = −vec(Q)` (column-major `vec`),
-/// an `n² × n²` LU solve with partial pivoting, two steps of iterative refinement on the same
-/// factors, then `P ← (P + Pᵀ)/2`. Cost `O(n⁶)`: meant for `n ≲ 20`.
+/// Method (Bartels–Stewart): the real Schur form `A_cl = U T Uᵀ` (checked, see the `schur`
+/// module), then `Tᵀ X + X T = −UᵀQU` solved block by block down the quasi-triangular `T`, and
+/// `P = U X Uᵀ`, symmetrised; then up to two steps of iterative refinement, each solving the same
+/// equation for the residual `R = A_clᵀP + PA_cl + Q` with the same Schur form, taken while the
+/// residual is above the rounding level `4ε (2‖A_cl‖₁ max|P| + max|Q|)` and kept while it
+/// decreases. Cost `O(n³)` operations and `O(n²)` memory (the Kronecker form
+/// `(I ⊗ A_clᵀ + A_clᵀ ⊗ I) vec P = −vec Q` is `O(n⁶)` and `O(n⁴)`); `benches/scale.rs` times it.
 ///
 /// Errors: shapes or finiteness ([`LinalgError::DimensionMismatch`], [`LinalgError::NonFinite`]);
 /// `Q` not symmetric; `A_cl` not Hurwitz ([`LinalgError::NotHurwitz`], see
-/// [`is_hurwitz`](super::is_hurwitz)); the Kronecker system singular to working precision.
+/// [`is_hurwitz`](super::is_hurwitz)); the Schur form not converging
+/// ([`LinalgError::NoConvergence`]).
 pub fn lyapunov(a_cl: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
     let n = check_square("a_cl", a_cl)?;
     check_shape("q", q, n, n)?;
     check_symmetric("q", q)?;
     is_hurwitz(a_cl)?;
-    if n == 0 {
-        // nalgebra's LU solve underflows on a 0×0 system.
+    let schur = real_schur("Schur form of a_cl (QR algorithm)", a_cl)?;
+    lyapunov_schur(a_cl, &schur, q)
+}
+
+/// [`lyapunov`] for a finite `a_cl` whose checked Schur form is given and that the caller has
+/// found Hurwitz (a Newton–Kleinman step of the CARE reads the stability of `A + BK` off the
+/// same Schur form). `q` must be finite, symmetric and `n × n`.
+///
+/// Errors: a block of the Schur form singular ([`LinalgError::Singular`]); a non-finite
+/// solution.
+pub(super) fn lyapunov_schur(a_cl: &DMatrix<f64>, schur: &RealSchur, q: &DMatrix<f64>) -> Result<DMatrix<f64>, LinalgError> {
+    if a_cl.nrows() == 0 {
         return Ok(DMatrix::zeros(0, 0));
     }
-    let at = a_cl.transpose();
-    let eye = DMatrix::<f64>::identity(n, n);
-    let kron = eye.kronecker(&at) + at.kronecker(&eye);
-    let rhs = DVector::from_iterator(n * n, q.iter().map(|x| -x));
-    let lu = kron.clone().lu();
-    let singular = LinalgError::Singular { what: "Lyapunov equation (Kronecker system)" };
-    let mut x = lu.solve(&rhs).ok_or(singular.clone())?;
+    let solve = |rhs: &DMatrix<f64>| -> Result<DMatrix<f64>, LinalgError> {
+        // Aᵀ P + P A = −rhs  ⇔  Tᵀ X + X T = −Uᵀ rhs U with P = U X Uᵀ.
+        let c = -(schur.u.transpose() * rhs * &schur.u);
+        let x = symmetric_sylvester(schur, &symmetrise(&c))?;
+        Ok(symmetrise(&(&schur.u * x * schur.u.transpose())))
+    };
+    let mut p = solve(q)?;
+    super::check_finite("lyapunov solution", &p)?;
+    let residual_of = |p: &DMatrix<f64>| symmetrise(&(a_cl.transpose() * p + p * a_cl + q));
+    // max_ij (|A_clᵀ||P| + |P||A_cl| + |Q|)_ij ≤ 2‖A_cl‖₁ max|P| + max|Q|: the size of the rounding
+    // error of evaluating the residual, below which refinement cannot help.
+    let a_one = a_cl.column_iter().map(|c| c.iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max);
+    let rounding = |p: &DMatrix<f64>| 4.0 * f64::EPSILON * (2.0 * a_one * max_abs(p) + max_abs(q));
+    let mut r = residual_of(&p);
+    let mut size = max_abs(&r);
+    // Refinement: P + ΔP with A_clᵀΔP + ΔP A_cl = −R.
     for _ in 0..2 {
-        let r = &rhs - &kron * &x;
-        let dx = lu.solve(&r).ok_or(singular.clone())?;
-        x += dx;
+        if size <= rounding(&p) {
+            break;
+        }
+        let Ok(dp) = solve(&r) else { break };
+        let next = &p + dp;
+        let r_next = residual_of(&next);
+        let size_next = max_abs(&r_next);
+        if size_next.is_nan() || size_next >= size {
+            break;
+        }
+        (p, r, size) = (next, r_next, size_next);
     }
-    let p = symmetrise(&DMatrix::from_column_slice(n, n, x.as_slice()));
     super::check_finite("lyapunov solution", &p)?;
     Ok(p)
 }
@@ -56,7 +88,7 @@ pub fn lyapunov_residual(a: &DMatrix<f64>, p: &DMatrix<f64>, q: &DMatrix<f64>) -
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::fixtures::planar_closed_loop;
 
@@ -117,6 +149,47 @@ mod tests {
         let p = lyapunov(&a, &q).unwrap();
         let res = lyapunov_residual(&a, &p, &q).unwrap();
         assert!(res <= 1e-10 * max_abs(&p).max(1.0), "residual {res:e}");
+    }
+
+    /// `n × n` entries uniform in `[-1, 1)` from ChaCha8 (seeded: the test is deterministic).
+    pub(crate) fn random_matrix(rng: &mut rand_chacha::ChaCha8Rng, rows: usize, cols: usize) -> DMatrix<f64> {
+        use rand_core::Rng;
+        DMatrix::from_fn(rows, cols, |_, _| (rng.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0)
+    }
+
+    /// Random stable systems up to n = 200: `A = M − (α(M) + 0.5) I` (spectral abscissa −0.5),
+    /// and a non-normal one (`−I + 2·strictly upper`), each solved with a residual of a few ε
+    /// relative to the size of the terms: `‖AᵀP + PA + Q‖ ≤ 100 n ε (2‖A‖‖P‖ + ‖Q‖)` (max-abs
+    /// norms), and `P ≻ 0` for `Q = I`.
+    #[test]
+    fn random_stable_systems_up_to_200_states() {
+        use rand_core::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2026);
+        for n in [1usize, 2, 5, 10, 30, 60, 100, 200] {
+            let m = random_matrix(&mut rng, n, n);
+            let alpha = crate::spectral_abscissa(&m).unwrap().0;
+            let shifted = &m - DMatrix::identity(n, n) * (alpha + 0.5);
+            let upper = DMatrix::from_fn(n, n, |i, j| {
+                if j > i {
+                    2.0 * m[(i, j)]
+                } else if i == j {
+                    -1.0
+                } else {
+                    0.0
+                }
+            });
+            for (name, a) in [("shifted", shifted), ("non-normal", upper)] {
+                let q = DMatrix::identity(n, n);
+                let p = lyapunov(&a, &q).unwrap_or_else(|e| panic!("n = {n} {name}: {e}"));
+                let res = lyapunov_residual(&a, &p, &q).unwrap();
+                let scale = 2.0 * max_abs(&a) * max_abs(&p) + 1.0;
+                let relative = res / scale;
+                assert!(relative <= 100.0 * n as f64 * f64::EPSILON, "n = {n} {name}: relative residual {relative:e}");
+                let low = crate::jacobi::symmetric_eigenvalues("test", &p).unwrap().min();
+                assert!(low > 0.0, "n = {n} {name}: P not positive definite ({low:e})");
+                eprintln!("n = {n:3} {name:10}: residual {res:.1e}, relative {relative:.1e}, max|P| {:.1e}", max_abs(&p));
+            }
+        }
     }
 
     #[test]
