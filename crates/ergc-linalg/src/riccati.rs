@@ -2,9 +2,12 @@
 
 use nalgebra::DMatrix;
 
-use super::jacobi::{svd, symmetric_eigenvalues};
+use super::jacobi::symmetric_eigenvalues;
 
-use super::{check_shape, check_square, check_symmetric, is_hurwitz, is_stabilisable, lyapunov, max_abs, symmetrise, LinalgError};
+use super::lyapunov::lyapunov_schur;
+use super::schur::real_schur;
+use super::spectrum::stability_margin;
+use super::{check_shape, check_square, check_symmetric, is_hurwitz, is_stabilisable, max_abs, symmetrise, LinalgError};
 
 /// Maximum number of Newton steps of the matrix-sign iteration.
 const SIGN_MAX_ITERATIONS: usize = 100;
@@ -42,10 +45,21 @@ pub struct CareSolution {
 /// Method (no LAPACK): the matrix sign function `W = sign(H)` of the Hamiltonian
 /// `H = [[A, −BR⁻¹Bᵀ], [−Q, −Aᵀ]]` by the Newton iteration `Z ← (Z/c + c Z⁻¹)/2` with
 /// determinant scaling `c = |det Z|^{1/2n}` (Byers 1987); the stable invariant subspace
-/// `span [I; X]` satisfies `W [I; X] = −[I; X]`, so `X` is the least-squares solution of
-/// `[W₁₂; W₂₂ + I] X = −[W₁₁ + I; W₂₁]`. `X` is then refined by Newton–Kleinman steps
-/// `(A + BKⱼ)ᵀ Xⱼ₊₁ + Xⱼ₊₁ (A + BKⱼ) = −(Q + KⱼᵀRKⱼ)`, each a [`lyapunov`] solve, for as long as
-/// the residual decreases.
+/// `span [I; X]` satisfies `W [I; X] = −[I; X]`, so `X` is the least-squares solution (Householder
+/// QR) of `[W₁₂; W₂₂ + I] X = −[W₁₁ + I; W₂₁]`. `X` is then refined by Newton–Kleinman steps
+/// `(A + BKⱼ)ᵀ Xⱼ₊₁ + Xⱼ₊₁ (A + BKⱼ) = −(Q + KⱼᵀRKⱼ)`, each one Schur form of `A + BKⱼ` (its
+/// stability read off the form) and a Bartels–Stewart [`lyapunov`](super::lyapunov) solve on it,
+/// while the residual is above the rounding level of its evaluation and for as long as it
+/// decreases.
+///
+/// Why this method: every step is `O(n³)` with `O(n²)` memory (an inverse per sign iteration,
+/// typically 6–10 of them; one QR; a Schur form per refinement step), it needs neither an
+/// initial stabilising gain (Newton–Kleinman alone does) nor an ordered Schur form of the
+/// Hamiltonian (the Schur method of Laub needs eigenvalue reordering, which nalgebra lacks), and
+/// it converges globally for any Hamiltonian without imaginary-axis eigenvalues. The refinement
+/// repairs the accuracy the sign iteration loses on ill-conditioned problems. Measured (release,
+/// `benches/scale.rs`): about 40 ms at n = 60 and 1 s at n = 200, almost all of it the sign
+/// iteration.
 ///
 /// Errors: shapes or finiteness; `Q` or `R` not symmetric; `R` not positive definite or `Q` not
 /// positive semidefinite ([`LinalgError::NotPositiveDefinite`]); `(A, B)` not stabilisable
@@ -99,28 +113,43 @@ pub fn care(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
     let mut rhs = DMatrix::zeros(2 * n, n);
     rhs.view_mut((0, 0), (n, n)).copy_from(&(-(w11 + &eye)));
     rhs.view_mut((n, 0), (n, n)).copy_from(&(-w21));
-    let decomposition = svd("stable invariant subspace (SVD)", &lhs)?;
-    let s_max = decomposition.sigma.first().copied().unwrap_or(0.0);
-    let s_min = decomposition.sigma.last().copied().unwrap_or(0.0);
-    // A rank test only: the accuracy of X is checked below through the residual and A + BK.
-    if s_min.is_nan() || s_min <= s_max * (2 * n) as f64 * f64::EPSILON {
+    // Least squares by Householder QR: lhs = QR, X = R⁻¹ (Qᵀ rhs)₁..ₙ.
+    let qr = lhs.qr();
+    let r_factor = qr.r();
+    let r_diag: Vec<f64> = r_factor.diagonal().iter().map(|d| d.abs()).collect();
+    let (d_max, d_min) = r_diag.iter().fold((0.0f64, f64::INFINITY), |(hi, lo), d| (hi.max(*d), lo.min(*d)));
+    // A rank test only (|r_ii| ≥ σ_min): the accuracy of X is checked below through the
+    // residual and A + BK.
+    if d_min.is_nan() || d_min <= d_max * (2 * n) as f64 * f64::EPSILON {
         return Err(LinalgError::Singular { what: "stable invariant subspace of the Hamiltonian (no stabilising solution)" });
     }
-    let x0 = decomposition.solve(&rhs, 0.0);
+    let mut qtb = rhs;
+    qr.q_tr_mul(&mut qtb);
+    let singular = LinalgError::Singular { what: "stable invariant subspace of the Hamiltonian (no stabilising solution)" };
+    let x0 = r_factor.solve_upper_triangular(&qtb.rows(0, n).into_owned()).ok_or(singular)?;
     let mut x = symmetrise(&x0);
     super::check_finite("riccati solution", &x)?;
     let mut residual = care_residual_with(a, &g, &q, &x);
 
-    // Newton–Kleinman refinement, kept only while it helps.
+    // Newton–Kleinman refinement, taken while the residual is above the rounding level of its
+    // evaluation and kept only while it helps. Each step is one Schur form of A + BKⱼ: its
+    // stability is read off the form, then the Lyapunov equation is solved on it.
     let mut kleinman_steps = 0;
     for _ in 0..KLEINMAN_MAX_STEPS {
+        if residual <= 4.0 * f64::EPSILON * care_residual_scale(a, &g, &q, &x) {
+            break;
+        }
         let k = -r_chol.solve(&(b.transpose() * &x));
         let a_k = a + b * &k;
-        if is_hurwitz(&a_k).is_err() {
+        if super::check_finite("a + bk", &a_k).is_err() {
+            break;
+        }
+        let Ok(schur) = real_schur("Schur form of A + BK", &a_k) else { break };
+        if schur.spectral_abscissa() >= -stability_margin(&a_k) {
             break;
         }
         let rhs_q = symmetrise(&(&q + k.transpose() * r * &k));
-        let Ok(x_next) = lyapunov(&a_k, &rhs_q) else {
+        let Ok(x_next) = lyapunov_schur(&a_k, &schur, &rhs_q) else {
             break;
         };
         let res_next = care_residual_with(a, &g, &q, &x_next);
@@ -319,6 +348,33 @@ mod tests {
             "{res:?}"
         );
         assert!(matches!(lqr(&a, &m(3, 1, &[0.0, 1.0, 0.0]), &q, &m(1, 1, &[1.0])), Err(LinalgError::DimensionMismatch { what: "b", .. })));
+    }
+
+    /// Random unstable plants up to n = 200 (entries uniform in [−1, 1), shifted to spectral
+    /// abscissa +0.5; two inputs), `Q = I`, `R = I`: the stabilising solution to a relative
+    /// residual of 1e-12.
+    #[test]
+    fn random_plants_up_to_200_states() {
+        use rand_core::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for n in [3usize, 10, 30, 60, 100, 200] {
+            let m = crate::lyapunov::tests::random_matrix(&mut rng, n, n);
+            let alpha = crate::spectral_abscissa(&m).unwrap().0;
+            let a = &m - DMatrix::identity(n, n) * (alpha - 0.5);
+            let b = crate::lyapunov::tests::random_matrix(&mut rng, n, 2);
+            let (q, r) = (DMatrix::identity(n, n), DMatrix::identity(2, 2));
+            let start = std::time::Instant::now();
+            let sol = care(&a, &b, &q, &r).unwrap_or_else(|e| panic!("n = {n}: {e}"));
+            eprintln!(
+                "n = {n:3}: relative residual {:.1e}, sign iterations {}, Newton–Kleinman steps {}, {:.0?}",
+                sol.relative_residual,
+                sol.sign_iterations,
+                sol.kleinman_steps,
+                start.elapsed()
+            );
+            assert!(sol.relative_residual <= 1e-12, "n = {n}: {:e}", sol.relative_residual);
+            assert!(is_hurwitz(&(&a + &b * &sol.k)).is_ok(), "n = {n}: A + BK not stable");
+        }
     }
 
     /// Cases the property test found (nearly uncontrollable plants with ‖X‖ up to ~1e8, and the
