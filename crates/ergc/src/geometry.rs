@@ -44,7 +44,8 @@ impl Shape {
 
     /// Signed distance from `p` to the shape's boundary: positive outside, negative inside.
     ///
-    /// `p.len()` must equal [`Shape::dim`].
+    /// `p.len()` must equal [`Shape::dim`]. See [`Shape::signed_distance_grad`] for how overflow
+    /// is avoided.
     pub fn signed_distance(&self, p: &[f64]) -> f64 {
         self.signed_distance_grad(p, None)
     }
@@ -53,12 +54,31 @@ impl Shape {
     ///
     /// Where the distance is not differentiable (a ball's centre, a box's medial axis) the
     /// gradient is a valid one-sided choice with norm ≤ 1 (zero at a ball's centre).
-    pub fn signed_distance_grad(&self, p: &[f64], grad: Option<&mut [f64]>) -> f64 {
+    ///
+    /// No intermediate overflows or underflows for finite `p` and shape data: Euclidean norms
+    /// are taken with [`norm2`] / [`norm3`] (no squares of large or tiny numbers), and when a
+    /// coordinate difference itself overflows (coordinates beyond `f64::MAX / 2` in magnitude of
+    /// opposite sign) the distance is recomputed on the half-scaled problem,
+    /// `sd_S(p) = 2 · sd_{S/2}(p/2)` (halving is exact). The result is therefore the correctly
+    /// computed distance to within a few ulps whenever it is representable, and `±∞` only when
+    /// `|sd| > f64::MAX`; a caller must treat a non-finite distance as unknown, never as "far
+    /// from every obstacle".
+    pub fn signed_distance_grad(&self, p: &[f64], mut grad: Option<&mut [f64]>) -> f64 {
+        let d = self.scaled_distance(p, grad.as_deref_mut(), 1.0);
+        if d.is_finite() || !p.iter().all(|v| v.is_finite()) {
+            return d;
+        }
+        2.0 * self.scaled_distance(p, grad, 0.5)
+    }
+
+    /// `sd_{sS}(s p)` for the scale `s` (1 or ½): every coordinate of `p` and of the shape is
+    /// multiplied by `s` as it is read (exact for powers of two), so the shape is not copied.
+    fn scaled_distance(&self, p: &[f64], grad: Option<&mut [f64]>, s: f64) -> f64 {
         match self {
             Shape::Ball { center, radius } if p.len() == 2 && center.len() == 2 => {
                 // The planar disc, unrolled: the simulator's hot path.
-                let (dx, dy) = (p[0] - center[0], p[1] - center[1]);
-                let norm = (dx * dx + dy * dy).sqrt();
+                let (dx, dy) = (p[0] * s - center[0] * s, p[1] * s - center[1] * s);
+                let norm = norm2(dx, dy);
                 if let Some(g) = grad {
                     if norm > 0.0 {
                         g[0] = dx / norm;
@@ -68,23 +88,23 @@ impl Shape {
                         g[1] = 0.0;
                     }
                 }
-                norm - radius
+                norm - radius * s
             }
             Shape::Ball { center, radius } => {
-                let mut norm2 = 0.0;
-                for (pi, ci) in p.iter().zip(center) {
-                    norm2 += (pi - ci) * (pi - ci);
+                let mut d = [0.0f64; 3];
+                for ((di, pi), ci) in d.iter_mut().zip(p).zip(center) {
+                    *di = pi * s - ci * s;
                 }
-                let norm = norm2.sqrt();
+                let norm = norm3(d[0], d[1], d[2]);
                 if let Some(g) = grad {
-                    for i in 0..p.len() {
-                        g[i] = if norm > 0.0 { (p[i] - center[i]) / norm } else { 0.0 };
+                    for (gi, di) in g.iter_mut().zip(&d).take(p.len()) {
+                        *gi = if norm > 0.0 { di / norm } else { 0.0 };
                     }
                 }
-                norm - radius
+                norm - radius * s
             }
-            Shape::Box { lo, hi } => box_sd(lo, hi, p, grad),
-            Shape::Polygon { vertices } => polygon_sd(vertices, p, grad),
+            Shape::Box { lo, hi } => box_sd(lo, hi, p, grad, s),
+            Shape::Polygon { vertices } => polygon_sd(vertices, p, grad, s),
         }
     }
 
@@ -94,7 +114,7 @@ impl Shape {
     pub fn max_depth(&self) -> f64 {
         match self {
             Shape::Ball { radius, .. } => *radius,
-            Shape::Box { lo, hi } => lo.iter().zip(hi).map(|(l, h)| 0.5 * (h - l)).fold(f64::INFINITY, f64::min),
+            Shape::Box { lo, hi } => lo.iter().zip(hi).map(|(l, h)| 0.5 * h - 0.5 * l).fold(f64::INFINITY, f64::min),
             Shape::Polygon { vertices } => {
                 // The Chebyshev centre of a convex polygon maximises min_i (o_i − n_iᵀp); the
                 // depth is concave, so a few rounds of a shrinking pattern search from the
@@ -105,10 +125,16 @@ impl Shape {
                     c[0] += v[0] / n;
                     c[1] += v[1] / n;
                 }
-                let depth = |q: [f64; 2]| -polygon_sd(vertices, &q, None);
+                let depth = |q: [f64; 2]| -self.signed_distance(&q);
                 const H: f64 = std::f64::consts::FRAC_1_SQRT_2;
                 let mut best = depth(c);
-                let mut step = vertices.iter().map(|v| ((v[0] - c[0]).powi(2) + (v[1] - c[1]).powi(2)).sqrt()).fold(0.0, f64::max);
+                // The farthest vertex from the centroid, from halves (a difference of two
+                // coordinates may overflow), capped so the halving below terminates.
+                let mut step = vertices
+                    .iter()
+                    .map(|v| 2.0 * norm2(0.5 * v[0] - 0.5 * c[0], 0.5 * v[1] - 0.5 * c[1]))
+                    .fold(0.0, f64::max)
+                    .min(f64::MAX);
                 while step > 1e-10 * (1.0 + best.abs()) {
                     let mut moved = false;
                     for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (H, H), (-H, H), (H, -H), (-H, -H)] {
@@ -149,31 +175,63 @@ impl Shape {
     }
 }
 
-/// Signed distance to an axis-aligned box (exact Euclidean).
-fn box_sd(lo: &[f64], hi: &[f64], p: &[f64], grad: Option<&mut [f64]>) -> f64 {
+/// `‖(x, y)‖₂`, without overflow or underflow: `√(x² + y²)` when the sum of squares is a
+/// normal, finite number (then it is accurate to about 1 ulp), otherwise [`f64::hypot`] (which
+/// scales). `∞` if either is infinite, NaN if either is NaN and neither infinite.
+#[inline]
+pub fn norm2(x: f64, y: f64) -> f64 {
+    let s = x * x + y * y;
+    if s.is_finite() && s >= SQUARES_SAFE_MIN {
+        s.sqrt()
+    } else {
+        x.hypot(y)
+    }
+}
+
+/// `‖(x, y, z)‖₂`, without overflow or underflow: as [`norm2`], with the fallback
+/// `hypot(hypot(x, y), z)`.
+#[inline]
+pub fn norm3(x: f64, y: f64, z: f64) -> f64 {
+    let s = x * x + y * y + z * z;
+    if s.is_finite() && s >= SQUARES_SAFE_MIN {
+        s.sqrt()
+    } else {
+        x.hypot(y).hypot(z)
+    }
+}
+
+/// Below this a sum of squares may hold an underflowed (subnormal or zero) square:
+/// `f64::MIN_POSITIVE / ε = 2⁻⁹⁷⁰`. At or above it the largest square is normal and any
+/// underflowed one is below `ε` relative to the sum.
+const SQUARES_SAFE_MIN: f64 = f64::MIN_POSITIVE / f64::EPSILON;
+
+/// Signed distance to an axis-aligned box (exact Euclidean), every coordinate scaled by `s`.
+fn box_sd(lo: &[f64], hi: &[f64], p: &[f64], grad: Option<&mut [f64]>, s: f64) -> f64 {
     let n = p.len();
     // q_i = |p_i − centre_i| − half_i: positive components are outside along axis i.
-    let mut outside2 = 0.0;
+    let mut outside = [0.0f64; 3];
     let mut inside_max = f64::NEG_INFINITY;
     let mut inside_axis = 0;
     let mut q = [0.0f64; 3];
     let mut sign = [0.0f64; 3];
     for i in 0..n {
-        let c = 0.5 * (lo[i] + hi[i]);
-        let h = 0.5 * (hi[i] - lo[i]);
-        let d = p[i] - c;
+        let (l, h) = (lo[i] * s, hi[i] * s);
+        // Halves first: neither the centre nor the half-width can overflow.
+        let c = 0.5 * l + 0.5 * h;
+        let half = 0.5 * h - 0.5 * l;
+        let d = p[i] * s - c;
         sign[i] = if d >= 0.0 { 1.0 } else { -1.0 };
-        q[i] = d.abs() - h;
+        q[i] = d.abs() - half;
         if q[i] > 0.0 {
-            outside2 += q[i] * q[i];
+            outside[i] = q[i];
         }
         if q[i] > inside_max {
             inside_max = q[i];
             inside_axis = i;
         }
     }
-    if outside2 > 0.0 {
-        let dist = outside2.sqrt();
+    if outside.iter().any(|o| *o > 0.0) {
+        let dist = norm3(outside[0], outside[1], outside[2]);
         if let Some(g) = grad {
             for i in 0..n {
                 g[i] = if q[i] > 0.0 { sign[i] * q[i] / dist } else { 0.0 };
@@ -190,37 +248,49 @@ fn box_sd(lo: &[f64], hi: &[f64], p: &[f64], grad: Option<&mut [f64]>) -> f64 {
     }
 }
 
-/// Signed distance to a convex counter-clockwise polygon (exact Euclidean).
-fn polygon_sd(vertices: &[[f64; 2]], p: &[f64], grad: Option<&mut [f64]>) -> f64 {
+/// Signed distance to a convex counter-clockwise polygon (exact Euclidean), every coordinate
+/// scaled by `s`. Edge directions are normalised before any product, so no square of a
+/// coordinate is formed.
+fn polygon_sd(vertices: &[[f64; 2]], p: &[f64], grad: Option<&mut [f64]>, s: f64) -> f64 {
     let n = vertices.len();
-    let (px, py) = (p[0], p[1]);
+    let (px, py) = (p[0] * s, p[1] * s);
     let mut inside = true;
     let mut best_edge_depth = f64::NEG_INFINITY;
     let mut best_normal = [0.0, 0.0];
-    let mut closest2 = f64::INFINITY;
+    let mut closest_dist = f64::INFINITY;
     let mut closest = [0.0, 0.0];
+    // An overflowed edge or offset makes every later product meaningless: the result is then
+    // NaN, and the caller recomputes on the half-scaled problem (where none can overflow).
+    let mut finite = true;
     for i in 0..n {
-        let a = vertices[i];
-        let b = vertices[(i + 1) % n];
+        let a = [vertices[i][0] * s, vertices[i][1] * s];
+        let b = [vertices[(i + 1) % n][0] * s, vertices[(i + 1) % n][1] * s];
         let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-        let len = (ex * ex + ey * ey).sqrt();
-        // Outward normal of a counter-clockwise edge.
-        let (nx, ny) = (ey / len, -ex / len);
-        let s = nx * (px - a[0]) + ny * (py - a[1]);
-        if s > 0.0 {
+        let len = norm2(ex, ey);
+        // Unit direction and outward normal of a counter-clockwise edge.
+        let (ux, uy) = (ex / len, ey / len);
+        let (nx, ny) = (uy, -ux);
+        let (wx, wy) = (px - a[0], py - a[1]);
+        finite &= len.is_finite() && wx.is_finite() && wy.is_finite();
+        let depth = nx * wx + ny * wy;
+        if depth > 0.0 {
             inside = false;
         }
-        if s > best_edge_depth {
-            best_edge_depth = s;
+        if depth > best_edge_depth {
+            best_edge_depth = depth;
             best_normal = [nx, ny];
         }
-        let t = (((px - a[0]) * ex + (py - a[1]) * ey) / (len * len)).clamp(0.0, 1.0);
+        // The closest point of the edge: a + t·e, t = clamp((w·u)/len, 0, 1).
+        let t = ((wx * ux + wy * uy) / len).clamp(0.0, 1.0);
         let c = [a[0] + t * ex, a[1] + t * ey];
-        let d2 = (px - c[0]).powi(2) + (py - c[1]).powi(2);
-        if d2 < closest2 {
-            closest2 = d2;
+        let d = norm2(px - c[0], py - c[1]);
+        if d < closest_dist {
+            closest_dist = d;
             closest = c;
         }
+    }
+    if !finite {
+        return f64::NAN;
     }
     if inside {
         if let Some(g) = grad {
@@ -229,7 +299,7 @@ fn polygon_sd(vertices: &[[f64; 2]], p: &[f64], grad: Option<&mut [f64]>) -> f64
         }
         best_edge_depth
     } else {
-        let dist = closest2.sqrt();
+        let dist = closest_dist;
         if let Some(g) = grad {
             if dist > 0.0 {
                 g[0] = (px - closest[0]) / dist;
@@ -243,35 +313,79 @@ fn polygon_sd(vertices: &[[f64; 2]], p: &[f64], grad: Option<&mut [f64]>) -> f64
     }
 }
 
-/// Whether `vertices` form a strictly convex polygon, and in which orientation.
+/// Why a vertex list is not a strictly convex polygon (see [`convexity`]). Vertex indices are
+/// 0-based positions in the list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PolygonDefect {
+    /// Fewer than three vertices.
+    TooFewVertices,
+    /// Vertex `index` equals the vertex before it (for `index = 0`: the last vertex repeats
+    /// the first, closing the polygon by hand).
+    RepeatedVertex {
+        /// The repeated vertex's second occurrence (0 when it is the first, repeated last).
+        index: usize,
+    },
+    /// Vertex `index` lies on the straight line through its two neighbours.
+    CollinearVertex {
+        /// The vertex.
+        index: usize,
+        /// `true` when it lies between them (a vertex in the middle of an edge), `false` when
+        /// the boundary turns back on itself there (a spike of zero width).
+        between: bool,
+    },
+    /// The boundary turns the other way at vertex `index` than at the first vertex: the
+    /// polygon is concave there.
+    Reflex {
+        /// The vertex.
+        index: usize,
+    },
+    /// Every turn has the same sign but the boundary winds around more than once (a star).
+    SelfIntersecting,
+}
+
+/// Whether `vertices` form a strictly convex polygon: `Ok(true)` for counter-clockwise order,
+/// `Ok(false)` for clockwise, otherwise the first defect found, in the order of
+/// [`PolygonDefect`]'s variants (so a repeated vertex is reported as such, not as a straight or
+/// reflex angle).
 ///
-/// Returns `Some(true)` for counter-clockwise, `Some(false)` for clockwise, `None` when the
-/// polygon is not strictly convex (a reflex or straight angle, repeated vertices, or
-/// self-intersection).
-pub fn convex_orientation(vertices: &[[f64; 2]]) -> Option<bool> {
+/// The turn at vertex `b` (between `a` before it and `c` after it) is the sign of
+/// `(b − a) × (c − b)`; strictly convex means every turn is non-zero with the same sign and
+/// the exterior angles sum to `±2π`. The cross products are taken on the vertices scaled by a
+/// power of two (exact) so that the largest coordinate is about 1: no product overflows or
+/// underflows for polygons with coordinates anywhere in the range of `f64`.
+pub fn convexity(vertices: &[[f64; 2]]) -> Result<bool, PolygonDefect> {
     let n = vertices.len();
     if n < 3 {
-        return None;
+        return Err(PolygonDefect::TooFewVertices);
     }
-    let mut sign = 0.0f64;
-    let mut winding = 0.0;
     for i in 0..n {
-        let a = vertices[i];
-        let b = vertices[(i + 1) % n];
-        let c = vertices[(i + 2) % n];
-        let cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+        if vertices[i] == vertices[(i + n - 1) % n] {
+            return Err(PolygonDefect::RepeatedVertex { index: i });
+        }
+    }
+    let largest = vertices.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    // 2^-k with 2^(k−1) < largest ≤ 2^k, k clamped so the factor stays a finite power of two.
+    let k = largest.log2().ceil().clamp(-1000.0, 1023.0) as i32;
+    let scale = 2f64.powi(-k);
+    let at = |i: usize| {
+        let v = vertices[i % n];
+        [v[0] * scale, v[1] * scale]
+    };
+    let mut crosses = Vec::with_capacity(n);
+    let mut winding = 0.0;
+    let mut area2 = 0.0;
+    for i in 0..n {
+        let (a, b, c) = (at(i + n - 1), at(i), at(i + 1));
+        let (e1, e2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - b[0], c[1] - b[1]]);
+        let cross = e1[0] * e2[1] - e1[1] * e2[0];
         if cross == 0.0 || !cross.is_finite() {
-            return None;
+            let between = e1[0] * e2[0] + e1[1] * e2[1] > 0.0;
+            return Err(PolygonDefect::CollinearVertex { index: i, between });
         }
-        if sign == 0.0 {
-            sign = cross.signum();
-        } else if cross.signum() != sign {
-            return None;
-        }
+        crosses.push(cross);
+        area2 += b[0] * c[1] - c[0] * b[1];
         // Sum of exterior angles: ±2π for a simple convex polygon, a multiple for a star.
-        let e1 = (b[1] - a[1]).atan2(b[0] - a[0]);
-        let e2 = (c[1] - b[1]).atan2(c[0] - b[0]);
-        let mut turn = e2 - e1;
+        let mut turn = e2[1].atan2(e2[0]) - e1[1].atan2(e1[0]);
         while turn > std::f64::consts::PI {
             turn -= 2.0 * std::f64::consts::PI;
         }
@@ -280,10 +394,22 @@ pub fn convex_orientation(vertices: &[[f64; 2]]) -> Option<bool> {
         }
         winding += turn;
     }
-    if (winding.abs() - 2.0 * std::f64::consts::PI).abs() > 1e-6 {
-        return None;
+    // The orientation is the sign of the (shoelace) area, so the vertices reported as reflex
+    // are the ones turning against it, whichever vertex comes first.
+    let sign = if area2 != 0.0 { area2.signum() } else { crosses[0].signum() };
+    if let Some(index) = crosses.iter().position(|c| c.signum() != sign) {
+        return Err(PolygonDefect::Reflex { index });
     }
-    Some(sign > 0.0)
+    if (winding.abs() - 2.0 * std::f64::consts::PI).abs() > 1e-6 {
+        return Err(PolygonDefect::SelfIntersecting);
+    }
+    Ok(sign > 0.0)
+}
+
+/// Whether `vertices` form a strictly convex polygon, and in which orientation: `Some(true)`
+/// for counter-clockwise, `Some(false)` for clockwise, `None` when [`convexity`] finds a defect.
+pub fn convex_orientation(vertices: &[[f64; 2]]) -> Option<bool> {
+    convexity(vertices).ok()
 }
 
 #[cfg(test)]
@@ -341,6 +467,75 @@ mod tests {
         assert_eq!(convex_orientation(&star), None);
     }
 
+    #[test]
+    fn distances_of_huge_and_tiny_shapes_do_not_overflow() {
+        // The squared distance 4e308 overflows; the distance 2e154 does not.
+        let rock = Shape::Ball { center: vec![2e154, 0.0], radius: 3e154 };
+        assert!((rock.signed_distance(&[0.0, 0.0]) + 1e154).abs() <= 1e139, "{}", rock.signed_distance(&[0.0, 0.0]));
+        let ball = Shape::Ball { center: vec![2e154, 0.0, 1.0], radius: 3e154 };
+        assert!((ball.signed_distance(&[0.0, 0.0, 1.0]) + 1e154).abs() <= 1e139);
+        // A coordinate difference that overflows (2e308): recomputed from halves.
+        let far = Shape::Ball { center: vec![-1e308, 0.0], radius: 1e308 };
+        let d = far.signed_distance(&[1e308, 0.0]);
+        assert!((d - 1e308).abs() <= 1e293, "{d}");
+        let mut g = [0.0; 2];
+        far.signed_distance_grad(&[1e308, 1e308], Some(&mut g));
+        assert!((g[0] - 2.0 / 5f64.sqrt()).abs() < 1e-12 && (g[1] - 1.0 / 5f64.sqrt()).abs() < 1e-12, "{g:?}");
+        // Beyond f64: the true distance 3.4e308 − 1 is not representable, so it is +∞, never finite-and-wrong.
+        let beyond = Shape::Ball { center: vec![-1.7e308, 0.0], radius: 1.0 };
+        assert_eq!(beyond.signed_distance(&[1.7e308, 0.0]), f64::INFINITY);
+        // Tiny: the squares underflow to 0, the distance does not.
+        let speck = Shape::Ball { center: vec![0.0, 0.0], radius: 1e-300 };
+        let mut g = [0.0; 2];
+        let d = speck.signed_distance_grad(&[3e-300, 4e-300], Some(&mut g));
+        assert!((d - 4e-300).abs() <= 1e-314, "{d:e}");
+        assert!((g[0] - 0.6).abs() < 1e-15 && (g[1] - 0.8).abs() < 1e-15, "{g:?}");
+        // Boxes: the centre and half-widths of a box wider than f64::MAX.
+        let slab = Shape::Box { lo: vec![-1.5e308, -1.0], hi: vec![1.5e308, 1.0] };
+        assert_eq!(slab.signed_distance(&[0.0, 5.0]), 4.0);
+        assert_eq!(slab.signed_distance(&[0.0, 0.5]), -0.5);
+        assert_eq!(slab.max_depth(), 1.0);
+        let cube = Shape::Box { lo: vec![1e200; 3], hi: vec![3e200; 3] };
+        assert!((cube.signed_distance(&[0.0; 3]) - 3f64.sqrt() * 1e200).abs() <= 1e186);
+        // A polygon of 1e300-sized edges, and one near f64::MAX.
+        let tri = Shape::Polygon { vertices: vec![[0.0, 0.0], [2e300, 0.0], [0.0, 2e300]] };
+        assert!((tri.signed_distance(&[-1e300, -1e300]) - 2f64.sqrt() * 1e300).abs() <= 1e286);
+        assert!((tri.max_depth() - (2.0 - 2f64.sqrt()) * 1e300).abs() <= 1e292, "{}", tri.max_depth());
+        let wide = Shape::Polygon { vertices: vec![[-1.5e308, -1.0], [1.5e308, -1.0], [0.0, 1.0]] };
+        assert!((wide.signed_distance(&[0.0, -2.0]) - 1.0).abs() < 1e-12, "{}", wide.signed_distance(&[0.0, -2.0]));
+        assert_eq!(convex_orientation(&[[-1.5e308, -1.0], [1.5e308, -1.0], [0.0, 1.0]]), Some(true));
+        assert_eq!(convex_orientation(&[[0.0, 0.0], [1e-310, 0.0], [0.0, 1e-310]]), Some(true));
+    }
+
+    #[test]
+    fn polygon_defects_are_named() {
+        use PolygonDefect::*;
+        let square = [[1.0, 1.0], [3.0, 1.0], [3.0, 3.0], [1.0, 3.0]];
+        assert_eq!(convexity(&square), Ok(true));
+        assert_eq!(convexity(&square[..2]), Err(TooFewVertices));
+        let closed = [[1.0, 1.0], [3.0, 1.0], [3.0, 3.0], [1.0, 3.0], [1.0, 1.0]];
+        assert_eq!(convexity(&closed), Err(RepeatedVertex { index: 0 }));
+        let doubled = [[1.0, 1.0], [3.0, 1.0], [3.0, 1.0], [3.0, 3.0], [1.0, 3.0]];
+        assert_eq!(convexity(&doubled), Err(RepeatedVertex { index: 2 }));
+        let mid_edge = [[1.0, 1.0], [2.0, 1.0], [3.0, 1.0], [3.0, 3.0], [1.0, 3.0]];
+        assert_eq!(convexity(&mid_edge), Err(CollinearVertex { index: 1, between: true }));
+        let spike = [[1.0, 1.0], [3.0, 1.0], [2.0, 1.0], [3.0, 3.0]];
+        assert_eq!(convexity(&spike), Err(CollinearVertex { index: 1, between: false }));
+        // The L-shape: the reflex corner (2, 2) is vertex 3, whichever vertex the list starts at.
+        let l_shape = [[1.0, 1.0], [3.0, 1.0], [3.0, 2.0], [2.0, 2.0], [2.0, 3.0], [1.0, 3.0]];
+        assert_eq!(convexity(&l_shape), Err(Reflex { index: 3 }));
+        let mut rotated = l_shape;
+        rotated.rotate_left(3);
+        assert_eq!(convexity(&rotated), Err(Reflex { index: 0 }));
+        let star: Vec<[f64; 2]> = (0..5)
+            .map(|k| {
+                let a = std::f64::consts::PI / 2.0 + 4.0 * std::f64::consts::PI * k as f64 / 5.0;
+                [a.cos(), a.sin()]
+            })
+            .collect();
+        assert_eq!(convexity(&star), Err(SelfIntersecting));
+    }
+
     fn shapes() -> impl Strategy<Value = Shape> {
         prop_oneof![
             (-5.0..5.0f64, -5.0..5.0f64, 0.1..3.0f64).prop_map(|(x, y, r)| Shape::Ball { center: vec![x, y], radius: r }),
@@ -374,6 +569,24 @@ mod tests {
             if (fd_norm - 1.0).abs() < 1e-4 {
                 prop_assert!((g[0] - fd[0]).abs() < 1e-4 && (g[1] - fd[1]).abs() < 1e-4,
                     "grad {:?} fd {:?}", g, fd);
+            }
+        }
+
+        /// Scaling the shape and the point by 2^k scales the distance by 2^k, from coordinates
+        /// of 1e-270 to 1e271: no square of a coordinate overflows or underflows.
+        #[test]
+        fn distance_is_homogeneous_over_the_range_of_f64(shape in shapes(), x in -8.0..8.0f64, y in -8.0..8.0f64, k in -900i32..900) {
+            let s = 2f64.powi(k);
+            let scaled = match &shape {
+                Shape::Ball { center, radius } => Shape::Ball { center: center.iter().map(|c| c * s).collect(), radius: radius * s },
+                Shape::Box { lo, hi } => Shape::Box { lo: lo.iter().map(|c| c * s).collect(), hi: hi.iter().map(|c| c * s).collect() },
+                Shape::Polygon { vertices } => Shape::Polygon { vertices: vertices.iter().map(|v| [v[0] * s, v[1] * s]).collect() },
+            };
+            let d = shape.signed_distance(&[x, y]);
+            let ds = scaled.signed_distance(&[x * s, y * s]);
+            prop_assert!((ds / s - d).abs() <= 1e-13 * d.abs().max(1.0), "{ds:e} vs {d:e} × 2^{k}");
+            if let Shape::Polygon { vertices } = &scaled {
+                prop_assert_eq!(convex_orientation(vertices), Some(true));
             }
         }
 

@@ -260,6 +260,11 @@ pub enum CheckError {
         span: Span,
         /// Number of vertices.
         vertices: usize,
+        /// What is wrong with it.
+        defect: crate::geometry::PolygonDefect,
+        /// The vertex argument the defect is at, when it is at one (for a repeated closing
+        /// vertex: the last argument).
+        vertex: Option<Span>,
     },
     /// The start lies inside an obstacle (E0404).
     StartInObstacle {

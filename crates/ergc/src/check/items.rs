@@ -3,7 +3,7 @@
 use super::error::CheckError;
 use super::typed::*;
 use super::values::{describe, ranked, Entries, Numbers};
-use crate::geometry::{convex_orientation, Shape};
+use crate::geometry::{convexity, PolygonDefect, Shape};
 use crate::span::Span;
 use crate::syntax::ast::{Block, Call, Ident, Value};
 
@@ -300,11 +300,19 @@ pub(crate) fn shape(n: &Numbers, call: &Call, dim: Option<(usize, Span)>, proble
             if problems.len() != before {
                 return None;
             }
-            match convex_orientation(&vertices) {
-                Some(true) => {}
-                Some(false) => vertices.reverse(),
-                None => {
-                    problems.push(CheckError::BadPolygon { span: call.span, vertices: vertices.len() });
+            match convexity(&vertices) {
+                Ok(true) => {}
+                Ok(false) => vertices.reverse(),
+                Err(defect) => {
+                    let vertex = |i: usize| call.args.get(i).map(|a| a.span());
+                    let at = match defect {
+                        PolygonDefect::TooFewVertices | PolygonDefect::SelfIntersecting => None,
+                        PolygonDefect::RepeatedVertex { index: 0 } => vertex(vertices.len() - 1),
+                        PolygonDefect::RepeatedVertex { index }
+                        | PolygonDefect::CollinearVertex { index, .. }
+                        | PolygonDefect::Reflex { index } => vertex(index),
+                    };
+                    problems.push(CheckError::BadPolygon { span: call.span, vertices: vertices.len(), defect, vertex: at });
                     return None;
                 }
             }

@@ -2,6 +2,7 @@
 
 use super::{Code, Diagnostic};
 use crate::check::{CheckError, FragmentViolation, Sort};
+use crate::geometry::PolygonDefect;
 use crate::syntax::SyntaxError;
 
 fn sort_name(s: Sort) -> &'static str {
@@ -161,9 +162,7 @@ impl From<&CheckError> for Diagnostic {
             BadBox { span, axis, lo, hi } => Diagnostic::error(Code::E0402, format!("box corner `lo` must be below `hi` on every axis (axis {axis}: {} ≥ {})", num(*lo), num(*hi)))
                 .primary(*span, "empty box")
                 .help("write `box((lo_x, lo_y), (hi_x, hi_y))`"),
-            BadPolygon { span, vertices } => Diagnostic::error(Code::E0403, "polygon must be convex with at least 3 distinct vertices")
-                .primary(*span, format!("{vertices} vertices, not a convex polygon"))
-                .note("list the vertices in order around the polygon; split a concave region into convex ones"),
+            BadPolygon { span, vertices, defect, vertex } => polygon_diagnostic(*span, *vertices, *defect, *vertex),
             StartInObstacle { span, obstacle, declared, distance, inflation } => {
                 let d = Diagnostic::error(Code::E0404, format!("the start lies inside obstacle `{obstacle}`"))
                     .primary(*span, format!("{} inside", num(-distance)))
@@ -368,4 +367,53 @@ pub fn trace_diagnostic(e: &crate::monitor::TraceError, file: crate::span::FileI
         l.span.file = file;
     }
     d
+}
+
+/// E0403, worded for what is wrong with the polygon; the offending vertex, when there is one,
+/// is a secondary label (vertices are numbered from 1, as a reader counts them).
+fn polygon_diagnostic(span: crate::span::Span, vertices: usize, defect: PolygonDefect, vertex: Option<crate::span::Span>) -> Diagnostic {
+    let (message, label, help) = match defect {
+        PolygonDefect::TooFewVertices => (
+            format!("a polygon needs at least 3 vertices, found {vertices}"),
+            "too few vertices".to_string(),
+            "list at least three corners in order around the polygon",
+        ),
+        PolygonDefect::RepeatedVertex { index: 0 } => (
+            "the polygon's last vertex repeats its first".to_string(),
+            "the first vertex again".to_string(),
+            "remove the last vertex: a polygon closes itself (its last vertex is joined to its first)",
+        ),
+        PolygonDefect::RepeatedVertex { index } => (
+            format!("vertex {} of the polygon repeats vertex {index}", index + 1),
+            format!("the same point as vertex {index}"),
+            "remove the repeated vertex",
+        ),
+        PolygonDefect::CollinearVertex { index, between: true } => (
+            format!("vertex {} of the polygon lies on the straight edge between its neighbours", index + 1),
+            "in the middle of an edge".to_string(),
+            "remove this vertex: the polygon is the same without it",
+        ),
+        PolygonDefect::CollinearVertex { index, between: false } => (
+            format!("the polygon's boundary turns back on itself at vertex {}", index + 1),
+            "the edges on either side overlap".to_string(),
+            "list the vertices in order around the polygon",
+        ),
+        PolygonDefect::Reflex { index } => (
+            format!("the polygon is not convex: it turns the other way at vertex {}", index + 1),
+            "a reflex corner".to_string(),
+            "split a concave region into convex ones",
+        ),
+        PolygonDefect::SelfIntersecting => (
+            "the polygon's boundary crosses itself".to_string(),
+            "winds around more than once".to_string(),
+            "list the vertices in order around the polygon",
+        ),
+    };
+    let d = Diagnostic::error(Code::E0403, message).primary(span, format!("{vertices} vertices, not a convex polygon"));
+    match vertex {
+        Some(v) => d.secondary(v, label),
+        None => d,
+    }
+    .note("a polygon is convex, with its vertices listed in order around it (either orientation) and no two consecutive ones equal or in line")
+    .help(help)
 }

@@ -311,12 +311,47 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
     }
 }
 
+/// One E0504 event per recorded margin (an obstacle's clearance, the governor's clearance, Δ)
+/// with a sample that is not a finite number. Such a distance is unknown, not large (a
+/// distance beyond the range of `f64`, or NaN), so it can never count as safe
+/// (docs/reliability.md#limits).
+fn non_finite_margins(program: &Program, trace: &Trace) -> Vec<ReportEvent> {
+    let mut margins: Vec<(String, &[f64])> =
+        program.obstacles.iter().zip(&trace.clearance).map(|(o, c)| (format!("clearance to `{}`", o.name), c.as_slice())).collect();
+    if !program.obstacles.is_empty() {
+        margins.push(("governor's clearance".into(), &trace.governor_clearance));
+    }
+    margins.push(("dynamic safety margin".into(), &trace.dsm));
+    let mut out = Vec::new();
+    for (what, values) in margins {
+        let mut bad = values.iter().zip(&trace.t).filter(|(v, _)| !v.is_finite());
+        let Some((&worst, &first_time)) = bad.next() else { continue };
+        let (count, last_time) = bad.fold((1, first_time), |(n, _), (_, t)| (n + 1, *t));
+        let message = format!(
+            "{what} is not a finite number ({worst}) at {count} samples from t = {first_time:.2} s: it is unknown, so the run is not safe"
+        );
+        let event = crate::sim::trace::Event {
+            kind: EventKind::NonFinite,
+            first_time,
+            last_time,
+            count,
+            worst,
+            worst_time: first_time,
+            detail: what,
+        };
+        out.push(ReportEvent { code: event_code(EventKind::NonFinite), message, event });
+    }
+    out
+}
+
+/// The smallest value and when it first occurs; NaN if any value is NaN (a NaN is not a
+/// large margin).
 fn minimum(values: &[f64], times: &[f64]) -> Extremum {
     let mut min = f64::INFINITY;
     let mut at = times.first().copied().unwrap_or(0.0);
     let mut negative_samples = 0;
     for (v, t) in values.iter().zip(times) {
-        if *v < min {
+        if !min.is_nan() && (v.is_nan() || *v < min) {
             min = *v;
             at = *t;
         }
@@ -428,11 +463,14 @@ pub fn report_with_fine_clearance(
     }
     let mut events: Vec<ReportEvent> =
         trace.events.iter().map(|e| ReportEvent { code: event_code(e.kind), message: event_message(e), event: e.clone() }).collect();
+    let unknown_margins = non_finite_margins(program, trace);
+    let margins_known = unknown_margins.is_empty();
+    events.extend(unknown_margins);
     events.sort_by_key(|e| e.code);
     let unsafe_kinds =
         [EventKind::DsmNegative, EventKind::QpFailed, EventKind::NonFinite, EventKind::Collision, EventKind::GovernorInObstacle];
-    let between_samples_ok = continuous_clearance.as_ref().is_none_or(|c| c.min >= 0.0);
-    let safe = !trace.stopped_early && between_samples_ok && !trace.events.iter().any(|e| unsafe_kinds.contains(&e.kind));
+    let between_samples_ok = continuous_clearance.as_ref().is_none_or(|c| c.min.is_finite() && c.min >= 0.0);
+    let safe = !trace.stopped_early && margins_known && between_samples_ok && !trace.events.iter().any(|e| unsafe_kinds.contains(&e.kind));
     let satisfied = agent.satisfied && !trace.stopped_early;
     let task_relaxed = trace.find(EventKind::SlackUsed).is_some();
     let summary = format!(
