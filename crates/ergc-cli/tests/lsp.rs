@@ -213,3 +213,58 @@ fn an_editor_session() {
     let status = c.child.wait().unwrap();
     assert!(status.success(), "ergc lsp exited with {status}");
 }
+
+impl Client {
+    /// Raw bytes on the server's stdin.
+    fn raw(&mut self, bytes: &[u8]) {
+        self.stdin.write_all(bytes).unwrap();
+        self.stdin.flush().unwrap();
+    }
+
+    /// The next message with `id` (others dropped).
+    fn reply(&self, id: Value) -> Value {
+        loop {
+            let m = self.receive();
+            if m["id"] == id {
+                return m;
+            }
+        }
+    }
+
+    fn initialize(&mut self) {
+        self.request("initialize", json!({"capabilities": {}}));
+        self.notify("initialized", json!({}));
+    }
+}
+
+/// Framing attacks get error replies and the server goes on (docs/reliability.md#8-limits):
+/// a non-numeric length, a missing length, a lone surrogate escape, a request after
+/// `shutdown`; and a declared length of 10¹² bytes (which used to abort allocating it) is
+/// skipped without being stored.
+#[test]
+fn bad_framing_is_answered_not_fatal() {
+    let mut c = Client::start();
+    c.initialize();
+    let frame = |body: &str| format!("Content-Length: {}\r\n\r\n{body}", body.len());
+    c.raw(b"Content-Length: lots\r\n\r\n");
+    assert_eq!(c.reply(Value::Null)["error"]["code"], -32700);
+    c.raw(b"Content-Type: application/json\r\n\r\n");
+    assert_eq!(c.reply(Value::Null)["error"]["code"], -32700);
+    c.raw(frame(r#"{"jsonrpc":"2.0","id":5,"method":"textDocument/hover","params":{"textDocument":{"uri":"file:///a\ud800.stl"},"position":{"line":0,"character":0}}}"#).as_bytes());
+    assert_eq!(c.reply(Value::Null)["error"]["code"], -32700);
+    // Still serving.
+    c.send(json!({"jsonrpc": "2.0", "id": 6, "method": "textDocument/rename", "params": {}}));
+    assert_eq!(c.reply(json!(6))["error"]["code"], -32601);
+    assert_eq!(c.request("shutdown", Value::Null), Value::Null);
+    // After shutdown: an error reply, not an exit.
+    c.send(json!({"jsonrpc": "2.0", "id": 7, "method": "textDocument/hover", "params": {}}));
+    assert_eq!(c.reply(json!(7))["error"]["code"], -32600);
+    // The huge frame: read to the end of input and discarded, answered, and a clean exit.
+    c.raw(b"Content-Length: 1000000000000\r\n\r\n{\"jsonrpc\":\"2.0\"");
+    let Client { mut child, stdin, messages, .. } = c;
+    drop(stdin);
+    let m = messages.recv_timeout(Duration::from_secs(20)).expect("an error reply to the huge frame");
+    assert_eq!(m["error"]["code"], -32600, "{m}");
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0), "ergc lsp exited with {status}");
+}

@@ -6,6 +6,9 @@
 //! ergc — `report.json`, `compare.json`, `ergc monitor --format json`, `ergc compile --emit
 //! json`, `trace.csv`, `vehicle.csv`, `sweep.csv`, `tune.csv` and the text summaries — goes
 //! through this module, so the rule holds everywhere.
+//!
+//! Very large and very small magnitudes are written in scientific notation (`1e154`,
+//! `2.5e-9`), never as a 150–300-digit decimal: see [`needs_exponent`].
 
 use std::fmt;
 
@@ -25,6 +28,14 @@ pub fn non_finite(v: f64) -> Option<&'static str> {
     }
 }
 
+/// Whether a finite `v` is written in scientific notation: `|v| ≥ 10¹⁶` (beyond the integers an
+/// `f64` holds exactly, where a decimal would print digits that are not there), or
+/// `0 < |v| < 10⁻⁷` (a decimal would be mostly leading zeros).
+pub fn needs_exponent(v: f64) -> bool {
+    let a = v.abs();
+    v.is_finite() && (a >= 1e16 || (a != 0.0 && a < 1e-7))
+}
+
 /// `v` rounded to `digits` decimals after the point (half away from zero), with −0 written as
 /// 0 (for stable summaries).
 pub fn round(v: f64, digits: i32) -> f64 {
@@ -38,7 +49,8 @@ pub fn round(v: f64, digits: i32) -> f64 {
 }
 
 /// A number as machine text (CSV cells, `--signal` rows): Rust's shortest round-trip form when
-/// finite (so reading it back gives the same `f64`), else [`non_finite`]'s spelling. Honours
+/// finite (so reading it back gives the same `f64`) — in scientific notation (`{:e}`, also
+/// shortest round-trip) when [`needs_exponent`] — else [`non_finite`]'s spelling. Honours
 /// width and alignment (`{:>8}`).
 #[derive(Clone, Copy, Debug)]
 pub struct Plain(pub f64);
@@ -47,14 +59,16 @@ impl fmt::Display for Plain {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match non_finite(self.0) {
             Some(word) => f.pad(word),
+            None if needs_exponent(self.0) => f.pad(&format!("{:e}", self.0)),
             None if f.width().is_some() => f.pad(&self.0.to_string()),
             None => write!(f, "{}", self.0),
         }
     }
 }
 
-/// A number with exactly `digits` decimals (`{:.digits}`) when finite, else [`non_finite`]'s
-/// spelling; honours width and alignment. With `rounded`, the value is first [`round`]ed (so
+/// A number with exactly `digits` decimals (`{:.digits}`) when finite — for `|v| ≥ 10¹⁶`, `digits`
+/// decimals of scientific notation instead (`{:.digits$e}`) — else [`non_finite`]'s spelling;
+/// honours width and alignment. With `rounded`, the value is first [`round`]ed (so
 /// −0.0004 prints as `0.000`, not `-0.000`).
 #[derive(Clone, Copy, Debug)]
 pub struct Fixed {
@@ -80,6 +94,7 @@ impl fmt::Display for Fixed {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let text = match non_finite(self.value) {
             Some(word) => return f.pad(word),
+            None if self.value.abs() >= 1e16 => format!("{:.*e}", self.digits, self.value),
             None if self.rounded => format!("{:.*}", self.digits, round(self.value, self.digits as i32)),
             None => format!("{:.*}", self.digits, self.value),
         };
@@ -98,11 +113,18 @@ pub fn scientific(v: f64, digits: usize) -> String {
 
 /// A number for people: at most 6 decimals with trailing zeros dropped (the digits beyond are
 /// a trace's own rounding noise, e.g. `1 − 0.66 = 0.33999999999999997` prints as `0.34`), −0 as
-/// `0`, non-finite values spelled as [`non_finite`] says. Machine output keeps every digit
-/// ([`Plain`]).
+/// `0`, non-finite values spelled as [`non_finite`] says; for `|v| ≥ 10¹⁶`, 6 significant
+/// decimals of scientific notation, trailing zeros dropped (`1e154`, `2.5e300`). Machine output
+/// keeps every digit ([`Plain`]).
 pub fn human(v: f64) -> String {
     if let Some(word) = non_finite(v) {
         return word.into();
+    }
+    if v.abs() >= 1e16 {
+        let s = format!("{v:.6e}");
+        let (mantissa, exponent) = s.split_once('e').unwrap_or((&s, "0"));
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        return format!("{mantissa}e{exponent}");
     }
     let s = format!("{v:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
@@ -194,5 +216,29 @@ mod tests {
         assert_eq!(serde_json::to_string(&json::Json(0.25)).unwrap(), "0.25");
         assert_eq!(round(-0.0001, 3), 0.0);
         assert_eq!(scientific(2.4e-13, 1), "2.4e-13");
+    }
+
+    #[test]
+    fn huge_and_tiny_numbers_are_written_with_an_exponent() {
+        // 1e154 − 1 as the geometry computes it: never a 155-digit decimal.
+        let deep = 1.0000000000000002e154;
+        assert_eq!(human(deep), "1e154");
+        assert_eq!(human(-2.5e300), "-2.5e300");
+        assert_eq!(human(f64::MAX), "1.797693e308");
+        assert_eq!(human(1e15), "1000000000000000");
+        assert_eq!(Plain(deep).to_string(), "1.0000000000000002e154");
+        assert_eq!(Plain(deep).to_string().parse::<f64>().unwrap(), deep);
+        assert_eq!(Plain(f64::MAX).to_string().parse::<f64>().unwrap(), f64::MAX);
+        assert_eq!(Plain(1e-300).to_string(), "1e-300");
+        assert_eq!(Plain(-3e-8).to_string(), "-3e-8");
+        assert_eq!(Plain(1e-7).to_string(), "0.0000001");
+        assert_eq!(Plain(0.0).to_string(), "0");
+        assert_eq!(format!("{:>8}", Plain(1e20)), "    1e20");
+        assert_eq!(fixed(1e300, 3).to_string(), "1.000e300");
+        assert_eq!(rounded(-1e17, 2).to_string(), "-1.00e17");
+        for v in [1e16, 1.5e200, -7e-12, 4.9e-324] {
+            assert!(Plain(v).to_string().len() < 30, "{}", Plain(v));
+            assert_eq!(Plain(v).to_string().parse::<f64>().unwrap(), v);
+        }
     }
 }

@@ -38,6 +38,25 @@ fn paper_mission_is_safe_and_satisfied() {
     assert!((30.0..=80.0).contains(&t_a));
 }
 
+/// A clearance or Δ that is not a finite number is unknown, never large: the same safe run with
+/// one clearance sample made +∞ (an overflowed distance) or NaN is reported unsafe with E0504,
+/// and the text never says "safe".
+#[test]
+fn a_non_finite_margin_is_never_safe() {
+    let (mission, program, trace, text) = run();
+    for (column, bad) in [(0, f64::INFINITY), (0, f64::NAN), (usize::MAX, f64::INFINITY)] {
+        let mut t = trace.clone();
+        match t.clearance.get_mut(column) {
+            Some(c) => c[100] = bad,
+            None => t.dsm[100] = bad,
+        }
+        let report = ergc::report::report(&mission, &text, &program, &t, "erg", Default::default()).unwrap();
+        assert!(!report.verdict.safe, "{}", report.text());
+        assert!(report.events.iter().any(|e| e.code == ergc::diagnostics::Code::E0504), "{}", report.text());
+        assert!(report.text().contains("UNSAFE"), "{}", report.text());
+    }
+}
+
 /// ‖Cx − g‖² ≤ κ V along the whole run (docs/method.md#erratum-1-kappa), so Δ ≥ 0 implies the agent
 /// is no farther from g than d_s.
 #[test]

@@ -81,15 +81,27 @@ pub(crate) fn fmt(session: &mut Session, files: &[std::path::PathBuf], check: bo
 
 /// Replaces the contents of `path` (following a symlink to its target) through a temporary
 /// file in the same directory and a rename, keeping the file's permissions: a crash leaves
-/// either the old or the new text, never half of one.
+/// either the old or the new text, never half of one. A file its owner cannot write (no
+/// write permission bit for the user, or a read-only attribute) is refused, as an editor
+/// would: the rename would otherwise replace it regardless of its permissions.
 fn write_in_place(path: &Path, text: &str) -> std::io::Result<()> {
     let target = std::fs::canonicalize(path)?;
     let permissions = std::fs::metadata(&target)?.permissions();
+    #[cfg(unix)]
+    let read_only = {
+        use std::os::unix::fs::PermissionsExt;
+        permissions.mode() & 0o200 == 0
+    };
+    #[cfg(not(unix))]
+    let read_only = permissions.readonly();
+    if read_only {
+        return Err(std::io::Error::new(std::io::ErrorKind::PermissionDenied, "the file is read-only"));
+    }
     let dir = target.parent().unwrap_or(Path::new("."));
     let name = target.file_name().map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
     let tmp = dir.join(format!(".{name}.ergc-fmt-{}", std::process::id()));
     let result = (|| {
-        let mut file = std::fs::File::create(&tmp)?;
+        let mut file = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
         file.write_all(text.as_bytes())?;
         file.sync_all()?;
         std::fs::set_permissions(&tmp, permissions)?;
@@ -103,11 +115,14 @@ fn write_in_place(path: &Path, text: &str) -> std::io::Result<()> {
 
 /// `ergc lsp`: the language server on standard input and output.
 pub(crate) fn lsp() -> ExitCode {
-    let (connection, io_threads) = lsp_server::Connection::stdio();
+    // The bounded framing of `lsp::transport` (lsp-server's own reader allocates whatever
+    // Content-Length says). The reader thread is not joined: it may be blocked on stdin, and
+    // it ends with the process.
+    let (connection, _reader, writer) = crate::lsp::transport::stdio();
     let result = crate::lsp::run(&connection);
     drop(connection);
-    let joined = io_threads.join();
-    match (result, joined) {
+    let written = writer.join().unwrap_or_else(|_| Err(std::io::Error::other("the writer thread panicked")));
+    match (result, written) {
         (Ok(()), Ok(())) => ExitCode::SUCCESS,
         (Err(e), _) => {
             eprintln!("error: ergc lsp: {e}");

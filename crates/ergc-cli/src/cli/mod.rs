@@ -22,6 +22,7 @@ mod editor;
 mod monitor;
 mod output;
 mod session;
+pub(crate) use session::MAX_INPUT_BYTES;
 mod simulate;
 mod sweep;
 mod tune;

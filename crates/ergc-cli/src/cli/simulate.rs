@@ -24,6 +24,17 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     let Some(loaded) = session.load(file, options) else {
         return ExitCode::from(1);
     };
+    // The output directory is checked, created and locked before the run (E0106 now, not
+    // after the computation).
+    let mut set = None;
+    if !args.outputs.no_write {
+        let dir = args.outputs.destination.out.clone().unwrap_or_else(|| default_dir(&loaded.mission.name));
+        let names = ["trace.csv", "report.json", "trajectory.svg", "dsm.svg", "vehicle.csv", "trajectory_3d.svg", "vehicle.svg"];
+        match OutputSet::open_for(session, &dir, &names, args.outputs.destination.force) {
+            Some(s) => set = Some(s),
+            None => return ExitCode::from(1),
+        }
+    }
     let run = match pipeline::simulate(&loaded, loaded.controller()) {
         Ok(run) => run,
         Err(e) => {
@@ -38,10 +49,8 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
             return ExitCode::from(1);
         }
     };
-    if !args.outputs.no_write {
+    if let Some(set) = &mut set {
         let (mission, program, trace) = (&loaded.mission, &loaded.program, &run.trace);
-        let dir = args.outputs.destination.out.unwrap_or_else(|| default_dir(&mission.name));
-        let mut set = OutputSet::new(dir);
         set.add("trace.csv", trace_csv(program, trace));
         set.add("report.json", format!("{report_json}\n"));
         match crate::plot::run::run_plots(mission, program, trace, &run.visits()) {

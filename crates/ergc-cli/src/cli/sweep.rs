@@ -54,8 +54,12 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
         return ExitCode::from(1);
     };
     let grid = Grid { params: args.params, controllers: args.controllers, alphas: args.alpha_grid };
-    if let Err(SweepError::UnknownParam { name, params }) = pipeline::sweep::validate(&mission, &grid) {
-        eprintln!("error: `{name}` is not a `param` of `{}` (params: {})", file.display(), params.join(", "));
+    if let Err(e) = pipeline::sweep::validate(&mission, &grid) {
+        session.emit(&[e.diagnostic()]);
+        return ExitCode::from(2);
+    }
+    if let Some(n) = args.jobs.filter(|n| *n > ergc::limits::MAX_JOBS) {
+        session.emit(&[SweepError::TooManyJobs(n).diagnostic()]);
         return ExitCode::from(2);
     }
     if grid.controllers != ControllerSet::Erg && mission.hocbf.is_none() && grid.alphas.is_none() {
@@ -64,6 +68,12 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
     if mission.plant.as_ref().is_some_and(|p| ergc::sim::quadrotor::QuadrotorParams::from_plant(&p.kind).is_some()) {
         eprintln!("note: every ERG run flies the rigid-body quadrotor on the ERG loop of its reference model, as `ergc simulate` does");
     }
+    let name = mission.name.clone();
+    let dir = args.destination.out.clone().unwrap_or_else(|| default_dir(&format!("{name}_sweep")));
+    // Checked, created and locked before the sweep runs (E0106 now, not after it).
+    let Some(mut set) = OutputSet::open_for(session, &dir, &["sweep.csv", "sweep.svg"], args.destination.force) else {
+        return ExitCode::from(1);
+    };
     let source = session.files.text(file_id).to_string();
     let total = grid.jobs().len();
     let range = pipeline::sweep::shard_range(total, args.shard);
@@ -78,14 +88,12 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
     let sweep = match result {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("error: {e}");
+            session.emit(&[e.diagnostic()]);
             return ExitCode::from(1);
         }
     };
     let best_rows = best(&sweep.rows);
     let name = &mission.name;
-    let dir = args.destination.out.unwrap_or_else(|| default_dir(&format!("{name}_sweep")));
-    let mut set = OutputSet::new(dir);
     set.add("sweep.csv", sweep_csv(&sweep));
     match crate::plot::sweep::sweep_svg(name, &sweep.params, &best_rows) {
         Ok(svg) => set.add("sweep.svg", svg),

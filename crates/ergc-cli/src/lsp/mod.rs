@@ -13,12 +13,19 @@
 //! | `textDocument/formatting` | one edit replacing the text by [`ergc::fmt::format`]'s (none if the file does not parse) |
 //! | `textDocument/codeAction` | "did you mean" quick fixes: the replacements the checker suggests for an unknown name, key or word |
 //!
-//! The transport is the caller's ([`run`] takes a [`Connection`]): `ergc lsp` passes stdio, the
-//! tests an in-memory pair. A request that panics gets an error reply; the server goes on.
+//! The transport is the caller's ([`run`] takes a [`Connection`]): `ergc lsp` passes stdio
+//! through [`transport`]'s bounded framing, the tests an in-memory pair. A request that panics
+//! gets an error reply; the server goes on.
+//!
+//! Analyses run off the request loop: a changed document is stored at once and analysed (front
+//! end and compiler) on a separate thread, which publishes its diagnostics when done. A request
+//! about a document waits at most 2 s for that document's analysis and is otherwise answered
+//! with `ContentModified`, so no analysis, however long, holds up the loop.
 
 pub mod analysis;
 pub mod hover;
 pub mod position;
+pub mod transport;
 
 use std::collections::HashMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -60,15 +67,42 @@ struct Document {
     diagnostics: Vec<Diagnostic>,
     /// The compiled program, computed on the first hover that needs it.
     program: Option<Option<Program>>,
+    /// Whether the fields above are the analysis of `text` (`false` while the analysis thread
+    /// works on it).
+    current: bool,
 }
 
 impl Document {
+    /// The front end's view of `text`; a text over the 64 MiB input limit of `ergc check`
+    /// is not analysed and gets one E0105 instead.
     fn new(uri: &Uri, text: String, version: i32) -> Self {
+        let limit = crate::cli::MAX_INPUT_BYTES;
+        if text.len() as u64 > limit {
+            let d = ergc::diagnostics::Diagnostic::error(
+                ergc::diagnostics::Code::E0105,
+                format!("the document is {} bytes, over the {} MiB input limit; it is not analysed", text.len(), limit >> 20),
+            );
+            let index = LineIndex::new(&text);
+            return Document { text, version, index, ast: None, checked: None, diagnostics: vec![d], program: Some(None), current: true };
+        }
         let index = LineIndex::new(&text);
         let fe = front_end_bytes(FILE, text.as_bytes(), &CheckOptions { name: mission_name(uri), overrides: vec![] });
         let checked = fe.ast.is_some().then_some(Checked { mission: fe.mission, problems: fe.problems });
         let (ast, diagnostics) = (fe.ast, fe.diagnostics);
-        Document { text, version, index, ast, checked, diagnostics, program: None }
+        Document { text, version, index, ast, checked, diagnostics, program: None, current: true }
+    }
+
+    /// `text`, its analysis not done yet.
+    fn pending(text: String, version: i32) -> Self {
+        let index = LineIndex::new(&text);
+        Document { text, version, index, ast: None, checked: None, diagnostics: vec![], program: None, current: false }
+    }
+
+    /// The full analysis, program included (what the analysis thread computes).
+    fn analysed(uri: &Uri, text: String, version: i32) -> Self {
+        let mut doc = Document::new(uri, text, version);
+        doc.program();
+        doc
     }
 
     fn mission(&self) -> Option<&check::Mission> {
@@ -119,9 +153,11 @@ pub fn capabilities() -> ServerCapabilities {
     }
 }
 
-/// Runs the server on `connection` until the client sends `shutdown` and `exit` (or hangs up).
-/// Errs (with a message) only when the protocol breaks: no `initialize` first, an unexpected
-/// message during shutdown, or the client gone while a reply is pending.
+/// Runs the server on `connection` until the client sends `exit` (or hangs up). After
+/// `shutdown`, requests get an error reply (`InvalidRequest`) and notifications are ignored
+/// until `exit`. Errs (with a message) only when the protocol breaks: no `initialize` first, or
+/// the client gone while a reply is pending. Framing errors never reach here
+/// ([`transport`] answers them).
 pub fn run(connection: &Connection) -> Result<(), String> {
     serve(connection).map_err(|e| e.to_string())
 }
@@ -133,16 +169,44 @@ fn serve(connection: &Connection) -> Result<(), Box<dyn std::error::Error>> {
         server_info: Some(ServerInfo { name: "ergc".into(), version: Some(env!("CARGO_PKG_VERSION").into()) }),
     };
     connection.initialize_finish(id, serde_json::to_value(result).unwrap_or_default())?;
-    let mut server = Server { documents: HashMap::new(), outbox: Vec::new() };
-    for message in &connection.receiver {
-        match message {
-            Message::Request(request) => {
-                if connection.handle_shutdown(&request)? {
-                    return Ok(());
+    let (jobs, job_queue) = std::sync::mpsc::channel::<Job>();
+    let (done, results) = std::sync::mpsc::channel::<(Uri, Document)>();
+    std::thread::Builder::new().name("lsp-analysis".into()).spawn(move || analysis_thread(job_queue, done))?;
+    let mut server = Server { documents: HashMap::new(), outbox: Vec::new(), jobs, results };
+    let mut shutting_down = false;
+    loop {
+        let message = match connection.receiver.recv_timeout(POLL) {
+            Ok(m) => m,
+            Err(e) if e.is_timeout() => {
+                server.apply_results();
+                for message in server.outbox.drain(..) {
+                    send(connection, message)?;
                 }
+                continue;
+            }
+            Err(_) => break,
+        };
+        server.apply_results();
+        match message {
+            Message::Request(request) if request.method == "shutdown" => {
+                shutting_down = true;
+                send(connection, Message::Response(Response::new_ok(request.id, serde_json::Value::Null)))?;
+            }
+            // After `shutdown` every request is answered with an error (LSP 3.17), not by exiting.
+            Message::Request(request) if shutting_down => {
+                let reply = Response::new_err(request.id, ErrorCode::InvalidRequest as i32, "ergc lsp: the server is shutting down".into());
+                send(connection, Message::Response(reply))?;
+            }
+            Message::Notification(n) if n.method == "exit" => return Ok(()),
+            Message::Request(request) => {
                 let id = request.id.clone();
                 let response = catch_unwind(AssertUnwindSafe(|| server.request(request)))
                     .unwrap_or_else(|_| Response::new_err(id, ErrorCode::InternalError as i32, "ergc lsp: internal error".into()));
+                // Diagnostics of an analysis the request waited for go first, as they were
+                // computed first.
+                for message in server.outbox.drain(..) {
+                    send(connection, message)?;
+                }
                 send(connection, Message::Response(response))?;
             }
             Message::Notification(notification) => {
@@ -158,6 +222,50 @@ fn serve(connection: &Connection) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
+/// How often the request loop looks for finished analyses while no message arrives.
+const POLL: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// How long a request about a document waits for the document's analysis before it is
+/// answered with `ContentModified` (the client asks again): the request loop never waits on a
+/// long analysis for more than this.
+const ANALYSIS_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// A document to analyse.
+struct Job {
+    uri: Uri,
+    text: String,
+    version: i32,
+}
+
+/// The analysis thread: front end and compiler for each job, off the request loop. Jobs that
+/// queued up while it worked are coalesced (only the newest text of each document is
+/// analysed). A panic in an analysis yields a document without analysis, not a dead thread.
+fn analysis_thread(jobs: std::sync::mpsc::Receiver<Job>, done: std::sync::mpsc::Sender<(Uri, Document)>) {
+    while let Ok(first) = jobs.recv() {
+        let mut latest: Vec<Job> = vec![first];
+        while let Ok(job) = jobs.try_recv() {
+            latest.retain(|j| j.uri != job.uri);
+            latest.push(job);
+        }
+        for Job { uri, text, version } in latest {
+            let doc = catch_unwind(AssertUnwindSafe(|| Document::analysed(&uri, text.clone(), version))).unwrap_or_else(|_| {
+                let mut d = Document::pending(text, version);
+                d.current = true;
+                d.program = Some(None);
+                d
+            });
+            if done.send((uri, doc)).is_err() {
+                return;
+            }
+        }
+    }
+}
+
+/// The `textDocument.uri` of a request's parameters, if it has one.
+fn request_uri(r: &Request) -> Option<Uri> {
+    r.params.get("textDocument")?.get("uri")?.as_str()?.parse().ok()
+}
+
 fn send(connection: &Connection, message: Message) -> Result<(), Box<dyn std::error::Error>> {
     connection.sender.send(message).map_err(|_| "the client hung up".into())
 }
@@ -165,6 +273,10 @@ fn send(connection: &Connection, message: Message) -> Result<(), Box<dyn std::er
 struct Server {
     documents: HashMap<Uri, Document>,
     outbox: Vec<Message>,
+    /// To the analysis thread.
+    jobs: std::sync::mpsc::Sender<Job>,
+    /// From it.
+    results: std::sync::mpsc::Receiver<(Uri, Document)>,
 }
 
 /// Decodes a request's parameters, or answers `InvalidParams`.
@@ -182,9 +294,7 @@ impl Server {
         match n.method.as_str() {
             DidOpenTextDocument::METHOD => {
                 if let Ok(p) = serde_json::from_value::<DidOpenTextDocumentParams>(n.params) {
-                    let doc = Document::new(&p.text_document.uri, p.text_document.text, p.text_document.version);
-                    self.publish(&p.text_document.uri, &doc);
-                    self.documents.insert(p.text_document.uri, doc);
+                    self.submit(p.text_document.uri, p.text_document.text, p.text_document.version);
                 }
             }
             DidChangeTextDocument::METHOD => {
@@ -203,9 +313,7 @@ impl Server {
                         None => text = change.text,
                     }
                 }
-                let doc = Document::new(&uri, text, p.text_document.version);
-                self.publish(&uri, &doc);
-                self.documents.insert(uri, doc);
+                self.submit(uri, text, p.text_document.version);
             }
             DidCloseTextDocument::METHOD => {
                 if let Ok(p) = serde_json::from_value::<DidCloseTextDocumentParams>(n.params) {
@@ -218,6 +326,47 @@ impl Server {
         }
     }
 
+    /// Stores `text` at once and hands its analysis to the analysis thread; the diagnostics
+    /// are published when it is done ([`Server::apply_results`]).
+    fn submit(&mut self, uri: Uri, text: String, version: i32) {
+        let job = Job { uri: uri.clone(), text: text.clone(), version };
+        self.documents.insert(uri, Document::pending(text, version));
+        let _ = self.jobs.send(job);
+    }
+
+    /// Takes every finished analysis that is still of the document's current version, and
+    /// publishes its diagnostics.
+    fn apply_results(&mut self) {
+        while let Ok((uri, doc)) = self.results.try_recv() {
+            self.apply(uri, doc);
+        }
+    }
+
+    fn apply(&mut self, uri: Uri, doc: Document) {
+        let current = self.documents.get(&uri).is_some_and(|d| !d.current && d.version == doc.version && d.text == doc.text);
+        if current {
+            self.publish(&uri, &doc);
+            self.documents.insert(uri, doc);
+        }
+    }
+
+    /// Waits up to [`ANALYSIS_WAIT`] for `uri`'s analysis; whether it is current.
+    fn wait_for(&mut self, uri: &Uri) -> bool {
+        let deadline = std::time::Instant::now() + ANALYSIS_WAIT;
+        loop {
+            match self.documents.get(uri) {
+                None => return true,
+                Some(d) if d.current => return true,
+                Some(_) => {}
+            }
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            match self.results.recv_timeout(left) {
+                Ok((u, doc)) => self.apply(u, doc),
+                Err(_) => return false,
+            }
+        }
+    }
+
     fn publish(&mut self, uri: &Uri, doc: &Document) {
         let diagnostics = doc.diagnostics.iter().map(|d| to_lsp(uri, doc, d)).collect();
         let params = PublishDiagnosticsParams { uri: uri.clone(), diagnostics, version: Some(doc.version) };
@@ -226,6 +375,12 @@ impl Server {
 
     fn request(&mut self, r: Request) -> Response {
         let id = r.id.clone();
+        if let Some(uri) = request_uri(&r) {
+            if !self.wait_for(&uri) {
+                let message = "ergc lsp: the document is still being analysed; ask again".to_string();
+                return Response::new_err(id, ErrorCode::ContentModified as i32, message);
+            }
+        }
         let result = match r.method.as_str() {
             HoverRequest::METHOD => params::<HoverParams>(&r).map(|p| {
                 let at = p.text_document_position_params;

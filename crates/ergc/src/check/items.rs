@@ -396,21 +396,39 @@ pub(crate) fn hocbf(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) -
     h
 }
 
+/// The E0408 for a horizon of `horizon` seconds at step `dt` (written in the `simulate` block,
+/// or `implied` by the spec's last deadline) unless it is positive, at least one step, and at
+/// most [`crate::limits::MAX_STEPS`] steps ([`crate::limits::steps`]).
+pub(crate) fn horizon_problem(dt: f64, horizon: f64, span: Span, implied: bool) -> Option<CheckError> {
+    use crate::limits::StepsError;
+    let key = if implied { "the horizon implied by the spec's last deadline" } else { "horizon" };
+    let allowed = if !(horizon > 0.0) {
+        "> 0".to_string()
+    } else {
+        match crate::limits::steps(dt, horizon) {
+            Ok(_) => return None,
+            Err(StepsError::ShorterThanStep) => format!("at least one step, dt = {}", crate::number::human(dt)),
+            Err(StepsError::TooMany(count)) => {
+                format!("at most 10⁸ steps of dt = {} (it is {} steps)", crate::number::human(dt), crate::number::human(count))
+            }
+        }
+    };
+    Some(CheckError::OutOfRange { span, key: key.into(), allowed, value: horizon })
+}
+
 /// The `simulate { … }` block.
 pub(crate) fn simulate(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) -> (Simulate, Option<Span>) {
     let mut e = Entries::new(body, "simulate", problems);
     let dt = positive(n, &mut e, "dt", 0.01, problems);
     let horizon_entry = e.get("horizon");
-    let horizon = horizon_entry.and_then(|h| match n.number(&h.value, problems)? {
-        v if v > 0.0 && v / dt <= 1e8 => Some(v),
-        v => {
-            problems.push(CheckError::OutOfRange {
-                span: h.value.span(),
-                key: "horizon".into(),
-                allowed: "> 0 and at most 10⁸ steps of dt".into(),
-                value: v,
-            });
-            None
+    let horizon = horizon_entry.and_then(|h| {
+        let v = n.number(&h.value, problems)?;
+        match horizon_problem(dt, v, h.value.span(), false) {
+            None => Some(v),
+            Some(p) => {
+                problems.push(p);
+                None
+            }
         }
     });
     let mut controller = Controller::Erg;

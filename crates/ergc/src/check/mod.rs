@@ -282,7 +282,13 @@ impl Checker {
             let formula_horizon = horizon(&formulas, spec_id);
             match simulate.horizon {
                 Some(h) => windows_within(&formulas, spec_id, h, horizon_span, problems),
-                None if formula_horizon.is_finite() && formula_horizon > 0.0 => simulate.horizon = Some(formula_horizon),
+                // A written horizon that was refused is not replaced by the implied one.
+                None if horizon_span.is_none() && formula_horizon.is_finite() && formula_horizon > 0.0 => {
+                    match items::horizon_problem(simulate.dt, formula_horizon, spec_span, true) {
+                        None => simulate.horizon = Some(formula_horizon),
+                        Some(p) => problems.push(p),
+                    }
+                }
                 None => {}
             }
             task_warnings(&formulas, spec_id, problems);

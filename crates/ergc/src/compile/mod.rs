@@ -40,6 +40,27 @@ pub enum CompileError {
         /// The spec.
         span: Span,
     },
+    /// The run is too large to start (E0414): more than [`crate::limits::MAX_STEPS`] steps,
+    /// fewer than one, or more memory than [`crate::limits::MAX_RUN_BYTES`] by
+    /// [`crate::limits::run_bytes`]. Checked on the mission as it will run, after every
+    /// override (`--param`, `--horizon`, a sweep's grid point).
+    RunTooLarge {
+        /// The `simulate` block, or the spec when there is none.
+        span: Span,
+        /// The time step.
+        dt: f64,
+        /// The horizon.
+        horizon: f64,
+        /// round(horizon / dt) (possibly ∞).
+        steps: f64,
+        /// Numbers recorded per sample ([`crate::limits::columns`]).
+        columns: u64,
+        /// Robustness signals the report's monitor computes (two per formula node).
+        signals: u64,
+        /// The memory the run needs, bytes ([`crate::limits::run_bytes`]); 0 when the step count
+        /// is already out of range.
+        bytes: u64,
+    },
     /// A deadline-0 funnel (`G[0,b]`, `F[0,…]` with t* = 0) whose ψ does not hold with margin at
     /// the start: γ cannot rise, so `h(g₀) > γ∞ + ln(n)/η + margin` is needed directly (E0311).
     FunnelAtStart {
@@ -131,7 +152,29 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
     let plant = mission.plant.as_ref().ok_or_else(|| vec![CompileError::NoPlant { span: spec_span }])?;
     let horizon = mission.simulate.horizon.ok_or_else(|| vec![CompileError::NoHorizon { span: spec_span }])?;
     let dt = mission.simulate.dt;
+    let run_span = mission.simulate.span.unwrap_or(spec_span);
+    let signals = 2 * mission.formulas.nodes.len() as u64;
+    let too_large = |steps: f64, columns: u64, bytes: u64| {
+        vec![CompileError::RunTooLarge { span: run_span, dt, horizon, steps, columns, signals, bytes }]
+    };
+    // Steps first: before the plant is discretised or anything is allocated.
+    let steps = crate::limits::steps(dt, horizon).map_err(|e| match e {
+        crate::limits::StepsError::TooMany(count) => too_large(count, 0, 0),
+        crate::limits::StepsError::ShorterThanStep => too_large((horizon / dt).round(), 0, 0),
+    })?;
     let plant_program = compile_plant(mission, dt).map_err(|e| vec![e])?;
+    let obstacle_count = mission.regions.iter().filter(|r| r.obstacle).count();
+    let columns = crate::limits::columns(
+        plant_program.n,
+        plant_program.m,
+        plant_program.p,
+        obstacle_count,
+        matches!(plant.kind, PlantKind::Quadrotor { .. }),
+    );
+    let bytes = crate::limits::run_bytes(steps, columns, signals);
+    if bytes > crate::limits::MAX_RUN_BYTES {
+        return Err(too_large(steps as f64, columns, bytes));
+    }
     let eta = mission.governor.eta;
     let mut errors = Vec::new();
     let mut warnings = Vec::new();
@@ -169,7 +212,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
             slack_weight: g.slack_weight,
             solver: g.solver,
         },
-        simulate: SimulateProgram { dt, horizon, steps: (horizon / dt).round() as usize },
+        simulate: SimulateProgram { dt, horizon, steps },
         plant: plant_program,
         hocbf: None,
     };

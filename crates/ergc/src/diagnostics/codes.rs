@@ -86,6 +86,8 @@ codes! {
     E0411 => "plant cannot hold its output at rest",
     E0412 => "not a mission: no plant",
     E0413 => "HOCBF baseline does not support this plant",
+    E0414 => "run too large to start",
+    E0415 => "sweep option out of range",
     E0420 => "plant cannot be tuned",
     E0422 => "mission does not compile at the tuned parameters",
     E0423 => "tuning gradient could not be computed",

@@ -23,11 +23,7 @@ fn candidates_help(candidates: &[String]) -> Option<String> {
 }
 
 fn num(v: f64) -> String {
-    if v == v.trunc() && v.abs() < 1e15 {
-        format!("{v:.0}")
-    } else {
-        format!("{}", (v * 1e6).round() / 1e6)
-    }
+    crate::number::human(v)
 }
 
 impl From<&SyntaxError> for Diagnostic {
@@ -184,7 +180,11 @@ impl From<&CheckError> for Diagnostic {
                 Diagnostic::error(Code::E0407, format!("`{name}` is {}×{}, expected {}×{}", found.0, found.1, dim(expected.0), dim(expected.1)))
                     .primary(*span, "wrong size")
             }
-            OutOfRange { span, key, allowed, value } => Diagnostic::error(Code::E0408, format!("`{key}` must be {allowed}, found {}", num(*value))).primary(*span, "out of range"),
+            OutOfRange { span, key, allowed, value } => {
+                // A key is quoted; a phrase ("the horizon implied by …") is not.
+                let key = if key.contains(' ') { key.clone() } else { format!("`{key}`") };
+                Diagnostic::error(Code::E0408, format!("{key} must be {allowed}, found {}", num(*value))).primary(*span, "out of range")
+            }
             NonConvexQp { span, clearance } => Diagnostic::error(Code::E0409, format!("`clearance = {}` makes the governor QP non-convex", num(*clearance)))
                 .primary(*span, "must be below 1")
                 .note("the distance term subtracts clearance·(∇d_sᵀu_g)² from ½‖u_g‖², so its Hessian is I − clearance·∇d_s∇d_sᵀ: positive definite only for clearance < 1"),
@@ -253,6 +253,30 @@ impl From<&crate::compile::CompileError> for Diagnostic {
             NoHorizon { span } => Diagnostic::error(Code::E0307, "the mission has no horizon")
                 .primary(*span, "no finite time bound")
                 .help("set `simulate { horizon = … }`"),
+            RunTooLarge { span, dt, horizon, steps, columns, signals, bytes } => {
+                let what = format!("horizon {} s at dt = {} s", num(*horizon), num(*dt));
+                if *bytes > 0 {
+                    let most = crate::limits::max_steps(*columns, *signals);
+                    Diagnostic::error(Code::E0414, "the run needs more memory than a run may use")
+                        .primary(*span, format!("{what}: {} steps × {columns} recorded numbers", num(*steps)))
+                        .note(format!(
+                            "the trace, trace.csv and the monitor's {signals} signals would need about {} MiB; a run may use {} MiB ({} bytes per recorded number, 8 per signal value), so at most {most} steps here",
+                            num((*bytes as f64 / 1048576.0).ceil()),
+                            crate::limits::MAX_RUN_BYTES >> 20,
+                            crate::limits::BYTES_PER_CELL
+                        ))
+                        .help("raise `dt`, shorten the horizon, or use fewer obstacles")
+                } else if *steps < 1.0 || horizon < dt {
+                    Diagnostic::error(Code::E0414, "the run is shorter than one step")
+                        .primary(*span, format!("{what}: no step fits in the horizon"))
+                        .help("make `dt` at most the horizon")
+                } else {
+                    Diagnostic::error(Code::E0414, "the run has too many steps")
+                        .primary(*span, format!("{what}: {} steps", num(*steps)))
+                        .note("a run takes at most 10⁸ steps")
+                        .help("raise `dt` or shorten the horizon")
+                }
+            }
             FunnelAtStart { span, h0, needed } => {
                 Diagnostic::error(Code::E0311, "this task's funnel cannot be built: its deadline is at the start of the funnel")
                     .primary(*span, format!("h(g₀) = {}, needs more than γ∞ + {}", num(*h0), num(*needed)))

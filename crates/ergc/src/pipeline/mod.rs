@@ -313,12 +313,19 @@ pub enum RunError {
 }
 
 impl RunError {
-    /// The diagnostic with a code, for the errors that have one (E0513).
+    /// The error as a coded diagnostic: E0513 for the quadrotor, the baseline's own, E0413 for
+    /// a missing baseline, and E0504 for a trace that could not be monitored (a run stopped by
+    /// a non-finite number before it recorded a usable sample: never a verdict). Always `Some`.
     pub fn diagnostic(&self) -> Option<Diagnostic> {
+        use crate::diagnostics::Code;
         match self {
             RunError::Quadrotor { error, span } => Some(crate::diagnostics::messages::quadrotor_error(error, *span)),
             RunError::Baseline(d) => Some(d.clone()),
-            RunError::NoBaseline | RunError::Monitor(_) => None,
+            RunError::NoBaseline => Some(Diagnostic::error(Code::E0413, self.to_string())),
+            RunError::Monitor(e) => Some(
+                Diagnostic::error(Code::E0504, format!("the run's trace could not be monitored ({e:?}): there is no verdict"))
+                    .note("a run stopped by a non-finite number (a state, an input or a distance beyond the range of f64) before it recorded a usable sample"),
+            ),
         }
     }
 }

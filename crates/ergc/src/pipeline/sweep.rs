@@ -42,7 +42,18 @@ impl ParamGrid {
         if steps == 0 || steps > MAX_STEPS {
             return Err(format!("STEPS must be between 1 and {MAX_STEPS}"));
         }
-        let values = if steps == 1 { vec![lo] } else { (0..steps).map(|i| lo + (hi - lo) * i as f64 / (steps - 1) as f64).collect() };
+        // `hi − lo` overflows for ends of opposite sign beyond f64::MAX / 2; the weighted form
+        // lo·(1 − s) + hi·s cannot (each term is at most max(|lo|, |hi|)).
+        let at = |i: usize| {
+            let s = i as f64 / (steps - 1) as f64;
+            let v = lo + (hi - lo) * s;
+            if v.is_finite() {
+                v
+            } else {
+                lo * (1.0 - s) + hi * s
+            }
+        };
+        let values = if steps == 1 { vec![lo] } else { (0..steps).map(at).collect() };
         Ok(ParamGrid { name: name.to_string(), values })
     }
 
@@ -231,6 +242,16 @@ pub enum SweepError {
         /// The mission's params.
         params: Vec<String>,
     },
+    /// The same name swept twice: the later values would replace the earlier ones in every
+    /// run, and the CSV would label rows with values that were not used.
+    RepeatedParam {
+        /// The name.
+        name: String,
+    },
+    /// More runs than [`crate::limits::MAX_SWEEP_RUNS`] (the count; `None`: beyond `u64`).
+    TooManyRuns(Option<u64>),
+    /// More worker threads asked for than [`crate::limits::MAX_JOBS`].
+    TooManyJobs(usize),
     /// A shard `i/N` without `i < N`.
     Shard((usize, usize)),
     /// The worker threads could not be started (why).
@@ -243,6 +264,14 @@ impl std::fmt::Display for SweepError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             SweepError::UnknownParam { name, params } => write!(f, "`{name}` is not a `param` (params: {})", params.join(", ")),
+            SweepError::RepeatedParam { name } => write!(f, "`{name}` is swept twice (give all its values in one --param)"),
+            SweepError::TooManyRuns(runs) => write!(
+                f,
+                "the grid makes {} runs; a sweep makes at most {}",
+                runs.map_or("more than 2⁶⁴".to_string(), |r| r.to_string()),
+                crate::limits::MAX_SWEEP_RUNS
+            ),
+            SweepError::TooManyJobs(n) => write!(f, "--jobs {n}: a sweep starts at most {} threads", crate::limits::MAX_JOBS),
             SweepError::Shard((i, n)) => write!(f, "shard {i}/{n}: need 0 ≤ i < N"),
             SweepError::Threads(why) => write!(f, "{why}"),
             SweepError::Cancelled => write!(f, "the sweep was cancelled"),
@@ -250,13 +279,56 @@ impl std::fmt::Display for SweepError {
     }
 }
 
+impl SweepError {
+    /// The error as a coded diagnostic: E0216 for a name that is no `param` (as for
+    /// `simulate --param`), E0415 for the rest.
+    pub fn diagnostic(&self) -> crate::diagnostics::Diagnostic {
+        use crate::diagnostics::{Code, Diagnostic};
+        match self {
+            SweepError::UnknownParam { name, params } => {
+                let d = Diagnostic::error(Code::E0216, format!("`--param {name}=…` names no param of the file"));
+                if params.is_empty() {
+                    d.note("the file declares no `param`")
+                } else {
+                    d.note(format!("its params: {}", params.join(", ")))
+                }
+            }
+            SweepError::RepeatedParam { .. } => Diagnostic::error(Code::E0415, self.to_string())
+                .note("each run would use the last --param's values while the CSV labelled it with the earlier ones"),
+            SweepError::TooManyRuns(_) => {
+                Diagnostic::error(Code::E0415, self.to_string()).help("use fewer values, or split the grid into several sweeps")
+            }
+            _ => Diagnostic::error(Code::E0415, self.to_string()),
+        }
+    }
+}
+
 /// Checks that every swept name is a `param` of `mission` (the file checked at its own values).
+///
+/// Also, before anything is allocated: no name is swept twice, and the number of runs,
+/// `∏ |values| × (ERG + HOCBF gain pairs)`, is at most [`crate::limits::MAX_SWEEP_RUNS`].
 pub fn validate(mission: &Mission, grid: &Grid) -> Result<(), SweepError> {
     for p in &grid.params {
         if !mission.params.iter().any(|q| q.name == p.name) {
             let params = mission.params.iter().map(|q| q.name.clone()).collect();
             return Err(SweepError::UnknownParam { name: p.name.clone(), params });
         }
+    }
+    for (i, p) in grid.params.iter().enumerate() {
+        if grid.params[..i].iter().any(|q| q.name == p.name) {
+            return Err(SweepError::RepeatedParam { name: p.name.clone() });
+        }
+    }
+    let per_point = match grid.controllers {
+        ControllerSet::Erg => Some(1),
+        ControllerSet::Hocbf | ControllerSet::Both => {
+            let hocbf = grid.alphas.as_ref().map_or(Some(1), |a| (a.len() as u64).checked_mul(a.len() as u64));
+            hocbf.and_then(|h| h.checked_add(u64::from(grid.controllers == ControllerSet::Both)))
+        }
+    };
+    let runs = per_point.and_then(|k| crate::limits::product(grid.params.iter().map(|p| p.values.len() as u64).chain([k])));
+    if runs.is_none_or(|r| r > crate::limits::MAX_SWEEP_RUNS) {
+        return Err(SweepError::TooManyRuns(runs));
     }
     Ok(())
 }
@@ -277,6 +349,9 @@ pub fn sweep(
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Sweep, SweepError> {
     validate(mission, grid)?;
+    if let Some(n) = options.threads.filter(|n| *n > crate::limits::MAX_JOBS) {
+        return Err(SweepError::TooManyJobs(n));
+    }
     if let Some((i, n)) = options.shard {
         if n == 0 || i >= n {
             return Err(SweepError::Shard((i, n)));
@@ -375,6 +450,9 @@ mod tests {
     fn grids_jobs_and_shards() {
         let g = ParamGrid::linspace("gap", 0.2, 2.0, 10).unwrap();
         assert_eq!(g.values.len(), 10);
+        // Ends of opposite sign beyond f64::MAX / 2: hi − lo overflows, the points do not.
+        let wide = ParamGrid::linspace("a", -1.7e308, 1.7e308, 3).unwrap();
+        assert_eq!(wide.values, vec![-1.7e308, 0.0, 1.7e308]);
         assert!((g.values[9] - 2.0).abs() < 1e-12 && (g.values[0] - 0.2).abs() < 1e-12);
         assert!(ParamGrid::linspace("gap", 0.0, 1.0, 0).is_err() && ParamGrid::list("gap", vec![]).is_err());
         let params = vec![ParamGrid::list("a", vec![1.0, 2.0]).unwrap(), ParamGrid::list("b", vec![5.0, 6.0, 7.0]).unwrap()];

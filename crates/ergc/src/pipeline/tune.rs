@@ -91,5 +91,17 @@ pub fn check_gradient(loaded: &Loaded, horizon: Option<f64>, fd_step: f64) -> Re
     if !bad.is_empty() {
         return Err(bad);
     }
+    if let Some(h) = horizon {
+        // The cut mission goes through the compiler's size check (E0414) before any run.
+        let mut cut = loaded.mission.clone();
+        cut.simulate.horizon = Some(h);
+        if let Err(errors) = crate::compile::compile(&cut) {
+            let too_large: Vec<Diagnostic> =
+                errors.iter().filter(|e| matches!(e, crate::compile::CompileError::RunTooLarge { .. })).map(Diagnostic::from).collect();
+            if !too_large.is_empty() {
+                return Err(too_large);
+            }
+        }
+    }
     tuner::check_gradient(&loaded.mission, horizon, fd_step).map_err(|e| vec![e.diagnostic(&loaded.mission)])
 }

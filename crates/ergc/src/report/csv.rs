@@ -70,9 +70,16 @@ impl Table {
         self.end();
     }
 
-    fn finish(mut self) -> String {
-        let _ = self.writer.flush();
-        String::from_utf8_lossy(self.writer.get_ref()).into_owned()
+    /// The document, without copying it (a copy would double the peak memory of a long
+    /// `trace.csv`, which docs/reliability.md#8-limits budgets).
+    fn finish(self) -> String {
+        let bytes = match self.writer.into_inner() {
+            Ok(bytes) => bytes,
+            // Flushing into a `Vec` cannot fail; keep what was written if it somehow did.
+            Err(e) => e.into_inner().get_ref().clone(),
+        };
+        // Every field was a `&str` or a formatted number: the bytes are UTF-8.
+        String::from_utf8(bytes).unwrap_or_else(|e| String::from_utf8_lossy(e.as_bytes()).into_owned())
     }
 }
 

@@ -313,7 +313,7 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
 /// One E0504 event per recorded margin (an obstacle's clearance, the governor's clearance, Δ)
 /// with a sample that is not a finite number. Such a distance is unknown, not large (a
 /// distance beyond the range of `f64`, or NaN), so it can never count as safe
-/// (docs/reliability.md#limits).
+/// (docs/reliability.md#8-limits).
 fn non_finite_margins(program: &Program, trace: &Trace) -> Vec<ReportEvent> {
     let mut margins: Vec<(String, &[f64])> =
         program.obstacles.iter().zip(&trace.clearance).map(|(o, c)| (format!("clearance to `{}`", o.name), c.as_slice())).collect();
