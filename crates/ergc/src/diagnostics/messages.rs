@@ -2,6 +2,7 @@
 
 use super::{Code, Diagnostic};
 use crate::check::{CheckError, FragmentViolation, Sort};
+use crate::geometry::PolygonDefect;
 use crate::syntax::SyntaxError;
 
 fn sort_name(s: Sort) -> &'static str {
@@ -22,14 +23,7 @@ fn candidates_help(candidates: &[String]) -> Option<String> {
 }
 
 fn num(v: f64) -> String {
-    if let Some(word) = crate::number::non_finite(v) {
-        return word.into();
-    }
-    if v == v.trunc() && v.abs() < 1e15 {
-        format!("{v:.0}")
-    } else {
-        format!("{}", (v * 1e6).round() / 1e6)
-    }
+    crate::number::human(v)
 }
 
 impl From<&SyntaxError> for Diagnostic {
@@ -180,9 +174,7 @@ impl From<&CheckError> for Diagnostic {
             BadBox { span, axis, lo, hi } => Diagnostic::error(Code::E0402, format!("box corner `lo` must be below `hi` on every axis (axis {axis}: {} ≥ {})", num(*lo), num(*hi)))
                 .primary(*span, "empty box")
                 .help("write `box((lo_x, lo_y), (hi_x, hi_y))`"),
-            BadPolygon { span, vertices } => Diagnostic::error(Code::E0403, "polygon must be convex with at least 3 distinct vertices")
-                .primary(*span, format!("{vertices} vertices, not a convex polygon"))
-                .note("list the vertices in order around the polygon; split a concave region into convex ones"),
+            BadPolygon { span, vertices, defect, vertex } => polygon_diagnostic(*span, *vertices, *defect, *vertex),
             StartInObstacle { span, obstacle, declared, distance, inflation } => {
                 let d = Diagnostic::error(Code::E0404, format!("the start lies inside obstacle `{obstacle}`"))
                     .primary(*span, format!("{} inside", num(-distance)))
@@ -204,7 +196,11 @@ impl From<&CheckError> for Diagnostic {
                 Diagnostic::error(Code::E0407, format!("`{name}` is {}×{}, expected {}×{}", found.0, found.1, dim(expected.0), dim(expected.1)))
                     .primary(*span, "wrong size")
             }
-            OutOfRange { span, key, allowed, value } => Diagnostic::error(Code::E0408, format!("`{key}` must be {allowed}, found {}", num(*value))).primary(*span, "out of range"),
+            OutOfRange { span, key, allowed, value } => {
+                // A key is quoted; a phrase ("the horizon implied by …") is not.
+                let key = if key.contains(' ') { key.clone() } else { format!("`{key}`") };
+                Diagnostic::error(Code::E0408, format!("{key} must be {allowed}, found {}", num(*value))).primary(*span, "out of range")
+            }
             NonConvexQp { span, clearance } => Diagnostic::error(Code::E0409, format!("`clearance = {}` makes the governor QP non-convex", num(*clearance)))
                 .primary(*span, "must be below 1")
                 .note("the distance term subtracts clearance·(∇d_sᵀu_g)² from ½‖u_g‖², so its Hessian is I − clearance·∇d_s∇d_sᵀ: positive definite only for clearance < 1"),
@@ -281,6 +277,30 @@ impl From<&crate::compile::CompileError> for Diagnostic {
             NoHorizon { span } => Diagnostic::error(Code::E0307, "the mission has no horizon")
                 .primary(*span, "no finite time bound")
                 .help("set `simulate { horizon = … }`"),
+            RunTooLarge { span, dt, horizon, steps, columns, signals, bytes } => {
+                let what = format!("horizon {} s at dt = {} s", num(*horizon), num(*dt));
+                if *bytes > 0 {
+                    let most = crate::limits::max_steps(*columns, *signals);
+                    Diagnostic::error(Code::E0414, "the run needs more memory than a run may use")
+                        .primary(*span, format!("{what}: {} steps × {columns} recorded numbers", num(*steps)))
+                        .note(format!(
+                            "the trace, trace.csv and the monitor's {signals} signals would need about {} MiB; a run may use {} MiB ({} bytes per recorded number, 8 per signal value), so at most {most} steps here",
+                            num((*bytes as f64 / 1048576.0).ceil()),
+                            crate::limits::MAX_RUN_BYTES >> 20,
+                            crate::limits::BYTES_PER_CELL
+                        ))
+                        .help("raise `dt`, shorten the horizon, or use fewer obstacles")
+                } else if *steps < 1.0 || horizon < dt {
+                    Diagnostic::error(Code::E0414, "the run is shorter than one step")
+                        .primary(*span, format!("{what}: no step fits in the horizon"))
+                        .help("make `dt` at most the horizon")
+                } else {
+                    Diagnostic::error(Code::E0414, "the run has too many steps")
+                        .primary(*span, format!("{what}: {} steps", num(*steps)))
+                        .note("a run takes at most 10⁸ steps")
+                        .help("raise `dt` or shorten the horizon")
+                }
+            }
             FunnelAtStart { span, h0, needed } => {
                 Diagnostic::error(Code::E0311, "this task's funnel cannot be built: its deadline is at the start of the funnel")
                     .primary(*span, format!("h(g₀) = {}, needs more than γ∞ + {}", num(*h0), num(*needed)))
@@ -417,4 +437,53 @@ pub fn monitor_build_error(e: &crate::monitor::BuildError, span: crate::span::Sp
                 .primary(span, "this formula")
         }
     }
+}
+
+/// E0403, worded for what is wrong with the polygon; the offending vertex, when there is one,
+/// is a secondary label (vertices are numbered from 1, as a reader counts them).
+fn polygon_diagnostic(span: crate::span::Span, vertices: usize, defect: PolygonDefect, vertex: Option<crate::span::Span>) -> Diagnostic {
+    let (message, label, help) = match defect {
+        PolygonDefect::TooFewVertices => (
+            format!("a polygon needs at least 3 vertices, found {vertices}"),
+            "too few vertices".to_string(),
+            "list at least three corners in order around the polygon",
+        ),
+        PolygonDefect::RepeatedVertex { index: 0 } => (
+            "the polygon's last vertex repeats its first".to_string(),
+            "the first vertex again".to_string(),
+            "remove the last vertex: a polygon closes itself (its last vertex is joined to its first)",
+        ),
+        PolygonDefect::RepeatedVertex { index } => (
+            format!("vertex {} of the polygon repeats vertex {index}", index + 1),
+            format!("the same point as vertex {index}"),
+            "remove the repeated vertex",
+        ),
+        PolygonDefect::CollinearVertex { index, between: true } => (
+            format!("vertex {} of the polygon lies on the straight edge between its neighbours", index + 1),
+            "in the middle of an edge".to_string(),
+            "remove this vertex: the polygon is the same without it",
+        ),
+        PolygonDefect::CollinearVertex { index, between: false } => (
+            format!("the polygon's boundary turns back on itself at vertex {}", index + 1),
+            "the edges on either side overlap".to_string(),
+            "list the vertices in order around the polygon",
+        ),
+        PolygonDefect::Reflex { index } => (
+            format!("the polygon is not convex: it turns the other way at vertex {}", index + 1),
+            "a reflex corner".to_string(),
+            "split a concave region into convex ones",
+        ),
+        PolygonDefect::SelfIntersecting => (
+            "the polygon's boundary crosses itself".to_string(),
+            "winds around more than once".to_string(),
+            "list the vertices in order around the polygon",
+        ),
+    };
+    let d = Diagnostic::error(Code::E0403, message).primary(span, format!("{vertices} vertices, not a convex polygon"));
+    match vertex {
+        Some(v) => d.secondary(v, label),
+        None => d,
+    }
+    .note("a polygon is convex, with its vertices listed in order around it (either orientation) and no two consecutive ones equal or in line")
+    .help(help)
 }
