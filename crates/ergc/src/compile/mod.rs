@@ -169,7 +169,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
         plant_program.m,
         plant_program.p,
         obstacle_count,
-        matches!(plant.kind, PlantKind::Quadrotor { .. }),
+        matches!(plant.kind, crate::check::typed::PlantKind::Quadrotor { .. }),
     );
     let bytes = crate::limits::run_bytes(steps, columns, signals);
     if bytes > crate::limits::MAX_RUN_BYTES {
