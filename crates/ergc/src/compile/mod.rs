@@ -211,7 +211,7 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
     })?;
     // ẋ = (A + BK) x + B (ū_g − K x̄_g) = A_cl x + E g with E = B (Mu − K Mx).
     let e = &model.b * (&eq.mu - k * &eq.mx);
-    let (phi, gamma) = linalg::zoh(&a_cl, &e, dt).map_err(la)?;
+    let (phi, gamma) = linalg::zoh(a_cl, &e, dt).map_err(la)?;
     let x0 = plant.kind.initial_state(n);
     let g0 = (&model.c * DVector::from_column_slice(&x0)).iter().copied().collect();
     let input_kappa = match plant.u_max {

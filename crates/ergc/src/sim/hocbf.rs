@@ -75,6 +75,9 @@ impl Scratch {
     }
 }
 
+/// A barrier as a jet function of (jet buffers, position jets, whether time moves).
+type JetFn<'a> = dyn FnMut(&mut JetScratch, &[Jet], bool) -> Option<Jet> + 'a;
+
 /// The constraint of a barrier given as a jet function `f(jet buffers, position jets, time
 /// moves)`, into `out`; false when `f` gives none.
 fn constraint(
@@ -82,7 +85,7 @@ fn constraint(
     x: &[f64],
     alphas: &[f64],
     s: &mut Scratch,
-    f: &mut dyn FnMut(&mut JetScratch, &[Jet], bool) -> Option<Jet>,
+    f: &mut JetFn<'_>,
     out: &mut Constraint,
 ) -> bool {
     let p = s.pos.len();
