@@ -80,14 +80,7 @@ type JetFn<'a> = dyn FnMut(&mut JetScratch, &[Jet], bool) -> Option<Jet> + 'a;
 
 /// The constraint of a barrier given as a jet function `f(jet buffers, position jets, time
 /// moves)`, into `out`; false when `f` gives none.
-fn constraint(
-    order: usize,
-    x: &[f64],
-    alphas: &[f64],
-    s: &mut Scratch,
-    f: &mut JetFn<'_>,
-    out: &mut Constraint,
-) -> bool {
+fn constraint(order: usize, x: &[f64], alphas: &[f64], s: &mut Scratch, f: &mut JetFn<'_>, out: &mut Constraint) -> bool {
     let p = s.pos.len();
     position_jets_into(order, x, order, None, &mut s.pos);
     let Some(jet) = f(&mut s.jets, &s.pos, true) else {
