@@ -359,6 +359,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::disallowed_methods)] // the comparison with nalgebra is the point of the test
     fn symmetric_eigenvalues_known_and_against_nalgebra() {
         // [[2, 1], [1, 2]]: 1 and 3; [[1,1,0],[1,2,1],[0,1,3]]: 2 − √3, 2, 2 + √3.
         let m = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]);
