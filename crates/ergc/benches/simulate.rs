@@ -62,13 +62,13 @@ fn one_step(bencher: divan::Bencher, k: usize) {
             let mut sim = ergc::sim::erg::Simulator::new(&p);
             let mut trace = ergc::sim::trace::Trace::with_capacity(&p);
             for i in 0..k {
-                let rec = sim.step(i as f64 * dt, &mut trace).expect("paper run is finite");
-                sim.advance(rec.dsm);
+                sim.step(i as f64 * dt, &mut trace).expect("paper run is finite");
+                sim.advance();
             }
             (sim, trace)
         })
         .bench_local_refs(|(sim, trace)| {
-            let rec = sim.step(k as f64 * dt, trace).expect("paper run is finite");
-            sim.advance(rec.dsm);
+            sim.step(k as f64 * dt, trace).expect("paper run is finite");
+            sim.advance();
         });
 }

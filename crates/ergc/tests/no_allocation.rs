@@ -53,9 +53,9 @@ fn the_paper_run_allocates_nothing_per_step() {
     let steps = program.simulate.steps;
     let before = allocations();
     for k in 0..=steps {
-        let rec = sim.step(k as f64 * dt, &mut trace).expect("the paper run stays finite");
+        sim.step(k as f64 * dt, &mut trace).expect("the paper run stays finite");
         if k < steps {
-            sim.advance(rec.dsm);
+            sim.advance();
         }
     }
     let during = allocations() - before;

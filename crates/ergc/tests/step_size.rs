@@ -1,7 +1,6 @@
-//! The discrete-time step check (W0501, `sim::erg::step_ratio`): measured on the paper mission
-//! over a grid of steps `dt` and governor gains `k_g`. The check is a sufficient condition for
-//! `Δ_k ≥ 0 ⇒ Δ_{k+1} ≥ 0`, so a run in which it never fires must keep Δ ≥ 0 at every sample;
-//! and the paper's own setting must pass it.
+//! The safe governor step (docs/method.md#the-safe-step) measured on the paper mission over a
+//! grid of steps `dt` and governor gains `k_g`: with the line search on the predicted state Δ ≥ 0
+//! at every sample, however large the step, and the shortened steps (W0503) are reported.
 
 use ergc::check::CheckOptions;
 use ergc::compile::compile;
@@ -23,44 +22,25 @@ fn run(dt: f64, gain: Option<f64>) -> Trace {
 }
 
 #[test]
-fn the_paper_setting_passes_the_step_check() {
-    let trace = run(0.01, None);
-    assert!(trace.find(EventKind::StepTooLarge).is_none(), "{:?}", trace.find(EventKind::StepTooLarge));
-}
-
-#[test]
-fn no_lost_margin_without_the_warning() {
-    let mut warned = 0;
-    let mut lost = 0;
+fn the_line_search_keeps_the_margin_over_steps_and_gains() {
+    let mut shortened = 0;
     for dt in [0.01, 0.05, 0.1, 0.2, 0.4] {
         for gain in [None, Some(10.0), Some(50.0)] {
             let trace = run(dt, gain);
-            assert!(trace.dsm.first().is_some_and(|d| *d >= 0.0));
-            let w = trace.find(EventKind::StepTooLarge);
-            let e = trace.find(EventKind::DsmNegative);
+            let w = trace.find(EventKind::StepShortened);
             let min_dsm = trace.dsm.iter().copied().fold(f64::INFINITY, f64::min);
             eprintln!(
-                "| {dt} | {} | {} | {} | {:.4} | {} |",
+                "| {dt} | {} | {} | {} | {:.4} |",
                 gain.map_or("default (1)".to_string(), |k| k.to_string()),
                 w.map_or("0".to_string(), |w| format!("{} (first {:.2} s)", w.count, w.first_time)),
-                w.map_or("≤ 1".to_string(), |w| format!("{:.3}", w.worst)),
+                w.map_or("1".to_string(), |w| format!("{}", w.worst)),
                 min_dsm,
-                e.map_or("0".to_string(), |e| format!("{} (first {:.2} s)", e.count, e.first_time)),
             );
-            warned += usize::from(w.is_some());
-            lost += usize::from(e.is_some());
-            if let Some(e) = e {
-                // The margin can only be lost after a step the check did not prove safe.
-                let w = w.unwrap_or_else(|| panic!("dt {dt}, gain {gain:?}: Δ < 0 at {} s without W0501", e.first_time));
-                assert!(
-                    w.first_time < e.first_time,
-                    "dt {dt}, gain {gain:?}: W0501 first at {} s, Δ < 0 at {} s",
-                    w.first_time,
-                    e.first_time
-                );
-            }
+            assert!(min_dsm >= 0.0, "dt {dt}, gain {gain:?}: Δ = {min_dsm}");
+            assert!(trace.find(EventKind::DsmNegative).is_none());
+            shortened += usize::from(w.is_some());
         }
     }
-    // Not vacuous: the grid reaches steps the check rejects.
-    assert!(warned > 0, "the check never fired (lost margin in {lost} runs)");
+    // Not vacuous: the grid reaches steps the line search has to shorten.
+    assert!(shortened > 0);
 }

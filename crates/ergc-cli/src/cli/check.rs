@@ -38,12 +38,15 @@ pub(crate) fn debug(session: &mut Session, what: DebugWhat, file: &Path) -> Exit
 
 /// `ergc explain CODE`.
 pub(crate) fn explain(code: &str) -> ExitCode {
-    match code.parse::<Code>() {
-        Ok(c) => {
+    match Code::lookup(code) {
+        Some((c, renamed)) => {
+            if renamed {
+                println!("`{}` was renamed {c} (a W-code is a warning, an E-code an error).\n", code.trim().to_ascii_uppercase());
+            }
             print!("{}", c.explanation());
             ExitCode::SUCCESS
         }
-        Err(()) => {
+        None => {
             eprintln!("error: `{code}` is not an ergc diagnostic code (see docs/errors/README.md)");
             ExitCode::from(2)
         }

@@ -92,7 +92,6 @@ codes! {
     E0424 => "tuning option out of range",
     E0425 => "tuning run could not be monitored",
     E0501 => "dynamic safety margin negative",
-    E0502 => "task relaxed: slack used",
     E0503 => "governor QP not solved",
     E0504 => "non-finite number at run time",
     E0505 => "collision",
@@ -112,7 +111,34 @@ codes! {
     W0311 => "class-K gain too small for a funnel",
     W0412 => "start outside a HOCBF safe set",
     W0420 => "tuning stopped before its last iteration",
-    W0501 => "step too large for the discrete-time DSM guarantee",
+    W0501 => "retired: step too large for the discrete-time DSM guarantee",
+    W0502 => "task relaxed: slack used",
+    W0503 => "governor step shortened",
+}
+
+/// Codes that were renamed so that the letter matches the severity: `(old, new)`. `ergc explain`
+/// takes the old spelling and explains the new code.
+pub const RENAMED: &[(&str, Code)] = &[("E0502", Code::W0502)];
+
+impl Code {
+    /// The code that `s` names, also through an old spelling in [`RENAMED`]: `(code, renamed)`.
+    pub fn lookup(s: &str) -> Option<(Code, bool)> {
+        if let Ok(c) = s.parse::<Code>() {
+            return Some((c, false));
+        }
+        let upper = s.trim().to_ascii_uppercase();
+        RENAMED.iter().find(|(old, _)| *old == upper).map(|(_, c)| (*c, true))
+    }
+
+    /// The severity the code's letter names: a W-code is a warning, an E-code an error, in every
+    /// output (text, JSON, the language server).
+    pub fn severity(self) -> super::Severity {
+        if self.as_str().starts_with('W') {
+            super::Severity::Warning
+        } else {
+            super::Severity::Error
+        }
+    }
 }
 
 impl Serialize for Code {

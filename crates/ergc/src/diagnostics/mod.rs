@@ -10,7 +10,7 @@ mod codes;
 pub mod messages;
 pub mod render;
 
-pub use codes::Code;
+pub use codes::{Code, RENAMED};
 pub use render::{Files, MessageFormat};
 
 use serde::Serialize;

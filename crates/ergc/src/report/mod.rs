@@ -26,7 +26,7 @@ use crate::span::Span;
 pub use crate::number::round;
 
 /// The schema version of `report.json` (`docs/schema/report.schema.json`).
-pub const REPORT_SCHEMA: u32 = 2;
+pub const REPORT_SCHEMA: u32 = 3;
 
 /// A whole run's report.
 #[derive(Clone, Debug, Serialize)]
@@ -52,6 +52,10 @@ pub struct Report {
     /// The agent's clearance between samples: the closed loop re-integrated exactly at
     /// [`FINE_RESOLUTION`] sub-steps per step (g held), minimum over all obstacles.
     pub continuous_clearance: Option<FineClearance>,
+    /// The dynamic safety margin between samples: Δ(x(t), g_k) re-evaluated on the exactly
+    /// re-integrated closed loop at [`FINE_RESOLUTION`] sub-steps per step, g held (absent
+    /// without a governor or when Δ is unbounded). Negative makes the run unsafe.
+    pub continuous_dsm: Option<FineDsm>,
     /// The governor's distance to the nearest obstacle.
     pub governor_clearance: Option<Extremum>,
     /// Task slack.
@@ -224,6 +228,55 @@ fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
     Some(best)
 }
 
+/// The minimum dynamic safety margin found between samples.
+#[derive(Clone, Debug, Serialize)]
+pub struct FineDsm {
+    /// Minimum of Δ(x(t), g_k) over every sub-sample t ∈ (t_k, t_{k+1}].
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub min: f64,
+    /// When.
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub at: f64,
+    /// Sub-samples at which it is negative.
+    pub negative_samples: usize,
+    /// Sub-steps per control step.
+    pub resolution: usize,
+}
+
+/// Re-integrates a governed run at [`FINE_RESOLUTION`] sub-steps per step, exactly (the zero-order
+/// hold of the closed loop with the recorded g_k), and evaluates [`crate::sim::erg::dsm_at`] with
+/// every term at each sub-sample: the check that Δ ≥ 0 holds between samples, not only at them
+/// (docs/method.md#the-safe-step). None without a governor or when Δ is unbounded.
+pub fn fine_dsm(program: &Program, trace: &Trace) -> Option<FineDsm> {
+    let pl = &program.plant;
+    let bounded = !program.obstacles.is_empty() || pl.u_max.is_some();
+    if !bounded || trace.len() < 2 || trace.x.len() != pl.n || trace.g.len() != pl.p {
+        return None;
+    }
+    let (a, b, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.k.to_dmatrix());
+    let h = program.simulate.dt / FINE_RESOLUTION as f64;
+    let e = &b * (pl.mu.to_dmatrix() - &k * pl.mx.to_dmatrix());
+    let (phi, gamma) = crate::linalg::zoh(&(&a + &b * &k), &e, h).ok()?;
+    let mut scratch = crate::sim::erg::DsmScratch::new(program);
+    let mut best = FineDsm { min: f64::INFINITY, at: 0.0, negative_samples: 0, resolution: FINE_RESOLUTION };
+    for step in 0..trace.len() - 1 {
+        let mut x = nalgebra::DVector::from_iterator(pl.n, (0..pl.n).map(|i| trace.x[i][step]));
+        let g = nalgebra::DVector::from_iterator(pl.p, (0..pl.p).map(|i| trace.g[i][step]));
+        for sub in 1..=FINE_RESOLUTION {
+            x = &phi * &x + &gamma * &g;
+            let d = crate::sim::erg::dsm_at(program, x.as_slice(), g.as_slice(), &mut scratch);
+            if d < 0.0 {
+                best.negative_samples += 1;
+            }
+            if d < best.min {
+                best.min = d;
+                best.at = trace.t[step] + sub as f64 * h;
+            }
+        }
+    }
+    Some(best)
+}
+
 /// Slack used by the task constraint.
 #[derive(Clone, Debug, Serialize)]
 pub struct SlackSummary {
@@ -270,13 +323,13 @@ pub struct Timing {
 pub fn event_code(kind: EventKind) -> Code {
     match kind {
         EventKind::DsmNegative => Code::E0501,
-        EventKind::SlackUsed => Code::E0502,
+        EventKind::SlackUsed => Code::W0502,
         EventKind::QpFailed => Code::E0503,
         EventKind::NonFinite => Code::E0504,
         EventKind::Collision => Code::E0505,
         EventKind::GovernorInObstacle => Code::E0506,
         EventKind::InputBoundExceeded => Code::E0507,
-        EventKind::StepTooLarge => Code::W0501,
+        EventKind::StepShortened => Code::W0503,
     }
 }
 
@@ -303,9 +356,12 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
         EventKind::InputBoundExceeded => {
             format!("agent input above its bound at {} samples (max |u| {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
         }
-        EventKind::StepTooLarge => format!(
-            "step too large for the discrete-time DSM guarantee at {} samples (dt·k_g·|u_g|·max_j (L_j + c_j)(r_j + a_j) up to {:.3} > 1 at t = {:.2} s)",
-            e.count, e.worst, e.worst_time
+        EventKind::StepShortened => format!(
+            "governor step shortened at {} samples to keep Δ ≥ 0 at the predicted state (smallest λ = {} at t = {:.2} s, first at {:.2} s)",
+            e.count,
+            if e.worst > 0.0 { format!("1/{}", (1.0 / e.worst).round()) } else { "0 (g held)".to_string() },
+            e.worst_time,
+            e.first_time
         ),
     }
 }
@@ -430,7 +486,9 @@ pub fn report_with_fine_clearance(
     events.sort_by_key(|e| e.code);
     let unsafe_kinds =
         [EventKind::DsmNegative, EventKind::QpFailed, EventKind::NonFinite, EventKind::Collision, EventKind::GovernorInObstacle];
-    let between_samples_ok = continuous_clearance.as_ref().is_none_or(|c| c.min >= 0.0);
+    let continuous_dsm = if has_governor { fine_dsm(program, trace) } else { None };
+    let between_samples_ok =
+        continuous_clearance.as_ref().is_none_or(|c| c.min >= 0.0) && continuous_dsm.as_ref().is_none_or(|d| d.min >= 0.0);
     let safe = !trace.stopped_early && between_samples_ok && !trace.events.iter().any(|e| unsafe_kinds.contains(&e.kind));
     let satisfied = agent.satisfied && !trace.stopped_early;
     let task_relaxed = trace.find(EventKind::SlackUsed).is_some();
@@ -451,6 +509,7 @@ pub fn report_with_fine_clearance(
         dsm,
         clearance,
         continuous_clearance,
+        continuous_dsm,
         governor_clearance,
         slack,
         events,
@@ -495,6 +554,9 @@ impl Report {
             }
             (None, None) => {}
         }
+        if let Some(d) = &self.continuous_dsm {
+            let _ = writeln!(s, "  min Δ between samples ({}× finer) = {} at {:.3} s", d.resolution, f(d.min), round(d.at, 3));
+        }
         if let Some(c) = self.clearance.iter().min_by(|a, b| a.extremum.min.total_cmp(&b.extremum.min)) {
             let _ = writeln!(s, "  min clearance = {} to `{}` at {:.2} s", f(c.extremum.min), c.obstacle, round(c.extremum.at, 2));
         }
@@ -510,7 +572,11 @@ impl Report {
         }
         let _ = writeln!(s, "  max slack {} ({} samples)", at_least(self.slack.max, 3), self.slack.samples);
         for e in &self.events {
-            let _ = writeln!(s, "  {}[{}]: {}", if matches!(e.code, Code::E0502) { "warning" } else { "error" }, e.code, e.message);
+            let severity = match e.code.severity() {
+                crate::diagnostics::Severity::Warning => "warning",
+                crate::diagnostics::Severity::Error => "error",
+            };
+            let _ = writeln!(s, "  {severity}[{}]: {}", e.code, e.message);
         }
         s
     }

@@ -1,6 +1,7 @@
 //! The ERG-guided CBF closed loop (docs/method.md#governor): the agent tracks the governor g through the
-//! prestabilised plant; g moves by `g_{k+1} = g_k + dt·k_g·max(Δ_k, 0)·u_g,k` with u_g from the
-//! governor QP.
+//! prestabilised plant; g moves by `g_{k+1} = g_k + λ_k·dt·k_g·max(Δ_k, 0)·u_g,k` with u_g from the
+//! governor QP and λ_k ∈ {1, ½, ¼, …, 0} the largest step that keeps `Δ(x_{k+1}, g_{k+1}) ≥ 0` at
+//! the exactly predicted next state (docs/method.md#the-safe-step).
 
 use crate::check::typed::Matrix;
 use crate::compile::{Program, TaskKind};
@@ -46,6 +47,9 @@ pub struct StepRecord {
     pub slack: f64,
     /// QP status.
     pub status: QpStatus,
+    /// The accepted fraction λ of the governor's proposed step (1 unless the line search
+    /// shortened it; 0 when g is held).
+    pub lambda: f64,
 }
 
 /// Simulates the ERG-guided CBF closed loop of `program` over its horizon.
@@ -82,43 +86,76 @@ pub struct Simulator<'a> {
     task_grad: Vec<f64>,
     /// The origin of each general row of the last QP: an obstacle index, or [`TASK_ROW`].
     row_origin: Vec<usize>,
-    /// Per DSM term j (the obstacle term first when there are obstacles, then one per input
-    /// bound): `L_j + c_j` of the discrete-time step check (see [`step_ratio`]).
-    step_lipschitz: Vec<f64>,
+    /// The governor after the accepted step, `g_{k+1}` (set by [`Simulator::step`]).
+    g_next: Vec<f64>,
+    /// Buffers of [`dsm_at`] for the line search.
+    scratch: DsmScratch,
 }
 
-/// The discrete-time step check (W0501): a sufficient condition for `Δ_k ≥ 0 ⇒ Δ_{k+1} ≥ 0`.
-///
-/// Every DSM term has the form `r_j(g)² − k_j V(x, g)` with `r_j ≥ 0` Lipschitz in g with constant
-/// `L_j` (1 for `max(d_s, 0)`, since signed distances are 1-Lipschitz; `‖row i of Mu‖₂` for
-/// `max(u_max − |ū_g,i|, 0)`), and `√(k_j V)` Lipschitz in g with constant
-/// `c_j = √k_j · σ`, `σ = √λ_max(Mxᵀ P Mx)`. Over a step with g held, V does not increase (the
-/// discretisation is exact and `V̇ = −eᵀQ_V e ≤ 0`); then g moves by
-/// `δ = dt·k_g·Δ_k·‖u_g‖₂`. Since `Δ_k ≤ (r_j − a_j)(r_j + a_j)` with `a_j = √(k_j V_k)`, the
-/// term stays non-negative whenever
+/// Halvings of the line search before the step is given up (λ = 0): λ ≥ 2⁻²⁰ ≈ 1e-6 otherwise.
+pub const MAX_HALVINGS: u32 = 20;
+
+/// Buffers for [`dsm_at`].
+#[derive(Clone, Debug)]
+pub struct DsmScratch {
+    xbar: Vec<f64>,
+    e: Vec<f64>,
+    pe: Vec<f64>,
+    ubar: Vec<f64>,
+}
+
+impl DsmScratch {
+    /// Buffers sized for `program`'s plant.
+    pub fn new(program: &Program) -> Self {
+        let pl = &program.plant;
+        DsmScratch { xbar: vec![0.0; pl.n], e: vec![0.0; pl.n], pe: vec![0.0; pl.n], ubar: vec![0.0; pl.m] }
+    }
+}
+
+/// The obstacle term's signed square `d·|d|` (docs/method.md#dynamic-safety-margin): negative for
+/// a governor inside an obstacle, so that Δ < 0 there even at V = 0 (`max(d, 0)²` would give 0).
+#[inline]
+pub fn signed_square(d: f64) -> f64 {
+    d * d.abs()
+}
+
+/// The dynamic safety margin of docs/method.md#dynamic-safety-margin at any (x, g), with every term:
 ///
 /// ```text
-/// ρ_k = dt · k_g · ‖u_g,k‖₂ · max_j (L_j + c_j)(r_j + a_j)  ≤  1.
+/// Δ(x, g) = min( d_s(g)·|d_s(g)| − κ V(x, g),  r_i(g)·|r_i(g)| − (K_i P⁻¹ K_iᵀ) V(x, g) ),
+/// r_i(g) = u_max − |ū_g,i|,  V = (x − Mx g)ᵀ P (x − Mx g),
 /// ```
 ///
-/// Returns `ρ_k` from `worst = max_j (L_j + c_j)(r_j + a_j)`. The bound is sufficient, not
-/// necessary: ρ > 1 does not mean Δ will go negative, only that the step no longer proves it won't.
-pub fn step_ratio(dt: f64, gain: f64, speed: f64, worst: f64) -> f64 {
-    dt * gain * speed * worst
-}
-
-/// `σ = √λ_max(Mxᵀ P Mx)`, the Lipschitz constant of `√V` in g (NaN if not computable).
-fn sqrt_v_lipschitz(pl: &crate::compile::PlantProgram) -> f64 {
-    use nalgebra::DMatrix;
-    let mx = DMatrix::from_row_slice(pl.mx.rows, pl.mx.cols, &pl.mx.data);
-    let pm = DMatrix::from_row_slice(pl.p_matrix.rows, pl.p_matrix.cols, &pl.p_matrix.data);
-    if mx.nrows() != pm.ncols() || pm.nrows() != pm.ncols() {
-        return f64::NAN;
+/// the input terms only with a plant `u_max`; 1 when there is neither an obstacle nor an input
+/// bound (nothing to keep). Allocation-free. This is the function the line search evaluates at the
+/// predicted state, and the report re-evaluates between samples.
+pub fn dsm_at(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> f64 {
+    let pl = &program.plant;
+    matvec(&pl.mx, g, &mut s.xbar);
+    for i in 0..pl.n {
+        s.e[i] = x[i] - s.xbar[i];
     }
-    let m = mx.transpose() * pm * &mx;
-    let sym = (&m + m.transpose()) * 0.5;
-    let top = sym.symmetric_eigen().eigenvalues.iter().fold(0.0_f64, |a, &b| a.max(b));
-    top.max(0.0).sqrt()
+    matvec(&pl.p_matrix, &s.e, &mut s.pe);
+    let v: f64 = s.e.iter().zip(&s.pe).map(|(a, b)| a * b).sum();
+    let mut dsm = f64::INFINITY;
+    let mut d_s = f64::INFINITY;
+    for ob in &program.obstacles {
+        d_s = d_s.min(ob.shape.signed_distance(g) - ob.inflation);
+    }
+    if d_s.is_finite() {
+        dsm = signed_square(d_s) - pl.kappa * v;
+    }
+    if let Some(u_max) = pl.u_max {
+        matvec(&pl.mu, g, &mut s.ubar);
+        for (i, ik) in pl.input_kappa.iter().enumerate() {
+            dsm = dsm.min(signed_square(u_max - s.ubar[i].abs()) - ik * v);
+        }
+    }
+    if dsm == f64::INFINITY {
+        1.0
+    } else {
+        dsm
+    }
 }
 
 /// [`Simulator::row_origin`] of the task row.
@@ -135,18 +172,6 @@ impl<'a> Simulator<'a> {
         qp.hi = vec![prog.governor.u_max; nz];
         qp.lo[p] = 0.0;
         qp.hi[p] = f64::INFINITY;
-        let sigma = sqrt_v_lipschitz(pl);
-        let mut step_lipschitz = Vec::new();
-        if !prog.obstacles.is_empty() {
-            step_lipschitz.push(1.0 + pl.kappa.max(0.0).sqrt() * sigma);
-        }
-        if pl.u_max.is_some() {
-            for (i, ik) in pl.input_kappa.iter().enumerate() {
-                let row = &pl.mu.data[i * pl.mu.cols..(i + 1) * pl.mu.cols];
-                let l = row.iter().map(|v| v * v).sum::<f64>().sqrt();
-                step_lipschitz.push(l + ik.max(0.0).sqrt() * sigma);
-            }
-        }
         Simulator {
             prog,
             solver: AnySolver::new(prog.governor.solver),
@@ -170,7 +195,8 @@ impl<'a> Simulator<'a> {
             task_b: vec![0.0; prog.tasks.len()],
             task_grad: vec![0.0; prog.tasks.len() * p],
             row_origin: Vec::with_capacity(prog.obstacles.len() + 1),
-            step_lipschitz,
+            g_next: pl.g0.clone(),
+            scratch: DsmScratch::new(prog),
         }
     }
 
@@ -181,20 +207,23 @@ impl<'a> Simulator<'a> {
         let mut trace = Trace::with_capacity(prog);
         for k in 0..samples {
             let t = k as f64 * prog.simulate.dt;
-            let Some(rec) = self.step(t, &mut trace) else {
+            if self.step(t, &mut trace).is_none() {
                 trace.stopped_early = true;
                 break;
-            };
+            }
             if k + 1 < samples {
-                self.advance(rec.dsm);
+                self.advance();
             }
         }
         trace
     }
 
-    /// Computes the control at sample time `t` from the current (x, g), records the sample, and
-    /// leaves u_g in `self.sol.z`. Returns `None` (after recording the event) when a number is
-    /// not finite.
+    /// Computes the control at sample time `t` from the current (x, g), records the sample,
+    /// leaves u_g in `self.sol.z`, predicts `x_{k+1} = Φ x_k + Γ g_k` and chooses the governor's
+    /// next value `g_{k+1} = g_k + λ·dt·k_g·max(Δ_k, 0)·u_g,k` with the largest
+    /// λ ∈ {1, ½, …, 2⁻²⁰} such that `Δ(x_{k+1}, g_{k+1}) ≥ 0` ([`dsm_at`], every term), else
+    /// λ = 0 (docs/method.md#the-safe-step). [`Simulator::advance`] then moves to sample k + 1.
+    /// Returns `None` (after recording the event) when a number is not finite.
     pub fn step(&mut self, t: f64, trace: &mut Trace) -> Option<StepRecord> {
         let prog = self.prog;
         let pl = &prog.plant;
@@ -243,14 +272,15 @@ impl<'a> Simulator<'a> {
             }
         }
 
-        // Dynamic safety margin Δ = min(max(d_s, 0)² − κV, (u_max − |ū_i|)² − K_iP⁻¹K_iᵀ V).
+        // Dynamic safety margin Δ = min(d_s|d_s| − κV, r_i|r_i| − K_iP⁻¹K_iᵀ V), r_i = u_max − |ū_i|
+        // (the same terms as `dsm_at`).
         let mut dsm = f64::INFINITY;
         if d_s.is_finite() {
-            dsm = d_s.max(0.0).powi(2) - pl.kappa * v;
+            dsm = signed_square(d_s) - pl.kappa * v;
         }
         if let Some(u_max) = pl.u_max {
             for (i, ik) in pl.input_kappa.iter().enumerate() {
-                dsm = dsm.min((u_max - self.ubar[i].abs()).max(0.0).powi(2) - ik * v);
+                dsm = dsm.min(signed_square(u_max - self.ubar[i].abs()) - ik * v);
                 if self.u[i].abs() > u_max * (1.0 + 1e-9) {
                     trace.event(EventKind::InputBoundExceeded, t, self.u[i].abs(), |a, b| a > b, "");
                 }
@@ -364,29 +394,6 @@ impl<'a> Simulator<'a> {
         if slack > 1e-9 {
             trace.event(EventKind::SlackUsed, t, slack, |a, b| a > b, "");
         }
-        // The discrete-time step check (W0501), only where the governor moves (Δ > 0) and Δ has
-        // terms (the Δ = 1 of a free plant has none).
-        if solved && dsm > 0.0 && !self.step_lipschitz.is_empty() {
-            let speed = self.sol.z[..p].iter().map(|v| v * v).sum::<f64>().sqrt();
-            let mut worst = 0.0_f64;
-            let mut j = 0;
-            if !prog.obstacles.is_empty() {
-                if d_s.is_finite() {
-                    worst = worst.max(self.step_lipschitz[0] * (d_s.max(0.0) + (pl.kappa * v).max(0.0).sqrt()));
-                }
-                j = 1;
-            }
-            if let Some(u_max) = pl.u_max {
-                for (i, ik) in pl.input_kappa.iter().enumerate() {
-                    let r = (u_max - self.ubar[i].abs()).max(0.0);
-                    worst = worst.max(self.step_lipschitz[j + i] * (r + (ik * v).max(0.0).sqrt()));
-                }
-            }
-            let rho = step_ratio(prog.simulate.dt, gov.gain, speed, worst);
-            if rho > 1.0 {
-                trace.event(EventKind::StepTooLarge, t, rho, |a, b| a > b, "");
-            }
-        }
         if !(dsm.is_finite() && v.is_finite() && self.sol.z.iter().all(|z| z.is_finite())) {
             trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, "control step");
             return None;
@@ -412,7 +419,47 @@ impl<'a> Simulator<'a> {
         trace.slack.push(slack);
         trace.qp_status.push(status);
         trace.active_tasks.push(active);
-        Some(StepRecord { dsm, v, barrier, governor_clearance: d_s, slack, status })
+        // The last sample has no next step to choose.
+        let last = t > (prog.simulate.steps as f64 - 0.5) * prog.simulate.dt;
+        let lambda = if last { 1.0 } else { self.line_search(t, dsm, trace) };
+        Some(StepRecord { dsm, v, barrier, governor_clearance: d_s, slack, status, lambda })
+    }
+
+    /// The safe step (docs/method.md#the-safe-step): predicts `x_{k+1} = Φ x_k + Γ g_k` into
+    /// `x_next` and sets `g_next = g_k + λ·δ`, `δ = dt·k_g·max(Δ_k, 0)·u_g,k`, with the largest
+    /// λ = 2⁻ʲ (j ≤ [`MAX_HALVINGS`]) at which `Δ(x_{k+1}, g_k + λδ) ≥ 0`, else λ = 0. Returns λ;
+    /// a λ < 1 is recorded as a shortened step (W0503) with the smallest λ as its worst value.
+    ///
+    /// Guarantee: whenever `Δ(x_k, g_k) ≥ 0`, the chosen `g_{k+1}` has `Δ(x_{k+1}, g_{k+1}) ≥ 0`
+    /// (λ = 0 always qualifies: with g held V does not increase, and the r_j do not depend on x).
+    fn line_search(&mut self, t: f64, dsm: f64, trace: &mut Trace) -> f64 {
+        let prog = self.prog;
+        let pl = &prog.plant;
+        matvec(&pl.phi, &self.x, &mut self.x_next);
+        matvec_add(&pl.gamma, &self.g, &mut self.x_next);
+        let scale = prog.simulate.dt * prog.governor.gain * dsm.max(0.0);
+        self.g_next.copy_from_slice(&self.g);
+        if scale == 0.0 || self.sol.z[..pl.p].iter().all(|z| *z == 0.0) {
+            return 1.0;
+        }
+        let mut lambda = 1.0;
+        for _ in 0..=MAX_HALVINGS {
+            for i in 0..pl.p {
+                self.g_next[i] = self.g[i] + lambda * scale * self.sol.z[i];
+            }
+            if dsm_at(prog, &self.x_next, &self.g_next, &mut self.scratch) >= 0.0 {
+                break;
+            }
+            lambda *= 0.5;
+        }
+        if lambda < 0.5f64.powi(MAX_HALVINGS as i32) {
+            lambda = 0.0;
+            self.g_next.copy_from_slice(&self.g);
+        }
+        if lambda < 1.0 {
+            trace.event(EventKind::StepShortened, t, lambda, |a, b| a < b, "");
+        }
+        lambda
     }
 
     /// The plant state x.
@@ -452,16 +499,16 @@ impl<'a> Simulator<'a> {
         &self.sol.z[..self.prog.plant.p]
     }
 
-    /// Integrates one step exactly (g held) and moves the governor.
-    pub fn advance(&mut self, dsm: f64) {
-        let prog = self.prog;
-        let pl = &prog.plant;
-        matvec(&pl.phi, &self.x, &mut self.x_next);
-        matvec_add(&pl.gamma, &self.g, &mut self.x_next);
+    /// Moves to the next sample: `x_{k+1} = Φ x_k + Γ g_k` (exact, g held over the step) and the
+    /// governor `g_{k+1}` that the last [`Simulator::step`]'s line search accepted.
+    pub fn advance(&mut self) {
         std::mem::swap(&mut self.x, &mut self.x_next);
-        let scale = prog.simulate.dt * prog.governor.gain * dsm.max(0.0);
-        for i in 0..pl.p {
-            self.g[i] += scale * self.sol.z[i];
-        }
+        std::mem::swap(&mut self.g, &mut self.g_next);
+    }
+
+    /// The predicted next state `x_{k+1}` and the accepted `g_{k+1}` of the last
+    /// [`Simulator::step`].
+    pub fn next(&self) -> (&[f64], &[f64]) {
+        (&self.x_next, &self.g_next)
     }
 }

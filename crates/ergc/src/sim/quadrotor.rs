@@ -670,7 +670,9 @@ pub fn simulate(program: &Program, params: &QuadrotorParams, options: &Quadrotor
         let g = Vector3::from_column_slice(sim.governor());
         let g_dot = match options.feedforward {
             Feedforward::Held => Vector3::zeros(),
-            Feedforward::GovernorRate => Vector3::from_column_slice(sim.direction()) * (program.governor.gain * step.dsm.max(0.0)),
+            Feedforward::GovernorRate => {
+                Vector3::from_column_slice(sim.direction()) * (program.governor.gain * step.lambda * step.dsm.max(0.0))
+            }
         };
         let Some(mut control) = geometric_control(params, &body, &model.desired(&x_ref, &g, &g_dot), &b1d) else {
             stop(&mut trace, t, "quadrotor controller (thrust direction or heading undefined)");
@@ -715,7 +717,7 @@ pub fn simulate(program: &Program, params: &QuadrotorParams, options: &Quadrotor
         if failed {
             break;
         }
-        sim.advance(step.dsm);
+        sim.advance();
     }
     Ok(QuadrotorRun { trace, vehicle: rec.v, final_state: body })
 }

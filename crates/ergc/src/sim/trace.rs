@@ -10,7 +10,7 @@ use crate::sim::qp::QpStatus;
 pub enum EventKind {
     /// Δ < 0 at a sample (E0501): the dynamic safety margin was lost.
     DsmNegative,
-    /// The task constraint needed slack (E0502): the task was relaxed.
+    /// The task constraint needed slack (W0502): the task was relaxed.
     SlackUsed,
     /// The governor QP was not solved (E0503); g was held.
     QpFailed,
@@ -22,9 +22,9 @@ pub enum EventKind {
     GovernorInObstacle,
     /// The agent input exceeded the declared bound `u_max` (E0507).
     InputBoundExceeded,
-    /// The step was too large for the discrete-time DSM guarantee (W0501): the ratio ρ of
-    /// [`crate::sim::erg::step_ratio`] exceeded 1 at a sample.
-    StepTooLarge,
+    /// The line search shortened the governor's step (W0503) to keep `Δ(x_{k+1}, g_{k+1}) ≥ 0`
+    /// (docs/method.md#the-safe-step); the worst value is the smallest accepted λ.
+    StepShortened,
 }
 
 /// One kind of event: when it first and last happened, how often, and its worst value.

@@ -312,23 +312,24 @@ impl<'a> Sensitivity<'a> {
         let mut best = f64::INFINITY;
         ddsm.iter_mut().for_each(|v| *v = 0.0);
         if d_s.is_finite() {
-            best = d_s.max(0.0).powi(2) - pl.kappa * v;
+            // The signed square d_s|d_s| (docs/method.md#dynamic-safety-margin), derivative 2|d_s|·∂d_s.
+            best = crate::sim::erg::signed_square(d_s) - pl.kappa * v;
             for l in 0..q {
-                let dpos = if d_s > 0.0 { 2.0 * d_s * dds[l] } else { 0.0 };
+                let dpos = 2.0 * d_s.abs() * dds[l];
                 ddsm[l] = dpos - self.derivs[l].kappa * v - pl.kappa * dv[l];
             }
         }
         if let Some(u_max) = pl.u_max {
             for (r, ik) in pl.input_kappa.iter().enumerate() {
                 let ubar: f64 = (0..p).map(|j| pl.mu.data[r * p + j] * g[j]).sum();
-                let a = (u_max - ubar.abs()).max(0.0);
-                let term = a * a - ik * v;
+                let a = u_max - ubar.abs();
+                let term = crate::sim::erg::signed_square(a) - ik * v;
                 if term < best {
                     best = term;
                     for l in 0..q {
                         let dubar: f64 = (0..p).map(|j| pl.mu.data[r * p + j] * self.sg[j * q + l]).sum();
-                        let da = if a > 0.0 { -ubar.signum() * dubar } else { 0.0 };
-                        ddsm[l] = 2.0 * a * da - self.derivs[l].input_kappa[r] * v - ik * dv[l];
+                        let da = -ubar.signum() * dubar;
+                        ddsm[l] = 2.0 * a.abs() * da - self.derivs[l].input_kappa[r] * v - ik * dv[l];
                     }
                 }
             }
@@ -513,8 +514,11 @@ impl<'a> Sensitivity<'a> {
         }
     }
 
-    /// `S_x ← Φ S_x + ∂Φ x + Γ S_g + ∂Γ g`, `S_g ← S_g + dt k_g (∂Δ⁺ u_g + Δ⁺ ∂u_g)`.
-    fn advance(&mut self, x: &[f64], g: &[f64], u_g: &[f64], dsm: f64, ddsm: &[f64]) {
+    /// `S_x ← Φ S_x + ∂Φ x + Γ S_g + ∂Γ g`, `S_g ← S_g + λ dt k_g (∂Δ⁺ u_g + Δ⁺ ∂u_g)` with the
+    /// line search's accepted λ (docs/method.md#the-safe-step) held fixed: λ is piecewise constant
+    /// in θ, so this is the derivative wherever λ does not switch; at a θ where a step's λ flips
+    /// between 2⁻ʲ and 2⁻ʲ⁻¹ the loss jumps and finite differences across the jump disagree with it.
+    fn advance(&mut self, x: &[f64], g: &[f64], u_g: &[f64], dsm: f64, lambda: f64, ddsm: &[f64]) {
         let prog = self.prog;
         let pl = &prog.plant;
         let (n, p, q) = (pl.n, pl.p, self.q);
@@ -528,7 +532,7 @@ impl<'a> Sensitivity<'a> {
             }
         }
         std::mem::swap(&mut self.sx, &mut self.sx_next);
-        let dt_kg = prog.simulate.dt * prog.governor.gain;
+        let dt_kg = lambda * prog.simulate.dt * prog.governor.gain;
         let pos = dsm.max(0.0);
         for i in 0..p {
             for l in 0..q {
@@ -581,8 +585,8 @@ pub fn simulate_with_sensitivities(program: &Program, derivs: &[PlantDerivative]
         dsm_gradient.extend_from_slice(&ddsm);
         if k + 1 < samples {
             u_g.copy_from_slice(sim.direction());
-            sens.advance(&x, &g, &u_g, rec.dsm, &ddsm);
-            sim.advance(rec.dsm);
+            sens.advance(&x, &g, &u_g, rec.dsm, rec.lambda, &ddsm);
+            sim.advance();
         }
     }
     SensitivityRun { trace, loss_cumulative, gradient_cumulative, dsm_gradient, parameters: q }
