@@ -80,6 +80,9 @@ impl fmt::Display for Fixed {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let text = match non_finite(self.value) {
             Some(word) => return f.pad(word),
+            // A magnitude of 1e9 or more (a diverged run) in scientific notation, not as a
+            // hundred-digit decimal.
+            None if self.value.abs() >= 1e9 => format!("{:.*e}", self.digits, self.value),
             None if self.rounded => format!("{:.*}", self.digits, round(self.value, self.digits as i32)),
             None => format!("{:.*}", self.digits, self.value),
         };

@@ -47,11 +47,14 @@ fn codes_mentioned_exist() {
 fn every_front_end_code_has_an_error_spec() {
     // Not the front end's: E0105 and E0106 (the CLI cannot read the input or write the outputs,
     // tested in tests/cli.rs and tests/reliability.rs), the compiler's E0311, E0312, E0412, E0413
-    // and W0311, W0412 (the HOCBF's, tested in src/sim/hocbf.rs and tests/compare.rs), the
+    // and W0311, W0412, W0413 (the HOCBF's, tested in src/sim/hocbf.rs, tests/compare.rs and by
+    // the `// hocbf-expect:` headers of tests/specs.rs), the
     // tuner's E0420, E0422–E0425 and W0420 (tested in tests/tune.rs), and the run-time and trace
     // ranges.
-    let elsewhere =
-        ["E0105", "E0106", "E0311", "E0312", "E0412", "E0413", "W0311", "W0412", "E0420", "E0422", "E0423", "E0424", "E0425", "W0420"];
+    let elsewhere = [
+        "E0105", "E0106", "E0311", "E0312", "E0412", "E0413", "W0311", "W0412", "W0413", "E0420", "E0422", "E0423", "E0424", "E0425",
+        "W0420",
+    ];
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/errors");
     let mut expected = std::collections::BTreeSet::new();
     for entry in std::fs::read_dir(dir).unwrap() {

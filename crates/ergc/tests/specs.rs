@@ -11,6 +11,10 @@
 //! - `// run: unsafe` — the spec's default run is known not to be safe (a documented finding,
 //!   e.g. the ERG's discrete-time Δ < 0 at the narrow-passage defaults): its summary is still
 //!   snapshotted, but safety is not required;
+//! - `// run-expect: W0503` — a code the ERG run's report must hold among its events (repeat the
+//!   line for several); every error-severity event of the run must be expected this way;
+//! - `// hocbf-expect: E0508` — the same for a run of the HOCBF baseline (`--controller hocbf`),
+//!   whose compile warnings count too; its summary is snapshotted;
 //! - `// trace: traces/x.csv` — for a monitor-only spec, a trace (relative to `specs/`) to
 //!   monitor it on; the monitor's summary is snapshotted.
 //!
@@ -41,6 +45,8 @@ struct Header {
     overrides: Vec<(String, f64)>,
     trace: Option<String>,
     run_unsafe: bool,
+    run_expect: Vec<String>,
+    hocbf_expect: Vec<String>,
 }
 
 fn header(text: &str) -> Result<Header, String> {
@@ -62,6 +68,10 @@ fn header(text: &str) -> Result<Header, String> {
                 return Err(format!("`{code}` is not a diagnostic code (in `{line}`)"));
             }
             h.expect.push(Expectation { code, at });
+        } else if let Some(rest) = body.strip_prefix("run-expect:") {
+            h.run_expect.push(rest.trim().to_string());
+        } else if let Some(rest) = body.strip_prefix("hocbf-expect:") {
+            h.hocbf_expect.push(rest.trim().to_string());
         } else if let Some(rest) = body.strip_prefix("run:") {
             match rest.trim() {
                 "unsafe" => h.run_unsafe = true,
@@ -188,8 +198,25 @@ fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
         }
     });
     if let Some(mission) = fe.mission.as_ref().filter(|m| m.plant.is_some()) {
-        let summary = run_summary(mission, &text, header.run_unsafe).map_err(|e| format!("{}: {e}", display.display()))?;
+        let (summary, codes) = run_summary(mission, &text, header.run_unsafe).map_err(|e| format!("{}: {e}", display.display()))?;
+        expect_codes(&codes, &header.run_expect, &summary).map_err(|e| format!("{} (ERG run): {e}", display.display()))?;
         settings.bind(|| insta::assert_snapshot!(format!("{stem}.run"), summary));
+    }
+    if !header.hocbf_expect.is_empty() {
+        let options = ergc::pipeline::LoadOptions {
+            name: relative.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned()),
+            overrides: header.overrides.clone(),
+            controller: Some(ergc::check::typed::Controller::Hocbf),
+            ..Default::default()
+        };
+        let loaded = ergc::pipeline::load(id, &text, &options).map_err(|d| format!("{}: HOCBF does not load: {d:?}", display.display()))?;
+        let run = ergc::pipeline::simulate(&loaded, ergc::check::typed::Controller::Hocbf)
+            .map_err(|e| format!("{}: HOCBF run: {e}", display.display()))?;
+        let mut codes: Vec<ergc::diagnostics::Code> = loaded.warnings.iter().map(|d| d.code).collect();
+        codes.extend(run.report.events.iter().map(|e| e.code));
+        let summary = run.report.text();
+        expect_codes(&codes, &header.hocbf_expect, &summary).map_err(|e| format!("{} (HOCBF run): {e}", display.display()))?;
+        settings.bind(|| insta::assert_snapshot!(format!("{stem}.hocbf"), summary));
     }
     match (&fe.mission, &header.trace) {
         (Some(mission), Some(trace)) if mission.plant.is_none() => {
@@ -209,7 +236,23 @@ fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
 /// Compiles and simulates a clean mission and returns its rounded run summary. Every bundled
 /// mission must compile and its run must be safe (Δ ≥ 0, clearance ≥ 0 between samples too, no
 /// solver failure): a spec that stops being safe is a regression, whatever its snapshot says.
-fn run_summary(mission: &ergc::check::Mission, text: &str, known_unsafe: bool) -> Result<String, String> {
+/// Every expected code is among `codes`, and every error-severity code is expected.
+fn expect_codes(codes: &[ergc::diagnostics::Code], expected: &[String], summary: &str) -> Result<(), String> {
+    for e in expected {
+        let code: ergc::diagnostics::Code = e.parse().map_err(|_| format!("`{e}` is not a diagnostic code"))?;
+        if !codes.contains(&code) {
+            return Err(format!("expected {code}, got {codes:?}\n{summary}"));
+        }
+    }
+    for c in codes {
+        if c.severity() == Severity::Error && !expected.iter().any(|e| e.eq_ignore_ascii_case(c.as_str())) {
+            return Err(format!("unexpected {c} (add `// run-expect: {c}` / `// hocbf-expect: {c}`)\n{summary}"));
+        }
+    }
+    Ok(())
+}
+
+fn run_summary(mission: &ergc::check::Mission, text: &str, known_unsafe: bool) -> Result<(String, Vec<ergc::diagnostics::Code>), String> {
     let (program, _warnings) = ergc::compile::compile(mission).map_err(|e| format!("does not compile: {e:?}"))?;
     let trace = ergc::sim::erg::simulate(&program);
     let report = ergc::report::report(mission, text, &program, &trace, "erg", Default::default()).map_err(|e| format!("{e:?}"))?;
@@ -218,7 +261,7 @@ fn run_summary(mission: &ergc::check::Mission, text: &str, known_unsafe: bool) -
         let why = if known_unsafe { "is safe but the header says `// run: unsafe`" } else { "is not safe" };
         return Err(format!("the run {why}\n{summary}"));
     }
-    Ok(summary)
+    Ok((summary, report.events.iter().map(|e| e.code).collect()))
 }
 
 datatest_stable::harness! {

@@ -541,7 +541,10 @@ pub fn compile_hocbf(mission: &Mission, program: &Program, warnings: &mut Vec<Co
     let (u_max, u_max_source) = match (set.u_max, plant.u_max) {
         (Some(u), _) => (Some(u), "hocbf"),
         (None, Some(u)) => (Some(u), "plant"),
-        (None, None) => (None, "none"),
+        (None, None) => {
+            warnings.push(CompileWarning::HocbfUnbounded { span: plant.span });
+            (None, "none")
+        }
     };
     let pl = &program.plant;
     let la = |e: linalg::LinalgError| CompileError::Linalg { span: plant.span, reason: format!("{e:?}") };

@@ -102,6 +102,12 @@ pub enum CompileWarning {
         /// The bound.
         needed: f64,
     },
+    /// The HOCBF baseline runs with no input bound (W0413): neither the `hocbf` block nor the
+    /// plant declares `u_max`, so the baseline may use any input (a comparison is not fair).
+    HocbfUnbounded {
+        /// The plant.
+        span: Span,
+    },
     /// The start is outside a HOCBF set ψ_i ≥ 0 (W0412): forward invariance is not guaranteed.
     HocbfStartOutside {
         /// The barrier's origin.

@@ -294,6 +294,12 @@ impl From<&crate::compile::CompileWarning> for Diagnostic {
                     .primary(*span, "this task")
                     .note("α ≥ (γ∞ − γ₀)/((t* − t_rise)(h_max − γ∞)) keeps the task constraint feasible at the deadline; below it the slack carries the task")
             }
+            crate::compile::CompileWarning::HocbfUnbounded { span } => {
+                Diagnostic::warning(Code::W0413, "the HOCBF baseline runs without an input bound")
+                    .primary(*span, "this plant declares no `u_max`")
+                    .note("the HOCBF constrains the agent's own input; with no bound its QP may ask for any |u|, and the report gives the largest |u| and speed it used")
+                    .help("declare `u_max` on the plant (both controllers then respect it) or in the `hocbf` block")
+            }
             crate::compile::CompileWarning::HocbfStartOutside { span, barrier, index, value } => {
                 Diagnostic::warning(Code::W0412, format!("the start is outside the HOCBF set ψ{index} ≥ 0 of `{barrier}` (ψ{index} = {})", num(*value)))
                     .primary(*span, "this barrier")

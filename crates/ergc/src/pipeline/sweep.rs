@@ -17,6 +17,7 @@ use crate::check::typed::Controller;
 use crate::check::Mission;
 use crate::diagnostics::{Code, Severity};
 use crate::report::summary::Summary;
+use crate::sim::trace::EventKind;
 use crate::span::FileId;
 
 /// One swept parameter and its values.
@@ -148,8 +149,10 @@ pub fn shard_range(total: usize, shard: Option<(usize, usize)>) -> Range<usize> 
 /// Why a run of the sweep has no summary.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
-    /// It ran.
+    /// It ran to its horizon.
     Ok,
+    /// It ran but stopped early: a non-finite number or a diverged state (the event codes).
+    Failed(Vec<Code>),
     /// The file did not check at this point (the error codes).
     CheckError(Vec<Code>),
     /// It did not compile at this point (the error codes).
@@ -166,6 +169,7 @@ impl std::fmt::Display for Status {
             Status::CheckError(c) => write!(f, "check_error {}", codes(c)),
             Status::CompileError(c) => write!(f, "compile_error {}", codes(c)),
             Status::RunError(why) => write!(f, "run_error {why}"),
+            Status::Failed(c) => write!(f, "failed {}", codes(c)),
         }
     }
 }
@@ -338,7 +342,23 @@ pub fn run_job(source: &str, name: &str, params: &[ParamGrid], job: &Job) -> Row
     };
     let alphas = loaded.program.hocbf.as_ref().filter(|_| hocbf).map(|h| (h.alphas[0], h.alphas.get(1).copied().unwrap_or(h.alphas[0])));
     match simulate(&loaded, job.controller) {
-        Ok(run) => Row { job: job.clone(), status: Status::Ok, alphas, summary: Some(Summary { wall_ms: 0.0, ..run.summary }) },
+        Ok(run) => {
+            // A run that stopped early (non-finite, diverged) ran but failed: never `ok`.
+            let status = if run.trace.stopped_early {
+                let mut codes: Vec<Code> = run
+                    .trace
+                    .events
+                    .iter()
+                    .filter(|e| matches!(e.kind, EventKind::NonFinite | EventKind::Diverged))
+                    .map(|e| crate::report::event_code(e.kind))
+                    .collect();
+                codes.sort();
+                Status::Failed(codes)
+            } else {
+                Status::Ok
+            };
+            Row { job: job.clone(), status, alphas, summary: Some(Summary { wall_ms: 0.0, ..run.summary }) }
+        }
         Err(e) => fail(Status::RunError(e.to_string())),
     }
 }

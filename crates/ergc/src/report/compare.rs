@@ -93,23 +93,42 @@ pub fn table(rows: &[&Summary]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<10} {:>5} {:>9} {:>10} {:>8} {:>13} {:>8} {:>9} {:>15} {:>9}",
-        "controller", "safe", "satisfied", "robustness", "t_a", "min clearance", "min Δ", "max slack", "QP fail (inf/x)", "wall ms"
+        "{:<10} {:>5} {:>9} {:>10} {:>8} {:>13} {:>8} {:>9} {:>9} {:>9} {:>15} {:>9}",
+        "controller",
+        "safe",
+        "satisfied",
+        "robustness",
+        "t_a",
+        "min clearance",
+        "min Δ",
+        "max slack",
+        "max |u|",
+        "max speed",
+        "QP fail (inf/x)",
+        "wall ms"
     );
     for r in rows {
         let t_a = r.t_a.map_or("never".to_string(), |t| rounded(t, 2).to_string());
         let dsm = r.min_dsm.map_or("-".to_string(), |d| rounded(d, 3).to_string());
         let _ = writeln!(
             s,
-            "{:<10} {:>5} {:>9} {:>10} {:>8} {:>13} {:>8} {:>9} {:>15} {:>9}",
+            "{:<10} {:>5} {:>9} {:>10} {:>8} {:>13} {:>8} {:>9} {:>9} {:>9} {:>15} {:>9}",
             r.controller.name(),
-            if r.safe { "yes" } else { "NO" },
+            if r.failed {
+                "FAIL"
+            } else if r.safe {
+                "yes"
+            } else {
+                "NO"
+            },
             if r.satisfied { "yes" } else { "NO" },
             rounded(r.robustness, 3),
             t_a,
             rounded(r.min_clearance, 3),
             dsm,
             rounded(r.max_slack, 3),
+            rounded(r.max_input, 3),
+            rounded(r.max_speed, 3),
             format!("{}/{}", r.qp_infeasible, r.qp_solver_trouble),
             rounded(r.wall_ms, 1),
         );

@@ -183,7 +183,7 @@ pub fn signal_csv(times: &[f64], robustness: &[f64], satisfied: &[bool]) -> Stri
 }
 
 /// The columns of `sweep.csv` after the swept params'.
-pub const SWEEP_COLUMNS: [&str; 15] = [
+pub const SWEEP_COLUMNS: [&str; 17] = [
     "controller",
     "alpha1",
     "alpha2",
@@ -196,6 +196,8 @@ pub const SWEEP_COLUMNS: [&str; 15] = [
     "min_dsm",
     "dsm_negative",
     "max_slack",
+    "max_input",
+    "max_speed",
     "qp_failures",
     "qp_infeasible",
     "qp_solver_trouble",
@@ -203,7 +205,8 @@ pub const SWEEP_COLUMNS: [&str; 15] = [
 
 /// `sweep.csv`: the header (when `sweep` starts the whole sweep, so that the shards' files
 /// concatenate to the whole one), then one row per run: the params' values, the controller, the
-/// HOCBF gains, the status (`ok`, `check_error CODES`, `compile_error CODES`, `run_error WHY`)
+/// HOCBF gains, the status (`ok`, `failed CODES` for a run that stopped early — non-finite or
+/// diverged —, `check_error CODES`, `compile_error CODES`, `run_error WHY`)
 /// and the run's summary (empty fields when it did not run).
 pub fn sweep_csv(sweep: &Sweep) -> String {
     let mut out = Table::new();
@@ -234,12 +237,14 @@ fn sweep_row(out: &mut Table, r: &Row) {
             out.opt(s.min_dsm);
             out.show(s.dsm_negative_samples);
             out.num(s.max_slack);
+            out.num(s.max_input);
+            out.num(s.max_speed);
             out.show(s.qp_infeasible + s.qp_solver_trouble);
             out.show(s.qp_infeasible);
             out.show(s.qp_solver_trouble);
         }
         None => {
-            for _ in 0..11 {
+            for _ in 0..13 {
                 out.text("");
             }
         }

@@ -60,6 +60,10 @@ pub struct Report {
     pub governor_clearance: Option<Extremum>,
     /// Task slack.
     pub slack: SlackSummary,
+    /// The largest agent input component |u_i| over the run, and when.
+    pub max_input: Option<Peak>,
+    /// The largest agent output speed ‖ẏ‖ = ‖C(Ax + Bu)‖₂ over the run, and when.
+    pub max_speed: Option<Peak>,
     /// Run-time events, each with its code.
     pub events: Vec<ReportEvent>,
     /// Samples, step and horizon.
@@ -83,6 +87,12 @@ pub struct Verdict {
     pub satisfied: bool,
     /// The task constraint needed slack at some sample.
     pub task_relaxed: bool,
+    /// Whether "satisfied" is guaranteed or only observed: `guaranteed` (safe, satisfied, no
+    /// slack used: the task constraint held as a hard constraint at every sample, so the
+    /// construction's guarantee — the paper's Theorem 2 — applies), `observed` (satisfied on the
+    /// samples, but the task was relaxed: no guarantee covers it), `not satisfied`, or `failed`
+    /// (the run stopped early).
+    pub satisfaction: String,
     /// "safe, satisfied", "UNSAFE, …", "safe, VIOLATES the spec", with "(task relaxed)".
     pub summary: String,
 }
@@ -228,6 +238,47 @@ fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
     Some(best)
 }
 
+/// A largest value and when.
+#[derive(Clone, Debug, Serialize)]
+pub struct Peak {
+    /// The value.
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub max: f64,
+    /// Its time.
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub at: f64,
+}
+
+/// The largest |u_i| and the largest ‖C(Ax + Bu)‖₂ over the recorded samples (None without
+/// samples).
+fn input_and_speed(program: &Program, trace: &Trace) -> (Option<Peak>, Option<Peak>) {
+    let pl = &program.plant;
+    if trace.is_empty() || trace.x.len() != pl.n || trace.u.len() != pl.m {
+        return (None, None);
+    }
+    let mut input = Peak { max: 0.0, at: trace.t[0] };
+    let mut speed = Peak { max: 0.0, at: trace.t[0] };
+    let mut xdot = vec![0.0; pl.n];
+    for (k, &t) in trace.t.iter().enumerate() {
+        for i in 0..pl.m {
+            let u = trace.u[i][k].abs();
+            if !(u <= input.max) {
+                input = Peak { max: u, at: t };
+            }
+        }
+        for (i, xd) in xdot.iter_mut().enumerate() {
+            let ax: f64 = (0..pl.n).map(|j| pl.a.data[i * pl.n + j] * trace.x[j][k]).sum();
+            let bu: f64 = (0..pl.m).map(|j| pl.b.data[i * pl.m + j] * trace.u[j][k]).sum();
+            *xd = ax + bu;
+        }
+        let v: f64 = (0..pl.p).map(|i| (0..pl.n).map(|j| pl.c.data[i * pl.n + j] * xdot[j]).sum::<f64>().powi(2)).sum::<f64>().sqrt();
+        if !(v <= speed.max) {
+            speed = Peak { max: v, at: t };
+        }
+    }
+    (Some(input), Some(speed))
+}
+
 /// The minimum dynamic safety margin found between samples.
 #[derive(Clone, Debug, Serialize)]
 pub struct FineDsm {
@@ -329,6 +380,7 @@ pub fn event_code(kind: EventKind) -> Code {
         EventKind::Collision => Code::E0505,
         EventKind::GovernorInObstacle => Code::E0506,
         EventKind::InputBoundExceeded => Code::E0507,
+        EventKind::Diverged => Code::E0508,
         EventKind::StepShortened => Code::W0503,
     }
 }
@@ -345,9 +397,14 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
             at_least(e.worst, 4),
             e.worst_time
         ),
-        EventKind::QpFailed => {
-            format!("governor QP not solved at {} samples from t = {:.2} s ({}); g held", e.count, e.first_time, e.detail)
-        }
+        EventKind::QpFailed => format!("QP not solved at {} samples from t = {:.2} s ({})", e.count, e.first_time, e.detail),
+        EventKind::Diverged => format!(
+            "run diverged: the {} reached {} at t = {:.2} s (beyond {}); run stopped and failed",
+            e.detail,
+            crate::number::rounded(e.worst, 3),
+            e.first_time,
+            crate::sim::trace::DIVERGED
+        ),
         EventKind::NonFinite => format!("non-finite number in the {} at t = {:.2} s; run stopped", e.detail, e.first_time),
         EventKind::Collision => {
             format!("collision with `{}`: clearance {:.4} at t = {:.2} s ({} samples)", e.detail, e.worst, e.worst_time, e.count)
@@ -484,14 +541,31 @@ pub fn report_with_fine_clearance(
     let mut events: Vec<ReportEvent> =
         trace.events.iter().map(|e| ReportEvent { code: event_code(e.kind), message: event_message(e), event: e.clone() }).collect();
     events.sort_by_key(|e| e.code);
-    let unsafe_kinds =
-        [EventKind::DsmNegative, EventKind::QpFailed, EventKind::NonFinite, EventKind::Collision, EventKind::GovernorInObstacle];
+    let unsafe_kinds = [
+        EventKind::DsmNegative,
+        EventKind::QpFailed,
+        EventKind::NonFinite,
+        EventKind::Collision,
+        EventKind::GovernorInObstacle,
+        EventKind::Diverged,
+    ];
     let continuous_dsm = if has_governor { fine_dsm(program, trace) } else { None };
     let between_samples_ok =
         continuous_clearance.as_ref().is_none_or(|c| c.min >= 0.0) && continuous_dsm.as_ref().is_none_or(|d| d.min >= 0.0);
     let safe = !trace.stopped_early && between_samples_ok && !trace.events.iter().any(|e| unsafe_kinds.contains(&e.kind));
     let satisfied = agent.satisfied && !trace.stopped_early;
     let task_relaxed = trace.find(EventKind::SlackUsed).is_some();
+    let satisfaction = if trace.stopped_early {
+        "failed"
+    } else if !satisfied {
+        "not satisfied"
+    } else if safe && !task_relaxed {
+        "guaranteed"
+    } else {
+        "observed"
+    }
+    .to_string();
+    let (max_input, max_speed) = input_and_speed(program, trace);
     let summary = format!(
         "{}, {}{}",
         if safe { "safe" } else { "UNSAFE" },
@@ -502,7 +576,7 @@ pub fn report_with_fine_clearance(
         schema: REPORT_SCHEMA,
         mission: mission.name.clone(),
         controller: controller.into(),
-        verdict: Verdict { safe, satisfied, task_relaxed, summary },
+        verdict: Verdict { safe, satisfied, task_relaxed, satisfaction, summary },
         agent,
         governor,
         completion: Completion { t_g, t_a, note },
@@ -512,6 +586,8 @@ pub fn report_with_fine_clearance(
         continuous_dsm,
         governor_clearance,
         slack,
+        max_input,
+        max_speed,
         events,
         samples: trace.len(),
         dt: program.simulate.dt,
@@ -528,6 +604,14 @@ impl Report {
         let f = |v: f64| crate::number::rounded(v, 3).to_string();
         let o = |v: Option<f64>| v.map_or("never".to_string(), |x| format!("{:.2} s", round(x, 2)));
         let _ = writeln!(s, "mission `{}` ({}): {}", self.mission, self.controller, self.verdict.summary);
+        let why = match self.verdict.satisfaction.as_str() {
+            "guaranteed" => "guaranteed: no slack used, the task constraint held at every sample",
+            "observed" if !self.verdict.safe => "observed only: the run was not safe",
+            "observed" => "observed only: the task was relaxed (slack used), no guarantee covers it",
+            "failed" => "none: the run stopped early and failed",
+            _ => "not satisfied",
+        };
+        let _ = writeln!(s, "  satisfaction: {why}");
         let _ = writeln!(
             s,
             "  agent:    {} (robustness {})",
@@ -571,6 +655,9 @@ impl Report {
             );
         }
         let _ = writeln!(s, "  max slack {} ({} samples)", at_least(self.slack.max, 3), self.slack.samples);
+        if let (Some(u), Some(v)) = (&self.max_input, &self.max_speed) {
+            let _ = writeln!(s, "  max |u| = {} at {:.2} s, max speed = {} at {:.2} s", f(u.max), round(u.at, 2), f(v.max), round(v.at, 2));
+        }
         for e in &self.events {
             let severity = match e.code.severity() {
                 crate::diagnostics::Severity::Warning => "warning",

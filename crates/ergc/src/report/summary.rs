@@ -35,6 +35,14 @@ pub struct Summary {
     pub max_slack: f64,
     /// Samples with slack > 1e-9.
     pub slack_samples: usize,
+    /// The largest agent input component |u_i| (0 without samples).
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub max_input: f64,
+    /// The largest agent output speed ‖C(Ax + Bu)‖₂ (0 without samples).
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub max_speed: f64,
+    /// The run stopped early (non-finite or diverged, E0504/E0508): a failed run.
+    pub failed: bool,
     /// QP steps reported `Infeasible`.
     pub qp_infeasible: usize,
     /// QP steps with solver trouble (`MaxIterations`, `NumericalError`, `InvalidData`).
@@ -61,6 +69,9 @@ impl Summary {
             dsm_negative_samples: trace.find(EventKind::DsmNegative).map_or(0, |e| e.count),
             max_slack: report.slack.max,
             slack_samples: report.slack.samples,
+            max_input: report.max_input.as_ref().map_or(0.0, |p| p.max),
+            max_speed: report.max_speed.as_ref().map_or(0.0, |p| p.max),
+            failed: trace.stopped_early,
             qp_infeasible,
             qp_solver_trouble,
             wall_ms: report.timing.simulate_ms,

@@ -234,6 +234,10 @@ impl<'a> Simulator<'a> {
             trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, "state");
             return None;
         }
+        if let Some(v) = crate::sim::trace::diverged(&self.x).or_else(|| crate::sim::trace::diverged(&self.g)) {
+            trace.event(EventKind::Diverged, t, v.abs(), |a, b| a > b, "state");
+            return None;
+        }
         // Output, tracking error and Lyapunov energy.
         matvec(&pl.c, &self.x, &mut self.y);
         matvec(&pl.mx, &self.g, &mut self.xbar);
@@ -377,7 +381,7 @@ impl<'a> Simulator<'a> {
         if !solved {
             // The detail is kept from the first failure only: format it only then, so that a
             // run of failing steps does not allocate a string per step.
-            let detail = if trace.find(EventKind::QpFailed).is_some() { String::new() } else { format!("{status:?}") };
+            let detail = if trace.find(EventKind::QpFailed).is_some() { String::new() } else { format!("governor QP: {status:?}; g held") };
             trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &detail);
             self.sol.z.clear();
             self.sol.z.resize(nz, 0.0);

@@ -127,6 +127,17 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
             trace.stopped_early = true;
             break;
         }
+        if let Some(v) = crate::sim::trace::diverged(&x).or_else(|| crate::sim::trace::diverged(&u)) {
+            trace.event(
+                EventKind::Diverged,
+                t,
+                v.abs(),
+                |a, b| a > b,
+                if x.iter().any(|s| s.abs() == v.abs()) { "state" } else { "input" },
+            );
+            trace.stopped_early = true;
+            break;
+        }
         matvec(&pl.c, &x, &mut y);
         qp.clear_rows();
         fallback.clear_rows();
@@ -172,7 +183,7 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
             u.copy_from_slice(&sol.z[..m]);
             slack = sol.z[m];
         } else {
-            trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &format!("{status:?}"));
+            trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &format!("HOCBF QP: {status:?}; the slack-relaxed QP or u = 0 used"));
             if solver.solve(&fallback, &mut sol).is_solved() {
                 u.copy_from_slice(&sol.z[..m]);
                 slack = sol.z[m];

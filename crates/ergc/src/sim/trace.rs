@@ -4,6 +4,17 @@ use serde::Serialize;
 
 use crate::sim::qp::QpStatus;
 
+/// A state or input component larger than this in magnitude (in the mission's units) ends the
+/// run as diverged (E0508): far beyond any scene, speed or input bound a mission can state, and
+/// far below where the arithmetic loses every digit.
+pub const DIVERGED: f64 = 1e6;
+
+/// Whether any of `values` is non-finite or beyond [`DIVERGED`].
+pub fn diverged(values: &[f64]) -> Option<f64> {
+    let beyond = values.iter().copied().filter(|v| !(v.abs() <= DIVERGED));
+    beyond.reduce(|a, b| if b.is_nan() || b.abs() > a.abs() { b } else { a })
+}
+
 /// A run-time problem, aggregated over the run (E05xx). Recorded, never absorbed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
@@ -22,6 +33,8 @@ pub enum EventKind {
     GovernorInObstacle,
     /// The agent input exceeded the declared bound `u_max` (E0507).
     InputBoundExceeded,
+    /// The state or the input grew beyond [`DIVERGED`] (E0508); the run stopped and failed.
+    Diverged,
     /// The line search shortened the governor's step (W0503) to keep `Δ(x_{k+1}, g_{k+1}) ≥ 0`
     /// (docs/method.md#the-safe-step); the worst value is the smallest accepted λ.
     StepShortened,
