@@ -386,39 +386,36 @@ pub fn event_code(kind: EventKind) -> Code {
 }
 
 fn event_message(e: &crate::sim::trace::Event) -> String {
+    use crate::number::fixed;
+    let (worst, when, first) = (fixed(e.worst, 4), fixed(e.worst_time, 2), fixed(e.first_time, 2));
     match e.kind {
         EventKind::DsmNegative => {
-            format!("dynamic safety margin negative at {} samples (min {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
+            format!("dynamic safety margin negative at {} samples (min {worst} at t = {when} s)", e.count)
         }
         EventKind::SlackUsed => format!(
-            "task relaxed: slack used at {} samples from t = {:.2} s (max slack {} at t = {:.2} s)",
+            "task relaxed: slack used at {} samples from t = {first} s (max slack {} at t = {when} s)",
             e.count,
-            e.first_time,
             at_least(e.worst, 4),
-            e.worst_time
         ),
-        EventKind::QpFailed => format!("QP not solved at {} samples from t = {:.2} s ({})", e.count, e.first_time, e.detail),
+        EventKind::QpFailed => format!("QP not solved at {} samples from t = {first} s ({})", e.count, e.detail),
         EventKind::Diverged => format!(
-            "run diverged: the {} reached {} at t = {:.2} s (beyond {}); run stopped and failed",
+            "run diverged: the {} reached {} at t = {first} s (beyond {}); run stopped and failed",
             e.detail,
             crate::number::rounded(e.worst, 3),
-            e.first_time,
             crate::sim::trace::DIVERGED
         ),
-        EventKind::NonFinite => format!("non-finite number in the {} at t = {:.2} s; run stopped", e.detail, e.first_time),
+        EventKind::NonFinite => format!("non-finite number in the {} at t = {first} s; run stopped", e.detail),
         EventKind::Collision => {
-            format!("collision with `{}`: clearance {:.4} at t = {:.2} s ({} samples)", e.detail, e.worst, e.worst_time, e.count)
+            format!("collision with `{}`: clearance {worst} at t = {when} s ({} samples)", e.detail, e.count)
         }
-        EventKind::GovernorInObstacle => format!("governor inside `{}` ({:.4} at t = {:.2} s)", e.detail, e.worst, e.worst_time),
+        EventKind::GovernorInObstacle => format!("governor inside `{}` ({worst} at t = {when} s)", e.detail),
         EventKind::InputBoundExceeded => {
-            format!("agent input above its bound at {} samples (max |u| {:.4} at t = {:.2} s)", e.count, e.worst, e.worst_time)
+            format!("agent input above its bound at {} samples (max |u| {worst} at t = {when} s)", e.count)
         }
         EventKind::StepShortened => format!(
-            "governor step shortened at {} samples to keep Δ ≥ 0 at the predicted state (smallest λ = {} at t = {:.2} s, first at {:.2} s)",
+            "governor step shortened at {} samples to keep Δ ≥ 0 at the predicted state (smallest λ = {} at t = {when} s, first at {first} s)",
             e.count,
             if e.worst > 0.0 { format!("1/{}", (1.0 / e.worst).round()) } else { "0 (g held)".to_string() },
-            e.worst_time,
-            e.first_time
         ),
     }
 }
