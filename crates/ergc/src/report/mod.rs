@@ -26,7 +26,7 @@ use crate::span::Span;
 pub use crate::number::round;
 
 /// The schema version of `report.json` (`docs/schema/report.schema.json`).
-pub const REPORT_SCHEMA: u32 = 2;
+pub const REPORT_SCHEMA: u32 = 3;
 
 /// A whole run's report.
 #[derive(Clone, Debug, Serialize)]
@@ -52,10 +52,18 @@ pub struct Report {
     /// The agent's clearance between samples: the closed loop re-integrated exactly at
     /// [`FINE_RESOLUTION`] sub-steps per step (g held), minimum over all obstacles.
     pub continuous_clearance: Option<FineClearance>,
+    /// The dynamic safety margin between samples: Δ(x(t), g_k) re-evaluated on the exactly
+    /// re-integrated closed loop at [`FINE_RESOLUTION`] sub-steps per step, g held (absent
+    /// without a governor or when Δ is unbounded). Negative makes the run unsafe.
+    pub continuous_dsm: Option<FineDsm>,
     /// The governor's distance to the nearest obstacle.
     pub governor_clearance: Option<Extremum>,
     /// Task slack.
     pub slack: SlackSummary,
+    /// The largest agent input component |u_i| over the run, and when.
+    pub max_input: Option<Peak>,
+    /// The largest agent output speed ‖ẏ‖ = ‖C(Ax + Bu)‖₂ over the run, and when.
+    pub max_speed: Option<Peak>,
     /// Run-time events, each with its code.
     pub events: Vec<ReportEvent>,
     /// Samples, step and horizon.
@@ -79,6 +87,12 @@ pub struct Verdict {
     pub satisfied: bool,
     /// The task constraint needed slack at some sample.
     pub task_relaxed: bool,
+    /// Whether "satisfied" is guaranteed or only observed: `guaranteed` (safe, satisfied, no
+    /// slack used: the task constraint held as a hard constraint at every sample, so the
+    /// construction's guarantee — the paper's Theorem 2 — applies), `observed` (satisfied on the
+    /// samples, but the task was relaxed: no guarantee covers it), `not satisfied`, or `failed`
+    /// (the run stopped early).
+    pub satisfaction: String,
     /// "safe, satisfied", "UNSAFE, …", "safe, VIOLATES the spec", with "(task relaxed)".
     pub summary: String,
 }
@@ -224,6 +238,96 @@ fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
     Some(best)
 }
 
+/// A largest value and when.
+#[derive(Clone, Debug, Serialize)]
+pub struct Peak {
+    /// The value.
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub max: f64,
+    /// Its time.
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub at: f64,
+}
+
+/// The largest |u_i| and the largest ‖C(Ax + Bu)‖₂ over the recorded samples (None without
+/// samples).
+fn input_and_speed(program: &Program, trace: &Trace) -> (Option<Peak>, Option<Peak>) {
+    let pl = &program.plant;
+    if trace.is_empty() || trace.x.len() != pl.n || trace.u.len() != pl.m {
+        return (None, None);
+    }
+    let mut input = Peak { max: 0.0, at: trace.t[0] };
+    let mut speed = Peak { max: 0.0, at: trace.t[0] };
+    let mut xdot = vec![0.0; pl.n];
+    for (k, &t) in trace.t.iter().enumerate() {
+        for i in 0..pl.m {
+            let u = trace.u[i][k].abs();
+            if !(u <= input.max) {
+                input = Peak { max: u, at: t };
+            }
+        }
+        for (i, xd) in xdot.iter_mut().enumerate() {
+            let ax: f64 = (0..pl.n).map(|j| pl.a.data[i * pl.n + j] * trace.x[j][k]).sum();
+            let bu: f64 = (0..pl.m).map(|j| pl.b.data[i * pl.m + j] * trace.u[j][k]).sum();
+            *xd = ax + bu;
+        }
+        let v: f64 = (0..pl.p).map(|i| (0..pl.n).map(|j| pl.c.data[i * pl.n + j] * xdot[j]).sum::<f64>().powi(2)).sum::<f64>().sqrt();
+        if !(v <= speed.max) {
+            speed = Peak { max: v, at: t };
+        }
+    }
+    (Some(input), Some(speed))
+}
+
+/// The minimum dynamic safety margin found between samples.
+#[derive(Clone, Debug, Serialize)]
+pub struct FineDsm {
+    /// Minimum of Δ(x(t), g_k) over every sub-sample t ∈ (t_k, t_{k+1}].
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub min: f64,
+    /// When.
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub at: f64,
+    /// Sub-samples at which it is negative.
+    pub negative_samples: usize,
+    /// Sub-steps per control step.
+    pub resolution: usize,
+}
+
+/// Re-integrates a governed run at [`FINE_RESOLUTION`] sub-steps per step, exactly (the zero-order
+/// hold of the closed loop with the recorded g_k), and evaluates [`crate::sim::erg::dsm_at`] with
+/// every term at each sub-sample: the check that Δ ≥ 0 holds between samples, not only at them
+/// (docs/method.md#the-safe-step). None without a governor or when Δ is unbounded.
+pub fn fine_dsm(program: &Program, trace: &Trace) -> Option<FineDsm> {
+    let pl = &program.plant;
+    let bounded = !program.obstacles.is_empty() || pl.u_max.is_some();
+    if !bounded || trace.len() < 2 || trace.x.len() != pl.n || trace.g.len() != pl.p {
+        return None;
+    }
+    let (a, b, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.k.to_dmatrix());
+    let h = program.simulate.dt / FINE_RESOLUTION as f64;
+    let e = &b * (pl.mu.to_dmatrix() - &k * pl.mx.to_dmatrix());
+    let (phi, gamma) = crate::linalg::zoh(&(&a + &b * &k), &e, h).ok()?;
+    let mut scratch = crate::sim::erg::DsmScratch::new(program);
+    let mut best = FineDsm { min: f64::INFINITY, at: 0.0, negative_samples: 0, resolution: FINE_RESOLUTION };
+    for step in 0..trace.len() - 1 {
+        let mut x = nalgebra::DVector::from_iterator(pl.n, (0..pl.n).map(|i| trace.x[i][step]));
+        let g = nalgebra::DVector::from_iterator(pl.p, (0..pl.p).map(|i| trace.g[i][step]));
+        for sub in 1..=FINE_RESOLUTION {
+            x = &phi * &x + &gamma * &g;
+            let d = crate::sim::erg::dsm_at(program, x.as_slice(), g.as_slice(), &mut scratch);
+            if d < 0.0 {
+                best.negative_samples += 1;
+            }
+            if d < best.min {
+                best.min = d;
+                best.at = trace.t[step] + sub as f64 * h;
+            }
+        }
+    }
+    Some(best)
+}
+
 /// Slack used by the task constraint.
 #[derive(Clone, Debug, Serialize)]
 pub struct SlackSummary {
@@ -270,13 +374,14 @@ pub struct Timing {
 pub fn event_code(kind: EventKind) -> Code {
     match kind {
         EventKind::DsmNegative => Code::E0501,
-        EventKind::SlackUsed => Code::E0502,
+        EventKind::SlackUsed => Code::W0502,
         EventKind::QpFailed => Code::E0503,
         EventKind::NonFinite => Code::E0504,
         EventKind::Collision => Code::E0505,
         EventKind::GovernorInObstacle => Code::E0506,
         EventKind::InputBoundExceeded => Code::E0507,
-        EventKind::StepTooLarge => Code::W0501,
+        EventKind::Diverged => Code::E0508,
+        EventKind::StepShortened => Code::W0503,
     }
 }
 
@@ -292,9 +397,13 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
             e.count,
             at_least(e.worst, 4),
         ),
-        EventKind::QpFailed => {
-            format!("governor QP not solved at {} samples from t = {first} s ({}); g held", e.count, e.detail)
-        }
+        EventKind::QpFailed => format!("QP not solved at {} samples from t = {first} s ({})", e.count, e.detail),
+        EventKind::Diverged => format!(
+            "run diverged: the {} reached {} at t = {first} s (beyond {}); run stopped and failed",
+            e.detail,
+            crate::number::rounded(e.worst, 3),
+            crate::sim::trace::DIVERGED
+        ),
         EventKind::NonFinite => format!("non-finite number in the {} at t = {first} s; run stopped", e.detail),
         EventKind::Collision => {
             format!("collision with `{}`: clearance {worst} at t = {when} s ({} samples)", e.detail, e.count)
@@ -303,10 +412,10 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
         EventKind::InputBoundExceeded => {
             format!("agent input above its bound at {} samples (max |u| {worst} at t = {when} s)", e.count)
         }
-        EventKind::StepTooLarge => format!(
-            "step too large for the discrete-time DSM guarantee at {} samples (dt·k_g·|u_g|·max_j (L_j + c_j)(r_j + a_j) up to {} > 1 at t = {when} s)",
+        EventKind::StepShortened => format!(
+            "governor step shortened at {} samples to keep Δ ≥ 0 at the predicted state (smallest λ = {} at t = {when} s, first at {first} s)",
             e.count,
-            fixed(e.worst, 3)
+            if e.worst > 0.0 { format!("1/{}", (1.0 / e.worst).round()) } else { "0 (g held)".to_string() },
         ),
     }
 }
@@ -467,12 +576,31 @@ pub fn report_with_fine_clearance(
     let margins_known = unknown_margins.is_empty();
     events.extend(unknown_margins);
     events.sort_by_key(|e| e.code);
-    let unsafe_kinds =
-        [EventKind::DsmNegative, EventKind::QpFailed, EventKind::NonFinite, EventKind::Collision, EventKind::GovernorInObstacle];
-    let between_samples_ok = continuous_clearance.as_ref().is_none_or(|c| c.min.is_finite() && c.min >= 0.0);
+    let unsafe_kinds = [
+        EventKind::DsmNegative,
+        EventKind::QpFailed,
+        EventKind::NonFinite,
+        EventKind::Collision,
+        EventKind::GovernorInObstacle,
+        EventKind::Diverged,
+    ];
+    let continuous_dsm = if has_governor { fine_dsm(program, trace) } else { None };
+    let between_samples_ok =
+        continuous_clearance.as_ref().is_none_or(|c| c.min.is_finite() && c.min >= 0.0) && continuous_dsm.as_ref().is_none_or(|d| d.min >= 0.0);
     let safe = !trace.stopped_early && margins_known && between_samples_ok && !trace.events.iter().any(|e| unsafe_kinds.contains(&e.kind));
     let satisfied = agent.satisfied && !trace.stopped_early;
     let task_relaxed = trace.find(EventKind::SlackUsed).is_some();
+    let satisfaction = if trace.stopped_early {
+        "failed"
+    } else if !satisfied {
+        "not satisfied"
+    } else if safe && !task_relaxed {
+        "guaranteed"
+    } else {
+        "observed"
+    }
+    .to_string();
+    let (max_input, max_speed) = input_and_speed(program, trace);
     let summary = format!(
         "{}, {}{}",
         if safe { "safe" } else { "UNSAFE" },
@@ -483,15 +611,18 @@ pub fn report_with_fine_clearance(
         schema: REPORT_SCHEMA,
         mission: mission.name.clone(),
         controller: controller.into(),
-        verdict: Verdict { safe, satisfied, task_relaxed, summary },
+        verdict: Verdict { safe, satisfied, task_relaxed, satisfaction, summary },
         agent,
         governor,
         completion: Completion { t_g, t_a, note },
         dsm,
         clearance,
         continuous_clearance,
+        continuous_dsm,
         governor_clearance,
         slack,
+        max_input,
+        max_speed,
         events,
         samples: trace.len(),
         dt: program.simulate.dt,
@@ -508,6 +639,14 @@ impl Report {
         let f = |v: f64| crate::number::rounded(v, 3).to_string();
         let o = |v: Option<f64>| v.map_or("never".to_string(), |x| format!("{:.2} s", round(x, 2)));
         let _ = writeln!(s, "mission `{}` ({}): {}", self.mission, self.controller, self.verdict.summary);
+        let why = match self.verdict.satisfaction.as_str() {
+            "guaranteed" => "guaranteed: no slack used, the task constraint held at every sample",
+            "observed" if !self.verdict.safe => "observed only: the run was not safe",
+            "observed" => "observed only: the task was relaxed (slack used), no guarantee covers it",
+            "failed" => "none: the run stopped early and failed",
+            _ => "not satisfied",
+        };
+        let _ = writeln!(s, "  satisfaction: {why}");
         let _ = writeln!(
             s,
             "  agent:    {} (robustness {})",
@@ -534,6 +673,9 @@ impl Report {
             }
             (None, None) => {}
         }
+        if let Some(d) = &self.continuous_dsm {
+            let _ = writeln!(s, "  min Δ between samples ({}× finer) = {} at {:.3} s", d.resolution, f(d.min), round(d.at, 3));
+        }
         if let Some(c) = self.clearance.iter().min_by(|a, b| a.extremum.min.total_cmp(&b.extremum.min)) {
             let _ = writeln!(s, "  min clearance = {} to `{}` at {:.2} s", f(c.extremum.min), c.obstacle, round(c.extremum.at, 2));
         }
@@ -548,8 +690,15 @@ impl Report {
             );
         }
         let _ = writeln!(s, "  max slack {} ({} samples)", at_least(self.slack.max, 3), self.slack.samples);
+        if let (Some(u), Some(v)) = (&self.max_input, &self.max_speed) {
+            let _ = writeln!(s, "  max |u| = {} at {:.2} s, max speed = {} at {:.2} s", f(u.max), round(u.at, 2), f(v.max), round(v.at, 2));
+        }
         for e in &self.events {
-            let _ = writeln!(s, "  {}[{}]: {}", if matches!(e.code, Code::E0502) { "warning" } else { "error" }, e.code, e.message);
+            let severity = match e.code.severity() {
+                crate::diagnostics::Severity::Warning => "warning",
+                crate::diagnostics::Severity::Error => "error",
+            };
+            let _ = writeln!(s, "  {severity}[{}]: {}", e.code, e.message);
         }
         s
     }

@@ -211,6 +211,17 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
             trace.stopped_early = true;
             break;
         }
+        if let Some(v) = crate::sim::trace::diverged(&x).or_else(|| crate::sim::trace::diverged(&u)) {
+            trace.event(
+                EventKind::Diverged,
+                t,
+                v.abs(),
+                |a, b| a > b,
+                if x.iter().any(|s| s.abs() == v.abs()) { "state" } else { "input" },
+            );
+            trace.stopped_early = true;
+            break;
+        }
         matvec(&pl.c, &x, &mut y);
         qp.clear_rows();
         fallback.clear_rows();
@@ -259,7 +270,11 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
         } else {
             // The detail is kept from the first failure only: format it only then (no string
             // per failing step).
-            let detail = if trace.find(EventKind::QpFailed).is_some() { String::new() } else { format!("{status:?}") };
+            let detail = if trace.find(EventKind::QpFailed).is_some() {
+                String::new()
+            } else {
+                format!("HOCBF QP: {status:?}; the slack-relaxed QP or u = 0 used")
+            };
             trace.event(EventKind::QpFailed, t, 0.0, |_, _| false, &detail);
             if solver.solve(&fallback, &mut sol).counts() {
                 u.copy_from_slice(&sol.z[..m]);

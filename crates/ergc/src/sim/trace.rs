@@ -4,13 +4,24 @@ use serde::Serialize;
 
 use crate::sim::qp::QpStatus;
 
+/// A state or input component larger than this in magnitude (in the mission's units) ends the
+/// run as diverged (E0508): far beyond any scene, speed or input bound a mission can state, and
+/// far below where the arithmetic loses every digit.
+pub const DIVERGED: f64 = 1e6;
+
+/// Whether any of `values` is non-finite or beyond [`DIVERGED`].
+pub fn diverged(values: &[f64]) -> Option<f64> {
+    let beyond = values.iter().copied().filter(|v| !(v.abs() <= DIVERGED));
+    beyond.reduce(|a, b| if b.is_nan() || b.abs() > a.abs() { b } else { a })
+}
+
 /// A run-time problem, aggregated over the run (E05xx). Recorded, never absorbed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {
     /// Δ < 0 at a sample (E0501): the dynamic safety margin was lost.
     DsmNegative,
-    /// The task constraint needed slack (E0502): the task was relaxed.
+    /// The task constraint needed slack (W0502): the task was relaxed.
     SlackUsed,
     /// The governor QP was not solved (E0503); g was held.
     QpFailed,
@@ -22,9 +33,11 @@ pub enum EventKind {
     GovernorInObstacle,
     /// The agent input exceeded the declared bound `u_max` (E0507).
     InputBoundExceeded,
-    /// The step was too large for the discrete-time DSM guarantee (W0501): the ratio ρ of
-    /// [`crate::sim::erg::step_ratio`] exceeded 1 at a sample.
-    StepTooLarge,
+    /// The state or the input grew beyond [`DIVERGED`] (E0508); the run stopped and failed.
+    Diverged,
+    /// The line search shortened the governor's step (W0503) to keep `Δ(x_{k+1}, g_{k+1}) ≥ 0`
+    /// (docs/method.md#the-safe-step); the worst value is the smallest accepted λ.
+    StepShortened,
 }
 
 /// One kind of event: when it first and last happened, how often, and its worst value.
