@@ -40,7 +40,7 @@ pub enum StepsError {
 /// before); a non-finite count is [`StepsError::TooMany`].
 pub fn steps(dt: f64, horizon: f64) -> Result<usize, StepsError> {
     let count = (horizon / dt).round();
-    if !(count <= MAX_STEPS) {
+    if count.is_nan() || count > MAX_STEPS {
         return Err(StepsError::TooMany(count));
     }
     if horizon < dt || count < 1.0 {

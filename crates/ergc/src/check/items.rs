@@ -402,7 +402,7 @@ pub(crate) fn hocbf(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) -
 pub(crate) fn horizon_problem(dt: f64, horizon: f64, span: Span, implied: bool) -> Option<CheckError> {
     use crate::limits::StepsError;
     let key = if implied { "the horizon implied by the spec's last deadline" } else { "horizon" };
-    let allowed = if !(horizon > 0.0) {
+    let allowed = if horizon.is_nan() || horizon <= 0.0 {
         "> 0".to_string()
     } else {
         match crate::limits::steps(dt, horizon) {

@@ -262,7 +262,8 @@ fn input_and_speed(program: &Program, trace: &Trace) -> (Option<Peak>, Option<Pe
     for (k, &t) in trace.t.iter().enumerate() {
         for i in 0..pl.m {
             let u = trace.u[i][k].abs();
-            if !(u <= input.max) {
+            // Not `u <= max`, NaN included: a NaN input is the peak (a run never looks calmer).
+            if u.partial_cmp(&input.max).is_none_or(|o| o.is_gt()) {
                 input = Peak { max: u, at: t };
             }
         }
@@ -272,7 +273,7 @@ fn input_and_speed(program: &Program, trace: &Trace) -> (Option<Peak>, Option<Pe
             *xd = ax + bu;
         }
         let v: f64 = (0..pl.p).map(|i| (0..pl.n).map(|j| pl.c.data[i * pl.n + j] * xdot[j]).sum::<f64>().powi(2)).sum::<f64>().sqrt();
-        if !(v <= speed.max) {
+        if v.partial_cmp(&speed.max).is_none_or(|o| o.is_gt()) {
             speed = Peak { max: v, at: t };
         }
     }
@@ -585,8 +586,8 @@ pub fn report_with_fine_clearance(
         EventKind::Diverged,
     ];
     let continuous_dsm = if has_governor { fine_dsm(program, trace) } else { None };
-    let between_samples_ok =
-        continuous_clearance.as_ref().is_none_or(|c| c.min.is_finite() && c.min >= 0.0) && continuous_dsm.as_ref().is_none_or(|d| d.min >= 0.0);
+    let between_samples_ok = continuous_clearance.as_ref().is_none_or(|c| c.min.is_finite() && c.min >= 0.0)
+        && continuous_dsm.as_ref().is_none_or(|d| d.min >= 0.0);
     let safe = !trace.stopped_early && margins_known && between_samples_ok && !trace.events.iter().any(|e| unsafe_kinds.contains(&e.kind));
     let satisfied = agent.satisfied && !trace.stopped_early;
     let task_relaxed = trace.find(EventKind::SlackUsed).is_some();

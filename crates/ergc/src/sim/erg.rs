@@ -128,8 +128,8 @@ pub fn signed_square(d: f64) -> f64 {
 pub fn dsm_at(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> f64 {
     let pl = &program.plant;
     matvec(&pl.mx, g, &mut s.xbar);
-    for i in 0..pl.n {
-        s.e[i] = x[i] - s.xbar[i];
+    for ((e, xi), xb) in s.e.iter_mut().zip(x).zip(&s.xbar).take(pl.n) {
+        *e = xi - xb;
     }
     matvec(&pl.p_matrix, &s.e, &mut s.pe);
     let v: f64 = s.e.iter().zip(&s.pe).map(|(a, b)| a * b).sum();

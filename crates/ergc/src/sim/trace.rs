@@ -11,7 +11,7 @@ pub const DIVERGED: f64 = 1e6;
 
 /// Whether any of `values` is non-finite or beyond [`DIVERGED`].
 pub fn diverged(values: &[f64]) -> Option<f64> {
-    let beyond = values.iter().copied().filter(|v| !(v.abs() <= DIVERGED));
+    let beyond = values.iter().copied().filter(|v| v.abs().partial_cmp(&DIVERGED).is_none_or(|o| o.is_gt()));
     beyond.reduce(|a, b| if b.is_nan() || b.abs() > a.abs() { b } else { a })
 }
 
