@@ -1,7 +1,7 @@
 //! A mission end to end, one call per step: text → [`load`] (parse, check, compile) →
 //! [`simulate`] (the chosen controller; the rigid body for a quadrotor) → [`Run`] (trace,
-//! report, vehicle section); [`compare`] (every controller the mission supports), [`sweep`] (a
-//! grid of `param` values), [`tune`] (DiffTune on the gains) and [`monitor`] (a spec on a
+//! report, vehicle section); [`compare`] (every controller the mission supports), [`sweep()`] (a
+//! grid of `param` values), [`tune()`] (DiffTune on the gains) and [`monitor()`] (a spec on a
 //! recorded trace). Every command of `ergc`, its language server and any other front end call
 //! these functions and only print or write what they return.
 //!
