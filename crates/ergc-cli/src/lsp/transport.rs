@@ -85,7 +85,6 @@ fn header_line(r: &mut impl BufRead) -> io::Result<Option<Result<String, ()>>> {
 /// call whatever the input; every byte of the input is consumed by exactly one call.
 pub fn read_frame(r: &mut impl BufRead) -> io::Result<Frame> {
     let mut length: Option<Result<u64, String>> = None;
-    let mut too_long_line = false;
     let mut any = false;
     loop {
         let Some(line) = header_line(r)? else {
@@ -94,10 +93,9 @@ pub fn read_frame(r: &mut impl BufRead) -> io::Result<Frame> {
         any = true;
         let line = match line {
             Ok(l) => l,
-            Err(()) => {
-                too_long_line = true;
-                continue;
-            }
+            // Answered at once: the next call resynchronises on the lines that follow (a frame
+            // whose headers come after the long line is then read as usual).
+            Err(()) => return Ok(bad(-32700, format!("a header line is longer than {MAX_HEADER_LINE} bytes"))),
         };
         if line.is_empty() {
             break;
@@ -107,9 +105,6 @@ pub fn read_frame(r: &mut impl BufRead) -> io::Result<Frame> {
                 length = Some(value.trim().parse::<u64>().map_err(|_| value.trim().to_string()));
             }
         }
-    }
-    if too_long_line {
-        return Ok(bad(-32700, format!("a header line is longer than {MAX_HEADER_LINE} bytes")));
     }
     let n = match length {
         None => return Ok(bad(-32700, "a header without Content-Length")),
