@@ -313,13 +313,7 @@ impl Lowering<'_> {
             Expr::Neg(inner, _) => self.affine(inner, problems)?.scale(-1.0),
             Expr::Call { name, arg, .. } => {
                 let inner = self.affine(arg, problems);
-                if name.name != "abs" {
-                    problems.push(CheckError::UnknownWord {
-                        span: name.span,
-                        word: name.name.clone(),
-                        what: "function".into(),
-                        candidates: vec!["abs".into()],
-                    });
+                if !super::values::known_function(name, problems) {
                     return None;
                 }
                 let inner = inner?;

@@ -45,13 +45,7 @@ impl Numbers<'_> {
             Expr::Neg(inner, _) => -self.eval(inner, problems)?,
             Expr::Call { name, arg, .. } => {
                 let v = self.eval(arg, problems);
-                if name.name != "abs" {
-                    problems.push(CheckError::UnknownWord {
-                        span: name.span,
-                        word: name.name.clone(),
-                        what: "function".into(),
-                        candidates: vec!["abs".into()],
-                    });
+                if !known_function(name, problems) {
                     return None;
                 }
                 v?.abs()
@@ -76,6 +70,21 @@ impl Numbers<'_> {
             None
         }
     }
+}
+
+/// Whether an expression may call `name` (only `abs`); otherwise reports it (an unknown word of
+/// kind "function", with `abs` as the candidate) and returns `false`.
+pub(crate) fn known_function(name: &crate::syntax::ast::Ident, problems: &mut Vec<CheckError>) -> bool {
+    if name.name == "abs" {
+        return true;
+    }
+    problems.push(CheckError::UnknownWord {
+        span: name.span,
+        word: name.name.clone(),
+        what: "function".into(),
+        candidates: vec!["abs".into()],
+    });
+    false
 }
 
 /// `a op b`.
