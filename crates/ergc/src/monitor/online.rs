@@ -919,21 +919,11 @@ fn step(op: &Op, node: &mut Node, done: &[Node], times: &Ring<f64>, arrived: usi
                 if !ready(*body, end) {
                     break;
                 }
-                *next = (*next).max(start);
-                while *next < end {
-                    if is_max {
-                        max.push(*next, val(*body, *next));
-                    } else {
-                        min.push(*next, val(*body, *next));
-                    }
-                    *next += 1;
-                }
+                let value = |j| val(*body, j);
                 out.push(if is_max {
-                    max.evict_before(start);
-                    max.extremum_or(BOTTOM)
+                    max.slide(next, start, end, value, false, BOTTOM)
                 } else {
-                    min.evict_before(start);
-                    min.extremum_or(TOP)
+                    min.slide(next, start, end, value, false, TOP)
                 });
             }
         }
@@ -974,27 +964,11 @@ fn step(op: &Op, node: &mut Node, done: &[Node], times: &Ring<f64>, arrived: usi
                 if !ready(*body, end) {
                     break;
                 }
-                *next = (*next).max(start);
-                while *next < end {
-                    if is_max {
-                        max.push(*next, val(*body, *next));
-                    } else {
-                        min.push(*next, val(*body, *next));
-                    }
-                    *next += 1;
-                }
+                let value = |j| val(*body, j);
                 out.push(if is_max {
-                    max.evict_before(start);
-                    if unbounded {
-                        max.keep_head();
-                    }
-                    max.extremum_or(BOTTOM)
+                    max.slide(next, start, end, value, unbounded, BOTTOM)
                 } else {
-                    min.evict_before(start);
-                    if unbounded {
-                        min.keep_head();
-                    }
-                    min.extremum_or(TOP)
+                    min.slide(next, start, end, value, unbounded, TOP)
                 });
             }
         }

@@ -115,6 +115,32 @@ impl<const MAX: bool> MonoDeque<MAX> {
     pub(crate) fn extremum_or(&self, empty: Key) -> Key {
         self.items.front().map_or(empty, |&(_, k)| k)
     }
+
+    /// Moves the window to `[start, end)` (both ends only move forward) and returns its
+    /// extremum (`empty` for an empty window): pushes `value(j)` for the indices from `*next`
+    /// (raised to `start`) up to `end`, advancing `*next`, then drops the entries before `start`;
+    /// `keep_head` (an unbounded past window) then keeps only the extremum ([`Self::keep_head`]).
+    #[inline(always)]
+    pub(crate) fn slide(
+        &mut self,
+        next: &mut usize,
+        start: usize,
+        end: usize,
+        value: impl Fn(usize) -> Key,
+        keep_head: bool,
+        empty: Key,
+    ) -> Key {
+        *next = (*next).max(start);
+        while *next < end {
+            self.push(*next, value(*next));
+            *next += 1;
+        }
+        self.evict_before(start);
+        if keep_head {
+            self.keep_head();
+        }
+        self.extremum_or(empty)
+    }
 }
 
 /// `φ S[a,b] ψ` (or `O`/`H` without φ) one output sample at a time.

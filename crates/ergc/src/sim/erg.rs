@@ -133,18 +133,29 @@ pub fn dsm_at(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> f6
     }
     matvec(&pl.p_matrix, &s.e, &mut s.pe);
     let v: f64 = s.e.iter().zip(&s.pe).map(|(a, b)| a * b).sum();
-    let mut dsm = f64::INFINITY;
     let mut d_s = f64::INFINITY;
     for ob in &program.obstacles {
         d_s = d_s.min(ob.shape.signed_distance(g) - ob.inflation);
     }
+    if pl.u_max.is_some() {
+        matvec(&pl.mu, g, &mut s.ubar);
+    }
+    dsm_of(pl, d_s, v, &s.ubar)
+}
+
+/// Δ from its ingredients: the governor's clearance `d_s` (`+∞` without obstacles), `V(x, g)`
+/// and the equilibrium input `ū_g` (read only with a plant `u_max`); the formula of [`dsm_at`],
+/// 1 when no term applies. The one place the terms are written (the simulator's step and
+/// [`dsm_at`] both call it).
+#[inline]
+fn dsm_of(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, ubar: &[f64]) -> f64 {
+    let mut dsm = f64::INFINITY;
     if d_s.is_finite() {
         dsm = signed_square(d_s) - pl.kappa * v;
     }
     if let Some(u_max) = pl.u_max {
-        matvec(&pl.mu, g, &mut s.ubar);
-        for (i, ik) in pl.input_kappa.iter().enumerate() {
-            dsm = dsm.min(signed_square(u_max - s.ubar[i].abs()) - ik * v);
+        for (r, ik) in ubar.iter().zip(&pl.input_kappa) {
+            dsm = dsm.min(signed_square(u_max - r.abs()) - ik * v);
         }
     }
     if dsm == f64::INFINITY {
@@ -272,23 +283,15 @@ impl<'a> Simulator<'a> {
             }
         }
 
-        // Dynamic safety margin Δ = min(d_s|d_s| − κV, r_i|r_i| − K_iP⁻¹K_iᵀ V), r_i = u_max − |ū_i|
-        // (the same terms as `dsm_at`).
-        let mut dsm = f64::INFINITY;
-        if d_s.is_finite() {
-            dsm = signed_square(d_s) - pl.kappa * v;
-        }
+        // Dynamic safety margin Δ = min(d_s|d_s| − κV, r_i|r_i| − K_iP⁻¹K_iᵀ V), r_i = u_max − |ū_i|;
+        // 1 with no obstacle and no input bound (nothing limits the governor's speed but u_max).
+        let dsm = dsm_of(pl, d_s, v, &self.ubar);
         if let Some(u_max) = pl.u_max {
-            for (i, ik) in pl.input_kappa.iter().enumerate() {
-                dsm = dsm.min(signed_square(u_max - self.ubar[i].abs()) - ik * v);
-                if self.u[i].abs() > u_max * (1.0 + 1e-9) {
-                    trace.event(EventKind::InputBoundExceeded, t, self.u[i].abs(), |a, b| a > b, "");
+            for u in self.u.iter().take(pl.input_kappa.len()) {
+                if u.abs() > u_max * (1.0 + 1e-9) {
+                    trace.event(EventKind::InputBoundExceeded, t, u.abs(), |a, b| a > b, "");
                 }
             }
-        }
-        if dsm == f64::INFINITY {
-            // No obstacle and no input bound: nothing limits the governor's speed but u_max.
-            dsm = 1.0;
         }
         if dsm < 0.0 {
             trace.event(EventKind::DsmNegative, t, dsm, |a, b| a < b, "");
