@@ -125,6 +125,7 @@ codes! {
     W0501 => "retired: step too large for the discrete-time DSM guarantee",
     W0502 => "task relaxed: slack used",
     W0503 => "governor step shortened",
+    W0504 => "governor stalled",
 }
 
 /// Codes that were renamed so that the letter matches the severity: `(old, new)`. `ergc explain`

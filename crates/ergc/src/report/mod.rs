@@ -9,6 +9,7 @@
 pub mod compare;
 pub mod csv;
 pub mod monitored;
+pub mod stall;
 pub mod summary;
 pub mod sweep;
 pub mod tune;
@@ -383,6 +384,7 @@ pub fn event_code(kind: EventKind) -> Code {
         EventKind::InputBoundExceeded => Code::E0507,
         EventKind::Diverged => Code::E0508,
         EventKind::StepShortened => Code::W0503,
+        EventKind::Stalled => Code::W0504,
     }
 }
 
@@ -413,6 +415,7 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
         EventKind::InputBoundExceeded => {
             format!("agent input above its bound at {} samples (max |u| {worst} at t = {when} s)", e.count)
         }
+        EventKind::Stalled => format!("governor stalled from t = {first} s to {} s, outside an open reach task: {}", fixed(e.last_time, 2), e.detail),
         EventKind::StepShortened => format!(
             "governor step shortened at {} samples to keep Δ ≥ 0 at the predicted state (smallest λ = {} at t = {when} s, first at {first} s)",
             e.count,
@@ -573,6 +576,11 @@ pub fn report_with_fine_clearance(
     }
     let mut events: Vec<ReportEvent> =
         trace.events.iter().map(|e| ReportEvent { code: event_code(e.kind), message: event_message(e), event: e.clone() }).collect();
+    if has_governor {
+        if let Some(e) = stall::stall(program, trace, source) {
+            events.push(ReportEvent { code: event_code(e.kind), message: event_message(&e), event: e });
+        }
+    }
     let unknown_margins = non_finite_margins(program, trace);
     let margins_known = unknown_margins.is_empty();
     events.extend(unknown_margins);

@@ -3,6 +3,8 @@
 //! governor QP and λ_k ∈ {1, ½, ¼, …, 0} the largest step that keeps `Δ(x_{k+1}, g_{k+1}) ≥ 0` at
 //! the exactly predicted next state (docs/method.md#the-safe-step).
 
+use serde::Serialize;
+
 use crate::check::typed::Matrix;
 use crate::compile::{Program, TaskKind};
 use crate::monitor::{tolerance, within};
@@ -126,6 +128,13 @@ pub fn signed_square(d: f64) -> f64 {
 /// bound (nothing to keep). Allocation-free. This is the function the line search evaluates at the
 /// predicted state, and the report re-evaluates between samples.
 pub fn dsm_at(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> f64 {
+    let (d_s, _, v) = dsm_ingredients(program, x, g, s);
+    dsm_of(&program.plant, d_s, v, &s.ubar)
+}
+
+/// The ingredients of Δ at (x, g): the governor's clearance `d_s = min_j sd_j(g) − inflation_j`
+/// (`+∞` without obstacles), the nearest obstacle, `V(x, g)`; `s.ubar` = ū_g with a plant `u_max`.
+fn dsm_ingredients(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> (f64, Option<usize>, f64) {
     let pl = &program.plant;
     matvec(&pl.mx, g, &mut s.xbar);
     for ((e, xi), xb) in s.e.iter_mut().zip(x).zip(&s.xbar).take(pl.n) {
@@ -133,36 +142,84 @@ pub fn dsm_at(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> f6
     }
     matvec(&pl.p_matrix, &s.e, &mut s.pe);
     let v: f64 = s.e.iter().zip(&s.pe).map(|(a, b)| a * b).sum();
-    let mut d_s = f64::INFINITY;
-    for ob in &program.obstacles {
-        d_s = d_s.min(ob.shape.signed_distance(g) - ob.inflation);
+    let (mut d_s, mut nearest) = (f64::INFINITY, None);
+    for (j, ob) in program.obstacles.iter().enumerate() {
+        let d = ob.shape.signed_distance(g) - ob.inflation;
+        // `f64::min`'s rule: a NaN distance is passed over.
+        if d < d_s {
+            (d_s, nearest) = (d, Some(j));
+        }
     }
     if pl.u_max.is_some() {
         matvec(&pl.mu, g, &mut s.ubar);
     }
-    dsm_of(pl, d_s, v, &s.ubar)
+    (d_s, nearest, v)
 }
 
-/// Δ from its ingredients: the governor's clearance `d_s` (`+∞` without obstacles), `V(x, g)`
-/// and the equilibrium input `ū_g` (read only with a plant `u_max`); the formula of [`dsm_at`],
-/// 1 when no term applies. The one place the terms are written (the simulator's step and
-/// [`dsm_at`] both call it).
+/// Which term of Δ is the smallest ([`dsm_binding`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "term", rename_all = "snake_case")]
+pub enum DsmTerm {
+    /// The obstacle term `d_s·|d_s| − κV`, `d_s` the clearance to obstacle `obstacle`.
+    Obstacle {
+        /// Index into `program.obstacles`.
+        obstacle: usize,
+    },
+    /// The input term of input `input`: `r_i·|r_i| − (K_i P⁻¹ K_iᵀ)V`.
+    Input {
+        /// Index of the input.
+        input: usize,
+    },
+    /// Neither an obstacle nor an input bound: Δ = 1.
+    None,
+}
+
+/// Δ from its ingredients and its smallest term: the governor's clearance `d_s` (`+∞` without
+/// obstacles), `V(x, g)` and the equilibrium input `ū_g` (read only with a plant `u_max`); the
+/// formula of [`dsm_at`], 1 when no term applies. The one place the terms are written (the
+/// simulator's step, [`dsm_at`] and [`dsm_binding`] all call it); the first smallest term wins
+/// a tie, the obstacle term first.
 #[inline]
-fn dsm_of(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, ubar: &[f64]) -> f64 {
+fn dsm_terms(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, ubar: &[f64]) -> (f64, Option<usize>) {
     let mut dsm = f64::INFINITY;
+    let mut which = None;
     if d_s.is_finite() {
         dsm = signed_square(d_s) - pl.kappa * v;
     }
     if let Some(u_max) = pl.u_max {
-        for (r, ik) in ubar.iter().zip(&pl.input_kappa) {
-            dsm = dsm.min(signed_square(u_max - r.abs()) - ik * v);
+        for (i, (r, ik)) in ubar.iter().zip(&pl.input_kappa).enumerate() {
+            let term = signed_square(u_max - r.abs()) - ik * v;
+            if term < dsm {
+                which = Some(i);
+            }
+            dsm = dsm.min(term);
         }
     }
     if dsm == f64::INFINITY {
-        1.0
+        (1.0, None)
     } else {
-        dsm
+        (dsm, which)
     }
+}
+
+/// Δ alone ([`dsm_terms`]).
+#[inline]
+fn dsm_of(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, ubar: &[f64]) -> f64 {
+    dsm_terms(pl, d_s, v, ubar).0
+}
+
+/// Δ(x, g) as [`dsm_at`] computes it, with its smallest term: the constraint that limits the
+/// governor's speed `k_g·Δ` there (a stalled governor's blocking constraint, docs/method.md#stalls).
+pub fn dsm_binding(program: &Program, x: &[f64], g: &[f64]) -> (f64, DsmTerm) {
+    let mut s = DsmScratch::new(program);
+    let (d_s, nearest, v) = dsm_ingredients(program, x, g, &mut s);
+    let (dsm, input) = dsm_terms(&program.plant, d_s, v, &s.ubar);
+    let term = match (input, nearest) {
+        (Some(input), _) => DsmTerm::Input { input },
+        (None, Some(obstacle)) => DsmTerm::Obstacle { obstacle },
+        (None, None) => DsmTerm::None,
+    };
+    (dsm, term)
 }
 
 /// [`Simulator::row_origin`] of the task row.

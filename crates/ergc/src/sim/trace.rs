@@ -38,6 +38,9 @@ pub enum EventKind {
     /// The line search shortened the governor's step (W0503) to keep `Δ(x_{k+1}, g_{k+1}) ≥ 0`
     /// (docs/method.md#the-safe-step); the worst value is the smallest accepted λ.
     StepShortened,
+    /// The governor stalled outside an open reach task's region (W0504, found after the run by
+    /// [`crate::report::stall::stall`]); the worst value is the distance left to the region.
+    Stalled,
 }
 
 /// One kind of event: when it first and last happened, how often, and its worst value.
