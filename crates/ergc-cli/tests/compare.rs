@@ -15,6 +15,11 @@ fn fresh_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// The path of [`fresh_dir`]'s directory `name`, as text (without emptying it).
+fn fresh_dir_path(name: &str) -> String {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join("compare").join(name).to_string_lossy().into_owned()
+}
+
 /// The table with its last column (wall time, machine-dependent) masked.
 fn mask_wall_time(table: &str) -> String {
     table
@@ -130,10 +135,18 @@ fn sweep_is_deterministic_and_shards_concatenate() {
     assert_eq!(cols(lines[2]), ["0", "hocbf", "1", "1", "ok"]);
     assert_eq!(cols(lines[3]), ["0", "hocbf", "1", "4", "ok"]);
     assert_eq!(cols(lines[6]), ["0.6", "erg", "", "", "ok"]);
-    let s0 = run("sweep_s0", &["--shard", "0/3"]);
-    let s1 = run("sweep_s1", &["--shard", "1/3"]);
-    let s2 = run("sweep_s2", &["--shard", "2/3"]);
-    assert_eq!(format!("{s0}{s1}{s2}"), one, "the shards' CSVs concatenate to the full sweep");
+    // Each shard's CSV is its shard line, the header and its rows; merged, they are the sweep's.
+    let shards: Vec<String> = (0..3).map(|i| run(&format!("sweep_s{i}"), &["--shard", &format!("{i}/3")])).collect();
+    let rows: String = shards.iter().map(|s| s.split_inclusive('\n').skip(2).collect::<String>()).collect();
+    assert_eq!(format!("{}{rows}", lines[0].to_string() + "\n"), one, "the shards' rows concatenate to the full sweep");
+    let merged = fresh_dir("sweep_merged");
+    let dirs: Vec<String> = (0..3).rev().map(|i| fresh_dir_path(&format!("sweep_s{i}"))).collect();
+    let mut args = vec!["sweep", "merge"];
+    args.extend(dirs.iter().map(String::as_str));
+    args.extend(["--out", merged.to_str().unwrap()]);
+    let out = ergc(&args);
+    assert_eq!(status(&out), 0, "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read_to_string(merged.join("sweep.csv")).unwrap(), one, "`ergc sweep merge` writes the full sweep");
     // A swept name that is not a param: exit 2 with the list of params.
     let bad = ergc(&["sweep", f, "--param", "nope=1,2", "--out", fresh_dir("sweep_bad").to_str().unwrap()]);
     assert_eq!(status(&bad), 2);

@@ -69,11 +69,28 @@ pub(crate) fn parse_param_grid(s: &str) -> Result<ParamGrid, String> {
     }
 }
 
+/// `--shard`: a slice `i/N`, or `auto` (the Slurm array task's, `ergc::pipeline::shard::slurm_shard`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ShardArg {
+    /// Slice i of N.
+    Slice(usize, usize),
+    /// From the Slurm array variables.
+    Auto,
+}
+
+/// Parses `auto` or `i/N` with i < N.
+pub(crate) fn parse_shard(s: &str) -> Result<ShardArg, String> {
+    if s.trim() == "auto" {
+        return Ok(ShardArg::Auto);
+    }
+    parse_slice(s).map(|(i, n)| ShardArg::Slice(i, n))
+}
+
 /// Parses `i/N` with i < N.
-pub(crate) fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+fn parse_slice(s: &str) -> Result<(usize, usize), String> {
     let (i, n) = s.split_once('/').ok_or_else(|| format!("expected i/N, found `{s}`"))?;
     let i: usize = i.trim().parse().map_err(|_| format!("`{i}` is not a shard index"))?;
-    let n: usize = n.trim().parse().map_err(|_| format!("`{n}` is not a shard count"))?;
+    let n: usize = n.trim().parse().map_err(|_| format!("`{n}` is not a shard count (or write `auto`)"))?;
     if n == 0 || i >= n {
         return Err(format!("shard {i}/{n}: need 0 ≤ i < N"));
     }
@@ -105,8 +122,9 @@ mod tests {
         assert!((g.values[9] - 2.0).abs() < 1e-12 && (g.values[0] - 0.2).abs() < 1e-12);
         assert_eq!(parse_param_grid("umax=10,3,1").unwrap().values, vec![10.0, 3.0, 1.0]);
         assert!(parse_param_grid("gap").is_err() && parse_param_grid("gap=1:2").is_err() && parse_param_grid("gap=0:1:0").is_err());
-        assert_eq!(parse_shard("1/3").unwrap(), (1, 3));
-        assert!(parse_shard("3/3").is_err());
+        assert_eq!(parse_shard("1/3").unwrap(), ShardArg::Slice(1, 3));
+        assert_eq!(parse_shard("auto").unwrap(), ShardArg::Auto);
+        assert!(parse_shard("3/3").is_err() && parse_shard("automatic").is_err());
         assert!(parse_alpha_grid("1,0").is_err());
         assert_eq!(parse_override("gap = 0.4").unwrap(), ("gap".into(), 0.4));
     }

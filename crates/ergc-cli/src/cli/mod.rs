@@ -117,9 +117,14 @@ enum Command {
         params: Params,
     },
     /// Run a mission over a grid of `param` values, in parallel; write sweep.csv and sweep.svg.
+    /// `ergc sweep merge DIR…` joins the shards of one sweep into its sweep.csv.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
     Sweep {
+        #[command(subcommand)]
+        action: Option<SweepAction>,
         /// The mission file.
-        file: PathBuf,
+        #[arg(required = true)]
+        file: Option<PathBuf>,
         /// A swept param: NAME=LO:HI:STEPS or NAME=V1,V2,… (repeatable: a grid, first outermost).
         #[arg(long = "param", value_parser = args::parse_param_grid, required = true)]
         params: Vec<ergc::pipeline::ParamGrid>,
@@ -129,9 +134,10 @@ enum Command {
         /// HOCBF gains to try, e.g. 0.5,1,2,4: every (alpha1, alpha2) pair of the list.
         #[arg(long, value_parser = args::parse_alpha_grid)]
         alpha_grid: Option<args::AlphaGrid>,
-        /// Run only slice i of N (contiguous; shard 0 writes the CSV header).
+        /// Run only slice i of N (contiguous), or `auto`: the Slurm array task's slice. A shard's
+        /// sweep.csv starts with a line naming the shard and the grid; `ergc sweep merge` joins them.
         #[arg(long, value_parser = args::parse_shard)]
-        shard: Option<(usize, usize)>,
+        shard: Option<args::ShardArg>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         jobs: Option<usize>,
@@ -237,6 +243,20 @@ enum Format {
     Json,
 }
 
+/// The subcommands of `ergc sweep`.
+#[derive(Subcommand)]
+enum SweepAction {
+    /// Join the shards of one sweep (`ergc sweep --shard i/N`, one output directory each) into
+    /// the sweep.csv the sweep writes without `--shard`; refuses missing, repeated or foreign shards.
+    Merge {
+        /// The shards' output directories (or their sweep.csv files), in any order.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        #[command(flatten)]
+        destination: Destination,
+    },
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 pub(crate) enum DebugWhat {
     /// The parsed syntax tree.
@@ -267,9 +287,10 @@ pub fn run() -> ExitCode {
             tune::tune(&mut session, &file, tune::TuneArgs { iterations, step, check_gradient, horizon, fd_step, outputs }, &params.params)
         }
         Command::Compare { file, outputs, params } => compare::compare(&mut session, &file, outputs, &params.params),
-        Command::Sweep { file, params, controller, alpha_grid, shard, jobs, destination } => sweep::sweep(
+        Command::Sweep { action: Some(SweepAction::Merge { dirs, destination }), .. } => sweep::merge(&mut session, &dirs, destination),
+        Command::Sweep { action: None, file, params, controller, alpha_grid, shard, jobs, destination } => sweep::sweep(
             &mut session,
-            &file,
+            file.as_deref().unwrap_or(std::path::Path::new("")),
             sweep::SweepArgs { params, controllers: controller.into(), alpha_grid: alpha_grid.map(|a| a.0), shard, jobs, destination },
         ),
         Command::Monitor { file, trace, format, signal } => monitor::monitor(&mut session, &file, &trace, format == Format::Json, signal),

@@ -10,7 +10,7 @@ use ergc::pipeline::{self, ControllerSet, Grid, ParamGrid, SweepOptions};
 use ergc::report::csv::sweep_csv;
 use ergc::report::sweep::best_table;
 
-use super::args::Destination;
+use super::args::{Destination, ShardArg};
 use super::output::{default_dir, OutputSet};
 use super::session::Session;
 
@@ -40,12 +40,23 @@ pub(crate) struct SweepArgs {
     pub params: Vec<ParamGrid>,
     pub controllers: ControllerSet,
     pub alpha_grid: Option<Vec<f64>>,
-    pub shard: Option<(usize, usize)>,
+    pub shard: Option<ShardArg>,
     pub jobs: Option<usize>,
     pub destination: Destination,
 }
 
 pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> ExitCode {
+    let shard = match args.shard {
+        None => None,
+        Some(ShardArg::Slice(i, n)) => Some((i, n)),
+        Some(ShardArg::Auto) => match pipeline::shard::slurm_shard(&|name| std::env::var(name).ok()) {
+            Ok(s) => Some(s),
+            Err(d) => {
+                session.emit(&[d]);
+                return ExitCode::from(2);
+            }
+        },
+    };
     // Check the file once at its default values (diagnostics printed once).
     let Some((fe, file_id)) = session.front_end(file, &[]) else {
         return ExitCode::from(1);
@@ -66,13 +77,13 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
     }
     let source = session.files.text(file_id).to_string();
     let total = grid.jobs().len();
-    let range = pipeline::sweep::shard_range(total, args.shard);
+    let range = pipeline::sweep::shard_range(total, shard);
     let bar =
         if std::io::stderr().is_terminal() { indicatif::ProgressBar::new(range.len() as u64) } else { indicatif::ProgressBar::hidden() };
     if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} elapsed, ETA {eta}") {
         bar.set_style(style);
     }
-    let options = SweepOptions { name: mission.name.clone(), shard: args.shard, threads: args.jobs };
+    let options = SweepOptions { name: mission.name.clone(), shard: shard, threads: args.jobs };
     let result = pipeline::sweep(&source, &mission, &grid, &options, &|_| bar.inc(1), &|| false);
     bar.finish_and_clear();
     let sweep = match result {
@@ -95,8 +106,42 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
         return ExitCode::from(1);
     }
     let (lo, hi) = (sweep.range.start, sweep.range.end);
-    let shard = args.shard.map_or(String::new(), |(i, n)| format!(" (shard {i}/{n}: runs {lo}..{hi} of {})", sweep.total));
-    println!("sweep of `{name}`: {} runs{shard}; best run per grid point and controller:", sweep.rows.len());
+    let which = shard.map_or(String::new(), |(i, n)| format!(" (shard {i}/{n}: runs {lo}..{hi} of {})", sweep.total));
+    println!("sweep of `{name}`: {} runs{which}; best run per grid point and controller:", sweep.rows.len());
     print!("{}", best_table(&sweep.params, &best_rows));
+    ExitCode::SUCCESS
+}
+
+/// `ergc sweep merge DIR…`: the shards' `sweep.csv` files joined into the whole sweep's
+/// ([`pipeline::shard::merge`]), written to `--out` (default `runs/merged_sweep/`).
+pub(crate) fn merge(session: &mut Session, dirs: &[std::path::PathBuf], destination: Destination) -> ExitCode {
+    let mut ids = Vec::new();
+    for dir in dirs {
+        let path = if dir.is_dir() { dir.join("sweep.csv") } else { dir.clone() };
+        match session.read(&path) {
+            Ok((id, _)) => ids.push(id),
+            Err(d) => session.emit(&[d]),
+        }
+    }
+    if session.errors > 0 {
+        return ExitCode::from(1);
+    }
+    let merged = {
+        let files: Vec<pipeline::shard::ShardFile> = ids.iter().map(|&id| pipeline::shard::ShardFile { file: id, text: session.files.text(id) }).collect();
+        pipeline::shard::merge(&files)
+    };
+    let csv = match merged {
+        Ok(csv) => csv,
+        Err(diagnostics) => {
+            session.emit(&diagnostics);
+            return ExitCode::from(1);
+        }
+    };
+    let mut set = OutputSet::new(destination.out.unwrap_or_else(|| default_dir("merged_sweep")));
+    set.add("sweep.csv", csv);
+    if !set.commit(session, destination.force, false) {
+        return ExitCode::from(1);
+    }
+    println!("merged {} shards", ids.len());
     ExitCode::SUCCESS
 }

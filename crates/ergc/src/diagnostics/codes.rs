@@ -7,7 +7,7 @@ macro_rules! codes {
     ($($code:ident => $title:literal,)*) => {
         /// A stable diagnostic code: E01xx syntax, E02xx names and types, E03xx the STL
         /// fragment and time windows, E04xx geometry and plants, E05xx run time, E06xx trace
-        /// files; W-codes are warnings.
+        /// files, E07xx sweep shards; W-codes are warnings.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
         pub enum Code {
             $(
@@ -107,6 +107,11 @@ codes! {
     E0606 => "trace cell is not a number",
     E0607 => "trace number not finite",
     E0608 => "trace time does not increase",
+    E0701 => "not a shard of a sweep",
+    E0702 => "shards of different sweeps",
+    E0703 => "sweep shard missing",
+    E0704 => "sweep shard given twice",
+    E0705 => "no Slurm array task to take the shard from",
     W0201 => "unused region",
     W0301 => "non-concave predicate in a task",
     W0311 => "class-K gain too small for a funnel",

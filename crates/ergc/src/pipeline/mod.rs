@@ -9,6 +9,7 @@
 //! panics on any input.
 
 pub mod monitor;
+pub mod shard;
 pub mod sweep;
 pub mod tune;
 

@@ -212,12 +212,18 @@ pub struct Sweep {
     pub range: Range<usize>,
     /// Runs in the whole sweep.
     pub total: usize,
+    /// The shard `i/N` these rows are, when sharded (`sweep.csv` then starts with
+    /// [`super::shard::shard_line`]).
+    pub shard: Option<(usize, usize)>,
+    /// The sweep's [`super::shard::fingerprint`].
+    pub fingerprint: String,
 }
 
 impl Sweep {
-    /// Whether these rows start the whole sweep (so `sweep.csv` gets the header).
-    pub fn is_first(&self) -> bool {
-        self.range.start == 0
+    /// The first line of a shard's `sweep.csv` ([`super::shard::shard_line`]), `None` for a
+    /// whole sweep.
+    pub fn shard_line(&self) -> Option<String> {
+        self.shard.map(|s| super::shard::shard_line(s, self.total, &self.fingerprint))
     }
 }
 
@@ -308,7 +314,14 @@ pub fn sweep(
         None => work(),
     };
     let rows = rows.into_iter().collect::<Option<Vec<Row>>>().ok_or(SweepError::Cancelled)?;
-    Ok(Sweep { params: grid.params.iter().map(|p| p.name.clone()).collect(), rows, range, total: all.len() })
+    Ok(Sweep {
+        params: grid.params.iter().map(|p| p.name.clone()).collect(),
+        rows,
+        range,
+        total: all.len(),
+        shard: options.shard,
+        fingerprint: super::shard::fingerprint(source, grid),
+    })
 }
 
 /// The file id of every run's diagnostics (only their codes are kept).

@@ -201,19 +201,19 @@ pub const SWEEP_COLUMNS: [&str; 15] = [
     "qp_solver_trouble",
 ];
 
-/// `sweep.csv`: the header (when `sweep` starts the whole sweep, so that the shards' files
-/// concatenate to the whole one), then one row per run: the params' values, the controller, the
+/// `sweep.csv`: for a shard, first its [`crate::pipeline::shard::shard_line`] (the grid's
+/// fingerprint, so that `ergc sweep merge` can check the shards belong together); the column
+/// header; then one row per run: the params' values, the controller, the
 /// HOCBF gains, the status (`ok`, `check_error CODES`, `compile_error CODES`, `run_error WHY`)
 /// and the run's summary (empty fields when it did not run).
 pub fn sweep_csv(sweep: &Sweep) -> String {
     let mut out = Table::new();
-    if sweep.is_first() {
-        out.header(sweep.params.iter().map(String::as_str).chain(SWEEP_COLUMNS));
-    }
+    let first = sweep.shard_line().map(|l| l + "\n").unwrap_or_default();
+    out.header(sweep.params.iter().map(String::as_str).chain(SWEEP_COLUMNS));
     for r in &sweep.rows {
         sweep_row(&mut out, r);
     }
-    out.finish()
+    first + &out.finish()
 }
 
 fn sweep_row(out: &mut Table, r: &Row) {

@@ -6,6 +6,7 @@
 
 #![warn(missing_docs)]
 
+pub mod columns;
 pub mod compare;
 pub mod csv;
 pub mod monitored;
