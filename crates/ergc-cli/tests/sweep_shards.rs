@@ -126,7 +126,11 @@ fn merge_refuses_missing_repeated_foreign_and_cut_shards() {
     let masked: String = report
         .split("grid ")
         .enumerate()
-        .map(|(i, part)| if i == 0 { part.to_string() } else { format!("grid <fp>{}", &part[16.min(part.len())..]) })
+        .map(|(i, part)| match part.get(..16) {
+            Some(fp) if i > 0 && fp.bytes().all(|b| b.is_ascii_hexdigit()) => format!("grid <fp>{}", &part[16..]),
+            _ if i > 0 => format!("grid {part}"),
+            _ => part.to_string(),
+        })
         .collect();
     insta::assert_snapshot!("merge_refusals", masked);
 }
