@@ -1,0 +1,151 @@
+"""ergc: safety-critical robot missions in Signal Temporal Logic, from Python.
+
+The library's pipeline with numpy arrays in and out; numbers equal the ``ergc`` command's.
+See docs/python.md.
+"""
+
+import os
+from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, overload
+
+import numpy as np
+import numpy.typing as npt
+from typing_extensions import disjoint_base, final
+
+__all__ = [
+    "__version__",
+    "CheckError",
+    "Mission",
+    "Run",
+    "load",
+    "loads",
+    "_rebuild",
+    "simulate",
+    "robustness",
+    "sweep",
+    "sweep_csv",
+    "merge_sweeps",
+    "tune",
+]
+
+__version__: str
+
+_Controller = Literal["erg", "hocbf"]
+_ArrayLike = npt.ArrayLike
+_Shard = Union[Tuple[int, int], Literal["auto"], None]
+
+class CheckError(Exception):
+    """A mission (or a sweep's shards) that ergc rejects.
+
+    ``diagnostics`` holds one dict per problem: the objects of
+    ``ergc check --message-format json``.
+    """
+
+    diagnostics: List[Dict[str, Any]]
+
+@final
+@disjoint_base
+class Mission:
+    """A loaded mission: parsed, checked and compiled. Pickles as its source."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def path(self) -> Optional[str]: ...
+    @property
+    def source(self) -> str: ...
+    @property
+    def params(self) -> Dict[str, float]: ...
+    @property
+    def overrides(self) -> Dict[str, float]: ...
+    @property
+    def controller(self) -> str: ...
+    @property
+    def program(self) -> Dict[str, Any]: ...
+    @property
+    def warnings(self) -> List[Dict[str, Any]]: ...
+    def __reduce__(self) -> Tuple[Any, ...]: ...
+
+@final
+@disjoint_base
+class Run:
+    """One finished run, as ``ergc simulate`` makes it."""
+
+    @property
+    def controller(self) -> str: ...
+    @property
+    def safe(self) -> bool: ...
+    @property
+    def satisfied(self) -> bool: ...
+    @property
+    def success(self) -> bool: ...
+    @property
+    def robustness(self) -> float: ...
+    @property
+    def conjuncts(self) -> List[Dict[str, Any]]: ...
+    @property
+    def report(self) -> Dict[str, Any]: ...
+    @property
+    def trace(self) -> Dict[str, np.ndarray]: ...
+
+def load(
+    path: Union[str, "os.PathLike[str]"],
+    *,
+    params: Optional[Mapping[str, float]] = None,
+    controller: Optional[_Controller] = None,
+) -> Mission: ...
+def loads(
+    source: str,
+    *,
+    name: str = "mission",
+    params: Optional[Mapping[str, float]] = None,
+    controller: Optional[_Controller] = None,
+) -> Mission: ...
+def _rebuild(
+    source: str,
+    name: str,
+    path: Optional[str],
+    params: Dict[str, float],
+    controller: Optional[str],
+) -> Mission: ...
+def simulate(mission: Mission, controller: Optional[_Controller] = None) -> Run: ...
+@overload
+def robustness(
+    spec: Union[str, Mission],
+    t: _ArrayLike,
+    signals: Mapping[str, _ArrayLike],
+    *,
+    signal: Literal[False] = False,
+) -> float: ...
+@overload
+def robustness(
+    spec: Union[str, Mission],
+    t: _ArrayLike,
+    signals: Mapping[str, _ArrayLike],
+    *,
+    signal: Literal[True],
+) -> np.ndarray: ...
+def sweep(
+    mission: Mission,
+    params: Mapping[str, _ArrayLike],
+    *,
+    controller: Literal["erg", "hocbf", "both"] = "both",
+    alphas: Optional[_ArrayLike] = None,
+    shard: _Shard = None,
+    threads: Optional[int] = None,
+) -> Dict[str, np.ndarray]: ...
+def sweep_csv(
+    mission: Mission,
+    params: Mapping[str, _ArrayLike],
+    *,
+    controller: Literal["erg", "hocbf", "both"] = "both",
+    alphas: Optional[_ArrayLike] = None,
+    shard: _Shard = None,
+    threads: Optional[int] = None,
+) -> str: ...
+def merge_sweeps(shards: Sequence[str]) -> str: ...
+def tune(
+    mission: Mission,
+    *,
+    iterations: Optional[int] = None,
+    step: Optional[float] = None,
+) -> Dict[str, Any]: ...

@@ -1,0 +1,691 @@
+//! The Python package `ergc` (PyO3, abi3 from Python 3.9): the library's pipeline
+//! ([`ergc::pipeline`]) with numpy arrays in and out. Nothing is computed here that the library
+//! does not compute for the command line: every function below is one pipeline call plus the
+//! conversion of its result, so numbers equal the CLI's (`docs/python.md`).
+//!
+//! - `load`/`loads` → `Mission` ([`pipeline::load_bytes`]); problems raise `CheckError`, whose
+//!   `diagnostics` are the objects of `ergc check --message-format json`.
+//! - `simulate` → `Run` ([`pipeline::simulate`]): verdicts, `report` (the dict of
+//!   `report.json`), `trace` (the columns of `trace.csv` as arrays).
+//! - `robustness`: a formula or a mission's spec on numpy columns ([`monitor::evaluate_view`]).
+//! - `sweep`/`sweep_csv`/`merge_sweeps` ([`pipeline::sweep()`], [`pipeline::shard`]), `tune`
+//!   ([`pipeline::tune()`]).
+//!
+//! Long calls (simulate, sweep, tune) release the GIL; sweep and tune run on a worker thread
+//! while the calling thread asks Python for pending signals every [`SIGNAL_POLL`], so Ctrl-C
+//! stops them between runs (sweep) or iterations (tune) and raises `KeyboardInterrupt`.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::Duration;
+
+use ergc::check::typed::{Controller, Mission as Checked};
+use ergc::diagnostics::{Diagnostic, Files};
+use ergc::monitor::{self, EvalOptions, TraceView, Workspace};
+use ergc::pipeline::{self, shard, ControllerSet, Grid, LoadOptions, Loaded, ParamGrid, SweepOptions};
+use ergc::report::columns::{self, Column, Columns};
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+
+create_exception!(
+    ergc,
+    CheckError,
+    PyException,
+    "A mission (or a sweep's shards) that ergc rejects. `diagnostics` holds one dict per problem: the objects `ergc check --message-format json` prints (code, severity, message, file, start/end line and column, labels, notes, help)."
+);
+
+/// How often a long call asks Python whether a signal (Ctrl-C) is pending.
+pub const SIGNAL_POLL: Duration = Duration::from_millis(20);
+
+/// A JSON value as the Python object `json.loads` would give (numbers spelled `"nan"`, `"inf"`
+/// by `ergc::number` stay strings, as in the files).
+fn to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    use serde_json::Value;
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        Value::Number(n) => match (n.as_i64(), n.as_u64(), n.as_f64()) {
+            (Some(i), _, _) => i.into_pyobject(py)?.into_any(),
+            (_, Some(u), _) => u.into_pyobject(py)?.into_any(),
+            (_, _, Some(f)) => f.into_pyobject(py)?.into_any(),
+            _ => py.None().into_bound(py),
+        },
+        Value::String(s) => PyString::new(py, s).into_any(),
+        Value::Array(a) => {
+            let items = a.iter().map(|x| to_py(py, x)).collect::<PyResult<Vec<_>>>()?;
+            PyList::new(py, items)?.into_any()
+        }
+        Value::Object(o) => {
+            let d = PyDict::new(py);
+            for (k, x) in o {
+                d.set_item(k, to_py(py, x)?)?;
+            }
+            d.into_any()
+        }
+    })
+}
+
+fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| PyRuntimeError::new_err(format!("internal JSON: {e}")))?;
+    to_py(py, &v)
+}
+
+/// The diagnostics as the dicts of `--message-format json`.
+fn diagnostics_to_py<'py>(py: Python<'py>, files: &Files, diagnostics: &[Diagnostic]) -> PyResult<Bound<'py, PyList>> {
+    let items = diagnostics.iter().map(|d| json_to_py(py, &files.json(d))).collect::<PyResult<Vec<_>>>()?;
+    PyList::new(py, items)
+}
+
+/// `CheckError` carrying `diagnostics`; its message is the diagnostics in the short format.
+fn check_error(py: Python<'_>, files: &Files, diagnostics: &[Diagnostic]) -> PyErr {
+    let text = files.render(diagnostics, ergc::diagnostics::MessageFormat::Short, false);
+    let err = CheckError::new_err(text.trim_end().to_string());
+    match diagnostics_to_py(py, files, diagnostics) {
+        Ok(list) => match err.value(py).setattr("diagnostics", list) {
+            Ok(()) => err,
+            Err(e) => e,
+        },
+        Err(e) => e,
+    }
+}
+
+fn parse_controller(name: &str) -> PyResult<Controller> {
+    match name {
+        "erg" => Ok(Controller::Erg),
+        "hocbf" => Ok(Controller::Hocbf),
+        _ => Err(PyValueError::new_err(format!("controller must be 'erg' or 'hocbf', not {name:?}"))),
+    }
+}
+
+/// A loaded mission: parsed, checked and compiled (what `ergc compile` prints, as `program`).
+/// Pickles as its source and load options, so process pools and Dask can ship it.
+#[pyclass(module = "ergc", frozen)]
+struct Mission {
+    loaded: Loaded,
+    files: Files,
+    path: Option<String>,
+    overrides: Vec<(String, f64)>,
+    controller_override: Option<Controller>,
+}
+
+#[pymethods]
+impl Mission {
+    /// The mission's name (the file stem, as the CLI names it).
+    #[getter]
+    fn name(&self) -> &str {
+        &self.loaded.mission.name
+    }
+
+    /// The file it was loaded from (`None` for `loads`).
+    #[getter]
+    fn path(&self) -> Option<&str> {
+        self.path.as_deref()
+    }
+
+    /// The source text.
+    #[getter]
+    fn source(&self) -> &str {
+        &self.loaded.source
+    }
+
+    /// Every `param` and its value after the overrides given to `load`.
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for p in &self.loaded.mission.params {
+            d.set_item(&p.name, p.value)?;
+        }
+        Ok(d)
+    }
+
+    /// The overrides given to `load` (`params=`).
+    #[getter]
+    fn overrides<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in &self.overrides {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// The controller `simulate` runs by default: `"erg"` or `"hocbf"`.
+    #[getter]
+    fn controller(&self) -> &'static str {
+        self.loaded.controller().name()
+    }
+
+    /// The compiled program as a dict (`ergc compile --emit json`).
+    #[getter]
+    fn program<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let text = serde_json::to_string(&self.loaded.program).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        json_to_py(py, &text)
+    }
+
+    /// The warnings of checking and compiling, as the dicts of `--message-format json`.
+    #[getter]
+    fn warnings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        diagnostics_to_py(py, &self.files, &self.loaded.warnings)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("<ergc.Mission {:?}, controller {:?}>", self.loaded.mission.name, self.loaded.controller().name())
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let module = py.import("ergc")?;
+        let rebuild = module.getattr("_rebuild")?;
+        let overrides = self.overrides(py)?;
+        let controller = self.controller_override.map(Controller::name);
+        let args = (self.loaded.source.as_str(), self.loaded.mission.name.as_str(), self.path.as_deref(), overrides, controller);
+        PyTuple::new(py, [rebuild.into_any(), args.into_pyobject(py)?.into_any()])
+    }
+}
+
+fn overrides_of(params: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, f64)>> {
+    let mut out = Vec::new();
+    if let Some(d) = params {
+        for (k, v) in d.iter() {
+            let name: String = k.extract().map_err(|_| PyTypeError::new_err("params keys must be str"))?;
+            let value: f64 = v.extract().map_err(|_| PyTypeError::new_err(format!("params[{name:?}] must be a number")))?;
+            if !value.is_finite() {
+                return Err(PyValueError::new_err(format!("params[{name:?}] = {value} is not finite")));
+            }
+            out.push((name, value));
+        }
+    }
+    Ok(out)
+}
+
+fn load_source(
+    py: Python<'_>,
+    label: String,
+    bytes: Vec<u8>,
+    name: String,
+    path: Option<String>,
+    overrides: Vec<(String, f64)>,
+    controller: Option<Controller>,
+) -> PyResult<Mission> {
+    let mut files = Files::default();
+    let text = String::from_utf8_lossy(&bytes).into_owned();
+    let id = files.add(label, text);
+    let options = LoadOptions { name, overrides: overrides.clone(), controller, ..LoadOptions::default() };
+    match py.detach(|| pipeline::load_bytes(id, &bytes, &options)) {
+        Ok(loaded) => Ok(Mission { loaded, files, path, overrides, controller_override: controller }),
+        Err(diagnostics) => Err(check_error(py, &files, &diagnostics)),
+    }
+}
+
+/// The mission name of a path: its stem (`mission` without one), as the CLI names it.
+fn stem(path: &str) -> String {
+    std::path::Path::new(path).file_stem().map_or_else(|| "mission".to_string(), |s| s.to_string_lossy().into_owned())
+}
+
+/// Loads (parses, checks, compiles) the mission file `path`.
+#[pyfunction]
+#[pyo3(signature = (path, *, params = None, controller = None))]
+fn load(py: Python<'_>, path: &Bound<'_, PyAny>, params: Option<&Bound<'_, PyDict>>, controller: Option<&str>) -> PyResult<Mission> {
+    let fspath = py.import("os")?.getattr("fspath")?.call1((path,))?;
+    let path: String = fspath.extract().map_err(|_| PyTypeError::new_err("path must be a str or os.PathLike of str"))?;
+    let controller = controller.map(parse_controller).transpose()?;
+    let overrides = overrides_of(params)?;
+    let bytes = std::fs::read(&path).map_err(|e| PyOSError::new_err(format!("cannot read {path:?}: {e}")))?;
+    load_source(py, path.clone(), bytes, stem(&path), Some(path), overrides, controller)
+}
+
+/// Loads a mission from its source text (diagnostics name the file `name`).
+#[pyfunction]
+#[pyo3(signature = (source, *, name = "mission", params = None, controller = None))]
+fn loads(py: Python<'_>, source: &str, name: &str, params: Option<&Bound<'_, PyDict>>, controller: Option<&str>) -> PyResult<Mission> {
+    let controller = controller.map(parse_controller).transpose()?;
+    let overrides = overrides_of(params)?;
+    load_source(py, name.to_string(), source.as_bytes().to_vec(), name.to_string(), None, overrides, controller)
+}
+
+/// Unpickling: the source loaded again with the same options.
+#[pyfunction]
+#[pyo3(signature = (source, name, path, params, controller))]
+fn _rebuild(
+    py: Python<'_>,
+    source: &str,
+    name: &str,
+    path: Option<String>,
+    params: &Bound<'_, PyDict>,
+    controller: Option<&str>,
+) -> PyResult<Mission> {
+    let controller = controller.map(parse_controller).transpose()?;
+    let label = path.clone().unwrap_or_else(|| name.to_string());
+    load_source(py, label, source.as_bytes().to_vec(), name.to_string(), path, overrides_of(Some(params))?, controller)
+}
+
+/// Named columns as a dict of numpy arrays (a flag or count that is absent becomes `False` /
+/// −1; the `status` column says why a sweep run has none).
+fn columns_to_py<'py>(py: Python<'py>, columns: Columns) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, c) in columns {
+        match c {
+            Column::Float(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Column::Int(v) => d.set_item(name, PyArray1::from_vec(py, v.into_iter().map(|x| x.map_or(-1, |x| x as i64)).collect()))?,
+            Column::Bool(v) => d.set_item(name, PyArray1::from_vec(py, v.into_iter().map(|x| x.unwrap_or(false)).collect()))?,
+            Column::Text(v) => {
+                let np = py.import("numpy")?;
+                d.set_item(name, np.getattr("array")?.call1((PyList::new(py, v)?, "str"))?)?
+            }
+        }
+    }
+    Ok(d)
+}
+
+/// One finished run (`ergc simulate`).
+#[pyclass(module = "ergc", frozen)]
+struct Run {
+    run: pipeline::Run,
+    program: ergc::compile::Program,
+}
+
+#[pymethods]
+impl Run {
+    /// `"erg"` or `"hocbf"`.
+    #[getter]
+    fn controller(&self) -> &'static str {
+        self.run.controller.name()
+    }
+    /// The report's safety verdict.
+    #[getter]
+    fn safe(&self) -> bool {
+        self.run.report.verdict.safe
+    }
+    /// The report's satisfaction verdict.
+    #[getter]
+    fn satisfied(&self) -> bool {
+        self.run.report.verdict.satisfied
+    }
+    /// Safe and satisfied (the CLI's exit status 0).
+    #[getter]
+    fn success(&self) -> bool {
+        self.run.success()
+    }
+    /// The spec's robustness on the agent's output at t = 0.
+    #[getter]
+    fn robustness(&self) -> f64 {
+        self.run.report.agent.robustness
+    }
+    /// The spec's conjuncts on the agent's output (`report["agent"]["conjuncts"]`).
+    #[getter]
+    fn conjuncts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let text = serde_json::to_string(&self.run.report.agent.conjuncts).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        json_to_py(py, &text)
+    }
+    /// `report.json` as a dict (with the `vehicle` section for a quadrotor).
+    #[getter]
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let text = self.run.report_json().map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        json_to_py(py, &text)
+    }
+    /// The columns of `trace.csv` as numpy arrays.
+    #[getter]
+    fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        columns_to_py(py, columns::trace_columns(&self.program, &self.run.trace))
+    }
+    fn __repr__(&self) -> String {
+        let v = &self.run.report.verdict;
+        format!("<ergc.Run {} safe={} satisfied={} robustness={}>", self.run.controller.name(), v.safe, v.satisfied, self.run.report.agent.robustness)
+    }
+}
+
+/// Simulates `mission` with `controller` (default: the mission's), as `ergc simulate`.
+#[pyfunction]
+#[pyo3(signature = (mission, controller = None))]
+fn simulate(py: Python<'_>, mission: &Mission, controller: Option<&str>) -> PyResult<Run> {
+    let controller = match controller {
+        Some(c) => parse_controller(c)?,
+        None => mission.loaded.controller(),
+    };
+    let loaded = &mission.loaded;
+    match py.detach(|| pipeline::simulate(loaded, controller)) {
+        Ok(run) => Ok(Run { run, program: loaded.program.clone() }),
+        Err(e) => match e.diagnostic() {
+            Some(d) => Err(check_error(py, &mission.files, &[d])),
+            None => Err(PyRuntimeError::new_err(e.to_string())),
+        },
+    }
+}
+
+/// Runs `work` on a worker thread with the GIL released, asking Python for pending signals
+/// every [`SIGNAL_POLL`]; on a signal, sets `stop` (which `work` polls between its runs), waits
+/// for `work` to return and raises the signal's exception (`KeyboardInterrupt` for Ctrl-C).
+fn interruptible<T: Send>(py: Python<'_>, stop: &AtomicBool, work: impl FnOnce() -> T + Send) -> PyResult<T> {
+    py.detach(|| {
+        std::thread::scope(|s| {
+            let (tx, rx) = mpsc::channel();
+            s.spawn(move || {
+                let _ = tx.send(work());
+            });
+            let mut pending: Option<PyErr> = None;
+            loop {
+                match rx.recv_timeout(SIGNAL_POLL) {
+                    Ok(v) => return pending.map_or(Ok(v), Err),
+                    Err(RecvTimeoutError::Timeout) => {
+                        if pending.is_none() {
+                            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                                stop.store(true, Ordering::Relaxed);
+                                pending = Some(e);
+                            }
+                        }
+                    }
+                    Err(RecvTimeoutError::Disconnected) => {
+                        return Err(pending.unwrap_or_else(|| PyRuntimeError::new_err("the worker thread stopped without a result")))
+                    }
+                }
+            }
+        })
+    })
+}
+
+fn float_values(name: &str, values: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let a: PyArrayLike1<'_, f64, AllowTypeChange> =
+        values.extract().map_err(|_| PyTypeError::new_err(format!("the values of {name:?} must be a 1-D array of numbers")))?;
+    Ok(a.as_array().to_vec())
+}
+
+fn shard_of(shard: Option<&Bound<'_, PyAny>>) -> PyResult<Option<(usize, usize)>> {
+    let Some(s) = shard else { return Ok(None) };
+    if s.is_none() {
+        return Ok(None);
+    }
+    if let Ok(text) = s.extract::<String>() {
+        if text == "auto" {
+            return match shard::slurm_shard(&|name| std::env::var(name).ok()) {
+                Ok(s) => Ok(Some(s)),
+                Err(d) => Err(PyValueError::new_err(format!("{}: {}", d.code, d.message))),
+            };
+        }
+        return Err(PyValueError::new_err(format!("shard must be (i, n) or 'auto', not {text:?}")));
+    }
+    let (i, n): (usize, usize) = s.extract().map_err(|_| PyTypeError::new_err("shard must be a pair (i, n) of whole numbers, or 'auto'"))?;
+    if n == 0 || i >= n {
+        return Err(PyValueError::new_err(format!("shard ({i}, {n}): need 0 <= i < n")));
+    }
+    Ok(Some((i, n)))
+}
+
+/// The grid and options of a sweep call, checked.
+struct SweepCall {
+    grid: Grid,
+    options: SweepOptions,
+}
+
+fn sweep_call(
+    mission: &Mission,
+    params: &Bound<'_, PyDict>,
+    controller: &str,
+    alphas: Option<&Bound<'_, PyAny>>,
+    shard: Option<&Bound<'_, PyAny>>,
+    threads: Option<usize>,
+) -> PyResult<SweepCall> {
+    if !mission.overrides.is_empty() || mission.controller_override.is_some() {
+        return Err(PyValueError::new_err(
+            "a sweep runs the mission's source at each grid point: load it without params= and controller= and sweep those params instead",
+        ));
+    }
+    let mut grid_params = Vec::new();
+    for (k, v) in params.iter() {
+        let name: String = k.extract().map_err(|_| PyTypeError::new_err("params keys must be str"))?;
+        let values = float_values(&name, &v)?;
+        grid_params.push(ParamGrid::list(&name, values).map_err(PyValueError::new_err)?);
+    }
+    if grid_params.is_empty() {
+        return Err(PyValueError::new_err("params must name at least one param to sweep"));
+    }
+    let controllers = match controller {
+        "erg" => ControllerSet::Erg,
+        "hocbf" => ControllerSet::Hocbf,
+        "both" => ControllerSet::Both,
+        _ => return Err(PyValueError::new_err(format!("controller must be 'erg', 'hocbf' or 'both', not {controller:?}"))),
+    };
+    let alphas = match alphas {
+        Some(a) if !a.is_none() => {
+            let v = float_values("alphas", a)?;
+            if v.is_empty() || v.iter().any(|a| !(a.is_finite() && *a > 0.0)) {
+                return Err(PyValueError::new_err("every alpha must be a finite number > 0"));
+            }
+            Some(v)
+        }
+        _ => None,
+    };
+    let grid = Grid { params: grid_params, controllers, alphas };
+    if let Err(e) = pipeline::sweep::validate(&mission.loaded.mission, &grid) {
+        return Err(PyValueError::new_err(e.to_string()));
+    }
+    if threads == Some(0) {
+        return Err(PyValueError::new_err("threads must be at least 1"));
+    }
+    let options = SweepOptions { name: mission.loaded.mission.name.clone(), shard: shard_of(shard)?, threads };
+    Ok(SweepCall { grid, options })
+}
+
+fn run_sweep(py: Python<'_>, mission: &Mission, call: &SweepCall) -> PyResult<pipeline::Sweep> {
+    let stop = AtomicBool::new(false);
+    let (source, checked): (&str, &Checked) = (&mission.loaded.source, &mission.loaded.mission);
+    let result = interruptible(py, &stop, || pipeline::sweep(source, checked, &call.grid, &call.options, &|_| {}, &|| stop.load(Ordering::Relaxed)))?;
+    result.map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// Runs `mission` over the grid of `params` (name → values; several names make a grid, the
+/// first outermost), as `ergc sweep`; returns the columns of its `sweep.csv` as numpy arrays.
+#[pyfunction]
+#[pyo3(signature = (mission, params, *, controller = "both", alphas = None, shard = None, threads = None))]
+fn sweep<'py>(
+    py: Python<'py>,
+    mission: &Mission,
+    params: &Bound<'py, PyDict>,
+    controller: &str,
+    alphas: Option<&Bound<'py, PyAny>>,
+    shard: Option<&Bound<'py, PyAny>>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let call = sweep_call(mission, params, controller, alphas, shard, threads)?;
+    let s = run_sweep(py, mission, &call)?;
+    columns_to_py(py, columns::sweep_columns(&s))
+}
+
+/// [`sweep`], returning the text of its `sweep.csv` (for a shard: with the shard line that
+/// `merge_sweeps` and `ergc sweep merge` check).
+#[pyfunction]
+#[pyo3(signature = (mission, params, *, controller = "both", alphas = None, shard = None, threads = None))]
+fn sweep_csv<'py>(
+    py: Python<'py>,
+    mission: &Mission,
+    params: &Bound<'py, PyDict>,
+    controller: &str,
+    alphas: Option<&Bound<'py, PyAny>>,
+    shard: Option<&Bound<'py, PyAny>>,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    let call = sweep_call(mission, params, controller, alphas, shard, threads)?;
+    let s = run_sweep(py, mission, &call)?;
+    Ok(ergc::report::csv::sweep_csv(&s))
+}
+
+/// Joins the `sweep.csv` texts of a sweep's shards (any order) into the whole sweep's, as
+/// `ergc sweep merge`; a missing, repeated or foreign shard raises `CheckError` (E07xx).
+#[pyfunction]
+fn merge_sweeps(py: Python<'_>, shards: Vec<String>) -> PyResult<String> {
+    let mut files = Files::default();
+    let ids: Vec<ergc::span::FileId> = shards.iter().enumerate().map(|(i, t)| files.add(format!("<shard {i}>"), t.clone())).collect();
+    let list: Vec<shard::ShardFile> = ids.iter().zip(&shards).map(|(&file, text)| shard::ShardFile { file, text }).collect();
+    shard::merge(&list).map_err(|d| check_error(py, &files, &d))
+}
+
+/// Tunes the mission's gains (DiffTune, as `ergc tune`): the columns of `tune.csv` as arrays,
+/// plus `names`, `theta` (iterations × gains), `loss` and `stopped`.
+#[pyfunction]
+#[pyo3(signature = (mission, *, iterations = None, step = None))]
+fn tune<'py>(py: Python<'py>, mission: &Mission, iterations: Option<usize>, step: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
+    let options = pipeline::tune_options(&mission.loaded.mission, iterations, step);
+    let stop = AtomicBool::new(false);
+    let loaded = &mission.loaded;
+    let result = interruptible(py, &stop, || pipeline::tune(loaded, &options, &mut |_| {}, &|| stop.load(Ordering::Relaxed)))?;
+    let tuned = result.map_err(|d| check_error(py, &mission.files, &d))?;
+    let r = &tuned.result;
+    let out = PyDict::new(py);
+    out.set_item("names", PyList::new(py, &r.names)?)?;
+    let theta: Vec<Vec<f64>> = r.iterations.iter().map(|i| i.theta.clone()).collect();
+    let theta = if theta.is_empty() {
+        PyArray2::<f64>::zeros(py, [0, r.names.len()], false)
+    } else {
+        PyArray2::from_vec2(py, &theta).map_err(|e| PyRuntimeError::new_err(e.to_string()))?
+    };
+    out.set_item("theta", theta)?;
+    out.set_item("loss", PyArray1::from_vec(py, r.iterations.iter().map(|i| i.loss).collect()))?;
+    out.set_item("stopped", r.stopped.as_ref().map(|s| s.diagnostic().message))?;
+    out.set_item("columns", columns_to_py(py, columns::tune_columns(r))?)?;
+    Ok(out)
+}
+
+/// A monitor-only mission for a bare formula over the given signals.
+fn formula_mission(py: Python<'_>, formula: &str, names: &[String]) -> PyResult<(Checked, Files)> {
+    let source = format!("signal {}\nspec {formula}\n", names.join(", "));
+    let mut files = Files::default();
+    let id = files.add("<formula>", source.clone());
+    let fe = pipeline::front_end(id, &source, &Default::default());
+    let errors = fe.has_errors();
+    match fe.mission {
+        Some(m) if !errors => Ok((m, files)),
+        _ => Err(check_error(py, &files, &fe.diagnostics)),
+    }
+}
+
+/// The robustness of `spec` (an STL formula over the keys of `signals`, or a mission, whose
+/// spec is read on its signals) on the trace `t`, `signals`: at t[0], or at every sample with
+/// `signal=True`. Arrays must be 1-D, of one length, finite, with `t` strictly increasing;
+/// anything else raises ValueError (never a number).
+#[pyfunction]
+#[pyo3(signature = (spec, t, signals, *, signal = false))]
+fn robustness<'py>(
+    py: Python<'py>,
+    spec: &Bound<'py, PyAny>,
+    t: PyArrayLike1<'py, f64, AllowTypeChange>,
+    signals: &Bound<'py, PyDict>,
+    signal: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mut arrays: Vec<(String, PyArrayLike1<'py, f64, AllowTypeChange>)> = Vec::new();
+    for (k, v) in signals.iter() {
+        let name: String = k.extract().map_err(|_| PyTypeError::new_err("signals keys must be str"))?;
+        let a: PyArrayLike1<'py, f64, AllowTypeChange> =
+            v.extract().map_err(|_| PyTypeError::new_err(format!("signals[{name:?}] must be a 1-D array of numbers")))?;
+        arrays.push((name, a));
+    }
+    if let Ok(m) = spec.cast::<Mission>() {
+        return evaluate_on(py, &m.get().loaded.mission, &t, &arrays, signal);
+    }
+    let formula: String = spec.extract().map_err(|_| PyTypeError::new_err("spec must be an STL formula (str) or an ergc.Mission"))?;
+    let names: Vec<String> = arrays.iter().map(|(n, _)| n.clone()).collect();
+    let (checked, _) = formula_mission(py, &formula, &names)?;
+    evaluate_on(py, &checked, &t, &arrays, signal)
+}
+
+fn evaluate_on<'py>(
+    py: Python<'py>,
+    mission: &Checked,
+    t: &PyArrayLike1<'py, f64, AllowTypeChange>,
+    arrays: &[(String, PyArrayLike1<'py, f64, AllowTypeChange>)],
+    signal: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    // Contiguous arrays are read in place; a strided view is copied once.
+    let owned_times;
+    let times: &[f64] = match t.as_slice() {
+        Ok(s) => s,
+        Err(_) => {
+            owned_times = t.as_array().to_vec();
+            &owned_times
+        }
+    };
+    if times.is_empty() {
+        return Err(PyValueError::new_err("t is empty: a trace needs at least one sample"));
+    }
+    if let Some(k) = times.iter().position(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err(format!("t[{k}] = {} is not finite", times[k])));
+    }
+    if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(PyValueError::new_err(format!("t must increase strictly: t[{}] = {} after t[{k}] = {}", k + 1, times[k + 1], times[k])));
+    }
+    let mut copies: Vec<Vec<f64>> = Vec::new();
+    let mut picked: Vec<(&str, Option<&[f64]>, usize)> = Vec::with_capacity(mission.signals.len());
+    for s in &mission.signals {
+        let names = std::iter::once(s.name.as_str()).chain(pipeline::monitor::aliases(mission, &s.name).iter().copied());
+        let found = names.clone().find_map(|n| arrays.iter().find(|(k, _)| k == n));
+        let Some((key, a)) = found else {
+            let wanted: Vec<&str> = names.collect();
+            return Err(PyValueError::new_err(format!("signals has no column {:?} (the spec reads {})", s.name, wanted.join(" or "))));
+        };
+        match a.as_slice() {
+            Ok(col) => picked.push((key.as_str(), Some(col), 0)),
+            Err(_) => {
+                copies.push(a.as_array().to_vec());
+                picked.push((key.as_str(), None, copies.len() - 1));
+            }
+        }
+    }
+    let mut columns: Vec<&[f64]> = Vec::with_capacity(picked.len());
+    for (key, col, copy) in picked {
+        let col = col.unwrap_or_else(|| &copies[copy]);
+        if col.len() != times.len() {
+            return Err(PyValueError::new_err(format!("signals[{key:?}] has {} samples, t has {}", col.len(), times.len())));
+        }
+        if let Some(k) = col.iter().position(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(format!("signals[{key:?}][{k}] = {} is not finite: robustness is undefined on it", col[k])));
+        }
+        columns.push(col);
+    }
+    let view = TraceView { times, columns: &columns, position: mission.position.as_deref() };
+    let options = EvalOptions { signals: if signal { vec![mission.spec] } else { vec![] } };
+    let ev = monitor::evaluate_view(&mission.formulas, &mission.regions, view, mission.spec, &options, &mut Workspace::new())
+        .map_err(|e| PyValueError::new_err(format!("cannot evaluate the spec on this trace: {e:?}")))?;
+    if signal {
+        let s = ev.signals.into_iter().next().ok_or_else(|| PyRuntimeError::new_err("no robustness signal"))?;
+        Ok(PyArray1::from_vec(py, s.robustness).into_any())
+    } else {
+        Ok(ev.robustness.into_pyobject(py)?.into_any())
+    }
+}
+
+/// The Python module `ergc`.
+#[pymodule]
+#[pyo3(name = "ergc")]
+fn ergc_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("CheckError", m.py().get_type::<CheckError>())?;
+    m.add_class::<Mission>()?;
+    m.add_class::<Run>()?;
+    m.add_function(wrap_pyfunction!(load, m)?)?;
+    m.add_function(wrap_pyfunction!(loads, m)?)?;
+    m.add_function(wrap_pyfunction!(_rebuild, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(robustness, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(merge_sweeps, m)?)?;
+    m.add_function(wrap_pyfunction!(tune, m)?)?;
+    // The wheel's package `ergc` re-exports `__all__` of this module (`_rebuild` included, for
+    // unpickling).
+    let all = [
+        "__version__",
+        "CheckError",
+        "Mission",
+        "Run",
+        "load",
+        "loads",
+        "_rebuild",
+        "simulate",
+        "robustness",
+        "sweep",
+        "sweep_csv",
+        "merge_sweeps",
+        "tune",
+    ];
+    m.add("__all__", PyList::new(m.py(), all)?)?;
+    Ok(())
+}

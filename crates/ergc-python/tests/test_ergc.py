@@ -1,0 +1,350 @@
+"""The Python package against the command line: every function on specs/paper/*.stl gives the
+numbers `ergc` writes (run by ./test.sh; ERGC_BIN names the release binary)."""
+
+import csv
+import glob
+import io
+import json
+import math
+import os
+import pickle
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import ergc
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
+ERGC = os.environ.get("ERGC_BIN", os.path.join(ROOT, "target", "release", "ergc"))
+
+
+def paper_specs():
+    return sorted(os.path.relpath(p, ROOT) for p in glob.glob(os.path.join(ROOT, "specs", "paper", "*.stl")))
+
+
+@pytest.fixture(autouse=True)
+def at_root(monkeypatch):
+    # Paths as the CLI is given them, so that diagnostics name the same file.
+    monkeypatch.chdir(ROOT)
+
+
+def cli(*args, env=None, check=True):
+    out = subprocess.run([ERGC, *args], capture_output=True, text=True, env=env)
+    if check and out.returncode not in (0, 3):
+        raise AssertionError(f"ergc {' '.join(args)} exited {out.returncode}: {out.stderr}")
+    return out
+
+
+def read_csv(path_or_text, text=False):
+    rows = list(csv.reader(io.StringIO(path_or_text) if text else open(path_or_text, newline="")))
+    header, body = rows[0], rows[1:]
+    return {name: [r[i] for r in body] for i, name in enumerate(header)}
+
+
+def same_number(cell, value):
+    """A CSV cell (ergc's number rule: shortest round trip, nan/inf, empty = absent) equals a value."""
+    if cell == "":
+        return isinstance(value, float) and math.isnan(value) or value in (False, -1)
+    if cell in ("true", "false"):
+        return bool(value) == (cell == "true")
+    x = float(cell)
+    return (math.isnan(x) and math.isnan(value)) or x == value
+
+
+def without_timing(report):
+    report = dict(report)
+    report.pop("timing", None)
+    return report
+
+
+# --- load -------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("spec", paper_specs())
+def test_load_gives_the_program_of_ergc_compile(spec):
+    m = ergc.load(spec)
+    out = cli("compile", spec, "--emit", "json")
+    assert m.program == json.loads(out.stdout)
+    assert m.name == os.path.splitext(os.path.basename(spec))[0]
+    assert pickle.loads(pickle.dumps(m)).program == m.program
+
+
+def error_specs():
+    out = []
+    for p in sorted(glob.glob(os.path.join(ROOT, "specs", "errors", "E*.stl"))):
+        out.append(os.path.relpath(p, ROOT))
+    return out
+
+
+@pytest.mark.parametrize("spec", error_specs())
+def test_check_error_carries_the_diagnostics_of_ergc_check(spec):
+    # `// param: NAME=VALUE` header lines are overrides (as tests/specs.rs reads them).
+    params = {}
+    for line in open(os.path.join(ROOT, spec), encoding="utf-8", errors="replace"):
+        if line.startswith("// param:"):
+            name, value = line.split(":", 1)[1].strip().split("=")
+            params[name.strip()] = float(value)
+    flags = [a for k, v in params.items() for a in ("--param", f"{k}={v!r}")]
+    out = cli("check", "--message-format", "json", spec, *flags, check=False)
+    expected = [json.loads(line) for line in out.stderr.splitlines() if line.strip()]
+    with pytest.raises(ergc.CheckError) as e:
+        ergc.load(spec, params=params)
+    got = e.value.diagnostics
+    if any(d["severity"] == "error" for d in expected):
+        assert got == expected
+    else:
+        # The front end accepted it; the compiler's errors follow its warnings, as `ergc compile` prints them.
+        compile_out = cli("compile", "--message-format", "json", spec, *flags, check=False)
+        assert got == [json.loads(line) for line in compile_out.stderr.splitlines() if line.strip()]
+    assert all(d["code"] in str(e.value) for d in got if d["severity"] == "error")
+
+
+def test_params_override_and_unknown_params_are_e0216():
+    m = ergc.load("specs/paper/double_integrator.stl", params={"gap": 0.9})
+    assert m.params["gap"] == 0.9
+    assert m.program == json.loads(cli("compile", "specs/paper/double_integrator.stl", "--emit", "json", "--param", "gap=0.9").stdout)
+    with pytest.raises(ergc.CheckError) as e:
+        ergc.load("specs/paper/double_integrator.stl", params={"nope": 1.0})
+    assert [d["code"] for d in e.value.diagnostics] == ["E0216"]
+
+
+# --- simulate ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("spec", paper_specs())
+def test_simulate_gives_report_json_and_trace_csv(spec, tmp_path):
+    m = ergc.load(spec)
+    run = ergc.simulate(m)
+    cli("simulate", spec, "--out", str(tmp_path), "--force")
+    report = json.load(open(tmp_path / "report.json"))
+    assert without_timing(run.report) == without_timing(report)
+    assert (run.safe, run.satisfied) == (report["verdict"]["safe"], report["verdict"]["satisfied"])
+    assert run.robustness == report["agent"]["robustness"]
+    assert run.conjuncts == report["agent"]["conjuncts"]
+    trace = read_csv(str(tmp_path / "trace.csv"))
+    assert list(run.trace) == list(trace)
+    for name, cells in trace.items():
+        col = run.trace[name]
+        assert len(col) == len(cells), name
+        if col.dtype.kind in "fi":
+            assert all(same_number(c, float(v)) for c, v in zip(cells, col)), name
+        else:
+            assert list(col) == cells, name
+
+
+def test_simulate_hocbf_equals_the_cli(tmp_path):
+    spec = "specs/paper/narrow_passage.stl"
+    run = ergc.simulate(ergc.load(spec), controller="hocbf")
+    cli("simulate", spec, "--controller", "hocbf", "--out", str(tmp_path), "--force")
+    assert without_timing(run.report) == without_timing(json.load(open(tmp_path / "report.json")))
+    assert run.controller == "hocbf"
+
+
+# --- robustness -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("spec", paper_specs())
+def test_robustness_of_a_mission_equals_ergc_monitor(spec, tmp_path):
+    cli("simulate", spec, "--out", str(tmp_path), "--force")
+    trace = str(tmp_path / "trace.csv")
+    expected = json.loads(cli("monitor", spec, "--trace", trace, "--format", "json").stdout)["robustness"]
+    cols = np.genfromtxt(trace, delimiter=",", names=True, dtype=None, encoding="utf-8")
+    signals = {n: np.asarray(cols[n], dtype=float) for n in ("y0", "y1", "y2") if n in cols.dtype.names}
+    rho = ergc.robustness(ergc.load(spec), cols["t"], signals)
+    assert rho == expected
+
+
+def test_robustness_of_a_formula_equals_ergc_monitor(tmp_path):
+    formula = "G[0, 10] F[0, 2] (a > 0) & (b < 1 U[0, 5] a >= 2)"
+    spec = tmp_path / "f.stl"
+    spec.write_text(f"signal a, b\nspec {formula}\n")
+    trace = "specs/traces/monitor_only.csv"
+    out = json.loads(cli("monitor", str(spec), "--trace", trace, "--format", "json").stdout)
+    data = np.genfromtxt(trace, delimiter=",", names=True)
+    rho = ergc.robustness(formula, data["t"], {"a": data["a"], "b": data["b"]})
+    assert rho == out["robustness"]
+    sig = ergc.robustness(formula, data["t"], {"a": data["a"], "b": data["b"]}, signal=True)
+    assert sig.shape == data["t"].shape and sig[0] == rho
+    signal_csv = cli("monitor", str(spec), "--trace", trace, "--signal").stdout
+    table = signal_csv[signal_csv.index("t,robustness,satisfied\n"):]
+    assert [float(r[1]) for r in list(csv.reader(io.StringIO(table)))[1:]] == list(sig)
+
+
+def test_robustness_refuses_nan_wrong_length_and_time_going_back():
+    t = np.linspace(0, 1, 11)
+    x = np.ones(11)
+    assert ergc.robustness("G[0, 1](x > 0.5)", t, {"x": x}) == 0.5
+    with pytest.raises(ValueError, match="not finite"):
+        ergc.robustness("G[0, 1](x > 0.5)", t, {"x": np.where(t > 0.5, np.nan, 1.0)})
+    with pytest.raises(ValueError, match="10 samples, t has 11"):
+        ergc.robustness("G[0, 1](x > 0.5)", t, {"x": x[:10]})
+    with pytest.raises(ValueError, match="increase strictly"):
+        ergc.robustness("G[0, 1](x > 0.5)", t[::-1], {"x": x})
+    with pytest.raises(ValueError, match="not finite"):
+        ergc.robustness("G[0, 1](x > 0.5)", np.append(t[:-1], np.inf), {"x": x})
+    with pytest.raises(ValueError, match="no column"):
+        ergc.robustness(ergc.load("specs/paper/double_integrator.stl"), t, {"x": x})
+    with pytest.raises(ergc.CheckError) as e:
+        ergc.robustness("G[0, 1](z > 0.5)", t, {"x": x})
+    assert "E0201" in [d["code"] for d in e.value.diagnostics]
+    # A strided view is read as it is, not refused.
+    assert ergc.robustness("G[0, 1](x > 0.5)", np.linspace(0, 2, 21)[::2], {"x": np.ones(22)[::2]}) == 0.5
+
+
+# --- sweep ------------------------------------------------------------------------------------
+
+GRID = ["--param", "gap=0.4,0.9"]
+
+
+def test_sweep_equals_ergc_sweep(tmp_path):
+    spec = "specs/paper/narrow_passage.stl"
+    cli("sweep", spec, *GRID, "--out", str(tmp_path / "one"))
+    expected = open(tmp_path / "one" / "sweep.csv").read()
+    m = ergc.load(spec)
+    assert ergc.sweep_csv(m, {"gap": [0.4, 0.9]}) == expected
+    table = ergc.sweep(m, {"gap": np.array([0.4, 0.9])})
+    cells = read_csv(expected, text=True)
+    assert list(table) == list(cells)
+    for name, col in table.items():
+        if col.dtype.kind in "fib":
+            assert all(same_number(c, v) for c, v in zip(cells[name], col.tolist())), name
+        else:
+            assert list(col) == cells[name], name
+
+
+def test_sweep_shards_merge_to_the_whole_sweep(tmp_path):
+    spec = "specs/paper/narrow_passage.stl"
+    cli("sweep", spec, *GRID, "--out", str(tmp_path / "one"))
+    expected = open(tmp_path / "one" / "sweep.csv").read()
+    m = ergc.load(spec)
+    shards = [ergc.sweep_csv(m, {"gap": [0.4, 0.9]}, shard=(i, 3)) for i in range(3)]
+    assert all(s.startswith("# ergc sweep shard ") for s in shards)
+    assert ergc.merge_sweeps(shards[::-1]) == expected
+    with pytest.raises(ergc.CheckError) as e:
+        ergc.merge_sweeps(shards[:2])
+    assert [d["code"] for d in e.value.diagnostics] == ["E0703"]
+    with pytest.raises(ergc.CheckError) as e:
+        ergc.merge_sweeps(shards + shards[1:2])
+    assert [d["code"] for d in e.value.diagnostics] == ["E0704"]
+    # A shard made by the CLI merges with the Python ones.
+    cli("sweep", spec, *GRID, "--shard", "1/3", "--out", str(tmp_path / "s1"))
+    assert ergc.merge_sweeps([shards[0], open(tmp_path / "s1" / "sweep.csv").read(), shards[2]]) == expected
+
+
+def test_shard_auto_reads_slurm_variables(monkeypatch):
+    m = ergc.load("specs/paper/narrow_passage.stl")
+    whole = ergc.sweep_csv(m, {"gap": [0.4, 0.9]}, controller="erg")
+    parts = []
+    for task in (1, 2):  # a 1-based array, --array=1-2
+        monkeypatch.setenv("SLURM_ARRAY_TASK_ID", str(task))
+        monkeypatch.setenv("SLURM_ARRAY_TASK_MIN", "1")
+        monkeypatch.setenv("SLURM_ARRAY_TASK_MAX", "2")
+        monkeypatch.setenv("SLURM_ARRAY_TASK_COUNT", "2")
+        parts.append(ergc.sweep_csv(m, {"gap": [0.4, 0.9]}, controller="erg", shard="auto"))
+    assert parts[0].startswith("# ergc sweep shard 0/2") and parts[1].startswith("# ergc sweep shard 1/2")
+    assert ergc.merge_sweeps(parts) == whole
+    monkeypatch.delenv("SLURM_ARRAY_TASK_ID")
+    with pytest.raises(ValueError, match="E0705"):
+        ergc.sweep(m, {"gap": [0.4]}, shard="auto")
+
+
+def test_sweep_refuses_bad_grids():
+    m = ergc.load("specs/paper/narrow_passage.stl")
+    with pytest.raises(ValueError, match="not a `param`"):
+        ergc.sweep(m, {"nope": [1.0]})
+    with pytest.raises(ValueError, match="not finite"):
+        ergc.sweep(m, {"gap": [np.nan]})
+    with pytest.raises(ValueError, match="0 <= i < n"):
+        ergc.sweep(m, {"gap": [0.4]}, shard=(3, 3))
+    with pytest.raises(ValueError, match="without params="):
+        ergc.sweep(ergc.load("specs/paper/narrow_passage.stl", params={"r": 0.7}), {"gap": [0.4]})
+
+
+def test_a_long_sweep_releases_the_gil_and_stops_on_ctrl_c():
+    import _thread
+
+    m = ergc.load("specs/paper/double_integrator.stl")
+    grid = {"gap": np.linspace(0.3, 1.5, 200)}
+    ticks = []
+    stop = threading.Event()
+
+    def tick():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.01)
+
+    ticker = threading.Thread(target=tick)
+    ticker.start()
+    threading.Timer(1.0, _thread.interrupt_main).start()
+    start = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        ergc.sweep(m, grid, controller="erg", threads=1)
+    elapsed = time.perf_counter() - start
+    stop.set()
+    ticker.join()
+    # The other thread ran during the sweep (the GIL was released) ...
+    assert len([t for t in ticks if start < t < start + elapsed]) > 20
+    # ... and the interrupt stopped it long before its 200 runs (≈ 0.1 s or more each).
+    assert elapsed < 10, elapsed
+
+
+# --- tune -------------------------------------------------------------------------------------
+
+
+def test_tune_equals_ergc_tune(tmp_path):
+    spec = "specs/paper/double_integrator.stl"
+    res = ergc.tune(ergc.load(spec), iterations=2)
+    cli("tune", spec, "--iterations", "2", "--out", str(tmp_path), "--force")
+    cells = read_csv(str(tmp_path / "tune.csv"))
+    cols = res["columns"]
+    assert list(cols) == list(cells)
+    for name, col in cols.items():
+        assert all(same_number(c, v) for c, v in zip(cells[name], col.tolist())), name
+    assert res["names"] == ["kp", "kd"]
+    assert res["theta"].shape == (len(cells["iteration"]), 2)
+    assert list(res["loss"]) == [float(c) for c in cells["loss"]]
+
+
+# --- the Dask example -------------------------------------------------------------------------
+
+
+def test_dask_example_is_byte_identical_to_one_machine(tmp_path):
+    import sys
+
+    sys.path.insert(0, os.path.join(ROOT, "crates", "ergc-python", "examples"))
+    import dask_sweep
+
+    spec = "specs/paper/narrow_passage.stl"
+    merged = dask_sweep.main(spec, {"gap": [0.4, 0.6, 0.9]}, shards=3, workers=2)
+    cli("sweep", spec, "--param", "gap=0.4,0.6,0.9", "--out", str(tmp_path / "one"))
+    assert merged.encode() == open(tmp_path / "one" / "sweep.csv", "rb").read()
+
+
+# --- the stubs --------------------------------------------------------------------------------
+
+
+def test_the_wheel_ships_stubs_and_py_typed():
+    here = os.path.dirname(ergc.__file__)
+    assert os.path.exists(os.path.join(here, "py.typed")) and os.path.exists(os.path.join(here, "__init__.pyi")), os.listdir(here)
+
+
+def test_docs_python_md_examples_run(capsys):
+    text = open(os.path.join(ROOT, "docs", "python.md")).read()
+    blocks = [b.split("```", 1)[0] for b in text.split("```python\n")[1:]]
+    assert len(blocks) >= 7
+    scope = {"__name__": "docs_python_md"}
+    for block in blocks:
+        exec(compile(block, "docs/python.md", "exec"), scope)
+
+
+def test_stubs_pass_stubtest():
+    import sys
+
+    allowlist = os.path.join(os.path.dirname(__file__), "stubtest-allowlist.txt")
+    out = subprocess.run(
+        [sys.executable, "-m", "mypy.stubtest", "ergc", "--allowlist", allowlist], capture_output=True, text=True, cwd=os.path.dirname(__file__)
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
