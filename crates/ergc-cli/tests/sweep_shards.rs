@@ -71,7 +71,12 @@ fn slurm_arrays_zero_and_one_based_merge_to_the_single_run() {
             .map(|task| {
                 let d = dir(&format!("{name}_{task}"));
                 let id = task.to_string();
-                let env = [("SLURM_ARRAY_TASK_ID", id.as_str()), ("SLURM_ARRAY_TASK_MIN", &min), ("SLURM_ARRAY_TASK_MAX", &max), ("SLURM_ARRAY_TASK_COUNT", "4")];
+                let env = [
+                    ("SLURM_ARRAY_TASK_ID", id.as_str()),
+                    ("SLURM_ARRAY_TASK_MIN", &min),
+                    ("SLURM_ARRAY_TASK_MAX", &max),
+                    ("SLURM_ARRAY_TASK_COUNT", "4"),
+                ];
                 sweep(&file, &d, &["--shard", "auto"], &env);
                 d
             })

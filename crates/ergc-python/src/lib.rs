@@ -331,7 +331,13 @@ impl Run {
     }
     fn __repr__(&self) -> String {
         let v = &self.run.report.verdict;
-        format!("<ergc.Run {} safe={} satisfied={} robustness={}>", self.run.controller.name(), v.safe, v.satisfied, self.run.report.agent.robustness)
+        format!(
+            "<ergc.Run {} safe={} satisfied={} robustness={}>",
+            self.run.controller.name(),
+            v.safe,
+            v.satisfied,
+            self.run.report.agent.robustness
+        )
     }
 }
 
@@ -404,7 +410,8 @@ fn shard_of(shard: Option<&Bound<'_, PyAny>>) -> PyResult<Option<(usize, usize)>
         }
         return Err(PyValueError::new_err(format!("shard must be (i, n) or 'auto', not {text:?}")));
     }
-    let (i, n): (usize, usize) = s.extract().map_err(|_| PyTypeError::new_err("shard must be a pair (i, n) of whole numbers, or 'auto'"))?;
+    let (i, n): (usize, usize) =
+        s.extract().map_err(|_| PyTypeError::new_err("shard must be a pair (i, n) of whole numbers, or 'auto'"))?;
     if n == 0 || i >= n {
         return Err(PyValueError::new_err(format!("shard ({i}, {n}): need 0 <= i < n")));
     }
@@ -469,7 +476,9 @@ fn sweep_call(
 fn run_sweep(py: Python<'_>, mission: &Mission, call: &SweepCall) -> PyResult<pipeline::Sweep> {
     let stop = AtomicBool::new(false);
     let (source, checked): (&str, &Checked) = (&mission.loaded.source, &mission.loaded.mission);
-    let result = interruptible(py, &stop, || pipeline::sweep(source, checked, &call.grid, &call.options, &|_| {}, &|| stop.load(Ordering::Relaxed)))?;
+    let result = interruptible(py, &stop, || {
+        pipeline::sweep(source, checked, &call.grid, &call.options, &|_| {}, &|| stop.load(Ordering::Relaxed))
+    })?;
     result.map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
@@ -610,7 +619,12 @@ fn evaluate_on<'py>(
         return Err(PyValueError::new_err(format!("t[{k}] = {} is not finite", times[k])));
     }
     if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
-        return Err(PyValueError::new_err(format!("t must increase strictly: t[{}] = {} after t[{k}] = {}", k + 1, times[k + 1], times[k])));
+        return Err(PyValueError::new_err(format!(
+            "t must increase strictly: t[{}] = {} after t[{k}] = {}",
+            k + 1,
+            times[k + 1],
+            times[k]
+        )));
     }
     let mut copies: Vec<Vec<f64>> = Vec::new();
     let mut picked: Vec<(&str, Option<&[f64]>, usize)> = Vec::with_capacity(mission.signals.len());

@@ -127,7 +127,8 @@ pub(crate) fn merge(session: &mut Session, dirs: &[std::path::PathBuf], destinat
         return ExitCode::from(1);
     }
     let merged = {
-        let files: Vec<pipeline::shard::ShardFile> = ids.iter().map(|&id| pipeline::shard::ShardFile { file: id, text: session.files.text(id) }).collect();
+        let files: Vec<pipeline::shard::ShardFile> =
+            ids.iter().map(|&id| pipeline::shard::ShardFile { file: id, text: session.files.text(id) }).collect();
         pipeline::shard::merge(&files)
     };
     let csv = match merged {

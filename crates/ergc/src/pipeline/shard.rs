@@ -99,17 +99,17 @@ pub fn parse_shard_line(line: &str) -> Option<ShardHeader> {
     let (runs, rest) = rest.split_once(" of ")?;
     let (lo, hi) = runs.split_once("..")?;
     let (total, fp) = rest.split_once(", grid ")?;
-    let num = |s: &str| -> Option<usize> { if s.bytes().all(|b| b.is_ascii_digit()) { s.parse().ok() } else { None } };
+    let num = |s: &str| -> Option<usize> {
+        if s.bytes().all(|b| b.is_ascii_digit()) {
+            s.parse().ok()
+        } else {
+            None
+        }
+    };
     if fp.len() != 16 || !fp.bytes().all(|b| b.is_ascii_hexdigit()) {
         return None;
     }
-    Some(ShardHeader {
-        index: num(i)?,
-        count: num(n)?,
-        runs: (num(lo)?, num(hi)?),
-        total: num(total)?,
-        fingerprint: fp.to_string(),
-    })
+    Some(ShardHeader { index: num(i)?, count: num(n)?, runs: (num(lo)?, num(hi)?), total: num(total)?, fingerprint: fp.to_string() })
 }
 
 /// The shard of a Slurm array task: `i = SLURM_ARRAY_TASK_ID − SLURM_ARRAY_TASK_MIN`, `N =
@@ -189,8 +189,10 @@ fn parse<'a>(f: &ShardFile<'a>) -> Result<Parsed<'a>, Diagnostic> {
     let columns_span = Span::new(f.file, next1, end2);
     let expected = shard_range(header.total, Some((header.index, header.count)));
     if header.count == 0 || header.index >= header.count || (header.runs.0, header.runs.1) != (expected.start, expected.end) {
-        return Err(Diagnostic::error(Code::E0701, "this shard's header does not describe a shard")
-            .primary(first_line, format!("shard {}/{} of {} runs holds runs {}..{}", header.index, header.count, header.total, expected.start, expected.end)));
+        return Err(Diagnostic::error(Code::E0701, "this shard's header does not describe a shard").primary(
+            first_line,
+            format!("shard {}/{} of {} runs holds runs {}..{}", header.index, header.count, header.total, expected.start, expected.end),
+        ));
     }
     let body = &text[next2..];
     let rows = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(body.as_bytes()).records().count();
@@ -289,11 +291,13 @@ mod tests {
 
     #[test]
     fn slurm_arrays_zero_and_one_based() {
-        let zero = [("SLURM_ARRAY_TASK_ID", "3"), ("SLURM_ARRAY_TASK_MIN", "0"), ("SLURM_ARRAY_TASK_MAX", "4"), ("SLURM_ARRAY_TASK_COUNT", "5")];
+        let zero =
+            [("SLURM_ARRAY_TASK_ID", "3"), ("SLURM_ARRAY_TASK_MIN", "0"), ("SLURM_ARRAY_TASK_MAX", "4"), ("SLURM_ARRAY_TASK_COUNT", "5")];
         assert_eq!(slurm_shard(&env(&zero)).unwrap(), (3, 5));
         let one = [("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_MIN", "1"), ("SLURM_ARRAY_TASK_MAX", "5")];
         assert_eq!(slurm_shard(&env(&one)).unwrap(), (0, 5));
-        let step = [("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_MIN", "0"), ("SLURM_ARRAY_TASK_MAX", "8"), ("SLURM_ARRAY_TASK_COUNT", "5")];
+        let step =
+            [("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_MIN", "0"), ("SLURM_ARRAY_TASK_MAX", "8"), ("SLURM_ARRAY_TASK_COUNT", "5")];
         assert_eq!(slurm_shard(&env(&step)).unwrap_err().code, Code::E0705);
         assert_eq!(slurm_shard(&env(&[])).unwrap_err().code, Code::E0705);
         let junk = [("SLURM_ARRAY_TASK_ID", "x"), ("SLURM_ARRAY_TASK_MIN", "0"), ("SLURM_ARRAY_TASK_MAX", "8")];
@@ -302,7 +306,8 @@ mod tests {
 
     #[test]
     fn fingerprints_and_lines() {
-        let grid = |v: f64| Grid { params: vec![ParamGrid::list("a", vec![1.0, v]).unwrap()], controllers: ControllerSet::Both, alphas: None };
+        let grid =
+            |v: f64| Grid { params: vec![ParamGrid::list("a", vec![1.0, v]).unwrap()], controllers: ControllerSet::Both, alphas: None };
         let f = fingerprint("spec", &grid(2.0));
         assert_eq!(f.len(), 16);
         assert_ne!(f, fingerprint("spec", &grid(2.000000001)));

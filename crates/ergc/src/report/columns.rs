@@ -79,11 +79,13 @@ pub fn trace_columns(program: &Program, trace: &Trace) -> Columns {
 /// [`super::csv::SWEEP_COLUMNS`].
 pub fn sweep_columns(sweep: &Sweep) -> Columns {
     let rows = &sweep.rows;
-    let float = |f: &dyn Fn(&crate::pipeline::sweep::Row) -> Option<f64>| Column::Float(rows.iter().map(|r| f(r).unwrap_or(f64::NAN)).collect());
+    let float =
+        |f: &dyn Fn(&crate::pipeline::sweep::Row) -> Option<f64>| Column::Float(rows.iter().map(|r| f(r).unwrap_or(f64::NAN)).collect());
     let int = |f: &dyn Fn(&crate::report::summary::Summary) -> usize| {
         Column::Int(rows.iter().map(|r| r.summary.as_ref().map(|s| f(s) as u64)).collect())
     };
-    let flag = |f: &dyn Fn(&crate::report::summary::Summary) -> bool| Column::Bool(rows.iter().map(|r| r.summary.as_ref().map(f)).collect());
+    let flag =
+        |f: &dyn Fn(&crate::report::summary::Summary) -> bool| Column::Bool(rows.iter().map(|r| r.summary.as_ref().map(f)).collect());
     let mut out: Columns = Vec::new();
     for (i, name) in sweep.params.iter().enumerate() {
         out.push((name.clone(), float(&|r| r.job.values.get(i).copied())));
@@ -184,8 +186,9 @@ spec F[2, 6] in(goal)
         };
         let empty = ["alpha1", "alpha2", "robustness", "t_a", "min_clearance", "min_dsm", "max_slack"];
         for shard in [None, Some((1, 2))] {
-            let s = pipeline::sweep(SMALL, &loaded.mission, &grid, &sweep::SweepOptions { shard, ..Default::default() }, &|_| {}, &|| false)
-                .unwrap();
+            let s =
+                pipeline::sweep(SMALL, &loaded.mission, &grid, &sweep::SweepOptions { shard, ..Default::default() }, &|_| {}, &|| false)
+                    .unwrap();
             let csv = super::super::csv::sweep_csv(&s);
             assert_eq!(to_csv(&sweep_columns(&s), usize::from(shard.is_some()), &csv, &empty), csv);
         }
