@@ -48,8 +48,8 @@ fn every_front_end_code_has_an_error_spec() {
     // Not the front end's: E0105 and E0106 (the CLI cannot read the input or write the outputs,
     // tested in tests/cli.rs and tests/reliability.rs), the compiler's E0311, E0312, E0412, E0413
     // and W0311, W0412 (the HOCBF's, tested in src/sim/hocbf.rs and tests/compare.rs), the
-    // tuner's E0420, E0422–E0425 and W0420 (tested in tests/tune.rs), and the run-time and trace
-    // ranges.
+    // tuner's E0420, E0422–E0425 and W0420 (tested in tests/tune.rs), and the run-time, trace and
+    // sweep-shard ranges (E07xx: crates/ergc-cli/tests/sweep_shards.rs, pipeline/shard.rs).
     let elsewhere =
         ["E0105", "E0106", "E0311", "E0312", "E0412", "E0413", "W0311", "W0412", "E0420", "E0422", "E0423", "E0424", "E0425", "W0420"];
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/errors");
@@ -64,7 +64,7 @@ fn every_front_end_code_has_an_error_spec() {
     }
     for code in Code::ALL {
         let c = code.as_str();
-        if elsewhere.contains(&c) || c.starts_with("E05") || c.starts_with("W05") || c.starts_with("E06") {
+        if elsewhere.contains(&c) || c.starts_with("E05") || c.starts_with("W05") || c.starts_with("E06") || c.starts_with("E07") {
             continue;
         }
         assert!(expected.contains(c), "no spec under specs/errors/ expects {c}");
