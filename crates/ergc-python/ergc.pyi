@@ -9,13 +9,14 @@ from typing import Any, Dict, List, Literal, Mapping, Optional, Sequence, Tuple,
 
 import numpy as np
 import numpy.typing as npt
-from typing_extensions import disjoint_base, final
+from typing_extensions import final
 
 __all__ = [
     "__version__",
     "CheckError",
     "Mission",
     "Run",
+    "Monitor",
     "load",
     "loads",
     "_rebuild",
@@ -30,6 +31,7 @@ __all__ = [
 __version__: str
 
 _Controller = Literal["erg", "hocbf"]
+_Semantics = Literal["ergc", "rtamt"]
 _ArrayLike = npt.ArrayLike
 _Shard = Union[Tuple[int, int], Literal["auto"], None]
 
@@ -43,7 +45,6 @@ class CheckError(Exception):
     diagnostics: List[Dict[str, Any]]
 
 @final
-@disjoint_base
 class Mission:
     """A loaded mission: parsed, checked and compiled. Pickles as its source."""
 
@@ -66,7 +67,6 @@ class Mission:
     def __reduce__(self) -> Tuple[Any, ...]: ...
 
 @final
-@disjoint_base
 class Run:
     """One finished run, as ``ergc simulate`` makes it."""
 
@@ -86,6 +86,36 @@ class Run:
     def report(self) -> Dict[str, Any]: ...
     @property
     def trace(self) -> Dict[str, np.ndarray]: ...
+
+@final
+class Monitor:
+    """The streaming monitor: samples pushed one at a time or in batches, final verdicts out.
+
+    Each call returns the verdicts that became final, as arrays ``output``, ``sample``, ``t``,
+    ``robustness``, ``satisfied``; they equal ``robustness(..., signal=True)`` on any trace that
+    extends the samples given so far.
+    """
+
+    def __new__(
+        cls,
+        spec: Union[str, Mission],
+        signals: Optional[Sequence[str]] = None,
+        *,
+        semantics: _Semantics = "ergc",
+        subformulas: bool = False,
+    ) -> "Monitor": ...
+    @property
+    def signals(self) -> List[str]: ...
+    @property
+    def outputs(self) -> List[str]: ...
+    @property
+    def samples(self) -> int: ...
+    @property
+    def finished(self) -> bool: ...
+    def update(self, t: Union[float, _ArrayLike], **values: Union[float, _ArrayLike]) -> Dict[str, np.ndarray]: ...
+    def finish(self) -> Dict[str, np.ndarray]: ...
+    def reset(self) -> None: ...
+    def bounds(self, output: int = 0) -> Dict[str, np.ndarray]: ...
 
 def load(
     path: Union[str, "os.PathLike[str]"],
@@ -115,6 +145,7 @@ def robustness(
     signals: Mapping[str, _ArrayLike],
     *,
     signal: Literal[False] = False,
+    semantics: _Semantics = "ergc",
 ) -> float: ...
 @overload
 def robustness(
@@ -123,6 +154,7 @@ def robustness(
     signals: Mapping[str, _ArrayLike],
     *,
     signal: Literal[True],
+    semantics: _Semantics = "ergc",
 ) -> np.ndarray: ...
 def sweep(
     mission: Mission,

@@ -42,6 +42,7 @@ fn main() {
         "filter" => filter(arg(1), number(2), number(3)),
         "scaling" => scaling(arg(1), arg(2)),
         "tune" => tune(arg(1), number(2)),
+        "online" => online(arg(1), number(2), number(3)),
         _ => usage(),
     };
     println!("{out}");
@@ -49,7 +50,7 @@ fn main() {
 
 fn usage() -> ! {
     eprintln!(
-        "usage: bench_ergc traces DIR | monitor SPEC CSV REPS | simulate SPEC REPS | filter-problem SPEC | filter SPEC STEPS REPS | scaling SPEC SVG | tune SPEC REPS"
+        "usage: bench_ergc traces DIR | monitor SPEC CSV REPS | simulate SPEC REPS | filter-problem SPEC | filter SPEC STEPS REPS | scaling SPEC SVG | tune SPEC REPS | online FORMULA SAMPLES REPS"
     );
     std::process::exit(2)
 }
@@ -149,6 +150,32 @@ fn monitor(spec: &str, csv: &str, reps: usize) -> String {
     let parsed = parse_trace(&text, &wanted).map(|t| t.len()).unwrap_or(0);
     let parse_s = start.elapsed().as_secs_f64();
     json!({ "value": value, "median_s": median, "min_s": min, "samples": parsed, "parse_s": parse_s }).to_string()
+}
+
+/// The streaming monitor's cost per sample: FORMULA over signal `a` (the `nested` trace's
+/// signal), SAMPLES samples fed one `update` at a time (verdicts drained after each), per rep a
+/// `reset` first. Median and minimum seconds per sample.
+fn online(formula: &str, samples: usize, reps: usize) -> String {
+    use ergc::monitor::{Final, Monitor, MonitorOptions};
+    let mut monitor = Monitor::from_formula(0, formula, &["a"], &MonitorOptions::default()).unwrap_or_else(|d| fail(&format!("{d:?}")));
+    let a = signal(samples, 0.5);
+    let mut finals: Vec<Final> = Vec::new();
+    let mut last = f64::NAN;
+    let mut count = 0;
+    let (median, min) = time(reps, || {
+        monitor.reset();
+        count = 0;
+        for (k, &v) in a.iter().enumerate() {
+            monitor.update(k as f64 * DT, &[v]).unwrap_or_else(|e| fail(&format!("{e:?}")));
+            monitor.take_finalized(&mut finals);
+            count += finals.len();
+            if let Some(f) = finals.last() {
+                last = f.verdict.robustness;
+            }
+        }
+    });
+    let n = samples as f64;
+    json!({ "median_s_per_sample": median / n, "min_s_per_sample": min / n, "finals": count, "last": last }).to_string()
 }
 
 // ---------------------------------------------------------------------------------------------

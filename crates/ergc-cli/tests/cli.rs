@@ -144,8 +144,71 @@ fn monitor_exit_status_is_the_verdict() {
 }
 
 #[test]
+fn monitor_a_formula_without_a_file_in_either_semantics() {
+    // p = (a > 0), q = (b > 0) on a 1 s grid: docs/semantics.md#the-rtamt-semantics, example 1.
+    let csv = temp_file("until.csv", b"time,a,b\n0,1,-1\n1,-1,2\n2,2,0.5\n3,0,1\n4,3,-2\n");
+    let csv = csv.to_str().unwrap();
+    let value = |semantics: &str| {
+        let o = ergc(&["monitor", "--formula", "(a > 0) until[1:2] (b > 0)", "--trace", csv, "--format", "json", "--semantics", semantics]);
+        let out: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (status(&o), out["robustness"].as_f64().unwrap())
+    };
+    assert_eq!(value("ergc"), (3, -1.0));
+    assert_eq!(value("rtamt"), (0, 1.0));
+    // A name that is not a column is E0201 in the formula, a bad cell in --follow is E0606 with
+    // the line it is on; both exit 1.
+    let unknown = ergc(&["monitor", "--formula", "G[0:2] (c > 0)", "--trace", csv]);
+    assert_eq!(status(&unknown), 1);
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("E0201"));
+    let bad = temp_file("bad_cell.csv", b"time,a,b\n0,1,-1\n1,x,2\n");
+    let follow = ergc(&["monitor", "--formula", "a > 0", "--follow", "--trace", bad.to_str().unwrap(), "--idle-timeout", "0"]);
+    assert_eq!(status(&follow), 1);
+    let stderr = String::from_utf8_lossy(&follow.stderr);
+    assert!(stderr.contains("E0606") && stderr.contains("line 3"), "{stderr}");
+    // The verdict of the first line was final before the bad line came, and was printed.
+    assert_eq!(String::from_utf8_lossy(&follow.stdout).lines().count(), 1);
+    // Neither a file nor --formula: a usage error.
+    assert_eq!(status(&ergc(&["monitor", "--trace", csv])), 2);
+}
+
+#[test]
 fn simulate_no_write_prints_the_verdict() {
     let o = ergc(&["simulate", "specs/examples/linear_gain.stl", "--no-write"]);
     assert_eq!(status(&o), 0, "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("safe, satisfied"));
+}
+
+/// `ergc debug ast FILE | head`: when the reader closes the pipe, the command ends quietly with
+/// status 141 (128 + SIGPIPE), never a panic or a backtrace (every command prints through the same
+/// `cli::print`, which clippy's print lints enforce).
+#[test]
+fn closed_output_ends_quietly() {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    // Output far larger than a pipe's buffer, so the writer must meet the closed pipe.
+    let conjuncts: Vec<String> = (0..4000).map(|i| format!("F[0, {}] in(goal)", i + 1)).collect();
+    let spec = format!(
+        "plant double_integrator {{ kp = -1, kd = -2, start = (0, 0) }}\nregion goal = circle((0, 0), 1)\nspec {}\n",
+        conjuncts.join(" & ")
+    );
+    let file = temp_file("closed_output.stl", spec.as_bytes());
+    let file = file.to_str().unwrap();
+    for (i, args) in [vec!["debug", "ast", file], vec!["debug", "typed", file]].into_iter().enumerate() {
+        // stderr to a file: a pipe nobody reads while we read stdout could fill and block ergc.
+        let err_path = temp_file(&format!("closed_output_{i}.err"), b"");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_ergc"))
+            .args(&args)
+            .env("NO_COLOR", "1")
+            .stdout(Stdio::piped())
+            .stderr(std::fs::File::create(&err_path).unwrap())
+            .spawn()
+            .expect("run ergc");
+        let mut first = [0u8; 16];
+        child.stdout.as_mut().unwrap().read_exact(&mut first).expect("some output");
+        drop(child.stdout.take()); // the reader goes away, as `head` does
+        let status = child.wait().unwrap();
+        let err = std::fs::read_to_string(&err_path).unwrap();
+        assert_eq!(status.code(), Some(141), "{args:?}: {err}");
+        assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{args:?}: {err}");
+    }
 }

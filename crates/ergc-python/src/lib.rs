@@ -21,7 +21,7 @@ use std::time::Duration;
 
 use ergc::check::typed::{Controller, Mission as Checked};
 use ergc::diagnostics::{Diagnostic, Files};
-use ergc::monitor::{self, EvalOptions, TraceView, Workspace};
+use ergc::monitor::{self, EvalOptions, Final, MonitorOptions, SampleError, Semantics, TraceView, Workspace};
 use ergc::pipeline::{self, shard, ControllerSet, Grid, LoadOptions, Loaded, ParamGrid, SweepOptions};
 use ergc::report::columns::{self, Column, Columns};
 use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1};
@@ -554,32 +554,42 @@ fn tune<'py>(py: Python<'py>, mission: &Mission, iterations: Option<usize>, step
     Ok(out)
 }
 
-/// A monitor-only mission for a bare formula over the given signals.
+/// A monitor mission for a bare formula over the given signals ([`pipeline::monitor::formula_mission`],
+/// as `ergc monitor --formula`): the monitor's whole language, past-time operators included.
 fn formula_mission(py: Python<'_>, formula: &str, names: &[String]) -> PyResult<(Checked, Files)> {
-    let source = format!("signal {}\nspec {formula}\n", names.join(", "));
     let mut files = Files::default();
-    let id = files.add("<formula>", source.clone());
-    let fe = pipeline::front_end(id, &source, &Default::default());
-    let errors = fe.has_errors();
-    match fe.mission {
-        Some(m) if !errors => Ok((m, files)),
-        _ => Err(check_error(py, &files, &fe.diagnostics)),
+    let id = files.add("<formula>", formula.to_string());
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    match pipeline::monitor::formula_mission(id, formula, &names) {
+        Ok((m, _warnings)) => Ok((m, files)),
+        Err(d) => Err(check_error(py, &files, &d)),
+    }
+}
+
+fn parse_semantics(name: &str) -> PyResult<Semantics> {
+    match name {
+        "ergc" => Ok(Semantics::Ergc),
+        "rtamt" => Ok(Semantics::Rtamt),
+        _ => Err(PyValueError::new_err(format!("semantics must be 'ergc' or 'rtamt', not {name:?}"))),
     }
 }
 
 /// The robustness of `spec` (an STL formula over the keys of `signals`, or a mission, whose
 /// spec is read on its signals) on the trace `t`, `signals`: at t[0], or at every sample with
 /// `signal=True`. Arrays must be 1-D, of one length, finite, with `t` strictly increasing;
-/// anything else raises ValueError (never a number).
+/// anything else raises ValueError (never a number). `semantics` is `"ergc"` or `"rtamt"`
+/// (docs/semantics.md, `ergc monitor --semantics`).
 #[pyfunction]
-#[pyo3(signature = (spec, t, signals, *, signal = false))]
+#[pyo3(signature = (spec, t, signals, *, signal = false, semantics = "ergc"))]
 fn robustness<'py>(
     py: Python<'py>,
     spec: &Bound<'py, PyAny>,
     t: PyArrayLike1<'py, f64, AllowTypeChange>,
     signals: &Bound<'py, PyDict>,
     signal: bool,
+    semantics: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let semantics = parse_semantics(semantics)?;
     let mut arrays: Vec<(String, PyArrayLike1<'py, f64, AllowTypeChange>)> = Vec::new();
     for (k, v) in signals.iter() {
         let name: String = k.extract().map_err(|_| PyTypeError::new_err("signals keys must be str"))?;
@@ -588,12 +598,12 @@ fn robustness<'py>(
         arrays.push((name, a));
     }
     if let Ok(m) = spec.cast::<Mission>() {
-        return evaluate_on(py, &m.get().loaded.mission, &t, &arrays, signal);
+        return evaluate_on(py, &m.get().loaded.mission, &t, &arrays, signal, semantics);
     }
     let formula: String = spec.extract().map_err(|_| PyTypeError::new_err("spec must be an STL formula (str) or an ergc.Mission"))?;
     let names: Vec<String> = arrays.iter().map(|(n, _)| n.clone()).collect();
     let (checked, _) = formula_mission(py, &formula, &names)?;
-    evaluate_on(py, &checked, &t, &arrays, signal)
+    evaluate_on(py, &checked, &t, &arrays, signal, semantics)
 }
 
 fn evaluate_on<'py>(
@@ -602,6 +612,7 @@ fn evaluate_on<'py>(
     t: &PyArrayLike1<'py, f64, AllowTypeChange>,
     arrays: &[(String, PyArrayLike1<'py, f64, AllowTypeChange>)],
     signal: bool,
+    semantics: Semantics,
 ) -> PyResult<Bound<'py, PyAny>> {
     // Contiguous arrays are read in place; a strided view is copied once.
     let owned_times;
@@ -655,7 +666,7 @@ fn evaluate_on<'py>(
         columns.push(col);
     }
     let view = TraceView { times, columns: &columns, position: mission.position.as_deref() };
-    let options = EvalOptions { signals: if signal { vec![mission.spec] } else { vec![] } };
+    let options = EvalOptions { signals: if signal { vec![mission.spec] } else { vec![] }, semantics };
     let ev = monitor::evaluate_view(&mission.formulas, &mission.regions, view, mission.spec, &options, &mut Workspace::new())
         .map_err(|e| PyValueError::new_err(format!("cannot evaluate the spec on this trace: {e:?}")))?;
     if signal {
@@ -663,6 +674,215 @@ fn evaluate_on<'py>(
         Ok(PyArray1::from_vec(py, s.robustness).into_any())
     } else {
         Ok(ev.robustness.into_pyobject(py)?.into_any())
+    }
+}
+
+/// The streaming monitor ([`monitor::Monitor`], docs/semantics.md#online-monitoring): samples
+/// pushed one at a time or in numpy batches; each call returns the verdicts that became final
+/// (delayed exact robustness, equal to the offline `robustness` on every trace that extends the
+/// samples so far); `bounds()` gives the interval the pending values lie in; memory is bounded
+/// by the formula's windows, not by the trace's length.
+#[pyclass(module = "ergc")]
+struct Monitor {
+    inner: monitor::Monitor,
+    /// The source text of each output (the root first).
+    texts: Vec<String>,
+    /// For each of the monitor's signals, the keyword names it may be given by.
+    names: Vec<Vec<String>>,
+    finals: Vec<Final>,
+}
+
+/// Final verdicts as a dict of numpy columns.
+fn finals_to_py<'py>(py: Python<'py>, finals: &[Final]) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    out.set_item("output", PyArray1::from_iter(py, finals.iter().map(|f| f.output as i64)))?;
+    out.set_item("sample", PyArray1::from_iter(py, finals.iter().map(|f| f.sample as i64)))?;
+    out.set_item("t", PyArray1::from_iter(py, finals.iter().map(|f| f.time)))?;
+    out.set_item("robustness", PyArray1::from_iter(py, finals.iter().map(|f| f.verdict.robustness)))?;
+    out.set_item("satisfied", PyArray1::from_iter(py, finals.iter().map(|f| f.verdict.satisfied)))?;
+    Ok(out)
+}
+
+fn sample_error(signals: &[String], e: &SampleError, at: Option<usize>) -> PyErr {
+    let what = match e {
+        SampleError::NonFiniteValue { signal, value } => {
+            let name = signals.get(*signal).map_or("?", String::as_str);
+            format!("{name} = {value} is not finite: robustness is undefined on it")
+        }
+        _ => e.to_string(),
+    };
+    match at {
+        Some(k) => PyValueError::new_err(format!("sample {k} of the batch: {what} (the samples before it were taken)")),
+        None => PyValueError::new_err(what),
+    }
+}
+
+#[pymethods]
+impl Monitor {
+    /// `Monitor(spec, signals=None, *, semantics="ergc", subformulas=False)`: `spec` is an STL
+    /// formula over `signals` (their order is the order `update` reads them in) or an
+    /// `ergc.Mission`, whose spec is monitored on its signals. With `subformulas=True` every
+    /// sub-formula's verdicts are emitted too (`outputs` names them).
+    #[new]
+    #[pyo3(signature = (spec, signals = None, *, semantics = "ergc", subformulas = false))]
+    fn new(py: Python<'_>, spec: &Bound<'_, PyAny>, signals: Option<Vec<String>>, semantics: &str, subformulas: bool) -> PyResult<Self> {
+        let semantics = parse_semantics(semantics)?;
+        let (mission, text) = if let Ok(m) = spec.cast::<Mission>() {
+            if signals.is_some() {
+                return Err(PyTypeError::new_err("signals are given by the mission; pass signals only with a formula"));
+            }
+            let m = m.get();
+            (m.loaded.mission.clone(), m.loaded.source.clone())
+        } else {
+            let formula: String =
+                spec.extract().map_err(|_| PyTypeError::new_err("spec must be an STL formula (str) or an ergc.Mission"))?;
+            let signals = signals.ok_or_else(|| PyTypeError::new_err("a formula needs its signals: Monitor(formula, [\"x\", …])"))?;
+            let (checked, _) = formula_mission(py, &formula, &signals)?;
+            (checked, formula)
+        };
+        let mut outputs = Vec::new();
+        if subformulas {
+            // Every node the root reads, in arena order (children before parents).
+            let mut live = vec![false; mission.formulas.nodes.len()];
+            live[mission.spec] = true;
+            for id in (0..=mission.spec).rev() {
+                if live[id] {
+                    for c in mission.formulas.node(id).op.children() {
+                        live[c] = true;
+                    }
+                }
+            }
+            outputs = (0..mission.spec).filter(|&id| live[id]).collect();
+        }
+        let options = MonitorOptions { semantics, subformulas: outputs };
+        let inner = monitor::Monitor::from_mission(&mission, &options)
+            .map_err(|e| PyValueError::new_err(format!("cannot monitor this formula: {e:?}")))?;
+        let texts = inner
+            .outputs()
+            .iter()
+            .map(|&id| {
+                let span = mission.formulas.node(id).span;
+                text.get(span.start as usize..span.end as usize).unwrap_or("").to_string()
+            })
+            .collect();
+        let names = mission
+            .signals
+            .iter()
+            .map(|s| {
+                std::iter::once(s.name.clone()).chain(pipeline::monitor::aliases(&mission, &s.name).iter().map(|a| a.to_string())).collect()
+            })
+            .collect();
+        Ok(Monitor { inner, texts, names, finals: Vec::new() })
+    }
+
+    /// The signals, in the order `update` reads them.
+    #[getter]
+    fn signals(&self) -> Vec<String> {
+        self.inner.signals().to_vec()
+    }
+
+    /// The source text of each output: `outputs[0]` is the formula, then its sub-formulas.
+    #[getter]
+    fn outputs(&self) -> Vec<String> {
+        self.texts.clone()
+    }
+
+    /// The number of samples given so far.
+    #[getter]
+    fn samples(&self) -> usize {
+        self.inner.samples()
+    }
+
+    /// Whether `finish()` was called.
+    #[getter]
+    fn finished(&self) -> bool {
+        self.inner.is_finished()
+    }
+
+    /// `update(t, x=…, y=…)`: one sample (t a number, values numbers) or a batch (t a 1-D
+    /// array, values arrays of its length); every signal must be given, by name. Returns the
+    /// verdicts that became final: a dict of arrays `output`, `sample`, `t`, `robustness`,
+    /// `satisfied`. A refused sample (time not increasing, a NaN, a missing signal) raises
+    /// ValueError and leaves the monitor as it was before that sample.
+    #[pyo3(signature = (t, **values))]
+    fn update<'py>(&mut self, py: Python<'py>, t: &Bound<'py, PyAny>, values: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+        let signals = self.inner.signals().to_vec();
+        let mut given: Vec<Option<Bound<'py, PyAny>>> = vec![None; signals.len()];
+        if let Some(values) = values {
+            for (k, v) in values.iter() {
+                let key: String = k.extract()?;
+                let Some(i) = self.names.iter().position(|n| n.contains(&key)) else {
+                    return Err(PyValueError::new_err(format!("the monitor has no signal {key:?} (its signals: {})", signals.join(", "))));
+                };
+                if given[i].is_some() {
+                    return Err(PyValueError::new_err(format!("signal {:?} given twice", signals[i])));
+                }
+                given[i] = Some(v);
+            }
+        }
+        if let Some(i) = given.iter().position(Option::is_none) {
+            return Err(PyValueError::new_err(format!("no value for signal {:?}", signals[i])));
+        }
+        let given: Vec<Bound<'py, PyAny>> = given.into_iter().flatten().collect();
+        if let Ok(time) = t.extract::<f64>() {
+            let mut row = Vec::with_capacity(given.len());
+            for (v, name) in given.iter().zip(&signals) {
+                row.push(v.extract::<f64>().map_err(|_| PyTypeError::new_err(format!("{name} must be a number when t is one")))?);
+            }
+            self.inner.update(time, &row).map_err(|e| sample_error(&signals, &e, None))?;
+        } else {
+            let times = float_values("t", t)?;
+            let mut columns = Vec::with_capacity(given.len());
+            for (v, name) in given.iter().zip(&signals) {
+                let column = float_values(name, v)?;
+                if column.len() != times.len() {
+                    return Err(PyValueError::new_err(format!("{name} has {} samples, t has {}", column.len(), times.len())));
+                }
+                columns.push(column);
+            }
+            let columns: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+            let inner = &mut self.inner;
+            let result = py.detach(|| inner.update_batch(&times, &columns));
+            if let Err((k, e)) = result {
+                return Err(sample_error(&signals, &e, Some(k)));
+            }
+        }
+        self.inner.take_finalized(&mut self.finals);
+        finals_to_py(py, &self.finals)
+    }
+
+    /// Ends the trace (the windows reaching past the last sample are cut there, the offline
+    /// end-of-trace rule) and returns every remaining verdict, as `update` does.
+    fn finish<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.inner.finish();
+        self.inner.take_finalized(&mut self.finals);
+        finals_to_py(py, &self.finals)
+    }
+
+    /// Forgets every sample: the monitor is as new.
+    fn reset(&mut self) {
+        self.inner.reset();
+        self.finals.clear();
+    }
+
+    /// What is known of output `output`'s values not final yet: arrays `sample`, `t`, `lower`,
+    /// `upper` (the robustness lies in [lower, upper] whatever samples come).
+    #[pyo3(signature = (output = 0))]
+    fn bounds<'py>(&self, py: Python<'py>, output: usize) -> PyResult<Bound<'py, PyDict>> {
+        if output >= self.texts.len() {
+            return Err(PyValueError::new_err(format!("output {output} does not exist: the monitor has {} outputs", self.texts.len())));
+        }
+        let b = self.inner.bounds(output);
+        let out = PyDict::new(py);
+        out.set_item("sample", PyArray1::from_iter(py, b.iter().map(|b| b.sample as i64)))?;
+        out.set_item("t", PyArray1::from_iter(py, b.iter().map(|b| b.time)))?;
+        out.set_item("lower", PyArray1::from_iter(py, b.iter().map(|b| b.lower.robustness)))?;
+        out.set_item("upper", PyArray1::from_iter(py, b.iter().map(|b| b.upper.robustness)))?;
+        Ok(out)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("ergc.Monitor({:?}, signals={:?}, samples={})", self.texts[0], self.inner.signals(), self.inner.samples())
     }
 }
 
@@ -674,6 +894,7 @@ fn ergc_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CheckError", m.py().get_type::<CheckError>())?;
     m.add_class::<Mission>()?;
     m.add_class::<Run>()?;
+    m.add_class::<Monitor>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(loads, m)?)?;
     m.add_function(wrap_pyfunction!(_rebuild, m)?)?;
@@ -690,6 +911,7 @@ fn ergc_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "CheckError",
         "Mission",
         "Run",
+        "Monitor",
         "load",
         "loads",
         "_rebuild",

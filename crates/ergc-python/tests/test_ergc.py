@@ -194,6 +194,117 @@ def test_robustness_refuses_nan_wrong_length_and_time_going_back():
     assert ergc.robustness("G[0, 1](x > 0.5)", np.linspace(0, 2, 21)[::2], {"x": np.ones(22)[::2]}) == 0.5
 
 
+def test_robustness_in_rtamt_semantics_equals_ergc_monitor_semantics_rtamt(tmp_path):
+    formula = "(a > 0) until[0:3] (b < 1)"
+    spec = tmp_path / "u.stl"
+    spec.write_text(f"signal a, b\nspec {formula}\n")
+    trace = "specs/traces/monitor_only.csv"
+    data = np.genfromtxt(trace, delimiter=",", names=True)
+    for semantics in ("ergc", "rtamt"):
+        out = json.loads(cli("monitor", str(spec), "--trace", trace, "--format", "json", "--semantics", semantics).stdout)
+        rho = ergc.robustness(formula, data["t"], {"a": data["a"], "b": data["b"]}, semantics=semantics)
+        assert rho == out["robustness"]
+    with pytest.raises(ValueError, match="semantics must be"):
+        ergc.robustness(formula, data["t"], {"a": data["a"], "b": data["b"]}, semantics="stlrom")
+
+
+# --- the streaming monitor --------------------------------------------------------------------
+
+MONITOR_FORMULAS = [
+    "G[0, 2](a > 0) & F[0.5, 1.5](b < 1)",
+    "(a > 0) U[0, 3] (b < 1)",
+    "H[0, 1](a > -1) | O[0.2, 0.8](b > 2)",
+    "F[0, 1] G[0, 0.5](abs(a) < 2)",
+]
+
+
+@pytest.mark.parametrize("formula", MONITOR_FORMULAS)
+def test_monitor_sample_by_sample_equals_the_offline_signal(formula):
+    rng = np.random.default_rng(7)
+    t = np.cumsum(rng.uniform(0.05, 0.3, 60))
+    a, b = rng.normal(0, 1.5, 60), rng.normal(1, 1.5, 60)
+    offline = ergc.robustness(formula, t, {"a": a, "b": b}, signal=True)
+    m = ergc.Monitor(formula, ["a", "b"])
+    seen, pending = {}, []
+    for k in range(len(t)):
+        out = m.update(float(t[k]), a=float(a[k]), b=float(b[k]))
+        for s, r in zip(out["sample"], out["robustness"]):
+            assert s not in seen
+            seen[int(s)] = r
+        bounds = m.bounds()
+        for s, lo, hi in zip(bounds["sample"], bounds["lower"], bounds["upper"]):
+            assert s not in seen and s <= k and lo <= hi
+            pending.append((int(s), lo, hi))
+    out = m.finish()
+    seen.update({int(s): r for s, r in zip(out["sample"], out["robustness"])})
+    assert [seen[k] for k in range(len(t))] == list(offline)
+    # Every pending interval held the value the sample finally got.
+    assert all(lo <= offline[s] <= hi for s, lo, hi in pending)
+    assert m.finished and m.samples == len(t)
+
+
+def test_monitor_batches_reset_and_subformulas():
+    t = np.linspace(0, 5, 51)
+    x = np.sin(t)
+    formula = "G[0, 1](x > -0.5) & F[0, 2](x > 0.9)"
+    offline = ergc.robustness(formula, t, {"x": x}, signal=True)
+    m = ergc.Monitor(formula, ["x"], subformulas=True)
+    assert m.outputs[0] == formula and "x > -0.5" in m.outputs and "G[0, 1](x > -0.5)" in m.outputs
+    first = m.update(t[:20], x=x[:20])
+    rest = m.update(t[20:], x=x[20:])
+    end = m.finish()
+    root = np.concatenate([d["robustness"][d["output"] == 0] for d in (first, rest, end)])
+    assert list(root) == list(offline)
+    sub = m.outputs.index("x > -0.5")
+    pred = np.concatenate([d["robustness"][d["output"] == sub] for d in (first, rest, end)])
+    assert np.array_equal(pred, x + 0.5)
+    m.reset()
+    assert m.samples == 0 and not m.finished
+    again = m.update(t, x=x)
+    again_end = m.finish()
+    root2 = np.concatenate([d["robustness"][d["output"] == 0] for d in (again, again_end)])
+    assert list(root2) == list(offline)
+
+
+def test_monitor_of_a_mission_reads_trace_csv_columns(tmp_path):
+    spec = "specs/paper/double_integrator.stl"
+    cli("simulate", spec, "--out", str(tmp_path), "--force")
+    cols = np.genfromtxt(str(tmp_path / "trace.csv"), delimiter=",", names=True, dtype=None, encoding="utf-8")
+    mission = ergc.load(spec)
+    m = ergc.Monitor(mission)
+    given = {n: np.asarray(cols[n], dtype=float) for n in ("y0", "y1") if n in cols.dtype.names}
+    m.update(cols["t"], **given)
+    out = m.finish()
+    first = out["robustness"][(out["output"] == 0) & (out["sample"] == 0)]
+    assert list(first) == [ergc.robustness(mission, cols["t"], given)]
+
+
+def test_monitor_refuses_bad_samples_and_keeps_its_state():
+    m = ergc.Monitor("G[0, 1](x > 0)", ["x"])
+    m.update(0.0, x=1.0)
+    with pytest.raises(ValueError, match="increase strictly"):
+        m.update(0.0, x=1.0)
+    with pytest.raises(ValueError, match="not finite"):
+        m.update(0.5, x=float("nan"))
+    with pytest.raises(ValueError, match="no value for signal"):
+        m.update(0.5)
+    with pytest.raises(ValueError, match="no signal"):
+        m.update(0.5, x=1.0, y=2.0)
+    with pytest.raises(ValueError, match="sample 1 of the batch"):
+        m.update(np.array([0.5, 0.4]), x=np.array([1.0, 1.0]))
+    assert m.samples == 2  # the batch's first sample was taken
+    with pytest.raises(ValueError, match="has 1 samples, t has 2"):
+        m.update(np.array([0.6, 0.7]), x=np.array([1.0]))
+    m.finish()
+    with pytest.raises(ValueError, match="reset"):
+        m.update(2.0, x=1.0)
+    with pytest.raises(ergc.CheckError) as e:
+        ergc.Monitor("G[0, 1](z > 0)", ["x"])
+    assert "E0201" in [d["code"] for d in e.value.diagnostics]
+    with pytest.raises(TypeError, match="needs its signals"):
+        ergc.Monitor("G[0, 1](x > 0)")
+
+
 # --- sweep ------------------------------------------------------------------------------------
 
 GRID = ["--param", "gap=0.4,0.9"]

@@ -5,11 +5,13 @@ pub mod check;
 pub mod compile;
 pub mod diagnostics;
 pub mod geometry;
+pub mod limits;
 pub mod monitor;
 pub mod number;
 pub mod pipeline;
 pub mod report;
 pub mod sim;
+pub mod smooth;
 pub mod tune;
 
 pub use ergc_linalg as linalg;

@@ -24,6 +24,17 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     let Some(loaded) = session.load(file, options) else {
         return ExitCode::from(1);
     };
+    // The output directory is checked, created and locked before the run (E0106 now, not
+    // after the computation).
+    let mut set = None;
+    if !args.outputs.no_write {
+        let dir = args.outputs.destination.out.clone().unwrap_or_else(|| default_dir(&loaded.mission.name));
+        let names = ["trace.csv", "report.json", "trajectory.svg", "dsm.svg", "vehicle.csv", "trajectory_3d.svg", "vehicle.svg"];
+        match OutputSet::open_for(session, &dir, &names, args.outputs.destination.force) {
+            Some(s) => set = Some(s),
+            None => return ExitCode::from(1),
+        }
+    }
     let run = match pipeline::simulate(&loaded, loaded.controller()) {
         Ok(run) => run,
         Err(e) => {
@@ -34,14 +45,12 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     let report_json = match run.report_json() {
         Ok(j) => j,
         Err(e) => {
-            eprintln!("error: cannot serialise the report: {e}");
+            errln!("error: cannot serialise the report: {e}");
             return ExitCode::from(1);
         }
     };
-    if !args.outputs.no_write {
+    if let Some(set) = &mut set {
         let (mission, program, trace) = (&loaded.mission, &loaded.program, &run.trace);
-        let dir = args.outputs.destination.out.unwrap_or_else(|| default_dir(&mission.name));
-        let mut set = OutputSet::new(dir);
         set.add("trace.csv", trace_csv(program, trace));
         set.add("report.json", format!("{report_json}\n"));
         match crate::plot::run::run_plots(mission, program, trace, &run.visits()) {
@@ -52,7 +61,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
                     set.add("dsm.svg", dsm);
                 }
             }
-            Err(e) => eprintln!("warning: plots not drawn: {e}"),
+            Err(e) => errln!("warning: plots not drawn: {e}"),
         }
         if let Some(v) = &run.vehicle {
             set.add("vehicle.csv", vehicle_csv(trace, &v.trace));
@@ -63,7 +72,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
                     set.add("trajectory_3d.svg", projections);
                     set.add("vehicle.svg", over_time);
                 }
-                Err(e) => eprintln!("warning: vehicle plots not drawn: {e}"),
+                Err(e) => errln!("warning: vehicle plots not drawn: {e}"),
             }
         }
         if !set.commit(session, args.outputs.destination.force, args.json) {
@@ -71,11 +80,11 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         }
     }
     if args.json {
-        println!("{report_json}");
+        outln!("{report_json}");
     } else {
-        print!("{}", run.report.text());
+        out!("{}", run.report.text());
         if let Some(v) = &run.vehicle {
-            print!("{}", v.report.text());
+            out!("{}", v.report.text());
         }
     }
     verdict(run.report.verdict.safe && run.report.verdict.satisfied)

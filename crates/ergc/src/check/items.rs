@@ -3,7 +3,7 @@
 use super::error::CheckError;
 use super::typed::*;
 use super::values::{describe, ranked, Entries, Numbers};
-use crate::geometry::{convex_orientation, Shape};
+use crate::geometry::{convexity, PolygonDefect, Shape};
 use crate::span::Span;
 use crate::syntax::ast::{Block, Call, Ident, Value};
 
@@ -174,7 +174,7 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
     };
     let u_max = u_max(n, &mut entries, problems);
     entries.finish(allowed, problems);
-    Some((Plant { kind: plant_kind?, u_max, span }, start_span))
+    Some((Plant { kind: plant_kind?, u_max, span, closed_loop: None }, start_span))
 }
 
 /// `dim = 2 | 3`.
@@ -300,11 +300,19 @@ pub(crate) fn shape(n: &Numbers, call: &Call, dim: Option<(usize, Span)>, proble
             if problems.len() != before {
                 return None;
             }
-            match convex_orientation(&vertices) {
-                Some(true) => {}
-                Some(false) => vertices.reverse(),
-                None => {
-                    problems.push(CheckError::BadPolygon { span: call.span, vertices: vertices.len() });
+            match convexity(&vertices) {
+                Ok(true) => {}
+                Ok(false) => vertices.reverse(),
+                Err(defect) => {
+                    let vertex = |i: usize| call.args.get(i).map(|a| a.span());
+                    let at = match defect {
+                        PolygonDefect::TooFewVertices | PolygonDefect::SelfIntersecting => None,
+                        PolygonDefect::RepeatedVertex { index: 0 } => vertex(vertices.len() - 1),
+                        PolygonDefect::RepeatedVertex { index }
+                        | PolygonDefect::CollinearVertex { index, .. }
+                        | PolygonDefect::Reflex { index } => vertex(index),
+                    };
+                    problems.push(CheckError::BadPolygon { span: call.span, vertices: vertices.len(), defect, vertex: at });
                     return None;
                 }
             }
@@ -388,21 +396,39 @@ pub(crate) fn hocbf(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) -
     h
 }
 
+/// The E0408 for a horizon of `horizon` seconds at step `dt` (written in the `simulate` block,
+/// or `implied` by the spec's last deadline) unless it is positive, at least one step, and at
+/// most [`crate::limits::MAX_STEPS`] steps ([`crate::limits::steps`]).
+pub(crate) fn horizon_problem(dt: f64, horizon: f64, span: Span, implied: bool) -> Option<CheckError> {
+    use crate::limits::StepsError;
+    let key = if implied { "the horizon implied by the spec's last deadline" } else { "horizon" };
+    let allowed = if horizon.is_nan() || horizon <= 0.0 {
+        "> 0".to_string()
+    } else {
+        match crate::limits::steps(dt, horizon) {
+            Ok(_) => return None,
+            Err(StepsError::ShorterThanStep) => format!("at least one step, dt = {}", crate::number::human(dt)),
+            Err(StepsError::TooMany(count)) => {
+                format!("at most 10⁸ steps of dt = {} (it is {} steps)", crate::number::human(dt), crate::number::human(count))
+            }
+        }
+    };
+    Some(CheckError::OutOfRange { span, key: key.into(), allowed, value: horizon })
+}
+
 /// The `simulate { … }` block.
 pub(crate) fn simulate(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) -> (Simulate, Option<Span>) {
     let mut e = Entries::new(body, "simulate", problems);
     let dt = positive(n, &mut e, "dt", 0.01, problems);
     let horizon_entry = e.get("horizon");
-    let horizon = horizon_entry.and_then(|h| match n.number(&h.value, problems)? {
-        v if v > 0.0 && v / dt <= 1e8 => Some(v),
-        v => {
-            problems.push(CheckError::OutOfRange {
-                span: h.value.span(),
-                key: "horizon".into(),
-                allowed: "> 0 and at most 10⁸ steps of dt".into(),
-                value: v,
-            });
-            None
+    let horizon = horizon_entry.and_then(|h| {
+        let v = n.number(&h.value, problems)?;
+        match horizon_problem(dt, v, h.value.span(), false) {
+            None => Some(v),
+            Some(p) => {
+                problems.push(p);
+                None
+            }
         }
     });
     let mut controller = Controller::Erg;

@@ -9,6 +9,7 @@ pub mod error;
 mod formula;
 mod items;
 pub mod model;
+pub mod plants;
 pub mod typed;
 mod values;
 
@@ -51,6 +52,23 @@ pub fn check(file: &SourceFile, options: &CheckOptions) -> Checked {
     problems.sort_by_key(|p| p.span().map(|s| (s.file, s.start, s.end)));
     let has_errors = problems.iter().any(|p| !p.is_warning());
     Checked { mission: if has_errors { None } else { mission }, problems }
+}
+
+/// Checks a formula on its own as a monitor spec over the given signals (`signal a, b, …` then
+/// `spec FORMULA`): the front end of `ergc monitor --formula` and of the library's
+/// `Monitor::from_formula`. The signals' declarations have empty spans in the formula's file.
+pub fn check_formula(formula: &ast::Formula, signals: &[&str], options: &CheckOptions) -> Checked {
+    let span = formula.span();
+    let at_start = Span { end: span.start, ..span };
+    let names = signals.iter().map(|name| ast::Ident { name: name.to_string(), span: at_start }).collect();
+    let file = SourceFile {
+        items: vec![
+            ast::Item { kind: ItemKind::Signal { names }, span: at_start },
+            ast::Item { kind: ItemKind::Spec { formula: formula.clone() }, span },
+        ],
+        comments: Vec::new(),
+    };
+    check(&file, options)
 }
 
 #[derive(Default)]
@@ -268,9 +286,9 @@ impl Checker {
                 problems.push(CheckError::UnusedRegion { span: r.name_span, name: r.name.clone() });
             }
         }
-        if let (Some(p), Some(start_span)) = (&plant, start_span) {
+        if let (Some(p), Some(start_span)) = (&mut plant, start_span) {
             start_outside_obstacles(p, start_span, &regions, problems);
-            dynamics(p, problems);
+            p.closed_loop = dynamics(p, problems);
             if let Some(t) = &tune {
                 tune_params(p, t, problems);
             }
@@ -282,7 +300,13 @@ impl Checker {
             let formula_horizon = horizon(&formulas, spec_id);
             match simulate.horizon {
                 Some(h) => windows_within(&formulas, spec_id, h, horizon_span, problems),
-                None if formula_horizon.is_finite() && formula_horizon > 0.0 => simulate.horizon = Some(formula_horizon),
+                // A written horizon that was refused is not replaced by the implied one.
+                None if horizon_span.is_none() && formula_horizon.is_finite() && formula_horizon > 0.0 => {
+                    match items::horizon_problem(simulate.dt, formula_horizon, spec_span, true) {
+                        None => simulate.horizon = Some(formula_horizon),
+                        Some(p) => problems.push(p),
+                    }
+                }
                 None => {}
             }
             task_warnings(&formulas, spec_id, problems);
@@ -377,7 +401,7 @@ fn expr_names(e: &Expr, out: &mut Vec<String>) {
     match e {
         Expr::Number(..) => {}
         Expr::Name(id) => out.push(id.name.clone()),
-        Expr::Neg(inner, _) | Expr::Paren(inner, _) => expr_names(inner, out),
+        Expr::Neg(inner, _) | Expr::Paren(inner, _) | Expr::Call { arg: inner, .. } => expr_names(inner, out),
         Expr::Chain { first, rest, .. } => {
             expr_names(first, out);
             for (_, o) in rest {
@@ -407,6 +431,11 @@ fn fallback_dim(kind: &ast::Ident, body: &ast::Block) -> Option<usize> {
 /// Reports every place where a mission spec leaves the synthesisable fragment.
 fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckError>) {
     let mut report = |span: Span, violation: FragmentViolation| problems.push(CheckError::Fragment { span, violation, spec });
+    // A barrier encodes an affine comparison with an interior (`e > c`, `e <= c`, …) or a region.
+    let barrier_predicate = |op: &Op| match op {
+        Op::Compare { diff, op } => diff.is_affine() && !matches!(op, CmpOp::Eq | CmpOp::Ne),
+        _ => true,
+    };
     // Walk the task level: conjunctions of temporal operators.
     let mut stack = vec![(root, true)];
     while let Some((id, task_level)) = stack.pop() {
@@ -431,8 +460,9 @@ fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckE
                     stack.push((*rhs, false));
                     stack.push((*lhs, false));
                 }
-                Op::Or(_) => report(node.span, FragmentViolation::Disjunction),
-                Op::Implies(..) => report(node.span, FragmentViolation::Implication),
+                Op::Or(_) | Op::Xor(..) => report(node.span, FragmentViolation::Disjunction),
+                Op::Implies(..) | Op::Iff(..) => report(node.span, FragmentViolation::Implication),
+                op if op.is_past_or_step() => report(node.span, FragmentViolation::PastTime),
                 Op::Not(inner) if !matches!(f.node(*inner).op, Op::True | Op::False | Op::Compare { .. } | Op::Region { .. }) => {
                     report(node.span, FragmentViolation::NegatedNonPredicate)
                 }
@@ -441,8 +471,10 @@ fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckE
         } else {
             // State level: predicates, negated predicates, conjunctions.
             match &node.op {
+                op @ Op::Compare { .. } if !barrier_predicate(op) => report(node.span, FragmentViolation::NoBarrier),
                 Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => {}
-                Op::Not(inner) => match f.node(*inner).op {
+                Op::Not(inner) => match &f.node(*inner).op {
+                    op @ Op::Compare { .. } if !barrier_predicate(op) => report(f.node(*inner).span, FragmentViolation::NoBarrier),
                     Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => {}
                     _ => report(node.span, FragmentViolation::NegatedNonPredicate),
                 },
@@ -451,9 +483,12 @@ fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckE
                         stack.push((*c, false));
                     }
                 }
-                Op::Or(_) => report(node.span, FragmentViolation::Disjunction),
-                Op::Implies(..) => report(node.span, FragmentViolation::Implication),
+                Op::Or(_) | Op::Xor(..) => report(node.span, FragmentViolation::Disjunction),
+                Op::Implies(..) | Op::Iff(..) => report(node.span, FragmentViolation::Implication),
                 Op::Always { .. } | Op::Eventually { .. } | Op::Until { .. } => report(node.span, FragmentViolation::NestedTemporal),
+                Op::Once { .. } | Op::Historically { .. } | Op::Since { .. } | Op::Prev(_) | Op::Next(_) | Op::Rise(_) | Op::Fall(_) => {
+                    report(node.span, FragmentViolation::PastTime)
+                }
             }
         }
     }
@@ -466,9 +501,13 @@ pub fn horizon(f: &Formulas, root: FormulaId) -> f64 {
         let node = f.node(id);
         h[id] = match &node.op {
             Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => 0.0,
-            Op::Not(a) => h[*a],
+            // Past operators and the sample steps look no further ahead than their operands
+            // (`next` looks one sample ahead, which has no length in seconds here).
+            Op::Not(a) | Op::Prev(a) | Op::Next(a) | Op::Rise(a) | Op::Fall(a) => h[*a],
+            Op::Once { body, .. } | Op::Historically { body, .. } => h[*body],
+            Op::Since { lhs, rhs, .. } => h[*lhs].max(h[*rhs]),
             Op::And(v) | Op::Or(v) => v.iter().map(|c| h[*c]).fold(0.0, f64::max),
-            Op::Implies(a, b) => h[*a].max(h[*b]),
+            Op::Implies(a, b) | Op::Iff(a, b) | Op::Xor(a, b) => h[*a].max(h[*b]),
             Op::Always { interval, body } | Op::Eventually { interval, body, .. } => interval.hi + h[*body],
             Op::Until { interval, lhs, rhs, .. } => interval.hi + h[*lhs].max(h[*rhs]),
         };
@@ -524,14 +563,7 @@ fn task_warnings(f: &Formulas, root: FormulaId, problems: &mut Vec<CheckError>) 
 
 /// The start must not lie inside an obstacle (inflated by the quadrotor's arm).
 fn start_outside_obstacles(p: &Plant, start_span: Span, regions: &[Region], problems: &mut Vec<CheckError>) {
-    let (position, inflation): (Vec<f64>, f64) = match &p.kind {
-        PlantKind::DoubleIntegrator { start, .. } | PlantKind::IntegratorChain { start, .. } => (start.clone(), 0.0),
-        PlantKind::Quadrotor { start, arm, .. } => (start.to_vec(), *arm),
-        PlantKind::Linear { c, start, .. } => {
-            let y = (0..c.rows).map(|i| (0..c.cols).map(|j| c.get(i, j) * start[j]).sum()).collect();
-            (y, 0.0)
-        }
-    };
+    let (position, inflation) = (p.kind.start_output(), p.kind.inflation());
     for r in regions.iter().filter(|r| r.obstacle) {
         if r.shape.dim() != position.len() {
             continue;
@@ -550,42 +582,36 @@ fn start_outside_obstacles(p: &Plant, start_span: Span, regions: &[Region], prob
 }
 
 /// `(A, B)` controllable, an LQR request solvable, `A + BK` Hurwitz, and an equilibrium for
-/// every output.
-fn dynamics(p: &Plant, problems: &mut Vec<CheckError>) {
+/// every output; returns the closed loop (for the compiler) when there is a gain.
+fn dynamics(p: &Plant, problems: &mut Vec<CheckError>) -> Option<model::ClosedLoop> {
     use crate::linalg;
     let model = model::linear_model(&p.kind);
     let n = model.a.nrows();
     match linalg::controllability_rank(&model.a, &model.b) {
         Ok(rank) if rank < n => {
             problems.push(CheckError::NotControllable { span: p.span, rank, n });
-            return;
+            return None;
         }
         Ok(_) => {}
         Err(e) => {
             problems.push(CheckError::LqrFailed { span: p.span, reason: e.to_string() });
-            return;
+            return None;
         }
     }
-    let k = match (&model.k, &p.kind) {
-        (Some(k), _) => k.clone(),
-        (None, PlantKind::Linear { gain: LinearGain::Lqr { q, r }, .. }) => {
-            match linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix()) {
-                Ok(k) => k,
-                Err(e) => {
-                    problems.push(CheckError::LqrFailed { span: p.span, reason: lqr_reason(&e) });
-                    return;
-                }
-            }
+    let closed = match model::closed_loop(&p.kind) {
+        Ok(c) => c,
+        Err(e) => {
+            problems.push(CheckError::LqrFailed { span: p.span, reason: lqr_reason(&e) });
+            return None;
         }
-        (None, _) => return,
     };
-    let closed = &model.a + &model.b * &k;
-    if let Err(linalg::LinalgError::NotHurwitz { eigenvalue: (re, im) }) = linalg::is_hurwitz(&closed) {
+    if let Err(linalg::LinalgError::NotHurwitz { eigenvalue: (re, im) }) = closed.hurwitz {
         problems.push(CheckError::NotHurwitz { span: p.span, re, im });
     }
-    if let Err(linalg::LinalgError::NoExactEquilibrium { .. }) = linalg::equilibrium_map(&model.a, &model.b, &model.c) {
+    if let Err(linalg::LinalgError::NoExactEquilibrium { .. }) = closed.equilibrium {
         problems.push(CheckError::NoEquilibrium { span: p.span });
     }
+    Some(closed)
 }
 
 /// Why an LQR request failed, naming the matrices as the file does (`Q`, `R`).
@@ -601,11 +627,7 @@ fn lqr_reason(e: &crate::linalg::LinalgError) -> String {
 
 /// `tune { params = (…) }` must name numeric parameters of the plant.
 fn tune_params(p: &Plant, t: &Tune, problems: &mut Vec<CheckError>) {
-    let allowed: &[&str] = match p.kind {
-        PlantKind::DoubleIntegrator { .. } | PlantKind::Quadrotor { .. } => &["kp", "kd"],
-        PlantKind::IntegratorChain { .. } => &["gains"],
-        PlantKind::Linear { .. } => &["K"],
-    };
+    let allowed = p.kind.tunable_parameters();
     for name in &t.params {
         if !allowed.contains(&name.as_str()) {
             problems.push(CheckError::UnknownWord {

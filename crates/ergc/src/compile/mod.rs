@@ -16,8 +16,8 @@ use nalgebra::{DMatrix, DVector};
 
 pub use program::*;
 
-use crate::check::model::linear_model;
-use crate::check::typed::{Controller, LinearGain, Matrix, Mission, Op, PlantKind};
+use crate::check::model::closed_loop;
+use crate::check::typed::{Controller, Matrix, Mission, Op};
 use crate::check::{top_conjuncts, typed::FormulaId};
 use crate::linalg;
 use crate::span::Span;
@@ -39,6 +39,27 @@ pub enum CompileError {
     NoHorizon {
         /// The spec.
         span: Span,
+    },
+    /// The run is too large to start (E0414): more than [`crate::limits::MAX_STEPS`] steps,
+    /// fewer than one, or more memory than [`crate::limits::MAX_RUN_BYTES`] by
+    /// [`crate::limits::run_bytes`]. Checked on the mission as it will run, after every
+    /// override (`--param`, `--horizon`, a sweep's grid point).
+    RunTooLarge {
+        /// The `simulate` block, or the spec when there is none.
+        span: Span,
+        /// The time step.
+        dt: f64,
+        /// The horizon.
+        horizon: f64,
+        /// round(horizon / dt) (possibly ∞).
+        steps: f64,
+        /// Numbers recorded per sample ([`crate::limits::columns`]).
+        columns: u64,
+        /// Robustness signals the report's monitor computes (two per formula node).
+        signals: u64,
+        /// The memory the run needs, bytes ([`crate::limits::run_bytes`]); 0 when the step count
+        /// is already out of range.
+        bytes: u64,
     },
     /// A deadline-0 funnel (`G[0,b]`, `F[0,…]` with t* = 0) whose ψ does not hold with margin at
     /// the start: γ cannot rise, so `h(g₀) > γ∞ + ln(n)/η + margin` is needed directly (E0311).
@@ -102,6 +123,12 @@ pub enum CompileWarning {
         /// The bound.
         needed: f64,
     },
+    /// The HOCBF baseline runs with no input bound (W0413): neither the `hocbf` block nor the
+    /// plant declares `u_max`, so the baseline may use any input (a comparison is not fair).
+    HocbfUnbounded {
+        /// The plant.
+        span: Span,
+    },
     /// The start is outside a HOCBF set ψ_i ≥ 0 (W0412): forward invariance is not guaranteed.
     HocbfStartOutside {
         /// The barrier's origin.
@@ -131,15 +158,34 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
     let plant = mission.plant.as_ref().ok_or_else(|| vec![CompileError::NoPlant { span: spec_span }])?;
     let horizon = mission.simulate.horizon.ok_or_else(|| vec![CompileError::NoHorizon { span: spec_span }])?;
     let dt = mission.simulate.dt;
+    let run_span = mission.simulate.span.unwrap_or(spec_span);
+    let signals = 2 * mission.formulas.nodes.len() as u64;
+    let too_large = |steps: f64, columns: u64, bytes: u64| {
+        vec![CompileError::RunTooLarge { span: run_span, dt, horizon, steps, columns, signals, bytes }]
+    };
+    // Steps first: before the plant is discretised or anything is allocated.
+    let steps = crate::limits::steps(dt, horizon).map_err(|e| match e {
+        crate::limits::StepsError::TooMany(count) => too_large(count, 0, 0),
+        crate::limits::StepsError::ShorterThanStep => too_large((horizon / dt).round(), 0, 0),
+    })?;
     let plant_program = compile_plant(mission, dt).map_err(|e| vec![e])?;
+    let obstacle_count = mission.regions.iter().filter(|r| r.obstacle).count();
+    let columns = crate::limits::columns(
+        plant_program.n,
+        plant_program.m,
+        plant_program.p,
+        obstacle_count,
+        matches!(plant.kind, crate::check::typed::PlantKind::Quadrotor { .. }),
+    );
+    let bytes = crate::limits::run_bytes(steps, columns, signals);
+    if bytes > crate::limits::MAX_RUN_BYTES {
+        return Err(too_large(steps as f64, columns, bytes));
+    }
     let eta = mission.governor.eta;
     let mut errors = Vec::new();
     let mut warnings = Vec::new();
     let tasks = compile_tasks(mission, &plant_program.g0, eta, &mut errors, &mut warnings);
-    let inflation = match plant.kind {
-        PlantKind::Quadrotor { arm, .. } => arm,
-        _ => 0.0,
-    };
+    let inflation = plant.kind.inflation();
     let obstacles = mission
         .regions
         .iter()
@@ -169,7 +215,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
             slack_weight: g.slack_weight,
             solver: g.solver,
         },
-        simulate: SimulateProgram { dt, horizon, steps: (horizon / dt).round() as usize },
+        simulate: SimulateProgram { dt, horizon, steps },
         plant: plant_program,
         hocbf: None,
     };
@@ -189,46 +235,33 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
     let plant = mission.plant.as_ref().ok_or(CompileError::NoPlant { span: mission.formulas.node(mission.spec).span })?;
     let span = plant.span;
     let la = |e: linalg::LinalgError| CompileError::Linalg { span, reason: format!("{e:?}") };
-    let model = linear_model(&plant.kind);
-    let (k, k_source) = match (&model.k, &plant.kind) {
-        (Some(k), _) => (k.clone(), "given"),
-        (None, PlantKind::Linear { gain: LinearGain::Lqr { q, r }, .. }) => {
-            let k = linalg::lqr(&model.a, &model.b, &q.to_dmatrix(), &r.to_dmatrix())
-                .map_err(|e| CompileError::Lqr { span, reason: format!("{e:?}") })?;
-            (k, "lqr")
+    // The checker's closed loop, unless the plant changed since (the tuner's steps).
+    let computed;
+    let closed = match &plant.closed_loop {
+        Some(c) if c.kind == plant.kind => c,
+        _ => {
+            computed = closed_loop(&plant.kind).map_err(|e| CompileError::Lqr { span, reason: format!("{e:?}") })?;
+            &computed
         }
-        (None, _) => unreachable!("only an LQR request leaves K to compute"),
     };
+    let (model, k, k_source, a_cl) = (&closed.model, &closed.k, closed.k_source, &closed.a_cl);
     let n = model.a.nrows();
     let m = model.b.ncols();
     let p = model.c.nrows();
-    let a_cl = &model.a + &model.b * &k;
-    let eigenvalues = linalg::eigenvalues(&a_cl).map_err(la)?;
-    linalg::is_hurwitz(&a_cl).map_err(la)?;
+    let eigenvalues = linalg::eigenvalues(a_cl).map_err(la)?;
+    closed.hurwitz.clone().map_err(la)?;
     let q_v = DMatrix::identity(n, n);
-    let p_matrix = linalg::lyapunov(&a_cl, &q_v).map_err(la)?;
-    let residual = linalg::lyapunov_residual(&a_cl, &p_matrix, &q_v).map_err(la)?;
+    let p_matrix = linalg::lyapunov(a_cl, &q_v).map_err(la)?;
+    let residual = linalg::lyapunov_residual(a_cl, &p_matrix, &q_v).map_err(la)?;
     let kappa = linalg::kappa(&p_matrix, &model.c).map_err(la)?;
-    let eq = linalg::equilibrium_map(&model.a, &model.b, &model.c).map_err(|e| match e {
+    let eq = closed.equilibrium.clone().map_err(|e| match e {
         linalg::LinalgError::NoExactEquilibrium { .. } => CompileError::NoEquilibrium { span },
         other => la(other),
     })?;
     // ẋ = (A + BK) x + B (ū_g − K x̄_g) = A_cl x + E g with E = B (Mu − K Mx).
-    let e = &model.b * (&eq.mu - &k * &eq.mx);
-    let (phi, gamma) = linalg::zoh(&a_cl, &e, dt).map_err(la)?;
-    let x0: Vec<f64> = match &plant.kind {
-        PlantKind::DoubleIntegrator { start, .. } | PlantKind::IntegratorChain { start, .. } => {
-            let mut x = vec![0.0; n];
-            x[..start.len()].copy_from_slice(start);
-            x
-        }
-        PlantKind::Quadrotor { start, .. } => {
-            let mut x = vec![0.0; n];
-            x[..3].copy_from_slice(start);
-            x
-        }
-        PlantKind::Linear { start, .. } => start.clone(),
-    };
+    let e = &model.b * (&eq.mu - k * &eq.mx);
+    let (phi, gamma) = linalg::zoh(a_cl, &e, dt).map_err(la)?;
+    let x0 = plant.kind.initial_state(n);
     let g0 = (&model.c * DVector::from_column_slice(&x0)).iter().copied().collect();
     let input_kappa = match plant.u_max {
         Some(_) => (0..m)
@@ -237,21 +270,15 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
             .map_err(la)?,
         None => vec![],
     };
-    let kind = match plant.kind {
-        PlantKind::DoubleIntegrator { .. } => "double_integrator",
-        PlantKind::IntegratorChain { .. } => "integrator_chain",
-        PlantKind::Linear { .. } => "linear",
-        PlantKind::Quadrotor { .. } => "quadrotor",
-    };
     Ok(PlantProgram {
-        kind: kind.into(),
+        kind: plant.kind.name().into(),
         n,
         m,
         p,
         a: to_matrix(&model.a),
         b: to_matrix(&model.b),
         c: to_matrix(&model.c),
-        k: to_matrix(&k),
+        k: to_matrix(k),
         k_source: k_source.into(),
         mx: to_matrix(&eq.mx),
         mu: to_matrix(&eq.mu),

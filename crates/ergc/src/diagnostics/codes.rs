@@ -45,6 +45,7 @@ codes! {
     E0104 => "input is not UTF-8 text",
     E0105 => "input file cannot be used",
     E0106 => "run outputs not written",
+    E0107 => "cannot write to standard output",
     E0201 => "unknown name",
     E0202 => "name defined twice",
     E0203 => "definition used before it exists, or cyclic",
@@ -73,6 +74,8 @@ codes! {
     E0310 => "`false` in a task",
     E0311 => "funnel cannot start: deadline at the start of the funnel",
     E0312 => "tasks conflict after a deadline",
+    E0313 => "past-time or sample-step operator in a mission spec",
+    E0314 => "predicate without a barrier function in a mission spec",
     E0401 => "radius not positive",
     E0402 => "box corners out of order",
     E0403 => "polygon not convex",
@@ -86,18 +89,22 @@ codes! {
     E0411 => "plant cannot hold its output at rest",
     E0412 => "not a mission: no plant",
     E0413 => "HOCBF baseline does not support this plant",
+    E0414 => "run too large to start",
+    E0415 => "sweep option out of range",
     E0420 => "plant cannot be tuned",
     E0422 => "mission does not compile at the tuned parameters",
     E0423 => "tuning gradient could not be computed",
     E0424 => "tuning option out of range",
     E0425 => "tuning run could not be monitored",
+    E0426 => "tuning from an unsafe run",
+    E0427 => "tuned gains cannot be written into the file",
     E0501 => "dynamic safety margin negative",
-    E0502 => "task relaxed: slack used",
     E0503 => "governor QP not solved",
     E0504 => "non-finite number at run time",
     E0505 => "collision",
     E0506 => "governor inside an obstacle",
     E0507 => "agent input above its bound",
+    E0508 => "run diverged",
     E0513 => "quadrotor cannot be flown",
     E0601 => "trace has no samples",
     E0602 => "trace has no time column",
@@ -116,8 +123,38 @@ codes! {
     W0301 => "non-concave predicate in a task",
     W0311 => "class-K gain too small for a funnel",
     W0412 => "start outside a HOCBF safe set",
+    W0413 => "HOCBF baseline without an input bound",
     W0420 => "tuning stopped before its last iteration",
-    W0501 => "step too large for the discrete-time DSM guarantee",
+    W0421 => "tuning raised the loss",
+    W0422 => "tuning lost safety or satisfaction",
+    W0501 => "retired: step too large for the discrete-time DSM guarantee",
+    W0502 => "task relaxed: slack used",
+    W0503 => "governor step shortened",
+}
+
+/// Codes that were renamed so that the letter matches the severity: `(old, new)`. `ergc explain`
+/// takes the old spelling and explains the new code.
+pub const RENAMED: &[(&str, Code)] = &[("E0502", Code::W0502)];
+
+impl Code {
+    /// The code that `s` names, also through an old spelling in [`RENAMED`]: `(code, renamed)`.
+    pub fn lookup(s: &str) -> Option<(Code, bool)> {
+        if let Ok(c) = s.parse::<Code>() {
+            return Some((c, false));
+        }
+        let upper = s.trim().to_ascii_uppercase();
+        RENAMED.iter().find(|(old, _)| *old == upper).map(|(_, c)| (*c, true))
+    }
+
+    /// The severity the code's letter names: a W-code is a warning, an E-code an error, in every
+    /// output (text, JSON, the language server).
+    pub fn severity(self) -> super::Severity {
+        if self.as_str().starts_with('W') {
+            super::Severity::Warning
+        } else {
+            super::Severity::Error
+        }
+    }
 }
 
 impl Serialize for Code {

@@ -2,6 +2,7 @@
 
 use super::{Code, Diagnostic};
 use crate::check::{CheckError, FragmentViolation, Sort};
+use crate::geometry::PolygonDefect;
 use crate::syntax::SyntaxError;
 
 fn sort_name(s: Sort) -> &'static str {
@@ -22,11 +23,7 @@ fn candidates_help(candidates: &[String]) -> Option<String> {
 }
 
 fn num(v: f64) -> String {
-    if v == v.trunc() && v.abs() < 1e15 {
-        format!("{v:.0}")
-    } else {
-        format!("{}", (v * 1e6).round() / 1e6)
-    }
+    crate::number::human(v)
 }
 
 impl From<&SyntaxError> for Diagnostic {
@@ -121,9 +118,22 @@ impl From<&CheckError> for Diagnostic {
                     None => d,
                 }
             }
-            WrongSort { span, name, expected, found, declared } => Diagnostic::error(Code::E0212, format!("`{name}` is a {}, not a {}", sort_name(*found), sort_name(*expected)))
-                .primary(*span, format!("a {} is needed here", sort_name(*expected)))
-                .secondary(*declared, "declared here"),
+            WrongSort { span, name, expected: Sort::Let, found: Sort::Signal, declared } => {
+                let d = Diagnostic::error(Code::E0212, format!("signal `{name}` is used as a formula"))
+                    .primary(*span, "a formula is needed here");
+                let d = if declared.is_empty() { d } else { d.secondary(*declared, "declared here") };
+                d.note("a signal is a number, a formula says something about it")
+                    .help(format!("compare it: `{name} > 0` has robustness `{name}`, which is what rtamt computes for a bare `{name}`"))
+            }
+            WrongSort { span, name, expected, found, declared } => {
+                let d = Diagnostic::error(Code::E0212, format!("`{name}` is a {}, not a {}", sort_name(*found), sort_name(*expected)))
+                    .primary(*span, format!("a {} is needed here", sort_name(*expected)));
+                if declared.is_empty() {
+                    d
+                } else {
+                    d.secondary(*declared, "declared here")
+                }
+            }
             NonFinite { span } => Diagnostic::error(Code::E0213, "this arithmetic does not give a finite number")
                 .primary(*span, "division by zero or overflow"),
             NoPosition { span } => Diagnostic::error(Code::E0214, "region predicate, but the file has no position signals")
@@ -141,6 +151,9 @@ impl From<&CheckError> for Diagnostic {
                 }
             }
             Fragment { span, violation, spec } => fragment(*span, *violation, *spec),
+            BadInterval { span, lo, .. } if lo.is_infinite() => Diagnostic::error(Code::E0306, "a window cannot start at `inf`")
+                .primary(*span, "starts at infinity")
+                .note("a window [a, b] needs 0 ≤ a ≤ b with a finite; b may be `inf`"),
             BadInterval { span, lo, hi } => Diagnostic::error(Code::E0306, format!("invalid interval [{}, {}]", num(*lo), num(*hi)))
                 .primary(*span, if lo < &0.0 { "starts before 0" } else { "ends before it starts" })
                 .note("a window [a, b] needs 0 ≤ a ≤ b"),
@@ -161,9 +174,7 @@ impl From<&CheckError> for Diagnostic {
             BadBox { span, axis, lo, hi } => Diagnostic::error(Code::E0402, format!("box corner `lo` must be below `hi` on every axis (axis {axis}: {} ≥ {})", num(*lo), num(*hi)))
                 .primary(*span, "empty box")
                 .help("write `box((lo_x, lo_y), (hi_x, hi_y))`"),
-            BadPolygon { span, vertices } => Diagnostic::error(Code::E0403, "polygon must be convex with at least 3 distinct vertices")
-                .primary(*span, format!("{vertices} vertices, not a convex polygon"))
-                .note("list the vertices in order around the polygon; split a concave region into convex ones"),
+            BadPolygon { span, vertices, defect, vertex } => polygon_diagnostic(*span, *vertices, *defect, *vertex),
             StartInObstacle { span, obstacle, declared, distance, inflation } => {
                 let d = Diagnostic::error(Code::E0404, format!("the start lies inside obstacle `{obstacle}`"))
                     .primary(*span, format!("{} inside", num(-distance)))
@@ -185,7 +196,11 @@ impl From<&CheckError> for Diagnostic {
                 Diagnostic::error(Code::E0407, format!("`{name}` is {}×{}, expected {}×{}", found.0, found.1, dim(expected.0), dim(expected.1)))
                     .primary(*span, "wrong size")
             }
-            OutOfRange { span, key, allowed, value } => Diagnostic::error(Code::E0408, format!("`{key}` must be {allowed}, found {}", num(*value))).primary(*span, "out of range"),
+            OutOfRange { span, key, allowed, value } => {
+                // A key is quoted; a phrase ("the horizon implied by …") is not.
+                let key = if key.contains(' ') { key.clone() } else { format!("`{key}`") };
+                Diagnostic::error(Code::E0408, format!("{key} must be {allowed}, found {}", num(*value))).primary(*span, "out of range")
+            }
             NonConvexQp { span, clearance } => Diagnostic::error(Code::E0409, format!("`clearance = {}` makes the governor QP non-convex", num(*clearance)))
                 .primary(*span, "must be below 1")
                 .note("the distance term subtracts clearance·(∇d_sᵀu_g)² from ½‖u_g‖², so its Hessian is I − clearance·∇d_s∇d_sᵀ: positive definite only for clearance < 1"),
@@ -224,6 +239,14 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
         FragmentViolation::Unbounded => Diagnostic::error(Code::E0308, "a task needs a bounded window")
             .primary(span, "unbounded")
             .help("give the operator a window, e.g. `G[0, 80]`"),
+        FragmentViolation::PastTime => Diagnostic::error(Code::E0313, "past-time and sample-step operators are for monitoring only")
+            .primary(span, "not in the synthesisable fragment")
+            .note("a barrier constrains what the controller does next; `O`, `H`, `S`, `prev`, `next`, `rise` and `fall` speak about recorded samples")
+            .help("monitor this property on the run's trace with `ergc monitor`, in a monitor spec (a file without a plant)"),
+        FragmentViolation::NoBarrier => Diagnostic::error(Code::E0314, "this predicate has no barrier function")
+            .primary(span, "`==`, `!=` or `abs(…)`")
+            .note("a barrier needs an affine comparison with an interior (`<`, `<=`, `>`, `>=`) or a region")
+            .help("write `abs(e) < c` as `e < c & e > -c`, and an equality as a tolerance band"),
     };
     d.secondary(spec, "in this mission spec").note(tail)
 }
@@ -254,6 +277,30 @@ impl From<&crate::compile::CompileError> for Diagnostic {
             NoHorizon { span } => Diagnostic::error(Code::E0307, "the mission has no horizon")
                 .primary(*span, "no finite time bound")
                 .help("set `simulate { horizon = … }`"),
+            RunTooLarge { span, dt, horizon, steps, columns, signals, bytes } => {
+                let what = format!("horizon {} s at dt = {} s", num(*horizon), num(*dt));
+                if *bytes > 0 {
+                    let most = crate::limits::max_steps(*columns, *signals);
+                    Diagnostic::error(Code::E0414, "the run needs more memory than a run may use")
+                        .primary(*span, format!("{what}: {} steps × {columns} recorded numbers", num(*steps)))
+                        .note(format!(
+                            "the trace, trace.csv and the monitor's {signals} signals would need about {} MiB; a run may use {} MiB ({} bytes per recorded number, 8 per signal value), so at most {most} steps here",
+                            num((*bytes as f64 / 1048576.0).ceil()),
+                            crate::limits::MAX_RUN_BYTES >> 20,
+                            crate::limits::BYTES_PER_CELL
+                        ))
+                        .help("raise `dt`, shorten the horizon, or use fewer obstacles")
+                } else if *steps < 1.0 || horizon < dt {
+                    Diagnostic::error(Code::E0414, "the run is shorter than one step")
+                        .primary(*span, format!("{what}: no step fits in the horizon"))
+                        .help("make `dt` at most the horizon")
+                } else {
+                    Diagnostic::error(Code::E0414, "the run has too many steps")
+                        .primary(*span, format!("{what}: {} steps", num(*steps)))
+                        .note("a run takes at most 10⁸ steps")
+                        .help("raise `dt` or shorten the horizon")
+                }
+            }
             FunnelAtStart { span, h0, needed } => {
                 Diagnostic::error(Code::E0311, "this task's funnel cannot be built: its deadline is at the start of the funnel")
                     .primary(*span, format!("h(g₀) = {}, needs more than γ∞ + {}", num(*h0), num(*needed)))
@@ -293,6 +340,12 @@ impl From<&crate::compile::CompileWarning> for Diagnostic {
                 Diagnostic::warning(Code::W0311, format!("class-K gain α = {} is below the {} this funnel needs at the maximiser of h", num(*alpha), num(*needed)))
                     .primary(*span, "this task")
                     .note("α ≥ (γ∞ − γ₀)/((t* − t_rise)(h_max − γ∞)) keeps the task constraint feasible at the deadline; below it the slack carries the task")
+            }
+            crate::compile::CompileWarning::HocbfUnbounded { span } => {
+                Diagnostic::warning(Code::W0413, "the HOCBF baseline runs without an input bound")
+                    .primary(*span, "this plant declares no `u_max`")
+                    .note("the HOCBF constrains the agent's own input; with no bound its QP may ask for any |u|, and the report gives the largest |u| and speed it used")
+                    .help("declare `u_max` on the plant (both controllers then respect it) or in the `hocbf` block")
             }
             crate::compile::CompileWarning::HocbfStartOutside { span, barrier, index, value } => {
                 Diagnostic::warning(Code::W0412, format!("the start is outside the HOCBF set ψ{index} ≥ 0 of `{barrier}` (ψ{index} = {})", num(*value)))
@@ -344,6 +397,9 @@ impl From<&crate::monitor::TraceError> for Diagnostic {
             EmptyCell { location, column_name } => {
                 Diagnostic::error(Code::E0605, format!("empty cell in column `{column_name}`")).primary(at(f, location), "empty")
             }
+            NotText { offset } => Diagnostic::error(Code::E0104, format!("the trace is not text: invalid UTF-8 at byte {offset}"))
+                .primary(crate::span::Span::new(f, *offset, offset + 1), "invalid UTF-8")
+                .note("trace files are UTF-8 (or ASCII) CSV text"),
             NotANumber { location, text, column_name } => {
                 Diagnostic::error(Code::E0606, format!("`{text}` in column `{column_name}` is not a number"))
                     .primary(at(f, location), "not a number")
@@ -368,4 +424,72 @@ pub fn trace_diagnostic(e: &crate::monitor::TraceError, file: crate::span::FileI
         l.span.file = file;
     }
     d
+}
+
+/// A formula arena the streaming monitor cannot run (never one from the checker): labelled at
+/// the formula `span`.
+pub fn monitor_build_error(e: &crate::monitor::BuildError, span: crate::span::Span) -> Diagnostic {
+    use crate::monitor::BuildError::*;
+    match e {
+        MissingSignal { signal, .. } => {
+            Diagnostic::error(Code::E0201, format!("the formula reads signal {signal}, which the monitor is not given"))
+                .primary(span, "this formula")
+        }
+        NoPosition { .. } => Diagnostic::error(Code::E0214, "region predicate, but the monitor has no position signals")
+            .primary(span, "needs a position")
+            .help("give the signals `x, y` (and `z`)"),
+        UnknownNode { node } | MalformedArena { node } => {
+            Diagnostic::error(Code::E0203, format!("formula node {node} does not precede the nodes that use it"))
+                .primary(span, "this formula")
+        }
+    }
+}
+
+/// E0403, worded for what is wrong with the polygon; the offending vertex, when there is one,
+/// is a secondary label (vertices are numbered from 1, as a reader counts them).
+fn polygon_diagnostic(span: crate::span::Span, vertices: usize, defect: PolygonDefect, vertex: Option<crate::span::Span>) -> Diagnostic {
+    let (message, label, help) = match defect {
+        PolygonDefect::TooFewVertices => (
+            format!("a polygon needs at least 3 vertices, found {vertices}"),
+            "too few vertices".to_string(),
+            "list at least three corners in order around the polygon",
+        ),
+        PolygonDefect::RepeatedVertex { index: 0 } => (
+            "the polygon's last vertex repeats its first".to_string(),
+            "the first vertex again".to_string(),
+            "remove the last vertex: a polygon closes itself (its last vertex is joined to its first)",
+        ),
+        PolygonDefect::RepeatedVertex { index } => (
+            format!("vertex {} of the polygon repeats vertex {index}", index + 1),
+            format!("the same point as vertex {index}"),
+            "remove the repeated vertex",
+        ),
+        PolygonDefect::CollinearVertex { index, between: true } => (
+            format!("vertex {} of the polygon lies on the straight edge between its neighbours", index + 1),
+            "in the middle of an edge".to_string(),
+            "remove this vertex: the polygon is the same without it",
+        ),
+        PolygonDefect::CollinearVertex { index, between: false } => (
+            format!("the polygon's boundary turns back on itself at vertex {}", index + 1),
+            "the edges on either side overlap".to_string(),
+            "list the vertices in order around the polygon",
+        ),
+        PolygonDefect::Reflex { index } => (
+            format!("the polygon is not convex: it turns the other way at vertex {}", index + 1),
+            "a reflex corner".to_string(),
+            "split a concave region into convex ones",
+        ),
+        PolygonDefect::SelfIntersecting => (
+            "the polygon's boundary crosses itself".to_string(),
+            "winds around more than once".to_string(),
+            "list the vertices in order around the polygon",
+        ),
+    };
+    let d = Diagnostic::error(Code::E0403, message).primary(span, format!("{vertices} vertices, not a convex polygon"));
+    match vertex {
+        Some(v) => d.secondary(v, label),
+        None => d,
+    }
+    .note("a polygon is convex, with its vertices listed in order around it (either orientation) and no two consecutive ones equal or in line")
+    .help(help)
 }

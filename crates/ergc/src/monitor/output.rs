@@ -78,6 +78,8 @@ pub struct NodeSignal {
 pub struct EvalOptions {
     /// Nodes whose robustness signal (every sample) to return.
     pub signals: Vec<FormulaId>,
+    /// The semantics to compute (ergc's by default).
+    pub semantics: super::Semantics,
 }
 
 impl Evaluation {

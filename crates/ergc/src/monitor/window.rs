@@ -19,6 +19,14 @@ pub fn tolerance(x: f64) -> f64 {
     TIME_TOLERANCE * x.abs().max(1.0)
 }
 
+/// Whether time `t` lies in `[lo, hi]` with the tolerance at `t`:
+/// `lo − ε(t) ≤ t ≤ hi + ε(t)` (a task's window in the controllers).
+#[inline(always)]
+pub fn within(t: f64, lo: f64, hi: f64) -> bool {
+    let tol = tolerance(t);
+    t >= lo - tol && t <= hi + tol
+}
+
 /// The smallest sample time inside the window that opens at `t + lo`.
 #[inline(always)]
 pub(crate) fn start_bound(t: f64, lo: f64) -> f64 {
@@ -42,6 +50,17 @@ pub(crate) fn end_bound(t: f64, hi: f64) -> f64 {
 #[cfg(test)]
 pub(crate) fn in_window(times: &[f64], k: usize, j: usize, interval: Interval) -> bool {
     j >= k && times[j] >= start_bound(times[k], interval.lo) && times[j] <= end_bound(times[k], interval.hi)
+}
+
+/// Whether sample `j` lies in the past window of sample `k`: `j ≤ k` and
+/// `t_k − b − ε(t_k − b) ≤ t_j ≤ t_k − a + ε(t_k − a)` (the definition, for the reference
+/// evaluator).
+#[cfg(test)]
+pub(crate) fn in_past_window(times: &[f64], k: usize, j: usize, interval: Interval) -> bool {
+    let earliest =
+        if interval.hi == f64::INFINITY { f64::NEG_INFINITY } else { times[k] - interval.hi - tolerance(times[k] - interval.hi) };
+    let latest = times[k] - interval.lo + tolerance(times[k] - interval.lo);
+    j <= k && times[j] >= earliest && times[j] <= latest
 }
 
 /// The window `[start, end)` of sample `k`, by binary search (O(log n)).

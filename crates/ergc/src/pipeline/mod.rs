@@ -1,7 +1,7 @@
 //! A mission end to end, one call per step: text → [`load`] (parse, check, compile) →
 //! [`simulate`] (the chosen controller; the rigid body for a quadrotor) → [`Run`] (trace,
-//! report, vehicle section); [`compare`] (every controller the mission supports), [`sweep`] (a
-//! grid of `param` values), [`tune`] (DiffTune on the gains) and [`monitor`] (a spec on a
+//! report, vehicle section); [`compare`] (every controller the mission supports), [`sweep()`] (a
+//! grid of `param` values), [`tune()`] (DiffTune on the gains) and [`monitor()`] (a spec on a
 //! recorded trace). Every command of `ergc`, its language server and any other front end call
 //! these functions and only print or write what they return.
 //!
@@ -157,12 +157,7 @@ impl Loaded {
 /// Whether the HOCBF baseline supports the mission's plant: a `double_integrator` or an
 /// `integrator_chain` of order ≤ [`compiler::hocbf::MAX_ORDER`] (else E0413).
 pub fn hocbf_supported(mission: &Mission) -> bool {
-    use crate::check::typed::PlantKind;
-    match mission.plant.as_ref().map(|p| &p.kind) {
-        Some(PlantKind::DoubleIntegrator { .. }) => true,
-        Some(PlantKind::IntegratorChain { order, .. }) => *order <= compiler::hocbf::MAX_ORDER,
-        _ => false,
-    }
+    mission.plant.as_ref().is_some_and(|p| p.kind.hocbf_order().is_some())
 }
 
 /// The controllers [`compare`] runs: the ERG always, then the HOCBF baseline when
@@ -314,12 +309,19 @@ pub enum RunError {
 }
 
 impl RunError {
-    /// The diagnostic with a code, for the errors that have one (E0513).
+    /// The error as a coded diagnostic: E0513 for the quadrotor, the baseline's own, E0413 for
+    /// a missing baseline, and E0504 for a trace that could not be monitored (a run stopped by
+    /// a non-finite number before it recorded a usable sample: never a verdict). Always `Some`.
     pub fn diagnostic(&self) -> Option<Diagnostic> {
+        use crate::diagnostics::Code;
         match self {
             RunError::Quadrotor { error, span } => Some(crate::diagnostics::messages::quadrotor_error(error, *span)),
             RunError::Baseline(d) => Some(d.clone()),
-            RunError::NoBaseline | RunError::Monitor(_) => None,
+            RunError::NoBaseline => Some(Diagnostic::error(Code::E0413, self.to_string())),
+            RunError::Monitor(e) => Some(
+                Diagnostic::error(Code::E0504, format!("the run's trace could not be monitored ({e:?}): there is no verdict"))
+                    .note("a run stopped by a non-finite number (a state, an input or a distance beyond the range of f64) before it recorded a usable sample"),
+            ),
         }
     }
 }

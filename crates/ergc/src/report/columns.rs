@@ -90,7 +90,7 @@ pub fn sweep_columns(sweep: &Sweep) -> Columns {
     for (i, name) in sweep.params.iter().enumerate() {
         out.push((name.clone(), float(&|r| r.job.values.get(i).copied())));
     }
-    let columns: [(&str, Column); 15] = [
+    let columns: [(&str, Column); super::csv::SWEEP_COLUMNS.len()] = [
         ("controller", Column::Text(rows.iter().map(|r| r.job.controller.name().to_string()).collect())),
         ("alpha1", float(&|r| r.alphas.map(|a| a.0))),
         ("alpha2", float(&|r| r.alphas.map(|a| a.1))),
@@ -103,6 +103,8 @@ pub fn sweep_columns(sweep: &Sweep) -> Columns {
         ("min_dsm", float(&|r| r.summary.as_ref().and_then(|s| s.min_dsm))),
         ("dsm_negative", int(&|s| s.dsm_negative_samples)),
         ("max_slack", float(&|r| r.summary.as_ref().map(|s| s.max_slack))),
+        ("max_input", float(&|r| r.summary.as_ref().map(|s| s.max_input))),
+        ("max_speed", float(&|r| r.summary.as_ref().map(|s| s.max_speed))),
         ("qp_failures", int(&|s| s.qp_infeasible + s.qp_solver_trouble)),
         ("qp_infeasible", int(&|s| s.qp_infeasible)),
         ("qp_solver_trouble", int(&|s| s.qp_solver_trouble)),
@@ -184,7 +186,7 @@ spec F[2, 6] in(goal)
             controllers: sweep::ControllerSet::Both,
             alphas: None,
         };
-        let empty = ["alpha1", "alpha2", "robustness", "t_a", "min_clearance", "min_dsm", "max_slack"];
+        let empty = ["alpha1", "alpha2", "robustness", "t_a", "min_clearance", "min_dsm", "max_slack", "max_input", "max_speed"];
         for shard in [None, Some((1, 2))] {
             let s =
                 pipeline::sweep(SMALL, &loaded.mission, &grid, &sweep::SweepOptions { shard, ..Default::default() }, &|_| {}, &|| false)

@@ -70,9 +70,16 @@ impl Table {
         self.end();
     }
 
-    fn finish(mut self) -> String {
-        let _ = self.writer.flush();
-        String::from_utf8_lossy(self.writer.get_ref()).into_owned()
+    /// The document, without copying it (a copy would double the peak memory of a long
+    /// `trace.csv`, which docs/reliability.md#8-limits budgets).
+    fn finish(self) -> String {
+        let bytes = match self.writer.into_inner() {
+            Ok(bytes) => bytes,
+            // Flushing into a `Vec` cannot fail; keep what was written if it somehow did.
+            Err(e) => e.into_inner().get_ref().clone(),
+        };
+        // Every field was a `&str` or a formatted number: the bytes are UTF-8.
+        String::from_utf8(bytes).unwrap_or_else(|e| String::from_utf8_lossy(e.as_bytes()).into_owned())
     }
 }
 
@@ -183,7 +190,7 @@ pub fn signal_csv(times: &[f64], robustness: &[f64], satisfied: &[bool]) -> Stri
 }
 
 /// The columns of `sweep.csv` after the swept params'.
-pub const SWEEP_COLUMNS: [&str; 15] = [
+pub const SWEEP_COLUMNS: [&str; 17] = [
     "controller",
     "alpha1",
     "alpha2",
@@ -196,6 +203,8 @@ pub const SWEEP_COLUMNS: [&str; 15] = [
     "min_dsm",
     "dsm_negative",
     "max_slack",
+    "max_input",
+    "max_speed",
     "qp_failures",
     "qp_infeasible",
     "qp_solver_trouble",
@@ -203,8 +212,9 @@ pub const SWEEP_COLUMNS: [&str; 15] = [
 
 /// `sweep.csv`: for a shard, first its [`crate::pipeline::shard::shard_line`] (the grid's
 /// fingerprint, so that `ergc sweep merge` can check the shards belong together); the column
-/// header; then one row per run: the params' values, the controller, the
-/// HOCBF gains, the status (`ok`, `check_error CODES`, `compile_error CODES`, `run_error WHY`)
+/// header; then one row per run: the params' values, the controller, the HOCBF gains, the status
+/// (`ok`, `failed CODES` for a run that stopped early — non-finite or diverged —,
+/// `check_error CODES`, `compile_error CODES`, `run_error WHY`)
 /// and the run's summary (empty fields when it did not run).
 pub fn sweep_csv(sweep: &Sweep) -> String {
     let mut out = Table::new();
@@ -234,12 +244,14 @@ fn sweep_row(out: &mut Table, r: &Row) {
             out.opt(s.min_dsm);
             out.show(s.dsm_negative_samples);
             out.num(s.max_slack);
+            out.num(s.max_input);
+            out.num(s.max_speed);
             out.show(s.qp_infeasible + s.qp_solver_trouble);
             out.show(s.qp_infeasible);
             out.show(s.qp_solver_trouble);
         }
         None => {
-            for _ in 0..11 {
+            for _ in 0..13 {
                 out.text("");
             }
         }

@@ -27,11 +27,13 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::compile::Program;
+use crate::monitor::tolerance;
 use crate::sim::erg::{Simulator, TASK_ROW};
 use crate::sim::trace::Trace;
 
 use super::hessian::{signed_distance_hessian, state_function_derivatives, MAX_P};
 use super::plant::PlantDerivative;
+use crate::smooth::SmoothMin;
 
 /// One run with its sensitivities.
 #[derive(Clone, Debug)]
@@ -54,7 +56,7 @@ impl SensitivityRun {
         let n = self.loss_cumulative.len();
         match t_a {
             None => n.saturating_sub(1),
-            Some(t) => self.trace.t.iter().rposition(|tk| *tk <= t + 1e-9 * t.abs().max(1.0)).unwrap_or(0).min(n.saturating_sub(1)),
+            Some(t) => self.trace.t.iter().rposition(|tk| *tk <= t + tolerance(t)).unwrap_or(0).min(n.saturating_sub(1)),
         }
     }
 
@@ -79,10 +81,9 @@ pub fn trace_loss(program: &Program, trace: &Trace, t_a: Option<f64>) -> f64 {
     let pl = &program.plant;
     let dt = program.simulate.dt;
     let mut loss = 0.0;
-    let tol = |t: f64| 1e-9 * t.abs().max(1.0);
     for k in 0..trace.t.len() {
         if let Some(ta) = t_a {
-            if trace.t[k] > ta + tol(ta) {
+            if trace.t[k] > ta + tolerance(ta) {
                 break;
             }
         }
@@ -312,23 +313,24 @@ impl<'a> Sensitivity<'a> {
         let mut best = f64::INFINITY;
         ddsm.iter_mut().for_each(|v| *v = 0.0);
         if d_s.is_finite() {
-            best = d_s.max(0.0).powi(2) - pl.kappa * v;
+            // The signed square d_s|d_s| (docs/method.md#dynamic-safety-margin), derivative 2|d_s|·∂d_s.
+            best = crate::sim::erg::signed_square(d_s) - pl.kappa * v;
             for l in 0..q {
-                let dpos = if d_s > 0.0 { 2.0 * d_s * dds[l] } else { 0.0 };
+                let dpos = 2.0 * d_s.abs() * dds[l];
                 ddsm[l] = dpos - self.derivs[l].kappa * v - pl.kappa * dv[l];
             }
         }
         if let Some(u_max) = pl.u_max {
             for (r, ik) in pl.input_kappa.iter().enumerate() {
                 let ubar: f64 = (0..p).map(|j| pl.mu.data[r * p + j] * g[j]).sum();
-                let a = (u_max - ubar.abs()).max(0.0);
-                let term = a * a - ik * v;
+                let a = u_max - ubar.abs();
+                let term = crate::sim::erg::signed_square(a) - ik * v;
                 if term < best {
                     best = term;
                     for l in 0..q {
                         let dubar: f64 = (0..p).map(|j| pl.mu.data[r * p + j] * self.sg[j * q + l]).sum();
-                        let da = if a > 0.0 { -ubar.signum() * dubar } else { 0.0 };
-                        ddsm[l] = 2.0 * a * da - self.derivs[l].input_kappa[r] * v - ik * dv[l];
+                        let da = -ubar.signum() * dubar;
+                        ddsm[l] = 2.0 * a.abs() * da - self.derivs[l].input_kappa[r] * v - ik * dv[l];
                     }
                 }
             }
@@ -337,10 +339,8 @@ impl<'a> Sensitivity<'a> {
             ddsm.iter_mut().for_each(|v| *v = 0.0);
         }
 
-        // Task barriers and their smooth minimum (activity as in the run).
+        // Task barriers and their smooth minimum (activity as in the run; crate::smooth).
         let active = sim.task_active();
-        let eta = prog.eta;
-        let mut b_min = f64::INFINITY;
         let mut count = 0;
         for (i, task) in prog.tasks.iter().enumerate() {
             if !active[i] {
@@ -353,48 +353,39 @@ impl<'a> Sensitivity<'a> {
                 &mut self.task_hess[i * p * p..(i + 1) * p * p],
             );
             self.task_b[i] = h - task.funnel.gamma(t);
-            b_min = b_min.min(self.task_b[i]);
             count += 1;
         }
+        let smooth = SmoothMin::of(self.task_b.iter().zip(active).filter(|(_, a)| **a).map(|(b, _)| *b), prog.eta);
         let mut grad_b = [0.0f64; MAX_P];
         self.d_b.iter_mut().for_each(|v| *v = 0.0);
         self.d_bdt.iter_mut().for_each(|v| *v = 0.0);
         self.d_gradb.iter_mut().for_each(|v| *v = 0.0);
-        if count > 0 {
-            let mut sum = 0.0;
-            for i in 0..prog.tasks.len() {
-                self.task_w[i] = if active[i] { (-eta * (self.task_b[i] - b_min)).exp() } else { 0.0 };
-                sum += self.task_w[i];
+        for i in 0..prog.tasks.len() {
+            self.task_w[i] = if active[i] { smooth.weight(self.task_b[i]) } else { 0.0 };
+            if active[i] {
+                SmoothMin::add_gradient(self.task_w[i], &self.task_grad[i * p..(i + 1) * p], &mut grad_b[..p]);
             }
-            for i in 0..prog.tasks.len() {
-                self.task_w[i] /= sum;
-                if active[i] {
+        }
+        // ∂b_i = ∇h_iᵀ S_g; ∂B = Σ w_i ∂b_i; ∂w_i = −η w_i (∂b_i − ∂B).
+        for i in 0..prog.tasks.len() {
+            if active[i] {
+                for l in 0..q {
+                    let d = (0..p).map(|k| self.task_grad[i * p + k] * self.sg[k * q + l]).sum::<f64>();
+                    self.task_db[i * q + l] = d;
+                    self.d_b[l] += self.task_w[i] * d;
+                }
+            }
+        }
+        for (i, task) in prog.tasks.iter().enumerate() {
+            if active[i] {
+                let gdot = task.funnel.gamma_dot(t);
+                let w = self.task_w[i];
+                for l in 0..q {
+                    let dw = smooth.weight_derivative(w, self.task_db[i * q + l], self.d_b[l]);
+                    self.d_bdt[l] -= dw * gdot;
                     for k in 0..p {
-                        grad_b[k] += self.task_w[i] * self.task_grad[i * p + k];
-                    }
-                }
-            }
-            // ∂b_i = ∇h_iᵀ S_g; ∂B = Σ w_i ∂b_i; ∂w_i = −η w_i (∂b_i − ∂B).
-            for i in 0..prog.tasks.len() {
-                if active[i] {
-                    for l in 0..q {
-                        let d = (0..p).map(|k| self.task_grad[i * p + k] * self.sg[k * q + l]).sum::<f64>();
-                        self.task_db[i * q + l] = d;
-                        self.d_b[l] += self.task_w[i] * d;
-                    }
-                }
-            }
-            for (i, task) in prog.tasks.iter().enumerate() {
-                if active[i] {
-                    let gdot = task.funnel.gamma_dot(t);
-                    let w = self.task_w[i];
-                    for l in 0..q {
-                        let dw = -eta * w * (self.task_db[i * q + l] - self.d_b[l]);
-                        self.d_bdt[l] -= dw * gdot;
-                        for k in 0..p {
-                            let hs: f64 = (0..p).map(|m| self.task_hess[i * p * p + k * p + m] * self.sg[m * q + l]).sum();
-                            self.d_gradb[k * q + l] += dw * self.task_grad[i * p + k] + w * hs;
-                        }
+                        let hs: f64 = (0..p).map(|m| self.task_hess[i * p * p + k * p + m] * self.sg[m * q + l]).sum();
+                        self.d_gradb[k * q + l] += dw * self.task_grad[i * p + k] + w * hs;
                     }
                 }
             }
@@ -404,7 +395,7 @@ impl<'a> Sensitivity<'a> {
         // The governor QP's data derivatives.
         let (qp, sol) = sim.qp();
         self.dz[..nz * q].iter_mut().for_each(|v| *v = 0.0);
-        if !sol.status.is_solved() {
+        if !sol.status.counts() {
             return;
         }
         let z = &sol.z;
@@ -513,8 +504,11 @@ impl<'a> Sensitivity<'a> {
         }
     }
 
-    /// `S_x ← Φ S_x + ∂Φ x + Γ S_g + ∂Γ g`, `S_g ← S_g + dt k_g (∂Δ⁺ u_g + Δ⁺ ∂u_g)`.
-    fn advance(&mut self, x: &[f64], g: &[f64], u_g: &[f64], dsm: f64, ddsm: &[f64]) {
+    /// `S_x ← Φ S_x + ∂Φ x + Γ S_g + ∂Γ g`, `S_g ← S_g + λ dt k_g (∂Δ⁺ u_g + Δ⁺ ∂u_g)` with the
+    /// line search's accepted λ (docs/method.md#the-safe-step) held fixed: λ is piecewise constant
+    /// in θ, so this is the derivative wherever λ does not switch; at a θ where a step's λ flips
+    /// between 2⁻ʲ and 2⁻ʲ⁻¹ the loss jumps and finite differences across the jump disagree with it.
+    fn advance(&mut self, x: &[f64], g: &[f64], u_g: &[f64], dsm: f64, lambda: f64, ddsm: &[f64]) {
         let prog = self.prog;
         let pl = &prog.plant;
         let (n, p, q) = (pl.n, pl.p, self.q);
@@ -528,7 +522,7 @@ impl<'a> Sensitivity<'a> {
             }
         }
         std::mem::swap(&mut self.sx, &mut self.sx_next);
-        let dt_kg = prog.simulate.dt * prog.governor.gain;
+        let dt_kg = lambda * prog.simulate.dt * prog.governor.gain;
         let pos = dsm.max(0.0);
         for i in 0..p {
             for l in 0..q {
@@ -581,8 +575,8 @@ pub fn simulate_with_sensitivities(program: &Program, derivs: &[PlantDerivative]
         dsm_gradient.extend_from_slice(&ddsm);
         if k + 1 < samples {
             u_g.copy_from_slice(sim.direction());
-            sens.advance(&x, &g, &u_g, rec.dsm, &ddsm);
-            sim.advance(rec.dsm);
+            sens.advance(&x, &g, &u_g, rec.dsm, rec.lambda, &ddsm);
+            sim.advance();
         }
     }
     SensitivityRun { trace, loss_cumulative, gradient_cumulative, dsm_gradient, parameters: q }
