@@ -135,7 +135,7 @@ impl std::fmt::Display for FollowError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             FollowError::Trace(e) => write!(f, "{}", Diagnostic::from(e).message),
-            FollowError::Sample(e) => write!(f, "cannot monitor this sample: {e:?}"),
+            FollowError::Sample(e) => write!(f, "cannot monitor this sample: {e}"),
         }
     }
 }
