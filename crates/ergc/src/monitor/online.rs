@@ -619,6 +619,20 @@ impl Monitor {
     /// What is known of output `output`'s value at every sample not final yet: the bounds
     /// `[lower, upper]` it lies in whatever samples come, or whether the trace ends here
     /// (docs/semantics.md#online-monitoring). Cost O(pending samples · window) per node.
+    ///
+    /// Guarantee (sound): for every pending sample `k` and every trace `w'` that extends the
+    /// samples given so far (the trace ending now included), `lower ≤ ρ(w', k) ≤ upper` in the
+    /// verdict-carrying order (robustness, the sign of zero being the verdict). Property-tested
+    /// against the reference evaluator on every prefix, on the whole trace and on the prefix.
+    ///
+    /// How tight: a final operand value is its own interval `[v, v]`, an operand not known yet
+    /// `[−∞, +∞]`, and each operator maps its operands' intervals to the range of its value
+    /// over them, `¬[l, h] = [−h, −l]`, `min`/`max` end by end (`∧`, `∨`, `→`, the windows of
+    /// `G`, `F`, `O`, `H`, and `U`, `S` as max–min of their operands), a future window that may
+    /// still grow adding `+∞` to `F`'s (`U`'s) upper end and `−∞` to `G`'s lower end. Every one
+    /// of these is the exact range when the operands' samples vary independently; a sample that
+    /// reaches the root along two paths is not tracked, so its bounds can be wider than the true
+    /// range, and rtamt's `iff`/`xor` (`∓|a − b|`) keep only the sign where an operand is open.
     pub fn bounds(&self, output: usize) -> Vec<Bounds> {
         let Some(&root) = self.outputs.get(output) else {
             return Vec::new();
@@ -758,10 +772,15 @@ impl Monitor {
                         (lo, hi)
                     }
                     Op::Once { interval, body } | Op::Historically { interval, body } => {
-                        let (mut start, end) = self.past_window(k, *interval);
+                        // (`initial_state` gives a past operator this state; nothing is known otherwise.)
+                        let State::Past { cursor, max: high, min: low, next } = &node.state else {
+                            out.push(full);
+                            continue;
+                        };
+                        let (mut start, end) = self.past_window(k, cursor);
                         let max = matches!(self.formulas.nodes[id].op, Op::Once { .. });
                         let mut init = if max { (BOTTOM, BOTTOM) } else { (TOP, TOP) };
-                        if let (true, State::Past { max: high, min: low, next, .. }) = (interval.hi == f64::INFINITY, &node.state) {
+                        if interval.hi == f64::INFINITY {
                             // The values before `next` are only in the deque's head (their extremum).
                             let head = if max { high.extremum_or(BOTTOM) } else { low.extremum_or(TOP) };
                             init = (head, head);
@@ -771,22 +790,24 @@ impl Monitor {
                             .map(|j| at(*body, j))
                             .fold(init, |(a, b), (l, h)| if max { (a.max(l), b.max(h)) } else { (a.min(l), b.min(h)) })
                     }
-                    Op::Since { interval, lhs, rhs } => {
-                        let (mut start, end) = self.past_window(k, *interval);
+                    Op::Since { lhs, rhs, .. } => {
+                        let State::Since(since) = &node.state else {
+                            out.push(full);
+                            continue;
+                        };
+                        let (mut start, end) = self.past_window(k, since.cursor());
                         let half_open = self.semantics.half_open();
                         let (mut lo, mut hi) = (BOTTOM, BOTTOM);
-                        if let State::Since(since) = &node.state {
-                            if let Some((pushed, c)) = since.unbounded_prefix() {
-                                // The samples j < pushed are gone; their part is
-                                // min(C(pushed − 1), min φ over [pushed, k]).
-                                (lo, hi) = (c, c);
-                                for i in pushed..=k {
-                                    let (l, h) = at(*lhs, i);
-                                    lo = lo.min(l);
-                                    hi = hi.min(h);
-                                }
-                                start = start.max(pushed);
+                        if let Some((pushed, c)) = since.unbounded_prefix() {
+                            // The samples j < pushed are gone; their part is
+                            // min(C(pushed − 1), min φ over [pushed, k]).
+                            (lo, hi) = (c, c);
+                            for i in pushed..=k {
+                                let (l, h) = at(*lhs, i);
+                                lo = lo.min(l);
+                                hi = hi.min(h);
                             }
+                            start = start.max(pushed);
                         }
                         for j in start..end {
                             let (qlo, qhi) = at(*rhs, j);
@@ -826,10 +847,15 @@ impl Monitor {
         (start, end, end < self.arrived || self.finished)
     }
 
-    /// The past window `[start, end)` of sample `k` (its times are held).
-    fn past_window(&self, k: usize, interval: Interval) -> (usize, usize) {
-        let mut cursor = PastCursor::new(interval, self.times.base);
-        cursor.window(k, |j| self.times.get(j).unwrap_or(f64::NEG_INFINITY))
+    /// The past window `[start, end)` of a pending sample `k ≥ out.end()` of a node whose
+    /// window cursor is `cursor` (the node's own, which has answered for samples before `k`
+    /// only). The window continues that cursor rather than starting at the oldest time held:
+    /// an unbounded window starts at the cursor's first sample, whose time may be dropped
+    /// already (the trim keeps the times from [`PastCursor::oldest_time`] on, which is all a
+    /// later call of the cursor reads).
+    fn past_window(&self, k: usize, cursor: &PastCursor) -> (usize, usize) {
+        let mut cursor = cursor.clone();
+        cursor.window(k, |j| self.times.at(j))
     }
 }
 

@@ -249,6 +249,11 @@ impl SinceOp {
     pub(crate) fn oldest_time(&self) -> usize {
         self.cursor.oldest_time()
     }
+
+    /// The window cursor, which has answered for the samples computed so far.
+    pub(crate) fn cursor(&self) -> &PastCursor {
+        &self.cursor
+    }
 }
 
 /// The until monoid over a segment `[s, e)` of samples: `(Φ, V)` with `Φ = min φ` over the

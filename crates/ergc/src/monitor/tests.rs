@@ -519,17 +519,14 @@ fn verdict_key(v: Verdict) -> i64 {
     key_of(v.robustness, v.satisfied)
 }
 
-/// Whether the property test below also checks that the bounds of every pending sample hold the
-/// final value. Off: a KNOWN BUG. The case recorded last in
-/// `proptest-regressions/monitor/tests.txt` (`O[0.1, inf] ¬F…[1.7, 1.9]` on non-uniform times)
-/// gives, at sample 2 of an 8-sample prefix, bounds [−inf, −1.5] for a value that becomes −1: the
-/// pending bounds of a past operator over a future operator whose window is not yet complete are
-/// too tight. Final verdicts are unaffected (they are still checked against the offline monitor
-/// on every prefix). Until it is fixed, `Monitor::bounds` must not be relied on for that shape.
-const PENDING_BOUNDS_CHECKED: bool = false;
+/// The number of cases of the online property test: `PROPTEST_CASES` if set (a longer search),
+/// else 1500.
+fn online_cases() -> u32 {
+    std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(1500)
+}
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 1500, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: online_cases(), ..ProptestConfig::default() })]
 
     #[test]
     fn online_equals_offline_on_every_prefix(
@@ -587,7 +584,7 @@ proptest! {
             for (o, &id) in outputs.iter().enumerate() {
                 let bounds = monitor.bounds(o);
                 prop_assert_eq!(bounds.len(), m - seen[o]);
-                for b in bounds.into_iter().filter(|_| PENDING_BOUNDS_CHECKED) {
+                for b in bounds {
                     let (lo, hi) = (verdict_key(b.lower), verdict_key(b.upper));
                     let whole = key_of(reference.robustness[id][b.sample], reference.satisfied[id][b.sample]);
                     let ends = key_of(prefix.robustness[id][b.sample], prefix.satisfied[id][b.sample]);
@@ -632,4 +629,54 @@ fn online_refuses_bad_samples_and_keeps_its_state() {
     m.finish();
     assert_eq!(m.update(3.0, &[1.0]), Err(SampleError::Finished));
     assert_eq!(m.drain_finalized().map(|f| f.verdict.robustness).collect::<Vec<_>>(), [-1.0]);
+}
+
+#[test]
+fn pending_bounds_of_an_unbounded_past_window_include_samples_whose_time_is_dropped() {
+    // The case proptest found (proptest-regressions/monitor/tests.txt): O[0.1, ∞] ¬F[1.7, 1.9] p.
+    // After 8 samples the times before sample 1 are dropped (no window reads them), yet the
+    // unbounded window of sample 2 still starts at sample 0, whose value ¬F = −1 is final: the
+    // bounds at sample 2 are max(−1, ¬F(1) ∈ [−∞, −1.5]) = [−1, −1], not [−∞, −1.5].
+    let mut b = Builder::default();
+    let p = b.cmp(2, CmpOp::Lt, 1.0); // c < 1: robustness 1 − c
+    let f = b.eventually(1.7, 1.9, p);
+    let not = b.push(Op::Not(f));
+    let once = b.push(Op::Once { interval: Interval { lo: 0.1, hi: INF }, body: not });
+    let since = b.push(Op::Since { interval: Interval { lo: 0.1, hi: INF }, lhs: p, rhs: not });
+    let times = [0.0, 0.05, 0.75, 0.85, 1.5499999999999998, 1.8499999999999999, 1.8599999999999999, 1.91, 2.01];
+    let c = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.5, 0.0];
+    let zeros = [0.0; 9];
+    let slices: Vec<&[f64]> = vec![&zeros, &zeros, &c];
+    let view = TraceView { times: &times, columns: &slices, position: None };
+    let reference = naive::evaluate_in(&b.formulas, &[], view, Semantics::Ergc);
+    assert_eq!(reference.robustness[not][..3], [-1.0, -1.5, INF]);
+    assert_eq!(reference.robustness[once][2], -1.0);
+    for root in [once, since] {
+        let options = MonitorOptions { semantics: Semantics::Ergc, subformulas: vec![not] };
+        let names = vec!["a".to_string(), "b".to_string(), "c".to_string()];
+        let mut m = Monitor::new(&b.formulas, &[], None, names, root, &options).unwrap();
+        for (from, to) in [(0, 3), (3, 7)] {
+            let cols: Vec<&[f64]> = slices.iter().map(|s| &s[from..to]).collect();
+            m.update_batch(&times[from..to], &cols).unwrap();
+        }
+        m.update(times[7], &[0.0, 0.0, c[7]]).unwrap();
+        // ¬F is final at sample 0 only; at 1 its window [1.75, 1.95] may still grow.
+        assert_eq!(m.finalized_samples(1), 1);
+        let inner = m.bounds(1);
+        assert_eq!((inner[0].sample, inner[0].lower.robustness, inner[0].upper.robustness), (1, -INF, -1.5));
+        assert_eq!(m.finalized_samples(0), 2);
+        let bounds = m.bounds(0);
+        // O: max(−1, [−∞, −1.5]) = −1. S (φ = p = 1 throughout): max(min(−1, 1, 1), …) = −1
+        // likewise, the later samples' ¬F being unknown.
+        assert_eq!((bounds[0].sample, bounds[0].lower.robustness, bounds[0].upper.robustness), (2, -1.0, -1.0), "root {root}");
+        assert_eq!(bounds[0].decided(), Some(false));
+        for later in &bounds[1..] {
+            assert_eq!((later.lower.robustness, later.upper.robustness), (-1.0, if root == once { INF } else { 1.0 }), "root {root}");
+        }
+        m.finish();
+        let finals: Vec<Final> = m.drain_finalized().filter(|f| f.output == 0).collect();
+        for f in &finals {
+            assert_eq!(f.verdict.robustness, reference.robustness[root][f.sample], "root {root} at {}", f.sample);
+        }
+    }
 }
