@@ -141,6 +141,20 @@ fn monitor_exit_status_is_the_verdict() {
     let missing = ergc(&["monitor", "specs/examples/monitor_speed_limit.stl", "--trace", csv.to_str().unwrap()]);
     assert_eq!(status(&missing), 1);
     assert!(String::from_utf8_lossy(&missing.stderr).contains("E0603"));
+    // A bad cell after a clean first megabyte (the chunked reader's first buffer) is E0606
+    // labelled at its line and column in the trace file, as the whole-file parser reports it.
+    let mut text = b"t,x,y,speed\n".to_vec();
+    let mut k = 0;
+    while text.len() < (1 << 20) + 100 {
+        text.extend_from_slice(format!("{k},0,0,0.5\n").as_bytes());
+        k += 1;
+    }
+    text.extend_from_slice(format!("{k},0,0,fast\n").as_bytes());
+    let csv = temp_file("late_bad_cell.csv", &text);
+    let late = ergc(&["monitor", "specs/examples/monitor_speed_limit.stl", "--trace", csv.to_str().unwrap(), "--message-format", "short"]);
+    assert_eq!(status(&late), 1);
+    let stderr = String::from_utf8_lossy(&late.stderr);
+    assert!(stderr.contains(&format!("late_bad_cell.csv:{}:{}: error[E0606]", k + 2, k.to_string().len() + 6)), "{stderr}");
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! ([`ergc::pipeline::monitor`]), or on a trace as it arrives (`--follow`,
 //! [`ergc::pipeline::monitor::Follow`]).
 
-use std::io::{BufRead, Write};
+use std::io::{BufRead, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -13,7 +13,7 @@ use ergc::pipeline::monitor::{aliases, formula_mission, header_signals, Follow, 
 use ergc::pipeline::{self, MonitorError};
 use ergc::report::csv::signal_csv;
 
-use super::session::{verdict, Session};
+use super::session::{cannot_use, input_len, read_bytes, verdict, Session};
 
 /// What `ergc monitor` was asked.
 pub(crate) struct MonitorArgs {
@@ -56,18 +56,59 @@ pub(crate) fn monitor(session: &mut Session, args: &MonitorArgs) -> ExitCode {
     let Some(trace_path) = args.trace.as_deref() else {
         return ExitCode::from(2);
     };
-    let (trace_id, bytes) = match session.read(trace_path) {
+    // The trace is read in chunks on the fast path; only a trace the fast reader cannot decide
+    // is read whole, parsed precisely, and joins the session's files if a diagnostic points
+    // into it.
+    let opened =
+        input_len(trace_path).and_then(|len| std::fs::File::open(trace_path).map(|f| (f, len)).map_err(|e| cannot_use(trace_path, &e)));
+    let (file, len) = match opened {
         Ok(x) => x,
         Err(d) => {
             session.emit(&[d]);
             return ExitCode::from(1);
         }
     };
-    let header = args.formula.as_ref().map(|_| first_line(&bytes));
+    let header = match &args.formula {
+        Some(_) => {
+            let mut prefix = Vec::new();
+            if let Err(e) = (&file).take(1 << 16).read_to_end(&mut prefix).and_then(|_| (&file).seek(SeekFrom::Start(0))) {
+                session.emit(&[cannot_use(trace_path, &e)]);
+                return ExitCode::from(1);
+            }
+            Some(first_line(&prefix))
+        }
+        None => None,
+    };
     let Some((mission, spec_id)) = spec(session, args, header.as_deref()) else {
         return ExitCode::from(1);
     };
-    let monitored = match pipeline::monitor(&mission, trace_id, &bytes, args.signal, args.semantics) {
+    let fast = match pipeline::monitor::monitor_reader(&mission, file, len, args.signal, args.semantics) {
+        Ok(fast) => fast,
+        Err(e) => {
+            session.emit(&[cannot_use(trace_path, &e)]);
+            return ExitCode::from(1);
+        }
+    };
+    let result = match fast {
+        Some(result) => result,
+        None => match read_bytes(trace_path) {
+            Ok(bytes) => pipeline::monitor(&mission, u32::MAX, &bytes, args.signal, args.semantics).map_err(|e| match e {
+                MonitorError::Trace(mut d) => {
+                    let trace_id = session.add_file(trace_path, &bytes);
+                    for label in &mut d.labels {
+                        label.span.file = trace_id;
+                    }
+                    MonitorError::Trace(d)
+                }
+                e => e,
+            }),
+            Err(d) => {
+                session.emit(&[d]);
+                return ExitCode::from(1);
+            }
+        },
+    };
+    let monitored = match result {
         Ok(m) => m,
         Err(MonitorError::Trace(d)) => {
             session.emit(&[d]);

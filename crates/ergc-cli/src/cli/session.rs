@@ -22,6 +22,32 @@ pub(crate) struct Session {
     pub(crate) errors: usize,
 }
 
+/// Reads an input file (size limit, regular file) without adding it to the session's files: a
+/// trace is added ([`Session::add_file`]) only when a diagnostic points into it, so a 50 MB
+/// trace is not copied, validated and line-indexed once more on the way to a verdict.
+pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, Diagnostic> {
+    input_len(path)?;
+    std::fs::read(path).map_err(|e| cannot_use(path, &e))
+}
+
+/// The length of an input file, after checking that it is a regular file within the size limit.
+pub(crate) fn input_len(path: &Path) -> Result<u64, Diagnostic> {
+    let problem = |what: String| Diagnostic::error(Code::E0105, format!("cannot use `{}`: {what}", path.display()));
+    let meta = std::fs::metadata(path).map_err(|e| problem(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(problem("not a regular file".into()));
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(problem(format!("{} bytes is over the {} MiB input limit", meta.len(), MAX_INPUT_BYTES >> 20)));
+    }
+    Ok(meta.len())
+}
+
+/// E0105 for an input file that cannot be read.
+pub(crate) fn cannot_use(path: &Path, e: &std::io::Error) -> Diagnostic {
+    Diagnostic::error(Code::E0105, format!("cannot use `{}`: {e}", path.display()))
+}
+
 /// The mission name of a file: its stem (`mission` when it has none).
 pub(crate) fn mission_name(path: &Path) -> String {
     path.file_stem().map_or_else(|| "mission".to_string(), |s| s.to_string_lossy().into_owned())
@@ -36,23 +62,20 @@ impl Session {
 
     /// Reads a mission file (size limit, regular file), adding it to `files`.
     pub(crate) fn read(&mut self, path: &Path) -> Result<(u32, Vec<u8>), Diagnostic> {
-        let problem = |what: String| Diagnostic::error(Code::E0105, format!("cannot use `{}`: {what}", path.display()));
-        let meta = std::fs::metadata(path).map_err(|e| problem(e.to_string()))?;
-        if !meta.is_file() {
-            return Err(problem("not a regular file".into()));
-        }
-        if meta.len() > MAX_INPUT_BYTES {
-            return Err(problem(format!("{} bytes is over the {} MiB input limit", meta.len(), MAX_INPUT_BYTES >> 20)));
-        }
-        let bytes = std::fs::read(path).map_err(|e| problem(e.to_string()))?;
+        let bytes = read_bytes(path)?;
+        let id = self.add_file(path, &bytes);
+        Ok((id, bytes))
+    }
+
+    /// Adds a file read by [`read_bytes`] to `files` (for the labels of its diagnostics).
+    pub(crate) fn add_file(&mut self, path: &Path, bytes: &[u8]) -> u32 {
         // Valid UTF-8 (the common case) is checked by the fast validator and copied once; the
         // lossy decoder, several times slower on a 50 MB trace, only runs on invalid input.
-        let text = match std::str::from_utf8(&bytes) {
+        let text = match std::str::from_utf8(bytes) {
             Ok(text) => text.to_owned(),
-            Err(_) => String::from_utf8_lossy(&bytes).into_owned(),
+            Err(_) => String::from_utf8_lossy(bytes).into_owned(),
         };
-        let id = self.files.add(path.display().to_string(), text);
-        Ok((id, bytes))
+        self.files.add(path.display().to_string(), text)
     }
 
     /// Reads and checks one file, printing its diagnostics.

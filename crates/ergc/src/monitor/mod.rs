@@ -28,7 +28,7 @@ mod window;
 pub use eval::{evaluate_nodes, evaluate_nodes_with, EvalError, Semantics, TraceView, Verdict, Workspace};
 pub use online::{Bounds, BuildError, Final, Monitor, MonitorOptions, SampleError};
 pub use output::{Conjunct, ConjunctKind, EvalOptions, Evaluation, NodeSignal};
-pub use trace::{parse_trace, parse_trace_bytes, CsvLocation, RowReader, TraceColumns, TraceError};
+pub use trace::{parse_trace, parse_trace_bytes, parse_trace_reader, CsvLocation, RowReader, TraceColumns, TraceError};
 pub use window::{tolerance, within, TIME_TOLERANCE};
 
 use crate::check::typed::{FormulaId, Formulas, Mission, Op, Region};

@@ -441,8 +441,22 @@ pub fn parse_trace_bytes(csv: &[u8], wanted: &[(&str, &[&str])]) -> Result<Trace
     }
 }
 
+/// Like [`parse_trace_bytes`] on the bytes `reader` yields, read in chunks of 1 MiB into one
+/// reused buffer (a 50 MB trace is never held whole, so it costs no page faults beyond its
+/// columns): `Ok(Some(trace))` when the fast path reads the whole trace, equal to
+/// [`parse_trace_bytes`]'s result on the same bytes; `Ok(None)` when the fast path cannot
+/// decide (the trace may be invalid) — then parse the whole bytes with [`parse_trace_bytes`],
+/// which gives the result or its diagnostic with line, column and byte range. `size_hint` (the
+/// file's length, or 0) only sizes the columns.
+pub fn parse_trace_reader(reader: impl std::io::Read, size_hint: u64, wanted: &[(&str, &[&str])]) -> std::io::Result<Option<TraceColumns>> {
+    fast::parse_reader(reader, size_hint, wanted, fast::CHUNK)
+}
+
 mod fast {
     use super::{read_header, TraceColumns};
+
+    /// The reader's buffer (it grows only for a line longer than this).
+    pub(super) const CHUNK: usize = 1 << 20;
 
     /// ASCII whitespace as `char::is_whitespace` sees it (`\t \n \v \f \r` and space).
     #[inline(always)]
@@ -451,7 +465,7 @@ mod fast {
     }
 
     /// The line starting at `at`: `(content_end, next_line_start)`, `content_end` before a
-    /// trailing `\r`.
+    /// trailing `\r`; `next_line_start = csv.len() + 1` when the line has no `\n`.
     #[inline(always)]
     fn line(csv: &[u8], at: usize) -> (usize, usize) {
         let end = memchr::memchr(b'\n', &csv[at..]).map_or(csv.len(), |i| at + i);
@@ -463,11 +477,12 @@ mod fast {
         bytes.iter().all(|&b| is_space(b))
     }
 
-    /// The trace, or `None` whenever the precise parser must decide.
-    pub(super) fn parse(csv: &[u8], wanted: &[(&str, &[&str])]) -> Option<TraceColumns> {
+    /// The header line of `csv` (after a BOM and blank lines) as `(start, content_end, next)`,
+    /// or `None` when there is none or it is not ASCII (so that blankness is the same for the
+    /// precise parser).
+    fn header(csv: &[u8]) -> Option<(usize, usize, usize)> {
         let mut at = if csv.starts_with("\u{feff}".as_bytes()) { 3 } else { 0 };
-        // The header: the first line that is not blank, ASCII only (so blankness is the same).
-        let (header_start, header_end) = loop {
+        loop {
             if at >= csv.len() {
                 return None;
             }
@@ -477,38 +492,56 @@ mod fast {
                 return None;
             }
             if !blank(content) {
-                break (at, end);
+                return Some((at, end, next));
             }
             at = next;
-        };
-        let header_text = std::str::from_utf8(&csv[..header_end]).ok()?;
-        let header = read_header(header_text, 0, header_start, header_end, wanted).ok()?;
-        let width = header.names.len();
-        // targets[cell] = the output columns (0: time, 1 + i: signal i) read from that cell.
-        let mut targets: Vec<Vec<usize>> = vec![Vec::new(); width];
-        targets[header.time_column].push(0);
-        for (i, &c) in header.signal_columns.iter().enumerate() {
-            targets[c].push(1 + i);
         }
-        at = line(csv, header_start).1;
-        let estimate = csv.len().saturating_sub(at) / (header_end - header_start + 1).max(8) + 1;
-        let mut columns: Vec<Vec<f64>> = (0..=wanted.len()).map(|_| Vec::with_capacity(estimate)).collect();
-        let mut previous = f64::NEG_INFINITY;
-        while at < csv.len() {
-            let (end, next) = line(csv, at);
-            let row = &csv[at..end];
-            at = next;
+    }
+
+    /// The fast path after the header: the columns read so far.
+    struct Rows {
+        /// `targets[cell]` = the output columns (0: time, 1 + i: signal i) read from that cell.
+        targets: Vec<Vec<usize>>,
+        columns: Vec<Vec<f64>>,
+        previous: f64,
+        headers: Vec<String>,
+    }
+
+    impl Rows {
+        /// From `csv[..header_end]`, the header line being `csv[header_start..header_end]`;
+        /// `estimate` rows are reserved.
+        fn new(csv: &[u8], header_start: usize, header_end: usize, wanted: &[(&str, &[&str])], estimate: usize) -> Option<Rows> {
+            let header_text = std::str::from_utf8(&csv[..header_end]).ok()?;
+            let header = read_header(header_text, 0, header_start, header_end, wanted).ok()?;
+            let mut targets: Vec<Vec<usize>> = vec![Vec::new(); header.names.len()];
+            targets[header.time_column].push(0);
+            for (i, &c) in header.signal_columns.iter().enumerate() {
+                targets[c].push(1 + i);
+            }
+            let columns = (0..=wanted.len()).map(|_| Vec::with_capacity(estimate)).collect();
+            Some(Rows { targets, columns, previous: f64::NEG_INFINITY, headers: header.headers })
+        }
+
+        /// One line without its `\n` (a trailing `\r` is dropped); `None` when the precise
+        /// parser must decide.
+        #[inline(always)]
+        fn row(&mut self, row: &[u8]) -> Option<()> {
+            let row = match row.last() {
+                Some(b'\r') => &row[..row.len() - 1],
+                _ => row,
+            };
+            let width = self.targets.len();
             let mut pos = 0;
             let mut cell = 0;
             // Blank lines (rare) are skipped as the precise parser does.
             if row.first().is_none_or(|&b| is_space(b)) && blank(row) {
-                continue;
+                return Some(());
             }
             loop {
                 if cell >= width {
                     return None;
                 }
-                if targets[cell].is_empty() {
+                if self.targets[cell].is_empty() {
                     // A cell nobody reads: skip to its comma (its text is checked only for ASCII).
                     match memchr::memchr(b',', &row[pos..]) {
                         Some(i) => {
@@ -539,8 +572,8 @@ mod fast {
                 while pos < row.len() && is_space(row[pos]) {
                     pos += 1;
                 }
-                for &t in &targets[cell] {
-                    columns[t].push(value);
+                for &t in &self.targets[cell] {
+                    self.columns[t].push(value);
                 }
                 cell += 1;
                 if pos == row.len() {
@@ -554,17 +587,106 @@ mod fast {
             if cell != width {
                 return None;
             }
-            let t = *columns[0].last()?;
-            if t <= previous {
+            let t = *self.columns[0].last()?;
+            if t <= self.previous {
                 return None;
             }
-            previous = t;
+            self.previous = t;
+            Some(())
         }
-        if columns[0].is_empty() {
-            return None;
+
+        fn finish(mut self) -> Option<TraceColumns> {
+            if self.columns[0].is_empty() {
+                return None;
+            }
+            let times = self.columns.remove(0);
+            Some(TraceColumns { times, columns: self.columns, headers: self.headers })
         }
-        let times = columns.remove(0);
-        Some(TraceColumns { times, columns, headers: header.headers })
+    }
+
+    /// The rows a file of `bytes` bytes with a header of `header` bytes may hold (at least 1).
+    fn estimate(bytes: usize, header: usize) -> usize {
+        bytes / (header + 1).max(8) + 1
+    }
+
+    /// The trace, or `None` whenever the precise parser must decide.
+    pub(super) fn parse(csv: &[u8], wanted: &[(&str, &[&str])]) -> Option<TraceColumns> {
+        let (header_start, header_end, mut at) = header(csv)?;
+        let mut rows = Rows::new(csv, header_start, header_end, wanted, estimate(csv.len().saturating_sub(at), header_end - header_start))?;
+        while at < csv.len() {
+            let (end, next) = line(csv, at);
+            rows.row(&csv[at..end])?;
+            at = next;
+        }
+        rows.finish()
+    }
+
+    /// Reads into `buf[*filled..]` (growing a full buffer), retrying on `Interrupted`; `false`
+    /// at the end of the input.
+    fn fill(reader: &mut impl std::io::Read, buf: &mut Vec<u8>, filled: &mut usize) -> std::io::Result<bool> {
+        if *filled == buf.len() {
+            buf.resize(buf.len() * 2, 0);
+        }
+        loop {
+            match reader.read(&mut buf[*filled..]) {
+                Ok(0) => return Ok(false),
+                Ok(n) => {
+                    *filled += n;
+                    return Ok(true);
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// [`parse`] over the bytes of `reader`, `chunk` bytes at a time (the same result on the
+    /// same bytes, whatever the chunk size).
+    pub(super) fn parse_reader(
+        mut reader: impl std::io::Read,
+        size_hint: u64,
+        wanted: &[(&str, &[&str])],
+        chunk: usize,
+    ) -> std::io::Result<Option<TraceColumns>> {
+        let mut buf = vec![0u8; chunk.max(1)];
+        let mut filled = 0;
+        let mut more = true;
+        // The header, once its line is complete (or the input ends).
+        let (mut rows, mut at) = loop {
+            if more {
+                more = fill(&mut reader, &mut buf, &mut filled)?;
+            }
+            let data = &buf[..filled];
+            match header(data) {
+                Some((start, end, next)) if next <= filled || !more => {
+                    let size = usize::try_from(size_hint).unwrap_or(usize::MAX).saturating_sub(next);
+                    let Some(rows) = Rows::new(data, start, end, wanted, estimate(size, end - start)) else { return Ok(None) };
+                    break (rows, next);
+                }
+                None if !more => return Ok(None),
+                _ => {}
+            }
+        };
+        loop {
+            while let Some(i) = memchr::memchr(b'\n', &buf[at.min(filled)..filled]) {
+                if rows.row(&buf[at..at + i]).is_none() {
+                    return Ok(None);
+                }
+                at += i + 1;
+            }
+            if !more {
+                if at < filled && rows.row(&buf[at..filled]).is_none() {
+                    return Ok(None);
+                }
+                return Ok(rows.finish());
+            }
+            // Keep the incomplete last line, then read on.
+            let at_now = at.min(filled);
+            buf.copy_within(at_now..filled, 0);
+            filled -= at_now;
+            at = 0;
+            more = fill(&mut reader, &mut buf, &mut filled)?;
+        }
     }
 }
 
@@ -625,17 +747,29 @@ mod tests {
         /// The fast byte parser reads every text exactly as the precise one: the same columns or
         /// the same error.
         #[test]
-        fn bytes_and_text_parse_alike(rows in proptest::collection::vec(proptest::collection::vec(cell(), 0..5), 0..6), header in 0usize..4, crlf in proptest::bool::ANY) {
+        fn bytes_and_text_parse_alike(rows in proptest::collection::vec(proptest::collection::vec(cell(), 0..5), 0..6), header in 0usize..4, crlf in proptest::bool::ANY, lead in 0usize..4) {
             let heads = ["time,x,y", "t, y ,x,extra", "x,time,y0,y1", "time,x,y,x"][header];
             let end = if crlf { "\r\n" } else { "\n" };
-            let mut csv = format!("{heads}{end}");
+            // Before the header: nothing, a BOM, a blank line, or both.
+            let lead = ["", "\u{feff}", " \n", "\u{feff}\n"][lead];
+            let mut csv = format!("{lead}{heads}{end}");
             for row in &rows {
                 csv.push_str(&row.join(","));
                 csv.push_str(end);
             }
             let text = parse_trace(&csv, XY);
             let bytes = parse_trace_bytes(csv.as_bytes(), XY);
-            proptest::prop_assert_eq!(bytes, text, "{:?}", csv);
+            proptest::prop_assert_eq!(&bytes, &text, "{:?}", csv);
+            // The chunked reader decides exactly as the fast path on the whole bytes, whatever
+            // the chunk boundaries (inside a BOM, a CRLF, a number, the header).
+            let whole = fast::parse(csv.as_bytes(), XY);
+            for chunk in [1, 2, 3, 5, 8, 64, fast::CHUNK] {
+                let read = fast::parse_reader(csv.as_bytes(), csv.len() as u64, XY, chunk).unwrap();
+                proptest::prop_assert_eq!(&read, &whole, "chunk {} of {:?}", chunk, csv);
+            }
+            if let Some(trace) = parse_trace_reader(csv.as_bytes(), 0, XY).unwrap() {
+                proptest::prop_assert_eq!(Ok(trace), text);
+            }
         }
     }
 

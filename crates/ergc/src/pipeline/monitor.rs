@@ -59,9 +59,38 @@ pub fn aliases(mission: &Mission, signal: &str) -> &'static [&'static str] {
 /// signal (or its [`aliases`]). With `signal`, the spec's robustness at every sample is computed
 /// too. The CSV is read by [`monitor::parse_trace_bytes`] (no allocation per cell).
 pub fn monitor(mission: &Mission, trace_file: FileId, trace: &[u8], signal: bool, semantics: Semantics) -> Result<Monitored, MonitorError> {
-    let wanted: Vec<(&str, &[&str])> = mission.signals.iter().map(|s| (s.name.as_str(), aliases(mission, &s.name))).collect();
-    let columns = monitor::parse_trace_bytes(trace, &wanted)
+    let columns = monitor::parse_trace_bytes(trace, &wanted(mission))
         .map_err(|e| MonitorError::Trace(crate::diagnostics::messages::trace_diagnostic(&e, trace_file)))?;
+    monitor_columns(mission, columns, signal, semantics)
+}
+
+/// [`monitor`] reading the CSV from `reader` in chunks ([`monitor::parse_trace_reader`]), for
+/// a trace too large to want in memory whole: `Ok(None)` when the fast reader cannot decide
+/// (the trace may be invalid); then [`monitor`] on the whole bytes gives the result or the
+/// diagnostic. `size_hint` (the file's length, or 0) only sizes the columns.
+pub fn monitor_reader(
+    mission: &Mission,
+    reader: impl std::io::Read,
+    size_hint: u64,
+    signal: bool,
+    semantics: Semantics,
+) -> std::io::Result<Option<Result<Monitored, MonitorError>>> {
+    let columns = monitor::parse_trace_reader(reader, size_hint, &wanted(mission))?;
+    Ok(columns.map(|columns| monitor_columns(mission, columns, signal, semantics)))
+}
+
+/// The trace columns `mission`'s signals are read from: each signal's name, then its [`aliases`].
+fn wanted(mission: &Mission) -> Vec<(&str, &'static [&'static str])> {
+    mission.signals.iter().map(|s| (s.name.as_str(), aliases(mission, &s.name))).collect()
+}
+
+/// `mission.spec` on a parsed trace (see [`monitor`]).
+fn monitor_columns(
+    mission: &Mission,
+    columns: monitor::TraceColumns,
+    signal: bool,
+    semantics: Semantics,
+) -> Result<Monitored, MonitorError> {
     let options = EvalOptions { signals: if signal { vec![mission.spec] } else { vec![] }, semantics };
     let evaluation = monitor::evaluate(mission, &columns, &options).map_err(MonitorError::Eval)?;
     Ok(Monitored { evaluation, times: columns.times })
