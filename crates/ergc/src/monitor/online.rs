@@ -629,10 +629,15 @@ impl Monitor {
     /// `[−∞, +∞]`, and each operator maps its operands' intervals to the range of its value
     /// over them, `¬[l, h] = [−h, −l]`, `min`/`max` end by end (`∧`, `∨`, `→`, the windows of
     /// `G`, `F`, `O`, `H`, and `U`, `S` as max–min of their operands), a future window that may
-    /// still grow adding `+∞` to `F`'s (`U`'s) upper end and `−∞` to `G`'s lower end. Every one
-    /// of these is the exact range when the operands' samples vary independently; a sample that
-    /// reaches the root along two paths is not tracked, so its bounds can be wider than the true
-    /// range, and rtamt's `iff`/`xor` (`∓|a − b|`) keep only the sign where an operand is open.
+    /// still grow adding `+∞` to `F`'s (`U`'s) upper end and `−∞` to `G`'s lower end. Every
+    /// operator but `↔` and `xor` is monotone in each operand (non-increasing in `¬`'s, `→`'s
+    /// premise and the earlier sample of `rise`/`fall`, non-decreasing otherwise), so its
+    /// interval is the exact range of its value over its operands' intervals; `↔`/`xor` read
+    /// each operand with both signs and are bounded term by term (wider), and rtamt's
+    /// (`∓|a − b|`) keep only the sign where an operand is open. Across operators, what is not tracked is
+    /// that one sample (or whether the trace ends now) can feed two paths of opposite sign, as
+    /// in `F φ ∧ ¬F φ`; there the bounds are sound but can be wider than the values possible.
+    /// (Tightness is argued here, not tested; soundness is tested.)
     pub fn bounds(&self, output: usize) -> Vec<Bounds> {
         let Some(&root) = self.outputs.get(output) else {
             return Vec::new();

@@ -64,9 +64,9 @@ pub fn monitor(mission: &Mission, trace_file: FileId, trace: &[u8], signal: bool
     monitor_columns(mission, columns, signal, semantics)
 }
 
-/// [`monitor`] reading the CSV from `reader` in chunks ([`monitor::parse_trace_reader`]), for
+/// [`monitor()`] reading the CSV from `reader` in chunks ([`crate::monitor::parse_trace_reader`]), for
 /// a trace too large to want in memory whole: `Ok(None)` when the fast reader cannot decide
-/// (the trace may be invalid); then [`monitor`] on the whole bytes gives the result or the
+/// (the trace may be invalid); then [`monitor()`] on the whole bytes gives the result or the
 /// diagnostic. `size_hint` (the file's length, or 0) only sizes the columns.
 pub fn monitor_reader(
     mission: &Mission,
@@ -84,7 +84,7 @@ fn wanted(mission: &Mission) -> Vec<(&str, &'static [&'static str])> {
     mission.signals.iter().map(|s| (s.name.as_str(), aliases(mission, &s.name))).collect()
 }
 
-/// `mission.spec` on a parsed trace (see [`monitor`]).
+/// `mission.spec` on a parsed trace (see [`monitor()`]).
 fn monitor_columns(
     mission: &Mission,
     columns: monitor::TraceColumns,
