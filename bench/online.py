@@ -32,6 +32,10 @@ def load():
     return open("/proc/loadavg").read().split()[:3]
 
 
+# The first heading of the hand-written analysis in bench/online.md.
+HAND_WRITTEN = "## The 5× target, and where the time goes"
+
+
 def main():
     lines = []
     before = load()
@@ -100,7 +104,15 @@ def main():
     after = load()
     head = ["# Online monitoring and end-to-end trace reading (bench/online.py)\n",
             f"Run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on {os.cpu_count()} CPUs shared with other builds; load average (1, 5, 15 min) {' '.join(before)} before, {' '.join(after)} after.\n"]
-    open(os.path.join(ROOT, "bench", "online.md"), "w").write("\n".join(head + lines) + "\n")
+    # The analysis written by hand below the measured tables is kept across reruns (from its
+    # heading on); the tables above it are the script's.
+    path = os.path.join(ROOT, "bench", "online.md")
+    kept = ""
+    if os.path.exists(path):
+        previous = open(path).read()
+        if HAND_WRITTEN in previous:
+            kept = "\n" + previous[previous.index(HAND_WRITTEN):]
+    open(path, "w").write("\n".join(head + lines) + "\n" + kept)
     print("\n".join(head + lines))
 
 
