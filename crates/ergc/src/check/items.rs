@@ -346,6 +346,7 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
         clearance: d.clearance,
         clearance_range: positive(n, &mut e, "clearance_range", d.clearance_range, problems),
         eta: positive(n, &mut e, "eta", d.eta, problems),
+        eta_span: e.get("eta").map(|entry| entry.value.span()),
         slack_weight: positive(n, &mut e, "slack_weight", d.slack_weight, problems),
         solver: d.solver,
         span: Some(body.span),

@@ -247,8 +247,11 @@ pub struct Governor {
     pub clearance: f64,
     /// Distance from the nearest obstacle at which the distance term fades to zero (default 1).
     pub clearance_range: f64,
-    /// Smooth-min sharpness η (default 1).
+    /// Smooth-min sharpness η (default: chosen by the compiler, docs/method.md#funnel-construction).
     pub eta: f64,
+    /// The span of the `eta` value when the file sets it (`None`: the compiler chooses η).
+    #[serde(skip)]
+    pub eta_span: Option<Span>,
     /// Weight ρ of the squared task slack (default 1000).
     pub slack_weight: f64,
     /// QP solver (default exact).
@@ -266,6 +269,7 @@ impl Default for Governor {
             clearance: 0.1,
             clearance_range: 1.0,
             eta: 1.0,
+            eta_span: None,
             slack_weight: 1e3,
             solver: Solver::Exact,
             span: None,

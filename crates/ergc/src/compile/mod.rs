@@ -1,19 +1,22 @@
 //! The `compile` stage: a checked mission → a [`Program`] of time-varying CBFs (Lindemann &
 //! Dimarogonas 2018) and the ERG controller configuration (docs/method.md#task-barriers, docs/method.md#governor).
 //!
-//! Guarantees on success: `A + BK` is Hurwitz, `P ≻ 0` solves the Lyapunov equation, every
-//! task barrier is positive at `(g₀, 0)` even after the smooth minimum (γ₀ leaves
-//! `ln(n)/η + margin`), and after every deadline t* some point satisfies every funnel still
-//! active then.
+//! Guarantees on success: `A + BK` is Hurwitz, `P ≻ 0` solves the Lyapunov equation, and the
+//! funnels are built by [`funnel`] (docs/method.md#funnel-construction): along the nominal
+//! governor trajectory the exact smooth minimum of the active barriers is ≥ [`GAMMA_MARGIN`]
+//! (at t = 0 too), every γ∞ > 0, and each task's verdict (feasible by construction, or relying
+//! on slack in the compiled closed loop) is in [`TaskBarrier::feasibility`].
 
 #![warn(missing_docs)]
 
+pub mod funnel;
 pub mod hocbf;
 pub mod program;
 mod state;
 
 use nalgebra::{DMatrix, DVector};
 
+pub use funnel::{ETA_RANGE, GAMMA_FLOOR, SAFETY_FACTORS};
 pub use program::*;
 
 use crate::check::model::linear_model;
@@ -40,17 +43,37 @@ pub enum CompileError {
         /// The spec.
         span: Span,
     },
-    /// A deadline-0 funnel (`G[0,b]`, `F[0,…]` with t* = 0) whose ψ does not hold with margin at
-    /// the start: γ cannot rise, so `h(g₀) > γ∞ + ln(n)/η + margin` is needed directly (E0311).
+    /// No funnel for this task keeps the smooth-min margin where its γ cannot rise (at the
+    /// start, or on a `G` window): γ∞ would fall below the floor (E0311).
     FunnelAtStart {
         /// The task.
         span: Span,
         /// h(g₀).
         h0: f64,
-        /// What h(g₀) must exceed.
+        /// The smallest γ∞ accepted.
         needed: f64,
+        /// The largest γ∞ that keeps the margin.
+        gamma_inf: f64,
+        /// The η of the last construction tried.
+        eta: f64,
+        /// Whether the file sets η.
+        eta_given: bool,
+        /// The other tasks active at the binding time.
+        others: Vec<Span>,
     },
-    /// After deadline `time`, no point satisfies every funnel still active (E0312).
+    /// A reach task cannot complete by its window end (E0313): the governor and plant at full
+    /// authority need until `earliest` (`None`: they never get there; `stall` is where they stop).
+    Unreachable {
+        /// The task.
+        span: Span,
+        /// Its window end.
+        deadline: f64,
+        /// The earliest completion.
+        earliest: Option<f64>,
+        /// Where the governor stops, when it never arrives.
+        stall: Vec<f64>,
+    },
+    /// At time `time`, no point satisfies every funnel active then (E0312).
     Conflict {
         /// The task whose deadline it is.
         span: Span,
@@ -58,7 +81,7 @@ pub enum CompileError {
         others: Vec<Span>,
         /// t*.
         time: f64,
-        /// The best min_i b_i(ξ, t*) found (≤ 0).
+        /// The best value found (≤ 0: min h over the tasks, or the largest γ∞ left).
         best: f64,
     },
     /// The LQR request failed (E0410).
@@ -92,15 +115,21 @@ pub enum CompileError {
 /// Compile-time warnings (the program is still produced).
 #[derive(Clone, Debug, PartialEq)]
 pub enum CompileWarning {
-    /// With a linear class-K gain α, feasibility at the maximiser of h needs
-    /// α ≥ (γ∞ − γ₀)/((t* − rise) (h_max − γ∞)) (W0311).
-    AlphaTooSmall {
+    /// The compiled closed loop leans on slack for this task (W0311): "satisfied" would then
+    /// rest on a soft constraint.
+    ReliesOnSlack {
         /// The task.
         span: Span,
-        /// α.
-        alpha: f64,
-        /// The bound.
-        needed: f64,
+        /// First slack sample, s.
+        from: f64,
+        /// Last slack sample, s.
+        to: f64,
+        /// Largest slack.
+        max: f64,
+        /// Number of samples with slack.
+        samples: usize,
+        /// Whether the file sets η (else every η of the range was tried).
+        eta_given: bool,
     },
     /// The start is outside a HOCBF set ψ_i ≥ 0 (W0412): forward invariance is not guaranteed.
     HocbfStartOutside {
@@ -133,9 +162,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
     let dt = mission.simulate.dt;
     let plant_program = compile_plant(mission, dt).map_err(|e| vec![e])?;
     let eta = mission.governor.eta;
-    let mut errors = Vec::new();
     let mut warnings = Vec::new();
-    let tasks = compile_tasks(mission, &plant_program.g0, eta, &mut errors, &mut warnings);
     let inflation = match plant.kind {
         PlantKind::Quadrotor { arm, .. } => arm,
         _ => 0.0,
@@ -146,9 +173,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
         .filter(|r| r.obstacle)
         .map(|r| ObstacleBarrier { name: r.name.clone(), shape: r.shape.clone(), inflation, origin: r.span })
         .collect();
-    if !errors.is_empty() {
-        return Err(errors);
-    }
+    let tasks = Vec::new();
     let g = &mission.governor;
     let p = plant_program.p;
     let mut program = Program {
@@ -156,6 +181,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
         name: mission.name.clone(),
         sequencing: SEQUENCING_RULE.to_string(),
         eta,
+        construction: empty_construction(mission.governor.eta_span.is_some()),
         margin: GAMMA_MARGIN,
         tasks,
         obstacles,
@@ -173,6 +199,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
         plant: plant_program,
         hocbf: None,
     };
+    build_funnels(mission, &mut program, &mut warnings)?;
     if mission.hocbf.is_some() || mission.simulate.controller == Controller::Hocbf {
         program.hocbf = Some(hocbf::compile_hocbf(mission, &program, &mut warnings).map_err(|e| vec![e])?);
     }
@@ -180,10 +207,12 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
 }
 
 /// The rule stated in every compiled program.
-pub const SEQUENCING_RULE: &str = "Reach (F) tasks are ordered by window (start, then end). The first rises from t = 0 to \
-its t*; each later one holds γ₀ until the previous task's t* and then rises to γ∞ by its own t* (from t = 0 if its t* \
-is not later). G tasks rise from t = 0 to γ∞ by the start of their window. An F barrier is dropped once the agent \
-output satisfies ψ inside the window, or when the window ends; a G barrier when its window ends.";
+pub const SEQUENCING_RULE: &str = "Reach stages (F tasks, and G tasks whose ψ does not hold at the start) are ordered by \
+window (start, then end). The first rises from t = 0 to its t*; each later one holds γ₀ until the previous stage's t* \
+and then rises to γ∞ by its own t*. γ₀ of every task lies below h along the whole nominal trajectory before its rise \
+(the way to the earlier goals included). Other G tasks rise from t = 0 to γ∞ by the start of their window. An F \
+barrier is dropped once the agent output satisfies ψ inside the window, or when the window ends; a G barrier when its \
+window ends.";
 
 fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileError> {
     let plant = mission.plant.as_ref().ok_or(CompileError::NoPlant { span: mission.formulas.node(mission.spec).span })?;
@@ -270,125 +299,259 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
     })
 }
 
-/// One task before its funnel is built.
-struct Pending {
-    kind: TaskKind,
-    window: (f64, f64),
-    t_star: f64,
-    body: FormulaId,
-    h: StateFunction,
-    origin: Span,
-}
-
-fn compile_tasks(
-    mission: &Mission,
-    g0: &[f64],
-    eta: f64,
-    errors: &mut Vec<CompileError>,
-    warnings: &mut Vec<CompileWarning>,
-) -> Vec<TaskBarrier> {
+/// The temporal conjuncts as [`funnel::Pending`] tasks, with h built at sharpness `eta`.
+fn pending_tasks(mission: &Mission, eta: f64) -> Vec<funnel::Pending> {
     let f = &mission.formulas;
-    let mut pending = Vec::new();
+    let mut pending: Vec<funnel::Pending> = Vec::new();
     for id in top_conjuncts(f, mission.spec) {
         let node = f.node(id);
-        let mut push = |kind, window: (f64, f64), t_star, body: FormulaId| {
+        let mut push = |kind, window: (f64, f64), deadline: Option<f64>, body: FormulaId, until_of: Option<usize>| {
             let h = state::state_function(mission, body, eta);
             // `G[a,b] true` and `F[a,b] true` hold trivially: they need no barrier.
-            if !h.atoms.is_empty() {
-                pending.push(Pending { kind, window, t_star, body, h, origin: node.span });
+            if h.atoms.is_empty() {
+                return None;
             }
+            pending.push(funnel::Pending { kind, window, deadline, body, h, origin: node.span, until_of });
+            Some(pending.len() - 1)
         };
         match &node.op {
-            Op::Always { interval, body } => push(TaskKind::Always, (interval.lo, interval.hi), interval.lo, *body),
+            Op::Always { interval, body } => {
+                push(TaskKind::Always, (interval.lo, interval.hi), None, *body, None);
+            }
             Op::Eventually { interval, body, deadline } => {
-                push(TaskKind::Eventually, (interval.lo, interval.hi), deadline.unwrap_or(interval.lo), *body)
+                push(TaskKind::Eventually, (interval.lo, interval.hi), *deadline, *body, None);
             }
             Op::Until { interval, lhs, rhs, deadline } => {
-                // ψ₁ U[a,b] ψ₂ ⇐ G[0,t*] ψ₁ ∧ F[t*,t*] ψ₂.
-                let t_star = deadline.unwrap_or(interval.lo);
-                push(TaskKind::Always, (0.0, t_star), 0.0, *lhs);
-                push(TaskKind::Eventually, (t_star, t_star), t_star, *rhs);
+                // ψ₁ U[a,b] ψ₂ ⇐ G[0,t*] ψ₁ ∧ F[t*,t*] ψ₂, t* chosen in [a, b] like a reach task's.
+                if let Some(reach) = push(TaskKind::Eventually, (interval.lo, interval.hi), *deadline, *rhs, None) {
+                    let t = deadline.unwrap_or(interval.lo);
+                    push(TaskKind::Always, (0.0, t), None, *lhs, Some(reach));
+                } else {
+                    push(TaskKind::Always, (0.0, deadline.unwrap_or(interval.lo)), None, *lhs, None);
+                }
             }
             _ => unreachable!("the checker guarantees a conjunction of temporal operators"),
         }
     }
-    let n = pending.len().max(1) as f64;
-    let smooth_margin = n.ln() / eta + GAMMA_MARGIN;
-    // Order the reach tasks by window for sequencing.
-    let mut reach: Vec<usize> = (0..pending.len()).filter(|i| pending[*i].kind == TaskKind::Eventually).collect();
-    reach.sort_by(|a, b| {
-        let (pa, pb) = (&pending[*a], &pending[*b]);
-        pa.window.partial_cmp(&pb.window).unwrap_or(std::cmp::Ordering::Equal)
-    });
-    let mut rise_start = vec![0.0; pending.len()];
-    for w in reach.windows(2) {
-        let (prev, cur) = (&pending[w[0]], &pending[w[1]]);
-        if prev.t_star < cur.t_star {
-            rise_start[w[1]] = prev.t_star;
-        }
-    }
-    let mut tasks = Vec::new();
-    for (i, t) in pending.into_iter().enumerate() {
-        let h0 = t.h.eval_value(g0);
-        let cap = (0.5 * t.h.h_max).min(GAMMA_INF_CAP);
-        let rise = rise_start[i];
-        let funnel = if t.t_star <= rise {
-            // Deadline at the start of the funnel: γ is constant, so ψ must already hold with margin.
-            let gamma_inf = cap.min(h0 - smooth_margin);
-            if gamma_inf.is_nan() || gamma_inf <= 0.0 {
-                errors.push(CompileError::FunnelAtStart { span: t.origin, h0, needed: smooth_margin });
-                continue;
-            }
-            Funnel { gamma0: gamma_inf, gamma_inf, rise_start: rise, t_star: rise }
-        } else {
-            let gamma_inf = cap;
-            let gamma0 = (h0 - smooth_margin).min(gamma_inf);
-            Funnel { gamma0, gamma_inf, rise_start: rise, t_star: t.t_star }
-        };
-        if funnel.t_star > funnel.rise_start && t.h.h_max.is_finite() && t.h.h_max > funnel.gamma_inf {
-            let needed = (funnel.gamma_inf - funnel.gamma0) / ((funnel.t_star - funnel.rise_start) * (t.h.h_max - funnel.gamma_inf));
-            if mission.governor.alpha < needed {
-                warnings.push(CompileWarning::AlphaTooSmall { span: t.origin, alpha: mission.governor.alpha, needed });
-            }
-        }
-        let active_until = t.window.1;
-        tasks.push(TaskBarrier { kind: t.kind, window: t.window, h: t.h, h0, funnel, active_until, body: t.body, origin: t.origin });
-    }
-    if errors.is_empty() {
-        conflicts(&tasks, g0, errors);
-    }
-    tasks
+    pending
 }
 
-/// After each t*, some point must make every still-active funnel positive.
-fn conflicts(tasks: &[TaskBarrier], g0: &[f64], errors: &mut Vec<CompileError>) {
-    for (k, task) in tasks.iter().enumerate() {
-        if task.kind != TaskKind::Eventually {
+/// Slack used by the closed loop of `program`: (first time, last time, max, samples), if any.
+fn verification(program: &Program) -> (Option<(f64, f64, f64, usize)>, crate::sim::trace::Trace) {
+    let trace = crate::sim::erg::simulate(program);
+    let mut out: Option<(f64, f64, f64, usize)> = None;
+    for (k, s) in trace.slack.iter().enumerate() {
+        if *s > 1e-9 {
+            let t = trace.t[k];
+            out = Some(match out {
+                None => (t, t, *s, 1),
+                Some((a, _, m, n)) => (a, t, m.max(*s), n + 1),
+            });
+        }
+    }
+    (out, trace)
+}
+
+/// The task most responsible for the slack at sample `k` of `trace`: the active one with the
+/// smallest b_i(g_k, t_k).
+fn binding_task(program: &Program, trace: &crate::sim::trace::Trace, k: usize) -> Option<usize> {
+    let t = trace.t[k];
+    let g: Vec<f64> = trace.g.iter().map(|c| c[k]).collect();
+    let mut best: Option<(usize, f64)> = None;
+    for (i, task) in program.tasks.iter().enumerate() {
+        if t > task.active_until + 1e-9 {
             continue;
         }
-        let time = task.funnel.t_star;
-        // Active at t*: G tasks whose window has not ended, this task, and F tasks with later
-        // deadlines (earlier ones are done by assumption: they were reached at their t*).
-        let active: Vec<usize> = tasks
-            .iter()
-            .enumerate()
-            .filter(|(j, o)| *j == k || (time <= o.active_until && (o.kind == TaskKind::Always || o.funnel.t_star > time)))
-            .map(|(j, _)| j)
-            .collect();
-        let objective =
-            |xi: &[f64]| active.iter().map(|&j| tasks[j].h.eval_value(xi) - tasks[j].funnel.gamma(time)).fold(f64::INFINITY, f64::min);
-        let mut starts: Vec<Vec<f64>> = vec![g0.to_vec()];
-        for &j in &active {
-            starts.extend(tasks[j].h.anchor_points());
-        }
-        let best = starts.into_iter().map(|s| state::maximise(&objective, s)).fold(f64::NEG_INFINITY, f64::max);
-        if best.is_nan() || best <= 0.0 {
-            errors.push(CompileError::Conflict {
-                span: task.origin,
-                others: active.iter().filter(|&&j| j != k).map(|&j| tasks[j].origin).collect(),
-                time,
-                best,
+        if task.kind == TaskKind::Eventually {
+            // Done once the agent satisfied ψ inside the window before t.
+            let done = (0..k).any(|j| {
+                let tj = trace.t[j];
+                tj >= task.window.0 - 1e-9 && tj <= task.window.1 + 1e-9 && task.h.holds(&trace.y.iter().map(|c| c[j]).collect::<Vec<_>>())
             });
+            if done {
+                continue;
+            }
+        }
+        let b = task.h.eval_value(&g) - task.funnel.gamma(t);
+        if best.map_or(true, |(_, v)| b < v) {
+            best = Some((i, b));
+        }
+    }
+    best.map(|(i, _)| i)
+}
+
+/// Builds the funnels (docs/method.md#funnel-construction) into `program`: the file's η, or
+/// the smallest of [`funnel::ETA_RANGE`] that gives a construction whose verification run
+/// needs no slack. Pushes a W0311 per funnel that still relies on slack.
+fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<CompileWarning>) -> Result<(), Vec<CompileError>> {
+    let g0 = program.plant.g0.clone();
+    let given = mission.governor.eta_span.map(|_| mission.governor.eta);
+    let candidates: Vec<f64> = match given {
+        Some(eta) => vec![eta],
+        None => funnel::ETA_RANGE.to_vec(),
+    };
+    let mut first_ok: Option<(f64, funnel::Built, Option<(f64, f64, f64, usize)>, crate::sim::trace::Trace)> = None;
+    let mut last_failure: Option<(f64, Vec<funnel::Pending>, funnel::Failure)> = None;
+    let mut verified: Option<(f64, funnel::Built)> = None;
+    let mut tried_after_ok = 0;
+    for &eta in &candidates {
+        let pending = pending_tasks(mission, eta);
+        if pending.is_empty() {
+            program.eta = eta;
+            program.tasks = vec![];
+            program.construction = empty_construction(given.is_some());
+            return Ok(());
+        }
+        match funnel::build(program, &pending, &g0, eta) {
+            Ok(built) => {
+                let mut candidate = program.clone();
+                candidate.eta = eta;
+                candidate.tasks = built.tasks.clone();
+                let (slack, trace) = verification(&candidate);
+                if slack.is_none() {
+                    verified = Some((eta, built));
+                    break;
+                }
+                if first_ok.is_none() {
+                    first_ok = Some((eta, built, slack, trace));
+                }
+                tried_after_ok += 1;
+                if tried_after_ok >= 3 {
+                    break;
+                }
+            }
+            Err(failure) => {
+                // An unreachable deadline does not depend on η.
+                let unreachable = matches!(failure, funnel::Failure::Unreachable { .. });
+                last_failure = Some((eta, pending, failure));
+                if unreachable && first_ok.is_none() {
+                    break;
+                }
+            }
+        }
+    }
+    let (eta, built, slack) = match (verified, first_ok) {
+        (Some((eta, built)), _) => (eta, built, None),
+        (None, Some((eta, built, slack, trace))) => {
+            let mut candidate = program.clone();
+            candidate.tasks = built.tasks.clone();
+            candidate.eta = eta;
+            let k = slack.map(|(first, ..)| trace.t.partition_point(|t| *t < first)).unwrap_or(0);
+            let binding = binding_task(&candidate, &trace, k.min(trace.t.len().saturating_sub(1)));
+            (eta, built, slack.map(|s| (s, binding)))
+        }
+        (None, None) => {
+            let Some((eta, pending, failure)) = last_failure else { unreachable!("at least one η is tried") };
+            return Err(vec![failure_error(&g0, &pending, &failure, eta, given.is_some())]);
+        }
+    };
+    program.eta = eta;
+    program.tasks = built.tasks;
+    let mut stages = Vec::new();
+    for s in &built.stages {
+        let t = &program.tasks[s.task];
+        let source = if mission_deadline(mission, t).is_some() {
+            "given"
+        } else if (s.t_star - t.window.0).abs() < 1e-9 && s.t_star > s.start + built.safety * s.duration - 1e-9 {
+            "window start"
+        } else if (s.t_star - t.window.1).abs() < 1e-9 {
+            "window end"
+        } else {
+            "estimate"
+        };
+        stages.push(StagePlan {
+            task: s.task,
+            target: s.target.clone(),
+            duration: s.duration,
+            earliest: s.earliest,
+            t_star_source: source.into(),
+            t_star: s.t_star,
+            margin: built.margins[s.task],
+        });
+    }
+    program.construction = Construction {
+        eta_source: if given.is_some() { "given".into() } else { "chosen".into() },
+        eta_range: if given.is_some() { vec![] } else { funnel::ETA_RANGE.to_vec() },
+        safety_factor: built.safety,
+        nominal_min_barrier: built.min_smooth,
+        stages,
+        verification_max_slack: slack.map(|((_, _, m, _), _)| m).unwrap_or(0.0),
+    };
+    for (i, t) in program.tasks.iter_mut().enumerate() {
+        let d = built.margins[i];
+        t.feasibility = Some(match &slack {
+            Some((s, Some(b))) if *b == i => {
+                let (from, to, max, samples) = *s;
+                warnings.push(CompileWarning::ReliesOnSlack { span: t.origin, from, to, max, samples, eta_given: given.is_some() });
+                Feasibility {
+                    by_construction: false,
+                    reason: format!(
+                        "the compiled closed loop leans on slack for this task from {} s to {} s (max {}, {} samples): the governor does not keep up with the funnel built along the nominal trajectory",
+                        crate::number::Plain(from),
+                        crate::number::Plain(to),
+                        crate::number::fixed(max, 4),
+                        samples
+                    ),
+                }
+            }
+            _ => Feasibility {
+                by_construction: true,
+                reason: format!(
+                    "b ≥ {} along the nominal trajectory (smooth minimum of the active barriers ≥ {}), and the compiled closed loop needs no slack for it",
+                    crate::number::fixed(d, 3),
+                    crate::number::fixed(built.min_smooth.min(f64::MAX), 3)
+                ),
+            },
+        });
+    }
+    Ok(())
+}
+
+fn mission_deadline(mission: &Mission, t: &TaskBarrier) -> Option<f64> {
+    for id in top_conjuncts(&mission.formulas, mission.spec) {
+        let node = mission.formulas.node(id);
+        if node.span == t.origin {
+            return match &node.op {
+                Op::Eventually { deadline, .. } | Op::Until { deadline, .. } => *deadline,
+                _ => None,
+            };
+        }
+    }
+    None
+}
+
+fn empty_construction(given: bool) -> Construction {
+    Construction {
+        eta_source: if given { "given".into() } else { "chosen".into() },
+        eta_range: if given { vec![] } else { funnel::ETA_RANGE.to_vec() },
+        safety_factor: funnel::SAFETY_FACTORS[0],
+        nominal_min_barrier: f64::INFINITY,
+        stages: vec![],
+        verification_max_slack: 0.0,
+    }
+}
+
+/// The error for a construction that failed at the last η tried.
+fn failure_error(g0: &[f64], pending: &[funnel::Pending], failure: &funnel::Failure, eta: f64, eta_given: bool) -> CompileError {
+    match failure {
+        funnel::Failure::Unreachable { task, earliest, stall } => {
+            let t = &pending[*task];
+            CompileError::Unreachable { span: t.origin, deadline: t.window.1, earliest: *earliest, stall: stall.clone() }
+        }
+        funnel::Failure::NoCommonPoint { task, others, best } => CompileError::Conflict {
+            span: pending[*task].origin,
+            others: others.iter().map(|&o| pending[o].origin).filter(|s| *s != pending[*task].origin).collect(),
+            time: pending[*task].deadline.unwrap_or(pending[*task].window.0),
+            best: *best,
+        },
+        funnel::Failure::Infeasible { task, others, at, gamma_inf, needed } => {
+            let t = &pending[*task];
+            let others: Vec<Span> = others.iter().map(|&o| pending[o].origin).filter(|s| *s != t.origin).collect();
+            if *at <= 1e-9 || others.is_empty() {
+                CompileError::FunnelAtStart { span: t.origin, h0: t.h.eval_value(g0), needed: *needed, gamma_inf: *gamma_inf, eta, eta_given, others }
+            } else {
+                CompileError::Conflict { span: t.origin, others, time: *at, best: *gamma_inf }
+            }
         }
     }
 }

@@ -7,7 +7,7 @@ use crate::geometry::Shape;
 use crate::span::Span;
 
 /// The schema version of [`Program`] (bumped on any change of its serialised form).
-pub const PROGRAM_SCHEMA: u32 = 1;
+pub const PROGRAM_SCHEMA: u32 = 2;
 
 /// A compiled mission.
 #[derive(Clone, Debug, Serialize)]
@@ -24,6 +24,9 @@ pub struct Program {
     pub sequencing: String,
     /// Smooth-min sharpness η of `b = −(1/η) ln Σ exp(−η b_i)`.
     pub eta: f64,
+    /// How the funnels were built: η's source, the safety factor, the reach stages
+    /// (docs/method.md#funnel-construction).
+    pub construction: Construction,
     /// The margin left below `h_i(g₀) − ln(n)/η` by every γ₀.
     pub margin: f64,
     /// Obstacle barriers of the governor.
@@ -195,6 +198,56 @@ pub struct TaskBarrier {
     pub body: usize,
     /// The STL clause it came from.
     pub origin: Span,
+    /// Whether the funnel is feasible by construction or relies on slack, and why (set by the
+    /// compiler's verification run; `None` only inside the compiler).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feasibility: Option<Feasibility>,
+}
+
+/// The verdict on one funnel.
+#[derive(Clone, Debug, Serialize)]
+pub struct Feasibility {
+    /// `true`: the construction holds along the nominal trajectory and the compiled closed loop
+    /// needs no slack for this task; `false`: the task constraint leans on slack.
+    pub by_construction: bool,
+    /// Why, in words.
+    pub reason: String,
+}
+
+/// How the compiler built the funnels.
+#[derive(Clone, Debug, Serialize)]
+pub struct Construction {
+    /// `given` (the file's `governor { eta }`) or `chosen` (the smallest of the stated range that works).
+    pub eta_source: String,
+    /// The η range searched when η is chosen.
+    pub eta_range: Vec<f64>,
+    /// σ: the nominal trajectory is the full-authority reachability run stretched by this factor.
+    pub safety_factor: f64,
+    /// The smallest exact smooth minimum of the active barriers along the nominal trajectory.
+    pub nominal_min_barrier: f64,
+    /// One entry per reach stage, in order.
+    pub stages: Vec<StagePlan>,
+    /// Slack used by the compiler's verification run of the compiled closed loop (0 = none).
+    pub verification_max_slack: f64,
+}
+
+/// One reach stage.
+#[derive(Clone, Debug, Serialize)]
+pub struct StagePlan {
+    /// Index into `tasks`.
+    pub task: usize,
+    /// The target ξ (maximiser of the stage's task together with the G tasks active with it).
+    pub target: Vec<f64>,
+    /// L: seconds from the stage's start to the governor at depth and the agent in ψ, at full authority.
+    pub duration: f64,
+    /// The earliest time the stage can complete.
+    pub earliest: f64,
+    /// Where t* came from: `given` (`@ t`), `window start`, `estimate` (previous t* + σ·L) or `window end`.
+    pub t_star_source: String,
+    /// t*.
+    pub t_star: f64,
+    /// The margin d kept by this task's barrier along the nominal trajectory.
+    pub margin: f64,
 }
 
 /// `b_obs(g) = sd(g) − inflation`.

@@ -254,19 +254,44 @@ impl From<&crate::compile::CompileError> for Diagnostic {
             NoHorizon { span } => Diagnostic::error(Code::E0307, "the mission has no horizon")
                 .primary(*span, "no finite time bound")
                 .help("set `simulate { horizon = … }`"),
-            FunnelAtStart { span, h0, needed } => {
-                Diagnostic::error(Code::E0311, "this task's funnel cannot be built: its deadline is at the start of the funnel")
-                    .primary(*span, format!("h(g₀) = {}, needs more than γ∞ + {}", num(*h0), num(*needed)))
-                    .note("with t* at the start γ is constant, so ψ must already hold at g₀ with the smooth-min margin ln(n)/η + 0.1")
-                    .help("give the task a later deadline with `@ t`, e.g. `F[0, 10] @ 8 …`")
-            }
-            Conflict { span, others, time, best } => {
-                let mut d = Diagnostic::error(Code::E0312, format!("after t* = {} s no point satisfies every active funnel", num(*time)))
-                    .primary(*span, format!("deadline of this task (best min bᵢ found: {})", num(*best)));
+            FunnelAtStart { span, h0, needed, gamma_inf, eta, eta_given, others } => {
+                let mut d = Diagnostic::error(Code::E0311, "no funnel for this task keeps the smooth-min margin where it cannot rise")
+                    .primary(*span, format!("h(g₀) = {}; the largest γ∞ left is {}, below the {} accepted", num(*h0), num(*gamma_inf), num(*needed)));
                 for o in others {
                     d = d.secondary(*o, "active at the same time");
                 }
-                d.note("the governor must be inside every active funnel at once; these regions do not overlap enough")
+                d = d.note(format!(
+                    "the QP enforces the smooth minimum −(1/η) ln Σ exp(−η bᵢ) of the active barriers; with η = {} it cannot stay ≥ 0.1 here",
+                    num(*eta)
+                ));
+                if *eta_given {
+                    d.help(format!(
+                        "remove `eta = {}` from the `governor` block so that the compiler chooses η (it tries {:?}), or start deeper inside ψ",
+                        num(*eta),
+                        crate::compile::ETA_RANGE
+                    ))
+                } else {
+                    d.help("no η in the range works and no edit of a deadline helps: ψ must hold deeper at the start (move `start` further inside, or widen the region)")
+                }
+            }
+            Unreachable { span, deadline, earliest, stall } => match earliest {
+                Some(e) => Diagnostic::error(Code::E0313, format!("this task cannot be completed by t = {} s", num(*deadline)))
+                    .primary(*span, format!("the plant and governor at full authority complete it at {} s at the earliest", num(*e)))
+                    .note("the estimate simulates the governor with its direction saturated (|u_g,i| = u_max) and Δ as the only brake, from rest at the previous goal")
+                    .help(format!("end the window at {} s or later (e.g. `[…, {}]`), or raise the governor's `u_max` / `gain`", num(*e), num((e * 1.1).ceil()))),
+                None => Diagnostic::error(Code::E0313, format!("the governor never completes this task (window end {} s)", num(*deadline)))
+                    .primary(*span, format!("at full authority the governor stops at ({})", stall.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ")))
+                    .note("the governor is a local method: it can stop in front of an obstacle between the start and the region")
+                    .help("no edit of the deadline helps: move the region, the start or the obstacle so that the straight way is open"),
+            },
+            Conflict { span, others, time, best } => {
+                let mut d = Diagnostic::error(Code::E0312, format!("at t = {} s no point satisfies every active funnel", num(*time)))
+                    .primary(*span, format!("this task (best value found: {})", num(*best)));
+                for o in others {
+                    d = d.secondary(*o, "active at the same time");
+                }
+                d.note("only the conjuncts active at the same time must share a point; these do not, with the smooth-min margin")
+                    .help("give the conflicting tasks disjoint windows (a reach task is dropped once done), or make their regions overlap")
             }
             Lqr { span, reason } => {
                 Diagnostic::error(Code::E0410, "LQR has no stabilising solution").primary(*span, "this plant").note(reason.clone())
@@ -289,10 +314,15 @@ impl From<&crate::compile::CompileError> for Diagnostic {
 impl From<&crate::compile::CompileWarning> for Diagnostic {
     fn from(w: &crate::compile::CompileWarning) -> Self {
         match w {
-            crate::compile::CompileWarning::AlphaTooSmall { span, alpha, needed } => {
-                Diagnostic::warning(Code::W0311, format!("class-K gain α = {} is below the {} this funnel needs at the maximiser of h", num(*alpha), num(*needed)))
-                    .primary(*span, "this task")
-                    .note("α ≥ (γ∞ − γ₀)/((t* − t_rise)(h_max − γ∞)) keeps the task constraint feasible at the deadline; below it the slack carries the task")
+            crate::compile::CompileWarning::ReliesOnSlack { span, from, to, max, samples, eta_given } => {
+                let d = Diagnostic::warning(Code::W0311, format!("this funnel relies on slack from {} s to {} s (max {})", num(*from), num(*to), num(*max)))
+                    .primary(*span, format!("the compiled closed loop relaxes this task at {samples} samples"))
+                    .note("the compiler simulates the compiled program once: with slack, \"satisfied\" rests on a soft constraint and the barrier guarantee does not apply");
+                if *eta_given {
+                    d.help("remove `eta` from the `governor` block so that the compiler searches its range, or give the task a later deadline with `@ t`")
+                } else {
+                    d.help("give the task a later deadline with `@ t` or a longer window; raising the governor's `u_max` or `gain` lets it keep up")
+                }
             }
             crate::compile::CompileWarning::HocbfStartOutside { span, barrier, index, value } => {
                 Diagnostic::warning(Code::W0412, format!("the start is outside the HOCBF set ψ{index} ≥ 0 of `{barrier}` (ψ{index} = {})", num(*value)))

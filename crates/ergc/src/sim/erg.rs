@@ -314,8 +314,11 @@ impl<'a> Simulator<'a> {
             // With no obstacle, c = 0 and d_s = ∞: the product must be 0, not NaN.
             self.qp.q[i] = if c > 0.0 { -c * d_s.max(0.0) * self.grad_ds[i] } else { 0.0 };
         }
+        // Slack cost ρ (s + s²): the linear term is an exact penalty — s = 0 whenever the hard
+        // task constraint is feasible with a multiplier below ρ — where ρ s² alone gives every
+        // binding step a slack of λ/(2ρ) > 0 (docs/method.md#update-and-qp).
         self.qp.h[p * nz + p] = 2.0 * gov.slack_weight;
-        self.qp.q[p] = 0.0;
+        self.qp.q[p] = gov.slack_weight;
         self.qp.clear_rows();
         self.row_origin.clear();
         for j in 0..prog.obstacles.len() {

@@ -1,0 +1,493 @@
+//! Funnel construction (docs/method.md#funnel-construction): t*, γ₀, γ∞ and η chosen so that
+//! the smooth minimum of the *active* barriers is non-negative along a nominal governor
+//! trajectory, which is measured on the compiled closed loop itself.
+//!
+//! The steps:
+//! 1. **Stages.** Reach tasks (`F`, the `F` part of an until, and `G[a,b]` with a > 0 whose ψ
+//!    does not hold at g₀) are ordered by window; each is a stage with a target ξ_s, the point
+//!    that maximises min(h_s, h_G) over the `G` tasks whose window meets the stage's.
+//! 2. **Reachability.** From rest at the previous stage's end point, the governor and plant
+//!    are simulated with the task row pulled at full authority (a constant funnel far above
+//!    h, so u_g saturates its box and Δ alone limits the speed). The stage's duration L_s is
+//!    the first time the governor is at depth `PULL_DEPTH · h_s(ξ_s)` and the agent satisfies
+//!    ψ_s. Earliest completion: `E_s = max(a_s, E_{s−1} + L_s)`; a window end below it is
+//!    unreachable (E0313).
+//! 3. **t\*.** `t*_s = clamp(t*_{s−1} + σ L_s, a_s, b_s)` with σ the largest of
+//!    [`SAFETY_FACTORS`] for which every stage fits its window (the user's `@ t` wins).
+//! 4. **Nominal trajectory.** g_nom follows each stage's measured path, stretched over
+//!    [t*_{s−1}, t*_s], and rests at its end point in between.
+//! 5. **Funnels.** Each barrier keeps a margin d_j along g_nom: `h_j(g_nom(t)) − γ_j(t) ≥ d_j`
+//!    on its active interval, which fixes γ∞ (≤ the default `min(½ h_max, 0.5)`) and the
+//!    largest γ₀ (the covering rule: a later task's γ₀ lies below h on the whole way to the
+//!    earlier goals). The margins start at [`super::GAMMA_MARGIN`] and are raised until the
+//!    exact smooth minimum `−(1/η) ln Σ_active exp(−η b_j)` is ≥ the margin at every sample
+//!    of g_nom; a γ∞ pushed below [`GAMMA_FLOOR`] of its default means no construction at this η.
+//! 6. **η.** The file's η, or the smallest of [`ETA_RANGE`] for which step 5 succeeds and the
+//!    verification run (the compiled closed loop, simulated once) uses no slack.
+
+use super::program::{Atom, Funnel, StateFunction, TaskBarrier, TaskKind};
+use super::Program;
+use crate::geometry::Shape;
+use crate::sim::erg::Simulator;
+use crate::sim::trace::Trace;
+use crate::span::Span;
+
+/// The η tried, smallest first, when the file does not set `governor { eta }`.
+pub const ETA_RANGE: [f64; 9] = [1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0];
+/// Time-stretch factors σ of the nominal trajectory against the full-authority reachability
+/// run, largest (most conservative) first.
+pub const SAFETY_FACTORS: [f64; 3] = [1.5, 1.25, 1.0];
+/// The smallest γ∞ accepted, as a fraction of the default `min(½ h_max, 0.5)`.
+pub const GAMMA_FLOOR: f64 = 0.2;
+/// A stage ends when the governor is at this fraction of the target's depth h_s(ξ_s).
+pub const PULL_DEPTH: f64 = 0.8;
+/// The constant level of the pull funnel: far above any h, so the task row saturates.
+const PULL_LEVEL: f64 = 100.0;
+
+/// One reach stage of the nominal trajectory.
+#[derive(Clone, Debug)]
+pub(crate) struct Stage {
+    /// Index into the task list.
+    pub task: usize,
+    /// The target ξ_s.
+    pub target: Vec<f64>,
+    /// The measured path: (time since the stage's start, g).
+    pub path: Vec<(f64, Vec<f64>)>,
+    /// L_s: the full-authority duration, s.
+    pub duration: f64,
+    /// The earliest completion E_s.
+    pub earliest: f64,
+    /// Start of the stage on the nominal timeline (= previous t*).
+    pub start: f64,
+    /// t*_s.
+    pub t_star: f64,
+}
+
+/// A task before its funnel: kind, window, the user's deadline, h.
+#[derive(Clone, Debug)]
+pub(crate) struct Pending {
+    pub kind: TaskKind,
+    pub window: (f64, f64),
+    pub deadline: Option<f64>,
+    pub body: usize,
+    pub h: StateFunction,
+    pub origin: Span,
+    /// For the `G` part of an until: the index of its `F` part (its window ends at that t*).
+    pub until_of: Option<usize>,
+}
+
+/// Why a construction fails at one η.
+#[derive(Clone, Debug)]
+pub(crate) enum Failure {
+    /// A stage cannot complete within its window: `earliest` (None: the governor never gets there
+    /// within the horizon; `stall` is where it stopped).
+    Unreachable { task: usize, earliest: Option<f64>, stall: Vec<f64> },
+    /// No point satisfies the tasks of a stage together (the best min h found ≤ 0).
+    NoCommonPoint { task: usize, others: Vec<usize>, best: f64 },
+    /// A funnel whose γ∞ would have to fall below the floor; `at` is the binding time and
+    /// `others` the tasks active then; `start` when the binding time is 0.
+    Infeasible { task: usize, others: Vec<usize>, at: f64, gamma_inf: f64, needed: f64 },
+}
+
+/// A successful construction at one η.
+#[derive(Clone, Debug)]
+pub(crate) struct Built {
+    pub tasks: Vec<TaskBarrier>,
+    pub stages: Vec<Stage>,
+    pub safety: f64,
+    /// Per task: the margin d_j kept along g_nom.
+    pub margins: Vec<f64>,
+    /// The smallest smooth-min value along g_nom.
+    pub min_smooth: f64,
+}
+
+fn default_gamma_inf(h: &StateFunction) -> f64 {
+    (0.5 * h.h_max).min(super::GAMMA_INF_CAP)
+}
+
+/// Maximises `f` by compass search from `start`; returns (value, argmax).
+pub(crate) fn argmax(f: &dyn Fn(&[f64]) -> f64, start: Vec<f64>) -> (f64, Vec<f64>) {
+    let p = start.len();
+    let mut x = start;
+    let mut best = f(&x);
+    let mut step = 4.0;
+    let mut trial = x.clone();
+    let mut iterations = 0;
+    while step > 1e-6 && iterations < 20_000 {
+        iterations += 1;
+        let mut moved = false;
+        for i in 0..p {
+            for s in [step, -step] {
+                trial.copy_from_slice(&x);
+                trial[i] += s;
+                let v = f(&trial);
+                if v > best {
+                    best = v;
+                    x.copy_from_slice(&trial);
+                    moved = true;
+                }
+            }
+        }
+        if !moved {
+            step *= 0.5;
+        }
+    }
+    (best, x)
+}
+
+/// The full-authority reachability run of one stage: from rest at `from` (or the program's
+/// x₀ for the first stage), pulled towards `target`, until the governor reaches depth
+/// `level` of `h` and the agent satisfies ψ, or `limit` seconds pass.
+fn pull(base: &Program, h: &StateFunction, from: Option<&[f64]>, target: &[f64], level: f64, limit: f64) -> (Option<(f64, f64)>, Vec<(f64, Vec<f64>)>) {
+    let mut prog = base.clone();
+    if let Some(g) = from {
+        let pl = &mut prog.plant;
+        let mut x = vec![0.0; pl.n];
+        crate::sim::erg::matvec(&pl.mx, g, &mut x);
+        pl.x0 = x;
+        pl.g0 = g.to_vec();
+    }
+    let dt = prog.simulate.dt;
+    let steps = ((limit / dt).ceil() as usize).max(1);
+    prog.simulate.steps = steps;
+    prog.simulate.horizon = steps as f64 * dt;
+    let point = StateFunction {
+        atoms: vec![Atom::Region {
+            name: "ξ".into(),
+            shape: Shape::Ball { center: target.to_vec(), radius: 1e-9 },
+            negated: false,
+            strict: false,
+        }],
+        eta: h.eta,
+        h_max: 0.0,
+    };
+    prog.tasks = vec![TaskBarrier {
+        kind: TaskKind::Always,
+        window: (0.0, f64::INFINITY),
+        h: point,
+        h0: 0.0,
+        funnel: Funnel { gamma0: PULL_LEVEL, gamma_inf: PULL_LEVEL, rise_start: 0.0, t_star: 0.0 },
+        active_until: f64::INFINITY,
+        body: 0,
+        origin: base.plant.origin,
+        feasibility: None,
+    }];
+    let mut sim = Simulator::new(&prog);
+    let mut trace = Trace::with_capacity(&prog);
+    let mut path = Vec::with_capacity(steps + 1);
+    let (mut gov_at, mut agent_at) = (None, None);
+    for k in 0..=steps {
+        let t = k as f64 * dt;
+        let g = sim.governor().to_vec();
+        let Some(rec) = sim.step(t, &mut trace) else { break };
+        let y = trace.y.iter().map(|c| c.last().copied().unwrap_or(f64::NAN)).collect::<Vec<_>>();
+        path.push((t, g.clone()));
+        if gov_at.is_none() && h.eval_value(&g) >= level {
+            gov_at = Some(t);
+        }
+        if agent_at.is_none() && h.holds(&y) {
+            agent_at = Some(t);
+        }
+        if let (Some(a), Some(b)) = (gov_at, agent_at) {
+            return (Some((a, b)), path);
+        }
+        if k < steps {
+            sim.advance(rec.dsm);
+        }
+    }
+    (None, path)
+}
+
+/// The nominal trajectory g_nom(t).
+pub(crate) struct Nominal<'a> {
+    g0: &'a [f64],
+    stages: &'a [Stage],
+}
+
+impl Nominal<'_> {
+    fn at(&self, t: f64) -> Vec<f64> {
+        let mut last = self.g0.to_vec();
+        for s in self.stages {
+            if t < s.start {
+                return last;
+            }
+            let end = s.path.last().map(|p| p.1.clone()).unwrap_or_else(|| last.clone());
+            if t >= s.t_star || s.t_star <= s.start {
+                last = end;
+                continue;
+            }
+            // Stretch the measured path over [start, t*].
+            let tau = (t - s.start) / (s.t_star - s.start) * s.duration;
+            let i = s.path.partition_point(|p| p.0 <= tau);
+            return match i {
+                0 => s.path.first().map(|p| p.1.clone()).unwrap_or(last),
+                i if i >= s.path.len() => end,
+                i => {
+                    let (t0, g0) = &s.path[i - 1];
+                    let (t1, g1) = &s.path[i];
+                    let w = if t1 > t0 { (tau - t0) / (t1 - t0) } else { 0.0 };
+                    g0.iter().zip(g1).map(|(a, b)| a + w * (b - a)).collect()
+                }
+            };
+        }
+        last
+    }
+
+    /// Sample times: a fine grid over [0, horizon] and every stage's breakpoints.
+    fn times(&self, horizon: f64) -> Vec<f64> {
+        let n = 1500usize;
+        let mut ts: Vec<f64> = (0..=n).map(|k| horizon * k as f64 / n as f64).collect();
+        for s in self.stages {
+            let m = 200usize;
+            for k in 0..=m {
+                ts.push(s.start + (s.t_star - s.start) * k as f64 / m as f64);
+            }
+        }
+        ts.retain(|t| t.is_finite() && *t >= 0.0 && *t <= horizon);
+        ts.sort_by(f64::total_cmp);
+        ts.dedup();
+        ts
+    }
+}
+
+/// Builds the funnels at smooth-min sharpness `eta`.
+pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -> Result<Built, Failure> {
+    let horizon = base.simulate.horizon;
+    // 1. Stages, in window order.
+    let mut order: Vec<usize> = (0..pending.len())
+        .filter(|&i| match pending[i].kind {
+            TaskKind::Eventually => true,
+            TaskKind::Always => pending[i].window.0 > 0.0 && pending[i].until_of.is_none() && pending[i].h.eval_value(g0) <= 0.0,
+        })
+        .collect();
+    order.sort_by(|&a, &b| {
+        let (pa, pb) = (&pending[a], &pending[b]);
+        let ka = (pa.deadline.unwrap_or(pa.window.0), pa.window.1);
+        let kb = (pb.deadline.unwrap_or(pb.window.0), pb.window.1);
+        ka.partial_cmp(&kb).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let holds: Vec<usize> = (0..pending.len()).filter(|i| pending[*i].kind == TaskKind::Always && !order.contains(i)).collect();
+    let mut stages: Vec<Stage> = Vec::new();
+    let mut from: Option<Vec<f64>> = None;
+    let mut earliest_prev = 0.0_f64;
+    for &i in &order {
+        let t = &pending[i];
+        // Target: maximise min(h_i, h_G) over the G tasks whose window meets this one.
+        let (lo, hi) = (t.deadline.unwrap_or(t.window.0), t.window.1);
+        let with: Vec<usize> = holds.iter().copied().filter(|&j| pending[j].window.0 <= hi && pending[j].window.1 >= lo).collect();
+        let objective = |xi: &[f64]| with.iter().map(|&j| pending[j].h.eval_value(xi)).fold(t.h.eval_value(xi), f64::min);
+        let mut starts = vec![from.clone().unwrap_or_else(|| g0.to_vec())];
+        starts.extend(t.h.anchor_points());
+        let (best, target) = starts
+            .into_iter()
+            .map(|s| argmax(&objective, s))
+            .fold((f64::NEG_INFINITY, g0.to_vec()), |a, b| if b.0 > a.0 { b } else { a });
+        if !(best > 0.0) {
+            return Err(Failure::NoCommonPoint { task: i, others: with, best });
+        }
+        let depth = t.h.eval_value(&target);
+        let level = PULL_DEPTH * depth;
+        let limit = (t.window.1 - earliest_prev).min(horizon - earliest_prev).max(0.0) + 1e-9;
+        let (arrived, path) = pull(base, &t.h, from.as_deref(), &target, level, limit);
+        let Some((gov, agent)) = arrived else {
+            let stall = path.last().map(|p| p.1.clone()).unwrap_or_default();
+            return Err(Failure::Unreachable { task: i, earliest: None, stall });
+        };
+        let duration = gov.max(agent).max(1e-6);
+        let earliest = (earliest_prev + agent.max(gov)).max(t.window.0);
+        if earliest > t.window.1 + 1e-9 {
+            return Err(Failure::Unreachable { task: i, earliest: Some(earliest_prev + duration), stall: vec![] });
+        }
+        let cut = path.partition_point(|p| p.0 <= duration);
+        let mut path = path;
+        path.truncate(cut.max(1));
+        from = path.last().map(|p| p.1.clone());
+        stages.push(Stage {
+            task: i,
+            target,
+            path,
+            duration,
+            earliest,
+            start: 0.0,
+            t_star: 0.0,
+        });
+        earliest_prev = earliest;
+    }
+    // 3. t* with the largest safety factor that fits every window.
+    let mut safety = SAFETY_FACTORS[SAFETY_FACTORS.len() - 1];
+    for sigma in SAFETY_FACTORS {
+        let mut prev = 0.0;
+        let mut ok = true;
+        for s in &stages {
+            let t = &pending[s.task];
+            let want = prev + sigma * s.duration;
+            let ts = t.deadline.unwrap_or(want.max(t.window.0));
+            if t.deadline.is_none() && want > t.window.1 + 1e-9 {
+                ok = false;
+                break;
+            }
+            prev = ts;
+        }
+        if ok {
+            safety = sigma;
+            break;
+        }
+    }
+    let mut prev = 0.0;
+    for s in stages.iter_mut() {
+        let t = &pending[s.task];
+        let want = prev + safety * s.duration;
+        s.start = prev;
+        s.t_star = t.deadline.unwrap_or(want.max(t.window.0).min(t.window.1));
+        if s.t_star > prev {
+            prev = s.t_star;
+        }
+    }
+    let stage_of: Vec<Option<usize>> = (0..pending.len()).map(|i| stages.iter().position(|s| s.task == i)).collect();
+    let nominal = Nominal { g0, stages: &stages };
+    let times = nominal.times(horizon);
+    let points: Vec<Vec<f64>> = times.iter().map(|&t| nominal.at(t)).collect();
+    // The until's G part ends at its F part's t*.
+    let mut windows: Vec<(f64, f64)> = pending.iter().map(|p| p.window).collect();
+    let mut t_stars: Vec<f64> = vec![0.0; pending.len()];
+    let mut rises: Vec<f64> = vec![0.0; pending.len()];
+    for (i, p) in pending.iter().enumerate() {
+        match stage_of[i] {
+            Some(s) => {
+                t_stars[i] = stages[s].t_star;
+                rises[i] = if stages[s].start < stages[s].t_star { stages[s].start } else { 0.0 };
+            }
+            None => {
+                t_stars[i] = p.window.0;
+                rises[i] = 0.0;
+            }
+        }
+    }
+    for (i, p) in pending.iter().enumerate() {
+        if let Some(f) = p.until_of {
+            let ts = t_stars[f];
+            windows[i] = (0.0, ts);
+            windows[f] = (ts, ts);
+        }
+    }
+    let ends: Vec<f64> = pending
+        .iter()
+        .enumerate()
+        .map(|(i, p)| match (p.kind, stage_of[i]) {
+            (TaskKind::Eventually, Some(s)) => stages[s].t_star.min(windows[i].1),
+            _ => windows[i].1,
+        })
+        .collect();
+    // 5. Margins d_j, raised until the exact smooth minimum keeps GAMMA_MARGIN.
+    let margin = super::GAMMA_MARGIN;
+    let mut d: Vec<f64> = vec![margin; pending.len()];
+    let hvals: Vec<Vec<f64>> = pending.iter().map(|p| points.iter().map(|g| p.h.eval_value(g)).collect()).collect();
+    let mut funnels: Vec<Funnel> = Vec::new();
+    for _round in 0..60 {
+        funnels.clear();
+        for (j, p) in pending.iter().enumerate() {
+            let target = default_gamma_inf(&p.h);
+            let (rise, ts, end) = (rises[j], t_stars[j], ends[j]);
+            // γ∞ ≤ h − d on [t*, end].
+            let mut room = f64::INFINITY;
+            for (k, &t) in times.iter().enumerate() {
+                if t >= ts - 1e-9 && t <= end + 1e-9 {
+                    room = room.min(hvals[j][k] - d[j]);
+                }
+            }
+            if p.kind == TaskKind::Eventually && !room.is_finite() {
+                room = p.h.eval_value(&nominal.at(ts)) - d[j];
+            }
+            let gamma_inf = target.min(room);
+            let floor = GAMMA_FLOOR * target;
+            if !(gamma_inf >= floor) || gamma_inf <= 0.0 {
+                // Binding time: where h − d is smallest on [t*, end].
+                let mut at = ts;
+                let mut worst = f64::INFINITY;
+                for (k, &t) in times.iter().enumerate() {
+                    if t >= ts - 1e-9 && t <= end + 1e-9 && hvals[j][k] < worst {
+                        worst = hvals[j][k];
+                        at = t;
+                    }
+                }
+                let others = (0..pending.len()).filter(|&o| o != j && at <= ends[o] + 1e-9).collect();
+                return Err(Failure::Infeasible { task: j, others, at, gamma_inf, needed: floor });
+            }
+            // γ₀: the covering rule on [0, t*).
+            let mut gamma0 = gamma_inf;
+            if ts > rise {
+                for (k, &t) in times.iter().enumerate() {
+                    if t >= ts {
+                        break;
+                    }
+                    let room = hvals[j][k] - d[j];
+                    let bound = if t <= rise {
+                        room
+                    } else {
+                        let s = (t - rise) / (ts - rise);
+                        (room - gamma_inf * s) / (1.0 - s)
+                    };
+                    gamma0 = gamma0.min(bound);
+                }
+            }
+            funnels.push(Funnel { gamma0, gamma_inf, rise_start: rise, t_star: if ts > rise { ts } else { rise } });
+        }
+        // Sweep the exact smooth minimum.
+        let mut worst: Option<(usize, f64)> = None;
+        let mut min_smooth = f64::INFINITY;
+        for (k, &t) in times.iter().enumerate() {
+            let active_b: Vec<f64> =
+                (0..pending.len()).filter(|&j| t <= ends[j] + 1e-9).map(|j| hvals[j][k] - funnels[j].gamma(t)).collect();
+            if !active_b.is_empty() {
+                let smooth = crate::smooth::smooth_min(&active_b, eta);
+                if smooth < min_smooth {
+                    min_smooth = smooth;
+                }
+                if smooth < margin - 1e-9 && worst.map_or(true, |(_, w)| smooth < w) {
+                    worst = Some((k, smooth));
+                }
+            }
+        }
+        let Some((k, _)) = worst else {
+            let tasks = pending
+                .iter()
+                .enumerate()
+                .map(|(j, p)| TaskBarrier {
+                    kind: p.kind,
+                    window: windows[j],
+                    h: p.h.clone(),
+                    h0: p.h.eval_value(g0),
+                    funnel: funnels[j],
+                    active_until: windows[j].1,
+                    body: p.body,
+                    origin: p.origin,
+                    feasibility: None,
+                })
+                .collect();
+            return Ok(Built { tasks, stages: stages.clone(), safety, margins: d, min_smooth });
+        };
+        // Raise the margins at the worst sample: tasks still before their t* first (that only
+        // lowers γ₀), else all active tasks (that lowers γ∞).
+        let t = times[k];
+        let active: Vec<usize> = (0..pending.len()).filter(|&j| t <= ends[j] + 1e-9).collect();
+        let b: Vec<f64> = active.iter().map(|&j| hvals[j][k] - funnels[j].gamma(t)).collect();
+        let free: Vec<usize> = (0..active.len()).filter(|&a| t < t_stars[active[a]] - 1e-9 && t_stars[active[a]] > rises[active[a]]).collect();
+        let budget = (-eta * margin).exp();
+        let fixed: f64 = (0..active.len()).filter(|a| !free.contains(a)).map(|a| (-eta * b[a]).exp()).sum();
+        let free_sum: f64 = free.iter().map(|&a| (-eta * b[a]).exp()).sum();
+        if !free.is_empty() && fixed < budget * 0.999 {
+            let raise = (free_sum / (budget - fixed)).ln() / eta + 1e-3;
+            for &a in &free {
+                d[active[a]] += raise.max(1e-3);
+            }
+        } else {
+            let total: f64 = b.iter().map(|v| (-eta * v).exp()).sum();
+            let raise = (total / budget).ln() / eta + 1e-3;
+            for &j in &active {
+                d[j] += raise.max(1e-3);
+            }
+        }
+    }
+    // Did not converge: report the task with the smallest margin room.
+    Err(Failure::Infeasible { task: order.first().copied().unwrap_or(0), others: vec![], at: 0.0, gamma_inf: 0.0, needed: 0.0 })
+}
