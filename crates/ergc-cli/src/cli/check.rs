@@ -9,13 +9,12 @@ use ergc::diagnostics::{Code, MessageFormat};
 use super::session::Session;
 use super::DebugWhat;
 
-/// `ergc check FILE…`: every file's diagnostics, and `FILE: ok` for each clean one.
+/// `ergc check FILE…`: every file's diagnostics — the front end's and, for a mission, the
+/// compiler's (one front door: a file `check` passes compiles) — and `FILE: ok` for each clean one.
 pub(crate) fn check(session: &mut Session, files: &[PathBuf], params: &[(String, f64)]) -> ExitCode {
     for path in files {
-        if let Some((fe, _)) = session.front_end(path, params) {
-            if !fe.has_errors() && session.format == MessageFormat::Human {
-                println!("{}: ok", path.display());
-            }
+        if session.check(path, params) == Some(true) && session.format == MessageFormat::Human {
+            println!("{}: ok", path.display());
         }
     }
     session.status()

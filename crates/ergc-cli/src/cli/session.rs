@@ -69,6 +69,28 @@ impl Session {
         Some((fe, id))
     }
 
+    /// `ergc check`'s front door: the front end, then — for a mission with a plant and no error —
+    /// the compiler's checks (funnel construction: E0311–E0313, W0311), so that a file `check`
+    /// passes also compiles. Prints every diagnostic; `Some(true)` when there is no error.
+    pub(crate) fn check(&mut self, path: &Path, overrides: &[(String, f64)]) -> Option<bool> {
+        let (id, bytes) = match self.read(path) {
+            Ok(x) => x,
+            Err(d) => {
+                self.emit(&[d]);
+                return None;
+            }
+        };
+        let options = CheckOptions { name: mission_name(path), overrides: overrides.to_vec() };
+        let compiled = ergc::pipeline::front_end_and_compile(id, &bytes, &options);
+        let fe = &compiled.front_end;
+        let mut diagnostics = fe.diagnostics.clone();
+        if !fe.has_errors() && fe.mission.as_ref().is_some_and(|m| m.plant.is_some()) {
+            diagnostics.extend(compiled.compile_diagnostics.iter().cloned());
+        }
+        self.emit(&diagnostics);
+        Some(!diagnostics.iter().any(|d| d.severity == ergc::diagnostics::Severity::Error))
+    }
+
     /// Reads, checks and compiles one file ([`ergc::pipeline::load`], named after the file),
     /// printing every diagnostic; `None` on any error.
     pub(crate) fn load(&mut self, path: &Path, options: LoadOptions) -> Option<Loaded> {

@@ -1,6 +1,6 @@
 //! `ergc lsp`: a language server for mission files (Language Server Protocol 3.17, JSON-RPC).
 //!
-//! The server keeps each open document's text and re-runs the front end ([`ergc::pipeline::front_end_bytes`])
+//! The server keeps each open document's text and re-runs the front end and the compiler's checks ([`ergc::pipeline::front_end_and_compile`], as `ergc check` does)
 //! on every change, publishing the same diagnostics, codes and spans as `ergc check`, with
 //! positions converted to UTF-16 ([`position`]). On request it answers:
 //!
@@ -39,7 +39,7 @@ use analysis::{Analysis, DeclKind};
 use ergc::check::{self, CheckError, CheckOptions, Checked};
 use ergc::compile::{self, Program};
 use ergc::diagnostics::{Diagnostic, Severity};
-use ergc::pipeline::front_end_bytes;
+use ergc::pipeline::front_end_and_compile;
 use ergc::span::{FileId, Span};
 use ergc::syntax::ast::*;
 use position::LineIndex;
@@ -65,10 +65,18 @@ struct Document {
 impl Document {
     fn new(uri: &Uri, text: String, version: i32) -> Self {
         let index = LineIndex::new(&text);
-        let fe = front_end_bytes(FILE, text.as_bytes(), &CheckOptions { name: mission_name(uri), overrides: vec![] });
+        // The same front door as `ergc check`: the front end, then the compiler's checks for a
+        // mission with a plant and no error (the program is kept for hovers).
+        let compiled = front_end_and_compile(FILE, text.as_bytes(), &CheckOptions { name: mission_name(uri), overrides: vec![] });
+        let fe = compiled.front_end;
+        let mut diagnostics = fe.diagnostics;
+        let compiles = !diagnostics.iter().any(|d| d.severity == Severity::Error) && fe.mission.as_ref().is_some_and(|m| m.plant.is_some());
+        if compiles {
+            diagnostics.extend(compiled.compile_diagnostics);
+        }
+        let program = compiles.then_some(compiled.program);
         let checked = fe.ast.is_some().then_some(Checked { mission: fe.mission, problems: fe.problems });
-        let (ast, diagnostics) = (fe.ast, fe.diagnostics);
-        Document { text, version, index, ast, checked, diagnostics, program: None }
+        Document { text, version, index, ast: fe.ast, checked, diagnostics, program }
     }
 
     fn mission(&self) -> Option<&check::Mission> {

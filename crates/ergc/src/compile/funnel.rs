@@ -400,7 +400,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
             }
             let gamma_inf = target.min(room);
             let floor = GAMMA_FLOOR * target;
-            if !(gamma_inf >= floor) || gamma_inf <= 0.0 {
+            if !(gamma_inf >= floor * (1.0 - 1e-9)) || gamma_inf <= 0.0 {
                 // Binding time: where h − d is smallest on [t*, end].
                 let mut at = ts;
                 let mut worst = f64::INFINITY;

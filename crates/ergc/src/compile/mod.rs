@@ -22,6 +22,7 @@ pub use program::*;
 use crate::check::model::linear_model;
 use crate::check::typed::{Controller, LinearGain, Matrix, Mission, Op, PlantKind};
 use crate::check::{top_conjuncts, typed::FormulaId};
+use crate::diagnostics::Diagnostic;
 use crate::linalg;
 use crate::span::Span;
 
@@ -442,7 +443,39 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         }
         (None, None) => {
             let Some((eta, pending, failure)) = last_failure else { unreachable!("at least one η is tried") };
-            return Err(vec![failure_error(&g0, &pending, &failure, eta, given.is_some())]);
+            let error = failure_error(&g0, &pending, &failure, eta, given.is_some());
+            if !matches!(error, CompileError::Conflict { best, .. } if best < 0.0 || best.is_nan()) && !matches!(failure, funnel::Failure::Infeasible { at, .. } if at > 1e-9) {
+                return Err(vec![error]);
+            }
+            // The margins could not be kept along the nominal trajectory after the start, but a
+            // point exists for every stage: fall back to the default funnels (t* = window start),
+            // which lean on slack, and say so.
+            let eta = given.unwrap_or(funnel::ETA_RANGE[0]);
+            let pending = pending_tasks(mission, eta);
+            let tasks = fallback_tasks(&pending, &g0, eta);
+            let mut candidate = program.clone();
+            candidate.tasks = tasks;
+            candidate.eta = eta;
+            let (slack, trace) = verification(&candidate);
+            program.eta = eta;
+            program.tasks = candidate.tasks.clone();
+            program.construction = empty_construction(given.is_some());
+            let d = Diagnostic::from(&error);
+            for (i, t) in program.tasks.iter_mut().enumerate() {
+                let k = slack.map(|(first, ..)| trace.t.partition_point(|x| *x < first)).unwrap_or(0);
+                let binding = slack.and_then(|_| binding_task(&candidate, &trace, k.min(trace.t.len().saturating_sub(1))));
+                t.feasibility = Some(Feasibility {
+                    by_construction: false,
+                    reason: format!("no construction keeps the smooth-min margin along the nominal trajectory ({}); default funnel", d.message),
+                });
+                if binding == Some(i) {
+                    if let Some((from, to, max, samples)) = slack {
+                        warnings.push(CompileWarning::ReliesOnSlack { span: t.origin, from, to, max, samples, eta_given: given.is_some() });
+                    }
+                }
+            }
+            program.construction.verification_max_slack = slack.map(|s| s.2).unwrap_or(0.0);
+            return Ok(());
         }
     };
     program.eta = eta;
@@ -505,6 +538,37 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         });
     }
     Ok(())
+}
+
+/// The default funnels (no construction): t* = the window start or `@ t`, a later reach task
+/// rising from the previous one's t*, `γ∞ = min(½ h_max, 0.5)`, `γ₀ = min(γ∞, h(g₀) − ln(n)/η − margin)`.
+fn fallback_tasks(pending: &[funnel::Pending], g0: &[f64], eta: f64) -> Vec<TaskBarrier> {
+    let gap = crate::smooth::gap(pending.len().max(1), eta) + GAMMA_MARGIN;
+    let mut reach: Vec<usize> = (0..pending.len()).filter(|i| pending[*i].kind == TaskKind::Eventually).collect();
+    reach.sort_by(|a, b| pending[*a].window.partial_cmp(&pending[*b].window).unwrap_or(std::cmp::Ordering::Equal));
+    let t_star = |p: &funnel::Pending| if p.kind == TaskKind::Eventually { p.deadline.unwrap_or(p.window.0) } else { p.window.0 };
+    let mut rise = vec![0.0; pending.len()];
+    for w in reach.windows(2) {
+        if t_star(&pending[w[0]]) < t_star(&pending[w[1]]) {
+            rise[w[1]] = t_star(&pending[w[0]]);
+        }
+    }
+    pending
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let h0 = p.h.eval_value(g0);
+            let gamma_inf = (0.5 * p.h.h_max).min(GAMMA_INF_CAP);
+            let ts = t_star(p);
+            let funnel = if ts <= rise[i] {
+                let g = gamma_inf.min(h0 - gap).max(1e-3);
+                Funnel { gamma0: g, gamma_inf: g, rise_start: rise[i], t_star: rise[i] }
+            } else {
+                Funnel { gamma0: (h0 - gap).min(gamma_inf), gamma_inf, rise_start: rise[i], t_star: ts }
+            };
+            TaskBarrier { kind: p.kind, window: p.window, h: p.h.clone(), h0, funnel, active_until: p.window.1, body: p.body, origin: p.origin, feasibility: None }
+        })
+        .collect()
 }
 
 fn mission_deadline(mission: &Mission, t: &TaskBarrier) -> Option<f64> {
