@@ -168,8 +168,7 @@ mod tests {
     }
 
     fn quad() -> impl Strategy<Value = Quad> {
-        (-3.0..3.0f64, prop::array::uniform2(-2.0..2.0f64), prop::array::uniform3(-1.0..1.0f64))
-            .prop_map(|(c, a, q)| Quad { c, a, q })
+        (-3.0..3.0f64, prop::array::uniform2(-2.0..2.0f64), prop::array::uniform3(-1.0..1.0f64)).prop_map(|(c, a, q)| Quad { c, a, q })
     }
 
     fn smin_at(qs: &[Quad], x: &[f64; 2], eta: f64) -> f64 {

@@ -24,7 +24,7 @@ use std::path::Path;
 
 use ergc::check::CheckOptions;
 use ergc::diagnostics::{Files, MessageFormat, Severity};
-use ergc::pipeline::front_end_bytes;
+use ergc::pipeline::front_end_and_compile;
 use ergc::syntax::{self, print::print_file};
 
 /// One `// expect:` line.
@@ -121,7 +121,16 @@ fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
     let mut files = Files::default();
     let id = files.add(display.to_string_lossy().replace('\\', "/"), text.clone());
     let name = relative.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-    let fe = front_end_bytes(id, bytes, &CheckOptions { name, overrides: header.overrides.clone() });
+    // The same front door as `ergc check`: the front end, then the compiler's checks for a
+    // mission with a plant and no front-end error.
+    let compiled = front_end_and_compile(id, bytes, &CheckOptions { name, overrides: header.overrides.clone() });
+    let fe = {
+        let mut fe = compiled.front_end;
+        if !fe.has_errors() && fe.mission.as_ref().is_some_and(|m| m.plant.is_some()) {
+            fe.diagnostics.extend(compiled.compile_diagnostics);
+        }
+        fe
+    };
 
     // Expectations, exactly: positioned ones first, then by code.
     let actual: Vec<(String, Option<(usize, usize)>)> = fe
@@ -187,7 +196,9 @@ fn run(path: &Path, bytes: &[u8]) -> Result<(), String> {
             insta::assert_yaml_snapshot!(format!("{stem}.mission"), mission);
         }
     });
-    if let Some(mission) = fe.mission.as_ref().filter(|m| m.plant.is_some()) {
+    if let Some(mission) =
+        fe.mission.as_ref().filter(|m| m.plant.is_some() && !fe.diagnostics.iter().any(|d| d.severity == Severity::Error))
+    {
         let summary = run_summary(mission, &text, header.run_unsafe).map_err(|e| format!("{}: {e}", display.display()))?;
         settings.bind(|| insta::assert_snapshot!(format!("{stem}.run"), summary));
     }

@@ -138,7 +138,14 @@ pub(crate) fn argmax(f: &dyn Fn(&[f64]) -> f64, start: Vec<f64>) -> (f64, Vec<f6
 /// The full-authority reachability run of one stage: from rest at `from` (or the program's
 /// x₀ for the first stage), pulled towards `target`, until the governor reaches depth
 /// `level` of `h` and the agent satisfies ψ, or `limit` seconds pass.
-fn pull(base: &Program, h: &StateFunction, from: Option<&[f64]>, target: &[f64], level: f64, limit: f64) -> (Option<(f64, f64)>, Vec<(f64, Vec<f64>)>) {
+fn pull(
+    base: &Program,
+    h: &StateFunction,
+    from: Option<&[f64]>,
+    target: &[f64],
+    level: f64,
+    limit: f64,
+) -> (Option<(f64, f64)>, Vec<(f64, Vec<f64>)>) {
     let mut prog = base.clone();
     if let Some(g) = from {
         let pl = &mut prog.plant;
@@ -278,16 +285,15 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
         let objective = |xi: &[f64]| with.iter().map(|&j| pending[j].h.eval_value(xi)).fold(t.h.eval_value(xi), f64::min);
         let mut starts = vec![from.clone().unwrap_or_else(|| g0.to_vec())];
         starts.extend(t.h.anchor_points());
-        let (best, target) = starts
-            .into_iter()
-            .map(|s| argmax(&objective, s))
-            .fold((f64::NEG_INFINITY, g0.to_vec()), |a, b| if b.0 > a.0 { b } else { a });
+        let (best, target) =
+            starts.into_iter().map(|s| argmax(&objective, s)).fold((f64::NEG_INFINITY, g0.to_vec()), |a, b| if b.0 > a.0 { b } else { a });
         if !(best > 0.0) {
             return Err(Failure::NoCommonPoint { task: i, others: with, best });
         }
         let depth = t.h.eval_value(&target);
         let level = PULL_DEPTH * depth;
-        let limit = (t.window.1 - earliest_prev).min(horizon - earliest_prev).max(0.0) + 1e-9;
+        // Long enough to find the earliest completion even past the window (for E0313's advice).
+        let limit = (horizon - earliest_prev).max(0.0) + 10.0 * horizon + 120.0;
         let (arrived, path) = pull(base, &t.h, from.as_deref(), &target, level, limit);
         let Some((gov, agent)) = arrived else {
             let stall = path.last().map(|p| p.1.clone()).unwrap_or_default();
@@ -302,15 +308,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
         let mut path = path;
         path.truncate(cut.max(1));
         from = path.last().map(|p| p.1.clone());
-        stages.push(Stage {
-            task: i,
-            target,
-            path,
-            duration,
-            earliest,
-            start: 0.0,
-            t_star: 0.0,
-        });
+        stages.push(Stage { task: i, target, path, duration, earliest, start: 0.0, t_star: 0.0 });
         earliest_prev = earliest;
     }
     // 3. t* with the largest safety factor that fits every window.
@@ -471,7 +469,8 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
         let t = times[k];
         let active: Vec<usize> = (0..pending.len()).filter(|&j| t <= ends[j] + 1e-9).collect();
         let b: Vec<f64> = active.iter().map(|&j| hvals[j][k] - funnels[j].gamma(t)).collect();
-        let free: Vec<usize> = (0..active.len()).filter(|&a| t < t_stars[active[a]] - 1e-9 && t_stars[active[a]] > rises[active[a]]).collect();
+        let free: Vec<usize> =
+            (0..active.len()).filter(|&a| t < t_stars[active[a]] - 1e-9 && t_stars[active[a]] > rises[active[a]]).collect();
         let budget = (-eta * margin).exp();
         let fixed: f64 = (0..active.len()).filter(|a| !free.contains(a)).map(|a| (-eta * b[a]).exp()).sum();
         let free_sum: f64 = free.iter().map(|&a| (-eta * b[a]).exp()).sum();

@@ -444,7 +444,9 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         (None, None) => {
             let Some((eta, pending, failure)) = last_failure else { unreachable!("at least one η is tried") };
             let error = failure_error(&g0, &pending, &failure, eta, given.is_some());
-            if !matches!(error, CompileError::Conflict { best, .. } if best < 0.0 || best.is_nan()) && !matches!(failure, funnel::Failure::Infeasible { at, .. } if at > 1e-9) {
+            if !matches!(error, CompileError::Conflict { best, .. } if best < 0.0 || best.is_nan())
+                && !matches!(failure, funnel::Failure::Infeasible { at, .. } if at > 1e-9)
+            {
                 return Err(vec![error]);
             }
             // The margins could not be kept along the nominal trajectory after the start, but a
@@ -466,7 +468,10 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                 let binding = slack.and_then(|_| binding_task(&candidate, &trace, k.min(trace.t.len().saturating_sub(1))));
                 t.feasibility = Some(Feasibility {
                     by_construction: false,
-                    reason: format!("no construction keeps the smooth-min margin along the nominal trajectory ({}); default funnel", d.message),
+                    reason: format!(
+                        "no construction keeps the smooth-min margin along the nominal trajectory ({}); default funnel",
+                        d.message
+                    ),
                 });
                 if binding == Some(i) {
                     if let Some((from, to, max, samples)) = slack {
@@ -566,7 +571,17 @@ fn fallback_tasks(pending: &[funnel::Pending], g0: &[f64], eta: f64) -> Vec<Task
             } else {
                 Funnel { gamma0: (h0 - gap).min(gamma_inf), gamma_inf, rise_start: rise[i], t_star: ts }
             };
-            TaskBarrier { kind: p.kind, window: p.window, h: p.h.clone(), h0, funnel, active_until: p.window.1, body: p.body, origin: p.origin, feasibility: None }
+            TaskBarrier {
+                kind: p.kind,
+                window: p.window,
+                h: p.h.clone(),
+                h0,
+                funnel,
+                active_until: p.window.1,
+                body: p.body,
+                origin: p.origin,
+                feasibility: None,
+            }
         })
         .collect()
 }
@@ -612,7 +627,15 @@ fn failure_error(g0: &[f64], pending: &[funnel::Pending], failure: &funnel::Fail
             let t = &pending[*task];
             let others: Vec<Span> = others.iter().map(|&o| pending[o].origin).filter(|s| *s != t.origin).collect();
             if *at <= 1e-9 || others.is_empty() {
-                CompileError::FunnelAtStart { span: t.origin, h0: t.h.eval_value(g0), needed: *needed, gamma_inf: *gamma_inf, eta, eta_given, others }
+                CompileError::FunnelAtStart {
+                    span: t.origin,
+                    h0: t.h.eval_value(g0),
+                    needed: *needed,
+                    gamma_inf: *gamma_inf,
+                    eta,
+                    eta_given,
+                    others,
+                }
             } else {
                 CompileError::Conflict { span: t.origin, others, time: *at, best: *gamma_inf }
             }

@@ -279,7 +279,7 @@ impl From<&crate::compile::CompileError> for Diagnostic {
                     .primary(*span, format!("the plant and governor at full authority complete it at {} s at the earliest", num(*e)))
                     .note("the estimate simulates the governor with its direction saturated (|u_g,i| = u_max) and Δ as the only brake, from rest at the previous goal")
                     .help(format!("end the window at {} s or later (e.g. `[…, {}]`), or raise the governor's `u_max` / `gain`", num(*e), num((e * 1.1).ceil()))),
-                None => Diagnostic::error(Code::E0313, format!("the governor never completes this task (window end {} s)", num(*deadline)))
+                None => Diagnostic::error(Code::E0313, format!("the governor does not complete this task by t = {} s, nor within ten horizons after it", num(*deadline)))
                     .primary(*span, format!("at full authority the governor stops at ({})", stall.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ")))
                     .note("the governor is a local method: it can stop in front of an obstacle between the start and the region")
                     .help("no edit of the deadline helps: move the region, the start or the obstacle so that the straight way is open"),
@@ -324,12 +324,13 @@ impl From<&crate::compile::CompileWarning> for Diagnostic {
                     d.help("give the task a later deadline with `@ t` or a longer window; raising the governor's `u_max` or `gain` lets it keep up")
                 }
             }
-            crate::compile::CompileWarning::HocbfStartOutside { span, barrier, index, value } => {
-                Diagnostic::warning(Code::W0412, format!("the start is outside the HOCBF set ψ{index} ≥ 0 of `{barrier}` (ψ{index} = {})", num(*value)))
-                    .primary(*span, "this barrier")
-                    .note("ψ₀ = b, ψᵢ = ψ̇ᵢ₋₁ + αᵢ ψᵢ₋₁; the HOCBF keeps ψ_r ≥ 0 only, so forward invariance of b ≥ 0 needs every ψᵢ ≥ 0 at t = 0")
-                    .help("raise alpha1/alpha2 in the `hocbf` block, or start at rest further from the barrier")
-            }
+            crate::compile::CompileWarning::HocbfStartOutside { span, barrier, index, value } => Diagnostic::warning(
+                Code::W0412,
+                format!("the start is outside the HOCBF set ψ{index} ≥ 0 of `{barrier}` (ψ{index} = {})", num(*value)),
+            )
+            .primary(*span, "this barrier")
+            .note("ψ₀ = b, ψᵢ = ψ̇ᵢ₋₁ + αᵢ ψᵢ₋₁; the HOCBF keeps ψ_r ≥ 0 only, so forward invariance of b ≥ 0 needs every ψᵢ ≥ 0 at t = 0")
+            .help("raise alpha1/alpha2 in the `hocbf` block, or start at rest further from the barrier"),
         }
     }
 }
