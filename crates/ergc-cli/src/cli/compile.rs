@@ -58,7 +58,17 @@ fn program_text(p: &Program) -> String {
         fixed(pl.kappa, 6),
         scientific(pl.lyapunov_residual, 1)
     );
-    let _ = writeln!(s, "tasks (eta = {}, margin = {}):", Plain(p.eta), Plain(p.margin));
+    let c = &p.construction;
+    let _ = writeln!(
+        s,
+        "tasks (eta = {} ({}{}), margin = {}, safety factor = {}, min smooth-min barrier along the nominal trajectory = {}):",
+        Plain(p.eta),
+        c.eta_source,
+        if c.eta_range.is_empty() { String::new() } else { format!(" from {:?}", c.eta_range) },
+        Plain(p.margin),
+        Plain(c.safety_factor),
+        if c.nominal_min_barrier.is_finite() { fixed(c.nominal_min_barrier, 4).to_string() } else { "inf".into() }
+    );
     for (i, t) in p.tasks.iter().enumerate() {
         let f = &t.funnel;
         let _ = writeln!(
@@ -73,6 +83,21 @@ fn program_text(p: &Program) -> String {
             Plain(f.rise_start),
             Plain(f.t_star),
             Plain(t.active_until)
+        );
+        if let Some(f) = &t.feasibility {
+            let _ = writeln!(s, "      {}: {}", if f.by_construction { "feasible by construction" } else { "relies on slack" }, f.reason);
+        }
+    }
+    for st in &c.stages {
+        let _ = writeln!(
+            s,
+            "  stage b{}: target ({}), full-authority duration {} s, earliest {} s, t* = {} ({})",
+            st.task,
+            st.target.iter().map(|v| fixed(*v, 3).to_string()).collect::<Vec<_>>().join(", "),
+            fixed(st.duration, 2),
+            fixed(st.earliest, 2),
+            fixed(st.t_star, 2),
+            st.t_star_source
         );
     }
     let _ = writeln!(s, "  sequencing: {}", p.sequencing);
