@@ -287,7 +287,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
         starts.extend(t.h.anchor_points());
         let (best, target) =
             starts.into_iter().map(|s| argmax(&objective, s)).fold((f64::NEG_INFINITY, g0.to_vec()), |a, b| if b.0 > a.0 { b } else { a });
-        if !(best > 0.0) {
+        if best.is_nan() || best <= 0.0 {
             return Err(Failure::NoCommonPoint { task: i, others: with, best });
         }
         let depth = t.h.eval_value(&target);
@@ -398,7 +398,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
             }
             let gamma_inf = target.min(room);
             let floor = GAMMA_FLOOR * target;
-            if !(gamma_inf >= floor * (1.0 - 1e-9)) || gamma_inf <= 0.0 {
+            if gamma_inf.is_nan() || gamma_inf < floor * (1.0 - 1e-9) || gamma_inf <= 0.0 {
                 // Binding time: where h − d is smallest on [t*, end].
                 let mut at = ts;
                 let mut worst = f64::INFINITY;
@@ -441,7 +441,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
                 if smooth < min_smooth {
                     min_smooth = smooth;
                 }
-                if smooth < margin - 1e-9 && worst.map_or(true, |(_, w)| smooth < w) {
+                if smooth < margin - 1e-9 && worst.is_none_or(|(_, w)| smooth < w) {
                     worst = Some((k, smooth));
                 }
             }

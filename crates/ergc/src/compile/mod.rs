@@ -374,7 +374,7 @@ fn binding_task(program: &Program, trace: &crate::sim::trace::Trace, k: usize) -
             }
         }
         let b = task.h.eval_value(&g) - task.funnel.gamma(t);
-        if best.map_or(true, |(_, v)| b < v) {
+        if best.is_none_or(|(_, v)| b < v) {
             best = Some((i, b));
         }
     }

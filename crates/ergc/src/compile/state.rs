@@ -150,34 +150,3 @@ impl StateFunction {
             .collect()
     }
 }
-
-/// Maximises a (concave, for concave predicates) function by a shrinking compass search from
-/// `start`; returns the best value found.
-pub(crate) fn maximise(f: &dyn Fn(&[f64]) -> f64, start: Vec<f64>) -> f64 {
-    let p = start.len();
-    let mut x = start;
-    let mut best = f(&x);
-    let mut step = 4.0;
-    let mut trial = x.clone();
-    let mut iterations = 0;
-    while step > 1e-7 && iterations < 20_000 {
-        iterations += 1;
-        let mut moved = false;
-        for i in 0..p {
-            for s in [step, -step] {
-                trial.copy_from_slice(&x);
-                trial[i] += s;
-                let v = f(&trial);
-                if v > best {
-                    best = v;
-                    x.copy_from_slice(&trial);
-                    moved = true;
-                }
-            }
-        }
-        if !moved {
-            step *= 0.5;
-        }
-    }
-    best
-}
