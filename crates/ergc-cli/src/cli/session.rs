@@ -70,7 +70,7 @@ impl Session {
     }
 
     /// `ergc check`'s front door: the front end, then — for a mission with a plant and no error —
-    /// the compiler's checks (funnel construction: E0311–E0313, W0311), so that a file `check`
+    /// the compiler's checks (funnel construction: E0311, E0312, W0311), so that a file `check`
     /// passes also compiles. Prints every diagnostic; `Some(true)` when there is no error.
     pub(crate) fn check(&mut self, path: &Path, overrides: &[(String, f64)]) -> Option<bool> {
         let (id, bytes) = match self.read(path) {

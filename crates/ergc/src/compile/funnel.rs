@@ -11,7 +11,7 @@
 //!    h, so u_g saturates its box and Δ alone limits the speed). The stage's duration L_s is
 //!    the first time the governor is at depth `PULL_DEPTH · h_s(ξ_s)` and the agent satisfies
 //!    ψ_s. Earliest completion: `E_s = max(a_s, E_{s−1} + L_s)`; a window end below it is
-//!    unreachable (E0313).
+//!    unreachable: no construction, the default funnels (W0311).
 //! 3. **t\*.** `t*_s = clamp(t*_{s−1} + σ L_s, a_s, b_s)` with σ the largest of
 //!    [`SAFETY_FACTORS`] for which every stage fits its window (the user's `@ t` wins).
 //! 4. **Nominal trajectory.** g_nom follows each stage's measured path, stretched over
@@ -292,7 +292,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
         }
         let depth = t.h.eval_value(&target);
         let level = PULL_DEPTH * depth;
-        // Long enough to find the earliest completion even past the window (for E0313's advice).
+        // Long enough to find the earliest completion even past the window (for the advice).
         let limit = (horizon - earliest_prev).max(0.0) + 10.0 * horizon + 120.0;
         let (arrived, path) = pull(base, &t.h, from.as_deref(), &target, level, limit);
         let Some((gov, agent)) = arrived else {

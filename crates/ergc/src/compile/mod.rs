@@ -62,7 +62,7 @@ pub enum CompileError {
         /// The other tasks active at the binding time.
         others: Vec<Span>,
     },
-    /// A reach task cannot complete by its window end (E0313): the governor and plant at full
+    /// A reach task cannot complete by its window end (reported through W0311 after the fallback): the governor and plant at full
     /// authority need until `earliest` (`None`: they never get there; `stall` is where they stop).
     Unreachable {
         /// The task.
@@ -422,7 +422,8 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         (None, None) => {
             let Some((eta, pending, failure)) = last_failure else { unreachable!("at least one η is tried") };
             let error = failure_error(&g0, &pending, &failure, eta, given.is_some());
-            if !matches!(error, CompileError::Conflict { best, .. } if best < 0.0 || best.is_nan())
+            if !matches!(failure, funnel::Failure::Unreachable { .. })
+                && !matches!(error, CompileError::Conflict { best, .. } if best < 0.0 || best.is_nan())
                 && !matches!(failure, funnel::Failure::Infeasible { at, .. } if at > 1e-9)
             {
                 return Err(vec![error]);

@@ -73,7 +73,6 @@ codes! {
     E0310 => "`false` in a task",
     E0311 => "no funnel exists: ψ does not hold with margin where the funnel cannot rise",
     E0312 => "tasks active at the same time have no common point",
-    E0313 => "reach task cannot meet its deadline",
     E0401 => "radius not positive",
     E0402 => "box corners out of order",
     E0403 => "polygon not convex",

@@ -278,11 +278,11 @@ impl From<&crate::compile::CompileError> for Diagnostic {
                 }
             }
             Unreachable { span, deadline, earliest, stall } => match earliest {
-                Some(e) => Diagnostic::error(Code::E0313, format!("this task cannot be completed by t = {} s", num(*deadline)))
+                Some(e) => Diagnostic::warning(Code::W0311, format!("this task cannot be completed by t = {} s", num(*deadline)))
                     .primary(*span, format!("the plant and governor at full authority complete it at {} s at the earliest", num(*e)))
                     .note("the estimate simulates the governor with its direction saturated (|u_g,i| = u_max) and Δ as the only brake, from rest at the previous goal")
                     .help(format!("end the window at {} s or later (e.g. `[…, {}]`), or raise the governor's `u_max` / `gain`", num(*e), num((e * 1.1).ceil()))),
-                None => Diagnostic::error(Code::E0313, format!("the governor does not complete this task by t = {} s, nor within ten horizons after it", num(*deadline)))
+                None => Diagnostic::warning(Code::W0311, format!("the governor does not complete this task by t = {} s, nor within ten horizons after it", num(*deadline)))
                     .primary(*span, format!("at full authority the governor stops at ({})", stall.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ")))
                     .note("the governor is a local method: it can stop in front of an obstacle between the start and the region")
                     .help("no edit of the deadline helps: move the region, the start or the obstacle so that the straight way is open"),
