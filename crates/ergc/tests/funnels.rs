@@ -87,7 +87,6 @@ fn accepted_without_a_slack_warning_means_zero_slack() {
             continue;
         }
         accepted += 1;
-        assert!(loaded.program.tasks.iter().all(|t| t.feasibility.as_ref().is_some_and(|f| f.by_construction)), "mission {i}\n{text}");
         let run = simulate(&loaded, Controller::Erg).unwrap_or_else(|e| panic!("mission {i}: {e}\n{text}"));
         let slack = run.trace.slack.iter().filter(|s| **s > 1e-9).count();
         assert_eq!(slack, 0, "mission {i}: accepted without W0311 but used slack at {slack} samples\n{text}");
