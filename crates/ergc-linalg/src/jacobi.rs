@@ -210,11 +210,6 @@ fn rotate_columns(x: &mut DMatrix<f64>, p: usize, q: usize, c: f64, s: f64) {
     }
 }
 
-/// Singular values of `m` in decreasing order.
-pub(super) fn singular_values(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<f64>, LinalgError> {
-    Ok(svd(what, m)?.sigma)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -359,6 +354,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::disallowed_methods)] // the comparison with nalgebra is the point of the test
     fn symmetric_eigenvalues_known_and_against_nalgebra() {
         // [[2, 1], [1, 2]]: 1 and 3; [[1,1,0],[1,2,1],[0,1,3]]: 2 − √3, 2, 2 + √3.
         let m = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]);

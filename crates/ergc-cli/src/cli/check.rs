@@ -14,7 +14,7 @@ use super::DebugWhat;
 pub(crate) fn check(session: &mut Session, files: &[PathBuf], params: &[(String, f64)]) -> ExitCode {
     for path in files {
         if session.check(path, params) == Some(true) && session.format == MessageFormat::Human {
-            println!("{}: ok", path.display());
+            outln!("{}: ok", path.display());
         }
     }
     session.status()
@@ -30,20 +30,23 @@ pub(crate) fn debug(session: &mut Session, what: DebugWhat, file: &Path) -> Exit
         DebugWhat::Typed => fe.mission.as_ref().map(serde_json::to_string_pretty),
     };
     if let Some(Ok(text)) = json {
-        println!("{text}");
+        outln!("{text}");
     }
     session.status()
 }
 
 /// `ergc explain CODE`.
 pub(crate) fn explain(code: &str) -> ExitCode {
-    match code.parse::<Code>() {
-        Ok(c) => {
-            print!("{}", c.explanation());
+    match Code::lookup(code) {
+        Some((c, renamed)) => {
+            if renamed {
+                outln!("`{}` was renamed {c} (a W-code is a warning, an E-code an error).\n", code.trim().to_ascii_uppercase());
+            }
+            out!("{}", c.explanation());
             ExitCode::SUCCESS
         }
-        Err(()) => {
-            eprintln!("error: `{code}` is not an ergc diagnostic code (see docs/errors/README.md)");
+        None => {
+            errln!("error: `{code}` is not an ergc diagnostic code (see docs/errors/README.md)");
             ExitCode::from(2)
         }
     }

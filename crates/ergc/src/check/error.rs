@@ -30,6 +30,10 @@ pub enum FragmentViolation {
     StateWhereTaskNeeded,
     /// A temporal operator without a window (E0308).
     Unbounded,
+    /// A past-time or sample-step operator: `O`, `H`, `S`, `prev`, `next`, `rise`, `fall` (E0313).
+    PastTime,
+    /// A predicate no barrier encodes: `==`, `!=` or `abs(…)` (E0314).
+    NoBarrier,
 }
 
 /// One problem found by the checker (errors and warnings).
@@ -260,6 +264,11 @@ pub enum CheckError {
         span: Span,
         /// Number of vertices.
         vertices: usize,
+        /// What is wrong with it.
+        defect: crate::geometry::PolygonDefect,
+        /// The vertex argument the defect is at, when it is at one (for a repeated closing
+        /// vertex: the last argument).
+        vertex: Option<Span>,
     },
     /// The start lies inside an obstacle (E0404).
     StartInObstacle {

@@ -44,6 +44,9 @@ pub const PULL_DEPTH: f64 = 0.8;
 /// The constant level of the pull funnel: far above any h, so the task row saturates.
 const PULL_LEVEL: f64 = 100.0;
 
+/// A governor path: (time, g) samples.
+pub(crate) type GovernorPath = Vec<(f64, Vec<f64>)>;
+
 /// One reach stage of the nominal trajectory.
 #[derive(Clone, Debug)]
 pub(crate) struct Stage {
@@ -145,7 +148,7 @@ fn pull(
     target: &[f64],
     level: f64,
     limit: f64,
-) -> (Option<(f64, f64)>, Vec<(f64, Vec<f64>)>) {
+) -> (Option<(f64, f64)>, GovernorPath) {
     let mut prog = base.clone();
     if let Some(g) = from {
         let pl = &mut prog.plant;
@@ -186,7 +189,9 @@ fn pull(
     for k in 0..=steps {
         let t = k as f64 * dt;
         let g = sim.governor().to_vec();
-        let Some(rec) = sim.step(t, &mut trace) else { break };
+        if sim.step(t, &mut trace).is_none() {
+            break;
+        }
         let y = trace.y.iter().map(|c| c.last().copied().unwrap_or(f64::NAN)).collect::<Vec<_>>();
         path.push((t, g.clone()));
         if gov_at.is_none() && h.eval_value(&g) >= level {
@@ -199,7 +204,7 @@ fn pull(
             return (Some((a, b)), path);
         }
         if k < steps {
-            sim.advance(rec.dsm);
+            sim.advance();
         }
     }
     (None, path)

@@ -44,6 +44,27 @@ pub enum CompileError {
         /// The spec.
         span: Span,
     },
+    /// The run is too large to start (E0414): more than [`crate::limits::MAX_STEPS`] steps,
+    /// fewer than one, or more memory than [`crate::limits::MAX_RUN_BYTES`] by
+    /// [`crate::limits::run_bytes`]. Checked on the mission as it will run, after every
+    /// override (`--param`, `--horizon`, a sweep's grid point).
+    RunTooLarge {
+        /// The `simulate` block, or the spec when there is none.
+        span: Span,
+        /// The time step.
+        dt: f64,
+        /// The horizon.
+        horizon: f64,
+        /// round(horizon / dt) (possibly ∞).
+        steps: f64,
+        /// Numbers recorded per sample ([`crate::limits::columns`]).
+        columns: u64,
+        /// Robustness signals the report's monitor computes (two per formula node).
+        signals: u64,
+        /// The memory the run needs, bytes ([`crate::limits::run_bytes`]); 0 when the step count
+        /// is already out of range.
+        bytes: u64,
+    },
     /// No funnel for this task keeps the smooth-min margin where its γ cannot rise (at the
     /// start, or on a `G` window): γ∞ would fall below the floor (E0311).
     FunnelAtStart {
@@ -132,6 +153,12 @@ pub enum CompileWarning {
         /// Whether the file sets η (else every η of the range was tried).
         eta_given: bool,
     },
+    /// The HOCBF baseline runs with no input bound (W0413): neither the `hocbf` block nor the
+    /// plant declares `u_max`, so the baseline may use any input (a comparison is not fair).
+    HocbfUnbounded {
+        /// The plant.
+        span: Span,
+    },
     /// The start is outside a HOCBF set ψ_i ≥ 0 (W0412): forward invariance is not guaranteed.
     HocbfStartOutside {
         /// The barrier's origin.
@@ -161,7 +188,29 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
     let plant = mission.plant.as_ref().ok_or_else(|| vec![CompileError::NoPlant { span: spec_span }])?;
     let horizon = mission.simulate.horizon.ok_or_else(|| vec![CompileError::NoHorizon { span: spec_span }])?;
     let dt = mission.simulate.dt;
+    let run_span = mission.simulate.span.unwrap_or(spec_span);
+    let signals = 2 * mission.formulas.nodes.len() as u64;
+    let too_large = |steps: f64, columns: u64, bytes: u64| {
+        vec![CompileError::RunTooLarge { span: run_span, dt, horizon, steps, columns, signals, bytes }]
+    };
+    // Steps first: before the plant is discretised or anything is allocated.
+    let steps = crate::limits::steps(dt, horizon).map_err(|e| match e {
+        crate::limits::StepsError::TooMany(count) => too_large(count, 0, 0),
+        crate::limits::StepsError::ShorterThanStep => too_large((horizon / dt).round(), 0, 0),
+    })?;
     let plant_program = compile_plant(mission, dt).map_err(|e| vec![e])?;
+    let obstacle_count = mission.regions.iter().filter(|r| r.obstacle).count();
+    let columns = crate::limits::columns(
+        plant_program.n,
+        plant_program.m,
+        plant_program.p,
+        obstacle_count,
+        matches!(plant.kind, crate::check::typed::PlantKind::Quadrotor { .. }),
+    );
+    let bytes = crate::limits::run_bytes(steps, columns, signals);
+    if bytes > crate::limits::MAX_RUN_BYTES {
+        return Err(too_large(steps as f64, columns, bytes));
+    }
     let eta = mission.governor.eta;
     let mut warnings = Vec::new();
     let inflation = plant.kind.inflation();
@@ -193,7 +242,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
             slack_weight: g.slack_weight,
             solver: g.solver,
         },
-        simulate: SimulateProgram { dt, horizon, steps: (horizon / dt).round() as usize },
+        simulate: SimulateProgram { dt, horizon, steps },
         plant: plant_program,
         hocbf: None,
     };
@@ -202,6 +251,23 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
         program.hocbf = Some(hocbf::compile_hocbf(mission, &program, &mut warnings).map_err(|e| vec![e])?);
     }
     Ok((program, warnings))
+}
+
+/// Recompiles `mission` — its plant changed (the tuner's gains), nothing else — holding the task
+/// barriers of `held`: the funnels (γ₀, γ∞, t*), η and the construction record are `held`'s, the
+/// plant program (K, P, κ, Φ, Γ, the equilibrium maps) and the HOCBF baseline are recomputed.
+/// This is the map θ ↦ closed loop whose derivative the tuner's sensitivities compute: they treat
+/// every γ as a constant (docs/method.md#tuning). The feasibility verdicts of `held`'s tasks were
+/// measured at `held`'s plant and are kept as they are.
+pub fn compile_holding_funnels(mission: &Mission, held: &Program) -> Result<Program, Vec<CompileError>> {
+    let mut program = held.clone();
+    program.plant = compile_plant(mission, held.simulate.dt).map_err(|e| vec![e])?;
+    if held.hocbf.is_some() {
+        let mut warnings = Vec::new();
+        program.hocbf = None;
+        program.hocbf = Some(hocbf::compile_hocbf(mission, &program, &mut warnings).map_err(|e| vec![e])?);
+    }
+    Ok(program)
 }
 
 /// The rule stated in every compiled program.
@@ -241,7 +307,7 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
     })?;
     // ẋ = (A + BK) x + B (ū_g − K x̄_g) = A_cl x + E g with E = B (Mu − K Mx).
     let e = &model.b * (&eq.mu - k * &eq.mx);
-    let (phi, gamma) = linalg::zoh(&a_cl, &e, dt).map_err(la)?;
+    let (phi, gamma) = linalg::zoh(a_cl, &e, dt).map_err(la)?;
     let x0 = plant.kind.initial_state(n);
     let g0 = (&model.c * DVector::from_column_slice(&x0)).iter().copied().collect();
     let input_kappa = match plant.u_max {
@@ -362,6 +428,9 @@ fn binding_task(program: &Program, trace: &crate::sim::trace::Trace, k: usize) -
 /// Builds the funnels (docs/method.md#funnel-construction) into `program`: the file's η, or
 /// the smallest of [`funnel::ETA_RANGE`] that gives a construction whose verification run
 /// needs no slack. Pushes a W0311 per funnel that still relies on slack.
+/// Slack in a verification run: (first time, last time, largest slack, samples).
+type SlackSpan = (f64, f64, f64, usize);
+
 fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<CompileWarning>) -> Result<(), Vec<CompileError>> {
     let g0 = program.plant.g0.clone();
     let given = mission.governor.eta_span.map(|_| mission.governor.eta);
@@ -369,7 +438,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         Some(eta) => vec![eta],
         None => funnel::ETA_RANGE.to_vec(),
     };
-    let mut first_ok: Option<(f64, funnel::Built, Option<(f64, f64, f64, usize)>, crate::sim::trace::Trace)> = None;
+    let mut first_ok: Option<(f64, funnel::Built, Option<SlackSpan>, crate::sim::trace::Trace)> = None;
     let mut last_failure: Option<(f64, Vec<funnel::Pending>, funnel::Failure)> = None;
     let mut verified: Option<(f64, funnel::Built)> = None;
     let mut tried_after_ok = 0;

@@ -223,7 +223,10 @@ pub struct Construction {
     pub eta_range: Vec<f64>,
     /// σ: the nominal trajectory is the full-authority reachability run stretched by this factor.
     pub safety_factor: f64,
-    /// The smallest exact smooth minimum of the active barriers along the nominal trajectory.
+    /// The smallest exact smooth minimum of the active barriers along the nominal trajectory
+    /// (∞ when there is none: no task, or the default funnels; `"inf"` in JSON by
+    /// [`crate::number`]'s rule).
+    #[serde(serialize_with = "crate::number::json::f64")]
     pub nominal_min_barrier: f64,
     /// One entry per reach stage, in order.
     pub stages: Vec<StagePlan>,

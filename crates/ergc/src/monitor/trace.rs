@@ -103,6 +103,11 @@ pub enum TraceError {
         /// The column's header name.
         column_name: String,
     },
+    /// The trace is not UTF-8 text ([`parse_trace_bytes`] only).
+    NotText {
+        /// The byte offset of the first byte that is not part of a UTF-8 character.
+        offset: usize,
+    },
     /// A time is not greater than the previous row's.
     TimeNotIncreasing {
         /// The time cell (trimmed).
@@ -206,15 +211,24 @@ fn is_blank(text: &str, start: usize, end: usize) -> bool {
     text[start..end].trim().is_empty()
 }
 
-/// Parses a trace, picking the time column and one column per wanted signal.
-///
-/// `wanted[i] = (name, aliases)`: the column named `name`, or else the first alias (in the
-/// given order) that names a column; the result's `columns[i]` is that column. An alias lets a
-/// simulation trace's `y0, y1, y2` stand for `x, y, z`.
-pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns, TraceError> {
-    let offset = if csv.starts_with('\u{feff}') { '\u{feff}'.len_utf8() } else { 0 };
-    let mut lines = lines(csv, offset).filter(|&(_, start, end)| !is_blank(csv, start, end));
-    let (header_line, header_start, header_end) = lines.next().ok_or(TraceError::Empty)?;
+/// The header row's names and the columns chosen from it.
+struct Header<'a> {
+    names: Vec<&'a str>,
+    header_location: CsvLocation,
+    time_column: usize,
+    signal_columns: Vec<usize>,
+    headers: Vec<String>,
+}
+
+/// Reads the header row `csv[header_start..header_end]` (line `header_line`) and picks the time
+/// column and the wanted signals' columns.
+fn read_header<'a>(
+    csv: &'a str,
+    header_line: usize,
+    header_start: usize,
+    header_end: usize,
+    wanted: &[(&str, &[&str])],
+) -> Result<Header<'a>, TraceError> {
     let mut cells = Vec::new();
     split_cells(csv, header_start, header_end, &mut cells);
     let names: Vec<&str> = cells.iter().map(|c| unquote(&csv[c.start..c.end])).collect();
@@ -256,6 +270,21 @@ pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns
         headers.push(chosen.to_string());
     }
 
+    Ok(Header { names, header_location, time_column, signal_columns, headers })
+}
+
+/// Parses a trace, picking the time column and one column per wanted signal.
+///
+/// `wanted[i] = (name, aliases)`: the column named `name`, or else the first alias (in the
+/// given order) that names a column; the result's `columns[i]` is that column. An alias lets a
+/// simulation trace's `y0, y1, y2` stand for `x, y, z`.
+pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns, TraceError> {
+    let offset = if csv.starts_with('\u{feff}') { '\u{feff}'.len_utf8() } else { 0 };
+    let mut lines = lines(csv, offset).filter(|&(_, start, end)| !is_blank(csv, start, end));
+    let (header_line, header_start, header_end) = lines.next().ok_or(TraceError::Empty)?;
+    let Header { names, header_location, time_column, signal_columns, headers } =
+        read_header(csv, header_line, header_start, header_end, wanted)?;
+
     let width = names.len();
     let mut times = Vec::new();
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); wanted.len()];
@@ -272,20 +301,7 @@ pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns
             };
             return Err(TraceError::WrongCellCount { location, expected: width, found: row.len() });
         }
-        let number = |column: usize| -> Result<f64, TraceError> {
-            let cell = row[column];
-            let location = CsvLocation { line, column: column + 1, start: cell.start, end: cell.end };
-            let text = &csv[cell.start..cell.end];
-            let column_name = || names[column].to_string();
-            if text.is_empty() {
-                return Err(TraceError::EmptyCell { location, column_name: column_name() });
-            }
-            match text.parse::<f64>() {
-                Ok(value) if value.is_finite() => Ok(value),
-                Ok(_) => Err(TraceError::NonFinite { location, text: text.to_string(), column_name: column_name() }),
-                Err(_) => Err(TraceError::NotANumber { location, text: text.to_string(), column_name: column_name() }),
-            }
-        };
+        let number = |column: usize| cell_number(csv, row[column], line, column, names[column]);
         let time = number(time_column)?;
         if let Some(&previous) = times.last() {
             if time <= previous {
@@ -311,6 +327,247 @@ pub fn parse_trace(csv: &str, wanted: &[(&str, &[&str])]) -> Result<TraceColumns
     Ok(TraceColumns { times, columns, headers })
 }
 
+/// The number in `cell` (column `column`, 0-based, named `name`, on line `line`) of `csv`.
+fn cell_number(csv: &str, cell: Cell, line: usize, column: usize, name: &str) -> Result<f64, TraceError> {
+    let location = CsvLocation { line, column: column + 1, start: cell.start, end: cell.end };
+    let text = &csv[cell.start..cell.end];
+    if text.is_empty() {
+        return Err(TraceError::EmptyCell { location, column_name: name.to_string() });
+    }
+    match text.parse::<f64>() {
+        Ok(value) if value.is_finite() => Ok(value),
+        Ok(_) => Err(TraceError::NonFinite { location, text: text.to_string(), column_name: name.to_string() }),
+        Err(_) => Err(TraceError::NotANumber { location, text: text.to_string(), column_name: name.to_string() }),
+    }
+}
+
+/// A trace read one line at a time, as the lines arrive (`ergc monitor --follow`): the same
+/// format, rules and errors as [`parse_trace`], except that each error's byte range is relative
+/// to the start of the line it is on (a stream has no whole text to point into).
+#[derive(Clone, Debug)]
+pub struct RowReader {
+    names: Vec<String>,
+    time_column: usize,
+    signal_columns: Vec<usize>,
+    /// The header name each wanted signal was found under.
+    pub headers: Vec<String>,
+    previous: Option<(f64, usize)>,
+    cells: Vec<Cell>,
+    values: Vec<f64>,
+}
+
+impl RowReader {
+    /// The reader of a trace whose header row is `header` (line number `line`, a byte-order
+    /// mark and a trailing `\r` allowed), picking columns as [`parse_trace`] does.
+    pub fn new(header: &str, line: usize, wanted: &[(&str, &[&str])]) -> Result<RowReader, TraceError> {
+        let header = header.strip_prefix('\u{feff}').unwrap_or(header);
+        let header = header.strip_suffix('\r').unwrap_or(header);
+        if header.trim().is_empty() {
+            return Err(TraceError::Empty);
+        }
+        let h = read_header(header, line, 0, header.len(), wanted)?;
+        Ok(RowReader {
+            names: h.names.iter().map(|n| n.to_string()).collect(),
+            time_column: h.time_column,
+            signal_columns: h.signal_columns,
+            headers: h.headers,
+            previous: None,
+            cells: Vec::new(),
+            values: vec![0.0; wanted.len()],
+        })
+    }
+
+    /// The header's column names.
+    pub fn columns(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Reads data line `text` (line number `line`, a trailing `\r` allowed): `None` for a
+    /// blank line, else the sample's time and the wanted signals' values in order. A refused
+    /// line leaves the reader as it was.
+    pub fn row(&mut self, text: &str, line: usize) -> Result<Option<(f64, &[f64])>, TraceError> {
+        let text = text.strip_suffix('\r').unwrap_or(text);
+        if text.trim().is_empty() {
+            return Ok(None);
+        }
+        split_cells(text, 0, text.len(), &mut self.cells);
+        let width = self.names.len();
+        if self.cells.len() != width {
+            let location = if self.cells.len() < width {
+                CsvLocation { line, column: self.cells.len() + 1, start: text.len(), end: text.len() }
+            } else {
+                let extra = self.cells[width];
+                CsvLocation { line, column: width + 1, start: extra.start, end: extra.end }
+            };
+            return Err(TraceError::WrongCellCount { location, expected: width, found: self.cells.len() });
+        }
+        let c = self.time_column;
+        let time = cell_number(text, self.cells[c], line, c, &self.names[c])?;
+        if let Some((previous, previous_line)) = self.previous {
+            if time <= previous {
+                let cell = self.cells[c];
+                return Err(TraceError::TimeNotIncreasing {
+                    location: CsvLocation { line, column: c + 1, start: cell.start, end: cell.end },
+                    text: text[cell.start..cell.end].to_string(),
+                    value: time,
+                    previous,
+                    previous_line,
+                });
+            }
+        }
+        for (i, &c) in self.signal_columns.iter().enumerate() {
+            self.values[i] = cell_number(text, self.cells[c], line, c, &self.names[c])?;
+        }
+        self.previous = Some((time, line));
+        Ok(Some((time, &self.values)))
+    }
+}
+
+/// Parses a trace from the bytes of a file, with [`parse_trace`]'s result and errors.
+///
+/// Valid traces take a fast path: rows are split with `memchr`, only the wanted cells are read,
+/// each with one call of the `fast-float2` parser, and nothing is allocated per row or cell.
+/// The fast path accepts a row only when it is sure [`parse_trace`] reads it the same way (ASCII
+/// text, finite numbers, increasing times, the header's cell count); at anything else it stops,
+/// and the text is parsed again by [`parse_trace`], whose diagnostics give the line, column and
+/// byte range. Bytes that are not UTF-8 text then give [`TraceError::NotText`].
+pub fn parse_trace_bytes(csv: &[u8], wanted: &[(&str, &[&str])]) -> Result<TraceColumns, TraceError> {
+    if let Some(trace) = fast::parse(csv, wanted) {
+        return Ok(trace);
+    }
+    match std::str::from_utf8(csv) {
+        Ok(text) => parse_trace(text, wanted),
+        Err(e) => Err(TraceError::NotText { offset: e.valid_up_to() }),
+    }
+}
+
+mod fast {
+    use super::{read_header, TraceColumns};
+
+    /// ASCII whitespace as `char::is_whitespace` sees it (`\t \n \v \f \r` and space).
+    #[inline(always)]
+    fn is_space(b: u8) -> bool {
+        matches!(b, b' ' | b'\t' | b'\n' | 0x0b | 0x0c | b'\r')
+    }
+
+    /// The line starting at `at`: `(content_end, next_line_start)`, `content_end` before a
+    /// trailing `\r`.
+    #[inline(always)]
+    fn line(csv: &[u8], at: usize) -> (usize, usize) {
+        let end = memchr::memchr(b'\n', &csv[at..]).map_or(csv.len(), |i| at + i);
+        let content = if end > at && csv[end - 1] == b'\r' { end - 1 } else { end };
+        (content, end + 1)
+    }
+
+    fn blank(bytes: &[u8]) -> bool {
+        bytes.iter().all(|&b| is_space(b))
+    }
+
+    /// The trace, or `None` whenever the precise parser must decide.
+    pub(super) fn parse(csv: &[u8], wanted: &[(&str, &[&str])]) -> Option<TraceColumns> {
+        let mut at = if csv.starts_with("\u{feff}".as_bytes()) { 3 } else { 0 };
+        // The header: the first line that is not blank, ASCII only (so blankness is the same).
+        let (header_start, header_end) = loop {
+            if at >= csv.len() {
+                return None;
+            }
+            let (end, next) = line(csv, at);
+            let content = &csv[at..end];
+            if !content.is_ascii() {
+                return None;
+            }
+            if !blank(content) {
+                break (at, end);
+            }
+            at = next;
+        };
+        let header_text = std::str::from_utf8(&csv[..header_end]).ok()?;
+        let header = read_header(header_text, 0, header_start, header_end, wanted).ok()?;
+        let width = header.names.len();
+        // targets[cell] = the output columns (0: time, 1 + i: signal i) read from that cell.
+        let mut targets: Vec<Vec<usize>> = vec![Vec::new(); width];
+        targets[header.time_column].push(0);
+        for (i, &c) in header.signal_columns.iter().enumerate() {
+            targets[c].push(1 + i);
+        }
+        at = line(csv, header_start).1;
+        let estimate = csv.len().saturating_sub(at) / (header_end - header_start + 1).max(8) + 1;
+        let mut columns: Vec<Vec<f64>> = (0..=wanted.len()).map(|_| Vec::with_capacity(estimate)).collect();
+        let mut previous = f64::NEG_INFINITY;
+        while at < csv.len() {
+            let (end, next) = line(csv, at);
+            let row = &csv[at..end];
+            at = next;
+            let mut pos = 0;
+            let mut cell = 0;
+            // Blank lines (rare) are skipped as the precise parser does.
+            if row.first().is_none_or(|&b| is_space(b)) && blank(row) {
+                continue;
+            }
+            loop {
+                if cell >= width {
+                    return None;
+                }
+                if targets[cell].is_empty() {
+                    // A cell nobody reads: skip to its comma (its text is checked only for ASCII).
+                    match memchr::memchr(b',', &row[pos..]) {
+                        Some(i) => {
+                            if !row[pos..pos + i].is_ascii() {
+                                return None;
+                            }
+                            pos += i + 1;
+                            cell += 1;
+                            continue;
+                        }
+                        None => {
+                            if !row[pos..].is_ascii() {
+                                return None;
+                            }
+                            cell += 1;
+                            break;
+                        }
+                    }
+                }
+                while pos < row.len() && is_space(row[pos]) {
+                    pos += 1;
+                }
+                let (value, used) = fast_float2::parse_partial::<f64, _>(&row[pos..]).ok()?;
+                if used == 0 || !value.is_finite() {
+                    return None;
+                }
+                pos += used;
+                while pos < row.len() && is_space(row[pos]) {
+                    pos += 1;
+                }
+                for &t in &targets[cell] {
+                    columns[t].push(value);
+                }
+                cell += 1;
+                if pos == row.len() {
+                    break;
+                }
+                if row[pos] != b',' {
+                    return None;
+                }
+                pos += 1;
+            }
+            if cell != width {
+                return None;
+            }
+            let t = *columns[0].last()?;
+            if t <= previous {
+                return None;
+            }
+            previous = t;
+        }
+        if columns[0].is_empty() {
+            return None;
+        }
+        let times = columns.remove(0);
+        Some(TraceColumns { times, columns, headers: header.headers })
+    }
+}
+
 /// A header name without one pair of surrounding double quotes.
 fn unquote(name: &str) -> &str {
     if name.len() >= 2 && name.starts_with('"') && name.ends_with('"') {
@@ -326,8 +583,99 @@ mod tests {
 
     const XY: &[(&str, &[&str])] = &[("x", &["y0"]), ("y", &["y1"])];
 
+    /// The error of `csv`, the same from text and from bytes.
     fn err(csv: &str) -> TraceError {
-        parse_trace(csv, XY).unwrap_err()
+        let e = parse_trace(csv, XY).unwrap_err();
+        assert_eq!(parse_trace_bytes(csv.as_bytes(), XY).unwrap_err(), e, "{csv:?}");
+        e
+    }
+
+    #[test]
+    fn the_row_reader_reads_lines_as_parse_trace_reads_the_text() {
+        let mut r = RowReader::new("\u{feff}y1, time ,x\r", 1, XY).unwrap();
+        assert_eq!(r.row("2, 0, 1\r", 2).unwrap(), Some((0.0, &[1.0, 2.0][..])));
+        assert_eq!(r.row("  ", 3).unwrap(), None);
+        assert_eq!(r.row("4,0.5,3", 4).unwrap(), Some((0.5, &[3.0, 4.0][..])));
+        let e = r.row("4,0.5,3", 5).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                TraceError::TimeNotIncreasing { previous_line: 4, location: CsvLocation { line: 5, column: 2, start: 2, end: 5 }, .. }
+            ),
+            "{e:?}"
+        );
+        let e = r.row("4,1,x", 6).unwrap_err();
+        assert!(matches!(&e, TraceError::NotANumber { location: CsvLocation { line: 6, column: 3, start: 4, end: 5 }, .. }), "{e:?}");
+        assert!(matches!(r.row("4,1", 7).unwrap_err(), TraceError::WrongCellCount { expected: 3, found: 2, .. }));
+        assert!(matches!(RowReader::new("x,y", 1, XY).unwrap_err(), TraceError::MissingTimeColumn { .. }));
+        assert_eq!(RowReader::new(" \r", 1, XY).unwrap_err(), TraceError::Empty);
+    }
+
+    #[test]
+    fn bytes_that_are_not_text() {
+        assert_eq!(parse_trace_bytes(b"time,x,y\n0,1,\xff\n", XY), Err(TraceError::NotText { offset: 13 }));
+        // Valid text after a fast-path miss is parsed by the precise parser.
+        let trace = parse_trace_bytes("time,x,y\n0,1,2\n\u{a0}\n1,\u{a0}2,3\n".as_bytes(), XY).unwrap();
+        assert_eq!(trace.columns, [vec![1.0, 2.0], vec![2.0, 3.0]]);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 4000, ..Default::default() })]
+
+        /// The fast byte parser reads every text exactly as the precise one: the same columns or
+        /// the same error.
+        #[test]
+        fn bytes_and_text_parse_alike(rows in proptest::collection::vec(proptest::collection::vec(cell(), 0..5), 0..6), header in 0usize..4, crlf in proptest::bool::ANY) {
+            let heads = ["time,x,y", "t, y ,x,extra", "x,time,y0,y1", "time,x,y,x"][header];
+            let end = if crlf { "\r\n" } else { "\n" };
+            let mut csv = format!("{heads}{end}");
+            for row in &rows {
+                csv.push_str(&row.join(","));
+                csv.push_str(end);
+            }
+            let text = parse_trace(&csv, XY);
+            let bytes = parse_trace_bytes(csv.as_bytes(), XY);
+            proptest::prop_assert_eq!(bytes, text, "{:?}", csv);
+        }
+    }
+
+    fn cell() -> impl proptest::strategy::Strategy<Value = String> {
+        use proptest::strategy::Strategy;
+        proptest::sample::select(vec![
+            "0",
+            "1",
+            "2.5",
+            " 3 ",
+            "-1",
+            "+4",
+            "1e3",
+            "1e",
+            ".5",
+            "5.",
+            ".",
+            "-",
+            "",
+            "  ",
+            "nan",
+            "inf",
+            "1e400",
+            "0x10",
+            "1_0",
+            "abc",
+            "\u{a0}7",
+            "7\u{a0}",
+            "1.5 2",
+            "00012",
+            "-0",
+            "1E-2",
+            "\t6\t",
+            "9\r",
+            "1.7976931348623157e308",
+            "4.9e-324",
+            "0.1000000000000000055511151231257827",
+            "123456789012345678901234567890",
+        ])
+        .prop_map(str::to_string)
     }
 
     #[test]

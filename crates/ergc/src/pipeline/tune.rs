@@ -20,6 +20,7 @@ pub fn tune_options(mission: &Mission, iterations: Option<usize>, step: Option<f
     TuneOptions {
         iterations: iterations.or(block.map(|t| t.iterations)).unwrap_or(DEFAULT_ITERATIONS),
         step: step.or(block.map(|t| t.step)).unwrap_or(DEFAULT_STEP),
+        from_unsafe: false,
     }
 }
 
@@ -87,9 +88,21 @@ pub fn tune(
 /// The sensitivity gradient against central differences of relative step `fd_step`, on the
 /// mission cut to `horizon` when given (`crate::tune::check_gradient`).
 pub fn check_gradient(loaded: &Loaded, horizon: Option<f64>, fd_step: f64) -> Result<GradientCheck, Vec<Diagnostic>> {
-    let bad = check_options(&TuneOptions { iterations: 0, step: 1.0 }, fd_step, horizon);
+    let bad = check_options(&TuneOptions { iterations: 0, step: 1.0, from_unsafe: false }, fd_step, horizon);
     if !bad.is_empty() {
         return Err(bad);
+    }
+    if let Some(h) = horizon {
+        // The cut mission goes through the compiler's size check (E0414) before any run.
+        let mut cut = loaded.mission.clone();
+        cut.simulate.horizon = Some(h);
+        if let Err(errors) = crate::compile::compile(&cut) {
+            let too_large: Vec<Diagnostic> =
+                errors.iter().filter(|e| matches!(e, crate::compile::CompileError::RunTooLarge { .. })).map(Diagnostic::from).collect();
+            if !too_large.is_empty() {
+                return Err(too_large);
+            }
+        }
     }
     tuner::check_gradient(&loaded.mission, horizon, fd_step).map_err(|e| vec![e.diagnostic(&loaded.mission)])
 }
