@@ -144,11 +144,8 @@ fn an_editor_session() {
         json!({"textDocument": {"uri": URI, "version": 2}, "contentChanges": [{"range": edit["range"], "text": edit["newText"]}]}),
     );
     let published = c.diagnostics();
-    // The front end is clean now; the compiler's checks (the same front door as `ergc check`)
-    // still say that this mission's funnel relies on slack.
-    let codes: Vec<&Value> = published["diagnostics"].as_array().unwrap().iter().map(|d| &d["code"]).collect();
-    assert_eq!(codes, [&json!("W0311")], "{}", pretty(&published));
-    assert_eq!(published["version"], 2);
+    // Clean for the front end and for the compiler's checks (the same front door as `ergc check`).
+    assert_eq!(published, json!({"uri": URI, "diagnostics": [], "version": 2}));
 
     // Hover: a region, a formula of each kind, a compiled task.
     let goal_use = c.request("textDocument/hover", at(6, 25));

@@ -14,8 +14,12 @@
 //!    unreachable: no construction, the default funnels (W0311).
 //! 3. **t\*.** `t*_s = clamp(t*_{s−1} + σ L_s, a_s, b_s)` with σ the largest of
 //!    [`SAFETY_FACTORS`] for which every stage fits its window (the user's `@ t` wins).
-//! 4. **Nominal trajectory.** g_nom follows each stage's measured path, stretched over
-//!    [t*_{s−1}, t*_s], and rests at its end point in between.
+//! 4. **Nominal trajectory.** g_nom follows each stage's measured path from t*_{s−1} at the
+//!    measured (full-authority) speed, and rests at its end point until t*_s. The funnels are
+//!    built below it, so a governor that is on the funnel's boundary at any time can still get
+//!    ahead of it at full authority; a path stretched over [t*_{s−1}, t*_s] instead makes the
+//!    linear γ as steep as the path's fastest part and leaves the QP's governor, which does not
+//!    move while the task row is slack, too little time once it binds.
 //! 5. **Funnels.** Each barrier keeps a margin d_j along g_nom: `h_j(g_nom(t)) − γ_j(t) ≥ d_j`
 //!    on its active interval, which fixes γ∞ (≤ the default `min(½ h_max, 0.5)`) and the
 //!    largest γ₀ (the covering rule: a later task's γ₀ lies below h on the whole way to the
@@ -228,8 +232,9 @@ impl Nominal<'_> {
                 last = end;
                 continue;
             }
-            // Stretch the measured path over [start, t*].
-            let tau = (t - s.start) / (s.t_star - s.start) * s.duration;
+            // The measured path at its measured (full-authority) speed from the stage's start,
+            // then at rest at its end until t*: not stretched over [start, t*].
+            let tau = t - s.start;
             let i = s.path.partition_point(|p| p.0 <= tau);
             return match i {
                 0 => s.path.first().map(|p| p.1.clone()).unwrap_or(last),
@@ -251,8 +256,10 @@ impl Nominal<'_> {
         let mut ts: Vec<f64> = (0..=n).map(|k| horizon * k as f64 / n as f64).collect();
         for s in self.stages {
             let m = 200usize;
+            let moving = s.duration.min(s.t_star - s.start);
             for k in 0..=m {
                 ts.push(s.start + (s.t_star - s.start) * k as f64 / m as f64);
+                ts.push(s.start + moving * k as f64 / m as f64);
             }
         }
         ts.retain(|t| t.is_finite() && *t >= 0.0 && *t <= horizon);

@@ -79,13 +79,14 @@ fn gradient_check_paper_first_10_s() {
     assert!(c.relative_error <= 1e-6, "{c:?}");
 }
 
-/// `specs/examples/integrator_chain.stl` over its whole run (third order, three gains; the agent
-/// does not complete the task, so the loss is not cut; measured 3.7e-8), with the funnels of θ₀ held at the perturbed gains: the compiler's funnels depend
+/// `specs/examples/integrator_chain.stl` over its whole run, the loss cut at t_a (third order,
+/// three gains), with the funnels of θ₀ held at the perturbed gains: the compiler's funnels depend
 /// on the gains through its reachability run, and the sensitivities treat them as constants.
 #[test]
 fn gradient_check_integrator_chain_example() {
     let m = mission(CHAIN_EXAMPLE);
     let c = check_gradient(&m, None, 1e-6).unwrap();
+    assert!(c.t_a.is_some(), "{c:?}");
     assert_eq!(c.names, ["gains[0]", "gains[1]", "gains[2]"]);
     assert!(c.relative_error <= 1e-4, "{c:?}");
 }
