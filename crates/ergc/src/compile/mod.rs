@@ -428,6 +428,26 @@ fn binding_task(program: &Program, trace: &crate::sim::trace::Trace, k: usize) -
 /// Builds the funnels (docs/method.md#funnel-construction) into `program`: the file's η, or
 /// the smallest of [`funnel::ETA_RANGE`] that gives a construction whose verification run
 /// needs no slack. Pushes a W0311 per funnel that still relies on slack.
+/// How many times one η's construction is rebuilt with a later t* for the reach task the
+/// verification run leans on slack for (docs/method.md#funnel-construction, step 7).
+pub const T_STAR_RETRIES: usize = 4;
+
+/// A later t* for reach task `j` after its verification run used slack: halfway from its t* to
+/// the latest it may have — its window end, and before the window start of the next reach task,
+/// so the stage order stays — or `None` when the file sets it (`@ t`), the task is the `F` part
+/// of an until, or less than 0.1 s is left.
+fn later_t_star(pending: &[funnel::Pending], built: &funnel::Built, j: usize, user_deadline: bool) -> Option<f64> {
+    let p = &pending[j];
+    let stage = built.stages.iter().position(|s| s.task == j)?;
+    if user_deadline || p.kind != TaskKind::Eventually || pending.iter().any(|q| q.until_of == Some(j)) {
+        return None;
+    }
+    let t_star = built.stages[stage].t_star;
+    let next = built.stages.get(stage + 1).map_or(f64::INFINITY, |s| pending[s.task].window.0);
+    let cap = p.window.1.min(next);
+    (cap - t_star >= 0.1).then_some(t_star + 0.5 * (cap - t_star))
+}
+
 /// Slack in a verification run: (first time, last time, largest slack, samples).
 type SlackSpan = (f64, f64, f64, usize);
 
@@ -442,37 +462,78 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
     let mut last_failure: Option<(f64, Vec<funnel::Pending>, funnel::Failure)> = None;
     let mut verified: Option<(f64, funnel::Built)> = None;
     let mut tried_after_ok = 0;
-    for &eta in &candidates {
-        let pending = pending_tasks(mission, eta);
+    // t* moved later by the verification run, per task (for the report's source of t*).
+    let mut moved: Vec<bool> = Vec::new();
+    'eta: for &eta in &candidates {
+        let mut pending = pending_tasks(mission, eta);
         if pending.is_empty() {
             program.eta = eta;
             program.tasks = vec![];
             program.construction = empty_construction(given.is_some());
             return Ok(());
         }
-        match funnel::build(program, &pending, &g0, eta) {
-            Ok(built) => {
-                let mut candidate = program.clone();
-                candidate.eta = eta;
-                candidate.tasks = built.tasks.clone();
-                let (slack, trace) = verification(&candidate);
-                if slack.is_none() {
-                    verified = Some((eta, built));
+        let mut moved_here = vec![false; pending.len()];
+        // The construction before any t* was moved: kept when no later t* removes the slack
+        // (a moved t* is only taken when its verification run needs none).
+        let mut initial: Option<(funnel::Built, Option<SlackSpan>, crate::sim::trace::Trace)> = None;
+        let user_deadline: Vec<bool> = pending.iter().map(|p| p.deadline.is_some()).collect();
+        for retry in 0..=T_STAR_RETRIES {
+            match funnel::build(program, &pending, &g0, eta) {
+                Ok(built) => {
+                    let mut candidate = program.clone();
+                    candidate.eta = eta;
+                    candidate.tasks = built.tasks.clone();
+                    let (slack, trace) = verification(&candidate);
+                    if slack.is_none() {
+                        moved = moved_here;
+                        verified = Some((eta, built));
+                        break 'eta;
+                    }
+                    // The governor fell behind the funnel of the binding reach task: give that
+                    // task a later t* in its window and build again.
+                    let k = slack.map(|(first, ..)| trace.t.partition_point(|t| *t < first)).unwrap_or(0);
+                    let binding = binding_task(&candidate, &trace, k.min(trace.t.len().saturating_sub(1)));
+                    let later =
+                        binding.filter(|_| retry < T_STAR_RETRIES).and_then(|j| later_t_star(&pending, &built, j, user_deadline[j]));
+                    let (built, slack, trace) = match initial.take() {
+                        Some(first) => first,
+                        None => (built, slack, trace),
+                    };
+                    if let (Some(later), Some(j)) = (later, binding) {
+                        initial = Some((built, slack, trace));
+                        pending[j].deadline = Some(later);
+                        moved_here[j] = true;
+                        continue;
+                    }
+                    if first_ok.is_none() {
+                        moved = vec![false; pending.len()];
+                        first_ok = Some((eta, built, slack, trace));
+                    }
+                    tried_after_ok += 1;
+                    if tried_after_ok >= 3 {
+                        break 'eta;
+                    }
                     break;
                 }
-                if first_ok.is_none() {
-                    first_ok = Some((eta, built, slack, trace));
-                }
-                tried_after_ok += 1;
-                if tried_after_ok >= 3 {
-                    break;
-                }
-            }
-            Err(failure) => {
-                // An unreachable deadline does not depend on η.
-                let unreachable = matches!(failure, funnel::Failure::Unreachable { .. });
-                last_failure = Some((eta, pending, failure));
-                if unreachable && first_ok.is_none() {
+                Err(failure) => {
+                    // A moved t* that cannot be built: the construction before the move stands.
+                    if let Some((built, slack, trace)) = initial.take() {
+                        if first_ok.is_none() {
+                            moved = vec![false; pending.len()];
+                            first_ok = Some((eta, built, slack, trace));
+                        }
+                        tried_after_ok += 1;
+                        if tried_after_ok >= 3 {
+                            break 'eta;
+                        }
+                        break;
+                    }
+                    // An unreachable deadline does not depend on η.
+                    let unreachable = matches!(failure, funnel::Failure::Unreachable { .. });
+                    last_failure = Some((eta, pending.clone(), failure));
+                    if unreachable && first_ok.is_none() {
+                        break 'eta;
+                    }
                     break;
                 }
             }
@@ -538,6 +599,8 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         let t = &program.tasks[s.task];
         let source = if mission_deadline(mission, t).is_some() {
             "given"
+        } else if moved.get(s.task).copied().unwrap_or(false) {
+            "moved later by the verification run"
         } else if (s.t_star - t.window.0).abs() < 1e-9 && s.t_star > s.start + built.safety * s.duration - 1e-9 {
             "window start"
         } else if (s.t_star - t.window.1).abs() < 1e-9 {
