@@ -51,7 +51,8 @@ fn every_front_end_code_has_an_error_spec() {
     // and W0311, W0412, W0413 (the HOCBF's, tested in src/sim/hocbf.rs, tests/compare.rs and by
     // the `// hocbf-expect:` headers of tests/specs.rs), the sweep's E0415, the
     // tuner's E0420, E0422–E0427, W0420–W0422 (tested in src/tune/ and tests/tune.rs), and the
-    // run-time and trace ranges.
+    // run-time, trace and sweep-shard ranges (E07xx: crates/ergc-cli/tests/sweep_shards.rs,
+    // pipeline/shard.rs).
     let elsewhere = [
         "E0105", "E0106", "E0107", "E0311", "E0312", "E0412", "E0413", "E0414", "E0415", "W0311", "W0412", "W0413", "E0420", "E0422",
         "E0423", "E0424", "E0425", "E0426", "E0427", "W0420", "W0421", "W0422",
@@ -68,7 +69,7 @@ fn every_front_end_code_has_an_error_spec() {
     }
     for code in Code::ALL {
         let c = code.as_str();
-        if elsewhere.contains(&c) || c.starts_with("E05") || c.starts_with("W05") || c.starts_with("E06") {
+        if elsewhere.contains(&c) || c.starts_with("E05") || c.starts_with("W05") || c.starts_with("E06") || c.starts_with("E07") {
             continue;
         }
         assert!(expected.contains(c), "no spec under specs/errors/ expects {c}");

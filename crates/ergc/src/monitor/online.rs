@@ -201,6 +201,26 @@ pub enum SampleError {
     },
 }
 
+impl std::fmt::Display for SampleError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SampleError::WrongCount { expected, found } => write!(f, "the sample has {found} values, the monitor reads {expected} signals"),
+            SampleError::NonFiniteTime { time } => write!(f, "the sample's time {time} is not finite"),
+            SampleError::TimeNotIncreasing { time, previous } => {
+                write!(f, "the sample's time {time} is not after the previous sample's {previous}: times must increase strictly")
+            }
+            SampleError::NonFiniteValue { signal, value } => {
+                write!(f, "signal {signal}'s value {value} is not finite: robustness is undefined on it")
+            }
+            SampleError::NotANumber { node } => write!(f, "a predicate (formula node {node}) evaluates to NaN on this sample"),
+            SampleError::Finished => write!(f, "the trace was finished: reset the monitor before giving it new samples"),
+            SampleError::ColumnLength { column, expected, found } => {
+                write!(f, "column {column} has {found} values, the batch has {expected} times")
+            }
+        }
+    }
+}
+
 /// Options of a [`Monitor`].
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct MonitorOptions {
