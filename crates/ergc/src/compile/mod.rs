@@ -552,6 +552,16 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         (None, None) => {
             let Some((eta, pending, failure)) = last_failure else { unreachable!("at least one η is tried") };
             let error = failure_error(&g0, &pending, &failure, eta, given.is_some());
+            // A reach task with no point in common with `G` tasks whose windows cover its whole
+            // window cannot be satisfied by any run: E0312. (When a `G` window only meets the
+            // reach window, the task may be done outside it, so the default funnels are tried.)
+            if let funnel::Failure::NoCommonPoint { task, others, best } = &failure {
+                let (a, b) = pending[*task].window;
+                let covered = !others.is_empty() && others.iter().all(|&o| pending[o].window.0 <= a && pending[o].window.1 >= b);
+                if covered && (*best < 0.0 || best.is_nan()) {
+                    return Err(vec![error]);
+                }
+            }
             if !matches!(failure, funnel::Failure::Unreachable { .. })
                 && !matches!(error, CompileError::Conflict { best, .. } if best < 0.0 || best.is_nan())
                 && !matches!(failure, funnel::Failure::Infeasible { at, .. } if at > 1e-9)
