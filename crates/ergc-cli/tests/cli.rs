@@ -76,7 +76,8 @@ fn json_diagnostics_are_one_object_per_line() {
     assert_eq!(error["start"]["line"], 13);
     assert_eq!(error["start"]["column"], 18);
     // Clean input prints no diagnostics at all in JSON mode (stdout stays machine-readable).
-    let clean = ergc(&["--message-format", "json", "check", "specs/paper/double_integrator.stl"]);
+    // (The paper mission is not clean: `check` runs the compiler's checks, and it gets W0311.)
+    let clean = ergc(&["--message-format", "json", "check", "specs/examples/box_arena.stl"]);
     assert_eq!(status(&clean), 0);
     assert!(clean.stderr.is_empty() && clean.stdout.is_empty());
 }

@@ -52,7 +52,10 @@ fn a_run_past_the_memory_budget_is_refused_before_running() {
     // trace.csv would need ~120 GB.
     let dir = scratch("memory");
     let file = mission(&dir, "m.stl", &format!("{PLANT}simulate {{ dt = 1e-6, horizon = 100 }}\nspec F[5, 10] in(goal)\n"));
-    assert_eq!(status(&ergc(&["check", &file])), 0, "the file itself is legal");
+    // `check` runs the compiler's checks too (one front door), so it refuses the run as well.
+    let (code, err) = codes(&ergc(&["--message-format", "short", "check", &file]));
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("error[E0414]"), "{err}");
     let started = std::time::Instant::now();
     let o = ergc(&["simulate", &file, "--out", dir.join("out").to_str().unwrap()]);
     let (code, err) = codes(&o);

@@ -144,6 +144,7 @@ fn an_editor_session() {
         json!({"textDocument": {"uri": URI, "version": 2}, "contentChanges": [{"range": edit["range"], "text": edit["newText"]}]}),
     );
     let published = c.diagnostics();
+    // Clean for the front end and for the compiler's checks (the same front door as `ergc check`).
     assert_eq!(published, json!({"uri": URI, "diagnostics": [], "version": 2}));
 
     // Hover: a region, a formula of each kind, a compiled task.

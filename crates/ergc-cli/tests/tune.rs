@@ -108,7 +108,7 @@ fn check_gradient_on_the_quadrotor_reference_loop() {
 }
 
 /// The reference result of docs/results-tune.md: 20 iterations on the paper mission. The loss
-/// falls at every iteration (2.1101 → 0.1807), while t_a stays at the start of goal2's window
+/// falls at every iteration (2.1123 → 0.1806), while t_a stays at the start of goal2's window
 /// (30 s) and the mean Δ does not rise — the parts that do not go the paper's way are asserted too.
 #[test]
 fn paper_mission_twenty_iterations_as_documented() {
@@ -123,9 +123,9 @@ fn paper_mission_twenty_iterations_as_documented() {
     let loss: Vec<f64> = r.iterations.iter().map(|i| i.loss).collect();
     assert!(loss.windows(2).all(|w| w[1] < w[0]), "{loss:?}");
     let round = |v: f64| (v * 1e4).round() / 1e4;
-    assert_eq!((round(loss[0]), round(loss[20])), (2.1101, 0.1807));
+    assert_eq!((round(loss[0]), round(loss[20])), (2.1123, 0.1806));
     let (first, last) = (&r.iterations[0], &r.iterations[20]);
-    assert_eq!((round(last.theta[0]), round(last.theta[1])), (-10.1306, -0.7595));
+    assert_eq!((round(last.theta[0]), round(last.theta[1])), (-10.1497, -0.76));
     assert!(last.dsm_mean < first.dsm_mean);
     assert!(r.iterations.iter().all(|i| i.t_a == Some(30.0) && i.satisfied && i.safe && i.halvings == 0));
 }

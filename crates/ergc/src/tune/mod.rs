@@ -23,7 +23,7 @@ pub mod sensitivity;
 pub mod write;
 
 use crate::check::typed::Mission;
-use crate::compile::{compile, Program};
+use crate::compile::{compile, compile_holding_funnels, Program};
 use crate::report::{self, Timing};
 use crate::sim::trace::Trace;
 
@@ -134,13 +134,22 @@ impl Stop {
     }
 }
 
-/// Compiles `mission` with parameters `values`.
+/// Compiles `mission` with parameters `values` (funnels built for these gains).
 pub fn program_at(params: &Parameters, mission: &Mission, values: &[f64]) -> Result<Program, TuneError> {
     let m = params.apply(mission, values);
-    compile(&m).map(|(p, _)| p).map_err(|errors| {
-        let reason = errors.iter().map(|e| crate::diagnostics::Diagnostic::from(e).message).collect::<Vec<_>>().join("; ");
-        TuneError::Compile { theta: values.to_vec(), reason }
-    })
+    compile(&m).map(|(p, _)| p).map_err(|errors| compile_error(values, &errors))
+}
+
+/// Compiles `mission` with parameters `values`, holding the funnels, η and t* of `held`
+/// ([`compile_holding_funnels`]): the closed loop L(θ) whose gradient the sensitivities are.
+pub fn program_holding(params: &Parameters, mission: &Mission, values: &[f64], held: &Program) -> Result<Program, TuneError> {
+    let m = params.apply(mission, values);
+    compile_holding_funnels(&m, held).map_err(|errors| compile_error(values, &errors))
+}
+
+fn compile_error(values: &[f64], errors: &[crate::compile::CompileError]) -> TuneError {
+    let reason = errors.iter().map(|e| crate::diagnostics::Diagnostic::from(e).message).collect::<Vec<_>>().join("; ");
+    TuneError::Compile { theta: values.to_vec(), reason }
 }
 
 /// One evaluation: the run with sensitivities, the report's completion times, and the loss and
@@ -217,6 +226,10 @@ pub fn tune_cancellable(
     let params = Parameters::of(mission)?;
     let mut values = params.values.clone();
     let mut ev = evaluate(&params, mission, &values)?;
+    // The funnels are built once, for θ₀, and held: every iterate runs the same task barriers,
+    // so L(θ) is the smooth map the sensitivities differentiate (a re-planned funnel would make
+    // it jump between iterations).
+    let held = ev.program.clone();
     let mut rows = vec![iteration_row(0, &values, &ev, 0)];
     if !rows[0].safe && !options.from_unsafe {
         return Err(TuneError::UnsafeStart { dsm_min: rows[0].dsm_min });
@@ -241,7 +254,7 @@ pub fn tune_cancellable(
         let mut halvings = 0;
         let next = loop {
             let trial: Vec<f64> = values.iter().zip(&grad).map(|(v, g)| v - scale * g).collect();
-            if let Ok(p) = program_at(&params, mission, &trial) {
+            if let Ok(p) = program_holding(&params, mission, &trial, &held) {
                 if plant::is_stable(&p) {
                     break Some((trial, p));
                 }
@@ -382,7 +395,8 @@ pub struct GradientCheck {
 
 /// Compares the sensitivity gradient with central differences `(L(θ + h e_i) − L(θ − h e_i))/2h`,
 /// `h = rel_step · max(|θ_i|, 1)`, of the loss of the product's simulator (recompiled at each
-/// perturbed θ), with t_a fixed from the run at θ. `horizon` truncates the mission first.
+/// perturbed θ with the funnels of θ held, [`program_holding`]: the map the sensitivities
+/// differentiate), with t_a fixed from the run at θ. `horizon` truncates the mission first.
 pub fn check_gradient(mission: &Mission, horizon: Option<f64>, rel_step: f64) -> Result<GradientCheck, TuneError> {
     let mut mission = mission.clone();
     if let Some(h) = horizon {
@@ -401,8 +415,8 @@ pub fn check_gradient(mission: &Mission, horizon: Option<f64>, rel_step: f64) ->
         let mut minus = theta.clone();
         plus[i] += h;
         minus[i] -= h;
-        let pp = program_at(&params, &mission, &plus)?;
-        let pm = program_at(&params, &mission, &minus)?;
+        let pp = program_holding(&params, &mission, &plus, &ev.program)?;
+        let pm = program_holding(&params, &mission, &minus, &ev.program)?;
         let lp = trace_loss(&pp, &crate::sim::erg::simulate(&pp), t_a);
         let lm = trace_loss(&pm, &crate::sim::erg::simulate(&pm), t_a);
         finite_difference.push((lp - lm) / (2.0 * h));

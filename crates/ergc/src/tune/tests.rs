@@ -52,7 +52,7 @@ fn plant_derivatives_match_differences() {
         let mut minus = params.values.clone();
         plus[i] += h;
         minus[i] -= h;
-        let (pp, pm) = (program_at(&params, &m, &plus).unwrap(), program_at(&params, &m, &minus).unwrap());
+        let (pp, pm) = (program_holding(&params, &m, &plus, &prog).unwrap(), program_holding(&params, &m, &minus, &prog).unwrap());
         let fd_kappa = (pp.plant.kappa - pm.plant.kappa) / (2.0 * h);
         assert!((d.kappa - fd_kappa).abs() < 1e-6, "kappa {i}: {} vs {fd_kappa}", d.kappa);
         for (name, a, b, dm) in [
@@ -80,7 +80,8 @@ fn gradient_check_paper_first_10_s() {
 }
 
 /// `specs/examples/integrator_chain.stl` over its whole run, the loss cut at t_a (third order,
-/// three gains; measured 1.4e-8).
+/// three gains), with the funnels of θ₀ held at the perturbed gains: the compiler's funnels depend
+/// on the gains through its reachability run, and the sensitivities treat them as constants.
 #[test]
 fn gradient_check_integrator_chain_example() {
     let m = mission(CHAIN_EXAMPLE);
