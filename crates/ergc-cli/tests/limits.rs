@@ -167,6 +167,28 @@ fn out_is_resolved_once_and_checked_before_the_run() {
     assert_eq!(status(&o), 1, "{}", stderr(&o));
     assert!(stderr(&o).contains("error[E0106]") && stdout(&o).is_empty(), "{}\n{}", stderr(&o), stdout(&o));
     assert_eq!(std::fs::read_to_string(out.join("sweep.csv")).unwrap(), "mine\n");
+    // So are compare and tune (and tune's `--write FILE`): nothing computed, nothing printed on
+    // stdout, the user's files untouched.
+    let out = dir.join("compare-out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("compare.json"), "mine\n").unwrap();
+    let o = ergc(&["--message-format", "short", "compare", &file, "--out", out.to_str().unwrap()]);
+    assert_eq!(status(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("error[E0106]") && stdout(&o).is_empty(), "{}\n{}", stderr(&o), stdout(&o));
+    assert_eq!(std::fs::read_to_string(out.join("compare.json")).unwrap(), "mine\n");
+    let out = dir.join("tune-out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("loss.svg"), "mine\n").unwrap();
+    let o = ergc(&["--message-format", "short", "tune", &file, "--iterations", "1", "--out", out.to_str().unwrap()]);
+    assert_eq!(status(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("error[E0106]") && stdout(&o).is_empty(), "{}\n{}", stderr(&o), stdout(&o));
+    assert_eq!(std::fs::read_to_string(out.join("loss.svg")).unwrap(), "mine\n");
+    let kept = dir.join("kept.stl");
+    std::fs::write(&kept, "mine\n").unwrap();
+    let o = ergc(&["--message-format", "short", "tune", &file, "--iterations", "1", "--no-write", "--write", kept.to_str().unwrap()]);
+    assert_eq!(status(&o), 1, "{}", stderr(&o));
+    assert!(stderr(&o).contains("error[E0106]") && stdout(&o).is_empty(), "{}\n{}", stderr(&o), stdout(&o));
+    assert_eq!(std::fs::read_to_string(&kept).unwrap(), "mine\n");
 }
 
 #[test]

@@ -17,6 +17,16 @@ pub(crate) fn compare(session: &mut Session, file: &Path, outputs: Outputs, para
     let Some(loaded) = session.load(file, options) else {
         return ExitCode::from(1);
     };
+    // The output directory is checked, created and locked before the runs (E0106 now, not after
+    // the computation).
+    let mut set = None;
+    if !outputs.no_write {
+        let dir = outputs.destination.out.clone().unwrap_or_else(|| default_dir(&loaded.mission.name));
+        match OutputSet::open_for(session, &dir, &["compare.json", "trajectory.svg"], outputs.destination.force) {
+            Some(s) => set = Some(s),
+            None => return ExitCode::from(1),
+        }
+    }
     let comparison = match pipeline::compare(&loaded) {
         Ok(c) => c,
         Err(e) => {
@@ -34,9 +44,7 @@ pub(crate) fn compare(session: &mut Session, file: &Path, outputs: Outputs, para
     if runs.iter().any(|r| r.vehicle.is_some()) {
         errln!("note: the ERG flies the rigid-body quadrotor on the ERG loop of its reference model, as `ergc simulate` does");
     }
-    if !outputs.no_write {
-        let dir = outputs.destination.out.unwrap_or_else(|| default_dir(&loaded.mission.name));
-        let mut set = OutputSet::new(dir);
+    if let Some(set) = &mut set {
         match serde_json::to_string_pretty(&comparison.report(&loaded)) {
             Ok(j) => set.add("compare.json", j + "\n"),
             Err(e) => {

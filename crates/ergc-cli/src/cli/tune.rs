@@ -76,6 +76,47 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
             }
         };
     }
+    // Every output is checked, created and locked before the tuning runs (E0106 now, not after
+    // the computation): `--out`'s set, and `--write FILE`'s (one set when FILE is in `--out`).
+    let write_target = match &args.write {
+        None => None,
+        Some(path) => {
+            let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).map_or_else(|| std::path::PathBuf::from("."), Path::to_path_buf);
+            let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+                session.emit(&[ergc::diagnostics::Diagnostic::error(
+                    ergc::diagnostics::Code::E0106,
+                    format!("`{}` is not a file name to write", path.display()),
+                )]);
+                return ExitCode::from(1);
+            };
+            Some((dir, name.to_string()))
+        }
+    };
+    let out_dir =
+        (!args.outputs.no_write).then(|| args.outputs.destination.out.clone().unwrap_or_else(|| default_dir(&mission.name).join("tune")));
+    let same_dir = match (&out_dir, &write_target) {
+        (Some(out), Some((dir, _))) => super::output::resolve(out).ok().is_some_and(|o| super::output::resolve(dir).ok() == Some(o)),
+        _ => false,
+    };
+    let force = args.outputs.destination.force;
+    let mut out_set = None;
+    if let Some(dir) = &out_dir {
+        let mut names: Vec<&str> = std::iter::once("tune.csv").chain(crate::plot::tune::TUNE_PLOTS).collect();
+        if let (true, Some((_, name))) = (same_dir, &write_target) {
+            names.push(name);
+        }
+        match OutputSet::open_for(session, dir, &names, force) {
+            Some(s) => out_set = Some(s),
+            None => return ExitCode::from(1),
+        }
+    }
+    let mut write_set = None;
+    if let (false, Some((dir, name))) = (same_dir, &write_target) {
+        match OutputSet::open_for(session, dir, &[name.as_str()], force) {
+            Some(s) => write_set = Some(s),
+            None => return ExitCode::from(1),
+        }
+    }
     let bar = if std::io::stderr().is_terminal() {
         indicatif::ProgressBar::new(options.iterations as u64 + 1)
     } else {
@@ -107,7 +148,7 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
         options.step
     );
     outln!("{}", ergc::report::tune::best_line(result));
-    if let Some(path) = &args.write {
+    if let Some((_, name)) = &write_target {
         let best = result.best_iterate();
         let text = match ergc::tune::write::with_gains(loaded.file, &loaded.source, &result.names, &best.theta) {
             Ok(t) => t,
@@ -116,23 +157,19 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
                 return ExitCode::from(1);
             }
         };
-        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).map_or_else(|| std::path::PathBuf::from("."), Path::to_path_buf);
-        let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
-            session.emit(&[ergc::diagnostics::Diagnostic::error(
-                ergc::diagnostics::Code::E0106,
-                format!("`{}` is not a file name to write", path.display()),
-            )]);
-            return ExitCode::from(1);
-        };
-        let mut set = OutputSet::new(dir);
-        set.add(name, text);
-        if !set.commit(session, args.outputs.destination.force, false) {
-            return ExitCode::from(1);
+        match (&mut write_set, &mut out_set) {
+            (Some(set), _) => {
+                set.add(name, text);
+                if !set.commit(session, force, false) {
+                    return ExitCode::from(1);
+                }
+            }
+            // In `--out`: written with the table and plots, all or none.
+            (None, Some(set)) => set.add(name, text),
+            (None, None) => {}
         }
     }
-    if !args.outputs.no_write {
-        let dir = args.outputs.destination.out.unwrap_or_else(|| default_dir(&mission.name).join("tune"));
-        let mut set = OutputSet::new(dir);
+    if let Some(set) = &mut out_set {
         set.add("tune.csv", tune_csv(result));
         match crate::plot::tune::tune_plots(&mission.name, result) {
             Ok(plots) => {
@@ -142,7 +179,7 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
             }
             Err(e) => errln!("warning: plots not drawn: {e}"),
         }
-        if !set.commit(session, args.outputs.destination.force, false) {
+        if !set.commit(session, force, false) {
             return ExitCode::from(1);
         }
     }

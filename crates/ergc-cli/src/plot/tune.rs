@@ -54,6 +54,9 @@ fn iteration_svg(title: &str, y_label: &str, series: &[Series]) -> Result<String
 }
 
 /// `loss.svg`, `dsm_mean.svg`, `completion.svg` and `dsm_first_last.svg`, in that order.
+/// The files [`tune_plots`] draws, in its order.
+pub const TUNE_PLOTS: [&str; 4] = ["loss.svg", "dsm_mean.svg", "completion.svg", "dsm_first_last.svg"];
+
 pub fn tune_plots(name: &str, result: &TuneResult) -> Result<Vec<(&'static str, String)>, String> {
     let it = &result.iterations;
     let pts = |f: &dyn Fn(&ergc::tune::Iteration) -> Option<f64>| -> Vec<(f64, f64)> {
@@ -94,5 +97,5 @@ pub fn tune_plots(name: &str, result: &TuneResult) -> Result<Vec<(&'static str, 
         &[(first_label, RGBColor(150, 150, 150), &first.t, &first.dsm), (&last_label, RGBColor(30, 100, 200), &last.t, &last.dsm)],
         &marks,
     )?;
-    Ok(vec![("loss.svg", loss), ("dsm_mean.svg", dsm), ("completion.svg", completion), ("dsm_first_last.svg", dsm_first_last)])
+    Ok(TUNE_PLOTS.into_iter().zip([loss, dsm, completion, dsm_first_last]).collect())
 }
