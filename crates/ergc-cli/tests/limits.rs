@@ -192,6 +192,40 @@ fn out_is_resolved_once_and_checked_before_the_run() {
 }
 
 #[test]
+fn a_grid_to_the_ends_of_f64_runs_its_own_values() {
+    // `--param a=-1.7e308:1.7e308:3` is the grid −1.7e308, 0, 1.7e308: no point is NaN or ±inf
+    // in sweep.csv or in the summary table (whose rounding once overflowed to ±inf).
+    let dir = scratch("huge-grid");
+    let file = mission(
+        &dir,
+        "p.stl",
+        &format!("param a = 1\n{PLANT}simulate {{ dt = 0.05, horizon = 12 }}\nregion far = circle((3, a), 0.5)\nspec F[5, 10] in(goal)\n"),
+    );
+    let out = dir.join("out");
+    let o = ergc(&[
+        "--message-format",
+        "short",
+        "sweep",
+        &file,
+        "--param",
+        "a=-1.7e308:1.7e308:3",
+        "--controller",
+        "erg",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(matches!(status(&o), 0 | 3), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let firsts: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(firsts, ["-1.7e308", "0", "1.7e308"], "{csv}");
+    let table = stdout(&o);
+    let column: Vec<&str> = table.lines().skip(2).map(|l| l.split_whitespace().next().unwrap_or("")).collect();
+    assert_eq!(column, ["-1.7e308", "0", "1.7e308"], "{table}");
+    // The plot is drawn, its axis in units of 1e308.
+    assert!(std::fs::read_to_string(out.join("sweep.svg")).unwrap().contains("a (×1e308)"));
+}
+
+#[test]
 fn two_runs_into_one_directory_never_both_succeed_without_force() {
     let dir = scratch("race");
     let file = mission(&dir, "m.stl", &format!("{PLANT}simulate {{ dt = 0.01, horizon = 12 }}\nspec F[5, 10] in(goal)\n"));

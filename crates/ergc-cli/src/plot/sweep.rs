@@ -41,19 +41,32 @@ pub fn sweep_svg(title: &str, params: &[String], best: &[&Row]) -> Result<String
     if !x0.is_finite() {
         (x0, x1) = (0.0, 1.0);
     }
+    // Axes in units of a power of ten when the values are huge: plotters' tick search loops on
+    // a span that overflows (`--param a=-1.7e308:1.7e308:3`).
+    let sx = axis_scale(x0, x1);
+    (x0, x1) = (x0 / sx, x1 / sx);
+    let rs = series.iter().flat_map(|s| s.2.iter().map(|p| p.1)).filter(|v| v.is_finite());
+    let (rlo, rhi) = rs.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let sy = axis_scale(rlo, rhi);
+    for s in &mut series {
+        for p in &mut s.2 {
+            (p.0, p.1) = (p.0 / sx, p.1 / sy);
+        }
+    }
     if x1 <= x0 {
         x1 = x0 + 1.0;
     }
     let pad = 0.03 * (x1 - x0);
-    let rs = series.iter().flat_map(|s| s.2.iter().map(|p| p.1)).filter(|v| v.is_finite());
-    let (mut r0, mut r1) = rs.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let (mut r0, mut r1) = (rlo / sy, rhi / sy);
     if r1 <= r0 {
         r1 = r0 + 1.0;
     }
     let rpad = 0.05 * (r1 - r0);
     (r0, r1) = (r0 - rpad, r1 + rpad);
     let n = series.len().max(1) as f64;
-    let xname = params.first().map_or("point", String::as_str).to_string();
+    let unit = |s: f64| if s == 1.0 { String::new() } else { format!(" (×{})", ergc::number::Plain(s)) };
+    let xname = format!("{}{}", params.first().map_or("point", String::as_str), unit(sx));
+    let yname = format!("robustness{}", unit(sy));
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (900, 720)).into_drawing_area();
@@ -92,7 +105,7 @@ pub fn sweep_svg(title: &str, params: &[String], best: &[&Row]) -> Result<String
             .y_label_area_size(50)
             .build_cartesian_2d((x0 - pad)..(x1 + pad), r0..r1)
             .map_err(|e| e.to_string())?;
-        chart.configure_mesh().x_desc(xname.as_str()).y_desc("robustness").draw().map_err(|e| e.to_string())?;
+        chart.configure_mesh().x_desc(xname.as_str()).y_desc(yname.as_str()).draw().map_err(|e| e.to_string())?;
         for (_, color, pts) in &series {
             let color = *color;
             let line: Vec<(f64, f64)> = pts.iter().filter(|p| p.1.is_finite()).map(|(x, r, _)| (*x, *r)).collect();
@@ -113,4 +126,27 @@ pub fn sweep_svg(title: &str, params: &[String], best: &[&Row]) -> Result<String
         root.present().map_err(|e| e.to_string())?;
     }
     Ok(svg)
+}
+
+/// 1, or the power of ten that brings `[lo, hi]` (finite) to magnitudes below 10 when either end
+/// is 10¹⁵ or more: then the span `(hi − lo)/s` and the padding around it are finite.
+fn axis_scale(lo: f64, hi: f64) -> f64 {
+    let m = lo.abs().max(hi.abs());
+    if m.is_finite() && m >= 1e15 {
+        // Parsed, not `powi`: `10f64.powi(308)` is 1.0000000000000006e308.
+        format!("1e{}", m.log10().floor() as i32).parse().unwrap_or(1.0)
+    } else {
+        1.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn huge_axes_are_scaled_to_a_finite_span() {
+        let s = super::axis_scale(-1.7e308, 1.7e308);
+        assert_eq!(s, 1e308);
+        assert!((1.7e308 / s - -1.7e308 / s).is_finite());
+        assert_eq!(super::axis_scale(0.2, 2.0), 1.0);
+    }
 }
