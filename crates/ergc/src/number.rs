@@ -37,10 +37,15 @@ pub fn needs_exponent(v: f64) -> bool {
 }
 
 /// `v` rounded to `digits` decimals after the point (half away from zero), with −0 written as
-/// 0 (for stable summaries).
+/// 0 (for stable summaries). Never overflows: a `v` so large that `v·10^digits` would not be
+/// finite has no digits after the point to round (every f64 ≥ 2⁵² is an integer) and is `v`.
 pub fn round(v: f64, digits: i32) -> f64 {
     let k = 10f64.powi(digits);
-    let r = (v * k).round() / k;
+    let scaled = v * k;
+    if !scaled.is_finite() {
+        return if v == 0.0 { 0.0 } else { v };
+    }
+    let r = scaled.round() / k;
     if r == 0.0 {
         0.0
     } else {
@@ -50,18 +55,20 @@ pub fn round(v: f64, digits: i32) -> f64 {
 
 /// A number as machine text (CSV cells, `--signal` rows): Rust's shortest round-trip form when
 /// finite (so reading it back gives the same `f64`) — in scientific notation (`{:e}`, also
-/// shortest round-trip) when [`needs_exponent`] — else [`non_finite`]'s spelling. Honours
-/// width and alignment (`{:>8}`).
+/// shortest round-trip) when [`needs_exponent`] — else [`non_finite`]'s spelling. −0 is
+/// written `0` (it reads back equal). Honours width and alignment (`{:>8}`).
 #[derive(Clone, Copy, Debug)]
 pub struct Plain(pub f64);
 
 impl fmt::Display for Plain {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match non_finite(self.0) {
+        // `+ 0.0` turns −0 into 0 and leaves every other value as it is.
+        let v = self.0 + 0.0;
+        match non_finite(v) {
             Some(word) => f.pad(word),
-            None if needs_exponent(self.0) => f.pad(&format!("{:e}", self.0)),
-            None if f.width().is_some() => f.pad(&self.0.to_string()),
-            None => write!(f, "{}", self.0),
+            None if needs_exponent(v) => f.pad(&format!("{v:e}")),
+            None if f.width().is_some() => f.pad(&v.to_string()),
+            None => write!(f, "{v}"),
         }
     }
 }
@@ -142,11 +149,11 @@ pub fn human(v: f64) -> String {
 pub mod json {
     use super::*;
 
-    /// One `f64`.
+    /// One `f64` (−0 as 0).
     pub fn f64<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
         match non_finite(*v) {
             Some(word) => s.serialize_str(word),
-            None => s.serialize_f64(*v),
+            None => s.serialize_f64(*v + 0.0),
         }
     }
 
@@ -180,6 +187,23 @@ pub mod json {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn no_negative_zero_leaves_the_program() {
+        assert_eq!(Plain(-0.0).to_string(), "0");
+        assert_eq!(format!("{:>4}", Plain(-0.0)), "   0");
+        assert_eq!(Plain(-1e-300).to_string(), "-1e-300");
+        assert_eq!(serde_json::to_string(&json::Json(-0.0)).unwrap(), "0.0");
+    }
+
+    #[test]
+    fn round_never_overflows() {
+        assert_eq!(round(1.7e308, 4), 1.7e308);
+        assert_eq!(round(-1.7e308, 4), -1.7e308);
+        assert_eq!(round(0.123456, 4), 0.1235);
+        assert_eq!(round(-0.00001, 3).to_bits(), 0.0f64.to_bits());
+        assert!(round(f64::NAN, 2).is_nan() && round(f64::INFINITY, 2) == f64::INFINITY);
+    }
+
     use super::*;
 
     #[test]

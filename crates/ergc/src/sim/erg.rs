@@ -269,8 +269,9 @@ impl<'a> Simulator<'a> {
         let prog = self.prog;
         let samples = prog.simulate.steps + 1;
         let mut trace = Trace::with_capacity(prog);
+        let clock = super::Clock::new(prog.simulate.dt);
         for k in 0..samples {
-            let t = k as f64 * prog.simulate.dt;
+            let t = clock.at(k);
             if self.step(t, &mut trace).is_none() {
                 trace.stopped_early = true;
                 break;

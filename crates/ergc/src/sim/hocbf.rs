@@ -204,8 +204,9 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
     trace.g.clear();
     trace.u_g.clear();
     let samples = program.simulate.steps + 1;
+    let clock = super::Clock::new(program.simulate.dt);
     for k in 0..samples {
-        let t = k as f64 * program.simulate.dt;
+        let t = clock.at(k);
         if x.iter().any(|v| !v.is_finite()) {
             trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, "state");
             trace.stopped_early = true;

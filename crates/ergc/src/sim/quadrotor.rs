@@ -636,8 +636,9 @@ pub fn simulate(program: &Program, params: &QuadrotorParams, options: &Quadrotor
         trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, what);
         trace.stopped_early = true;
     };
+    let clock = super::Clock::new(dt);
     for k in 0..samples {
-        let t = k as f64 * dt;
+        let t = clock.at(k);
         // The ERG step records the reference model's sample; keep the vehicle's collision record.
         let collisions = trace.find(EventKind::Collision).cloned();
         let Some(step) = sim.step(t, &mut trace) else {

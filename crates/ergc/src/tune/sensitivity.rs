@@ -552,8 +552,9 @@ pub fn simulate_with_sensitivities(program: &Program, derivs: &[PlantDerivative]
     let mut x = vec![0.0; n];
     let mut g = vec![0.0; p];
     let mut u_g = vec![0.0; p];
+    let clock = crate::sim::Clock::new(dt);
     for k in 0..samples {
-        let t = k as f64 * dt;
+        let t = clock.at(k);
         x.copy_from_slice(sim.state());
         g.copy_from_slice(sim.governor());
         let Some(rec) = sim.step(t, &mut trace) else {
