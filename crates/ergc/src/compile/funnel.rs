@@ -190,8 +190,9 @@ fn pull(
     let mut trace = Trace::with_capacity(&prog);
     let mut path = Vec::with_capacity(steps + 1);
     let (mut gov_at, mut agent_at) = (None, None);
+    let clock = crate::sim::Clock::new(dt);
     for k in 0..=steps {
-        let t = k as f64 * dt;
+        let t = clock.at(k);
         let g = sim.governor().to_vec();
         if sim.step(t, &mut trace).is_none() {
             break;
