@@ -30,7 +30,7 @@ impl Clock {
         let decimal = (0..=9).find_map(|d| {
             let scale = 10f64.powi(d);
             let m = (dt * scale).round();
-            (m >= 1.0 && m < 9.0e15 && m / scale == dt).then_some((m, scale))
+            ((1.0..9.0e15).contains(&m) && m / scale == dt).then_some((m, scale))
         });
         Clock { dt, decimal }
     }
