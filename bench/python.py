@@ -11,7 +11,6 @@ predicted to take before its case is skipped, default 60).
 import datetime
 import os
 import platform
-import statistics
 import sys
 import time
 
@@ -22,7 +21,7 @@ os.environ.setdefault("JAX_PLATFORMS", "cpu")
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from run import FORMULAS, stlrom_driver, timed, try_import, version_of  # noqa: E402
+from run import FORMULAS, rtamt_offline, stlrom_driver, timed, try_import, version_of  # noqa: E402
 
 import ergc  # noqa: E402
 
@@ -94,23 +93,7 @@ def robustness_rows():
             for s in formula["signals"]:
                 dataset[s] = list(signals[s])
 
-            def run_rtamt():
-                spec = rtamt.StlDiscreteTimeSpecification()
-                for s in formula["signals"]:
-                    spec.declare_var(s, "float")
-                spec.set_sampling_period(10, "ms", 0.1)
-                spec.unit = "s"
-                spec.spec = formula["rtamt"]
-                spec.parse()
-                return spec.evaluate(dataset)[0][1]
-
-            reps = 3 if n <= 8001 else 1
-            times = []
-            for _ in range(reps):
-                start = time.perf_counter()
-                value = run_rtamt()
-                times.append(time.perf_counter() - start)
-            med = statistics.median(times)
+            med, value, reps = rtamt_offline(rtamt, formula, dataset, n)
             rtamt_last = (n, med)
             rows.append((title, n, f"rtamt (discrete time, offline; {reps} reps, no warm-up)", med, value, None))
             del ref

@@ -66,6 +66,31 @@ def timed(reps, f):
     return statistics.median(times), min(times), result
 
 
+def rtamt_offline(rtamt, formula, dataset, n):
+    """rtamt's discrete-time offline monitor of `formula` on `dataset` (10 ms period), timed:
+    (median seconds, value at t0, repetitions). rtamt is slow: 3 timed calls up to 8,001
+    samples, 1 beyond, no warm-up (parsing, a few ms, is inside the timed call)."""
+
+    def run_rtamt():
+        spec = rtamt.StlDiscreteTimeSpecification()
+        for s in formula["signals"]:
+            spec.declare_var(s, "float")
+        spec.set_sampling_period(10, "ms", 0.1)
+        spec.unit = "s"
+        spec.spec = formula["rtamt"]
+        spec.parse()
+        return spec.evaluate(dataset)[0][1]
+
+    reps = 3 if n <= 8001 else 1
+    times = []
+    value = None
+    for _ in range(reps):
+        start = time.perf_counter()
+        value = run_rtamt()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), value, reps
+
+
 def ergc(*args):
     out = subprocess.run([BIN, *args], check=True, capture_output=True, text=True).stdout
     return json.loads(out)
@@ -160,25 +185,7 @@ def robustness_rows():
                     for s, c in zip(header[1:], columns[1:]):
                         dataset[s] = c
 
-                    def run_rtamt():
-                        spec_r = rtamt.StlDiscreteTimeSpecification()
-                        for s in formula["signals"]:
-                            spec_r.declare_var(s, "float")
-                        spec_r.set_sampling_period(10, "ms", 0.1)
-                        spec_r.unit = "s"
-                        spec_r.spec = formula["rtamt"]
-                        spec_r.parse()
-                        return spec_r.evaluate(dataset)[0][1]
-
-                    # rtamt is slow: one timed call after no warm-up beyond the first (parse is
-                    # inside the timed call, a few ms).
-                    reps = 3 if n <= 8001 else 1
-                    times = []
-                    for _ in range(reps):
-                        start = time.perf_counter()
-                        value = run_rtamt()
-                        times.append(time.perf_counter() - start)
-                    med = statistics.median(times)
+                    med, value, reps = rtamt_offline(rtamt, formula, dataset, n)
                     rtamt_last = (n, med)
                     case["tools"]["rtamt (discrete time, offline)"] = {"median_s": med, "value": value, "reps": reps}
             rows.append(case)

@@ -5,26 +5,12 @@
 //! stay-inside box arena, zero to two circular obstacles away from the start and the goals
 //! (docs/method.md#funnel-construction).
 
-use rand_chacha::ChaCha8Rng;
-use rand_core::{Rng, SeedableRng};
-
 use ergc::check::typed::Controller;
 use ergc::diagnostics::{Code, Severity};
 use ergc::pipeline::{load, simulate, LoadOptions};
 
-struct Gen(ChaCha8Rng);
-
-impl Gen {
-    fn unit(&mut self) -> f64 {
-        (self.0.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    fn pick(&mut self, n: usize) -> usize {
-        (self.unit() * n as f64) as usize % n
-    }
-}
+mod common;
+use common::Gen;
 
 fn mission(g: &mut Gen) -> String {
     let kp = -g.range(2.0, 8.0);
@@ -66,7 +52,7 @@ fn mission(g: &mut Gen) -> String {
 
 #[test]
 fn accepted_without_a_slack_warning_means_zero_slack() {
-    let mut g = Gen(ChaCha8Rng::seed_from_u64(16));
+    let mut g = Gen::seeded(16);
     let (mut accepted, mut warned, mut rejected) = (0, 0, 0);
     for i in 0..60 {
         let text = mission(&mut g);

@@ -3,27 +3,13 @@
 //! violations are recomputed here independently from the trace and must all have been
 //! reported as events — no silent violation.
 
-use rand_chacha::ChaCha8Rng;
-use rand_core::{Rng, SeedableRng};
-
 use ergc::check::CheckOptions;
 use ergc::compile::compile;
 use ergc::diagnostics::Diagnostic;
 use ergc::sim::trace::EventKind;
 
-struct Gen(ChaCha8Rng);
-
-impl Gen {
-    fn unit(&mut self) -> f64 {
-        (self.0.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    fn pick(&mut self, n: usize) -> usize {
-        (self.unit() * n as f64) as usize % n
-    }
-}
+mod common;
+use common::Gen;
 
 /// One random mission as source text.
 fn mission(g: &mut Gen) -> String {
@@ -59,7 +45,7 @@ fn mission(g: &mut Gen) -> String {
 
 #[test]
 fn random_missions_have_no_silent_violations() {
-    let mut g = Gen(ChaCha8Rng::seed_from_u64(2026));
+    let mut g = Gen::seeded(2026);
     let (mut rejected, mut safe_runs, mut flagged_runs) = (0, 0, 0);
     for i in 0..200 {
         let text = mission(&mut g);
