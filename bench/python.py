@@ -147,7 +147,11 @@ def simulate_rows():
 
         return jax.lax.scan(body, z, None, length=steps)[0]
 
-    med, _, zf = timed(max(REPS // 2, 3), lambda: rollout(x0).block_until_ready())
+    try:
+        med, _, zf = timed(max(REPS // 2, 3), lambda: rollout(x0).block_until_ready())
+    except Exception as e:  # a backend cbfpy needs (elastiqp) missing: say so, fill in no number
+        out.append(("cbfpy", None, None, f"not runnable: {type(e).__name__} {e}".strip()))
+        return out
     out.append((f"cbfpy lax.scan rollout, single-integrator CBF filter on the paper's {len(radii)} obstacles (jitted)", steps, med, f"final x {[round(float(v), 4) for v in zf]}"))
     return out
 
@@ -184,6 +188,8 @@ def main():
         ratio = f"{med / b[0]:.3g}" if b and b[0] else "—"
         agree = "yes" if b and abs(value - b[1]) <= TOL * max(1.0, abs(b[1])) else f"**no** (ergc {b[1]!r})"
         w.append(f"| {title} | {n:,} | {tool} | {fmt(med)} | {ratio} | {value!r} | {agree} |")
+    w.append("")
+    w.append("Where STLRom answers **no**: STLRom reads the trace in continuous time (linear interpolation between samples), ergc and rtamt at the samples; bench/conformance.md#disagreements traces STLRom's differences on its formulas to that interpolation (ergc on a 16× refined trace moves towards STLRom), which is not re-checked for these traces here.")
     w.append("")
     w.append("## Closed loop")
     w.append("")
