@@ -39,8 +39,14 @@ impl From<&SyntaxError> for Diagnostic {
                     [one] => one.clone(),
                     [init @ .., last] => format!("{} or {}", init.join(", "), last),
                 };
-                Diagnostic::error(Code::E0101, format!("expected {expected_text}, found {found_text}"))
-                    .primary(*span, format!("expected {expected_text}"))
+                let d = Diagnostic::error(Code::E0101, format!("expected {expected_text}, found {found_text}"))
+                    .primary(*span, format!("expected {expected_text}"));
+                // Python, shell and YAML users write `#` comments.
+                if found.as_deref().is_some_and(|f| f.starts_with('#')) {
+                    d.help("comments start with `//` in a mission file (`// like this`); `#` is not a comment here")
+                } else {
+                    d
+                }
             }
             SyntaxError::InvalidNumber { span } => Diagnostic::error(Code::E0102, "number literal is not a finite 64-bit float")
                 .primary(*span, "this literal overflows")
@@ -128,10 +134,11 @@ impl From<&CheckError> for Diagnostic {
             WrongSort { span, name, expected, found, declared } => {
                 let d = Diagnostic::error(Code::E0212, format!("`{name}` is a {}, not a {}", sort_name(*found), sort_name(*expected)))
                     .primary(*span, format!("a {} is needed here", sort_name(*expected)));
-                if declared.is_empty() {
-                    d
-                } else {
-                    d.secondary(*declared, "declared here")
+                let d = if declared.is_empty() { d } else { d.secondary(*declared, "declared here") };
+                match (expected, found) {
+                    // `F[5, 30] goal`: a region says where, `in(…)` makes it a formula.
+                    (Sort::Let, Sort::Region) => d.help(format!("say where the position must be: `in({name})` (or `out({name})`)")),
+                    _ => d,
                 }
             }
             NonFinite { span } => Diagnostic::error(Code::E0213, "this arithmetic does not give a finite number")

@@ -1,0 +1,49 @@
+//! Help texts that suggest an edit: the edit, applied to the spec that gets the help, gives a
+//! file that checks (and compiles). A help that is advice which does not work is a bug.
+
+use ergc::diagnostics::Diagnostic;
+use ergc::pipeline::{front_end, load};
+
+fn spec(path: &str) -> String {
+    std::fs::read_to_string(format!("{}/../../{path}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+fn helps(text: &str) -> Vec<(String, String)> {
+    let fe = front_end(0, text, &Default::default());
+    fe.diagnostics.iter().map(|d: &Diagnostic| (d.code.to_string(), d.help.clone().unwrap_or_default())).collect()
+}
+
+/// `text` checks without errors (and, with a plant, compiles).
+fn accepted(text: &str) -> bool {
+    let fe = front_end(0, text, &Default::default());
+    if fe.has_errors() {
+        return false;
+    }
+    !text.contains("plant ") || load(0, text, &Default::default()).is_ok()
+}
+
+#[test]
+fn a_region_used_as_a_formula_is_fixed_by_in() {
+    let text = spec("specs/errors/E0212-region-as-formula.stl");
+    let h = helps(&text);
+    assert!(h.iter().any(|(c, help)| c == "E0212" && help.contains("`in(goal)`")), "{h:?}");
+    assert!(accepted(&text.replace("F[5, 30] goal", "F[5, 30] in(goal)")));
+}
+
+#[test]
+fn a_bare_signal_is_fixed_by_the_comparison_suggested() {
+    let text = spec("specs/errors/E0212-bare-signal.stl");
+    let h = helps(&text);
+    assert!(h.iter().any(|(c, help)| c == "E0212" && help.contains("`x > 0`")), "{h:?}");
+    assert!(accepted(&text.replace("spec x until[0:1] y", "spec (x > 0) until[0:1] (y > 0)")));
+}
+
+#[test]
+fn a_hash_comment_is_fixed_by_slashes() {
+    let text = spec("specs/errors/E0101-hash-comment.stl");
+    let h = helps(&text);
+    assert!(h.iter().any(|(c, help)| c == "E0101" && help.contains("`//`")), "{h:?}");
+    assert!(accepted(&text.replacen('#', "//", 1)));
+    // No such help where `#` is not the problem.
+    assert!(helps("signal x\nspec G[0, 1] (x > )\n").iter().all(|(_, help)| !help.contains("comments")));
+}
