@@ -21,7 +21,7 @@ os.environ.setdefault("JAX_PLATFORMS", "cpu")
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from run import FORMULAS, rtamt_offline, stlrom_driver, timed, try_import, version_of  # noqa: E402
+from run import FORMULAS, cbfpy_point_mass, rtamt_offline, stlrom_driver, timed, try_import, version_of  # noqa: E402
 
 import ergc  # noqa: E402
 
@@ -122,23 +122,7 @@ def simulate_rows():
     goal = x0 + 5.0
     u_max, alpha, dt, gain = 3.0, 1.0, 0.01, 1.0
 
-    class PointMass(cbfpy.CBFConfig):
-        def __init__(self):
-            super().__init__(n=2, m=2, u_min=-u_max * jnp.ones(2), u_max=u_max * jnp.ones(2), backend="elastiqp", solver_tol=1e-9)
-
-        def f(self, z, **kwargs):
-            return jnp.zeros(2)
-
-        def g(self, z, **kwargs):
-            return jnp.eye(2)
-
-        def h_1(self, z, **kwargs):
-            return jnp.linalg.norm(z[None, :] - centers, axis=1) - radii
-
-        def alpha(self, h, **kwargs):
-            return alpha * h
-
-    cbf = cbfpy.CBF.from_config(PointMass())
+    cbf = cbfpy_point_mass(cbfpy, jnp, centers, radii, u_max, alpha)
 
     @jax.jit
     def rollout(z):

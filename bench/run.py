@@ -66,6 +66,29 @@ def timed(reps, f):
     return statistics.median(times), min(times), result
 
 
+def cbfpy_point_mass(cbfpy, jnp, centers, radii, u_max, alpha):
+    """cbfpy's CBF for a planar single integrator (ż = u, |u_i| ≤ u_max) kept out of the circles
+    (centers, radii) with the class-K gain alpha·h; the elastiqp backend."""
+
+    class PointMass(cbfpy.CBFConfig):
+        def __init__(self):
+            super().__init__(n=2, m=2, u_min=-u_max * jnp.ones(2), u_max=u_max * jnp.ones(2), backend="elastiqp", solver_tol=1e-9)
+
+        def f(self, z, **kwargs):
+            return jnp.zeros(2)
+
+        def g(self, z, **kwargs):
+            return jnp.eye(2)
+
+        def h_1(self, z, **kwargs):
+            return jnp.linalg.norm(z[None, :] - centers, axis=1) - radii
+
+        def alpha(self, h, **kwargs):
+            return alpha * h
+
+    return cbfpy.CBF.from_config(PointMass())
+
+
 def rtamt_offline(rtamt, formula, dataset, n):
     """rtamt's discrete-time offline monitor of `formula` on `dataset` (10 ms period), timed:
     (median seconds, value at t0, repetitions). rtamt is slow: 3 timed calls up to 8,001
@@ -235,23 +258,7 @@ def filter_rows():
         C = jnp.array(centers)
         R = jnp.array(radii)
 
-        class PointMass(cbfpy.CBFConfig):
-            def __init__(self):
-                super().__init__(n=2, m=2, u_min=-u_max * jnp.ones(2), u_max=u_max * jnp.ones(2), backend="elastiqp", solver_tol=1e-9)
-
-            def f(self, z, **kwargs):
-                return jnp.zeros(2)
-
-            def g(self, z, **kwargs):
-                return jnp.eye(2)
-
-            def h_1(self, z, **kwargs):
-                return jnp.linalg.norm(z[None, :] - C, axis=1) - R
-
-            def alpha(self, h, **kwargs):
-                return alpha * h
-
-        cbf = cbfpy.CBF.from_config(PointMass())
+        cbf = cbfpy_point_mass(cbfpy, jnp, C, R, u_max, alpha)
         goal_j = jnp.array(goal)
 
         @jax.jit
