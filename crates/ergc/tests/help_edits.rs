@@ -47,3 +47,18 @@ fn a_hash_comment_is_fixed_by_slashes() {
     // No such help where `#` is not the problem.
     assert!(helps("signal x\nspec G[0, 1] (x > )\n").iter().all(|(_, help)| !help.contains("comments")));
 }
+
+#[test]
+fn an_unreachable_deadline_is_fixed_by_the_window_end_suggested() {
+    let text = spec("specs/errors/W0311-unreachable-deadline.stl");
+    let loaded = load(0, &text, &Default::default()).expect("it compiles, with a warning");
+    let w: Vec<Diagnostic> = loaded.warnings.iter().filter(|d| d.code.to_string() == "W0311").cloned().collect();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].message.contains("cannot be completed by t = 2 s"), "{}", w[0].message);
+    let help = w[0].help.clone().unwrap();
+    // The help's example window end, `[…, N]`.
+    let end: f64 = help.split("[…, ").nth(1).and_then(|r| r.split(']').next()).and_then(|n| n.parse().ok()).expect("an example window");
+    let edited = text.replace("spec F[0, 2] in(goal)", &format!("spec F[0, {end}] in(goal)"));
+    let loaded = load(0, &edited, &Default::default()).expect("the edited file compiles");
+    assert!(loaded.warnings.iter().all(|d| d.code.to_string() != "W0311"), "{:?}", loaded.warnings);
+}

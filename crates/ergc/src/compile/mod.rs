@@ -153,6 +153,19 @@ pub enum CompileWarning {
         /// Whether the file sets η (else every η of the range was tried).
         eta_given: bool,
     },
+    /// A reach task cannot be completed by its deadline (W0311, checked before any run): the
+    /// plant and governor at full authority complete it at `earliest` at the soonest (`None`:
+    /// they stop at `stall` and never arrive). The default funnels are compiled instead.
+    Unreachable {
+        /// The task.
+        span: Span,
+        /// Its window end.
+        deadline: f64,
+        /// The earliest completion.
+        earliest: Option<f64>,
+        /// Where the governor stops, when it never arrives.
+        stall: Vec<f64>,
+    },
     /// The HOCBF baseline runs with no input bound (W0413): neither the `hocbf` block nor the
     /// plant declares `u_max`, so the baseline may use any input (a comparison is not fair).
     HocbfUnbounded {
@@ -594,7 +607,26 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                 });
                 if binding == Some(i) {
                     if let Some((from, to, max, samples)) = slack {
-                        warnings.push(CompileWarning::ReliesOnSlack { span: t.origin, from, to, max, samples, eta_given: given.is_some() });
+                        // An unreachable deadline is the reason, said with the deadline and the
+                        // earliest completion (the slack it causes follows from it).
+                        match &error {
+                            CompileError::Unreachable { span, deadline, earliest, stall } if *span == t.origin => {
+                                warnings.push(CompileWarning::Unreachable {
+                                    span: *span,
+                                    deadline: *deadline,
+                                    earliest: *earliest,
+                                    stall: stall.clone(),
+                                })
+                            }
+                            _ => warnings.push(CompileWarning::ReliesOnSlack {
+                                span: t.origin,
+                                from,
+                                to,
+                                max,
+                                samples,
+                                eta_given: given.is_some(),
+                            }),
+                        }
                     }
                 }
             }

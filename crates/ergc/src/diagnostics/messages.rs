@@ -310,7 +310,10 @@ impl From<&crate::compile::CompileError> for Diagnostic {
             }
             FunnelAtStart { span, h0, needed, gamma_inf, eta, eta_given, others } => {
                 let mut d = Diagnostic::error(Code::E0311, "no funnel for this task keeps the smooth-min margin where it cannot rise")
-                    .primary(*span, format!("h(g₀) = {}; the largest γ∞ left is {}, below the {} accepted", num(*h0), num(*gamma_inf), num(*needed)));
+                    .primary(
+                        *span,
+                        format!("h(g₀) = {}; the largest γ∞ left is {}, below the {} accepted", num(*h0), num(*gamma_inf), num(*needed)),
+                    );
                 for o in others {
                     d = d.secondary(*o, "active at the same time");
                 }
@@ -328,16 +331,7 @@ impl From<&crate::compile::CompileError> for Diagnostic {
                     d.help("no η in the range works and no edit of a deadline helps: ψ must hold deeper at the start (move `start` further inside, or widen the region)")
                 }
             }
-            Unreachable { span, deadline, earliest, stall } => match earliest {
-                Some(e) => Diagnostic::warning(Code::W0311, format!("this task cannot be completed by t = {} s", num(*deadline)))
-                    .primary(*span, format!("the plant and governor at full authority complete it at {} s at the earliest", num(*e)))
-                    .note("the estimate simulates the governor with its direction saturated (|u_g,i| = u_max) and Δ as the only brake, from rest at the previous goal")
-                    .help(format!("end the window at {} s or later (e.g. `[…, {}]`), or raise the governor's `u_max` / `gain`", num(*e), num((e * 1.1).ceil()))),
-                None => Diagnostic::warning(Code::W0311, format!("the governor does not complete this task by t = {} s, nor within ten horizons after it", num(*deadline)))
-                    .primary(*span, format!("at full authority the governor stops at ({})", stall.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ")))
-                    .note("the governor is a local method: it can stop in front of an obstacle between the start and the region")
-                    .help("no edit of the deadline helps: move the region, the start or the obstacle so that the straight way is open"),
-            },
+            Unreachable { span, deadline, earliest, stall } => unreachable_deadline(*span, *deadline, *earliest, stall),
             Conflict { span, others, time, best } => {
                 let mut d = Diagnostic::error(Code::E0312, format!("at t = {} s no point satisfies every active funnel", num(*time)))
                     .primary(*span, format!("this task (best value found: {})", num(*best)));
@@ -365,6 +359,21 @@ impl From<&crate::compile::CompileError> for Diagnostic {
     }
 }
 
+/// W0311 for a reach task that cannot be completed by its deadline: the deadline, the earliest
+/// completion at full authority and the window end that would do (or where the governor stops).
+fn unreachable_deadline(span: crate::span::Span, deadline: f64, earliest: Option<f64>, stall: &[f64]) -> Diagnostic {
+    match earliest {
+        Some(e) => Diagnostic::warning(Code::W0311, format!("this task cannot be completed by t = {} s", num(deadline)))
+            .primary(span, format!("the plant and governor at full authority complete it at {} s at the earliest", num(e)))
+            .note("the estimate simulates the governor with its direction saturated (|u_g,i| = u_max) and Δ as the only brake, from rest at the previous goal; the default funnels are compiled, and the task leans on slack")
+            .help(format!("end the window at {} s or later (e.g. `[…, {}]`), or raise the governor's `u_max` / `gain`", num(e), num((e * 1.1).ceil()))),
+        None => Diagnostic::warning(Code::W0311, format!("the governor does not complete this task by t = {} s, nor within ten horizons after it", num(deadline)))
+            .primary(span, format!("at full authority the governor stops at ({})", stall.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ")))
+            .note("the governor is a local method: it can stop in front of an obstacle between the start and the region")
+            .help("no edit of the deadline helps: move the region, the start or the obstacle so that the straight way is open"),
+    }
+}
+
 impl From<&crate::compile::CompileWarning> for Diagnostic {
     fn from(w: &crate::compile::CompileWarning) -> Self {
         match w {
@@ -378,6 +387,7 @@ impl From<&crate::compile::CompileWarning> for Diagnostic {
                     d.help("a longer window, or a faster governor (its `u_max` or `gain`), gives the funnel more room; no edit is sure to remove the slack: the compiler already chose η and tried later deadlines in the window, and the speed the governor reaches near obstacles bounds how fast any funnel may rise")
                 }
             }
+            crate::compile::CompileWarning::Unreachable { span, deadline, earliest, stall } => unreachable_deadline(*span, *deadline, *earliest, stall),
             crate::compile::CompileWarning::HocbfUnbounded { span } => {
                 Diagnostic::warning(Code::W0413, "the HOCBF baseline runs without an input bound")
                     .primary(*span, "this plant declares no `u_max`")
