@@ -40,6 +40,10 @@ pub enum SyntaxError {
         expected: Vec<String>,
         /// What it found instead (`None` at the end of the file).
         found: Option<String>,
+        /// The innermost `{` still open at `span`, when `}` is among what the parser would have
+        /// accepted there (a missing `}` is reported where the parser noticed it, often items
+        /// later; this points back at the brace it belongs to).
+        unclosed: Option<Span>,
     },
     /// A numeric literal that is not a finite `f64` (E0102).
     InvalidNumber {

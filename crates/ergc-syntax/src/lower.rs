@@ -528,11 +528,36 @@ fn convert_error(file: FileId, text: &str, error: pest::error::Error<Rule>) -> S
             }
             expected.sort();
             expected.dedup();
-            SyntaxError::Unexpected { span, expected, found }
+            let unclosed = if expected.iter().any(|e| e == "`}`") { unclosed_brace(file, text, at) } else { None };
+            SyntaxError::Unexpected { span, expected, found, unclosed }
         }
         // The only custom error pest raises is the call limit.
         ErrorVariant::CustomError { .. } => SyntaxError::TooDeep { span: Span::new(file, 0, 0), limit: 0 },
     }
+}
+
+/// The innermost `{` of `text[..at]` without its `}` (comments skipped; the language has no
+/// string literals).
+fn unclosed_brace(file: FileId, text: &str, at: usize) -> Option<Span> {
+    let comments = super::comments(file, &text[..at]);
+    let mut in_comment = vec![false; at];
+    for c in &comments {
+        in_comment[c.span.range()].fill(true);
+    }
+    let mut open = Vec::new();
+    for (i, b) in text[..at].bytes().enumerate() {
+        if in_comment[i] {
+            continue;
+        }
+        match b {
+            b'{' => open.push(i),
+            b'}' => {
+                open.pop();
+            }
+            _ => {}
+        }
+    }
+    open.last().map(|&i| Span::new(file, i, i + 1))
 }
 
 /// The token-like text at the start of `rest`, for "found …" (None at end of file).

@@ -62,3 +62,14 @@ fn an_unreachable_deadline_is_fixed_by_the_window_end_suggested() {
     let loaded = load(0, &edited, &Default::default()).expect("the edited file compiles");
     assert!(loaded.warnings.iter().all(|d| d.code.to_string() != "W0311"), "{:?}", loaded.warnings);
 }
+
+#[test]
+fn an_unclosed_brace_is_pointed_at_and_closing_it_fixes_the_file() {
+    let text = spec("specs/errors/E0101-unclosed-brace.stl");
+    let fe = front_end(0, &text, &Default::default());
+    let d = fe.diagnostics.iter().find(|d| d.code.to_string() == "E0101").expect("E0101");
+    assert!(d.help.as_deref().is_some_and(|h| h.contains("close the block with `}`")), "{d:?}");
+    let brace = text.find("double_integrator {").unwrap() + "double_integrator ".len();
+    assert!(d.labels.iter().any(|l| l.span.start as usize == brace && l.message.contains("not closed")), "{d:?}");
+    assert!(accepted(&text.replace("\nregion goal", "}\nregion goal")));
+}

@@ -29,7 +29,7 @@ fn num(v: f64) -> String {
 impl From<&SyntaxError> for Diagnostic {
     fn from(e: &SyntaxError) -> Self {
         match e {
-            SyntaxError::Unexpected { span, expected, found } => {
+            SyntaxError::Unexpected { span, expected, found, unclosed } => {
                 let found_text = match found {
                     Some(f) => format!("`{f}`"),
                     None => "end of file".into(),
@@ -41,6 +41,10 @@ impl From<&SyntaxError> for Diagnostic {
                 };
                 let d = Diagnostic::error(Code::E0101, format!("expected {expected_text}, found {found_text}"))
                     .primary(*span, format!("expected {expected_text}"));
+                let d = match unclosed {
+                    Some(open) => d.secondary(*open, "this `{` is not closed").help("close the block with `}` before what follows it"),
+                    None => d,
+                };
                 // Python, shell and YAML users write `#` comments.
                 if found.as_deref().is_some_and(|f| f.starts_with('#')) {
                     d.help("comments start with `//` in a mission file (`// like this`); `#` is not a comment here")
