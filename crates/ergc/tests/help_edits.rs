@@ -73,3 +73,17 @@ fn an_unclosed_brace_is_pointed_at_and_closing_it_fixes_the_file() {
     assert!(d.labels.iter().any(|l| l.span.start as usize == brace && l.message.contains("not closed")), "{d:?}");
     assert!(accepted(&text.replace("\nregion goal", "}\nregion goal")));
 }
+
+#[test]
+fn conflicting_funnels_are_fixed_by_either_edit_the_help_names() {
+    // E0312: "give the conflicting tasks disjoint windows …, or make their regions overlap".
+    let text = spec("specs/errors/E0312-disjoint-regions.stl");
+    let Err(errors) = load(0, &text, &Default::default()) else { panic!("the compiler must refuse it") };
+    let e = errors.iter().find(|d| d.code.to_string() == "E0312").expect("E0312");
+    assert!(e.help.as_deref().is_some_and(|h| h.contains("disjoint windows") && h.contains("overlap")), "{e:?}");
+    assert!(!accepted(&text));
+    // Disjoint windows: the hold starts after the reach task's window.
+    assert!(accepted(&text.replace("G[0, 20] in(right)", "G[12, 20] in(right)")));
+    // Overlapping regions: `right` grown to contain `left` (and the start, which G[0, …] needs).
+    assert!(accepted(&text.replace("region right = circle((3, 0), 1)", "region right = circle((-2.5, 0), 3)")));
+}
