@@ -464,6 +464,29 @@ fn later_t_star(pending: &[funnel::Pending], built: &funnel::Built, j: usize, us
 /// Slack in a verification run: (first time, last time, largest slack, samples).
 type SlackSpan = (f64, f64, f64, usize);
 
+/// A construction that leans on slack, in the η search of [`build_funnels`].
+type SlackConstruction = (f64, funnel::Built, Option<SlackSpan>, crate::sim::trace::Trace);
+
+/// How many further η an η search tries after its first construction that leans on slack.
+const ETA_TRIES_AFTER_SLACK: usize = 3;
+
+/// Records a construction that leans on slack (the first one is kept, with no t* counted as
+/// moved) and counts it; true when the η search has tried enough after it and stops.
+fn settle(
+    first_ok: &mut Option<SlackConstruction>,
+    moved: &mut Vec<bool>,
+    tried: &mut usize,
+    tasks: usize,
+    built: SlackConstruction,
+) -> bool {
+    if first_ok.is_none() {
+        *moved = vec![false; tasks];
+        *first_ok = Some(built);
+    }
+    *tried += 1;
+    *tried >= ETA_TRIES_AFTER_SLACK
+}
+
 fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<CompileWarning>) -> Result<(), Vec<CompileError>> {
     let g0 = program.plant.g0.clone();
     let given = mission.governor.eta_span.map(|_| mission.governor.eta);
@@ -471,7 +494,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         Some(eta) => vec![eta],
         None => funnel::ETA_RANGE.to_vec(),
     };
-    let mut first_ok: Option<(f64, funnel::Built, Option<SlackSpan>, crate::sim::trace::Trace)> = None;
+    let mut first_ok: Option<SlackConstruction> = None;
     let mut last_failure: Option<(f64, Vec<funnel::Pending>, funnel::Failure)> = None;
     let mut verified: Option<(f64, funnel::Built)> = None;
     let mut tried_after_ok = 0;
@@ -518,12 +541,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                         moved_here[j] = true;
                         continue;
                     }
-                    if first_ok.is_none() {
-                        moved = vec![false; pending.len()];
-                        first_ok = Some((eta, built, slack, trace));
-                    }
-                    tried_after_ok += 1;
-                    if tried_after_ok >= 3 {
+                    if settle(&mut first_ok, &mut moved, &mut tried_after_ok, pending.len(), (eta, built, slack, trace)) {
                         break 'eta;
                     }
                     break;
@@ -531,12 +549,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                 Err(failure) => {
                     // A moved t* that cannot be built: the construction before the move stands.
                     if let Some((built, slack, trace)) = initial.take() {
-                        if first_ok.is_none() {
-                            moved = vec![false; pending.len()];
-                            first_ok = Some((eta, built, slack, trace));
-                        }
-                        tried_after_ok += 1;
-                        if tried_after_ok >= 3 {
+                        if settle(&mut first_ok, &mut moved, &mut tried_after_ok, pending.len(), (eta, built, slack, trace)) {
                             break 'eta;
                         }
                         break;
