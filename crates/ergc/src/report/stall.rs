@@ -35,14 +35,16 @@ pub fn stall(program: &Program, trace: &Trace, source: &str) -> Option<Event> {
     if n < 2 || p == 0 || trace.g.iter().any(|c| c.len() < n) || trace.x.iter().any(|c| c.len() < n) {
         return None;
     }
-    let g_at = |k: usize| -> Vec<f64> { trace.g.iter().map(|c| c[k]).collect() };
+    // g by sample, row-major, once: the scans below read whole governor positions.
+    let rows: Vec<f64> = (0..n).flat_map(|k| trace.g.iter().map(move |c| c[k])).collect();
+    let g_at = |k: usize| -> &[f64] { &rows[k * p..(k + 1) * p] };
     let t = &trace.t;
     // The earliest-deadline reach task the governor never satisfies in its window.
     let task = program
         .tasks
         .iter()
         .filter(|task| task.kind == TaskKind::Eventually)
-        .filter(|task| !(0..n).any(|k| within(t[k], task.window.0, task.window.1) && task.h.holds(&g_at(k))))
+        .filter(|task| !(0..n).any(|k| within(t[k], task.window.0, task.window.1) && task.h.holds(g_at(k))))
         .min_by(|a, b| a.window.1.total_cmp(&b.window.1))?;
     let deadline = task.window.1;
     // The last sample at or before the deadline.
@@ -67,7 +69,7 @@ pub fn stall(program: &Program, trace: &Trace, source: &str) -> Option<Event> {
         peak[k] = if speed[k].is_nan() { peak[k - 1] } else { peak[k - 1].max(speed[k]) };
     }
     let stalled = |k: usize| -> bool {
-        let h = task.h.eval_value(&g_at(k));
+        let h = task.h.eval_value(g_at(k));
         h < 0.0 && speed[k] < STALL_FRACTION * peak[k] && speed[k] * horizon < -h
     };
     if !stalled(last) {
@@ -81,14 +83,14 @@ pub fn stall(program: &Program, trace: &Trace, source: &str) -> Option<Event> {
     let where_ = g_at(start);
     let g_end = g_at(last);
     let x_end: Vec<f64> = trace.x.iter().map(|c| c[last]).collect();
-    let distance = -task.h.eval_value(&g_end);
-    let (dsm, term) = dsm_binding(program, &x_end, &g_end);
+    let distance = -task.h.eval_value(g_end);
+    let (dsm, term) = dsm_binding(program, &x_end, g_end);
     let u_g = trace.u_g.iter().map(|c| c.get(last).copied().unwrap_or(f64::NAN).powi(2)).sum::<f64>().sqrt();
     let point = where_.iter().map(|v| fixed(*v, 2).to_string()).collect::<Vec<_>>().join(", ");
     let blocked = match term {
         DsmTerm::Obstacle { obstacle } => {
             let ob = &program.obstacles[obstacle];
-            let d = ob.shape.signed_distance(&g_end) - ob.inflation;
+            let d = ob.shape.signed_distance(g_end) - ob.inflation;
             format!("`{}`'s obstacle term (the governor's clearance to it is {})", ob.name, fixed(d, 3))
         }
         DsmTerm::Input { input } => format!("the input term of u{input} (the bound u_max = {})", program.plant.u_max.unwrap_or(f64::NAN)),
