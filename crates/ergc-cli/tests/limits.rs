@@ -299,3 +299,48 @@ fn the_largest_legal_run_fits_under_a_memory_cap() {
     eprintln!("largest legal run: {most} steps at dt = {dt} in {:.1} s under a 2 GiB cap", started.elapsed().as_secs_f64());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A SIGTERM while a run's files are being written (docs/reliability.md#files): after every
+/// temporary was written and before the first rename, the signal removes them all and no
+/// target appears; during the renames it waits for the last one, so the set is complete.
+/// Either way no `.tmp-` file is left. (`ERGC_TEST_SIGNAL_AT` makes the command send itself
+/// the signal at that point.)
+#[cfg(unix)]
+#[test]
+fn a_sigterm_while_writing_leaves_all_files_or_none_and_no_temporaries() {
+    use std::os::unix::process::ExitStatusExt as _;
+    let dir = scratch("sigterm");
+    let file = mission(&dir, "m.stl", &format!("{PLANT}simulate {{ dt = 0.01, horizon = 12 }}\nspec F[5, 10] in(goal)\n"));
+    let files = |out: &Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(out)
+            .map(|d| d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).filter(|n| n != ".ergc-lock").collect())
+            .unwrap_or_default();
+        v.sort();
+        v
+    };
+    let complete = {
+        let out = dir.join("complete");
+        let o = ergc(&["simulate", &file, "--out", out.to_str().unwrap()]);
+        assert_eq!(status(&o), 0, "{}", stderr(&o));
+        files(&out)
+    };
+    assert!(complete.len() >= 3 && complete.iter().all(|n| !n.contains(".tmp-")), "{complete:?}");
+    for (point, expect_all) in [("temporaries", false), ("renaming", true)] {
+        let out = dir.join(point);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_ergc"))
+            .args(["simulate", &file, "--out", out.to_str().unwrap()])
+            .env("NO_COLOR", "1")
+            .env("ERGC_TEST_SIGNAL_AT", point)
+            .output()
+            .unwrap();
+        let left = files(&out);
+        assert!(left.iter().all(|n| !n.contains(".tmp-")), "{point}: temporaries left: {left:?}");
+        if expect_all {
+            assert_eq!(left, complete, "{point}: a signal during the renames left a partial set");
+        } else {
+            assert_eq!(o.status.signal(), Some(15), "{point}: not ended by the signal: {:?} {}", o.status, stderr(&o));
+            assert!(left.is_empty(), "{point}: files of a killed run: {left:?}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

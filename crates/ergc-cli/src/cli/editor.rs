@@ -100,15 +100,20 @@ fn write_in_place(path: &Path, text: &str) -> std::io::Result<()> {
     let dir = target.parent().unwrap_or(Path::new("."));
     let name = target.file_name().map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
     let tmp = dir.join(format!(".{name}.ergc-fmt-{}", std::process::id()));
+    super::interrupt::register(tmp.clone());
     let result = (|| {
         let mut file = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
         file.write_all(text.as_bytes())?;
         file.sync_all()?;
         std::fs::set_permissions(&tmp, permissions)?;
-        std::fs::rename(&tmp, &target)
+        let mut renaming = super::interrupt::Renaming::start();
+        let renamed = std::fs::rename(&tmp, &target);
+        renaming.done(&tmp);
+        renamed
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
+        super::interrupt::forget(&tmp);
     }
     result
 }

@@ -21,6 +21,7 @@ mod check;
 mod compare;
 mod compile;
 mod editor;
+mod interrupt;
 mod monitor;
 mod output;
 mod session;
@@ -304,6 +305,7 @@ pub(crate) enum DebugWhat {
 /// Runs the command line.
 pub fn run() -> ExitCode {
     let cli = Cli::parse();
+    interrupt::install();
     let color = match cli.color {
         Color::Always => true,
         Color::Never => false,

@@ -9,11 +9,14 @@
 //! refused while the first holds it), temporary files a killed run left are removed, and every
 //! target is checked. [`OutputSet::write`] writes every file to an exclusive temporary
 //! (`.NAME.tmp-PID`) first and renames them only when all were written; on a failure the
-//! temporaries are removed and no target is touched.
+//! temporaries are removed and no target is touched; a SIGTERM, SIGINT or SIGHUP removes them
+//! too, and one that arrives during the renames waits for the last (`interrupt`).
 
 use std::fs::{File, OpenOptions};
 use std::io::Write as _;
 use std::path::{Component, Path, PathBuf};
+
+use super::interrupt;
 
 /// The lock file of an output directory.
 const LOCK: &str = ".ergc-lock";
@@ -164,28 +167,43 @@ impl OutputSet {
         let cleanup = |temps: &[PathBuf]| {
             for t in temps {
                 let _ = std::fs::remove_file(t);
+                interrupt::forget(t);
             }
         };
         for (name, contents) in &self.files {
             let tmp = self.dir.join(format!(".{name}.tmp-{}", std::process::id()));
-            // Exclusive: never through a file or symlink that appeared at this name.
+            // Exclusive: never through a file or symlink that appeared at this name. Registered
+            // first, so that a signal from here on removes it (docs in `interrupt`).
+            interrupt::register(tmp.clone());
             let written = OpenOptions::new().write(true).create_new(true).open(&tmp).and_then(|mut f| {
                 temps.push(tmp.clone());
                 f.write_all(contents)?;
                 f.sync_all()
             });
             if let Err(e) = written {
+                interrupt::forget(&tmp);
                 cleanup(&temps);
                 return Err(format!("cannot write `{}`: {e} (no file of the run was written)", self.dir.join(name).display()));
             }
         }
+        interrupt::test_signal_at("temporaries");
+        // A signal from here on waits for the last rename: all files are replaced, or (a
+        // rename failed) the remaining temporaries are removed.
+        let mut renaming = interrupt::Renaming::start();
         let mut targets = Vec::new();
         for (i, ((name, _), tmp)) in self.files.iter().zip(&temps).enumerate() {
             let target = self.dir.join(name);
+            if i == 1 {
+                interrupt::test_signal_at("renaming");
+            }
             if let Err(e) = std::fs::rename(tmp, &target) {
-                cleanup(&temps[i..]);
+                for t in &temps[i..] {
+                    let _ = std::fs::remove_file(t);
+                    renaming.done(t);
+                }
                 return Err(format!("cannot write `{}`: {e}", target.display()));
             }
+            renaming.done(tmp);
             targets.push(target);
         }
         Ok(targets)
