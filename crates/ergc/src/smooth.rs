@@ -56,6 +56,24 @@ impl SmoothMin {
         SmoothMin { min, sum, eta }
     }
 
+    /// [`SmoothMin::of`] over the values `b_j` where `mask[j]` holds, with each exponential
+    /// computed once: `weights[j] = e_j = exp(−η (b_j − m))` ([`SmoothMin::exp_weight`]'s value,
+    /// bit for bit) and 0 where the mask is false. `m`, `S` are the same numbers as `of`'s (the
+    /// sum is taken in the same order). The three slices have one length.
+    pub fn of_masked(values: &[f64], mask: &[bool], eta: f64, weights: &mut [f64]) -> SmoothMin {
+        debug_assert!(values.len() == mask.len() && values.len() == weights.len());
+        let min = values.iter().zip(mask).filter(|(_, m)| **m).fold(f64::INFINITY, |a, (b, _)| a.min(*b));
+        let mut sum = 0.0;
+        for ((b, m), e) in values.iter().zip(mask).zip(weights.iter_mut()) {
+            *e = if *m && min != f64::INFINITY { (-eta * (b - min)).exp() } else { 0.0 };
+            sum += *e;
+        }
+        if min == f64::INFINITY {
+            sum = 0.0;
+        }
+        SmoothMin { min, sum, eta }
+    }
+
     /// `smin_η(b) = m − ln(S)/η` (+∞ for no value or all values +∞).
     pub fn value(&self) -> f64 {
         if self.min == f64::INFINITY {
@@ -294,6 +312,24 @@ mod tests {
                 let fd = (wa[j] - wb[j]) / (2.0 * eps);
                 let dw = s.weight_derivative(s.weight(*b), dirs[j], dsmin);
                 prop_assert!((dw - fd).abs() < 1e-6, "w_{j}: {dw} vs {fd}");
+            }
+        }
+    }
+
+    #[test]
+    fn masked_weights_are_of_and_exp_weight_bit_for_bit() {
+        let values = [0.3, -1.2, f64::INFINITY, 2.5, -0.7, 40.0];
+        let masks = [[true; 6], [false, true, false, true, true, false], [false; 6], [false, false, true, false, false, false]];
+        for mask in masks {
+            for eta in [0.5, 1.0, 37.0] {
+                let mut w = [f64::NAN; 6];
+                let m = SmoothMin::of_masked(&values, &mask, eta, &mut w);
+                let reference = SmoothMin::of(values.iter().zip(&mask).filter(|(_, k)| **k).map(|(b, _)| *b), eta);
+                assert_eq!((m.min.to_bits(), m.sum.to_bits()), (reference.min.to_bits(), reference.sum.to_bits()), "{mask:?} {eta}");
+                for j in 0..6 {
+                    let e = if mask[j] { reference.exp_weight(values[j]) } else { 0.0 };
+                    assert_eq!(w[j].to_bits(), e.to_bits(), "{mask:?} {eta} {j}");
+                }
             }
         }
     }

@@ -81,6 +81,8 @@ pub struct Simulator<'a> {
     obstacle_grad: Vec<f64>,
     task_active: Vec<bool>,
     task_b: Vec<f64>,
+    /// The smooth minimum's unnormalised weights e_i = exp(−η (b_i − m)) (0 for inactive tasks).
+    task_e: Vec<f64>,
     task_grad: Vec<f64>,
     /// The origin of each general row of the last QP: an obstacle index, or [`TASK_ROW`].
     row_origin: Vec<usize>,
@@ -257,6 +259,7 @@ impl<'a> Simulator<'a> {
             obstacle_grad: vec![0.0; prog.obstacles.len() * p],
             task_active: vec![true; prog.tasks.len()],
             task_b: vec![0.0; prog.tasks.len()],
+            task_e: vec![0.0; prog.tasks.len()],
             task_grad: vec![0.0; prog.tasks.len() * p],
             row_origin: Vec::with_capacity(prog.obstacles.len() + 1),
             g_next: pl.g0.clone(),
@@ -374,8 +377,7 @@ impl<'a> Simulator<'a> {
             self.task_b[i] = h - task.funnel.gamma(t);
             active += 1;
         }
-        let active_b = self.task_b.iter().zip(&self.task_active).filter(|(_, a)| **a).map(|(b, _)| *b);
-        let smooth = SmoothMin::of(active_b, prog.eta);
+        let smooth = SmoothMin::of_masked(&self.task_b, &self.task_active, prog.eta, &mut self.task_e);
         let barrier = smooth.value();
         // ∇b = Σ w_i ∇b_i and ∂_t b = −Σ w_i γ̇_i, accumulated with the unnormalised weights
         // and divided by S once.
@@ -384,7 +386,7 @@ impl<'a> Simulator<'a> {
         if active > 0 {
             for (i, task) in prog.tasks.iter().enumerate() {
                 if self.task_active[i] {
-                    let e = smooth.exp_weight(self.task_b[i]);
+                    let e = self.task_e[i];
                     db_dt -= e * task.funnel.gamma_dot(t);
                     SmoothMin::add_gradient(e, &self.task_grad[i * p..(i + 1) * p], &mut self.grad_b);
                 }

@@ -355,13 +355,14 @@ impl<'a> Sensitivity<'a> {
             self.task_b[i] = h - task.funnel.gamma(t);
             count += 1;
         }
-        let smooth = SmoothMin::of(self.task_b.iter().zip(active).filter(|(_, a)| **a).map(|(b, _)| *b), prog.eta);
+        // task_w holds e_i first, then w_i = e_i / S (SmoothMin::weight's value, bit for bit).
+        let smooth = SmoothMin::of_masked(&self.task_b, active, prog.eta, &mut self.task_w);
         let mut grad_b = [0.0f64; MAX_P];
         self.d_b.iter_mut().for_each(|v| *v = 0.0);
         self.d_bdt.iter_mut().for_each(|v| *v = 0.0);
         self.d_gradb.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..prog.tasks.len() {
-            self.task_w[i] = if active[i] { smooth.weight(self.task_b[i]) } else { 0.0 };
+            self.task_w[i] = if active[i] && smooth.min != f64::INFINITY { self.task_w[i] / smooth.sum } else { 0.0 };
             if active[i] {
                 SmoothMin::add_gradient(self.task_w[i], &self.task_grad[i * p..(i + 1) * p], &mut grad_b[..p]);
             }
