@@ -87,3 +87,23 @@ fn conflicting_funnels_are_fixed_by_either_edit_the_help_names() {
     // Overlapping regions: `right` grown to contain `left` (and the start, which G[0, …] needs).
     assert!(accepted(&text.replace("region right = circle((3, 0), 1)", "region right = circle((-2.5, 0), 3)")));
 }
+
+#[test]
+fn e0311_with_eta_given_is_fixed_by_letting_the_compiler_choose_eta() {
+    let text = spec("specs/errors/E0311-eta-too-small.stl");
+    let Err(errors) = load(0, &text, &Default::default()) else { panic!("the compiler must refuse it") };
+    let e = errors.iter().find(|d| d.code.to_string() == "E0311").expect("E0311");
+    assert!(e.help.as_deref().is_some_and(|h| h.contains("remove `eta = 1`")), "{e:?}");
+    assert!(!accepted(&text));
+    assert!(accepted(&text.replace("governor { eta = 1 }\n", "")));
+}
+
+#[test]
+fn e0311_without_eta_is_fixed_by_widening_the_region() {
+    let text = spec("specs/errors/E0311-shallow-start.stl");
+    let Err(errors) = load(0, &text, &Default::default()) else { panic!("the compiler must refuse it") };
+    let help = errors.iter().find(|d| d.code.to_string() == "E0311").and_then(|d| d.help.clone()).expect("E0311 with a help");
+    // No η helps (the compiler tried them all): the help says so and points at the region.
+    assert!(help.contains("no η in the range works") && help.contains("widen the region"), "{help}");
+    assert!(accepted(&text.replace("circle((0.05, 0), 0.1)", "circle((0.05, 0), 0.5)")));
+}

@@ -321,15 +321,23 @@ impl From<&crate::compile::CompileError> for Diagnostic {
                 for o in others {
                     d = d.secondary(*o, "active at the same time");
                 }
-                d = d.note(format!(
-                    "the QP enforces the smooth minimum −(1/η) ln Σ exp(−η bᵢ) of the active barriers; with η = {} it cannot stay ≥ 0.1 here",
-                    num(*eta)
-                ));
-                if *eta_given {
-                    d.help(format!(
-                        "remove `eta = {}` from the `governor` block so that the compiler chooses η (it tries {:?}), or start deeper inside ψ",
+                let active = others.len() + 1;
+                d = d.note(if active == 1 {
+                    format!("no γ∞ of at least {} keeps this barrier ≥ 0 here; it is the only one active, so η does not change it", num(*needed))
+                } else {
+                    format!(
+                        "the QP enforces the smooth minimum −(1/η) ln Σ exp(−η bᵢ) of the {active} active barriers, up to ln({active})/η = {} below the smallest; with η = {} no γ∞ of at least {} keeps it ≥ 0 here",
+                        num((active as f64).ln() / eta),
                         num(*eta),
-                        crate::compile::ETA_RANGE
+                        num(*needed)
+                    )
+                });
+                if *eta_given {
+                    let tried: Vec<String> = crate::compile::ETA_RANGE.iter().map(|e| num(*e)).collect();
+                    d.help(format!(
+                        "remove `eta = {}` from the `governor` block so that the compiler chooses η (it tries {}), or start deeper inside ψ",
+                        num(*eta),
+                        tried.join(", ")
                     ))
                 } else {
                     d.help("no η in the range works and no edit of a deadline helps: ψ must hold deeper at the start (move `start` further inside, or widen the region)")
