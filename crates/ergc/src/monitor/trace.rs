@@ -448,8 +448,17 @@ pub fn parse_trace_bytes(csv: &[u8], wanted: &[(&str, &[&str])]) -> Result<Trace
 /// decide (the trace may be invalid) — then parse the whole bytes with [`parse_trace_bytes`],
 /// which gives the result or its diagnostic with line, column and byte range. `size_hint` (the
 /// file's length, or 0) only sizes the columns.
+///
+/// A trace of at least [`fast::PARALLEL_FROM`] bytes (by `size_hint`) is parsed on up to
+/// [`fast::MAX_WORKERS`] threads, one chunk of whole lines each, while this thread reads on; the
+/// chunks' columns are appended in order, so the result is the same bytes' sequential result.
 pub fn parse_trace_reader(reader: impl std::io::Read, size_hint: u64, wanted: &[(&str, &[&str])]) -> std::io::Result<Option<TraceColumns>> {
-    fast::parse_reader(reader, size_hint, wanted, fast::CHUNK)
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(fast::MAX_WORKERS);
+    if size_hint >= fast::PARALLEL_FROM && workers >= 2 {
+        fast::parse_reader_parallel(reader, size_hint, wanted, fast::PARALLEL_CHUNK, workers)
+    } else {
+        fast::parse_reader(reader, size_hint, wanted, fast::CHUNK)
+    }
 }
 
 mod fast {
@@ -457,6 +466,12 @@ mod fast {
 
     /// The reader's buffer (it grows only for a line longer than this).
     pub(super) const CHUNK: usize = 1 << 20;
+    /// The size from which [`super::parse_trace_reader`] parses on several threads.
+    pub(super) const PARALLEL_FROM: u64 = 8 << 20;
+    /// The chunk a parsing thread takes at a time (whole lines; longer for a longer line).
+    pub(super) const PARALLEL_CHUNK: usize = 2 << 20;
+    /// At most this many parsing threads (reading and appending stay on the caller's thread).
+    pub(super) const MAX_WORKERS: usize = 4;
 
     /// ASCII whitespace as `char::is_whitespace` sees it (`\t \n \v \f \r` and space).
     #[inline(always)]
@@ -595,6 +610,42 @@ mod fast {
             Some(())
         }
 
+        /// A reader of the same columns with none read yet (for a chunk read elsewhere).
+        fn empty_like(&self, estimate: usize) -> Rows {
+            Rows {
+                targets: self.targets.clone(),
+                columns: (0..self.columns.len()).map(|_| Vec::with_capacity(estimate)).collect(),
+                previous: f64::NEG_INFINITY,
+                headers: Vec::new(),
+            }
+        }
+
+        /// Every line of `chunk` (whole lines; the last may lack its `\n`); `None` when the
+        /// precise parser must decide.
+        fn lines(&mut self, chunk: &[u8]) -> Option<()> {
+            let mut at = 0;
+            while at < chunk.len() {
+                let end = memchr::memchr(b'\n', &chunk[at..]).map_or(chunk.len(), |i| at + i);
+                self.row(&chunk[at..end])?;
+                at = end + 1;
+            }
+            Some(())
+        }
+
+        /// Appends the rows of a chunk read after every row here; `None` unless its first time
+        /// is later than the last one here (the order [`Rows::row`] checks within a chunk).
+        fn append(&mut self, mut chunk: Rows) -> Option<()> {
+            let Some(&first) = chunk.columns[0].first() else { return Some(()) };
+            if first <= self.previous {
+                return None;
+            }
+            for (mine, theirs) in self.columns.iter_mut().zip(&mut chunk.columns) {
+                mine.append(theirs);
+            }
+            self.previous = chunk.previous;
+            Some(())
+        }
+
         fn finish(mut self) -> Option<TraceColumns> {
             if self.columns[0].is_empty() {
                 return None;
@@ -638,6 +689,115 @@ mod fast {
                 Err(e) => return Err(e),
             }
         }
+    }
+
+    /// [`parse_reader`] with the lines parsed on `workers` threads: this thread reads `chunk`
+    /// bytes at a time, cuts each read after its last `\n`, hands the whole lines to a worker
+    /// and appends the workers' columns in the order of the chunks. Same result as
+    /// [`parse_reader`] on the same bytes (each line is read by the same [`Rows::row`]; the time
+    /// order across chunks is checked by [`Rows::append`]).
+    pub(super) fn parse_reader_parallel(
+        mut reader: impl std::io::Read,
+        size_hint: u64,
+        wanted: &[(&str, &[&str])],
+        chunk: usize,
+        workers: usize,
+    ) -> std::io::Result<Option<TraceColumns>> {
+        use std::sync::mpsc;
+        let chunk = chunk.max(1);
+        let mut buf = vec![0u8; chunk];
+        let mut filled = 0;
+        let mut more = true;
+        let (mut rows, at) = loop {
+            if more {
+                more = fill(&mut reader, &mut buf, &mut filled)?;
+            }
+            let data = &buf[..filled];
+            match header(data) {
+                Some((start, end, next)) if next <= filled || !more => {
+                    let size = usize::try_from(size_hint).unwrap_or(usize::MAX).saturating_sub(next);
+                    let Some(rows) = Rows::new(data, start, end, wanted, estimate(size, end - start)) else { return Ok(None) };
+                    break (rows, next.min(filled));
+                }
+                None if !more => return Ok(None),
+                _ => {}
+            }
+        };
+        buf.copy_within(at..filled, 0);
+        filled -= at;
+        let per_chunk = estimate(chunk, rows.targets.len() * 2);
+        std::thread::scope(|scope| {
+            let (jobs, queue) = mpsc::sync_channel::<(usize, Vec<u8>, usize)>(workers * 2);
+            let queue = std::sync::Arc::new(std::sync::Mutex::new(queue));
+            let (done, results) = mpsc::channel::<(usize, Option<Rows>, Vec<u8>)>();
+            for _ in 0..workers {
+                let queue = std::sync::Arc::clone(&queue);
+                let done = done.clone();
+                let template = rows.empty_like(0);
+                scope.spawn(move || loop {
+                    let job = queue.lock().map(|q| q.recv());
+                    let Ok(Ok((index, bytes, len))) = job else { return };
+                    let mut part = template.empty_like(per_chunk);
+                    let parsed = part.lines(&bytes[..len]).map(|_| part);
+                    if done.send((index, parsed, bytes)).is_err() {
+                        return;
+                    }
+                });
+            }
+            drop(done);
+            // Chunks parsed out of order wait here until their predecessors are appended.
+            let mut waiting: std::collections::BTreeMap<usize, Option<Rows>> = std::collections::BTreeMap::new();
+            let mut next_to_append = 0;
+            let mut ok = true;
+            let mut spare: Vec<Vec<u8>> = Vec::new();
+            let mut absorb = |index: usize, parsed: Option<Rows>, bytes: Vec<u8>, spare: &mut Vec<Vec<u8>>, ok: &mut bool| {
+                spare.push(bytes);
+                waiting.insert(index, parsed);
+                while let Some(parsed) = waiting.remove(&next_to_append) {
+                    *ok = *ok && parsed.and_then(|p| rows.append(p)).is_some();
+                    next_to_append += 1;
+                }
+            };
+            let mut sent = 0;
+            let result = (|| -> std::io::Result<()> {
+                loop {
+                    if more {
+                        more = fill(&mut reader, &mut buf, &mut filled)?;
+                    }
+                    // Whole lines only (everything at the end of the input).
+                    let cut = if more { memchr::memrchr(b'\n', &buf[..filled]).map(|i| i + 1) } else { Some(filled) };
+                    let Some(cut) = cut else { continue };
+                    if more && cut < filled / 2 && filled < buf.len() {
+                        // Mostly an incomplete line: read on before handing it out.
+                        continue;
+                    }
+                    let mut next = spare.pop().unwrap_or_default();
+                    next.resize(buf.len().max(chunk), 0);
+                    next[..filled - cut].copy_from_slice(&buf[cut..filled]);
+                    let job = std::mem::replace(&mut buf, next);
+                    let len = cut;
+                    filled -= cut;
+                    if len > 0 {
+                        if jobs.send((sent, job, len)).is_err() {
+                            return Ok(());
+                        }
+                        sent += 1;
+                    }
+                    while let Ok((index, parsed, bytes)) = results.try_recv() {
+                        absorb(index, parsed, bytes, &mut spare, &mut ok);
+                    }
+                    if !more || !ok {
+                        return Ok(());
+                    }
+                }
+            })();
+            drop(jobs);
+            for (index, parsed, bytes) in results.iter() {
+                absorb(index, parsed, bytes, &mut spare, &mut ok);
+            }
+            result?;
+            Ok(if ok && next_to_append == sent { rows.finish() } else { None })
+        })
     }
 
     /// [`parse`] over the bytes of `reader`, `chunk` bytes at a time (the same result on the
@@ -748,15 +908,7 @@ mod tests {
         /// the same error.
         #[test]
         fn bytes_and_text_parse_alike(rows in proptest::collection::vec(proptest::collection::vec(cell(), 0..5), 0..6), header in 0usize..4, crlf in proptest::bool::ANY, lead in 0usize..4) {
-            let heads = ["time,x,y", "t, y ,x,extra", "x,time,y0,y1", "time,x,y,x"][header];
-            let end = if crlf { "\r\n" } else { "\n" };
-            // Before the header: nothing, a BOM, a blank line, or both.
-            let lead = ["", "\u{feff}", " \n", "\u{feff}\n"][lead];
-            let mut csv = format!("{lead}{heads}{end}");
-            for row in &rows {
-                csv.push_str(&row.join(","));
-                csv.push_str(end);
-            }
+            let csv = csv_of(&rows, header, crlf, lead);
             let text = parse_trace(&csv, XY);
             let bytes = parse_trace_bytes(csv.as_bytes(), XY);
             proptest::prop_assert_eq!(&bytes, &text, "{:?}", csv);
@@ -771,6 +923,58 @@ mod tests {
                 proptest::prop_assert_eq!(Ok(trace), text);
             }
         }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 300, ..Default::default() })]
+
+        /// The parallel reader decides exactly as the fast path on the whole bytes, whatever the
+        /// chunks (one line each at the smallest, so that the time order is checked across
+        /// chunks) and the number of threads.
+        #[test]
+        fn the_parallel_reader_reads_as_the_fast_path(rows in proptest::collection::vec(proptest::collection::vec(cell(), 0..5), 0..12), header in 0usize..4, crlf in proptest::bool::ANY, lead in 0usize..4) {
+            let csv = csv_of(&rows, header, crlf, lead);
+            let whole = fast::parse(csv.as_bytes(), XY);
+            for chunk in [1, 4, 16, fast::CHUNK] {
+                for workers in [1, 2, 3] {
+                    let read = fast::parse_reader_parallel(csv.as_bytes(), csv.len() as u64, XY, chunk, workers).unwrap();
+                    proptest::prop_assert_eq!(&read, &whole, "chunk {} on {} threads of {:?}", chunk, workers, csv);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_large_trace_is_read_in_parallel_as_sequentially() {
+        // Past PARALLEL_FROM, parse_trace_reader takes the parallel path; ragged numbers so that
+        // chunk cuts fall everywhere in a line.
+        let mut csv = String::from("time,x,y\n");
+        let mut k = 0u64;
+        while (csv.len() as u64) < fast::PARALLEL_FROM + (1 << 20) {
+            csv.push_str(&format!("{},{},{}\n", k as f64 * 0.001, (k * 7919 % 1013) as f64 / 7.0, -(k as f64).sqrt()));
+            k += 1;
+        }
+        let sequential = fast::parse_reader(csv.as_bytes(), csv.len() as u64, XY, fast::CHUNK).unwrap().expect("a valid trace");
+        let parallel = parse_trace_reader(csv.as_bytes(), csv.len() as u64, XY).unwrap().expect("a valid trace");
+        assert_eq!(parallel.times.len() as u64, k);
+        assert_eq!(parallel, sequential);
+        // A time out of order in a late chunk is still found (the precise parser then decides).
+        let bad = csv.replacen(&format!("\n{},", (k - 10) as f64 * 0.001), "\n0.5,", 1);
+        assert!(fast::parse_reader_parallel(bad.as_bytes(), bad.len() as u64, XY, fast::PARALLEL_CHUNK, 2).unwrap().is_none());
+    }
+
+    /// A CSV for the properties: one of four headers, `rows` of cells, LF or CRLF, and before
+    /// the header nothing, a BOM, a blank line, or both.
+    fn csv_of(rows: &[Vec<String>], header: usize, crlf: bool, lead: usize) -> String {
+        let heads = ["time,x,y", "t, y ,x,extra", "x,time,y0,y1", "time,x,y,x"][header];
+        let end = if crlf { "\r\n" } else { "\n" };
+        let lead = ["", "\u{feff}", " \n", "\u{feff}\n"][lead];
+        let mut csv = format!("{lead}{heads}{end}");
+        for row in rows {
+            csv.push_str(&row.join(","));
+            csv.push_str(end);
+        }
+        csv
     }
 
     fn cell() -> impl proptest::strategy::Strategy<Value = String> {
