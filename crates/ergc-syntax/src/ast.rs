@@ -123,6 +123,8 @@ pub struct Entry {
 pub enum Value {
     /// A number expression, or a bare word such as `exact` (an [`Expr::Name`]).
     Expr(Expr),
+    /// A number with a time unit (`10ms`, `20 s`): allowed where the setting is a time.
+    Time(Bound),
     /// `(v, v, …)`, two or more elements.
     Tuple(Vec<Value>, Span),
     /// `[v, …]`.
@@ -138,6 +140,7 @@ impl Value {
     pub fn span(&self) -> Span {
         match self {
             Value::Expr(e) => e.span(),
+            Value::Time(b) => b.span,
             Value::Tuple(_, s) | Value::List(_, s) => *s,
             Value::Block(b) => b.span,
             Value::Call(c) => c.span,
@@ -248,7 +251,7 @@ pub enum Comparison {
     Ne,
 }
 
-/// A time unit on an interval bound.
+/// A time unit on an interval bound or a time setting.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Unit {

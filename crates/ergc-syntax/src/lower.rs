@@ -161,6 +161,7 @@ impl Lower {
             Rule::list => Value::List(inner(pair).map(|p| self.value(p)).collect::<Result<_>>()?, span),
             Rule::block => Value::Block(self.block(pair)?),
             Rule::expr => Value::Expr(self.expr(pair)?),
+            Rule::time => Value::Time(self.bound(&mut bound_pairs(pair))?),
             other => unreachable!("grammar guarantees a value, found {other:?}"),
         })
     }
@@ -664,7 +665,7 @@ fn describe(rule: Rule) -> &'static str {
         Rule::rbracket => "`]`",
         Rule::ident | Rule::formula_ref => "a name",
         Rule::number => "a number",
-        Rule::expr | Rule::arith | Rule::factor | Rule::neg | Rule::bound | Rule::call_expr | Rule::callee => "an expression",
+        Rule::expr | Rule::arith | Rule::factor | Rule::neg | Rule::bound | Rule::time | Rule::call_expr | Rule::callee => "an expression",
         Rule::arith_op => "an arithmetic operator",
         Rule::formula
         | Rule::operand

@@ -324,6 +324,7 @@ impl Printer<'_> {
     fn value(&mut self, value: &Value) {
         match value {
             Value::Expr(e) => self.expr(e, ArithLevel::Sum),
+            Value::Time(b) => self.bound(b),
             Value::Tuple(items, _) => self.sequence('(', items, ')'),
             Value::List(items, _) => self.sequence('[', items, ']'),
             Value::Block(b) => self.block(b),

@@ -103,6 +103,10 @@ fn erase_call(c: &mut Call) {
 fn erase_value(v: &mut Value) {
     match v {
         Value::Expr(e) => erase_expr(e),
+        Value::Time(b) => {
+            b.span = Span::default();
+            erase_expr(&mut b.value);
+        }
         Value::Tuple(items, s) | Value::List(items, s) => {
             *s = Span::default();
             items.iter_mut().for_each(erase_value);
@@ -750,4 +754,20 @@ mod properties {
             prop_assert_eq!(text.parse::<f64>().unwrap(), v.abs());
         }
     }
+}
+
+#[test]
+fn time_settings_keep_their_units() {
+    let text = "simulate { dt = 10 ms, horizon = 20s }\nspec G[0, 1] true\n";
+    let formatted = crate::fmt::format(0, text).unwrap();
+    assert!(formatted.contains("dt      = 10ms") && formatted.contains("horizon = 20s"), "{formatted}");
+    assert_eq!(crate::fmt::format(0, &formatted).unwrap(), formatted, "not idempotent");
+    let file = parse(0, text).unwrap();
+    let ItemKind::Setting { body: block, .. } = &file.items[0].kind else { panic!("{:?}", file.items[0]) };
+    let Value::Time(dt) = &block.entries[0].value else { panic!("{:?}", block.entries[0].value) };
+    assert_eq!((dt.unit, &text[dt.span.range()]), (Some(Unit::Ms), "10 ms"));
+    // Without a unit a setting is still a plain expression.
+    let file = parse(0, "simulate { dt = 0.01 }").unwrap();
+    let ItemKind::Setting { body: block, .. } = &file.items[0].kind else { panic!() };
+    assert!(matches!(block.entries[0].value, Value::Expr(_)));
 }

@@ -125,6 +125,7 @@ impl<'a> Analysis<'a> {
         while let Some(v) = stack.pop() {
             match v {
                 Value::Expr(e) => self.expr(e),
+                Value::Time(b) => self.expr(&b.value),
                 Value::Tuple(items, _) | Value::List(items, _) => stack.extend(items.iter().rev()),
                 Value::Call(c) => stack.extend(c.args.iter().rev()),
                 Value::Block(b) => self.block(b),

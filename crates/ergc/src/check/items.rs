@@ -1,17 +1,15 @@
 //! Plants, shapes and settings blocks.
 
 use super::error::CheckError;
+use super::plants::{self, Parsed, PLANT_KINDS};
 use super::typed::*;
 use super::values::{describe, ranked, Entries, Numbers};
 use crate::geometry::{convexity, PolygonDefect, Shape};
 use crate::span::Span;
 use crate::syntax::ast::{Block, Call, Ident, Value};
 
-/// The plant kinds of the language.
-pub(crate) const PLANT_KINDS: &[&str] = &["double_integrator", "integrator_chain", "linear", "quadrotor"];
-
 /// Reads a positive number for `key`, with a default when absent.
-fn positive(n: &Numbers, entries: &mut Entries, key: &str, default: f64, problems: &mut Vec<CheckError>) -> f64 {
+pub(super) fn positive(n: &Numbers, entries: &mut Entries, key: &str, default: f64, problems: &mut Vec<CheckError>) -> f64 {
     match entries.get(key) {
         None => default,
         Some(e) => match n.number(&e.value, problems) {
@@ -23,12 +21,6 @@ fn positive(n: &Numbers, entries: &mut Entries, key: &str, default: f64, problem
             None => default,
         },
     }
-}
-
-/// A required number, or `fallback` after reporting why it is missing.
-fn required(n: &Numbers, entries: &mut Entries, key: &str, problems: &mut Vec<CheckError>) -> Option<(f64, Span)> {
-    let e = entries.require(key, problems)?;
-    n.number(&e.value, problems).map(|v| (v, e.value.span()))
 }
 
 /// An optional positive `u_max`.
@@ -47,193 +39,18 @@ fn u_max(n: &Numbers, entries: &mut Entries, problems: &mut Vec<CheckError>) -> 
 pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problems: &mut Vec<CheckError>) -> Option<(Plant, Span)> {
     let name = format!("plant {}", kind.name);
     let mut entries = Entries::new(body, name, problems);
-    let (plant_kind, start_span, allowed): (Option<PlantKind>, Span, &[&str]) = match kind.name.as_str() {
-        "double_integrator" => {
-            let dim = entries.get("dim").and_then(|e| dimension(n, &e.value, problems)).unwrap_or(2);
-            let kp = required(n, &mut entries, "kp", problems);
-            let kd = required(n, &mut entries, "kd", problems);
-            let start = entries.require("start", problems);
-            let start_span = start.map_or(body.span, |e| e.value.span());
-            let start = start.and_then(|e| n.numbers(&e.value, Some(dim), problems));
-            let k = match (kp, kd, start) {
-                (Some((kp, _)), Some((kd, _)), Some(start)) => Some(PlantKind::DoubleIntegrator { dim, kp, kd, start }),
-                _ => None,
-            };
-            (k, start_span, &["dim", "kp", "kd", "start", "u_max"])
-        }
-        "integrator_chain" => {
-            let dim = entries.get("dim").and_then(|e| dimension(n, &e.value, problems)).unwrap_or(2);
-            let order = entries.require("order", problems).and_then(|e| {
-                let r = n.integer(&e.value, problems)?;
-                if (1..=8).contains(&r) {
-                    Some(r)
-                } else {
-                    problems.push(CheckError::OutOfRange {
-                        span: e.value.span(),
-                        key: "order".into(),
-                        allowed: "1 to 8".into(),
-                        value: r as f64,
-                    });
-                    None
-                }
-            });
-            let gains = entries.require("gains", problems).and_then(|e| n.numbers(&e.value, order, problems));
-            let start = entries.require("start", problems);
-            let start_span = start.map_or(body.span, |e| e.value.span());
-            let start = start.and_then(|e| n.numbers(&e.value, Some(dim), problems));
-            let k = match (order, gains, start) {
-                (Some(order), Some(gains), Some(start)) => Some(PlantKind::IntegratorChain { order, dim, gains, start }),
-                _ => None,
-            };
-            (k, start_span, &["order", "dim", "gains", "start", "u_max"])
-        }
-        "linear" => {
-            let a = entries.require("A", problems).map(|e| (n.matrix(&e.value, problems), e.value.span()));
-            let b = entries.require("B", problems).map(|e| (n.matrix(&e.value, problems), e.value.span()));
-            let c = entries.require("C", problems).map(|e| (n.matrix(&e.value, problems), e.value.span()));
-            let k = entries.get("K").map(|e| (n.matrix(&e.value, problems), e.value.span()));
-            let lqr = entries.get("lqr");
-            let start = entries.require("start", problems);
-            let start_span = start.map_or(body.span, |e| e.value.span());
-            let gain_span = k.as_ref().map(|(_, span)| *span).or(lqr.map(|l| l.value.span())).unwrap_or(body.span);
-            let gain = match (k, lqr) {
-                (Some(_), Some(l)) => {
-                    problems.push(CheckError::DuplicateItem {
-                        span: l.key.span,
-                        what: "feedback gain (`K` and `lqr`)".into(),
-                        first: body.span,
-                    });
-                    None
-                }
-                (Some((Some(k), _)), None) => Some(LinearGain::K(k)),
-                (None, Some(l)) => lqr_request(n, &l.value, problems),
-                (None, None) => {
-                    problems.push(CheckError::MissingKey { span: body.span, key: "K` or `lqr".into(), block: "plant linear".into() });
-                    None
-                }
-                _ => None,
-            };
-            let k = match (a, b, c, gain) {
-                (Some((Some(a), sa)), Some((Some(b), sb)), Some((Some(c), sc)), Some(gain)) => {
-                    linear_shapes(&a, sa, &b, sb, &c, sc, &gain, gain_span, problems).then_some(()).and_then(|_| {
-                        let start = start.and_then(|e| n.numbers(&e.value, Some(a.rows), problems))?;
-                        Some(PlantKind::Linear { a, b, c, gain, start })
-                    })
-                }
-                _ => None,
-            };
-            (k, start_span, &["A", "B", "C", "K", "lqr", "start", "u_max"])
-        }
-        "quadrotor" => {
-            let mass = positive(n, &mut entries, "mass", 4.34, problems);
-            let inertia = match entries.get("inertia") {
-                None => Some([0.0820, 0.0845, 0.1377]),
-                Some(e) => n.numbers(&e.value, Some(3), problems).and_then(|v| {
-                    if v.iter().all(|x| *x > 0.0) {
-                        Some([v[0], v[1], v[2]])
-                    } else {
-                        problems.push(CheckError::OutOfRange {
-                            span: e.value.span(),
-                            key: "inertia".into(),
-                            allowed: "all > 0".into(),
-                            value: v.iter().cloned().fold(f64::INFINITY, f64::min),
-                        });
-                        None
-                    }
-                }),
-            };
-            let arm = positive(n, &mut entries, "arm", 0.315, problems);
-            // Lee 2010's force gains: k_x = 16 m (N/m), k_v = 5.6 m (N·s/m).
-            let kx = positive(n, &mut entries, "kx", 16.0 * mass, problems);
-            let kv = positive(n, &mut entries, "kv", 5.6 * mass, problems);
-            let k_r = positive(n, &mut entries, "kR", 8.81, problems);
-            let k_omega = positive(n, &mut entries, "kOmega", 2.54, problems);
-            let kp = entries.get("kp").and_then(|e| n.number(&e.value, problems)).unwrap_or(-6.0);
-            let kd = entries.get("kd").and_then(|e| n.number(&e.value, problems)).unwrap_or(-4.0);
-            let yaw = entries.get("yaw").and_then(|e| n.number(&e.value, problems)).unwrap_or(0.0);
-            let start = entries.require("start", problems);
-            let start_span = start.map_or(body.span, |e| e.value.span());
-            let start = start.and_then(|e| n.numbers(&e.value, Some(3), problems));
-            let k = match (inertia, start) {
-                (Some(inertia), Some(s)) => {
-                    Some(PlantKind::Quadrotor { mass, inertia, arm, kx, kv, k_r, k_omega, kp, kd, start: [s[0], s[1], s[2]], yaw })
-                }
-                _ => None,
-            };
-            (k, start_span, &["mass", "inertia", "arm", "kx", "kv", "kR", "kOmega", "kp", "kd", "start", "yaw", "u_max"])
-        }
-        other => {
-            problems.push(CheckError::UnknownWord {
-                span: kind.span,
-                word: other.into(),
-                what: "plant kind".into(),
-                candidates: ranked(other, PLANT_KINDS),
-            });
-            return None;
-        }
+    let Some(Parsed { kind: plant_kind, start_span, keys: allowed }) = plants::parse(&kind.name, n, &mut entries, body, problems) else {
+        problems.push(CheckError::UnknownWord {
+            span: kind.span,
+            word: kind.name.clone(),
+            what: "plant kind".into(),
+            candidates: ranked(&kind.name, PLANT_KINDS),
+        });
+        return None;
     };
     let u_max = u_max(n, &mut entries, problems);
     entries.finish(allowed, problems);
     Some((Plant { kind: plant_kind?, u_max, span, closed_loop: None }, start_span))
-}
-
-/// `dim = 2 | 3`.
-fn dimension(n: &Numbers, v: &Value, problems: &mut Vec<CheckError>) -> Option<usize> {
-    let d = n.integer(v, problems)?;
-    if d == 2 || d == 3 {
-        Some(d)
-    } else {
-        problems.push(CheckError::OutOfRange { span: v.span(), key: "dim".into(), allowed: "2 or 3".into(), value: d as f64 });
-        None
-    }
-}
-
-fn lqr_request(n: &Numbers, v: &Value, problems: &mut Vec<CheckError>) -> Option<LinearGain> {
-    let Value::Block(block) = v else {
-        problems.push(CheckError::WrongValue { span: v.span(), expected: "a block `lqr { Q = …, R = … }`".into(), found: describe(v) });
-        return None;
-    };
-    let mut entries = Entries::new(block, "lqr", problems);
-    let q = entries.require("Q", problems).and_then(|e| n.matrix(&e.value, problems));
-    let r = entries.require("R", problems).and_then(|e| n.matrix(&e.value, problems));
-    entries.finish(&["Q", "R"], problems);
-    Some(LinearGain::Lqr { q: q?, r: r? })
-}
-
-#[allow(clippy::too_many_arguments)]
-fn linear_shapes(
-    a: &Matrix,
-    sa: Span,
-    b: &Matrix,
-    sb: Span,
-    c: &Matrix,
-    sc: Span,
-    gain: &LinearGain,
-    gain_span: Span,
-    problems: &mut Vec<CheckError>,
-) -> bool {
-    let before = problems.len();
-    let n = a.rows;
-    let mut expect = |m: &Matrix, span: Span, name: &str, rows: Option<usize>, cols: Option<usize>| {
-        if rows.is_some_and(|r| r != m.rows) || cols.is_some_and(|c| c != m.cols) {
-            problems.push(CheckError::MatrixShape { span, name: name.into(), expected: (rows, cols), found: (m.rows, m.cols) });
-        }
-    };
-    expect(a, sa, "A", Some(a.cols), Some(a.rows));
-    expect(b, sb, "B", Some(n), None);
-    expect(c, sc, "C", None, Some(n));
-    // The gain's sizes follow from B's; with a wrong B they would only repeat its error.
-    let m = (b.rows == n).then_some(b.cols);
-    match gain {
-        LinearGain::K(k) => expect(k, gain_span, "K", m, Some(n)),
-        LinearGain::Lqr { q, r } => {
-            expect(q, gain_span, "Q", Some(n), Some(n));
-            if m.is_some() {
-                expect(r, gain_span, "R", m, m);
-            }
-        }
-    }
-    problems.len() == before
 }
 
 /// The shape constructors of the language.
@@ -420,10 +237,21 @@ pub(crate) fn horizon_problem(dt: f64, horizon: f64, span: Span, implied: bool) 
 /// The `simulate { … }` block.
 pub(crate) fn simulate(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) -> (Simulate, Option<Span>) {
     let mut e = Entries::new(body, "simulate", problems);
-    let dt = positive(n, &mut e, "dt", 0.01, problems);
+    // Times: a number of seconds, or with a unit (`dt = 10ms`, `horizon = 20 s`).
+    let dt = match e.get("dt") {
+        None => 0.01,
+        Some(entry) => match n.time(&entry.value, problems) {
+            Some(v) if v > 0.0 => v,
+            Some(v) => {
+                problems.push(CheckError::OutOfRange { span: entry.value.span(), key: "dt".into(), allowed: "> 0".into(), value: v });
+                0.01
+            }
+            None => 0.01,
+        },
+    };
     let horizon_entry = e.get("horizon");
     let horizon = horizon_entry.and_then(|h| {
-        let v = n.number(&h.value, problems)?;
+        let v = n.time(&h.value, problems)?;
         match horizon_problem(dt, v, h.value.span(), false) {
             None => Some(v),
             Some(p) => {

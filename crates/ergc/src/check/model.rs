@@ -3,6 +3,7 @@
 
 use nalgebra::DMatrix;
 
+pub use super::plants::linear_model;
 use super::typed::{LinearGain, PlantKind};
 use crate::linalg::{self, EquilibriumMap, LinalgError};
 
@@ -38,27 +39,6 @@ pub fn integrator_chain(order: usize, dim: usize, gains: &[f64]) -> LinearModel 
         }
     }
     LinearModel { a, b, c, k: Some(k) }
-}
-
-/// The linear model of a plant (the reference model for a quadrotor).
-///
-/// The double integrator uses `K = [kp·I kd·I]` — docs/method.md#erratum-2-the-gain-matrix: the paper's
-/// `[[kp, kp, 0, 0], [0, 0, kd, kd]]` is a typo.
-pub fn linear_model(kind: &PlantKind) -> LinearModel {
-    match kind {
-        PlantKind::DoubleIntegrator { dim, kp, kd, .. } => integrator_chain(2, *dim, &[*kp, *kd]),
-        PlantKind::IntegratorChain { order, dim, gains, .. } => integrator_chain(*order, *dim, gains),
-        PlantKind::Quadrotor { kp, kd, .. } => integrator_chain(2, 3, &[*kp, *kd]),
-        PlantKind::Linear { a, b, c, gain, .. } => LinearModel {
-            a: a.to_dmatrix(),
-            b: b.to_dmatrix(),
-            c: c.to_dmatrix(),
-            k: match gain {
-                LinearGain::K(k) => Some(k.to_dmatrix()),
-                LinearGain::Lqr { .. } => None,
-            },
-        },
-    }
 }
 
 /// A plant's closed loop `ẋ = (A + BK) x + B (ū_g − K x̄_g)`: its model, the gain K (given, or

@@ -123,6 +123,7 @@ pub(crate) fn describe(v: &Value) -> String {
     match v {
         Value::Expr(Expr::Name(id)) => format!("the word `{}`", id.name),
         Value::Expr(_) => "a number".into(),
+        Value::Time(b) => format!("a time in {}", b.unit.map_or("s", |u| u.as_str())),
         Value::Tuple(items, _) => format!("a tuple of {}", items.len()),
         Value::List(items, _) => format!("a list of {}", items.len()),
         Value::Block(_) => "a block".into(),
@@ -136,6 +137,8 @@ pub(crate) struct Entries<'b> {
     /// The block's name for messages (`plant double_integrator`, `governor`).
     name: String,
     used: Vec<bool>,
+    /// Keys [`Entries::require`] found missing (reported as E0207 at once).
+    missing: Vec<String>,
 }
 
 impl<'b> Entries<'b> {
@@ -149,7 +152,7 @@ impl<'b> Entries<'b> {
                 first.insert(&e.key.name, e.key.span);
             }
         }
-        Entries { block, name: name.into(), used: vec![false; block.entries.len()] }
+        Entries { block, name: name.into(), used: vec![false; block.entries.len()], missing: Vec::new() }
     }
 
     /// The entry for `key`, if written; marks it used.
@@ -164,15 +167,27 @@ impl<'b> Entries<'b> {
         let e = self.get(key);
         if e.is_none() {
             problems.push(CheckError::MissingKey { span: self.block.span, key: key.into(), block: self.name.clone() });
+            self.missing.push(key.into());
         }
         e
     }
 
-    /// Reports every key not read, with the closest allowed keys.
-    pub fn finish(self, allowed: &[&str], problems: &mut Vec<CheckError>) {
+    /// Reports every key not read, with the closest allowed keys. A misspelling of a required
+    /// key (`kpp` for a missing `kp`: the unknown key's single closest candidate) is one error,
+    /// E0206 with the suggestion, not that and E0207 "needs `kp`" besides.
+    pub fn finish(mut self, allowed: &[&str], problems: &mut Vec<CheckError>) {
         for (e, used) in self.block.entries.iter().zip(&self.used) {
             if !used && !allowed.contains(&e.key.name.as_str()) {
                 let mut candidates = did_you_mean(&e.key.name, allowed.iter().copied());
+                let closest_unique = candidates.len() == 1
+                    || (candidates.len() > 1 && edit_distance(&e.key.name, &candidates[0]) < edit_distance(&e.key.name, &candidates[1]));
+                if closest_unique {
+                    if let Some(i) = self.missing.iter().position(|m| *m == candidates[0]) {
+                        let key = self.missing.remove(i);
+                        let span = self.block.span;
+                        problems.retain(|p| !matches!(p, CheckError::MissingKey { span: s, key: k, .. } if *s == span && *k == key));
+                    }
+                }
                 if candidates.is_empty() {
                     candidates = allowed.iter().map(|s| s.to_string()).collect();
                 }
@@ -188,10 +203,27 @@ impl Numbers<'_> {
     pub fn number(&self, v: &Value, problems: &mut Vec<CheckError>) -> Option<f64> {
         match v {
             Value::Expr(e) => self.eval(e, problems),
+            Value::Time(b) => {
+                problems.push(CheckError::WrongValue {
+                    span: b.span,
+                    expected: "a number without a unit (units go on times: `dt`, `horizon` and interval bounds)".into(),
+                    found: describe(v),
+                });
+                None
+            }
             other => {
                 problems.push(CheckError::WrongValue { span: other.span(), expected: "a number".into(), found: describe(other) });
                 None
             }
+        }
+    }
+
+    /// A time in seconds: a number (seconds) or a number with a unit (`10ms` is 0.01), as on
+    /// interval bounds.
+    pub fn time(&self, v: &Value, problems: &mut Vec<CheckError>) -> Option<f64> {
+        match v {
+            Value::Time(b) => Some(self.eval(&b.value, problems)? * b.unit.map_or(1.0, |u| u.seconds())),
+            other => self.number(other, problems),
         }
     }
 

@@ -213,13 +213,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
     })?;
     let plant_program = compile_plant(mission, dt).map_err(|e| vec![e])?;
     let obstacle_count = mission.regions.iter().filter(|r| r.obstacle).count();
-    let columns = crate::limits::columns(
-        plant_program.n,
-        plant_program.m,
-        plant_program.p,
-        obstacle_count,
-        matches!(plant.kind, crate::check::typed::PlantKind::Quadrotor { .. }),
-    );
+    let columns = crate::limits::columns(plant_program.n, plant_program.m, plant_program.p, obstacle_count, plant.kind.rigid_body());
     let bytes = crate::limits::run_bytes(steps, columns, signals);
     if bytes > crate::limits::MAX_RUN_BYTES {
         return Err(too_large(steps as f64, columns, bytes));

@@ -17,7 +17,8 @@
 
 use nalgebra::DMatrix;
 
-use crate::check::typed::{LinearGain, Matrix, Mission, PlantKind};
+use crate::check::plants::TunableError;
+use crate::check::typed::{Matrix, Mission};
 use crate::compile::Program;
 use crate::diagnostics::{Code, Diagnostic};
 use crate::linalg;
@@ -151,51 +152,16 @@ impl Parameters {
     /// integrator chain: `gains` (every k_i); linear with a given K: `K` (every entry).
     pub fn of(mission: &Mission) -> Result<Parameters, TuneError> {
         let plant = mission.plant.as_ref().ok_or(TuneError::NoPlant)?;
-        let requested: Vec<String> = mission.tune.as_ref().map_or_else(|| vec!["kp".to_string(), "kd".to_string()], |t| t.params.clone());
+        let requested = mission.tune.as_ref().map(|t| t.params.as_slice());
+        let tunables = plant.kind.tunables(requested).map_err(|e| match e {
+            TunableError::Unknown { name, accepted } => TuneError::UnknownParameter { name, accepted },
+            TunableError::Unsupported { reason } => TuneError::Unsupported { reason },
+        })?;
         let mut out = Parameters { names: vec![], values: vec![], directions: vec![] };
-        match &plant.kind {
-            PlantKind::DoubleIntegrator { dim, kp, kd, .. } => double_integrator(&mut out, &requested, *dim, *kp, *kd)?,
-            // A quadrotor's ERG loop runs on its 3-D double-integrator reference model: its
-            // reference gains kp, kd are tuned on that loop (the vehicle's own gains kx, kv, kR,
-            // kΩ are not: the vehicle is not the linear loop the sensitivities differentiate).
-            PlantKind::Quadrotor { kp, kd, .. } => double_integrator(&mut out, &requested, 3, *kp, *kd)?,
-            PlantKind::IntegratorChain { order, dim, gains, .. } => {
-                let requested = if mission.tune.is_none() { vec!["gains".to_string()] } else { requested };
-                for name in &requested {
-                    if name != "gains" {
-                        return Err(TuneError::UnknownParameter { name: name.clone(), accepted: vec!["gains".into()] });
-                    }
-                    for (i, g) in gains.iter().enumerate() {
-                        let mut d = DMatrix::zeros(*dim, order * dim);
-                        for j in 0..*dim {
-                            d[(j, i * dim + j)] = 1.0;
-                        }
-                        out.names.push(format!("gains[{i}]"));
-                        out.values.push(*g);
-                        out.directions.push(d);
-                    }
-                }
-            }
-            PlantKind::Linear { gain: LinearGain::K(k), .. } => {
-                let requested = if mission.tune.is_none() { vec!["K".to_string()] } else { requested };
-                for name in &requested {
-                    if name != "K" {
-                        return Err(TuneError::UnknownParameter { name: name.clone(), accepted: vec!["K".into()] });
-                    }
-                    for r in 0..k.rows {
-                        for c in 0..k.cols {
-                            let mut d = DMatrix::zeros(k.rows, k.cols);
-                            d[(r, c)] = 1.0;
-                            out.names.push(format!("K[{r},{c}]"));
-                            out.values.push(k.data[r * k.cols + c]);
-                            out.directions.push(d);
-                        }
-                    }
-                }
-            }
-            PlantKind::Linear { gain: LinearGain::Lqr { .. }, .. } => {
-                return Err(TuneError::Unsupported { reason: "its K comes from an LQR design; give K to tune it".into() })
-            }
+        for t in tunables {
+            out.names.push(t.name);
+            out.values.push(t.value);
+            out.directions.push(t.direction);
         }
         Ok(out)
     }
@@ -205,27 +171,7 @@ impl Parameters {
         let mut m = mission.clone();
         if let Some(plant) = m.plant.as_mut() {
             for (name, v) in self.names.iter().zip(values) {
-                match &mut plant.kind {
-                    PlantKind::DoubleIntegrator { kp, kd, .. } | PlantKind::Quadrotor { kp, kd, .. } => match name.as_str() {
-                        "kp" => *kp = *v,
-                        "kd" => *kd = *v,
-                        _ => {}
-                    },
-                    PlantKind::IntegratorChain { gains, .. } => {
-                        if let Some(i) = name.strip_prefix("gains[").and_then(|s| s.strip_suffix(']')).and_then(|s| s.parse::<usize>().ok())
-                        {
-                            gains[i] = *v;
-                        }
-                    }
-                    PlantKind::Linear { gain: LinearGain::K(k), .. } => {
-                        let idx = name.strip_prefix("K[").and_then(|s| s.strip_suffix(']')).and_then(|s| s.split_once(','));
-                        if let Some((r, c)) = idx.and_then(|(r, c)| Some((r.parse::<usize>().ok()?, c.parse::<usize>().ok()?))) {
-                            let cols = k.cols;
-                            k.data[r * cols + c] = *v;
-                        }
-                    }
-                    _ => {}
-                }
+                plant.kind.set_tunable(name, *v);
             }
         }
         m
@@ -323,24 +269,4 @@ pub fn plant_derivatives(program: &Program, directions: &[DMatrix<f64>]) -> Resu
         out.push(PlantDerivative { k: d.clone(), p: dp, kappa: dkappa, input_kappa, phi, gamma });
     }
     Ok(out)
-}
-
-/// `kp`, `kd` of a double-integrator loop in `dim` axes (K = [kp I, kd I]).
-fn double_integrator(out: &mut Parameters, requested: &[String], dim: usize, kp: f64, kd: f64) -> Result<(), TuneError> {
-    let n = 2 * dim;
-    for name in requested {
-        let (value, offset) = match name.as_str() {
-            "kp" => (kp, 0),
-            "kd" => (kd, dim),
-            _ => return Err(TuneError::UnknownParameter { name: name.clone(), accepted: vec!["kp".into(), "kd".into()] }),
-        };
-        let mut d = DMatrix::zeros(dim, n);
-        for j in 0..dim {
-            d[(j, offset + j)] = 1.0;
-        }
-        out.names.push(name.clone());
-        out.values.push(value);
-        out.directions.push(d);
-    }
-    Ok(())
 }
