@@ -58,6 +58,43 @@ fn program_text(p: &Program) -> String {
         fixed(pl.kappa, 6),
         scientific(pl.lyapunov_residual, 1)
     );
+    if !pl.input_kappa.is_empty() {
+        let _ = writeln!(
+            s,
+            "  input terms (u_max = {}): K_i P^-1 K_i^T = [{}]",
+            pl.u_max.map_or_else(|| "none".to_string(), |u| Plain(u).to_string()),
+            pl.input_kappa.iter().map(|v| fixed(*v, 4).to_string()).collect::<Vec<_>>().join(", ")
+        );
+    }
+    match &pl.lyapunov_design {
+        None => {
+            let _ = writeln!(s, "  P: lyapunov = {}, from (A+BK)^T P + P(A+BK) = -I", pl.lyapunov.name());
+        }
+        Some(d) => {
+            let _ = writeln!(
+                s,
+                "  P: lyapunov = {} (docs/method.md#optimized-lyapunov-matrix), lambda_max((A+BK)^T P + P(A+BK)) = {}, correction {}",
+                pl.lyapunov.name(),
+                scientific(d.lyapunov_max_eigenvalue, 2),
+                scientific(d.correction, 1)
+            );
+            let _ = writeln!(
+                s,
+                "  brakes k_j*tau, Q_V = I -> optimized: obstacle {} -> {} (floor {}), input {} -> {}",
+                fixed(d.obstacle_brake.reference, 4),
+                fixed(d.obstacle_brake.optimized, 4),
+                fixed(d.obstacle_floor, 4),
+                fixed(d.input_brake.reference, 4),
+                fixed(d.input_brake.optimized, 4)
+            );
+            let _ = writeln!(
+                s,
+                "  with Q_V = I: kappa = {}, K_i P^-1 K_i^T = [{}]",
+                fixed(d.reference_kappa, 6),
+                d.reference_input_kappa.iter().map(|v| fixed(*v, 4).to_string()).collect::<Vec<_>>().join(", ")
+            );
+        }
+    }
     let c = &p.construction;
     let _ = writeln!(
         s,

@@ -357,6 +357,8 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
         eta_span: e.get("eta").map(|entry| entry.value.span()),
         slack_weight: positive(n, &mut e, "slack_weight", d.slack_weight, problems),
         solver: d.solver,
+        lyapunov: d.lyapunov,
+        lyapunov_span: e.get("lyapunov").map(|entry| entry.value.span()),
         span: Some(body.span),
     };
     if let Some(entry) = e.get("clearance") {
@@ -380,7 +382,12 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
             g.solver = if w == "exact" { Solver::Exact } else { Solver::Clarabel };
         }
     }
-    e.finish(&["alpha", "u_max", "gain", "clearance", "clearance_range", "eta", "slack_weight", "solver"], problems);
+    if let Some(entry) = e.get("lyapunov") {
+        if let Some(w) = n.word(&entry.value, "Lyapunov matrix", &["identity", "optimized"], problems) {
+            g.lyapunov = if w == "identity" { Lyapunov::Identity } else { Lyapunov::Optimized };
+        }
+    }
+    e.finish(&["alpha", "u_max", "gain", "clearance", "clearance_range", "eta", "slack_weight", "solver", "lyapunov"], problems);
     g
 }
 

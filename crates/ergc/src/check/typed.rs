@@ -216,6 +216,32 @@ pub enum Solver {
     Clarabel,
 }
 
+/// Which Lyapunov matrix P the dynamic safety margin uses (docs/method.md#optimized-lyapunov-matrix).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Lyapunov {
+    /// P from `(A+BK)ᵀP + P(A+BK) = −Q_V` with `Q_V = I` (default).
+    #[default]
+    Identity,
+    /// P chosen by the compiler for the obstacle and input terms (`linalg::optimized_lyapunov`).
+    Optimized,
+}
+
+impl Lyapunov {
+    /// Its name in the language and in reports: `identity`, `optimized`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Lyapunov::Identity => "identity",
+            Lyapunov::Optimized => "optimized",
+        }
+    }
+
+    /// Whether this is the default (`identity`); the typed mission leaves it out then.
+    pub fn is_identity(&self) -> bool {
+        *self == Lyapunov::Identity
+    }
+}
+
 /// Which controller `simulate` runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -258,6 +284,13 @@ pub struct Governor {
     pub slack_weight: f64,
     /// QP solver (default exact).
     pub solver: Solver,
+    /// The DSM's Lyapunov matrix (default identity, i.e. `Q_V = I`); serialised only when not
+    /// the default.
+    #[serde(skip_serializing_if = "Lyapunov::is_identity")]
+    pub lyapunov: Lyapunov,
+    /// The span of the `lyapunov` value when the file sets it.
+    #[serde(skip)]
+    pub lyapunov_span: Option<Span>,
     /// The `governor` block, if written.
     pub span: Option<Span>,
 }
@@ -274,6 +307,8 @@ impl Default for Governor {
             eta_span: None,
             slack_weight: 1e3,
             solver: Solver::Exact,
+            lyapunov: Lyapunov::Identity,
+            lyapunov_span: None,
             span: None,
         }
     }

@@ -20,7 +20,7 @@ pub use funnel::{ETA_RANGE, GAMMA_FLOOR, SAFETY_FACTORS};
 pub use program::*;
 
 use crate::check::model::closed_loop;
-use crate::check::typed::{Controller, Matrix, Mission, Op};
+use crate::check::typed::{Controller, Lyapunov, Matrix, Mission, Op};
 use crate::check::{top_conjuncts, typed::FormulaId};
 use crate::diagnostics::Diagnostic;
 use crate::linalg;
@@ -122,6 +122,18 @@ pub enum CompileError {
     Linalg {
         /// The plant.
         span: Span,
+        /// What failed.
+        reason: String,
+    },
+    /// `lyapunov = optimized` could not be computed (E0416): more than
+    /// [`linalg::MAX_DESIGN_STATES`] states, or a semidefinite program that failed.
+    LyapunovDesign {
+        /// The `lyapunov` value in the governor block (the plant when it is not written).
+        span: Span,
+        /// The plant.
+        plant: Span,
+        /// The state dimension n.
+        n: usize,
         /// What failed.
         reason: String,
     },
@@ -310,14 +322,26 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
     let p = model.c.nrows();
     let eigenvalues = linalg::eigenvalues(a_cl).map_err(la)?;
     closed.hurwitz.clone().map_err(la)?;
-    let q_v = DMatrix::identity(n, n);
-    let p_matrix = linalg::lyapunov(a_cl, &q_v).map_err(la)?;
-    let residual = linalg::lyapunov_residual(a_cl, &p_matrix, &q_v).map_err(la)?;
-    let kappa = linalg::kappa(&p_matrix, &model.c).map_err(la)?;
     let eq = closed.equilibrium.clone().map_err(|e| match e {
         linalg::LinalgError::NoExactEquilibrium { .. } => CompileError::NoEquilibrium { span },
         other => la(other),
     })?;
+    let identity = DMatrix::identity(n, n);
+    let p_reference = linalg::lyapunov(a_cl, &identity).map_err(la)?;
+    let lyapunov = mission.governor.lyapunov;
+    let (p_matrix, q_v, lyapunov_design) = match lyapunov {
+        Lyapunov::Identity => (p_reference, identity, None),
+        Lyapunov::Optimized => {
+            let obstacles = mission.regions.iter().any(|r| r.obstacle);
+            let inputs = plant.u_max.map(|_| k);
+            let (p, q, design) = design_lyapunov(a_cl, &model.c, &eq.mx, inputs, obstacles, &p_reference).map_err(|reason| {
+                CompileError::LyapunovDesign { span: mission.governor.lyapunov_span.unwrap_or(span), plant: span, n, reason }
+            })?;
+            (p, q, Some(design))
+        }
+    };
+    let residual = linalg::lyapunov_residual(a_cl, &p_matrix, &q_v).map_err(la)?;
+    let kappa = linalg::kappa(&p_matrix, &model.c).map_err(la)?;
     // ẋ = (A + BK) x + B (ū_g − K x̄_g) = A_cl x + E g with E = B (Mu − K Mx).
     let e = &model.b * (&eq.mu - k * &eq.mx);
     let (phi, gamma) = linalg::zoh(a_cl, &e, dt).map_err(la)?;
@@ -343,9 +367,11 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
         mx: to_matrix(&eq.mx),
         mu: to_matrix(&eq.mu),
         closed_loop_eigenvalues: eigenvalues,
+        lyapunov,
         q_v: to_matrix(&q_v),
         p_matrix: to_matrix(&p_matrix),
         lyapunov_residual: residual,
+        lyapunov_design,
         kappa,
         u_max: plant.u_max,
         input_kappa,
@@ -355,6 +381,96 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
         gamma: to_matrix(&gamma),
         origin: span,
     })
+}
+
+/// `λ_max(A_clᵀP + PA_cl)`, with the symmetrised matrix.
+fn lyapunov_derivative(a_cl: &DMatrix<f64>, p: &DMatrix<f64>) -> Result<(f64, DMatrix<f64>), String> {
+    let m = a_cl.transpose() * p + p * a_cl;
+    let m = (&m + m.transpose()) * 0.5;
+    let top = linalg::symmetric_eigen(&m).map_err(|e| format!("{e:?}"))?.values.max();
+    Ok((top, m))
+}
+
+/// `λ_max(RᵀPR)`, `R = A_cl⁻¹ Mx`: the ramp energy τ of docs/method.md#optimized-lyapunov-matrix.
+fn ramp_energy(r: &DMatrix<f64>, p: &DMatrix<f64>) -> Result<f64, String> {
+    let m = r.transpose() * p * r;
+    let m = (&m + m.transpose()) * 0.5;
+    Ok(linalg::symmetric_eigen(&m).map_err(|e| format!("{e:?}"))?.values.max().max(0.0))
+}
+
+/// The `(obstacle, input)` brakes `(κτ, max_i K_iP⁻¹K_iᵀ·τ)` of `p` (docs/method.md#optimized-lyapunov-matrix).
+fn brakes(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, inputs: Option<&DMatrix<f64>>) -> Result<(f64, f64), String> {
+    let tau = ramp_energy(r, p)?;
+    let kappa = linalg::kappa(p, c).map_err(|e| format!("{e:?}"))?;
+    let mut input = 0.0f64;
+    for k in inputs.into_iter() {
+        for i in 0..k.nrows() {
+            input = input.max(linalg::quad_form_inv(p, &k.row(i).transpose().into_owned()).map_err(|e| format!("{e:?}"))?);
+        }
+    }
+    Ok((kappa * tau, input * tau))
+}
+
+/// `lyapunov = optimized` (docs/method.md#optimized-lyapunov-matrix): P from
+/// [`linalg::optimized_lyapunov`], started from the `Q_V = I` solution `p_reference`, then
+/// certified: with `M = A_clᵀP + PA_cl`, when `λ_max(M) > −μ` (μ = 10⁻⁹‖P‖) the reference is
+/// added, `P ← P + ε P_I` with `ε = λ_max(M) + μ`, which gives `M − εI` (P_I solves the
+/// equation with `Q_V = I`). Returns `(P, Q_V = −M, record)`.
+///
+/// Guarantees on `Ok`: P ≻ 0 and `λ_max(A_clᵀP + PA_cl) < 0` as computed, so V is a strict
+/// Lyapunov function of the held-g closed loop (what the DSM and the safe step need). Errors
+/// (the reason in words): more than [`linalg::MAX_DESIGN_STATES`] states, a semidefinite program
+/// that fails, or a certificate that does not hold after the correction.
+fn design_lyapunov(
+    a_cl: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    mx: &DMatrix<f64>,
+    inputs: Option<&DMatrix<f64>>,
+    obstacles: bool,
+    p_reference: &DMatrix<f64>,
+) -> Result<(DMatrix<f64>, DMatrix<f64>, LyapunovDesign), String> {
+    let n = a_cl.nrows();
+    if n > linalg::MAX_DESIGN_STATES {
+        return Err(format!(
+            "the plant has {n} states; the optimized Lyapunov matrix is computed for at most {} (its semidefinite programs cost O(n⁶) per Newton step)",
+            linalg::MAX_DESIGN_STATES
+        ));
+    }
+    let designed = linalg::optimized_lyapunov(a_cl, c, mx, inputs, obstacles, p_reference)
+        .map_err(|e| format!("the semidefinite program did not give a Lyapunov matrix: {e:?}"))?;
+    let mut p = (&designed.p + designed.p.transpose()) * 0.5;
+    let mu = 1e-9 * p.norm();
+    let (top, _) = lyapunov_derivative(a_cl, &p)?;
+    let correction = if top > -mu { top + mu } else { 0.0 };
+    if correction > 0.0 {
+        p += p_reference * correction;
+    }
+    let (top, m) = lyapunov_derivative(a_cl, &p)?;
+    if !(top < 0.0) || p.clone().cholesky().is_none() {
+        return Err(format!("the designed P is not a strict Lyapunov matrix (λ_max(A_clᵀP + PA_cl) = {top:e})"));
+    }
+    let r = a_cl.clone().lu().solve(mx).ok_or_else(|| "A + BK is singular".to_string())?;
+    let reference = brakes(p_reference, c, &r, inputs)?;
+    let optimized = brakes(&p, c, &r, inputs)?;
+    let reference_input_kappa = match inputs {
+        Some(k) => (0..k.nrows())
+            .map(|i| linalg::quad_form_inv(p_reference, &k.row(i).transpose().into_owned()))
+            .collect::<Result<Vec<f64>, _>>()
+            .map_err(|e| format!("{e:?}"))?,
+        None => vec![],
+    };
+    let design = LyapunovDesign {
+        reference_p: to_matrix(p_reference),
+        reference_kappa: linalg::kappa(p_reference, c).map_err(|e| format!("{e:?}"))?,
+        reference_input_kappa,
+        obstacle_brake: Brake { reference: reference.0, optimized: optimized.0 },
+        input_brake: Brake { reference: reference.1, optimized: optimized.1 },
+        obstacle_floor: designed.obstacle_floor,
+        lyapunov_max_eigenvalue: top,
+        correction,
+        gaps: designed.gaps,
+    };
+    Ok((p, -m, design))
 }
 
 /// The temporal conjuncts as [`funnel::Pending`] tasks, with h built at sharpness `eta`.

@@ -2,12 +2,12 @@
 
 use serde::Serialize;
 
-use crate::check::typed::{Matrix, Solver};
+use crate::check::typed::{Lyapunov, Matrix, Solver};
 use crate::geometry::Shape;
 use crate::span::Span;
 
 /// The schema version of [`Program`] (bumped on any change of its serialised form).
-pub const PROGRAM_SCHEMA: u32 = 2;
+pub const PROGRAM_SCHEMA: u32 = 3;
 
 /// A compiled mission.
 #[derive(Clone, Debug, Serialize)]
@@ -67,12 +67,20 @@ pub struct PlantProgram {
     pub mu: Matrix,
     /// Eigenvalues (re, im) of A + BK, all with re < 0.
     pub closed_loop_eigenvalues: Vec<(f64, f64)>,
-    /// The Lyapunov weight Q_V (n × n, identity by default).
+    /// Which P the DSM uses: `identity` (Q_V = I) or `optimized`
+    /// (docs/method.md#optimized-lyapunov-matrix).
+    pub lyapunov: Lyapunov,
+    /// The Lyapunov weight Q_V (n × n): I for `identity`; `−((A+BK)ᵀP + P(A+BK))` of the
+    /// designed P for `optimized` (positive definite, by [`LyapunovDesign::correction`]).
     pub q_v: Matrix,
-    /// P with (A+BK)ᵀP + P(A+BK) = −Q_V.
+    /// P ≻ 0 with (A+BK)ᵀP + P(A+BK) = −Q_V: the one P that the simulator, the safe step, the
+    /// report and the stall analysis read.
     pub p_matrix: Matrix,
     /// max |(A+BK)ᵀP + P(A+BK) + Q_V|.
     pub lyapunov_residual: f64,
+    /// How the optimized P was chosen and what it changed; only for `lyapunov = optimized`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lyapunov_design: Option<LyapunovDesign>,
     /// κ = λ_max(C P⁻¹ Cᵀ), so that ‖Cx − g‖² ≤ κ V (docs/method.md#erratum-1-kappa).
     pub kappa: f64,
     /// The agent input bound, if declared.
@@ -89,6 +97,44 @@ pub struct PlantProgram {
     pub gamma: Matrix,
     /// The plant item.
     pub origin: Span,
+}
+
+/// A DSM brake with the reference P (`Q_V = I`) and with the P the program uses.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Brake {
+    /// With P from `Q_V = I`.
+    pub reference: f64,
+    /// With [`PlantProgram::p_matrix`].
+    pub optimized: f64,
+}
+
+/// The record of `lyapunov = optimized` (docs/method.md#optimized-lyapunov-matrix). The brakes
+/// are the products `k_j τ`, `τ = λ_max(RᵀPR)`, `R = (A+BK)⁻¹ Mx`: a ramp `ġ = v d` of the
+/// governor (‖d‖ = 1) uses at most `v² k_j τ` of term j's margin `r_j²`. They are scale-free
+/// (P ↦ sP leaves them unchanged), unlike κ and K_iP⁻¹K_iᵀ alone; all are computed from the
+/// stored P.
+#[derive(Clone, Debug, Serialize)]
+pub struct LyapunovDesign {
+    /// P from `Q_V = I` (n × n), the design's start.
+    pub reference_p: Matrix,
+    /// κ with the reference P.
+    pub reference_kappa: f64,
+    /// K_iP⁻¹K_iᵀ per input row with the reference P (empty without `u_max`).
+    pub reference_input_kappa: Vec<f64>,
+    /// The obstacle brake κτ.
+    pub obstacle_brake: Brake,
+    /// The input brake max_i K_iP⁻¹K_iᵀ·τ (0 without `u_max`).
+    pub input_brake: Brake,
+    /// `max_d ‖C R d‖²`: no P gives an obstacle brake below this (Cauchy–Schwarz).
+    pub obstacle_floor: f64,
+    /// λ_max((A+BK)ᵀP + P(A+BK)) of the stored P, < 0.
+    pub lyapunov_max_eigenvalue: f64,
+    /// ε ≥ 0 with P = P_sdp + ε·reference_p: the multiple of the reference added to the
+    /// semidefinite program's answer so that `(A+BK)ᵀP + P(A+BK) ≺ 0` holds in floating point
+    /// and not only to the solver's precision.
+    pub correction: f64,
+    /// The duality-gap bounds of the programs solved (in the brakes' units).
+    pub gaps: Vec<f64>,
 }
 
 /// One atom of a state formula's predicate function h.

@@ -353,6 +353,12 @@ impl From<&crate::compile::CompileError> for Diagnostic {
             Linalg { span, reason } => Diagnostic::error(Code::E0406, "the plant's closed loop could not be prepared")
                 .primary(*span, "this plant")
                 .note(reason.clone()),
+            LyapunovDesign { span, plant, n, reason } => {
+                let d = Diagnostic::error(Code::E0416, "the optimized Lyapunov matrix could not be computed")
+                    .primary(*span, "`lyapunov = optimized`");
+                let d = if plant != span { d.secondary(*plant, format!("this plant ({n} states)")) } else { d };
+                d.note(reason.clone()).help("use `lyapunov = identity` (P from Q_V = I, the default)")
+            }
             HocbfUnsupportedPlant { span, kind } => {
                 Diagnostic::error(Code::E0413, format!("the HOCBF baseline does not support a `{kind}` plant"))
                     .primary(*span, "this plant")

@@ -17,7 +17,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::check::typed::{LinearGain, Matrix, Mission, PlantKind};
+use crate::check::typed::{LinearGain, Lyapunov, Matrix, Mission, PlantKind};
 use crate::compile::Program;
 use crate::diagnostics::{Code, Diagnostic};
 use crate::linalg;
@@ -58,6 +58,13 @@ pub enum TuneError {
         /// The monitor's error, formatted.
         reason: String,
     },
+    /// The mission's governor sets `lyapunov = optimized` (E0428): the sensitivities
+    /// differentiate P(θ) through the Lyapunov equation with `Q_V = I`, not through the
+    /// semidefinite programs that choose the optimized P.
+    OptimizedLyapunov {
+        /// The `lyapunov` value.
+        span: Option<Span>,
+    },
     /// The run at the mission's own gains is not safe, and tuning from it was not asked for
     /// (E0426).
     UnsafeStart {
@@ -76,6 +83,7 @@ impl std::fmt::Display for TuneError {
             TuneError::Linalg { reason } => write!(f, "a linear-algebra step of the gradient failed: {reason}"),
             TuneError::Monitor { reason } => write!(f, "the run could not be monitored: {reason}"),
             TuneError::UnsafeStart { .. } => write!(f, "the run at the mission's own gains is not safe"),
+            TuneError::OptimizedLyapunov { .. } => write!(f, "tuning needs `lyapunov = identity`: the optimized P is not differentiated"),
         }
     }
 }
@@ -118,6 +126,13 @@ impl TuneError {
                 label(Diagnostic::error(Code::E0425, "a tuning run could not be monitored"), mission.formulas.nodes.get(mission.spec).map(|n| n.span), "this spec")
                     .note(reason.clone())
             }
+            TuneError::OptimizedLyapunov { span } => label(
+                Diagnostic::error(Code::E0428, "`ergc tune` needs the identity Lyapunov matrix"),
+                span.or(plant_span),
+                "`lyapunov = optimized`",
+            )
+            .note("the gradient differentiates P(θ) through (A+BK)ᵀP + P(A+BK) = −I; the optimized P comes out of two semidefinite programs, which the sensitivities do not differentiate")
+            .help("tune with `lyapunov = identity` (or without the key), then switch to `lyapunov = optimized` on the tuned gains"),
             TuneError::UnsafeStart { dsm_min } => label(
                 Diagnostic::error(Code::E0426, "the run at the mission's own gains is not safe: refusing to tune it"),
                 plant_span,
@@ -151,6 +166,9 @@ impl Parameters {
     /// integrator chain: `gains` (every k_i); linear with a given K: `K` (every entry).
     pub fn of(mission: &Mission) -> Result<Parameters, TuneError> {
         let plant = mission.plant.as_ref().ok_or(TuneError::NoPlant)?;
+        if mission.governor.lyapunov == Lyapunov::Optimized {
+            return Err(TuneError::OptimizedLyapunov { span: mission.governor.lyapunov_span });
+        }
         let requested: Vec<String> = mission.tune.as_ref().map_or_else(|| vec!["kp".to_string(), "kd".to_string()], |t| t.params.clone());
         let mut out = Parameters { names: vec![], values: vec![], directions: vec![] };
         match &plant.kind {
