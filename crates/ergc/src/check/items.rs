@@ -383,7 +383,7 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
         }
     }
     if let Some(entry) = e.get("lyapunov") {
-        if let Some(w) = n.word(&entry.value, "Lyapunov matrix", &["identity", "optimized"], problems) {
+        if let Some(w) = n.word(&entry.value, "`lyapunov` choice", &["identity", "optimized"], problems) {
             g.lyapunov = if w == "identity" { Lyapunov::Identity } else { Lyapunov::Optimized };
         }
     }
@@ -475,4 +475,34 @@ pub(crate) fn tune(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>) ->
     let step = positive(n, &mut e, "step", 0.05, problems);
     e.finish(&["params", "iterations", "step"], problems);
     Tune { params, iterations, step, span: body.span }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::check::typed::Lyapunov;
+    use crate::check::CheckOptions;
+
+    fn governor_with(entry: &str) -> crate::pipeline::FrontEnd {
+        let text = format!(
+            "plant double_integrator {{ kp = -6  kd = -4  start = (0, 0)  u_max = 3 }}\ngovernor {{ {entry} }}\nregion goal = circle((3, 4), 0.5)\nspec F[5, 30] in(goal)\n"
+        );
+        crate::pipeline::front_end(0, &text, &CheckOptions::default())
+    }
+
+    /// `lyapunov` is `identity` unless the file says `optimized`; anything else is a coded
+    /// error at the value (a misspelled word E0209 with the closest word first, a number E0205).
+    #[test]
+    fn the_lyapunov_key() {
+        let lyapunov = |entry: &str| governor_with(entry).mission.map(|m| m.governor.lyapunov);
+        assert_eq!(lyapunov("alpha = 1"), Some(Lyapunov::Identity));
+        assert_eq!(lyapunov("lyapunov = identity"), Some(Lyapunov::Identity));
+        assert_eq!(lyapunov("lyapunov = optimized"), Some(Lyapunov::Optimized));
+        let fe = governor_with("lyapunov = optimised");
+        assert!(fe.mission.is_none());
+        let codes: Vec<&str> = fe.diagnostics.iter().map(|d| d.code.as_str()).collect();
+        assert_eq!(codes, ["E0209"]);
+        assert!(fe.diagnostics[0].notes.iter().any(|n| n.starts_with("expected one of `optimized`")), "{:?}", fe.diagnostics[0]);
+        let fe = governor_with("lyapunov = 1");
+        assert_eq!(fe.diagnostics.iter().map(|d| d.code.as_str()).collect::<Vec<_>>(), ["E0205"]);
+    }
 }
