@@ -403,7 +403,7 @@ fn brakes(p: &DMatrix<f64>, c: &DMatrix<f64>, r: &DMatrix<f64>, inputs: Option<&
     let tau = ramp_energy(r, p)?;
     let kappa = linalg::kappa(p, c).map_err(|e| format!("{e:?}"))?;
     let mut input = 0.0f64;
-    for k in inputs.into_iter() {
+    if let Some(k) = inputs {
         for i in 0..k.nrows() {
             input = input.max(linalg::quad_form_inv(p, &k.row(i).transpose().into_owned()).map_err(|e| format!("{e:?}"))?);
         }
@@ -446,7 +446,7 @@ fn design_lyapunov(
         p += p_reference * correction;
     }
     let (top, m) = lyapunov_derivative(a_cl, &p)?;
-    if !(top < 0.0) || p.clone().cholesky().is_none() {
+    if top.is_nan() || top >= 0.0 || p.clone().cholesky().is_none() {
         return Err(format!("the designed P is not a strict Lyapunov matrix (λ_max(A_clᵀP + PA_cl) = {top:e})"));
     }
     let r = a_cl.clone().lu().solve(mx).ok_or_else(|| "A + BK is singular".to_string())?;
