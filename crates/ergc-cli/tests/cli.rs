@@ -227,3 +227,36 @@ fn closed_output_ends_quietly() {
         assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{args:?}: {err}");
     }
 }
+
+/// `ergc compile --emit text` says which P the program uses and, for `lyapunov = optimized`,
+/// the brakes with both matrices; `--emit json` carries the same record; `ergc tune` refuses an
+/// optimized mission with E0428 and exit status 1, writing no output.
+#[test]
+fn compile_shows_the_lyapunov_matrix_and_tune_refuses_the_optimized_one() {
+    let identity = ergc(&["compile", "specs/paper/narrow_passage.stl", "--emit", "text"]);
+    assert_eq!(status(&identity), 0);
+    let text = String::from_utf8_lossy(&identity.stdout);
+    assert!(text.contains("P: lyapunov = identity, from (A+BK)^T P + P(A+BK) = -I"), "{text}");
+    assert!(text.contains("K_i P^-1 K_i^T = [121.6000, 121.6000]"), "{text}");
+    let optimized = ergc(&["compile", "specs/examples/narrow_passage_optimized.stl", "--emit", "text"]);
+    assert_eq!(status(&optimized), 0);
+    let text = String::from_utf8_lossy(&optimized.stdout);
+    assert!(text.contains("P: lyapunov = optimized"), "{text}");
+    assert!(text.contains("obstacle 0.4926 -> 0.4449 (floor 0.4444), input 69.5259 -> 1.8454"), "{text}");
+    let json = ergc(&["compile", "specs/examples/narrow_passage_optimized.stl", "--emit", "json"]);
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).expect("the program is JSON");
+    assert_eq!(v["plant"]["lyapunov"], "optimized");
+    let design = &v["plant"]["lyapunov_design"];
+    assert!(design["input_brake"]["optimized"].as_f64().unwrap() < design["input_brake"]["reference"].as_f64().unwrap());
+    assert!(design["lyapunov_max_eigenvalue"].as_f64().unwrap() < 0.0);
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli/tune-optimized");
+    let _ = std::fs::remove_dir_all(&out);
+    let tune = ergc(&["--message-format", "short", "tune", "specs/examples/narrow_passage_optimized.stl", "--out", out.to_str().unwrap()]);
+    assert_eq!(status(&tune), 1);
+    assert!(String::from_utf8_lossy(&tune.stderr).contains("E0428"), "{}", String::from_utf8_lossy(&tune.stderr));
+    // Nothing is written (the output directory's lock aside, which `--out` takes before loading).
+    let written: Vec<String> = std::fs::read_dir(&out)
+        .map(|d| d.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n != ".ergc-lock").collect())
+        .unwrap_or_default();
+    assert!(written.is_empty(), "{written:?}");
+}

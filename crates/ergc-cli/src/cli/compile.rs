@@ -78,14 +78,17 @@ fn program_text(p: &Program) -> String {
                 scientific(d.lyapunov_max_eigenvalue, 2),
                 scientific(d.correction, 1)
             );
+            let input = if d.reference_input_kappa.is_empty() {
+                "none (no u_max on the plant)".to_string()
+            } else {
+                format!("{} -> {}", fixed(d.input_brake.reference, 4), fixed(d.input_brake.optimized, 4))
+            };
             let _ = writeln!(
                 s,
-                "  brakes k_j*tau, Q_V = I -> optimized: obstacle {} -> {} (floor {}), input {} -> {}",
+                "  brakes k_j*tau, Q_V = I -> optimized: obstacle {} -> {} (floor {}), input {input}",
                 fixed(d.obstacle_brake.reference, 4),
                 fixed(d.obstacle_brake.optimized, 4),
                 fixed(d.obstacle_floor, 4),
-                fixed(d.input_brake.reference, 4),
-                fixed(d.input_brake.optimized, 4)
             );
             let _ = writeln!(
                 s,
