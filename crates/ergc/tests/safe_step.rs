@@ -4,7 +4,8 @@
 //! - `specs/paper/narrow_passage.stl` at agent input bounds 10, 3, 1 and gaps 0.4, 0.6, 1.0, 1.4:
 //!   safe at every sample and between samples (Δ ≥ 0, clearance ≥ 0, no unsafe event).
 //! - A property test over random LTI plants (random A, B, C with an LQR gain), governor gains,
-//!   steps, input bounds and obstacle scenes: Δ ≥ 0 at every sample and every sub-sample.
+//!   steps, input bounds and obstacle scenes: Δ ≥ 0 at every sample and every sub-sample; and
+//!   the same with `lyapunov = optimized`, which must compile wherever identity does.
 
 use ergc::check::CheckOptions;
 use ergc::compile::{compile, Program};
@@ -72,6 +73,7 @@ fn random_mission(
     dt: f64,
     obstacles: &[(f64, f64, f64)],
     goal: (f64, f64),
+    optimized: bool,
 ) -> String {
     let row = |r: &[f64]| format!("[{}]", r.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(", "));
     let mat = |m: &[f64], cols: usize| format!("[{}]", m.chunks(cols).map(row).collect::<Vec<_>>().join(", "));
@@ -83,7 +85,8 @@ fn random_mission(
         mat(&c, 4),
         u_max.map_or(String::new(), |u| format!("  u_max = {u:.4}\n"))
     );
-    s += &format!("governor {{ alpha = 1, u_max = 3, gain = {gain:.4} }}\n");
+    let lyapunov = if optimized { ", lyapunov = optimized" } else { "" };
+    s += &format!("governor {{ alpha = 1, u_max = 3, gain = {gain:.4}{lyapunov} }}\n");
     s += &format!("simulate {{ dt = {dt}, horizon = 12 }}\n");
     s += &format!("region goal = circle(({:.4}, {:.4}), 0.5)\n", goal.0, goal.1);
     for (j, (x, y, r)) in obstacles.iter().enumerate() {
@@ -112,11 +115,54 @@ proptest! {
         // The start (y = 0) outside every obstacle: Δ₀ ≥ 0 is the induction's base case.
         let obstacles: Vec<_> = obstacles.into_iter().filter(|(x, y, r)| (x * x + y * y).sqrt() > r + 0.05).collect();
         prop_assume!(!obstacles.is_empty());
-        let text = random_mission(&a, &b, c_mix, u_max, gain, dt, &obstacles, goal);
+        let text = random_mission(&a, &b, c_mix, u_max, gain, dt, &obstacles, goal, false);
         let Some((_, program)) = front(&text, vec![]) else {
             // Rejected plants (uncontrollable, no LQR solution, no equilibrium) are not runs.
             return Ok(());
         };
+        let trace = simulate(&program);
+        prop_assume!(trace.len() > 1);
+        prop_assert!(trace.dsm[0] >= 0.0, "Δ₀ = {}\n{text}", trace.dsm[0]);
+        let min = trace.dsm.iter().copied().fold(f64::INFINITY, f64::min);
+        prop_assert!(min >= 0.0, "Δ = {min} at a sample\n{text}");
+        let fine = ergc::report::fine_dsm(&program, &trace).expect("obstacles bound Δ");
+        prop_assert!(fine.min >= 0.0, "Δ = {} between samples at {} s\n{text}", fine.min, fine.at);
+    }
+
+    /// The same with `governor { lyapunov = optimized }` (docs/method.md#optimized-lyapunov-matrix):
+    /// every plant that compiles with the identity P also compiles with the optimized one (the
+    /// design and its certificate do not fail on n = 4), its P is a strict Lyapunov matrix with
+    /// no brake above identity's, and Δ ≥ 0 at every sample and sub-sample.
+    #[test]
+    fn the_safe_step_keeps_the_margin_with_the_optimized_lyapunov_matrix(
+        a in prop::collection::vec(-1.5..1.5f64, 16),
+        b in prop::collection::vec(-2.0..2.0f64, 8),
+        c_mix in -0.5..0.5f64,
+        u_max in prop::option::of(0.3..10.0f64),
+        gain in 0.2..20.0f64,
+        dt in prop::sample::select(vec![0.01, 0.05, 0.1, 0.2]),
+        obstacles in prop::collection::vec((0.5..6.0f64, -3.0..3.0f64, 0.2..1.2f64), 1..5),
+        goal in (2.0..7.0f64, -3.0..3.0f64),
+    ) {
+        let obstacles: Vec<_> = obstacles.into_iter().filter(|(x, y, r)| (x * x + y * y).sqrt() > r + 0.05).collect();
+        prop_assume!(!obstacles.is_empty());
+        let identity = random_mission(&a, &b, c_mix, u_max, gain, dt, &obstacles, goal, false);
+        let Some((_, reference)) = front(&identity, vec![]) else {
+            return Ok(());
+        };
+        let text = random_mission(&a, &b, c_mix, u_max, gain, dt, &obstacles, goal, true);
+        let fe = ergc::pipeline::front_end(0, &text, &CheckOptions { name: "safe_step".into(), overrides: vec![] });
+        let mission = fe.mission.expect("the identity mission checks, so this one does");
+        let program = match compile(&mission) {
+            Ok((program, _)) => program,
+            Err(e) => return Err(TestCaseError::fail(format!("identity compiles, optimized does not: {e:?}\n{text}"))),
+        };
+        let design = program.plant.lyapunov_design.as_ref().expect("a design record");
+        prop_assert!(design.lyapunov_max_eigenvalue < 0.0);
+        prop_assert_eq!(&design.reference_p.data, &reference.plant.p_matrix.data);
+        let slack = 2e-3;
+        prop_assert!(design.obstacle_brake.optimized <= design.obstacle_brake.reference * (1.0 + slack) + 1e-9, "{design:?}");
+        prop_assert!(design.input_brake.optimized <= design.input_brake.reference * (1.0 + slack) + 1e-9, "{design:?}");
         let trace = simulate(&program);
         prop_assume!(trace.len() > 1);
         prop_assert!(trace.dsm[0] >= 0.0, "Δ₀ = {}\n{text}", trace.dsm[0]);
