@@ -8,6 +8,7 @@
 
 pub mod columns;
 pub mod compare;
+pub mod conjuncts;
 pub mod csv;
 pub mod monitored;
 pub mod stall;

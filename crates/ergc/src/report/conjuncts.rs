@@ -1,0 +1,169 @@
+//! Each task barrier over time: what the governor saw (`b_i(g, t) = h_i(g) − γ_i(t)` while the
+//! barrier is active) and how well the agent met the task's state formula (`ρ_ψ(y(t))`), the two
+//! curves that explain a relaxed or violated conjunct (`conjuncts.svg`).
+
+use serde::Serialize;
+
+use crate::check::typed::Mission;
+use crate::compile::program::{TaskBarrier, TaskKind};
+use crate::compile::Program;
+use crate::monitor::{self, tolerance, within, TraceView, Workspace};
+use crate::sim::trace::Trace;
+
+/// One task barrier's columns, one entry per sample of the trace.
+#[derive(Clone, Debug, Serialize)]
+pub struct ConjunctSeries {
+    /// The clause the barrier came from, as written (an until's two barriers share it).
+    pub clause: String,
+    /// `G` or `F` (an until is a `G` then an `F`).
+    pub kind: TaskKind,
+    /// The STL window \[a, b\].
+    pub window: (f64, f64),
+    /// t*: when the funnel γ reaches γ∞.
+    pub t_star: f64,
+    /// The barrier `b_i(g_k, t_k) = h_i(g_k) − γ_i(t_k)` at the samples where it was active, NaN
+    /// where it was not (after its window, or once an `F` was met); empty without a governor.
+    pub barrier: Vec<f64>,
+    /// The space robustness of the task's state formula ψ on the agent at each sample,
+    /// `ρ_ψ(y(t_k))` (the monitor's value of ψ's node; `F[a,b] ψ` holds iff it is ≥ 0 somewhere
+    /// in the window, `G[a,b] ψ` iff it is ≥ 0 all through it).
+    pub robustness: Vec<f64>,
+}
+
+/// The clause of `task` in `source` (empty if its span is not in `source`).
+fn clause(source: &str, task: &TaskBarrier) -> String {
+    source.get(task.origin.range()).unwrap_or("").to_string()
+}
+
+/// Every task barrier of `program` over `trace`, in the program's order.
+///
+/// The activity follows the ERG loop's rule (docs/method.md#task-barriers): barrier i is active at
+/// t_k until `t_k > active_until + ε(t_k)`, and an `F` is dropped from the first sample inside
+/// its window where ψ holds on `switching` (the output the controller switched on: the agent's
+/// y, or for a quadrotor its reference model x_d). With `governor` false (a run without one)
+/// no barrier is computed. Robustness is evaluated on `trace.y`.
+pub fn conjunct_series(
+    mission: &Mission,
+    program: &Program,
+    source: &str,
+    trace: &Trace,
+    switching: &[Vec<f64>],
+) -> Result<Vec<ConjunctSeries>, monitor::EvalError> {
+    let n = trace.t.len();
+    let cols: Vec<&[f64]> = trace.y.iter().map(Vec::as_slice).collect();
+    let position: Vec<usize> = (0..cols.len()).collect();
+    let bodies: Vec<usize> = program.tasks.iter().map(|t| t.body).collect();
+    let mut workspace = Workspace::new();
+    if n > 0 {
+        let view = TraceView { times: &trace.t, columns: &cols, position: Some(&position) };
+        monitor::evaluate_nodes(&mission.formulas, &mission.regions, view, mission.spec, &bodies, &mut workspace)?;
+    }
+    let governor = !trace.g.is_empty() && trace.g.iter().all(|c| c.len() == n);
+    let p = trace.g.len();
+    let mut g = vec![0.0; p];
+    let mut y = vec![0.0; switching.len()];
+    let mut out = Vec::with_capacity(program.tasks.len());
+    for task in &program.tasks {
+        let robustness = (0..n).map(|k| workspace.value(task.body, k).map_or(f64::NAN, |v| v.robustness)).collect();
+        let mut barrier = Vec::new();
+        if governor {
+            barrier.reserve(n);
+            let mut active = true;
+            for (k, &t) in trace.t.iter().enumerate() {
+                if active && t > task.active_until + tolerance(t) {
+                    active = false;
+                }
+                if active && task.kind == TaskKind::Eventually && within(t, task.window.0, task.window.1) {
+                    for (v, c) in y.iter_mut().zip(switching) {
+                        *v = c.get(k).copied().unwrap_or(f64::NAN);
+                    }
+                    if task.h.holds(&y) {
+                        active = false;
+                    }
+                }
+                if active {
+                    for (v, c) in g.iter_mut().zip(&trace.g) {
+                        *v = c[k];
+                    }
+                    barrier.push(task.h.eval_value(&g) - task.funnel.gamma(t));
+                } else {
+                    barrier.push(f64::NAN);
+                }
+            }
+        }
+        out.push(ConjunctSeries {
+            clause: clause(source, task),
+            kind: task.kind,
+            window: task.window,
+            t_star: task.funnel.t_star,
+            barrier,
+            robustness,
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::check::CheckOptions;
+    use crate::smooth::SmoothMin;
+
+    fn run(source: &str) -> (Mission, Program, Trace) {
+        let fe = crate::pipeline::front_end(0, source, &CheckOptions::default());
+        let mission = fe.mission.expect("checks");
+        let (program, _) = crate::compile::compile(&mission).expect("compiles");
+        let trace = crate::sim::erg::simulate(&program);
+        (mission, program, trace)
+    }
+
+    const PAPER: &str = include_str!("../../../../specs/paper/double_integrator.stl");
+
+    #[test]
+    fn the_barriers_are_the_ones_the_governor_saw() {
+        // The smooth minimum of the active barriers is the trace's task barrier at every sample.
+        let (mission, program, trace) = run(PAPER);
+        let series = conjunct_series(&mission, &program, PAPER, &trace, &trace.y).unwrap();
+        assert_eq!(series.len(), program.tasks.len());
+        for k in 0..trace.len() {
+            let active = series.iter().map(|s| s.barrier[k]).filter(|b| !b.is_nan());
+            let b = SmoothMin::of(active, program.eta).value();
+            let recorded = trace.task_barrier[k];
+            if recorded.is_infinite() {
+                assert!(b.is_infinite(), "sample {k}: {b} vs {recorded}");
+            } else {
+                assert!((b - recorded).abs() <= 1e-12 * recorded.abs().max(1.0), "sample {k}: {b} vs {recorded}");
+            }
+        }
+        // Goal 1's barrier stops once the agent is in goal 1 (17.49 s), goal 2's at 30 s.
+        let goal1 = &series[0];
+        assert!(goal1.clause.contains("goal1"), "{}", goal1.clause);
+        let last = goal1.barrier.iter().rposition(|b| !b.is_nan()).unwrap();
+        assert!((trace.t[last] - 17.48).abs() < 0.011, "{}", trace.t[last]);
+    }
+
+    #[test]
+    fn robustness_is_the_monitors_value_of_the_state_formula() {
+        let (mission, program, trace) = run(PAPER);
+        let series = conjunct_series(&mission, &program, PAPER, &trace, &trace.y).unwrap();
+        // F[5, 30] in(goal1): ρ = max over the window of ρ_ψ, the report's conjunct robustness.
+        let report = crate::report::spec_result(&mission, PAPER, &trace.t, &trace.y).unwrap();
+        for (s, c) in series.iter().zip(&report.conjuncts) {
+            let (a, b) = s.window;
+            let window = trace.t.iter().zip(&s.robustness).filter(|(t, _)| within(**t, a, b)).map(|(_, r)| *r);
+            let expected = match s.kind {
+                TaskKind::Eventually => window.fold(f64::NEG_INFINITY, f64::max),
+                TaskKind::Always => window.fold(f64::INFINITY, f64::min),
+            };
+            assert!((expected - c.robustness).abs() < 1e-12, "{}: {expected} vs {}", s.clause, c.robustness);
+        }
+    }
+
+    #[test]
+    fn without_a_governor_there_is_no_barrier() {
+        let (mission, program, mut trace) = run(PAPER);
+        trace.g.clear();
+        let series = conjunct_series(&mission, &program, PAPER, &trace, &trace.y).unwrap();
+        assert!(series.iter().all(|s| s.barrier.is_empty() && s.robustness.len() == trace.len()));
+    }
+}
