@@ -128,7 +128,7 @@ fn simulate_cli_writes_the_vehicle_outputs() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("safe, satisfied") && stdout.contains("vehicle (rigid body"), "{stdout}");
-    for name in ["report.json", "trace.csv", "vehicle.csv", "trajectory.svg", "trajectory_3d.svg", "dsm.svg", "vehicle.svg"] {
+    for name in ["report.json", "trace.csv", "vehicle.csv", "trajectory.svg", "conjuncts.svg", "dsm.svg", "vehicle.svg"] {
         let bytes = std::fs::read(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(bytes.len() > 200, "{name}");
     }
@@ -138,9 +138,12 @@ fn simulate_cli_writes_the_vehicle_outputs() {
     let csv = std::fs::read_to_string(dir.join("vehicle.csv")).unwrap();
     assert_eq!(csv.lines().count(), 5002);
     assert!(csv.starts_with("t,x0,x1,x2,"));
-    // The three projections and the vehicle panels are drawn.
-    let svg = std::fs::read_to_string(dir.join("trajectory_3d.svg")).unwrap();
+    // The three projections (trajectory.svg's views; tests/plots.rs checks their layout) show
+    // the reference model beside the vehicle.
+    let svg = std::fs::read_to_string(dir.join("trajectory.svg")).unwrap();
     assert!(svg.contains("top (x-y)") && svg.contains("side (x-z)") && svg.contains("front (y-z)"));
+    assert!(svg.contains("reference x_d") && svg.contains("vehicle x") && svg.contains("obstacle + arm"));
+    assert!(!dir.join("trajectory_3d.svg").exists());
 }
 
 #[test]

@@ -29,7 +29,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     let mut set = None;
     if !args.outputs.no_write {
         let dir = args.outputs.destination.out.clone().unwrap_or_else(|| default_dir(&loaded.mission.name));
-        let names = ["trace.csv", "report.json", "trajectory.svg", "dsm.svg", "vehicle.csv", "trajectory_3d.svg", "vehicle.svg"];
+        let names = ["trace.csv", "report.json", "trajectory.svg", "dsm.svg", "conjuncts.svg", "vehicle.csv", "vehicle.svg"];
         match OutputSet::open_for(session, &dir, &names, args.outputs.destination.force) {
             Some(s) => set = Some(s),
             None => return ExitCode::from(1),
@@ -53,7 +53,8 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         let (mission, program, trace) = (&loaded.mission, &loaded.program, &run.trace);
         set.add("trace.csv", trace_csv(program, trace));
         set.add("report.json", format!("{report_json}\n"));
-        match crate::plot::run::run_plots(mission, program, trace, &run.visits()) {
+        let reference = run.vehicle.as_ref().map(|v| &v.trace.reference[..]);
+        match crate::plot::run::run_plots(mission, program, trace, reference, &run.visits()) {
             Ok((traj, dsm)) => {
                 set.add("trajectory.svg", traj);
                 // A run without a governor (HOCBF) has no Δ to plot.
@@ -63,16 +64,23 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
             }
             Err(e) => errln!("warning: plots not drawn: {e}"),
         }
+        // The F tasks switched on the output the controller ran on: the quadrotor's reference model.
+        let switching = reference.unwrap_or(&trace.y);
+        let conjuncts = ergc::report::conjuncts::conjunct_series(mission, program, &loaded.source, trace, switching)
+            .map_err(|e| format!("{e:?}"))
+            .and_then(|series| {
+                let title = format!("{}: each conjunct over time", program.name);
+                crate::plot::conjuncts::conjuncts_svg(&title, &series, &run.report.agent, &trace.t, &trace.slack)
+            });
+        match conjuncts {
+            Ok(svg) => set.add("conjuncts.svg", svg),
+            Err(e) => errln!("warning: conjunct plot not drawn: {e}"),
+        }
         if let Some(v) = &run.vehicle {
             set.add("vehicle.csv", vehicle_csv(trace, &v.trace));
-            match crate::plot::vehicle::projections_svg(mission, program, trace, &v.trace)
-                .and_then(|p| Ok((p, crate::plot::vehicle::vehicle_svg(program, trace, &v.trace)?)))
-            {
-                Ok((projections, over_time)) => {
-                    set.add("trajectory_3d.svg", projections);
-                    set.add("vehicle.svg", over_time);
-                }
-                Err(e) => errln!("warning: vehicle plots not drawn: {e}"),
+            match crate::plot::vehicle::vehicle_svg(program, trace, &v.trace) {
+                Ok(over_time) => set.add("vehicle.svg", over_time),
+                Err(e) => errln!("warning: vehicle plot not drawn: {e}"),
             }
         }
         if !set.commit(session, args.outputs.destination.force, args.json) {

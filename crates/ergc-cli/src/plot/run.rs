@@ -1,26 +1,83 @@
-//! SVG plots drawn with plotters (SVG backend only: no font or image library is needed).
+//! The plots of a run: the trajectory in views that fit the plant (`trajectory.svg`), Δ over
+//! time (`dsm.svg`) and each conjunct over time (`conjuncts.svg`, in [`super::conjuncts`]).
+//!
+//! Views: a plant with two outputs gets the x–y plane; three outputs get three orthogonal
+//! projections (top x–y, side x–z, front y–z), so a path that flies over a ball is seen to do
+//! so; one output, or more than three, gets one time plot per output with the spec's
+//! thresholds drawn as bands over their windows.
 
 use plotters::prelude::*;
 
+use ergc::check::Mission;
+use ergc::compile::program::{Atom, TaskKind};
 use ergc::compile::Program;
 use ergc::geometry::Shape;
 use ergc::sim::trace::Trace;
 
-/// Colours of the scene.
-const OBSTACLE: RGBColor = RGBColor(200, 40, 40);
-const GOAL: RGBColor = RGBColor(40, 90, 200);
-const ARENA: RGBColor = RGBColor(150, 150, 150);
+use super::figure::{self, err, Entry, Panel, Swatch};
+use super::palette::{self, Role};
 
-/// One trajectory to draw: its label, colour and (x, y) points.
+/// A region of the scene and what it is.
+pub struct SceneRegion {
+    /// The region's name.
+    pub name: String,
+    /// Its shape (2-D or 3-D, the plant's output dimension).
+    pub shape: Shape,
+    /// Its role in the spec.
+    pub role: Role,
+    /// How much the governor's barrier inflates it (the quadrotor's arm), 0 otherwise.
+    pub inflation: f64,
+}
+
+/// One path to draw.
 pub struct Path<'a> {
     /// Legend label.
-    pub label: &'a str,
+    pub label: String,
     /// Colour.
     pub color: RGBColor,
-    /// x and y columns.
-    pub xy: (&'a [f64], &'a [f64]),
-    /// Dashed (the governor) or solid (an agent).
+    /// One column per output component.
+    pub cols: &'a [Vec<f64>],
+    /// Dashed (the governor) or solid.
     pub dashed: bool,
+    /// Line width in pixels.
+    pub width: u32,
+    /// Whether to mark its start and the time along it.
+    pub marks: bool,
+}
+
+/// What a trajectory plot shows: the regions, the spec's tasks (for the bands of time plots)
+/// and the paths, at sample times `t`.
+pub struct Scene<'a> {
+    /// Regions and obstacles.
+    pub regions: Vec<SceneRegion>,
+    /// The compiled program (its tasks' affine atoms become thresholds in time plots).
+    pub program: &'a Program,
+    /// The paths, drawn in order.
+    pub paths: Vec<Path<'a>>,
+    /// Sample times of the paths.
+    pub t: &'a [f64],
+}
+
+/// The mission's regions with their roles and inflations.
+pub fn scene_regions(mission: &Mission, program: &Program) -> Vec<SceneRegion> {
+    let mut regions: Vec<SceneRegion> = mission
+        .regions
+        .iter()
+        .map(|r| SceneRegion {
+            name: r.name.clone(),
+            shape: r.shape.clone(),
+            role: palette::role(program, &r.name, r.obstacle),
+            inflation: program.obstacles.iter().find(|o| o.name == r.name).map_or(0.0, |o| o.inflation),
+        })
+        .collect();
+    // Backdrops first, solid things last.
+    regions.sort_by_key(|r| match r.role {
+        Role::KeepIn | Role::Unused => 0,
+        Role::Goal => 1,
+        Role::Avoid => 2,
+        Role::Obstacle => 3,
+    });
+    regions
 }
 
 /// The closed outline of a planar shape (a ball as a 96-gon), for drawing.
@@ -41,147 +98,513 @@ pub fn outline(shape: &Shape) -> Vec<(f64, f64)> {
     }
 }
 
-/// The scene (regions, obstacles) and paths in the x–y plane, like the paper's Figure 1.
-/// Returns the SVG text.
-pub fn trajectory_svg(title: &str, regions: &[(String, Shape, bool)], paths: &[Path]) -> Result<String, String> {
+/// The projection of a shape onto axes (i, j), as a planar shape (a 3-D ball's shadow is a
+/// disc of the same radius, a box's a rectangle); a planar shape on (0, 1) is itself.
+pub fn project(shape: &Shape, i: usize, j: usize) -> Option<Shape> {
+    match shape {
+        Shape::Ball { center, radius } if center.len() > i.max(j) => {
+            Some(Shape::Ball { center: vec![center[i], center[j]], radius: *radius })
+        }
+        Shape::Box { lo, hi } if lo.len() > i.max(j) => Some(Shape::Box { lo: vec![lo[i], lo[j]], hi: vec![hi[i], hi[j]] }),
+        Shape::Polygon { .. } if (i, j) == (0, 1) => Some(shape.clone()),
+        _ => None,
+    }
+}
+
+/// A planar shape grown by `r` for drawing (a ball's radius, a box's sides; corners stay square).
+fn grown(shape: &Shape, r: f64) -> Shape {
+    match shape {
+        Shape::Ball { center, radius } => Shape::Ball { center: center.clone(), radius: radius + r },
+        Shape::Box { lo, hi } => Shape::Box { lo: lo.iter().map(|v| v - r).collect(), hi: hi.iter().map(|v| v + r).collect() },
+        other => other.clone(),
+    }
+}
+
+/// The name of output axis `i`, as the language spells it.
+pub fn axis_name(i: usize) -> String {
+    match i {
+        0 => "x".into(),
+        1 => "y".into(),
+        2 => "z".into(),
+        k => format!("y{k}"),
+    }
+}
+
+/// The time between marks along a path: 1, 2 or 5 times a power of ten, about six per run.
+pub fn mark_step(horizon: f64) -> f64 {
+    figure::nice_step(horizon, 6.0)
+}
+
+/// Samples nearest to every multiple of `step` after 0 (one per multiple, in order).
+pub fn mark_samples(t: &[f64], step: f64) -> Vec<usize> {
+    let Some(&t1) = t.last() else { return Vec::new() };
+    let mut out = Vec::new();
+    let mut k = 1;
+    while step > 0.0 && k as f64 * step <= t1 + 1e-9 {
+        let target = k as f64 * step;
+        let i = t.partition_point(|x| *x < target);
+        let i = if i > 0 && (i == t.len() || (t[i] - target).abs() > (target - t[i - 1]).abs()) { i - 1 } else { i };
+        if out.last() != Some(&i) {
+            out.push(i);
+        }
+        k += 1;
+    }
+    out
+}
+
+/// Time marks `(t, x, y)` joined where the path stands still: a mark closer than `near` to the
+/// previous kept one is dropped and the kept one's label becomes the time range (`30–80 s`).
+pub fn mark_clusters(marks: &[(f64, f64, f64)], near: f64) -> Vec<(f64, f64, String)> {
+    let mut out: Vec<(f64, f64, f64, f64)> = Vec::new();
+    for &(t, x, y) in marks {
+        match out.last_mut() {
+            Some(last) if ((x - last.1).powi(2) + (y - last.2).powi(2)).sqrt() < near => last.3 = t,
+            _ => out.push((t, x, y, t)),
+        }
+    }
+    out.into_iter()
+        .map(|(t0, x, y, t1)| {
+            let label = if t1 > t0 { format!("{}–{}", ergc::number::round(t0, 3), time_label(t1)) } else { time_label(t0) };
+            (x, y, label)
+        })
+        .collect()
+}
+
+/// A time as the marks label it: `5 s`, `2.5 s`.
+fn time_label(t: f64) -> String {
+    format!("{} s", ergc::number::round(t, 3))
+}
+
+const MARGIN: u32 = 10;
+const X_LABELS: u32 = 44;
+const Y_LABELS: u32 = 56;
+const VIEW_CAPTION: u32 = 24;
+
+/// One spatial view of the scene on output axes (i, j), `size` pixels, with equal scales on
+/// both axes; `caption` names the view.
+fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&str>) -> Result<Panel, String> {
+    let regions: Vec<(&SceneRegion, Shape)> = scene.regions.iter().filter_map(|r| Some((r, project(&r.shape, i, j)?))).collect();
     let mut lo = (f64::INFINITY, f64::INFINITY);
     let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-    let mut grow = |x: f64, y: f64| {
-        lo = (lo.0.min(x), lo.1.min(y));
-        hi = (hi.0.max(x), hi.1.max(y));
+    let mut grow = |a: f64, b: f64| {
+        if a.is_finite() && b.is_finite() {
+            lo = (lo.0.min(a), lo.1.min(b));
+            hi = (hi.0.max(a), hi.1.max(b));
+        }
     };
-    for (_, s, _) in regions {
-        let (l, h) = s.bounds();
+    for (r, s) in &regions {
+        let (l, h) = grown(s, r.inflation).bounds();
         grow(l[0], l[1]);
         grow(h[0], h[1]);
     }
-    for p in paths {
-        for (x, y) in p.xy.0.iter().zip(p.xy.1) {
-            grow(*x, *y);
+    for p in &scene.paths {
+        if p.cols.len() > i.max(j) {
+            for (a, b) in p.cols[i].iter().zip(&p.cols[j]) {
+                grow(*a, *b);
+            }
         }
     }
     if !lo.0.is_finite() {
         lo = (-1.0, -1.0);
         hi = (1.0, 1.0);
     }
-    // Equal axis scales: pad the shorter side.
-    let (w, h) = (hi.0 - lo.0, hi.1 - lo.1);
-    let side = w.max(h) * 1.05 + 1e-9;
+    // Equal scales: the data extents, padded, stretched to the plotting area's aspect.
+    let cap = if caption.is_some() { VIEW_CAPTION } else { 0 };
+    let pw = f64::from(size.0 - MARGIN - figure::RIGHT - Y_LABELS);
+    let ph = f64::from(size.1 - 2 * MARGIN - X_LABELS - cap);
+    let (dx, dy) = ((hi.0 - lo.0).max(1e-9) * 1.08, (hi.1 - lo.1).max(1e-9) * 1.08);
+    let scale = (dx / pw).max(dy / ph);
     let (cx, cy) = (0.5 * (lo.0 + hi.0), 0.5 * (lo.1 + hi.1));
-    let (x0, x1, y0, y1) = (cx - side / 2.0, cx + side / 2.0, cy - side / 2.0, cy + side / 2.0);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (720, 720)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(44)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?;
-        chart.configure_mesh().x_desc("x [m]").y_desc("y [m]").draw().map_err(|e| e.to_string())?;
-        for (name, shape, obstacle) in regions {
-            let pts = outline(shape);
-            let color = if *obstacle {
-                OBSTACLE
-            } else if name.contains("arena") {
-                ARENA
-            } else {
-                GOAL
-            };
-            chart
-                .draw_series(std::iter::once(Polygon::new(pts.clone(), color.mix(if *obstacle { 0.5 } else { 0.15 }))))
-                .map_err(|e| e.to_string())?;
-            chart.draw_series(std::iter::once(PathElement::new(pts, color.stroke_width(1)))).map_err(|e| e.to_string())?;
+    let (hx, hy) = (0.5 * scale * pw, 0.5 * scale * ph);
+    let (xn, yn) = (axis_name(i), axis_name(j));
+    let axes = format!("{xn}-{yn}");
+    let marks = mark_step(scene.t.last().copied().unwrap_or(1.0));
+    figure::panel(&axes, size, |root| {
+        let mut b = ChartBuilder::on(root);
+        b.margin(MARGIN).margin_right(figure::RIGHT).x_label_area_size(X_LABELS).y_label_area_size(Y_LABELS);
+        if let Some(c) = caption {
+            b.caption(c, ("sans-serif", figure::AXIS));
         }
-        for p in paths {
-            let pts: Vec<(f64, f64)> = p.xy.0.iter().zip(p.xy.1).map(|(x, y)| (*x, *y)).collect();
-            let color = p.color;
-            if p.dashed {
-                chart
-                    .draw_series(DashedLineSeries::new(pts, 6, 4, color.stroke_width(2)))
-                    .map_err(|e| e.to_string())?
-                    .label(p.label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+        let mut chart = b.build_cartesian_2d((cx - hx)..(cx + hx), (cy - hy)..(cy + hy)).map_err(err)?;
+        let mut mesh = chart.configure_mesh();
+        figure::style_mesh(&mut mesh);
+        let (xd, yd) = (format!("{xn} [m]"), format!("{yn} [m]"));
+        mesh.x_desc(xd.as_str()).y_desc(yd.as_str()).draw().map_err(err)?;
+        for (r, shape) in &regions {
+            let pts = outline(shape);
+            let color = r.role.color();
+            if r.role.fill() > 0.0 {
+                chart.draw_series(std::iter::once(Polygon::new(pts.clone(), color.mix(r.role.fill())))).map_err(err)?;
+            }
+            if r.role.dashed() {
+                chart.draw_series(DashedLineSeries::new(pts, 5, 4, color.stroke_width(1))).map_err(err)?;
             } else {
-                chart
-                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                    .map_err(|e| e.to_string())?
-                    .label(p.label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+                chart.draw_series(std::iter::once(PathElement::new(pts, color.stroke_width(1)))).map_err(err)?;
+            }
+            if r.inflation > 0.0 {
+                chart.draw_series(DashedLineSeries::new(outline(&grown(shape, r.inflation)), 3, 3, color.stroke_width(1))).map_err(err)?;
             }
         }
-        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| e.to_string())?;
-        root.present().map_err(|e| e.to_string())?;
-    }
-    Ok(svg)
+        // Goals and avoided regions are named where they are.
+        for (r, shape) in regions.iter().filter(|(r, _)| matches!(r.role, Role::Goal | Role::Avoid)) {
+            let (l, h) = shape.bounds();
+            let font = ("sans-serif", figure::NOTE).into_font().color(&r.role.color()).pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Bottom,
+            ));
+            chart.draw_series(std::iter::once(Text::new(r.name.clone(), (0.5 * (l[0] + h[0]), h[1]), font))).map_err(err)?;
+        }
+        for p in &scene.paths {
+            if p.cols.len() <= i.max(j) {
+                continue;
+            }
+            let pts: Vec<(f64, f64)> =
+                p.cols[i].iter().zip(&p.cols[j]).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).collect();
+            let style = p.color.stroke_width(p.width);
+            if p.dashed {
+                chart.draw_series(DashedLineSeries::new(pts.clone(), 6, 4, style)).map_err(err)?;
+            } else {
+                chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(err)?;
+            }
+            if p.marks {
+                let color = p.color;
+                let ticks = mark_samples(scene.t, marks);
+                let at: Vec<(f64, f64, f64)> = ticks
+                    .iter()
+                    .filter(|&&k| k < p.cols[i].len() && p.cols[i][k].is_finite() && p.cols[j][k].is_finite())
+                    .map(|&k| (scene.t[k], p.cols[i][k], p.cols[j][k]))
+                    .collect();
+                let clusters = mark_clusters(&at, 0.06 * hx.max(hy));
+                chart
+                    .draw_series(clusters.into_iter().map(|(x, y, label)| {
+                        EmptyElement::at((x, y))
+                            + Circle::new((0, 0), 3, color.filled())
+                            + Text::new(label, (5, -13), ("sans-serif", figure::NOTE).into_font().color(&color))
+                    }))
+                    .map_err(err)?;
+                if let Some(&s) = pts.first() {
+                    chart
+                        .draw_series(std::iter::once(
+                            EmptyElement::at(s)
+                                + Circle::new((0, 0), 6, WHITE.filled())
+                                + Circle::new((0, 0), 6, palette::START.stroke_width(2)),
+                        ))
+                        .map_err(err)?;
+                }
+            }
+        }
+        Ok(chart.plotting_area().get_pixel_range())
+    })
 }
 
-/// Δ over time with the goal visits marked, like the paper's Figure 2d.
-pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: &[(f64, f64)]) -> Result<String, String> {
-    let mut t1 = 1e-9f64;
-    let mut ymin = 0.0f64;
-    let mut ymax = 1e-9f64;
-    for (_, _, t, v) in series {
-        t1 = t1.max(t.last().copied().unwrap_or(0.0));
-        for x in v.iter().filter(|x| x.is_finite()) {
-            ymin = ymin.min(*x);
-            ymax = ymax.max(*x);
+/// The interval of output `axis` where every affine atom of `task` that depends on `axis` alone
+/// holds (`None` if it has no such atom), as (lower, upper) bounds, ±∞ where open.
+fn axis_band(atoms: &[Atom], axis: usize) -> Option<(f64, f64)> {
+    let mut band = (f64::NEG_INFINITY, f64::INFINITY);
+    let mut any = false;
+    for a in atoms {
+        if let Atom::Affine { coefficients, constant, .. } = a {
+            let only = coefficients.iter().enumerate().all(|(k, c)| k == axis || *c == 0.0);
+            let c = coefficients.get(axis).copied().unwrap_or(0.0);
+            if only && c != 0.0 {
+                // c·y + d ≥ 0.
+                let threshold = -constant / c;
+                if c > 0.0 {
+                    band.0 = band.0.max(threshold);
+                } else {
+                    band.1 = band.1.min(threshold);
+                }
+                any = true;
+            }
         }
     }
-    let pad = 0.05 * (ymax - ymin);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (800, 400)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(52)
-            .build_cartesian_2d(0.0..t1, (ymin - pad)..(ymax + pad))
-            .map_err(|e| e.to_string())?;
-        chart.configure_mesh().x_desc("t [s]").y_desc("Δ").draw().map_err(|e| e.to_string())?;
-        for (label, color, t, v) in series {
-            let color = *color;
-            let pts: Vec<(f64, f64)> = t.iter().zip(v.iter()).filter(|(_, v)| v.is_finite()).map(|(t, v)| (*t, *v)).collect();
-            chart
-                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                .map_err(|e| e.to_string())?
-                .label(*label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    any.then_some(band)
+}
+
+/// Output `axis` over time, with the paths and, for every task with a threshold on this output,
+/// a band over its window (goal colour for `F`, stay-in grey for `G`).
+fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, String> {
+    let t1 = scene.t.last().copied().unwrap_or(1.0).max(1e-9);
+    // (kind, window, band of the output).
+    type Band = (TaskKind, (f64, f64), (f64, f64));
+    let bands: Vec<Band> =
+        scene.program.tasks.iter().filter_map(|task| Some((task.kind, task.window, axis_band(&task.h.atoms, axis)?))).collect();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in &scene.paths {
+        for v in p.cols.get(axis).into_iter().flatten().filter(|v| v.is_finite()) {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
         }
+    }
+    for (_, _, (a, b)) in &bands {
+        for v in [a, b].into_iter().filter(|v| v.is_finite()) {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+    }
+    if !lo.is_finite() {
+        (lo, hi) = (-1.0, 1.0);
+    }
+    let pad = 0.08 * (hi - lo).max(1e-6);
+    let (y0, y1) = (lo - pad, hi + pad);
+    let name = axis_name(axis);
+    figure::panel(&format!("t-{name}"), size, |root| {
+        let mut chart = ChartBuilder::on(root)
+            .margin(MARGIN)
+            .margin_right(figure::RIGHT)
+            .x_label_area_size(X_LABELS)
+            .y_label_area_size(Y_LABELS)
+            .build_cartesian_2d(0.0..t1, y0..y1)
+            .map_err(err)?;
+        let mut mesh = chart.configure_mesh();
+        figure::style_mesh(&mut mesh);
+        let yd = format!("{name} [m]");
+        mesh.x_desc("t [s]").y_desc(yd.as_str()).draw().map_err(err)?;
+        for (kind, (a, b), (l, h)) in &bands {
+            let color = if *kind == TaskKind::Eventually { palette::GOAL } else { palette::KEEP_IN };
+            let (l, h) = (l.max(y0), h.min(y1));
+            let alpha = if *kind == TaskKind::Eventually { 0.25 } else { 0.12 };
+            chart.draw_series(std::iter::once(Rectangle::new([(*a, l), (b.min(t1), h)], color.mix(alpha).filled()))).map_err(err)?;
+            chart.draw_series(std::iter::once(Rectangle::new([(*a, l), (b.min(t1), h)], color.stroke_width(1)))).map_err(err)?;
+        }
+        for p in &scene.paths {
+            let Some(col) = p.cols.get(axis) else { continue };
+            let pts: Vec<(f64, f64)> = scene.t.iter().zip(col).filter(|(_, v)| v.is_finite()).map(|(t, v)| (*t, *v)).collect();
+            let style = p.color.stroke_width(p.width);
+            if p.dashed {
+                chart.draw_series(DashedLineSeries::new(pts.clone(), 6, 4, style)).map_err(err)?;
+            } else {
+                chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(err)?;
+            }
+            if p.marks {
+                if let Some(&s) = pts.first() {
+                    chart
+                        .draw_series(std::iter::once(
+                            EmptyElement::at(s)
+                                + Circle::new((0, 0), 6, WHITE.filled())
+                                + Circle::new((0, 0), 6, palette::START.stroke_width(2)),
+                        ))
+                        .map_err(err)?;
+                }
+            }
+        }
+        Ok(chart.plotting_area().get_pixel_range())
+    })
+}
+
+/// The legend of a trajectory plot: the roles present, the paths, the start and time marks.
+fn scene_legend(scene: &Scene, spatial: bool) -> Vec<Entry> {
+    let mut entries = Vec::new();
+    if spatial {
+        for role in [Role::Goal, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unused] {
+            if scene.regions.iter().any(|r| r.role == role) {
+                entries.push(Entry::new(role.label(), Swatch::Patch { color: role.color(), fill: role.fill(), dashed: role.dashed() }));
+            }
+        }
+        if scene.regions.iter().any(|r| r.inflation > 0.0) {
+            entries.push(Entry::new("obstacle + arm", Swatch::Patch { color: palette::AVOID, fill: 0.0, dashed: true }));
+        }
+    } else {
+        let kinds: Vec<TaskKind> = scene
+            .program
+            .tasks
+            .iter()
+            .filter(|t| (0..scene.paths.first().map_or(0, |p| p.cols.len())).any(|a| axis_band(&t.h.atoms, a).is_some()))
+            .map(|t| t.kind)
+            .collect();
+        if kinds.contains(&TaskKind::Eventually) {
+            entries.push(Entry::new("reach (F) over its window", Swatch::Patch { color: palette::GOAL, fill: 0.25, dashed: false }));
+        }
+        if kinds.contains(&TaskKind::Always) {
+            entries.push(Entry::new("stay in (G) over its window", Swatch::Patch { color: palette::KEEP_IN, fill: 0.12, dashed: false }));
+        }
+    }
+    for p in &scene.paths {
+        entries.push(Entry::new(p.label.clone(), Swatch::Line { color: p.color, dashed: p.dashed, width: p.width.max(2) }));
+    }
+    if scene.paths.iter().any(|p| p.marks) {
+        entries.push(Entry::new("start", Swatch::Dot { color: palette::START, filled: false, radius: 5 }));
+        if spatial {
+            let step = mark_step(scene.t.last().copied().unwrap_or(1.0));
+            entries.push(Entry::new(
+                format!("time, every {}", time_label(step)),
+                Swatch::Dot { color: palette::AGENT, filled: true, radius: 3 },
+            ));
+        }
+    }
+    entries
+}
+
+/// The trajectory plot of a scene whose paths have `p` output components: the x–y plane for
+/// p = 2, three orthogonal views for p = 3, one time plot per output otherwise; the legend
+/// below the views. Returns the SVG text.
+pub fn trajectory_svg(title: &str, p: usize, scene: &Scene) -> Result<String, String> {
+    let top = figure::TITLE + 16;
+    let (mut panels, width, bottom) = match p {
+        2 => {
+            let mut v = view(scene, 0, 1, (540, 520), None)?;
+            v.at = (0, top as i32);
+            (vec![v], 540u32, top + 520)
+        }
+        3 => {
+            let views = [(0, 1, "top (x-y)"), (0, 2, "side (x-z)"), (1, 2, "front (y-z)")];
+            let mut out = Vec::new();
+            for (k, (i, j, c)) in views.into_iter().enumerate() {
+                let mut v = view(scene, i, j, (350, 380), Some(c))?;
+                v.at = (k as i32 * 350, top as i32);
+                out.push(v);
+            }
+            (out, 1050, top + 380)
+        }
+        _ => {
+            let mut out = Vec::new();
+            let h = 240u32;
+            for axis in 0..p.max(1) {
+                let mut v = time_view(scene, axis, (600, h))?;
+                v.at = (0, (top + axis as u32 * h) as i32);
+                out.push(v);
+            }
+            (out, 600, top + p.max(1) as u32 * h)
+        }
+    };
+    panels.shrink_to_fit();
+    let entries = scene_legend(scene, p == 2 || p == 3);
+    let lw = width - 2 * MARGIN;
+    let lh = figure::legend_height(&entries, lw);
+    Ok(figure::compose((width, bottom + lh + 2 * MARGIN), title, &panels, &entries, (MARGIN as i32, (bottom + MARGIN / 2) as i32), lw))
+}
+
+/// Δ as the axis shows it: values ≤ 0 (or non-finite) are not on a log axis; they are drawn
+/// as marks on its floor instead.
+fn log_floor(series: &[(&str, RGBColor, &[f64], &[f64])]) -> (f64, f64) {
+    let positive = series.iter().flat_map(|s| s.3.iter().copied()).filter(|v| v.is_finite() && *v > 0.0);
+    let (lo, hi) = positive.fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (1e-3, 1.0);
+    }
+    // At least one decade shown, at most nine below the largest value.
+    let floor = 10f64.powf((lo.log10() - 0.15).floor()).max(hi * 1e-9);
+    let ceil = 10f64.powf((hi.log10() + 0.15).ceil());
+    (floor, ceil.max(floor * 10.0))
+}
+
+/// A tick value of the log axis: `0.001`, `1`, `100`, `1e-5`.
+fn log_tick(v: f64) -> String {
+    if (1e-3..1e5).contains(&v.abs()) {
+        format!("{}", ergc::number::round(v, 6))
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// Δ over time on a logarithmic axis, like the paper's Figure 2d but readable near zero:
+/// samples with Δ ≤ 0 (the margin was lost, E0501) are drawn as marks on the axis floor, the
+/// smallest positive Δ of the first series is labelled, and the goal visits (`marks`, on the
+/// first series) are diamonds. Returns the SVG text.
+pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: &[(f64, f64)]) -> Result<String, String> {
+    let t1 = series.iter().filter_map(|s| s.2.last().copied()).fold(1e-9f64, f64::max);
+    let (floor, ceil) = log_floor(series);
+    let size = (600u32, 320u32);
+    let top = figure::TITLE + 16;
+    let lost: Vec<f64> =
+        series.iter().flat_map(|s| s.2.iter().zip(s.3).filter(|(_, v)| !v.is_nan() && **v <= 0.0).map(|(t, _)| *t)).collect();
+    let mut panel = figure::panel("t-dsm", size, |root| {
+        let mut chart = ChartBuilder::on(root)
+            .margin(MARGIN)
+            .margin_right(figure::RIGHT)
+            .x_label_area_size(X_LABELS)
+            .y_label_area_size(Y_LABELS + 8)
+            .build_cartesian_2d(0.0..t1, (floor..ceil).log_scale())
+            .map_err(err)?;
+        let mut mesh = chart.configure_mesh();
+        figure::style_mesh(&mut mesh);
+        mesh.x_desc("t [s]").y_desc("Δ (log scale)").y_label_formatter(&|v| log_tick(*v)).draw().map_err(err)?;
+        for (_, color, t, v) in series {
+            let color = *color;
+            // A line broken where Δ leaves the axis (Δ ≤ 0 or not finite).
+            let mut run: Vec<(f64, f64)> = Vec::new();
+            let mut runs = Vec::new();
+            for (t, v) in t.iter().zip(v.iter()) {
+                if v.is_finite() && *v > 0.0 {
+                    run.push((*t, v.max(floor)));
+                } else if !run.is_empty() {
+                    runs.push(std::mem::take(&mut run));
+                }
+            }
+            runs.push(run);
+            for r in runs.into_iter().filter(|r| !r.is_empty()) {
+                chart.draw_series(LineSeries::new(r, color.stroke_width(2))).map_err(err)?;
+            }
+        }
+        chart
+            .draw_series(lost.iter().map(|t| PathElement::new(vec![(*t, floor), (*t, floor * 1.6)], palette::WARNING.stroke_width(2))))
+            .map_err(err)?;
         chart
             .draw_series(marks.iter().map(|(t, v)| {
-                Polygon::new(
-                    vec![(t - t1 * 0.006, *v), (*t, v + (ymax - ymin) * 0.03), (t + t1 * 0.006, *v), (*t, v - (ymax - ymin) * 0.03)],
-                    RED.filled(),
-                )
+                let y = if v.is_finite() && *v > 0.0 { v.max(floor) } else { floor };
+                EmptyElement::at((*t, y)) + Polygon::new(vec![(-6, 0), (0, -6), (6, 0), (0, 6)], palette::GOAL.filled())
             }))
-            .map_err(|e| e.to_string())?;
-        chart
-            .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (t1, 0.0)], BLACK.stroke_width(1))))
-            .map_err(|e| e.to_string())?;
-        if series.len() > 1 {
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| e.to_string())?;
+            .map_err(err)?;
+        if let Some((_, _, t, v)) = series.first() {
+            let min = t.iter().zip(v.iter()).filter(|(_, v)| v.is_finite() && **v > 0.0).min_by(|a, b| a.1.total_cmp(b.1));
+            if let Some((tm, vm)) = min {
+                chart
+                    .draw_series(std::iter::once(
+                        EmptyElement::at((*tm, *vm))
+                            + Circle::new((0, 0), 5, palette::WARNING.stroke_width(2))
+                            + Text::new(
+                                format!("min {} at {}", ergc::number::human(*vm), time_label(*tm)),
+                                (6, 4),
+                                ("sans-serif", figure::NOTE).into_font(),
+                            ),
+                    ))
+                    .map_err(err)?;
+            }
         }
-        root.present().map_err(|e| e.to_string())?;
+        Ok(chart.plotting_area().get_pixel_range())
+    })?;
+    panel.at = (0, top as i32);
+    let mut entries: Vec<Entry> =
+        series.iter().map(|(label, color, _, _)| Entry::new(*label, Swatch::Line { color: *color, dashed: false, width: 2 })).collect();
+    if !marks.is_empty() {
+        entries.push(Entry::new("goal visit", Swatch::Diamond { color: palette::GOAL }));
     }
-    Ok(svg)
+    entries.push(Entry::new("smallest Δ > 0", Swatch::Dot { color: palette::WARNING, filled: false, radius: 5 }));
+    if !lost.is_empty() {
+        entries
+            .push(Entry::new(format!("Δ ≤ 0 ({} samples)", lost.len()), Swatch::Line { color: palette::WARNING, dashed: false, width: 2 }));
+    }
+    let lw = size.0 - 2 * MARGIN;
+    let lh = figure::legend_height(&entries, lw);
+    let bottom = top + size.1;
+    Ok(figure::compose((size.0, bottom + lh + 2 * MARGIN), title, &[panel], &entries, (MARGIN as i32, (bottom + MARGIN / 2) as i32), lw))
 }
 
-/// The two plots of an ERG run: `trajectory.svg` and `dsm.svg`.
-pub fn run_plots(mission: &ergc::check::Mission, program: &Program, trace: &Trace, visits: &[f64]) -> Result<(String, String), String> {
-    let regions: Vec<(String, Shape, bool)> = mission.regions.iter().map(|r| (r.name.clone(), r.shape.clone(), r.obstacle)).collect();
+/// The scene of an ERG or HOCBF run: governor (dashed, when there is one) and agent.
+pub fn run_scene<'a>(mission: &Mission, program: &'a Program, trace: &'a Trace, reference: Option<&'a [Vec<f64>]>) -> Scene<'a> {
     let mut paths = vec![];
-    if trace.g.len() >= 2 {
-        paths.push(Path { label: "governor g", color: RGBColor(230, 130, 0), xy: (&trace.g[0], &trace.g[1]), dashed: true });
+    if !trace.g.is_empty() {
+        paths.push(Path { label: "governor g".into(), color: palette::GOVERNOR, cols: &trace.g, dashed: true, width: 2, marks: false });
     }
-    if trace.y.len() >= 2 {
-        paths.push(Path { label: "agent y", color: RGBColor(20, 20, 20), xy: (&trace.y[0], &trace.y[1]), dashed: false });
+    if let Some(r) = reference {
+        paths.push(Path { label: "reference x_d".into(), color: palette::REFERENCE, cols: r, dashed: false, width: 1, marks: false });
     }
-    let traj = trajectory_svg(&format!("{}: trajectories", program.name), &regions, &paths)?;
+    let agent = if reference.is_some() { "vehicle x" } else { "agent y" };
+    paths.push(Path { label: agent.into(), color: palette::AGENT, cols: &trace.y, dashed: false, width: 2, marks: true });
+    Scene { regions: scene_regions(mission, program), program, paths, t: &trace.t }
+}
+
+/// The two plots of a run: `trajectory.svg` and `dsm.svg` (the quadrotor's `reference` x_d
+/// drawn too).
+pub fn run_plots(
+    mission: &Mission,
+    program: &Program,
+    trace: &Trace,
+    reference: Option<&[Vec<f64>]>,
+    visits: &[f64],
+) -> Result<(String, String), String> {
+    let scene = run_scene(mission, program, trace, reference);
+    let traj = trajectory_svg(&format!("{}: trajectory", program.name), program.plant.p, &scene)?;
     let marks: Vec<(f64, f64)> = visits
         .iter()
         .filter_map(|t| {
@@ -189,6 +612,60 @@ pub fn run_plots(mission: &ergc::check::Mission, program: &Program, trace: &Trac
             Some((*t, *trace.dsm.get(k)?))
         })
         .collect();
-    let dsm = dsm_svg(&format!("{}: dynamic safety margin", program.name), &[("Δ", RGBColor(30, 100, 200), &trace.t, &trace.dsm)], &marks)?;
+    let dsm = dsm_svg(&format!("{}: dynamic safety margin Δ", program.name), &[("Δ", palette::AGENT, &trace.t, &trace.dsm)], &marks)?;
     Ok((traj, dsm))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn marks_fall_on_the_nearest_samples() {
+        let t: Vec<f64> = (0..=300).map(|k| k as f64 * 0.1).collect();
+        let m = mark_samples(&t, 5.0);
+        assert_eq!(m, vec![50, 100, 150, 200, 250, 300]);
+        assert_eq!(mark_step(80.0), 10.0);
+        assert!(mark_samples(&[], 1.0).is_empty());
+    }
+
+    #[test]
+    fn marks_where_the_path_stands_still_are_one_labelled_range() {
+        let m = [(10.0, 0.0, 0.0), (20.0, 1.0, 0.0), (30.0, 2.0, 0.0), (40.0, 2.01, 0.0), (50.0, 2.0, 0.01)];
+        let c = mark_clusters(&m, 0.1);
+        let labels: Vec<&str> = c.iter().map(|c| c.2.as_str()).collect();
+        assert_eq!(labels, ["10 s", "20 s", "30–50 s"]);
+    }
+
+    #[test]
+    fn a_band_is_the_intersection_of_one_axis_thresholds() {
+        let a = |c: Vec<f64>, d: f64| Atom::Affine { coefficients: c, constant: d, strict: false };
+        // x ≥ 2.5 and x ≤ 3.5 (−x + 3.5 ≥ 0); x + y ≥ 0 depends on two axes.
+        let atoms = [a(vec![1.0, 0.0], -2.5), a(vec![-1.0, 0.0], 3.5), a(vec![1.0, 1.0], 0.0)];
+        assert_eq!(axis_band(&atoms, 0), Some((2.5, 3.5)));
+        assert_eq!(axis_band(&atoms, 1), None);
+    }
+
+    #[test]
+    fn samples_with_a_lost_margin_are_marked_on_the_floor_and_break_the_line() {
+        let t: Vec<f64> = (0..10).map(f64::from).collect();
+        let v = [1.0, 0.5, 0.1, 0.0, -0.2, -0.1, 0.05, 0.3, 1.0, 2.0];
+        let svg = dsm_svg("lost", &[("Δ", palette::AGENT, &t, &v)], &[]).unwrap();
+        assert!(svg.contains("Δ ≤ 0 (3 samples)"), "{svg}");
+        let polylines = |stroke: &str| {
+            svg.lines().filter(|l| l.starts_with("<polyline") && l.contains(stroke) && l.contains(r#"stroke-width="2""#)).count()
+        };
+        assert_eq!(polylines(r##"stroke="#D55E00""##), 3, "one mark per sample with Δ ≤ 0");
+        assert_eq!(polylines(r##"stroke="#000000""##), 2, "the line is broken where Δ ≤ 0");
+    }
+
+    #[test]
+    fn the_log_axis_spans_whole_decades_around_the_positive_values() {
+        let v = [0.049, 17.6, 0.0, -1.0, f64::INFINITY];
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let (lo, hi) = log_floor(&[("Δ", palette::GOAL, &t, &v)]);
+        assert_eq!((lo, hi), (0.01, 100.0));
+        assert_eq!(log_tick(0.001), "0.001");
+        assert_eq!(log_tick(1e-5), "1e-5");
+    }
 }

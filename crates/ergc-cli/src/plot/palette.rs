@@ -1,0 +1,137 @@
+//! One colour per thing, in every plot: goals, regions to stay in, regions and obstacles to
+//! avoid, the agent, the governor, the reference model, the start, each controller.
+//!
+//! The hues are the Okabe–Ito palette (readable by viewers with the common colour-vision
+//! deficiencies, and distinct in greyscale by lightness), except the agent, which is black.
+
+use ergc::check::typed::Controller;
+use ergc::compile::program::{Atom, TaskKind};
+use ergc::compile::Program;
+use plotters::style::RGBColor;
+
+/// A goal: a region the spec asks to reach (`F … in(R)`, the second part of an until).
+pub const GOAL: RGBColor = RGBColor(0, 114, 178);
+/// A region the spec asks to stay in (`G … in(R)`): grey, the backdrop of the scene.
+pub const KEEP_IN: RGBColor = RGBColor(140, 140, 140);
+/// An obstacle, and a region the spec asks to avoid (`out(R)`): the same hue, the obstacle
+/// filled darker.
+pub const AVOID: RGBColor = RGBColor(213, 94, 0);
+/// A region the spec does not use.
+pub const UNUSED: RGBColor = RGBColor(190, 190, 190);
+/// The agent's output y(t).
+pub const AGENT: RGBColor = RGBColor(0, 0, 0);
+/// The governor g(t) (drawn dashed).
+pub const GOVERNOR: RGBColor = RGBColor(230, 159, 0);
+/// The quadrotor's reference model x_d(t).
+pub const REFERENCE: RGBColor = RGBColor(0, 158, 115);
+/// The start marker (a ring around y(0)).
+pub const START: RGBColor = RGBColor(0, 0, 0);
+/// A problem marked on a time axis: Δ ≤ 0, slack in use.
+pub const WARNING: RGBColor = RGBColor(213, 94, 0);
+/// Grid lines.
+pub const GRID: RGBColor = RGBColor(228, 228, 228);
+
+/// The colours of a controller's series when it has several (a sweep over more than one
+/// param): the first is [`controller`]'s, the rest keep to the same family (ERG dark and blue,
+/// HOCBF purple and warm), so that the two controllers stay apart.
+pub fn controller_series(c: Controller, k: usize) -> RGBColor {
+    const ERG: [RGBColor; 4] = [AGENT, RGBColor(0, 114, 178), RGBColor(86, 180, 233), RGBColor(120, 120, 120)];
+    const HOCBF: [RGBColor; 4] = [RGBColor(204, 121, 167), RGBColor(213, 94, 0), RGBColor(230, 159, 0), RGBColor(150, 60, 120)];
+    match c {
+        Controller::Erg => ERG[k % ERG.len()],
+        Controller::Hocbf => HOCBF[k % HOCBF.len()],
+    }
+}
+
+/// The colour of a controller's agent: the ERG agent is [`AGENT`], the HOCBF agent purple.
+pub fn controller(c: Controller) -> RGBColor {
+    controller_series(c, 0)
+}
+
+/// What a region is in the mission.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Role {
+    /// A goal (reached under `F`).
+    Goal,
+    /// Kept in under `G`.
+    KeepIn,
+    /// Avoided (`out(R)`).
+    Avoid,
+    /// An obstacle (the governor's hard constraint).
+    Obstacle,
+    /// Not used by the spec.
+    Unused,
+}
+
+impl Role {
+    /// The role's colour.
+    pub fn color(self) -> RGBColor {
+        match self {
+            Role::Goal => GOAL,
+            Role::KeepIn => KEEP_IN,
+            Role::Avoid | Role::Obstacle => AVOID,
+            Role::Unused => UNUSED,
+        }
+    }
+
+    /// The fill opacity: obstacles solid, avoided regions light, kept-in regions a backdrop.
+    pub fn fill(self) -> f64 {
+        match self {
+            Role::Obstacle => 0.55,
+            Role::Avoid => 0.2,
+            Role::Goal => 0.25,
+            Role::KeepIn => 0.08,
+            Role::Unused => 0.0,
+        }
+    }
+
+    /// Whether the outline is dashed (regions of the spec that are not solid things).
+    pub fn dashed(self) -> bool {
+        matches!(self, Role::Avoid | Role::Unused)
+    }
+
+    /// The legend's words.
+    pub fn label(self) -> &'static str {
+        match self {
+            Role::Goal => "goal (reach)",
+            Role::KeepIn => "stay in",
+            Role::Avoid => "avoid (out)",
+            Role::Obstacle => "obstacle",
+            Role::Unused => "unused region",
+        }
+    }
+}
+
+/// The role of region `name` in `program`'s tasks: an obstacle if `obstacle`; else avoided
+/// if some task uses `out(name)`, a goal if an `F` task uses `in(name)`, kept in if a `G` task
+/// does, unused otherwise (the first of avoid, goal, keep-in that applies).
+pub fn role(program: &Program, name: &str, obstacle: bool) -> Role {
+    if obstacle {
+        return Role::Obstacle;
+    }
+    let mut best = Role::Unused;
+    for task in &program.tasks {
+        for atom in &task.h.atoms {
+            if let Atom::Region { name: n, negated, .. } = atom {
+                if n != name {
+                    continue;
+                }
+                let r = match (negated, task.kind) {
+                    (true, _) => Role::Avoid,
+                    (false, TaskKind::Eventually) => Role::Goal,
+                    (false, TaskKind::Always) => Role::KeepIn,
+                };
+                let rank = |r: Role| match r {
+                    Role::Avoid => 0,
+                    Role::Goal => 1,
+                    Role::KeepIn => 2,
+                    _ => 3,
+                };
+                if rank(r) < rank(best) {
+                    best = r;
+                }
+            }
+        }
+    }
+    best
+}

@@ -1,0 +1,413 @@
+//! The plots' structure, read from the SVG text without rendering it: the legend lies outside
+//! every data area, 3-D plants get one view per axis pair and 1-output plants a time plot,
+//! goals and avoided regions differ in colour, the path has a start marker and time marks,
+//! Δ is on a logarithmic axis, the sweep plot has no offsets and names the HOCBF only when it
+//! ran, every conjunct has a panel; and the figures in docs/img are the current code's.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// One element of an SVG: its name, attributes, the text after it, and the offset of the
+/// nested `<svg x= y=>` it sits in (so that its coordinates can be made absolute).
+#[derive(Debug, Clone)]
+struct Element {
+    name: String,
+    attrs: Vec<(String, String)>,
+    text: String,
+    offset: (f64, f64),
+    /// The `data-axes` of the `<g class="view">` it is in, if any.
+    view: Option<String>,
+    /// Which view (in order) it is in.
+    view_index: Option<usize>,
+}
+
+impl Element {
+    fn attr(&self, k: &str) -> Option<&str> {
+        self.attrs.iter().find(|(a, _)| a == k).map(|(_, v)| v.as_str())
+    }
+    fn num(&self, k: &str) -> f64 {
+        self.attr(k).and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{} has no number {k}: {:?}", self.name, self.attrs))
+    }
+    fn class(&self) -> Option<&str> {
+        self.attr("class")
+    }
+    /// (x, y, width, height) of a rect, absolute.
+    fn rect(&self) -> Rect {
+        Rect { x: self.num("x") + self.offset.0, y: self.num("y") + self.offset.1, w: self.num("width"), h: self.num("height") }
+    }
+    /// The points of a polyline or polygon, absolute.
+    fn points(&self) -> Vec<(f64, f64)> {
+        self.attr("points")
+            .unwrap_or("")
+            .split_whitespace()
+            .filter_map(|p| {
+                let (x, y) = p.split_once(',')?;
+                Some((x.parse::<f64>().ok()? + self.offset.0, y.parse::<f64>().ok()? + self.offset.1))
+            })
+            .collect()
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Rect {
+    x: f64,
+    y: f64,
+    w: f64,
+    h: f64,
+}
+
+impl Rect {
+    fn overlaps(&self, o: &Rect) -> bool {
+        self.x < o.x + o.w && o.x < self.x + self.w && self.y < o.y + o.h && o.y < self.y + self.h
+    }
+    fn contains(&self, (x, y): (f64, f64), slack: f64) -> bool {
+        x >= self.x - slack && x <= self.x + self.w + slack && y >= self.y - slack && y <= self.y + self.h + slack
+    }
+}
+
+/// Every element of `svg`, in order (a small reader for the SVG plotters and `figure` write:
+/// no comments, no CDATA, attributes in double quotes).
+fn parse(svg: &str) -> Vec<Element> {
+    let mut out = Vec::new();
+    let mut offsets: Vec<(f64, f64)> = Vec::new();
+    let mut views: Vec<Option<(usize, String)>> = Vec::new();
+    let mut count = 0;
+    for piece in svg.split('<').skip(1) {
+        let Some((tag, text)) = piece.split_once('>') else { continue };
+        if let Some(name) = tag.strip_prefix('/') {
+            match name.trim() {
+                "svg" => {
+                    offsets.pop();
+                }
+                "g" => {
+                    views.pop();
+                }
+                _ => {}
+            }
+            continue;
+        }
+        let tag = tag.trim_end_matches('/');
+        let (name, rest) = tag.split_once(char::is_whitespace).unwrap_or((tag, ""));
+        let mut attrs = Vec::new();
+        let mut rest = rest.trim();
+        while let Some((k, v)) = rest.split_once("=\"") {
+            let Some((value, tail)) = v.split_once('"') else { break };
+            attrs.push((k.trim().to_string(), value.to_string()));
+            rest = tail.trim();
+        }
+        let offset = offsets.last().copied().unwrap_or((0.0, 0.0));
+        let inside = views.last().cloned().flatten();
+        let (view_index, view) = match inside {
+            Some((k, v)) => (Some(k), Some(v)),
+            None => (None, None),
+        };
+        let e = Element { name: name.to_string(), attrs, text: text.trim().to_string(), offset, view, view_index };
+        if e.name == "svg" {
+            let x: f64 = e.attr("x").and_then(|v| v.parse().ok()).unwrap_or(0.0);
+            let y: f64 = e.attr("y").and_then(|v| v.parse().ok()).unwrap_or(0.0);
+            offsets.push((offset.0 + x, offset.1 + y));
+        }
+        if e.name == "g" && !tag.ends_with('/') {
+            if e.class() == Some("view") {
+                views.push(Some((count, e.attr("data-axes").unwrap_or("").to_string())));
+                count += 1;
+            } else {
+                views.push(views.last().cloned().flatten());
+            }
+        }
+        out.push(e);
+    }
+    out
+}
+
+/// The data areas (absolute) by view, in order.
+fn data_areas(elements: &[Element]) -> Vec<(String, Rect)> {
+    elements.iter().filter(|e| e.class() == Some("data-area")).map(|e| (e.view.clone().unwrap_or_default(), e.rect())).collect()
+}
+
+/// The legend box, if there is one.
+fn legend(elements: &[Element]) -> Option<Rect> {
+    elements.iter().find(|e| e.class() == Some("legend-box")).map(Element::rect)
+}
+
+/// Checks the layout every figure keeps: a legend that overlaps no data area, and the data
+/// (polylines two or more pixels wide) inside its view's data area. Returns the elements.
+fn check_layout(svg: &str, what: &str) -> Vec<Element> {
+    let e = parse(svg);
+    let areas = data_areas(&e);
+    assert!(!areas.is_empty(), "{what}: no data area");
+    let legend = legend(&e).unwrap_or_else(|| panic!("{what}: no legend"));
+    for (view, area) in &areas {
+        assert!(!legend.overlaps(area), "{what}: the legend {legend:?} covers the data area of view {view} {area:?}");
+    }
+    let mut lines = 0;
+    for p in e.iter().filter(|p| p.name == "polyline" && p.attr("stroke-width").is_some_and(|w| w.parse::<f64>().unwrap_or(0.0) >= 2.0)) {
+        let k = p.view_index.unwrap_or_else(|| panic!("{what}: a data line outside any view"));
+        let (view, area) = &areas[k];
+        for pt in p.points() {
+            assert!(area.contains(pt, 1.5), "{what}: point {pt:?} of a line in view {view} lies outside its data area {area:?}");
+        }
+        lines += 1;
+    }
+    assert!(lines > 0, "{what}: no data line");
+    e
+}
+
+fn views(elements: &[Element]) -> Vec<String> {
+    elements.iter().filter(|e| e.name == "g" && e.class() == Some("view")).filter_map(|e| e.attr("data-axes").map(str::to_string)).collect()
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Runs `ergc ARGS --out DIR` and returns DIR.
+fn ergc(name: &str, args: &[&str]) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("plots-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_ergc"))
+        .args(args)
+        .arg("--out")
+        .arg(&dir)
+        .current_dir(root())
+        .env("NO_COLOR", "1")
+        .output()
+        .unwrap();
+    let code = out.status.code();
+    assert!(matches!(code, Some(0 | 3)), "{args:?}: {code:?}\n{}", String::from_utf8_lossy(&out.stderr));
+    dir
+}
+
+fn read(dir: &Path, file: &str) -> String {
+    std::fs::read_to_string(dir.join(file)).unwrap_or_else(|e| panic!("{}: {e}", dir.join(file).display()))
+}
+
+#[test]
+fn planar_runs_have_one_view_a_start_marker_time_marks_and_the_legend_outside() {
+    for spec in ["specs/paper/double_integrator.stl", "specs/examples/linear_gain.stl", "specs/examples/patrol.stl"] {
+        let dir = ergc(Path::new(spec).file_stem().unwrap().to_str().unwrap(), &["simulate", spec]);
+        for file in ["trajectory.svg", "dsm.svg", "conjuncts.svg"] {
+            check_layout(&read(&dir, file), &format!("{spec} {file}"));
+        }
+        let e = parse(&read(&dir, "trajectory.svg"));
+        assert_eq!(views(&e), ["x-y"], "{spec}");
+        // The start: a ring of radius 6 at the agent's first point.
+        let agent =
+            e.iter().find(|p| p.name == "polyline" && p.attr("stroke") == Some("#000000") && p.attr("stroke-width") == Some("2")).unwrap();
+        let start = agent.points()[0];
+        let ring = e.iter().find(|c| c.name == "circle" && c.attr("r") == Some("6") && c.attr("stroke") == Some("#000000"));
+        let ring = ring.unwrap_or_else(|| panic!("{spec}: no start ring"));
+        let at = (ring.num("cx") + ring.offset.0, ring.num("cy") + ring.offset.1);
+        assert!((at.0 - start.0).abs() <= 1.0 && (at.1 - start.1).abs() <= 1.0, "{spec}: start ring at {at:?}, path starts at {start:?}");
+        // Time along the path: labelled marks.
+        let marks: Vec<&str> =
+            e.iter().filter(|t| t.name == "text" && t.view.is_some() && t.text.ends_with(" s")).map(|t| t.text.as_str()).collect();
+        // (Where the agent stands still the marks join into one range: linear_gain has `5 s`, `10–30 s`.)
+        assert!(
+            marks.len() >= 2 && marks.iter().all(|m| m.chars().next().is_some_and(|c| c.is_ascii_digit())),
+            "{spec}: time marks {marks:?}"
+        );
+    }
+}
+
+#[test]
+fn three_dimensional_plants_get_one_view_per_axis_pair() {
+    for (name, spec) in [("di3", "specs/examples/double_integrator_3d.stl"), ("quad", "specs/paper/quadrotor.stl")] {
+        let dir = ergc(name, &["simulate", spec]);
+        let svg = read(&dir, "trajectory.svg");
+        let e = check_layout(&svg, spec);
+        assert_eq!(views(&e), ["x-y", "x-z", "y-z"], "{spec}");
+        // Every view draws the agent's path (a black two-pixel line).
+        for v in ["x-y", "x-z", "y-z"] {
+            let agent = e.iter().any(|p| p.view.as_deref() == Some(v) && p.name == "polyline" && p.attr("stroke") == Some("#000000"));
+            assert!(agent, "{spec}: no agent path in view {v}");
+        }
+        assert!(!dir.join("trajectory_3d.svg").exists(), "the views are trajectory.svg's");
+        check_layout(&read(&dir, "conjuncts.svg"), spec);
+    }
+}
+
+#[test]
+fn a_one_output_plant_gets_a_time_plot_with_its_thresholds() {
+    let dir = ergc("rail", &["simulate", "specs/examples/linear_rail.stl"]);
+    let e = check_layout(&read(&dir, "trajectory.svg"), "linear_rail");
+    assert_eq!(views(&e), ["t-x"]);
+    // The reach band (goal blue) and the stay-in band (grey) are drawn over their windows.
+    let fills: Vec<&str> = e.iter().filter(|r| r.name == "rect" && r.view.is_some()).filter_map(|r| r.attr("fill")).collect();
+    assert!(fills.contains(&"#0072B2") && fills.contains(&"#8C8C8C"), "{fills:?}");
+}
+
+#[test]
+fn goals_and_avoided_regions_are_drawn_in_different_colours() {
+    // A goal, a region to keep out of and an obstacle.
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("plots-avoid-spec");
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("avoid.stl");
+    std::fs::write(
+        &spec,
+        "plant double_integrator { kp = -6  kd = -4  start = (0, 0) }\n\
+         simulate { dt = 0.01, horizon = 20 }\n\
+         region goal = circle((4, 0), 0.5)\n\
+         region pond = box((1.5, 1), (2.5, 2))\n\
+         obstacle rock = circle((2, -1.2), 0.4)\n\
+         spec F[2, 15] in(goal) & G[0, 20] out(pond)\n",
+    )
+    .unwrap();
+    let out = ergc("avoid", &["simulate", spec.to_str().unwrap()]);
+    let e = check_layout(&read(&out, "trajectory.svg"), "avoid");
+    let fills = |c: &str| e.iter().filter(|p| p.name == "polygon" && p.view.is_some() && p.attr("fill") == Some(c)).count();
+    assert_eq!(fills("#0072B2"), 1, "one goal, in goal blue");
+    assert_eq!(fills("#D55E00"), 2, "the avoided region and the obstacle, in the avoid colour");
+    let legend: Vec<&str> = e.iter().filter(|t| t.name == "text" && t.view.is_none()).map(|t| t.text.as_str()).collect();
+    assert!(legend.contains(&"avoid (out)") && legend.contains(&"goal (reach)") && legend.contains(&"obstacle"), "{legend:?}");
+}
+
+/// The y tick labels of a panel: (value, absolute y) of the numeric texts left of its data area.
+fn y_ticks(e: &[Element], area: &Rect) -> Vec<(f64, f64)> {
+    e.iter()
+        .filter(|t| t.name == "text" && t.view.is_some())
+        .filter_map(|t| {
+            let v: f64 = t.text.parse().ok()?;
+            let (x, y) = (t.num("x") + t.offset.0, t.num("y") + t.offset.1);
+            (x < area.x && y >= area.y - 2.0 && y <= area.y + area.h + 2.0).then_some((v, y))
+        })
+        .collect()
+}
+
+#[test]
+fn the_dsm_axis_is_logarithmic_so_the_smallest_margin_is_visible() {
+    let dir = ergc("dsm", &["simulate", "specs/paper/double_integrator.stl"]);
+    let e = check_layout(&read(&dir, "dsm.svg"), "dsm");
+    let (_, area) = data_areas(&e)[0];
+    let ticks = y_ticks(&e, &area);
+    assert!(ticks.len() >= 3, "{ticks:?}");
+    // Equal steps of log10(value) are equal steps of pixels.
+    let slope = (ticks[1].1 - ticks[0].1) / (ticks[1].0.log10() - ticks[0].0.log10());
+    for w in ticks.windows(2) {
+        let s = (w[1].1 - w[0].1) / (w[1].0.log10() - w[0].0.log10());
+        assert!((s - slope).abs() < 0.02 * slope.abs(), "not a log axis: {ticks:?}");
+    }
+    let (lo, hi) = ticks.iter().fold((f64::INFINITY, 0.0f64), |(a, b), t| (a.min(t.0), b.max(t.0)));
+    assert!(hi / lo >= 100.0, "{ticks:?}");
+    // The smallest margin (0.049 at 12.8 s on the paper mission) sits well above the floor.
+    let min = e.iter().find(|c| c.name == "circle" && c.attr("r") == Some("5") && c.view.is_some()).expect("min marker");
+    let y = min.num("cy") + min.offset.1;
+    // (On a linear axis up to Δ = 17.6 it would be 0.3 % of the height above zero.)
+    assert!(area.y + area.h - y > 0.1 * area.h, "min Δ at {y}, data area {area:?}");
+    let label = e.iter().find(|t| t.name == "text" && t.text.starts_with("min 0.049")).map(|t| t.text.clone());
+    assert_eq!(label.as_deref(), Some("min 0.04933 at 12.8 s"));
+}
+
+#[test]
+fn the_sweep_plot_has_no_offsets_and_names_the_hocbf_only_when_it_ran() {
+    let args = ["sweep", "specs/paper/narrow_passage.stl", "--param", "gap=0.4:1.6:3", "--controller", "erg"];
+    let dir = ergc("sweep-erg", &args);
+    let svg = read(&dir, "sweep.svg");
+    assert!(!svg.contains("HOCBF"), "an ERG-only sweep does not mention the HOCBF");
+    let e = check_layout(&svg, "sweep erg");
+    let strip = data_areas(&e).into_iter().find(|(v, _)| v == "param-success").unwrap().1;
+    let marks: Vec<&Element> = e.iter().filter(|c| c.name == "circle" && c.view.as_deref() == Some("param-success")).collect();
+    assert_eq!(marks.len(), 3);
+    for m in &marks {
+        // One series: its row is the middle of the strip, success or not.
+        let y = m.num("cy") + m.offset.1;
+        assert!((y - (strip.y + strip.h / 2.0)).abs() <= 1.0, "mark at {y}, strip {strip:?}");
+    }
+
+    let args = [
+        "sweep",
+        "specs/paper/narrow_passage.stl",
+        "--param",
+        "gap=0.4:1.6:3",
+        "--param",
+        "umax=10,3",
+        "--controller",
+        "both",
+        "--alpha-grid",
+        "1,2",
+    ];
+    let dir = ergc("sweep-both", &args);
+    let svg = read(&dir, "sweep.svg");
+    assert!(svg.contains("HOCBF at its best alpha"));
+    let e = check_layout(&svg, "sweep both");
+    let strip = data_areas(&e).into_iter().find(|(v, _)| v == "param-success").unwrap().1;
+    let mut rows: Vec<f64> =
+        e.iter().filter(|c| c.name == "circle" && c.view.as_deref() == Some("param-success")).map(|c| c.num("cy") + c.offset.1).collect();
+    assert_eq!(rows.len(), 12, "3 gaps × 4 series");
+    rows.sort_by(f64::total_cmp);
+    rows.dedup_by(|a, b| (*a - *b).abs() < 1.0);
+    assert_eq!(rows.len(), 4, "one row per series: {rows:?}");
+    for (k, y) in rows.iter().enumerate() {
+        let centre = strip.y + strip.h * (k as f64 + 0.5) / 4.0;
+        assert!((y - centre).abs() <= 1.0, "row {k} at {y}, expected {centre}");
+    }
+    // Filled marks are the successes of sweep.csv's best rows, hollow ones the failures.
+    let filled =
+        e.iter().filter(|c| c.name == "circle" && c.view.as_deref() == Some("param-success") && c.attr("fill") != Some("none")).count();
+    let csv = read(&dir, "sweep.csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no {name} in {header:?}"));
+    let (ctl, gap, umax, safe, satisfied) = (col("controller"), col("gap"), col("umax"), col("safe"), col("satisfied"));
+    // A success at a grid point and controller: safe and satisfied at some α.
+    let mut best: std::collections::BTreeMap<(String, String, String), bool> = Default::default();
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        let ok = f[safe] == "true" && f[satisfied] == "true";
+        *best.entry((f[ctl].to_string(), f[gap].to_string(), f[umax].to_string())).or_insert(false) |= ok;
+    }
+    assert_eq!(filled, best.values().filter(|v| **v).count(), "{best:?}");
+}
+
+#[test]
+fn every_conjunct_has_a_panel() {
+    let dir = ergc("conjuncts", &["simulate", "specs/paper/double_integrator.stl"]);
+    let e = check_layout(&read(&dir, "conjuncts.svg"), "conjuncts");
+    assert_eq!(views(&e), ["t-conjunct"; 3]);
+    let captions: Vec<String> = e.iter().filter(|t| t.name == "text" && t.view.is_some()).map(|t| t.text.clone()).collect();
+    for clause in ["F[5, 30] in(goal1)", "F[30, 80] in(goal2)", "G[0, 80] in(arena)"] {
+        assert!(captions.iter().any(|c| c.starts_with(clause) && c.contains("ok")), "{clause}: {captions:?}");
+    }
+    // The paper run relaxes its task: the slack strip is drawn and named.
+    assert!(e.iter().any(|t| t.text == "slack used (task relaxed)"));
+    // The barrier the governor saw (dashed, governor colour) is drawn in every panel.
+    for k in 0..3 {
+        let n = e.iter().filter(|p| p.name == "polyline" && p.attr("stroke") == Some("#E69F00")).filter(|p| p.view.is_some()).count();
+        assert!(n > 0, "panel {k}");
+    }
+
+    // Without a governor (the HOCBF), only the robustness is drawn.
+    let dir = ergc("conjuncts-hocbf", &["simulate", "specs/paper/double_integrator.stl", "--controller", "hocbf"]);
+    let svg = read(&dir, "conjuncts.svg");
+    check_layout(&svg, "conjuncts hocbf");
+    assert!(!svg.contains("barrier b_i"), "no governor, no barrier");
+}
+
+/// The figures docs/results.md and the README show, and the runs that draw them.
+const DOCS_FIGURES: [(&str, &str, &[&str]); 2] = [
+    ("specs/paper/double_integrator.stl", "double_integrator", &["trajectory.svg", "dsm.svg", "conjuncts.svg"]),
+    ("specs/paper/quadrotor.stl", "quadrotor", &["trajectory.svg", "dsm.svg", "conjuncts.svg", "vehicle.svg"]),
+];
+
+#[test]
+fn the_figures_in_docs_are_drawn_by_the_current_code() {
+    // Regenerate with `ERGC_UPDATE_DOCS=1 cargo test --release -p ergc-cli --test plots docs`.
+    let update = std::env::var_os("ERGC_UPDATE_DOCS").is_some();
+    for (spec, name, files) in DOCS_FIGURES {
+        let dir = ergc(&format!("docs-{name}"), &["simulate", spec]);
+        for file in files {
+            let drawn = read(&dir, file);
+            let committed = root().join("docs/img").join(format!("{name}-{file}"));
+            if update {
+                std::fs::write(&committed, &drawn).unwrap();
+            } else {
+                let have = std::fs::read_to_string(&committed).unwrap_or_default();
+                assert!(
+                    have == drawn,
+                    "{} is not what `ergc simulate {spec}` draws now; regenerate it (see this test)",
+                    committed.display()
+                );
+            }
+        }
+    }
+}
