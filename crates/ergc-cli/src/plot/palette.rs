@@ -35,8 +35,30 @@ pub const GRID: RGBColor = RGBColor(228, 228, 228);
 /// param): the first is [`controller`]'s, the rest keep to the same family (ERG dark and blue,
 /// HOCBF purple and warm), so that the two controllers stay apart.
 pub fn controller_series(c: Controller, k: usize) -> RGBColor {
-    const ERG: [RGBColor; 4] = [AGENT, RGBColor(0, 114, 178), RGBColor(86, 180, 233), RGBColor(120, 120, 120)];
-    const HOCBF: [RGBColor; 4] = [RGBColor(204, 121, 167), RGBColor(213, 94, 0), RGBColor(230, 159, 0), RGBColor(150, 60, 120)];
+    const ERG: [RGBColor; 10] = [
+        AGENT,
+        RGBColor(0, 114, 178),
+        RGBColor(86, 180, 233),
+        RGBColor(0, 158, 115),
+        RGBColor(120, 120, 120),
+        RGBColor(0, 60, 110),
+        RGBColor(0, 120, 120),
+        RGBColor(110, 150, 210),
+        RGBColor(60, 100, 60),
+        RGBColor(170, 170, 170),
+    ];
+    const HOCBF: [RGBColor; 10] = [
+        RGBColor(204, 121, 167),
+        RGBColor(213, 94, 0),
+        RGBColor(230, 159, 0),
+        RGBColor(150, 60, 120),
+        RGBColor(170, 60, 60),
+        RGBColor(240, 180, 140),
+        RGBColor(120, 40, 160),
+        RGBColor(200, 150, 60),
+        RGBColor(230, 120, 170),
+        RGBColor(110, 60, 40),
+    ];
     match c {
         Controller::Erg => ERG[k % ERG.len()],
         Controller::Hocbf => HOCBF[k % HOCBF.len()],
