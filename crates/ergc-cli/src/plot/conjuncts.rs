@@ -77,10 +77,10 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
         }
         runs.push(run);
         for r in runs.into_iter().filter(|r| !r.is_empty()) {
-            chart.draw_series(DashedLineSeries::new(r, 6, 4, palette::GOVERNOR.stroke_width(2))).map_err(err)?;
+            chart.draw_series(DashedLineSeries::new(figure::thin(&chart, r), 6, 4, palette::GOVERNOR.stroke_width(2))).map_err(err)?;
         }
         let pts: Vec<(f64, f64)> = t.iter().zip(&s.robustness).filter(|(_, v)| v.is_finite()).map(|(t, v)| (*t, *v)).collect();
-        chart.draw_series(LineSeries::new(pts, palette::AGENT.stroke_width(2))).map_err(err)?;
+        chart.draw_series(LineSeries::new(figure::thin(&chart, pts), palette::AGENT.stroke_width(2))).map_err(err)?;
         Ok(chart.plotting_area().get_pixel_range())
     })
 }

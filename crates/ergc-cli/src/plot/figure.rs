@@ -283,6 +283,26 @@ where
         .axis_desc_style(("sans-serif", AXIS));
 }
 
+/// The points of a line without consecutive points on the same pixel (the first of each run is
+/// kept). plotters writes every point at integer pixels, so the drawn line is the same and the
+/// file much smaller: a run has thousands of samples per few hundred pixels.
+pub fn thin<X, Y>(chart: &ChartContext<'_, SVGBackend<'_>, Cartesian2d<X, Y>>, pts: Vec<(f64, f64)>) -> Vec<(f64, f64)>
+where
+    X: plotters::coord::ranged1d::Ranged<ValueType = f64>,
+    Y: plotters::coord::ranged1d::Ranged<ValueType = f64>,
+{
+    let mut out = Vec::with_capacity(pts.len());
+    let mut last = None;
+    for p in pts {
+        let px = chart.backend_coord(&p);
+        if last != Some(px) {
+            out.push(p);
+            last = Some(px);
+        }
+    }
+    out
+}
+
 /// A "nice" step (1, 2 or 5 times a power of ten) that splits `span` into about `parts`.
 pub fn nice_step(span: f64, parts: f64) -> f64 {
     if !(span.is_finite() && span > 0.0) {
@@ -314,6 +334,23 @@ mod tests {
         assert_eq!(nice_step(0.3, 3.0), 0.1);
         assert!((nice_step(50.0, 6.0) - 10.0).abs() < 1e-12);
         assert_eq!(nice_step(f64::NAN, 6.0), 1.0);
+    }
+
+    #[test]
+    fn thinning_keeps_every_pixel_the_line_visits_in_order() {
+        let mut svg = String::new();
+        let root = SVGBackend::with_string(&mut svg, (200, 100)).into_drawing_area();
+        let chart = ChartBuilder::on(&root).build_cartesian_2d(0.0..1.0, 0.0..1.0).unwrap();
+        let pts: Vec<(f64, f64)> = (0..=5000).map(|k| f64::from(k) / 5000.0).map(|x| (x, x * x)).collect();
+        let pixels = |p: &[(f64, f64)]| {
+            let mut v: Vec<_> = p.iter().map(|q| chart.backend_coord(q)).collect();
+            v.dedup();
+            v
+        };
+        let thinned = thin(&chart, pts.clone());
+        assert!(thinned.len() < 400, "{}", thinned.len());
+        assert_eq!(pixels(&thinned), pixels(&pts));
+        assert_eq!(thinned.len(), pixels(&pts).len());
     }
 
     #[test]

@@ -262,9 +262,9 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
                 p.cols[i].iter().zip(&p.cols[j]).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).collect();
             let style = p.color.stroke_width(p.width);
             if p.dashed {
-                chart.draw_series(DashedLineSeries::new(pts.clone(), 6, 4, style)).map_err(err)?;
+                chart.draw_series(DashedLineSeries::new(figure::thin(&chart, pts.clone()), 6, 4, style)).map_err(err)?;
             } else {
-                chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(err)?;
+                chart.draw_series(LineSeries::new(figure::thin(&chart, pts.clone()), style)).map_err(err)?;
             }
             if p.marks {
                 let color = p.color;
@@ -372,9 +372,9 @@ fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, Stri
             let pts: Vec<(f64, f64)> = scene.t.iter().zip(col).filter(|(_, v)| v.is_finite()).map(|(t, v)| (*t, *v)).collect();
             let style = p.color.stroke_width(p.width);
             if p.dashed {
-                chart.draw_series(DashedLineSeries::new(pts.clone(), 6, 4, style)).map_err(err)?;
+                chart.draw_series(DashedLineSeries::new(figure::thin(&chart, pts.clone()), 6, 4, style)).map_err(err)?;
             } else {
-                chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(err)?;
+                chart.draw_series(LineSeries::new(figure::thin(&chart, pts.clone()), style)).map_err(err)?;
             }
             if p.marks {
                 if let Some(&s) = pts.first() {
@@ -533,7 +533,7 @@ pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: 
             }
             runs.push(run);
             for r in runs.into_iter().filter(|r| !r.is_empty()) {
-                chart.draw_series(LineSeries::new(r, color.stroke_width(2))).map_err(err)?;
+                chart.draw_series(LineSeries::new(figure::thin(&chart, r), color.stroke_width(2))).map_err(err)?;
             }
         }
         chart

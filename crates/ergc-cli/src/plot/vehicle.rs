@@ -44,7 +44,9 @@ pub fn vehicle_svg(program: &Program, trace: &Trace, vehicle: &VehicleTrace) -> 
             super::figure::style_mesh(&mut mesh);
             mesh.x_desc("t [s]").y_desc(label).draw().map_err(|e| e.to_string())?;
             let pts: Vec<(f64, f64)> = t.iter().zip(values.iter()).filter(|(_, v)| v.is_finite()).map(|(a, b)| (*a, *b)).collect();
-            chart.draw_series(LineSeries::new(pts, super::palette::AGENT.stroke_width(2))).map_err(|e| e.to_string())?;
+            chart
+                .draw_series(LineSeries::new(super::figure::thin(&chart, pts), super::palette::AGENT.stroke_width(2)))
+                .map_err(|e| e.to_string())?;
         }
         root.present().map_err(|e| e.to_string())?;
     }
