@@ -223,6 +223,14 @@ fn three_dimensional_plants_get_one_view_per_axis_pair() {
             assert!(agent, "{spec}: no agent path in view {v}");
         }
         assert!(!dir.join("trajectory_3d.svg").exists(), "the views are trajectory.svg's");
+        if name == "di3" {
+            // `G[0, 30] z >= 0` is seen from the side and the front, not from the top: the arena's
+            // shadow and the half-space are the grey (stay-in) fills of those views.
+            let grey = |v: &str| {
+                e.iter().filter(|p| p.view.as_deref() == Some(v) && p.name == "polygon" && p.attr("fill") == Some("#8C8C8C")).count()
+            };
+            assert_eq!((grey("x-y"), grey("x-z"), grey("y-z")), (1, 2, 2));
+        }
         check_layout(&read(&dir, "conjuncts.svg"), spec);
     }
 }

@@ -245,6 +245,19 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
                 chart.draw_series(DashedLineSeries::new(outline(&grown(shape, r.inflation)), 3, 3, color.stroke_width(1))).map_err(err)?;
             }
         }
+        // Affine atoms on these two axes only (`z >= 0` seen from the side): the side where
+        // they hold, shaded like a region of the same role.
+        for (kind, c, d) in half_planes(scene.program, i, j) {
+            let role = if kind == TaskKind::Eventually { Role::Goal } else { Role::KeepIn };
+            let rect = [(cx - hx, cy - hy), (cx + hx, cy - hy), (cx + hx, cy + hy), (cx - hx, cy + hy)];
+            let side = clip_half_plane(&rect, c, d);
+            if side.len() >= 3 {
+                let mut closed = side.clone();
+                closed.push(side[0]);
+                chart.draw_series(std::iter::once(Polygon::new(side, role.color().mix(role.fill())))).map_err(err)?;
+                chart.draw_series(DashedLineSeries::new(closed, 5, 4, role.color().stroke_width(1))).map_err(err)?;
+            }
+        }
         // Goals and avoided regions are named where they are.
         for (r, shape) in regions.iter().filter(|(r, _)| matches!(r.role, Role::Goal | Role::Avoid)) {
             let (l, h) = shape.bounds();
@@ -295,6 +308,43 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
         }
         Ok(chart.plotting_area().get_pixel_range())
     })
+}
+
+/// The affine atoms of `program`'s tasks that depend on output axes `i` and `j` only, as
+/// (task kind, (c_i, c_j), d) with the atom holding where `c_i·u + c_j·v + d ≥ 0`.
+fn half_planes(program: &Program, i: usize, j: usize) -> Vec<(TaskKind, (f64, f64), f64)> {
+    let mut out = Vec::new();
+    for task in &program.tasks {
+        for a in &task.h.atoms {
+            if let Atom::Affine { coefficients, constant, .. } = a {
+                let only = coefficients.iter().enumerate().all(|(k, c)| k == i || k == j || *c == 0.0);
+                let (ci, cj) = (coefficients.get(i).copied().unwrap_or(0.0), coefficients.get(j).copied().unwrap_or(0.0));
+                if only && (ci != 0.0 || cj != 0.0) {
+                    out.push((task.kind, (ci, cj), *constant));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The part of convex polygon `poly` where `c.0·u + c.1·v + d ≥ 0` (Sutherland–Hodgman against
+/// one edge).
+pub fn clip_half_plane(poly: &[(f64, f64)], c: (f64, f64), d: f64) -> Vec<(f64, f64)> {
+    let f = |p: (f64, f64)| c.0 * p.0 + c.1 * p.1 + d;
+    let mut out = Vec::new();
+    for k in 0..poly.len() {
+        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+        let (fa, fb) = (f(a), f(b));
+        if fa >= 0.0 {
+            out.push(a);
+        }
+        if (fa >= 0.0) != (fb >= 0.0) {
+            let s = fa / (fa - fb);
+            out.push((a.0 + s * (b.0 - a.0), a.1 + s * (b.1 - a.1)));
+        }
+    }
+    out
 }
 
 /// The interval of output `axis` where every affine atom of `task` that depends on `axis` alone
@@ -396,8 +446,16 @@ fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, Stri
 fn scene_legend(scene: &Scene, spatial: bool) -> Vec<Entry> {
     let mut entries = Vec::new();
     if spatial {
+        let p = scene.paths.first().map_or(0, |p| p.cols.len());
+        let pairs: &[(usize, usize)] = if p == 3 { &[(0, 1), (0, 2), (1, 2)] } else { &[(0, 1)] };
+        let planes: Vec<TaskKind> = pairs.iter().flat_map(|&(i, j)| half_planes(scene.program, i, j)).map(|h| h.0).collect();
         for role in [Role::Goal, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unused] {
-            if scene.regions.iter().any(|r| r.role == role) {
+            let plane = match role {
+                Role::Goal => planes.contains(&TaskKind::Eventually),
+                Role::KeepIn => planes.contains(&TaskKind::Always),
+                _ => false,
+            };
+            if plane || scene.regions.iter().any(|r| r.role == role) {
                 entries.push(Entry::new(role.label(), Swatch::Patch { color: role.color(), fill: role.fill(), dashed: role.dashed() }));
             }
         }
@@ -635,6 +693,16 @@ mod tests {
         let c = mark_clusters(&m, 0.1);
         let labels: Vec<&str> = c.iter().map(|c| c.2.as_str()).collect();
         assert_eq!(labels, ["10 s", "20 s", "30–50 s"]);
+    }
+
+    #[test]
+    fn a_half_plane_clips_a_rectangle() {
+        let rect = [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)];
+        // v ≥ 0.5: the top part, a rectangle from v = 0.5 up.
+        let top = clip_half_plane(&rect, (0.0, 1.0), -0.5);
+        assert_eq!(top, vec![(2.0, 0.5), (2.0, 2.0), (0.0, 2.0), (0.0, 0.5)]);
+        assert!(clip_half_plane(&rect, (0.0, 1.0), -5.0).is_empty());
+        assert_eq!(clip_half_plane(&rect, (1.0, 0.0), 1.0).len(), 4);
     }
 
     #[test]
