@@ -391,6 +391,21 @@ fn every_conjunct_has_a_panel() {
     assert!(!svg.contains("barrier b_i"), "no governor, no barrier");
 }
 
+#[test]
+fn the_comparison_and_the_tuning_plots_keep_the_legend_off_the_data() {
+    let dir = ergc("compare", &["compare", "specs/paper/double_integrator.stl"]);
+    let e = check_layout(&read(&dir, "trajectory.svg"), "compare");
+    assert_eq!(views(&e), ["x-y"]);
+    // The HOCBF agent in its controller's colour, the ERG agent black.
+    let line = |c: &str| e.iter().any(|p| p.name == "polyline" && p.view.is_some() && p.attr("stroke") == Some(c));
+    assert!(line("#CC79A7") && line("#000000"));
+
+    let dir = ergc("tune", &["tune", "specs/examples/integrator_chain.stl", "--iterations", "2"]);
+    for file in ["loss.svg", "dsm_mean.svg", "completion.svg", "dsm_first_last.svg"] {
+        check_layout(&read(&dir, file), file);
+    }
+}
+
 /// The figures docs/results.md and the README show, and the runs that draw them.
 const DOCS_FIGURES: [(&str, &str, &[&str]); 2] = [
     ("specs/paper/double_integrator.stl", "double_integrator", &["trajectory.svg", "dsm.svg", "conjuncts.svg"]),
