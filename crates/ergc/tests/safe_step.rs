@@ -63,37 +63,71 @@ fn narrow_passage_is_safe_at_every_sample_and_between_samples() {
 }
 
 /// A random planar LTI plant (n = 4, m = 2, p = 2, LQR gain), a governor, obstacles and a goal.
-#[allow(clippy::too_many_arguments)]
-fn random_mission(
-    a: &[f64],
-    b: &[f64],
+#[derive(Clone, Debug)]
+struct Scene {
+    a: Vec<f64>,
+    b: Vec<f64>,
     c_mix: f64,
     u_max: Option<f64>,
     gain: f64,
     dt: f64,
-    obstacles: &[(f64, f64, f64)],
+    obstacles: Vec<(f64, f64, f64)>,
     goal: (f64, f64),
-    optimized: bool,
-) -> String {
-    let row = |r: &[f64]| format!("[{}]", r.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(", "));
-    let mat = |m: &[f64], cols: usize| format!("[{}]", m.chunks(cols).map(row).collect::<Vec<_>>().join(", "));
-    let c = [1.0, 0.0, c_mix, 0.0, 0.0, 1.0, 0.0, c_mix];
-    let mut s = format!(
-        "plant linear {{\n  A = {}\n  B = {}\n  C = {}\n  lqr {{ Q = [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]  R = [[1,0],[0,1]] }}\n  start = (0, 0, 0, 0)\n{}}}\n",
-        mat(a, 4),
-        mat(b, 2),
-        mat(&c, 4),
-        u_max.map_or(String::new(), |u| format!("  u_max = {u:.4}\n"))
-    );
-    let lyapunov = if optimized { ", lyapunov = optimized" } else { "" };
-    s += &format!("governor {{ alpha = 1, u_max = 3, gain = {gain:.4}{lyapunov} }}\n");
-    s += &format!("simulate {{ dt = {dt}, horizon = 12 }}\n");
-    s += &format!("region goal = circle(({:.4}, {:.4}), 0.5)\n", goal.0, goal.1);
-    for (j, (x, y, r)) in obstacles.iter().enumerate() {
-        s += &format!("obstacle ob{j} = circle(({x:.4}, {y:.4}), {r:.4})\n");
+}
+
+/// Scenes whose start (y = 0) is outside every obstacle (Δ₀ ≥ 0 is the induction's base case);
+/// at least one obstacle is left.
+fn scene() -> impl Strategy<Value = Scene> {
+    (
+        prop::collection::vec(-1.5..1.5f64, 16),
+        prop::collection::vec(-2.0..2.0f64, 8),
+        -0.5..0.5f64,
+        prop::option::of(0.3..10.0f64),
+        0.2..20.0f64,
+        prop::sample::select(vec![0.01, 0.05, 0.1, 0.2]),
+        prop::collection::vec((0.5..6.0f64, -3.0..3.0f64, 0.2..1.2f64), 1..5),
+        (2.0..7.0f64, -3.0..3.0f64),
+    )
+        .prop_map(|(a, b, c_mix, u_max, gain, dt, obstacles, goal)| {
+            let obstacles = obstacles.into_iter().filter(|(x, y, r)| (x * x + y * y).sqrt() > r + 0.05).collect();
+            Scene { a, b, c_mix, u_max, gain, dt, obstacles, goal }
+        })
+        .prop_filter("an obstacle outside the start", |s| !s.obstacles.is_empty())
+}
+
+impl Scene {
+    /// The mission text, with `governor { lyapunov = optimized }` when `optimized`.
+    fn mission(&self, optimized: bool) -> String {
+        let row = |r: &[f64]| format!("[{}]", r.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(", "));
+        let mat = |m: &[f64], cols: usize| format!("[{}]", m.chunks(cols).map(row).collect::<Vec<_>>().join(", "));
+        let c = [1.0, 0.0, self.c_mix, 0.0, 0.0, 1.0, 0.0, self.c_mix];
+        let mut s = format!(
+            "plant linear {{\n  A = {}\n  B = {}\n  C = {}\n  lqr {{ Q = [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]  R = [[1,0],[0,1]] }}\n  start = (0, 0, 0, 0)\n{}}}\n",
+            mat(&self.a, 4),
+            mat(&self.b, 2),
+            mat(&c, 4),
+            self.u_max.map_or(String::new(), |u| format!("  u_max = {u:.4}\n"))
+        );
+        let lyapunov = if optimized { ", lyapunov = optimized" } else { "" };
+        s += &format!("governor {{ alpha = 1, u_max = 3, gain = {:.4}{lyapunov} }}\n", self.gain);
+        s += &format!("simulate {{ dt = {}, horizon = 12 }}\n", self.dt);
+        s += &format!("region goal = circle(({:.4}, {:.4}), 0.5)\n", self.goal.0, self.goal.1);
+        for (j, (x, y, r)) in self.obstacles.iter().enumerate() {
+            s += &format!("obstacle ob{j} = circle(({x:.4}, {y:.4}), {r:.4})\n");
+        }
+        s += "spec F[2, 12] in(goal)\n";
+        s
     }
-    s += "spec F[2, 12] in(goal)\n";
-    s
+}
+
+/// Δ ≥ 0 at every sample and between samples of `trace`.
+fn margin_held(program: &Program, trace: &Trace, text: &str) -> Result<(), TestCaseError> {
+    prop_assert!(trace.dsm[0] >= 0.0, "Δ₀ = {}\n{text}", trace.dsm[0]);
+    let min = trace.dsm.iter().copied().fold(f64::INFINITY, f64::min);
+    prop_assert!(min >= 0.0, "Δ = {min} at a sample\n{text}");
+    let fine = ergc::report::fine_dsm(program, trace).expect("obstacles bound Δ");
+    prop_assert!(fine.min >= 0.0, "Δ = {} between samples at {} s\n{text}", fine.min, fine.at);
+    Ok(())
 }
 
 proptest! {
@@ -102,31 +136,15 @@ proptest! {
     /// With the safe step Δ ≥ 0 at every sample and sub-sample, on every plant the front end
     /// accepts (controllable, stabilisable by LQR, able to hold its output at rest).
     #[test]
-    fn the_safe_step_keeps_the_margin_on_random_plants(
-        a in prop::collection::vec(-1.5..1.5f64, 16),
-        b in prop::collection::vec(-2.0..2.0f64, 8),
-        c_mix in -0.5..0.5f64,
-        u_max in prop::option::of(0.3..10.0f64),
-        gain in 0.2..20.0f64,
-        dt in prop::sample::select(vec![0.01, 0.05, 0.1, 0.2]),
-        obstacles in prop::collection::vec((0.5..6.0f64, -3.0..3.0f64, 0.2..1.2f64), 1..5),
-        goal in (2.0..7.0f64, -3.0..3.0f64),
-    ) {
-        // The start (y = 0) outside every obstacle: Δ₀ ≥ 0 is the induction's base case.
-        let obstacles: Vec<_> = obstacles.into_iter().filter(|(x, y, r)| (x * x + y * y).sqrt() > r + 0.05).collect();
-        prop_assume!(!obstacles.is_empty());
-        let text = random_mission(&a, &b, c_mix, u_max, gain, dt, &obstacles, goal, false);
+    fn the_safe_step_keeps_the_margin_on_random_plants(scene in scene()) {
+        let text = scene.mission(false);
         let Some((_, program)) = front(&text, vec![]) else {
             // Rejected plants (uncontrollable, no LQR solution, no equilibrium) are not runs.
             return Ok(());
         };
         let trace = simulate(&program);
         prop_assume!(trace.len() > 1);
-        prop_assert!(trace.dsm[0] >= 0.0, "Δ₀ = {}\n{text}", trace.dsm[0]);
-        let min = trace.dsm.iter().copied().fold(f64::INFINITY, f64::min);
-        prop_assert!(min >= 0.0, "Δ = {min} at a sample\n{text}");
-        let fine = ergc::report::fine_dsm(&program, &trace).expect("obstacles bound Δ");
-        prop_assert!(fine.min >= 0.0, "Δ = {} between samples at {} s\n{text}", fine.min, fine.at);
+        margin_held(&program, &trace, &text)?;
     }
 
     /// The same with `governor { lyapunov = optimized }` (docs/method.md#optimized-lyapunov-matrix):
@@ -134,23 +152,12 @@ proptest! {
     /// design and its certificate do not fail on n = 4), its P is a strict Lyapunov matrix with
     /// no brake above identity's, and Δ ≥ 0 at every sample and sub-sample.
     #[test]
-    fn the_safe_step_keeps_the_margin_with_the_optimized_lyapunov_matrix(
-        a in prop::collection::vec(-1.5..1.5f64, 16),
-        b in prop::collection::vec(-2.0..2.0f64, 8),
-        c_mix in -0.5..0.5f64,
-        u_max in prop::option::of(0.3..10.0f64),
-        gain in 0.2..20.0f64,
-        dt in prop::sample::select(vec![0.01, 0.05, 0.1, 0.2]),
-        obstacles in prop::collection::vec((0.5..6.0f64, -3.0..3.0f64, 0.2..1.2f64), 1..5),
-        goal in (2.0..7.0f64, -3.0..3.0f64),
-    ) {
-        let obstacles: Vec<_> = obstacles.into_iter().filter(|(x, y, r)| (x * x + y * y).sqrt() > r + 0.05).collect();
-        prop_assume!(!obstacles.is_empty());
-        let identity = random_mission(&a, &b, c_mix, u_max, gain, dt, &obstacles, goal, false);
+    fn the_safe_step_keeps_the_margin_with_the_optimized_lyapunov_matrix(scene in scene()) {
+        let identity = scene.mission(false);
         let Some((_, reference)) = front(&identity, vec![]) else {
             return Ok(());
         };
-        let text = random_mission(&a, &b, c_mix, u_max, gain, dt, &obstacles, goal, true);
+        let text = scene.mission(true);
         let fe = ergc::pipeline::front_end(0, &text, &CheckOptions { name: "safe_step".into(), overrides: vec![] });
         let mission = fe.mission.expect("the identity mission checks, so this one does");
         let program = match compile(&mission) {
@@ -165,10 +172,6 @@ proptest! {
         prop_assert!(design.input_brake.optimized <= design.input_brake.reference * (1.0 + slack) + 1e-9, "{design:?}");
         let trace = simulate(&program);
         prop_assume!(trace.len() > 1);
-        prop_assert!(trace.dsm[0] >= 0.0, "Δ₀ = {}\n{text}", trace.dsm[0]);
-        let min = trace.dsm.iter().copied().fold(f64::INFINITY, f64::min);
-        prop_assert!(min >= 0.0, "Δ = {min} at a sample\n{text}");
-        let fine = ergc::report::fine_dsm(&program, &trace).expect("obstacles bound Δ");
-        prop_assert!(fine.min >= 0.0, "Δ = {} between samples at {} s\n{text}", fine.min, fine.at);
+        margin_held(&program, &trace, &text)?;
     }
 }

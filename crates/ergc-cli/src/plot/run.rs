@@ -273,12 +273,7 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
             }
             let pts: Vec<(f64, f64)> =
                 p.cols[i].iter().zip(&p.cols[j]).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).collect();
-            let style = p.color.stroke_width(p.width);
-            if p.dashed {
-                chart.draw_series(DashedLineSeries::new(figure::thin(&chart, pts.clone()), 6, 4, style)).map_err(err)?;
-            } else {
-                chart.draw_series(LineSeries::new(figure::thin(&chart, pts.clone()), style)).map_err(err)?;
-            }
+            draw_path(&mut chart, p, &pts)?;
             if p.marks {
                 let color = p.color;
                 let ticks = mark_samples(scene.t, marks);
@@ -296,13 +291,7 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
                     }))
                     .map_err(err)?;
                 if let Some(&s) = pts.first() {
-                    chart
-                        .draw_series(std::iter::once(
-                            EmptyElement::at(s)
-                                + Circle::new((0, 0), 6, WHITE.filled())
-                                + Circle::new((0, 0), 6, palette::START.stroke_width(2)),
-                        ))
-                        .map_err(err)?;
+                    draw_start(&mut chart, s)?;
                 }
             }
         }
@@ -420,26 +409,45 @@ fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, Stri
         for p in &scene.paths {
             let Some(col) = p.cols.get(axis) else { continue };
             let pts: Vec<(f64, f64)> = scene.t.iter().zip(col).filter(|(_, v)| v.is_finite()).map(|(t, v)| (*t, *v)).collect();
-            let style = p.color.stroke_width(p.width);
-            if p.dashed {
-                chart.draw_series(DashedLineSeries::new(figure::thin(&chart, pts.clone()), 6, 4, style)).map_err(err)?;
-            } else {
-                chart.draw_series(LineSeries::new(figure::thin(&chart, pts.clone()), style)).map_err(err)?;
-            }
+            draw_path(&mut chart, p, &pts)?;
             if p.marks {
                 if let Some(&s) = pts.first() {
-                    chart
-                        .draw_series(std::iter::once(
-                            EmptyElement::at(s)
-                                + Circle::new((0, 0), 6, WHITE.filled())
-                                + Circle::new((0, 0), 6, palette::START.stroke_width(2)),
-                        ))
-                        .map_err(err)?;
+                    draw_start(&mut chart, s)?;
                 }
             }
         }
         Ok(chart.plotting_area().get_pixel_range())
     })
+}
+
+/// `pts` as `path` is drawn in every view: its colour and width, dashed or solid.
+fn draw_path(
+    chart: &mut ChartContext<
+        '_,
+        SVGBackend<'_>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    path: &Path<'_>,
+    pts: &[(f64, f64)],
+) -> Result<(), String> {
+    let style = path.color.stroke_width(path.width);
+    let thinned = figure::thin(chart, pts.to_vec());
+    if path.dashed {
+        chart.draw_series(DashedLineSeries::new(thinned, 6, 4, style)).map_err(err)?;
+    } else {
+        chart.draw_series(LineSeries::new(thinned, style)).map_err(err)?;
+    }
+    Ok(())
+}
+
+/// The start marker, the same ring in every view: a white disc with the start colour's outline.
+fn draw_start<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    at: (f64, f64),
+) -> Result<(), String> {
+    let ring = EmptyElement::at(at) + Circle::new((0, 0), 6, WHITE.filled()) + Circle::new((0, 0), 6, palette::START.stroke_width(2));
+    chart.draw_series(std::iter::once(ring)).map_err(err)?;
+    Ok(())
 }
 
 /// The legend of a trajectory plot: the roles present, the paths, the start and time marks.

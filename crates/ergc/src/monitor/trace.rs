@@ -691,6 +691,33 @@ mod fast {
         }
     }
 
+    /// Reads until the header line is complete (or the input ends) and builds its [`Rows`]:
+    /// `Some((rows, start of the first data line))`, or `None` when the fast path cannot decide
+    /// (no header, or one the precise parser must judge). `buf[..*filled]` holds what was read.
+    fn first_rows(
+        reader: &mut impl std::io::Read,
+        buf: &mut Vec<u8>,
+        filled: &mut usize,
+        more: &mut bool,
+        size_hint: u64,
+        wanted: &[(&str, &[&str])],
+    ) -> std::io::Result<Option<(Rows, usize)>> {
+        loop {
+            if *more {
+                *more = fill(reader, buf, filled)?;
+            }
+            let data = &buf[..*filled];
+            match header(data) {
+                Some((start, end, next)) if next <= *filled || !*more => {
+                    let size = usize::try_from(size_hint).unwrap_or(usize::MAX).saturating_sub(next);
+                    return Ok(Rows::new(data, start, end, wanted, estimate(size, end - start)).map(|rows| (rows, next)));
+                }
+                None if !*more => return Ok(None),
+                _ => {}
+            }
+        }
+    }
+
     /// [`parse_reader`] with the lines parsed on `workers` threads: this thread reads `chunk`
     /// bytes at a time, cuts each read after its last `\n`, hands the whole lines to a worker
     /// and appends the workers' columns in the order of the chunks. Same result as
@@ -708,21 +735,10 @@ mod fast {
         let mut buf = vec![0u8; chunk];
         let mut filled = 0;
         let mut more = true;
-        let (mut rows, at) = loop {
-            if more {
-                more = fill(&mut reader, &mut buf, &mut filled)?;
-            }
-            let data = &buf[..filled];
-            match header(data) {
-                Some((start, end, next)) if next <= filled || !more => {
-                    let size = usize::try_from(size_hint).unwrap_or(usize::MAX).saturating_sub(next);
-                    let Some(rows) = Rows::new(data, start, end, wanted, estimate(size, end - start)) else { return Ok(None) };
-                    break (rows, next.min(filled));
-                }
-                None if !more => return Ok(None),
-                _ => {}
-            }
+        let Some((mut rows, at)) = first_rows(&mut reader, &mut buf, &mut filled, &mut more, size_hint, wanted)? else {
+            return Ok(None);
         };
+        let at = at.min(filled);
         buf.copy_within(at..filled, 0);
         filled -= at;
         let per_chunk = estimate(chunk, rows.targets.len() * 2);
@@ -811,21 +827,8 @@ mod fast {
         let mut buf = vec![0u8; chunk.max(1)];
         let mut filled = 0;
         let mut more = true;
-        // The header, once its line is complete (or the input ends).
-        let (mut rows, mut at) = loop {
-            if more {
-                more = fill(&mut reader, &mut buf, &mut filled)?;
-            }
-            let data = &buf[..filled];
-            match header(data) {
-                Some((start, end, next)) if next <= filled || !more => {
-                    let size = usize::try_from(size_hint).unwrap_or(usize::MAX).saturating_sub(next);
-                    let Some(rows) = Rows::new(data, start, end, wanted, estimate(size, end - start)) else { return Ok(None) };
-                    break (rows, next);
-                }
-                None if !more => return Ok(None),
-                _ => {}
-            }
+        let Some((mut rows, mut at)) = first_rows(&mut reader, &mut buf, &mut filled, &mut more, size_hint, wanted)? else {
+            return Ok(None);
         };
         loop {
             while let Some(i) = memchr::memchr(b'\n', &buf[at.min(filled)..filled]) {
