@@ -63,13 +63,26 @@ impl SmoothMin {
     pub fn of_masked(values: &[f64], mask: &[bool], eta: f64, weights: &mut [f64]) -> SmoothMin {
         debug_assert!(values.len() == mask.len() && values.len() == weights.len());
         let min = values.iter().zip(mask).filter(|(_, m)| **m).fold(f64::INFINITY, |a, (b, _)| a.min(*b));
+        weights.iter_mut().for_each(|w| *w = 0.0);
+        SmoothMin::each_weight(values, mask, min, eta, |j, e| weights[j] = e)
+    }
+
+    /// The smooth minimum of the values `b_j` where `mask[j]` holds, given their minimum `min`
+    /// (a caller that computed the values has it for free), calling `f(j, e_j)` with each
+    /// unnormalised weight `e_j = exp(−η (b_j − m))` in index order as it is computed — one pass,
+    /// one exponential per value, for callers that accumulate `Σ e_j v_j` and divide by
+    /// [`SmoothMin::sum`] once. The same `m`, `S` and `e_j` as [`SmoothMin::of`] and
+    /// [`SmoothMin::exp_weight`], bit for bit; with `min = +∞` (no value) `f` is not called.
+    pub fn each_weight(values: &[f64], mask: &[bool], min: f64, eta: f64, mut f: impl FnMut(usize, f64)) -> SmoothMin {
         let mut sum = 0.0;
-        for ((b, m), e) in values.iter().zip(mask).zip(weights.iter_mut()) {
-            *e = if *m && min != f64::INFINITY { (-eta * (b - min)).exp() } else { 0.0 };
-            sum += *e;
-        }
-        if min == f64::INFINITY {
-            sum = 0.0;
+        if min != f64::INFINITY {
+            for (j, (b, m)) in values.iter().zip(mask).enumerate() {
+                if *m {
+                    let e = (-eta * (b - min)).exp();
+                    sum += e;
+                    f(j, e);
+                }
+            }
         }
         SmoothMin { min, sum, eta }
     }

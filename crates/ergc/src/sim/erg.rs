@@ -81,8 +81,6 @@ pub struct Simulator<'a> {
     obstacle_grad: Vec<f64>,
     task_active: Vec<bool>,
     task_b: Vec<f64>,
-    /// The smooth minimum's unnormalised weights e_i = exp(−η (b_i − m)) (0 for inactive tasks).
-    task_e: Vec<f64>,
     task_grad: Vec<f64>,
     /// The origin of each general row of the last QP: an obstacle index, or [`TASK_ROW`].
     row_origin: Vec<usize>,
@@ -259,7 +257,6 @@ impl<'a> Simulator<'a> {
             obstacle_grad: vec![0.0; prog.obstacles.len() * p],
             task_active: vec![true; prog.tasks.len()],
             task_b: vec![0.0; prog.tasks.len()],
-            task_e: vec![0.0; prog.tasks.len()],
             task_grad: vec![0.0; prog.tasks.len() * p],
             row_origin: Vec::with_capacity(prog.obstacles.len() + 1),
             g_next: pl.g0.clone(),
@@ -360,6 +357,7 @@ impl<'a> Simulator<'a> {
 
         // Task barriers and their smooth minimum b = smin_η(b_i) (crate::smooth).
         let mut active = 0u32;
+        let mut b_min = f64::INFINITY;
         for (i, task) in prog.tasks.iter().enumerate() {
             if self.task_active[i] && t > task.active_until + tolerance(t) {
                 self.task_active[i] = false;
@@ -375,22 +373,20 @@ impl<'a> Simulator<'a> {
             let grad = &mut self.task_grad[i * p..(i + 1) * p];
             let h = task.h.eval_grad(&self.g, grad);
             self.task_b[i] = h - task.funnel.gamma(t);
+            b_min = b_min.min(self.task_b[i]);
             active += 1;
         }
-        let smooth = SmoothMin::of_masked(&self.task_b, &self.task_active, prog.eta, &mut self.task_e);
-        let barrier = smooth.value();
         // ∇b = Σ w_i ∇b_i and ∂_t b = −Σ w_i γ̇_i, accumulated with the unnormalised weights
-        // and divided by S once.
+        // as they are computed, and divided by S once.
         let mut db_dt = 0.0;
         self.grad_b.iter_mut().for_each(|v| *v = 0.0);
+        let (task_grad, grad_b) = (&self.task_grad, &mut self.grad_b);
+        let smooth = SmoothMin::each_weight(&self.task_b, &self.task_active, b_min, prog.eta, |i, e| {
+            db_dt -= e * prog.tasks[i].funnel.gamma_dot(t);
+            SmoothMin::add_gradient(e, &task_grad[i * p..(i + 1) * p], grad_b);
+        });
+        let barrier = smooth.value();
         if active > 0 {
-            for (i, task) in prog.tasks.iter().enumerate() {
-                if self.task_active[i] {
-                    let e = self.task_e[i];
-                    db_dt -= e * task.funnel.gamma_dot(t);
-                    SmoothMin::add_gradient(e, &self.task_grad[i * p..(i + 1) * p], &mut self.grad_b);
-                }
-            }
             if smooth.sum > 0.0 {
                 db_dt /= smooth.sum;
                 self.grad_b.iter_mut().for_each(|v| *v /= smooth.sum);
