@@ -399,6 +399,9 @@ fn the_comparison_and_the_tuning_plots_keep_the_legend_off_the_data() {
     // The HOCBF agent in its controller's colour, the ERG agent black.
     let line = |c: &str| e.iter().any(|p| p.name == "polyline" && p.view.is_some() && p.attr("stroke") == Some(c));
     assert!(line("#CC79A7") && line("#000000"));
+    // …the ERG's drawn after (on top of) the HOCBF's.
+    let last = |c: &str| e.iter().rposition(|p| p.name == "polyline" && p.view.is_some() && p.attr("stroke") == Some(c));
+    assert!(last("#000000") > last("#CC79A7"), "the ERG agent is under the HOCBF's");
 
     let dir = ergc("tune", &["tune", "specs/examples/integrator_chain.stl", "--iterations", "2"]);
     for file in ["loss.svg", "dsm_mean.svg", "completion.svg", "dsm_first_last.svg"] {

@@ -9,7 +9,8 @@ use super::palette;
 use super::run::{scene_regions, trajectory_svg, Path, Scene};
 
 /// Every agent's path (and the ERG governor's) over the scene; the agents in their
-/// controllers' colours ([`palette::controller`]), the start and time marks on the first.
+/// controllers' colours ([`palette::controller`]), the start and time marks on the first run's,
+/// which is drawn on top.
 pub fn compare_svg(mission: &Mission, program: &Program, runs: &[Run]) -> Result<String, String> {
     let mut paths = Vec::new();
     for o in runs {
@@ -18,7 +19,8 @@ pub fn compare_svg(mission: &Mission, program: &Program, runs: &[Run]) -> Result
             paths.push(Path { label, color: palette::GOVERNOR, cols: &o.trace.g, dashed: true, width: 2, marks: false });
         }
     }
-    for (k, o) in runs.iter().enumerate() {
+    // The first run (the ERG) is drawn last, on top: a baseline that wanders must not hide it.
+    for (k, o) in runs.iter().enumerate().rev() {
         let label = format!("{} agent y", o.controller.name());
         paths.push(Path { label, color: palette::controller(o.controller), cols: &o.trace.y, dashed: false, width: 2, marks: k == 0 });
     }
