@@ -35,6 +35,17 @@ fn paper_run(bencher: divan::Bencher) {
     bencher.counter(divan::counter::ItemsCount::new(p.simulate.steps)).bench(|| ergc::sim::erg::simulate(divan::black_box(&p)));
 }
 
+/// One whole run of `specs/paper/narrow_passage.stl` at its defaults (gap 0.6, agent bound 3,
+/// k_g = 1): 8,000 steps in which the safe step shortens 664 proposals (W0503), so the line
+/// search's halvings are exercised, unlike the paper run's.
+#[divan::bench]
+fn narrow_passage_run(bencher: divan::Bencher) {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/paper/narrow_passage.stl")).expect("narrow passage spec");
+    let p = program(&text);
+    bencher.counter(divan::counter::ItemsCount::new(p.simulate.steps)).bench(|| ergc::sim::erg::simulate(divan::black_box(&p)));
+}
+
 /// A paper run with 1, 10, 100 or 1000 obstacles in all (the wall's 8 plus extras).
 #[divan::bench(args = [1, 10, 100, 1000])]
 fn obstacles(bencher: divan::Bencher, total: usize) {
@@ -71,4 +82,37 @@ fn one_step(bencher: divan::Bencher, k: usize) {
             sim.step(k as f64 * dt, trace).expect("paper run is finite");
             sim.advance();
         });
+}
+
+/// The safe step's acceptance test alone (docs/method.md#the-safe-step): `dsm_at(x_{k+1}, g_k + δ_k)`
+/// with every term, at the states where the paper run's line search evaluates it (a non-zero
+/// proposal δ_k = dt·k_g·max(Δ_k, 0)·u_g,k; the last sample chooses no step). The paper run
+/// shortens no proposal, so this is one evaluation per such step, the whole λ loop but for its
+/// `g_next` update. The states are collected outside the timing; one pass over all of them per
+/// iteration.
+#[divan::bench]
+fn line_search_dsm(bencher: divan::Bencher) {
+    let p = program(&paper_text());
+    let clock = ergc::sim::Clock::new(p.simulate.dt);
+    let mut sim = ergc::sim::erg::Simulator::new(&p);
+    let mut trace = ergc::sim::trace::Trace::with_capacity(&p);
+    let mut points: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+    for k in 0..p.simulate.steps {
+        let record = sim.step(clock.at(k), &mut trace).expect("paper run is finite");
+        assert_eq!(record.lambda, 1.0, "the paper run shortens no proposal");
+        if record.dsm > 0.0 && sim.direction().iter().any(|z| *z != 0.0) {
+            let (x, g) = sim.next();
+            points.push((x.to_vec(), g.to_vec()));
+        }
+        sim.advance();
+    }
+    let mut scratch = ergc::sim::erg::DsmScratch::new(&p);
+    bencher.counter(divan::counter::ItemsCount::new(points.len())).bench_local(|| {
+        let mut worst = f64::INFINITY;
+        for (x, g) in &points {
+            worst = worst.min(ergc::sim::erg::dsm_at(divan::black_box(&p), x, g, &mut scratch));
+        }
+        assert!(worst >= 0.0);
+        worst
+    });
 }
