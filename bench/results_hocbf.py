@@ -1,7 +1,9 @@
 """The HOCBF baseline against the ERG over passage widths (docs/results-hocbf.md): runs the two
 `ergc sweep` commands the document states with the release `ergc` binary, reads their sweep.csv
 files and prints the document's header paragraph and its three tables (u_max = 10, 3, 1) as
-markdown on stdout, followed by the counts its prose relies on. Nothing is filled in: a cell
+markdown on stdout, then a table of the safe step's shortened proposals at every ERG point
+(`ergc simulate` there, W0503 of its report; each verdict checked against the sweep's row) and
+the counts its prose relies on. Nothing is filled in: a cell
 comes from one CSV row, a count from counting rows.
 
 Records the machine's load average (os.getloadavg) before and after each sweep and each sweep's
@@ -13,6 +15,7 @@ Usage: python3 bench/results_hocbf.py [OUT_DIR]   (default bench/out/results_hoc
 
 import csv
 import datetime
+import json
 import os
 import resource
 import subprocess
@@ -112,6 +115,41 @@ def hocbf_best(rows):
     return best[1] if best else None
 
 
+def shortened(erg, out_dir):
+    """`ergc simulate` at every ERG grid point: the safe step's shortened proposals (W0503: count and
+    smallest λ; 0 when the report has no W0503) and the wall time of all runs. Each run's verdict
+    is checked against its sweep row."""
+    counts = {}
+    t0 = time.perf_counter()
+    for r in erg["rows"]:
+        vals = [("gap", r["gap"]), ("umax", r["umax"]), ("kg", r["kg"])]
+        target = os.path.join(out_dir, "simulate", "_".join(f"{n}{key(v):g}" for n, v in vals))
+        cmd = [ERGC, "simulate", SPEC, *sum((["--param", f"{n}={v}"] for n, v in vals), []), "--controller", "erg", "--out", target, "--force"]
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        with open(os.path.join(target, "report.json")) as f:
+            report = json.load(f)
+        verdict = report["verdict"]
+        if (verdict["safe"], verdict["satisfied"]) != (is_true(r["safe"]), is_true(r["satisfied"])):
+            raise SystemExit(f"simulate and sweep disagree at {vals}: {verdict} (exit {proc.returncode})")
+        w = [e for e in report["events"] if e["code"] == "W0503"]
+        counts[(key(r["gap"]), key(r["umax"]), key(r["kg"]))] = (w[0]["count"], w[0]["worst"]) if w else (0, 1.0)
+    return counts, time.perf_counter() - t0
+
+
+def shortened_table(counts):
+    gaps = sorted({g for g, _, _ in counts})
+    head = " | ".join(f"u_max {fmt_g(u)}, k_g {fmt_g(k)}" for u in UMAX for k in KG)
+    out = [f"| gap w | {head} |", "|---|" + "---|" * (len(UMAX) * len(KG))]
+    for g in gaps:
+        cells = []
+        for u in UMAX:
+            for k in KG:
+                n, lam = counts[(g, u, k)]
+                cells.append("0" if n == 0 else f"{n} (1/{round(1 / lam)})" if lam > 0 else f"{n} (0)")
+        out.append(f"| {fmt_g(g)} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
 def tables(hocbf, erg):
     gaps = sorted({key(r["gap"]) for r in hocbf["rows"]})
     out = []
@@ -185,7 +223,7 @@ def counts(hocbf, erg):
 def header(hocbf, erg, commit, dirty):
     def cmdline(args, indent):
         flat = " ".join(args)
-        return flat.replace(" --controller", " \\\n" + indent + "--controller").replace(" --param kg", " \\\n" + indent + "--param kg")
+        return flat.replace(" --param kg", " \\\n" + indent + "--param kg").replace(" --controller hocbf", " \\\n" + indent + "--controller hocbf")
 
     def stats(s):
         (b1, _, _), (a1, _, _) = s["load"]
@@ -193,7 +231,7 @@ def header(hocbf, erg, commit, dirty):
 
     today = datetime.datetime.now(datetime.timezone.utc)
     return (
-        f"Measured on {today:%Y-%m-%d} ({today:%H:%M} UTC) with `ergc` at commit `{commit}`{' (with uncommitted changes)' if dirty else ''} "
+        f"Measured on {today:%Y-%m-%d} ({today:%H:%M} UTC) with `ergc` at commit `{commit}`{' (with uncommitted changes to the code or specs)' if dirty else ''} "
         f"(release build) by `bench/results_hocbf.py`, on the 2-core machine shared with other builds "
         f"(`os.getloadavg()` 1-minute average before → after each sweep below). Every number below is in "
         f"the CSVs these two commands write; nothing was tuned to make a claim come out.\n\n"
@@ -213,11 +251,15 @@ def main():
         log("+ cargo build --release -p ergc-cli")
         subprocess.run(["cargo", "build", "--release", "-p", "ergc-cli"], cwd=ROOT, check=True)
     commit = git("rev-parse", "--short", "HEAD")
-    dirty = git("status", "--porcelain", "--untracked-files=no") != ""
+    # Only what the binary and the sweeps read: code, manifests, specs.
+    dirty = git("status", "--porcelain", "--untracked-files=no", "--", "crates", "Cargo.toml", "Cargo.lock", "specs") != ""
     hocbf = run_sweep("hocbf", SWEEPS["hocbf"], out_dir)
     erg = run_sweep("erg", SWEEPS["erg"], out_dir)
     print(header(hocbf, erg, commit, dirty))
     print(tables(hocbf, erg))
+    counts_w0503, wall = shortened(erg, out_dir)
+    print(f"Shortened governor proposals (W0503: steps with λ < 1, and the smallest λ), `ergc simulate` at each ERG point ({len(counts_w0503)} runs, {wall:.1f} s wall):\n")
+    print(shortened_table(counts_w0503))
     print("Counts (from the same rows):\n")
     print(counts(hocbf, erg))
     print(f"\nPlots: {out_dir}/hocbf/sweep.svg, {out_dir}/erg/sweep.svg")
