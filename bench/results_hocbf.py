@@ -233,7 +233,7 @@ def header(hocbf, erg, commit, dirty):
     return (
         f"Measured on {today:%Y-%m-%d} ({today:%H:%M} UTC) with `ergc` at commit `{commit}`{' (with uncommitted changes to the code or specs)' if dirty else ''} "
         f"(release build) by `bench/results_hocbf.py`, on the 2-core machine shared with other builds "
-        f"(`os.getloadavg()` 1-minute average before → after each sweep below). Every number below is in "
+        f"(`os.getloadavg()` 1-minute average before → after each sweep below). Every number of the three tables below is in "
         f"the CSVs these two commands write; nothing was tuned to make a claim come out.\n\n"
         "```\n"
         f"ergc sweep {SPEC} {cmdline(SWEEPS['hocbf'], '    ')}\n"
