@@ -634,7 +634,8 @@ mod fast {
 
         /// Appends the rows of a chunk read after every row here; `None` unless its first time
         /// is later than the last one here (the order [`Rows::row`] checks within a chunk).
-        fn append(&mut self, mut chunk: Rows) -> Option<()> {
+        /// `chunk` is left empty (its columns keep their capacity, for the next chunk).
+        fn append(&mut self, chunk: &mut Rows) -> Option<()> {
             let Some(&first) = chunk.columns[0].first() else { return Some(()) };
             if first <= self.previous {
                 return None;
@@ -643,6 +644,7 @@ mod fast {
                 mine.append(theirs);
             }
             self.previous = chunk.previous;
+            chunk.previous = f64::NEG_INFINITY;
             Some(())
         }
 
@@ -743,7 +745,8 @@ mod fast {
         filled -= at;
         let per_chunk = estimate(chunk, rows.targets.len() * 2);
         std::thread::scope(|scope| {
-            let (jobs, queue) = mpsc::sync_channel::<(usize, Vec<u8>, usize)>(workers * 2);
+            // A job: the chunk's index, its buffer and length, and emptied columns to reuse.
+            let (jobs, queue) = mpsc::sync_channel::<(usize, Vec<u8>, usize, Option<Rows>)>(workers * 2);
             let queue = std::sync::Arc::new(std::sync::Mutex::new(queue));
             let (done, results) = mpsc::channel::<(usize, Option<Rows>, Vec<u8>)>();
             for _ in 0..workers {
@@ -752,8 +755,8 @@ mod fast {
                 let template = rows.empty_like(0);
                 scope.spawn(move || loop {
                     let job = queue.lock().map(|q| q.recv());
-                    let Ok(Ok((index, bytes, len))) = job else { return };
-                    let mut part = template.empty_like(per_chunk);
+                    let Ok(Ok((index, bytes, len, reuse))) = job else { return };
+                    let mut part = reuse.unwrap_or_else(|| template.empty_like(per_chunk));
                     let parsed = part.lines(&bytes[..len]).map(|_| part);
                     if done.send((index, parsed, bytes)).is_err() {
                         return;
@@ -766,11 +769,23 @@ mod fast {
             let mut next_to_append = 0;
             let mut ok = true;
             let mut spare: Vec<Vec<u8>> = Vec::new();
-            let mut absorb = |index: usize, parsed: Option<Rows>, bytes: Vec<u8>, spare: &mut Vec<Vec<u8>>, ok: &mut bool| {
+            let mut spare_rows: Vec<Rows> = Vec::new();
+            let mut absorb = |index: usize,
+                              parsed: Option<Rows>,
+                              bytes: Vec<u8>,
+                              spare: &mut Vec<Vec<u8>>,
+                              spare_rows: &mut Vec<Rows>,
+                              ok: &mut bool| {
                 spare.push(bytes);
                 waiting.insert(index, parsed);
                 while let Some(parsed) = waiting.remove(&next_to_append) {
-                    *ok = *ok && parsed.and_then(|p| rows.append(p)).is_some();
+                    match parsed {
+                        Some(mut p) => {
+                            *ok = *ok && rows.append(&mut p).is_some();
+                            spare_rows.push(p);
+                        }
+                        None => *ok = false,
+                    }
                     next_to_append += 1;
                 }
             };
@@ -794,13 +809,13 @@ mod fast {
                     let len = cut;
                     filled -= cut;
                     if len > 0 {
-                        if jobs.send((sent, job, len)).is_err() {
+                        if jobs.send((sent, job, len, spare_rows.pop())).is_err() {
                             return Ok(());
                         }
                         sent += 1;
                     }
                     while let Ok((index, parsed, bytes)) = results.try_recv() {
-                        absorb(index, parsed, bytes, &mut spare, &mut ok);
+                        absorb(index, parsed, bytes, &mut spare, &mut spare_rows, &mut ok);
                     }
                     if !more || !ok {
                         return Ok(());
@@ -809,7 +824,7 @@ mod fast {
             })();
             drop(jobs);
             for (index, parsed, bytes) in results.iter() {
-                absorb(index, parsed, bytes, &mut spare, &mut ok);
+                absorb(index, parsed, bytes, &mut spare, &mut spare_rows, &mut ok);
             }
             result?;
             Ok(if ok && next_to_append == sent { rows.finish() } else { None })
