@@ -386,11 +386,9 @@ impl<'a> Simulator<'a> {
             SmoothMin::add_gradient(e, &task_grad[i * p..(i + 1) * p], grad_b);
         });
         let barrier = smooth.value();
-        if active > 0 {
-            if smooth.sum > 0.0 {
-                db_dt /= smooth.sum;
-                self.grad_b.iter_mut().for_each(|v| *v /= smooth.sum);
-            }
+        if active > 0 && smooth.sum > 0.0 {
+            db_dt /= smooth.sum;
+            self.grad_b.iter_mut().for_each(|v| *v /= smooth.sum);
         }
 
         // The governor QP in z = (u_g, s).
