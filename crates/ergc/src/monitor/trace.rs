@@ -449,8 +449,8 @@ pub fn parse_trace_bytes(csv: &[u8], wanted: &[(&str, &[&str])]) -> Result<Trace
 /// which gives the result or its diagnostic with line, column and byte range. `size_hint` (the
 /// file's length, or 0) only sizes the columns.
 ///
-/// A trace of at least [`fast::PARALLEL_FROM`] bytes (by `size_hint`) is parsed on up to
-/// [`fast::MAX_WORKERS`] threads, one chunk of whole lines each, while this thread reads on; the
+/// A trace of at least 8 MiB (by `size_hint`) is parsed on up to
+/// four threads (at most the available parallelism), one chunk of whole lines each, while this thread reads on; the
 /// chunks' columns are appended in order, so the result is the same bytes' sequential result.
 pub fn parse_trace_reader(reader: impl std::io::Read, size_hint: u64, wanted: &[(&str, &[&str])]) -> std::io::Result<Option<TraceColumns>> {
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(fast::MAX_WORKERS);

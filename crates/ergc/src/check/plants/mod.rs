@@ -1,13 +1,13 @@
 //! What each plant kind is, in one place. Each kind has one file here with everything that is
 //! particular to it — how its `plant KIND { … }` block is read, its linear model (A, B, C, K),
 //! the parameters `tune` may step and how they enter K — and this module is the registration:
-//! the name in [`PLANT_KINDS`], a variant of [`PlantKind`] (`check/typed.rs`), and one arm per
+//! the name in `PLANT_KINDS`, a variant of [`PlantKind`] (`check/typed.rs`), and one arm per
 //! function below (name, output dimension, start, inflation, the HOCBF's relative degree).
 //! The checker, the compiler, the tuner and the commands only call these. The rigid body of a
 //! quadrotor, a simulator rather than a description, is `sim/quadrotor.rs`.
 //!
 //! Adding a plant kind: a file `check/plants/KIND.rs` with `parse`, `linear_model` and (if it has
-//! any) `tunables`/`set`, its variant, its name in [`PLANT_KINDS`], and an arm in each match here
+//! any) `tunables`/`set`, its variant, its name in `PLANT_KINDS`, and an arm in each match here
 //! (the compiler rejects a missing arm).
 
 mod double_integrator;
