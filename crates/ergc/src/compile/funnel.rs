@@ -45,6 +45,14 @@ pub const SAFETY_FACTORS: [f64; 3] = [1.5, 1.25, 1.0];
 pub const GAMMA_FLOOR: f64 = 0.2;
 /// A stage ends when the governor is at this fraction of the target's depth h_s(ξ_s).
 pub const PULL_DEPTH: f64 = 0.8;
+/// Profile funnels: a stage ends when the governor is at this fraction of the target's depth
+/// (its funnel ends at γ∞ ≤ h − d there, so a deeper end leaves more room for the margin).
+pub const PROFILE_DEPTH: f64 = 0.95;
+/// Profile funnels: about this many samples of g_nom are kept as the governor's guide.
+pub const GUIDE_SAMPLES: usize = 400;
+/// Profile funnels: the share of the smooth-min budget e^{−η·margin} left to the tasks still
+/// waiting for their stage when the tasks in theirs already use it all.
+const WAITING_SHARE: f64 = 0.05;
 /// The constant level of the pull funnel: far above any h, so the task row saturates.
 const PULL_LEVEL: f64 = 100.0;
 
@@ -106,6 +114,8 @@ pub(crate) struct Built {
     pub margins: Vec<f64>,
     /// The smallest smooth-min value along g_nom.
     pub min_smooth: f64,
+    /// Profile funnels: g_nom, sampled, for the governor to track.
+    pub guide: Option<super::program::Guide>,
 }
 
 fn default_gamma_inf(h: &StateFunction) -> f64 {
@@ -180,7 +190,7 @@ fn pull(
         window: (0.0, f64::INFINITY),
         h: point,
         h0: 0.0,
-        funnel: Funnel { gamma0: PULL_LEVEL, gamma_inf: PULL_LEVEL, rise_start: 0.0, t_star: 0.0 },
+        funnel: Funnel::linear(PULL_LEVEL, PULL_LEVEL, 0.0, 0.0),
         active_until: f64::INFINITY,
         body: 0,
         origin: base.plant.origin,
@@ -219,6 +229,7 @@ fn pull(
 pub(crate) struct Nominal<'a> {
     g0: &'a [f64],
     stages: &'a [Stage],
+    rise: Rise,
 }
 
 impl Nominal<'_> {
@@ -233,9 +244,13 @@ impl Nominal<'_> {
                 last = end;
                 continue;
             }
-            // The measured path at its measured (full-authority) speed from the stage's start,
-            // then at rest at its end until t*: not stretched over [start, t*].
-            let tau = t - s.start;
+            // Linear funnels: the measured path at its measured (full-authority) speed from the
+            // stage's start, then at rest at its end until t* (not stretched over [start, t*]).
+            // Profile funnels: the path stretched over [start, t*].
+            let tau = match self.rise {
+                Rise::Linear => t - s.start,
+                Rise::Profile => (t - s.start) * s.duration / (s.t_star - s.start),
+            };
             let i = s.path.partition_point(|p| p.0 <= tau);
             return match i {
                 0 => s.path.first().map(|p| p.1.clone()).unwrap_or(last),
@@ -270,8 +285,18 @@ impl Nominal<'_> {
     }
 }
 
-/// Builds the funnels at smooth-min sharpness `eta`.
-pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -> Result<Built, Failure> {
+/// How a reach task's funnel rises from γ₀ to γ∞ (docs/method.md#funnel-construction, step 5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Rise {
+    /// Linearly on [t*_{s−1}, t*_s], below the full-authority path that then rests at its end.
+    Linear,
+    /// Along the profile `min_{t' ≥ t} h(g_nom(t')) − d` of the full-authority path stretched
+    /// over [t*_{s−1}, t*_s]: slow where the governor was slow (a passage), fast where it was fast.
+    Profile,
+}
+
+/// Builds the funnels at smooth-min sharpness `eta`, rising as `rise` says.
+pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, rise: Rise) -> Result<Built, Failure> {
     let horizon = base.simulate.horizon;
     // 1. Stages, in window order.
     let mut order: Vec<usize> = (0..pending.len())
@@ -304,7 +329,10 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
             return Err(Failure::NoCommonPoint { task: i, others: with, best });
         }
         let depth = t.h.eval_value(&target);
-        let level = PULL_DEPTH * depth;
+        let level = match rise {
+            Rise::Linear => PULL_DEPTH,
+            Rise::Profile => PROFILE_DEPTH,
+        } * depth;
         // Long enough to find the earliest completion even past the window (for the advice).
         let limit = (horizon - earliest_prev).max(0.0) + 10.0 * horizon + 120.0;
         let (arrived, path) = pull(base, &t.h, from.as_deref(), &target, level, limit);
@@ -317,7 +345,15 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
         if earliest > t.window.1 + 1e-9 {
             return Err(Failure::Unreachable { task: i, earliest: Some(earliest_prev + duration), stall: vec![] });
         }
-        let cut = path.partition_point(|p| p.0 <= duration);
+        // Profile funnels: the path ends where the governor first reaches the level (with the
+        // task row saturated it chatters about ξ afterwards, at up to dt·k_g·Δ·u_max a step),
+        // and the nominal rests there while the agent arrives.
+        let cut = path.partition_point(|p| {
+            p.0 <= match rise {
+                Rise::Linear => duration,
+                Rise::Profile => gov,
+            }
+        });
         let mut path = path;
         path.truncate(cut.max(1));
         from = path.last().map(|p| p.1.clone());
@@ -355,7 +391,8 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
         }
     }
     let stage_of: Vec<Option<usize>> = (0..pending.len()).map(|i| stages.iter().position(|s| s.task == i)).collect();
-    let nominal = Nominal { g0, stages: &stages };
+    let rise_shape = rise;
+    let nominal = Nominal { g0, stages: &stages, rise };
     let times = nominal.times(horizon);
     let points: Vec<Vec<f64>> = times.iter().map(|&t| nominal.at(t)).collect();
     // The until's G part ends at its F part's t*.
@@ -392,6 +429,11 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
     // 5. Margins d_j, raised until the exact smooth minimum keeps GAMMA_MARGIN.
     let margin = super::GAMMA_MARGIN;
     let mut d: Vec<f64> = vec![margin; pending.len()];
+    // Profile funnels: the margin kept before the task's stage starts (it sets γ₀ only).
+    let mut w: Vec<f64> = vec![margin; pending.len()];
+    // Profile funnels: γ∞ ≤ cap, lowered (to the floor at most) for a task whose γ∞ is not
+    // limited by h − d, where raising d would not change its barrier.
+    let mut cap: Vec<f64> = vec![f64::INFINITY; pending.len()];
     let hvals: Vec<Vec<f64>> = pending.iter().map(|p| points.iter().map(|g| p.h.eval_value(g)).collect()).collect();
     let mut funnels: Vec<Funnel> = Vec::new();
     for _round in 0..60 {
@@ -399,6 +441,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
         for (j, p) in pending.iter().enumerate() {
             let target = default_gamma_inf(&p.h);
             let (rise, ts, end) = (rises[j], t_stars[j], ends[j]);
+            let cap = cap[j].min(target);
             // γ∞ ≤ h − d on [t*, end].
             let mut room = f64::INFINITY;
             for (k, &t) in times.iter().enumerate() {
@@ -409,7 +452,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
             if p.kind == TaskKind::Eventually && !room.is_finite() {
                 room = p.h.eval_value(&nominal.at(ts)) - d[j];
             }
-            let gamma_inf = target.min(room);
+            let gamma_inf = cap.min(room);
             let floor = GAMMA_FLOOR * target;
             if gamma_inf.is_nan() || gamma_inf < floor * (1.0 - 1e-9) || gamma_inf <= 0.0 {
                 // Binding time: where h − d is smallest on [t*, end].
@@ -423,6 +466,10 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
                 }
                 let others = (0..pending.len()).filter(|&o| o != j && at <= ends[o] + 1e-9).collect();
                 return Err(Failure::Infeasible { task: j, others, at, gamma_inf, needed: floor });
+            }
+            if rise_shape == Rise::Profile && stage_of[j].is_some() && ts > rise {
+                funnels.push(profile_funnel(&times, &hvals[j], d[j], w[j], gamma_inf, rise, ts, end));
+                continue;
             }
             // γ₀: the covering rule on [0, t*).
             let mut gamma0 = gamma_inf;
@@ -441,7 +488,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
                     gamma0 = gamma0.min(bound);
                 }
             }
-            funnels.push(Funnel { gamma0, gamma_inf, rise_start: rise, t_star: if ts > rise { ts } else { rise } });
+            funnels.push(Funnel::linear(gamma0, gamma_inf, rise, if ts > rise { ts } else { rise }));
         }
         // Sweep the exact smooth minimum.
         let mut worst: Option<(usize, f64)> = None;
@@ -468,20 +515,79 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
                     window: windows[j],
                     h: p.h.clone(),
                     h0: p.h.eval_value(g0),
-                    funnel: funnels[j],
+                    funnel: funnels[j].clone(),
                     active_until: windows[j].1,
                     body: p.body,
                     origin: p.origin,
                     feasibility: None,
                 })
                 .collect();
-            return Ok(Built { tasks, stages: stages.clone(), safety, margins: d, min_smooth });
+            let guide = (rise_shape == Rise::Profile).then(|| {
+                let every = times.len().div_ceil(GUIDE_SAMPLES).max(1);
+                let mut t: Vec<f64> = times.iter().copied().step_by(every).collect();
+                t.extend(stages.iter().flat_map(|s| [s.start, s.t_star]));
+                t.push(horizon);
+                t.sort_by(f64::total_cmp);
+                t.dedup();
+                let g = t.iter().map(|&s| nominal.at(s)).collect();
+                super::program::Guide { t, g, gain: base.governor.alpha }
+            });
+            return Ok(Built { tasks, stages: stages.clone(), safety, margins: d, min_smooth, guide });
         };
         // Raise the margins at the worst sample: tasks still before their t* first (that only
         // lowers γ₀), else all active tasks (that lowers γ∞).
         let t = times[k];
         let active: Vec<usize> = (0..pending.len()).filter(|&j| t <= ends[j] + 1e-9).collect();
         let b: Vec<f64> = active.iter().map(|&j| hvals[j][k] - funnels[j].gamma(t)).collect();
+        // Profile funnels: a task still waiting for its stage (t before its rise) has its own
+        // margin w, which only lowers γ₀; raise those first.
+        let waiting: Vec<usize> = if rise_shape == Rise::Profile {
+            (0..active.len())
+                .filter(|&a| stage_of[active[a]].is_some() && t < rises[active[a]] - 1e-9 && t_stars[active[a]] > rises[active[a]])
+                .collect()
+        } else {
+            vec![]
+        };
+        if !waiting.is_empty() {
+            let budget = (-eta * margin).exp();
+            let fixed: f64 = (0..active.len()).filter(|a| !waiting.contains(a)).map(|a| (-eta * b[a]).exp()).sum();
+            let sum: f64 = waiting.iter().map(|&a| (-eta * b[a]).exp()).sum();
+            // Enough to meet the budget alone when the others leave room, else to a twentieth
+            // of it (the tasks in their stage are raised next).
+            let room = if fixed < budget * 0.999 { budget - fixed } else { WAITING_SHARE * budget };
+            if sum > room * 1.001 {
+                let raise = (sum / room).ln() / eta + 1e-3;
+                for &a in &waiting {
+                    w[active[a]] += raise.max(1e-3);
+                }
+                continue;
+            }
+        }
+        // Profile funnels: then lower γ∞ of the tasks past their t* whose γ∞ is below h − d
+        // (room left unused), towards the floor.
+        let capped: Vec<usize> = if rise_shape == Rise::Profile {
+            active
+                .iter()
+                .copied()
+                .filter(|&j| {
+                    let f = &funnels[j];
+                    t >= f.t_star - 1e-9
+                        && hvals[j][k] - d[j] > f.gamma_inf + 1e-9
+                        && f.gamma_inf > GAMMA_FLOOR * default_gamma_inf(&pending[j].h) * (1.0 + 1e-6)
+                })
+                .collect()
+        } else {
+            vec![]
+        };
+        if !capped.is_empty() {
+            let total: f64 = b.iter().map(|v| (-eta * v).exp()).sum();
+            let raise = (total / (-eta * margin).exp()).ln() / eta + 1e-3;
+            for &j in &capped {
+                let floor = GAMMA_FLOOR * default_gamma_inf(&pending[j].h);
+                cap[j] = (funnels[j].gamma_inf - raise.max(1e-3)).max(floor);
+            }
+            continue;
+        }
         let free: Vec<usize> =
             (0..active.len()).filter(|&a| t < t_stars[active[a]] - 1e-9 && t_stars[active[a]] > rises[active[a]]).collect();
         let budget = (-eta * margin).exp();
@@ -502,4 +608,42 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64) -
     }
     // Did not converge: report the task with the smallest margin room.
     Err(Failure::Infeasible { task: order.first().copied().unwrap_or(0), others: vec![], at: 0.0, gamma_inf: 0.0, needed: 0.0 })
+}
+
+/// The profile funnel of one staged task (docs/method.md#funnel-construction, step 5): with
+/// `f(t) = min(γ∞, min_{t ≤ t' ≤ end} h(g_nom(t')) − d)` over the sample times,
+/// γ₀ = `min(f(rise), min_{t ≤ rise} h(g_nom(t)) − w)` (below h on the whole way: the covering
+/// rule, with the waiting margin w), and knots (t, f(t) − c·(t* − t)/(t* − rise)) at the samples
+/// of (rise, t*), c = f(rise) − γ₀ ≥ 0 (the gap to γ₀ made up linearly), from (rise, γ₀) to
+/// (t*, γ∞). f is non-decreasing, so the funnel is; at every sample it is ≤ h(g_nom) − d on
+/// [rise, end] and ≤ h(g_nom) − w before.
+#[allow(clippy::too_many_arguments)]
+fn profile_funnel(times: &[f64], h: &[f64], d: f64, w: f64, gamma_inf: f64, rise: f64, t_star: f64, end: f64) -> Funnel {
+    let mut suffix = vec![gamma_inf; times.len()];
+    let mut running = gamma_inf;
+    for k in (0..times.len()).rev() {
+        if times[k] <= end + 1e-9 && times[k] >= rise - 1e-9 {
+            running = running.min(h[k] - d);
+        }
+        suffix[k] = running;
+    }
+    let first = times.partition_point(|t| *t < rise - 1e-9);
+    let mut gamma0 = suffix.get(first).copied().unwrap_or(gamma_inf);
+    for (k, &t) in times.iter().enumerate() {
+        if t < rise - 1e-9 {
+            gamma0 = gamma0.min(h[k] - w);
+        }
+    }
+    // γ₀ below f(rise): the difference is made up linearly over the stage, so the funnel stays
+    // ≤ f and rises continuously from γ₀.
+    let catch_up = (suffix.get(first).copied().unwrap_or(gamma_inf) - gamma0).max(0.0);
+    let mut profile = vec![[rise, gamma0]];
+    for (k, &t) in times.iter().enumerate() {
+        if t > rise + 1e-9 && t < t_star - 1e-9 {
+            let behind = catch_up * (t_star - t) / (t_star - rise);
+            profile.push([t, (suffix[k] - behind).max(gamma0)]);
+        }
+    }
+    profile.push([t_star, gamma_inf]);
+    Funnel { gamma0, gamma_inf, rise_start: rise, t_star, profile }
 }

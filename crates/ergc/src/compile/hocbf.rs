@@ -98,7 +98,9 @@ pub struct StartPsi {
 }
 
 /// A C^{r−1} funnel: `γ₀` until `rise_start`, `γ₀ + (γ∞ − γ₀) S(s)` with
-/// `s = (t − rise_start)/(t* − rise_start)` on the rise, then `γ∞`.
+/// `s = (t − rise_start)/(t* − rise_start)` on the rise, then `γ∞`. It has the ends and times
+/// of the ERG's funnel; an ERG funnel that rises along a profile (its knots are only C⁰) is
+/// smoothed as the linear rise between the same ends (docs/method.md#hocbf-baseline).
 #[derive(Clone, Debug, Serialize)]
 pub struct SmoothFunnel {
     /// The ERG funnel it smooths (same ends and times).
@@ -126,8 +128,10 @@ pub fn smoothstep(n: usize) -> Vec<f64> {
 }
 
 impl SmoothFunnel {
-    /// The funnel of order r (C^{r−1}).
-    pub fn new(linear: Funnel, order: usize) -> Self {
+    /// The funnel of order r (C^{r−1}) between the ends of `funnel` (its profile, if any, is
+    /// not used).
+    pub fn new(funnel: &Funnel, order: usize) -> Self {
+        let linear = Funnel::linear(funnel.gamma0, funnel.gamma_inf, funnel.rise_start, funnel.t_star);
         SmoothFunnel { linear, smoothstep: smoothstep(order.saturating_sub(1)) }
     }
 
@@ -438,7 +442,7 @@ pub fn compile_hocbf(mission: &Mission, program: &Program, warnings: &mut Vec<Co
     let pl = &program.plant;
     let la = |e: linalg::LinalgError| CompileError::Linalg { span: plant.span, reason: format!("{e:?}") };
     let (phi, gamma) = linalg::zoh(&pl.a.to_dmatrix(), &pl.b.to_dmatrix(), program.simulate.dt).map_err(la)?;
-    let funnels: Vec<SmoothFunnel> = program.tasks.iter().map(|t| SmoothFunnel::new(t.funnel, order)).collect();
+    let funnels: Vec<SmoothFunnel> = program.tasks.iter().map(|t| SmoothFunnel::new(&t.funnel, order)).collect();
 
     // The start check: ψ₀ … ψ_{r−1} ≥ 0 at (x₀, 0) for every barrier.
     let p = pl.p;
@@ -500,7 +504,7 @@ mod tests {
             assert!((at(0.0)).abs() < 1e-12 && (at(1.0) - 1.0).abs() < 1e-12 && (at(0.5) - 0.5).abs() < 1e-12, "n = {n}");
         }
         // C¹ at both ends for r = 2: the jet's first derivative vanishes at the breakpoints.
-        let f = SmoothFunnel::new(Funnel { gamma0: -1.0, gamma_inf: 0.5, rise_start: 2.0, t_star: 7.0 }, 2);
+        let f = SmoothFunnel::new(&Funnel::linear(-1.0, 0.5, 2.0, 7.0), 2);
         assert!(f.jet(2.0, 2).c[1].abs() < 1e-12);
         assert!(f.jet(7.0 - 1e-9, 2).c[1].abs() < 1e-8);
         assert!((f.gamma(4.5) - (-0.25)).abs() < 1e-12);
@@ -509,7 +513,7 @@ mod tests {
 
     #[test]
     fn funnel_jet_matches_finite_differences() {
-        let f = SmoothFunnel::new(Funnel { gamma0: -1.0, gamma_inf: 0.5, rise_start: 2.0, t_star: 7.0 }, 3);
+        let f = SmoothFunnel::new(&Funnel::linear(-1.0, 0.5, 2.0, 7.0), 3);
         let t = 3.3;
         let j = f.jet(t, 3);
         let mut d = [0.0; 4];

@@ -248,6 +248,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
         sequencing: SEQUENCING_RULE.to_string(),
         eta,
         construction: empty_construction(mission.governor.eta_span.is_some()),
+        guide: None,
         margin: GAMMA_MARGIN,
         tasks,
         obstacles,
@@ -607,70 +608,84 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
     let mut first_ok: Option<SlackConstruction> = None;
     let mut last_failure: Option<(f64, Vec<funnel::Pending>, funnel::Failure)> = None;
     let mut verified: Option<(f64, funnel::Built)> = None;
-    let mut tried_after_ok = 0;
+    let mut tried_after_ok;
     // t* moved later by the verification run, per task (for the report's source of t*).
     let mut moved: Vec<bool> = Vec::new();
-    'eta: for &eta in &candidates {
-        let mut pending = pending_tasks(mission, eta);
-        if pending.is_empty() {
-            program.eta = eta;
-            program.tasks = vec![];
-            program.construction = empty_construction(given.is_some());
-            return Ok(());
+    // Two passes (docs/method.md#funnel-construction, step 8): linear funnels over the η range,
+    // then, when none runs without slack, profile funnels with a guide over the same range.
+    let mut unreachable_seen = false;
+    for rise in [funnel::Rise::Linear, funnel::Rise::Profile] {
+        if verified.is_some() || unreachable_seen {
+            break;
         }
-        let mut moved_here = vec![false; pending.len()];
-        // The construction before any t* was moved: kept when no later t* removes the slack
-        // (a moved t* is only taken when its verification run needs none).
-        let mut initial: Option<(funnel::Built, Option<SlackSpan>, crate::sim::trace::Trace)> = None;
-        let user_deadline: Vec<bool> = pending.iter().map(|p| p.deadline.is_some()).collect();
-        for retry in 0..=T_STAR_RETRIES {
-            match funnel::build(program, &pending, &g0, eta) {
-                Ok(built) => {
-                    let mut candidate = program.clone();
-                    candidate.eta = eta;
-                    candidate.tasks = built.tasks.clone();
-                    let (slack, trace) = verification(&candidate);
-                    if slack.is_none() {
-                        moved = moved_here;
-                        verified = Some((eta, built));
-                        break 'eta;
-                    }
-                    // The governor fell behind the funnel of the binding reach task: give that
-                    // task a later t* in its window and build again.
-                    let k = slack.map(|(first, ..)| trace.t.partition_point(|t| *t < first)).unwrap_or(0);
-                    let binding = binding_task(&candidate, &trace, k.min(trace.t.len().saturating_sub(1)));
-                    let later =
-                        binding.filter(|_| retry < T_STAR_RETRIES).and_then(|j| later_t_star(&pending, &built, j, user_deadline[j]));
-                    let (built, slack, trace) = match initial.take() {
-                        Some(first) => first,
-                        None => (built, slack, trace),
-                    };
-                    if let (Some(later), Some(j)) = (later, binding) {
-                        initial = Some((built, slack, trace));
-                        pending[j].deadline = Some(later);
-                        moved_here[j] = true;
-                        continue;
-                    }
-                    if settle(&mut first_ok, &mut moved, &mut tried_after_ok, pending.len(), (eta, built, slack, trace)) {
-                        break 'eta;
-                    }
-                    break;
-                }
-                Err(failure) => {
-                    // A moved t* that cannot be built: the construction before the move stands.
-                    if let Some((built, slack, trace)) = initial.take() {
+        tried_after_ok = 0;
+        'eta: for &eta in &candidates {
+            let mut pending = pending_tasks(mission, eta);
+            if pending.is_empty() {
+                program.eta = eta;
+                program.tasks = vec![];
+                program.construction = empty_construction(given.is_some());
+                return Ok(());
+            }
+            let mut moved_here = vec![false; pending.len()];
+            // The construction before any t* was moved: kept when no later t* removes the slack
+            // (a moved t* is only taken when its verification run needs none).
+            let mut initial: Option<(funnel::Built, Option<SlackSpan>, crate::sim::trace::Trace)> = None;
+            let user_deadline: Vec<bool> = pending.iter().map(|p| p.deadline.is_some()).collect();
+            for retry in 0..=T_STAR_RETRIES {
+                match funnel::build(program, &pending, &g0, eta, rise) {
+                    Ok(built) => {
+                        let mut candidate = program.clone();
+                        candidate.eta = eta;
+                        candidate.tasks = built.tasks.clone();
+                        candidate.guide = built.guide.clone();
+                        let (slack, trace) = verification(&candidate);
+                        if slack.is_none() {
+                            moved = moved_here;
+                            verified = Some((eta, built));
+                            break 'eta;
+                        }
+                        // The governor fell behind the funnel of the binding reach task: give that
+                        // task a later t* in its window and build again.
+                        let k = slack.map(|(first, ..)| trace.t.partition_point(|t| *t < first)).unwrap_or(0);
+                        let binding = binding_task(&candidate, &trace, k.min(trace.t.len().saturating_sub(1)));
+                        let later =
+                            binding.filter(|_| retry < T_STAR_RETRIES).and_then(|j| later_t_star(&pending, &built, j, user_deadline[j]));
+                        let (built, slack, trace) = match initial.take() {
+                            Some(first) => first,
+                            None => (built, slack, trace),
+                        };
+                        if let (Some(later), Some(j)) = (later, binding) {
+                            initial = Some((built, slack, trace));
+                            pending[j].deadline = Some(later);
+                            moved_here[j] = true;
+                            continue;
+                        }
                         if settle(&mut first_ok, &mut moved, &mut tried_after_ok, pending.len(), (eta, built, slack, trace)) {
                             break 'eta;
                         }
                         break;
                     }
-                    // An unreachable deadline does not depend on η.
-                    let unreachable = matches!(failure, funnel::Failure::Unreachable { .. });
-                    last_failure = Some((eta, pending.clone(), failure));
-                    if unreachable && first_ok.is_none() {
-                        break 'eta;
+                    Err(failure) => {
+                        // A moved t* that cannot be built: the construction before the move stands.
+                        if let Some((built, slack, trace)) = initial.take() {
+                            if settle(&mut first_ok, &mut moved, &mut tried_after_ok, pending.len(), (eta, built, slack, trace)) {
+                                break 'eta;
+                            }
+                            break;
+                        }
+                        // An unreachable deadline does not depend on η (nor on the rise).
+                        let unreachable = matches!(failure, funnel::Failure::Unreachable { .. });
+                        // The diagnostics are the linear pass's.
+                        if rise == funnel::Rise::Linear {
+                            last_failure = Some((eta, pending.clone(), failure));
+                        }
+                        if unreachable && first_ok.is_none() {
+                            unreachable_seen = true;
+                            break 'eta;
+                        }
+                        break;
                     }
-                    break;
                 }
             }
         }
@@ -680,6 +695,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         (None, Some((eta, built, slack, trace))) => {
             let mut candidate = program.clone();
             candidate.tasks = built.tasks.clone();
+            candidate.guide = built.guide.clone();
             candidate.eta = eta;
             let k = slack.map(|(first, ..)| trace.t.partition_point(|t| *t < first)).unwrap_or(0);
             let binding = binding_task(&candidate, &trace, k.min(trace.t.len().saturating_sub(1)));
@@ -759,6 +775,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
     };
     program.eta = eta;
     program.tasks = built.tasks;
+    program.guide = built.guide;
     let mut stages = Vec::new();
     for s in &built.stages {
         let t = &program.tasks[s.task];
@@ -843,9 +860,9 @@ fn fallback_tasks(pending: &[funnel::Pending], g0: &[f64], eta: f64) -> Vec<Task
             let ts = t_star(p);
             let funnel = if ts <= rise[i] {
                 let g = gamma_inf.min(h0 - gap).max(1e-3);
-                Funnel { gamma0: g, gamma_inf: g, rise_start: rise[i], t_star: rise[i] }
+                Funnel::linear(g, g, rise[i], rise[i])
             } else {
-                Funnel { gamma0: (h0 - gap).min(gamma_inf), gamma_inf, rise_start: rise[i], t_star: ts }
+                Funnel::linear((h0 - gap).min(gamma_inf), gamma_inf, rise[i], ts)
             };
             TaskBarrier {
                 kind: p.kind,

@@ -27,6 +27,10 @@ pub struct Program {
     /// How the funnels were built: η's source, the safety factor, the reach stages
     /// (docs/method.md#funnel-construction).
     pub construction: Construction,
+    /// The nominal governor path the governor QP tracks, when the funnels rise along its
+    /// profile (docs/method.md#funnel-construction, step 5).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub guide: Option<Guide>,
     /// The margin left below `h_i(g₀) − ln(n)/η` by every γ₀.
     pub margin: f64,
     /// Obstacle barriers of the governor.
@@ -186,8 +190,11 @@ pub enum TaskKind {
     Eventually,
 }
 
-/// The piecewise-linear funnel γ(t): γ₀ until `rise_start`, linear to γ∞ at `t_star`, then γ∞.
-#[derive(Clone, Copy, Debug, Serialize)]
+/// The funnel γ(t): γ₀ until `rise_start`, rising to γ∞ at `t_star`, then γ∞. It rises
+/// linearly, or — when `profile` is not empty — through the knots (t, γ) of a profile
+/// (docs/method.md#funnel-construction, step 5): piecewise linear, non-decreasing, from
+/// (`rise_start`, γ₀) to (`t_star`, γ∞).
+#[derive(Clone, Debug, Serialize)]
 pub struct Funnel {
     /// γ₀.
     pub gamma0: f64,
@@ -197,9 +204,25 @@ pub struct Funnel {
     pub rise_start: f64,
     /// t*: when γ reaches γ∞ (= `rise_start` for a constant funnel).
     pub t_star: f64,
+    /// The knots (t, γ) of a profile funnel, times increasing from `rise_start` to `t_star`;
+    /// empty for a linear rise.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub profile: Vec<[f64; 2]>,
 }
 
 impl Funnel {
+    /// A funnel rising linearly from γ₀ at `rise_start` to γ∞ at `t_star`.
+    pub fn linear(gamma0: f64, gamma_inf: f64, rise_start: f64, t_star: f64) -> Self {
+        Funnel { gamma0, gamma_inf, rise_start, t_star, profile: Vec::new() }
+    }
+
+    /// The knot segment that holds `t` (rise_start < t < t_star): index i with
+    /// profile\[i\].t ≤ t < profile\[i+1\].t, clamped to the segments that exist.
+    fn segment(&self, t: f64) -> usize {
+        let i = self.profile.partition_point(|k| k[0] <= t);
+        i.saturating_sub(1).min(self.profile.len().saturating_sub(2))
+    }
+
     /// γ(t).
     pub fn gamma(&self, t: f64) -> f64 {
         if t <= self.rise_start || self.t_star <= self.rise_start {
@@ -210,6 +233,14 @@ impl Funnel {
             }
         } else if t >= self.t_star {
             self.gamma_inf
+        } else if self.profile.len() >= 2 {
+            let i = self.segment(t);
+            let ([t0, g0], [t1, g1]) = (self.profile[i], self.profile[i + 1]);
+            if t1 > t0 {
+                g0 + (g1 - g0) * ((t - t0) / (t1 - t0)).clamp(0.0, 1.0)
+            } else {
+                g1
+            }
         } else {
             self.gamma0 + (self.gamma_inf - self.gamma0) * (t - self.rise_start) / (self.t_star - self.rise_start)
         }
@@ -218,9 +249,64 @@ impl Funnel {
     /// dγ/dt (right derivative).
     pub fn gamma_dot(&self, t: f64) -> f64 {
         if self.t_star > self.rise_start && t >= self.rise_start && t < self.t_star {
-            (self.gamma_inf - self.gamma0) / (self.t_star - self.rise_start)
+            if self.profile.len() >= 2 {
+                let i = self.segment(t);
+                let ([t0, g0], [t1, g1]) = (self.profile[i], self.profile[i + 1]);
+                if t1 > t0 { (g1 - g0) / (t1 - t0) } else { 0.0 }
+            } else {
+                (self.gamma_inf - self.gamma0) / (self.t_star - self.rise_start)
+            }
         } else {
             0.0
+        }
+    }
+
+    /// The steepest rise, max dγ/dt.
+    pub fn steepest(&self) -> f64 {
+        if self.t_star <= self.rise_start {
+            return 0.0;
+        }
+        if self.profile.len() >= 2 {
+            self.profile.windows(2).filter(|w| w[1][0] > w[0][0]).map(|w| (w[1][1] - w[0][1]) / (w[1][0] - w[0][0])).fold(0.0, f64::max)
+        } else {
+            (self.gamma_inf - self.gamma0) / (self.t_star - self.rise_start)
+        }
+    }
+}
+
+/// The nominal governor path g_nom(t) of a profile construction, which the governor QP's
+/// objective tracks: `½‖u_g − u_ref‖²` with `u_ref = (ġ_nom + k (g_nom − g)) / (k_g Δ)`, the
+/// direction that moves g along g_nom (docs/method.md#update-and-qp). It changes only the
+/// objective: the rows, the DSM and the safe step are those of every run.
+#[derive(Clone, Debug, Serialize)]
+pub struct Guide {
+    /// Sample times, increasing.
+    pub t: Vec<f64>,
+    /// g_nom at each sample time.
+    pub g: Vec<Vec<f64>>,
+    /// The tracking gain k, 1/s.
+    pub gain: f64,
+}
+
+impl Guide {
+    /// Writes g_nom(t) and ġ_nom(t) (linear between samples; held, with ġ = 0, outside them).
+    pub fn at(&self, t: f64, g: &mut [f64], g_dot: &mut [f64]) {
+        let n = self.t.len();
+        if n == 0 {
+            return;
+        }
+        let i = self.t.partition_point(|s| *s <= t);
+        if i == 0 || i >= n {
+            g.copy_from_slice(&self.g[if i == 0 { 0 } else { n - 1 }]);
+            g_dot.iter_mut().for_each(|v| *v = 0.0);
+            return;
+        }
+        let (t0, t1) = (self.t[i - 1], self.t[i]);
+        let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
+        for k in 0..g.len() {
+            let (a, b) = (self.g[i - 1][k], self.g[i][k]);
+            g[k] = a + w * (b - a);
+            g_dot[k] = if t1 > t0 { (b - a) / (t1 - t0) } else { 0.0 };
         }
     }
 }

@@ -88,6 +88,9 @@ pub struct Simulator<'a> {
     g_next: Vec<f64>,
     /// Buffers of [`dsm_at`] for the line search.
     scratch: DsmScratch,
+    /// g_nom(t) and ġ_nom(t) of the program's guide.
+    guide_g: Vec<f64>,
+    guide_v: Vec<f64>,
 }
 
 /// Halvings of the line search before the step is given up (λ = 0): λ ≥ 2⁻²⁰ ≈ 1e-6 otherwise.
@@ -222,6 +225,9 @@ pub fn dsm_binding(program: &Program, x: &[f64], g: &[f64]) -> (f64, DsmTerm) {
     (dsm, term)
 }
 
+/// A guide's u_ref is scaled down to at most this multiple of u_max per component.
+pub const GUIDE_REACH: f64 = 4.0;
+
 /// [`Simulator::row_origin`] of the task row.
 pub const TASK_ROW: usize = usize::MAX;
 
@@ -261,6 +267,8 @@ impl<'a> Simulator<'a> {
             row_origin: Vec::with_capacity(prog.obstacles.len() + 1),
             g_next: pl.g0.clone(),
             scratch: DsmScratch::new(prog),
+            guide_g: vec![0.0; p],
+            guide_v: vec![0.0; p],
         }
     }
 
@@ -407,6 +415,24 @@ impl<'a> Simulator<'a> {
             }
             // With no obstacle, c = 0 and d_s = ∞: the product must be 0, not NaN.
             self.qp.q[i] = if c > 0.0 { -c * d_s.max(0.0) * self.grad_ds[i] } else { 0.0 };
+        }
+        // A guide: ½‖u_g − u_ref‖², u_ref = (ġ_nom + k (g_nom − g)) / (k_g Δ) (Program::guide).
+        if let Some(guide) = &prog.guide {
+            let scale = gov.gain * dsm;
+            if scale > 0.0 {
+                guide.at(t, &mut self.guide_g, &mut self.guide_v);
+                // u_ref beyond GUIDE_REACH·u_max (per component) is scaled down, direction kept:
+                // the box saturates it anyway, and the QP stays well scaled as Δ → 0.
+                let mut largest = 0.0_f64;
+                for i in 0..p {
+                    self.guide_v[i] = (self.guide_v[i] + guide.gain * (self.guide_g[i] - self.g[i])) / scale;
+                    largest = largest.max(self.guide_v[i].abs());
+                }
+                let shrink = if largest > GUIDE_REACH * gov.u_max { GUIDE_REACH * gov.u_max / largest } else { 1.0 };
+                for i in 0..p {
+                    self.qp.q[i] -= shrink * self.guide_v[i];
+                }
+            }
         }
         // Slack cost ρ (s + s²): the linear term is an exact penalty — s = 0 whenever the hard
         // task constraint is feasible with a multiplier below ρ — where ρ s² alone gives every
