@@ -42,9 +42,9 @@ fn allocations() -> usize {
     ALLOCATIONS.with(Cell::get)
 }
 
-#[test]
-fn the_paper_run_allocates_nothing_per_step() {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/paper/double_integrator.stl")).unwrap();
+/// Runs `spec` step by step; returns (allocations during the run, event kinds recorded, steps).
+fn run_counting(spec: &str) -> (usize, usize, usize) {
+    let text = std::fs::read_to_string(format!("{}/../../specs/{spec}", env!("CARGO_MANIFEST_DIR"))).unwrap();
     let fe = ergc::pipeline::front_end(0, &text, &CheckOptions::default());
     let program = compile(&fe.mission.unwrap()).unwrap().0;
     let mut sim = Simulator::new(&program);
@@ -53,19 +53,28 @@ fn the_paper_run_allocates_nothing_per_step() {
     let steps = program.simulate.steps;
     let before = allocations();
     for k in 0..=steps {
-        sim.step(k as f64 * dt, &mut trace).expect("the paper run stays finite");
+        sim.step(k as f64 * dt, &mut trace).expect("the run stays finite");
         if k < steps {
             sim.advance();
         }
     }
     let during = allocations() - before;
     assert_eq!(trace.len(), steps + 1);
+    (during, trace.events.len(), steps)
+}
+
+#[test]
+fn the_paper_run_allocates_nothing_per_step() {
     // Allowed: recording an event kind for the first time (`events` may grow, the detail is
     // copied: two per kind), and the QP workspace and solution growing to the largest row count
     // seen (a few buffers, each a few times). Not allowed: anything per step (8,000 here).
-    let kinds = trace.events.len();
-    assert!(kinds > 0, "the paper run records the slack it uses");
-    assert!(during <= 2 * kinds + 24, "{during} allocations over {steps} steps with {kinds} event kinds");
+    // The paper mission runs with a guide and no slack; the stalled governor records slack at
+    // thousands of samples, so the event path is counted too.
+    for (spec, events) in [("paper/double_integrator.stl", false), ("examples/stalled_governor.stl", true)] {
+        let (during, kinds, steps) = run_counting(spec);
+        assert_eq!(kinds > 0, events, "{spec}: {kinds} event kinds");
+        assert!(during <= 2 * kinds + 24, "{spec}: {during} allocations over {steps} steps with {kinds} event kinds");
+    }
 }
 
 #[test]

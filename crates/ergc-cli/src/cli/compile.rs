@@ -124,6 +124,14 @@ fn program_text(p: &Program) -> String {
             Plain(f.t_star),
             Plain(t.active_until)
         );
+        if !f.profile.is_empty() {
+            let _ = writeln!(
+                s,
+                "      rises along a profile: {} knots, steepest {} /s (the nominal trajectory's h − margin; docs/method.md#funnel-construction)",
+                f.profile.len(),
+                fixed(f.steepest(), 4)
+            );
+        }
         if let Some(f) = &t.feasibility {
             let _ = writeln!(s, "      {}: {}", if f.by_construction { "feasible by construction" } else { "relies on slack" }, f.reason);
         }
@@ -154,6 +162,16 @@ fn program_text(p: &Program) -> String {
         Plain(g.slack_weight),
         g.solver
     );
+    if let Some(guide) = &p.guide {
+        let _ = writeln!(
+            s,
+            "governor guide: tracks the nominal trajectory ({} samples over [{}, {}] s, gain k = {} /s): objective ½‖u_g − u_ref‖², u_ref = (ġ_nom + k (g_nom − g)) / (gain·Δ)",
+            guide.t.len(),
+            Plain(guide.t.first().copied().unwrap_or(0.0)),
+            Plain(guide.t.last().copied().unwrap_or(0.0)),
+            Plain(guide.gain)
+        );
+    }
     let _ = write!(s, "simulate: dt = {}, horizon = {}, {} steps", Plain(p.simulate.dt), Plain(p.simulate.horizon), p.simulate.steps);
     s
 }

@@ -161,13 +161,14 @@ pub fn formula_hover(formula: &Formula, mission: Option<&Mission>, program: Opti
         let _ = write!(
             s,
             "\n\ncompiled barrier b{i}(g, t) = h{i}(g) − γ{i}(t), from `{what}` over [{}, {}]:\n\n\
-             - γ(t) = {} until t = {}, rising linearly to {} at t* = {}\n\
+             - γ(t) = {} until t = {}, rising {} to {} at t* = {}\n\
              - h(g₀) = {} at the start\n\
              - active until t = {}",
             num(t.window.0),
             num(t.window.1),
             num(f.gamma0),
             num(f.rise_start),
+            if f.profile.is_empty() { "linearly".to_string() } else { format!("along a profile of {} knots", f.profile.len()) },
             num(f.gamma_inf),
             num(f.t_star),
             num(t.h0),

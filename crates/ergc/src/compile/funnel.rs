@@ -28,6 +28,10 @@
 //!    of g_nom; a γ∞ pushed below [`GAMMA_FLOOR`] of its default means no construction at this η.
 //! 6. **η.** The file's η, or the smallest of [`ETA_RANGE`] for which step 5 succeeds and the
 //!    verification run (the compiled closed loop, simulated once) uses no slack.
+//! 7. **Profile funnels** ([`Rise::Profile`], when no linear construction verifies without
+//!    slack): stages end at [`PROFILE_DEPTH`], g_nom is each path stretched over
+//!    [t*_{s−1}, t*_s], a staged task's γ follows `min_{t' ≥ t} h(g_nom(t')) − d` through knots,
+//!    and the program carries g_nom as the governor's guide ([`super::program::Guide`]).
 
 use super::program::{Atom, Funnel, StateFunction, TaskBarrier, TaskKind};
 use super::Program;
@@ -646,4 +650,41 @@ fn profile_funnel(times: &[f64], h: &[f64], d: f64, w: f64, gamma_inf: f64, rise
     }
     profile.push([t_star, gamma_inf]);
     Funnel { gamma0, gamma_inf, rise_start: rise, t_star, profile }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The profile funnel's guarantees (docs/method.md#funnel-construction, step 5): it
+        /// starts at (rise, γ₀), ends at (t*, γ∞), never decreases, and lies at least d below h
+        /// at every sample of [rise, end] and at least w below it before the rise.
+        #[test]
+        fn profile_funnels_stay_below_h_and_rise(
+            h in proptest::collection::vec(-6.0f64..0.5, 40..120),
+            d in 0.05f64..1.0,
+            w in 0.05f64..3.0,
+            rise_at in 0.0f64..0.4,
+            t_star_at in 0.5f64..0.9,
+        ) {
+            let n = h.len();
+            let times: Vec<f64> = (0..n).map(|k| k as f64 * 0.1).collect();
+            let end_time = times[n - 1];
+            let (rise, t_star) = (rise_at * end_time, t_star_at * end_time);
+            let room = times.iter().zip(&h).filter(|(t, _)| **t >= t_star).map(|(_, h)| h - d).fold(f64::INFINITY, f64::min);
+            let gamma_inf = room.min(0.25);
+            let f = profile_funnel(&times, &h, d, w, gamma_inf, rise, t_star, end_time);
+            prop_assert_eq!(f.profile.first().copied(), Some([rise, f.gamma0]));
+            prop_assert_eq!(f.profile.last().copied(), Some([t_star, gamma_inf]));
+            for k in f.profile.windows(2) {
+                prop_assert!(k[1][0] > k[0][0] && k[1][1] >= k[0][1] - 1e-12, "{:?}", k);
+            }
+            for (k, &t) in times.iter().enumerate() {
+                let below = if t < rise - 1e-9 { h[k] - w } else { h[k] - d };
+                prop_assert!(f.gamma(t) <= below + 1e-9, "t = {}: γ = {} above {}", t, f.gamma(t), below);
+            }
+        }
+    }
 }

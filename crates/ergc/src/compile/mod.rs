@@ -274,7 +274,8 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
 }
 
 /// Recompiles `mission` — its plant changed (the tuner's gains), nothing else — holding the task
-/// barriers of `held`: the funnels (γ₀, γ∞, t*), η and the construction record are `held`'s, the
+/// barriers of `held`: the funnels (γ₀, γ∞, t*, profile knots), η, the guide and the construction
+/// record are `held`'s, the
 /// plant program (K, P, κ, Φ, Γ, the equilibrium maps) and the HOCBF baseline are recomputed.
 /// This is the map θ ↦ closed loop whose derivative the tuner's sensitivities compute: they treat
 /// every γ as a constant (docs/method.md#tuning). The feasibility verdicts of `held`'s tasks were

@@ -252,7 +252,11 @@ impl Funnel {
             if self.profile.len() >= 2 {
                 let i = self.segment(t);
                 let ([t0, g0], [t1, g1]) = (self.profile[i], self.profile[i + 1]);
-                if t1 > t0 { (g1 - g0) / (t1 - t0) } else { 0.0 }
+                if t1 > t0 {
+                    (g1 - g0) / (t1 - t0)
+                } else {
+                    0.0
+                }
             } else {
                 (self.gamma_inf - self.gamma0) / (self.t_star - self.rise_start)
             }
@@ -429,4 +433,63 @@ pub struct SimulateProgram {
     pub horizon: f64,
     /// Number of steps: round(horizon / dt).
     pub steps: usize,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn profiled() -> Funnel {
+        Funnel {
+            gamma0: -2.0,
+            gamma_inf: 0.25,
+            rise_start: 1.0,
+            t_star: 5.0,
+            profile: vec![[1.0, -2.0], [2.0, -1.5], [4.0, -1.0], [5.0, 0.25]],
+        }
+    }
+
+    #[test]
+    fn a_profile_funnel_interpolates_its_knots_and_holds_its_ends() {
+        let f = profiled();
+        assert_eq!(f.gamma(0.0), -2.0);
+        assert_eq!(f.gamma(1.0), -2.0);
+        assert!((f.gamma(1.5) + 1.75).abs() < 1e-12);
+        assert!((f.gamma(3.0) + 1.25).abs() < 1e-12);
+        assert!((f.gamma(4.5) + 0.375).abs() < 1e-12);
+        assert_eq!(f.gamma(5.0), 0.25);
+        assert_eq!(f.gamma(9.0), 0.25);
+        // Continuous at every knot.
+        for k in &f.profile {
+            assert!((f.gamma(k[0] - 1e-9) - k[1]).abs() < 1e-6 && (f.gamma(k[0] + 1e-9) - k[1]).abs() < 1e-6, "{k:?}");
+        }
+    }
+
+    #[test]
+    fn gamma_dot_is_the_right_derivative_of_gamma() {
+        let f = profiled();
+        for t in [0.5, 1.0, 1.7, 2.0, 3.3, 4.0, 4.9, 5.0, 6.0] {
+            let h = 1e-7;
+            let fd = (f.gamma(t + h) - f.gamma(t)) / h;
+            assert!((fd - f.gamma_dot(t)).abs() < 1e-5, "t = {t}: {fd} vs {}", f.gamma_dot(t));
+        }
+        assert_eq!(f.steepest(), 1.25);
+        let linear = Funnel::linear(-1.0, 0.5, 2.0, 5.0);
+        assert_eq!(linear.steepest(), 0.5);
+        assert_eq!(linear.gamma_dot(3.0), 0.5);
+    }
+
+    #[test]
+    fn a_guide_interpolates_and_holds_outside_its_samples() {
+        let guide = Guide { t: vec![0.0, 2.0, 4.0], g: vec![vec![0.0, 0.0], vec![2.0, 1.0], vec![2.0, 3.0]], gain: 1.0 };
+        let (mut g, mut v) = ([0.0; 2], [0.0; 2]);
+        guide.at(1.0, &mut g, &mut v);
+        assert_eq!((g, v), ([1.0, 0.5], [1.0, 0.5]));
+        guide.at(3.0, &mut g, &mut v);
+        assert_eq!((g, v), ([2.0, 2.0], [0.0, 1.0]));
+        guide.at(-1.0, &mut g, &mut v);
+        assert_eq!((g, v), ([0.0, 0.0], [0.0, 0.0]));
+        guide.at(7.0, &mut g, &mut v);
+        assert_eq!((g, v), ([2.0, 3.0], [0.0, 0.0]));
+    }
 }

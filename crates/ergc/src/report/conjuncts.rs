@@ -135,11 +135,12 @@ mod tests {
                 assert!((b - recorded).abs() <= 1e-12 * recorded.abs().max(1.0), "sample {k}: {b} vs {recorded}");
             }
         }
-        // Goal 1's barrier stops once the agent is in goal 1 (17.49 s), goal 2's at 30 s.
+        // Goal 1's barrier stops once the agent is in goal 1 (first at 23.85 s, the report's
+        // completion time), goal 2's at 30 s.
         let goal1 = &series[0];
         assert!(goal1.clause.contains("goal1"), "{}", goal1.clause);
         let last = goal1.barrier.iter().rposition(|b| !b.is_nan()).unwrap();
-        assert!((trace.t[last] - 17.48).abs() < 0.011, "{}", trace.t[last]);
+        assert!((trace.t[last] - 23.84).abs() < 0.011, "{}", trace.t[last]);
     }
 
     #[test]

@@ -196,6 +196,9 @@ struct Sensitivity<'a> {
     d_bdt: Vec<f64>,
     d_gradb: Vec<f64>,
     rhs_stat: Vec<f64>,
+    /// g_nom(t), ġ_nom(t) of the program's guide.
+    guide_g: Vec<f64>,
+    guide_v: Vec<f64>,
 }
 
 impl<'a> Sensitivity<'a> {
@@ -247,6 +250,8 @@ impl<'a> Sensitivity<'a> {
             d_bdt: vec![0.0; q],
             d_gradb: vec![0.0; p * q],
             rhs_stat: vec![0.0; nz * q],
+            guide_g: vec![0.0; pl.p],
+            guide_v: vec![0.0; pl.p],
         }
     }
 
@@ -419,6 +424,35 @@ impl<'a> Sensitivity<'a> {
                 rhs_stat[k * q + l] = dhz + dqk;
             }
             rhs_stat[p * q + l] = 0.0;
+        }
+        // The guide's linear term q −= s·w, w = (ġ_nom + k (g_nom − g)) / (k_g Δ), s the
+        // shrink to GUIDE_REACH·u_max (as in the simulator):
+        // ∂w = (−k ∂g − w k_g ∂Δ) / (k_g Δ); ∂(s w) = s (∂w − w sign(w_m) ∂w_m / |w_m|) when
+        // s < 1 (m the largest component), s ∂w otherwise.
+        if let Some(guide) = &prog.guide {
+            let scale = gov.gain * dsm;
+            if scale > 0.0 {
+                let (gn, gv) = (&mut self.guide_g[..p], &mut self.guide_v[..p]);
+                guide.at(t, gn, gv);
+                let mut w = [0.0f64; MAX_P];
+                let mut largest = (0usize, 0.0f64);
+                for k in 0..p {
+                    w[k] = (gv[k] + guide.gain * (gn[k] - g[k])) / scale;
+                    if w[k].abs() > largest.1 {
+                        largest = (k, w[k].abs());
+                    }
+                }
+                let reach = crate::sim::erg::GUIDE_REACH * gov.u_max;
+                let shrink = if largest.1 > reach { reach / largest.1 } else { 1.0 };
+                for l in 0..q {
+                    let dw = |k: usize| (-guide.gain * self.sg[k * q + l] - w[k] * gov.gain * ddsm[l]) / scale;
+                    let m = largest.0;
+                    let dm = if shrink < 1.0 { w[m].signum() * dw(m) / largest.1 } else { 0.0 };
+                    for k in 0..p {
+                        rhs_stat[k * q + l] -= shrink * (dw(k) - w[k] * dm);
+                    }
+                }
+            }
         }
         // Row data derivatives, per source: obstacle j in slot j, the task row in slot n_obs.
         // (The simulator leaves out obstacle rows the box implies, so QP row i comes from
