@@ -7,7 +7,7 @@ use crate::geometry::Shape;
 use crate::span::Span;
 
 /// The schema version of [`Program`] (bumped on any change of its serialised form).
-pub const PROGRAM_SCHEMA: u32 = 3;
+pub const PROGRAM_SCHEMA: u32 = 4;
 
 /// A compiled mission.
 #[derive(Clone, Debug, Serialize)]
