@@ -297,13 +297,13 @@ fn the_dsm_axis_is_logarithmic_so_the_smallest_margin_is_visible() {
     }
     let (lo, hi) = ticks.iter().fold((f64::INFINITY, 0.0f64), |(a, b), t| (a.min(t.0), b.max(t.0)));
     assert!(hi / lo >= 100.0, "{ticks:?}");
-    // The smallest margin (0.049 at 12.8 s on the paper mission) sits well above the floor.
+    // The smallest margin (0.059 at 17.58 s on the paper mission) sits well above the floor.
     let min = e.iter().find(|c| c.name == "circle" && c.attr("r") == Some("5") && c.view.is_some()).expect("min marker");
     let y = min.num("cy") + min.offset.1;
-    // (On a linear axis up to Δ = 17.6 it would be 0.3 % of the height above zero.)
+    // (On a linear axis up to Δ = 17.8 it would be 0.3 % of the height above zero.)
     assert!(area.y + area.h - y > 0.1 * area.h, "min Δ at {y}, data area {area:?}");
-    let label = e.iter().find(|t| t.name == "text" && t.text.starts_with("min 0.049")).map(|t| t.text.clone());
-    assert_eq!(label.as_deref(), Some("min 0.04933 at 12.8 s"));
+    let label = e.iter().find(|t| t.name == "text" && t.text.starts_with("min 0.059")).map(|t| t.text.clone());
+    assert_eq!(label.as_deref(), Some("min 0.059164 at 17.58 s"));
 }
 
 #[test]
@@ -376,13 +376,19 @@ fn every_conjunct_has_a_panel() {
     for clause in ["F[5, 30] in(goal1)", "F[30, 80] in(goal2)", "G[0, 80] in(arena)"] {
         assert!(captions.iter().any(|c| c.starts_with(clause) && c.contains("ok")), "{clause}: {captions:?}");
     }
-    // The paper run relaxes its task: the slack strip is drawn and named.
-    assert!(e.iter().any(|t| t.text == "slack used (task relaxed)"));
+    // The paper run uses no slack: no slack strip is named (the stalled governor's run, below,
+    // has one).
+    assert!(!e.iter().any(|t| t.text == "slack used (task relaxed)"));
     // The barrier the governor saw (dashed, governor colour) is drawn in every panel.
     for k in 0..3 {
         let n = e.iter().filter(|p| p.name == "polyline" && p.attr("stroke") == Some("#E69F00")).filter(|p| p.view.is_some()).count();
         assert!(n > 0, "panel {k}");
     }
+
+    // A run that relaxes its task: the slack strip is drawn and named.
+    let dir = ergc("conjuncts-slack", &["simulate", "specs/examples/stalled_governor.stl"]);
+    let e = check_layout(&read(&dir, "conjuncts.svg"), "conjuncts slack");
+    assert!(e.iter().any(|t| t.text == "slack used (task relaxed)"));
 
     // Without a governor (the HOCBF), only the robustness is drawn.
     let dir = ergc("conjuncts-hocbf", &["simulate", "specs/paper/double_integrator.stl", "--controller", "hocbf"]);
