@@ -8,6 +8,8 @@ use std::process::ExitCode;
 use ergc::pipeline::{self, LoadOptions};
 use ergc::report::compare::table;
 
+use crate::plot::html::PageRun;
+
 use super::args::Outputs;
 use super::output::{default_dir, OutputSet};
 use super::session::{verdict, Session};
@@ -22,7 +24,7 @@ pub(crate) fn compare(session: &mut Session, file: &Path, outputs: Outputs, para
     let mut set = None;
     if !outputs.no_write {
         let dir = outputs.destination.out.clone().unwrap_or_else(|| default_dir(&loaded.mission.name));
-        match OutputSet::open_for(session, &dir, &["compare.json", "trajectory.svg"], outputs.destination.force) {
+        match OutputSet::open_for(session, &dir, &["compare.json", "trajectory.svg", "report.html"], outputs.destination.force) {
             Some(s) => set = Some(s),
             None => return ExitCode::from(1),
         }
@@ -56,6 +58,10 @@ pub(crate) fn compare(session: &mut Session, file: &Path, outputs: Outputs, para
             Ok(svg) => set.add("trajectory.svg", svg),
             Err(e) => errln!("warning: plot not drawn: {e}"),
         }
+        match page(&loaded, runs) {
+            Ok(html) => set.add("report.html", html),
+            Err(e) => errln!("warning: report.html not written: {e}"),
+        }
         if !set.commit(session, outputs.destination.force, false) {
             return ExitCode::from(1);
         }
@@ -68,4 +74,18 @@ pub(crate) fn compare(session: &mut Session, file: &Path, outputs: Outputs, para
         }
     }
     verdict(comparison.success())
+}
+
+/// `report.html` of a comparison: every controller's run on one page.
+fn page(loaded: &pipeline::Loaded, runs: &[pipeline::Run]) -> Result<String, String> {
+    let mut shown = Vec::new();
+    for r in runs {
+        let reference = r.vehicle.as_ref().map(|v| &v.trace.reference[..]);
+        let switching = reference.unwrap_or(&r.trace.y);
+        let conjuncts = ergc::report::conjuncts::conjunct_series(&loaded.mission, &loaded.program, &loaded.source, &r.trace, switching)
+            .unwrap_or_default();
+        let report = r.report_json().and_then(|j| serde_json::from_str(&j)).map_err(|e| e.to_string())?;
+        shown.push(PageRun { controller: r.controller, trace: &r.trace, reference, conjuncts, report });
+    }
+    crate::plot::html::run_page(&format!("{}: ERG vs HOCBF", loaded.program.name), &loaded.mission, &loaded.program, &shown)
 }

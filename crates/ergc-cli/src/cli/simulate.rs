@@ -7,6 +7,8 @@ use ergc::check::typed::Controller;
 use ergc::pipeline::{self, LoadOptions};
 use ergc::report::csv::{trace_csv, vehicle_csv};
 
+use crate::plot::html::PageRun;
+
 use super::args::Outputs;
 use super::output::{default_dir, OutputSet};
 use super::session::{verdict, Session};
@@ -29,7 +31,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     let mut set = None;
     if !args.outputs.no_write {
         let dir = args.outputs.destination.out.clone().unwrap_or_else(|| default_dir(&loaded.mission.name));
-        let names = ["trace.csv", "report.json", "trajectory.svg", "dsm.svg", "conjuncts.svg", "vehicle.csv", "vehicle.svg"];
+        let names = ["trace.csv", "report.json", "trajectory.svg", "dsm.svg", "conjuncts.svg", "vehicle.csv", "vehicle.svg", "report.html"];
         match OutputSet::open_for(session, &dir, &names, args.outputs.destination.force) {
             Some(s) => set = Some(s),
             None => return ExitCode::from(1),
@@ -66,15 +68,23 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         }
         // The F tasks switched on the output the controller ran on: the quadrotor's reference model.
         let switching = reference.unwrap_or(&trace.y);
-        let conjuncts = ergc::report::conjuncts::conjunct_series(mission, program, &loaded.source, trace, switching)
-            .map_err(|e| format!("{e:?}"))
-            .and_then(|series| {
-                let title = format!("{}: each conjunct over time", program.name);
-                crate::plot::conjuncts::conjuncts_svg(&title, &series, &run.report.agent, &trace.t, &trace.slack)
-            });
+        let series =
+            ergc::report::conjuncts::conjunct_series(mission, program, &loaded.source, trace, switching).map_err(|e| format!("{e:?}"));
+        let conjuncts = series.as_ref().map_err(Clone::clone).and_then(|series| {
+            let title = format!("{}: each conjunct over time", program.name);
+            crate::plot::conjuncts::conjuncts_svg(&title, series, &run.report.agent, &trace.t, &trace.slack)
+        });
         match conjuncts {
             Ok(svg) => set.add("conjuncts.svg", svg),
             Err(e) => errln!("warning: conjunct plot not drawn: {e}"),
+        }
+        let page = serde_json::from_str(&report_json).map_err(|e| e.to_string()).and_then(|report| {
+            let shown = PageRun { controller: run.controller, trace, reference, conjuncts: series.unwrap_or_default(), report };
+            crate::plot::html::run_page(&format!("{}: the run", program.name), mission, program, &[shown])
+        });
+        match page {
+            Ok(html) => set.add("report.html", html),
+            Err(e) => errln!("warning: report.html not written: {e}"),
         }
         if let Some(v) = &run.vehicle {
             set.add("vehicle.csv", vehicle_csv(trace, &v.trace));

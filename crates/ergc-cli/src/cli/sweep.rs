@@ -82,7 +82,7 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
     let name = mission.name.clone();
     let dir = args.destination.out.clone().unwrap_or_else(|| default_dir(&format!("{name}_sweep")));
     // Checked, created and locked before the sweep runs (E0106 now, not after it).
-    let Some(mut set) = OutputSet::open_for(session, &dir, &["sweep.csv", "sweep.svg"], args.destination.force) else {
+    let Some(mut set) = OutputSet::open_for(session, &dir, &["sweep.csv", "sweep.svg", "report.html"], args.destination.force) else {
         return ExitCode::from(1);
     };
     let source = session.files.text(file_id).to_string();
@@ -109,6 +109,10 @@ pub(crate) fn sweep(session: &mut Session, file: &Path, args: SweepArgs) -> Exit
     match crate::plot::sweep::sweep_svg(name, &sweep.params, &best_rows) {
         Ok(svg) => set.add("sweep.svg", svg),
         Err(e) => errln!("warning: plot not drawn: {e}"),
+    }
+    match crate::plot::html::sweep_page(&format!("{name}: sweep"), &sweep.params, &best_rows) {
+        Ok(html) => set.add("report.html", html),
+        Err(e) => errln!("warning: report.html not written: {e}"),
     }
     if !set.commit(session, args.destination.force, false) {
         return ExitCode::from(1);

@@ -5,6 +5,7 @@
 pub mod compare;
 pub mod conjuncts;
 pub mod figure;
+pub mod html;
 pub mod palette;
 pub mod run;
 pub mod sweep;

@@ -112,7 +112,7 @@ pub fn project(shape: &Shape, i: usize, j: usize) -> Option<Shape> {
 }
 
 /// A planar shape grown by `r` for drawing (a ball's radius, a box's sides; corners stay square).
-fn grown(shape: &Shape, r: f64) -> Shape {
+pub(crate) fn grown(shape: &Shape, r: f64) -> Shape {
     match shape {
         Shape::Ball { center, radius } => Shape::Ball { center: center.clone(), radius: radius + r },
         Shape::Box { lo, hi } => Shape::Box { lo: lo.iter().map(|v| v - r).collect(), hi: hi.iter().map(|v| v + r).collect() },
@@ -301,7 +301,7 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
 
 /// The affine atoms of `program`'s tasks that depend on output axes `i` and `j` only, as
 /// (task kind, (c_i, c_j), d) with the atom holding where `c_i·u + c_j·v + d ≥ 0`.
-fn half_planes(program: &Program, i: usize, j: usize) -> Vec<(TaskKind, (f64, f64), f64)> {
+pub(crate) fn half_planes(program: &Program, i: usize, j: usize) -> Vec<(TaskKind, (f64, f64), f64)> {
     let mut out = Vec::new();
     for task in &program.tasks {
         for a in &task.h.atoms {
@@ -338,7 +338,7 @@ pub fn clip_half_plane(poly: &[(f64, f64)], c: (f64, f64), d: f64) -> Vec<(f64, 
 
 /// The interval of output `axis` where every affine atom of `task` that depends on `axis` alone
 /// holds (`None` if it has no such atom), as (lower, upper) bounds, ±∞ where open.
-fn axis_band(atoms: &[Atom], axis: usize) -> Option<(f64, f64)> {
+pub(crate) fn axis_band(atoms: &[Atom], axis: usize) -> Option<(f64, f64)> {
     let mut band = (f64::NEG_INFINITY, f64::INFINITY);
     let mut any = false;
     for a in atoms {
