@@ -79,7 +79,7 @@ fn existing_outputs_are_kept_without_force_and_replaced_with_it() {
     let mut names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     names.sort();
     // (`.ergc-lock` is the directory's lock file, kept: removing it would race with a second run.)
-    assert_eq!(names, [".ergc-lock", "conjuncts.svg", "dsm.svg", "report.json", "trace.csv", "trajectory.svg"]);
+    assert_eq!(names, [".ergc-lock", "conjuncts.svg", "dsm.svg", "report.html", "report.json", "trace.csv", "trajectory.svg"]);
 }
 
 #[cfg(unix)]

@@ -435,11 +435,65 @@ mod tests {
     #[test]
     fn the_page_is_self_contained() {
         let page = page_html("t", &json!({})).unwrap();
-        for fetch in ["src=", "href=", "@import", "url(", "fetch(", "XMLHttpRequest", "https://"] {
+        for fetch in ["src=", "href=", "@import", "fetch(", "XMLHttpRequest", "https://"] {
             assert!(!page.contains(fetch), "the page refers to `{fetch}`");
         }
+        // `url(…)` only names an element of the page (a clip path), never a file.
+        assert_eq!(page.matches("url(").count(), page.matches("url(#").count());
         // The one address in it is the SVG namespace, a name rather than a resource.
         assert_eq!(page.matches("http://").count(), page.matches("http://www.w3.org/2000/svg").count());
         assert!(page.contains(SCRIPT) && page.contains(STYLE));
+    }
+
+    /// The data of the page, read back out of it.
+    fn data_of(page: &str) -> Value {
+        let start = page.find("type=\"application/json\">").unwrap() + "type=\"application/json\">".len();
+        let end = start + page[start..].find("</script>").unwrap();
+        serde_json::from_str(&page[start..end]).unwrap()
+    }
+
+    #[test]
+    fn the_run_data_is_the_trace_at_every_k_th_sample() {
+        let source = include_str!("../../../../specs/paper/double_integrator.stl");
+        let loaded = ergc::pipeline::load(0, source, &ergc::pipeline::LoadOptions::default()).expect("the paper mission loads");
+        let run = ergc::pipeline::simulate(&loaded, loaded.controller()).expect("it runs");
+        let trace = &run.trace;
+        let conjuncts =
+            ergc::report::conjuncts::conjunct_series(&loaded.mission, &loaded.program, &loaded.source, trace, &trace.y).unwrap();
+        let report: Value = serde_json::from_str(&run.report_json().unwrap()).unwrap();
+        let shown = PageRun { controller: run.controller, trace, reference: None, conjuncts, report: report.clone() };
+        let page = run_page("paper", &loaded.mission, &loaded.program, &[shown]).unwrap();
+        let d = data_of(&page);
+        let n = trace.len();
+        let (every, kept) = decimate(n, MAX_SAMPLES);
+        assert_eq!(d["decimation"], json!({ "every": every, "samples": n }));
+        let r = &d["runs"][0];
+        assert_eq!(r["report"], report, "the report as report.json has it");
+        let t = r["t"].as_array().unwrap();
+        assert_eq!(t.len(), kept.len());
+        assert_eq!(t[0].as_f64(), Some(0.0));
+        assert_eq!(t.last().unwrap().as_f64().unwrap(), trace.t[n - 1]);
+        for (j, &k) in kept.iter().enumerate() {
+            for (c, col) in trace.y.iter().enumerate() {
+                let v = r["y"][c][j].as_f64().unwrap();
+                assert!((v - col[k]).abs() <= 1e-5 * col[k].abs().max(1e-3), "y{c} at sample {k}: {v} vs {}", col[k]);
+            }
+            let g = r["g"][0][j].as_f64().unwrap();
+            assert!((g - trace.g[0][k]).abs() <= 1e-5 * trace.g[0][k].abs().max(1e-3));
+            let dsm = r["dsm"][j].as_f64().unwrap();
+            assert!((dsm - trace.dsm[k]).abs() <= 1e-3 * trace.dsm[k].abs());
+        }
+        // One clearance column per obstacle, one conjunct per task barrier; inactive barrier
+        // samples are spelled "nan".
+        assert_eq!(r["clearance"].as_array().unwrap().len(), loaded.program.obstacles.len());
+        assert_eq!(r["conjuncts"].as_array().unwrap().len(), loaded.program.tasks.len());
+        assert!(r["conjuncts"][0]["barrier"].as_array().unwrap().contains(&json!("nan")));
+        // The scene: one x-y view holding every region of the mission.
+        let views = d["scene"]["views"].as_array().unwrap();
+        assert_eq!(views.len(), 1);
+        assert_eq!(views[0]["regions"].as_array().unwrap().len(), loaded.mission.regions.len());
+        let obstacle = views[0]["regions"].as_array().unwrap().iter().find(|r| r["role"] == "obstacle").unwrap();
+        assert!(obstacle["shape"]["circle"].is_array(), "{obstacle}");
+        assert_eq!(d["colors"]["roles"]["obstacle"]["color"], json!(css(palette::AVOID)));
     }
 }
