@@ -293,7 +293,13 @@ impl Browser {
 
 impl Drop for Browser {
     fn drop(&mut self) {
-        let _ = self.call_on(None, "Browser.close", json!({}));
+        // Asked to close without waiting for the answer (a panic here, during a failed test's
+        // unwinding, would abort the test binary); killed if it has not exited in 5 s.
+        self.next += 1;
+        if let Ok(mut bytes) = serde_json::to_vec(&json!({ "id": self.next, "method": "Browser.close" })) {
+            bytes.push(0);
+            let _ = self.input.write_all(&bytes).and_then(|_| self.input.flush());
+        }
         let deadline = Instant::now() + Duration::from_secs(5);
         while Instant::now() < deadline {
             if let Ok(Some(_)) = self.child.try_wait() {
@@ -365,7 +371,10 @@ fn check_markers(b: &mut Browser, csv: &HashMap<String, Vec<f64>>, every: usize,
     let row = if index as u64 == s["max"].as_u64().unwrap() { n - 1 } else { index * every };
     let t = s["t"].as_f64().unwrap();
     assert!((t - csv["t"][row]).abs() <= 1e-6 * csv["t"][row].abs().max(1.0), "time shown {t}, trace row {row} is at {}", csv["t"][row]);
-    assert!(s["text"].as_str().unwrap().contains(&format!("{:.2}", csv["t"][row])), "{}", s["text"]);
+    // The readout, `t = 12.80 s of 80 s`, to two decimals.
+    let text = s["text"].as_str().unwrap();
+    let shown: f64 = text.strip_prefix("t = ").and_then(|r| r.split(' ').next()).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
+    assert!((shown - csv["t"][row]).abs() <= 0.005 + 1e-9, "the readout `{text}` is not t = {}", csv["t"][row]);
     let markers = s["markers"].as_array().unwrap();
     let per_view = 1 + usize::from(governor);
     assert_eq!(markers.len(), views * per_view, "one agent (and governor) marker per view: {s}");
@@ -462,6 +471,11 @@ fn the_planar_run_replays_under_the_slider() {
 #[test]
 fn a_three_dimensional_run_replays_in_three_views() {
     check_run_page("specs/examples/double_integrator_3d.stl", "three_d", 3);
+}
+
+#[test]
+fn the_quadrotor_replays_in_three_views() {
+    check_run_page("specs/paper/quadrotor.stl", "quadrotor", 3);
 }
 
 #[test]

@@ -165,7 +165,6 @@
         (compare ? r.d.label + ': ' : '') + v.summary);
       s.title = v.satisfaction;
     });
-    numbers(runs);
     var cursors = [], markers = [];
     var scene = html('div', { id: 'scene' }, document.body);
     var sc = D.scene;
@@ -289,7 +288,7 @@
     var dsm = runs.filter(function (r) { return r.dsm.length; });
     if (dsm.length) timePanel('dynamic safety margin Δ (log scale; Δ ≤ 0 marked on the floor)', dsm.map(function (r) {
       return { label: pre(r) + 'Δ', color: r.d.color, t: r.t, v: r.dsm };
-    }), { log: true, id: 'dsm', vlabel: 'Δ', legend: [{ color: C.warning, label: 'Δ ≤ 0' }] });
+    }), { log: true, id: 'dsm', vlabel: 'Δ', legend: dsm.some(function (r) { return r.dsm.some(function (v) { return v <= 0; }); }) ? [{ color: C.warning, label: 'Δ ≤ 0' }] : [] });
     if (runs.some(function (r) { return r.cl.length || r.gc.length; })) {
       var cs = [];
       runs.forEach(function (r) {
@@ -328,6 +327,7 @@
     if (runs.some(function (r) { return r.slack.some(function (s) { return s > 1e-9; }); }))
       timePanel('task slack s', runs.map(function (r) { return { label: pre(r) + 'slack', color: r.d.color, t: r.t, v: r.slack }; }), { id: 'slack' });
 
+    numbers(runs);
     steps = T.length; playMs = 15000;
     update = function (i) {
       var t = T[i];
@@ -367,13 +367,21 @@
     row('max slack', function (p) { return fmt(p.slack.max) + ' (' + p.slack.samples + ' samples)'; });
     row('max |u|, max speed', function (p) { return (p.max_input ? fmt(p.max_input.max) : '—') + ', ' + (p.max_speed ? fmt(p.max_speed.max) : '—'); });
     row('samples, dt, horizon', function (p) { return p.samples + ', ' + fmt(p.dt) + ' s, ' + fmt(p.horizon) + ' s'; });
+    // The quadrotor's vehicle section: extremes as "value at t", clearances per obstacle (between
+    // substeps), parameters as key value.
+    var show = function (v) {
+      if (v === null || v === undefined) return '—';
+      if (typeof v === 'number' || typeof v === 'string') return typeof v === 'number' ? fmt(v) : v;
+      if (typeof v === 'boolean') return String(v);
+      if (Array.isArray(v)) return v.map(show).join('; ');
+      if ('value' in v && 'at' in v) return fmt(v.value) + ' at ' + when(v.at);
+      if ('obstacle' in v) return v.obstacle + ' ' + show(v.substeps || v.samples);
+      return Object.keys(v).filter(function (k) { return typeof v[k] !== 'object' || Array.isArray(v[k]) && typeof v[k][0] === 'number'; })
+        .map(function (k) { return k + ' ' + (Array.isArray(v[k]) ? v[k].map(fmt).join(', ') : show(v[k])); }).join(', ');
+    };
     if (runs[0].report.vehicle) Object.keys(runs[0].report.vehicle).forEach(function (key) {
-      row('vehicle: ' + key, function (p) {
-        var v = p.vehicle && p.vehicle[key];
-        if (v === null || v === undefined) return '—';
-        if (typeof v !== 'object') return typeof v === 'number' ? fmt(v) : String(v);
-        return Object.keys(v).filter(function (k) { return typeof v[k] !== 'object'; }).map(function (k) { return k + ' ' + (typeof v[k] === 'number' ? fmt(v[k]) : v[k]); }).join(', ');
-      });
+      if (key === 'schema' || key === 'conventions') return;
+      row('vehicle: ' + key.replace(/_/g, ' '), function (p) { return p.vehicle ? show(p.vehicle[key]) : '—'; });
     });
     row('events', function (p) { return p.events.length ? p.events.map(function (e) { return e.code + ': ' + e.message; }).join('; ') : 'none'; });
     rows.forEach(function (r) {
