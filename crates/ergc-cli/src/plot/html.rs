@@ -1,7 +1,7 @@
 //! `report.html`: one self-contained page per run, comparison or sweep that replays it — the
 //! scene with the agent and governor moving along their paths under a time slider, Δ, the
 //! clearances and each conjunct's barrier with the same time cursor, and the report's verdict
-//! and numbers (docs/reports.md#reporthtml).
+//! and numbers (docs/reports.md).
 //!
 //! The page needs no network: its script and style ([`SCRIPT`], [`STYLE`]) and its data (one
 //! JSON document in a `<script type="application/json">` element) are inline. The data holds
@@ -61,11 +61,16 @@ pub fn decimate(n: usize, max: usize) -> (usize, Vec<usize>) {
     }
     let max = max.max(2);
     let every = (n - 1).div_ceil(max - 1).max(1);
-    let mut kept: Vec<usize> = (0..n).step_by(every).collect();
-    if kept.last() != Some(&(n - 1)) {
+    (every, every_kth(n, every))
+}
+
+/// The indices 0, k, 2k, … below `n` and `n − 1` (none for `n` = 0).
+fn every_kth(n: usize, every: usize) -> Vec<usize> {
+    let mut kept: Vec<usize> = (0..n).step_by(every.max(1)).collect();
+    if n > 0 && kept.last() != Some(&(n - 1)) {
         kept.push(n - 1);
     }
-    (every, kept)
+    kept
 }
 
 /// `v` rounded to `digits` significant digits, as the page's JSON has it: a number when finite,
@@ -282,11 +287,7 @@ pub fn run_page(title: &str, mission: &Mission, program: &Program, runs: &[PageR
     let data: Vec<Value> = runs
         .iter()
         .map(|r| {
-            let len = r.trace.len();
-            let mut kept: Vec<usize> = (0..len).step_by(every).collect();
-            if len > 0 && kept.last() != Some(&(len - 1)) {
-                kept.push(len - 1);
-            }
+            let kept = every_kth(r.trace.len(), every);
             let label = match r.controller {
                 Controller::Erg => "ERG",
                 Controller::Hocbf => "HOCBF",
