@@ -28,7 +28,7 @@
 //!    of g_nom; a γ∞ pushed below [`GAMMA_FLOOR`] of its default means no construction at this η.
 //! 6. **η.** The file's η, or the smallest of [`ETA_RANGE`] for which step 5 succeeds and the
 //!    verification run (the compiled closed loop, simulated once) uses no slack.
-//! 7. **Profile funnels** ([`Rise::Profile`], when no linear construction verifies without
+//! 7. **Profile funnels** (`Rise::Profile`, when no linear construction verifies without
 //!    slack): stages end at [`PROFILE_DEPTH`], g_nom is each path stretched over
 //!    [t*_{s−1}, t*_s], a staged task's γ follows `min_{t' ≥ t} h(g_nom(t')) − d` through knots,
 //!    and the program carries g_nom as the governor's guide ([`super::program::Guide`]).
