@@ -246,6 +246,22 @@ impl Funnel {
         }
     }
 
+    /// (γ(t), dγ/dt(t)) with one search of the profile: the values of [`Funnel::gamma`] and
+    /// [`Funnel::gamma_dot`], bit for bit.
+    pub fn gamma_and_rate(&self, t: f64) -> (f64, f64) {
+        if self.profile.len() >= 2 && t > self.rise_start && t < self.t_star {
+            let i = self.segment(t);
+            let ([t0, g0], [t1, g1]) = (self.profile[i], self.profile[i + 1]);
+            if t1 > t0 {
+                (g0 + (g1 - g0) * ((t - t0) / (t1 - t0)).clamp(0.0, 1.0), (g1 - g0) / (t1 - t0))
+            } else {
+                (g1, 0.0)
+            }
+        } else {
+            (self.gamma(t), self.gamma_dot(t))
+        }
+    }
+
     /// dγ/dt (right derivative).
     pub fn gamma_dot(&self, t: f64) -> f64 {
         if self.t_star > self.rise_start && t >= self.rise_start && t < self.t_star {
@@ -474,6 +490,9 @@ mod tests {
             assert!((fd - f.gamma_dot(t)).abs() < 1e-5, "t = {t}: {fd} vs {}", f.gamma_dot(t));
         }
         assert_eq!(f.steepest(), 1.25);
+        for t in [0.0, 1.0, 1.5, 2.0, 2.7, 4.0, 4.99, 5.0, 7.0] {
+            assert_eq!(f.gamma_and_rate(t), (f.gamma(t), f.gamma_dot(t)), "t = {t}");
+        }
         let linear = Funnel::linear(-1.0, 0.5, 2.0, 5.0);
         assert_eq!(linear.steepest(), 0.5);
         assert_eq!(linear.gamma_dot(3.0), 0.5);

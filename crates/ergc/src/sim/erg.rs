@@ -81,6 +81,8 @@ pub struct Simulator<'a> {
     obstacle_grad: Vec<f64>,
     task_active: Vec<bool>,
     task_b: Vec<f64>,
+    /// dγ_i/dt at the step's time, per task.
+    task_gamma_dot: Vec<f64>,
     task_grad: Vec<f64>,
     /// The origin of each general row of the last QP: an obstacle index, or [`TASK_ROW`].
     row_origin: Vec<usize>,
@@ -263,6 +265,7 @@ impl<'a> Simulator<'a> {
             obstacle_grad: vec![0.0; prog.obstacles.len() * p],
             task_active: vec![true; prog.tasks.len()],
             task_b: vec![0.0; prog.tasks.len()],
+            task_gamma_dot: vec![0.0; prog.tasks.len()],
             task_grad: vec![0.0; prog.tasks.len() * p],
             row_origin: Vec::with_capacity(prog.obstacles.len() + 1),
             g_next: pl.g0.clone(),
@@ -380,7 +383,9 @@ impl<'a> Simulator<'a> {
             }
             let grad = &mut self.task_grad[i * p..(i + 1) * p];
             let h = task.h.eval_grad(&self.g, grad);
-            self.task_b[i] = h - task.funnel.gamma(t);
+            let (gamma, gamma_dot) = task.funnel.gamma_and_rate(t);
+            self.task_b[i] = h - gamma;
+            self.task_gamma_dot[i] = gamma_dot;
             b_min = b_min.min(self.task_b[i]);
             active += 1;
         }
@@ -389,8 +394,9 @@ impl<'a> Simulator<'a> {
         let mut db_dt = 0.0;
         self.grad_b.iter_mut().for_each(|v| *v = 0.0);
         let (task_grad, grad_b) = (&self.task_grad, &mut self.grad_b);
+        let gamma_dot = &self.task_gamma_dot;
         let smooth = SmoothMin::each_weight(&self.task_b, &self.task_active, b_min, prog.eta, |i, e| {
-            db_dt -= e * prog.tasks[i].funnel.gamma_dot(t);
+            db_dt -= e * gamma_dot[i];
             SmoothMin::add_gradient(e, &task_grad[i * p..(i + 1) * p], grad_b);
         });
         let barrier = smooth.value();
