@@ -400,9 +400,9 @@ impl From<&crate::compile::CompileWarning> for Diagnostic {
                     .primary(*span, format!("the compiled closed loop relaxes this task at {samples} samples"))
                     .note("the compiler simulates the compiled program once: with slack, \"satisfied\" rests on a soft constraint and the barrier guarantee does not apply");
                 if *eta_given {
-                    d.help("removing `eta` from the `governor` block lets the compiler search its range, and a later deadline (`@ t`) gives the governor more time; neither is sure to remove the slack: the compiler already tried later deadlines in the window, and when its own search fails, no edit of this kind may exist (the speed the governor reaches near obstacles bounds how fast any funnel may rise)")
+                    d.help("removing `eta` from the `governor` block lets the compiler search its range, and a later deadline (`@ t`) gives the governor more time; neither is sure to remove the slack: the compiler already tried later deadlines in the window and funnels along its reachability run with the governor tracking that run, and when its own search fails, no edit of this kind may exist (the speed the governor reaches near obstacles bounds how fast any funnel may rise)")
                 } else {
-                    d.help("a longer window, or a faster governor (its `u_max` or `gain`), gives the funnel more room; no edit is sure to remove the slack: the compiler already chose η and tried later deadlines in the window, and the speed the governor reaches near obstacles bounds how fast any funnel may rise")
+                    d.help("a longer window, or a faster governor (its `u_max` or `gain`), gives the funnel more room; no edit is sure to remove the slack: the compiler already chose η, tried later deadlines in the window and funnels along its reachability run with the governor tracking that run, and the speed the governor reaches near obstacles bounds how fast any funnel may rise")
                 }
             }
             crate::compile::CompileWarning::Unreachable { span, deadline, earliest, stall } => unreachable_deadline(*span, *deadline, *earliest, stall),
