@@ -154,29 +154,7 @@ fn shape(s: &Shape) -> Value {
 /// half-planes clipped to it.
 fn view(regions: &[SceneRegion], program: &Program, paths: &[&[Vec<f64>]], i: usize, j: usize, caption: &str) -> Value {
     let projected: Vec<(&SceneRegion, Shape)> = regions.iter().filter_map(|r| Some((r, project(&r.shape, i, j)?))).collect();
-    let mut lo = (f64::INFINITY, f64::INFINITY);
-    let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-    let mut grow = |a: f64, b: f64| {
-        if a.is_finite() && b.is_finite() {
-            lo = (lo.0.min(a), lo.1.min(b));
-            hi = (hi.0.max(a), hi.1.max(b));
-        }
-    };
-    for (r, s) in &projected {
-        let (l, h) = grown(s, r.inflation).bounds();
-        grow(l[0], l[1]);
-        grow(h[0], h[1]);
-    }
-    for cols in paths {
-        if cols.len() > i.max(j) {
-            for (a, b) in cols[i].iter().zip(&cols[j]) {
-                grow(*a, *b);
-            }
-        }
-    }
-    if !lo.0.is_finite() {
-        (lo, hi) = ((-1.0, -1.0), (1.0, 1.0));
-    }
+    let (lo, hi) = super::run::view_extent(&projected, paths.iter().copied(), i, j);
     // Padded by 4 % each side, as the SVG's view.
     let (px, py) = (0.04 * (hi.0 - lo.0).max(1e-9), 0.04 * (hi.1 - lo.1).max(1e-9));
     let (lo, hi) = ((lo.0 - px, lo.1 - py), (hi.0 + px, hi.1 + py));

@@ -180,10 +180,15 @@ const X_LABELS: u32 = 44;
 const Y_LABELS: u32 = 56;
 const VIEW_CAPTION: u32 = 24;
 
-/// One spatial view of the scene on output axes (i, j), `size` pixels, with equal scales on
-/// both axes; `caption` names the view.
-fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&str>) -> Result<Panel, String> {
-    let regions: Vec<(&SceneRegion, Shape)> = scene.regions.iter().filter_map(|r| Some((r, project(&r.shape, i, j)?))).collect();
+/// The data extent of a view on output axes (i, j): the projected regions grown by their
+/// inflation and every path's points, as (lower-left, upper-right); (−1, −1)–(1, 1) when there
+/// is nothing finite to show. `trajectory.svg` and `report.html` frame their views with it.
+pub(crate) fn view_extent<'a>(
+    regions: &[(&SceneRegion, Shape)],
+    paths: impl Iterator<Item = &'a [Vec<f64>]>,
+    i: usize,
+    j: usize,
+) -> ((f64, f64), (f64, f64)) {
     let mut lo = (f64::INFINITY, f64::INFINITY);
     let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
     let mut grow = |a: f64, b: f64| {
@@ -192,22 +197,29 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
             hi = (hi.0.max(a), hi.1.max(b));
         }
     };
-    for (r, s) in &regions {
+    for (r, s) in regions {
         let (l, h) = grown(s, r.inflation).bounds();
         grow(l[0], l[1]);
         grow(h[0], h[1]);
     }
-    for p in &scene.paths {
-        if p.cols.len() > i.max(j) {
-            for (a, b) in p.cols[i].iter().zip(&p.cols[j]) {
+    for cols in paths {
+        if cols.len() > i.max(j) {
+            for (a, b) in cols[i].iter().zip(&cols[j]) {
                 grow(*a, *b);
             }
         }
     }
     if !lo.0.is_finite() {
-        lo = (-1.0, -1.0);
-        hi = (1.0, 1.0);
+        return ((-1.0, -1.0), (1.0, 1.0));
     }
+    (lo, hi)
+}
+
+/// One spatial view of the scene on output axes (i, j), `size` pixels, with equal scales on
+/// both axes; `caption` names the view.
+fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&str>) -> Result<Panel, String> {
+    let regions: Vec<(&SceneRegion, Shape)> = scene.regions.iter().filter_map(|r| Some((r, project(&r.shape, i, j)?))).collect();
+    let (lo, hi) = view_extent(&regions, scene.paths.iter().map(|p| p.cols), i, j);
     // Equal scales: the data extents, padded, stretched to the plotting area's aspect.
     let cap = if caption.is_some() { VIEW_CAPTION } else { 0 };
     let pw = f64::from(size.0 - MARGIN - figure::RIGHT - Y_LABELS);
