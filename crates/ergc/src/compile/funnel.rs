@@ -299,8 +299,8 @@ pub(crate) enum Rise {
     Profile,
 }
 
-/// Builds the funnels at smooth-min sharpness `eta`, rising as `rise` says.
-pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, rise: Rise) -> Result<Built, Failure> {
+/// Builds the funnels at smooth-min sharpness `eta`, rising as `shape` says.
+pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, shape: Rise) -> Result<Built, Failure> {
     let horizon = base.simulate.horizon;
     // 1. Stages, in window order.
     let mut order: Vec<usize> = (0..pending.len())
@@ -333,7 +333,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
             return Err(Failure::NoCommonPoint { task: i, others: with, best });
         }
         let depth = t.h.eval_value(&target);
-        let level = match rise {
+        let level = match shape {
             Rise::Linear => PULL_DEPTH,
             Rise::Profile => PROFILE_DEPTH,
         } * depth;
@@ -353,7 +353,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
         // task row saturated it chatters about ξ afterwards, at up to dt·k_g·Δ·u_max a step),
         // and the nominal rests there while the agent arrives.
         let cut = path.partition_point(|p| {
-            p.0 <= match rise {
+            p.0 <= match shape {
                 Rise::Linear => duration,
                 Rise::Profile => gov,
             }
@@ -395,8 +395,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
         }
     }
     let stage_of: Vec<Option<usize>> = (0..pending.len()).map(|i| stages.iter().position(|s| s.task == i)).collect();
-    let rise_shape = rise;
-    let nominal = Nominal { g0, stages: &stages, rise };
+    let nominal = Nominal { g0, stages: &stages, rise: shape };
     let times = nominal.times(horizon);
     let points: Vec<Vec<f64>> = times.iter().map(|&t| nominal.at(t)).collect();
     // The until's G part ends at its F part's t*.
@@ -433,6 +432,8 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
     // 5. Margins d_j, raised until the exact smooth minimum keeps GAMMA_MARGIN.
     let margin = super::GAMMA_MARGIN;
     let mut d: Vec<f64> = vec![margin; pending.len()];
+    // The smooth minimum is ≥ margin exactly when Σ_active exp(−η b_j) ≤ budget.
+    let budget = (-eta * margin).exp();
     // Profile funnels: the margin kept before the task's stage starts (it sets γ₀ only).
     let mut w: Vec<f64> = vec![margin; pending.len()];
     // Profile funnels: γ∞ ≤ cap, lowered (to the floor at most) for a task whose γ∞ is not
@@ -471,7 +472,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
                 let others = (0..pending.len()).filter(|&o| o != j && at <= ends[o] + 1e-9).collect();
                 return Err(Failure::Infeasible { task: j, others, at, gamma_inf, needed: floor });
             }
-            if rise_shape == Rise::Profile && stage_of[j].is_some() && ts > rise {
+            if shape == Rise::Profile && stage_of[j].is_some() && ts > rise {
                 funnels.push(profile_funnel(&times, &hvals[j], d[j], w[j], gamma_inf, rise, ts, end));
                 continue;
             }
@@ -526,7 +527,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
                     feasibility: None,
                 })
                 .collect();
-            let guide = (rise_shape == Rise::Profile).then(|| {
+            let guide = (shape == Rise::Profile).then(|| {
                 let every = times.len().div_ceil(GUIDE_SAMPLES).max(1);
                 let mut t: Vec<f64> = times.iter().copied().step_by(every).collect();
                 t.extend(stages.iter().flat_map(|s| [s.start, s.t_star]));
@@ -545,7 +546,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
         let b: Vec<f64> = active.iter().map(|&j| hvals[j][k] - funnels[j].gamma(t)).collect();
         // Profile funnels: a task still waiting for its stage (t before its rise) has its own
         // margin w, which only lowers γ₀; raise those first.
-        let waiting: Vec<usize> = if rise_shape == Rise::Profile {
+        let waiting: Vec<usize> = if shape == Rise::Profile {
             (0..active.len())
                 .filter(|&a| stage_of[active[a]].is_some() && t < rises[active[a]] - 1e-9 && t_stars[active[a]] > rises[active[a]])
                 .collect()
@@ -553,7 +554,6 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
             vec![]
         };
         if !waiting.is_empty() {
-            let budget = (-eta * margin).exp();
             let fixed: f64 = (0..active.len()).filter(|a| !waiting.contains(a)).map(|a| (-eta * b[a]).exp()).sum();
             let sum: f64 = waiting.iter().map(|&a| (-eta * b[a]).exp()).sum();
             // Enough to meet the budget alone when the others leave room, else to a twentieth
@@ -569,7 +569,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
         }
         // Profile funnels: then lower γ∞ of the tasks past their t* whose γ∞ is below h − d
         // (room left unused), towards the floor.
-        let capped: Vec<usize> = if rise_shape == Rise::Profile {
+        let capped: Vec<usize> = if shape == Rise::Profile {
             active
                 .iter()
                 .copied()
@@ -585,7 +585,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
         };
         if !capped.is_empty() {
             let total: f64 = b.iter().map(|v| (-eta * v).exp()).sum();
-            let raise = (total / (-eta * margin).exp()).ln() / eta + 1e-3;
+            let raise = (total / budget).ln() / eta + 1e-3;
             for &j in &capped {
                 let floor = GAMMA_FLOOR * default_gamma_inf(&pending[j].h);
                 cap[j] = (funnels[j].gamma_inf - raise.max(1e-3)).max(floor);
@@ -594,7 +594,6 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, r
         }
         let free: Vec<usize> =
             (0..active.len()).filter(|&a| t < t_stars[active[a]] - 1e-9 && t_stars[active[a]] > rises[active[a]]).collect();
-        let budget = (-eta * margin).exp();
         let fixed: f64 = (0..active.len()).filter(|a| !free.contains(a)).map(|a| (-eta * b[a]).exp()).sum();
         let free_sum: f64 = free.iter().map(|&a| (-eta * b[a]).exp()).sum();
         if !free.is_empty() && fixed < budget * 0.999 {
@@ -632,7 +631,8 @@ fn profile_funnel(times: &[f64], h: &[f64], d: f64, w: f64, gamma_inf: f64, rise
         suffix[k] = running;
     }
     let first = times.partition_point(|t| *t < rise - 1e-9);
-    let mut gamma0 = suffix.get(first).copied().unwrap_or(gamma_inf);
+    let f_rise = suffix.get(first).copied().unwrap_or(gamma_inf);
+    let mut gamma0 = f_rise;
     for (k, &t) in times.iter().enumerate() {
         if t < rise - 1e-9 {
             gamma0 = gamma0.min(h[k] - w);
@@ -640,7 +640,7 @@ fn profile_funnel(times: &[f64], h: &[f64], d: f64, w: f64, gamma_inf: f64, rise
     }
     // γ₀ below f(rise): the difference is made up linearly over the stage, so the funnel stays
     // ≤ f and rises continuously from γ₀.
-    let catch_up = (suffix.get(first).copied().unwrap_or(gamma_inf) - gamma0).max(0.0);
+    let catch_up = (f_rise - gamma0).max(0.0);
     let mut profile = vec![[rise, gamma0]];
     for (k, &t) in times.iter().enumerate() {
         if t > rise + 1e-9 && t < t_star - 1e-9 {

@@ -329,6 +329,25 @@ impl Guide {
             g_dot[k] = if t1 > t0 { (b - a) / (t1 - t0) } else { 0.0 };
         }
     }
+
+    /// The governor direction that moves g along g_nom, before shrinking:
+    /// writes `w = (ġ_nom(t) + k (g_nom(t) − g)) / scale` (scale = k_g Δ > 0) into `w`, using
+    /// `g_nom` as scratch, and returns (s, m): the shrink `s = min(1, reach / max_i |w_i|)` that
+    /// brings every component within `reach`, and m, the first component of largest |w_m|.
+    /// The simulator's u_ref is `s·w` (docs/method.md#funnel-construction, step 8); the tuner
+    /// differentiates the same expression.
+    pub fn reference(&self, t: f64, g: &[f64], scale: f64, reach: f64, g_nom: &mut [f64], w: &mut [f64]) -> (f64, usize) {
+        self.at(t, g_nom, w);
+        let mut largest = (0usize, 0.0f64);
+        for k in 0..w.len() {
+            w[k] = (w[k] + self.gain * (g_nom[k] - g[k])) / scale;
+            if w[k].abs() > largest.1 {
+                largest = (k, w[k].abs());
+            }
+        }
+        let shrink = if largest.1 > reach { reach / largest.1 } else { 1.0 };
+        (shrink, largest.0)
+    }
 }
 
 /// One task barrier `b_i(g, t) = h_i(g) − γ_i(t)`.

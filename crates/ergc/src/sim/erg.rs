@@ -426,15 +426,9 @@ impl<'a> Simulator<'a> {
         if let Some(guide) = &prog.guide {
             let scale = gov.gain * dsm;
             if scale > 0.0 {
-                guide.at(t, &mut self.guide_g, &mut self.guide_v);
                 // u_ref beyond GUIDE_REACH·u_max (per component) is scaled down, direction kept:
                 // the box saturates it anyway, and the QP stays well scaled as Δ → 0.
-                let mut largest = 0.0_f64;
-                for i in 0..p {
-                    self.guide_v[i] = (self.guide_v[i] + guide.gain * (self.guide_g[i] - self.g[i])) / scale;
-                    largest = largest.max(self.guide_v[i].abs());
-                }
-                let shrink = if largest > GUIDE_REACH * gov.u_max { GUIDE_REACH * gov.u_max / largest } else { 1.0 };
+                let (shrink, _) = guide.reference(t, &self.g, scale, GUIDE_REACH * gov.u_max, &mut self.guide_g, &mut self.guide_v);
                 for i in 0..p {
                     self.qp.q[i] -= shrink * self.guide_v[i];
                 }

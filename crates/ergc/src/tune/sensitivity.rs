@@ -432,22 +432,12 @@ impl<'a> Sensitivity<'a> {
         if let Some(guide) = &prog.guide {
             let scale = gov.gain * dsm;
             if scale > 0.0 {
-                let (gn, gv) = (&mut self.guide_g[..p], &mut self.guide_v[..p]);
-                guide.at(t, gn, gv);
-                let mut w = [0.0f64; MAX_P];
-                let mut largest = (0usize, 0.0f64);
-                for k in 0..p {
-                    w[k] = (gv[k] + guide.gain * (gn[k] - g[k])) / scale;
-                    if w[k].abs() > largest.1 {
-                        largest = (k, w[k].abs());
-                    }
-                }
                 let reach = crate::sim::erg::GUIDE_REACH * gov.u_max;
-                let shrink = if largest.1 > reach { reach / largest.1 } else { 1.0 };
+                let (shrink, m) = guide.reference(t, g, scale, reach, &mut self.guide_g[..p], &mut self.guide_v[..p]);
+                let w = &self.guide_v;
                 for l in 0..q {
                     let dw = |k: usize| (-guide.gain * self.sg[k * q + l] - w[k] * gov.gain * ddsm[l]) / scale;
-                    let m = largest.0;
-                    let dm = if shrink < 1.0 { w[m].signum() * dw(m) / largest.1 } else { 0.0 };
+                    let dm = if shrink < 1.0 { w[m].signum() * dw(m) / w[m].abs() } else { 0.0 };
                     for k in 0..p {
                         rhs_stat[k * q + l] -= shrink * (dw(k) - w[k] * dm);
                     }
