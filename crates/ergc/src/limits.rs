@@ -26,6 +26,23 @@ pub const MAX_SWEEP_RUNS: u64 = 1_000_000;
 /// The most worker threads `sweep --jobs` starts.
 pub const MAX_JOBS: usize = 1024;
 
+/// The most steps one of the compiler's own reachability runs takes (docs/method.md#funnel-construction,
+/// step 2): a run needing more stops there, and its stage counts as not reached within it.
+pub const COMPILE_RUN_STEPS: usize = 2_000_000;
+
+/// The steps of a compiler run covering `limit` seconds at step `dt`: `ceil(limit / dt)`, at
+/// least 1 and at most [`COMPILE_RUN_STEPS`] (a non-finite count is the maximum).
+pub fn compile_run_steps(limit: f64, dt: f64) -> usize {
+    let steps = (limit / dt).ceil();
+    if steps.is_finite() && steps >= 1.0 {
+        (steps as usize).min(COMPILE_RUN_STEPS)
+    } else if steps.is_finite() {
+        1
+    } else {
+        COMPILE_RUN_STEPS
+    }
+}
+
 /// Why a `dt`/`horizon` pair is refused.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StepsError {

@@ -104,8 +104,10 @@ pub(crate) enum Failure {
     /// No point satisfies the tasks of a stage together (the best min h found ≤ 0).
     NoCommonPoint { task: usize, others: Vec<usize>, best: f64 },
     /// A funnel whose γ∞ would have to fall below the floor; `at` is the binding time and
-    /// `others` the tasks active then; `start` when the binding time is 0.
-    Infeasible { task: usize, others: Vec<usize>, at: f64, gamma_inf: f64, needed: f64 },
+    /// `others` the tasks active then; `start` when the binding time is 0. `slower`: a reach
+    /// task active then, with no deadline of the user's, and a later t* for it in its window —
+    /// a slower nominal (a stretched path, a smaller agent tube) may make room.
+    Infeasible { task: usize, others: Vec<usize>, at: f64, gamma_inf: f64, needed: f64, slower: Option<(usize, f64)> },
 }
 
 /// A successful construction at one η.
@@ -120,6 +122,41 @@ pub(crate) struct Built {
     pub min_smooth: f64,
     /// Profile funnels: g_nom, sampled, for the governor to track.
     pub guide: Option<super::program::Guide>,
+}
+
+/// Where stage `task` starts moving on the nominal timeline: at the previous stage's t*
+/// (`prev`), or later, when an earlier staged `G` task's window ends after `prev` and before
+/// this task's own window ends — the governor holds that region until its window is over
+/// (hold, then move on; docs/method.md#funnel-construction, step 3).
+fn stage_start(pending: &[Pending], earlier: &[Stage], prev: f64, task: usize) -> f64 {
+    let own_end = pending[task].window.1;
+    earlier
+        .iter()
+        .map(|s| &pending[s.task])
+        .filter(|p| p.kind == TaskKind::Always && p.window.1 < own_end)
+        .map(|p| p.window.1)
+        .fold(prev, f64::max)
+}
+
+/// The tube's ramp `(t₀, t₁)` of a task ([`TaskBarrier::tube_ramp`]): full weight from where
+/// the agent's predicate is due (t₁: a `G`'s window start, an `F`'s window end), rising from
+/// the task's t* (or its rise's start when t* is not before t₁)
+/// (docs/method.md#agent-level-task-barriers).
+pub(crate) fn tube_ramp(p: &Pending, rise: f64, t_star: f64) -> (f64, f64) {
+    let due = match p.kind {
+        TaskKind::Always => p.window.0,
+        TaskKind::Eventually => p.window.1,
+    };
+    (if t_star < due { t_star } else { rise.min(due) }, due)
+}
+
+/// The latest t* a staged task may have: an `F`'s window end, a `G`'s window start (its funnel
+/// must be at γ∞ when the window opens).
+fn latest_t_star(p: &Pending) -> f64 {
+    match p.kind {
+        TaskKind::Eventually => p.window.1,
+        TaskKind::Always => p.window.0,
+    }
 }
 
 fn default_gamma_inf(h: &StateFunction) -> f64 {
@@ -157,14 +194,18 @@ pub(crate) fn argmax(f: &dyn Fn(&[f64]) -> f64, start: Vec<f64>) -> (f64, Vec<f6
 }
 
 /// The full-authority reachability run of one stage: from rest at `from` (or the program's
-/// x₀ for the first stage), pulled towards `target`, until the governor reaches depth
-/// `level` of `h` and the agent satisfies ψ, or `limit` seconds pass.
+/// x₀ for the first stage), pulled towards `target` until the governor reaches depth `level`
+/// of `h`; then g is held there and the plant alone runs until the agent is at depth
+/// `agent_level` *at the agent's level* — `h(g) − L·τ_ε(V) ≥ agent_level` (docs/method.md#agent-level-task-barriers),
+/// which implies `h(y) ≥ agent_level` — or `limit` seconds pass. Returns (the governor's arrival
+/// time, the agent's) and the governor's path (constant after its arrival).
 fn pull(
     base: &Program,
     h: &StateFunction,
     from: Option<&[f64]>,
     target: &[f64],
     level: f64,
+    agent_level: f64,
     limit: f64,
 ) -> (Option<(f64, f64)>, GovernorPath) {
     let mut prog = base.clone();
@@ -176,7 +217,7 @@ fn pull(
         pl.g0 = g.to_vec();
     }
     let dt = prog.simulate.dt;
-    let steps = ((limit / dt).ceil() as usize).max(1);
+    let steps = crate::limits::compile_run_steps(limit, dt);
     prog.simulate.steps = steps;
     prog.simulate.horizon = steps as f64 * dt;
     let point = StateFunction {
@@ -196,37 +237,109 @@ fn pull(
         h0: 0.0,
         funnel: Funnel::linear(PULL_LEVEL, PULL_LEVEL, 0.0, 0.0),
         active_until: f64::INFINITY,
+        // The pull is the governor's: no agent tube.
+        tube: 0.0,
+        tube_ramp: (0.0, 0.0),
+        released_by: None,
         body: 0,
         origin: base.plant.origin,
         feasibility: None,
     }];
+    let lipschitz = h.lipschitz();
+    let kappa = prog.plant.kappa;
+    let agent_ok = |g: &[f64], v: f64| h.eval_value(g) - lipschitz * super::tube_radius(kappa, v) >= agent_level;
     let mut sim = Simulator::new(&prog);
     let mut trace = Trace::with_capacity(&prog);
     let mut path = Vec::with_capacity(steps + 1);
-    let (mut gov_at, mut agent_at) = (None, None);
     let clock = crate::sim::Clock::new(dt);
+    let mut scratch = crate::sim::erg::DsmScratch::new(&prog);
     for k in 0..=steps {
         let t = clock.at(k);
         let g = sim.governor().to_vec();
-        if sim.step(t, &mut trace).is_none() {
+        let x = sim.state().to_vec();
+        let Some(record) = sim.step(t, &mut trace) else {
             break;
-        }
-        let y = trace.y.iter().map(|c| c.last().copied().unwrap_or(f64::NAN)).collect::<Vec<_>>();
+        };
         path.push((t, g.clone()));
-        if gov_at.is_none() && h.eval_value(&g) >= level {
-            gov_at = Some(t);
-        }
-        if agent_at.is_none() && h.holds(&y) {
-            agent_at = Some(t);
-        }
-        if let (Some(a), Some(b)) = (gov_at, agent_at) {
-            return (Some((a, b)), path);
+        if h.eval_value(&g) >= level {
+            // Hold g: x_{j+1} = Φ x_j + Γ g until the agent is at depth.
+            let pl = &prog.plant;
+            let (mut x, mut next) = (x, vec![0.0; pl.n]);
+            let mut v = record.v;
+            for j in k..=steps {
+                if agent_ok(&g, v) {
+                    return (Some((t, clock.at(j))), path);
+                }
+                crate::sim::erg::matvec(&pl.phi, &x, &mut next);
+                for (i, n) in next.iter_mut().enumerate() {
+                    *n += (0..pl.p).map(|c| pl.gamma.data[i * pl.p + c] * g[c]).sum::<f64>();
+                }
+                std::mem::swap(&mut x, &mut next);
+                v = crate::sim::erg::lyapunov_energy(&prog, &x, &g, &mut scratch);
+            }
+            return (None, path);
         }
         if k < steps {
             sim.advance();
         }
     }
     (None, path)
+}
+
+/// The agent tube radius `τ_ε(V)` ([`super::tube_radius`]) along g_nom at each of `times`: the plant driven by g_nom
+/// (`x_{k+1} = Φ_h x_k + Γ_h g_nom(t_k)`, exact for g held over each step h) from x₀, with
+/// h = dt, or a coarser exact step when the horizon has more than [`TUBE_STEPS`] steps; at a
+/// time between two samples, the larger of their values. This is what an agent tracking a
+/// governor that follows g_nom lags by (docs/method.md#agent-level-task-barriers).
+fn nominal_tube(base: &Program, nominal: &Nominal, times: &[f64]) -> Vec<f64> {
+    let pl = &base.plant;
+    let horizon = base.simulate.horizon;
+    let steps = base.simulate.steps.clamp(1, TUBE_STEPS);
+    let h = horizon / steps as f64;
+    let (phi, gamma) = if steps == base.simulate.steps {
+        (pl.phi.clone(), pl.gamma.clone())
+    } else {
+        match coarse_discretisation(pl, h) {
+            Some(d) => d,
+            None => (pl.phi.clone(), pl.gamma.clone()),
+        }
+    };
+    let mut scratch = crate::sim::erg::DsmScratch::new(base);
+    let mut x = pl.x0.clone();
+    let mut next = vec![0.0; pl.n];
+    let mut tube = Vec::with_capacity(steps + 1);
+    for k in 0..=steps {
+        let g = nominal.at(k as f64 * h);
+        let v = crate::sim::erg::lyapunov_energy(base, &x, &g, &mut scratch);
+        tube.push(super::tube_radius(pl.kappa, v));
+        crate::sim::erg::matvec(&phi, &x, &mut next);
+        for (i, n) in next.iter_mut().enumerate() {
+            *n += (0..pl.p).map(|c| gamma.data[i * pl.p + c] * g[c]).sum::<f64>();
+        }
+        std::mem::swap(&mut x, &mut next);
+    }
+    times
+        .iter()
+        .map(|&t| {
+            let i = ((t / h).floor().max(0.0) as usize).min(steps);
+            let j = (i + 1).min(steps);
+            tube[i].max(tube[j])
+        })
+        .collect()
+}
+
+/// The nominal tube is computed on at most this many steps (docs/method.md#agent-level-task-barriers).
+pub const TUBE_STEPS: usize = 200_000;
+
+/// Φ_h, Γ_h of the program's closed loop at step `h` (the exact discretisation of
+/// docs/method.md#discretisation).
+fn coarse_discretisation(pl: &super::PlantProgram, h: f64) -> Option<(crate::check::typed::Matrix, crate::check::typed::Matrix)> {
+    let m = |x: &crate::check::typed::Matrix| nalgebra::DMatrix::from_row_slice(x.rows, x.cols, &x.data);
+    let (a, b, k, mx, mu) = (m(&pl.a), m(&pl.b), m(&pl.k), m(&pl.mx), m(&pl.mu));
+    let a_cl = &a + &b * &k;
+    let e = &b * (&mu - &k * &mx);
+    let (phi, gamma) = crate::linalg::zoh(&a_cl, &e, h).ok()?;
+    Some((super::to_matrix(&phi), super::to_matrix(&gamma)))
 }
 
 /// The nominal trajectory g_nom(t).
@@ -337,16 +450,22 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
             Rise::Linear => PULL_DEPTH,
             Rise::Profile => PROFILE_DEPTH,
         } * depth;
+        // The agent is at depth when its tube-bound value reaches the default γ∞ and the
+        // margin (or nearly the governor's level, for a shallow region).
+        // At rest the tube shrinks to ε (docs/method.md#agent-level-task-barriers), so the agent
+        // can be at depth only below the governor's level by L·ε: twice that is left for the
+        // exponential approach.
+        let agent_level = (level - 2.0 * t.h.lipschitz() * super::TUBE_EPS).min(default_gamma_inf(&t.h) + super::GAMMA_MARGIN);
         // Long enough to find the earliest completion even past the window (for the advice).
         let limit = (horizon - earliest_prev).max(0.0) + 10.0 * horizon + 120.0;
-        let (arrived, path) = pull(base, &t.h, from.as_deref(), &target, level, limit);
+        let (arrived, path) = pull(base, &t.h, from.as_deref(), &target, level, agent_level, limit);
         let Some((gov, agent)) = arrived else {
             let stall = path.last().map(|p| p.1.clone()).unwrap_or_default();
             return Err(Failure::Unreachable { task: i, earliest: None, stall });
         };
         let duration = gov.max(agent).max(1e-6);
         let earliest = (earliest_prev + agent.max(gov)).max(t.window.0);
-        if earliest > t.window.1 + 1e-9 {
+        if earliest > latest_t_star(t) + 1e-9 {
             return Err(Failure::Unreachable { task: i, earliest: Some(earliest_prev + duration), stall: vec![] });
         }
         // Profile funnels: the path ends where the governor first reaches the level (with the
@@ -369,11 +488,14 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
     for sigma in SAFETY_FACTORS {
         let mut prev = 0.0;
         let mut ok = true;
-        for s in &stages {
+        for (k, s) in stages.iter().enumerate() {
             let t = &pending[s.task];
-            let want = prev + sigma * s.duration;
-            let ts = t.deadline.unwrap_or(want.max(t.window.0));
-            if t.deadline.is_none() && want > t.window.1 + 1e-9 {
+            let want = stage_start(pending, &stages[..k], prev, s.task) + sigma * s.duration;
+            let ts = t.deadline.unwrap_or(match t.kind {
+                TaskKind::Eventually => want.max(t.window.0),
+                TaskKind::Always => want,
+            });
+            if t.deadline.is_none() && want > latest_t_star(t) + 1e-9 {
                 ok = false;
                 break;
             }
@@ -385,11 +507,19 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
         }
     }
     let mut prev = 0.0;
-    for s in stages.iter_mut() {
+    for k in 0..stages.len() {
+        let start = stage_start(pending, &stages[..k], prev, stages[k].task);
+        let s = &mut stages[k];
         let t = &pending[s.task];
-        let want = prev + safety * s.duration;
-        s.start = prev;
-        s.t_star = t.deadline.unwrap_or(want.max(t.window.0).min(t.window.1));
+        let want = start + safety * s.duration;
+        s.start = start;
+        s.t_star = t.deadline.unwrap_or(match t.kind {
+            // A reach: at t* ∈ [a, b], as early as the safety factor allows.
+            TaskKind::Eventually => want.max(t.window.0).min(latest_t_star(t)),
+            // A dwell: the governor arrives as early as the safety factor allows, by the
+            // window's start at the latest, so the agent settles before the window opens.
+            TaskKind::Always => want.min(latest_t_star(t)).max(start),
+        });
         if s.t_star > prev {
             prev = s.t_star;
         }
@@ -399,7 +529,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
     let times = nominal.times(horizon);
     let points: Vec<Vec<f64>> = times.iter().map(|&t| nominal.at(t)).collect();
     // The until's G part ends at its F part's t*.
-    let mut windows: Vec<(f64, f64)> = pending.iter().map(|p| p.window).collect();
+    let windows: Vec<(f64, f64)> = pending.iter().map(|p| p.window).collect();
     let mut t_stars: Vec<f64> = vec![0.0; pending.len()];
     let mut rises: Vec<f64> = vec![0.0; pending.len()];
     for (i, p) in pending.iter().enumerate() {
@@ -414,18 +544,14 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
             }
         }
     }
-    for (i, p) in pending.iter().enumerate() {
-        if let Some(f) = p.until_of {
-            let ts = t_stars[f];
-            windows[i] = (0.0, ts);
-            windows[f] = (ts, ts);
-        }
-    }
+    // An until's left side is active until its right side is done: on the nominal
+    // trajectory, at the right side's t*.
     let ends: Vec<f64> = pending
         .iter()
         .enumerate()
-        .map(|(i, p)| match (p.kind, stage_of[i]) {
-            (TaskKind::Eventually, Some(s)) => stages[s].t_star.min(windows[i].1),
+        .map(|(i, p)| match (p.kind, stage_of[i], p.until_of) {
+            (_, _, Some(f)) => t_stars[f].min(windows[i].1),
+            (TaskKind::Eventually, Some(s), _) => stages[s].t_star.min(windows[i].1),
             _ => windows[i].1,
         })
         .collect();
@@ -439,7 +565,16 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
     // Profile funnels: γ∞ ≤ cap, lowered (to the floor at most) for a task whose γ∞ is not
     // limited by h − d, where raising d would not change its barrier.
     let mut cap: Vec<f64> = vec![f64::INFINITY; pending.len()];
-    let hvals: Vec<Vec<f64>> = pending.iter().map(|p| points.iter().map(|g| p.h.eval_value(g)).collect()).collect();
+    // h_j at the agent's level along g_nom: h_j(g_nom(t)) − L_j·√(κV) with the nominal tube.
+    let tube = nominal_tube(base, &nominal, &times);
+    let tube_at = |t: f64| tube[times.partition_point(|s| *s < t).min(times.len() - 1)];
+    let ramps: Vec<(f64, f64)> = (0..pending.len()).map(|j| tube_ramp(&pending[j], rises[j], t_stars[j])).collect();
+    let weight = |j: usize, t: f64| super::ramp_weight(ramps[j], t).0 * pending[j].h.lipschitz();
+    let hvals: Vec<Vec<f64>> = pending
+        .iter()
+        .enumerate()
+        .map(|(j, p)| points.iter().zip(&tube).zip(&times).map(|((g, tau), &t)| p.h.eval_value(g) - weight(j, t) * tau).collect())
+        .collect();
     let mut funnels: Vec<Funnel> = Vec::new();
     for _round in 0..60 {
         funnels.clear();
@@ -455,7 +590,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
                 }
             }
             if p.kind == TaskKind::Eventually && !room.is_finite() {
-                room = p.h.eval_value(&nominal.at(ts)) - d[j];
+                room = p.h.eval_value(&nominal.at(ts)) - weight(j, ts) * tube_at(ts) - d[j];
             }
             let gamma_inf = cap.min(room);
             let floor = GAMMA_FLOOR * target;
@@ -469,8 +604,15 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
                         at = t;
                     }
                 }
-                let others = (0..pending.len()).filter(|&o| o != j && at <= ends[o] + 1e-9).collect();
-                return Err(Failure::Infeasible { task: j, others, at, gamma_inf, needed: floor });
+                let others: Vec<usize> = (0..pending.len()).filter(|&o| o != j && at <= ends[o] + 1e-9).collect();
+                let slower = std::iter::once(j)
+                    .chain(others.iter().copied())
+                    .find(|&o| {
+                        let q = &pending[o];
+                        q.kind == TaskKind::Eventually && q.deadline.is_none() && stage_of[o].is_some() && q.window.1 - t_stars[o] >= 0.1
+                    })
+                    .map(|o| (o, t_stars[o] + 0.5 * (pending[o].window.1 - t_stars[o])));
+                return Err(Failure::Infeasible { task: j, others, at, gamma_inf, needed: floor, slower });
             }
             if shape == Rise::Profile && stage_of[j].is_some() && ts > rise {
                 funnels.push(profile_funnel(&times, &hvals[j], d[j], w[j], gamma_inf, rise, ts, end));
@@ -522,6 +664,9 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
                     h0: p.h.eval_value(g0),
                     funnel: funnels[j].clone(),
                     active_until: windows[j].1,
+                    tube: p.h.lipschitz(),
+                    tube_ramp: ramps[j],
+                    released_by: p.until_of,
                     body: p.body,
                     origin: p.origin,
                     feasibility: None,
@@ -610,7 +755,14 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
         }
     }
     // Did not converge: report the task with the smallest margin room.
-    Err(Failure::Infeasible { task: order.first().copied().unwrap_or(0), others: vec![], at: 0.0, gamma_inf: 0.0, needed: 0.0 })
+    Err(Failure::Infeasible {
+        task: order.first().copied().unwrap_or(0),
+        others: vec![],
+        at: 0.0,
+        gamma_inf: 0.0,
+        needed: 0.0,
+        slower: None,
+    })
 }
 
 /// The profile funnel of one staged task (docs/method.md#funnel-construction, step 5): with

@@ -33,12 +33,11 @@
 
 use serde::Serialize;
 
-use super::program::{Atom, Funnel, ObstacleBarrier, Program, StateFunction, TaskBarrier, TaskKind};
+use super::program::{Atom, Funnel, ObstacleBarrier, Program, StateFunction, TaskBarrier};
 use super::{to_matrix, CompileError, CompileWarning};
 use crate::check::typed::{Hocbf, Matrix, Mission, Solver};
 use crate::geometry::Piece;
 use crate::linalg;
-use crate::monitor::within;
 use crate::smooth;
 use crate::span::Span;
 
@@ -456,9 +455,9 @@ pub fn compile_hocbf(mission: &Mission, program: &Program, warnings: &mut Vec<Co
         let psi = psi_chain(&derivs, &alphas);
         start.push(StartPsi { barrier: ob.name.clone(), psi: psi[..order].to_vec(), origin: ob.origin });
     }
-    let active: Vec<bool> =
-        program.tasks.iter().map(|t| !(t.kind == TaskKind::Eventually && within(0.0, t.window.0, t.window.1) && t.h.holds(&y0))).collect();
-    if let Some(j) = task_jet(&mut JetScratch::default(), &program.tasks, &funnels, &active, program.eta, &pos, &y0, 0.0, true) {
+    let mut switch = super::TaskSwitch::new(&program.tasks);
+    switch.update(&program.tasks, 0.0, &y0);
+    if let Some(j) = task_jet(&mut JetScratch::default(), &program.tasks, &funnels, switch.active(), program.eta, &pos, &y0, 0.0, true) {
         j.derivatives(&mut derivs);
         let psi = psi_chain(&derivs, &alphas);
         let origin = program.tasks.first().map_or(set.span, |t| t.origin);

@@ -7,7 +7,7 @@ use crate::geometry::Shape;
 use crate::span::Span;
 
 /// The schema version of [`Program`] (bumped on any change of its serialised form).
-pub const PROGRAM_SCHEMA: u32 = 4;
+pub const PROGRAM_SCHEMA: u32 = 5;
 
 /// A compiled mission.
 #[derive(Clone, Debug, Serialize)]
@@ -350,7 +350,11 @@ impl Guide {
     }
 }
 
-/// One task barrier `b_i(g, t) = h_i(g) − γ_i(t)`.
+/// One task barrier at the agent's level (docs/method.md#agent-level-task-barriers):
+/// `b_i(x, g, t) = h_i(g) − L_i·τ_ε(V(x, g)) − γ_i(t)`, with `L_i` ([`TaskBarrier::tube`]) a
+/// Lipschitz constant of h_i and τ_ε = √(κV + ε²) ([`tube_radius`]). Since
+/// `‖Cx − g‖ ≤ √(κV) ≤ τ_ε` (docs/method.md#erratum-1-kappa), `b_i ≥ 0` implies
+/// `h_i(y) ≥ γ_i(t)` for the agent's own output `y = Cx`.
 #[derive(Clone, Debug, Serialize)]
 pub struct TaskBarrier {
     /// G or F.
@@ -365,22 +369,137 @@ pub struct TaskBarrier {
     pub funnel: Funnel,
     /// The barrier is active on [0, active_until] (an F is dropped earlier once done).
     pub active_until: f64,
+    /// L_i, the multiplier of the agent tube `√(κV)`: a Lipschitz constant of h_i
+    /// ([`StateFunction::lipschitz`]). 0 would make the barrier the governor's only.
+    pub tube: f64,
+    /// `(t₀, t₁)`: the tube's weight λ_i(t) rises linearly from 0 at t₀ to 1 at t₁ and stays
+    /// 1 after ([`TaskBarrier::tube_weight`]); a step at t₁ when t₀ ≥ t₁. t₁ is where the
+    /// agent's predicate is due: a `G`'s window start, an `F`'s window end.
+    pub tube_ramp: (f64, f64),
+    /// For the left side φ of an until `φ U[a,b] ψ`: the index of its right side's reach task.
+    /// This barrier is dropped at the sample its right side is done (docs/method.md#task-barriers).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub released_by: Option<usize>,
     /// The formula node of ψ (for the monitor: is ψ satisfied by the agent?).
     pub body: usize,
     /// The STL clause it came from.
     pub origin: Span,
-    /// Whether the funnel is feasible by construction or relies on slack, and why (set by the
+    /// Whether the funnel is verified on the nominal model or relies on slack, and why (set by the
     /// compiler's verification run; `None` only inside the compiler).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub feasibility: Option<Feasibility>,
 }
 
-/// The verdict on one funnel.
+impl TaskBarrier {
+    /// The agent tube `L_i·τ_ε(V)` of this barrier at Lyapunov energy `v` ([`tube_radius`]):
+    /// an upper bound on how far h_i at the agent's output lies below h_i(g).
+    #[inline]
+    pub fn agent_tube(&self, kappa: f64, v: f64) -> f64 {
+        self.tube * tube_radius(kappa, v)
+    }
+
+    /// `(λ_i(t), λ̇_i(t))`, the weight of the tube in the barrier at time t and its rate
+    /// ([`TaskBarrier::tube_ramp`]): `b_i = h_i(g) − λ_i(t)·L_i·τ_ε − γ_i(t)`. λ_i = 1 on
+    /// every time the agent's predicate is due, so there `b_i ≥ 0 ⇒ h_i(y) ≥ γ_i(t)`.
+    #[inline]
+    pub fn tube_weight(&self, t: f64) -> (f64, f64) {
+        ramp_weight(self.tube_ramp, t)
+    }
+
+    /// The barrier `b_i(x, g, t) = h_i(g) − λ_i(t)·L_i·τ_ε(V) − γ_i(t)` at governor `g` and
+    /// Lyapunov energy `v = V(x, g)`, as the ERG loop evaluates it.
+    pub fn barrier(&self, t: f64, g: &[f64], kappa: f64, v: f64) -> f64 {
+        self.h.eval_value(g) - self.tube_weight(t).0 * self.agent_tube(kappa, v) - self.funnel.gamma(t)
+    }
+
+    /// The agent-level bound `h_i(g) − L_i·τ_ε(V) ≤ h_i(Cx)` (docs/method.md#agent-level-task-barriers).
+    pub fn agent_bound(&self, g: &[f64], kappa: f64, v: f64) -> f64 {
+        self.h.eval_value(g) - self.agent_tube(kappa, v)
+    }
+}
+
+/// `(λ(t), λ̇(t))` of a ramp `(t₀, t₁)`: 0 up to t₀, linear to 1 at t₁, 1 after (a step at
+/// t₁ when t₀ ≥ t₁).
+#[inline]
+pub fn ramp_weight(ramp: (f64, f64), t: f64) -> (f64, f64) {
+    let (t0, t1) = ramp;
+    if t >= t1 {
+        (1.0, 0.0)
+    } else if t <= t0 || t0 >= t1 {
+        (0.0, 0.0)
+    } else {
+        ((t - t0) / (t1 - t0), 1.0 / (t1 - t0))
+    }
+}
+
+/// The smoothing of the tube radius (output units): [`tube_radius`] is `√(κV + ε²)`.
+/// It costs at most `L_i·ε` of margin and makes the barrier differentiable where the agent
+/// sits on its governor's equilibrium (V = 0), where `√(κV)` has a cone
+/// (docs/method.md#agent-level-task-barriers).
+pub const TUBE_EPS: f64 = 0.01;
+
+/// The tube radius `τ_ε = √(κV + ε²) ≥ √(κV) ≥ ‖Cx − g‖` (docs/method.md#erratum-1-kappa),
+/// with `ε` = [`TUBE_EPS`]; a `v < 0` from rounding counts as 0.
+#[inline]
+pub fn tube_radius(kappa: f64, v: f64) -> f64 {
+    (kappa * v.max(0.0) + TUBE_EPS * TUBE_EPS).sqrt()
+}
+
+/// Which task barriers are active, sample by sample: the one switching rule of
+/// docs/method.md#task-barriers, followed by both controllers, the compiler's own runs, the
+/// report and the tuner. At sample time t with output y (the agent's, or for a quadrotor its
+/// reference model's):
+///
+/// - barrier i is dropped once `t > active_until + ε(t)` (the window is over);
+/// - an `F` is dropped at the first sample inside its window where y satisfies ψ (done);
+/// - the left side of an until is dropped at the sample its right side is done (`released_by`).
+///
+/// A dropped barrier never comes back.
+#[derive(Clone, Debug)]
+pub struct TaskSwitch {
+    active: Vec<bool>,
+}
+
+impl TaskSwitch {
+    /// Every barrier of `tasks` active.
+    pub fn new(tasks: &[TaskBarrier]) -> Self {
+        TaskSwitch { active: vec![true; tasks.len()] }
+    }
+
+    /// Applies the rule at sample time `t` with output `y`. Allocation-free.
+    pub fn update(&mut self, tasks: &[TaskBarrier], t: f64, y: &[f64]) {
+        for (i, task) in tasks.iter().enumerate() {
+            if !self.active[i] {
+                continue;
+            }
+            let over = t > task.active_until + crate::monitor::tolerance(t);
+            let done = task.kind == TaskKind::Eventually && crate::monitor::within(t, task.window.0, task.window.1) && task.h.holds(y);
+            if over || done {
+                self.active[i] = false;
+            }
+        }
+        for (i, task) in tasks.iter().enumerate() {
+            if let Some(r) = task.released_by {
+                if self.active[i] && !self.active.get(r).copied().unwrap_or(true) {
+                    self.active[i] = false;
+                }
+            }
+        }
+    }
+
+    /// Whether each barrier is active.
+    pub fn active(&self) -> &[bool] {
+        &self.active
+    }
+}
+
+/// The verdict on one funnel (docs/method.md#claims).
 #[derive(Clone, Debug, Serialize)]
 pub struct Feasibility {
-    /// `true`: the construction holds along the nominal trajectory and the compiled closed loop
-    /// needs no slack for this task; `false`: the task constraint leans on slack.
-    pub by_construction: bool,
+    /// `true`: *verified on the nominal model* — the compiled closed loop, simulated from the
+    /// nominal start, needs no slack for this task; `false`: the task constraint leans on slack.
+    /// Neither is a proof for other starts, gains or models (docs/method.md#claims).
+    pub verified: bool,
     /// Why, in words.
     pub reason: String,
 }

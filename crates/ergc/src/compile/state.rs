@@ -99,6 +99,12 @@ impl StateFunction {
         })
     }
 
+    /// The exact minimum of the atoms' values at `g` (≥ the smooth minimum; ψ holds where it is
+    /// positive, and, for non-strict atoms, where it is 0).
+    pub fn exact_min(&self, g: &[f64]) -> f64 {
+        self.atoms.iter().map(|a| a.eval(g, None)).fold(f64::INFINITY, f64::min)
+    }
+
     /// The smooth minimum of the atoms' values at `g` ([`crate::smooth::SmoothMin`]).
     pub fn smooth_min(&self, g: &[f64]) -> SmoothMin {
         if self.atoms.len() <= 16 {
@@ -135,6 +141,20 @@ impl StateFunction {
             a.eval(g, Some((grad, w)));
         }
         s.value()
+    }
+
+    /// A Lipschitz constant L of h: `|h(a) − h(b)| ≤ L‖a − b‖₂` for all a, b. A region atom's
+    /// ±sd_R is 1-Lipschitz (an exact signed distance), an affine atom `cᵀg + d` is
+    /// ‖c‖₂-Lipschitz, and the smooth minimum's gradient is a convex combination of the atoms'
+    /// (weights summing to 1), so the largest atom constant bounds h's. 0 for no atom.
+    pub fn lipschitz(&self) -> f64 {
+        self.atoms
+            .iter()
+            .map(|a| match a {
+                Atom::Affine { coefficients, .. } => coefficients.iter().map(|c| c * c).sum::<f64>().sqrt(),
+                Atom::Region { .. } => 1.0,
+            })
+            .fold(0.0, f64::max)
     }
 
     /// Points where h is likely large (region centres), to start searches from.

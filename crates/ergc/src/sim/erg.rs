@@ -6,8 +6,7 @@
 use serde::Serialize;
 
 use crate::check::typed::Matrix;
-use crate::compile::{Program, TaskKind};
-use crate::monitor::{tolerance, within};
+use crate::compile::{Program, TaskSwitch};
 use crate::sim::qp::{AnySolver, QpProblem, QpSolution, QpSolver, QpStatus};
 use crate::sim::trace::{EventKind, Trace};
 use crate::smooth::SmoothMin;
@@ -79,7 +78,12 @@ pub struct Simulator<'a> {
     row: Vec<f64>,
     obstacle_sd: Vec<f64>,
     obstacle_grad: Vec<f64>,
-    task_active: Vec<bool>,
+    /// Which task barriers are active (the switching rule, docs/method.md#task-barriers).
+    switch: TaskSwitch,
+    /// ζ = (κ/τ) Mxᵀ P e: the gradient in g of the agent tube τ = √(κV) is −ζ.
+    zeta: Vec<f64>,
+    /// Q_V e.
+    qe: Vec<f64>,
     task_b: Vec<f64>,
     /// dγ_i/dt at the step's time, per task.
     task_gamma_dot: Vec<f64>,
@@ -141,12 +145,7 @@ pub fn dsm_at(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> f6
 /// (`+∞` without obstacles), the nearest obstacle, `V(x, g)`; `s.ubar` = ū_g with a plant `u_max`.
 fn dsm_ingredients(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> (f64, Option<usize>, f64) {
     let pl = &program.plant;
-    matvec(&pl.mx, g, &mut s.xbar);
-    for ((e, xi), xb) in s.e.iter_mut().zip(x).zip(&s.xbar).take(pl.n) {
-        *e = xi - xb;
-    }
-    matvec(&pl.p_matrix, &s.e, &mut s.pe);
-    let v: f64 = s.e.iter().zip(&s.pe).map(|(a, b)| a * b).sum();
+    let v = lyapunov_energy(program, x, g, s);
     let (mut d_s, mut nearest) = (f64::INFINITY, None);
     for (j, ob) in program.obstacles.iter().enumerate() {
         let d = ob.shape.signed_distance(g) - ob.inflation;
@@ -159,6 +158,17 @@ fn dsm_ingredients(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) 
         matvec(&pl.mu, g, &mut s.ubar);
     }
     (d_s, nearest, v)
+}
+
+/// The Lyapunov energy `V(x, g) = (x − Mx g)ᵀ P (x − Mx g)` (allocation-free).
+pub fn lyapunov_energy(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> f64 {
+    let pl = &program.plant;
+    matvec(&pl.mx, g, &mut s.xbar);
+    for ((e, xi), xb) in s.e.iter_mut().zip(x).zip(&s.xbar).take(pl.n) {
+        *e = xi - xb;
+    }
+    matvec(&pl.p_matrix, &s.e, &mut s.pe);
+    s.e.iter().zip(&s.pe).map(|(a, b)| a * b).sum()
 }
 
 /// Which term of Δ is the smallest ([`dsm_binding`]).
@@ -263,7 +273,9 @@ impl<'a> Simulator<'a> {
             row: vec![0.0; nz],
             obstacle_sd: vec![0.0; prog.obstacles.len()],
             obstacle_grad: vec![0.0; prog.obstacles.len() * p],
-            task_active: vec![true; prog.tasks.len()],
+            switch: TaskSwitch::new(&prog.tasks),
+            zeta: vec![0.0; p],
+            qe: vec![0.0; n],
             task_b: vec![0.0; prog.tasks.len()],
             task_gamma_dot: vec![0.0; prog.tasks.len()],
             task_grad: vec![0.0; prog.tasks.len() * p],
@@ -366,26 +378,41 @@ impl<'a> Simulator<'a> {
             trace.event(EventKind::DsmNegative, t, dsm, |a, b| a < b, "");
         }
 
-        // Task barriers and their smooth minimum b = smin_η(b_i) (crate::smooth).
+        // Task barriers at the agent's level and their smooth minimum b = smin_η(b_i)
+        // (crate::smooth, docs/method.md#agent-level-task-barriers):
+        // b_i = h_i(g) − λ_i(t) L_i τ − γ_i(t), τ = √(κV + ε²), with ∇_g b_i = ∇h_i + λ_i L_i ζ,
+        // ζ = (κ/τ) Mxᵀ P e (∇_g V = −2 Mxᵀ P e), and the rate along the held-g flow
+        // ∂_t b_i = −γ̇_i + λ_i L_i ω − λ̇_i L_i τ, ω = (κ/(2τ)) eᵀ Q_V e (V̇ = −eᵀ Q_V e with g held).
+        self.switch.update(&prog.tasks, t, &self.y);
+        let tau = crate::compile::tube_radius(pl.kappa, v);
+        let mut omega = 0.0;
+        if !prog.tasks.is_empty() {
+            let scale = pl.kappa / tau;
+            for j in 0..p {
+                self.zeta[j] = scale * (0..pl.n).map(|i| pl.mx.data[i * p + j] * self.pe[i]).sum::<f64>();
+            }
+            matvec(&pl.q_v, &self.e, &mut self.qe);
+            omega = 0.5 * scale * self.e.iter().zip(&self.qe).map(|(a, b)| a * b).sum::<f64>();
+        }
         let mut active = 0u32;
         let mut b_min = f64::INFINITY;
         for (i, task) in prog.tasks.iter().enumerate() {
-            if self.task_active[i] && t > task.active_until + tolerance(t) {
-                self.task_active[i] = false;
-            }
-            if !self.task_active[i] {
-                continue;
-            }
-            // An F is done once the agent satisfies ψ inside its window.
-            if task.kind == TaskKind::Eventually && within(t, task.window.0, task.window.1) && task.h.holds(&self.y) {
-                self.task_active[i] = false;
+            if !self.switch.active()[i] {
                 continue;
             }
             let grad = &mut self.task_grad[i * p..(i + 1) * p];
             let h = task.h.eval_grad(&self.g, grad);
+            let (lambda, lambda_dot) = task.tube_weight(t);
+            let weight = task.tube * lambda;
+            if weight > 0.0 {
+                for (gk, z) in grad.iter_mut().zip(&self.zeta) {
+                    *gk += weight * z;
+                }
+            }
             let (gamma, gamma_dot) = task.funnel.gamma_and_rate(t);
-            self.task_b[i] = h - gamma;
-            self.task_gamma_dot[i] = gamma_dot;
+            self.task_b[i] = h - weight * tau - gamma;
+            // ∂_t b_i = −γ̇_i + λ L ω − λ̇ L τ, carried as an effective γ̇.
+            self.task_gamma_dot[i] = gamma_dot - weight * omega + task.tube * lambda_dot * tau;
             b_min = b_min.min(self.task_b[i]);
             active += 1;
         }
@@ -395,7 +422,7 @@ impl<'a> Simulator<'a> {
         self.grad_b.iter_mut().for_each(|v| *v = 0.0);
         let (task_grad, grad_b) = (&self.task_grad, &mut self.grad_b);
         let gamma_dot = &self.task_gamma_dot;
-        let smooth = SmoothMin::each_weight(&self.task_b, &self.task_active, b_min, prog.eta, |i, e| {
+        let smooth = SmoothMin::each_weight(&self.task_b, self.switch.active(), b_min, prog.eta, |i, e| {
             db_dt -= e * gamma_dot[i];
             SmoothMin::add_gradient(e, &task_grad[i * p..(i + 1) * p], grad_b);
         });
@@ -576,7 +603,7 @@ impl<'a> Simulator<'a> {
 
     /// Which task barriers were active at the last [`Simulator::step`].
     pub fn task_active(&self) -> &[bool] {
-        &self.task_active
+        self.switch.active()
     }
 
     /// The governor direction u_g of the last [`Simulator::step`].

@@ -18,8 +18,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::compile::hocbf::{obstacle_jet, position_jets_into, psi_chain_into, task_jet, HocbfProgram, Jet, JetScratch};
-use crate::compile::{Program, TaskKind};
-use crate::monitor::{tolerance, within};
+use crate::compile::Program;
 use crate::sim::erg::matvec;
 use crate::sim::qp::{AnySolver, QpProblem, QpSolution, QpSolver, QpStatus};
 use crate::sim::trace::{EventKind, Trace};
@@ -196,7 +195,7 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
     let mut y = vec![0.0; p];
     let mut u = vec![0.0; m];
     let mut row = vec![0.0; nz + 1];
-    let mut active = vec![true; program.tasks.len()];
+    let mut switch = crate::compile::TaskSwitch::new(&program.tasks);
     let mut scratch = Scratch::new(program, hocbf.order);
     let mut con = Constraint::with_capacity(p, hocbf.order);
     let mut task = Constraint::with_capacity(p, hocbf.order);
@@ -239,15 +238,9 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
             row[m + 1] = 1.0;
             fallback.push_row(&row[..nz + 1], -con.drift);
         }
-        for (i, task) in program.tasks.iter().enumerate() {
-            if active[i] && t > task.active_until + tolerance(t) {
-                active[i] = false;
-            }
-            if active[i] && task.kind == TaskKind::Eventually && within(t, task.window.0, task.window.1) && task.h.holds(&y) {
-                active[i] = false;
-            }
-        }
-        let has_task = task_constraint_into(program, hocbf, &active, &x, t, &mut scratch, &mut task);
+        switch.update(&program.tasks, t, &y);
+        let active = switch.active();
+        let has_task = task_constraint_into(program, hocbf, active, &x, t, &mut scratch, &mut task);
         let barrier = if has_task { task.value } else { f64::INFINITY };
         if has_task {
             let c = &task;

@@ -188,6 +188,16 @@ struct Sensitivity<'a> {
     dds: Vec<f64>,
     dgrad_ds: Vec<f64>,
     task_b: Vec<f64>,
+    /// Per task: the effective γ̇ of the simulator (γ̇ − λLω + λ̇Lτ) and its derivative.
+    task_gdot: Vec<f64>,
+    task_dgdot: Vec<f64>,
+    /// The agent tube (docs/method.md#agent-level-task-barriers): ∂τ (q), ζ (p), ∂ζ (p × q),
+    /// ∂ω (q), Q_V e (n).
+    dtau: Vec<f64>,
+    zeta: Vec<f64>,
+    dzeta: Vec<f64>,
+    domega: Vec<f64>,
+    qe: Vec<f64>,
     task_w: Vec<f64>,
     task_grad: Vec<f64>,
     task_hess: Vec<f64>,
@@ -242,6 +252,13 @@ impl<'a> Sensitivity<'a> {
             dds: vec![0.0; q],
             dgrad_ds: vec![0.0; p * q],
             task_b: vec![0.0; prog.tasks.len()],
+            task_gdot: vec![0.0; prog.tasks.len()],
+            task_dgdot: vec![0.0; prog.tasks.len() * q],
+            dtau: vec![0.0; q],
+            zeta: vec![0.0; p],
+            dzeta: vec![0.0; p * q],
+            domega: vec![0.0; q],
+            qe: vec![0.0; n],
             task_w: vec![0.0; prog.tasks.len()],
             task_grad: vec![0.0; prog.tasks.len() * p],
             task_hess: vec![0.0; prog.tasks.len() * p * p],
@@ -344,7 +361,42 @@ impl<'a> Sensitivity<'a> {
             ddsm.iter_mut().for_each(|v| *v = 0.0);
         }
 
-        // Task barriers and their smooth minimum (activity as in the run; crate::smooth).
+        // The agent tube τ = √(κV + ε²) and its derivatives (as in the simulator):
+        // ∂τ = (∂κ V + κ ∂V) / (2τ); ζ = (κ/τ) Mxᵀ P e, ∂ζ = (∂κ/τ − κ ∂τ/τ²) Mxᵀ P e +
+        // (κ/τ) Mxᵀ (∂P e + P ∂e); ω = (κ/(2τ)) eᵀ Q_V e, ∂ω = (∂κ/(2τ) − κ ∂τ/(2τ²)) eᵀ Q_V e
+        // + (κ/τ) (Q_V e)ᵀ ∂e (Q_V symmetric, independent of the tuned parameters: the tuner
+        // refuses an optimized P).
+        let tau = crate::compile::tube_radius(pl.kappa, v);
+        let vpos = if v > 0.0 { 1.0 } else { 0.0 };
+        let mxpe = |k: usize, pe: &[f64]| (0..n).map(|i| pl.mx.data[i * p + k] * pe[i]).sum::<f64>();
+        for l in 0..q {
+            self.dtau[l] = vpos * (self.derivs[l].kappa * v + pl.kappa * dv[l]) / (2.0 * tau);
+        }
+        for k in 0..p {
+            self.zeta[k] = pl.kappa / tau * mxpe(k, &self.pe);
+        }
+        for i in 0..n {
+            self.qe[i] = (0..n).map(|j| pl.q_v.data[i * n + j] * e[j]).sum();
+        }
+        let eqe: f64 = e.iter().zip(&self.qe).map(|(a, b)| a * b).sum();
+        let omega = 0.5 * pl.kappa / tau * eqe;
+        for l in 0..q {
+            let (dk, dt) = (self.derivs[l].kappa, self.dtau[l]);
+            // ∂(P e) = ∂P e + P ∂e, in tmp[..n].
+            for i in 0..n {
+                let dpe: f64 = (0..n).map(|j| self.dp[l][i * n + j] * e[j] + pl.p_matrix.data[i * n + j] * self.se[j * q + l]).sum();
+                self.tmp[i] = dpe;
+            }
+            for k in 0..p {
+                self.dzeta[k * q + l] =
+                    (dk / tau - pl.kappa * dt / (tau * tau)) * mxpe(k, &self.pe) + pl.kappa / tau * mxpe(k, &self.tmp[..n]);
+            }
+            let qde: f64 = (0..n).map(|i| self.qe[i] * self.se[i * q + l]).sum();
+            self.domega[l] = (0.5 * dk / tau - 0.5 * pl.kappa * dt / (tau * tau)) * eqe + pl.kappa / tau * qde;
+        }
+
+        // Task barriers at the agent's level and their smooth minimum (activity as in the run;
+        // crate::smooth): b_i = h_i(g) − λ_i L_i τ − γ_i(t), ∇b_i = ∇h_i + λ_i L_i ζ.
         let active = sim.task_active();
         let mut count = 0;
         for (i, task) in prog.tasks.iter().enumerate() {
@@ -357,7 +409,20 @@ impl<'a> Sensitivity<'a> {
                 &mut self.task_grad[i * p..(i + 1) * p],
                 &mut self.task_hess[i * p * p..(i + 1) * p * p],
             );
-            self.task_b[i] = h - task.funnel.gamma(t);
+            let (lambda, lambda_dot) = task.tube_weight(t);
+            let weight = task.tube * lambda;
+            let (gamma, gamma_dot) = task.funnel.gamma_and_rate(t);
+            self.task_b[i] = h - weight * tau - gamma;
+            self.task_gdot[i] = gamma_dot - weight * omega + task.tube * lambda_dot * tau;
+            for l in 0..q {
+                // ∂b_i = ∇h_iᵀ S_g − λ L ∂τ (from the h-only gradient, before ζ is added).
+                let dh = (0..p).map(|k| self.task_grad[i * p + k] * self.sg[k * q + l]).sum::<f64>();
+                self.task_db[i * q + l] = dh - weight * self.dtau[l];
+                self.task_dgdot[i * q + l] = -weight * self.domega[l] + task.tube * lambda_dot * self.dtau[l];
+            }
+            for k in 0..p {
+                self.task_grad[i * p + k] += weight * self.zeta[k];
+            }
             count += 1;
         }
         // task_w holds e_i first, then w_i = e_i / S (SmoothMin::weight's value, bit for bit).
@@ -372,26 +437,25 @@ impl<'a> Sensitivity<'a> {
                 SmoothMin::add_gradient(self.task_w[i], &self.task_grad[i * p..(i + 1) * p], &mut grad_b[..p]);
             }
         }
-        // ∂b_i = ∇h_iᵀ S_g; ∂B = Σ w_i ∂b_i; ∂w_i = −η w_i (∂b_i − ∂B).
+        // ∂B = Σ w_i ∂b_i; ∂w_i = −η w_i (∂b_i − ∂B).
         for i in 0..prog.tasks.len() {
             if active[i] {
                 for l in 0..q {
-                    let d = (0..p).map(|k| self.task_grad[i * p + k] * self.sg[k * q + l]).sum::<f64>();
-                    self.task_db[i * q + l] = d;
-                    self.d_b[l] += self.task_w[i] * d;
+                    self.d_b[l] += self.task_w[i] * self.task_db[i * q + l];
                 }
             }
         }
         for (i, task) in prog.tasks.iter().enumerate() {
             if active[i] {
-                let gdot = task.funnel.gamma_dot(t);
+                let gdot = self.task_gdot[i];
+                let weight = task.tube * task.tube_weight(t).0;
                 let w = self.task_w[i];
                 for l in 0..q {
                     let dw = smooth.weight_derivative(w, self.task_db[i * q + l], self.d_b[l]);
-                    self.d_bdt[l] -= dw * gdot;
+                    self.d_bdt[l] -= dw * gdot + w * self.task_dgdot[i * q + l];
                     for k in 0..p {
                         let hs: f64 = (0..p).map(|m| self.task_hess[i * p * p + k * p + m] * self.sg[m * q + l]).sum();
-                        self.d_gradb[k * q + l] += dw * self.task_grad[i * p + k] + w * hs;
+                        self.d_gradb[k * q + l] += dw * self.task_grad[i * p + k] + w * (hs + weight * self.dzeta[k * q + l]);
                     }
                 }
             }
