@@ -132,8 +132,16 @@ fn program_text(p: &Program) -> String {
                 fixed(f.steepest(), 4)
             );
         }
+        let _ = writeln!(
+            s,
+            "      agent tube: L = {} times sqrt(kappa V + eps^2), weight 0 -> 1 on [{}, {}] (docs/method.md#agent-level-task-barriers){}",
+            fixed(t.tube, 4),
+            Plain(t.tube_ramp.0.min(t.tube_ramp.1)),
+            Plain(t.tube_ramp.1),
+            t.released_by.map(|r| format!("; released when b{r} is done")).unwrap_or_default()
+        );
         if let Some(f) = &t.feasibility {
-            let _ = writeln!(s, "      {}: {}", if f.by_construction { "feasible by construction" } else { "relies on slack" }, f.reason);
+            let _ = writeln!(s, "      {}: {}", if f.verified { "verified on the nominal model" } else { "relies on slack" }, f.reason);
         }
     }
     for st in &c.stages {

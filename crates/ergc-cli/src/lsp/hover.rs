@@ -160,10 +160,12 @@ pub fn formula_hover(formula: &Formula, mission: Option<&Mission>, program: Opti
         };
         let _ = write!(
             s,
-            "\n\ncompiled barrier b{i}(g, t) = h{i}(g) − γ{i}(t), from `{what}` over [{}, {}]:\n\n\
+            "\n\ncompiled barrier b{i}(x, g, t) = h{i}(g) − λ{i}(t)·L·√(κV + ε²) − γ{i}(t), from `{what}` over [{}, {}] \
+             (at the agent's level, docs/method.md#agent-level-task-barriers):\n\n\
              - γ(t) = {} until t = {}, rising {} to {} at t* = {}\n\
+             - agent tube: L = {}, λ rising from 0 at t = {} to 1 at t = {}\n\
              - h(g₀) = {} at the start\n\
-             - active until t = {}",
+             - active until t = {}{}",
             num(t.window.0),
             num(t.window.1),
             num(f.gamma0),
@@ -171,8 +173,16 @@ pub fn formula_hover(formula: &Formula, mission: Option<&Mission>, program: Opti
             if f.profile.is_empty() { "linearly".to_string() } else { format!("along a profile of {} knots", f.profile.len()) },
             num(f.gamma_inf),
             num(f.t_star),
+            num(t.tube),
+            num(t.tube_ramp.0.min(t.tube_ramp.1)),
+            num(t.tube_ramp.1),
             num(t.h0),
             num(t.active_until),
+            match &t.feasibility {
+                Some(v) if v.verified => "\n- verified on the nominal model: its no-slack run (docs/method.md#claims)",
+                Some(_) => "\n- relies on slack in the compiler's nominal run (W0311)",
+                None => "",
+            },
         );
     }
     s.trim_end().to_string()

@@ -4,7 +4,7 @@
 //! Guarantees on success: `A + BK` is Hurwitz, `P ≻ 0` solves the Lyapunov equation, and the
 //! funnels are built by [`funnel`] (docs/method.md#funnel-construction): along the nominal
 //! governor trajectory the exact smooth minimum of the active barriers is ≥ [`GAMMA_MARGIN`]
-//! (at t = 0 too), every γ∞ > 0, and each task's verdict (feasible by construction, or relying
+//! (at t = 0 too), every γ∞ > 0, and each task's verdict (verified on the nominal model, or relying
 //! on slack in the compiled closed loop) is in [`TaskBarrier::feasibility`].
 
 #![warn(missing_docs)]
@@ -94,6 +94,23 @@ pub enum CompileError {
         earliest: Option<f64>,
         /// Where the governor stops, when it never arrives.
         stall: Vec<f64>,
+    },
+    /// Two tasks must hold together on `[from, to]` and their state formulas share no point
+    /// (E0312): a `G` with a `G` whose window overlaps it, or a `G` with an `F` whose window lies
+    /// inside the `G`'s. Found before any funnel is built; no run satisfies both.
+    Disjoint {
+        /// The first task (the `F`, for a `G` with an `F` inside).
+        span: Span,
+        /// The second task (the `G`).
+        other: Span,
+        /// The interval on which both must hold (for a `G` with an `F` inside: the `F`'s window).
+        from: f64,
+        /// End of that interval.
+        to: f64,
+        /// The largest min(h_1, h_2) found (≤ 0).
+        best: f64,
+        /// Whether one of the two is an `F` (the help differs).
+        reach: bool,
     },
     /// At time `time`, no point satisfies every funnel active then (E0312).
     Conflict {
@@ -197,7 +214,7 @@ pub enum CompileWarning {
     },
 }
 
-fn to_matrix(m: &DMatrix<f64>) -> Matrix {
+pub(crate) fn to_matrix(m: &DMatrix<f64>) -> Matrix {
     let mut data = Vec::with_capacity(m.len());
     for i in 0..m.nrows() {
         for j in 0..m.ncols() {
@@ -294,10 +311,13 @@ pub fn compile_holding_funnels(mission: &Mission, held: &Program) -> Result<Prog
 /// The rule stated in every compiled program.
 pub const SEQUENCING_RULE: &str = "Reach stages (F tasks, and G tasks whose ψ does not hold at the start) are ordered by \
 window (start, then end). The first rises from t = 0 to its t*; each later one holds γ₀ until the previous stage's t* \
-and then rises to γ∞ by its own t*. γ₀ of every task lies below h along the whole nominal trajectory before its rise \
-(the way to the earlier goals included). Other G tasks rise from t = 0 to γ∞ by the start of their window. An F \
+(or until the window of an earlier staged G task is over, when that comes later) and then rises to γ∞ by its own t*. \
+An F's t* lies in its window; a staged G's t* is as early as the safety factor allows, by its window's start at the \
+latest. γ₀ of every task lies below h along the whole nominal trajectory before its rise (the way to the earlier goals \
+included). Other G tasks rise from t = 0 to γ∞ by the start of their window. Every barrier is at the agent's level \
+where its predicate is due (a G on its window, an F at its window's end), its tube weight rising from its t*. An F \
 barrier is dropped once the agent output satisfies ψ inside the window, or when the window ends; a G barrier when its \
-window ends.";
+window ends; an until's left side when its right side is done.";
 
 fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileError> {
     let plant = mission.plant.as_ref().ok_or(CompileError::NoPlant { span: mission.formulas.node(mission.spec).span })?;
@@ -494,8 +514,9 @@ fn pending_tasks(mission: &Mission, eta: f64) -> Vec<funnel::Pending> {
             Op::Until { interval, lhs, rhs, deadline } => {
                 // ψ₁ U[a,b] ψ₂ ⇐ G[0,t*] ψ₁ ∧ F[t*,t*] ψ₂, t* chosen in [a, b] like a reach task's.
                 if let Some(reach) = push(TaskKind::Eventually, (interval.lo, interval.hi), *deadline, *rhs, None) {
-                    let t = deadline.unwrap_or(interval.lo);
-                    push(TaskKind::Always, (0.0, t), None, *lhs, Some(reach));
+                    // The left side holds from 0 until the right side is done (released_by),
+                    // at the latest to the window's end (docs/method.md#task-barriers).
+                    push(TaskKind::Always, (0.0, interval.hi), None, *lhs, Some(reach));
                 } else {
                     push(TaskKind::Always, (0.0, deadline.unwrap_or(interval.lo)), None, *lhs, None);
                 }
@@ -525,24 +546,24 @@ fn verification(program: &Program) -> (Option<(f64, f64, f64, usize)>, crate::si
 /// The task most responsible for the slack at sample `k` of `trace`: the active one with the
 /// smallest b_i(g_k, t_k).
 fn binding_task(program: &Program, trace: &crate::sim::trace::Trace, k: usize) -> Option<usize> {
+    // The switching of the run up to sample k (TaskSwitch), then the smallest active barrier.
+    let mut switch = TaskSwitch::new(&program.tasks);
+    let mut y = vec![0.0; trace.y.len()];
+    for j in 0..=k.min(trace.t.len().checked_sub(1)?) {
+        for (v, c) in y.iter_mut().zip(&trace.y) {
+            *v = c[j];
+        }
+        switch.update(&program.tasks, trace.t[j], &y);
+    }
     let t = trace.t[k];
     let g: Vec<f64> = trace.g.iter().map(|c| c[k]).collect();
+    let v = trace.v.get(k).copied().unwrap_or(0.0);
     let mut best: Option<(usize, f64)> = None;
     for (i, task) in program.tasks.iter().enumerate() {
-        if t > task.active_until + 1e-9 {
+        if !switch.active()[i] {
             continue;
         }
-        if task.kind == TaskKind::Eventually {
-            // Done once the agent satisfied ψ inside the window before t.
-            let done = (0..k).any(|j| {
-                let tj = trace.t[j];
-                tj >= task.window.0 - 1e-9 && tj <= task.window.1 + 1e-9 && task.h.holds(&trace.y.iter().map(|c| c[j]).collect::<Vec<_>>())
-            });
-            if done {
-                continue;
-            }
-        }
-        let b = task.h.eval_value(&g) - task.funnel.gamma(t);
+        let b = task.barrier(t, &g, program.plant.kappa, v);
         if best.is_none_or(|(_, v)| b < v) {
             best = Some((i, b));
         }
@@ -564,7 +585,7 @@ pub const T_STAR_RETRIES: usize = 4;
 fn later_t_star(pending: &[funnel::Pending], built: &funnel::Built, j: usize, user_deadline: bool) -> Option<f64> {
     let p = &pending[j];
     let stage = built.stages.iter().position(|s| s.task == j)?;
-    if user_deadline || p.kind != TaskKind::Eventually || pending.iter().any(|q| q.until_of == Some(j)) {
+    if user_deadline || p.kind != TaskKind::Eventually {
         return None;
     }
     let t_star = built.stages[stage].t_star;
@@ -599,8 +620,60 @@ fn settle(
     *tried >= ETA_TRIES_AFTER_SLACK
 }
 
+/// Pairs of tasks that must hold together and share no point ([`CompileError::Disjoint`]): for
+/// each `G` and each other task that overlaps it in time as a whole window (`G` with `G`: the
+/// overlap of their windows; `G` with an `F`: an `F` window inside the `G`'s — the `F` is done
+/// at some time in it, where both hold), the largest `min(h_1, h_2)` over the output space,
+/// searched from both formulas' anchor points and the start (docs/method.md#funnel-construction,
+/// step 1). A value ≤ 0 means no common point was found. An until's left side is released when
+/// its right side is done, so the two are not paired.
+fn disjoint_tasks(pending: &[funnel::Pending], g0: &[f64]) -> Vec<CompileError> {
+    let mut errors = Vec::new();
+    for (i, a) in pending.iter().enumerate() {
+        if a.kind != TaskKind::Always {
+            continue;
+        }
+        for (j, b) in pending.iter().enumerate() {
+            if j == i || (b.kind == TaskKind::Always && j < i) || a.until_of == Some(j) || b.until_of == Some(i) {
+                continue;
+            }
+            let (from, to) = match b.kind {
+                TaskKind::Always => (a.window.0.max(b.window.0), a.window.1.min(b.window.1)),
+                TaskKind::Eventually if b.window.0 >= a.window.0 && b.window.1 <= a.window.1 => b.window,
+                TaskKind::Eventually => continue,
+            };
+            if from > to {
+                continue;
+            }
+            // Searched on the smooth minimum (sharpest η), judged exactly at the points found.
+            let objective = |y: &[f64]| a.h.eval_value(y).min(b.h.eval_value(y));
+            let mut starts = vec![g0.to_vec()];
+            starts.extend(a.h.anchor_points());
+            starts.extend(b.h.anchor_points());
+            let mut best = f64::NEG_INFINITY;
+            let mut common = false;
+            for s in starts {
+                let (value, at) = funnel::argmax(&objective, s);
+                common |= a.h.holds(&at) && b.h.holds(&at);
+                best = best.max(value).max(a.h.exact_min(&at).min(b.h.exact_min(&at)));
+            }
+            if !common && (best <= 0.0 || best.is_nan()) {
+                let reach = b.kind == TaskKind::Eventually;
+                // A reach inside a `G` is the one that cannot be done: it carries the primary label.
+                let (span, other) = if reach { (b.origin, a.origin) } else { (a.origin, b.origin) };
+                errors.push(CompileError::Disjoint { span, other, from, to, best, reach });
+            }
+        }
+    }
+    errors
+}
+
 fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<CompileWarning>) -> Result<(), Vec<CompileError>> {
     let g0 = program.plant.g0.clone();
+    let disjoint = disjoint_tasks(&pending_tasks(mission, funnel::ETA_RANGE[funnel::ETA_RANGE.len() - 1]), &g0);
+    if !disjoint.is_empty() {
+        return Err(disjoint);
+    }
     let given = mission.governor.eta_span.map(|_| mission.governor.eta);
     let candidates: Vec<f64> = match given {
         Some(eta) => vec![eta],
@@ -675,6 +748,15 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                             }
                             break;
                         }
+                        // The margins fail where a reach task could move more slowly: give it a
+                        // later t* in its window and build again.
+                        if let funnel::Failure::Infeasible { slower: Some((j, later)), .. } = failure {
+                            if retry < T_STAR_RETRIES {
+                                pending[j].deadline = Some(later);
+                                moved_here[j] = true;
+                                continue;
+                            }
+                        }
                         // An unreachable deadline does not depend on η (nor on the rise).
                         let unreachable = matches!(failure, funnel::Failure::Unreachable { .. });
                         // The diagnostics are the linear pass's.
@@ -739,7 +821,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                 let k = slack.map(|(first, ..)| trace.t.partition_point(|x| *x < first)).unwrap_or(0);
                 let binding = slack.and_then(|_| binding_task(&candidate, &trace, k.min(trace.t.len().saturating_sub(1))));
                 t.feasibility = Some(Feasibility {
-                    by_construction: false,
+                    verified: false,
                     reason: format!(
                         "no construction keeps the smooth-min margin along the nominal trajectory ({}); default funnel",
                         d.message
@@ -816,7 +898,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                 let (from, to, max, samples) = *s;
                 warnings.push(CompileWarning::ReliesOnSlack { span: t.origin, from, to, max, samples, eta_given: given.is_some() });
                 Feasibility {
-                    by_construction: false,
+                    verified: false,
                     reason: format!(
                         "the compiled closed loop leans on slack for this task from {} s to {} s (max {}, {} samples): the governor does not keep up with the funnel built along the nominal trajectory",
                         crate::number::Plain(from),
@@ -827,7 +909,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                 }
             }
             _ => Feasibility {
-                by_construction: true,
+                verified: true,
                 reason: format!(
                     "b ≥ {} along the nominal trajectory (smooth minimum of the active barriers ≥ {}), and the compiled closed loop needs no slack for it",
                     crate::number::fixed(d, 3),
@@ -872,6 +954,9 @@ fn fallback_tasks(pending: &[funnel::Pending], g0: &[f64], eta: f64) -> Vec<Task
                 h0,
                 funnel,
                 active_until: p.window.1,
+                tube: p.h.lipschitz(),
+                tube_ramp: funnel::tube_ramp(p, 0.0, p.window.0),
+                released_by: p.until_of,
                 body: p.body,
                 origin: p.origin,
                 feasibility: None,
@@ -917,7 +1002,7 @@ fn failure_error(g0: &[f64], pending: &[funnel::Pending], failure: &funnel::Fail
             time: pending[*task].deadline.unwrap_or(pending[*task].window.0),
             best: *best,
         },
-        funnel::Failure::Infeasible { task, others, at, gamma_inf, needed } => {
+        funnel::Failure::Infeasible { task, others, at, gamma_inf, needed, .. } => {
             let t = &pending[*task];
             let others: Vec<Span> = others.iter().map(|&o| pending[o].origin).filter(|s| *s != t.origin).collect();
             if *at <= 1e-9 || others.is_empty() {

@@ -344,6 +344,27 @@ impl From<&crate::compile::CompileError> for Diagnostic {
                 }
             }
             Unreachable { span, deadline, earliest, stall } => unreachable_deadline(*span, *deadline, *earliest, stall),
+            Disjoint { span, other, from, to, best, reach } => {
+                let (first, second) = if *reach {
+                    (format!("this reach must be done inside [{}, {}]", num(*from), num(*to)), "while this `G` holds")
+                } else {
+                    (format!("this `G` holds on [{}, {}]", num(*from), num(*to)), "and so must this one")
+                };
+                let d = Diagnostic::error(
+                    Code::E0312,
+                    format!("these tasks must hold together on [{}, {}] and share no point", num(*from), num(*to)),
+                )
+                .primary(*span, first)
+                .secondary(*other, second)
+                .note(format!("the largest value of the smaller of the two predicates found is {}: no output satisfies both", num(*best)));
+                if *reach {
+                    d.help(
+                        "move the reach task's window outside the `G`'s (a reach task is dropped once done), or make the regions overlap",
+                    )
+                } else {
+                    d.help("give the two `G` tasks windows that do not overlap, or make their regions overlap")
+                }
+            }
             Conflict { span, others, time, best } => {
                 let mut d = Diagnostic::error(Code::E0312, format!("at t = {} s no point satisfies every active funnel", num(*time)))
                     .primary(*span, format!("this task (best value found: {})", num(*best)));
@@ -398,7 +419,7 @@ impl From<&crate::compile::CompileWarning> for Diagnostic {
             crate::compile::CompileWarning::ReliesOnSlack { span, from, to, max, samples, eta_given } => {
                 let d = Diagnostic::warning(Code::W0311, format!("this funnel relies on slack from {} s to {} s (max {})", num(*from), num(*to), num(*max)))
                     .primary(*span, format!("the compiled closed loop relaxes this task at {samples} samples"))
-                    .note("the compiler simulates the compiled program once: with slack, \"satisfied\" rests on a soft constraint and the barrier guarantee does not apply");
+                    .note("the compiler simulates the compiled program once: with slack, \"satisfied\" rests on a soft constraint and the agent-level barrier argument does not apply (docs/method.md#claims)");
                 if *eta_given {
                     d.help("removing `eta` from the `governor` block lets the compiler search its range, and a later deadline (`@ t`) gives the governor more time; neither is sure to remove the slack: the compiler already tried later deadlines in the window and funnels along its reachability run with the governor tracking that run, and when its own search fails, no edit of this kind may exist (the speed the governor reaches near obstacles bounds how fast any funnel may rise)")
                 } else {

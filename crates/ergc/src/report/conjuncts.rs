@@ -1,13 +1,13 @@
-//! Each task barrier over time: what the governor saw (`b_i(g, t) = h_i(g) − γ_i(t)` while the
-//! barrier is active) and how well the agent met the task's state formula (`ρ_ψ(y(t))`), the two
+//! Each task barrier over time: what the governor saw (`b_i = h_i(g) − λ_i L_i τ_ε − γ_i(t)`
+//! while the barrier is active, docs/method.md#agent-level-task-barriers) and how well the agent met the task's state formula (`ρ_ψ(y(t))`), the two
 //! curves that explain a relaxed or violated conjunct (`conjuncts.svg`).
 
 use serde::Serialize;
 
 use crate::check::typed::Mission;
 use crate::compile::program::{TaskBarrier, TaskKind};
-use crate::compile::Program;
-use crate::monitor::{self, tolerance, within, TraceView, Workspace};
+use crate::compile::{Program, TaskSwitch};
+use crate::monitor::{self, TraceView, Workspace};
 use crate::sim::trace::Trace;
 
 /// One task barrier's columns, one entry per sample of the trace.
@@ -21,7 +21,7 @@ pub struct ConjunctSeries {
     pub window: (f64, f64),
     /// t*: when the funnel γ reaches γ∞.
     pub t_star: f64,
-    /// The barrier `b_i(g_k, t_k) = h_i(g_k) − γ_i(t_k)` at the samples where it was active, NaN
+    /// The barrier `b_i(x_k, g_k, t_k)` ([`TaskBarrier::barrier`]) at the samples where it was active, NaN
     /// where it was not (after its window, or once an `F` was met); empty without a governor.
     pub barrier: Vec<f64>,
     /// The space robustness of the task's state formula ψ on the agent at each sample,
@@ -37,10 +37,9 @@ fn clause(source: &str, task: &TaskBarrier) -> String {
 
 /// Every task barrier of `program` over `trace`, in the program's order.
 ///
-/// The activity follows the ERG loop's rule (docs/method.md#task-barriers): barrier i is active at
-/// t_k until `t_k > active_until + ε(t_k)`, and an `F` is dropped from the first sample inside
-/// its window where ψ holds on `switching` (the output the controller switched on: the agent's
-/// y, or for a quadrotor its reference model x_d). With `governor` false (a run without one)
+/// The activity follows the ERG loop's rule, [`TaskSwitch`] (docs/method.md#task-barriers), on
+/// `switching` (the output the controller switched on: the agent's y, or for a quadrotor its
+/// reference model x_d). With `governor` false (a run without one)
 /// no barrier is computed. Robustness is evaluated on `trace.y`.
 pub fn conjunct_series(
     mission: &Mission,
@@ -58,39 +57,30 @@ pub fn conjunct_series(
         let view = TraceView { times: &trace.t, columns: &cols, position: Some(&position) };
         monitor::evaluate_nodes(&mission.formulas, &mission.regions, view, mission.spec, &bodies, &mut workspace)?;
     }
-    let governor = !trace.g.is_empty() && trace.g.iter().all(|c| c.len() == n);
+    let governor = !trace.g.is_empty() && trace.g.iter().all(|c| c.len() == n) && trace.v.len() == n;
     let p = trace.g.len();
+    let kappa = program.plant.kappa;
     let mut g = vec![0.0; p];
     let mut y = vec![0.0; switching.len()];
-    let mut out = Vec::with_capacity(program.tasks.len());
-    for task in &program.tasks {
-        let robustness = (0..n).map(|k| workspace.value(task.body, k).map_or(f64::NAN, |v| v.robustness)).collect();
-        let mut barrier = Vec::new();
-        if governor {
-            barrier.reserve(n);
-            let mut active = true;
-            for (k, &t) in trace.t.iter().enumerate() {
-                if active && t > task.active_until + tolerance(t) {
-                    active = false;
-                }
-                if active && task.kind == TaskKind::Eventually && within(t, task.window.0, task.window.1) {
-                    for (v, c) in y.iter_mut().zip(switching) {
-                        *v = c.get(k).copied().unwrap_or(f64::NAN);
-                    }
-                    if task.h.holds(&y) {
-                        active = false;
-                    }
-                }
-                if active {
-                    for (v, c) in g.iter_mut().zip(&trace.g) {
-                        *v = c[k];
-                    }
-                    barrier.push(task.h.eval_value(&g) - task.funnel.gamma(t));
-                } else {
-                    barrier.push(f64::NAN);
-                }
+    let mut barriers: Vec<Vec<f64>> = vec![Vec::new(); program.tasks.len()];
+    if governor {
+        let mut switch = TaskSwitch::new(&program.tasks);
+        for (k, &t) in trace.t.iter().enumerate() {
+            for (v, c) in y.iter_mut().zip(switching) {
+                *v = c.get(k).copied().unwrap_or(f64::NAN);
+            }
+            switch.update(&program.tasks, t, &y);
+            for (v, c) in g.iter_mut().zip(&trace.g) {
+                *v = c[k];
+            }
+            for (i, task) in program.tasks.iter().enumerate() {
+                barriers[i].push(if switch.active()[i] { task.barrier(t, &g, kappa, trace.v[k]) } else { f64::NAN });
             }
         }
+    }
+    let mut out = Vec::with_capacity(program.tasks.len());
+    for (task, barrier) in program.tasks.iter().zip(barriers) {
+        let robustness = (0..n).map(|k| workspace.value(task.body, k).map_or(f64::NAN, |v| v.robustness)).collect();
         out.push(ConjunctSeries {
             clause: clause(source, task),
             kind: task.kind,
@@ -151,7 +141,7 @@ mod tests {
         let report = crate::report::spec_result(&mission, PAPER, &trace.t, &trace.y).unwrap();
         for (s, c) in series.iter().zip(&report.conjuncts) {
             let (a, b) = s.window;
-            let window = trace.t.iter().zip(&s.robustness).filter(|(t, _)| within(**t, a, b)).map(|(_, r)| *r);
+            let window = trace.t.iter().zip(&s.robustness).filter(|(t, _)| crate::monitor::within(**t, a, b)).map(|(_, r)| *r);
             let expected = match s.kind {
                 TaskKind::Eventually => window.fold(f64::NEG_INFINITY, f64::max),
                 TaskKind::Always => window.fold(f64::INFINITY, f64::min),

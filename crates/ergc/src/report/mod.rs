@@ -29,7 +29,7 @@ use crate::span::Span;
 pub use crate::number::round;
 
 /// The schema version of `report.json` (`docs/schema/report.schema.json`).
-pub const REPORT_SCHEMA: u32 = 3;
+pub const REPORT_SCHEMA: u32 = 4;
 
 /// A whole run's report.
 #[derive(Clone, Debug, Serialize)]
@@ -46,6 +46,9 @@ pub struct Report {
     pub agent: SpecResult,
     /// The spec on the governor g(t) (absent for controllers without a governor).
     pub governor: Option<SpecResult>,
+    /// Each task barrier's agent-level bound (empty without a governor).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub agent_bounds: Vec<AgentBound>,
     /// Completion times.
     pub completion: Completion,
     /// Dynamic safety margin (absent without a governor).
@@ -90,14 +93,85 @@ pub struct Verdict {
     pub satisfied: bool,
     /// The task constraint needed slack at some sample.
     pub task_relaxed: bool,
-    /// Whether "satisfied" is guaranteed or only observed: `guaranteed` (safe, satisfied, no
-    /// slack used: the task constraint held as a hard constraint at every sample, so the
-    /// construction's guarantee — the paper's Theorem 2 — applies), `observed` (satisfied on the
-    /// samples, but the task was relaxed: no guarantee covers it), `not satisfied`, or `failed`
-    /// (the run stopped early).
+    /// What backs "satisfied" (docs/method.md#claims): `verified` (safe, satisfied, no slack
+    /// used: the agent-level task barriers held as hard constraints at every sample, which implies
+    /// the agent's predicates there — docs/method.md#agent-level-task-barriers — and, for a
+    /// vehicle, its tracking error stayed within the reference model's clearance), `observed`
+    /// (satisfied on the samples, and nothing more: the task was relaxed, the run was not safe, or
+    /// the vehicle left that tube), `not satisfied`, or `failed` (the run stopped early).
     pub satisfaction: String,
     /// "safe, satisfied", "UNSAFE, …", "safe, VIOLATES the spec", with "(task relaxed)".
     pub summary: String,
+    /// Why a satisfied run is only `observed` when the reason is not slack or safety (a
+    /// vehicle's tracking error), in words.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub observed_because: Option<String>,
+}
+
+/// One task barrier's agent-level bound over the run (docs/method.md#agent-level-task-barriers):
+/// `h_i(g_k) − L_i·τ_ε(V_k)`, a lower bound on `h_i(y_k)` at every sample, taken where the task
+/// is due — a `G`'s minimum over its window (an until's left side: until its right side is
+/// done), an `F`'s maximum over its window.
+#[derive(Clone, Debug, Serialize)]
+pub struct AgentBound {
+    /// The clause as written (an until gives a `G` and an `F`).
+    pub clause: String,
+    /// `G` or `F`.
+    pub kind: crate::compile::TaskKind,
+    /// L_i, the Lipschitz constant multiplying the tube τ_ε = √(κV + ε²).
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub tube: f64,
+    /// The bound; absent when no sample falls in the window.
+    #[serde(serialize_with = "crate::number::json::opt_f64")]
+    pub bound: Option<f64>,
+}
+
+/// The agent-level bound of every task barrier of `program` on `trace` (empty without a governor).
+pub fn agent_bounds(source: &str, program: &Program, trace: &Trace) -> Vec<AgentBound> {
+    let n = trace.t.len();
+    if trace.g.is_empty() || trace.g.iter().any(|c| c.len() != n) || trace.v.len() != n {
+        return Vec::new();
+    }
+    // An until's left side counts only while it is held: up to the sample its right side is
+    // done (the switching rule, replayed on y).
+    let mut released = vec![n; program.tasks.len()];
+    let mut switch = crate::compile::TaskSwitch::new(&program.tasks);
+    let mut y = vec![0.0; trace.y.len()];
+    for k in 0..n {
+        for (v, c) in y.iter_mut().zip(&trace.y) {
+            *v = c.get(k).copied().unwrap_or(f64::NAN);
+        }
+        switch.update(&program.tasks, trace.t[k], &y);
+        for (i, task) in program.tasks.iter().enumerate() {
+            if task.released_by.is_some() && released[i] == n && !switch.active()[i] {
+                released[i] = k;
+            }
+        }
+    }
+    let mut g = vec![0.0; trace.g.len()];
+    program
+        .tasks
+        .iter()
+        .zip(released)
+        .map(|(task, released)| {
+            let mut bound: Option<f64> = None;
+            for (k, &t) in trace.t.iter().enumerate().take(released) {
+                if !crate::monitor::within(t, task.window.0, task.window.1) {
+                    continue;
+                }
+                for (v, c) in g.iter_mut().zip(&trace.g) {
+                    *v = c[k];
+                }
+                let b = task.agent_bound(&g, program.plant.kappa, trace.v[k]);
+                bound = Some(match (bound, task.kind) {
+                    (None, _) => b,
+                    (Some(a), crate::compile::TaskKind::Always) => a.min(b),
+                    (Some(a), crate::compile::TaskKind::Eventually) => a.max(b),
+                });
+            }
+            AgentBound { clause: source.get(task.origin.range()).unwrap_or("").to_string(), kind: task.kind, tube: task.tube, bound }
+        })
+        .collect()
 }
 
 /// The spec's robustness and satisfaction on one trajectory.
@@ -606,7 +680,7 @@ pub fn report_with_fine_clearance(
     } else if !satisfied {
         "not satisfied"
     } else if safe && !task_relaxed {
-        "guaranteed"
+        "verified"
     } else {
         "observed"
     }
@@ -622,7 +696,8 @@ pub fn report_with_fine_clearance(
         schema: REPORT_SCHEMA,
         mission: mission.name.clone(),
         controller: controller.into(),
-        verdict: Verdict { safe, satisfied, task_relaxed, satisfaction, summary },
+        verdict: Verdict { safe, satisfied, task_relaxed, satisfaction, summary, observed_because: None },
+        agent_bounds: if has_governor { agent_bounds(source, program, trace) } else { Vec::new() },
         agent,
         governor,
         completion: Completion { t_g, t_a, note },
@@ -651,7 +726,8 @@ impl Report {
         let o = |v: Option<f64>| v.map_or("never".to_string(), |x| format!("{:.2} s", round(x, 2)));
         let _ = writeln!(s, "mission `{}` ({}): {}", self.mission, self.controller, self.verdict.summary);
         let why = match self.verdict.satisfaction.as_str() {
-            "guaranteed" => "guaranteed: no slack used, the task constraint held at every sample",
+            "verified" => "verified: no slack used, the agent-level task barriers held at every sample",
+            "observed" if self.verdict.observed_because.is_some() => self.verdict.observed_because.as_deref().unwrap_or_default(),
             "observed" if !self.verdict.safe => "observed only: the run was not safe",
             "observed" => "observed only: the task was relaxed (slack used), no guarantee covers it",
             "failed" => "none: the run stopped early and failed",
@@ -670,6 +746,17 @@ impl Report {
         for c in &self.agent.conjuncts {
             let when = c.first_time.map(|t| format!(", first at {:.2} s", round(t, 2))).unwrap_or_default();
             let _ = writeln!(s, "    {:<32} {:>8}  {}{}", c.clause, f(c.robustness), if c.satisfied { "ok" } else { "VIOLATED" }, when);
+        }
+        if !self.agent_bounds.is_empty() {
+            let _ = writeln!(s, "  agent-level bounds h(g) - L sqrt(kappa V + eps^2), where due:");
+            for b in &self.agent_bounds {
+                let kind = match b.kind {
+                    crate::compile::TaskKind::Always => "G",
+                    crate::compile::TaskKind::Eventually => "F",
+                };
+                let value = b.bound.map_or("no sample in the window".to_string(), f);
+                let _ = writeln!(s, "    {:<32} {:>8}  (as {kind}, L = {})", b.clause, value, f(b.tube));
+            }
         }
         let _ = writeln!(s, "  completion: t_g = {}, t_a = {}", o(self.completion.t_g), o(self.completion.t_a));
         if let Some(n) = &self.completion.note {

@@ -172,8 +172,35 @@ pub fn quadrotor_report(
         obstacle: o.name.clone(),
         resolution: run.vehicle.substeps_per_step,
     });
-    let report = report_with_fine_clearance(mission, source, program, &run.trace, "erg", timing, fine)?;
+    let mut report = report_with_fine_clearance(mission, source, program, &run.trace, "erg", timing, fine)?;
+    if report.verdict.satisfaction == "verified" {
+        if let Some((e, c, t)) = tube_exceeded(run) {
+            report.verdict.satisfaction = "observed".into();
+            report.verdict.observed_because = Some(format!(
+                "observed only: the vehicle's tracking error ({} m at {} s) exceeded the reference model's clearance there ({} m); \
+                 Δ and the task barriers cover the reference model only (docs/method.md#claims)",
+                crate::number::fixed(e, 4),
+                crate::number::fixed(t, 2),
+                crate::number::fixed(c, 4)
+            ));
+        }
+    }
     Ok((report, vehicle_report(mission, source, program, params, run)?))
+}
+
+/// The first sample where the vehicle's tracking error ‖x − x_d‖ exceeds the reference model's
+/// clearance `min_j sd_j(x_d) − inflation` (error, clearance, time): up to there the rigid body
+/// lies within the tube the reference model's Δ keeps clear, by the triangle inequality
+/// (docs/method.md#claims). None when it never does.
+fn tube_exceeded(run: &QuadrotorRun) -> Option<(f64, f64, f64)> {
+    let v = &run.vehicle;
+    let n = run.trace.t.len().min(v.tracking_error.len());
+    (0..n).find_map(|k| {
+        let clearance = v.reference_clearance.iter().filter_map(|c| c.get(k).copied()).fold(f64::INFINITY, f64::min);
+        let e = v.tracking_error[k];
+        // NaN counts as exceeded.
+        (e.is_nan() || e > clearance).then_some((e, clearance, run.trace.t[k]))
+    })
 }
 
 /// `report.json` of a quadrotor run: the ordinary report with a `vehicle` section added.
