@@ -303,7 +303,7 @@ fn the_dsm_axis_is_logarithmic_so_the_smallest_margin_is_visible() {
     // (On a linear axis up to Δ = 17.8 it would be 0.3 % of the height above zero.)
     assert!(area.y + area.h - y > 0.1 * area.h, "min Δ at {y}, data area {area:?}");
     let label = e.iter().find(|t| t.name == "text" && t.text.starts_with("min 0.059")).map(|t| t.text.clone());
-    assert_eq!(label.as_deref(), Some("min 0.059164 at 17.58 s"));
+    assert_eq!(label.as_deref(), Some("min 0.059165 at 17.58 s"));
 }
 
 #[test]

@@ -108,9 +108,9 @@ fn check_gradient_on_the_quadrotor_reference_loop() {
 }
 
 /// The reference result of docs/results-tune.md: 20 iterations on the paper mission. The loss
-/// falls from 6.3634 to 2.1550 at the best iterate (19), rising at iterations 1, 18 and 20 (the
-/// tuner's W0421); the mean Δ and min Δ rise; t_a stays at the start of goal2's window (30 s) —
-/// the part that does not go the paper's way is asserted too.
+/// falls at every iteration, from 3.8567 to 0.8317 at the best iterate (20); the mean Δ and min Δ
+/// rise; t_a stays at the start of goal2's window (30 s) — the part that does not go the paper's
+/// way is asserted too.
 #[test]
 fn paper_mission_twenty_iterations_as_documented() {
     use ergc::check::CheckOptions;
@@ -123,12 +123,12 @@ fn paper_mission_twenty_iterations_as_documented() {
     assert_eq!(r.stopped, None);
     let loss: Vec<f64> = r.iterations.iter().map(|i| i.loss).collect();
     let rose: Vec<usize> = (1..loss.len()).filter(|&k| loss[k] > loss[k - 1]).collect();
-    assert_eq!(rose, [1, 18, 20], "{loss:?}");
+    assert!(rose.is_empty(), "{rose:?} {loss:?}");
     let round = |v: f64| (v * 1e4).round() / 1e4;
-    assert_eq!(r.best, 19);
-    assert_eq!((round(loss[0]), round(loss[19])), (6.3634, 2.155));
-    let (first, best) = (&r.iterations[0], &r.iterations[19]);
-    assert_eq!((round(best.theta[0]), round(best.theta[1])), (-10.9777, -2.1299));
+    assert_eq!(r.best, 20);
+    assert_eq!((round(loss[0]), round(loss[20])), (3.8567, 0.8317));
+    let (first, best) = (&r.iterations[0], &r.iterations[20]);
+    assert_eq!((round(best.theta[0]), round(best.theta[1])), (-10.8643, -1.9458));
     assert!(best.dsm_mean > first.dsm_mean && best.dsm_min > first.dsm_min);
     assert!(r.iterations.iter().all(|i| i.t_a == Some(30.0) && i.satisfied && i.safe && i.halvings == 0));
 }

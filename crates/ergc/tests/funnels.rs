@@ -66,7 +66,7 @@ fn accepted_without_a_slack_warning_means_zero_slack() {
         };
         if loaded.warnings.iter().any(|d| d.code == Code::W0311) {
             assert!(
-                loaded.program.tasks.iter().any(|t| t.feasibility.as_ref().is_some_and(|f| !f.by_construction)),
+                loaded.program.tasks.iter().any(|t| t.feasibility.as_ref().is_some_and(|f| !f.verified)),
                 "mission {i}: W0311 without a task relying on slack"
             );
             warned += 1;

@@ -76,11 +76,12 @@ fn an_unclosed_brace_is_pointed_at_and_closing_it_fixes_the_file() {
 
 #[test]
 fn conflicting_funnels_are_fixed_by_either_edit_the_help_names() {
-    // E0312: "give the conflicting tasks disjoint windows …, or make their regions overlap".
+    // E0312: "move the reach task's window outside the `G`'s …, or make the regions overlap".
     let text = spec("specs/errors/E0312-disjoint-regions.stl");
     let Err(errors) = load(0, &text, &Default::default()) else { panic!("the compiler must refuse it") };
     let e = errors.iter().find(|d| d.code.to_string() == "E0312").expect("E0312");
-    assert!(e.help.as_deref().is_some_and(|h| h.contains("disjoint windows") && h.contains("overlap")), "{e:?}");
+    assert!(e.help.as_deref().is_some_and(|h| h.contains("outside the `G`'s") && h.contains("overlap")), "{e:?}");
+    assert_eq!(e.labels.len(), 2, "both spans: {e:?}");
     assert!(!accepted(&text));
     // Disjoint windows: the hold starts after the reach task's window.
     assert!(accepted(&text.replace("G[0, 20] in(right)", "G[12, 20] in(right)")));
@@ -106,4 +107,20 @@ fn e0311_without_eta_is_fixed_by_widening_the_region() {
     // No η helps (the compiler tried them all): the help says so and points at the region.
     assert!(help.contains("no η in the range works") && help.contains("widen the region"), "{help}");
     assert!(accepted(&text.replace("circle((0.05, 0), 0.1)", "circle((0.05, 0), 0.5)")));
+}
+
+#[test]
+fn overlapping_dwells_are_fixed_by_either_edit_the_help_names() {
+    // E0312 for two `G`: "give the two `G` tasks windows that do not overlap, or make their
+    // regions overlap".
+    let text = spec("specs/errors/E0312-overlapping-dwells.stl");
+    let Err(errors) = load(0, &text, &Default::default()) else { panic!("the compiler must refuse it") };
+    let e = errors.iter().find(|d| d.code.to_string() == "E0312").expect("E0312");
+    assert!(e.message.contains("[20, 30]"), "the interval is named: {e:?}");
+    assert_eq!(e.labels.len(), 2, "both spans: {e:?}");
+    assert!(e.help.as_deref().is_some_and(|h| h.contains("do not overlap") && h.contains("regions overlap")), "{e:?}");
+    // Windows that do not overlap: the charger after the bay.
+    assert!(accepted(&text.replace("G[20, 30] in(charger)", "G[40, 50] in(charger)")));
+    // Regions that overlap: the charger moved onto the bay's edge.
+    assert!(accepted(&text.replace("region charger = circle((5, -3), 0.8)", "region charger = circle((5, 2), 0.8)")));
 }
