@@ -208,6 +208,21 @@ def test_robustness_in_rtamt_semantics_equals_ergc_monitor_semantics_rtamt(tmp_p
         ergc.robustness(formula, data["t"], {"a": data["a"], "b": data["b"]}, semantics="stlrom")
 
 
+@pytest.mark.parametrize("origin, unit", [(0.0, 1.0), (1.7e9, 1.0), (1.7e18, 1e9)])
+def test_windows_at_epoch_times_are_as_wide_as_at_zero(origin, unit):
+    # F[0, 0.1 s] (x > 0), the only x > 0 sample 1.5 s after the first: violated at any clock
+    # origin, in Unix seconds and nanoseconds (docs/semantics.md#time).
+    formula = f"F[0, {0.1 * unit:.0f}] (x > 0)" if unit > 1 else "F[0, 0.1] (x > 0)"
+    t = origin + np.array([0.0, 1.0, 1.5]) * unit
+    x = np.array([-1.0, -1.0, 1.0])
+    for semantics in ("ergc", "rtamt"):
+        assert ergc.robustness(formula, t, {"x": x}, semantics=semantics) == -1.0
+        m = ergc.Monitor(formula, ["x"], semantics=semantics)
+        finals = [m.update(float(t[k]), x=float(x[k])) for k in range(3)] + [m.finish()]
+        verdicts = {int(s): (r, bool(v)) for out in finals for s, r, v in zip(out["sample"], out["robustness"], out["satisfied"])}
+        assert verdicts[0] == (-1.0, False)
+
+
 # --- the streaming monitor --------------------------------------------------------------------
 
 MONITOR_FORMULAS = [

@@ -12,6 +12,7 @@ pub mod pipeline;
 pub mod report;
 pub mod sim;
 pub mod smooth;
+pub mod time;
 pub mod tune;
 
 pub use ergc_linalg as linalg;

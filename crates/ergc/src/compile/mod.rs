@@ -529,14 +529,15 @@ fn binding_task(program: &Program, trace: &crate::sim::trace::Trace, k: usize) -
     let g: Vec<f64> = trace.g.iter().map(|c| c[k]).collect();
     let mut best: Option<(usize, f64)> = None;
     for (i, task) in program.tasks.iter().enumerate() {
-        if t > task.active_until + 1e-9 {
+        // The time rule of the monitor and the simulator (docs/semantics.md#time).
+        if t > task.active_until + crate::time::tolerance(task.active_until) {
             continue;
         }
         if task.kind == TaskKind::Eventually {
             // Done once the agent satisfied ψ inside the window before t.
             let done = (0..k).any(|j| {
-                let tj = trace.t[j];
-                tj >= task.window.0 - 1e-9 && tj <= task.window.1 + 1e-9 && task.h.holds(&trace.y.iter().map(|c| c[j]).collect::<Vec<_>>())
+                crate::time::within(trace.t[j], task.window.0, task.window.1)
+                    && task.h.holds(&trace.y.iter().map(|c| c[j]).collect::<Vec<_>>())
             });
             if done {
                 continue;

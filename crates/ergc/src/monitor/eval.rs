@@ -10,6 +10,7 @@ use std::ops::Range;
 use serde::Serialize;
 
 use crate::check::typed::{CmpOp, FormulaId, Formulas, Interval, Op, Region, SignalId};
+use crate::time::Clock;
 
 use super::stream::{past_bounds, MonoDeque, PastCursor, SinceOp};
 use super::value::{self, Key, BOTTOM, TOP};
@@ -428,8 +429,9 @@ pub fn evaluate_nodes_with(
             Op::Since { interval, lhs, rhs } => {
                 let (lhs, rhs) = (&done[*lhs], &done[*rhs]);
                 let mut since = SinceOp::new(*interval, semantics.half_open(), past_window_at(times, lo, *interval).0);
+                let clock = Clock::of(times);
                 for k in lo..hi {
-                    keys.push(since.value(k, |j| times[j], |i| lhs.at(i), |j| rhs.at(j)));
+                    keys.push(since.value(k, clock, |j| times[j], |i| lhs.at(i), |j| rhs.at(j)));
                 }
             }
             Op::Prev(body) => {
@@ -558,10 +560,11 @@ fn distance(a: Key, b: Key) -> f64 {
 
 /// The past window `[start, end)` of sample `k` (`end ≤ k + 1`), by binary search.
 pub(crate) fn past_window_at(times: &[f64], k: usize, interval: Interval) -> (usize, usize) {
-    let (earliest, latest) = past_bounds(times[k], interval);
+    let clock = Clock::of(times);
+    let (earliest, latest) = past_bounds(clock, times[k], interval);
     let before = &times[..=k];
-    let start = before.partition_point(|&t| t < earliest);
-    let end = before.partition_point(|&t| t <= latest);
+    let start = before.partition_point(|&t| clock.offset(t) < earliest);
+    let end = before.partition_point(|&t| clock.offset(t) <= latest);
     (start, end.max(start))
 }
 
@@ -579,8 +582,9 @@ fn past_sliding<const MAX: bool>(
     let mut cursor = PastCursor::new(interval, first);
     let mut deque = MonoDeque::<MAX>::default();
     let mut next = first;
+    let clock = Clock::of(times);
     for k in range {
-        let (start, end) = cursor.window(k, |j| times[j]);
+        let (start, end) = cursor.window(k, clock, |j| times[j]);
         while next < end {
             deque.push(next, body.at(next));
             next += 1;

@@ -1,8 +1,8 @@
 //! The `monitor` stage: space robustness and Boolean satisfaction of an STL formula on a
 //! sampled trace (`ergc monitor`, and the robustness `ergc simulate` reports).
 //!
-//! The semantics — discrete time over the samples, time windows with a 1e-9 relative
-//! tolerance, Donzé–Maler robustness, the closed-interval until, the end-of-trace rule, the
+//! The semantics — discrete time over the samples, time windows measured from the first
+//! sample with the tolerance of [`crate::time`], Donzé–Maler robustness, the closed-interval until, the end-of-trace rule, the
 //! Boolean rule for `in`/`out` — are specified in `docs/semantics.md`; the evaluator follows it
 //! exactly and costs O(n) per operator whatever the window lengths.
 //!

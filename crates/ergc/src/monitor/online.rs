@@ -21,6 +21,7 @@ use super::eval::{fall, iff, predicate_key, rise, xor, Semantics, Verdict};
 use super::stream::{MonoDeque, PastCursor, SinceOp, UntilQueue, UntilSegment};
 use super::value::{self, Key, BOTTOM, TOP};
 use super::window::{end_bound, start_bound};
+use crate::time::Clock;
 
 /// Values at consecutive sample indices `[base, base + items.len())`.
 #[derive(Clone, Debug, Default)]
@@ -76,18 +77,18 @@ impl FutureCursor {
     /// The window of sample `k` if it is known: `None` while no arrived sample lies past its end
     /// and the trace may go on.
     #[inline(always)]
-    fn window(&mut self, k: usize, interval: Interval, times: &Ring<f64>, arrived: usize, finished: bool) -> Option<(usize, usize)> {
+    fn window(&mut self, k: usize, interval: Interval, (times, clock): (&Ring<f64>, Clock), arrived: usize, finished: bool) -> Option<(usize, usize)> {
         let t = times.at(k);
-        let (lo, hi) = (start_bound(t, interval.lo), end_bound(t, interval.hi));
+        let (lo, hi) = (start_bound(clock, t, interval.lo), end_bound(clock, t, interval.hi));
         self.end = self.end.max(k);
-        while self.end < arrived && times.at(self.end) <= hi {
+        while self.end < arrived && clock.offset(times.at(self.end)) <= hi {
             self.end += 1;
         }
         if self.end == arrived && !finished {
             return None;
         }
         self.start = self.start.max(k);
-        while self.start < self.end && times.at(self.start) < lo {
+        while self.start < self.end && clock.offset(times.at(self.start)) < lo {
             self.start += 1;
         }
         Some((self.start, self.end))
@@ -279,6 +280,8 @@ pub struct Monitor {
     emitted: Vec<usize>,
     nodes: Vec<Node>,
     times: Ring<f64>,
+    /// The clock of the trace (its first sample's time; docs/semantics.md#time).
+    clock: Clock,
     arrived: usize,
     finished: bool,
     pending: Vec<Final>,
@@ -377,6 +380,7 @@ impl Monitor {
             emitted: vec![0; count],
             nodes,
             times: Ring::default(),
+            clock: Clock::ZERO,
             arrived: 0,
             finished: false,
             pending: Vec::new(),
@@ -416,6 +420,7 @@ impl Monitor {
             node.state = initial_state(&self.formulas.nodes[id].op, self.semantics);
         }
         self.times.clear();
+        self.clock = Clock::ZERO;
         self.emitted.iter_mut().for_each(|e| *e = 0);
         self.arrived = 0;
         self.finished = false;
@@ -549,6 +554,9 @@ impl Monitor {
             };
             self.nodes[id].out.push(key);
         }
+        if self.arrived == 0 {
+            self.clock = Clock::new(t);
+        }
         self.times.push(t);
         self.arrived += 1;
         Ok(())
@@ -573,7 +581,7 @@ impl Monitor {
             }
             let (done, rest) = self.nodes.split_at_mut(id);
             let node = &mut rest[0];
-            step(&self.formulas.nodes[id].op, node, done, &self.times, arrived, finished, self.semantics);
+            step(&self.formulas.nodes[id].op, node, done, (&self.times, self.clock), arrived, finished, self.semantics);
             if let Some(output) = self.output_of[id] {
                 let before = std::mem::replace(&mut self.emitted[id], node.out.end());
                 for sample in before..node.out.end() {
@@ -859,14 +867,14 @@ impl Monitor {
     /// The arrived part `[start, end)` of sample `k`'s future window, and whether the window is
     /// known to end there.
     fn future_window(&self, k: usize, interval: Interval) -> (usize, usize, bool) {
-        let t = self.times.at(k);
-        let (lo, hi) = (start_bound(t, interval.lo), end_bound(t, interval.hi));
+        let (t, clock) = (self.times.at(k), self.clock);
+        let (lo, hi) = (start_bound(clock, t, interval.lo), end_bound(clock, t, interval.hi));
         let mut end = k;
-        while end < self.arrived && self.times.at(end) <= hi {
+        while end < self.arrived && clock.offset(self.times.at(end)) <= hi {
             end += 1;
         }
         let mut start = k;
-        while start < end && self.times.at(start) < lo {
+        while start < end && clock.offset(self.times.at(start)) < lo {
             start += 1;
         }
         (start, end, end < self.arrived || self.finished)
@@ -880,7 +888,7 @@ impl Monitor {
     /// later call of the cursor reads).
     fn past_window(&self, k: usize, cursor: &PastCursor) -> (usize, usize) {
         let mut cursor = cursor.clone();
-        cursor.window(k, |j| self.times.at(j))
+        cursor.window(k, self.clock, |j| self.times.at(j))
     }
 }
 
@@ -906,7 +914,8 @@ fn initial_state(op: &Op, semantics: Semantics) -> State {
 
 /// Appends to `node.out` every value of `op` that is final given the samples so far.
 #[allow(clippy::too_many_arguments)]
-fn step(op: &Op, node: &mut Node, done: &[Node], times: &Ring<f64>, arrived: usize, finished: bool, semantics: Semantics) {
+fn step(op: &Op, node: &mut Node, done: &[Node], clocked: (&Ring<f64>, Clock), arrived: usize, finished: bool, semantics: Semantics) {
+    let (times, clock) = clocked;
     let out = &mut node.out;
     let ready = |child: FormulaId, upto: usize| done[child].out.end() >= upto;
     let val = |child: FormulaId, j: usize| done[child].out.at(j);
@@ -966,7 +975,7 @@ fn step(op: &Op, node: &mut Node, done: &[Node], times: &Ring<f64>, arrived: usi
             let is_max = matches!(op, Op::Eventually { .. });
             while out.end() < arrived {
                 let k = out.end();
-                let Some((start, end)) = cursor.window(k, *interval, times, arrived, finished) else { break };
+                let Some((start, end)) = cursor.window(k, *interval, clocked, arrived, finished) else { break };
                 if !ready(*body, end) {
                     break;
                 }
@@ -982,7 +991,7 @@ fn step(op: &Op, node: &mut Node, done: &[Node], times: &Ring<f64>, arrived: usi
             let half_open = semantics.half_open();
             while out.end() < arrived {
                 let k = out.end();
-                let Some((start, end)) = cursor.window(k, *interval, times, arrived, finished) else { break };
+                let Some((start, end)) = cursor.window(k, *interval, clocked, arrived, finished) else { break };
                 if !(ready(*lhs, end) && ready(*rhs, end)) {
                     break;
                 }
@@ -1011,7 +1020,7 @@ fn step(op: &Op, node: &mut Node, done: &[Node], times: &Ring<f64>, arrived: usi
             let unbounded = interval.hi == f64::INFINITY;
             while out.end() < arrived {
                 let k = out.end();
-                let (start, end) = cursor.window(k, |j| times.at(j));
+                let (start, end) = cursor.window(k, clock, |j| times.at(j));
                 if !ready(*body, end) {
                     break;
                 }
@@ -1028,11 +1037,11 @@ fn step(op: &Op, node: &mut Node, done: &[Node], times: &Ring<f64>, arrived: usi
                 let k = out.end();
                 // The window is needed to know which ψ must be final; computing it twice for
                 // the same k is idempotent.
-                let (_, end) = PastCursor::new(*interval, since.oldest_time()).window(k, |j| times.at(j));
+                let (_, end) = PastCursor::new(*interval, since.oldest_time()).window(k, clock, |j| times.at(j));
                 if !(ready(*lhs, k + 1) && ready(*rhs, end)) {
                     break;
                 }
-                out.push(since.value(k, |j| times.at(j), |i| val(*lhs, i), |j| val(*rhs, j)));
+                out.push(since.value(k, clock, |j| times.at(j), |i| val(*lhs, i), |j| val(*rhs, j)));
             }
         }
         // Every operator has its state (built by `initial_state` from the same op).

@@ -9,21 +9,16 @@ use std::collections::VecDeque;
 use crate::check::typed::Interval;
 
 use super::value::{Key, BOTTOM, TOP};
-use super::window::tolerance;
+use crate::time::Clock;
 
-/// The past window of the sample at time `t`: sample times in `[t − b − ε, t − a + ε]`, as
-/// `(earliest, latest)` (`earliest = −∞` when `b = ∞`), with `ε(x) = 1e-9 · max(1, |x|)` at each
-/// end (docs/semantics.md#time).
+/// The past window of the sample at time `t`: sample offsets in
+/// `[lowest(τ − b), highest(τ − a)]` with `τ = t − t₀`, as `(earliest, latest)` (`earliest = −∞`
+/// when `b = ∞`), widened by the tolerance of [`crate::time`] (docs/semantics.md#time).
 #[inline(always)]
-pub(crate) fn past_bounds(t: f64, interval: Interval) -> (f64, f64) {
-    let earliest = if interval.hi == f64::INFINITY {
-        f64::NEG_INFINITY
-    } else {
-        let x = t - interval.hi;
-        x - tolerance(x)
-    };
-    let x = t - interval.lo;
-    (earliest, x + tolerance(x))
+pub(crate) fn past_bounds(clock: Clock, t: f64, interval: Interval) -> (f64, f64) {
+    let tau = clock.offset(t);
+    let earliest = if interval.hi == f64::INFINITY { f64::NEG_INFINITY } else { clock.lowest(tau - interval.hi) };
+    (earliest, clock.highest(tau - interval.lo))
 }
 
 /// Two pointers yielding the past windows `[start, end)` of samples `k, k+1, …` (`end ≤ k + 1`);
@@ -44,14 +39,14 @@ impl PastCursor {
 
     /// The window of sample `k`; `k` must not decrease between calls.
     #[inline(always)]
-    pub(crate) fn window(&mut self, k: usize, time: impl Fn(usize) -> f64) -> (usize, usize) {
-        let (earliest, latest) = past_bounds(time(k), self.interval);
+    pub(crate) fn window(&mut self, k: usize, clock: Clock, time: impl Fn(usize) -> f64) -> (usize, usize) {
+        let (earliest, latest) = past_bounds(clock, time(k), self.interval);
         // An unbounded window never drops a sample: its start reads no time.
-        while earliest > f64::NEG_INFINITY && self.start <= k && time(self.start) < earliest {
+        while earliest > f64::NEG_INFINITY && self.start <= k && clock.offset(time(self.start)) < earliest {
             self.start += 1;
         }
         self.end = self.end.max(self.start);
-        while self.end <= k && time(self.end) <= latest {
+        while self.end <= k && clock.offset(time(self.end)) <= latest {
             self.end += 1;
         }
         (self.start, self.end.max(self.start))
@@ -199,8 +194,15 @@ impl SinceOp {
     /// The value at sample `k` (called for increasing `k`), reading `φ_i` and `ψ_j` for `i, j`
     /// in the window's span up to `k` and times from the cursor's start up to `k`.
     #[inline]
-    pub(crate) fn value(&mut self, k: usize, time: impl Fn(usize) -> f64, phi: impl Fn(usize) -> Key, psi: impl Fn(usize) -> Key) -> Key {
-        let (start, end) = self.cursor.window(k, time);
+    pub(crate) fn value(
+        &mut self,
+        k: usize,
+        clock: Clock,
+        time: impl Fn(usize) -> f64,
+        phi: impl Fn(usize) -> Key,
+        psi: impl Fn(usize) -> Key,
+    ) -> Key {
+        let (start, end) = self.cursor.window(k, clock, time);
         // ψ and C up to the window's end.
         while self.next_reach < end {
             let j = self.next_reach;
@@ -374,7 +376,7 @@ mod tests {
     fn past_cursor_windows() {
         let times = [0.0, 0.5, 1.0, 1.5, 2.0, 3.0];
         let mut c = PastCursor::new(Interval { lo: 0.5, hi: 1.0 }, 0);
-        let windows: Vec<(usize, usize)> = (0..times.len()).map(|k| c.window(k, |j| times[j])).collect();
+        let windows: Vec<(usize, usize)> = (0..times.len()).map(|k| c.window(k, Clock::ZERO, |j| times[j])).collect();
         // k=2 (t=1): [0, 0.5] → {0, 1}; k=5 (t=3): [2, 2.5] → {4}; k=0: [−1, −0.5] → empty.
         assert_eq!(windows[0].0, windows[0].1);
         assert_eq!(windows[2], (0, 2));

@@ -680,3 +680,149 @@ fn pending_bounds_of_an_unbounded_past_window_include_samples_whose_time_is_drop
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Property test: the verdicts do not depend on where the trace's clock starts
+// (docs/semantics.md#time, docs/reliability.md#time-windows-at-any-scale).
+
+/// Multiplies every interval of `formulas` by `factor` (seconds → nanoseconds).
+fn scale_intervals(formulas: &mut Formulas, factor: f64) {
+    for node in &mut formulas.nodes {
+        match &mut node.op {
+            Op::Always { interval, .. }
+            | Op::Eventually { interval, .. }
+            | Op::Until { interval, .. }
+            | Op::Once { interval, .. }
+            | Op::Historically { interval, .. }
+            | Op::Since { interval, .. } => {
+                interval.lo *= factor;
+                interval.hi *= factor;
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Every node's value at every sample and, for `F`/`U`, its first witness, in `semantics`;
+/// with the online monitor's finals of the root.
+fn everything(formulas: &Formulas, times: &[f64], columns: &[&[f64]], semantics: Semantics) -> (Vec<Vec<(u64, bool, Option<usize>)>>, Vec<(usize, u64, bool)>) {
+    let regions = regions();
+    let view = TraceView { times, columns, position: Some(&[0, 1]) };
+    let count = formulas.nodes.len();
+    let all: Vec<FormulaId> = (0..count).collect();
+    let mut ws = Workspace::new();
+    evaluate_nodes_with(formulas, &regions, view, count - 1, &all, semantics, &mut ws).unwrap();
+    let offline = all
+        .iter()
+        .map(|&id| {
+            (0..times.len())
+                .map(|k| {
+                    let v = ws.value(id, k).unwrap();
+                    (v.robustness.to_bits(), v.satisfied, ws.first_witness(formulas, times, id, k))
+                })
+                .collect()
+        })
+        .collect();
+    let names = vec!["a".to_string(), "b".to_string(), "c".to_string()];
+    let options = MonitorOptions { semantics, subformulas: vec![] };
+    let mut monitor = Monitor::new(formulas, &regions, Some(vec![0, 1]), names, count - 1, &options).unwrap();
+    for k in 0..times.len() {
+        let row: Vec<f64> = columns.iter().map(|c| c[k]).collect();
+        monitor.update(times[k], &row).unwrap();
+    }
+    monitor.finish();
+    let online = monitor.drain_finalized().map(|f| (f.sample, f.verdict.robustness.to_bits(), f.verdict.satisfied)).collect();
+    (offline, online)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1000, ..ProptestConfig::default() })]
+
+    /// The same trace starting at 0 and shifted by an epoch offset (1e9 s, 1.7e9 s, −1e9 s on
+    /// times in 1/64 s or written as decimals; 1.7e18 ns on times in units of 0.8 ms): bit-identical
+    /// robustness, the same verdicts and the same witnesses, offline and online, in both semantics.
+    /// The time grids keep every sample either exactly on a window end or further from it than
+    /// the epoch clock's resolution (1.5e-6 s, 1510 ns), the only place the rule can tell the
+    /// two apart.
+    #[test]
+    fn verdicts_do_not_depend_on_the_clock_origin(
+        nodes in prop::collection::vec(random_node(), 1..12),
+        steps in prop::collection::vec(1u32..8, 1..40),
+        values in prop::collection::vec(-4i32..=4, 120),
+        unit in 0u8..3,
+        shift in 0usize..3,
+    ) {
+        let mut formulas = build(&nodes);
+        let n = steps.len();
+        let columns: Vec<Vec<f64>> = (0..3).map(|c| (0..n).map(|k| values[c * 40 + k] as f64 / 2.0).collect()).collect();
+        let slices: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+        let ticks: Vec<u64> = steps.iter().scan(0u64, |t, &s| { let now = *t; *t += s as u64; Some(now) }).collect();
+        let (base, shifted): (Vec<f64>, Vec<f64>) = match unit {
+            // Seconds on a 1/64 s grid: the shift is exact.
+            0 => {
+                let origin = [1e9, 1.7e9, -1e9][shift];
+                ticks.iter().map(|&k| (k as f64 / 64.0, origin + k as f64 / 64.0)).unzip()
+            }
+            // Tenths of a second written as decimals, parsed: the shifted times are rounded to
+            // 2.4e-7 s.
+            1 => {
+                let origin = [1_000_000_000u64, 1_700_000_000, 1_234_567_890][shift];
+                ticks
+                    .iter()
+                    .map(|&k| {
+                        let written = |whole: u64| format!("{}.{}", whole + k / 10, k % 10).parse::<f64>().unwrap();
+                        (written(0), written(origin))
+                    })
+                    .unzip()
+            }
+            // Nanoseconds since the epoch, 0.8 ms apart at the least: multiples of 256 ns, the
+            // spacing of doubles at 1.7e18, so the shift is exact.
+            _ => {
+                scale_intervals(&mut formulas, 1e9);
+                ticks.iter().map(|&k| (k as f64 * 8e5, 1.7e18 + k as f64 * 8e5)).unzip()
+            }
+        };
+        prop_assert!(shifted.windows(2).all(|w| w[0] < w[1]));
+        for semantics in [Semantics::Ergc, Semantics::Rtamt] {
+            let at_zero = everything(&formulas, &base, &slices, semantics);
+            let at_epoch = everything(&formulas, &shifted, &slices, semantics);
+            prop_assert!(at_zero.0 == at_epoch.0, "{semantics:?}, times {base:?} / {shifted:?}:\n{:?}\n{:?}", at_zero.0, at_epoch.0);
+            prop_assert!(at_zero.1 == at_epoch.1, "{semantics:?} online");
+        }
+    }
+}
+
+#[test]
+fn an_epoch_time_window_is_as_wide_as_at_zero() {
+    // F[0, 0.1] (x > 0) on Unix times, the only x > 0 sample 1.5 s after the first: violated, as
+    // on the same trace starting at 0 (the relative tolerance 1e-9·|t| was 1.7 s there).
+    let mut b = Builder::default();
+    let p = b.gt(0, 0.0);
+    let f = b.eventually(0.0, 0.1, p);
+    let x = [-1.0, -1.0, 1.0];
+    for origin in [0.0, 1.7e9] {
+        let times = [origin, origin + 1.0, origin + 1.5];
+        for semantics in [Semantics::Ergc, Semantics::Rtamt] {
+            let view = TraceView { times: &times, columns: &[&x], position: None };
+            let mut ws = Workspace::new();
+            evaluate_nodes_with(&b.formulas, &[], view, f, &[], semantics, &mut ws).unwrap();
+            assert_eq!(ws.value(f, 0), Some(Verdict { robustness: -1.0, satisfied: false }), "{origin} {semantics:?}");
+            let mut m = Monitor::new(&b.formulas, &[], None, vec!["x".into()], f, &MonitorOptions { semantics, subformulas: vec![] }).unwrap();
+            for (k, &t) in times.iter().enumerate() {
+                m.update(t, &[x[k]]).unwrap();
+            }
+            m.finish();
+            let first = m.drain_finalized().next().unwrap();
+            assert_eq!((first.sample, first.verdict.robustness, first.verdict.satisfied), (0, -1.0, false));
+        }
+    }
+    // In nanoseconds: F[0, 1e8] with the x > 0 sample 1.5e9 ns later.
+    let mut b = Builder::default();
+    let p = b.gt(0, 0.0);
+    let f = b.eventually(0.0, 1e8, p);
+    let times = [1.7e18, 1.7e18 + 1e9, 1.7e18 + 1.5e9];
+    let view = TraceView { times: &times, columns: &[&x], position: None };
+    let mut ws = Workspace::new();
+    evaluate_nodes(&b.formulas, &[], view, f, &[], &mut ws).unwrap();
+    assert_eq!(ws.value(f, 0), Some(Verdict { robustness: -1.0, satisfied: false }));
+}

@@ -1,47 +1,36 @@
 //! Time windows over sample indices and the sliding-window extremum (monotone deque).
 //!
 //! The window of an operator with interval `[a, b]` at sample `k` is the set of samples `j ≥ k`
-//! with `t_k + a − ε(t_k + a) ≤ t_j ≤ t_k + b + ε(t_k + b)`, where `ε(x) = 1e-9 · max(1, |x|)`;
-//! `b = +∞` reaches the end of the trace. Because sample times increase strictly, the window is
-//! a contiguous index range `[start_k, end_k)`, and both ends are non-decreasing in `k`, so
-//! two pointers find all windows in O(n) total.
+//! with `lowest(τ_k + a) ≤ τ_j ≤ highest(τ_k + b)`, where `τ = t − t₀` is the offset from the
+//! trace's first sample and `lowest`/`highest` widen a window end by the tolerance of
+//! [`crate::time`] (docs/semantics.md#time); `b = +∞` reaches the end of the trace. Because
+//! sample times increase strictly and both ends are non-decreasing functions of `τ_k`, the
+//! window is a contiguous index range `[start_k, end_k)` whose ends are non-decreasing in `k`,
+//! so two pointers find all windows in O(n) total.
 
 use crate::check::typed::Interval;
+use crate::time::Clock;
 
 use super::value::Key;
 
-/// Relative tolerance at window ends.
-pub const TIME_TOLERANCE: f64 = 1e-9;
+pub use crate::time::{tolerance, within};
 
-/// The tolerance `ε(x) = 1e-9 · max(1, |x|)` at a window end `x`.
+/// The relative part of the tolerance at window ends ([`crate::time::RELATIVE`]).
+pub const TIME_TOLERANCE: f64 = crate::time::RELATIVE;
+
+/// The smallest offset inside the window that opens at `t + lo` (`t` a sample time).
 #[inline(always)]
-pub fn tolerance(x: f64) -> f64 {
-    TIME_TOLERANCE * x.abs().max(1.0)
+pub(crate) fn start_bound(clock: Clock, t: f64, lo: f64) -> f64 {
+    clock.lowest(clock.offset(t) + lo)
 }
 
-/// Whether time `t` lies in `[lo, hi]` with the tolerance at `t`:
-/// `lo − ε(t) ≤ t ≤ hi + ε(t)` (a task's window in the controllers).
+/// The largest offset inside the window that closes at `t + hi` (`+∞` when unbounded).
 #[inline(always)]
-pub fn within(t: f64, lo: f64, hi: f64) -> bool {
-    let tol = tolerance(t);
-    t >= lo - tol && t <= hi + tol
-}
-
-/// The smallest sample time inside the window that opens at `t + lo`.
-#[inline(always)]
-pub(crate) fn start_bound(t: f64, lo: f64) -> f64 {
-    let x = t + lo;
-    x - tolerance(x)
-}
-
-/// The largest sample time inside the window that closes at `t + hi` (`+∞` when unbounded).
-#[inline(always)]
-pub(crate) fn end_bound(t: f64, hi: f64) -> f64 {
+pub(crate) fn end_bound(clock: Clock, t: f64, hi: f64) -> f64 {
     if hi == f64::INFINITY {
         f64::INFINITY
     } else {
-        let x = t + hi;
-        x + tolerance(x)
+        clock.highest(clock.offset(t) + hi)
     }
 }
 
@@ -49,32 +38,37 @@ pub(crate) fn end_bound(t: f64, hi: f64) -> f64 {
 /// reference evaluator and by single look-ups).
 #[cfg(test)]
 pub(crate) fn in_window(times: &[f64], k: usize, j: usize, interval: Interval) -> bool {
-    j >= k && times[j] >= start_bound(times[k], interval.lo) && times[j] <= end_bound(times[k], interval.hi)
+    let clock = Clock::of(times);
+    let tau = |i: usize| times[i] - times[0];
+    let latest = if interval.hi == f64::INFINITY { f64::INFINITY } else { clock.highest(tau(k) + interval.hi) };
+    j >= k && tau(j) >= clock.lowest(tau(k) + interval.lo) && tau(j) <= latest
 }
 
 /// Whether sample `j` lies in the past window of sample `k`: `j ≤ k` and
-/// `t_k − b − ε(t_k − b) ≤ t_j ≤ t_k − a + ε(t_k − a)` (the definition, for the reference
-/// evaluator).
+/// `lowest(τ_k − b) ≤ τ_j ≤ highest(τ_k − a)` (the definition, for the reference evaluator).
 #[cfg(test)]
 pub(crate) fn in_past_window(times: &[f64], k: usize, j: usize, interval: Interval) -> bool {
-    let earliest =
-        if interval.hi == f64::INFINITY { f64::NEG_INFINITY } else { times[k] - interval.hi - tolerance(times[k] - interval.hi) };
-    let latest = times[k] - interval.lo + tolerance(times[k] - interval.lo);
-    j <= k && times[j] >= earliest && times[j] <= latest
+    let clock = Clock::of(times);
+    let tau = |i: usize| times[i] - times[0];
+    let earliest = if interval.hi == f64::INFINITY { f64::NEG_INFINITY } else { clock.lowest(tau(k) - interval.hi) };
+    let latest = clock.highest(tau(k) - interval.lo);
+    j <= k && tau(j) >= earliest && tau(j) <= latest
 }
 
 /// The window `[start, end)` of sample `k`, by binary search (O(log n)).
 pub(crate) fn window_at(times: &[f64], k: usize, interval: Interval) -> (usize, usize) {
-    let lo = start_bound(times[k], interval.lo);
-    let hi = end_bound(times[k], interval.hi);
-    let start = k + times[k..].partition_point(|&t| t < lo);
-    let end = k + times[k..].partition_point(|&t| t <= hi);
+    let clock = Clock::of(times);
+    let lo = start_bound(clock, times[k], interval.lo);
+    let hi = end_bound(clock, times[k], interval.hi);
+    let start = k + times[k..].partition_point(|&t| clock.offset(t) < lo);
+    let end = k + times[k..].partition_point(|&t| clock.offset(t) <= hi);
     (start, end.max(start))
 }
 
 /// Two pointers yielding the windows of `k, k+1, …` in increasing order of `k`.
 pub(crate) struct WindowCursor<'a> {
     times: &'a [f64],
+    clock: Clock,
     interval: Interval,
     start: usize,
     end: usize,
@@ -83,7 +77,7 @@ pub(crate) struct WindowCursor<'a> {
 impl<'a> WindowCursor<'a> {
     /// A cursor whose first query is for a sample `≥ first`.
     pub(crate) fn new(times: &'a [f64], interval: Interval, first: usize) -> Self {
-        WindowCursor { times, interval, start: first, end: first }
+        WindowCursor { times, clock: Clock::of(times), interval, start: first, end: first }
     }
 
     /// The window `[start, end)` of sample `k`; `k` must not decrease between calls.
@@ -92,14 +86,14 @@ impl<'a> WindowCursor<'a> {
     pub(crate) fn window(&mut self, k: usize) -> (usize, usize) {
         let times = self.times;
         let n = times.len();
-        let t = times[k];
-        let lo = start_bound(t, self.interval.lo);
-        let hi = end_bound(t, self.interval.hi);
+        let (clock, t) = (self.clock, times[k]);
+        let lo = start_bound(clock, t, self.interval.lo);
+        let hi = end_bound(clock, t, self.interval.hi);
         self.start = self.start.max(k);
-        while self.start < n && times[self.start] < lo {
+        while self.start < n && clock.offset(times[self.start]) < lo {
             self.start += 1;
         }
-        while self.end < n && times[self.end] <= hi {
+        while self.end < n && clock.offset(times[self.end]) <= hi {
             self.end += 1;
         }
         (self.start, self.end.max(self.start))
@@ -111,6 +105,7 @@ impl<'a> WindowCursor<'a> {
 /// window against the definition (its ends are the partition points of the bounds); O(|range|).
 pub(crate) fn constant_offsets(times: &[f64], interval: Interval, range: std::ops::Range<usize>) -> Option<(usize, usize)> {
     let n = times.len();
+    let clock = Clock::of(times);
     let (s0, e0) = window_at(times, range.start, interval);
     if s0 >= e0 {
         return None;
@@ -132,8 +127,12 @@ pub(crate) fn constant_offsets(times: &[f64], interval: Interval, range: std::op
             let end = (c + CHUNK).min(now.len());
             let mut ok = true;
             for i in c..end {
-                let (lo, hi) = (start_bound(now[i], interval.lo), end_bound(now[i], interval.hi));
-                ok &= (first_in[i] >= lo) & (before[i] < lo + before_limit) & (last_in[i] <= hi) & (first_out[i] > hi);
+                let (lo, hi) = (start_bound(clock, now[i], interval.lo), end_bound(clock, now[i], interval.hi));
+                let offset = |t: f64| clock.offset(t);
+                ok &= (offset(first_in[i]) >= lo)
+                    & (offset(before[i]) < lo + before_limit)
+                    & (offset(last_in[i]) <= hi)
+                    & (offset(first_out[i]) > hi);
             }
             if !ok {
                 return None;
@@ -143,10 +142,11 @@ pub(crate) fn constant_offsets(times: &[f64], interval: Interval, range: std::op
     // The rest (the window reaches the end of the trace): the definition, sample by sample.
     for k in interior_end..range.end {
         let t = times[k];
-        let (lo, hi) = (start_bound(t, interval.lo), end_bound(t, interval.hi));
+        let (lo, hi) = (start_bound(clock, t, interval.lo), end_bound(clock, t, interval.hi));
         let (s, e) = ((k + p).min(n), (k + q).min(n));
-        let start_ok = (s == n || times[s] >= lo) && (s == k || times[s - 1] < lo);
-        let end_ok = times[e - 1] <= hi && (e == n || times[e] > hi);
+        let tau = |j: usize| clock.offset(times[j]);
+        let start_ok = (s == n || tau(s) >= lo) && (s == k || tau(s - 1) < lo);
+        let end_ok = tau(e - 1) <= hi && (e == n || tau(e) > hi);
         if !(start_ok && end_ok) {
             return None;
         }
