@@ -110,6 +110,16 @@ fn merge_refuses_missing_repeated_foreign_and_cut_shards() {
     std::fs::create_dir_all(&cut).unwrap();
     let text = read(&shards[2]);
     std::fs::write(cut.join("sweep.csv"), &text[..text.trim_end().rfind('\n').unwrap() + 1]).unwrap();
+    // Cut mid-row, and a row whose first value was edited to one that is no grid point.
+    let mid = dir("cut_mid_row");
+    std::fs::create_dir_all(&mid).unwrap();
+    std::fs::write(mid.join("sweep.csv"), &text[..text.trim_end().len() - 3]).unwrap();
+    let edited = dir("edited_row");
+    std::fs::create_dir_all(&edited).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let comma = lines[2].find(',').unwrap();
+    lines[2] = format!("0.99{}", &lines[2][comma..]);
+    std::fs::write(edited.join("sweep.csv"), lines.join("\n") + "\n").unwrap();
     let whole = dir("whole_unsharded");
     sweep(&file, &whole, &[], &[]);
 
@@ -120,6 +130,8 @@ fn merge_refuses_missing_repeated_foreign_and_cut_shards() {
         ("repeated", vec![&shards[0], &shards[1], &shards[1], &shards[2]]),
         ("foreign", vec![&shards[0], &shards[1], &other]),
         ("cut", vec![&shards[0], &shards[1], &cut]),
+        ("cut mid-row", vec![&shards[0], &shards[1], &mid]),
+        ("edited", vec![&shards[0], &shards[1], &edited]),
         ("unsharded", vec![&whole]),
     ] {
         let refs: Vec<&Path> = dirs.iter().map(|d| d.as_path()).collect();
@@ -128,14 +140,17 @@ fn merge_refuses_missing_repeated_foreign_and_cut_shards() {
         report.push_str(&format!("== {case}\n{}\n", stderr(&o).replace(&prefix, "<dir>")));
     }
     // The fingerprints depend on the file's path-free text only; mask them for a stable snapshot.
-    let masked: String = report
-        .split("grid ")
-        .enumerate()
-        .map(|(i, part)| match part.get(..16) {
-            Some(fp) if i > 0 && fp.bytes().all(|b| b.is_ascii_hexdigit()) => format!("grid <fp>{}", &part[16..]),
-            _ if i > 0 => format!("grid {part}"),
-            _ => part.to_string(),
-        })
-        .collect();
+    let mask = |report: &str, word: &str, token: &str| -> String {
+        report
+            .split(word)
+            .enumerate()
+            .map(|(i, part)| match part.get(..16) {
+                Some(fp) if i > 0 && fp.bytes().all(|b| b.is_ascii_hexdigit()) => format!("{word}{token}{}", &part[16..]),
+                _ if i > 0 => format!("{word}{part}"),
+                _ => part.to_string(),
+            })
+            .collect()
+    };
+    let masked = mask(&mask(&report, "grid ", "<fp>"), "rows ", "<digest>");
     insta::assert_snapshot!("merge_refusals", masked);
 }

@@ -290,13 +290,14 @@ fn box_sd(lo: &[f64], hi: &[f64], p: &[f64], grad: Option<&mut [f64]>, s: f64, w
     let mut q = [0.0f64; 3];
     let mut sign = [0.0f64; 3];
     for i in 0..n {
-        let (l, h) = (lo[i] * s, hi[i] * s);
-        // Halves first: neither the centre nor the half-width can overflow.
-        let c = 0.5 * l + 0.5 * h;
-        let half = 0.5 * h - 0.5 * l;
-        let d = p[i] * s - c;
-        sign[i] = if d >= 0.0 { 1.0 } else { -1.0 };
-        q[i] = d.abs() - half;
+        let (l, h, x) = (lo[i] * s, hi[i] * s, p[i] * s);
+        // q_i = |p_i − c_i| − half_i = max(p_i − hi_i, lo_i − p_i), taken in the second form:
+        // one rounding from the data, where the first loses ulp(c_i) to cancellation (a 2·10¹⁵
+        // box rounds its centre to 1/16). An overflowing difference is the caller's half-scale
+        // retry.
+        let (above, below) = (x - h, l - x);
+        sign[i] = if above >= below { 1.0 } else { -1.0 };
+        q[i] = above.max(below);
         if q[i] > 0.0 {
             outside[i] = q[i];
             if outside_axes == 0 {
@@ -309,13 +310,11 @@ fn box_sd(lo: &[f64], hi: &[f64], p: &[f64], grad: Option<&mut [f64]>, s: f64, w
             inside_axis = i;
         }
     }
-    // A face: sd = sign_i (p_i − c_i) − h_i.
+    // A face: sd = sign_i (p_i − c_i) − h_i, that is p_i − hi_i or lo_i − p_i (exact offsets).
     let face = |i: usize| {
-        let c = 0.5 * (lo[i] + hi[i]);
-        let h = 0.5 * (hi[i] - lo[i]);
         let mut normal = [0.0; 3];
         normal[i] = sign[i];
-        Piece::Linear { normal, offset: -sign[i] * c - h }
+        Piece::Linear { normal, offset: if sign[i] > 0.0 { -hi[i] } else { lo[i] } }
     };
     let piece = || match outside_axes {
         0 => face(inside_axis),
@@ -327,7 +326,7 @@ fn box_sd(lo: &[f64], hi: &[f64], p: &[f64], grad: Option<&mut [f64]>, s: f64, w
             for i in 0..n {
                 if q[i] > 0.0 {
                     mask[i] = true;
-                    center[i] = 0.5 * (lo[i] + hi[i]) + sign[i] * 0.5 * (hi[i] - lo[i]);
+                    center[i] = if sign[i] > 0.0 { hi[i] } else { lo[i] };
                 }
             }
             Piece::Norm { center, mask, radius: 0.0 }
@@ -639,6 +638,91 @@ mod tests {
         assert!((wide.signed_distance(&[0.0, -2.0]) - 1.0).abs() < 1e-12, "{}", wide.signed_distance(&[0.0, -2.0]));
         assert_eq!(convex_orientation(&[[-1.5e308, -1.0], [1.5e308, -1.0], [0.0, 1.0]]), Some(true));
         assert_eq!(convex_orientation(&[[0.0, 0.0], [1e-310, 0.0], [0.0, 1e-310]]), Some(true));
+    }
+
+    #[test]
+    fn a_huge_box_keeps_its_centimetres() {
+        // 1 cm inside the top face of a 2·10¹⁵ m wall: |p − c| − half rounded the centre to
+        // 1/16 and gave +0.0625 (outside); the face distances are exact.
+        let wall = Shape::Box { lo: vec![-1e15, -1e15], hi: vec![1e15, 0.05] };
+        assert_eq!(wall.signed_distance(&[0.0, 0.04]), 0.04 - 0.05);
+        assert_eq!(wall.signed_distance(&[0.0, 0.06]), 0.06 - 0.05);
+        assert_eq!(wall.signed_distance(&[3.0, 0.05]), 0.0);
+        let mut g = [0.0; 2];
+        wall.signed_distance_grad(&[0.0, 0.04], Some(&mut g));
+        assert_eq!(g, [0.0, 1.0]);
+        // The active piece is the same face, with an exact offset.
+        match wall.piece(&[0.0, 0.04]) {
+            Piece::Linear { normal, offset } => assert_eq!((normal[1], offset), (1.0, -0.05)),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    /// `m · 2^e` for a double of bounded range (`boxed`), exactly in integers.
+    fn parts(x: f64) -> (i128, i32) {
+        if x == 0.0 {
+            return (0, 0);
+        }
+        let bits = x.to_bits();
+        let exponent = ((bits >> 52) & 0x7ff) as i32;
+        let mantissa = (bits & ((1u64 << 52) - 1)) | (1u64 << 52);
+        let zeros = mantissa.trailing_zeros();
+        ((if x < 0.0 { -1 } else { 1 }) * (mantissa >> zeros) as i128, exponent - 1075 + zeros as i32)
+    }
+
+    /// `x · 2^64` as an integer: exact for the numbers below, whose lowest bit is at 2^−50 or
+    /// above and which are below 2^58.
+    fn fixed(x: f64) -> i128 {
+        let (m, e) = parts(x);
+        assert!((-64..60).contains(&e), "{x:e}");
+        m << (e + 64)
+    }
+
+    fn boxed() -> impl Strategy<Value = f64> {
+        (-(1i64 << 20)..(1i64 << 20), -30i32..36).prop_map(|(k, q)| k as f64 * 2f64.powi(q))
+    }
+
+    proptest! {
+        /// Inside a box, and outside it along one axis, the signed distance is
+        /// `max_i max(p_i − hi_i, lo_i − p_i)` = `max_i |p_i − c_i| − half_i`, computed here
+        /// exactly in integers (at 2^−64) on boxes from
+        /// 10⁻⁹ to 10¹⁸ wide and points near their faces: the result is that value rounded once.
+        #[test]
+        fn box_distance_is_the_exact_value_rounded_once(
+            lo in prop::array::uniform3(boxed()),
+            width in prop::array::uniform3(boxed()),
+            near in prop::array::uniform3(boxed()),
+            face in prop::array::uniform3(0usize..3),
+            dim in 2usize..4,
+        ) {
+            let hi: Vec<f64> = (0..dim).map(|i| lo[i] + width[i].abs().max(2f64.powi(-30))).collect();
+            prop_assume!((0..dim).all(|i| hi[i] > lo[i] && (hi[i] - lo[i]) == width[i].abs().max(2f64.powi(-30))));
+            // Each coordinate near a face (or the centre), offset by a small number.
+            let p: Vec<f64> = (0..dim)
+                .map(|i| match face[i] {
+                    0 => lo[i] + near[i] * 2f64.powi(-20),
+                    1 => hi[i] + near[i] * 2f64.powi(-20),
+                    _ => 0.5 * lo[i] + 0.5 * hi[i] + near[i],
+                })
+                .collect();
+            let shape = Shape::Box { lo: lo[..dim].to_vec(), hi: hi.clone() };
+            let d = shape.signed_distance(&p);
+            // Exact: 2·(|p − c| − half) = |2p − lo − hi| − (hi − lo), in units of 2^−64.
+            let q: Vec<i128> = (0..dim).map(|i| {
+                let (p2, l, h) = (2 * fixed(p[i]), fixed(lo[i]), fixed(hi[i]));
+                (p2 - l - h).abs() - (h - l)
+            }).collect();
+            let outside = q.iter().filter(|&&x| x > 0).count();
+            if outside <= 1 {
+                let max = *q.iter().max().unwrap();
+                // max / 2 in units of 2^−64: round once (i128 → f64 is to nearest, even).
+                let expected = (max as f64) * 2f64.powi(-65);
+                prop_assert_eq!(d, expected, "p {:?} box {:?}..{:?}", p, &lo[..dim], hi);
+            } else {
+                let exact = q.iter().filter(|&&x| x > 0).map(|&x| (x as f64 * 2f64.powi(-65)).powi(2)).sum::<f64>().sqrt();
+                prop_assert!((d - exact).abs() <= 4.0 * f64::EPSILON * exact, "{d:e} vs {exact:e}");
+            }
+        }
     }
 
     #[test]

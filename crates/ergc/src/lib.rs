@@ -4,6 +4,7 @@
 pub mod check;
 pub mod compile;
 pub mod diagnostics;
+pub mod exact;
 pub mod geometry;
 pub mod limits;
 pub mod monitor;

@@ -26,6 +26,10 @@ pub const MAX_SWEEP_RUNS: u64 = 1_000_000;
 /// The most worker threads `sweep --jobs` starts.
 pub const MAX_JOBS: usize = 1024;
 
+/// The longest line `ergc monitor --follow` reads (1 MiB, some 40,000 numeric cells): a longer
+/// one is E0611 after reading at most this much of it (docs/reliability.md#bounded-work).
+pub const MAX_FOLLOW_LINE: usize = 1 << 20;
+
 /// Why a `dt`/`horizon` pair is refused.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StepsError {

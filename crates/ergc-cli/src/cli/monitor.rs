@@ -56,6 +56,9 @@ pub(crate) fn monitor(session: &mut Session, args: &MonitorArgs) -> ExitCode {
     let Some(trace_path) = args.trace.as_deref() else {
         return ExitCode::from(2);
     };
+    if trace_path == Path::new("-") {
+        return monitor_stdin(session, args);
+    }
     // The trace is read in chunks on the fast path; only a trace the fast reader cannot decide
     // is read whole, parsed precisely, and joins the session's files if a diagnostic points
     // into it.
@@ -108,6 +111,35 @@ pub(crate) fn monitor(session: &mut Session, args: &MonitorArgs) -> ExitCode {
             }
         },
     };
+    report(session, args, &mission, spec_id, result)
+}
+
+/// `ergc monitor --trace -` without `--follow`: standard input read whole (it cannot be read
+/// twice), then the same evaluation and report as a file's; diagnostics point into `<stdin>`.
+fn monitor_stdin(session: &mut Session, args: &MonitorArgs) -> ExitCode {
+    let mut bytes = Vec::new();
+    if let Err(e) = std::io::stdin().lock().read_to_end(&mut bytes) {
+        session.emit(&[cannot_use(Path::new("<stdin>"), &e)]);
+        return ExitCode::from(1);
+    }
+    let header = args.formula.as_ref().map(|_| first_line(&bytes));
+    let Some((mission, spec_id)) = spec(session, args, header.as_deref()) else {
+        return ExitCode::from(1);
+    };
+    let trace_id = session.add_file(Path::new("<stdin>"), &bytes);
+    let result = pipeline::monitor(&mission, trace_id, &bytes, args.signal, args.semantics);
+    report(session, args, &mission, spec_id, result)
+}
+
+/// Prints an offline evaluation (or its diagnostic) and gives the exit status: 0 satisfied,
+/// 3 violated, 1 bad input.
+fn report(
+    session: &mut Session,
+    args: &MonitorArgs,
+    mission: &Mission,
+    spec_id: u32,
+    result: Result<pipeline::Monitored, MonitorError>,
+) -> ExitCode {
     let monitored = match result {
         Ok(m) => m,
         Err(MonitorError::Trace(d)) => {
@@ -115,7 +147,10 @@ pub(crate) fn monitor(session: &mut Session, args: &MonitorArgs) -> ExitCode {
             return ExitCode::from(1);
         }
         Err(e) => {
-            errln!("error: {e}");
+            match e.diagnostic(mission, None) {
+                Some(d) => session.emit(&[d]),
+                None => errln!("error: {e}"),
+            }
             return ExitCode::from(1);
         }
     };
@@ -155,13 +190,32 @@ struct Lines {
     buffer: String,
 }
 
+/// A followed line longer than [`ergc::limits::MAX_FOLLOW_LINE`] (E0611).
+#[derive(Debug)]
+struct LineTooLong;
+
+impl std::fmt::Display for LineTooLong {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "a line is longer than {} bytes", ergc::limits::MAX_FOLLOW_LINE)
+    }
+}
+
+impl std::error::Error for LineTooLong {}
+
 impl Lines {
-    /// The next complete line (without its `\n`), `Ok(None)` at the end of the trace.
+    /// The next complete line (without its `\n`), `Ok(None)` at the end of the trace. Reads at
+    /// most [`ergc::limits::MAX_FOLLOW_LINE`] bytes of a line: a longer one is an error holding
+    /// [`LineTooLong`]; bytes that are not UTF-8 are `InvalidData`.
     fn next(&mut self) -> std::io::Result<Option<&str>> {
+        const MAX: usize = ergc::limits::MAX_FOLLOW_LINE;
         self.buffer.clear();
         let mut idle = std::time::Instant::now();
         loop {
-            let read = self.input.read_line(&mut self.buffer)?;
+            let room = (MAX + 1).saturating_sub(self.buffer.len()) as u64;
+            let read = (&mut self.input).take(room).read_line(&mut self.buffer)?;
+            if self.buffer.len() > MAX && !self.buffer.ends_with('\n') {
+                return Err(std::io::Error::other(LineTooLong));
+            }
             if self.buffer.ends_with('\n') {
                 self.buffer.pop();
                 return Ok(Some(&self.buffer));
@@ -211,8 +265,19 @@ fn follow(session: &mut Session, args: &MonitorArgs) -> ExitCode {
         }
         ExitCode::from(1)
     };
-    let io_error = |e: std::io::Error| {
-        errln!("error: cannot read `{name}`: {e}");
+    let io_error = |session: &mut Session, e: std::io::Error, line: usize| {
+        // Coded: a line past the cap (E0611), bytes that are not text (E0104), as for a file.
+        let code = if e.get_ref().is_some_and(|inner| inner.is::<LineTooLong>()) {
+            Some(ergc::diagnostics::Code::E0611)
+        } else if e.kind() == std::io::ErrorKind::InvalidData {
+            Some(ergc::diagnostics::Code::E0104)
+        } else {
+            None
+        };
+        match code {
+            Some(code) => session.emit(&[Diagnostic::error(code, format!("`{name}`, line {line}: {e}"))]),
+            None => errln!("error: cannot read `{name}`: {e}"),
+        }
         ExitCode::from(1)
     };
     // The header: the first line that is not blank.
@@ -230,12 +295,17 @@ fn follow(session: &mut Session, args: &MonitorArgs) -> ExitCode {
                 session.emit(&[ergc::diagnostics::messages::trace_diagnostic(&ergc::monitor::TraceError::Empty, id)]);
                 return ExitCode::from(1);
             }
-            Err(e) => return io_error(e),
+            Err(e) => return io_error(session, e, number + 1),
         }
     };
     let Some((mission, _)) = spec(session, args, Some(&header)) else {
         return ExitCode::from(1);
     };
+    // Bounded memory: a value final only at the end of the trace would hold every sample.
+    if let Some(d) = pipeline::monitor::follow_bound(&mission) {
+        session.emit(&[d]);
+        return ExitCode::from(1);
+    }
     let options = MonitorOptions { semantics: args.semantics, ..Default::default() };
     let monitor = match Monitor::from_mission(&mission, &options) {
         Ok(m) => m,
@@ -271,22 +341,26 @@ fn follow(session: &mut Session, args: &MonitorArgs) -> ExitCode {
                     text.clear();
                     text.push_str(l);
                     let _ = print(&mut out);
+                    if let Some(d) = follow.sample_diagnostic(&e, number) {
+                        session.emit(&[d]);
+                        return ExitCode::from(1);
+                    }
                     return fail(session, &e, &text, number);
                 }
                 if let Err(e) = print(&mut out) {
                     // A closed pipe ends the run quietly, like `head` closing it.
-                    return if e.kind() == std::io::ErrorKind::BrokenPipe { ExitCode::SUCCESS } else { io_error(e) };
+                    return if e.kind() == std::io::ErrorKind::BrokenPipe { ExitCode::SUCCESS } else { io_error(session, e, number) };
                 }
             }
             Ok(None) => break,
-            Err(e) => return io_error(e),
+            Err(e) => return io_error(session, e, number + 1),
         }
     }
     if let Err(e) = follow.finish(&mut out) {
         return fail(session, &e, &header, 1);
     }
     if let Err(e) = print(&mut out) {
-        return if e.kind() == std::io::ErrorKind::BrokenPipe { ExitCode::SUCCESS } else { io_error(e) };
+        return if e.kind() == std::io::ErrorKind::BrokenPipe { ExitCode::SUCCESS } else { io_error(session, e, number) };
     }
     verdict(follow.first_verdict().unwrap_or(false))
 }

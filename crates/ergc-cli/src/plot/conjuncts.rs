@@ -35,6 +35,7 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
     let t1 = t.last().copied().unwrap_or(1.0).max(1e-9);
     let values = s.barrier.iter().chain(&s.robustness).copied().filter(|v| v.is_finite());
     let (lo, hi) = values.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) = (lo.clamp(-figure::AXIS_LIMIT, figure::AXIS_LIMIT), hi.clamp(-figure::AXIS_LIMIT, figure::AXIS_LIMIT));
     let pad = 0.08 * (hi - lo).max(1e-6);
     let (y0, y1) = (lo - pad, hi + pad);
     figure::panel("t-conjunct", SIZE, |root| {
@@ -44,7 +45,7 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
             .margin_right(figure::RIGHT)
             .x_label_area_size(40)
             .y_label_area_size(56)
-            .build_cartesian_2d(0.0..t1, y0..y1)
+            .build_cartesian_2d(figure::axis(0.0, t1), figure::axis(y0, y1))
             .map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);

@@ -32,6 +32,42 @@ pub const NOTE: u32 = 13;
 pub const RIGHT: u32 = 24;
 
 /// Any plotters error, as text.
+/// The largest axis end the plots draw: data beyond it is clipped at the edge. Spans up to
+/// 2·10³⁰⁰ leave the tick search room (an axis to ±10³⁰⁸ overflowed its span to ∞ and the
+/// search never ended).
+pub const AXIS_LIMIT: f64 = 1e300;
+
+/// A drawable linear axis range from data ends `lo ≤ hi`: both clamped to ±[`AXIS_LIMIT`], a
+/// non-finite pair replaced by `[−1, 1]`, and a span below 10⁻⁹ of the ends' magnitude (where
+/// the ticks would not advance in floating point) widened around the middle.
+pub fn axis(lo: f64, hi: f64) -> std::ops::Range<f64> {
+    let (lo, hi) = (lo.clamp(-AXIS_LIMIT, AXIS_LIMIT), hi.clamp(-AXIS_LIMIT, AXIS_LIMIT));
+    if lo.is_nan() || hi.is_nan() {
+        return -1.0..1.0;
+    }
+    let (lo, hi) = (lo.min(hi), lo.max(hi));
+    let least = 1e-9 * lo.abs().max(hi.abs()).max(1e-290);
+    if hi - lo >= least {
+        return lo..hi;
+    }
+    let mid = 0.5 * lo + 0.5 * hi;
+    (mid - least)..(mid + least)
+}
+
+/// A drawable logarithmic axis range: both ends within `[1/AXIS_LIMIT, AXIS_LIMIT]`, at least a
+/// factor 10 apart.
+pub fn log_axis(lo: f64, hi: f64) -> (f64, f64) {
+    let clamp = |v: f64| if v.is_nan() { 1.0 } else { v.clamp(1.0 / AXIS_LIMIT, AXIS_LIMIT) };
+    let (lo, hi) = (clamp(lo), clamp(hi));
+    if hi >= 10.0 * lo {
+        (lo, hi)
+    } else if lo * 10.0 <= AXIS_LIMIT {
+        (lo, lo * 10.0)
+    } else {
+        (AXIS_LIMIT / 10.0, AXIS_LIMIT)
+    }
+}
+
 pub fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }

@@ -212,7 +212,9 @@ pub(crate) fn view_extent<'a>(
     if !lo.0.is_finite() {
         return ((-1.0, -1.0), (1.0, 1.0));
     }
-    (lo, hi)
+    // Clamped to what a plot can draw (figure::AXIS_LIMIT): a scene at ±1e308 is drawn clipped.
+    let (x, y) = (figure::axis(lo.0, hi.0), figure::axis(lo.1, hi.1));
+    ((x.start, y.start), (x.end, y.end))
 }
 
 /// One spatial view of the scene on output axes (i, j), `size` pixels, with equal scales on
@@ -237,7 +239,7 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
         if let Some(c) = caption {
             b.caption(c, ("sans-serif", figure::AXIS));
         }
-        let mut chart = b.build_cartesian_2d((cx - hx)..(cx + hx), (cy - hy)..(cy + hy)).map_err(err)?;
+        let mut chart = b.build_cartesian_2d(figure::axis(cx - hx, cx + hx), figure::axis(cy - hy, cy + hy)).map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);
         let (xd, yd) = (format!("{xn} [m]"), format!("{yn} [m]"));
@@ -396,6 +398,7 @@ fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, Stri
     if !lo.is_finite() {
         (lo, hi) = (-1.0, 1.0);
     }
+    let (lo, hi) = (lo.clamp(-figure::AXIS_LIMIT, figure::AXIS_LIMIT), hi.clamp(-figure::AXIS_LIMIT, figure::AXIS_LIMIT));
     let pad = 0.08 * (hi - lo).max(1e-6);
     let (y0, y1) = (lo - pad, hi + pad);
     let name = axis_name(axis);
@@ -405,7 +408,7 @@ fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, Stri
             .margin_right(figure::RIGHT)
             .x_label_area_size(X_LABELS)
             .y_label_area_size(Y_LABELS)
-            .build_cartesian_2d(0.0..t1, y0..y1)
+            .build_cartesian_2d(figure::axis(0.0, t1), figure::axis(y0, y1))
             .map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);
@@ -563,7 +566,7 @@ fn log_floor(series: &[(&str, RGBColor, &[f64], &[f64])]) -> (f64, f64) {
     // At least one decade shown, at most nine below the largest value.
     let floor = 10f64.powf((lo.log10() - 0.15).floor()).max(hi * 1e-9);
     let ceil = 10f64.powf((hi.log10() + 0.15).ceil());
-    (floor, ceil.max(floor * 10.0))
+    figure::log_axis(floor, ceil.max(floor * 10.0))
 }
 
 /// A tick value of the log axis: `0.001`, `1`, `100`, `1e-5`.
@@ -592,7 +595,7 @@ pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: 
             .margin_right(figure::RIGHT)
             .x_label_area_size(X_LABELS)
             .y_label_area_size(Y_LABELS + 8)
-            .build_cartesian_2d(0.0..t1, (floor..ceil).log_scale())
+            .build_cartesian_2d(figure::axis(0.0, t1), (floor..ceil).log_scale())
             .map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);

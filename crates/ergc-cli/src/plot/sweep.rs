@@ -91,7 +91,7 @@ pub fn sweep_svg(title: &str, params: &[String], best: &[&Row]) -> Result<String
             .margin_right(figure::RIGHT)
             .x_label_area_size(40)
             .y_label_area_size(label_w.max(56))
-            .build_cartesian_2d((x0 - pad)..(x1 + pad), -0.5f64..(rows as f64 - 0.5))
+            .build_cartesian_2d(figure::axis(x0 - pad, x1 + pad), -0.5f64..(rows as f64 - 0.5))
             .map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);
@@ -128,7 +128,7 @@ pub fn sweep_svg(title: &str, params: &[String], best: &[&Row]) -> Result<String
             .margin_right(figure::RIGHT)
             .x_label_area_size(40)
             .y_label_area_size(label_w.max(56))
-            .build_cartesian_2d((x0 - pad)..(x1 + pad), r0..r1)
+            .build_cartesian_2d(figure::axis(x0 - pad, x1 + pad), figure::axis(r0, r1))
             .map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);

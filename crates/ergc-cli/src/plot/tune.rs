@@ -34,7 +34,7 @@ fn iteration_svg(title: &str, y_label: &str, series: &[Series]) -> Result<String
             .margin_right(figure::RIGHT)
             .x_label_area_size(40)
             .y_label_area_size(64)
-            .build_cartesian_2d(0.0..x1, (lo - pad)..(hi + pad))
+            .build_cartesian_2d(figure::axis(0.0, x1), figure::axis(lo - pad, hi + pad))
             .map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);

@@ -38,7 +38,7 @@ pub fn vehicle_svg(program: &Program, trace: &Trace, vehicle: &VehicleTrace) -> 
                 .margin_right(super::figure::RIGHT)
                 .x_label_area_size(40)
                 .y_label_area_size(64)
-                .build_cartesian_2d(0.0..t1, (lo - pad)..(hi + pad))
+                .build_cartesian_2d(super::figure::axis(0.0, t1), super::figure::axis(lo - pad, hi + pad))
                 .map_err(|e| e.to_string())?;
             let mut mesh = chart.configure_mesh();
             super::figure::style_mesh(&mut mesh);

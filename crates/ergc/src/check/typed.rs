@@ -415,8 +415,8 @@ pub use crate::syntax::ast::Comparison as CmpOp;
 /// A function of signals: `Σ coefficient · signal + Σ weight · |inner| + constant`, affine when
 /// `abs` is empty (the only functions a monitor predicate adds are absolute values, `abs(e)`).
 ///
-/// Invariant: at most one term per signal, all numbers finite. It is evaluated left to right:
-/// the signal terms in signal order, then the `abs` terms in order, then plus the constant
+/// Invariant: at most one term per signal, all numbers finite. Its value is computed exactly and
+/// rounded once ([`crate::exact::affine`]): no cancellation, no intermediate overflow
 /// (docs/semantics.md#space-robustness-donzé–maler-discrete-time).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Affine {
@@ -451,17 +451,11 @@ impl Affine {
         out
     }
 
-    /// The value at one sample, `x(signal)` giving each signal's value, in the order documented
-    /// on [`Affine`] (the fast and the reference evaluators both use it for `abs` terms).
+    /// The value at one sample, `x(signal)` giving each signal's value: the exact value rounded
+    /// once, `±∞` only when the exact value is beyond `±f64::MAX`, NaN when a product is beyond
+    /// about 2¹⁰⁸⁸ ([`crate::exact::affine`]; the fast and the reference evaluators both use it).
     pub fn eval(&self, x: &impl Fn(SignalId) -> f64) -> f64 {
-        let mut sum = 0.0;
-        for &(signal, coefficient) in &self.terms {
-            sum += coefficient * x(signal);
-        }
-        for (inner, weight) in &self.abs {
-            sum += weight * inner.eval(x).abs();
-        }
-        sum + self.constant
+        crate::exact::affine(self, x)
     }
 }
 

@@ -26,6 +26,27 @@ fn num(v: f64) -> String {
     crate::number::human(v)
 }
 
+/// `v` in as few digits as read back to `v` itself (`1000000.7500000003`, not `1000000.75`):
+/// [`num`] when that round-trips, else the shortest exact form.
+fn exact_num(v: f64) -> String {
+    let human = num(v);
+    if human.parse::<f64>() == Ok(v) {
+        human
+    } else {
+        format!("{v:?}")
+    }
+}
+
+/// A cell's text for a message: itself when short, else its first 24 characters and its length
+/// (the source excerpt shows the line already; a 300 MB cell must not be repeated).
+fn cell(text: &str) -> String {
+    if text.chars().count() <= 32 {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(24).collect();
+    format!("{head}… ({} bytes)", text.len())
+}
+
 impl From<&SyntaxError> for Diagnostic {
     fn from(e: &SyntaxError) -> Self {
         match e {
@@ -262,6 +283,20 @@ fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::
     d.secondary(spec, "in this mission spec").note(tail)
 }
 
+/// E0609: the predicate at `span` has no value within reach at sample `sample` (time `t`), or,
+/// with `line`, at that line of a followed trace (docs/errors/E0609.md).
+pub fn predicate_out_of_reach(span: crate::span::Span, sample: usize, t: Option<f64>, line: Option<usize>) -> Diagnostic {
+    let at = match (line, t) {
+        (Some(line), _) => format!("line {line} of the trace"),
+        (None, Some(t)) => format!("sample {sample} (t = {t})"),
+        (None, None) => format!("sample {sample}"),
+    };
+    Diagnostic::error(Code::E0609, format!("this predicate's value is out of reach at {at}"))
+        .primary(span, "evaluated exactly, its products exceed the range of f64 and cancel")
+        .note("a value beyond ±1.8e308 would be ±inf; here the products (coefficient × cell) are beyond 2^1088 and their sum is not, so it cannot be computed exactly")
+        .help("rescale the signals or the coefficients so that each product stays within about 1e327")
+}
+
 /// E0513: a compiled quadrotor program that the rigid-body simulator cannot fly, labelled at the
 /// `plant` item (`span`).
 pub fn quadrotor_error(e: &crate::sim::quadrotor::QuadrotorError, span: crate::span::Span) -> Diagnostic {
@@ -466,16 +501,16 @@ impl From<&crate::monitor::TraceError> for Diagnostic {
                 .primary(crate::span::Span::new(f, *offset, offset + 1), "invalid UTF-8")
                 .note("trace files are UTF-8 (or ASCII) CSV text"),
             NotANumber { location, text, column_name } => {
-                Diagnostic::error(Code::E0606, format!("`{text}` in column `{column_name}` is not a number"))
+                Diagnostic::error(Code::E0606, format!("`{}` in column `{column_name}` is not a number", cell(text)))
                     .primary(at(f, location), "not a number")
             }
             NonFinite { location, text, column_name } => {
-                Diagnostic::error(Code::E0607, format!("`{text}` in column `{column_name}` is not finite"))
+                Diagnostic::error(Code::E0607, format!("`{}` in column `{column_name}` is not finite", cell(text)))
                     .primary(at(f, location), "not finite")
             }
             TimeNotIncreasing { location, value, previous, previous_line, .. } => Diagnostic::error(
                 Code::E0608,
-                format!("time {} does not increase (previous sample: {} on line {previous_line})", num(*value), num(*previous)),
+                format!("time {} does not increase (previous sample: {} on line {previous_line})", exact_num(*value), exact_num(*previous)),
             )
             .primary(at(f, location), "not after the previous time"),
         }

@@ -130,6 +130,29 @@ pub enum EvalError {
     },
 }
 
+impl std::fmt::Display for EvalError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EvalError::EmptyTrace => write!(f, "the trace has no samples"),
+            EvalError::NonFiniteTime { sample } => write!(f, "the time of sample {sample} is not finite"),
+            EvalError::TimeNotIncreasing { sample } => write!(f, "the time of sample {sample} is not after the previous sample's"),
+            EvalError::ColumnLength { column, expected, found } => write!(f, "column {column} has {found} values, the trace has {expected} samples"),
+            EvalError::MissingColumn { node, signal } => write!(f, "formula node {node} reads signal {signal}, which has no column"),
+            EvalError::NoPosition { node } => write!(f, "the region predicate (formula node {node}) needs position columns"),
+            EvalError::UnknownRegion { node, region } => write!(f, "formula node {node} names region {region}, which does not exist"),
+            EvalError::PositionDimension { node, expected, found } => {
+                write!(f, "the region of formula node {node} is {expected}-dimensional, the position has {found} columns")
+            }
+            EvalError::NotANumber { node, sample } => write!(
+                f,
+                "E0609: the predicate at formula node {node} has no value within reach at sample {sample} (its products exceed the range of f64 and cancel)"
+            ),
+            EvalError::UnknownNode { node } => write!(f, "formula node {node} does not exist"),
+            EvalError::MalformedArena { node, child } => write!(f, "formula node {node} has child {child}, not an earlier node"),
+        }
+    }
+}
+
 /// A node's value at one sample: its robustness and its Boolean verdict.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Verdict {
@@ -137,7 +160,9 @@ pub struct Verdict {
     #[serde(serialize_with = "crate::number::json::f64")]
     pub robustness: f64,
     /// Boolean satisfaction; equals `robustness > 0` except at `robustness == 0`, where the
-    /// strictness of the predicates decides.
+    /// strictness of the predicates decides, and in the rtamt semantics at and above `↔`/`⊕`,
+    /// whose rtamt numbers do not carry the verdict in their sign
+    /// (docs/semantics.md#the-rtamt-semantics).
     pub satisfied: bool,
 }
 
@@ -191,6 +216,10 @@ pub struct Workspace {
     sliding: [Vec<Key>; 2],
     samples: usize,
     semantics: Semantics,
+    /// rtamt's numbers when the last evaluation took two passes (rtamt semantics with `↔`/`⊕`,
+    /// whose numbers' signs are not their verdicts): `nodes` then holds the Boolean pass.
+    numbers: Vec<NodeValues>,
+    two_pass: bool,
 }
 
 impl Workspace {
@@ -211,8 +240,15 @@ impl Workspace {
     }
 
     /// `node`'s robustness and verdict at `sample`, if the last evaluation computed it there.
+    /// In the rtamt semantics with `↔` or `⊕` the robustness is rtamt's number and the verdict
+    /// the Boolean semantics (docs/semantics.md#the-rtamt-semantics): their signs may differ.
     pub fn value(&self, node: FormulaId, sample: usize) -> Option<Verdict> {
-        self.key(node, sample).map(Verdict::from_key)
+        let key = self.key(node, sample)?;
+        if self.two_pass {
+            let number = self.numbers.get(node)?.get(sample)?;
+            return Some(Verdict { robustness: value::robustness(number), satisfied: value::is_satisfied(key) });
+        }
+        Some(Verdict::from_key(key))
     }
 
     fn key(&self, node: FormulaId, sample: usize) -> Option<Key> {
@@ -280,8 +316,38 @@ pub fn evaluate_nodes_with(
     semantics: Semantics,
     workspace: &mut Workspace,
 ) -> Result<(), EvalError> {
-    let times = trace.times;
     workspace.semantics = semantics;
+    workspace.two_pass = false;
+    let pass = Pass { half_open: semantics.half_open(), connectives: semantics };
+    run(formulas, regions, trace, root, full, pass, workspace)?;
+    // rtamt's ↔ and ⊕ are numbers whose sign is not the verdict: keep them, and compute the
+    // verdicts in a Boolean pass — the same windows and until/since, with the connectives whose
+    // sign is the Boolean ↔/⊕ of the operands' verdicts.
+    if semantics == Semantics::Rtamt && formulas.nodes.iter().any(|n| matches!(n.op, Op::Iff(..) | Op::Xor(..))) {
+        std::mem::swap(&mut workspace.nodes, &mut workspace.numbers);
+        run(formulas, regions, trace, root, full, Pass { half_open: true, connectives: Semantics::Ergc }, workspace)?;
+        workspace.two_pass = true;
+    }
+    Ok(())
+}
+
+/// What one evaluation pass computes: the until's and since's form, and which `↔`/`⊕`.
+#[derive(Clone, Copy)]
+struct Pass {
+    half_open: bool,
+    connectives: Semantics,
+}
+
+fn run(
+    formulas: &Formulas,
+    regions: &[Region],
+    trace: TraceView<'_>,
+    root: FormulaId,
+    full: &[FormulaId],
+    pass: Pass,
+    workspace: &mut Workspace,
+) -> Result<(), EvalError> {
+    let times = trace.times;
     check_trace(trace)?;
     let n = times.len();
     let count = formulas.nodes.len();
@@ -340,23 +406,17 @@ pub fn evaluate_nodes_with(
                 let (negated, zero_satisfies) = compare_sense(*op);
                 let sign = if negated { -1.0 } else { 1.0 };
                 let constant = diff.constant;
-                // Σ cᵢ·xᵢ left to right, then + constant, as the reference evaluator does (a
-                // single term skips the `0 +`, which can change only the sign of a zero, and a
-                // leaf decides the sign of a zero anyway). `sign ·` negates exactly.
-                let rho_at = |k: usize| {
-                    let mut sum = 0.0;
-                    for &(column, coefficient) in &terms {
-                        sum += coefficient * column[k];
-                    }
-                    sign * (sum + constant)
-                };
+                // Σ cᵢ·xᵢ + constant exactly, rounded once (`exact::dot`, as `Affine::eval`
+                // for the reference evaluator); one term is `fma(c, x, constant)`, the same
+                // correctly rounded value. `sign ·` negates exactly.
+                let rho_at = |k: usize| sign * crate::exact::dot(terms.iter().map(|&(column, c)| (c, column[k])), constant);
                 // Write into a sized buffer with every constant in a local, so the loop keeps
                 // them in registers (extend with a closure capturing `nan` did not).
                 keys.resize(hi - lo, 0);
                 let mut nan = false;
                 if let [(column, coefficient)] = terms[..] {
                     for (key, &x) in keys.iter_mut().zip(&column[lo..hi]) {
-                        let rho = sign * (coefficient * x + constant);
+                        let rho = sign * coefficient.mul_add(x, constant);
                         nan |= rho.is_nan();
                         *key = value::leaf_key(rho, zero_satisfies);
                     }
@@ -416,7 +476,7 @@ pub fn evaluate_nodes_with(
             Op::Until { interval, lhs, rhs, .. } => until(
                 times,
                 *interval,
-                semantics.half_open(),
+                pass.half_open,
                 (&done[*lhs], &done[*rhs]),
                 lo..hi,
                 keys,
@@ -428,7 +488,7 @@ pub fn evaluate_nodes_with(
             Op::Historically { interval, body } => past_sliding::<false>(times, *interval, &done[*body], lo..hi, keys, TOP),
             Op::Since { interval, lhs, rhs } => {
                 let (lhs, rhs) = (&done[*lhs], &done[*rhs]);
-                let mut since = SinceOp::new(*interval, semantics.half_open(), past_window_at(times, lo, *interval).0);
+                let mut since = SinceOp::new(*interval, pass.half_open, past_window_at(times, lo, *interval).0);
                 let clock = Clock::of(times);
                 for k in lo..hi {
                     keys.push(since.value(k, clock, |j| times[j], |i| lhs.at(i), |j| rhs.at(j)));
@@ -452,11 +512,11 @@ pub fn evaluate_nodes_with(
             }
             Op::Iff(a, b) => {
                 let (a, b) = (done[*a].slice(lo..hi), done[*b].slice(lo..hi));
-                keys.extend(a.iter().zip(b).map(|(&a, &b)| iff(a, b, semantics)));
+                keys.extend(a.iter().zip(b).map(|(&a, &b)| iff(a, b, pass.connectives)));
             }
             Op::Xor(a, b) => {
                 let (a, b) = (done[*a].slice(lo..hi), done[*b].slice(lo..hi));
-                keys.extend(a.iter().zip(b).map(|(&a, &b)| xor(a, b, semantics)));
+                keys.extend(a.iter().zip(b).map(|(&a, &b)| xor(a, b, pass.connectives)));
             }
         }
         debug_assert_eq!(out.keys.len(), hi - lo);
@@ -528,8 +588,9 @@ pub(crate) fn fall(now: Key, before: Option<Key>) -> Key {
     before.map_or(value::negate(now), |b| value::negate(now).min(b))
 }
 
-/// `φ ↔ ψ`: `min(max(−a, b), max(−b, a))` (ergc), or rtamt's `−|a − b|` with the verdict at 0
-/// that of the Boolean equivalence.
+/// `φ ↔ ψ`: `min(max(−a, b), max(−b, a))` (ergc; its sign is the Boolean equivalence of the
+/// operands' verdicts), or rtamt's number `−|a − b|` (a key whose sign is not the verdict; the
+/// evaluators take the verdict from a Boolean pass with the ergc form).
 #[inline]
 pub(crate) fn iff(a: Key, b: Key, semantics: Semantics) -> Key {
     match semantics {

@@ -40,14 +40,8 @@ pub(crate) fn evaluate_in(formulas: &Formulas, regions: &[Region], trace: TraceV
                 Op::True => (f64::INFINITY, true),
                 Op::False => (f64::NEG_INFINITY, false),
                 Op::Compare { diff, op } => {
-                    let mut e = 0.0;
-                    for &(signal, coefficient) in &diff.terms {
-                        e += coefficient * trace.columns[signal][k];
-                    }
-                    for (inner, weight) in &diff.abs {
-                        e += weight * inner.eval(&|signal| trace.columns[signal][k]).abs();
-                    }
-                    let e = e + diff.constant;
+                    // The exact value rounded once (docs/semantics.md, `exact::affine`).
+                    let e = diff.eval(&|signal| trace.columns[signal][k]);
                     match op {
                         CmpOp::Gt => (e, e > 0.0),
                         CmpOp::Ge => (e, e >= 0.0),
@@ -139,9 +133,8 @@ pub(crate) fn evaluate_in(formulas: &Formulas, regions: &[Region], trace: TraceV
                     let (ra, rb) = (rho[*a][k], rho[*b][k]);
                     let holds = sat[*a][k] == sat[*b][k];
                     if rtamt {
-                        // rtamt's robustness; its sign is the verdict, the Boolean one at zero.
-                        let r = -distance(ra, rb);
-                        (r, if r == 0.0 { holds } else { r > 0.0 })
+                        // rtamt's number with the Boolean verdict of the equivalence.
+                        (-distance(ra, rb), holds)
                     } else {
                         ((-ra).max(rb).min((-rb).max(ra)), holds)
                     }
@@ -150,8 +143,7 @@ pub(crate) fn evaluate_in(formulas: &Formulas, regions: &[Region], trace: TraceV
                     let (ra, rb) = (rho[*a][k], rho[*b][k]);
                     let holds = sat[*a][k] != sat[*b][k];
                     if rtamt {
-                        let r = distance(ra, rb);
-                        (r, if r == 0.0 { holds } else { r > 0.0 })
+                        (distance(ra, rb), holds)
                     } else {
                         (ra.min(-rb).max((-ra).min(rb)), holds)
                     }

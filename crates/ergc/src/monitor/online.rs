@@ -77,7 +77,14 @@ impl FutureCursor {
     /// The window of sample `k` if it is known: `None` while no arrived sample lies past its end
     /// and the trace may go on.
     #[inline(always)]
-    fn window(&mut self, k: usize, interval: Interval, (times, clock): (&Ring<f64>, Clock), arrived: usize, finished: bool) -> Option<(usize, usize)> {
+    fn window(
+        &mut self,
+        k: usize,
+        interval: Interval,
+        (times, clock): (&Ring<f64>, Clock),
+        arrived: usize,
+        finished: bool,
+    ) -> Option<(usize, usize)> {
         let t = times.at(k);
         let (lo, hi) = (start_bound(clock, t, interval.lo), end_bound(clock, t, interval.hi));
         self.end = self.end.max(k);
@@ -213,7 +220,9 @@ impl std::fmt::Display for SampleError {
             SampleError::NonFiniteValue { signal, value } => {
                 write!(f, "signal {signal}'s value {value} is not finite: robustness is undefined on it")
             }
-            SampleError::NotANumber { node } => write!(f, "a predicate (formula node {node}) evaluates to NaN on this sample"),
+            SampleError::NotANumber { node } => {
+                write!(f, "E0609: the predicate at formula node {node} has no value within reach on this sample (its products exceed the range of f64 and cancel)")
+            }
             SampleError::Finished => write!(f, "the trace was finished: reset the monitor before giving it new samples"),
             SampleError::ColumnLength { column, expected, found } => {
                 write!(f, "column {column} has {found} values, the batch has {expected} times")
@@ -273,6 +282,12 @@ pub struct Monitor {
     position: Option<Vec<SignalId>>,
     signal_names: Vec<String>,
     semantics: Semantics,
+    /// Which `↔`/`⊕` the nodes compute: `semantics`, except in the Boolean shadow.
+    connectives: Semantics,
+    /// In the rtamt semantics with `↔`/`⊕` (whose numbers' signs are not their verdicts): the
+    /// same monitor computing the Boolean semantics, fed the same samples; the verdicts of
+    /// every final and bound come from it (docs/semantics.md#the-rtamt-semantics).
+    boolean: Option<Box<Monitor>>,
     outputs: Vec<FormulaId>,
     /// Index into `outputs` of each node, if it is one (the first such).
     output_of: Vec<Option<usize>>,
@@ -369,12 +384,14 @@ impl Monitor {
         let nodes = (0..count)
             .map(|id| Node { out: Ring::default(), state: initial_state(&formulas.nodes[id].op, options.semantics), live: live[id] })
             .collect();
-        Ok(Monitor {
+        let mut monitor = Monitor {
             formulas: formulas.clone(),
             regions: regions.to_vec(),
             position,
             signal_names: signals,
             semantics: options.semantics,
+            connectives: options.semantics,
+            boolean: None,
             outputs,
             output_of,
             emitted: vec![0; count],
@@ -385,7 +402,14 @@ impl Monitor {
             finished: false,
             pending: Vec::new(),
             keep: vec![0; count],
-        })
+        };
+        let has_connectives = (0..count).any(|id| live[id] && matches!(formulas.nodes[id].op, Op::Iff(..) | Op::Xor(..)));
+        if options.semantics == Semantics::Rtamt && has_connectives {
+            let mut shadow = monitor.clone();
+            shadow.connectives = Semantics::Ergc;
+            monitor.boolean = Some(Box::new(shadow));
+        }
+        Ok(monitor)
     }
 
     /// The signals each sample gives values for, in order.
@@ -425,6 +449,21 @@ impl Monitor {
         self.arrived = 0;
         self.finished = false;
         self.pending.clear();
+        if let Some(b) = self.boolean.as_deref_mut() {
+            b.reset();
+        }
+    }
+
+    /// Feeds the Boolean shadow (if any) with `feed` and takes the verdicts of the finals added
+    /// since `before` from it: both monitors emit the same samples in the same order.
+    fn sync_boolean(&mut self, before: usize, feed: impl FnOnce(&mut Monitor)) {
+        if let Some(b) = self.boolean.as_deref_mut() {
+            feed(b);
+            for (f, g) in self.pending[before..].iter_mut().zip(b.pending.drain(..)) {
+                debug_assert_eq!((f.output, f.sample), (g.output, g.sample));
+                f.verdict.satisfied = g.verdict.satisfied;
+            }
+        }
     }
 
     /// Adds the sample `(t, values)`, `values[i]` being signal `i`, and computes every value that
@@ -435,6 +474,9 @@ impl Monitor {
         self.push_sample(t, values)?;
         self.advance();
         self.trim();
+        self.sync_boolean(before, |b| {
+            let _ = b.update(t, values);
+        });
         Ok(self.pending.len() - before)
     }
 
@@ -469,6 +511,9 @@ impl Monitor {
         }
         self.advance();
         self.trim();
+        self.sync_boolean(before, |b| {
+            let _ = b.update_batch(times, columns);
+        });
         match failed {
             Some(e) => Err(e),
             None => Ok(self.pending.len() - before),
@@ -483,6 +528,9 @@ impl Monitor {
         self.finished = true;
         self.advance();
         self.trim();
+        self.sync_boolean(before, |b| {
+            b.finish();
+        });
         self.pending.len() - before
     }
 
@@ -581,7 +629,7 @@ impl Monitor {
             }
             let (done, rest) = self.nodes.split_at_mut(id);
             let node = &mut rest[0];
-            step(&self.formulas.nodes[id].op, node, done, (&self.times, self.clock), arrived, finished, self.semantics);
+            step(&self.formulas.nodes[id].op, node, done, (&self.times, self.clock), arrived, finished, (self.semantics, self.connectives));
             if let Some(output) = self.output_of[id] {
                 let before = std::mem::replace(&mut self.emitted[id], node.out.end());
                 for sample in before..node.out.end() {
@@ -672,7 +720,7 @@ impl Monitor {
         };
         let pending = self.pending_intervals(root);
         let first = self.nodes[root].out.end();
-        pending[root]
+        let mut bounds: Vec<Bounds> = pending[root]
             .iter()
             .enumerate()
             .map(|(i, &(lo, hi))| Bounds {
@@ -681,7 +729,17 @@ impl Monitor {
                 lower: Verdict { robustness: value::robustness(lo), satisfied: value::is_satisfied(lo) },
                 upper: Verdict { robustness: value::robustness(hi), satisfied: value::is_satisfied(hi) },
             })
-            .collect()
+            .collect();
+        // rtamt's ↔/⊕: the numbers' interval from here, the verdicts' from the Boolean shadow
+        // (the value's robustness lies in [lower, upper], and its verdict is decided when both
+        // ends agree).
+        if let Some(b) = self.boolean.as_deref() {
+            for (mine, theirs) in bounds.iter_mut().zip(b.bounds(output)) {
+                mine.lower.satisfied = theirs.lower.satisfied;
+                mine.upper.satisfied = theirs.upper.satisfied;
+            }
+        }
+        bounds
     }
 
     /// Interval keys of every live node at its pending samples `[out.end(), arrived)`.
@@ -723,8 +781,8 @@ impl Monitor {
                     Op::Iff(a, b) | Op::Xor(a, b) => {
                         let ((alo, ahi), (blo, bhi)) = (at(*a, k), at(*b, k));
                         let is_iff = matches!(self.formulas.nodes[id].op, Op::Iff(..));
-                        let f = |x, y| if is_iff { iff(x, y, self.semantics) } else { xor(x, y, self.semantics) };
-                        match self.semantics {
+                        let f = |x, y| if is_iff { iff(x, y, self.connectives) } else { xor(x, y, self.connectives) };
+                        match self.connectives {
                             Semantics::Ergc if is_iff => (
                                 value::negate(ahi).max(blo).min(value::negate(bhi).max(alo)),
                                 value::negate(alo).max(bhi).min(value::negate(blo).max(ahi)),
@@ -914,7 +972,15 @@ fn initial_state(op: &Op, semantics: Semantics) -> State {
 
 /// Appends to `node.out` every value of `op` that is final given the samples so far.
 #[allow(clippy::too_many_arguments)]
-fn step(op: &Op, node: &mut Node, done: &[Node], clocked: (&Ring<f64>, Clock), arrived: usize, finished: bool, semantics: Semantics) {
+fn step(
+    op: &Op,
+    node: &mut Node,
+    done: &[Node],
+    clocked: (&Ring<f64>, Clock),
+    arrived: usize,
+    finished: bool,
+    (semantics, connectives): (Semantics, Semantics),
+) {
     let (times, clock) = clocked;
     let out = &mut node.out;
     let ready = |child: FormulaId, upto: usize| done[child].out.end() >= upto;
@@ -942,8 +1008,8 @@ fn step(op: &Op, node: &mut Node, done: &[Node], clocked: (&Ring<f64>, Clock), a
                 let (x, y) = (val(*a, k), val(*b, k));
                 out.push(match op {
                     Op::Implies(..) => value::negate(x).max(y),
-                    Op::Iff(..) => iff(x, y, semantics),
-                    _ => xor(x, y, semantics),
+                    Op::Iff(..) => iff(x, y, connectives),
+                    _ => xor(x, y, connectives),
                 });
             }
         }

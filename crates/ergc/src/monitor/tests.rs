@@ -542,6 +542,7 @@ proptest! {
         let slices: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
         let view = TraceView { times: &times, columns: &slices, position: Some(&[0, 1]) };
         let reference = naive::evaluate_in(&formulas, &regions, view, semantics);
+        let two_pass = rtamt && formulas.nodes.iter().any(|n| matches!(n.op, Op::Iff(..) | Op::Xor(..)));
         let root = formulas.nodes.len() - 1;
         let subformula = sub % formulas.nodes.len();
         let options = MonitorOptions { semantics, subformulas: vec![subformula] };
@@ -585,6 +586,16 @@ proptest! {
                 let bounds = monitor.bounds(o);
                 prop_assert_eq!(bounds.len(), m - seen[o]);
                 for b in bounds {
+                    if two_pass {
+                        // rtamt's ↔/⊕: the number lies in the robustness interval, and a verdict
+                        // decided by the bounds is the value's.
+                        for r in [&reference, &prefix] {
+                            let (rho, sat) = (r.robustness[id][b.sample], r.satisfied[id][b.sample]);
+                            prop_assert!(b.lower.robustness <= rho && rho <= b.upper.robustness, "{b:?} excludes {rho}");
+                            prop_assert!(b.decided().is_none_or(|d| d == sat), "{b:?} decides against {sat}");
+                        }
+                        continue;
+                    }
                     let (lo, hi) = (verdict_key(b.lower), verdict_key(b.upper));
                     let whole = key_of(reference.robustness[id][b.sample], reference.satisfied[id][b.sample]);
                     let ends = key_of(prefix.robustness[id][b.sample], prefix.satisfied[id][b.sample]);
@@ -703,9 +714,13 @@ fn scale_intervals(formulas: &mut Formulas, factor: f64) {
     }
 }
 
+/// Per node and sample: robustness bits, verdict, first witness; and the online finals of the
+/// root: sample, robustness bits, verdict.
+type Everything = (Vec<Vec<(u64, bool, Option<usize>)>>, Vec<(usize, u64, bool)>);
+
 /// Every node's value at every sample and, for `F`/`U`, its first witness, in `semantics`;
 /// with the online monitor's finals of the root.
-fn everything(formulas: &Formulas, times: &[f64], columns: &[&[f64]], semantics: Semantics) -> (Vec<Vec<(u64, bool, Option<usize>)>>, Vec<(usize, u64, bool)>) {
+fn everything(formulas: &Formulas, times: &[f64], columns: &[&[f64]], semantics: Semantics) -> Everything {
     let regions = regions();
     let view = TraceView { times, columns, position: Some(&[0, 1]) };
     let count = formulas.nodes.len();
@@ -807,7 +822,8 @@ fn an_epoch_time_window_is_as_wide_as_at_zero() {
             let mut ws = Workspace::new();
             evaluate_nodes_with(&b.formulas, &[], view, f, &[], semantics, &mut ws).unwrap();
             assert_eq!(ws.value(f, 0), Some(Verdict { robustness: -1.0, satisfied: false }), "{origin} {semantics:?}");
-            let mut m = Monitor::new(&b.formulas, &[], None, vec!["x".into()], f, &MonitorOptions { semantics, subformulas: vec![] }).unwrap();
+            let mut m =
+                Monitor::new(&b.formulas, &[], None, vec!["x".into()], f, &MonitorOptions { semantics, subformulas: vec![] }).unwrap();
             for (k, &t) in times.iter().enumerate() {
                 m.update(t, &[x[k]]).unwrap();
             }
@@ -825,4 +841,56 @@ fn an_epoch_time_window_is_as_wide_as_at_zero() {
     let mut ws = Workspace::new();
     evaluate_nodes(&b.formulas, &[], view, f, &[], &mut ws).unwrap();
     assert_eq!(ws.value(f, 0), Some(Verdict { robustness: -1.0, satisfied: false }));
+}
+
+#[test]
+fn rtamt_connectives_report_rtamt_s_number_with_the_boolean_verdict() {
+    // docs/semantics.md#the-rtamt-semantics, examples 3 and 4: p = (a > 0), q = (b > 0).
+    let a = [1.0, -1.0, 2.0, 0.0, 3.0];
+    let bv = [-1.0, 2.0, 0.5, 1.0, -2.0];
+    let mut b = Builder::default();
+    let p = b.gt(0, 0.0);
+    let q = b.gt(1, 0.0);
+    let iff = b.push(Op::Iff(p, q));
+    let xor = b.push(Op::Xor(p, q));
+    let not_iff = b.push(Op::Not(iff));
+    let f = b.eventually(0.0, 1.0, iff);
+    let top = b.push(Op::And(vec![f, not_iff, xor]));
+    let times = grid(5, 1.0);
+    let view = TraceView { times: &times, columns: &[&a, &bv], position: None };
+    let mut ws = Workspace::new();
+    let all: Vec<FormulaId> = (0..=top).collect();
+    evaluate_nodes_with(&b.formulas, &[], view, top, &all, Semantics::Rtamt, &mut ws).unwrap();
+    let at = |id: FormulaId| (0..5).map(|k| ws.value(id, k).unwrap()).map(|v| (v.robustness, v.satisfied)).collect::<Vec<_>>();
+    // p, q hold at t = 2 (2, 0.5): rtamt's −1.5, and the equivalence holds.
+    assert_eq!(at(iff), [(-2.0, false), (-3.0, false), (-1.5, true), (-1.0, false), (-5.0, false)]);
+    assert_eq!(at(xor), [(2.0, true), (3.0, true), (1.5, false), (1.0, true), (5.0, true)]);
+    // Parents read the verdicts: ¬(p ↔ q) negates both; F[0,1] is the max number and ∃ verdict.
+    assert_eq!(at(not_iff)[2], (1.5, false));
+    assert_eq!(at(f)[1], (-1.5, true));
+    assert_eq!(at(f)[3], (-1.0, false));
+    // The online monitor, sample by sample and in a batch, agrees.
+    let reference = naive::evaluate_in(&b.formulas, &[], view, Semantics::Rtamt);
+    for batch in [false, true] {
+        let options = MonitorOptions { semantics: Semantics::Rtamt, subformulas: vec![iff, f] };
+        let mut m = Monitor::new(&b.formulas, &[], None, vec!["a".into(), "b".into()], top, &options).unwrap();
+        if batch {
+            m.update_batch(&times, &[&a, &bv]).unwrap();
+        } else {
+            for k in 0..5 {
+                m.update(times[k], &[a[k], bv[k]]).unwrap();
+            }
+        }
+        m.finish();
+        let outputs = m.outputs().to_vec();
+        for fin in m.drain_finalized() {
+            let id = outputs[fin.output];
+            assert_eq!(
+                (fin.verdict.robustness, fin.verdict.satisfied),
+                (reference.robustness[id][fin.sample], reference.satisfied[id][fin.sample]),
+                "node {id} at {}",
+                fin.sample
+            );
+        }
+    }
 }

@@ -38,7 +38,25 @@ impl std::fmt::Display for MonitorError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             MonitorError::Trace(d) => write!(f, "{}", d.message),
-            MonitorError::Eval(e) => write!(f, "cannot evaluate the spec on this trace: {e:?}"),
+            MonitorError::Eval(e) => write!(f, "cannot evaluate the spec on this trace: {e}"),
+        }
+    }
+}
+
+impl MonitorError {
+    /// The error as a coded diagnostic labelled in the source of `mission` (or, for
+    /// [`MonitorError::Trace`], in the trace): E0609 for a predicate out of reach. `times` are
+    /// the trace's sample times, for the message. `None` only for the evaluation errors a checked
+    /// mission on a parsed trace never produces.
+    pub fn diagnostic(&self, mission: &Mission, times: Option<&[f64]>) -> Option<Diagnostic> {
+        match self {
+            MonitorError::Trace(d) => Some(d.clone()),
+            MonitorError::Eval(EvalError::NotANumber { node, sample }) => {
+                let span = mission.formulas.nodes.get(*node)?.span;
+                let t = times.and_then(|t| t.get(*sample).copied());
+                Some(crate::diagnostics::messages::predicate_out_of_reach(span, *sample, t, None))
+            }
+            MonitorError::Eval(_) => None,
         }
     }
 }
@@ -94,6 +112,35 @@ fn monitor_columns(
     let options = EvalOptions { signals: if signal { vec![mission.spec] } else { vec![] }, semantics };
     let evaluation = monitor::evaluate(mission, &columns, &options).map_err(MonitorError::Eval)?;
     Ok(Monitored { evaluation, times: columns.times })
+}
+
+/// E0610 for a spec `--follow` cannot monitor in bounded memory: the first node reachable from
+/// `mission.spec` that is an unbounded future operator (`G φ`, `F φ`, `φ U ψ`, `[a, inf)`), whose
+/// values are final only at the end of the trace (docs/semantics.md#online-monitoring).
+pub fn follow_bound(mission: &Mission) -> Option<Diagnostic> {
+    use crate::check::typed::Op;
+    let mut stack = vec![mission.spec];
+    let mut seen = vec![false; mission.formulas.nodes.len()];
+    while let Some(id) = stack.pop() {
+        if std::mem::replace(seen.get_mut(id)?, true) {
+            continue;
+        }
+        let node = &mission.formulas.nodes[id];
+        let unbounded = match &node.op {
+            Op::Always { interval, .. } | Op::Eventually { interval, .. } | Op::Until { interval, .. } => interval.hi == f64::INFINITY,
+            _ => false,
+        };
+        if unbounded {
+            return Some(
+                Diagnostic::error(crate::diagnostics::Code::E0610, "`--follow` cannot monitor an unbounded future operator")
+                    .primary(node.span, "final only at the end of the trace")
+                    .note("every sample's value waits for the end of the trace, so the monitor would hold every sample until then")
+                    .help("bound it (`G[0, 3600] φ`), or monitor the recorded trace without `--follow`"),
+            );
+        }
+        stack.extend(node.op.children());
+    }
+    None
 }
 
 /// A formula given on its own (`ergc monitor --formula`, file `file` holding `text`) as a
@@ -209,6 +256,19 @@ impl Follow {
         self.monitor.finish();
         self.collect(out);
         Ok(())
+    }
+
+    /// The error as a coded diagnostic: for a refused sample, E0609 labelled at the predicate in
+    /// the formula's source, naming the trace's line `line`; `None` for a trace error (rendered
+    /// in the line itself with [`crate::diagnostics::messages::trace_diagnostic`]).
+    pub fn sample_diagnostic(&self, e: &FollowError, line: usize) -> Option<Diagnostic> {
+        match e {
+            FollowError::Sample(SampleError::NotANumber { node }) => {
+                let span = self.monitor.formulas().nodes.get(*node)?.span;
+                Some(crate::diagnostics::messages::predicate_out_of_reach(span, 0, None, Some(line)))
+            }
+            _ => None,
+        }
     }
 
     /// The verdict at the first sample, once it is final.

@@ -5,13 +5,14 @@
 //! A shard `i/N` of a sweep writes `sweep.csv` as
 //!
 //! ```text
-//! # ergc sweep shard i/N, runs LO..HI of TOTAL, grid FINGERPRINT
+//! # ergc sweep shard i/N, runs LO..HI of TOTAL, grid FINGERPRINT, rows DIGEST
 //! <the column header>
 //! <its rows>
 //! ```
 //!
 //! and [`merge`] checks that the shards are the `N` slices of one sweep (same fingerprint, run
-//! count and columns; each index once; each holding exactly its runs) before writing the column
+//! count and columns; each index once; each holding exactly its runs, every row as the sweep
+//! wrote it: the [`rows_digest`] of its rows equals the header's) before writing the column
 //! header once and every shard's rows in index order: byte for byte what the sweep writes
 //! without `--shard`, since each row is a pure function of its run ([`super::sweep()`]).
 
@@ -70,10 +71,22 @@ impl Fnv {
     }
 }
 
-/// The first line of shard `i/n`'s `sweep.csv` (without the line end).
-pub fn shard_line(shard: (usize, usize), total: usize, fingerprint: &str) -> String {
+/// The digest of a shard's rows (the text after its column header): 64-bit FNV-1a, 16 hex
+/// digits. A row edited after the sweep wrote it (a `gap` of 0.99 that is no grid value), or a
+/// shard cut mid-row, no longer matches; like the fingerprint it guards against mistakes, not
+/// forgery.
+pub fn rows_digest(rows: &str) -> String {
+    let mut h = Fnv::new();
+    h.write(b"ergc-sweep-rows-1\0");
+    h.write(rows.as_bytes());
+    format!("{:016x}", h.0)
+}
+
+/// The first line of shard `i/n`'s `sweep.csv` (without the line end); `rows` is the text of
+/// its rows.
+pub fn shard_line(shard: (usize, usize), total: usize, fingerprint: &str, rows: &str) -> String {
     let r = shard_range(total, Some(shard));
-    format!("{SHARD_PREFIX}{}/{}, runs {}..{} of {total}, grid {fingerprint}", shard.0, shard.1, r.start, r.end)
+    format!("{SHARD_PREFIX}{}/{}, runs {}..{} of {total}, grid {fingerprint}, rows {}", shard.0, shard.1, r.start, r.end, rows_digest(rows))
 }
 
 /// A parsed [`shard_line`].
@@ -89,6 +102,8 @@ pub struct ShardHeader {
     pub total: usize,
     /// The sweep's [`fingerprint`].
     pub fingerprint: String,
+    /// The [`rows_digest`] of its rows.
+    pub rows: String,
 }
 
 /// Parses a [`shard_line`]; `None` when `line` is not one.
@@ -98,7 +113,8 @@ pub fn parse_shard_line(line: &str) -> Option<ShardHeader> {
     let (i, n) = shard.split_once('/')?;
     let (runs, rest) = rest.split_once(" of ")?;
     let (lo, hi) = runs.split_once("..")?;
-    let (total, fp) = rest.split_once(", grid ")?;
+    let (total, rest) = rest.split_once(", grid ")?;
+    let (fp, rows) = rest.split_once(", rows ")?;
     let num = |s: &str| -> Option<usize> {
         if s.bytes().all(|b| b.is_ascii_digit()) {
             s.parse().ok()
@@ -106,10 +122,18 @@ pub fn parse_shard_line(line: &str) -> Option<ShardHeader> {
             None
         }
     };
-    if fp.len() != 16 || !fp.bytes().all(|b| b.is_ascii_hexdigit()) {
+    let hex = |s: &str| s.len() == 16 && s.bytes().all(|b| b.is_ascii_hexdigit());
+    if !hex(fp) || !hex(rows) {
         return None;
     }
-    Some(ShardHeader { index: num(i)?, count: num(n)?, runs: (num(lo)?, num(hi)?), total: num(total)?, fingerprint: fp.to_string() })
+    Some(ShardHeader {
+        index: num(i)?,
+        count: num(n)?,
+        runs: (num(lo)?, num(hi)?),
+        total: num(total)?,
+        fingerprint: fp.to_string(),
+        rows: rows.to_string(),
+    })
 }
 
 /// The shard of a Slurm array task: `i = SLURM_ARRAY_TASK_ID − SLURM_ARRAY_TASK_MIN`, `N =
@@ -182,7 +206,7 @@ fn parse<'a>(f: &ShardFile<'a>) -> Result<Parsed<'a>, Diagnostic> {
     let first_line = Span::new(f.file, 0, end1);
     let Some(header) = parse_shard_line(&text[..end1]) else {
         return Err(Diagnostic::error(Code::E0701, "this file is not a shard of a sweep")
-            .primary(first_line, format!("expected `{SHARD_PREFIX}i/N, runs LO..HI of TOTAL, grid FINGERPRINT`"))
+            .primary(first_line, format!("expected `{SHARD_PREFIX}i/N, runs LO..HI of TOTAL, grid FINGERPRINT, rows DIGEST`"))
             .note("`ergc sweep --shard i/N` (or `--shard auto`) writes this line first; a sweep run without `--shard` is already whole"));
     };
     let (end2, next2) = line_at(text, next1);
@@ -195,12 +219,23 @@ fn parse<'a>(f: &ShardFile<'a>) -> Result<Parsed<'a>, Diagnostic> {
         ));
     }
     let body = &text[next2..];
+    if next1 >= text.len() || !(body.is_empty() || body.ends_with('\n')) {
+        return Err(Diagnostic::error(Code::E0701, "this shard is cut: its last row has no line end")
+            .primary(first_line, format!("runs {}..{}", expected.start, expected.end))
+            .note("a shard that stopped early, or was cut when copied, cannot be merged"));
+    }
     let rows = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(body.as_bytes()).records().count();
     let want = expected.end - expected.start;
-    if next1 >= text.len() || rows != want || !(body.is_empty() || body.ends_with('\n')) {
+    if rows != want {
         return Err(Diagnostic::error(Code::E0701, format!("this shard holds {rows} rows, its header says {want}"))
             .primary(first_line, format!("runs {}..{}", expected.start, expected.end))
             .note("a shard that stopped early, or was cut when copied, cannot be merged"));
+    }
+    if rows_digest(body) != header.rows {
+        return Err(Diagnostic::error(Code::E0701, "this shard's rows are not the rows its sweep wrote")
+            .primary(first_line, "the digest of the rows written here")
+            .note("a row was edited after the sweep (a value that is no grid point, a changed result) or rows were reordered")
+            .help("run the shard again with `ergc sweep --shard i/N`"));
     }
     Ok(Parsed { header, first_line, columns: &text[next1..next2], columns_span, body })
 }
@@ -312,19 +347,18 @@ mod tests {
         assert_eq!(f.len(), 16);
         assert_ne!(f, fingerprint("spec", &grid(2.000000001)));
         assert_ne!(f, fingerprint("spec ", &grid(2.0)));
-        let line = shard_line((1, 3), 10, &f);
-        assert_eq!(line, format!("# ergc sweep shard 1/3, runs 3..6 of 10, grid {f}"));
-        assert_eq!(parse_shard_line(&line), Some(ShardHeader { index: 1, count: 3, runs: (3, 6), total: 10, fingerprint: f }));
+        let line = shard_line((1, 3), 10, &f, "1,2\n");
+        let d = rows_digest("1,2\n");
+        assert_eq!(line, format!("# ergc sweep shard 1/3, runs 3..6 of 10, grid {f}, rows {d}"));
+        assert_ne!(d, rows_digest("1,2.5\n"));
+        assert_eq!(parse_shard_line(&line), Some(ShardHeader { index: 1, count: 3, runs: (3, 6), total: 10, fingerprint: f, rows: d }));
         assert_eq!(parse_shard_line("a,b"), None);
     }
 
     fn shard(i: usize, n: usize, total: usize, fp: &str) -> String {
         let r = shard_range(total, Some((i, n)));
-        let mut s = format!("{}\nx,y\n", shard_line((i, n), total, fp));
-        for k in r {
-            s.push_str(&format!("{k},\"r,{k}\"\n"));
-        }
-        s
+        let rows: String = r.map(|k| format!("{k},\"r,{k}\"\n")).collect();
+        format!("{}\nx,y\n{rows}", shard_line((i, n), total, fp, &rows))
     }
 
     #[test]
@@ -343,6 +377,12 @@ mod tests {
         assert_eq!(codes(merge(&[files[0], files[1], ShardFile { file: 9, text: &other }])), vec![Code::E0702]);
         let cut = &texts[2][..texts[2].len() - 3];
         assert_eq!(codes(merge(&[files[0], files[1], ShardFile { file: 9, text: cut }])), vec![Code::E0701]);
+        // A row edited after the sweep (run 5's first value): refused, whatever else matches.
+        let edited = texts[2].replacen("\n5,", "\n9,", 1);
+        assert_ne!(edited, texts[2]);
+        let e = merge(&[files[0], files[1], ShardFile { file: 9, text: &edited }]).unwrap_err();
+        assert_eq!(e.iter().map(|d| d.code).collect::<Vec<_>>(), vec![Code::E0701]);
+        assert!(e[0].message.contains("not the rows its sweep wrote"), "{}", e[0].message);
         assert_eq!(codes(merge(&[ShardFile { file: 0, text: "x,y\n1,2\n" }])), vec![Code::E0701]);
         assert_eq!(codes(merge(&[])), vec![Code::E0703]);
     }

@@ -237,8 +237,8 @@ pub struct Sweep {
 impl Sweep {
     /// The first line of a shard's `sweep.csv` ([`super::shard::shard_line`]), `None` for a
     /// whole sweep.
-    pub fn shard_line(&self) -> Option<String> {
-        self.shard.map(|s| super::shard::shard_line(s, self.total, &self.fingerprint))
+    pub fn shard_line(&self, rows: &str) -> Option<String> {
+        self.shard.map(|s| super::shard::shard_line(s, self.total, &self.fingerprint, rows))
     }
 }
 

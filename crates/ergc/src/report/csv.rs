@@ -217,13 +217,16 @@ pub const SWEEP_COLUMNS: [&str; 17] = [
 /// `check_error CODES`, `compile_error CODES`, `run_error WHY`)
 /// and the run's summary (empty fields when it did not run).
 pub fn sweep_csv(sweep: &Sweep) -> String {
-    let mut out = Table::new();
-    let first = sweep.shard_line().map(|l| l + "\n").unwrap_or_default();
-    out.header(sweep.params.iter().map(String::as_str).chain(SWEEP_COLUMNS));
+    let mut header = Table::new();
+    header.header(sweep.params.iter().map(String::as_str).chain(SWEEP_COLUMNS));
+    let mut rows = Table::new();
     for r in &sweep.rows {
-        sweep_row(&mut out, r);
+        sweep_row(&mut rows, r);
     }
-    first + &out.finish()
+    let rows = rows.finish();
+    // A shard's first line carries the digest of its rows (`sweep merge` checks every row).
+    let first = sweep.shard_line(&rows).map(|l| l + "\n").unwrap_or_default();
+    first + &header.finish() + &rows
 }
 
 fn sweep_row(out: &mut Table, r: &Row) {
