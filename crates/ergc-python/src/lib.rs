@@ -390,7 +390,27 @@ fn interruptible<T: Send>(py: Python<'_>, stop: &AtomicBool, work: impl FnOnce()
     })
 }
 
+/// Refuses what the conversion to `float64` would silently lose: a masked array's mask (the
+/// masked values would be read as numbers) and a complex array's imaginary part.
+fn refuse_lossy(name: &str, values: &Bound<'_, PyAny>) -> PyResult<()> {
+    let type_name = values.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+    if type_name == "MaskedArray" {
+        return Err(PyTypeError::new_err(format!(
+            "{name} is a masked array: its mask would be dropped; pass x.filled(...) or x.compressed() (with t to match)"
+        )));
+    }
+    if let Ok(kind) = values.getattr("dtype").and_then(|d| d.getattr("kind")).and_then(|k| k.extract::<String>()) {
+        if kind == "c" {
+            return Err(PyTypeError::new_err(format!(
+                "{name} is complex: its imaginary part would be dropped; pass x.real if that is meant"
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn float_values(name: &str, values: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    refuse_lossy(name, values)?;
     let a: PyArrayLike1<'_, f64, AllowTypeChange> =
         values.extract().map_err(|_| PyTypeError::new_err(format!("the values of {name:?} must be a 1-D array of numbers")))?;
     Ok(a.as_array().to_vec())
@@ -584,15 +604,18 @@ fn parse_semantics(name: &str) -> PyResult<Semantics> {
 fn robustness<'py>(
     py: Python<'py>,
     spec: &Bound<'py, PyAny>,
-    t: PyArrayLike1<'py, f64, AllowTypeChange>,
+    t: &Bound<'py, PyAny>,
     signals: &Bound<'py, PyDict>,
     signal: bool,
     semantics: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
     let semantics = parse_semantics(semantics)?;
+    refuse_lossy("t", t)?;
+    let t: PyArrayLike1<'py, f64, AllowTypeChange> = t.extract().map_err(|_| PyTypeError::new_err("t must be a 1-D array of numbers"))?;
     let mut arrays: Vec<(String, PyArrayLike1<'py, f64, AllowTypeChange>)> = Vec::new();
     for (k, v) in signals.iter() {
         let name: String = k.extract().map_err(|_| PyTypeError::new_err("signals keys must be str"))?;
+        refuse_lossy(&format!("signals[{name:?}]"), &v)?;
         let a: PyArrayLike1<'py, f64, AllowTypeChange> =
             v.extract().map_err(|_| PyTypeError::new_err(format!("signals[{name:?}] must be a 1-D array of numbers")))?;
         arrays.push((name, a));
@@ -605,6 +628,10 @@ fn robustness<'py>(
     let (checked, _) = formula_mission(py, &formula, &names)?;
     evaluate_on(py, &checked, &t, &arrays, signal, semantics)
 }
+
+/// From this many samples on, `robustness` evaluates without the GIL (about 10 ms of work for a
+/// small formula: below it, the copy that releasing needs would cost about as much).
+const DETACH_SAMPLES: usize = 1 << 16;
 
 fn evaluate_on<'py>(
     py: Python<'py>,
@@ -665,10 +692,24 @@ fn evaluate_on<'py>(
         }
         columns.push(col);
     }
-    let view = TraceView { times, columns: &columns, position: mission.position.as_deref() };
     let options = EvalOptions { signals: if signal { vec![mission.spec] } else { vec![] }, semantics };
-    let ev = monitor::evaluate_view(&mission.formulas, &mission.regions, view, mission.spec, &options, &mut Workspace::new())
-        .map_err(|e| PyValueError::new_err(format!("cannot evaluate the spec on this trace: {e:?}")))?;
+    let evaluate = |times: &[f64], columns: &[&[f64]]| {
+        let view = TraceView { times, columns, position: mission.position.as_deref() };
+        monitor::evaluate_view(&mission.formulas, &mission.regions, view, mission.spec, &options, &mut Workspace::new())
+    };
+    // A long trace is evaluated without the GIL (docs/python.md), on copies: another thread may
+    // write to the arrays meanwhile. A short one is read in place, under the GIL.
+    let ev = if times.len() >= DETACH_SAMPLES {
+        let owned_times = times.to_vec();
+        let owned: Vec<Vec<f64>> = columns.iter().map(|c| c.to_vec()).collect();
+        py.detach(|| {
+            let columns: Vec<&[f64]> = owned.iter().map(Vec::as_slice).collect();
+            evaluate(&owned_times, &columns)
+        })
+    } else {
+        evaluate(times, &columns)
+    }
+    .map_err(|e| PyValueError::new_err(format!("cannot evaluate the spec on this trace: {e}")))?;
     if signal {
         let s = ev.signals.into_iter().next().ok_or_else(|| PyRuntimeError::new_err("no robustness signal"))?;
         Ok(PyArray1::from_vec(py, s.robustness).into_any())

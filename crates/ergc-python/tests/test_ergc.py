@@ -474,3 +474,48 @@ def test_stubs_pass_stubtest():
         [sys.executable, "-m", "mypy.stubtest", "ergc", "--allowlist", allowlist], capture_output=True, text=True, cwd=os.path.dirname(__file__)
     )
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_a_long_robustness_call_releases_the_gil():
+    # 4 million samples, a nested formula: a call of about a second, during which another
+    # Python thread must keep running (it ran at about 1 % speed while the GIL was held).
+    n = 4_000_000
+    t = np.arange(n) * 0.01
+    a = np.sin(t)
+    formula = "G[0, 5] F[0, 2] (a > -0.5) & F[0, 3] G[0, 1] (a < 2)"
+    ticks = []
+    stop = threading.Event()
+
+    def tick():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.005)
+
+    ticker = threading.Thread(target=tick)
+    ticker.start()
+    time.sleep(0.05)
+    start = time.perf_counter()
+    rho = ergc.robustness(formula, t, {"a": a}, signal=True)
+    elapsed = time.perf_counter() - start
+    stop.set()
+    ticker.join()
+    assert rho.shape == t.shape
+    during = len([x for x in ticks if start < x < start + elapsed])
+    # At 5 ms per tick the thread would tick elapsed / 5 ms times; ask for a third of that.
+    assert during >= max(3, elapsed / 0.005 / 3), (during, elapsed)
+
+
+def test_masked_and_complex_arrays_are_refused_not_read_lossily():
+    t = np.linspace(0, 1, 11)
+    x = np.ones(11)
+    masked = np.ma.masked_array(np.where(t > 0.5, -5.0, 1.0), mask=t > 0.5)
+    with pytest.raises(TypeError, match="masked array"):
+        ergc.robustness("G[0, 1](x > 0.5)", t, {"x": masked})
+    with pytest.raises(TypeError, match="complex"):
+        ergc.robustness("G[0, 1](x > 0.5)", t, {"x": x + 1j})
+    with pytest.raises(TypeError, match="masked array"):
+        ergc.robustness("G[0, 1](x > 0.5)", np.ma.masked_array(t), {"x": x})
+    m = ergc.Monitor("G[0, 1](x > 0.5)", ["x"])
+    with pytest.raises(TypeError, match="complex"):
+        m.update(t, x=x + 1j)
+    assert ergc.robustness("G[0, 1](x > 0.5)", t, {"x": x}) == 0.5
