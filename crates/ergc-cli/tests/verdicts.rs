@@ -245,3 +245,32 @@ fn a_time_that_does_not_increase_is_printed_exactly() {
     assert_eq!(status(&o), 1);
     assert!(stderr(&o).contains("E0608") && stderr(&o).contains("1000000.7500000003"), "{}", stderr(&o));
 }
+
+#[test]
+fn strong_previous_and_next_are_false_where_there_is_no_neighbour() {
+    // rtamt's s_prev/s_next: φ at the neighbouring sample, −∞ where there is none (prev/next
+    // give +∞ there), in both semantics.
+    let csv = temp_file("strong.csv", b"t,x\n0,1\n1,2\n2,-1\n");
+    let path = csv.to_str().unwrap();
+    for semantics in ["ergc", "rtamt"] {
+        let at_start = |formula: &str| {
+            let o = ergc(&["monitor", "--formula", formula, "--trace", path, "--format", "json", "--semantics", semantics]);
+            let out: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stderr(&o)));
+            (status(&o), out["robustness"].clone(), out["satisfied"].as_bool().unwrap())
+        };
+        assert_eq!(at_start("s_prev (x > 0)"), (3, serde_json::json!("-inf"), false), "{semantics}");
+        assert_eq!(at_start("prev (x > 0)"), (0, serde_json::json!("inf"), true), "{semantics}");
+        assert_eq!(at_start("s_next (x > 0)"), (0, serde_json::json!(2.0), true), "{semantics}");
+        // Every sample, online: s_next is x at k + 1, and −∞ at the last sample.
+        let o =
+            ergc(&["monitor", "--formula", "s_next (x > 0)", "--follow", "--trace", path, "--idle-timeout", "0", "--semantics", semantics]);
+        let lines: Vec<serde_json::Value> = stdout(&o).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        let rho: Vec<serde_json::Value> = lines.iter().map(|l| l["robustness"].clone()).collect();
+        assert_eq!(rho, [serde_json::json!(2.0), serde_json::json!(-1.0), serde_json::json!("-inf")], "{semantics}");
+        let o =
+            ergc(&["monitor", "--formula", "s_prev (x > 0)", "--follow", "--trace", path, "--idle-timeout", "0", "--semantics", semantics]);
+        let rho: Vec<serde_json::Value> =
+            stdout(&o).lines().map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["robustness"].clone()).collect();
+        assert_eq!(rho, [serde_json::json!("-inf"), serde_json::json!(1.0), serde_json::json!(2.0)], "{semantics}");
+    }
+}

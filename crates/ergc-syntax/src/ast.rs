@@ -493,6 +493,10 @@ pub enum StepOp {
     Prev,
     /// `next φ`: φ at the next sample.
     Next,
+    /// `s_prev φ` (rtamt's strong previous): φ at the previous sample, false (`−∞`) at the first.
+    StrongPrev,
+    /// `s_next φ` (rtamt's strong next): φ at the next sample, false (`−∞`) at the last.
+    StrongNext,
     /// `rise φ`: φ now and not at the previous sample.
     Rise,
     /// `fall φ`: not φ now and φ at the previous sample.
@@ -505,6 +509,8 @@ impl StepOp {
         match self {
             StepOp::Prev => "prev",
             StepOp::Next => "next",
+            StepOp::StrongPrev => "s_prev",
+            StepOp::StrongNext => "s_next",
             StepOp::Rise => "rise",
             StepOp::Fall => "fall",
         }

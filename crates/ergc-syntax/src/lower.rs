@@ -361,6 +361,8 @@ impl Lower {
                 | Rule::historically_op
                 | Rule::prev_op
                 | Rule::next_op
+                | Rule::s_prev_op
+                | Rule::s_next_op
                 | Rule::rise_op
                 | Rule::fall_op => prefixes.push(p),
                 _ => break p,
@@ -383,10 +385,12 @@ impl Lower {
                 Rule::eventually_op => Formula::Eventually { temporal: self.temporal(prefix)?, body: Box::new(f), span },
                 Rule::once_op => Formula::Once { temporal: self.temporal(prefix)?, body: Box::new(f), span },
                 Rule::historically_op => Formula::Historically { temporal: self.temporal(prefix)?, body: Box::new(f), span },
-                Rule::prev_op | Rule::next_op | Rule::rise_op | Rule::fall_op => {
+                Rule::prev_op | Rule::next_op | Rule::s_prev_op | Rule::s_next_op | Rule::rise_op | Rule::fall_op => {
                     let op = match prefix.as_rule() {
                         Rule::prev_op => StepOp::Prev,
                         Rule::next_op => StepOp::Next,
+                        Rule::s_prev_op => StepOp::StrongPrev,
+                        Rule::s_next_op => StepOp::StrongNext,
                         Rule::rise_op => StepOp::Rise,
                         _ => StepOp::Fall,
                     };
@@ -595,6 +599,8 @@ fn starts_operand(rule: Rule) -> bool {
                 | Rule::historically_op
                 | Rule::prev_op
                 | Rule::next_op
+                | Rule::s_prev_op
+                | Rule::s_next_op
                 | Rule::rise_op
                 | Rule::fall_op
                 | Rule::kw_once
@@ -603,6 +609,8 @@ fn starts_operand(rule: Rule) -> bool {
                 | Rule::kw_h
                 | Rule::kw_prev
                 | Rule::kw_next
+                | Rule::kw_s_prev
+                | Rule::kw_s_next
                 | Rule::kw_rise
                 | Rule::kw_fall
                 | Rule::kw_not
@@ -683,6 +691,8 @@ fn describe(rule: Rule) -> &'static str {
         | Rule::historically_op
         | Rule::prev_op
         | Rule::next_op
+        | Rule::s_prev_op
+        | Rule::s_next_op
         | Rule::rise_op
         | Rule::fall_op
         | Rule::kw_once
@@ -691,6 +701,8 @@ fn describe(rule: Rule) -> &'static str {
         | Rule::kw_h
         | Rule::kw_prev
         | Rule::kw_next
+        | Rule::kw_s_prev
+        | Rule::kw_s_next
         | Rule::kw_rise
         | Rule::kw_fall => "a formula",
         Rule::region_pred | Rule::kw_in | Rule::kw_out => "`in(…)` or `out(…)`",

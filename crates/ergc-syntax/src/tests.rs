@@ -26,7 +26,7 @@ fn the_keyword_rule_reserves_exactly_the_listed_words() {
     let grammar = include_str!("../grammar/ergc.pest");
     let line = grammar.lines().find_map(|l| l.strip_prefix("/// words: ")).expect("a reserved-word list");
     let words: Vec<&str> = line.split_whitespace().collect();
-    assert_eq!(words.len(), 36);
+    assert_eq!(words.len(), 38);
     for w in &words {
         assert!(parse(0, &format!("signal {w}")).is_err(), "`{w}` is reserved");
         // (`x` + `or` is `xor`, itself reserved.)
@@ -613,7 +613,17 @@ mod properties {
                         Formula::Historically { temporal, body, span: S }
                     }
                 }),
-                (prop::sample::select(vec![StepOp::Prev, StepOp::Next, StepOp::Rise, StepOp::Fall]), inner.clone())
+                (
+                    prop::sample::select(vec![
+                        StepOp::Prev,
+                        StepOp::Next,
+                        StepOp::StrongPrev,
+                        StepOp::StrongNext,
+                        StepOp::Rise,
+                        StepOp::Fall
+                    ]),
+                    inner.clone()
+                )
                     .prop_map(move |(op, f)| Formula::Step { op, body: Box::new(at(f, 7, c)), op_span: S, span: S }),
                 prop::collection::vec(inner.clone(), 2..4).prop_map(move |v| {
                     let operands: Vec<Formula> = v.into_iter().map(|f| at(f, 6, c)).collect();

@@ -179,6 +179,14 @@ impl Lowering<'_> {
                 let op = match op {
                     ast::StepOp::Prev => Op::Prev(b),
                     ast::StepOp::Next => Op::Next(b),
+                    // rtamt's strong forms: `¬prev ¬φ` and `¬next ¬φ`, φ where the neighbour
+                    // exists and −∞ (false) where it does not (docs/semantics.md).
+                    ast::StepOp::StrongPrev | ast::StepOp::StrongNext => {
+                        let not_b = self.push(Op::Not(b), Kind::MonitorOnly, *span);
+                        let step = if *op == ast::StepOp::StrongPrev { Op::Prev(not_b) } else { Op::Next(not_b) };
+                        let step = self.push(step, Kind::MonitorOnly, *span);
+                        Op::Not(step)
+                    }
                     ast::StepOp::Rise => Op::Rise(b),
                     ast::StepOp::Fall => Op::Fall(b),
                 };
