@@ -208,6 +208,21 @@ def test_robustness_in_rtamt_semantics_equals_ergc_monitor_semantics_rtamt(tmp_p
         ergc.robustness(formula, data["t"], {"a": data["a"], "b": data["b"]}, semantics="stlrom")
 
 
+@pytest.mark.parametrize("origin, unit", [(0.0, 1.0), (1.7e9, 1.0), (1.7e18, 1e9)])
+def test_windows_at_epoch_times_are_as_wide_as_at_zero(origin, unit):
+    # F[0, 0.1 s] (x > 0), the only x > 0 sample 1.5 s after the first: violated at any clock
+    # origin, in Unix seconds and nanoseconds (docs/semantics.md#time).
+    formula = f"F[0, {0.1 * unit:.0f}] (x > 0)" if unit > 1 else "F[0, 0.1] (x > 0)"
+    t = origin + np.array([0.0, 1.0, 1.5]) * unit
+    x = np.array([-1.0, -1.0, 1.0])
+    for semantics in ("ergc", "rtamt"):
+        assert ergc.robustness(formula, t, {"x": x}, semantics=semantics) == -1.0
+        m = ergc.Monitor(formula, ["x"], semantics=semantics)
+        finals = [m.update(float(t[k]), x=float(x[k])) for k in range(3)] + [m.finish()]
+        verdicts = {int(s): (r, bool(v)) for out in finals for s, r, v in zip(out["sample"], out["robustness"], out["satisfied"])}
+        assert verdicts[0] == (-1.0, False)
+
+
 # --- the streaming monitor --------------------------------------------------------------------
 
 MONITOR_FORMULAS = [
@@ -459,3 +474,48 @@ def test_stubs_pass_stubtest():
         [sys.executable, "-m", "mypy.stubtest", "ergc", "--allowlist", allowlist], capture_output=True, text=True, cwd=os.path.dirname(__file__)
     )
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_a_long_robustness_call_releases_the_gil():
+    # 4 million samples, a nested formula: a call of about a second, during which another
+    # Python thread must keep running (it ran at about 1 % speed while the GIL was held).
+    n = 4_000_000
+    t = np.arange(n) * 0.01
+    a = np.sin(t)
+    formula = "G[0, 5] F[0, 2] (a > -0.5) & F[0, 3] G[0, 1] (a < 2)"
+    ticks = []
+    stop = threading.Event()
+
+    def tick():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.005)
+
+    ticker = threading.Thread(target=tick)
+    ticker.start()
+    time.sleep(0.05)
+    start = time.perf_counter()
+    rho = ergc.robustness(formula, t, {"a": a}, signal=True)
+    elapsed = time.perf_counter() - start
+    stop.set()
+    ticker.join()
+    assert rho.shape == t.shape
+    during = len([x for x in ticks if start < x < start + elapsed])
+    # At 5 ms per tick the thread would tick elapsed / 5 ms times; ask for a third of that.
+    assert during >= max(3, elapsed / 0.005 / 3), (during, elapsed)
+
+
+def test_masked_and_complex_arrays_are_refused_not_read_lossily():
+    t = np.linspace(0, 1, 11)
+    x = np.ones(11)
+    masked = np.ma.masked_array(np.where(t > 0.5, -5.0, 1.0), mask=t > 0.5)
+    with pytest.raises(TypeError, match="masked array"):
+        ergc.robustness("G[0, 1](x > 0.5)", t, {"x": masked})
+    with pytest.raises(TypeError, match="complex"):
+        ergc.robustness("G[0, 1](x > 0.5)", t, {"x": x + 1j})
+    with pytest.raises(TypeError, match="masked array"):
+        ergc.robustness("G[0, 1](x > 0.5)", np.ma.masked_array(t), {"x": x})
+    m = ergc.Monitor("G[0, 1](x > 0.5)", ["x"])
+    with pytest.raises(TypeError, match="complex"):
+        m.update(t, x=x + 1j)
+    assert ergc.robustness("G[0, 1](x > 0.5)", t, {"x": x}) == 0.5

@@ -4,6 +4,7 @@
 pub mod check;
 pub mod compile;
 pub mod diagnostics;
+pub mod exact;
 pub mod geometry;
 pub mod limits;
 pub mod monitor;
@@ -12,6 +13,7 @@ pub mod pipeline;
 pub mod report;
 pub mod sim;
 pub mod smooth;
+pub mod time;
 pub mod tune;
 
 pub use ergc_linalg as linalg;

@@ -28,7 +28,7 @@ fn check_bounds(loaded: &Loaded, run: &Run, what: &str) -> usize {
             let bound = task.agent_bound(&g, p.plant.kappa, tr.v[k]);
             assert!(hy >= bound - 1e-9, "{what}: task {i} at t = {}: h(y) = {hy} below the bound {bound}", tr.t[k]);
             checked += 1;
-            if ergc::monitor::within(tr.t[k], task.window.0, task.window.1) {
+            if ergc::time::within(tr.t[k], task.window.0, task.window.1) {
                 own = Some(match (own, task.kind) {
                     (None, _) => hy,
                     (Some(a), TaskKind::Always) => a.min(hy),

@@ -472,8 +472,8 @@ impl TaskSwitch {
             if !self.active[i] {
                 continue;
             }
-            let over = t > task.active_until + crate::monitor::tolerance(t);
-            let done = task.kind == TaskKind::Eventually && crate::monitor::within(t, task.window.0, task.window.1) && task.h.holds(y);
+            let over = t > task.active_until + crate::time::tolerance(task.active_until);
+            let done = task.kind == TaskKind::Eventually && crate::time::within(t, task.window.0, task.window.1) && task.h.holds(y);
             if over || done {
                 self.active[i] = false;
             }

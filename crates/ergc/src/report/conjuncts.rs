@@ -141,7 +141,7 @@ mod tests {
         let report = crate::report::spec_result(&mission, PAPER, &trace.t, &trace.y).unwrap();
         for (s, c) in series.iter().zip(&report.conjuncts) {
             let (a, b) = s.window;
-            let window = trace.t.iter().zip(&s.robustness).filter(|(t, _)| crate::monitor::within(**t, a, b)).map(|(_, r)| *r);
+            let window = trace.t.iter().zip(&s.robustness).filter(|(t, _)| crate::time::within(**t, a, b)).map(|(_, r)| *r);
             let expected = match s.kind {
                 TaskKind::Eventually => window.fold(f64::NEG_INFINITY, f64::max),
                 TaskKind::Always => window.fold(f64::INFINITY, f64::min),

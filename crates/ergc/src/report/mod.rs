@@ -156,7 +156,7 @@ pub fn agent_bounds(source: &str, program: &Program, trace: &Trace) -> Vec<Agent
         .map(|(task, released)| {
             let mut bound: Option<f64> = None;
             for (k, &t) in trace.t.iter().enumerate().take(released) {
-                if !crate::monitor::within(t, task.window.0, task.window.1) {
+                if !crate::time::within(t, task.window.0, task.window.1) {
                     continue;
                 }
                 for (v, c) in g.iter_mut().zip(&trace.g) {
