@@ -335,6 +335,15 @@ fn fmt_rewrites_only_the_files_it_is_given_and_never_a_file_that_does_not_parse(
     // The other file is still formatted.
     assert_eq!(std::fs::read_to_string(&other).unwrap(), TIDY);
 
+    // Two broken items among good ones: both reported, nothing written (formatting the items
+    // that parse would drop the broken ones).
+    let two = "signal x, y\nregion a = circle((0, 0) 1)\nregion b = circle((1, 1), 1)\nspec F[0, 1 in(b)\n";
+    std::fs::write(&broken, two).unwrap();
+    let out = ergc(&["fmt", broken.to_str().unwrap()], None);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(String::from_utf8_lossy(&out.stderr).matches("error[E0101]").count(), 2, "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read_to_string(&broken).unwrap(), two);
+
     let missing = dir.join("missing.stl");
     let out = ergc(&["fmt", missing.to_str().unwrap()], None);
     assert_eq!(out.status.code(), Some(1));

@@ -269,3 +269,67 @@ fn bad_framing_is_answered_not_fatal() {
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(0), "ergc lsp exited with {status}");
 }
+
+/// Two broken items (line 3: a shape without its `,`; line 5: an expression cut short): each
+/// gets its E0101 and nothing else is reported (`rock`, declared by a broken item, is not
+/// "unknown"); hover, definitions, references and the outline still answer for the items that
+/// parse; formatting refuses the file rather than drop the broken items.
+#[test]
+fn a_broken_item_does_not_blind_the_editor() {
+    const BROKEN: &str = "\
+// two typos
+plant double_integrator { dim = 2, kp = -6, kd = -4, start = (0, 0) }
+region goal = circle((5, 2), 0.5)
+obstacle rock = circle((2.5, -1) 0.6)
+let reach = F[5, 30] in(goal)
+param speed = 2 *
+spec reach & G[0, 40] out(rock)
+";
+    let mut c = Client::start();
+    c.initialize();
+    c.notify("textDocument/didOpen", json!({"textDocument": {"uri": URI, "languageId": "ergc", "version": 1, "text": BROKEN}}));
+    let published = c.diagnostics();
+    let found: Vec<(String, Value)> = published["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| (d["code"].as_str().unwrap().to_string(), d["range"]["start"].clone()))
+        .collect();
+    assert_eq!(
+        found,
+        [("E0101".to_string(), json!({"line": 3, "character": 33})), ("E0101".to_string(), json!({"line": 6, "character": 0}))],
+        "{}",
+        pretty(&published)
+    );
+
+    // Hover on `goal` in the `let` (after the first broken item): the region's declaration (its
+    // shape needs a checked mission, which a file with errors has not).
+    let hover = c.request("textDocument/hover", at(4, 25));
+    let text = hover["contents"]["value"].as_str().unwrap_or_default();
+    assert!(text.starts_with("```ergc\nregion goal = circle((5, 2), 0.5)\n```"), "{}", pretty(&hover));
+    // Go to the definition of `reach` from the spec (after the second broken item).
+    let definition = c.request("textDocument/definition", at(6, 6));
+    assert_eq!(definition, json!({"uri": URI, "range": {"start": {"line": 4, "character": 4}, "end": {"line": 4, "character": 9}}}));
+    let references = c.request(
+        "textDocument/references",
+        json!({"textDocument": {"uri": URI}, "position": {"line": 2, "character": 8}, "context": {"includeDeclaration": true}}),
+    );
+    assert_eq!(
+        references,
+        json!([
+            {"uri": URI, "range": {"start": {"line": 2, "character": 7}, "end": {"line": 2, "character": 11}}},
+            {"uri": URI, "range": {"start": {"line": 4, "character": 24}, "end": {"line": 4, "character": 28}}},
+        ])
+    );
+    let symbols = c.request("textDocument/documentSymbol", json!({"textDocument": {"uri": URI}}));
+    let names: Vec<&str> = symbols.as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["plant double_integrator", "goal", "reach", "spec"]);
+    let formatting =
+        c.request("textDocument/formatting", json!({"textDocument": {"uri": URI}, "options": {"tabSize": 4, "insertSpaces": true}}));
+    assert_eq!(formatting, Value::Null);
+
+    assert_eq!(c.request("shutdown", Value::Null), Value::Null);
+    c.notify("exit", Value::Null);
+    drop(c.stdin);
+    assert!(c.child.wait().unwrap().success());
+}

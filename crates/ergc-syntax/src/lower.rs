@@ -15,13 +15,30 @@ type Result<T> = std::result::Result<T, SyntaxError>;
 const CALLS_PER_BYTE: usize = 2_000;
 
 pub(super) fn parse_file(file: FileId, text: &str) -> Result<SourceFile> {
-    let limit = CALLS_PER_BYTE.saturating_mul(text.len()).saturating_add(1_000_000);
+    let items = parse_items(file, text, 0..text.len(), None)?;
+    Ok(SourceFile { items, comments: super::comments(file, text) })
+}
+
+/// Parses `text[range]` as a sequence of items (the `file` rule), with spans and errors in
+/// `text`'s offsets. `junk` is [`junk_map`] of the whole `text` when the caller parses it piece
+/// by piece (computed here otherwise). A syntax error is reported with what follows it in
+/// `text`, so an item cut off at `range.end` says what it ran into (`found \`region\``).
+pub(super) fn parse_items(file: FileId, text: &str, range: std::ops::Range<usize>, junk: Option<&[bool]>) -> Result<Vec<Item>> {
+    let piece = &text[range.clone()];
+    let limit = CALLS_PER_BYTE.saturating_mul(piece.len()).saturating_add(if range.start == 0 { 1_000_000 } else { 100_000 });
     pest::set_call_limit(std::num::NonZeroUsize::new(limit));
-    let parsed = ErgcParser::parse(Rule::file, text);
+    let parsed = ErgcParser::parse(Rule::file, piece);
     pest::set_call_limit(None);
-    let mut pairs = parsed.map_err(|e| convert_error(file, text, e))?;
-    let comments = super::comments(file, text);
-    let lower = Lower { file, junk: junk_map(text, &comments) };
+    let mut pairs = parsed.map_err(|e| convert_error(file, text, range.start, e))?;
+    let owned;
+    let junk = match junk {
+        Some(j) => j,
+        None => {
+            owned = junk_map(text, &super::comments(file, text));
+            &owned
+        }
+    };
+    let lower = Lower { file, junk, base: range.start };
     let mut items = Vec::new();
     let root = pairs.next().unwrap_or_else(|| unreachable!("grammar guarantees a `file` pair"));
     for pair in root.into_inner() {
@@ -30,7 +47,7 @@ pub(super) fn parse_file(file: FileId, text: &str) -> Result<SourceFile> {
         }
         items.push(lower.item(pair)?);
     }
-    Ok(SourceFile { items, comments })
+    Ok(items)
 }
 
 pub(super) fn parse_formula_text(file: FileId, text: &str) -> Result<Formula> {
@@ -38,9 +55,9 @@ pub(super) fn parse_formula_text(file: FileId, text: &str) -> Result<Formula> {
     pest::set_call_limit(std::num::NonZeroUsize::new(limit));
     let parsed = ErgcParser::parse(Rule::formula_text, text);
     pest::set_call_limit(None);
-    let mut pairs = parsed.map_err(|e| convert_error(file, text, e))?;
-    let comments = super::comments(file, text);
-    let lower = Lower { file, junk: junk_map(text, &comments) };
+    let mut pairs = parsed.map_err(|e| convert_error(file, text, 0, e))?;
+    let junk = junk_map(text, &super::comments(file, text));
+    let lower = Lower { file, junk: &junk, base: 0 };
     let root = pairs.next().unwrap_or_else(|| unreachable!("grammar guarantees a `formula_text` pair"));
     let formula = next(&mut root.into_inner(), "a formula");
     Ok(lower.formula(formula)?.0)
@@ -71,17 +88,20 @@ fn next<'a>(it: &mut impl Iterator<Item = Pair<'a, Rule>>, what: &str) -> Pair<'
     it.next().unwrap_or_else(|| unreachable!("grammar guarantees {what}"))
 }
 
-struct Lower {
+struct Lower<'j> {
     file: FileId,
-    /// `junk[i]`: byte `i` is something pest's implicit skip consumes (see [`junk_map`]).
-    junk: Vec<bool>,
+    /// `junk[i]`: byte `i` of the whole text is something pest's implicit skip consumes (see
+    /// [`junk_map`]).
+    junk: &'j [bool],
+    /// Where the parsed piece starts in the whole text (pest's positions are the piece's).
+    base: usize,
 }
 
-impl Lower {
+impl Lower<'_> {
     /// The pair's span without trailing whitespace or comments: pest extends a rule that ends in
     /// a repetition over the blanks it skipped. O(length of the trailing junk), by [`junk_map`].
     fn span(&self, pair: &Pair<'_, Rule>) -> Span {
-        let (start, mut end) = (pair.as_span().start(), pair.as_span().end());
+        let (start, mut end) = (self.base + pair.as_span().start(), self.base + pair.as_span().end());
         while end > start && self.junk[end - 1] {
             end -= 1;
         }
@@ -227,7 +247,7 @@ impl Lower {
         let mut p = next(it, "a factor");
         while p.as_rule() == Rule::neg {
             negs += 1;
-            neg_start.get_or_insert(p.as_span().start());
+            neg_start.get_or_insert(self.base + p.as_span().start());
             p = next(it, "an atom after `-`");
         }
         let (value, end) = match p.as_rule() {
@@ -253,11 +273,11 @@ impl Lower {
                 (Expr::Call { name, arg: Box::new(arg), span }, span.end)
             }
             Rule::lparen => {
-                let start = p.as_span().start();
+                let start = self.base + p.as_span().start();
                 let inner_expr = self.expr(next(it, "an expression in parentheses"))?;
                 let close = next(it, "`)`");
                 debug_assert_eq!(close.as_rule(), Rule::rparen);
-                let end = close.as_span().end() as u32;
+                let end = (self.base + close.as_span().end()) as u32;
                 (Expr::Paren(Box::new(inner_expr), Span::new(self.file, start, end as usize)), end)
             }
             other => unreachable!("grammar guarantees an atom, found {other:?}"),
@@ -484,7 +504,7 @@ fn chain(first: Expr, rest: Vec<(ArithOp, Expr)>) -> Expr {
 
 /// Which bytes of `text` the grammar's implicit skip can consume: `WHITESPACE` (blank, tab, CR,
 /// LF, the three bytes of a BOM) and the file's `comments` (as found by [`super::comments`]).
-fn junk_map(text: &str, comments: &[Comment]) -> Vec<bool> {
+pub(super) fn junk_map(text: &str, comments: &[Comment]) -> Vec<bool> {
     let mut junk: Vec<bool> = text.bytes().map(|b| matches!(b, b' ' | b'\t' | b'\r' | b'\n')).collect();
     for (at, _) in text.match_indices('\u{FEFF}') {
         junk[at..at + '\u{FEFF}'.len_utf8()].fill(true);
@@ -497,13 +517,14 @@ fn junk_map(text: &str, comments: &[Comment]) -> Vec<bool> {
 
 // ---- pest errors → SyntaxError ---------------------------------------------------------------
 
-fn convert_error(file: FileId, text: &str, error: pest::error::Error<Rule>) -> SyntaxError {
+/// pest's error on the piece of `text` that starts at `base`, in `text`'s offsets.
+fn convert_error(file: FileId, text: &str, base: usize, error: pest::error::Error<Rule>) -> SyntaxError {
     use pest::error::{ErrorVariant, InputLocation};
     let at = match error.location {
         InputLocation::Pos(p) => p,
         InputLocation::Span((s, _)) => s,
     };
-    let at = at.min(text.len());
+    let at = (base + at).min(text.len());
     let found = found_token(&text[at..]);
     let end = at + found.as_ref().map_or(0, |f| f.len());
     let span = Span::new(file, at, end);
@@ -529,24 +550,25 @@ fn convert_error(file: FileId, text: &str, error: pest::error::Error<Rule>) -> S
             }
             expected.sort();
             expected.dedup();
-            let unclosed = if expected.iter().any(|e| e == "`}`") { unclosed_brace(file, text, at) } else { None };
+            let unclosed = if expected.iter().any(|e| e == "`}`") { unclosed_brace(file, text, base, at) } else { None };
             SyntaxError::Unexpected { span, expected, found, unclosed }
         }
         // The only custom error pest raises is the call limit.
-        ErrorVariant::CustomError { .. } => SyntaxError::TooDeep { span: Span::new(file, 0, 0), limit: 0 },
+        ErrorVariant::CustomError { .. } => SyntaxError::TooDeep { span: Span::new(file, base, base), limit: 0 },
     }
 }
 
-/// The innermost `{` of `text[..at]` without its `}` (comments skipped; the language has no
-/// string literals).
-fn unclosed_brace(file: FileId, text: &str, at: usize) -> Option<Span> {
-    let comments = super::comments(file, &text[..at]);
-    let mut in_comment = vec![false; at];
+/// The innermost `{` of `text[base..at]` without its `}` (comments skipped; the language has no
+/// string literals; `base` is never inside a comment).
+fn unclosed_brace(file: FileId, text: &str, base: usize, at: usize) -> Option<Span> {
+    let piece = &text[base..at];
+    let comments = super::comments(file, piece);
+    let mut in_comment = vec![false; piece.len()];
     for c in &comments {
         in_comment[c.span.range()].fill(true);
     }
     let mut open = Vec::new();
-    for (i, b) in text[..at].bytes().enumerate() {
+    for (i, b) in piece.bytes().enumerate() {
         if in_comment[i] {
             continue;
         }
@@ -558,7 +580,7 @@ fn unclosed_brace(file: FileId, text: &str, at: usize) -> Option<Span> {
             _ => {}
         }
     }
-    open.last().map(|&i| Span::new(file, i, i + 1))
+    open.last().map(|&i| Span::new(file, base + i, base + i + 1))
 }
 
 /// The token-like text at the start of `rest`, for "found …" (None at end of file).

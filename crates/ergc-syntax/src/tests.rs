@@ -771,3 +771,110 @@ fn time_settings_keep_their_units() {
     let ItemKind::Setting { body: block, .. } = &file.items[0].kind else { panic!() };
     assert!(matches!(block.entries[0].value, Value::Expr(_)));
 }
+
+// ---- recovery ---------------------------------------------------------------------------------
+
+/// Items with their spans, for comparing two parses.
+fn item_spans(f: &SourceFile) -> Vec<(String, Span)> {
+    f.items.iter().map(|i| (print_file(&SourceFile { items: vec![i.clone()], comments: vec![] }), i.span)).collect()
+}
+
+#[test]
+fn a_file_that_parses_is_recovered_as_itself() {
+    let src = "plant double_integrator { dim = 2, kp = -6, kd = -4, start = (0, 0) }\nregion g = circle((1, 2), 0.5) // goal\nspec F[5, 30] in(g)\n";
+    let r = parse_recovering(0, src).unwrap();
+    assert!(r.broken.is_empty());
+    assert_eq!(r.file, parse(0, src).unwrap());
+}
+
+/// The cut points are exactly the item starts of every spec file that parses: parsing the
+/// pieces one by one gives the same items, with the same spans, as parsing the file.
+#[test]
+fn pieces_of_a_file_that_parses_are_its_items() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs");
+    let mut stack = vec![std::path::PathBuf::from(root)];
+    let mut seen = 0;
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+                continue;
+            }
+            let Ok(text) = std::fs::read_to_string(&path) else { continue };
+            let Ok(whole) = parse(0, &text) else { continue };
+            let comments = comments(0, &text);
+            let junk = lower::junk_map(&text, &comments);
+            let cuts = item_starts(&text, &comments);
+            assert_eq!(cuts.len(), whole.items.len(), "{}", path.display());
+            let mut items = Vec::new();
+            let bounds: Vec<usize> = std::iter::once(0).chain(cuts).chain(std::iter::once(text.len())).collect();
+            for w in bounds.windows(2) {
+                items.extend(lower::parse_items(0, &text, w[0]..w[1], Some(&junk)).unwrap());
+            }
+            assert_eq!(item_spans(&SourceFile { items, comments: vec![] }), item_spans(&whole), "{}", path.display());
+            seen += 1;
+        }
+    }
+    assert!(seen > 20, "only {seen} specs parse");
+}
+
+#[test]
+fn three_broken_items_give_three_errors_and_keep_the_others() {
+    let src = "\
+signal x, y
+region a = circle((0, 0) 1)
+region b = circle((2, 0), 1)
+param p = 1 +
+let l = in(b)
+spec F[0, 1] in(b) &
+";
+    let r = parse_recovering(0, src).unwrap();
+    assert_eq!(r.broken.len(), 3, "{:#?}", r.broken);
+    let kept: Vec<String> = r.file.items.iter().map(|i| src[i.span.range()].to_string()).collect();
+    assert_eq!(kept, ["signal x, y", "region b = circle((2, 0), 1)", "let l = in(b)"]);
+    let keywords: Vec<_> = r.broken.iter().map(|b| b.keyword).collect();
+    assert_eq!(keywords, [Some("region"), Some("param"), Some("spec")]);
+    assert_eq!(r.broken[0].names, ["a"]);
+    assert_eq!(r.broken[1].names, ["p"]);
+    assert_eq!(&src[r.broken[1].span.range()], "param p = 1 +");
+    // Each error is the one the piece has, in the file's offsets: the missing `,`; then what
+    // follows the cut (`let`, which ends the expression); then the end of the file.
+    let at = |b: &BrokenItem| b.error.span().start as usize;
+    assert_eq!(&src[at(&r.broken[0])..at(&r.broken[0]) + 1], "1");
+    assert!(src[at(&r.broken[1])..].starts_with("let"));
+    assert_eq!(at(&r.broken[2]), src.len());
+    // The first error is the one `parse` reports.
+    assert_eq!(parse(0, src).unwrap_err(), r.broken[0].error);
+}
+
+#[test]
+fn keywords_in_comments_and_names_do_not_cut() {
+    let src = "// the plant and the spec\nsignal planted, specs, hocbf\nspec planted > 0 &\nhocbf > 0 & specs > 0 // spec\n";
+    assert_eq!(item_starts(src, &comments(0, src)), [src.find("signal").unwrap(), src.find("spec planted").unwrap()]);
+    let r = parse_recovering(0, src).unwrap();
+    assert!(r.broken.is_empty());
+    // `hocbf {` at the start of a line is a settings block.
+    let src = "signal a\nspec a > 0 &\nhocbf { alpha1 = 1 }\n";
+    assert_eq!(item_starts(src, &comments(0, src)).len(), 3);
+    let r = parse_recovering(0, src).unwrap();
+    assert_eq!(r.broken.len(), 1);
+    assert_eq!(r.file.items.len(), 2);
+}
+
+#[test]
+fn an_unclosed_block_is_one_broken_item() {
+    let src = "plant double_integrator {\n  dim = 2\nregion goal = circle((1, 1), 1)\nspec F[0, 5] in(goal)\n";
+    let r = parse_recovering(0, src).unwrap();
+    assert_eq!(r.broken.len(), 1);
+    let SyntaxError::Unexpected { found, unclosed, .. } = &r.broken[0].error else { panic!("{:?}", r.broken) };
+    assert_eq!(found.as_deref(), Some("region"));
+    assert_eq!(unclosed.map(|s| s.start), Some(24));
+    assert_eq!(r.file.items.len(), 2);
+}
+
+#[test]
+fn too_deep_nesting_is_a_whole_file_error() {
+    let src = format!("signal x\nspec {}x > 0", "(".repeat(MAX_NESTING + 1));
+    assert!(matches!(parse_recovering(0, &src), Err(SyntaxError::TooDeep { .. })));
+}

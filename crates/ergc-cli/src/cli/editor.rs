@@ -12,7 +12,7 @@ use super::session::{Session, MAX_INPUT_BYTES};
 /// `ergc fmt FILE… [--check]`: rewrites each named file in place in the canonical layout (only
 /// when it changes), or with `--check` writes nothing and prints a diff of each file that is not
 /// formatted. `-` is standard input, formatted to standard output. A file that does not parse is
-/// reported and left as it is. Exit status 1 if any file did not parse or could not be written,
+/// reported (every broken item's E01xx, see [`syntax::parse_recovering`]) and left as it is. Exit status 1 if any file did not parse or could not be written,
 /// or (with `--check`) is not formatted.
 pub(crate) fn fmt(session: &mut Session, files: &[std::path::PathBuf], check: bool) -> ExitCode {
     let mut unformatted = 0usize;
@@ -44,7 +44,13 @@ pub(crate) fn fmt(session: &mut Session, files: &[std::path::PathBuf], check: bo
         let formatted = match syntax::decode(id, &bytes).and_then(|text| ergc::fmt::format(id, text).map(|f| (text, f))) {
             Ok(x) => x,
             Err(e) => {
-                session.emit(&[Diagnostic::from(&e)]);
+                // Every broken item's error, as `ergc check` reports them; the file is left as
+                // it is (formatting only the items that parse would drop the others).
+                let recovered = syntax::decode(id, &bytes).ok().and_then(|text| syntax::parse_recovering(id, text).ok());
+                match recovered.filter(|r| !r.broken.is_empty()) {
+                    Some(r) => session.emit(&r.broken.iter().map(|b| Diagnostic::from(&b.error)).collect::<Vec<_>>()),
+                    None => session.emit(&[Diagnostic::from(&e)]),
+                }
                 continue;
             }
         };

@@ -1,5 +1,6 @@
 //! What the language server knows about one document: its declarations, the uses of each, and
-//! its formulas, all from the AST (so it works on files that parse but do not check).
+//! its formulas, all from the AST (so it works on files that do not check, and on the items
+//! that parse in a file with syntax errors).
 //!
 //! Names share one namespace (E0202), so a use resolves to the first declaration of its name,
 //! whatever its sort; the checker reports a name of the wrong sort (E0212). The plant's outputs

@@ -2,7 +2,8 @@
 //!
 //! The server keeps each open document's text and re-runs the front end and the compiler's checks ([`ergc::pipeline::front_end_and_compile`], as `ergc check` does)
 //! on every change, publishing the same diagnostics, codes and spans as `ergc check`, with
-//! positions converted to UTF-16 ([`position`]). On request it answers:
+//! positions converted to UTF-16 ([`position`]). A syntax error costs its item only: the
+//! requests below are answered from the items that parse. On request it answers:
 //!
 //! | request | answer |
 //! |---|---|
@@ -59,9 +60,9 @@ struct Document {
     text: String,
     version: i32,
     index: LineIndex,
-    /// The AST, if the text parses.
+    /// The AST of the items that parse ([`ergc::pipeline::front_end`] recovers item by item).
     ast: Option<SourceFile>,
-    /// The checker's result, if the text parses.
+    /// The checker's result on those items.
     checked: Option<Checked>,
     /// Every diagnostic of the front end and the compiler's checks (as `ergc check` prints them).
     diagnostics: Vec<Diagnostic>,

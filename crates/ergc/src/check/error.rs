@@ -404,4 +404,25 @@ impl CheckError {
             | UnusedRegion { span, .. } => Some(*span),
         }
     }
+
+    /// Whether this problem of a file's items that parse may only follow from its `broken`
+    /// items (see [`crate::syntax::parse_recovering`]), so that reporting it beside their syntax
+    /// errors would be noise: a name a broken item declares, the plant's outputs and what needs
+    /// a position when the plant is broken, the missing `spec` when a `spec` is broken, a region
+    /// "unused" when a formula that may use it is broken. Conservative the other way: a problem
+    /// inside one item that no other item can cause is kept.
+    pub fn may_follow_from(&self, broken: &[crate::syntax::BrokenItem]) -> bool {
+        use CheckError::*;
+        let is_broken = |keyword: &str| broken.iter().any(|b| b.keyword == Some(keyword));
+        let declares = |name: &str| broken.iter().any(|b| b.names.iter().any(|n| n == name));
+        match self {
+            UnknownName { name, .. } | UnknownOverride { name, .. } => {
+                declares(name) || (is_broken("plant") && ["x", "y", "z"].contains(&name.as_str()))
+            }
+            MissingSpec { .. } => is_broken("spec"),
+            NoPosition { .. } | DimensionMismatch { origin: None, .. } => is_broken("plant"),
+            UnusedRegion { .. } => is_broken("spec") || is_broken("let"),
+            _ => false,
+        }
+    }
 }

@@ -35,14 +35,14 @@ pub use tune::{check_gradient, tune, tune_options, TuneRun};
 /// The result of the front end on one file.
 #[derive(Debug)]
 pub struct FrontEnd {
-    /// The AST, if the file parsed.
+    /// The AST: the items that parse ([`front_end`]); `None` when nothing could be parsed.
     pub ast: Option<SourceFile>,
     /// The checked mission, if there were no errors.
     pub mission: Option<Mission>,
     /// Every diagnostic, sorted by position.
     pub diagnostics: Vec<Diagnostic>,
     /// The checker's problems as values (the "did you mean" candidates of an editor's quick
-    /// fixes); empty when the file did not parse.
+    /// fixes), of the items that parse.
     pub problems: Vec<CheckError>,
 }
 
@@ -54,14 +54,27 @@ impl FrontEnd {
 }
 
 /// Parses and checks `text` (file `file`).
+///
+/// A syntax error costs its item only ([`syntax::parse_recovering`]): the items that parse are
+/// checked, and the diagnostics are every broken item's syntax error with the checker's
+/// problems of the others, less those that may only follow from the broken items
+/// ([`CheckError::may_follow_from`]). Then `ast` holds the items that parse and `mission` is
+/// `None`. `ast` is `None` only for an error about the whole file (nesting too deep).
 pub fn front_end(file: FileId, text: &str, options: &CheckOptions) -> FrontEnd {
-    let ast = match syntax::parse(file, text) {
-        Ok(ast) => ast,
+    let recovered = match syntax::parse_recovering(file, text) {
+        Ok(r) => r,
         Err(e) => return FrontEnd { ast: None, mission: None, diagnostics: vec![Diagnostic::from(&e)], problems: vec![] },
     };
-    let checked = check::check(&ast, options);
-    let diagnostics = checked.problems.iter().map(Diagnostic::from).collect();
-    FrontEnd { ast: Some(ast), mission: checked.mission, diagnostics, problems: checked.problems }
+    let checked = check::check(&recovered.file, options);
+    if recovered.broken.is_empty() {
+        let diagnostics = checked.problems.iter().map(Diagnostic::from).collect();
+        return FrontEnd { ast: Some(recovered.file), mission: checked.mission, diagnostics, problems: checked.problems };
+    }
+    let problems: Vec<CheckError> = checked.problems.into_iter().filter(|p| !p.may_follow_from(&recovered.broken)).collect();
+    let mut diagnostics: Vec<Diagnostic> = recovered.broken.iter().map(|b| Diagnostic::from(&b.error)).collect();
+    diagnostics.extend(problems.iter().map(Diagnostic::from));
+    diagnostics.sort_by_key(|d| d.span().map(|s| (s.file, s.start, s.end)));
+    FrontEnd { ast: Some(recovered.file), mission: None, diagnostics, problems }
 }
 
 /// [`front_end`] on raw bytes: reports non-text input (E0104) instead of parsing it.
@@ -472,4 +485,43 @@ pub fn compare(loaded: &Loaded) -> Result<Comparison, RunError> {
         baseline = Some(h);
     }
     Ok(Comparison { runs, baseline, warnings })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn codes(fe: &FrontEnd) -> Vec<String> {
+        fe.diagnostics.iter().map(|d| d.code.to_string()).collect()
+    }
+
+    #[test]
+    fn a_syntax_error_does_not_hide_the_other_items_problems() {
+        // A broken region and, in the items that parse, an unknown key and a negative radius.
+        let src = "\
+plant double_integrator { kp = -6, kd = -4, start = (0, 0), colour = 1 }
+region goal = circle((3, 4) 0.5)
+obstacle rock = circle((1, 1), -1)
+spec F[5, 30] in(goal)
+";
+        let fe = front_end(0, src, &CheckOptions::default());
+        assert_eq!(codes(&fe), ["E0206", "E0101", "E0401"], "{:#?}", fe.diagnostics);
+        assert!(fe.mission.is_none());
+        // `goal` is not reported unknown: its item is the broken one.
+        assert_eq!(fe.ast.as_ref().map(|a| a.items.len()), Some(3));
+    }
+
+    #[test]
+    fn what_only_follows_from_a_broken_item_is_not_reported() {
+        // The plant is broken: no E0214 (no position) for `in(goal)`, no unknown `x`.
+        let src = "plant double_integrator { kp -6 }\nregion goal = circle((3, 4), 1)\nspec F[5, 30] in(goal) & G[0, 30] x < 9\n";
+        assert_eq!(codes(&front_end(0, src, &CheckOptions::default())), ["E0101"]);
+        // The spec is broken: no E0204 (no spec), no W0201 (`goal` unused).
+        let src = "signal x, y\nregion goal = circle((3, 4), 1)\nspec F[5, 30] in(goal) &\n";
+        assert_eq!(codes(&front_end(0, src, &CheckOptions::default())), ["E0101"]);
+        // But a name nothing declares is still unknown.
+        let src = "signal x, y\nparam p = 1 +\nspec F[0, p] in(nowhere)\n";
+        let fe = front_end(0, src, &CheckOptions::default());
+        assert_eq!(codes(&fe), ["E0101", "E0201"], "{:#?}", fe.diagnostics);
+    }
 }
