@@ -153,10 +153,29 @@ impl Value {
 pub struct Call {
     /// The constructor's name (`circle`, `ball`, `box`, `polygon`).
     pub name: Ident,
-    /// Its arguments.
-    pub args: Vec<Value>,
+    /// Its arguments, in the order written.
+    pub args: Vec<Arg>,
     /// The whole call.
     pub span: Span,
+}
+
+/// One argument of a [`Call`]: `value`, or `label = value` (`radius = 0.6`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Arg {
+    /// The name written before `=`, if any (the checker knows which names a shape takes).
+    pub label: Option<Ident>,
+    /// The value.
+    pub value: Value,
+}
+
+impl Arg {
+    /// Where the argument is written (its label included).
+    pub fn span(&self) -> Span {
+        match &self.label {
+            Some(l) => l.span.to(self.value.span()),
+            None => self.value.span(),
+        }
+    }
 }
 
 /// Binary arithmetic operators.

@@ -190,7 +190,15 @@ impl Lower<'_> {
         let span = self.span(&pair);
         let mut it = inner(pair);
         let name = self.ident(next(&mut it, "a constructor name"));
-        let args = it.map(|p| self.value(p)).collect::<Result<_>>()?;
+        let mut args = Vec::new();
+        let mut label = None;
+        for p in it {
+            if p.as_rule() == Rule::label {
+                label = Some(self.ident(next(&mut p.into_inner(), "a label's name")));
+            } else {
+                args.push(Arg { label: label.take(), value: self.value(p)? });
+            }
+        }
         Ok(Call { name, args, span })
     }
 
@@ -671,7 +679,7 @@ fn describe(rule: Rule) -> &'static str {
         Rule::block | Rule::lbrace => "`{`",
         Rule::rbrace => "`}`",
         Rule::entry => "a `key = value` entry",
-        Rule::value | Rule::tuple | Rule::list | Rule::call => "a value",
+        Rule::value | Rule::tuple | Rule::list | Rule::call | Rule::arg => "a value",
         Rule::item => ITEM,
         Rule::prefix_op | Rule::primary => "a formula",
         Rule::infix_op => "a binary operator (`&`, `|`, `->`, `<->`, `xor`, `U`, `S`)",
@@ -685,7 +693,7 @@ fn describe(rule: Rule) -> &'static str {
         Rule::rparen => "`)`",
         Rule::lbracket | Rule::interval => "`[`",
         Rule::rbracket => "`]`",
-        Rule::ident | Rule::formula_ref => "a name",
+        Rule::ident | Rule::formula_ref | Rule::label => "a name",
         Rule::number => "a number",
         Rule::expr | Rule::arith | Rule::factor | Rule::neg | Rule::bound | Rule::time | Rule::call_expr | Rule::callee => "an expression",
         Rule::arith_op => "an arithmetic operator",

@@ -343,9 +343,21 @@ impl Printer<'_> {
         self.out.push(close);
     }
 
+    /// A call, each argument with its label when it was written with one.
     fn call(&mut self, call: &Call) {
         self.ident(&call.name);
-        self.sequence('(', &call.args, ')');
+        self.out.push('(');
+        for (i, a) in call.args.iter().enumerate() {
+            if i > 0 {
+                self.out.push_str(", ");
+            }
+            if let Some(label) = &a.label {
+                self.ident(label);
+                self.out.push_str(" = ");
+            }
+            self.value(&a.value);
+        }
+        self.out.push(')');
     }
 
     // ---- comments (format_file only) -------------------------------------------------------

@@ -97,7 +97,12 @@ fn erase_block(b: &mut Block) {
 fn erase_call(c: &mut Call) {
     c.span = Span::default();
     erase_ident(&mut c.name);
-    c.args.iter_mut().for_each(erase_value);
+    for a in &mut c.args {
+        if let Some(l) = &mut a.label {
+            erase_ident(l);
+        }
+        erase_value(&mut a.value);
+    }
 }
 
 fn erase_value(v: &mut Value) {
@@ -663,7 +668,10 @@ mod properties {
                 prop::collection::vec(inner.clone(), 2..4).prop_map(|v| Value::Tuple(v, S)),
                 prop::collection::vec(inner.clone(), 0..3).prop_map(|v| Value::List(v, S)),
                 prop::collection::vec((ident(), inner.clone()), 0..3).prop_map(|entries| Value::Block(block(entries))),
-                (ident(), prop::collection::vec(inner, 0..3)).prop_map(|(name, args)| Value::Call(Call { name, args, span: S })),
+                (ident(), prop::collection::vec((prop::option::of(ident()), inner), 0..3)).prop_map(|(name, args)| {
+                    let args = args.into_iter().map(|(label, value)| Arg { label, value }).collect();
+                    Value::Call(Call { name, args, span: S })
+                }),
             ]
         })
     }
@@ -681,7 +689,11 @@ mod properties {
     fn shape() -> impl Strategy<Value = Call> {
         let point2 = || (number(), number()).prop_map(|(a, b)| Value::Tuple(vec![num(a), num(b)], S));
         let point3 = || (number(), number(), number()).prop_map(|(a, b, c)| Value::Tuple(vec![num(a), num(b), num(c)], S));
-        let call = |name: &str, args: Vec<Value>| Call { name: Ident { name: name.into(), span: S }, args, span: S };
+        let call = |name: &str, args: Vec<Value>| Call {
+            name: Ident { name: name.into(), span: S },
+            args: args.into_iter().map(|value| Arg { label: None, value }).collect(),
+            span: S,
+        };
         prop_oneof![
             (point2(), expr(true)).prop_map(move |(c, r)| call("circle", vec![c, value_expr(r)])),
             (point3(), expr(true)).prop_map(move |(c, r)| call("ball", vec![c, value_expr(r)])),
@@ -877,4 +889,18 @@ fn an_unclosed_block_is_one_broken_item() {
 fn too_deep_nesting_is_a_whole_file_error() {
     let src = format!("signal x\nspec {}x > 0", "(".repeat(MAX_NESTING + 1));
     assert!(matches!(parse_recovering(0, &src), Err(SyntaxError::TooDeep { .. })));
+}
+
+#[test]
+fn named_arguments_are_printed_as_written() {
+    let src = "region g = circle(center = (5, 3), radius = 0.6)\nregion h = circle((5, 3), radius = 0.6)\n\nobstacle b = box(max = (2, 2), min = (1, 1))\n\nregion p = polygon((0, 0), (1, 0), (0, 1))\n";
+    assert_eq!(assert_round_trip(src), src);
+    assert_eq!(
+        crate::fmt::format(0, "region g = circle( center=(5,3),radius =0.6 )\n").unwrap(),
+        "region g = circle(center = (5, 3), radius = 0.6)\n"
+    );
+    let f = parse(0, src).unwrap();
+    let ItemKind::Region { shape, .. } = &f.items[0].kind else { panic!() };
+    assert_eq!(shape.args[1].label.as_ref().map(|l| &src[l.span.range()]), Some("radius"));
+    assert_eq!(&src[shape.args[1].span().range()], "radius = 0.6");
 }

@@ -107,3 +107,122 @@ fn e0311_without_eta_is_fixed_by_widening_the_region() {
     assert!(help.contains("no η in the range works") && help.contains("widen the region"), "{help}");
     assert!(accepted(&text.replace("circle((0.05, 0), 0.1)", "circle((0.05, 0), 0.5)")));
 }
+
+/// What a newcomer types first: `;` between entries. The help names the comma, and the comma
+/// fixes the file.
+#[test]
+fn a_semicolon_between_entries_is_fixed_by_a_comma() {
+    let text = "plant double_integrator { kp = -4; kd = -4; start = (0, 0) }\nregion goal = circle((3, 4), 0.5)\nspec F[5, 30] in(goal)\n";
+    let h = helps(text);
+    assert!(h.iter().any(|(c, help)| c == "E0101" && help.contains("replace `;` by `,`")), "{h:?}");
+    // No "this `{` is not closed": the block is closed, the `;` is the problem.
+    let fe = front_end(0, text, &Default::default());
+    assert!(fe.diagnostics.iter().all(|d| d.labels.len() == 1), "{:?}", fe.diagnostics);
+    assert!(accepted(&text.replace(';', ",")));
+}
+
+/// Named shape arguments are accepted as written, in any order, and mean the same shape.
+#[test]
+fn shapes_take_named_arguments() {
+    let plain = "plant double_integrator { kp = -4, kd = -4, start = (0, 0) }\nregion goal = circle((5, 3), 0.6)\nobstacle rock = box((1, 1), (2, 2))\nspec F[5, 30] in(goal)\n";
+    let named = plain
+        .replace("circle((5, 3), 0.6)", "circle(radius = 0.6, center = (5, 3))")
+        .replace("box((1, 1), (2, 2))", "box(min = (1, 1), max = (2, 2))");
+    let a = front_end(0, plain, &Default::default()).mission.expect("checks");
+    let b = front_end(0, &named, &Default::default()).mission.expect("checks");
+    assert_eq!(
+        format!("{:?}", a.regions.iter().map(|r| &r.shape).collect::<Vec<_>>()),
+        format!("{:?}", b.regions.iter().map(|r| &r.shape).collect::<Vec<_>>())
+    );
+    // Mixed: unnamed first.
+    assert!(accepted(&plain.replace("circle((5, 3), 0.6)", "circle((5, 3), radius = 0.6)")));
+    // A misspelt name gets E0206 with the name it meant, and the suggested name fixes it.
+    let typo = plain.replace("circle((5, 3), 0.6)", "circle(center = (5, 3), radus = 0.6)");
+    let h = helps(&typo);
+    assert!(h.iter().any(|(c, help)| c == "E0206" && help.contains("`radius`")), "{h:?}");
+    assert!(accepted(&typo.replace("radus", "radius")));
+    // Given twice, left out, unnamed after named: E0208, E0207, E0205.
+    for (shape, code) in [
+        ("circle(center = (5, 3), center = (5, 3), radius = 0.6)", "E0208"),
+        ("circle(center = (5, 3))", "E0207"),
+        ("circle(center = (5, 3), 0.6)", "E0205"),
+        ("polygon(a = (0, 0), (1, 0), (0, 1))", "E0205"),
+    ] {
+        let h = helps(&plain.replace("circle((5, 3), 0.6)", shape));
+        assert!(h.iter().any(|(c, _)| c == code), "{shape}: {h:?}");
+    }
+}
+
+/// The spec files that parse, as (path, text).
+fn parsing_specs() -> Vec<(String, String)> {
+    let root = format!("{}/../../specs", env!("CARGO_MANIFEST_DIR"));
+    let mut out = Vec::new();
+    let mut stack = vec![std::path::PathBuf::from(root)];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if let Ok(text) = std::fs::read_to_string(&path) {
+                if path.extension().is_some_and(|e| e == "stl") && ergc::syntax::parse(0, &text).is_ok() {
+                    out.push((path.display().to_string(), text));
+                }
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Every E0101 carries a help, and a help that names an insertion ("insert `X` before …") is
+/// an edit that gets the parser further: applied at the error, the file parses or its first
+/// syntax error is past the one fixed. Checked on every single-character deletion of the
+/// punctuation (and of `=`) of every spec file that parses, and on the E0101 specs.
+#[test]
+fn every_syntax_error_has_a_help_and_insertions_get_the_parser_further() {
+    let mut errors = 0;
+    let mut insertions = 0;
+    let mut failures = Vec::new();
+    let mut check = |text: &str, origin: &str| {
+        let Err(e) = ergc::syntax::parse(0, text) else { return };
+        let d = Diagnostic::from(&e);
+        if d.code.to_string() != "E0101" {
+            return;
+        }
+        errors += 1;
+        let help = d.help.clone().unwrap_or_else(|| panic!("{origin}: E0101 without a help: {d:?}"));
+        let Some(rest) = help.strip_prefix("insert `") else { return };
+        let token = rest.split('`').next().unwrap();
+        let at = e.span().start as usize;
+        let edited = format!("{}{token}{}", &text[..at], &text[at..]);
+        insertions += 1;
+        if let Err(again) = ergc::syntax::parse(0, &edited) {
+            let moved = again.span().start as usize;
+            if moved <= at + token.len() {
+                let line = |t: &str, at: usize| t[t[..at].rfind('\n').map_or(0, |n| n + 1)..].lines().next().unwrap_or("").to_string();
+                failures.push(format!(
+                    "{origin}: `{help}` does not get the parser further: `{}` → `{}`",
+                    line(text, at),
+                    line(&edited, at)
+                ));
+            }
+        }
+    };
+    for (path, text) in parsing_specs() {
+        for (i, c) in text.char_indices().filter(|(_, c)| ",()[]{}=".contains(*c)) {
+            // Deletions inside comments change nothing.
+            let line_start = text[..i].rfind('\n').map_or(0, |n| n + 1);
+            if text[line_start..i].contains("//") {
+                continue;
+            }
+            let mutated = format!("{}{}", &text[..i], &text[i + c.len_utf8()..]);
+            check(&mutated, &format!("{path} without byte {i} (`{c}`)"));
+        }
+    }
+    for name in ["E0101-missing-equals", "E0101-unclosed-brace", "E0101-unclosed-window", "E0101-hash-comment", "E0101-three-broken-items"]
+    {
+        check(&spec(&format!("specs/errors/{name}.stl")), name);
+    }
+    assert!(failures.is_empty(), "{} of {insertions} insertions:\n{}", failures.len(), failures.join("\n"));
+    assert!(errors > 1000 && insertions > 500, "{errors} errors, {insertions} insertions");
+}

@@ -88,7 +88,7 @@ impl<'a> Analysis<'a> {
         for item in &file.items {
             match &item.kind {
                 ItemKind::Plant { body, .. } | ItemKind::Setting { body, .. } => a.block(body),
-                ItemKind::Region { shape, .. } => a.values(&shape.args),
+                ItemKind::Region { shape, .. } => a.values(shape.args.iter().map(|a| &a.value)),
                 ItemKind::Param { value, .. } => a.expr(value),
                 ItemKind::Let { formula, .. } | ItemKind::Spec { formula } => a.formula(formula),
                 ItemKind::Signal { .. } => {}
@@ -115,20 +115,20 @@ impl<'a> Analysis<'a> {
             for entry in &b.entries {
                 match &entry.value {
                     Value::Block(inner) => stack.push(inner),
-                    other => self.values(std::slice::from_ref(other)),
+                    other => self.values(std::iter::once(other)),
                 }
             }
         }
     }
 
-    fn values(&mut self, values: &[Value]) {
-        let mut stack: Vec<&Value> = values.iter().rev().collect();
+    fn values<'v>(&mut self, values: impl DoubleEndedIterator<Item = &'v Value>) {
+        let mut stack: Vec<&Value> = values.rev().collect();
         while let Some(v) = stack.pop() {
             match v {
                 Value::Expr(e) => self.expr(e),
                 Value::Time(b) => self.expr(&b.value),
                 Value::Tuple(items, _) | Value::List(items, _) => stack.extend(items.iter().rev()),
-                Value::Call(c) => stack.extend(c.args.iter().rev()),
+                Value::Call(c) => stack.extend(c.args.iter().rev().map(|a| &a.value)),
                 Value::Block(b) => self.block(b),
             }
         }

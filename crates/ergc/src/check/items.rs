@@ -6,7 +6,7 @@ use super::typed::*;
 use super::values::{describe, ranked, Entries, Numbers};
 use crate::geometry::{convexity, PolygonDefect, Shape};
 use crate::span::Span;
-use crate::syntax::ast::{Block, Call, Ident, Value};
+use crate::syntax::ast::{Arg, Block, Call, Ident, Value};
 
 /// Reads a positive number for `key`, with a default when absent.
 pub(super) fn positive(n: &Numbers, entries: &mut Entries, key: &str, default: f64, problems: &mut Vec<CheckError>) -> f64 {
@@ -56,45 +56,107 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
 /// The shape constructors of the language.
 pub(crate) const SHAPES: &[&str] = &["circle", "ball", "box", "polygon"];
 
+/// The parameter names of the shapes with a fixed argument list, in order
+/// (docs/language.md#6-shapes-numbers-and-params); a polygon's vertices are not named.
+pub(crate) const SHAPE_PARAMS: &[(&str, [&str; 2])] =
+    &[("circle", ["center", "radius"]), ("ball", ["center", "radius"]), ("box", ["min", "max"])];
+
+/// The arguments of `call` in the order of `params`: unnamed arguments fill the parameters in
+/// order, `name = value` fills its own. `None` (with the problems pushed) for an unnamed
+/// argument after a named one, a name `params` does not have (E0206), a parameter given twice
+/// (E0208) or left out (E0207), or, without names, a count other than `params.len()` (E0205).
+fn arguments<'c>(call: &'c Call, params: &[&str], problems: &mut Vec<CheckError>) -> Option<Vec<&'c Value>> {
+    let before = problems.len();
+    let shape = &call.name.name;
+    if call.args.iter().all(|a| a.label.is_none()) {
+        if call.args.len() != params.len() {
+            problems.push(CheckError::WrongValue {
+                span: call.span,
+                expected: format!("`{shape}` with {} arguments", params.len()),
+                found: format!("{} arguments", call.args.len()),
+            });
+            return None;
+        }
+        return Some(call.args.iter().map(|a| &a.value).collect());
+    }
+    let mut slots: Vec<Option<&Arg>> = vec![None; params.len()];
+    let mut named = false;
+    let mut unnamed = 0;
+    for a in &call.args {
+        match &a.label {
+            None if named => problems.push(CheckError::WrongValue {
+                span: a.span(),
+                expected: format!(
+                    "a named argument (`{} = …`), as an unnamed one cannot follow a named one",
+                    params[unnamed.min(params.len() - 1)]
+                ),
+                found: "an unnamed argument".into(),
+            }),
+            None => {
+                match slots.get_mut(unnamed) {
+                    Some(slot) => *slot = Some(a),
+                    None => problems.push(CheckError::WrongValue {
+                        span: a.span(),
+                        expected: format!("`{shape}` with {} arguments", params.len()),
+                        found: "one more".into(),
+                    }),
+                }
+                unnamed += 1;
+            }
+            Some(label) => {
+                named = true;
+                match params.iter().position(|p| *p == label.name) {
+                    None => problems.push(CheckError::UnknownKey {
+                        span: label.span,
+                        key: label.name.clone(),
+                        block: format!("{shape}(…)"),
+                        candidates: ranked(&label.name, params),
+                    }),
+                    Some(i) => match slots[i] {
+                        Some(first) => {
+                            problems.push(CheckError::DuplicateKey { span: a.span(), key: label.name.clone(), first: first.span() })
+                        }
+                        None => slots[i] = Some(a),
+                    },
+                }
+            }
+        }
+    }
+    for (slot, param) in slots.iter().zip(params) {
+        if slot.is_none() && problems.len() == before {
+            problems.push(CheckError::MissingKey { span: call.span, key: (*param).into(), block: format!("{shape}(…)") });
+        }
+    }
+    if problems.len() != before {
+        return None;
+    }
+    Some(slots.into_iter().flatten().map(|a| &a.value).collect())
+}
+
 /// A shape constructor call, validated; `dim` is the plant's output dimension if known.
 pub(crate) fn shape(n: &Numbers, call: &Call, dim: Option<(usize, Span)>, problems: &mut Vec<CheckError>) -> Option<Shape> {
     let before = problems.len();
-    let arity = |want: usize, problems: &mut Vec<CheckError>| {
-        if call.args.len() != want {
-            problems.push(CheckError::WrongValue {
-                span: call.span,
-                expected: format!("`{}` with {want} arguments", call.name.name),
-                found: format!("{} arguments", call.args.len()),
-            });
-            false
-        } else {
-            true
-        }
-    };
+    let params = |name: &str| SHAPE_PARAMS.iter().find(|(s, _)| *s == name).map(|(_, p)| p);
     let shape = match call.name.name.as_str() {
         "circle" | "ball" => {
-            if !arity(2, problems) {
-                return None;
-            }
+            let [center, radius] = arguments(call, params(&call.name.name)?, problems)?[..] else { return None };
             let want = if call.name.name == "circle" { 2 } else { 3 };
-            let center = n.numbers(&call.args[0], Some(want), problems);
-            let radius = n.number(&call.args[1], problems);
-            if let Some(r) = radius {
+            let center = n.numbers(center, Some(want), problems);
+            let radius_value = n.number(radius, problems);
+            if let Some(r) = radius_value {
                 if r <= 0.0 {
-                    problems.push(CheckError::BadRadius { span: call.args[1].span(), radius: r });
+                    problems.push(CheckError::BadRadius { span: radius.span(), radius: r });
                 }
             }
-            Shape::Ball { center: center?, radius: radius? }
+            Shape::Ball { center: center?, radius: radius_value? }
         }
         "box" => {
-            if !arity(2, problems) {
-                return None;
-            }
-            let lo = n.numbers(&call.args[0], None, problems)?;
-            let hi = n.numbers(&call.args[1], Some(lo.len()), problems)?;
+            let [min, max] = arguments(call, params("box")?, problems)?[..] else { return None };
+            let lo = n.numbers(min, None, problems)?;
+            let hi = n.numbers(max, Some(lo.len()), problems)?;
             if !(2..=3).contains(&lo.len()) {
                 problems.push(CheckError::WrongValue {
-                    span: call.args[0].span(),
+                    span: min.span(),
                     expected: "a 2-D or 3-D corner".into(),
                     found: format!("{} numbers", lo.len()),
                 });
@@ -110,7 +172,15 @@ pub(crate) fn shape(n: &Numbers, call: &Call, dim: Option<(usize, Span)>, proble
         "polygon" => {
             let mut vertices = Vec::new();
             for a in &call.args {
-                if let Some(v) = n.numbers(a, Some(2), problems) {
+                if let Some(label) = &a.label {
+                    problems.push(CheckError::WrongValue {
+                        span: label.span,
+                        expected: "a vertex `(x, y)`".into(),
+                        found: "a named argument (a polygon's vertices are not named)".into(),
+                    });
+                    continue;
+                }
+                if let Some(v) = n.numbers(&a.value, Some(2), problems) {
                     vertices.push([v[0], v[1]]);
                 }
             }

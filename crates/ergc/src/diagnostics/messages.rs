@@ -3,6 +3,7 @@
 use super::{Code, Diagnostic};
 use crate::check::{CheckError, FragmentViolation, Sort};
 use crate::geometry::PolygonDefect;
+use crate::span::Span;
 use crate::syntax::SyntaxError;
 
 fn sort_name(s: Sort) -> &'static str {
@@ -19,6 +20,69 @@ fn candidates_help(candidates: &[String]) -> Option<String> {
         [] => None,
         [one] => Some(format!("did you mean `{one}`?")),
         many => Some(format!("did you mean one of {}?", many.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", "))),
+    }
+}
+
+/// The help of an E0101: the edit that fixes the commonest cause of an error with these
+/// `expected` descriptions (read as `expected_text`) before `found` (`None`: the end of the
+/// file), and the unclosed `{` to point at when that is the cause. Every E0101 gets one. A help
+/// that names an insertion says "insert `X` before `Y`" (or "at the end of the file"): an edit
+/// that tests/help_edits.rs applies at the error's position, on every one-character deletion
+/// of the spec files' punctuation, and requires to get the parser further.
+fn syntax_help(expected: &[String], expected_text: &str, found: Option<&str>, unclosed: Option<Span>) -> (String, Option<Span>) {
+    let has = |e: &str| expected.iter().any(|x| x == e);
+    let insert = |token: &str| match found {
+        Some(f) => format!("insert `{token}` before `{f}`"),
+        None => format!("insert `{token}` at the end of the file"),
+    };
+    let item_keyword = found.is_some_and(|f| {
+        ["plant", "governor", "hocbf", "simulate", "tune", "region", "obstacle", "signal", "param", "let", "spec"].contains(&f)
+    });
+    // Where the item (or the file) ends: a bracket still open is closed here.
+    let at_end = item_keyword || found.is_none();
+    let value_like = !item_keyword && found.is_some_and(|f| f.starts_with(|c: char| c.is_alphanumeric() || "_.([-".contains(c)));
+    let closer = [("`)`", ")"), ("`]`", "]"), ("`}`", "}")].into_iter().find(|(e, _)| has(e)).map(|(_, c)| c);
+    match found {
+        // Python, shell and YAML users write `#` comments.
+        Some(f) if f.starts_with('#') => {
+            ("comments start with `//` in a mission file (`// like this`); `#` is not a comment here".into(), None)
+        }
+        // `kp = -4; kd = -4`: entries (and tuple or argument elements) are separated by commas.
+        Some(";") if has("`,`") => ("replace `;` by `,`: entries are separated by commas or line breaks (`kp = -4, kd = -4`)".into(), None),
+        Some(";") => ("remove the `;`: an item ends where the next one starts".into(), None),
+        _ if unclosed.is_some() && at_end => (format!("{}: close the block with `}}` before what follows it", insert("}")), unclosed),
+        Some(f @ (")" | "]" | "}")) => (format!("remove `{f}`, which closes nothing here, or add the bracket it belongs to"), None),
+        // `kp -6`: a key without its `=`.
+        _ if has("`=`") && has("`{`") => (format!("{}: a block entry is `key = value`", insert("=")), None),
+        // `circle((3, 4) 0.5)`: a missing separator.
+        _ if has("`,`") && value_like => (format!("{}: elements and arguments are separated by commas", insert(",")), None),
+        // `(0, 0, u_max = 3`: the tuple ran into the next entry.
+        Some("=") if closer.is_some() => {
+            ("a bracket is not closed: close it after its last element, before the `key =` it runs into".into(), None)
+        }
+        // `F[5, 30 in(goal)`: a window's bound, then not its `]`.
+        _ if has("`]`") && expected.iter().any(|e| e.starts_with("a unit")) => (format!("{}: close the window", insert("]")), None),
+        _ if at_end && closer.is_some() => (format!("{}: close the bracket", insert(closer.unwrap_or(")"))), None),
+        _ if has("`=`") => (insert("="), None),
+        _ if has("a formula") => (
+            match found {
+                Some(f) => format!("write a formula (such as `x > 0` or `in(goal)`) before `{f}`"),
+                None => "finish the formula: the file ends after an operator".into(),
+            },
+            None,
+        ),
+        _ if has("an expression") || has("a number") => (
+            match found {
+                Some(f) => format!("write a number or a name before `{f}`"),
+                None => "finish the expression: the file ends after an operator".into(),
+            },
+            None,
+        ),
+        Some(f) if expected.iter().any(|e| e.starts_with("an item")) => {
+            (format!("start each item with its keyword (`plant`, `region`, `spec`, …), or remove `{f}`"), None)
+        }
+        Some(f) => (format!("write {expected_text} before `{f}`, or remove `{f}`"), None),
+        None => (format!("the file ends inside an item: finish it with {expected_text}"), None),
     }
 }
 
@@ -41,16 +105,12 @@ impl From<&SyntaxError> for Diagnostic {
                 };
                 let d = Diagnostic::error(Code::E0101, format!("expected {expected_text}, found {found_text}"))
                     .primary(*span, format!("expected {expected_text}"));
-                let d = match unclosed {
-                    Some(open) => d.secondary(*open, "this `{` is not closed").help("close the block with `}` before what follows it"),
+                let (help, unclosed) = syntax_help(expected, &expected_text, found.as_deref(), *unclosed);
+                match unclosed {
+                    Some(open) => d.secondary(open, "this `{` is not closed"),
                     None => d,
-                };
-                // Python, shell and YAML users write `#` comments.
-                if found.as_deref().is_some_and(|f| f.starts_with('#')) {
-                    d.help("comments start with `//` in a mission file (`// like this`); `#` is not a comment here")
-                } else {
-                    d
                 }
+                .help(help)
             }
             SyntaxError::InvalidNumber { span } => Diagnostic::error(Code::E0102, "number literal is not a finite 64-bit float")
                 .primary(*span, "this literal overflows")
