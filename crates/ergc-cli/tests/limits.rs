@@ -300,7 +300,7 @@ fn the_largest_legal_run_fits_under_a_memory_cap() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A SIGTERM while a run's files are being written (docs/reliability.md#files): after every
+/// A SIGTERM while a run's files are being written (docs/reliability.md#6-files): after every
 /// temporary was written and before the first rename, the signal removes them all and no
 /// target appears; during the renames it waits for the last one, so the set is complete.
 /// Either way no `.tmp-` file is left. (`ERGC_TEST_SIGNAL_AT` makes the command send itself

@@ -73,8 +73,8 @@ impl fmt::Display for Plain {
     }
 }
 
-/// A number with exactly `digits` decimals (`{:.digits}`) when finite — for `|v| ≥ 10¹⁶`, `digits`
-/// decimals of scientific notation instead (`{:.digits$e}`) — else [`non_finite`]'s spelling;
+/// A number with exactly `digits` decimals (`{:.digits}`) when finite — for `|v| ≥ 10⁹` (a
+/// diverged run), `digits` decimals of scientific notation instead (`{:.digits$e}`) — else [`non_finite`]'s spelling;
 /// honours width and alignment. With `rounded`, the value is first [`round`]ed (so
 /// −0.0004 prints as `0.000`, not `-0.000`).
 #[derive(Clone, Copy, Debug)]
@@ -262,6 +262,9 @@ mod tests {
         assert_eq!(format!("{:>8}", Plain(1e20)), "    1e20");
         assert_eq!(fixed(1e300, 3).to_string(), "1.000e300");
         assert_eq!(rounded(-1e17, 2).to_string(), "-1.00e17");
+        // The switch to scientific notation is at 10⁹, as the doc says.
+        assert_eq!(fixed(999_999_999.0, 1).to_string(), "999999999.0");
+        assert_eq!(fixed(1e9, 1).to_string(), "1.0e9");
         for v in [1e16, 1.5e200, -7e-12, 4.9e-324] {
             assert!(Plain(v).to_string().len() < 30, "{}", Plain(v));
             assert_eq!(Plain(v).to_string().parse::<f64>().unwrap(), v);

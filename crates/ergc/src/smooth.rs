@@ -1,7 +1,7 @@
 //! The smooth minimum, in all its forms: value, softmax weights, gradient, Hessian, weight
 //! derivatives and Taylor jets. Every barrier that combines several pieces by a smooth minimum —
 //! a state formula's atoms (`compile::StateFunction`), the ERG's task barrier, the HOCBF's task
-//! jet, the tuner's Hessians and sensitivities — calls this module (docs/method.md#compilation).
+//! jet, the tuner's Hessians and sensitivities — calls this module (docs/method.md#funnel-construction).
 //!
 //! For values `b_1 … b_n` and a sharpness `η > 0`,
 //!

@@ -42,7 +42,9 @@ pub(crate) fn explain(code: &str) -> ExitCode {
             if renamed {
                 outln!("`{}` was renamed {c} (a W-code is a warning, an E-code an error).\n", code.trim().to_ascii_uppercase());
             }
-            out!("{}", c.explanation());
+            // The pages' `<!-- ergc-output: … -->` markers are for tests/docs_output.rs.
+            let text: String = c.explanation().split_inclusive('\n').filter(|l| !l.starts_with("<!-- ergc-output:")).collect();
+            out!("{text}");
             ExitCode::SUCCESS
         }
         None => {

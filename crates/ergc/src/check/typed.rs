@@ -417,7 +417,7 @@ pub use crate::syntax::ast::Comparison as CmpOp;
 ///
 /// Invariant: at most one term per signal, all numbers finite. It is evaluated left to right:
 /// the signal terms in signal order, then the `abs` terms in order, then plus the constant
-/// (docs/semantics.md#space-robustness-donzé–maler-discrete-time).
+/// (docs/semantics.md#space-robustness-donzémaler-discrete-time).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Affine {
     /// `(signal, coefficient)` pairs, sorted by signal.
