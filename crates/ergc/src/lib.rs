@@ -5,6 +5,7 @@ pub mod check;
 pub mod compile;
 pub mod diagnostics;
 pub mod geometry;
+pub mod jet;
 pub mod limits;
 pub mod monitor;
 pub mod number;

@@ -29,7 +29,7 @@
 //! With one value, `smin = b_1` exactly (`S = 1`, `w_1 = 1`). With no value, or when every value
 //! is +∞, `smin = +∞` and every weight is 0 (nothing constrains).
 
-use crate::compile::hocbf::Jet;
+use crate::jet::Jet;
 
 /// The smooth minimum of a set of values, kept as `m = min_j b_j` and `S = Σ_j exp(−η (b_j − m))`
 /// so that its value, weights and derivatives all follow one rule (the module's formulas).

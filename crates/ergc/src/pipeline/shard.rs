@@ -17,10 +17,8 @@
 
 use super::sweep::{shard_range, ControllerSet, Grid};
 use crate::diagnostics::{Code, Diagnostic};
+pub use crate::report::sweep::{shard_line, SHARD_PREFIX};
 use crate::span::{FileId, Span};
-
-/// The start of a shard's first line.
-pub const SHARD_PREFIX: &str = "# ergc sweep shard ";
 
 /// The fingerprint of a sweep: 64-bit FNV-1a over the mission's source text and the grid (each
 /// swept name and the bits of each of its values in order, the controllers, the HOCBF gains),
@@ -68,12 +66,6 @@ impl Fnv {
             self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
         }
     }
-}
-
-/// The first line of shard `i/n`'s `sweep.csv` (without the line end).
-pub fn shard_line(shard: (usize, usize), total: usize, fingerprint: &str) -> String {
-    let r = shard_range(total, Some(shard));
-    format!("{SHARD_PREFIX}{}/{}, runs {}..{} of {total}, grid {fingerprint}", shard.0, shard.1, r.start, r.end)
 }
 
 /// A parsed [`shard_line`].

@@ -8,8 +8,6 @@
 //! thread count. Each run is [`super::load`] at the point's values then [`super::simulate`]:
 //! the very run `ergc simulate --param …` makes (the rigid body for a quadrotor).
 
-use std::ops::Range;
-
 use rayon::prelude::*;
 
 use super::{load, simulate, LoadOptions};
@@ -17,6 +15,7 @@ use crate::check::typed::Controller;
 use crate::check::Mission;
 use crate::diagnostics::{Code, Severity};
 use crate::report::summary::Summary;
+pub use crate::report::sweep::{shard_range, Job, Row, Status, Sweep};
 use crate::sim::trace::EventKind;
 use crate::span::FileId;
 
@@ -92,19 +91,6 @@ pub struct Grid {
     pub alphas: Option<Vec<f64>>,
 }
 
-/// One run of the sweep.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Job {
-    /// The grid point's index.
-    pub point: usize,
-    /// The params' values at it, in [`Grid::params`] order.
-    pub values: Vec<f64>,
-    /// The controller.
-    pub controller: Controller,
-    /// The HOCBF gains asked for.
-    pub alphas: Option<(f64, f64)>,
-}
-
 impl Grid {
     /// The grid points, first parameter outermost.
     pub fn points(&self) -> Vec<Vec<f64>> {
@@ -147,64 +133,6 @@ impl Grid {
     }
 }
 
-/// The runs `lo..hi` of shard `i` of `n` among `total`: `lo = ⌊i·total/n⌋`, `hi = ⌊(i+1)·total/n⌋`
-/// (every run once over the shards, in order); the whole list without a shard.
-pub fn shard_range(total: usize, shard: Option<(usize, usize)>) -> Range<usize> {
-    match shard {
-        Some((i, n)) if n > 0 && i < n => (i * total / n)..((i + 1) * total / n),
-        Some(_) => 0..0,
-        None => 0..total,
-    }
-}
-
-/// Why a run of the sweep has no summary.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Status {
-    /// It ran to its horizon.
-    Ok,
-    /// It ran but stopped early: a non-finite number or a diverged state (the event codes).
-    Failed(Vec<Code>),
-    /// The file did not check at this point (the error codes).
-    CheckError(Vec<Code>),
-    /// It did not compile at this point (the error codes).
-    CompileError(Vec<Code>),
-    /// The run failed (why).
-    RunError(String),
-}
-
-impl std::fmt::Display for Status {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let codes = |codes: &[Code]| codes.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(" ");
-        match self {
-            Status::Ok => write!(f, "ok"),
-            Status::CheckError(c) => write!(f, "check_error {}", codes(c)),
-            Status::CompileError(c) => write!(f, "compile_error {}", codes(c)),
-            Status::RunError(why) => write!(f, "run_error {why}"),
-            Status::Failed(c) => write!(f, "failed {}", codes(c)),
-        }
-    }
-}
-
-/// One run's result: a row of `sweep.csv`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Row {
-    /// The run.
-    pub job: Job,
-    /// Whether it ran.
-    pub status: Status,
-    /// The HOCBF gains it ran with (α₁, α₂ — α₁ twice for a first-order chain).
-    pub alphas: Option<(f64, f64)>,
-    /// Its summary, when it ran (`wall_ms` is set to 0 so that rows do not depend on timing).
-    pub summary: Option<Summary>,
-}
-
-impl Row {
-    /// Safe and satisfied.
-    pub fn success(&self) -> bool {
-        self.summary.as_ref().is_some_and(Summary::success)
-    }
-}
-
 /// How to run a sweep.
 #[derive(Clone, Debug, Default)]
 pub struct SweepOptions {
@@ -214,32 +142,6 @@ pub struct SweepOptions {
     pub shard: Option<(usize, usize)>,
     /// Worker threads (`None`: rayon's global pool, all cores).
     pub threads: Option<usize>,
-}
-
-/// A finished sweep (or shard of one).
-#[derive(Clone, Debug)]
-pub struct Sweep {
-    /// The swept params' names (the first columns of `sweep.csv`).
-    pub params: Vec<String>,
-    /// The rows of [`Sweep::range`], in sweep order.
-    pub rows: Vec<Row>,
-    /// Which runs of the whole sweep these are.
-    pub range: Range<usize>,
-    /// Runs in the whole sweep.
-    pub total: usize,
-    /// The shard `i/N` these rows are, when sharded (`sweep.csv` then starts with
-    /// [`super::shard::shard_line`]).
-    pub shard: Option<(usize, usize)>,
-    /// The sweep's [`super::shard::fingerprint`].
-    pub fingerprint: String,
-}
-
-impl Sweep {
-    /// The first line of a shard's `sweep.csv` ([`super::shard::shard_line`]), `None` for a
-    /// whole sweep.
-    pub fn shard_line(&self) -> Option<String> {
-        self.shard.map(|s| super::shard::shard_line(s, self.total, &self.fingerprint))
-    }
 }
 
 /// Why a sweep did not run.
@@ -478,6 +380,7 @@ pub fn best(rows: &[Row]) -> Vec<&Row> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::ops::Range;
 
     #[test]
     fn grids_jobs_and_shards() {

@@ -8,7 +8,7 @@
 //! a verdict more favourable than "did not run").
 
 use crate::compile::Program;
-use crate::pipeline::sweep::Sweep;
+use crate::report::sweep::Sweep;
 use crate::sim::trace::Trace;
 use crate::tune::TuneResult;
 
@@ -80,7 +80,7 @@ pub fn trace_columns(program: &Program, trace: &Trace) -> Columns {
 pub fn sweep_columns(sweep: &Sweep) -> Columns {
     let rows = &sweep.rows;
     let float =
-        |f: &dyn Fn(&crate::pipeline::sweep::Row) -> Option<f64>| Column::Float(rows.iter().map(|r| f(r).unwrap_or(f64::NAN)).collect());
+        |f: &dyn Fn(&crate::report::sweep::Row) -> Option<f64>| Column::Float(rows.iter().map(|r| f(r).unwrap_or(f64::NAN)).collect());
     let int = |f: &dyn Fn(&crate::report::summary::Summary) -> usize| {
         Column::Int(rows.iter().map(|r| r.summary.as_ref().map(|s| f(s) as u64)).collect())
     };

@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 
 use crate::compile::Program;
 use crate::number::Plain;
-use crate::pipeline::sweep::{Row, Sweep};
+use crate::report::sweep::{Row, Sweep};
 use crate::sim::quadrotor::VehicleTrace;
 use crate::sim::trace::Trace;
 use crate::tune::TuneResult;
@@ -210,7 +210,7 @@ pub const SWEEP_COLUMNS: [&str; 17] = [
     "qp_solver_trouble",
 ];
 
-/// `sweep.csv`: for a shard, first its [`crate::pipeline::shard::shard_line`] (the grid's
+/// `sweep.csv`: for a shard, first its [`crate::report::sweep::shard_line`] (the grid's
 /// fingerprint, so that `ergc sweep merge` can check the shards belong together); the column
 /// header; then one row per run: the params' values, the controller, the HOCBF gains, the status
 /// (`ok`, `failed CODES` for a run that stopped early — non-finite or diverged —,

@@ -21,7 +21,7 @@ use super::error::CheckError;
 use super::model::LinearModel;
 use super::typed::PlantKind;
 use super::values::{Entries, Numbers};
-use crate::compile::hocbf::MAX_ORDER;
+use crate::jet::MAX_ORDER;
 use crate::span::Span;
 use crate::syntax::ast::{Block, Value};
 
