@@ -93,11 +93,7 @@ fn check_error(py: Python<'_>, files: &Files, diagnostics: &[Diagnostic]) -> PyE
 }
 
 fn parse_controller(name: &str) -> PyResult<Controller> {
-    match name {
-        "erg" => Ok(Controller::Erg),
-        "hocbf" => Ok(Controller::Hocbf),
-        _ => Err(PyValueError::new_err(format!("controller must be 'erg' or 'hocbf', not {name:?}"))),
-    }
+    name.parse().map_err(|_| PyValueError::new_err(format!("controller must be 'erg' or 'hocbf', not {name:?}")))
 }
 
 /// A loaded mission: parsed, checked and compiled (what `ergc compile` prints, as `program`).
@@ -446,12 +442,9 @@ fn sweep_call(
     if grid_params.is_empty() {
         return Err(PyValueError::new_err("params must name at least one param to sweep"));
     }
-    let controllers = match controller {
-        "erg" => ControllerSet::Erg,
-        "hocbf" => ControllerSet::Hocbf,
-        "both" => ControllerSet::Both,
-        _ => return Err(PyValueError::new_err(format!("controller must be 'erg', 'hocbf' or 'both', not {controller:?}"))),
-    };
+    let controllers: ControllerSet = controller
+        .parse()
+        .map_err(|_| PyValueError::new_err(format!("controller must be 'erg', 'hocbf' or 'both', not {controller:?}")))?;
     let alphas = match alphas {
         Some(a) if !a.is_none() => {
             let v = float_values("alphas", a)?;

@@ -108,8 +108,8 @@ enum Command {
         #[command(flatten)]
         params: Params,
         /// The controller to run (default: the file's `simulate { controller }`, else erg).
-        #[arg(long, value_enum)]
-        controller: Option<ControllerArg>,
+        #[arg(long, value_parser = controller_parser())]
+        controller: Option<Controller>,
     },
     /// Run every controller the file declares (ERG, and HOCBF with a `hocbf` block) side by side.
     Compare {
@@ -133,8 +133,8 @@ enum Command {
         #[arg(long = "param", value_parser = args::parse_param_grid, required = true)]
         params: Vec<ergc::pipeline::ParamGrid>,
         /// Which controllers to run.
-        #[arg(long, value_enum, default_value_t = sweep::ControllerSetArg::Both)]
-        controller: sweep::ControllerSetArg,
+        #[arg(long, value_parser = sweep::controller_set_parser(), default_value = "both")]
+        controller: ergc::pipeline::ControllerSet,
         /// HOCBF gains to try, e.g. 0.5,1,2,4: every (alpha1, alpha2) pair of the list.
         #[arg(long, value_parser = args::parse_alpha_grid)]
         alpha_grid: Option<args::AlphaGrid>,
@@ -247,21 +247,12 @@ pub(crate) enum Emit {
     Yaml,
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum ControllerArg {
-    /// The ERG-guided CBF.
-    Erg,
-    /// The HOCBF baseline.
-    Hocbf,
-}
-
-impl From<ControllerArg> for Controller {
-    fn from(c: ControllerArg) -> Self {
-        match c {
-            ControllerArg::Erg => Controller::Erg,
-            ControllerArg::Hocbf => Controller::Hocbf,
-        }
-    }
+/// `--controller NAME`: the names and descriptions of [`Controller::ALL`], read by
+/// `Controller`'s one parser (`FromStr`).
+fn controller_parser() -> impl clap::builder::TypedValueParser<Value = Controller> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    PossibleValuesParser::new(Controller::ALL.map(|c| PossibleValue::new(c.name()).help(c.description())))
+        .try_map(|s| s.parse::<Controller>())
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -318,7 +309,7 @@ pub fn run() -> ExitCode {
         Command::Simulate { file, outputs, format, params, controller } => simulate::simulate(
             &mut session,
             &file,
-            simulate::SimulateArgs { outputs, json: format == Format::Json, controller: controller.map(Controller::from) },
+            simulate::SimulateArgs { outputs, json: format == Format::Json, controller },
             &params.params,
         ),
         Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, from_unsafe, write, outputs, params } => tune::tune(
@@ -332,7 +323,7 @@ pub fn run() -> ExitCode {
         Command::Sweep { action: None, file, params, controller, alpha_grid, shard, jobs, destination } => sweep::sweep(
             &mut session,
             file.as_deref().unwrap_or(std::path::Path::new("")),
-            sweep::SweepArgs { params, controllers: controller.into(), alpha_grid: alpha_grid.map(|a| a.0), shard, jobs, destination },
+            sweep::SweepArgs { params, controllers: controller, alpha_grid: alpha_grid.map(|a| a.0), shard, jobs, destination },
         ),
         Command::Monitor { file, formula, trace, format, signal, semantics, follow, idle_timeout } => {
             let semantics = match semantics {

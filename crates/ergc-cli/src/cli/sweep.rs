@@ -14,25 +14,13 @@ use super::args::{Destination, ShardArg};
 use super::output::{default_dir, OutputSet};
 use super::session::Session;
 
-/// `--controller` of `ergc sweep`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub(crate) enum ControllerSetArg {
-    /// The ERG only.
-    Erg,
-    /// The HOCBF only.
-    Hocbf,
-    /// Both.
-    Both,
-}
-
-impl From<ControllerSetArg> for ControllerSet {
-    fn from(c: ControllerSetArg) -> Self {
-        match c {
-            ControllerSetArg::Erg => ControllerSet::Erg,
-            ControllerSetArg::Hocbf => ControllerSet::Hocbf,
-            ControllerSetArg::Both => ControllerSet::Both,
-        }
-    }
+/// `--controller` of `ergc sweep`: `erg`, `hocbf` or `both`, read by `ControllerSet`'s one
+/// parser (`FromStr`, which reads a controller's name through `Controller`'s).
+pub(crate) fn controller_set_parser() -> impl clap::builder::TypedValueParser<Value = ControllerSet> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    let help = ["the ERG only", "the HOCBF only", "both"];
+    PossibleValuesParser::new(ControllerSet::NAMES.iter().zip(help).map(|(n, h)| PossibleValue::new(*n).help(h)))
+        .try_map(|s| s.parse::<ControllerSet>())
 }
 
 /// Options of `ergc sweep`.

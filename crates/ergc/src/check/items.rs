@@ -339,8 +339,10 @@ pub(crate) fn simulate(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
     });
     let mut controller = Controller::Erg;
     if let Some(entry) = e.get("controller") {
-        if let Some(w) = n.word(&entry.value, "controller", &["erg", "hocbf"], problems) {
-            controller = if w == "erg" { Controller::Erg } else { Controller::Hocbf };
+        let names = Controller::ALL.map(Controller::name);
+        // `word` reports any other word (E0209), so the parse of what it returns succeeds.
+        if let Some(c) = n.word(&entry.value, "controller", &names, problems).and_then(|w| w.parse().ok()) {
+            controller = c;
         }
     }
     e.finish(&["dt", "horizon", "controller"], problems);
@@ -385,6 +387,32 @@ mod tests {
             "plant double_integrator {{ kp = -6  kd = -4  start = (0, 0)  u_max = 3 }}\ngovernor {{ {entry} }}\nregion goal = circle((3, 4), 0.5)\nspec F[5, 30] in(goal)\n"
         );
         crate::pipeline::front_end(0, &text, &CheckOptions::default())
+    }
+
+    /// `simulate { controller }` is read by `Controller`'s one parser: each name gives its
+    /// controller, and any other word is E0209 (never a default), with the closest first.
+    #[test]
+    fn the_controller_key() {
+        use crate::check::typed::Controller;
+        let controller = |entry: &str| {
+            let text = format!(
+                "plant double_integrator {{ kp = -6  kd = -4  start = (0, 0) }}\nsimulate {{ {entry} }}\nhocbf {{}}\nregion goal = circle((3, 4), 0.5)\nspec F[5, 30] in(goal)\n"
+            );
+            crate::pipeline::front_end(0, &text, &CheckOptions::default())
+        };
+        for c in Controller::ALL {
+            assert_eq!(c.name().parse::<Controller>(), Ok(c));
+            assert_eq!(controller(&format!("controller = {}", c.name())).mission.map(|m| m.simulate.controller), Some(c));
+        }
+        assert_eq!(controller("dt = 0.01").mission.map(|m| m.simulate.controller), Some(Controller::Erg));
+        for word in ["hocbff", "lqr", "HOCBF"] {
+            assert!(word.parse::<Controller>().is_err(), "{word}");
+            let fe = controller(&format!("controller = {word}"));
+            assert!(fe.mission.is_none(), "{word}");
+            let d = &fe.diagnostics[0];
+            assert_eq!(d.code.to_string(), "E0209", "{word}: {d:?}");
+        }
+        assert!(controller("controller = hocbff").diagnostics[0].notes[0].starts_with("expected one of `hocbf`"));
     }
 
     /// `lyapunov` is `identity` unless the file says `optimized`; anything else is a coded

@@ -253,12 +253,48 @@ pub enum Controller {
 }
 
 impl Controller {
-    /// Its name in reports and tables: `erg`, `hocbf`.
+    /// Every controller, in the order reports list them.
+    pub const ALL: [Controller; 2] = [Controller::Erg, Controller::Hocbf];
+
+    /// Its name in files, arguments, reports and tables: `erg`, `hocbf` (what [`str::parse`]
+    /// reads back).
     pub fn name(self) -> &'static str {
         match self {
             Controller::Erg => "erg",
             Controller::Hocbf => "hocbf",
         }
+    }
+
+    /// One line saying what it is (for a command's help).
+    pub fn description(self) -> &'static str {
+        match self {
+            Controller::Erg => "the ERG-guided CBF (the paper's method)",
+            Controller::Hocbf => "the high-order CBF baseline",
+        }
+    }
+}
+
+/// A word that names no controller (see [`Controller::ALL`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownController(pub String);
+
+impl std::fmt::Display for UnknownController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let names: Vec<String> = Controller::ALL.iter().map(|c| format!("`{}`", c.name())).collect();
+        write!(f, "`{}` is not a controller (expected {})", self.0, names.join(" or "))
+    }
+}
+
+impl std::error::Error for UnknownController {}
+
+/// The one parser of controller names, for files (`simulate { controller = … }`), command
+/// arguments and the Python package: exactly the [`Controller::name`]s; any other word is an
+/// error, never a default.
+impl std::str::FromStr for Controller {
+    type Err = UnknownController;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Controller::ALL.into_iter().find(|c| c.name() == s).ok_or_else(|| UnknownController(s.to_string()))
     }
 }
 

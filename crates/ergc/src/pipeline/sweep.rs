@@ -80,6 +80,25 @@ pub enum ControllerSet {
     Both,
 }
 
+impl ControllerSet {
+    /// Every set, by name: each controller's [`Controller::name`], then `both`.
+    pub const NAMES: [&'static str; 3] = ["erg", "hocbf", "both"];
+}
+
+/// `erg`, `hocbf` (through [`Controller`]'s parser) or `both`; any other word is an error.
+impl std::str::FromStr for ControllerSet {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.parse::<Controller>() {
+            Ok(Controller::Erg) => Ok(ControllerSet::Erg),
+            Ok(Controller::Hocbf) => Ok(ControllerSet::Hocbf),
+            Err(_) if s == "both" => Ok(ControllerSet::Both),
+            Err(_) => Err(format!("`{s}` is not a controller set (expected `erg`, `hocbf` or `both`)")),
+        }
+    }
+}
+
 /// What to sweep.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Grid {
@@ -381,6 +400,16 @@ pub fn best(rows: &[Row]) -> Vec<&Row> {
 mod tests {
     use super::*;
     use std::ops::Range;
+
+    #[test]
+    fn controller_sets_are_read_by_name_and_nothing_else() {
+        for (name, set) in ControllerSet::NAMES.iter().zip([ControllerSet::Erg, ControllerSet::Hocbf, ControllerSet::Both]) {
+            assert_eq!(name.parse::<ControllerSet>(), Ok(set));
+        }
+        for word in ["", "all", "Both", "erg,hocbf"] {
+            assert!(word.parse::<ControllerSet>().is_err(), "{word}");
+        }
+    }
 
     #[test]
     fn grids_jobs_and_shards() {
