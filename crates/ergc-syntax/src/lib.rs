@@ -126,11 +126,12 @@ const ITEM_KEYWORDS: [&str; 11] =
 /// Parses a file, recovering from syntax errors item by item.
 ///
 /// When [`parse`] accepts `text`, returns its AST and no broken item. Otherwise the text is cut
-/// before every item keyword (see [`ITEM_KEYWORDS`]: exactly where items start, in a file that
-/// parses) and each piece is parsed on its own with the same grammar: the items that parse are
-/// kept (with their spans and comments in `text`'s offsets, as [`parse`] gives them), and each
-/// piece that does not is a [`BrokenItem`] with its first error. So one typo costs one item, not
-/// the file, and a file with errors in three items gets three errors.
+/// before every item keyword (`plant`, `region`, `spec`, …, and `hocbf {` at a line start:
+/// exactly where items start, in a file that parses) and each piece is parsed on its own with
+/// the same grammar: the items that parse are kept (with their spans and comments in `text`'s
+/// offsets, as [`parse`] gives them), and each piece that does not is a [`BrokenItem`] with its
+/// first error. So one typo costs one item, not the file, and a file with errors in three items
+/// gets three errors.
 ///
 /// `Err` only for what concerns the whole file: nesting beyond [`MAX_NESTING`] (checked before
 /// any parsing). Never panics, on any input.

@@ -3,6 +3,9 @@
 //! minimum's jet (`smooth::jet`). A leaf: it uses nothing else of the crate
 //! (docs/ARCHITECTURE.md#module-layering).
 
+// Coefficient recurrences index several jets at once (`c[j]`, `c[k - j]`).
+#![allow(clippy::needless_range_loop)]
+
 /// Largest supported relative degree: the HOCBF's largest chain order, which the checker
 /// accepts for an `integrator_chain` baseline (`check::plants`).
 pub const MAX_ORDER: usize = 8;

@@ -97,8 +97,9 @@ fn files(exts: &[&str]) -> Vec<PathBuf> {
             let path = entry.unwrap().path();
             let name = path.file_name().unwrap().to_string_lossy().to_string();
             if path.is_dir() {
-                if !(name.starts_with('.') && name != ".ci") && !["target", "node_modules", "corpus", "artifacts"].contains(&name.as_str())
-                {
+                let hidden = name.starts_with('.') && name != ".ci";
+                let generated = ["target", "node_modules", "corpus", "artifacts"].contains(&name.as_str());
+                if !hidden && !generated {
                     stack.push(path);
                 }
             } else if exts.iter().any(|e| name.ends_with(e)) {
