@@ -119,6 +119,10 @@ fn a_semicolon_between_entries_is_fixed_by_a_comma() {
     let fe = front_end(0, text, &Default::default());
     assert!(fe.diagnostics.iter().all(|d| d.labels.len() == 1), "{:?}", fe.diagnostics);
     assert!(accepted(&text.replace(';', ",")));
+    // The spec file of it too.
+    let text = spec("specs/errors/E0101-semicolon-entries.stl");
+    assert!(helps(&text).iter().any(|(c, help)| c == "E0101" && help.contains("replace `;` by `,`")));
+    assert!(accepted(&text.replace("-6; kd", "-6, kd")));
 }
 
 /// Named shape arguments are accepted as written, in any order, and mean the same shape.
@@ -219,8 +223,14 @@ fn every_syntax_error_has_a_help_and_insertions_get_the_parser_further() {
             check(&mutated, &format!("{path} without byte {i} (`{c}`)"));
         }
     }
-    for name in ["E0101-missing-equals", "E0101-unclosed-brace", "E0101-unclosed-window", "E0101-hash-comment", "E0101-three-broken-items"]
-    {
+    for name in [
+        "E0101-missing-equals",
+        "E0101-unclosed-brace",
+        "E0101-unclosed-window",
+        "E0101-hash-comment",
+        "E0101-three-broken-items",
+        "E0101-semicolon-entries",
+    ] {
         check(&spec(&format!("specs/errors/{name}.stl")), name);
     }
     assert!(failures.is_empty(), "{} of {insertions} insertions:\n{}", failures.len(), failures.join("\n"));
