@@ -1,7 +1,7 @@
 //! Exact sums of products of doubles, rounded once: the value of an affine predicate
 //! `Σ cᵢ·xᵢ + Σ wⱼ·|inner_j| + constant` without cancellation or intermediate overflow
 //! (docs/semantics.md#space-robustness-donzémaler-discrete-time,
-//! docs/reliability.md#affine-predicates-without-cancellation-or-overflow).
+//! docs/reliability.md#distances-and-affine-predicates-without-cancellation-or-overflow).
 //!
 //! Every product is split exactly into `p + e` (`e = fma(a, b, −p)`), and every number is added
 //! to a list of non-overlapping partial sums (Shewchuk 1997, the algorithm of Python's

@@ -6,6 +6,7 @@ pub mod compile;
 pub mod diagnostics;
 pub mod exact;
 pub mod geometry;
+pub mod jet;
 pub mod limits;
 pub mod monitor;
 pub mod number;

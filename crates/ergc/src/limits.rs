@@ -44,7 +44,7 @@ pub fn compile_run_steps(limit: f64, dt: f64) -> usize {
 }
 
 /// The longest line `ergc monitor --follow` reads (1 MiB, some 40,000 numeric cells): a longer
-/// one is E0611 after reading at most this much of it (docs/reliability.md#bounded-work).
+/// one is E0611 after reading at most this much of it (docs/reliability.md#bounded-work-in-the-plots-and-the-cli).
 pub const MAX_FOLLOW_LINE: usize = 1 << 20;
 
 /// Why a `dt`/`horizon` pair is refused.

@@ -1,5 +1,6 @@
 //! What the language server knows about one document: its declarations, the uses of each, and
-//! its formulas, all from the AST (so it works on files that parse but do not check).
+//! its formulas, all from the AST (so it works on files that do not check, and on the items
+//! that parse in a file with syntax errors).
 //!
 //! Names share one namespace (E0202), so a use resolves to the first declaration of its name,
 //! whatever its sort; the checker reports a name of the wrong sort (E0212). The plant's outputs
@@ -87,7 +88,7 @@ impl<'a> Analysis<'a> {
         for item in &file.items {
             match &item.kind {
                 ItemKind::Plant { body, .. } | ItemKind::Setting { body, .. } => a.block(body),
-                ItemKind::Region { shape, .. } => a.values(&shape.args),
+                ItemKind::Region { shape, .. } => a.values(shape.args.iter().map(|a| &a.value)),
                 ItemKind::Param { value, .. } => a.expr(value),
                 ItemKind::Let { formula, .. } | ItemKind::Spec { formula } => a.formula(formula),
                 ItemKind::Signal { .. } => {}
@@ -114,20 +115,20 @@ impl<'a> Analysis<'a> {
             for entry in &b.entries {
                 match &entry.value {
                     Value::Block(inner) => stack.push(inner),
-                    other => self.values(std::slice::from_ref(other)),
+                    other => self.values(std::iter::once(other)),
                 }
             }
         }
     }
 
-    fn values(&mut self, values: &[Value]) {
-        let mut stack: Vec<&Value> = values.iter().rev().collect();
+    fn values<'v>(&mut self, values: impl DoubleEndedIterator<Item = &'v Value>) {
+        let mut stack: Vec<&Value> = values.rev().collect();
         while let Some(v) = stack.pop() {
             match v {
                 Value::Expr(e) => self.expr(e),
                 Value::Time(b) => self.expr(&b.value),
                 Value::Tuple(items, _) | Value::List(items, _) => stack.extend(items.iter().rev()),
-                Value::Call(c) => stack.extend(c.args.iter().rev()),
+                Value::Call(c) => stack.extend(c.args.iter().rev().map(|a| &a.value)),
                 Value::Block(b) => self.block(b),
             }
         }

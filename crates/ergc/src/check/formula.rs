@@ -5,9 +5,9 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 use super::error::{CheckError, Sort};
 use super::typed::{Affine, FormulaId, FormulaNode, Formulas, Interval, Kind, Op, RegionId, SignalId};
 use super::values::{did_you_mean, Numbers};
-use crate::monitor::tolerance;
 use crate::span::Span;
 use crate::syntax::ast::{self, ArithOp, Bound, Expr, Formula, Temporal, Unit};
+use crate::time::tolerance;
 
 /// A declared name.
 #[derive(Clone, Copy, Debug)]

@@ -18,10 +18,9 @@
 
 use super::sweep::{shard_range, ControllerSet, Grid};
 use crate::diagnostics::{Code, Diagnostic};
+use crate::report::sweep::Fnv;
+pub use crate::report::sweep::{rows_digest, shard_line, SHARD_PREFIX};
 use crate::span::{FileId, Span};
-
-/// The start of a shard's first line.
-pub const SHARD_PREFIX: &str = "# ergc sweep shard ";
 
 /// The fingerprint of a sweep: 64-bit FNV-1a over the mission's source text and the grid (each
 /// swept name and the bits of each of its values in order, the controllers, the HOCBF gains),
@@ -55,38 +54,6 @@ pub fn fingerprint(source: &str, grid: &Grid) -> String {
         None => h.write(b"\0file-alphas"),
     }
     format!("{:016x}", h.0)
-}
-
-struct Fnv(u64);
-
-impl Fnv {
-    fn new() -> Fnv {
-        Fnv(0xcbf2_9ce4_8422_2325)
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 ^= u64::from(*b);
-            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-}
-
-/// The digest of a shard's rows (the text after its column header): 64-bit FNV-1a, 16 hex
-/// digits. A row edited after the sweep wrote it (a `gap` of 0.99 that is no grid value), or a
-/// shard cut mid-row, no longer matches; like the fingerprint it guards against mistakes, not
-/// forgery.
-pub fn rows_digest(rows: &str) -> String {
-    let mut h = Fnv::new();
-    h.write(b"ergc-sweep-rows-1\0");
-    h.write(rows.as_bytes());
-    format!("{:016x}", h.0)
-}
-
-/// The first line of shard `i/n`'s `sweep.csv` (without the line end); `rows` is the text of
-/// its rows.
-pub fn shard_line(shard: (usize, usize), total: usize, fingerprint: &str, rows: &str) -> String {
-    let r = shard_range(total, Some(shard));
-    format!("{SHARD_PREFIX}{}/{}, runs {}..{} of {total}, grid {fingerprint}, rows {}", shard.0, shard.1, r.start, r.end, rows_digest(rows))
 }
 
 /// A parsed [`shard_line`].

@@ -17,10 +17,10 @@
 //! moves at `k_g·Δ·u_g`, so one of the two is what holds it.
 
 use crate::compile::{Program, TaskKind};
-use crate::monitor::within;
 use crate::number::fixed;
 use crate::sim::erg::{dsm_binding, DsmTerm};
 use crate::sim::trace::{Event, EventKind, Trace};
+use crate::time::within;
 
 /// The window over which the governor's speed is measured, in seconds.
 pub const STALL_WINDOW: f64 = 1.0;

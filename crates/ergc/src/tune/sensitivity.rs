@@ -27,9 +27,9 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::compile::Program;
-use crate::monitor::tolerance;
 use crate::sim::erg::{Simulator, TASK_ROW};
 use crate::sim::trace::Trace;
+use crate::time::tolerance;
 
 use super::hessian::{signed_distance_hessian, state_function_derivatives, MAX_P};
 use super::plant::PlantDerivative;
