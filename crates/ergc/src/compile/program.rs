@@ -350,6 +350,46 @@ impl Guide {
     }
 }
 
+/// How many scene extents an output may stray from the scene's centre before the run counts as
+/// diverged (E0508): [`Program::scene_bound`].
+pub const SCENE_FACTOR: f64 = 100.0;
+
+impl Program {
+    /// The scene a run must stay in: `(centre, bound)` with the centre of the bounding box of the
+    /// start output g₀, every obstacle and every region a task names (boxes with an infinite or
+    /// non-finite corner left out), and `bound = SCENE_FACTOR · max(1, half the box's largest
+    /// side)`. An output y with `max_i |y_i − centre_i| > bound` has left the scene: the run is
+    /// stopped and failed (docs/method.md#what-a-runs-verdict-means). A scene whose box spans more
+    /// than f64 can hold has no bound (`INFINITY`); the `trace::DIVERGED` cap still applies.
+    pub fn scene_bound(&self) -> (Vec<f64>, f64) {
+        let p = self.plant.p;
+        let mut lo = self.plant.g0.clone();
+        let mut hi = self.plant.g0.clone();
+        let mut grow = |(l, h): (Vec<f64>, Vec<f64>)| {
+            if l.len() == p && h.len() == p && l.iter().chain(&h).all(|v| v.is_finite()) {
+                for i in 0..p {
+                    lo[i] = lo[i].min(l[i]);
+                    hi[i] = hi[i].max(h[i]);
+                }
+            }
+        };
+        for ob in &self.obstacles {
+            grow(ob.shape.bounds());
+        }
+        for task in &self.tasks {
+            for atom in &task.h.atoms {
+                if let Atom::Region { shape, .. } = atom {
+                    grow(shape.bounds());
+                }
+            }
+        }
+        let centre: Vec<f64> = lo.iter().zip(&hi).map(|(a, b)| 0.5 * a + 0.5 * b).collect();
+        let half = lo.iter().zip(&hi).map(|(a, b)| 0.5 * b - 0.5 * a).fold(0.0, f64::max);
+        let bound = SCENE_FACTOR * half.max(1.0);
+        (centre, if bound.is_finite() { bound } else { f64::INFINITY })
+    }
+}
+
 /// One task barrier at the agent's level (docs/method.md#agent-level-task-barriers):
 /// `b_i(x, g, t) = h_i(g) − L_i·τ_ε(V(x, g)) − γ_i(t)`, with `L_i` ([`TaskBarrier::tube`]) a
 /// Lipschitz constant of h_i and τ_ε = √(κV + ε²) ([`tube_radius`]). Since

@@ -477,6 +477,11 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
             at_least(e.worst, 4),
         ),
         EventKind::QpFailed => format!("QP not solved at {} samples from t = {first} s ({})", e.count, e.detail),
+        EventKind::Diverged if e.detail.starts_with("output") => format!(
+            "run diverged: the {} at t = {first} s (it reached {}); run stopped and failed",
+            e.detail,
+            crate::number::rounded(e.worst, 3)
+        ),
         EventKind::Diverged => format!(
             "run diverged: the {} reached {} at t = {first} s (beyond {}); run stopped and failed",
             e.detail,

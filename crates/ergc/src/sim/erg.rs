@@ -80,6 +80,9 @@ pub struct Simulator<'a> {
     obstacle_grad: Vec<f64>,
     /// Which task barriers are active (the switching rule, docs/method.md#task-barriers).
     switch: TaskSwitch,
+    /// The scene the output must stay in ([`Program::scene_bound`]) and its E0508 detail.
+    scene: (Vec<f64>, f64),
+    scene_detail: String,
     /// ζ = (κ/τ) Mxᵀ P e: the gradient in g of the agent tube τ = √(κV) is −ζ.
     zeta: Vec<f64>,
     /// Q_V e.
@@ -274,6 +277,8 @@ impl<'a> Simulator<'a> {
             obstacle_sd: vec![0.0; prog.obstacles.len()],
             obstacle_grad: vec![0.0; prog.obstacles.len() * p],
             switch: TaskSwitch::new(&prog.tasks),
+            scene: prog.scene_bound(),
+            scene_detail: crate::sim::trace::scene_detail(&prog.scene_bound()),
             zeta: vec![0.0; p],
             qe: vec![0.0; n],
             task_b: vec![0.0; prog.tasks.len()],
@@ -327,6 +332,10 @@ impl<'a> Simulator<'a> {
         }
         // Output, tracking error and Lyapunov energy.
         matvec(&pl.c, &self.x, &mut self.y);
+        if let Some(d) = crate::sim::trace::left_scene(&self.y, &self.scene) {
+            trace.event(EventKind::Diverged, t, d, |a, b| a > b, &self.scene_detail);
+            return None;
+        }
         matvec(&pl.mx, &self.g, &mut self.xbar);
         for i in 0..pl.n {
             self.e[i] = self.x[i] - self.xbar[i];

@@ -203,6 +203,8 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
     trace.g.clear();
     trace.u_g.clear();
     let samples = program.simulate.steps + 1;
+    let scene = program.scene_bound();
+    let scene_detail = crate::sim::trace::scene_detail(&scene);
     let clock = super::Clock::new(program.simulate.dt);
     for k in 0..samples {
         let t = clock.at(k);
@@ -223,6 +225,11 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
             break;
         }
         matvec(&pl.c, &x, &mut y);
+        if let Some(d) = crate::sim::trace::left_scene(&y, &scene) {
+            trace.event(EventKind::Diverged, t, d, |a, b| a > b, &scene_detail);
+            trace.stopped_early = true;
+            break;
+        }
         qp.clear_rows();
         fallback.clear_rows();
         for (j, ob) in program.obstacles.iter().enumerate() {

@@ -9,6 +9,22 @@ use crate::sim::qp::QpStatus;
 /// far below where the arithmetic loses every digit.
 pub const DIVERGED: f64 = 1e6;
 
+/// The first output component that has left the scene `(centre, bound)`
+/// ([`crate::compile::Program::scene_bound`]): its distance from the centre, or `None`.
+pub fn left_scene(y: &[f64], scene: &(Vec<f64>, f64)) -> Option<f64> {
+    y.iter().zip(&scene.0).map(|(v, c)| (v - c).abs()).find(|d| *d > scene.1)
+}
+
+/// The event detail of an output that left `scene`: "output, farther than B from the scene's
+/// centre" (the report words E0508 with it).
+pub fn scene_detail(scene: &(Vec<f64>, f64)) -> String {
+    format!(
+        "output, farther than {} from the scene's centre ({}× its extent)",
+        crate::number::Plain(scene.1),
+        crate::number::Plain(crate::compile::SCENE_FACTOR)
+    )
+}
+
 /// Whether any of `values` is non-finite or beyond [`DIVERGED`].
 pub fn diverged(values: &[f64]) -> Option<f64> {
     let beyond = values.iter().copied().filter(|v| v.abs().partial_cmp(&DIVERGED).is_none_or(|o| o.is_gt()));
