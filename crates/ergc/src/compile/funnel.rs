@@ -271,9 +271,7 @@ fn pull(
                     return (Some((t, clock.at(j))), path);
                 }
                 crate::sim::erg::matvec(&pl.phi, &x, &mut next);
-                for (i, n) in next.iter_mut().enumerate() {
-                    *n += (0..pl.p).map(|c| pl.gamma.data[i * pl.p + c] * g[c]).sum::<f64>();
-                }
+                crate::sim::erg::matvec_add(&pl.gamma, &g, &mut next);
                 std::mem::swap(&mut x, &mut next);
                 v = crate::sim::erg::lyapunov_energy(&prog, &x, &g, &mut scratch);
             }
@@ -313,9 +311,7 @@ fn nominal_tube(base: &Program, nominal: &Nominal, times: &[f64]) -> Vec<f64> {
         let v = crate::sim::erg::lyapunov_energy(base, &x, &g, &mut scratch);
         tube.push(super::tube_radius(pl.kappa, v));
         crate::sim::erg::matvec(&phi, &x, &mut next);
-        for (i, n) in next.iter_mut().enumerate() {
-            *n += (0..pl.p).map(|c| gamma.data[i * pl.p + c] * g[c]).sum::<f64>();
-        }
+        crate::sim::erg::matvec_add(&gamma, &g, &mut next);
         std::mem::swap(&mut x, &mut next);
     }
     times

@@ -547,14 +547,8 @@ fn verification(program: &Program) -> (Option<(f64, f64, f64, usize)>, crate::si
 /// smallest b_i(g_k, t_k).
 fn binding_task(program: &Program, trace: &crate::sim::trace::Trace, k: usize) -> Option<usize> {
     // The switching of the run up to sample k (TaskSwitch), then the smallest active barrier.
-    let mut switch = TaskSwitch::new(&program.tasks);
-    let mut y = vec![0.0; trace.y.len()];
-    for j in 0..=k.min(trace.t.len().checked_sub(1)?) {
-        for (v, c) in y.iter_mut().zip(&trace.y) {
-            *v = c[j];
-        }
-        switch.update(&program.tasks, trace.t[j], &y);
-    }
+    let last = k.min(trace.t.len().checked_sub(1)?);
+    let switch = TaskSwitch::replay(&program.tasks, &trace.t[..=last], &trace.y, |_, _| {});
     let t = trace.t[k];
     let g: Vec<f64> = trace.g.iter().map(|c| c[k]).collect();
     let v = trace.v.get(k).copied().unwrap_or(0.0);

@@ -531,6 +531,22 @@ impl TaskSwitch {
     pub fn active(&self) -> &[bool] {
         &self.active
     }
+
+    /// The rule replayed over a recorded run: at every sample k of `times`, y read from
+    /// `outputs` (one column per output component; NaN past a column's end), [`TaskSwitch::update`]
+    /// and then `each(k, active)`. Returns the switch after the last sample.
+    pub fn replay(tasks: &[TaskBarrier], times: &[f64], outputs: &[Vec<f64>], mut each: impl FnMut(usize, &[bool])) -> TaskSwitch {
+        let mut switch = TaskSwitch::new(tasks);
+        let mut y = vec![0.0; outputs.len()];
+        for (k, &t) in times.iter().enumerate() {
+            for (v, c) in y.iter_mut().zip(outputs) {
+                *v = c.get(k).copied().unwrap_or(f64::NAN);
+            }
+            switch.update(tasks, t, &y);
+            each(k, &switch.active);
+        }
+        switch
+    }
 }
 
 /// The verdict on one funnel (docs/method.md#claims).

@@ -61,22 +61,16 @@ pub fn conjunct_series(
     let p = trace.g.len();
     let kappa = program.plant.kappa;
     let mut g = vec![0.0; p];
-    let mut y = vec![0.0; switching.len()];
     let mut barriers: Vec<Vec<f64>> = vec![Vec::new(); program.tasks.len()];
     if governor {
-        let mut switch = TaskSwitch::new(&program.tasks);
-        for (k, &t) in trace.t.iter().enumerate() {
-            for (v, c) in y.iter_mut().zip(switching) {
-                *v = c.get(k).copied().unwrap_or(f64::NAN);
-            }
-            switch.update(&program.tasks, t, &y);
+        TaskSwitch::replay(&program.tasks, &trace.t, switching, |k, active| {
             for (v, c) in g.iter_mut().zip(&trace.g) {
                 *v = c[k];
             }
             for (i, task) in program.tasks.iter().enumerate() {
-                barriers[i].push(if switch.active()[i] { task.barrier(t, &g, kappa, trace.v[k]) } else { f64::NAN });
+                barriers[i].push(if active[i] { task.barrier(trace.t[k], &g, kappa, trace.v[k]) } else { f64::NAN });
             }
-        }
+        });
     }
     let mut out = Vec::with_capacity(program.tasks.len());
     for (task, barrier) in program.tasks.iter().zip(barriers) {

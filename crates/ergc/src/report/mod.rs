@@ -135,19 +135,13 @@ pub fn agent_bounds(source: &str, program: &Program, trace: &Trace) -> Vec<Agent
     // An until's left side counts only while it is held: up to the sample its right side is
     // done (the switching rule, replayed on y).
     let mut released = vec![n; program.tasks.len()];
-    let mut switch = crate::compile::TaskSwitch::new(&program.tasks);
-    let mut y = vec![0.0; trace.y.len()];
-    for k in 0..n {
-        for (v, c) in y.iter_mut().zip(&trace.y) {
-            *v = c.get(k).copied().unwrap_or(f64::NAN);
-        }
-        switch.update(&program.tasks, trace.t[k], &y);
+    crate::compile::TaskSwitch::replay(&program.tasks, &trace.t, &trace.y, |k, active| {
         for (i, task) in program.tasks.iter().enumerate() {
-            if task.released_by.is_some() && released[i] == n && !switch.active()[i] {
+            if task.released_by.is_some() && released[i] == n && !active[i] {
                 released[i] = k;
             }
         }
-    }
+    });
     let mut g = vec![0.0; trace.g.len()];
     program
         .tasks

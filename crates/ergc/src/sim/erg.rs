@@ -22,7 +22,7 @@ pub(crate) fn matvec(m: &Matrix, v: &[f64], out: &mut [f64]) {
 
 /// `out += M v`.
 #[inline]
-fn matvec_add(m: &Matrix, v: &[f64], out: &mut [f64]) {
+pub(crate) fn matvec_add(m: &Matrix, v: &[f64], out: &mut [f64]) {
     for (i, o) in out.iter_mut().enumerate().take(m.rows) {
         let row = &m.data[i * m.cols..(i + 1) * m.cols];
         *o += row.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
@@ -257,6 +257,7 @@ impl<'a> Simulator<'a> {
         qp.hi = vec![prog.governor.u_max; nz];
         qp.lo[p] = 0.0;
         qp.hi[p] = f64::INFINITY;
+        let scene = prog.scene_bound();
         Simulator {
             prog,
             solver: AnySolver::new(prog.governor.solver),
@@ -277,8 +278,8 @@ impl<'a> Simulator<'a> {
             obstacle_sd: vec![0.0; prog.obstacles.len()],
             obstacle_grad: vec![0.0; prog.obstacles.len() * p],
             switch: TaskSwitch::new(&prog.tasks),
-            scene: prog.scene_bound(),
-            scene_detail: crate::sim::trace::scene_detail(&prog.scene_bound()),
+            scene_detail: crate::sim::trace::scene_detail(&scene),
+            scene,
             zeta: vec![0.0; p],
             qe: vec![0.0; n],
             task_b: vec![0.0; prog.tasks.len()],
