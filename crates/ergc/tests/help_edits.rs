@@ -253,3 +253,23 @@ fn every_syntax_error_has_a_help_and_insertions_get_the_parser_further() {
     assert!(failures.is_empty(), "{} of {insertions} insertions:\n{}", failures.len(), failures.join("\n"));
     assert!(errors > 1000 && insertions > 500, "{errors} errors, {insertions} insertions");
 }
+
+#[test]
+fn slack_under_the_minimum_norm_governor_is_fixed_by_removing_guide_none() {
+    // W0311 "removing `guide = none` … lets the compiler add a guide": on the paper's first
+    // mission with the guide turned off, the edit gives the paper mission, which runs without slack.
+    let text = spec("specs/examples/double_integrator_min_norm.stl");
+    let loaded = load(0, &text, &Default::default()).expect("it compiles, with a warning");
+    let w: Vec<&Diagnostic> = loaded.warnings.iter().filter(|d| d.code.to_string() == "W0311").collect();
+    assert!(!w.is_empty(), "{:?}", loaded.warnings);
+    assert!(w.iter().all(|d| d.help.as_deref().is_some_and(|h| h.contains("removing `guide = none`"))), "{w:?}");
+    let line = text.lines().find(|l| l.trim_start().starts_with("guide")).expect("the guide line");
+    let edited = text.replacen(&format!("{line}\n"), "", 1);
+    assert!(edited.lines().all(|l| !l.trim_start().starts_with("guide")), "the entry removed");
+    let loaded = load(0, &edited, &Default::default()).expect("the edited file compiles");
+    assert!(loaded.warnings.iter().all(|d| d.code.to_string() != "W0311"), "{:?}", loaded.warnings);
+    // And the lever is not offered where the guide is on.
+    let paper = spec("specs/paper/double_integrator.stl");
+    let loaded = load(0, &paper, &Default::default()).expect("the paper mission compiles");
+    assert!(loaded.warnings.iter().all(|d| !d.help.as_deref().unwrap_or("").contains("guide = none")));
+}

@@ -179,6 +179,8 @@ fn program_text(p: &Program) -> String {
             Plain(guide.t.last().copied().unwrap_or(0.0)),
             Plain(guide.gain)
         );
+    } else if g.guide == ergc::check::typed::GuideMode::None {
+        let _ = writeln!(s, "governor guide: none (set in the file): the paper's minimum-norm governor, objective ½‖u_g‖²");
     }
     let _ = write!(s, "simulate: dt = {}, horizon = {}, {} steps", Plain(p.simulate.dt), Plain(p.simulate.horizon), p.simulate.steps);
     s

@@ -246,6 +246,8 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
         solver: d.solver,
         lyapunov: d.lyapunov,
         lyapunov_span: e.get("lyapunov").map(|entry| entry.value.span()),
+        guide: d.guide,
+        guide_span: e.get("guide").map(|entry| entry.span),
         span: Some(body.span),
     };
     if let Some(entry) = e.get("clearance") {
@@ -274,7 +276,12 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
             g.lyapunov = if w == "identity" { Lyapunov::Identity } else { Lyapunov::Optimized };
         }
     }
-    e.finish(&["alpha", "u_max", "gain", "clearance", "clearance_range", "eta", "slack_weight", "solver", "lyapunov"], problems);
+    if let Some(entry) = e.get("guide") {
+        if let Some(w) = n.word(&entry.value, "`guide` choice", &["auto", "none"], problems) {
+            g.guide = if w == "auto" { GuideMode::Auto } else { GuideMode::None };
+        }
+    }
+    e.finish(&["alpha", "u_max", "gain", "clearance", "clearance_range", "eta", "slack_weight", "solver", "lyapunov", "guide"], problems);
     g
 }
 
@@ -430,5 +437,19 @@ mod tests {
         assert!(fe.diagnostics[0].notes.iter().any(|n| n.starts_with("expected one of `optimized`")), "{:?}", fe.diagnostics[0]);
         let fe = governor_with("lyapunov = 1");
         assert_eq!(fe.diagnostics.iter().map(|d| d.code.as_str()).collect::<Vec<_>>(), ["E0205"]);
+    }
+
+    /// `guide` is `auto` unless the file says `none`; anything else is E0209 at the value.
+    #[test]
+    fn the_guide_key() {
+        use crate::check::typed::GuideMode;
+        let guide = |entry: &str| governor_with(entry).mission.map(|m| (m.governor.guide, m.governor.guide_span.is_some()));
+        assert_eq!(guide("alpha = 1"), Some((GuideMode::Auto, false)));
+        assert_eq!(guide("guide = auto"), Some((GuideMode::Auto, true)));
+        assert_eq!(guide("guide = none"), Some((GuideMode::None, true)));
+        let fe = governor_with("guide = off");
+        assert!(fe.mission.is_none());
+        assert_eq!(fe.diagnostics.iter().map(|d| d.code.as_str()).collect::<Vec<_>>(), ["E0209"]);
+        assert!(fe.diagnostics[0].notes.iter().any(|n| n.contains("`none`")), "{:?}", fe.diagnostics[0]);
     }
 }

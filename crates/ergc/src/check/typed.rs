@@ -242,6 +242,37 @@ impl Lyapunov {
     }
 }
 
+/// What the governor QP's objective tracks besides the minimum norm
+/// (docs/method.md#update-and-qp): `governor { guide = auto | none }`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GuideMode {
+    /// The compiler's choice (default): the governor tracks the nominal path g_nom when the
+    /// construction needs profile funnels to run without slack, and is the paper's minimum-norm
+    /// governor otherwise (docs/method.md#funnel-construction, step 8).
+    #[default]
+    Auto,
+    /// The paper's controller: linear funnels under the minimum-norm governor (objective
+    /// ½‖u_g‖² with the distance term); the profile pass, whose funnels follow a path for the
+    /// governor to track, is not tried.
+    None,
+}
+
+impl GuideMode {
+    /// Its name in the language and in reports: `auto`, `none`.
+    pub fn name(self) -> &'static str {
+        match self {
+            GuideMode::Auto => "auto",
+            GuideMode::None => "none",
+        }
+    }
+
+    /// Whether this is the default (`auto`); the typed mission leaves it out then.
+    pub fn is_auto(&self) -> bool {
+        *self == GuideMode::Auto
+    }
+}
+
 /// Which controller `simulate` runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -327,6 +358,13 @@ pub struct Governor {
     /// The span of the `lyapunov` value when the file sets it.
     #[serde(skip)]
     pub lyapunov_span: Option<Span>,
+    /// Whether the governor may track a nominal path (default `auto`); serialised only when
+    /// not the default.
+    #[serde(skip_serializing_if = "GuideMode::is_auto")]
+    pub guide: GuideMode,
+    /// The span of the `guide` entry when the file sets it.
+    #[serde(skip)]
+    pub guide_span: Option<Span>,
     /// The `governor` block, if written.
     pub span: Option<Span>,
 }
@@ -345,6 +383,8 @@ impl Default for Governor {
             solver: Solver::Exact,
             lyapunov: Lyapunov::Identity,
             lyapunov_span: None,
+            guide: GuideMode::Auto,
+            guide_span: None,
             span: None,
         }
     }

@@ -181,6 +181,8 @@ pub enum CompileWarning {
         samples: usize,
         /// Whether the file sets η (else every η of the range was tried).
         eta_given: bool,
+        /// The span of the file's `guide = none` (the construction ran without a guide).
+        guide_off: Option<Span>,
     },
     /// A reach task cannot be completed by its deadline (W0311, checked before any run): the
     /// plant and governor at full authority complete it at `earliest` at the soonest (`None`:
@@ -278,6 +280,7 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
             clearance_range: g.clearance_range,
             slack_weight: g.slack_weight,
             solver: g.solver,
+            guide: g.guide,
         },
         simulate: SimulateProgram { dt, horizon, steps },
         plant: plant_program,
@@ -662,6 +665,11 @@ fn disjoint_tasks(pending: &[funnel::Pending], g0: &[f64]) -> Vec<CompileError> 
     errors
 }
 
+/// The span of the file's `guide = none`, when it turns the guide off.
+fn guide_off(mission: &Mission) -> Option<Span> {
+    (mission.governor.guide == crate::check::typed::GuideMode::None).then_some(mission.governor.guide_span).flatten()
+}
+
 fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<CompileWarning>) -> Result<(), Vec<CompileError>> {
     let g0 = program.plant.g0.clone();
     let disjoint = disjoint_tasks(&pending_tasks(mission, funnel::ETA_RANGE[funnel::ETA_RANGE.len() - 1]), &g0);
@@ -684,6 +692,11 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
     let mut unreachable_seen = false;
     for rise in [funnel::Rise::Linear, funnel::Rise::Profile] {
         if verified.is_some() || unreachable_seen {
+            break;
+        }
+        // `guide = none`: the paper's construction, linear funnels under the minimum-norm
+        // governor (the profile pass exists to give the governor a path to track).
+        if rise == funnel::Rise::Profile && program.governor.guide == crate::check::typed::GuideMode::None {
             break;
         }
         tried_after_ok = 0;
@@ -841,6 +854,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                                 max,
                                 samples,
                                 eta_given: given.is_some(),
+                                guide_off: guide_off(mission),
                             }),
                         }
                     }
@@ -890,7 +904,15 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         t.feasibility = Some(match &slack {
             Some((s, Some(b))) if *b == i => {
                 let (from, to, max, samples) = *s;
-                warnings.push(CompileWarning::ReliesOnSlack { span: t.origin, from, to, max, samples, eta_given: given.is_some() });
+                warnings.push(CompileWarning::ReliesOnSlack {
+                    span: t.origin,
+                    from,
+                    to,
+                    max,
+                    samples,
+                    eta_given: given.is_some(),
+                    guide_off: guide_off(mission),
+                });
                 Feasibility {
                     verified: false,
                     reason: format!(

@@ -632,6 +632,10 @@ pub struct GovernorProgram {
     pub slack_weight: f64,
     /// The QP solver.
     pub solver: Solver,
+    /// `guide = none`: no guide is ever compiled (the paper's minimum-norm governor);
+    /// serialised only when not the default `auto`.
+    #[serde(skip_serializing_if = "crate::check::typed::GuideMode::is_auto")]
+    pub guide: crate::check::typed::GuideMode,
 }
 
 /// Time grid.

@@ -511,11 +511,14 @@ fn unreachable_deadline(span: crate::span::Span, deadline: f64, earliest: Option
 impl From<&crate::compile::CompileWarning> for Diagnostic {
     fn from(w: &crate::compile::CompileWarning) -> Self {
         match w {
-            crate::compile::CompileWarning::ReliesOnSlack { span, from, to, max, samples, eta_given } => {
+            crate::compile::CompileWarning::ReliesOnSlack { span, from, to, max, samples, eta_given, guide_off } => {
                 let d = Diagnostic::warning(Code::W0311, format!("this funnel relies on slack from {} s to {} s (max {})", num(*from), num(*to), num(*max)))
                     .primary(*span, format!("the compiled closed loop relaxes this task at {samples} samples"))
                     .note("the compiler simulates the compiled program once: with slack, \"satisfied\" rests on a soft constraint and the agent-level barrier argument does not apply (docs/method.md#claims)");
-                if *eta_given {
+                if let Some(guide) = guide_off {
+                    d.secondary(*guide, "the guide is turned off here: the paper's minimum-norm governor")
+                        .help("removing `guide = none` from the `governor` block lets the compiler add a guide along its reachability run where the linear funnels lean on slack (the default, `guide = auto`); it is not sure to remove the slack, but on the paper's three missions it does (docs/results.md#the-guide-against-the-minimum-norm-governor)")
+                } else if *eta_given {
                     d.help("removing `eta` from the `governor` block lets the compiler search its range, and a later deadline (`@ t`) gives the governor more time; neither is sure to remove the slack: the compiler already tried later deadlines in the window and funnels along its reachability run with the governor tracking that run, and when its own search fails, no edit of this kind may exist (the speed the governor reaches near obstacles bounds how fast any funnel may rise)")
                 } else {
                     d.help("a longer window, or a faster governor (its `u_max` or `gain`), gives the funnel more room; no edit is sure to remove the slack: the compiler already chose η, tried later deadlines in the window and funnels along its reachability run with the governor tracking that run, and the speed the governor reaches near obstacles bounds how fast any funnel may rise")
