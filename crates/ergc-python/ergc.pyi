@@ -25,6 +25,7 @@ __all__ = [
     "sweep",
     "sweep_csv",
     "merge_sweeps",
+    "perturb",
     "tune",
 ]
 
@@ -175,6 +176,19 @@ def sweep_csv(
     threads: Optional[int] = None,
 ) -> str: ...
 def merge_sweeps(shards: Sequence[str]) -> str: ...
+def perturb(
+    mission: Mission,
+    copies: int,
+    *,
+    seed: int = 0,
+    start: float = 0.05,
+    gain: float = 0.1,
+    dt_factors: Optional[_ArrayLike] = None,
+    input: float = 0.1,
+    hold: float = 0.5,
+    shard: _Shard = None,
+    threads: Optional[int] = None,
+) -> Dict[str, Any]: ...
 def tune(
     mission: Mission,
     *,

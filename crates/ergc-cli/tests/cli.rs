@@ -260,3 +260,30 @@ fn compile_shows_the_lyapunov_matrix_and_tune_refuses_the_optimized_one() {
         .unwrap_or_default();
     assert!(written.is_empty(), "{written:?}");
 }
+
+#[test]
+fn simulate_perturb_counts_copies_and_refuses_what_it_cannot_check() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("perturb");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.to_str().unwrap();
+    let o = ergc(&["simulate", "specs/paper/double_integrator.stl", "--perturb", "4", "--seed", "9", "--out", out]);
+    let text = common::stdout(&o);
+    assert!(text.contains("4 perturbed copies (seed 9)") && text.contains("safe:"), "{text}");
+    let csv = std::fs::read_to_string(dir.join("perturb.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("perturb.json")).unwrap()).unwrap();
+    assert_eq!(json["copies"].as_array().map(Vec::len), Some(4));
+    // Exit 0 only when every copy is safe and satisfied.
+    let all = json["copies"].as_array().unwrap().iter().all(|c| c["summary"]["safe"] == true && c["summary"]["satisfied"] == true);
+    assert_eq!(status(&o) == 0, all);
+    // Written files are not overwritten without --force.
+    assert_eq!(status(&ergc(&["simulate", "specs/paper/double_integrator.stl", "--perturb", "4", "--out", out])), 1);
+    // The perturbation flags need --perturb; a quadrotor and a bad magnitude are coded errors.
+    assert_eq!(status(&ergc(&["simulate", "specs/paper/double_integrator.stl", "--seed", "3", "--no-write"])), 2);
+    let q = ergc(&["simulate", "specs/paper/quadrotor.stl", "--perturb", "2", "--no-write"]);
+    assert_eq!(status(&q), 2);
+    assert!(common::stderr(&q).contains("E0415"), "{}", common::stderr(&q));
+    let bad = ergc(&["simulate", "specs/paper/double_integrator.stl", "--perturb", "2", "--perturb-input=-1", "--no-write"]);
+    assert_eq!(status(&bad), 2);
+    assert!(common::stderr(&bad).contains("E0415"));
+}

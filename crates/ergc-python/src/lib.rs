@@ -531,6 +531,54 @@ fn sweep_csv<'py>(
     Ok(ergc::report::csv::sweep_csv(&s))
 }
 
+/// Runs the compiled controller against `copies` perturbed copies of its plant, as
+/// `ergc simulate --perturb` (docs/method.md#perturbed-runs): returns the counts `safe`,
+/// `satisfied` and `verified`, the worst margins as `(value, copy)` pairs (`None` when no copy
+/// has the figure) and `csv`, the text of `perturb.csv`.
+#[pyfunction]
+#[pyo3(signature = (mission, copies, *, seed = 0, start = 0.05, gain = 0.1, dt_factors = None, input = 0.1, hold = 0.5, shard = None, threads = None))]
+#[allow(clippy::too_many_arguments)]
+fn perturb<'py>(
+    py: Python<'py>,
+    mission: &Mission,
+    copies: usize,
+    seed: u64,
+    start: f64,
+    gain: f64,
+    dt_factors: Option<&Bound<'py, PyAny>>,
+    input: f64,
+    hold: f64,
+    shard: Option<&Bound<'py, PyAny>>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use ergc::pipeline::perturb::{PerturbOptions, Perturbation, Worst};
+    if threads == Some(0) {
+        return Err(PyValueError::new_err("threads must be at least 1"));
+    }
+    let dt_factors = match dt_factors {
+        Some(f) if !f.is_none() => float_values("dt_factors", f)?,
+        _ => Perturbation::default().dt_factors,
+    };
+    let perturbation = Perturbation { start, gain, dt_factors, input, hold };
+    let options = PerturbOptions { copies, seed, perturbation, shard: shard_of(shard)?, threads };
+    let stop = AtomicBool::new(false);
+    let loaded = &mission.loaded;
+    let result = interruptible(py, &stop, || pipeline::perturb::perturb(loaded, &options, &|_| {}, &|| stop.load(Ordering::Relaxed)))?;
+    let checked = result.map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let out = PyDict::new(py);
+    out.set_item("copies", checked.copies.len())?;
+    out.set_item("safe", checked.safe())?;
+    out.set_item("satisfied", checked.satisfied())?;
+    out.set_item("verified", checked.verified())?;
+    let pair = |w: Option<Worst>| w.map(|w| (w.value, w.copy));
+    out.set_item("worst_robustness", pair(checked.worst_robustness()))?;
+    out.set_item("worst_dsm", pair(checked.worst_dsm()))?;
+    out.set_item("worst_clearance", pair(checked.worst_clearance()))?;
+    out.set_item("most_slack", pair(checked.most_slack()))?;
+    out.set_item("csv", checked.csv())?;
+    Ok(out)
+}
+
 /// Joins the `sweep.csv` texts of a sweep's shards (any order) into the whole sweep's, as
 /// `ergc sweep merge`; a missing, repeated or foreign shard raises `CheckError` (E07xx).
 #[pyfunction]
@@ -937,6 +985,7 @@ fn ergc_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_csv, m)?)?;
     m.add_function(wrap_pyfunction!(merge_sweeps, m)?)?;
+    m.add_function(wrap_pyfunction!(perturb, m)?)?;
     m.add_function(wrap_pyfunction!(tune, m)?)?;
     // The wheel's package `ergc` re-exports `__all__` of this module (`_rebuild` included, for
     // unpickling).
@@ -954,6 +1003,7 @@ fn ergc_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "sweep",
         "sweep_csv",
         "merge_sweeps",
+        "perturb",
         "tune",
     ];
     m.add("__all__", PyList::new(m.py(), all)?)?;

@@ -519,3 +519,24 @@ def test_masked_and_complex_arrays_are_refused_not_read_lossily():
     with pytest.raises(TypeError, match="complex"):
         m.update(t, x=x + 1j)
     assert ergc.robustness("G[0, 1](x > 0.5)", t, {"x": x}) == 0.5
+
+
+def test_perturb_equals_ergc_simulate_perturb(tmp_path):
+    spec = "specs/paper/double_integrator.stl"
+    cli("simulate", spec, "--perturb", "6", "--seed", "3", "--out", str(tmp_path / "p"))
+    expected = open(tmp_path / "p" / "perturb.csv").read()
+    m = ergc.load(spec)
+    r = ergc.perturb(m, 6, seed=3)
+    assert r["csv"] == expected
+    assert r["copies"] == 6 and 0 <= r["satisfied"] <= r["safe"] <= 6
+    rows = expected.strip().splitlines()[1:]
+    assert r["safe"] == sum(1 for row in rows if row.split(",")[5] == "true")
+    value, copy = r["worst_robustness"]
+    assert min(float(row.split(",")[8]) for row in rows) == value and 0 <= copy < 6
+    # Shards concatenate to the whole check.
+    parts = [ergc.perturb(m, 6, seed=3, shard=(i, 2))["csv"] for i in range(2)]
+    assert parts[0] + parts[1].split("\n", 1)[1] == expected
+    with pytest.raises(ValueError):
+        ergc.perturb(m, 0)
+    with pytest.raises(ValueError):
+        ergc.perturb(m, 2, start=-1.0)

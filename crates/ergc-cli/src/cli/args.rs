@@ -111,6 +111,40 @@ pub(crate) fn parse_alpha_grid(s: &str) -> Result<AlphaGrid, String> {
     Ok(AlphaGrid(v))
 }
 
+/// `ergc simulate --perturb N` and its magnitudes (docs/method.md#perturbed-runs).
+#[derive(Args, Clone, Debug, Default)]
+pub(crate) struct PerturbArgs {
+    /// Run N perturbed copies of the plant against the compiled controller (start state, gains,
+    /// dt, a bounded input disturbance) and report how many stay safe and satisfied, with the
+    /// worst margins; writes perturb.csv and perturb.json (default `runs/<mission>_perturb/`).
+    #[arg(long, value_name = "N")]
+    pub perturb: Option<usize>,
+    /// The seed of the perturbations (copy i is the same in every shard and thread layout).
+    #[arg(long, requires = "perturb", default_value_t = 0)]
+    pub seed: u64,
+    /// Largest offset of each start-state component.
+    #[arg(long, requires = "perturb", default_value_t = 0.05, value_name = "D")]
+    pub perturb_start: f64,
+    /// Largest relative change of each entry of the plant's gain K (0.1 = ±10 %).
+    #[arg(long, requires = "perturb", default_value_t = 0.1, value_name = "R")]
+    pub perturb_gain: f64,
+    /// The control period is dt times one of these, drawn uniformly.
+    #[arg(long, requires = "perturb", value_parser = parse_alpha_grid, value_name = "F1,F2,…")]
+    pub perturb_dt: Option<AlphaGrid>,
+    /// Largest |w_i| of the input disturbance, drawn anew every --perturb-hold seconds.
+    #[arg(long, requires = "perturb", default_value_t = 0.1, value_name = "W")]
+    pub perturb_input: f64,
+    /// How long each draw of the input disturbance is held, s.
+    #[arg(long, requires = "perturb", default_value_t = 0.5, value_name = "S")]
+    pub perturb_hold: f64,
+    /// Run only slice i of N of the copies (contiguous), or `auto`: the Slurm array task's.
+    #[arg(long, requires = "perturb", value_parser = parse_shard)]
+    pub shard: Option<ShardArg>,
+    /// Worker threads (default: all cores).
+    #[arg(long, requires = "perturb")]
+    pub jobs: Option<usize>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

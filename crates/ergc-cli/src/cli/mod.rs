@@ -110,6 +110,8 @@ enum Command {
         /// The controller to run (default: the file's `simulate { controller }`, else erg).
         #[arg(long, value_parser = controller_parser())]
         controller: Option<Controller>,
+        #[command(flatten)]
+        perturb: args::PerturbArgs,
     },
     /// Run every controller the file declares (ERG, and HOCBF with a `hocbf` block) side by side.
     Compare {
@@ -306,12 +308,21 @@ pub fn run() -> ExitCode {
     match cli.command {
         Command::Check { files, params } => check::check(&mut session, &files, &params.params),
         Command::Compile { file, emit, params } => compile::compile(&mut session, &file, emit, &params.params),
-        Command::Simulate { file, outputs, format, params, controller } => simulate::simulate(
-            &mut session,
-            &file,
-            simulate::SimulateArgs { outputs, json: format == Format::Json, controller },
-            &params.params,
-        ),
+        Command::Simulate { file, outputs, format, params, controller, perturb } => match perturb.perturb {
+            Some(_) => simulate::perturb(
+                &mut session,
+                &file,
+                simulate::SimulateArgs { outputs, json: format == Format::Json, controller },
+                perturb,
+                &params.params,
+            ),
+            None => simulate::simulate(
+                &mut session,
+                &file,
+                simulate::SimulateArgs { outputs, json: format == Format::Json, controller },
+                &params.params,
+            ),
+        },
         Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, from_unsafe, write, outputs, params } => tune::tune(
             &mut session,
             &file,

@@ -107,3 +107,96 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     }
     verdict(run.report.verdict.safe && run.report.verdict.satisfied)
 }
+
+/// `ergc simulate --perturb N`: the compiled controller against N perturbed copies of its plant
+/// ([`ergc::pipeline::perturb`]); writes perturb.csv and perturb.json, prints the fractions and
+/// the worst margins. Exit 0 only when every copy is safe and satisfied.
+pub(crate) fn perturb(
+    session: &mut Session,
+    file: &Path,
+    args: SimulateArgs,
+    p: super::args::PerturbArgs,
+    params: &[(String, f64)],
+) -> ExitCode {
+    use ergc::pipeline::perturb::{perturb, PerturbError, PerturbOptions, Perturbation};
+    use std::io::IsTerminal;
+    let shard = match p.shard {
+        None => None,
+        Some(super::args::ShardArg::Slice(i, n)) => Some((i, n)),
+        Some(super::args::ShardArg::Auto) => match pipeline::shard::slurm_shard(&|name| std::env::var(name).ok()) {
+            Ok(s) => Some(s),
+            Err(d) => {
+                session.emit(&[d]);
+                return ExitCode::from(2);
+            }
+        },
+    };
+    if let Some(n) = p.jobs.filter(|n| *n > ergc::limits::MAX_JOBS) {
+        session.emit(&[ergc::pipeline::sweep::SweepError::TooManyJobs(n).diagnostic()]);
+        return ExitCode::from(2);
+    }
+    let perturbation = Perturbation {
+        start: p.perturb_start,
+        gain: p.perturb_gain,
+        dt_factors: p.perturb_dt.map_or_else(|| Perturbation::default().dt_factors, |f| f.0),
+        input: p.perturb_input,
+        hold: p.perturb_hold,
+    };
+    let options = PerturbOptions { copies: p.perturb.unwrap_or(0), seed: p.seed, perturbation, shard, threads: p.jobs };
+    let load_options = LoadOptions { overrides: params.to_vec(), controller: args.controller, ..LoadOptions::default() };
+    let Some(loaded) = session.load(file, load_options) else {
+        return ExitCode::from(1);
+    };
+    let mut set = None;
+    if !args.outputs.no_write {
+        let dir = args.outputs.destination.out.clone().unwrap_or_else(|| default_dir(&format!("{}_perturb", loaded.mission.name)));
+        match OutputSet::open_for(session, &dir, &["perturb.csv", "perturb.json"], args.outputs.destination.force) {
+            Some(s) => set = Some(s),
+            None => return ExitCode::from(1),
+        }
+    }
+    let count = shard.map_or(options.copies, |s| pipeline::sweep::shard_range(options.copies, Some(s)).len());
+    let bar = if std::io::stderr().is_terminal() { indicatif::ProgressBar::new(count as u64) } else { indicatif::ProgressBar::hidden() };
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} copies, {elapsed} elapsed, ETA {eta}") {
+        bar.set_style(style);
+    }
+    let result = perturb(&loaded, &options, &|_| bar.inc(1), &|| false);
+    bar.finish_and_clear();
+    let checked = match result {
+        Ok(c) => c,
+        Err(
+            e @ (PerturbError::Quadrotor
+            | PerturbError::Baseline
+            | PerturbError::Bad(_)
+            | PerturbError::TooMany(_)
+            | PerturbError::Shard(_)),
+        ) => {
+            session.emit(&[e.diagnostic()]);
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            session.emit(&[e.diagnostic()]);
+            return ExitCode::from(1);
+        }
+    };
+    let json = match serde_json::to_string_pretty(&checked) {
+        Ok(j) => j,
+        Err(e) => {
+            errln!("error: cannot serialise the check: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    if let Some(set) = &mut set {
+        set.add("perturb.csv", checked.csv());
+        set.add("perturb.json", format!("{json}\n"));
+        if !set.commit(session, args.outputs.destination.force, args.json) {
+            return ExitCode::from(1);
+        }
+    }
+    if args.json {
+        outln!("{json}");
+    } else {
+        out!("{}", checked.text());
+    }
+    verdict(checked.satisfied() == checked.copies.len())
+}

@@ -9,6 +9,7 @@
 //! panics on any input.
 
 pub mod monitor;
+pub mod perturb;
 pub mod shard;
 pub mod sweep;
 pub mod tune;

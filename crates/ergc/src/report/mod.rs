@@ -262,6 +262,35 @@ pub struct FineClearance {
     pub resolution: usize,
 }
 
+/// A perturbed run's input disturbance, for the re-integration between samples: w_k held over
+/// step k enters as `x ← x + Γ_w,h w_k` per sub-step, Γ_w,h = ∫₀^h e^{(A+BK) s} ds · B (with the
+/// program's K, which for a perturbed run's report is the true gain).
+struct Disturbance {
+    gamma_w: nalgebra::DMatrix<f64>,
+}
+
+impl Disturbance {
+    /// `Some(None)` when the trace has no disturbance; `None` when its ZOH cannot be computed
+    /// (then no between-sample check is claimed).
+    fn of(program: &Program, trace: &Trace, h: f64) -> Option<Option<Disturbance>> {
+        let pl = &program.plant;
+        if trace.w.is_empty() {
+            return Some(None);
+        }
+        if trace.w.len() != pl.m || trace.g.len() != pl.p {
+            return None;
+        }
+        let (a, b, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.k.to_dmatrix());
+        let (_, gamma_w) = crate::linalg::zoh(&(&a + &b * &k), &b, h).ok()?;
+        Some(Some(Disturbance { gamma_w }))
+    }
+
+    /// w at sample `step`.
+    fn at(&self, trace: &Trace, step: usize) -> nalgebra::DVector<f64> {
+        nalgebra::DVector::from_iterator(trace.w.len(), trace.w.iter().map(|w| w.get(step).copied().unwrap_or(0.0)))
+    }
+}
+
 /// Re-integrates the recorded run at `FINE_RESOLUTION` sub-steps per step, exactly, and returns
 /// the smallest clearance: for a governor run (trace has `g`) the zero-order hold of the same
 /// closed loop with the recorded g; for a run without a governor (the HOCBF baseline) the
@@ -274,6 +303,7 @@ fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
     let (a, b, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.k.to_dmatrix());
     let h = program.simulate.dt / FINE_RESOLUTION as f64;
     let governed = trace.g.len() == pl.p;
+    let disturbance = Disturbance::of(program, trace, h)?;
     let (phi, gamma) = if governed {
         let e = &b * (pl.mu.to_dmatrix() - &k * pl.mx.to_dmatrix());
         crate::linalg::zoh(&(&a + &b * &k), &e, h).ok()?
@@ -292,8 +322,12 @@ fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
         } else {
             nalgebra::DVector::from_iterator(pl.m, (0..pl.m).map(|i| trace.u[i][step]))
         };
+        let w = disturbance.as_ref().map(|d| d.at(trace, step));
         for sub in 1..=FINE_RESOLUTION {
             x = &phi * &x + &gamma * &g;
+            if let (Some(d), Some(w)) = (&disturbance, &w) {
+                x += &d.gamma_w * w;
+            }
             let yv = &c * &x;
             y.copy_from_slice(yv.as_slice());
             for o in &program.obstacles {
@@ -380,13 +414,18 @@ pub fn fine_dsm(program: &Program, trace: &Trace) -> Option<FineDsm> {
     let h = program.simulate.dt / FINE_RESOLUTION as f64;
     let e = &b * (pl.mu.to_dmatrix() - &k * pl.mx.to_dmatrix());
     let (phi, gamma) = crate::linalg::zoh(&(&a + &b * &k), &e, h).ok()?;
+    let disturbance = Disturbance::of(program, trace, h)?;
     let mut scratch = crate::sim::erg::DsmScratch::new(program);
     let mut best = FineDsm { min: f64::INFINITY, at: 0.0, negative_samples: 0, resolution: FINE_RESOLUTION };
     for step in 0..trace.len() - 1 {
         let mut x = nalgebra::DVector::from_iterator(pl.n, (0..pl.n).map(|i| trace.x[i][step]));
         let g = nalgebra::DVector::from_iterator(pl.p, (0..pl.p).map(|i| trace.g[i][step]));
+        let w = disturbance.as_ref().map(|d| d.at(trace, step));
         for sub in 1..=FINE_RESOLUTION {
             x = &phi * &x + &gamma * &g;
+            if let (Some(d), Some(w)) = (&disturbance, &w) {
+                x += &d.gamma_w * w;
+            }
             let d = crate::sim::erg::dsm_at(program, x.as_slice(), g.as_slice(), &mut scratch);
             if d < 0.0 {
                 best.negative_samples += 1;

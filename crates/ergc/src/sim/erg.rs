@@ -58,9 +58,32 @@ pub fn simulate(program: &Program) -> Trace {
     Simulator::new(program).run()
 }
 
+/// The plant a perturbed run integrates in place of the controller's model
+/// (docs/method.md#perturbed-runs): the controller (governor, DSM, safe step) still computes
+/// with the program's model, while the state moves by the true gain and the disturbance,
+/// `x_{k+1} = Φ' x_k + Γ' g_k + Γ_w w_k`, the exact zero-order hold of
+/// `ẋ = A x + B (K'(x − M_x g) + M_u g + w)` with g and w held over the step.
+#[derive(Clone, Debug)]
+pub struct Truth {
+    /// K', the gain the plant really applies (m × n).
+    pub k: Matrix,
+    /// Φ' = e^{(A + BK') dt}.
+    pub phi: Matrix,
+    /// Γ' = ∫₀^dt e^{(A + BK') s} ds · B (M_u − K' M_x).
+    pub gamma: Matrix,
+    /// Γ_w = ∫₀^dt e^{(A + BK') s} ds · B.
+    pub gamma_w: Matrix,
+    /// w_k, row-major (one row of m per step); shorter than the run: w = 0 after it.
+    pub w: Vec<f64>,
+}
+
 /// The closed loop with all its buffers preallocated (no allocation per step).
 pub struct Simulator<'a> {
     prog: &'a Program,
+    /// A perturbed run's true plant ([`Simulator::with_truth`]); `None`: the model is the plant.
+    truth: Option<&'a Truth>,
+    /// The index k of the current sample.
+    k: usize,
     solver: AnySolver,
     qp: QpProblem,
     sol: QpSolution,
@@ -260,6 +283,8 @@ impl<'a> Simulator<'a> {
         let scene = prog.scene_bound();
         Simulator {
             prog,
+            truth: None,
+            k: 0,
             solver: AnySolver::new(prog.governor.solver),
             qp,
             sol: QpSolution::with_capacity(nz, prog.obstacles.len() + 1),
@@ -291,6 +316,21 @@ impl<'a> Simulator<'a> {
             guide_g: vec![0.0; p],
             guide_v: vec![0.0; p],
         }
+    }
+
+    /// Buffers for `program` whose state moves by `truth` (a perturbed run): the controller
+    /// computes exactly as in [`Simulator::new`]; the recorded u is the one its true gain
+    /// commands, and the trace keeps the disturbance (`Trace::w`).
+    pub fn with_truth(prog: &'a Program, truth: &'a Truth) -> Self {
+        let mut sim = Simulator::new(prog);
+        sim.truth = Some(truth);
+        sim
+    }
+
+    /// w_k of the truth (zero past its end).
+    fn disturbance(&self, i: usize) -> f64 {
+        let m = self.prog.plant.m;
+        self.truth.and_then(|t| t.w.get(self.k * m + i).copied()).unwrap_or(0.0)
     }
 
     /// Runs the whole horizon.
@@ -343,9 +383,9 @@ impl<'a> Simulator<'a> {
         }
         matvec(&pl.p_matrix, &self.e, &mut self.pe);
         let v: f64 = self.e.iter().zip(&self.pe).map(|(a, b)| a * b).sum();
-        // Agent input u = K e + ū_g.
+        // Agent input u = K e + ū_g (a perturbed run: the true K').
         matvec(&pl.mu, &self.g, &mut self.ubar);
-        matvec(&pl.k, &self.e, &mut self.u);
+        matvec(self.truth.map_or(&pl.k, |t| &t.k), &self.e, &mut self.u);
         for i in 0..pl.m {
             self.u[i] += self.ubar[i];
         }
@@ -534,6 +574,13 @@ impl<'a> Simulator<'a> {
         for i in 0..pl.m {
             trace.u[i].push(self.u[i]);
         }
+        if self.truth.is_some() {
+            trace.w.resize_with(pl.m, Vec::new);
+            for i in 0..pl.m {
+                let w = self.disturbance(i);
+                trace.w[i].push(w);
+            }
+        }
         trace.dsm.push(dsm);
         trace.v.push(v);
         trace.task_barrier.push(barrier);
@@ -621,9 +668,22 @@ impl<'a> Simulator<'a> {
         &self.sol.z[..self.prog.plant.p]
     }
 
-    /// Moves to the next sample: `x_{k+1} = Φ x_k + Γ g_k` (exact, g held over the step) and the
-    /// governor `g_{k+1}` that the last [`Simulator::step`]'s line search accepted.
+    /// Moves to the next sample: `x_{k+1} = Φ x_k + Γ g_k` (exact, g held over the step; a
+    /// perturbed run: by its [`Truth`]) and the governor `g_{k+1}` that the last
+    /// [`Simulator::step`]'s line search accepted.
     pub fn advance(&mut self) {
+        if let Some(truth) = self.truth {
+            // The true plant moves, not the model's prediction (which the safe step used).
+            matvec(&truth.phi, &self.x, &mut self.x_next);
+            matvec_add(&truth.gamma, &self.g, &mut self.x_next);
+            let m = self.prog.plant.m;
+            let start = (self.k * m).min(truth.w.len());
+            let w = &truth.w[start..(start + m).min(truth.w.len())];
+            if w.len() == m {
+                matvec_add(&truth.gamma_w, w, &mut self.x_next);
+            }
+        }
+        self.k += 1;
         std::mem::swap(&mut self.x, &mut self.x_next);
         std::mem::swap(&mut self.g, &mut self.g_next);
     }

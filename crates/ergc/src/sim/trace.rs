@@ -118,6 +118,9 @@ pub struct Trace {
     pub events: Vec<Event>,
     /// Whether the run stopped early (a non-finite number).
     pub stopped_early: bool,
+    /// The input disturbance w_k held over each step, per input (a perturbed run's; empty
+    /// otherwise): the plant received u_k + w_k ([`crate::sim::erg::Truth`]).
+    pub w: Vec<Vec<f64>>,
 }
 
 impl Trace {
@@ -144,6 +147,7 @@ impl Trace {
             active_tasks: Vec::with_capacity(samples),
             events: Vec::new(),
             stopped_early: false,
+            w: Vec::new(),
         }
     }
 
