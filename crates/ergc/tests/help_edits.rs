@@ -273,3 +273,22 @@ fn slack_under_the_minimum_norm_governor_is_fixed_by_removing_guide_none() {
     let loaded = load(0, &paper, &Default::default()).expect("the paper mission compiles");
     assert!(loaded.warnings.iter().all(|d| !d.help.as_deref().unwrap_or("").contains("guide = none")));
 }
+
+#[test]
+fn reaches_too_far_apart_are_fixed_by_the_window_end_named() {
+    // E0312 "no window of the second task ending before N s can work: end it later (e.g. `…, M]`)":
+    // the example end removes the refusal, and one before N keeps it.
+    let text = spec("specs/errors/E0312-too-far-reaches.stl");
+    let Err(errors) = load(0, &text, &Default::default()) else { panic!("the compiler must refuse it") };
+    let d = errors.iter().find(|d| d.code.to_string() == "E0312").expect("E0312");
+    assert_eq!(d.labels.len(), 2, "both spans: {d:?}");
+    let help = d.help.clone().unwrap();
+    let end: f64 = help.split("(e.g. `…, ").nth(1).and_then(|r| r.split(']').next()).and_then(|n| n.parse().ok()).expect("an example end");
+    let need: f64 = help.split("ending before ").nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse().ok()).expect("the bound");
+    assert!(end >= need);
+    assert!(accepted(&text.replace("F[30, 32] in(charger)", &format!("F[30, {end}] in(charger)"))));
+    let short = text.replace("F[30, 32] in(charger)", &format!("F[30, {}] in(charger)", need - 0.01));
+    assert!(load(0, &short, &Default::default()).is_err_and(|e| e.iter().any(|d| d.code.to_string() == "E0312")));
+    // Putting the regions closer works too.
+    assert!(accepted(&text.replace("circle((14, 0), 1)", "circle((8, 0), 1)")));
+}

@@ -23,6 +23,7 @@ use crate::check::model::closed_loop;
 use crate::check::typed::{Controller, Lyapunov, Matrix, Mission, Op};
 use crate::check::{top_conjuncts, typed::FormulaId};
 use crate::diagnostics::Diagnostic;
+use crate::geometry::Shape;
 use crate::linalg;
 use crate::span::Span;
 
@@ -111,6 +112,26 @@ pub enum CompileError {
         best: f64,
         /// Whether one of the two is an `F` (the help differs).
         reach: bool,
+    },
+    /// Two tasks on disjoint regions that the governor cannot travel between in the time their
+    /// windows leave, in either order (E0312).
+    TooFar {
+        /// The task reached second (in the order with more time).
+        span: Span,
+        /// The task done first.
+        other: Span,
+        /// The regions' names (first, second).
+        regions: (String, String),
+        /// A lower bound of the regions' distance.
+        distance: f64,
+        /// The earliest time the first task lets the governor leave its region.
+        leave: f64,
+        /// The latest time the second task lets it arrive in its region.
+        arrive: f64,
+        /// `arrive − leave`.
+        available: f64,
+        /// The least travel time over `distance`.
+        needed: f64,
     },
     /// At time `time`, no point satisfies every funnel active then (E0312).
     Conflict {
@@ -665,6 +686,107 @@ fn disjoint_tasks(pending: &[funnel::Pending], g0: &[f64]) -> Vec<CompileError> 
     errors
 }
 
+/// A lower bound of the Euclidean distance between two convex shapes: exact for two balls
+/// (`‖c₁ − c₂‖ − r₁ − r₂`) and a ball with any shape (`sd_X(c) − r`, sd being the exact signed
+/// distance), and the gap between their bounding boxes otherwise (a subset is farther apart than
+/// its box). Never above the true distance.
+pub fn distance_lower_bound(a: &Shape, b: &Shape) -> f64 {
+    let (alo, ahi) = a.bounds();
+    let (blo, bhi) = b.bounds();
+    let gap: f64 = (0..alo.len().min(blo.len())).map(|i| (blo[i] - ahi[i]).max(alo[i] - bhi[i]).max(0.0).powi(2)).sum::<f64>().sqrt();
+    let ball = match (a, b) {
+        (Shape::Ball { center, radius }, other) | (other, Shape::Ball { center, radius }) => other.signed_distance(center) - radius,
+        _ => f64::NEG_INFINITY,
+    };
+    gap.max(ball)
+}
+
+/// The least time the governor needs to move its output by `distance` from a point of `from`
+/// (docs/method.md#funnel-construction, step 1): it moves by `ġ = k_g Δ u_g` with
+/// `|u_g,i| ≤ u_max`, so `‖ġ‖ ≤ c Δ`, `c = k_g u_max √p`; Δ is 1 with no obstacle and no input
+/// bound, at most `ū² ` with a plant bound ū (each input term is `(ū − |ū_g,i|)² − … ≤ ū²`), and
+/// at most `d_s²` with obstacles, where the governor's clearance `d_s ≤ D₀ + s` after a path of
+/// length s from a point of `from` (d_s is 1-Lipschitz; D₀ bounds it over `from`). So
+/// `T ≥ ∫₀^d ds / (c · min(ū², (D₀ + s)²))`, bounded below by the larger of `d/(c ū²)` and
+/// `d/(c D₀ (D₀ + d))` (the discrete update moves no faster: its rate is evaluated at the
+/// start of each step, and the rate bound increases along the path).
+pub fn least_travel_time(program: &Program, from: &Shape, distance: f64) -> f64 {
+    let gov = &program.governor;
+    let c = gov.gain * gov.u_max * (program.plant.p as f64).sqrt();
+    let input = program.plant.u_max.map_or(f64::INFINITY, |u| u * u);
+    let obstacle = if program.obstacles.is_empty() {
+        f64::INFINITY
+    } else {
+        let (lo, hi) = from.bounds();
+        let centre: Vec<f64> = lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)).collect();
+        let half = 0.5 * lo.iter().zip(&hi).map(|(l, h)| (h - l).powi(2)).sum::<f64>().sqrt();
+        let d0 = program.obstacles.iter().map(|o| o.shape.signed_distance(&centre) - o.inflation).fold(f64::INFINITY, f64::min) + half;
+        if d0 <= 0.0 {
+            return 0.0;
+        }
+        distance / (c * d0 * (d0 + distance))
+    };
+    let capped = if input.is_finite() { distance / (c * input) } else { 0.0 };
+    let free = if input.is_infinite() && program.obstacles.is_empty() { distance / c } else { 0.0 };
+    let t = if program.obstacles.is_empty() { capped.max(free) } else { obstacle.max(capped) };
+    if t.is_finite() {
+        t
+    } else {
+        0.0
+    }
+}
+
+/// Pairs of tasks on disjoint regions that the governor cannot travel between in the time their
+/// windows leave ([`CompileError::TooFar`]), whichever is done first. A task leaves its region at
+/// the earliest at `dep` (an `F`: its window's start, as it may be done then; a `G`: its window's
+/// end, as it holds throughout) and must be in the other's at the latest at `arr` (an `F`: its
+/// window's end; a `G`: its window's start); order i → j is possible only if
+/// `arr_j − dep_i ≥` [`least_travel_time`] over a lower bound of the regions' distance. Only
+/// tasks whose formula is one `in(region)` are paired; an until's two sides are not.
+fn too_far_tasks(program: &Program, pending: &[funnel::Pending]) -> Vec<CompileError> {
+    let region = |p: &funnel::Pending| match p.h.atoms.as_slice() {
+        [Atom::Region { shape, negated: false, name, .. }] => Some((shape.clone(), name.clone())),
+        _ => None,
+    };
+    let dep = |p: &funnel::Pending| if p.kind == TaskKind::Always { p.window.1 } else { p.window.0 };
+    let arr = |p: &funnel::Pending| if p.kind == TaskKind::Always { p.window.0 } else { p.window.1 };
+    let mut errors = Vec::new();
+    for (i, a) in pending.iter().enumerate() {
+        for (j, b) in pending.iter().enumerate().skip(i + 1) {
+            if a.until_of == Some(j) || b.until_of == Some(i) || a.until_of.is_some() || b.until_of.is_some() {
+                continue;
+            }
+            let (Some((ra, na)), Some((rb, nb))) = (region(a), region(b)) else { continue };
+            let distance = distance_lower_bound(&ra, &rb);
+            if distance <= 0.0 {
+                continue;
+            }
+            let forward = least_travel_time(program, &ra, distance);
+            let backward = least_travel_time(program, &rb, distance);
+            let (gap_ab, gap_ba) = (arr(b) - dep(a), arr(a) - dep(b));
+            if gap_ab < forward && gap_ba < backward {
+                // Name the order with the more time; the error is at both spans.
+                let (first, second, names, gap, need) = if gap_ab - forward >= gap_ba - backward {
+                    (a, b, (na, nb), gap_ab, forward)
+                } else {
+                    (b, a, (nb, na), gap_ba, backward)
+                };
+                errors.push(CompileError::TooFar {
+                    span: second.origin,
+                    other: first.origin,
+                    regions: names,
+                    distance,
+                    leave: dep(first),
+                    arrive: arr(second),
+                    available: gap,
+                    needed: need,
+                });
+            }
+        }
+    }
+    errors
+}
+
 /// The span of the file's `guide = none`, when it turns the guide off.
 fn guide_off(mission: &Mission) -> Option<Span> {
     (mission.governor.guide == crate::check::typed::GuideMode::None).then_some(mission.governor.guide_span).flatten()
@@ -672,9 +794,14 @@ fn guide_off(mission: &Mission) -> Option<Span> {
 
 fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<CompileWarning>) -> Result<(), Vec<CompileError>> {
     let g0 = program.plant.g0.clone();
-    let disjoint = disjoint_tasks(&pending_tasks(mission, funnel::ETA_RANGE[funnel::ETA_RANGE.len() - 1]), &g0);
+    let sharpest = pending_tasks(mission, funnel::ETA_RANGE[funnel::ETA_RANGE.len() - 1]);
+    let disjoint = disjoint_tasks(&sharpest, &g0);
     if !disjoint.is_empty() {
         return Err(disjoint);
+    }
+    let too_far = too_far_tasks(program, &sharpest);
+    if !too_far.is_empty() {
+        return Err(too_far);
     }
     let given = mission.governor.eta_span.map(|_| mission.governor.eta);
     let candidates: Vec<f64> = match given {

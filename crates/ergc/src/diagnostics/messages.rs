@@ -460,6 +460,23 @@ impl From<&crate::compile::CompileError> for Diagnostic {
                     d.help("give the two `G` tasks windows that do not overlap, or make their regions overlap")
                 }
             }
+            TooFar { span, other, regions, distance, leave, arrive, available, needed } => Diagnostic::error(
+                Code::E0312,
+                format!("the governor cannot get from `{}` to `{}` in the time these windows leave", regions.0, regions.1),
+            )
+            .primary(*span, format!("must be in `{}` by {} s", regions.1, num(*arrive)))
+            .secondary(*other, format!("lets the governor leave `{}` at {} s at the earliest", regions.0, num(*leave)))
+            .note(format!(
+                "the regions are at least {} apart, which the governor covers in no less than {} s at its largest speed (gain · Δ · u_max · √p, docs/method.md#funnel-construction); the windows leave {} s, in either order",
+                num(*distance),
+                num(*needed),
+                num(*available)
+            ))
+            .help(format!(
+                "no window of the second task ending before {} s can work: end it later (e.g. `…, {}]`), let the first task finish earlier, or put the regions closer together; the bound is the governor's largest speed, so a window this long is needed, not sure to be enough",
+                num(*leave + *needed),
+                num((*leave + *needed).ceil())
+            )),
             Conflict { span, others, time, best } => {
                 let mut d = Diagnostic::error(Code::E0312, format!("at t = {} s no point satisfies every active funnel", num(*time)))
                     .primary(*span, format!("this task (best value found: {})", num(*best)));
