@@ -133,3 +133,19 @@ fn clarabel_and_exact_solvers_agree_on_the_paper_run() {
         }
     }
 }
+
+/// A quadrotor whose attitude loop is too weak for its reference model tumbles; its body rate
+/// diverges, and the run fails (E0508) instead of flying on to a "safe" verdict kilometres away.
+#[test]
+fn a_diverging_vehicle_fails_the_run() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/paper/quadrotor.stl")).unwrap();
+    let weak = text
+        .replace("kR      = 8.81", "kR      = 0.3")
+        .replace("kOmega  = 2.54", "kOmega  = 0.1")
+        .replace("kp      = -6 ", "kp      = -12 ");
+    assert_ne!(weak, text);
+    let loaded = ergc::pipeline::load(0, &weak, &Default::default()).expect("compiles");
+    let run = ergc::pipeline::simulate(&loaded, ergc::check::typed::Controller::Erg).expect("runs");
+    assert!(!run.report.verdict.safe && run.report.verdict.satisfaction == "failed", "{}", run.report.text());
+    assert!(run.report.events.iter().any(|e| e.code.as_str() == "E0508"), "{}", run.report.text());
+}

@@ -263,7 +263,23 @@ fn expect_codes(codes: &[ergc::diagnostics::Code], expected: &[String], summary:
     Ok(())
 }
 
+/// The ERG run's report text and codes. A quadrotor flies its rigid body, as `ergc simulate`
+/// does: the report is the vehicle's, with the vehicle section appended.
 fn run_summary(mission: &ergc::check::Mission, text: &str, known_unsafe: bool) -> Result<(String, Vec<ergc::diagnostics::Code>), String> {
+    let quadrotor = mission.plant.as_ref().is_some_and(|p| ergc::sim::quadrotor::QuadrotorParams::from_plant(&p.kind).is_some());
+    if quadrotor {
+        let options = ergc::pipeline::LoadOptions { name: mission.name.clone(), ..Default::default() };
+        let loaded = ergc::pipeline::load(0, text, &options).map_err(|d| format!("does not load: {d:?}"))?;
+        let run = ergc::pipeline::simulate(&loaded, ergc::check::typed::Controller::Erg).map_err(|e| format!("{e}"))?;
+        let mut summary = run.report.text();
+        if let Some(v) = &run.vehicle {
+            summary.push_str(&v.report.text());
+        }
+        if run.report.verdict.safe == known_unsafe {
+            return Err(format!("the run's safety differs from the header's\n{summary}"));
+        }
+        return Ok((summary, run.report.events.iter().map(|e| e.code).collect()));
+    }
     let (program, _warnings) = ergc::compile::compile(mission).map_err(|e| format!("does not compile: {e:?}"))?;
     let trace = ergc::sim::erg::simulate(&program);
     let report = ergc::report::report(mission, text, &program, &trace, "erg", Default::default()).map_err(|e| format!("{e:?}"))?;

@@ -579,7 +579,9 @@ impl Recorder<'_> {
 /// reference model at dt, the rigid body at sub-steps (module docs).
 ///
 /// Guarantees: never panics; a non-finite vehicle state or an undefined controller (‖A‖ = 0)
-/// stops the run with a [`EventKind::NonFinite`] event; every vehicle clearance below zero, at
+/// stops the run with a [`EventKind::NonFinite`] event, and a vehicle output outside the scene
+/// bound ([`Program::scene_bound`]) or a velocity or body rate beyond the divergence bound with a
+/// [`EventKind::Diverged`] one, at the governor's samples; every vehicle clearance below zero, at
 /// any sub-step, is a [`EventKind::Collision`] event. The reference model's own collisions are
 /// counted in [`VehicleTrace::reference_collisions`] instead.
 pub fn simulate(program: &Program, params: &QuadrotorParams, options: &QuadrotorOptions) -> Result<QuadrotorRun, QuadrotorError> {
@@ -631,6 +633,7 @@ pub fn simulate(program: &Program, params: &QuadrotorParams, options: &Quadrotor
     };
     let mut sim = Simulator::new(program);
     let mut trace = Trace::with_capacity(program);
+    let scene = program.scene_bound();
     let mut body = RigidBody::at_rest(flip(&Vector3::from(params.start)), hover_attitude(&b1d));
     let stop = |trace: &mut Trace, t: f64, what: &str| {
         trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, what);
@@ -663,6 +666,19 @@ pub fn simulate(program: &Program, params: &QuadrotorParams, options: &Quadrotor
             column.push(ob.shape.signed_distance(y.as_slice()) - params.arm);
         }
         rec.v.reference_collisions += usize::from(reference_hit);
+        // The vehicle leaving the scene, or a state or body rate beyond the divergence bound,
+        // fails the run (E0508) as it does for the reference model.
+        let rates = [body.v.as_slice(), body.omega.as_slice()].concat();
+        if let Some(d) = crate::sim::trace::left_scene(y.as_slice(), &scene) {
+            trace.event(EventKind::Diverged, t, d, |a, b| a > b, &format!("vehicle {}", crate::sim::trace::scene_detail(&scene)));
+            trace.stopped_early = true;
+            break;
+        }
+        if let Some(v) = crate::sim::trace::diverged(&rates) {
+            trace.event(EventKind::Diverged, t, v.abs(), |a, b| a > b, "vehicle velocity or body rate");
+            trace.stopped_early = true;
+            break;
+        }
         if k == 0 {
             rec.state(t, &body, &mut trace);
         }
