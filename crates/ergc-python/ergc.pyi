@@ -194,4 +194,5 @@ def tune(
     *,
     iterations: Optional[int] = None,
     step: Optional[float] = None,
+    force_gradient: bool = False,
 ) -> Dict[str, Any]: ...

@@ -118,7 +118,7 @@ fn paper_mission_twenty_iterations_as_documented() {
     let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../specs/paper/double_integrator.stl")).unwrap();
     let fe = ergc::pipeline::front_end(0, &src, &CheckOptions { name: "double_integrator".into(), overrides: vec![] });
     let m = fe.mission.expect("the paper mission checks");
-    let r = tune(&m, &TuneOptions { iterations: 20, step: 0.05, from_unsafe: false }, |_| {}).unwrap();
+    let r = tune(&m, &TuneOptions { iterations: 20, step: 0.05, from_unsafe: false, force_gradient: false }, |_| {}).unwrap();
     assert_eq!(r.iterations.len(), 21);
     assert_eq!(r.stopped, None);
     let loss: Vec<f64> = r.iterations.iter().map(|i| i.loss).collect();
@@ -166,4 +166,21 @@ fn tune_write_gives_a_mission_with_the_best_gains() {
     assert_ne!(status(&again), 0);
     assert!(text(&again.stderr).contains("E0106"), "{}", text(&again.stderr));
     assert_eq!(std::fs::read_to_string(&target).unwrap(), written);
+}
+
+/// A run the gains do not move smoothly (a stalled governor): the gradient check at the start
+/// refuses to tune (E0429, naming a gain and both numbers); `--force-gradient` tunes with W0429.
+#[test]
+fn a_gradient_that_does_not_match_the_loss_is_refused_unless_forced() {
+    let o = common::ergc(&["tune", "specs/examples/stalled_governor.stl", "--no-write", "--iterations", "1"]);
+    assert_eq!(common::status(&o), 1);
+    let err = common::stderr(&o);
+    assert!(err.contains("error[E0429]") && err.contains("by the sensitivities") && err.contains("by central differences"), "{err}");
+    let o = common::ergc(&["tune", "specs/examples/stalled_governor.stl", "--no-write", "--iterations", "1", "--force-gradient"]);
+    assert_eq!(common::status(&o), 0, "{}", common::stderr(&o));
+    assert!(common::stderr(&o).contains("warning[W0429]"), "{}", common::stderr(&o));
+    // A smooth run passes the check and tunes without either.
+    let o = common::ergc(&["tune", "specs/paper/double_integrator.stl", "--no-write", "--iterations", "1"]);
+    assert_eq!(common::status(&o), 0);
+    assert!(!common::stderr(&o).contains("0429"));
 }

@@ -590,11 +590,20 @@ fn merge_sweeps(py: Python<'_>, shards: Vec<String>) -> PyResult<String> {
 }
 
 /// Tunes the mission's gains (DiffTune, as `ergc tune`): the columns of `tune.csv` as arrays,
-/// plus `names`, `theta` (iterations × gains), `loss` and `stopped`.
+/// plus `names`, `theta` (iterations × gains), `loss`, `stopped` and `warnings` (`CODE: message`).
+/// A gradient that fails the check at the start raises `CheckError` (E0429) unless
+/// `force_gradient=True`, which tunes anyway with W0429 among the warnings.
 #[pyfunction]
-#[pyo3(signature = (mission, *, iterations = None, step = None))]
-fn tune<'py>(py: Python<'py>, mission: &Mission, iterations: Option<usize>, step: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
-    let options = pipeline::tune_options(&mission.loaded.mission, iterations, step);
+#[pyo3(signature = (mission, *, iterations = None, step = None, force_gradient = false))]
+fn tune<'py>(
+    py: Python<'py>,
+    mission: &Mission,
+    iterations: Option<usize>,
+    step: Option<f64>,
+    force_gradient: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut options = pipeline::tune_options(&mission.loaded.mission, iterations, step);
+    options.force_gradient = force_gradient;
     let stop = AtomicBool::new(false);
     let loaded = &mission.loaded;
     let result = interruptible(py, &stop, || pipeline::tune(loaded, &options, &mut |_| {}, &|| stop.load(Ordering::Relaxed)))?;
@@ -611,6 +620,8 @@ fn tune<'py>(py: Python<'py>, mission: &Mission, iterations: Option<usize>, step
     out.set_item("theta", theta)?;
     out.set_item("loss", PyArray1::from_vec(py, r.iterations.iter().map(|i| i.loss).collect()))?;
     out.set_item("stopped", r.stopped.as_ref().map(|s| s.diagnostic().message))?;
+    let warnings: Vec<String> = tuned.warnings().iter().map(|d| format!("{}: {}", d.code, d.message)).collect();
+    out.set_item("warnings", PyList::new(py, warnings)?)?;
     out.set_item("columns", columns_to_py(py, columns::tune_columns(r))?)?;
     Ok(out)
 }

@@ -65,5 +65,9 @@ fn central_differences(b: Bencher) {
 #[divan::bench(sample_count = 5)]
 fn tune_20_iterations(b: Bencher) {
     let m = mission();
-    b.bench(|| black_box(tune::tune(&m, &TuneOptions { iterations: 20, step: 0.05, from_unsafe: false }, |_| {}).expect("tunes")));
+    b.bench(|| {
+        black_box(
+            tune::tune(&m, &TuneOptions { iterations: 20, step: 0.05, from_unsafe: false, force_gradient: false }, |_| {}).expect("tunes"),
+        )
+    });
 }

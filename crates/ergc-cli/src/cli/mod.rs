@@ -172,6 +172,10 @@ enum Command {
         /// Tune even when the run at the mission's own gains is not safe (refused otherwise).
         #[arg(long)]
         from_unsafe: bool,
+        /// Tune even when the gradient check at the start finds the sensitivities disagreeing
+        /// with the loss's central differences (refused otherwise, E0429; then warned, W0429).
+        #[arg(long)]
+        force_gradient: bool,
         /// Write the mission with the best iterate's gains to this file (formatted, comments
         /// kept; an existing file only with --force).
         #[arg(long, value_name = "FILE")]
@@ -323,12 +327,14 @@ pub fn run() -> ExitCode {
                 &params.params,
             ),
         },
-        Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, from_unsafe, write, outputs, params } => tune::tune(
-            &mut session,
-            &file,
-            tune::TuneArgs { iterations, step, check_gradient, horizon, fd_step, from_unsafe, write, outputs },
-            &params.params,
-        ),
+        Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, from_unsafe, force_gradient, write, outputs, params } => {
+            tune::tune(
+                &mut session,
+                &file,
+                tune::TuneArgs { iterations, step, check_gradient, horizon, fd_step, from_unsafe, force_gradient, write, outputs },
+                &params.params,
+            )
+        }
         Command::Compare { file, outputs, params } => compare::compare(&mut session, &file, outputs, &params.params),
         Command::Sweep { action: Some(SweepAction::Merge { dirs, destination }), .. } => sweep::merge(&mut session, &dirs, destination),
         Command::Sweep { action: None, file, params, controller, alpha_grid, shard, jobs, destination } => sweep::sweep(

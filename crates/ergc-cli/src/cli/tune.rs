@@ -22,6 +22,7 @@ pub(crate) struct TuneArgs {
     pub horizon: Option<f64>,
     pub fd_step: f64,
     pub from_unsafe: bool,
+    pub force_gradient: bool,
     pub write: Option<std::path::PathBuf>,
     pub outputs: Outputs,
 }
@@ -34,6 +35,7 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
     let mission = &loaded.mission;
     let mut options = pipeline::tune_options(mission, args.iterations, args.step);
     options.from_unsafe = args.from_unsafe;
+    options.force_gradient = args.force_gradient;
     let bad = check_options(&options, args.fd_step, args.horizon);
     if !bad.is_empty() {
         session.emit(&bad);
@@ -140,7 +142,7 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
     };
     let result = &run.result;
     out!("{}", ergc::report::tune::table(result));
-    session.emit(&result.warnings());
+    session.emit(&run.warnings());
     outln!(
         "{} iterations in {} s (step {} relative, normalised gradient)",
         result.iterations.len().saturating_sub(1),

@@ -21,6 +21,7 @@ pub fn tune_options(mission: &Mission, iterations: Option<usize>, step: Option<f
         iterations: iterations.or(block.map(|t| t.iterations)).unwrap_or(DEFAULT_ITERATIONS),
         step: step.or(block.map(|t| t.step)).unwrap_or(DEFAULT_STEP),
         from_unsafe: false,
+        force_gradient: false,
     }
 }
 
@@ -64,6 +65,8 @@ pub struct TuneRun {
     pub note: Option<&'static str>,
     /// Wall time, s.
     pub elapsed_s: f64,
+    /// The gradient check at the start, when it failed and the run was forced (W0429).
+    pub gradient_mismatch: Option<GradientCheck>,
 }
 
 /// Tunes `loaded`'s gains by normalised gradient descent on the tracking loss
@@ -81,14 +84,83 @@ pub fn tune(
         return Err(bad);
     }
     let start = Instant::now();
+    // The gradient the tuner will follow, checked against central differences of its loss at
+    // the start (docs/method.md#tuning): a descent direction that is not the loss's gradient is
+    // refused (E0429) unless forced, and then said (W0429).
+    let mut gradient_mismatch = None;
+    if options.iterations > 0 {
+        let check = tuner::check_gradient(&loaded.mission, None, GRADIENT_STEP).map_err(|e| vec![e.diagnostic(&loaded.mission)])?;
+        if check.relative_error.is_nan() || check.relative_error > GRADIENT_TOLERANCE {
+            if !options.force_gradient {
+                return Err(vec![gradient_diagnostic(Code::E0429, &check)]);
+            }
+            gradient_mismatch = Some(check);
+        }
+    }
     let result = tuner::tune_cancellable(&loaded.mission, options, progress, cancelled).map_err(|e| vec![e.diagnostic(&loaded.mission)])?;
-    Ok(TuneRun { result, options: options.clone(), note: what_runs(&loaded.mission), elapsed_s: start.elapsed().as_secs_f64() })
+    Ok(TuneRun {
+        result,
+        options: options.clone(),
+        note: what_runs(&loaded.mission),
+        elapsed_s: start.elapsed().as_secs_f64(),
+        gradient_mismatch,
+    })
+}
+
+/// The relative finite-difference step of the gradient check at the start of [`tune`].
+pub const GRADIENT_STEP: f64 = 1e-6;
+/// The largest relative error `‖∇_sens − ∇_fd‖ / ‖∇_fd‖` the check at the start of [`tune`]
+/// accepts. Where the loss is smooth the two agree to about 1e-8 (docs/results-tune.md); the
+/// central difference's own truncation error stays far below this.
+pub const GRADIENT_TOLERANCE: f64 = 1e-3;
+
+/// E0429 (refused) or W0429 (forced): the parameter with the largest disagreement and both
+/// numbers, and the relative error.
+fn gradient_diagnostic(code: Code, c: &GradientCheck) -> Diagnostic {
+    use crate::number::{fixed, scientific};
+    let worst = (0..c.names.len())
+        .max_by(|&a, &b| {
+            let d = |i: usize| (c.sensitivity[i] - c.finite_difference[i]).abs();
+            d(a).partial_cmp(&d(b)).unwrap_or(std::cmp::Ordering::Greater)
+        })
+        .unwrap_or(0);
+    let what = format!(
+        "the tuner's gradient does not match its loss: d loss / d {} is {} by the sensitivities, {} by central differences",
+        c.names.get(worst).map_or("θ", String::as_str),
+        scientific(c.sensitivity.get(worst).copied().unwrap_or(f64::NAN), 4),
+        scientific(c.finite_difference.get(worst).copied().unwrap_or(f64::NAN), 4)
+    );
+    let d = if code == Code::E0429 { Diagnostic::error(code, what) } else { Diagnostic::warning(code, what) };
+    let d = d.note(format!(
+        "relative error {} over all {} gains (tolerance {}; central step {} relative; loss {} at the mission's gains)",
+        scientific(c.relative_error, 3),
+        c.names.len(),
+        scientific(GRADIENT_TOLERANCE, 0),
+        scientific(GRADIENT_STEP, 0),
+        fixed(c.loss, 6)
+    ));
+    if code == Code::E0429 {
+        d.note("descending such a direction can raise the loss at every step; `ergc tune --check-gradient` prints the whole comparison")
+            .help("make the run smooth where the tuner steps (a run leaning on slack or stalling is not), or pass `--force-gradient` to tune anyway with a warning")
+    } else {
+        d.note("tuning went on because of `--force-gradient`: the iterations follow the sensitivities, not the loss's gradient")
+    }
+}
+
+impl TuneRun {
+    /// [`TuneResult::warnings`], and W0429 when the gradient check at the start failed and the
+    /// run was forced.
+    pub fn warnings(&self) -> Vec<Diagnostic> {
+        let mut out: Vec<Diagnostic> = self.gradient_mismatch.iter().map(|c| gradient_diagnostic(Code::W0429, c)).collect();
+        out.extend(self.result.warnings());
+        out
+    }
 }
 
 /// The sensitivity gradient against central differences of relative step `fd_step`, on the
 /// mission cut to `horizon` when given (`crate::tune::check_gradient`).
 pub fn check_gradient(loaded: &Loaded, horizon: Option<f64>, fd_step: f64) -> Result<GradientCheck, Vec<Diagnostic>> {
-    let bad = check_options(&TuneOptions { iterations: 0, step: 1.0, from_unsafe: false }, fd_step, horizon);
+    let bad = check_options(&TuneOptions { iterations: 0, step: 1.0, from_unsafe: false, force_gradient: false }, fd_step, horizon);
     if !bad.is_empty() {
         return Err(bad);
     }

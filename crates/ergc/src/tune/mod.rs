@@ -43,6 +43,9 @@ pub struct TuneOptions {
     /// Tune even when the run at the mission's own gains is not safe (otherwise
     /// [`TuneError::UnsafeStart`]): the loss then rewards tracking a run that already fails.
     pub from_unsafe: bool,
+    /// Tune even when the gradient check at the start fails
+    /// (`crate::pipeline::tune::GRADIENT_TOLERANCE`; otherwise E0429, with W0429 when forced).
+    pub force_gradient: bool,
 }
 
 /// One row of the tuning table (iteration 0 is the initial gains).
