@@ -267,6 +267,59 @@ pub fn optimized_lyapunov(
     })
 }
 
+/// The Lyapunov matrix whose sublevel set through `d` fits input row `k` best: with `Y = P⁻¹`,
+///
+/// ```text
+/// minimise K_i Y K_iᵀ  subject to  [[1, dᵀ], [d, Y]] ⪰ 0  (dᵀ P d ≤ 1),  −(A_cl Y + Y A_clᵀ) ⪰ 0,
+///          10⁻⁴ Y_start ⪯ Y ⪯ 10⁴ Y_start,
+/// ```
+///
+/// i.e. among the ellipsoids `{eᵀPe ≤ 1}` that are invariant for `ė = A_cl e` and contain `d`, the
+/// one on which `max (K_i e)² = K_i P⁻¹ K_iᵀ` is least (docs/method.md#dynamic-safety-margin, the
+/// input terms). `Y_start = (1 + δ/2)(dᵀ P_I d) P_I⁻¹` from the reference `p_reference` is strictly
+/// feasible. Returns `P = Y⁻¹` (symmetric); the caller certifies `A_clᵀP + PA_cl ≺ 0`.
+///
+/// Errors: shapes, `n > MAX_DESIGN_STATES`, `d = 0`, a program that does not converge.
+pub fn input_lyapunov(
+    a_cl: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    d: &DVector<f64>,
+    p_reference: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, LinalgError> {
+    let n = check_square("a_cl", a_cl)?;
+    check_shape("k", k, 1, n)?;
+    check_shape("p_reference", p_reference, n, n)?;
+    if d.len() != n {
+        return Err(LinalgError::DimensionMismatch { what: "d", expected: (n, 1), found: (d.len(), 1) });
+    }
+    if n > MAX_DESIGN_STATES {
+        return Err(LinalgError::InvalidArgument { what: "n (the optimized Lyapunov matrix is computed for at most 12 states)" });
+    }
+    let energy = (d.transpose() * p_reference * d)[(0, 0)];
+    if !(energy > 0.0 && energy.is_finite()) {
+        return Err(LinalgError::InvalidArgument { what: "d (a non-zero direction)" });
+    }
+    let y_reference = symmetrise(p_reference).cholesky().ok_or(LinalgError::NotPositiveDefinite { what: "p_reference" })?.inverse();
+    let y_start = &y_reference * ((1.0 + 0.5 * SLACK) * energy);
+    let basis = sym_basis(n);
+    let nv = basis.len() + 1;
+    let t_index = basis.len();
+    let r = DMatrix::from_column_slice(n, 1, d.as_slice());
+    let mut lmis = shared_blocks(a_cl, &r, &y_start, &basis);
+    let scale = ((k * &y_start * k.transpose())[(0, 0)]).max(f64::MIN_POSITIVE);
+    let mut lmi = Lmi { constant: DMatrix::zeros(1, 1), coefficients: vec![None; nv] };
+    for (a, &ij) in basis.iter().enumerate() {
+        lmi.coefficients[a] = Some(-(k * basis_matrix(n, ij) * k.transpose()));
+    }
+    lmi.coefficients[t_index] = Some(DMatrix::from_element(1, 1, scale));
+    lmis.push(lmi);
+    let mut cost = DVector::zeros(nv);
+    cost[t_index] = 1.0;
+    let sol = sdp::solve(&Sdp { cost, lmis }, &pack(&basis, &y_start, 2.0), &SdpOptions::default())?;
+    let y = symmetrise(&unpack(n, &basis, &sol.y));
+    Ok(symmetrise(&y.cholesky().ok_or(LinalgError::NotPositiveDefinite { what: "designed P⁻¹" })?.inverse()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -325,6 +378,34 @@ mod tests {
         assert!(obstacles_only.obstacle_brake.1 <= 4.0 / 9.0 * (1.0 + 2e-3));
         let neither = optimized_lyapunov(&a_cl, &c, &mx, None, false, &p0).unwrap();
         assert_eq!(neither.p, p0);
+    }
+
+    /// The input ellipsoid through a direction d (the governor's offset, the ramp error, and a
+    /// mix): d lies in `{eᵀPe ≤ 1}` (up to δ), V is still a Lyapunov function, and the brake
+    /// through d, `(K_i P⁻¹ K_iᵀ)(dᵀPd)` (scale-free), is never above the `Q_V = I` matrix's
+    /// and well below it for the offset (the paper's gains: 121.6·(dᵀP_I d) against its value).
+    #[test]
+    fn the_input_ellipsoid_through_a_direction_fits_the_strip() {
+        let (a_cl, _, mx, k, p0) = paper();
+        let row = k.rows(0, 1).into_owned();
+        let r = a_cl.clone().lu().solve(&mx).unwrap();
+        let offset = mx.column(0).into_owned();
+        let ramp = r.column(0).into_owned();
+        for (what, d) in [("offset", offset.clone()), ("ramp", ramp.clone()), ("mix", &offset + &ramp)] {
+            let p = input_lyapunov(&a_cl, &row, &d, &p0).unwrap();
+            let brake =
+                |p: &DMatrix<f64>| quad_form_inv(p, &row.transpose().column(0).into_owned()).unwrap() * (d.transpose() * p * &d)[(0, 0)];
+            let (reference, designed) = (brake(&p0), brake(&p));
+            assert!((d.transpose() * &p * &d)[(0, 0)] <= 1.0 + 2e-3, "{what}");
+            assert!(designed <= reference * (1.0 + 2e-3), "{what}: {designed} > {reference}");
+            let lyap = symmetrise(&(a_cl.transpose() * &p + &p * &a_cl));
+            let top = symmetric_eigenvalues("t", &lyap).unwrap().max();
+            assert!(top <= 1e-6 * p.norm(), "{what}: {top}");
+            if what == "offset" {
+                assert!(designed < 0.5 * reference, "offset: {designed} against {reference}");
+            }
+        }
+        assert!(input_lyapunov(&a_cl, &row, &DVector::zeros(4), &p0).is_err());
     }
 
     #[test]

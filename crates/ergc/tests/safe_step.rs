@@ -33,29 +33,35 @@ fn assert_safe_margin(program: &Program, trace: &Trace, what: &str) -> (f64, f64
 
 #[test]
 fn narrow_passage_is_safe_at_every_sample_and_between_samples() {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/paper/narrow_passage.stl")).unwrap();
+    let spec = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/paper/narrow_passage.stl")).unwrap();
+    // The input terms of the default family (docs/method.md#dynamic-safety-margin) and of the
+    // DSM's P alone (`input_margin = ellipsoid`).
+    let ellipsoid = spec.replacen("governor {", "governor {\n    input_margin = ellipsoid", 1);
+    assert_ne!(ellipsoid, spec);
     let mut shortened_somewhere = false;
-    for umax in [10.0, 3.0, 1.0] {
-        for gap in [0.4, 0.6, 1.0, 1.4] {
-            let what = format!("narrow_passage gap {gap} umax {umax}");
-            let (mission, program) =
-                front(&text, vec![("gap".into(), gap), ("umax".into(), umax)]).unwrap_or_else(|| panic!("{what}: compiles"));
-            let trace = simulate(&program);
-            assert!(!trace.stopped_early, "{what}: stopped early");
-            let (min, fine) = assert_safe_margin(&program, &trace, &what);
-            let report = ergc::report::report(&mission, &text, &program, &trace, "erg", Default::default()).unwrap();
-            assert!(report.verdict.safe, "{what}: {}", report.text());
-            let c = report.continuous_clearance.as_ref().expect("obstacles");
-            assert!(c.min >= 0.0, "{what}: clearance {} between samples", c.min);
-            let short = trace.find(EventKind::StepShortened);
-            shortened_somewhere |= short.is_some();
-            eprintln!(
-                "| {umax} | {gap} | {:.4} | {fine:.4} | {:.3} | {} | {} |",
-                min,
-                c.min,
-                short.map_or("0".into(), |s| format!("{} (min λ {})", s.count, s.worst)),
-                report.verdict.summary
-            );
+    for (margin, text) in [("family", &spec), ("ellipsoid", &ellipsoid)] {
+        for umax in [10.0, 3.0, 1.0] {
+            for gap in [0.4, 0.6, 1.0, 1.4] {
+                let what = format!("narrow_passage gap {gap} umax {umax} input_margin {margin}");
+                let (mission, program) =
+                    front(text, vec![("gap".into(), gap), ("umax".into(), umax)]).unwrap_or_else(|| panic!("{what}: compiles"));
+                let trace = simulate(&program);
+                assert!(!trace.stopped_early, "{what}: stopped early");
+                let (min, fine) = assert_safe_margin(&program, &trace, &what);
+                let report = ergc::report::report(&mission, text, &program, &trace, "erg", Default::default()).unwrap();
+                assert!(report.verdict.safe, "{what}: {}", report.text());
+                let c = report.continuous_clearance.as_ref().expect("obstacles");
+                assert!(c.min >= 0.0, "{what}: clearance {} between samples", c.min);
+                let short = trace.find(EventKind::StepShortened);
+                shortened_somewhere |= short.is_some();
+                eprintln!(
+                    "| {umax} | {gap} | {:.4} | {fine:.4} | {:.3} | {} | {} |",
+                    min,
+                    c.min,
+                    short.map_or("0".into(), |s| format!("{} (min λ {})", s.count, s.worst)),
+                    report.verdict.summary
+                );
+            }
         }
     }
     // Not vacuous: the line search does shorten steps in this family (bound 3).

@@ -65,6 +65,15 @@ fn program_text(p: &Program) -> String {
             pl.u_max.map_or_else(|| "none".to_string(), |u| Plain(u).to_string()),
             pl.input_kappa.iter().map(|v| fixed(*v, 4).to_string()).collect::<Vec<_>>().join(", ")
         );
+        if pl.input_margin.is_empty() {
+            let _ = writeln!(s, "  input margin: ellipsoid (the DSM's P alone: r_i|r_i| - K_i P^-1 K_i^T V)");
+        } else {
+            let _ = writeln!(
+                s,
+                "  input margin: family (default with u_max): r_i|r_i| - min_j e^T W_ij e over [{}] invariant ellipsoids per input, the DSM's P and the largest through the offset-to-ramp directions (docs/method.md#dynamic-safety-margin)",
+                pl.input_margin.iter().map(|f| f.len().to_string()).collect::<Vec<_>>().join(", ")
+            );
+        }
     }
     match &pl.lyapunov_design {
         None => {
@@ -161,10 +170,11 @@ fn program_text(p: &Program) -> String {
     let g = &p.governor;
     let _ = writeln!(
         s,
-        "governor QP: alpha = {}, u_max = {}, gain = {}, clearance = {} (range {}), slack weight = {}, solver = {:?}",
+        "governor QP: alpha = {}, u_max = {}, gain = {} ({}), clearance = {} (range {}), slack weight = {}, solver = {:?}",
         Plain(g.alpha),
         Plain(g.u_max),
         Plain(g.gain),
+        g.gain_source,
         Plain(g.clearance),
         Plain(g.clearance_range),
         Plain(g.slack_weight),

@@ -238,6 +238,7 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
         alpha: positive(n, &mut e, "alpha", d.alpha, problems),
         u_max: positive(n, &mut e, "u_max", d.u_max, problems),
         gain: positive(n, &mut e, "gain", d.gain, problems),
+        gain_span: e.get("gain").map(|entry| entry.value.span()),
         clearance: d.clearance,
         clearance_range: positive(n, &mut e, "clearance_range", d.clearance_range, problems),
         eta: positive(n, &mut e, "eta", d.eta, problems),
@@ -246,6 +247,7 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
         solver: d.solver,
         lyapunov: d.lyapunov,
         lyapunov_span: e.get("lyapunov").map(|entry| entry.value.span()),
+        input_margin: d.input_margin,
         span: Some(body.span),
     };
     if let Some(entry) = e.get("clearance") {
@@ -274,7 +276,15 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
             g.lyapunov = if w == "identity" { Lyapunov::Identity } else { Lyapunov::Optimized };
         }
     }
-    e.finish(&["alpha", "u_max", "gain", "clearance", "clearance_range", "eta", "slack_weight", "solver", "lyapunov"], problems);
+    if let Some(entry) = e.get("input_margin") {
+        if let Some(w) = n.word(&entry.value, "`input_margin` choice", &["family", "ellipsoid"], problems) {
+            g.input_margin = if w == "family" { InputMargin::Family } else { InputMargin::Ellipsoid };
+        }
+    }
+    e.finish(
+        &["alpha", "u_max", "gain", "clearance", "clearance_range", "eta", "slack_weight", "solver", "lyapunov", "input_margin"],
+        problems,
+    );
     g
 }
 

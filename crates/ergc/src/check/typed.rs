@@ -242,6 +242,33 @@ impl Lyapunov {
     }
 }
 
+/// The quadratic forms of the DSM's input terms (docs/method.md#dynamic-safety-margin).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputMargin {
+    /// The smallest of a family of input-shaped invariant ellipsoids, the DSM's P among them
+    /// (default).
+    #[default]
+    Family,
+    /// The DSM's P alone: `r_i|r_i| − (K_i P⁻¹ K_iᵀ) V`.
+    Ellipsoid,
+}
+
+impl InputMargin {
+    /// Its name in the language and in reports: `family`, `ellipsoid`.
+    pub fn name(self) -> &'static str {
+        match self {
+            InputMargin::Family => "family",
+            InputMargin::Ellipsoid => "ellipsoid",
+        }
+    }
+
+    /// Whether this is the default (`family`); the typed mission leaves it out then.
+    pub fn is_family(&self) -> bool {
+        *self == InputMargin::Family
+    }
+}
+
 /// Which controller `simulate` runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -305,8 +332,12 @@ pub struct Governor {
     pub alpha: f64,
     /// Box bound on the governor's direction u_g (default 3).
     pub u_max: f64,
-    /// Governor gain k_g in ġ = k_g Δ u_g (default 1).
+    /// Governor gain k_g in ġ = k_g Δ u_g (default 1, or 1/u_max² for a plant with `u_max`:
+    /// [`crate::compile::governor_gain`]).
     pub gain: f64,
+    /// The span of the `gain` value when the file sets it.
+    #[serde(skip)]
+    pub gain_span: Option<Span>,
     /// Weight of the distance term (default 0.1); must be below λ_min(H) = 1 for convexity.
     pub clearance: f64,
     /// Distance from the nearest obstacle at which the distance term fades to zero (default 1).
@@ -327,6 +358,9 @@ pub struct Governor {
     /// The span of the `lyapunov` value when the file sets it.
     #[serde(skip)]
     pub lyapunov_span: Option<Span>,
+    /// The input terms' quadratic forms (default family); serialised only when not the default.
+    #[serde(skip_serializing_if = "InputMargin::is_family")]
+    pub input_margin: InputMargin,
     /// The `governor` block, if written.
     pub span: Option<Span>,
 }
@@ -337,6 +371,7 @@ impl Default for Governor {
             alpha: 1.0,
             u_max: 3.0,
             gain: 1.0,
+            gain_span: None,
             clearance: 0.1,
             clearance_range: 1.0,
             eta: 1.0,
@@ -345,6 +380,7 @@ impl Default for Governor {
             solver: Solver::Exact,
             lyapunov: Lyapunov::Identity,
             lyapunov_span: None,
+            input_margin: InputMargin::Family,
             span: None,
         }
     }

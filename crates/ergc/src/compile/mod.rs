@@ -20,7 +20,7 @@ pub use funnel::{ETA_RANGE, GAMMA_FLOOR, SAFETY_FACTORS};
 pub use program::*;
 
 use crate::check::model::closed_loop;
-use crate::check::typed::{Controller, Lyapunov, Matrix, Mission, Op};
+use crate::check::typed::{Controller, InputMargin, Lyapunov, Matrix, Mission, Op};
 use crate::check::{top_conjuncts, typed::FormulaId};
 use crate::diagnostics::Diagnostic;
 use crate::linalg;
@@ -194,6 +194,9 @@ pub enum CompileWarning {
         earliest: Option<f64>,
         /// Where the governor stops, when it never arrives.
         stall: Vec<f64>,
+        /// Whether a faster governor (`u_max`, `gain`) helps: the estimate with both ten times
+        /// larger is at least 10 % earlier ([`governor_levers_help`]).
+        governor_levers: bool,
     },
     /// The HOCBF baseline runs with no input bound (W0413): neither the `hocbf` block nor the
     /// plant declares `u_max`, so the baseline may use any input (a comparison is not fair).
@@ -273,7 +276,8 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
             h: to_matrix(&DMatrix::identity(p, p)),
             alpha: g.alpha,
             u_max: g.u_max,
-            gain: g.gain,
+            gain: governor_gain(mission).0,
+            gain_source: governor_gain(mission).1.into(),
             clearance: g.clearance,
             clearance_range: g.clearance_range,
             slack_weight: g.slack_weight,
@@ -346,7 +350,7 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
     let p_reference = linalg::lyapunov(a_cl, &identity).map_err(la)?;
     let lyapunov = mission.governor.lyapunov;
     let (p_matrix, q_v, lyapunov_design) = match lyapunov {
-        Lyapunov::Identity => (p_reference, identity, None),
+        Lyapunov::Identity => (p_reference.clone(), identity, None),
         Lyapunov::Optimized => {
             let obstacles = mission.regions.iter().any(|r| r.obstacle);
             let inputs = plant.u_max.map(|_| k);
@@ -370,6 +374,12 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
             .map_err(la)?,
         None => vec![],
     };
+    let input_margin = match plant.u_max {
+        Some(_) if mission.governor.input_margin == InputMargin::Family => {
+            input_margin(a_cl, k, &eq.mx, &p_matrix, &p_reference, &input_kappa)
+        }
+        _ => vec![],
+    };
     Ok(PlantProgram {
         kind: plant.kind.name().into(),
         n,
@@ -391,12 +401,93 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
         kappa,
         u_max: plant.u_max,
         input_kappa,
+        input_margin,
         x0,
         g0,
         phi: to_matrix(&phi),
         gamma: to_matrix(&gamma),
         origin: span,
     })
+}
+
+/// How many directions of the error space per output direction the input terms' family of
+/// Lyapunov matrices is built through: θ = jπ/6, j = 0 … 5, between the offset and the ramp
+/// direction (docs/method.md#dynamic-safety-margin).
+pub const INPUT_MARGIN_ANGLES: usize = 6;
+
+/// The input terms' quadratic forms (docs/method.md#dynamic-safety-margin): per bounded input i, the
+/// matrices `W_ij = (K_i P_j⁻¹ K_iᵀ) P_j` of a family of Lyapunov matrices `P_j`, the program's own
+/// P first (`W_i0 = input_kappa_i · P`), so that the term `r_i|r_i| − min_j eᵀW_ij e` is never
+/// smaller than the single-ellipsoid term.
+///
+/// The further `P_j` are [`linalg::input_lyapunov`]'s ellipsoids through the directions
+/// `d = cos θ·a/‖a‖_P + sin θ·b/‖b‖_P`, `a = M_x w` (the error just after the governor jumps by w
+/// from rest), `b = A_cl⁻¹ M_x w` (the error on a ramp along w), θ = jπ/6, with w the output
+/// direction `M_xᵀK_iᵀ` that moves input i (every output axis when that is 0). Each is kept only
+/// when it passes the certificate of [`design_lyapunov`] (`P ≻ 0`, `λ_max(A_clᵀP + PA_cl) < 0`
+/// after the same correction): a member that fails is left out, which only makes the term more
+/// conservative.
+///
+/// Guarantees: for every member, `(K_i e)² ≤ eᵀW_ij e` (Cauchy–Schwarz in the P_j inner
+/// product) and `eᵀW_ij e` does not increase along `ė = A_cl e`.
+fn input_margin(
+    a_cl: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    mx: &DMatrix<f64>,
+    p_matrix: &DMatrix<f64>,
+    p_reference: &DMatrix<f64>,
+    input_kappa: &[f64],
+) -> Vec<Vec<Matrix>> {
+    let n = a_cl.nrows();
+    let r = if n <= linalg::MAX_DESIGN_STATES { a_cl.clone().lu().solve(mx) } else { None };
+    let p_norm = |v: &DVector<f64>| (v.transpose() * p_matrix * v)[(0, 0)].max(0.0).sqrt();
+    (0..k.nrows())
+        .map(|i| {
+            let row = k.rows(i, 1).into_owned();
+            let mut members = vec![to_matrix(&(p_matrix * input_kappa[i]))];
+            let Some(r) = &r else { return members };
+            let w = mx.transpose() * row.transpose();
+            let outputs: Vec<DVector<f64>> = if w.norm() > 1e-12 {
+                vec![DVector::from_column_slice((&w / w.norm()).as_slice())]
+            } else {
+                (0..mx.ncols()).map(|l| DVector::from_fn(mx.ncols(), |j, _| if j == l { 1.0 } else { 0.0 })).collect()
+            };
+            for w in outputs {
+                let (a, b) = (mx * &w, r * &w);
+                let (na, nb) = (p_norm(&a), p_norm(&b));
+                for j in 0..INPUT_MARGIN_ANGLES {
+                    let theta = std::f64::consts::PI * j as f64 / INPUT_MARGIN_ANGLES as f64;
+                    let (c, s) = (theta.cos(), theta.sin());
+                    let mut d = DVector::zeros(n);
+                    if na > 1e-12 {
+                        d += &a * (c / na);
+                    }
+                    if nb > 1e-12 {
+                        d += &b * (s / nb);
+                    }
+                    if d.norm() < 1e-9 {
+                        continue;
+                    }
+                    let Ok(p) = linalg::input_lyapunov(a_cl, &row, &d, p_reference) else { continue };
+                    let mut p = (&p + p.transpose()) * 0.5;
+                    let mu = 1e-9 * p.norm();
+                    let Ok((top, _)) = lyapunov_derivative(a_cl, &p) else { continue };
+                    if top > -mu {
+                        p += p_reference * (top + mu);
+                    }
+                    match lyapunov_derivative(a_cl, &p) {
+                        Ok((top, _)) if top < 0.0 && p.clone().cholesky().is_some() => {}
+                        _ => continue,
+                    }
+                    let Ok(kk) = linalg::quad_form_inv(&p, &row.transpose().column(0).into_owned()) else { continue };
+                    if kk.is_finite() && kk > 0.0 {
+                        members.push(to_matrix(&(p * kk)));
+                    }
+                }
+            }
+            members
+        })
+        .collect()
 }
 
 /// `λ_max(A_clᵀP + PA_cl)`, with the symmetrised matrix.
@@ -487,6 +578,52 @@ fn design_lyapunov(
         gaps: designed.gaps,
     };
     Ok((p, -m, design))
+}
+
+/// The governor gain k_g the program runs with, and where it came from: the file's `gain`, else
+/// `1/u_max²` when the plant declares `u_max`, else 1 (docs/method.md#update-and-qp). With a
+/// bound, Δ's input terms at rest are `u_max²` (the signed square of `r_i = u_max` for `ū_g = 0`),
+/// so this default makes the governor's speed at rest `k_g·Δ·|u_g| = |u_g|`, the speed the
+/// unbounded default (Δ = 1, k_g = 1) has, whatever the bound's units and size.
+pub fn governor_gain(mission: &Mission) -> (f64, &'static str) {
+    let g = &mission.governor;
+    match (g.gain_span, mission.plant.as_ref().and_then(|p| p.u_max)) {
+        (Some(_), _) => (g.gain, "given"),
+        (None, Some(u)) => (1.0 / (u * u), "1/u_max^2, the default with a plant bound"),
+        (None, None) => (g.gain, "default"),
+    }
+}
+
+thread_local! {
+    /// Set while [`governor_levers_help`] compiles its faster copy (so that copy does not ask again).
+    static LEVER_PROBE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether W0311's governor levers (`u_max`, `gain`) can help the reach task at `span` whose
+/// full-authority estimate is `earliest`: the mission compiled with the governor's `u_max` and
+/// `gain` both ten times larger completes the task at least 10 % earlier (or meets its
+/// deadline). When the plant's input bound is what limits the governor, they do not, and the
+/// help does not offer them (docs/errors/W0311.md).
+fn governor_levers_help(mission: &Mission, span: Span, earliest: f64) -> bool {
+    if LEVER_PROBE.with(|p| p.get()) {
+        return false;
+    }
+    let mut faster = mission.clone();
+    faster.governor.u_max *= 10.0;
+    faster.governor.gain = 10.0 * governor_gain(mission).0;
+    faster.governor.gain_span = Some(span);
+    LEVER_PROBE.with(|p| p.set(true));
+    let result = compile(&faster);
+    LEVER_PROBE.with(|p| p.set(false));
+    let Ok((_, warnings)) = result else { return false };
+    match warnings.iter().find_map(|w| match w {
+        CompileWarning::Unreachable { span: s, earliest: e, .. } if *s == span => Some(*e),
+        _ => None,
+    }) {
+        None => true,
+        Some(Some(e)) => e < 0.9 * earliest,
+        Some(None) => false,
+    }
 }
 
 /// The temporal conjuncts as [`funnel::Pending`] tasks, with h built at sharpness `eta`.
@@ -832,6 +969,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                                     deadline: *deadline,
                                     earliest: *earliest,
                                     stall: stall.clone(),
+                                    governor_levers: earliest.is_some_and(|e| governor_levers_help(mission, *span, e)),
                                 })
                             }
                             _ => warnings.push(CompileWarning::ReliesOnSlack {

@@ -91,6 +91,10 @@ pub struct PlantProgram {
     pub u_max: Option<f64>,
     /// K_i P⁻¹ K_iᵀ per input row (for the input DSM terms), when `u_max` is declared.
     pub input_kappa: Vec<f64>,
+    /// Per bounded input i, the quadratic forms `W_ij` of its DSM term
+    /// `r_i|r_i| − min_j eᵀW_ij e` (docs/method.md#dynamic-safety-margin): `W_i0 = input_kappa_i·P`,
+    /// then the family of input-shaped Lyapunov matrices; empty without `u_max`.
+    pub input_margin: Vec<Vec<Matrix>>,
     /// Initial state x₀.
     pub x0: Vec<f64>,
     /// Initial governor g₀ = C x₀.
@@ -624,6 +628,9 @@ pub struct GovernorProgram {
     pub u_max: f64,
     /// Governor gain k_g.
     pub gain: f64,
+    /// Where k_g came from: `given`, `default`, or `1/u_max^2, the default with a plant bound`
+    /// ([`super::governor_gain`]).
+    pub gain_source: String,
     /// Distance-term weight (the paper's −Q), < λ_min(H).
     pub clearance: f64,
     /// The distance term fades to 0 at this distance from the nearest obstacle.

@@ -141,7 +141,7 @@ pub fn signed_square(d: f64) -> f64 {
 /// predicted state, and the report re-evaluates between samples.
 pub fn dsm_at(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> f64 {
     let (d_s, _, v) = dsm_ingredients(program, x, g, s);
-    dsm_of(&program.plant, d_s, v, &s.ubar)
+    dsm_of(&program.plant, d_s, v, &s.e, &s.ubar)
 }
 
 /// The ingredients of Δ at (x, g): the governor's clearance `d_s = min_j sd_j(g) − inflation_j`
@@ -198,7 +198,7 @@ pub enum DsmTerm {
 /// simulator's step, [`dsm_at`] and [`dsm_binding`] all call it); the first smallest term wins
 /// a tie, the obstacle term first.
 #[inline]
-fn dsm_terms(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, ubar: &[f64]) -> (f64, Option<usize>) {
+fn dsm_terms(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, e: &[f64], ubar: &[f64]) -> (f64, Option<usize>) {
     let mut dsm = f64::INFINITY;
     let mut which = None;
     if d_s.is_finite() {
@@ -206,7 +206,7 @@ fn dsm_terms(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, ubar: &[f64]) 
     }
     if let Some(u_max) = pl.u_max {
         for (i, (r, ik)) in ubar.iter().zip(&pl.input_kappa).enumerate() {
-            let term = signed_square(u_max - r.abs()) - ik * v;
+            let term = signed_square(u_max - r.abs()) - input_energy(pl, i, *ik, v, e);
             if term < dsm {
                 which = Some(i);
             }
@@ -220,10 +220,31 @@ fn dsm_terms(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, ubar: &[f64]) 
     }
 }
 
+/// The energy input i's DSM term charges against its margin, `min_j eᵀW_ij e`
+/// over the program's family ([`crate::compile::PlantProgram::input_margin`],
+/// docs/method.md#dynamic-safety-margin); `input_kappa_i·V` when the program carries no family.
+/// Every member bounds `(K_i e)²` and none increases along the held-g flow, so neither does
+/// their minimum.
+#[inline]
+pub fn input_energy(pl: &crate::compile::PlantProgram, i: usize, input_kappa: f64, v: f64, e: &[f64]) -> f64 {
+    let Some(family) = pl.input_margin.get(i) else { return input_kappa * v };
+    let n = pl.n;
+    let mut best = input_kappa * v;
+    for w in family.iter().skip(1) {
+        let mut q = 0.0;
+        for r in 0..n {
+            let row = &w.data[r * n..(r + 1) * n];
+            q += e[r] * row.iter().zip(e).map(|(a, b)| a * b).sum::<f64>();
+        }
+        best = best.min(q);
+    }
+    best
+}
+
 /// Δ alone ([`dsm_terms`]).
 #[inline]
-fn dsm_of(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, ubar: &[f64]) -> f64 {
-    dsm_terms(pl, d_s, v, ubar).0
+fn dsm_of(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, e: &[f64], ubar: &[f64]) -> f64 {
+    dsm_terms(pl, d_s, v, e, ubar).0
 }
 
 /// Δ(x, g) as [`dsm_at`] computes it, with its smallest term: the constraint that limits the
@@ -231,7 +252,7 @@ fn dsm_of(pl: &crate::compile::PlantProgram, d_s: f64, v: f64, ubar: &[f64]) -> 
 pub fn dsm_binding(program: &Program, x: &[f64], g: &[f64]) -> (f64, DsmTerm) {
     let mut s = DsmScratch::new(program);
     let (d_s, nearest, v) = dsm_ingredients(program, x, g, &mut s);
-    let (dsm, input) = dsm_terms(&program.plant, d_s, v, &s.ubar);
+    let (dsm, input) = dsm_terms(&program.plant, d_s, v, &s.e, &s.ubar);
     let term = match (input, nearest) {
         (Some(input), _) => DsmTerm::Input { input },
         (None, Some(obstacle)) => DsmTerm::Obstacle { obstacle },
@@ -376,7 +397,7 @@ impl<'a> Simulator<'a> {
 
         // Dynamic safety margin Δ = min(d_s|d_s| − κV, r_i|r_i| − K_iP⁻¹K_iᵀ V), r_i = u_max − |ū_i|;
         // 1 with no obstacle and no input bound (nothing limits the governor's speed but u_max).
-        let dsm = dsm_of(pl, d_s, v, &self.ubar);
+        let dsm = dsm_of(pl, d_s, v, &self.e, &self.ubar);
         if let Some(u_max) = pl.u_max {
             for u in self.u.iter().take(pl.input_kappa.len()) {
                 if u.abs() > u_max * (1.0 + 1e-9) {

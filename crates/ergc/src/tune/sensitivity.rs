@@ -346,13 +346,28 @@ impl<'a> Sensitivity<'a> {
             for (r, ik) in pl.input_kappa.iter().enumerate() {
                 let ubar: f64 = (0..p).map(|j| pl.mu.data[r * p + j] * g[j]).sum();
                 let a = u_max - ubar.abs();
-                let term = crate::sim::erg::signed_square(a) - ik * v;
+                // The family's smallest member (crate::sim::erg::input_energy): W_r0 = ik·P is
+                // differentiated through P(θ); a further member W_rj is differentiated with
+                // the matrix held (its semidefinite program is not differentiated), along e(θ).
+                let (energy, member) = family_member(pl, r, *ik * v, e);
+                let term = crate::sim::erg::signed_square(a) - energy;
                 if term < best {
                     best = term;
                     for l in 0..q {
                         let dubar: f64 = (0..p).map(|j| pl.mu.data[r * p + j] * self.sg[j * q + l]).sum();
                         let da = -ubar.signum() * dubar;
-                        ddsm[l] = 2.0 * a.abs() * da - self.derivs[l].input_kappa[r] * v - ik * dv[l];
+                        let denergy = match member {
+                            None => self.derivs[l].input_kappa[r] * v + ik * dv[l],
+                            Some(w) => {
+                                let mut acc = 0.0;
+                                for i in 0..n {
+                                    let we: f64 = (0..n).map(|j| w.data[i * n + j] * e[j]).sum();
+                                    acc += 2.0 * we * self.se[i * q + l];
+                                }
+                                acc
+                            }
+                        };
+                        ddsm[l] = 2.0 * a.abs() * da - denergy;
                     }
                 }
             }
@@ -670,4 +685,25 @@ pub fn simulate_with_sensitivities(program: &Program, derivs: &[PlantDerivative]
         }
     }
     SensitivityRun { trace, loss_cumulative, gradient_cumulative, dsm_gradient, parameters: q }
+}
+
+/// The smallest of input `r`'s family energies `eᵀW_rj e` ([`crate::sim::erg::input_energy`]):
+/// `(energy, None)` when it is the program's own `ik·V` (`base`), else the member's matrix.
+fn family_member<'a>(
+    pl: &'a crate::compile::PlantProgram,
+    r: usize,
+    base: f64,
+    e: &[f64],
+) -> (f64, Option<&'a crate::check::typed::Matrix>) {
+    let n = pl.n;
+    let mut best = (base, None);
+    if let Some(family) = pl.input_margin.get(r) {
+        for w in family.iter().skip(1) {
+            let q: f64 = (0..n).map(|i| e[i] * (0..n).map(|j| w.data[i * n + j] * e[j]).sum::<f64>()).sum();
+            if q < best.0 {
+                best = (q, Some(w));
+            }
+        }
+    }
+    best
 }
