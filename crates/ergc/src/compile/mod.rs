@@ -195,7 +195,7 @@ pub enum CompileWarning {
         /// Where the governor stops, when it never arrives.
         stall: Vec<f64>,
         /// Whether a faster governor (`u_max`, `gain`) helps: the estimate with both ten times
-        /// larger is at least 10 % earlier ([`governor_levers_help`]).
+        /// larger is at least 10 % earlier (`compile::governor_levers_help`).
         governor_levers: bool,
     },
     /// The HOCBF baseline runs with no input bound (W0413): neither the `hocbf` block nor the
