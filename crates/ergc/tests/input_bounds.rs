@@ -7,7 +7,8 @@
 //! - the input family's quadratic forms bound `(K_i e)²` on their ellipsoids' boundaries
 //!   (sampled, an independent computation) and do not increase along the held-g flow;
 //! - the compiler's full-authority estimate of a reach stage (W0311's "at the earliest") is not
-//!   beaten by the run on random bounded missions.
+//!   beaten by the run on random bounded missions, and its help offers a faster governor only
+//!   where one helps.
 
 use ergc::check::CheckOptions;
 use ergc::compile::{compile, Program};
@@ -226,4 +227,25 @@ fn changed_gains_keep_the_bounded_defaults() {
     let trace = simulate(&program);
     assert!(trace.find(EventKind::InputBoundExceeded).is_none());
     assert!(trace.find(EventKind::DsmNegative).is_none());
+}
+
+/// W0311's help offers the governor's `u_max` / `gain` only when a faster governor helps: not
+/// for the straight-line mission with the input terms from the DSM's P alone (the plant's bound
+/// limits: 175 s at the earliest), and still for specs/errors/W0311-unreachable-deadline.stl.
+#[test]
+fn w0311_offers_the_governor_levers_only_where_they_help() {
+    let help_of = |text: &str| -> String {
+        let fe = ergc::pipeline::front_end(0, text, &CheckOptions { name: "levers".into(), overrides: vec![] });
+        let (_, warnings) = compile(&fe.mission.expect("checks")).expect("compiles");
+        let w = warnings.iter().find(|w| matches!(w, ergc::compile::CompileWarning::Unreachable { .. })).expect("W0311");
+        let d = ergc::diagnostics::Diagnostic::from(w);
+        format!("{d:?}")
+    };
+    let limited = STRAIGHT_LINE.replacen("plant double_integrator", "governor { input_margin = ellipsoid }\n\nplant double_integrator", 1);
+    let help = help_of(&limited);
+    assert!(!help.contains("raise the governor"), "{help}");
+    assert!(help.contains("a faster governor does not help here"), "{help}");
+    let deadline = include_str!("../../../specs/errors/W0311-unreachable-deadline.stl");
+    let help = help_of(deadline);
+    assert!(help.contains("raise the governor's `u_max` / `gain`"), "{help}");
 }
