@@ -238,6 +238,7 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
         alpha: positive(n, &mut e, "alpha", d.alpha, problems),
         u_max: positive(n, &mut e, "u_max", d.u_max, problems),
         gain: positive(n, &mut e, "gain", d.gain, problems),
+        gain_span: e.get("gain").map(|entry| entry.value.span()),
         clearance: d.clearance,
         clearance_range: positive(n, &mut e, "clearance_range", d.clearance_range, problems),
         eta: positive(n, &mut e, "eta", d.eta, problems),
@@ -248,6 +249,7 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
         lyapunov_span: e.get("lyapunov").map(|entry| entry.value.span()),
         guide: d.guide,
         guide_span: e.get("guide").map(|entry| entry.span),
+        input_margin: d.input_margin,
         span: Some(body.span),
     };
     if let Some(entry) = e.get("clearance") {
@@ -281,7 +283,15 @@ pub(crate) fn governor(n: &Numbers, body: &Block, problems: &mut Vec<CheckError>
             g.guide = if w == "auto" { GuideMode::Auto } else { GuideMode::None };
         }
     }
-    e.finish(&["alpha", "u_max", "gain", "clearance", "clearance_range", "eta", "slack_weight", "solver", "lyapunov", "guide"], problems);
+    if let Some(entry) = e.get("input_margin") {
+        if let Some(w) = n.word(&entry.value, "`input_margin` choice", &["family", "ellipsoid"], problems) {
+            g.input_margin = if w == "family" { InputMargin::Family } else { InputMargin::Ellipsoid };
+        }
+    }
+    e.finish(
+        &["alpha", "u_max", "gain", "clearance", "clearance_range", "eta", "slack_weight", "solver", "lyapunov", "guide", "input_margin"],
+        problems,
+    );
     g
 }
 
