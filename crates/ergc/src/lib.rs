@@ -11,6 +11,7 @@ pub mod limits;
 pub mod monitor;
 pub mod number;
 pub mod pipeline;
+pub mod plan;
 pub mod report;
 pub mod sim;
 pub mod smooth;
