@@ -175,6 +175,16 @@ fn no_module_cycle_but_the_verification_loop_and_the_known_edges() {
     assert!(g["compile"].contains("sim") && g["sim"].contains("compile"));
 }
 
+/// The planner is a stage of layer 1: it uses only the leaves, and the compiler uses it
+/// (docs/ARCHITECTURE.md#module-layering).
+#[test]
+fn the_planner_uses_only_the_leaves_and_the_compiler_uses_it() {
+    let g = graph();
+    let leaves = ["number", "geometry", "limits", "jet", "smooth"];
+    assert!(g["plan"].iter().all(|m| leaves.contains(&m.as_str())), "plan uses {:?}", g["plan"]);
+    assert!(g["plan"].contains("geometry") && g["compile"].contains("plan"), "{:?} / {:?}", g["plan"], g["compile"]);
+}
+
 #[test]
 #[ignore = "fails until the KNOWN edges are removed: the tolerance move to a leaf `time` module, and the diagnostics/tune edges of compile, monitor and report"]
 fn only_the_verification_loop_is_a_cycle() {

@@ -147,14 +147,30 @@ fn program_text(p: &Program) -> String {
     for st in &c.stages {
         let _ = writeln!(
             s,
-            "  stage b{}: target ({}), full-authority duration {} s, earliest {} s, t* = {} ({})",
+            "  stage b{}: target ({}), {} duration {} s, earliest {} s, t* = {} ({})",
             st.task,
             st.target.iter().map(|v| fixed(*v, 3).to_string()).collect::<Vec<_>>().join(", "),
+            if st.route.is_some() { "route-following" } else { "full-authority" },
             fixed(st.duration, 2),
             fixed(st.earliest, 2),
             fixed(st.t_star, 2),
             st.t_star_source
         );
+        if let Some(r) = &st.route {
+            let _ = writeln!(
+                s,
+                "    planned route ({}): {} m through {} points, clearance {} m, followed at {} m/s (docs/method.md#planning)",
+                match r.route.method {
+                    ergc::plan::Method::Straight => "straight",
+                    ergc::plan::Method::TangentGraph => "tangent graph, shortest",
+                    ergc::plan::Method::Lattice => "lattice, resolution-complete",
+                },
+                fixed(r.route.length, 3),
+                r.route.points.len(),
+                fixed(r.route.clearance, 2),
+                fixed(r.speed, 3)
+            );
+        }
     }
     let _ = writeln!(s, "  sequencing: {}", p.sequencing);
     let _ = writeln!(s, "obstacles: {}", p.obstacles.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", "));

@@ -32,6 +32,9 @@
 //!    slack): stages end at [`PROFILE_DEPTH`], g_nom is each path stretched over
 //!    [t*_{s−1}, t*_s], a staged task's γ follows `min_{t' ≥ t} h(g_nom(t')) − d` through knots,
 //!    and the program carries g_nom as the governor's guide ([`super::program::Guide`]).
+//! 8. **Planned routes** (`build(…, plan = true)`, docs/method.md#planning): a stage whose
+//!    straight way an obstacle blocks is measured along its planned route ([`stage_route`]) by a
+//!    route-following run ([`follow`]) instead of step 2's pull; the rest is step 7.
 
 use super::program::{Atom, Funnel, StateFunction, TaskBarrier, TaskKind};
 use super::Program;
@@ -80,6 +83,8 @@ pub(crate) struct Stage {
     pub start: f64,
     /// t*_s.
     pub t_star: f64,
+    /// The planned route followed instead of the straight pull, with its sustained speed.
+    pub route: Option<super::program::PlannedRoute>,
 }
 
 /// A task before its funnel: kind, window, the user's deadline, h.
@@ -284,6 +289,153 @@ fn pull(
     (None, path)
 }
 
+/// Planning clearances tried, largest first (docs/method.md#planning): the route keeps the
+/// first of these at which one exists. The straight pull is kept when the straight segment keeps
+/// the last.
+pub const PLAN_CLEARANCES: [f64; 5] = [0.5, 0.35, 0.25, 0.15, 0.08];
+/// Route following: the guide's speeds tried, as fractions of `k_g·u_max`, fastest first.
+pub const FOLLOW_SPEEDS: [f64; 8] = [1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.12, 0.08];
+/// Route following: a speed is sustained when the governor stays within this fraction of the
+/// route's clearance of the guide point.
+pub const FOLLOW_LAG: f64 = 0.5;
+
+/// The planner's view of the program's obstacles.
+fn plan_obstacles(base: &Program) -> Vec<crate::plan::Obstacle<'_>> {
+    base.obstacles.iter().map(|o| crate::plan::Obstacle { shape: &o.shape, inflation: o.inflation }).collect()
+}
+
+/// The route of a stage from `from` to `target` (docs/method.md#planning): `None` when the
+/// straight segment keeps the smallest of [`PLAN_CLEARANCES`] (the straight full-authority pull
+/// is used, as without a planner), else the shortest route at the largest clearance of
+/// [`PLAN_CLEARANCES`] at which one exists, or the planner's refusal at the smallest.
+pub(crate) fn stage_route(base: &Program, from: &[f64], target: &[f64]) -> Option<Result<crate::plan::Route, crate::plan::NoRoute>> {
+    let obstacles = plan_obstacles(base);
+    if obstacles.is_empty() || from.len() != target.len() || !(2..=3).contains(&from.len()) {
+        return None;
+    }
+    let smallest = PLAN_CLEARANCES[PLAN_CLEARANCES.len() - 1];
+    match crate::plan::route(&obstacles, from, target, smallest) {
+        Ok(r) if r.method == crate::plan::Method::Straight => return None,
+        Err(crate::plan::NoRoute::StartBlocked) | Err(crate::plan::NoRoute::GoalBlocked) => return None,
+        _ => {}
+    }
+    let mut last = Err(crate::plan::NoRoute::Separated);
+    for c in PLAN_CLEARANCES {
+        last = crate::plan::route(&obstacles, from, target, c);
+        if last.is_ok() {
+            break;
+        }
+    }
+    Some(last)
+}
+
+/// The route as a guide timed at speed `v` (m/s): g_nom(t) = the route's point at arc length v·t.
+fn route_guide(route: &crate::plan::Route, v: f64, gain: f64) -> super::program::Guide {
+    let mut t = vec![0.0];
+    let mut g = vec![route.points[0].clone()];
+    let mut s = 0.0;
+    for w in route.points.windows(2) {
+        s += crate::plan::distance(&w[0], &w[1]);
+        t.push(s / v);
+        g.push(w[1].clone());
+    }
+    super::program::Guide { t, g, gain }
+}
+
+/// The route-following run of one stage (docs/method.md#planning): as [`pull`], but the
+/// governor follows the planned route — no task row; the guide of
+/// docs/method.md#funnel-construction (step 8) timed along the route at speed v — for the
+/// fastest v of [`FOLLOW_SPEEDS`]·`k_g·u_max` at which the governor stays within
+/// [`FOLLOW_LAG`]·clearance of the guide point the whole way (the speed the governor and plant
+/// sustain along this route). Then, as in [`pull`], g is held at the governor's arrival (depth
+/// `level` of `h`) until the agent is at depth `agent_level` at the agent's level. Returns the
+/// arrival times, the governor's path and v (None when no speed is sustained).
+fn follow(
+    base: &Program,
+    h: &StateFunction,
+    from: Option<&[f64]>,
+    route: &crate::plan::Route,
+    level: f64,
+    agent_level: f64,
+    limit: f64,
+) -> (Option<(f64, f64)>, GovernorPath, Option<f64>) {
+    let mut prog = base.clone();
+    if let Some(g) = from {
+        let pl = &mut prog.plant;
+        let mut x = vec![0.0; pl.n];
+        crate::sim::erg::matvec(&pl.mx, g, &mut x);
+        pl.x0 = x;
+        pl.g0 = g.to_vec();
+    }
+    let dt = prog.simulate.dt;
+    prog.tasks = vec![];
+    let lipschitz = h.lipschitz();
+    let kappa = prog.plant.kappa;
+    let agent_ok = |g: &[f64], v: f64| h.eval_value(g) - lipschitz * super::tube_radius(kappa, v) >= agent_level;
+    let top = base.governor.gain * base.governor.u_max;
+    let mut last_path = Vec::new();
+    for fraction in FOLLOW_SPEEDS {
+        let v = fraction * top;
+        if v <= 0.0 || !v.is_finite() {
+            break;
+        }
+        let guide = route_guide(route, v, base.governor.alpha);
+        let travel = route.polyline_length() / v;
+        let run = (travel + limit.min(10.0 * travel + 60.0)).min(limit.max(travel));
+        let steps = crate::limits::compile_run_steps(run, dt);
+        prog.simulate.steps = steps;
+        prog.simulate.horizon = steps as f64 * dt;
+        prog.guide = Some(guide.clone());
+        let mut sim = Simulator::new(&prog);
+        let mut trace = Trace::with_capacity(&prog);
+        let mut path = Vec::with_capacity(steps + 1);
+        let clock = crate::sim::Clock::new(dt);
+        let mut scratch = crate::sim::erg::DsmScratch::new(&prog);
+        let (mut nominal, mut rate) = (vec![0.0; route.points[0].len()], vec![0.0; route.points[0].len()]);
+        let mut kept = true;
+        let mut done = None;
+        for k in 0..=steps {
+            let t = clock.at(k);
+            let g = sim.governor().to_vec();
+            let x = sim.state().to_vec();
+            guide.at(t, &mut nominal, &mut rate);
+            if crate::plan::distance(&g, &nominal) > FOLLOW_LAG * route.clearance {
+                kept = false;
+                break;
+            }
+            let Some(record) = sim.step(t, &mut trace) else {
+                kept = false;
+                break;
+            };
+            path.push((t, g.clone()));
+            if t >= travel && h.eval_value(&g) >= level {
+                let pl = &prog.plant;
+                let (mut x, mut next) = (x, vec![0.0; pl.n]);
+                let mut energy = record.v;
+                for j in k..=steps {
+                    if agent_ok(&g, energy) {
+                        done = Some((t, clock.at(j)));
+                        break;
+                    }
+                    crate::sim::erg::matvec(&pl.phi, &x, &mut next);
+                    crate::sim::erg::matvec_add(&pl.gamma, &g, &mut next);
+                    std::mem::swap(&mut x, &mut next);
+                    energy = crate::sim::erg::lyapunov_energy(&prog, &x, &g, &mut scratch);
+                }
+                break;
+            }
+            if k < steps {
+                sim.advance();
+            }
+        }
+        if kept && done.is_some() {
+            return (done, path, Some(v));
+        }
+        last_path = path;
+    }
+    (None, last_path, None)
+}
+
 /// The agent tube radius `τ_ε(V)` ([`super::tube_radius`]) along g_nom at each of `times`: the plant driven by g_nom
 /// (`x_{k+1} = Φ_h x_k + Γ_h g_nom(t_k)`, exact for g held over each step h) from x₀, with
 /// h = dt, or a coarser exact step when the horizon has more than [`TUBE_STEPS`] steps; at a
@@ -409,7 +561,9 @@ pub(crate) enum Rise {
 }
 
 /// Builds the funnels at smooth-min sharpness `eta`, rising as `shape` says.
-pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, shape: Rise) -> Result<Built, Failure> {
+/// With `plan`, a stage whose straight way an obstacle blocks follows its planned route
+/// ([`stage_route`], [`follow`]) instead of the straight pull.
+pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, shape: Rise, plan: bool) -> Result<Built, Failure> {
     let horizon = base.simulate.horizon;
     // 1. Stages, in window order.
     let mut order: Vec<usize> = (0..pending.len())
@@ -454,7 +608,19 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
         let agent_level = (level - 2.0 * t.h.lipschitz() * super::TUBE_EPS).min(default_gamma_inf(&t.h) + super::GAMMA_MARGIN);
         // Long enough to find the earliest completion even past the window (for the advice).
         let limit = (horizon - earliest_prev).max(0.0) + 10.0 * horizon + 120.0;
-        let (arrived, path) = pull(base, &t.h, from.as_deref(), &target, level, agent_level, limit);
+        // The planned route when the straight way is blocked (docs/method.md#planning).
+        let start_g = from.clone().unwrap_or_else(|| g0.to_vec());
+        let route = if plan { stage_route(base, &start_g, &target) } else { None };
+        let (arrived, path, planned) = match &route {
+            Some(Ok(r)) => {
+                let (arrived, path, speed) = follow(base, &t.h, from.as_deref(), r, level, agent_level, limit);
+                (arrived, path, speed.map(|speed| super::program::PlannedRoute { route: r.clone(), speed }))
+            }
+            _ => {
+                let (arrived, path) = pull(base, &t.h, from.as_deref(), &target, level, agent_level, limit);
+                (arrived, path, None)
+            }
+        };
         let Some((gov, agent)) = arrived else {
             let stall = path.last().map(|p| p.1.clone()).unwrap_or_default();
             return Err(Failure::Unreachable { task: i, earliest: None, stall });
@@ -476,7 +642,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
         let mut path = path;
         path.truncate(cut.max(1));
         from = path.last().map(|p| p.1.clone());
-        stages.push(Stage { task: i, target, path, duration, earliest, start: 0.0, t_star: 0.0 });
+        stages.push(Stage { task: i, target, path, duration, earliest, start: 0.0, t_star: 0.0, route: planned });
         earliest_prev = earliest;
     }
     // 3. t* with the largest safety factor that fits every window.

@@ -112,6 +112,20 @@ pub enum CompileError {
         /// Whether one of the two is an `F` (the help differs).
         reach: bool,
     },
+    /// No route from the start reaches a reach task's region (E0315): in 2-D, the planner's exact
+    /// tangent graph finds no path from g₀ that keeps any clearance (1e-6 m) from the inflated
+    /// obstacles to the region's deepest point nor to any sampled point of it
+    /// (docs/method.md#planning). Found before any funnel is built.
+    NoRoute {
+        /// The task.
+        span: Span,
+        /// The region's deepest point ξ (the construction's target).
+        target: Vec<f64>,
+        /// The points of the region tried (ξ and a grid of the region's bounding box inside it).
+        samples: usize,
+        /// The obstacles (their declarations), which enclose the region or the start.
+        obstacles: Vec<Span>,
+    },
     /// At time `time`, no point satisfies every funnel active then (E0312).
     Conflict {
         /// The task whose deadline it is.
@@ -662,11 +676,88 @@ fn disjoint_tasks(pending: &[funnel::Pending], g0: &[f64]) -> Vec<CompileError> 
     errors
 }
 
+/// The clearance below which the planner's refusal is taken as "no route at all" (E0315), m.
+pub const NO_ROUTE_CLEARANCE: f64 = 1e-6;
+/// E0315: the region is sampled on this many points per axis of its bounding box.
+const NO_ROUTE_GRID: usize = 21;
+
+/// Reach tasks whose region no route from g₀ reaches ([`CompileError::NoRoute`]), in 2-D where
+/// the planner is exact (docs/method.md#planning): the route to the region's deepest point ξ is
+/// refused at [`NO_ROUTE_CLEARANCE`], and so is the route to every point of a
+/// [`NO_ROUTE_GRID`]² grid of the bounding box of the task's regions where the task's
+/// predicate holds and the obstacles leave room. Whatever the order of the stages, every stage
+/// starts in g₀'s part of the free space, so no stage can reach such a region.
+fn unreached_regions(program: &Program, pending: &[funnel::Pending], g0: &[f64]) -> Vec<CompileError> {
+    let obstacles: Vec<crate::plan::Obstacle> =
+        program.obstacles.iter().map(|o| crate::plan::Obstacle { shape: &o.shape, inflation: o.inflation }).collect();
+    if obstacles.is_empty() || g0.len() != 2 {
+        return vec![];
+    }
+    let free = |p: &[f64]| obstacles.iter().all(|o| o.shape.signed_distance(p) - o.inflation > NO_ROUTE_CLEARANCE);
+    if !free(g0) {
+        return vec![];
+    }
+    let reached = |p: &[f64]| !matches!(crate::plan::route(&obstacles, g0, p, NO_ROUTE_CLEARANCE), Err(crate::plan::NoRoute::Separated));
+    let mut errors = Vec::new();
+    for p in pending.iter().filter(|p| p.kind == TaskKind::Eventually || p.h.eval_value(g0) <= 0.0) {
+        let mut starts = vec![g0.to_vec()];
+        starts.extend(p.h.anchor_points());
+        let (best, target) = starts
+            .into_iter()
+            .map(|s| funnel::argmax(&|x: &[f64]| p.h.eval_value(x), s))
+            .fold((f64::NEG_INFINITY, g0.to_vec()), |a, b| if b.0 > a.0 { b } else { a });
+        if best.is_nan() || best <= 0.0 || !free(&target) || reached(&target) {
+            continue;
+        }
+        // The bounding box of the task's regions.
+        let (mut lo, mut hi) = (vec![f64::NEG_INFINITY; 2], vec![f64::INFINITY; 2]);
+        for a in &p.h.atoms {
+            if let program::Atom::Region { shape, negated: false, .. } = a {
+                let (l, h) = shape.bounds();
+                for i in 0..2 {
+                    lo[i] = lo[i].max(l[i]);
+                    hi[i] = hi[i].min(h[i]);
+                }
+            }
+        }
+        let mut samples = 1;
+        let mut any = false;
+        if lo.iter().chain(&hi).all(|v| v.is_finite()) {
+            'grid: for i in 0..NO_ROUTE_GRID {
+                for j in 0..NO_ROUTE_GRID {
+                    let w = |k: usize, d: usize| lo[d] + (hi[d] - lo[d]) * k as f64 / (NO_ROUTE_GRID - 1) as f64;
+                    let q = [w(i, 0), w(j, 1)];
+                    if p.h.eval_value(&q) > 0.0 && free(&q) {
+                        samples += 1;
+                        if reached(&q) {
+                            any = true;
+                            break 'grid;
+                        }
+                    }
+                }
+            }
+        }
+        if !any {
+            errors.push(CompileError::NoRoute {
+                span: p.origin,
+                target,
+                samples,
+                obstacles: program.obstacles.iter().map(|o| o.origin).collect(),
+            });
+        }
+    }
+    errors
+}
+
 fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<CompileWarning>) -> Result<(), Vec<CompileError>> {
     let g0 = program.plant.g0.clone();
     let disjoint = disjoint_tasks(&pending_tasks(mission, funnel::ETA_RANGE[funnel::ETA_RANGE.len() - 1]), &g0);
     if !disjoint.is_empty() {
         return Err(disjoint);
+    }
+    let unreached = unreached_regions(program, &pending_tasks(mission, funnel::ETA_RANGE[0]), &g0);
+    if !unreached.is_empty() {
+        return Err(unreached);
     }
     let given = mission.governor.eta_span.map(|_| mission.governor.eta);
     let candidates: Vec<f64> = match given {
@@ -680,11 +771,17 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
     // t* moved later by the verification run, per task (for the report's source of t*).
     let mut moved: Vec<bool> = Vec::new();
     // Two passes (docs/method.md#funnel-construction, step 8): linear funnels over the η range,
-    // then, when none runs without slack, profile funnels with a guide over the same range.
+    // then, when none runs without slack, profile funnels with a guide over the same range; then,
+    // when neither verifies and an obstacle stands on a stage's straight way, profile funnels
+    // along planned routes (docs/method.md#planning), taken only when one verifies without slack.
     let mut unreachable_seen = false;
-    for rise in [funnel::Rise::Linear, funnel::Rise::Profile] {
-        if verified.is_some() || unreachable_seen {
+    let planning = !program.obstacles.is_empty();
+    for (rise, plan) in [(funnel::Rise::Linear, false), (funnel::Rise::Profile, false), (funnel::Rise::Profile, true)] {
+        if verified.is_some() || (plan && !planning) {
             break;
+        }
+        if unreachable_seen && !plan {
+            continue;
         }
         tried_after_ok = 0;
         'eta: for &eta in &candidates {
@@ -701,7 +798,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
             let mut initial: Option<(funnel::Built, Option<SlackSpan>, crate::sim::trace::Trace)> = None;
             let user_deadline: Vec<bool> = pending.iter().map(|p| p.deadline.is_some()).collect();
             for retry in 0..=T_STAR_RETRIES {
-                match funnel::build(program, &pending, &g0, eta, rise) {
+                match funnel::build(program, &pending, &g0, eta, rise, plan) {
                     Ok(built) => {
                         let mut candidate = program.clone();
                         candidate.eta = eta;
@@ -729,6 +826,14 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                             moved_here[j] = true;
                             continue;
                         }
+                        if plan {
+                            // A planned construction is taken only when it verifies.
+                            tried_after_ok += 1;
+                            if tried_after_ok >= ETA_TRIES_AFTER_SLACK {
+                                break 'eta;
+                            }
+                            break;
+                        }
                         if settle(&mut first_ok, &mut moved, &mut tried_after_ok, pending.len(), (eta, built, slack, trace)) {
                             break 'eta;
                         }
@@ -736,6 +841,15 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                     }
                     Err(failure) => {
                         // A moved t* that cannot be built: the construction before the move stands.
+                        if plan {
+                            // The planned pass adds no diagnostics: those of the local passes stand.
+                            if initial.is_some()
+                                || !matches!(failure, funnel::Failure::Infeasible { slower: Some(_), .. })
+                                || retry >= T_STAR_RETRIES
+                            {
+                                break;
+                            }
+                        }
                         if let Some((built, slack, trace)) = initial.take() {
                             if settle(&mut first_ok, &mut moved, &mut tried_after_ok, pending.len(), (eta, built, slack, trace)) {
                                 break 'eta;
@@ -875,6 +989,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
             t_star_source: source.into(),
             t_star: s.t_star,
             margin: built.margins[s.task],
+            route: s.route.clone(),
         });
     }
     program.construction = Construction {

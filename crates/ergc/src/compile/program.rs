@@ -587,7 +587,8 @@ pub struct StagePlan {
     pub task: usize,
     /// The target ξ (maximiser of the stage's task together with the G tasks active with it).
     pub target: Vec<f64>,
-    /// L: seconds from the stage's start to the governor at depth and the agent in ψ, at full authority.
+    /// L: seconds from the stage's start to the governor at depth and the agent in ψ, at full
+    /// authority (or following the stage's planned route at its sustained speed).
     pub duration: f64,
     /// The earliest time the stage can complete.
     pub earliest: f64,
@@ -597,6 +598,20 @@ pub struct StagePlan {
     pub t_star: f64,
     /// The margin d kept by this task's barrier along the nominal trajectory.
     pub margin: f64,
+    /// The planned route of the stage, when the straight way is blocked (docs/method.md#planning);
+    /// absent when the stage is the straight full-authority pull.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub route: Option<PlannedRoute>,
+}
+
+/// A stage's planned route and the speed it is timed at (docs/method.md#planning).
+#[derive(Clone, Debug, Serialize)]
+pub struct PlannedRoute {
+    /// The route (polyline, length, clearance, how it was found).
+    #[serde(flatten)]
+    pub route: crate::plan::Route,
+    /// The guide speed the governor sustained along it in the route-following run, m/s.
+    pub speed: f64,
 }
 
 /// `b_obs(g) = sd(g) − inflation`.

@@ -76,6 +76,7 @@ codes! {
     E0312 => "tasks active at the same time have no common point",
     E0313 => "past-time or sample-step operator in a mission spec",
     E0314 => "predicate without a barrier function in a mission spec",
+    E0315 => "no route from the start reaches a task's region",
     E0401 => "radius not positive",
     E0402 => "box corners out of order",
     E0403 => "polygon not convex",

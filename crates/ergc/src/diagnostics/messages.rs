@@ -460,6 +460,21 @@ impl From<&crate::compile::CompileError> for Diagnostic {
                     d.help("give the two `G` tasks windows that do not overlap, or make their regions overlap")
                 }
             }
+            NoRoute { span, target, samples, obstacles } => {
+                let mut d = Diagnostic::error(Code::E0315, "no route from the start reaches this task's region").primary(
+                    *span,
+                    format!(
+                        "no path from the start to the region's deepest point ({}) nor to any of the other {} points of it tried",
+                        target.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", "),
+                        samples.saturating_sub(1)
+                    ),
+                );
+                for o in obstacles {
+                    d = d.secondary(*o, "obstacle");
+                }
+                d.note("the planner's tangent graph is exact in 2-D: no path from the start keeps any clearance (1e-6 m) from the inflated obstacles to these points, so no governor and no agent path does (docs/method.md#planning)")
+                    .help("open a way: move or shrink an obstacle so that a gap leads to the region, or move the region or the start")
+            }
             Conflict { span, others, time, best } => {
                 let mut d = Diagnostic::error(Code::E0312, format!("at t = {} s no point satisfies every active funnel", num(*time)))
                     .primary(*span, format!("this task (best value found: {})", num(*best)));
