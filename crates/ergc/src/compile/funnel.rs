@@ -33,8 +33,8 @@
 //!    [t*_{s−1}, t*_s], a staged task's γ follows `min_{t' ≥ t} h(g_nom(t')) − d` through knots,
 //!    and the program carries g_nom as the governor's guide ([`super::program::Guide`]).
 //! 8. **Planned routes** (`build(…, plan = true)`, docs/method.md#planning): a stage whose
-//!    straight way an obstacle blocks is measured along its planned route ([`stage_route`]) by a
-//!    route-following run ([`follow`]) instead of step 2's pull; the rest is step 7.
+//!    straight way an obstacle blocks is measured along its planned route (`stage_route`) by a
+//!    route-following run (`follow`) instead of step 2's pull; the rest is step 7.
 
 use super::program::{Atom, Funnel, StateFunction, TaskBarrier, TaskKind};
 use super::Program;
