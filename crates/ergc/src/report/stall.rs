@@ -125,24 +125,31 @@ mod tests {
         (loaded.program, run.trace)
     }
 
-    const PYLON: &str = "
+    /// The goal in a pen whose only opening, a 0.1 m slit, faces the start: no planned route
+    /// (docs/method.md#planning) helps, so the governor stalls in front of the wall
+    /// (specs/examples/stalled_governor.stl).
+    const PEN: &str = "
 plant double_integrator { dim = 2, kp = -6.0, kd = -4.0, start = (0.0, 0.0) }
 simulate { dt = 0.01, horizon = 30 }
-obstacle pylon = box((1.5, -1.0), (2.0, 1.0))
+obstacle wall_low  = box((1.5, -2.0), (2.0, -0.05))
+obstacle wall_high = box((1.5, 0.05), (2.0, 2.0))
+obstacle pen_low   = box((2.0, -2.0), (6.0, -1.5))
+obstacle pen_high  = box((2.0, 1.5), (6.0, 2.0))
+obstacle pen_back  = box((6.0, -2.0), (6.5, 2.0))
 region goal = circle((4.0, 0.0), 0.4)
 spec F[5, 30] in(goal)
 ";
 
     #[test]
-    fn a_governor_in_front_of_a_pylon_is_stalled() {
-        let (program, trace) = run(PYLON);
-        let e = stall(&program, &trace, PYLON).expect("a stall");
+    fn a_governor_in_front_of_a_walled_pen_is_stalled() {
+        let (program, trace) = run(PEN);
+        let e = stall(&program, &trace, PEN).expect("a stall");
         assert_eq!(e.kind, EventKind::Stalled);
-        // It comes to rest early, in front of the pylon's face at x = 1.5, and stays.
+        // It comes to rest early, in front of the wall's face at x = 1.5, and stays.
         assert!(e.first_time > 1.0 && e.first_time < 10.0, "{e:?}");
         assert_eq!(e.last_time, 30.0);
         assert!(e.worst > 2.0 && e.worst < 3.0, "{e:?}");
-        assert!(e.detail.contains("`pylon`'s obstacle term"), "{}", e.detail);
+        assert!(e.detail.contains("`wall_high`'s obstacle term") || e.detail.contains("`wall_low`'s obstacle term"), "{}", e.detail);
         // Cross-check the rule on the trace itself: at the stall's end the governor moved less
         // in the last second than horizon·speed would need.
         let k = trace.len() - 1;
@@ -153,7 +160,8 @@ spec F[5, 30] in(goal)
 
     #[test]
     fn a_mission_that_reaches_its_goal_has_no_stall() {
-        let text = PYLON.replace("box((1.5, -1.0), (2.0, 1.0))", "box((1.5, 1.0), (2.0, 2.0))");
+        // The pen opened by a 1 m gap.
+        let text = PEN.replace("(2.0, -0.05)", "(2.0, -0.5)").replace("box((1.5, 0.05)", "box((1.5, 0.5)");
         let (program, trace) = run(&text);
         assert!(stall(&program, &trace, &text).is_none());
     }
