@@ -168,15 +168,15 @@ fn tune_write_gives_a_mission_with_the_best_gains() {
     assert_eq!(std::fs::read_to_string(&target).unwrap(), written);
 }
 
-/// A run the gains do not move smoothly (a stalled governor): the gradient check at the start
+/// A run the gains do not move smoothly (one that leans on slack and chatters): the gradient check at the start
 /// refuses to tune (E0429, naming a gain and both numbers); `--force-gradient` tunes with W0429.
 #[test]
 fn a_gradient_that_does_not_match_the_loss_is_refused_unless_forced() {
-    let o = common::ergc(&["tune", "specs/examples/stalled_governor.stl", "--no-write", "--iterations", "1"]);
+    let o = common::ergc(&["tune", "specs/examples/double_integrator_min_norm.stl", "--no-write", "--iterations", "1"]);
     assert_eq!(common::status(&o), 1);
     let err = common::stderr(&o);
     assert!(err.contains("error[E0429]") && err.contains("by the sensitivities") && err.contains("by central differences"), "{err}");
-    let o = common::ergc(&["tune", "specs/examples/stalled_governor.stl", "--no-write", "--iterations", "1", "--force-gradient"]);
+    let o = common::ergc(&["tune", "specs/examples/double_integrator_min_norm.stl", "--no-write", "--iterations", "1", "--force-gradient"]);
     assert_eq!(common::status(&o), 0, "{}", common::stderr(&o));
     assert!(common::stderr(&o).contains("warning[W0429]"), "{}", common::stderr(&o));
     // A smooth run passes the check and tunes without either.
