@@ -184,3 +184,29 @@ fn a_gradient_that_does_not_match_the_loss_is_refused_unless_forced() {
     assert_eq!(common::status(&o), 0);
     assert!(!common::stderr(&o).contains("0429"));
 }
+
+/// W0423 and W0424 say what the table alone does not: the paper mission's loss still falls at
+/// iteration 3 (and more iterations, the help's edit, lower it), and after 20 iterations the
+/// tuned gains need about twice the input (checked against the traces' own |u|).
+#[test]
+fn a_loss_still_falling_and_an_input_that_grew_are_said() {
+    use ergc::check::CheckOptions;
+    use ergc::tune::{tune, TuneOptions};
+    let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../specs/paper/double_integrator.stl")).unwrap();
+    let fe = ergc::pipeline::front_end(0, &src, &CheckOptions { name: "double_integrator".into(), overrides: vec![] });
+    let m = fe.mission.expect("the paper mission checks");
+    let run = |iterations| tune(&m, &TuneOptions { iterations, step: 0.05, from_unsafe: false, force_gradient: false }, |_| {}).unwrap();
+    let codes = |r: &ergc::tune::TuneResult| r.warnings().iter().map(|d| d.code.to_string()).collect::<Vec<_>>();
+    let three = run(3);
+    assert!(codes(&three).contains(&"W0423".to_string()), "{:?}", codes(&three));
+    let six = run(6);
+    assert!(six.best_iterate().loss < three.best_iterate().loss, "more iterations lower the loss, as W0423's help says");
+    let twenty = run(20);
+    let peak = |t: &ergc::sim::trace::Trace| t.u.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+    let ratio = peak(&twenty.best_run.0) / peak(&twenty.first.0);
+    let w = twenty.warnings().into_iter().find(|d| d.code.to_string() == "W0424").expect("W0424");
+    assert!(ratio >= ergc::tune::INPUT_GROWTH && w.message.contains(&format!("{ratio:.2}×")), "{ratio} {}", w.message);
+    // Not said when the input did not grow: three iterations barely change it.
+    let small = peak(&three.best_run.0) / peak(&three.first.0);
+    assert_eq!(codes(&three).contains(&"W0424".to_string()), small >= ergc::tune::INPUT_GROWTH);
+}

@@ -134,6 +134,8 @@ codes! {
     W0420 => "tuning stopped before its last iteration",
     W0421 => "tuning raised the loss",
     W0422 => "tuning lost safety or satisfaction",
+    W0423 => "the loss was still falling when tuning stopped",
+    W0424 => "the tuned gains need much more input",
     W0429 => "tuning followed a gradient that does not match its loss",
     W0501 => "retired: step too large for the discrete-time DSM guarantee",
     W0502 => "task relaxed: slack used",

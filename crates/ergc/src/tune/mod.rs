@@ -364,9 +364,59 @@ impl TuneResult {
                     .note(format!("min Δ = {} at the mission's own gains", fixed(first.dsm_min, 5))),
             );
         }
+        if let Some(d) = self.still_falling() {
+            out.push(d);
+        }
+        if let Some(d) = self.input_growth() {
+            out.push(d);
+        }
         out
     }
+
+    /// W0423 when the last iterate is the best and its step still lowered the loss by at least
+    /// [`STILL_FALLING`] of the loss before it: more iterations would likely go on lowering it.
+    fn still_falling(&self) -> Option<crate::diagnostics::Diagnostic> {
+        use crate::diagnostics::{Code, Diagnostic};
+        use crate::number::fixed;
+        let it = &self.iterations;
+        let n = it.len();
+        if n < 2 || self.stopped.is_some() || self.best != n - 1 {
+            return None;
+        }
+        let (before, last) = (it[n - 2].loss, it[n - 1].loss);
+        let drop = (before - last) / before.abs().max(f64::MIN_POSITIVE);
+        (drop >= STILL_FALLING).then(|| {
+            Diagnostic::warning(
+                Code::W0423,
+                format!("the loss was still falling at the last iterate ({} % in its last step)", fixed(100.0 * drop, 1)),
+            )
+            .note(format!("loss {} → {} over iterations {} → {}", fixed(before, 5), fixed(last, 5), n - 2, n - 1))
+            .help("more iterations (`--iterations`, or `tune { iterations = … }`) may lower it further")
+        })
+    }
+
+    /// W0424 when the tuned gains' run uses at least [`INPUT_GROWTH`] times the largest |u_i| of
+    /// the run at the mission's own gains.
+    fn input_growth(&self) -> Option<crate::diagnostics::Diagnostic> {
+        use crate::diagnostics::{Code, Diagnostic};
+        use crate::number::fixed;
+        let peak = |t: &Trace| t.u.iter().flatten().fold(0.0f64, |a, v| if v.is_nan() { f64::INFINITY } else { a.max(v.abs()) });
+        let (first, tuned) = (peak(&self.first.0), peak(&self.best_run.0));
+        if first <= 0.0 || self.best == 0 || tuned < INPUT_GROWTH * first {
+            return None;
+        }
+        Some(
+            Diagnostic::warning(Code::W0424, format!("the tuned gains use {}× the input of the initial ones", fixed(tuned / first, 2)))
+                .note(format!("largest |u_i|: {} at the tuned gains, {} at the mission's own", fixed(tuned, 4), fixed(first, 4)))
+                .help("the loss does not price input: declare the robot's bound (`u_max` on the plant) so that every iterate respects it, or keep the gains that need less"),
+        )
+    }
 }
+
+/// [`TuneResult::warnings`]' W0423 threshold: the last step's relative decrease of the loss.
+pub const STILL_FALLING: f64 = 0.01;
+/// [`TuneResult::warnings`]' W0424 threshold: the tuned run's largest |u_i| over the initial's.
+pub const INPUT_GROWTH: f64 = 1.5;
 
 /// `1, 2, 3, 7` (at most ten, then `…`).
 fn list(items: &[usize]) -> String {
