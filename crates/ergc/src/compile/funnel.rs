@@ -198,6 +198,19 @@ pub(crate) fn argmax(f: &dyn Fn(&[f64]) -> f64, start: Vec<f64>) -> (f64, Vec<f6
     (best, x)
 }
 
+/// `base` started from rest at `from` (`x₀ = M_x g`, `g₀ = g`), or as it is for the first stage.
+fn at_rest(base: &Program, from: Option<&[f64]>) -> Program {
+    let mut prog = base.clone();
+    if let Some(g) = from {
+        let pl = &mut prog.plant;
+        let mut x = vec![0.0; pl.n];
+        crate::sim::erg::matvec(&pl.mx, g, &mut x);
+        pl.x0 = x;
+        pl.g0 = g.to_vec();
+    }
+    prog
+}
+
 /// The full-authority reachability run of one stage: from rest at `from` (or the program's
 /// x₀ for the first stage), pulled towards `target` until the governor reaches depth `level`
 /// of `h`; then g is held there and the plant alone runs until the agent is at depth
@@ -213,14 +226,7 @@ fn pull(
     agent_level: f64,
     limit: f64,
 ) -> (Option<(f64, f64)>, GovernorPath) {
-    let mut prog = base.clone();
-    if let Some(g) = from {
-        let pl = &mut prog.plant;
-        let mut x = vec![0.0; pl.n];
-        crate::sim::erg::matvec(&pl.mx, g, &mut x);
-        pl.x0 = x;
-        pl.g0 = g.to_vec();
-    }
+    let mut prog = at_rest(base, from);
     let dt = prog.simulate.dt;
     let steps = crate::limits::compile_run_steps(limit, dt);
     prog.simulate.steps = steps;
@@ -359,14 +365,7 @@ fn follow(
     agent_level: f64,
     limit: f64,
 ) -> (Option<(f64, f64)>, GovernorPath, Option<f64>) {
-    let mut prog = base.clone();
-    if let Some(g) = from {
-        let pl = &mut prog.plant;
-        let mut x = vec![0.0; pl.n];
-        crate::sim::erg::matvec(&pl.mx, g, &mut x);
-        pl.x0 = x;
-        pl.g0 = g.to_vec();
-    }
+    let mut prog = at_rest(base, from);
     let dt = prog.simulate.dt;
     prog.tasks = vec![];
     let lipschitz = h.lipschitz();

@@ -865,8 +865,9 @@ pub fn least_travel_time(program: &Program, from: &Shape, distance: f64) -> f64 
     let gov = &program.governor;
     let c = gov.gain * gov.u_max * (program.plant.p as f64).sqrt();
     let input = program.plant.u_max.map_or(f64::INFINITY, |u| u * u);
+    // The obstacle term's bound (0: no obstacle, no bound from it).
     let obstacle = if program.obstacles.is_empty() {
-        f64::INFINITY
+        0.0
     } else {
         let (lo, hi) = from.bounds();
         let centre: Vec<f64> = lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)).collect();
@@ -877,9 +878,9 @@ pub fn least_travel_time(program: &Program, from: &Shape, distance: f64) -> f64 
         }
         distance / (c * d0 * (d0 + distance))
     };
+    // Δ ≤ ū² with a plant bound; with neither an obstacle nor a bound, Δ = 1.
     let capped = if input.is_finite() { distance / (c * input) } else { 0.0 };
-    let free = if input.is_infinite() && program.obstacles.is_empty() { distance / c } else { 0.0 };
-    let t = if program.obstacles.is_empty() { capped.max(free) } else { obstacle.max(capped) };
+    let t = if program.obstacles.is_empty() && input.is_infinite() { distance / c } else { obstacle.max(capped) };
     if t.is_finite() {
         t
     } else {
@@ -1009,6 +1010,12 @@ fn unreached_regions(program: &Program, pending: &[funnel::Pending], g0: &[f64])
         }
     }
     errors
+}
+
+/// W0311 for a task the verification run relaxed, `(from, to, max, samples)` of its slack.
+fn relies_on_slack(mission: &Mission, span: Span, (from, to, max, samples): (f64, f64, f64, usize)) -> CompileWarning {
+    let eta_given = mission.governor.eta_span.is_some();
+    CompileWarning::ReliesOnSlack { span, from, to, max, samples, eta_given, guide_off: guide_off(mission) }
 }
 
 /// The span of the file's `guide = none`, when it turns the guide off.
@@ -1226,15 +1233,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                                     governor_levers: earliest.is_some_and(|e| governor_levers_help(mission, *span, e)),
                                 })
                             }
-                            _ => warnings.push(CompileWarning::ReliesOnSlack {
-                                span: t.origin,
-                                from,
-                                to,
-                                max,
-                                samples,
-                                eta_given: given.is_some(),
-                                guide_off: guide_off(mission),
-                            }),
+                            _ => warnings.push(relies_on_slack(mission, t.origin, (from, to, max, samples))),
                         }
                     }
                 }
@@ -1284,15 +1283,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
         t.feasibility = Some(match &slack {
             Some((s, Some(b))) if *b == i => {
                 let (from, to, max, samples) = *s;
-                warnings.push(CompileWarning::ReliesOnSlack {
-                    span: t.origin,
-                    from,
-                    to,
-                    max,
-                    samples,
-                    eta_given: given.is_some(),
-                    guide_off: guide_off(mission),
-                });
+                warnings.push(relies_on_slack(mission, t.origin, *s));
                 Feasibility {
                     verified: false,
                     reason: format!(

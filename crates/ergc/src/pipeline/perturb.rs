@@ -127,7 +127,7 @@ pub struct Draw {
 
 /// One copy: its draw and its run's summary (`None`: it could not run, `error` says why).
 #[derive(Clone, Debug, Serialize)]
-pub struct Copy {
+pub struct CopyRun {
     /// The draw.
     pub draw: Draw,
     /// The run.
@@ -139,7 +139,7 @@ pub struct Copy {
     pub error: Option<String>,
 }
 
-impl Copy {
+impl CopyRun {
     /// Safe (a copy that did not run is not).
     pub fn safe(&self) -> bool {
         self.summary.as_ref().is_some_and(|s| s.safe)
@@ -163,7 +163,7 @@ pub struct Perturbed {
     /// Copies in the whole check.
     pub total: usize,
     /// The copies of this shard, in index order.
-    pub copies: Vec<Copy>,
+    pub copies: Vec<CopyRun>,
 }
 
 /// The worst value of one figure over the copies, and which copy.
@@ -418,12 +418,12 @@ fn validate(loaded: &Loaded, options: &PerturbOptions) -> Result<(), PerturbErro
 pub fn perturb(
     loaded: &Loaded,
     options: &PerturbOptions,
-    progress: &(dyn Fn(&Copy) + Sync),
+    progress: &(dyn Fn(&CopyRun) + Sync),
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Perturbed, PerturbError> {
     validate(loaded, options)?;
     let range = shard_range(options.copies, options.shard);
-    let work = || -> Vec<Option<Copy>> {
+    let work = || -> Vec<Option<CopyRun>> {
         range
             .clone()
             .into_par_iter()
@@ -441,7 +441,7 @@ pub fn perturb(
         Some(t) => rayon::ThreadPoolBuilder::new().num_threads(t).build().map_err(|e| PerturbError::Threads(e.to_string()))?.install(work),
         None => work(),
     };
-    let copies: Option<Vec<Copy>> = copies.into_iter().collect();
+    let copies: Option<Vec<CopyRun>> = copies.into_iter().collect();
     let copies = copies.ok_or(PerturbError::Cancelled)?;
     Ok(Perturbed {
         mission: loaded.mission.name.clone(),
@@ -452,8 +452,8 @@ pub fn perturb(
     })
 }
 
-fn run_copy(loaded: &Loaded, options: &PerturbOptions, index: usize) -> Copy {
-    let failed = |draw: Draw, error: String| Copy { draw, summary: None, satisfaction: "failed".into(), error: Some(error) };
+fn run_copy(loaded: &Loaded, options: &PerturbOptions, index: usize) -> CopyRun {
+    let failed = |draw: Draw, error: String| CopyRun { draw, summary: None, satisfaction: "failed".into(), error: Some(error) };
     let (draw, controller, truth) = match draw(&loaded.program, &options.perturbation, options.seed, index) {
         Ok(d) => d,
         Err(e) => {
@@ -470,7 +470,7 @@ fn run_copy(loaded: &Loaded, options: &PerturbOptions, index: usize) -> Copy {
         Ok(report) => {
             let mut summary = Summary::of(Controller::Erg, &report, &trace);
             summary.wall_ms = 0.0;
-            Copy { draw, summary: Some(summary), satisfaction: report.verdict.satisfaction.clone(), error: None }
+            CopyRun { draw, summary: Some(summary), satisfaction: report.verdict.satisfaction.clone(), error: None }
         }
         Err(e) => failed(draw, format!("{e:?}")),
     }
