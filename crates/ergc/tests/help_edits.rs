@@ -292,3 +292,69 @@ fn reaches_too_far_apart_are_fixed_by_the_window_end_named() {
     // Putting the regions closer works too.
     assert!(accepted(&text.replace("circle((14, 0), 1)", "circle((8, 0), 1)")));
 }
+
+/// The narrow passage with `lyapunov = optimized`, the compiler choosing η, and a 0.5 m gap: its
+/// construction leans on slack, and W0311 names three levers (a longer window, the governor's
+/// `u_max`, its `gain`) while saying that none is sure to help. Each one, applied alone, removes
+/// the slack on this mission.
+#[test]
+fn slack_with_eta_chosen_names_levers_that_each_remove_it_here() {
+    let base = spec("specs/examples/narrow_passage_optimized.stl");
+    let eta = base.lines().find(|l| l.trim_start().starts_with("eta")).expect("the eta line");
+    let text = base.replacen(&format!("{eta}\n"), "", 1).replace("param gap  = 0.6", "param gap  = 0.5");
+    let loaded = load(0, &text, &Default::default()).expect("it compiles, with a warning");
+    let w: Vec<&Diagnostic> = loaded.warnings.iter().filter(|d| d.code.to_string() == "W0311").collect();
+    assert_eq!(w.len(), 1, "{:?}", loaded.warnings);
+    assert!(w[0].message.contains("relies on slack"), "{}", w[0].message);
+    let help = w[0].help.as_deref().unwrap_or("");
+    assert!(help.contains("a longer window") && help.contains("`u_max` or `gain`"), "{help}");
+    let u_max = text.lines().find(|l| l.trim_start().starts_with("u_max     = 3.0")).expect("the governor's u_max");
+    for (lever, edited) in [
+        ("a longer window", text.replace("F[5, 30] in(goal1)", "F[5, 40] in(goal1)")),
+        ("the governor's u_max ×2", text.replace(u_max, &u_max.replace("3.0", "6.0"))),
+        ("the governor's gain ×2", text.replace("param kg   = 1.0", "param kg   = 2.0")),
+    ] {
+        assert_ne!(edited, text, "{lever}: the edit applies");
+        let loaded = load(0, &edited, &Default::default()).unwrap_or_else(|e| panic!("{lever}: {e:?}"));
+        assert!(loaded.warnings.iter().all(|d| d.code.to_string() != "W0311"), "{lever}: {:?}", loaded.warnings);
+    }
+}
+
+/// W0311 "removing `eta` … lets the compiler search its range": on the optimized-P narrow passage
+/// (η = 1 given), the edit removes the slack.
+#[test]
+fn slack_with_eta_given_is_fixed_here_by_removing_eta() {
+    let text = spec("specs/examples/narrow_passage_optimized.stl");
+    let loaded = load(0, &text, &Default::default()).expect("it compiles, with a warning");
+    let w: Vec<&Diagnostic> = loaded.warnings.iter().filter(|d| d.code.to_string() == "W0311").collect();
+    assert_eq!(w.len(), 1, "{:?}", loaded.warnings);
+    assert!(w[0].help.as_deref().is_some_and(|h| h.contains("removing `eta`")), "{w:?}");
+    let eta = text.lines().find(|l| l.trim_start().starts_with("eta")).expect("the eta line");
+    let edited = text.replacen(&format!("{eta}\n"), "", 1);
+    let loaded = load(0, &edited, &Default::default()).expect("the edited file compiles");
+    assert!(loaded.warnings.iter().all(|d| d.code.to_string() != "W0311"), "{:?}", loaded.warnings);
+}
+
+/// docs/errors/W0504.md's fix for the pen (widen the slit to a way the planner accepts): the
+/// stalled governor's mission with the page's two wall lines runs safe and satisfied, without W0504.
+#[test]
+fn a_stalled_governor_is_fixed_by_the_explain_pages_edit() {
+    let text = spec("specs/examples/stalled_governor.stl");
+    let page = spec("docs/errors/W0504.md");
+    let fix = page.split("A fix:").nth(1).expect("the page's fix");
+    let block = fix.split("```stl\n").nth(1).and_then(|b| b.split("```").next()).expect("the fix's code block");
+    let mut edited = text.clone();
+    for line in block.lines().filter(|l| l.starts_with("obstacle ")) {
+        let name = line.split_whitespace().nth(1).unwrap();
+        let old = text.lines().find(|l| l.split_whitespace().nth(1) == Some(name)).expect("the obstacle in the spec");
+        edited = edited.replace(old, line);
+    }
+    assert_ne!(edited, text);
+    let stalled = |t: &str| {
+        let loaded = load(0, t, &Default::default()).expect("it compiles");
+        let run = ergc::pipeline::simulate(&loaded, ergc::check::typed::Controller::Erg).expect("it runs");
+        (run.report.events.iter().any(|e| e.code.to_string() == "W0504"), run.success())
+    };
+    assert_eq!(stalled(&text), (true, false), "the spec as shipped stalls");
+    assert_eq!(stalled(&edited), (false, true), "the page's fix runs safe and satisfied");
+}
