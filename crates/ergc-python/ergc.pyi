@@ -195,4 +195,5 @@ def tune(
     iterations: Optional[int] = None,
     step: Optional[float] = None,
     force_gradient: bool = False,
+    line_search: bool = True,
 ) -> Dict[str, Any]: ...

@@ -415,18 +415,20 @@ fn the_comparison_and_the_tuning_plots_keep_the_legend_off_the_data() {
     }
 }
 
-/// The figures docs/results.md and the README show, and the runs that draw them.
-const DOCS_FIGURES: [(&str, &str, &[&str]); 2] = [
-    ("specs/paper/double_integrator.stl", "double_integrator", &["trajectory.svg", "dsm.svg", "conjuncts.svg"]),
-    ("specs/paper/quadrotor.stl", "quadrotor", &["trajectory.svg", "dsm.svg", "conjuncts.svg", "vehicle.svg"]),
+/// The figures docs/results.md, docs/results-tune.md and the README show, and the runs that draw
+/// them.
+const DOCS_FIGURES: [(&str, &str, &str, &[&str]); 3] = [
+    ("simulate", "specs/paper/double_integrator.stl", "double_integrator", &["trajectory.svg", "dsm.svg", "conjuncts.svg"]),
+    ("simulate", "specs/paper/quadrotor.stl", "quadrotor", &["trajectory.svg", "dsm.svg", "conjuncts.svg", "vehicle.svg"]),
+    ("tune", "specs/examples/tune_open_windows.stl", "tune_open_windows", &["loss.svg", "dsm_mean.svg", "completion.svg"]),
 ];
 
 #[test]
 fn the_figures_in_docs_are_drawn_by_the_current_code() {
     // Regenerate with `ERGC_UPDATE_DOCS=1 cargo test --release -p ergc-cli --test plots docs`.
     let update = std::env::var_os("ERGC_UPDATE_DOCS").is_some();
-    for (spec, name, files) in DOCS_FIGURES {
-        let dir = ergc(&format!("docs-{name}"), &["simulate", spec]);
+    for (command, spec, name, files) in DOCS_FIGURES {
+        let dir = ergc(&format!("docs-{name}"), &[command, spec]);
         for file in files {
             let drawn = read(&dir, file);
             let committed = root().join("docs/img").join(format!("{name}-{file}"));
@@ -436,7 +438,7 @@ fn the_figures_in_docs_are_drawn_by_the_current_code() {
                 let have = std::fs::read_to_string(&committed).unwrap_or_default();
                 assert!(
                     have == drawn,
-                    "{} is not what `ergc simulate {spec}` draws now; regenerate it (see this test)",
+                    "{} is not what `ergc {command} {spec}` draws now; regenerate it (see this test)",
                     committed.display()
                 );
             }

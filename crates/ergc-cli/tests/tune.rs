@@ -118,7 +118,8 @@ fn paper_mission_twenty_iterations_as_documented() {
     let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../specs/paper/double_integrator.stl")).unwrap();
     let fe = ergc::pipeline::front_end(0, &src, &CheckOptions { name: "double_integrator".into(), overrides: vec![] });
     let m = fe.mission.expect("the paper mission checks");
-    let r = tune(&m, &TuneOptions { iterations: 20, step: 0.05, from_unsafe: false, force_gradient: false }, |_| {}).unwrap();
+    let r = tune(&m, &TuneOptions { iterations: 20, step: 0.05, from_unsafe: false, force_gradient: false, line_search: true }, |_| {})
+        .unwrap();
     assert_eq!(r.iterations.len(), 21);
     assert_eq!(r.stopped, None);
     let loss: Vec<f64> = r.iterations.iter().map(|i| i.loss).collect();
@@ -195,7 +196,9 @@ fn a_loss_still_falling_and_an_input_that_grew_are_said() {
     let src = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../specs/paper/double_integrator.stl")).unwrap();
     let fe = ergc::pipeline::front_end(0, &src, &CheckOptions { name: "double_integrator".into(), overrides: vec![] });
     let m = fe.mission.expect("the paper mission checks");
-    let run = |iterations| tune(&m, &TuneOptions { iterations, step: 0.05, from_unsafe: false, force_gradient: false }, |_| {}).unwrap();
+    let run = |iterations| {
+        tune(&m, &TuneOptions { iterations, step: 0.05, from_unsafe: false, force_gradient: false, line_search: true }, |_| {}).unwrap()
+    };
     let codes = |r: &ergc::tune::TuneResult| r.warnings().iter().map(|d| d.code.to_string()).collect::<Vec<_>>();
     let three = run(3);
     assert!(codes(&three).contains(&"W0423".to_string()), "{:?}", codes(&three));

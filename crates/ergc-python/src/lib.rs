@@ -592,18 +592,22 @@ fn merge_sweeps(py: Python<'_>, shards: Vec<String>) -> PyResult<String> {
 /// Tunes the mission's gains (DiffTune, as `ergc tune`): the columns of `tune.csv` as arrays,
 /// plus `names`, `theta` (iterations × gains), `loss`, `stopped` and `warnings` (`CODE: message`).
 /// A gradient that fails the check at the start raises `CheckError` (E0429) unless
-/// `force_gradient=True`, which tunes anyway with W0429 among the warnings.
+/// `force_gradient=True`, which tunes anyway with W0429 among the warnings. A step is taken only
+/// when it lowers the true loss (a line search, docs/method.md#tuning); `line_search=False` is
+/// plain normalised gradient descent (`ergc tune --no-line-search`).
 #[pyfunction]
-#[pyo3(signature = (mission, *, iterations = None, step = None, force_gradient = false))]
+#[pyo3(signature = (mission, *, iterations = None, step = None, force_gradient = false, line_search = true))]
 fn tune<'py>(
     py: Python<'py>,
     mission: &Mission,
     iterations: Option<usize>,
     step: Option<f64>,
     force_gradient: bool,
+    line_search: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut options = pipeline::tune_options(&mission.loaded.mission, iterations, step);
     options.force_gradient = force_gradient;
+    options.line_search = line_search;
     let stop = AtomicBool::new(false);
     let loaded = &mission.loaded;
     let result = interruptible(py, &stop, || pipeline::tune(loaded, &options, &mut |_| {}, &|| stop.load(Ordering::Relaxed)))?;

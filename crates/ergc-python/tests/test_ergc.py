@@ -434,6 +434,19 @@ def test_tune_equals_ergc_tune(tmp_path):
     assert list(res["loss"]) == [float(c) for c in cells["loss"]]
 
 
+def test_tune_line_search_equals_the_cli_flag(tmp_path):
+    # boulder_field: plain descent raises the loss at iteration 12 (docs/results-tune.md), the
+    # line search never does.
+    spec = "specs/examples/boulder_field.stl"
+    searched = ergc.tune(ergc.load(spec), iterations=12)
+    plain = ergc.tune(ergc.load(spec), iterations=12, line_search=False)
+    assert all(b < a for a, b in zip(searched["loss"], searched["loss"][1:]))
+    assert any(b >= a for a, b in zip(plain["loss"], plain["loss"][1:]))
+    cli("tune", spec, "--iterations", "12", "--no-line-search", "--out", str(tmp_path), "--force")
+    cells = read_csv(str(tmp_path / "tune.csv"))
+    assert list(plain["loss"]) == [float(c) for c in cells["loss"]]
+
+
 # --- the Dask example -------------------------------------------------------------------------
 
 

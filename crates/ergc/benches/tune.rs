@@ -67,7 +67,12 @@ fn tune_20_iterations(b: Bencher) {
     let m = mission();
     b.bench(|| {
         black_box(
-            tune::tune(&m, &TuneOptions { iterations: 20, step: 0.05, from_unsafe: false, force_gradient: false }, |_| {}).expect("tunes"),
+            tune::tune(
+                &m,
+                &TuneOptions { iterations: 20, step: 0.05, from_unsafe: false, force_gradient: false, line_search: true },
+                |_| {},
+            )
+            .expect("tunes"),
         )
     });
 }

@@ -50,13 +50,13 @@ fn every_front_end_code_has_an_error_spec() {
     // tests/cli.rs), the compiler's E0311, E0312, E0412, E0413, E0414 (tested in tests/reliability.rs)
     // and W0311, W0412, W0413 (the HOCBF's, tested in src/sim/hocbf.rs, tests/compare.rs and by
     // the `// hocbf-expect:` headers of tests/specs.rs), the sweep's E0415, the
-    // tuner's E0420, E0422–E0429, W0420–W0424, W0429 (tested in src/tune/, tests/tune.rs and, E0428,
+    // tuner's E0420, E0422–E0429, W0420–W0425, W0429 (tested in src/tune/, tests/tune.rs and, E0428,
     // tests/lyapunov.rs), and the
     // run-time, trace and sweep-shard ranges (E07xx: crates/ergc-cli/tests/sweep_shards.rs,
     // pipeline/shard.rs).
     let elsewhere = [
         "E0105", "E0106", "E0107", "E0311", "E0312", "E0412", "E0413", "E0414", "E0415", "W0311", "W0412", "W0413", "E0420", "E0422",
-        "E0423", "E0424", "E0425", "E0426", "E0427", "E0428", "E0429", "W0420", "W0421", "W0422", "W0423", "W0424", "W0429",
+        "E0423", "E0424", "E0425", "E0426", "E0427", "E0428", "E0429", "W0420", "W0421", "W0422", "W0423", "W0424", "W0425", "W0429",
     ];
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/errors");
     let mut expected = std::collections::BTreeSet::new();

@@ -176,6 +176,11 @@ enum Command {
         /// with the loss's central differences (refused otherwise, E0429; then warned, W0429).
         #[arg(long)]
         force_gradient: bool,
+        /// Plain normalised gradient descent, the paper's iteration: take every stable step, even
+        /// one that raises the loss (by default a step is halved until the true loss falls;
+        /// docs/method.md#tuning).
+        #[arg(long)]
+        no_line_search: bool,
         /// Write the mission with the best iterate's gains to this file (formatted, comments
         /// kept; an existing file only with --force).
         #[arg(long, value_name = "FILE")]
@@ -327,14 +332,36 @@ pub fn run() -> ExitCode {
                 &params.params,
             ),
         },
-        Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, from_unsafe, force_gradient, write, outputs, params } => {
-            tune::tune(
-                &mut session,
-                &file,
-                tune::TuneArgs { iterations, step, check_gradient, horizon, fd_step, from_unsafe, force_gradient, write, outputs },
-                &params.params,
-            )
-        }
+        Command::Tune {
+            file,
+            iterations,
+            step,
+            check_gradient,
+            horizon,
+            fd_step,
+            from_unsafe,
+            force_gradient,
+            no_line_search,
+            write,
+            outputs,
+            params,
+        } => tune::tune(
+            &mut session,
+            &file,
+            tune::TuneArgs {
+                iterations,
+                step,
+                check_gradient,
+                horizon,
+                fd_step,
+                from_unsafe,
+                force_gradient,
+                no_line_search,
+                write,
+                outputs,
+            },
+            &params.params,
+        ),
         Command::Compare { file, outputs, params } => compare::compare(&mut session, &file, outputs, &params.params),
         Command::Sweep { action: Some(SweepAction::Merge { dirs, destination }), .. } => sweep::merge(&mut session, &dirs, destination),
         Command::Sweep { action: None, file, params, controller, alpha_grid, shard, jobs, destination } => sweep::sweep(

@@ -23,6 +23,7 @@ pub(crate) struct TuneArgs {
     pub fd_step: f64,
     pub from_unsafe: bool,
     pub force_gradient: bool,
+    pub no_line_search: bool,
     pub write: Option<std::path::PathBuf>,
     pub outputs: Outputs,
 }
@@ -36,6 +37,7 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
     let mut options = pipeline::tune_options(mission, args.iterations, args.step);
     options.from_unsafe = args.from_unsafe;
     options.force_gradient = args.force_gradient;
+    options.line_search = !args.no_line_search;
     let bad = check_options(&options, args.fd_step, args.horizon);
     if !bad.is_empty() {
         session.emit(&bad);
@@ -144,12 +146,16 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
     out!("{}", ergc::report::tune::table(result));
     session.emit(&run.warnings());
     outln!(
-        "{} iterations in {} s (step {} relative, normalised gradient)",
+        "{} iterations in {} s (step {} relative, normalised gradient{})",
         result.iterations.len().saturating_sub(1),
         fixed(run.elapsed_s, 3),
-        options.step
+        options.step,
+        if options.line_search { ", line search on the true loss" } else { ", no line search" }
     );
     outln!("{}", ergc::report::tune::best_line(result));
+    if let Some(fresh) = &run.fresh {
+        outln!("{}", fresh.line());
+    }
     if let Some((_, name)) = &write_target {
         let best = result.best_iterate();
         let text = match ergc::tune::write::with_gains(loaded.file, &loaded.source, &result.names, &best.theta) {

@@ -136,6 +136,7 @@ codes! {
     W0422 => "tuning lost safety or satisfaction",
     W0423 => "the loss was still falling when tuning stopped",
     W0424 => "the tuned gains need much more input",
+    W0425 => "the tuned mission, compiled afresh, is not verified",
     W0429 => "tuning followed a gradient that does not match its loss",
     W0501 => "retired: step too large for the discrete-time DSM guarantee",
     W0502 => "task relaxed: slack used",

@@ -22,6 +22,7 @@ pub fn tune_options(mission: &Mission, iterations: Option<usize>, step: Option<f
         step: step.or(block.map(|t| t.step)).unwrap_or(DEFAULT_STEP),
         from_unsafe: false,
         force_gradient: false,
+        line_search: true,
     }
 }
 
@@ -67,6 +68,74 @@ pub struct TuneRun {
     pub elapsed_s: f64,
     /// The gradient check at the start, when it failed and the run was forced (W0429).
     pub gradient_mismatch: Option<GradientCheck>,
+    /// The mission at the best iterate's gains compiled afresh (funnels built for those gains),
+    /// as `simulate` compiles a file written by `--write`; `None` when the best iterate is the
+    /// start.
+    pub fresh: Option<Fresh>,
+}
+
+/// What the compiler says of the tuned mission compiled afresh ([`TuneRun::fresh`]): the tuner
+/// held θ₀'s funnels, so its runs are not the ones `simulate` will make at the tuned gains.
+#[derive(Clone, Debug)]
+pub enum Fresh {
+    /// Compiled, and the compiler's own run needed no slack for any task: verified on the
+    /// nominal model (docs/method.md#claims).
+    Verified,
+    /// Compiled with W0311 (a funnel relying on slack, or a deadline the governor misses).
+    Slack(Vec<Diagnostic>),
+    /// Did not compile; the compiler's errors.
+    Failed(Vec<Diagnostic>),
+}
+
+impl Fresh {
+    /// Compiles `mission` at `theta` of `params` afresh.
+    fn of(mission: &Mission, params: &tuner::Parameters, theta: &[f64]) -> Fresh {
+        match crate::compile::compile(&params.apply(mission, theta)) {
+            Err(errors) => Fresh::Failed(errors.iter().map(Diagnostic::from).collect()),
+            Ok((_, warnings)) => {
+                let slack: Vec<Diagnostic> = warnings
+                    .iter()
+                    .filter(|w| {
+                        matches!(
+                            w,
+                            crate::compile::CompileWarning::ReliesOnSlack { .. } | crate::compile::CompileWarning::Unreachable { .. }
+                        )
+                    })
+                    .map(Diagnostic::from)
+                    .collect();
+                if slack.is_empty() {
+                    Fresh::Verified
+                } else {
+                    Fresh::Slack(slack)
+                }
+            }
+        }
+    }
+
+    /// W0425 when the tuned mission compiled afresh leans on slack (W0311: a funnel relying on
+    /// slack, or a deadline the governor cannot make) or does not compile.
+    pub fn diagnostic(&self) -> Option<Diagnostic> {
+        let (what, causes) = match self {
+            Fresh::Verified => return None,
+            Fresh::Slack(d) => ("is not verified on the nominal model: a task leans on slack", d),
+            Fresh::Failed(d) => ("does not compile", d),
+        };
+        let mut d = Diagnostic::warning(Code::W0425, format!("the mission at the tuned gains, compiled afresh, {what}"))
+            .note("the tuner ran every iterate on the funnels built for the mission's own gains; `simulate` builds them again for the gains it is given (docs/method.md#tuning)");
+        for c in causes {
+            d = d.note(format!("{}: {}", c.code, c.message));
+        }
+        Some(d)
+    }
+
+    /// One line for the tuner's summary.
+    pub fn line(&self) -> String {
+        match self {
+            Fresh::Verified => "the tuned mission compiled afresh: verified on the nominal model (its funnels need no slack)".into(),
+            Fresh::Slack(_) => "the tuned mission compiled afresh: not verified, a task leans on slack (W0425)".into(),
+            Fresh::Failed(_) => "the tuned mission compiled afresh: does not compile (W0425)".into(),
+        }
+    }
 }
 
 /// Tunes `loaded`'s gains by normalised gradient descent on the tracking loss
@@ -98,12 +167,17 @@ pub fn tune(
         }
     }
     let result = tuner::tune_cancellable(&loaded.mission, options, progress, cancelled).map_err(|e| vec![e.diagnostic(&loaded.mission)])?;
+    let fresh = (result.best != 0)
+        .then(|| tuner::Parameters::of(&loaded.mission).ok())
+        .flatten()
+        .map(|params| Fresh::of(&loaded.mission, &params, &result.best_iterate().theta));
     Ok(TuneRun {
         result,
         options: options.clone(),
         note: what_runs(&loaded.mission),
         elapsed_s: start.elapsed().as_secs_f64(),
         gradient_mismatch,
+        fresh,
     })
 }
 
@@ -148,11 +222,12 @@ fn gradient_diagnostic(code: Code, c: &GradientCheck) -> Diagnostic {
 }
 
 impl TuneRun {
-    /// [`TuneResult::warnings`], and W0429 when the gradient check at the start failed and the
-    /// run was forced.
+    /// [`TuneResult::warnings`], W0429 when the gradient check at the start failed and the run
+    /// was forced, and W0425 when the tuned mission compiled afresh leans on slack.
     pub fn warnings(&self) -> Vec<Diagnostic> {
         let mut out: Vec<Diagnostic> = self.gradient_mismatch.iter().map(|c| gradient_diagnostic(Code::W0429, c)).collect();
         out.extend(self.result.warnings());
+        out.extend(self.fresh.as_ref().and_then(Fresh::diagnostic));
         out
     }
 }
@@ -160,7 +235,11 @@ impl TuneRun {
 /// The sensitivity gradient against central differences of relative step `fd_step`, on the
 /// mission cut to `horizon` when given (`crate::tune::check_gradient`).
 pub fn check_gradient(loaded: &Loaded, horizon: Option<f64>, fd_step: f64) -> Result<GradientCheck, Vec<Diagnostic>> {
-    let bad = check_options(&TuneOptions { iterations: 0, step: 1.0, from_unsafe: false, force_gradient: false }, fd_step, horizon);
+    let bad = check_options(
+        &TuneOptions { iterations: 0, step: 1.0, from_unsafe: false, force_gradient: false, line_search: true },
+        fd_step,
+        horizon,
+    );
     if !bad.is_empty() {
         return Err(bad);
     }

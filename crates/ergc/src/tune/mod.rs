@@ -11,8 +11,12 @@
 //!
 //! — a normalised step of relative length `s` (the loss is in m²·s and the gains in s⁻², so a raw
 //! gradient step has no natural scale). A step that makes `A + BK` non-Hurwitz (or the mission
-//! not compile) is halved until it does not, up to [`MAX_HALVINGS`] times. The step is never
-//! rejected for increasing the loss: what the table shows is plain normalised gradient descent.
+//! not compile) is halved until it does not, up to [`MAX_HALVINGS`] times. With the line search
+//! (the default, [`TuneOptions::line_search`]) a stable step is then accepted only when the
+//! trial's true loss — its own run, cut at its own t_a — is below the current iterate's, and
+//! (from a safe, satisfied iterate) its run stays safe and satisfied; otherwise it is halved
+//! again, up to [`MAX_LINE_SEARCH`] times (docs/method.md#tuning). Without it the table is plain
+//! normalised gradient descent, and a step may raise the loss (W0421).
 //!
 //! The library does no IO: [`tune`] returns the iterations and the first and last traces;
 //! `ergc tune` prints and writes them (`crate::report::tune::table`, `crate::report::csv::tune_csv`).
@@ -32,6 +36,9 @@ pub use sensitivity::{simulate_with_sensitivities, trace_loss, SensitivityRun};
 
 /// The most times one step is halved to keep the closed loop stable.
 pub const MAX_HALVINGS: usize = 30;
+/// The most times a stable step is halved further by the line search before the tuner stops
+/// ([`Stop::NoDecrease`]): the shortest step tried is `2⁻¹²` of the first.
+pub const MAX_LINE_SEARCH: usize = 12;
 
 /// Settings of a tuning run.
 #[derive(Clone, Debug)]
@@ -46,6 +53,18 @@ pub struct TuneOptions {
     /// Tune even when the gradient check at the start fails
     /// (`crate::pipeline::tune::GRADIENT_TOLERANCE`; otherwise E0429, with W0429 when forced).
     pub force_gradient: bool,
+    /// Accept a step only when it lowers the true loss (and keeps a safe, satisfied run so),
+    /// halving it otherwise: the loss has jumps the gradient does not see (docs/method.md#tuning).
+    /// `false` is plain normalised gradient descent, the paper's iteration.
+    pub line_search: bool,
+}
+
+impl TuneOptions {
+    /// `iterations` steps of relative length `step`, with the line search, from a safe start,
+    /// refusing a gradient that fails the check at the start.
+    pub fn new(iterations: usize, step: f64) -> TuneOptions {
+        TuneOptions { iterations, step, from_unsafe: false, force_gradient: false, line_search: true }
+    }
 }
 
 /// One row of the tuning table (iteration 0 is the initial gains).
@@ -71,7 +90,8 @@ pub struct Iteration {
     pub satisfied: bool,
     /// The run is safe (no Δ < 0, collision, QP failure, NaN).
     pub safe: bool,
-    /// How many times the step into this iteration was halved for stability.
+    /// How many times the step into this iteration was halved, for stability and by the line
+    /// search together.
     pub halvings: usize,
 }
 
@@ -113,6 +133,13 @@ pub enum Stop {
         /// The iteration stepped from.
         iteration: usize,
     },
+    /// The line search found no step out of this iteration, down to `2⁻¹²` of the first, that
+    /// lowers the true loss (and keeps a safe, satisfied run so): a local minimum at this scale,
+    /// or a jump of the loss just ahead.
+    NoDecrease {
+        /// The iteration stepped from.
+        iteration: usize,
+    },
     /// The caller cancelled after this iteration.
     Cancelled {
         /// The last iteration done.
@@ -132,6 +159,14 @@ impl Stop {
                 Code::W0420,
                 format!("tuning stopped after iteration {iteration}: no step kept A + BK Hurwitz after {MAX_HALVINGS} halvings"),
             ),
+            Stop::NoDecrease { iteration } => Diagnostic::warning(
+                Code::W0420,
+                format!("tuning stopped after iteration {iteration}: no step along the gradient lowered the loss"),
+            )
+            .note(format!(
+                "the line search halved the step {MAX_LINE_SEARCH} times (to 2⁻{MAX_LINE_SEARCH} of `--step`); the true loss rose or the run lost safety or the spec at every length"
+            ))
+            .note("the iterate is a local minimum of the loss at these step lengths, or the loss jumps just ahead of it (docs/method.md#tuning)"),
             Stop::Cancelled { iteration } => Diagnostic::warning(Code::W0420, format!("tuning cancelled after iteration {iteration}")),
         }
     }
@@ -255,25 +290,41 @@ pub fn tune_cancellable(
         let theta_norm = values.iter().map(|v| v * v).sum::<f64>().sqrt().max(1.0);
         let mut scale = options.step * theta_norm / norm;
         let mut halvings = 0;
+        let mut searched = 0;
+        let current = &rows[it - 1];
+        let keep = current.safe && current.satisfied;
         let next = loop {
             let trial: Vec<f64> = values.iter().zip(&grad).map(|(v, g)| v - scale * g).collect();
-            if let Ok(p) = program_holding(&params, mission, &trial, &held) {
-                if plant::is_stable(&p) {
-                    break Some((trial, p));
+            let stable = program_holding(&params, mission, &trial, &held).ok().filter(plant::is_stable);
+            if let Some(p) = stable {
+                if !options.line_search {
+                    break Ok((trial, evaluate_program(&params, mission, p)?));
                 }
-            }
-            if halvings >= MAX_HALVINGS {
-                break None;
+                // The line search: the trial's true loss (its own run, cut at its own t_a).
+                let trial_ev = evaluate_program(&params, mission, p)?;
+                let row = iteration_row(it, &trial, &trial_ev, 0);
+                if row.loss < current.loss && (!keep || (row.safe && row.satisfied)) {
+                    break Ok((trial, trial_ev));
+                }
+                if searched >= MAX_LINE_SEARCH {
+                    break Err(Stop::NoDecrease { iteration: it - 1 });
+                }
+                searched += 1;
+            } else if halvings - searched >= MAX_HALVINGS {
+                break Err(Stop::NoStableStep { iteration: it - 1 });
             }
             halvings += 1;
             scale *= 0.5;
         };
-        let Some((next, program)) = next else {
-            stopped = Some(Stop::NoStableStep { iteration: it - 1 });
-            break;
+        let (next, next_ev) = match next {
+            Ok(n) => n,
+            Err(stop) => {
+                stopped = Some(stop);
+                break;
+            }
         };
         values = next;
-        ev = evaluate_program(&params, mission, program)?;
+        ev = next_ev;
         let row = iteration_row(it, &values, &ev, halvings);
         progress(&row);
         rows.push(row);

@@ -137,7 +137,8 @@ fn unknown_parameters_are_errors_with_a_label() {
 #[test]
 fn tuning_keeps_the_loop_stable_and_reports_every_iteration() {
     let m = mission(CHAIN);
-    let r = tune(&m, &TuneOptions { iterations: 3, step: 0.05, from_unsafe: false, force_gradient: false }, |_| {}).unwrap();
+    let r =
+        tune(&m, &TuneOptions { iterations: 3, step: 0.05, from_unsafe: false, force_gradient: false, line_search: true }, |_| {}).unwrap();
     assert_eq!(r.iterations.len(), 4);
     assert_eq!(r.stopped, None);
     for row in &r.iterations {
@@ -153,7 +154,8 @@ fn tuning_keeps_the_loop_stable_and_reports_every_iteration() {
 #[test]
 fn a_destabilising_step_is_halved() {
     let m = mission(CHAIN_EXAMPLE);
-    let r = tune(&m, &TuneOptions { iterations: 1, step: 5.0, from_unsafe: false, force_gradient: false }, |_| {}).unwrap();
+    let r =
+        tune(&m, &TuneOptions { iterations: 1, step: 5.0, from_unsafe: false, force_gradient: false, line_search: true }, |_| {}).unwrap();
     assert_eq!(r.iterations.len(), 2, "{:?}", r.stopped);
     let row = &r.iterations[1];
     assert!(row.halvings > 0, "{row:?}");
