@@ -78,8 +78,8 @@ fn existing_outputs_are_kept_without_force_and_replaced_with_it() {
     // The temporary files of the rename are gone, and nothing else was written.
     let mut names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     names.sort();
-    // (`.ergc-lock` is the directory's lock file, kept: removing it would race with a second run.)
-    assert_eq!(names, [".ergc-lock", "conjuncts.svg", "dsm.svg", "report.html", "report.json", "trace.csv", "trajectory.svg"]);
+    // (`.ergc-lock`, the directory's lock file, is removed when the run ends; cli/output.rs.)
+    assert_eq!(names, ["conjuncts.svg", "dsm.svg", "report.html", "report.json", "trace.csv", "trajectory.svg"]);
 }
 
 #[cfg(unix)]

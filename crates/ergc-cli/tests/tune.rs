@@ -152,6 +152,9 @@ fn tune_write_gives_a_mission_with_the_best_gains() {
     assert!(out.lines().any(|l| l.trim_start().starts_with(&format!("{it}*"))), "{out}");
     let written = std::fs::read_to_string(&target).unwrap();
     assert!(written.contains("// A jerk-controlled point in the plane"), "{written}");
+    // Only the file asked for is left in its folder (no lock file, no temporary).
+    let left: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(left, ["tuned.stl"]);
     // The gains in the file are the best line's (to its 4 decimals).
     let gains_line = written.lines().find(|l| l.trim_start().starts_with("gains")).unwrap();
     let inside = gains_line.split('(').nth(1).unwrap().split(')').next().unwrap();
