@@ -156,8 +156,9 @@ fn monitor(spec: &str, csv: &str, reps: usize) -> String {
 /// signal), SAMPLES samples fed one `update` at a time (verdicts drained after each), per rep a
 /// `reset` first. Median and minimum seconds per sample.
 fn online(formula: &str, samples: usize, reps: usize) -> String {
-    use ergc::monitor::{Final, Monitor, MonitorOptions};
-    let mut monitor = Monitor::from_formula(0, formula, &["a"], &MonitorOptions::default()).unwrap_or_else(|d| fail(&format!("{d:?}")));
+    use ergc::monitor::{Final, MonitorOptions};
+    let mut monitor = ergc::pipeline::monitor::formula_monitor(0, formula, &["a"], &MonitorOptions::default())
+        .unwrap_or_else(|d| fail(&format!("{d:?}")));
     let a = signal(samples, 0.5);
     let mut finals: Vec<Final> = Vec::new();
     let mut last = f64::NAN;

@@ -626,7 +626,7 @@ fn tune<'py>(
     out.set_item("stopped", r.stopped.as_ref().map(|s| s.diagnostic().message))?;
     let warnings: Vec<String> = tuned.warnings().iter().map(|d| format!("{}: {}", d.code, d.message)).collect();
     out.set_item("warnings", PyList::new(py, warnings)?)?;
-    out.set_item("columns", columns_to_py(py, columns::tune_columns(r))?)?;
+    out.set_item("columns", columns_to_py(py, ergc::tune::table::tune_columns(r))?)?;
     Ok(out)
 }
 

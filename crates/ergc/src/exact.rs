@@ -17,8 +17,6 @@
 //! otherwise NaN, "out of reach", which callers refuse with a diagnostic (E0609), never a
 //! finite wrong value.
 
-use crate::check::typed::{Affine, SignalId};
-
 /// Partial sums held inline before spilling to the heap: a sum of n numbers holds at most n
 /// partials, and predicates have a few terms.
 const INLINE: usize = 32;
@@ -64,6 +62,11 @@ impl ExactSum {
 
     fn scaled(scale: (f64, f64)) -> Self {
         ExactSum { scale, ..ExactSum::new() }
+    }
+
+    /// An empty sum at this sum's scale: for an inner sum added back with [`ExactSum::add_abs`].
+    pub fn nested(&self) -> Self {
+        ExactSum::scaled(self.scale)
     }
 
     /// Whether an addition overflowed (the sum is then meaningless; [`dot`] retries scaled).
@@ -236,7 +239,7 @@ fn round(partials: &[f64]) -> f64 {
 /// (a product beyond 2¹⁰⁸⁸), once more with both factors scaled by 2⁻⁵⁵⁰: a value beyond
 /// `±f64::MAX` is then `±∞`, and one within range, which this scale no longer computes exactly
 /// (the small terms underflow), is NaN: refused, never a finite wrong value.
-fn with_retry(fill: impl Fn(&mut ExactSum)) -> f64 {
+pub fn with_retry(fill: impl Fn(&mut ExactSum)) -> f64 {
     let mut sum = ExactSum::new();
     fill(&mut sum);
     if !sum.overflowed() {
@@ -273,28 +276,15 @@ pub fn dot(terms: impl Iterator<Item = (f64, f64)> + Clone, constant: f64) -> f6
     })
 }
 
-/// The value of `f` at one sample (`x(signal)` each signal's value): `Σ cᵢ·xᵢ + Σ wⱼ·|innerⱼ| +
-/// constant` exactly, each `|innerⱼ|` exact too, rounded once as [`dot`].
-pub fn affine(f: &Affine, x: &impl Fn(SignalId) -> f64) -> f64 {
-    with_retry(|sum| fill_affine(sum, f, x))
-}
-
-fn fill_affine(sum: &mut ExactSum, f: &Affine, x: &impl Fn(SignalId) -> f64) {
-    for &(signal, coefficient) in &f.terms {
-        sum.add_product(coefficient, x(signal));
-    }
-    for (inner, weight) in &f.abs {
-        let mut s = ExactSum::scaled(sum.scale);
-        fill_affine(&mut s, inner, x);
-        sum.add_abs(*weight, &s);
-    }
-    sum.add_product(f.constant, 1.0);
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::check::typed::Affine;
     use proptest::prelude::*;
+
+    fn affine(f: &Affine, x: &impl Fn(usize) -> f64) -> f64 {
+        f.eval(x)
+    }
 
     /// A number as an exact binary fraction `m · 2^e` with `m` an i128 and a common exponent:
     /// the sum of products of doubles of bounded exponent range, computed exactly in integers.

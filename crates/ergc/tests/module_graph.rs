@@ -13,12 +13,7 @@ use std::path::Path;
 
 /// Edges that close a cycle today, each with why it exists and how it goes away. The test
 /// fails when one of them no longer exists, so that the list only shrinks.
-const KNOWN: &[(&str, &str, &str)] = &[
-    ("exact", "check", "exact::affine evaluates a `check::typed::Affine`: pass its parts (terms, constant) instead"),
-    ("compile", "diagnostics", "compile/mod.rs words a fallback funnel's reason with `Diagnostic::from(&CompileError)`"),
-    ("monitor", "diagnostics", "`Monitor::from_mission` returns `Vec<Diagnostic>` (monitor/online.rs)"),
-    ("report", "tune", "report/tune.rs, csv.rs and columns.rs render `TuneResult`, while tune builds its runs' `Report`s"),
-];
+const KNOWN: &[(&str, &str, &str)] = &[];
 
 /// The loop by design: the compiler simulates (verification runs, profile funnels).
 const BY_DESIGN: &[(&str, &str)] = &[("compile", "sim"), ("sim", "compile")];
@@ -186,7 +181,6 @@ fn the_planner_uses_only_the_leaves_and_the_compiler_uses_it() {
 }
 
 #[test]
-#[ignore = "fails until the KNOWN edges are removed: the tolerance move to a leaf `time` module, and the diagnostics/tune edges of compile, monitor and report"]
 fn only_the_verification_loop_is_a_cycle() {
     let g = graph();
     let found: Vec<String> =

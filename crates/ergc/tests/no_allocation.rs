@@ -135,7 +135,7 @@ fn the_streaming_monitor_allocates_nothing_after_its_windows_fill() {
     use ergc::monitor::{Final, Monitor, MonitorOptions};
     let formula = "G[0, 1] F[0, 0.5] (x > 0) & (x > -0.5 U[0, 0.3] y < 0.5) & H[0, 0.2] (y > -1.5) \
                    & (x > -1 S[0, 1] y > 0) & (prev (x > 0) -> abs(y) <= 1.5) & O (x > 0.99)";
-    let mut monitor = Monitor::from_formula(0, formula, &["x", "y"], &MonitorOptions::default()).unwrap();
+    let mut monitor = ergc::pipeline::monitor::formula_monitor(0, formula, &["x", "y"], &MonitorOptions::default()).unwrap();
     let mut finals: Vec<Final> = Vec::new();
     let mut last = 0.0;
     let mut feed = |monitor: &mut Monitor, finals: &mut Vec<Final>, from: usize, to: usize| {

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use ergc::number::{fixed, scientific};
 use ergc::pipeline::{self, tune::check_options, LoadOptions};
-use ergc::report::csv::tune_csv;
+use ergc::tune::table::tune_csv;
 
 use super::args::Outputs;
 use super::output::{default_dir, OutputSet};
@@ -143,7 +143,7 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
         }
     };
     let result = &run.result;
-    out!("{}", ergc::report::tune::table(result));
+    out!("{}", ergc::tune::table::table(result));
     session.emit(&run.warnings());
     outln!(
         "{} iterations in {} s (step {} relative, normalised gradient{})",
@@ -152,7 +152,7 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
         options.step,
         if options.line_search { ", line search on the true loss" } else { ", no line search" }
     );
-    outln!("{}", ergc::report::tune::best_line(result));
+    outln!("{}", ergc::tune::table::best_line(result));
     if let Some(fresh) = &run.fresh {
         outln!("{}", fresh.line());
     }

@@ -56,7 +56,7 @@ pub fn check(file: &SourceFile, options: &CheckOptions) -> Checked {
 
 /// Checks a formula on its own as a monitor spec over the given signals (`signal a, b, …` then
 /// `spec FORMULA`): the front end of `ergc monitor --formula` and of the library's
-/// `Monitor::from_formula`. The signals' declarations have empty spans in the formula's file.
+/// `pipeline::monitor::formula_monitor`. The signals' declarations have empty spans in the formula's file.
 pub fn check_formula(formula: &ast::Formula, signals: &[&str], options: &CheckOptions) -> Checked {
     let span = formula.span();
     let at_start = Span { end: span.start, ..span };

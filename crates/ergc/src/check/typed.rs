@@ -528,7 +528,7 @@ pub use crate::syntax::ast::Comparison as CmpOp;
 /// `abs` is empty (the only functions a monitor predicate adds are absolute values, `abs(e)`).
 ///
 /// Invariant: at most one term per signal, all numbers finite. Its value is computed exactly and
-/// rounded once ([`crate::exact::affine`]): no cancellation, no intermediate overflow
+/// rounded once ([`Affine::eval`]): no cancellation, no intermediate overflow
 /// (docs/semantics.md#space-robustness-donzémaler-discrete-time).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Affine {
@@ -565,9 +565,23 @@ impl Affine {
 
     /// The value at one sample, `x(signal)` giving each signal's value: the exact value rounded
     /// once, `±∞` only when the exact value is beyond `±f64::MAX`, NaN when a product is beyond
-    /// about 2¹⁰⁸⁸ ([`crate::exact::affine`]; the fast and the reference evaluators both use it).
+    /// about 2¹⁰⁸⁸: `Σ cᵢ·xᵢ + Σ wⱼ·|innerⱼ| + constant` summed exactly, each `|innerⱼ|` exact
+    /// too, rounded once as [`crate::exact::dot`] (the fast and the reference evaluators both use
+    /// it).
     pub fn eval(&self, x: &impl Fn(SignalId) -> f64) -> f64 {
-        crate::exact::affine(self, x)
+        crate::exact::with_retry(|sum| self.fill(sum, x))
+    }
+
+    fn fill(&self, sum: &mut crate::exact::ExactSum, x: &impl Fn(SignalId) -> f64) {
+        for &(signal, coefficient) in &self.terms {
+            sum.add_product(coefficient, x(signal));
+        }
+        for (inner, weight) in &self.abs {
+            let mut s = sum.nested();
+            inner.fill(&mut s, x);
+            sum.add_abs(*weight, &s);
+        }
+        sum.add_product(self.constant, 1.0);
     }
 }
 

@@ -22,7 +22,6 @@ pub use program::*;
 use crate::check::model::closed_loop;
 use crate::check::typed::{Controller, InputMargin, Lyapunov, Matrix, Mission, Op};
 use crate::check::{top_conjuncts, typed::FormulaId};
-use crate::diagnostics::Diagnostic;
 use crate::geometry::Shape;
 use crate::linalg;
 use crate::span::Span;
@@ -1208,16 +1207,14 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
             program.eta = eta;
             program.tasks = candidate.tasks.clone();
             program.construction = empty_construction(given.is_some());
-            let d = Diagnostic::from(&error);
+            // The error's one-line message (its `Display`, worded with the diagnostics).
+            let message = error.to_string();
             for (i, t) in program.tasks.iter_mut().enumerate() {
                 let k = slack.map(|(first, ..)| trace.t.partition_point(|x| *x < first)).unwrap_or(0);
                 let binding = slack.and_then(|_| binding_task(&candidate, &trace, k.min(trace.t.len().saturating_sub(1))));
                 t.feasibility = Some(Feasibility {
                     verified: false,
-                    reason: format!(
-                        "no construction keeps the smooth-min margin along the nominal trajectory ({}); default funnel",
-                        d.message
-                    ),
+                    reason: format!("no construction keeps the smooth-min margin along the nominal trajectory ({message}); default funnel"),
                 });
                 if binding == Some(i) {
                     if let Some((from, to, max, samples)) = slack {

@@ -544,6 +544,14 @@ fn unreachable_deadline(span: crate::span::Span, deadline: f64, earliest: Option
     }
 }
 
+/// A compile error's one-line message (the diagnostic's): how the compiler words an error in a
+/// program field without depending on this module.
+impl std::fmt::Display for crate::compile::CompileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&Diagnostic::from(self).message)
+    }
+}
+
 impl From<&crate::compile::CompileWarning> for Diagnostic {
     fn from(w: &crate::compile::CompileWarning) -> Self {
         match w {

@@ -40,7 +40,7 @@ pub(crate) fn evaluate_in(formulas: &Formulas, regions: &[Region], trace: TraceV
                 Op::True => (f64::INFINITY, true),
                 Op::False => (f64::NEG_INFINITY, false),
                 Op::Compare { diff, op } => {
-                    // The exact value rounded once (docs/semantics.md, `exact::affine`).
+                    // The exact value rounded once (docs/semantics.md, `Affine::eval`).
                     let e = diff.eval(&|signal| trace.columns[signal][k]);
                     match op {
                         CmpOp::Gt => (e, e > 0.0),

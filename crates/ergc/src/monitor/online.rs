@@ -311,27 +311,6 @@ impl Monitor {
         Monitor::new(&mission.formulas, &mission.regions, mission.position.clone(), names, mission.spec, options)
     }
 
-    /// A monitor of a formula given as text (file `file` for the diagnostics' spans) over the
-    /// signals `signals`, in that order: what a Python or ROS wrapper builds from
-    /// `Monitor("G[0, 5] (x > 0)", ["x"])`. Sub-formulas are named by node id
-    /// ([`Monitor::formulas`] gives their spans in `text`). Every problem of the formula is a
-    /// diagnostic with a code (E01xx syntax, E02xx names, E03xx windows).
-    pub fn from_formula(
-        file: crate::span::FileId,
-        text: &str,
-        signals: &[&str],
-        options: &MonitorOptions,
-    ) -> Result<Monitor, Vec<crate::diagnostics::Diagnostic>> {
-        use crate::diagnostics::Diagnostic;
-        let formula = crate::syntax::parse_formula(file, text).map_err(|e| vec![Diagnostic::from(&e)])?;
-        let checked = crate::check::check_formula(&formula, signals, &crate::check::CheckOptions::default());
-        let Some(mission) = checked.mission else {
-            return Err(checked.problems.iter().map(Diagnostic::from).collect());
-        };
-        Monitor::from_mission(&mission, options)
-            .map_err(|e| vec![crate::diagnostics::messages::monitor_build_error(&e, mission.formulas.node(mission.spec).span)])
-    }
-
     /// A monitor of `root` over an arena, reading one value per signal in `signals` per sample.
     pub fn new(
         formulas: &Formulas,

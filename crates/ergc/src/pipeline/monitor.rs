@@ -156,6 +156,17 @@ pub fn formula_mission(file: FileId, text: &str, signals: &[&str]) -> Result<(Mi
     }
 }
 
+/// A monitor of a formula given as text (file `file` for the diagnostics' spans) over the
+/// signals `signals`, in that order: what a Python or ROS wrapper builds from
+/// `Monitor("G[0, 5] (x > 0)", ["x"])`. Sub-formulas are named by node id
+/// ([`Monitor::formulas`] gives their spans in `text`). Every problem of the formula is a
+/// diagnostic with a code (E01xx syntax, E02xx names, E03xx windows).
+pub fn formula_monitor(file: FileId, text: &str, signals: &[&str], options: &monitor::MonitorOptions) -> Result<Monitor, Vec<Diagnostic>> {
+    let (mission, _warnings) = formula_mission(file, text, signals)?;
+    Monitor::from_mission(&mission, options)
+        .map_err(|e| vec![crate::diagnostics::messages::monitor_build_error(&e, mission.formulas.node(mission.spec).span)])
+}
+
 /// The signal columns of a CSV header line for `--formula`: every column but `t`/`time`, in
 /// order (names unquoted and trimmed as the trace reader reads them).
 pub fn header_signals(header: &str) -> Vec<String> {

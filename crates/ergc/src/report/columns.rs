@@ -1,7 +1,7 @@
 //! The CSV files of [`super::csv`] as typed columns, for front ends that hand arrays to their
 //! users (the Python package's numpy columns): the same names, in the same order, with the same
 //! values. A test writes these columns back as CSV and requires the very bytes of
-//! [`super::csv::trace_csv`], [`super::csv::sweep_csv`] and [`super::csv::tune_csv`].
+//! [`super::csv::trace_csv`], [`super::csv::sweep_csv`] and `crate::tune::table::tune_csv`.
 //!
 //! Absent values: a number the CSV leaves empty is NaN; a flag or count of a sweep run that
 //! did not run is `None` (front ends that need a plain array write it as `false` / −1, never as
@@ -10,7 +10,6 @@
 use crate::compile::Program;
 use crate::report::sweep::Sweep;
 use crate::sim::trace::Trace;
-use crate::tune::TuneResult;
 
 /// One column.
 #[derive(Clone, Debug, PartialEq)]
@@ -114,27 +113,6 @@ pub fn sweep_columns(sweep: &Sweep) -> Columns {
     out
 }
 
-/// The columns of `tune.csv` ([`super::csv::tune_csv`]): `iteration`, θ by parameter name,
-/// `loss`, `dsm_mean`, `t_g`, `t_a`, `gap`, `dsm_min`, `satisfied`, `safe`, `halvings`.
-pub fn tune_columns(result: &TuneResult) -> Columns {
-    let it = &result.iterations;
-    let float = |f: &dyn Fn(&crate::tune::Iteration) -> f64| Column::Float(it.iter().map(f).collect());
-    let mut out: Columns = vec![("iteration".into(), Column::Int(it.iter().map(|r| Some(r.iteration as u64)).collect()))];
-    for (i, name) in result.names.iter().enumerate() {
-        out.push((name.clone(), float(&|r| r.theta.get(i).copied().unwrap_or(f64::NAN))));
-    }
-    out.push(("loss".into(), float(&|r| r.loss)));
-    out.push(("dsm_mean".into(), float(&|r| r.dsm_mean)));
-    out.push(("t_g".into(), float(&|r| r.t_g.unwrap_or(f64::NAN))));
-    out.push(("t_a".into(), float(&|r| r.t_a.unwrap_or(f64::NAN))));
-    out.push(("gap".into(), float(&|r| r.gap().unwrap_or(f64::NAN))));
-    out.push(("dsm_min".into(), float(&|r| r.dsm_min)));
-    out.push(("satisfied".into(), Column::Bool(it.iter().map(|r| Some(r.satisfied)).collect())));
-    out.push(("safe".into(), Column::Bool(it.iter().map(|r| Some(r.safe)).collect())));
-    out.push(("halvings".into(), Column::Int(it.iter().map(|r| Some(r.halvings as u64)).collect())));
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -197,7 +175,7 @@ spec F[2, 6] in(goal)
 
         let options = pipeline::tune_options(&loaded.mission, Some(2), None);
         let tuned = pipeline::tune(&loaded, &options, &mut |_| {}, &|| false).unwrap();
-        let csv = super::super::csv::tune_csv(&tuned.result);
-        assert_eq!(to_csv(&tune_columns(&tuned.result), 0, &csv, &["t_g", "t_a", "gap"]), csv);
+        let csv = crate::tune::table::tune_csv(&tuned.result);
+        assert_eq!(to_csv(&crate::tune::table::tune_columns(&tuned.result), 0, &csv, &["t_g", "t_a", "gap"]), csv);
     }
 }

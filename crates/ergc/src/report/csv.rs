@@ -7,7 +7,7 @@
 //!   guessing.
 //! - [`vehicle_csv`]: `vehicle.csv`, a quadrotor run's rigid body per governor sample.
 //! - [`sweep_csv`]: `sweep.csv`, one row per run of a sweep.
-//! - [`tune_csv`]: `tune.csv`, one row per tuning iteration.
+//! - `tune.csv` is `crate::tune::table::tune_csv` (one row per tuning iteration).
 //! - [`signal_csv`]: the robustness signal `ergc monitor --signal` prints.
 
 use std::fmt::Write as _;
@@ -17,34 +17,33 @@ use crate::number::Plain;
 use crate::report::sweep::{Row, Sweep};
 use crate::sim::quadrotor::VehicleTrace;
 use crate::sim::trace::Trace;
-use crate::tune::TuneResult;
 
 /// A CSV document being written into memory.
-struct Table {
+pub(crate) struct Table {
     writer: csv::Writer<Vec<u8>>,
     cell: String,
 }
 
 impl Table {
-    fn new() -> Table {
+    pub(crate) fn new() -> Table {
         Table { writer: csv::WriterBuilder::new().from_writer(Vec::new()), cell: String::new() }
     }
 
     /// One text field (quoted when it holds a comma, a quote or a line break).
-    fn text(&mut self, s: &str) {
+    pub(crate) fn text(&mut self, s: &str) {
         // Writing into a `Vec` cannot fail: the writer's errors are its sink's IO errors.
         let _ = self.writer.write_field(s);
     }
 
     /// One number by [`crate::number`]'s rule.
-    fn num(&mut self, v: f64) {
+    pub(crate) fn num(&mut self, v: f64) {
         self.cell.clear();
         let _ = write!(self.cell, "{}", Plain(v));
         let _ = self.writer.write_field(self.cell.as_bytes());
     }
 
     /// A number, or an empty field.
-    fn opt(&mut self, v: Option<f64>) {
+    pub(crate) fn opt(&mut self, v: Option<f64>) {
         match v {
             Some(v) => self.num(v),
             None => self.text(""),
@@ -52,18 +51,18 @@ impl Table {
     }
 
     /// Any `Display` value (counts, flags).
-    fn show(&mut self, v: impl std::fmt::Display) {
+    pub(crate) fn show(&mut self, v: impl std::fmt::Display) {
         self.cell.clear();
         let _ = write!(self.cell, "{v}");
         let _ = self.writer.write_field(self.cell.as_bytes());
     }
 
     /// Ends the current record.
-    fn end(&mut self) {
+    pub(crate) fn end(&mut self) {
         let _ = self.writer.write_record(None::<&[u8]>);
     }
 
-    fn header<S: AsRef<str>>(&mut self, names: impl IntoIterator<Item = S>) {
+    pub(crate) fn header<S: AsRef<str>>(&mut self, names: impl IntoIterator<Item = S>) {
         for n in names {
             self.text(n.as_ref());
         }
@@ -72,7 +71,7 @@ impl Table {
 
     /// The document, without copying it (a copy would double the peak memory of a long
     /// `trace.csv`, which docs/reliability.md#8-limits budgets).
-    fn finish(self) -> String {
+    pub(crate) fn finish(self) -> String {
         let bytes = match self.writer.into_inner() {
             Ok(bytes) => bytes,
             // Flushing into a `Vec` cannot fail; keep what was written if it somehow did.
@@ -260,40 +259,6 @@ fn sweep_row(out: &mut Table, r: &Row) {
         }
     }
     out.end();
-}
-
-/// `tune.csv`: `iteration`, θ by parameter name, `loss`, `dsm_mean`, `t_g`, `t_a`, `gap`,
-/// `dsm_min`, `satisfied`, `safe`, `halvings`.
-pub fn tune_csv(result: &TuneResult) -> String {
-    let mut out = Table::new();
-    out.header(std::iter::once("iteration").chain(result.names.iter().map(String::as_str)).chain([
-        "loss",
-        "dsm_mean",
-        "t_g",
-        "t_a",
-        "gap",
-        "dsm_min",
-        "satisfied",
-        "safe",
-        "halvings",
-    ]));
-    for r in &result.iterations {
-        out.show(r.iteration);
-        for v in &r.theta {
-            out.num(*v);
-        }
-        out.num(r.loss);
-        out.num(r.dsm_mean);
-        out.opt(r.t_g);
-        out.opt(r.t_a);
-        out.opt(r.gap());
-        out.num(r.dsm_min);
-        out.show(r.satisfied);
-        out.show(r.safe);
-        out.show(r.halvings);
-        out.end();
-    }
-    out.finish()
 }
 
 #[cfg(test)]

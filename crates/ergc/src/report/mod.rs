@@ -14,7 +14,6 @@ pub mod monitored;
 pub mod stall;
 pub mod summary;
 pub mod sweep;
-pub mod tune;
 pub mod vehicle;
 
 use serde::Serialize;

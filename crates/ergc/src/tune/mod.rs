@@ -19,11 +19,12 @@
 //! normalised gradient descent, and a step may raise the loss (W0421).
 //!
 //! The library does no IO: [`tune`] returns the iterations and the first and last traces;
-//! `ergc tune` prints and writes them (`crate::report::tune::table`, `crate::report::csv::tune_csv`).
+//! `ergc tune` prints and writes them (`crate::tune::table::table`, `crate::tune::table::tune_csv`).
 
 pub mod hessian;
 pub mod plant;
 pub mod sensitivity;
+pub mod table;
 pub mod write;
 
 use crate::check::typed::Mission;

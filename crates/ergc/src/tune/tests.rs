@@ -146,7 +146,7 @@ fn tuning_keeps_the_loop_stable_and_reports_every_iteration() {
         let p = program_at(&Parameters::of(&m).unwrap(), &m, &row.theta).unwrap();
         assert!(plant::is_stable(&p));
     }
-    let text = crate::report::csv::tune_csv(&r);
+    let text = crate::tune::table::tune_csv(&r);
     assert_eq!(text.lines().count(), 5);
 }
 
@@ -232,7 +232,7 @@ fn tuning_warnings_say_when_the_loss_rose_and_safety_was_lost() {
     assert!(w[0].notes.iter().any(|n| n.contains("10.57000") && n.contains("7.61000")), "{:?}", w[0].notes);
     assert!(w[1].notes.iter().any(|n| n.contains("unsafe: iterations 2")), "{:?}", w[1].notes);
     assert!(
-        crate::report::tune::best_line(&result).starts_with("best: iteration 1 (loss 6.00000 from 7.61000; safe, satisfied): kp = 1.0000")
+        crate::tune::table::best_line(&result).starts_with("best: iteration 1 (loss 6.00000 from 7.61000; safe, satisfied): kp = 1.0000")
     );
 }
 
