@@ -544,12 +544,26 @@ fn unreachable_deadline(span: crate::span::Span, deadline: f64, earliest: Option
     }
 }
 
-/// A compile error's one-line message (the diagnostic's): how the compiler words an error in a
-/// program field without depending on this module.
+/// A compile error's one-line message (the diagnostic's; `{:#}` prefixes its code, `E0311: …`):
+/// how the compiler words an error in a program field without depending on this module.
 impl std::fmt::Display for crate::compile::CompileError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&Diagnostic::from(self).message)
+        one_line(&Diagnostic::from(self), f)
     }
+}
+
+/// A compile warning's one-line message, as [`crate::compile::CompileError`]'s.
+impl std::fmt::Display for crate::compile::CompileWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        one_line(&Diagnostic::from(self), f)
+    }
+}
+
+fn one_line(d: &Diagnostic, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+    if f.alternate() {
+        write!(f, "{}: ", d.code.as_str())?;
+    }
+    f.write_str(&d.message)
 }
 
 impl From<&crate::compile::CompileWarning> for Diagnostic {
