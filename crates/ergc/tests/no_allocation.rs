@@ -160,3 +160,27 @@ fn the_streaming_monitor_allocates_nothing_after_its_windows_fill() {
     assert!(last.is_finite());
     assert_eq!(during, 0, "{during} allocations over 10,000,000 samples");
 }
+
+/// A user's loop stepping `ergc::sim::Controller` with its own integration of the plant (here
+/// the model's exact step) allocates nothing per step either.
+#[test]
+fn a_users_controller_loop_allocates_nothing_per_step() {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/paper/double_integrator.stl")).unwrap();
+    let fe = ergc::pipeline::front_end(0, &text, &CheckOptions::default());
+    let program = compile(&fe.mission.unwrap()).unwrap().0;
+    let pl = &program.plant;
+    let mut ctrl = ergc::sim::Controller::new(&program);
+    let (mut x, mut next) = (pl.x0.clone(), vec![0.0; pl.n]);
+    let before = allocations();
+    for k in 0..=program.simulate.steps {
+        ctrl.step(k as f64 * ctrl.dt(), &x).expect("the loop stays finite");
+        for (i, o) in next.iter_mut().enumerate() {
+            let row = |m: &ergc::check::typed::Matrix, v: &[f64]| (0..m.cols).map(|j| m.data[i * m.cols + j] * v[j]).sum::<f64>();
+            *o = row(&pl.phi, &x) + row(&pl.gamma, ctrl.governor());
+        }
+        std::mem::swap(&mut x, &mut next);
+    }
+    let during = allocations() - before;
+    let kinds = ctrl.events().len();
+    assert!(during <= 2 * kinds + 24, "{during} allocations over {} steps with {kinds} event kinds", program.simulate.steps);
+}

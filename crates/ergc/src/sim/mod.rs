@@ -1,6 +1,7 @@
 //! The `sim` stage: a compiled [`crate::compile::Program`] → a [`Trace`]: the ERG-guided CBF
-//! closed loop ([`erg`]), its QP layer ([`qp`]), the rigid-body quadrotor on that loop ([`quadrotor`], [`se3`]) and the recorded run ([`trace`]).
+//! controller a loop steps ([`controller`]), the closed loop of ergc's own runs ([`erg`]), its QP layer ([`qp`]), the rigid-body quadrotor on that loop ([`quadrotor`], [`se3`]) and the recorded run ([`trace`]).
 
+pub mod controller;
 pub mod erg;
 pub mod hocbf;
 pub mod qp;
@@ -8,6 +9,7 @@ pub mod quadrotor;
 pub mod se3;
 pub mod trace;
 
+pub use controller::{Controller, StepError, StepStatus};
 pub use trace::{Event, EventKind, Trace};
 
 /// The sample times `t_k = k·dt` of a run, computed so that they print as a user writes them.

@@ -164,30 +164,36 @@ impl Trace {
     /// Records an occurrence of `kind` at `time` with `value`; `worse(a, b)` says whether `a`
     /// is worse than `b`.
     pub(crate) fn event(&mut self, kind: EventKind, time: f64, value: f64, worse: fn(f64, f64) -> bool, detail: &str) {
-        match self.events.iter_mut().find(|e| e.kind == kind) {
-            Some(e) => {
-                e.count += 1;
-                e.last_time = time;
-                if worse(value, e.worst) {
-                    e.worst = value;
-                    e.worst_time = time;
-                }
-            }
-            None => self.events.push(Event {
-                kind,
-                first_time: time,
-                last_time: time,
-                count: 1,
-                worst: value,
-                worst_time: time,
-                detail: detail.to_string(),
-            }),
-        }
+        record_event(&mut self.events, kind, time, value, worse, detail);
     }
 
     /// The event of `kind`, if it happened.
     pub fn find(&self, kind: EventKind) -> Option<&Event> {
         self.events.iter().find(|e| e.kind == kind)
+    }
+}
+
+/// Records an occurrence of `kind` at `time` with `value` into `events`, aggregated by kind;
+/// `worse(a, b)` says whether `a` is worse than `b`. Allocates only for a kind's first record.
+pub(crate) fn record_event(events: &mut Vec<Event>, kind: EventKind, time: f64, value: f64, worse: fn(f64, f64) -> bool, detail: &str) {
+    match events.iter_mut().find(|e| e.kind == kind) {
+        Some(e) => {
+            e.count += 1;
+            e.last_time = time;
+            if worse(value, e.worst) {
+                e.worst = value;
+                e.worst_time = time;
+            }
+        }
+        None => events.push(Event {
+            kind,
+            first_time: time,
+            last_time: time,
+            count: 1,
+            worst: value,
+            worst_time: time,
+            detail: detail.to_string(),
+        }),
     }
 }
 
