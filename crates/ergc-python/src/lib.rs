@@ -8,6 +8,7 @@
 //! - `simulate` → `Run` ([`pipeline::simulate`]): verdicts, `report` (the dict of
 //!   `report.json`), `trace` (the columns of `trace.csv` as arrays).
 //! - `robustness`: a formula or a mission's spec on numpy columns ([`monitor::evaluate_view`]).
+//! - `Controller` ([`ergc::sim::Controller`]): `step(t, x) → u` from the caller's own loop.
 //! - `sweep`/`sweep_csv`/`merge_sweeps` ([`pipeline::sweep()`], [`pipeline::shard`]), `tune`
 //!   ([`pipeline::tune()`]).
 //!
@@ -352,6 +353,180 @@ fn simulate(py: Python<'_>, mission: &Mission, controller: Option<&str>) -> PyRe
             Some(d) => Err(check_error(py, &mission.files, &[d])),
             None => Err(PyRuntimeError::new_err(e.to_string())),
         },
+    }
+}
+
+/// The ERG-CBF controller of a mission, stepped by the caller's own loop
+/// ([`ergc::sim::Controller`], docs/method.md#the-controller-in-a-users-loop): `step(t, x)` takes
+/// the measured state and returns the input; Δ and the safe step use the measured state, and a
+/// measured Δ < 0 holds the governor (status `"dsm_negative"`, event E0501). `step` releases the
+/// GIL.
+#[pyclass(module = "ergc", name = "Controller")]
+struct PyController {
+    inner: ergc::sim::Controller<'static>,
+    /// Each conjunct's clause as written (the task's span in the mission's source).
+    clauses: Vec<String>,
+}
+
+fn step_error(e: &ergc::sim::StepError) -> PyErr {
+    match e {
+        ergc::sim::StepError::StateLength { .. } | ergc::sim::StepError::Time { .. } => PyValueError::new_err(e.to_string()),
+        _ => PyRuntimeError::new_err(e.to_string()),
+    }
+}
+
+#[pymethods]
+impl PyController {
+    /// The controller of `mission`'s compiled program, at its initial governor.
+    #[new]
+    fn new(mission: &Mission) -> Self {
+        let program = mission.loaded.program.clone();
+        let source = &mission.loaded.source;
+        let clauses = program.tasks.iter().map(|t| source.get(t.origin.range()).unwrap_or("").to_string()).collect();
+        PyController { inner: ergc::sim::Controller::owned(program), clauses }
+    }
+
+    /// One control step at time `t` with the measured state `x` (the plant's n components):
+    /// returns the input u (m components) to apply until the next step, one `dt` later.
+    /// Raises ValueError for a state of the wrong length or a time earlier than the previous
+    /// step's, RuntimeError (E0504, E0508) for a non-finite or diverged state; the governor is not
+    /// moved then.
+    fn step<'py>(&mut self, py: Python<'py>, t: f64, x: PyArrayLike1<'py, f64, AllowTypeChange>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x: Vec<f64> = x.as_array().to_vec();
+        let inner = &mut self.inner;
+        let u = py.detach(|| inner.step(t, &x).map(<[f64]>::to_vec));
+        match u {
+            Ok(u) => Ok(PyArray1::from_vec(py, u)),
+            Err(e) => Err(step_error(&e)),
+        }
+    }
+
+    /// Back to the start: g = g₀, every conjunct active, no events.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The input `u = K (x − M_x g) + M_u g` at state `x` with the current governor held: what
+    /// the method assumes the plant runs between two steps. Moves nothing.
+    fn feedback<'py>(&self, py: Python<'py>, x: PyArrayLike1<'py, f64, AllowTypeChange>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x = x.as_array();
+        let n = self.inner.program().plant.n;
+        if x.len() != n {
+            return Err(PyValueError::new_err(format!("the state has {} components; the plant has {n}", x.len())));
+        }
+        let mut out = vec![0.0; self.inner.program().plant.m];
+        self.inner.feedback(&x.to_vec(), &mut out);
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    /// The compiled control period (s): call `step` once every `dt`.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.dt()
+    }
+
+    /// The plant's state dimension n, input dimension m and output dimension p.
+    #[getter]
+    fn shape(&self) -> (usize, usize, usize) {
+        let pl = &self.inner.program().plant;
+        (pl.n, pl.m, pl.p)
+    }
+
+    /// The governor g_k in effect over the current step (g₀ before the first).
+    #[getter]
+    fn g<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.inner.governor().to_vec())
+    }
+
+    /// The governor g_{k+1} the last step chose (the next step's g).
+    #[getter]
+    fn g_next<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.inner.next_governor().to_vec())
+    }
+
+    /// The input of the last step.
+    #[getter]
+    fn u<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.inner.input().to_vec())
+    }
+
+    /// Δ(x_k, g_k) of the last step, from the measured state (NaN before the first).
+    #[getter]
+    fn dsm(&self) -> f64 {
+        if self.inner.status() == ergc::sim::StepStatus::Idle {
+            f64::NAN
+        } else {
+            self.inner.dsm()
+        }
+    }
+
+    /// What the last step did with the governor: `"idle"`, `"nominal"`, `"shortened"`,
+    /// `"held"`, `"qp_failed"` or `"dsm_negative"`.
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.inner.status().name()
+    }
+
+    /// The safe step's λ of the last step (1: the whole proposal, 0: held).
+    #[getter]
+    fn step_fraction(&self) -> f64 {
+        self.inner.record().lambda
+    }
+
+    /// The task slack of the last step (> 0: a task was relaxed, W0502).
+    #[getter]
+    fn slack(&self) -> f64 {
+        self.inner.record().slack
+    }
+
+    /// The agent's clearance to each obstacle at the last step, `sd_j(C x_k) − inflation_j`.
+    #[getter]
+    fn clearance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.inner.clearance().to_vec())
+    }
+
+    /// Which conjuncts' barriers were active at the last step (the `conjuncts`' order).
+    #[getter]
+    fn active(&self) -> Vec<bool> {
+        self.inner.active().to_vec()
+    }
+
+    /// Each conjunct after the last step: `clause` (as written), `kind` (`"always"` or
+    /// `"eventually"`), `status` (`"active"`, `"met"`, `"ended"`, `"released"`), `barrier`
+    /// (b_i, NaN when not active) and `predicate` (h_i at the measured output).
+    #[getter]
+    fn conjuncts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for i in 0..self.inner.conjuncts() {
+            let c = self.inner.conjunct(i);
+            let d = PyDict::new(py);
+            d.set_item("clause", &self.clauses[i])?;
+            d.set_item("kind", if c.kind == ergc::compile::program::TaskKind::Always { "always" } else { "eventually" })?;
+            d.set_item("status", c.status.name())?;
+            d.set_item("barrier", c.barrier)?;
+            d.set_item("predicate", c.predicate)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// The events since the start (or `reset`), one dict per kind: `code` (E0501, W0502, …),
+    /// `kind`, `first_time`, `last_time`, `count`, `worst`, `worst_time`, `detail`.
+    #[getter]
+    fn events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for e in self.inner.events() {
+            let value = serde_json::to_value(e).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+            let d = to_py(py, &value)?.cast_into::<PyDict>()?;
+            d.set_item("code", ergc::report::event_code(e.kind).to_string())?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    fn __repr__(&self) -> String {
+        let pl = &self.inner.program().plant;
+        format!("<ergc.Controller n={} m={} dt={} status={:?}>", pl.n, pl.m, self.inner.dt(), self.inner.status().name())
     }
 }
 
@@ -988,6 +1163,7 @@ fn ergc_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Mission>()?;
     m.add_class::<Run>()?;
     m.add_class::<Monitor>()?;
+    m.add_class::<PyController>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(loads, m)?)?;
     m.add_function(wrap_pyfunction!(_rebuild, m)?)?;
@@ -1006,6 +1182,7 @@ fn ergc_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "Mission",
         "Run",
         "Monitor",
+        "Controller",
         "load",
         "loads",
         "_rebuild",

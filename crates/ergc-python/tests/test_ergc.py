@@ -320,6 +320,80 @@ def test_monitor_refuses_bad_samples_and_keeps_its_state():
         ergc.Monitor("G[0, 1](x > 0)")
 
 
+# --- the controller in the caller's loop --------------------------------------------------------
+
+
+def docs_block(heading):
+    """The first python block under `heading` in docs/python.md."""
+    text = open(os.path.join(ROOT, "docs", "python.md")).read()
+    return text[text.index(heading) :].split("```python\n", 1)[1].split("```", 1)[0]
+
+
+def test_the_closed_loop_example_is_safe_and_satisfied_on_its_own_trace():
+    scope = {"__name__": "docs_python_md"}
+    exec(compile(docs_block("## Controller: ergc"), "docs/python.md", "exec"), scope)
+    path, fine, times, m = scope["path"], scope["fine"], np.array(scope["times"]), scope["m"]
+    # Safety from the user's own trace, at every RK4 sub-step, against every obstacle.
+    assert len(fine) == 4 * 8001 + 1
+    for o in m.program["obstacles"]:
+        assert o["shape"]["shape"] == "ball"
+        d = np.linalg.norm(fine - np.array(o["shape"]["center"]), axis=1) - o["shape"]["radius"]
+        assert d.min() > 0, o["name"]
+    # Satisfaction by ergc's monitor on the user's samples (the same as the streaming monitor's).
+    rho = ergc.robustness(m, times, {"y0": path[:, 0], "y1": path[:, 1]})
+    assert rho > 0 and rho == scope["rho"]
+    mon = ergc.Monitor(m)
+    outs = [mon.update(times, y0=path[:, 0], y1=path[:, 1]), mon.finish()]
+    samples = np.concatenate([o["sample"] for o in outs])
+    at0 = np.concatenate([o["robustness"] for o in outs])[samples == 0]
+    assert list(at0) == [rho]
+    ctrl = scope["ctrl"]
+    assert [c["status"] for c in ctrl.conjuncts][:2] == ["met", "met"]
+    assert all(e["code"] != "E0501" for e in ctrl.events)
+
+
+def test_a_loop_on_the_exact_model_is_simulate_sample_for_sample():
+    m = ergc.load("specs/paper/double_integrator.stl")
+    run = ergc.simulate(m)
+    tr = run.trace
+    pl = m.program["plant"]
+    mat = lambda d: np.array(d["data"]).reshape(d["rows"], d["cols"])  # noqa: E731
+    phi, gamma = mat(pl["phi"]), mat(pl["gamma"])
+    ctrl = ergc.Controller(m)
+    assert ctrl.dt == m.program["simulate"]["dt"] and ctrl.shape == (4, 2, 2) and ctrl.status == "idle"
+    x = np.array(pl["x0"], dtype=float)
+    for k in range(len(tr["t"])):
+        u = ctrl.step(float(tr["t"][k]), x)
+        assert ctrl.dsm == tr["dsm"][k] and list(u) == [tr["u0"][k], tr["u1"][k]], k
+        assert list(ctrl.g) == [tr["g0"][k], tr["g1"][k]], k
+        assert list(ctrl.active).count(True) == tr["active_tasks"][k], k
+        x = phi @ x + gamma @ ctrl.g
+    assert ctrl.status == "nominal"
+
+
+def test_a_measured_state_off_the_model_holds_the_governor():
+    m = ergc.load("specs/paper/double_integrator.stl")
+    ctrl = ergc.Controller(m)
+    for k in range(20):
+        ctrl.step(k * ctrl.dt, np.zeros(4))
+    g = ctrl.g_next
+    u = ctrl.step(20 * ctrl.dt, [0.0, 0.0, 30.0, 0.0])   # pushed toward the wall at 30 m/s
+    assert ctrl.dsm < 0 and ctrl.status == "dsm_negative"
+    assert list(ctrl.g) == list(g) and list(ctrl.g_next) == list(g), "the governor holds"
+    assert list(ctrl.feedback([0.0, 0.0, 30.0, 0.0])) == list(u)
+    (e,) = [e for e in ctrl.events if e["code"] == "E0501"]
+    assert e["kind"] == "dsm_negative" and e["count"] == 1 and e["worst"] == ctrl.dsm
+    with pytest.raises(ValueError, match="3 components"):
+        ctrl.step(21 * ctrl.dt, [0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="earlier"):
+        ctrl.step(0.0, np.zeros(4))
+    with pytest.raises(RuntimeError, match="E0504"):
+        ctrl.step(21 * ctrl.dt, [float("nan"), 0.0, 0.0, 0.0])
+    ctrl.reset()
+    assert ctrl.events == [] and ctrl.status == "idle" and math.isnan(ctrl.dsm)
+    assert list(ctrl.step(0.0, np.zeros(4))) == list(ergc.Controller(m).step(0.0, np.zeros(4)))
+
+
 # --- sweep ------------------------------------------------------------------------------------
 
 GRID = ["--param", "gap=0.4,0.9"]
