@@ -16,7 +16,7 @@ cargo test --release "$@"
 
 PY="${PYTHON:-python3}"
 VENV=target/py-venv
-REQS="maturin==1.16.* numpy pytest mypy==2.4.* dask[distributed]"
+REQS="maturin==1.16.* numpy pytest mypy==2.4.* dask[distributed] mujoco==4.2.0"
 if [ ! -x "$VENV/bin/python" ]; then
     echo "== creating $VENV"
     "$PY" -m venv "$VENV"
