@@ -48,4 +48,14 @@ grep -v '^\s*#' bench/requirements.txt | grep -v '^\s*$' | while read -r req; do
 done
 
 cargo build --release --bin ergc --example bench_ergc || { echo "bench: cargo build failed" >&2; exit 1; }
+# The controller's per-step latency from Python (bench/controller.py → bench/results-controller.md),
+# with the ergc wheel installed into bench/.venv as bench/python.sh does; the Rust side is the
+# divan bench `cargo bench --bench simulate -- controller_step`.
+if bench/.venv/bin/pip install -q "maturin==1.16.*" >>bench/out/pip.log 2>&1 \
+    && bench/.venv/bin/maturin build --release --quiet -m crates/ergc-python/Cargo.toml -o target/wheels -i bench/.venv/bin/python \
+    && bench/.venv/bin/pip install -q --force-reinstall --no-deps target/wheels/ergc-*-abi3-*.whl; then
+    bench/.venv/bin/python bench/controller.py || echo "bench: bench/controller.py failed" >&2
+else
+    echo "bench: could not build the ergc wheel; bench/results-controller.md not written" >&2
+fi
 exec bench/.venv/bin/python bench/run.py

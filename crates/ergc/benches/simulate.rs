@@ -116,3 +116,32 @@ fn line_search_dsm(bencher: divan::Bencher) {
         worst
     });
 }
+
+/// One `ergc::sim::Controller::step` from a user's loop (docs/method.md#the-controller-in-a-users-loop):
+/// the measured state in, the input out (barriers, DSM, QP, safe step; no trace recorded), at
+/// the paper mission's samples 500, 1300 and 5000 as in [`one_step`]. The loop up to sample k
+/// (the exact model integrated by the caller) runs outside the timing, one input per timed step.
+#[divan::bench(args = [500, 1300, 5000], sample_count = 200, sample_size = 1)]
+fn controller_step(bencher: divan::Bencher, k: usize) {
+    let p = program(&paper_text());
+    let dt = p.simulate.dt;
+    let pl = &p.plant;
+    bencher
+        .with_inputs(|| {
+            let mut c = ergc::sim::Controller::new(&p);
+            let mut x = pl.x0.clone();
+            for i in 0..k {
+                c.step(i as f64 * dt, &x).expect("paper run is finite");
+                let mut next = vec![0.0; pl.n];
+                for (r, o) in next.iter_mut().enumerate() {
+                    *o = (0..pl.n).map(|j| pl.phi.data[r * pl.n + j] * x[j]).sum::<f64>()
+                        + (0..pl.p).map(|j| pl.gamma.data[r * pl.p + j] * c.governor()[j]).sum::<f64>();
+                }
+                x = next;
+            }
+            (c, x)
+        })
+        .bench_local_refs(|(c, x)| {
+            divan::black_box(c.step(k as f64 * dt, x).expect("paper run is finite")[0]);
+        });
+}
