@@ -11,7 +11,7 @@ import ergc
 
 mujoco = __import__("mujoco")  # pinned by ./test.sh; a missing install fails the test
 
-from test_ergc import ROOT, docs_block  # noqa: E402
+from test_ergc import ROOT, at_root, docs_block  # noqa: E402, F401 (at_root: the autouse chdir to the root)
 
 from mujoco_scene import AGENT_RADIUS, SUBSTEPS, point_mass_xml  # noqa: E402
 
