@@ -107,6 +107,36 @@ fn program_text(p: &Program) -> String {
             );
         }
     }
+    if let Some(r) = &p.resolution {
+        let _ = writeln!(s, "spec as compiled (the monitor checks the spec as written; docs/method.md#choices):");
+        for w in &r.rewrites {
+            let kinds: Vec<&str> = w
+                .kinds
+                .iter()
+                .map(|k| match k {
+                    ergc::compile::rewrite::RewriteKind::Choice => "choice",
+                    ergc::compile::rewrite::RewriteKind::Dwell => "dwell",
+                    ergc::compile::rewrite::RewriteKind::Patrol => "patrol",
+                })
+                .collect();
+            let _ = writeln!(s, "  {}: {}", kinds.join(" + "), w.tasks.join(" & "));
+            let _ = writeln!(s, "      because: {}", w.reason);
+        }
+        let _ = writeln!(s, "  chosen: alternative {} of {}: {}", r.chosen + 1, r.alternatives.len(), r.reason);
+        for (i, a) in r.alternatives.iter().enumerate() {
+            let travel = if a.travel.is_finite() { format!("{} m", fixed(a.travel, 2)) } else { "no route".into() };
+            let _ = writeln!(
+                s,
+                "  {} {}. {} (planned route {travel}{}): {}",
+                if i == r.chosen { "*" } else { " " },
+                i + 1,
+                a.tasks.join(" & "),
+                if a.too_slow { ", misses a window at the governor's largest speed" } else { "" },
+                a.outcome
+            );
+        }
+        let _ = writeln!(s, "  rule: {}", r.rule);
+    }
     let c = &p.construction;
     let _ = writeln!(
         s,

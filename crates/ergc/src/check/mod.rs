@@ -428,7 +428,34 @@ fn fallback_dim(kind: &ast::Ident, body: &ast::Block) -> Option<usize> {
     }
 }
 
+/// Where [`fragment`] is in a mission spec's formula.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Level {
+    /// Conjunctions and disjunctions of temporal operators.
+    Task,
+    /// The body of a task's operator: a state formula, a disjunction of state formulas (a
+    /// choice, docs/method.md#choices), or — when `nest` says so — one temporal operator of the
+    /// kind the rewrites of docs/method.md#dwell-and-patrol-rewrites handle.
+    Body(Option<Nest>),
+    /// Predicates, negated predicates, conjunctions.
+    State,
+}
+
+/// The nested operator a task's body may hold.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Nest {
+    /// Inside `F[a, b]`: `G[c, d] ψ` (get there and stay).
+    Dwell,
+    /// Inside `G[a, b]`: `F[c, d] ψ` with `c < d` (a patrol).
+    Patrol,
+}
+
 /// Reports every place where a mission spec leaves the synthesisable fragment.
+///
+/// The fragment accepted here is the one the compiler lowers (docs/method.md#the-synthesisable-fragment):
+/// conjunctions and disjunctions of `G`, `F` and `U` over state formulas, a disjunction of state
+/// formulas as the body of a `G` or an `F`, `F[a, b] G[c, d] ψ` and `G[a, b] F[c, d] ψ` (c < d).
+/// Disjunctions are resolved and nested shapes rewritten by the compiler (compile::rewrite).
 fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckError>) {
     let mut report = |span: Span, violation: FragmentViolation| problems.push(CheckError::Fragment { span, violation, spec });
     // A barrier encodes an affine comparison with an interior (`e > c`, `e <= c`, …) or a region.
@@ -436,31 +463,31 @@ fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckE
         Op::Compare { diff, op } => diff.is_affine() && !matches!(op, CmpOp::Eq | CmpOp::Ne),
         _ => true,
     };
-    // Walk the task level: conjunctions of temporal operators.
-    let mut stack = vec![(root, true)];
-    while let Some((id, task_level)) = stack.pop() {
+    let mut stack = vec![(root, Level::Task)];
+    while let Some((id, level)) = stack.pop() {
         let node = f.node(id);
-        if task_level {
+        if level == Level::Task {
             match &node.op {
-                Op::And(children) if node.kind != Kind::State => {
+                Op::And(children) | Op::Or(children) if node.kind != Kind::State || matches!(node.op, Op::Or(_)) => {
                     for c in children.iter().rev() {
-                        stack.push((*c, true));
+                        stack.push((*c, Level::Task));
                     }
                 }
                 Op::Always { interval, body } | Op::Eventually { interval, body, .. } => {
                     if !interval.hi.is_finite() {
                         report(node.span, FragmentViolation::Unbounded);
                     }
-                    stack.push((*body, false));
+                    let nest = if matches!(node.op, Op::Always { .. }) { Nest::Patrol } else { Nest::Dwell };
+                    stack.push((*body, Level::Body(Some(nest))));
                 }
                 Op::Until { interval, lhs, rhs, .. } => {
                     if !interval.hi.is_finite() {
                         report(node.span, FragmentViolation::Unbounded);
                     }
-                    stack.push((*rhs, false));
-                    stack.push((*lhs, false));
+                    stack.push((*rhs, Level::State));
+                    stack.push((*lhs, Level::State));
                 }
-                Op::Or(_) | Op::Xor(..) => report(node.span, FragmentViolation::Disjunction),
+                Op::Xor(..) => report(node.span, FragmentViolation::Disjunction),
                 Op::Implies(..) | Op::Iff(..) => report(node.span, FragmentViolation::Implication),
                 op if op.is_past_or_step() => report(node.span, FragmentViolation::PastTime),
                 Op::Not(inner) if !matches!(f.node(*inner).op, Op::True | Op::False | Op::Compare { .. } | Op::Region { .. }) => {
@@ -468,27 +495,52 @@ fn fragment(f: &Formulas, root: FormulaId, spec: Span, problems: &mut Vec<CheckE
                 }
                 _ => report(node.span, FragmentViolation::StateWhereTaskNeeded),
             }
-        } else {
-            // State level: predicates, negated predicates, conjunctions.
-            match &node.op {
-                op @ Op::Compare { .. } if !barrier_predicate(op) => report(node.span, FragmentViolation::NoBarrier),
-                Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => {}
-                Op::Not(inner) => match &f.node(*inner).op {
-                    op @ Op::Compare { .. } if !barrier_predicate(op) => report(f.node(*inner).span, FragmentViolation::NoBarrier),
-                    Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => {}
-                    _ => report(node.span, FragmentViolation::NegatedNonPredicate),
-                },
-                Op::And(children) => {
+            continue;
+        }
+        if let Level::Body(nest) = level {
+            match (&node.op, nest) {
+                (Op::Or(children), _) => {
                     for c in children.iter().rev() {
-                        stack.push((*c, false));
+                        stack.push((*c, Level::State));
                     }
+                    continue;
                 }
-                Op::Or(_) | Op::Xor(..) => report(node.span, FragmentViolation::Disjunction),
-                Op::Implies(..) | Op::Iff(..) => report(node.span, FragmentViolation::Implication),
-                Op::Always { .. } | Op::Eventually { .. } | Op::Until { .. } => report(node.span, FragmentViolation::NestedTemporal),
-                Op::Once { .. } | Op::Historically { .. } | Op::Since { .. } | Op::Prev(_) | Op::Next(_) | Op::Rise(_) | Op::Fall(_) => {
-                    report(node.span, FragmentViolation::PastTime)
+                (Op::Always { interval, body }, Some(Nest::Dwell)) => {
+                    if !interval.hi.is_finite() {
+                        report(node.span, FragmentViolation::Unbounded);
+                    }
+                    stack.push((*body, Level::Body(None)));
+                    continue;
                 }
+                (Op::Eventually { interval, body, deadline: None }, Some(Nest::Patrol)) if interval.lo < interval.hi => {
+                    if !interval.hi.is_finite() {
+                        report(node.span, FragmentViolation::Unbounded);
+                    }
+                    stack.push((*body, Level::Body(None)));
+                    continue;
+                }
+                _ => {}
+            }
+        }
+        // State level: predicates, negated predicates, conjunctions.
+        match &node.op {
+            op @ Op::Compare { .. } if !barrier_predicate(op) => report(node.span, FragmentViolation::NoBarrier),
+            Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => {}
+            Op::Not(inner) => match &f.node(*inner).op {
+                op @ Op::Compare { .. } if !barrier_predicate(op) => report(f.node(*inner).span, FragmentViolation::NoBarrier),
+                Op::True | Op::False | Op::Compare { .. } | Op::Region { .. } => {}
+                _ => report(node.span, FragmentViolation::NegatedNonPredicate),
+            },
+            Op::And(children) => {
+                for c in children.iter().rev() {
+                    stack.push((*c, Level::State));
+                }
+            }
+            Op::Or(_) | Op::Xor(..) => report(node.span, FragmentViolation::Disjunction),
+            Op::Implies(..) | Op::Iff(..) => report(node.span, FragmentViolation::Implication),
+            Op::Always { .. } | Op::Eventually { .. } | Op::Until { .. } => report(node.span, FragmentViolation::NestedTemporal),
+            Op::Once { .. } | Op::Historically { .. } | Op::Since { .. } | Op::Prev(_) | Op::Next(_) | Op::Rise(_) | Op::Fall(_) => {
+                report(node.span, FragmentViolation::PastTime)
             }
         }
     }

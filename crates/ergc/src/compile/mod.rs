@@ -12,6 +12,7 @@
 pub mod funnel;
 pub mod hocbf;
 pub mod program;
+pub mod rewrite;
 mod state;
 
 use nalgebra::{DMatrix, DVector};
@@ -324,11 +325,120 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
         simulate: SimulateProgram { dt, horizon, steps },
         plant: plant_program,
         hocbf: None,
+        resolution: None,
     };
-    build_funnels(mission, &mut program, &mut warnings)?;
-    if mission.hocbf.is_some() || mission.simulate.controller == Controller::Hocbf {
-        program.hocbf = Some(hocbf::compile_hocbf(mission, &program, &mut warnings).map_err(|e| vec![e])?);
+    if rewrite::needed(mission) {
+        return compile_alternatives(mission, program);
     }
+    compile_tasks(mission, &mut program, &mut warnings)?;
+    Ok((program, warnings))
+}
+
+/// The funnels and, when asked for, the HOCBF baseline of a mission whose spec is in the
+/// construction's fragment.
+fn compile_tasks(mission: &Mission, program: &mut Program, warnings: &mut Vec<CompileWarning>) -> Result<(), Vec<CompileError>> {
+    build_funnels(mission, program, warnings)?;
+    if mission.hocbf.is_some() || mission.simulate.controller == Controller::Hocbf {
+        program.hocbf = Some(hocbf::compile_hocbf(mission, program, warnings).map_err(|e| vec![e])?);
+    }
+    Ok(())
+}
+
+/// A compile warning that says the verification did not succeed without slack.
+fn unverified(w: &CompileWarning) -> bool {
+    matches!(w, CompileWarning::ReliesOnSlack { .. } | CompileWarning::Unreachable { .. })
+}
+
+/// A compile result in one line, for [`rewrite::AlternativeRecord::outcome`].
+fn outcome(result: &Result<Vec<CompileWarning>, Vec<CompileError>>) -> String {
+    let line = |d: Diagnostic| format!("{}: {}", d.code.as_str(), d.message);
+    match result {
+        Ok(w) => match w.iter().find(|w| unverified(w)) {
+            None => "verified (the verification run needs no slack)".into(),
+            Some(w) => line(Diagnostic::from(w)),
+        },
+        Err(e) => e.first().map_or_else(|| "error".into(), |e| line(Diagnostic::from(e))),
+    }
+}
+
+/// Compiles a spec with choices, dwells or patrols (docs/method.md#choices): its alternatives
+/// ([`rewrite::alternatives`], each implying the spec as written) in order, until one verifies
+/// without slack; a dwell whose t* the reachability run finds too early (W0311) or whose run
+/// leans on slack is retried with a later t*. At most [`rewrite::MAX_COMPILED`] are compiled.
+/// When none verifies, the first that compiled is taken with its warnings; when none compiles,
+/// the errors of the first are returned.
+fn compile_alternatives(mission: &Mission, base: Program) -> Result<(Program, Vec<CompileWarning>), Vec<CompileError>> {
+    let dt = base.simulate.dt;
+    let mut queue: std::collections::VecDeque<rewrite::Alternative> = rewrite::alternatives(&base, mission).into();
+    let mut records: Vec<rewrite::AlternativeRecord> = Vec::new();
+    let mut taken: Option<(usize, Program, Vec<CompileWarning>, rewrite::Alternative, bool)> = None;
+    let mut first_errors: Option<Vec<CompileError>> = None;
+    let mut compiled = 0;
+    while let Some(alt) = queue.pop_front() {
+        let record =
+            |outcome: String| rewrite::AlternativeRecord { tasks: alt.texts(mission), travel: alt.travel, too_slow: alt.too_slow, outcome };
+        if compiled >= rewrite::MAX_COMPILED || taken.as_ref().is_some_and(|t| t.4) {
+            records.push(record("not compiled".into()));
+            continue;
+        }
+        compiled += 1;
+        let m = alt.mission(mission);
+        let mut program = base.clone();
+        let mut warnings = Vec::new();
+        let result = compile_tasks(&m, &mut program, &mut warnings).map(|_| warnings);
+        records.push(record(outcome(&result)));
+        match result {
+            Ok(warnings) => {
+                let verified = !warnings.iter().any(unverified);
+                if !verified {
+                    // A dwell the run could not meet in time: its t* later, tried next.
+                    for (i, (term, origin)) in alt.terms.iter().enumerate() {
+                        if !matches!(term, rewrite::Term::Dwell { .. }) {
+                            continue;
+                        }
+                        let later = warnings.iter().find_map(|w| match w {
+                            CompileWarning::Unreachable { span, earliest: Some(e), .. } if span == origin => Some(*e),
+                            CompileWarning::ReliesOnSlack { span, .. } if span == origin => {
+                                let (_, t, _) = alt.dwell_t_star.iter().find(|d| d.0 == i)?;
+                                let rewrite::Term::Dwell { window, .. } = term else { return None };
+                                Some(t + 0.5 * (window.hi - t))
+                            }
+                            _ => None,
+                        });
+                        if let Some(next) = later.and_then(|e| rewrite::retimed(&alt, i, e, dt)) {
+                            queue.push_front(next);
+                            break;
+                        }
+                    }
+                }
+                if taken.is_none() || verified {
+                    taken = Some((records.len() - 1, program, warnings, alt.clone(), verified));
+                }
+            }
+            Err(errors) => {
+                first_errors.get_or_insert(errors);
+            }
+        }
+    }
+    let Some((chosen, mut program, warnings, alt, verified)) = taken else {
+        return Err(first_errors.unwrap_or_default());
+    };
+    let reason = if verified {
+        if chosen == 0 {
+            "the first in the order (feasible, shortest planned route) verifies without slack".to_string()
+        } else {
+            format!("the first in the order that verifies without slack (alternative {} of {})", chosen + 1, records.len())
+        }
+    } else {
+        "no alternative tried verifies without slack: the first that compiles is taken, with its warnings".to_string()
+    };
+    program.resolution = Some(rewrite::Resolution {
+        rule: rewrite::RESOLUTION_RULE.to_string(),
+        rewrites: alt.rewrites(mission),
+        alternatives: records,
+        chosen,
+        reason,
+    });
     Ok((program, warnings))
 }
 
@@ -665,7 +775,7 @@ fn governor_levers_help(mission: &Mission, span: Span, earliest: f64) -> bool {
 }
 
 /// The temporal conjuncts as [`funnel::Pending`] tasks, with h built at sharpness `eta`.
-fn pending_tasks(mission: &Mission, eta: f64) -> Vec<funnel::Pending> {
+pub(crate) fn pending_tasks(mission: &Mission, eta: f64) -> Vec<funnel::Pending> {
     let f = &mission.formulas;
     let mut pending: Vec<funnel::Pending> = Vec::new();
     for id in top_conjuncts(f, mission.spec) {

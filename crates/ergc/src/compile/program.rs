@@ -7,7 +7,7 @@ use crate::geometry::Shape;
 use crate::span::Span;
 
 /// The schema version of [`Program`] (bumped on any change of its serialised form).
-pub const PROGRAM_SCHEMA: u32 = 5;
+pub const PROGRAM_SCHEMA: u32 = 6;
 
 /// A compiled mission.
 #[derive(Clone, Debug, Serialize)]
@@ -42,6 +42,11 @@ pub struct Program {
     /// The HOCBF baseline, when the file has a `hocbf` block or asks for `controller = hocbf`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hocbf: Option<super::hocbf::HocbfProgram>,
+    /// How a spec with choices, a dwell (`F G`) or a patrol (`G F`) was lowered into the tasks
+    /// above: the alternatives tried, the one compiled and why (docs/method.md#choices). The
+    /// tasks imply the spec as written, which is what the monitor checks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resolution: Option<super::rewrite::Resolution>,
 }
 
 /// The linear closed loop `ẋ = A x + B (K (x − x̄_g) + ū_g)`, `y = C x`.

@@ -309,17 +309,17 @@ impl From<&CheckError> for Diagnostic {
 }
 
 fn fragment(span: crate::span::Span, violation: FragmentViolation, spec: crate::span::Span) -> Diagnostic {
-    let tail = "the CBF construction takes only G, F and U over state formulas, joined by `&`; `ergc monitor` evaluates any STL formula";
+    let tail = "the CBF construction takes G, F and U over state formulas, joined by `&` and `|`, a `|` of state formulas under a G or an F, `F[a, b] G[c, d] ψ` and `G[a, b] F[c, d] ψ`; `ergc monitor` evaluates any STL formula";
     let d = match violation {
         FragmentViolation::Disjunction => Diagnostic::error(Code::E0301, "disjunction is outside the synthesisable fragment")
             .primary(span, "this disjunction")
-            .note("a CBF encodes a conjunction as a smooth minimum; a choice between tasks has no single barrier"),
+            .note("the compiler resolves a choice between tasks, or between the state formulas under a G or an F, by choosing one (docs/method.md#choices); it does not choose inside a conjunction of a state formula, inside an until's sides, or for `xor`"),
         FragmentViolation::NegatedNonPredicate => Diagnostic::error(Code::E0302, "only a predicate may be negated in a mission spec")
             .primary(span, "negation of a compound formula")
             .note("¬(φ ∧ ψ) is a disjunction and ¬G is F¬: neither has a barrier function"),
         FragmentViolation::NestedTemporal => Diagnostic::error(Code::E0303, "temporal operator nested inside another")
             .primary(span, "nested here")
-            .note("a time-varying barrier h(g) − γ(t) needs a state formula (no G, F, U) under each temporal operator"),
+            .note("a time-varying barrier h(g) − γ(t) needs a state formula under each temporal operator; the compiler rewrites `F[a, b] G[c, d] ψ` (reach and stay) and `G[a, b] F[c, d] ψ` with c < d (a patrol) into such tasks (docs/method.md#dwell-and-patrol-rewrites), and no other nesting"),
         FragmentViolation::Implication => Diagnostic::error(Code::E0304, "implication is outside the synthesisable fragment")
             .primary(span, "this implication")
             .note("φ → ψ is ¬φ ∨ ψ, a disjunction"),
