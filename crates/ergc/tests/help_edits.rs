@@ -54,11 +54,11 @@ fn an_unreachable_deadline_is_fixed_by_the_window_end_suggested() {
     let loaded = load(0, &text, &Default::default()).expect("it compiles, with a warning");
     let w: Vec<Diagnostic> = loaded.warnings.iter().filter(|d| d.code.to_string() == "W0311").cloned().collect();
     assert_eq!(w.len(), 1, "{w:?}");
-    assert!(w[0].message.contains("cannot be completed by t = 2 s"), "{}", w[0].message);
+    assert!(w[0].message.contains("cannot be completed by t = 3 s"), "{}", w[0].message);
     let help = w[0].help.clone().unwrap();
     // The help's example window end, `[…, N]`.
     let end: f64 = help.split("[…, ").nth(1).and_then(|r| r.split(']').next()).and_then(|n| n.parse().ok()).expect("an example window");
-    let edited = text.replace("spec F[0, 2] in(goal)", &format!("spec F[0, {end}] in(goal)"));
+    let edited = text.replace("spec F[0, 3] in(goal)", &format!("spec F[0, {end}] in(goal)"));
     let loaded = load(0, &edited, &Default::default()).expect("the edited file compiles");
     assert!(loaded.warnings.iter().all(|d| d.code.to_string() != "W0311"), "{:?}", loaded.warnings);
 }
@@ -291,4 +291,39 @@ fn reaches_too_far_apart_are_fixed_by_the_window_end_named() {
     assert!(load(0, &short, &Default::default()).is_err_and(|e| e.iter().any(|d| d.code.to_string() == "E0312")));
     // Putting the regions closer works too.
     assert!(accepted(&text.replace("circle((14, 0), 1)", "circle((8, 0), 1)")));
+}
+
+#[test]
+fn a_window_shorter_than_the_planned_route_is_fixed_by_the_window_end_named() {
+    // E0312 from the start, along the planned route: "no window of this task ending before N s
+    // can work: end it later (e.g. `…, M]`)". The example end removes the refusal, one before N
+    // keeps it, and the straight distance alone (the wall removed) would not refuse the window.
+    let text = spec("specs/errors/E0312-route-too-long.stl");
+    let Err(errors) = load(0, &text, &Default::default()) else { panic!("the compiler must refuse it") };
+    let d = errors.iter().find(|d| d.code.to_string() == "E0312").expect("E0312");
+    assert!(d.notes.iter().any(|n| n.contains("along the shortest route")), "{d:?}");
+    let help = d.help.clone().unwrap();
+    let end: f64 = help.split("(e.g. `…, ").nth(1).and_then(|r| r.split(']').next()).and_then(|n| n.parse().ok()).expect("an example end");
+    let need: f64 = help.split("ending before ").nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse().ok()).expect("the bound");
+    assert!(end >= need);
+    let edited = text.replace("F[0, 2] in(dock)", &format!("F[0, {end}] in(dock)"));
+    assert!(load(0, &edited, &Default::default()).is_ok_or_no_e0312());
+    let short = text.replace("F[0, 2] in(dock)", &format!("F[0, {}] in(dock)", need - 0.01));
+    assert!(load(0, &short, &Default::default()).is_err_and(|e| e.iter().any(|d| d.code.to_string() == "E0312")));
+    let open = text.replace("obstacle wall = box((1.4, -6), (1.6, 6))", "");
+    assert!(load(0, &open, &Default::default()).is_ok_or_no_e0312());
+}
+
+/// Whether a load result has no E0312 (it may still fail to meet the window, W0311).
+trait NoE0312 {
+    fn is_ok_or_no_e0312(&self) -> bool;
+}
+
+impl<T> NoE0312 for Result<T, Vec<ergc::diagnostics::Diagnostic>> {
+    fn is_ok_or_no_e0312(&self) -> bool {
+        match self {
+            Ok(_) => true,
+            Err(e) => e.iter().all(|d| d.code.to_string() != "E0312"),
+        }
+    }
 }

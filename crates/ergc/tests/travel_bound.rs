@@ -2,9 +2,10 @@
 //! lower bounds, checked against independent computations: `distance_lower_bound` never exceeds
 //! the distance between sampled points of the two shapes, and `least_travel_time` never exceeds
 //! the time the compiled governor really takes, over random missions with and without obstacles
-//! and input bounds.
+//! and input bounds; `path_lower_bound` (the planned route round the obstacles) never exceeds a
+//! brute-force grid path between the two shapes through the free space.
 
-use ergc::compile::{distance_lower_bound, least_travel_time};
+use ergc::compile::{distance_lower_bound, least_travel_time, path_lower_bound};
 use ergc::geometry::Shape;
 use ergc::pipeline::load;
 
@@ -100,4 +101,85 @@ fn the_governor_is_never_faster_than_the_travel_bound() {
         }
     }
     assert!(checked > 10_000, "{checked} samples checked");
+}
+
+/// The shortest 8-connected grid path (spacing `h`) from a grid point inside `a` to one inside `b`
+/// through grid points outside every obstacle, with every step's midpoint outside them too.
+fn grid_path(obstacles: &[Shape], a: &Shape, b: &Shape, h: f64) -> f64 {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let n = (16.0 / h) as i64;
+    let at = |i: i64, j: i64| [-8.0 + i as f64 * h, -8.0 + j as f64 * h];
+    let free = |p: [f64; 2]| obstacles.iter().all(|o| o.signed_distance(&p) > 0.0);
+    let index = |i: i64, j: i64| (i * (n + 1) + j) as usize;
+    let mut dist = vec![f64::INFINITY; ((n + 1) * (n + 1)) as usize];
+    let mut heap = BinaryHeap::new();
+    for i in 0..=n {
+        for j in 0..=n {
+            let p = at(i, j);
+            if a.signed_distance(&p) <= 0.0 && free(p) {
+                dist[index(i, j)] = 0.0;
+                heap.push(Reverse((0u64, i, j)));
+            }
+        }
+    }
+    while let Some(Reverse((d, i, j))) = heap.pop() {
+        let d = d as f64 * 1e-9;
+        if d > dist[index(i, j)] {
+            continue;
+        }
+        if b.signed_distance(&at(i, j)) <= 0.0 {
+            return d;
+        }
+        for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
+            let (k, l) = (i + di, j + dj);
+            if k < 0 || l < 0 || k > n || l > n {
+                continue;
+            }
+            let (p, q) = (at(i, j), at(k, l));
+            if !free(q) || !free([0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])]) {
+                continue;
+            }
+            let nd = d + h * ((di * di + dj * dj) as f64).sqrt();
+            if nd < dist[index(k, l)] {
+                dist[index(k, l)] = nd;
+                heap.push(Reverse(((nd * 1e9) as u64, k, l)));
+            }
+        }
+    }
+    f64::INFINITY
+}
+
+#[test]
+fn the_route_bound_is_below_a_grid_path_through_the_free_space() {
+    let mut gen = Gen::seeded(3121);
+    let (mut checked, mut routed) = (0, 0);
+    for case in 0..20 {
+        // A wall or a disc across the way between two discs.
+        let wall = if gen.pick(2) == 0 {
+            let (x, y0, y1) = (gen.range(-1.0, 1.0), gen.range(-5.0, -1.0), gen.range(1.0, 5.0));
+            format!("box(({:.2}, {y0:.2}), ({:.2}, {y1:.2}))", x - 0.2, x + 0.2)
+        } else {
+            format!("circle(({:.2}, {:.2}), {:.2})", gen.range(-0.5, 0.5), gen.range(-0.5, 0.5), gen.range(0.5, 2.0))
+        };
+        let (ra, rb) = (gen.range(0.2, 0.8), gen.range(0.2, 0.8));
+        let (ya, yb) = (gen.range(-2.0, 2.0), gen.range(-2.0, 2.0));
+        let text = format!(
+            "plant double_integrator {{ kp = -4, kd = -4, start = (-6, 6), u_max = 2 }}\n\
+             obstacle wall = {wall}\nregion a = circle((-4, {ya:.2}), {ra:.2})\nregion b = circle((4, {yb:.2}), {rb:.2})\n\
+             spec F[0, 30] in(a) & F[30, 60] in(b)\n"
+        );
+        let Ok(loaded) = load(0, &text, &Default::default()) else { continue };
+        let p = &loaded.program;
+        let shapes: Vec<Shape> = loaded.mission.regions.iter().filter(|r| !r.obstacle).map(|r| r.shape.clone()).collect();
+        let obstacles: Vec<Shape> = p.obstacles.iter().map(|o| o.shape.clone()).collect();
+        let (bound, along) = path_lower_bound(p, &shapes[0], &shapes[1]);
+        let h = 0.05;
+        let grid = grid_path(&obstacles, &shapes[0], &shapes[1], h);
+        // The grid path may cut an obstacle's corner by less than a step: 2h of slack.
+        assert!(bound <= grid + 2.0 * h, "case {case}: bound {bound} above the grid path {grid}\n{text}");
+        checked += 1;
+        routed += usize::from(along);
+    }
+    assert!(checked >= 15 && routed >= 5, "{checked} cases, {routed} along a route");
 }

@@ -133,6 +133,11 @@ pub enum CompileError {
         available: f64,
         /// The least travel time over `distance`.
         needed: f64,
+        /// The first "task" is the start g₀ (`other` is then the plant, `leave` 0).
+        from_start: bool,
+        /// `distance` is the planned route's length round the obstacles (a lower bound of any
+        /// governor path's), not the straight distance.
+        along_route: bool,
     },
     /// No route from the start reaches a reach task's region (E0315): in 2-D, the planner's exact
     /// tangent graph finds no path from g₀ that keeps any clearance (1e-6 m) from the inflated
@@ -998,13 +1003,58 @@ pub fn least_travel_time(program: &Program, from: &Shape, distance: f64) -> f64 
     }
 }
 
+/// A lower bound of the length of any governor path from a point of `a` to a point of `b` that
+/// keeps out of the inflated obstacles: the larger of [`distance_lower_bound`] and, in 2-D with
+/// obstacles, the planned route between the shapes' centres at [`NO_ROUTE_CLEARANCE`] less both
+/// shapes' radii about their centres and 1 mm. The route part needs both shapes clear of the
+/// inflated obstacles (then any point of a shape is joined to its centre by a free segment no
+/// longer than the radius, so a shorter path between the shapes would give a shorter route
+/// between the centres); otherwise only the first bound is used. Returns `(bound, along_route)`.
+pub fn path_lower_bound(program: &Program, a: &Shape, b: &Shape) -> (f64, bool) {
+    let straight = distance_lower_bound(a, b);
+    if program.obstacles.is_empty() || a.dim() != 2 || b.dim() != 2 {
+        return (straight, false);
+    }
+    let clear = |s: &Shape| program.obstacles.iter().all(|o| distance_lower_bound(s, &o.shape) > o.inflation + NO_ROUTE_CLEARANCE);
+    if !clear(a) || !clear(b) {
+        return (straight, false);
+    }
+    let centre_radius = |s: &Shape| -> (Vec<f64>, f64) {
+        match s {
+            Shape::Ball { center, radius } => (center.clone(), *radius),
+            _ => {
+                let (lo, hi) = s.bounds();
+                let c: Vec<f64> = lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)).collect();
+                let r = 0.5 * lo.iter().zip(&hi).map(|(l, h)| (h - l).powi(2)).sum::<f64>().sqrt();
+                (c, r)
+            }
+        }
+    };
+    let ((ca, ra), (cb, rb)) = (centre_radius(a), centre_radius(b));
+    let obstacles: Vec<crate::plan::Obstacle> =
+        program.obstacles.iter().map(|o| crate::plan::Obstacle { shape: &o.shape, inflation: o.inflation }).collect();
+    match crate::plan::route(&obstacles, &ca, &cb, NO_ROUTE_CLEARANCE) {
+        Ok(r) => {
+            let routed = r.length - ra - rb - 1e-3;
+            if routed > straight {
+                (routed, true)
+            } else {
+                (straight, false)
+            }
+        }
+        Err(_) => (straight, false),
+    }
+}
+
 /// Pairs of tasks on disjoint regions that the governor cannot travel between in the time their
-/// windows leave ([`CompileError::TooFar`]), whichever is done first. A task leaves its region at
+/// windows leave ([`CompileError::TooFar`]), whichever is done first, and reach tasks the
+/// governor cannot reach from the start g₀ by their window's end. A task leaves its region at
 /// the earliest at `dep` (an `F`: its window's start, as it may be done then; a `G`: its window's
-/// end, as it holds throughout) and must be in the other's at the latest at `arr` (an `F`: its
-/// window's end; a `G`: its window's start); order i → j is possible only if
-/// `arr_j − dep_i ≥` [`least_travel_time`] over a lower bound of the regions' distance. Only
-/// tasks whose formula is one `in(region)` are paired; an until's two sides are not.
+/// end, as it holds throughout; the start: 0) and must be in the other's at the latest at `arr`
+/// (an `F`: its window's end; a `G`: its window's start); order i → j is possible only if
+/// `arr_j − dep_i ≥` [`least_travel_time`] over [`path_lower_bound`] (the planned route round
+/// the obstacles when that is longer than the straight distance). Only tasks whose formula is
+/// one `in(region)` are paired; an until's two sides are not.
 fn too_far_tasks(program: &Program, pending: &[funnel::Pending]) -> Vec<CompileError> {
     let region = |p: &funnel::Pending| match p.h.atoms.as_slice() {
         [Atom::Region { shape, negated: false, name, .. }] => Some((shape.clone(), name.clone())),
@@ -1013,13 +1063,38 @@ fn too_far_tasks(program: &Program, pending: &[funnel::Pending]) -> Vec<CompileE
     let dep = |p: &funnel::Pending| if p.kind == TaskKind::Always { p.window.1 } else { p.window.0 };
     let arr = |p: &funnel::Pending| if p.kind == TaskKind::Always { p.window.0 } else { p.window.1 };
     let mut errors = Vec::new();
+    // From the start: every reach task (an F, or a G whose region does not hold g₀).
+    let g0 = &program.plant.g0;
+    let start = Shape::Ball { center: g0.clone(), radius: 1e-9 };
+    for b in pending.iter().filter(|p| p.until_of.is_none() && (p.kind == TaskKind::Eventually || p.window.0 > 0.0)) {
+        let Some((rb, nb)) = region(b) else { continue };
+        if rb.dim() != g0.len() || rb.signed_distance(g0) <= 0.0 {
+            continue;
+        }
+        let (distance, along_route) = path_lower_bound(program, &start, &rb);
+        let needed = least_travel_time(program, &start, distance);
+        if distance > 0.0 && arr(b) < needed {
+            errors.push(CompileError::TooFar {
+                span: b.origin,
+                other: program.plant.origin,
+                regions: ("the start".into(), nb),
+                distance,
+                leave: 0.0,
+                arrive: arr(b),
+                available: arr(b),
+                needed,
+                from_start: true,
+                along_route,
+            });
+        }
+    }
     for (i, a) in pending.iter().enumerate() {
         for (j, b) in pending.iter().enumerate().skip(i + 1) {
             if a.until_of == Some(j) || b.until_of == Some(i) || a.until_of.is_some() || b.until_of.is_some() {
                 continue;
             }
             let (Some((ra, na)), Some((rb, nb))) = (region(a), region(b)) else { continue };
-            let distance = distance_lower_bound(&ra, &rb);
+            let (distance, along_route) = path_lower_bound(program, &ra, &rb);
             if distance <= 0.0 {
                 continue;
             }
@@ -1042,6 +1117,8 @@ fn too_far_tasks(program: &Program, pending: &[funnel::Pending]) -> Vec<CompileE
                     arrive: arr(second),
                     available: gap,
                     needed: need,
+                    from_start: false,
+                    along_route,
                 });
             }
         }

@@ -460,23 +460,47 @@ impl From<&crate::compile::CompileError> for Diagnostic {
                     d.help("give the two `G` tasks windows that do not overlap, or make their regions overlap")
                 }
             }
-            TooFar { span, other, regions, distance, leave, arrive, available, needed } => Diagnostic::error(
-                Code::E0312,
-                format!("the governor cannot get from `{}` to `{}` in the time these windows leave", regions.0, regions.1),
-            )
-            .primary(*span, format!("must be in `{}` by {} s", regions.1, num(*arrive)))
-            .secondary(*other, format!("lets the governor leave `{}` at {} s at the earliest", regions.0, num(*leave)))
-            .note(format!(
-                "the regions are at least {} apart, which the governor covers in no less than {} s at its largest speed (gain · Δ · u_max · √p, docs/method.md#funnel-construction); the windows leave {} s, in either order",
-                num(*distance),
-                num(*needed),
-                num(*available)
-            ))
-            .help(format!(
-                "no window of the second task ending before {} s can work: end it later (e.g. `…, {}]`), let the first task finish earlier, or put the regions closer together; the bound is the governor's largest speed, so a window this long is needed, not sure to be enough",
-                num(*leave + *needed),
-                num((*leave + *needed).ceil())
-            )),
+            TooFar { span, other, regions, distance, leave, arrive, available, needed, from_start, along_route } => {
+                let apart = if *along_route {
+                    format!(
+                        "at least {} apart along the shortest route round the inflated obstacles (the planner's exact route, docs/method.md#planning; the straight way is shorter)",
+                        num(*distance)
+                    )
+                } else {
+                    format!("at least {} apart", num(*distance))
+                };
+                let (message, secondary, what, order) = if *from_start {
+                    (
+                        format!("the governor cannot get from the start to `{}` by this window's end", regions.1),
+                        "the governor starts here, at t = 0".to_string(),
+                        format!("the start and `{}` are", regions.1),
+                        "",
+                    )
+                } else {
+                    (
+                        format!("the governor cannot get from `{}` to `{}` in the time these windows leave", regions.0, regions.1),
+                        format!("lets the governor leave `{}` at {} s at the earliest", regions.0, num(*leave)),
+                        "the regions are".to_string(),
+                        ", in either order",
+                    )
+                };
+                Diagnostic::error(Code::E0312, message)
+                    .primary(*span, format!("must be in `{}` by {} s", regions.1, num(*arrive)))
+                    .secondary(*other, secondary)
+                    .note(format!(
+                        "{what} {apart}, which the governor covers in no less than {} s at its largest speed (gain · Δ · u_max · √p, docs/method.md#funnel-construction); {} {} s{order}",
+                        num(*needed),
+                        if *from_start { "the window leaves" } else { "the windows leave" },
+                        num(*available)
+                    ))
+                    .help(format!(
+                        "no window of {}task ending before {} s can work: end it later (e.g. `…, {}]`), {}; the bound is the governor's largest speed, so a window this long is needed, not sure to be enough",
+                        if *from_start { "this " } else { "the second " },
+                        num(*leave + *needed),
+                        num((*leave + *needed).ceil()),
+                        if *from_start { "or move the region, the start or the obstacles" } else { "let the first task finish earlier, or put the regions closer together" }
+                    ))
+            }
             NoRoute { span, target, samples, obstacles } => {
                 let mut d = Diagnostic::error(Code::E0315, "no route from the start reaches this task's region").primary(
                     *span,
