@@ -623,3 +623,140 @@ pub(crate) fn retimed(alt: &Alternative, term: usize, earliest: f64, dt: f64) ->
     }
     Some(next)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::monitor::{evaluate_view, EvalOptions, TraceView, Workspace};
+
+    fn mission(spec: &str) -> Mission {
+        let text = format!(
+            "plant double_integrator {{ kp = -4, kd = -4, start = (0, 0) }}\n\
+             region a = circle((3, 0), 1)\nregion b = circle((0, 3), 1)\nregion c = box((-4, -4), (-2, -2))\n\
+             simulate {{ dt = 0.1 }}\nspec {spec}\n"
+        );
+        let fe = crate::pipeline::front_end(0, &text, &Default::default());
+        fe.mission.unwrap_or_else(|| panic!("{spec}: {:?}", fe.diagnostics))
+    }
+
+    fn satisfied(m: &Mission, times: &[f64], x: &[f64], y: &[f64]) -> bool {
+        let columns: Vec<&[f64]> = vec![x, y];
+        let view = TraceView { times, columns: &columns, position: Some(&[0, 1]) };
+        evaluate_view(&m.formulas, &m.regions, view, m.spec, &EvalOptions::default(), &mut Workspace::new()).expect("evaluates").satisfied
+    }
+
+    /// A small deterministic generator (xorshift).
+    struct Rng(u64);
+    impl Rng {
+        fn unit(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// A trace that jumps between the regions' centres and other points, holding each for 0.3–6 s.
+    fn trace(rng: &mut Rng, horizon: f64, dt: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let spots = [(3.0, 0.0), (0.0, 3.0), (-3.0, -3.0), (6.0, 6.0), (0.0, 0.0)];
+        let n = (horizon / dt).round() as usize + 1;
+        let (mut t, mut x, mut y) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        let (mut left, mut at) = (0.0, spots[4]);
+        for k in 0..n {
+            if left <= 0.0 {
+                // `a` (the first spot) four times in ten, so that patrols of it are met now and then.
+                let r = rng.unit();
+                at = if r < 0.4 { spots[0] } else { spots[1 + ((r - 0.4) / 0.6 * 4.0) as usize % 4] };
+                left = 0.3 + 5.7 * rng.unit();
+            }
+            left -= dt;
+            t.push(k as f64 * dt);
+            x.push(at.0);
+            y.push(at.1);
+        }
+        (t, x, y)
+    }
+
+    /// Every alternative implies the spec as written (docs/method.md#choices): on random traces,
+    /// whenever the monitor finds an alternative satisfied, it finds the spec satisfied too; and
+    /// the alternatives are satisfied often enough for that to say something.
+    #[test]
+    fn every_alternative_implies_the_spec_on_random_traces() {
+        let specs = [
+            "F[0, 15] G[0, 5] in(a)",
+            "F[2, 15] G[1, 4] (in(a) | in(c))",
+            "G[0, 30] F[0, 8] in(a)",
+            "G[2, 30] F[1, 11] (in(a) | in(b))",
+            "F[0, 20] (in(a) | in(b)) & (F[0, 10] in(c) | G[0, 5] in(a))",
+            "G[0, 10] (in(a) | in(b)) & F[10, 20] in(c)",
+        ];
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        for spec in specs {
+            let m = mission(spec);
+            let dt = m.simulate.dt;
+            let horizon = crate::check::horizon(&m.formulas, m.spec);
+            let mut alts = expand(&m);
+            assert!(!alts.is_empty(), "{spec}");
+            // Dwells: every t* on the grid of the window, a few of them.
+            let mut timed = Vec::new();
+            for alt in alts.drain(..) {
+                let dwells: Vec<(usize, Interval)> = alt
+                    .terms
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, (t, _))| match t {
+                        Term::Dwell { window, .. } => Some((i, *window)),
+                        _ => None,
+                    })
+                    .collect();
+                if dwells.is_empty() {
+                    timed.push(alt);
+                    continue;
+                }
+                for j in 0..5 {
+                    let mut a = alt.clone();
+                    for (i, w) in &dwells {
+                        let t = on_grid(w.lo + (w.hi - w.lo) * j as f64 / 4.0, dt, w.lo, w.hi);
+                        a.dwell_t_star.push((*i, t, String::new()));
+                    }
+                    timed.push(a);
+                }
+            }
+            let mut hits = 0;
+            for case in 0..600 {
+                let (t, x, y) = trace(&mut rng, horizon + 1.0, dt);
+                let original = satisfied(&m, &t, &x, &y);
+                for alt in &timed {
+                    let rewritten = alt.mission(&m);
+                    if satisfied(&rewritten, &t, &x, &y) {
+                        hits += 1;
+                        assert!(original, "{spec}, case {case}: `{}` holds on the trace and the spec does not", alt.texts(&m).join(" & "));
+                    }
+                }
+            }
+            assert!(hits >= 5, "{spec}: only {hits} traces satisfy an alternative");
+        }
+    }
+
+    #[test]
+    fn the_patrol_windows_follow_the_spacing_rule() {
+        let w = patrol_windows(Interval { lo: 0.0, hi: 200.0 }, Interval { lo: 0.0, hi: 40.0 });
+        assert_eq!(w.len(), 10);
+        assert_eq!((w[0].lo, w[0].hi), (20.0, 40.0));
+        assert_eq!((w[9].lo, w[9].hi), (200.0, 220.0));
+        // An inner window not at 0 shifts the patrol: G[5, 12] F[1, 5] is G[6, 13] F[0, 4]; the
+        // last window starts at 14 ≥ 13 and ends at 16 ≤ 12 + 5.
+        let w = patrol_windows(Interval { lo: 5.0, hi: 12.0 }, Interval { lo: 1.0, hi: 5.0 });
+        assert_eq!(w.iter().map(|i| (i.lo, i.hi)).collect::<Vec<_>>(), vec![(8.0, 10.0), (10.0, 12.0), (12.0, 14.0), (14.0, 16.0)]);
+        // The patrol's length shorter than half its period: one window, ending at a + p.
+        let w = patrol_windows(Interval { lo: 0.0, hi: 1.0 }, Interval { lo: 0.0, hi: 10.0 });
+        assert_eq!(w.iter().map(|i| (i.lo, i.hi)).collect::<Vec<_>>(), vec![(5.0, 10.0)]);
+    }
+
+    #[test]
+    fn a_dwell_time_is_a_sample_time_in_its_window() {
+        assert_eq!(on_grid(1.061, 0.01, 0.0, 15.0), 1.07);
+        assert_eq!(on_grid(-1.0, 0.01, 2.0, 15.0), 2.0);
+        assert_eq!(on_grid(20.0, 0.01, 0.0, 15.0), 15.0);
+    }
+}
