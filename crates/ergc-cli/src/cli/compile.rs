@@ -124,10 +124,10 @@ fn program_text(p: &Program) -> String {
         }
         let _ = writeln!(s, "  chosen: alternative {} of {}: {}", r.chosen + 1, r.alternatives.len(), r.reason);
         for (i, a) in r.alternatives.iter().enumerate() {
-            let travel = if a.travel.is_finite() { format!("{} m", fixed(a.travel, 2)) } else { "no route".into() };
+            let travel = if a.travel.is_finite() { format!("planned route {} m", fixed(a.travel, 2)) } else { "no planned route".into() };
             let _ = writeln!(
                 s,
-                "  {} {}. {} (planned route {travel}{}): {}",
+                "  {} {}. {} ({travel}{}): {}",
                 if i == r.chosen { "*" } else { " " },
                 i + 1,
                 a.tasks.join(" & "),
