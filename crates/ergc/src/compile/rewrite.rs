@@ -3,10 +3,10 @@
 //!
 //! The checker accepts a disjunction of tasks, a disjunction of state formulas under a `G` or an
 //! `F`, `F[a, b] G[c, d] ψ` (reach and stay) and `G[a, b] F[c, d] ψ` with `c < d` (a patrol).
-//! [`alternatives`] lists the conjunctions of plain tasks (`G`, `F`, `U` over state formulas)
+//! `alternatives` lists the conjunctions of plain tasks (`G`, `F`, `U` over state formulas)
 //! that each *imply* the spec as written: one disjunct per choice, `G[t* + c, t* + d] ψ` for a
 //! dwell, and a conjunction of `F` windows for a patrol. The compiler orders them by
-//! [`Alternative::travel`] (the planned route through their reach tasks in window order) and
+//! their travel (the planned route through their reach tasks in window order) and
 //! takes the first whose verification run needs no slack. The monitor still checks the spec as
 //! written: satisfying the alternative satisfies it.
 
