@@ -168,12 +168,14 @@ spec F[5, 30] in(goal)
 
     #[test]
     fn a_governor_still_moving_at_its_deadline_is_late_not_stalled() {
-        // Nothing in the way, but 40 m in 6 s: the governor is on its way when the deadline comes.
+        // Nothing in the way, but 40 m in 12 s: the governor (at most 3 m/s along x) is on its way
+        // when the deadline comes (12 s is above the least travel time, 9.31 s, so E0312 does
+        // not refuse it before the run).
         let text = "
 plant double_integrator { dim = 2, kp = -6.0, kd = -4.0, start = (0.0, 0.0) }
-simulate { dt = 0.01, horizon = 6 }
+simulate { dt = 0.01, horizon = 12 }
 region goal = circle((40.0, 0.0), 0.5)
-spec F[5, 6] in(goal)
+spec F[5, 12] in(goal)
 ";
         let loaded = crate::pipeline::load(0, text, &Default::default()).expect("the mission compiles");
         let run = crate::pipeline::simulate(&loaded, crate::check::typed::Controller::Erg).expect("it runs");

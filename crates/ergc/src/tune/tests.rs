@@ -19,7 +19,7 @@ plant integrator_chain {
     start = (0.0, 0.0)
     u_max = 40.0
 }
-governor { alpha = 1.0  u_max = 2.0  clearance = 0.1  clearance_range = 1.0  eta = 1.0  slack_weight = 1e3 }
+governor { alpha = 1.0  u_max = 2.0  gain = 0.05  clearance = 0.1  clearance_range = 1.0  eta = 1.0  slack_weight = 1e3 }
 simulate { dt = 0.01, horizon = 25 }
 region goal = circle((3.0, 1.0), 0.5)
 obstacle rock = circle((1.5, 0.3), 0.4)
