@@ -12,6 +12,7 @@
 pub mod funnel;
 pub mod hocbf;
 pub mod program;
+pub mod rewrite;
 mod state;
 
 use nalgebra::{DMatrix, DVector};
@@ -131,6 +132,11 @@ pub enum CompileError {
         available: f64,
         /// The least travel time over `distance`.
         needed: f64,
+        /// The first "task" is the start g₀ (`other` is then the plant, `leave` 0).
+        from_start: bool,
+        /// `distance` is the planned route's length round the obstacles (a lower bound of any
+        /// governor path's), not the straight distance.
+        along_route: bool,
     },
     /// No route from the start reaches a reach task's region (E0315): in 2-D, the planner's exact
     /// tangent graph finds no path from g₀ that keeps any clearance (1e-6 m) from the inflated
@@ -323,11 +329,120 @@ pub fn compile(mission: &Mission) -> Result<(Program, Vec<CompileWarning>), Vec<
         simulate: SimulateProgram { dt, horizon, steps },
         plant: plant_program,
         hocbf: None,
+        resolution: None,
     };
-    build_funnels(mission, &mut program, &mut warnings)?;
-    if mission.hocbf.is_some() || mission.simulate.controller == Controller::Hocbf {
-        program.hocbf = Some(hocbf::compile_hocbf(mission, &program, &mut warnings).map_err(|e| vec![e])?);
+    if rewrite::needed(mission) {
+        return compile_alternatives(mission, program);
     }
+    compile_tasks(mission, &mut program, &mut warnings)?;
+    Ok((program, warnings))
+}
+
+/// The funnels and, when asked for, the HOCBF baseline of a mission whose spec is in the
+/// construction's fragment.
+fn compile_tasks(mission: &Mission, program: &mut Program, warnings: &mut Vec<CompileWarning>) -> Result<(), Vec<CompileError>> {
+    build_funnels(mission, program, warnings)?;
+    if mission.hocbf.is_some() || mission.simulate.controller == Controller::Hocbf {
+        program.hocbf = Some(hocbf::compile_hocbf(mission, program, warnings).map_err(|e| vec![e])?);
+    }
+    Ok(())
+}
+
+/// A compile warning that says the verification did not succeed without slack.
+fn unverified(w: &CompileWarning) -> bool {
+    matches!(w, CompileWarning::ReliesOnSlack { .. } | CompileWarning::Unreachable { .. })
+}
+
+/// A compile result in one line, for [`rewrite::AlternativeRecord::outcome`].
+fn outcome(result: &Result<Vec<CompileWarning>, Vec<CompileError>>) -> String {
+    // `{:#}`: the diagnostic's code and message (`Display`, worded in the diagnostics module).
+    match result {
+        Ok(w) => match w.iter().find(|w| unverified(w)) {
+            None => "verified (the verification run needs no slack)".into(),
+            Some(w) => format!("{w:#}"),
+        },
+        Err(e) => e.first().map_or_else(|| "error".into(), |e| format!("{e:#}")),
+    }
+}
+
+/// Compiles a spec with choices, dwells or patrols (docs/method.md#choices): its alternatives
+/// ([`rewrite::alternatives`], each implying the spec as written) in order, until one verifies
+/// without slack; a dwell whose t* the reachability run finds too early (W0311) or whose run
+/// leans on slack is retried with a later t*. At most [`rewrite::MAX_COMPILED`] are compiled.
+/// When none verifies, the first that compiled is taken with its warnings; when none compiles,
+/// the errors of the first are returned.
+fn compile_alternatives(mission: &Mission, base: Program) -> Result<(Program, Vec<CompileWarning>), Vec<CompileError>> {
+    let dt = base.simulate.dt;
+    let mut queue: std::collections::VecDeque<rewrite::Alternative> = rewrite::alternatives(&base, mission).into();
+    let mut records: Vec<rewrite::AlternativeRecord> = Vec::new();
+    let mut taken: Option<(usize, Program, Vec<CompileWarning>, rewrite::Alternative, bool)> = None;
+    let mut first_errors: Option<Vec<CompileError>> = None;
+    let mut compiled = 0;
+    while let Some(alt) = queue.pop_front() {
+        let record =
+            |outcome: String| rewrite::AlternativeRecord { tasks: alt.texts(mission), travel: alt.travel, too_slow: alt.too_slow, outcome };
+        if compiled >= rewrite::MAX_COMPILED || taken.as_ref().is_some_and(|t| t.4) {
+            records.push(record("not compiled".into()));
+            continue;
+        }
+        compiled += 1;
+        let m = alt.mission(mission);
+        let mut program = base.clone();
+        let mut warnings = Vec::new();
+        let result = compile_tasks(&m, &mut program, &mut warnings).map(|_| warnings);
+        records.push(record(outcome(&result)));
+        match result {
+            Ok(warnings) => {
+                let verified = !warnings.iter().any(unverified);
+                if !verified {
+                    // A dwell the run could not meet in time: its t* later, tried next.
+                    for (i, (term, origin)) in alt.terms.iter().enumerate() {
+                        if !matches!(term, rewrite::Term::Dwell { .. }) {
+                            continue;
+                        }
+                        let later = warnings.iter().find_map(|w| match w {
+                            CompileWarning::Unreachable { span, earliest: Some(e), .. } if span == origin => Some(*e),
+                            CompileWarning::ReliesOnSlack { span, .. } if span == origin => {
+                                let (_, t, _) = alt.dwell_t_star.iter().find(|d| d.0 == i)?;
+                                let rewrite::Term::Dwell { window, .. } = term else { return None };
+                                Some(t + 0.5 * (window.hi - t))
+                            }
+                            _ => None,
+                        });
+                        if let Some(next) = later.and_then(|e| rewrite::retimed(&alt, i, e, dt)) {
+                            queue.push_front(next);
+                            break;
+                        }
+                    }
+                }
+                if taken.is_none() || verified {
+                    taken = Some((records.len() - 1, program, warnings, alt.clone(), verified));
+                }
+            }
+            Err(errors) => {
+                first_errors.get_or_insert(errors);
+            }
+        }
+    }
+    let Some((chosen, mut program, warnings, alt, verified)) = taken else {
+        return Err(first_errors.unwrap_or_default());
+    };
+    let reason = if verified {
+        if chosen == 0 {
+            "the first in the order (feasible, shortest planned route) verifies without slack".to_string()
+        } else {
+            format!("the first in the order that verifies without slack (alternative {} of {})", chosen + 1, records.len())
+        }
+    } else {
+        "no alternative tried verifies without slack: the first that compiles is taken, with its warnings".to_string()
+    };
+    program.resolution = Some(rewrite::Resolution {
+        rule: rewrite::RESOLUTION_RULE.to_string(),
+        rewrites: alt.rewrites(mission),
+        alternatives: records,
+        chosen,
+        reason,
+    });
     Ok((program, warnings))
 }
 
@@ -664,7 +779,7 @@ fn governor_levers_help(mission: &Mission, span: Span, earliest: f64) -> bool {
 }
 
 /// The temporal conjuncts as [`funnel::Pending`] tasks, with h built at sharpness `eta`.
-fn pending_tasks(mission: &Mission, eta: f64) -> Vec<funnel::Pending> {
+pub(crate) fn pending_tasks(mission: &Mission, eta: f64) -> Vec<funnel::Pending> {
     let f = &mission.formulas;
     let mut pending: Vec<funnel::Pending> = Vec::new();
     for id in top_conjuncts(f, mission.spec) {
@@ -887,13 +1002,58 @@ pub fn least_travel_time(program: &Program, from: &Shape, distance: f64) -> f64 
     }
 }
 
+/// A lower bound of the length of any governor path from a point of `a` to a point of `b` that
+/// keeps out of the inflated obstacles: the larger of [`distance_lower_bound`] and, in 2-D with
+/// obstacles, the planned route between the shapes' centres at [`NO_ROUTE_CLEARANCE`] less both
+/// shapes' radii about their centres and 1 mm. The route part needs both shapes clear of the
+/// inflated obstacles (then any point of a shape is joined to its centre by a free segment no
+/// longer than the radius, so a shorter path between the shapes would give a shorter route
+/// between the centres); otherwise only the first bound is used. Returns `(bound, along_route)`.
+pub fn path_lower_bound(program: &Program, a: &Shape, b: &Shape) -> (f64, bool) {
+    let straight = distance_lower_bound(a, b);
+    if program.obstacles.is_empty() || a.dim() != 2 || b.dim() != 2 {
+        return (straight, false);
+    }
+    let clear = |s: &Shape| program.obstacles.iter().all(|o| distance_lower_bound(s, &o.shape) > o.inflation + NO_ROUTE_CLEARANCE);
+    if !clear(a) || !clear(b) {
+        return (straight, false);
+    }
+    let centre_radius = |s: &Shape| -> (Vec<f64>, f64) {
+        match s {
+            Shape::Ball { center, radius } => (center.clone(), *radius),
+            _ => {
+                let (lo, hi) = s.bounds();
+                let c: Vec<f64> = lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)).collect();
+                let r = 0.5 * lo.iter().zip(&hi).map(|(l, h)| (h - l).powi(2)).sum::<f64>().sqrt();
+                (c, r)
+            }
+        }
+    };
+    let ((ca, ra), (cb, rb)) = (centre_radius(a), centre_radius(b));
+    let obstacles: Vec<crate::plan::Obstacle> =
+        program.obstacles.iter().map(|o| crate::plan::Obstacle { shape: &o.shape, inflation: o.inflation }).collect();
+    match crate::plan::route(&obstacles, &ca, &cb, NO_ROUTE_CLEARANCE) {
+        Ok(r) => {
+            let routed = r.length - ra - rb - 1e-3;
+            if routed > straight {
+                (routed, true)
+            } else {
+                (straight, false)
+            }
+        }
+        Err(_) => (straight, false),
+    }
+}
+
 /// Pairs of tasks on disjoint regions that the governor cannot travel between in the time their
-/// windows leave ([`CompileError::TooFar`]), whichever is done first. A task leaves its region at
+/// windows leave ([`CompileError::TooFar`]), whichever is done first, and reach tasks the
+/// governor cannot reach from the start g₀ by their window's end. A task leaves its region at
 /// the earliest at `dep` (an `F`: its window's start, as it may be done then; a `G`: its window's
-/// end, as it holds throughout) and must be in the other's at the latest at `arr` (an `F`: its
-/// window's end; a `G`: its window's start); order i → j is possible only if
-/// `arr_j − dep_i ≥` [`least_travel_time`] over a lower bound of the regions' distance. Only
-/// tasks whose formula is one `in(region)` are paired; an until's two sides are not.
+/// end, as it holds throughout; the start: 0) and must be in the other's at the latest at `arr`
+/// (an `F`: its window's end; a `G`: its window's start); order i → j is possible only if
+/// `arr_j − dep_i ≥` [`least_travel_time`] over [`path_lower_bound`] (the planned route round
+/// the obstacles when that is longer than the straight distance). Only tasks whose formula is
+/// one `in(region)` are paired; an until's two sides are not.
 fn too_far_tasks(program: &Program, pending: &[funnel::Pending]) -> Vec<CompileError> {
     let region = |p: &funnel::Pending| match p.h.atoms.as_slice() {
         [Atom::Region { shape, negated: false, name, .. }] => Some((shape.clone(), name.clone())),
@@ -902,13 +1062,38 @@ fn too_far_tasks(program: &Program, pending: &[funnel::Pending]) -> Vec<CompileE
     let dep = |p: &funnel::Pending| if p.kind == TaskKind::Always { p.window.1 } else { p.window.0 };
     let arr = |p: &funnel::Pending| if p.kind == TaskKind::Always { p.window.0 } else { p.window.1 };
     let mut errors = Vec::new();
+    // From the start: every reach task (an F, or a G whose region does not hold g₀).
+    let g0 = &program.plant.g0;
+    let start = Shape::Ball { center: g0.clone(), radius: 1e-9 };
+    for b in pending.iter().filter(|p| p.until_of.is_none() && (p.kind == TaskKind::Eventually || p.window.0 > 0.0)) {
+        let Some((rb, nb)) = region(b) else { continue };
+        if rb.dim() != g0.len() || rb.signed_distance(g0) <= 0.0 {
+            continue;
+        }
+        let (distance, along_route) = path_lower_bound(program, &start, &rb);
+        let needed = least_travel_time(program, &start, distance);
+        if distance > 0.0 && arr(b) < needed {
+            errors.push(CompileError::TooFar {
+                span: b.origin,
+                other: program.plant.origin,
+                regions: ("the start".into(), nb),
+                distance,
+                leave: 0.0,
+                arrive: arr(b),
+                available: arr(b),
+                needed,
+                from_start: true,
+                along_route,
+            });
+        }
+    }
     for (i, a) in pending.iter().enumerate() {
         for (j, b) in pending.iter().enumerate().skip(i + 1) {
             if a.until_of == Some(j) || b.until_of == Some(i) || a.until_of.is_some() || b.until_of.is_some() {
                 continue;
             }
             let (Some((ra, na)), Some((rb, nb))) = (region(a), region(b)) else { continue };
-            let distance = distance_lower_bound(&ra, &rb);
+            let (distance, along_route) = path_lower_bound(program, &ra, &rb);
             if distance <= 0.0 {
                 continue;
             }
@@ -931,6 +1116,8 @@ fn too_far_tasks(program: &Program, pending: &[funnel::Pending]) -> Vec<CompileE
                     arrive: arr(second),
                     available: gap,
                     needed: need,
+                    from_start: false,
+                    along_route,
                 });
             }
         }
