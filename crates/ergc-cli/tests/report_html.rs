@@ -563,3 +563,121 @@ fn the_sweep_page_has_one_line_per_grid_point() {
     assert_eq!(current, json!([rows.len() - 1]));
     b.assert_clean(&url);
 }
+
+/// Every dashed boundary the page draws for a half-plane (`line.boundary`), sampled at 21 points
+/// and mapped back through its view, against the constraints written in the spec: each sample
+/// within a pixel of the line of exactly one of `expected` — (u axis, v axis, a, b, c) for
+/// a·u + b·v = c — and each end on the edge of the plotting area (clipped to the view, not to a
+/// data box); and every expected line that crosses a view's plotting area is drawn in it, once.
+/// The shaded sides are never stroked, so no other line is drawn for a half-plane. Returns how
+/// many views drew each expected constraint.
+fn check_boundaries(b: &mut Browser, expected: &[(u64, u64, f64, f64, f64)]) -> Vec<usize> {
+    let views = b.eval(
+        r#"[...document.querySelectorAll('svg.view')].map(s => { const box = s.querySelector('rect.box');
+          return { u: +s.dataset.u, v: +s.dataset.v, ox: +s.dataset.ox, oy: +s.dataset.oy, sx: +s.dataset.sx, sy: +s.dataset.sy,
+            box: [+box.getAttribute('x'), +box.getAttribute('y'), +box.getAttribute('width'), +box.getAttribute('height')],
+            lines: [...s.querySelectorAll('line.boundary')].map(l => [+l.getAttribute('x1'), +l.getAttribute('y1'), +l.getAttribute('x2'), +l.getAttribute('y2')]) }; })"#,
+    );
+    let strokes = b.eval("[...document.querySelectorAll('polygon.plane-side')].map(p => p.getAttribute('stroke'))");
+    assert!(strokes.as_array().unwrap().iter().all(|s| s == "none"), "a half-plane's side is stroked: {strokes}");
+    let outside =
+        b.eval("document.querySelectorAll('line.boundary').length - [...document.querySelectorAll('svg.view line.boundary')].length");
+    assert_eq!(outside, 0);
+    let mut total = vec![0; expected.len()];
+    for view in views.as_array().unwrap() {
+        let g = |k: &str| view[k].as_f64().unwrap();
+        let (u, v) = (view["u"].as_u64().unwrap(), view["v"].as_u64().unwrap());
+        let world = |px: f64, py: f64| ((px - g("ox")) / g("sx"), (g("oy") - py) / g("sy"));
+        let (bx, by, bw, bh) = (
+            view["box"][0].as_f64().unwrap(),
+            view["box"][1].as_f64().unwrap(),
+            view["box"][2].as_f64().unwrap(),
+            view["box"][3].as_f64().unwrap(),
+        );
+        // Pixels from the line a·u + b·v = c (equal scales on both axes).
+        let off = |e: &(u64, u64, f64, f64, f64), (wu, wv): (f64, f64)| (e.2 * wu + e.3 * wv - e.4) / e.2.hypot(e.3) * g("sx");
+        let mut drawn = vec![0; expected.len()];
+        for l in view["lines"].as_array().unwrap() {
+            let (x1, y1, x2, y2) = (l[0].as_f64().unwrap(), l[1].as_f64().unwrap(), l[2].as_f64().unwrap(), l[3].as_f64().unwrap());
+            let samples: Vec<(f64, f64)> =
+                (0..=20).map(|k| k as f64 / 20.0).map(|s| world(x1 + s * (x2 - x1), y1 + s * (y2 - y1))).collect();
+            let on: Vec<usize> = expected
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| e.0 == u && e.1 == v && samples.iter().all(|&w| off(e, w).abs() <= 1.0))
+                .map(|(k, _)| k)
+                .collect();
+            assert_eq!(on.len(), 1, "a drawn boundary lies on no constraint of the spec (or on several): {l} in {view}");
+            drawn[on[0]] += 1;
+            for (x, y) in [(x1, y1), (x2, y2)] {
+                let edge = (x - bx).abs().min((x - bx - bw).abs()).min((y - by).abs()).min((y - by - bh).abs());
+                assert!(edge <= 1.0, "a boundary ends {edge} px inside the view, not at its edge: {l} in {view}");
+            }
+        }
+        // A line that crosses the plotting area (its corners on both sides, by more than a
+        // pixel) is drawn there once; one that misses it is not drawn.
+        let corners = [world(bx, by), world(bx + bw, by), world(bx + bw, by + bh), world(bx, by + bh)];
+        for (k, e) in expected.iter().enumerate() {
+            if e.0 != u || e.1 != v {
+                assert_eq!(drawn[k], 0);
+                continue;
+            }
+            let sides: Vec<f64> = corners.iter().map(|&w| off(e, w)).collect();
+            let crosses = sides.iter().any(|&s| s > 1.0) && sides.iter().any(|&s| s < -1.0);
+            assert_eq!(drawn[k], usize::from(crosses), "constraint {e:?} in view {view}: corners at {sides:?} px");
+            total[k] += drawn[k];
+        }
+    }
+    total
+}
+
+#[test]
+fn half_planes_are_drawn_as_their_lines_clipped_to_the_view() {
+    let dir = scratch("half_planes");
+    let spec = dir.join("half_planes.stl");
+    std::fs::write(
+        &spec,
+        "plant double_integrator {\n    dim = 2\n    kp = -6\n    kd = -4\n    start = (0, 0)\n}\n\n\
+         simulate { dt = 0.01, horizon = 20 }\n\n\
+         region goal = circle((4, 1), 0.5)\n\
+         obstacle rock = circle((2, 0.3), 0.4)\n\n\
+         spec F[5, 15] in(goal) & G[0, 20] y <= 2.5 & G[0, 20] x - y >= -1.5\n",
+    )
+    .unwrap();
+    run_ergc(&["simulate", spec.to_str().unwrap()], &dir);
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let mut b = Browser::start(&dir);
+    let url = b.open(&dir.join("report.html"));
+    b.assert_clean(&url);
+    // y = 2.5 and x − y = −1.5, both crossing the one x-y view.
+    let drawn = check_boundaries(&mut b, &[(0, 1, 0.0, 1.0, 2.5), (0, 1, 1.0, -1.0, -1.5)]);
+    assert_eq!(drawn, vec![1, 1], "each half-plane's line is drawn once");
+    b.assert_clean(&url);
+}
+
+#[test]
+fn a_three_dimensional_band_is_two_lines_in_the_side_and_front_views() {
+    let dir = scratch("band_3d");
+    let spec = dir.join("band_3d.stl");
+    std::fs::write(
+        &spec,
+        "plant double_integrator {\n    dim = 3\n    kp = -6\n    kd = -4\n    start = (0, 0, 2)\n}\n\n\
+         simulate { dt = 0.01, horizon = 30 }\n\n\
+         region goal  = ball((4, 2, 2), 0.5)\n\
+         obstacle column = box((1.5, -0.5, 0), (2.5, 0.5, 3))\n\n\
+         spec F[5, 25] in(goal) & G[0, 30] z >= 0.4 & G[0, 30] z <= 3.5\n",
+    )
+    .unwrap();
+    run_ergc(&["simulate", spec.to_str().unwrap()], &dir);
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let mut b = Browser::start(&dir);
+    let url = b.open(&dir.join("report.html"));
+    b.assert_clean(&url);
+    // z = 0.4 and z = 3.5 in the side (x-z) and front (y-z) views where they cross them; nothing in
+    // the top view.
+    let drawn = check_boundaries(&mut b, &[(0, 2, 0.0, 1.0, 0.4), (0, 2, 0.0, 1.0, 3.5), (1, 2, 0.0, 1.0, 0.4), (1, 2, 0.0, 1.0, 3.5)]);
+    // Both in the side view (wide in x, so tall in z); the front view's z range may stop short
+    // of 3.5, where the shaded side alone fills it.
+    assert_eq!(drawn[..3], [1, 1, 1], "{drawn:?}");
+    b.assert_clean(&url);
+}

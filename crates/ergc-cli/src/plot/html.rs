@@ -151,21 +151,21 @@ fn shape(s: &Shape) -> Value {
 
 /// One spatial view on output axes (i, j): its extent (the regions grown by their inflation and
 /// every path, as `trajectory.svg`'s view), the regions projected onto it and the affine atoms'
-/// half-planes clipped to it.
+/// half-planes as exact lines (normal and offset).
 fn view(regions: &[SceneRegion], program: &Program, paths: &[&[Vec<f64>]], i: usize, j: usize, caption: &str) -> Value {
     let projected: Vec<(&SceneRegion, Shape)> = regions.iter().filter_map(|r| Some((r, project(&r.shape, i, j)?))).collect();
     let (lo, hi) = super::run::view_extent(&projected, paths.iter().copied(), i, j);
     // Padded by 4 % each side, as the SVG's view.
     let (px, py) = (0.04 * (hi.0 - lo.0).max(1e-9), 0.04 * (hi.1 - lo.1).max(1e-9));
     let (lo, hi) = ((lo.0 - px, lo.1 - py), (hi.0 + px, hi.1 + py));
-    let rect = [(lo.0, lo.1), (hi.0, lo.1), (hi.0, hi.1), (lo.0, hi.1)];
+    // Each half-plane as its exact line c_i·u + c_j·v + d = 0 (holding where ≥ 0): the page clips
+    // the line and its side to the view it draws (wider than the data box when the scales are
+    // equal), so nothing but the constraint's own boundary is ever stroked.
     let planes: Vec<Value> = half_planes(program, i, j)
         .into_iter()
-        .filter_map(|(kind, c, d)| {
-            let side = super::run::clip_half_plane(&rect, c, d);
+        .map(|(kind, c, d)| {
             let role = if kind == TaskKind::Eventually { Role::Goal } else { Role::KeepIn };
-            let pts: Vec<Value> = side.iter().map(|(x, y)| json!([number(*x, POSITION_DIGITS), number(*y, POSITION_DIGITS)])).collect();
-            (side.len() >= 3).then(|| json!({ "role": role_name(role), "points": pts }))
+            json!({ "role": role_name(role), "normal": [c.0, c.1], "offset": d })
         })
         .collect();
     let regions: Vec<Value> = projected

@@ -266,10 +266,11 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
             let rect = [(cx - hx, cy - hy), (cx + hx, cy - hy), (cx + hx, cy + hy), (cx - hx, cy + hy)];
             let side = clip_half_plane(&rect, c, d);
             if side.len() >= 3 {
-                let mut closed = side.clone();
-                closed.push(side[0]);
                 chart.draw_series(std::iter::once(Polygon::new(side, role.color().mix(role.fill())))).map_err(err)?;
-                chart.draw_series(DashedLineSeries::new(closed, 5, 4, role.color().stroke_width(1))).map_err(err)?;
+            }
+            // Only the constraint's own line is stroked, never the view's edges.
+            if let Some((a, b)) = chord(&rect, c, d) {
+                chart.draw_series(DashedLineSeries::new([a, b], 5, 4, role.color().stroke_width(1))).map_err(err)?;
             }
         }
         // Goals and avoided regions are named where they are.
@@ -348,6 +349,27 @@ pub fn clip_half_plane(poly: &[(f64, f64)], c: (f64, f64), d: f64) -> Vec<(f64, 
         }
     }
     out
+}
+
+/// The segment of the line `c.0·u + c.1·v + d = 0` inside convex polygon `poly` (`None` when the
+/// line misses it or only touches a corner): the boundary of the half-plane as drawn.
+pub fn chord(poly: &[(f64, f64)], c: (f64, f64), d: f64) -> Option<((f64, f64), (f64, f64))> {
+    let f = |p: (f64, f64)| c.0 * p.0 + c.1 * p.1 + d;
+    let mut pts: Vec<(f64, f64)> = Vec::new();
+    for k in 0..poly.len() {
+        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+        let (fa, fb) = (f(a), f(b));
+        if fa == 0.0 {
+            pts.push(a);
+        }
+        if (fa < 0.0 && fb > 0.0) || (fa > 0.0 && fb < 0.0) {
+            let s = fa / (fa - fb);
+            pts.push((a.0 + s * (b.0 - a.0), a.1 + s * (b.1 - a.1)));
+        }
+    }
+    let first = *pts.first()?;
+    let far = pts.iter().copied().max_by(|p, q| (p.0 - first.0).hypot(p.1 - first.1).total_cmp(&(q.0 - first.0).hypot(q.1 - first.1)))?;
+    ((far.0 - first.0).hypot(far.1 - first.1) > 0.0).then_some((first, far))
 }
 
 /// The interval of output `axis` where every affine atom of `task` that depends on `axis` alone
@@ -726,6 +748,23 @@ mod tests {
         assert_eq!(top, vec![(2.0, 0.5), (2.0, 2.0), (0.0, 2.0), (0.0, 0.5)]);
         assert!(clip_half_plane(&rect, (0.0, 1.0), -5.0).is_empty());
         assert_eq!(clip_half_plane(&rect, (1.0, 0.0), 1.0).len(), 4);
+    }
+
+    #[test]
+    fn a_half_plane_boundary_is_its_line_inside_the_view() {
+        let rect = [(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (0.0, 1.0)];
+        // y ≤ 0.5: the horizontal line across the view.
+        let (a, b) = chord(&rect, (0.0, -1.0), 0.5).unwrap();
+        assert_eq!((a.1, b.1), (0.5, 0.5));
+        assert_eq!((a.0 - b.0).abs(), 2.0);
+        // x + y ≤ 1.5: a diagonal chord, both ends on the line.
+        let (a, b) = chord(&rect, (-1.0, -1.0), 1.5).unwrap();
+        for p in [a, b] {
+            assert!((p.0 + p.1 - 1.5).abs() < 1e-12, "{p:?}");
+        }
+        // A line beyond the view, or through one corner only, draws nothing.
+        assert!(chord(&rect, (0.0, -1.0), 4.5).is_none());
+        assert!(chord(&rect, (-1.0, -1.0), 3.0).is_none());
     }
 
     #[test]

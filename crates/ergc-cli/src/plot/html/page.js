@@ -50,6 +50,30 @@
     return lo;
   }
 
+  // The part of convex polygon `poly` where c·p + d ≥ 0 (Sutherland–Hodgman against one edge).
+  function clipHalfPlane(poly, c, d) {
+    var out = [], g = function (p) { return c[0] * p[0] + c[1] * p[1] + d; };
+    for (var k = 0; k < poly.length; k++) {
+      var a = poly[k], b = poly[(k + 1) % poly.length], fa = g(a), fb = g(b);
+      if (fa >= 0) out.push(a);
+      if ((fa >= 0) !== (fb >= 0)) { var s = fa / (fa - fb); out.push([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])]); }
+    }
+    return out;
+  }
+  // The segment of the line c·p + d = 0 inside convex polygon `poly` (null if it misses it).
+  function chord(poly, c, d) {
+    var pts = [], g = function (p) { return c[0] * p[0] + c[1] * p[1] + d; };
+    for (var k = 0; k < poly.length; k++) {
+      var a = poly[k], b = poly[(k + 1) % poly.length], fa = g(a), fb = g(b);
+      if (fa === 0) pts.push(a);
+      if ((fa < 0 && fb > 0) || (fa > 0 && fb < 0)) { var s = fa / (fa - fb); pts.push([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])]); }
+    }
+    if (pts.length < 2) return null;
+    var far = pts[0], best = -1;
+    pts.forEach(function (p) { var e = Math.hypot(p[0] - pts[0][0], p[1] - pts[0][1]); if (e > best) { best = e; far = p; } });
+    return best > 0 ? [pts[0], far] : null;
+  }
+
   // A plot frame of size w×h mapping [u0,u1]×[v0,v1]; equal: one scale on both axes.
   function frame(parent, w, h, u0, u1, v0, v1, equal, opts) {
     var L = 58, R = 14, T = opts.caption ? 24 : 10, B = 36;
@@ -179,9 +203,20 @@
       sc.views.forEach(function (vw) {
         var f = frame(scene, size[0], size[1], num(vw.lo[0]), num(vw.hi[0]), num(vw.lo[1]), num(vw.hi[1]), true,
           { caption: sc.p === 3 ? vw.caption : undefined, u: vw.u, v: vw.v, ulabel: vw.u_name + ' [m]', vlabel: vw.v_name + ' [m]', cls: 'plot view' });
+        // A half-plane c·(u, v) + d ≥ 0: its side of the view shaded (no stroke), and its
+        // boundary line, clipped to the view, dashed; nothing at the view's edges.
+        var viewBox = [[f.u0, f.v0], [f.u1, f.v0], [f.u1, f.v1], [f.u0, f.v1]];
         vw.planes.forEach(function (pl) {
-          var role = C.roles[pl.role];
-          svg('polygon', { points: pl.points.map(function (p) { return f.P(num(p[0]), num(p[1])).join(','); }).join(' '), fill: role.color, 'fill-opacity': role.fill, stroke: role.color, 'stroke-dasharray': '5 4' }, f.body);
+          var role = C.roles[pl.role], c = [num(pl.normal[0]), num(pl.normal[1])], d = num(pl.offset);
+          var side = clipHalfPlane(viewBox, c, d);
+          if (side.length >= 3) svg('polygon', { 'class': 'plane-side', points: side.map(function (p) { return f.P(p[0], p[1]).join(','); }).join(' '),
+            fill: role.color, 'fill-opacity': role.fill, stroke: 'none' }, f.body);
+          var seg = chord(viewBox, c, d);
+          if (seg) {
+            var a = f.P(seg[0][0], seg[0][1]), b = f.P(seg[1][0], seg[1][1]);
+            svg('line', { 'class': 'boundary', x1: a[0], y1: a[1], x2: b[0], y2: b[1], stroke: role.color, 'stroke-width': 1.5, 'stroke-dasharray': '5 4',
+              'data-c0': c[0], 'data-c1': c[1], 'data-d': d, 'data-role': pl.role }, f.body);
+          }
         });
         vw.regions.forEach(function (rg) {
           var role = C.roles[rg.role];
