@@ -533,12 +533,29 @@ fn the_sweep_page_has_one_line_per_grid_point() {
     let mut b = Browser::start(&dir);
     let url = b.open(&dir.join("report.html"));
     b.assert_clean(&url);
+    // The headline counts sweep.csv's grid points, controllers and its safe-and-satisfied rows.
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let cells: Vec<Vec<&str>> = rows.iter().map(|r| r.split(',').collect()).collect();
+    let distinct = |c: usize| cells.iter().map(|f| f[c]).collect::<std::collections::BTreeSet<_>>().len();
+    let ok = cells.iter().filter(|f| f[col("safe")] == "true" && f[col("satisfied")] == "true").count();
+    let (points, controllers) = (distinct(col("gap")), distinct(col("controller")));
+    assert_eq!((points, controllers), (4, 2));
+    let headline = b.eval("(() => { const h = document.getElementById('headline'); return [h.textContent, +h.dataset.points, +h.dataset.controllers, +h.dataset.runs, +h.dataset.ok]; })()");
+    let counts: Vec<u64> = (1..5).map(|k| headline[k].as_u64().unwrap()).collect();
+    assert_eq!(counts, [points, controllers, rows.len(), ok].map(|n| n as u64), "{headline}");
+    assert_eq!(
+        headline[0],
+        json!(format!(
+            "{points} grid points × {controllers} controllers (erg, hocbf) = {} runs: {ok} safe and satisfied, {} not",
+            rows.len(),
+            rows.len() - ok
+        ))
+    );
     // One table line per row of sweep.csv, with its parameter, controller and robustness.
     let shown = b.eval("[...document.querySelectorAll('#points tr.point')].map(r => [...r.cells].map(c => c.textContent))");
     let shown = shown.as_array().unwrap();
     assert_eq!(shown.len(), rows.len(), "one line per grid point and controller");
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     for (line, cells) in rows.iter().zip(shown) {
         let f: Vec<&str> = line.split(',').collect();
         let gap: f64 = f[col("gap")].parse().unwrap();

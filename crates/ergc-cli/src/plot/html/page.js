@@ -430,7 +430,16 @@
     var P = D.points, params = D.params;
     var ok = P.filter(function (p) { return p.summary && p.summary.safe && p.summary.satisfied; }).length;
     note.textContent = 'A sweep keeps one summary per run, no traces: one line per grid point and controller (the HOCBF at its best α), the slider steps through them.';
-    html('span', { 'class': 'verdict ' + (ok === P.length ? 'ok' : 'bad') }, verdict, P.length + ' grid points × controllers: ' + ok + ' safe and satisfied, ' + (P.length - ok) + ' not');
+    // The headline counts grid points and controllers apart: n points × m controllers = the runs.
+    var pointIds = {}, controllerNames = [];
+    P.forEach(function (p) { pointIds[p.point] = true; if (controllerNames.indexOf(p.controller) < 0) controllerNames.push(p.controller); });
+    var nPoints = Object.keys(pointIds).length, nControllers = controllerNames.length;
+    var plural = function (n, one, many) { return n + ' ' + (n === 1 ? one : many); };
+    var head = plural(nPoints, 'grid point', 'grid points') + ' × ' + plural(nControllers, 'controller', 'controllers') + ' (' + controllerNames.join(', ') + ')';
+    if (nPoints * nControllers !== P.length) head += ', ' + plural(P.length, 'run', 'runs');
+    else head += ' = ' + plural(P.length, 'run', 'runs');
+    html('span', { 'class': 'verdict ' + (ok === P.length ? 'ok' : 'bad'), id: 'headline', 'data-points': nPoints, 'data-controllers': nControllers,
+      'data-runs': P.length, 'data-ok': ok }, verdict, head + ': ' + ok + ' safe and satisfied, ' + (P.length - ok) + ' not');
     var table = html('table', { id: 'points' }, document.body);
     var cols = params.concat(['controller', 'α', 'status', 'safe', 'satisfied', 'robustness', 't_a', 'min clearance', 'min Δ', 'max slack']);
     var head = html('tr', {}, table);
