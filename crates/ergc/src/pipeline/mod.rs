@@ -398,6 +398,7 @@ fn finish_run(loaded: &Loaded, controller: Controller, trace: Trace, simulate_ms
     )
     .map_err(RunError::Monitor)?;
     report.timing.report_ms = report_start.elapsed().as_secs_f64() * 1e3;
+    report.compile_events = report::compile_events(&loaded.source, &loaded.warnings);
     let summary = Summary::of(controller, &report, &trace);
     Ok(Run { controller, trace, vehicle: None, report, summary })
 }
@@ -418,6 +419,7 @@ fn fly(loaded: &Loaded, params: QuadrotorParams, span: Span) -> Result<Run, RunE
     )
     .map_err(RunError::Monitor)?;
     report.timing.report_ms = report_start.elapsed().as_secs_f64() * 1e3;
+    report.compile_events = report::compile_events(&loaded.source, &loaded.warnings);
     let summary = Summary::of(Controller::Erg, &report, &run.trace);
     let vehicle = Vehicle { params, trace: run.vehicle, final_state: run.final_state, report: vehicle_report };
     Ok(Run { controller: Controller::Erg, trace: run.trace, vehicle: Some(vehicle), report, summary })

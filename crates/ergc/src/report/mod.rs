@@ -29,7 +29,7 @@ use crate::span::Span;
 pub use crate::number::round;
 
 /// The schema version of `report.json` (`docs/schema/report.schema.json`).
-pub const REPORT_SCHEMA: u32 = 4;
+pub const REPORT_SCHEMA: u32 = 5;
 
 /// A whole run's report.
 #[derive(Clone, Debug, Serialize)]
@@ -72,6 +72,10 @@ pub struct Report {
     pub max_speed: Option<Peak>,
     /// Run-time events, each with its code.
     pub events: Vec<ReportEvent>,
+    /// What the front end and the compiler said before the run (W0311's slack estimate and the
+    /// other warnings), each with its code and where in the source it points.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub compile_events: Vec<CompileEvent>,
     /// Samples, step and horizon.
     pub samples: usize,
     /// Step in seconds.
@@ -464,6 +468,56 @@ pub struct ReportEvent {
     pub event: crate::sim::trace::Event,
 }
 
+/// A diagnostic of the front end or the compiler, as `report.json` keeps it.
+#[derive(Clone, Debug, Serialize)]
+pub struct CompileEvent {
+    /// W0311, …
+    pub code: Code,
+    /// `warning` (a run only follows a mission that compiled).
+    pub severity: crate::diagnostics::Severity,
+    /// What was said.
+    pub message: String,
+    /// The primary label's span (byte offsets), if any.
+    pub span: Option<Span>,
+    /// Its start, 1-based line and column (columns count characters).
+    pub start: Option<crate::diagnostics::render::Position>,
+    /// The primary label's message.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// `note:` lines.
+    pub notes: Vec<String>,
+    /// The `help:` line.
+    pub help: Option<String>,
+}
+
+/// The diagnostics `warnings` (spans into `source`) as `report.json`'s `compile_events`.
+pub fn compile_events(source: &str, warnings: &[crate::diagnostics::Diagnostic]) -> Vec<CompileEvent> {
+    warnings
+        .iter()
+        .map(|d| {
+            let primary = d.labels.iter().find(|l| l.primary);
+            let span = primary.map(|l| l.span);
+            let start = span.map(|s| {
+                let offset = (s.start as usize).min(source.len());
+                let before = source.get(..offset).unwrap_or(source);
+                let line = before.matches('\n').count() + 1;
+                let column = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
+                crate::diagnostics::render::Position { line, column }
+            });
+            CompileEvent {
+                code: d.code,
+                severity: d.severity,
+                message: d.message.clone(),
+                span,
+                start,
+                label: primary.map(|l| l.message.clone()).filter(|m| !m.is_empty()),
+                notes: d.notes.clone(),
+                help: d.help.clone(),
+            }
+        })
+        .collect()
+}
+
 /// Wall-clock figures, in milliseconds.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Timing {
@@ -748,6 +802,7 @@ pub fn report_with_fine_clearance(
         max_input,
         max_speed,
         events,
+        compile_events: Vec::new(),
         samples: trace.len(),
         dt: program.simulate.dt,
         horizon: program.simulate.horizon,
@@ -796,7 +851,13 @@ impl Report {
                 let _ = writeln!(s, "    {:<32} {:>8}  (as {kind}, L = {})", b.clause, value, f(b.tube));
             }
         }
-        let _ = writeln!(s, "  completion: t_g = {}, t_a = {}", o(self.completion.t_g), o(self.completion.t_a));
+        // A completion time is the reach tasks' alone: of a violated spec it is marked so.
+        let violated = if !self.verdict.satisfied && (self.completion.t_g.is_some() || self.completion.t_a.is_some()) {
+            " (reach tasks only: the spec is VIOLATED)"
+        } else {
+            ""
+        };
+        let _ = writeln!(s, "  completion: t_g = {}, t_a = {}{violated}", o(self.completion.t_g), o(self.completion.t_a));
         if let Some(n) = &self.completion.note {
             let _ = writeln!(s, "    note: {n}");
         }
@@ -828,6 +889,10 @@ impl Report {
         let _ = writeln!(s, "  max slack {} ({} samples)", at_least(self.slack.max, 3), self.slack.samples);
         if let (Some(u), Some(v)) = (&self.max_input, &self.max_speed) {
             let _ = writeln!(s, "  max |u| = {} at {:.2} s, max speed = {} at {:.2} s", f(u.max), round(u.at, 2), f(v.max), round(v.at, 2));
+        }
+        for e in &self.compile_events {
+            let at = e.start.map(|p| format!(" (line {}:{})", p.line, p.column)).unwrap_or_default();
+            let _ = writeln!(s, "  before the run, warning[{}]{at}: {}", e.code, e.message);
         }
         for e in &self.events {
             let severity = match e.code.severity() {

@@ -19,7 +19,8 @@ pub struct Summary {
     /// The agent's robustness at t = 0.
     #[serde(serialize_with = "crate::number::json::f64")]
     pub robustness: f64,
-    /// The agent's completion time t_a (`None`: some reach task is never met).
+    /// The agent's completion time t_a, for a satisfied run only (`None`: the spec is violated,
+    /// or some reach task is never met; the report keeps the reach tasks' time either way).
     #[serde(serialize_with = "crate::number::json::opt_f64")]
     pub t_a: Option<f64>,
     /// Smallest agent clearance over every obstacle and sample (+∞ without obstacles).
@@ -64,7 +65,7 @@ impl Summary {
             safe: report.verdict.safe,
             satisfied: report.verdict.satisfied,
             robustness: report.agent.robustness,
-            t_a: report.completion.t_a,
+            t_a: report.completion.t_a.filter(|_| report.verdict.satisfied),
             min_clearance: report.clearance.iter().map(|c| c.extremum.min).fold(f64::INFINITY, f64::min),
             min_dsm: report.dsm.as_ref().map(|d| d.min),
             dsm_negative_samples: trace.find(EventKind::DsmNegative).map_or(0, |e| e.count),
