@@ -101,6 +101,14 @@ fn parse_slice(s: &str) -> Result<(usize, usize), String> {
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct AlphaGrid(pub Vec<f64>);
 
+/// Parses `--trace-dt S`: a finite step in seconds, > 0.
+pub(crate) fn parse_trace_dt(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("`{s}` is not a time step in seconds, finite and > 0")),
+    }
+}
+
 /// Parses a comma-separated list of positive gains.
 pub(crate) fn parse_alpha_grid(s: &str) -> Result<AlphaGrid, String> {
     let v: Vec<f64> =

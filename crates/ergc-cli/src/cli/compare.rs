@@ -85,7 +85,7 @@ fn page(loaded: &pipeline::Loaded, runs: &[pipeline::Run]) -> Result<String, Str
         let conjuncts = ergc::report::conjuncts::conjunct_series(&loaded.mission, &loaded.program, &loaded.source, &r.trace, switching)
             .unwrap_or_default();
         let report = r.report_json().and_then(|j| serde_json::from_str(&j)).map_err(|e| e.to_string())?;
-        shown.push(PageRun { controller: r.controller, trace: &r.trace, reference, conjuncts, report });
+        shown.push(PageRun { controller: r.controller, trace: &r.trace, reference, conjuncts, report, trace_rows: None });
     }
     crate::plot::html::run_page(&format!("{}: ERG vs HOCBF", loaded.program.name), &loaded.mission, &loaded.program, &shown)
 }

@@ -110,6 +110,14 @@ enum Command {
         /// The controller to run (default: the file's `simulate { controller }`, else erg).
         #[arg(long, value_parser = controller_parser())]
         controller: Option<Controller>,
+        /// Write every N-th sample to trace.csv (and vehicle.csv), and the last; the report, its
+        /// numbers and report.html use every sample.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..), conflicts_with_all = ["trace_dt", "perturb"])]
+        trace_every: Option<u64>,
+        /// Write trace.csv's samples S seconds apart: the first at or after each multiple of S
+        /// (from the first sample), and the last; the report and report.html use every sample.
+        #[arg(long, value_name = "S", value_parser = args::parse_trace_dt, conflicts_with = "perturb")]
+        trace_dt: Option<f64>,
         #[command(flatten)]
         perturb: args::PerturbArgs,
     },
@@ -312,21 +320,18 @@ pub fn run() -> ExitCode {
     match cli.command {
         Command::Check { files, params } => check::check(&mut session, &files, &params.params),
         Command::Compile { file, emit, params } => compile::compile(&mut session, &file, emit, &params.params),
-        Command::Simulate { file, outputs, format, params, controller, perturb } => match perturb.perturb {
-            Some(_) => simulate::perturb(
-                &mut session,
-                &file,
-                simulate::SimulateArgs { outputs, json: format == Format::Json, controller },
-                perturb,
-                &params.params,
-            ),
-            None => simulate::simulate(
-                &mut session,
-                &file,
-                simulate::SimulateArgs { outputs, json: format == Format::Json, controller },
-                &params.params,
-            ),
-        },
+        Command::Simulate { file, outputs, format, params, controller, trace_every, trace_dt, perturb } => {
+            let trace = match (trace_every, trace_dt) {
+                (Some(n), _) => ergc::report::csv::Thinning::Every(usize::try_from(n).unwrap_or(usize::MAX)),
+                (None, Some(s)) => ergc::report::csv::Thinning::Dt(s),
+                (None, None) => ergc::report::csv::Thinning::All,
+            };
+            let args = simulate::SimulateArgs { outputs, json: format == Format::Json, controller, trace };
+            match perturb.perturb {
+                Some(_) => simulate::perturb(&mut session, &file, args, perturb, &params.params),
+                None => simulate::simulate(&mut session, &file, args, &params.params),
+            }
+        }
         Command::Tune { file, iterations, step, check_gradient, horizon, fd_step, from_unsafe, force_gradient, write, outputs, params } => {
             tune::tune(
                 &mut session,

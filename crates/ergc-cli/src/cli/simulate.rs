@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use ergc::check::typed::Controller;
 use ergc::pipeline::{self, LoadOptions};
-use ergc::report::csv::{trace_csv, vehicle_csv};
+use ergc::report::csv::{trace_csv_rows, vehicle_csv_rows};
 
 use crate::plot::html::PageRun;
 
@@ -19,6 +19,8 @@ pub(crate) struct SimulateArgs {
     pub json: bool,
     /// `--controller`, overriding the file's `simulate { controller }`.
     pub controller: Option<Controller>,
+    /// Which samples trace.csv and vehicle.csv keep (`--trace-every`, `--trace-dt`).
+    pub trace: ergc::report::csv::Thinning,
 }
 
 pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, params: &[(String, f64)]) -> ExitCode {
@@ -53,7 +55,9 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
     };
     if let Some(set) = &mut set {
         let (mission, program, trace) = (&loaded.mission, &loaded.program, &run.trace);
-        set.add("trace.csv", trace_csv(program, trace));
+        // Only the files are thinned: the report above and the page below read every sample.
+        let rows = args.trace.rows(&trace.t);
+        set.add("trace.csv", trace_csv_rows(program, trace, &rows));
         set.add("report.json", format!("{report_json}\n"));
         let reference = run.vehicle.as_ref().map(|v| &v.trace.reference[..]);
         match crate::plot::run::run_plots(mission, program, trace, reference, &run.visits()) {
@@ -79,7 +83,8 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
             Err(e) => errln!("warning: conjunct plot not drawn: {e}"),
         }
         let page = serde_json::from_str(&report_json).map_err(|e| e.to_string()).and_then(|report| {
-            let shown = PageRun { controller: run.controller, trace, reference, conjuncts: series.unwrap_or_default(), report };
+            let trace_rows = (rows.len() < trace.len()).then_some(rows.len());
+            let shown = PageRun { controller: run.controller, trace, reference, conjuncts: series.unwrap_or_default(), report, trace_rows };
             crate::plot::html::run_page(&format!("{}: the run", program.name), mission, program, &[shown])
         });
         match page {
@@ -87,7 +92,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
             Err(e) => errln!("warning: report.html not written: {e}"),
         }
         if let Some(v) = &run.vehicle {
-            set.add("vehicle.csv", vehicle_csv(trace, &v.trace));
+            set.add("vehicle.csv", vehicle_csv_rows(trace, &v.trace, &rows));
             match crate::plot::vehicle::vehicle_svg(program, trace, &v.trace) {
                 Ok(over_time) => set.add("vehicle.svg", over_time),
                 Err(e) => errln!("warning: vehicle plot not drawn: {e}"),

@@ -50,6 +50,9 @@ pub struct PageRun<'a> {
     pub conjuncts: Vec<ConjunctSeries>,
     /// The report as `report.json` has it.
     pub report: Value,
+    /// The rows trace.csv holds when it was thinned (`--trace-every`, `--trace-dt`); `None`:
+    /// every sample.
+    pub trace_rows: Option<usize>,
 }
 
 /// The indices of the samples kept out of `n`: 0, k, 2k, … and `n − 1`, with k =
@@ -235,7 +238,7 @@ fn run_data(run: &PageRun, obstacles: &[String], kept: &[usize], label: &str) ->
         "controller": run.controller.name(),
         "label": label,
         "color": css(palette::controller(run.controller)),
-        "agent": if run.reference.is_some() { "vehicle x" } else { "agent y" },
+        "agent": if run.reference.is_some() { "vehicle" } else { "agent" },
         "t": column(&tr.t, kept, POSITION_DIGITS),
         "y": columns(&tr.y, kept, POSITION_DIGITS),
         "g": columns(&tr.g, kept, POSITION_DIGITS),
@@ -279,7 +282,7 @@ pub fn run_page(title: &str, mission: &Mission, program: &Program, runs: &[PageR
         "title": title,
         "mission": mission.name,
         "colors": colors(),
-        "decimation": { "every": every, "samples": n },
+        "decimation": { "every": every, "samples": n, "trace_rows": runs.first().and_then(|r| r.trace_rows) },
         "scene": scene(mission, program, &paths),
         "runs": data,
     });
@@ -440,12 +443,12 @@ mod tests {
         let conjuncts =
             ergc::report::conjuncts::conjunct_series(&loaded.mission, &loaded.program, &loaded.source, trace, &trace.y).unwrap();
         let report: Value = serde_json::from_str(&run.report_json().unwrap()).unwrap();
-        let shown = PageRun { controller: run.controller, trace, reference: None, conjuncts, report: report.clone() };
+        let shown = PageRun { controller: run.controller, trace, reference: None, conjuncts, report: report.clone(), trace_rows: None };
         let page = run_page("paper", &loaded.mission, &loaded.program, &[shown]).unwrap();
         let d = data_of(&page);
         let n = trace.len();
         let (every, kept) = decimate(n, MAX_SAMPLES);
-        assert_eq!(d["decimation"], json!({ "every": every, "samples": n }));
+        assert_eq!(d["decimation"], json!({ "every": every, "samples": n, "trace_rows": null }));
         let r = &d["runs"][0];
         assert_eq!(r["report"], report, "the report as report.json has it");
         let t = r["t"].as_array().unwrap();

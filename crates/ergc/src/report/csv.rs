@@ -88,6 +88,54 @@ impl Table {
 /// each, `slack`, `qp_status`, `active_tasks`. A column the run did not record is `nan` (`0`
 /// for slack and active tasks, `none` for the QP status).
 pub fn trace_csv(program: &Program, trace: &Trace) -> String {
+    trace_csv_rows(program, trace, &Thinning::All.rows(&trace.t))
+}
+
+/// Which samples `trace.csv` and `vehicle.csv` keep (`ergc simulate --trace-every N`,
+/// `--trace-dt S`); the report is computed from every sample whatever is kept.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Thinning {
+    /// Every sample.
+    #[default]
+    All,
+    /// Samples 0, N, 2N, … (N ≥ 1) and the last.
+    Every(usize),
+    /// The first sample at or after each t₀ + m·S, m = 0, 1, … (S > 0; "at or after" within
+    /// 1e-9·S, so a trace on a grid dt = S/k keeps every k-th sample), and the last.
+    Dt(f64),
+}
+
+impl Thinning {
+    /// The indices kept of a trace sampled at `t` (increasing): always the first and the last.
+    pub fn rows(self, t: &[f64]) -> Vec<usize> {
+        let n = t.len();
+        let mut rows: Vec<usize> = match self {
+            Thinning::All => (0..n).collect(),
+            Thinning::Every(k) => (0..n).step_by(k.max(1)).collect(),
+            Thinning::Dt(s) if s.is_finite() && s > 0.0 => {
+                let t0 = t.first().copied().unwrap_or(0.0);
+                let mut next = f64::NEG_INFINITY;
+                let mut out = Vec::new();
+                for (k, &tk) in t.iter().enumerate() {
+                    if tk >= next - 1e-9 * s {
+                        out.push(k);
+                        next = t0 + (((tk - t0) / s + 1e-9).floor() + 1.0) * s;
+                    }
+                }
+                out
+            }
+            Thinning::Dt(_) => (0..n).collect(),
+        };
+        if n > 0 && rows.last() != Some(&(n - 1)) {
+            rows.push(n - 1);
+        }
+        rows
+    }
+}
+
+/// `trace.csv` with the samples `rows` only (indices into the trace, increasing), as
+/// [`trace_csv`] writes each.
+pub fn trace_csv_rows(program: &Program, trace: &Trace, rows: &[usize]) -> String {
     let mut header: Vec<String> = vec!["t".into()];
     header.extend((0..trace.y.len()).map(|i| format!("y{i}")));
     header.extend((0..trace.g.len()).map(|i| format!("g{i}")));
@@ -101,7 +149,7 @@ pub fn trace_csv(program: &Program, trace: &Trace) -> String {
     let mut out = Table::new();
     out.header(&header);
     let at = |c: &[f64], k: usize, absent: f64| c.get(k).copied().unwrap_or(absent);
-    for k in 0..trace.len() {
+    for &k in rows.iter().filter(|&&k| k < trace.len()) {
         out.num(trace.t[k]);
         for c in &trace.y {
             out.num(c[k]);
@@ -134,6 +182,11 @@ pub fn trace_csv(program: &Program, trace: &Trace) -> String {
 /// velocity, the reference model's position, thrust, body moment, tilt (rad), tracking error
 /// and ‖e_R‖. `trace` is the run's governor-sample trace (whose `y` is the vehicle's position).
 pub fn vehicle_csv(trace: &Trace, vehicle: &VehicleTrace) -> String {
+    vehicle_csv_rows(trace, vehicle, &Thinning::All.rows(&trace.t))
+}
+
+/// `vehicle.csv` with the samples `rows` only (increasing), as [`vehicle_csv`] writes each.
+pub fn vehicle_csv_rows(trace: &Trace, vehicle: &VehicleTrace, rows: &[usize]) -> String {
     let mut out = Table::new();
     out.header([
         "t",
@@ -159,7 +212,7 @@ pub fn vehicle_csv(trace: &Trace, vehicle: &VehicleTrace) -> String {
     if trace.y.len() < 3 || v.velocity.len() < 3 || v.reference.len() < 3 || v.moment.len() < 3 {
         return out.finish();
     }
-    for k in 0..n {
+    for &k in rows.iter().filter(|&&k| k < n) {
         out.num(trace.t[k]);
         let row = (0..3)
             .map(|i| trace.y[i][k])
