@@ -358,3 +358,52 @@ fn a_dash_formats_standard_input_to_standard_output() {
     let out = ergc(&["fmt", "--check", "-"], Some(TIDY));
     assert_eq!(out.status.code(), Some(0));
 }
+
+// ---- the user's layout ----------------------------------------------------------------------
+
+#[test]
+fn a_spec_written_one_conjunct_per_line_stays_so() {
+    let text = "region a = circle((1, 0), 0.5)\nregion b = circle((2, 0), 0.5)\n\n\
+                spec F[0, 10] in(a)\n  and F[10, 20] in(b) &\n  G[0, 20] x <= 4\n";
+    let out = check_guarantees("one per line", text).unwrap();
+    assert!(out.ends_with("spec F[0, 10] in(a)\n   & F[10, 20] in(b)\n   & G[0, 20] x <= 4\n"), "{out}");
+    // Breaks where the user made them, and none elsewhere (the patrol's three per line).
+    let patrol = "spec F[0, 10] in(a) & F[10, 20] in(b)\n   & F[20, 30] in(a) & F[30, 40] in(b)\n";
+    let out = check_guarantees("patrol", patrol).unwrap();
+    assert_eq!(out, patrol);
+    // A `let` puts `&` under its first operand; a disjunction breaks as a conjunction does.
+    let lets = "let visit = F[0, 10] in(a) |\nF[10, 20] in(b)\nspec visit\n";
+    let out = check_guarantees("let", lets).unwrap();
+    assert!(out.starts_with("let visit = F[0, 10] in(a)\n          | F[10, 20] in(b)\n"), "{out}");
+}
+
+#[test]
+fn a_spec_longer_than_the_line_width_gets_one_conjunct_per_line() {
+    let clauses: Vec<String> = (0..8).map(|k| format!("F[{}, {}] in(s{})", 10 * k, 10 * k + 10, k % 3 + 1)).collect();
+    let text = format!("spec {}\n", clauses.join(" & "));
+    assert!(text.len() > ergc::syntax::print::MAX_WIDTH);
+    let out = check_guarantees("long", &text).unwrap();
+    let want = format!("spec {}\n", clauses.join("\n   & "));
+    assert_eq!(out, want);
+    assert!(out.lines().all(|l| l.len() <= ergc::syntax::print::MAX_WIDTH));
+    // One that fits stays on its line.
+    let short = "spec F[0, 10] in(s1) & G[0, 20] x <= 4\n";
+    assert_eq!(check_guarantees("short", short).unwrap(), short);
+}
+
+#[test]
+fn the_users_alignment_of_item_equals_signs_is_kept() {
+    let aligned = "obstacle pillar_left  = box((2, -3, 0), (2.6, -0.3, 3))\nobstacle pillar_right = box((2, 1.3, 0), (2.6, 4, 3))\nobstacle boulder      = ball((5.5, 0, 1.2), 0.6)\n\n\
+                   region waypoint    = ball((4, 0.5, 1.5), 0.5)\nregion destination = ball((7.5, -1, 1), 0.5)\n\n\
+                   spec F[5, 30] in(waypoint) & F[30, 50] in(destination)\n";
+    assert_eq!(check_guarantees("aligned", aligned).unwrap(), aligned);
+    // Not aligned by the user: one space each, as before.
+    let ragged =
+        "region waypoint  = ball((4, 0.5, 1.5), 0.5)\nregion destination = ball((7.5, -1, 1), 0.5)\n\nspec F[5, 30] in(waypoint)\n";
+    let out = check_guarantees("ragged", ragged).unwrap();
+    assert!(out.starts_with("region waypoint = ball((4, 0.5, 1.5), 0.5)\nregion destination = ball"), "{out}");
+    // Params aligned, and a blank line ends a run.
+    let params = "param gap = 0.6\nparam r   = 0.8\n\nparam long_name = 1\nregion g = circle((gap, r), long_name)\nspec F[0, 1] in(g)\n";
+    let out = check_guarantees("params", params).unwrap();
+    assert!(out.starts_with("param gap = 0.6\nparam r   = 0.8\n\nparam long_name = 1\n"), "{out}");
+}

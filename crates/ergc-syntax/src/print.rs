@@ -95,9 +95,11 @@ pub fn format_file(file: &SourceFile, text: &str) -> String {
         source: Some(Source { text, comments: &file.comments, used: vec![false; file.comments.len()] }),
         ..Printer::default()
     };
+    let pads = aligned_runs(&file.items, text);
     let mut previous: Option<&Item> = None;
     let mut last_end = 0u32;
     for (i, item) in file.items.iter().enumerate() {
+        p.pad_name = pads[i];
         let forced = previous.is_some_and(|prev| group(prev) != group(item) || is_block(prev) || is_block(item));
         let mut first = true;
         for c in p.take_comments(0, item.span.start) {
@@ -138,6 +140,56 @@ pub fn format_file(file: &SourceFile, text: &str) -> String {
         last_end = file.comments[c].span.end;
     }
     p.out
+}
+
+/// For each item, the width to pad its `keyword name` to (0: none): the widest of its run when
+/// it belongs to a run of two or more `region`/`obstacle` items (or `param` items) on
+/// consecutive lines (a comment may end a line) whose `=` the user wrote in one column.
+fn aligned_runs(items: &[Item], text: &str) -> Vec<usize> {
+    // (kind, width of `keyword name`, column of the source's `=`)
+    let key = |item: &Item| -> Option<(u8, usize, usize)> {
+        // Items of one group only: the layout separates groups by a blank line.
+        let (keyword, name) = match &item.kind {
+            ItemKind::Region { obstacle, name, .. } => (if *obstacle { "obstacle" } else { "region" }, name),
+            ItemKind::Param { name, .. } => ("param", name),
+            _ => return None,
+        };
+        let kind = group(item);
+        let after = name.span.end as usize;
+        let eq = after + text.get(after..)?.find('=')?;
+        let line_start = text.get(..eq)?.rfind('\n').map_or(0, |k| k + 1);
+        Some((kind, keyword.len() + 1 + name.name.chars().count(), text.get(line_start..eq)?.chars().count()))
+    };
+    let keys: Vec<Option<(u8, usize, usize)>> = items.iter().map(key).collect();
+    let mut pads = vec![0; items.len()];
+    let mut i = 0;
+    while i < items.len() {
+        let Some((kind, _, column)) = keys[i] else {
+            i += 1;
+            continue;
+        };
+        let mut j = i + 1;
+        while j < items.len()
+            && keys[j].is_some_and(|(k, _, c)| k == kind && c == column)
+            && text.get(items[j - 1].span.end as usize..items[j].span.start as usize).is_some_and(next_line)
+        {
+            j += 1;
+        }
+        if j - i >= 2 {
+            let width = keys[i..j].iter().flatten().map(|k| k.1).max().unwrap_or(0);
+            pads[i..j].iter_mut().for_each(|p| *p = width);
+        }
+        i = j;
+    }
+    pads
+}
+
+/// Whether the text between two items puts the second on the line after the first: one line
+/// break, with at most a comment at the end of the first item's line.
+fn next_line(gap: &str) -> bool {
+    let Some((rest_of_line, before_next)) = gap.split_once('\n') else { return false };
+    let rest = rest_of_line.trim();
+    before_next.trim().is_empty() && !before_next.contains('\n') && (rest.is_empty() || rest.starts_with("//"))
 }
 
 /// The source text and comments that [`format_file`] places, and which are placed already.
@@ -212,7 +264,14 @@ struct Printer<'a> {
     align: bool,
     /// The source text and its comments, when comments are kept.
     source: Option<Source<'a>>,
+    /// Pad the next `region`/`obstacle`/`param` item's `keyword name` to this width, so that
+    /// the `=` of a run of items the user aligned stays aligned (0: no padding).
+    pad_name: usize,
 }
+
+/// The widest a `spec` or `let` is printed on one line: past it, its top-level conjuncts (or
+/// disjuncts) go one per line, as rustfmt breaks a long expression.
+pub const MAX_WIDTH: usize = 100;
 
 impl Printer<'_> {
     fn newline(&mut self) {
@@ -241,8 +300,10 @@ impl Printer<'_> {
                 self.block(body);
             }
             ItemKind::Region { obstacle, name, shape } => {
+                let start = self.out.len();
                 self.out.push_str(if *obstacle { "obstacle " } else { "region " });
                 self.ident(name);
+                self.pad_to(start);
                 self.out.push_str(" = ");
                 self.call(shape);
             }
@@ -256,21 +317,76 @@ impl Printer<'_> {
                 }
             }
             ItemKind::Param { name, value } => {
+                let start = self.out.len();
                 self.out.push_str("param ");
                 self.ident(name);
+                self.pad_to(start);
                 self.out.push_str(" = ");
                 self.expr(value, ArithLevel::Sum);
             }
             ItemKind::Let { name, formula } => {
+                let start = self.out.len();
                 self.out.push_str("let ");
                 self.ident(name);
                 self.out.push_str(" = ");
-                self.formula(formula, Precedence::Xor);
+                let width = self.out[start..].chars().count();
+                self.top_formula(formula, width);
             }
             ItemKind::Spec { formula } => {
                 self.out.push_str("spec ");
-                self.formula(formula, Precedence::Xor);
+                self.top_formula(formula, 5);
             }
+        }
+    }
+
+    /// Pads what was printed since byte `start` to [`Printer::pad_name`] characters.
+    fn pad_to(&mut self, start: usize) {
+        let written = self.out[start..].chars().count();
+        for _ in written..self.pad_name {
+            self.out.push(' ');
+        }
+    }
+
+    /// The formula of a `spec` or `let` whose first operand starts `width` characters into its
+    /// line. A top-level `&` (or `|`) keeps the user's line breaks: an operand the source starts
+    /// on a new line starts a new line here, `& ` under the first operand's start; written on one
+    /// line longer than [`MAX_WIDTH`], every operand gets its own line. Anything else, and
+    /// printing without the source, is [`Printer::formula`]'s one line.
+    fn top_formula(&mut self, f: &Formula, width: usize) {
+        let (operands, op, min) = match f {
+            Formula::And { operands, .. } => (operands, '&', Precedence::Until),
+            Formula::Or { operands, .. } => (operands, '|', Precedence::And),
+            _ => return self.formula(f, Precedence::Xor),
+        };
+        let Some(text) = self.source.as_ref().map(|s| s.text) else {
+            return self.formula(f, Precedence::Xor);
+        };
+        let mut breaks: Vec<bool> = operands
+            .windows(2)
+            .map(|w| text.get(w[0].span().end as usize..w[1].span().start as usize).is_some_and(|gap| gap.contains('\n')))
+            .collect();
+        if !breaks.iter().any(|b| *b) {
+            let line = self.detached(|p| p.nary(operands, if op == '&' { " & " } else { " | " }, min));
+            if width + line.chars().count() > MAX_WIDTH {
+                breaks.iter_mut().for_each(|b| *b = true);
+            }
+        }
+        for (i, o) in operands.iter().enumerate() {
+            if i > 0 {
+                if breaks[i - 1] {
+                    self.out.push('\n');
+                    for _ in 0..width.saturating_sub(2) {
+                        self.out.push(' ');
+                    }
+                    self.out.push(op);
+                    self.out.push(' ');
+                } else {
+                    self.out.push(' ');
+                    self.out.push(op);
+                    self.out.push(' ');
+                }
+            }
+            self.formula(o, min);
         }
     }
 

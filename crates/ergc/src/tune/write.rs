@@ -1,10 +1,12 @@
 //! `ergc tune --write FILE`: the mission's own source with the tuned gains written in.
 //!
 //! The gains are written where the file sets them (the plant's `kp`, `kd`, an element of
-//! `gains = (…)` or of `K = [[…], …]`); a gain the file leaves at its default is added to the
-//! plant block. Nothing else of the text changes before the formatter (`ergc fmt`) lays the
-//! result out, so comments are kept. The result is checked before it is returned: parsed and
-//! checked again, its tuned parameters must equal the given values bit for bit.
+//! `gains = (…)` or of `K = [[…], …]`), each literal replaced in place; a gain the file leaves at
+//! its default is added to the plant block (on a line of its own, indented as the block's last
+//! entry, when the block is written one entry per line). Nothing else of the text changes: no
+//! formatter runs, so the user's layout, alignment, number spellings and comments are kept and a
+//! diff of the file shows the tuned numbers only. The result is checked before it is returned:
+//! parsed and checked again, its tuned parameters must equal the given values bit for bit.
 
 use crate::check::{self, CheckOptions};
 use crate::diagnostics::{Code, Diagnostic};
@@ -15,7 +17,7 @@ use crate::syntax::ast::{ItemKind, Value};
 use super::Parameters;
 
 /// `source` with each parameter `names[i]` (as [`Parameters::names`] spells them) set to
-/// `values[i]`, formatted. Errors (E0427): the file does not parse, has no plant block, writes a
+/// `values[i]`, and nothing else changed. Errors (E0427): the file does not parse, has no plant block, writes a
 /// gain in a shape the name does not index (a `K` that is not a list of rows), a value is not
 /// finite, or the rewritten file does not give back exactly `values`.
 pub fn with_gains(file: FileId, source: &str, names: &[String], values: &[f64]) -> Result<String, Diagnostic> {
@@ -54,17 +56,35 @@ pub fn with_gains(file: FileId, source: &str, names: &[String], values: &[f64]) 
         }
     }
     if !added.is_empty() {
-        // Before the closing brace, after a separating comma when the block has entries.
-        let close = body.span.end as usize - 1;
-        let sep = if body.entries.is_empty() { " " } else { ", " };
-        edits.push((Span::new(file, close, close), format!("{sep}{} ", added.join(", "))));
+        match body.entries.last() {
+            // No entry: inside the braces.
+            None => {
+                let close = body.span.end as usize - 1;
+                edits.push((Span::new(file, close, close), format!(" {} ", added.join(", "))));
+            }
+            Some(last) => {
+                let end = last.span.end as usize;
+                let close = body.span.end as usize - 1;
+                let multi_line = source.get(end..close).is_some_and(|gap| gap.contains('\n'));
+                if multi_line {
+                    // At the end of the last entry's line (after its comment), one line per gain,
+                    // indented as that entry.
+                    let line_start = source[..last.span.start as usize].rfind('\n').map_or(0, |k| k + 1);
+                    let indent: String = source[line_start..].chars().take_while(|c| *c == ' ' || *c == '\t').collect();
+                    let eol = end + source[end..].find('\n').unwrap_or(source.len() - end);
+                    let lines: String = added.iter().map(|a| format!("\n{indent}{a}")).collect();
+                    edits.push((Span::new(file, eol, eol), lines));
+                } else {
+                    edits.push((Span::new(file, end, end), format!(", {}", added.join(", "))));
+                }
+            }
+        }
     }
     edits.sort_by_key(|(s, _)| std::cmp::Reverse(s.start));
     let mut text = source.to_string();
     for (span, literal) in &edits {
         text.replace_range(span.start as usize..span.end as usize, literal);
     }
-    let text = crate::fmt::format(file, &text).map_err(|e| fail(format!("the rewritten file does not parse ({e:?})")))?;
     // The guarantee: the new file's tuned parameters are exactly `values`.
     let reparsed = syntax::parse(file, &text).map_err(|e| fail(format!("the rewritten file does not parse ({e:?})")))?;
     let checked = check::check(&reparsed, &CheckOptions::default());
@@ -107,6 +127,38 @@ mod tests {
         let out = with_gains(0, bare, &["kp".into(), "kd".into()], &[-5.5, -2.75]).unwrap();
         let words = out.split_whitespace().collect::<Vec<_>>().join(" ");
         assert!(words.contains("kp = -5.5") && words.contains("kd = -2.75"), "{out}");
+    }
+
+    /// A file in the user's own layout: aligned entries and items, number spellings the
+    /// formatter would change (`0.0820`, `2.0`), a one-line block, a multi-line spec.
+    const LAID_OUT: &str = "// tuned by hand first\nparam mass = 4.34         // kg\n\nplant double_integrator {\n    kp    = -6.0          // stiff\n    start = (0.0, 0.0)    // at rest\n}\n\nsimulate { dt = 0.01, horizon = 20 }\n\nobstacle rock_a  = circle((2.0, 0.0820), 0.3)\nobstacle rock_bb = circle((3.0, 1.0), 0.3)\n\nregion goal = circle((4.0, 0.0), 0.5)\n\nspec F[5, 15] in(goal)\n   & G[0, 20] out(rock_a)\n";
+
+    #[test]
+    fn only_the_tuned_numbers_change() {
+        let out = with_gains(0, LAID_OUT, &["kp".into(), "kd".into()], &[-5.123456789012345, -3.25]).unwrap();
+        let (before, after): (Vec<&str>, Vec<&str>) = (LAID_OUT.lines().collect(), out.lines().collect());
+        // kp's line changes in its number only; kd, left at its default, is one new line after
+        // the block's last entry, indented as it; every other line is the user's.
+        assert_eq!(after.len(), before.len() + 1, "{out}");
+        let kp = before.iter().position(|l| l.contains("kp")).unwrap();
+        assert_eq!(after[kp], before[kp].replace("-6.0", "-5.123456789012345"));
+        let last = before.iter().position(|l| l.contains("start")).unwrap();
+        assert_eq!(after[last + 1], "    kd = -3.25");
+        for (k, line) in before.iter().enumerate() {
+            if k == kp {
+                continue;
+            }
+            let shifted = if k > last { k + 1 } else { k };
+            assert_eq!(after[shifted], *line, "line {} changed:\n{out}", k + 1);
+        }
+        // A gain written on a one-line block goes on that line.
+        let one_line = LAID_OUT.replace(
+            "plant double_integrator {\n    kp    = -6.0          // stiff\n    start = (0.0, 0.0)    // at rest\n}",
+            "plant double_integrator { kp = -6.0, start = (0.0, 0.0) }",
+        );
+        let out = with_gains(0, &one_line, &["kp".into(), "kd".into()], &[-5.5, -2.75]).unwrap();
+        assert!(out.contains("plant double_integrator { kp = -5.5, start = (0.0, 0.0), kd = -2.75 }"), "{out}");
+        assert_eq!(out.lines().count(), one_line.lines().count());
     }
 
     #[test]
