@@ -279,6 +279,8 @@ fn columns_to_py<'py>(py: Python<'py>, columns: Columns) -> PyResult<Bound<'py, 
 struct Run {
     run: pipeline::Run,
     program: ergc::compile::Program,
+    /// The mission's check and compile warnings, each as one `--message-format json` object.
+    diagnostics: Vec<String>,
 }
 
 #[pymethods]
@@ -320,6 +322,14 @@ impl Run {
         let text = self.run.report_json().map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         json_to_py(py, &text)
     }
+    /// What checking and compiling said before the run (W0311's slack estimate, …): the dicts
+    /// of `--message-format json`, as `ergc.CheckError.diagnostics` has them; empty when nothing
+    /// was said. `report["compile_events"]` holds the same warnings in report.json's form.
+    #[getter]
+    fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let items = self.diagnostics.iter().map(|d| json_to_py(py, d)).collect::<PyResult<Vec<_>>>()?;
+        PyList::new(py, items)
+    }
     /// The columns of `trace.csv` as numpy arrays.
     #[getter]
     fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -347,7 +357,10 @@ fn simulate(py: Python<'_>, mission: &Mission, controller: Option<&str>) -> PyRe
     };
     let loaded = &mission.loaded;
     match py.detach(|| pipeline::simulate(loaded, controller)) {
-        Ok(run) => Ok(Run { run, program: loaded.program.clone() }),
+        Ok(run) => {
+            let diagnostics = loaded.warnings.iter().map(|d| mission.files.json(d)).collect();
+            Ok(Run { run, program: loaded.program.clone(), diagnostics })
+        }
         Err(e) => match e.diagnostic() {
             Some(d) => Err(check_error(py, &mission.files, &[d])),
             None => Err(PyRuntimeError::new_err(e.to_string())),
@@ -638,6 +651,50 @@ fn formula_mission(py: Python<'_>, formula: &str, names: &[String]) -> PyResult<
     }
 }
 
+/// A shape as the mission language writes it (`circle((x, y), r)`, `ball(…)`, `box(…)`,
+/// `polygon(…)`), every number in Rust's shortest round-trip form, so it reads back exactly.
+fn shape_source(shape: &ergc::geometry::Shape) -> String {
+    use ergc::geometry::Shape;
+    let point = |p: &[f64]| format!("({})", p.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", "));
+    match shape {
+        Shape::Ball { center, radius } => format!("{}({}, {radius})", if center.len() == 2 { "circle" } else { "ball" }, point(center)),
+        Shape::Box { lo, hi } => format!("box({}, {})", point(lo), point(hi)),
+        Shape::Polygon { vertices } => format!("polygon({})", vertices.iter().map(|v| point(v)).collect::<Vec<_>>().join(", ")),
+    }
+}
+
+/// A monitor mission for `formula` over `names` with regions (`robustness(..., regions=…)`):
+/// `regions` is an `ergc.Mission`, whose regions and obstacles are used, or a mapping from a
+/// name to a shape in the mission language (`{"goal": "circle((4, 1), 0.5)"}`). The text checked
+/// is `signal …`, one `region` (or `obstacle`) item per region, then `spec FORMULA`: the
+/// position of `in(R)` is the signals `x`, `y` (and `z`), as in a mission file.
+fn region_mission(py: Python<'_>, formula: &str, names: &[String], regions: &Bound<'_, PyAny>) -> PyResult<Checked> {
+    let mut items: Vec<String> = Vec::new();
+    if let Ok(m) = regions.cast::<Mission>() {
+        for r in &m.get().loaded.mission.regions {
+            items.push(format!("{} {} = {}", if r.obstacle { "obstacle" } else { "region" }, r.name, shape_source(&r.shape)));
+        }
+    } else if let Ok(d) = regions.cast::<PyDict>() {
+        for (k, v) in d.iter() {
+            let name: String = k.extract().map_err(|_| PyTypeError::new_err("regions keys must be str"))?;
+            let shape: String = v.extract().map_err(|_| {
+                PyTypeError::new_err(format!("regions[{name:?}] must be a shape in the mission language, e.g. \"circle((4, 1), 0.5)\""))
+            })?;
+            items.push(format!("region {name} = {shape}"));
+        }
+    } else {
+        return Err(PyTypeError::new_err("regions must be an ergc.Mission or a dict of name -> shape (\"circle((4, 1), 0.5)\")"));
+    }
+    let text = format!("signal {}\n{}\nspec {formula}\n", names.join(", "), items.join("\n"));
+    let mut files = Files::default();
+    let id = files.add("<formula with regions>", text.clone());
+    let fe = pipeline::front_end(id, &text, &ergc::check::CheckOptions::default());
+    match fe.mission {
+        Some(m) if !fe.diagnostics.iter().any(|d| d.severity == ergc::diagnostics::Severity::Error) => Ok(m),
+        _ => Err(check_error(py, &files, &fe.diagnostics)),
+    }
+}
+
 fn parse_semantics(name: &str) -> PyResult<Semantics> {
     match name {
         "ergc" => Ok(Semantics::Ergc),
@@ -652,7 +709,7 @@ fn parse_semantics(name: &str) -> PyResult<Semantics> {
 /// anything else raises ValueError (never a number). `semantics` is `"ergc"` or `"rtamt"`
 /// (docs/semantics.md, `ergc monitor --semantics`).
 #[pyfunction]
-#[pyo3(signature = (spec, t, signals, *, signal = false, semantics = "ergc"))]
+#[pyo3(signature = (spec, t, signals, *, signal = false, semantics = "ergc", regions = None))]
 fn robustness<'py>(
     py: Python<'py>,
     spec: &Bound<'py, PyAny>,
@@ -660,6 +717,7 @@ fn robustness<'py>(
     signals: &Bound<'py, PyDict>,
     signal: bool,
     semantics: &str,
+    regions: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let semantics = parse_semantics(semantics)?;
     refuse_lossy("t", t)?;
@@ -673,11 +731,17 @@ fn robustness<'py>(
         arrays.push((name, a));
     }
     if let Ok(m) = spec.cast::<Mission>() {
+        if regions.is_some() {
+            return Err(PyTypeError::new_err("a mission's spec reads the mission's own regions; pass regions only with a formula"));
+        }
         return evaluate_on(py, &m.get().loaded.mission, &t, &arrays, signal, semantics);
     }
     let formula: String = spec.extract().map_err(|_| PyTypeError::new_err("spec must be an STL formula (str) or an ergc.Mission"))?;
     let names: Vec<String> = arrays.iter().map(|(n, _)| n.clone()).collect();
-    let (checked, _) = formula_mission(py, &formula, &names)?;
+    let checked = match regions {
+        None => formula_mission(py, &formula, &names)?.0,
+        Some(r) => region_mission(py, &formula, &names, r)?,
+    };
     evaluate_on(py, &checked, &t, &arrays, signal, semantics)
 }
 
@@ -783,6 +847,8 @@ struct Monitor {
     /// For each of the monitor's signals, the keyword names it may be given by.
     names: Vec<Vec<String>>,
     finals: Vec<Final>,
+    /// The spec's verdict at the first sample, once final (what `finish()` returns).
+    first: Option<(f64, bool)>,
 }
 
 /// Final verdicts as a dict of numpy columns.
@@ -807,6 +873,16 @@ fn sample_error(signals: &[String], e: &SampleError, at: Option<usize>) -> PyErr
     match at {
         Some(k) => PyValueError::new_err(format!("sample {k} of the batch: {what} (the samples before it were taken)")),
         None => PyValueError::new_err(what),
+    }
+}
+
+impl Monitor {
+    /// Takes the verdicts that became final, keeping the spec's verdict at the first sample.
+    fn take_finals(&mut self) {
+        self.inner.take_finalized(&mut self.finals);
+        if let Some(f) = self.finals.iter().find(|f| f.output == 0 && f.sample == 0) {
+            self.first = Some((f.verdict.robustness, f.verdict.satisfied));
+        }
     }
 }
 
@@ -865,7 +941,7 @@ impl Monitor {
                 std::iter::once(s.name.clone()).chain(pipeline::monitor::aliases(&mission, &s.name).iter().map(|a| a.to_string())).collect()
             })
             .collect();
-        Ok(Monitor { inner, texts, names, finals: Vec::new() })
+        Ok(Monitor { inner, texts, names, finals: Vec::new(), first: None })
     }
 
     /// The signals, in the order `update` reads them.
@@ -940,22 +1016,31 @@ impl Monitor {
                 return Err(sample_error(&signals, &e, Some(k)));
             }
         }
-        self.inner.take_finalized(&mut self.finals);
+        self.take_finals();
         finals_to_py(py, &self.finals)
     }
 
     /// Ends the trace (the windows reaching past the last sample are cut there, the offline
-    /// end-of-trace rule) and returns every remaining verdict, as `update` does.
+    /// end-of-trace rule) and returns the whole result: `robustness` and `satisfied`, the spec's
+    /// verdict at the first sample (what `ergc.robustness` gives on the whole trace; NaN and
+    /// None without samples), `samples`, and `verdicts`, the verdicts that became final now (a
+    /// dict of arrays as `update` returns).
     fn finish<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         self.inner.finish();
-        self.inner.take_finalized(&mut self.finals);
-        finals_to_py(py, &self.finals)
+        self.take_finals();
+        let out = PyDict::new(py);
+        out.set_item("robustness", self.first.map_or(f64::NAN, |f| f.0))?;
+        out.set_item("satisfied", self.first.map(|f| f.1))?;
+        out.set_item("samples", self.inner.samples())?;
+        out.set_item("verdicts", finals_to_py(py, &self.finals)?)?;
+        Ok(out)
     }
 
     /// Forgets every sample: the monitor is as new.
     fn reset(&mut self) {
         self.inner.reset();
         self.finals.clear();
+        self.first = None;
     }
 
     /// What is known of output `output`'s values not final yet: arrays `sample`, `t`, `lower`,

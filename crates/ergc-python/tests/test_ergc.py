@@ -218,7 +218,7 @@ def test_windows_at_epoch_times_are_as_wide_as_at_zero(origin, unit):
     for semantics in ("ergc", "rtamt"):
         assert ergc.robustness(formula, t, {"x": x}, semantics=semantics) == -1.0
         m = ergc.Monitor(formula, ["x"], semantics=semantics)
-        finals = [m.update(float(t[k]), x=float(x[k])) for k in range(3)] + [m.finish()]
+        finals = [m.update(float(t[k]), x=float(x[k])) for k in range(3)] + [m.finish()["verdicts"]]
         verdicts = {int(s): (r, bool(v)) for out in finals for s, r, v in zip(out["sample"], out["robustness"], out["satisfied"])}
         assert verdicts[0] == (-1.0, False)
 
@@ -250,7 +250,7 @@ def test_monitor_sample_by_sample_equals_the_offline_signal(formula):
         for s, lo, hi in zip(bounds["sample"], bounds["lower"], bounds["upper"]):
             assert s not in seen and s <= k and lo <= hi
             pending.append((int(s), lo, hi))
-    out = m.finish()
+    out = m.finish()["verdicts"]
     seen.update({int(s): r for s, r in zip(out["sample"], out["robustness"])})
     assert [seen[k] for k in range(len(t))] == list(offline)
     # Every pending interval held the value the sample finally got.
@@ -267,7 +267,7 @@ def test_monitor_batches_reset_and_subformulas():
     assert m.outputs[0] == formula and "x > -0.5" in m.outputs and "G[0, 1](x > -0.5)" in m.outputs
     first = m.update(t[:20], x=x[:20])
     rest = m.update(t[20:], x=x[20:])
-    end = m.finish()
+    end = m.finish()["verdicts"]
     root = np.concatenate([d["robustness"][d["output"] == 0] for d in (first, rest, end)])
     assert list(root) == list(offline)
     sub = m.outputs.index("x > -0.5")
@@ -276,7 +276,7 @@ def test_monitor_batches_reset_and_subformulas():
     m.reset()
     assert m.samples == 0 and not m.finished
     again = m.update(t, x=x)
-    again_end = m.finish()
+    again_end = m.finish()["verdicts"]
     root2 = np.concatenate([d["robustness"][d["output"] == 0] for d in (again, again_end)])
     assert list(root2) == list(offline)
 
@@ -289,9 +289,69 @@ def test_monitor_of_a_mission_reads_trace_csv_columns(tmp_path):
     m = ergc.Monitor(mission)
     given = {n: np.asarray(cols[n], dtype=float) for n in ("y0", "y1") if n in cols.dtype.names}
     m.update(cols["t"], **given)
-    out = m.finish()
+    out = m.finish()["verdicts"]
     first = out["robustness"][(out["output"] == 0) & (out["sample"] == 0)]
     assert list(first) == [ergc.robustness(mission, cols["t"], given)]
+
+
+def test_monitor_finish_returns_the_whole_result():
+    # The first sample's verdict becomes final early (G[0, 1] needs 1 s of samples): finish()
+    # still returns it, with the spec's satisfaction, the sample count and the last verdicts.
+    t = np.linspace(0, 5, 51)
+    x = np.sin(t)
+    formula = "G[0, 1](x > -0.5) & F[0, 2](x > 0.9)"
+    m = ergc.Monitor(formula, ["x"])
+    early = m.update(t, x=x)
+    assert 0 in list(early["sample"]), "the first verdict was final before finish()"
+    end = m.finish()
+    assert end["robustness"] == ergc.robustness(formula, t, {"x": x})
+    assert end["satisfied"] == (end["robustness"] > 0)
+    assert end["samples"] == len(t)
+    rest = end["verdicts"]
+    assert len(rest["sample"]) > 0 and 0 not in list(rest["sample"])
+    empty = ergc.Monitor(formula, ["x"]).finish()
+    assert np.isnan(empty["robustness"]) and empty["satisfied"] is None and empty["samples"] == 0
+
+
+def test_robustness_of_region_atoms_with_inline_regions_or_a_mission(tmp_path):
+    # The paper mission's trace, its goal regions read inline or from the mission itself.
+    spec = "specs/paper/double_integrator.stl"
+    cli("simulate", spec, "--out", str(tmp_path), "--force")
+    cols = np.genfromtxt(str(tmp_path / "trace.csv"), delimiter=",", names=True, dtype=None, encoding="utf-8")
+    t, sig = cols["t"], {"x": np.asarray(cols["y0"], dtype=float), "y": np.asarray(cols["y1"], dtype=float)}
+    mission = ergc.load(spec)
+    formula = "F[5, 30] in(goal1) & F[30, 80] in(goal2) & G[0, 80] in(arena)"
+    whole = ergc.robustness(mission, t, sig)
+    assert ergc.robustness(formula, t, sig, regions=mission) == whole
+    inline = {"goal1": "circle((5.5, 2.0), 0.5)", "goal2": "circle((8.0, -1.5), 0.5)", "arena": "circle((4.0, 1.5), 7.0)"}
+    assert ergc.robustness(formula, t, sig, regions=inline) == whole
+    # By hand: the distance to goal1's boundary at the closest sample, within its window.
+    d = 0.5 - np.hypot(sig["x"] - 5.5, sig["y"] - 2.0)
+    window = (t >= 5) & (t <= 30)
+    assert ergc.robustness("F[5, 30] in(goal1)", t, sig, regions=inline) == pytest.approx(d[window].max(), abs=1e-12)
+    sig_rho = ergc.robustness("G[0, 80] !in(goal2)", t, sig, regions=mission, signal=True)
+    assert sig_rho.shape == t.shape
+    # An obstacle of the mission is a region for out(…); a misspelled region is E0201.
+    assert ergc.robustness("G[0, 80] out(wall_up0)", t, sig, regions=mission) > 0
+    with pytest.raises(ergc.CheckError) as e:
+        ergc.robustness("F[0, 80] in(goal3)", t, sig, regions=inline)
+    assert "E0201" in [d["code"] for d in e.value.diagnostics]
+    with pytest.raises(TypeError, match="regions"):
+        ergc.robustness(formula, t, sig, regions=[1, 2])
+    with pytest.raises(TypeError, match="own regions"):
+        ergc.robustness(mission, t, sig, regions=inline)
+
+
+def test_simulate_carries_the_compile_warnings_as_diagnostics():
+    m = ergc.load("specs/errors/W0311-unreachable-deadline.stl")
+    run = ergc.simulate(m)
+    codes = [d["code"] for d in run.diagnostics]
+    assert codes == ["W0311"], codes
+    d = run.diagnostics[0]
+    assert d["severity"] == "warning" and d["start"] == {"line": 11, "column": 6} and d["help"]
+    assert d == m.warnings[0], "the same diagnostic as Mission.warnings"
+    assert [e["code"] for e in run.report["compile_events"]] == ["W0311"]
+    assert ergc.simulate(ergc.load("specs/paper/double_integrator.stl")).diagnostics == []
 
 
 def test_monitor_refuses_bad_samples_and_keeps_its_state():

@@ -62,12 +62,19 @@ impl MonitorError {
 }
 
 /// The columns a mission's signal may be read from besides its own name: a plant's outputs
-/// `x`, `y`, `z` are also `y0`, `y1`, `y2`, the columns `ergc simulate` writes.
+/// `x`, `y`, `z` are also `y0`, `y1`, `y2`, the columns `ergc simulate` writes, and so are the
+/// position signals `x`, `y`, `z` of a monitor-only mission (`signal x, y`), so that it reads
+/// simulate's trace.csv as the mission that ran does.
 pub fn aliases(mission: &Mission, signal: &str) -> &'static [&'static str] {
-    match (mission.plant.is_some(), signal) {
-        (true, "x") => &["y0"],
-        (true, "y") => &["y1"],
-        (true, "z") => &["y2"],
+    let in_position =
+        || mission.position.as_ref().is_some_and(|p| p.iter().any(|&id| mission.signals.get(id).is_some_and(|s| s.name == signal)));
+    if !(mission.plant.is_some() || in_position()) {
+        return &[];
+    }
+    match signal {
+        "x" => &["y0"],
+        "y" => &["y1"],
+        "z" => &["y2"],
         _ => &[],
     }
 }
