@@ -552,6 +552,12 @@ fn the_sweep_page_has_one_line_per_grid_point() {
             rows.len() - ok
         ))
     );
+    // A completion time only for a satisfied run (the 0.4 m gap's HOCBF run reaches its goals
+    // and violates the spec).
+    assert!(cells.iter().any(|f| f[col("satisfied")] == "false"), "{csv}");
+    for f in &cells {
+        assert_eq!(f[col("t_a")].is_empty(), f[col("satisfied")] != "true", "t_a only for satisfied runs: {f:?}");
+    }
     // One table line per row of sweep.csv, with its parameter, controller and robustness.
     let shown = b.eval("[...document.querySelectorAll('#points tr.point')].map(r => [...r.cells].map(c => c.textContent))");
     let shown = shown.as_array().unwrap();
@@ -697,4 +703,95 @@ fn a_three_dimensional_band_is_two_lines_in_the_side_and_front_views() {
     // of 3.5, where the shaded side alone fills it.
     assert_eq!(drawn[..3], [1, 1, 1], "{drawn:?}");
     b.assert_clean(&url);
+}
+
+#[test]
+fn the_compilers_warnings_are_in_report_json_and_on_the_page() {
+    let dir = scratch("compile_warnings");
+    run_ergc(&["simulate", "specs/errors/W0311-unreachable-deadline.stl"], &dir);
+    let report: Value = serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
+    let said = report["compile_events"].as_array().unwrap_or_else(|| panic!("no compile_events: {report}"));
+    // The spec's header: `expect: W0311 @ 11:6`.
+    assert_eq!(said.len(), 1, "{said:?}");
+    assert_eq!(said[0]["code"], "W0311");
+    assert_eq!(said[0]["severity"], "warning");
+    assert_eq!(said[0]["start"], json!({ "line": 11, "column": 6 }));
+    let source =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/errors/W0311-unreachable-deadline.stl")).unwrap();
+    let (a, z) = (said[0]["span"]["start"].as_u64().unwrap() as usize, said[0]["span"]["end"].as_u64().unwrap() as usize);
+    assert!(source[a..z].starts_with("F[0, 2]"), "the span is the task: {:?}", &source[a..z]);
+    assert!(said[0]["help"].as_str().is_some_and(|h| !h.is_empty()), "{said:?}");
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let mut b = Browser::start(&dir);
+    let url = b.open(&dir.join("report.html"));
+    b.assert_clean(&url);
+    let shown = b.eval("[...document.querySelectorAll('#compile-events li')].map(e => [e.dataset.code, e.textContent])");
+    assert_eq!(shown.as_array().unwrap().len(), 1, "{shown}");
+    assert_eq!(shown[0][0], "W0311");
+    let text = shown[0][1].as_str().unwrap();
+    assert!(text.contains("line 11:6") && text.contains(said[0]["message"].as_str().unwrap()), "{text}");
+    let row =
+        b.eval("[...document.querySelectorAll('#numbers tr')].find(r => r.cells[0].textContent === 'before the run').cells[1].textContent");
+    assert!(row.as_str().unwrap().starts_with("W0311 (line 11:6): "), "{row}");
+    b.assert_clean(&url);
+}
+
+/// The names a spec declares with `region NAME` or `obstacle NAME`.
+fn declared_regions(spec: &str) -> Vec<String> {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(spec)).unwrap();
+    text.lines()
+        .filter_map(|l| l.strip_prefix("region ").or_else(|| l.strip_prefix("obstacle ")))
+        .filter_map(|rest| rest.split(|c: char| !(c.is_alphanumeric() || c == '_')).next().map(str::to_string))
+        .collect()
+}
+
+/// At a 1400 px window: no horizontal scrolling, the verdict and numbers above the scene, the
+/// scene and the time plots side by side filling the width, and every region and obstacle of the
+/// spec named in the scene.
+fn check_wide_page(spec: &str, name: &str) {
+    let dir = scratch(name);
+    run_ergc(&["simulate", spec], &dir);
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let mut b = Browser::start(&dir);
+    b.call("Emulation.setDeviceMetricsOverride", json!({ "width": 1400, "height": 900, "deviceScaleFactor": 1, "mobile": false }));
+    let url = b.open(&dir.join("report.html"));
+    b.assert_clean(&url);
+    let layout = b.eval(
+        r#"(() => { const r = id => document.getElementById(id).getBoundingClientRect();
+          return { inner: window.innerWidth, scroll: document.documentElement.scrollWidth, scene: [r('scene').left, r('scene').right, r('scene').top],
+            plots: [r('plots').left, r('plots').right, r('plots').top], numbers: r('numbers').bottom, verdict: r('verdict').bottom }; })()"#,
+    );
+    let v = |k: &str, i: usize| layout[k][i].as_f64().unwrap();
+    assert_eq!(layout["inner"], 1400, "{layout}");
+    assert!(layout["scroll"].as_f64().unwrap() <= 1400.0, "the page scrolls sideways: {layout}");
+    assert!(v("plots", 0) >= v("scene", 1), "the time plots are beside the scene, not below it: {layout}");
+    assert!((v("plots", 2) - v("scene", 2)).abs() < 1.0, "scene and plots start at the same height: {layout}");
+    assert!(v("plots", 1) >= 0.9 * 1400.0, "the plots reach the window's right side: {layout}");
+    assert!(layout["numbers"].as_f64().unwrap() <= v("scene", 2) + 1.0, "the numbers are above the scene: {layout}");
+    assert!(layout["verdict"].as_f64().unwrap() <= v("scene", 2) + 1.0);
+    let names = b.eval("[...document.querySelectorAll('#scene text.name')].map(e => e.textContent)");
+    let names: Vec<String> = names.as_array().unwrap().iter().map(|n| n.as_str().unwrap().to_string()).collect();
+    let declared = declared_regions(spec);
+    assert!(!declared.is_empty());
+    for d in &declared {
+        assert!(names.contains(d), "`{d}` is not named in the scene: {names:?}");
+    }
+    // Legends list only what is drawn: no slack patch where no slack was used.
+    let report: Value = serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
+    let legends = b.eval("[...document.querySelectorAll('#plots .legend .item')].map(e => e.textContent)");
+    let slack = legends.as_array().unwrap().iter().any(|l| l == "slack used");
+    assert_eq!(slack, report["slack"]["samples"].as_u64().unwrap() > 0, "{legends}");
+    let labels = b.eval("[...document.querySelectorAll('#plots svg.plot text.label')].map(e => e.textContent)");
+    assert!(!labels.as_array().unwrap().iter().any(|l| l == "value"), "a y axis without its quantity: {labels}");
+    b.assert_clean(&url);
+}
+
+#[test]
+fn the_planar_page_fills_a_wide_window_and_names_every_region() {
+    check_wide_page("specs/paper/double_integrator.stl", "wide_planar");
+}
+
+#[test]
+fn the_quadrotor_page_fills_a_wide_window_and_names_every_region() {
+    check_wide_page("specs/paper/quadrotor.stl", "wide_quadrotor");
 }

@@ -180,17 +180,30 @@
     var dec = D.decimation;
     note.setAttribute('data-every', dec.every);
     note.setAttribute('data-samples', dec.samples);
+    var held = dec.trace_rows ? 'trace.csv holds ' + dec.trace_rows + ' of them (thinned when written); the numbers are from every sample.' : 'trace.csv has them all.';
     note.textContent = dec.every > 1
-      ? 'The page shows every ' + dec.every + '-th of ' + dec.samples + ' samples (and the last); trace.csv has them all. Values rounded to 4 significant digits, positions and times to 6.'
-      : 'The page shows all ' + dec.samples + ' samples; values rounded to 4 significant digits, positions and times to 6.';
+      ? 'The page shows every ' + dec.every + '-th of ' + dec.samples + ' samples (and the last); ' + held + ' Values rounded to 4 significant digits, positions and times to 6.'
+      : 'The page shows all ' + dec.samples + ' samples; ' + held + ' Values rounded to 4 significant digits, positions and times to 6.';
     runs.forEach(function (r, k) {
       var v = r.report.verdict, ok = v.safe && v.satisfied;
       var s = html('span', { 'class': 'verdict ' + (ok ? 'ok' : 'bad'), 'data-run': k, 'data-safe': v.safe, 'data-satisfied': v.satisfied }, verdict,
         (compare ? r.d.label + ': ' : '') + v.summary);
       s.title = v.satisfaction;
     });
+    // What the compiler said before the run, under the verdict (each code where it points).
+    var said = runs[0].report.compile_events || [];
+    if (said.length) {
+      var box = html('ul', { id: 'compile-events', 'class': 'warnings' }, document.body);
+      said.forEach(function (e) {
+        html('li', { 'data-code': e.code }, box, 'warning[' + e.code + ']' + (e.start ? ' at line ' + e.start.line + ':' + e.start.column : '') + ' before the run: ' + e.message);
+      });
+    }
+    // Wide-screen layout: the verdict and the numbers on top, then the scene and the time plots
+    // side by side (wrapping below each other on a narrow window).
+    var summary = html('div', { id: 'summary' }, document.body);
+    var main = html('div', { id: 'main' }, document.body);
     var cursors = [], markers = [];
-    var scene = html('div', { id: 'scene' }, document.body);
+    var scene = html('div', { id: 'scene' }, main);
     var sc = D.scene;
     var paths = [];
     runs.forEach(function (r, k) {
@@ -233,13 +246,13 @@
           svg('title', {}, e).textContent = rg.name + ' (' + role.label + ')';
           if (rg.inflated) draw(rg.inflated, { fill: 'none', stroke: role.color, 'stroke-dasharray': '3 3' });
         });
+        // Every region and obstacle is named where it is drawn (at the top of its outline).
         vw.regions.forEach(function (rg) {
-          if (rg.role !== 'goal' && rg.role !== 'avoid') return;
           var s = rg.shape, x, y;
           if (s.circle) { x = num(s.circle[0]); y = num(s.circle[1]) + num(s.circle[2]); }
           else { x = 0; y = -Infinity; s.points.forEach(function (p) { x += num(p[0]) / s.points.length; y = Math.max(y, num(p[1])); }); }
           var p = f.P(x, y);
-          svg('text', { x: p[0], y: p[1] - 3, 'class': 'name', 'text-anchor': 'middle', fill: C.roles[rg.role].color }, f.body).textContent = rg.name;
+          svg('text', { x: p[0], y: p[1] - 3, 'class': 'name', 'data-name': rg.name, 'text-anchor': 'middle', fill: C.roles[rg.role].color }, f.body).textContent = rg.name;
         });
         scenePaths(f, paths, function (cols) { return [cols[vw.u], cols[vw.v]]; });
       });
@@ -294,7 +307,7 @@
       });
     }
 
-    var plots = html('div', { id: 'plots' }, document.body);
+    var plots = html('div', { id: 'plots' }, main);
     function timePanel(title, series, opts) {
       opts = opts || {};
       var box = html('div', { 'class': 'panel', 'data-plot': opts.id || title }, plots);
@@ -334,7 +347,7 @@
         }
         if (r.gc.length) cs.push({ label: pre(r) + 'governor clearance d_s', color: C.governor, dashed: true, t: r.t, v: r.gc });
       });
-      timePanel('clearances', cs, { id: 'clearance', vlabel: 'm', legend: compare ? [] : [{ color: '#b4b4b4', width: 1, label: 'agent to each obstacle' }] });
+      timePanel('clearances', cs, { id: 'clearance', vlabel: 'clearance [m]', legend: compare ? [] : [{ color: '#b4b4b4', width: 1, label: 'agent to each obstacle' }] });
     }
     (runs[0].cj || []).forEach(function (c0, i) {
       var ss = [];
@@ -356,13 +369,14 @@
         r.slack.forEach(function (s, k) {
           if (s > 1e-9) { var p = f.P(r.t[k], f.v1), q = f.P(r.t[Math.min(k + 1, r.t.length - 1)], f.v1); svg('rect', { x: p[0], y: p[1], width: Math.max(q[0] - p[0], 1), height: 6, fill: C.warning, 'fill-opacity': 0.7 }, f.body); }
         });
-      }, legend: [{ patch: true, color: c0.kind === 'F' ? C.goal : C.keep_in, fill: 0.12, label: 'window [' + fmt(c0.window[0]) + ', ' + fmt(c0.window[1]) + ']' },
-        { color: C.goal, dashed: true, width: 1, label: 't*' }, { patch: true, color: C.warning, fill: 0.7, label: 'slack used' }] });
+      }, vlabel: 'ρ, b [m]', legend: [{ patch: true, color: c0.kind === 'F' ? C.goal : C.keep_in, fill: 0.12, label: 'window [' + fmt(c0.window[0]) + ', ' + fmt(c0.window[1]) + ']' }]
+        .concat(isFinite(num(c0.t_star)) ? [{ color: C.goal, dashed: true, width: 1, label: 't*' }] : [])
+        .concat(runs[0].slack.some(function (s) { return s > 1e-9; }) ? [{ patch: true, color: C.warning, fill: 0.7, label: 'slack used' }] : []) });
     });
     if (runs.some(function (r) { return r.slack.some(function (s) { return s > 1e-9; }); }))
-      timePanel('task slack s', runs.map(function (r) { return { label: pre(r) + 'slack', color: r.d.color, t: r.t, v: r.slack }; }), { id: 'slack' });
+      timePanel('task slack s', runs.map(function (r) { return { label: pre(r) + 'slack', color: r.d.color, t: r.t, v: r.slack }; }), { id: 'slack', vlabel: 's' });
 
-    numbers(runs);
+    numbers(runs, summary);
     steps = T.length; playMs = 15000;
     update = function (i) {
       var t = T[i];
@@ -374,8 +388,8 @@
     };
   }
 
-  function numbers(runs) {
-    var table = html('table', { id: 'numbers' }, document.body);
+  function numbers(runs, parent) {
+    var table = html('table', { id: 'numbers' }, parent);
     var head = html('tr', {}, table);
     html('th', {}, head, '');
     runs.forEach(function (r) { html('th', {}, head, r.d.label + ' (' + r.d.controller + ')'); });
@@ -389,7 +403,11 @@
     runs[0].report.agent.conjuncts.forEach(function (c, i) {
       row(c.clause, function (p) { var d = p.agent.conjuncts[i]; return 'ρ = ' + fmt(d.robustness) + (d.satisfied ? ', ok' : ', VIOLATED') + (d.first_time !== null ? ', first at ' + when(d.first_time) : ''); });
     });
-    row('completion t_g, t_a', function (p) { return when(p.completion.t_g) + ', ' + when(p.completion.t_a) + (p.completion.note ? ' (' + p.completion.note + ')' : ''); });
+    row('completion t_g, t_a', function (p) {
+      var any = p.completion.t_g !== null || p.completion.t_a !== null;
+      return when(p.completion.t_g) + ', ' + when(p.completion.t_a) + (p.completion.note ? ' (' + p.completion.note + ')' : '') +
+        (any && !p.verdict.satisfied ? ' (reach tasks only: the spec is VIOLATED)' : '');
+    });
     row('min Δ', function (p) { return p.dsm ? fmt(p.dsm.min) + ' at ' + when(p.dsm.at) + (p.dsm.negative_samples ? ', ' + p.dsm.negative_samples + ' samples < 0' : '') : '—'; });
     row('min Δ between samples', function (p) { return p.continuous_dsm ? fmt(p.continuous_dsm.min) + ' at ' + when(p.continuous_dsm.at) : '—'; });
     row('min clearance', function (p) {
@@ -417,6 +435,10 @@
     if (runs[0].report.vehicle) Object.keys(runs[0].report.vehicle).forEach(function (key) {
       if (key === 'schema' || key === 'conventions') return;
       row('vehicle: ' + key.replace(/_/g, ' '), function (p) { return p.vehicle ? show(p.vehicle[key]) : '—'; });
+    });
+    row('before the run', function (p) {
+      var c = p.compile_events || [];
+      return c.length ? c.map(function (e) { return e.code + (e.start ? ' (line ' + e.start.line + ':' + e.start.column + ')' : '') + ': ' + e.message; }).join('; ') : 'nothing said';
     });
     row('events', function (p) { return p.events.length ? p.events.map(function (e) { return e.code + ': ' + e.message; }).join('; ') : 'none'; });
     rows.forEach(function (r) {
