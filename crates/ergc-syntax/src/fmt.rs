@@ -118,7 +118,8 @@ simulate {
 region goal = circle((1, 2), 0.5)
 
 // reach
-spec F[5, 30] in(goal) & G[0, 80] !in(goal)  // stay
+spec F[5, 30] in(goal)
+   & G[0, 80] !in(goal)  // stay
 // end
 ";
         assert_eq!(fmt(src), want);
