@@ -533,12 +533,35 @@ fn the_sweep_page_has_one_line_per_grid_point() {
     let mut b = Browser::start(&dir);
     let url = b.open(&dir.join("report.html"));
     b.assert_clean(&url);
+    // The headline counts sweep.csv's grid points, controllers and its safe-and-satisfied rows.
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let cells: Vec<Vec<&str>> = rows.iter().map(|r| r.split(',').collect()).collect();
+    let distinct = |c: usize| cells.iter().map(|f| f[c]).collect::<std::collections::BTreeSet<_>>().len();
+    let ok = cells.iter().filter(|f| f[col("safe")] == "true" && f[col("satisfied")] == "true").count();
+    let (points, controllers) = (distinct(col("gap")), distinct(col("controller")));
+    assert_eq!((points, controllers), (4, 2));
+    let headline = b.eval("(() => { const h = document.getElementById('headline'); return [h.textContent, +h.dataset.points, +h.dataset.controllers, +h.dataset.runs, +h.dataset.ok]; })()");
+    let counts: Vec<u64> = (1..5).map(|k| headline[k].as_u64().unwrap()).collect();
+    assert_eq!(counts, [points, controllers, rows.len(), ok].map(|n| n as u64), "{headline}");
+    assert_eq!(
+        headline[0],
+        json!(format!(
+            "{points} grid points × {controllers} controllers (erg, hocbf) = {} runs: {ok} safe and satisfied, {} not",
+            rows.len(),
+            rows.len() - ok
+        ))
+    );
+    // A completion time only for a satisfied run (the 0.4 m gap's HOCBF run reaches its goals
+    // and violates the spec).
+    assert!(cells.iter().any(|f| f[col("satisfied")] == "false"), "{csv}");
+    for f in &cells {
+        assert_eq!(f[col("t_a")].is_empty(), f[col("satisfied")] != "true", "t_a only for satisfied runs: {f:?}");
+    }
     // One table line per row of sweep.csv, with its parameter, controller and robustness.
     let shown = b.eval("[...document.querySelectorAll('#points tr.point')].map(r => [...r.cells].map(c => c.textContent))");
     let shown = shown.as_array().unwrap();
     assert_eq!(shown.len(), rows.len(), "one line per grid point and controller");
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     for (line, cells) in rows.iter().zip(shown) {
         let f: Vec<&str> = line.split(',').collect();
         let gap: f64 = f[col("gap")].parse().unwrap();
@@ -562,4 +585,213 @@ fn the_sweep_page_has_one_line_per_grid_point() {
     let current = b.eval("[...document.querySelectorAll('#points tr.current')].map(r => +r.dataset.index)");
     assert_eq!(current, json!([rows.len() - 1]));
     b.assert_clean(&url);
+}
+
+/// Every dashed boundary the page draws for a half-plane (`line.boundary`), sampled at 21 points
+/// and mapped back through its view, against the constraints written in the spec: each sample
+/// within a pixel of the line of exactly one of `expected` — (u axis, v axis, a, b, c) for
+/// a·u + b·v = c — and each end on the edge of the plotting area (clipped to the view, not to a
+/// data box); and every expected line that crosses a view's plotting area is drawn in it, once.
+/// The shaded sides are never stroked, so no other line is drawn for a half-plane. Returns how
+/// many views drew each expected constraint.
+fn check_boundaries(b: &mut Browser, expected: &[(u64, u64, f64, f64, f64)]) -> Vec<usize> {
+    let views = b.eval(
+        r#"[...document.querySelectorAll('svg.view')].map(s => { const box = s.querySelector('rect.box');
+          return { u: +s.dataset.u, v: +s.dataset.v, ox: +s.dataset.ox, oy: +s.dataset.oy, sx: +s.dataset.sx, sy: +s.dataset.sy,
+            box: [+box.getAttribute('x'), +box.getAttribute('y'), +box.getAttribute('width'), +box.getAttribute('height')],
+            lines: [...s.querySelectorAll('line.boundary')].map(l => [+l.getAttribute('x1'), +l.getAttribute('y1'), +l.getAttribute('x2'), +l.getAttribute('y2')]) }; })"#,
+    );
+    let strokes = b.eval("[...document.querySelectorAll('polygon.plane-side')].map(p => p.getAttribute('stroke'))");
+    assert!(strokes.as_array().unwrap().iter().all(|s| s == "none"), "a half-plane's side is stroked: {strokes}");
+    let outside =
+        b.eval("document.querySelectorAll('line.boundary').length - [...document.querySelectorAll('svg.view line.boundary')].length");
+    assert_eq!(outside, 0);
+    let mut total = vec![0; expected.len()];
+    for view in views.as_array().unwrap() {
+        let g = |k: &str| view[k].as_f64().unwrap();
+        let (u, v) = (view["u"].as_u64().unwrap(), view["v"].as_u64().unwrap());
+        let world = |px: f64, py: f64| ((px - g("ox")) / g("sx"), (g("oy") - py) / g("sy"));
+        let (bx, by, bw, bh) = (
+            view["box"][0].as_f64().unwrap(),
+            view["box"][1].as_f64().unwrap(),
+            view["box"][2].as_f64().unwrap(),
+            view["box"][3].as_f64().unwrap(),
+        );
+        // Pixels from the line a·u + b·v = c (equal scales on both axes).
+        let off = |e: &(u64, u64, f64, f64, f64), (wu, wv): (f64, f64)| (e.2 * wu + e.3 * wv - e.4) / e.2.hypot(e.3) * g("sx");
+        let mut drawn = vec![0; expected.len()];
+        for l in view["lines"].as_array().unwrap() {
+            let (x1, y1, x2, y2) = (l[0].as_f64().unwrap(), l[1].as_f64().unwrap(), l[2].as_f64().unwrap(), l[3].as_f64().unwrap());
+            let samples: Vec<(f64, f64)> =
+                (0..=20).map(|k| k as f64 / 20.0).map(|s| world(x1 + s * (x2 - x1), y1 + s * (y2 - y1))).collect();
+            let on: Vec<usize> = expected
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| e.0 == u && e.1 == v && samples.iter().all(|&w| off(e, w).abs() <= 1.0))
+                .map(|(k, _)| k)
+                .collect();
+            assert_eq!(on.len(), 1, "a drawn boundary lies on no constraint of the spec (or on several): {l} in {view}");
+            drawn[on[0]] += 1;
+            for (x, y) in [(x1, y1), (x2, y2)] {
+                let edge = (x - bx).abs().min((x - bx - bw).abs()).min((y - by).abs()).min((y - by - bh).abs());
+                assert!(edge <= 1.0, "a boundary ends {edge} px inside the view, not at its edge: {l} in {view}");
+            }
+        }
+        // A line that crosses the plotting area (its corners on both sides, by more than a
+        // pixel) is drawn there once; one that misses it is not drawn.
+        let corners = [world(bx, by), world(bx + bw, by), world(bx + bw, by + bh), world(bx, by + bh)];
+        for (k, e) in expected.iter().enumerate() {
+            if e.0 != u || e.1 != v {
+                assert_eq!(drawn[k], 0);
+                continue;
+            }
+            let sides: Vec<f64> = corners.iter().map(|&w| off(e, w)).collect();
+            let crosses = sides.iter().any(|&s| s > 1.0) && sides.iter().any(|&s| s < -1.0);
+            assert_eq!(drawn[k], usize::from(crosses), "constraint {e:?} in view {view}: corners at {sides:?} px");
+            total[k] += drawn[k];
+        }
+    }
+    total
+}
+
+#[test]
+fn half_planes_are_drawn_as_their_lines_clipped_to_the_view() {
+    let dir = scratch("half_planes");
+    let spec = dir.join("half_planes.stl");
+    std::fs::write(
+        &spec,
+        "plant double_integrator {\n    dim = 2\n    kp = -6\n    kd = -4\n    start = (0, 0)\n}\n\n\
+         simulate { dt = 0.01, horizon = 20 }\n\n\
+         region goal = circle((4, 1), 0.5)\n\
+         obstacle rock = circle((2, 0.3), 0.4)\n\n\
+         spec F[5, 15] in(goal) & G[0, 20] y <= 2.5 & G[0, 20] x - y >= -1.5\n",
+    )
+    .unwrap();
+    run_ergc(&["simulate", spec.to_str().unwrap()], &dir);
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let mut b = Browser::start(&dir);
+    let url = b.open(&dir.join("report.html"));
+    b.assert_clean(&url);
+    // y = 2.5 and x − y = −1.5, both crossing the one x-y view.
+    let drawn = check_boundaries(&mut b, &[(0, 1, 0.0, 1.0, 2.5), (0, 1, 1.0, -1.0, -1.5)]);
+    assert_eq!(drawn, vec![1, 1], "each half-plane's line is drawn once");
+    b.assert_clean(&url);
+}
+
+#[test]
+fn a_three_dimensional_band_is_two_lines_in_the_side_and_front_views() {
+    let dir = scratch("band_3d");
+    let spec = dir.join("band_3d.stl");
+    std::fs::write(
+        &spec,
+        "plant double_integrator {\n    dim = 3\n    kp = -6\n    kd = -4\n    start = (0, 0, 2)\n}\n\n\
+         simulate { dt = 0.01, horizon = 30 }\n\n\
+         region goal  = ball((4, 2, 2), 0.5)\n\
+         obstacle column = box((1.5, -0.5, 0), (2.5, 0.5, 3))\n\n\
+         spec F[5, 25] in(goal) & G[0, 30] z >= 0.4 & G[0, 30] z <= 3.5\n",
+    )
+    .unwrap();
+    run_ergc(&["simulate", spec.to_str().unwrap()], &dir);
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let mut b = Browser::start(&dir);
+    let url = b.open(&dir.join("report.html"));
+    b.assert_clean(&url);
+    // z = 0.4 and z = 3.5 in the side (x-z) and front (y-z) views where they cross them; nothing in
+    // the top view.
+    let drawn = check_boundaries(&mut b, &[(0, 2, 0.0, 1.0, 0.4), (0, 2, 0.0, 1.0, 3.5), (1, 2, 0.0, 1.0, 0.4), (1, 2, 0.0, 1.0, 3.5)]);
+    // Both in the side view (wide in x, so tall in z); the front view's z range may stop short
+    // of 3.5, where the shaded side alone fills it.
+    assert_eq!(drawn[..3], [1, 1, 1], "{drawn:?}");
+    b.assert_clean(&url);
+}
+
+#[test]
+fn the_compilers_warnings_are_in_report_json_and_on_the_page() {
+    let dir = scratch("compile_warnings");
+    run_ergc(&["simulate", "specs/errors/W0311-unreachable-deadline.stl"], &dir);
+    let report: Value = serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
+    let said = report["compile_events"].as_array().unwrap_or_else(|| panic!("no compile_events: {report}"));
+    // The spec's header: `expect: W0311 @ 11:6`.
+    assert_eq!(said.len(), 1, "{said:?}");
+    assert_eq!(said[0]["code"], "W0311");
+    assert_eq!(said[0]["severity"], "warning");
+    assert_eq!(said[0]["start"], json!({ "line": 11, "column": 6 }));
+    let source =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/errors/W0311-unreachable-deadline.stl")).unwrap();
+    let (a, z) = (said[0]["span"]["start"].as_u64().unwrap() as usize, said[0]["span"]["end"].as_u64().unwrap() as usize);
+    assert!(source[a..z].starts_with("F[0, 2]"), "the span is the task: {:?}", &source[a..z]);
+    assert!(said[0]["help"].as_str().is_some_and(|h| !h.is_empty()), "{said:?}");
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let mut b = Browser::start(&dir);
+    let url = b.open(&dir.join("report.html"));
+    b.assert_clean(&url);
+    let shown = b.eval("[...document.querySelectorAll('#compile-events li')].map(e => [e.dataset.code, e.textContent])");
+    assert_eq!(shown.as_array().unwrap().len(), 1, "{shown}");
+    assert_eq!(shown[0][0], "W0311");
+    let text = shown[0][1].as_str().unwrap();
+    assert!(text.contains("line 11:6") && text.contains(said[0]["message"].as_str().unwrap()), "{text}");
+    let row =
+        b.eval("[...document.querySelectorAll('#numbers tr')].find(r => r.cells[0].textContent === 'before the run').cells[1].textContent");
+    assert!(row.as_str().unwrap().starts_with("W0311 (line 11:6): "), "{row}");
+    b.assert_clean(&url);
+}
+
+/// The names a spec declares with `region NAME` or `obstacle NAME`.
+fn declared_regions(spec: &str) -> Vec<String> {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(spec)).unwrap();
+    text.lines()
+        .filter_map(|l| l.strip_prefix("region ").or_else(|| l.strip_prefix("obstacle ")))
+        .filter_map(|rest| rest.split(|c: char| !(c.is_alphanumeric() || c == '_')).next().map(str::to_string))
+        .collect()
+}
+
+/// At a 1400 px window: no horizontal scrolling, the verdict and numbers above the scene, the
+/// scene and the time plots side by side filling the width, and every region and obstacle of the
+/// spec named in the scene.
+fn check_wide_page(spec: &str, name: &str) {
+    let dir = scratch(name);
+    run_ergc(&["simulate", spec], &dir);
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let mut b = Browser::start(&dir);
+    b.call("Emulation.setDeviceMetricsOverride", json!({ "width": 1400, "height": 900, "deviceScaleFactor": 1, "mobile": false }));
+    let url = b.open(&dir.join("report.html"));
+    b.assert_clean(&url);
+    let layout = b.eval(
+        r#"(() => { const r = id => document.getElementById(id).getBoundingClientRect();
+          return { inner: window.innerWidth, scroll: document.documentElement.scrollWidth, scene: [r('scene').left, r('scene').right, r('scene').top],
+            plots: [r('plots').left, r('plots').right, r('plots').top], numbers: r('numbers').bottom, verdict: r('verdict').bottom }; })()"#,
+    );
+    let v = |k: &str, i: usize| layout[k][i].as_f64().unwrap();
+    assert_eq!(layout["inner"], 1400, "{layout}");
+    assert!(layout["scroll"].as_f64().unwrap() <= 1400.0, "the page scrolls sideways: {layout}");
+    assert!(v("plots", 0) >= v("scene", 1), "the time plots are beside the scene, not below it: {layout}");
+    assert!((v("plots", 2) - v("scene", 2)).abs() < 1.0, "scene and plots start at the same height: {layout}");
+    assert!(v("plots", 1) >= 0.9 * 1400.0, "the plots reach the window's right side: {layout}");
+    assert!(layout["numbers"].as_f64().unwrap() <= v("scene", 2) + 1.0, "the numbers are above the scene: {layout}");
+    assert!(layout["verdict"].as_f64().unwrap() <= v("scene", 2) + 1.0);
+    let names = b.eval("[...document.querySelectorAll('#scene text.name')].map(e => e.textContent)");
+    let names: Vec<String> = names.as_array().unwrap().iter().map(|n| n.as_str().unwrap().to_string()).collect();
+    let declared = declared_regions(spec);
+    assert!(!declared.is_empty());
+    for d in &declared {
+        assert!(names.contains(d), "`{d}` is not named in the scene: {names:?}");
+    }
+    // Legends list only what is drawn: no slack patch where no slack was used.
+    let report: Value = serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
+    let legends = b.eval("[...document.querySelectorAll('#plots .legend .item')].map(e => e.textContent)");
+    let slack = legends.as_array().unwrap().iter().any(|l| l == "slack used");
+    assert_eq!(slack, report["slack"]["samples"].as_u64().unwrap() > 0, "{legends}");
+    let labels = b.eval("[...document.querySelectorAll('#plots svg.plot text.label')].map(e => e.textContent)");
+    assert!(!labels.as_array().unwrap().iter().any(|l| l == "value"), "a y axis without its quantity: {labels}");
+    b.assert_clean(&url);
+}
+
+#[test]
+fn the_planar_page_fills_a_wide_window_and_names_every_region() {
+    check_wide_page("specs/paper/double_integrator.stl", "wide_planar");
+}
+
+#[test]
+fn the_quadrotor_page_fills_a_wide_window_and_names_every_region() {
+    check_wide_page("specs/paper/quadrotor.stl", "wide_quadrotor");
 }

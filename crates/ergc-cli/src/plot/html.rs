@@ -50,6 +50,9 @@ pub struct PageRun<'a> {
     pub conjuncts: Vec<ConjunctSeries>,
     /// The report as `report.json` has it.
     pub report: Value,
+    /// The rows trace.csv holds when it was thinned (`--trace-every`, `--trace-dt`); `None`:
+    /// every sample.
+    pub trace_rows: Option<usize>,
 }
 
 /// The indices of the samples kept out of `n`: 0, k, 2k, … and `n − 1`, with k =
@@ -151,21 +154,21 @@ fn shape(s: &Shape) -> Value {
 
 /// One spatial view on output axes (i, j): its extent (the regions grown by their inflation and
 /// every path, as `trajectory.svg`'s view), the regions projected onto it and the affine atoms'
-/// half-planes clipped to it.
+/// half-planes as exact lines (normal and offset).
 fn view(regions: &[SceneRegion], program: &Program, paths: &[&[Vec<f64>]], i: usize, j: usize, caption: &str) -> Value {
     let projected: Vec<(&SceneRegion, Shape)> = regions.iter().filter_map(|r| Some((r, project(&r.shape, i, j)?))).collect();
     let (lo, hi) = super::run::view_extent(&projected, paths.iter().copied(), i, j);
     // Padded by 4 % each side, as the SVG's view.
     let (px, py) = (0.04 * (hi.0 - lo.0).max(1e-9), 0.04 * (hi.1 - lo.1).max(1e-9));
     let (lo, hi) = ((lo.0 - px, lo.1 - py), (hi.0 + px, hi.1 + py));
-    let rect = [(lo.0, lo.1), (hi.0, lo.1), (hi.0, hi.1), (lo.0, hi.1)];
+    // Each half-plane as its exact line c_i·u + c_j·v + d = 0 (holding where ≥ 0): the page clips
+    // the line and its side to the view it draws (wider than the data box when the scales are
+    // equal), so nothing but the constraint's own boundary is ever stroked.
     let planes: Vec<Value> = half_planes(program, i, j)
         .into_iter()
-        .filter_map(|(kind, c, d)| {
-            let side = super::run::clip_half_plane(&rect, c, d);
+        .map(|(kind, c, d)| {
             let role = if kind == TaskKind::Eventually { Role::Goal } else { Role::KeepIn };
-            let pts: Vec<Value> = side.iter().map(|(x, y)| json!([number(*x, POSITION_DIGITS), number(*y, POSITION_DIGITS)])).collect();
-            (side.len() >= 3).then(|| json!({ "role": role_name(role), "points": pts }))
+            json!({ "role": role_name(role), "normal": [c.0, c.1], "offset": d })
         })
         .collect();
     let regions: Vec<Value> = projected
@@ -235,7 +238,7 @@ fn run_data(run: &PageRun, obstacles: &[String], kept: &[usize], label: &str) ->
         "controller": run.controller.name(),
         "label": label,
         "color": css(palette::controller(run.controller)),
-        "agent": if run.reference.is_some() { "vehicle x" } else { "agent y" },
+        "agent": if run.reference.is_some() { "vehicle" } else { "agent" },
         "t": column(&tr.t, kept, POSITION_DIGITS),
         "y": columns(&tr.y, kept, POSITION_DIGITS),
         "g": columns(&tr.g, kept, POSITION_DIGITS),
@@ -279,7 +282,7 @@ pub fn run_page(title: &str, mission: &Mission, program: &Program, runs: &[PageR
         "title": title,
         "mission": mission.name,
         "colors": colors(),
-        "decimation": { "every": every, "samples": n },
+        "decimation": { "every": every, "samples": n, "trace_rows": runs.first().and_then(|r| r.trace_rows) },
         "scene": scene(mission, program, &paths),
         "runs": data,
     });
@@ -440,12 +443,12 @@ mod tests {
         let conjuncts =
             ergc::report::conjuncts::conjunct_series(&loaded.mission, &loaded.program, &loaded.source, trace, &trace.y).unwrap();
         let report: Value = serde_json::from_str(&run.report_json().unwrap()).unwrap();
-        let shown = PageRun { controller: run.controller, trace, reference: None, conjuncts, report: report.clone() };
+        let shown = PageRun { controller: run.controller, trace, reference: None, conjuncts, report: report.clone(), trace_rows: None };
         let page = run_page("paper", &loaded.mission, &loaded.program, &[shown]).unwrap();
         let d = data_of(&page);
         let n = trace.len();
         let (every, kept) = decimate(n, MAX_SAMPLES);
-        assert_eq!(d["decimation"], json!({ "every": every, "samples": n }));
+        assert_eq!(d["decimation"], json!({ "every": every, "samples": n, "trace_rows": null }));
         let r = &d["runs"][0];
         assert_eq!(r["report"], report, "the report as report.json has it");
         let t = r["t"].as_array().unwrap();

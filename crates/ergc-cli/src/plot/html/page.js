@@ -50,6 +50,30 @@
     return lo;
   }
 
+  // The part of convex polygon `poly` where c·p + d ≥ 0 (Sutherland–Hodgman against one edge).
+  function clipHalfPlane(poly, c, d) {
+    var out = [], g = function (p) { return c[0] * p[0] + c[1] * p[1] + d; };
+    for (var k = 0; k < poly.length; k++) {
+      var a = poly[k], b = poly[(k + 1) % poly.length], fa = g(a), fb = g(b);
+      if (fa >= 0) out.push(a);
+      if ((fa >= 0) !== (fb >= 0)) { var s = fa / (fa - fb); out.push([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])]); }
+    }
+    return out;
+  }
+  // The segment of the line c·p + d = 0 inside convex polygon `poly` (null if it misses it).
+  function chord(poly, c, d) {
+    var pts = [], g = function (p) { return c[0] * p[0] + c[1] * p[1] + d; };
+    for (var k = 0; k < poly.length; k++) {
+      var a = poly[k], b = poly[(k + 1) % poly.length], fa = g(a), fb = g(b);
+      if (fa === 0) pts.push(a);
+      if ((fa < 0 && fb > 0) || (fa > 0 && fb < 0)) { var s = fa / (fa - fb); pts.push([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1])]); }
+    }
+    if (pts.length < 2) return null;
+    var far = pts[0], best = -1;
+    pts.forEach(function (p) { var e = Math.hypot(p[0] - pts[0][0], p[1] - pts[0][1]); if (e > best) { best = e; far = p; } });
+    return best > 0 ? [pts[0], far] : null;
+  }
+
   // A plot frame of size w×h mapping [u0,u1]×[v0,v1]; equal: one scale on both axes.
   function frame(parent, w, h, u0, u1, v0, v1, equal, opts) {
     var L = 58, R = 14, T = opts.caption ? 24 : 10, B = 36;
@@ -156,17 +180,30 @@
     var dec = D.decimation;
     note.setAttribute('data-every', dec.every);
     note.setAttribute('data-samples', dec.samples);
+    var held = dec.trace_rows ? 'trace.csv holds ' + dec.trace_rows + ' of them (thinned when written); the numbers are from every sample.' : 'trace.csv has them all.';
     note.textContent = dec.every > 1
-      ? 'The page shows every ' + dec.every + '-th of ' + dec.samples + ' samples (and the last); trace.csv has them all. Values rounded to 4 significant digits, positions and times to 6.'
-      : 'The page shows all ' + dec.samples + ' samples; values rounded to 4 significant digits, positions and times to 6.';
+      ? 'The page shows every ' + dec.every + '-th of ' + dec.samples + ' samples (and the last); ' + held + ' Values rounded to 4 significant digits, positions and times to 6.'
+      : 'The page shows all ' + dec.samples + ' samples; ' + held + ' Values rounded to 4 significant digits, positions and times to 6.';
     runs.forEach(function (r, k) {
       var v = r.report.verdict, ok = v.safe && v.satisfied;
       var s = html('span', { 'class': 'verdict ' + (ok ? 'ok' : 'bad'), 'data-run': k, 'data-safe': v.safe, 'data-satisfied': v.satisfied }, verdict,
         (compare ? r.d.label + ': ' : '') + v.summary);
       s.title = v.satisfaction;
     });
+    // What the compiler said before the run, under the verdict (each code where it points).
+    var said = runs[0].report.compile_events || [];
+    if (said.length) {
+      var box = html('ul', { id: 'compile-events', 'class': 'warnings' }, document.body);
+      said.forEach(function (e) {
+        html('li', { 'data-code': e.code }, box, 'warning[' + e.code + ']' + (e.start ? ' at line ' + e.start.line + ':' + e.start.column : '') + ' before the run: ' + e.message);
+      });
+    }
+    // Wide-screen layout: the verdict and the numbers on top, then the scene and the time plots
+    // side by side (wrapping below each other on a narrow window).
+    var summary = html('div', { id: 'summary' }, document.body);
+    var main = html('div', { id: 'main' }, document.body);
     var cursors = [], markers = [];
-    var scene = html('div', { id: 'scene' }, document.body);
+    var scene = html('div', { id: 'scene' }, main);
     var sc = D.scene;
     var paths = [];
     runs.forEach(function (r, k) {
@@ -179,9 +216,20 @@
       sc.views.forEach(function (vw) {
         var f = frame(scene, size[0], size[1], num(vw.lo[0]), num(vw.hi[0]), num(vw.lo[1]), num(vw.hi[1]), true,
           { caption: sc.p === 3 ? vw.caption : undefined, u: vw.u, v: vw.v, ulabel: vw.u_name + ' [m]', vlabel: vw.v_name + ' [m]', cls: 'plot view' });
+        // A half-plane c·(u, v) + d ≥ 0: its side of the view shaded (no stroke), and its
+        // boundary line, clipped to the view, dashed; nothing at the view's edges.
+        var viewBox = [[f.u0, f.v0], [f.u1, f.v0], [f.u1, f.v1], [f.u0, f.v1]];
         vw.planes.forEach(function (pl) {
-          var role = C.roles[pl.role];
-          svg('polygon', { points: pl.points.map(function (p) { return f.P(num(p[0]), num(p[1])).join(','); }).join(' '), fill: role.color, 'fill-opacity': role.fill, stroke: role.color, 'stroke-dasharray': '5 4' }, f.body);
+          var role = C.roles[pl.role], c = [num(pl.normal[0]), num(pl.normal[1])], d = num(pl.offset);
+          var side = clipHalfPlane(viewBox, c, d);
+          if (side.length >= 3) svg('polygon', { 'class': 'plane-side', points: side.map(function (p) { return f.P(p[0], p[1]).join(','); }).join(' '),
+            fill: role.color, 'fill-opacity': role.fill, stroke: 'none' }, f.body);
+          var seg = chord(viewBox, c, d);
+          if (seg) {
+            var a = f.P(seg[0][0], seg[0][1]), b = f.P(seg[1][0], seg[1][1]);
+            svg('line', { 'class': 'boundary', x1: a[0], y1: a[1], x2: b[0], y2: b[1], stroke: role.color, 'stroke-width': 1.5, 'stroke-dasharray': '5 4',
+              'data-c0': c[0], 'data-c1': c[1], 'data-d': d, 'data-role': pl.role }, f.body);
+          }
         });
         vw.regions.forEach(function (rg) {
           var role = C.roles[rg.role];
@@ -198,13 +246,13 @@
           svg('title', {}, e).textContent = rg.name + ' (' + role.label + ')';
           if (rg.inflated) draw(rg.inflated, { fill: 'none', stroke: role.color, 'stroke-dasharray': '3 3' });
         });
+        // Every region and obstacle is named where it is drawn (at the top of its outline).
         vw.regions.forEach(function (rg) {
-          if (rg.role !== 'goal' && rg.role !== 'avoid') return;
           var s = rg.shape, x, y;
           if (s.circle) { x = num(s.circle[0]); y = num(s.circle[1]) + num(s.circle[2]); }
           else { x = 0; y = -Infinity; s.points.forEach(function (p) { x += num(p[0]) / s.points.length; y = Math.max(y, num(p[1])); }); }
           var p = f.P(x, y);
-          svg('text', { x: p[0], y: p[1] - 3, 'class': 'name', 'text-anchor': 'middle', fill: C.roles[rg.role].color }, f.body).textContent = rg.name;
+          svg('text', { x: p[0], y: p[1] - 3, 'class': 'name', 'data-name': rg.name, 'text-anchor': 'middle', fill: C.roles[rg.role].color }, f.body).textContent = rg.name;
         });
         scenePaths(f, paths, function (cols) { return [cols[vw.u], cols[vw.v]]; });
       });
@@ -259,7 +307,7 @@
       });
     }
 
-    var plots = html('div', { id: 'plots' }, document.body);
+    var plots = html('div', { id: 'plots' }, main);
     function timePanel(title, series, opts) {
       opts = opts || {};
       var box = html('div', { 'class': 'panel', 'data-plot': opts.id || title }, plots);
@@ -299,7 +347,7 @@
         }
         if (r.gc.length) cs.push({ label: pre(r) + 'governor clearance d_s', color: C.governor, dashed: true, t: r.t, v: r.gc });
       });
-      timePanel('clearances', cs, { id: 'clearance', vlabel: 'm', legend: compare ? [] : [{ color: '#b4b4b4', width: 1, label: 'agent to each obstacle' }] });
+      timePanel('clearances', cs, { id: 'clearance', vlabel: 'clearance [m]', legend: compare ? [] : [{ color: '#b4b4b4', width: 1, label: 'agent to each obstacle' }] });
     }
     (runs[0].cj || []).forEach(function (c0, i) {
       var ss = [];
@@ -321,13 +369,14 @@
         r.slack.forEach(function (s, k) {
           if (s > 1e-9) { var p = f.P(r.t[k], f.v1), q = f.P(r.t[Math.min(k + 1, r.t.length - 1)], f.v1); svg('rect', { x: p[0], y: p[1], width: Math.max(q[0] - p[0], 1), height: 6, fill: C.warning, 'fill-opacity': 0.7 }, f.body); }
         });
-      }, legend: [{ patch: true, color: c0.kind === 'F' ? C.goal : C.keep_in, fill: 0.12, label: 'window [' + fmt(c0.window[0]) + ', ' + fmt(c0.window[1]) + ']' },
-        { color: C.goal, dashed: true, width: 1, label: 't*' }, { patch: true, color: C.warning, fill: 0.7, label: 'slack used' }] });
+      }, vlabel: 'ρ, b [m]', legend: [{ patch: true, color: c0.kind === 'F' ? C.goal : C.keep_in, fill: 0.12, label: 'window [' + fmt(c0.window[0]) + ', ' + fmt(c0.window[1]) + ']' }]
+        .concat(isFinite(num(c0.t_star)) ? [{ color: C.goal, dashed: true, width: 1, label: 't*' }] : [])
+        .concat(runs[0].slack.some(function (s) { return s > 1e-9; }) ? [{ patch: true, color: C.warning, fill: 0.7, label: 'slack used' }] : []) });
     });
     if (runs.some(function (r) { return r.slack.some(function (s) { return s > 1e-9; }); }))
-      timePanel('task slack s', runs.map(function (r) { return { label: pre(r) + 'slack', color: r.d.color, t: r.t, v: r.slack }; }), { id: 'slack' });
+      timePanel('task slack s', runs.map(function (r) { return { label: pre(r) + 'slack', color: r.d.color, t: r.t, v: r.slack }; }), { id: 'slack', vlabel: 's' });
 
-    numbers(runs);
+    numbers(runs, summary);
     steps = T.length; playMs = 15000;
     update = function (i) {
       var t = T[i];
@@ -339,8 +388,8 @@
     };
   }
 
-  function numbers(runs) {
-    var table = html('table', { id: 'numbers' }, document.body);
+  function numbers(runs, parent) {
+    var table = html('table', { id: 'numbers' }, parent);
     var head = html('tr', {}, table);
     html('th', {}, head, '');
     runs.forEach(function (r) { html('th', {}, head, r.d.label + ' (' + r.d.controller + ')'); });
@@ -354,7 +403,11 @@
     runs[0].report.agent.conjuncts.forEach(function (c, i) {
       row(c.clause, function (p) { var d = p.agent.conjuncts[i]; return 'ρ = ' + fmt(d.robustness) + (d.satisfied ? ', ok' : ', VIOLATED') + (d.first_time !== null ? ', first at ' + when(d.first_time) : ''); });
     });
-    row('completion t_g, t_a', function (p) { return when(p.completion.t_g) + ', ' + when(p.completion.t_a) + (p.completion.note ? ' (' + p.completion.note + ')' : ''); });
+    row('completion t_g, t_a', function (p) {
+      var any = p.completion.t_g !== null || p.completion.t_a !== null;
+      return when(p.completion.t_g) + ', ' + when(p.completion.t_a) + (p.completion.note ? ' (' + p.completion.note + ')' : '') +
+        (any && !p.verdict.satisfied ? ' (reach tasks only: the spec is VIOLATED)' : '');
+    });
     row('min Δ', function (p) { return p.dsm ? fmt(p.dsm.min) + ' at ' + when(p.dsm.at) + (p.dsm.negative_samples ? ', ' + p.dsm.negative_samples + ' samples < 0' : '') : '—'; });
     row('min Δ between samples', function (p) { return p.continuous_dsm ? fmt(p.continuous_dsm.min) + ' at ' + when(p.continuous_dsm.at) : '—'; });
     row('min clearance', function (p) {
@@ -383,6 +436,10 @@
       if (key === 'schema' || key === 'conventions') return;
       row('vehicle: ' + key.replace(/_/g, ' '), function (p) { return p.vehicle ? show(p.vehicle[key]) : '—'; });
     });
+    row('before the run', function (p) {
+      var c = p.compile_events || [];
+      return c.length ? c.map(function (e) { return e.code + (e.start ? ' (line ' + e.start.line + ':' + e.start.column + ')' : '') + ': ' + e.message; }).join('; ') : 'nothing said';
+    });
     row('events', function (p) { return p.events.length ? p.events.map(function (e) { return e.code + ': ' + e.message; }).join('; ') : 'none'; });
     rows.forEach(function (r) {
       var tr = html('tr', {}, table);
@@ -395,7 +452,16 @@
     var P = D.points, params = D.params;
     var ok = P.filter(function (p) { return p.summary && p.summary.safe && p.summary.satisfied; }).length;
     note.textContent = 'A sweep keeps one summary per run, no traces: one line per grid point and controller (the HOCBF at its best α), the slider steps through them.';
-    html('span', { 'class': 'verdict ' + (ok === P.length ? 'ok' : 'bad') }, verdict, P.length + ' grid points × controllers: ' + ok + ' safe and satisfied, ' + (P.length - ok) + ' not');
+    // The headline counts grid points and controllers apart: n points × m controllers = the runs.
+    var pointIds = {}, controllerNames = [];
+    P.forEach(function (p) { pointIds[p.point] = true; if (controllerNames.indexOf(p.controller) < 0) controllerNames.push(p.controller); });
+    var nPoints = Object.keys(pointIds).length, nControllers = controllerNames.length;
+    var plural = function (n, one, many) { return n + ' ' + (n === 1 ? one : many); };
+    var head = plural(nPoints, 'grid point', 'grid points') + ' × ' + plural(nControllers, 'controller', 'controllers') + ' (' + controllerNames.join(', ') + ')';
+    if (nPoints * nControllers !== P.length) head += ', ' + plural(P.length, 'run', 'runs');
+    else head += ' = ' + plural(P.length, 'run', 'runs');
+    html('span', { 'class': 'verdict ' + (ok === P.length ? 'ok' : 'bad'), id: 'headline', 'data-points': nPoints, 'data-controllers': nControllers,
+      'data-runs': P.length, 'data-ok': ok }, verdict, head + ': ' + ok + ' safe and satisfied, ' + (P.length - ok) + ' not');
     var table = html('table', { id: 'points' }, document.body);
     var cols = params.concat(['controller', 'α', 'status', 'safe', 'satisfied', 'robustness', 't_a', 'min clearance', 'min Δ', 'max slack']);
     var head = html('tr', {}, table);
