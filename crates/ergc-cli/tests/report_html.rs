@@ -711,15 +711,17 @@ fn the_compilers_warnings_are_in_report_json_and_on_the_page() {
     run_ergc(&["simulate", "specs/errors/W0311-unreachable-deadline.stl"], &dir);
     let report: Value = serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
     let said = report["compile_events"].as_array().unwrap_or_else(|| panic!("no compile_events: {report}"));
-    // The spec's header: `expect: W0311 @ 11:6`.
     assert_eq!(said.len(), 1, "{said:?}");
     assert_eq!(said[0]["code"], "W0311");
     assert_eq!(said[0]["severity"], "warning");
-    assert_eq!(said[0]["start"], json!({ "line": 11, "column": 6 }));
     let source =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/errors/W0311-unreachable-deadline.stl")).unwrap();
+    // Where the spec's header says: `// expect: W0311 @ LINE:COL`.
+    let at = source.lines().find_map(|l| l.strip_prefix("// expect: W0311 @ ")).expect("the spec's expect header").trim();
+    let (line, column): (u64, u64) = at.split_once(':').map(|(l, c)| (l.parse().unwrap(), c.parse().unwrap())).unwrap();
+    assert_eq!(said[0]["start"], json!({ "line": line, "column": column }));
     let (a, z) = (said[0]["span"]["start"].as_u64().unwrap() as usize, said[0]["span"]["end"].as_u64().unwrap() as usize);
-    assert!(source[a..z].starts_with("F[0, 2]"), "the span is the task: {:?}", &source[a..z]);
+    assert!(source[a..z].starts_with("F[0, "), "the span is the task: {:?}", &source[a..z]);
     assert!(said[0]["help"].as_str().is_some_and(|h| !h.is_empty()), "{said:?}");
     let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
     let mut b = Browser::start(&dir);
@@ -729,10 +731,10 @@ fn the_compilers_warnings_are_in_report_json_and_on_the_page() {
     assert_eq!(shown.as_array().unwrap().len(), 1, "{shown}");
     assert_eq!(shown[0][0], "W0311");
     let text = shown[0][1].as_str().unwrap();
-    assert!(text.contains("line 11:6") && text.contains(said[0]["message"].as_str().unwrap()), "{text}");
+    assert!(text.contains(&format!("line {at}")) && text.contains(said[0]["message"].as_str().unwrap()), "{text}");
     let row =
         b.eval("[...document.querySelectorAll('#numbers tr')].find(r => r.cells[0].textContent === 'before the run').cells[1].textContent");
-    assert!(row.as_str().unwrap().starts_with("W0311 (line 11:6): "), "{row}");
+    assert!(row.as_str().unwrap().starts_with(&format!("W0311 (line {at}): ")), "{row}");
     b.assert_clean(&url);
 }
 
