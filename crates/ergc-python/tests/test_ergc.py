@@ -348,7 +348,11 @@ def test_simulate_carries_the_compile_warnings_as_diagnostics():
     codes = [d["code"] for d in run.diagnostics]
     assert codes == ["W0311"], codes
     d = run.diagnostics[0]
-    assert d["severity"] == "warning" and d["start"] == {"line": 11, "column": 6} and d["help"]
+    # Where the spec's header says: `// expect: W0311 @ LINE:COL`.
+    text = open(os.path.join(ROOT, "specs/errors/W0311-unreachable-deadline.stl")).read()
+    at = next(l for l in text.splitlines() if l.startswith("// expect: W0311 @ ")).split("@ ")[1].strip()
+    line, column = (int(v) for v in at.split(":"))
+    assert d["severity"] == "warning" and d["start"] == {"line": line, "column": column} and d["help"]
     assert d == m.warnings[0], "the same diagnostic as Mission.warnings"
     assert [e["code"] for e in run.report["compile_events"]] == ["W0311"]
     assert ergc.simulate(ergc.load("specs/paper/double_integrator.stl")).diagnostics == []
@@ -403,10 +407,12 @@ def test_the_closed_loop_example_is_safe_and_satisfied_on_its_own_trace():
     rho = ergc.robustness(m, times, {"y0": path[:, 0], "y1": path[:, 1]})
     assert rho > 0 and rho == scope["rho"]
     mon = ergc.Monitor(m)
-    outs = [mon.update(times, y0=path[:, 0], y1=path[:, 1]), mon.finish()]
+    first = mon.update(times, y0=path[:, 0], y1=path[:, 1])
+    end = mon.finish()
+    outs = [first, end["verdicts"]]
     samples = np.concatenate([o["sample"] for o in outs])
     at0 = np.concatenate([o["robustness"] for o in outs])[samples == 0]
-    assert list(at0) == [rho]
+    assert list(at0) == [rho] and end["robustness"] == rho
     ctrl = scope["ctrl"]
     assert [c["status"] for c in ctrl.conjuncts][:2] == ["met", "met"]
     assert all(e["code"] != "E0501" for e in ctrl.events)
