@@ -95,7 +95,7 @@ pub fn format_file(file: &SourceFile, text: &str) -> String {
         source: Some(Source { text, comments: &file.comments, used: vec![false; file.comments.len()] }),
         ..Printer::default()
     };
-    let pads = aligned_runs(&file.items, text);
+    let pads = aligned_runs(&file.items, &file.comments, text);
     let mut previous: Option<&Item> = None;
     let mut last_end = 0u32;
     for (i, item) in file.items.iter().enumerate() {
@@ -144,8 +144,11 @@ pub fn format_file(file: &SourceFile, text: &str) -> String {
 
 /// For each item, the width to pad its `keyword name` to (0: none): the widest of its run when
 /// it belongs to a run of two or more `region`/`obstacle` items (or `param` items) on
-/// consecutive lines (a comment may end a line) whose `=` the user wrote in one column.
-fn aligned_runs(items: &[Item], text: &str) -> Vec<usize> {
+/// consecutive lines (a comment may end a line) whose `=` the user wrote in one column. An item
+/// counts only when it starts its line and holds no comment (the printer puts such a comment on
+/// its own line before the item, which would split the run and undo the alignment on the next
+/// format: the output must format to itself).
+fn aligned_runs(items: &[Item], comments: &[Comment], text: &str) -> Vec<usize> {
     // (kind, width of `keyword name`, column of the source's `=`)
     let key = |item: &Item| -> Option<(u8, usize, usize)> {
         // Items of one group only: the layout separates groups by a blank line.
@@ -158,6 +161,11 @@ fn aligned_runs(items: &[Item], text: &str) -> Vec<usize> {
         let after = name.span.end as usize;
         let eq = after + text.get(after..)?.find('=')?;
         let line_start = text.get(..eq)?.rfind('\n').map_or(0, |k| k + 1);
+        let starts_line = text.get(line_start..item.span.start as usize)?.trim().is_empty();
+        let holds_comment = comments.iter().any(|c| c.span.start >= item.span.start && c.span.start < item.span.end);
+        if !starts_line || holds_comment {
+            return None;
+        }
         Some((kind, keyword.len() + 1 + name.name.chars().count(), text.get(line_start..eq)?.chars().count()))
     };
     let keys: Vec<Option<(u8, usize, usize)>> = items.iter().map(key).collect();
