@@ -261,17 +261,13 @@ fn generated_missions_keep_their_ast_and_format_idempotently() {
     std::thread::Builder::new().stack_size(64 << 20).spawn(run).unwrap().join().unwrap();
 }
 
-/// Cases the generator found, kept: each formats to a text that formats to itself.
+/// A case the generator found, kept: two regions whose `=` happen to share a column, the first
+/// not starting its line and the second holding comments the printer lifts above it; aligning
+/// them was undone on the next format.
 #[test]
-fn found_cases_keep_their_ast_and_format_idempotently() {
-    for text in [
-        // Two regions whose `=` happen to share a column, the first not starting its line and the
-        // second holding comments the printer lifts above it: aligning them was undone on the
-        // next format.
-        "let goal = (!0 < 0 +\n0) region x = circle(0, 0) //\nregion goal = circle((0, (0 + //\n0, 0)), (0, (0 + //\n0, 0))) ",
-    ] {
-        check_guarantees("found", text).unwrap();
-    }
+fn a_found_case_keeps_its_ast_and_formats_idempotently() {
+    let text = "let goal = (!0 < 0 +\n0) region x = circle(0, 0) //\nregion goal = circle((0, (0 + //\n0, 0)), (0, (0 + //\n0, 0))) ";
+    check_guarantees("found", text).unwrap();
 }
 
 // ---- the command ----------------------------------------------------------------------------
