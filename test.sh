@@ -16,7 +16,7 @@ cargo test --release "$@"
 
 PY="${PYTHON:-python3}"
 VENV=target/py-venv
-REQS="maturin==1.16.* numpy pytest mypy==2.4.* dask[distributed] mujoco==4.2.0"
+REQS="maturin==1.16.* numpy pytest mypy==2.4.* dask[distributed] mujoco==4.2.0 rotorpy==3.0.0 gymnasium==1.4.0 rtamt==0.4.10 antlr4-python3-runtime==4.7"
 if [ ! -x "$VENV/bin/python" ]; then
     echo "== creating $VENV"
     "$PY" -m venv "$VENV"

@@ -2,8 +2,10 @@
 benchmarks): the paper mission's controller stepped by a Python loop that integrates the exact
 model (`x ← Φ x + Γ g`, outside the timing), every step timed alone with `time.perf_counter_ns`,
 over the whole 80 s run (8,001 steps) REPS times; the median and the 90th percentile per step.
-Next to it, where installed, the time of one step of a peer simulator (MuJoCo's `mj_step` on the
-planar point mass of crates/ergc-python/tests, the same way) so the two can be compared.
+Next to it, where installed, the time of one step of the peer simulators the tests put ergc in
+the loop of (MuJoCo's `mj_step` on the planar point mass of crates/ergc-python/tests; rotorpy's
+`Multirotor.step` over one control period of the quadrotor mission, hovering, as in
+docs/python.md#in-rotorpys-loop), timed the same way, so the costs can be compared.
 Writes bench/results-controller.md. Environment: BENCH_REPS (default 5).
 """
 
@@ -72,6 +74,29 @@ def mujoco_steps():
     return np.array(times) * 1e-9, f"mujoco {mujoco.__version__}"
 
 
+def rotorpy_steps():
+    try:
+        from rotorpy.vehicles.hummingbird_params import quad_params
+        from rotorpy.vehicles.multirotor import Multirotor
+        from importlib.metadata import version
+    except ImportError as e:
+        return None, f"not installed ({e})"
+    dt = 0.01
+    hover = np.sqrt(quad_params["mass"] * 9.81 / (4 * quad_params["k_eta"]))
+    start = {"x": np.array([0.0, 0.0, 1.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
+             "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}
+    quad = Multirotor(quad_params, initial_state=start, control_abstraction="cmd_acc", aero=True)
+    command = {"cmd_acc": np.array([0.0, 0.0, 9.81])}
+    times = []
+    for _ in range(REPS):
+        state = dict(start)
+        for _ in range(1000):
+            t0 = time.perf_counter_ns()
+            state = quad.step(state, command, dt)
+            times.append(time.perf_counter_ns() - t0)
+    return np.array(times) * 1e-9, f"rotorpy {version('rotorpy')}"
+
+
 def fmt(s):
     return f"{s * 1e6:.1f} µs"
 
@@ -80,6 +105,7 @@ def main():
     before = load()
     ctrl, steps = controller_steps()
     mj, mj_what = mujoco_steps()
+    rp, rp_what = rotorpy_steps()
     after = load()
     rows = [("`ergc.Controller.step` (paper mission, Python loop)", ctrl, f"ergc {ergc.__version__}")]
     if mj is not None:
@@ -98,6 +124,10 @@ def main():
         lines.append(f"| {name} | {fmt(np.median(t))} | {fmt(np.percentile(t, 90))} | {what} |")
     if mj is None:
         lines.append(f"| MuJoCo `mj_step` | — | — | {mj_what} |")
+    if rp is not None:
+        lines.append(f"| rotorpy `Multirotor.step` (Hummingbird, one 10 ms period, hovering) | {fmt(np.median(rp))} | {fmt(np.percentile(rp, 90))} | {rp_what} |")
+    else:
+        lines.append(f"| rotorpy `Multirotor.step` | — | — | {rp_what} |")
     text = "\n".join(lines) + "\n"
     open(os.path.join(ROOT, "bench", "results-controller.md"), "w").write(text)
     print(text)

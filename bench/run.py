@@ -458,12 +458,26 @@ def report(robust, control, tuning, scaling, started, elapsed):
     w("")
     w("## 4. Scaling (`bench/scaling.svg`)")
     w("")
-    w(f"ERG-CBF paper run, steps/s against the number of obstacles (fitted log-log exponent {scaling['obstacle_exponent']:.2f}):")
+    w("ERG-CBF paper run, steps/s (median of 7 whole runs of 8,000 steps) against the number of obstacles: the wall's")
+    w("circles, then the wall and a forest of random discs, boxes and pentagons (one per m²) outside the arena, added to the compiled")
+    w("program (the same run at every size; `bench_ergc.rs`, `with_obstacles`; the compiler's planner is superlinear")
+    w("in the obstacles and is not measured here). Obstacles are searched through the spatial index")
+    w("(docs/performance.md#obstacles-in-a-spatial-index).")
     w("")
-    w("| obstacles | " + " | ".join(f"{int(o):,}" for o, _ in scaling["obstacles"]) + " |")
-    w("|---|" + "---:|" * len(scaling["obstacles"]))
-    w("| steps/s | " + " | ".join(f"{s:,.0f}" for _, s in scaling["obstacles"]) + " |")
+    pts = scaling["obstacles"]
+    at8 = next((v for o, v in pts if o == 8), None)
+    w("| obstacles | " + " | ".join(f"{int(o):,}" for o, _ in pts) + " | fitted exponent |")
+    w("|---|" + "---:|" * len(pts) + "---:|")
+    w("| steps/s | " + " | ".join(f"{v:,.0f}" for _, v in pts) + f" | {scaling['obstacle_exponent']:.2f} |")
+    if at8:
+        w("| ratio to 8 | " + " | ".join(f"{v / at8:.2f}" for _, v in pts) + " | |")
+    if "shapes" in scaling:
+        w("| discs / boxes / pentagons | " + " | ".join(f"{a}/{b}/{c}" for a, b, c in scaling["shapes"]) + " | |")
     w("")
+    if "load_start" in scaling:
+        w(f"Steps/s at 1,000 obstacles / at 8: {scaling['ratio_1000_to_8']:.2f}. Load average while measured: "
+          f"{scaling['load_start']:.1f} at the start, {scaling['load_end']:.1f} at the end.")
+        w("")
     w("Monitor, every node's robustness signal at every sample, time against trace length:")
     w("")
     for series, e in zip(scaling["monitor"], scaling["monitor_exponents"]):

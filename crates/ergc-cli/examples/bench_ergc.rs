@@ -8,6 +8,7 @@
 //! bench_ergc filter-problem SPEC        the point-mass safety-filter problem as JSON
 //! bench_ergc filter SPEC STEPS REPS     that filter with ergc's exact QP: rollouts and single calls
 //! bench_ergc scaling SPEC SVG           steps/s against obstacles, monitor time against length
+//! bench_ergc scaling-run SPEC N REPS    REPS untimed runs with N obstacles (for `perf stat`, callgrind)
 //! bench_ergc tune SPEC REPS             one simulation, one sensitivity gradient, central differences
 //! ```
 //!
@@ -41,6 +42,7 @@ fn main() {
         "filter-problem" => FilterProblem::from_program(&program(arg(1))).to_json(),
         "filter" => filter(arg(1), number(2), number(3)),
         "scaling" => scaling(arg(1), arg(2)),
+        "scaling-run" => scaling_run(arg(1), number(2), number(3)),
         "tune" => tune(arg(1), number(2)),
         "online" => online(arg(1), number(2), number(3)),
         _ => usage(),
@@ -50,7 +52,7 @@ fn main() {
 
 fn usage() -> ! {
     eprintln!(
-        "usage: bench_ergc traces DIR | monitor SPEC CSV REPS | simulate SPEC REPS | filter-problem SPEC | filter SPEC STEPS REPS | scaling SPEC SVG | tune SPEC REPS | online FORMULA SAMPLES REPS"
+        "usage: bench_ergc traces DIR | monitor SPEC CSV REPS | simulate SPEC REPS | filter-problem SPEC | filter SPEC STEPS REPS | scaling SPEC SVG | scaling-run SPEC N REPS | tune SPEC REPS | online FORMULA SAMPLES REPS"
     );
     std::process::exit(2)
 }
@@ -379,31 +381,60 @@ fn filter(spec: &str, steps: usize, reps: usize) -> String {
 // ---------------------------------------------------------------------------------------------
 // Scaling
 
-/// The paper mission with `total` obstacles: the wall's first circle only for `total` = 1, else
-/// the wall plus `total − 8` small discs on a grid above it, away from the agent's path (the
-/// same construction as `benches/simulate.rs`).
-fn with_obstacles(paper: &str, total: usize) -> String {
+/// The compiled paper mission `paper` with `total` obstacles: the wall's first `total` circles
+/// for `total` < 8, else the wall plus a forest of `total − 8` random discs, boxes and pentagons
+/// (radius 0.05 to 0.3 m, a third of each, a fixed seed) at one per m², scattered uniformly
+/// over a square round the arena's centre outside the arena (centres more than 7.5 m + r from
+/// its centre; the square's side grows as √N), added to the compiled program. The agent's run is the paper mission's at every size (it
+/// stays in the arena, some 3 m or more from the forest's edge, within the governor's 4.2 m
+/// reach of its QP rows): what grows is the map the step has to search. The forest is added
+/// after compiling because the compiler's planner is superlinear in the obstacles
+/// (docs/performance.md#obstacles-in-a-spatial-index); the simulator is what is measured.
+fn with_obstacles(paper: &Program, total: usize) -> Program {
+    let mut p = paper.clone();
     if total < 8 {
-        let mut kept = 0;
-        return paper
-            .lines()
-            .filter(|l| {
-                if l.starts_with("obstacle") {
-                    kept += 1;
-                    kept <= total
-                } else {
-                    true
-                }
-            })
-            .collect::<Vec<_>>()
-            .join("\n");
+        p.obstacles.truncate(total);
+        return p;
     }
-    let mut text = paper.to_string();
-    for i in 0..total - 8 {
-        let (col, row) = (i % 40, i / 40);
-        text.push_str(&format!("\nobstacle extra{i} = circle(({:.3}, {:.3}), 0.05)", -3.0 + 0.3 * col as f64, 7.0 + 0.3 * row as f64));
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let template = p.obstacles[0].clone();
+    // One obstacle per m² outside the arena's disc (radius 7.5 m with the margin): the square's
+    // side grows as √N, so the forest round the agent is the same at every size.
+    let side = ((total - 8) as f64 + std::f64::consts::PI * 7.5 * 7.5).sqrt();
+    while p.obstacles.len() < total {
+        let (x, y, r) = (4.0 + side * (next() - 0.5), 1.5 + side * (next() - 0.5), 0.05 + 0.25 * next());
+        if (x - 4.0).hypot(y - 1.5) <= 7.5 + r {
+            continue;
+        }
+        let shape = match p.obstacles.len() % 3 {
+            0 => Shape::Ball { center: vec![x, y], radius: r },
+            1 => Shape::Box { lo: vec![x - r, y - 0.6 * r], hi: vec![x + r, y + 0.6 * r] },
+            _ => {
+                let phase = std::f64::consts::TAU * next();
+                let vertices = (0..5)
+                    .map(|i| {
+                        let a = phase + std::f64::consts::TAU * i as f64 / 5.0;
+                        [x + r * a.cos(), y + r * a.sin()]
+                    })
+                    .collect();
+                Shape::Polygon { vertices }
+            }
+        };
+        let name = format!("tree{}", p.obstacles.len());
+        p.obstacles.push(ergc::compile::ObstacleBarrier { name, shape, ..template.clone() });
     }
-    text
+    p
+}
+
+/// The 1-minute load average (`/proc/loadavg`; NaN where there is none).
+fn load_average() -> f64 {
+    std::fs::read_to_string("/proc/loadavg").ok().and_then(|s| s.split_whitespace().next()?.parse().ok()).unwrap_or(f64::NAN)
 }
 
 /// Least-squares slope of log y against log x.
@@ -416,17 +447,36 @@ fn exponent(points: &[(f64, f64)]) -> f64 {
     sxy / sxx
 }
 
+/// `reps` runs of the scaling table's program with `total` obstacles, untimed: the work to
+/// count instructions of (`perf stat -e instructions`, `valgrind --tool=callgrind`).
+fn scaling_run(spec: &str, total: usize, reps: usize) -> String {
+    let p = with_obstacles(&program(spec), total);
+    let mut samples = 0;
+    for _ in 0..reps {
+        samples += ergc::sim::erg::simulate(std::hint::black_box(&p)).len();
+    }
+    json!({ "obstacles": p.obstacles.len(), "runs": reps, "samples": samples }).to_string()
+}
+
 fn scaling(spec: &str, svg: &str) -> String {
-    let paper = std::fs::read_to_string(spec).unwrap_or_else(|e| fail(&format!("{spec}: {e}")));
+    let paper = program(spec);
+    let load_start = load_average();
     let mut obstacles = vec![];
-    for total in [1, 3, 8, 30, 100, 300, 1000] {
-        let p = program_of(&mission_text(&with_obstacles(&paper, total), "scaling"));
-        let reps = if total >= 300 { 3 } else { 7 };
-        let (median, _) = time(reps, || {
+    let mut trees = vec![];
+    for total in [1, 3, 8, 30, 100, 300, 1000, 3000, 10_000] {
+        let p = with_obstacles(&paper, total);
+        let counts = |kind: fn(&Shape) -> bool| p.obstacles.iter().filter(|o| kind(&o.shape)).count();
+        trees.push((
+            counts(|s| matches!(s, Shape::Ball { .. })),
+            counts(|s| matches!(s, Shape::Box { .. })),
+            counts(|s| matches!(s, Shape::Polygon { .. })),
+        ));
+        let (median, _) = time(7, || {
             std::hint::black_box(ergc::sim::erg::simulate(&p));
         });
         obstacles.push((total as f64, p.simulate.steps as f64 / median));
     }
+    let load_end = load_average();
     let monitor_spec = "signal r1, r2, r3\nspec F[5, 30](r1 > 0) & F[30, 80](r2 > 0) & G[0, 80](r3 > 0)";
     let nested_spec = "signal a\nspec G[0, 10] F[0, 2] (a > 0)";
     let mut lengths = vec![];
@@ -455,8 +505,11 @@ fn scaling(spec: &str, svg: &str) -> String {
     if let Err(e) = plot(svg, &obstacles, obstacle_exponent, &lengths, &length_exponents) {
         fail(&format!("{svg}: {e}"));
     }
+    let at = |n: f64| obstacles.iter().find(|p| p.0 == n).map_or(f64::NAN, |p| p.1);
     json!({
         "obstacles": obstacles, "obstacle_exponent": obstacle_exponent,
+        "ratio_1000_to_8": at(1000.0) / at(8.0), "shapes": trees,
+        "load_start": load_start, "load_end": load_end,
         "monitor": lengths.iter().map(|(l, p)| json!({ "label": l, "points": p })).collect::<Vec<_>>(),
         "monitor_exponents": length_exponents,
     })
@@ -488,7 +541,7 @@ fn plot(
         .margin(12)
         .x_label_area_size(36)
         .y_label_area_size(64)
-        .build_cartesian_2d((0.7f64..1500.0).log_scale(), (ylo..yhi).log_scale())?;
+        .build_cartesian_2d((0.7f64..15_000.0).log_scale(), (ylo..yhi).log_scale())?;
     chart.configure_mesh().x_desc("obstacles").y_desc("control steps / s").draw()?;
     chart.draw_series(LineSeries::new(obstacles.iter().copied(), &BLUE))?;
     chart.draw_series(obstacles.iter().map(|&p| Circle::new(p, 3, BLUE.filled())))?;

@@ -179,7 +179,7 @@ fn monitor_a_formula_without_a_file_in_either_semantics() {
     let follow = ergc(&["monitor", "--formula", "a > 0", "--follow", "--trace", bad.to_str().unwrap(), "--idle-timeout", "0"]);
     assert_eq!(status(&follow), 1);
     let stderr = String::from_utf8_lossy(&follow.stderr);
-    assert!(stderr.contains("E0606") && stderr.contains("line 3"), "{stderr}");
+    assert!(stderr.contains("E0606") && stderr.contains("bad_cell.csv:3:3") && stderr.contains("3 │ 1,x,2"), "{stderr}");
     // The verdict of the first line was final before the bad line came, and was printed.
     assert_eq!(String::from_utf8_lossy(&follow.stdout).lines().count(), 1);
     // Neither a file nor --formula: a usage error.
@@ -278,11 +278,12 @@ fn simulate_perturb_counts_copies_and_refuses_what_it_cannot_check() {
     assert_eq!(status(&o) == 0, all);
     // Written files are not overwritten without --force.
     assert_eq!(status(&ergc(&["simulate", "specs/paper/double_integrator.stl", "--perturb", "4", "--out", out])), 1);
-    // The perturbation flags need --perturb; a quadrotor and a bad magnitude are coded errors.
+    // The perturbation flags need --perturb; a bad magnitude is a coded error.
     assert_eq!(status(&ergc(&["simulate", "specs/paper/double_integrator.stl", "--seed", "3", "--no-write"])), 2);
+    // A quadrotor's copies perturb its rigid body.
     let q = ergc(&["simulate", "specs/paper/quadrotor.stl", "--perturb", "2", "--no-write"]);
-    assert_eq!(status(&q), 2);
-    assert!(common::stderr(&q).contains("E0415"), "{}", common::stderr(&q));
+    assert!(common::stdout(&q).contains("the vehicle's mass and each principal inertia"), "{}", common::stderr(&q));
+    assert!(!common::stderr(&q).contains("E0415"), "{}", common::stderr(&q));
     let bad = ergc(&["simulate", "specs/paper/double_integrator.stl", "--perturb", "2", "--perturb-input=-1", "--no-write"]);
     assert_eq!(status(&bad), 2);
     assert!(common::stderr(&bad).contains("E0415"));

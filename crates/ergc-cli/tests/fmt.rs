@@ -416,3 +416,31 @@ fn the_users_alignment_of_item_equals_signs_is_kept() {
     let out = check_guarantees("params", params).unwrap();
     assert!(out.starts_with("param gap = 0.6\nparam r   = 0.8\n\nparam long_name = 1\n"), "{out}");
 }
+
+/// A hard-linked file is formatted in place: every name sees the new text, the inode is the
+/// same, and no temporary is left; a file with one name keeps the rename (a new inode).
+#[cfg(unix)]
+#[test]
+fn fmt_keeps_hard_links() {
+    use std::os::unix::fs::MetadataExt;
+    let dir = temp_dir("hardlink");
+    let file = dir.join("mission.stl");
+    let link = dir.join("alias.stl");
+    std::fs::write(&file, MESSY).unwrap();
+    std::fs::hard_link(&file, &link).unwrap();
+    let inode = std::fs::metadata(&file).unwrap().ino();
+    let out = ergc(&["fmt", file.to_str().unwrap()], None);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), TIDY);
+    assert_eq!(std::fs::read_to_string(&link).unwrap(), TIDY, "the other name sees the formatted text");
+    assert_eq!(std::fs::metadata(&file).unwrap().ino(), inode);
+    assert_eq!(std::fs::metadata(&file).unwrap().nlink(), 2);
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2, "no temporary is left");
+    // One name: written through a temporary and a rename, as before.
+    let single = dir.join("single.stl");
+    std::fs::write(&single, MESSY).unwrap();
+    let inode = std::fs::metadata(&single).unwrap().ino();
+    assert_eq!(ergc(&["fmt", single.to_str().unwrap()], None).status.code(), Some(0));
+    assert_eq!(std::fs::read_to_string(&single).unwrap(), TIDY);
+    assert_ne!(std::fs::metadata(&single).unwrap().ino(), inode);
+}

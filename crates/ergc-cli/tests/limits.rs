@@ -344,3 +344,15 @@ fn a_sigterm_while_writing_leaves_all_files_or_none_and_no_temporaries() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_tiny_step_is_printed_as_it_was_written() {
+    // dt = 1e-20 is 5·10¹⁸ steps of a 0.05 s horizon: E0408 names that dt, not `dt = 0` (the
+    // six-decimal display rounded it away).
+    let dir = scratch("tiny_dt");
+    let file = mission(&dir, "m.stl", &format!("{PLANT}spec F[0, 0.05] in(goal)\nsimulate {{ dt = 1e-20, horizon = 0.05 }}\n"));
+    let o = ergc(&["--message-format", "short", "check", &file]);
+    let (code, err) = codes(&o);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("error[E0408]") && err.contains("dt = 1e-20") && err.contains("5e18 steps"), "{err}");
+}

@@ -200,8 +200,11 @@ fn planar_runs_have_one_view_a_start_marker_time_marks_and_the_legend_outside() 
         let at = (ring.num("cx") + ring.offset.0, ring.num("cy") + ring.offset.1);
         assert!((at.0 - start.0).abs() <= 1.0 && (at.1 - start.1).abs() <= 1.0, "{spec}: start ring at {at:?}, path starts at {start:?}");
         // Time along the path: labelled marks.
-        let marks: Vec<&str> =
-            e.iter().filter(|t| t.name == "text" && t.view.is_some() && t.text.ends_with(" s")).map(|t| t.text.as_str()).collect();
+        let marks: Vec<&str> = e
+            .iter()
+            .filter(|t| t.name == "text" && t.view.is_some() && t.text.ends_with(" s") && !t.text.starts_with("t*"))
+            .map(|t| t.text.as_str())
+            .collect();
         // (Where the agent stands still the marks join into one range: linear_gain has `5 s`, `10–30 s`.)
         assert!(
             marks.len() >= 2 && marks.iter().all(|m| m.chars().next().is_some_and(|c| c.is_ascii_digit())),
@@ -412,6 +415,180 @@ fn the_comparison_and_the_tuning_plots_keep_the_legend_off_the_data() {
     let dir = ergc("tune", &["tune", "specs/examples/integrator_chain.stl", "--iterations", "2"]);
     for file in ["loss.svg", "dsm_mean.svg", "completion.svg", "dsm_first_last.svg"] {
         check_layout(&read(&dir, file), file);
+    }
+}
+
+/// The plan's colour (Okabe–Ito sky blue, `palette::PLAN`).
+const PLAN: &str = "#56B4E9";
+
+/// The legend's words, in order.
+fn legend_words(e: &[Element]) -> Vec<&str> {
+    e.iter().filter(|t| t.name == "text" && t.view.is_none() && t.class() != Some("title")).map(|t| t.text.as_str()).collect()
+}
+
+#[test]
+fn the_plan_is_drawn_inside_the_picture_and_named_in_the_legend() {
+    // The slalom's route round the pylons: g_nom dotted in the plan's colour, the waypoint a
+    // diamond labelled with t*, both inside the data area (check_layout), both in the legend.
+    let dir = ergc("plan-slalom", &["simulate", "specs/examples/slalom.stl"]);
+    let e = check_layout(&read(&dir, "trajectory.svg"), "slalom");
+    let (_, area) = data_areas(&e)[0];
+    let plan: Vec<(f64, f64)> = e
+        .iter()
+        .filter(|p| p.name == "polyline" && p.view.is_some() && p.attr("stroke") == Some(PLAN) && p.attr("stroke-width") == Some("2"))
+        .flat_map(Element::points)
+        .collect();
+    assert!(plan.len() > 20, "the plan's dotted line: {} points", plan.len());
+    assert!(plan.iter().all(|p| area.contains(*p, 0.0)), "a point of the plan outside the data area {area:?}");
+    // It goes round the middle pylon (from the bottom, y = −3.5 m): its lowest point lies well
+    // below the start (y = 0, the start ring's centre).
+    let ring = e.iter().find(|c| c.name == "circle" && c.attr("r") == Some("6") && c.attr("stroke") == Some("#000000")).unwrap();
+    let start_y = ring.num("cy") + ring.offset.1;
+    let lowest = plan.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+    assert!(lowest > start_y + 0.3 * area.h, "the plan's lowest pixel {lowest}, the start at {start_y}, area {area:?}");
+    let labels: Vec<&str> = e.iter().filter(|t| t.name == "text" && t.view.is_some()).map(|t| t.text.as_str()).collect();
+    assert!(labels.contains(&"t* 30.65 s"), "{labels:?}");
+    let legend = legend_words(&e);
+    assert!(legend.contains(&"plan g_nom (governor guide)") && legend.contains(&"planned waypoint at t*"), "{legend:?}");
+
+    // The HOCBF baseline does not follow the plan: none is drawn for its run.
+    let dir = ergc("plan-hocbf", &["simulate", "specs/paper/double_integrator.stl", "--controller", "hocbf"]);
+    let svg = read(&dir, "trajectory.svg");
+    assert!(!svg.contains(PLAN) && !svg.contains("plan g_nom"), "a plan drawn for the HOCBF");
+    // A dwell (`G[10, 20] in(goal)`, the start outside) is a goal to reach and stay in, named.
+    let dir = ergc("plan-dwell", &["simulate", "specs/examples/dwell.stl"]);
+    let e = check_layout(&read(&dir, "trajectory.svg"), "dwell");
+    assert!(legend_words(&e).contains(&"goal (reach and stay)"), "{:?}", legend_words(&e));
+    assert!(!legend_words(&e).contains(&"stay in"), "{:?}", legend_words(&e));
+    assert!(e.iter().any(|t| t.name == "text" && t.view.is_some() && t.text == "goal"), "the dwell region is named");
+}
+
+/// The box of an SVG text as plotters writes it: `font-size` px high, 0.6 em a character (as
+/// the plots estimate it), placed by `text-anchor` and `dy` (0.76em: the top at y; -0.5ex: the
+/// baseline half an ex above y; 0.5ex: centred), shrunk by half a pixel (touching is allowed).
+fn text_box(t: &Element) -> Rect {
+    let fs = t.num("font-size");
+    let w = t.text.chars().count() as f64 * 0.6 * fs;
+    let (x, y) = (t.num("x") + t.offset.0, t.num("y") + t.offset.1);
+    let x0 = match t.attr("text-anchor") {
+        Some("middle") => x - w / 2.0,
+        Some("end") => x - w,
+        _ => x,
+    };
+    let baseline = match t.attr("dy") {
+        Some("0.76em") => y + 0.76 * fs,
+        Some("-0.5ex") => y - 0.25 * fs,
+        Some("0.5ex") => y + 0.25 * fs,
+        _ => y,
+    };
+    let top = baseline - 0.76 * fs;
+    Rect { x: x0 + 0.5, y: top + 0.5, w: w - 1.0, h: fs - 1.0 }
+}
+
+/// Every spec under specs/examples and specs/paper with a plant of 2 or 3 outputs, run, and
+/// its trajectory.svg (the monitor-only specs draw none).
+fn shipped_trajectories() -> Vec<(String, String)> {
+    let mut specs: Vec<PathBuf> = ["specs/examples", "specs/paper"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root().join(d)).unwrap().map(|e| e.unwrap().path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "stl"))
+        .collect();
+    specs.sort();
+    let mut out = Vec::new();
+    for spec in specs {
+        let stem = spec.file_stem().unwrap().to_str().unwrap().to_string();
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("plots-shipped-{stem}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        let status = Command::new(env!("CARGO_BIN_EXE_ergc"))
+            .args(["simulate", spec.to_str().unwrap(), "--trace-every", "50", "--out"])
+            .arg(&dir)
+            .current_dir(root())
+            .env("NO_COLOR", "1")
+            .output()
+            .unwrap();
+        if let Ok(svg) = std::fs::read_to_string(dir.join("trajectory.svg")) {
+            out.push((stem, svg));
+        } else {
+            // Only a mission without a plant (monitor-only) draws no trajectory.
+            let text = std::fs::read_to_string(&spec).unwrap();
+            assert!(!text.contains("plant "), "{stem}: no trajectory.svg: {}", String::from_utf8_lossy(&status.stderr));
+        }
+    }
+    assert!(out.len() >= 25, "{} trajectories", out.len());
+    out
+}
+
+#[test]
+fn no_two_labels_overlap_and_legends_list_what_is_drawn_on_the_shipped_specs() {
+    for (spec, svg) in shipped_trajectories() {
+        let e = check_layout(&svg, &spec);
+        let areas = data_areas(&e);
+        // The labels of the data: texts anchored inside a view's data area (tick labels and
+        // axis words sit outside it).
+        let mut boxes: Vec<(usize, String, Rect)> = Vec::new();
+        for t in e.iter().filter(|t| t.name == "text" && !t.text.is_empty()) {
+            let Some(k) = t.view_index else { continue };
+            let (x, y) = (t.num("x") + t.offset.0, t.num("y") + t.offset.1);
+            if areas[k].1.contains((x, y), 0.0) && t.attr("transform").is_none() {
+                let b = text_box(t);
+                assert!(
+                    areas[k].1.contains((b.x, b.y), 1.0) && areas[k].1.contains((b.x + b.w, b.y + b.h), 1.0),
+                    "{spec}: label {:?} {b:?} leaves the data area {:?}",
+                    t.text,
+                    areas[k].1
+                );
+                boxes.push((k, t.text.clone(), b));
+            }
+        }
+        for (a, (ka, ta, ba)) in boxes.iter().enumerate() {
+            for (kb, tb, bb) in &boxes[a + 1..] {
+                assert!(!(ka == kb && ba.overlaps(bb)), "{spec}: labels {ta:?} {ba:?} and {tb:?} {bb:?} overlap");
+            }
+        }
+        // Legends against what is drawn: every line in the legend is a line in a view, every
+        // data line (two pixels or wider) in a view has its colour in the legend, every patch
+        // in the legend is a fill in a view.
+        let legend_index = e.iter().position(|g| g.class() == Some("legend")).expect("a legend");
+        let legend = &e[legend_index..];
+        let stroke = |p: &Element| p.attr("stroke").map(str::to_ascii_uppercase);
+        let drawn_lines: Vec<String> = e
+            .iter()
+            .filter(|p| {
+                p.name == "polyline" && p.view.is_some() && p.attr("stroke-width").is_some_and(|w| w.parse::<f64>().unwrap_or(0.0) >= 2.0)
+            })
+            .filter_map(stroke)
+            .collect();
+        let fills: Vec<String> = e
+            .iter()
+            .filter(|p| matches!(p.name.as_str(), "polygon" | "rect" | "circle") && p.view.is_some())
+            .filter_map(|p| p.attr("fill").map(str::to_ascii_uppercase))
+            .collect();
+        let legend_lines: Vec<String> = legend.iter().filter(|l| l.name == "line").filter_map(stroke).collect();
+        let legend_marks: Vec<String> = legend
+            .iter()
+            .filter(|l| matches!(l.name.as_str(), "circle" | "polygon"))
+            .filter_map(|l| stroke(l).or(l.attr("fill").map(str::to_ascii_uppercase)))
+            .collect();
+        for c in &legend_lines {
+            assert!(
+                drawn_lines.contains(c) || e.iter().any(|p| p.name == "polyline" && p.view.is_some() && stroke(p).as_ref() == Some(c)),
+                "{spec}: the legend's line {c} is not drawn"
+            );
+        }
+        for c in &drawn_lines {
+            assert!(legend_lines.contains(c) || legend_marks.contains(c), "{spec}: a line in {c} is drawn but not in the legend");
+        }
+        for r in legend.iter().filter(|r| r.name == "rect" && r.class() != Some("legend-box")) {
+            let fill = r.attr("fill").map(str::to_ascii_uppercase).unwrap_or_default();
+            let outline = stroke(r).unwrap_or_default();
+            // A patch without fill (an unused region) is its outline.
+            let drawn = if r.attr("fill-opacity") == Some("0") {
+                e.iter().any(|p| p.name == "polyline" && p.view.is_some() && stroke(p).as_ref() == Some(&outline))
+            } else {
+                fills.contains(&fill)
+            };
+            assert!(drawn, "{spec}: the legend's patch {fill}/{outline} is drawn nowhere");
+        }
     }
 }
 

@@ -57,11 +57,13 @@ fn schema_versions_match_the_code() {
 #[test]
 fn reports_match_the_report_schema() {
     let v = schema("report.schema.json");
-    // A safe run, one with obstacles and the between-samples check, and an unsafe one.
+    // A safe run, one with obstacles and the between-samples check, an unsafe one and a choice.
     for (mission, extra) in [
         ("specs/examples/integrator_chain.stl", &[][..]),
         ("specs/paper/double_integrator.stl", &[][..]),
         ("specs/paper/double_integrator.stl", &["--param", "gap=0.05"][..]),
+        // A choice the compiler resolved: the report's `compiled_as`.
+        ("specs/examples/either_dock.stl", &[][..]),
     ] {
         let mut args = vec!["simulate", mission, "--no-write", "--format", "json"];
         args.extend_from_slice(extra);
@@ -69,6 +71,7 @@ fn reports_match_the_report_schema() {
         assert!(matches!(o.status.code(), Some(0 | 3)), "{mission}: {}", String::from_utf8_lossy(&o.stderr));
         let report: Value = serde_json::from_slice(&o.stdout).expect("report is JSON");
         assert_valid(&v, &report, mission);
+        assert_eq!(report.get("compiled_as").is_some(), mission.contains("either_dock"), "{mission}: compiled_as");
     }
     // The schema is not vacuous: a null number, a missing field and an unknown field fail it.
     let o = ergc(&["simulate", "specs/examples/integrator_chain.stl", "--no-write", "--format", "json"]);

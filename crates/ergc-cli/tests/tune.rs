@@ -216,3 +216,39 @@ fn a_loss_still_falling_and_an_input_that_grew_are_said() {
     let small = peak(&three.best_run.0) / peak(&three.first.0);
     assert_eq!(codes(&three).contains(&"W0424".to_string()), small >= ergc::tune::INPUT_GROWTH);
 }
+
+/// `ergc tune` on a bounded mission whose gains the checker chooses (`kp = auto, kd = auto`,
+/// docs/method.md#automatic-gains): it tunes from the chosen gains, and `--write` gives a file
+/// with numbers for both that checks.
+#[test]
+fn tune_starts_from_auto_gains_and_writes_numbers() {
+    let dir = scratch("auto");
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("auto.stl");
+    std::fs::write(
+        &spec,
+        "plant double_integrator { kp = auto, kd = auto, start = (0, 0), u_max = 1 }\nsimulate { dt = 0.02, horizon = 30 }\nregion goal = circle((4, 0), 0.5)\nspec F[0, 25] in(goal)\n",
+    )
+    .unwrap();
+    let compiled = ergc(&["compile", spec.to_str().unwrap(), "--emit", "text"]);
+    assert_eq!(status(&compiled), 0, "{}", text(&compiled.stderr));
+    let listing = text(&compiled.stdout);
+    assert!(listing.contains("K from auto") && listing.contains("gains auto"), "{listing}");
+    let target = dir.join("tuned.stl");
+    let o = ergc(&[
+        "tune",
+        spec.to_str().unwrap(),
+        "--iterations",
+        "2",
+        "--no-write",
+        "--write",
+        target.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(status(&o), 0, "{}", text(&o.stderr));
+    let written = std::fs::read_to_string(&target).unwrap();
+    assert!(!written.contains("auto"), "{written}");
+    let check = ergc(&["check", target.to_str().unwrap()]);
+    assert_eq!(status(&check), 0, "{}", text(&check.stderr));
+}

@@ -274,3 +274,57 @@ fn strong_previous_and_next_are_false_where_there_is_no_neighbour() {
         assert_eq!(rho, [serde_json::json!("-inf"), serde_json::json!(1.0), serde_json::json!(2.0)], "{semantics}");
     }
 }
+
+#[test]
+fn a_followed_line_s_diagnostic_shows_its_own_line_number() {
+    let csv = temp_file("follow_line4.csv", b"t,x\n0,1\n1,2\n2,abc\n3,4\n");
+    let o = ergc(&["monitor", "--formula", "G[0, 1] (x > 0)", "--trace", csv.to_str().unwrap(), "--follow", "--idle-timeout", "0"]);
+    assert_eq!(status(&o), 1);
+    let text = stderr(&o);
+    // The label and the excerpt say line 4, as for the same file monitored whole.
+    assert!(text.contains("follow_line4.csv:4:3") && text.contains("4 │ 2,abc"), "{text}");
+    let whole = ergc(&["monitor", "--formula", "G[0, 1] (x > 0)", "--trace", csv.to_str().unwrap()]);
+    assert!(stderr(&whole).contains("follow_line4.csv:4:3") && stderr(&whole).contains("4 │ 2,abc"), "{}", stderr(&whole));
+}
+
+/// A followed file truncated, rewritten or replaced under the monitor is E0612, after the
+/// verdicts of what was read; it never skips the new rows silently.
+#[test]
+fn a_followed_file_truncated_or_replaced_is_e0612() {
+    use std::io::Write;
+    for replace in [false, true] {
+        let path = temp_file(&format!("follow_rewritten_{replace}.csv"), b"t,x\n0,1\n1,2\n2,3\n");
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_ergc"))
+            .args(["monitor", "--formula", "G[0, 1] (x > 0)", "--trace", path.to_str().unwrap(), "--follow", "--idle-timeout", "20"])
+            .env("NO_COLOR", "1")
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Once the monitor has printed a verdict it has read the first trace (its reader holds
+        // all of it); then rewrite it shorter, or put another file in its place.
+        let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+        let mut first = String::new();
+        std::io::BufRead::read_line(&mut out, &mut first).unwrap();
+        assert!(first.contains("sample"), "{first}");
+        if replace {
+            let fresh = path.with_extension("new");
+            std::fs::write(&fresh, b"t,x\n0,5\n1,6\n2,7\n3,8\n").unwrap();
+            std::fs::rename(&fresh, &path).unwrap();
+        } else {
+            let mut f = std::fs::File::create(&path).unwrap();
+            f.write_all(b"t,x\n0,5\n").unwrap();
+        }
+        let started = std::time::Instant::now();
+        let o = child.wait_with_output().unwrap();
+        assert!(started.elapsed() < std::time::Duration::from_secs(15), "it stopped at the rewrite, not at the idle timeout");
+        let mut rest = String::new();
+        std::io::Read::read_to_string(&mut out, &mut rest).unwrap();
+        assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("E0612"), "{err}");
+        assert!(err.contains(if replace { "another file" } else { "truncated" }), "{err}");
+        // Nothing of the new file was read as the old trace's continuation.
+        assert!(!rest.contains("\"sample\":3"), "{rest}");
+    }
+}

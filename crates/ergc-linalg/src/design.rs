@@ -320,6 +320,90 @@ pub fn input_lyapunov(
     Ok(symmetrise(&y.cholesky().ok_or(LinalgError::NotPositiveDefinite { what: "designed P⁻¹" })?.inverse()))
 }
 
+/// `λ_max(A_clᵀP + PA_cl)` of the symmetrised matrix.
+fn lyapunov_top(a_cl: &DMatrix<f64>, p: &DMatrix<f64>) -> Result<f64, LinalgError> {
+    let m = a_cl.transpose() * p + p * a_cl;
+    let m = (&m + m.transpose()) * 0.5;
+    Ok(crate::jacobi::symmetric_eigen(&m)?.values.max())
+}
+
+/// The input terms' family of quadratic forms (docs/method.md#dynamic-safety-margin): per input
+/// row i of `k`, the matrices `W_ij = (K_i P_j⁻¹ K_iᵀ) P_j` of a family of Lyapunov matrices
+/// `P_j`, `p_matrix` (the DSM's own P, with `input_kappa[i] = K_i P⁻¹ K_iᵀ`) first, so that the
+/// term `r_i|r_i| − min_j eᵀW_ij e` is never smaller than the single-ellipsoid term.
+///
+/// The further `P_j` are [`input_lyapunov`]'s ellipsoids through the directions
+/// `d = cos θ·a/‖a‖_P + sin θ·b/‖b‖_P`, `a = M_x w` (the error just after the governor jumps by w
+/// from rest), `b = A_cl⁻¹ M_x w` (the error on a ramp along w), θ = jπ/`angles`, with w the
+/// output direction `M_xᵀK_iᵀ` that moves input i (every output axis when that is 0). Each is
+/// kept only when it passes the certificate (`P ≻ 0`, `λ_max(A_clᵀP + PA_cl) < 0` after adding
+/// `(λ_max + μ)·p_reference`, μ = 10⁻⁹‖P‖, when `λ_max > −μ`): a member that fails is left out,
+/// which only makes the term more conservative. No member beyond the first for more than
+/// [`MAX_DESIGN_STATES`] states.
+///
+/// Guarantees: for every member, `(K_i e)² ≤ eᵀW_ij e` (Cauchy–Schwarz in the P_j inner
+/// product) and `eᵀW_ij e` does not increase along `ė = A_cl e`.
+pub fn input_family(
+    a_cl: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    mx: &DMatrix<f64>,
+    p_matrix: &DMatrix<f64>,
+    p_reference: &DMatrix<f64>,
+    input_kappa: &[f64],
+    angles: usize,
+) -> Vec<Vec<DMatrix<f64>>> {
+    let n = a_cl.nrows();
+    let r = if n <= MAX_DESIGN_STATES { a_cl.clone().lu().solve(mx) } else { None };
+    let p_norm = |v: &DVector<f64>| (v.transpose() * p_matrix * v)[(0, 0)].max(0.0).sqrt();
+    (0..k.nrows())
+        .map(|i| {
+            let row = k.rows(i, 1).into_owned();
+            let mut members = vec![p_matrix * input_kappa[i]];
+            let Some(r) = &r else { return members };
+            let w = mx.transpose() * row.transpose();
+            let outputs: Vec<DVector<f64>> = if w.norm() > 1e-12 {
+                vec![DVector::from_column_slice((&w / w.norm()).as_slice())]
+            } else {
+                (0..mx.ncols()).map(|l| DVector::from_fn(mx.ncols(), |j, _| if j == l { 1.0 } else { 0.0 })).collect()
+            };
+            for w in outputs {
+                let (a, b) = (mx * &w, r * &w);
+                let (na, nb) = (p_norm(&a), p_norm(&b));
+                for j in 0..angles {
+                    let theta = std::f64::consts::PI * j as f64 / angles as f64;
+                    let (c, s) = (theta.cos(), theta.sin());
+                    let mut d = DVector::zeros(n);
+                    if na > 1e-12 {
+                        d += &a * (c / na);
+                    }
+                    if nb > 1e-12 {
+                        d += &b * (s / nb);
+                    }
+                    if d.norm() < 1e-9 {
+                        continue;
+                    }
+                    let Ok(p) = input_lyapunov(a_cl, &row, &d, p_reference) else { continue };
+                    let mut p = (&p + p.transpose()) * 0.5;
+                    let mu = 1e-9 * p.norm();
+                    let Ok(top) = lyapunov_top(a_cl, &p) else { continue };
+                    if top > -mu {
+                        p += p_reference * (top + mu);
+                    }
+                    match lyapunov_top(a_cl, &p) {
+                        Ok(top) if top < 0.0 && p.clone().cholesky().is_some() => {}
+                        _ => continue,
+                    }
+                    let Ok(kk) = crate::quad_form_inv(&p, &row.transpose().column(0).into_owned()) else { continue };
+                    if kk.is_finite() && kk > 0.0 {
+                        members.push(p * kk);
+                    }
+                }
+            }
+            members
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,7 +6,8 @@
 //! - `load`/`loads` → `Mission` ([`pipeline::load_bytes`]); problems raise `CheckError`, whose
 //!   `diagnostics` are the objects of `ergc check --message-format json`.
 //! - `simulate` → `Run` ([`pipeline::simulate`]): verdicts, `report` (the dict of
-//!   `report.json`), `trace` (the columns of `trace.csv` as arrays).
+//!   `report.json`), `trace` (the columns of `trace.csv` as arrays), `plan` (`Plan`: g_nom and
+//!   the waypoints as arrays, [`ergc::compile::Plan`]; also `Mission.plan`).
 //! - `robustness`: a formula or a mission's spec on numpy columns ([`monitor::evaluate_view`]).
 //! - `Controller` ([`ergc::sim::Controller`]): `step(t, x) → u` from the caller's own loop.
 //! - `sweep`/`sweep_csv`/`merge_sweeps` ([`pipeline::sweep()`], [`pipeline::shard`]), `tune`
@@ -161,6 +162,12 @@ impl Mission {
         json_to_py(py, &text)
     }
 
+    /// The plan the compiler made: g_nom(t) and the reach stages' waypoints.
+    #[getter]
+    fn plan(&self) -> Plan {
+        Plan::of(&self.loaded.program)
+    }
+
     /// The warnings of checking and compiling, as the dicts of `--message-format json`.
     #[getter]
     fn warnings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
@@ -275,6 +282,71 @@ fn columns_to_py<'py>(py: Python<'py>, columns: Columns) -> PyResult<Bound<'py, 
     Ok(d)
 }
 
+/// Rows of `p` numbers as an `(n, p)` array (`(0, p)` when there are none).
+fn rows_to_py<'py>(py: Python<'py>, rows: &[Vec<f64>], p: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    if rows.is_empty() {
+        return Ok(PyArray2::<f64>::zeros(py, [0, p], false));
+    }
+    PyArray2::from_vec2(py, rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// The plan of a compiled mission ([`ergc::compile::Plan`], docs/method.md#planning): the
+/// governor's nominal path g_nom(t) the guide tracks, and one waypoint per reach stage (its
+/// target, t* and the planned route to it). Safety does not depend on it.
+#[pyclass(module = "ergc", frozen)]
+struct Plan {
+    plan: ergc::compile::Plan,
+    p: usize,
+}
+
+#[pymethods]
+impl Plan {
+    /// g_nom's sample times, shape `(n,)` (empty without a guide).
+    #[getter]
+    fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.plan.t)
+    }
+    /// g_nom at those times, shape `(n, p)`.
+    #[getter]
+    fn g<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        rows_to_py(py, &self.plan.g, self.p)
+    }
+    /// The waypoints (each reach stage's target), shape `(k, p)`.
+    #[getter]
+    fn waypoints<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let rows: Vec<Vec<f64>> = self.plan.waypoints.iter().map(|w| w.point.clone()).collect();
+        rows_to_py(py, &rows, self.p)
+    }
+    /// Each waypoint's t*, the time its stage is timed to complete, shape `(k,)`.
+    #[getter]
+    fn waypoint_t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.plan.waypoints.iter().map(|w| w.t).collect())
+    }
+    /// Each waypoint's task, an index into `program["tasks"]`.
+    #[getter]
+    fn tasks(&self) -> Vec<usize> {
+        self.plan.waypoints.iter().map(|w| w.task).collect()
+    }
+    /// Each waypoint's planned route (shape `(m, p)`; `(0, p)` for a straight pull).
+    #[getter]
+    fn routes<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray2<f64>>>> {
+        self.plan.waypoints.iter().map(|w| rows_to_py(py, &w.route, self.p)).collect()
+    }
+    fn __repr__(&self) -> String {
+        let span = match (self.plan.t.first(), self.plan.t.last()) {
+            (Some(a), Some(b)) => format!("g_nom over [{a}, {b}] s ({} samples)", self.plan.t.len()),
+            _ => "no guide".to_string(),
+        };
+        format!("<ergc.Plan {span}, {} waypoints>", self.plan.waypoints.len())
+    }
+}
+
+impl Plan {
+    fn of(program: &ergc::compile::Program) -> Plan {
+        Plan { plan: program.plan(), p: program.plant.p }
+    }
+}
+
 /// One finished run (`ergc simulate`).
 #[pyclass(module = "ergc", frozen)]
 struct Run {
@@ -330,6 +402,12 @@ impl Run {
     fn diagnostics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let items = self.diagnostics.iter().map(|d| json_to_py(py, d)).collect::<PyResult<Vec<_>>>()?;
         PyList::new(py, items)
+    }
+    /// The plan that guided the run's governor (`Mission.plan`); `None` for a run without a
+    /// governor (the HOCBF baseline does not follow it).
+    #[getter]
+    fn plan(&self) -> Option<Plan> {
+        (!self.run.trace.g.is_empty()).then(|| Plan::of(&self.program))
     }
     /// The columns of `trace.csv` as numpy arrays.
     #[getter]
@@ -412,6 +490,21 @@ impl PyController {
             Ok(u) => Ok(PyArray1::from_vec(py, u)),
             Err(e) => Err(step_error(&e)),
         }
+    }
+
+    /// Whether the input `a`, held over the current step instead of `step`'s own, is admitted
+    /// (docs/method.md#admitting-another-input): the last step was safe, `a` is within the plant's
+    /// bound, and on the model Δ ≥ 0 at 10 points of the step, the last with g_next. Call it after
+    /// `step`. Returns `{"admitted": bool, "reason": str or None, "min_dsm": float}`; moves nothing.
+    fn admit<'py>(&mut self, py: Python<'py>, a: PyArrayLike1<'py, f64, AllowTypeChange>) -> PyResult<Bound<'py, PyDict>> {
+        let a: Vec<f64> = a.as_array().to_vec();
+        let inner = &mut self.inner;
+        let verdict = py.detach(|| inner.admit(&a));
+        let d = PyDict::new(py);
+        d.set_item("admitted", verdict.admitted())?;
+        d.set_item("reason", verdict.refusal.as_ref().map(ToString::to_string))?;
+        d.set_item("min_dsm", verdict.min_dsm)?;
+        Ok(d)
     }
 
     /// Back to the start: g = g₀, every conjunct active, no events.
@@ -1251,6 +1344,7 @@ fn ergc_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CheckError", m.py().get_type::<CheckError>())?;
     m.add_class::<Mission>()?;
     m.add_class::<Run>()?;
+    m.add_class::<Plan>()?;
     m.add_class::<Monitor>()?;
     m.add_class::<PyController>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
@@ -1270,6 +1364,7 @@ fn ergc_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "CheckError",
         "Mission",
         "Run",
+        "Plan",
         "Monitor",
         "Controller",
         "load",

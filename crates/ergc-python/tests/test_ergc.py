@@ -135,6 +135,34 @@ def test_simulate_gives_report_json_and_trace_csv(spec, tmp_path):
             assert list(col) == cells, name
 
 
+def test_plan_is_the_programs_guide_and_stages_as_arrays():
+    # The slalom: a tangent-graph route round three pylons, followed by the guide.
+    m = ergc.load("specs/examples/slalom.stl")
+    plan, prog = m.plan, m.program
+    guide, stages = prog["guide"], prog["construction"]["stages"]
+    assert plan.t.shape == (len(guide["t"]),) and plan.g.shape == (len(guide["t"]), 2)
+    np.testing.assert_array_equal(plan.t, guide["t"])
+    np.testing.assert_array_equal(plan.g, np.array(guide["g"]))
+    np.testing.assert_array_equal(plan.waypoints, np.array([s["target"] for s in stages]))
+    np.testing.assert_array_equal(plan.waypoint_t, [s["t_star"] for s in stages])
+    assert plan.tasks == [s["task"] for s in stages]
+    np.testing.assert_array_equal(plan.routes[0], np.array(stages[0]["route"]["points"]))
+    # g_nom keeps out of every pylon (the route's clearance is 0.5 m).
+    for o in prog["obstacles"]:
+        lo, hi = np.array(o["shape"]["lo"]), np.array(o["shape"]["hi"])
+        outside = np.linalg.norm(np.maximum(np.maximum(lo - plan.g, plan.g - hi), 0.0), axis=1)
+        assert outside.min() > 0.4, o["name"]
+    assert "waypoints" in repr(plan)
+    # The ERG run is guided by it; the HOCBF baseline is not.
+    run = ergc.simulate(m)
+    np.testing.assert_array_equal(run.plan.g, plan.g)
+    assert ergc.simulate(ergc.load("specs/paper/narrow_passage.stl"), controller="hocbf").plan is None
+    # Without a guide (a straight pull to a dock chosen at compile time) only the waypoint is planned.
+    dock = ergc.load("specs/examples/either_dock.stl").plan
+    assert dock.t.shape == (0,) and dock.g.shape == (0, 2) and dock.routes[0].shape == (0, 2)
+    assert dock.waypoints.shape == (1, 2)
+
+
 def test_simulate_hocbf_equals_the_cli(tmp_path):
     spec = "specs/paper/narrow_passage.stl"
     run = ergc.simulate(ergc.load(spec), controller="hocbf")
@@ -693,3 +721,15 @@ def test_perturb_equals_ergc_simulate_perturb(tmp_path):
         ergc.perturb(m, 0)
     with pytest.raises(ValueError):
         ergc.perturb(m, 2, start=-1.0)
+
+
+def test_perturb_flies_a_perturbed_quadrotor(tmp_path):
+    # A quadrotor's copies perturb its rigid body, as `ergc simulate --perturb` does.
+    spec = "specs/paper/quadrotor.stl"
+    cli("simulate", spec, "--perturb", "3", "--seed", "2", "--out", str(tmp_path / "q"))
+    expected = open(tmp_path / "q" / "perturb.csv").read()
+    r = ergc.perturb(ergc.load(spec), 3, seed=2)
+    assert r["csv"] == expected
+    # A gust of a third of g, held 3 s, takes the vehicle out of the tube the reference covers.
+    gust = ergc.perturb(ergc.load(spec), 2, seed=1, start=0.0, gain=0.0, dt_factors=[1.0], input=8.0, hold=3.0)
+    assert gust["verified"] < 2

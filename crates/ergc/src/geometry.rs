@@ -32,7 +32,17 @@ pub enum Shape {
     },
 }
 
+/// The radius of a point given as a shape, m (absolute): a ball this small is the point to
+/// every distance the compiler takes (its signed distance is the distance to the centre less
+/// 1 nm).
+pub const POINT_RADIUS: f64 = 1e-9;
+
 impl Shape {
+    /// The point `center` as a shape: a ball of [`POINT_RADIUS`].
+    pub fn point(center: Vec<f64>) -> Shape {
+        Shape::Ball { center, radius: POINT_RADIUS }
+    }
+
     /// The dimension of the space the shape lives in.
     pub fn dim(&self) -> usize {
         match self {

@@ -15,6 +15,7 @@ pub mod plan;
 pub mod report;
 pub mod sim;
 pub mod smooth;
+pub mod spatial;
 pub mod time;
 pub mod tune;
 

@@ -20,6 +20,18 @@ pub const MAX_RUN_BYTES: u64 = 1 << 30;
 /// twice for the writer's buffer growing by doubling.
 pub const BYTES_PER_CELL: u64 = 8 + 2 * 25;
 
+/// The most obstacles whose clearances a run records one column each (in the trace and
+/// `trace.csv`): a larger map records, per sample, the agent's smallest clearance and its
+/// obstacle (two columns, `clearance_min` and `clearance_nearest`), so that a sample costs
+/// `O(1)` numbers and a step `O(log N)` work, not `O(N)` (docs/performance.md#obstacles-in-a-spatial-index).
+pub const CLEARANCE_COLUMNS: usize = 64;
+
+/// Whether a map of `obstacles` obstacles records one clearance column per obstacle
+/// ([`CLEARANCE_COLUMNS`]).
+pub fn clearance_columns(obstacles: usize) -> bool {
+    obstacles <= CLEARANCE_COLUMNS
+}
+
 /// The most runs one sweep makes (grid points × controllers × HOCBF gain pairs).
 pub const MAX_SWEEP_RUNS: u64 = 1_000_000;
 
@@ -71,11 +83,14 @@ pub fn steps(dt: f64, horizon: f64) -> Result<usize, StepsError> {
 }
 
 /// The numbers a run records per sample: the trace's columns (`t`, y, g, x, u_g, u, Δ, V, the
-/// task barrier, the governor's clearance, one clearance per obstacle, slack, QP status,
-/// active tasks) and, for a quadrotor, the rigid body's (reference position and clearances,
-/// velocity, thrust, moment, tilt, tracking and attitude errors, written to `vehicle.csv`).
+/// task barrier, the governor's clearance, one clearance per obstacle — or the smallest
+/// clearance and its obstacle past [`CLEARANCE_COLUMNS`] obstacles, except for a quadrotor —
+/// slack, QP status, active tasks) and, for a quadrotor, the rigid body's (reference position
+/// and clearances, velocity, thrust, moment, tilt, tracking and attitude errors, written to
+/// `vehicle.csv`).
 pub fn columns(n: usize, m: usize, p: usize, obstacles: usize, quadrotor: bool) -> u64 {
-    let trace = 1 + 3 * p + n + m + 4 + obstacles + 3;
+    let clearances = if quadrotor || clearance_columns(obstacles) { obstacles } else { 2 };
+    let trace = 1 + 3 * p + n + m + 4 + clearances + 3;
     let vehicle = if quadrotor { 3 + obstacles + 3 + 1 + 3 + 3 } else { 0 };
     (trace + vehicle) as u64
 }
@@ -127,8 +142,11 @@ mod tests {
         assert!(run_bytes(most as usize + 1, c, 6) > MAX_RUN_BYTES);
         // 10⁸ steps of it would need ~122 GB: refused, not attempted.
         assert!(run_bytes(100_000_000, c, 6) > 100 * MAX_RUN_BYTES);
-        // 100,000 obstacles: a few steps only.
-        assert!(max_steps(columns(4, 2, 2, 100_000, false), 6) < 200);
+        // 100,000 obstacles: two clearance columns, as many steps as with 66 (a quadrotor,
+        // which records every obstacle's clearance, a few steps only).
+        assert_eq!(columns(4, 2, 2, 100_000, false), columns(4, 2, 2, 66, false));
+        assert_eq!(columns(4, 2, 2, 64, false), 21 + 63);
+        assert!(max_steps(columns(4, 2, 2, 100_000, true), 6) < 200);
         assert_eq!(run_bytes(usize::MAX, u64::MAX, 0), u64::MAX);
         assert_eq!(product([100_000, 100_000, 2]), Some(20_000_000_000));
         assert_eq!(product([u64::MAX, 2]), None);

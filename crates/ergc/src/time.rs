@@ -41,6 +41,47 @@ pub fn within(t: f64, lo: f64, hi: f64) -> bool {
     Clock::ZERO.within(t, lo, hi)
 }
 
+/// The tolerance at a window end or time mark `x` on a clock starting at 0, [`tolerance`], and
+/// 0 at an infinite `x` (an open window end is compared as it is).
+#[inline(always)]
+fn at(x: f64) -> f64 {
+    if x.is_finite() {
+        tolerance(x)
+    } else {
+        0.0
+    }
+}
+
+/// `t` is not after `x` on a clock starting at 0: `t ≤ x + ε(x)`.
+#[inline(always)]
+pub fn not_after(t: f64, x: f64) -> bool {
+    t <= x + at(x)
+}
+
+/// `t` is not before `x`: `t ≥ x − ε(x)`.
+#[inline(always)]
+pub fn not_before(t: f64, x: f64) -> bool {
+    t >= x - at(x)
+}
+
+/// `t` is before `x` beyond the tolerance: `t < x − ε(x)`.
+#[inline(always)]
+pub fn before(t: f64, x: f64) -> bool {
+    t < x - at(x)
+}
+
+/// `t` is after `x` beyond the tolerance: `t > x + ε(x)`.
+#[inline(always)]
+pub fn after(t: f64, x: f64) -> bool {
+    t > x + at(x)
+}
+
+/// `t` and `x` are the same time within the tolerance at `x`.
+#[inline(always)]
+pub fn coincide(t: f64, x: f64) -> bool {
+    not_before(t, x) && not_after(t, x)
+}
+
 /// A trace's clock: its first sample time `t₀` and the resolution `r = 2⁻⁵⁰ · |t₀|` of its time
 /// column.
 #[derive(Clone, Copy, Debug, PartialEq)]

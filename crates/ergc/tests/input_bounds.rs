@@ -191,6 +191,64 @@ fn a_run_never_beats_the_full_authority_estimate() {
     assert!(compared >= 20, "{compared} cases compared");
 }
 
+/// The same comparison with the gains the checker chooses (`kp = auto, kd = auto`,
+/// docs/method.md#automatic-gains) on random bounded missions, with and without an obstacle and
+/// with windows too short for some (where W0311's "at the earliest", the agent's first entry in
+/// the full-authority runs, is the number compared: the agent at depth came later than a run's
+/// first entry, 11.85 s against 9.95 s in case 14 before it was split off): the
+/// run's agent completion is never before the compiler's full-authority estimate (up to one
+/// step), every run is safe and within its bound, and the program says its K is the chosen one.
+#[test]
+fn a_run_never_beats_the_estimate_with_auto_gains() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2811);
+    let mut unit = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+    let (mut compared, mut warned) = (0, 0);
+    for case in 0..16 {
+        let u_max = [0.3, 0.5, 1.0, 2.0][case % 4];
+        let d = 2.0 + 12.0 * unit();
+        let dt = [0.01, 0.02, 0.05][case % 3];
+        let bang = 2.0 * (d / u_max).sqrt();
+        // Every third window is shorter than the bang-bang bound's 1.6 times: often unreachable.
+        let window = if case % 3 == 2 { (1.6 * bang).ceil() } else { (10.0 * bang + 10.0).ceil() };
+        let obstacle = if case % 2 == 1 { format!("obstacle rock = circle(({:.3}, 1.2), 0.6)\n", 0.5 * d) } else { String::new() };
+        let text = format!(
+            "plant double_integrator {{ kp = auto, kd = auto, start = (0, 0), u_max = {u_max} }}\n\
+             simulate {{ dt = {dt}, horizon = {h} }}\n\
+             region goal = circle(({d:.3}, 0), 0.3)\n{obstacle}\
+             spec F[0, {window}] in(goal)\n",
+            h = 10.0 * bang + 40.0
+        );
+        let fe = ergc::pipeline::front_end(0, &text, &CheckOptions { name: "auto".into(), overrides: vec![] });
+        let mission = fe.mission.unwrap_or_else(|| panic!("case {case} checks:\n{text}"));
+        let (program, warnings) = compile(&mission).unwrap_or_else(|e| panic!("case {case} compiles: {e:?}\n{text}"));
+        assert_eq!(program.plant.k_source, "auto", "case {case}");
+        let design = program.plant.gain_design.as_ref().expect("the choice is recorded");
+        assert_eq!(program.plant.k.data[0], design.gains[0]);
+        let earliest = warnings
+            .iter()
+            .find_map(|w| match w {
+                ergc::compile::CompileWarning::Unreachable { first_entry: Some(e), .. } => Some(*e),
+                _ => None,
+            })
+            .or_else(|| program.construction.stages.first().map(|s| s.earliest));
+        let trace = simulate(&program);
+        assert!(trace.find(EventKind::InputBoundExceeded).is_none(), "case {case}");
+        assert!(trace.find(EventKind::DsmNegative).is_none(), "case {case}");
+        let report = ergc::report::report(&mission, &text, &program, &trace, "erg", Default::default()).unwrap();
+        assert!(report.verdict.safe, "case {case}\n{}", report.text());
+        let (Some(earliest), Some(t_a)) = (earliest, report.completion.t_a) else { continue };
+        assert!(t_a >= earliest - dt - 1e-9, "case {case}: t_a = {t_a} before the estimate {earliest}\n{text}");
+        eprintln!(
+            "case {case}: d = {d:.2}, u_max = {u_max}, window {window}: predicted move {:.2} s, estimate {earliest:.2} s, run t_a = {t_a:.2} s",
+            design.predicted_time
+        );
+        compared += 1;
+        warned += usize::from(warnings.iter().any(|w| matches!(w, ergc::compile::CompileWarning::Unreachable { .. })));
+    }
+    assert!(compared >= 12, "{compared} cases compared");
+    eprintln!("{warned} of them with W0311's estimate");
+}
+
 /// A tuner or a sweep that changes a bounded plant's gains (`PlantKind::set_tunable`, what
 /// `ergc tune` applies before it compiles) keeps the bounded defaults: the input family is rebuilt
 /// for the new K (its members still bound `(K_i e)²` for the new K), and k_g stays 1/u_max².

@@ -40,6 +40,35 @@ fn program_text(p: &Program) -> String {
     let _ = writeln!(s, "program `{}` (schema {})", p.name, p.schema);
     let _ = writeln!(s, "plant {}: n = {}, m = {}, p = {}, K from {}", pl.kind, pl.n, pl.m, pl.p, pl.k_source);
     let _ = writeln!(s, "  K = {:?}", pl.k.data.chunks(pl.k.cols).collect::<Vec<_>>());
+    if let Some(d) = &pl.gain_design {
+        let _ = writeln!(
+            s,
+            "  gains auto (docs/method.md#automatic-gains): [{}], poles of magnitude omega = {} with damping zeta = {}, chosen among {} pole placements as {}",
+            d.gains.iter().map(|v| fixed(*v, 4).to_string()).collect::<Vec<_>>().join(", "),
+            fixed(d.omega, 4),
+            fixed(d.zeta, 2),
+            d.candidates,
+            d.criterion
+        );
+        let bang = d.bang_bang.map_or_else(String::new, |b| format!(" (bang-bang bound {} s)", fixed(b, 2)));
+        let _ = writeln!(
+            s,
+            "  predicted move: {} over d = {} within {} ({}){bang}; best per damping: {}",
+            if d.predicted_time.is_finite() { format!("{} s", fixed(d.predicted_time, 2)) } else { "none".to_string() },
+            fixed(d.distance, 3),
+            fixed(d.tolerance, 3),
+            d.move_source,
+            d.per_damping
+                .iter()
+                .map(|(z, w, t)| format!(
+                    "zeta {} -> {}",
+                    fixed(*z, 2),
+                    t.map_or_else(|| "none".to_string(), |t| format!("{} s at omega {}", fixed(t, 2), fixed(*w, 3)))
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     let eig: Vec<String> = pl
         .closed_loop_eigenvalues
         .iter()

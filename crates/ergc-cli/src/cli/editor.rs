@@ -87,12 +87,23 @@ pub(crate) fn fmt(session: &mut Session, files: &[std::path::PathBuf], check: bo
 
 /// Replaces the contents of `path` (following a symlink to its target) through a temporary
 /// file in the same directory and a rename, keeping the file's permissions: a crash leaves
-/// either the old or the new text, never half of one. A file its owner cannot write (no
-/// write permission bit for the user, or a read-only attribute) is refused, as an editor
-/// would: the rename would otherwise replace it regardless of its permissions.
+/// either the old or the new text, never half of one. A file with other hard links is
+/// rewritten in place instead (a rename would leave the other names on the old text): the new
+/// text is first written to the temporary, so a crash while overwriting leaves it complete
+/// there. A file its owner cannot write (no write permission bit for the user, or a
+/// read-only attribute) is refused, as an editor would: the rename would otherwise replace it
+/// regardless of its permissions.
 fn write_in_place(path: &Path, text: &str) -> std::io::Result<()> {
     let target = std::fs::canonicalize(path)?;
-    let permissions = std::fs::metadata(&target)?.permissions();
+    let metadata = std::fs::metadata(&target)?;
+    let permissions = metadata.permissions();
+    #[cfg(unix)]
+    let linked = {
+        use std::os::unix::fs::MetadataExt;
+        metadata.nlink() > 1
+    };
+    #[cfg(not(unix))]
+    let linked = false;
     #[cfg(unix)]
     let read_only = {
         use std::os::unix::fs::PermissionsExt;
@@ -112,6 +123,15 @@ fn write_in_place(path: &Path, text: &str) -> std::io::Result<()> {
         file.write_all(text.as_bytes())?;
         file.sync_all()?;
         std::fs::set_permissions(&tmp, permissions)?;
+        if linked {
+            // Every hard link keeps seeing the file: overwrite its inode, then drop the copy.
+            let mut original = std::fs::OpenOptions::new().write(true).truncate(true).open(&target)?;
+            original.write_all(text.as_bytes())?;
+            original.sync_all()?;
+            std::fs::remove_file(&tmp)?;
+            super::interrupt::forget(&tmp);
+            return Ok(());
+        }
         let mut renaming = super::interrupt::Renaming::start();
         let renamed = std::fs::rename(&tmp, &target);
         renaming.done(&tmp);

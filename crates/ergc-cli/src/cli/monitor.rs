@@ -186,9 +186,26 @@ struct Lines {
     input: Box<dyn BufRead>,
     /// For a file: poll at its end, for at most this long without data (`None`: for ever).
     poll: Option<Option<std::time::Duration>>,
+    /// For a file: its path and the file read, to see it truncated or replaced at its end.
+    watched: Option<(std::path::PathBuf, std::fs::File)>,
+    /// Bytes read so far.
+    consumed: u64,
     name: String,
     buffer: String,
 }
+
+/// The followed file was truncated or replaced under the monitor (E0612): what follows is not
+/// the continuation of the trace read so far.
+#[derive(Debug)]
+struct Rewritten(String);
+
+impl std::fmt::Display for Rewritten {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Rewritten {}
 
 /// A followed line longer than [`ergc::limits::MAX_FOLLOW_LINE`] (E0611).
 #[derive(Debug)]
@@ -213,6 +230,7 @@ impl Lines {
         loop {
             let room = (MAX + 1).saturating_sub(self.buffer.len()) as u64;
             let read = (&mut self.input).take(room).read_line(&mut self.buffer)?;
+            self.consumed += read as u64;
             if self.buffer.len() > MAX && !self.buffer.ends_with('\n') {
                 return Err(std::io::Error::other(LineTooLong));
             }
@@ -226,6 +244,8 @@ impl Lines {
                 Some(limit) => {
                     if read > 0 {
                         idle = std::time::Instant::now();
+                    } else {
+                        self.check_watched()?;
                     }
                     if limit.is_some_and(|l| idle.elapsed() >= l) {
                         return Ok(if self.buffer.is_empty() { None } else { Some(&self.buffer) });
@@ -237,10 +257,46 @@ impl Lines {
     }
 }
 
+impl Lines {
+    /// At the end of a followed file: an error holding [`Rewritten`] when the file at the path
+    /// is now shorter than what was read (truncated, perhaps rewritten) or is another file (an
+    /// editor's or a logger's rename over it). Reading on would skip the new file's first bytes
+    /// or wait on the old one, silently.
+    fn check_watched(&self) -> std::io::Result<()> {
+        let Some((path, file)) = &self.watched else { return Ok(()) };
+        let rewritten = |why: String| Err(std::io::Error::other(Rewritten(why)));
+        let now = match std::fs::metadata(path) {
+            Ok(m) => m,
+            Err(e) => return rewritten(format!("the followed file is gone ({e}) after {} bytes were read", self.consumed)),
+        };
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            let open = file.metadata()?;
+            if (now.dev(), now.ino()) != (open.dev(), open.ino()) {
+                return rewritten(format!("another file was put at the followed path after {} bytes were read", self.consumed));
+            }
+        }
+        #[cfg(not(unix))]
+        let _ = file;
+        if now.len() < self.consumed {
+            return rewritten(format!("the followed file was truncated to {} bytes after {} were read", now.len(), self.consumed));
+        }
+        Ok(())
+    }
+}
+
 fn follow(session: &mut Session, args: &MonitorArgs) -> ExitCode {
     let stdin = args.trace.as_deref().is_none_or(|p| p == Path::new("-"));
     let mut lines = if stdin {
-        Lines { input: Box::new(std::io::stdin().lock()), poll: None, name: "<stdin>".into(), buffer: String::new() }
+        Lines {
+            input: Box::new(std::io::stdin().lock()),
+            poll: None,
+            watched: None,
+            consumed: 0,
+            name: "<stdin>".into(),
+            buffer: String::new(),
+        }
     } else {
         let path = args.trace.as_deref().unwrap_or(Path::new("-"));
         let file = match std::fs::File::open(path) {
@@ -251,14 +307,22 @@ fn follow(session: &mut Session, args: &MonitorArgs) -> ExitCode {
             }
         };
         let limit = args.idle_timeout.map(|s| std::time::Duration::from_secs_f64(s.max(0.0)));
-        Lines { input: Box::new(std::io::BufReader::new(file)), poll: Some(limit), name: path.display().to_string(), buffer: String::new() }
+        let watched = file.try_clone().ok().map(|f| (path.to_path_buf(), f));
+        Lines {
+            input: Box::new(std::io::BufReader::new(file)),
+            poll: Some(limit),
+            watched,
+            consumed: 0,
+            name: path.display().to_string(),
+            buffer: String::new(),
+        }
     };
     let name = lines.name.clone();
     // A line as its own file, so a trace diagnostic points into it.
     let fail = |session: &mut Session, e: &FollowError, text: &str, line: usize| -> ExitCode {
         match e {
             FollowError::Trace(t) => {
-                let id = session.files.add(format!("{name}, line {line}"), text.to_string());
+                let id = session.files.add_from_line(name.clone(), text.to_string(), line);
                 session.emit(&[ergc::diagnostics::messages::trace_diagnostic(t, id)]);
             }
             FollowError::Sample(_) => errln!("error: {name}, line {line}: {e}"),
@@ -269,6 +333,8 @@ fn follow(session: &mut Session, args: &MonitorArgs) -> ExitCode {
         // Coded: a line past the cap (E0611), bytes that are not text (E0104), as for a file.
         let code = if e.get_ref().is_some_and(|inner| inner.is::<LineTooLong>()) {
             Some(ergc::diagnostics::Code::E0611)
+        } else if e.get_ref().is_some_and(|inner| inner.is::<Rewritten>()) {
+            Some(ergc::diagnostics::Code::E0612)
         } else if e.kind() == std::io::ErrorKind::InvalidData {
             Some(ergc::diagnostics::Code::E0104)
         } else {

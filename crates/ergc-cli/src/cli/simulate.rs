@@ -169,13 +169,7 @@ pub(crate) fn perturb(
     bar.finish_and_clear();
     let checked = match result {
         Ok(c) => c,
-        Err(
-            e @ (PerturbError::Quadrotor
-            | PerturbError::Baseline
-            | PerturbError::Bad(_)
-            | PerturbError::TooMany(_)
-            | PerturbError::Shard(_)),
-        ) => {
+        Err(e @ (PerturbError::Baseline | PerturbError::Bad(_) | PerturbError::TooMany(_) | PerturbError::Shard(_))) => {
             session.emit(&[e.diagnostic()]);
             return ExitCode::from(2);
         }

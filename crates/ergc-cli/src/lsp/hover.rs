@@ -185,6 +185,23 @@ pub fn formula_hover(formula: &Formula, mission: Option<&Mission>, program: Opti
             },
         );
     }
+    // A choice, dwell or patrol the compiler resolved: what it compiled in place of the
+    // conjunct this formula belongs to, and why (the monitor still checks what is written).
+    if let Some(r) = program.and_then(|p| p.resolution.as_ref()) {
+        for w in r.rewrites.iter().filter(|w| w.origin.file == span.file && w.origin.start <= span.start && span.end <= w.origin.end) {
+            let kinds: Vec<String> = w.kinds.iter().map(ToString::to_string).collect();
+            let _ = write!(
+                s,
+                "\n\n**compiled as** ({}): `{}`\n\n- because: {}\n- alternative {} of {}: {}\n- the monitor checks the spec as written (docs/method.md#choices)",
+                kinds.join(" + "),
+                w.tasks.join(" & "),
+                w.reason,
+                r.chosen + 1,
+                r.alternatives.len(),
+                r.reason,
+            );
+        }
+    }
     s.trim_end().to_string()
 }
 
@@ -227,6 +244,32 @@ mod tests {
         assert!(at("x <").ends_with("`x`: component 1 of the plant's output y = Cx (2-D)"), "{}", at("x <"));
         assert!(at("stay &").contains("**task**"), "{}", at("stay &"));
         assert!(at("F[0, 10]").contains("**task**"), "{}", at("F[0, 10]"));
+    }
+
+    #[test]
+    fn a_resolved_choice_shows_the_branch_compiled_and_why() {
+        let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../specs/examples/either_dock.stl")).unwrap();
+        let ast = ergc::syntax::parse(0, &src).unwrap();
+        let checked = ergc::check::check(&ast, &ergc::check::CheckOptions::default());
+        let mission = checked.mission.as_ref().expect("either_dock checks");
+        let (program, _) = ergc::compile::compile(mission).expect("either_dock compiles");
+        let r = program.resolution.as_ref().expect("a choice was resolved");
+        let w = &r.rewrites[0];
+        // Hovering on the disjunction itself (inside the conjunct as written).
+        let at = src.rfind("in(dock_a) |").expect("the disjunction") as u32 + 1;
+        let (text, _) = hover(&ast, at, Some(mission), Some(&program)).unwrap();
+        assert!(text.contains(&format!("**compiled as** (choice): `{}`", w.tasks.join(" & "))), "{text}");
+        assert!(text.contains(&format!("because: {}", w.reason)), "{text}");
+        assert!(text.contains(&format!("alternative {} of {}", r.chosen + 1, r.alternatives.len())), "{text}");
+        assert!(text.contains("the monitor checks the spec as written"), "{text}");
+        // A spec without choices says nothing of them.
+        let plain = src.replace("(in(dock_a) | in(dock_b))", "in(dock_b)");
+        let ast = ergc::syntax::parse(0, &plain).unwrap();
+        let checked = ergc::check::check(&ast, &ergc::check::CheckOptions::default());
+        let mission = checked.mission.as_ref().expect("the plain spec checks");
+        let (program, _) = ergc::compile::compile(mission).expect("the plain spec compiles");
+        let (text, _) = hover(&ast, plain.rfind("in(dock_b)").unwrap() as u32 + 1, Some(mission), Some(&program)).unwrap();
+        assert!(!text.contains("compiled as"), "{text}");
     }
 
     #[test]

@@ -6,7 +6,7 @@ use ergc::compile::Program;
 use ergc::pipeline::Run;
 
 use super::palette;
-use super::run::{scene_regions, trajectory_svg, Path, Scene};
+use super::run::{scene_regions, trajectory_svg, Path, Scene, ScenePlan};
 
 /// Every agent's path (and the ERG governor's) over the scene; the agents in their
 /// controllers' colours ([`palette::controller`]), the start and time marks on the first run's,
@@ -25,6 +25,8 @@ pub fn compare_svg(mission: &Mission, program: &Program, runs: &[Run]) -> Result
         paths.push(Path { label, color: palette::controller(o.controller), cols: &o.trace.y, dashed: false, width: 2, marks: k == 0 });
     }
     let t = runs.first().map_or(&[][..], |r| &r.trace.t[..]);
-    let scene = Scene { regions: scene_regions(mission, program), program, paths, t };
+    // The plan the ERG governor was guided by, when the ERG ran.
+    let plan = if runs.iter().any(|r| !r.trace.g.is_empty()) { ScenePlan::of(program) } else { None };
+    let scene = Scene { regions: scene_regions(mission, program), program, paths, t, plan };
     trajectory_svg(&format!("{}: ERG vs HOCBF", program.name), program.plant.p, &scene)
 }

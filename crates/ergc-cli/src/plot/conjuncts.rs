@@ -14,13 +14,13 @@ use super::palette;
 /// The panels of [`conjuncts_svg`] share this size.
 const SIZE: (u32, u32) = (600, 210);
 
-/// Intervals [t_start, t_end] of consecutive samples where `slack > 1e-9` (the threshold at
-/// which the run counts the task as relaxed, W0502).
+/// Intervals [t_start, t_end] of consecutive samples that used slack
+/// (`ergc::sim::trace::slack_used`, the threshold at which the run counts the task as relaxed, W0502).
 pub fn slack_intervals(t: &[f64], slack: &[f64]) -> Vec<(f64, f64)> {
     let mut out: Vec<(f64, f64)> = Vec::new();
     let mut open: Option<(f64, f64)> = None;
     for (t, s) in t.iter().zip(slack) {
-        if *s > 1e-9 {
+        if ergc::sim::trace::slack_used(*s) {
             open = Some(open.map_or((*t, *t), |(a, _)| (a, *t)));
         } else if let Some(iv) = open.take() {
             out.push(iv);

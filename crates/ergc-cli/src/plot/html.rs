@@ -23,7 +23,7 @@ use ergc::sim::trace::Trace;
 use plotters::style::RGBColor;
 
 use super::palette::{self, Role};
-use super::run::{axis_band, axis_name, grown, half_planes, outline, project, scene_regions, SceneRegion};
+use super::run::{axis_band, axis_name, grown, half_planes, outline, project, scene_regions, ScenePlan, SceneRegion};
 
 /// The page's script: draws everything from the data, runs the slider and the play button.
 pub const SCRIPT: &str = include_str!("html/page.js");
@@ -112,6 +112,7 @@ pub fn css(c: RGBColor) -> String {
 fn role_name(role: Role) -> &'static str {
     match role {
         Role::Goal => "goal",
+        Role::Dwell => "dwell",
         Role::KeepIn => "keep_in",
         Role::Avoid => "avoid",
         Role::Obstacle => "obstacle",
@@ -121,7 +122,7 @@ fn role_name(role: Role) -> &'static str {
 
 /// The palette, the page's legend words and fills by role.
 fn colors() -> Value {
-    let roles: Map<String, Value> = [Role::Goal, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unused]
+    let roles: Map<String, Value> = [Role::Goal, Role::Dwell, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unused]
         .into_iter()
         .map(|r| {
             let v = json!({ "color": css(r.color()), "fill": r.fill(), "dashed": r.dashed(), "label": r.label() });
@@ -133,6 +134,8 @@ fn colors() -> Value {
         "agent": css(palette::AGENT),
         "governor": css(palette::GOVERNOR),
         "reference": css(palette::REFERENCE),
+        "plan": css(palette::PLAN),
+        "plan_text": css(palette::PLAN_TEXT),
         "start": css(palette::START),
         "warning": css(palette::WARNING),
         "goal": css(palette::GOAL),
@@ -192,7 +195,7 @@ fn view(regions: &[SceneRegion], program: &Program, paths: &[&[Vec<f64>]], i: us
 
 /// The scene of a page: spatial views for 2 or 3 outputs (as `trajectory.svg`), else the
 /// spec's thresholds per output for the time plots of the outputs.
-fn scene(mission: &Mission, program: &Program, paths: &[&[Vec<f64>]]) -> Value {
+fn scene(mission: &Mission, program: &Program, paths: &[&[Vec<f64>]], plan: Option<&ScenePlan>) -> Value {
     let regions = scene_regions(mission, program);
     let p = program.plant.p;
     let views: Vec<Value> = match p {
@@ -212,7 +215,19 @@ fn scene(mission: &Mission, program: &Program, paths: &[&[Vec<f64>]]) -> Value {
             })
         })
         .collect();
-    json!({ "p": p, "axes": (0..p).map(axis_name).collect::<Vec<_>>(), "views": views, "bands": bands })
+    let mut doc = json!({ "p": p, "axes": (0..p).map(axis_name).collect::<Vec<_>>(), "views": views, "bands": bands });
+    if let Some(plan) = plan {
+        let all: Vec<usize> = (0..plan.t.len()).collect();
+        let waypoints: Vec<Value> = (0..plan.times.len())
+            .map(|k| {
+                let point: Vec<Value> = plan.points.iter().map(|c| number(c[k], POSITION_DIGITS)).collect();
+                json!({ "t": number(plan.times[k], POSITION_DIGITS), "point": point })
+            })
+            .collect();
+        doc["plan"] =
+            json!({ "t": column(&plan.t, &all, POSITION_DIGITS), "g": columns(&plan.cols, &all, POSITION_DIGITS), "waypoints": waypoints });
+    }
+    doc
 }
 
 /// One run's series at the kept samples.
@@ -259,11 +274,17 @@ pub fn run_page(title: &str, mission: &Mission, program: &Program, runs: &[PageR
     let n = runs.iter().map(|r| r.trace.len()).max().unwrap_or(0);
     let (every, _) = decimate(n, MAX_SAMPLES);
     let obstacles: Vec<String> = program.obstacles.iter().map(|o| o.name.clone()).collect();
+    // The plan the ERG governor was guided by (docs/method.md#planning), when a run has a governor.
+    let plan = if runs.iter().any(|r| !r.trace.g.is_empty()) { ScenePlan::of(program) } else { None };
     let mut paths: Vec<&[Vec<f64>]> = Vec::new();
     for r in runs {
         paths.push(&r.trace.y);
         paths.push(&r.trace.g);
         paths.extend(r.reference);
+    }
+    if let Some(plan) = &plan {
+        paths.push(&plan.cols);
+        paths.push(&plan.points);
     }
     let data: Vec<Value> = runs
         .iter()
@@ -283,7 +304,7 @@ pub fn run_page(title: &str, mission: &Mission, program: &Program, runs: &[PageR
         "mission": mission.name,
         "colors": colors(),
         "decimation": { "every": every, "samples": n, "trace_rows": runs.first().and_then(|r| r.trace_rows) },
-        "scene": scene(mission, program, &paths),
+        "scene": scene(mission, program, &paths, plan.as_ref()),
         "runs": data,
     });
     page_html(title, &doc)

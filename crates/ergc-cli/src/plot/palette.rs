@@ -7,6 +7,7 @@
 use ergc::check::typed::Controller;
 use ergc::compile::program::{Atom, TaskKind};
 use ergc::compile::Program;
+use ergc::geometry::Shape;
 use plotters::style::RGBColor;
 
 /// A goal: a region the spec asks to reach (`F … in(R)`, the second part of an until).
@@ -22,6 +23,11 @@ pub const UNUSED: RGBColor = RGBColor(190, 190, 190);
 pub const AGENT: RGBColor = RGBColor(0, 0, 0);
 /// The governor g(t) (drawn dashed).
 pub const GOVERNOR: RGBColor = RGBColor(230, 159, 0);
+/// The plan: the governor's nominal path g_nom(t) and its waypoints (Okabe–Ito sky blue,
+/// drawn dotted on top of the traces so that a governor tracking it does not hide it).
+pub const PLAN: RGBColor = RGBColor(86, 180, 233);
+/// The plan's labels: a darker sky blue, readable on a goal's fill.
+pub const PLAN_TEXT: RGBColor = RGBColor(20, 110, 170);
 /// The quadrotor's reference model x_d(t).
 pub const REFERENCE: RGBColor = RGBColor(0, 158, 115);
 /// The start marker (a ring around y(0)).
@@ -75,6 +81,9 @@ pub fn controller(c: Controller) -> RGBColor {
 pub enum Role {
     /// A goal (reached under `F`).
     Goal,
+    /// A goal to reach and stay in: kept in under `G[a, b]` from a time `a > 0`, the start
+    /// outside it (a dwell, as `F G` compiles to).
+    Dwell,
     /// Kept in under `G`.
     KeepIn,
     /// Avoided (`out(R)`).
@@ -89,7 +98,7 @@ impl Role {
     /// The role's colour.
     pub fn color(self) -> RGBColor {
         match self {
-            Role::Goal => GOAL,
+            Role::Goal | Role::Dwell => GOAL,
             Role::KeepIn => KEEP_IN,
             Role::Avoid | Role::Obstacle => AVOID,
             Role::Unused => UNUSED,
@@ -102,6 +111,7 @@ impl Role {
             Role::Obstacle => 0.55,
             Role::Avoid => 0.2,
             Role::Goal => 0.25,
+            Role::Dwell => 0.4,
             Role::KeepIn => 0.08,
             Role::Unused => 0.0,
         }
@@ -116,6 +126,7 @@ impl Role {
     pub fn label(self) -> &'static str {
         match self {
             Role::Goal => "goal (reach)",
+            Role::Dwell => "goal (reach and stay)",
             Role::KeepIn => "stay in",
             Role::Avoid => "avoid (out)",
             Role::Obstacle => "obstacle",
@@ -124,10 +135,12 @@ impl Role {
     }
 }
 
-/// The role of region `name` in `program`'s tasks: an obstacle if `obstacle`; else avoided
-/// if some task uses `out(name)`, a goal if an `F` task uses `in(name)`, kept in if a `G` task
-/// does, unused otherwise (the first of avoid, goal, keep-in that applies).
-pub fn role(program: &Program, name: &str, obstacle: bool) -> Role {
+/// The role of region `name` (of shape `shape`) in `program`'s tasks: an obstacle if
+/// `obstacle`; else avoided if some task uses `out(name)`, a goal if an `F` task uses
+/// `in(name)`, a dwell goal if a `G[a, b]` task with `a > 0` does and the start g₀ is outside
+/// the region (the agent must get there, then stay), kept in if another `G` task does, unused
+/// otherwise (the first of avoid, goal, dwell, keep-in that applies).
+pub fn role(program: &Program, name: &str, shape: &Shape, obstacle: bool) -> Role {
     if obstacle {
         return Role::Obstacle;
     }
@@ -141,13 +154,21 @@ pub fn role(program: &Program, name: &str, obstacle: bool) -> Role {
                 let r = match (negated, task.kind) {
                     (true, _) => Role::Avoid,
                     (false, TaskKind::Eventually) => Role::Goal,
+                    (false, TaskKind::Always)
+                        if task.window.0 > 0.0
+                            && shape.dim() == program.plant.g0.len()
+                            && shape.signed_distance(&program.plant.g0) > 0.0 =>
+                    {
+                        Role::Dwell
+                    }
                     (false, TaskKind::Always) => Role::KeepIn,
                 };
                 let rank = |r: Role| match r {
                     Role::Avoid => 0,
                     Role::Goal => 1,
-                    Role::KeepIn => 2,
-                    _ => 3,
+                    Role::Dwell => 2,
+                    Role::KeepIn => 3,
+                    _ => 4,
                 };
                 if rank(r) < rank(best) {
                     best = r;

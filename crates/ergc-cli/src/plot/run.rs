@@ -56,6 +56,42 @@ pub struct Scene<'a> {
     pub paths: Vec<Path<'a>>,
     /// Sample times of the paths.
     pub t: &'a [f64],
+    /// The plan the governor was guided by (an ERG run), drawn over the traces.
+    pub plan: Option<ScenePlan>,
+}
+
+/// The plan as the plots draw it ([`ergc::compile::Plan`] in columns): g_nom(t) and the reach
+/// stages' waypoints.
+pub struct ScenePlan {
+    /// g_nom's sample times (empty without a guide).
+    pub t: Vec<f64>,
+    /// g_nom, one column per output component (empty without a guide).
+    pub cols: Vec<Vec<f64>>,
+    /// The waypoints' coordinates, one column per output component.
+    pub points: Vec<Vec<f64>>,
+    /// Each waypoint's t*.
+    pub times: Vec<f64>,
+}
+
+impl ScenePlan {
+    /// `program`'s plan in columns; `None` when it plans nothing (no guide and no reach stage).
+    pub fn of(program: &Program) -> Option<ScenePlan> {
+        let plan = program.plan();
+        let p = program.plant.p;
+        if plan.t.is_empty() && plan.waypoints.is_empty() {
+            return None;
+        }
+        let at = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(f64::NAN);
+        let cols = if plan.t.is_empty() { Vec::new() } else { (0..p).map(|k| plan.g.iter().map(|g| at(g, k)).collect()).collect() };
+        let points = (0..p).map(|k| plan.waypoints.iter().map(|w| at(&w.point, k)).collect()).collect();
+        let times = plan.waypoints.iter().map(|w| w.t).collect();
+        Some(ScenePlan { t: plan.t, cols, points, times })
+    }
+
+    /// The column sets a view must show (g_nom and the waypoints).
+    fn extent(&self) -> [&[Vec<f64>]; 2] {
+        [&self.cols, &self.points]
+    }
 }
 
 /// The mission's regions with their roles and inflations.
@@ -66,14 +102,14 @@ pub fn scene_regions(mission: &Mission, program: &Program) -> Vec<SceneRegion> {
         .map(|r| SceneRegion {
             name: r.name.clone(),
             shape: r.shape.clone(),
-            role: palette::role(program, &r.name, r.obstacle),
+            role: palette::role(program, &r.name, &r.shape, r.obstacle),
             inflation: program.obstacles.iter().find(|o| o.name == r.name).map_or(0.0, |o| o.inflation),
         })
         .collect();
     // Backdrops first, solid things last.
     regions.sort_by_key(|r| match r.role {
         Role::KeepIn | Role::Unused => 0,
-        Role::Goal => 1,
+        Role::Goal | Role::Dwell => 1,
         Role::Avoid => 2,
         Role::Obstacle => 3,
     });
@@ -170,9 +206,165 @@ pub fn mark_clusters(marks: &[(f64, f64, f64)], near: f64) -> Vec<(f64, f64, Str
         .collect()
 }
 
+/// The label of the waypoints at one place: `t* 5 s`, `t* 5, 10 s`, or for more than three
+/// `t* 20.4 … 200 s (10)`.
+fn waypoint_label(times: &[f64]) -> String {
+    let r = |t: f64| ergc::number::round(t, 3).to_string();
+    match times {
+        [t] => format!("t* {}", time_label(*t)),
+        [_, _] | [_, _, _] => format!("t* {} s", times.iter().map(|t| r(*t)).collect::<Vec<_>>().join(", ")),
+        [first, .., last] => format!("t* {} … {} s ({})", r(*first), r(*last), times.len()),
+        [] => String::new(),
+    }
+}
+
 /// A time as the marks label it: `5 s`, `2.5 s`.
 fn time_label(t: f64) -> String {
     format!("{} s", ergc::number::round(t, 3))
+}
+
+/// The plan's line width in pixels (2: the layout checks keep it inside the data area).
+const PLAN_WIDTH: u32 = 2;
+
+/// The pixel size of the SVG font plotters writes for a [`figure::NOTE`] label: 0.81 of the
+/// size asked for.
+pub const NOTE_PX: f64 = figure::NOTE as f64 * 0.81;
+/// The width of a character of a label, in em: 0.6, a little over a sans-serif face's average
+/// (digits are 0.556 em), so that boxes estimated with it contain the glyphs.
+pub const CHAR_EM: f64 = 0.6;
+
+/// A label's box (width, height) in pixels: [`CHAR_EM`] per character, one [`NOTE_PX`] high.
+pub fn text_size(text: &str) -> (i32, i32) {
+    ((text.chars().count() as f64 * CHAR_EM * NOTE_PX).ceil() as i32, NOTE_PX.ceil() as i32)
+}
+
+/// An axis-aligned pixel box, `[x0, x1) × [y0, y1)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Box2 {
+    /// Left.
+    pub x0: i32,
+    /// Top.
+    pub y0: i32,
+    /// Right.
+    pub x1: i32,
+    /// Bottom.
+    pub y1: i32,
+}
+
+impl Box2 {
+    /// The square of half-side `r` around `c`.
+    fn around(c: (i32, i32), r: i32) -> Box2 {
+        Box2 { x0: c.0 - r, y0: c.1 - r, x1: c.0 + r, y1: c.1 + r }
+    }
+    /// The box of a label whose top-left corner is `at`.
+    fn of(at: (i32, i32), size: (i32, i32)) -> Box2 {
+        Box2 { x0: at.0, y0: at.1, x1: at.0 + size.0, y1: at.1 + size.1 }
+    }
+    /// Whether the two boxes share an interior point.
+    pub fn overlaps(&self, o: &Box2) -> bool {
+        self.x0 < o.x1 && o.x0 < self.x1 && self.y0 < o.y1 && o.y0 < self.y1
+    }
+    fn inside(&self, o: &Box2) -> bool {
+        self.x0 >= o.x0 && self.x1 <= o.x1 && self.y0 >= o.y0 && self.y1 <= o.y1
+    }
+    fn hits(&self, p: (i32, i32)) -> bool {
+        p.0 >= self.x0 && p.0 < self.x1 && p.1 >= self.y0 && p.1 < self.y1
+    }
+}
+
+/// A label to place: its text, colour, priority (0 first: names, then waypoints, then time
+/// marks) and the top-left corners it may take, best first.
+pub struct Label {
+    /// The words.
+    pub text: String,
+    /// Their colour.
+    pub color: RGBColor,
+    /// Placed in increasing order of this.
+    pub priority: u8,
+    /// Candidate top-left corners, best first (pixels).
+    pub candidates: Vec<(i32, i32)>,
+}
+
+/// A region's name: centred above its top, below its bottom, right of its right side, left of
+/// its left side, then inside at its top (a region as large as the view).
+fn name_candidates(top: (i32, i32), bottom: (i32, i32), left: (i32, i32), right: (i32, i32), size: (i32, i32)) -> Vec<(i32, i32)> {
+    let (w, h) = size;
+    let mid = (left.1 + right.1) / 2;
+    vec![
+        (top.0 - w / 2, top.1 - h - 2),
+        (bottom.0 - w / 2, bottom.1 + 2),
+        (right.0 + 3, mid - h / 2),
+        (left.0 - w - 3, mid - h / 2),
+        (top.0 - w / 2, top.1 + 3),
+        (bottom.0 - w / 2, bottom.1 - h - 3),
+        (top.0 - w / 2, mid - h / 2),
+    ]
+}
+
+/// A mark's label: beside the mark at each of eight compass points, then twice as far.
+fn mark_candidates(c: (i32, i32), size: (i32, i32)) -> Vec<(i32, i32)> {
+    let (w, h) = size;
+    let mut out = Vec::new();
+    for d in [6, 14] {
+        out.extend([
+            (c.0 + d, c.1 - h - d / 2),
+            (c.0 + d, c.1 + d / 2),
+            (c.0 - w - d, c.1 - h - d / 2),
+            (c.0 - w - d, c.1 + d / 2),
+            (c.0 - w / 2, c.1 - h - d),
+            (c.0 - w / 2, c.1 + d),
+            (c.0 + d, c.1 - h / 2),
+            (c.0 - w - d, c.1 - h / 2),
+        ]);
+    }
+    out
+}
+
+/// Places `labels` without collisions: in order of priority, each takes its first candidate
+/// whose box lies inside `area`, overlaps no label placed before it nor any `keep_out` box
+/// (marks, the start ring), and crosses none of `lines` (the drawn paths, in pixels); failing
+/// that, the first that only crosses a line. Each candidate is also tried moved just inside the
+/// area. A region's name (priority 0) that fits nowhere takes the first candidate inside the
+/// area that overlaps no placed label, else its first moved inside the area; a
+/// mark's label that fits nowhere is left out (its mark stays). Returns the labels placed and
+/// their top-left corners. No two returned boxes overlap unless a name had no free place.
+pub fn place<'l>(labels: &'l [Label], area: Box2, keep_out: &[Box2], lines: &[Vec<(i32, i32)>]) -> Vec<(&'l Label, (i32, i32))> {
+    let mut order: Vec<&Label> = labels.iter().collect();
+    order.sort_by_key(|l| l.priority);
+    let mut placed: Vec<(&Label, (i32, i32), Box2)> = Vec::new();
+    for label in order {
+        let size = text_size(&label.text);
+        let free = |b: &Box2, placed: &[(&Label, (i32, i32), Box2)]| b.inside(&area) && !placed.iter().any(|p| p.2.overlaps(b));
+        let clear = |b: &Box2| !keep_out.iter().any(|k| k.overlaps(b));
+        let crosses = |b: &Box2| lines.iter().any(|l| l.iter().any(|p| b.hits(*p)) || l.windows(2).any(|w| segment_hits(b, w[0], w[1])));
+        // Each candidate, then each moved just inside the area (a region at the view's edge).
+        let clamp =
+            |c: (i32, i32)| (c.0.clamp(area.x0, (area.x1 - size.0).max(area.x0)), c.1.clamp(area.y0, (area.y1 - size.1).max(area.y0)));
+        let corners = label.candidates.iter().copied().chain(label.candidates.iter().map(|&c| clamp(c)));
+        let boxes: Vec<((i32, i32), Box2)> = corners.map(|c| (c, Box2::of(c, size))).collect();
+        let pick = boxes
+            .iter()
+            .find(|(_, b)| free(b, &placed) && clear(b) && !crosses(b))
+            .or_else(|| boxes.iter().find(|(_, b)| free(b, &placed) && clear(b)))
+            .or_else(|| (label.priority == 0).then(|| boxes.iter().find(|(_, b)| free(b, &placed))).flatten())
+            .or_else(|| (label.priority == 0).then(|| boxes.get(label.candidates.len())).flatten());
+        if let Some(&(c, b)) = pick {
+            placed.push((label, c, b));
+        }
+    }
+    placed.into_iter().map(|(l, c, _)| (l, c)).collect()
+}
+
+/// Whether the segment [a, b] passes through box `b` (sampled every pixel along it).
+fn segment_hits(bx: &Box2, a: (i32, i32), b: (i32, i32)) -> bool {
+    let n = (a.0 - b.0).abs().max((a.1 - b.1).abs()).max(1);
+    if n > 4096 {
+        return false;
+    }
+    (0..=n).any(|k| {
+        let t = f64::from(k) / f64::from(n);
+        bx.hits(((f64::from(a.0) + t * f64::from(b.0 - a.0)).round() as i32, (f64::from(a.1) + t * f64::from(b.1 - a.1)).round() as i32))
+    })
 }
 
 const MARGIN: u32 = 10;
@@ -221,7 +413,8 @@ pub(crate) fn view_extent<'a>(
 /// both axes; `caption` names the view.
 fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&str>) -> Result<Panel, String> {
     let regions: Vec<(&SceneRegion, Shape)> = scene.regions.iter().filter_map(|r| Some((r, project(&r.shape, i, j)?))).collect();
-    let (lo, hi) = view_extent(&regions, scene.paths.iter().map(|p| p.cols), i, j);
+    let plan_cols = scene.plan.iter().flat_map(ScenePlan::extent);
+    let (lo, hi) = view_extent(&regions, scene.paths.iter().map(|p| p.cols).chain(plan_cols), i, j);
     // Equal scales: the data extents, padded, stretched to the plotting area's aspect.
     let cap = if caption.is_some() { VIEW_CAPTION } else { 0 };
     let pw = f64::from(size.0 - MARGIN - figure::RIGHT - Y_LABELS);
@@ -273,15 +466,22 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
                 chart.draw_series(DashedLineSeries::new([a, b], 5, 4, role.color().stroke_width(1))).map_err(err)?;
             }
         }
-        // Goals and avoided regions are named where they are.
-        for (r, shape) in regions.iter().filter(|(r, _)| matches!(r.role, Role::Goal | Role::Avoid)) {
+        // The labels of this view, placed last so that none covers another (see [`place`]):
+        // every region's name, the waypoints' t*, the time marks along the marked path.
+        let mut labels: Vec<Label> = Vec::new();
+        for (r, shape) in &regions {
             let (l, h) = shape.bounds();
-            let font = ("sans-serif", figure::NOTE).into_font().color(&r.role.color()).pos(plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Center,
-                plotters::style::text_anchor::VPos::Bottom,
-            ));
-            chart.draw_series(std::iter::once(Text::new(r.name.clone(), (0.5 * (l[0] + h[0]), h[1]), font))).map_err(err)?;
+            let (top, bottom) = (chart.backend_coord(&(0.5 * (l[0] + h[0]), h[1])), chart.backend_coord(&(0.5 * (l[0] + h[0]), l[1])));
+            let (left, right) = (chart.backend_coord(&(l[0], 0.5 * (l[1] + h[1]))), chart.backend_coord(&(h[0], 0.5 * (l[1] + h[1]))));
+            labels.push(Label {
+                text: r.name.clone(),
+                color: r.role.color(),
+                priority: 0,
+                candidates: name_candidates(top, bottom, left, right, text_size(&r.name)),
+            });
         }
+        let mut keep_out: Vec<Box2> = Vec::new();
+        let mut lines: Vec<Vec<(i32, i32)>> = Vec::new();
         for p in &scene.paths {
             if p.cols.len() <= i.max(j) {
                 continue;
@@ -289,6 +489,7 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
             let pts: Vec<(f64, f64)> =
                 p.cols[i].iter().zip(&p.cols[j]).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).collect();
             draw_path(&mut chart, p, &pts)?;
+            lines.push(figure::thin(&chart, pts.clone()).iter().map(|q| chart.backend_coord(q)).collect());
             if p.marks {
                 let color = p.color;
                 let ticks = mark_samples(scene.t, marks);
@@ -298,17 +499,74 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
                     .map(|&k| (scene.t[k], p.cols[i][k], p.cols[j][k]))
                     .collect();
                 let clusters = mark_clusters(&at, 0.06 * hx.max(hy));
+                for (x, y, label) in &clusters {
+                    let c = chart.backend_coord(&(*x, *y));
+                    keep_out.push(Box2::around(c, 4));
+                    labels.push(Label { text: label.clone(), color, priority: 2, candidates: mark_candidates(c, text_size(label)) });
+                }
                 chart
-                    .draw_series(clusters.into_iter().map(|(x, y, label)| {
-                        EmptyElement::at((x, y))
-                            + Circle::new((0, 0), 3, color.filled())
-                            + Text::new(label, (5, -13), ("sans-serif", figure::NOTE).into_font().color(&color))
-                    }))
+                    .draw_series(clusters.iter().map(|(x, y, _)| EmptyElement::at((*x, *y)) + Circle::new((0, 0), 3, color.filled())))
                     .map_err(err)?;
                 if let Some(&s) = pts.first() {
                     draw_start(&mut chart, s)?;
+                    keep_out.push(Box2::around(chart.backend_coord(&s), 7));
                 }
             }
+        }
+        // The plan on top of the traces: g_nom dotted, each waypoint a diamond labelled with t*.
+        if let Some(plan) = &scene.plan {
+            if plan.cols.len() > i.max(j) {
+                let pts: Vec<(f64, f64)> =
+                    plan.cols[i].iter().zip(&plan.cols[j]).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).collect();
+                let thinned = figure::thin(&chart, pts);
+                lines.push(thinned.iter().map(|q| chart.backend_coord(q)).collect());
+                chart.draw_series(DashedLineSeries::new(thinned, 2, 4, palette::PLAN.stroke_width(PLAN_WIDTH))).map_err(err)?;
+            }
+            if plan.points.len() > i.max(j) {
+                // Waypoints at one place (a patrol's windows) share a diamond and a label.
+                let mut at: Vec<((f64, f64), Vec<f64>)> = Vec::new();
+                for (k, t) in plan.times.iter().enumerate() {
+                    let (u, v) = (plan.points[i][k], plan.points[j][k]);
+                    if !(u.is_finite() && v.is_finite()) {
+                        continue;
+                    }
+                    let c = chart.backend_coord(&(u, v));
+                    match at.iter_mut().find(|(q, _)| {
+                        let d = chart.backend_coord(q);
+                        (d.0 - c.0).abs() <= 4 && (d.1 - c.1).abs() <= 4
+                    }) {
+                        Some((_, times)) => times.push(*t),
+                        None => at.push(((u, v), vec![*t])),
+                    }
+                }
+                for ((u, v), times) in at {
+                    chart
+                        .draw_series(std::iter::once(
+                            EmptyElement::at((u, v))
+                                + Polygon::new(vec![(-6, 0), (0, -6), (6, 0), (0, 6)], WHITE.filled())
+                                + PathElement::new(vec![(-6, 0), (0, -6), (6, 0), (0, 6), (-6, 0)], palette::PLAN.stroke_width(2)),
+                        ))
+                        .map_err(err)?;
+                    let c = chart.backend_coord(&(u, v));
+                    keep_out.push(Box2::around(c, 7));
+                    let text = waypoint_label(&times);
+                    labels.push(Label {
+                        text: text.clone(),
+                        color: palette::PLAN_TEXT,
+                        priority: 1,
+                        candidates: mark_candidates(c, text_size(&text)),
+                    });
+                }
+            }
+        }
+        let (xr, yr) = chart.plotting_area().get_pixel_range();
+        let area = Box2 { x0: xr.start, y0: yr.start, x1: xr.end, y1: yr.end };
+        for (label, at) in place(&labels, area, &keep_out, &lines) {
+            // On a white backing, so that a label over a fill or a path stays readable.
+            let (w, h) = text_size(&label.text);
+            root.draw(&Rectangle::new([(at.0 - 1, at.1), (at.0 + w + 1, at.1 + h)], WHITE.mix(0.75).filled())).map_err(err)?;
+            let font = ("sans-serif", figure::NOTE).into_font().color(&label.color);
+            root.draw(&Text::new(label.text.clone(), at, font)).map_err(err)?;
         }
         Ok(chart.plotting_area().get_pixel_range())
     })
@@ -411,6 +669,10 @@ fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, Stri
             hi = hi.max(*v);
         }
     }
+    for v in scene.plan.iter().flat_map(|p| p.cols.get(axis).into_iter().chain(p.points.get(axis))).flatten().filter(|v| v.is_finite()) {
+        lo = lo.min(*v);
+        hi = hi.max(*v);
+    }
     for (_, _, (a, b)) in &bands {
         for v in [a, b].into_iter().filter(|v| v.is_finite()) {
             lo = lo.min(*v);
@@ -451,6 +713,26 @@ fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, Stri
                 if let Some(&s) = pts.first() {
                     draw_start(&mut chart, s)?;
                 }
+            }
+        }
+        // The plan over time: g_nom dotted, each waypoint a diamond at (t*, its coordinate).
+        if let Some(plan) = &scene.plan {
+            if let Some(col) = plan.cols.get(axis) {
+                let pts: Vec<(f64, f64)> =
+                    plan.t.iter().zip(col).filter(|(t, v)| v.is_finite() && **t <= t1).map(|(t, v)| (*t, *v)).collect();
+                let thinned = figure::thin(&chart, pts);
+                chart.draw_series(DashedLineSeries::new(thinned, 2, 4, palette::PLAN.stroke_width(PLAN_WIDTH))).map_err(err)?;
+            }
+            if let Some(col) = plan.points.get(axis) {
+                let at: Vec<(f64, f64)> =
+                    plan.times.iter().zip(col).filter(|(t, v)| v.is_finite() && **t <= t1).map(|(t, v)| (*t, *v)).collect();
+                chart
+                    .draw_series(at.into_iter().map(|q| {
+                        EmptyElement::at(q)
+                            + Polygon::new(vec![(-6, 0), (0, -6), (6, 0), (0, 6)], WHITE.filled())
+                            + PathElement::new(vec![(-6, 0), (0, -6), (6, 0), (0, 6), (-6, 0)], palette::PLAN.stroke_width(2))
+                    }))
+                    .map_err(err)?;
             }
         }
         Ok(chart.plotting_area().get_pixel_range())
@@ -494,7 +776,7 @@ fn scene_legend(scene: &Scene, spatial: bool) -> Vec<Entry> {
         let p = scene.paths.first().map_or(0, |p| p.cols.len());
         let pairs: &[(usize, usize)] = if p == 3 { &[(0, 1), (0, 2), (1, 2)] } else { &[(0, 1)] };
         let planes: Vec<TaskKind> = pairs.iter().flat_map(|&(i, j)| half_planes(scene.program, i, j)).map(|h| h.0).collect();
-        for role in [Role::Goal, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unused] {
+        for role in [Role::Goal, Role::Dwell, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unused] {
             let plane = match role {
                 Role::Goal => planes.contains(&TaskKind::Eventually),
                 Role::KeepIn => planes.contains(&TaskKind::Always),
@@ -524,6 +806,14 @@ fn scene_legend(scene: &Scene, spatial: bool) -> Vec<Entry> {
     }
     for p in &scene.paths {
         entries.push(Entry::new(p.label.clone(), Swatch::Line { color: p.color, dashed: p.dashed, width: p.width.max(2) }));
+    }
+    if let Some(plan) = &scene.plan {
+        if !plan.cols.is_empty() {
+            entries.push(Entry::new("plan g_nom (governor guide)", Swatch::Line { color: palette::PLAN, dashed: true, width: PLAN_WIDTH }));
+        }
+        if !plan.times.is_empty() {
+            entries.push(Entry::new("planned waypoint at t*", Swatch::Diamond { color: palette::PLAN }));
+        }
     }
     if scene.paths.iter().any(|p| p.marks) {
         entries.push(Entry::new("start", Swatch::Dot { color: palette::START, filled: false, radius: 5 }));
@@ -694,7 +984,9 @@ pub fn run_scene<'a>(mission: &Mission, program: &'a Program, trace: &'a Trace, 
     }
     let agent = if reference.is_some() { "vehicle x" } else { "agent y" };
     paths.push(Path { label: agent.into(), color: palette::AGENT, cols: &trace.y, dashed: false, width: 2, marks: true });
-    Scene { regions: scene_regions(mission, program), program, paths, t: &trace.t }
+    // The plan is the ERG governor's guide: drawn for a run with a governor.
+    let plan = if trace.g.is_empty() { None } else { ScenePlan::of(program) };
+    Scene { regions: scene_regions(mission, program), program, paths, t: &trace.t, plan }
 }
 
 /// The two plots of a run: `trajectory.svg` and `dsm.svg` (the quadrotor's `reference` x_d
@@ -738,6 +1030,53 @@ mod tests {
         let c = mark_clusters(&m, 0.1);
         let labels: Vec<&str> = c.iter().map(|c| c.2.as_str()).collect();
         assert_eq!(labels, ["10 s", "20 s", "30–50 s"]);
+    }
+
+    #[test]
+    fn labels_at_one_point_are_placed_apart_inside_the_area_and_off_the_marks() {
+        let area = Box2 { x0: 0, y0: 0, x1: 200, y1: 200 };
+        let at = (100, 100);
+        // Five time labels on one mark (where they would all take the same first place), and a
+        // name there too: the name is placed first, the others around it.
+        let mut labels: Vec<Label> = (0..5)
+            .map(|k| {
+                let text = format!("{} s", 10 * k);
+                Label { candidates: mark_candidates(at, text_size(&text)), text, color: palette::AGENT, priority: 2 }
+            })
+            .collect();
+        labels.push(Label { text: "goal".into(), color: palette::GOAL, priority: 0, candidates: mark_candidates(at, text_size("goal")) });
+        let mark = Box2::around(at, 4);
+        // A path through the mark, left to right.
+        let path = vec![(0, 100), (200, 100)];
+        let placed = place(&labels, area, &[mark], &[path]);
+        assert_eq!(placed.len(), 6, "every label found a place");
+        assert_eq!(placed[0].0.text, "goal", "the name first");
+        let boxes: Vec<Box2> = placed.iter().map(|(l, c)| Box2::of(*c, text_size(&l.text))).collect();
+        for (a, b) in boxes.iter().enumerate() {
+            assert!(b.inside(&area) && !b.overlaps(&mark) && !b.hits((100, 100)), "{b:?}");
+            assert!(boxes[a + 1..].iter().all(|c| !c.overlaps(b)), "{b:?} overlaps another of {boxes:?}");
+            assert!(!segment_hits(b, (0, 100), (200, 100)), "{b:?} on the path");
+        }
+        // Without placement (every label at its first candidate) they would all overlap.
+        let first: Vec<Box2> = labels.iter().map(|l| Box2::of(l.candidates[0], text_size(&l.text))).collect();
+        assert!(first[0].overlaps(&first[1]));
+        // A label that fits nowhere: a mark's is left out, a name is still shown (inside the area).
+        let tiny = Box2 { x0: 0, y0: 0, x1: 30, y1: 12 };
+        let crowded = [
+            Label { text: "a long name".into(), color: palette::GOAL, priority: 0, candidates: vec![(-40, -40)] },
+            Label { text: "50 s".into(), color: palette::AGENT, priority: 2, candidates: vec![(0, 0)] },
+        ];
+        let placed = place(&crowded, tiny, &[], &[]);
+        assert_eq!(placed.iter().map(|p| p.0.text.as_str()).collect::<Vec<_>>(), ["a long name"]);
+        assert_eq!(placed[0].1, (0, 0), "moved to the area's corner");
+    }
+
+    #[test]
+    fn waypoints_at_one_place_share_a_label() {
+        assert_eq!(waypoint_label(&[30.65]), "t* 30.65 s");
+        assert_eq!(waypoint_label(&[5.0, 10.0]), "t* 5, 10 s");
+        let patrol: Vec<f64> = (1..=10).map(|k| 20.0 * f64::from(k)).collect();
+        assert_eq!(waypoint_label(&patrol), "t* 20 … 200 s (10)");
     }
 
     #[test]

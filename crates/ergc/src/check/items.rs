@@ -39,7 +39,9 @@ fn u_max(n: &Numbers, entries: &mut Entries, problems: &mut Vec<CheckError>) -> 
 pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problems: &mut Vec<CheckError>) -> Option<(Plant, Span)> {
     let name = format!("plant {}", kind.name);
     let mut entries = Entries::new(body, name, problems);
-    let Some(Parsed { kind: plant_kind, start_span, keys: allowed }) = plants::parse(&kind.name, n, &mut entries, body, problems) else {
+    let Some(Parsed { kind: plant_kind, start_span, keys: allowed, auto_gains }) =
+        plants::parse(&kind.name, n, &mut entries, body, problems)
+    else {
         problems.push(CheckError::UnknownWord {
             span: kind.span,
             word: kind.name.clone(),
@@ -50,7 +52,9 @@ pub(crate) fn plant(n: &Numbers, kind: &Ident, body: &Block, span: Span, problem
     };
     let u_max = u_max(n, &mut entries, problems);
     entries.finish(allowed, problems);
-    Some((Plant { kind: plant_kind?, u_max, span, closed_loop: None }, start_span))
+    // A refused u_max leaves nothing to choose `auto` gains for (its own error says why).
+    let plant_kind = plant_kind.filter(|_| !auto_gains || u_max.is_some())?;
+    Some((Plant { kind: plant_kind, u_max, span, closed_loop: None, auto_gains, gain_design: None }, start_span))
 }
 
 /// The shape constructors of the language.
@@ -319,9 +323,9 @@ pub(crate) fn horizon_problem(dt: f64, horizon: f64, span: Span, implied: bool) 
     } else {
         match crate::limits::steps(dt, horizon) {
             Ok(_) => return None,
-            Err(StepsError::ShorterThanStep) => format!("at least one step, dt = {}", crate::number::human(dt)),
+            Err(StepsError::ShorterThanStep) => format!("at least one step, dt = {}", crate::number::Plain(dt)),
             Err(StepsError::TooMany(count)) => {
-                format!("at most 10⁸ steps of dt = {} (it is {} steps)", crate::number::human(dt), crate::number::human(count))
+                format!("at most 10⁸ steps of dt = {} (it is {} steps)", crate::number::Plain(dt), crate::number::human(count))
             }
         }
     };

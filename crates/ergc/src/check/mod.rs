@@ -288,6 +288,9 @@ impl Checker {
         }
         if let (Some(p), Some(start_span)) = (&mut plant, start_span) {
             start_outside_obstacles(p, start_span, &regions, problems);
+            if p.auto_gains {
+                choose_gains(p, &regions, &used_regions, &governor, simulate.dt);
+            }
             p.closed_loop = dynamics(p, problems);
             if let Some(t) = &tune {
                 tune_params(p, t, problems);
@@ -614,6 +617,54 @@ fn task_warnings(f: &Formulas, root: FormulaId, problems: &mut Vec<CheckError>) 
 }
 
 /// The start must not lie inside an obstacle (inflated by the quadrotor's arm).
+/// `auto` gains (docs/method.md#automatic-gains): the move the prediction is for goes from the
+/// start to the deepest point of the farthest region the spec names (its centre for a ball or a
+/// box, the middle of its bounds otherwise), and ends within that region's depth; without such a
+/// region, a move of one output unit within 0.1. The governor gain is the one the compiler will
+/// use (`compile::governor_gain`: the file's, else `1/u_max²`), and its box bound is the
+/// governor's `u_max`. When no candidate completes the move within the search's limit, the
+/// record says so and the gains are the critically damped ones at `ω = √(u_max/d)`.
+fn choose_gains(p: &mut Plant, regions: &[Region], used: &[bool], governor: &Governor, dt: f64) {
+    use plants::gains;
+    let (Some(order), Some(u_max)) = (p.kind.auto_gain_order(), p.u_max) else { return };
+    let start = p.kind.start_output();
+    let mut target: Option<(f64, f64, &str)> = None;
+    for (r, _) in regions.iter().zip(used).filter(|(r, u)| !r.obstacle && **u && r.shape.dim() == start.len()) {
+        let (lo, hi) = r.shape.bounds();
+        let d = lo.iter().zip(&hi).zip(&start).map(|((l, h), s)| (0.5 * l + 0.5 * h - s).powi(2)).sum::<f64>().sqrt();
+        if d.is_finite() && d > 1e-9 && target.is_none_or(|t| d > t.0) {
+            target = Some((d, r.shape.max_depth(), r.name.as_str()));
+        }
+    }
+    let (distance, tolerance, source) = match target {
+        Some((d, depth, name)) => {
+            (d, depth.clamp(1e-3, d), format!("the start to the middle of region `{name}`, the farthest the spec names, within its depth"))
+        }
+        None => (1.0, 0.1, "no region away from the start: a move of one output unit within 0.1".to_string()),
+    };
+    let k_g = if governor.gain_span.is_some() { governor.gain } else { 1.0 / (u_max * u_max) };
+    let model = gains::MoveModel { order, u_max, k_g, box_speed: governor.u_max, dt, distance, tolerance };
+    let design = gains::design(&model, &source).unwrap_or_else(|| {
+        let omega = (u_max / distance).sqrt();
+        gains::GainDesign {
+            gains: gains::pole_placement(order, omega, 1.0),
+            omega,
+            zeta: 1.0,
+            criterion: "no candidate completed the predicted move within the search's limit: the critically damped poles at ω = √(u_max/d)"
+                .into(),
+            distance,
+            tolerance,
+            move_source: source,
+            predicted_time: f64::NAN,
+            bang_bang: (order == 2).then(|| 2.0 * (distance / u_max).sqrt()),
+            candidates: 0,
+            per_damping: vec![],
+        }
+    });
+    p.kind.set_gains(&design.gains);
+    p.gain_design = Some(design);
+}
+
 fn start_outside_obstacles(p: &Plant, start_span: Span, regions: &[Region], problems: &mut Vec<CheckError>) {
     let (position, inflation) = (p.kind.start_output(), p.kind.inflation());
     for r in regions.iter().filter(|r| r.obstacle) {

@@ -116,6 +116,13 @@ pub struct Plant {
     /// no LQR solution).
     #[serde(skip)]
     pub closed_loop: Option<super::model::ClosedLoop>,
+    /// Whether the file leaves the gains to the checker (`auto` or left out, with `u_max`).
+    #[serde(skip)]
+    pub auto_gains: bool,
+    /// What the checker chose for `auto` gains and why ([`super::plants::gains`]); None when the
+    /// file gives them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gain_design: Option<super::plants::gains::GainDesign>,
 }
 
 impl Plant {

@@ -62,6 +62,12 @@ pub const GUIDE_SAMPLES: usize = 400;
 const WAITING_SHARE: f64 = 0.05;
 /// The constant level of the pull funnel: far above any h, so the task row saturates.
 const PULL_LEVEL: f64 = 100.0;
+/// The construction's tolerance on barrier and funnel values, absolute (in the barriers'
+/// units): a margin or a γ∞ within it of its bound counts as meeting it. Times are compared
+/// with the rule of [`crate::time`] instead.
+const VALUE_ABSOLUTE: f64 = 1e-9;
+/// The same, relative to the value compared against.
+const VALUE_RELATIVE: f64 = 1e-9;
 
 /// A governor path: (time, g) samples.
 pub(crate) type GovernorPath = Vec<(f64, Vec<f64>)>;
@@ -105,7 +111,9 @@ pub(crate) struct Pending {
 pub(crate) enum Failure {
     /// A stage cannot complete within its window: `earliest` (None: the governor never gets there
     /// within the horizon; `stall` is where it stopped).
-    Unreachable { task: usize, earliest: Option<f64>, stall: Vec<f64> },
+    /// `first_entry`: the agent's first sample inside the region in the same runs (W0311's "at the
+    /// earliest": a run's t_a is a first entry).
+    Unreachable { task: usize, earliest: Option<f64>, first_entry: Option<f64>, stall: Vec<f64> },
     /// No point satisfies the tasks of a stage together (the best min h found ≤ 0).
     NoCommonPoint { task: usize, others: Vec<usize>, best: f64 },
     /// A funnel whose γ∞ would have to fall below the floor; `at` is the binding time and
@@ -232,12 +240,7 @@ fn pull(
     prog.simulate.steps = steps;
     prog.simulate.horizon = steps as f64 * dt;
     let point = StateFunction {
-        atoms: vec![Atom::Region {
-            name: "ξ".into(),
-            shape: Shape::Ball { center: target.to_vec(), radius: 1e-9 },
-            negated: false,
-            strict: false,
-        }],
+        atoms: vec![Atom::Region { name: "ξ".into(), shape: Shape::point(target.to_vec()), negated: false, strict: false }],
         eta: h.eta,
         h_max: 0.0,
     };
@@ -293,6 +296,32 @@ fn pull(
         }
     }
     (None, path)
+}
+
+/// The first time, within `until` s of the stage's start, at which the agent's output
+/// `y = C x` satisfies ψ (`h(y) > 0`) when the plant is driven from the stage's start (rest at
+/// `from`, or the program's x₀) by the governor `path` (held at its last point after it ends):
+/// exact, `x_{k+1} = Φ x_k + Γ g_k`. This is what a run's completion time t_a measures, and the
+/// number W0311 prints as "at the earliest"; the stage's duration (the agent at depth) is later.
+fn first_entry(base: &Program, h: &StateFunction, from: Option<&[f64]>, path: &GovernorPath, until: f64) -> Option<f64> {
+    let prog = at_rest(base, from);
+    let pl = &prog.plant;
+    let dt = prog.simulate.dt;
+    let clock = crate::sim::Clock::new(dt);
+    let (mut x, mut next, mut y) = (pl.x0.clone(), vec![0.0; pl.n], vec![0.0; pl.p]);
+    let last = path.last()?.1.clone();
+    let steps = (until / dt).ceil() as usize + 1;
+    for k in 0..=steps {
+        crate::sim::erg::matvec(&pl.c, &x, &mut y);
+        if h.eval_value(&y) > 0.0 {
+            return Some(clock.at(k));
+        }
+        let g = path.get(k).map_or(&last, |p| &p.1);
+        crate::sim::erg::matvec(&pl.phi, &x, &mut next);
+        crate::sim::erg::matvec_add(&pl.gamma, g, &mut next);
+        std::mem::swap(&mut x, &mut next);
+    }
+    None
 }
 
 /// Planning clearances tried, largest first (docs/method.md#planning): the route keeps the
@@ -581,6 +610,8 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
     let mut stages: Vec<Stage> = Vec::new();
     let mut from: Option<Vec<f64>> = None;
     let mut earliest_prev = 0.0_f64;
+    // The same sum with each stage's first entry of the agent (what W0311 prints).
+    let mut entry_prev = 0.0_f64;
     for &i in &order {
         let t = &pending[i];
         // Target: maximise min(h_i, h_G) over the G tasks whose window meets this one.
@@ -622,13 +653,20 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
         };
         let Some((gov, agent)) = arrived else {
             let stall = path.last().map(|p| p.1.clone()).unwrap_or_default();
-            return Err(Failure::Unreachable { task: i, earliest: None, stall });
+            return Err(Failure::Unreachable { task: i, earliest: None, first_entry: None, stall });
         };
         let duration = gov.max(agent).max(1e-6);
         let earliest = (earliest_prev + agent.max(gov)).max(t.window.0);
-        if earliest > latest_t_star(t) + 1e-9 {
-            return Err(Failure::Unreachable { task: i, earliest: Some(earliest_prev + duration), stall: vec![] });
+        let entry = first_entry(base, &t.h, from.as_deref(), &path, duration).unwrap_or(duration).min(duration);
+        if crate::time::after(earliest, latest_t_star(t)) {
+            return Err(Failure::Unreachable {
+                task: i,
+                earliest: Some(earliest_prev + duration),
+                first_entry: Some(entry_prev + entry),
+                stall: vec![],
+            });
         }
+        entry_prev = (entry_prev + entry).max(t.window.0);
         // Profile funnels: the path ends where the governor first reaches the level (with the
         // task row saturated it chatters about ξ afterwards, at up to dt·k_g·Δ·u_max a step),
         // and the nominal rests there while the agent arrives.
@@ -656,7 +694,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
                 TaskKind::Eventually => want.max(t.window.0),
                 TaskKind::Always => want,
             });
-            if t.deadline.is_none() && want > latest_t_star(t) + 1e-9 {
+            if t.deadline.is_none() && crate::time::after(want, latest_t_star(t)) {
                 ok = false;
                 break;
             }
@@ -746,7 +784,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
             // γ∞ ≤ h − d on [t*, end].
             let mut room = f64::INFINITY;
             for (k, &t) in times.iter().enumerate() {
-                if t >= ts - 1e-9 && t <= end + 1e-9 {
+                if crate::time::within(t, ts, end) {
                     room = room.min(hvals[j][k] - d[j]);
                 }
             }
@@ -755,17 +793,17 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
             }
             let gamma_inf = cap.min(room);
             let floor = GAMMA_FLOOR * target;
-            if gamma_inf.is_nan() || gamma_inf < floor * (1.0 - 1e-9) || gamma_inf <= 0.0 {
+            if gamma_inf.is_nan() || gamma_inf < floor * (1.0 - VALUE_RELATIVE) || gamma_inf <= 0.0 {
                 // Binding time: where h − d is smallest on [t*, end].
                 let mut at = ts;
                 let mut worst = f64::INFINITY;
                 for (k, &t) in times.iter().enumerate() {
-                    if t >= ts - 1e-9 && t <= end + 1e-9 && hvals[j][k] < worst {
+                    if crate::time::within(t, ts, end) && hvals[j][k] < worst {
                         worst = hvals[j][k];
                         at = t;
                     }
                 }
-                let others: Vec<usize> = (0..pending.len()).filter(|&o| o != j && at <= ends[o] + 1e-9).collect();
+                let others: Vec<usize> = (0..pending.len()).filter(|&o| o != j && crate::time::not_after(at, ends[o])).collect();
                 let slower = std::iter::once(j)
                     .chain(others.iter().copied())
                     .find(|&o| {
@@ -803,13 +841,13 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
         let mut min_smooth = f64::INFINITY;
         for (k, &t) in times.iter().enumerate() {
             let active_b: Vec<f64> =
-                (0..pending.len()).filter(|&j| t <= ends[j] + 1e-9).map(|j| hvals[j][k] - funnels[j].gamma(t)).collect();
+                (0..pending.len()).filter(|&j| crate::time::not_after(t, ends[j])).map(|j| hvals[j][k] - funnels[j].gamma(t)).collect();
             if !active_b.is_empty() {
                 let smooth = crate::smooth::smooth_min(&active_b, eta);
                 if smooth < min_smooth {
                     min_smooth = smooth;
                 }
-                if smooth < margin - 1e-9 && worst.is_none_or(|(_, w)| smooth < w) {
+                if smooth < margin - VALUE_ABSOLUTE && worst.is_none_or(|(_, w)| smooth < w) {
                     worst = Some((k, smooth));
                 }
             }
@@ -848,13 +886,15 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
         // Raise the margins at the worst sample: tasks still before their t* first (that only
         // lowers γ₀), else all active tasks (that lowers γ∞).
         let t = times[k];
-        let active: Vec<usize> = (0..pending.len()).filter(|&j| t <= ends[j] + 1e-9).collect();
+        let active: Vec<usize> = (0..pending.len()).filter(|&j| crate::time::not_after(t, ends[j])).collect();
         let b: Vec<f64> = active.iter().map(|&j| hvals[j][k] - funnels[j].gamma(t)).collect();
         // Profile funnels: a task still waiting for its stage (t before its rise) has its own
         // margin w, which only lowers γ₀; raise those first.
         let waiting: Vec<usize> = if shape == Rise::Profile {
             (0..active.len())
-                .filter(|&a| stage_of[active[a]].is_some() && t < rises[active[a]] - 1e-9 && t_stars[active[a]] > rises[active[a]])
+                .filter(|&a| {
+                    stage_of[active[a]].is_some() && crate::time::before(t, rises[active[a]]) && t_stars[active[a]] > rises[active[a]]
+                })
                 .collect()
         } else {
             vec![]
@@ -881,8 +921,8 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
                 .copied()
                 .filter(|&j| {
                     let f = &funnels[j];
-                    t >= f.t_star - 1e-9
-                        && hvals[j][k] - d[j] > f.gamma_inf + 1e-9
+                    crate::time::not_before(t, f.t_star)
+                        && hvals[j][k] - d[j] > f.gamma_inf + VALUE_ABSOLUTE
                         && f.gamma_inf > GAMMA_FLOOR * default_gamma_inf(&pending[j].h) * (1.0 + 1e-6)
                 })
                 .collect()
@@ -899,7 +939,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
             continue;
         }
         let free: Vec<usize> =
-            (0..active.len()).filter(|&a| t < t_stars[active[a]] - 1e-9 && t_stars[active[a]] > rises[active[a]]).collect();
+            (0..active.len()).filter(|&a| crate::time::before(t, t_stars[active[a]]) && t_stars[active[a]] > rises[active[a]]).collect();
         let fixed: f64 = (0..active.len()).filter(|a| !free.contains(a)).map(|a| (-eta * b[a]).exp()).sum();
         let free_sum: f64 = free.iter().map(|&a| (-eta * b[a]).exp()).sum();
         if !free.is_empty() && fixed < budget * 0.999 {
@@ -938,16 +978,16 @@ fn profile_funnel(times: &[f64], h: &[f64], d: f64, w: f64, gamma_inf: f64, rise
     let mut suffix = vec![gamma_inf; times.len()];
     let mut running = gamma_inf;
     for k in (0..times.len()).rev() {
-        if times[k] <= end + 1e-9 && times[k] >= rise - 1e-9 {
+        if crate::time::within(times[k], rise, end) {
             running = running.min(h[k] - d);
         }
         suffix[k] = running;
     }
-    let first = times.partition_point(|t| *t < rise - 1e-9);
+    let first = times.partition_point(|t| crate::time::before(*t, rise));
     let f_rise = suffix.get(first).copied().unwrap_or(gamma_inf);
     let mut gamma0 = f_rise;
     for (k, &t) in times.iter().enumerate() {
-        if t < rise - 1e-9 {
+        if crate::time::before(t, rise) {
             gamma0 = gamma0.min(h[k] - w);
         }
     }
@@ -956,7 +996,7 @@ fn profile_funnel(times: &[f64], h: &[f64], d: f64, w: f64, gamma_inf: f64, rise
     let catch_up = (f_rise - gamma0).max(0.0);
     let mut profile = vec![[rise, gamma0]];
     for (k, &t) in times.iter().enumerate() {
-        if t > rise + 1e-9 && t < t_star - 1e-9 {
+        if crate::time::after(t, rise) && crate::time::before(t, t_star) {
             let behind = catch_up * (t_star - t) / (t_star - rise);
             profile.push([t, (suffix[k] - behind).max(gamma0)]);
         }

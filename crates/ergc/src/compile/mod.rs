@@ -91,8 +91,11 @@ pub enum CompileError {
         span: Span,
         /// Its window end.
         deadline: f64,
-        /// The earliest completion.
+        /// The earliest completion (the agent at depth: what a construction needs).
         earliest: Option<f64>,
+        /// The agent's first sample inside the region in the same full-authority runs (what a
+        /// run's t_a can be at the earliest; docs/method.md#funnel-construction, step 2).
+        first_entry: Option<f64>,
         /// Where the governor stops, when it never arrives.
         stall: Vec<f64>,
     },
@@ -232,8 +235,11 @@ pub enum CompileWarning {
         span: Span,
         /// Its window end.
         deadline: f64,
-        /// The earliest completion.
+        /// The earliest completion (the agent at depth: what a construction needs).
         earliest: Option<f64>,
+        /// The agent's first sample inside the region in the same full-authority runs (what a
+        /// run's t_a can be at the earliest; docs/method.md#funnel-construction, step 2).
+        first_entry: Option<f64>,
         /// Where the governor stops, when it never arrives.
         stall: Vec<f64>,
         /// Whether a faster governor (`u_max`, `gain`) helps: the estimate with both ten times
@@ -526,6 +532,8 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
             .map_err(la)?,
         None => vec![],
     };
+    // The checker's choice, while the gains are still the chosen ones (the tuner's steps change them).
+    let gain_design = plant.gain_design.clone().filter(|d| d.gains == plant.kind.chain_gains());
     let input_margin = match plant.u_max {
         Some(_) if mission.governor.input_margin == InputMargin::Family => {
             input_margin(a_cl, k, &eq.mx, &p_matrix, &p_reference, &input_kappa)
@@ -541,7 +549,8 @@ fn compile_plant(mission: &Mission, dt: f64) -> Result<PlantProgram, CompileErro
         b: to_matrix(&model.b),
         c: to_matrix(&model.c),
         k: to_matrix(k),
-        k_source: k_source.into(),
+        k_source: if gain_design.is_some() { "auto".into() } else { k_source.into() },
+        gain_design,
         mx: to_matrix(&eq.mx),
         mu: to_matrix(&eq.mu),
         closed_loop_eigenvalues: eigenvalues,
@@ -570,15 +579,8 @@ pub const INPUT_MARGIN_ANGLES: usize = 6;
 /// The input terms' quadratic forms (docs/method.md#dynamic-safety-margin): per bounded input i, the
 /// matrices `W_ij = (K_i P_j⁻¹ K_iᵀ) P_j` of a family of Lyapunov matrices `P_j`, the program's own
 /// P first (`W_i0 = input_kappa_i · P`), so that the term `r_i|r_i| − min_j eᵀW_ij e` is never
-/// smaller than the single-ellipsoid term.
-///
-/// The further `P_j` are [`linalg::input_lyapunov`]'s ellipsoids through the directions
-/// `d = cos θ·a/‖a‖_P + sin θ·b/‖b‖_P`, `a = M_x w` (the error just after the governor jumps by w
-/// from rest), `b = A_cl⁻¹ M_x w` (the error on a ramp along w), θ = jπ/6, with w the output
-/// direction `M_xᵀK_iᵀ` that moves input i (every output axis when that is 0). Each is kept only
-/// when it passes the certificate of [`design_lyapunov`] (`P ≻ 0`, `λ_max(A_clᵀP + PA_cl) < 0`
-/// after the same correction): a member that fails is left out, which only makes the term more
-/// conservative.
+/// smaller than the single-ellipsoid term: [`linalg::input_family`] with
+/// [`INPUT_MARGIN_ANGLES`] directions per output direction.
 ///
 /// Guarantees: for every member, `(K_i e)² ≤ eᵀW_ij e` (Cauchy–Schwarz in the P_j inner
 /// product) and `eᵀW_ij e` does not increase along `ė = A_cl e`.
@@ -590,55 +592,9 @@ fn input_margin(
     p_reference: &DMatrix<f64>,
     input_kappa: &[f64],
 ) -> Vec<Vec<Matrix>> {
-    let n = a_cl.nrows();
-    let r = if n <= linalg::MAX_DESIGN_STATES { a_cl.clone().lu().solve(mx) } else { None };
-    let p_norm = |v: &DVector<f64>| (v.transpose() * p_matrix * v)[(0, 0)].max(0.0).sqrt();
-    (0..k.nrows())
-        .map(|i| {
-            let row = k.rows(i, 1).into_owned();
-            let mut members = vec![to_matrix(&(p_matrix * input_kappa[i]))];
-            let Some(r) = &r else { return members };
-            let w = mx.transpose() * row.transpose();
-            let outputs: Vec<DVector<f64>> = if w.norm() > 1e-12 {
-                vec![DVector::from_column_slice((&w / w.norm()).as_slice())]
-            } else {
-                (0..mx.ncols()).map(|l| DVector::from_fn(mx.ncols(), |j, _| if j == l { 1.0 } else { 0.0 })).collect()
-            };
-            for w in outputs {
-                let (a, b) = (mx * &w, r * &w);
-                let (na, nb) = (p_norm(&a), p_norm(&b));
-                for j in 0..INPUT_MARGIN_ANGLES {
-                    let theta = std::f64::consts::PI * j as f64 / INPUT_MARGIN_ANGLES as f64;
-                    let (c, s) = (theta.cos(), theta.sin());
-                    let mut d = DVector::zeros(n);
-                    if na > 1e-12 {
-                        d += &a * (c / na);
-                    }
-                    if nb > 1e-12 {
-                        d += &b * (s / nb);
-                    }
-                    if d.norm() < 1e-9 {
-                        continue;
-                    }
-                    let Ok(p) = linalg::input_lyapunov(a_cl, &row, &d, p_reference) else { continue };
-                    let mut p = (&p + p.transpose()) * 0.5;
-                    let mu = 1e-9 * p.norm();
-                    let Ok((top, _)) = lyapunov_derivative(a_cl, &p) else { continue };
-                    if top > -mu {
-                        p += p_reference * (top + mu);
-                    }
-                    match lyapunov_derivative(a_cl, &p) {
-                        Ok((top, _)) if top < 0.0 && p.clone().cholesky().is_some() => {}
-                        _ => continue,
-                    }
-                    let Ok(kk) = linalg::quad_form_inv(&p, &row.transpose().column(0).into_owned()) else { continue };
-                    if kk.is_finite() && kk > 0.0 {
-                        members.push(to_matrix(&(p * kk)));
-                    }
-                }
-            }
-            members
-        })
+    linalg::input_family(a_cl, k, mx, p_matrix, p_reference, input_kappa, INPUT_MARGIN_ANGLES)
+        .iter()
+        .map(|members| members.iter().map(to_matrix).collect())
         .collect()
 }
 
@@ -821,7 +777,7 @@ fn verification(program: &Program) -> (Option<(f64, f64, f64, usize)>, crate::si
     let trace = crate::sim::erg::simulate(program);
     let mut out: Option<(f64, f64, f64, usize)> = None;
     for (k, s) in trace.slack.iter().enumerate() {
-        if *s > 1e-9 {
+        if crate::sim::trace::slack_used(*s) {
             let t = trace.t[k];
             out = Some(match out {
                 None => (t, t, *s, 1),
@@ -1064,7 +1020,7 @@ fn too_far_tasks(program: &Program, pending: &[funnel::Pending]) -> Vec<CompileE
     let mut errors = Vec::new();
     // From the start: every reach task (an F, or a G whose region does not hold g₀).
     let g0 = &program.plant.g0;
-    let start = Shape::Ball { center: g0.clone(), radius: 1e-9 };
+    let start = Shape::point(g0.clone());
     for b in pending.iter().filter(|p| p.until_of.is_none() && (p.kind == TaskKind::Eventually || p.window.0 > 0.0)) {
         let Some((rb, nb)) = region(b) else { continue };
         if rb.dim() != g0.len() || rb.signed_distance(g0) <= 0.0 {
@@ -1377,7 +1333,7 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
             }
             if !matches!(failure, funnel::Failure::Unreachable { .. })
                 && !matches!(error, CompileError::Conflict { best, .. } if best < 0.0 || best.is_nan())
-                && !matches!(failure, funnel::Failure::Infeasible { at, .. } if at > 1e-9)
+                && !matches!(failure, funnel::Failure::Infeasible { at, .. } if crate::time::after(at, 0.0))
             {
                 return Err(vec![error]);
             }
@@ -1408,15 +1364,15 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
                         // An unreachable deadline is the reason, said with the deadline and the
                         // earliest completion (the slack it causes follows from it).
                         match &error {
-                            CompileError::Unreachable { span, deadline, earliest, stall } if *span == t.origin => {
-                                warnings.push(CompileWarning::Unreachable {
+                            CompileError::Unreachable { span, deadline, earliest, first_entry, stall } if *span == t.origin => warnings
+                                .push(CompileWarning::Unreachable {
                                     span: *span,
                                     deadline: *deadline,
                                     earliest: *earliest,
+                                    first_entry: *first_entry,
                                     stall: stall.clone(),
                                     governor_levers: earliest.is_some_and(|e| governor_levers_help(mission, *span, e)),
-                                })
-                            }
+                                }),
                             _ => warnings.push(relies_on_slack(mission, t.origin, (from, to, max, samples))),
                         }
                     }
@@ -1436,9 +1392,9 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
             "given"
         } else if moved.get(s.task).copied().unwrap_or(false) {
             "moved later by the verification run"
-        } else if (s.t_star - t.window.0).abs() < 1e-9 && s.t_star > s.start + built.safety * s.duration - 1e-9 {
+        } else if crate::time::coincide(s.t_star, t.window.0) && crate::time::not_before(s.t_star, s.start + built.safety * s.duration) {
             "window start"
-        } else if (s.t_star - t.window.1).abs() < 1e-9 {
+        } else if crate::time::coincide(s.t_star, t.window.1) {
             "window end"
         } else {
             "estimate"
@@ -1563,9 +1519,15 @@ fn empty_construction(given: bool) -> Construction {
 /// The error for a construction that failed at the last η tried.
 fn failure_error(g0: &[f64], pending: &[funnel::Pending], failure: &funnel::Failure, eta: f64, eta_given: bool) -> CompileError {
     match failure {
-        funnel::Failure::Unreachable { task, earliest, stall } => {
+        funnel::Failure::Unreachable { task, earliest, first_entry, stall } => {
             let t = &pending[*task];
-            CompileError::Unreachable { span: t.origin, deadline: t.window.1, earliest: *earliest, stall: stall.clone() }
+            CompileError::Unreachable {
+                span: t.origin,
+                deadline: t.window.1,
+                earliest: *earliest,
+                first_entry: *first_entry,
+                stall: stall.clone(),
+            }
         }
         funnel::Failure::NoCommonPoint { task, others, best } => CompileError::Conflict {
             span: pending[*task].origin,
@@ -1576,7 +1538,7 @@ fn failure_error(g0: &[f64], pending: &[funnel::Pending], failure: &funnel::Fail
         funnel::Failure::Infeasible { task, others, at, gamma_inf, needed, .. } => {
             let t = &pending[*task];
             let others: Vec<Span> = others.iter().map(|&o| pending[o].origin).filter(|s| *s != t.origin).collect();
-            if *at <= 1e-9 || others.is_empty() {
+            if crate::time::not_after(*at, 0.0) || others.is_empty() {
                 CompileError::FunnelAtStart {
                     span: t.origin,
                     h0: t.h.eval_value(g0),

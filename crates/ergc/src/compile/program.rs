@@ -68,8 +68,13 @@ pub struct PlantProgram {
     pub c: Matrix,
     /// K (m × n); for the double integrator `[kp·I kd·I]` (docs/method.md#erratum-2-the-gain-matrix).
     pub k: Matrix,
-    /// How K was obtained: `given` or `lqr`.
+    /// How K was obtained: `given`, `lqr`, or `auto` (chosen by the checker for the plant's
+    /// bound: [`PlantProgram::gain_design`]).
     pub k_source: String,
+    /// What the checker chose for `auto` gains and why (docs/method.md#automatic-gains); only
+    /// when `k_source` is `auto`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gain_design: Option<crate::check::plants::gains::GainDesign>,
     /// x̄_g = Mx g (n × p).
     pub mx: Matrix,
     /// ū_g = Mu g (m × p).
@@ -363,7 +368,54 @@ impl Guide {
 /// diverged (E0508): [`Program::scene_bound`].
 pub const SCENE_FACTOR: f64 = 100.0;
 
+/// The plan of a program as data (docs/method.md#planning): the governor's nominal path
+/// g_nom(t) at the guide's samples, and one waypoint per reach stage — its target ξ, the time t*
+/// the stage is timed to complete and the planned route that leads there. It restates what the
+/// program holds (`guide`, `construction.stages`) and claims nothing more: safety does not depend
+/// on it (the obstacle rows, Δ and the safe step are those of every run).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plan {
+    /// The guide's sample times, increasing; empty when the program has no guide (the funnels
+    /// rise linearly, or `guide = none`): then nothing but the waypoints is planned.
+    pub t: Vec<f64>,
+    /// g_nom at each sample time (one row of p components per sample).
+    pub g: Vec<Vec<f64>>,
+    /// The reach stages, in the order they are timed.
+    pub waypoints: Vec<Waypoint>,
+}
+
+/// One reach stage of a [`Plan`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Waypoint {
+    /// The stage's task, an index into [`Program::tasks`].
+    pub task: usize,
+    /// The target ξ the governor is led to (p components).
+    pub point: Vec<f64>,
+    /// t*, the time the stage is timed to complete, s.
+    pub t: f64,
+    /// The planned route from the previous waypoint (or g₀) when the straight way is blocked
+    /// (a polyline keeping the route's clearance); empty for a straight full-authority pull.
+    pub route: Vec<Vec<f64>>,
+}
+
 impl Program {
+    /// The plan: g_nom(t) from the guide, a waypoint per reach stage (see [`Plan`]).
+    pub fn plan(&self) -> Plan {
+        let (t, g) = self.guide.as_ref().map_or((Vec::new(), Vec::new()), |guide| (guide.t.clone(), guide.g.clone()));
+        let waypoints = self
+            .construction
+            .stages
+            .iter()
+            .map(|s| Waypoint {
+                task: s.task,
+                point: s.target.clone(),
+                t: s.t_star,
+                route: s.route.as_ref().map_or(Vec::new(), |r| r.route.points.clone()),
+            })
+            .collect();
+        Plan { t, g, waypoints }
+    }
+
     /// The scene a run must stay in: `(centre, bound)` with the centre of the bounding box of the
     /// start output g₀, every obstacle and every region a task names (boxes with an infinite or
     /// non-finite corner left out), and `bound = SCENE_FACTOR · max(1, half the box's largest
@@ -688,6 +740,36 @@ mod tests {
             t_star: 5.0,
             profile: vec![[1.0, -2.0], [2.0, -1.5], [4.0, -1.0], [5.0, 0.25]],
         }
+    }
+
+    #[test]
+    fn the_plan_restates_the_guide_and_the_stages() {
+        let source = include_str!("../../../../specs/examples/slalom.stl");
+        let loaded = crate::pipeline::load(0, source, &crate::pipeline::LoadOptions::default()).expect("the slalom loads");
+        let p = &loaded.program;
+        let plan = p.plan();
+        let guide = p.guide.as_ref().expect("the slalom is guided");
+        assert_eq!((&plan.t, &plan.g), (&guide.t, &guide.g));
+        assert_eq!(plan.waypoints.len(), p.construction.stages.len());
+        for (w, s) in plan.waypoints.iter().zip(&p.construction.stages) {
+            assert_eq!((w.task, &w.point, w.t), (s.task, &s.target, s.t_star));
+            assert_eq!(Some(&w.route), s.route.as_ref().map(|r| &r.route.points));
+        }
+        // The route round the pylons, from g₀ to the target; g_nom keeps clear of every pylon.
+        let (w, route) = (&plan.waypoints[0], p.construction.stages[0].route.as_ref().expect("a planned route"));
+        assert!(w.route.len() > 2);
+        assert_eq!((w.route.first(), w.route.last()), (Some(&p.plant.g0), Some(&w.point)));
+        let kept = plan
+            .g
+            .iter()
+            .flat_map(|g| p.obstacles.iter().map(move |o| o.shape.signed_distance(g) - o.inflation))
+            .fold(f64::INFINITY, f64::min);
+        assert!(kept > 0.5 * route.route.clearance, "g_nom comes within {kept} m of a pylon");
+        // Without a guide only the waypoints are planned.
+        let mut unguided = p.clone();
+        unguided.guide = None;
+        let plan = unguided.plan();
+        assert!(plan.t.is_empty() && plan.g.is_empty() && plan.waypoints.len() == 1);
     }
 
     #[test]

@@ -44,6 +44,17 @@ pub enum RewriteKind {
     Patrol,
 }
 
+impl std::fmt::Display for RewriteKind {
+    /// `choice`, `dwell`, `patrol`, as the JSON spells them.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            RewriteKind::Choice => "choice",
+            RewriteKind::Dwell => "dwell",
+            RewriteKind::Patrol => "patrol",
+        })
+    }
+}
+
 /// One conjunct of the spec as written and the tasks that replace it in an alternative.
 #[derive(Clone, Debug, Serialize)]
 pub struct Rewrite {
@@ -505,9 +516,9 @@ fn travel(program: &Program, m: &Mission) -> (f64, bool, Vec<Arrival>) {
             return (f64::INFINITY, true, arrivals);
         }
         length += leg;
-        let start = crate::geometry::Shape::Ball { center: from.clone(), radius: 1e-9 };
+        let start = crate::geometry::Shape::point(from.clone());
         time = (time + super::least_travel_time(program, &start, leg)).max(p.window.0);
-        too_slow |= time > p.window.1 + 1e-9;
+        too_slow |= crate::time::after(time, p.window.1);
         arrivals.push((p.origin, p.window, time));
         from = target;
     }
@@ -600,11 +611,11 @@ pub(crate) fn alternatives(program: &Program, mission: &Mission) -> Vec<Alternat
 pub(crate) fn retimed(alt: &Alternative, term: usize, earliest: f64, dt: f64) -> Option<Alternative> {
     let Term::Dwell { window: w, .. } = alt.terms.get(term)?.0 else { return None };
     let old = alt.t_star(term)?;
-    if earliest > w.hi + 1e-9 {
+    if crate::time::after(earliest, w.hi) {
         return None;
     }
     let t = on_grid(earliest, dt, w.lo, w.hi);
-    if t <= old + 1e-9 {
+    if crate::time::not_after(t, old) {
         return None;
     }
     let mut next = alt.clone();

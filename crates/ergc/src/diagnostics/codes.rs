@@ -121,6 +121,7 @@ codes! {
     E0609 => "predicate value out of reach",
     E0610 => "unbounded future operator in --follow",
     E0611 => "trace line too long",
+    E0612 => "followed trace truncated or replaced",
     E0701 => "not a shard of a sweep",
     E0702 => "shards of different sweeps",
     E0703 => "sweep shard missing",

@@ -438,7 +438,9 @@ impl From<&crate::compile::CompileError> for Diagnostic {
                     d.help("no η in the range works and no edit of a deadline helps: ψ must hold deeper at the start (move `start` further inside, or widen the region)")
                 }
             }
-            Unreachable { span, deadline, earliest, stall } => unreachable_deadline(*span, *deadline, *earliest, stall, true),
+            Unreachable { span, deadline, earliest, first_entry, stall } => {
+                unreachable_deadline(*span, *deadline, (*earliest, *first_entry), stall, true)
+            }
             Disjoint { span, other, from, to, best, reach } => {
                 let (first, second) = if *reach {
                     (format!("this reach must be done inside [{}, {}]", num(*from), num(*to)), "while this `G` holds")
@@ -550,11 +552,25 @@ impl From<&crate::compile::CompileError> for Diagnostic {
 }
 
 /// W0311 for a reach task that cannot be completed by its deadline: the deadline, the earliest
-/// completion at full authority and the window end that would do (or where the governor stops).
-fn unreachable_deadline(span: crate::span::Span, deadline: f64, earliest: Option<f64>, stall: &[f64], governor_levers: bool) -> Diagnostic {
+/// completion at full authority (the agent's first entry, which a run does not beat, and the
+/// agent at depth, which a construction needs) and the window end that would do (or where the
+/// governor stops).
+fn unreachable_deadline(
+    span: crate::span::Span,
+    deadline: f64,
+    (earliest, first_entry): (Option<f64>, Option<f64>),
+    stall: &[f64],
+    governor_levers: bool,
+) -> Diagnostic {
+    let reach = |e: f64| match first_entry {
+        Some(f) if num(f) != num(e) => {
+            format!("the plant and governor at full authority reach it at {} s at the earliest, and are at depth at {} s", num(f), num(e))
+        }
+        _ => format!("the plant and governor at full authority complete it at {} s at the earliest", num(e)),
+    };
     match earliest {
         Some(e) => Diagnostic::warning(Code::W0311, format!("this task cannot be completed by t = {} s", num(deadline)))
-            .primary(span, format!("the plant and governor at full authority complete it at {} s at the earliest", num(e)))
+            .primary(span, reach(e))
             .note("the estimate simulates the governor with its direction saturated (|u_g,i| = u_max) and Δ as the only brake, from rest at the previous goal; the default funnels are compiled, and the task leans on slack")
             .help(if governor_levers {
                 format!("end the window at {} s or later (e.g. `[…, {}]`), or raise the governor's `u_max` / `gain`", num(e), num((e * 1.1).ceil()))
@@ -606,8 +622,8 @@ impl From<&crate::compile::CompileWarning> for Diagnostic {
                     d.help("a longer window, or a faster governor (its `u_max` or `gain`), gives the funnel more room; no edit is sure to remove the slack: the compiler already chose η, tried later deadlines in the window and funnels along its reachability run with the governor tracking that run, and the speed the governor reaches near obstacles bounds how fast any funnel may rise")
                 }
             }
-            crate::compile::CompileWarning::Unreachable { span, deadline, earliest, stall, governor_levers } => {
-                unreachable_deadline(*span, *deadline, *earliest, stall, *governor_levers)
+            crate::compile::CompileWarning::Unreachable { span, deadline, earliest, first_entry, stall, governor_levers } => {
+                unreachable_deadline(*span, *deadline, (*earliest, *first_entry), stall, *governor_levers)
             }
             crate::compile::CompileWarning::HocbfUnbounded { span } => {
                 Diagnostic::warning(Code::W0413, "the HOCBF baseline runs without an input bound")

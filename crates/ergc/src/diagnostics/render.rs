@@ -25,7 +25,41 @@ pub enum MessageFormat {
 /// The source files diagnostics point into.
 #[derive(Default)]
 pub struct Files {
-    inner: SimpleFiles<String, String>,
+    inner: Numbered,
+}
+
+/// The files with, for each, the number of its first line (1 for a whole file; a line of a
+/// longer file given alone, as `monitor --follow` does, keeps its own number).
+#[derive(Default)]
+struct Numbered {
+    files: SimpleFiles<String, String>,
+    first_line: Vec<usize>,
+}
+
+impl<'a> codespan_reporting::files::Files<'a> for Numbered {
+    type FileId = usize;
+    type Name = String;
+    type Source = &'a str;
+
+    fn name(&'a self, id: usize) -> Result<String, codespan_reporting::files::Error> {
+        self.files.name(id)
+    }
+
+    fn source(&'a self, id: usize) -> Result<&'a str, codespan_reporting::files::Error> {
+        self.files.source(id)
+    }
+
+    fn line_index(&'a self, id: usize, byte_index: usize) -> Result<usize, codespan_reporting::files::Error> {
+        self.files.line_index(id, byte_index)
+    }
+
+    fn line_number(&'a self, id: usize, line_index: usize) -> Result<usize, codespan_reporting::files::Error> {
+        Ok(line_index + self.first_line.get(id).copied().unwrap_or(1))
+    }
+
+    fn line_range(&'a self, id: usize, line_index: usize) -> Result<std::ops::Range<usize>, codespan_reporting::files::Error> {
+        self.files.line_range(id, line_index)
+    }
 }
 
 /// A 1-based line and column (column counted in Unicode scalar values).
@@ -40,17 +74,27 @@ pub struct Position {
 impl Files {
     /// Adds a file and returns its id.
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
-        self.inner.add(name.into(), text.into()) as FileId
+        self.add_from_line(name, text, 1)
+    }
+
+    /// Adds `text` as lines `first_line`, `first_line + 1`, … of the file `name` (a part of a
+    /// file too large or too live to hold whole: a followed trace's line); diagnostics in it
+    /// give those line numbers, in the label and in the excerpt.
+    pub fn add_from_line(&mut self, name: impl Into<String>, text: impl Into<String>, first_line: usize) -> FileId {
+        let id = self.inner.files.add(name.into(), text.into());
+        self.inner.first_line.resize(id, 1);
+        self.inner.first_line.push(first_line.max(1));
+        id as FileId
     }
 
     /// The file's name.
     pub fn name(&self, file: FileId) -> &str {
-        self.inner.get(file as usize).map_or("<unknown>", |f| f.name().as_str())
+        self.inner.files.get(file as usize).map_or("<unknown>", |f| f.name().as_str())
     }
 
     /// The file's text.
     pub fn text(&self, file: FileId) -> &str {
-        self.inner.get(file as usize).map_or("", |f| f.source().as_str())
+        self.inner.files.get(file as usize).map_or("", |f| f.source().as_str())
     }
 
     /// The line and column of a byte offset.

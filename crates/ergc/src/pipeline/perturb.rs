@@ -24,6 +24,7 @@ use crate::compile::Program;
 use crate::report::summary::Summary;
 use crate::report::sweep::shard_range;
 use crate::sim::erg::{Simulator, Truth};
+use crate::sim::quadrotor::{QuadrotorOptions, QuadrotorParams, VehicleTruth};
 
 /// How large the perturbations are.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -66,9 +67,6 @@ pub struct PerturbOptions {
 /// Why a check did not run.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PerturbError {
-    /// The mission's plant is a quadrotor: its rigid body is not perturbed (only its reference
-    /// model would be, and its verdict would then not be the vehicle's).
-    Quadrotor,
     /// The mission runs the HOCBF baseline, which has no governor model to hold fixed.
     Baseline,
     /// A magnitude is negative or not finite, a dt factor not positive, or no copy asked for.
@@ -86,7 +84,6 @@ pub enum PerturbError {
 impl std::fmt::Display for PerturbError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            PerturbError::Quadrotor => write!(f, "--perturb does not perturb a quadrotor's rigid body"),
             PerturbError::Baseline => write!(f, "--perturb runs the ERG controller only"),
             PerturbError::Bad(why) => write!(f, "{why}"),
             PerturbError::TooMany(n) => write!(f, "--perturb {n}: at most {} copies", crate::limits::MAX_SWEEP_RUNS),
@@ -103,7 +100,6 @@ impl PerturbError {
         use crate::diagnostics::{Code, Diagnostic};
         let d = Diagnostic::error(Code::E0415, self.to_string());
         match self {
-            PerturbError::Quadrotor => d.note("the vehicle's own dynamics are not linear; perturbing only its reference model would report a verdict that is not the vehicle's"),
             PerturbError::Baseline => d.help("drop `--controller hocbf` (or the file's `controller = hocbf`) to check the ERG controller"),
             _ => d,
         }
@@ -160,6 +156,9 @@ pub struct Perturbed {
     pub seed: u64,
     /// The magnitudes.
     pub perturbation: Perturbation,
+    /// The plant is a quadrotor: the gain perturbation scales the vehicle's mass and inertia,
+    /// the start one its position and velocity, the disturbance is an acceleration.
+    pub vehicle: bool,
     /// Copies in the whole check.
     pub total: usize,
     /// The copies of this shard, in index order.
@@ -234,15 +233,18 @@ impl Perturbed {
         let factors: Vec<String> = p.dt_factors.iter().map(|f| crate::number::Plain(*f).to_string()).collect();
         let _ = writeln!(
             s,
-            "mission `{}`: {} perturbed cop{} (seed {}{}): start ±{} per state component, gain ±{} % per entry of K, dt × {{{}}}, input disturbance |w_i| ≤ {} held {} s",
+            "mission `{}`: {} perturbed cop{} (seed {}{}): start ±{} per {}, {} ±{} %, dt × {{{}}}, {} |w_i| ≤ {} held {} s",
             self.mission,
             n,
             if n == 1 { "y" } else { "ies" },
             self.seed,
             if n == self.total { String::new() } else { format!(", {n} of {}", self.total) },
             crate::number::Plain(p.start),
+            if self.vehicle { "component of the vehicle's start position and velocity" } else { "state component" },
+            if self.vehicle { "the vehicle's mass and each principal inertia" } else { "gain per entry of K" },
             crate::number::Plain(p.gain * 100.0),
             factors.join(", "),
+            if self.vehicle { "acceleration disturbance" } else { "input disturbance" },
             crate::number::Plain(p.input),
             crate::number::Plain(p.hold),
         );
@@ -257,7 +259,7 @@ impl Perturbed {
         line(&mut s, "worst min Δ", self.worst_dsm());
         line(&mut s, "worst clearance", self.worst_clearance());
         match self.most_slack() {
-            Some(w) if w.value > 1e-9 => line(&mut s, "most slack", Some(w)),
+            Some(w) if crate::sim::trace::slack_used(w.value) => line(&mut s, "most slack", Some(w)),
             Some(_) => {
                 let _ = writeln!(s, "  no copy used slack");
             }
@@ -319,52 +321,110 @@ fn symmetric(rng: &mut rand_chacha::ChaCha8Rng) -> f64 {
     2.0 * unit - 1.0
 }
 
-/// Copy `index`'s draw and the programs it runs: the controller (the nominal program at the
-/// drawn period, started at the drawn state) and its truth.
-fn draw(program: &Program, p: &Perturbation, seed: u64, index: usize) -> Result<(Draw, Program, Truth), String> {
-    use nalgebra::DMatrix;
+/// What a copy's controller runs against: the plant's true gain and disturbance, or (a
+/// quadrotor) the true vehicle beside the file's, which the controller computes with.
+enum World {
+    Plant(Truth),
+    Vehicle(VehicleTruth, QuadrotorParams),
+}
+
+/// The generator of copy `index`: stream `index` of the seed.
+fn stream(seed: u64, index: usize) -> rand_chacha::ChaCha8Rng {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(index as u64);
-    let pl = &program.plant;
-    let (n, m) = (pl.n, pl.m);
-    let start_offset: Vec<f64> = (0..n).map(|_| p.start * symmetric(&mut rng)).collect();
-    let scale: Vec<f64> = (0..m * n).map(|_| 1.0 + p.gain * symmetric(&mut rng)).collect();
-    let factor = p.dt_factors[(rng.next_u64() % p.dt_factors.len() as u64) as usize];
-    let dt = program.simulate.dt * factor;
-    let steps = crate::limits::steps(dt, program.simulate.horizon).map_err(|e| format!("dt = {dt} s: {e:?}"))?;
-    let hold = ((p.hold / dt).round() as usize).max(1);
-    let mut w = Vec::with_capacity((steps + 1) * m);
-    let mut block = vec![0.0; m];
-    let mut input = 0.0f64;
+    rng
+}
+
+/// A disturbance of `width` components per step, each `|w_i| ≤ size` drawn anew every `hold`
+/// steps, over steps 0..=steps; and its largest |w_i|.
+fn disturbance(rng: &mut rand_chacha::ChaCha8Rng, size: f64, width: usize, hold: usize, steps: usize) -> (Vec<f64>, f64) {
+    let mut w = Vec::with_capacity((steps + 1) * width);
+    let mut block = vec![0.0; width];
+    let mut largest = 0.0f64;
     for k in 0..=steps {
         if k % hold == 0 {
             for b in block.iter_mut() {
-                *b = p.input * symmetric(&mut rng);
-                input = input.max(b.abs());
+                *b = size * symmetric(rng);
+                largest = largest.max(b.abs());
             }
         }
         w.extend_from_slice(&block);
     }
+    (w, largest)
+}
 
-    let (a, b, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.k.to_dmatrix());
-    let (mx, mu) = (pl.mx.to_dmatrix(), pl.mu.to_dmatrix());
-    let zoh = |a_cl: &DMatrix<f64>, e: &DMatrix<f64>| crate::linalg::zoh(a_cl, e, dt).map_err(|e| format!("{e:?}"));
+/// The controller at period `dt`: the nominal program with Φ, Γ of its model re-discretised
+/// (the funnels are functions of continuous time).
+fn at_period(program: &Program, dt: f64, steps: usize) -> Result<Program, String> {
+    let pl = &program.plant;
     let mut controller = program.clone();
-    controller.simulate.dt = dt;
-    controller.simulate.steps = steps;
-    for (x, d) in controller.plant.x0.iter_mut().zip(&start_offset) {
-        *x += d;
-    }
-    if factor != 1.0 {
-        let (phi, gamma) = zoh(&(&a + &b * &k), &(&b * (&mu - &k * &mx)))?;
+    if dt != program.simulate.dt {
+        let (a, b, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.k.to_dmatrix());
+        let (mx, mu) = (pl.mx.to_dmatrix(), pl.mu.to_dmatrix());
+        let (phi, gamma) = crate::linalg::zoh(&(&a + &b * &k), &(&b * (&mu - &k * &mx)), dt).map_err(|e| format!("{e:?}"))?;
         controller.plant.phi = crate::compile::to_matrix(&phi);
         controller.plant.gamma = crate::compile::to_matrix(&gamma);
     }
+    controller.simulate.dt = dt;
+    controller.simulate.steps = steps;
+    Ok(controller)
+}
+
+/// Copy `index`'s draw, the controller it runs (the nominal program at the drawn period) and
+/// the world the controller does not know.
+///
+/// A linear plant: the controller starts at the drawn state (it measures x), the plant applies
+/// K' and receives u + w. A quadrotor (`vehicle`): the controller — the ERG on its reference
+/// model and the geometric controller with the file's mass and inertia — starts as in the file,
+/// and the rigid body starts offset in position and velocity, has its mass and each principal
+/// inertia scaled by 1 + δ (|δ| ≤ the gain perturbation) and feels an acceleration disturbance.
+fn draw(
+    program: &Program,
+    p: &Perturbation,
+    seed: u64,
+    index: usize,
+    vehicle: Option<&QuadrotorParams>,
+) -> Result<(Draw, Program, World), String> {
+    use nalgebra::DMatrix;
+    let mut rng = stream(seed, index);
+    let pl = &program.plant;
+    let (n, m) = (pl.n, pl.m);
+    // The vehicle's start: 3 position and 3 velocity offsets; its model error: mass and inertia.
+    let (offsets, scales, width) = match vehicle {
+        Some(_) => (6, 4, 3),
+        None => (n, m * n, m),
+    };
+    let start_offset: Vec<f64> = (0..offsets).map(|_| p.start * symmetric(&mut rng)).collect();
+    let scale: Vec<f64> = (0..scales).map(|_| 1.0 + p.gain * symmetric(&mut rng)).collect();
+    let factor = p.dt_factors[(rng.next_u64() % p.dt_factors.len() as u64) as usize];
+    let dt = program.simulate.dt * factor;
+    let steps = crate::limits::steps(dt, program.simulate.horizon).map_err(|e| format!("dt = {dt} s: {e:?}"))?;
+    let hold = ((p.hold / dt).round() as usize).max(1);
+    let (w, input) = disturbance(&mut rng, p.input, width, hold, steps);
+    let gain_change = scale.iter().fold(0.0f64, |acc, s| acc.max((s - 1.0).abs()));
+    let mut controller = at_period(program, dt, steps)?;
+    let draw = Draw { index, start_offset, gain_change, dt, input };
+    if let Some(params) = vehicle {
+        let o = &draw.start_offset;
+        let truth = VehicleTruth {
+            mass: params.mass * scale[0],
+            inertia: [params.inertia[0] * scale[1], params.inertia[1] * scale[2], params.inertia[2] * scale[3]],
+            start_position: [o[0], o[1], o[2]],
+            start_velocity: [o[3], o[4], o[5]],
+            w: w.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        };
+        return Ok((draw, controller, World::Vehicle(truth, params.clone())));
+    }
+    for (x, d) in controller.plant.x0.iter_mut().zip(&draw.start_offset) {
+        *x += d;
+    }
+    let (a, b, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.k.to_dmatrix());
+    let (mx, mu) = (pl.mx.to_dmatrix(), pl.mu.to_dmatrix());
+    let zoh = |a_cl: &DMatrix<f64>, e: &DMatrix<f64>| crate::linalg::zoh(a_cl, e, dt).map_err(|e| format!("{e:?}"));
     let k_true = DMatrix::from_fn(m, n, |i, j| k[(i, j)] * scale[i * n + j]);
     let a_cl = &a + &b * &k_true;
     let (phi, gamma) = zoh(&a_cl, &(&b * (&mu - &k_true * &mx)))?;
     let (_, gamma_w) = zoh(&a_cl, &b)?;
-    let gain_change = scale.iter().fold(0.0f64, |acc, s| acc.max((s - 1.0).abs()));
     let truth = Truth {
         k: crate::compile::to_matrix(&k_true),
         phi: crate::compile::to_matrix(&phi),
@@ -372,14 +432,11 @@ fn draw(program: &Program, p: &Perturbation, seed: u64, index: usize) -> Result<
         gamma_w: crate::compile::to_matrix(&gamma_w),
         w,
     };
-    Ok((Draw { index, start_offset, gain_change, dt, input }, controller, truth))
+    Ok((draw, controller, World::Plant(truth)))
 }
 
 /// Checks the options before anything runs.
 fn validate(loaded: &Loaded, options: &PerturbOptions) -> Result<(), PerturbError> {
-    if loaded.quadrotor().is_some() {
-        return Err(PerturbError::Quadrotor);
-    }
     if loaded.controller() != Controller::Erg {
         return Err(PerturbError::Baseline);
     }
@@ -447,6 +504,7 @@ pub fn perturb(
         mission: loaded.mission.name.clone(),
         seed: options.seed,
         perturbation: options.perturbation.clone(),
+        vehicle: loaded.quadrotor().is_some(),
         total: options.copies,
         copies,
     })
@@ -454,19 +512,37 @@ pub fn perturb(
 
 fn run_copy(loaded: &Loaded, options: &PerturbOptions, index: usize) -> CopyRun {
     let failed = |draw: Draw, error: String| CopyRun { draw, summary: None, satisfaction: "failed".into(), error: Some(error) };
-    let (draw, controller, truth) = match draw(&loaded.program, &options.perturbation, options.seed, index) {
+    let vehicle = loaded.quadrotor().map(|(params, _)| params);
+    let (draw, controller, world) = match draw(&loaded.program, &options.perturbation, options.seed, index, vehicle.as_ref()) {
         Ok(d) => d,
         Err(e) => {
             let d = Draw { index, start_offset: vec![], gain_change: f64::NAN, dt: f64::NAN, input: f64::NAN };
             return failed(d, e);
         }
     };
-    let trace = Simulator::with_truth(&controller, &truth).run();
-    // The report's re-integration between samples uses the plant's K: the true one.
-    let mut world = controller.clone();
-    world.plant.k = truth.k.clone();
     let timing = crate::report::Timing::default();
-    match crate::report::report(&loaded.mission, &loaded.source, &world, &trace, Controller::Erg.name(), timing) {
+    let (report, trace) = match &world {
+        World::Plant(truth) => {
+            let trace = Simulator::with_truth(&controller, truth).run();
+            // The report's re-integration between samples uses the plant's K: the true one.
+            let mut plant = controller.clone();
+            plant.plant.k = truth.k.clone();
+            (crate::report::report(&loaded.mission, &loaded.source, &plant, &trace, Controller::Erg.name(), timing), trace)
+        }
+        World::Vehicle(truth, params) => {
+            let run = match crate::sim::quadrotor::simulate_in(&controller, params, &QuadrotorOptions::default(), Some(truth)) {
+                Ok(run) => run,
+                Err(e) => return failed(draw, format!("{e:?}")),
+            };
+            // The report's vehicle is the one flown: its clearance at every sub-step, its
+            // tracking error against the reference model's clearance.
+            let flown = QuadrotorParams { mass: truth.mass, inertia: truth.inertia, ..params.clone() };
+            let report = crate::report::vehicle::quadrotor_report(&loaded.mission, &loaded.source, &controller, &flown, &run, timing)
+                .map(|(report, _)| report);
+            (report, run.trace)
+        }
+    };
+    match report {
         Ok(report) => {
             let mut summary = Summary::of(Controller::Erg, &report, &trace);
             summary.wall_ms = 0.0;
@@ -494,7 +570,7 @@ mod tests {
         let l = loaded(MISSION);
         let nominal = crate::sim::erg::simulate(&l.program);
         let p = Perturbation { start: 0.0, gain: 0.0, dt_factors: vec![1.0], input: 0.0, hold: 0.5 };
-        let (_, controller, truth) = draw(&l.program, &p, 7, 3).unwrap();
+        let (_, controller, World::Plant(truth)) = draw(&l.program, &p, 7, 3, None).unwrap() else { panic!("a linear plant") };
         let run = Simulator::with_truth(&controller, &truth).run();
         assert_eq!(run.len(), nominal.len());
         for i in 0..l.program.plant.n {
@@ -510,7 +586,7 @@ mod tests {
     fn the_truth_is_the_perturbed_continuous_plant() {
         let l = loaded(MISSION);
         let p = Perturbation { start: 0.2, gain: 0.3, dt_factors: vec![2.0], input: 0.5, hold: 0.1 };
-        let (_, controller, truth) = draw(&l.program, &p, 11, 0).unwrap();
+        let (_, controller, World::Plant(truth)) = draw(&l.program, &p, 11, 0, None).unwrap() else { panic!("a linear plant") };
         let pl = &controller.plant;
         let (a, b, mx, mu, k) = (pl.a.to_dmatrix(), pl.b.to_dmatrix(), pl.mx.to_dmatrix(), pl.mu.to_dmatrix(), truth.k.to_dmatrix());
         let x0 = nalgebra::DVector::from_vec(pl.x0.clone());
@@ -560,6 +636,30 @@ mod tests {
         let r = perturb(&l, &PerturbOptions { copies: 2, seed: 1, perturbation: small, shard: None, threads: Some(1) }, &|_| {}, &|| false)
             .unwrap();
         assert_eq!((r.safe(), r.satisfied()), (2, 2), "{}", r.text());
+    }
+
+    /// A quadrotor's copies perturb the rigid body: with nothing perturbed a copy is the
+    /// nominal flight (the vehicle's samples equal), and a disturbance far beyond what the
+    /// geometric controller rejects within the obstacles' clearance is seen.
+    #[test]
+    fn a_quadrotor_copy_perturbs_the_vehicle() {
+        let l = loaded(include_str!("../../../../specs/paper/quadrotor.stl"));
+        let (params, _) = l.quadrotor().expect("a quadrotor");
+        let none = Perturbation { start: 0.0, gain: 0.0, dt_factors: vec![1.0], input: 0.0, hold: 0.5 };
+        let (_, controller, World::Vehicle(truth, _)) = draw(&l.program, &none, 4, 2, Some(&params)).unwrap() else {
+            panic!("a vehicle world")
+        };
+        let nominal = crate::sim::quadrotor::simulate(&l.program, &params, &QuadrotorOptions::default()).unwrap();
+        let copy = crate::sim::quadrotor::simulate_in(&controller, &params, &QuadrotorOptions::default(), Some(&truth)).unwrap();
+        assert_eq!(copy.trace.y, nominal.trace.y);
+        let r = perturb(&l, &PerturbOptions { copies: 2, seed: 1, perturbation: none, shard: None, threads: Some(1) }, &|_| {}, &|| false)
+            .unwrap();
+        assert_eq!((r.safe(), r.satisfied(), r.verified()), (2, 2, 2), "{}", r.text());
+        assert!(r.text().contains("the vehicle's mass and each principal inertia"), "{}", r.text());
+        let gust = Perturbation { start: 0.0, gain: 0.0, dt_factors: vec![1.0], input: 8.0, hold: 3.0 };
+        let r = perturb(&l, &PerturbOptions { copies: 3, seed: 1, perturbation: gust, shard: None, threads: Some(1) }, &|_| {}, &|| false)
+            .unwrap();
+        assert!(r.copies.iter().any(|c| c.satisfaction != "verified" || !c.success()), "{}", r.text());
     }
 
     #[test]

@@ -66,6 +66,12 @@ pub fn trace_columns(program: &Program, trace: &Trace) -> Columns {
     for (o, c) in program.obstacles.iter().zip(&trace.clearance) {
         out.push((format!("clearance_{}", o.name), Column::Float(c[..n].to_vec())));
     }
+    if trace.clearance.is_empty() && !program.obstacles.is_empty() {
+        // A map past limits::CLEARANCE_COLUMNS obstacles: the smallest clearance and its obstacle.
+        out.push(("clearance_min".into(), Column::Float(or(&trace.clearance_min, f64::NAN))));
+        let nearest = (0..n).map(|k| trace.clearance_nearest.get(k).filter(|&&j| j != u32::MAX).map(|&j| j as u64));
+        out.push(("clearance_nearest".into(), Column::Int(nearest.collect())));
+    }
     out.push(("slack".into(), Column::Float(or(&trace.slack, 0.0))));
     let status = (0..n).map(|k| trace.qp_status.get(k).map_or_else(|| "none".to_string(), |s| format!("{s:?}").to_lowercase()));
     out.push(("qp_status".into(), Column::Text(status.collect())));

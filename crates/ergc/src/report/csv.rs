@@ -143,7 +143,13 @@ pub fn trace_csv_rows(program: &Program, trace: &Trace, rows: &[usize]) -> Strin
     header.extend((0..trace.u_g.len()).map(|i| format!("ug{i}")));
     header.extend((0..trace.u.len()).map(|i| format!("u{i}")));
     header.extend(["v", "task_barrier", "governor_clearance"].map(String::from));
-    header.extend(program.obstacles.iter().map(|o| format!("clearance_{}", o.name)));
+    header.extend(program.obstacles.iter().zip(&trace.clearance).map(|(o, _)| format!("clearance_{}", o.name)));
+    // A map past limits::CLEARANCE_COLUMNS obstacles: the smallest clearance and its obstacle's
+    // index in the mission's order.
+    let compact = trace.clearance.is_empty() && !program.obstacles.is_empty();
+    if compact {
+        header.extend(["clearance_min", "clearance_nearest"].map(String::from));
+    }
     header.extend(["slack", "qp_status", "active_tasks"].map(String::from));
     let mut out = Table::new();
     out.header(&header);
@@ -165,6 +171,13 @@ pub fn trace_csv_rows(program: &Program, trace: &Trace, rows: &[usize]) -> Strin
         out.num(at(&trace.governor_clearance, k, f64::NAN));
         for c in &trace.clearance {
             out.num(c[k]);
+        }
+        if compact {
+            out.num(at(&trace.clearance_min, k, f64::NAN));
+            match trace.clearance_nearest.get(k) {
+                Some(&j) if j != u32::MAX => out.show(j),
+                _ => out.text(""),
+            }
         }
         out.num(at(&trace.slack, k, 0.0));
         match trace.qp_status.get(k) {

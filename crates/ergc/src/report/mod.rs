@@ -28,7 +28,7 @@ use crate::span::Span;
 pub use crate::number::round;
 
 /// The schema version of `report.json` (`docs/schema/report.schema.json`).
-pub const REPORT_SCHEMA: u32 = 5;
+pub const REPORT_SCHEMA: u32 = 6;
 
 /// A whole run's report.
 #[derive(Clone, Debug, Serialize)]
@@ -52,7 +52,8 @@ pub struct Report {
     pub completion: Completion,
     /// Dynamic safety margin (absent without a governor).
     pub dsm: Option<Extremum>,
-    /// The agent's clearance to each obstacle.
+    /// The agent's clearance to each obstacle; past [`crate::limits::CLEARANCE_COLUMNS`]
+    /// obstacles one entry, the smallest over every obstacle (`obstacle` names where).
     pub clearance: Vec<ObstacleClearance>,
     /// The agent's clearance between samples: the closed loop re-integrated exactly at
     /// [`FINE_RESOLUTION`] sub-steps per step (g held), minimum over all obstacles.
@@ -75,6 +76,12 @@ pub struct Report {
     /// other warnings), each with its code and where in the source it points.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub compile_events: Vec<CompileEvent>,
+    /// How the compiler lowered a spec with a choice, a dwell or a patrol (the program's
+    /// `resolution`, docs/method.md#choices): the conjuncts as written and the tasks compiled in
+    /// their place, and why; absent for a spec compiled as written. The verdict above is on the
+    /// spec as written, not on the tasks compiled.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compiled_as: Option<CompiledAs>,
     /// Samples, step and horizon.
     pub samples: usize,
     /// Step in seconds.
@@ -318,6 +325,9 @@ fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
     let c = pl.c.to_dmatrix();
     let mut best = FineClearance { min: f64::INFINITY, at: 0.0, obstacle: String::new(), resolution: FINE_RESOLUTION };
     let mut y = vec![0.0; pl.p];
+    // The nearest obstacle of each sub-step through the spatial index: the linear scan's first
+    // smallest clearance (crate::spatial).
+    let index = crate::sim::erg::obstacle_index(program);
     for step in 0..trace.len() - 1 {
         let mut x = nalgebra::DVector::from_iterator(pl.n, (0..pl.n).map(|i| trace.x[i][step]));
         let g = if governed {
@@ -333,12 +343,11 @@ fn fine_clearance(program: &Program, trace: &Trace) -> Option<FineClearance> {
             }
             let yv = &c * &x;
             y.copy_from_slice(yv.as_slice());
-            for o in &program.obstacles {
-                let d = o.shape.signed_distance(&y) - o.inflation;
+            if let Some((j, d)) = crate::sim::erg::nearest_obstacle(program, &index, &y) {
                 if d < best.min {
                     best.min = d;
                     best.at = trace.t[step] + sub as f64 * h;
-                    best.obstacle.clone_from(&o.name);
+                    best.obstacle.clone_from(&program.obstacles[j].name);
                 }
             }
         }
@@ -451,7 +460,7 @@ pub struct SlackSummary {
     /// When.
     #[serde(serialize_with = "crate::number::json::f64")]
     pub at: f64,
-    /// Samples with slack > 1e-9.
+    /// Samples that used slack (`sim::trace::slack_used`).
     pub samples: usize,
 }
 
@@ -489,6 +498,87 @@ pub struct CompileEvent {
     pub help: Option<String>,
 }
 
+/// The 1-based line and column (in characters) of byte `offset` of `source`.
+fn position(source: &str, offset: u32) -> crate::diagnostics::render::Position {
+    let offset = (offset as usize).min(source.len());
+    let before = source.get(..offset).unwrap_or(source);
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
+    crate::diagnostics::render::Position { line, column }
+}
+
+/// The choices and rewrites the compiler made, as `report.json` keeps them
+/// ([`crate::compile::rewrite::Resolution`] with its spans read in the source).
+#[derive(Clone, Debug, Serialize)]
+pub struct CompiledAs {
+    /// The alternative compiled, 1-based.
+    pub chosen: usize,
+    /// Why that one.
+    pub reason: String,
+    /// Each rewritten conjunct of the alternative compiled.
+    pub rewrites: Vec<CompiledConjunct>,
+    /// Every alternative listed, in the order tried.
+    pub alternatives: Vec<CompiledAlternative>,
+}
+
+/// One alternative the compiler listed.
+#[derive(Clone, Debug, Serialize)]
+pub struct CompiledAlternative {
+    /// Its tasks, in words.
+    pub tasks: Vec<String>,
+    /// The planned route's length through its reach tasks, m (`None`: a stage has no route).
+    pub travel: Option<f64>,
+    /// Whether the governor's least travel time along that route misses a window end.
+    pub too_slow: bool,
+    /// `verified`, a warning or error with its message, or `not compiled`.
+    pub outcome: String,
+}
+
+/// One conjunct of the spec as written and what was compiled in its place.
+#[derive(Clone, Debug, Serialize)]
+pub struct CompiledConjunct {
+    /// The conjunct as written (its source text on one line).
+    pub clause: String,
+    /// Where it starts.
+    pub start: crate::diagnostics::render::Position,
+    /// `choice`, `dwell`, `patrol`.
+    pub kinds: Vec<crate::compile::rewrite::RewriteKind>,
+    /// The tasks compiled in its place.
+    pub tasks: Vec<String>,
+    /// Why these.
+    pub reason: String,
+}
+
+/// `program`'s resolution as the report shows it (`None` for a spec compiled as written).
+pub fn compiled_as(source: &str, program: &Program) -> Option<CompiledAs> {
+    let r = program.resolution.as_ref()?;
+    let rewrites = r
+        .rewrites
+        .iter()
+        .map(|w| {
+            let text = source.get(w.origin.start as usize..w.origin.end as usize).unwrap_or("");
+            CompiledConjunct {
+                clause: text.split_whitespace().collect::<Vec<_>>().join(" "),
+                start: position(source, w.origin.start),
+                kinds: w.kinds.clone(),
+                tasks: w.tasks.clone(),
+                reason: w.reason.clone(),
+            }
+        })
+        .collect();
+    let alternatives = r
+        .alternatives
+        .iter()
+        .map(|a| CompiledAlternative {
+            tasks: a.tasks.clone(),
+            travel: a.travel.is_finite().then_some(a.travel),
+            too_slow: a.too_slow,
+            outcome: a.outcome.clone(),
+        })
+        .collect();
+    Some(CompiledAs { chosen: r.chosen + 1, reason: r.reason.clone(), rewrites, alternatives })
+}
+
 /// The diagnostics `warnings` (spans into `source`) as `report.json`'s `compile_events`.
 pub fn compile_events(source: &str, warnings: &[crate::diagnostics::Diagnostic]) -> Vec<CompileEvent> {
     warnings
@@ -496,13 +586,7 @@ pub fn compile_events(source: &str, warnings: &[crate::diagnostics::Diagnostic])
         .map(|d| {
             let primary = d.labels.iter().find(|l| l.primary);
             let span = primary.map(|l| l.span);
-            let start = span.map(|s| {
-                let offset = (s.start as usize).min(source.len());
-                let before = source.get(..offset).unwrap_or(source);
-                let line = before.matches('\n').count() + 1;
-                let column = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
-                crate::diagnostics::render::Position { line, column }
-            });
+            let start = span.map(|s| position(source, s.start));
             CompileEvent {
                 code: d.code,
                 severity: d.severity,
@@ -598,6 +682,9 @@ fn event_message(e: &crate::sim::trace::Event) -> String {
 fn non_finite_margins(program: &Program, trace: &Trace) -> Vec<ReportEvent> {
     let mut margins: Vec<(String, &[f64])> =
         program.obstacles.iter().zip(&trace.clearance).map(|(o, c)| (format!("clearance to `{}`", o.name), c.as_slice())).collect();
+    if trace.clearance.is_empty() && !trace.clearance_min.is_empty() {
+        margins.push(("clearance to the nearest obstacle".into(), &trace.clearance_min));
+    }
     if !program.obstacles.is_empty() {
         margins.push(("governor's clearance".into(), &trace.governor_clearance));
     }
@@ -626,6 +713,27 @@ fn non_finite_margins(program: &Program, trace: &Trace) -> Vec<ReportEvent> {
 
 /// The smallest value and when it first occurs; NaN if any value is NaN (a NaN is not a
 /// large margin).
+/// The agent's smallest clearance per obstacle, from the trace's columns; for a trace without
+/// them (a map past [`crate::limits::CLEARANCE_COLUMNS`] obstacles) one entry: the smallest of
+/// [`Trace::clearance_min`] over the run (the smallest over every obstacle and sample, as the
+/// columns' smallest would be), named by the obstacle where it was reached, with the samples at
+/// which some clearance was negative.
+fn obstacle_clearances(program: &Program, trace: &Trace) -> Vec<ObstacleClearance> {
+    if trace.clearance.is_empty() && !program.obstacles.is_empty() && !trace.clearance_min.is_empty() {
+        let extremum = minimum(&trace.clearance_min, &trace.t);
+        let at = trace.t.iter().position(|t| *t == extremum.at).unwrap_or(0);
+        let nearest = trace.clearance_nearest.get(at).and_then(|&j| program.obstacles.get(j as usize));
+        let obstacle = nearest.map_or_else(|| "every obstacle".to_string(), |o| o.name.clone());
+        return vec![ObstacleClearance { obstacle, extremum }];
+    }
+    program
+        .obstacles
+        .iter()
+        .zip(&trace.clearance)
+        .map(|(o, c)| ObstacleClearance { obstacle: o.name.clone(), extremum: minimum(c, &trace.t) })
+        .collect()
+}
+
 fn minimum(values: &[f64], times: &[f64]) -> Extremum {
     let mut min = f64::INFINITY;
     let mut at = times.first().copied().unwrap_or(0.0);
@@ -720,12 +828,7 @@ pub fn report_with_fine_clearance(
         (Some(g), Some(a), _) if a < g => Some(format!("the agent completed the reach tasks {:.2} s before the governor", g - a)),
         _ => None,
     };
-    let clearance: Vec<ObstacleClearance> = program
-        .obstacles
-        .iter()
-        .zip(&trace.clearance)
-        .map(|(o, c)| ObstacleClearance { obstacle: o.name.clone(), extremum: minimum(c, &trace.t) })
-        .collect();
+    let clearance = obstacle_clearances(program, trace);
     // With no obstacle and no input bound nothing limits the governor: Δ is unbounded and the
     // simulator's placeholder is not a margin worth reporting.
     let dsm_bounded = !program.obstacles.is_empty() || program.plant.u_max.is_some();
@@ -737,7 +840,7 @@ pub fn report_with_fine_clearance(
             slack.max = *s;
             slack.at = *t;
         }
-        if *s > 1e-9 {
+        if crate::sim::trace::slack_used(*s) {
             slack.samples += 1;
         }
     }
@@ -802,6 +905,7 @@ pub fn report_with_fine_clearance(
         max_speed,
         events,
         compile_events: Vec::new(),
+        compiled_as: compiled_as(source, program),
         samples: trace.len(),
         dt: program.simulate.dt,
         horizon: program.simulate.horizon,
@@ -888,6 +992,39 @@ impl Report {
         let _ = writeln!(s, "  max slack {} ({} samples)", at_least(self.slack.max, 3), self.slack.samples);
         if let (Some(u), Some(v)) = (&self.max_input, &self.max_speed) {
             let _ = writeln!(s, "  max |u| = {} at {:.2} s, max speed = {} at {:.2} s", f(u.max), round(u.at, 2), f(v.max), round(v.at, 2));
+        }
+        if let Some(c) = &self.compiled_as {
+            let _ = writeln!(
+                s,
+                "  compiled as alternative {} of {} ({}); the verdict is on the spec as written:",
+                c.chosen,
+                c.alternatives.len(),
+                c.reason
+            );
+            for w in &c.rewrites {
+                let kinds: Vec<String> = w.kinds.iter().map(|k| k.to_string()).collect();
+                let _ = writeln!(
+                    s,
+                    "    line {}:{} `{}` ({}) as {}",
+                    w.start.line,
+                    w.start.column,
+                    w.clause,
+                    kinds.join(" + "),
+                    w.tasks.join(" & ")
+                );
+                let _ = writeln!(s, "      because: {}", w.reason);
+            }
+            // The alternatives compiled, and the first not compiled: what the choice was against.
+            let shown = c.alternatives.iter().position(|a| a.outcome == "not compiled").map_or(c.alternatives.len(), |k| k + 1);
+            for (k, a) in c.alternatives.iter().enumerate().take(shown.max(c.chosen)) {
+                let travel = a.travel.map_or("no planned route".to_string(), |v| format!("planned route {} m", f(v)));
+                let slow = if a.too_slow { ", misses a window at the governor's largest speed" } else { "" };
+                let mark = if k + 1 == c.chosen { "*" } else { " " };
+                let _ = writeln!(s, "    {mark} {}. {} ({travel}{slow}): {}", k + 1, a.tasks.join(" & "), a.outcome);
+            }
+            if c.alternatives.len() > shown.max(c.chosen) {
+                let _ = writeln!(s, "      … {} more, not compiled", c.alternatives.len() - shown.max(c.chosen));
+            }
         }
         for e in &self.compile_events {
             let at = e.start.map(|p| format!(" (line {}:{})", p.line, p.column)).unwrap_or_default();

@@ -34,7 +34,7 @@ pub struct Summary {
     /// Largest task slack.
     #[serde(serialize_with = "crate::number::json::f64")]
     pub max_slack: f64,
-    /// Samples with slack > 1e-9.
+    /// Samples that used slack (`sim::trace::slack_used`).
     pub slack_samples: usize,
     /// The largest agent input component |u_i| (0 without samples).
     #[serde(serialize_with = "crate::number::json::f64")]

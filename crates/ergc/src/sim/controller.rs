@@ -32,6 +32,8 @@ use crate::sim::qp::{AnySolver, QpProblem, QpSolution, QpSolver};
 use crate::sim::trace::{record_event, Event, EventKind};
 use crate::smooth::SmoothMin;
 
+pub mod admit;
+
 /// What the last [`Controller::step`] did with the governor.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -169,6 +171,10 @@ pub struct Controller<'a> {
     /// [`crate::sim::erg::Truth`]); `None` for the program's own.
     gain: Option<&'a Matrix>,
     s: Work,
+    /// The state measured at the last public step (`None` before the first, after a reset).
+    measured: Option<Vec<f64>>,
+    /// The open-loop hold [`Controller::admit`] builds on its first call.
+    open_loop: Option<admit::OpenLoop>,
 }
 
 /// The controller's state and buffers (split from the program so that a step borrows both).
@@ -192,10 +198,21 @@ struct Work {
     grad_ds: Vec<f64>,
     grad_b: Vec<f64>,
     row: Vec<f64>,
+    /// The obstacles whose governor row the step evaluates (those within reach,
+    /// [`crate::spatial::ShapeIndex::within`]), with their `sd_j(g) − inflation_j` and gradients.
+    candidates: Vec<usize>,
     obstacle_sd: Vec<f64>,
     obstacle_grad: Vec<f64>,
-    /// The agent's clearance to each obstacle at the last step.
+    /// Whether the step computes the agent's clearance to every obstacle (a map of at most
+    /// [`crate::limits::CLEARANCE_COLUMNS`] obstacles, or asked for): else only the nearest's
+    /// and those of the obstacles the output may be inside.
+    every_clearance: bool,
+    /// The agent's clearance to each obstacle at the last step (when `every_clearance`).
     clearance: Vec<f64>,
+    /// The agent's nearest obstacle at the last step and its clearance.
+    nearest_clearance: Option<(usize, f64)>,
+    /// The governor's nearest obstacle at the last step (the next search's first candidate).
+    governor_nearest: Option<usize>,
     switch: TaskSwitch,
     conjuncts: Vec<ConjunctStatus>,
     scene: (Vec<f64>, f64),
@@ -240,7 +257,7 @@ impl<'a> Controller<'a> {
 
     fn build(prog: Cow<'a, Program>) -> Self {
         let s = Work::new(&prog);
-        Controller { prog, gain: None, s }
+        Controller { prog, gain: None, s, measured: None, open_loop: None }
     }
 
     /// The program it runs.
@@ -268,6 +285,7 @@ impl<'a> Controller<'a> {
         s.status = StepStatus::Idle;
         s.last_t = None;
         s.events.clear();
+        self.measured = None;
     }
 
     /// One control step at sample time `t` with the measured plant state `x` (n components);
@@ -307,6 +325,10 @@ impl<'a> Controller<'a> {
         let result = self.step_with(t, x, &mut events, true);
         self.s.events = events;
         self.s.last_t = Some(t);
+        match &mut self.measured {
+            Some(m) => m.copy_from_slice(x),
+            None => self.measured = Some(x.to_vec()),
+        }
         match result {
             Ok(_) => Ok(&self.s.u),
             Err(halt) => Err(halt.error),
@@ -434,9 +456,29 @@ impl<'a> Controller<'a> {
         &self.s.y
     }
 
-    /// The agent's clearance to each obstacle at the last step, `sd_j(C x_k) − inflation_j`.
+    /// The agent's clearance to each obstacle at the last step, `sd_j(C x_k) − inflation_j`,
+    /// for a map of at most [`crate::limits::CLEARANCE_COLUMNS`] obstacles (or after
+    /// [`Controller::every_clearance`]); empty for a larger one, whose step computes only
+    /// [`Controller::nearest_clearance`] (and the clearances of the obstacles the output may be
+    /// inside, for the collision events).
     pub fn clearance(&self) -> &[f64] {
-        &self.s.clearance
+        if self.s.every_clearance {
+            &self.s.clearance
+        } else {
+            &[]
+        }
+    }
+
+    /// The agent's nearest obstacle at the last step and its clearance `sd_j(C x_k) −
+    /// inflation_j` (the first of equal ones; `None` without obstacles).
+    pub fn nearest_clearance(&self) -> Option<(usize, f64)> {
+        self.s.nearest_clearance
+    }
+
+    /// Whether the steps compute the agent's clearance to every obstacle
+    /// ([`Controller::clearance`]), whatever their number: `O(N)` a step when on.
+    pub fn every_clearance(&mut self, on: bool) {
+        self.s.every_clearance = on;
     }
 
     /// The governor direction u_g of the last step.
@@ -491,9 +533,13 @@ impl Work {
             grad_ds: vec![0.0; p],
             grad_b: vec![0.0; p],
             row: vec![0.0; nz],
-            obstacle_sd: vec![0.0; prog.obstacles.len()],
-            obstacle_grad: vec![0.0; prog.obstacles.len() * p],
+            candidates: Vec::with_capacity(prog.obstacles.len()),
+            obstacle_sd: Vec::with_capacity(prog.obstacles.len()),
+            obstacle_grad: Vec::with_capacity(prog.obstacles.len() * p),
+            every_clearance: crate::limits::clearance_columns(prog.obstacles.len()),
             clearance: vec![0.0; prog.obstacles.len()],
+            nearest_clearance: None,
+            governor_nearest: None,
             switch: TaskSwitch::new(&prog.tasks),
             conjuncts: vec![ConjunctStatus::Active; prog.tasks.len()],
             scene_detail: crate::sim::trace::scene_detail(&scene),
@@ -556,28 +602,64 @@ impl Work {
             self.u[i] += self.ubar[i];
         }
 
-        // Obstacles: governor barriers, nearest distance d_s, agent clearance.
-        let mut d_s = f64::INFINITY;
-        let mut nearest = usize::MAX;
-        for (j, ob) in prog.obstacles.iter().enumerate() {
-            let grad = &mut self.obstacle_grad[j * p..(j + 1) * p];
-            let sd = ob.shape.signed_distance_grad(&self.g, Some(grad)) - ob.inflation;
-            self.obstacle_sd[j] = sd;
-            if sd < d_s {
-                d_s = sd;
-                nearest = j;
+        // Obstacles, through the spatial index (crate::spatial: every answer is the linear
+        // scan's): the agent's clearances — every obstacle's for a small map, else the nearest's
+        // and those the output may be inside (a collision, sd_j(y) − inflation_j < 0, needs the
+        // lower bound ≤ 0) — in the obstacles' order, so the events are the linear scan's.
+        if self.every_clearance {
+            let (mut best, mut nearest) = (f64::INFINITY, None);
+            for (j, ob) in prog.obstacles.iter().enumerate() {
+                let c = ob.shape.signed_distance(&self.y) - ob.inflation;
+                self.clearance[j] = c;
+                if c < best {
+                    (best, nearest) = (c, Some(j));
+                }
+                if c < 0.0 {
+                    record_event(events, EventKind::Collision, t, c, |a, b| a < b, &ob.name);
+                }
             }
-            let c = ob.shape.signed_distance(&self.y) - ob.inflation;
-            self.clearance[j] = c;
-            if c < 0.0 {
-                record_event(events, EventKind::Collision, t, c, |a, b| a < b, &ob.name);
+            self.nearest_clearance = nearest.map(|j| (j, best));
+        } else {
+            let hint = self.nearest_clearance.map(|(j, _)| j);
+            self.nearest_clearance = crate::sim::erg::nearest_obstacle_from(prog, &self.scratch.index, &self.y, hint);
+            // No clearance is negative unless the smallest is.
+            self.candidates.clear();
+            if self.nearest_clearance.is_some_and(|(_, c)| c < 0.0) {
+                self.scratch.index.within(&self.y, 0.0, &mut self.candidates);
+            }
+            for &j in &self.candidates {
+                let ob = &prog.obstacles[j];
+                let c = ob.shape.signed_distance(&self.y) - ob.inflation;
+                if c < 0.0 {
+                    record_event(events, EventKind::Collision, t, c, |a, b| a < b, &ob.name);
+                }
             }
         }
-        if nearest != usize::MAX {
-            self.grad_ds.copy_from_slice(&self.obstacle_grad[nearest * p..(nearest + 1) * p]);
+        // The governor's nearest obstacle: d_s and its gradient.
+        let mut d_s = f64::INFINITY;
+        let found = crate::sim::erg::nearest_obstacle_from(prog, &self.scratch.index, &self.g, self.governor_nearest);
+        self.governor_nearest = found.map(|(j, _)| j);
+        if let Some((nearest, d)) = found {
+            d_s = d;
+            let ob = &prog.obstacles[nearest];
+            ob.shape.signed_distance_grad(&self.g, Some(&mut self.grad_ds));
             if d_s < 0.0 {
-                record_event(events, EventKind::GovernorInObstacle, t, d_s, |a, b| a < b, &prog.obstacles[nearest].name);
+                record_event(events, EventKind::GovernorInObstacle, t, d_s, |a, b| a < b, &ob.name);
             }
+        }
+        // The governor rows the box |u_i| ≤ u_max does not already imply: a row with
+        // α·sd_j > u_max‖∇sd_j‖₁ is left out below, and ‖∇sd_j‖₁ ≤ √p‖∇sd_j‖₂ ≤ √p
+        // (crate::geometry: ‖∇sd‖ ≤ 1), so only the obstacles with sd_j ≤ u_max√p/α can give
+        // one (with a relative margin of 10⁻⁶ for the rounding of ‖∇sd_j‖₁; every obstacle
+        // when α ≤ 0 or the bound is not a number).
+        let reach = if gov.alpha > 0.0 { gov.u_max * (p as f64).sqrt() * (1.0 + 1e-6) / gov.alpha } else { f64::INFINITY };
+        self.scratch.index.within(&self.g, reach, &mut self.candidates);
+        self.obstacle_sd.clear();
+        self.obstacle_grad.resize(self.candidates.len() * p, 0.0);
+        for (k, &j) in self.candidates.iter().enumerate() {
+            let ob = &prog.obstacles[j];
+            let grad = &mut self.obstacle_grad[k * p..(k + 1) * p];
+            self.obstacle_sd.push(ob.shape.signed_distance_grad(&self.g, Some(grad)) - ob.inflation);
         }
 
         // Dynamic safety margin Δ = min(d_s|d_s| − κV, r_i|r_i| − K_iP⁻¹K_iᵀ V), r_i = u_max − |ū_i|;
@@ -698,17 +780,17 @@ impl Work {
         self.qp.q[p] = gov.slack_weight;
         self.qp.clear_rows();
         self.row_origin.clear();
-        for j in 0..prog.obstacles.len() {
+        for (k, &j) in self.candidates.iter().enumerate() {
             // A row ∇sdᵀu ≥ −α·sd that the box |u_i| ≤ u_max already implies
             // (min over the box of ∇sdᵀu is −u_max‖∇sd‖₁) cannot change the solution: skip it.
-            let grad = &self.obstacle_grad[j * p..(j + 1) * p];
+            let grad = &self.obstacle_grad[k * p..(k + 1) * p];
             let reach = gov.u_max * grad.iter().map(|v| v.abs()).sum::<f64>();
-            if gov.alpha * self.obstacle_sd[j] > reach {
+            if gov.alpha * self.obstacle_sd[k] > reach {
                 continue;
             }
             self.row[..p].copy_from_slice(grad);
             self.row[p] = 0.0;
-            self.qp.push_row(&self.row, -gov.alpha * self.obstacle_sd[j]);
+            self.qp.push_row(&self.row, -gov.alpha * self.obstacle_sd[k]);
             self.row_origin.push(j);
         }
         let scale = gov.gain * dsm.max(0.0);
@@ -737,7 +819,7 @@ impl Work {
             self.sol.z.clear();
             self.sol.z.resize(nz, 0.0);
         }
-        if slack > 1e-9 {
+        if crate::sim::trace::slack_used(slack) {
             record_event(events, EventKind::SlackUsed, t, slack, |a, b| a > b, "");
         }
         if !(dsm.is_finite() && v.is_finite() && self.sol.z.iter().all(|z| z.is_finite())) {
@@ -800,6 +882,119 @@ mod tests {
 
     fn paper() -> Program {
         program(include_str!("../../../../specs/paper/double_integrator.stl"))
+    }
+
+    /// A small xorshift generator: the scenes below are the same on every run.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.next()
+        }
+    }
+
+    /// Random discs, boxes and convex pentagons (radius 0.03 to 0.35 m, every other one inflated
+    /// by up to 0.2 m) uniformly over `[x0, x1] × [y0, y1]`, away from `(0, 0)` by 0.8 m.
+    pub(crate) fn forest_obstacles(
+        seed: u64,
+        count: usize,
+        (x0, x1, y0, y1): (f64, f64, f64, f64),
+    ) -> Vec<crate::compile::ObstacleBarrier> {
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ seed.wrapping_mul(0x2545_F491_4F6C_DD1D));
+        let mut out = Vec::with_capacity(count);
+        while out.len() < count {
+            let (x, y, r) = (rng.range(x0, x1), rng.range(y0, y1), rng.range(0.03, 0.35));
+            if x.hypot(y) < r + 0.8 {
+                continue;
+            }
+            let shape = match out.len() % 3 {
+                0 => crate::geometry::Shape::Ball { center: vec![x, y], radius: r },
+                1 => crate::geometry::Shape::Box { lo: vec![x - r, y - 0.6 * r], hi: vec![x + r, y + 0.6 * r] },
+                _ => {
+                    let phase = rng.range(0.0, std::f64::consts::TAU);
+                    let vertices = (0..5)
+                        .map(|i| {
+                            let a = phase + std::f64::consts::TAU * i as f64 / 5.0;
+                            [x + r * a.cos(), y + r * a.sin()]
+                        })
+                        .collect();
+                    crate::geometry::Shape::Polygon { vertices }
+                }
+            };
+            let inflation = if out.len() % 2 == 0 { 0.0 } else { rng.range(0.0, 0.2) };
+            out.push(crate::compile::ObstacleBarrier { name: format!("tree{}", out.len()), shape, inflation, origin: Default::default() });
+        }
+        out
+    }
+
+    /// The paper mission (35 s) with `count` forest obstacles added to its compiled program
+    /// over the arena and around it, some in the agent's path (the run need not succeed: the
+    /// scenes are for comparing two computations of the same step).
+    fn forest(seed: u64, count: usize) -> Option<Program> {
+        let text = include_str!("../../../../specs/paper/double_integrator.stl")
+            .replace("simulate { dt = 0.01, horizon = 80 }", "simulate { dt = 0.01, horizon = 35 }")
+            .replace("F[30, 80] in(goal2) & G[0, 80]", "F[30, 35] in(goal2) & G[0, 35]");
+        let mut p = program(&text);
+        p.obstacles.extend(forest_obstacles(seed, count, (-4.0, 12.0, -6.0, 9.0)));
+        Some(p)
+    }
+
+    /// On random forest scenes (discs, boxes, polygons; below and above the number of
+    /// clearance columns), the step through the spatial index is the linear scan's, bit for
+    /// bit: the same nearest obstacle and d_s, the same QP rows (origins and numbers), the same
+    /// QP solution, Δ, input, next governor, events and nearest agent clearance.
+    #[test]
+    fn the_indexed_step_is_the_linear_scans() {
+        let mut compiled = 0;
+        for (seed, count) in [(1, 20), (2, 60), (3, 150), (4, 400), (5, 400), (6, 1000)] {
+            let Some(p) = forest(seed, count) else { continue };
+            compiled += 1;
+            let mut fast = Controller::new(&p);
+            let mut slow = Controller::new(&p);
+            slow.s.scratch = DsmScratch::with_linear_scan(&p);
+            slow.every_clearance(true);
+            let mut x = p.plant.x0.clone();
+            let mut next = vec![0.0; p.plant.n];
+            let clock = crate::sim::Clock::new(p.simulate.dt);
+            let mut rows = 0;
+            for k in 0..=p.simulate.steps {
+                let t = clock.at(k);
+                let a = fast.step(t, &x).map(<[f64]>::to_vec);
+                let b = slow.step(t, &x).map(<[f64]>::to_vec);
+                assert_eq!(a, b, "seed {seed}, k = {k}");
+                if a.is_err() {
+                    break;
+                }
+                let (qa, sa) = fast.qp();
+                let (qb, sb) = slow.qp();
+                assert_eq!(fast.row_origin(), slow.row_origin(), "seed {seed}, k = {k}");
+                assert_eq!(format!("{qa:?}"), format!("{qb:?}"), "seed {seed}, k = {k}");
+                assert_eq!(format!("{sa:?}"), format!("{sb:?}"), "seed {seed}, k = {k}");
+                assert_eq!(fast.dsm().to_bits(), slow.dsm().to_bits(), "seed {seed}, k = {k}");
+                assert_eq!(fast.next_governor(), slow.next_governor(), "seed {seed}, k = {k}");
+                assert_eq!(format!("{:?}", fast.events()), format!("{:?}", slow.events()), "seed {seed}, k = {k}");
+                // The nearest clearance is the first smallest of every obstacle's.
+                let (mut best, mut nearest) = (f64::INFINITY, None);
+                for (j, c) in slow.clearance().iter().enumerate() {
+                    if *c < best {
+                        (best, nearest) = (*c, Some(j));
+                    }
+                }
+                assert_eq!(fast.nearest_clearance(), nearest.map(|j| (j, best)), "seed {seed}, k = {k}");
+                assert_eq!(slow.nearest_clearance(), fast.nearest_clearance());
+                rows += fast.row_origin().iter().filter(|r| **r != TASK_ROW).count();
+                matvec(&p.plant.phi, &x, &mut next);
+                matvec_add(&p.plant.gamma, fast.governor(), &mut next);
+                std::mem::swap(&mut x, &mut next);
+            }
+            assert!(rows > 0, "seed {seed}: no obstacle row was ever in the QP");
+        }
+        assert_eq!(compiled, 6);
     }
 
     /// A user's loop that integrates the model exactly (`x_{k+1} = Φ x_k + Γ g_k`) and steps the

@@ -10,6 +10,7 @@ use crate::compile::Program;
 pub use crate::sim::controller::Controller;
 use crate::sim::qp::{QpProblem, QpSolution, QpStatus};
 use crate::sim::trace::Trace;
+use crate::spatial::ShapeIndex;
 
 /// `out = M v` for a row-major matrix.
 #[inline]
@@ -105,14 +106,69 @@ pub struct DsmScratch {
     e: Vec<f64>,
     pe: Vec<f64>,
     ubar: Vec<f64>,
+    /// `program`'s obstacles in a spatial index ([`crate::spatial`]).
+    pub(crate) index: ShapeIndex,
+    /// The nearest obstacle of the last evaluation: the search's first candidate
+    /// ([`ShapeIndex::nearest_from`]; it does not change the answer).
+    hint: Option<usize>,
 }
 
 impl DsmScratch {
-    /// Buffers sized for `program`'s plant.
+    /// Buffers sized for `program`'s plant, and its obstacles' spatial index (built once here,
+    /// `O(N log² N)`; a program whose obstacle count differs from the one it was built for is
+    /// answered by the linear scan).
     pub fn new(program: &Program) -> Self {
         let pl = &program.plant;
-        DsmScratch { xbar: vec![0.0; pl.n], e: vec![0.0; pl.n], pe: vec![0.0; pl.n], ubar: vec![0.0; pl.m] }
+        DsmScratch {
+            xbar: vec![0.0; pl.n],
+            e: vec![0.0; pl.n],
+            pe: vec![0.0; pl.n],
+            ubar: vec![0.0; pl.m],
+            index: obstacle_index(program),
+            hint: None,
+        }
     }
+}
+
+#[cfg(test)]
+impl DsmScratch {
+    /// [`DsmScratch::new`] whose nearest obstacle is found by the linear scan.
+    pub(crate) fn with_linear_scan(program: &Program) -> Self {
+        DsmScratch { index: ShapeIndex::linear_scan(program.obstacles.len()), ..DsmScratch::new(program) }
+    }
+}
+
+/// `program`'s obstacles, inflated, in a spatial index for points of the output's dimension.
+pub fn obstacle_index(program: &Program) -> ShapeIndex {
+    ShapeIndex::new(program.plant.p, program.obstacles.iter().map(|o| (&o.shape, o.inflation)))
+}
+
+/// The nearest obstacle to `q` and its clearance `sd_j(q) − inflation_j`: the smallest value
+/// and the first obstacle attaining it, NaN distances passed over (`None` without obstacles),
+/// exactly as the linear scan over `program.obstacles` — through `index` when it was built for
+/// them ([`ShapeIndex::nearest`]).
+pub fn nearest_obstacle(program: &Program, index: &ShapeIndex, q: &[f64]) -> Option<(usize, f64)> {
+    nearest_obstacle_from(program, index, q, None)
+}
+
+/// [`nearest_obstacle`] with the obstacle `hint` evaluated first ([`ShapeIndex::nearest_from`]:
+/// the same answer, found sooner when the hint is near).
+pub fn nearest_obstacle_from(program: &Program, index: &ShapeIndex, q: &[f64], hint: Option<usize>) -> Option<(usize, f64)> {
+    let distance = |j: usize| {
+        let ob = &program.obstacles[j];
+        ob.shape.signed_distance(q) - ob.inflation
+    };
+    if index.len() == program.obstacles.len() {
+        return index.nearest_from(q, hint, distance);
+    }
+    let (mut best, mut nearest) = (f64::INFINITY, None);
+    for j in 0..program.obstacles.len() {
+        let d = distance(j);
+        if d < best {
+            (best, nearest) = (d, Some(j));
+        }
+    }
+    nearest.map(|j| (j, best))
 }
 
 /// The obstacle term's signed square `d·|d|` (docs/method.md#dynamic-safety-margin): negative for
@@ -142,14 +198,12 @@ pub fn dsm_at(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> f6
 fn dsm_ingredients(program: &Program, x: &[f64], g: &[f64], s: &mut DsmScratch) -> (f64, Option<usize>, f64) {
     let pl = &program.plant;
     let v = lyapunov_energy(program, x, g, s);
-    let (mut d_s, mut nearest) = (f64::INFINITY, None);
-    for (j, ob) in program.obstacles.iter().enumerate() {
-        let d = ob.shape.signed_distance(g) - ob.inflation;
-        // `f64::min`'s rule: a NaN distance is passed over.
-        if d < d_s {
-            (d_s, nearest) = (d, Some(j));
-        }
-    }
+    // `f64::min`'s rule: a NaN distance is passed over.
+    let (nearest, d_s) = match nearest_obstacle_from(program, &s.index, g, s.hint) {
+        Some((j, d)) => (Some(j), d),
+        None => (None, f64::INFINITY),
+    };
+    s.hint = nearest;
     if pl.u_max.is_some() {
         matvec(&pl.mu, g, &mut s.ubar);
     }
@@ -312,21 +366,21 @@ impl<'a> Simulator<'a> {
         let prog = self.prog;
         let pl = &prog.plant;
         let last = t > (prog.simulate.steps as f64 - 0.5) * prog.simulate.dt;
+        // The trace's columns decide whether the step computes every clearance
+        // (Trace::with_capacity, Trace::with_every_clearance).
+        let obstacles = prog.obstacles.len();
+        self.ctrl.every_clearance(!trace.clearance.is_empty() && trace.clearance.len() == obstacles);
         let record = match self.ctrl.step_with(t, &self.x, &mut trace.events, !last) {
             Ok(record) => record,
             Err(halt) => {
                 if halt.clearance {
-                    for (column, c) in trace.clearance.iter_mut().zip(self.ctrl.clearance()) {
-                        column.push(*c);
-                    }
+                    trace.push_clearance(obstacles, self.ctrl.clearance(), self.ctrl.nearest_clearance());
                 }
                 return None;
             }
         };
         let ctrl = &self.ctrl;
-        for (column, c) in trace.clearance.iter_mut().zip(ctrl.clearance()) {
-            column.push(*c);
-        }
+        trace.push_clearance(obstacles, ctrl.clearance(), ctrl.nearest_clearance());
         trace.t.push(t);
         let (y, g, u_g) = (ctrl.output(), ctrl.governor(), ctrl.direction());
         for i in 0..pl.p {

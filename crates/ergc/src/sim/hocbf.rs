@@ -232,9 +232,15 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
         }
         qp.clear_rows();
         fallback.clear_rows();
+        let (mut best, mut nearest) = (f64::INFINITY, None);
         for (j, ob) in program.obstacles.iter().enumerate() {
             let c = ob.shape.signed_distance(&y) - ob.inflation;
-            trace.clearance[j].push(c);
+            if let Some(column) = trace.clearance.get_mut(j) {
+                column.push(c);
+            }
+            if c < best {
+                (best, nearest) = (c, Some(j));
+            }
             if c < 0.0 {
                 trace.event(EventKind::Collision, t, c, |a, b| a < b, &ob.name);
             }
@@ -244,6 +250,10 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
             qp.push_row(&row[..nz], -con.drift);
             row[m + 1] = 1.0;
             fallback.push_row(&row[..nz + 1], -con.drift);
+        }
+        if trace.clearance.is_empty() && !program.obstacles.is_empty() {
+            trace.clearance_min.push(best);
+            trace.clearance_nearest.push(nearest.map_or(u32::MAX, |j| j as u32));
         }
         switch.update(&program.tasks, t, &y);
         let active = switch.active();
@@ -284,7 +294,7 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
                 u.iter_mut().for_each(|v| *v = 0.0);
             }
         }
-        if slack > 1e-9 {
+        if crate::sim::trace::slack_used(slack) {
             trace.event(EventKind::SlackUsed, t, slack, |a, b| a > b, "");
         }
         if !(u.iter().all(|v| v.is_finite()) && slack.is_finite()) {
@@ -318,6 +328,8 @@ pub fn simulate(program: &Program, hocbf: &HocbfProgram) -> Trace {
     for c in &mut trace.clearance {
         c.truncate(trace.t.len());
     }
+    trace.clearance_min.truncate(trace.t.len());
+    trace.clearance_nearest.truncate(trace.t.len());
     trace
 }
 

@@ -9,6 +9,7 @@ pub mod quadrotor;
 pub mod se3;
 pub mod trace;
 
+pub use controller::admit::{Admission, Refusal, ADMIT_SUBSAMPLES};
 pub use controller::{Controller, StepError, StepStatus};
 pub use trace::{Event, EventKind, Trace};
 

@@ -135,6 +135,13 @@ pub struct RigidBody {
     pub omega: Vector3<f64>,
 }
 
+/// What is held over one rigid-body step: thrust f, moment M and the acceleration disturbance w.
+struct Held {
+    thrust: f64,
+    moment: Vector3<f64>,
+    w: Vector3<f64>,
+}
+
 /// The time derivative of `(θ, x, v, Ω)` in one RKMK stage.
 struct Rates {
     theta: Vector3<f64>,
@@ -165,15 +172,7 @@ impl RigidBody {
         self.x.iter().chain(self.v.iter()).chain(self.r.iter()).chain(self.omega.iter()).all(|v| v.is_finite())
     }
 
-    fn rates(
-        &self,
-        p: &QuadrotorParams,
-        thrust: f64,
-        moment: &Vector3<f64>,
-        theta: &Vector3<f64>,
-        v: &Vector3<f64>,
-        omega: &Vector3<f64>,
-    ) -> Rates {
+    fn rates(&self, p: &QuadrotorParams, held: &Held, theta: &Vector3<f64>, v: &Vector3<f64>, omega: &Vector3<f64>) -> Rates {
         let j = p.j();
         let r = self.r * exp_so3(theta);
         let b3 = r.column(2).into_owned();
@@ -181,18 +180,25 @@ impl RigidBody {
         Rates {
             theta: dexp_inv_right(theta, omega),
             x: *v,
-            v: e3() * p.gravity - b3 * (thrust / p.mass),
-            omega: (moment - omega.cross(&j_omega)).component_div(&j),
+            v: e3() * p.gravity - b3 * (held.thrust / p.mass) + held.w,
+            omega: (held.moment - omega.cross(&j_omega)).component_div(&j),
         }
     }
 
     /// One RKMK4 step of length h with thrust f and moment M held (module docs).
     pub fn step(&mut self, p: &QuadrotorParams, thrust: f64, moment: &Vector3<f64>, h: f64) {
+        self.step_disturbed(p, thrust, moment, &Vector3::zeros(), h);
+    }
+
+    /// [`RigidBody::step`] with an acceleration disturbance `w` (Lee frame, m/s²) held over the
+    /// step: `m v̇ = m g e₃ − f R e₃ + m w` (a perturbed run's, docs/method.md#perturbed-runs).
+    pub fn step_disturbed(&mut self, p: &QuadrotorParams, thrust: f64, moment: &Vector3<f64>, w: &Vector3<f64>, h: f64) {
         let z = Vector3::zeros();
-        let k1 = self.rates(p, thrust, moment, &z, &self.v, &self.omega);
-        let k2 = self.rates(p, thrust, moment, &(k1.theta * (h / 2.0)), &(self.v + k1.v * (h / 2.0)), &(self.omega + k1.omega * (h / 2.0)));
-        let k3 = self.rates(p, thrust, moment, &(k2.theta * (h / 2.0)), &(self.v + k2.v * (h / 2.0)), &(self.omega + k2.omega * (h / 2.0)));
-        let k4 = self.rates(p, thrust, moment, &(k3.theta * h), &(self.v + k3.v * h), &(self.omega + k3.omega * h));
+        let held = Held { thrust, moment: *moment, w: *w };
+        let k1 = self.rates(p, &held, &z, &self.v, &self.omega);
+        let k2 = self.rates(p, &held, &(k1.theta * (h / 2.0)), &(self.v + k1.v * (h / 2.0)), &(self.omega + k1.omega * (h / 2.0)));
+        let k3 = self.rates(p, &held, &(k2.theta * (h / 2.0)), &(self.v + k2.v * (h / 2.0)), &(self.omega + k2.omega * (h / 2.0)));
+        let k4 = self.rates(p, &held, &(k3.theta * h), &(self.v + k3.v * h), &(self.omega + k3.omega * h));
         let w = h / 6.0;
         let theta = (k1.theta + (k2.theta + k3.theta) * 2.0 + k4.theta) * w;
         self.x += (k1.x + (k2.x + k3.x) * 2.0 + k4.x) * w;
@@ -585,9 +591,46 @@ impl Recorder<'_> {
 /// any sub-step, is a [`EventKind::Collision`] event. The reference model's own collisions are
 /// counted in [`VehicleTrace::reference_collisions`] instead.
 pub fn simulate(program: &Program, params: &QuadrotorParams, options: &QuadrotorOptions) -> Result<QuadrotorRun, QuadrotorError> {
-    for (name, value) in
-        [("mass", params.mass), ("inertia", params.inertia.iter().copied().fold(f64::INFINITY, f64::min)), ("substep", options.substep)]
-    {
+    simulate_in(program, params, options, None)
+}
+
+/// What a perturbed copy changes about the vehicle and its world, unknown to the controller
+/// (docs/method.md#perturbed-runs): the rigid body's true mass and inertia (the geometric
+/// controller computes with the file's), its start, and an acceleration disturbance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VehicleTruth {
+    /// The vehicle's true mass, kg.
+    pub mass: f64,
+    /// Its true principal moments of inertia, kg·m².
+    pub inertia: [f64; 3],
+    /// Offset of its start position (m) from the file's, mission frame.
+    pub start_position: [f64; 3],
+    /// Its start velocity (m/s), mission frame (the file's vehicle starts at rest).
+    pub start_velocity: [f64; 3],
+    /// The acceleration disturbance w_k (m/s², mission frame) held over governor step k; a
+    /// missing step has none.
+    pub w: Vec<[f64; 3]>,
+}
+
+/// [`simulate`] with the vehicle of `truth` in place of `params`' own (`None`: the file's
+/// vehicle, exactly [`simulate`]). The ERG loop and the geometric controller compute with
+/// `params`; the rigid body moves with the truth's mass, inertia, start and disturbance.
+pub fn simulate_in(
+    program: &Program,
+    params: &QuadrotorParams,
+    options: &QuadrotorOptions,
+    truth: Option<&VehicleTruth>,
+) -> Result<QuadrotorRun, QuadrotorError> {
+    let mut vehicle = params.clone();
+    if let Some(t) = truth {
+        vehicle.mass = t.mass;
+        vehicle.inertia = t.inertia;
+    }
+    for (name, value) in [
+        ("mass", params.mass.min(vehicle.mass)),
+        ("inertia", params.inertia.iter().chain(&vehicle.inertia).copied().fold(f64::INFINITY, f64::min)),
+        ("substep", options.substep),
+    ] {
         if !(value.is_finite() && value > 0.0) {
             return Err(QuadrotorError::Parameter { name, value });
         }
@@ -632,9 +675,15 @@ pub fn simulate(program: &Program, params: &QuadrotorParams, options: &Quadrotor
         },
     };
     let mut sim = Simulator::new(program);
-    let mut trace = Trace::with_capacity(program);
+    // The vehicle's clearance replaces the reference model's in each obstacle's column.
+    let mut trace = Trace::with_every_clearance(program);
     let scene = program.scene_bound();
     let mut body = RigidBody::at_rest(flip(&Vector3::from(params.start)), hover_attitude(&b1d));
+    if let Some(t) = truth {
+        body.x += flip(&Vector3::from(t.start_position));
+        body.v = flip(&Vector3::from(t.start_velocity));
+    }
+    let disturbance = |k: usize| truth.and_then(|t| t.w.get(k)).map_or_else(Vector3::zeros, |w| flip(&Vector3::from(*w)));
     let stop = |trace: &mut Trace, t: f64, what: &str| {
         trace.event(EventKind::NonFinite, t, f64::NAN, |_, _| false, what);
         trace.stopped_early = true;
@@ -709,8 +758,9 @@ pub fn simulate(program: &Program, params: &QuadrotorParams, options: &Quadrotor
             break;
         }
         let mut failed = false;
+        let w = disturbance(k);
         for i in 0..substeps {
-            body.step(params, control.thrust, &control.moment, h);
+            body.step_disturbed(&vehicle, control.thrust, &control.moment, &w, h);
             x_ref = model.propagate(&x_ref, &g);
             let ts = t + (i + 1) as f64 * h;
             if !body.is_finite() {
@@ -763,6 +813,46 @@ mod tests {
         let mission = fe.mission.unwrap_or_else(|| panic!("{:?}", fe.diagnostics));
         let (program, _) = crate::compile::compile(&mission).unwrap();
         (mission, program)
+    }
+
+    /// The disturbance enters as an acceleration: with no thrust and no moment the body falls
+    /// with g e₃ + w, x(t) = x₀ + v₀ t + ½ (g e₃ + w) t², which RK4 integrates exactly.
+    #[test]
+    fn a_disturbance_is_an_acceleration() {
+        let p = lee_params();
+        let w = Vector3::new(0.3, -0.2, 0.7);
+        let mut body = RigidBody::at_rest(Vector3::new(1.0, 2.0, -3.0), Matrix3::identity());
+        body.v = Vector3::new(0.5, 0.0, -0.25);
+        let (x0, v0) = (body.x, body.v);
+        let (h, steps) = (1e-2, 150);
+        for _ in 0..steps {
+            body.step_disturbed(&p, 0.0, &Vector3::zeros(), &w, h);
+        }
+        let t = h * steps as f64;
+        let exact = x0 + v0 * t + (e3() * p.gravity + w) * (0.5 * t * t);
+        assert!((body.x - exact).norm() < 1e-11, "{} vs {}", body.x, exact);
+        assert!((body.v - (v0 + (e3() * p.gravity + w) * t)).norm() < 1e-11);
+    }
+
+    /// `simulate_in` with the file's own vehicle and no disturbance is `simulate`, sample for
+    /// sample; a heavier vehicle than the controller assumes sags below its reference.
+    #[test]
+    fn the_truth_changes_the_vehicle_only() {
+        let (mission, program) = compiled(include_str!("../../../../specs/paper/quadrotor.stl"));
+        let params = QuadrotorParams::from_plant(&mission.plant.as_ref().unwrap().kind).unwrap();
+        let options = QuadrotorOptions::default();
+        let nominal = simulate(&program, &params, &options).unwrap();
+        let same =
+            VehicleTruth { mass: params.mass, inertia: params.inertia, start_position: [0.0; 3], start_velocity: [0.0; 3], w: vec![] };
+        let run = simulate_in(&program, &params, &options, Some(&same)).unwrap();
+        assert_eq!(run.trace.y, nominal.trace.y);
+        assert_eq!(run.vehicle.tracking_error, nominal.vehicle.tracking_error);
+        let heavy = VehicleTruth { mass: params.mass * 1.1, ..same };
+        let run = simulate_in(&program, &params, &options, Some(&heavy)).unwrap();
+        // The reference model is the controller's and does not change.
+        assert_eq!(run.vehicle.reference, nominal.vehicle.reference);
+        let worst = |r: &QuadrotorRun| r.vehicle.tracking_error.iter().copied().fold(0.0f64, f64::max);
+        assert!(worst(&run) > 2.0 * worst(&nominal), "{} vs {}", worst(&run), worst(&nominal));
     }
 
     #[test]

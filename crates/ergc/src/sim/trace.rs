@@ -4,6 +4,18 @@ use serde::Serialize;
 
 use crate::sim::qp::QpStatus;
 
+/// The slack above which a sample counts as using it (absolute, in the task barrier's units):
+/// the one threshold of "the task was relaxed" (W0502, W0311, the report's slack samples, the
+/// plots' slack intervals, the controller's event).
+pub const SLACK_USED: f64 = 1e-9;
+
+/// Whether slack `s` counts as used, `s > SLACK_USED`. A NaN slack is not counted here: a
+/// non-finite step is its own event (E0504), which fails the run.
+#[inline]
+pub fn slack_used(s: f64) -> bool {
+    s > SLACK_USED
+}
+
 /// A state or input component larger than this in magnitude (in the mission's units) ends the
 /// run as diverged (E0508): far beyond any scene, speed or input bound a mission can state, and
 /// far below where the arithmetic loses every digit.
@@ -106,9 +118,18 @@ pub struct Trace {
     pub task_barrier: Vec<f64>,
     /// Distance d_s of the governor to the nearest (inflated) obstacle.
     pub governor_clearance: Vec<f64>,
-    /// Agent clearance to each obstacle (signed distance minus inflation), one column each.
+    /// Agent clearance to each obstacle (signed distance minus inflation), one column each — for
+    /// a map of at most [`crate::limits::CLEARANCE_COLUMNS`] obstacles (and every quadrotor run);
+    /// empty for a larger one, which records [`Trace::clearance_min`] instead.
     pub clearance: Vec<Vec<f64>>,
-    /// Task slack s.
+    /// Without per-obstacle columns (a map of more than [`crate::limits::CLEARANCE_COLUMNS`]
+    /// obstacles): the agent's smallest clearance `min_j sd_j(y) − inflation_j` at each sample
+    /// (NaN distances passed over; `+∞` if every one is); empty otherwise.
+    pub clearance_min: Vec<f64>,
+    /// The obstacle of [`Trace::clearance_min`] at each sample (the first of equal ones;
+    /// `u32::MAX` when none has a number); empty when the trace has per-obstacle columns.
+    pub clearance_nearest: Vec<u32>,
+    /// Task slack s (a sample uses slack when [`slack_used`]).
     pub slack: Vec<f64>,
     /// Governor QP status.
     pub qp_status: Vec<QpStatus>,
@@ -124,8 +145,20 @@ pub struct Trace {
 }
 
 impl Trace {
-    /// An empty trace with room for every sample of `program`'s run.
+    /// An empty trace with room for every sample of `program`'s run: with a clearance column per
+    /// obstacle for a map of at most [`crate::limits::CLEARANCE_COLUMNS`] obstacles, else with
+    /// [`Trace::clearance_min`] and [`Trace::clearance_nearest`].
     pub fn with_capacity(program: &crate::compile::Program) -> Trace {
+        Trace::with_clearances(program, crate::limits::clearance_columns(program.obstacles.len()))
+    }
+
+    /// [`Trace::with_capacity`] with a clearance column per obstacle whatever their number
+    /// (the quadrotor's run, whose vehicle re-checks each obstacle).
+    pub fn with_every_clearance(program: &crate::compile::Program) -> Trace {
+        Trace::with_clearances(program, true)
+    }
+
+    fn with_clearances(program: &crate::compile::Program, every_clearance: bool) -> Trace {
         let pl = &program.plant;
         let samples = program.simulate.steps + 1;
         // Not `vec![Vec::with_capacity(samples); k]`: a clone does not keep the capacity.
@@ -141,7 +174,9 @@ impl Trace {
             v: Vec::with_capacity(samples),
             task_barrier: Vec::with_capacity(samples),
             governor_clearance: Vec::with_capacity(samples),
-            clearance: columns(program.obstacles.len()),
+            clearance: columns(if every_clearance { program.obstacles.len() } else { 0 }),
+            clearance_min: Vec::with_capacity(if every_clearance { 0 } else { samples }),
+            clearance_nearest: Vec::with_capacity(if every_clearance { 0 } else { samples }),
             slack: Vec::with_capacity(samples),
             qp_status: Vec::with_capacity(samples),
             active_tasks: Vec::with_capacity(samples),
@@ -149,6 +184,45 @@ impl Trace {
             stopped_early: false,
             w: Vec::new(),
         }
+    }
+
+    /// Records the agent's clearances of one sample: `each` (one per obstacle) into the columns
+    /// when the trace has them, else their smallest and its obstacle (`nearest`, as
+    /// [`crate::sim::erg::nearest_obstacle`] gives it).
+    pub(crate) fn push_clearance(&mut self, obstacles: usize, each: &[f64], nearest: Option<(usize, f64)>) {
+        if obstacles == 0 {
+            return;
+        }
+        if !self.clearance.is_empty() {
+            for (column, c) in self.clearance.iter_mut().zip(each) {
+                column.push(*c);
+            }
+        } else if let Some((j, c)) = nearest {
+            self.clearance_min.push(c);
+            self.clearance_nearest.push(j as u32);
+        } else {
+            self.clearance_min.push(f64::INFINITY);
+            self.clearance_nearest.push(u32::MAX);
+        }
+    }
+
+    /// The agent's smallest clearance at sample `k` over every obstacle and the obstacle (the
+    /// first of equal ones), from the columns or [`Trace::clearance_min`]; `None` without
+    /// obstacles or when no distance is a number.
+    pub fn nearest_clearance(&self, k: usize) -> Option<(usize, f64)> {
+        if !self.clearance.is_empty() {
+            let (mut best, mut nearest) = (f64::INFINITY, None);
+            for (j, c) in self.clearance.iter().enumerate() {
+                if let Some(&d) = c.get(k) {
+                    if d < best {
+                        (best, nearest) = (d, Some(j));
+                    }
+                }
+            }
+            return nearest.map(|j| (j, best));
+        }
+        let (&c, &j) = (self.clearance_min.get(k)?, self.clearance_nearest.get(k)?);
+        (j != u32::MAX).then_some((j as usize, c))
     }
 
     /// Number of samples.

@@ -32,14 +32,35 @@ pub fn with_gains(file: FileId, source: &str, names: &[String], values: &[f64]) 
     // (span to replace, text); an empty span is an insertion.
     let mut edits: Vec<(Span, String)> = Vec::new();
     let mut added: Vec<String> = Vec::new();
+    // Elements of a tuple the file leaves to the checker (`gains = auto`, or left out with
+    // `u_max`): written as the whole tuple once every element is known.
+    let mut tuples: Vec<AutoTuple> = Vec::new();
     for (name, &v) in names.iter().zip(values) {
         if !v.is_finite() {
             return Err(fail(format!("`{name}` = {v} is not a finite number")));
         }
         let literal = format!("{v:?}");
         let (key, path) = split(name).ok_or_else(|| fail(format!("`{name}` is not a gain name")))?;
-        match body.entries.iter().rev().find(|e| e.key.name == key) {
-            Some(entry) => {
+        let entry = body.entries.iter().rev().find(|e| e.key.name == key);
+        let auto =
+            |e: &syntax::ast::Entry| matches!(&e.value, Value::Expr(syntax::ast::Expr::Name(id)) if id.name == check::plants::gains::AUTO);
+        if let ([i], true) = (path.as_slice(), entry.is_none_or(auto)) {
+            let slot = match tuples.iter().position(|t| t.0 == key) {
+                Some(j) => j,
+                None => {
+                    tuples.push((key, entry.map(|e| e.value.span()), vec![]));
+                    tuples.len() - 1
+                }
+            };
+            let elements = &mut tuples[slot].2;
+            if elements.len() <= *i {
+                elements.resize(i + 1, None);
+            }
+            elements[*i] = Some(v);
+            continue;
+        }
+        match entry {
+            Some(entry) if !auto(entry) || path.is_empty() => {
                 let mut value = &entry.value;
                 for &i in &path {
                     value = match value {
@@ -52,7 +73,18 @@ pub fn with_gains(file: FileId, source: &str, names: &[String], values: &[f64]) 
                 edits.push((value.span(), literal));
             }
             None if path.is_empty() => added.push(format!("{key} = {literal}")),
-            None => return Err(fail(format!("the plant block does not write `{key}`"))),
+            _ => return Err(fail(format!("the plant block does not write `{key}`"))),
+        }
+    }
+    for (key, span, elements) in tuples {
+        let Some(elements) = elements.into_iter().collect::<Option<Vec<f64>>>() else {
+            return Err(fail(format!("`{key}` is left to the checker (`auto`), and only some of its elements are tuned")));
+        };
+        let tuple = elements.iter().map(|v| format!("{v:?}")).collect::<Vec<_>>().join(", ");
+        let tuple = if elements.len() == 1 { tuple } else { format!("({tuple})") };
+        match span {
+            Some(span) => edits.push((span, tuple)),
+            None => added.push(format!("{key} = {tuple}")),
         }
     }
     if !added.is_empty() {
@@ -98,6 +130,10 @@ pub fn with_gains(file: FileId, source: &str, names: &[String], values: &[f64]) 
     }
     Ok(text)
 }
+
+/// A tuple key the file leaves to the checker, the span of its `auto` (None: left out), and the
+/// tuned elements found so far.
+type AutoTuple<'a> = (&'a str, Option<Span>, Vec<Option<f64>>);
 
 /// `kp` → (`kp`, []); `gains[2]` → (`gains`, [2]); `K[1,3]` → (`K`, [1, 3]).
 fn split(name: &str) -> Option<(&str, Vec<usize>)> {
@@ -181,5 +217,20 @@ mod tests {
         assert_eq!(e.code, Code::E0427);
         let e = with_gains(0, "region goal = circle((3, 0), 0.5)\n", &["kp".into()], &[-1.0]).unwrap_err();
         assert_eq!(e.code, Code::E0427);
+    }
+
+    /// Gains the file leaves to the checker (`auto`, or left out with `u_max`) are written as
+    /// numbers: `kp = auto` in place, a left-out `kd` added, `gains = auto` as the whole tuple.
+    #[test]
+    fn writes_over_auto_gains() {
+        let di =
+            "plant double_integrator { kp = auto, start = (0, 0), u_max = 1 }\nregion goal = circle((3, 0), 0.5)\nspec F[0, 30] in(goal)\n";
+        let out = with_gains(0, di, &["kp".into(), "kd".into()], &[-1.5, -2.25]).unwrap();
+        assert!(out.contains("kp = -1.5") && out.contains("kd = -2.25") && !out.contains("auto"), "{out}");
+        let chain = "plant integrator_chain { order = 2, gains = auto, start = (0, 0), u_max = 1 }\nregion goal = circle((3, 0), 0.5)\nspec F[0, 30] in(goal)\n";
+        let out = with_gains(0, chain, &["gains[0]".into(), "gains[1]".into()], &[-1.5, -2.25]).unwrap();
+        assert!(out.contains("gains = (-1.5, -2.25)"), "{out}");
+        let out = with_gains(0, &chain.replace("gains = auto, ", ""), &["gains[0]".into(), "gains[1]".into()], &[-1.5, -2.25]).unwrap();
+        assert!(out.contains("gains = (-1.5, -2.25)"), "{out}");
     }
 }

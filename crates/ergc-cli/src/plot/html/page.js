@@ -135,7 +135,8 @@
       var s = svg('svg', { width: 26, height: 12 }, item);
       if (e.patch) svg('rect', { x: 1, y: 1, width: 24, height: 10, fill: e.color, 'fill-opacity': e.fill, stroke: e.color, 'stroke-dasharray': e.dashed ? '3 2' : undefined }, s);
       else if (e.dot) svg('circle', { cx: 13, cy: 6, r: 4, fill: e.filled ? e.color : '#fff', stroke: e.color, 'stroke-width': 2 }, s);
-      else svg('line', { x1: 1, x2: 25, y1: 6, y2: 6, stroke: e.color, 'stroke-width': e.width || 2, 'stroke-dasharray': e.dashed ? '5 3' : undefined }, s);
+      else if (e.diamond) svg('polygon', { points: '7,6 13,0 19,6 13,12', fill: '#fff', stroke: e.color, 'stroke-width': 2 }, s);
+      else svg('line', { x1: 1, x2: 25, y1: 6, y2: 6, stroke: e.color, 'stroke-width': e.width || 2, 'stroke-dasharray': e.dash || (e.dashed ? '5 3' : undefined) }, s);
       html('span', {}, item, e.label);
     });
   }
@@ -198,6 +199,21 @@
         html('li', { 'data-code': e.code }, box, 'warning[' + e.code + ']' + (e.start ? ' at line ' + e.start.line + ':' + e.start.column : '') + ' before the run: ' + e.message);
       });
     }
+    // How the compiler lowered a choice, a dwell or a patrol; the verdict is on the spec as written.
+    var asc = runs[0].report.compiled_as;
+    if (asc) {
+      var cbox = html('div', { id: 'compiled-as', 'class': 'note' }, document.body);
+      html('p', {}, cbox, 'Compiled as alternative ' + asc.chosen + ' of ' + asc.alternatives.length + ' (' + asc.reason + '); the verdict is on the spec as written:');
+      var ul = html('ul', {}, cbox);
+      asc.rewrites.forEach(function (w) {
+        html('li', { 'data-kinds': w.kinds.join(' ') }, ul, 'line ' + w.start.line + ':' + w.start.column + ' ' + w.clause + ' (' + w.kinds.join(' + ') + ') as ' + w.tasks.join(' & ') + ', because: ' + w.reason);
+      });
+      var ol = html('ol', { 'class': 'alternatives' }, cbox);
+      asc.alternatives.forEach(function (a, k) {
+        html('li', { 'data-chosen': k + 1 === asc.chosen }, ol, (k + 1 === asc.chosen ? 'compiled: ' : '') + a.tasks.join(' & ') + ' (' +
+          (a.travel === null ? 'no planned route' : 'planned route ' + fmt(a.travel) + ' m') + (a.too_slow ? ', misses a window at the governor\'s largest speed' : '') + '): ' + a.outcome);
+      });
+    }
     // Wide-screen layout: the verdict and the numbers on top, then the scene and the time plots
     // side by side (wrapping below each other on a narrow window).
     var summary = html('div', { id: 'summary' }, document.body);
@@ -205,6 +221,33 @@
     var cursors = [], markers = [];
     var scene = html('div', { id: 'scene' }, main);
     var sc = D.scene;
+    // The plan (the governor's nominal path g_nom and the reach stages' waypoints with t*),
+    // drawn dotted over the traces.
+    var plan = sc.plan ? { t: nums(sc.plan.t), g: sc.plan.g.map(nums), waypoints: sc.plan.waypoints } : null;
+    function drawPlan(f, pick, where) {
+      if (plan.g.length) {
+        var uv = pick(plan.g);
+        if (uv[0] && uv[1]) line(f, uv[0], uv[1], { stroke: C.plan, 'stroke-width': 2, 'stroke-dasharray': '2 4', 'class': 'plan' });
+      }
+      var groups = [];
+      plan.waypoints.forEach(function (w) {
+        var q = where(w);
+        if (!isFinite(q[0]) || !isFinite(q[1])) return;
+        var p = f.P(q[0], q[1]);
+        var g = groups.filter(function (o) { return Math.abs(o.p[0] - p[0]) <= 4 && Math.abs(o.p[1] - p[1]) <= 4; })[0];
+        if (g) g.t.push(num(w.t)); else groups.push({ p: p, t: [num(w.t)] });
+      });
+      groups.forEach(function (o) {
+        var p = o.p, d = [[p[0] - 6, p[1]], [p[0], p[1] - 6], [p[0] + 6, p[1]], [p[0], p[1] + 6]];
+        var text = 't* ' + (o.t.length > 3 ? fmt(o.t[0]) + ' … ' + fmt(o.t[o.t.length - 1]) + ' s (' + o.t.length + ')' : o.t.map(fmt).join(', ') + ' s');
+        var e = svg('polygon', { 'class': 'waypoint', points: d.map(function (q) { return q.join(','); }).join(' '), fill: '#fff', stroke: C.plan, 'stroke-width': 2,
+          'data-t': o.t.join(' ') }, f.body);
+        svg('title', {}, e).textContent = 'planned waypoint, ' + text;
+        // Right of the diamond, or left of it where the view ends (12 px text, 0.6 em a character).
+        var left = p[0] + 8 + 7.2 * text.length > f.L + f.pw;
+        svg('text', { x: left ? p[0] - 8 : p[0] + 8, y: p[1] - 8, 'class': 'plan-label', 'text-anchor': left ? 'end' : 'start', fill: C.plan_text }, f.body).textContent = text;
+      });
+    }
     var paths = [];
     runs.forEach(function (r, k) {
       if (r.g.length) paths.push({ cols: r.g, color: C.governor, dashed: true, width: 2, label: (compare ? r.d.label + ' ' : '') + 'governor g', who: 'governor', run: k });
@@ -255,10 +298,12 @@
           svg('text', { x: p[0], y: p[1] - 3, 'class': 'name', 'data-name': rg.name, 'text-anchor': 'middle', fill: C.roles[rg.role].color }, f.body).textContent = rg.name;
         });
         scenePaths(f, paths, function (cols) { return [cols[vw.u], cols[vw.v]]; });
+        if (plan) drawPlan(f, function (cols) { return [cols[vw.u], cols[vw.v]]; }, function (w) { return [num(w.point[vw.u]), num(w.point[vw.v])]; });
       });
     } else {
       for (var a = 0; a < sc.p; a++) (function (axis) {
         var cols = []; paths.forEach(function (p) { if (p.cols[axis]) cols.push(p.cols[axis]); });
+        if (plan && plan.g[axis]) cols.push(plan.g[axis]);
         var bands = sc.bands.filter(function (b) { return b.axis === axis; });
         var yr = range(cols.concat(bands.map(function (b) { return nums(b.band); })), false);
         var f = frame(scene, 640, 230, 0, t1, yr[0], yr[1], false, { u: 't', v: axis, ulabel: 't [s]', vlabel: sc.axes[axis] + ' [m]', cls: 'plot view' });
@@ -269,15 +314,18 @@
           svg('rect', { x: p0[0], y: p0[1], width: p1[0] - p0[0], height: p1[1] - p0[1], fill: col, 'fill-opacity': b.kind === 'F' ? 0.25 : 0.12, stroke: col }, f.body);
         });
         scenePaths(f, paths, function (cols, r) { return [runs[r].t, cols[axis]]; });
+        if (plan) drawPlan(f, function (cols) { return [plan.t, cols[axis]]; }, function (w) { return [num(w.t), num(w.point[axis])]; });
         var c = cursor(f); cursors.push(function (t) { moveCursor(f, c, t); });
       })(a);
     }
     var le = [];
-    ['goal', 'keep_in', 'avoid', 'obstacle', 'unused'].forEach(function (name) {
+    ['goal', 'dwell', 'keep_in', 'avoid', 'obstacle', 'unused'].forEach(function (name) {
       var used = sc.views.some(function (v) { return v.regions.some(function (r) { return r.role === name; }) || v.planes.some(function (p) { return p.role === name; }); });
       if (used) { var r = C.roles[name]; le.push({ patch: true, color: r.color, fill: r.fill, dashed: r.dashed, label: r.label }); }
     });
     paths.slice().reverse().forEach(function (p) { le.push({ color: p.color, dashed: p.dashed, width: p.width, label: p.label }); });
+    if (plan && plan.g.length) le.push({ color: C.plan, dash: '2 4', width: 2, label: 'plan g_nom (governor guide)' });
+    if (plan && plan.waypoints.length) le.push({ diamond: true, color: C.plan, label: 'planned waypoint at t*' });
     le.push({ dot: true, color: C.start, label: 'start' });
     le.push({ dot: true, filled: true, color: C.agent, label: 'at the slider time (marker)' });
     legend(scene, le);

@@ -1,9 +1,10 @@
 //! `plant double_integrator { dim, kp, kd, start }`: `ÿ = u` per axis with `u = kp (y − ȳ) + kd ẏ`
-//! (`K = [kp·I kd·I]`, docs/method.md#erratum-2-the-gain-matrix), tuned by `kp` and `kd`.
+//! (`K = [kp·I kd·I]`, docs/method.md#erratum-2-the-gain-matrix), tuned by `kp` and `kd`. With
+//! `u_max`, `kp = auto, kd = auto` (or both left out) lets the checker choose them ([`gains`]).
 
 use nalgebra::DMatrix;
 
-use super::{dimension, required, Parsed, Tunable, TunableError};
+use super::{dimension, gains, required, Parsed, Tunable, TunableError};
 use crate::check::error::CheckError;
 use crate::check::model::{integrator_chain, LinearModel};
 use crate::check::typed::PlantKind;
@@ -13,16 +14,21 @@ use crate::syntax::ast::Block;
 /// Reads the `plant double_integrator { … }` entries (the keys it accepts are returned with the kind).
 pub(super) fn parse(n: &Numbers, entries: &mut Entries, body: &Block, problems: &mut Vec<CheckError>) -> Parsed {
     let dim = entries.get("dim").and_then(|e| dimension(n, &e.value, problems)).unwrap_or(2);
-    let kp = required(n, entries, "kp", problems);
-    let kd = required(n, entries, "kd", problems);
+    let bounded = body.entries.iter().any(|e| e.key.name == "u_max");
+    let gains = gains::read_gains(entries, &["kp", "kd"], bounded, problems, |entries, key, problems| {
+        required(n, entries, key, problems).map(|(v, _)| v)
+    });
     let start = entries.require("start", problems);
     let start_span = start.map_or(body.span, |e| e.value.span());
     let start = start.and_then(|e| n.numbers(&e.value, Some(dim), problems));
-    let k = match (kp, kd, start) {
-        (Some((kp, _)), Some((kd, _)), Some(start)) => Some(PlantKind::DoubleIntegrator { dim, kp, kd, start }),
+    let auto_gains = matches!(gains, Some(None));
+    let k = match (gains, start) {
+        // `auto`: placeholders until the checker chooses them (check::plants::gains).
+        (Some(None), Some(start)) => Some(PlantKind::DoubleIntegrator { dim, kp: 0.0, kd: 0.0, start }),
+        (Some(Some(g)), Some(start)) => Some(PlantKind::DoubleIntegrator { dim, kp: g[0], kd: g[1], start }),
         _ => None,
     };
-    Parsed { kind: k, start_span, keys: &["dim", "kp", "kd", "start", "u_max"] }
+    Parsed { kind: k, start_span, keys: &["dim", "kp", "kd", "start", "u_max"], auto_gains }
 }
 
 /// The chain of two integrators per axis with `K = [kp·I kd·I]`.

@@ -1,9 +1,10 @@
 //! `plant integrator_chain { order, dim, gains, start }`: `y^(r) = u` per axis with
-//! `K = [k₀I k₁I … k_{r−1}I]`, tuned by `gains` (every `k_i`).
+//! `K = [k₀I k₁I … k_{r−1}I]`, tuned by `gains` (every `k_i`). With `u_max`, `gains = auto` (or
+//! left out) lets the checker choose them ([`gains`]).
 
 use nalgebra::DMatrix;
 
-use super::{dimension, Parsed, Tunable, TunableError};
+use super::{dimension, gains, Parsed, Tunable, TunableError};
 use crate::check::error::CheckError;
 use crate::check::model::{integrator_chain, LinearModel};
 use crate::check::typed::PlantKind;
@@ -22,15 +23,21 @@ pub(super) fn parse(n: &Numbers, entries: &mut Entries, body: &Block, problems: 
             None
         }
     });
-    let gains = entries.require("gains", problems).and_then(|e| n.numbers(&e.value, order, problems));
+    let bounded = body.entries.iter().any(|e| e.key.name == "u_max");
+    let gains = gains::read_gains(entries, &["gains"], bounded, problems, |entries, key, problems| {
+        entries.require(key, problems).and_then(|e| n.numbers(&e.value, order, problems))
+    });
     let start = entries.require("start", problems);
     let start_span = start.map_or(body.span, |e| e.value.span());
     let start = start.and_then(|e| n.numbers(&e.value, Some(dim), problems));
+    let auto_gains = matches!(gains, Some(None));
     let k = match (order, gains, start) {
-        (Some(order), Some(gains), Some(start)) => Some(PlantKind::IntegratorChain { order, dim, gains, start }),
+        // `auto`: placeholders until the checker chooses them (check::plants::gains).
+        (Some(order), Some(None), Some(start)) => Some(PlantKind::IntegratorChain { order, dim, gains: vec![0.0; order], start }),
+        (Some(order), Some(Some(mut g)), Some(start)) => Some(PlantKind::IntegratorChain { order, dim, gains: g.remove(0), start }),
         _ => None,
     };
-    Parsed { kind: k, start_span, keys: &["order", "dim", "gains", "start", "u_max"] }
+    Parsed { kind: k, start_span, keys: &["order", "dim", "gains", "start", "u_max"], auto_gains }
 }
 
 /// The chain of `order` integrators per axis ([`integrator_chain`]).

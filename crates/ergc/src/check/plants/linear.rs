@@ -43,7 +43,7 @@ pub(super) fn parse(n: &Numbers, entries: &mut Entries, body: &Block, problems: 
         }
         _ => None,
     };
-    Parsed { kind: k, start_span, keys: &["A", "B", "C", "K", "lqr", "start", "u_max"] }
+    Parsed { kind: k, start_span, keys: &["A", "B", "C", "K", "lqr", "start", "u_max"], auto_gains: false }
 }
 
 fn lqr_request(n: &Numbers, v: &Value, problems: &mut Vec<CheckError>) -> Option<LinearGain> {

@@ -11,6 +11,7 @@
 //! (the compiler rejects a missing arm).
 
 mod double_integrator;
+pub mod gains;
 mod integrator_chain;
 mod linear;
 mod quadrotor;
@@ -37,6 +38,9 @@ pub(crate) struct Parsed {
     pub start_span: Span,
     /// The keys the kind accepts.
     pub keys: &'static [&'static str],
+    /// Whether the kind's gains are to be chosen ([`gains`]: `auto` or left out, with `u_max`);
+    /// the kind then holds placeholder gains until [`PlantKind::set_gains`].
+    pub auto_gains: bool,
 }
 
 /// Reads the block of the kind named `name`; None when no kind has that name.
@@ -204,6 +208,38 @@ impl PlantKind {
         match self {
             PlantKind::Quadrotor { .. } => true,
             PlantKind::DoubleIntegrator { .. } | PlantKind::IntegratorChain { .. } | PlantKind::Linear { .. } => false,
+        }
+    }
+
+    /// The order r of the integrator chain per axis whose gains `auto` chooses ([`gains`]): 2 for
+    /// a double integrator, the chain's order; None for the kinds without automatic gains.
+    pub fn auto_gain_order(&self) -> Option<usize> {
+        match self {
+            PlantKind::DoubleIntegrator { .. } => Some(2),
+            PlantKind::IntegratorChain { order, .. } => Some(*order),
+            PlantKind::Linear { .. } | PlantKind::Quadrotor { .. } => None,
+        }
+    }
+
+    /// The per-axis gains `k_0 … k_{r−1}` (`kp, kd` for a double integrator) of a kind with
+    /// [`PlantKind::auto_gain_order`], else empty.
+    pub fn chain_gains(&self) -> Vec<f64> {
+        match self {
+            PlantKind::DoubleIntegrator { kp, kd, .. } => vec![*kp, *kd],
+            PlantKind::IntegratorChain { gains, .. } => gains.clone(),
+            PlantKind::Linear { .. } | PlantKind::Quadrotor { .. } => vec![],
+        }
+    }
+
+    /// Sets the per-axis gains of a kind with [`PlantKind::auto_gain_order`] (others: no change).
+    pub fn set_gains(&mut self, values: &[f64]) {
+        match self {
+            PlantKind::DoubleIntegrator { kp, kd, .. } if values.len() == 2 => {
+                *kp = values[0];
+                *kd = values[1];
+            }
+            PlantKind::IntegratorChain { gains, .. } if gains.len() == values.len() => gains.copy_from_slice(values),
+            _ => {}
         }
     }
 

@@ -48,5 +48,10 @@ pub(super) fn parse(n: &Numbers, entries: &mut Entries, body: &Block, problems: 
         }
         _ => None,
     };
-    Parsed { kind: k, start_span, keys: &["mass", "inertia", "arm", "kx", "kv", "kR", "kOmega", "kp", "kd", "start", "yaw", "u_max"] }
+    Parsed {
+        kind: k,
+        start_span,
+        keys: &["mass", "inertia", "arm", "kx", "kv", "kR", "kOmega", "kp", "kd", "start", "yaw", "u_max"],
+        auto_gains: false,
+    }
 }
