@@ -240,6 +240,22 @@ fn program_text(p: &Program) -> String {
             );
         }
     }
+    // A planned order other than the window order (docs/method.md#planning) is said.
+    let order: Vec<usize> = c.stages.iter().map(|st| st.task).collect();
+    let mut by_window = order.clone();
+    by_window.sort_by(|&a, &b| {
+        let (wa, wb) = ((p.tasks[a].window, a), (p.tasks[b].window, b));
+        wa.partial_cmp(&wb).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    if order != by_window {
+        let names = |o: &[usize]| o.iter().map(|i| format!("b{i}")).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "  stage order: {} (the shortest planned route among the orders the windows allow; window order {}; docs/method.md#planning)",
+            names(&order),
+            names(&by_window)
+        );
+    }
     let _ = writeln!(s, "  sequencing: {}", p.sequencing);
     let _ = writeln!(s, "obstacles: {}", p.obstacles.iter().map(|o| o.name.as_str()).collect::<Vec<_>>().join(", "));
     let g = &p.governor;

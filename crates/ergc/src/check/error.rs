@@ -346,6 +346,9 @@ pub enum CheckError {
     NonConcavePredicate {
         /// The predicate.
         span: Span,
+        /// The predicate is on the left side of an until: a keep-out that ends when the right
+        /// side is done, which an `obstacle` cannot say.
+        until: bool,
     },
     /// Warning: a region never used (W0201).
     UnusedRegion {
@@ -400,7 +403,7 @@ impl CheckError {
             | NonConvexQp { span, .. }
             | LqrFailed { span, .. }
             | NoEquilibrium { span }
-            | NonConcavePredicate { span }
+            | NonConcavePredicate { span, .. }
             | UnusedRegion { span, .. } => Some(*span),
         }
     }

@@ -592,9 +592,10 @@ pub fn top_conjuncts(f: &Formulas, root: FormulaId) -> Vec<FormulaId> {
 
 /// Warnings (and the `false` error) inside the tasks of a mission.
 fn task_warnings(f: &Formulas, root: FormulaId, problems: &mut Vec<CheckError>) {
-    let mut stack = vec![root];
+    // (formula, whether it lies on the left side of an until)
+    let mut stack = vec![(root, false)];
     let mut seen = vec![false; root + 1];
-    while let Some(id) = stack.pop() {
+    while let Some((id, until)) = stack.pop() {
         if std::mem::replace(&mut seen[id], true) {
             continue;
         }
@@ -603,15 +604,19 @@ fn task_warnings(f: &Formulas, root: FormulaId, problems: &mut Vec<CheckError>) 
             Op::False => problems.push(CheckError::FalseInTask { span: node.span }),
             // `out(R)` = sd_R(p) ≥ 0 is convex, not concave, in p for every convex R: the set
             // it allows is not convex, so the CBF condition may be infeasible.
-            Op::Region { negated: true, .. } => problems.push(CheckError::NonConcavePredicate { span: node.span }),
+            Op::Region { negated: true, .. } => problems.push(CheckError::NonConcavePredicate { span: node.span, until }),
             Op::Not(inner) => {
                 if let Op::Region { negated: false, .. } = f.node(*inner).op {
-                    problems.push(CheckError::NonConcavePredicate { span: node.span });
+                    problems.push(CheckError::NonConcavePredicate { span: node.span, until });
                     continue;
                 }
-                stack.push(*inner);
+                stack.push((*inner, until));
             }
-            other => stack.extend(other.children()),
+            Op::Until { lhs, rhs, .. } => {
+                stack.push((*rhs, until));
+                stack.push((*lhs, true));
+            }
+            other => stack.extend(other.children().into_iter().map(|c| (c, until))),
         }
     }
 }

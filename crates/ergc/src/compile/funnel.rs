@@ -98,7 +98,11 @@ pub(crate) struct Stage {
 pub(crate) struct Pending {
     pub kind: TaskKind,
     pub window: (f64, f64),
+    /// The deadline t*: the file's `@ t`, or one the compiler moved later in the window.
     pub deadline: Option<f64>,
+    /// The file's `@ t` alone, never moved: with the window it orders the stages (step 1), so a
+    /// t* the compiler moves later never reorders them.
+    pub given: Option<f64>,
     pub body: usize,
     pub h: StateFunction,
     pub origin: Span,
@@ -339,29 +343,212 @@ fn plan_obstacles(base: &Program) -> Vec<crate::plan::Obstacle<'_>> {
     base.obstacles.iter().map(|o| crate::plan::Obstacle { shape: &o.shape, inflation: o.inflation }).collect()
 }
 
+/// The regions a task's `out(R)` atoms keep the governor out of (`h` is the smooth minimum of
+/// its atoms, so each `out(R)` must hold on its own).
+pub(crate) fn keep_out(h: &StateFunction) -> impl Iterator<Item = &Shape> {
+    h.atoms.iter().filter_map(|a| match a {
+        Atom::Region { shape, negated: true, .. } => Some(shape),
+        _ => None,
+    })
+}
+
+/// What the route of stage `task` keeps clear of (docs/method.md#planning): the program's
+/// obstacles, and the regions of the `out(R)` atoms of the `G` tasks that may be active on the
+/// way — an until's left side while its right side is not among the stages `done` before this
+/// one (the right side's own stage included: the left side holds until it is done), and any
+/// other `G` whose window meets this stage's window. These regions have no inflation.
+pub(crate) fn stage_obstacles<'a>(
+    base: &'a Program,
+    pending: &'a [Pending],
+    task: usize,
+    done: &[usize],
+) -> Vec<crate::plan::Obstacle<'a>> {
+    let mut obstacles = plan_obstacles(base);
+    let t = &pending[task];
+    let (lo, hi) = (t.deadline.unwrap_or(t.window.0), t.window.1);
+    for (j, p) in pending.iter().enumerate() {
+        if p.kind != TaskKind::Always || j == task {
+            continue;
+        }
+        let active = match p.until_of {
+            Some(f) => !done.contains(&f),
+            None => p.window.0 <= hi && p.window.1 >= lo,
+        };
+        if active {
+            obstacles.extend(keep_out(&p.h).map(|shape| crate::plan::Obstacle { shape, inflation: 0.0 }));
+        }
+    }
+    obstacles
+}
+
+/// A stage's target ξ (step 1): the point that maximises `min(h_task, h_G)` over the `G` tasks
+/// of `holds` whose window meets the task's, searched from `from` and the task's anchor points.
+/// Returns those `G` tasks, the best value and ξ.
+fn stage_target(pending: &[Pending], holds: &[usize], task: usize, from: &[f64]) -> (Vec<usize>, f64, Vec<f64>) {
+    let t = &pending[task];
+    let (lo, hi) = (t.deadline.unwrap_or(t.window.0), t.window.1);
+    let with: Vec<usize> = holds.iter().copied().filter(|&j| pending[j].window.0 <= hi && pending[j].window.1 >= lo).collect();
+    let objective = |xi: &[f64]| with.iter().map(|&j| pending[j].h.eval_value(xi)).fold(t.h.eval_value(xi), f64::min);
+    let mut starts = vec![from.to_vec()];
+    starts.extend(t.h.anchor_points());
+    let (best, target) =
+        starts.into_iter().map(|s| argmax(&objective, s)).fold((f64::NEG_INFINITY, from.to_vec()), |a, b| if b.0 > a.0 { b } else { a });
+    (with, best, target)
+}
+
+/// Orders of at most this many reach stages are searched by [`planned_order`].
+pub const ORDER_SEARCH_STAGES: usize = 6;
+
+/// Whether reach stage `next` may follow the stages of `before` (docs/method.md#planning): each
+/// earlier stage's window opens no later than `next`'s closes, an earlier staged `G` (held over
+/// its window, then left) closes no later than `next` closes, and the file's `@ t` are in order.
+fn may_follow(pending: &[Pending], before: &[usize], next: usize) -> bool {
+    let n = &pending[next];
+    before.iter().all(|&b| {
+        let p = &pending[b];
+        let opens = crate::time::not_after(p.window.0, n.window.1);
+        let held = p.kind != TaskKind::Always || crate::time::not_after(p.window.1, n.window.1);
+        let given = match (p.given, n.given) {
+            (Some(a), Some(b)) => crate::time::not_after(a, b),
+            _ => true,
+        };
+        opens && held && given
+    })
+}
+
+/// The order of the reach stages in the planned pass (docs/method.md#planning): among the
+/// orders [`may_follow`] allows, the one whose planned route from g₀ through the stages'
+/// targets is shortest — each leg routed around the obstacles and the regions
+/// [`stage_obstacles`] names for it, a leg with no route ruling its order out — with `order`
+/// (the window order) winning ties and kept when it is the only order allowed, when no order
+/// has a route, or beyond [`ORDER_SEARCH_STAGES`] stages. Targets are each stage's ξ searched
+/// from g₀ (the construction searches them again from the previous stage's end).
+fn planned_order(base: &Program, pending: &[Pending], holds: &[usize], g0: &[f64], order: Vec<usize>) -> Vec<usize> {
+    let n = order.len();
+    if !(2..=ORDER_SEARCH_STAGES).contains(&n) || !(2..=3).contains(&g0.len()) {
+        return order;
+    }
+    // More than one order allowed?
+    fn count(pending: &[Pending], order: &[usize], prefix: &mut Vec<usize>, limit: usize) -> usize {
+        if prefix.len() == order.len() {
+            return 1;
+        }
+        let mut found = 0;
+        for &k in order {
+            if found >= limit {
+                break;
+            }
+            if !prefix.contains(&k) && may_follow(pending, prefix, k) {
+                prefix.push(k);
+                found += count(pending, order, prefix, limit - found);
+                prefix.pop();
+            }
+        }
+        found
+    }
+    if count(pending, &order, &mut Vec::new(), 2) < 2 {
+        return order;
+    }
+    let targets: Vec<Vec<f64>> = order.iter().map(|&i| stage_target(pending, holds, i, g0).2).collect();
+    let smallest = PLAN_CLEARANCES[PLAN_CLEARANCES.len() - 1];
+    // Leg length from (position, done) to stage k; a blocked start or end falls back to the
+    // straight distance, as the construction falls back to the straight pull.
+    // Legs are cached by (the stage before, the stage, which until right sides are done): the
+    // obstacles of a leg depend on nothing else.
+    let untils: Vec<usize> = pending.iter().filter_map(|p| p.until_of).collect();
+    let cache = std::cell::RefCell::new(std::collections::HashMap::<(Option<usize>, usize, Vec<bool>), f64>::new());
+    let leg = |from: &[f64], done: &[usize], k: usize, to: &[f64]| -> f64 {
+        let key = (done.last().copied(), k, untils.iter().map(|u| done.contains(u)).collect::<Vec<bool>>());
+        if let Some(l) = cache.borrow().get(&key) {
+            return *l;
+        }
+        let obstacles = stage_obstacles(base, pending, k, done);
+        let l = match crate::plan::route(&obstacles, from, to, smallest) {
+            Ok(r) => r.length,
+            Err(crate::plan::NoRoute::Separated) => f64::INFINITY,
+            Err(_) => crate::plan::distance(from, to),
+        };
+        cache.borrow_mut().insert(key, l);
+        l
+    };
+    /// A leg's length: (from, the stages done, the stage, its target).
+    type Leg<'s> = &'s dyn Fn(&[f64], &[usize], usize, &[f64]) -> f64;
+    struct Search<'s> {
+        best: Option<(f64, Vec<usize>)>,
+        leg: Leg<'s>,
+    }
+    fn dfs(s: &mut Search, pending: &[Pending], order: &[usize], targets: &[Vec<f64>], at: &[f64], prefix: &mut Vec<usize>, cost: f64) {
+        if s.best.as_ref().is_some_and(|(b, _)| cost >= *b) {
+            return;
+        }
+        if prefix.len() == order.len() {
+            s.best = Some((cost, prefix.clone()));
+            return;
+        }
+        for (slot, &k) in order.iter().enumerate() {
+            if prefix.contains(&k) || !may_follow(pending, prefix, k) {
+                continue;
+            }
+            let l = (s.leg)(at, prefix, k, &targets[slot]);
+            if !l.is_finite() {
+                continue;
+            }
+            prefix.push(k);
+            dfs(s, pending, order, targets, &targets[slot], prefix, cost + l);
+            prefix.pop();
+        }
+    }
+    let mut search = Search { best: None, leg: &leg };
+    dfs(&mut search, pending, &order, &targets, g0, &mut Vec::new(), 0.0);
+    search.best.map_or(order, |(_, best)| best)
+}
+
 /// The route of a stage from `from` to `target` (docs/method.md#planning): `None` when the
 /// straight segment keeps the smallest of [`PLAN_CLEARANCES`] (the straight full-authority pull
 /// is used, as without a planner), else the shortest route at the largest clearance of
 /// [`PLAN_CLEARANCES`] at which one exists, or the planner's refusal at the smallest.
-pub(crate) fn stage_route(base: &Program, from: &[f64], target: &[f64]) -> Option<Result<crate::plan::Route, crate::plan::NoRoute>> {
-    let obstacles = plan_obstacles(base);
+pub(crate) fn stage_route(
+    obstacles: &[crate::plan::Obstacle],
+    from: &[f64],
+    target: &[f64],
+) -> Option<Result<crate::plan::Route, crate::plan::NoRoute>> {
     if obstacles.is_empty() || from.len() != target.len() || !(2..=3).contains(&from.len()) {
         return None;
     }
     let smallest = PLAN_CLEARANCES[PLAN_CLEARANCES.len() - 1];
-    match crate::plan::route(&obstacles, from, target, smallest) {
+    match crate::plan::route(obstacles, from, target, smallest) {
         Ok(r) if r.method == crate::plan::Method::Straight => return None,
         Err(crate::plan::NoRoute::StartBlocked) | Err(crate::plan::NoRoute::GoalBlocked) => return None,
         _ => {}
     }
     let mut last = Err(crate::plan::NoRoute::Separated);
     for c in PLAN_CLEARANCES {
-        last = crate::plan::route(&obstacles, from, target, c);
+        last = crate::plan::route(obstacles, from, target, c);
         if last.is_ok() {
             break;
         }
     }
     Some(last)
+}
+
+/// The straight segment from `from` to `target` as a route, when it keeps the smallest of
+/// [`PLAN_CLEARANCES`] from every obstacle (`None` otherwise, or without obstacles). The planned
+/// pass follows it at a sustained speed like any other route (docs/method.md#planning): the
+/// full-authority pull's path starts with a burst (the governor's speed scales with Δ, largest
+/// at rest) that a funnel stretched along it asks the verification run to repeat.
+fn straight_route(
+    obstacles: &[crate::plan::Obstacle],
+    from: &[f64],
+    target: &[f64],
+) -> Option<Result<crate::plan::Route, crate::plan::NoRoute>> {
+    if obstacles.is_empty() || from.len() != target.len() || !(2..=3).contains(&from.len()) {
+        return None;
+    }
+    let smallest = PLAN_CLEARANCES[PLAN_CLEARANCES.len() - 1];
+    match crate::plan::route(obstacles, from, target, smallest) {
+        Ok(r) if r.method == crate::plan::Method::Straight => Some(Ok(r)),
+        _ => None,
+    }
 }
 
 /// The route as a guide timed at speed `v` (m/s): g_nom(t) = the route's point at arc length v·t.
@@ -602,11 +789,13 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
         .collect();
     order.sort_by(|&a, &b| {
         let (pa, pb) = (&pending[a], &pending[b]);
-        let ka = (pa.deadline.unwrap_or(pa.window.0), pa.window.1);
-        let kb = (pb.deadline.unwrap_or(pb.window.0), pb.window.1);
+        let ka = (pa.given.unwrap_or(pa.window.0), pa.window.1);
+        let kb = (pb.given.unwrap_or(pb.window.0), pb.window.1);
         ka.partial_cmp(&kb).unwrap_or(std::cmp::Ordering::Equal)
     });
     let holds: Vec<usize> = (0..pending.len()).filter(|i| pending[*i].kind == TaskKind::Always && !order.contains(i)).collect();
+    // The planned pass chooses the order the windows allow with the shortest planned route.
+    let order = if plan { planned_order(base, pending, &holds, g0, order) } else { order };
     let mut stages: Vec<Stage> = Vec::new();
     let mut from: Option<Vec<f64>> = None;
     let mut earliest_prev = 0.0_f64;
@@ -614,14 +803,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
     let mut entry_prev = 0.0_f64;
     for &i in &order {
         let t = &pending[i];
-        // Target: maximise min(h_i, h_G) over the G tasks whose window meets this one.
-        let (lo, hi) = (t.deadline.unwrap_or(t.window.0), t.window.1);
-        let with: Vec<usize> = holds.iter().copied().filter(|&j| pending[j].window.0 <= hi && pending[j].window.1 >= lo).collect();
-        let objective = |xi: &[f64]| with.iter().map(|&j| pending[j].h.eval_value(xi)).fold(t.h.eval_value(xi), f64::min);
-        let mut starts = vec![from.clone().unwrap_or_else(|| g0.to_vec())];
-        starts.extend(t.h.anchor_points());
-        let (best, target) =
-            starts.into_iter().map(|s| argmax(&objective, s)).fold((f64::NEG_INFINITY, g0.to_vec()), |a, b| if b.0 > a.0 { b } else { a });
+        let (with, best, target) = stage_target(pending, &holds, i, from.as_deref().unwrap_or(g0));
         if best.is_nan() || best <= 0.0 {
             return Err(Failure::NoCommonPoint { task: i, others: with, best });
         }
@@ -640,7 +822,13 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
         let limit = (horizon - earliest_prev).max(0.0) + 10.0 * horizon + 120.0;
         // The planned route when the straight way is blocked (docs/method.md#planning).
         let start_g = from.clone().unwrap_or_else(|| g0.to_vec());
-        let route = if plan { stage_route(base, &start_g, &target) } else { None };
+        let route = if plan {
+            let done: Vec<usize> = stages.iter().map(|s| s.task).collect();
+            let obstacles = stage_obstacles(base, pending, i, &done);
+            stage_route(&obstacles, &start_g, &target).or_else(|| straight_route(&obstacles, &start_g, &target))
+        } else {
+            None
+        };
         let (arrived, path, planned) = match &route {
             Some(Ok(r)) => {
                 let (arrived, path, speed) = follow(base, &t.h, from.as_deref(), r, level, agent_level, limit);

@@ -746,7 +746,7 @@ pub(crate) fn pending_tasks(mission: &Mission, eta: f64) -> Vec<funnel::Pending>
             if h.atoms.is_empty() {
                 return None;
             }
-            pending.push(funnel::Pending { kind, window, deadline, body, h, origin: node.span, until_of });
+            pending.push(funnel::Pending { kind, window, deadline, given: deadline, body, h, origin: node.span, until_of });
             Some(pending.len() - 1)
         };
         match &node.op {
@@ -1196,7 +1196,10 @@ fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<Co
     // when neither verifies and an obstacle stands on a stage's straight way, profile funnels
     // along planned routes (docs/method.md#planning), taken only when one verifies without slack.
     let mut unreachable_seen = false;
-    let planning = !program.obstacles.is_empty();
+    // Planning needs something to plan around: an obstacle, or a `G` task's `out(R)` (an
+    // until's left side, a keep-out zone written as a task).
+    let planning =
+        !program.obstacles.is_empty() || sharpest.iter().any(|p| p.kind == TaskKind::Always && funnel::keep_out(&p.h).next().is_some());
     for (rise, plan) in [(funnel::Rise::Linear, false), (funnel::Rise::Profile, false), (funnel::Rise::Profile, true)] {
         if verified.is_some() || (plan && !planning) {
             break;

@@ -300,9 +300,12 @@ impl From<&CheckError> for Diagnostic {
             NoEquilibrium { span } => Diagnostic::error(Code::E0411, "the plant cannot rest at every output g")
                 .primary(*span, "no x̄, ū with A x̄ + B ū = 0 and C x̄ = g for some g")
                 .note("the governor moves g anywhere in the output space; the plant must be able to hold it"),
-            NonConcavePredicate { span } => Diagnostic::warning(Code::W0301, "non-concave predicate inside a task")
+            NonConcavePredicate { span, until: false } => Diagnostic::warning(Code::W0301, "non-concave predicate inside a task")
                 .primary(*span, "the set this allows is not convex")
                 .note("the CBF for this task may become infeasible; obstacles are better declared with `obstacle`"),
+            NonConcavePredicate { span, until: true } => Diagnostic::warning(Code::W0301, "non-concave predicate inside a task")
+                .primary(*span, "the set this allows is not convex")
+                .note("the CBF for this task may become infeasible; the planning stage routes the governor around this region until the until's right side is done (docs/method.md#planning)"),
             UnusedRegion { span, name } => Diagnostic::warning(Code::W0201, format!("region `{name}` is never used")).primary(*span, "declared here"),
         }
     }
