@@ -585,10 +585,11 @@ impl PyController {
         self.inner.record().slack
     }
 
-    /// The agent's clearance to each obstacle at the last step, `sd_j(C x_k) − inflation_j`.
+    /// The agent's clearance to each obstacle at the last step, `sd_j(C x_k) − inflation_j`,
+    /// for any number of obstacles (on a large map computed when read, not at every step).
     #[getter]
     fn clearance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_vec(py, self.inner.clearance().to_vec())
+        PyArray1::from_vec(py, self.inner.clearance_all())
     }
 
     /// Which conjuncts' barriers were active at the last step (the `conjuncts`' order).

@@ -488,6 +488,22 @@ def test_a_measured_state_off_the_model_holds_the_governor():
     assert list(ctrl.step(0.0, np.zeros(4))) == list(ergc.Controller(m).step(0.0, np.zeros(4)))
 
 
+def test_the_clearance_to_every_obstacle_on_a_large_map():
+    # 80 discs (more than the 64 whose clearance a step computes): `clearance` still has one
+    # entry per obstacle, each the disc's signed distance from the measured output.
+    discs = [((3.0 + 0.5 * (k % 10), -6.0 + 1.5 * (k // 10)), 0.2) for k in range(80)]
+    text = "plant double_integrator { kp = -4, kd = -4, start = (0, 0) }\n"
+    text += "".join(f"obstacle d{k} = circle(({c[0]}, {c[1]}), {r})\n" for k, (c, r) in enumerate(discs))
+    text += "region goal = circle((1, 1), 0.5)\nspec F[0, 10] in(goal)\n"
+    ctrl = ergc.Controller(ergc.loads(text))
+    assert len(ctrl.clearance) == 0, "nothing measured before the first step"
+    x = np.array([0.3, -0.2, 0.0, 0.0])
+    ctrl.step(0.0, x)
+    expected = [math.hypot(x[0] - c[0], x[1] - c[1]) - r for c, r in discs]
+    assert len(ctrl.clearance) == 80
+    assert np.allclose(ctrl.clearance, expected, rtol=0, atol=1e-12)
+
+
 # --- sweep ------------------------------------------------------------------------------------
 
 GRID = ["--param", "gap=0.4,0.9"]

@@ -469,6 +469,20 @@ impl<'a> Controller<'a> {
         }
     }
 
+    /// The agent's clearance to every obstacle at the last step, `sd_j(C x_k) − inflation_j`,
+    /// whatever the map's size: [`Controller::clearance`] when the steps compute it, else
+    /// computed now from the last measured output (`O(N)` per call, nothing per step). Empty
+    /// before the first step (no output measured yet).
+    pub fn clearance_all(&self) -> Vec<f64> {
+        if self.s.status == StepStatus::Idle {
+            return Vec::new();
+        }
+        if self.s.every_clearance && self.s.clearance.len() == self.prog.obstacles.len() {
+            return self.s.clearance.clone();
+        }
+        self.prog.obstacles.iter().map(|o| o.shape.signed_distance(&self.s.y) - o.inflation).collect()
+    }
+
     /// The agent's nearest obstacle at the last step and its clearance `sd_j(C x_k) −
     /// inflation_j` (the first of equal ones; `None` without obstacles).
     pub fn nearest_clearance(&self) -> Option<(usize, f64)> {
@@ -987,6 +1001,12 @@ mod tests {
                 }
                 assert_eq!(fast.nearest_clearance(), nearest.map(|j| (j, best)), "seed {seed}, k = {k}");
                 assert_eq!(slow.nearest_clearance(), fast.nearest_clearance());
+                // Every clearance, computed when asked on the indexed controller, is the one the
+                // scanning step computed (a large map's step does not compute them all).
+                assert_eq!(fast.clearance_all(), slow.clearance(), "seed {seed}, k = {k}");
+                if count > crate::limits::CLEARANCE_COLUMNS {
+                    assert!(fast.clearance().is_empty());
+                }
                 rows += fast.row_origin().iter().filter(|r| **r != TASK_ROW).count();
                 matvec(&p.plant.phi, &x, &mut next);
                 matvec_add(&p.plant.gamma, fast.governor(), &mut next);
