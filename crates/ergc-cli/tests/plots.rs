@@ -592,6 +592,171 @@ fn no_two_labels_overlap_and_legends_list_what_is_drawn_on_the_shipped_specs() {
     }
 }
 
+/// A line as a view draws it: its view, stroke and width, and its dash pattern (dash, gap) in
+/// pixels as measured from the polylines plotters wrote (`None`: one solid polyline).
+#[derive(Debug)]
+struct Drawn {
+    view: usize,
+    stroke: String,
+    width: f64,
+    dash: Option<(f64, f64)>,
+}
+
+fn polyline_length(p: &[(f64, f64)]) -> f64 {
+    p.windows(2).map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1)).sum()
+}
+
+/// The mean of the middle 60 % of `v` (rounding to whole pixels makes single dashes and gaps
+/// a pixel off either way; a gap between two lines drawn one after the other is an outlier).
+fn trimmed_mean(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let cut = v.len() / 5;
+    let middle = &v[cut..v.len() - cut];
+    middle.iter().sum::<f64>() / middle.len() as f64
+}
+
+/// Every line drawn inside a data area, solid or dashed. plotters writes a dashed line as one
+/// short polyline per dash, in order: a run of consecutive short open polylines of one stroke and
+/// width in one view is one dashed line, its pattern the (trimmed) mean dash length and gap
+/// (the distance from a dash's end to the next one's start); a run of fewer than four dashes is
+/// not measured. A longer polyline, or a closed one (an outline), is a solid line, and so is a
+/// stroked `<rect>` (a band); marks (closed, at most 14 px across) are not lines.
+fn drawn_lines(e: &[Element]) -> Vec<Drawn> {
+    let areas = data_areas(e);
+    let mut out = Vec::new();
+    // The dashes of the run being read: view, stroke, width and each dash's points.
+    type Dashes = Option<(usize, String, f64, Vec<Vec<(f64, f64)>>)>;
+    let mut run: Dashes = None;
+    let flush = |run: &mut Dashes, out: &mut Vec<Drawn>| {
+        if let Some((view, stroke, width, dashes)) = run.take() {
+            if dashes.len() >= 4 {
+                let lengths = dashes.iter().map(|d| polyline_length(d)).collect();
+                let gaps = dashes.windows(2).map(|w| {
+                    let (a, b) = (w[0][w[0].len() - 1], w[1][0]);
+                    (b.0 - a.0).hypot(b.1 - a.1)
+                });
+                out.push(Drawn { view, stroke, width, dash: Some((trimmed_mean(lengths), trimmed_mean(gaps.collect()))) });
+            }
+        }
+    };
+    for el in e {
+        let stroke = el.attr("stroke").map(str::to_ascii_uppercase).filter(|s| s != "NONE");
+        let (Some(k), Some(stroke), true) = (el.view_index, stroke, matches!(el.name.as_str(), "polyline" | "rect")) else {
+            flush(&mut run, &mut out);
+            continue;
+        };
+        let area = areas[k].1;
+        let inner = Rect { x: area.x + 1.0, y: area.y + 1.0, w: area.w - 2.0, h: area.h - 2.0 };
+        let width = el.attr("stroke-width").and_then(|w| w.parse().ok()).unwrap_or(1.0);
+        if el.name == "rect" {
+            flush(&mut run, &mut out);
+            let r = el.rect();
+            if el.class().is_none() && inner.contains((r.x + r.w / 2.0, r.y + r.h / 2.0), 0.0) {
+                out.push(Drawn { view: k, stroke, width, dash: None });
+            }
+            continue;
+        }
+        let pts = el.points();
+        if pts.len() < 2 || !pts.iter().any(|p| inner.contains(*p, 0.0)) {
+            flush(&mut run, &mut out);
+            continue;
+        }
+        let closed = pts.len() > 2 && pts[0] == pts[pts.len() - 1];
+        let (xs, ys) = (pts.iter().map(|p| p.0), pts.iter().map(|p| p.1));
+        let across = (xs.clone().fold(f64::MIN, f64::max) - xs.fold(f64::MAX, f64::min))
+            .max(ys.clone().fold(f64::MIN, f64::max) - ys.fold(f64::MAX, f64::min));
+        if closed && across <= 14.0 {
+            flush(&mut run, &mut out);
+            continue;
+        }
+        if !closed && polyline_length(&pts) <= 12.0 {
+            match &mut run {
+                Some((v, s, w, dashes)) if *v == k && *s == stroke && *w == width => dashes.push(pts),
+                _ => {
+                    flush(&mut run, &mut out);
+                    run = Some((k, stroke, width, vec![pts]));
+                }
+            }
+        } else {
+            flush(&mut run, &mut out);
+            out.push(Drawn { view: k, stroke, width, dash: None });
+        }
+    }
+    flush(&mut run, &mut out);
+    out
+}
+
+/// A `stroke-dasharray="a b"` as (a, b); `None` without one.
+fn dasharray(el: &Element) -> Option<(f64, f64)> {
+    let d = el.attr("stroke-dasharray")?;
+    let (a, b) = d.split_once(' ')?;
+    Some((a.parse().ok()?, b.parse().ok()?))
+}
+
+/// Whether a measured pattern is the legend's: the dash within 1 px (plotters rounds every point
+/// of a dash to whole pixels; the dashes of one colour differ by 2 px or more), the gap between
+/// b/√2 and b (plotters measures the gap along the drawn points, a staircase of pixels on a
+/// diagonal, the test straight across it), with the same pixel of slack.
+fn same_dash(drawn: Option<(f64, f64)>, legend: Option<(f64, f64)>) -> bool {
+    match (drawn, legend) {
+        (None, None) => true,
+        (Some(a), Some(b)) => (a.0 - b.0).abs() <= 1.0 && a.1 >= b.1 / 2f64.sqrt() - 1.0 && a.1 <= b.1 + 1.0,
+        _ => false,
+    }
+}
+
+#[test]
+fn every_legend_swatch_has_the_dash_pattern_of_what_it_names() {
+    // The plan is dotted, the governor dashed, an avoided region's outline dashed, an obstacle
+    // grown by the arm dashed finer: each legend swatch shows its series' own pattern, measured
+    // from the drawn dashes. A line swatch's colour is drawn only with its pattern; a patch's
+    // outline pattern is among the outlines drawn in its colour; every data line (two pixels or
+    // wider) has a line swatch of its colour and pattern.
+    let mut checked = 0;
+    for (spec, svg) in shipped_trajectories() {
+        let e = parse(&svg);
+        let drawn = drawn_lines(&e);
+        let legend_index = e.iter().position(|g| g.class() == Some("legend")).expect("a legend");
+        let legend = &e[legend_index..];
+        let stroke = |p: &Element| p.attr("stroke").map(str::to_ascii_uppercase).unwrap_or_default();
+        let mut line_swatches = Vec::new();
+        for sw in legend.iter().filter(|l| l.name == "line") {
+            let (c, want) = (stroke(sw), dasharray(sw));
+            let series: Vec<&Drawn> = drawn.iter().filter(|d| d.stroke == c).collect();
+            assert!(!series.is_empty(), "{spec}: the legend's line {c} is drawn nowhere (measurable)");
+            for d in &series {
+                assert!(
+                    same_dash(d.dash, want),
+                    "{spec}: the legend draws {c} with dashes {want:?}, view {} draws it with {:?}",
+                    d.view,
+                    d.dash
+                );
+            }
+            line_swatches.push((c, want));
+            checked += 1;
+        }
+        for sw in legend.iter().filter(|r| r.name == "rect" && r.class() != Some("legend-box")) {
+            let (c, want) = (stroke(sw), dasharray(sw));
+            let outlines: Vec<Option<(f64, f64)>> = drawn.iter().filter(|d| d.stroke == c).map(|d| d.dash).collect();
+            assert!(
+                outlines.iter().any(|d| same_dash(*d, want)),
+                "{spec}: the legend's patch {c} has dashes {want:?}; its colour's outlines are drawn with {outlines:?}"
+            );
+            checked += 1;
+        }
+        for d in drawn.iter().filter(|d| d.width >= 2.0) {
+            assert!(
+                line_swatches.iter().any(|(c, want)| *c == d.stroke && same_dash(d.dash, *want)),
+                "{spec}: a line {} with dashes {:?} in view {} has no swatch of its pattern in the legend {line_swatches:?}",
+                d.stroke,
+                d.dash,
+                d.view
+            );
+        }
+    }
+    assert!(checked > 100, "{checked} swatches checked");
+}
+
 /// The figures docs/results.md, docs/results-tune.md and the README show, and the runs that draw
 /// them.
 const DOCS_FIGURES: [(&str, &str, &str, &[&str]); 3] = [

@@ -785,6 +785,33 @@ fn check_wide_page(spec: &str, name: &str) {
     assert_eq!(slack, report["slack"]["samples"].as_u64().unwrap() > 0, "{legends}");
     let labels = b.eval("[...document.querySelectorAll('#plots svg.plot text.label')].map(e => e.textContent)");
     assert!(!labels.as_array().unwrap().iter().any(|l| l == "value"), "a y axis without its quantity: {labels}");
+    // Each legend swatch has its series' dash pattern: a line swatch that of every element drawn
+    // for the series it names (in the same scene or panel), a patch that of some region outline or
+    // boundary drawn in its colour (the scene's patches; a time panel's are fills).
+    let swatches = b.eval(
+        r#"(() => { const out = [], dash = e => e.getAttribute('stroke-dasharray');
+          for (const box of [document.getElementById('scene'), ...document.querySelectorAll('#plots .panel')]) {
+            const drawn = [...box.querySelectorAll('svg.plot *')];
+            for (const item of box.querySelectorAll('.legend .item')) {
+              const line = item.querySelector('svg line'), patch = item.querySelector('svg rect');
+              if (line) out.push({ label: item.dataset.series, kind: 'line', swatch: dash(line),
+                drawn: drawn.filter(e => e.dataset.series === item.dataset.series).map(dash) });
+              else if (patch && box.id === 'scene') out.push({ label: item.dataset.series, kind: 'patch', swatch: dash(patch),
+                drawn: drawn.filter(e => e.matches('.region, .boundary, .inflated') && e.getAttribute('stroke') === patch.getAttribute('stroke')).map(dash) });
+            } }
+          return out; })()"#,
+    );
+    let swatches = swatches.as_array().unwrap();
+    assert!(swatches.iter().any(|s| s["kind"] == "line" && s["swatch"].is_string()), "no dashed line in a legend: {swatches:?}");
+    for s in swatches {
+        let drawn = s["drawn"].as_array().unwrap();
+        assert!(!drawn.is_empty(), "the legend's {s} names nothing drawn");
+        if s["kind"] == "line" {
+            assert!(drawn.iter().all(|d| *d == s["swatch"]), "a swatch's dashes differ from its series': {s}");
+        } else {
+            assert!(drawn.contains(&s["swatch"]), "a patch's dashes are no outline's: {s}");
+        }
+    }
     b.assert_clean(&url);
 }
 

@@ -16,13 +16,20 @@ pub fn compare_svg(mission: &Mission, program: &Program, runs: &[Run]) -> Result
     for o in runs {
         if !o.trace.g.is_empty() {
             let label = format!("{} governor g", o.controller.name());
-            paths.push(Path { label, color: palette::GOVERNOR, cols: &o.trace.g, dashed: true, width: 2, marks: false });
+            paths.push(Path {
+                label,
+                color: palette::GOVERNOR,
+                cols: &o.trace.g,
+                dash: Some(palette::GOVERNOR_DASH),
+                width: 2,
+                marks: false,
+            });
         }
     }
     // The first run (the ERG) is drawn last, on top: a baseline that wanders must not hide it.
     for (k, o) in runs.iter().enumerate().rev() {
         let label = format!("{} agent y", o.controller.name());
-        paths.push(Path { label, color: palette::controller(o.controller), cols: &o.trace.y, dashed: false, width: 2, marks: k == 0 });
+        paths.push(Path { label, color: palette::controller(o.controller), cols: &o.trace.y, dash: None, width: 2, marks: k == 0 });
     }
     let t = runs.first().map_or(&[][..], |r| &r.trace.t[..]);
     // The plan the ERG governor was guided by, when the ERG ran.

@@ -64,7 +64,14 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
         chart.draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (t1, 0.0)], BLACK.stroke_width(1)))).map_err(err)?;
         if s.t_star.is_finite() {
             let ts = s.t_star;
-            chart.draw_series(DashedLineSeries::new(vec![(ts, y0), (ts, y1)], 2, 3, palette::GOAL.stroke_width(1))).map_err(err)?;
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(ts, y0), (ts, y1)],
+                    palette::T_STAR_DASH.0,
+                    palette::T_STAR_DASH.1,
+                    palette::GOAL.stroke_width(1),
+                ))
+                .map_err(err)?;
         }
         // The barrier while active: one line per run of active samples.
         let mut run: Vec<(f64, f64)> = Vec::new();
@@ -78,7 +85,14 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
         }
         runs.push(run);
         for r in runs.into_iter().filter(|r| !r.is_empty()) {
-            chart.draw_series(DashedLineSeries::new(figure::thin(&chart, r), 6, 4, palette::GOVERNOR.stroke_width(2))).map_err(err)?;
+            chart
+                .draw_series(DashedLineSeries::new(
+                    figure::thin(&chart, r),
+                    palette::GOVERNOR_DASH.0,
+                    palette::GOVERNOR_DASH.1,
+                    palette::GOVERNOR.stroke_width(2),
+                ))
+                .map_err(err)?;
         }
         let pts: Vec<(f64, f64)> = t.iter().zip(&s.robustness).filter(|(_, v)| v.is_finite()).map(|(t, v)| (*t, *v)).collect();
         chart.draw_series(LineSeries::new(figure::thin(&chart, pts), palette::AGENT.stroke_width(2))).map_err(err)?;
@@ -109,18 +123,21 @@ pub fn conjuncts_svg(title: &str, series: &[ConjunctSeries], agent: &SpecResult,
     }
     let mut entries = Vec::new();
     if series.iter().any(|s| !s.barrier.is_empty()) {
-        entries.push(Entry::new("barrier b_i(g, t) while active", Swatch::Line { color: palette::GOVERNOR, dashed: true, width: 2 }));
+        entries.push(Entry::new(
+            "barrier b_i(g, t) while active",
+            Swatch::Line { color: palette::GOVERNOR, dash: Some(palette::GOVERNOR_DASH), width: 2 },
+        ));
     }
-    entries.push(Entry::new("robustness of ψ_i on y(t)", Swatch::Line { color: palette::AGENT, dashed: false, width: 2 }));
+    entries.push(Entry::new("robustness of ψ_i on y(t)", Swatch::Line { color: palette::AGENT, dash: None, width: 2 }));
     if series.iter().any(|s| s.kind == TaskKind::Eventually) {
-        entries.push(Entry::new("reach window", Swatch::Patch { color: palette::GOAL, fill: 0.12, dashed: false }));
+        entries.push(Entry::new("reach window", Swatch::Patch { color: palette::GOAL, fill: 0.12, dash: None }));
     }
     if series.iter().any(|s| s.kind == TaskKind::Always) {
-        entries.push(Entry::new("stay window", Swatch::Patch { color: palette::KEEP_IN, fill: 0.12, dashed: false }));
+        entries.push(Entry::new("stay window", Swatch::Patch { color: palette::KEEP_IN, fill: 0.12, dash: None }));
     }
-    entries.push(Entry::new("t*", Swatch::Line { color: palette::GOAL, dashed: true, width: 1 }));
+    entries.push(Entry::new("t*", Swatch::Line { color: palette::GOAL, dash: Some(palette::T_STAR_DASH), width: 1 }));
     if !relaxed.is_empty() {
-        entries.push(Entry::new("slack used (task relaxed)", Swatch::Patch { color: palette::WARNING, fill: 0.7, dashed: false }));
+        entries.push(Entry::new("slack used (task relaxed)", Swatch::Patch { color: palette::WARNING, fill: 0.7, dash: None }));
     }
     let bottom = top + series.len() as u32 * SIZE.1;
     let lw = SIZE.0 - 20;

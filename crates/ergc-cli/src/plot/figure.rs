@@ -108,8 +108,8 @@ pub enum Swatch {
     Line {
         /// Colour.
         color: RGBColor,
-        /// Dashed.
-        dashed: bool,
+        /// The dash pattern (dash, gap) in pixels, as the series is drawn; `None`: solid.
+        dash: Option<(u32, u32)>,
         /// Width in pixels.
         width: u32,
     },
@@ -119,8 +119,9 @@ pub enum Swatch {
         color: RGBColor,
         /// Fill opacity.
         fill: f64,
-        /// Dashed outline.
-        dashed: bool,
+        /// The outline's dash pattern (dash, gap) in pixels, as the region is drawn; `None`:
+        /// solid.
+        dash: Option<(u32, u32)>,
     },
     /// A round mark; `filled` or a ring.
     Dot {
@@ -269,11 +270,18 @@ pub fn compose(size: (u32, u32), title: &str, panels: &[Panel], entries: &[Entry
     s
 }
 
+/// The ` stroke-dasharray="a b"` attribute of a dash pattern (empty for a solid line): the
+/// legend draws a series' swatch with the pattern plotters' `DashedLineSeries::new(_, a, b, _)`
+/// draws the series with.
+fn dasharray(dash: Option<(u32, u32)>) -> String {
+    dash.map_or_else(String::new, |(a, b)| format!(r#" stroke-dasharray="{a} {b}""#))
+}
+
 /// A legend swatch centred vertically at `y`, starting at `x`.
 fn swatch(s: &mut String, sw: Swatch, x: i32, y: i32) {
     match sw {
-        Swatch::Line { color, dashed, width } => {
-            let dash = if dashed { r#" stroke-dasharray="6 4""# } else { "" };
+        Swatch::Line { color, dash, width } => {
+            let dash = dasharray(dash);
             let _ = writeln!(
                 s,
                 r#"<line x1="{x}" y1="{y}" x2="{}" y2="{y}" stroke="{}" stroke-width="{width}"{dash}/>"#,
@@ -281,8 +289,8 @@ fn swatch(s: &mut String, sw: Swatch, x: i32, y: i32) {
                 hex(color)
             );
         }
-        Swatch::Patch { color, fill, dashed } => {
-            let dash = if dashed { r#" stroke-dasharray="4 3""# } else { "" };
+        Swatch::Patch { color, fill, dash } => {
+            let dash = dasharray(dash);
             let _ = writeln!(
                 s,
                 r#"<rect x="{x}" y="{}" width="{SWATCH_W}" height="12" fill="{c}" fill-opacity="{fill}" stroke="{c}" stroke-width="1"{dash}/>"#,
@@ -391,9 +399,8 @@ mod tests {
 
     #[test]
     fn a_legend_wraps_into_rows_no_wider_than_asked() {
-        let e: Vec<Entry> = (0..9)
-            .map(|k| Entry::new(format!("entry number {k}"), Swatch::Line { color: palette::AGENT, dashed: false, width: 2 }))
-            .collect();
+        let e: Vec<Entry> =
+            (0..9).map(|k| Entry::new(format!("entry number {k}"), Swatch::Line { color: palette::AGENT, dash: None, width: 2 })).collect();
         let (rows, h) = rows(&e, 400);
         assert!(rows.len() >= 3, "{rows:?}");
         for row in &rows {

@@ -120,12 +120,18 @@ fn role_name(role: Role) -> &'static str {
     }
 }
 
-/// The palette, the page's legend words and fills by role.
+/// A dash pattern as SVG's `stroke-dasharray` writes it.
+fn dash((on, off): (u32, u32)) -> String {
+    format!("{on} {off}")
+}
+
+/// The palette, the page's legend words, fills and dash patterns by role, and the dash patterns
+/// of the dashed series (the same as `trajectory.svg`'s).
 fn colors() -> Value {
     let roles: Map<String, Value> = [Role::Goal, Role::Dwell, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unused]
         .into_iter()
         .map(|r| {
-            let v = json!({ "color": css(r.color()), "fill": r.fill(), "dashed": r.dashed(), "label": r.label() });
+            let v = json!({ "color": css(r.color()), "fill": r.fill(), "dash": r.dash().map(dash), "label": r.label() });
             (role_name(r).to_string(), v)
         })
         .collect();
@@ -141,6 +147,12 @@ fn colors() -> Value {
         "goal": css(palette::GOAL),
         "keep_in": css(palette::KEEP_IN),
         "grid": css(palette::GRID),
+        "dash": {
+            "governor": dash(palette::GOVERNOR_DASH),
+            "plan": dash(palette::PLAN_DASH),
+            "arm": dash(palette::ARM_DASH),
+            "t_star": dash(palette::T_STAR_DASH),
+        },
         "erg": css(palette::controller(Controller::Erg)),
         "hocbf": css(palette::controller(Controller::Hocbf)),
     })

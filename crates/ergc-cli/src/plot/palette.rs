@@ -21,8 +21,21 @@ pub const AVOID: RGBColor = RGBColor(213, 94, 0);
 pub const UNUSED: RGBColor = RGBColor(190, 190, 190);
 /// The agent's output y(t).
 pub const AGENT: RGBColor = RGBColor(0, 0, 0);
-/// The governor g(t) (drawn dashed).
+/// The governor g(t) (drawn dashed, [`GOVERNOR_DASH`]).
 pub const GOVERNOR: RGBColor = RGBColor(230, 159, 0);
+// The dash patterns (dash, gap) in pixels of the dashed things, one per thing: the plots draw
+// each with it (`DashedLineSeries::new(_, dash, gap, _)`) and the legends' swatches show the same
+// (`stroke-dasharray="dash gap"`).
+/// The governor g(t) and a barrier b(g, t) evaluated on it.
+pub const GOVERNOR_DASH: (u32, u32) = (6, 4);
+/// The plan g_nom(t): dotted.
+pub const PLAN_DASH: (u32, u32) = (2, 4);
+/// The outline of a region the spec avoids or does not use.
+pub const REGION_DASH: (u32, u32) = (5, 4);
+/// An obstacle grown by the vehicle's arm.
+pub const ARM_DASH: (u32, u32) = (3, 3);
+/// The t* line of a conjunct's plot.
+pub const T_STAR_DASH: (u32, u32) = (2, 3);
 /// The plan: the governor's nominal path g_nom(t) and its waypoints (Okabe–Ito sky blue,
 /// drawn dotted on top of the traces so that a governor tracking it does not hide it).
 pub const PLAN: RGBColor = RGBColor(86, 180, 233);
@@ -117,9 +130,10 @@ impl Role {
         }
     }
 
-    /// Whether the outline is dashed (regions of the spec that are not solid things).
-    pub fn dashed(self) -> bool {
-        matches!(self, Role::Avoid | Role::Unused)
+    /// The outline's dash pattern: [`REGION_DASH`] for regions of the spec that are not solid
+    /// things (avoided, unused), solid otherwise.
+    pub fn dash(self) -> Option<(u32, u32)> {
+        matches!(self, Role::Avoid | Role::Unused).then_some(REGION_DASH)
     }
 
     /// The legend's words.

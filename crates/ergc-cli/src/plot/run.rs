@@ -37,8 +37,9 @@ pub struct Path<'a> {
     pub color: RGBColor,
     /// One column per output component.
     pub cols: &'a [Vec<f64>],
-    /// Dashed (the governor) or solid.
-    pub dashed: bool,
+    /// The dash pattern (dash, gap) in pixels (the governor's [`palette::GOVERNOR_DASH`]);
+    /// `None`: solid.
+    pub dash: Option<(u32, u32)>,
     /// Line width in pixels.
     pub width: u32,
     /// Whether to mark its start and the time along it.
@@ -443,13 +444,20 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
             if r.role.fill() > 0.0 {
                 chart.draw_series(std::iter::once(Polygon::new(pts.clone(), color.mix(r.role.fill())))).map_err(err)?;
             }
-            if r.role.dashed() {
-                chart.draw_series(DashedLineSeries::new(pts, 5, 4, color.stroke_width(1))).map_err(err)?;
+            if let Some((a, b)) = r.role.dash() {
+                chart.draw_series(DashedLineSeries::new(pts, a, b, color.stroke_width(1))).map_err(err)?;
             } else {
                 chart.draw_series(std::iter::once(PathElement::new(pts, color.stroke_width(1)))).map_err(err)?;
             }
             if r.inflation > 0.0 {
-                chart.draw_series(DashedLineSeries::new(outline(&grown(shape, r.inflation)), 3, 3, color.stroke_width(1))).map_err(err)?;
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        outline(&grown(shape, r.inflation)),
+                        palette::ARM_DASH.0,
+                        palette::ARM_DASH.1,
+                        color.stroke_width(1),
+                    ))
+                    .map_err(err)?;
             }
         }
         // Affine atoms on these two axes only (`z >= 0` seen from the side): the side where
@@ -461,9 +469,14 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
             if side.len() >= 3 {
                 chart.draw_series(std::iter::once(Polygon::new(side, role.color().mix(role.fill())))).map_err(err)?;
             }
-            // Only the constraint's own line is stroked, never the view's edges.
+            // Only the constraint's own line is stroked, never the view's edges, as the outline
+            // of a region of the same role.
             if let Some((a, b)) = chord(&rect, c, d) {
-                chart.draw_series(DashedLineSeries::new([a, b], 5, 4, role.color().stroke_width(1))).map_err(err)?;
+                match role.dash() {
+                    Some((on, off)) => chart.draw_series(DashedLineSeries::new([a, b], on, off, role.color().stroke_width(1))),
+                    None => chart.draw_series(std::iter::once(PathElement::new(vec![a, b], role.color().stroke_width(1)))),
+                }
+                .map_err(err)?;
             }
         }
         // The labels of this view, placed last so that none covers another (see [`place`]):
@@ -520,7 +533,14 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
                     plan.cols[i].iter().zip(&plan.cols[j]).filter(|(a, b)| a.is_finite() && b.is_finite()).map(|(a, b)| (*a, *b)).collect();
                 let thinned = figure::thin(&chart, pts);
                 lines.push(thinned.iter().map(|q| chart.backend_coord(q)).collect());
-                chart.draw_series(DashedLineSeries::new(thinned, 2, 4, palette::PLAN.stroke_width(PLAN_WIDTH))).map_err(err)?;
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        thinned,
+                        palette::PLAN_DASH.0,
+                        palette::PLAN_DASH.1,
+                        palette::PLAN.stroke_width(PLAN_WIDTH),
+                    ))
+                    .map_err(err)?;
             }
             if plan.points.len() > i.max(j) {
                 // Waypoints at one place (a patrol's windows) share a diamond and a label.
@@ -721,7 +741,14 @@ fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, Stri
                 let pts: Vec<(f64, f64)> =
                     plan.t.iter().zip(col).filter(|(t, v)| v.is_finite() && **t <= t1).map(|(t, v)| (*t, *v)).collect();
                 let thinned = figure::thin(&chart, pts);
-                chart.draw_series(DashedLineSeries::new(thinned, 2, 4, palette::PLAN.stroke_width(PLAN_WIDTH))).map_err(err)?;
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        thinned,
+                        palette::PLAN_DASH.0,
+                        palette::PLAN_DASH.1,
+                        palette::PLAN.stroke_width(PLAN_WIDTH),
+                    ))
+                    .map_err(err)?;
             }
             if let Some(col) = plan.points.get(axis) {
                 let at: Vec<(f64, f64)> =
@@ -739,7 +766,7 @@ fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, Stri
     })
 }
 
-/// `pts` as `path` is drawn in every view: its colour and width, dashed or solid.
+/// `pts` as `path` is drawn in every view: its colour, width and dash pattern.
 fn draw_path(
     chart: &mut ChartContext<
         '_,
@@ -751,8 +778,8 @@ fn draw_path(
 ) -> Result<(), String> {
     let style = path.color.stroke_width(path.width);
     let thinned = figure::thin(chart, pts.to_vec());
-    if path.dashed {
-        chart.draw_series(DashedLineSeries::new(thinned, 6, 4, style)).map_err(err)?;
+    if let Some((a, b)) = path.dash {
+        chart.draw_series(DashedLineSeries::new(thinned, a, b, style)).map_err(err)?;
     } else {
         chart.draw_series(LineSeries::new(thinned, style)).map_err(err)?;
     }
@@ -783,11 +810,11 @@ fn scene_legend(scene: &Scene, spatial: bool) -> Vec<Entry> {
                 _ => false,
             };
             if plane || scene.regions.iter().any(|r| r.role == role) {
-                entries.push(Entry::new(role.label(), Swatch::Patch { color: role.color(), fill: role.fill(), dashed: role.dashed() }));
+                entries.push(Entry::new(role.label(), Swatch::Patch { color: role.color(), fill: role.fill(), dash: role.dash() }));
             }
         }
         if scene.regions.iter().any(|r| r.inflation > 0.0) {
-            entries.push(Entry::new("obstacle + arm", Swatch::Patch { color: palette::AVOID, fill: 0.0, dashed: true }));
+            entries.push(Entry::new("obstacle + arm", Swatch::Patch { color: palette::AVOID, fill: 0.0, dash: Some(palette::ARM_DASH) }));
         }
     } else {
         let kinds: Vec<TaskKind> = scene
@@ -798,18 +825,21 @@ fn scene_legend(scene: &Scene, spatial: bool) -> Vec<Entry> {
             .map(|t| t.kind)
             .collect();
         if kinds.contains(&TaskKind::Eventually) {
-            entries.push(Entry::new("reach (F) over its window", Swatch::Patch { color: palette::GOAL, fill: 0.25, dashed: false }));
+            entries.push(Entry::new("reach (F) over its window", Swatch::Patch { color: palette::GOAL, fill: 0.25, dash: None }));
         }
         if kinds.contains(&TaskKind::Always) {
-            entries.push(Entry::new("stay in (G) over its window", Swatch::Patch { color: palette::KEEP_IN, fill: 0.12, dashed: false }));
+            entries.push(Entry::new("stay in (G) over its window", Swatch::Patch { color: palette::KEEP_IN, fill: 0.12, dash: None }));
         }
     }
     for p in &scene.paths {
-        entries.push(Entry::new(p.label.clone(), Swatch::Line { color: p.color, dashed: p.dashed, width: p.width.max(2) }));
+        entries.push(Entry::new(p.label.clone(), Swatch::Line { color: p.color, dash: p.dash, width: p.width.max(2) }));
     }
     if let Some(plan) = &scene.plan {
         if !plan.cols.is_empty() {
-            entries.push(Entry::new("plan g_nom (governor guide)", Swatch::Line { color: palette::PLAN, dashed: true, width: PLAN_WIDTH }));
+            entries.push(Entry::new(
+                "plan g_nom (governor guide)",
+                Swatch::Line { color: palette::PLAN, dash: Some(palette::PLAN_DASH), width: PLAN_WIDTH },
+            ));
         }
         if !plan.times.is_empty() {
             entries.push(Entry::new("planned waypoint at t*", Swatch::Diamond { color: palette::PLAN }));
@@ -958,14 +988,13 @@ pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: 
     })?;
     panel.at = (0, top as i32);
     let mut entries: Vec<Entry> =
-        series.iter().map(|(label, color, _, _)| Entry::new(*label, Swatch::Line { color: *color, dashed: false, width: 2 })).collect();
+        series.iter().map(|(label, color, _, _)| Entry::new(*label, Swatch::Line { color: *color, dash: None, width: 2 })).collect();
     if !marks.is_empty() {
         entries.push(Entry::new("goal visit", Swatch::Diamond { color: palette::GOAL }));
     }
     entries.push(Entry::new("smallest Δ > 0", Swatch::Dot { color: palette::WARNING, filled: false, radius: 5 }));
     if !lost.is_empty() {
-        entries
-            .push(Entry::new(format!("Δ ≤ 0 ({} samples)", lost.len()), Swatch::Line { color: palette::WARNING, dashed: false, width: 2 }));
+        entries.push(Entry::new(format!("Δ ≤ 0 ({} samples)", lost.len()), Swatch::Line { color: palette::WARNING, dash: None, width: 2 }));
     }
     let lw = size.0 - 2 * MARGIN;
     let lh = figure::legend_height(&entries, lw);
@@ -977,13 +1006,20 @@ pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: 
 pub fn run_scene<'a>(mission: &Mission, program: &'a Program, trace: &'a Trace, reference: Option<&'a [Vec<f64>]>) -> Scene<'a> {
     let mut paths = vec![];
     if !trace.g.is_empty() {
-        paths.push(Path { label: "governor g".into(), color: palette::GOVERNOR, cols: &trace.g, dashed: true, width: 2, marks: false });
+        paths.push(Path {
+            label: "governor g".into(),
+            color: palette::GOVERNOR,
+            cols: &trace.g,
+            dash: Some(palette::GOVERNOR_DASH),
+            width: 2,
+            marks: false,
+        });
     }
     if let Some(r) = reference {
-        paths.push(Path { label: "reference x_d".into(), color: palette::REFERENCE, cols: r, dashed: false, width: 1, marks: false });
+        paths.push(Path { label: "reference x_d".into(), color: palette::REFERENCE, cols: r, dash: None, width: 1, marks: false });
     }
     let agent = if reference.is_some() { "vehicle x" } else { "agent y" };
-    paths.push(Path { label: agent.into(), color: palette::AGENT, cols: &trace.y, dashed: false, width: 2, marks: true });
+    paths.push(Path { label: agent.into(), color: palette::AGENT, cols: &trace.y, dash: None, width: 2, marks: true });
     // The plan is the ERG governor's guide: drawn for a run with a governor.
     let plan = if trace.g.is_empty() { None } else { ScenePlan::of(program) };
     Scene { regions: scene_regions(mission, program), program, paths, t: &trace.t, plan }

@@ -152,7 +152,7 @@ pub fn sweep_svg(title: &str, params: &[String], best: &[&Row]) -> Result<String
     })?;
     robustness.at = (0, (top + strip_h) as i32);
     let mut entries: Vec<Entry> =
-        series.iter().map(|(l, _, c, _)| Entry::new(l.clone(), Swatch::Line { color: *c, dashed: false, width: 2 })).collect();
+        series.iter().map(|(l, _, c, _)| Entry::new(l.clone(), Swatch::Line { color: *c, dash: None, width: 2 })).collect();
     entries.push(Entry::new("success", Swatch::Dot { color: palette::AGENT, filled: true, radius: 5 }));
     entries.push(Entry::new("failure", Swatch::Dot { color: palette::AGENT, filled: false, radius: 5 }));
     let bottom = top + strip_h + rob_h;

@@ -47,7 +47,7 @@ fn iteration_svg(title: &str, y_label: &str, series: &[Series]) -> Result<String
         Ok(chart.plotting_area().get_pixel_range())
     })?;
     panel.at = (0, top as i32);
-    let entries: Vec<Entry> = series.iter().map(|(l, c, _)| Entry::new(*l, Swatch::Line { color: *c, dashed: false, width: 2 })).collect();
+    let entries: Vec<Entry> = series.iter().map(|(l, c, _)| Entry::new(*l, Swatch::Line { color: *c, dash: None, width: 2 })).collect();
     let lw = size.0 - 20;
     let lh = figure::legend_height(&entries, lw);
     let bottom = top + size.1;

@@ -127,16 +127,17 @@
     attrs.d = d; attrs.fill = 'none';
     return svg('path', attrs, f.body);
   }
-  function dash(on) { return on ? '6 4' : undefined; }
+  // Every dash pattern is the data's (C.dash, C.roles[…].dash): a series and its legend swatch
+  // are drawn with the same one.
   function legend(parent, entries) {
     var box = html('div', { 'class': 'legend' }, parent);
     entries.forEach(function (e) {
-      var item = html('span', { 'class': 'item' }, box);
+      var item = html('span', { 'class': 'item', 'data-series': e.label }, box);
       var s = svg('svg', { width: 26, height: 12 }, item);
-      if (e.patch) svg('rect', { x: 1, y: 1, width: 24, height: 10, fill: e.color, 'fill-opacity': e.fill, stroke: e.color, 'stroke-dasharray': e.dashed ? '3 2' : undefined }, s);
+      if (e.patch) svg('rect', { x: 1, y: 1, width: 24, height: 10, fill: e.color, 'fill-opacity': e.fill, stroke: e.color, 'stroke-dasharray': e.dash || undefined }, s);
       else if (e.dot) svg('circle', { cx: 13, cy: 6, r: 4, fill: e.filled ? e.color : '#fff', stroke: e.color, 'stroke-width': 2 }, s);
       else if (e.diamond) svg('polygon', { points: '7,6 13,0 19,6 13,12', fill: '#fff', stroke: e.color, 'stroke-width': 2 }, s);
-      else svg('line', { x1: 1, x2: 25, y1: 6, y2: 6, stroke: e.color, 'stroke-width': e.width || 2, 'stroke-dasharray': e.dash || (e.dashed ? '5 3' : undefined) }, s);
+      else svg('line', { x1: 1, x2: 25, y1: 6, y2: 6, stroke: e.color, 'stroke-width': e.width || 2, 'stroke-dasharray': e.dash || undefined }, s);
       html('span', {}, item, e.label);
     });
   }
@@ -227,7 +228,7 @@
     function drawPlan(f, pick, where) {
       if (plan.g.length) {
         var uv = pick(plan.g);
-        if (uv[0] && uv[1]) line(f, uv[0], uv[1], { stroke: C.plan, 'stroke-width': 2, 'stroke-dasharray': '2 4', 'class': 'plan' });
+        if (uv[0] && uv[1]) line(f, uv[0], uv[1], { stroke: C.plan, 'stroke-width': 2, 'stroke-dasharray': C.dash.plan, 'class': 'plan', 'data-series': 'plan g_nom (governor guide)' });
       }
       var groups = [];
       plan.waypoints.forEach(function (w) {
@@ -250,7 +251,7 @@
     }
     var paths = [];
     runs.forEach(function (r, k) {
-      if (r.g.length) paths.push({ cols: r.g, color: C.governor, dashed: true, width: 2, label: (compare ? r.d.label + ' ' : '') + 'governor g', who: 'governor', run: k });
+      if (r.g.length) paths.push({ cols: r.g, color: C.governor, dash: C.dash.governor, width: 2, label: (compare ? r.d.label + ' ' : '') + 'governor g', who: 'governor', run: k });
       if (r.ref.length) paths.push({ cols: r.ref, color: C.reference, width: 1, label: 'reference x_d', run: k });
     });
     for (var k = runs.length - 1; k >= 0; k--) paths.push({ cols: runs[k].y, color: runs[k].d.color, width: 2, label: (compare ? runs[k].d.label + ' ' : '') + runs[k].d.agent, who: 'agent', run: k });
@@ -260,7 +261,8 @@
         var f = frame(scene, size[0], size[1], num(vw.lo[0]), num(vw.hi[0]), num(vw.lo[1]), num(vw.hi[1]), true,
           { caption: sc.p === 3 ? vw.caption : undefined, u: vw.u, v: vw.v, ulabel: vw.u_name + ' [m]', vlabel: vw.v_name + ' [m]', cls: 'plot view' });
         // A half-plane c·(u, v) + d ≥ 0: its side of the view shaded (no stroke), and its
-        // boundary line, clipped to the view, dashed; nothing at the view's edges.
+        // boundary line, clipped to the view, drawn as a region of its role's outline; nothing at the
+        // view's edges.
         var viewBox = [[f.u0, f.v0], [f.u1, f.v0], [f.u1, f.v1], [f.u0, f.v1]];
         vw.planes.forEach(function (pl) {
           var role = C.roles[pl.role], c = [num(pl.normal[0]), num(pl.normal[1])], d = num(pl.offset);
@@ -270,7 +272,7 @@
           var seg = chord(viewBox, c, d);
           if (seg) {
             var a = f.P(seg[0][0], seg[0][1]), b = f.P(seg[1][0], seg[1][1]);
-            svg('line', { 'class': 'boundary', x1: a[0], y1: a[1], x2: b[0], y2: b[1], stroke: role.color, 'stroke-width': 1.5, 'stroke-dasharray': '5 4',
+            svg('line', { 'class': 'boundary', x1: a[0], y1: a[1], x2: b[0], y2: b[1], stroke: role.color, 'stroke-width': 1.5, 'stroke-dasharray': role.dash || undefined,
               'data-c0': c[0], 'data-c1': c[1], 'data-d': d, 'data-role': pl.role }, f.body);
           }
         });
@@ -285,9 +287,9 @@
             a.points = shape.points.map(function (p) { return f.P(num(p[0]), num(p[1])).join(','); }).join(' ');
             return svg('polygon', a, f.body);
           };
-          var e = draw(rg.shape, { 'class': 'region', 'data-name': rg.name, fill: role.fill > 0 ? role.color : 'none', 'fill-opacity': role.fill, stroke: role.color, 'stroke-dasharray': role.dashed ? '5 4' : undefined });
+          var e = draw(rg.shape, { 'class': 'region', 'data-name': rg.name, fill: role.fill > 0 ? role.color : 'none', 'fill-opacity': role.fill, stroke: role.color, 'stroke-dasharray': role.dash || undefined });
           svg('title', {}, e).textContent = rg.name + ' (' + role.label + ')';
-          if (rg.inflated) draw(rg.inflated, { fill: 'none', stroke: role.color, 'stroke-dasharray': '3 3' });
+          if (rg.inflated) draw(rg.inflated, { 'class': 'inflated', fill: 'none', stroke: role.color, 'stroke-dasharray': C.dash.arm });
         });
         // Every region and obstacle is named where it is drawn (at the top of its outline).
         vw.regions.forEach(function (rg) {
@@ -321,10 +323,12 @@
     var le = [];
     ['goal', 'dwell', 'keep_in', 'avoid', 'obstacle', 'unused'].forEach(function (name) {
       var used = sc.views.some(function (v) { return v.regions.some(function (r) { return r.role === name; }) || v.planes.some(function (p) { return p.role === name; }); });
-      if (used) { var r = C.roles[name]; le.push({ patch: true, color: r.color, fill: r.fill, dashed: r.dashed, label: r.label }); }
+      if (used) { var r = C.roles[name]; le.push({ patch: true, color: r.color, fill: r.fill, dash: r.dash, label: r.label }); }
     });
-    paths.slice().reverse().forEach(function (p) { le.push({ color: p.color, dashed: p.dashed, width: p.width, label: p.label }); });
-    if (plan && plan.g.length) le.push({ color: C.plan, dash: '2 4', width: 2, label: 'plan g_nom (governor guide)' });
+    if (sc.views.some(function (v) { return v.regions.some(function (r) { return r.inflated; }); }))
+      le.push({ patch: true, color: C.roles.obstacle.color, fill: 0, dash: C.dash.arm, label: 'obstacle + arm' });
+    paths.slice().reverse().forEach(function (p) { le.push({ color: p.color, dash: p.dash, width: p.width, label: p.label }); });
+    if (plan && plan.g.length) le.push({ color: C.plan, dash: C.dash.plan, width: 2, label: 'plan g_nom (governor guide)' });
     if (plan && plan.waypoints.length) le.push({ diamond: true, color: C.plan, label: 'planned waypoint at t*' });
     le.push({ dot: true, color: C.start, label: 'start' });
     le.push({ dot: true, filled: true, color: C.agent, label: 'at the slider time (marker)' });
@@ -334,7 +338,7 @@
       paths.forEach(function (p) {
         var uv = pick(p.cols, p.run);
         if (!uv[0] || !uv[1]) return;
-        line(f, uv[0], uv[1], { stroke: p.color, 'stroke-width': p.width, 'stroke-dasharray': dash(p.dashed), 'class': 'path' });
+        line(f, uv[0], uv[1], { stroke: p.color, 'stroke-width': p.width, 'stroke-dasharray': p.dash, 'class': 'path', 'data-series': p.label });
       });
       var first = pick(runs[0].y, 0);
       if (first[0] && first[0].length) {
@@ -366,10 +370,10 @@
       if (!log && f.v0 < 0 && f.v1 > 0) line(f, [0, t1], [0, 0], { stroke: '#000', 'stroke-width': 1 });
       series.forEach(function (s) {
         var v = log ? s.v.map(function (x) { return x > 0 ? Math.log10(x) : NaN; }) : s.v;
-        var e = line(f, s.t, v, { stroke: s.color, 'stroke-width': s.width || 2, 'stroke-dasharray': dash(s.dashed), 'class': 'series', 'data-series': s.label });
+        var e = line(f, s.t, v, { stroke: s.color, 'stroke-width': s.width || 2, 'stroke-dasharray': s.dash, 'class': 'series', 'data-series': s.series || s.label });
         svg('title', {}, e).textContent = s.label;
         if (log) s.t.forEach(function (t, k) {
-          if (s.v[k] <= 0) { var p = f.P(t, f.v0); svg('line', { x1: p[0], x2: p[0], y1: p[1], y2: p[1] - 8, stroke: C.warning, 'stroke-width': 2 }, f.body); }
+          if (s.v[k] <= 0) { var p = f.P(t, f.v0); svg('line', { x1: p[0], x2: p[0], y1: p[1], y2: p[1] - 8, stroke: C.warning, 'stroke-width': 2, 'data-series': 'Δ ≤ 0' }, f.body); }
         });
       });
       var c = cursor(f);
@@ -378,7 +382,7 @@
         moveCursor(f, c, T);
         val.textContent = series.filter(function (s) { return !s.quiet; }).map(function (s) { return s.label + ' = ' + fmt(s.v[at(s.t, T)]); }).join(',  ');
       });
-      legend(box, series.filter(function (s) { return !s.quiet; }).map(function (s) { return { color: s.color, dashed: s.dashed, width: s.width, label: s.label }; }).concat(opts.legend || []));
+      legend(box, series.filter(function (s) { return !s.quiet; }).map(function (s) { return { color: s.color, dash: s.dash, width: s.width, label: s.label }; }).concat(opts.legend || []));
     }
     var pre = function (r) { return compare ? r.d.label + ' ' : ''; };
     var dsm = runs.filter(function (r) { return r.dsm.length; });
@@ -388,12 +392,12 @@
     if (runs.some(function (r) { return r.cl.length || r.gc.length; })) {
       var cs = [];
       runs.forEach(function (r) {
-        if (!compare) r.cl.forEach(function (c) { cs.push({ label: 'to ' + c.name, color: '#b4b4b4', width: 1, t: r.t, v: c.v, quiet: true }); });
+        if (!compare) r.cl.forEach(function (c) { cs.push({ label: 'to ' + c.name, series: 'agent to each obstacle', color: '#b4b4b4', width: 1, t: r.t, v: c.v, quiet: true }); });
         if (r.cl.length) {
           var mins = r.t.map(function (_, k) { return r.cl.reduce(function (m, c) { return Math.min(m, c.v[k]); }, Infinity); });
           cs.push({ label: pre(r) + 'agent clearance (nearest obstacle)', color: r.d.color, t: r.t, v: mins });
         }
-        if (r.gc.length) cs.push({ label: pre(r) + 'governor clearance d_s', color: C.governor, dashed: true, t: r.t, v: r.gc });
+        if (r.gc.length) cs.push({ label: pre(r) + 'governor clearance d_s', color: C.governor, dash: C.dash.governor, t: r.t, v: r.gc });
       });
       timePanel('clearances', cs, { id: 'clearance', vlabel: 'clearance [m]', legend: compare ? [] : [{ color: '#b4b4b4', width: 1, label: 'agent to each obstacle' }] });
     }
@@ -402,7 +406,7 @@
       runs.forEach(function (r) {
         var c = r.cj[i];
         if (!c) return;
-        if (c.barrier.length) ss.push({ label: pre(r) + 'barrier b(g, t)', color: C.governor, dashed: true, t: r.t, v: nums(c.barrier) });
+        if (c.barrier.length) ss.push({ label: pre(r) + 'barrier b(g, t)', color: C.governor, dash: C.dash.governor, t: r.t, v: nums(c.barrier) });
         ss.push({ label: pre(r) + 'robustness on y', color: r.d.color, t: r.t, v: nums(c.robustness) });
       });
       var shared = runs[0].cj.filter(function (o) { return o.clause === c0.clause; }).length > 1;
@@ -412,13 +416,13 @@
         var a = f.P(num(c0.window[0]), f.v1), b = f.P(Math.min(num(c0.window[1]), t1), f.v0);
         svg('rect', { x: a[0], y: a[1], width: Math.max(b[0] - a[0], 0), height: b[1] - a[1], fill: col, 'fill-opacity': 0.12 }, f.body);
         var ts = num(c0.t_star);
-        if (isFinite(ts)) line(f, [ts, ts], [f.v0, f.v1], { stroke: C.goal, 'stroke-dasharray': '2 3' });
+        if (isFinite(ts)) line(f, [ts, ts], [f.v0, f.v1], { stroke: C.goal, 'stroke-dasharray': C.dash.t_star, 'class': 't-star', 'data-series': 't*' });
         var r = runs[0];
         r.slack.forEach(function (s, k) {
           if (s > 1e-9) { var p = f.P(r.t[k], f.v1), q = f.P(r.t[Math.min(k + 1, r.t.length - 1)], f.v1); svg('rect', { x: p[0], y: p[1], width: Math.max(q[0] - p[0], 1), height: 6, fill: C.warning, 'fill-opacity': 0.7 }, f.body); }
         });
       }, vlabel: 'ρ, b [m]', legend: [{ patch: true, color: c0.kind === 'F' ? C.goal : C.keep_in, fill: 0.12, label: 'window [' + fmt(c0.window[0]) + ', ' + fmt(c0.window[1]) + ']' }]
-        .concat(isFinite(num(c0.t_star)) ? [{ color: C.goal, dashed: true, width: 1, label: 't*' }] : [])
+        .concat(isFinite(num(c0.t_star)) ? [{ color: C.goal, dash: C.dash.t_star, width: 1, label: 't*' }] : [])
         .concat(runs[0].slack.some(function (s) { return s > 1e-9; }) ? [{ patch: true, color: C.warning, fill: 0.7, label: 'slack used' }] : []) });
     });
     if (runs.some(function (r) { return r.slack.some(function (s) { return s > 1e-9; }); }))
