@@ -785,6 +785,8 @@ fn check_wide_page(spec: &str, name: &str) {
     assert_eq!(slack, report["slack"]["samples"].as_u64().unwrap() > 0, "{legends}");
     let labels = b.eval("[...document.querySelectorAll('#plots svg.plot text.label')].map(e => e.textContent)");
     assert!(!labels.as_array().unwrap().iter().any(|l| l == "value"), "a y axis without its quantity: {labels}");
+    let (names, _, times) = check_labels(&mut b, spec);
+    assert!(names >= declared_regions(spec).len() && times >= 3, "{spec}: {names} names, {times} time labels");
     // Each legend swatch has its series' dash pattern: a line swatch that of every element drawn
     // for the series it names (in the same scene or panel), a patch that of some region outline or
     // boundary drawn in its colour (the scene's patches; a time panel's are fills).
@@ -813,6 +815,71 @@ fn check_wide_page(spec: &str, name: &str) {
         }
     }
     b.assert_clean(&url);
+}
+
+/// The scene's labels (region names, waypoints' t*, time marks) as the browser lays them out:
+/// no two boxes of one view overlap (half a pixel of touching allowed) and each lies inside its
+/// view's data area. Returns how many labels of each kind were checked.
+fn check_labels(b: &mut Browser, what: &str) -> (usize, usize, usize) {
+    let views = b.eval(
+        r#"[...document.querySelectorAll('#scene svg.plot')].map(s => {
+          const r = e => { const b = e.getBoundingClientRect(); return [b.left, b.top, b.right, b.bottom]; };
+          return { area: r(s.querySelector('rect.box')),
+            labels: [...s.querySelectorAll('text.name, text.plan-label, text.time-label')].map(e => ({ text: e.textContent, kind: e.getAttribute('class'), box: r(e) })) }; })"#,
+    );
+    let mut counts = (0, 0, 0);
+    for v in views.as_array().unwrap() {
+        let area: Vec<f64> = v["area"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let labels = v["labels"].as_array().unwrap();
+        let boxes: Vec<(String, [f64; 4])> = labels
+            .iter()
+            .map(|l| {
+                let q: Vec<f64> = l["box"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+                (l["text"].as_str().unwrap().to_string(), [q[0] + 0.5, q[1] + 0.5, q[2] - 0.5, q[3] - 0.5])
+            })
+            .collect();
+        for l in labels {
+            match l["kind"].as_str().unwrap() {
+                "name" => counts.0 += 1,
+                "plan-label" => counts.1 += 1,
+                _ => counts.2 += 1,
+            }
+        }
+        for (k, (ta, a)) in boxes.iter().enumerate() {
+            assert!(
+                a[0] >= area[0] - 1.0 && a[1] >= area[1] - 1.0 && a[2] <= area[2] + 1.0 && a[3] <= area[3] + 1.0,
+                "{what}: label {ta:?} {a:?} leaves the data area {area:?}"
+            );
+            for (tb, c) in &boxes[k + 1..] {
+                let overlap = a[0] < c[2] && c[0] < a[2] && a[1] < c[3] && c[1] < a[3];
+                assert!(!overlap, "{what}: labels {ta:?} {a:?} and {tb:?} {c:?} overlap");
+            }
+        }
+    }
+    counts
+}
+
+#[test]
+fn the_scenes_labels_do_not_collide() {
+    // The slalom (a waypoint among pylons), the patrol (waypoints at one place, a stand-still) and
+    // a boulder field (many names): names, t* and time labels placed apart inside each view.
+    for (spec, name) in [
+        ("specs/examples/slalom.stl", "labels_slalom"),
+        ("specs/examples/patrol.stl", "labels_patrol"),
+        ("specs/examples/boulder_field.stl", "labels_boulders"),
+    ] {
+        let dir = scratch(name);
+        run_ergc(&["simulate", spec], &dir);
+        let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+        let mut b = Browser::start(&dir);
+        b.call("Emulation.setDeviceMetricsOverride", json!({ "width": 1400, "height": 900, "deviceScaleFactor": 1, "mobile": false }));
+        let url = b.open(&dir.join("report.html"));
+        b.assert_clean(&url);
+        let (names, waypoints, times) = check_labels(&mut b, spec);
+        assert_eq!(names, declared_regions(spec).len(), "{spec}: every region named once");
+        assert!(waypoints >= 1 && times >= 3, "{spec}: {waypoints} waypoint and {times} time labels");
+        b.assert_clean(&url);
+    }
 }
 
 #[test]

@@ -135,12 +135,92 @@
       var item = html('span', { 'class': 'item', 'data-series': e.label }, box);
       var s = svg('svg', { width: 26, height: 12 }, item);
       if (e.patch) svg('rect', { x: 1, y: 1, width: 24, height: 10, fill: e.color, 'fill-opacity': e.fill, stroke: e.color, 'stroke-dasharray': e.dash || undefined }, s);
-      else if (e.dot) svg('circle', { cx: 13, cy: 6, r: 4, fill: e.filled ? e.color : '#fff', stroke: e.color, 'stroke-width': 2 }, s);
+      else if (e.dot) svg('circle', { cx: 13, cy: 6, r: e.radius || 4, fill: e.filled ? e.color : '#fff', stroke: e.color, 'stroke-width': 2 }, s);
       else if (e.diamond) svg('polygon', { points: '7,6 13,0 19,6 13,12', fill: '#fff', stroke: e.color, 'stroke-width': 2 }, s);
       else svg('line', { x1: 1, x2: 25, y1: 6, y2: 6, stroke: e.color, 'stroke-width': e.width || 2, 'stroke-dasharray': e.dash || undefined }, s);
       html('span', {}, item, e.label);
     });
   }
+  // Labels placed without collisions, by the rule trajectory.svg uses (docs/reports.md#labels):
+  // in order of priority (0 region names, 1 waypoints, 2 time marks) each label takes its first
+  // candidate corner whose box lies inside the data area, overlaps no label placed before it nor
+  // any mark, and crosses no drawn path; failing that the first that only crosses a path; each
+  // candidate is also tried moved just inside the area. A name that fits nowhere takes the first
+  // free box, else its first candidate moved inside the area; a time label that fits nowhere is
+  // left out (its mark stays). Boxes are the texts' own (getBBox), in the plot's pixels.
+  function nameCandidates(top, bottom, left, right, w, h) {
+    var mid = (left[1] + right[1]) / 2;
+    return [[top[0] - w / 2, top[1] - h - 2], [bottom[0] - w / 2, bottom[1] + 2], [right[0] + 3, mid - h / 2], [left[0] - w - 3, mid - h / 2],
+      [top[0] - w / 2, top[1] + 3], [bottom[0] - w / 2, bottom[1] - h - 3], [top[0] - w / 2, mid - h / 2]];
+  }
+  function markCandidates(c, w, h) {
+    var out = [];
+    [6, 14].forEach(function (d) {
+      out.push([c[0] + d, c[1] - h - d / 2], [c[0] + d, c[1] + d / 2], [c[0] - w - d, c[1] - h - d / 2], [c[0] - w - d, c[1] + d / 2],
+        [c[0] - w / 2, c[1] - h - d], [c[0] - w / 2, c[1] + d], [c[0] + d, c[1] - h / 2], [c[0] - w - d, c[1] - h / 2]);
+    });
+    return out;
+  }
+  function boxAround(c, r) { return { x0: c[0] - r, y0: c[1] - r, x1: c[0] + r, y1: c[1] + r }; }
+  function overlaps(a, b) { return a.x0 < b.x1 && b.x0 < a.x1 && a.y0 < b.y1 && b.y0 < a.y1; }
+  function within(a, o) { return a.x0 >= o.x0 && a.x1 <= o.x1 && a.y0 >= o.y0 && a.y1 <= o.y1; }
+  // Whether segment p–q meets box b (Liang–Barsky).
+  function segmentHits(b, p, q) {
+    var t0 = 0, t1 = 1, dx = q[0] - p[0], dy = q[1] - p[1];
+    var edges = [[-dx, p[0] - b.x0], [dx, b.x1 - p[0]], [-dy, p[1] - b.y0], [dy, b.y1 - p[1]]];
+    for (var k = 0; k < 4; k++) {
+      var pk = edges[k][0], qk = edges[k][1];
+      if (pk === 0) { if (qk < 0) return false; continue; }
+      var r = qk / pk;
+      if (pk < 0) { if (r > t1) return false; if (r > t0) t0 = r; } else { if (r < t0) return false; if (r < t1) t1 = r; }
+    }
+    return true;
+  }
+  // A label: its text element (measured, hidden until placed) and the candidates `corners(w, h)`.
+  function label(f, text, cls, color, priority, corners, attrs) {
+    var e = svg('text', Object.assign({ x: 0, y: 0, 'class': cls, fill: color, visibility: 'hidden' }, attrs || {}), f.body);
+    e.textContent = text;
+    var bb = e.getBBox();
+    return { e: e, priority: priority, w: bb.width, h: bb.height, dx: bb.x, dy: bb.y, candidates: corners(bb.width, bb.height) };
+  }
+  function place(f, labels, keepOut, lines) {
+    var area = { x0: f.L, y0: f.T, x1: f.L + f.pw, y1: f.T + f.ph };
+    var order = labels.slice().sort(function (a, b) { return a.priority - b.priority; });
+    var placed = [];
+    order.forEach(function (l) {
+      var clamp = function (c) { return [Math.min(Math.max(c[0], area.x0), Math.max(area.x1 - l.w, area.x0)), Math.min(Math.max(c[1], area.y0), Math.max(area.y1 - l.h, area.y0))]; };
+      var boxes = l.candidates.concat(l.candidates.map(clamp)).map(function (c) { return { c: c, b: { x0: c[0], y0: c[1], x1: c[0] + l.w, y1: c[1] + l.h } }; });
+      var free = function (o) { return within(o.b, area) && !placed.some(function (p) { return overlaps(p.b, o.b); }); };
+      var clear = function (o) { return !keepOut.some(function (k) { return overlaps(k, o.b); }); };
+      var crosses = function (o) {
+        return lines.some(function (ln) { for (var k = 0; k + 1 < ln.length; k++) if (segmentHits(o.b, ln[k], ln[k + 1])) return true; return false; });
+      };
+      var find = function (ok) { for (var k = 0; k < boxes.length; k++) if (ok(boxes[k])) return boxes[k]; return null; };
+      var pick = find(function (o) { return free(o) && clear(o) && !crosses(o); }) || find(function (o) { return free(o) && clear(o); }) ||
+        (l.priority === 0 ? find(free) || boxes[l.candidates.length] : null);
+      if (!pick) { l.e.parentNode.removeChild(l.e); return; }
+      placed.push({ b: pick.b });
+      // On a white backing, so that a label over a fill or a path stays readable.
+      var back = svg('rect', { x: pick.b.x0 - 1, y: pick.b.y0, width: l.w + 2, height: l.h, fill: '#fff', 'fill-opacity': 0.75, 'class': 'label-back' });
+      f.body.insertBefore(back, l.e);
+      l.e.setAttribute('x', (pick.c[0] - l.dx).toFixed(1));
+      l.e.setAttribute('y', (pick.c[1] - l.dy).toFixed(1));
+      l.e.removeAttribute('visibility');
+    });
+  }
+  // The pixels of a drawn path (consecutive points on one pixel kept once), for `place`.
+  function pixels(f, u, v) {
+    var out = [], last = null;
+    for (var k = 0; k < u.length; k++) {
+      if (!isFinite(u[k]) || !isFinite(v[k])) continue;
+      var p = f.P(u[k], v[k]), q = [Math.round(p[0]), Math.round(p[1])];
+      if (!last || last[0] !== q[0] || last[1] !== q[1]) { out.push(p); last = q; }
+    }
+    return out;
+  }
+  // A time as the marks label it: `5 s`, `2.5 s` (three decimals at most).
+  function seconds(t) { return String(+t.toFixed(3)); }
+
   function cursor(f) {
     return svg('line', { 'class': 'cursor', y1: f.T, y2: f.T + f.ph, x1: f.L, x2: f.L }, f.root);
   }
@@ -225,9 +305,10 @@
     // The plan (the governor's nominal path g_nom and the reach stages' waypoints with t*),
     // drawn dotted over the traces.
     var plan = sc.plan ? { t: nums(sc.plan.t), g: sc.plan.g.map(nums), waypoints: sc.plan.waypoints } : null;
-    function drawPlan(f, pick, where) {
+    function drawPlan(f, pick, where, labels, keepOut, lines) {
       if (plan.g.length) {
         var uv = pick(plan.g);
+        if (uv[0] && uv[1]) lines.push(pixels(f, uv[0], uv[1]));
         if (uv[0] && uv[1]) line(f, uv[0], uv[1], { stroke: C.plan, 'stroke-width': 2, 'stroke-dasharray': C.dash.plan, 'class': 'plan', 'data-series': 'plan g_nom (governor guide)' });
       }
       var groups = [];
@@ -244,12 +325,11 @@
         var e = svg('polygon', { 'class': 'waypoint', points: d.map(function (q) { return q.join(','); }).join(' '), fill: '#fff', stroke: C.plan, 'stroke-width': 2,
           'data-t': o.t.join(' ') }, f.body);
         svg('title', {}, e).textContent = 'planned waypoint, ' + text;
-        // Right of the diamond, or left of it where the view ends (12 px text, 0.6 em a character).
-        var left = p[0] + 8 + 7.2 * text.length > f.L + f.pw;
-        svg('text', { x: left ? p[0] - 8 : p[0] + 8, y: p[1] - 8, 'class': 'plan-label', 'text-anchor': left ? 'end' : 'start', fill: C.plan_text }, f.body).textContent = text;
+        keepOut.push(boxAround(p, 7));
+        labels.push(label(f, text, 'plan-label', C.plan_text, 1, function (w, h) { return markCandidates(p, w, h); }));
       });
     }
-    var paths = [];
+    var paths = [], timeStep = null;
     runs.forEach(function (r, k) {
       if (r.g.length) paths.push({ cols: r.g, color: C.governor, dash: C.dash.governor, width: 2, label: (compare ? r.d.label + ' ' : '') + 'governor g', who: 'governor', run: k });
       if (r.ref.length) paths.push({ cols: r.ref, color: C.reference, width: 1, label: 'reference x_d', run: k });
@@ -291,16 +371,25 @@
           svg('title', {}, e).textContent = rg.name + ' (' + role.label + ')';
           if (rg.inflated) draw(rg.inflated, { 'class': 'inflated', fill: 'none', stroke: role.color, 'stroke-dasharray': C.dash.arm });
         });
-        // Every region and obstacle is named where it is drawn (at the top of its outline).
+        // Every region and obstacle is named beside its outline (above it, else below, right,
+        // left, then inside), the labels placed last so that none covers another.
+        var labels = [], keepOut = [], lines = [];
         vw.regions.forEach(function (rg) {
-          var s = rg.shape, x, y;
-          if (s.circle) { x = num(s.circle[0]); y = num(s.circle[1]) + num(s.circle[2]); }
-          else { x = 0; y = -Infinity; s.points.forEach(function (p) { x += num(p[0]) / s.points.length; y = Math.max(y, num(p[1])); }); }
-          var p = f.P(x, y);
-          svg('text', { x: p[0], y: p[1] - 3, 'class': 'name', 'data-name': rg.name, 'text-anchor': 'middle', fill: C.roles[rg.role].color }, f.body).textContent = rg.name;
+          var s = rg.shape, lo = [Infinity, Infinity], hi = [-Infinity, -Infinity];
+          var pts = s.circle ? [[num(s.circle[0]) - num(s.circle[2]), num(s.circle[1]) - num(s.circle[2])], [num(s.circle[0]) + num(s.circle[2]), num(s.circle[1]) + num(s.circle[2])]]
+            : s.points.map(function (p) { return [num(p[0]), num(p[1])]; });
+          pts.forEach(function (p) { lo = [Math.min(lo[0], p[0]), Math.min(lo[1], p[1])]; hi = [Math.max(hi[0], p[0]), Math.max(hi[1], p[1])]; });
+          var mx = (lo[0] + hi[0]) / 2, my = (lo[1] + hi[1]) / 2;
+          var top = f.P(mx, hi[1]), bottom = f.P(mx, lo[1]), left = f.P(lo[0], my), right = f.P(hi[0], my);
+          labels.push(label(f, rg.name, 'name', C.roles[rg.role].color, 0, function (w, h) { return nameCandidates(top, bottom, left, right, w, h); }, { 'data-name': rg.name }));
         });
-        scenePaths(f, paths, function (cols) { return [cols[vw.u], cols[vw.v]]; });
-        if (plan) drawPlan(f, function (cols) { return [cols[vw.u], cols[vw.v]]; }, function (w) { return [num(w.point[vw.u]), num(w.point[vw.v])]; });
+        var pick = function (cols) { return [cols[vw.u], cols[vw.v]]; };
+        scenePaths(f, paths, pick, lines);
+        timeMarks(f, pick, labels, keepOut);
+        if (plan) drawPlan(f, pick, function (w) { return [num(w.point[vw.u]), num(w.point[vw.v])]; }, labels, keepOut, lines);
+        var first = pick(runs[0].y);
+        if (first[0] && first[0].length) keepOut.push(boxAround(f.P(first[0][0], first[1][0]), 7));
+        place(f, labels, keepOut, lines);
       });
     } else {
       for (var a = 0; a < sc.p; a++) (function (axis) {
@@ -315,8 +404,10 @@
           var p0 = f.P(num(b.window[0]), hi), p1 = f.P(Math.min(num(b.window[1]), t1), lo);
           svg('rect', { x: p0[0], y: p0[1], width: p1[0] - p0[0], height: p1[1] - p0[1], fill: col, 'fill-opacity': b.kind === 'F' ? 0.25 : 0.12, stroke: col }, f.body);
         });
-        scenePaths(f, paths, function (cols, r) { return [runs[r].t, cols[axis]]; });
-        if (plan) drawPlan(f, function (cols) { return [plan.t, cols[axis]]; }, function (w) { return [num(w.t), num(w.point[axis])]; });
+        var labels = [], keepOut = [], lines = [];
+        scenePaths(f, paths, function (cols, r) { return [runs[r].t, cols[axis]]; }, lines);
+        if (plan) drawPlan(f, function (cols) { return [plan.t, cols[axis]]; }, function (w) { return [num(w.t), num(w.point[axis])]; }, labels, keepOut, lines);
+        place(f, labels, keepOut, lines);
         var c = cursor(f); cursors.push(function (t) { moveCursor(f, c, t); });
       })(a);
     }
@@ -331,13 +422,43 @@
     if (plan && plan.g.length) le.push({ color: C.plan, dash: C.dash.plan, width: 2, label: 'plan g_nom (governor guide)' });
     if (plan && plan.waypoints.length) le.push({ diamond: true, color: C.plan, label: 'planned waypoint at t*' });
     le.push({ dot: true, color: C.start, label: 'start' });
+    if (timeStep) le.push({ dot: true, filled: true, radius: 2.5, color: runs[0].d.color, label: 'time, every ' + seconds(timeStep) + ' s' });
     le.push({ dot: true, filled: true, color: C.agent, label: 'at the slider time (marker)' });
     legend(scene, le);
 
-    function scenePaths(f, paths, pick) {
+    // Time marks along the first run's agent path, as trajectory.svg's: a dot at the kept sample
+    // nearest each multiple of the step (1, 2 or 5 times a power of ten, about six per run),
+    // marks closer than 6 % of the view's half-size to the previous one joined into one labelled
+    // range (`30–80 s`) where the agent stands still.
+    function timeMarks(f, pick, labels, keepOut) {
+      var r = runs[0], uv = pick(r.y), step = niceStep(t1, 6), marks = [];
+      if (!uv[0] || !uv[1] || !(step > 0)) return;
+      var near = 0.06 * Math.max(f.u1 - f.u0, f.v1 - f.v0) / 2;
+      for (var k = 1; k * step <= t1 + 1e-9; k++) {
+        var target = k * step, i = at(r.t, target);
+        if (i + 1 < r.t.length && Math.abs(r.t[i + 1] - target) < Math.abs(target - r.t[i])) i += 1;
+        if (marks.length && marks[marks.length - 1].i === i) continue;
+        var u = uv[0][i], v = uv[1][i];
+        if (!isFinite(u) || !isFinite(v)) continue;
+        var last = marks[marks.length - 1];
+        // Labelled with the multiple of the step (the page keeps every k-th sample only).
+        if (last && Math.hypot(u - last.u, v - last.v) < near) { last.t1 = target; last.i = i; }
+        else marks.push({ i: i, u: u, v: v, t0: target, t1: target });
+      }
+      marks.forEach(function (m) {
+        var c = f.P(m.u, m.v);
+        svg('circle', { cx: c[0], cy: c[1], r: 3, fill: r.d.color, 'class': 'time-mark', 'data-t': m.t0 }, f.body);
+        keepOut.push(boxAround(c, 4));
+        var text = m.t1 > m.t0 ? seconds(m.t0) + '–' + seconds(m.t1) + ' s' : seconds(m.t0) + ' s';
+        labels.push(label(f, text, 'time-label', r.d.color, 2, function (w, h) { return markCandidates(c, w, h); }));
+      });
+      timeStep = step;
+    }
+    function scenePaths(f, paths, pick, lines) {
       paths.forEach(function (p) {
         var uv = pick(p.cols, p.run);
         if (!uv[0] || !uv[1]) return;
+        lines.push(pixels(f, uv[0], uv[1]));
         line(f, uv[0], uv[1], { stroke: p.color, 'stroke-width': p.width, 'stroke-dasharray': p.dash, 'class': 'path', 'data-series': p.label });
       });
       var first = pick(runs[0].y, 0);
