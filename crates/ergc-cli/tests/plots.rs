@@ -488,6 +488,12 @@ fn text_box(t: &Element) -> Rect {
 /// Every spec under specs/examples and specs/paper with a plant of 2 or 3 outputs, run, and
 /// its trajectory.svg (the monitor-only specs draw none).
 fn shipped_trajectories() -> Vec<(String, String)> {
+    shipped_runs("shipped", &[]).into_iter().map(|(stem, dir)| (stem, read(&dir, "trajectory.svg"))).collect()
+}
+
+/// Every spec under specs/examples and specs/paper that draws a trajectory, run with `extra`
+/// arguments into its own directory (named by `tag`): the spec's stem and the directory.
+fn shipped_runs(tag: &str, extra: &[&str]) -> Vec<(String, PathBuf)> {
     let mut specs: Vec<PathBuf> = ["specs/examples", "specs/paper"]
         .iter()
         .flat_map(|d| std::fs::read_dir(root().join(d)).unwrap().map(|e| e.unwrap().path()))
@@ -497,17 +503,19 @@ fn shipped_trajectories() -> Vec<(String, String)> {
     let mut out = Vec::new();
     for spec in specs {
         let stem = spec.file_stem().unwrap().to_str().unwrap().to_string();
-        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("plots-shipped-{stem}"));
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("plots-{tag}-{stem}"));
         let _ = std::fs::remove_dir_all(&dir);
         let status = Command::new(env!("CARGO_BIN_EXE_ergc"))
-            .args(["simulate", spec.to_str().unwrap(), "--trace-every", "50", "--out"])
+            .args(["simulate", spec.to_str().unwrap(), "--trace-every", "50"])
+            .args(extra)
+            .arg("--out")
             .arg(&dir)
             .current_dir(root())
             .env("NO_COLOR", "1")
             .output()
             .unwrap();
-        if let Ok(svg) = std::fs::read_to_string(dir.join("trajectory.svg")) {
-            out.push((stem, svg));
+        if dir.join("trajectory.svg").is_file() {
+            out.push((stem, dir));
         } else {
             // Only a mission without a plant (monitor-only) draws no trajectory.
             let text = std::fs::read_to_string(&spec).unwrap();
@@ -518,33 +526,37 @@ fn shipped_trajectories() -> Vec<(String, String)> {
     out
 }
 
+/// The labels of the data — texts anchored inside a view's data area (tick labels and axis words
+/// sit outside it) — each inside its data area and no two of a view overlapping.
+fn check_data_labels(e: &[Element], spec: &str) {
+    let areas = data_areas(e);
+    let mut boxes: Vec<(usize, String, Rect)> = Vec::new();
+    for t in e.iter().filter(|t| t.name == "text" && !t.text.is_empty()) {
+        let Some(k) = t.view_index else { continue };
+        let (x, y) = (t.num("x") + t.offset.0, t.num("y") + t.offset.1);
+        if areas[k].1.contains((x, y), 0.0) && t.attr("transform").is_none() {
+            let b = text_box(t);
+            assert!(
+                areas[k].1.contains((b.x, b.y), 1.0) && areas[k].1.contains((b.x + b.w, b.y + b.h), 1.0),
+                "{spec}: label {:?} {b:?} leaves the data area {:?}",
+                t.text,
+                areas[k].1
+            );
+            boxes.push((k, t.text.clone(), b));
+        }
+    }
+    for (a, (ka, ta, ba)) in boxes.iter().enumerate() {
+        for (kb, tb, bb) in &boxes[a + 1..] {
+            assert!(!(ka == kb && ba.overlaps(bb)), "{spec}: labels {ta:?} {ba:?} and {tb:?} {bb:?} overlap");
+        }
+    }
+}
+
 #[test]
 fn no_two_labels_overlap_and_legends_list_what_is_drawn_on_the_shipped_specs() {
     for (spec, svg) in shipped_trajectories() {
         let e = check_layout(&svg, &spec);
-        let areas = data_areas(&e);
-        // The labels of the data: texts anchored inside a view's data area (tick labels and
-        // axis words sit outside it).
-        let mut boxes: Vec<(usize, String, Rect)> = Vec::new();
-        for t in e.iter().filter(|t| t.name == "text" && !t.text.is_empty()) {
-            let Some(k) = t.view_index else { continue };
-            let (x, y) = (t.num("x") + t.offset.0, t.num("y") + t.offset.1);
-            if areas[k].1.contains((x, y), 0.0) && t.attr("transform").is_none() {
-                let b = text_box(t);
-                assert!(
-                    areas[k].1.contains((b.x, b.y), 1.0) && areas[k].1.contains((b.x + b.w, b.y + b.h), 1.0),
-                    "{spec}: label {:?} {b:?} leaves the data area {:?}",
-                    t.text,
-                    areas[k].1
-                );
-                boxes.push((k, t.text.clone(), b));
-            }
-        }
-        for (a, (ka, ta, ba)) in boxes.iter().enumerate() {
-            for (kb, tb, bb) in &boxes[a + 1..] {
-                assert!(!(ka == kb && ba.overlaps(bb)), "{spec}: labels {ta:?} {ba:?} and {tb:?} {bb:?} overlap");
-            }
-        }
+        check_data_labels(&e, &spec);
         // Legends against what is drawn: every line in the legend is a line in a view, every
         // data line (two pixels or wider) in a view has its colour in the legend, every patch
         // in the legend is a fill in a view.
@@ -589,6 +601,113 @@ fn no_two_labels_overlap_and_legends_list_what_is_drawn_on_the_shipped_specs() {
             };
             assert!(drawn, "{spec}: the legend's patch {fill}/{outline} is drawn nowhere");
         }
+    }
+}
+
+/// A print figure's checks: the SVG `mm` millimetres wide with a `viewBox` of the layout's
+/// pixels; every text (the legend's at the legend's size) at 7 pt or more and every line 0.5 pt
+/// or wider once printed; every text that is not turned (the y axis words are) inside the
+/// figure, and no two of them overlapping — titles, tick labels, axis words, legend entries and
+/// the data's labels alike.
+fn check_print(svg: &str, mm: f64, what: &str) -> Vec<Element> {
+    let e = parse(svg);
+    let root = &e[0];
+    assert_eq!(root.attr("width"), Some(format!("{mm}mm").as_str()), "{what}: {:?}", root.attrs);
+    let vb: Vec<f64> = root.attr("viewBox").unwrap().split(' ').map(|v| v.parse().unwrap()).collect();
+    let (w, h) = (vb[2], vb[3]);
+    let height_mm: f64 = root.attr("height").unwrap().trim_end_matches("mm").parse().unwrap();
+    assert!((height_mm - mm * h / w).abs() < 0.01, "{what}: height {height_mm} mm for a {w} x {h} view box");
+    let mm_per_px = mm / w;
+    let pt = 25.4 / 72.0;
+    let legend_fs: f64 =
+        e.iter().find(|g| g.class() == Some("legend")).and_then(|g| g.attr("font-size")).map_or(0.0, |f| f.parse().unwrap());
+    let mut boxes: Vec<(String, Rect)> = Vec::new();
+    for t in e.iter().filter(|t| t.name == "text" && !t.text.is_empty()) {
+        let mut t = t.clone();
+        if t.attr("font-size").is_none() {
+            t.attrs.push(("font-size".into(), legend_fs.to_string()));
+        }
+        let fs = t.num("font-size");
+        assert!(fs * mm_per_px >= 7.0 * pt - 1e-9, "{what}: {:?} at {fs} px prints at {:.2} pt", t.text, fs * mm_per_px / pt);
+        if t.attr("transform").is_some() {
+            continue;
+        }
+        // A legend entry is centred on its row (dominant-baseline central).
+        let b = if t.attr("dominant-baseline") == Some("central") {
+            let r = text_box(&t);
+            Rect { y: t.num("y") + t.offset.1 - fs / 2.0 + 0.5, ..r }
+        } else {
+            text_box(&t)
+        };
+        assert!(
+            b.x >= -0.5 && b.y >= -0.5 && b.x + b.w <= w + 0.5 && b.y + b.h <= h + 0.5,
+            "{what}: {:?} {b:?} leaves the {w} x {h} figure",
+            t.text
+        );
+        boxes.push((t.text.clone(), b));
+    }
+    for (a, (ta, ba)) in boxes.iter().enumerate() {
+        for (tb, bb) in &boxes[a + 1..] {
+            assert!(!ba.overlaps(bb), "{what}: {ta:?} {ba:?} and {tb:?} {bb:?} overlap");
+        }
+    }
+    for l in e.iter().filter(|l| matches!(l.name.as_str(), "polyline" | "line" | "path")) {
+        if let Some(sw) = l.attr("stroke-width").and_then(|v| v.parse::<f64>().ok()) {
+            assert!(sw * mm_per_px >= 0.5 * pt - 1e-9, "{what}: a {sw} px line prints at {:.2} pt", sw * mm_per_px / pt);
+        }
+    }
+    e
+}
+
+#[test]
+fn figures_for_a_two_column_paper_keep_their_labels_apart_inside_the_view() {
+    // 88 mm, one column of a two-column paper: every shipped spec's trajectory.svg (the
+    // quadrotor's three views stacked), and the paper missions' dsm.svg, conjuncts.svg and
+    // vehicle.svg.
+    let runs = shipped_runs("column", &["--figure-width", "88mm"]);
+    for (spec, dir) in &runs {
+        let svg = read(dir, "trajectory.svg");
+        let e = check_layout(&svg, spec);
+        check_data_labels(&e, spec);
+        check_print(&svg, 88.0, &format!("{spec} trajectory.svg"));
+        assert_eq!(e[0].attr("viewBox").map(|v| v.split(' ').nth(2).unwrap().to_string()), Some("373".into()), "{spec}");
+    }
+    let by = |stem: &str| runs.iter().find(|(s, _)| s == stem).map(|(_, d)| d.clone()).unwrap();
+    let quadrotor = read(&by("quadrotor"), "trajectory.svg");
+    let areas = data_areas(&parse(&quadrotor));
+    assert_eq!(areas.len(), 3);
+    assert!(areas[0].1.y + areas[0].1.h <= areas[1].1.y && areas[1].1.y + areas[1].1.h <= areas[2].1.y, "stacked: {areas:?}");
+    for (stem, files) in
+        [("double_integrator", &["dsm.svg", "conjuncts.svg"][..]), ("quadrotor", &["dsm.svg", "conjuncts.svg", "vehicle.svg"][..])]
+    {
+        for file in files {
+            let svg = read(&by(stem), file);
+            if *file != "vehicle.svg" {
+                check_layout(&svg, &format!("{stem} {file}"));
+            }
+            check_print(&svg, 88.0, &format!("{stem} {file}"));
+        }
+    }
+    // 178 mm, the page's width: the quadrotor's views side by side again; 3.5 in is 88.9 mm.
+    let dir = ergc("wide-quadrotor", &["simulate", "specs/paper/quadrotor.stl", "--figure-width", "178"]);
+    let svg = read(&dir, "trajectory.svg");
+    check_print(&svg, 178.0, "quadrotor at 178 mm");
+    let areas = data_areas(&parse(&svg));
+    assert!(areas.iter().all(|a| (a.1.y - areas[0].1.y).abs() < 1.0), "side by side: {areas:?}");
+    let dir = ergc("inch-paper", &["simulate", "specs/paper/double_integrator.stl", "--figure-width", "3.5in"]);
+    check_print(&read(&dir, "trajectory.svg"), 88.9, "3.5 in");
+    let dir = ergc("column-compare", &["compare", "specs/paper/double_integrator.stl", "--figure-width", "88"]);
+    let svg = read(&dir, "trajectory.svg");
+    check_data_labels(&check_layout(&svg, "compare"), "compare");
+    check_print(&svg, 88.0, "compare at 88 mm");
+    // Out of range, or not a width: a usage error, nothing written.
+    for bad in ["20mm", "1000", "wide", "nan"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_ergc"))
+            .args(["simulate", "specs/paper/double_integrator.stl", "--no-write", "--figure-width", bad])
+            .current_dir(root())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad}: {}", String::from_utf8_lossy(&out.stderr));
     }
 }
 

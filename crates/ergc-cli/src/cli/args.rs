@@ -109,6 +109,42 @@ pub(crate) fn parse_trace_dt(s: &str) -> Result<f64, String> {
     }
 }
 
+/// `--figure-width`: the SVGs sized for print.
+#[derive(Args, Clone, Debug, Default)]
+pub(crate) struct FigureArgs {
+    /// Draw the SVG figures for print at this width: millimetres (`88`, `88mm`) or inches
+    /// (`3.5in`), 60–400 mm; fonts print at 7 pt or more, lines at 0.5 pt or more
+    /// (docs/reports.md#figures-for-a-paper). Default: sized for the screen.
+    #[arg(long, value_name = "WIDTH", value_parser = parse_figure_width)]
+    pub figure_width: Option<f64>,
+}
+
+impl FigureArgs {
+    /// The figures' size.
+    pub fn size(&self) -> crate::plot::figure::Size {
+        self.figure_width.map_or(crate::plot::figure::Size::Screen, crate::plot::figure::Size::Print)
+    }
+}
+
+/// Parses a print width, `88`, `88mm` or `3.5in`, into millimetres within
+/// [`crate::plot::figure::PRINT_MM`].
+pub(crate) fn parse_figure_width(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let (number, per_unit) = if let Some(n) = t.strip_suffix("mm") {
+        (n, 1.0)
+    } else if let Some(n) = t.strip_suffix("in") {
+        (n, 25.4)
+    } else {
+        (t, 1.0)
+    };
+    let (lo, hi) = crate::plot::figure::PRINT_MM;
+    match number.trim().parse::<f64>() {
+        Ok(v) if (v * per_unit).is_finite() && (lo..=hi).contains(&(v * per_unit)) => Ok(v * per_unit),
+        Ok(v) if v.is_finite() => Err(format!("`{s}` is {} mm; a figure is {lo}–{hi} mm wide", ergc::number::round(v * per_unit, 2))),
+        _ => Err(format!("`{s}` is not a width: millimetres (`88`, `88mm`) or inches (`3.5in`)")),
+    }
+}
+
 /// Parses a comma-separated list of positive gains.
 pub(crate) fn parse_alpha_grid(s: &str) -> Result<AlphaGrid, String> {
     let v: Vec<f64> =

@@ -8,13 +8,14 @@ use std::process::ExitCode;
 use ergc::pipeline::{self, LoadOptions};
 use ergc::report::compare::table;
 
+use crate::plot::figure::Size;
 use crate::plot::html::PageRun;
 
 use super::args::Outputs;
 use super::output::{default_dir, OutputSet};
 use super::session::{verdict, Session};
 
-pub(crate) fn compare(session: &mut Session, file: &Path, outputs: Outputs, params: &[(String, f64)]) -> ExitCode {
+pub(crate) fn compare(session: &mut Session, file: &Path, outputs: Outputs, params: &[(String, f64)], figure: Size) -> ExitCode {
     let options = LoadOptions { overrides: params.to_vec(), with_baseline: true, ..LoadOptions::default() };
     let Some(loaded) = session.load(file, options) else {
         return ExitCode::from(1);
@@ -54,7 +55,7 @@ pub(crate) fn compare(session: &mut Session, file: &Path, outputs: Outputs, para
                 return ExitCode::from(1);
             }
         }
-        match crate::plot::compare::compare_svg(&loaded.mission, &loaded.program, runs) {
+        match crate::plot::compare::compare_svg(&loaded.mission, &loaded.program, runs, figure) {
             Ok(svg) => set.add("trajectory.svg", svg),
             Err(e) => errln!("warning: plot not drawn: {e}"),
         }

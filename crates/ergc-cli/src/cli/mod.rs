@@ -120,6 +120,12 @@ enum Command {
         trace_dt: Option<f64>,
         #[command(flatten)]
         perturb: args::PerturbArgs,
+        /// Draw the SVG figures for print at this width: millimetres (`88`, `88mm`) or inches
+        /// (`3.5in`), 60–400 mm; fonts print at 7 pt or more, lines at 0.5 pt or more
+        /// (docs/reports.md#figures-for-a-paper). Default: sized for the screen. A perturbed
+        /// run draws no figures.
+        #[arg(long, value_name = "WIDTH", value_parser = args::parse_figure_width, conflicts_with = "perturb")]
+        figure_width: Option<f64>,
     },
     /// Run every controller the file declares (ERG, and HOCBF with a `hocbf` block) side by side.
     Compare {
@@ -129,6 +135,8 @@ enum Command {
         outputs: Outputs,
         #[command(flatten)]
         params: Params,
+        #[command(flatten)]
+        figure: args::FigureArgs,
     },
     /// Run a mission over a grid of `param` values, in parallel; write sweep.csv and sweep.svg.
     /// `ergc sweep merge DIR…` joins the shards of one sweep into its sweep.csv.
@@ -325,13 +333,19 @@ pub fn run() -> ExitCode {
     match cli.command {
         Command::Check { files, params } => check::check(&mut session, &files, &params.params),
         Command::Compile { file, emit, params } => compile::compile(&mut session, &file, emit, &params.params),
-        Command::Simulate { file, outputs, format, params, controller, trace_every, trace_dt, perturb } => {
+        Command::Simulate { file, outputs, format, params, controller, trace_every, trace_dt, perturb, figure_width } => {
             let trace = match (trace_every, trace_dt) {
                 (Some(n), _) => ergc::report::csv::Thinning::Every(usize::try_from(n).unwrap_or(usize::MAX)),
                 (None, Some(s)) => ergc::report::csv::Thinning::Dt(s),
                 (None, None) => ergc::report::csv::Thinning::All,
             };
-            let args = simulate::SimulateArgs { outputs, json: format == Format::Json, controller, trace };
+            let args = simulate::SimulateArgs {
+                outputs,
+                json: format == Format::Json,
+                controller,
+                trace,
+                figure: args::FigureArgs { figure_width }.size(),
+            };
             match perturb.perturb {
                 Some(_) => simulate::perturb(&mut session, &file, args, perturb, &params.params),
                 None => simulate::simulate(&mut session, &file, args, &params.params),
@@ -367,7 +381,7 @@ pub fn run() -> ExitCode {
             },
             &params.params,
         ),
-        Command::Compare { file, outputs, params } => compare::compare(&mut session, &file, outputs, &params.params),
+        Command::Compare { file, outputs, params, figure } => compare::compare(&mut session, &file, outputs, &params.params, figure.size()),
         Command::Sweep { action: Some(SweepAction::Merge { dirs, destination }), .. } => sweep::merge(&mut session, &dirs, destination),
         Command::Sweep { action: None, file, params, controller, alpha_grid, shard, jobs, destination } => sweep::sweep(
             &mut session,

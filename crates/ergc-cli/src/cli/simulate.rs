@@ -21,6 +21,8 @@ pub(crate) struct SimulateArgs {
     pub controller: Option<Controller>,
     /// Which samples trace.csv and vehicle.csv keep (`--trace-every`, `--trace-dt`).
     pub trace: ergc::report::csv::Thinning,
+    /// `--figure-width`: the SVGs for the screen or for print.
+    pub figure: crate::plot::figure::Size,
 }
 
 pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, params: &[(String, f64)]) -> ExitCode {
@@ -60,7 +62,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         set.add("trace.csv", trace_csv_rows(program, trace, &rows));
         set.add("report.json", format!("{report_json}\n"));
         let reference = run.vehicle.as_ref().map(|v| &v.trace.reference[..]);
-        match crate::plot::run::run_plots(mission, program, trace, reference, &run.visits()) {
+        match crate::plot::run::run_plots(mission, program, trace, reference, &run.visits(), args.figure) {
             Ok((traj, dsm)) => {
                 set.add("trajectory.svg", traj);
                 // A run without a governor (HOCBF) has no Δ to plot.
@@ -76,7 +78,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
             ergc::report::conjuncts::conjunct_series(mission, program, &loaded.source, trace, switching).map_err(|e| format!("{e:?}"));
         let conjuncts = series.as_ref().map_err(Clone::clone).and_then(|series| {
             let title = format!("{}: each conjunct over time", program.name);
-            crate::plot::conjuncts::conjuncts_svg(&title, series, &run.report.agent, &trace.t, &trace.slack)
+            crate::plot::conjuncts::conjuncts_svg(&title, series, &run.report.agent, &trace.t, &trace.slack, args.figure)
         });
         match conjuncts {
             Ok(svg) => set.add("conjuncts.svg", svg),
@@ -93,7 +95,7 @@ pub(crate) fn simulate(session: &mut Session, file: &Path, args: SimulateArgs, p
         }
         if let Some(v) = &run.vehicle {
             set.add("vehicle.csv", vehicle_csv_rows(trace, &v.trace, &rows));
-            match crate::plot::vehicle::vehicle_svg(program, trace, &v.trace) {
+            match crate::plot::vehicle::vehicle_svg(program, trace, &v.trace, args.figure) {
                 Ok(over_time) => set.add("vehicle.svg", over_time),
                 Err(e) => errln!("warning: vehicle plot not drawn: {e}"),
             }

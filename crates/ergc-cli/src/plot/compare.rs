@@ -5,13 +5,14 @@ use ergc::check::Mission;
 use ergc::compile::Program;
 use ergc::pipeline::Run;
 
+use super::figure::Size;
 use super::palette;
 use super::run::{scene_regions, trajectory_svg, Path, Scene, ScenePlan};
 
 /// Every agent's path (and the ERG governor's) over the scene; the agents in their
 /// controllers' colours ([`palette::controller`]), the start and time marks on the first run's,
-/// which is drawn on top.
-pub fn compare_svg(mission: &Mission, program: &Program, runs: &[Run]) -> Result<String, String> {
+/// which is drawn on top; for the screen or for print (`size`).
+pub fn compare_svg(mission: &Mission, program: &Program, runs: &[Run], size: Size) -> Result<String, String> {
     let mut paths = Vec::new();
     for o in runs {
         if !o.trace.g.is_empty() {
@@ -34,6 +35,6 @@ pub fn compare_svg(mission: &Mission, program: &Program, runs: &[Run]) -> Result
     let t = runs.first().map_or(&[][..], |r| &r.trace.t[..]);
     // The plan the ERG governor was guided by, when the ERG ran.
     let plan = if runs.iter().any(|r| !r.trace.g.is_empty()) { ScenePlan::of(program) } else { None };
-    let scene = Scene { regions: scene_regions(mission, program), program, paths, t, plan };
+    let scene = Scene { regions: scene_regions(mission, program), program, paths, t, plan, size };
     trajectory_svg(&format!("{}: ERG vs HOCBF", program.name), program.plant.p, &scene)
 }

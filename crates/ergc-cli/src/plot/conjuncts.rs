@@ -8,7 +8,7 @@ use ergc::compile::program::TaskKind;
 use ergc::report::conjuncts::ConjunctSeries;
 use ergc::report::SpecResult;
 
-use super::figure::{self, err, Entry, Panel, Swatch};
+use super::figure::{self, err, Entry, Panel, Size, Swatch};
 use super::palette;
 
 /// The panels of [`conjuncts_svg`] share this size.
@@ -30,15 +30,16 @@ pub fn slack_intervals(t: &[f64], slack: &[f64]) -> Vec<(f64, f64)> {
     out
 }
 
-/// One conjunct's panel.
-fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64, f64)]) -> Result<Panel, String> {
+/// One conjunct's panel, `width` pixels wide.
+fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64, f64)], width: u32, print: Size) -> Result<Panel, String> {
+    let x_ticks = print.x_ticks(width - 10 - figure::RIGHT - 56);
     let t1 = t.last().copied().unwrap_or(1.0).max(1e-9);
     let values = s.barrier.iter().chain(&s.robustness).copied().filter(|v| v.is_finite());
     let (lo, hi) = values.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
     let (lo, hi) = (lo.clamp(-figure::AXIS_LIMIT, figure::AXIS_LIMIT), hi.clamp(-figure::AXIS_LIMIT, figure::AXIS_LIMIT));
     let pad = 0.08 * (hi - lo).max(1e-6);
     let (y0, y1) = (lo - pad, hi + pad);
-    figure::panel("t-conjunct", SIZE, |root| {
+    figure::panel("t-conjunct", (width, SIZE.1), |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(caption, ("sans-serif", figure::LEGEND + 1))
             .margin(10)
@@ -49,6 +50,9 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
             .map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);
+        if let Some(n) = x_ticks {
+            mesh.x_labels(n);
+        }
         mesh.x_desc("t [s]").y_desc("value").draw().map_err(err)?;
         // The window, in the colour of what the task asks.
         let (a, b) = s.window;
@@ -101,8 +105,17 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
 }
 
 /// `conjuncts.svg`: a panel per series, stacked on a shared time axis, captioned with the clause
-/// and the agent's verdict on it (from `agent`, matched by clause text). Returns the SVG text.
-pub fn conjuncts_svg(title: &str, series: &[ConjunctSeries], agent: &SpecResult, t: &[f64], slack: &[f64]) -> Result<String, String> {
+/// and the agent's verdict on it (from `agent`, matched by clause text); 600 px wide for the
+/// screen, as wide as `print` says for print. Returns the SVG text.
+pub fn conjuncts_svg(
+    title: &str,
+    series: &[ConjunctSeries],
+    agent: &SpecResult,
+    t: &[f64],
+    slack: &[f64],
+    print: Size,
+) -> Result<String, String> {
+    let width = print.width(SIZE.0);
     let relaxed = slack_intervals(t, slack);
     let top = figure::TITLE + 16;
     let mut panels = Vec::new();
@@ -117,7 +130,7 @@ pub fn conjuncts_svg(title: &str, series: &[ConjunctSeries], agent: &SpecResult,
             (true, TaskKind::Eventually) => " [F part]",
             _ => "",
         };
-        let mut p = conjunct_panel(s, &format!("{}{part}{verdict}", s.clause), t, &relaxed)?;
+        let mut p = conjunct_panel(s, &format!("{}{part}{verdict}", s.clause), t, &relaxed, width, print)?;
         p.at = (0, (top + k as u32 * SIZE.1) as i32);
         panels.push(p);
     }
@@ -140,9 +153,9 @@ pub fn conjuncts_svg(title: &str, series: &[ConjunctSeries], agent: &SpecResult,
         entries.push(Entry::new("slack used (task relaxed)", Swatch::Patch { color: palette::WARNING, fill: 0.7, dash: None }));
     }
     let bottom = top + series.len() as u32 * SIZE.1;
-    let lw = SIZE.0 - 20;
+    let lw = width - 20;
     let lh = figure::legend_height(&entries, lw);
-    Ok(figure::compose((SIZE.0, bottom + lh + 20), title, &panels, &entries, (10, (bottom + 5) as i32), lw))
+    Ok(figure::compose((width, bottom + lh + 20), print, title, &panels, &entries, (10, (bottom + 5) as i32), lw))
 }
 
 #[cfg(test)]

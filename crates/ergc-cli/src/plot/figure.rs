@@ -31,6 +31,61 @@ pub const NOTE: u32 = 13;
 /// the axis end.
 pub const RIGHT: u32 = 24;
 
+/// 7 pt (1/72 in each) in millimetres: the smallest text a printed figure may have.
+pub const PT7_MM: f64 = 7.0 * 25.4 / 72.0;
+/// The smallest text of every figure in pixels: a label next to a mark ([`NOTE`], of which
+/// plotters' SVG writes 1/1.24, 10.48 px); tick labels are 12.1 px, legend entries 14 px.
+pub const SMALLEST_PX: f64 = NOTE as f64 / 1.24;
+/// The narrowest and widest print width `--figure-width` takes, in millimetres (at 60 mm a
+/// figure is 254 px wide, the least that leaves a plotting area beside the axis labels).
+pub const PRINT_MM: (f64, f64) = (60.0, 400.0);
+
+/// How a figure is sized.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Size {
+    /// For the screen: each figure's own layout width in pixels.
+    #[default]
+    Screen,
+    /// For print, `W` millimetres wide: the layout is [`Size::width`] pixels wide, and the SVG says
+    /// `width="W mm"` with that many pixels in its `viewBox`, so the fonts and lines, fixed in
+    /// pixels, print at a size set by W: the smallest text at 7 pt or a little more, a 2 px line
+    /// 2·W/width mm (0.47 mm at 88 mm).
+    Print(f64),
+}
+
+impl Size {
+    /// The layout width in pixels: `screen` for the screen; for a print width of W mm,
+    /// ⌊W·[`SMALLEST_PX`]/[`PT7_MM`]⌋, the widest at which the smallest text prints at ≥ 7 pt
+    /// (88 mm: 373 px, 1 px = 0.236 mm; 178 mm: 755 px).
+    pub fn width(self, screen: u32) -> u32 {
+        match self {
+            Size::Screen => screen,
+            Size::Print(mm) => (mm * SMALLEST_PX / PT7_MM).floor() as u32,
+        }
+    }
+
+    /// The most x tick labels for a plotting area `pw` pixels wide: plotters' own choice on the
+    /// screen (`None`); one per 48 px (at least 3) for print, so that tick labels of a narrow
+    /// figure stay apart.
+    pub fn x_ticks(self, pw: u32) -> Option<usize> {
+        match self {
+            Size::Screen => None,
+            Size::Print(_) => Some((pw as usize / 48).clamp(3, 10)),
+        }
+    }
+
+    /// The `width="…" height="…"` of an SVG whose `viewBox` is `w` × `h` pixels.
+    pub fn physical(self, w: u32, h: u32) -> String {
+        match self {
+            Size::Screen => format!(r#"width="{w}" height="{h}""#),
+            Size::Print(mm) => {
+                let hm = mm * f64::from(h) / f64::from(w.max(1));
+                format!(r#"width="{}mm" height="{}mm""#, ergc::number::round(mm, 2), ergc::number::round(hm, 2))
+            }
+        }
+    }
+}
+
 /// Any plotters error, as text.
 /// The largest axis end the plots draw: data beyond it is clipped at the edge. Spans up to
 /// 2·10³⁰⁰ leave the tick search room (an axis to ±10³⁰⁸ overflowed its span to ∞ and the
@@ -214,15 +269,29 @@ pub fn legend_height(entries: &[Entry], width: u32) -> u32 {
 /// The figure: `title` on top, the panels where they are, the legend in the box at `legend_at`
 /// (top-left corner) `legend_width` wide. The caller lays out panels and legend so that they do
 /// not overlap; [`legend_height`] says how tall the legend is.
-pub fn compose(size: (u32, u32), title: &str, panels: &[Panel], entries: &[Entry], legend_at: (i32, i32), legend_width: u32) -> String {
+///
+/// `print` sets the SVG's physical size: the pixels of `size` are its `viewBox` either way.
+pub fn compose(
+    size: (u32, u32),
+    print: Size,
+    title: &str,
+    panels: &[Panel],
+    entries: &[Entry],
+    legend_at: (i32, i32),
+    legend_width: u32,
+) -> String {
     let (w, h) = size;
     let mut s = String::new();
-    let _ =
-        writeln!(s, r#"<svg width="{w}" height="{h}" viewBox="0 0 {w} {h}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">"#);
+    let physical = print.physical(w, h);
+    let _ = writeln!(s, r#"<svg {physical} viewBox="0 0 {w} {h}" xmlns="http://www.w3.org/2000/svg" font-family="sans-serif">"#);
     let _ = writeln!(s, r##"<rect class="background" x="0" y="0" width="{w}" height="{h}" fill="#FFFFFF"/>"##);
+    // A title wider than the figure (0.6 em a character) is set smaller, down to the smallest
+    // text's size.
+    let fits = f64::from(w.saturating_sub(16)) / (0.6 * title.chars().count().max(1) as f64);
+    let title_px = ergc::number::round(fits.clamp(SMALLEST_PX, f64::from(TITLE)), 2);
     let _ = writeln!(
         s,
-        r#"<text class="title" x="{}" y="{}" text-anchor="middle" font-size="{TITLE}">{}</text>"#,
+        r#"<text class="title" x="{}" y="{}" text-anchor="middle" font-size="{title_px}">{}</text>"#,
         w / 2,
         TITLE + 6,
         escape(title)
@@ -398,6 +467,21 @@ mod tests {
     }
 
     #[test]
+    fn a_print_width_sets_the_smallest_text_to_seven_points() {
+        for mm in [PRINT_MM.0, 88.0, 178.0, PRINT_MM.1] {
+            let px = Size::Print(mm).width(540);
+            // The smallest text printed: SMALLEST_PX of px pixels across mm millimetres.
+            let printed = SMALLEST_PX * mm / f64::from(px);
+            assert!((PT7_MM..PT7_MM * 1.02).contains(&printed), "{mm} mm: {px} px, {printed} mm");
+        }
+        assert_eq!(Size::Print(88.0).width(540), 373);
+        assert_eq!(Size::Screen.width(540), 540);
+        assert_eq!(Size::Print(88.0).physical(375, 400), r#"width="88mm" height="93.87mm""#);
+        assert_eq!(Size::Print(88.0).x_ticks(283), Some(5));
+        assert_eq!(Size::Screen.x_ticks(283), None);
+    }
+
+    #[test]
     fn a_legend_wraps_into_rows_no_wider_than_asked() {
         let e: Vec<Entry> =
             (0..9).map(|k| Entry::new(format!("entry number {k}"), Swatch::Line { color: palette::AGENT, dash: None, width: 2 })).collect();
@@ -407,7 +491,7 @@ mod tests {
             assert!(row.iter().map(|&k| entry_width(&e[k])).sum::<i32>() <= 400 - 2 * PAD);
         }
         assert_eq!(h, rows.len() as i32 * ROW_H + 2 * PAD - 4);
-        let svg = compose((400, 400), "a < b & c", &[], &e, (0, 300), 400);
+        let svg = compose((400, 400), Size::Screen, "a < b & c", &[], &e, (0, 300), 400);
         assert!(svg.contains("a &lt; b &amp; c") && svg.contains(r#"class="legend-box""#));
     }
 }

@@ -59,6 +59,8 @@ pub struct Scene<'a> {
     pub t: &'a [f64],
     /// The plan the governor was guided by (an ERG run), drawn over the traces.
     pub plan: Option<ScenePlan>,
+    /// For the screen or for print at a width ([`figure::Size`]).
+    pub size: figure::Size,
 }
 
 /// The plan as the plots draw it ([`ergc::compile::Plan`] in columns): g_nom(t) and the reach
@@ -430,12 +432,16 @@ fn view(scene: &Scene, i: usize, j: usize, size: (u32, u32), caption: Option<&st
     figure::panel(&axes, size, |root| {
         let mut b = ChartBuilder::on(root);
         b.margin(MARGIN).margin_right(figure::RIGHT).x_label_area_size(X_LABELS).y_label_area_size(Y_LABELS);
+        let x_ticks = scene.size.x_ticks(pw as u32);
         if let Some(c) = caption {
             b.caption(c, ("sans-serif", figure::AXIS));
         }
         let mut chart = b.build_cartesian_2d(figure::axis(cx - hx, cx + hx), figure::axis(cy - hy, cy + hy)).map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);
+        if let Some(n) = x_ticks {
+            mesh.x_labels(n);
+        }
         let (xd, yd) = (format!("{xn} [m]"), format!("{yn} [m]"));
         mesh.x_desc(xd.as_str()).y_desc(yd.as_str()).draw().map_err(err)?;
         for (r, shape) in &regions {
@@ -677,6 +683,7 @@ pub(crate) fn axis_band(atoms: &[Atom], axis: usize) -> Option<(f64, f64)> {
 /// Output `axis` over time, with the paths and, for every task with a threshold on this output,
 /// a band over its window (goal colour for `F`, stay-in grey for `G`).
 fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, String> {
+    let x_ticks = scene.size.x_ticks(size.0 - MARGIN - figure::RIGHT - Y_LABELS);
     let t1 = scene.t.last().copied().unwrap_or(1.0).max(1e-9);
     // (kind, window, band of the output).
     type Band = (TaskKind, (f64, f64), (f64, f64));
@@ -716,6 +723,9 @@ fn time_view(scene: &Scene, axis: usize, size: (u32, u32)) -> Result<Panel, Stri
             .map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);
+        if let Some(n) = x_ticks {
+            mesh.x_labels(n);
+        }
         let yd = format!("{name} [m]");
         mesh.x_desc("t [s]").y_desc(yd.as_str()).draw().map_err(err)?;
         for (kind, (a, b), (l, h)) in &bands {
@@ -861,40 +871,62 @@ fn scene_legend(scene: &Scene, spatial: bool) -> Vec<Entry> {
 /// The trajectory plot of a scene whose paths have `p` output components: the x–y plane for
 /// p = 2, three orthogonal views for p = 3, one time plot per output otherwise; the legend
 /// below the views. Returns the SVG text.
+///
+/// For print ([`figure::Size::Print`]) the layout is [`figure::Size::width`] pixels wide: the
+/// x–y view keeps its 540 × 520 aspect, the three views of a 3-D plant sit side by side while
+/// each keeps 250 px or more, else two to a row (each of the 350 × 380 aspect), else one under
+/// another (each 3:2),
+/// and the time plots keep their 240 px height.
 pub fn trajectory_svg(title: &str, p: usize, scene: &Scene) -> Result<String, String> {
     let top = figure::TITLE + 16;
     let (mut panels, width, bottom) = match p {
         2 => {
-            let mut v = view(scene, 0, 1, (540, 520), None)?;
+            let w = scene.size.width(540);
+            let h = w * 520 / 540;
+            let mut v = view(scene, 0, 1, (w, h), None)?;
             v.at = (0, top as i32);
-            (vec![v], 540u32, top + 520)
+            (vec![v], w, top + h)
         }
         3 => {
+            let width = scene.size.width(1050);
+            let per_row = (width / 250).clamp(1, 3);
+            let w = width / per_row;
+            // Stacked views are flatter (2:3), so that three fit a column's page.
+            let h = if per_row == 1 { w * 2 / 3 } else { w * 380 / 350 };
             let views = [(0, 1, "top (x-y)"), (0, 2, "side (x-z)"), (1, 2, "front (y-z)")];
             let mut out = Vec::new();
             for (k, (i, j, c)) in views.into_iter().enumerate() {
-                let mut v = view(scene, i, j, (350, 380), Some(c))?;
-                v.at = (k as i32 * 350, top as i32);
+                let mut v = view(scene, i, j, (w, h), Some(c))?;
+                let (col, row) = (k as u32 % per_row, k as u32 / per_row);
+                v.at = ((col * w) as i32, (top + row * h) as i32);
                 out.push(v);
             }
-            (out, 1050, top + 380)
+            (out, width, top + 3u32.div_ceil(per_row) * h)
         }
         _ => {
             let mut out = Vec::new();
-            let h = 240u32;
+            let (w, h) = (scene.size.width(600), 240u32);
             for axis in 0..p.max(1) {
-                let mut v = time_view(scene, axis, (600, h))?;
+                let mut v = time_view(scene, axis, (w, h))?;
                 v.at = (0, (top + axis as u32 * h) as i32);
                 out.push(v);
             }
-            (out, 600, top + p.max(1) as u32 * h)
+            (out, w, top + p.max(1) as u32 * h)
         }
     };
     panels.shrink_to_fit();
     let entries = scene_legend(scene, p == 2 || p == 3);
     let lw = width - 2 * MARGIN;
     let lh = figure::legend_height(&entries, lw);
-    Ok(figure::compose((width, bottom + lh + 2 * MARGIN), title, &panels, &entries, (MARGIN as i32, (bottom + MARGIN / 2) as i32), lw))
+    Ok(figure::compose(
+        (width, bottom + lh + 2 * MARGIN),
+        scene.size,
+        title,
+        &panels,
+        &entries,
+        (MARGIN as i32, (bottom + MARGIN / 2) as i32),
+        lw,
+    ))
 }
 
 /// Δ as the axis shows it: values ≤ 0 (or non-finite) are not on a log axis; they are drawn
@@ -923,11 +955,18 @@ fn log_tick(v: f64) -> String {
 /// Δ over time on a logarithmic axis, like the paper's Figure 2d but readable near zero:
 /// samples with Δ ≤ 0 (the margin was lost, E0501) are drawn as marks on the axis floor, the
 /// smallest positive Δ of the first series is labelled, and the goal visits (`marks`, on the
-/// first series) are diamonds. Returns the SVG text.
-pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: &[(f64, f64)]) -> Result<String, String> {
+/// first series) are diamonds. Returns the SVG text, 600 × 320 px for the screen, as wide as
+/// `print` says for print (the same height).
+pub fn dsm_svg(
+    title: &str,
+    series: &[(&str, RGBColor, &[f64], &[f64])],
+    marks: &[(f64, f64)],
+    print: figure::Size,
+) -> Result<String, String> {
     let t1 = series.iter().filter_map(|s| s.2.last().copied()).fold(1e-9f64, f64::max);
     let (floor, ceil) = log_floor(series);
-    let size = (600u32, 320u32);
+    let size = (print.width(600), 320u32);
+    let x_ticks = print.x_ticks(size.0 - MARGIN - figure::RIGHT - Y_LABELS - 8);
     let top = figure::TITLE + 16;
     let lost: Vec<f64> =
         series.iter().flat_map(|s| s.2.iter().zip(s.3).filter(|(_, v)| !v.is_nan() && **v <= 0.0).map(|(t, _)| *t)).collect();
@@ -941,6 +980,9 @@ pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: 
             .map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);
+        if let Some(n) = x_ticks {
+            mesh.x_labels(n);
+        }
         mesh.x_desc("t [s]").y_desc("Δ (log scale)").y_label_formatter(&|v| log_tick(*v)).draw().map_err(err)?;
         for (_, color, t, v) in series {
             let color = *color;
@@ -971,15 +1013,16 @@ pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: 
         if let Some((_, _, t, v)) = series.first() {
             let min = t.iter().zip(v.iter()).filter(|(_, v)| v.is_finite() && **v > 0.0).min_by(|a, b| a.1.total_cmp(b.1));
             if let Some((tm, vm)) = min {
+                // Right of the mark, or left of it where the plotting area ends.
+                let text = format!("min {} at {}", ergc::number::human(*vm), time_label(*tm));
+                let right = chart.plotting_area().get_pixel_range().0.end;
+                let (x, w) = (chart.backend_coord(&(*tm, *vm)).0, text_size(&text).0);
+                let dx = if x + 6 + w > right { -6 - w } else { 6 };
                 chart
                     .draw_series(std::iter::once(
                         EmptyElement::at((*tm, *vm))
                             + Circle::new((0, 0), 5, palette::WARNING.stroke_width(2))
-                            + Text::new(
-                                format!("min {} at {}", ergc::number::human(*vm), time_label(*tm)),
-                                (6, 4),
-                                ("sans-serif", figure::NOTE).into_font(),
-                            ),
+                            + Text::new(text, (dx, 4), ("sans-serif", figure::NOTE).into_font()),
                     ))
                     .map_err(err)?;
             }
@@ -999,7 +1042,15 @@ pub fn dsm_svg(title: &str, series: &[(&str, RGBColor, &[f64], &[f64])], marks: 
     let lw = size.0 - 2 * MARGIN;
     let lh = figure::legend_height(&entries, lw);
     let bottom = top + size.1;
-    Ok(figure::compose((size.0, bottom + lh + 2 * MARGIN), title, &[panel], &entries, (MARGIN as i32, (bottom + MARGIN / 2) as i32), lw))
+    Ok(figure::compose(
+        (size.0, bottom + lh + 2 * MARGIN),
+        print,
+        title,
+        &[panel],
+        &entries,
+        (MARGIN as i32, (bottom + MARGIN / 2) as i32),
+        lw,
+    ))
 }
 
 /// The scene of an ERG or HOCBF run: governor (dashed, when there is one) and agent.
@@ -1022,19 +1073,21 @@ pub fn run_scene<'a>(mission: &Mission, program: &'a Program, trace: &'a Trace, 
     paths.push(Path { label: agent.into(), color: palette::AGENT, cols: &trace.y, dash: None, width: 2, marks: true });
     // The plan is the ERG governor's guide: drawn for a run with a governor.
     let plan = if trace.g.is_empty() { None } else { ScenePlan::of(program) };
-    Scene { regions: scene_regions(mission, program), program, paths, t: &trace.t, plan }
+    Scene { regions: scene_regions(mission, program), program, paths, t: &trace.t, plan, size: figure::Size::Screen }
 }
 
 /// The two plots of a run: `trajectory.svg` and `dsm.svg` (the quadrotor's `reference` x_d
-/// drawn too).
+/// drawn too), for the screen or for print (`size`).
 pub fn run_plots(
     mission: &Mission,
     program: &Program,
     trace: &Trace,
     reference: Option<&[Vec<f64>]>,
     visits: &[f64],
+    size: figure::Size,
 ) -> Result<(String, String), String> {
-    let scene = run_scene(mission, program, trace, reference);
+    let mut scene = run_scene(mission, program, trace, reference);
+    scene.size = size;
     let traj = trajectory_svg(&format!("{}: trajectory", program.name), program.plant.p, &scene)?;
     let marks: Vec<(f64, f64)> = visits
         .iter()
@@ -1043,7 +1096,7 @@ pub fn run_plots(
             Some((*t, *trace.dsm.get(k)?))
         })
         .collect();
-    let dsm = dsm_svg(&format!("{}: dynamic safety margin Δ", program.name), &[("Δ", palette::AGENT, &trace.t, &trace.dsm)], &marks)?;
+    let dsm = dsm_svg(&format!("{}: dynamic safety margin Δ", program.name), &[("Δ", palette::AGENT, &trace.t, &trace.dsm)], &marks, size)?;
     Ok((traj, dsm))
 }
 
@@ -1155,7 +1208,7 @@ mod tests {
     fn samples_with_a_lost_margin_are_marked_on_the_floor_and_break_the_line() {
         let t: Vec<f64> = (0..10).map(f64::from).collect();
         let v = [1.0, 0.5, 0.1, 0.0, -0.2, -0.1, 0.05, 0.3, 1.0, 2.0];
-        let svg = dsm_svg("lost", &[("Δ", palette::AGENT, &t, &v)], &[]).unwrap();
+        let svg = dsm_svg("lost", &[("Δ", palette::AGENT, &t, &v)], &[], figure::Size::Screen).unwrap();
         assert!(svg.contains("Δ ≤ 0 (3 samples)"), "{svg}");
         let polylines = |stroke: &str| {
             svg.lines().filter(|l| l.starts_with("<polyline") && l.contains(stroke) && l.contains(r#"stroke-width="2""#)).count()

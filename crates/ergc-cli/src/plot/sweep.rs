@@ -160,6 +160,7 @@ pub fn sweep_svg(title: &str, params: &[String], best: &[&Row]) -> Result<String
     let lh = figure::legend_height(&entries, lw);
     Ok(figure::compose(
         (width, bottom + lh + 20),
+        figure::Size::Screen,
         &format!("{title}: sweep"),
         &[strip, robustness],
         &entries,

@@ -51,7 +51,7 @@ fn iteration_svg(title: &str, y_label: &str, series: &[Series]) -> Result<String
     let lw = size.0 - 20;
     let lh = figure::legend_height(&entries, lw);
     let bottom = top + size.1;
-    Ok(figure::compose((size.0, bottom + lh + 20), title, &[panel], &entries, (10, (bottom + 5) as i32), lw))
+    Ok(figure::compose((size.0, bottom + lh + 20), figure::Size::Screen, title, &[panel], &entries, (10, (bottom + 5) as i32), lw))
 }
 
 /// `loss.svg`, `dsm_mean.svg`, `completion.svg` and `dsm_first_last.svg`, in that order.
@@ -94,6 +94,7 @@ pub fn tune_plots(name: &str, result: &TuneResult) -> Result<Vec<(&'static str, 
         &format!("{name}: Δ, first vs best iteration (goal visits marked)"),
         &[(first_label, palette::KEEP_IN, &first.t, &first.dsm), (&last_label, palette::AGENT, &last.t, &last.dsm)],
         &marks,
+        figure::Size::Screen,
     )?;
     Ok(TUNE_PLOTS.into_iter().zip([loss, dsm, completion, dsm_first_last]).collect())
 }

@@ -6,9 +6,13 @@ use ergc::sim::quadrotor::VehicleTrace;
 use ergc::sim::trace::Trace;
 use plotters::prelude::*;
 
+use super::figure::Size;
+
 /// The vehicle over time: tracking error (mm), tilt (deg), thrust (N) and ‖M‖ (N·m), one
-/// panel each, at the governor samples. Returns the SVG text.
-pub fn vehicle_svg(program: &Program, trace: &Trace, vehicle: &VehicleTrace) -> Result<String, String> {
+/// panel each, at the governor samples; 600 × 760 px for the screen, as wide as `print` says for
+/// print (the same height). Returns the SVG text.
+pub fn vehicle_svg(program: &Program, trace: &Trace, vehicle: &VehicleTrace, print: Size) -> Result<String, String> {
+    let size = (print.width(600), 760);
     let v = vehicle;
     let t = &trace.t;
     let moment: Vec<f64> = (0..v.thrust.len()).map(|k| (0..3).map(|i| v.moment[i][k].powi(2)).sum::<f64>().sqrt()).collect();
@@ -24,7 +28,7 @@ pub fn vehicle_svg(program: &Program, trace: &Trace, vehicle: &VehicleTrace) -> 
     let t1 = t.last().copied().unwrap_or(1.0).max(1e-9);
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (600, 760)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let root =
             root.titled(&format!("{}: vehicle", program.name), ("sans-serif", super::figure::TITLE + 4)).map_err(|e| e.to_string())?;
@@ -42,6 +46,12 @@ pub fn vehicle_svg(program: &Program, trace: &Trace, vehicle: &VehicleTrace) -> 
                 .map_err(|e| e.to_string())?;
             let mut mesh = chart.configure_mesh();
             super::figure::style_mesh(&mut mesh);
+            if let Some(n) = print.x_ticks(size.0 - 8 - super::figure::RIGHT - 64) {
+                mesh.x_labels(n);
+            }
+            // One y tick label per 24 px of the panel's plotting area at most (ten overlapped).
+            let h = area.dim_in_pixel().1.saturating_sub(16 + 40);
+            mesh.y_labels((h as usize / 24).clamp(2, 10));
             mesh.x_desc("t [s]").y_desc(label).draw().map_err(|e| e.to_string())?;
             let pts: Vec<(f64, f64)> = t.iter().zip(values.iter()).filter(|(_, v)| v.is_finite()).map(|(a, b)| (*a, *b)).collect();
             chart
@@ -50,5 +60,7 @@ pub fn vehicle_svg(program: &Program, trace: &Trace, vehicle: &VehicleTrace) -> 
         }
         root.present().map_err(|e| e.to_string())?;
     }
-    Ok(svg)
+    // plotters writes the pixel size; a print size replaces it (the viewBox stays).
+    let screen = format!(r#"width="{}" height="{}""#, size.0, size.1);
+    Ok(svg.replacen(&screen, &print.physical(size.0, size.1), 1))
 }
