@@ -420,6 +420,11 @@ fn check_run_page(spec: &str, name: &str, views: usize) {
     let shown: f64 = robustness.as_str().unwrap().parse().unwrap();
     let want = report["agent"]["robustness"].as_f64().unwrap();
     assert!((shown - want).abs() <= 1e-3 * want.abs().max(1e-3), "robustness shown {shown}, report.json {want}");
+    // The gains K of the loop and their source, as report.json has them.
+    let gains =
+        b.eval("[...document.querySelectorAll('#numbers tr')].find(r => r.cells[0].textContent === 'gains K').cells[1].textContent");
+    let source = report["gains"]["source"].as_str().unwrap();
+    assert!(gains.as_str().unwrap().contains(&format!("({source}")), "{gains}");
 
     let decimation =
         b.eval("[+document.getElementById('decimation').dataset.every, +document.getElementById('decimation').dataset.samples]");

@@ -88,6 +88,71 @@ fn reports_match_the_report_schema() {
 }
 
 #[test]
+fn the_gains_and_their_source_are_in_the_report() {
+    let v = schema("report.schema.json");
+    // Given: the paper mission's kp = -6, kd = -4, as K = [kp I, kd I]; no design.
+    let o = ergc(&["simulate", "specs/paper/double_integrator.stl", "--no-write", "--format", "json"]);
+    let report: Value = serde_json::from_slice(&o.stdout).expect("report is JSON");
+    let g = &report["gains"];
+    assert_eq!(g["source"], "given", "{g}");
+    assert_eq!(g["per_axis"], serde_json::json!([-6.0, -4.0]));
+    assert_eq!(g["names"], serde_json::json!(["kp", "kd"]));
+    assert_eq!(g["k"], serde_json::json!([[-6.0, 0.0, -4.0, 0.0], [0.0, -6.0, 0.0, -4.0]]));
+    assert!(g.get("design").is_none(), "{g}");
+    let text = ergc(&["simulate", "specs/paper/double_integrator.stl", "--no-write"]);
+    assert!(!String::from_utf8_lossy(&text.stdout).contains("gains:"), "given gains are the file's: no line");
+    // The HOCBF baseline does not use K: no gains.
+    let o = ergc(&["simulate", "specs/paper/double_integrator.stl", "--no-write", "--format", "json", "--controller", "hocbf"]);
+    let hocbf: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(hocbf.get("gains").is_none(), "{}", hocbf["gains"]);
+    assert_valid(&v, &hocbf, "hocbf");
+
+    // Auto: the checker's choice for the bound, with the poles it placed (kp = -ω², kd = -2ζω)
+    // and the move it predicted; the text report says so.
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("schema-gains");
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("auto_gains.stl");
+    std::fs::write(
+        &spec,
+        "plant double_integrator { kp = auto, kd = auto, start = (0, 0), u_max = 0.5 }\n\
+         simulate { dt = 0.02, horizon = 60 }\n\
+         region goal = circle((6, 0), 0.3)\n\
+         spec F[0, 50] in(goal)\n",
+    )
+    .unwrap();
+    let path = spec.to_str().unwrap();
+    let o = ergc(&["simulate", path, "--no-write", "--format", "json"]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: Value = serde_json::from_slice(&o.stdout).expect("report is JSON");
+    assert_valid(&v, &report, "auto gains");
+    let g = &report["gains"];
+    assert_eq!(g["source"], "auto", "{g}");
+    let d = &g["design"];
+    let (omega, zeta, t) = (d["omega"].as_f64().unwrap(), d["zeta"].as_f64().unwrap(), d["predicted_time"].as_f64().unwrap());
+    let (kp, kd) = (g["per_axis"][0].as_f64().unwrap(), g["per_axis"][1].as_f64().unwrap());
+    assert!((kp + omega * omega).abs() <= 1e-9 * omega * omega, "kp {kp}, ω {omega}");
+    assert!((kd + 2.0 * zeta * omega).abs() <= 1e-9 * omega, "kd {kd}, ζ {zeta}, ω {omega}");
+    assert_eq!(g["k"][0][0].as_f64(), Some(kp));
+    let bang = d["bang_bang"].as_f64().unwrap();
+    let distance = d["distance"].as_f64().unwrap();
+    assert!((bang - 2.0 * (distance / 0.5).sqrt()).abs() < 1e-9, "{d}");
+    assert!(t >= bang && t.is_finite(), "predicted {t} s, bang-bang {bang} s");
+    let text = ergc(&["simulate", path, "--no-write"]);
+    let text = String::from_utf8_lossy(&text.stdout);
+    let line = text.lines().find(|l| l.trim_start().starts_with("gains:")).unwrap_or_else(|| panic!("no gains line:\n{text}"));
+    let r = |v: f64| ergc::number::rounded(v, 3).to_string();
+    for part in [format!("kp = {}", r(kp)), format!("kd = {}", r(kd)), format!("ω = {} rad/s", r(omega)), format!("predicted {} s", r(t))]
+    {
+        assert!(line.contains(&part), "`{part}` not in `{line}`");
+    }
+    assert!(line.contains("(auto: "), "{line}");
+    // Not vacuous: a source the schema does not know fails it.
+    let mut bad = report;
+    bad["gains"]["source"] = Value::from("guessed");
+    assert!(!v.is_valid(&bad), "unknown gain source accepted");
+}
+
+#[test]
 fn json_diagnostics_match_the_diagnostic_schema() {
     let v = schema("diagnostic.schema.json");
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../specs/errors");

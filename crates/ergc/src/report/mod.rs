@@ -28,7 +28,7 @@ use crate::span::Span;
 pub use crate::number::round;
 
 /// The schema version of `report.json` (`docs/schema/report.schema.json`).
-pub const REPORT_SCHEMA: u32 = 6;
+pub const REPORT_SCHEMA: u32 = 7;
 
 /// A whole run's report.
 #[derive(Clone, Debug, Serialize)]
@@ -82,6 +82,10 @@ pub struct Report {
     /// spec as written, not on the tasks compiled.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub compiled_as: Option<CompiledAs>,
+    /// The pre-stabilising gain K of the loop `u = K (x − x̄_g) + ū_g` the run used and where it
+    /// came from (absent for the HOCBF baseline, which does not use it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gains: Option<Gains>,
     /// Samples, step and horizon.
     pub samples: usize,
     /// Step in seconds.
@@ -791,6 +795,115 @@ fn completion_time(mission: &Mission, r: &SpecResult) -> Option<f64> {
     }
 }
 
+/// The gain the ERG loop ran with ([`Report::gains`]).
+#[derive(Clone, Debug, Serialize)]
+pub struct Gains {
+    /// `given` (the file's numbers), `lqr` (from the file's Q and R) or `auto` (chosen by the
+    /// checker for the plant's bound, docs/method.md#automatic-gains).
+    pub source: String,
+    /// A chain's gains per axis, `k_0 … k_{r−1}` (a double integrator's `kp, kd`): K's first
+    /// row at columns 0, p, …, (r−1)p, as K = [k_0·I … k_{r−1}·I]; empty for other plants.
+    #[serde(serialize_with = "crate::number::json::f64s")]
+    pub per_axis: Vec<f64>,
+    /// The names of `per_axis` as the file spells them (`kp`, `kd`; `gains` for a chain).
+    pub names: Vec<String>,
+    /// K (m × n), row by row.
+    pub k: Vec<Vec<crate::number::json::Json>>,
+    /// For `auto`: the design the checker chose and what it predicted.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub design: Option<GainChoice>,
+}
+
+/// What the checker chose for `auto` gains ([`crate::check::plants::gains::GainDesign`],
+/// without its per-damping table).
+#[derive(Clone, Debug, Serialize)]
+pub struct GainChoice {
+    /// The natural frequency ω of the placed poles, rad/s.
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub omega: f64,
+    /// Their damping ratio ζ (1 for a first-order chain).
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub zeta: f64,
+    /// The predicted time of the move below with these gains, s.
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub predicted_time: f64,
+    /// The move's length d (output units)…
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub distance: f64,
+    /// … the tolerance it ends within…
+    #[serde(serialize_with = "crate::number::json::f64")]
+    pub tolerance: f64,
+    /// … and where d and the tolerance come from.
+    pub move_source: String,
+    /// The bang-bang bound 2√(d/u_max) of a double integrator's move, s (null otherwise).
+    #[serde(serialize_with = "crate::number::json::opt_f64")]
+    pub bang_bang: Option<f64>,
+    /// The criterion, in words.
+    pub criterion: String,
+    /// How many pole placements were compared.
+    pub candidates: usize,
+}
+
+/// The gains of `program`'s loop ([`Gains`]).
+pub fn gains(program: &Program) -> Gains {
+    let plant = &program.plant;
+    let k = &plant.k;
+    let rows = (0..k.rows).map(|i| (0..k.cols).map(|j| crate::number::json::Json(k.get(i, j))).collect()).collect();
+    let (names, per_axis) = match plant.kind.as_str() {
+        "double_integrator" | "integrator_chain" if plant.p > 0 && k.rows > 0 && k.cols.is_multiple_of(plant.p) => {
+            let r = k.cols / plant.p;
+            let per_axis: Vec<f64> = (0..r).map(|j| k.get(0, j * plant.p)).collect();
+            let names = if plant.kind == "double_integrator" && r == 2 {
+                vec!["kp".to_string(), "kd".to_string()]
+            } else {
+                (0..r).map(|j| format!("k{j}")).collect()
+            };
+            (names, per_axis)
+        }
+        _ => (Vec::new(), Vec::new()),
+    };
+    let design = plant.gain_design.as_ref().filter(|_| plant.k_source == "auto").map(|d| GainChoice {
+        omega: d.omega,
+        zeta: d.zeta,
+        predicted_time: d.predicted_time,
+        distance: d.distance,
+        tolerance: d.tolerance,
+        move_source: d.move_source.clone(),
+        bang_bang: d.bang_bang,
+        criterion: d.criterion.clone(),
+        candidates: d.candidates,
+    });
+    Gains { source: plant.k_source.clone(), per_axis, names, k: rows, design }
+}
+
+impl Gains {
+    /// The text report's line (`gains: kp = -1.2, kd = -1.6 (auto: …)`), for gains the file did
+    /// not give as numbers (`auto`, `lqr`); `None` for given gains.
+    pub fn text(&self) -> Option<String> {
+        let f = |v: f64| crate::number::rounded(v, 3).to_string();
+        let values = if self.per_axis.is_empty() {
+            format!("K ({} × {})", self.k.len(), self.k.first().map_or(0, Vec::len))
+        } else {
+            self.names.iter().zip(&self.per_axis).map(|(n, v)| format!("{n} = {}", f(*v))).collect::<Vec<_>>().join(", ")
+        };
+        match (self.source.as_str(), &self.design) {
+            ("given", _) => None,
+            ("auto", Some(d)) => {
+                let bound = d.bang_bang.map_or(String::new(), |b| format!("; bang-bang bound {} s", f(b)));
+                Some(format!(
+                    "gains: {values} (auto: ω = {} rad/s, ζ = {}; predicted {} s for a {} m move, {}{bound})",
+                    f(d.omega),
+                    f(d.zeta),
+                    f(d.predicted_time),
+                    f(d.distance),
+                    d.move_source
+                ))
+            }
+            (source, _) => Some(format!("gains: {values} ({source})")),
+        }
+    }
+}
+
 /// Builds the report of an ERG run.
 pub fn report(
     mission: &Mission,
@@ -906,6 +1019,7 @@ pub fn report_with_fine_clearance(
         events,
         compile_events: Vec::new(),
         compiled_as: compiled_as(source, program),
+        gains: (controller == "erg").then(|| gains(program)),
         samples: trace.len(),
         dt: program.simulate.dt,
         horizon: program.simulate.horizon,
@@ -930,6 +1044,9 @@ impl Report {
             _ => "not satisfied",
         };
         let _ = writeln!(s, "  satisfaction: {why}");
+        if let Some(line) = self.gains.as_ref().and_then(Gains::text) {
+            let _ = writeln!(s, "  {line}");
+        }
         let _ = writeln!(
             s,
             "  agent:    {} (robustness {})",

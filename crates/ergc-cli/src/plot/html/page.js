@@ -592,6 +592,14 @@
     row('min governor clearance', function (p) { return p.governor_clearance ? fmt(p.governor_clearance.min) + ' at ' + when(p.governor_clearance.at) : '—'; });
     row('max slack', function (p) { return fmt(p.slack.max) + ' (' + p.slack.samples + ' samples)'; });
     row('max |u|, max speed', function (p) { return (p.max_input ? fmt(p.max_input.max) : '—') + ', ' + (p.max_speed ? fmt(p.max_speed.max) : '—'); });
+    row('gains K', function (p) {
+      var g = p.gains;
+      if (!g) return '—';
+      var values = g.per_axis.length ? g.names.map(function (n, k) { return n + ' = ' + fmt(g.per_axis[k]); }).join(', ') : 'K (' + g.k.length + ' × ' + (g.k[0] || []).length + ')';
+      var d = g.design;
+      return values + ' (' + g.source + (d ? ': ω = ' + fmt(d.omega) + ' rad/s, ζ = ' + fmt(d.zeta) + ', predicted ' + fmt(d.predicted_time) + ' s for a ' + fmt(d.distance) + ' m move' +
+        (d.bang_bang !== null ? ', bang-bang bound ' + fmt(d.bang_bang) + ' s' : '') : '') + ')';
+    });
     row('samples, dt, horizon', function (p) { return p.samples + ', ' + fmt(p.dt) + ' s, ' + fmt(p.horizon) + ' s'; });
     // The quadrotor's vehicle section: extremes as "value at t", clearances per obstacle (between
     // substeps), parameters as key value.
