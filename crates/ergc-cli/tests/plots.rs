@@ -488,6 +488,12 @@ fn text_box(t: &Element) -> Rect {
 /// Every spec under specs/examples and specs/paper with a plant of 2 or 3 outputs, run, and
 /// its trajectory.svg (the monitor-only specs draw none).
 fn shipped_trajectories() -> Vec<(String, String)> {
+    shipped_runs("shipped", &[]).into_iter().map(|(stem, dir)| (stem, read(&dir, "trajectory.svg"))).collect()
+}
+
+/// Every spec under specs/examples and specs/paper that draws a trajectory, run with `extra`
+/// arguments into its own directory (named by `tag`): the spec's stem and the directory.
+fn shipped_runs(tag: &str, extra: &[&str]) -> Vec<(String, PathBuf)> {
     let mut specs: Vec<PathBuf> = ["specs/examples", "specs/paper"]
         .iter()
         .flat_map(|d| std::fs::read_dir(root().join(d)).unwrap().map(|e| e.unwrap().path()))
@@ -497,17 +503,19 @@ fn shipped_trajectories() -> Vec<(String, String)> {
     let mut out = Vec::new();
     for spec in specs {
         let stem = spec.file_stem().unwrap().to_str().unwrap().to_string();
-        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("plots-shipped-{stem}"));
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("plots-{tag}-{stem}"));
         let _ = std::fs::remove_dir_all(&dir);
         let status = Command::new(env!("CARGO_BIN_EXE_ergc"))
-            .args(["simulate", spec.to_str().unwrap(), "--trace-every", "50", "--out"])
+            .args(["simulate", spec.to_str().unwrap(), "--trace-every", "50"])
+            .args(extra)
+            .arg("--out")
             .arg(&dir)
             .current_dir(root())
             .env("NO_COLOR", "1")
             .output()
             .unwrap();
-        if let Ok(svg) = std::fs::read_to_string(dir.join("trajectory.svg")) {
-            out.push((stem, svg));
+        if dir.join("trajectory.svg").is_file() {
+            out.push((stem, dir));
         } else {
             // Only a mission without a plant (monitor-only) draws no trajectory.
             let text = std::fs::read_to_string(&spec).unwrap();
@@ -518,33 +526,37 @@ fn shipped_trajectories() -> Vec<(String, String)> {
     out
 }
 
+/// The labels of the data — texts anchored inside a view's data area (tick labels and axis words
+/// sit outside it) — each inside its data area and no two of a view overlapping.
+fn check_data_labels(e: &[Element], spec: &str) {
+    let areas = data_areas(e);
+    let mut boxes: Vec<(usize, String, Rect)> = Vec::new();
+    for t in e.iter().filter(|t| t.name == "text" && !t.text.is_empty()) {
+        let Some(k) = t.view_index else { continue };
+        let (x, y) = (t.num("x") + t.offset.0, t.num("y") + t.offset.1);
+        if areas[k].1.contains((x, y), 0.0) && t.attr("transform").is_none() {
+            let b = text_box(t);
+            assert!(
+                areas[k].1.contains((b.x, b.y), 1.0) && areas[k].1.contains((b.x + b.w, b.y + b.h), 1.0),
+                "{spec}: label {:?} {b:?} leaves the data area {:?}",
+                t.text,
+                areas[k].1
+            );
+            boxes.push((k, t.text.clone(), b));
+        }
+    }
+    for (a, (ka, ta, ba)) in boxes.iter().enumerate() {
+        for (kb, tb, bb) in &boxes[a + 1..] {
+            assert!(!(ka == kb && ba.overlaps(bb)), "{spec}: labels {ta:?} {ba:?} and {tb:?} {bb:?} overlap");
+        }
+    }
+}
+
 #[test]
 fn no_two_labels_overlap_and_legends_list_what_is_drawn_on_the_shipped_specs() {
     for (spec, svg) in shipped_trajectories() {
         let e = check_layout(&svg, &spec);
-        let areas = data_areas(&e);
-        // The labels of the data: texts anchored inside a view's data area (tick labels and
-        // axis words sit outside it).
-        let mut boxes: Vec<(usize, String, Rect)> = Vec::new();
-        for t in e.iter().filter(|t| t.name == "text" && !t.text.is_empty()) {
-            let Some(k) = t.view_index else { continue };
-            let (x, y) = (t.num("x") + t.offset.0, t.num("y") + t.offset.1);
-            if areas[k].1.contains((x, y), 0.0) && t.attr("transform").is_none() {
-                let b = text_box(t);
-                assert!(
-                    areas[k].1.contains((b.x, b.y), 1.0) && areas[k].1.contains((b.x + b.w, b.y + b.h), 1.0),
-                    "{spec}: label {:?} {b:?} leaves the data area {:?}",
-                    t.text,
-                    areas[k].1
-                );
-                boxes.push((k, t.text.clone(), b));
-            }
-        }
-        for (a, (ka, ta, ba)) in boxes.iter().enumerate() {
-            for (kb, tb, bb) in &boxes[a + 1..] {
-                assert!(!(ka == kb && ba.overlaps(bb)), "{spec}: labels {ta:?} {ba:?} and {tb:?} {bb:?} overlap");
-            }
-        }
+        check_data_labels(&e, &spec);
         // Legends against what is drawn: every line in the legend is a line in a view, every
         // data line (two pixels or wider) in a view has its colour in the legend, every patch
         // in the legend is a fill in a view.
@@ -590,6 +602,278 @@ fn no_two_labels_overlap_and_legends_list_what_is_drawn_on_the_shipped_specs() {
             assert!(drawn, "{spec}: the legend's patch {fill}/{outline} is drawn nowhere");
         }
     }
+}
+
+/// A print figure's checks: the SVG `mm` millimetres wide with a `viewBox` of the layout's
+/// pixels; every text (the legend's at the legend's size) at 7 pt or more and every line 0.5 pt
+/// or wider once printed; every text that is not turned (the y axis words are) inside the
+/// figure, and no two of them overlapping — titles, tick labels, axis words, legend entries and
+/// the data's labels alike.
+fn check_print(svg: &str, mm: f64, what: &str) -> Vec<Element> {
+    let e = parse(svg);
+    let root = &e[0];
+    assert_eq!(root.attr("width"), Some(format!("{mm}mm").as_str()), "{what}: {:?}", root.attrs);
+    let vb: Vec<f64> = root.attr("viewBox").unwrap().split(' ').map(|v| v.parse().unwrap()).collect();
+    let (w, h) = (vb[2], vb[3]);
+    let height_mm: f64 = root.attr("height").unwrap().trim_end_matches("mm").parse().unwrap();
+    assert!((height_mm - mm * h / w).abs() < 0.01, "{what}: height {height_mm} mm for a {w} x {h} view box");
+    let mm_per_px = mm / w;
+    let pt = 25.4 / 72.0;
+    let legend_fs: f64 =
+        e.iter().find(|g| g.class() == Some("legend")).and_then(|g| g.attr("font-size")).map_or(0.0, |f| f.parse().unwrap());
+    let mut boxes: Vec<(String, Rect)> = Vec::new();
+    for t in e.iter().filter(|t| t.name == "text" && !t.text.is_empty()) {
+        let mut t = t.clone();
+        if t.attr("font-size").is_none() {
+            t.attrs.push(("font-size".into(), legend_fs.to_string()));
+        }
+        let fs = t.num("font-size");
+        assert!(fs * mm_per_px >= 7.0 * pt - 1e-9, "{what}: {:?} at {fs} px prints at {:.2} pt", t.text, fs * mm_per_px / pt);
+        if t.attr("transform").is_some() {
+            continue;
+        }
+        // A legend entry is centred on its row (dominant-baseline central).
+        let b = if t.attr("dominant-baseline") == Some("central") {
+            let r = text_box(&t);
+            Rect { y: t.num("y") + t.offset.1 - fs / 2.0 + 0.5, ..r }
+        } else {
+            text_box(&t)
+        };
+        assert!(
+            b.x >= -0.5 && b.y >= -0.5 && b.x + b.w <= w + 0.5 && b.y + b.h <= h + 0.5,
+            "{what}: {:?} {b:?} leaves the {w} x {h} figure",
+            t.text
+        );
+        boxes.push((t.text.clone(), b));
+    }
+    for (a, (ta, ba)) in boxes.iter().enumerate() {
+        for (tb, bb) in &boxes[a + 1..] {
+            assert!(!ba.overlaps(bb), "{what}: {ta:?} {ba:?} and {tb:?} {bb:?} overlap");
+        }
+    }
+    for l in e.iter().filter(|l| matches!(l.name.as_str(), "polyline" | "line" | "path")) {
+        if let Some(sw) = l.attr("stroke-width").and_then(|v| v.parse::<f64>().ok()) {
+            assert!(sw * mm_per_px >= 0.5 * pt - 1e-9, "{what}: a {sw} px line prints at {:.2} pt", sw * mm_per_px / pt);
+        }
+    }
+    e
+}
+
+#[test]
+fn figures_for_a_two_column_paper_keep_their_labels_apart_inside_the_view() {
+    // 88 mm, one column of a two-column paper: every shipped spec's trajectory.svg (the
+    // quadrotor's three views stacked), and the paper missions' dsm.svg, conjuncts.svg and
+    // vehicle.svg.
+    let runs = shipped_runs("column", &["--figure-width", "88mm"]);
+    for (spec, dir) in &runs {
+        let svg = read(dir, "trajectory.svg");
+        let e = check_layout(&svg, spec);
+        check_data_labels(&e, spec);
+        check_print(&svg, 88.0, &format!("{spec} trajectory.svg"));
+        assert_eq!(e[0].attr("viewBox").map(|v| v.split(' ').nth(2).unwrap().to_string()), Some("373".into()), "{spec}");
+    }
+    let by = |stem: &str| runs.iter().find(|(s, _)| s == stem).map(|(_, d)| d.clone()).unwrap();
+    let quadrotor = read(&by("quadrotor"), "trajectory.svg");
+    let areas = data_areas(&parse(&quadrotor));
+    assert_eq!(areas.len(), 3);
+    assert!(areas[0].1.y + areas[0].1.h <= areas[1].1.y && areas[1].1.y + areas[1].1.h <= areas[2].1.y, "stacked: {areas:?}");
+    for (stem, files) in
+        [("double_integrator", &["dsm.svg", "conjuncts.svg"][..]), ("quadrotor", &["dsm.svg", "conjuncts.svg", "vehicle.svg"][..])]
+    {
+        for file in files {
+            let svg = read(&by(stem), file);
+            if *file != "vehicle.svg" {
+                check_layout(&svg, &format!("{stem} {file}"));
+            }
+            check_print(&svg, 88.0, &format!("{stem} {file}"));
+        }
+    }
+    // 178 mm, the page's width: the quadrotor's views side by side again; 3.5 in is 88.9 mm.
+    let dir = ergc("wide-quadrotor", &["simulate", "specs/paper/quadrotor.stl", "--figure-width", "178"]);
+    let svg = read(&dir, "trajectory.svg");
+    check_print(&svg, 178.0, "quadrotor at 178 mm");
+    let areas = data_areas(&parse(&svg));
+    assert!(areas.iter().all(|a| (a.1.y - areas[0].1.y).abs() < 1.0), "side by side: {areas:?}");
+    let dir = ergc("inch-paper", &["simulate", "specs/paper/double_integrator.stl", "--figure-width", "3.5in"]);
+    check_print(&read(&dir, "trajectory.svg"), 88.9, "3.5 in");
+    let dir = ergc("column-compare", &["compare", "specs/paper/double_integrator.stl", "--figure-width", "88"]);
+    let svg = read(&dir, "trajectory.svg");
+    check_data_labels(&check_layout(&svg, "compare"), "compare");
+    check_print(&svg, 88.0, "compare at 88 mm");
+    // Out of range, or not a width: a usage error, nothing written.
+    for bad in ["20mm", "1000", "wide", "nan"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_ergc"))
+            .args(["simulate", "specs/paper/double_integrator.stl", "--no-write", "--figure-width", bad])
+            .current_dir(root())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad}: {}", String::from_utf8_lossy(&out.stderr));
+    }
+}
+
+/// A line as a view draws it: its view, stroke and width, and its dash pattern (dash, gap) in
+/// pixels as measured from the polylines plotters wrote (`None`: one solid polyline).
+#[derive(Debug)]
+struct Drawn {
+    view: usize,
+    stroke: String,
+    width: f64,
+    dash: Option<(f64, f64)>,
+}
+
+fn polyline_length(p: &[(f64, f64)]) -> f64 {
+    p.windows(2).map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1)).sum()
+}
+
+/// The mean of the middle 60 % of `v` (rounding to whole pixels makes single dashes and gaps
+/// a pixel off either way; a gap between two lines drawn one after the other is an outlier).
+fn trimmed_mean(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let cut = v.len() / 5;
+    let middle = &v[cut..v.len() - cut];
+    middle.iter().sum::<f64>() / middle.len() as f64
+}
+
+/// Every line drawn inside a data area, solid or dashed. plotters writes a dashed line as one
+/// short polyline per dash, in order: a run of consecutive short open polylines of one stroke and
+/// width in one view is one dashed line, its pattern the (trimmed) mean dash length and gap
+/// (the distance from a dash's end to the next one's start); a run of fewer than four dashes is
+/// not measured. A longer polyline, or a closed one (an outline), is a solid line, and so is a
+/// stroked `<rect>` (a band); marks (closed, at most 14 px across) are not lines.
+fn drawn_lines(e: &[Element]) -> Vec<Drawn> {
+    let areas = data_areas(e);
+    let mut out = Vec::new();
+    // The dashes of the run being read: view, stroke, width and each dash's points.
+    type Dashes = Option<(usize, String, f64, Vec<Vec<(f64, f64)>>)>;
+    let mut run: Dashes = None;
+    let flush = |run: &mut Dashes, out: &mut Vec<Drawn>| {
+        if let Some((view, stroke, width, dashes)) = run.take() {
+            if dashes.len() >= 4 {
+                let lengths = dashes.iter().map(|d| polyline_length(d)).collect();
+                let gaps = dashes.windows(2).map(|w| {
+                    let (a, b) = (w[0][w[0].len() - 1], w[1][0]);
+                    (b.0 - a.0).hypot(b.1 - a.1)
+                });
+                out.push(Drawn { view, stroke, width, dash: Some((trimmed_mean(lengths), trimmed_mean(gaps.collect()))) });
+            }
+        }
+    };
+    for el in e {
+        let stroke = el.attr("stroke").map(str::to_ascii_uppercase).filter(|s| s != "NONE");
+        let (Some(k), Some(stroke), true) = (el.view_index, stroke, matches!(el.name.as_str(), "polyline" | "rect")) else {
+            flush(&mut run, &mut out);
+            continue;
+        };
+        let area = areas[k].1;
+        let inner = Rect { x: area.x + 1.0, y: area.y + 1.0, w: area.w - 2.0, h: area.h - 2.0 };
+        let width = el.attr("stroke-width").and_then(|w| w.parse().ok()).unwrap_or(1.0);
+        if el.name == "rect" {
+            flush(&mut run, &mut out);
+            let r = el.rect();
+            if el.class().is_none() && inner.contains((r.x + r.w / 2.0, r.y + r.h / 2.0), 0.0) {
+                out.push(Drawn { view: k, stroke, width, dash: None });
+            }
+            continue;
+        }
+        let pts = el.points();
+        if pts.len() < 2 || !pts.iter().any(|p| inner.contains(*p, 0.0)) {
+            flush(&mut run, &mut out);
+            continue;
+        }
+        let closed = pts.len() > 2 && pts[0] == pts[pts.len() - 1];
+        let (xs, ys) = (pts.iter().map(|p| p.0), pts.iter().map(|p| p.1));
+        let across = (xs.clone().fold(f64::MIN, f64::max) - xs.fold(f64::MAX, f64::min))
+            .max(ys.clone().fold(f64::MIN, f64::max) - ys.fold(f64::MAX, f64::min));
+        if closed && across <= 14.0 {
+            flush(&mut run, &mut out);
+            continue;
+        }
+        if !closed && polyline_length(&pts) <= 12.0 {
+            match &mut run {
+                Some((v, s, w, dashes)) if *v == k && *s == stroke && *w == width => dashes.push(pts),
+                _ => {
+                    flush(&mut run, &mut out);
+                    run = Some((k, stroke, width, vec![pts]));
+                }
+            }
+        } else {
+            flush(&mut run, &mut out);
+            out.push(Drawn { view: k, stroke, width, dash: None });
+        }
+    }
+    flush(&mut run, &mut out);
+    out
+}
+
+/// A `stroke-dasharray="a b"` as (a, b); `None` without one.
+fn dasharray(el: &Element) -> Option<(f64, f64)> {
+    let d = el.attr("stroke-dasharray")?;
+    let (a, b) = d.split_once(' ')?;
+    Some((a.parse().ok()?, b.parse().ok()?))
+}
+
+/// Whether a measured pattern is the legend's: the dash within 1 px (plotters rounds every point
+/// of a dash to whole pixels; the dashes of one colour differ by 2 px or more), the gap between
+/// b/√2 and b (plotters measures the gap along the drawn points, a staircase of pixels on a
+/// diagonal, the test straight across it), with the same pixel of slack.
+fn same_dash(drawn: Option<(f64, f64)>, legend: Option<(f64, f64)>) -> bool {
+    match (drawn, legend) {
+        (None, None) => true,
+        (Some(a), Some(b)) => (a.0 - b.0).abs() <= 1.0 && a.1 >= b.1 / 2f64.sqrt() - 1.0 && a.1 <= b.1 + 1.0,
+        _ => false,
+    }
+}
+
+#[test]
+fn every_legend_swatch_has_the_dash_pattern_of_what_it_names() {
+    // The plan is dotted, the governor dashed, an avoided region's outline dashed, an obstacle
+    // grown by the arm dashed finer: each legend swatch shows its series' own pattern, measured
+    // from the drawn dashes. A line swatch's colour is drawn only with its pattern; a patch's
+    // outline pattern is among the outlines drawn in its colour; every data line (two pixels or
+    // wider) has a line swatch of its colour and pattern.
+    let mut checked = 0;
+    for (spec, svg) in shipped_trajectories() {
+        let e = parse(&svg);
+        let drawn = drawn_lines(&e);
+        let legend_index = e.iter().position(|g| g.class() == Some("legend")).expect("a legend");
+        let legend = &e[legend_index..];
+        let stroke = |p: &Element| p.attr("stroke").map(str::to_ascii_uppercase).unwrap_or_default();
+        let mut line_swatches = Vec::new();
+        for sw in legend.iter().filter(|l| l.name == "line") {
+            let (c, want) = (stroke(sw), dasharray(sw));
+            let series: Vec<&Drawn> = drawn.iter().filter(|d| d.stroke == c).collect();
+            assert!(!series.is_empty(), "{spec}: the legend's line {c} is drawn nowhere (measurable)");
+            for d in &series {
+                assert!(
+                    same_dash(d.dash, want),
+                    "{spec}: the legend draws {c} with dashes {want:?}, view {} draws it with {:?}",
+                    d.view,
+                    d.dash
+                );
+            }
+            line_swatches.push((c, want));
+            checked += 1;
+        }
+        for sw in legend.iter().filter(|r| r.name == "rect" && r.class() != Some("legend-box")) {
+            let (c, want) = (stroke(sw), dasharray(sw));
+            let outlines: Vec<Option<(f64, f64)>> = drawn.iter().filter(|d| d.stroke == c).map(|d| d.dash).collect();
+            assert!(
+                outlines.iter().any(|d| same_dash(*d, want)),
+                "{spec}: the legend's patch {c} has dashes {want:?}; its colour's outlines are drawn with {outlines:?}"
+            );
+            checked += 1;
+        }
+        for d in drawn.iter().filter(|d| d.width >= 2.0) {
+            assert!(
+                line_swatches.iter().any(|(c, want)| *c == d.stroke && same_dash(d.dash, *want)),
+                "{spec}: a line {} with dashes {:?} in view {} has no swatch of its pattern in the legend {line_swatches:?}",
+                d.stroke,
+                d.dash,
+                d.view
+            );
+        }
+    }
+    assert!(checked > 100, "{checked} swatches checked");
 }
 
 /// The figures docs/results.md, docs/results-tune.md and the README show, and the runs that draw

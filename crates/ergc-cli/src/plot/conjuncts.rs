@@ -8,7 +8,7 @@ use ergc::compile::program::TaskKind;
 use ergc::report::conjuncts::ConjunctSeries;
 use ergc::report::SpecResult;
 
-use super::figure::{self, err, Entry, Panel, Swatch};
+use super::figure::{self, err, Entry, Panel, Size, Swatch};
 use super::palette;
 
 /// The panels of [`conjuncts_svg`] share this size.
@@ -30,15 +30,16 @@ pub fn slack_intervals(t: &[f64], slack: &[f64]) -> Vec<(f64, f64)> {
     out
 }
 
-/// One conjunct's panel.
-fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64, f64)]) -> Result<Panel, String> {
+/// One conjunct's panel, `width` pixels wide.
+fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64, f64)], width: u32, print: Size) -> Result<Panel, String> {
+    let x_ticks = print.x_ticks(width - 10 - figure::RIGHT - 56);
     let t1 = t.last().copied().unwrap_or(1.0).max(1e-9);
     let values = s.barrier.iter().chain(&s.robustness).copied().filter(|v| v.is_finite());
     let (lo, hi) = values.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
     let (lo, hi) = (lo.clamp(-figure::AXIS_LIMIT, figure::AXIS_LIMIT), hi.clamp(-figure::AXIS_LIMIT, figure::AXIS_LIMIT));
     let pad = 0.08 * (hi - lo).max(1e-6);
     let (y0, y1) = (lo - pad, hi + pad);
-    figure::panel("t-conjunct", SIZE, |root| {
+    figure::panel("t-conjunct", (width, SIZE.1), |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(caption, ("sans-serif", figure::LEGEND + 1))
             .margin(10)
@@ -49,6 +50,9 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
             .map_err(err)?;
         let mut mesh = chart.configure_mesh();
         figure::style_mesh(&mut mesh);
+        if let Some(n) = x_ticks {
+            mesh.x_labels(n);
+        }
         mesh.x_desc("t [s]").y_desc("value").draw().map_err(err)?;
         // The window, in the colour of what the task asks.
         let (a, b) = s.window;
@@ -64,7 +68,14 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
         chart.draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (t1, 0.0)], BLACK.stroke_width(1)))).map_err(err)?;
         if s.t_star.is_finite() {
             let ts = s.t_star;
-            chart.draw_series(DashedLineSeries::new(vec![(ts, y0), (ts, y1)], 2, 3, palette::GOAL.stroke_width(1))).map_err(err)?;
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(ts, y0), (ts, y1)],
+                    palette::T_STAR_DASH.0,
+                    palette::T_STAR_DASH.1,
+                    palette::GOAL.stroke_width(1),
+                ))
+                .map_err(err)?;
         }
         // The barrier while active: one line per run of active samples.
         let mut run: Vec<(f64, f64)> = Vec::new();
@@ -78,7 +89,14 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
         }
         runs.push(run);
         for r in runs.into_iter().filter(|r| !r.is_empty()) {
-            chart.draw_series(DashedLineSeries::new(figure::thin(&chart, r), 6, 4, palette::GOVERNOR.stroke_width(2))).map_err(err)?;
+            chart
+                .draw_series(DashedLineSeries::new(
+                    figure::thin(&chart, r),
+                    palette::GOVERNOR_DASH.0,
+                    palette::GOVERNOR_DASH.1,
+                    palette::GOVERNOR.stroke_width(2),
+                ))
+                .map_err(err)?;
         }
         let pts: Vec<(f64, f64)> = t.iter().zip(&s.robustness).filter(|(_, v)| v.is_finite()).map(|(t, v)| (*t, *v)).collect();
         chart.draw_series(LineSeries::new(figure::thin(&chart, pts), palette::AGENT.stroke_width(2))).map_err(err)?;
@@ -87,8 +105,17 @@ fn conjunct_panel(s: &ConjunctSeries, caption: &str, t: &[f64], relaxed: &[(f64,
 }
 
 /// `conjuncts.svg`: a panel per series, stacked on a shared time axis, captioned with the clause
-/// and the agent's verdict on it (from `agent`, matched by clause text). Returns the SVG text.
-pub fn conjuncts_svg(title: &str, series: &[ConjunctSeries], agent: &SpecResult, t: &[f64], slack: &[f64]) -> Result<String, String> {
+/// and the agent's verdict on it (from `agent`, matched by clause text); 600 px wide for the
+/// screen, as wide as `print` says for print. Returns the SVG text.
+pub fn conjuncts_svg(
+    title: &str,
+    series: &[ConjunctSeries],
+    agent: &SpecResult,
+    t: &[f64],
+    slack: &[f64],
+    print: Size,
+) -> Result<String, String> {
+    let width = print.width(SIZE.0);
     let relaxed = slack_intervals(t, slack);
     let top = figure::TITLE + 16;
     let mut panels = Vec::new();
@@ -103,29 +130,32 @@ pub fn conjuncts_svg(title: &str, series: &[ConjunctSeries], agent: &SpecResult,
             (true, TaskKind::Eventually) => " [F part]",
             _ => "",
         };
-        let mut p = conjunct_panel(s, &format!("{}{part}{verdict}", s.clause), t, &relaxed)?;
+        let mut p = conjunct_panel(s, &format!("{}{part}{verdict}", s.clause), t, &relaxed, width, print)?;
         p.at = (0, (top + k as u32 * SIZE.1) as i32);
         panels.push(p);
     }
     let mut entries = Vec::new();
     if series.iter().any(|s| !s.barrier.is_empty()) {
-        entries.push(Entry::new("barrier b_i(g, t) while active", Swatch::Line { color: palette::GOVERNOR, dashed: true, width: 2 }));
+        entries.push(Entry::new(
+            "barrier b_i(g, t) while active",
+            Swatch::Line { color: palette::GOVERNOR, dash: Some(palette::GOVERNOR_DASH), width: 2 },
+        ));
     }
-    entries.push(Entry::new("robustness of ψ_i on y(t)", Swatch::Line { color: palette::AGENT, dashed: false, width: 2 }));
+    entries.push(Entry::new("robustness of ψ_i on y(t)", Swatch::Line { color: palette::AGENT, dash: None, width: 2 }));
     if series.iter().any(|s| s.kind == TaskKind::Eventually) {
-        entries.push(Entry::new("reach window", Swatch::Patch { color: palette::GOAL, fill: 0.12, dashed: false }));
+        entries.push(Entry::new("reach window", Swatch::Patch { color: palette::GOAL, fill: 0.12, dash: None }));
     }
     if series.iter().any(|s| s.kind == TaskKind::Always) {
-        entries.push(Entry::new("stay window", Swatch::Patch { color: palette::KEEP_IN, fill: 0.12, dashed: false }));
+        entries.push(Entry::new("stay window", Swatch::Patch { color: palette::KEEP_IN, fill: 0.12, dash: None }));
     }
-    entries.push(Entry::new("t*", Swatch::Line { color: palette::GOAL, dashed: true, width: 1 }));
+    entries.push(Entry::new("t*", Swatch::Line { color: palette::GOAL, dash: Some(palette::T_STAR_DASH), width: 1 }));
     if !relaxed.is_empty() {
-        entries.push(Entry::new("slack used (task relaxed)", Swatch::Patch { color: palette::WARNING, fill: 0.7, dashed: false }));
+        entries.push(Entry::new("slack used (task relaxed)", Swatch::Patch { color: palette::WARNING, fill: 0.7, dash: None }));
     }
     let bottom = top + series.len() as u32 * SIZE.1;
-    let lw = SIZE.0 - 20;
+    let lw = width - 20;
     let lh = figure::legend_height(&entries, lw);
-    Ok(figure::compose((SIZE.0, bottom + lh + 20), title, &panels, &entries, (10, (bottom + 5) as i32), lw))
+    Ok(figure::compose((width, bottom + lh + 20), print, title, &panels, &entries, (10, (bottom + 5) as i32), lw))
 }
 
 #[cfg(test)]

@@ -127,19 +127,100 @@
     attrs.d = d; attrs.fill = 'none';
     return svg('path', attrs, f.body);
   }
-  function dash(on) { return on ? '6 4' : undefined; }
+  // Every dash pattern is the data's (C.dash, C.roles[…].dash): a series and its legend swatch
+  // are drawn with the same one.
   function legend(parent, entries) {
     var box = html('div', { 'class': 'legend' }, parent);
     entries.forEach(function (e) {
-      var item = html('span', { 'class': 'item' }, box);
+      var item = html('span', { 'class': 'item', 'data-series': e.label }, box);
       var s = svg('svg', { width: 26, height: 12 }, item);
-      if (e.patch) svg('rect', { x: 1, y: 1, width: 24, height: 10, fill: e.color, 'fill-opacity': e.fill, stroke: e.color, 'stroke-dasharray': e.dashed ? '3 2' : undefined }, s);
-      else if (e.dot) svg('circle', { cx: 13, cy: 6, r: 4, fill: e.filled ? e.color : '#fff', stroke: e.color, 'stroke-width': 2 }, s);
+      if (e.patch) svg('rect', { x: 1, y: 1, width: 24, height: 10, fill: e.color, 'fill-opacity': e.fill, stroke: e.color, 'stroke-dasharray': e.dash || undefined }, s);
+      else if (e.dot) svg('circle', { cx: 13, cy: 6, r: e.radius || 4, fill: e.filled ? e.color : '#fff', stroke: e.color, 'stroke-width': 2 }, s);
       else if (e.diamond) svg('polygon', { points: '7,6 13,0 19,6 13,12', fill: '#fff', stroke: e.color, 'stroke-width': 2 }, s);
-      else svg('line', { x1: 1, x2: 25, y1: 6, y2: 6, stroke: e.color, 'stroke-width': e.width || 2, 'stroke-dasharray': e.dash || (e.dashed ? '5 3' : undefined) }, s);
+      else svg('line', { x1: 1, x2: 25, y1: 6, y2: 6, stroke: e.color, 'stroke-width': e.width || 2, 'stroke-dasharray': e.dash || undefined }, s);
       html('span', {}, item, e.label);
     });
   }
+  // Labels placed without collisions, by the rule trajectory.svg uses (docs/reports.md#labels):
+  // in order of priority (0 region names, 1 waypoints, 2 time marks) each label takes its first
+  // candidate corner whose box lies inside the data area, overlaps no label placed before it nor
+  // any mark, and crosses no drawn path; failing that the first that only crosses a path; each
+  // candidate is also tried moved just inside the area. A name that fits nowhere takes the first
+  // free box, else its first candidate moved inside the area; a time label that fits nowhere is
+  // left out (its mark stays). Boxes are the texts' own (getBBox), in the plot's pixels.
+  function nameCandidates(top, bottom, left, right, w, h) {
+    var mid = (left[1] + right[1]) / 2;
+    return [[top[0] - w / 2, top[1] - h - 2], [bottom[0] - w / 2, bottom[1] + 2], [right[0] + 3, mid - h / 2], [left[0] - w - 3, mid - h / 2],
+      [top[0] - w / 2, top[1] + 3], [bottom[0] - w / 2, bottom[1] - h - 3], [top[0] - w / 2, mid - h / 2]];
+  }
+  function markCandidates(c, w, h) {
+    var out = [];
+    [6, 14].forEach(function (d) {
+      out.push([c[0] + d, c[1] - h - d / 2], [c[0] + d, c[1] + d / 2], [c[0] - w - d, c[1] - h - d / 2], [c[0] - w - d, c[1] + d / 2],
+        [c[0] - w / 2, c[1] - h - d], [c[0] - w / 2, c[1] + d], [c[0] + d, c[1] - h / 2], [c[0] - w - d, c[1] - h / 2]);
+    });
+    return out;
+  }
+  function boxAround(c, r) { return { x0: c[0] - r, y0: c[1] - r, x1: c[0] + r, y1: c[1] + r }; }
+  function overlaps(a, b) { return a.x0 < b.x1 && b.x0 < a.x1 && a.y0 < b.y1 && b.y0 < a.y1; }
+  function within(a, o) { return a.x0 >= o.x0 && a.x1 <= o.x1 && a.y0 >= o.y0 && a.y1 <= o.y1; }
+  // Whether segment p–q meets box b (Liang–Barsky).
+  function segmentHits(b, p, q) {
+    var t0 = 0, t1 = 1, dx = q[0] - p[0], dy = q[1] - p[1];
+    var edges = [[-dx, p[0] - b.x0], [dx, b.x1 - p[0]], [-dy, p[1] - b.y0], [dy, b.y1 - p[1]]];
+    for (var k = 0; k < 4; k++) {
+      var pk = edges[k][0], qk = edges[k][1];
+      if (pk === 0) { if (qk < 0) return false; continue; }
+      var r = qk / pk;
+      if (pk < 0) { if (r > t1) return false; if (r > t0) t0 = r; } else { if (r < t0) return false; if (r < t1) t1 = r; }
+    }
+    return true;
+  }
+  // A label: its text element (measured, hidden until placed) and the candidates `corners(w, h)`.
+  function label(f, text, cls, color, priority, corners, attrs) {
+    var e = svg('text', Object.assign({ x: 0, y: 0, 'class': cls, fill: color, visibility: 'hidden' }, attrs || {}), f.body);
+    e.textContent = text;
+    var bb = e.getBBox();
+    return { e: e, priority: priority, w: bb.width, h: bb.height, dx: bb.x, dy: bb.y, candidates: corners(bb.width, bb.height) };
+  }
+  function place(f, labels, keepOut, lines) {
+    var area = { x0: f.L, y0: f.T, x1: f.L + f.pw, y1: f.T + f.ph };
+    var order = labels.slice().sort(function (a, b) { return a.priority - b.priority; });
+    var placed = [];
+    order.forEach(function (l) {
+      var clamp = function (c) { return [Math.min(Math.max(c[0], area.x0), Math.max(area.x1 - l.w, area.x0)), Math.min(Math.max(c[1], area.y0), Math.max(area.y1 - l.h, area.y0))]; };
+      var boxes = l.candidates.concat(l.candidates.map(clamp)).map(function (c) { return { c: c, b: { x0: c[0], y0: c[1], x1: c[0] + l.w, y1: c[1] + l.h } }; });
+      var free = function (o) { return within(o.b, area) && !placed.some(function (p) { return overlaps(p.b, o.b); }); };
+      var clear = function (o) { return !keepOut.some(function (k) { return overlaps(k, o.b); }); };
+      var crosses = function (o) {
+        return lines.some(function (ln) { for (var k = 0; k + 1 < ln.length; k++) if (segmentHits(o.b, ln[k], ln[k + 1])) return true; return false; });
+      };
+      var find = function (ok) { for (var k = 0; k < boxes.length; k++) if (ok(boxes[k])) return boxes[k]; return null; };
+      var pick = find(function (o) { return free(o) && clear(o) && !crosses(o); }) || find(function (o) { return free(o) && clear(o); }) ||
+        (l.priority === 0 ? find(free) || boxes[l.candidates.length] : null);
+      if (!pick) { l.e.parentNode.removeChild(l.e); return; }
+      placed.push({ b: pick.b });
+      // On a white backing, so that a label over a fill or a path stays readable.
+      var back = svg('rect', { x: pick.b.x0 - 1, y: pick.b.y0, width: l.w + 2, height: l.h, fill: '#fff', 'fill-opacity': 0.75, 'class': 'label-back' });
+      f.body.insertBefore(back, l.e);
+      l.e.setAttribute('x', (pick.c[0] - l.dx).toFixed(1));
+      l.e.setAttribute('y', (pick.c[1] - l.dy).toFixed(1));
+      l.e.removeAttribute('visibility');
+    });
+  }
+  // The pixels of a drawn path (consecutive points on one pixel kept once), for `place`.
+  function pixels(f, u, v) {
+    var out = [], last = null;
+    for (var k = 0; k < u.length; k++) {
+      if (!isFinite(u[k]) || !isFinite(v[k])) continue;
+      var p = f.P(u[k], v[k]), q = [Math.round(p[0]), Math.round(p[1])];
+      if (!last || last[0] !== q[0] || last[1] !== q[1]) { out.push(p); last = q; }
+    }
+    return out;
+  }
+  // A time as the marks label it: `5 s`, `2.5 s` (three decimals at most).
+  function seconds(t) { return String(+t.toFixed(3)); }
+
   function cursor(f) {
     return svg('line', { 'class': 'cursor', y1: f.T, y2: f.T + f.ph, x1: f.L, x2: f.L }, f.root);
   }
@@ -224,10 +305,11 @@
     // The plan (the governor's nominal path g_nom and the reach stages' waypoints with t*),
     // drawn dotted over the traces.
     var plan = sc.plan ? { t: nums(sc.plan.t), g: sc.plan.g.map(nums), waypoints: sc.plan.waypoints } : null;
-    function drawPlan(f, pick, where) {
+    function drawPlan(f, pick, where, labels, keepOut, lines) {
       if (plan.g.length) {
         var uv = pick(plan.g);
-        if (uv[0] && uv[1]) line(f, uv[0], uv[1], { stroke: C.plan, 'stroke-width': 2, 'stroke-dasharray': '2 4', 'class': 'plan' });
+        if (uv[0] && uv[1]) lines.push(pixels(f, uv[0], uv[1]));
+        if (uv[0] && uv[1]) line(f, uv[0], uv[1], { stroke: C.plan, 'stroke-width': 2, 'stroke-dasharray': C.dash.plan, 'class': 'plan', 'data-series': 'plan g_nom (governor guide)' });
       }
       var groups = [];
       plan.waypoints.forEach(function (w) {
@@ -243,14 +325,13 @@
         var e = svg('polygon', { 'class': 'waypoint', points: d.map(function (q) { return q.join(','); }).join(' '), fill: '#fff', stroke: C.plan, 'stroke-width': 2,
           'data-t': o.t.join(' ') }, f.body);
         svg('title', {}, e).textContent = 'planned waypoint, ' + text;
-        // Right of the diamond, or left of it where the view ends (12 px text, 0.6 em a character).
-        var left = p[0] + 8 + 7.2 * text.length > f.L + f.pw;
-        svg('text', { x: left ? p[0] - 8 : p[0] + 8, y: p[1] - 8, 'class': 'plan-label', 'text-anchor': left ? 'end' : 'start', fill: C.plan_text }, f.body).textContent = text;
+        keepOut.push(boxAround(p, 7));
+        labels.push(label(f, text, 'plan-label', C.plan_text, 1, function (w, h) { return markCandidates(p, w, h); }));
       });
     }
-    var paths = [];
+    var paths = [], timeStep = null;
     runs.forEach(function (r, k) {
-      if (r.g.length) paths.push({ cols: r.g, color: C.governor, dashed: true, width: 2, label: (compare ? r.d.label + ' ' : '') + 'governor g', who: 'governor', run: k });
+      if (r.g.length) paths.push({ cols: r.g, color: C.governor, dash: C.dash.governor, width: 2, label: (compare ? r.d.label + ' ' : '') + 'governor g', who: 'governor', run: k });
       if (r.ref.length) paths.push({ cols: r.ref, color: C.reference, width: 1, label: 'reference x_d', run: k });
     });
     for (var k = runs.length - 1; k >= 0; k--) paths.push({ cols: runs[k].y, color: runs[k].d.color, width: 2, label: (compare ? runs[k].d.label + ' ' : '') + runs[k].d.agent, who: 'agent', run: k });
@@ -260,7 +341,8 @@
         var f = frame(scene, size[0], size[1], num(vw.lo[0]), num(vw.hi[0]), num(vw.lo[1]), num(vw.hi[1]), true,
           { caption: sc.p === 3 ? vw.caption : undefined, u: vw.u, v: vw.v, ulabel: vw.u_name + ' [m]', vlabel: vw.v_name + ' [m]', cls: 'plot view' });
         // A half-plane c·(u, v) + d ≥ 0: its side of the view shaded (no stroke), and its
-        // boundary line, clipped to the view, dashed; nothing at the view's edges.
+        // boundary line, clipped to the view, drawn as a region of its role's outline; nothing at the
+        // view's edges.
         var viewBox = [[f.u0, f.v0], [f.u1, f.v0], [f.u1, f.v1], [f.u0, f.v1]];
         vw.planes.forEach(function (pl) {
           var role = C.roles[pl.role], c = [num(pl.normal[0]), num(pl.normal[1])], d = num(pl.offset);
@@ -270,7 +352,7 @@
           var seg = chord(viewBox, c, d);
           if (seg) {
             var a = f.P(seg[0][0], seg[0][1]), b = f.P(seg[1][0], seg[1][1]);
-            svg('line', { 'class': 'boundary', x1: a[0], y1: a[1], x2: b[0], y2: b[1], stroke: role.color, 'stroke-width': 1.5, 'stroke-dasharray': '5 4',
+            svg('line', { 'class': 'boundary', x1: a[0], y1: a[1], x2: b[0], y2: b[1], stroke: role.color, 'stroke-width': 1.5, 'stroke-dasharray': role.dash || undefined,
               'data-c0': c[0], 'data-c1': c[1], 'data-d': d, 'data-role': pl.role }, f.body);
           }
         });
@@ -285,20 +367,29 @@
             a.points = shape.points.map(function (p) { return f.P(num(p[0]), num(p[1])).join(','); }).join(' ');
             return svg('polygon', a, f.body);
           };
-          var e = draw(rg.shape, { 'class': 'region', 'data-name': rg.name, fill: role.fill > 0 ? role.color : 'none', 'fill-opacity': role.fill, stroke: role.color, 'stroke-dasharray': role.dashed ? '5 4' : undefined });
+          var e = draw(rg.shape, { 'class': 'region', 'data-name': rg.name, fill: role.fill > 0 ? role.color : 'none', 'fill-opacity': role.fill, stroke: role.color, 'stroke-dasharray': role.dash || undefined });
           svg('title', {}, e).textContent = rg.name + ' (' + role.label + ')';
-          if (rg.inflated) draw(rg.inflated, { fill: 'none', stroke: role.color, 'stroke-dasharray': '3 3' });
+          if (rg.inflated) draw(rg.inflated, { 'class': 'inflated', fill: 'none', stroke: role.color, 'stroke-dasharray': C.dash.arm });
         });
-        // Every region and obstacle is named where it is drawn (at the top of its outline).
+        // Every region and obstacle is named beside its outline (above it, else below, right,
+        // left, then inside), the labels placed last so that none covers another.
+        var labels = [], keepOut = [], lines = [];
         vw.regions.forEach(function (rg) {
-          var s = rg.shape, x, y;
-          if (s.circle) { x = num(s.circle[0]); y = num(s.circle[1]) + num(s.circle[2]); }
-          else { x = 0; y = -Infinity; s.points.forEach(function (p) { x += num(p[0]) / s.points.length; y = Math.max(y, num(p[1])); }); }
-          var p = f.P(x, y);
-          svg('text', { x: p[0], y: p[1] - 3, 'class': 'name', 'data-name': rg.name, 'text-anchor': 'middle', fill: C.roles[rg.role].color }, f.body).textContent = rg.name;
+          var s = rg.shape, lo = [Infinity, Infinity], hi = [-Infinity, -Infinity];
+          var pts = s.circle ? [[num(s.circle[0]) - num(s.circle[2]), num(s.circle[1]) - num(s.circle[2])], [num(s.circle[0]) + num(s.circle[2]), num(s.circle[1]) + num(s.circle[2])]]
+            : s.points.map(function (p) { return [num(p[0]), num(p[1])]; });
+          pts.forEach(function (p) { lo = [Math.min(lo[0], p[0]), Math.min(lo[1], p[1])]; hi = [Math.max(hi[0], p[0]), Math.max(hi[1], p[1])]; });
+          var mx = (lo[0] + hi[0]) / 2, my = (lo[1] + hi[1]) / 2;
+          var top = f.P(mx, hi[1]), bottom = f.P(mx, lo[1]), left = f.P(lo[0], my), right = f.P(hi[0], my);
+          labels.push(label(f, rg.name, 'name', C.roles[rg.role].color, 0, function (w, h) { return nameCandidates(top, bottom, left, right, w, h); }, { 'data-name': rg.name }));
         });
-        scenePaths(f, paths, function (cols) { return [cols[vw.u], cols[vw.v]]; });
-        if (plan) drawPlan(f, function (cols) { return [cols[vw.u], cols[vw.v]]; }, function (w) { return [num(w.point[vw.u]), num(w.point[vw.v])]; });
+        var pick = function (cols) { return [cols[vw.u], cols[vw.v]]; };
+        scenePaths(f, paths, pick, lines);
+        timeMarks(f, pick, labels, keepOut);
+        if (plan) drawPlan(f, pick, function (w) { return [num(w.point[vw.u]), num(w.point[vw.v])]; }, labels, keepOut, lines);
+        var first = pick(runs[0].y);
+        if (first[0] && first[0].length) keepOut.push(boxAround(f.P(first[0][0], first[1][0]), 7));
+        place(f, labels, keepOut, lines);
       });
     } else {
       for (var a = 0; a < sc.p; a++) (function (axis) {
@@ -313,28 +404,62 @@
           var p0 = f.P(num(b.window[0]), hi), p1 = f.P(Math.min(num(b.window[1]), t1), lo);
           svg('rect', { x: p0[0], y: p0[1], width: p1[0] - p0[0], height: p1[1] - p0[1], fill: col, 'fill-opacity': b.kind === 'F' ? 0.25 : 0.12, stroke: col }, f.body);
         });
-        scenePaths(f, paths, function (cols, r) { return [runs[r].t, cols[axis]]; });
-        if (plan) drawPlan(f, function (cols) { return [plan.t, cols[axis]]; }, function (w) { return [num(w.t), num(w.point[axis])]; });
+        var labels = [], keepOut = [], lines = [];
+        scenePaths(f, paths, function (cols, r) { return [runs[r].t, cols[axis]]; }, lines);
+        if (plan) drawPlan(f, function (cols) { return [plan.t, cols[axis]]; }, function (w) { return [num(w.t), num(w.point[axis])]; }, labels, keepOut, lines);
+        place(f, labels, keepOut, lines);
         var c = cursor(f); cursors.push(function (t) { moveCursor(f, c, t); });
       })(a);
     }
     var le = [];
     ['goal', 'dwell', 'keep_in', 'avoid', 'obstacle', 'unused'].forEach(function (name) {
       var used = sc.views.some(function (v) { return v.regions.some(function (r) { return r.role === name; }) || v.planes.some(function (p) { return p.role === name; }); });
-      if (used) { var r = C.roles[name]; le.push({ patch: true, color: r.color, fill: r.fill, dashed: r.dashed, label: r.label }); }
+      if (used) { var r = C.roles[name]; le.push({ patch: true, color: r.color, fill: r.fill, dash: r.dash, label: r.label }); }
     });
-    paths.slice().reverse().forEach(function (p) { le.push({ color: p.color, dashed: p.dashed, width: p.width, label: p.label }); });
-    if (plan && plan.g.length) le.push({ color: C.plan, dash: '2 4', width: 2, label: 'plan g_nom (governor guide)' });
+    if (sc.views.some(function (v) { return v.regions.some(function (r) { return r.inflated; }); }))
+      le.push({ patch: true, color: C.roles.obstacle.color, fill: 0, dash: C.dash.arm, label: 'obstacle + arm' });
+    paths.slice().reverse().forEach(function (p) { le.push({ color: p.color, dash: p.dash, width: p.width, label: p.label }); });
+    if (plan && plan.g.length) le.push({ color: C.plan, dash: C.dash.plan, width: 2, label: 'plan g_nom (governor guide)' });
     if (plan && plan.waypoints.length) le.push({ diamond: true, color: C.plan, label: 'planned waypoint at t*' });
     le.push({ dot: true, color: C.start, label: 'start' });
+    if (timeStep) le.push({ dot: true, filled: true, radius: 2.5, color: runs[0].d.color, label: 'time, every ' + seconds(timeStep) + ' s' });
     le.push({ dot: true, filled: true, color: C.agent, label: 'at the slider time (marker)' });
     legend(scene, le);
 
-    function scenePaths(f, paths, pick) {
+    // Time marks along the first run's agent path, as trajectory.svg's: a dot at the kept sample
+    // nearest each multiple of the step (1, 2 or 5 times a power of ten, about six per run),
+    // marks closer than 6 % of the view's half-size to the previous one joined into one labelled
+    // range (`30–80 s`) where the agent stands still.
+    function timeMarks(f, pick, labels, keepOut) {
+      var r = runs[0], uv = pick(r.y), step = niceStep(t1, 6), marks = [];
+      if (!uv[0] || !uv[1] || !(step > 0)) return;
+      var near = 0.06 * Math.max(f.u1 - f.u0, f.v1 - f.v0) / 2;
+      for (var k = 1; k * step <= t1 + 1e-9; k++) {
+        var target = k * step, i = at(r.t, target);
+        if (i + 1 < r.t.length && Math.abs(r.t[i + 1] - target) < Math.abs(target - r.t[i])) i += 1;
+        if (marks.length && marks[marks.length - 1].i === i) continue;
+        var u = uv[0][i], v = uv[1][i];
+        if (!isFinite(u) || !isFinite(v)) continue;
+        var last = marks[marks.length - 1];
+        // Labelled with the multiple of the step (the page keeps every k-th sample only).
+        if (last && Math.hypot(u - last.u, v - last.v) < near) { last.t1 = target; last.i = i; }
+        else marks.push({ i: i, u: u, v: v, t0: target, t1: target });
+      }
+      marks.forEach(function (m) {
+        var c = f.P(m.u, m.v);
+        svg('circle', { cx: c[0], cy: c[1], r: 3, fill: r.d.color, 'class': 'time-mark', 'data-t': m.t0 }, f.body);
+        keepOut.push(boxAround(c, 4));
+        var text = m.t1 > m.t0 ? seconds(m.t0) + '–' + seconds(m.t1) + ' s' : seconds(m.t0) + ' s';
+        labels.push(label(f, text, 'time-label', r.d.color, 2, function (w, h) { return markCandidates(c, w, h); }));
+      });
+      timeStep = step;
+    }
+    function scenePaths(f, paths, pick, lines) {
       paths.forEach(function (p) {
         var uv = pick(p.cols, p.run);
         if (!uv[0] || !uv[1]) return;
-        line(f, uv[0], uv[1], { stroke: p.color, 'stroke-width': p.width, 'stroke-dasharray': dash(p.dashed), 'class': 'path' });
+        lines.push(pixels(f, uv[0], uv[1]));
+        line(f, uv[0], uv[1], { stroke: p.color, 'stroke-width': p.width, 'stroke-dasharray': p.dash, 'class': 'path', 'data-series': p.label });
       });
       var first = pick(runs[0].y, 0);
       if (first[0] && first[0].length) {
@@ -366,10 +491,10 @@
       if (!log && f.v0 < 0 && f.v1 > 0) line(f, [0, t1], [0, 0], { stroke: '#000', 'stroke-width': 1 });
       series.forEach(function (s) {
         var v = log ? s.v.map(function (x) { return x > 0 ? Math.log10(x) : NaN; }) : s.v;
-        var e = line(f, s.t, v, { stroke: s.color, 'stroke-width': s.width || 2, 'stroke-dasharray': dash(s.dashed), 'class': 'series', 'data-series': s.label });
+        var e = line(f, s.t, v, { stroke: s.color, 'stroke-width': s.width || 2, 'stroke-dasharray': s.dash, 'class': 'series', 'data-series': s.series || s.label });
         svg('title', {}, e).textContent = s.label;
         if (log) s.t.forEach(function (t, k) {
-          if (s.v[k] <= 0) { var p = f.P(t, f.v0); svg('line', { x1: p[0], x2: p[0], y1: p[1], y2: p[1] - 8, stroke: C.warning, 'stroke-width': 2 }, f.body); }
+          if (s.v[k] <= 0) { var p = f.P(t, f.v0); svg('line', { x1: p[0], x2: p[0], y1: p[1], y2: p[1] - 8, stroke: C.warning, 'stroke-width': 2, 'data-series': 'Δ ≤ 0' }, f.body); }
         });
       });
       var c = cursor(f);
@@ -378,7 +503,7 @@
         moveCursor(f, c, T);
         val.textContent = series.filter(function (s) { return !s.quiet; }).map(function (s) { return s.label + ' = ' + fmt(s.v[at(s.t, T)]); }).join(',  ');
       });
-      legend(box, series.filter(function (s) { return !s.quiet; }).map(function (s) { return { color: s.color, dashed: s.dashed, width: s.width, label: s.label }; }).concat(opts.legend || []));
+      legend(box, series.filter(function (s) { return !s.quiet; }).map(function (s) { return { color: s.color, dash: s.dash, width: s.width, label: s.label }; }).concat(opts.legend || []));
     }
     var pre = function (r) { return compare ? r.d.label + ' ' : ''; };
     var dsm = runs.filter(function (r) { return r.dsm.length; });
@@ -388,12 +513,12 @@
     if (runs.some(function (r) { return r.cl.length || r.gc.length; })) {
       var cs = [];
       runs.forEach(function (r) {
-        if (!compare) r.cl.forEach(function (c) { cs.push({ label: 'to ' + c.name, color: '#b4b4b4', width: 1, t: r.t, v: c.v, quiet: true }); });
+        if (!compare) r.cl.forEach(function (c) { cs.push({ label: 'to ' + c.name, series: 'agent to each obstacle', color: '#b4b4b4', width: 1, t: r.t, v: c.v, quiet: true }); });
         if (r.cl.length) {
           var mins = r.t.map(function (_, k) { return r.cl.reduce(function (m, c) { return Math.min(m, c.v[k]); }, Infinity); });
           cs.push({ label: pre(r) + 'agent clearance (nearest obstacle)', color: r.d.color, t: r.t, v: mins });
         }
-        if (r.gc.length) cs.push({ label: pre(r) + 'governor clearance d_s', color: C.governor, dashed: true, t: r.t, v: r.gc });
+        if (r.gc.length) cs.push({ label: pre(r) + 'governor clearance d_s', color: C.governor, dash: C.dash.governor, t: r.t, v: r.gc });
       });
       timePanel('clearances', cs, { id: 'clearance', vlabel: 'clearance [m]', legend: compare ? [] : [{ color: '#b4b4b4', width: 1, label: 'agent to each obstacle' }] });
     }
@@ -402,7 +527,7 @@
       runs.forEach(function (r) {
         var c = r.cj[i];
         if (!c) return;
-        if (c.barrier.length) ss.push({ label: pre(r) + 'barrier b(g, t)', color: C.governor, dashed: true, t: r.t, v: nums(c.barrier) });
+        if (c.barrier.length) ss.push({ label: pre(r) + 'barrier b(g, t)', color: C.governor, dash: C.dash.governor, t: r.t, v: nums(c.barrier) });
         ss.push({ label: pre(r) + 'robustness on y', color: r.d.color, t: r.t, v: nums(c.robustness) });
       });
       var shared = runs[0].cj.filter(function (o) { return o.clause === c0.clause; }).length > 1;
@@ -412,13 +537,13 @@
         var a = f.P(num(c0.window[0]), f.v1), b = f.P(Math.min(num(c0.window[1]), t1), f.v0);
         svg('rect', { x: a[0], y: a[1], width: Math.max(b[0] - a[0], 0), height: b[1] - a[1], fill: col, 'fill-opacity': 0.12 }, f.body);
         var ts = num(c0.t_star);
-        if (isFinite(ts)) line(f, [ts, ts], [f.v0, f.v1], { stroke: C.goal, 'stroke-dasharray': '2 3' });
+        if (isFinite(ts)) line(f, [ts, ts], [f.v0, f.v1], { stroke: C.goal, 'stroke-dasharray': C.dash.t_star, 'class': 't-star', 'data-series': 't*' });
         var r = runs[0];
         r.slack.forEach(function (s, k) {
           if (s > 1e-9) { var p = f.P(r.t[k], f.v1), q = f.P(r.t[Math.min(k + 1, r.t.length - 1)], f.v1); svg('rect', { x: p[0], y: p[1], width: Math.max(q[0] - p[0], 1), height: 6, fill: C.warning, 'fill-opacity': 0.7 }, f.body); }
         });
       }, vlabel: 'ρ, b [m]', legend: [{ patch: true, color: c0.kind === 'F' ? C.goal : C.keep_in, fill: 0.12, label: 'window [' + fmt(c0.window[0]) + ', ' + fmt(c0.window[1]) + ']' }]
-        .concat(isFinite(num(c0.t_star)) ? [{ color: C.goal, dashed: true, width: 1, label: 't*' }] : [])
+        .concat(isFinite(num(c0.t_star)) ? [{ color: C.goal, dash: C.dash.t_star, width: 1, label: 't*' }] : [])
         .concat(runs[0].slack.some(function (s) { return s > 1e-9; }) ? [{ patch: true, color: C.warning, fill: 0.7, label: 'slack used' }] : []) });
     });
     if (runs.some(function (r) { return r.slack.some(function (s) { return s > 1e-9; }); }))
@@ -467,6 +592,14 @@
     row('min governor clearance', function (p) { return p.governor_clearance ? fmt(p.governor_clearance.min) + ' at ' + when(p.governor_clearance.at) : '—'; });
     row('max slack', function (p) { return fmt(p.slack.max) + ' (' + p.slack.samples + ' samples)'; });
     row('max |u|, max speed', function (p) { return (p.max_input ? fmt(p.max_input.max) : '—') + ', ' + (p.max_speed ? fmt(p.max_speed.max) : '—'); });
+    row('gains K', function (p) {
+      var g = p.gains;
+      if (!g) return '—';
+      var values = g.per_axis.length ? g.names.map(function (n, k) { return n + ' = ' + fmt(g.per_axis[k]); }).join(', ') : 'K (' + g.k.length + ' × ' + (g.k[0] || []).length + ')';
+      var d = g.design;
+      return values + ' (' + g.source + (d ? ': ω = ' + fmt(d.omega) + ' rad/s, ζ = ' + fmt(d.zeta) + ', predicted ' + fmt(d.predicted_time) + ' s for a ' + fmt(d.distance) + ' m move' +
+        (d.bang_bang !== null ? ', bang-bang bound ' + fmt(d.bang_bang) + ' s' : '') : '') + ')';
+    });
     row('samples, dt, horizon', function (p) { return p.samples + ', ' + fmt(p.dt) + ' s, ' + fmt(p.horizon) + ' s'; });
     // The quadrotor's vehicle section: extremes as "value at t", clearances per obstacle (between
     // substeps), parameters as key value.
