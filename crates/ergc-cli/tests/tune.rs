@@ -252,3 +252,69 @@ fn tune_starts_from_auto_gains_and_writes_numbers() {
     let check = ergc(&["check", target.to_str().unwrap()]);
     assert_eq!(status(&check), 0, "{}", text(&check.stderr));
 }
+
+/// The missions under specs/paper and specs/examples that `ergc tune` refuses at its gradient
+/// check (E0429), each for a reason docs/method.md#tuning gives: a run that leans on slack and
+/// chatters (double_integrator_min_norm), one that diverges (hocbf_runaway_chain), one that
+/// follows the guide through the rail's stages (linear_rail), an event on a sample boundary when
+/// goal 2's window opens (narrow_passage), and a start where κ is a repeated eigenvalue the
+/// gains split (linear_gain, a kink). A change to this list is a change to what
+/// tune accepts, and is made here on purpose.
+const REFUSED_AT_THE_GRADIENT_CHECK: [&str; 5] = [
+    "specs/examples/double_integrator_min_norm.stl",
+    "specs/examples/hocbf_runaway_chain.stl",
+    "specs/examples/linear_gain.stl",
+    "specs/examples/linear_rail.stl",
+    "specs/paper/narrow_passage.stl",
+];
+
+/// Every spec under specs/paper and specs/examples (found on disk, so a new one is covered):
+/// either `ergc tune` accepts it and `--check-gradient` agrees to ≤ 1e-4 relative at relative
+/// steps 1e-6 and 1e-7, or tune refuses it with a code: E0429 at the gradient check (and the
+/// check then really disagrees, or finds a kink), or a mission it cannot tune at all (E0412 no
+/// plant, E0420 an LQR gain, E0428 an optimized P).
+#[test]
+fn check_gradient_on_every_spec_tune_accepts() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut specs: Vec<String> = Vec::new();
+    for dir in ["specs/paper", "specs/examples"] {
+        for entry in std::fs::read_dir(root.join(dir)).unwrap() {
+            let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+            if name.ends_with(".stl") {
+                specs.push(format!("{dir}/{name}"));
+            }
+        }
+    }
+    specs.sort();
+    let (mut accepted, mut refused, mut table) = (0, Vec::new(), String::new());
+    for spec in &specs {
+        let o = ergc(&["tune", spec, "--no-write", "--iterations", "1"]);
+        if status(&o) == 0 {
+            accepted += 1;
+            for step in ["1e-6", "1e-7"] {
+                let c = ergc(&["tune", spec, "--check-gradient", "--fd-step", step]);
+                assert_eq!(status(&c), 0, "{spec}: {}", text(&c.stderr));
+                let out = text(&c.stdout);
+                let e = relative_error(&out);
+                table.push_str(&format!("{spec} {step}: {e:e}\n"));
+                assert!(e <= 1e-4 && !out.contains("kink"), "{spec} at relative step {step}: {out}");
+            }
+            continue;
+        }
+        let err = text(&o.stderr);
+        if err.contains("error[E0429]") {
+            refused.push(spec.clone());
+            let c = ergc(&["tune", spec, "--check-gradient"]);
+            let out = text(&c.stdout);
+            assert!(relative_error(&out) > 1e-4 || out.contains("kink"), "{spec} is refused, but its check agrees: {out}");
+        } else {
+            assert!(
+                ["error[E0412]", "error[E0420]", "error[E0428]"].iter().any(|c| err.contains(c)),
+                "{spec}: refused without a known code: {err}"
+            );
+        }
+    }
+    assert_eq!(refused, REFUSED_AT_THE_GRADIENT_CHECK, "{table}");
+    assert!(accepted >= 20, "{accepted} accepted\n{table}");
+    eprintln!("{table}");
+}

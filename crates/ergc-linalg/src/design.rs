@@ -342,7 +342,8 @@ fn lyapunov_top(a_cl: &DMatrix<f64>, p: &DMatrix<f64>) -> Result<f64, LinalgErro
 /// [`MAX_DESIGN_STATES`] states.
 ///
 /// Guarantees: for every member, `(K_i e)² ≤ eᵀW_ij e` (Cauchy–Schwarz in the P_j inner
-/// product) and `eᵀW_ij e` does not increase along `ė = A_cl e`.
+/// product) and `eᵀW_ij e` does not increase along `ė = A_cl e`. The members are those of
+/// [`input_family_slots`] that exist, in slot order.
 pub fn input_family(
     a_cl: &DMatrix<f64>,
     k: &DMatrix<f64>,
@@ -352,51 +353,38 @@ pub fn input_family(
     input_kappa: &[f64],
     angles: usize,
 ) -> Vec<Vec<DMatrix<f64>>> {
-    let n = a_cl.nrows();
-    let r = if n <= MAX_DESIGN_STATES { a_cl.clone().lu().solve(mx) } else { None };
-    let p_norm = |v: &DVector<f64>| (v.transpose() * p_matrix * v)[(0, 0)].max(0.0).sqrt();
+    input_family_slots(a_cl, k, mx, p_matrix, p_reference, input_kappa, angles)
+        .into_iter()
+        .map(|slots| slots.into_iter().flatten().collect())
+        .collect()
+}
+
+/// [`input_family`] with every candidate in a fixed slot: per input row i, slot 0 is
+/// `input_kappa[i]·p_matrix` (always present), and slot `1 + o·angles + j` is the member through
+/// output direction o and angle jπ/`angles`, `None` when that candidate is left out (its program
+/// fails, or it fails the certificate). Input i has [`input_family_slot_count`] slots; they are
+/// the same for every `k` near a given one (the count changes only where `M_xᵀK_iᵀ` passes
+/// through 0), so the families at nearby gains can be compared member by member (the tuner
+/// differentiates them so: docs/method.md#tuning).
+pub fn input_family_slots(
+    a_cl: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    mx: &DMatrix<f64>,
+    p_matrix: &DMatrix<f64>,
+    p_reference: &DMatrix<f64>,
+    input_kappa: &[f64],
+    angles: usize,
+) -> Vec<Vec<Option<DMatrix<f64>>>> {
+    let r = ramp_directions(a_cl, mx);
     (0..k.nrows())
         .map(|i| {
             let row = k.rows(i, 1).into_owned();
-            let mut members = vec![p_matrix * input_kappa[i]];
+            let mut members = vec![Some(p_matrix * input_kappa[i])];
             let Some(r) = &r else { return members };
-            let w = mx.transpose() * row.transpose();
-            let outputs: Vec<DVector<f64>> = if w.norm() > 1e-12 {
-                vec![DVector::from_column_slice((&w / w.norm()).as_slice())]
-            } else {
-                (0..mx.ncols()).map(|l| DVector::from_fn(mx.ncols(), |j, _| if j == l { 1.0 } else { 0.0 })).collect()
-            };
-            for w in outputs {
-                let (a, b) = (mx * &w, r * &w);
-                let (na, nb) = (p_norm(&a), p_norm(&b));
+            for (a, b) in candidate_axes(&row, mx, r, p_matrix) {
                 for j in 0..angles {
                     let theta = std::f64::consts::PI * j as f64 / angles as f64;
-                    let (c, s) = (theta.cos(), theta.sin());
-                    let mut d = DVector::zeros(n);
-                    if na > 1e-12 {
-                        d += &a * (c / na);
-                    }
-                    if nb > 1e-12 {
-                        d += &b * (s / nb);
-                    }
-                    if d.norm() < 1e-9 {
-                        continue;
-                    }
-                    let Ok(p) = input_lyapunov(a_cl, &row, &d, p_reference) else { continue };
-                    let mut p = (&p + p.transpose()) * 0.5;
-                    let mu = 1e-9 * p.norm();
-                    let Ok(top) = lyapunov_top(a_cl, &p) else { continue };
-                    if top > -mu {
-                        p += p_reference * (top + mu);
-                    }
-                    match lyapunov_top(a_cl, &p) {
-                        Ok(top) if top < 0.0 && p.clone().cholesky().is_some() => {}
-                        _ => continue,
-                    }
-                    let Ok(kk) = crate::quad_form_inv(&p, &row.transpose().column(0).into_owned()) else { continue };
-                    if kk.is_finite() && kk > 0.0 {
-                        members.push(p * kk);
-                    }
+                    members.push(family_member(a_cl, &row, p_reference, (&a.0, a.1), (&b.0, b.1), theta));
                 }
             }
             members
@@ -404,11 +392,147 @@ pub fn input_family(
         .collect()
 }
 
+/// Slot `slot` of input `input` of [`input_family_slots`] alone (one semidefinite program at
+/// most): `None` when that candidate is left out or the slot does not exist.
+#[allow(clippy::too_many_arguments)]
+pub fn input_family_slot(
+    a_cl: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    mx: &DMatrix<f64>,
+    p_matrix: &DMatrix<f64>,
+    p_reference: &DMatrix<f64>,
+    input_kappa: &[f64],
+    angles: usize,
+    (input, slot): (usize, usize),
+) -> Option<DMatrix<f64>> {
+    if input >= k.nrows() {
+        return None;
+    }
+    if slot == 0 {
+        return input_kappa.get(input).map(|ik| p_matrix * *ik);
+    }
+    let r = ramp_directions(a_cl, mx)?;
+    let row = k.rows(input, 1).into_owned();
+    let axes = candidate_axes(&row, mx, &r, p_matrix);
+    let (o, j) = ((slot - 1) / angles.max(1), (slot - 1) % angles.max(1));
+    let (a, b) = axes.get(o)?;
+    let theta = std::f64::consts::PI * j as f64 / angles as f64;
+    family_member(a_cl, &row, p_reference, (&a.0, a.1), (&b.0, b.1), theta)
+}
+
+/// The number of slots of input `input` in [`input_family_slots`]: 1 (the DSM's own P) plus
+/// `angles` per output direction it is built through; 1 for more than [`MAX_DESIGN_STATES`]
+/// states or a singular `A_cl`.
+pub fn input_family_slot_count(a_cl: &DMatrix<f64>, k: &DMatrix<f64>, mx: &DMatrix<f64>, angles: usize, input: usize) -> usize {
+    if input >= k.nrows() || ramp_directions(a_cl, mx).is_none() {
+        return 1;
+    }
+    let w = mx.transpose() * k.rows(input, 1).transpose();
+    1 + angles * if w.norm() > 1e-12 { 1 } else { mx.ncols() }
+}
+
+/// `A_cl⁻¹ M_x` (the error on a ramp per output direction), `None` for more than
+/// [`MAX_DESIGN_STATES`] states or a singular `A_cl`.
+fn ramp_directions(a_cl: &DMatrix<f64>, mx: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    if a_cl.nrows() <= MAX_DESIGN_STATES {
+        a_cl.clone().lu().solve(mx)
+    } else {
+        None
+    }
+}
+
+/// A direction of the error space and its P-norm.
+type Axis = (DVector<f64>, f64);
+
+/// Per output direction w that moves the input of gain row `row` (`M_xᵀ rowᵀ` normalised, or
+/// every output axis when that is 0): `((a, ‖a‖_P), (b, ‖b‖_P))` with `a = M_x w`, `b = r w`.
+fn candidate_axes(row: &DMatrix<f64>, mx: &DMatrix<f64>, r: &DMatrix<f64>, p_matrix: &DMatrix<f64>) -> Vec<(Axis, Axis)> {
+    let p_norm = |v: &DVector<f64>| (v.transpose() * p_matrix * v)[(0, 0)].max(0.0).sqrt();
+    let w = mx.transpose() * row.transpose();
+    let outputs: Vec<DVector<f64>> = if w.norm() > 1e-12 {
+        vec![DVector::from_column_slice((&w / w.norm()).as_slice())]
+    } else {
+        (0..mx.ncols()).map(|l| DVector::from_fn(mx.ncols(), |j, _| if j == l { 1.0 } else { 0.0 })).collect()
+    };
+    outputs
+        .into_iter()
+        .map(|w| {
+            let (a, b) = (mx * &w, r * &w);
+            let (na, nb) = (p_norm(&a), p_norm(&b));
+            ((a, na), (b, nb))
+        })
+        .collect()
+}
+
+/// One candidate of [`input_family_slots`]: the certified member through
+/// `d = cos θ·a/‖a‖_P + sin θ·b/‖b‖_P`, or `None`.
+fn family_member(
+    a_cl: &DMatrix<f64>,
+    row: &DMatrix<f64>,
+    p_reference: &DMatrix<f64>,
+    (a, na): (&DVector<f64>, f64),
+    (b, nb): (&DVector<f64>, f64),
+    theta: f64,
+) -> Option<DMatrix<f64>> {
+    let n = a_cl.nrows();
+    let (c, s) = (theta.cos(), theta.sin());
+    let mut d = DVector::zeros(n);
+    if na > 1e-12 {
+        d += a * (c / na);
+    }
+    if nb > 1e-12 {
+        d += b * (s / nb);
+    }
+    if d.norm() < 1e-9 {
+        return None;
+    }
+    let p = input_lyapunov(a_cl, row, &d, p_reference).ok()?;
+    let mut p = (&p + p.transpose()) * 0.5;
+    let mu = 1e-9 * p.norm();
+    let top = lyapunov_top(a_cl, &p).ok()?;
+    if top > -mu {
+        p += p_reference * (top + mu);
+    }
+    match lyapunov_top(a_cl, &p) {
+        Ok(top) if top < 0.0 && p.clone().cholesky().is_some() => {}
+        _ => return None,
+    }
+    let kk = crate::quad_form_inv(&p, &row.transpose().column(0).into_owned()).ok()?;
+    (kk.is_finite() && kk > 0.0).then(|| p * kk)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::fixtures::{planar_closed_loop, planar_gain, position_output};
     use crate::{kappa, lyapunov, quad_form_inv};
+
+    /// Every slot alone is the slot of the whole family, the slot count is the family's length
+    /// when no candidate is left out, and the family is the slots that exist (the paper's gains
+    /// and a pair that differs between the axes).
+    #[test]
+    fn family_slots_one_by_one_are_the_family() {
+        for (kp, kd) in [(-6.0, -4.0), (-2.0, -3.0)] {
+            let a_cl = planar_closed_loop(kp, kd);
+            let mx = position_output().transpose();
+            let k = planar_gain(kp, kd);
+            let p = lyapunov(&a_cl, &DMatrix::identity(4, 4)).unwrap();
+            let ik: Vec<f64> = (0..2).map(|i| quad_form_inv(&p, &k.row(i).transpose().into_owned()).unwrap()).collect();
+            let slots = input_family_slots(&a_cl, &k, &mx, &p, &p, &ik, 6);
+            let family = input_family(&a_cl, &k, &mx, &p, &p, &ik, 6);
+            for i in 0..2 {
+                assert_eq!(slots[i].len(), input_family_slot_count(&a_cl, &k, &mx, 6, i));
+                assert_eq!(family[i].len(), slots[i].iter().flatten().count());
+                for (s, whole) in slots[i].iter().enumerate() {
+                    let alone = input_family_slot(&a_cl, &k, &mx, &p, &p, &ik, 6, (i, s));
+                    assert_eq!(alone.is_some(), whole.is_some(), "input {i} slot {s}");
+                    if let (Some(a), Some(w)) = (alone, whole) {
+                        assert_eq!(a, *w, "input {i} slot {s}");
+                    }
+                }
+            }
+        }
+    }
 
     /// `(A_cl, C, M_x, K, P_I)` of the paper's double integrator.
     type Plant = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);

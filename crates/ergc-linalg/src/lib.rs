@@ -38,7 +38,10 @@ mod schur;
 pub mod sdp;
 mod spectrum;
 
-pub use design::{input_family, input_lyapunov, optimized_lyapunov, DesignedLyapunov, MAX_DESIGN_STATES};
+pub use design::{
+    input_family, input_family_slot, input_family_slot_count, input_family_slots, input_lyapunov, optimized_lyapunov, DesignedLyapunov,
+    MAX_DESIGN_STATES,
+};
 pub use equilibrium::{equilibrium_map, EquilibriumMap};
 pub use expm::{expm, zoh};
 pub use jacobi::{symmetric_eigen, SymmetricEigen};

@@ -72,6 +72,12 @@ pub(crate) fn tune(session: &mut Session, file: &Path, args: TuneArgs, params: &
                     args.fd_step,
                     fixed(start.elapsed().as_secs_f64() * 1e3, 0)
                 );
+                if !c.kinks.is_empty() {
+                    outln!(
+                        "  kink: κ is a repeated eigenvalue that {} split: one-sided derivatives only, no gradient (tune refuses, E0429)",
+                        c.kinks.join(", ")
+                    );
+                }
                 ExitCode::SUCCESS
             }
             Err(diagnostics) => {

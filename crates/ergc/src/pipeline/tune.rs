@@ -155,11 +155,12 @@ pub fn tune(
     let start = Instant::now();
     // The gradient the tuner will follow, checked against central differences of its loss at
     // the start (docs/method.md#tuning): a descent direction that is not the loss's gradient is
-    // refused (E0429) unless forced, and then said (W0429).
+    // refused (E0429) unless forced, and then said (W0429); so is a loss with a kink at the
+    // start (κ's repeated eigenvalue split by a tuned gain), which has no gradient to follow.
     let mut gradient_mismatch = None;
     if options.iterations > 0 {
         let check = tuner::check_gradient(&loaded.mission, None, GRADIENT_STEP).map_err(|e| vec![e.diagnostic(&loaded.mission)])?;
-        if check.relative_error.is_nan() || check.relative_error > GRADIENT_TOLERANCE {
+        if check.relative_error.is_nan() || check.relative_error > GRADIENT_TOLERANCE || !check.kinks.is_empty() {
             if !options.force_gradient {
                 return Err(vec![gradient_diagnostic(Code::E0429, &check)]);
             }
@@ -184,9 +185,10 @@ pub fn tune(
 /// The relative finite-difference step of the gradient check at the start of [`tune`].
 pub const GRADIENT_STEP: f64 = 1e-6;
 /// The largest relative error `‖∇_sens − ∇_fd‖ / ‖∇_fd‖` the check at the start of [`tune`]
-/// accepts. Where the loss is smooth the two agree to about 1e-8 (docs/results-tune.md); the
-/// central difference's own truncation error stays far below this.
-pub const GRADIENT_TOLERANCE: f64 = 1e-3;
+/// accepts. Where the loss is smooth the two agree to 1.3e-6 or better at relative steps 1e-6
+/// and 1e-7 on every spec tune accepts (docs/method.md#tuning); the central difference's own
+/// truncation and rounding errors stay far below this.
+pub const GRADIENT_TOLERANCE: f64 = 1e-4;
 
 /// E0429 (refused) or W0429 (forced): the parameter with the largest disagreement and both
 /// numbers, and the relative error.
@@ -198,13 +200,30 @@ fn gradient_diagnostic(code: Code, c: &GradientCheck) -> Diagnostic {
             d(a).partial_cmp(&d(b)).unwrap_or(std::cmp::Ordering::Greater)
         })
         .unwrap_or(0);
-    let what = format!(
-        "the tuner's gradient does not match its loss: d loss / d {} is {} by the sensitivities, {} by central differences",
+    let numbers = format!(
+        "d loss / d {} is {} by the sensitivities, {} by central differences",
         c.names.get(worst).map_or("θ", String::as_str),
         scientific(c.sensitivity.get(worst).copied().unwrap_or(f64::NAN), 4),
         scientific(c.finite_difference.get(worst).copied().unwrap_or(f64::NAN), 4)
     );
+    let kinked = !c.kinks.is_empty();
+    let what = if kinked {
+        format!(
+            "the tuner's loss has no gradient at the mission's gains: κ = λ_max(C P⁻¹ Cᵀ) is a repeated eigenvalue, and {} split{} it",
+            c.kinks.join(", "),
+            if c.kinks.len() == 1 { "s" } else { "" }
+        )
+    } else {
+        format!("the tuner's gradient does not match its loss: {numbers}")
+    };
     let d = if code == Code::E0429 { Diagnostic::error(code, what) } else { Diagnostic::warning(code, what) };
+    let d = if kinked {
+        d.note(format!(
+            "along those gains κ, and the loss through the agent tube and the obstacle terms, has a kink: the sensitivities give its right derivative, central differences the mean of both sides ({numbers})"
+        ))
+    } else {
+        d
+    };
     let d = d.note(format!(
         "relative error {} over all {} gains (tolerance {}; central step {} relative; loss {} at the mission's gains)",
         scientific(c.relative_error, 3),
@@ -213,7 +232,11 @@ fn gradient_diagnostic(code: Code, c: &GradientCheck) -> Diagnostic {
         scientific(GRADIENT_STEP, 0),
         fixed(c.loss, 6)
     ));
-    if code == Code::E0429 {
+    if code == Code::E0429 && kinked {
+        d.note("`ergc tune --check-gradient` prints the whole comparison (docs/method.md#tuning)").help(
+            "start from gains for which κ is a single eigenvalue (for instance gains that differ between the axes), or pass `--force-gradient` to tune anyway with a warning",
+        )
+    } else if code == Code::E0429 {
         d.note("descending such a direction can raise the loss at every step; `ergc tune --check-gradient` prints the whole comparison")
             .help("make the run smooth where the tuner steps (a run leaning on slack or stalling is not), or pass `--force-gradient` to tune anyway with a warning")
     } else {

@@ -200,6 +200,9 @@ pub struct Evaluation {
     pub run: SensitivityRun,
     /// The report of the run.
     pub report: report::Report,
+    /// Per parameter: κ's repeated eigenvalue splits along it (`plant::PlantDerivative::kappa_split`),
+    /// so L has a kink at these gains along that parameter and no gradient.
+    pub kappa_split: Vec<bool>,
 }
 
 impl Evaluation {
@@ -216,11 +219,16 @@ pub fn evaluate(params: &Parameters, mission: &Mission, values: &[f64]) -> Resul
 
 /// As [`evaluate`], for a program already compiled at the parameters.
 pub fn evaluate_program(params: &Parameters, mission: &Mission, program: Program) -> Result<Evaluation, TuneError> {
-    let derivs = plant::plant_derivatives(&program, &params.directions)?;
+    // ∂W only for the input family's members that bind somewhere in the run (each costs
+    // semidefinite programs per parameter): a plain run of the same simulator says which.
+    let members =
+        if program.plant.input_margin.is_empty() { vec![] } else { plant::binding_members(&program, &crate::sim::erg::simulate(&program)) };
+    let derivs = plant::plant_derivatives_for(&program, &params.directions, &members)?;
     let run = simulate_with_sensitivities(&program, &derivs);
     let report = report::report(mission, "", &program, &run.trace, "erg", Timing::default())
         .map_err(|e| TuneError::Monitor { reason: format!("{e:?}") })?;
-    Ok(Evaluation { program, run, report })
+    let kappa_split = derivs.iter().map(|d| d.kappa_split).collect();
+    Ok(Evaluation { program, run, report, kappa_split })
 }
 
 fn iteration_row(iteration: usize, values: &[f64], ev: &Evaluation, halvings: usize) -> Iteration {
@@ -496,6 +504,10 @@ pub struct GradientCheck {
     pub t_a: Option<f64>,
     /// The loss.
     pub loss: f64,
+    /// The parameters along which L has a kink at θ because κ = λ_max(C P⁻¹ Cᵀ) is a repeated
+    /// eigenvalue that they split (docs/method.md#tuning): there L has one-sided derivatives
+    /// only, the sensitivities give the right one and central differences their mean.
+    pub kinks: Vec<String>,
 }
 
 /// Compares the sensitivity gradient with central differences `(L(θ + h e_i) − L(θ − h e_i))/2h`,
@@ -529,7 +541,8 @@ pub fn check_gradient(mission: &Mission, horizon: Option<f64>, rel_step: f64) ->
     let diff = sensitivity.iter().zip(&finite_difference).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
     let norm = finite_difference.iter().map(|b| b * b).sum::<f64>().sqrt();
     let relative_error = if norm > 0.0 { diff / norm } else { diff };
-    Ok(GradientCheck { names: params.names, theta, sensitivity, finite_difference, relative_error, t_a, loss })
+    let kinks = params.names.iter().zip(&ev.kappa_split).filter(|(_, s)| **s).map(|(n, _)| n.clone()).collect();
+    Ok(GradientCheck { names: params.names, theta, sensitivity, finite_difference, relative_error, t_a, loss, kinks })
 }
 
 #[cfg(test)]

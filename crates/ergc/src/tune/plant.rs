@@ -203,10 +203,19 @@ pub struct PlantDerivative {
     pub k: DMatrix<f64>,
     /// ∂P (n × n).
     pub p: DMatrix<f64>,
-    /// ∂κ.
+    /// ∂κ (the right derivative when κ's eigenvalue is repeated: [`PlantDerivative::kappa_split`]).
     pub kappa: f64,
+    /// κ = λ_max(C P⁻¹ Cᵀ) is a repeated eigenvalue and this direction splits it (the eigenvalues
+    /// of `Uᵀ ∂M U` differ): κ, and the loss through it, has a kink here along this gain, and
+    /// [`PlantDerivative::kappa`] is only its right derivative.
+    pub kappa_split: bool,
     /// ∂(K_r P⁻¹ K_rᵀ) per input row (empty without an input bound).
     pub input_kappa: Vec<f64>,
+    /// ∂W_rj of the input terms' family (`crate::compile::PlantProgram::input_margin`), index for
+    /// index: member 0 exactly (`∂(K_r P⁻¹ K_rᵀ) P + (K_r P⁻¹ K_rᵀ) ∂P`), the others by central
+    /// differences of the compiler's own construction (docs/method.md#tuning); `None` for a
+    /// member not asked for ([`plant_derivatives_for`]). Empty without a family.
+    pub input_margin: Vec<Vec<Option<DMatrix<f64>>>>,
     /// ∂Φ (n × n).
     pub phi: DMatrix<f64>,
     /// ∂Γ (n × p).
@@ -225,8 +234,20 @@ pub fn is_stable(program: &Program) -> bool {
     linalg::is_hurwitz(&a_cl).is_ok()
 }
 
-/// The derivatives of `program`'s plant along each direction `∂K/∂θ_i`.
+/// The derivatives of `program`'s plant along each direction `∂K/∂θ_i`, with `∂W_rj` for every
+/// member of the input family.
 pub fn plant_derivatives(program: &Program, directions: &[DMatrix<f64>]) -> Result<Vec<PlantDerivative>, TuneError> {
+    let every: Vec<Vec<bool>> = program.plant.input_margin.iter().map(|f| vec![true; f.len()]).collect();
+    plant_derivatives_for(program, directions, &every)
+}
+
+/// [`plant_derivatives`] with `∂W_rj` only for the family members `members[r][j]` marks (the
+/// others are `None`): [`binding_members`] of the run marks the ones its sensitivities read.
+pub fn plant_derivatives_for(
+    program: &Program,
+    directions: &[DMatrix<f64>],
+    members: &[Vec<bool>],
+) -> Result<Vec<PlantDerivative>, TuneError> {
     let pl = &program.plant;
     let (n, p) = (pl.n, pl.p);
     let (a, b, c, k) = (dmatrix(&pl.a), dmatrix(&pl.b), dmatrix(&pl.c), dmatrix(&pl.k));
@@ -254,6 +275,7 @@ pub fn plant_derivatives(program: &Program, directions: &[DMatrix<f64>]) -> Resu
         aug.view_mut((0, nn + n), (n, p)).copy_from(&(de * dt));
         aug
     };
+    let family = if pl.input_margin.is_empty() { None } else { Some(Family::at(program, members)?) };
     let mut out = Vec::with_capacity(directions.len());
     for d in directions {
         let da = &b * d;
@@ -263,10 +285,13 @@ pub fn plant_derivatives(program: &Program, directions: &[DMatrix<f64>]) -> Resu
         let dm = -(w.transpose() * &dp * &w);
         let proj = u.transpose() * &dm * &u;
         let proj = (&proj + proj.transpose()) * 0.5;
-        let dkappa = if proj.nrows() == 1 {
-            proj[(0, 0)]
+        let (dkappa, kappa_split) = if proj.nrows() == 1 {
+            (proj[(0, 0)], false)
         } else {
-            linalg::symmetric_eigen(&proj).map_err(la)?.values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            let values = linalg::symmetric_eigen(&proj).map_err(la)?.values;
+            let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+            (hi, split(hi, lo, lmax))
         };
         let input_kappa = if pl.u_max.is_some() {
             (0..pl.m)
@@ -284,7 +309,194 @@ pub fn plant_derivatives(program: &Program, directions: &[DMatrix<f64>]) -> Resu
         let nn = n + p;
         let phi = ex.view((0, nn), (n, n)).into_owned();
         let gamma = ex.view((0, nn + n), (n, p)).into_owned();
-        out.push(PlantDerivative { k: d.clone(), p: dp, kappa: dkappa, input_kappa, phi, gamma });
+        let input_margin = match &family {
+            Some(f) => f.derivative(program, d, &dp, &input_kappa)?,
+            None => vec![],
+        };
+        out.push(PlantDerivative { k: d.clone(), p: dp, kappa: dkappa, kappa_split, input_kappa, input_margin, phi, gamma });
     }
     Ok(out)
+}
+
+/// Whether the eigenvalues `hi ≥ lo` of `Uᵀ ∂M U` split κ's repeated eigenvalue `kappa` (so κ has
+/// a kink along the direction): `hi − lo > 10⁻⁶·max(|hi|, |lo|)` and `max(|hi|, |lo|) > 10⁻¹²·κ`
+/// (rounding in a direction that keeps the eigenvalue repeated, as `[kp I, kd I]` does, stays
+/// below both by orders of magnitude).
+fn split(hi: f64, lo: f64, kappa: f64) -> bool {
+    let size = hi.abs().max(lo.abs());
+    size > 1e-12 * kappa.abs() && hi - lo > 1e-6 * size
+}
+
+/// The relative change of K with which [`Family::derivative`] differences the input family:
+/// `K ± h D` with `h = FAMILY_STEP · max(max|K|, 1) / max|D|`. Chosen by measurement
+/// (docs/method.md#tuning): the family's semidefinite programs are solved to about 10⁻⁷ of a
+/// member's entries, so a central difference at step h carries ~10⁻⁷/h of noise and ~h² of
+/// curvature; on bounded_straight_line.stl a member's ∂W/∂kp varies by 2·10⁻³ relative between
+/// steps of 3·10⁻³ and 3·10⁻⁵ in kp, and is off by 4 % at 10⁻⁵ and by 60 % at 10⁻⁶.
+pub const FAMILY_STEP: f64 = 1e-3;
+
+/// The members of a program's input family to differentiate, each with its slot in
+/// [`linalg::input_family_slots`] (recomputed from the plant's A, B, K, M_x as the compiler
+/// computes it, `P` from `Q_V = I`: the tuner refuses `lyapunov = optimized`).
+struct Family {
+    /// Per input r, per member j of `input_margin[r]`: its slot, when it is to be differentiated.
+    slots: Vec<Vec<Option<usize>>>,
+}
+
+impl Family {
+    /// The slots of the members `wanted` marks. When input r's family has every slot (no
+    /// candidate was left out) member j is slot j; otherwise the slots are matched against the
+    /// whole family recomputed. Each wanted member recomputed at the program's gains must be the
+    /// compiled one (else an error: the compiler built it some other way).
+    fn at(program: &Program, wanted: &[Vec<bool>]) -> Result<Family, TuneError> {
+        let pl = &program.plant;
+        let k = dmatrix(&pl.k);
+        let (a_cl, pm, ik) = (dmatrix(&pl.a) + dmatrix(&pl.b) * &k, dmatrix(&pl.p_matrix), &pl.input_kappa);
+        let mx = dmatrix(&pl.mx);
+        let angles = crate::compile::INPUT_MARGIN_ANGLES;
+        let mismatch = || TuneError::Linalg { reason: "the input family recomputed at the program's gains is not the compiled one".into() };
+        let mut whole = None;
+        let mut slots = Vec::with_capacity(pl.input_margin.len());
+        for (r, members) in pl.input_margin.iter().enumerate() {
+            let want = |j: usize| wanted.get(r).and_then(|w| w.get(j)).copied().unwrap_or(false);
+            let of: Vec<usize> = if linalg::input_family_slot_count(&a_cl, &k, &mx, angles, r) == members.len() {
+                (0..members.len()).collect()
+            } else {
+                let all = match &whole {
+                    Some(all) => all,
+                    None => whole.insert(linalg::input_family_slots(&a_cl, &k, &mx, &pm, &pm, ik, angles)),
+                };
+                let present: Vec<usize> = all.get(r).map(|s| (0..s.len()).filter(|&i| s[i].is_some()).collect()).unwrap_or_default();
+                if present.len() != members.len() {
+                    return Err(mismatch());
+                }
+                present
+            };
+            let mut row = Vec::with_capacity(members.len());
+            for (j, member) in members.iter().enumerate() {
+                if !want(j) {
+                    row.push(None);
+                    continue;
+                }
+                let here = linalg::input_family_slot(&a_cl, &k, &mx, &pm, &pm, ik, angles, (r, of[j])).ok_or_else(mismatch)?;
+                let compiled = dmatrix(member);
+                if (&here - &compiled).amax() > 1e-9 * compiled.amax().max(f64::MIN_POSITIVE) {
+                    return Err(mismatch());
+                }
+                row.push(Some(of[j]));
+            }
+            slots.push(row);
+        }
+        Ok(Family { slots })
+    }
+
+    /// `∂W_rj` along `d = ∂K/∂θ` for the wanted members (see [`PlantDerivative::input_margin`]):
+    /// member 0 exactly, the others by central differences at `K ± hD` of the compiler's
+    /// construction. A member present at K but left out at one of `K ± hD` (its certificate
+    /// fails there: the family changes, and the loss with it) is differenced on the side where
+    /// it exists.
+    fn derivative(
+        &self,
+        program: &Program,
+        d: &DMatrix<f64>,
+        dp: &DMatrix<f64>,
+        input_kappa: &[f64],
+    ) -> Result<Vec<Vec<Option<DMatrix<f64>>>>, TuneError> {
+        let pl = &program.plant;
+        let k = dmatrix(&pl.k);
+        let pm = dmatrix(&pl.p_matrix);
+        let h = FAMILY_STEP * k.amax().max(1.0) / d.amax().max(f64::MIN_POSITIVE);
+        let plus = Perturbed::at(program, &(&k + d * h))?;
+        let minus = Perturbed::at(program, &(&k - d * h))?;
+        let mut out = Vec::with_capacity(self.slots.len());
+        for (r, slots) in self.slots.iter().enumerate() {
+            let mut members = Vec::with_capacity(slots.len());
+            for (j, slot) in slots.iter().enumerate() {
+                let Some(slot) = *slot else {
+                    members.push(None);
+                    continue;
+                };
+                if slot == 0 {
+                    members.push(Some(&pm * input_kappa[r] + dp * pl.input_kappa[r]));
+                    continue;
+                }
+                let w = dmatrix(&pl.input_margin[r][j]);
+                members.push(Some(match (plus.slot(r, slot), minus.slot(r, slot)) {
+                    (Some(p), Some(m)) => (p - m) / (2.0 * h),
+                    (Some(p), None) => (p - w) / h,
+                    (None, Some(m)) => (w - m) / h,
+                    (None, None) => DMatrix::zeros(w.nrows(), w.ncols()),
+                }));
+            }
+            out.push(members);
+        }
+        Ok(out)
+    }
+}
+
+/// The plant at another gain K', as the compiler would build its input family there.
+struct Perturbed {
+    k: DMatrix<f64>,
+    a_cl: DMatrix<f64>,
+    mx: DMatrix<f64>,
+    p: DMatrix<f64>,
+    input_kappa: Vec<f64>,
+}
+
+impl Perturbed {
+    fn at(program: &Program, k: &DMatrix<f64>) -> Result<Perturbed, TuneError> {
+        let pl = &program.plant;
+        let a_cl = dmatrix(&pl.a) + dmatrix(&pl.b) * k;
+        let p = linalg::lyapunov(&a_cl, &DMatrix::identity(pl.n, pl.n)).map_err(la)?;
+        let input_kappa = (0..pl.m)
+            .map(|i| linalg::quad_form_inv(&p, &k.row(i).transpose().into_owned()))
+            .collect::<Result<Vec<f64>, _>>()
+            .map_err(la)?;
+        Ok(Perturbed { k: k.clone(), a_cl, mx: dmatrix(&pl.mx), p, input_kappa })
+    }
+
+    fn slot(&self, input: usize, slot: usize) -> Option<DMatrix<f64>> {
+        let angles = crate::compile::INPUT_MARGIN_ANGLES;
+        linalg::input_family_slot(&self.a_cl, &self.k, &self.mx, &self.p, &self.p, &self.input_kappa, angles, (input, slot))
+    }
+}
+
+/// Which members of the input family the sensitivities of `trace`, a run of `program`, can
+/// read: per input r, per member j, whether at some sample with `e = x − M_x g ≠ 0` input r's
+/// term `r_r|r_r| − eᵀW_rj e` is within 10⁻⁹ (relative) of the run's Δ there and member j's
+/// energy within 10⁻⁹ of the smallest of input r's (`crate::sim::erg::input_energy`). The
+/// margins cover rounding: the sensitivities compute member 0's energy as
+/// (K_r P⁻¹ K_rᵀ)·V and the terms themselves, and may break a near tie the other way. (At
+/// e = 0 every energy and its derivative are 0, whatever ∂W is.)
+pub fn binding_members(program: &Program, trace: &crate::sim::trace::Trace) -> Vec<Vec<bool>> {
+    let pl = &program.plant;
+    let (n, p) = (pl.n, pl.p);
+    let mut out: Vec<Vec<bool>> = pl.input_margin.iter().map(|f| vec![false; f.len()]).collect();
+    let Some(u_max) = pl.u_max else { return out };
+    let near = |a: f64, b: f64| a <= b + 1e-9 * b.abs().max(a.abs()) + f64::MIN_POSITIVE;
+    let mut e = vec![0.0; n];
+    for k in 0..trace.t.len().min(trace.dsm.len()) {
+        for (i, ei) in e.iter_mut().enumerate() {
+            *ei = trace.x[i][k] - (0..p).map(|j| pl.mx.data[i * p + j] * trace.g[j][k]).sum::<f64>();
+        }
+        if e.iter().all(|v| *v == 0.0) {
+            continue;
+        }
+        let quad = |m: &Matrix| (0..n).map(|i| e[i] * (0..n).map(|j| m.data[i * n + j] * e[j]).sum::<f64>()).sum::<f64>();
+        for (r, family) in pl.input_margin.iter().enumerate() {
+            let energies: Vec<f64> = family.iter().map(quad).collect();
+            let best = energies.iter().copied().fold(f64::INFINITY, f64::min);
+            let ubar: f64 = (0..p).map(|j| pl.mu.data[r * p + j] * trace.g[j][k]).sum();
+            let term = crate::sim::erg::signed_square(u_max - ubar.abs()) - best;
+            if !near(term, trace.dsm[k]) {
+                continue;
+            }
+            for (j, q) in energies.iter().enumerate() {
+                if near(*q, best) {
+                    out[r][j] = true;
+                }
+            }
+        }
+    }
+    out
 }

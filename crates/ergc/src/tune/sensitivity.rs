@@ -347,8 +347,8 @@ impl<'a> Sensitivity<'a> {
                 let ubar: f64 = (0..p).map(|j| pl.mu.data[r * p + j] * g[j]).sum();
                 let a = u_max - ubar.abs();
                 // The family's smallest member (crate::sim::erg::input_energy): W_r0 = ik·P is
-                // differentiated through P(θ); a further member W_rj is differentiated with
-                // the matrix held (its semidefinite program is not differentiated), along e(θ).
+                // differentiated through P(θ); a further member W_rj through e(θ) and ∂W_rj
+                // (super::plant::PlantDerivative::input_margin).
                 let (energy, member) = family_member(pl, r, *ik * v, e);
                 let term = crate::sim::erg::signed_square(a) - energy;
                 if term < best {
@@ -358,11 +358,22 @@ impl<'a> Sensitivity<'a> {
                         let da = -ubar.signum() * dubar;
                         let denergy = match member {
                             None => self.derivs[l].input_kappa[r] * v + ik * dv[l],
-                            Some(w) => {
+                            Some(j) => {
+                                // ∂(eᵀW e) = 2 (W e)ᵀ ∂e + eᵀ ∂W e.
+                                // A member without ∂W (super::plant::binding_members left it
+                                // out) is read only where e = 0, where eᵀ∂W e = 0; anywhere
+                                // else NaN says the set was wrong.
+                                let w = &pl.input_margin[r][j];
+                                let dw = self.derivs[l].input_margin.get(r).and_then(|f| f.get(j)).and_then(Option::as_ref);
                                 let mut acc = 0.0;
                                 for i in 0..n {
-                                    let we: f64 = (0..n).map(|j| w.data[i * n + j] * e[j]).sum();
-                                    acc += 2.0 * we * self.se[i * q + l];
+                                    let we: f64 = (0..n).map(|m| w.data[i * n + m] * e[m]).sum();
+                                    let dwe = match dw {
+                                        _ if e[i] == 0.0 => 0.0,
+                                        Some(dw) => e[i] * (0..n).map(|m| dw[(i, m)] * e[m]).sum::<f64>(),
+                                        None => f64::NAN,
+                                    };
+                                    acc += 2.0 * we * self.se[i * q + l] + dwe;
                                 }
                                 acc
                             }
@@ -688,20 +699,16 @@ pub fn simulate_with_sensitivities(program: &Program, derivs: &[PlantDerivative]
 }
 
 /// The smallest of input `r`'s family energies `eᵀW_rj e` ([`crate::sim::erg::input_energy`]):
-/// `(energy, None)` when it is the program's own `ik·V` (`base`), else the member's matrix.
-fn family_member<'a>(
-    pl: &'a crate::compile::PlantProgram,
-    r: usize,
-    base: f64,
-    e: &[f64],
-) -> (f64, Option<&'a crate::check::typed::Matrix>) {
+/// `(energy, None)` when it is the program's own `ik·V` (`base`), else the member's index j
+/// (≥ 1) in `pl.input_margin[r]`.
+fn family_member(pl: &crate::compile::PlantProgram, r: usize, base: f64, e: &[f64]) -> (f64, Option<usize>) {
     let n = pl.n;
     let mut best = (base, None);
     if let Some(family) = pl.input_margin.get(r) {
-        for w in family.iter().skip(1) {
-            let q: f64 = (0..n).map(|i| e[i] * (0..n).map(|j| w.data[i * n + j] * e[j]).sum::<f64>()).sum();
+        for (j, w) in family.iter().enumerate().skip(1) {
+            let q: f64 = (0..n).map(|i| e[i] * (0..n).map(|m| w.data[i * n + m] * e[m]).sum::<f64>()).sum();
             if q < best.0 {
-                best = (q, Some(w));
+                best = (q, Some(j));
             }
         }
     }

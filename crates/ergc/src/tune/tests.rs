@@ -260,3 +260,91 @@ fn gradient_through_a_chattering_run_with_slack() {
     let c = check_gradient(&m, None, 1e-6).unwrap();
     assert!(c.relative_error <= 1e-4, "{c:?}");
 }
+
+const BOUNDED_LINE: &str = include_str!("../../../../specs/examples/bounded_straight_line.stl");
+const LINEAR_GAIN: &str = include_str!("../../../../specs/examples/linear_gain.stl");
+
+/// The input terms' family (docs/method.md#dynamic-safety-margin) depends on the gains: its
+/// members beyond the first are differentiated by central differences of the compiler's own
+/// construction. `specs/examples/bounded_straight_line.stl` runs on those members (the check
+/// agrees to 1.4e-7); with their ∂W left out, as before, it does not (4.2e-4 measured).
+#[test]
+fn gradient_check_differentiates_the_input_family() {
+    let m = mission(BOUNDED_LINE);
+    let c = check_gradient(&m, None, 1e-6).unwrap();
+    assert!(c.relative_error <= 1e-5 && c.kinks.is_empty(), "{c:?}");
+    let params = Parameters::of(&m).unwrap();
+    let prog = program_at(&params, &m, &params.values).unwrap();
+    let members = plant::binding_members(&prog, &crate::sim::erg::simulate(&prog));
+    assert!(members.iter().any(|r| r.iter().skip(1).any(|b| *b)), "a member beyond the first binds: {members:?}");
+    let mut derivs = plant::plant_derivatives_for(&prog, &params.directions, &members).unwrap();
+    for d in &mut derivs {
+        for family in &mut d.input_margin {
+            for w in family.iter_mut().skip(1).flatten() {
+                w.fill(0.0);
+            }
+        }
+    }
+    let held = simulate_with_sensitivities(&prog, &derivs).gradient(c.t_a);
+    let diff = held.iter().zip(&c.finite_difference).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    let norm = c.finite_difference.iter().map(|b| b * b).sum::<f64>().sqrt();
+    assert!(diff / norm > 1e-4, "holding ∂W = 0 agrees to {}", diff / norm);
+}
+
+/// ∂W of the family's members against central differences of the compiled family itself, at a
+/// step (10⁻³ relative) where the semidefinite programs' rounding (~10⁻⁷) is not what is
+/// differenced; they agree to 1 % of the member's scale (a held ∂W = 0 is off by its whole size).
+#[test]
+fn family_derivatives_match_differences_of_the_compiled_family() {
+    let m = mission(BOUNDED_LINE);
+    let params = Parameters::of(&m).unwrap();
+    let prog = program_at(&params, &m, &params.values).unwrap();
+    let derivs = plant::plant_derivatives(&prog, &params.directions).unwrap();
+    for (i, d) in derivs.iter().enumerate() {
+        let h = 1e-3 * params.values[i].abs().max(1.0);
+        let mut plus = params.values.clone();
+        let mut minus = params.values.clone();
+        plus[i] += h;
+        minus[i] -= h;
+        let (pp, pm) = (program_holding(&params, &m, &plus, &prog).unwrap(), program_holding(&params, &m, &minus, &prog).unwrap());
+        let mut moved = 0.0f64;
+        for (r, family) in prog.plant.input_margin.iter().enumerate() {
+            assert_eq!(pp.plant.input_margin[r].len(), family.len());
+            for j in 0..family.len() {
+                let dw = d.input_margin[r][j].as_ref().expect("every member asked for");
+                let (a, b) = (&pp.plant.input_margin[r][j], &pm.plant.input_margin[r][j]);
+                let scale = a.data.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+                for e in 0..a.data.len() {
+                    let fd = (a.data[e] - b.data[e]) / (2.0 * h);
+                    assert!(
+                        (dw[(e / a.cols, e % a.cols)] - fd).abs() <= 1e-2 * scale,
+                        "W[{r}][{j}] entry {e} ({i}): {} vs {fd}",
+                        dw[(e / a.cols, e % a.cols)]
+                    );
+                    if j > 0 {
+                        moved = moved.max(fd.abs() / scale);
+                    }
+                }
+            }
+        }
+        // The members beyond the first do move with the gain (else this test would not test them).
+        assert!(moved > 0.05, "gain {i}: the members move by {moved} of their scale");
+    }
+}
+
+/// `specs/examples/linear_gain.stl` gives both axes the same gains, so κ = λ_max(C P⁻¹ Cᵀ) is a
+/// double eigenvalue that every entry of K splits: the loss has a kink there (the check says so,
+/// and the two sides disagree by 1.1e-4). Gains that differ between the axes have no kink and
+/// agree to 1e-7.
+#[test]
+fn a_repeated_kappa_split_by_the_gains_is_a_kink() {
+    let c = check_gradient(&mission(LINEAR_GAIN), None, 1e-6).unwrap();
+    assert_eq!(c.kinks.len(), 8, "{c:?}");
+    assert!(c.relative_error > 1e-5, "{c:?}");
+    let split = LINEAR_GAIN.replace("[0, -8, 0, -6]", "[0, -8.05, 0, -6]");
+    assert_ne!(split, LINEAR_GAIN);
+    let c = check_gradient(&mission(&split), None, 1e-6).unwrap();
+    assert!(c.kinks.is_empty() && c.relative_error <= 1e-6, "{c:?}");
+    // Gains tuned alike on both axes keep κ repeated: no kink on the paper mission.
+    assert!(check_gradient(&mission(PAPER), Some(10.0), 1e-6).unwrap().kinks.is_empty());
+}
