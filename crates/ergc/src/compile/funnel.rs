@@ -396,7 +396,7 @@ fn stage_target(pending: &[Pending], holds: &[usize], task: usize, from: &[f64])
     (with, best, target)
 }
 
-/// Orders of at most this many reach stages are searched by [`planned_order`].
+/// Orders of at most this many reach stages are searched by the planned pass (docs/method.md#planning).
 pub const ORDER_SEARCH_STAGES: usize = 6;
 
 /// Whether reach stage `next` may follow the stages of `before` (docs/method.md#planning): each

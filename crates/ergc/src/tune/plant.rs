@@ -327,7 +327,7 @@ fn split(hi: f64, lo: f64, kappa: f64) -> bool {
     size > 1e-12 * kappa.abs() && hi - lo > 1e-6 * size
 }
 
-/// The relative change of K with which [`Family::derivative`] differences the input family:
+/// The relative change of K with which `Family::derivative` differences the input family:
 /// `K ± h D` with `h = FAMILY_STEP · max(max|K|, 1) / max|D|`. Chosen by measurement
 /// (docs/method.md#tuning): the family's semidefinite programs are solved to about 10⁻⁷ of a
 /// member's entries, so a central difference at step h carries ~10⁻⁷/h of noise and ~h² of
