@@ -654,7 +654,7 @@ fn design_lyapunov(
     let designed = linalg::optimized_lyapunov(a_cl, c, mx, inputs, obstacles, p_reference)
         .map_err(|e| format!("the semidefinite program did not give a Lyapunov matrix: {e:?}"))?;
     let mut p = (&designed.p + designed.p.transpose()) * 0.5;
-    let mu = 1e-9 * p.norm();
+    let mu = LYAPUNOV_DECREASE_MARGIN * p.norm();
     let (top, _) = lyapunov_derivative(a_cl, &p)?;
     let correction = if top > -mu { top + mu } else { 0.0 };
     if correction > 0.0 {
@@ -810,9 +810,11 @@ fn binding_task(program: &Program, trace: &crate::sim::trace::Trace, k: usize) -
     best.map(|(i, _)| i)
 }
 
-/// Builds the funnels (docs/method.md#funnel-construction) into `program`: the file's η, or
-/// the smallest of [`funnel::ETA_RANGE`] that gives a construction whose verification run
-/// needs no slack. Pushes a W0311 per funnel that still relies on slack.
+/// The optimized Lyapunov matrix's decrease margin, relative to ‖P‖: a designed P whose
+/// `λ_max(A_clᵀP + PA_cl)` is above `−margin·‖P‖` is moved towards the reference P until it is
+/// below, so the strict decrease the DSM relies on survives the SDP solver's rounding.
+pub const LYAPUNOV_DECREASE_MARGIN: f64 = 1e-9;
+
 /// How many times one η's construction is rebuilt with a later t* for the reach task the
 /// verification run leans on slack for (docs/method.md#funnel-construction, step 7).
 pub const T_STAR_RETRIES: usize = 4;
@@ -1165,6 +1167,9 @@ fn guide_off(mission: &Mission) -> Option<Span> {
     (mission.governor.guide == crate::check::typed::GuideMode::None).then_some(mission.governor.guide_span).flatten()
 }
 
+/// Builds the funnels (docs/method.md#funnel-construction) into `program`: the file's η, or
+/// the smallest of [`funnel::ETA_RANGE`] that gives a construction whose verification run
+/// needs no slack. Pushes a W0311 per funnel that still relies on slack.
 fn build_funnels(mission: &Mission, program: &mut Program, warnings: &mut Vec<CompileWarning>) -> Result<(), Vec<CompileError>> {
     let g0 = program.plant.g0.clone();
     let sharpest = pending_tasks(mission, funnel::ETA_RANGE[funnel::ETA_RANGE.len() - 1]);

@@ -57,7 +57,8 @@ pub struct Route {
     pub length: f64,
     /// The clearance asked for, m.
     pub clearance: f64,
-    /// The smallest `sd − inflation` over the polyline (≥ `clearance` up to 1e-9), m.
+    /// The smallest `sd − inflation` over the polyline (≥ `clearance` up to the relative
+    /// [`CLEARANCE_ROUNDING`]), m.
     pub kept: f64,
     /// How it was found.
     pub method: Method,
@@ -96,12 +97,20 @@ pub enum NoRoute {
     Separated,
 }
 
+/// The relative rounding a clearance is kept up to: a point at `sd − inflation ≥ c·(1 − this)`
+/// keeps clearance `c` (the distances are computed in f64; a route's tangent points lie on the
+/// grown boundary exactly, up to rounding).
+pub const CLEARANCE_ROUNDING: f64 = 1e-9;
+/// The smallest clearance [`route`] plans with, m (a clearance asked for below it is raised to
+/// it: a route must keep a positive clearance).
+pub const MIN_CLEARANCE: f64 = 1e-9;
+
 /// The shortest route from `start` to `goal` keeping `clearance > 0` from every obstacle's
 /// inflated boundary: the straight segment when it keeps it, else the tangent graph (2-D) or the
 /// lattice (3-D). `start` and `goal` have the obstacles' dimension (2 or 3).
 pub fn route(obstacles: &[Obstacle], start: &[f64], goal: &[f64], clearance: f64) -> Result<Route, NoRoute> {
-    let clearance = clearance.max(1e-9);
-    let blocked = |p: &[f64]| obstacles.iter().any(|o| o.shape.signed_distance(p) - o.inflation < clearance * (1.0 - 1e-9));
+    let clearance = clearance.max(MIN_CLEARANCE);
+    let blocked = |p: &[f64]| obstacles.iter().any(|o| o.shape.signed_distance(p) - o.inflation < clearance * (1.0 - CLEARANCE_ROUNDING));
     if blocked(start) {
         return Err(NoRoute::StartBlocked);
     }
@@ -110,7 +119,7 @@ pub fn route(obstacles: &[Obstacle], start: &[f64], goal: &[f64], clearance: f64
     }
     if start.len() == 2 {
         let kept = polyline_clearance(obstacles, &[start.to_vec(), goal.to_vec()]);
-        if kept >= clearance * (1.0 - 1e-9) {
+        if kept >= clearance * (1.0 - CLEARANCE_ROUNDING) {
             return Ok(Route {
                 points: vec![start.to_vec(), goal.to_vec()],
                 length: distance(start, goal),

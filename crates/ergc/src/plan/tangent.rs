@@ -83,7 +83,7 @@ fn on(d: &Disc, angle: f64) -> [f64; 2] {
 /// are free and the straight segment is not).
 pub(super) fn shortest(obstacles: &[Obstacle], start: [f64; 2], goal: [f64; 2], clearance: f64) -> Result<Route, NoRoute> {
     let scale = obstacles.iter().map(|o| o.inflation).fold(clearance, f64::max);
-    let scene = Scene { obstacles, clearance, tolerance: 1e-9 * scale.max(1.0) };
+    let scene = Scene { obstacles, clearance, tolerance: super::CLEARANCE_ROUNDING * scale.max(1.0) };
     let mut discs: Vec<Disc> = Vec::new();
     // Per disc: the break points' angles; the offset edges (for the crossings).
     let mut breaks: Vec<Vec<f64>> = Vec::new();
