@@ -906,3 +906,18 @@ fn the_figures_in_docs_are_drawn_by_the_current_code() {
         }
     }
 }
+
+/// A region only the choice's other branch names (`dock_a` in either_dock.stl: the compiler
+/// takes `dock_b`) is drawn as not chosen, named, and not as an unused region; on report.html's
+/// data it has the role `unchosen`.
+#[test]
+fn the_unchosen_dock_is_drawn_as_not_chosen() {
+    let dir = ergc("unchosen", &["simulate", "specs/examples/either_dock.stl"]);
+    let e = check_layout(&read(&dir, "trajectory.svg"), "either_dock");
+    let legend = legend_words(&e);
+    assert!(legend.contains(&"branch not chosen"), "{legend:?}");
+    assert!(!legend.contains(&"unused region"), "{legend:?}");
+    assert!(e.iter().any(|t| t.name == "text" && t.view.is_some() && t.text == "dock_a"), "dock_a is named");
+    let html = read(&dir, "report.html");
+    assert!(html.contains(r#""name":"dock_a""#) && html.contains(r#""role":"unchosen""#), "the page's data names dock_a's role");
+}

@@ -117,6 +117,7 @@ fn role_name(role: Role) -> &'static str {
         Role::Avoid => "avoid",
         Role::Obstacle => "obstacle",
         Role::Unused => "unused",
+        Role::Unchosen => "unchosen",
     }
 }
 
@@ -128,7 +129,7 @@ fn dash((on, off): (u32, u32)) -> String {
 /// The palette, the page's legend words, fills and dash patterns by role, and the dash patterns
 /// of the dashed series (the same as `trajectory.svg`'s).
 fn colors() -> Value {
-    let roles: Map<String, Value> = [Role::Goal, Role::Dwell, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unused]
+    let roles: Map<String, Value> = [Role::Goal, Role::Dwell, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unchosen, Role::Unused]
         .into_iter()
         .map(|r| {
             let v = json!({ "color": css(r.color()), "fill": r.fill(), "dash": r.dash().map(dash), "label": r.label() });

@@ -103,6 +103,9 @@ pub enum Role {
     Avoid,
     /// An obstacle (the governor's hard constraint).
     Obstacle,
+    /// Named by a disjunct of a choice the compiler did not take (docs/method.md#choices): the
+    /// spec as written uses it, the compiled program does not.
+    Unchosen,
     /// Not used by the spec.
     Unused,
 }
@@ -115,6 +118,7 @@ impl Role {
             Role::KeepIn => KEEP_IN,
             Role::Avoid | Role::Obstacle => AVOID,
             Role::Unused => UNUSED,
+            Role::Unchosen => GOAL,
         }
     }
 
@@ -126,14 +130,14 @@ impl Role {
             Role::Goal => 0.25,
             Role::Dwell => 0.4,
             Role::KeepIn => 0.08,
-            Role::Unused => 0.0,
+            Role::Unused | Role::Unchosen => 0.0,
         }
     }
 
     /// The outline's dash pattern: [`REGION_DASH`] for regions of the spec that are not solid
     /// things (avoided, unused), solid otherwise.
     pub fn dash(self) -> Option<(u32, u32)> {
-        matches!(self, Role::Avoid | Role::Unused).then_some(REGION_DASH)
+        matches!(self, Role::Avoid | Role::Unused | Role::Unchosen).then_some(REGION_DASH)
     }
 
     /// The legend's words.
@@ -145,6 +149,7 @@ impl Role {
             Role::Avoid => "avoid (out)",
             Role::Obstacle => "obstacle",
             Role::Unused => "unused region",
+            Role::Unchosen => "branch not chosen",
         }
     }
 }
@@ -152,8 +157,9 @@ impl Role {
 /// The role of region `name` (of shape `shape`) in `program`'s tasks: an obstacle if
 /// `obstacle`; else avoided if some task uses `out(name)`, a goal if an `F` task uses
 /// `in(name)`, a dwell goal if a `G[a, b]` task with `a > 0` does and the start g₀ is outside
-/// the region (the agent must get there, then stay), kept in if another `G` task does, unused
-/// otherwise (the first of avoid, goal, dwell, keep-in that applies).
+/// the region (the agent must get there, then stay), kept in if another `G` task does (the first
+/// of avoid, goal, dwell, keep-in that applies); else not chosen if only an alternative of a
+/// choice the compiler did not take names it, unused otherwise.
 pub fn role(program: &Program, name: &str, shape: &Shape, obstacle: bool) -> Role {
     if obstacle {
         return Role::Obstacle;
@@ -188,6 +194,18 @@ pub fn role(program: &Program, name: &str, shape: &Shape, obstacle: bool) -> Rol
                     best = r;
                 }
             }
+        }
+    }
+    // A region only a disjunct the compiler did not choose names (its words are the
+    // alternatives' `in(name)` / `out(name)`).
+    if best == Role::Unused {
+        let words = [format!("in({name})"), format!("out({name})")];
+        let named = program
+            .resolution
+            .as_ref()
+            .is_some_and(|r| r.alternatives.iter().flat_map(|a| &a.tasks).any(|t| words.iter().any(|w| t.contains(w.as_str()))));
+        if named {
+            return Role::Unchosen;
         }
     }
     best

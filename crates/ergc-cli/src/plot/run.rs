@@ -112,7 +112,7 @@ pub fn scene_regions(mission: &Mission, program: &Program) -> Vec<SceneRegion> {
     // Backdrops first, solid things last.
     regions.sort_by_key(|r| match r.role {
         Role::KeepIn | Role::Unused => 0,
-        Role::Goal | Role::Dwell => 1,
+        Role::Goal | Role::Dwell | Role::Unchosen => 1,
         Role::Avoid => 2,
         Role::Obstacle => 3,
     });
@@ -813,7 +813,7 @@ fn scene_legend(scene: &Scene, spatial: bool) -> Vec<Entry> {
         let p = scene.paths.first().map_or(0, |p| p.cols.len());
         let pairs: &[(usize, usize)] = if p == 3 { &[(0, 1), (0, 2), (1, 2)] } else { &[(0, 1)] };
         let planes: Vec<TaskKind> = pairs.iter().flat_map(|&(i, j)| half_planes(scene.program, i, j)).map(|h| h.0).collect();
-        for role in [Role::Goal, Role::Dwell, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unused] {
+        for role in [Role::Goal, Role::Dwell, Role::KeepIn, Role::Avoid, Role::Obstacle, Role::Unchosen, Role::Unused] {
             let plane = match role {
                 Role::Goal => planes.contains(&TaskKind::Eventually),
                 Role::KeepIn => planes.contains(&TaskKind::Always),

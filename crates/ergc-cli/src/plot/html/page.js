@@ -412,7 +412,7 @@
       })(a);
     }
     var le = [];
-    ['goal', 'dwell', 'keep_in', 'avoid', 'obstacle', 'unused'].forEach(function (name) {
+    ['goal', 'dwell', 'keep_in', 'avoid', 'obstacle', 'unchosen', 'unused'].forEach(function (name) {
       var used = sc.views.some(function (v) { return v.regions.some(function (r) { return r.role === name; }) || v.planes.some(function (p) { return p.role === name; }); });
       if (used) { var r = C.roles[name]; le.push({ patch: true, color: r.color, fill: r.fill, dash: r.dash, label: r.label }); }
     });
