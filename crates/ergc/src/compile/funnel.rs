@@ -32,9 +32,10 @@
 //!    slack): stages end at [`PROFILE_DEPTH`], g_nom is each path stretched over
 //!    [t*_{s−1}, t*_s], a staged task's γ follows `min_{t' ≥ t} h(g_nom(t')) − d` through knots,
 //!    and the program carries g_nom as the governor's guide ([`super::program::Guide`]).
-//! 8. **Planned routes** (`build(…, plan = true)`, docs/method.md#planning): a stage whose
-//!    straight way an obstacle blocks is measured along its planned route (`stage_route`) by a
-//!    route-following run (`follow`) instead of step 2's pull; the rest is step 7.
+//! 8. **Planned routes** (`build(…, plan = true)`, docs/method.md#planning): the stages are
+//!    ordered by their planned route (`planned_order`) and each is measured along its route —
+//!    straight, or round the obstacles (`stage_route`) — by a route-following run (`follow`)
+//!    instead of step 2's pull; the rest is step 7.
 
 use super::program::{Atom, Funnel, StateFunction, TaskBarrier, TaskKind};
 use super::Program;
@@ -503,10 +504,14 @@ fn planned_order(base: &Program, pending: &[Pending], holds: &[usize], g0: &[f64
     search.best.map_or(order, |(_, best)| best)
 }
 
-/// The route of a stage from `from` to `target` (docs/method.md#planning): `None` when the
-/// straight segment keeps the smallest of [`PLAN_CLEARANCES`] (the straight full-authority pull
-/// is used, as without a planner), else the shortest route at the largest clearance of
-/// [`PLAN_CLEARANCES`] at which one exists, or the planner's refusal at the smallest.
+/// The route of a stage from `from` to `target` in the planned pass (docs/method.md#planning):
+/// the straight segment when it keeps the smallest of [`PLAN_CLEARANCES`] (followed at a
+/// sustained speed like any other route: the full-authority pull's path starts with a burst —
+/// the governor's speed scales with Δ, largest at rest — that a funnel stretched along it asks
+/// the verification run to repeat), else the shortest route at the largest clearance of
+/// [`PLAN_CLEARANCES`] at which one exists, or the planner's refusal at the smallest. `None`
+/// without obstacles, outside 2-D and 3-D, or when the start or the target lies within the
+/// smallest clearance (the straight full-authority pull is used, as without a planner).
 pub(crate) fn stage_route(
     obstacles: &[crate::plan::Obstacle],
     from: &[f64],
@@ -517,7 +522,7 @@ pub(crate) fn stage_route(
     }
     let smallest = PLAN_CLEARANCES[PLAN_CLEARANCES.len() - 1];
     match crate::plan::route(obstacles, from, target, smallest) {
-        Ok(r) if r.method == crate::plan::Method::Straight => return None,
+        Ok(r) if r.method == crate::plan::Method::Straight => return Some(Ok(r)),
         Err(crate::plan::NoRoute::StartBlocked) | Err(crate::plan::NoRoute::GoalBlocked) => return None,
         _ => {}
     }
@@ -529,26 +534,6 @@ pub(crate) fn stage_route(
         }
     }
     Some(last)
-}
-
-/// The straight segment from `from` to `target` as a route, when it keeps the smallest of
-/// [`PLAN_CLEARANCES`] from every obstacle (`None` otherwise, or without obstacles). The planned
-/// pass follows it at a sustained speed like any other route (docs/method.md#planning): the
-/// full-authority pull's path starts with a burst (the governor's speed scales with Δ, largest
-/// at rest) that a funnel stretched along it asks the verification run to repeat.
-fn straight_route(
-    obstacles: &[crate::plan::Obstacle],
-    from: &[f64],
-    target: &[f64],
-) -> Option<Result<crate::plan::Route, crate::plan::NoRoute>> {
-    if obstacles.is_empty() || from.len() != target.len() || !(2..=3).contains(&from.len()) {
-        return None;
-    }
-    let smallest = PLAN_CLEARANCES[PLAN_CLEARANCES.len() - 1];
-    match crate::plan::route(obstacles, from, target, smallest) {
-        Ok(r) if r.method == crate::plan::Method::Straight => Some(Ok(r)),
-        _ => None,
-    }
 }
 
 /// The route as a guide timed at speed `v` (m/s): g_nom(t) = the route's point at arc length v·t.
@@ -776,8 +761,8 @@ pub(crate) enum Rise {
 }
 
 /// Builds the funnels at smooth-min sharpness `eta`, rising as `shape` says.
-/// With `plan`, a stage whose straight way an obstacle blocks follows its planned route
-/// ([`stage_route`], [`follow`]) instead of the straight pull.
+/// With `plan`, the stages take the planned order ([`planned_order`]) and each follows its
+/// route ([`stage_route`], [`follow`]) instead of the straight pull.
 pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, shape: Rise, plan: bool) -> Result<Built, Failure> {
     let horizon = base.simulate.horizon;
     // 1. Stages, in window order.
@@ -825,7 +810,7 @@ pub(crate) fn build(base: &Program, pending: &[Pending], g0: &[f64], eta: f64, s
         let route = if plan {
             let done: Vec<usize> = stages.iter().map(|s| s.task).collect();
             let obstacles = stage_obstacles(base, pending, i, &done);
-            stage_route(&obstacles, &start_g, &target).or_else(|| straight_route(&obstacles, &start_g, &target))
+            stage_route(&obstacles, &start_g, &target)
         } else {
             None
         };
